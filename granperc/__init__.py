@@ -1,0 +1,16 @@
+"""granperc: linearity percolation of granular contact networks.
+
+Finds, in the contact network of a granular assembly, the quasilinear
+clusters whose percolation produces force chains (Krishnaraj & Nott,
+Phys. Rev. Lett. 124, 198002 (2020)). Importable with and without YADE;
+``granperc`` never imports yade.
+"""
+
+from ._version import __version__
+from .errors import GranpercError, StateError, UndefinedError
+from .state import FORMAT_VERSION, State, Wall, coerce_state, load_state
+
+__all__ = [
+    "__version__", "GranpercError", "StateError", "UndefinedError",
+    "FORMAT_VERSION", "State", "Wall", "coerce_state", "load_state",
+]

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# One-command install of granperc on Debian 12 (bookworm): YADE and every
+# dependency from Debian's packages, then granperc itself (editable) into
+# Debian's /usr/bin/python3, the interpreter YADE runs on.
+# Usage:  sudo bash install.sh      (root needed for apt-get)
+set -euo pipefail
+cd "$(dirname "$0")"
+SUDO=""
+if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
+PKGS="yade python3 python3-numpy python3-scipy python3-pandas python3-matplotlib
+      python3-igraph python3-numba python3-pytest python3-pip python3-setuptools
+      python3-wheel make"
+missing=""
+for p in $PKGS; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+  echo "install.sh: installing Debian packages:$missing"
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends $missing
+fi
+echo "install.sh: installing granperc (editable) into /usr/bin/python3"
+$SUDO /usr/bin/python3 -m pip install -q --break-system-packages --no-deps \
+      --no-build-isolation --root-user-action=ignore -e .
+/usr/bin/python3 -c "import granperc, yadescripts; print('granperc', granperc.__version__, 'installed')"
+command -v granperc >/dev/null && echo "install.sh: 'granperc' command at $(command -v granperc)"

@@ -1,0 +1,73 @@
+"""Shared pytest helpers.
+
+``run_scene`` runs a real YADE scenario (``yade -n -x scenarios/NAME.py``)
+with parameters passed exactly as ``yade-batch`` passes them: a one-line
+parameter table named by the ``YADE_BATCH=table:line`` environment variable.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+YADE = shutil.which("yade")
+
+#: mark for tests that need the yade executable (installed by `bash install.sh`).
+#: They are never skipped in CI: a missing yade is a failed install, so the
+#: test fails loudly instead.
+needs_yade = pytest.mark.yade
+
+
+def write_table(path, params):
+    """Write a one-line yade-batch table of ``params`` (values as Python literals)."""
+    names = list(params)
+    with open(path, "w") as f:
+        f.write(" ".join(names) + "\n")
+        f.write(" ".join(repr(params[n]).replace(" ", "") for n in names) + "\n")
+    return f"{path}:2"
+
+
+def run_yade(script, params=None, cwd=None, timeout=600, table_dir=None, extra_env=None):
+    """Run ``yade -n -x script`` with ``params`` through a table; return CompletedProcess.
+
+    stdout and stderr are captured as text (stderr folded into stdout).
+    """
+    if YADE is None:
+        pytest.fail("yade executable not found: run `bash install.sh` first")
+    env = dict(os.environ)
+    env.setdefault("OMP_NUM_THREADS", "1")
+    env.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    env["PYTHONPATH"] = REPO + os.pathsep + env.get("PYTHONPATH", "")
+    env.pop("YADE_BATCH", None)
+    if params:
+        table_dir = table_dir or cwd or REPO
+        env["YADE_BATCH"] = write_table(os.path.join(table_dir, "params.table"), params)
+    if extra_env:
+        env.update(extra_env)
+    script = os.path.join(REPO, script) if not os.path.isabs(script) else script
+    return subprocess.run(
+        [YADE, "-n", "-x", "-j1", script], cwd=cwd or REPO, env=env,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout,
+    )
+
+
+def run_scene(name, params, tmp_path, timeout=600):
+    """Run ``scenarios/NAME.py`` with ``params`` (``outdir`` defaults to tmp_path)."""
+    params = dict(params)
+    params.setdefault("outdir", str(tmp_path))
+    return run_yade(os.path.join("scenarios", name + ".py"), params, cwd=str(tmp_path), timeout=timeout)
+
+
+@pytest.fixture
+def yade_run():
+    """The :func:`run_yade` helper, as a fixture."""
+    return run_yade
+
+
+@pytest.fixture
+def scene_run():
+    """The :func:`run_scene` helper, as a fixture."""
+    return run_scene
