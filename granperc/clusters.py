@@ -1,0 +1,215 @@
+"""Seeded linearity clusters: n(s), S(r), Fbar_n(r), R_g(r), N(r), P_cl(theta, r).
+
+The cluster of a seed (a directed contact) at linearity r is the set of
+directed contacts reachable from it in G(r), the seed included; its size s
+is the number of distinct undirected contacts in it (SPEC section 4;
+Krishnaraj & Nott, PRL 124, 198002 (2020)).
+
+Algorithm. One widest-path (max-min) search from a seed gives its cluster
+at every r at once: a directed contact is in the cluster at r_i iff its
+bottleneck value from the seed is >= r_i. Edge weights are first turned into
+integer grid keys, so the search is a bucket queue over the n_r levels,
+O(V_s + E_s + n_r) for the V_s contacts and E_s triplets it reaches
+(:func:`granperc.kernels.seed_clusters`). Whether a cluster spans is known
+beforehand without searching: two multi-source widest-path passes per
+percolation axis (one from each boundary) and the reversal symmetry give
+every directed contact's spanning threshold T (it spans exactly for
+r <= T, :func:`granperc.percolation.spanning_threshold`). Non-spanning
+statistics (n(s), S, R_g, P_cl) therefore only need the levels above T, and
+the search is pruned there, which keeps it small.
+
+Fbar_n and N include spanning clusters. Those are large, so they are
+searched in full only for a random subsample of the seeds that span at some
+grid level (``spanning_sample`` seeds, drawn reproducibly, plus always the
+seed with the largest threshold so that every level with spanning clusters
+has at least one sampled); at each r the spanning stratum's mean is then
+weighted by the exact number of spanning seeds (a stratified estimate).
+``spanning_sample="all"`` makes everything exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import GranpercError, UndefinedError
+from .graph import R_TOL, as_graph, check_r_grid
+from .kernels import seed_clusters
+from .percolation import spanning_threshold
+
+
+class SeededClusters:
+    """Statistics of seeded clusters at every linearity of a grid.
+
+    Parameters
+    ----------
+    r : array_like, optional
+        Linearity grid (strictly increasing, in [0, 1]); default 0..1 step 0.01.
+    seed_fraction : float in (0, 1] or "all"
+        Fraction of the directed contacts used as seeds (at least one seed).
+    seed : int
+        Seed of ``numpy.random.default_rng`` for the seed choice and the
+        spanning subsample; equal seeds give equal results.
+    spanning_sample : int >= 0 or "all"
+        How many of the seeds whose cluster spans at some grid level are
+        searched in full (for the spanning part of Fbar_n, N and of
+        :attr:`sizes`); the seed with the largest spanning threshold is
+        always added. "all": every seed, exact.
+    n_theta : int
+        Number of orientation bins over [0, 180) degrees for :attr:`P_cl`.
+    weight : {"fn", "dfn"}
+        Contact force when ``compute`` is given a state.
+
+    Attributes (after :meth:`compute`)
+    ----------------------------------
+    r : (n_r,) float
+        The grid.
+    seeds : (n_seeds,) int
+        Seed directed-contact indices (sorted).
+    threshold : (n_seeds,) float
+        Spanning threshold T of each seed (spans for r <= T; -inf never).
+    sizes : (n_seeds, n_r) int
+        Cluster size s (distinct undirected contacts, seed included); -1
+        where the cluster spans and the seed was not in the spanning sample.
+    spanning : (n_seeds, n_r) bool
+        Whether the cluster spans (holds contacts touching both boundaries
+        of a percolation axis).
+    S_num, S_den : (n_r,) float
+        sum of s^2 and of s over the non-spanning clusters (pool these).
+    S : (n_r,) float
+        Mean cluster size S_num / S_den (NaN where no non-spanning cluster).
+    Fbar : (n_r,) float
+        Mean over all seeds (spanning included) of the mean force of the
+        contacts of the cluster, divided by :attr:`mean_force`.
+    Rg : (n_r,) float
+        Mean radius of gyration of the particles (grains and wall particles)
+        of the non-spanning clusters, positions unwrapped across periodic
+        boundaries along the search.
+    N : (n_r,) float
+        Mean over all seeds (spanning included) of the number of grains in
+        the cluster (grains that are a particle of one of its contacts)
+        divided by the number of grains of the state.
+    theta_edges : (n_theta + 1,) float
+        Orientation bin edges in degrees over [0, 180).
+    P_cl : (n_r, n_theta) float
+        Distribution (each row sums to 1; NaN rows when empty) of the angle,
+        in the x-y plane and modulo 180 degrees, of the vector from the
+        seed contact's midpoint to the midpoint of every other contact of
+        its cluster, over the non-spanning clusters.
+    n_spanning : (n_r,) int
+        Number of seeds whose cluster spans at each r.
+    n_grains : int
+        Grains in the state.
+    mean_force : float
+        Mean force of all contacts of the graph.
+    """
+
+    def __init__(self, r=None, seed_fraction=0.1, seed=0, spanning_sample=256,
+                 n_theta=36, weight="fn"):
+        self.r = check_r_grid(r)
+        if isinstance(seed_fraction, str):
+            if seed_fraction != "all":
+                raise GranpercError(f"seed_fraction: must be a number in (0, 1] or 'all', got {seed_fraction!r}")
+        else:
+            try:
+                f = float(seed_fraction)
+            except (TypeError, ValueError):
+                raise GranpercError(f"seed_fraction: must be a number in (0, 1] or 'all', got {seed_fraction!r}") from None
+            if not (0.0 < f <= 1.0):
+                raise GranpercError(f"seed_fraction: must lie in (0, 1] (or be 'all'), got {seed_fraction!r}")
+            seed_fraction = f
+        self.seed_fraction = seed_fraction
+        if spanning_sample != "all":
+            if isinstance(spanning_sample, bool) or not isinstance(spanning_sample, (int, np.integer)) \
+                    or spanning_sample < 0:
+                raise GranpercError(f"spanning_sample: must be an integer >= 0 or 'all', got {spanning_sample!r}")
+        self.spanning_sample = spanning_sample
+        if isinstance(n_theta, bool) or not isinstance(n_theta, (int, np.integer)) or n_theta < 1:
+            raise GranpercError(f"n_theta: must be a positive integer, got {n_theta!r}")
+        self.n_theta = int(n_theta)
+        try:
+            self.seed = int(seed)
+        except (TypeError, ValueError):
+            raise GranpercError(f"seed: must be an integer, got {seed!r}") from None
+        self.weight = weight
+
+    def compute(self, state_or_graph) -> "SeededClusters":
+        """Search the clusters of every seed at every r; return self.
+
+        Raises
+        ------
+        UndefinedError
+            If the state has no (non wall-wall) contacts.
+        """
+        g = as_graph(state_or_graph, self.weight)
+        self.graph = g
+        st = g.state
+        nd = g.n_directed
+        if nd == 0:
+            raise UndefinedError("clusters undefined: the state has no contacts "
+                                 "(wall-wall contacts do not count)")
+        r = self.r
+        n_r = len(r)
+        rng = np.random.default_rng(self.seed)
+        if self.seed_fraction == "all":
+            seeds = np.arange(nd, dtype=np.int64)
+        else:
+            k = max(1, int(round(self.seed_fraction * nd)))
+            seeds = np.sort(rng.choice(nd, size=k, replace=False)).astype(np.int64)
+        self.seeds = seeds
+        t = spanning_threshold(g)[seeds]
+        self.threshold = t
+        i_span = np.searchsorted(r, t + R_TOL, side="right").astype(np.int64)
+        self._i_span = i_span
+        ever = np.flatnonzero(i_span > 0)
+        if self.spanning_sample == "all":
+            sampled = ever
+        else:
+            kk = min(int(self.spanning_sample), len(ever))
+            sampled = rng.choice(ever, size=kk, replace=False) if kk else ever[:0]
+            if len(ever) and self.spanning_sample > 0:
+                sampled = np.union1d(sampled, [ever[np.argmax(t[ever])]])
+        self.spanning_sampled = np.sort(seeds[sampled]) if len(sampled) else seeds[:0]
+        i_start = i_span.copy()
+        i_start[sampled] = 0
+        ekey = np.searchsorted(r, g.weight + R_TOL, side="right").astype(np.int64)
+        sizes, acc, pcl = seed_clusters(
+            g.indptr, g.edges[:, 1].copy(), ekey, n_r, seeds, i_start, i_span,
+            g.src, g.dst, g.branch, st.pos, st.wall < 0, g.force, self.n_theta)
+        self.sizes = sizes
+        self._acc = acc
+        self.n_grains = st.n_grains
+        self.mean_force = float(np.mean(g.force))
+        self.n_spanning = np.count_nonzero(i_span[:, None] > np.arange(n_r)[None, :], axis=0)
+        n_seeds = len(seeds)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self.S_num = acc[0].copy()
+            self.S_den = acc[1].copy()
+            self.S = np.where(acc[1] > 0, acc[0] / acc[1], np.nan)
+            self.Rg = np.where(acc[2] > 0, acc[5] / acc[2], np.nan)
+            span_f = np.where(acc[8] > 0, acc[6] / acc[8], np.nan)
+            span_n = np.where(acc[8] > 0, acc[7] / acc[8], np.nan)
+            f_sum = acc[3] + np.where(self.n_spanning > 0, self.n_spanning * span_f, 0.0)
+            n_sum = acc[4] + np.where(self.n_spanning > 0, self.n_spanning * span_n, 0.0)
+            self.Fbar = f_sum / n_seeds / self.mean_force if self.mean_force > 0 \
+                else np.full(n_r, np.nan)
+            self.N = n_sum / n_seeds / self.n_grains if self.n_grains > 0 else np.full(n_r, np.nan)
+            pc = np.cumsum(pcl[::-1], axis=0)[::-1]
+            tot = pc.sum(axis=1, keepdims=True)
+            self.P_cl = np.where(tot > 0, pc / tot, np.nan)
+        self.theta_edges = np.linspace(0.0, 180.0, self.n_theta + 1)
+        return self
+
+    @property
+    def spanning(self) -> np.ndarray:
+        """(n_seeds, n_r) bool: whether each seed's cluster spans at each r."""
+        return self._i_span[:, None] > np.arange(len(self.r))[None, :]
+
+    def size_distribution(self, i_r: int):
+        """(s, n_s): the sizes s and the number n(s) of non-spanning clusters at r index i_r."""
+        n_r = len(self.r)
+        if not (-n_r <= int(i_r) < n_r):
+            raise GranpercError(f"size_distribution: r index {i_r} out of range for {n_r} grid points")
+        i_r = int(i_r) % n_r
+        mask = self._i_span <= i_r
+        s, n = np.unique(self.sizes[mask, i_r], return_counts=True)
+        return s.astype(np.int64), n.astype(np.int64)

@@ -1,0 +1,237 @@
+"""The triplet digraph of a contact network (SPEC section 4, "Contact graph").
+
+Vertices are *directed contacts*: every contact {i, j} gives i->j and j->i.
+An edge a -> b joins a = (i->j) to b = (j->k), k != i, with weight the
+triplet linearity r_ab = n_a . n_b (unit branch vectors, minimum image);
+edges with r_ab < 0 are dropped, wall particles end paths (no edge has a
+wall particle as its middle particle j) and wall-wall contacts are not
+contacts. This is the graph of Krishnaraj & Nott, Phys. Rev. Lett. 124,
+198002 (2020); G(r) keeps the edges with r_ab >= r.
+
+The build is pure numpy: directed contacts are sorted by their head
+particle, and every a = (i->j) is paired with the out-contacts of j by a
+vectorised ``np.repeat`` expansion. Cost O(N + C + T) time and memory for
+N particles, C contacts and T = sum_j deg(j)^2 candidate triplets (about
+z C for mean coordination z); there is no Python loop over contacts or
+triplets.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from .errors import GranpercError
+from .state import AXIS_NAMES, State, coerce_state
+
+#: Tolerance on linearity comparisons: an edge of weight w belongs to G(r)
+#: when w >= r - R_TOL, so that geometrically exact values (a straight
+#: chain, r = 1; a bend of exactly cos a) are not lost to round-off.
+R_TOL = 1e-9
+
+
+def default_r_grid() -> np.ndarray:
+    """(101,) float: the default linearity grid 0, 0.01, ..., 1.0."""
+    return np.round(np.arange(0, 1.0 + 1e-9, 0.01), 2)
+
+
+def check_r_grid(r) -> np.ndarray:
+    """Validate a linearity grid: 1D, finite, strictly increasing, within [0, 1].
+
+    ``None`` gives :func:`default_r_grid`. Raises :class:`GranpercError`
+    naming the problem.
+    """
+    if r is None:
+        return default_r_grid()
+    try:
+        r = np.asarray(r, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise GranpercError(f"r grid: cannot convert to a float array ({exc})") from None
+    if r.size == 0:
+        raise GranpercError("r grid: empty; give at least one linearity value in [0, 1]")
+    if not np.all(np.isfinite(r)):
+        raise GranpercError("r grid: contains NaN or inf")
+    if r.min() < 0 or r.max() > 1:
+        raise GranpercError(f"r grid: values must lie in [0, 1] (got {r.min():g} .. {r.max():g})")
+    if r.size > 1 and np.any(np.diff(r) <= 0):
+        raise GranpercError("r grid: values must be strictly increasing")
+    return r
+
+
+class TripletGraph:
+    """Triplet digraph of a state's contact network.
+
+    Parameters
+    ----------
+    weight : {"fn", "dfn"}
+        Which force a contact carries. ``"fn"``: the normal force
+        ``state.fn``. ``"dfn"``: the point-force variant (SPEC section 4,
+        "Point force"): only contacts with ``state.dfn > 0`` are kept and
+        their force is ``dfn``.
+    contact_mask : (M,) bool array, optional
+        Extra selection over ``state.contacts`` (e.g. F_n >= F for force
+        percolation). Applied on top of the weight selection.
+
+    Notes
+    -----
+    Directed contact ``d`` of kept contact ``k = d // 2`` is ``i->j`` for
+    ``d = 2k`` and ``j->i`` for ``d = 2k + 1``, so ``d ^ 1`` is its reverse.
+    The edge list is sorted by source, so it is a CSR structure
+    (:attr:`indptr`) without further work.
+    """
+
+    def __init__(self, weight: str = "fn", contact_mask=None):
+        if weight not in ("fn", "dfn"):
+            raise GranpercError(f"weight: must be 'fn' or 'dfn', got {weight!r}")
+        self.weight_kind = weight
+        self.contact_mask = contact_mask
+        self._cache = {}
+
+    # ------------------------------------------------------------------ build
+    def compute(self, state) -> "TripletGraph":
+        """Build the graph of ``state`` (a State or a path); return self."""
+        st = coerce_state(state)
+        self.state = st
+        self._cache = {}
+        m = st.n_contacts
+        ci = st.contact_index() if m else np.zeros((0, 2), dtype=np.int64)
+        is_wall = st.wall >= 0
+        keep = ~(is_wall[ci[:, 0]] & is_wall[ci[:, 1]])
+        if self.weight_kind == "dfn":
+            if st.dfn is None:
+                raise GranpercError("weight='dfn': the state has no dfn (force change) field; "
+                                    "it is only written by the point-force scene")
+            keep &= st.dfn > 0
+            force_all = st.dfn
+        else:
+            force_all = st.fn
+        if self.contact_mask is not None:
+            cm = np.asarray(self.contact_mask)
+            if cm.dtype != bool or cm.shape != (m,):
+                raise GranpercError(f"contact_mask: need a bool array of shape ({m},), got "
+                                    f"{cm.dtype} {cm.shape}")
+            keep &= cm
+        rows = np.flatnonzero(keep)
+        self.contact_rows = rows
+        self.force = np.asarray(force_all[rows], dtype=np.float64)
+        c = len(rows)
+        pair = ci[rows]
+        bv = st.branch_vectors(pair) if c else np.zeros((0, 3))
+        if st.dim == 2:
+            bv[:, 2] = 0.0
+        length = np.linalg.norm(bv, axis=1)
+        unit = bv / length[:, None] if c else bv
+        # directed contacts: 2k = i->j, 2k+1 = j->i
+        src = np.empty(2 * c, dtype=np.int64)
+        dst = np.empty(2 * c, dtype=np.int64)
+        src[0::2], src[1::2] = pair[:, 0], pair[:, 1]
+        dst[0::2], dst[1::2] = pair[:, 1], pair[:, 0]
+        u = np.empty((2 * c, 3))
+        u[0::2], u[1::2] = unit, -unit
+        b = np.empty((2 * c, 3))
+        b[0::2], b[1::2] = bv, -bv
+        self.src, self.dst, self.unit, self.branch = src, dst, u, b
+        self.contact_of = np.arange(2 * c, dtype=np.int64) // 2
+        self._build_edges(st, is_wall)
+        return self
+
+    def _build_edges(self, st: State, is_wall: np.ndarray) -> None:
+        src, dst, u = self.src, self.dst, self.unit
+        nd = len(src)
+        n = st.n_particles
+        # out-contacts of every particle, grouped by head (source) particle
+        order = np.argsort(src, kind="stable")
+        deg = np.bincount(src, minlength=n)
+        start = np.concatenate([[0], np.cumsum(deg)])[:-1]
+        # every a = (i->j) with a non-wall j pairs with the deg(j) out-contacts of j
+        na = np.where(is_wall[dst], 0, deg[dst])
+        total = int(na.sum())
+        a = np.repeat(np.arange(nd, dtype=np.int64), na)
+        first = np.cumsum(na) - na
+        off = np.arange(total, dtype=np.int64) - np.repeat(first, na)
+        bb = order[np.repeat(start[dst], na) + off]
+        ok = bb != (a ^ 1)  # k != i: drop the reverse of a
+        a, bb = a[ok], bb[ok]
+        w = np.einsum("ij,ij->i", u[a], u[bb])
+        np.clip(w, -1.0, 1.0, out=w)
+        ok = w >= 0.0
+        a, bb, w = a[ok], bb[ok], w[ok]
+        self.edges = np.column_stack([a, bb]) if len(a) else np.zeros((0, 2), dtype=np.int64)
+        self.weight = w
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(a, minlength=nd))]).astype(np.int64)
+
+    # ---------------------------------------------------------------- derived
+    @property
+    def n_contacts(self) -> int:
+        """Number of kept (undirected) contacts C."""
+        return int(len(self.contact_rows))
+
+    @property
+    def n_directed(self) -> int:
+        """Number of directed contacts (vertices), 2C."""
+        return int(len(self.src))
+
+    @property
+    def n_edges(self) -> int:
+        """Number of triplet edges E (r_ab >= 0)."""
+        return int(len(self.weight))
+
+    def touches(self, axis: int, side: int) -> np.ndarray:
+        """(2C,) bool: directed contacts touching the boundary on (axis, side).
+
+        With a wall on that side, a directed contact touches it when one of
+        its two particles is a particle of that wall. On a wall-less,
+        non-periodic side, it touches when one of its particles has its
+        centre within ``state.boundary_width`` of ``box_lo`` (side -1) or
+        ``box_hi`` (side +1) along ``axis``. A periodic axis has no
+        boundary: all False.
+        """
+        key = ("touch", int(axis), int(side))
+        if key in self._cache:
+            return self._cache[key]
+        st = self.state
+        if side not in (-1, 1) or axis not in range(st.dim):
+            raise GranpercError(f"touches: need axis < {st.dim} and side -1/+1, got ({axis}, {side})")
+        k = st.wall_of_side(axis, side)
+        if k is not None:
+            on = st.wall == k
+        elif st.periodic[axis]:
+            on = np.zeros(st.n_particles, dtype=bool)
+        elif side < 0:
+            on = st.pos[:, axis] <= st.box_lo[axis] + st.boundary_width
+        else:
+            on = st.pos[:, axis] >= st.box_hi[axis] - st.boundary_width
+        t = on[self.src] | on[self.dst]
+        self._cache[key] = t
+        return t
+
+    def boundary_name(self, axis: int, side: int) -> str:
+        """Human name of a boundary, e.g. ``"wall 'y+'"`` or ``"boundary x-"``."""
+        k = self.state.wall_of_side(axis, side)
+        tag = AXIS_NAMES[axis] + ("-" if side < 0 else "+")
+        return f"wall {self.state.walls[k].name!r}" if k is not None else f"boundary {tag}"
+
+    def to_igraph(self, r: Optional[float] = None):
+        """igraph.Graph: directed, vertex = directed contact, edge attribute "weight".
+
+        With ``r``, only the edges of G(r) (weight >= r - R_TOL) are kept.
+        Built in one call from the edge array.
+        """
+        import igraph as ig
+
+        e, w = self.edges, self.weight
+        if r is not None:
+            keep = w >= float(r) - R_TOL
+            e, w = e[keep], w[keep]
+        return ig.Graph(n=self.n_directed, edges=e.tolist(), directed=True,
+                        edge_attrs={"weight": w.tolist()})
+
+
+def as_graph(obj, weight: str = "fn") -> TripletGraph:
+    """Return ``obj`` if it is a built :class:`TripletGraph`, else build one from a state/path."""
+    if isinstance(obj, TripletGraph):
+        if not hasattr(obj, "state"):
+            raise GranpercError("TripletGraph: call compute(state) before using it")
+        return obj
+    return TripletGraph(weight=weight).compute(obj)

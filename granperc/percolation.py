@@ -1,0 +1,141 @@
+"""Exact per-configuration linearity percolation: r_span and P at every r.
+
+A configuration percolates at r along an axis when, in G(r), a directed
+contact touching one boundary of the axis reaches one touching the opposite
+boundary (SPEC section 4). The largest such r is the spanning linearity
+r_span, the bottleneck (max-min) value of the widest wall-to-wall path.
+One multi-source widest-path pass from the low boundary gives, for every
+directed contact a, B_lo(a) = the best bottleneck of a path from the low
+boundary to a; then r_span = max over contacts a touching the high boundary
+of B_lo(a). No seeds and no r grid are involved: P(r) = [r <= r_span] for
+every r at once. Cost O((C + E) log C) per axis (Dijkstra with a max-heap,
+:func:`granperc.kernels.widest_from`).
+
+Conventions: r_span = 1 when one contact touches both boundaries (a path
+with no triplet); r_span = NaN, with a note, when no contact touches one of
+the boundaries or no path joins them even at r = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import UndefinedError
+from .graph import R_TOL, TripletGraph, as_graph, check_r_grid
+from .kernels import widest_from
+from .state import AXIS_NAMES
+
+
+def bottleneck_from(g: TripletGraph, axis: int, side: int) -> np.ndarray:
+    """(2C,) float: widest-path value from the (axis, side) boundary to every directed contact.
+
+    +inf on contacts touching that boundary, -inf where unreachable even at
+    r = 0. Cached on the graph. By the reversal symmetry of the graph, the
+    best value of a path from directed contact x *to* the boundary is
+    ``bottleneck_from(g, axis, side)[x ^ 1]``.
+    """
+    key = ("B", int(axis), int(side))
+    if key not in g._cache:
+        g._cache[key] = widest_from(g.indptr, g.edges[:, 1].copy(), g.weight, g.touches(axis, side))
+    return g._cache[key]
+
+
+def axis_status(g: TripletGraph, axis: int):
+    """(r_span, note) of one axis: r_span float (NaN if undefined), note '' or the reason."""
+    lo, hi = g.touches(axis, -1), g.touches(axis, 1)
+    if g.n_contacts == 0:
+        return np.nan, "no contacts"
+    missing = [g.boundary_name(axis, s) for s, t in ((-1, lo), (1, hi)) if not t.any()]
+    if missing:
+        return np.nan, "no contact touches " + " or ".join(missing)
+    b = bottleneck_from(g, axis, -1)[hi]
+    best = float(b.max())
+    if best == -np.inf:
+        return np.nan, (f"no path joins {g.boundary_name(axis, -1)} and {g.boundary_name(axis, 1)} "
+                        "even at r = 0")
+    return min(best, 1.0), ""
+
+
+def spanning_threshold(g: TripletGraph) -> np.ndarray:
+    """(2C,) float: largest r at which the cluster of each directed contact spans.
+
+    T(x) = max over percolation axes of min(B_to_lo(x), B_to_hi(x)), with
+    B_to(x) = bottleneck_from(...)[x ^ 1] (reversal symmetry). The cluster of
+    seed x spans at r iff r <= T(x). -inf where it never spans; +inf when x
+    touches both boundaries of an axis.
+    """
+    if "T" in g._cache:
+        return g._cache["T"]
+    nd = g.n_directed
+    t = np.full(nd, -np.inf)
+    rev = np.arange(nd) ^ 1
+    for ax in g.state.perc_axes:
+        if not (g.touches(ax, -1).any() and g.touches(ax, 1).any()):
+            continue
+        lo = bottleneck_from(g, ax, -1)[rev]
+        hi = bottleneck_from(g, ax, 1)[rev]
+        t = np.maximum(t, np.minimum(lo, hi))
+    g._cache["T"] = t
+    return t
+
+
+class Percolation:
+    """Exact linearity percolation of one configuration at every r.
+
+    Parameters
+    ----------
+    r : array_like, optional
+        Linearity grid (strictly increasing, in [0, 1]); default
+        :func:`granperc.graph.default_r_grid` (0, 0.01, ..., 1).
+    weight : {"fn", "dfn"}
+        Contact force used when ``compute`` is given a state (see
+        :class:`granperc.graph.TripletGraph`).
+
+    Attributes (after :meth:`compute`)
+    ----------------------------------
+    r : (n_r,) float
+        The grid.
+    r_span : dict {axis: float}
+        Spanning linearity per percolation axis; NaN where undefined.
+    notes : dict {axis: str}
+        Why an axis is undefined ('' when defined).
+    r_span_max : float
+        Largest r_span over the percolation axes (the configuration's r_span).
+    percolates : (n_r,) bool
+        r <= r_span_max (any axis percolates).
+    percolates_axis : dict {axis: (n_r,) bool}
+        r <= r_span[axis].
+    """
+
+    def __init__(self, r=None, weight: str = "fn"):
+        self.r = check_r_grid(r)
+        self.weight = weight
+
+    def compute(self, state_or_graph) -> "Percolation":
+        """Compute r_span for every percolation axis; return self.
+
+        Raises
+        ------
+        UndefinedError
+            If the state has no (non wall-wall) contacts, or no percolation
+            axis is defined (the message lists each axis' reason).
+        """
+        g = as_graph(state_or_graph, self.weight)
+        self.graph = g
+        if g.n_contacts == 0:
+            raise UndefinedError("percolation undefined: the state has no contacts "
+                                 "(wall-wall contacts do not count)")
+        self.r_span, self.notes, self.percolates_axis = {}, {}, {}
+        for ax in g.state.perc_axes:
+            val, note = axis_status(g, ax)
+            self.r_span[ax] = val
+            self.notes[ax] = note
+            self.percolates_axis[ax] = (self.r <= val + R_TOL) if np.isfinite(val) \
+                else np.zeros(len(self.r), dtype=bool)
+        vals = [v for v in self.r_span.values() if np.isfinite(v)]
+        if not vals:
+            why = "; ".join(f"axis {AXIS_NAMES[a]}: {n}" for a, n in self.notes.items())
+            raise UndefinedError(f"percolation undefined on every percolation axis ({why})")
+        self.r_span_max = float(max(vals))
+        self.percolates = self.r <= self.r_span_max + R_TOL
+        return self
