@@ -1,0 +1,208 @@
+"""Export the current YADE scene as a granperc state (docs/state-format.md).
+
+:func:`export_state` collects, in one pass over ``O.bodies`` and
+``O.interactions`` (O(N + M)):
+
+* particles: every grain and every wall sphere (clump bodies themselves are
+  containers and are skipped), id, position, radius, nominal mass ``d^3``,
+  wall index (order of :func:`yadescripts.walls.all_walls`), and the total
+  force ``O.forces.f(id)`` (contacts plus any permanent force);
+* contacts: every real interaction with overlap > 0: the two ids, normal
+  force magnitude, tangential force ON THE FIRST PARTICLE (``-shearForce``:
+  Law2_ScGeom_ViscElPhys_Basic stores the elastic, capped tangential spring;
+  the tangential dashpot, zero at rest, is not stored by YADE), contact point;
+* the cell: dim, box bounds, periodic axes, gravity; perc_axes,
+  boundary_width; ``dfn`` when given; metadata (scene, all params, time,
+  step, seed, YADE and granperc versions, walls, anything in ``extra_meta``).
+
+Same step. Call it from a PyRunner placed after NewtonIntegrator (the
+canonical order). At that point the contact forces and geometry were computed
+from the positions x_n of the step, and Newton has already moved bodies to
+x_{n+1} = x_n + v_{n+1/2} dt. The exporter stores ``x_n = pos - vel dt``
+(exact for the leapfrog update, blocked DOFs included), so positions and
+contact geometry belong to the same step, and ``step = O.iter - 1``.
+Positions are wrapped into the cell along periodic axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import granperc
+from granperc.state import State, Wall
+
+from .model import GRAIN_MASK
+from .walls import all_walls
+
+
+def _yade_version():
+    try:
+        import yade.config
+        return str(yade.config.version)
+    except Exception:  # pragma: no cover - depends on the YADE build
+        return "unknown"
+
+
+def contact_arrays():
+    """Contacts of the scene: (pairs (M,2), fn (M,), ft (M,3), cpoint (M,3), overlap (M,)).
+
+    ``ft`` is the tangential force on the first particle of each pair.
+    """
+    from yade import O
+    pairs, fn, ft, cp, ov = [], [], [], [], []
+    for it in O.interactions:
+        if not it.isReal:
+            continue
+        g = it.geom
+        if g.penetrationDepth <= 0:
+            continue
+        ph = it.phys
+        pairs.append((it.id1, it.id2))
+        fn.append(ph.normalForce.norm())
+        sf = ph.shearForce
+        ft.append((-sf[0], -sf[1], -sf[2]))
+        c = g.contactPoint
+        cp.append((c[0], c[1], c[2]))
+        ov.append(g.penetrationDepth)
+    m = len(pairs)
+    return (np.asarray(pairs, dtype=np.int64).reshape(m, 2), np.asarray(fn, dtype=float),
+            np.asarray(ft, dtype=float).reshape(m, 3), np.asarray(cp, dtype=float).reshape(m, 3),
+            np.asarray(ov, dtype=float))
+
+
+def normal_forces():
+    """Dict (min id, max id) -> normal force magnitude of every contact (for Delta F_n)."""
+    pairs, fn, _, _, _ = contact_arrays()
+    return {(int(min(a, b)), int(max(a, b))): float(f) for (a, b), f in zip(pairs, fn)}
+
+
+def dfn_against(before: dict, pairs: np.ndarray, fn: np.ndarray) -> np.ndarray:
+    """(M,) fn - fn_before for each contact of ``pairs`` (0 before for new contacts)."""
+    out = np.empty(len(pairs))
+    for k, (a, b) in enumerate(pairs):
+        out[k] = fn[k] - before.get((int(min(a, b)), int(max(a, b))), 0.0)
+    return out
+
+
+def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, dfn=None,
+                 box_lo=None, box_hi=None, boundary_width=1.0, dim=2, gravity=(0.0, 0.0, 0.0),
+                 periodic=(False, False, False), seed=None, save=True):
+    """Build a granperc :class:`~granperc.state.State` of the current scene and save it.
+
+    Parameters
+    ----------
+    path : str
+        Output file (``.npz``).
+    scene : str
+        Scene name (metadata).
+    params : dict
+        All scene parameters (metadata).
+    perc_axes : tuple of int
+        Axes along which percolation is tested.
+    walls : list of ParticleWall or None
+        Walls, in index order (default: :func:`yadescripts.walls.all_walls`).
+    extra_meta : dict or None
+        Added to the metadata.
+    dfn : dict or callable or None
+        Point-force scene: a dict (min id, max id) -> F_n before the force
+        (from :func:`normal_forces`); the state then holds
+        ``dfn = F_n - F_n(before)`` of every contact.
+    box_lo, box_hi : sequence of 3 floats or None
+        Override of the box bounds; a None entry (or None altogether) is
+        computed: periodic axes from the cell, walled axes enclose the wall
+        spheres, other axes enclose the particles (silo: give the free surface).
+    boundary_width : float
+        See :class:`granperc.state.State`.
+    dim : int
+        2 or 3.
+    gravity : sequence of 3 floats
+        Gravity vector of the scene.
+    periodic : sequence of 3 bool
+        Axes periodic for the analysis (YADE's cell is periodic along all
+        three; only these are stored as periodic).
+    seed : int or None
+        Seed of the pack (metadata; default ``params['seed']``).
+    save : bool
+        Write the file (else only return the state).
+
+    Returns
+    -------
+    State
+        The validated state (written to ``path`` when ``save``).
+    """
+    from yade import O
+    walls = all_walls() if walls is None else list(walls)
+    member = {m: k for k, w in enumerate(walls) for m in w.members}
+    clumps = {w.clump for w in walls}
+    dt = O.dt
+    per = np.asarray(periodic, dtype=bool)
+    size = np.asarray(O.cell.size) if O.periodic else None
+    ids, pos, rad, wall, force = [], [], [], [], []
+    for b in O.bodies:
+        if b is None or b.isClump or b.id in clumps:
+            continue
+        if b.groupMask != GRAIN_MASK and b.id not in member:
+            continue  # not a grain nor a registered wall sphere
+        p = np.asarray(b.state.pos) - np.asarray(b.state.vel) * dt
+        if O.periodic:
+            for a in range(3):
+                if per[a]:
+                    p[a] -= size[a] * np.floor(p[a] / size[a])
+        ids.append(b.id)
+        pos.append(p)
+        rad.append(b.shape.radius)
+        wall.append(member.get(b.id, -1))
+        force.append(tuple(O.forces.f(b.id)))
+    ids = np.asarray(ids, dtype=np.int64)
+    pos = np.asarray(pos, dtype=float).reshape(-1, 3)
+    rad = np.asarray(rad, dtype=float)
+    wall = np.asarray(wall, dtype=np.int64)
+    pairs, fn, ft, cpoint, _ = contact_arrays()
+    keep = np.isin(pairs[:, 0], ids) & np.isin(pairs[:, 1], ids) if len(pairs) else np.zeros(0, bool)
+    pairs, fn, ft, cpoint = pairs[keep], fn[keep], ft[keep], cpoint[keep]
+    lo = np.full(3, np.nan)
+    hi = np.full(3, np.nan)
+    for a in range(3):
+        if per[a]:
+            lo[a], hi[a] = 0.0, size[a]
+        else:
+            on = np.zeros(len(ids), bool)
+            for k, w in enumerate(walls):
+                if w.axis == a:
+                    on |= wall == k
+            sel = on if on.any() else np.ones(len(ids), bool)
+            lo[a] = np.min(pos[sel, a] - rad[sel])
+            hi[a] = np.max(pos[sel, a] + rad[sel])
+    for user, arr in ((box_lo, lo), (box_hi, hi)):
+        if user is not None:
+            for a, v in enumerate(user):
+                if v is not None:
+                    arr[a] = float(v)
+    meta = dict(
+        scene=scene, params=dict(params), time=float(O.time - dt), step=int(O.iter - 1),
+        dt=float(dt), seed=params.get("seed") if seed is None else seed,
+        yade_version=_yade_version(), granperc_version=granperc.__version__,
+        walls=[w.as_dict() for w in walls],
+    )
+    if extra_meta:
+        meta.update(extra_meta)
+    dfn_arr = None
+    if dfn is not None:
+        dfn_arr = dfn_against(dfn, pairs, fn)
+    st = State.from_arrays(
+        pos, rad, pairs, fn, dim=dim, box_lo=lo, box_hi=hi, periodic=per,
+        perc_axes=tuple(perc_axes), ids=ids, mass=(2.0 * rad) ** 3, wall=wall,
+        walls=[Wall(w.name, w.axis, w.side) for w in walls], ft=ft, cpoint=cpoint,
+        gravity=gravity, boundary_width=boundary_width, dfn=dfn_arr,
+        force=np.asarray(force, dtype=float).reshape(-1, 3), meta=meta,
+    )
+    if save:
+        st.save(path)
+    return st
+
+
+def checkpoint(path) -> str:
+    """``O.save(path)`` (YADE checkpoint; permanent forces are NOT saved, re-apply after O.load)."""
+    from yade import O
+    O.save(path)
+    return path

@@ -1,0 +1,132 @@
+"""Stability guard: stop a run with a clear message naming the cause.
+
+* :func:`check_time_step` (at set-up): dt must not exceed
+  t_coll(lightest pair)/:data:`MIN_DT_DIV`; the velocity-Verlet stability
+  limit of a linear spring is 2/omega = (2/pi) t_coll, and SPEC's accuracy
+  needs far less (t_coll/50).
+* :class:`Guard` (called from the scene's stage PyRunner): NaN positions or
+  velocities, particles outside the box (lost), the largest overlap above a
+  fraction of d_p (k_n too soft for the load, or a blow-up), kinetic energy per
+  grain above a bound (growing without bound). Cost O(N + M) per check.
+
+A failure calls :func:`fail`, which records the message and pauses the
+simulation; the scene's main thread then calls :func:`exit_status`, which
+prints the message and exits non-zero. (An exception raised inside a
+PyRunner only pauses YADE, so it cannot give a non-zero exit by itself.)
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from .model import ContactParams, t_coll
+
+#: dt must be <= t_coll(lightest pair) / MIN_DT_DIV.
+MIN_DT_DIV = 10.0
+#: exit status of a run stopped by the guard or a scene failure.
+EXIT_FAILURE = 3
+
+_failure = []
+
+
+def fail(msg: str) -> None:
+    """Record a failure message and pause the simulation (safe inside a PyRunner)."""
+    from yade import O
+    if not _failure:
+        _failure.append(str(msg))
+    O.pause()
+
+
+def failed() -> bool:
+    """True once :func:`fail` was called."""
+    return bool(_failure)
+
+
+def exit_status() -> None:
+    """After ``O.wait()``: if a failure was recorded print it to stderr and exit non-zero."""
+    if _failure:
+        sys.stdout.flush()
+        sys.stderr.write(f"granperc: FAILED: {_failure[0]}\n")
+        sys.stderr.flush()
+        sys.exit(EXIT_FAILURE)
+
+
+def die(msg: str, code: int = 2) -> None:
+    """Print ``granperc: error: msg`` to stderr and exit with ``code`` (set-up errors)."""
+    sys.stdout.flush()
+    sys.stderr.write(f"granperc: error: {msg}\n")
+    sys.stderr.flush()
+    sys.exit(code)
+
+
+def check_time_step(cp: ContactParams, dt: float, d_min: float = 0.8) -> None:
+    """Exit non-zero if ``dt`` is too large for the stiffness (lightest pair, m_eff = d_min^3/2)."""
+    m_eff = d_min ** 3 / 2.0
+    try:
+        tc = t_coll(cp.kn, cp.gamma_n, m_eff)
+    except ValueError as exc:
+        die(f"gammaN: {exc}")
+    if not (dt > 0 and math.isfinite(dt)):
+        die(f"dtDiv: time step must be > 0, got dt = {dt}")
+    if dt > tc / MIN_DT_DIV:
+        die(
+            f"dtDiv: time step dt = {dt:.4g} is too large for the stiffness kn = {cp.kn:.4g}: "
+            f"need dt <= t_coll(lightest pair)/{MIN_DT_DIV:g} = {tc / MIN_DT_DIV:.4g} "
+            f"(dt = t_coll/{cp.t_coll() / dt:.3g}; the published choice is t_coll/50)"
+        )
+
+
+class Guard:
+    """Runtime checks; call :meth:`check` from the stage PyRunner.
+
+    Parameters
+    ----------
+    ids : list of int
+        Grain ids to watch.
+    lo, hi : sequence of 3 floats
+        Box a grain must stay in (give +-inf along periodic axes).
+    max_overlap : float
+        Largest allowed overlap as a fraction of d_p (default 0.05).
+    max_ke : float
+        Largest allowed KE per grain [m_p g d_p] (default 1e3).
+    """
+
+    def __init__(self, ids, lo, hi, max_overlap=0.05, max_ke=1e3):
+        self.ids = list(ids)
+        self.lo, self.hi = list(lo), list(hi)
+        self.max_overlap, self.max_ke = float(max_overlap), float(max_ke)
+        self.largest_overlap = 0.0
+
+    def check(self, ke=None) -> bool:
+        """Run the checks; on failure call :func:`fail` and return False."""
+        from yade import O
+        for i in self.ids:
+            s = O.bodies[i].state
+            p = s.pos
+            if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])
+                    and math.isfinite(s.vel.norm())):
+                fail(f"instability: grain {i} has a non-finite position or velocity (NaN/inf) at "
+                     f"step {O.iter}; the time step is too large or the loading too violent")
+                return False
+            for a in range(3):
+                if p[a] < self.lo[a] or p[a] > self.hi[a]:
+                    fail(f"particle lost: grain {i} left the box along {'xyz'[a]} "
+                         f"(at {p[a]:.4g}, box {self.lo[a]:.4g}..{self.hi[a]:.4g}) at step {O.iter}")
+                    return False
+        ov = 0.0
+        for it in O.interactions:
+            if it.isReal:
+                pd = it.geom.penetrationDepth
+                if pd > ov:
+                    ov = pd
+        self.largest_overlap = ov
+        if ov > self.max_overlap:
+            fail(f"overlap too large: largest overlap {ov:.3g} d_p exceeds {self.max_overlap:g} d_p at "
+                 f"step {O.iter}; kn is too soft for the load or the run is unstable")
+            return False
+        if ke is not None and (not math.isfinite(ke) or ke > self.max_ke):
+            fail(f"instability: kinetic energy per grain {ke:.3g} m_p g d_p exceeds {self.max_ke:g} "
+                 f"at step {O.iter} (energy growing without bound; time step too large?)")
+            return False
+        return True

@@ -1,0 +1,98 @@
+"""Scene parameters: ``yade.utils.readParamsFromTable`` plus validation.
+
+:func:`read_params` reads the table line named by ``YADE_BATCH`` (as
+``yade-batch`` sets it) with the scene's defaults, and exits NON-ZERO with a
+one-line message naming the parameter when
+
+* the table names a parameter the scene does not have (unknown name),
+* a value cannot be parsed,
+* a contact-model value is impossible (kn <= 0, negative ratios, mu < 0,
+  en outside [0, 1], dMin > dMax, ...),
+* the time step ``t_coll/dtDiv`` is too large for the stiffness
+  (:func:`yadescripts.guard.check_time_step`),
+* a scene-specific check fails (``checks``: ``(name, predicate, text)``).
+
+The model parameters (:data:`yadescripts.model.MODEL_DEFAULTS`) are added to
+every scene's defaults, so every scene accepts kn, ktRatio, gammaN,
+gammaTRatio, mu, en, dtDiv, dMin, dMax.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .guard import die, check_time_step
+from .model import MODEL_DEFAULTS, ContactParams
+
+#: Checks applied to every scene: (name, predicate, requirement text).
+MODEL_CHECKS = (
+    ("kn", lambda v: v > 0, "normal stiffness must be > 0"),
+    ("ktRatio", lambda v: v >= 0, "k_t/k_n must be >= 0"),
+    ("gammaN", lambda v: v >= 0, "normal damping must be >= 0"),
+    ("gammaTRatio", lambda v: v >= 0, "gamma_t/gamma_n must be >= 0"),
+    ("mu", lambda v: v >= 0, "friction coefficient must be >= 0"),
+    ("en", lambda v: 0 <= v <= 1, "restitution must be in [0, 1] (0: use gammaN)"),
+    ("dtDiv", lambda v: v > 0, "dt = t_coll/dtDiv needs dtDiv > 0"),
+    ("dMin", lambda v: v > 0, "smallest diameter must be > 0"),
+)
+
+
+def read_params(scene: str, defaults: dict, checks=()):
+    """Read and validate the scene's parameters; return (table, params dict).
+
+    Parameters
+    ----------
+    scene : str
+        Scene name (used in messages).
+    defaults : dict
+        Every scene parameter with its default (model parameters are added).
+    checks : sequence of (name, predicate, text)
+        Extra checks; ``predicate(value)`` (or ``predicate(value, params)`` when
+        it takes two arguments) must be true.
+
+    Returns
+    -------
+    table : yade.params.table
+        Attribute access to the values.
+    params : dict
+        name -> value, for state metadata.
+    """
+    from yade import utils
+    import yade.params
+    full = dict(MODEL_DEFAULTS)
+    full.update(defaults)
+    try:
+        utils.readParamsFromTable(noTableOk=True, **full)
+    except NameError as exc:
+        msg = str(exc)
+        name = msg.split("`")[1].split("'")[0] if "`" in msg else msg
+        die(f"{scene}: unknown parameter {name!r} in the parameter table (known: {', '.join(sorted(full))})")
+    except (SyntaxError, ValueError, TypeError) as exc:
+        die(f"{scene}: cannot parse the parameter table: {exc}")
+    except RuntimeError as exc:
+        die(f"{scene}: {exc}")
+    t = yade.params.table
+    params = {k: getattr(t, k) for k in full}
+    for name, pred, text in tuple(MODEL_CHECKS) + tuple(checks):
+        v = params[name]
+        try:
+            ok = pred(v, params) if pred.__code__.co_argcount == 2 else pred(v)
+        except TypeError:
+            ok = False
+        if not ok or (isinstance(v, float) and not math.isfinite(v)):
+            die(f"{scene}: parameter {name} = {v!r} is invalid: {text}")
+    if params["dMax"] < params["dMin"]:
+        die(f"{scene}: parameter dMax = {params['dMax']!r} is invalid: must be >= dMin = {params['dMin']!r}")
+    cp = contact_params(scene, params)
+    check_time_step(cp, cp.dt(params["dtDiv"]), params["dMin"])
+    return t, params
+
+
+def contact_params(scene: str, params: dict) -> ContactParams:
+    """The :class:`ContactParams` of validated ``params`` (exits on an overdamped en/gammaN)."""
+    try:
+        cp = ContactParams.from_table(params)
+        cp.t_coll()
+    except ValueError as exc:
+        die(f"{scene}: parameter gammaN/en: {exc}")
+    return cp

@@ -1,0 +1,165 @@
+"""Silo geometry shared by the silo and sheared-column scenes (SPEC section 2).
+
+A silo of width 2W between two particle side walls, on a particle floor,
+under gravity:
+
+* 2D (:func:`build_silo` with ``dim=2``): an aperiodic monolayer in the x-y
+  plane, side walls normal to x (lines of spheres), floor normal to y,
+  gravity along -y;
+* 3D (``dim=3``): periodic along x with period L, side walls normal to y
+  (triangular lattices), floor normal to z, gravity along -z. A YADE
+  periodic cell is periodic along all three axes, so the cell is made wider
+  than the side walls' span and taller than the pouring region by a margin;
+  no grain can then meet a wall's periodic image.
+
+Coordinates: the walls' centre planes are at 0.5 and 2W + 1.5 along the
+lateral walled axis (inner faces at 1 and 2W + 1), the floor's centre plane at
+0.5 (top face at 1); fill heights are measured from the floor face.
+
+The side walls reach the top of the highest pouring region, so a grain can
+leave the silo only through the (absent) lid. Building is O(number of wall
+spheres) = O(W H / d^2) in 3D.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import walls as W_
+
+#: Margin (d_p) between the walls' outer spheres and the periodic cell's faces.
+CELL_MARGIN = 3.0
+
+
+@dataclass
+class SiloGeometry:
+    """What :func:`build_silo` made.
+
+    Attributes
+    ----------
+    dim : int
+        2 or 3.
+    gaxis : int
+        Gravity axis (gravity points to -gaxis): 1 in 2D, 2 in 3D.
+    waxis : int
+        Axis normal to the side walls: 0 in 2D, 1 in 3D.
+    paxis : int or None
+        Periodic axis (0 in 3D, None in 2D).
+    width : float
+        2W, distance between the side walls' inner faces.
+    length : float or None
+        L, the period along ``paxis`` (3D).
+    floor : float
+        Coordinate of the floor's top face along ``gaxis``.
+    wall_top : float
+        Height the side walls reach.
+    left, right, bottom : ParticleWall
+        The side walls (low and high side of ``waxis``) and the floor.
+    cell : (3,) float or None
+        Periodic cell size (3D).
+    """
+
+    dim: int
+    gaxis: int
+    waxis: int
+    paxis: object
+    width: float
+    length: object
+    floor: float
+    wall_top: float
+    left: object
+    right: object
+    bottom: object
+    cell: object = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def inner_lo(self) -> float:
+        """Inner face of the low side wall along ``waxis``."""
+        return 1.0
+
+    @property
+    def inner_hi(self) -> float:
+        """Inner face of the high side wall along ``waxis``."""
+        return 1.0 + self.width
+
+    def lateral_extent(self):
+        """(lo, hi) lists along the lateral axes in increasing axis order (for :class:`yadescripts.rain.Rain`)."""
+        if self.dim == 2:
+            return [self.inner_lo], [self.inner_hi]
+        return [0.0, self.inner_lo], [self.length, self.inner_hi]
+
+    def periodic(self):
+        """(3,) bool: periodic axes (of the saved state)."""
+        p = [False, False, False]
+        if self.paxis is not None:
+            p[self.paxis] = True
+        return p
+
+    def period(self):
+        """(3,) cell size along every axis (zeros in 2D)."""
+        return [0.0, 0.0, 0.0] if self.cell is None else list(self.cell)
+
+    def gravity(self, g=1.0):
+        """Gravity vector, magnitude ``g`` along -gaxis."""
+        v = [0.0, 0.0, 0.0]
+        v[self.gaxis] = -float(g)
+        return tuple(v)
+
+    def box_lo_hi(self, surface):
+        """State box: walls enclosed along ``waxis``, floor bottom .. ``surface`` along ``gaxis``, the period along ``paxis``."""
+        lo, hi = np.zeros(3), np.zeros(3)
+        lo[self.waxis], hi[self.waxis] = 0.0, self.width + 2.0
+        lo[self.gaxis], hi[self.gaxis] = 0.0, float(surface)
+        if self.paxis is not None:
+            lo[self.paxis], hi[self.paxis] = 0.0, self.length
+        return lo, hi
+
+
+def build_silo(cp, dim, width, wall_top, length=None, d_wall=1.0):
+    """Build the silo walls (and, in 3D, the periodic cell); return a :class:`SiloGeometry`.
+
+    Parameters
+    ----------
+    cp : yadescripts.model.ContactParams
+        Contact parameters (wall material).
+    dim : int
+        2 or 3.
+    width : float
+        2W, inner width between the side walls (> 2 d_p).
+    wall_top : float
+        Height (above the floor face) the side walls must reach.
+    length : float
+        3D only: period L along x (>= 3 d_p).
+    d_wall : float
+        Wall sphere diameter (SPEC: d_p).
+    """
+    from yade import O
+    if dim not in (2, 3):
+        raise ValueError(f"silo: dim must be 2 or 3, got {dim}")
+    if not width > 2.0:
+        raise ValueError(f"silo: width 2W = {width} must exceed 2 d_p")
+    r = 0.5 * d_wall
+    lo_c, hi_c = 1.0 - r, 1.0 + width + r  # side wall centre planes
+    floor_c = 1.0 - r
+    top = 1.0 + float(wall_top)
+    mat = W_.wall_material(cp)
+    if dim == 2:
+        left = W_.line_wall(cp, "x-", 0, -1, lo_c, 1, floor_c + d_wall, top, d=d_wall, material=mat)
+        right = W_.line_wall(cp, "x+", 0, +1, hi_c, 1, floor_c + d_wall, top, d=d_wall, material=mat)
+        bottom = W_.line_wall(cp, "y-", 1, -1, floor_c, 0, lo_c, hi_c, d=d_wall, material=mat)
+        return SiloGeometry(2, 1, 0, None, float(width), None, 1.0, top, left, right, bottom)
+    if length is None or not length >= 3.0:
+        raise ValueError(f"silo: 3D period L = {length} must be >= 3 d_p")
+    cell = np.array([float(length), hi_c + r + CELL_MARGIN, top + CELL_MARGIN + d_wall])
+    O.periodic = True
+    O.cell.setBox(*cell)
+    left = W_.lattice_wall(cp, "y-", 1, -1, lo_c, 0, (0.0, length), 2, (floor_c + d_wall, top),
+                           d=d_wall, periodic1=True, material=mat)
+    right = W_.lattice_wall(cp, "y+", 1, +1, hi_c, 0, (0.0, length), 2, (floor_c + d_wall, top),
+                            d=d_wall, periodic1=True, material=mat)
+    bottom = W_.lattice_wall(cp, "z-", 2, -1, floor_c, 0, (0.0, length), 1, (lo_c, hi_c),
+                             d=d_wall, periodic1=True, material=mat)
+    return SiloGeometry(3, 2, 1, 0, float(width), float(length), 1.0, top, left, right, bottom, cell=cell)

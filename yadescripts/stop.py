@@ -1,0 +1,65 @@
+"""Stop criteria: kinetic energy per grain (grains only), strain, steady state.
+
+SPEC section 2: the stop criteria are on the kinetic energy per grain,
+translational + rotational, in units of m_p g d_p, computed over GRAINS ONLY
+(moving or force-driven walls would otherwise count). Cost O(N grains) per
+evaluation, so scenes evaluate it from their stage PyRunner (every
+``iterPeriod`` steps), not every step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .model import GRAIN_MASK
+
+
+def grain_ids():
+    """YADE ids of the grains (groupMask GRAIN_MASK, not clumps, not clump members)."""
+    from yade import O
+    return [b.id for b in O.bodies if b is not None and b.groupMask == GRAIN_MASK
+            and not b.isClump and b.isStandalone]
+
+
+def ke_per_grain(ids) -> float:
+    """Mean kinetic energy (1/2 m v^2 + 1/2 w.I w) of the grains ``ids`` [m_p g d_p]."""
+    from yade import O
+    if not ids:
+        return 0.0
+    ke = 0.0
+    for i in ids:
+        s = O.bodies[i].state
+        v, w, inertia = s.vel, s.angVel, s.inertia
+        ke += 0.5 * s.mass * v.squaredNorm() + 0.5 * (inertia[0] * w[0] ** 2 + inertia[1] * w[1] ** 2 + inertia[2] * w[2] ** 2)
+    return ke / len(ids)
+
+
+def shear_strain(displacement: float, gap: float) -> float:
+    """Shear strain = relative wall displacement / wall gap."""
+    return float(displacement) / float(gap)
+
+
+class SteadyState:
+    """Steady-state detector on a scalar series sampled at equal strain intervals.
+
+    The series is steady when the mean of the last ``window`` samples differs
+    from the mean of the ``window`` before by less than ``rtol`` (relative)
+    and ``min_strain`` has been passed. O(window) per sample.
+    """
+
+    def __init__(self, window: int = 10, rtol: float = 0.05, min_strain: float = 0.0):
+        self.window, self.rtol, self.min_strain = int(window), float(rtol), float(min_strain)
+        self.values = []
+
+    def add(self, value: float) -> None:
+        """Append one sample."""
+        self.values.append(float(value))
+
+    def steady(self, strain: float) -> bool:
+        """True once the last two windows agree within rtol and strain >= min_strain."""
+        w = self.window
+        if strain < self.min_strain or len(self.values) < 2 * w:
+            return False
+        a = np.mean(self.values[-w:])
+        b = np.mean(self.values[-2 * w:-w])
+        return abs(a - b) <= self.rtol * max(abs(a), abs(b), 1e-300)
