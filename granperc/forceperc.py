@@ -1,0 +1,112 @@
+"""Force percolation (SPEC section 4, "Force percolation", for comparison).
+
+The subnetwork of contacts with F_n >= F <F_n> (F in units of the mean
+normal force of all contacts, wall-wall contacts excluded); it percolates
+when a wall-to-wall path exists in its triplet graph (at r = 0, i.e. with
+any triplets of r_ab >= 0), and r_m(F) is the largest r such that a
+wall-to-wall path exists whose triplets all have r_ab >= r: the bottleneck
+(max-min) value of the widest path, found with a priority-queue
+(Dijkstra-type) search (:func:`granperc.kernels.widest_from`).
+
+The triplet graph is built once; for each F its edges are filtered to those
+joining two contacts that pass the force cut (numpy masks), so the cost is
+O(C + E) for the masks plus O((C + E) log C) per percolation axis, per F.
+Over an ensemble, P_F(F) is the mean of :attr:`ForcePercolation.percolates`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import GranpercError, UndefinedError
+from .graph import as_graph
+from .kernels import widest_from
+from .state import AXIS_NAMES
+
+
+class ForcePercolation:
+    """Force percolation P_F and maximal spanning linearity r_m over a grid of force cuts.
+
+    Parameters
+    ----------
+    F : array_like, optional
+        Force cuts in units of <F_n> (finite, >= 0); default
+        ``np.linspace(0, 3, 61)``.
+    weight : {"fn", "dfn"}
+        Contact force (see :class:`granperc.graph.TripletGraph`).
+
+    Attributes (after :meth:`compute`)
+    ----------------------------------
+    F : (n_F,) float
+        The force cuts, in units of :attr:`mean_force`.
+    percolates : (n_F,) bool
+        Whether the subnetwork F_n >= F <F_n> has a wall-to-wall path along
+        some percolation axis.
+    r_m : (n_F,) float
+        Largest bottleneck linearity of a spanning path in that subnetwork
+        (max over percolation axes); NaN where none spans.
+    r_m_axis : dict {axis: (n_F,) float}
+        The same per percolation axis.
+    mean_force : float
+        <F_n> over all contacts of the graph.
+    notes : dict {axis: str}
+        Why an axis is undefined even without a force cut ('' if defined).
+    """
+
+    def __init__(self, F=None, weight="fn"):
+        if F is None:
+            F = np.linspace(0.0, 3.0, 61)
+        try:
+            F = np.asarray(F, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise GranpercError(f"F grid: cannot convert to a float array ({exc})") from None
+        if F.size == 0 or not np.all(np.isfinite(F)) or np.any(F < 0):
+            raise GranpercError("F grid: need at least one finite force cut >= 0 (units of <F_n>)")
+        self.F = F
+        self.weight = weight
+
+    def compute(self, state_or_graph) -> "ForcePercolation":
+        """Compute percolates and r_m for every force cut; return self.
+
+        Raises
+        ------
+        UndefinedError
+            No contacts, or no percolation axis has contacts touching both
+            of its boundaries (even without a force cut).
+        """
+        g = as_graph(state_or_graph, self.weight)
+        self.graph = g
+        if g.n_contacts == 0:
+            raise UndefinedError("force percolation undefined: the state has no contacts")
+        self.mean_force = float(np.mean(g.force))
+        axes, self.notes = [], {}
+        for ax in g.state.perc_axes:
+            miss = [g.boundary_name(ax, s) for s in (-1, 1) if not g.touches(ax, s).any()]
+            self.notes[ax] = ("no contact touches " + " or ".join(miss)) if miss else ""
+            if not miss:
+                axes.append(ax)
+        if not axes:
+            why = "; ".join(f"axis {AXIS_NAMES[a]}: {n}" for a, n in self.notes.items())
+            raise UndefinedError(f"force percolation undefined on every percolation axis ({why})")
+        nd = g.n_directed
+        a, b = g.edges[:, 0], g.edges[:, 1]
+        self.r_m_axis = {ax: np.full(len(self.F), np.nan) for ax in g.state.perc_axes}
+        for i, f in enumerate(self.F):
+            cpass = g.force >= f * self.mean_force
+            dpass = cpass[g.contact_of]
+            em = dpass[a] & dpass[b]
+            indptr = np.concatenate([[0], np.cumsum(np.bincount(a[em], minlength=nd))]).astype(np.int64)
+            for ax in axes:
+                lo = g.touches(ax, -1) & dpass
+                hi = g.touches(ax, 1) & dpass
+                if not (lo.any() and hi.any()):
+                    continue
+                best = widest_from(indptr, b[em].copy(), g.weight[em].copy(), lo)
+                v = float(best[hi].max())
+                if v > -np.inf:
+                    self.r_m_axis[ax][i] = min(v, 1.0)
+        stack = np.vstack([self.r_m_axis[ax] for ax in g.state.perc_axes])
+        self.percolates = np.any(np.isfinite(stack), axis=0)
+        with np.errstate(invalid="ignore"):
+            self.r_m = np.where(self.percolates, np.nanmax(np.where(np.isfinite(stack), stack, -np.inf), axis=0), np.nan)
+        return self
