@@ -1,0 +1,378 @@
+"""Finite-size scaling of linearity percolation (SPEC section 4, "Critical linearity and exponents").
+
+From ensembles at several system sizes L (Krishnaraj & Nott, PRL 124,
+198002 (2020), Fig. 2 and its supplemental material):
+
+Estimators (per L, ``docs/fss.md``)
+    Each configuration has a spanning linearity r_span (the largest r at
+    which it percolates, :class:`granperc.percolation.Percolation`), so
+    P(r) = Prob(r_span >= r) = 1 - CDF(r). The effective critical
+    linearity r_c_eff(L) is the **mean** of the r_span distribution over
+    configurations and the width Delta(L) its **standard deviation**
+    (ddof = 1); standard errors sd/sqrt(n) and sd/sqrt(2(n-1)) (normal
+    approximation). As a cross-check, an error-function fit
+    P(r) = erfc((r - r_c_erf) / (sqrt(2) Delta_erf)) / 2 (least squares
+    on the r grid) gives r_c_erf and Delta_erf; for normally distributed
+    r_span the two agree. Configurations that do not percolate even at
+    r = 0 count in P but have no r_span; they are counted (``n_nonperc``)
+    and left out of the moments.
+
+Exponents
+    * ``log Delta = c - (1/nu) log L``: ordinary least squares over the
+      sizes; 1/nu with a 95 % confidence interval from the t distribution
+      with n_L - 2 degrees of freedom; nu = 1 / (1/nu), its CI the image
+      of the 1/nu interval.
+    * ``r_c_eff(L) = r_c + a L^(-1/nu)`` at the fitted nu: least squares
+      in x = L^(-1/nu); r_c is the intercept, CI from the t distribution
+      (this interval ignores the uncertainty of nu; the bootstrap below
+      includes it).
+    * ``S_max(L) ~ L^(gamma/nu)`` with S_max(L) the peak over r of the
+      mean cluster size curve S(r): log-log slope with its t interval.
+    * Optional bootstrap (``n_boot > 0``): configurations are resampled
+      with replacement within each L, the whole regression is redone, and
+      percentile 95 % intervals of nu and r_c are reported.
+
+With three sizes there is one residual degree of freedom (t_0.975 = 12.7),
+so the regression intervals are honest but wide; with two sizes they are
+undefined (NaN). Cost: O(n_L + sum n) per fit, O(n_boot sum n) bootstrap.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .errors import GranpercError
+
+__all__ = ["FiniteSizeScaling", "linear_fit", "erf_fit", "load_size_dir", "collapse"]
+
+
+def linear_fit(x, y, conf=0.95):
+    """Ordinary least squares y = c + s x with t-based confidence intervals.
+
+    Returns
+    -------
+    dict
+        ``slope, slope_se, slope_ci, intercept, intercept_se, intercept_ci,
+        dof``; SEs and CIs are NaN when there are fewer than 3 points.
+    """
+    from scipy import stats
+
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    n = len(x)
+    if n < 2 or np.ptp(x) == 0:
+        raise GranpercError(f"fit: need at least 2 distinct sizes with finite values, got {n}")
+    xm, ym = x.mean(), y.mean()
+    sxx = float(np.sum((x - xm) ** 2))
+    slope = float(np.sum((x - xm) * (y - ym)) / sxx)
+    intercept = float(ym - slope * xm)
+    dof = n - 2
+    if dof > 0:
+        resid = y - (intercept + slope * x)
+        s2 = float(np.sum(resid ** 2) / dof)
+        slope_se = math.sqrt(s2 / sxx)
+        intercept_se = math.sqrt(s2 * (1.0 / n + xm * xm / sxx))
+        t = float(stats.t.ppf(0.5 + conf / 2.0, dof))
+    else:
+        slope_se = intercept_se = t = float("nan")
+    return {
+        "slope": slope, "slope_se": slope_se, "slope_ci": [slope - t * slope_se, slope + t * slope_se],
+        "intercept": intercept, "intercept_se": intercept_se,
+        "intercept_ci": [intercept - t * intercept_se, intercept + t * intercept_se], "dof": dof,
+    }
+
+
+def erf_fit(r, P):
+    """Fit P(r) = erfc((r - r_c) / (sqrt(2) Delta)) / 2; return (r_c, Delta) (NaN if it fails)."""
+    from scipy.optimize import curve_fit
+    from scipy.special import erfc
+
+    r = np.asarray(r, dtype=np.float64)
+    P = np.asarray(P, dtype=np.float64)
+    ok = np.isfinite(P)
+    r, P = r[ok], P[ok]
+    if len(r) < 3 or np.ptp(P) == 0:
+        return float("nan"), float("nan")
+
+    def model(x, rc, d):
+        return 0.5 * erfc((x - rc) / (math.sqrt(2.0) * abs(d) + 1e-300))
+
+    # start: where P crosses 1/2, width from the 16-84 % span
+    rc0 = float(np.interp(0.5, P[::-1], r[::-1])) if P[0] >= 0.5 >= P[-1] else float(np.mean(r))
+    d0 = max(float(np.ptp(r)) / 20.0, 1e-3)
+    try:
+        (rc, d), _ = curve_fit(model, r, P, p0=(rc0, d0), maxfev=5000)
+    except (RuntimeError, ValueError):
+        return float("nan"), float("nan")
+    return float(rc), float(abs(d))
+
+
+def collapse(r, curves, sizes, r_c, nu, y_exponent=0.0):
+    """Data-collapse coordinates: x = (r - r_c) L^(1/nu), y = curve * L^(-y_exponent).
+
+    Returns a list of (x, y) arrays, one per size (y_exponent = gamma/nu for S).
+    """
+    r = np.asarray(r, dtype=np.float64)
+    out = []
+    for L, y in zip(sizes, curves):
+        out.append(((r - r_c) * float(L) ** (1.0 / nu), np.asarray(y, dtype=np.float64) * float(L) ** (-y_exponent)))
+    return out
+
+
+class FiniteSizeScaling:
+    """Critical linearity r_c and exponents nu, gamma/nu from ensembles at several sizes.
+
+    Parameters
+    ----------
+    conf : float
+        Confidence level of the intervals (default 0.95).
+    n_boot : int
+        Bootstrap resamples over configurations (0: none).
+    seed : int
+        Seed of the bootstrap.
+
+    Attributes (after :meth:`compute`)
+    ----------------------------------
+    table : pandas.DataFrame
+        One row per size: L, n, n_nonperc, r_c_eff, r_c_eff_se, Delta,
+        Delta_se, r_c_erf, Delta_erf, S_max, r_S_max.
+    inv_nu, inv_nu_ci : float, [lo, hi]
+        1/nu and its interval (from log Delta vs log L).
+    nu, nu_ci : float, [lo, hi]
+        nu = 1/(1/nu) and its interval.
+    r_c, r_c_ci : float, [lo, hi]
+        Critical linearity (intercept of r_c_eff vs L^(-1/nu)).
+    a : float
+        Slope of r_c_eff vs L^(-1/nu).
+    gamma_over_nu, gamma_over_nu_ci : float, [lo, hi]
+        From the peak of S(r) vs L (NaN without S curves).
+    nu_ci_boot, r_c_ci_boot : [lo, hi]
+        Bootstrap percentile intervals (NaN without bootstrap).
+    """
+
+    def __init__(self, conf: float = 0.95, n_boot: int = 0, seed: int = 0):
+        if not (0.0 < float(conf) < 1.0):
+            raise GranpercError(f"conf: must lie in (0, 1), got {conf}")
+        if int(n_boot) < 0:
+            raise GranpercError(f"n_boot: must be >= 0, got {n_boot}")
+        self.conf = float(conf)
+        self.n_boot = int(n_boot)
+        self.seed = int(seed)
+
+    # ----------------------------------------------------------------- core
+    @staticmethod
+    def _moments(rs):
+        n = len(rs)
+        mean = float(np.mean(rs)) if n else float("nan")
+        sd = float(np.std(rs, ddof=1)) if n > 1 else float("nan")
+        return mean, sd
+
+    def _regress(self, sizes, rc_eff, delta):
+        lf = linear_fit(np.log(sizes), np.log(delta), self.conf)
+        inv_nu = -lf["slope"]
+        inv_ci = sorted([-lf["slope_ci"][1], -lf["slope_ci"][0]])
+        if not inv_nu > 0:
+            raise GranpercError(f"fss: the width Delta(L) does not shrink with L (fitted 1/nu = {inv_nu:.3g}); "
+                                "finite-size scaling needs more configurations or larger sizes")
+        x = np.asarray(sizes, dtype=np.float64) ** (-inv_nu)
+        lr = linear_fit(x, rc_eff, self.conf)
+        return inv_nu, inv_ci, lr
+
+    def compute(self, sizes: Sequence[float], r_span: Sequence, r=None, P=None, S=None,
+                n_nonperc: Optional[Sequence[int]] = None) -> "FiniteSizeScaling":
+        """Run the scaling analysis; return self.
+
+        Parameters
+        ----------
+        sizes : (n_L,) float
+            System sizes L (distinct, > 0).
+        r_span : sequence of 1D arrays
+            Spanning linearities of the configurations at each size (NaN
+            entries are dropped and counted as non-percolating).
+        r : (n_r,) float, optional
+            Grid of the P and S curves.
+        P, S : sequences of (n_r,) arrays, optional
+            Percolation probability and mean cluster size per size. P is
+            computed from r_span on ``r`` when not given (needs ``r``).
+        n_nonperc : sequence of int, optional
+            Extra non-percolating configurations per size (not in r_span).
+        """
+        sizes = np.asarray(sizes, dtype=np.float64).reshape(-1)
+        if len(sizes) != len(r_span):
+            raise GranpercError(f"fss: {len(sizes)} sizes but {len(r_span)} r_span sets")
+        if len(sizes) < 2:
+            raise GranpercError("fss: need ensembles at 2 or more system sizes (3 or more for confidence intervals)")
+        if np.any(~np.isfinite(sizes)) or np.any(sizes <= 0) or len(np.unique(sizes)) != len(sizes):
+            raise GranpercError(f"fss: sizes must be distinct positive numbers, got {sizes.tolist()}")
+        order = np.argsort(sizes)
+        sizes = sizes[order]
+        spans = [np.asarray(r_span[k], dtype=np.float64).reshape(-1) for k in order]
+        extra = np.zeros(len(sizes), dtype=int) if n_nonperc is None else np.asarray(n_nonperc, dtype=int)[order]
+        clean = [s[np.isfinite(s)] for s in spans]
+        for L, s in zip(sizes, clean):
+            if len(s) < 2:
+                raise GranpercError(f"fss: size L={L:g} has {len(s)} percolating configuration(s); "
+                                    "need at least 2 for a width")
+        self.r = None if r is None else np.asarray(r, dtype=np.float64)
+        if P is not None:
+            P = [np.asarray(P[k], dtype=np.float64) for k in order]
+        elif self.r is not None:
+            # P(r) = fraction of all configurations (non-percolating included) with r <= r_span
+            P = [np.count_nonzero(c[None, :] >= self.r[:, None] - 1e-9, axis=1) / float(len(s) + e)
+                 for s, c, e in zip(spans, clean, extra)]
+        S = None if S is None else [np.asarray(S[k], dtype=np.float64) for k in order]
+        self.sizes, self.P, self.S = sizes, P, S
+
+        rows = []
+        for k, (L, s) in enumerate(zip(sizes, clean)):
+            mean, sd = self._moments(s)
+            n = len(s)
+            rc_erf, d_erf = erf_fit(self.r, P[k]) if (P is not None and self.r is not None) else (np.nan, np.nan)
+            if S is not None and self.r is not None and np.any(np.isfinite(S[k])):
+                i = int(np.nanargmax(S[k]))
+                s_max, r_s = float(S[k][i]), float(self.r[i])
+            else:
+                s_max, r_s = float("nan"), float("nan")
+            rows.append({
+                "L": float(L), "n": n, "n_nonperc": int(len(spans[k]) - n + extra[k]),
+                "r_c_eff": mean, "r_c_eff_se": sd / math.sqrt(n), "Delta": sd,
+                "Delta_se": sd / math.sqrt(2.0 * (n - 1)), "r_c_erf": rc_erf, "Delta_erf": d_erf,
+                "S_max": s_max, "r_S_max": r_s,
+            })
+        import pandas as pd
+
+        self.table = pd.DataFrame(rows)
+        inv_nu, inv_ci, lr = self._regress(sizes, self.table["r_c_eff"].to_numpy(), self.table["Delta"].to_numpy())
+        self.inv_nu, self.inv_nu_ci = inv_nu, inv_ci
+        self.nu = 1.0 / inv_nu
+        lo, hi = inv_ci
+        self.nu_ci = [1.0 / hi if hi > 0 else float("nan"), 1.0 / lo if lo > 0 else float("inf")] \
+            if np.isfinite(lo) else [float("nan"), float("nan")]
+        self.r_c, self.r_c_ci, self.a = lr["intercept"], lr["intercept_ci"], lr["slope"]
+        self.r_c_se = lr["intercept_se"]
+        self.dof = lr["dof"]
+
+        smax = self.table["S_max"].to_numpy()
+        if np.count_nonzero(np.isfinite(smax) & (smax > 0)) >= 2:
+            good = np.isfinite(smax) & (smax > 0)
+            g = linear_fit(np.log(sizes[good]), np.log(smax[good]), self.conf)
+            self.gamma_over_nu, self.gamma_over_nu_ci = g["slope"], g["slope_ci"]
+        else:
+            self.gamma_over_nu, self.gamma_over_nu_ci = float("nan"), [float("nan"), float("nan")]
+
+        self.nu_ci_boot = self.r_c_ci_boot = [float("nan"), float("nan")]
+        if self.n_boot:
+            rng = np.random.default_rng(self.seed)
+            nus, rcs = [], []
+            for _ in range(self.n_boot):
+                rc_b, d_b = [], []
+                for s in clean:
+                    b = s[rng.integers(0, len(s), len(s))]
+                    m, sd = self._moments(b)
+                    rc_b.append(m)
+                    d_b.append(sd)
+                try:
+                    i_b, _, l_b = self._regress(sizes, np.array(rc_b), np.array(d_b))
+                except GranpercError:
+                    continue
+                nus.append(1.0 / i_b)
+                rcs.append(l_b["intercept"])
+            if nus:
+                q = [50 * (1 - self.conf), 50 * (1 + self.conf)]
+                self.nu_ci_boot = np.percentile(nus, q).tolist()
+                self.r_c_ci_boot = np.percentile(rcs, q).tolist()
+        return self
+
+    # -------------------------------------------------------------- results
+    def collapse_P(self):
+        """Collapse of P: list of (x, y) per size, x = (r - r_c) L^(1/nu)."""
+        if self.P is None or self.r is None:
+            raise GranpercError("fss: no P(r) curves to collapse")
+        return collapse(self.r, self.P, self.sizes, self.r_c, self.nu)
+
+    def collapse_S(self):
+        """Collapse of S: list of (x, y) per size, y = S L^(-gamma/nu)."""
+        if self.S is None or self.r is None or not np.isfinite(self.gamma_over_nu):
+            raise GranpercError("fss: no S(r) curves (or no gamma/nu) to collapse")
+        return collapse(self.r, self.S, self.sizes, self.r_c, self.nu, self.gamma_over_nu)
+
+    def to_dict(self) -> dict:
+        """JSON-ready results (the ``fss.json`` of ``granperc fss``)."""
+        def f(v):
+            v = float(v)
+            return v if math.isfinite(v) else None
+
+        return {
+            "r_c": f(self.r_c), "r_c_ci": [f(v) for v in self.r_c_ci],
+            "nu": f(self.nu), "nu_ci": [f(v) for v in self.nu_ci],
+            "inv_nu": f(self.inv_nu), "inv_nu_ci": [f(v) for v in self.inv_nu_ci],
+            "a": f(self.a), "gamma_over_nu": f(self.gamma_over_nu),
+            "gamma_over_nu_ci": [f(v) for v in self.gamma_over_nu_ci],
+            "nu_ci_bootstrap": [f(v) for v in self.nu_ci_boot],
+            "r_c_ci_bootstrap": [f(v) for v in self.r_c_ci_boot],
+            "conf": self.conf, "dof": int(self.dof), "n_boot": self.n_boot,
+            "estimator": "r_c_eff = mean of r_span over configurations, Delta = its standard deviation; "
+                         "erf fit of P(r) as cross-check (r_c_erf, Delta_erf)",
+            "per_L": [{k: (f(v) if isinstance(v, float) else v) for k, v in row.items()}
+                      for row in self.table.to_dict(orient="records")],
+        }
+
+
+def load_size_dir(path) -> dict:
+    """Read one ``granperc analyze``/``rgg`` output directory (one system size).
+
+    Returns
+    -------
+    dict
+        ``L`` (from run.json), ``r_span`` (per-state largest r_span over the
+        axes; NaN where no axis percolates), ``n_nonperc``, ``r``, ``P``,
+        ``S`` (from curves.csv; S may be None).
+
+    Raises
+    ------
+    GranpercError
+        Missing directory, run.json without ``L``, or missing/malformed CSVs.
+    """
+    import pandas as pd
+
+    path = os.fspath(path)
+    if not os.path.isdir(path):
+        raise GranpercError(f"{path}: no such directory (expected an output directory of 'granperc analyze' or 'rgg')")
+    run = os.path.join(path, "run.json")
+    try:
+        with open(run) as fh:
+            info = json.load(fh)
+    except FileNotFoundError:
+        raise GranpercError(f"{run}: missing (is {path} an output directory of 'granperc analyze' or 'rgg'?)") from None
+    except json.JSONDecodeError as exc:
+        raise GranpercError(f"{run}: not valid JSON ({exc})") from None
+    L = info.get("L")
+    if L is None:
+        raise GranpercError(f"{run}: no system size 'L' recorded (rerun 'granperc analyze' with --L)")
+    out = {"L": float(L), "path": path}
+    try:
+        rs = pd.read_csv(os.path.join(path, "rspan.csv"))
+        cv = pd.read_csv(os.path.join(path, "curves.csv"))
+    except FileNotFoundError as exc:
+        raise GranpercError(f"{path}: missing {os.path.basename(exc.filename)}") from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise GranpercError(f"{path}: cannot read its CSV files ({exc})") from None
+    for need, df, name in ((("state", "r_span"), rs, "rspan.csv"), (("r", "P"), cv, "curves.csv")):
+        missing = [c for c in need if c not in df.columns]
+        if missing:
+            raise GranpercError(f"{os.path.join(path, name)}: missing column(s) {', '.join(missing)}")
+    used = rs if "status" not in rs.columns else rs[rs["status"] != "skipped"]
+    per_state = used.groupby("state", sort=False)["r_span"].max()
+    out["r_span"] = per_state.to_numpy(dtype=np.float64)
+    out["n_nonperc"] = int(np.count_nonzero(~np.isfinite(out["r_span"])))
+    out["r"] = cv["r"].to_numpy(dtype=np.float64)
+    out["P"] = cv["P"].to_numpy(dtype=np.float64)
+    out["S"] = cv["S"].to_numpy(dtype=np.float64) if "S" in cv.columns else None
+    return out
