@@ -28,6 +28,7 @@ from .state import AXIS_NAMES, State, coerce_state
 #: Tolerance on linearity comparisons: an edge of weight w belongs to G(r)
 #: when w >= r - R_TOL, so that geometrically exact values (a straight
 #: chain, r = 1; a bend of exactly cos a) are not lost to round-off.
+#: Weights within 1e-12 of 1 are set to exactly 1 when the graph is built.
 R_TOL = 1e-9
 
 
@@ -155,6 +156,7 @@ class TripletGraph:
         a, bb = a[ok], bb[ok]
         w = np.einsum("ij,ij->i", u[a], u[bb])
         np.clip(w, -1.0, 1.0, out=w)
+        w[w > 1.0 - 1e-12] = 1.0  # straight triplets are exactly 1 despite round-off
         ok = w >= 0.0
         a, bb, w = a[ok], bb[ok], w[ok]
         self.edges = np.column_stack([a, bb]) if len(a) else np.zeros((0, 2), dtype=np.int64)
