@@ -163,3 +163,72 @@ def build_silo(cp, dim, width, wall_top, length=None, d_wall=1.0):
     bottom = W_.lattice_wall(cp, "z-", 2, -1, floor_c, 0, (0.0, length), 1, (lo_c, hi_c),
                              d=d_wall, periodic1=True, material=mat)
     return SiloGeometry(3, 2, 1, 0, float(width), float(length), 1.0, top, left, right, bottom, cell=cell)
+
+
+def make_rain(geom, cp, t, seed):
+    """The :class:`yadescripts.rain.Rain` of a silo scene, from its parameter table ``t``.
+
+    Uses the table's ``height`` (H), ``pourFraction``, ``pourGap`` and
+    ``pourHeight`` (region height as a fraction of H), ``dMin``, ``dMax``;
+    grains are created with :func:`yadescripts.model.add_grain` (own material,
+    grain mask, 2D constraint).
+    """
+    from .model import add_grain
+    from .rain import Rain
+    lo, hi = geom.lateral_extent()
+    dim = geom.dim
+
+    def make(pos, r):
+        return add_grain(cp, pos, 2.0 * r, dim)
+
+    return Rain(dim, geom.gaxis, lo, hi, geom.periodic(), geom.period(), geom.floor, float(t.height),
+                make, gap=float(t.pourGap), height=float(t.pourHeight) * float(t.height),
+                fraction=float(t.pourFraction), dmin=float(t.dMin), dmax=float(t.dMax), seed=int(seed))
+
+
+def wall_top_needed(t):
+    """Side-wall height (above the floor face) that contains every pouring region of table ``t``."""
+    return float(t.height) * (1.0 + float(t.pourHeight)) + float(t.pourGap) + 2.0 * float(t.dMax) + 1.0
+
+
+def wall_profile(wall, gaxis, floor, top, bin_width, extent):
+    """Stress profile along a wall: forces of the grains on its spheres summed in bins of height.
+
+    Parameters
+    ----------
+    wall : ParticleWall
+        The wall.
+    gaxis : int
+        Vertical (gravity) axis.
+    floor, top : float
+        Height range binned (floor face to free surface).
+    bin_width : float
+        Bin height (SPEC: ~11 d_p at paper scale).
+    extent : float
+        Wall width normal to the bins (the period L in 3D; 1 d_p, the unit
+        depth, in 2D), so a bin's area is ``bin_width * extent``.
+
+    Returns
+    -------
+    z : (B,) float
+        Bin centres (height above the floor face).
+    stress : (B, 3) float
+        Force per unit area of the grains on the wall in each bin, by axis
+        (the component along ``gaxis`` is the wall shear stress sigma_yz of
+        SPEC section 4; along the wall normal the normal stress).
+
+    Notes
+    -----
+    O(number of wall spheres). Call from a PyRunner after the
+    InteractionLoop so that O.forces holds this step's contact forces.
+    """
+    from yade import O
+    nb = max(int(np.floor((top - floor) / bin_width)), 1)
+    edges = floor + bin_width * np.arange(nb + 1)
+    f = np.zeros((nb, 3))
+    for m in wall.members:
+        h = O.bodies[m].state.pos[gaxis]
+        k = int(np.floor((h - floor) / bin_width))
+        if 0 <= k < nb:
+            f[k] += np.asarray(O.forces.f(m))
+    return 0.5 * (edges[:-1] + edges[1:]) - floor, f / (bin_width * extent)
