@@ -1,0 +1,291 @@
+"""Ensemble averages over many configurations, with standard errors.
+
+For every state: exact percolation (:class:`granperc.percolation.Percolation`)
+and seeded cluster statistics (:class:`granperc.clusters.SeededClusters`)
+on one shared :class:`granperc.graph.TripletGraph`; then, over states, the
+curves of SPEC section 4 (Krishnaraj & Nott, PRL 124, 198002 (2020)):
+
+* P(r): the fraction of configurations percolating at r (any percolation
+  axis), standard error sqrt(P (1 - P) / n) (binomial);
+* S(r), Fbar(r), Rg(r), N(r): the mean over configurations of each
+  configuration's curve, standard error std / sqrt(n) (sample standard
+  deviation, ddof = 1; n = configurations with a finite value at that r, so
+  the SE is NaN where n < 2). ``S_pooled`` pools n(s) over configurations
+  instead (sum of s^2 over sum of s).
+
+A configuration whose contacts touch both boundaries of a percolation axis
+but which has no spanning path even at r = 0 is *defined* and counts in P
+as non-percolating (its r_span is NaN with the reason in the note). A
+configuration for which percolation is undefined (no contacts, no contact
+touching a boundary of any percolation axis: :class:`~granperc.errors.UndefinedError`)
+is reported in :attr:`EnsembleAnalysis.skipped` and in the r_span table
+(``status = "skipped"``) and left out of every average.
+
+Cost: one graph build, one percolation and one cluster pass per state
+(see those modules); ``jobs > 1`` spreads states over processes.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Callable, Iterable, List, Optional, Sequence
+
+import numpy as np
+
+from .errors import GranpercError, UndefinedError
+from .graph import check_r_grid
+from .progress import Progress
+from .state import AXIS_NAMES, State, coerce_state
+
+__all__ = ["EnsembleAnalysis", "analyze_one", "CURVE_NAMES"]
+
+#: Curves averaged over states (each gets a ``_se`` column).
+CURVE_NAMES = ("P", "S", "Fbar", "Rg", "N")
+
+
+def _resolve(source):
+    """A State from a State, a path, or a zero-argument callable returning a State."""
+    if isinstance(source, State) or isinstance(source, (str, os.PathLike)):
+        return coerce_state(source)
+    if callable(source):
+        st = source()
+        if not isinstance(st, State):
+            raise GranpercError(f"ensemble: a state factory returned {type(st).__name__}, not a State")
+        return st
+    raise GranpercError(f"ensemble: cannot analyse a {type(source).__name__} "
+                        "(give States, paths to .npz state files, or callables returning States)")
+
+
+def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight="fn",
+                spanning_sample=256) -> dict:
+    """Analyse one configuration; return a small, picklable dict of results.
+
+    Keys: ``status`` ("ok", "nonperc" or "skipped"), ``note``, ``r_span``
+    {axis: float}, ``notes`` {axis: str}, ``percolates`` (n_r,) bool, and
+    for "ok"/"nonperc" with ``clusters``: ``S, S_num, S_den, Fbar, Rg, N``
+    (n_r,) float, ``n_contacts``, ``n_grains``.
+
+    Raises
+    ------
+    StateError
+        If a path is not a readable state (bad input, not a skipped state).
+    """
+    from .clusters import SeededClusters
+    from .graph import TripletGraph
+    from .percolation import Percolation
+
+    r = check_r_grid(r)
+    st = _resolve(source)
+    out = {"status": "ok", "note": "", "r_span": {}, "notes": {}, "n_grains": st.n_grains,
+           "n_contacts": st.n_contacts, "percolates": np.zeros(len(r), dtype=bool),
+           "meta_L": st.meta.get("L") if isinstance(st.meta, dict) else None,
+           "box": st.box_size.tolist(), "perc_axes": list(st.perc_axes)}
+    g = TripletGraph(weight=weight).compute(st)
+    try:
+        p = Percolation(r=r).compute(g)
+        out["r_span"], out["notes"] = dict(p.r_span), dict(p.notes)
+        out["percolates"] = np.asarray(p.percolates, dtype=bool)
+    except UndefinedError as exc:
+        defined = g.n_contacts > 0 and any(g.touches(ax, -1).any() and g.touches(ax, 1).any()
+                                           for ax in st.perc_axes)
+        if not defined:
+            out.update(status="skipped", note=str(exc))
+            return out
+        from .percolation import axis_status
+
+        for ax in st.perc_axes:
+            out["r_span"][ax], out["notes"][ax] = axis_status(g, ax)
+        out.update(status="nonperc", note="does not percolate at any r >= 0")
+    if clusters:
+        try:
+            c = SeededClusters(r=r, seed_fraction=seed_fraction, seed=seed,
+                               spanning_sample=spanning_sample).compute(g)
+            for k in ("S", "S_num", "S_den", "Fbar", "Rg", "N"):
+                out[k] = np.asarray(getattr(c, k), dtype=np.float64)
+        except UndefinedError as exc:
+            out["note"] = (out["note"] + "; " if out["note"] else "") + f"clusters undefined: {exc}"
+    return out
+
+
+def _task(args):
+    idx, source, kw = args
+    return idx, analyze_one(source, **kw)
+
+
+def _mean_se(stack):
+    """Mean and standard error (ddof=1) over axis 0, ignoring NaN; n per column."""
+    n = np.count_nonzero(np.isfinite(stack), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        total = np.nansum(stack, axis=0)
+        mean = np.where(n > 0, total / np.maximum(n, 1), np.nan)
+        dev = np.where(np.isfinite(stack), stack - mean[None, :], 0.0)
+        var = np.where(n > 1, np.sum(dev * dev, axis=0) / np.maximum(n - 1, 1), np.nan)
+        se = np.sqrt(var) / np.sqrt(np.maximum(n, 1))
+    return mean, np.where(n > 1, se, np.nan), n
+
+
+class EnsembleAnalysis:
+    """Percolation and cluster curves averaged over an ensemble of states.
+
+    Parameters
+    ----------
+    r : array_like, optional
+        Linearity grid (default 0, 0.01, ..., 1).
+    seed_fraction : float or "all"
+        Seed fraction of :class:`~granperc.clusters.SeededClusters`.
+    seed : int
+        Base seed; state ``i`` (in input order) uses ``seed + i``, so
+        results do not depend on ``jobs``.
+    jobs : int
+        Worker processes (``concurrent.futures.ProcessPoolExecutor``); 1
+        runs in this process.
+    clusters : bool
+        Compute the cluster curves (False: P and r_span only, much faster).
+    spanning_sample : int or "all"
+        Passed to :class:`~granperc.clusters.SeededClusters`.
+    weight : {"fn", "dfn"}
+        Contact force (``"dfn"``: point-force variant).
+    progress : bool or None
+        Progress bar on stderr (None: only when stderr is a terminal).
+
+    Attributes (after :meth:`compute`)
+    ----------------------------------
+    rspan : pandas.DataFrame
+        One row per (state, percolation axis): state, axis (letter),
+        r_span (NaN if undefined), note, status ("ok", "nonperc",
+        "skipped"; a skipped state has one row with axis "").
+    curves : pandas.DataFrame
+        Columns r, P, P_se, S, S_se, Fbar, Fbar_se, Rg, Rg_se, N, N_se,
+        then S_pooled and n (configurations used, the n of P_se).
+    r_span_config : (n_used,) float
+        Each used configuration's r_span (largest over axes; NaN if it
+        never percolates).
+    skipped : list of (str, str)
+        (state name, reason) of the skipped states.
+    n_states, n_used : int
+        States given, and states that entered the averages.
+    results : list of dict
+        The per-state results of :func:`analyze_one` (input order).
+    """
+
+    def __init__(self, r=None, seed_fraction=0.1, seed=0, jobs=1, clusters=True,
+                 spanning_sample=256, weight="fn", progress=None):
+        self.r = check_r_grid(r)
+        self.seed_fraction = seed_fraction
+        try:
+            self.seed = int(seed)
+            self.jobs = int(jobs)
+        except (TypeError, ValueError):
+            raise GranpercError(f"seed and jobs must be integers, got {seed!r}, {jobs!r}") from None
+        if self.jobs < 1:
+            raise GranpercError(f"jobs: must be >= 1, got {jobs}")
+        self.clusters = bool(clusters)
+        self.spanning_sample = spanning_sample
+        self.weight = weight
+        self.progress = progress
+        if clusters:  # validate the cluster settings now, not in a worker
+            from .clusters import SeededClusters
+            SeededClusters(r=self.r, seed_fraction=seed_fraction, seed=self.seed, spanning_sample=spanning_sample)
+
+    def compute(self, states: Iterable, names: Optional[Sequence[str]] = None) -> "EnsembleAnalysis":
+        """Analyse every state (State, path or callable returning a State); return self.
+
+        Raises
+        ------
+        StateError
+            If a path is missing or not a valid state file.
+        UndefinedError
+            If no state could be used (every one skipped).
+        """
+        sources = list(states)
+        if not sources:
+            raise GranpercError("ensemble: no states given")
+        if names is None:
+            names = [_name(s, i) for i, s in enumerate(sources)]
+        names = [str(n) for n in names]
+        if len(names) != len(sources):
+            raise GranpercError(f"ensemble: {len(names)} names for {len(sources)} states")
+        kw = dict(r=self.r, seed_fraction=self.seed_fraction, clusters=self.clusters,
+                  weight=self.weight, spanning_sample=self.spanning_sample)
+        tasks = [(i, s, dict(kw, seed=self.seed + i)) for i, s in enumerate(sources)]
+        results: List[Optional[dict]] = [None] * len(tasks)
+        bar = Progress(len(tasks), desc="states", enabled=self.progress)
+        try:
+            if self.jobs == 1 or len(tasks) == 1:
+                for t in tasks:
+                    i, res = _task(t)
+                    results[i] = res
+                    bar.update()
+            else:
+                from concurrent.futures import ProcessPoolExecutor, as_completed
+
+                with ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks))) as ex:
+                    futures = [ex.submit(_task, t) for t in tasks]
+                    try:
+                        for fut in as_completed(futures):
+                            i, res = fut.result()
+                            results[i] = res
+                            bar.update()
+                    except BaseException:
+                        for fut in futures:
+                            fut.cancel()
+                        raise
+        finally:
+            bar.close()
+        self.results, self.names = results, names
+        self._summarise()
+        return self
+
+    def _summarise(self):
+        import pandas as pd
+
+        rows, self.skipped = [], []
+        used = []
+        for name, res in zip(self.names, self.results):
+            if res["status"] == "skipped":
+                self.skipped.append((name, res["note"]))
+                rows.append({"state": name, "axis": "", "r_span": np.nan, "note": res["note"], "status": "skipped"})
+                continue
+            used.append(res)
+            for ax in res["perc_axes"]:
+                rows.append({"state": name, "axis": AXIS_NAMES[ax], "r_span": res["r_span"].get(ax, np.nan),
+                             "note": res["notes"].get(ax, ""), "status": res["status"]})
+        self.rspan = pd.DataFrame(rows, columns=["state", "axis", "r_span", "note", "status"])
+        self.n_states, self.n_used = len(self.results), len(used)
+        if not used:
+            why = "; ".join(f"{n}: {w}" for n, w in self.skipped[:3])
+            raise UndefinedError(f"no state could be analysed ({why}{'; ...' if len(self.skipped) > 3 else ''})")
+        self.used_results = used
+        self.r_span_config = np.array([max([v for v in res["r_span"].values() if np.isfinite(v)], default=np.nan)
+                                       for res in used])
+        n_r = len(self.r)
+        cols = {"r": self.r}
+        perc = np.array([res["percolates"] for res in used], dtype=np.float64)
+        n = len(used)
+        P = perc.mean(axis=0)
+        cols["P"], cols["P_se"] = P, np.sqrt(P * (1.0 - P) / n)
+        for k in CURVE_NAMES[1:]:
+            stack = np.array([res.get(k, np.full(n_r, np.nan)) for res in used], dtype=np.float64)
+            cols[k], cols[k + "_se"], _ = _mean_se(stack)
+        num = np.array([res.get("S_num", np.full(n_r, np.nan)) for res in used])
+        den = np.array([res.get("S_den", np.full(n_r, np.nan)) for res in used])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            dsum = np.nansum(den, axis=0)
+            cols["S_pooled"] = np.where(dsum > 0, np.nansum(num, axis=0) / np.where(dsum > 0, dsum, 1), np.nan)
+        cols["n"] = np.full(n_r, n, dtype=np.int64)
+        self.curves = pd.DataFrame(cols)
+
+    @property
+    def n_nonperc(self) -> int:
+        """Used configurations that percolate at no r >= 0."""
+        return int(sum(res["status"] == "nonperc" for res in self.used_results))
+
+
+def _name(source, i):
+    if isinstance(source, (str, os.PathLike)):
+        return os.fspath(source)
+    if isinstance(source, State):
+        nm = source.meta.get("name") if isinstance(source.meta, dict) else None
+        return str(nm) if nm else f"state{i}"
+    return f"state{i}"
