@@ -74,10 +74,20 @@ class StressControl:
         for w in self.walls:
             w.drive(force=0.0, vel=vel.get(w.name))
 
-    def apply(self, sigma: float) -> None:
-        """Set every driven wall's inward force to ``sigma`` times its loaded extent."""
-        for w in self.walls:
-            w.set_force(sigma * loaded_extent(w, self.all, self.dim, self.periods))
+    def apply(self, sigma: float, common: bool = False) -> None:
+        """Set every driven wall's inward force to ``sigma`` times its loaded extent.
+
+        ``common=True`` uses the MEAN extent of the driven walls for all of
+        them (equal forces). Use it while the walls close in on a dilute
+        pack: with per-wall extents the force on the x walls grows with the
+        y extent and vice versa, a positive feedback that makes the box
+        rectangular before the grains jam.
+        """
+        ext = [loaded_extent(w, self.all, self.dim, self.periods) for w in self.walls]
+        if common:
+            ext = [float(np.mean(ext))] * len(ext)
+        for w, e in zip(self.walls, ext):
+            w.set_force(sigma * e)
 
     def stress(self, w) -> float:
         """Normal stress the grains exert on wall ``w`` (contact force / loaded extent)."""

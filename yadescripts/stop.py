@@ -63,3 +63,23 @@ class SteadyState:
         a = np.mean(self.values[-w:])
         b = np.mean(self.values[-2 * w:-w])
         return abs(a - b) <= self.rtol * max(abs(a), abs(b), 1e-300)
+
+
+def ke_parts(ids):
+    """(translational, rotational, rattler) KE per grain; rattler = part carried by grains with < 2 contacts."""
+    from yade import O
+    if not ids:
+        return 0.0, 0.0, 0.0
+    tr = ro = rat = 0.0
+    for i in ids:
+        b = O.bodies[i]
+        s = b.state
+        w, inertia = s.angVel, s.inertia
+        a = 0.5 * s.mass * s.vel.squaredNorm()
+        r = 0.5 * (inertia[0] * w[0] ** 2 + inertia[1] * w[1] ** 2 + inertia[2] * w[2] ** 2)
+        tr += a
+        ro += r
+        if len([1 for it in b.intrs() if it.isReal]) < 2:
+            rat += a + r
+    n = len(ids)
+    return tr / n, ro / n, rat / n

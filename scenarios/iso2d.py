@@ -1,0 +1,153 @@
+# -*- coding: utf-8 -*-
+"""2D isotropic compression in a square box of four particle walls (SPEC section 2).
+
+Reproduces the isotropic-compression packings of Krishnaraj & Nott, PRL 124,
+198002 (2020): a monolayer of spheres (diameters uniform in [dMin, dMax],
+centres and rotations constrained to the plane) starts dilute (area fraction
+phi0 = 0.1, centre spacing >= 1.5 d_p) in a square box of four walls of fixed
+spheres; each wall is force-driven along its normal with the stress ramped
+linearly from 0 to sigma over tRamp, then held (the force is sigma times the
+current distance between the facing walls, per unit depth d_p, so the wall
+STRESS is at the target). The run ends when t > tRamp, the kinetic energy per
+grain (grains only) is below keStop and every wall stress is within stressTol
+of sigma; the final state is written to outdir.
+
+The box side at the end is about L: the number of grains is
+N = phiEst L^2 / (pi <d^2>/4).
+
+Run alone (small default, about 20 s on one core)::
+
+    yade -n -x -j1 scenarios/iso2d.py
+
+Paper scale (L = 100, published k_n, 940 time units ramp, KE 1e-11)::
+
+    yade-batch -j1 scenarios/iso2d.table scenarios/iso2d.py
+
+Seed ensemble (10 seeds at L = 20)::
+
+    yade-batch -j2 scenarios/iso2d-seeds.table scenarios/iso2d.py
+
+Units: d_p = m_p = g = 1; stress in m_p g/d_p^2 (2D, per unit depth d_p).
+Exit status 0 on success; 2 for bad parameters or impossible geometry; 3 when
+the run fails (instability, lost particles, no convergence by tMax).
+"""
+import math
+import os
+import sys
+
+import numpy as np
+from yade import O, PyRunner
+
+from yadescripts import guard, packing, progress, stop, walls
+from yadescripts.controllers import StressControl, ramp
+from yadescripts.export import checkpoint, export_state
+from yadescripts.model import engines
+from yadescripts.params import contact_params, read_params
+
+SCENE = "iso2d"
+DEFAULTS = dict(
+    L=20.0,            # target box side at the end [d_p]
+    phiEst=0.82,       # expected final area fraction (sets N)
+    phi0=0.1,          # initial area fraction
+    spacing=1.5,       # minimum initial centre spacing [d_p]
+    sigma=2.45,        # target wall stress [m_p g/d_p^2]
+    tRamp=100.0,       # ramp time [sqrt(d_p/g)] (paper 940)
+    keStop=1e-6,       # stop when KE/grain < keStop [m_p g d_p] (paper 1e-11; rattlers carry most of the rest)
+    stressTol=0.01,    # and every wall stress within this fraction of sigma
+    tMax=400.0,        # fail if not converged by then
+    checkEvery=100,    # iterPeriod of the stage PyRunner
+    reportDt=10.0,      # progress line every reportDt time units
+    maxOverlap=0.1,    # guard: largest overlap [d_p]
+    seed=1,
+    outdir="out/iso2d",
+)
+DEFAULTS["kn"] = 2e4       # shortcut: softer than the published 1.336e5
+DEFAULTS["dtDiv"] = 25.0   # shortcut: published 50
+
+t, P = read_params(SCENE, DEFAULTS, checks=(
+    ("L", lambda v: v >= 4, "box side must be >= 4 d_p"),
+    ("phiEst", lambda v: 0 < v < 0.91, "must be in (0, 0.91)"),
+    ("phi0", lambda v: 0 < v <= 0.3, "initial area fraction must be in (0, 0.3]"),
+    ("spacing", lambda v, p: v >= p["dMax"], "centre spacing must be >= dMax (no initial overlaps)"),
+    ("sigma", lambda v: v > 0, "wall stress must be > 0"),
+    ("tRamp", lambda v: v >= 0, "ramp time must be >= 0"),
+    ("keStop", lambda v: v > 0, "must be > 0"),
+    ("stressTol", lambda v: v > 0, "must be > 0"),
+    ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
+    ("checkEvery", lambda v: int(v) >= 1, "must be >= 1"),
+    ("maxOverlap", lambda v: v > 0, "must be > 0"),
+))
+cp = contact_params(SCENE, P)
+rng = np.random.default_rng(int(t.seed))
+
+# ------------------------------------------------------------------ geometry
+n = packing.n_for_fraction((t.L, t.L), t.phiEst, 2, t.dMin, t.dMax)
+L0 = math.sqrt(n * packing.mean_area(t.dMin, t.dMax) / t.phi0)
+rmax = 0.5 * t.dMax
+try:
+    pos = packing.dilute_positions(n, (rmax, rmax, 0.0), (L0 - rmax, L0 - rmax, 0.0), rng, t.spacing, 2)
+except ValueError as exc:
+    guard.die(f"{SCENE}: impossible geometry: {exc}")
+diam = packing.diameters(n, rng, t.dMin, t.dMax)
+grains = packing.add_grains(cp, pos, diam, 2)
+wr = 0.5
+W = [walls.line_wall(cp, "x-", 0, -1, -wr, 1, -wr, L0 + wr),
+     walls.line_wall(cp, "x+", 0, +1, L0 + wr, 1, -wr, L0 + wr),
+     walls.line_wall(cp, "y-", 1, -1, -wr, 0, -wr, L0 + wr),
+     walls.line_wall(cp, "y+", 1, +1, L0 + wr, 0, -wr, L0 + wr)]
+ctl = StressControl(W, W, 2)
+grd = guard.Guard(grains, (-2, -2, -1), (L0 + 2, L0 + 2, 1), max_overlap=t.maxOverlap)
+
+O.dt = cp.dt(t.dtDiv)
+O.engines = engines(
+    [PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")])
+os.makedirs(t.outdir, exist_ok=True)
+tag = f"{SCENE}-L{t.L:g}-seed{int(t.seed)}"
+STATE = os.path.join(t.outdir, tag + ".npz")
+nextReport = [0.0]
+result = {}
+
+print(f"[{SCENE}] N = {n} grains, L0 = {L0:.2f}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g}), "
+      f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}")
+sys.stdout.flush()
+
+
+def stage():
+    """The ONE stage runner: ramp/hold the stress, guard, report, stop and export."""
+    tm = O.time
+    sig = ramp(tm, t.tRamp, t.sigma)
+    ctl.apply(sig, common=tm < t.tRamp)
+    ke = stop.ke_per_grain(grains)
+    if not grd.check(ke):
+        return
+    stresses = [ctl.stress(w) for w in W]
+    if tm >= nextReport[0]:
+        nextReport[0] += t.reportDt
+        progress.report(SCENE, "ramp" if tm < t.tRamp else "hold", tm, O.iter, ke,
+                        stress=float(np.mean(stresses)), overlap=grd.largest_overlap)
+    if tm > t.tRamp and ke < t.keStop and all(abs(s - t.sigma) <= t.stressTol * t.sigma for s in stresses):
+        side = [W[1].face() - W[0].face(), W[3].face() - W[2].face()]
+        st = export_state(STATE, SCENE, P, perc_axes=(0, 1), dim=2,
+                          extra_meta=dict(ke_per_grain=ke, wall_stress=stresses, box_side=side,
+                                          n_grains=n, e_n_pair=cp.restitution(0.5),
+                                          e_n_wall=cp.restitution(1.0), contact=cp.as_dict()))
+        result.update(ke=ke, stresses=stresses, side=side, contacts=st.n_contacts)
+        O.pause()
+    elif tm > t.tMax:
+        kt, kr, kq = stop.ke_parts(grains)
+        guard.fail(f"not converged: KE/grain = {ke:.3g} (translational {kt:.3g}, rotational {kr:.3g}, "
+                   f"of which rattlers with < 2 contacts {kq:.3g}; target {t.keStop:g}), wall stresses "
+                   f"{[round(s, 4) for s in stresses]} (target {t.sigma:g}) at t = {tm:.4g} > tMax = {t.tMax:g}")
+
+
+O.run()
+O.wait()
+guard.exit_status()
+checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+phi = float(np.sum(np.pi * diam ** 2 / 4) / (result["side"][0] * result["side"][1]))
+print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, KE/grain = {result['ke']:.3g}, "
+      f"wall stresses = {[round(s, 4) for s in result['stresses']]}, box = {result['side'][0]:.3f} x "
+      f"{result['side'][1]:.3f}, area fraction = {phi:.4f}, contacts = {result['contacts']}")
+print(f"[{SCENE}] state: {STATE}")
+sys.stdout.flush()
+sys.exit(0)
