@@ -271,11 +271,13 @@ class Rain:
         self.last = {}
 
     # ------------------------------------------------------------ measurement
-    def measure(self):
+    def measure(self, all_bed=False):
         """Measure the bed: returns a dict (surface, top, n_flight, v_flight, phi, projected).
 
         Bed grains are grains with at least one real contact whose centre is
-        below the current pouring region; the others are in flight. O(N + M).
+        below the current pouring region; the others are in flight. With
+        ``all_bed`` every grain counts as bed (after the fill, e.g. in a
+        sheared column where grains lose contacts for a moment). O(N + M).
         """
         from yade import O  # noqa: E402  (yadescripts is the only YADE-side package)
 
@@ -288,6 +290,8 @@ class Rain:
                 ncont[I.id1] += 1
                 ncont[I.id2] += 1
         bed = (ncont[ids] > 0) & (pos[:, self.axis] < self.pour_lo) if len(ids) else np.zeros(0, bool)
+        if all_bed:
+            bed[:] = True
         surf = free_surface(pos[bed], rad[bed], self.axis, self.bed_lo, self.bed_hi,
                             self.lateral_axes, self.floor)
         top = float(np.max(pos[bed, self.axis] + rad[bed])) if np.any(bed) else self.floor

@@ -1,0 +1,215 @@
+# -*- coding: utf-8 -*-
+"""3D sheared column: a silo column sheared by one side wall moving along the periodic axis (SPEC section 2).
+
+Reproduces the sheared-column states of Krishnaraj & Nott, PRL 124, 198002
+(2020). Stages, chained by ONE PyRunner (``stageRunner``, iterPeriod from
+checkDt):
+
+1. ``pour``/``settle``: exactly the 3D silo (scenarios/silo3d.py): spheres
+   rained into a cell periodic along x (period L = ``length``) between two
+   lattice side walls 2W = ``width`` apart along y, on a lattice floor,
+   gravity along -z, to fill height H = ``height``, then settled to KE/grain
+   < ``keSettle``;
+2. ``shear``: the side wall ``y+`` moves at ``Vw`` along x (horizontally,
+   along the periodic axis); the wall ``y-`` stays fixed. The column dilates
+   (its free surface rises). The shear strain is Vw t / 2W. From strain
+   ``strainSteady`` on (steady state) a state is written every
+   ``strainEvery`` until ``strainEnd``, with box_hi along z at the current
+   free surface and the total force on every particle; with each state a CSV
+   profile of the force per unit area of the grains on the STATIONARY wall in
+   bins of height ``binWidth`` (the z component is the wall shear stress
+   sigma_yz of SPEC section 4), and at the end the profile averaged over
+   every stage call in steady state.
+
+Progress lines report the free surface, the strain and the Savage and
+inertial numbers with gammadot = Vw / 2W and sigma = the mean normal stress on
+the stationary wall.
+
+Run alone (small default, 2W = 6, L = 6, H = 12, strain 2, about a minute on one core)::
+
+    yade -n -x -j1 scenarios/column3d.py
+
+Paper scale (2W = 20, L = D = 25, H = 265 (275 once dilated), published k_n,
+strain 50; see docs/scenes-3d.md)::
+
+    yade-batch -j1 scenarios/column3d.table scenarios/column3d.py
+
+Seed ensemble (10 seeds, small size)::
+
+    yade-batch -j2 scenarios/column3d-seeds.table scenarios/column3d.py
+
+Units: d_p = m_p = g = 1; stress in m_p g/d_p^2. Exit status 0 on success;
+2 for bad parameters or impossible geometry; 3 when the run fails
+(instability, lost grains, not filled or settled by tMax).
+"""
+import math
+import os
+import sys
+
+import numpy as np
+from yade import O, PyRunner
+
+from yadescripts import guard, progress, stop
+from yadescripts.export import checkpoint, export_state
+from yadescripts.model import engines
+from yadescripts.params import contact_params, read_params
+from yadescripts.silo import build_silo, make_rain, wall_profile, wall_top_needed
+
+SCENE = "column3d"
+DEFAULTS = dict(
+    width=6.0,           # 2W, distance between the side walls' inner faces [d_p] (paper 20)
+    length=6.0,          # L = D, period along x [d_p] (paper 25)
+    height=12.0,         # fill height H above the floor [d_p] (paper 265)
+    pourFraction=0.1,    # volume fraction in the pouring region (paper 0.01)
+    pourGap=6.0,         # region bottom above the highest bed grain [d_p] (paper 5-10)
+    pourHeight=0.5,      # region height / H (paper 1/3-1/2)
+    keSettle=1e-5,       # settled (shear starts) when KE/grain < keSettle [m_p g d_p] (paper 1e-12)
+    Vw=0.5,              # speed of the moving side wall y+ along x [sqrt(g d_p)]
+    strainSteady=1.0,    # steady state from this strain Vw t / 2W on (paper ~10)
+    strainEvery=0.5,     # a state every strainEvery of strain in steady state (paper 5)
+    strainEnd=2.0,       # last state at this strain (paper 50)
+    tMax=2000.0,         # fail if not filled and settled by then [sqrt(d_p/g)]
+    checkDt=0.1,         # time between stage-runner calls [sqrt(d_p/g)]
+    reportDt=5.0,        # progress line every reportDt
+    binWidth=2.0,        # wall-profile bin height [d_p] (paper ~11)
+    maxOverlap=0.1,      # guard: largest overlap [d_p]
+    seed=1,
+    outdir="out/column3d",
+)
+DEFAULTS["kn"] = 2e4                                  # shortcut: published 1.336e5
+DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution
+DEFAULTS["dtDiv"] = 25.0                              # shortcut: published 50
+
+t, P = read_params(SCENE, DEFAULTS, checks=(
+    ("width", lambda v, p: v >= 2 * p["dMax"] + 0.2, "silo width 2W must exceed two grain diameters"),
+    ("length", lambda v, p: v >= 3, "period L must be >= 3 d_p"),
+    ("height", lambda v, p: v >= 2 * p["dMax"], "fill height must be at least two grain diameters"),
+    ("pourFraction", lambda v: 0 < v <= 0.3, "pouring volume fraction must be in (0, 0.3]"),
+    ("pourGap", lambda v, p: v >= p["dMax"], "pouring gap must be >= dMax"),
+    ("pourHeight", lambda v, p: v * p["height"] >= 2 * p["dMax"], "pouring region (pourHeight x H) must be >= 2 dMax tall"),
+    ("keSettle", lambda v: v > 0, "must be > 0"),
+    ("Vw", lambda v: v > 0, "wall speed must be > 0"),
+    ("strainSteady", lambda v: v >= 0, "must be >= 0"),
+    ("strainEvery", lambda v: v > 0, "must be > 0"),
+    ("strainEnd", lambda v, p: v >= p["strainSteady"], "must be >= strainSteady"),
+    ("tMax", lambda v: v > 0, "must be > 0"),
+    ("checkDt", lambda v: v > 0, "must be > 0"),
+    ("binWidth", lambda v: v > 0, "must be > 0"),
+    ("maxOverlap", lambda v: v > 0, "must be > 0"),
+))
+cp = contact_params(SCENE, P)
+
+# ------------------------------------------------------------------ geometry
+geom = build_silo(cp, 3, t.width, wall_top_needed(t), length=t.length)
+rain = make_rain(geom, cp, t, int(t.seed))
+STILL, MOVING = geom.left, geom.right          # y- stays, y+ moves along x
+grd = guard.Guard([], (-math.inf, 0.0, 0.0), (math.inf, t.width + 2.0, geom.wall_top + 2.0), max_overlap=t.maxOverlap)
+grd.ids = rain.grains  # the guard watches the growing list of rained grains
+
+O.dt = cp.dt(t.dtDiv)
+O.engines = engines(
+    [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
+    gravity=geom.gravity())
+os.makedirs(t.outdir, exist_ok=True)
+tag = f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{int(t.seed)}"
+phase = ["pour"]
+S = dict(next=t.strainSteady, k=0, nextReport=0.0, states=[], prof=[], surf0=None, t0=None, x0=None)
+HEADER = "height,sx,sy,sz"
+
+print(f"[{SCENE}] 2W = {t.width:g}, L = {t.length:g}, H = {t.height:g}, Vw = {t.Vw:g}, dt = {O.dt:.4g} "
+      f"(t_coll/{t.dtDiv:g}), e_n(pair) = {cp.restitution(0.5):.4f}, "
+      f"wall spheres = {sum(len(w.members) for w in (geom.left, geom.right, geom.bottom))}")
+sys.stdout.flush()
+
+
+def profile(surf):
+    """Force per unit area of the grains on the stationary wall, in height bins up to ``surf``."""
+    return wall_profile(STILL, geom.gaxis, geom.floor, surf, t.binWidth, t.length)
+
+
+def stage():
+    """The ONE stage runner: pour -> settle -> shear (moving side wall) -> states in steady state."""
+    tm = O.time
+    if phase[0] == "pour":
+        rain.step()
+        if rain.filled:
+            phase[0] = "settle"
+    else:
+        rain.measure(all_bed=phase[0] == "shear")
+    m = rain.last
+    surf = m["surface"]
+    ke = stop.ke_per_grain(rain.grains)
+    if not grd.check(ke if phase[0] != "pour" else None):
+        return
+    strain = sa = None
+    if phase[0] == "shear":
+        strain = float(O.bodies[MOVING.clump].state.pos[0] - S["x0"]) / t.width
+        sig = STILL.normal_load() / (t.length * max(surf - geom.floor, 1.0))
+        sa = progress.savage(t.Vw / t.width, sig, dim=3)
+        if strain >= t.strainSteady:
+            z, pr = profile(surf)
+            S["prof"].append((z, pr))
+    if tm >= S["nextReport"]:
+        S["nextReport"] += t.reportDt
+        progress.report(SCENE, phase[0], tm, O.iter, ke, overlap=grd.largest_overlap, strain=strain,
+                        sa=sa if sa is not None and math.isfinite(sa) else None)
+        print(f"[{SCENE}]   grains = {len(rain.grains)}, in flight = {m['n_flight']}, "
+              f"free surface = {surf - geom.floor:.3f} (fill target {t.height:g})")
+        sys.stdout.flush()
+    if phase[0] == "settle" and ke < t.keSettle:
+        if not rain.filled:
+            phase[0] = "pour"
+            return
+        S["surf0"], S["t0"] = surf, tm
+        S["x0"] = float(O.bodies[MOVING.clump].state.pos[0])
+        checkpoint(os.path.join(t.outdir, tag + "-settled.checkpoint.yade.gz"))
+        MOVING.drive(vel=(t.Vw, 0.0, 0.0))
+        phase[0] = "shear"
+        print(f"[{SCENE}] settled: {len(rain.grains)} grains, free surface {surf - geom.floor:.3f} at t = {tm:.4g}; "
+              f"wall {MOVING.name} now moves at {t.Vw:g} along x")
+        sys.stdout.flush()
+    elif phase[0] != "shear" and tm > t.tMax:
+        guard.fail(f"not filled/settled: phase {phase[0]}, free surface {surf - geom.floor:.3f} "
+                   f"(target {t.height:g}), {m['n_flight']} grains in flight, KE/grain = {ke:.3g} "
+                   f"(target {t.keSettle:g}) at t = {tm:.4g} > tMax = {t.tMax:g}")
+    elif phase[0] == "shear" and strain >= S["next"] - 1e-9:
+        z, pr = profile(surf)
+        base = os.path.join(t.outdir, f"{tag}-{S['k']:03d}")
+        np.savetxt(base + "-profile.csv", np.column_stack([z, pr]), delimiter=",", header=HEADER, comments="")
+        vm = tuple(O.bodies[MOVING.clump].state.vel)
+        vs = tuple(O.bodies[STILL.clump].state.vel)
+        export_state(base + ".npz", SCENE, P, perc_axes=(geom.gaxis,), dim=3, gravity=geom.gravity(),
+                     periodic=geom.periodic(), box_hi=(None, None, surf), boundary_width=1.0,
+                     extra_meta=dict(strain=strain, gammadot=t.Vw / t.width, wall_velocity=t.Vw,
+                                     moving_wall=MOVING.name, stationary_wall=STILL.name,
+                                     moving_wall_velocity=vm, stationary_wall_velocity=vs,
+                                     free_surface=surf, fill_height=surf - geom.floor,
+                                     settled_fill_height=S["surf0"] - geom.floor, dilation=surf - S["surf0"],
+                                     floor=geom.floor, savage=sa, inertial=math.sqrt(sa),
+                                     profile_height=z.tolist(), profile_stress=pr.tolist(),
+                                     ke_per_grain=ke, n_grains=len(rain.grains),
+                                     e_n_pair=cp.restitution(0.5), contact=cp.as_dict()))
+        S["states"].append((base + ".npz", strain, surf - geom.floor, sa))
+        S["k"] += 1
+        S["next"] += t.strainEvery
+        if S["next"] > t.strainEnd + 1e-9:
+            O.pause()
+
+
+O.run()
+O.wait()
+guard.exit_status()
+checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+nb = min(len(z) for z, _ in S["prof"])
+zmean = S["prof"][0][0][:nb]
+pmean = np.mean([pr[:nb] for _, pr in S["prof"]], axis=0)
+np.savetxt(os.path.join(t.outdir, tag + "-profile-mean.csv"), np.column_stack([zmean, pmean]), delimiter=",",
+           header=HEADER, comments="")
+print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(rain.grains)}, "
+      f"fill height settled {S['surf0'] - geom.floor:.3f} -> sheared {S['states'][-1][2]:.3f}; "
+      f"mean wall shear stress sigma_yz on {STILL.name} (steady state, {len(S['prof'])} samples): "
+      + ", ".join(f"{a:.3g}" for a in pmean[:, geom.gaxis]))
+for path, strain, fill, sa in S["states"]:
+    print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  fill height = {fill:.3f}  Sa = {sa:.3e}")
+sys.stdout.flush()
+sys.exit(0)
