@@ -1,0 +1,168 @@
+# -*- coding: utf-8 -*-
+"""2D plane shear at constant normal stress: periodic in x, walls top and bottom (SPEC section 2).
+
+Reproduces the plane-shear packings of Krishnaraj & Nott, PRL 124, 198002
+(2020): a monolayer of spheres starts dilute (area fraction phi0, centre
+spacing >= 1.5 d_p) between two walls of fixed spheres in a cell periodic
+along x (period L). From t = 0 the bottom wall moves at -Vw and the top wall
+at +Vw along x (imposed velocity) while both are force-driven along y, the
+normal stress sigma_yy ramped linearly from 0 to sigma over tRamp and then
+held (constant normal stress). The shear strain gamma = int 2 Vw / gap dt is
+accumulated; after strainSteady (steady state) nStates states are saved at
+equal strain intervals up to strainEnd. Each progress line and state reports
+the Savage number Sa = rho_p d_p^2 gammadot^2 / sigma_yy (rho_p = 4/pi per
+unit depth) and the inertial number I = Sa^(1/2), with gammadot = 2 Vw / gap,
+and the effective friction (wall shear stress / normal stress).
+Percolation axis: y.
+
+Run alone (small default)::
+
+    yade -n -x -j1 scenarios/shear2d.py
+
+Paper scale (L = 100, Sa ~ 1e-8, ramp 1880, strain 30; far too long for a
+small machine: about 3.9e5 time units)::
+
+    yade-batch -j1 scenarios/shear2d.table scenarios/shear2d.py
+
+Seed ensemble::
+
+    yade-batch -j2 scenarios/shear2d-seeds.table scenarios/shear2d.py
+
+Units d_p = m_p = g = 1. Exit 0 on success; 2 bad parameters/geometry; 3 run failure.
+"""
+import math
+import os
+import sys
+
+import numpy as np
+from yade import O, PyRunner
+
+from yadescripts import guard, packing, progress, stop, walls
+from yadescripts.controllers import StressControl, ramp
+from yadescripts.export import checkpoint, export_state
+from yadescripts.model import engines
+from yadescripts.params import contact_params, read_params
+
+SCENE = "shear2d"
+DEFAULTS = dict(
+    L=20,              # period along x [d_p] (integer)
+    aspect=0.5,        # expected gap / L
+    phiEst=0.80,       # expected area fraction under shear (sets N)
+    phi0=0.1,          # initial area fraction
+    spacing=1.5,       # minimum initial centre spacing [d_p]
+    sigma=0.75,        # normal stress sigma_yy [m_p g/d_p^2]
+    tRamp=30.0,        # normal-stress ramp time (paper 1880)
+    Vw=0.1,            # wall speed; walls at +Vw (top) and -Vw (bottom) [sqrt(g d_p)]
+    strainSteady=1.0,  # strain after which the flow is taken as steady (paper ~10)
+    strainEnd=2.0,     # final strain (paper 30)
+    nStates=3,         # states saved at equal strain steps in (strainSteady, strainEnd]
+    tMax=1e4,          # fail if strainEnd is not reached by then
+    checkEvery=100,    # iterPeriod of the stage PyRunner
+    reportDt=10.0,     # progress line every reportDt time units
+    maxOverlap=0.1,    # guard: largest overlap [d_p]
+    seed=1,
+    outdir="out/shear2d",
+)
+DEFAULTS["kn"] = 2e4
+DEFAULTS["dtDiv"] = 25.0
+
+t, P = read_params(SCENE, DEFAULTS, checks=(
+    ("L", lambda v: v >= 4, "period must be >= 4 d_p"),
+    ("aspect", lambda v: v > 0, "must be > 0"),
+    ("phiEst", lambda v: 0 < v < 0.91, "must be in (0, 0.91)"),
+    ("phi0", lambda v: 0 < v <= 0.3, "initial area fraction must be in (0, 0.3]"),
+    ("spacing", lambda v, p: v >= p["dMax"], "centre spacing must be >= dMax (no initial overlaps)"),
+    ("sigma", lambda v: v > 0, "normal stress must be > 0"),
+    ("tRamp", lambda v: v >= 0, "ramp time must be >= 0"),
+    ("Vw", lambda v: v > 0, "wall speed must be > 0"),
+    ("strainSteady", lambda v: v >= 0, "must be >= 0"),
+    ("strainEnd", lambda v, p: v > p["strainSteady"], "must exceed strainSteady"),
+    ("nStates", lambda v: int(v) >= 1, "must be >= 1"),
+    ("tMax", lambda v: v > 0, "must be > 0"),
+    ("checkEvery", lambda v: int(v) >= 1, "must be >= 1"),
+    ("maxOverlap", lambda v: v > 0, "must be > 0"),
+))
+cp = contact_params(SCENE, P)
+rng = np.random.default_rng(int(t.seed))
+
+# ------------------------------------------------------------------ geometry
+Lx = float(round(t.L))
+n = packing.n_for_fraction((Lx, t.aspect * Lx), t.phiEst, 2, t.dMin, t.dMax)
+H0 = n * packing.mean_area(t.dMin, t.dMax) / (t.phi0 * Lx)
+rmax, wr, y0, zc = 0.5 * t.dMax, 0.5, 3.0, 2.5
+Ly, Lz = H0 + 2 * y0 + 4.0, 5.0
+O.periodic = True
+O.cell.setBox(Lx, Ly, Lz)
+try:
+    pos = packing.dilute_positions(n, (0.0, y0 + wr + rmax, zc), (Lx, y0 + wr + H0 - rmax, zc), rng,
+                                   t.spacing, 2, periodic=(True, False, False))
+except ValueError as exc:
+    guard.die(f"{SCENE}: impossible geometry: {exc}")
+diam = packing.diameters(n, rng, t.dMin, t.dMax)
+grains = packing.add_grains(cp, pos, diam, 2)
+W = [walls.line_wall(cp, "y-", 1, -1, y0, 0, 0.0, Lx, periodic=True, z=zc),
+     walls.line_wall(cp, "y+", 1, +1, y0 + 2 * wr + H0, 0, 0.0, Lx, periodic=True, z=zc)]
+ctl = StressControl(W, W, 2, periods=(Lx, None, None), vel={"y-": (-t.Vw, 0, 0), "y+": (t.Vw, 0, 0)})
+inf = float("inf")
+grd = guard.Guard(grains, (-inf, 0.0, 0.0), (inf, Ly, Lz), max_overlap=t.maxOverlap)
+
+O.dt = cp.dt(t.dtDiv)
+O.engines = engines([PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")])
+os.makedirs(t.outdir, exist_ok=True)
+tag = f"{SCENE}-L{Lx:g}-seed{int(t.seed)}"
+nS = int(t.nStates)
+targets = [t.strainEnd] if nS == 1 else list(t.strainSteady + (t.strainEnd - t.strainSteady) * (np.arange(1, nS + 1) / nS))
+S = dict(strain=0.0, last=0.0, next_report=0.0, saved=[], friction=stop.SteadyState(window=5, rtol=0.1))
+print(f"[{SCENE}] N = {n} grains, L = {Lx:g}, H0 = {H0:.2f}, Vw = {t.Vw:g}, dt = {O.dt:.4g} "
+      f"(t_coll/{t.dtDiv:g}), states at strains {[round(x, 4) for x in targets]}")
+sys.stdout.flush()
+
+
+def stage():
+    """The ONE stage runner: ramp/hold sigma_yy, accumulate strain, guard, report, sample states."""
+    tm = O.time
+    ctl.apply(ramp(tm, t.tRamp, t.sigma))
+    gap = W[1].face() - W[0].face()
+    S["strain"] += 2.0 * t.Vw * (tm - S["last"]) / gap
+    S["last"] = tm
+    ke = stop.ke_per_grain(grains)
+    if not grd.check(ke):
+        return
+    stresses = [ctl.stress(w) for w in W]
+    sig = float(np.mean(stresses))
+    shear = float(np.mean([abs(w.contact_force()[0]) for w in W])) / Lx
+    gdot = 2.0 * t.Vw / gap
+    sa = progress.savage(gdot, t.sigma, 2)
+    mu_eff = shear / sig if sig > 0 else float("nan")
+    if tm >= S["next_report"]:
+        S["next_report"] += t.reportDt
+        S["friction"].add(mu_eff)
+        progress.report(SCENE, "ramp" if tm < t.tRamp else "shear", tm, O.iter, ke, stress=sig,
+                        overlap=grd.largest_overlap, strain=S["strain"], sa=sa)
+    k = len(S["saved"])
+    if k < len(targets) and S["strain"] >= targets[k] and tm >= t.tRamp:
+        path = os.path.join(t.outdir, f"{tag}-strain{S['strain']:.3f}.npz")
+        wv = [float(O.bodies[w.clump].state.vel[0]) for w in W]
+        export_state(path, SCENE, P, perc_axes=(1,), dim=2, periodic=(True, False, False),
+                     extra_meta=dict(strain=S["strain"], gap=gap, wall_vel_x=wv, wall_stress=stresses,
+                                     shear_stress=shear, mu_eff=mu_eff, gammadot=gdot, savage=sa,
+                                     inertial=math.sqrt(sa), ke_per_grain=ke, n_grains=n,
+                                     steady=S["friction"].steady(S["strain"]), contact=cp.as_dict()))
+        S["saved"].append(path)
+        print(f"[{SCENE}] state {k + 1}/{len(targets)} at strain {S['strain']:.4f}: {path}  "
+              f"(Sa = {sa:.3g}, I = {math.sqrt(sa):.3g}, mu_eff = {mu_eff:.3f})")
+        sys.stdout.flush()
+        if len(S["saved"]) == len(targets):
+            O.pause()
+    elif tm > t.tMax:
+        guard.fail(f"not finished: strain {S['strain']:.4g} < strainEnd = {t.strainEnd:g} at t = {tm:.4g} > tMax = {t.tMax:g}")
+
+
+O.run()
+O.wait()
+guard.exit_status()
+checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, strain = {S['strain']:.4f}, "
+      f"{len(S['saved'])} states in {t.outdir}")
+sys.stdout.flush()
+sys.exit(0)

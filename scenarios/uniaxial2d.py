@@ -1,0 +1,153 @@
+# -*- coding: utf-8 -*-
+"""2D uniaxial compression: periodic in x, particle walls top and bottom (SPEC section 2).
+
+Reproduces the uniaxial-compression packings of Krishnaraj & Nott, PRL 124,
+198002 (2020): a monolayer of spheres (diameters uniform in [dMin, dMax],
+centres and rotations in the plane) starts dilute (area fraction phi0 = 0.1,
+centre spacing >= 1.5 d_p) between two walls of fixed spheres in a cell
+periodic along x (period L). Both walls are force-driven along y; the stress
+sigma_yy is ramped linearly from 0 to sigma over tRamp (force sigma L per unit
+depth d_p on each wall), then held. The run ends when t > tRamp, KE per grain
+(grains only) < keStop and both wall stresses are within stressTol of sigma.
+Percolation axis: y (the walled axis).
+
+YADE's cell is periodic along all three axes: the cell is made taller than
+the wall gap (y) and thicker than twice the largest bounding box (z), so only
+x acts as periodic; the saved state is periodic along x only.
+
+The final height is about aspect L: N = phiEst aspect L^2 / (pi <d^2>/4).
+
+Run alone (small default)::
+
+    yade -n -x -j1 scenarios/uniaxial2d.py
+
+Paper scale (L = 100, sigma = 0.75, published k_n, ramp 940, KE 1e-11)::
+
+    yade-batch -j1 scenarios/uniaxial2d.table scenarios/uniaxial2d.py
+
+Seed ensemble::
+
+    yade-batch -j2 scenarios/uniaxial2d-seeds.table scenarios/uniaxial2d.py
+
+Units d_p = m_p = g = 1. Exit 0 on success; 2 bad parameters/geometry; 3 run failure.
+"""
+import math
+import os
+import sys
+
+import numpy as np
+from yade import O, PyRunner
+
+from yadescripts import guard, packing, progress, stop, walls
+from yadescripts.controllers import StressControl, ramp
+from yadescripts.export import checkpoint, export_state
+from yadescripts.model import engines
+from yadescripts.params import contact_params, read_params
+
+SCENE = "uniaxial2d"
+DEFAULTS = dict(
+    L=20,              # period along x [d_p] (rounded to an integer: the walls are L touching spheres)
+    aspect=1.0,        # expected final height / L
+    phiEst=0.82,       # expected final area fraction (sets N)
+    phi0=0.1,          # initial area fraction
+    spacing=1.5,       # minimum initial centre spacing [d_p]
+    sigma=0.75,        # target sigma_yy [m_p g/d_p^2]
+    tRamp=100.0,       # ramp time (paper 940)
+    keStop=1e-6,       # KE/grain threshold (paper 1e-11)
+    stressTol=0.01,    # wall stresses within this fraction of sigma
+    tMax=400.0,        # fail if not converged by then
+    checkEvery=100,    # iterPeriod of the stage PyRunner
+    reportDt=10.0,     # progress line every reportDt time units
+    maxOverlap=0.1,    # guard: largest overlap [d_p]
+    seed=1,
+    outdir="out/uniaxial2d",
+)
+DEFAULTS["kn"] = 2e4
+DEFAULTS["dtDiv"] = 25.0
+
+t, P = read_params(SCENE, DEFAULTS, checks=(
+    ("L", lambda v: v >= 4, "period must be >= 4 d_p"),
+    ("aspect", lambda v: v > 0, "must be > 0"),
+    ("phiEst", lambda v: 0 < v < 0.91, "must be in (0, 0.91)"),
+    ("phi0", lambda v: 0 < v <= 0.3, "initial area fraction must be in (0, 0.3]"),
+    ("spacing", lambda v, p: v >= p["dMax"], "centre spacing must be >= dMax (no initial overlaps)"),
+    ("sigma", lambda v: v > 0, "wall stress must be > 0"),
+    ("tRamp", lambda v: v >= 0, "ramp time must be >= 0"),
+    ("keStop", lambda v: v > 0, "must be > 0"),
+    ("stressTol", lambda v: v > 0, "must be > 0"),
+    ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
+    ("checkEvery", lambda v: int(v) >= 1, "must be >= 1"),
+    ("maxOverlap", lambda v: v > 0, "must be > 0"),
+))
+cp = contact_params(SCENE, P)
+rng = np.random.default_rng(int(t.seed))
+
+# ------------------------------------------------------------------ geometry
+Lx = float(round(t.L))
+n = packing.n_for_fraction((Lx, t.aspect * Lx), t.phiEst, 2, t.dMin, t.dMax)
+H0 = n * packing.mean_area(t.dMin, t.dMax) / (t.phi0 * Lx)
+rmax, wr, y0, zc = 0.5 * t.dMax, 0.5, 3.0, 2.5
+Ly, Lz = H0 + 2 * y0 + 4.0, 5.0
+O.periodic = True
+O.cell.setBox(Lx, Ly, Lz)
+try:
+    pos = packing.dilute_positions(n, (0.0, y0 + wr + rmax, zc), (Lx, y0 + wr + H0 - rmax, zc), rng,
+                                   t.spacing, 2, periodic=(True, False, False))
+except ValueError as exc:
+    guard.die(f"{SCENE}: impossible geometry: {exc}")
+diam = packing.diameters(n, rng, t.dMin, t.dMax)
+grains = packing.add_grains(cp, pos, diam, 2)
+W = [walls.line_wall(cp, "y-", 1, -1, y0, 0, 0.0, Lx, periodic=True, z=zc),
+     walls.line_wall(cp, "y+", 1, +1, y0 + 2 * wr + H0, 0, 0.0, Lx, periodic=True, z=zc)]
+ctl = StressControl(W, W, 2, periods=(Lx, None, None))
+inf = float("inf")
+grd = guard.Guard(grains, (-inf, 0.0, 0.0), (inf, Ly, Lz), max_overlap=t.maxOverlap)
+
+O.dt = cp.dt(t.dtDiv)
+O.engines = engines([PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")])
+os.makedirs(t.outdir, exist_ok=True)
+tag = f"{SCENE}-L{Lx:g}-seed{int(t.seed)}"
+STATE = os.path.join(t.outdir, tag + ".npz")
+nextReport = [0.0]
+result = {}
+print(f"[{SCENE}] N = {n} grains, L = {Lx:g}, H0 = {H0:.2f}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g})")
+sys.stdout.flush()
+
+
+def stage():
+    """The ONE stage runner: ramp/hold the stress, guard, report, stop and export."""
+    tm = O.time
+    ctl.apply(ramp(tm, t.tRamp, t.sigma))
+    ke = stop.ke_per_grain(grains)
+    if not grd.check(ke):
+        return
+    stresses = [ctl.stress(w) for w in W]
+    if tm >= nextReport[0]:
+        nextReport[0] += t.reportDt
+        progress.report(SCENE, "ramp" if tm < t.tRamp else "hold", tm, O.iter, ke,
+                        stress=float(np.mean(stresses)), overlap=grd.largest_overlap)
+    if tm > t.tRamp and ke < t.keStop and all(abs(s - t.sigma) <= t.stressTol * t.sigma for s in stresses):
+        gap = W[1].face() - W[0].face()
+        st = export_state(STATE, SCENE, P, perc_axes=(1,), dim=2, periodic=(True, False, False),
+                          extra_meta=dict(ke_per_grain=ke, wall_stress=stresses, gap=gap, n_grains=n,
+                                          contact=cp.as_dict()))
+        result.update(ke=ke, stresses=stresses, gap=gap, contacts=st.n_contacts)
+        O.pause()
+    elif tm > t.tMax:
+        kt, kr, kq = stop.ke_parts(grains)
+        guard.fail(f"not converged: KE/grain = {ke:.3g} (translational {kt:.3g}, rotational {kr:.3g}, "
+                   f"rattlers {kq:.3g}; target {t.keStop:g}), wall stresses "
+                   f"{[round(s, 4) for s in stresses]} (target {t.sigma:g}) at t = {tm:.4g} > tMax = {t.tMax:g}")
+
+
+O.run()
+O.wait()
+guard.exit_status()
+checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+phi = float(np.sum(np.pi * diam ** 2 / 4) / (Lx * result["gap"]))
+print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, KE/grain = {result['ke']:.3g}, "
+      f"wall stresses = {[round(s, 4) for s in result['stresses']]}, gap = {result['gap']:.3f}, "
+      f"area fraction = {phi:.4f}, contacts = {result['contacts']}")
+print(f"[{SCENE}] state: {STATE}")
+sys.stdout.flush()
+sys.exit(0)
