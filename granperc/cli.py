@@ -90,9 +90,14 @@ def _json_default(o):
     raise TypeError(f"{type(o).__name__} is not JSON serialisable")
 
 
-def _outdir(path):
+def _check_outdir(path):
     if os.path.exists(path) and not os.path.isdir(path):
         raise CLIError(f"output {path} exists and is not a directory")
+    return path
+
+
+def _outdir(path):
+    _check_outdir(path)
     try:
         os.makedirs(path, exist_ok=True)
     except OSError as exc:
@@ -192,11 +197,12 @@ def cmd_analyze(args):
     from .ensemble import EnsembleAnalysis
 
     _check_files(args.states)
-    out = _outdir(args.out)
+    _check_outdir(args.out)
     t0 = time.perf_counter()
     ens = EnsembleAnalysis(r=_r_grid(args.r_step), seed_fraction=args.seed_fraction, seed=args.seed,
                            jobs=args.jobs, clusters=not args.no_clusters,
                            spanning_sample=args.spanning_sample, weight=args.weight).compute(args.states)
+    out = _outdir(args.out)
     figures = _write_ensemble(out, ens, args.prog)
     L, L_values = _system_size(ens)
     source = "meta L / box size along the percolation axis"
@@ -308,7 +314,7 @@ def cmd_force_perc(args):
     if not (args.F_step > 0 and args.F_max >= 0 and math.isfinite(args.F_step) and math.isfinite(args.F_max)):
         raise CLIError("--F-step must be > 0 and --F-max >= 0")
     F = np.round(np.arange(0.0, args.F_max + 1e-9, args.F_step), 10)
-    out = _outdir(args.out)
+    _check_outdir(args.out)
     results = [None] * len(args.states)
     bar = Progress(len(args.states), desc="states")
     try:
@@ -326,11 +332,12 @@ def cmd_force_perc(args):
     finally:
         bar.close()
     used = [r for r in results if r[1] is not None]
+    if not used:
+        raise GranpercError(f"no state could be analysed ({results[0][0]}: {results[0][3]})")
     for p, _, _, why in results:
         if why:
             _warn(args.prog, f"skipped {p}: {why}")
-    if not used:
-        raise GranpercError("force percolation undefined for every state (" + results[0][3] + ")")
+    out = _outdir(args.out)
     perc = np.array([u[1] for u in used], dtype=np.float64)
     rm = np.array([u[2] for u in used], dtype=np.float64)
     n = len(used)
@@ -449,7 +456,10 @@ def cmd_demo(args):
         dirs.append(d)
     ns = argparse.Namespace(dirs=dirs, out=os.path.join(out, "fss"), conf=0.95, n_boot=200, seed=args.seed,
                             prog=args.prog)
-    cmd_fss(ns)
+    try:
+        cmd_fss(ns)
+    except GranpercError as exc:  # tiny ensembles: say why, keep the per-size results
+        _warn(args.prog, f"fss: {_one_line(exc)} (try more graphs, --count, or larger --sizes)")
     write_run_json(out, [], sizes=list(args.sizes), count=args.count, outputs=dirs + [os.path.join(out, "fss")])
     print(f"demo done: {out}/fss/fss.json and figures in {out}/*/")
     return 0
