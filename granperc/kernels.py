@@ -147,7 +147,17 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
     d_part = np.zeros(n_r)
     d_sx = np.zeros((n_r, 3))
     d_sxx = np.zeros(n_r)
-    binw = 180.0 / n_theta
+    cos_edge = np.cos(np.arange(n_theta) * (np.pi / n_theta))  # cos of the lower bin edges
+    q_edge = cos_edge * np.abs(cos_edge)
+    n_lut = 4096
+    half_lut = (n_lut - 1) / 2.0
+    lut = np.zeros(n_lut, dtype=np.int64)
+    for m in range(n_lut):
+        qm = m / half_lut - 1.0
+        t = 0
+        while t < n_theta - 1 and qm <= q_edge[t + 1]:
+            t += 1
+        lut[m] = t
     for s in range(ns):
         i0 = i_start[s]
         if i0 >= n_r:
@@ -155,7 +165,7 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
         isp = i_span[s]
         tag = s + 1
         seed = seeds[s]
-        for i in range(n_r):
+        for i in range(i0, n_r):  # levels below i0 are never touched
             d_size[i] = 0.0
             d_force[i] = 0.0
             d_grain[i] = 0.0
@@ -164,7 +174,7 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
             d_sx[i, 1] = 0.0
             d_sx[i, 2] = 0.0
             d_sxx[i] = 0.0
-        for i in range(n_r + 1):
+        for i in range(i0, n_r + 1):
             head[i] = -1
         npool = 0
         # seed particle (tail of the seed): present at every level
@@ -206,20 +216,26 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
                 cstamp[cc] = tag
                 d_size[lev] += 1.0
                 d_force[lev] += force[cc]
-                if v != seed and (v ^ 1) != seed:
+                if lev >= isp and v != seed and (v ^ 1) != seed:
                     vx = upos[v, 0] - 0.5 * branch[v, 0] - m0[0]
                     vy = upos[v, 1] - 0.5 * branch[v, 1] - m0[1]
-                    if vx != 0.0 or vy != 0.0:
-                        th = np.degrees(np.arctan2(vy, vx))
-                        if th < 0.0:
-                            th += 180.0
-                        t = int(th / binw)
-                        if t >= n_theta:
-                            t = n_theta - 1
-                        if lev >= isp:
-                            pcl[lev, t] += 1.0
-                            if isp >= 1:
-                                pcl[isp - 1, t] -= 1.0
+                    if vy < 0.0 or (vy == 0.0 and vx < 0.0):
+                        vx = -vx
+                        vy = -vy
+                    nrm2 = vx * vx + vy * vy
+                    if nrm2 > 0.0:
+                        # angle in [0, 180) decreases with q = signed cos^2 = vx |vx| / |v|^2;
+                        # a lookup table on q gives the bin, corrected against the exact
+                        # edges (no trigonometric call, no square root)
+                        q = vx * abs(vx) / nrm2
+                        t = lut[int((q + 1.0) * half_lut)]
+                        while t > 0 and q > q_edge[t]:
+                            t -= 1
+                        while t < n_theta - 1 and q <= q_edge[t + 1]:
+                            t += 1
+                        pcl[lev, t] += 1.0
+                        if isp >= 1:
+                            pcl[isp - 1, t] -= 1.0
             # head particle of v
             p = dst[v]
             if pstamp[p] != tag:
