@@ -1,0 +1,125 @@
+"""The four 2D scenes at a tiny size, run in real YADE; each state must pass granperc validation.
+
+Sizes are chosen so that the four runs take about half a minute together on
+one core. Each test checks one physical property of its scene (SPEC section 2).
+"""
+
+import glob
+import os
+
+import numpy as np
+import pytest
+
+from conftest import needs_yade, run_scene
+from granperc import load_state
+
+COMMON = dict(kn=2e4, dtDiv=25.0, checkEvery=100, reportDt=5.0)
+
+
+def _run(name, params, tmp_path):
+    p = dict(COMMON)
+    p.update(params)
+    r = run_scene(name, p, tmp_path, timeout=300)
+    assert r.returncode == 0, r.stdout[-4000:]
+    return r
+
+
+@needs_yade
+def test_iso2d(tmp_path):
+    _run("iso2d", dict(L=8.0, tRamp=20.0, keStop=1e-5, stressTol=0.01, tMax=300.0, seed=3), tmp_path)
+    (path,) = glob.glob(str(tmp_path / "iso2d-L8-seed3.npz"))
+    st = load_state(path)
+    assert st.dim == 2 and not st.periodic.any() and st.perc_axes == (0, 1)
+    assert [w.name for w in st.walls] == ["x-", "x+", "y-", "y+"]
+    # wall stress from the saved per-particle forces: |sum of F along the axis| / loaded length
+    face = {}
+    for k, w in enumerate(st.walls):
+        face[w.name] = st.pos[st.wall == k, w.axis].mean() - w.side * 0.5
+    length = {0: face["y+"] - face["y-"], 1: face["x+"] - face["x-"]}
+    for k, w in enumerate(st.walls):
+        f = st.force[st.wall == k, w.axis].sum() * w.side
+        assert f / length[w.axis] == pytest.approx(2.45, rel=0.02), w.name
+    # the KE criterion was met and the box is square to within a few d_p
+    assert st.meta["ke_per_grain"] < 1e-5
+    assert abs(length[0] - length[1]) < 0.15 * length[0]
+    # area fraction of a dense frictional 2D pack
+    phi = np.sum(np.pi * st.radius[st.is_grain] ** 2) / (length[0] * length[1])
+    assert 0.72 < phi < 0.90
+
+
+@needs_yade
+def test_uniaxial2d(tmp_path):
+    _run("uniaxial2d", dict(L=10, tRamp=20.0, keStop=1e-5, tMax=300.0, seed=2), tmp_path)
+    st = load_state(str(tmp_path / "uniaxial2d-L10-seed2.npz"))
+    # x is periodic and has no walls; the walls bound y
+    assert list(st.periodic) == [True, False, False]
+    assert all(w.axis == 1 for w in st.walls) and len(st.walls) == 2
+    assert st.box_size[0] == pytest.approx(10.0)
+    assert np.all((st.pos[:, 0] >= 0) & (st.pos[:, 0] < 10.0))
+    # contacts across the periodic boundary: the raw separation is about L, the minimum-image
+    # branch vector is the real one (length <= r_i + r_j, overlaps small and positive)
+    ci = st.contact_index()
+    raw = st.pos[ci[:, 1]] - st.pos[ci[:, 0]]
+    cross = np.abs(raw[:, 0]) > 5.0
+    assert cross.sum() >= 2
+    b = st.branch_vectors(ci)
+    overlap = st.radius[ci[:, 0]] + st.radius[ci[:, 1]] - np.linalg.norm(b, axis=1)
+    assert np.all(overlap > 0) and overlap.max() < 0.01
+    assert np.all(np.abs(b[cross, 0]) < 1.3)
+    # the contact point (YADE ScGeom: x_i + (r_i - overlap/2) n) belongs to the same step as
+    # the saved positions, also across the boundary (positions at step n, not n + 1)
+    rel = st.minimum_image(st.cpoint - st.pos[ci[:, 0]])
+    n = b / np.linalg.norm(b, axis=1)[:, None]
+    expect = (st.radius[ci[:, 0]] - 0.5 * overlap)[:, None] * n
+    assert np.all(np.linalg.norm(rel - expect, axis=1) < 1e-9)
+    for s in st.meta["wall_stress"]:
+        assert s == pytest.approx(0.75, rel=0.01)
+
+
+@needs_yade
+def test_shear2d(tmp_path):
+    vw = 0.2
+    r = _run("shear2d", dict(L=10, aspect=0.6, tRamp=10.0, Vw=vw, strainSteady=0.2, strainEnd=0.5,
+                             nStates=2, seed=1), tmp_path)
+    paths = sorted(glob.glob(str(tmp_path / "shear2d-L10-seed1-strain*.npz")))
+    assert len(paths) == 2
+    a, b = load_state(paths[0]), load_state(paths[1])
+    assert b.meta["strain"] >= 0.5 > a.meta["strain"] >= 0.35
+    # imposed wall velocity: measured clump velocities are exactly -Vw (bottom), +Vw (top)
+    assert b.meta["wall_vel_x"] == [pytest.approx(-vw, abs=1e-12), pytest.approx(vw, abs=1e-12)]
+    # and the wall spheres moved by +-Vw * (t_b - t_a) along x between the two states (mod L)
+    dtm = b.meta["time"] - a.meta["time"]
+    for k, sign in ((0, -1), (1, 1)):
+        xa = a.pos[a.wall == k, 0]
+        xb = b.pos[b.wall == k, 0]
+        d = (xb - xa) - sign * vw * dtm
+        d -= 10.0 * np.round(d / 10.0)
+        assert np.all(np.abs(d) < 1e-6)
+    # the strain is 2 Vw t / gap accumulated: consistent with the measured gap
+    assert (b.meta["strain"] - a.meta["strain"]) == pytest.approx(2 * vw * dtm / b.meta["gap"], rel=0.05)
+    assert b.meta["savage"] == pytest.approx((4 / np.pi) * (2 * vw / b.meta["gap"]) ** 2 / 0.75, rel=1e-6)
+    assert "Sa=" in r.stdout and "I=" in r.stdout
+
+
+@needs_yade
+def test_pointforce2d(tmp_path):
+    _run("pointforce2d", dict(W2=8.0, H=5.0, keStop=1e-6, tSettleMin=3.0, tMax=300.0, seed=4), tmp_path)
+    st = load_state(str(tmp_path / "pointforce2d-W8-H5-seed4.npz"))
+    before = load_state(str(tmp_path / "pointforce2d-W8-H5-seed4-before.npz"))
+    assert before.dfn is None and st.dfn is not None
+    assert st.dfn.shape == (st.n_contacts,)
+    assert np.abs(st.dfn).max() > 0.1          # recorded and nonzero
+    assert st.perc_axes == (1,) and st.gravity[1] == -1.0
+    assert st.box_hi[1] == pytest.approx(st.meta["free_surface"])
+    # the loaded grain is at the free surface, near the middle
+    tid = st.meta["point_force_id"]
+    k = int(np.flatnonzero(st.ids == tid)[0])
+    assert abs(st.pos[k, 0] - 4.0) <= 1.0 + 1e-9
+    assert st.pos[k, 1] + st.radius[k] > st.box_hi[1] - 1.5
+    # vertical balance of the loaded grain: its contacts carry the extra m_p g
+    ci = st.contact_index()
+    b = st.branch_vectors(ci)
+    n = b / np.linalg.norm(b, axis=1)[:, None]
+    mine = (ci == k).any(axis=1)
+    assert mine.any()
+    assert np.sum(st.dfn[mine] * np.abs(n[mine, 1])) == pytest.approx(1.0, rel=0.2)
