@@ -200,3 +200,40 @@ def test_all_axes_undefined_raises():
 def test_bad_grid_raises():
     with pytest.raises(GranpercError, match="r grid"):
         Percolation(r=[0.2, 1.5])
+
+
+def test_against_igraph_on_a_larger_network():
+    """r_span, P(r) and seeded sizes against python-igraph reachability on a 900-grain network."""
+    from scipy.spatial import cKDTree
+
+    from granperc.clusters import SeededClusters
+
+    rng = np.random.default_rng(5)
+    h = np.sqrt(3) / 2
+    pos = np.array([(i + 0.5 * (j % 2), j * h, 0.0) for j in range(32) for i in range(30)])
+    pos[:, :2] += rng.normal(0, 0.1, (len(pos), 2))
+    wall = np.where(pos[:, 1] < 0.3, 0, np.where(pos[:, 1] > 31 * h - 0.3, 1, -1))
+    pairs = cKDTree(pos).query_pairs(1.3, output_type="ndarray")
+    pairs = pairs[rng.random(len(pairs)) < 0.7]
+    st = State.from_arrays(pos, np.full(len(pos), 0.5), pairs, rng.exponential(1, len(pairs)), dim=2,
+                           box_lo=pos.min(0) - 0.5, box_hi=pos.max(0) + 0.5, perc_axes=(1,), wall=wall,
+                           walls=[Wall("y-", 1, -1), Wall("y+", 1, 1)])
+    g = TripletGraph().compute(st)
+    grid = np.linspace(0, 1, 21)
+    p = Percolation(r=grid).compute(g)
+    lo, hi = np.flatnonzero(g.touches(1, -1)), np.flatnonzero(g.touches(1, 1))
+    c = SeededClusters(r=grid, seed_fraction=0.03, seed=2, spanning_sample="all").compute(g)
+    for i, r in enumerate(grid):
+        ig = g.to_igraph(r)
+        src = ig.vcount()
+        ig.add_vertices(1)
+        ig.add_edges([(src, int(v)) for v in lo])
+        reach = np.array(ig.subcomponent(src, mode="out"))
+        assert p.percolates[i] == bool(np.isin(hi, reach).any())
+        for k, s in enumerate(c.seeds[:40]):
+            cl = np.array(ig.subcomponent(int(s), mode="out"))
+            assert c.sizes[k, i] == len(np.unique(cl // 2))
+    assert 0.2 < p.r_span_max < 0.95
+    assert p.percolates.sum() == np.count_nonzero(grid <= p.r_span_max)
+    # r_span is a weight of the graph (the bottleneck triplet)
+    assert np.min(np.abs(g.weight - p.r_span_max)) < 1e-12
