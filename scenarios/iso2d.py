@@ -58,6 +58,7 @@ DEFAULTS = dict(
     checkEvery=100,    # iterPeriod of the stage PyRunner
     reportDt=10.0,      # progress line every reportDt time units
     maxOverlap=0.1,    # guard: largest overlap [d_p]
+    maxSteps=0,        # > 0: stop after this many steps with a '-partial' state (check runs)
     seed=1,
     outdir="out/iso2d",
 )
@@ -76,6 +77,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
     ("checkEvery", lambda v: int(v) >= 1, "must be >= 1"),
     ("maxOverlap", lambda v: v > 0, "must be > 0"),
+    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0 (0: no limit)"),
 ))
 cp = contact_params(SCENE, P)
 rng = np.random.default_rng(int(t.seed))
@@ -111,6 +113,8 @@ print(f"[{SCENE}] N = {n} grains, L0 = {L0:.2f}, dt = {O.dt:.4g} (t_coll/{t.dtDi
       f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}")
 sys.stdout.flush()
 
+PARTIAL = []
+
 
 def stage():
     """The ONE stage runner: ramp/hold the stress, guard, report, stop and export."""
@@ -119,6 +123,12 @@ def stage():
     ctl.apply(sig, common=tm < t.tRamp)
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
+        return
+    if t.maxSteps and O.iter >= t.maxSteps:
+        PARTIAL.append(os.path.join(t.outdir, tag + "-partial.npz"))
+        export_state(PARTIAL[0], SCENE, P, perc_axes=(0, 1), dim=2,
+                     extra_meta=dict(partial=True, ke_per_grain=ke))
+        O.pause()
         return
     stresses = [ctl.stress(w) for w in W]
     if tm >= nextReport[0]:
@@ -143,6 +153,10 @@ def stage():
 O.run()
 O.wait()
 guard.exit_status()
+if PARTIAL:
+    print(f"[{SCENE}] stopped at maxSteps = {int(t.maxSteps)} (t = {O.time:.4g}): partial state {PARTIAL[0]} "
+          f"(a check run, not a result)")
+    sys.exit(0)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 phi = float(np.sum(np.pi * diam ** 2 / 4) / (result["side"][0] * result["side"][1]))
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, KE/grain = {result['ke']:.3g}, "

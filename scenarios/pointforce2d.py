@@ -53,6 +53,7 @@ DEFAULTS = dict(
     checkEvery=100,    # iterPeriod of the stage PyRunner
     reportDt=10.0,     # progress line every reportDt time units
     maxOverlap=0.1,    # guard: largest overlap [d_p]
+    maxSteps=0,        # > 0: stop after this many steps with a '-partial' state (check runs)
     seed=1,
     outdir="out/pointforce2d",
 )
@@ -71,6 +72,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v: v > 0, "must be > 0"),
     ("checkEvery", lambda v: int(v) >= 1, "must be >= 1"),
     ("maxOverlap", lambda v: v > 0, "must be > 0"),
+    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0 (0: no limit)"),
 ))
 cp = contact_params(SCENE, P)
 rng = np.random.default_rng(int(t.seed))
@@ -114,12 +116,20 @@ def pick_target():
             return max(near, key=lambda i: O.bodies[i].state.pos[1])
     return grains[0]
 
+PARTIAL = []
+
 
 def stage():
     """The ONE stage runner: settle, apply the point force, settle again, export with Delta F_n."""
     tm = O.time
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
+        return
+    if t.maxSteps and O.iter >= t.maxSteps:
+        PARTIAL.append(os.path.join(t.outdir, tag + "-partial.npz"))
+        export_state(PARTIAL[0], SCENE, P, perc_axes=(1,), dim=2, gravity=GRAV, box_hi=(None, free_surface(), None),
+                     extra_meta=dict(partial=True, ke_per_grain=ke))
+        O.pause()
         return
     if tm >= S["next_report"]:
         S["next_report"] += t.reportDt
@@ -155,6 +165,10 @@ def stage():
 O.run()
 O.wait()
 guard.exit_status()
+if PARTIAL:
+    print(f"[{SCENE}] stopped at maxSteps = {int(t.maxSteps)} (t = {O.time:.4g}): partial state {PARTIAL[0]} "
+          f"(a check run, not a result)")
+    sys.exit(0)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 d = S["dfn"]
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, contacts = {len(d)}, "

@@ -59,6 +59,7 @@ DEFAULTS = dict(
     checkEvery=100,    # iterPeriod of the stage PyRunner
     reportDt=10.0,     # progress line every reportDt time units
     maxOverlap=0.1,    # guard: largest overlap [d_p]
+    maxSteps=0,        # > 0: stop after this many steps with a '-partial' state (check runs)
     seed=1,
     outdir="out/uniaxial2d",
 )
@@ -78,6 +79,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
     ("checkEvery", lambda v: int(v) >= 1, "must be >= 1"),
     ("maxOverlap", lambda v: v > 0, "must be > 0"),
+    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0 (0: no limit)"),
 ))
 cp = contact_params(SCENE, P)
 rng = np.random.default_rng(int(t.seed))
@@ -113,6 +115,8 @@ result = {}
 print(f"[{SCENE}] N = {n} grains, L = {Lx:g}, H0 = {H0:.2f}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g})")
 sys.stdout.flush()
 
+PARTIAL = []
+
 
 def stage():
     """The ONE stage runner: ramp/hold the stress, guard, report, stop and export."""
@@ -120,6 +124,12 @@ def stage():
     ctl.apply(ramp(tm, t.tRamp, t.sigma))
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
+        return
+    if t.maxSteps and O.iter >= t.maxSteps:
+        PARTIAL.append(os.path.join(t.outdir, tag + "-partial.npz"))
+        export_state(PARTIAL[0], SCENE, P, perc_axes=(1,), dim=2, periodic=(True, False, False),
+                     extra_meta=dict(partial=True, ke_per_grain=ke))
+        O.pause()
         return
     stresses = [ctl.stress(w) for w in W]
     if tm >= nextReport[0]:
@@ -143,6 +153,10 @@ def stage():
 O.run()
 O.wait()
 guard.exit_status()
+if PARTIAL:
+    print(f"[{SCENE}] stopped at maxSteps = {int(t.maxSteps)} (t = {O.time:.4g}): partial state {PARTIAL[0]} "
+          f"(a check run, not a result)")
+    sys.exit(0)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 phi = float(np.sum(np.pi * diam ** 2 / 4) / (Lx * result["gap"]))
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, KE/grain = {result['ke']:.3g}, "
