@@ -20,7 +20,11 @@ canonical order). At that point the contact forces and geometry were computed
 from the positions x_n of the step, and Newton has already moved bodies to
 x_{n+1} = x_n + v_{n+1/2} dt. The exporter stores ``x_n = pos - vel dt``
 (exact for the leapfrog update, blocked DOFs included), so positions and
-contact geometry belong to the same step, and ``step = O.iter - 1``.
+contact geometry belong to the same step. Inside a PyRunner YADE has not yet
+advanced its counters (checked on 2023.02a: a runner sees ``O.iter = n``,
+``O.time = n dt`` and positions x_{n+1}), so ``step = O.iter`` and
+``time = O.time`` are those of x_n. Do not call it from the main thread after
+``O.wait()`` (the counters have then advanced).
 Positions are wrapped into the cell along periodic axes.
 """
 
@@ -179,7 +183,7 @@ def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, df
                 if v is not None:
                     arr[a] = float(v)
     meta = dict(
-        scene=scene, params=dict(params), time=float(O.time - dt), step=int(O.iter - 1),
+        scene=scene, params=dict(params), time=float(O.time), step=int(O.iter),
         dt=float(dt), seed=params.get("seed") if seed is None else seed,
         yade_version=_yade_version(), granperc_version=granperc.__version__,
         walls=[w.as_dict() for w in walls],
