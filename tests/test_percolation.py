@@ -237,3 +237,17 @@ def test_against_igraph_on_a_larger_network():
     assert p.percolates.sum() == np.count_nonzero(grid <= p.r_span_max)
     # r_span is a weight of the graph (the bottleneck triplet)
     assert np.min(np.abs(g.weight - p.r_span_max)) < 1e-12
+
+
+def test_point_force_variant_and_path_input(tmp_path):
+    st = chain_state(polyline([35], seg=3))
+    m = st.n_contacts
+    st.dfn = np.full(m, 0.3)
+    path = st.save(tmp_path / "chain.npz")
+    p = Percolation(weight="dfn").compute(path)
+    assert p.r_span[1] == pytest.approx(np.cos(np.deg2rad(35)), abs=1e-12)
+    # a contact whose force did not grow breaks the only path
+    st.dfn[2] = -0.1
+    with pytest.raises(UndefinedError, match="no path joins"):
+        Percolation(weight="dfn").compute(st)
+    assert Percolation(weight="fn").compute(st).r_span[1] == pytest.approx(np.cos(np.deg2rad(35)))
