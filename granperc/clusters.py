@@ -53,7 +53,8 @@ class SeededClusters:
         How many of the seeds whose cluster spans at some grid level are
         searched in full (for the spanning part of Fbar_n, N and of
         :attr:`sizes`); the seed with the largest spanning threshold is
-        always added. "all": every seed, exact.
+        always added. "all": every seed, exact. 0: no full search, so
+        Fbar and N are NaN wherever some cluster spans.
     n_theta : int
         Number of orientation bins over [0, 180) degrees for :attr:`P_cl`.
     weight : {"fn", "dfn"}
@@ -97,6 +98,9 @@ class SeededClusters:
         its cluster, over the non-spanning clusters.
     n_spanning : (n_r,) int
         Number of seeds whose cluster spans at each r.
+    notes : dict {axis: str}
+        For each percolation axis on which no cluster can span because no
+        contact touches one of its boundaries, the reason ('' otherwise).
     n_grains : int
         Grains in the state.
     mean_force : float
@@ -156,6 +160,10 @@ class SeededClusters:
             k = max(1, int(round(self.seed_fraction * nd)))
             seeds = np.sort(rng.choice(nd, size=k, replace=False)).astype(np.int64)
         self.seeds = seeds
+        self.notes = {}
+        for ax in st.perc_axes:
+            miss = [g.boundary_name(ax, sd) for sd in (-1, 1) if not g.touches(ax, sd).any()]
+            self.notes[ax] = ("no contact touches " + " or ".join(miss)) if miss else ""
         t = spanning_threshold(g)[seeds]
         self.threshold = t
         i_span = np.searchsorted(r, t + R_TOL, side="right").astype(np.int64)

@@ -86,6 +86,8 @@ def test_rg_unwrapped_across_periodic_boundary():
     c = SeededClusters(r=R, seed_fraction="all").compute(st)
     # no boundary touched: nothing spans; sizes 1..5 twice; R_g of s + 1 points
     assert not c.spanning.any()
+    assert c.notes[1] == "no contact touches boundary y- or boundary y+"
+    assert np.isfinite(c.Fbar).all() and c.n_spanning.sum() == 0
     rg = np.mean([np.sqrt(((s + 1) ** 2 - 1) / 12) for s in range(1, 6)])
     assert c.Rg == pytest.approx([rg] * 3)
 
