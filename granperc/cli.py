@@ -278,7 +278,13 @@ def cmd_fss(args):
         ax = plot.plot_curve(r, P, ax=ax, label=f"L = {L:g}", ylabel="percolation probability P")
     plot.savefig(ax, os.path.join(out, "P_vs_r.png"))
     figures.append("P_vs_r.png")
-    plot.savefig(plot.plot_collapse(f.collapse_P(), f.sizes, ylabel="P"), os.path.join(out, "collapse_P.png"))
+    cp = f.collapse_P()
+    xs = np.concatenate([x[(y > 0.005) & (y < 0.995)] for x, y in cp])
+    xlim = None
+    if len(xs) and np.ptp(xs) > 0:
+        pad = 0.5 * np.ptp(xs)
+        xlim = (float(xs.min() - pad), float(xs.max() + pad))
+    plot.savefig(plot.plot_collapse(cp, f.sizes, ylabel="P", xlim=xlim), os.path.join(out, "collapse_P.png"))
     figures.append("collapse_P.png")
     if S is not None and np.isfinite(f.gamma_over_nu):
         plot.savefig(plot.plot_collapse(f.collapse_S(), f.sizes, ylabel=r"$S\,L^{-\gamma/\nu}$", logy=True),

@@ -81,11 +81,14 @@ def plot_S(curves, ax=None, label=None, logy=True, **kw):
     return ax
 
 
-def plot_collapse(collapsed, sizes, ax=None, ylabel="P", xlabel=r"$(r - r_c)\,L^{1/\nu}$", logy=False):
+def plot_collapse(collapsed, sizes, ax=None, ylabel="P", xlabel=r"$(r - r_c)\,L^{1/\nu}$", logy=False,
+                  xlim=None):
     """Data collapse: one curve (x, y) per system size, labelled by L; return ax."""
     ax = _axes(ax)
     for (x, y), L in zip(collapsed, sizes):
         ax.plot(x, y, marker=".", markersize=3, linewidth=0.8, label=f"L = {L:g}")
+    if xlim is not None:
+        ax.set_xlim(*xlim)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if logy:
