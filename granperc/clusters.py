@@ -107,7 +107,7 @@ class SeededClusters:
         Mean force of all contacts of the graph.
     """
 
-    def __init__(self, r=None, seed_fraction=0.1, seed=0, spanning_sample=64,
+    def __init__(self, r=None, seed_fraction=0.1, seed=0, spanning_sample=256,
                  n_theta=36, weight="fn"):
         self.r = check_r_grid(r)
         if isinstance(seed_fraction, str):
