@@ -125,13 +125,15 @@ class WallProfiles:
         with np.errstate(invalid="ignore", divide="ignore"):
             self.theta = np.bincount(bin_of[has], weights=mean_w[has], minlength=nb) / self.counts
         self.theta = np.where(self.counts > 0, self.theta, np.nan)
-        # sigma
-        if st.dim == 2:
-            depth = 1.0
-        else:
-            other = [ax for ax in range(3) if ax != ga and ax != st.walls[sel[0]].axis]
-            depth = float(st.box_size[other[0]])
-        area = self.bin_width * depth * len(sel)
+        # sigma: wall area of a bin, summed over the selected walls
+        depth = 0.0
+        for k in sel:
+            if st.dim == 2:
+                depth += 1.0
+            else:
+                other = [ax for ax in range(3) if ax != ga and ax != st.walls[k].axis]
+                depth += float(st.box_size[other[0]])
+        area = self.bin_width * depth
         if st.force is None:
             self.sigma_yz = np.full(nb, np.nan)
             self.notes += "the state has no per-particle force field: sigma_yz undefined"

@@ -65,3 +65,26 @@ def test_missing_inputs():
         WallProfiles(walls=["right"]).compute(silo())
     with pytest.raises(GranpercError, match="bin_width"):
         WallProfiles(bin_width=0)
+
+
+def test_3d_periodic_wall_unwrapped_and_area():
+    """3D: wall y- on a box periodic in x (length 5); chains cross the x boundary at 30 degrees up."""
+    a = np.deg2rad(30.0)
+    d = np.array([0.6 * np.cos(a), 0.8 * np.cos(a), np.sin(a)])
+    pos, wall, cont, force = [], [], [], []
+    for k in range(11):
+        w = np.array([4.7, 0.0, float(k)])
+        pts = [w, w + d, w + 2 * d]
+        base = len(pos)
+        pos += [np.array([np.mod(p[0], 5.0), p[1], p[2]]) for p in pts]
+        wall += [0, -1, -1]
+        cont += [(base, base + 1), (base + 1, base + 2)]
+        force += [(0.0, 0.3, -2.0), (0, 0, 0), (0, 0, 0)]
+    st = State.from_arrays(np.array(pos), np.full(33, 0.5), cont, np.ones(22), dim=3,
+                           box_lo=[0, -0.5, -0.5], box_hi=[5, 4, 10.5], periodic=(True, False, False),
+                           perc_axes=(2,), wall=wall, walls=[Wall("y-", 1, -1)], gravity=[0, 0, -1],
+                           force=np.array(force, float))
+    assert np.any(np.array(pos)[:, 0] < 1)  # some chains were wrapped
+    w = WallProfiles(r=0.9).compute(st)
+    assert w.theta == pytest.approx([30.0]) and w.counts.tolist() == [11]
+    assert w.sigma_yz == pytest.approx([11 * 2.0 / (11.0 * 5.0)])
