@@ -86,3 +86,21 @@ def test_all_skipped_and_bad_paths(tmp_path):
         EnsembleAnalysis().compute([bent_chain(0.5, wall_contacts=False)])
     with pytest.raises(StateError, match="no such file"):
         EnsembleAnalysis().compute([str(tmp_path / "missing.npz")])
+
+
+def test_progress_bar_draws_counts_only_when_enabled():
+    import io
+
+    from granperc.progress import Progress
+
+    buf = io.StringIO()
+    with Progress(4, desc="states", stream=buf, enabled=True, width=8, min_interval=0) as bar:
+        for _ in range(4):
+            bar.update()
+    text = buf.getvalue()
+    assert text.count("\r") == 5 and "[####....] 2/4" in text and "[########] 4/4" in text
+    assert text.rstrip().endswith("states") and text.endswith("\n")
+    quiet = io.StringIO()  # not a terminal: nothing drawn by default
+    with Progress(3, stream=quiet) as bar:
+        bar.update(3)
+    assert quiet.getvalue() == ""
