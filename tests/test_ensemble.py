@@ -104,3 +104,13 @@ def test_progress_bar_draws_counts_only_when_enabled():
     with Progress(3, stream=quiet) as bar:
         bar.update(3)
     assert quiet.getvalue() == ""
+
+
+def test_point_force_variant_uses_positive_dfn_only():
+    st = bent_chain(0.6)
+    st.dfn = np.array([1.0, 2.0, 0.5, 1.0])
+    e = EnsembleAnalysis(r=[0.0, 0.5, 0.7], weight="dfn", seed_fraction="all").compute([st])
+    assert e.rspan["r_span"][0] == pytest.approx(0.6) and list(e.curves["P"]) == [1, 1, 0]
+    st.dfn = np.array([1.0, -2.0, 0.5, 1.0])  # the force on contact 1-2 fell: the chain is cut
+    e = EnsembleAnalysis(r=[0.0, 0.5, 0.7], weight="dfn", seed_fraction="all").compute([st])
+    assert e.n_nonperc == 1 and list(e.curves["P"]) == [0, 0, 0]
