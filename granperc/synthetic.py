@@ -41,6 +41,9 @@ __all__ = ["jammed_packing", "cached_packing", "coordination"]
 #: Default packing fraction per dimension: a few percent above random close
 #: packing of this polydispersity in the walled cell (measured; see docs/benchmarks.md).
 DEFAULT_PHI = {2: 0.85, 3: 0.655}
+#: Default FIRE tolerance per dimension (rms net force / mean contact force):
+#: 3D relaxes much more slowly near jamming, so it stops earlier.
+DEFAULT_FTOL = {2: 1e-3, 3: 1e-2}
 #: Default normal stiffness (SPEC section 1), m_p g / d_p.
 K_N = 1.336e5
 
@@ -57,7 +60,7 @@ def jammed_packing(
     k: float = K_N,
     d_min: float = 0.8,
     d_max: float = 1.2,
-    ftol: float = 1e-3,
+    ftol: Optional[float] = None,
     max_iter: int = 20000,
     skin: float = 0.25,
     verbose: bool = False,
@@ -95,7 +98,8 @@ def jammed_packing(
     ftol : float
         Convergence: the root-mean-square net force on the grains below
         ``ftol`` times the mean contact force (the largest net force is
-        reported in ``meta["packing"]["residual_max"]``).
+        reported in ``meta["packing"]["residual_max"]``). Default
+        :data:`DEFAULT_FTOL`.
     max_iter : int
         Most FIRE steps; reaching it raises :class:`GranpercError`.
     skin : float
@@ -127,6 +131,7 @@ def jammed_packing(
     if not (aspect > 0):
         raise GranpercError(f"jammed_packing: aspect must be > 0, got {aspect}")
     phi = DEFAULT_PHI[dim] if phi is None else float(phi)
+    ftol = DEFAULT_FTOL[dim] if ftol is None else float(ftol)
     phi_max = 0.95 if dim == 2 else 0.80
     if not (0.0 < phi < phi_max):
         raise GranpercError(f"jammed_packing: phi must be in (0, {phi_max}) for dim={dim}, got {phi}")
