@@ -181,7 +181,7 @@ class SeededClusters:
         i_start[sampled] = 0
         ekey = np.searchsorted(r, g.weight + R_TOL, side="right").astype(np.int64)
         sizes, acc, pcl = seed_clusters(
-            g.indptr, g.edges[:, 1].copy(), ekey, n_r, seeds, i_start, i_span,
+            g.indptr, g.indices, ekey, n_r, seeds, i_start, i_span,
             g.src, g.dst, g.branch, st.pos, st.wall < 0, g.force, self.n_theta)
         self.sizes = sizes
         self._acc = acc

@@ -79,7 +79,7 @@ class TripletGraph:
     Directed contact ``d`` of kept contact ``k = d // 2`` is ``i->j`` for
     ``d = 2k`` and ``j->i`` for ``d = 2k + 1``, so ``d ^ 1`` is its reverse.
     The edge list is sorted by source, so it is a CSR structure
-    (:attr:`indptr`) without further work.
+    (:attr:`indptr`, :attr:`indices` = ``edges[:, 1]``) without further work.
     """
 
     def __init__(self, weight: str = "fn", contact_mask=None):
@@ -161,6 +161,7 @@ class TripletGraph:
         a, bb, w = a[ok], bb[ok], w[ok]
         self.edges = np.column_stack([a, bb]) if len(a) else np.zeros((0, 2), dtype=np.int64)
         self.weight = w
+        self.indices = np.ascontiguousarray(self.edges[:, 1])
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(a, minlength=nd))]).astype(np.int64)
 
     # ---------------------------------------------------------------- derived

@@ -36,7 +36,7 @@ def bottleneck_from(g: TripletGraph, axis: int, side: int) -> np.ndarray:
     """
     key = ("B", int(axis), int(side))
     if key not in g._cache:
-        g._cache[key] = widest_from(g.indptr, g.edges[:, 1].copy(), g.weight, g.touches(axis, side))
+        g._cache[key] = widest_from(g.indptr, g.indices, g.weight, g.touches(axis, side))
     return g._cache[key]
 
 

@@ -112,7 +112,7 @@ class WallProfiles:
         self.n_seeds = len(seeds)
         if len(seeds):
             ekey = (g.weight >= self.r - R_TOL).astype(np.int64)
-            s_sum, s_cnt = wall_angles(g.indptr, g.edges[:, 1].copy(), ekey, 1, seeds,
+            s_sum, s_cnt = wall_angles(g.indptr, g.indices, ekey, 1, seeds,
                                        g.src, g.dst, g.branch, st.pos, -down)
             tot = np.bincount(g.src[seeds], weights=s_sum, minlength=st.n_particles)[wall_rows]
             cnt = np.bincount(g.src[seeds], weights=s_cnt, minlength=st.n_particles)[wall_rows]
