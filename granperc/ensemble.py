@@ -27,14 +27,15 @@ Cost: one graph build, one percolation and one cluster pass per state
 
 from __future__ import annotations
 
-import math
 import os
-from typing import Callable, Iterable, List, Optional, Sequence
+from typing import Iterable, List, Optional, Sequence
 
 import numpy as np
 
+from .clusters import SeededClusters
 from .errors import GranpercError, UndefinedError
-from .graph import check_r_grid
+from .graph import TripletGraph, check_r_grid
+from .percolation import Percolation, axis_status
 from .progress import Progress
 from .state import AXIS_NAMES, State, coerce_state
 
@@ -71,10 +72,6 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
     StateError
         If a path is not a readable state (bad input, not a skipped state).
     """
-    from .clusters import SeededClusters
-    from .graph import TripletGraph
-    from .percolation import Percolation
-
     r = check_r_grid(r)
     st = _resolve(source)
     out = {"status": "ok", "note": "", "r_span": {}, "notes": {}, "n_grains": st.n_grains,
@@ -92,8 +89,6 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
         if not defined:
             out.update(status="skipped", note=str(exc))
             return out
-        from .percolation import axis_status
-
         for ax in st.perc_axes:
             out["r_span"][ax], out["notes"][ax] = axis_status(g, ax)
         out.update(status="nonperc", note="does not percolate at any r >= 0")
@@ -185,7 +180,6 @@ class EnsembleAnalysis:
         self.weight = weight
         self.progress = progress
         if clusters:  # validate the cluster settings now, not in a worker
-            from .clusters import SeededClusters
             SeededClusters(r=self.r, seed_fraction=seed_fraction, seed=self.seed, spanning_sample=spanning_sample)
 
     def compute(self, states: Iterable, names: Optional[Sequence[str]] = None) -> "EnsembleAnalysis":
