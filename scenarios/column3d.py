@@ -73,6 +73,7 @@ DEFAULTS = dict(
     reportDt=5.0,        # progress line every reportDt
     binWidth=2.0,        # wall-profile bin height [d_p] (paper ~11)
     maxOverlap=0.1,      # guard: largest overlap [d_p]
+    maxSteps=0,          # > 0: stop after this many steps (check run of a large table; no final state)
     seed=1,
     outdir="out/column3d",
 )
@@ -96,6 +97,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("checkDt", lambda v: v > 0, "must be > 0"),
     ("binWidth", lambda v: v > 0, "must be > 0"),
     ("maxOverlap", lambda v: v > 0, "must be > 0"),
+    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0"),
 ))
 cp = contact_params(SCENE, P)
 
@@ -126,10 +128,16 @@ def profile(surf):
     """Force per unit area of the grains on the stationary wall, in height bins up to ``surf``."""
     return wall_profile(STILL, geom.gaxis, geom.floor, surf, t.binWidth, t.length)
 
+CHECK_RUN = []  # set when maxSteps stopped the run
+
 
 def stage():
     """The ONE stage runner: pour -> settle -> shear (moving side wall) -> states in steady state."""
     tm = O.time
+    if t.maxSteps and O.iter >= t.maxSteps:
+        CHECK_RUN.append(O.iter)
+        O.pause()
+        return
     if phase[0] == "pour":
         rain.step()
         if rain.filled:
@@ -199,6 +207,11 @@ def stage():
 O.run()
 O.wait()
 guard.exit_status()
+if CHECK_RUN:
+    print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}; "
+          f"no final state written")
+    sys.stdout.flush()
+    sys.exit(0)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 nb = min(len(z) for z, _ in S["prof"])
 zmean = S["prof"][0][0][:nb]

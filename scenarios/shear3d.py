@@ -64,7 +64,7 @@ DEFAULTS = dict(
     Ly=6.0,              # final gap between the walls' inner faces [d_p] (paper 20)
     Lz=6.0,              # period along z (vorticity), rounded to an even number of rows [d_p] (paper 21)
     phi=0.595,           # volume fraction at which the gap is fixed
-    phi0=0.1,            # initial volume fraction
+    phi0=0.05,           # initial volume fraction (0.1 with spacing 1.5 is near the 3D RSA limit: slow to place)
     spacing=1.5,         # minimum initial centre spacing [d_p]
     compRate=0.2,        # compression rate: each wall moves at compRate * h / 2 [1/sqrt(d_p/g)]
     Vw=0.5,              # wall speed: top +Vw, bottom -Vw along x [sqrt(g d_p)]
@@ -75,6 +75,7 @@ DEFAULTS = dict(
     checkDt=0.05,        # time between stage-runner calls [sqrt(d_p/g)]
     reportDt=2.0,        # progress line every reportDt
     maxOverlap=0.1,      # guard: largest overlap [d_p]
+    maxSteps=0,          # > 0: stop after this many steps (check run of a large table; no final state)
     seed=1,
     outdir="out/shear3d",
 )
@@ -97,6 +98,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v: v > 0, "must be > 0"),
     ("checkDt", lambda v: v > 0, "must be > 0"),
     ("maxOverlap", lambda v: v > 0, "must be > 0"),
+    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0"),
 ))
 if t.Vw <= 0 and t.strainEnd > 0:
     guard.die(f"{SCENE}: parameter Vw = {t.Vw!r} is invalid: a strain of {t.strainEnd:g} needs Vw > 0")
@@ -168,10 +170,16 @@ def stresses():
     sxy = 0.5 * (bot.contact_force()[0] - top.contact_force()[0]) / AREA
     return syy, sxy
 
+CHECK_RUN = []  # set when maxSteps stopped the run
+
 
 def stage():
     """The ONE stage runner: compress to phi -> shear at constant volume -> states in steady state."""
     tm = O.time
+    if t.maxSteps and O.iter >= t.maxSteps:
+        CHECK_RUN.append(O.iter)
+        O.pause()
+        return
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
@@ -232,6 +240,11 @@ def stage():
 O.run()
 O.wait()
 guard.exit_status()
+if CHECK_RUN:
+    print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}; "
+          f"no final state written")
+    sys.stdout.flush()
+    sys.exit(0)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 ss = np.array(S["samples"]) if S["samples"] else np.full((1, 2), np.nan)
 syy_m, sxy_m = float(np.mean(ss[:, 0])), float(np.mean(ss[:, 1]))

@@ -58,6 +58,7 @@ DEFAULTS = dict(
     reportDt=10.0,       # progress line every reportDt
     binWidth=2.0,        # wall-profile bin height [d_p] (paper ~11)
     maxOverlap=0.1,      # guard: largest overlap [d_p]
+    maxSteps=0,          # > 0: stop after this many steps (check run of a large table; no final state)
     seed=1,
     outdir="out/silo2d",
 )
@@ -76,6 +77,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("checkDt", lambda v: v > 0, "must be > 0"),
     ("binWidth", lambda v: v > 0, "must be > 0"),
     ("maxOverlap", lambda v: v > 0, "must be > 0"),
+    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0"),
 ))
 cp = contact_params(SCENE, P)
 
@@ -102,10 +104,16 @@ print(f"[{SCENE}] 2W = {t.width:g}, H = {t.height:g}, dt = {O.dt:.4g} (t_coll/{t
       f"wall spheres = {sum(len(w.members) for w in (geom.left, geom.right, geom.bottom))}")
 sys.stdout.flush()
 
+CHECK_RUN = []  # set when maxSteps stopped the run
+
 
 def stage():
     """The ONE stage runner: pour (raining insertion) -> settle (KE/grain) -> export."""
     tm = O.time
+    if t.maxSteps and O.iter >= t.maxSteps:
+        CHECK_RUN.append(O.iter)
+        O.pause()
+        return
     if phase[0] == "pour":
         rain.step()
         if rain.filled:
@@ -149,6 +157,11 @@ def stage():
 O.run()
 O.wait()
 guard.exit_status()
+if CHECK_RUN:
+    print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}; "
+          f"no final state written")
+    sys.stdout.flush()
+    sys.exit(0)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(rain.grains)}, "
       f"fill height = {result['fill']:.3f} (target {t.height:g}), KE/grain = {result['ke']:.3g}, "
