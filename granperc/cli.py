@@ -183,7 +183,7 @@ def _write_ensemble(outdir, ens, prog):
 
 
 def _system_size(ens):
-    """L of an ensemble: each state's meta 'L', else its box size along its first percolation axis."""
+    """L of an ensemble: each state's meta 'L' (or meta params 'L'), else its box size along its first percolation axis."""
     vals = []
     for res in ens.used_results:
         L = res.get("meta_L")

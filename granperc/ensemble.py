@@ -76,7 +76,7 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
     st = _resolve(source)
     out = {"status": "ok", "note": "", "r_span": {}, "notes": {}, "n_grains": st.n_grains,
            "n_contacts": st.n_contacts, "percolates": np.zeros(len(r), dtype=bool),
-           "meta_L": st.meta.get("L") if isinstance(st.meta, dict) else None,
+           "meta_L": _meta_size(st.meta),
            "box": st.box_size.tolist(), "perc_axes": list(st.perc_axes)}
     g = TripletGraph(weight=weight).compute(st)
     try:
@@ -274,6 +274,19 @@ class EnsembleAnalysis:
     def n_nonperc(self) -> int:
         """Used configurations that percolate at no r >= 0."""
         return int(sum(res["status"] == "nonperc" for res in self.used_results))
+
+
+def _meta_size(meta):
+    """System size recorded by the producer: meta "L", else meta["params"]["L"] (YADE scenes), else None."""
+    if not isinstance(meta, dict):
+        return None
+    for v in (meta.get("L"), (meta.get("params") or {}).get("L") if isinstance(meta.get("params"), dict) else None):
+        try:
+            if v is not None and np.isfinite(float(v)):
+                return float(v)
+        except (TypeError, ValueError):
+            pass
+    return None
 
 
 def _name(source, i):

@@ -114,3 +114,15 @@ def test_point_force_variant_uses_positive_dfn_only():
     st.dfn = np.array([1.0, -2.0, 0.5, 1.0])  # the force on contact 1-2 fell: the chain is cut
     e = EnsembleAnalysis(r=[0.0, 0.5, 0.7], weight="dfn", seed_fraction="all").compute([st])
     assert e.n_nonperc == 1 and list(e.curves["P"]) == [0, 0, 0]
+
+
+def test_system_size_from_metadata():
+    from granperc.ensemble import _meta_size
+
+    assert _meta_size({"params": {"L": 20.0}}) == 20.0  # YADE scenes
+    assert _meta_size({"L": 40, "params": {"L": 1}}) == 40.0  # RGG and explicit L win
+    assert _meta_size({"params": {"L": "big"}}) is None and _meta_size({}) is None
+    st = bent_chain(0.5)
+    st.meta = {"params": {"L": 7.5}}
+    e = EnsembleAnalysis(r=[0.0], clusters=False).compute([st])
+    assert e.results[0]["meta_L"] == 7.5
