@@ -3,7 +3,9 @@
 The checker below is written from the SPEC's definitions with plain Python
 sets, dicts and BFS; it shares no code with granperc's analysis modules (it
 only reads the State and uses the documented numbering of directed
-contacts: kept contact q in state order, 2q = i->j, 2q+1 = j->i).
+contacts: kept contact q is state row ``contact_rows[q]``, 2q = i->j,
+2q+1 = j->i; the checker verifies that those rows are exactly the non
+wall-wall contacts, each once).
 """
 
 import math
@@ -14,6 +16,7 @@ import pytest
 
 from granperc.clusters import SeededClusters
 from granperc.errors import UndefinedError
+from granperc.graph import TripletGraph
 from granperc.percolation import Percolation
 from granperc.state import State, Wall
 
@@ -73,11 +76,13 @@ class Brute:
         self.st = st
         row = {int(p): r for r, p in enumerate(st.ids)}
         self.isw = [int(w) >= 0 for w in st.wall]
+        pairs = [(row[a], row[b]) for a, b in st.contacts.tolist()]
+        kept = [q for q, (i, j) in enumerate(pairs) if not (self.isw[i] and self.isw[j])]
+        order = TripletGraph().compute(st).contact_rows.tolist()  # numbering only
+        assert sorted(order) == kept
         self.D, self.force = [], []
-        for q, (a, b) in enumerate(st.contacts.tolist()):
-            i, j = row[a], row[b]
-            if self.isw[i] and self.isw[j]:
-                continue
+        for q in order:
+            i, j = pairs[q]
             self.D += [(i, j), (j, i)]
             self.force.append(float(st.fn[q]))
         self.nd = len(self.D)

@@ -100,6 +100,13 @@ def test_reversal_symmetry_random():
                            dim=2, box_lo=[0, 0, 0], box_hi=[6, 6, 0], perc_axes=(0, 1))
     g = TripletGraph().compute(st)
     assert g.n_edges > 100
+    # kept contacts: every row once (Morton order), directed pairs in stored order
+    assert np.array_equal(np.sort(g.contact_rows), np.arange(st.n_contacts))
+    ci = st.contact_index()[g.contact_rows]
+    assert np.array_equal(g.src[0::2], ci[:, 0]) and np.array_equal(g.dst[0::2], ci[:, 1])
+    assert np.allclose(g.force, st.fn[g.contact_rows])
+    mid = st.pos[ci[:, 0]] + 0.5 * st.branch_vectors(ci)
+    assert np.mean(np.linalg.norm(np.diff(mid, axis=0), axis=1)) < 0.8  # neighbours in memory are close (state order: 1.09)
     fwd = {(a, b): w for (a, b), w in zip(g.edges.tolist(), g.weight.tolist())}
     for (a, b), w in fwd.items():
         assert fwd[(b ^ 1, a ^ 1)] == w
