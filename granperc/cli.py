@@ -563,7 +563,7 @@ def build_parser():
                        description="Random geometric graphs at a few small sizes through 'rgg' and 'fss' "
                        "(under a minute).")
     q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory")
-    q.add_argument("--sizes", type=float, nargs="+", default=[10.0, 14.0, 20.0], help="system sizes (default 10 14 20)")
+    q.add_argument("--sizes", type=float, nargs="+", default=[10.0, 20.0, 40.0], help="system sizes (default 10 20 40)")
     q.add_argument("--count", type=_positive_int, default=40, help="graphs per size (default 40)")
     q.add_argument("--seed", type=int, default=0)
     q.add_argument("--jobs", type=_positive_int, default=1)
