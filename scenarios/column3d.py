@@ -45,6 +45,7 @@ Units: d_p = m_p = g = 1; stress in m_p g/d_p^2. Exit status 0 on success;
 import math
 import os
 import sys
+import time
 
 import numpy as np
 from yade import O, PyRunner
@@ -204,8 +205,10 @@ def stage():
             O.pause()
 
 
+WALL0 = time.time()
 O.run()
 O.wait()
+WALL = time.time() - WALL0
 guard.exit_status()
 if CHECK_RUN:
     print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}; "
@@ -224,5 +227,7 @@ print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(rain.g
       + ", ".join(f"{a:.3g}" for a in pmean[:, geom.gaxis]))
 for path, strain, fill, sa in S["states"]:
     print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  fill height = {fill:.3f}  Sa = {sa:.3e}")
+print(f"[{SCENE}] cost: {WALL:.1f} s wall time for {O.iter} steps of {len(O.bodies)} bodies "
+      f"({len(O.bodies) * O.iter / max(WALL, 1e-9):.3g} body-steps/s)")
 sys.stdout.flush()
 sys.exit(0)

@@ -48,6 +48,7 @@ compression not finished by tMax).
 import math
 import os
 import sys
+import time
 
 import numpy as np
 from yade import O, PyRunner
@@ -237,8 +238,10 @@ def stage():
             O.pause()
 
 
+WALL0 = time.time()
 O.run()
 O.wait()
+WALL = time.time() - WALL0
 guard.exit_status()
 if CHECK_RUN:
     print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}; "
@@ -255,5 +258,7 @@ print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, strain = {S['states'
       f"mu_eff = {sxy_m / syy_m:.3f}, gammadot = {gd:.4g}, Sa = {sa:.3e}, I = {math.sqrt(sa):.3e}")
 for path, strain, syy, sxy, sa in S["states"]:
     print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  sigma_yy = {syy:.4g}  Sa = {sa:.3e}")
+print(f"[{SCENE}] cost: {WALL:.1f} s wall time for {O.iter} steps of {len(O.bodies)} bodies "
+      f"({len(O.bodies) * O.iter / max(WALL, 1e-9):.3g} body-steps/s)")
 sys.stdout.flush()
 sys.exit(0)

@@ -35,6 +35,7 @@ the run fails (instability, lost grains, not filled or settled by tMax).
 import math
 import os
 import sys
+import time
 
 import numpy as np
 from yade import O, PyRunner
@@ -154,8 +155,10 @@ def stage():
                    f"(target {t.keStop:g}) at t = {tm:.4g} > tMax = {t.tMax:g}")
 
 
+WALL0 = time.time()
 O.run()
 O.wait()
+WALL = time.time() - WALL0
 guard.exit_status()
 if CHECK_RUN:
     print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}; "
@@ -167,5 +170,7 @@ print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(rain.g
       f"fill height = {result['fill']:.3f} (target {t.height:g}), KE/grain = {result['ke']:.3g}, "
       f"grains left in the pouring region = {result['region']}, contacts = {result['contacts']}")
 print(f"[{SCENE}] state: {STATE}")
+print(f"[{SCENE}] cost: {WALL:.1f} s wall time for {O.iter} steps of {len(O.bodies)} bodies "
+      f"({len(O.bodies) * O.iter / max(WALL, 1e-9):.3g} body-steps/s)")
 sys.stdout.flush()
 sys.exit(0)
