@@ -1,0 +1,23 @@
+"""yadescripts: the YADE side of granperc (the only package that imports yade).
+
+One idea per module; scenes (``scenarios/*.py``) combine them:
+
+* :mod:`.model` -- the SPEC contact law, its parameters (published defaults,
+  t_coll, restitution, gamma_n from e_n), per-grain ViscElMat materials, masks,
+  the canonical engine list;
+* :mod:`.walls` -- particle walls (2D lines, 3D triangular lattices) as clumps:
+  fixed, force-driven or velocity-driven;
+* :mod:`.packing` -- seeded dilute initial packings (pure numpy) and grain creation;
+* :mod:`.controllers` -- force ramps, constant normal stress, constant volume, point force;
+* :mod:`.stop` -- KE per grain over grains only, strain, steady state;
+* :mod:`.guard` -- time-step check at set-up and the runtime stability guard;
+  clean non-zero exits;
+* :mod:`.params` -- readParamsFromTable with validation (unknown names, bad values);
+* :mod:`.export` -- granperc states from the running scene, positions and
+  contacts of the same step;
+* :mod:`.progress` -- progress lines (and the Savage number);
+* :mod:`.rain`, :mod:`.silo` -- raining insertion and silo geometry (3D and silo scenes).
+
+Importing this package does not import yade; the YADE-dependent functions
+import it when called.
+"""
