@@ -234,3 +234,22 @@ def test_2d_constraint(tmp_path):
     for ax, ang in zip(r["axis"], r["angle"]):     # orientation: a rotation about z only
         if abs(ang) > 1e-12:
             assert abs(ax[0]) < 1e-12 and abs(ax[1]) < 1e-12
+
+
+@needs_yade
+def test_restitution_option(tmp_path):
+    """``en`` derives gamma_n so the (unclipped) pair restitution is exactly e_n; YADE follows it."""
+    from yadescripts.model import MODEL_DEFAULTS, ContactParams
+    p = dict(MODEL_DEFAULTS, en=0.7)
+    cp = ContactParams.from_table(p)
+    assert cp.restitution(0.5) == pytest.approx(0.7, abs=1e-12)
+    assert cp.gamma_n == pytest.approx(116.6245, rel=1e-5)
+    assert cp.gamma_t == pytest.approx(cp.gamma_n / 2)
+    assert cp.kn == KN                                  # only the damping changes
+    body = COLLISION.replace("cp = PUBLISHED", "cp = PUBLISHED.with_restitution(0.7)").replace(
+        "cases = [(1.0, 1.0, False), (1.0, 1.2, False), (1.0, 1.0, True)]", "cases = [(1.0, 1.0, False)]")
+    (c,) = _run_script(tmp_path, body)
+    assert c["phys"]["cn"] == pytest.approx(cp.gamma_n * 0.5, rel=1e-12)
+    t_ref, e_ref = clipped_reference(KN, cp.gamma_n, 0.5)
+    assert c["e"] == pytest.approx(e_ref, rel=5e-3)
+    assert 0.7 < c["e"] < 0.73                          # clipping again lifts e a little

@@ -123,3 +123,23 @@ def test_pointforce2d(tmp_path):
     mine = (ci == k).any(axis=1)
     assert mine.any()
     assert np.sum(st.dfn[mine] * np.abs(n[mine, 1])) == pytest.approx(1.0, rel=0.2)
+
+
+@needs_yade
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["iso2d", "uniaxial2d", "shear2d", "pointforce2d"])
+def test_paper_table_starts(tmp_path, name):
+    """The paper-scale table line runs (checked for 3000 steps, not to the end): ~10 s each."""
+    from conftest import REPO, run_yade, write_table
+    rows = [ln.split() for ln in open(os.path.join(REPO, "scenarios", name + ".table"))
+            if ln.strip() and not ln.startswith("#")]
+    params = {k: v for k, v in zip(rows[0], rows[1]) if k != "description"}
+    params = {k: eval(v) for k, v in params.items()}  # table values are Python literals
+    params.update(maxSteps=3000, outdir=str(tmp_path))
+    r = run_yade(os.path.join("scenarios", name + ".py"), params, cwd=str(tmp_path), timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:]
+    (path,) = glob.glob(str(tmp_path / "*-partial.npz"))
+    st = load_state(path)
+    assert st.meta["partial"] is True and st.meta["step"] == 3000
+    assert st.meta["params"]["kn"] == 1.336e5 and st.meta["params"]["dtDiv"] == 50.0
+    assert st.n_grains > 5000
