@@ -131,9 +131,11 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
     sizes = np.full((ns, n_r), -1, dtype=np.int32)
     acc = np.zeros((11, n_r))
     pcl = np.zeros((n_r, n_theta))
-    key = np.zeros(nv, dtype=np.int64)
-    vstamp = np.zeros(nv, dtype=np.int64)   # key valid for this seed
-    fstamp = np.zeros(nv, dtype=np.int64)   # finalised for this seed
+    # keyt[v] = tag * kb + (bucket key of v) for the current seed's tag; older
+    # tags are smaller, and key kb - 1 marks a finalised vertex (one array
+    # instead of three: fewer random memory accesses)
+    kb = n_r + 2
+    keyt = np.zeros(nv, dtype=np.int64)
     cstamp = np.zeros(nc, dtype=np.int64)
     pstamp = np.zeros(npart, dtype=np.int64)
     upos = np.zeros((nv, 3))                # unwrapped position of dst(v)
@@ -164,6 +166,7 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
             continue
         isp = i_span[s]
         tag = s + 1
+        base = tag * kb
         seed = seeds[s]
         for i in range(i0, n_r):  # levels below i0 are never touched
             d_size[i] = 0.0
@@ -192,8 +195,7 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
         for c in range(3):
             upos[seed, c] = x0[c] + branch[seed, c]
             m0[c] = x0[c] + 0.5 * branch[seed, c]
-        key[seed] = n_r
-        vstamp[seed] = tag
+        keyt[seed] = base + n_r
         pool_node[npool] = seed
         pool_next[npool] = head[n_r]
         head[n_r] = npool
@@ -206,9 +208,9 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
                 continue
             head[k] = pool_next[h]
             v = pool_node[h]
-            if fstamp[v] == tag or key[v] != k:
+            if keyt[v] != base + k:
                 continue
-            fstamp[v] = tag
+            keyt[v] = base + kb - 1
             lev = k - 1 if k <= n_r else n_r - 1
             # undirected contact
             cc = v >> 1
@@ -248,18 +250,15 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
                     d_sxx[lev] += upos[v, c] * upos[v, c]
             # relax out-edges
             for e in range(indptr[v], indptr[v + 1]):
-                u = indices[e]
-                if fstamp[u] == tag:
-                    continue
                 cand = ekey[e]
                 if cand > k:
                     cand = k
                 if cand <= i0:
                     continue
-                if vstamp[u] == tag and key[u] >= cand:
+                u = indices[e]
+                if keyt[u] >= base + cand:
                     continue
-                vstamp[u] = tag
-                key[u] = cand
+                keyt[u] = base + cand
                 for c in range(3):
                     upos[u, c] = upos[v, c] + branch[u, c]
                 pool_node[npool] = u
@@ -329,6 +328,7 @@ def wall_angles(indptr, indices, ekey, kmin, seeds, src, dst, branch, pos, up):
     queue = np.empty(nv, dtype=np.int64)
     for s in range(ns):
         tag = s + 1
+        base = tag * kb
         seed = seeds[s]
         w = src[seed]
         pstamp[w] = tag
