@@ -52,3 +52,15 @@ def test_guard_stops_overlap(tmp_path):
     assert r.returncode == 3, r.stdout[-2000:]
     assert "granperc: FAILED: overlap too large" in r.stdout
     assert not list(tmp_path.glob("*.npz"))
+
+
+@needs_yade
+def test_unquoted_string_value(tmp_path):
+    """A string value without quotes is a parse error naming the cause, not a NameError traceback."""
+    from conftest import run_yade
+    table = tmp_path / "raw.table"
+    table.write_text("outdir\nout/x\n")
+    r = run_yade("scenarios/iso2d.py", cwd=str(tmp_path), extra_env={"YADE_BATCH": f"{table}:2"}, timeout=60)
+    assert r.returncode == 2, r.stdout[-2000:]
+    assert "cannot parse a value in the parameter table" in r.stdout and "quotes" in r.stdout
+    assert "Traceback" not in r.stdout

@@ -65,8 +65,11 @@ def read_params(scene: str, defaults: dict, checks=()):
         utils.readParamsFromTable(noTableOk=True, **full)
     except NameError as exc:
         msg = str(exc)
-        name = msg.split("`")[1].split("'")[0] if "`" in msg else msg
-        die(f"{scene}: unknown parameter {name!r} in the parameter table (known: {', '.join(sorted(full))})")
+        if msg.startswith("Parameter `"):
+            name = msg.split("`")[1].split("'")[0]
+            die(f"{scene}: unknown parameter {name!r} in the parameter table (known: {', '.join(sorted(full))})")
+        die(f"{scene}: cannot parse a value in the parameter table ({msg}); values are Python literals, "
+            f"strings need quotes, e.g. outdir='out/run1'")
     except (SyntaxError, ValueError, TypeError) as exc:
         die(f"{scene}: cannot parse the parameter table: {exc}")
     except RuntimeError as exc:
