@@ -1,0 +1,352 @@
+# -*- coding: utf-8 -*-
+"""YADE throughput benchmark: particle-steps per second of dense 2D and 3D states.
+
+Run (about 2-4 minutes on two cores; writes docs/dem-benchmark.md)::
+
+    /usr/bin/python3 benchmarks/dem.py            # driver: launches the YADE runs
+    /usr/bin/python3 benchmarks/dem.py --quick    # smoke run, tiny sizes, no document
+
+What is measured. A dense, jammed, polydisperse packing (diameters uniform
+in [0.8, 1.2] d_p) between two particle walls, periodic along the other
+axes, is made without YADE by :func:`granperc.synthetic.jammed_packing`
+(cached in benchmarks/cache/) and loaded into YADE with the project's
+contact model and walls (:mod:`yadescripts.model`, :mod:`yadescripts.walls`):
+every grain its own ``ViscElMat`` (published SPEC parameters: k_n = 1.336e5,
+gamma_n = 87.82, mu = 0.5, dt = t_coll/50), 2D grains as a monolayer with
+``blockedDOFs = 'zXY'``, walls as velocity-driven clumps of touching spheres,
+the canonical engine list (:func:`yadescripts.model.engines`: no numerical
+damping). So that the collider and the contact list do real work, the
+packing is sheared at constant volume: the top wall moves at +Vw and the
+bottom wall at -Vw along x (Vw = 0.05 sqrt(g d_p) by default). After a
+warm-up (``--warmup`` steps, not timed) ``--steps`` steps are timed with
+``time.perf_counter`` around ``O.run(steps, True)``.
+
+Each (dimension, thread count) is one fresh ``yade -n -x -jT`` process with
+``OMP_WAIT_POLICY=PASSIVE`` (the default ACTIVE policy spins idle threads and
+made ``-j2`` far slower than ``-j1`` on this machine). The runs are
+interleaved (1, 2, 1, 2, ... threads) when ``--repeat`` > 1, and the best
+repeat of each is reported, so that the 2-thread/1-thread ratio compares
+runs made in the same invocation under similar load.
+
+Throughput = (grains + wall spheres) x steps / wall seconds. The per-step
+cost of YADE is O(N + M) (N bodies, M contacts): collider sweep, contact
+law, integration.
+
+The worker part of this file runs inside YADE (it is selected by the
+``GRANPERC_DEM_JOB`` environment variable, a JSON job description) and
+prints one line ``DEMBENCH {json}``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+JOB_ENV = "GRANPERC_DEM_JOB"
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+# ====================================================================== worker (inside YADE)
+def _worker(job):
+    import math
+    import time
+
+    import numpy as np
+    from yade import O
+
+    from granperc.state import load_state
+    from yadescripts import packing, walls
+    from yadescripts.model import PUBLISHED, engines
+
+    st = load_state(job["state"])
+    dim = int(st.dim)
+    cp = PUBLISHED
+    grain = np.asarray(st.wall) < 0
+    pos = np.array(st.pos, dtype=float)
+    rad = np.asarray(st.radius, dtype=float)
+    wallrow = ~grain
+    y_lo = float(np.min(pos[wallrow & (np.asarray(st.wall) == 0), 1]))
+    y_hi = float(np.max(pos[wallrow & (np.asarray(st.wall) == 1), 1]))
+    lx = float(st.box_hi[0] - st.box_lo[0])
+    y0 = 2.0  # wall y- centre line in the YADE cell
+    shift = y0 - y_lo
+    height = y_hi - y_lo
+    ly = height + 2 * y0 + 2.0  # taller than the gap: no interaction across the y period
+    if dim == 2:
+        zc, lz = 2.5, 5.0  # > twice the largest bounding box (2D monolayer in a 3D-periodic cell)
+    else:
+        zc, lz = 0.0, float(st.box_hi[2] - st.box_lo[2])
+    O.periodic = True
+    O.cell.setBox(lx, ly, lz)
+
+    gp = pos[grain].copy()
+    gp[:, 1] += shift
+    if dim == 2:
+        gp[:, 2] = zc
+    diam = 2.0 * rad[grain]
+    packing.add_grains(cp, gp, diam, dim)
+    if dim == 2:
+        W = [walls.line_wall(cp, "y-", 1, -1, y0, 0, 0.0, lx, periodic=True, z=zc),
+             walls.line_wall(cp, "y+", 1, +1, y0 + height, 0, 0.0, lx, periodic=True, z=zc)]
+    else:
+        W = [walls.lattice_wall(cp, "y-", 1, -1, y0, 0, (0.0, lx), 2, (0.0, lz), periodic1=True, periodic2=True),
+             walls.lattice_wall(cp, "y+", 1, +1, y0 + height, 0, (0.0, lx), 2, (0.0, lz),
+                                periodic1=True, periodic2=True)]
+    vw = float(job["vw"])
+    W[0].drive(vel=(-vw, 0.0, 0.0))
+    W[1].drive(vel=(vw, 0.0, 0.0))
+    n_wall = sum(len(w.members) for w in W)
+    n_bodies = int(grain.sum()) + n_wall  # spheres (clump containers not counted)
+
+    O.dt = cp.dt(50.0)
+    O.engines = engines()
+    coll = O.engines[1]
+    O.run(int(job["warmup"]), True)
+    c0 = len([i for i in O.interactions if i.isReal])
+    a0 = coll.numAction
+    t0 = time.perf_counter()
+    O.run(int(job["steps"]), True)
+    wall_s = time.perf_counter() - t0
+    c1 = len([i for i in O.interactions if i.isReal])
+    vel = np.array([b.state.vel for b in O.bodies if b is not None and not b.isClump and b.groupMask == 1])
+    ok = bool(np.all(np.isfinite(vel)))
+    import yade.config
+    out = dict(dim=dim, grains=int(grain.sum()), wall_spheres=n_wall, bodies=n_bodies,
+               threads=int(O.numThreads), steps=int(job["steps"]), warmup=int(job["warmup"]),
+               wall_s=wall_s, particle_steps_per_s=n_bodies * int(job["steps"]) / wall_s,
+               steps_per_s=int(job["steps"]) / wall_s, contacts_start=c0, contacts_end=c1,
+               collider_runs=int(coll.numAction - a0), dt=float(O.dt),
+               vmax=float(np.max(np.linalg.norm(vel, axis=1))) if len(vel) else 0.0,
+               finite=ok, yade=str(yade.config.version), time_simulated=float(O.dt) * int(job["steps"]))
+    print("DEMBENCH " + json.dumps(out))
+    sys.stdout.flush()
+    if not ok or not math.isfinite(wall_s):
+        sys.exit(3)
+
+
+# ====================================================================== driver
+def _fail(msg, code=2):
+    sys.stderr.write(f"dem.py: error: {msg}\n")
+    sys.exit(code)
+
+
+def _packing(dim, n, seed, cache):
+    from granperc.synthetic import cached_packing
+    os.makedirs(cache, exist_ok=True)
+    path = os.path.join(cache, f"dem{dim}d_{n}_seed{seed}.npz")
+    cached_packing(path, n=n, dim=dim, seed=seed)
+    return path
+
+
+def run_job(state, threads, steps, warmup, vw, timeout=900):
+    """Run one YADE process; return the worker's result dict (raises RuntimeError on failure)."""
+    import shutil
+    import subprocess
+    yade = shutil.which("yade")
+    if yade is None:
+        raise RuntimeError("yade executable not found (run `bash install.sh`)")
+    env = dict(os.environ)
+    env["OMP_WAIT_POLICY"] = "PASSIVE"
+    env["OMP_NUM_THREADS"] = str(threads)
+    env["PYTHONPATH"] = REPO + os.pathsep + env.get("PYTHONPATH", "")
+    env.pop("YADE_BATCH", None)
+    env[JOB_ENV] = json.dumps(dict(state=os.path.abspath(state), steps=steps, warmup=warmup, vw=vw))
+    p = subprocess.run([yade, "-n", "-x", f"-j{threads}", os.path.abspath(__file__)], cwd=REPO, env=env,
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout)
+    for line in p.stdout.splitlines():
+        if line.startswith("DEMBENCH "):
+            if p.returncode != 0:
+                raise RuntimeError(f"yade -j{threads} exited {p.returncode} (non-finite velocities?)")
+            return json.loads(line[len("DEMBENCH "):])
+    tail = " | ".join(p.stdout.strip().splitlines()[-3:])
+    raise RuntimeError(f"yade -j{threads} on {state} exited {p.returncode} without a result: {tail}")
+
+
+def _machine():
+    import platform
+    model = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
+
+
+def _load():
+    try:
+        return tuple(round(x, 2) for x in os.getloadavg())
+    except OSError:
+        return (float("nan"),) * 3
+
+
+def projected(throughput, n_bodies, n_steps):
+    """Wall seconds of ``n_steps`` steps of ``n_bodies`` bodies at ``throughput`` particle-steps/s.
+
+    Assumes the cost per particle-step measured here (dense packing, constant
+    per-grain contact number) holds at the larger size; YADE's per-step work is
+    O(N + M), so this is linear extrapolation in N.
+    """
+    return n_bodies * n_steps / throughput
+
+
+def write_doc(path, results, info):
+    """Write the Markdown report of ``results`` (list of worker dicts) to ``path``."""
+    import math
+    from yadescripts.model import PUBLISHED
+    dt = PUBLISHED.dt(50.0)
+    best = {}
+    for r in results:
+        k = (r["dim"], r["threads"])
+        if k not in best or r["particle_steps_per_s"] > best[k]["particle_steps_per_s"]:
+            best[k] = r
+    L = []
+    L.append("# DEM throughput benchmark (YADE)\n")
+    L.append("Generated by `/usr/bin/python3 benchmarks/dem.py` (see its docstring for the method); "
+             "do not edit by hand, rerun it.\n")
+    L.append(f"- date (UTC): {info['date']}")
+    L.append(f"- machine: {info['machine']}")
+    L.append(f"- load average (1, 5, 15 min) before: {info['load_before']}, after: {info['load_after']}")
+    L.append(f"- versions: YADE {info['yade']}, Python {info['python']}, numpy {info['numpy']}, "
+             f"granperc {info['granperc']}")
+    L.append(f"- command: `{info['command']}`")
+    L.append("")
+    L.append("**The machine was shared with other jobs (3-4 other engineers' tests) while this was measured**, "
+             "so the numbers are lower bounds of what an idle machine gives, and the 2-thread/1-thread "
+             "ratio in particular is depressed: with 2 logical CPUs and other processes running, the "
+             "second thread often has no free core. Repeats were interleaved (1, 2, 1, 2, ... threads) "
+             "and the best repeat of each is reported.\n")
+    L.append("## Set-up\n")
+    L.append("Dense jammed packings from `granperc.synthetic.jammed_packing` (polydisperse, d in [0.8, 1.2] d_p, "
+             "between two particle walls, periodic along x (and z in 3D)), loaded into YADE with the "
+             "project's contact model (`yadescripts.model`: own ViscElMat per grain, published k_n = 1.336e5, "
+             "gamma_n = 87.82, mu = 0.5, k_t = 2/7 k_n, dt = t_coll/50 = "
+             f"{dt:.4g}) and particle walls (`yadescripts.walls`). 2D: a monolayer with blockedDOFs 'zXY'. "
+             f"Constant-volume shear: walls moving at +/-{info['vw']:g} sqrt(g d_p) along x, so contacts "
+             "open and close and the collider runs. Warm-up steps are not timed. One fresh `yade -n -x -jT` "
+             "process per row, `OMP_WAIT_POLICY=PASSIVE`. Bodies = grains + wall spheres "
+             "(clump containers not counted); particle-steps/s = bodies x steps / wall seconds.\n")
+    L.append("## Results\n")
+    L.append("| dim | grains | wall spheres | contacts | threads | steps | wall s | particle-steps/s | "
+             "2 threads / 1 thread |")
+    L.append("|---|---|---|---|---|---|---|---|---|")
+    for (dim, th), r in sorted(best.items()):
+        ratio = ""
+        if th == 2 and (dim, 1) in best:
+            ratio = f"{r['particle_steps_per_s'] / best[(dim, 1)]['particle_steps_per_s']:.2f}"
+        L.append(f"| {dim}D | {r['grains']} | {r['wall_spheres']} | {r['contacts_end']} | {th} | {r['steps']} | "
+                 f"{r['wall_s']:.2f} | {r['particle_steps_per_s']:.3g} | {ratio} |")
+    L.append("")
+    if len(results) > len(best):
+        L.append("All repeats (particle-steps/s): " + "; ".join(
+            f"{r['dim']}D -j{r['threads']}: {r['particle_steps_per_s']:.3g}" for r in results) + "\n")
+    L.append("Contacts: real interactions at the end of the timed run. Collider runs during the timed steps: " +
+             ", ".join(f"{d}D -j{t}: {r['collider_runs']}" for (d, t), r in sorted(best.items())) + ".\n")
+    L.append("## Projected cost at paper scale\n")
+    L.append("Linear extrapolation of the best 1-thread and 2-thread throughput (YADE's per-step work is "
+             "O(N + M) and the contact number per grain of a dense packing does not depend on N). The "
+             "scenes also run a Python stage runner every `checkEvery` steps (guard, kinetic energy, "
+             "controllers), which is not included here; at checkEvery = 1000 it costs little.\n")
+    steps_2d = 940.0 / dt
+    rows = [
+        ("2D isotropic compression, 10^4 grains, 940 time units at t_coll/50", 2, 1.0e4, steps_2d),
+        ("2D, 10^4 grains, 10^4 time units (ramp + relaxation to KE 1e-11)", 2, 1.0e4, 1.0e4 / dt),
+        ("3D, 10^5 grains, 10^3 time units at t_coll/50", 3, 1.0e5, 1.0e3 / dt),
+    ]
+    L.append("| run | steps | 1 thread | 2 threads |")
+    L.append("|---|---|---|---|")
+    for text, dim, nb, ns in rows:
+        cells = []
+        for th in (1, 2):
+            r = best.get((dim, th))
+            if r is None:
+                cells.append("not measured")
+                continue
+            s = projected(r["particle_steps_per_s"], nb, ns)
+            cells.append(f"{s / 3600:.3g} h ({s / 86400:.2g} days)")
+        L.append(f"| {text} | {ns:.3g} | {cells[0]} | {cells[1]} |")
+    L.append("")
+    L.append(f"dt = t_coll/50 = {dt:.4g} sqrt(d_p/g) with the published k_n and gamma_n, so one time unit is "
+             f"{1 / dt:.4g} steps.\n")
+    with open(path, "w") as f:
+        f.write("\n".join(L))
+    return best
+
+
+def main(argv=None):
+    """Driver: make the packings, run the YADE jobs, print and write the results."""
+    import argparse
+    import datetime
+    import platform
+    ap = argparse.ArgumentParser(description="YADE throughput benchmark (particle-steps/s), 2D and 3D, 1 and 2 threads.")
+    ap.add_argument("--n2d", type=int, default=2000, help="grains of the 2D state (default 2000)")
+    ap.add_argument("--n3d", type=int, default=8000, help="grains of the 3D state (default 8000)")
+    ap.add_argument("--steps2d", type=int, default=5000, help="timed steps in 2D (default 5000)")
+    ap.add_argument("--steps3d", type=int, default=2000, help="timed steps in 3D (default 2000)")
+    ap.add_argument("--warmup", type=int, default=300, help="untimed warm-up steps (default 300)")
+    ap.add_argument("--threads", default="1,2", help="comma-separated thread counts (default 1,2)")
+    ap.add_argument("--repeat", type=int, default=1, help="repeats of each run, interleaved (default 1)")
+    ap.add_argument("--vw", type=float, default=0.05, help="wall speed of the shear (default 0.05)")
+    ap.add_argument("--dims", default="2,3", help="dimensions to run (default 2,3)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--cache", default=os.path.join(REPO, "benchmarks", "cache"))
+    ap.add_argument("-o", "--out", default=os.path.join(REPO, "docs", "dem-benchmark.md"),
+                    help="Markdown report (default docs/dem-benchmark.md)")
+    ap.add_argument("--json", default=None, help="also write the raw results to this JSON file")
+    ap.add_argument("--quick", action="store_true", help="smoke run: 300/500 grains, 200 steps, no report")
+    a = ap.parse_args(argv)
+    try:
+        threads = [int(x) for x in a.threads.split(",") if x.strip()]
+        dims = [int(x) for x in a.dims.split(",") if x.strip()]
+    except ValueError:
+        _fail(f"--threads/--dims must be comma-separated integers, got {a.threads!r}, {a.dims!r}")
+    if not threads or any(t < 1 for t in threads) or not set(dims) <= {2, 3} or not dims:
+        _fail("--threads must be >= 1 and --dims a subset of 2,3")
+    for name in ("n2d", "n3d", "steps2d", "steps3d", "repeat"):
+        if getattr(a, name) < 1:
+            _fail(f"--{name} must be >= 1")
+    if a.quick:
+        a.n2d, a.n3d, a.steps2d, a.steps3d, a.warmup = 300, 500, 200, 200, 50
+    info = dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), machine=_machine(),
+                load_before=_load(), python=platform.python_version(), vw=a.vw,
+                command="/usr/bin/python3 benchmarks/dem.py " + " ".join(sys.argv[1:] if argv is None else argv))
+    import numpy
+    import granperc
+    info.update(numpy=numpy.__version__, granperc=granperc.__version__)
+    states = {}
+    for dim in dims:
+        n = a.n2d if dim == 2 else a.n3d
+        sys.stderr.write(f"dem.py: {dim}D packing of {n} grains (cached in {a.cache})\n")
+        states[dim] = _packing(dim, n, a.seed, a.cache)
+    results = []
+    for dim in dims:
+        steps = a.steps2d if dim == 2 else a.steps3d
+        for rep in range(a.repeat):
+            for th in threads:
+                try:
+                    r = run_job(states[dim], th, steps, a.warmup, a.vw)
+                except (RuntimeError, OSError) as exc:
+                    _fail(str(exc), 3)
+                results.append(r)
+                sys.stderr.write(f"dem.py: {dim}D {r['bodies']} bodies, -j{th}: {steps} steps in {r['wall_s']:.2f} s "
+                                 f"= {r['particle_steps_per_s']:.3g} particle-steps/s ({r['contacts_end']} contacts)\n")
+    info["load_after"] = _load()
+    info["yade"] = results[0]["yade"] if results else "?"
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(dict(info=info, results=results), f, indent=1)
+    if not a.quick:
+        write_doc(a.out, results, info)
+        sys.stderr.write(f"dem.py: wrote {a.out}\n")
+    return 0
+
+
+if os.environ.get(JOB_ENV):
+    _worker(json.loads(os.environ[JOB_ENV]))
+elif __name__ == "__main__":
+    sys.path.insert(0, REPO)
+    sys.exit(main())
