@@ -143,3 +143,25 @@ def test_paper_table_starts(tmp_path, name):
     assert st.meta["partial"] is True and st.meta["step"] == 3000
     assert st.meta["params"]["kn"] == 1.336e5 and st.meta["params"]["dtDiv"] == 50.0
     assert st.n_grains > 5000
+
+
+def test_dilute_pack_geometry():
+    """The scenes' initial packs: spacing honoured (minimum image along periodic x), seeded, sized."""
+    from yadescripts import packing
+    rng = np.random.default_rng(7)
+    n = packing.n_for_fraction((30.0, 30.0), 0.1, 2)
+    assert n == round(0.1 * 900 / (np.pi / 4 * (0.64 + 0.96 + 1.44) / 3))
+    pos = packing.dilute_positions(n, (0, 0, 0), (30.0, 30.0, 0), rng, 1.5, 2, periodic=(True, False, False))
+    d = pos[:, None, :2] - pos[None, :, :2]
+    d[..., 0] -= 30.0 * np.round(d[..., 0] / 30.0)
+    dist = np.sqrt((d ** 2).sum(-1)) + np.eye(n) * 1e9
+    assert dist.min() >= 1.5
+    assert np.all(pos[:, 2] == 0) and pos[:, 0].min() >= 0 and pos[:, 1].max() <= 30.0
+    again = packing.dilute_positions(n, (0, 0, 0), (30.0, 30.0, 0), np.random.default_rng(7), 1.5, 2,
+                                     periodic=(True, False, False))
+    assert np.array_equal(pos, again)
+    diam = packing.diameters(1000, rng)
+    assert 0.8 <= diam.min() and diam.max() <= 1.2 and abs(diam.mean() - 1.0) < 0.01
+    from granperc.errors import GranpercError
+    with pytest.raises(GranpercError, match="cannot place"):
+        packing.dilute_positions(200, (0, 0, 0), (10.0, 10.0, 0), rng, 1.5, 2)
