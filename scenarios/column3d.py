@@ -113,6 +113,7 @@ O.dt = cp.dt(t.dtDiv)
 O.engines = engines(
     [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
     gravity=geom.gravity())
+FLOOR_AREA = (t.width * t.length)  # floor area; progress lines show the floor's normal stress
 os.makedirs(t.outdir, exist_ok=True)
 tag = f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{int(t.seed)}"
 phase = ["pour"]
@@ -160,7 +161,8 @@ def stage():
             S["prof"].append((z, pr))
     if tm >= S["nextReport"]:
         S["nextReport"] += t.reportDt
-        progress.report(SCENE, phase[0], tm, O.iter, ke, overlap=grd.largest_overlap, strain=strain,
+        progress.report(SCENE, phase[0], tm, O.iter, ke, stress=geom.bottom.normal_load() / FLOOR_AREA,
+                        overlap=grd.largest_overlap, strain=strain,
                         sa=sa if sa is not None and math.isfinite(sa) else None)
         print(f"[{SCENE}]   grains = {len(rain.grains)}, in flight = {m['n_flight']}, "
               f"free surface = {surf - geom.floor:.3f} (fill target {t.height:g})")

@@ -96,6 +96,7 @@ O.dt = cp.dt(t.dtDiv)
 O.engines = engines(
     [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
     gravity=geom.gravity())
+FLOOR_AREA = (t.width * t.length)  # floor area; progress lines show the floor's normal stress
 os.makedirs(t.outdir, exist_ok=True)
 tag = f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{int(t.seed)}"
 STATE = os.path.join(t.outdir, tag + ".npz")
@@ -131,7 +132,8 @@ def stage():
         return
     if tm >= nextReport[0]:
         nextReport[0] += t.reportDt
-        progress.report(SCENE, phase[0], tm, O.iter, ke, overlap=grd.largest_overlap)
+        progress.report(SCENE, phase[0], tm, O.iter, ke, stress=geom.bottom.normal_load() / FLOOR_AREA,
+                        overlap=grd.largest_overlap)
         print(f"[{SCENE}]   grains = {len(rain.grains)}, in flight = {m['n_flight']}, "
               f"free surface = {m['surface'] - geom.floor:.3f} (target {t.height:g})")
         sys.stdout.flush()

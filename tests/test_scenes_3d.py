@@ -149,3 +149,38 @@ def test_column3d_wall_shear_stress_recorded(column):
             f = st.force[on][k == j].sum(axis=0) / (bw * L)
             assert prof[j, 1:] == pytest.approx(f, abs=1e-9)
         assert np.abs(prof[:, 3]).sum() > 0  # sigma_yz profile is not all zero
+
+
+@pytest.mark.yade
+def test_shear3d_bad_parameters_fail_fast(tmp_path):
+    res = run_scene("shear3d", dict(Ly=1.0), tmp_path, timeout=120)
+    assert res.returncode == 2 and "Ly" in res.stdout and "two grain diameters" in res.stdout
+    res = run_scene("column3d", dict(Vw=-1.0), tmp_path, timeout=120)
+    assert res.returncode == 2 and "Vw" in res.stdout
+
+
+def read_table_line(name, line=0):
+    """Parameters of data line ``line`` of scenarios/NAME.table (values as Python literals)."""
+    import ast
+    from conftest import REPO
+    rows = []
+    with open(os.path.join(REPO, "scenarios", name + ".table")) as f:
+        for raw in f:
+            cols = raw.split("#")[0].split()
+            if cols:
+                rows.append(cols)
+    head, vals = rows[0], rows[1 + line]
+    return {h: ast.literal_eval(v) for h, v in zip(head, vals) if h != "description"}
+
+
+@pytest.mark.slow
+@pytest.mark.yade
+@pytest.mark.parametrize("name", ["shear3d", "column3d"])
+def test_paper_table_starts(name, tmp_path):
+    """The paper-scale table builds its scene and runs 3000 steps (check run, not to the end)."""
+    params = read_table_line(name)
+    assert params["kn"] == 1.336e5 and params["dtDiv"] == 50.0
+    params.update(outdir=str(tmp_path), maxSteps=3000)
+    res = run_scene(name, params, tmp_path, timeout=600)
+    assert res.returncode == 0, res.stdout[-3000:]
+    assert "check run: stopped at step" in res.stdout

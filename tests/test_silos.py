@@ -167,3 +167,17 @@ def test_silo_bad_geometry_fails_fast(tmp_path):
     res = run_scene("silo3d", dict(pourFraction=0.9), tmp_path, timeout=120)
     assert res.returncode == 2
     assert "pourFraction" in res.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.yade
+@pytest.mark.parametrize("name", ["silo2d", "silo3d"])
+def test_paper_table_starts(name, tmp_path):
+    """The paper-scale table builds its silo and runs 3000 steps (check run, not to the end)."""
+    from test_scenes_3d import read_table_line
+    params = read_table_line(name)
+    assert params["kn"] == 1.336e5 and params["pourFraction"] == 0.01
+    params.update(outdir=str(tmp_path), maxSteps=3000)
+    res = run_scene(name, params, tmp_path, timeout=600)
+    assert res.returncode == 0, res.stdout[-3000:]
+    assert "check run: stopped at step" in res.stdout
