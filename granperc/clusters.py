@@ -59,6 +59,10 @@ class SeededClusters:
         Number of orientation bins over [0, 180) degrees for :attr:`P_cl`.
     weight : {"fn", "dfn"}
         Contact force when ``compute`` is given a state.
+    n_jobs : int >= 1
+        Threads for the cluster searches (seeds are dealt round-robin to
+        threads; the compiled search releases the GIL). Results do not
+        depend on it except for floating-point summation order.
 
     Attributes (after :meth:`compute`)
     ----------------------------------
@@ -108,7 +112,7 @@ class SeededClusters:
     """
 
     def __init__(self, r=None, seed_fraction=0.1, seed=0, spanning_sample=256,
-                 n_theta=36, weight="fn"):
+                 n_theta=36, weight="fn", n_jobs=1):
         self.r = check_r_grid(r)
         if isinstance(seed_fraction, str):
             if seed_fraction != "all":
@@ -135,6 +139,9 @@ class SeededClusters:
         except (TypeError, ValueError):
             raise GranpercError(f"seed: must be an integer, got {seed!r}") from None
         self.weight = weight
+        if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs < 1:
+            raise GranpercError(f"n_jobs: must be an integer >= 1, got {n_jobs!r}")
+        self.n_jobs = int(n_jobs)
 
     def compute(self, state_or_graph) -> "SeededClusters":
         """Search the clusters of every seed at every r; return self.
@@ -180,9 +187,7 @@ class SeededClusters:
         i_start = i_span.copy()
         i_start[sampled] = 0
         ekey = np.searchsorted(r, g.weight + R_TOL, side="right").astype(np.int64)
-        sizes, acc, pcl = seed_clusters(
-            g.indptr, g.indices, ekey, n_r, seeds, i_start, i_span,
-            g.src, g.dst, g.branch, st.pos, st.wall < 0, g.force, self.n_theta)
+        sizes, acc, pcl = self._search(g, ekey, seeds, i_start, i_span)
         self.sizes = sizes
         self._acc = acc
         self.n_grains = st.n_grains
@@ -206,6 +211,28 @@ class SeededClusters:
             self.P_cl = np.where(tot > 0, pc / tot, np.nan)
         self.theta_edges = np.linspace(0.0, 180.0, self.n_theta + 1)
         return self
+
+    def _search(self, g, ekey, seeds, i_start, i_span):
+        st = g.state
+        args = (g.indptr, g.indices, ekey, len(self.r))
+        tail = (g.src, g.dst, g.branch, st.pos, st.wall < 0, g.force, self.n_theta)
+        nj = min(self.n_jobs, len(seeds))
+        if nj <= 1:
+            return seed_clusters(*args, seeds, i_start, i_span, *tail)
+        from concurrent.futures import ThreadPoolExecutor
+
+        blocks = [np.arange(b, len(seeds), nj) for b in range(nj)]
+        with ThreadPoolExecutor(max_workers=nj) as ex:
+            outs = list(ex.map(lambda idx: seed_clusters(*args, seeds[idx], i_start[idx], i_span[idx], *tail),
+                               blocks))
+        sizes = np.empty((len(seeds), len(self.r)), dtype=np.int32)
+        acc = np.zeros_like(outs[0][1])
+        pcl = np.zeros_like(outs[0][2])
+        for idx, (sz, a, p) in zip(blocks, outs):
+            sizes[idx] = sz
+            acc += a
+            pcl += p
+        return sizes, acc, pcl
 
     @property
     def spanning(self) -> np.ndarray:

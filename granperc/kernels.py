@@ -8,7 +8,8 @@ from ``np.searchsorted(r, w + R_TOL, "right")``.
 
 - :func:`widest_from` : multi-source bottleneck (max-min, "widest path")
   Dijkstra with a binary max-heap, O((V + E) log V).
-- :func:`seed_clusters` : for every seed, one widest-path search on the
+- :func:`seed_clusters` (releases the GIL, so seed blocks can run in
+  threads) : for every seed, one widest-path search on the
   integer keys with a bucket queue (keys 0..n_r), O(V_s + E_s + n_r) per
   seed for the V_s, E_s vertices and edges it reaches; gives the seed's
   cluster at every grid r at once (a vertex is in the cluster at r_i iff
@@ -93,7 +94,7 @@ def widest_from(indptr, indices, weight, is_source):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
                   src, dst, branch, pos, is_grain, force, n_theta):
     """Clusters of every seed at every grid level, with their statistics.

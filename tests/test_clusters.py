@@ -122,6 +122,17 @@ def test_no_contacts():
         SeededClusters().compute(st2)
 
 
+def test_threads_give_the_same_result():
+    g = TripletGraph().compute(lattice(6, 5))
+    a = SeededClusters(r=R, seed_fraction="all", spanning_sample=5, seed=3).compute(g)
+    b = SeededClusters(r=R, seed_fraction="all", spanning_sample=5, seed=3, n_jobs=3).compute(g)
+    assert np.array_equal(a.sizes, b.sizes) and np.array_equal(a.S_num, b.S_num)
+    assert np.allclose(a.Fbar, b.Fbar) and np.allclose(a.Rg, b.Rg) and np.allclose(a.N, b.N)
+    assert np.allclose(a.P_cl, b.P_cl, equal_nan=True)
+    with pytest.raises(GranpercError, match="n_jobs"):
+        SeededClusters(n_jobs=0)
+
+
 def test_small_fraction_gives_at_least_one_seed_and_accepts_graph():
     g = TripletGraph().compute(lattice(3, 3))
     c = SeededClusters(r=R, seed_fraction=1e-6, seed=1).compute(g)
