@@ -226,31 +226,35 @@ def write_doc(path, results, info):
              "project's contact model (`yadescripts.model`: own ViscElMat per grain, published k_n = 1.336e5, "
              "gamma_n = 87.82, mu = 0.5, k_t = 2/7 k_n, dt = t_coll/50 = "
              f"{dt:.4g}) and particle walls (`yadescripts.walls`). 2D: a monolayer with blockedDOFs 'zXY'. "
-             f"Constant-volume shear: walls moving at +/-{info['vw']:g} sqrt(g d_p) along x, so contacts "
-             "open and close and the collider runs. Warm-up steps are not timed. One fresh `yade -n -x -jT` "
+             f"Constant-volume shear: walls moving at +/-{info['vw']:g} sqrt(g d_p) along x, so the grains "
+             "move and the contact forces change every step (a quasi-static dense flow, as in the scenes' "
+             "dense stages). At this speed the collider's Verlet margin (half the smallest radius) is not "
+             "used up during the timed steps (column 'collider runs'), so the numbers are the cost of the "
+             "contact law, the contact geometry and the integration of a dense state; dilute or fast stages "
+             "(early compression, raining, pouring) also re-run the collider and cost more per step. Warm-up steps are not timed. One fresh `yade -n -x -jT` "
              "process per row, `OMP_WAIT_POLICY=PASSIVE`. Bodies = grains + wall spheres "
              "(clump containers not counted); particle-steps/s = bodies x steps / wall seconds.\n")
     L.append("## Results\n")
     L.append("| dim | grains | wall spheres | contacts | threads | steps | wall s | particle-steps/s | "
-             "2 threads / 1 thread |")
-    L.append("|---|---|---|---|---|---|---|---|---|")
+             "2 threads / 1 thread | collider runs |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|")
     for (dim, th), r in sorted(best.items()):
         ratio = ""
         if th == 2 and (dim, 1) in best:
             ratio = f"{r['particle_steps_per_s'] / best[(dim, 1)]['particle_steps_per_s']:.2f}"
         L.append(f"| {dim}D | {r['grains']} | {r['wall_spheres']} | {r['contacts_end']} | {th} | {r['steps']} | "
-                 f"{r['wall_s']:.2f} | {r['particle_steps_per_s']:.3g} | {ratio} |")
+                 f"{r['wall_s']:.2f} | {r['particle_steps_per_s']:.3g} | {ratio} | {r['collider_runs']} |")
     L.append("")
     if len(results) > len(best):
         L.append("All repeats (particle-steps/s): " + "; ".join(
             f"{r['dim']}D -j{r['threads']}: {r['particle_steps_per_s']:.3g}" for r in results) + "\n")
-    L.append("Contacts: real interactions at the end of the timed run. Collider runs during the timed steps: " +
-             ", ".join(f"{d}D -j{t}: {r['collider_runs']}" for (d, t), r in sorted(best.items())) + ".\n")
+    L.append("Contacts: real interactions at the end of the timed run.\n")
     L.append("## Projected cost at paper scale\n")
     L.append("Linear extrapolation of the best 1-thread and 2-thread throughput (YADE's per-step work is "
              "O(N + M) and the contact number per grain of a dense packing does not depend on N). The "
              "scenes also run a Python stage runner every `checkEvery` steps (guard, kinetic energy, "
-             "controllers), which is not included here; at checkEvery = 1000 it costs little.\n")
+             "controllers: one Python pass over the grains, O(N) like a step but once per checkEvery = "
+             "100-1000 steps), which is not included here.\n")
     steps_2d = 940.0 / dt
     rows = [
         ("2D isotropic compression, 10^4 grains, 940 time units at t_coll/50", 2, 1.0e4, steps_2d),
@@ -298,7 +302,18 @@ def main(argv=None):
                     help="Markdown report (default docs/dem-benchmark.md)")
     ap.add_argument("--json", default=None, help="also write the raw results to this JSON file")
     ap.add_argument("--quick", action="store_true", help="smoke run: 300/500 grains, 200 steps, no report")
+    ap.add_argument("--from-json", default=None, metavar="JSON",
+                    help="only rewrite the report from a --json file of an earlier run (no YADE runs)")
     a = ap.parse_args(argv)
+    if a.from_json:
+        try:
+            with open(a.from_json) as f:
+                raw = json.load(f)
+            write_doc(a.out, raw["results"], raw["info"])
+        except (OSError, ValueError, KeyError) as exc:
+            _fail(f"cannot rewrite the report from {a.from_json}: {exc}")
+        sys.stderr.write(f"dem.py: wrote {a.out}\n")
+        return 0
     try:
         threads = [int(x) for x in a.threads.split(",") if x.strip()]
         dims = [int(x) for x in a.dims.split(",") if x.strip()]
