@@ -329,7 +329,6 @@ def wall_angles(indptr, indices, ekey, kmin, seeds, src, dst, branch, pos, up):
     queue = np.empty(nv, dtype=np.int64)
     for s in range(ns):
         tag = s + 1
-        base = tag * kb
         seed = seeds[s]
         w = src[seed]
         pstamp[w] = tag
