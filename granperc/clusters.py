@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GranpercError, UndefinedError
-from .graph import R_TOL, as_graph, check_r_grid
+from .graph import R_TOL, NotComputedError, Result, as_graph, check_r_grid
 from .kernels import seed_clusters
 from .percolation import spanning_threshold
 
@@ -64,52 +64,33 @@ class SeededClusters:
         threads; the compiled search releases the GIL). Results do not
         depend on it except for floating-point summation order.
 
-    Attributes (after :meth:`compute`)
-    ----------------------------------
-    r : (n_r,) float
-        The grid.
-    seeds : (n_seeds,) int
-        Seed directed-contact indices (sorted).
-    threshold : (n_seeds,) float
-        Spanning threshold T of each seed (spans for r <= T; -inf never).
-    sizes : (n_seeds, n_r) int
-        Cluster size s (distinct undirected contacts, seed included); -1
-        where the cluster spans and the seed was not in the spanning sample.
-    spanning : (n_seeds, n_r) bool
-        Whether the cluster spans (holds contacts touching both boundaries
-        of a percolation axis).
-    S_num, S_den : (n_r,) float
-        sum of s^2 and of s over the non-spanning clusters (pool these).
-    S : (n_r,) float
-        Mean cluster size S_num / S_den (NaN where no non-spanning cluster).
-    Fbar : (n_r,) float
-        Mean over all seeds (spanning included) of the mean force of the
-        contacts of the cluster, divided by :attr:`mean_force`.
-    Rg : (n_r,) float
-        Mean radius of gyration of the particles (grains and wall particles)
-        of the non-spanning clusters, positions unwrapped across periodic
-        boundaries along the search.
-    N : (n_r,) float
-        Mean over all seeds (spanning included) of the number of grains in
-        the cluster (grains that are a particle of one of its contacts)
-        divided by the number of grains of the state.
-    theta_edges : (n_theta + 1,) float
-        Orientation bin edges in degrees over [0, 180).
-    P_cl : (n_r, n_theta) float
-        Distribution (each row sums to 1; NaN rows when empty) of the angle,
-        in the x-y plane and modulo 180 degrees, of the vector from the
-        seed contact's midpoint to the midpoint of every other contact of
-        its cluster, over the non-spanning clusters.
-    n_spanning : (n_r,) int
-        Number of seeds whose cluster spans at each r.
-    notes : dict {axis: str}
-        For each percolation axis on which no cluster can span because no
-        contact touches one of its boundaries, the reason ('' otherwise).
-    n_grains : int
-        Grains in the state.
-    mean_force : float
-        Mean force of all contacts of the graph.
+    Results (properties, after :meth:`compute`) are listed below; ``r``
+    (n_r,) float is the grid.
     """
+
+    seeds = Result("(n_seeds,) int: seed directed-contact indices (sorted).")
+    threshold = Result("(n_seeds,) float: spanning threshold T of each seed (spans for r <= T; -inf never).")
+    sizes = Result("(n_seeds, n_r) int: cluster size s (distinct undirected contacts, seed included); "
+                   "-1 where the cluster spans and the seed is not in the spanning sample.")
+    S_num = Result("(n_r,) float: sum of s^2 over the non-spanning clusters (pool over states).")
+    S_den = Result("(n_r,) float: sum of s over the non-spanning clusters (pool over states).")
+    S = Result("(n_r,) float: mean cluster size S_num / S_den; NaN where no non-spanning cluster.")
+    Fbar = Result("(n_r,) float: mean over all seeds (spanning included) of the mean force of the cluster's "
+                  "contacts, over mean_force.")
+    Rg = Result("(n_r,) float: mean radius of gyration of the particles (grains and wall particles) of the "
+                "non-spanning clusters, unwrapped across periodic boundaries.")
+    N = Result("(n_r,) float: mean over all seeds (spanning included) of the number of grains of the cluster "
+               "(grains that are a particle of one of its contacts) over the number of grains of the state.")
+    theta_edges = Result("(n_theta + 1,) float: orientation bin edges in degrees over [0, 180).")
+    P_cl = Result("(n_r, n_theta) float: distribution (rows sum to 1; NaN when empty) of the x-y angle, modulo "
+                  "180 degrees, of the vector from the seed contact's midpoint to every other contact's midpoint "
+                  "of its cluster, over the non-spanning clusters.")
+    n_spanning = Result("(n_r,) int: number of seeds whose cluster spans at each r.")
+    spanning_sampled = Result("(k,) int: seeds searched in full (the spanning subsample).")
+    notes = Result("dict {axis: str}: why no cluster can span on an axis (no contact touches a boundary); '' otherwise.")
+    n_grains = Result("int: grains in the state.")
+    mean_force = Result("float: mean force of all contacts of the graph.")
+    graph = Result("TripletGraph: the graph analysed.")
 
     def __init__(self, r=None, seed_fraction=0.1, seed=0, spanning_sample=256,
                  n_theta=36, weight="fn", n_jobs=1):
@@ -236,11 +217,14 @@ class SeededClusters:
 
     @property
     def spanning(self) -> np.ndarray:
-        """(n_seeds, n_r) bool: whether each seed's cluster spans at each r."""
+        """(n_seeds, n_r) bool: whether each seed's cluster spans (holds contacts touching both boundaries of a percolation axis) at each r."""
+        if "_i_span" not in self.__dict__:
+            raise NotComputedError("SeededClusters.spanning: call compute() first")
         return self._i_span[:, None] > np.arange(len(self.r))[None, :]
 
     def size_distribution(self, i_r: int):
         """(s, n_s): the sizes s and the number n(s) of non-spanning clusters at r index i_r."""
+        self.sizes  # raises NotComputedError before compute()
         n_r = len(self.r)
         if not (-n_r <= int(i_r) < n_r):
             raise GranpercError(f"size_distribution: r index {i_r} out of range for {n_r} grid points")

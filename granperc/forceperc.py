@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GranpercError, UndefinedError
-from .graph import as_graph
+from .graph import Result, as_graph
 from .kernels import widest_from
 from .state import AXIS_NAMES
 
@@ -35,23 +35,16 @@ class ForcePercolation:
     weight : {"fn", "dfn"}
         Contact force (see :class:`granperc.graph.TripletGraph`).
 
-    Attributes (after :meth:`compute`)
-    ----------------------------------
-    F : (n_F,) float
-        The force cuts, in units of :attr:`mean_force`.
-    percolates : (n_F,) bool
-        Whether the subnetwork F_n >= F <F_n> has a wall-to-wall path along
-        some percolation axis.
-    r_m : (n_F,) float
-        Largest bottleneck linearity of a spanning path in that subnetwork
-        (max over percolation axes); NaN where none spans.
-    r_m_axis : dict {axis: (n_F,) float}
-        The same per percolation axis.
-    mean_force : float
-        <F_n> over all contacts of the graph.
-    notes : dict {axis: str}
-        Why an axis is undefined even without a force cut ('' if defined).
+    Results (properties, after :meth:`compute`) are listed below; ``F``
+    (n_F,) float holds the force cuts in units of <F_n>.
     """
+
+    percolates = Result("(n_F,) bool: whether the subnetwork F_n >= F <F_n> spans along some percolation axis.")
+    r_m = Result("(n_F,) float: largest bottleneck linearity of a spanning path in that subnetwork; NaN where none spans.")
+    r_m_axis = Result("dict {axis: (n_F,) float}: r_m per percolation axis.")
+    mean_force = Result("float: <F_n> over all contacts of the graph.")
+    notes = Result("dict {axis: str}: why an axis is undefined even without a force cut ('' if defined).")
+    graph = Result("TripletGraph: the graph analysed.")
 
     def __init__(self, F=None, weight="fn"):
         if F is None:

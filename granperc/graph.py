@@ -32,6 +32,36 @@ from .state import AXIS_NAMES, State, coerce_state
 R_TOL = 1e-9
 
 
+class NotComputedError(GranpercError, AttributeError):
+    """A result was read before ``compute`` was called."""
+
+
+class Result:
+    """A documented, read-after-compute result property (freud style).
+
+    The first line of ``doc`` gives the shape and meaning. Reading it before
+    ``compute`` raises :class:`NotComputedError` naming the property.
+    """
+
+    def __init__(self, doc: str):
+        self.__doc__ = doc
+
+    def __set_name__(self, owner, name):
+        self.public = name
+        self.key = "_res_" + name
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:
+            return self
+        try:
+            return obj.__dict__[self.key]
+        except KeyError:
+            raise NotComputedError(f"{type(obj).__name__}.{self.public}: call compute() first") from None
+
+    def __set__(self, obj, value):
+        obj.__dict__[self.key] = value
+
+
 def default_r_grid() -> np.ndarray:
     """(101,) float: the default linearity grid 0, 0.01, ..., 1.0."""
     return np.round(np.arange(0, 1.0 + 1e-9, 0.01), 2)
@@ -86,6 +116,19 @@ class TripletGraph:
     The edge list is sorted by source, so it is a CSR structure
     (:attr:`indptr`, :attr:`indices` = ``edges[:, 1]``) without further work.
     """
+
+    state = Result("State: the state the graph was built from.")
+    contact_rows = Result("(C,) int: state row of each kept (undirected) contact k.")
+    force = Result("(C,) float: force of each kept contact (fn, or dfn for weight='dfn').")
+    src = Result("(2C,) int: particle row of the tail i of directed contact d (i->j).")
+    dst = Result("(2C,) int: particle row of the head j of directed contact d (i->j).")
+    contact_of = Result("(2C,) int: kept-contact index k = d // 2 of directed contact d.")
+    unit = Result("(2C, 3) float: unit vector n of each directed contact (minimum image).")
+    branch = Result("(2C, 3) float: branch vector x_j - x_i of each directed contact (minimum image).")
+    edges = Result("(E, 2) int: triplet edges a -> b (directed-contact indices) with r_ab >= 0, sorted by a.")
+    weight = Result("(E,) float: triplet linearity r_ab = n_a . n_b of each edge.")
+    indptr = Result("(2C + 1,) int: CSR row pointers of the edges by source.")
+    indices = Result("(E,) int: CSR targets, edges[:, 1].")
 
     def __init__(self, weight: str = "fn", contact_mask=None):
         if weight not in ("fn", "dfn"):
@@ -275,7 +318,6 @@ def _morton_order(st: State, pair: np.ndarray) -> np.ndarray:
 def as_graph(obj, weight: str = "fn") -> TripletGraph:
     """Return ``obj`` if it is a built :class:`TripletGraph`, else build one from a state/path."""
     if isinstance(obj, TripletGraph):
-        if not hasattr(obj, "state"):
-            raise GranpercError("TripletGraph: call compute(state) before using it")
+        obj.state  # raises NotComputedError before compute()
         return obj
     return TripletGraph(weight=weight).compute(obj)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import UndefinedError
-from .graph import R_TOL, TripletGraph, as_graph, check_r_grid
+from .graph import R_TOL, Result, TripletGraph, as_graph, check_r_grid
 from .kernels import widest_from
 from .state import AXIS_NAMES
 
@@ -91,21 +91,15 @@ class Percolation:
         Contact force used when ``compute`` is given a state (see
         :class:`granperc.graph.TripletGraph`).
 
-    Attributes (after :meth:`compute`)
-    ----------------------------------
-    r : (n_r,) float
-        The grid.
-    r_span : dict {axis: float}
-        Spanning linearity per percolation axis; NaN where undefined.
-    notes : dict {axis: str}
-        Why an axis is undefined ('' when defined).
-    r_span_max : float
-        Largest r_span over the percolation axes (the configuration's r_span).
-    percolates : (n_r,) bool
-        r <= r_span_max (any axis percolates).
-    percolates_axis : dict {axis: (n_r,) bool}
-        r <= r_span[axis].
+    Results (properties, after :meth:`compute`) are listed below.
     """
+
+    r_span = Result("dict {axis: float}: spanning linearity per percolation axis; NaN where undefined.")
+    notes = Result("dict {axis: str}: why an axis is undefined ('' when defined).")
+    r_span_max = Result("float: largest r_span over the percolation axes (the configuration's r_span).")
+    percolates = Result("(n_r,) bool: r <= r_span_max (the configuration percolates along some axis).")
+    percolates_axis = Result("dict {axis: (n_r,) bool}: r <= r_span[axis].")
+    graph = Result("TripletGraph: the graph analysed.")
 
     def __init__(self, r=None, weight: str = "fn"):
         self.r = check_r_grid(r)

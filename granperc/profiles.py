@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GranpercError
-from .graph import R_TOL, as_graph
+from .graph import R_TOL, Result, as_graph
 from .kernels import wall_angles
 
 
@@ -41,24 +41,18 @@ class WallProfiles:
     weight : {"fn", "dfn"}
         Contact force (see :class:`granperc.graph.TripletGraph`).
 
-    Attributes (after :meth:`compute`)
-    ----------------------------------
-    z : (n_bins,) float
-        Bin centres along the gravity axis (increasing coordinate).
-    edges : (n_bins + 1,) float
-        Bin edges.
-    theta : (n_bins,) float
-        Mean angle in degrees to the horizontal (NaN where no wall particle
-        of the bin has a cluster with other particles).
-    sigma_yz : (n_bins,) float
-        Wall shear stress (NaN everywhere when the state has no ``force``).
-    counts : (n_bins,) int
-        Wall particles of the bin that contribute to theta.
-    n_wall : (n_bins,) int
-        Wall particles in the bin.
-    notes : str
-        Why something is NaN ('' otherwise).
+    Results (properties, after :meth:`compute`) are listed below.
     """
+
+    z = Result("(n_bins,) float: bin centres along the gravity axis (increasing coordinate).")
+    edges = Result("(n_bins + 1,) float: bin edges along the gravity axis.")
+    theta = Result("(n_bins,) float: mean angle (degrees, to the horizontal, + upwards) of the lines from "
+                   "wall particles to the particles of their clusters; NaN where no line.")
+    sigma_yz = Result("(n_bins,) float: wall shear stress (force along gravity / wall area); NaN without state.force.")
+    counts = Result("(n_bins,) int: wall particles of the bin that contribute to theta.")
+    n_wall = Result("(n_bins,) int: wall particles in the bin.")
+    n_seeds = Result("int: directed contacts leaving the selected wall particles (the seeds).")
+    notes = Result("str: why something is NaN ('' otherwise).")
 
     def __init__(self, r=0.9, bin_width=11.0, walls=None, weight="fn"):
         r = float(r)

@@ -114,6 +114,18 @@ def test_bad_parameters():
         c.size_distribution(3)
 
 
+def test_results_before_compute_say_so():
+    from granperc.forceperc import ForcePercolation
+    from granperc.percolation import Percolation
+
+    for obj, name in ((SeededClusters(), "S"), (SeededClusters(), "spanning"), (Percolation(), "r_span"),
+                      (TripletGraph(), "edges"), (ForcePercolation(), "r_m")):
+        with pytest.raises(GranpercError, match=f"{name}: call compute"):
+            getattr(obj, name)
+    with pytest.raises(GranpercError, match="call compute"):
+        SeededClusters().compute(TripletGraph())
+
+
 def test_no_contacts():
     st = line(3, 0.0)
     st2 = State.from_arrays(st.pos, st.radius, np.zeros((0, 2)), np.zeros(0), dim=2, box_lo=st.box_lo,
