@@ -19,7 +19,10 @@ damping). So that the collider and the contact list do real work, the
 packing is sheared at constant volume: the top wall moves at +Vw and the
 bottom wall at -Vw along x (Vw = 0.05 sqrt(g d_p) by default). After a
 warm-up (``--warmup`` steps, not timed) ``--steps`` steps are timed with
-``time.perf_counter`` around ``O.run(steps, True)``.
+``time.perf_counter`` around ``O.run(steps, True)``; the process's CPU time
+(``time.process_time``, all threads) is recorded too, and CPU seconds over
+wall seconds (the "CPU share") shows how much of a core the run got on a
+shared machine.
 
 Each (dimension, thread count) is one fresh ``yade -n -x -jT`` process with
 ``OMP_WAIT_POLICY=PASSIVE`` (the default ACTIVE policy spins idle threads and
@@ -105,16 +108,17 @@ def _worker(job):
     O.run(int(job["warmup"]), True)
     c0 = len([i for i in O.interactions if i.isReal])
     a0 = coll.numAction
-    t0 = time.perf_counter()
+    t0, p0 = time.perf_counter(), time.process_time()
     O.run(int(job["steps"]), True)
     wall_s = time.perf_counter() - t0
+    cpu_s = time.process_time() - p0  # CPU seconds of all threads of this process
     c1 = len([i for i in O.interactions if i.isReal])
     vel = np.array([b.state.vel for b in O.bodies if b is not None and not b.isClump and b.groupMask == 1])
     ok = bool(np.all(np.isfinite(vel)))
     import yade.config
     out = dict(dim=dim, grains=int(grain.sum()), wall_spheres=n_wall, bodies=n_bodies,
                threads=int(O.numThreads), steps=int(job["steps"]), warmup=int(job["warmup"]),
-               wall_s=wall_s, particle_steps_per_s=n_bodies * int(job["steps"]) / wall_s,
+               wall_s=wall_s, cpu_s=cpu_s, cpu_share=cpu_s / wall_s, particle_steps_per_s=n_bodies * int(job["steps"]) / wall_s,
                steps_per_s=int(job["steps"]) / wall_s, contacts_start=c0, contacts_end=c1,
                collider_runs=int(coll.numAction - a0), dt=float(O.dt),
                vmax=float(np.max(np.linalg.norm(vel, axis=1))) if len(vel) else 0.0,
@@ -236,19 +240,25 @@ def write_doc(path, results, info):
              "(clump containers not counted); particle-steps/s = bodies x steps / wall seconds.\n")
     L.append("## Results\n")
     L.append("| dim | grains | wall spheres | contacts | threads | steps | wall s | particle-steps/s | "
-             "2 threads / 1 thread | collider runs |")
-    L.append("|---|---|---|---|---|---|---|---|---|---|")
+             "2 threads / 1 thread | CPU s | CPU share | collider runs |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for (dim, th), r in sorted(best.items()):
         ratio = ""
         if th == 2 and (dim, 1) in best:
             ratio = f"{r['particle_steps_per_s'] / best[(dim, 1)]['particle_steps_per_s']:.2f}"
         L.append(f"| {dim}D | {r['grains']} | {r['wall_spheres']} | {r['contacts_end']} | {th} | {r['steps']} | "
-                 f"{r['wall_s']:.2f} | {r['particle_steps_per_s']:.3g} | {ratio} | {r['collider_runs']} |")
+                 f"{r['wall_s']:.2f} | {r['particle_steps_per_s']:.3g} | {ratio} | {r.get('cpu_s', float('nan')):.2f} | "
+                 f"{r.get('cpu_share', float('nan')):.2f} | {r['collider_runs']} |")
     L.append("")
     if len(results) > len(best):
         L.append("All repeats (particle-steps/s): " + "; ".join(
             f"{r['dim']}D -j{r['threads']}: {r['particle_steps_per_s']:.3g}" for r in results) + "\n")
-    L.append("Contacts: real interactions at the end of the timed run.\n")
+    L.append("Contacts: real interactions at the end of the timed run. CPU share = CPU seconds of the "
+             "process (all threads) / wall seconds: below 1 at one thread means other jobs took the core "
+             "part of the time. Particle-steps per CPU second (1 thread): " + ", ".join(
+                 f"{d}D {r['bodies'] * r['steps'] / r['cpu_s']:.3g}" for (d, t), r in sorted(best.items())
+                 if t == 1 and r.get("cpu_s")) + " (less sensitive to the other jobs than the wall-time "
+             "numbers).\n")
     L.append("## Projected cost at paper scale\n")
     L.append("Linear extrapolation of the best 1-thread and 2-thread throughput (YADE's per-step work is "
              "O(N + M) and the contact number per grain of a dense packing does not depend on N). The "
