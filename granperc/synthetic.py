@@ -292,7 +292,7 @@ def cached_packing(path: str, **kwargs) -> State:
     """
     if os.path.exists(path):
         st = load_state(path)
-        want = dict(kwargs)
+        want = {key: val for key, val in kwargs.items() if key != "verbose"}
         have = st.meta.get("params", {})
         if all(have.get(key) == val for key, val in want.items()):
             return st

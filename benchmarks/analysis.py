@@ -1,0 +1,568 @@
+#!/usr/bin/python3
+"""Benchmarks of the granperc analysis (issue 2, item 9): one command.
+
+    /usr/bin/python3 benchmarks/analysis.py            # full run, writes docs/benchmarks.md
+    /usr/bin/python3 benchmarks/analysis.py --quick    # small sizes, writes benchmarks/cache/quick/
+
+Parts (``--parts a,b,c,d``):
+
+(a) 2D jammed packing of ~1e4 grains (granperc.synthetic): exact P and r_span
+    on the 101-point grid, S(r) with 10 % and 100 % seeds, fast path against
+    the naive igraph baseline (benchmarks/naive.py) in the same process:
+    times, ratio and agreement on shared seeds;
+(b) 3D packing of ~1.5e5 grains: graph build + exact P + S with 100 % seeds,
+    time and peak memory (in a child process, so the peak RSS is the
+    analysis's own);
+(c) random geometric graphs at L = 160: time per configuration for r_span;
+(d) speed against accuracy of the seed fraction (1 % ... 100 %): error of
+    S(r) and Fbar_n(r) against the exact 100 %-seed result, and the time.
+
+Results go to ``benchmarks/results/analysis.json`` and, rendered together
+with ``benchmarks/results/rgg_fss.json`` (benchmarks/rgg_fss.py), to
+``docs/benchmarks.md``; figures to ``docs/figures/``. Wall times are
+measured, never asserted in tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+sys.path.insert(0, REPO)
+
+from granperc.clusters import SeededClusters  # noqa: E402
+from granperc.graph import TripletGraph, default_r_grid  # noqa: E402
+from granperc.percolation import Percolation  # noqa: E402
+from granperc.synthetic import cached_packing, coordination  # noqa: E402
+
+CACHE = os.path.join(HERE, "cache")
+RESULTS = os.path.join(HERE, "results")
+FIGS = os.path.join(REPO, "docs", "figures")
+
+
+# ------------------------------------------------------------------ helpers
+def machine_info():
+    """Machine, load, date and software versions (for the report)."""
+    import igraph
+    import numba
+    import scipy
+
+    cpu = "unknown"
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        commit = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"],
+                                capture_output=True, text=True).stdout.strip()
+    except OSError:
+        commit = "?"
+    from granperc import __version__
+
+    return dict(
+        date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        nproc=os.cpu_count(), cpu=cpu, platform=platform.platform(),
+        python=platform.python_version(), numpy=np.__version__, scipy=scipy.__version__,
+        igraph=igraph.__version__, numba=numba.__version__, granperc=__version__, commit=commit,
+        loadavg_start=os.getloadavg(),
+    )
+
+
+def timed(fn, repeat=1):
+    """(result of the last call, list of wall times) of ``fn()`` called ``repeat`` times."""
+    times, out = [], None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return out, times
+
+
+def warm_up():
+    """Compile / load the numba kernels once on a tiny state (not timed)."""
+    st = cached_packing(os.path.join(CACHE, "warm.npz"), n=200, dim=2, seed=99)
+    g = TripletGraph().compute(st)
+    Percolation().compute(g)
+    SeededClusters(seed_fraction="all", spanning_sample="all").compute(g)
+
+
+def fast_all(st, frac, spanning_sample=256, seed=0):
+    """The fast path: graph + exact percolation + seeded clusters at every r."""
+    g = TripletGraph().compute(st)
+    p = Percolation().compute(g)
+    c = SeededClusters(seed_fraction=frac, seed=seed, spanning_sample=spanning_sample).compute(g)
+    return g, p, c
+
+
+def _f(x):
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+# ----------------------------------------------------------------- part (a)
+def part_a(n, naive_seeds, repeat, quick):
+    from naive import naive_clusters, naive_percolation
+
+    st = cached_packing(os.path.join(CACHE, f"pack2d_{n}.npz"), n=n, dim=2, seed=0)
+    ci = st.contact_index()
+    z_all, z_nr, n_ratt = coordination(ci, st.n_grains)
+    r = default_r_grid()
+    res = dict(n_grains=st.n_grains, n_particles=st.n_particles, n_contacts=st.n_contacts,
+               z_mean=z_all, z_nonrattler=z_nr, n_rattlers=n_ratt,
+               packing_time_s=st.meta["packing"]["time_s"], n_r=len(r))
+    # fast path, timed after warm-up
+    (g, p, c10), t10 = timed(lambda: fast_all(st, 0.1), repeat)
+    (_, _, c100), t100 = timed(lambda: fast_all(st, "all"), repeat)
+    _, t_graph = timed(lambda: TripletGraph().compute(st), repeat)
+    _, t_perc = timed(lambda: Percolation().compute(TripletGraph().compute(st)), repeat)
+    res.update(n_directed=g.n_directed, n_edges=g.n_edges, r_span=_f(p.r_span_max),
+               t_fast10=t10, t_fast100=t100, t_graph=t_graph, t_graph_perc=t_perc,
+               n_seeds10=len(c10.seeds), n_seeds100=len(c100.seeds))
+    # exact mode (every spanning cluster searched in full), 10 % seeds
+    (c10x), t10x = timed(lambda: SeededClusters(seed_fraction=0.1, seed=0,
+                                                spanning_sample="all").compute(g), 1)
+    res["t_fast10_exact_clusters"] = t10x
+    # default stratified estimate of Fbar against the exact one
+    res["fbar_stratified_maxdiff10"] = float(np.nanmax(np.abs(c10.Fbar - c10x.Fbar)))
+    res["S_10_vs_exact_maxdiff"] = float(np.nanmax(np.abs(c10.S - c10x.S)))
+    # naive percolation: full grid and exact r_span by bisection
+    npc = naive_percolation(g, r)
+    res["t_naive_perc_grid"] = npc["time_grid"]
+    res["t_naive_perc_bisect"] = npc["time_span"]
+    res["P_mismatch"] = int(sum(np.count_nonzero(p.percolates_axis[ax] != npc["percolates"][ax])
+                                for ax in st.perc_axes))
+    res["r_span_naive"] = _f(npc["r_span_max"])
+    res["r_span_absdiff"] = abs(p.r_span_max - npc["r_span_max"])
+    # naive clusters on a random subset of the fast 10 % seeds, all r
+    rng = np.random.default_rng(1)
+    pick = np.sort(rng.choice(len(c10x.seeds), size=min(naive_seeds, len(c10x.seeds)), replace=False))
+    seeds = c10x.seeds[pick]
+    nc = naive_clusters(g, seeds, r)
+    res["naive_seeds"] = len(seeds)
+    res["t_naive_clusters_subset"] = nc["time"]
+    per_seed = nc["time"] / len(seeds)
+    res["t_naive10_est"] = per_seed * len(c10.seeds) + npc["time_grid"]
+    res["t_naive100_est"] = per_seed * len(c100.seeds) + npc["time_grid"]
+    fs = c10x.sizes[pick]
+    fsp = c10x.spanning[pick]
+    res["sizes_maxdiff"] = int(np.max(np.abs(fs - nc["sizes"])))
+    res["spanning_mismatch"] = int(np.count_nonzero(fsp != nc["spanning"]))
+    res["pairs_compared"] = int(fs.size)
+    # same seeds, default (sampled) mode: sizes where known (-1 = unsampled spanning)
+    fd = c10.sizes[pick]
+    known = fd >= 0
+    res["sizes_maxdiff_default"] = int(np.max(np.abs(fd[known] - nc["sizes"][known]))) if known.any() else 0
+    res["pairs_compared_default"] = int(np.count_nonzero(known))
+    s = fs.astype(float)
+    ns = ~fsp
+    num, den = np.sum(np.where(ns, s * s, 0), 0), np.sum(np.where(ns, s, 0), 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        S_sub = np.where(den > 0, num / den, np.nan)
+    res["S_subset_maxdiff"] = float(np.nanmax(np.abs(S_sub - nc["S"])))
+    res["S_subset_nan_equal"] = bool(np.array_equal(np.isnan(S_sub), np.isnan(nc["S"])))
+    res["Fbar_subset_maxdiff_exact"] = None  # Fbar of a seed subset is not exposed by the fast API
+    res["ratio10"] = res["t_naive10_est"] / float(np.median(t10))
+    res["ratio100"] = res["t_naive100_est"] / float(np.median(t100))
+    res["ratio10_exact"] = res["t_naive10_est"] / (float(np.median(t_graph)) + t10x[0])
+    # figure: S(r) at 10 %, 100 %, and the naive subset
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
+    ax[0].semilogy(r, c100.S, "-", label="fast, 100 % seeds")
+    ax[0].semilogy(r, c10.S, "--", label="fast, 10 % seeds")
+    ax[0].semilogy(r, nc["S"], "o", ms=3, mfc="none", label=f"naive, {len(seeds)} seeds")
+    ax[0].semilogy(r, S_sub, "x", ms=3, label=f"fast, same {len(seeds)} seeds")
+    ax[0].set_xlabel("network linearity r")
+    ax[0].set_ylabel("S(r)")
+    ax[0].legend(fontsize=7)
+    ax[1].plot(r, c100.Fbar, "-", label="fast, 100 %")
+    ax[1].plot(r, c10x.Fbar, "--", label="fast, 10 % (exact spanning)")
+    ax[1].plot(r, p.percolates.astype(float), ":", label="P(r) (exact)")
+    ax[1].set_xlabel("network linearity r")
+    ax[1].set_ylabel("Fbar_n(r), P(r)")
+    ax[1].legend(fontsize=7)
+    fig.suptitle(f"2D jammed packing, {st.n_grains} grains: fast path vs naive baseline", fontsize=9)
+    fig.tight_layout()
+    name = "bench_a_quick.png" if quick else "bench_a_S.png"
+    fig.savefig(os.path.join(FIGS if not quick else os.path.join(CACHE, "quick"), name), dpi=120)
+    plt.close(fig)
+    res["figure"] = name
+    return res
+
+
+# ----------------------------------------------------------------- part (b)
+def part_b_worker(path):
+    """Child process of part (b): load, then time build + P + S(100 %); print JSON."""
+    from granperc.state import load_state
+
+    warm_up()
+    rss_warm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    t0 = time.perf_counter()
+    st = load_state(path)
+    t_load = time.perf_counter() - t0
+    rss_loaded = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    t0 = time.perf_counter()
+    g = TripletGraph().compute(st)
+    t1 = time.perf_counter()
+    p = Percolation().compute(g)
+    t2 = time.perf_counter()
+    c = SeededClusters(seed_fraction="all", seed=0).compute(g)
+    t3 = time.perf_counter()
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    out = dict(t_load=t_load, t_graph=t1 - t0, t_perc=t2 - t1, t_clusters=t3 - t2, t_total=t3 - t0,
+               peak_rss_kib=rss, rss_after_warmup_kib=rss_warm, rss_after_load_kib=rss_loaded,
+               n_grains=st.n_grains, n_particles=st.n_particles, n_contacts=st.n_contacts,
+               n_directed=g.n_directed, n_edges=g.n_edges, r_span=_f(p.r_span_max),
+               n_seeds=len(c.seeds), S_max=_f(np.nanmax(c.S)),
+               r_at_S_max=_f(c.r[int(np.nanargmax(c.S))]))
+    print("RESULT " + json.dumps(out))
+
+
+def part_b(n):
+    path = os.path.join(CACHE, f"pack3d_{n}.npz")
+    t0 = time.perf_counter()
+    st = cached_packing(path, n=n, dim=3, seed=0, verbose=True)
+    t_make = time.perf_counter() - t0
+    ci = st.contact_index()
+    z_all, z_nr, n_ratt = coordination(ci, st.n_grains)
+    info = dict(st.meta["packing"])
+    del st, ci
+    proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--b-worker", path],
+                          capture_output=True, text=True)
+    line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT ")]
+    if proc.returncode != 0 or not line:
+        raise RuntimeError(f"part (b) worker failed:\n{proc.stdout}\n{proc.stderr}")
+    res = json.loads(line[0][7:])
+    res.update(z_mean=z_all, z_nonrattler=z_nr, n_rattlers=n_ratt, packing=info,
+               packing_time_s=info.get("time_s"), cache_or_make_time_s=t_make)
+    return res
+
+
+# ----------------------------------------------------------------- part (c)
+def part_c(L, count):
+    from granperc.rgg import random_geometric_graph
+
+    gen, ana, rsp, npts, nlinks = [], [], [], [], []
+    for i in range(count):
+        t = time.perf_counter()
+        st = random_geometric_graph(L, seed=1000 + i)
+        gen.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        p = Percolation().compute(st)
+        ana.append(time.perf_counter() - t)
+        rsp.append(p.r_span_max)
+        npts.append(st.n_particles)
+        nlinks.append(st.n_contacts)
+    return dict(L=L, count=count, n_points=float(np.mean(npts)), n_links=float(np.mean(nlinks)),
+                t_generate=gen, t_rspan=ana, t_rspan_median=float(np.median(ana)),
+                t_rspan_max=float(np.max(ana)), r_span_mean=float(np.nanmean(rsp)),
+                r_span_sd=float(np.nanstd(rsp, ddof=1)) if count > 1 else None)
+
+
+# ----------------------------------------------------------------- part (d)
+FRACTIONS = (0.01, 0.03, 0.1, 0.3, 1.0)
+
+
+def _rel_err(x, ref):
+    ok = np.isfinite(ref) & (ref != 0)
+    bad = ok & ~np.isfinite(x)  # estimate undefined where the reference is defined
+    e = np.abs(np.where(np.isfinite(x), x, 0.0)[ok] - ref[ok]) / np.abs(ref[ok])
+    return float(np.mean(e)) if ok.any() else np.nan, int(np.count_nonzero(bad))
+
+
+def part_d(n, n_states, n_seed_numbers, quick):
+    r = default_r_grid()
+    rows = []
+    ref_times = []
+    for k in range(n_states):
+        st = cached_packing(os.path.join(CACHE, f"pack2d_{n}_s{k}.npz"), n=n, dim=2, seed=10 + k)
+        g = TripletGraph().compute(st)
+        t = time.perf_counter()
+        ref = SeededClusters(seed_fraction="all", spanning_sample="all").compute(g)
+        ref_times.append(time.perf_counter() - t)
+        for f in FRACTIONS:
+            for sn in range(n_seed_numbers if f < 1 else max(1, n_seed_numbers)):
+                t = time.perf_counter()
+                c = SeededClusters(seed_fraction="all" if f == 1.0 else f, seed=sn).compute(g)
+                dt = time.perf_counter() - t
+                eS, nS = _rel_err(c.S, ref.S)
+                eF, nF = _rel_err(c.Fbar, ref.Fbar)
+                peak = abs(np.nanmax(c.S) - np.nanmax(ref.S)) / np.nanmax(ref.S)
+                rows.append(dict(state=k, fraction=f, seed=sn, time=dt, err_S=eS, err_Fbar=eF,
+                                 err_Smax=float(peak), undefined_S=nS, undefined_Fbar=nF))
+    summary = []
+    for f in FRACTIONS:
+        sel = [x for x in rows if x["fraction"] == f]
+        m = len(sel)
+
+        def ms(key):
+            v = np.array([x[key] for x in sel], float)
+            return float(np.mean(v)), float(np.std(v, ddof=1) / np.sqrt(m)) if m > 1 else 0.0
+
+        summary.append(dict(fraction=f, n=m, time=ms("time"), err_S=ms("err_S"), err_Fbar=ms("err_Fbar"),
+                            err_Smax=ms("err_Smax"),
+                            undefined_S=int(sum(x["undefined_S"] for x in sel))))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fr = np.array([s["fraction"] for s in summary]) * 100
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
+    for key, lab, mk in (("err_S", "S(r), mean rel. error", "o-"), ("err_Fbar", "Fbar_n(r), mean rel. error", "s-"),
+                         ("err_Smax", "peak of S, rel. error", "^-")):
+        y = np.array([s[key][0] for s in summary])
+        e = np.array([s[key][1] for s in summary])
+        ax[0].errorbar(fr, np.maximum(y, 1e-6), yerr=e, fmt=mk, ms=4, capsize=2, label=lab)
+        tt = np.array([s["time"][0] for s in summary])
+        ax[1].errorbar(tt, np.maximum(y, 1e-6), yerr=e, fmt=mk, ms=4, capsize=2, label=lab)
+    for a in ax:
+        a.set_xscale("log")
+        a.set_yscale("log")
+        a.set_ylabel("error vs exact 100 % seeds")
+        a.legend(fontsize=7)
+    ax[0].set_xlabel("seed fraction (%)")
+    ax[1].set_xlabel("time of SeededClusters.compute (s)")
+    for s in summary:
+        ax[1].annotate(f"{s['fraction'] * 100:g}%", (s["time"][0], max(s["err_S"][0], 1e-6)), fontsize=7)
+    fig.suptitle(f"Speed vs accuracy of seeded clusters: {n_states} 2D packings of {n} grains, "
+                 f"{n_seed_numbers} seed numbers", fontsize=9)
+    fig.tight_layout()
+    name = "bench_d_quick.png" if quick else "bench_d_speed_accuracy.png"
+    fig.savefig(os.path.join(FIGS if not quick else os.path.join(CACHE, "quick"), name), dpi=120)
+    plt.close(fig)
+    return dict(n_grains=n, n_states=n_states, n_seed_numbers=n_seed_numbers, rows=rows,
+                summary=summary, ref_time=ref_times, figure=name)
+
+
+# ------------------------------------------------------------------- report
+def _fmt_t(ts):
+    ts = np.atleast_1d(ts)
+    if len(ts) == 1:
+        return f"{ts[0]:.3g} s"
+    return f"{np.median(ts):.3g} s (min {np.min(ts):.3g}, {len(ts)} runs)"
+
+
+def render_doc(path_md, analysis=None, fss=None, quick=False):
+    """Write docs/benchmarks.md from the results dicts (either may be None)."""
+    L = ["# granperc benchmarks", ""]
+    L += ["Made by `/usr/bin/python3 benchmarks/analysis.py` (parts a-d) and "
+          "`/usr/bin/python3 benchmarks/rgg_fss.py` (RGG finite-size scaling); raw numbers in "
+          "`benchmarks/results/*.json`. Times are wall-clock seconds (`time.perf_counter`). "
+          "**The machine is shared**: other engineers' tests and YADE runs were running at the "
+          "same time (load averages below), so absolute times are pessimistic and noisy; the "
+          "fast/naive ratios are measured in one process, back to back, and are the robust numbers. "
+          "No wall time is asserted in a test.", ""]
+    if quick:
+        L += ["**QUICK RUN (small sizes): not the reference numbers.**", ""]
+    info = (analysis or fss or {}).get("machine", {})
+    if info:
+        L += ["## Machine", "",
+              f"- date: {info.get('date')}; granperc {info.get('granperc')} (git {info.get('commit')})",
+              f"- CPU: {info.get('cpu')}, `nproc` = {info.get('nproc')}; {info.get('platform')}",
+              f"- Python {info.get('python')}, numpy {info.get('numpy')}, scipy {info.get('scipy')}, "
+              f"python-igraph {info.get('igraph')}, numba {info.get('numba')}",
+              f"- load average at start {tuple(round(x, 2) for x in info.get('loadavg_start', ()))}"
+              + (f", at end {tuple(round(x, 2) for x in info.get('loadavg_end', ()))}" if info.get("loadavg_end") else ""),
+              ""]
+    a = (analysis or {}).get("a")
+    if a:
+        ok_t = np.median(a["t_fast100"]) <= 0.5
+        ok_r = a["ratio10"] >= 1000
+        L += ["## (a) 2D state, fast path against the naive baseline", "",
+              f"State: `granperc.synthetic.jammed_packing(n={a['n_grains']}, dim=2, seed=0)` "
+              f"({a['n_particles']} particles with the wall rows, {a['n_contacts']} contacts, "
+              f"{a['n_directed']} directed contacts, {a['n_edges']} triplet edges; mean coordination "
+              f"{a['z_mean']:.3f}, {a['z_nonrattler']:.3f} without the {a['n_rattlers']} rattlers; made in "
+              f"{a['packing_time_s']:.1f} s). Grid: {a['n_r']} r values 0..1. Fast path = "
+              "`TripletGraph` + `Percolation` + `SeededClusters` (default `spanning_sample=256`), timed "
+              "after a numba warm-up.", "",
+              "| quantity | time |", "|---|---|",
+              f"| graph build | {_fmt_t(a['t_graph'])} |",
+              f"| graph + exact P, r_span (all r) | {_fmt_t(a['t_graph_perc'])} |",
+              f"| fast, all r, 10 % seeds ({a['n_seeds10']}) | {_fmt_t(a['t_fast10'])} |",
+              f"| **fast, all r, 100 % seeds ({a['n_seeds100']})** | **{_fmt_t(a['t_fast100'])}** |",
+              f"| fast clusters, 10 % seeds, `spanning_sample='all'` (exact Fbar, N) | {_fmt_t(a['t_fast10_exact_clusters'])} |",
+              f"| naive P on the grid ({a['n_r']} BFS) | {a['t_naive_perc_grid']:.3g} s |",
+              f"| naive exact r_span (bisection over edge weights) | {a['t_naive_perc_bisect']:.3g} s |",
+              f"| naive clusters, {a['naive_seeds']} seeds x {a['n_r']} r (measured) | {a['t_naive_clusters_subset']:.3g} s |",
+              f"| naive, all r, 10 % seeds (extrapolated per seed) | {a['t_naive10_est']:.4g} s |",
+              f"| naive, all r, 100 % seeds (extrapolated per seed) | {a['t_naive100_est']:.4g} s |",
+              "",
+              f"- ratio naive/fast at 10 % seeds: **{a['ratio10']:.0f}x** (acceptance >= 1000x: "
+              f"{'met' if ok_r else 'NOT met'}); at 100 % seeds {a['ratio100']:.0f}x; against the exact "
+              f"(`spanning_sample='all'`) fast mode at 10 %: {a['ratio10_exact']:.0f}x.",
+              f"- fast all-r 100 %-seed analysis: median {np.median(a['t_fast100']):.3g} s per state "
+              f"(acceptance <= 0.5 s: {'met' if ok_t else 'NOT met'} on this shared machine).",
+              f"- The naive cluster search was run on {a['naive_seeds']} seeds drawn at random from the fast "
+              "path's 10 % seeds, on the full grid; its time per seed is multiplied by the seed counts "
+              "(a full naive run at 10 % would take the extrapolated time above). The naive percolation "
+              "runs in full.",
+              "", "Agreement on shared seeds and every r:", "",
+              f"- P(r): {a['P_mismatch']} mismatches over {a['n_r']} r values; r_span fast "
+              f"{a['r_span']:.12g}, naive (bisection) {a['r_span_naive']:.12g}, |difference| {a['r_span_absdiff']:.3g}",
+              f"- cluster sizes (exact mode): max |difference| {a['sizes_maxdiff']} over {a['pairs_compared']} "
+              f"(seed, r) pairs; spanning flags: {a['spanning_mismatch']} mismatches",
+              f"- cluster sizes (default mode, where known): max |difference| {a['sizes_maxdiff_default']} over "
+              f"{a['pairs_compared_default']} pairs",
+              f"- S(r) of the shared seeds: max |difference| {a['S_subset_maxdiff']:.3g} "
+              f"(undefined at the same r: {a['S_subset_nan_equal']})",
+              f"- 10 % seeds, default vs exact spanning sampling: max |Fbar difference| "
+              f"{a['fbar_stratified_maxdiff10']:.3g} (the stratified estimate of the spanning part), "
+              f"max |S difference| {a['S_10_vs_exact_maxdiff']:.3g}",
+              "", f"![S(r), Fbar(r), P(r)](figures/{a['figure']})", ""]
+    b = (analysis or {}).get("b")
+    if b:
+        gib = b["peak_rss_kib"] / 2**20
+        ok = b["t_total"] <= 60 and gib <= 8
+        pk = b.get("packing", {})
+        L += ["## (b) 3D state of ~1.5e5 grains", "",
+              f"State: `jammed_packing(n={b['n_grains']}, dim=3, seed=0)` ({b['n_particles']} particles, "
+              f"{b['n_contacts']} contacts, {b['n_directed']} directed contacts, {b['n_edges']} triplet edges; "
+              f"Z = {b['z_mean']:.3f}, {b['z_nonrattler']:.3f} without {b['n_rattlers']} rattlers; "
+              f"made in {b['packing_time_s']:.0f} s, {pk.get('iterations')} FIRE steps, residual "
+              f"{pk.get('residual', float('nan')):.2g}, cached in `benchmarks/cache/`).", "",
+              "| step | time |", "|---|---|",
+              f"| load state (.npz) | {b['t_load']:.3g} s |",
+              f"| graph build | {b['t_graph']:.3g} s |",
+              f"| exact P, r_span | {b['t_perc']:.3g} s |",
+              f"| S etc. with 100 % seeds ({b['n_seeds']}) | {b['t_clusters']:.3g} s |",
+              f"| **build + P + S** | **{b['t_total']:.3g} s** |", "",
+              f"Peak memory (ru_maxrss of the child process): **{gib:.2f} GiB** (after imports and warm-up "
+              f"{b['rss_after_warmup_kib'] / 2**20:.2f} GiB, after loading the state "
+              f"{b['rss_after_load_kib'] / 2**20:.2f} GiB). Acceptance (<= 60 s and <= 8 GiB): "
+              f"{'met' if ok else 'NOT met'}. r_span = {b['r_span']}, peak S = {b['S_max']} at r = {b['r_at_S_max']}.", ""]
+    c = (analysis or {}).get("c")
+    if c:
+        L += ["## (c) random geometric graphs, L = %g" % c["L"], "",
+              f"{c['count']} graphs of {c['n_points']:.0f} points and {c['n_links']:.0f} links on average "
+              f"(`granperc.rgg.random_geometric_graph`). `Percolation().compute(state)` (graph build + exact "
+              f"r_span on both axes): median **{c['t_rspan_median'] * 1e3:.1f} ms** per configuration, "
+              f"max {c['t_rspan_max'] * 1e3:.1f} ms (acceptance <= 50 ms: "
+              f"{'met' if c['t_rspan_median'] <= 0.05 else 'NOT met'}); generation "
+              f"{np.median(c['t_generate']) * 1e3:.1f} ms per graph. r_span = {c['r_span_mean']:.4f} "
+              f"+- {c['r_span_sd'] or 0:.4f} (sd).", ""]
+    d = (analysis or {}).get("d")
+    if d:
+        L += ["## (d) speed against accuracy of the seed fraction", "",
+              f"{d['n_states']} 2D packings of {d['n_grains']} grains, {d['n_seed_numbers']} seed numbers per "
+              "fraction. Reference: 100 % seeds with `spanning_sample='all'` (exact), "
+              f"{np.mean(d['ref_time']):.3g} s per state. Tested settings use the default "
+              "`spanning_sample=256`. Error = mean over the r grid of |x(r) - x_ref(r)| / x_ref(r) "
+              "(where x_ref is defined; an undefined estimate counts as error 1), and relative error of the "
+              "peak of S; mean +- standard error over states x seed numbers.", "",
+              "| seed fraction | time (s) | err S(r) | err Fbar_n(r) | err peak S |", "|---|---|---|---|---|"]
+        for s in d["summary"]:
+            L.append(f"| {s['fraction'] * 100:g} % | {s['time'][0]:.3g} | {s['err_S'][0]:.3g} +- {s['err_S'][1]:.2g} | "
+                     f"{s['err_Fbar'][0]:.3g} +- {s['err_Fbar'][1]:.2g} | {s['err_Smax'][0]:.3g} +- {s['err_Smax'][1]:.2g} |")
+        L += ["", f"![speed vs accuracy](figures/{d['figure']})", ""]
+    if fss:
+        L += fss_section(fss)
+    with open(path_md, "w") as f:
+        f.write("\n".join(L) + "\n")
+
+
+def fss_section(fss):
+    """Markdown lines of the RGG finite-size-scaling benchmark (benchmarks/rgg_fss.py)."""
+    L = ["## RGG finite-size scaling through the CLI", "",
+         f"`granperc rgg --size L --count {fss['count']} --seed S -o DIR --jobs {fss['jobs']}` for "
+         f"L = {', '.join(str(x) for x in fss['sizes'])}, then `granperc fss DIR... -o DIR` "
+         f"(command lines in `benchmarks/results/rgg_fss.json`).", "",
+         "| step | time |", "|---|---|"]
+    for step, t in fss["times"].items():
+        L.append(f"| {step} | {t:.1f} s |")
+    tot = fss["total_time"]
+    L += [f"| **total** | **{tot:.1f} s ({tot / 60:.1f} min)** |", "",
+          f"Acceptance (< 15 min on this 2-core machine): {'met' if tot < 900 else 'NOT met'}.", ""]
+    res = fss.get("fss", {})
+
+    def ci(key):
+        v = res.get(key)
+        return f"[{v[0]:.4g}, {v[1]:.4g}]" if isinstance(v, (list, tuple)) and len(v) == 2 and None not in v else str(v)
+
+    L += [f"- r_c = {res.get('r_c')} (95 % CI {ci('r_c_ci')})",
+          f"- nu = {res.get('nu')} (95 % CI {ci('nu_ci')})",
+          f"- gamma/nu = {res.get('gamma_over_nu')}" + (f" (95 % CI {ci('gamma_over_nu_ci')})" if "gamma_over_nu_ci" in res else ""),
+          ""]
+    if res.get("bootstrap"):
+        L += [f"- bootstrap: {json.dumps(res['bootstrap'])[:400]}", ""]
+    for fig in fss.get("figures", []):
+        L.append(f"![{fig}](figures/{fig})")
+    L.append("")
+    return L
+
+
+# --------------------------------------------------------------------- main
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes; output under benchmarks/cache/quick/")
+    ap.add_argument("--parts", default="a,b,c,d", help="comma-separated subset of a,b,c,d")
+    ap.add_argument("--b-worker", metavar="STATE", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.b_worker:
+        part_b_worker(args.b_worker)
+        return 0
+    os.makedirs(CACHE, exist_ok=True)
+    os.makedirs(RESULTS, exist_ok=True)
+    os.makedirs(FIGS, exist_ok=True)
+    q = args.quick
+    if q:
+        os.makedirs(os.path.join(CACHE, "quick"), exist_ok=True)
+    out_json = os.path.join(CACHE, "quick", "analysis.json") if q else os.path.join(RESULTS, "analysis.json")
+    out_md = os.path.join(CACHE, "quick", "benchmarks.md") if q else os.path.join(REPO, "docs", "benchmarks.md")
+    parts = set(args.parts.split(","))
+    results = {}
+    if os.path.exists(out_json):
+        with open(out_json) as f:
+            results = json.load(f)  # keep parts not rerun
+    results["machine"] = machine_info()
+    warm_up()
+    if "a" in parts:
+        print("(a) 2D fast vs naive ...", flush=True)
+        results["a"] = part_a(n=2000 if q else 10000, naive_seeds=10 if q else 100, repeat=3, quick=q)
+        print(json.dumps({k: v for k, v in results["a"].items() if not isinstance(v, list)}, default=str)[:1500])
+    if "b" in parts:
+        print("(b) 3D build + P + S ...", flush=True)
+        results["b"] = part_b(n=20000 if q else 150000)
+        print(json.dumps(results["b"], default=str)[:1500])
+    if "c" in parts:
+        print("(c) RGG L=160 ...", flush=True)
+        results["c"] = part_c(L=160, count=3 if q else 20)
+        print(json.dumps({k: v for k, v in results["c"].items() if not isinstance(v, list)})[:800])
+    if "d" in parts:
+        print("(d) speed vs accuracy ...", flush=True)
+        results["d"] = part_d(n=500 if q else 2000, n_states=2 if q else 4, n_seed_numbers=2 if q else 4, quick=q)
+        print(json.dumps(results["d"]["summary"])[:1500])
+    results["machine"]["loadavg_end"] = os.getloadavg()
+    with open(out_json, "w") as f:
+        json.dump(results, f, indent=1, default=float)
+    fss = None
+    fss_json = os.path.join(RESULTS, "rgg_fss.json")
+    if not q and os.path.exists(fss_json):
+        with open(fss_json) as f:
+            fss = json.load(f)
+    render_doc(out_md, results, fss, quick=q)
+    print("wrote", out_json, "and", out_md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
