@@ -173,7 +173,8 @@ class SeededClusters:
         self._acc = acc
         self.n_grains = st.n_grains
         self.mean_force = float(np.mean(g.force))
-        self.n_spanning = np.count_nonzero(i_span[:, None] > np.arange(n_r)[None, :], axis=0)
+        # seeds spanning at level i: those with i_span > i
+        self.n_spanning = np.cumsum(np.bincount(i_span, minlength=n_r + 1)[::-1])[::-1][1:]
         n_seeds = len(seeds)
         with np.errstate(invalid="ignore", divide="ignore"):
             self.S_num = acc[0].copy()

@@ -238,6 +238,7 @@ def test_clusters_match_brute_force():
                     nonspan[i].append(s)
             n_seeds += 1
         ns = len(c.seeds)
+        assert np.array_equal(c.n_spanning, c.spanning.sum(axis=0))
         assert np.allclose(c.S_num, s_num) and np.allclose(c.S_den, s_den)
         want_S = np.where(s_den > 0, s_num / np.where(s_den > 0, s_den, 1), np.nan)
         assert np.allclose(c.S, want_S, equal_nan=True)
