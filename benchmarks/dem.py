@@ -223,7 +223,10 @@ def write_doc(path, results, info):
              "so the numbers are lower bounds of what an idle machine gives, and the 2-thread/1-thread "
              "ratio in particular is depressed: with 2 logical CPUs and other processes running, the "
              "second thread often has no free core. Repeats were interleaved (1, 2, 1, 2, ... threads) "
-             "and the best repeat of each is reported.\n")
+             "and the best repeat of each is reported. The CPU share column (CPU seconds of all threads / wall "
+             "seconds) tells how many cores a run actually got: a 2-thread run with a CPU share well below 2 "
+             "(here below 1) had its second thread starved, so its ratio measures the load of the machine, "
+             "not YADE's parallel scaling; rerun `benchmarks/dem.py` on an idle machine for that.\n")
     L.append("## Set-up\n")
     L.append("Dense jammed packings from `granperc.synthetic.jammed_packing` (polydisperse, d in [0.8, 1.2] d_p, "
              "between two particle walls, periodic along x (and z in 3D)), loaded into YADE with the "
