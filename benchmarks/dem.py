@@ -225,7 +225,8 @@ def write_doc(path, results, info):
              "second thread often has no free core. Repeats were interleaved (1, 2, 1, 2, ... threads) "
              "and the best repeat of each is reported. The CPU share column (CPU seconds of all threads / wall "
              "seconds) tells how many cores a run actually got: a 2-thread run with a CPU share well below 2 "
-             "(here below 1) had its second thread starved, so its ratio measures the load of the machine, "
+             f"(here at most {max([r.get('cpu_share', float('nan')) for r in results if r['threads'] > 1] or [float('nan')]):.2f}) "
+             "had its second thread starved, so its ratio measures the load of the machine, "
              "not YADE's parallel scaling; rerun `benchmarks/dem.py` on an idle machine for that.\n")
     L.append("## Set-up\n")
     L.append("Dense jammed packings from `granperc.synthetic.jammed_packing` (polydisperse, d in [0.8, 1.2] d_p, "
