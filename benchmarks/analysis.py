@@ -128,10 +128,11 @@ def part_a(n, naive_seeds, repeat, quick):
     # fast path, timed after warm-up
     (g, p, c10), t10 = timed(lambda: fast_all(st, 0.1), repeat)
     (_, _, c100), t100 = timed(lambda: fast_all(st, "all"), repeat)
+    _, t100_ns = timed(lambda: fast_all(st, "all", spanning_sample=0), repeat)
     _, t_graph = timed(lambda: TripletGraph().compute(st), repeat)
     _, t_perc = timed(lambda: Percolation().compute(TripletGraph().compute(st)), repeat)
     res.update(n_directed=g.n_directed, n_edges=g.n_edges, r_span=_f(p.r_span_max),
-               t_fast10=t10, t_fast100=t100, t_graph=t_graph, t_graph_perc=t_perc,
+               t_fast10=t10, t_fast100=t100, t_fast100_nospan=t100_ns, t_graph=t_graph, t_graph_perc=t_perc,
                n_seeds10=len(c10.seeds), n_seeds100=len(c100.seeds))
     # exact mode (every spanning cluster searched in full), 10 % seeds
     (c10x), t10x = timed(lambda: SeededClusters(seed_fraction=0.1, seed=0,
@@ -260,7 +261,7 @@ def part_b(n):
 def part_c(L, count):
     from granperc.rgg import random_geometric_graph
 
-    gen, ana, rsp, npts, nlinks = [], [], [], [], []
+    gen, ana, rsp, npts, nlinks, split = [], [], [], [], [], []
     for i in range(count):
         t = time.perf_counter()
         st = random_geometric_graph(L, seed=1000 + i)
@@ -268,12 +269,18 @@ def part_c(L, count):
         t = time.perf_counter()
         p = Percolation().compute(st)
         ana.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        g = TripletGraph().compute(st)
+        t1 = time.perf_counter()
+        Percolation().compute(g)
+        split.append((t1 - t, time.perf_counter() - t1))
         rsp.append(p.r_span_max)
         npts.append(st.n_particles)
         nlinks.append(st.n_contacts)
     return dict(L=L, count=count, n_points=float(np.mean(npts)), n_links=float(np.mean(nlinks)),
                 t_generate=gen, t_rspan=ana, t_rspan_median=float(np.median(ana)),
-                t_rspan_max=float(np.max(ana)), r_span_mean=float(np.nanmean(rsp)),
+                t_rspan_max=float(np.max(ana)), t_graph_median=float(np.median([x[0] for x in split])),
+                t_perc_median=float(np.median([x[1] for x in split])), r_span_mean=float(np.nanmean(rsp)),
                 r_span_sd=float(np.nanstd(rsp, ddof=1)) if count > 1 else None)
 
 
@@ -400,6 +407,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"| graph + exact P, r_span (all r) | {_fmt_t(a['t_graph_perc'])} |",
               f"| fast, all r, 10 % seeds ({a['n_seeds10']}) | {_fmt_t(a['t_fast10'])} |",
               f"| **fast, all r, 100 % seeds ({a['n_seeds100']})** | **{_fmt_t(a['t_fast100'])}** |",
+              f"| fast, all r, 100 % seeds, `spanning_sample=0` (no full search of spanning clusters: Fbar, N undefined below r_span) | {_fmt_t(a['t_fast100_nospan'])} |",
               f"| fast clusters, 10 % seeds, `spanning_sample='all'` (exact Fbar, N) | {_fmt_t(a['t_fast10_exact_clusters'])} |",
               f"| naive P on the grid ({a['n_r']} BFS) | {a['t_naive_perc_grid']:.3g} s |",
               f"| naive exact r_span (bisection over edge weights) | {a['t_naive_perc_bisect']:.3g} s |",
@@ -450,16 +458,26 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"{b['rss_after_warmup_kib'] / 2**20:.2f} GiB, after loading the state "
               f"{b['rss_after_load_kib'] / 2**20:.2f} GiB). Acceptance (<= 60 s and <= 8 GiB): "
               f"{'met' if ok else 'NOT met'}. r_span = {b['r_span']}, peak S = {b['S_max']} at r = {b['r_at_S_max']}.", ""]
-    c = (analysis or {}).get("c")
-    if c:
-        L += ["## (c) random geometric graphs, L = %g" % c["L"], "",
-              f"{c['count']} graphs of {c['n_points']:.0f} points and {c['n_links']:.0f} links on average "
-              f"(`granperc.rgg.random_geometric_graph`). `Percolation().compute(state)` (graph build + exact "
-              f"r_span on both axes): median **{c['t_rspan_median'] * 1e3:.1f} ms** per configuration, "
-              f"max {c['t_rspan_max'] * 1e3:.1f} ms (acceptance <= 50 ms: "
-              f"{'met' if c['t_rspan_median'] <= 0.05 else 'NOT met'}); generation "
-              f"{np.median(c['t_generate']) * 1e3:.1f} ms per graph. r_span = {c['r_span_mean']:.4f} "
-              f"+- {c['r_span_sd'] or 0:.4f} (sd).", ""]
+    cs = (analysis or {}).get("c")
+    if cs:
+        cs = cs if isinstance(cs, list) else [cs]
+        L += ["## (c) random geometric graphs: time per configuration for r_span", "",
+              "`granperc.rgg.random_geometric_graph(L, seed)`, L in units of the connection distance R "
+              "(B's convention, N = round(6 L^2 / pi)); the issue's \"L = 160, about 19,000 points\" does "
+              "not fit it (L = 160 gives 48,892 points; about 19,000 points is L = 100), so both are timed. "
+              "Time = `Percolation().compute(state)`: graph build + exact r_span on both axes.", "",
+              "| L | graphs | points | links | generation | graph + r_span, median | max | r_span (mean +- sd) |",
+              "|---|---|---|---|---|---|---|---|"]
+        for c in cs:
+            L.append(f"| {c['L']:g} | {c['count']} | {c['n_points']:.0f} | {c['n_links']:.0f} | "
+                     f"{np.median(c['t_generate']) * 1e3:.0f} ms | **{c['t_rspan_median'] * 1e3:.0f} ms** | "
+                     f"{c['t_rspan_max'] * 1e3:.0f} ms | {c['r_span_mean']:.4f} +- {c['r_span_sd'] or 0:.4f} |")
+        if cs[0].get("t_graph_median") is not None:
+            L += ["", "Split of the median: " + "; ".join(
+                f"L = {c['L']:g}: graph build {c['t_graph_median'] * 1e3:.0f} ms, widest-path passes "
+                f"{c['t_perc_median'] * 1e3:.0f} ms" for c in cs) + "."]
+        ok = all(c["t_rspan_median"] <= 0.05 for c in cs)
+        L += ["", f"Acceptance (<= 50 ms per configuration): {'met' if ok else 'NOT met'}.", ""]
     d = (analysis or {}).get("d")
     if d:
         L += ["## (d) speed against accuracy of the seed fraction", "",
@@ -480,30 +498,48 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
         f.write("\n".join(L) + "\n")
 
 
+def _num(x, fmt=".4g"):
+    return "unbounded" if x is None else format(float(x), fmt)
+
+
+def _ci(v):
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        return "n/a"
+    return f"[{_num(v[0])}, {_num(v[1])}]"
+
+
 def fss_section(fss):
     """Markdown lines of the RGG finite-size-scaling benchmark (benchmarks/rgg_fss.py)."""
+    sizes = ", ".join(f"{x:g}" for x in fss["sizes"])
     L = ["## RGG finite-size scaling through the CLI", "",
-         f"`granperc rgg --size L --count {fss['count']} --seed S -o DIR --jobs {fss['jobs']}` for "
-         f"L = {', '.join(str(x) for x in fss['sizes'])}, then `granperc fss DIR... -o DIR` "
-         f"(command lines in `benchmarks/results/rgg_fss.json`).", "",
+         f"`granperc rgg --size L --count {fss['count']} --seed {fss['seed']} -o DIR --jobs {fss['jobs']}`"
+         + ("" if fss.get("clusters", True) else " --no-clusters")
+         + f" for L = {sizes} (L in units of the connection distance R, B's `granperc.rgg` convention), "
+         "then `granperc fss DIR... -o DIR`; each command a separate process started by "
+         "`benchmarks/rgg_fss.py`, default 10 % seeds and r grid step 0.01.", "",
          "| step | time |", "|---|---|"]
     for step, t in fss["times"].items():
         L.append(f"| {step} | {t:.1f} s |")
     tot = fss["total_time"]
-    L += [f"| **total** | **{tot:.1f} s ({tot / 60:.1f} min)** |", "",
+    L += [f"| **total, end to end** | **{tot:.1f} s ({tot / 60:.1f} min)** |", "",
           f"Acceptance (< 15 min on this 2-core machine): {'met' if tot < 900 else 'NOT met'}.", ""]
     res = fss.get("fss", {})
-
-    def ci(key):
-        v = res.get(key)
-        return f"[{v[0]:.4g}, {v[1]:.4g}]" if isinstance(v, (list, tuple)) and len(v) == 2 and None not in v else str(v)
-
-    L += [f"- r_c = {res.get('r_c')} (95 % CI {ci('r_c_ci')})",
-          f"- nu = {res.get('nu')} (95 % CI {ci('nu_ci')})",
-          f"- gamma/nu = {res.get('gamma_over_nu')}" + (f" (95 % CI {ci('gamma_over_nu_ci')})" if "gamma_over_nu_ci" in res else ""),
-          ""]
-    if res.get("bootstrap"):
-        L += [f"- bootstrap: {json.dumps(res['bootstrap'])[:400]}", ""]
+    L += ["| quantity | value | 95 % CI (regression) | 95 % CI (bootstrap) |", "|---|---|---|---|",
+          f"| r_c | {_num(res.get('r_c'))} | {_ci(res.get('r_c_ci'))} | {_ci(res.get('r_c_ci_bootstrap'))} |",
+          f"| nu | {_num(res.get('nu'))} | {_ci(res.get('nu_ci'))} | {_ci(res.get('nu_ci_bootstrap'))} |",
+          f"| gamma/nu | {_num(res.get('gamma_over_nu'))} | {_ci(res.get('gamma_over_nu_ci'))} | |", "",
+          f"Estimator: {res.get('estimator', '')}. With three sizes the regression has "
+          f"{res.get('dof', '?')} degree(s) of freedom, so its intervals are wide. 2D percolation has "
+          "nu = 4/3 and gamma/nu = 43/24 = 1.79.", ""]
+    per = res.get("per_L") or []
+    if per:
+        L += ["| L | n | r_c_eff | Delta | S_max (at r) |", "|---|---|---|---|---|"]
+        for p in per:
+            smax = p.get("S_max")
+            L.append(f"| {p['L']:g} | {p['n']} | {p['r_c_eff']:.4f} +- {p['r_c_eff_se']:.4f} | "
+                     f"{p['Delta']:.4f} +- {p['Delta_se']:.4f} | "
+                     + (f"{smax:.1f} ({p.get('r_S_max')})" if smax is not None else "n/a") + " |")
+        L.append("")
     for fig in fss.get("figures", []):
         L.append(f"![{fig}](figures/{fig})")
     L.append("")
@@ -544,9 +580,10 @@ def main(argv=None):
         results["b"] = part_b(n=20000 if q else 150000)
         print(json.dumps(results["b"], default=str)[:1500])
     if "c" in parts:
-        print("(c) RGG L=160 ...", flush=True)
-        results["c"] = part_c(L=160, count=3 if q else 20)
-        print(json.dumps({k: v for k, v in results["c"].items() if not isinstance(v, list)})[:800])
+        print("(c) RGG L = 160 and 100 ...", flush=True)
+        results["c"] = [part_c(L=L, count=3 if q else 20) for L in (160, 100)]
+        for c in results["c"]:
+            print(json.dumps({k: v for k, v in c.items() if not isinstance(v, list)})[:800])
     if "d" in parts:
         print("(d) speed vs accuracy ...", flush=True)
         results["d"] = part_d(n=500 if q else 2000, n_states=2 if q else 4, n_seed_numbers=2 if q else 4, quick=q)
