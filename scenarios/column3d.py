@@ -191,7 +191,7 @@ def stage():
         vs = tuple(O.bodies[STILL.clump].state.vel)
         export_state(base + ".npz", SCENE, P, perc_axes=(geom.gaxis,), dim=3, gravity=geom.gravity(),
                      periodic=geom.periodic(), box_hi=(None, None, surf), boundary_width=1.0,
-                     extra_meta=dict(strain=strain, gammadot=t.Vw / t.width, wall_velocity=t.Vw,
+                     extra_meta=dict(max_overlap=grd.largest_overlap, strain=strain, gammadot=t.Vw / t.width, wall_velocity=t.Vw,
                                      moving_wall=MOVING.name, stationary_wall=STILL.name,
                                      moving_wall_velocity=vm, stationary_wall_velocity=vs,
                                      free_surface=surf, fill_height=surf - geom.floor,

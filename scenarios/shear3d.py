@@ -75,7 +75,8 @@ DEFAULTS = dict(
     tMax=1000.0,         # fail if the compression has not finished by then
     checkDt=0.05,        # time between stage-runner calls [sqrt(d_p/g)]
     reportDt=2.0,        # progress line every reportDt
-    maxOverlap=0.1,      # guard: largest overlap [d_p]
+    maxOverlap=0.15,     # guard: largest overlap [d_p] (at constant volume above jamming the overlaps
+                         # are set by geometry, not by kn: up to ~0.1 in small gaps; docs/scenes-3d.md)
     maxSteps=0,          # > 0: stop after this many steps (check run of a large table; no final state)
     seed=1,
     outdir="out/shear3d",
@@ -225,7 +226,7 @@ def stage():
         vb = tuple(O.bodies[bot.clump].state.vel)
         path = os.path.join(t.outdir, f"{tag}-{S['k']:03d}.npz")
         export_state(path, SCENE, P, perc_axes=(1,), dim=3, periodic=(True, False, True),
-                     extra_meta=dict(strain=strain, gammadot=gd, wall_velocity=t.Vw,
+                     extra_meta=dict(max_overlap=grd.largest_overlap, strain=strain, gammadot=gd, wall_velocity=t.Vw,
                                      top_wall_velocity=vt, bottom_wall_velocity=vb,
                                      sigma_yy=syy, sigma_xy=sxy, savage=sa, inertial=math.sqrt(sa),
                                      mu_eff=sxy / syy if syy > 0 else None, gap=h,

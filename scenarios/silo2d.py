@@ -143,7 +143,7 @@ def stage():
                    header="height,sx,sy,sz", comments="")
         st = export_state(STATE, SCENE, P, perc_axes=(geom.gaxis,), dim=2, gravity=geom.gravity(),
                           box_hi=(None, surf, None), boundary_width=1.0,
-                          extra_meta=dict(ke_per_grain=ke, fill_height=surf - geom.floor,
+                          extra_meta=dict(max_overlap=grd.largest_overlap, ke_per_grain=ke, fill_height=surf - geom.floor,
                                           free_surface=surf, floor=geom.floor, target_height=t.height,
                                           n_grains=len(rain.grains), in_pouring_region=m["in_region"],
                                           pour_region_lo=m["pour_lo"], n_flight=m["n_flight"],

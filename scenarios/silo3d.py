@@ -147,7 +147,7 @@ def stage():
                    header="height,sx,sy,sz", comments="")
         st = export_state(STATE, SCENE, P, perc_axes=(geom.gaxis,), dim=3, gravity=geom.gravity(),
                           periodic=geom.periodic(), box_hi=(None, None, surf), boundary_width=1.0,
-                          extra_meta=dict(ke_per_grain=ke, fill_height=surf - geom.floor,
+                          extra_meta=dict(max_overlap=grd.largest_overlap, ke_per_grain=ke, fill_height=surf - geom.floor,
                                           free_surface=surf, floor=geom.floor, target_height=t.height,
                                           n_grains=len(rain.grains), in_pouring_region=m["in_region"],
                                           pour_region_lo=m["pour_lo"], n_flight=m["n_flight"],
