@@ -124,15 +124,10 @@ def final_state_path(outdir):
     return best
 
 
-def slab(state, axis, thickness):
-    """Sub-state of the particles whose centre lies within ``thickness/2`` of the middle along ``axis``.
-
-    Contacts are kept when both particles are kept. O(N + M).
-    """
+def subset(state, sel):
+    """Sub-state of the particles selected by the (N,) bool mask ``sel``; contacts among them. O(N + M)."""
     import numpy as np
     from granperc.state import State
-    mid = 0.5 * (state.box_lo[axis] + state.box_hi[axis])
-    sel = np.abs(state.pos[:, axis] - mid) <= 0.5 * thickness
     keep_ids = state.ids[sel]
     cm = np.isin(state.contacts[:, 0], keep_ids) & np.isin(state.contacts[:, 1], keep_ids)
     return State.from_arrays(
@@ -141,6 +136,20 @@ def slab(state, axis, thickness):
         ids=keep_ids, mass=state.mass[sel], wall=state.wall[sel], walls=state.walls, ft=state.ft[cm],
         cpoint=state.cpoint[cm], gravity=state.gravity, boundary_width=state.boundary_width,
         dfn=None if state.dfn is None else state.dfn[cm], meta=state.meta, validate=False)
+
+
+def facing_walls(state, axis):
+    """(N,) bool: particles of the walls whose normal is ``axis`` (parallel to a projection plane)."""
+    import numpy as np
+    idx = [k for k, w in enumerate(state.walls) if int(w.axis) == int(axis)]
+    return np.isin(state.wall, idx)
+
+
+def slab(state, axis, thickness):
+    """Sub-state of the particles whose centre lies within ``thickness/2`` of the middle along ``axis``."""
+    import numpy as np
+    mid = 0.5 * (state.box_lo[axis] + state.box_hi[axis])
+    return subset(state, np.abs(state.pos[:, axis] - mid) <= 0.5 * thickness)
 
 
 def view_limits(state, proj, margin=1.5):
@@ -172,14 +181,18 @@ def draw(state, name, path, slab_width=3.0):
     plt = _plt()
     panels = [("fn", state, "")]
     if state.dfn is not None:
-        panels.append(("dfn", state, r", $\Delta F_n > 0$"))
+        panels.append(("dfn", state, r"force change $\Delta F_n > 0$"))
     proj = None
     if state.dim == 3:
         p = state.perc_axes[0] if state.perc_axes else 1
         proj = (0, 1) if p in (0, 1) else (0, p)
         third = 3 - proj[0] - proj[1]
-        panels.append(("fn", slab(state, third, slab_width),
-                       f", slab |{'xyz'[third]} - mid| < {slab_width / 2:g}"))
+        # walls with normal `third` lie in front of / behind the view plane and would hide everything
+        front = facing_walls(state, third)
+        if front.any():
+            panels[0] = ("fn", subset(state, ~front), f"projection, walls {'xyz'[third]}-/+ hidden")
+        panels.append(("fn", slab(subset(state, ~front), third, slab_width),
+                       f"slab |{'xyz'[third]} - mid| < {slab_width / 2:g}"))
     i0, i1 = (0, 1) if proj is None else proj
     lim = view_limits(state, (i0, i1))
     dw, dh = lim[0][1] - lim[0][0], lim[1][1] - lim[1][0]
@@ -193,10 +206,11 @@ def draw(state, name, path, slab_width=3.0):
         plot_state(st, ax=ax, proj=proj, weight=weight)
         ax.set_xlim(*lim[0])
         ax.set_ylim(*lim[1])
-        what = "projection" if state.dim == 3 and not extra else ""
+        if state.dim == 3 and not extra:
+            extra = "projection"
         nc = int(np.count_nonzero(st.dfn > 0)) if weight == "dfn" else st.n_contacts
-        ax.set_title(f"{name}: {st.n_grains} grains, {nc} contacts{extra}"
-                     f"{' (' + what + ')' if what else ''}", fontsize=9)
+        ax.set_title(f"{name}: {st.n_grains} grains, {nc} contacts" + (f"\n{extra}" if extra else ""),
+                     fontsize=9)
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
@@ -230,6 +244,8 @@ def main(argv=None):
                     help="where scene-NAME.png and scene-costs.json go (default docs/figures)")
     ap.add_argument("--slab", type=float, default=3.0, help="slab thickness of the 3D second panel [d_p]")
     ap.add_argument("--timeout", type=int, default=900, help="per-scene time limit in seconds (default 900)")
+    ap.add_argument("--redraw", action="store_true",
+                    help="no YADE runs: redraw the figures from the states recorded in scene-costs.json")
     a = ap.parse_args(argv)
     names = a.scenes or list(SCENES)
     bad = [n for n in names if n not in SCENES]
@@ -243,6 +259,16 @@ def main(argv=None):
         with open(costs_path) as f:
             costs = json.load(f)
     costs.setdefault("scenes", {})
+    if a.redraw:
+        from granperc.state import load_state
+        for name in names:
+            e = costs["scenes"].get(name, {})
+            if not e.get("state") or not os.path.exists(os.path.join(REPO, e["state"])):
+                sys.stderr.write(f"scene_figures.py: {name}: no recorded state to redraw (run it first)\n")
+                continue
+            draw(load_state(os.path.join(REPO, e["state"])), name, os.path.join(a.figures, f"scene-{name}.png"),
+                 a.slab)
+        return 0
     import yadescripts  # noqa: F401  (the repository is importable: fail here, not in YADE)
     from granperc.state import load_state
     failed = []
