@@ -257,6 +257,9 @@ def write_doc(path, results, info):
     if len(results) > len(best):
         L.append("All repeats (particle-steps/s): " + "; ".join(
             f"{r['dim']}D -j{r['threads']}: {r['particle_steps_per_s']:.3g}" for r in results) + "\n")
+    L.append("Contact-steps per second (contacts x steps / wall s, best 1-thread runs): " + ", ".join(
+        f"{d}D {r['contacts_end'] * r['steps'] / r['wall_s']:.3g}" for (d, t), r in sorted(best.items()) if t == 1)
+        + " (the scenes below have fewer contacts per body and more body-steps per second).\n")
     L.append("Contacts: real interactions at the end of the timed run. CPU share = CPU seconds of the "
              "process (all threads) / wall seconds: below 1 at one thread means other jobs took the core "
              "part of the time. Particle-steps per CPU second (1 thread): " + ", ".join(
@@ -264,8 +267,11 @@ def write_doc(path, results, info):
                  if t == 1 and r.get("cpu_s")) + " (less sensitive to the other jobs than the wall-time "
              "numbers).\n")
     L.append("## Projected cost at paper scale\n")
-    L.append("Linear extrapolation of the best 1-thread and 2-thread throughput (YADE's per-step work is "
-             "O(N + M) and the contact number per grain of a dense packing does not depend on N). The "
+    L.append("Linear extrapolation of the best 1-thread and 2-thread wall-time throughput (YADE's per-step "
+             "work is O(N + M) and the contact number per grain of a dense packing does not depend on N). "
+             "This is an upper estimate for a whole run: the dilute early stages of a compression or a silo "
+             "fill cost less per step (compare the scenes' body-steps per second below), and an idle core "
+             "would be faster than this shared one (CPU share above). The "
              "scenes also run a Python stage runner every `checkEvery` steps (guard, kinetic energy, "
              "controllers: one Python pass over the grains, O(N) like a step but once per checkEvery = "
              "100-1000 steps), which is not included here.\n")
@@ -290,9 +296,38 @@ def write_doc(path, results, info):
     L.append("")
     L.append(f"dt = t_coll/50 = {dt:.4g} sqrt(d_p/g) with the published k_n and gamma_n, so one time unit is "
              f"{1 / dt:.4g} steps.\n")
+    L.extend(_scene_section(os.path.join(REPO, "docs", "figures", "scene-costs.json")))
     with open(path, "w") as f:
         f.write("\n".join(L))
     return best
+
+
+def _scene_section(costs_path):
+    """Markdown lines comparing with the scenes' default runs (docs/figures/scene-costs.json), if present."""
+    if not os.path.exists(costs_path):
+        return []
+    try:
+        with open(costs_path) as f:
+            scenes = json.load(f)["scenes"]
+    except (OSError, ValueError, KeyError):
+        return []
+    rows = [(n, e) for n, e in sorted(scenes.items()) if e.get("returncode") == 0 and e.get("steps")]
+    if not rows:
+        return []
+    L = ["## Comparison: the scenes' small default runs\n",
+         "From `docs/figures/scene-costs.json` (written by `scripts/scene_figures.py`, one thread, same shared "
+         "machine). Bodies and contacts are those of the final state; the runs start dilute and end dense, so "
+         "the mean contact number per body over a run is lower than in the jammed benchmark states (which "
+         "also have more contacts per grain than frictional packings: frictionless jamming, Z about 2 dim), "
+         "and YADE start-up and the Python stage runner are included. Body-steps per CPU second:\n",
+         "| scene | grains | wall spheres | contacts (end) | steps | wall s | CPU s | body-steps per CPU s |",
+         "|---|---|---|---|---|---|---|---|"]
+    for n, e in rows:
+        nb = e["grains"] + e.get("wall_particles", 0)
+        L.append(f"| {n} | {e['grains']} | {e.get('wall_particles', 0)} | {e.get('contacts', '')} | {e['steps']} | "
+                 f"{e['wall_s']:.1f} | {e['cpu_s']:.1f} | {nb * e['steps'] / max(e['cpu_s'], 1e-9):.3g} |")
+    L.append("")
+    return L
 
 
 def main(argv=None):
