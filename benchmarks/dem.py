@@ -239,7 +239,8 @@ def write_doc(path, results, info):
              "dense stages). At this speed the collider's Verlet margin (half the smallest radius) is not "
              "used up during the timed steps (column 'collider runs'), so the numbers are the cost of the "
              "contact law, the contact geometry and the integration of a dense state; dilute or fast stages "
-             "(early compression, raining, pouring) also re-run the collider and cost more per step. Warm-up steps are not timed. One fresh `yade -n -x -jT` "
+             "(early compression, raining, pouring) also re-run the collider but have far fewer contacts "
+             "(the scenes' whole runs, compared at the end, give more body-steps per second). Warm-up steps are not timed. One fresh `yade -n -x -jT` "
              "process per row, `OMP_WAIT_POLICY=PASSIVE`. Bodies = grains + wall spheres "
              "(clump containers not counted); particle-steps/s = bodies x steps / wall seconds.\n")
     L.append("## Results\n")
