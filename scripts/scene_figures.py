@@ -64,6 +64,12 @@ TINY = {
 }
 
 
+def _die(msg, code=2):
+    """Print ``scene_figures.py: error: msg`` on stderr and exit with ``code`` (bad input)."""
+    sys.stderr.write(f"scene_figures.py: error: {msg}\n")
+    raise SystemExit(code)
+
+
 def write_table(path, params):
     """Write a one-line yade-batch parameter table of ``params``; return ``'path:2'``."""
     names = list(params)
@@ -81,7 +87,7 @@ def run_scene(name, params, outdir, timeout):
     """
     yade = shutil.which("yade")
     if yade is None:
-        raise SystemExit("scene_figures.py: error: yade executable not found (run `bash install.sh`)")
+        _die("yade executable not found (run `bash install.sh`)")
     os.makedirs(outdir, exist_ok=True)
     p = dict(params)
     p["outdir"] = os.path.abspath(outdir)
@@ -221,7 +227,7 @@ def _parse_set(items):
     for it in items:
         m = re.fullmatch(r"(\w+):(\w+)=(.+)", it)
         if not m or m.group(1) not in SCENES:
-            raise SystemExit(f"scene_figures.py: error: --set wants SCENE:NAME=VALUE with SCENE in "
+            _die(f"--set wants SCENE:NAME=VALUE with SCENE in "
                              f"{', '.join(SCENES)}, got {it!r}")
         import ast
         try:
@@ -250,7 +256,7 @@ def main(argv=None):
     names = a.scenes or list(SCENES)
     bad = [n for n in names if n not in SCENES]
     if bad:
-        raise SystemExit(f"scene_figures.py: error: unknown scene(s) {', '.join(bad)} (known: {', '.join(SCENES)})")
+        _die(f"unknown scene(s) {', '.join(bad)} (known: {', '.join(SCENES)})")
     overrides = _parse_set(a.set)
     os.makedirs(a.figures, exist_ok=True)
     costs_path = os.path.join(a.figures, "scene-costs.json")

@@ -99,9 +99,13 @@ def test_final_state_path_latest_time_not_partial(tmp_path):
     assert os.path.basename(sf.final_state_path(str(tmp_path))) == "s-b.npz"
 
 
-def test_bad_set_option_exits_with_message():
-    with pytest.raises(SystemExit, match="SCENE:NAME=VALUE"):
+def test_bad_input_exits_2_with_message(capsys):
+    with pytest.raises(SystemExit) as e:
         sf._parse_set(["nosuchscene:L=3"])
+    assert e.value.code == 2 and "SCENE:NAME=VALUE" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        sf.main(["nosuch"])
+    assert e.value.code == 2 and "unknown scene(s) nosuch" in capsys.readouterr().err
 
 
 @needs_yade
