@@ -55,6 +55,29 @@ def test_free_surface_mean_of_bin_maxima():
     assert free_surface(pos[:2], rad[:2], 2, [0.0], [4.0], [0], floor=1.0, bin_width=2.0) == pytest.approx(2.25)
 
 
+def test_rain_bed_is_what_contacts_link_to_the_floor():
+    from yadescripts.rain import Rain
+    rain = Rain(2, 1, [1.0], [7.0], [False] * 3, [0, 0, 0], 1.0, 8.0, make_grain=None,
+                gap=3.0, height=4.0, floor_ids=[0, 1, 2])
+    # bodies: 0-2 floor, 3-4 side-wall spheres, 5-6 a chain on the floor, 7-8 two falling grains
+    # touching each other, 9 a falling grain grazing side-wall sphere 4, 10 an arch grain held by
+    # side-wall sphere 3 and grain 6
+    i1 = [5, 6, 7, 9, 10, 10]
+    i2 = [1, 5, 8, 4, 3, 6]
+    linked = rain._linked_to_floor(11, i1, i2)
+    assert linked[[0, 1, 2, 5, 6, 10]].all()
+    assert not linked[[7, 8, 9]].any()
+    assert linked[3] and not linked[4]  # a wall sphere links only through its own contacts
+
+
+def test_rain_rejects_impossible_settings():
+    from yadescripts.rain import Rain
+    with pytest.raises(ValueError, match="fraction"):
+        Rain(2, 1, [1.0], [7.0], [False] * 3, [0, 0, 0], 1.0, 8.0, None, fraction=0.7)
+    with pytest.raises(ValueError, match="narrower"):
+        Rain(2, 1, [1.0], [2.0], [False] * 3, [0, 0, 0], 1.0, 8.0, None)
+
+
 # ------------------------------------------------------------ YADE scenes
 SILO2D = dict(width=6.0, height=8.0, pourHeight=0.5, pourFraction=0.15, keStop=1e-7, reportDt=50.0, seed=2)
 SILO3D = dict(width=4.0, length=4.0, height=5.0, pourHeight=0.6, pourFraction=0.15, keStop=1e-7,

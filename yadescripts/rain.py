@@ -223,11 +223,21 @@ class Rain:
     tol : float
         The fill counts as reached when the free surface is within ``tol``
         (d_p) below the target.
+    floor_ids : sequence of int or None
+        Body ids of the floor's spheres. Given, a grain belongs to the bed
+        only if a chain of contacts links it to the floor (through grains and
+        single wall spheres), so two falling grains that touch, or a falling
+        grain grazing a side wall, are not taken for the bed top. None: any
+        grain with a contact below the region is bed.
+    ceiling : float or None
+        Highest coordinate along gravity the region may reach (e.g. the top
+        of the side walls); the region is cut there and pouring stops when
+        nothing fits below it.
     """
 
     def __init__(self, dim, axis, lateral_lo, lateral_hi, periodic, period, floor, fill_height,
                  make_grain, gap=7.0, height=10.0, fraction=0.01, dmin=0.8, dmax=1.2, seed=0,
-                 grain_ids=(), plane=0.0, phi_guess=None, tol=0.5):
+                 grain_ids=(), plane=0.0, phi_guess=None, tol=0.5, floor_ids=None, ceiling=None):
         if dim not in (2, 3):
             raise ValueError(f"Rain: dim must be 2 or 3, got {dim}")
         if not (0 < fraction < 0.5):
@@ -264,6 +274,8 @@ class Rain:
         self.plane = float(plane)
         self.phi_guess = phi_guess if phi_guess is not None else (0.8 if dim == 2 else 0.6)
         self.tol = float(tol)
+        self.floor_ids = None if floor_ids is None else [int(i) for i in floor_ids]
+        self.ceiling = None if ceiling is None else float(ceiling)
         self.area = float(np.prod([h - l for l, h in zip(lo, hi)]))  # cross-section (length in 2D)
         self.pour_lo = self.floor + self.gap
         self.pouring = True
@@ -284,12 +296,18 @@ class Rain:
         ids = np.asarray(self.grains, dtype=np.int64)
         pos = np.array([tuple(O.bodies[int(i)].state.pos) for i in ids], dtype=float).reshape(-1, 3)
         rad = np.array([O.bodies[int(i)].shape.radius for i in ids], dtype=float)
-        ncont = np.zeros(len(O.bodies), dtype=np.int64)
+        nb = len(O.bodies)
+        i1, i2 = [], []
         for I in O.interactions:
             if I.isReal:
-                ncont[I.id1] += 1
-                ncont[I.id2] += 1
-        bed = (ncont[ids] > 0) & (pos[:, self.axis] < self.pour_lo) if len(ids) else np.zeros(0, bool)
+                i1.append(I.id1)
+                i2.append(I.id2)
+        if self.floor_ids:
+            bed = self._linked_to_floor(nb, i1, i2)[ids] if len(ids) else np.zeros(0, bool)
+        else:
+            ncont = np.bincount(np.asarray(i1 + i2, dtype=np.int64), minlength=nb)
+            bed = ncont[ids] > 0 if len(ids) else np.zeros(0, bool)
+        bed &= pos[:, self.axis] < self.pour_lo
         if all_bed:
             bed[:] = True
         surf = free_surface(pos[bed], rad[bed], self.axis, self.bed_lo, self.bed_hi,
@@ -307,6 +325,17 @@ class Rain:
                          n_flight=int(np.count_nonzero(~bed)), v_flight=v_flight, phi=phi,
                          projected=projected, in_region=in_region, pour_lo=self.pour_lo)
         return self.last
+
+    def _linked_to_floor(self, nb, i1, i2):
+        """(nb,) bool: bodies linked to the floor by a chain of contacts (connected components, O(N + M))."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        f = self.floor_ids
+        a = np.concatenate([np.asarray(i1, dtype=np.int64), np.full(len(f) - 1, f[0], dtype=np.int64)])
+        b = np.concatenate([np.asarray(i2, dtype=np.int64), np.asarray(f[1:], dtype=np.int64)])
+        g = coo_matrix((np.ones(len(a)), (a, b)), shape=(nb, nb))
+        _, lab = connected_components(g, directed=False)
+        return lab == lab[f[0]]
 
     # ---------------------------------------------------------------- control
     def step(self):
@@ -327,6 +356,10 @@ class Rain:
                 hi[ax] = lo[ax] + (self.region_lat_hi[k] - self.region_lat_lo[k]) * (1 - 1e-9)
         lo[self.axis] = self.pour_lo + 0.5 * self.dmax
         hi[self.axis] = self.pour_lo + self.height - 0.5 * self.dmax
+        if self.ceiling is not None:
+            hi[self.axis] = min(hi[self.axis], self.ceiling - 0.5 * self.dmax)
+        if hi[self.axis] <= lo[self.axis]:
+            return 0  # the region is above the ceiling: nothing fits
         vol_region = float(np.prod([hi[a] - lo[a] + (self.dmax if not self.periodic[a] else 0.0)
                                     for a in range(self.dim)]))
         from yade import O  # noqa: E402

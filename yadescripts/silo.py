@@ -183,7 +183,8 @@ def make_rain(geom, cp, t, seed):
 
     return Rain(dim, geom.gaxis, lo, hi, geom.periodic(), geom.period(), geom.floor, float(t.height),
                 make, gap=float(t.pourGap), height=float(t.pourHeight) * float(t.height),
-                fraction=float(t.pourFraction), dmin=float(t.dMin), dmax=float(t.dMax), seed=int(seed))
+                fraction=float(t.pourFraction), dmin=float(t.dMin), dmax=float(t.dMax), seed=int(seed),
+                floor_ids=geom.bottom.members, ceiling=geom.wall_top)
 
 
 def wall_top_needed(t):
