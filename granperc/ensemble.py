@@ -35,7 +35,7 @@ import numpy as np
 from .clusters import SeededClusters
 from .errors import GranpercError, UndefinedError
 from .graph import TripletGraph, check_r_grid
-from .percolation import Percolation, axis_status
+from .percolation import Percolation
 from .progress import Progress
 from .state import AXIS_NAMES, State, coerce_state
 
@@ -63,7 +63,8 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
     """Analyse one configuration; return a small, picklable dict of results.
 
     Keys: ``status`` ("ok", "nonperc" or "skipped"), ``note``, ``r_span``
-    {axis: float}, ``notes`` {axis: str}, ``percolates`` (n_r,) bool, and
+    {axis: float}, ``notes`` {axis: str}, ``defined`` {axis: bool} (not for
+    "skipped"), ``percolates`` (n_r,) bool, and
     for "ok"/"nonperc" with ``clusters``: ``S, S_num, S_den, Fbar, Rg, N``
     (n_r,) float, ``n_contacts``, ``n_grains``.
 
@@ -78,19 +79,17 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
            "n_contacts": st.n_contacts, "percolates": np.zeros(len(r), dtype=bool),
            "meta_L": _meta_size(st.meta),
            "box": st.box_size.tolist(), "perc_axes": list(st.perc_axes)}
-    g = TripletGraph(weight=weight).compute(st)
+    # P and r_span alone: the on-the-fly search on the state (no edge arrays);
+    # with clusters: one Morton-ordered graph shared by both passes
+    g = TripletGraph(weight=weight).compute(st) if clusters else st
     try:
-        p = Percolation(r=r).compute(g)
-        out["r_span"], out["notes"] = dict(p.r_span), dict(p.notes)
-        out["percolates"] = np.asarray(p.percolates, dtype=bool)
-    except UndefinedError as exc:
-        defined = g.n_contacts > 0 and any(g.touches(ax, -1).any() and g.touches(ax, 1).any()
-                                           for ax in st.perc_axes)
-        if not defined:
-            out.update(status="skipped", note=str(exc))
-            return out
-        for ax in st.perc_axes:
-            out["r_span"][ax], out["notes"][ax] = axis_status(g, ax)
+        p = Percolation(r=r, weight=weight).compute(g)
+    except UndefinedError as exc:  # no contacts, or no axis with both boundaries touched
+        out.update(status="skipped", note=str(exc))
+        return out
+    out["r_span"], out["notes"], out["defined"] = dict(p.r_span), dict(p.notes), dict(p.defined)
+    out["percolates"] = np.asarray(p.percolates, dtype=bool)
+    if not np.isfinite(p.r_span_max):  # some axis defined (p.defined), none spans at any r >= 0
         out.update(status="nonperc", note="does not percolate at any r >= 0")
     if clusters:
         try:

@@ -23,6 +23,7 @@ from typing import Optional
 import numpy as np
 
 from .errors import GranpercError
+from .kernels import directed_contacts, slot_layout, triplet_csr
 from .state import AXIS_NAMES, State, coerce_state
 
 #: Tolerance on linearity comparisons: an edge of weight w belongs to G(r)
@@ -122,18 +123,54 @@ class TripletGraph:
     force = Result("(C,) float: force of each kept contact (fn, or dfn for weight='dfn').")
     src = Result("(2C,) int: particle row of the tail i of directed contact d (i->j).")
     dst = Result("(2C,) int: particle row of the head j of directed contact d (i->j).")
-    contact_of = Result("(2C,) int: kept-contact index k = d // 2 of directed contact d.")
+
+    @property
+    def contact_of(self) -> np.ndarray:
+        """(2C,) int: kept-contact index k = d // 2 of directed contact d."""
+        return np.arange(len(self.src), dtype=np.int64) // 2
     unit = Result("(2C, 3) float: unit vector n of each directed contact (minimum image).")
     branch = Result("(2C, 3) float: branch vector x_j - x_i of each directed contact (minimum image).")
-    edges = Result("(E, 2) int: triplet edges a -> b (directed-contact indices) with r_ab >= 0, sorted by a.")
-    weight = Result("(E,) float: triplet linearity r_ab = n_a . n_b of each edge.")
-    indptr = Result("(2C + 1,) int: CSR row pointers of the edges by source.")
-    indices = Result("(E,) int: CSR targets, edges[:, 1].")
 
-    def __init__(self, weight: str = "fn", contact_mask=None):
+    @property
+    def edges(self) -> np.ndarray:
+        """(E, 2) int: triplet edges a -> b (directed-contact indices) with r_ab >= 0, sorted by a then b."""
+        if "edges" not in self._cache:
+            ptr, ind = self._csr("edges")[:2]
+            a = np.repeat(np.arange(len(ptr) - 1, dtype=np.int64), np.diff(ptr))
+            self._cache["edges"] = np.column_stack([a, ind]) if len(ind) else np.zeros((0, 2), dtype=np.int64)
+        return self._cache["edges"]
+
+    @property
+    def weight(self) -> np.ndarray:
+        """(E,) float: triplet linearity r_ab = n_a . n_b of each edge."""
+        return self._csr("weight")[2]
+
+    @property
+    def indptr(self) -> np.ndarray:
+        """(2C + 1,) int: CSR row pointers of the edges by source."""
+        return self._csr("indptr")[0]
+
+    @property
+    def indices(self) -> np.ndarray:
+        """(E,) int: CSR targets, edges[:, 1]."""
+        return self._csr("indices")[1]
+
+    @property
+    def edges_built(self) -> bool:
+        """bool: whether the triplet edge arrays exist yet (they are built on first use)."""
+        return "csr" in self._cache
+
+    def __init__(self, weight: str = "fn", contact_mask=None, order: str = "morton",
+                 build: str = "numba"):
         if weight not in ("fn", "dfn"):
             raise GranpercError(f"weight: must be 'fn' or 'dfn', got {weight!r}")
+        if order not in ("morton", "state"):
+            raise GranpercError(f"order: must be 'morton' or 'state', got {order!r}")
+        if build not in ("numba", "numpy"):
+            raise GranpercError(f"build: must be 'numba' or 'numpy', got {build!r}")
         self.weight_kind = weight
+        self.order = order
+        self.build = build
         self.contact_mask = contact_mask
         self._cache = {}
 
@@ -144,7 +181,7 @@ class TripletGraph:
         self.state = st
         self._cache = {}
         m = st.n_contacts
-        ci = st.contact_index() if m else np.zeros((0, 2), dtype=np.int64)
+        ci = contact_rows_of(st)
         is_wall = st.wall >= 0
         keep = ~(is_wall[ci[:, 0]] & is_wall[ci[:, 1]])
         if self.weight_kind == "dfn":
@@ -162,57 +199,56 @@ class TripletGraph:
                                     f"{cm.dtype} {cm.shape}")
             keep &= cm
         rows = np.flatnonzero(keep)
-        if len(rows) > 1:
+        if len(rows) > 1 and self.order == "morton":
             rows = rows[_morton_order(st, ci[rows])]
         self.contact_rows = rows
         self.force = np.asarray(force_all[rows], dtype=np.float64)
         c = len(rows)
-        pair = ci[rows]
-        bv = st.branch_vectors(pair) if c else np.zeros((0, 3))
-        if st.dim == 2:
-            bv[:, 2] = 0.0
-        length = np.linalg.norm(bv, axis=1)
-        unit = bv / length[:, None] if c else bv
-        # directed contacts: 2k = i->j, 2k+1 = j->i
-        src = np.empty(2 * c, dtype=np.int64)
-        dst = np.empty(2 * c, dtype=np.int64)
-        src[0::2], src[1::2] = pair[:, 0], pair[:, 1]
-        dst[0::2], dst[1::2] = pair[:, 1], pair[:, 0]
-        u = np.empty((2 * c, 3))
-        u[0::2], u[1::2] = unit, -unit
-        b = np.empty((2 * c, 3))
-        b[0::2], b[1::2] = bv, -bv
+        pair = ci if c == m and self.order == "state" else ci[rows]
+        src, dst, u, b = directed_contacts(np.ascontiguousarray(pair, dtype=np.int64), st.pos,
+                                           st.box_size, np.asarray(st.periodic, dtype=np.bool_), st.dim)
         self.src, self.dst, self.unit, self.branch = src, dst, u, b
-        self.contact_of = np.arange(2 * c, dtype=np.int64) // 2
-        self._build_edges(st, is_wall)
+        self._is_wall = is_wall
         return self
 
-    def _build_edges(self, st: State, is_wall: np.ndarray) -> None:
-        src, dst, u = self.src, self.dst, self.unit
-        nd = len(src)
-        n = st.n_particles
-        # out-contacts of every particle, grouped by head (source) particle
-        order = np.argsort(src, kind="stable")
-        deg = np.bincount(src, minlength=n)
-        start = np.concatenate([[0], np.cumsum(deg)])[:-1]
-        # every a = (i->j) with a non-wall j pairs with the deg(j) out-contacts of j
-        na = np.where(is_wall[dst], 0, deg[dst])
-        total = int(na.sum())
-        a = np.repeat(np.arange(nd, dtype=np.int64), na)
-        first = np.cumsum(na) - na
-        off = np.arange(total, dtype=np.int64) - np.repeat(first, na)
-        bb = order[np.repeat(start[dst], na) + off]
-        ok = bb != (a ^ 1)  # k != i: drop the reverse of a
-        a, bb = a[ok], bb[ok]
-        w = np.einsum("ij,ij->i", u[a], u[bb])
-        np.clip(w, -1.0, 1.0, out=w)
-        w[w > 1.0 - 1e-12] = 1.0  # straight triplets are exactly 1 despite round-off
-        ok = w >= 0.0
-        a, bb, w = a[ok], bb[ok], w[ok]
-        self.edges = np.column_stack([a, bb]) if len(a) else np.zeros((0, 2), dtype=np.int64)
-        self.weight = w
-        self.indices = np.ascontiguousarray(self.edges[:, 1])
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(a, minlength=nd))]).astype(np.int64)
+    def _csr(self, name: str = "edges"):
+        """(indptr, indices, weight) of the triplet edges, built on first use.
+
+        ``build="numba"``: :func:`granperc.kernels.triplet_csr`;
+        ``build="numpy"``: the reference :func:`triplet_edges_numpy`. Both
+        give the same arrays (edges sorted by source, then target).
+        """
+        if "_res_state" not in self.__dict__:
+            raise NotComputedError(f"TripletGraph.{name}: call compute() first")
+        if "csr" not in self._cache:
+            st = self.state
+            if self.build == "numba":
+                out = triplet_csr(self.src, self.dst, self.unit, self._is_wall, st.n_particles)
+            else:
+                a, bb, w = triplet_edges_numpy(self.src, self.dst, self.unit, self._is_wall, st.n_particles)
+                nd = len(self.src)
+                ptr = np.concatenate([[0], np.cumsum(np.bincount(a, minlength=nd))]).astype(np.int64)
+                out = (ptr, np.ascontiguousarray(bb, dtype=np.int64), w)
+                self._cache["edges"] = np.column_stack([a, bb]) if len(a) else np.zeros((0, 2), dtype=np.int64)
+            self._cache["csr"] = out
+        return self._cache["csr"]
+
+    def slot_layout(self):
+        """Slot layout of the directed contacts (:func:`granperc.kernels.slot_layout`), cached.
+
+        Returns ``(start, out, shead, srev, uout, wall_rank, n_cand)``, the
+        arguments of :func:`granperc.kernels.widest_span_slots` after the
+        two masks. Used by the percolation fast path, which expands triplet
+        edges on the fly instead of storing them. O(N + C).
+        """
+        if "slots" not in self._cache:
+            st = self.state
+            rank, start, out, _, shead, srev, uout, n_cand = slot_layout(
+                self.src, self.dst, self.unit, st.pos, st.dim, st.n_particles)
+            wall_rank = np.empty(st.n_particles, dtype=bool)
+            wall_rank[rank] = self._is_wall
+            self._cache["slots"] = (start, out, shead, srev, uout, wall_rank, n_cand)
+        return self._cache["slots"]
 
     # ---------------------------------------------------------------- derived
     @property
@@ -279,6 +315,52 @@ class TripletGraph:
             e, w = e[keep], w[keep]
         return ig.Graph(n=self.n_directed, edges=e.tolist(), directed=True,
                         edge_attrs={"weight": w.tolist()})
+
+
+def contact_rows_of(st: State) -> np.ndarray:
+    """(M, 2) int64: the state's contacts as particle rows.
+
+    When the ids are 0..N-1 in order (RGG, most scene output) and every
+    contact refers to one of them, the ids are the rows (O(M)); otherwise
+    :meth:`State.contact_index` (O((N + M) log N), raises StateError on
+    unknown ids).
+    """
+    n, c = st.n_particles, st.contacts
+    if len(c) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    ids = st.ids
+    if (n and ids[0] == 0 and ids[-1] == n - 1 and np.array_equal(ids, np.arange(n))
+            and c.min() >= 0 and c.max() < n):
+        return np.asarray(c, dtype=np.int64)
+    return st.contact_index()
+
+
+def triplet_edges_numpy(src, dst, unit, is_wall, n_particles):
+    """Reference (pure numpy) triplet build: (a, b, w) arrays, sorted by a then b.
+
+    Same edges as :func:`granperc.kernels.triplet_csr`: directed contacts
+    are grouped by tail particle (stable argsort), every a = (i->j) with a
+    non-wall j is paired with the deg(j) out-contacts of j by a vectorised
+    ``np.repeat`` expansion, the reverse of a and pairs with r_ab < 0 are
+    dropped. O(N + T) for T = sum_a deg(head(a)) candidate triplets.
+    """
+    nd = len(src)
+    order = np.argsort(src, kind="stable")
+    deg = np.bincount(src, minlength=n_particles)
+    start = np.concatenate([[0], np.cumsum(deg)])[:-1]
+    na = np.where(is_wall[dst], 0, deg[dst])
+    total = int(na.sum())
+    a = np.repeat(np.arange(nd, dtype=np.int64), na)
+    first = np.cumsum(na) - na
+    off = np.arange(total, dtype=np.int64) - np.repeat(first, na)
+    bb = order[np.repeat(start[dst], na) + off]
+    ok = bb != (a ^ 1)  # k != i: drop the reverse of a
+    a, bb = a[ok], bb[ok]
+    w = np.einsum("ij,ij->i", unit[a], unit[bb])
+    np.clip(w, -1.0, 1.0, out=w)
+    w[w > 1.0 - 1e-12] = 1.0  # straight triplets are exactly 1 despite round-off
+    ok = w >= 0.0
+    return a[ok], bb[ok], w[ok]
 
 
 def _spread_bits(v: np.ndarray, dim: int) -> np.ndarray:

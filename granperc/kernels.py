@@ -367,3 +367,396 @@ def wall_angles(indptr, indices, ekey, kmin, seeds, src, dst, branch, pos, up):
                 queue[qt] = u
                 qt += 1
     return out_sum, out_cnt
+
+
+@njit(cache=True)
+def triplet_csr(src, dst, unit, is_wall, n_particles):
+    """Triplet edges of the directed contacts as CSR arrays, in compiled passes.
+
+    Parameters
+    ----------
+    src, dst : (V,) int64 particle rows of the tail i and head j of each
+        directed contact (V = 2C, ``d ^ 1`` is the reverse of ``d``, and
+        ``unit[d ^ 1] == -unit[d]``).
+    unit : (V, 3) float64 unit vectors of the directed contacts.
+    is_wall : (N,) bool; a wall particle is never the middle of a triplet.
+    n_particles : N.
+
+    Returns
+    -------
+    indptr : (V + 1,) int64, indices : (E,) int64, weight : (E,) float64
+        Edge a -> b for every a = (i->j), b = (j->k), k != i, with j not a
+        wall particle and r_ab = n_a . n_b >= 0 (values within 1e-12 of 1
+        set to 1). Within a row, targets ascend: the same arrays as the
+        numpy reference build :func:`granperc.graph.triplet_edges_numpy`.
+
+    Notes
+    -----
+    :func:`tail_groups` sorts the directed contacts by tail particle
+    (counting sort, O(N + V)). Then, per middle particle j, every
+    in-contact a = reverse of an out-contact of j is paired with the
+    out-contacts of j (their unit vectors contiguous in memory), pruning
+    r_ab < 0 on the fly: a counting pass sizes the rows, a fill pass writes
+    them, so no buffer of all candidate triplets is needed. Time
+    O(N + T) for T = sum_j deg(j)^2 candidate triplets, memory O(N + V + E).
+    """
+    nv = len(src)
+    start, out, uo = tail_groups(src, unit, n_particles)
+    indptr = np.zeros(nv + 1, dtype=np.int64)
+    for j in range(n_particles):
+        if is_wall[j]:
+            continue
+        s0 = start[j]
+        s1 = start[j + 1]
+        for qa in range(s0, s1):
+            ax = -uo[qa, 0]
+            ay = -uo[qa, 1]
+            az = -uo[qa, 2]
+            c = 0
+            for q in range(s0, s1):
+                if q != qa and ax * uo[q, 0] + ay * uo[q, 1] + az * uo[q, 2] >= 0.0:
+                    c += 1
+            indptr[(out[qa] ^ 1) + 1] = c
+    for a in range(nv):
+        indptr[a + 1] += indptr[a]
+    ne = indptr[nv]
+    ind = np.empty(ne, dtype=np.int64)
+    wt = np.empty(ne)
+    for j in range(n_particles):
+        if is_wall[j]:
+            continue
+        s0 = start[j]
+        s1 = start[j + 1]
+        for qa in range(s0, s1):
+            ax = -uo[qa, 0]
+            ay = -uo[qa, 1]
+            az = -uo[qa, 2]
+            e = indptr[out[qa] ^ 1]
+            for q in range(s0, s1):
+                if q == qa:
+                    continue
+                w = ax * uo[q, 0] + ay * uo[q, 1] + az * uo[q, 2]
+                if w >= 0.0:
+                    if w > 1.0 - 1e-12:
+                        w = 1.0
+                    ind[e] = out[q]
+                    wt[e] = w
+                    e += 1
+    return indptr, ind, wt
+
+
+@njit(cache=True)
+def widest_to_target(indptr, indices, weight, is_source, is_target):
+    """Best bottleneck value of a path from any source to any target.
+
+    The max-heap widest-path search of :func:`widest_from`, stopped at the
+    first target taken off the heap: vertices leave the heap in decreasing
+    order of their bottleneck value, so that value is the optimum (+inf when
+    a vertex is both source and target, -inf when no target is reachable).
+    Cost O((V' + E') log V') for the V' vertices and E' edges with a
+    bottleneck above the answer (at worst the whole graph).
+    """
+    nv = len(indptr) - 1
+    best = np.full(nv, -np.inf)
+    done = np.zeros(nv, dtype=np.bool_)
+    cap = len(indices) + nv + 1
+    hv = np.empty(cap)
+    hn = np.empty(cap, dtype=np.int64)
+    size = 0
+    for v in range(nv):
+        if is_source[v]:
+            if is_target[v]:
+                return np.inf
+            best[v] = np.inf
+            hv[size] = np.inf
+            hn[size] = v
+            size += 1
+    while size > 0:
+        val = hv[0]
+        v = hn[0]
+        size -= 1
+        if size > 0:
+            xv = hv[size]
+            xn = hn[size]
+            pos = 0
+            while True:
+                c = 2 * pos + 1
+                if c >= size:
+                    break
+                if c + 1 < size and hv[c + 1] > hv[c]:
+                    c += 1
+                if hv[c] <= xv:
+                    break
+                hv[pos] = hv[c]
+                hn[pos] = hn[c]
+                pos = c
+            hv[pos] = xv
+            hn[pos] = xn
+        if done[v] or val < best[v]:
+            continue
+        if is_target[v]:
+            return val
+        done[v] = True
+        for e in range(indptr[v], indptr[v + 1]):
+            u = indices[e]
+            if done[u]:
+                continue
+            cand = weight[e] if weight[e] < val else val
+            if cand > best[u]:
+                best[u] = cand
+                pos = size
+                size += 1
+                while pos > 0:
+                    p = (pos - 1) // 2
+                    if hv[p] >= cand:
+                        break
+                    hv[pos] = hv[p]
+                    hn[pos] = hn[p]
+                    pos = p
+                hv[pos] = cand
+                hn[pos] = u
+    return -np.inf
+
+
+@njit(cache=True)
+def tail_groups(src, unit, n_particles):
+    """Directed contacts grouped by tail particle, with their unit vectors.
+
+    Returns ``start`` (N + 1,), ``out`` (V,) and ``uout`` (V, 3):
+    ``out[start[p]:start[p + 1]]`` are the directed contacts leaving p in
+    ascending order, ``uout[q] = unit[out[q]]`` (contiguous for the triplet
+    loops). Counting sort, O(N + V).
+    """
+    nv = len(src)
+    start = np.zeros(n_particles + 1, dtype=np.int64)
+    for d in range(nv):
+        start[src[d] + 1] += 1
+    for p in range(n_particles):
+        start[p + 1] += start[p]
+    fill = start[:-1].copy()
+    out = np.empty(nv, dtype=np.int64)
+    for d in range(nv):
+        p = src[d]
+        out[fill[p]] = d
+        fill[p] += 1
+    uout = np.empty((nv, 3))
+    for q in range(nv):
+        b = out[q]
+        uout[q, 0] = unit[b, 0]
+        uout[q, 1] = unit[b, 1]
+        uout[q, 2] = unit[b, 2]
+    return start, out, uout
+
+
+@njit(cache=True)
+def directed_contacts(pair, pos, box_size, periodic, dim):
+    """Directed-contact arrays of C contacts in one pass.
+
+    ``pair`` (C, 2) particle rows (i, j). Returns ``src, dst`` (2C,) int64
+    and ``unit, branch`` (2C, 3): directed contact 2k = i->j, 2k + 1 = j->i,
+    branch vector x_j - x_i under the minimum-image convention on periodic
+    axes (z set to 0 in 2D), unit = branch / |branch| (reverse = exact
+    negation). O(C).
+    """
+    c = len(pair)
+    src = np.empty(2 * c, dtype=np.int64)
+    dst = np.empty(2 * c, dtype=np.int64)
+    unit = np.empty((2 * c, 3))
+    branch = np.empty((2 * c, 3))
+    d = np.empty(3)
+    for k in range(c):
+        i = pair[k, 0]
+        j = pair[k, 1]
+        for ax in range(3):
+            x = pos[j, ax] - pos[i, ax]
+            if periodic[ax]:
+                x -= box_size[ax] * np.rint(x / box_size[ax])
+            d[ax] = x
+        if dim == 2:
+            d[2] = 0.0
+        ln = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        src[2 * k] = i
+        dst[2 * k] = j
+        src[2 * k + 1] = j
+        dst[2 * k + 1] = i
+        for ax in range(3):
+            branch[2 * k, ax] = d[ax]
+            branch[2 * k + 1, ax] = -d[ax]
+            u = d[ax] / ln
+            unit[2 * k, ax] = u
+            unit[2 * k + 1, ax] = -u
+    return src, dst, unit, branch
+
+
+@njit(cache=True)
+def slot_layout(src, dst, unit, pos, dim, n_particles):
+    """Cache-friendly layout of the directed contacts for on-the-fly triplet searches.
+
+    Particles are ranked along a row-major grid of about N cells over
+    their bounding box (counting sort, O(N)); directed contacts are then
+    grouped by the rank of their tail particle (counting sort, stable in d)
+    into *slots*: slot q holds directed contact ``out[q]`` and
+    ``slot_of[out[q]] = q``. In slot space the out-contacts of the head of
+    slot q are the contiguous slots ``start[h]:start[h + 1]`` with
+    ``h = shead[q]``, so a search touches memory almost sequentially.
+
+    Returns ``rank`` (N,), ``start`` (N + 1,), ``out`` (V,), ``slot_of``
+    (V,), ``shead`` (V,) rank of the head particle, ``srev`` (V,) slot of
+    the reverse contact, ``uout`` (V, 3) unit vectors by slot, and
+    ``n_cand`` = sum over slots of the out-degree of the head (the
+    candidate triplets). O(N + V).
+    """
+    nv = len(src)
+    rank = np.empty(n_particles, dtype=np.int64)
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for p in range(n_particles):
+        for ax in range(dim):
+            x = pos[p, ax]
+            if x < lo[ax]:
+                lo[ax] = x
+            if x > hi[ax]:
+                hi[ax] = x
+    m = int(n_particles ** (1.0 / dim)) + 1
+    ncell = m ** dim
+    cell = np.empty(n_particles, dtype=np.int64)
+    cnt = np.zeros(ncell + 1, dtype=np.int64)
+    for p in range(n_particles):
+        cid = 0
+        mult = 1
+        for ax in range(dim):
+            span = hi[ax] - lo[ax]
+            k = int((pos[p, ax] - lo[ax]) / span * m) if span > 0 else 0
+            if k >= m:
+                k = m - 1
+            if k < 0:
+                k = 0
+            cid += k * mult
+            mult *= m
+        cell[p] = cid
+        cnt[cid + 1] += 1
+    for k in range(ncell):
+        cnt[k + 1] += cnt[k]
+    for p in range(n_particles):
+        rank[p] = cnt[cell[p]]
+        cnt[cell[p]] += 1
+    start = np.zeros(n_particles + 1, dtype=np.int64)
+    for d in range(nv):
+        start[rank[src[d]] + 1] += 1
+    for p in range(n_particles):
+        start[p + 1] += start[p]
+    fill = start[:-1].copy()
+    out = np.empty(nv, dtype=np.int64)
+    slot_of = np.empty(nv, dtype=np.int64)
+    for d in range(nv):
+        r = rank[src[d]]
+        out[fill[r]] = d
+        slot_of[d] = fill[r]
+        fill[r] += 1
+    shead = np.empty(nv, dtype=np.int64)
+    srev = np.empty(nv, dtype=np.int64)
+    uout = np.empty((nv, 3))
+    n_cand = 0
+    for q in range(nv):
+        d = out[q]
+        h = rank[dst[d]]
+        shead[q] = h
+        srev[q] = slot_of[d ^ 1]
+        n_cand += start[h + 1] - start[h]
+        uout[q, 0] = unit[d, 0]
+        uout[q, 1] = unit[d, 1]
+        uout[q, 2] = unit[d, 2]
+    return rank, start, out, slot_of, shead, srev, uout, n_cand
+
+
+@njit(cache=True)
+def widest_span_slots(start, out, shead, srev, uout, wall_rank, n_cand, is_source, is_target):
+    """Best source-to-target bottleneck on the slot layout, triplet edges on the fly.
+
+    The early-stopped max-heap search of :func:`widest_to_target`, run on
+    the :func:`slot_layout` of the directed contacts: the out-edges of
+    slot q are the slots q' of ``start[h]:start[h + 1]`` (h = ``shead[q]``,
+    not a wall particle, ``wall_rank[h]`` False) other than ``srev[q]``
+    with weight ``uout[q] . uout[q'] >= 0`` (values within 1e-12 of 1 count
+    as 1) -- the same floating-point weights as :func:`triplet_csr`, so the
+    result is identical to the search on the stored graph. ``is_source``
+    and ``is_target`` are (V,) masks over directed contacts (not slots).
+
+    Cost O((V' + E') log V') for the part searched before the answer, plus
+    O(V) set-up; no edge array. Returns +inf when a contact is both source
+    and target, -inf when no target is reachable.
+    """
+    nv = len(out)
+    best = np.full(nv, -np.inf)
+    done = np.zeros(nv, dtype=np.bool_)
+    cap = n_cand + nv + 1
+    hv = np.empty(cap)
+    hn = np.empty(cap, dtype=np.int64)
+    tgt = np.empty(nv, dtype=np.bool_)
+    size = 0
+    for q in range(nv):
+        d = out[q]
+        tgt[q] = is_target[d]
+        if is_source[d]:
+            if is_target[d]:
+                return np.inf
+            best[q] = np.inf
+            hv[size] = np.inf
+            hn[size] = q
+            size += 1
+    while size > 0:
+        val = hv[0]
+        v = hn[0]
+        size -= 1
+        if size > 0:
+            xv = hv[size]
+            xn = hn[size]
+            pos = 0
+            while True:
+                c = 2 * pos + 1
+                if c >= size:
+                    break
+                if c + 1 < size and hv[c + 1] > hv[c]:
+                    c += 1
+                if hv[c] <= xv:
+                    break
+                hv[pos] = hv[c]
+                hn[pos] = hn[c]
+                pos = c
+            hv[pos] = xv
+            hn[pos] = xn
+        if done[v] or val < best[v]:
+            continue
+        if tgt[v]:
+            return val
+        done[v] = True
+        h = shead[v]
+        if wall_rank[h]:
+            continue
+        rv = srev[v]
+        ax = uout[v, 0]
+        ay = uout[v, 1]
+        az = uout[v, 2]
+        for u in range(start[h], start[h + 1]):
+            if u == rv or done[u]:
+                continue
+            w = ax * uout[u, 0] + ay * uout[u, 1] + az * uout[u, 2]
+            if w < 0.0:
+                continue
+            if w > 1.0 - 1e-12:
+                w = 1.0
+            cand = w if w < val else val
+            if cand > best[u]:
+                best[u] = cand
+                pos = size
+                size += 1
+                while pos > 0:
+                    p = (pos - 1) // 2
+                    if hv[p] >= cand:
+                        break
+                    hv[pos] = hv[p]
+                    hn[pos] = hn[p]
+                    pos = p
+                hv[pos] = cand
+                hn[pos] = u
+    return -np.inf

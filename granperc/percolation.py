@@ -11,9 +11,15 @@ of B_lo(a). No seeds and no r grid are involved: P(r) = [r <= r_span] for
 every r at once. Cost O((C + E) log C) per axis (Dijkstra with a max-heap,
 :func:`granperc.kernels.widest_from`).
 
+The search is stopped at the first contact of the high boundary taken off
+the heap (values leave a max-heap in decreasing order), so it only visits
+the part of the graph whose bottleneck from the wall exceeds r_span.
+
 Conventions: r_span = 1 when one contact touches both boundaries (a path
-with no triplet); r_span = NaN, with a note, when no contact touches one of
-the boundaries or no path joins them even at r = 0.
+with no triplet). r_span = NaN with a note when no contact touches one of
+the boundaries (the axis is *undefined*) or, for a defined axis, when no
+path joins them even at r = 0 (note "no spanning path at r >= 0": the
+configuration does not percolate at any r; this is a result, not an error).
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ import numpy as np
 
 from .errors import UndefinedError
 from .graph import R_TOL, Result, TripletGraph, as_graph, check_r_grid
-from .kernels import widest_from
+from .kernels import widest_from, widest_span_slots, widest_to_target
 from .state import AXIS_NAMES
 
 
@@ -40,19 +46,46 @@ def bottleneck_from(g: TripletGraph, axis: int, side: int) -> np.ndarray:
     return g._cache[key]
 
 
-def axis_status(g: TripletGraph, axis: int):
-    """(r_span, note) of one axis: r_span float (NaN if undefined), note '' or the reason."""
+#: Note of an axis whose boundaries are both touched but joined by no path at any r >= 0.
+NO_PATH_NOTE = "no spanning path at r >= 0"
+
+
+def axis_defined(g: TripletGraph, axis: int) -> bool:
+    """Whether percolation along ``axis`` can be asked: contacts touch both of its boundaries."""
+    return g.n_contacts > 0 and bool(g.touches(axis, -1).any()) and bool(g.touches(axis, 1).any())
+
+
+def span_value(g: TripletGraph, axis: int) -> float:
+    """Best wall-to-wall bottleneck along ``axis`` (+inf: one contact touches both; -inf: no path).
+
+    Early-stopped widest-path search from the low boundary
+    (:func:`granperc.kernels.widest_to_target`); when the graph's edge
+    arrays are not built yet, the edges are expanded on the fly on a
+    cache-friendly layout and never stored
+    (:func:`granperc.kernels.widest_span_slots`). Same value either way
+    (the same floating-point weights).
+    """
     lo, hi = g.touches(axis, -1), g.touches(axis, 1)
+    if g.edges_built:
+        return float(widest_to_target(g.indptr, g.indices, g.weight, lo, hi))
+    return float(widest_span_slots(*g.slot_layout(), lo, hi))
+
+
+def axis_status(g: TripletGraph, axis: int):
+    """(r_span, note) of one axis: r_span float (NaN if undefined or no path), note '' or the reason.
+
+    Notes: "no contacts", "no contact touches <boundary>" (undefined), or
+    :data:`NO_PATH_NOTE` (defined, does not percolate at any r).
+    """
     if g.n_contacts == 0:
         return np.nan, "no contacts"
+    lo, hi = g.touches(axis, -1), g.touches(axis, 1)
     missing = [g.boundary_name(axis, s) for s, t in ((-1, lo), (1, hi)) if not t.any()]
     if missing:
         return np.nan, "no contact touches " + " or ".join(missing)
-    b = bottleneck_from(g, axis, -1)[hi]
-    best = float(b.max())
+    best = span_value(g, axis)
     if best == -np.inf:
-        return np.nan, (f"no path joins {g.boundary_name(axis, -1)} and {g.boundary_name(axis, 1)} "
-                        "even at r = 0")
+        return np.nan, NO_PATH_NOTE
     return min(best, 1.0), ""
 
 
@@ -91,12 +124,27 @@ class Percolation:
         Contact force used when ``compute`` is given a state (see
         :class:`granperc.graph.TripletGraph`).
 
-    Results (properties, after :meth:`compute`) are listed below.
+    Notes
+    -----
+    Given a state, the graph is built without Morton ordering and without
+    its edge arrays (they are built if :attr:`graph` is later asked for
+    them); each axis costs one early-stopped widest-path search with the
+    triplet edges expanded on the fly. Given a built
+    :class:`~granperc.graph.TripletGraph`, its CSR arrays are searched.
+    Both give identical r_span.
+
+    An axis is *defined* when contacts touch both of its boundaries. A
+    defined axis joined by no path even at r = 0 has r_span = NaN, note
+    :data:`NO_PATH_NOTE`, and does not percolate at any r; it is not an
+    error. Results (properties, after :meth:`compute`) are listed below.
     """
 
-    r_span = Result("dict {axis: float}: spanning linearity per percolation axis; NaN where undefined.")
-    notes = Result("dict {axis: str}: why an axis is undefined ('' when defined).")
-    r_span_max = Result("float: largest r_span over the percolation axes (the configuration's r_span).")
+    r_span = Result("dict {axis: float}: spanning linearity per percolation axis; NaN where undefined "
+                    "or where no path spans at any r >= 0.")
+    notes = Result("dict {axis: str}: why an axis has no r_span ('' when it has one).")
+    defined = Result("dict {axis: bool}: whether the question was defined (contacts touch both boundaries).")
+    r_span_max = Result("float: largest r_span over the percolation axes (the configuration's r_span); "
+                        "NaN if no defined axis spans at any r.")
     percolates = Result("(n_r,) bool: r <= r_span_max (the configuration percolates along some axis).")
     percolates_axis = Result("dict {axis: (n_r,) bool}: r <= r_span[axis].")
     graph = Result("TripletGraph: the graph analysed.")
@@ -112,24 +160,30 @@ class Percolation:
         ------
         UndefinedError
             If the state has no (non wall-wall) contacts, or no percolation
-            axis is defined (the message lists each axis' reason).
+            axis is defined (some boundary of every axis is touched by no
+            contact; the message lists each axis' reason).
         """
-        g = as_graph(state_or_graph, self.weight)
+        if isinstance(state_or_graph, TripletGraph):
+            g = as_graph(state_or_graph, self.weight)
+        else:
+            g = TripletGraph(weight=self.weight, order="state").compute(state_or_graph)
         self.graph = g
         if g.n_contacts == 0:
             raise UndefinedError("percolation undefined: the state has no contacts "
                                  "(wall-wall contacts do not count)")
-        self.r_span, self.notes, self.percolates_axis = {}, {}, {}
+        self.r_span, self.notes, self.percolates_axis, self.defined = {}, {}, {}, {}
+        n_r = len(self.r)
         for ax in g.state.perc_axes:
             val, note = axis_status(g, ax)
             self.r_span[ax] = val
             self.notes[ax] = note
+            self.defined[ax] = np.isfinite(val) or note == NO_PATH_NOTE
             self.percolates_axis[ax] = (self.r <= val + R_TOL) if np.isfinite(val) \
-                else np.zeros(len(self.r), dtype=bool)
-        vals = [v for v in self.r_span.values() if np.isfinite(v)]
-        if not vals:
+                else np.zeros(n_r, dtype=bool)
+        if not any(self.defined.values()):
             why = "; ".join(f"axis {AXIS_NAMES[a]}: {n}" for a, n in self.notes.items())
             raise UndefinedError(f"percolation undefined on every percolation axis ({why})")
-        self.r_span_max = float(max(vals))
-        self.percolates = self.r <= self.r_span_max + R_TOL
+        vals = [v for v in self.r_span.values() if np.isfinite(v)]
+        self.r_span_max = float(max(vals)) if vals else np.nan
+        self.percolates = (self.r <= self.r_span_max + R_TOL) if vals else np.zeros(n_r, dtype=bool)
         return self

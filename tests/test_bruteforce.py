@@ -184,26 +184,36 @@ def test_generator_covers_the_cases():
 
 
 def test_r_span_and_P_match_brute_force():
-    n_defined = n_checked = 0
+    n_defined = n_checked = n_nopath = 0
     for st in CASES:
         bf = Brute(st)
         want = {ax: bf.r_span(ax) for ax in st.perc_axes}
-        if all(math.isnan(v) for v in want.values()):
+        asked = {ax: bf.percolates(ax, 0.0) is not None for ax in st.perc_axes}
+        if not any(asked.values()):
             with pytest.raises(UndefinedError):
                 Percolation(r=GRID).compute(st)
             continue
-        p = Percolation(r=GRID).compute(st)
+        p = Percolation(r=GRID).compute(st)  # state: on-the-fly search, no edge arrays
+        assert p.defined == asked and not p.graph.edges_built
+        pg = Percolation(r=GRID).compute(TripletGraph().compute(st))  # stored CSR, Morton order
+        assert pg.defined == asked
+        assert all(p.r_span[a] == pg.r_span[a] or (np.isnan(p.r_span[a]) and np.isnan(pg.r_span[a]))
+                   for a in st.perc_axes)
         n_defined += 1
+        if all(math.isnan(v) for v in want.values()):
+            n_nopath += 1
+            assert np.isnan(p.r_span_max) and not p.percolates.any()
         for ax, v in want.items():
             if math.isnan(v):
                 assert np.isnan(p.r_span[ax]) and p.notes[ax]
+                assert (p.notes[ax] == "no spanning path at r >= 0") == asked[ax]
             else:
                 assert p.r_span[ax] == pytest.approx(v, abs=1e-12)
             for i, r in enumerate(GRID):
                 assert p.percolates_axis[ax][i] == bool(bf.percolates(ax, r))
                 n_checked += 1
         assert np.array_equal(p.percolates, np.any([p.percolates_axis[a] for a in st.perc_axes], axis=0))
-    assert n_defined >= 100 and n_checked >= 700
+    assert n_defined >= 100 and n_checked >= 700 and n_nopath >= 1
 
 
 def test_clusters_match_brute_force():
@@ -302,3 +312,31 @@ def test_seed_reproducibility_and_sampling():
     known = part.sizes >= 0
     assert np.array_equal(part.sizes[known], full.sizes[known])
     assert np.all(part.spanning[~known])
+
+
+def _edge_set(g):
+    """{(tail, middle, head particle rows) -> weight}: a graph's triplets in particle terms."""
+    e = g.edges
+    return {(int(g.src[a]), int(g.dst[a]), int(g.dst[b])): float(w)
+            for (a, b), w in zip(e.tolist(), g.weight.tolist())}
+
+
+def test_numba_build_equals_numpy_reference():
+    from granperc.rgg import random_geometric_graph
+
+    states = CASES[:120] + [random_geometric_graph(8, seed=s) for s in range(3)]
+    n_edges = 0
+    for st in states:
+        ref = TripletGraph(build="numpy").compute(st)
+        fast = TripletGraph(build="numba").compute(st)
+        # same contact order: identical arrays up to round-off of the dot products
+        assert np.array_equal(ref.edges, fast.edges) and np.array_equal(ref.indptr, fast.indptr)
+        assert np.allclose(ref.weight, fast.weight, rtol=0, atol=1e-14)
+        # another contact order (no Morton sort): the same triplets as a set, same weights
+        other = TripletGraph(order="state").compute(st)
+        a, b = _edge_set(ref), _edge_set(other)
+        assert a.keys() == b.keys()
+        assert all(abs(a[k] - b[k]) <= 1e-14 for k in a)
+        assert all(w >= 0 for w in a.values())
+        n_edges += len(a)
+    assert n_edges > 5000

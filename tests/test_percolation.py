@@ -132,8 +132,8 @@ def test_triangular_lattice():
     p = Percolation().compute(g)
     assert p.r_span[1] == 1.0
     # without the straight 60-degree lines (remove r = 1 triplets) the best is 0.5
-    g.weight = np.where(g.weight > 0.99, 0.5, g.weight)
-    g._cache.clear()
+    w = g.weight
+    w[w > 0.99] = 0.5  # edit the built graph in place
     assert Percolation().compute(g).r_span[1] == pytest.approx(0.5)
 
 
@@ -145,8 +145,9 @@ def test_chain_across_periodic_boundary():
     assert Percolation().compute(st).r_span[1] == 1.0
     # the same points read without minimum image: the wrapped jump is a kink beyond 90 degrees
     bad = chain_state(pts, box_lo=[-1, -1, 0], box_hi=[4, 7, 0])
-    with pytest.raises(UndefinedError, match="no path joins"):
-        Percolation().compute(bad)
+    p = Percolation().compute(bad)  # both walls touched, no path: defined, does not percolate
+    assert np.isnan(p.r_span[1]) and p.notes[1] == "no spanning path at r >= 0"
+    assert p.defined[1] and np.isnan(p.r_span_max) and not p.percolates.any()
 
 
 def test_wall_particle_ends_paths():
@@ -157,8 +158,9 @@ def test_wall_particle_ends_paths():
     st2 = State.from_arrays(st.pos, st.radius, st.contacts, st.fn, dim=2, box_lo=st.box_lo,
                             box_hi=st.box_hi, perc_axes=(1,), wall=wall,
                             walls=st.walls + [Wall("x-", 0, -1)])
-    with pytest.raises(UndefinedError, match="no path joins"):
-        Percolation().compute(st2)
+    p = Percolation().compute(st2)
+    assert p.defined == {1: True} and np.isnan(p.r_span[1]) and p.notes[1] == "no spanning path at r >= 0"
+    assert not p.percolates.any() and not p.percolates_axis[1].any()
 
 
 def test_single_contact_touching_both_walls():
@@ -248,6 +250,6 @@ def test_point_force_variant_and_path_input(tmp_path):
     assert p.r_span[1] == pytest.approx(np.cos(np.deg2rad(35)), abs=1e-12)
     # a contact whose force did not grow breaks the only path
     st.dfn[2] = -0.1
-    with pytest.raises(UndefinedError, match="no path joins"):
-        Percolation(weight="dfn").compute(st)
+    p = Percolation(weight="dfn").compute(st)
+    assert p.defined[1] and np.isnan(p.r_span[1]) and "no spanning path" in p.notes[1]
     assert Percolation(weight="fn").compute(st).r_span[1] == pytest.approx(np.cos(np.deg2rad(35)))
