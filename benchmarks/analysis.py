@@ -228,7 +228,11 @@ def part_b_worker(path):
     c = SeededClusters(seed_fraction="all", seed=0).compute(g)
     t3 = time.perf_counter()
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    t4 = time.perf_counter()
+    SeededClusters(seed_fraction="all", seed=0, spanning_sample=0).compute(g)
+    t_nospan = time.perf_counter() - t4
     out = dict(t_load=t_load, t_graph=t1 - t0, t_perc=t2 - t1, t_clusters=t3 - t2, t_total=t3 - t0,
+               t_clusters_nospan=t_nospan,
                peak_rss_kib=rss, rss_after_warmup_kib=rss_warm, rss_after_load_kib=rss_loaded,
                n_grains=st.n_grains, n_particles=st.n_particles, n_contacts=st.n_contacts,
                n_directed=g.n_directed, n_edges=g.n_edges, r_span=_f(p.r_span_max),
@@ -338,9 +342,10 @@ def part_d(n, n_states, n_seed_numbers, quick):
                          ("err_Smax", "peak of S, rel. error", "^-")):
         y = np.array([s[key][0] for s in summary])
         e = np.array([s[key][1] for s in summary])
-        ax[0].errorbar(fr, np.maximum(y, 1e-6), yerr=e, fmt=mk, ms=4, capsize=2, label=lab)
         tt = np.array([s["time"][0] for s in summary])
-        ax[1].errorbar(tt, np.maximum(y, 1e-6), yerr=e, fmt=mk, ms=4, capsize=2, label=lab)
+        pos = y > 0  # an exact result (error 0) cannot be drawn on a log axis: left out, said in the title
+        ax[0].errorbar(fr[pos], y[pos], yerr=e[pos], fmt=mk, ms=4, capsize=2, label=lab)
+        ax[1].errorbar(tt[pos], y[pos], yerr=e[pos], fmt=mk, ms=4, capsize=2, label=lab)
     for a in ax:
         a.set_xscale("log")
         a.set_yscale("log")
@@ -349,9 +354,10 @@ def part_d(n, n_states, n_seed_numbers, quick):
     ax[0].set_xlabel("seed fraction (%)")
     ax[1].set_xlabel("time of SeededClusters.compute (s)")
     for s in summary:
-        ax[1].annotate(f"{s['fraction'] * 100:g}%", (s["time"][0], max(s["err_S"][0], 1e-6)), fontsize=7)
+        ax[1].annotate(f"{s['fraction'] * 100:g}%", (s["time"][0], s["err_Fbar"][0]), fontsize=7)
     fig.suptitle(f"Speed vs accuracy of seeded clusters: {n_states} 2D packings of {n} grains, "
-                 f"{n_seed_numbers} seed numbers", fontsize=9)
+                 f"{n_seed_numbers} seed numbers\n(100 % seeds: S exact, error 0, not drawn; its Fbar error "
+                 f"comes from the 256-cluster spanning sample)", fontsize=8)
     fig.tight_layout()
     name = "bench_d_quick.png" if quick else "bench_d_speed_accuracy.png"
     fig.savefig(os.path.join(FIGS if not quick else os.path.join(CACHE, "quick"), name), dpi=120)
@@ -366,6 +372,78 @@ def _fmt_t(ts):
     if len(ts) == 1:
         return f"{ts[0]:.3g} s"
     return f"{np.median(ts):.3g} s (min {np.min(ts):.3g}, {len(ts)} runs)"
+
+
+def acceptance_summary(an, fss):
+    """Markdown table of the issue's acceptance criteria with the measured numbers."""
+    rows = []
+    a, b, cs, d = an.get("a"), an.get("b"), an.get("c"), an.get("d")
+    if a:
+        t = float(np.median(a["t_fast100"]))
+        rows.append(("(a) all-r, 100 %-seed analysis of the 2D 1e4-grain state <= 0.5 s", f"{t:.2f} s", t <= 0.5))
+        rows.append(("(a) >= 1000x faster than naive at 10 % seeds", f"{a['ratio10']:.0f}x", a["ratio10"] >= 1000))
+        same = a["P_mismatch"] == 0 and a["sizes_maxdiff"] == 0 and a["spanning_mismatch"] == 0 \
+            and a["S_subset_maxdiff"] == 0 and a["r_span_absdiff"] < 1e-12
+        rows.append(("(a) equal results where they overlap (P, r_span, sizes, spanning, S)",
+                     f"{a['P_mismatch']} P mismatches; differences: r_span {a['r_span_absdiff']:.2g}, sizes "
+                     f"{a['sizes_maxdiff']}, S {a['S_subset_maxdiff']:.2g}", same))
+    if b:
+        gib = b["peak_rss_kib"] / 2**20
+        rows.append(("(b) 3D 1.5e5 grains: build + exact P + S(100 %) <= 60 s", f"{b['t_total']:.1f} s", b["t_total"] <= 60))
+        rows.append(("(b) ... and <= 8 GiB", f"{gib:.2f} GiB", gib <= 8))
+    if cs:
+        cs = cs if isinstance(cs, list) else [cs]
+        for c in cs:
+            rows.append((f"(c) RGG L = {c['L']:g} ({c['n_points']:.0f} points): r_span <= 0.05 s per configuration",
+                         f"{c['t_rspan_median'] * 1e3:.0f} ms", c["t_rspan_median"] <= 0.05))
+    if d:
+        rows.append(("(d) speed-accuracy chart", f"docs/figures/{d['figure']}", True))
+    if fss:
+        rows.append((f"RGG ensemble L = {', '.join(f'{x:g}' for x in fss['sizes'])} x {fss['count']} graphs "
+                     "through rgg + fss < 15 min", f"{fss['total_time'] / 60:.1f} min", fss["total_time"] < 900))
+    if not rows:
+        return []
+    out = ["## Acceptance summary", "", "| criterion (issue 2) | measured | |", "|---|---|---|"]
+    out += [f"| {c} | {m} | {'met' if ok else '**NOT met**'} |" for c, m, ok in rows]
+    out += ["", "Times on the shared, loaded 2-core machine (load averages above); see each section.", ""]
+    return out
+
+
+def packing_section(an):
+    """Markdown lines on the synthetic packings used by (a), (b) and (d)."""
+    a, b = an.get("a"), an.get("b")
+    if not (a or b):
+        return []
+    out = ["## The synthetic packings", "",
+           "`granperc.synthetic.jammed_packing`: polydisperse frictionless spheres (diameters uniform in "
+           "[0.8, 1.2]) at random positions at a packing fraction above jamming (default 0.85 in 2D, 0.655 "
+           "in 3D, over the gap between the wall rows), then FIRE minimisation of the harmonic overlap "
+           "energy (compiled steps, cKDTree Verlet lists) between two rows of fixed wall particles "
+           "(periodic in x, and z in 3D). Contacts are the overlapping pairs, fn = 1.336e5 x overlap. "
+           "Stopping rule: rms net force / mean contact force < 1e-3 (2D), 1e-2 (3D, which relaxes much "
+           "more slowly near jamming). The isostatic coordination of frictionless spheres is 2 dim.", "",
+           "| packing | grains | contacts | Z (all grains) | Z (non-rattlers) | rattlers | time to make |",
+           "|---|---|---|---|---|---|---|"]
+    if a:
+        out.append(f"| 2D, (a) | {a['n_grains']} | {a['n_contacts']} | {a['z_mean']:.3f} | {a['z_nonrattler']:.3f} | "
+                   f"{a['n_rattlers']} | {a['packing_time_s']:.1f} s |")
+    if b:
+        out.append(f"| 3D, (b) | {b['n_grains']} | {b['n_contacts']} | {b['z_mean']:.3f} | {b['z_nonrattler']:.3f} | "
+                   f"{b['n_rattlers']} | {b['packing_time_s']:.0f} s |")
+    out += ["", "Both are somewhat above isostatic (4 and 6) because the default packing fractions are a "
+            "little above jamming, which keeps the minimisation short; `phi` closer to jamming lowers Z "
+            "(3D, 2e4 grains: Z = 6.67 at phi = 0.652, 7.12 at 0.665) at a higher cost.", ""]
+    return out
+
+
+def _stamp(x):
+    x = x[0] if isinstance(x, list) else x
+    r = x.get("run") if isinstance(x, dict) else None
+    if not r:
+        return []
+    la = tuple(round(v, 2) for v in r.get("loadavg_start", ()))
+    lb = tuple(round(v, 2) for v in r.get("loadavg_end", ()))
+    return [f"_Run {r.get('date')}, git {r.get('commit')}, load average {la} at start, {lb} at end._", ""]
 
 
 def render_doc(path_md, analysis=None, fss=None, quick=False):
@@ -390,11 +468,13 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"- load average at start {tuple(round(x, 2) for x in info.get('loadavg_start', ()))}"
               + (f", at end {tuple(round(x, 2) for x in info.get('loadavg_end', ()))}" if info.get("loadavg_end") else ""),
               ""]
+    L += acceptance_summary(analysis or {}, fss)
+    L += packing_section(analysis or {})
     a = (analysis or {}).get("a")
     if a:
         ok_t = np.median(a["t_fast100"]) <= 0.5
         ok_r = a["ratio10"] >= 1000
-        L += ["## (a) 2D state, fast path against the naive baseline", "",
+        L += ["## (a) 2D state, fast path against the naive baseline", ""] + _stamp(a) + [
               f"State: `granperc.synthetic.jammed_packing(n={a['n_grains']}, dim=2, seed=0)` "
               f"({a['n_particles']} particles with the wall rows, {a['n_contacts']} contacts, "
               f"{a['n_directed']} directed contacts, {a['n_edges']} triplet edges; mean coordination "
@@ -442,7 +522,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
         gib = b["peak_rss_kib"] / 2**20
         ok = b["t_total"] <= 60 and gib <= 8
         pk = b.get("packing", {})
-        L += ["## (b) 3D state of ~1.5e5 grains", "",
+        L += ["## (b) 3D state of ~1.5e5 grains", ""] + _stamp(b) + [
               f"State: `jammed_packing(n={b['n_grains']}, dim=3, seed=0)` ({b['n_particles']} particles, "
               f"{b['n_contacts']} contacts, {b['n_directed']} directed contacts, {b['n_edges']} triplet edges; "
               f"Z = {b['z_mean']:.3f}, {b['z_nonrattler']:.3f} without {b['n_rattlers']} rattlers; "
@@ -453,7 +533,12 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"| graph build | {b['t_graph']:.3g} s |",
               f"| exact P, r_span | {b['t_perc']:.3g} s |",
               f"| S etc. with 100 % seeds ({b['n_seeds']}) | {b['t_clusters']:.3g} s |",
-              f"| **build + P + S** | **{b['t_total']:.3g} s** |", "",
+              f"| **build + P + S** | **{b['t_total']:.3g} s** |", ""]
+        if b.get("t_clusters_nospan") is not None:
+            L += [f"Of the cluster time, the full searches of the 256 sampled spanning clusters (default "
+                  f"`spanning_sample`) cost about {b['t_clusters'] - b['t_clusters_nospan']:.3g} s: the same call with "
+                  f"`spanning_sample=0` takes {b['t_clusters_nospan']:.3g} s.", ""]
+        L += [
               f"Peak memory (ru_maxrss of the child process): **{gib:.2f} GiB** (after imports and warm-up "
               f"{b['rss_after_warmup_kib'] / 2**20:.2f} GiB, after loading the state "
               f"{b['rss_after_load_kib'] / 2**20:.2f} GiB). Acceptance (<= 60 s and <= 8 GiB): "
@@ -461,7 +546,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
     cs = (analysis or {}).get("c")
     if cs:
         cs = cs if isinstance(cs, list) else [cs]
-        L += ["## (c) random geometric graphs: time per configuration for r_span", "",
+        L += ["## (c) random geometric graphs: time per configuration for r_span", ""] + _stamp(cs) + [
               "`granperc.rgg.random_geometric_graph(L, seed)`, L in units of the connection distance R "
               "(B's convention, N = round(6 L^2 / pi)); the issue's \"L = 160, about 19,000 points\" does "
               "not fit it (L = 160 gives 48,892 points; about 19,000 points is L = 100), so both are timed. "
@@ -480,7 +565,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
         L += ["", f"Acceptance (<= 50 ms per configuration): {'met' if ok else 'NOT met'}.", ""]
     d = (analysis or {}).get("d")
     if d:
-        L += ["## (d) speed against accuracy of the seed fraction", "",
+        L += ["## (d) speed against accuracy of the seed fraction", ""] + _stamp(d) + [
               f"{d['n_states']} 2D packings of {d['n_grains']} grains, {d['n_seed_numbers']} seed numbers per "
               "fraction. Reference: 100 % seeds with `spanning_sample='all'` (exact), "
               f"{np.mean(d['ref_time']):.3g} s per state. Tested settings use the default "
@@ -516,7 +601,10 @@ def fss_section(fss):
          + ("" if fss.get("clusters", True) else " --no-clusters")
          + f" for L = {sizes} (L in units of the connection distance R, B's `granperc.rgg` convention), "
          "then `granperc fss DIR... -o DIR`; each command a separate process started by "
-         "`benchmarks/rgg_fss.py`, default 10 % seeds and r grid step 0.01.", "",
+         "`benchmarks/rgg_fss.py`, default 10 % seeds and r grid step 0.01. Run on "
+         f"{fss.get('machine', {}).get('date')}, load average at start "
+         f"{tuple(round(x, 2) for x in fss.get('machine', {}).get('loadavg_start', ()))}, at end "
+         f"{tuple(round(x, 2) for x in fss.get('machine', {}).get('loadavg_end', ()))}.", "",
          "| step | time |", "|---|---|"]
     for step, t in fss["times"].items():
         L.append(f"| {step} | {t:.1f} s |")
@@ -581,13 +669,22 @@ def main(argv=None):
         print(json.dumps(results["b"], default=str)[:1500])
     if "c" in parts:
         print("(c) RGG L = 160 and 100 ...", flush=True)
-        results["c"] = [part_c(L=L, count=3 if q else 20) for L in (160, 100)]
+        results["c"] = [part_c(L=L, count=3 if q else 10) for L in (160, 100)]
         for c in results["c"]:
             print(json.dumps({k: v for k, v in c.items() if not isinstance(v, list)})[:800])
     if "d" in parts:
         print("(d) speed vs accuracy ...", flush=True)
         results["d"] = part_d(n=500 if q else 2000, n_states=2 if q else 4, n_seed_numbers=2 if q else 4, quick=q)
         print(json.dumps(results["d"]["summary"])[:1500])
+    stamp = dict(date=results["machine"]["date"], commit=results["machine"]["commit"],
+                 loadavg_start=results["machine"]["loadavg_start"], loadavg_end=os.getloadavg())
+    for p in parts:
+        if p in results:
+            if isinstance(results[p], list):
+                for x in results[p]:
+                    x["run"] = stamp
+            else:
+                results[p]["run"] = stamp
     results["machine"]["loadavg_end"] = os.getloadavg()
     with open(out_json, "w") as f:
         json.dump(results, f, indent=1, default=float)
