@@ -28,6 +28,10 @@ import numpy as np
 from ._version import __version__
 from .errors import GranpercError
 
+#: Default --spanning-sample; equal to granperc.clusters.SPANNING_SAMPLE_DEFAULT
+#: (tested), repeated so that the CLI starts without importing numba.
+SPANNING_SAMPLE_DEFAULT = 64
+
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 1
 
@@ -457,7 +461,7 @@ def cmd_demo(args):
         d = os.path.join(out, f"rgg_L{L:g}")
         ns = argparse.Namespace(size=float(L), count=args.count, seed=args.seed, out=d, jobs=args.jobs,
                                 save_states=False, seed_fraction=0.1, r_step=0.01, no_clusters=False,
-                                spanning_sample=256, rho=0.6363, k_mean=6.0, prog=args.prog)
+                                spanning_sample=SPANNING_SAMPLE_DEFAULT, rho=0.6363, k_mean=6.0, prog=args.prog)
         cmd_rgg(ns)
         dirs.append(d)
     ns = argparse.Namespace(dirs=dirs, out=os.path.join(out, "fss"), conf=0.95, n_boot=200, seed=args.seed,
@@ -486,8 +490,10 @@ def build_parser():
         q.add_argument("--seed", type=int, default=0, help="seed of the seed choice; state i uses SEED+i (default 0)")
         q.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
         q.add_argument("--no-clusters", action="store_true", help="only exact percolation (P, r_span): much faster")
-        q.add_argument("--spanning-sample", type=_int_or_all, default=256,
-                       help="spanning clusters searched in full per state, or 'all' (default 256)")
+        q.add_argument("--spanning-sample", type=_int_or_all, default=SPANNING_SAMPLE_DEFAULT,
+                       help="spanning clusters searched in full per state for Fbar and N, or 'all' "
+                       "(exact, slower; default 64: measured max abs error vs 'all' 1.2e-4 in Fbar and "
+                       "9e-4 in N on a 2D jammed packing of 1e4 grains, see docs/method.md)")
 
     q = sub.add_parser("analyze", help="percolation and cluster statistics of saved states",
                        description="Exact r_span and P(r), and seeded cluster curves S, Fbar, Rg, N with "

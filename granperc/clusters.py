@@ -24,7 +24,7 @@ grid level (``spanning_sample`` seeds, drawn reproducibly, plus always the
 seed with the largest threshold so that every level with spanning clusters
 has at least one sampled); at each r the spanning stratum's mean is then
 weighted by the exact number of spanning seeds (a stratified estimate).
-``spanning_sample="all"`` makes everything exact.
+``spanning_sample="all"`` makes everything exact; the default is 64.
 """
 
 from __future__ import annotations
@@ -35,6 +35,11 @@ from .errors import GranpercError, UndefinedError
 from .graph import R_TOL, NotComputedError, Result, as_graph, check_r_grid
 from .kernels import seed_clusters
 from .percolation import spanning_threshold
+
+#: Default number of spanning seeds searched in full (SeededClusters,
+#: EnsembleAnalysis, the CLI's --spanning-sample). See docs/method.md for
+#: its measured error against "all".
+SPANNING_SAMPLE_DEFAULT = 64
 
 
 class SeededClusters:
@@ -54,7 +59,9 @@ class SeededClusters:
         searched in full (for the spanning part of Fbar_n, N and of
         :attr:`sizes`); the seed with the largest spanning threshold is
         always added. "all": every seed, exact. 0: no full search, so
-        Fbar and N are NaN wherever some cluster spans.
+        Fbar and N are NaN wherever some cluster spans. Default
+        :data:`SPANNING_SAMPLE_DEFAULT` = 64 (measured error against "all":
+        a few 1e-4 in Fbar_n and N, see docs/method.md).
     n_theta : int
         Number of orientation bins over [0, 180) degrees for :attr:`P_cl`.
     weight : {"fn", "dfn"}
@@ -92,7 +99,7 @@ class SeededClusters:
     mean_force = Result("float: mean force of all contacts of the graph.")
     graph = Result("TripletGraph: the graph analysed.")
 
-    def __init__(self, r=None, seed_fraction=0.1, seed=0, spanning_sample=256,
+    def __init__(self, r=None, seed_fraction=0.1, seed=0, spanning_sample=SPANNING_SAMPLE_DEFAULT,
                  n_theta=36, weight="fn", n_jobs=1):
         self.r = check_r_grid(r)
         if isinstance(seed_fraction, str):

@@ -32,7 +32,7 @@ from typing import Iterable, List, Optional, Sequence
 
 import numpy as np
 
-from .clusters import SeededClusters
+from .clusters import SPANNING_SAMPLE_DEFAULT, SeededClusters
 from .errors import GranpercError, UndefinedError
 from .graph import TripletGraph, check_r_grid
 from .percolation import Percolation
@@ -59,7 +59,7 @@ def _resolve(source):
 
 
 def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight="fn",
-                spanning_sample=256) -> dict:
+                spanning_sample=SPANNING_SAMPLE_DEFAULT) -> dict:
     """Analyse one configuration; return a small, picklable dict of results.
 
     Keys: ``status`` ("ok", "nonperc" or "skipped"), ``note``, ``r_span``
@@ -137,7 +137,7 @@ class EnsembleAnalysis:
     clusters : bool
         Compute the cluster curves (False: P and r_span only, much faster).
     spanning_sample : int or "all"
-        Passed to :class:`~granperc.clusters.SeededClusters`.
+        Passed to :class:`~granperc.clusters.SeededClusters` (default 64).
     weight : {"fn", "dfn"}
         Contact force (``"dfn"``: point-force variant).
     progress : bool or None
@@ -164,7 +164,7 @@ class EnsembleAnalysis:
     """
 
     def __init__(self, r=None, seed_fraction=0.1, seed=0, jobs=1, clusters=True,
-                 spanning_sample=256, weight="fn", progress=None):
+                 spanning_sample=SPANNING_SAMPLE_DEFAULT, weight="fn", progress=None):
         self.r = check_r_grid(r)
         self.seed_fraction = seed_fraction
         try:

@@ -56,6 +56,21 @@ def test_help_on_every_command():
     assert granperc("--version").stdout.strip().startswith("granperc ")
 
 
+def test_spanning_sample_default_is_64_everywhere():
+    import inspect
+
+    from granperc import cli, clusters, ensemble
+
+    assert cli.SPANNING_SAMPLE_DEFAULT == clusters.SPANNING_SAMPLE_DEFAULT == 64
+    for fn in (clusters.SeededClusters.__init__, ensemble.EnsembleAnalysis.__init__, ensemble.analyze_one):
+        assert inspect.signature(fn).parameters["spanning_sample"].default == 64, fn
+    for cmd in ("analyze", "rgg"):
+        args = cli.build_parser().parse_args([cmd, "-o", "x"] + (["s.npz"] if cmd == "analyze" else ["--size", "6", "--count", "2"]))
+        assert args.spanning_sample == 64
+    text = " ".join(granperc("analyze", "--help").stdout.split())
+    assert "default 64" in text and "error" in text
+
+
 def test_analyze(files, tmp_path):
     out = tmp_path / "an"
     p = granperc("analyze", files["a"], files["b"], "-o", out, "--seed-fraction", "0.2", "--jobs", "2")
