@@ -102,11 +102,12 @@ def warm_up():
     SeededClusters(seed_fraction="all", spanning_sample="all").compute(g)
 
 
-def fast_all(st, frac, spanning_sample=256, seed=0):
+def fast_all(st, frac, spanning_sample=256, seed=0, n_jobs=1):
     """The fast path: graph + exact percolation + seeded clusters at every r."""
     g = TripletGraph().compute(st)
     p = Percolation().compute(g)
-    c = SeededClusters(seed_fraction=frac, seed=seed, spanning_sample=spanning_sample).compute(g)
+    c = SeededClusters(seed_fraction=frac, seed=seed, spanning_sample=spanning_sample,
+                       n_jobs=n_jobs).compute(g)
     return g, p, c
 
 
@@ -129,10 +130,11 @@ def part_a(n, naive_seeds, repeat, quick):
     (g, p, c10), t10 = timed(lambda: fast_all(st, 0.1), repeat)
     (_, _, c100), t100 = timed(lambda: fast_all(st, "all"), repeat)
     _, t100_ns = timed(lambda: fast_all(st, "all", spanning_sample=0), repeat)
-    _, t_graph = timed(lambda: TripletGraph().compute(st), repeat)
+    _, t100_j2 = timed(lambda: fast_all(st, "all", n_jobs=2), repeat)
+    _, t_graph = timed(lambda: TripletGraph().compute(st).indptr, repeat)  # CSR is built lazily
     _, t_perc = timed(lambda: Percolation().compute(TripletGraph().compute(st)), repeat)
     res.update(n_directed=g.n_directed, n_edges=g.n_edges, r_span=_f(p.r_span_max),
-               t_fast10=t10, t_fast100=t100, t_fast100_nospan=t100_ns, t_graph=t_graph, t_graph_perc=t_perc,
+               t_fast10=t10, t_fast100=t100, t_fast100_nospan=t100_ns, t_fast100_jobs2=t100_j2, t_graph=t_graph, t_graph_perc=t_perc,
                n_seeds10=len(c10.seeds), n_seeds100=len(c100.seeds))
     # exact mode (every spanning cluster searched in full), 10 % seeds
     (c10x), t10x = timed(lambda: SeededClusters(seed_fraction=0.1, seed=0,
@@ -380,7 +382,8 @@ def acceptance_summary(an, fss):
     a, b, cs, d = an.get("a"), an.get("b"), an.get("c"), an.get("d")
     if a:
         t = float(np.median(a["t_fast100"]))
-        rows.append(("(a) all-r, 100 %-seed analysis of the 2D 1e4-grain state <= 0.5 s", f"{t:.2f} s", t <= 0.5))
+        rows.append((f"(a) all-r, 100 %-seed analysis of the 2D {a['n_grains']}-grain state <= 0.5 s (1 thread)",
+                     f"{t:.2f} s", t <= 0.5))
         rows.append(("(a) >= 1000x faster than naive at 10 % seeds", f"{a['ratio10']:.0f}x", a["ratio10"] >= 1000))
         same = a["P_mismatch"] == 0 and a["sizes_maxdiff"] == 0 and a["spanning_mismatch"] == 0 \
             and a["S_subset_maxdiff"] == 0 and a["r_span_absdiff"] < 1e-12
@@ -483,10 +486,11 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               "`TripletGraph` + `Percolation` + `SeededClusters` (default `spanning_sample=256`), timed "
               "after a numba warm-up.", "",
               "| quantity | time |", "|---|---|",
-              f"| graph build | {_fmt_t(a['t_graph'])} |",
+              f"| graph build, triplet CSR included (built lazily on first use) | {_fmt_t(a['t_graph'])} |",
               f"| graph + exact P, r_span (all r) | {_fmt_t(a['t_graph_perc'])} |",
               f"| fast, all r, 10 % seeds ({a['n_seeds10']}) | {_fmt_t(a['t_fast10'])} |",
               f"| **fast, all r, 100 % seeds ({a['n_seeds100']})** | **{_fmt_t(a['t_fast100'])}** |",
+              f"| fast, all r, 100 % seeds, `SeededClusters(n_jobs=2)` (2 threads on the 2 shared cores) | {_fmt_t(a['t_fast100_jobs2'])} |",
               f"| fast, all r, 100 % seeds, `spanning_sample=0` (no full search of spanning clusters: Fbar, N undefined below r_span) | {_fmt_t(a['t_fast100_nospan'])} |",
               f"| fast clusters, 10 % seeds, `spanning_sample='all'` (exact Fbar, N) | {_fmt_t(a['t_fast10_exact_clusters'])} |",
               f"| naive P on the grid ({a['n_r']} BFS) | {a['t_naive_perc_grid']:.3g} s |",
@@ -558,9 +562,9 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
                      f"{np.median(c['t_generate']) * 1e3:.0f} ms | **{c['t_rspan_median'] * 1e3:.0f} ms** | "
                      f"{c['t_rspan_max'] * 1e3:.0f} ms | {c['r_span_mean']:.4f} +- {c['r_span_sd'] or 0:.4f} |")
         if cs[0].get("t_graph_median") is not None:
-            L += ["", "Split of the median: " + "; ".join(
-                f"L = {c['L']:g}: graph build {c['t_graph_median'] * 1e3:.0f} ms, widest-path passes "
-                f"{c['t_perc_median'] * 1e3:.0f} ms" for c in cs) + "."]
+            L += ["", "Separately timed halves (medians): " + "; ".join(
+                f"L = {c['L']:g}: `TripletGraph().compute` {c['t_graph_median'] * 1e3:.0f} ms, then "
+                f"`Percolation().compute(graph)` {c['t_perc_median'] * 1e3:.0f} ms" for c in cs) + "."]
         ok = all(c["t_rspan_median"] <= 0.05 for c in cs)
         L += ["", f"Acceptance (<= 50 ms per configuration): {'met' if ok else 'NOT met'}.", ""]
     d = (analysis or {}).get("d")

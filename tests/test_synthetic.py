@@ -150,3 +150,29 @@ def test_cached_packing_reuses_and_rebuilds(tmp_path):
     c = cached_packing(path, n=100, dim=2, seed=7)  # stale cache: rebuilt, not reused
     assert c.meta["params"]["seed"] == 7
     assert not np.allclose(c.pos, a.pos)
+
+
+def test_fast_analysis_equals_naive_baseline_on_a_packing(pack2d):
+    """A's fast path and benchmarks/naive.py (independent igraph BFS) agree on a jammed packing."""
+    import os
+    import sys
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
+    from naive import naive_clusters, naive_percolation
+
+    from granperc.clusters import SeededClusters
+    from granperc.graph import TripletGraph
+    from granperc.percolation import Percolation
+
+    g = TripletGraph().compute(pack2d)
+    p = Percolation().compute(g)
+    c = SeededClusters(seed_fraction=0.05, seed=1, spanning_sample="all").compute(g)
+    npc = naive_percolation(g)
+    assert 0.3 < p.r_span_max < 1.0
+    assert p.r_span_max == pytest.approx(npc["r_span_max"], abs=1e-12)
+    assert np.array_equal(p.percolates, npc["percolates"][1])
+    nc = naive_clusters(g, c.seeds)
+    assert np.array_equal(c.sizes, nc["sizes"])
+    assert np.array_equal(c.spanning, nc["spanning"])
+    assert np.allclose(c.S, nc["S"], equal_nan=True)
+    assert np.allclose(c.Fbar, nc["Fbar"], rtol=1e-12, equal_nan=True)
