@@ -102,7 +102,17 @@ def warm_up():
     SeededClusters(seed_fraction="all", spanning_sample="all").compute(g)
 
 
-def fast_all(st, frac, spanning_sample=256, seed=0, n_jobs=1):
+def default_spanning_sample():
+    """The current default of SeededClusters(spanning_sample=...)."""
+    import inspect
+
+    return inspect.signature(SeededClusters.__init__).parameters["spanning_sample"].default
+
+
+SPAN_DEFAULT = default_spanning_sample()
+
+
+def fast_all(st, frac, spanning_sample=SPAN_DEFAULT, seed=0, n_jobs=1):
     """The fast path: graph + exact percolation + seeded clusters at every r."""
     g = TripletGraph().compute(st)
     p = Percolation().compute(g)
@@ -292,6 +302,8 @@ def part_c(L, count):
 
 # ----------------------------------------------------------------- part (d)
 FRACTIONS = (0.01, 0.03, 0.1, 0.3, 1.0)
+#: spanning_sample values compared with the exact ('all') search, at 100 % seeds
+SPAN_SAMPLES = (0, 4, 16, 64, 256)
 
 
 def _rel_err(x, ref):
@@ -303,7 +315,7 @@ def _rel_err(x, ref):
 
 def part_d(n, n_states, n_seed_numbers, quick):
     r = default_r_grid()
-    rows = []
+    rows, span_rows = [], []
     ref_times = []
     for k in range(n_states):
         st = cached_packing(os.path.join(CACHE, f"pack2d_{n}_s{k}.npz"), n=n, dim=2, seed=10 + k)
@@ -321,6 +333,23 @@ def part_d(n, n_states, n_seed_numbers, quick):
                 peak = abs(np.nanmax(c.S) - np.nanmax(ref.S)) / np.nanmax(ref.S)
                 rows.append(dict(state=k, fraction=f, seed=sn, time=dt, err_S=eS, err_Fbar=eF,
                                  err_Smax=float(peak), undefined_S=nS, undefined_Fbar=nF))
+        # exact versus sampled spanning clusters, 100 % seeds
+        for ss in SPAN_SAMPLES:
+            for sn in range(n_seed_numbers):
+                t = time.perf_counter()
+                c = SeededClusters(seed_fraction="all", seed=sn, spanning_sample=ss).compute(g)
+                dt = time.perf_counter() - t
+                eF, nF = _rel_err(c.Fbar, ref.Fbar)
+                eN, _ = _rel_err(c.N, ref.N)
+                span_rows.append(dict(state=k, spanning_sample=ss, seed=sn, time=dt, err_Fbar=eF, err_N=eN,
+                                      undefined_Fbar=nF))
+    span_summary = []
+    for ss in SPAN_SAMPLES:
+        sel = [x for x in span_rows if x["spanning_sample"] == ss]
+        v = {key: np.array([x[key] for x in sel], float) for key in ("time", "err_Fbar", "err_N")}
+        span_summary.append(dict(spanning_sample=ss, n=len(sel), **{
+            key: (float(np.mean(x)), float(np.std(x, ddof=1) / np.sqrt(len(x))) if len(x) > 1 else 0.0)
+            for key, x in v.items()}, undefined_Fbar=int(sum(x["undefined_Fbar"] for x in sel))))
     summary = []
     for f in FRACTIONS:
         sel = [x for x in rows if x["fraction"] == f]
@@ -359,13 +388,14 @@ def part_d(n, n_states, n_seed_numbers, quick):
         ax[1].annotate(f"{s['fraction'] * 100:g}%", (s["time"][0], s["err_Fbar"][0]), fontsize=7)
     fig.suptitle(f"Speed vs accuracy of seeded clusters: {n_states} 2D packings of {n} grains, "
                  f"{n_seed_numbers} seed numbers\n(100 % seeds: S exact, error 0, not drawn; its Fbar error "
-                 f"comes from the 256-cluster spanning sample)", fontsize=8)
+                 f"comes from the {SPAN_DEFAULT}-cluster spanning sample)", fontsize=8)
     fig.tight_layout()
     name = "bench_d_quick.png" if quick else "bench_d_speed_accuracy.png"
     fig.savefig(os.path.join(FIGS if not quick else os.path.join(CACHE, "quick"), name), dpi=120)
     plt.close(fig)
     return dict(n_grains=n, n_states=n_states, n_seed_numbers=n_seed_numbers, rows=rows,
-                summary=summary, ref_time=ref_times, figure=name)
+                summary=summary, ref_time=ref_times, figure=name, span_rows=span_rows,
+                span_summary=span_summary)
 
 
 # ------------------------------------------------------------------- report
@@ -483,7 +513,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"{a['n_directed']} directed contacts, {a['n_edges']} triplet edges; mean coordination "
               f"{a['z_mean']:.3f}, {a['z_nonrattler']:.3f} without the {a['n_rattlers']} rattlers; made in "
               f"{a['packing_time_s']:.1f} s). Grid: {a['n_r']} r values 0..1. Fast path = "
-              "`TripletGraph` + `Percolation` + `SeededClusters` (default `spanning_sample=256`), timed "
+              f"`TripletGraph` + `Percolation` + `SeededClusters` (default `spanning_sample={a.get('spanning_sample_default')}`), timed "
               "after a numba warm-up.", "",
               "| quantity | time |", "|---|---|",
               f"| graph build, triplet CSR included (built lazily on first use) | {_fmt_t(a['t_graph'])} |",
@@ -539,7 +569,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"| S etc. with 100 % seeds ({b['n_seeds']}) | {b['t_clusters']:.3g} s |",
               f"| **build + P + S** | **{b['t_total']:.3g} s** |", ""]
         if b.get("t_clusters_nospan") is not None:
-            L += [f"Of the cluster time, the full searches of the 256 sampled spanning clusters (default "
+            L += [f"Of the cluster time, the full searches of the {b.get('spanning_sample_default')} sampled spanning clusters (default "
                   f"`spanning_sample`) cost about {b['t_clusters'] - b['t_clusters_nospan']:.3g} s: the same call with "
                   f"`spanning_sample=0` takes {b['t_clusters_nospan']:.3g} s.", ""]
         L += [
@@ -573,13 +603,23 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"{d['n_states']} 2D packings of {d['n_grains']} grains, {d['n_seed_numbers']} seed numbers per "
               "fraction. Reference: 100 % seeds with `spanning_sample='all'` (exact), "
               f"{np.mean(d['ref_time']):.3g} s per state. Tested settings use the default "
-              "`spanning_sample=256`. Error = mean over the r grid of |x(r) - x_ref(r)| / x_ref(r) "
+              f"`spanning_sample={d.get('spanning_sample_default')}`. Error = mean over the r grid of |x(r) - x_ref(r)| / x_ref(r) "
               "(where x_ref is defined; an undefined estimate counts as error 1), and relative error of the "
               "peak of S; mean +- standard error over states x seed numbers.", "",
               "| seed fraction | time (s) | err S(r) | err Fbar_n(r) | err peak S |", "|---|---|---|---|---|"]
         for s in d["summary"]:
             L.append(f"| {s['fraction'] * 100:g} % | {s['time'][0]:.3g} | {s['err_S'][0]:.3g} +- {s['err_S'][1]:.2g} | "
                      f"{s['err_Fbar'][0]:.3g} +- {s['err_Fbar'][1]:.2g} | {s['err_Smax'][0]:.3g} +- {s['err_Smax'][1]:.2g} |")
+        if d.get("span_summary"):
+            L += ["", "Exact versus sampled spanning clusters (100 % seeds): `spanning_sample` spanning "
+                  "clusters are searched in full and the spanning part of Fbar_n and N is estimated from them "
+                  "(stratified); 'all' is exact. Errors against the exact reference as above.", "",
+                  "| spanning_sample | time (s) | err Fbar_n(r) | err N(r) | r values with Fbar undefined |",
+                  "|---|---|---|---|---|"]
+            for s in d["span_summary"]:
+                L.append(f"| {s['spanning_sample']} | {s['time'][0]:.3g} | {s['err_Fbar'][0]:.3g} +- {s['err_Fbar'][1]:.2g} | "
+                         f"{s['err_N'][0]:.3g} +- {s['err_N'][1]:.2g} | {s['undefined_Fbar']} |")
+            L.append(f"| all (reference) | {np.mean(d['ref_time']):.3g} | 0 | 0 | 0 |")
         L += ["", f"![speed vs accuracy](figures/{d['figure']})", ""]
     if fss:
         L += fss_section(fss)
@@ -656,7 +696,9 @@ def main(argv=None):
         os.makedirs(os.path.join(CACHE, "quick"), exist_ok=True)
     out_json = os.path.join(CACHE, "quick", "analysis.json") if q else os.path.join(RESULTS, "analysis.json")
     out_md = os.path.join(CACHE, "quick", "benchmarks.md") if q else os.path.join(REPO, "docs", "benchmarks.md")
-    parts = set(args.parts.split(","))
+    parts = set(p.strip() for p in args.parts.split(",") if p.strip())
+    if not parts or not parts <= {"a", "b", "c", "d"}:
+        ap.error(f"--parts: give a comma-separated subset of a,b,c,d (got {args.parts!r})")
     results = {}
     if os.path.exists(out_json):
         with open(out_json) as f:
@@ -680,6 +722,9 @@ def main(argv=None):
         print("(d) speed vs accuracy ...", flush=True)
         results["d"] = part_d(n=500 if q else 2000, n_states=2 if q else 4, n_seed_numbers=2 if q else 4, quick=q)
         print(json.dumps(results["d"]["summary"])[:1500])
+    for p in parts:
+        if isinstance(results.get(p), dict):
+            results[p]["spanning_sample_default"] = SPAN_DEFAULT
     stamp = dict(date=results["machine"]["date"], commit=results["machine"]["commit"],
                  loadavg_start=results["machine"]["loadavg_start"], loadavg_end=os.getloadavg())
     for p in parts:
