@@ -6,7 +6,8 @@ when a wall-to-wall path exists in its triplet graph (at r = 0, i.e. with
 any triplets of r_ab >= 0), and r_m(F) is the largest r such that a
 wall-to-wall path exists whose triplets all have r_ab >= r: the bottleneck
 (max-min) value of the widest path, found with a priority-queue
-(Dijkstra-type) search (:func:`granperc.kernels.widest_from`).
+(Dijkstra-type) search stopped at the first far-boundary contact
+(:func:`granperc.kernels.widest_to_target`).
 
 The triplet graph is built once; for each F its edges are filtered to those
 joining two contacts that pass the force cut (numpy masks), so the cost is
@@ -20,7 +21,7 @@ import numpy as np
 
 from .errors import GranpercError, UndefinedError
 from .graph import Result, as_graph
-from .kernels import widest_from
+from .kernels import widest_to_target
 from .state import AXIS_NAMES
 
 
@@ -94,8 +95,7 @@ class ForcePercolation:
                 hi = g.touches(ax, 1) & dpass
                 if not (lo.any() and hi.any()):
                     continue
-                best = widest_from(indptr, b[em].copy(), g.weight[em].copy(), lo)
-                v = float(best[hi].max())
+                v = float(widest_to_target(indptr, b[em].copy(), g.weight[em].copy(), lo, hi))
                 if v > -np.inf:
                     self.r_m_axis[ax][i] = min(v, 1.0)
         stack = np.vstack([self.r_m_axis[ax] for ax in g.state.perc_axes])
