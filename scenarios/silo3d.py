@@ -115,11 +115,15 @@ CHECK_RUN = []  # set when maxSteps stopped the run
 
 def stage():
     """The ONE stage runner: pour (raining insertion) -> settle (KE/grain) -> export."""
-    tm = O.time
-    if t.maxSteps and O.iter >= t.maxSteps:
+    stage_work()
+    if t.maxSteps and O.iter >= t.maxSteps and not guard.failed():
         CHECK_RUN.append(O.iter)
         O.pause()
-        return
+
+
+def stage_work():
+    """One call of the stage runner's work (see :func:`stage`)."""
+    tm = O.time
     if phase[0] == "pour":
         rain.step()
         if rain.filled:
@@ -167,8 +171,8 @@ O.wait()
 WALL = time.time() - WALL0
 guard.exit_status()
 if CHECK_RUN:
-    print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}; "
-          f"no final state written")
+    print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}, "
+          f"grains = {len(stop.grain_ids())}; no final state written")
     sys.stdout.flush()
     sys.exit(0)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
