@@ -8,8 +8,9 @@ One multi-source widest-path pass from the low boundary gives, for every
 directed contact a, B_lo(a) = the best bottleneck of a path from the low
 boundary to a; then r_span = max over contacts a touching the high boundary
 of B_lo(a). No seeds and no r grid are involved: P(r) = [r <= r_span] for
-every r at once. Cost O((C + E) log C) per axis (Dijkstra with a max-heap,
-:func:`granperc.kernels.widest_from`).
+every r at once. Cost O((C + E) log C) per axis at worst (Dijkstra with a
+max-heap, :func:`granperc.kernels.widest_from` for the full pass used by
+the cluster thresholds).
 
 The search is stopped at the first contact of the high boundary taken off
 the heap (values leave a max-heap in decreasing order), so it only visits

@@ -253,3 +253,21 @@ def test_point_force_variant_and_path_input(tmp_path):
     p = Percolation(weight="dfn").compute(st)
     assert p.defined[1] and np.isnan(p.r_span[1]) and "no spanning path" in p.notes[1]
     assert Percolation(weight="fn").compute(st).r_span[1] == pytest.approx(np.cos(np.deg2rad(35)))
+
+
+def test_fast_path_equals_stored_graph_and_full_search_on_rggs():
+    from granperc.kernels import widest_from
+    from granperc.rgg import random_geometric_graph
+
+    for seed in range(4):
+        st = random_geometric_graph(24, seed=seed)
+        p = Percolation().compute(st)  # on-the-fly, early-stopped
+        assert not p.graph.edges_built and all(p.defined.values())
+        g = TripletGraph().compute(st)
+        pg = Percolation().compute(g)  # stored CSR, early-stopped
+        for ax in (0, 1):
+            full = widest_from(g.indptr, g.indices, g.weight, g.touches(ax, -1))[g.touches(ax, 1)].max()
+            assert p.r_span[ax] == pg.r_span[ax] == min(full, 1.0)
+            assert 0.3 < p.r_span[ax] < 0.9
+        assert p.r_span_max == max(p.r_span.values())
+        assert np.array_equal(p.percolates, p.r <= p.r_span_max + 1e-9)
