@@ -18,12 +18,17 @@ lateral walled axis (inner faces at 1 and 2W + 1), the floor's centre plane at
 
 The side walls reach the top of the highest pouring region, so a grain can
 leave the silo only through the (absent) lid. Building is O(number of wall
-spheres) = O(W H / d^2) in 3D.
+spheres): O(L H / d^2) in 3D, O(H / d) in 2D.
+
+Also here: :func:`make_rain` (the scenes' raining inserter,
+:class:`yadescripts.rain.Rain`, from their parameter table),
+:func:`wall_top_needed` and :func:`wall_profile` (binned force per unit area
+of the grains on a wall: the wall shear stress profile).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -73,7 +78,6 @@ class SiloGeometry:
     right: object
     bottom: object
     cell: object = None
-    extra: dict = field(default_factory=dict)
 
     @property
     def inner_lo(self) -> float:
@@ -107,15 +111,6 @@ class SiloGeometry:
         v = [0.0, 0.0, 0.0]
         v[self.gaxis] = -float(g)
         return tuple(v)
-
-    def box_lo_hi(self, surface):
-        """State box: walls enclosed along ``waxis``, floor bottom .. ``surface`` along ``gaxis``, the period along ``paxis``."""
-        lo, hi = np.zeros(3), np.zeros(3)
-        lo[self.waxis], hi[self.waxis] = 0.0, self.width + 2.0
-        lo[self.gaxis], hi[self.gaxis] = 0.0, float(surface)
-        if self.paxis is not None:
-            lo[self.paxis], hi[self.paxis] = 0.0, self.length
-        return lo, hi
 
 
 def build_silo(cp, dim, width, wall_top, length=None, d_wall=1.0):
