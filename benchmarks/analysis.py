@@ -84,13 +84,25 @@ def machine_info():
     )
 
 
+#: process CPU times of every timed() call, keyed by id of its wall-time list
+CPU = {}
+
+
 def timed(fn, repeat=1):
-    """(result of the last call, list of wall times) of ``fn()`` called ``repeat`` times."""
-    times, out = [], None
+    """(result of the last call, list of wall times) of ``fn()`` called ``repeat`` times.
+
+    The process CPU times (``time.process_time``) of the same calls are kept
+    in :data:`CPU` and saved next to the wall times: on a loaded machine the
+    CPU time of single-threaded code is close to its wall time on an idle one.
+    """
+    times, cpu, out = [], [], None
     for _ in range(repeat):
+        c = time.process_time()
         t = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    CPU[id(times)] = cpu
     return out, times
 
 
@@ -143,6 +155,9 @@ def part_a(n, naive_seeds, repeat, quick):
     _, t100_j2 = timed(lambda: fast_all(st, "all", n_jobs=2), repeat)
     _, t_graph = timed(lambda: TripletGraph().compute(st).indptr, repeat)  # CSR is built lazily
     _, t_perc = timed(lambda: Percolation().compute(TripletGraph().compute(st)), repeat)
+    res.update({"cpu_" + k: CPU[id(v)] for k, v in (("t_fast10", t10), ("t_fast100", t100), ("t_fast100_nospan", t100_ns),
+                                                    ("t_fast100_jobs2", t100_j2), ("t_graph", t_graph),
+                                                    ("t_graph_perc", t_perc))})
     res.update(n_directed=g.n_directed, n_edges=g.n_edges, r_span=_f(p.r_span_max),
                t_fast10=t10, t_fast100=t100, t_fast100_nospan=t100_ns, t_fast100_jobs2=t100_j2, t_graph=t_graph, t_graph_perc=t_perc,
                n_seeds10=len(c10.seeds), n_seeds100=len(c100.seeds))
@@ -233,18 +248,20 @@ def part_b_worker(path):
     t_load = time.perf_counter() - t0
     rss_loaded = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     t0 = time.perf_counter()
+    c0 = time.process_time()
     g = TripletGraph().compute(st)
     t1 = time.perf_counter()
     p = Percolation().compute(g)
     t2 = time.perf_counter()
     c = SeededClusters(seed_fraction="all", seed=0).compute(g)
     t3 = time.perf_counter()
+    cpu_total = time.process_time() - c0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     t4 = time.perf_counter()
     SeededClusters(seed_fraction="all", seed=0, spanning_sample=0).compute(g)
     t_nospan = time.perf_counter() - t4
     out = dict(t_load=t_load, t_graph=t1 - t0, t_perc=t2 - t1, t_clusters=t3 - t2, t_total=t3 - t0,
-               t_clusters_nospan=t_nospan,
+               t_clusters_nospan=t_nospan, cpu_total=cpu_total,
                peak_rss_kib=rss, rss_after_warmup_kib=rss_warm, rss_after_load_kib=rss_loaded,
                n_grains=st.n_grains, n_particles=st.n_particles, n_contacts=st.n_contacts,
                n_directed=g.n_directed, n_edges=g.n_edges, r_span=_f(p.r_span_max),
@@ -277,14 +294,16 @@ def part_b(n):
 def part_c(L, count):
     from granperc.rgg import random_geometric_graph
 
-    gen, ana, rsp, npts, nlinks, split = [], [], [], [], [], []
+    gen, ana, rsp, npts, nlinks, split, cpus = [], [], [], [], [], [], []
     for i in range(count):
         t = time.perf_counter()
         st = random_geometric_graph(L, seed=1000 + i)
         gen.append(time.perf_counter() - t)
+        c = time.process_time()
         t = time.perf_counter()
         p = Percolation().compute(st)
         ana.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
         t = time.perf_counter()
         g = TripletGraph().compute(st)
         t1 = time.perf_counter()
@@ -295,6 +314,7 @@ def part_c(L, count):
         nlinks.append(st.n_contacts)
     return dict(L=L, count=count, n_points=float(np.mean(npts)), n_links=float(np.mean(nlinks)),
                 t_generate=gen, t_rspan=ana, t_rspan_median=float(np.median(ana)),
+                cpu_rspan_median=float(np.median(cpus)),
                 t_rspan_max=float(np.max(ana)), t_graph_median=float(np.median([x[0] for x in split])),
                 t_perc_median=float(np.median([x[1] for x in split])), r_span_mean=float(np.nanmean(rsp)),
                 r_span_sd=float(np.nanstd(rsp, ddof=1)) if count > 1 else None)
@@ -399,11 +419,15 @@ def part_d(n, n_states, n_seed_numbers, quick):
 
 
 # ------------------------------------------------------------------- report
-def _fmt_t(ts):
+def _fmt_t(ts, cpu=None):
     ts = np.atleast_1d(ts)
     if len(ts) == 1:
-        return f"{ts[0]:.3g} s"
-    return f"{np.median(ts):.3g} s (min {np.min(ts):.3g}, {len(ts)} runs)"
+        txt = f"{ts[0]:.3g} s"
+    else:
+        txt = f"{np.median(ts):.3g} s (min {np.min(ts):.3g}, {len(ts)} runs)"
+    if cpu is not None:
+        txt += f"; CPU {np.median(cpu):.3g} s"
+    return txt
 
 
 def acceptance_summary(an, fss):
@@ -412,8 +436,9 @@ def acceptance_summary(an, fss):
     a, b, cs, d = an.get("a"), an.get("b"), an.get("c"), an.get("d")
     if a:
         t = float(np.median(a["t_fast100"]))
+        cpu = a.get("cpu_t_fast100")
         rows.append((f"(a) all-r, 100 %-seed analysis of the 2D {a['n_grains']}-grain state <= 0.5 s (1 thread)",
-                     f"{t:.2f} s", t <= 0.5))
+                     f"{t:.2f} s wall" + (f", {np.median(cpu):.2f} s CPU" if cpu else ""), t <= 0.5))
         rows.append(("(a) >= 1000x faster than naive at 10 % seeds", f"{a['ratio10']:.0f}x", a["ratio10"] >= 1000))
         same = a["P_mismatch"] == 0 and a["sizes_maxdiff"] == 0 and a["spanning_mismatch"] == 0 \
             and a["S_subset_maxdiff"] == 0 and a["r_span_absdiff"] < 1e-12
@@ -488,6 +513,8 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
           "**The machine is shared**: other engineers' tests and YADE runs were running at the "
           "same time (load averages below), so absolute times are pessimistic and noisy; the "
           "fast/naive ratios are measured in one process, back to back, and are the robust numbers. "
+          "Where given, 'CPU' is the process CPU time of the same call (`time.process_time`): for "
+          "single-threaded code it is close to what the wall time would be on an idle machine. "
           "No wall time is asserted in a test.", ""]
     if quick:
         L += ["**QUICK RUN (small sizes): not the reference numbers.**", ""]
@@ -516,12 +543,12 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"`TripletGraph` + `Percolation` + `SeededClusters` (default `spanning_sample={a.get('spanning_sample_default')}`), timed "
               "after a numba warm-up.", "",
               "| quantity | time |", "|---|---|",
-              f"| graph build, triplet CSR included (built lazily on first use) | {_fmt_t(a['t_graph'])} |",
-              f"| graph + exact P, r_span (all r) | {_fmt_t(a['t_graph_perc'])} |",
-              f"| fast, all r, 10 % seeds ({a['n_seeds10']}) | {_fmt_t(a['t_fast10'])} |",
-              f"| **fast, all r, 100 % seeds ({a['n_seeds100']})** | **{_fmt_t(a['t_fast100'])}** |",
-              f"| fast, all r, 100 % seeds, `SeededClusters(n_jobs=2)` (2 threads on the 2 shared cores) | {_fmt_t(a['t_fast100_jobs2'])} |",
-              f"| fast, all r, 100 % seeds, `spanning_sample=0` (no full search of spanning clusters: Fbar, N undefined below r_span) | {_fmt_t(a['t_fast100_nospan'])} |",
+              f"| graph build, triplet CSR included (built lazily on first use) | {_fmt_t(a['t_graph'], a.get('cpu_t_graph'))} |",
+              f"| graph + exact P, r_span (all r) | {_fmt_t(a['t_graph_perc'], a.get('cpu_t_graph_perc'))} |",
+              f"| fast, all r, 10 % seeds ({a['n_seeds10']}) | {_fmt_t(a['t_fast10'], a.get('cpu_t_fast10'))} |",
+              f"| **fast, all r, 100 % seeds ({a['n_seeds100']})** | **{_fmt_t(a['t_fast100'], a.get('cpu_t_fast100'))}** |",
+              f"| fast, all r, 100 % seeds, `SeededClusters(n_jobs=2)` (2 threads on the 2 shared cores) | {_fmt_t(a['t_fast100_jobs2'], a.get('cpu_t_fast100_jobs2'))} |",
+              f"| fast, all r, 100 % seeds, `spanning_sample=0` (no full search of spanning clusters: Fbar, N undefined below r_span) | {_fmt_t(a['t_fast100_nospan'], a.get('cpu_t_fast100_nospan'))} |",
               f"| fast clusters, 10 % seeds, `spanning_sample='all'` (exact Fbar, N) | {_fmt_t(a['t_fast10_exact_clusters'])} |",
               f"| naive P on the grid ({a['n_r']} BFS) | {a['t_naive_perc_grid']:.3g} s |",
               f"| naive exact r_span (bisection over edge weights) | {a['t_naive_perc_bisect']:.3g} s |",
@@ -567,7 +594,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"| graph build | {b['t_graph']:.3g} s |",
               f"| exact P, r_span | {b['t_perc']:.3g} s |",
               f"| S etc. with 100 % seeds ({b['n_seeds']}) | {b['t_clusters']:.3g} s |",
-              f"| **build + P + S** | **{b['t_total']:.3g} s** |", ""]
+              f"| **build + P + S** | **{b['t_total']:.3g} s** (CPU {b.get('cpu_total', float('nan')):.3g} s) |", ""]
         if b.get("t_clusters_nospan") is not None:
             L += [f"Of the cluster time, the full searches of the {b.get('spanning_sample_default')} sampled spanning clusters (default "
                   f"`spanning_sample`) cost about {b['t_clusters'] - b['t_clusters_nospan']:.3g} s: the same call with "
@@ -596,7 +623,9 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
                 f"L = {c['L']:g}: `TripletGraph().compute` {c['t_graph_median'] * 1e3:.0f} ms, then "
                 f"`Percolation().compute(graph)` {c['t_perc_median'] * 1e3:.0f} ms" for c in cs) + "."]
         ok = all(c["t_rspan_median"] <= 0.05 for c in cs)
-        L += ["", f"Acceptance (<= 50 ms per configuration): {'met' if ok else 'NOT met'}.", ""]
+        L += ["", "Process CPU time of the same calls (median): " + "; ".join(
+            f"L = {c['L']:g}: {c.get('cpu_rspan_median', float('nan')) * 1e3:.0f} ms" for c in cs) + ".",
+            "", f"Acceptance (<= 50 ms per configuration): {'met' if ok else 'NOT met'}.", ""]
     d = (analysis or {}).get("d")
     if d:
         L += ["## (d) speed against accuracy of the seed fraction", ""] + _stamp(d) + [
