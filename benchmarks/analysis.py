@@ -48,6 +48,8 @@ from granperc.percolation import Percolation  # noqa: E402
 from granperc.synthetic import cached_packing, coordination  # noqa: E402
 
 CACHE = os.path.join(HERE, "cache")
+#: r values at which the naive baseline runs with every one of the 10 % seeds
+NAIVE_FULL_R = (0.2, 0.6, 0.7, 0.8)
 RESULTS = os.path.join(HERE, "results")
 FIGS = os.path.join(REPO, "docs", "figures")
 
@@ -186,6 +188,19 @@ def part_a(n, naive_seeds, repeat, quick):
     per_seed = nc["time"] / len(seeds)
     res["t_naive10_est"] = per_seed * len(c10.seeds) + npc["time_grid"]
     res["t_naive100_est"] = per_seed * len(c100.seeds) + npc["time_grid"]
+    # all 10 % seeds on a few r values: checks the per-seed extrapolation and the agreement in full
+    r_sub = np.array([x for x in NAIVE_FULL_R if x in set(np.round(r, 2))])
+    idx = np.searchsorted(r, r_sub)
+    ncf = naive_clusters(g, c10x.seeds, r_sub)
+    res["naive_full_r"] = r_sub.tolist()
+    res["t_naive_full_r"] = ncf["time"]
+    res["t_naive_full_r_predicted"] = float(nc["time_r"][idx].sum() / len(seeds) * len(c10x.seeds))
+    res["sizes_maxdiff_full_r"] = int(np.max(np.abs(c10x.sizes[:, idx] - ncf["sizes"])))
+    res["spanning_mismatch_full_r"] = int(np.count_nonzero(c10x.spanning[:, idx] != ncf["spanning"]))
+    res["pairs_compared_full_r"] = int(ncf["sizes"].size)
+    res["S_full_r_maxdiff"] = float(np.nanmax(np.abs(c10x.S[idx] - ncf["S"])))
+    res["Fbar_full_r_maxdiff"] = float(np.nanmax(np.abs(c10x.Fbar[idx] - ncf["Fbar"])))
+    res["N_full_r_maxdiff"] = float(np.nanmax(np.abs(c10x.N[idx] - ncf["N"])))
     fs = c10x.sizes[pick]
     fsp = c10x.spanning[pick]
     res["sizes_maxdiff"] = int(np.max(np.abs(fs - nc["sizes"])))
@@ -441,6 +456,7 @@ def acceptance_summary(an, fss):
                      f"{t:.2f} s wall" + (f", {np.median(cpu):.2f} s CPU" if cpu else ""), t <= 0.5))
         rows.append(("(a) >= 1000x faster than naive at 10 % seeds", f"{a['ratio10']:.0f}x", a["ratio10"] >= 1000))
         same = a["P_mismatch"] == 0 and a["sizes_maxdiff"] == 0 and a["spanning_mismatch"] == 0 \
+            and a.get("sizes_maxdiff_full_r", 0) == 0 and a.get("spanning_mismatch_full_r", 0) == 0 \
             and a["S_subset_maxdiff"] == 0 and a["r_span_absdiff"] < 1e-12
         rows.append(("(a) equal results where they overlap (P, r_span, sizes, spanning, S)",
                      f"{a['P_mismatch']} P mismatches; differences: r_span {a['r_span_absdiff']:.2g}, sizes "
@@ -565,11 +581,19 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               "path's 10 % seeds, on the full grid; its time per seed is multiplied by the seed counts "
               "(a full naive run at 10 % would take the extrapolated time above). The naive percolation "
               "runs in full.",
+              f"- Check of the extrapolation: the naive search with all {a['n_seeds10']} seeds of the 10 % set at "
+              f"r = {', '.join(f'{x:g}' for x in a.get('naive_full_r', []))} took {a.get('t_naive_full_r', float('nan')):.4g} s, "
+              f"against {a.get('t_naive_full_r_predicted', float('nan')):.4g} s predicted from the {a['naive_seeds']}-seed subset.",
               "", "Agreement on shared seeds and every r:", "",
               f"- P(r): {a['P_mismatch']} mismatches over {a['n_r']} r values; r_span fast "
               f"{a['r_span']:.12g}, naive (bisection) {a['r_span_naive']:.12g}, |difference| {a['r_span_absdiff']:.3g}",
               f"- cluster sizes (exact mode): max |difference| {a['sizes_maxdiff']} over {a['pairs_compared']} "
               f"(seed, r) pairs; spanning flags: {a['spanning_mismatch']} mismatches",
+              f"- all 10 % seeds at those r values against the exact fast mode: max |size difference| "
+              f"{a.get('sizes_maxdiff_full_r')} over {a.get('pairs_compared_full_r')} (seed, r) pairs, spanning "
+              f"flags {a.get('spanning_mismatch_full_r')} mismatches, max |difference| of S "
+              f"{a.get('S_full_r_maxdiff', float('nan')):.3g}, Fbar_n {a.get('Fbar_full_r_maxdiff', float('nan')):.3g}, "
+              f"N {a.get('N_full_r_maxdiff', float('nan')):.3g}",
               f"- cluster sizes (default mode, where known): max |difference| {a['sizes_maxdiff_default']} over "
               f"{a['pairs_compared_default']} pairs",
               f"- S(r) of the shared seeds: max |difference| {a['S_subset_maxdiff']:.3g} "

@@ -123,7 +123,7 @@ def naive_clusters(g, seeds, r=None):
     dict
         ``sizes`` (n_seeds, n_r) int (distinct undirected contacts),
         ``spanning`` (n_seeds, n_r) bool, ``S`` (n_r,), ``Fbar`` (n_r,),
-        ``N`` (n_r,), ``time`` seconds.
+        ``N`` (n_r,), ``time`` seconds, ``time_r`` (n_r,) seconds per grid value.
     """
     r = check_r_grid(r)
     seeds = np.asarray(seeds, dtype=np.int64)
@@ -136,7 +136,9 @@ def naive_clusters(g, seeds, r=None):
     touch = [(g.touches(ax, -1), g.touches(ax, 1)) for ax in st.perc_axes]
     grain = st.wall < 0
     t0 = time.perf_counter()
+    time_r = np.zeros(n_r)
     for ir, x in enumerate(r):
+        tr = time.perf_counter()
         G = _graph_at(g, x)
         for k, s in enumerate(seeds):
             vs = np.asarray(G.subcomponent(int(s), mode="out"), dtype=np.int64)
@@ -146,6 +148,7 @@ def naive_clusters(g, seeds, r=None):
             fmean[k, ir] = g.force[cont].mean()
             parts = np.unique(np.concatenate([g.src[vs], g.dst[vs]]))
             ngr[k, ir] = np.count_nonzero(grain[parts])
+        time_r[ir] = time.perf_counter() - tr
     elapsed = time.perf_counter() - t0
     ns = ~spanning
     s = sizes.astype(np.float64)
@@ -155,4 +158,5 @@ def naive_clusters(g, seeds, r=None):
         S = np.where(den > 0, num / den, np.nan)
     Fbar = fmean.mean(axis=0) / float(np.mean(g.force))
     N = ngr.mean(axis=0) / st.n_grains
-    return dict(sizes=sizes, spanning=spanning, S=S, S_num=num, S_den=den, Fbar=Fbar, N=N, time=elapsed)
+    return dict(sizes=sizes, spanning=spanning, S=S, S_num=num, S_den=den, Fbar=Fbar, N=N, time=elapsed,
+                time_r=time_r)
