@@ -145,7 +145,7 @@ def part_a(n, naive_seeds, repeat, quick):
 
     st = cached_packing(os.path.join(CACHE, f"pack2d_{n}.npz"), n=n, dim=2, seed=0)
     ci = st.contact_index()
-    z_all, z_nr, n_ratt = coordination(ci, st.n_grains)
+    z_all, z_nr, n_ratt = coordination(ci, st.n_grains, st.dim)
     r = default_r_grid()
     res = dict(n_grains=st.n_grains, n_particles=st.n_particles, n_contacts=st.n_contacts,
                z_mean=z_all, z_nonrattler=z_nr, n_rattlers=n_ratt,
@@ -291,7 +291,7 @@ def part_b(n):
     st = cached_packing(path, n=n, dim=3, seed=0, verbose=True)
     t_make = time.perf_counter() - t0
     ci = st.contact_index()
-    z_all, z_nr, n_ratt = coordination(ci, st.n_grains)
+    z_all, z_nr, n_ratt = coordination(ci, st.n_grains, st.dim)
     info = dict(st.meta["packing"])
     del st, ci
     proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--b-worker", path],

@@ -223,7 +223,7 @@ def jammed_packing(
         raise GranpercError(
             f"jammed_packing: no contacts after minimisation (phi={phi} is below jamming); raise phi"
         )
-    z_all, z_nr, n_ratt = coordination(pairs, n)
+    z_all, z_nr, n_ratt = coordination(pairs, n, dim)
     mean_ov = float(np.mean(ov))
     if mean_ov < 1e-6:
         raise GranpercError(
@@ -258,26 +258,37 @@ def jammed_packing(
     return st
 
 
-def coordination(pairs: np.ndarray, n_grains: int):
+def coordination(pairs: np.ndarray, n_grains: int, dim: int):
     """Mean coordination of the grains from contact row pairs.
 
-    Wall particles (rows >= ``n_grains``) are not counted as grains, but a
-    grain's contacts with them count in its coordination.
+    Grains are rows ``0 .. n_grains - 1``; wall particles (rows >= n_grains)
+    are not counted as grains, but a grain's contacts with them count in its
+    coordination. O(C) for C contacts.
+
+    Parameters
+    ----------
+    pairs : (C, 2) int
+        Particle rows of the contacts.
+    n_grains : int
+        Number of grains.
+    dim : {2, 3}
+        Dimension: a rattler is a grain with fewer than ``dim + 1`` contacts.
 
     Returns
     -------
     z_all : float
-        2 x (contacts per grain): sum of grain contact numbers / n_grains.
+        Sum of the grains' contact numbers / n_grains.
     z_nonrattler : float
-        The same over grains with at least ``dim + 1`` contacts (rattlers,
-        with fewer, excluded; the usual jamming convention).
+        The same over the grains with at least ``dim + 1`` contacts (the
+        usual jamming convention; 0 if there are none).
     n_rattlers : int
-        Number of grains with fewer than dim + 1 contacts... computed with
-        dim inferred as 2 when z_all < 5, else 3.
+        Number of grains with fewer than ``dim + 1`` contacts.
     """
+    if dim not in (2, 3):
+        raise GranpercError(f"coordination: dim must be 2 or 3, got {dim}")
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     cnt = np.bincount(pairs.reshape(-1), minlength=n_grains)[:n_grains]
-    z_all = float(np.mean(cnt))
-    dim = 2 if z_all < 5 else 3
+    z_all = float(np.mean(cnt)) if n_grains else 0.0
     nr = cnt >= dim + 1
     z_nr = float(np.mean(cnt[nr])) if np.any(nr) else 0.0
     return z_all, z_nr, int(np.count_nonzero(~nr))

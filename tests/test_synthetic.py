@@ -79,7 +79,7 @@ def test_overlaps_small_and_coordination_near_isostatic(which, zlo, zhi, request
     assert np.max(ov / dmin) < 0.05
     assert np.mean(ov) < 0.01
     n = st.n_grains
-    z_all, z_nr, n_ratt = coordination(ci, n)  # grains are the first n rows
+    z_all, z_nr, n_ratt = coordination(ci, n, st.dim)  # grains are the first n rows
     assert zlo <= z_nr <= zhi
     assert n_ratt < 0.15 * n
     info = st.meta["packing"]
@@ -121,7 +121,7 @@ def test_without_walls_and_not_periodic():
     for ax in (0, 1):
         assert np.all(st.pos[:, ax] - st.radius > lo[ax] - 0.05)
         assert np.all(st.pos[:, ax] + st.radius < hi[ax] + 0.05)
-    _, z_nr, _ = coordination(st.contact_index(), 200)
+    _, z_nr, _ = coordination(st.contact_index(), 200, 2)
     assert 3.8 <= z_nr <= 4.8
 
 
