@@ -493,7 +493,8 @@ def build_parser():
         q.add_argument("--spanning-sample", type=_int_or_all, default=SPANNING_SAMPLE_DEFAULT,
                        help="spanning clusters searched in full per state for Fbar and N, or 'all' "
                        "(exact, slower; default 64: measured max abs error vs 'all' 1.2e-4 in Fbar and "
-                       "9e-4 in N on a 2D jammed packing of 1e4 grains, see docs/method.md)")
+                       "9e-4 in N on a 2D packing of 1e4 grains, up to 1.4e-2 and 1.8e-2 on 412-grain "
+                       "states, where 'all' is cheap; see docs/method.md)")
 
     q = sub.add_parser("analyze", help="percolation and cluster statistics of saved states",
                        description="Exact r_span and P(r), and seeded cluster curves S, Fbar, Rg, N with "
