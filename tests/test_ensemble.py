@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from granperc.clusters import SeededClusters
-from granperc.ensemble import EnsembleAnalysis, _mean_se
+from granperc.ensemble import EnsembleAnalysis, analyze_one, _mean_se
 from granperc.errors import StateError, UndefinedError
 from granperc.rgg import random_geometric_graph
 from granperc.state import State, Wall
@@ -57,6 +57,13 @@ def test_P_and_its_binomial_error_on_hand_made_states():
     assert np.isnan(rs.loc["broken", "r_span"]) and rs.loc["broken", "status"] == "nonperc"
     assert rs.loc["nowall", "status"] == "skipped"
     assert sorted(np.round(e.r_span_config[np.isfinite(e.r_span_config)], 12)) == [0.5, 0.8]
+    # the same through analyze_one, with and without clusters (percolation-only fast path)
+    for clusters in (True, False):
+        res = analyze_one(bent_chain(0.8, broken=True), r=[0.0, 0.5], seed_fraction="all", clusters=clusters)
+        assert res["status"] == "nonperc" and all(res["defined"].values())
+        assert not res["percolates"].any() and "no spanning path at r >= 0" in res["notes"].values()
+        ok = analyze_one(bent_chain(0.5), r=[0.0, 0.5, 0.6], clusters=clusters)
+        assert ok["status"] == "ok" and list(ok["percolates"]) == [True, True, False]
 
 
 def test_cluster_curves_are_mean_and_se_of_the_states():
