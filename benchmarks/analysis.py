@@ -141,7 +141,7 @@ def _f(x):
 
 # ----------------------------------------------------------------- part (a)
 def part_a(n, naive_seeds, repeat, quick):
-    from naive import naive_clusters, naive_percolation
+    from naive import compare_triplets, naive_clusters, naive_percolation
 
     st = cached_packing(os.path.join(CACHE, f"pack2d_{n}.npz"), n=n, dim=2, seed=0)
     ci = st.contact_index()
@@ -170,6 +170,8 @@ def part_a(n, naive_seeds, repeat, quick):
     # default stratified estimate of Fbar against the exact one
     res["fbar_stratified_maxdiff10"] = float(np.nanmax(np.abs(c10.Fbar - c10x.Fbar)))
     res["S_10_vs_exact_maxdiff"] = float(np.nanmax(np.abs(c10.S - c10x.S)))
+    # the triplet graph itself against an independent plain-Python build
+    res["triplets"] = compare_triplets(g)
     # naive percolation: full grid and exact r_span by bisection
     npc = naive_percolation(g, r)
     res["t_naive_perc_grid"] = npc["time_grid"]
@@ -585,6 +587,9 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"r = {', '.join(f'{x:g}' for x in a.get('naive_full_r', []))} took {a.get('t_naive_full_r', float('nan')):.4g} s, "
               f"against {a.get('t_naive_full_r_predicted', float('nan')):.4g} s predicted from the {a['naive_seeds']}-seed subset.",
               "", "Agreement on shared seeds and every r:", "",
+              (lambda t: f"- triplet graph: {t['n_fast']} edges from `TripletGraph`, {t['n_naive']} from the "
+               f"independent Python build (`naive.naive_triplets`); {t['missing']} missing, {t['extra']} extra, "
+               f"max |weight difference| {t['max_weight_diff']:.2g}")(a["triplets"]) if a.get("triplets") else "",
               f"- P(r): {a['P_mismatch']} mismatches over {a['n_r']} r values; r_span fast "
               f"{a['r_span']:.12g}, naive (bisection) {a['r_span_naive']:.12g}, |difference| {a['r_span_absdiff']:.3g}",
               f"- cluster sizes (exact mode): max |difference| {a['sizes_maxdiff']} over {a['pairs_compared']} "

@@ -2,8 +2,9 @@
 
 For every r of the grid, G(r) is built with python-igraph in one call from
 the triplet edges of weight >= r (:class:`granperc.graph.TripletGraph` gives
-the edges; nothing of ``granperc.kernels``, ``percolation`` or ``clusters``
-is used), and then
+the edges, which :func:`compare_triplets` checks against an independent
+plain-Python triplet build, :func:`naive_triplets`; nothing of
+``granperc.kernels``, ``percolation`` or ``clusters`` is used), and then
 
 - exact percolation: one BFS (``subcomponent``) from a virtual source joined
   to every directed contact touching the low boundary of a percolation axis;
@@ -33,6 +34,71 @@ import igraph as ig
 import numpy as np
 
 from granperc.graph import R_TOL, check_r_grid
+
+
+def naive_triplets(st):
+    """Triplet edges built independently of granperc.graph, by plain Python loops.
+
+    For every grain j and every ordered pair of its contacts (i, j), (j, k)
+    with k != i, the triplet i -> j -> k has linearity n_ij . n_jk (unit
+    branch vectors, minimum image, z ignored in 2D); kept when >= 0. Wall
+    particles end paths (no triplet has a wall particle in the middle) and
+    wall-wall contacts are no contacts. O(sum_j deg(j)^2) Python steps.
+
+    Returns
+    -------
+    dict
+        {(i, j, k): r_ijk} with particle rows i, j, k.
+    """
+    ci = st.contact_index()
+    grain = st.wall < 0
+    ci = ci[grain[ci[:, 0]] | grain[ci[:, 1]]]
+    b = st.minimum_image(st.pos[ci[:, 1]] - st.pos[ci[:, 0]])
+    if st.dim == 2:
+        b[:, 2] = 0.0
+    u = b / np.linalg.norm(b, axis=1)[:, None]
+    nbrs = {}
+    for (i, j), uu in zip(ci.tolist(), u):
+        nbrs.setdefault(i, []).append((j, uu))  # from i towards j
+        nbrs.setdefault(j, []).append((i, -uu))
+    out = {}
+    for j, lst in nbrs.items():
+        if not grain[j]:
+            continue
+        for i, u_ji in lst:
+            for k, u_jk in lst:
+                if k == i:
+                    continue
+                w = float(-u_ji @ u_jk)  # n_ij . n_jk, n_ij = -u_ji
+                if w >= 0.0:
+                    out[(i, j, k)] = min(w, 1.0)
+    return out
+
+
+def compare_triplets(g):
+    """Compare the edges of a built TripletGraph with :func:`naive_triplets` of its state.
+
+    Returns
+    -------
+    dict
+        ``n_fast``, ``n_naive`` edge counts, ``missing`` (naive only),
+        ``extra`` (fast only) and ``max_weight_diff`` over the common edges,
+        ``time`` of the naive build.
+    """
+    t = time.perf_counter()
+    ref = naive_triplets(g.state)
+    elapsed = time.perf_counter() - t
+    e = g.edges
+    keys = zip(g.src[e[:, 0]].tolist(), g.dst[e[:, 0]].tolist(), g.dst[e[:, 1]].tolist())
+    fast = dict(zip(keys, g.weight.tolist()))
+    common = fast.keys() & ref.keys()
+    diff = max((abs(fast[k] - ref[k]) for k in common), default=0.0)
+    # an edge of weight within round-off of 0 may fall on either side of the cut
+    edge = 1e-12
+    missing = sum(1 for k in ref.keys() - fast.keys() if ref[k] > edge)
+    extra = sum(1 for k in fast.keys() - ref.keys() if fast[k] > edge)
+    return dict(n_fast=len(fast), n_naive=len(ref), missing=missing, extra=extra,
+                max_weight_diff=float(diff), time=elapsed)
 
 
 def _graph_at(g, r, extra_edges=None, n_extra=0):

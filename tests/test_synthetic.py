@@ -158,13 +158,16 @@ def test_fast_analysis_equals_naive_baseline_on_a_packing(pack2d):
     import sys
 
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
-    from naive import naive_clusters, naive_percolation
+    from naive import compare_triplets, naive_clusters, naive_percolation
 
     from granperc.clusters import SeededClusters
     from granperc.graph import TripletGraph
     from granperc.percolation import Percolation
 
     g = TripletGraph().compute(pack2d)
+    tri = compare_triplets(g)
+    assert tri["n_fast"] == tri["n_naive"] > 1000
+    assert tri["missing"] == tri["extra"] == 0 and tri["max_weight_diff"] < 1e-12
     p = Percolation().compute(g)
     c = SeededClusters(seed_fraction=0.05, seed=1, spanning_sample="all").compute(g)
     npc = naive_percolation(g)
