@@ -741,7 +741,7 @@ def widest_span_slots(start, out, shead, srev, uout, wall_rank, n_cand, is_sourc
             if u == rv or done[u]:
                 continue
             w = ax * uout[u, 0] + ay * uout[u, 1] + az * uout[u, 2]
-            if w < 0.0:
+            if not w >= 0.0:  # also drops NaN (coincident particles), as triplet_csr does
                 continue
             if w > 1.0 - 1e-12:
                 w = 1.0
