@@ -163,6 +163,7 @@ def stage_work():
         if strain >= t.strainSteady:
             z, pr = profile(surf)
             S["prof"].append((z, pr))
+            S.setdefault("fill", []).append(surf - geom.floor)
     if tm >= S["nextReport"]:
         S["nextReport"] += t.reportDt
         progress.report(SCENE, phase[0], tm, O.iter, ke, stress=geom.bottom.normal_load() / FLOOR_AREA,
@@ -231,6 +232,12 @@ print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(rain.g
       f"fill height settled {S['surf0'] - geom.floor:.3f} -> sheared {S['states'][-1][2]:.3f}; "
       f"mean wall shear stress sigma_yz on {STILL.name} (steady state, {len(S['prof'])} samples): "
       + ", ".join(f"{a:.3g}" for a in pmean[:, geom.gaxis]))
+fh = np.asarray(S.get("fill", []))
+if len(fh) >= 4:  # steady-state check: the column stops dilating
+    h1, h2 = fh[: len(fh) // 2].mean(), fh[len(fh) // 2:].mean()
+    print(f"[{SCENE}] steady-state check: mean fill height {h1:.4g} (first half) vs {h2:.4g} (second half) "
+          f"of the steady-state samples" + ("  WARNING: still dilating (> 0.5 d_p); raise strainSteady/strainEnd"
+                                           if abs(h2 - h1) > 0.5 else ""))
 for path, strain, fill, sa in S["states"]:
     print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  fill height = {fill:.3f}  Sa = {sa:.3e}")
 print(f"[{SCENE}] cost: {WALL:.1f} s wall time for {O.iter} steps of {len(O.bodies)} bodies "

@@ -261,6 +261,11 @@ sa = progress.savage(gd, syy_m, dim=3)
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, strain = {S['states'][-1][1]:.3f}, "
       f"steady state (strain >= {t.strainSteady:g}): sigma_yy = {syy_m:.4g}, sigma_xy = {sxy_m:.4g}, "
       f"mu_eff = {sxy_m / syy_m:.3f}, gammadot = {gd:.4g}, Sa = {sa:.3e}, I = {math.sqrt(sa):.3e}")
+if len(ss) >= 4:  # steady-state check: the two halves of the steady-state samples
+    h1, h2 = ss[: len(ss) // 2, 0].mean(), ss[len(ss) // 2:, 0].mean()
+    drift = abs(h2 - h1) / max(abs(h1), abs(h2), 1e-300)
+    print(f"[{SCENE}] steady-state check: mean sigma_yy {h1:.4g} (first half) vs {h2:.4g} (second half), "
+          f"relative change {drift:.2f}" + ("  WARNING: not steady (> 0.2); raise strainSteady/strainEnd" if drift > 0.2 else ""))
 for path, strain, syy, sxy, sa in S["states"]:
     print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  sigma_yy = {syy:.4g}  Sa = {sa:.3e}")
 print(f"[{SCENE}] cost: {WALL:.1f} s wall time for {O.iter} steps of {len(O.bodies)} bodies "
