@@ -578,7 +578,12 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"{'met' if ok_r else 'NOT met'}); at 100 % seeds {a['ratio100']:.0f}x; against the exact "
               f"(`spanning_sample='all'`) fast mode at 10 %: {a['ratio10_exact']:.0f}x.",
               f"- fast all-r 100 %-seed analysis: median {np.median(a['t_fast100']):.3g} s per state "
-              f"(acceptance <= 0.5 s: {'met' if ok_t else 'NOT met'} on this shared machine).",
+              f"(acceptance <= 0.5 s: {'met' if ok_t else 'NOT met'} on this shared machine)"
+              + (f"; CPU time {np.median(a['cpu_t_fast100']):.3g} s with one thread, wall "
+                 f"{np.median(a['t_fast100_jobs2']):.3g} s with `n_jobs=2`; with `spanning_sample=0` "
+                 f"(no full search of spanning clusters) still {np.median(a['cpu_t_fast100_nospan']):.3g} s CPU, "
+                 "i.e. the pruned searches of the non-spanning levels alone cost that much."
+                 if a.get("cpu_t_fast100") else "."),
               f"- The naive cluster search was run on {a['naive_seeds']} seeds drawn at random from the fast "
               "path's 10 % seeds, on the full grid; its time per seed is multiplied by the seed counts "
               "(a full naive run at 10 % would take the extrapolated time above). The naive percolation "
