@@ -163,6 +163,15 @@ def part_a(n, naive_seeds, repeat, quick):
     res.update(n_directed=g.n_directed, n_edges=g.n_edges, r_span=_f(p.r_span_max),
                t_fast10=t10, t_fast100=t100, t_fast100_nospan=t100_ns, t_fast100_jobs2=t100_j2, t_graph=t_graph, t_graph_perc=t_perc,
                n_seeds10=len(c10.seeds), n_seeds100=len(c100.seeds))
+    # work of the pruned searches: each seed's cluster at its first non-spanning level
+    from granperc.graph import R_TOL
+
+    i_span = np.searchsorted(r, c100.threshold + R_TOL, side="right")
+    okk = i_span < len(r)
+    s_first = c100.sizes[np.flatnonzero(okk), i_span[okk]]
+    res["work_first_nonspanning"] = dict(sum=int(s_first.sum()), mean=float(s_first.mean()),
+                                         median=float(np.median(s_first)), max=int(s_first.max()),
+                                         edges_per_vertex=g.n_edges / g.n_directed)
     # exact mode (every spanning cluster searched in full), 10 % seeds
     (c10x), t10x = timed(lambda: SeededClusters(seed_fraction=0.1, seed=0,
                                                 spanning_sample="all").compute(g), 1)
@@ -574,6 +583,15 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"| naive, all r, 10 % seeds (extrapolated per seed) | {a['t_naive10_est']:.4g} s |",
               f"| naive, all r, 100 % seeds (extrapolated per seed) | {a['t_naive100_est']:.4g} s |",
               "",
+              (lambda w, cpu: f"- Work of the fast path's pruned searches (100 % seeds): each seed is searched from its "
+               f"first non-spanning level up; the clusters at that level hold {w['sum']:.3g} contacts in all "
+               f"(mean {w['mean']:.0f}, median {w['median']:.0f}, max {w['max']}), with {w['edges_per_vertex']:.2f} "
+               f"triplet edges per directed contact: at most about {2 * w['sum'] * w['edges_per_vertex']:.2g} edge "
+               f"visits (both directions of every contact), so the {cpu:.3g} s CPU of the `spanning_sample=0` row "
+               f"is at least {cpu / (2 * w['sum'] * w['edges_per_vertex']) * 1e9:.1f} ns per edge visit. The "
+               "remaining factor to 0.5 s can come from a tighter inner loop (a few ns per visit), from sharing "
+               "work between seeds, or from more threads.")(a["work_first_nonspanning"], float(np.median(a["cpu_t_fast100_nospan"])))
+              if a.get("work_first_nonspanning") else "",
               f"- ratio naive/fast at 10 % seeds: **{a['ratio10']:.0f}x** (acceptance >= 1000x: "
               f"{'met' if ok_r else 'NOT met'}); at 100 % seeds {a['ratio100']:.0f}x; against the exact "
               f"(`spanning_sample='all'`) fast mode at 10 %: {a['ratio10_exact']:.0f}x.",
