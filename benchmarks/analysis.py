@@ -465,6 +465,10 @@ def acceptance_summary(an, fss):
         cpu = a.get("cpu_t_fast100")
         rows.append((f"(a) all-r, 100 %-seed analysis of the 2D {a['n_grains']}-grain state <= 0.5 s (1 thread)",
                      f"{t:.2f} s wall" + (f", {np.median(cpu):.2f} s CPU" if cpu else ""), t <= 0.5))
+        if a.get("t_fast100_jobs2"):
+            t2 = float(np.median(a["t_fast100_jobs2"]))
+            rows.append(("(a) the same with `SeededClusters(n_jobs=2)` (the machine's 2 cores)", f"{t2:.2f} s wall",
+                         t2 <= 0.5))
         rows.append(("(a) >= 1000x faster than naive at 10 % seeds", f"{a['ratio10']:.0f}x", a["ratio10"] >= 1000))
         same = a["P_mismatch"] == 0 and a["sizes_maxdiff"] == 0 and a["spanning_mismatch"] == 0 \
             and a.get("sizes_maxdiff_full_r", 0) == 0 and a.get("spanning_mismatch_full_r", 0) == 0 \
