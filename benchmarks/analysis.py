@@ -478,7 +478,8 @@ def acceptance_summary(an, fss):
                      f"{a['sizes_maxdiff']}, S {a['S_subset_maxdiff']:.2g}", same))
     if b:
         gib = b["peak_rss_kib"] / 2**20
-        rows.append(("(b) 3D 1.5e5 grains: build + exact P + S(100 %) <= 60 s", f"{b['t_total']:.1f} s", b["t_total"] <= 60))
+        rows.append((f"(b) 3D, {b['n_grains']} grains: build + exact P + S(100 %) <= 60 s", f"{b['t_total']:.1f} s",
+                     b["t_total"] <= 60))
         rows.append(("(b) ... and <= 8 GiB", f"{gib:.2f} GiB", gib <= 8))
     if cs:
         cs = cs if isinstance(cs, list) else [cs]
@@ -486,7 +487,7 @@ def acceptance_summary(an, fss):
             rows.append((f"(c) RGG L = {c['L']:g} ({c['n_points']:.0f} points): r_span <= 0.05 s per configuration",
                          f"{c['t_rspan_median'] * 1e3:.0f} ms", c["t_rspan_median"] <= 0.05))
     if d:
-        rows.append(("(d) speed-accuracy chart", f"docs/figures/{d['figure']}", True))
+        rows.append(("(d) speed-accuracy chart", f"figures/{d['figure']}", True))
     if fss:
         rows.append((f"RGG ensemble L = {', '.join(f'{x:g}' for x in fss['sizes'])} x {fss['count']} graphs "
                      "through rgg + fss < 15 min", f"{fss['total_time'] / 60:.1f} min", fss["total_time"] < 900))
@@ -639,7 +640,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
         gib = b["peak_rss_kib"] / 2**20
         ok = b["t_total"] <= 60 and gib <= 8
         pk = b.get("packing", {})
-        L += ["## (b) 3D state of ~1.5e5 grains", ""] + _stamp(b) + [
+        L += [f"## (b) 3D state of {b['n_grains']} grains", ""] + _stamp(b) + [
               f"State: `jammed_packing(n={b['n_grains']}, dim=3, seed=0)` ({b['n_particles']} particles, "
               f"{b['n_contacts']} contacts, {b['n_directed']} directed contacts, {b['n_edges']} triplet edges; "
               f"Z = {b['z_mean']:.3f}, {b['z_nonrattler']:.3f} without {b['n_rattlers']} rattlers; "
