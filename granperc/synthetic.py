@@ -95,7 +95,7 @@ def jammed_packing(
         Normal stiffness: stored forces are ``fn = k * overlap``.
     d_min, d_max : float
         Grain diameters are uniform in [d_min, d_max] (SPEC: [0.8, 1.2]).
-    ftol : float
+    ftol : float, optional
         Convergence: the root-mean-square net force on the grains below
         ``ftol`` times the mean contact force (the largest net force is
         reported in ``meta["packing"]["residual_max"]``). Default
@@ -118,7 +118,9 @@ def jammed_packing(
     Notes
     -----
     Cost: O(N) per FIRE step; the number of steps grows slowly with N
-    (a few thousand at N = 1e4 in 2D).
+    (measured: about 1.2e4 steps, 10-15 s, at N = 1e4 in 2D; 4.3e3 steps,
+    5 min, at N = 1.5e5 in 3D with the looser 3D tolerance; 2-core Xeon,
+    shared).
     """
     t0 = time.perf_counter()
     n = int(n)
