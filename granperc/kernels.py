@@ -6,8 +6,14 @@ widest-path passes) or integer *edge keys* (grid searches). An edge key
 ``k`` means the edge belongs to G(r_i) for grid indices ``i < k``; keys come
 from ``np.searchsorted(r, w + R_TOL, "right")``.
 
-- :func:`widest_from` : multi-source bottleneck (max-min, "widest path")
-  Dijkstra with a binary max-heap, O((V + E) log V).
+- :func:`heap_push`, :func:`heap_pop` : the d-ary max-heap (parallel value
+  and node arrays) shared by the widest-path searches.
+- :func:`widest_search` : multi-source bottleneck (max-min, "widest path")
+  Dijkstra with a binary max-heap, O((V + E) log V), optionally stopped at
+  the first target; :func:`widest_from` (full pass) and
+  :func:`widest_to_target` (best source-to-target value) call it, and
+  :func:`widest_span_slots` runs the same search with a 4-ary heap on the
+  slot layout, expanding triplet edges on the fly.
 - :func:`seed_clusters` (releases the GIL, so seed blocks can run in
   threads) : for every seed, one widest-path search on the
   integer keys with a bucket queue (keys 0..n_r), O(V_s + E_s + n_r) per
@@ -26,12 +32,80 @@ from numba import njit
 
 
 @njit(cache=True)
-def widest_from(indptr, indices, weight, is_source):
-    """Bottleneck value from a set of sources to every vertex.
+def heap_push(hv, hn, size, val, node, arity):
+    """Insert (val, node) into the ``arity``-ary max-heap ``hv[:size], hn[:size]``; return the new size.
 
-    best[v] = max over paths s -> ... -> v (s a source) of the minimum edge
-    weight on the path; +inf at sources, -inf where unreachable.
-    Dijkstra with a lazy binary max-heap: O((V + E) log V).
+    ``hv`` holds the values, ``hn`` the nodes (same capacity, > size).
+    Sift-up: the new entry rises past parents of smaller value (ties stay
+    below). O(log size / log arity).
+    """
+    pos = size
+    while pos > 0:
+        p = (pos - 1) // arity
+        if hv[p] >= val:
+            break
+        hv[pos] = hv[p]
+        hn[pos] = hn[p]
+        pos = p
+    hv[pos] = val
+    hn[pos] = node
+    return size + 1
+
+
+@njit(cache=True)
+def heap_pop(hv, hn, size, arity):
+    """Remove the root of the ``arity``-ary max-heap ``hv[:size], hn[:size]`` (size >= 1).
+
+    Returns (value, node, new size). The last entry moves to the root and
+    sinks below its largest child while that child is larger (the first of
+    equal children wins). O(arity log size / log arity).
+    """
+    val = hv[0]
+    node = hn[0]
+    size -= 1
+    if size > 0:
+        xv = hv[size]
+        xn = hn[size]
+        pos = 0
+        while True:
+            c = arity * pos + 1
+            if c >= size:
+                break
+            m = c
+            if arity == 2:  # the same choice, written out (constant-folded; about 10 % faster)
+                if c + 1 < size and hv[c + 1] > hv[c]:
+                    m = c + 1
+                mv = hv[m]
+            else:
+                mv = hv[c]
+                e = c + arity if c + arity <= size else size
+                for k in range(c + 1, e):
+                    if hv[k] > mv:
+                        mv = hv[k]
+                        m = k
+            if mv <= xv:
+                break
+            hv[pos] = mv
+            hn[pos] = hn[m]
+            pos = m
+        hv[pos] = xv
+        hn[pos] = xn
+    return val, node, size
+
+
+@njit(cache=True)
+def widest_search(indptr, indices, weight, is_source, is_target):
+    """Multi-source widest-path (max-min) search, stopped at the first target.
+
+    Dijkstra with a lazy binary max-heap (:func:`heap_push`,
+    :func:`heap_pop`). Returns ``(best, answer)``: ``best`` (V,) the
+    bottleneck value from the sources of every vertex finalised or reached
+    so far (+inf at sources, -inf where unreached), and ``answer`` the value
+    of the first target taken off the heap -- the best source-to-target
+    bottleneck, since values leave a max-heap in decreasing order (+inf when
+    a vertex is both source and target, -inf when no target is reachable;
+    with no target the search runs to the end and ``best`` is complete).
+    O((V + E) log V) at worst.
     """
     nv = len(indptr) - 1
     best = np.full(nv, -np.inf)
@@ -42,35 +116,16 @@ def widest_from(indptr, indices, weight, is_source):
     size = 0
     for v in range(nv):
         if is_source[v]:
+            if is_target[v]:
+                return best, np.inf
             best[v] = np.inf
-            # push (sift-up is trivial: all +inf)
-            hv[size] = np.inf
-            hn[size] = v
-            size += 1
+            size = heap_push(hv, hn, size, np.inf, v, 2)
     while size > 0:
-        val = hv[0]
-        v = hn[0]
-        size -= 1
-        if size > 0:
-            # move last to root and sift down
-            xv = hv[size]
-            xn = hn[size]
-            pos = 0
-            while True:
-                c = 2 * pos + 1
-                if c >= size:
-                    break
-                if c + 1 < size and hv[c + 1] > hv[c]:
-                    c += 1
-                if hv[c] <= xv:
-                    break
-                hv[pos] = hv[c]
-                hn[pos] = hn[c]
-                pos = c
-            hv[pos] = xv
-            hn[pos] = xn
+        val, v, size = heap_pop(hv, hn, size, 2)
         if done[v] or val < best[v]:
             continue
+        if is_target[v]:
+            return best, val
         done[v] = True
         for e in range(indptr[v], indptr[v + 1]):
             u = indices[e]
@@ -79,19 +134,20 @@ def widest_from(indptr, indices, weight, is_source):
             cand = weight[e] if weight[e] < val else val
             if cand > best[u]:
                 best[u] = cand
-                # push with sift-up
-                pos = size
-                size += 1
-                while pos > 0:
-                    p = (pos - 1) // 2
-                    if hv[p] >= cand:
-                        break
-                    hv[pos] = hv[p]
-                    hn[pos] = hn[p]
-                    pos = p
-                hv[pos] = cand
-                hn[pos] = u
-    return best
+                size = heap_push(hv, hn, size, cand, u, 2)
+    return best, -np.inf
+
+
+@njit(cache=True)
+def widest_from(indptr, indices, weight, is_source):
+    """Bottleneck value from a set of sources to every vertex.
+
+    best[v] = max over paths s -> ... -> v (s a source) of the minimum edge
+    weight on the path; +inf at sources, -inf where unreachable.
+    :func:`widest_search` with no target: O((V + E) log V).
+    """
+    return widest_search(indptr, indices, weight, is_source,
+                         np.zeros(len(indptr) - 1, dtype=np.bool_))[0]
 
 
 @njit(cache=True, nogil=True)
@@ -450,72 +506,13 @@ def widest_to_target(indptr, indices, weight, is_source, is_target):
     """Best bottleneck value of a path from any source to any target.
 
     The max-heap widest-path search of :func:`widest_from`, stopped at the
-    first target taken off the heap: vertices leave the heap in decreasing
-    order of their bottleneck value, so that value is the optimum (+inf when
-    a vertex is both source and target, -inf when no target is reachable).
-    Cost O((V' + E') log V') for the V' vertices and E' edges with a
-    bottleneck above the answer (at worst the whole graph).
+    first target taken off the heap (:func:`widest_search`): vertices leave
+    the heap in decreasing order of their bottleneck value, so that value is
+    the optimum (+inf when a vertex is both source and target, -inf when no
+    target is reachable). Cost O((V' + E') log V') for the V' vertices and
+    E' edges with a bottleneck above the answer (at worst the whole graph).
     """
-    nv = len(indptr) - 1
-    best = np.full(nv, -np.inf)
-    done = np.zeros(nv, dtype=np.bool_)
-    cap = len(indices) + nv + 1
-    hv = np.empty(cap)
-    hn = np.empty(cap, dtype=np.int64)
-    size = 0
-    for v in range(nv):
-        if is_source[v]:
-            if is_target[v]:
-                return np.inf
-            best[v] = np.inf
-            hv[size] = np.inf
-            hn[size] = v
-            size += 1
-    while size > 0:
-        val = hv[0]
-        v = hn[0]
-        size -= 1
-        if size > 0:
-            xv = hv[size]
-            xn = hn[size]
-            pos = 0
-            while True:
-                c = 2 * pos + 1
-                if c >= size:
-                    break
-                if c + 1 < size and hv[c + 1] > hv[c]:
-                    c += 1
-                if hv[c] <= xv:
-                    break
-                hv[pos] = hv[c]
-                hn[pos] = hn[c]
-                pos = c
-            hv[pos] = xv
-            hn[pos] = xn
-        if done[v] or val < best[v]:
-            continue
-        if is_target[v]:
-            return val
-        done[v] = True
-        for e in range(indptr[v], indptr[v + 1]):
-            u = indices[e]
-            if done[u]:
-                continue
-            cand = weight[e] if weight[e] < val else val
-            if cand > best[u]:
-                best[u] = cand
-                pos = size
-                size += 1
-                while pos > 0:
-                    p = (pos - 1) // 2
-                    if hv[p] >= cand:
-                        break
-                    hv[pos] = hv[p]
-                    hn[pos] = hn[p]
-                    pos = p
-                hv[pos] = cand
-                hn[pos] = u
-    return -np.inf
+    return widest_search(indptr, indices, weight, is_source, is_target)[1]
 
 
 @njit(cache=True)
@@ -702,35 +699,9 @@ def widest_span_slots(start, out, shead, srev, uout, wall_rank, n_cand, is_sourc
             if is_target[d]:
                 return np.inf
             best[q] = np.inf
-            hv[size] = np.inf
-            hn[size] = q
-            size += 1
+            size = heap_push(hv, hn, size, np.inf, q, 4)
     while size > 0:
-        val = hv[0]
-        v = hn[0]
-        size -= 1
-        if size > 0:  # 4-ary heap: half the depth of a binary one
-            xv = hv[size]
-            xn = hn[size]
-            pos = 0
-            while True:
-                c = 4 * pos + 1
-                if c >= size:
-                    break
-                m = c
-                mv = hv[c]
-                e = c + 4 if c + 4 <= size else size
-                for k in range(c + 1, e):
-                    if hv[k] > mv:
-                        mv = hv[k]
-                        m = k
-                if mv <= xv:
-                    break
-                hv[pos] = mv
-                hn[pos] = hn[m]
-                pos = m
-            hv[pos] = xv
-            hn[pos] = xn
+        val, v, size = heap_pop(hv, hn, size, 4)  # 4-ary heap: half the depth of a binary one
         if done[v] or val < best[v]:
             continue
         if tgt[v]:
@@ -754,15 +725,5 @@ def widest_span_slots(start, out, shead, srev, uout, wall_rank, n_cand, is_sourc
             cand = w if w < val else val
             if cand > best[u]:
                 best[u] = cand
-                pos = size
-                size += 1
-                while pos > 0:
-                    p = (pos - 1) // 4
-                    if hv[p] >= cand:
-                        break
-                    hv[pos] = hv[p]
-                    hn[pos] = hn[p]
-                    pos = p
-                hv[pos] = cand
-                hn[pos] = u
+                size = heap_push(hv, hn, size, cand, u, 4)
     return -np.inf
