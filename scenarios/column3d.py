@@ -45,16 +45,15 @@ Units: d_p = m_p = g = 1; stress in m_p g/d_p^2. Exit status 0 on success;
 import math
 import os
 import sys
-import time
 
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, progress, stop
+from yadescripts import progress, scene
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import engines
 from yadescripts.params import contact_params, read_params
-from yadescripts.silo import build_silo, make_rain, wall_profile, wall_top_needed
+from yadescripts.silo import SiloFill, silo_checks
 
 SCENE = "column3d"
 DEFAULTS = dict(
@@ -82,128 +81,86 @@ DEFAULTS["kn"] = 2e4                                  # shortcut: published 1.33
 DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution
 DEFAULTS["dtDiv"] = 25.0                              # shortcut: published 50
 
-t, P = read_params(SCENE, DEFAULTS, checks=(
-    ("width", lambda v, p: v >= 2 * p["dMax"] + 0.2, "silo width 2W must exceed two grain diameters"),
-    ("length", lambda v, p: v >= 3, "period L must be >= 3 d_p"),
-    ("height", lambda v, p: v >= 2 * p["dMax"], "fill height must be at least two grain diameters"),
-    ("pourFraction", lambda v: 0 < v <= 0.3, "pouring volume fraction must be in (0, 0.3]"),
-    ("pourGap", lambda v, p: v >= p["dMax"], "pouring gap must be >= dMax"),
-    ("pourHeight", lambda v, p: v * p["height"] >= 2 * p["dMax"], "pouring region (pourHeight x H) must be >= 2 dMax tall"),
+t, P = read_params(SCENE, DEFAULTS, checks=silo_checks(3, (
     ("keSettle", lambda v: v > 0, "must be > 0"),
     ("Vw", lambda v: v > 0, "wall speed must be > 0"),
     ("strainSteady", lambda v: v >= 0, "must be >= 0"),
     ("strainEvery", lambda v: v > 0, "must be > 0"),
     ("strainEnd", lambda v, p: v >= p["strainSteady"], "must be >= strainSteady"),
-    ("tMax", lambda v: v > 0, "must be > 0"),
-    ("checkDt", lambda v: v > 0, "must be > 0"),
-    ("binWidth", lambda v: v > 0, "must be > 0"),
-    ("maxOverlap", lambda v: v > 0, "must be > 0"),
-    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0"),
-))
+), fraction="volume"))
 cp = contact_params(SCENE, P)
+LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 
 # ------------------------------------------------------------------ geometry
-geom = build_silo(cp, 3, t.width, wall_top_needed(t), length=t.length)
-rain = make_rain(geom, cp, t, int(t.seed))
+fill = SiloFill(SCENE, cp, t, 3, t.keSettle)  # silo walls, raining inserter, guard (as silo3d)
+geom = fill.geom
 STILL, MOVING = geom.left, geom.right          # y- stays, y+ moves along x
-grd = guard.Guard([], (-math.inf, 0.0, 0.0), (math.inf, t.width + 2.0, geom.wall_top + 2.0), max_overlap=t.maxOverlap)
-grd.ids = rain.grains  # the guard watches the growing list of rained grains
 
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines(
     [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
     gravity=geom.gravity())
-FLOOR_AREA = (t.width * t.length)  # floor area; progress lines show the floor's normal stress
 os.makedirs(t.outdir, exist_ok=True)
 tag = f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{int(t.seed)}"
-phase = ["pour"]
-S = dict(next=t.strainSteady, k=0, nextReport=0.0, states=[], prof=[], surf0=None, t0=None, x0=None)
+S = dict(next=t.strainSteady, k=0, states=[], prof=[], surf0=None, t0=None, x0=None)
 HEADER = "height,sx,sy,sz"
 
 print(f"[{SCENE}] 2W = {t.width:g}, L = {t.length:g}, H = {t.height:g}, Vw = {t.Vw:g}, dt = {O.dt:.4g} "
       f"(t_coll/{t.dtDiv:g}), e_n(pair) = {cp.restitution(0.5):.4f}, "
-      f"wall spheres = {sum(len(w.members) for w in (geom.left, geom.right, geom.bottom))}")
+      f"wall spheres = {geom.wall_spheres()}")
 sys.stdout.flush()
-
-
-def profile(surf):
-    """Force per unit area of the grains on the stationary wall, in height bins up to ``surf``."""
-    return wall_profile(STILL, geom.gaxis, geom.floor, surf, t.binWidth, t.length)
-
-CHECK_RUN = []  # set when maxSteps stopped the run
 
 
 def stage():
     """The ONE stage runner: pour -> settle -> shear (moving side wall) -> states in steady state."""
-    stage_work()
-    if t.maxSteps and O.iter >= t.maxSteps and not guard.failed():
-        CHECK_RUN.append(O.iter)
-        O.pause()
+    shear_stage()
+    LIMIT.check_run()
 
 
-def stage_work():
-    """One call of the stage runner's work (see :func:`stage`)."""
+def shear_stage():
+    """One call of the stage runner's work (see :func:`stage`); the fill stages are :class:`SiloFill`'s."""
     tm = O.time
-    if phase[0] == "pour":
-        rain.step()
-        if rain.filled:
-            phase[0] = "settle"
-    else:
-        rain.measure(all_bed=phase[0] == "shear")
-    m = rain.last
-    surf = m["surface"]
-    ke = stop.ke_per_grain(rain.grains)
-    if not grd.check(ke if phase[0] != "pour" else None):
+    got = fill.advance()
+    if got is None:
         return
+    m, ke = got
+    surf = m["surface"]
     strain = sa = None
-    if phase[0] == "shear":
+    if fill.phase == "shear":
         strain = float(O.bodies[MOVING.clump].state.pos[0] - S["x0"]) / t.width
         sig = STILL.normal_load() / (t.length * max(surf - geom.floor, 1.0))
         sa = progress.savage(t.Vw / t.width, sig, dim=3)
         if strain >= t.strainSteady:
-            z, pr = profile(surf)
+            z, pr = fill.profile(STILL, surf)
             S["prof"].append((z, pr))
             S.setdefault("fill", []).append(surf - geom.floor)
-    if tm >= S["nextReport"]:
-        S["nextReport"] += t.reportDt
-        progress.report(SCENE, phase[0], tm, O.iter, ke, stress=geom.bottom.normal_load() / FLOOR_AREA,
-                        overlap=grd.largest_overlap, strain=strain,
-                        sa=sa if sa is not None and math.isfinite(sa) else None)
-        print(f"[{SCENE}]   grains = {len(rain.grains)}, in flight = {m['n_flight']}, "
-              f"free surface = {surf - geom.floor:.3f} (fill target {t.height:g})")
-        sys.stdout.flush()
-    if phase[0] == "settle" and ke < t.keSettle:
-        if not rain.filled:
-            phase[0] = "pour"
-            return
+    fill.report(tm, ke, m, strain=strain, sa=sa if sa is not None and math.isfinite(sa) else None,
+                target="fill target")
+    if fill.settled(tm, ke, m):
         S["surf0"], S["t0"] = surf, tm
         S["x0"] = float(O.bodies[MOVING.clump].state.pos[0])
         checkpoint(os.path.join(t.outdir, tag + "-settled.checkpoint.yade.gz"))
         MOVING.drive(vel=(t.Vw, 0.0, 0.0))
-        phase[0] = "shear"
-        print(f"[{SCENE}] settled: {len(rain.grains)} grains, free surface {surf - geom.floor:.3f} at t = {tm:.4g}; "
+        fill.phase = "shear"
+        print(f"[{SCENE}] settled: {len(fill.rain.grains)} grains, free surface {surf - geom.floor:.3f} at t = {tm:.4g}; "
               f"wall {MOVING.name} now moves at {t.Vw:g} along x")
         sys.stdout.flush()
-    elif phase[0] != "shear" and tm > t.tMax:
-        guard.fail(f"not filled/settled: phase {phase[0]}, free surface {surf - geom.floor:.3f} "
-                   f"(target {t.height:g}), {m['n_flight']} grains in flight, KE/grain = {ke:.3g} "
-                   f"(target {t.keSettle:g}) at t = {tm:.4g} > tMax = {t.tMax:g}")
-    elif phase[0] == "shear" and strain >= S["next"] - 1e-9:
-        z, pr = profile(surf)
+    elif fill.phase == "shear" and strain >= S["next"] - 1e-9:
+        z, pr = fill.profile(STILL, surf)
         base = os.path.join(t.outdir, f"{tag}-{S['k']:03d}")
         np.savetxt(base + "-profile.csv", np.column_stack([z, pr]), delimiter=",", header=HEADER, comments="")
         vm = tuple(O.bodies[MOVING.clump].state.vel)
         vs = tuple(O.bodies[STILL.clump].state.vel)
         export_state(base + ".npz", SCENE, P, perc_axes=(geom.gaxis,), dim=3, gravity=geom.gravity(),
-                     periodic=geom.periodic(), box_hi=(None, None, surf), boundary_width=1.0,
-                     extra_meta=dict(max_overlap=grd.largest_overlap, strain=strain, gammadot=t.Vw / t.width, wall_velocity=t.Vw,
-                                     moving_wall=MOVING.name, stationary_wall=STILL.name,
+                     periodic=geom.periodic(), box_hi=fill.box_hi(surf), boundary_width=1.0,
+                     extra_meta=dict(max_overlap=fill.guard.largest_overlap, strain=strain, gammadot=t.Vw / t.width,
+                                     wall_velocity=t.Vw, moving_wall=MOVING.name, stationary_wall=STILL.name,
                                      moving_wall_velocity=vm, stationary_wall_velocity=vs,
                                      free_surface=surf, fill_height=surf - geom.floor,
                                      settled_fill_height=S["surf0"] - geom.floor, dilation=surf - S["surf0"],
                                      floor=geom.floor, savage=sa, inertial=math.sqrt(sa),
                                      profile_height=z.tolist(), profile_stress=pr.tolist(),
-                                     ke_per_grain=ke, n_grains=len(rain.grains),
+                                     ke_per_grain=ke, n_grains=len(fill.rain.grains),
                                      e_n_pair=cp.restitution(0.5), contact=cp.as_dict()))
         S["states"].append((base + ".npz", strain, surf - geom.floor, sa))
         S["k"] += 1
@@ -212,23 +169,14 @@ def stage_work():
             O.pause()
 
 
-WALL0 = time.time()
-O.run()
-O.wait()
-WALL = time.time() - WALL0
-guard.exit_status()
-if CHECK_RUN:
-    print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}, "
-          f"grains = {len(stop.grain_ids())}; no final state written")
-    sys.stdout.flush()
-    sys.exit(0)
+WALL = scene.run(LIMIT)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 nb = min(len(z) for z, _ in S["prof"])
 zmean = S["prof"][0][0][:nb]
 pmean = np.mean([pr[:nb] for _, pr in S["prof"]], axis=0)
 np.savetxt(os.path.join(t.outdir, tag + "-profile-mean.csv"), np.column_stack([zmean, pmean]), delimiter=",",
            header=HEADER, comments="")
-print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(rain.grains)}, "
+print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(fill.rain.grains)}, "
       f"fill height settled {S['surf0'] - geom.floor:.3f} -> sheared {S['states'][-1][2]:.3f}; "
       f"mean wall shear stress sigma_yz on {STILL.name} (steady state, {len(S['prof'])} samples): "
       + ", ".join(f"{a:.3g}" for a in pmean[:, geom.gaxis]))
@@ -238,9 +186,7 @@ if len(fh) >= 4:  # steady-state check: the column stops dilating
     print(f"[{SCENE}] steady-state check: mean fill height {h1:.4g} (first half) vs {h2:.4g} (second half) "
           f"of the steady-state samples" + ("  WARNING: still dilating (> 0.5 d_p); raise strainSteady/strainEnd"
                                            if abs(h2 - h1) > 0.5 else ""))
-for path, strain, fill, sa in S["states"]:
-    print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  fill height = {fill:.3f}  Sa = {sa:.3e}")
-print(f"[{SCENE}] cost: {WALL:.1f} s wall time for {O.iter} steps of {len(O.bodies)} bodies "
-      f"({len(O.bodies) * O.iter / max(WALL, 1e-9):.3g} body-steps/s)")
-sys.stdout.flush()
+for path, strain, height, sa in S["states"]:
+    print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  fill height = {height:.3f}  Sa = {sa:.3e}")
+scene.report_cost(SCENE, WALL)
 sys.exit(0)

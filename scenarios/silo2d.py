@@ -35,16 +35,14 @@ the run fails (instability, lost grains, not filled or settled by tMax).
 import math
 import os
 import sys
-import time
 
-import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, progress, stop
-from yadescripts.export import checkpoint, export_state
+from yadescripts import scene
+from yadescripts.export import checkpoint
 from yadescripts.model import engines
 from yadescripts.params import contact_params, read_params
-from yadescripts.silo import build_silo, make_rain, wall_profile, wall_top_needed
+from yadescripts.silo import SiloFill, silo_checks
 
 SCENE = "silo2d"
 DEFAULTS = dict(
@@ -67,116 +65,48 @@ DEFAULTS["kn"] = 2e4                                  # shortcut: published 1.33
 DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution
 DEFAULTS["dtDiv"] = 25.0                              # shortcut: published 50
 
-t, P = read_params(SCENE, DEFAULTS, checks=(
-    ("width", lambda v, p: v >= 2 * p["dMax"] + 0.2, "silo width 2W must exceed two grain diameters"),
-    ("height", lambda v, p: v >= 2 * p["dMax"], "fill height must be at least two grain diameters"),
-    ("pourFraction", lambda v: 0 < v <= 0.3, "pouring area fraction must be in (0, 0.3]"),
-    ("pourGap", lambda v, p: v >= p["dMax"], "pouring gap must be >= dMax"),
-    ("pourHeight", lambda v, p: v * p["height"] >= 2 * p["dMax"], "pouring region (pourHeight x H) must be >= 2 dMax tall"),
-    ("keStop", lambda v: v > 0, "must be > 0"),
-    ("tMax", lambda v: v > 0, "must be > 0"),
-    ("checkDt", lambda v: v > 0, "must be > 0"),
-    ("binWidth", lambda v: v > 0, "must be > 0"),
-    ("maxOverlap", lambda v: v > 0, "must be > 0"),
-    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0"),
-))
+t, P = read_params(SCENE, DEFAULTS, checks=silo_checks(2, (("keStop", lambda v: v > 0, "must be > 0"),)))
 cp = contact_params(SCENE, P)
+LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 
 # ------------------------------------------------------------------ geometry
-geom = build_silo(cp, 2, t.width, wall_top_needed(t))
-rain = make_rain(geom, cp, t, int(t.seed))
-grd = guard.Guard([], (0.0, 0.0, -1.0), (t.width + 2.0, geom.wall_top + 2.0, 1.0), max_overlap=t.maxOverlap)
-grd.ids = rain.grains  # the guard watches the growing list of rained grains
+fill = SiloFill(SCENE, cp, t, 2, t.keStop)  # silo walls, raining inserter, guard
+geom = fill.geom
 
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines(
     [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
     gravity=geom.gravity())
-FLOOR_AREA = t.width  # floor area (2D: per unit depth); progress shows the floor's normal stress
 os.makedirs(t.outdir, exist_ok=True)
 tag = f"{SCENE}-W{t.width:g}-H{t.height:g}-seed{int(t.seed)}"
 STATE = os.path.join(t.outdir, tag + ".npz")
 PROFILE = os.path.join(t.outdir, tag + "-profile.csv")
-phase = ["pour"]
-nextReport = [0.0]
 result = {}
 
 print(f"[{SCENE}] 2W = {t.width:g}, H = {t.height:g}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g}), "
       f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}, "
-      f"wall spheres = {sum(len(w.members) for w in (geom.left, geom.right, geom.bottom))}")
+      f"wall spheres = {geom.wall_spheres()}")
 sys.stdout.flush()
-
-CHECK_RUN = []  # set when maxSteps stopped the run
 
 
 def stage():
     """The ONE stage runner: pour (raining insertion) -> settle (KE/grain) -> export."""
-    stage_work()
-    if t.maxSteps and O.iter >= t.maxSteps and not guard.failed():
-        CHECK_RUN.append(O.iter)
-        O.pause()
-
-
-def stage_work():
-    """One call of the stage runner's work (see :func:`stage`)."""
     tm = O.time
-    if phase[0] == "pour":
-        rain.step()
-        if rain.filled:
-            phase[0] = "settle"
-    else:
-        rain.measure()
-    m = rain.last
-    ke = stop.ke_per_grain(rain.grains)
-    if not grd.check(ke if phase[0] == "settle" else None):
-        return
-    if tm >= nextReport[0]:
-        nextReport[0] += t.reportDt
-        progress.report(SCENE, phase[0], tm, O.iter, ke, stress=geom.bottom.normal_load() / FLOOR_AREA,
-                        overlap=grd.largest_overlap)
-        print(f"[{SCENE}]   grains = {len(rain.grains)}, in flight = {m['n_flight']}, "
-              f"free surface = {m['surface'] - geom.floor:.3f} (target {t.height:g})")
-        sys.stdout.flush()
-    if phase[0] == "settle" and ke < t.keStop:
-        if not rain.filled:  # something moved again: keep settling / pouring
-            phase[0] = "pour"
-            return
-        surf = m["surface"]
-        z, prof = wall_profile(geom.left, geom.gaxis, geom.floor, surf, t.binWidth, 1.0)
-        np.savetxt(PROFILE, np.column_stack([z, prof]), delimiter=",",
-                   header="height,sx,sy,sz", comments="")
-        st = export_state(STATE, SCENE, P, perc_axes=(geom.gaxis,), dim=2, gravity=geom.gravity(),
-                          box_hi=(None, surf, None), boundary_width=1.0,
-                          extra_meta=dict(max_overlap=grd.largest_overlap, ke_per_grain=ke, fill_height=surf - geom.floor,
-                                          free_surface=surf, floor=geom.floor, target_height=t.height,
-                                          n_grains=len(rain.grains), in_pouring_region=m["in_region"],
-                                          pour_region_lo=m["pour_lo"], n_flight=m["n_flight"],
-                                          e_n_pair=cp.restitution(0.5), e_n_wall=cp.restitution(1.0),
-                                          contact=cp.as_dict()))
-        result.update(ke=ke, fill=surf - geom.floor, contacts=st.n_contacts, region=m["in_region"])
-        O.pause()
-    elif tm > t.tMax:
-        guard.fail(f"not filled/settled: phase {phase[0]}, free surface {m['surface'] - geom.floor:.3f} "
-                   f"(target {t.height:g}), {m['n_flight']} grains in flight, KE/grain = {ke:.3g} "
-                   f"(target {t.keStop:g}) at t = {tm:.4g} > tMax = {t.tMax:g}")
+    got = fill.advance()
+    if got is not None:
+        m, ke = got
+        fill.report(tm, ke, m)
+        if fill.settled(tm, ke, m):
+            result.update(fill.export_settled(STATE, PROFILE, P, ke, m))
+            O.pause()
+    LIMIT.check_run()
 
 
-WALL0 = time.time()
-O.run()
-O.wait()
-WALL = time.time() - WALL0
-guard.exit_status()
-if CHECK_RUN:
-    print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}, "
-          f"grains = {len(stop.grain_ids())}; no final state written")
-    sys.stdout.flush()
-    sys.exit(0)
+WALL = scene.run(LIMIT)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
-print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(rain.grains)}, "
+print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(fill.rain.grains)}, "
       f"fill height = {result['fill']:.3f} (target {t.height:g}), KE/grain = {result['ke']:.3g}, "
       f"grains left in the pouring region = {result['region']}, contacts = {result['contacts']}")
 print(f"[{SCENE}] state: {STATE}")
-print(f"[{SCENE}] cost: {WALL:.1f} s wall time for {O.iter} steps of {len(O.bodies)} bodies "
-      f"({len(O.bodies) * O.iter / max(WALL, 1e-9):.3g} body-steps/s)")
-sys.stdout.flush()
+scene.report_cost(SCENE, WALL)
 sys.exit(0)

@@ -23,15 +23,21 @@ spheres): O(L H / d^2) in 3D, O(H / d) in 2D.
 Also here: :func:`make_rain` (the scenes' raining inserter,
 :class:`yadescripts.rain.Rain`, from their parameter table),
 :func:`wall_top_needed` and :func:`wall_profile` (binned force per unit area
-of the grains on a wall: the wall shear stress profile).
+of the grains on a wall: the wall shear stress profile), and what the three
+silo scenes (silo2d, silo3d, column3d) share: :func:`silo_checks` (their
+parameter checks) and :class:`SiloFill` (their pour -> settle stages).
 """
 
 from __future__ import annotations
 
+import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
+from . import guard as guard_
+from . import progress, stop
 from . import walls as W_
 
 #: Margin (d_p) between the walls' outer spheres and the periodic cell's faces.
@@ -111,6 +117,10 @@ class SiloGeometry:
         v = [0.0, 0.0, 0.0]
         v[self.gaxis] = -float(g)
         return tuple(v)
+
+    def wall_spheres(self) -> int:
+        """Number of spheres of the two side walls and the floor."""
+        return sum(len(w.members) for w in (self.left, self.right, self.bottom))
 
 
 def build_silo(cp, dim, width, wall_top, length=None, d_wall=1.0):
@@ -228,3 +238,150 @@ def wall_profile(wall, gaxis, floor, top, bin_width, extent):
         if 0 <= k < nb:
             f[k] += np.asarray(O.forces.f(m))
     return 0.5 * (edges[:-1] + edges[1:]) - floor, f / (bin_width * extent)
+
+
+def silo_checks(dim, middle=(), fraction="area"):
+    """The :func:`yadescripts.params.read_params` checks of a silo scene.
+
+    Geometry and pouring (width, in 3D length, height, pourFraction, pourGap,
+    pourHeight), then the scene's own ``middle`` checks, then the run control
+    (tMax, checkDt, binWidth, maxOverlap, maxSteps). ``fraction`` names the
+    pouring fraction in its message ("area" or "volume").
+    """
+    head = [("width", lambda v, p: v >= 2 * p["dMax"] + 0.2, "silo width 2W must exceed two grain diameters")]
+    if dim == 3:
+        head.append(("length", lambda v, p: v >= 3, "period L must be >= 3 d_p"))
+    head += [
+        ("height", lambda v, p: v >= 2 * p["dMax"], "fill height must be at least two grain diameters"),
+        ("pourFraction", lambda v: 0 < v <= 0.3, f"pouring {fraction} fraction must be in (0, 0.3]"),
+        ("pourGap", lambda v, p: v >= p["dMax"], "pouring gap must be >= dMax"),
+        ("pourHeight", lambda v, p: v * p["height"] >= 2 * p["dMax"],
+         "pouring region (pourHeight x H) must be >= 2 dMax tall"),
+    ]
+    tail = (
+        ("tMax", lambda v: v > 0, "must be > 0"),
+        ("checkDt", lambda v: v > 0, "must be > 0"),
+        ("binWidth", lambda v: v > 0, "must be > 0"),
+        ("maxOverlap", lambda v: v > 0, "must be > 0"),
+        ("maxSteps", lambda v: int(v) >= 0, "must be >= 0"),
+    )
+    return tuple(head) + tuple(middle) + tail
+
+
+class SiloFill:
+    """The pour -> settle stages of a silo scene, called from its ONE stage runner.
+
+    Builds the silo (:func:`build_silo`; in 3D periodic along x with period
+    ``t.length``), its raining inserter (:func:`make_rain`) and the stability
+    guard watching the growing list of rained grains. Each stage-runner call
+    does :meth:`advance` (pour or measure the bed, guard), :meth:`report`
+    (every ``t.reportDt``) and :meth:`settled` (True once KE/grain <
+    ``ke_stop`` with the silo still filled; back to pouring when the fill
+    dropped; failure past ``t.tMax``). A scene that goes on after the fill
+    (the sheared column) sets :attr:`phase` to its own stage name; from then
+    on the bed is measured with every grain counted as bed and tMax no longer
+    applies. Cost per call: O(N + M) (measurement, guard, KE).
+
+    Parameters
+    ----------
+    scene : str
+        Scene name (messages, metadata).
+    cp : yadescripts.model.ContactParams
+        Contact parameters.
+    t : yade.params.table
+        The scene's table (width, height, pour*, dMin, dMax, seed, tMax,
+        reportDt, binWidth, maxOverlap; length in 3D).
+    dim : int
+        2 or 3.
+    ke_stop : float
+        Settled when KE/grain < ke_stop [m_p g d_p].
+    """
+
+    def __init__(self, scene, cp, t, dim, ke_stop):
+        self.scene, self.cp, self.t, self.ke_stop = scene, cp, t, ke_stop
+        length = t.length if dim == 3 else None
+        self.geom = geom = build_silo(cp, dim, t.width, wall_top_needed(t), length=length)
+        self.rain = make_rain(geom, cp, t, int(t.seed))
+        if dim == 2:
+            lo, hi = (0.0, 0.0, -1.0), (t.width + 2.0, geom.wall_top + 2.0, 1.0)
+        else:
+            lo, hi = (-math.inf, 0.0, 0.0), (math.inf, t.width + 2.0, geom.wall_top + 2.0)
+        self.guard = guard_.Guard([], lo, hi, max_overlap=t.maxOverlap)
+        self.guard.ids = self.rain.grains  # the guard watches the growing list of rained grains
+        #: floor area (2D: per unit depth); progress lines show the floor's normal stress
+        self.floor_area = t.width if dim == 2 else (t.width * t.length)
+        #: wall width normal to the profile bins (the period L in 3D, unit depth in 2D)
+        self.extent = 1.0 if dim == 2 else t.length
+        self.phase = "pour"
+        self.next_report = 0.0
+
+    def advance(self):
+        """Pour (or measure the bed) and run the guard; return (measurement, KE/grain), None on failure."""
+        rain = self.rain
+        if self.phase == "pour":
+            rain.step()
+            if rain.filled:
+                self.phase = "settle"
+        else:
+            rain.measure(all_bed=self.phase not in ("pour", "settle"))
+        ke = stop.ke_per_grain(rain.grains)
+        if not self.guard.check(ke if self.phase != "pour" else None):
+            return None
+        return rain.last, ke
+
+    def report(self, tm, ke, m, strain=None, sa=None, target="target"):
+        """Every ``t.reportDt``: the progress line (floor normal stress) and a line on the fill."""
+        from yade import O
+        if tm < self.next_report:
+            return
+        g = self.geom
+        self.next_report += self.t.reportDt
+        progress.report(self.scene, self.phase, tm, O.iter, ke, stress=g.bottom.normal_load() / self.floor_area,
+                        overlap=self.guard.largest_overlap, strain=strain, sa=sa)
+        print(f"[{self.scene}]   grains = {len(self.rain.grains)}, in flight = {m['n_flight']}, "
+              f"free surface = {m['surface'] - g.floor:.3f} ({target} {self.t.height:g})")
+        sys.stdout.flush()
+
+    def settled(self, tm, ke, m) -> bool:
+        """True when settling ends (KE/grain < ke_stop, silo still filled); fails the run past tMax."""
+        t = self.t
+        if self.phase == "settle" and ke < self.ke_stop:
+            if self.rain.filled:
+                return True
+            self.phase = "pour"  # something moved again: keep settling / pouring
+        elif self.phase in ("pour", "settle") and tm > t.tMax:
+            guard_.fail(f"not filled/settled: phase {self.phase}, free surface {m['surface'] - self.geom.floor:.3f} "
+                        f"(target {t.height:g}), {m['n_flight']} grains in flight, KE/grain = {ke:.3g} "
+                        f"(target {self.ke_stop:g}) at t = {tm:.4g} > tMax = {t.tMax:g}")
+        return False
+
+    def profile(self, wall, surf):
+        """:func:`wall_profile` of ``wall`` from the floor up to ``surf`` in bins of ``t.binWidth``."""
+        return wall_profile(wall, self.geom.gaxis, self.geom.floor, surf, self.t.binWidth, self.extent)
+
+    def box_hi(self, surf):
+        """``box_hi`` of the saved state: the free surface along the gravity axis."""
+        hi = [None, None, None]
+        hi[self.geom.gaxis] = surf
+        return tuple(hi)
+
+    def export_settled(self, state_path, profile_path, params, ke, m):
+        """Write the left wall's profile CSV and the settled state; return a summary dict.
+
+        The summary holds ke, fill (fill height), contacts and region
+        (grains left in the pouring region).
+        """
+        from .export import export_state
+        g, cp = self.geom, self.cp
+        surf = m["surface"]
+        z, prof = self.profile(g.left, surf)
+        np.savetxt(profile_path, np.column_stack([z, prof]), delimiter=",", header="height,sx,sy,sz", comments="")
+        st = export_state(state_path, self.scene, params, perc_axes=(g.gaxis,), dim=g.dim, gravity=g.gravity(),
+                          periodic=g.periodic(), box_hi=self.box_hi(surf), boundary_width=1.0,
+                          extra_meta=dict(max_overlap=self.guard.largest_overlap, ke_per_grain=ke,
+                                          fill_height=surf - g.floor, free_surface=surf, floor=g.floor,
+                                          target_height=self.t.height, n_grains=len(self.rain.grains),
+                                          in_pouring_region=m["in_region"], pour_region_lo=m["pour_lo"],
+                                          n_flight=m["n_flight"], e_n_pair=cp.restitution(0.5),
+                                          e_n_wall=cp.restitution(1.0), contact=cp.as_dict()))
+        return dict(ke=ke, fill=surf - g.floor, contacts=st.n_contacts, region=m["in_region"])
