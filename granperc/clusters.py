@@ -34,7 +34,7 @@ import numpy as np
 from .errors import GranpercError, UndefinedError
 from .graph import R_TOL, NotComputedError, Result, as_graph, check_r_grid
 from .kernels import seed_clusters
-from .percolation import spanning_threshold
+from .percolation import boundary_note, spanning_threshold
 
 #: Default number of spanning seeds searched in full (SeededClusters,
 #: EnsembleAnalysis, the CLI's --spanning-sample). See docs/method.md for
@@ -155,10 +155,7 @@ class SeededClusters:
             k = max(1, int(round(self.seed_fraction * nd)))
             seeds = np.sort(rng.choice(nd, size=k, replace=False)).astype(np.int64)
         self.seeds = seeds
-        self.notes = {}
-        for ax in st.perc_axes:
-            miss = [g.boundary_name(ax, sd) for sd in (-1, 1) if not g.touches(ax, sd).any()]
-            self.notes[ax] = ("no contact touches " + " or ".join(miss)) if miss else ""
+        self.notes = {ax: boundary_note(g, ax) for ax in st.perc_axes}
         t = spanning_threshold(g)[seeds]
         self.threshold = t
         i_span = np.searchsorted(r, t + R_TOL, side="right").astype(np.int64)

@@ -22,7 +22,7 @@ import numpy as np
 from .errors import GranpercError, UndefinedError
 from .graph import Result, as_graph
 from .kernels import widest_to_target
-from .state import AXIS_NAMES
+from .percolation import boundary_note, undefined_everywhere
 
 
 class ForcePercolation:
@@ -73,15 +73,10 @@ class ForcePercolation:
         if g.n_contacts == 0:
             raise UndefinedError("force percolation undefined: the state has no contacts")
         self.mean_force = float(np.mean(g.force))
-        axes, self.notes = [], {}
-        for ax in g.state.perc_axes:
-            miss = [g.boundary_name(ax, s) for s in (-1, 1) if not g.touches(ax, s).any()]
-            self.notes[ax] = ("no contact touches " + " or ".join(miss)) if miss else ""
-            if not miss:
-                axes.append(ax)
+        self.notes = {ax: boundary_note(g, ax) for ax in g.state.perc_axes}
+        axes = [ax for ax, note in self.notes.items() if not note]
         if not axes:
-            why = "; ".join(f"axis {AXIS_NAMES[a]}: {n}" for a, n in self.notes.items())
-            raise UndefinedError(f"force percolation undefined on every percolation axis ({why})")
+            raise undefined_everywhere("force percolation", self.notes)
         nd = g.n_directed
         a, b = g.edges[:, 0], g.edges[:, 1]
         self.r_m_axis = {ax: np.full(len(self.F), np.nan) for ax in g.state.perc_axes}

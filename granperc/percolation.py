@@ -51,6 +51,26 @@ def bottleneck_from(g: TripletGraph, axis: int, side: int) -> np.ndarray:
 NO_PATH_NOTE = "no spanning path at r >= 0"
 
 
+def boundary_note(g: TripletGraph, axis: int) -> str:
+    """Why ``axis`` is undefined: "no contact touches <boundary>[ or <boundary>]", or '' when defined.
+
+    The one wording of the note used by :class:`Percolation`,
+    :class:`granperc.clusters.SeededClusters` and
+    :class:`granperc.forceperc.ForcePercolation`.
+    """
+    missing = [g.boundary_name(axis, s) for s in (-1, 1) if not g.touches(axis, s).any()]
+    return ("no contact touches " + " or ".join(missing)) if missing else ""
+
+
+def undefined_everywhere(what: str, notes: dict) -> UndefinedError:
+    """The error for no defined percolation axis: "<what> undefined on every percolation axis (...)".
+
+    ``notes`` {axis: reason}; each axis' reason is listed in the message.
+    """
+    why = "; ".join(f"axis {AXIS_NAMES[a]}: {n}" for a, n in notes.items())
+    return UndefinedError(f"{what} undefined on every percolation axis ({why})")
+
+
 def axis_defined(g: TripletGraph, axis: int) -> bool:
     """Whether percolation along ``axis`` can be asked: contacts touch both of its boundaries."""
     return g.n_contacts > 0 and bool(g.touches(axis, -1).any()) and bool(g.touches(axis, 1).any())
@@ -80,10 +100,9 @@ def axis_status(g: TripletGraph, axis: int):
     """
     if g.n_contacts == 0:
         return np.nan, "no contacts"
-    lo, hi = g.touches(axis, -1), g.touches(axis, 1)
-    missing = [g.boundary_name(axis, s) for s, t in ((-1, lo), (1, hi)) if not t.any()]
-    if missing:
-        return np.nan, "no contact touches " + " or ".join(missing)
+    note = boundary_note(g, axis)
+    if note:
+        return np.nan, note
     best = span_value(g, axis)
     if best == -np.inf:
         return np.nan, NO_PATH_NOTE
@@ -182,8 +201,7 @@ class Percolation:
             self.percolates_axis[ax] = (self.r <= val + R_TOL) if np.isfinite(val) \
                 else np.zeros(n_r, dtype=bool)
         if not any(self.defined.values()):
-            why = "; ".join(f"axis {AXIS_NAMES[a]}: {n}" for a, n in self.notes.items())
-            raise UndefinedError(f"percolation undefined on every percolation axis ({why})")
+            raise undefined_everywhere("percolation", self.notes)
         vals = [v for v in self.r_span.values() if np.isfinite(v)]
         self.r_span_max = float(max(vals)) if vals else np.nan
         self.percolates = (self.r <= self.r_span_max + R_TOL) if vals else np.zeros(n_r, dtype=bool)
