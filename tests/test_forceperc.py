@@ -48,5 +48,6 @@ def test_default_grid_and_errors():
     st = two_paths()
     nowall = State.from_arrays(st.pos, st.radius, st.contacts, st.fn, dim=2, box_lo=st.box_lo,
                                box_hi=st.box_hi, perc_axes=(1,), boundary_width=0.1)
-    with pytest.raises(UndefinedError, match="no contact touches"):
+    with pytest.raises(UndefinedError, match=r"^force percolation undefined on every percolation axis "
+                       r"\(axis y: no contact touches boundary y- or boundary y\+\)$"):
         ForcePercolation().compute(nowall)

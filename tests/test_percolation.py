@@ -195,7 +195,8 @@ def test_all_axes_undefined_raises():
                            np.ones(n - 3), dim=2, box_lo=[-1, -1, 0], box_hi=[1, n, 0],
                            perc_axes=(1,), wall=np.r_[0, np.full(n - 2, -1), 1],
                            walls=[Wall("bottom", 1, -1), Wall("top", 1, 1)])
-    with pytest.raises(UndefinedError, match="wall 'bottom' or wall 'top'"):
+    with pytest.raises(UndefinedError, match=r"^percolation undefined on every percolation axis "
+                       r"\(axis y: no contact touches wall 'bottom' or wall 'top'\)$"):
         Percolation().compute(st)
 
 
