@@ -38,7 +38,7 @@ import sys
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, packing, progress, stop, walls
+from yadescripts import guard, packing, progress, scene, stop, walls
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import engines
@@ -80,18 +80,15 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("maxSteps", lambda v: int(v) >= 0, "must be >= 0 (0: no limit)"),
 ))
 cp = contact_params(SCENE, P)
+LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 rng = np.random.default_rng(int(t.seed))
 
 # ------------------------------------------------------------------ geometry
 n = packing.n_for_fraction((t.L, t.L), t.phiEst, 2, t.dMin, t.dMax)
 L0 = math.sqrt(n * packing.mean_area(t.dMin, t.dMax) / t.phi0)
 rmax = 0.5 * t.dMax
-try:
-    pos = packing.dilute_positions(n, (rmax, rmax, 0.0), (L0 - rmax, L0 - rmax, 0.0), rng, t.spacing, 2)
-except ValueError as exc:
-    guard.die(f"{SCENE}: impossible geometry: {exc}")
-diam = packing.diameters(n, rng, t.dMin, t.dMax)
-grains = packing.add_grains(cp, pos, diam, 2)
+diam, grains = packing.dilute_grains(SCENE, cp, n, (rmax, rmax, 0.0), (L0 - rmax, L0 - rmax, 0.0), rng,
+                                     t.spacing, t.dMin, t.dMax, 2)
 wr = 0.5
 W = [walls.line_wall(cp, "x-", 0, -1, -wr, 1, -wr, L0 + wr),
      walls.line_wall(cp, "x+", 0, +1, L0 + wr, 1, -wr, L0 + wr),
@@ -113,8 +110,6 @@ print(f"[{SCENE}] N = {n} grains, L0 = {L0:.2f}, dt = {O.dt:.4g} (t_coll/{t.dtDi
       f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}")
 sys.stdout.flush()
 
-PARTIAL = []
-
 
 def stage():
     """The ONE stage runner: ramp/hold the stress, guard, report, stop and export."""
@@ -124,11 +119,7 @@ def stage():
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
-    if t.maxSteps and O.iter >= t.maxSteps:
-        PARTIAL.append(os.path.join(t.outdir, tag + "-partial.npz"))
-        export_state(PARTIAL[0], SCENE, P, perc_axes=(0, 1), dim=2,
-                     extra_meta=dict(partial=True, ke_per_grain=ke))
-        O.pause()
+    if LIMIT.partial_state(os.path.join(t.outdir, tag + "-partial.npz"), P, ke, perc_axes=(0, 1), dim=2):
         return
     stresses = [ctl.stress(w) for w in W]
     if tm >= nextReport[0]:
@@ -150,13 +141,7 @@ def stage():
                    f"{[round(s, 4) for s in stresses]} (target {t.sigma:g}) at t = {tm:.4g} > tMax = {t.tMax:g}")
 
 
-O.run()
-O.wait()
-guard.exit_status()
-if PARTIAL:
-    print(f"[{SCENE}] stopped at maxSteps = {int(t.maxSteps)} (t = {O.time:.4g}): partial state {PARTIAL[0]} "
-          f"(a check run, not a result)")
-    sys.exit(0)
+scene.run(LIMIT)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 phi = float(np.sum(np.pi * diam ** 2 / 4) / (result["side"][0] * result["side"][1]))
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, KE/grain = {result['ke']:.3g}, "

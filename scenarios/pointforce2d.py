@@ -33,7 +33,7 @@ import sys
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, packing, progress, stop, walls
+from yadescripts import guard, packing, progress, scene, stop, walls
 from yadescripts.controllers import point_force
 from yadescripts.export import checkpoint, export_state, normal_forces
 from yadescripts.model import engines
@@ -75,18 +75,15 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("maxSteps", lambda v: int(v) >= 0, "must be >= 0 (0: no limit)"),
 ))
 cp = contact_params(SCENE, P)
+LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 rng = np.random.default_rng(int(t.seed))
 
 # ------------------------------------------------------------------ geometry
 n = packing.n_for_fraction((t.W2, t.H), t.phiEst, 2, t.dMin, t.dMax)
 H0 = n * packing.mean_area(t.dMin, t.dMax) / (t.phi0 * t.W2)
 rmax, wr = 0.5 * t.dMax, 0.5
-try:
-    pos = packing.dilute_positions(n, (rmax, rmax, 0.0), (t.W2 - rmax, H0 - rmax, 0.0), rng, t.spacing, 2)
-except ValueError as exc:
-    guard.die(f"{SCENE}: impossible geometry: {exc}")
-diam = packing.diameters(n, rng, t.dMin, t.dMax)
-grains = packing.add_grains(cp, pos, diam, 2)
+diam, grains = packing.dilute_grains(SCENE, cp, n, (rmax, rmax, 0.0), (t.W2 - rmax, H0 - rmax, 0.0), rng,
+                                     t.spacing, t.dMin, t.dMax, 2)
 W = [walls.line_wall(cp, "x-", 0, -1, -wr, 1, -wr, H0 + 1.0),
      walls.line_wall(cp, "x+", 0, +1, t.W2 + wr, 1, -wr, H0 + 1.0),
      walls.line_wall(cp, "y-", 1, -1, -wr, 0, -wr, t.W2 + wr)]
@@ -116,8 +113,6 @@ def pick_target():
             return max(near, key=lambda i: O.bodies[i].state.pos[1])
     return grains[0]
 
-PARTIAL = []
-
 
 def stage():
     """The ONE stage runner: settle, apply the point force, settle again, export with Delta F_n."""
@@ -125,11 +120,9 @@ def stage():
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
-    if t.maxSteps and O.iter >= t.maxSteps:
-        PARTIAL.append(os.path.join(t.outdir, tag + "-partial.npz"))
-        export_state(PARTIAL[0], SCENE, P, perc_axes=(1,), dim=2, gravity=GRAV, box_hi=(None, free_surface(), None),
-                     extra_meta=dict(partial=True, ke_per_grain=ke))
-        O.pause()
+    if LIMIT.reached():
+        LIMIT.partial_state(os.path.join(t.outdir, tag + "-partial.npz"), P, ke, perc_axes=(1,), dim=2,
+                            gravity=GRAV, box_hi=(None, free_surface(), None))
         return
     if tm >= S["next_report"]:
         S["next_report"] += t.reportDt
@@ -162,13 +155,7 @@ def stage():
                    f"at t = {tm:.4g} > tMax = {t.tMax:g}")
 
 
-O.run()
-O.wait()
-guard.exit_status()
-if PARTIAL:
-    print(f"[{SCENE}] stopped at maxSteps = {int(t.maxSteps)} (t = {O.time:.4g}): partial state {PARTIAL[0]} "
-          f"(a check run, not a result)")
-    sys.exit(0)
+scene.run(LIMIT)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 d = S["dfn"]
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, contacts = {len(d)}, "

@@ -37,7 +37,8 @@ import sys
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, packing, progress, stop, walls
+from yadescripts import guard, progress, scene, stop
+from yadescripts.channel import build_channel
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import engines
@@ -85,28 +86,13 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("maxSteps", lambda v: int(v) >= 0, "must be >= 0 (0: no limit)"),
 ))
 cp = contact_params(SCENE, P)
+LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 rng = np.random.default_rng(int(t.seed))
 
 # ------------------------------------------------------------------ geometry
-Lx = float(round(t.L))
-n = packing.n_for_fraction((Lx, t.aspect * Lx), t.phiEst, 2, t.dMin, t.dMax)
-H0 = n * packing.mean_area(t.dMin, t.dMax) / (t.phi0 * Lx)
-rmax, wr, y0, zc = 0.5 * t.dMax, 0.5, 3.0, 2.5
-Ly, Lz = H0 + 2 * y0 + 4.0, 5.0
-O.periodic = True
-O.cell.setBox(Lx, Ly, Lz)
-try:
-    pos = packing.dilute_positions(n, (0.0, y0 + wr + rmax, zc), (Lx, y0 + wr + H0 - rmax, zc), rng,
-                                   t.spacing, 2, periodic=(True, False, False))
-except ValueError as exc:
-    guard.die(f"{SCENE}: impossible geometry: {exc}")
-diam = packing.diameters(n, rng, t.dMin, t.dMax)
-grains = packing.add_grains(cp, pos, diam, 2)
-W = [walls.line_wall(cp, "y-", 1, -1, y0, 0, 0.0, Lx, periodic=True, z=zc),
-     walls.line_wall(cp, "y+", 1, +1, y0 + 2 * wr + H0, 0, 0.0, Lx, periodic=True, z=zc)]
+ch = build_channel(SCENE, cp, t, rng)  # periodic cell, dilute grains, walls y-/y+, guard
+Lx, n, H0, diam, grains, W, grd = ch.Lx, ch.n, ch.H0, ch.diam, ch.grains, ch.walls, ch.guard
 ctl = StressControl(W, W, 2, periods=(Lx, None, None), vel={"y-": (-t.Vw, 0, 0), "y+": (t.Vw, 0, 0)})
-inf = float("inf")
-grd = guard.Guard(grains, (-inf, 0.0, 0.0), (inf, Ly, Lz), max_overlap=t.maxOverlap)
 
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines([PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")])
@@ -119,8 +105,6 @@ print(f"[{SCENE}] N = {n} grains, L = {Lx:g}, H0 = {H0:.2f}, Vw = {t.Vw:g}, dt =
       f"(t_coll/{t.dtDiv:g}), states at strains {[round(x, 4) for x in targets]}")
 sys.stdout.flush()
 
-PARTIAL = []
-
 
 def stage():
     """The ONE stage runner: ramp/hold sigma_yy, accumulate strain, guard, report, sample states."""
@@ -132,11 +116,8 @@ def stage():
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
-    if t.maxSteps and O.iter >= t.maxSteps:
-        PARTIAL.append(os.path.join(t.outdir, tag + "-partial.npz"))
-        export_state(PARTIAL[0], SCENE, P, perc_axes=(1,), dim=2, periodic=(True, False, False),
-                     extra_meta=dict(partial=True, ke_per_grain=ke))
-        O.pause()
+    if LIMIT.partial_state(os.path.join(t.outdir, tag + "-partial.npz"), P, ke,
+                           perc_axes=(1,), dim=2, periodic=(True, False, False)):
         return
     stresses = [ctl.stress(w) for w in W]
     sig = float(np.mean(stresses))
@@ -168,13 +149,7 @@ def stage():
         guard.fail(f"not finished: strain {S['strain']:.4g} < strainEnd = {t.strainEnd:g} at t = {tm:.4g} > tMax = {t.tMax:g}")
 
 
-O.run()
-O.wait()
-guard.exit_status()
-if PARTIAL:
-    print(f"[{SCENE}] stopped at maxSteps = {int(t.maxSteps)} (t = {O.time:.4g}): partial state {PARTIAL[0]} "
-          f"(a check run, not a result)")
-    sys.exit(0)
+scene.run(LIMIT)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, strain = {S['strain']:.4f}, "
       f"{len(S['saved'])} states in {t.outdir}")

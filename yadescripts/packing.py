@@ -115,3 +115,20 @@ def add_grains(cp, pos, diam, dim: int = 2) -> list:
     """Append grains at ``pos`` (n, 3) with diameters ``diam``; return their YADE ids."""
     from .model import add_grain
     return [add_grain(cp, p, d, dim) for p, d in zip(pos, diam)]
+
+
+def dilute_grains(scene, cp, n, lo, hi, rng, spacing, d_min, d_max, dim=2, periodic=(False, False, False)):
+    """Create ``n`` grains at a dilute start: (diameters, YADE ids).
+
+    Centres from :func:`dilute_positions` (drawn first from ``rng``), then
+    diameters from :func:`diameters`, then the bodies (:func:`add_grains`).
+    An impossible pack exits with status 2 and a message naming the scene
+    (:func:`yadescripts.guard.die`) instead of a traceback.
+    """
+    from .guard import die
+    try:
+        pos = dilute_positions(n, lo, hi, rng, spacing, dim, periodic=periodic)
+    except ValueError as exc:
+        die(f"{scene}: impossible geometry: {exc}")
+    diam = diameters(n, rng, d_min, d_max)
+    return diam, add_grains(cp, pos, diam, dim)
