@@ -114,6 +114,17 @@ def test_bad_parameters():
         c.size_distribution(3)
 
 
+def test_integer_parameters_reject_bools_and_floats_accept_numpy_ints():
+    for name, bad in (("spanning_sample", True), ("spanning_sample", 2.0), ("n_theta", True),
+                      ("n_theta", 4.0), ("n_jobs", False), ("n_jobs", 1.0)):
+        with pytest.raises(GranpercError, match=f"^{name}: must be "):
+            SeededClusters(**{name: bad})
+    c = SeededClusters(spanning_sample=np.int32(3), n_theta=np.int64(4), n_jobs=np.int16(2))
+    assert (c.spanning_sample, c.n_theta, c.n_jobs) == (3, 4, 2)
+    with pytest.raises(GranpercError, match=r"^r grid: cannot convert to a float array \("):
+        SeededClusters(r=["a"])
+
+
 def test_results_before_compute_say_so():
     from granperc.forceperc import ForcePercolation
     from granperc.percolation import Percolation

@@ -45,6 +45,8 @@ def test_default_grid_and_errors():
     assert f.percolates.sum() == int(np.sum(f.F * 1.25 <= 2.0))
     with pytest.raises(GranpercError, match="F grid"):
         ForcePercolation(F=[-1.0])
+    with pytest.raises(GranpercError, match=r"^F grid: cannot convert to a float array \("):
+        ForcePercolation(F=[[1.0], [2.0, 3.0]])
     st = two_paths()
     nowall = State.from_arrays(st.pos, st.radius, st.contacts, st.fn, dim=2, box_lo=st.box_lo,
                                box_hi=st.box_hi, perc_axes=(1,), boundary_width=0.1)

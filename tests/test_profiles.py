@@ -65,6 +65,11 @@ def test_missing_inputs():
         WallProfiles(walls=["right"]).compute(silo())
     with pytest.raises(GranpercError, match="bin_width"):
         WallProfiles(bin_width=0)
+    for bad in (True, 2.0, 99):  # a bool or a float is not a wall index
+        with pytest.raises(GranpercError, match=f"no wall {bad!r}"):
+            WallProfiles(walls=[bad]).compute(silo())
+    assert np.array_equal(WallProfiles(walls=[np.int64(0)]).compute(silo()).n_wall,
+                          WallProfiles(walls=[silo().walls[0].name]).compute(silo()).n_wall)
 
 
 def test_3d_periodic_wall_unwrapped_and_area():
