@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GranpercError, UndefinedError
-from .graph import R_TOL, NotComputedError, Result, as_graph, check_r_grid
+from .graph import R_TOL, NotComputedError, Result, as_graph, check_r_grid, is_integer
 from .kernels import seed_clusters
 from .percolation import boundary_note, spanning_threshold
 
@@ -115,11 +115,10 @@ class SeededClusters:
             seed_fraction = f
         self.seed_fraction = seed_fraction
         if spanning_sample != "all":
-            if isinstance(spanning_sample, bool) or not isinstance(spanning_sample, (int, np.integer)) \
-                    or spanning_sample < 0:
+            if not is_integer(spanning_sample) or spanning_sample < 0:
                 raise GranpercError(f"spanning_sample: must be an integer >= 0 or 'all', got {spanning_sample!r}")
         self.spanning_sample = spanning_sample
-        if isinstance(n_theta, bool) or not isinstance(n_theta, (int, np.integer)) or n_theta < 1:
+        if not is_integer(n_theta) or n_theta < 1:
             raise GranpercError(f"n_theta: must be a positive integer, got {n_theta!r}")
         self.n_theta = int(n_theta)
         try:
@@ -127,7 +126,7 @@ class SeededClusters:
         except (TypeError, ValueError):
             raise GranpercError(f"seed: must be an integer, got {seed!r}") from None
         self.weight = weight
-        if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs < 1:
+        if not is_integer(n_jobs) or n_jobs < 1:
             raise GranpercError(f"n_jobs: must be an integer >= 1, got {n_jobs!r}")
         self.n_jobs = int(n_jobs)
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GranpercError, UndefinedError
-from .graph import Result, as_graph
+from .graph import Result, as_float_grid, as_graph
 from .kernels import widest_to_target
 from .percolation import boundary_note, undefined_everywhere
 
@@ -50,10 +50,7 @@ class ForcePercolation:
     def __init__(self, F=None, weight="fn"):
         if F is None:
             F = np.linspace(0.0, 3.0, 61)
-        try:
-            F = np.asarray(F, dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise GranpercError(f"F grid: cannot convert to a float array ({exc})") from None
+        F = as_float_grid(F, "F grid")
         if F.size == 0 or not np.all(np.isfinite(F)) or np.any(F < 0):
             raise GranpercError("F grid: need at least one finite force cut >= 0 (units of <F_n>)")
         self.F = F

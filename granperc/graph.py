@@ -68,6 +68,19 @@ def default_r_grid() -> np.ndarray:
     return np.round(np.arange(0, 1.0 + 1e-9, 0.01), 2)
 
 
+def is_integer(x) -> bool:
+    """Whether ``x`` is a Python or numpy integer (a bool is not), for parameter checks."""
+    return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
+
+
+def as_float_grid(values, name: str) -> np.ndarray:
+    """``values`` as a 1D float64 array; :class:`GranpercError` "<name>: cannot convert ..." if impossible."""
+    try:
+        return np.asarray(values, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise GranpercError(f"{name}: cannot convert to a float array ({exc})") from None
+
+
 def check_r_grid(r) -> np.ndarray:
     """Validate a linearity grid: 1D, finite, strictly increasing, within [0, 1].
 
@@ -76,10 +89,7 @@ def check_r_grid(r) -> np.ndarray:
     """
     if r is None:
         return default_r_grid()
-    try:
-        r = np.asarray(r, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise GranpercError(f"r grid: cannot convert to a float array ({exc})") from None
+    r = as_float_grid(r, "r grid")
     if r.size == 0:
         raise GranpercError("r grid: empty; give at least one linearity value in [0, 1]")
     if not np.all(np.isfinite(r)):

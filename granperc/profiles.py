@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GranpercError
-from .graph import R_TOL, Result, as_graph
+from .graph import R_TOL, Result, as_graph, is_integer
 from .kernels import wall_angles
 
 
@@ -70,7 +70,7 @@ class WallProfiles:
             names = [w.name for w in st.walls]
             sel = []
             for w in self.walls:
-                if isinstance(w, (int, np.integer)) and not isinstance(w, bool) and 0 <= w < len(st.walls):
+                if is_integer(w) and 0 <= w < len(st.walls):
                     sel.append(int(w))
                 elif isinstance(w, str) and w in names:
                     sel.append(names.index(w))
