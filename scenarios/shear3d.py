@@ -48,13 +48,12 @@ compression not finished by tMax).
 import math
 import os
 import sys
-import time
 
 import numpy as np
 from yade import O, PyRunner
 
 from granperc.errors import GranpercError
-from yadescripts import guard, packing, progress, stop, walls
+from yadescripts import guard, packing, progress, scene, stop, walls
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import engines
 from yadescripts.params import contact_params, read_params
@@ -105,6 +104,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
 if t.Vw <= 0 and t.strainEnd > 0:
     guard.die(f"{SCENE}: parameter Vw = {t.Vw!r} is invalid: a strain of {t.strainEnd:g} needs Vw > 0")
 cp = contact_params(SCENE, P)
+LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 rng = np.random.default_rng(int(t.seed))
 
 # ------------------------------------------------------------------ geometry
@@ -172,15 +172,12 @@ def stresses():
     sxy = 0.5 * (bot.contact_force()[0] - top.contact_force()[0]) / AREA
     return syy, sxy
 
-CHECK_RUN = []  # set when maxSteps stopped the run
 
 
 def stage():
     """The ONE stage runner: compress to phi -> shear at constant volume -> states in steady state."""
     stage_work()
-    if t.maxSteps and O.iter >= t.maxSteps and not guard.failed():
-        CHECK_RUN.append(O.iter)
-        O.pause()
+    LIMIT.check_run()
 
 
 def stage_work():
@@ -243,16 +240,7 @@ def stage_work():
             O.pause()
 
 
-WALL0 = time.time()
-O.run()
-O.wait()
-WALL = time.time() - WALL0
-guard.exit_status()
-if CHECK_RUN:
-    print(f"[{SCENE}] check run: stopped at step {CHECK_RUN[0]} (maxSteps = {int(t.maxSteps)}), t = {O.time:.4g}, "
-          f"grains = {len(stop.grain_ids())}; no final state written")
-    sys.stdout.flush()
-    sys.exit(0)
+WALL = scene.run(LIMIT)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 ss = np.array(S["samples"]) if S["samples"] else np.full((1, 2), np.nan)
 syy_m, sxy_m = float(np.mean(ss[:, 0])), float(np.mean(ss[:, 1]))
@@ -268,7 +256,5 @@ if len(ss) >= 4:  # steady-state check: the two halves of the steady-state sampl
           f"relative change {drift:.2f}" + ("  WARNING: not steady (> 0.2); raise strainSteady/strainEnd" if drift > 0.2 else ""))
 for path, strain, syy, sxy, sa in S["states"]:
     print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  sigma_yy = {syy:.4g}  Sa = {sa:.3e}")
-print(f"[{SCENE}] cost: {WALL:.1f} s wall time for {O.iter} steps of {len(O.bodies)} bodies "
-      f"({len(O.bodies) * O.iter / max(WALL, 1e-9):.3g} body-steps/s)")
-sys.stdout.flush()
+scene.report_cost(SCENE, WALL)
 sys.exit(0)
