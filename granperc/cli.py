@@ -27,6 +27,7 @@ import numpy as np
 
 from ._version import __version__
 from .errors import GranpercError
+from .state import _json_default  # numpy scalars/arrays in JSON, as in state files' meta
 
 #: Default --spanning-sample; equal to granperc.clusters.SPANNING_SAMPLE_DEFAULT
 #: (tested), repeated so that the CLI starts without importing numba.
@@ -84,14 +85,6 @@ def write_run_json(outdir, inputs=(), **extra):
         json.dump(info, fh, indent=2, sort_keys=False, default=_json_default)
         fh.write("\n")
     return path
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"{type(o).__name__} is not JSON serialisable")
 
 
 def _check_outdir(path):
