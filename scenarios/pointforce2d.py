@@ -37,7 +37,7 @@ from yadescripts import guard, packing, progress, scene, stop, walls
 from yadescripts.controllers import point_force
 from yadescripts.export import checkpoint, export_state, normal_forces
 from yadescripts.model import engines
-from yadescripts.params import contact_params, read_params
+from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
 
 SCENE = "pointforce2d"
 DEFAULTS = dict(
@@ -63,16 +63,12 @@ DEFAULTS["dtDiv"] = 25.0
 t, P = read_params(SCENE, DEFAULTS, checks=(
     ("W2", lambda v: v >= 4, "bed width must be >= 4 d_p"),
     ("H", lambda v: v >= 2, "bed height must be >= 2 d_p"),
-    ("phiEst", lambda v: 0 < v < 0.91, "must be in (0, 0.91)"),
-    ("phi0", lambda v: 0 < v <= 0.3, "initial area fraction must be in (0, 0.3]"),
-    ("spacing", lambda v, p: v >= p["dMax"], "centre spacing must be >= dMax (no initial overlaps)"),
+    *DILUTE_CHECKS_2D,
     ("pointForce", lambda v: v > 0, "must be > 0"),
     ("keStop", lambda v: v > 0, "must be > 0"),
     ("tSettleMin", lambda v: v >= 0, "must be >= 0"),
     ("tMax", lambda v: v > 0, "must be > 0"),
-    ("checkEvery", lambda v: int(v) >= 1, "must be >= 1"),
-    ("maxOverlap", lambda v: v > 0, "must be > 0"),
-    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0 (0: no limit)"),
+    *RUN_CHECKS_2D,
 ))
 cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)

@@ -43,7 +43,7 @@ from yadescripts.channel import build_channel
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import engines
-from yadescripts.params import contact_params, read_params
+from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
 
 SCENE = "uniaxial2d"
 DEFAULTS = dict(
@@ -70,17 +70,13 @@ DEFAULTS["dtDiv"] = 25.0
 t, P = read_params(SCENE, DEFAULTS, checks=(
     ("L", lambda v: v >= 4, "period must be >= 4 d_p"),
     ("aspect", lambda v: v > 0, "must be > 0"),
-    ("phiEst", lambda v: 0 < v < 0.91, "must be in (0, 0.91)"),
-    ("phi0", lambda v: 0 < v <= 0.3, "initial area fraction must be in (0, 0.3]"),
-    ("spacing", lambda v, p: v >= p["dMax"], "centre spacing must be >= dMax (no initial overlaps)"),
+    *DILUTE_CHECKS_2D,
     ("sigma", lambda v: v > 0, "wall stress must be > 0"),
     ("tRamp", lambda v: v >= 0, "ramp time must be >= 0"),
     ("keStop", lambda v: v > 0, "must be > 0"),
     ("stressTol", lambda v: v > 0, "must be > 0"),
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
-    ("checkEvery", lambda v: int(v) >= 1, "must be >= 1"),
-    ("maxOverlap", lambda v: v > 0, "must be > 0"),
-    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0 (0: no limit)"),
+    *RUN_CHECKS_2D,
 ))
 cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)

@@ -36,6 +36,20 @@ MODEL_CHECKS = (
     ("dMin", lambda v: v > 0, "smallest diameter must be > 0"),
 )
 
+#: Checks of the dilute start shared by the 2D scenes (iso2d, uniaxial2d, shear2d, pointforce2d).
+DILUTE_CHECKS_2D = (
+    ("phiEst", lambda v: 0 < v < 0.91, "must be in (0, 0.91)"),
+    ("phi0", lambda v: 0 < v <= 0.3, "initial area fraction must be in (0, 0.3]"),
+    ("spacing", lambda v, p: v >= p["dMax"], "centre spacing must be >= dMax (no initial overlaps)"),
+)
+
+#: Run-control checks shared by the 2D scenes (stage-runner period, guard, step limit).
+RUN_CHECKS_2D = (
+    ("checkEvery", lambda v: int(v) >= 1, "must be >= 1"),
+    ("maxOverlap", lambda v: v > 0, "must be > 0"),
+    ("maxSteps", lambda v: int(v) >= 0, "must be >= 0 (0: no limit)"),
+)
+
 
 def read_params(scene: str, defaults: dict, checks=()):
     """Read and validate the scene's parameters; return (table, params dict).
