@@ -81,7 +81,6 @@ os.makedirs(t.outdir, exist_ok=True)
 tag = f"{SCENE}-W{t.width:g}-H{t.height:g}-seed{int(t.seed)}"
 STATE = os.path.join(t.outdir, tag + ".npz")
 PROFILE = os.path.join(t.outdir, tag + "-profile.csv")
-result = {}
 
 print(f"[{SCENE}] 2W = {t.width:g}, H = {t.height:g}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g}), "
       f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}, "
@@ -97,16 +96,13 @@ def stage():
         m, ke = got
         fill.report(tm, ke, m)
         if fill.settled(tm, ke, m):
-            result.update(fill.export_settled(STATE, PROFILE, P, ke, m))
+            fill.export_settled(STATE, PROFILE, P, ke, m)
             O.pause()
     LIMIT.check_run()
 
 
 WALL = scene.run(LIMIT)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
-print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(fill.rain.grains)}, "
-      f"fill height = {result['fill']:.3f} (target {t.height:g}), KE/grain = {result['ke']:.3g}, "
-      f"grains left in the pouring region = {result['region']}, contacts = {result['contacts']}")
-print(f"[{SCENE}] state: {STATE}")
+fill.print_done(STATE)
 scene.report_cost(SCENE, WALL)
 sys.exit(0)

@@ -314,6 +314,7 @@ class SiloFill:
         self.extent = 1.0 if dim == 2 else t.length
         self.phase = "pour"
         self.next_report = 0.0
+        self.result = None  # summary of the settled silo (export_settled)
 
     def advance(self):
         """Pour (or measure the bed) and run the guard; return (measurement, KE/grain), None on failure."""
@@ -366,10 +367,10 @@ class SiloFill:
         return tuple(hi)
 
     def export_settled(self, state_path, profile_path, params, ke, m):
-        """Write the left wall's profile CSV and the settled state; return a summary dict.
+        """Write the left wall's profile CSV and the settled state; return the summary :attr:`result`.
 
         The summary holds ke, fill (fill height), contacts and region
-        (grains left in the pouring region).
+        (grains left in the pouring region); :meth:`print_done` prints it.
         """
         from .export import export_state
         g, cp = self.geom, self.cp
@@ -384,4 +385,14 @@ class SiloFill:
                                           in_pouring_region=m["in_region"], pour_region_lo=m["pour_lo"],
                                           n_flight=m["n_flight"], e_n_pair=cp.restitution(0.5),
                                           e_n_wall=cp.restitution(1.0), contact=cp.as_dict()))
-        return dict(ke=ke, fill=surf - g.floor, contacts=st.n_contacts, region=m["in_region"])
+        self.result = dict(ke=ke, fill=surf - g.floor, contacts=st.n_contacts, region=m["in_region"])
+        return self.result
+
+    def print_done(self, state_path):
+        """After the run: the summary line of the settled silo and the state's path."""
+        from yade import O
+        r = self.result
+        print(f"[{self.scene}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(self.rain.grains)}, "
+              f"fill height = {r['fill']:.3f} (target {self.t.height:g}), KE/grain = {r['ke']:.3g}, "
+              f"grains left in the pouring region = {r['region']}, contacts = {r['contacts']}")
+        print(f"[{self.scene}] state: {state_path}")
