@@ -49,7 +49,7 @@ import sys
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import progress, scene
+from yadescripts import progress, scene, stop
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import engines
 from yadescripts.params import contact_params, read_params
@@ -102,7 +102,8 @@ O.engines = engines(
     gravity=geom.gravity())
 os.makedirs(t.outdir, exist_ok=True)
 tag = f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{int(t.seed)}"
-S = dict(next=t.strainSteady, k=0, states=[], prof=[], surf0=None, t0=None, x0=None)
+STATES = stop.StrainSchedule(t.strainSteady, t.strainEvery, t.strainEnd)  # states in steady state
+S = dict(prof=[], surf0=None, t0=None, x0=None)
 HEADER = "height,sx,sy,sz"
 
 print(f"[{SCENE}] 2W = {t.width:g}, L = {t.length:g}, H = {t.height:g}, Vw = {t.Vw:g}, dt = {O.dt:.4g} "
@@ -145,9 +146,9 @@ def shear_stage():
         print(f"[{SCENE}] settled: {len(fill.rain.grains)} grains, free surface {surf - geom.floor:.3f} at t = {tm:.4g}; "
               f"wall {MOVING.name} now moves at {t.Vw:g} along x")
         sys.stdout.flush()
-    elif fill.phase == "shear" and strain >= S["next"] - 1e-9:
+    elif fill.phase == "shear" and STATES.due(strain):
         z, pr = fill.profile(STILL, surf)
-        base = os.path.join(t.outdir, f"{tag}-{S['k']:03d}")
+        base = os.path.join(t.outdir, f"{tag}-{STATES.k:03d}")
         np.savetxt(base + "-profile.csv", np.column_stack([z, pr]), delimiter=",", header=HEADER, comments="")
         vm = tuple(O.bodies[MOVING.clump].state.vel)
         vs = tuple(O.bodies[STILL.clump].state.vel)
@@ -162,11 +163,7 @@ def shear_stage():
                                      profile_height=z.tolist(), profile_stress=pr.tolist(),
                                      ke_per_grain=ke, n_grains=len(fill.rain.grains),
                                      e_n_pair=cp.restitution(0.5), contact=cp.as_dict()))
-        S["states"].append((base + ".npz", strain, surf - geom.floor, sa))
-        S["k"] += 1
-        S["next"] += t.strainEvery
-        if S["next"] > t.strainEnd + 1e-9:
-            O.pause()
+        STATES.saved((base + ".npz", strain, surf - geom.floor, sa))
 
 
 WALL = scene.run(LIMIT)
@@ -177,7 +174,7 @@ pmean = np.mean([pr[:nb] for _, pr in S["prof"]], axis=0)
 np.savetxt(os.path.join(t.outdir, tag + "-profile-mean.csv"), np.column_stack([zmean, pmean]), delimiter=",",
            header=HEADER, comments="")
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(fill.rain.grains)}, "
-      f"fill height settled {S['surf0'] - geom.floor:.3f} -> sheared {S['states'][-1][2]:.3f}; "
+      f"fill height settled {S['surf0'] - geom.floor:.3f} -> sheared {STATES.states[-1][2]:.3f}; "
       f"mean wall shear stress sigma_yz on {STILL.name} (steady state, {len(S['prof'])} samples): "
       + ", ".join(f"{a:.3g}" for a in pmean[:, geom.gaxis]))
 fh = np.asarray(S.get("fill", []))
@@ -186,7 +183,7 @@ if len(fh) >= 4:  # steady-state check: the column stops dilating
     print(f"[{SCENE}] steady-state check: mean fill height {h1:.4g} (first half) vs {h2:.4g} (second half) "
           f"of the steady-state samples" + ("  WARNING: still dilating (> 0.5 d_p); raise strainSteady/strainEnd"
                                            if abs(h2 - h1) > 0.5 else ""))
-for path, strain, height, sa in S["states"]:
+for path, strain, height, sa in STATES.states:
     print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  fill height = {height:.3f}  Sa = {sa:.3e}")
 scene.report_cost(SCENE, WALL)
 sys.exit(0)

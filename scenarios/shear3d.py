@@ -143,7 +143,8 @@ O.engines = engines([PyRunner(command="stage()", iterPeriod=PERIOD, label="stage
 os.makedirs(t.outdir, exist_ok=True)
 tag = f"{SCENE}-{Lx:g}x{t.Ly:g}x{Lz:.3g}-seed{int(t.seed)}"
 phase = ["compress"]
-S = dict(t0=None, x0=None, next=t.strainSteady, k=0, nextReport=0.0, states=[], samples=[])
+STATES = stop.StrainSchedule(t.strainSteady, t.strainEvery, t.strainEnd)  # states in steady state
+S = dict(t0=None, x0=None, nextReport=0.0, samples=[])
 
 print(f"[{SCENE}] N = {n} grains, cell {Lx:g} x {cellY:.3g} x {Lz:.4g}, initial gap {h0:.3f}, target gap "
       f"{hTarget:.4f} (phi = {t.phi:g}), wall spheres = {len(bot.members) + len(top.members)}, "
@@ -222,10 +223,10 @@ def stage_work():
         S["nextReport"] += t.reportDt
         progress.report(SCENE, phase[0], tm, O.iter, ke, stress=syy, overlap=grd.largest_overlap,
                         strain=strain, sa=sa if sa is not None and math.isfinite(sa) else None)
-    if phase[0] == "shear" and strain >= S["next"] - 1e-9:
+    if phase[0] == "shear" and STATES.due(strain):
         vt = tuple(O.bodies[top.clump].state.vel)
         vb = tuple(O.bodies[bot.clump].state.vel)
-        path = os.path.join(t.outdir, f"{tag}-{S['k']:03d}.npz")
+        path = os.path.join(t.outdir, f"{tag}-{STATES.k:03d}.npz")
         export_state(path, SCENE, P, perc_axes=(1,), dim=3, periodic=(True, False, True),
                      extra_meta=dict(max_overlap=grd.largest_overlap, strain=strain, gammadot=gd, wall_velocity=t.Vw,
                                      top_wall_velocity=vt, bottom_wall_velocity=vb,
@@ -233,11 +234,7 @@ def stage_work():
                                      mu_eff=sxy / syy if syy > 0 else None, gap=h,
                                      phi=vol / (AREA * h), ke_per_grain=ke, n_grains=n,
                                      e_n_pair=cp.restitution(0.5), contact=cp.as_dict()))
-        S["states"].append((path, strain, syy, sxy, sa))
-        S["k"] += 1
-        S["next"] += t.strainEvery
-        if S["next"] > t.strainEnd + 1e-9:
-            O.pause()
+        STATES.saved((path, strain, syy, sxy, sa))
 
 
 WALL = scene.run(LIMIT)
@@ -246,7 +243,7 @@ ss = np.array(S["samples"]) if S["samples"] else np.full((1, 2), np.nan)
 syy_m, sxy_m = float(np.mean(ss[:, 0])), float(np.mean(ss[:, 1]))
 gd = 2.0 * t.Vw / S["h"]
 sa = progress.savage(gd, syy_m, dim=3)
-print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, strain = {S['states'][-1][1]:.3f}, "
+print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, strain = {STATES.states[-1][1]:.3f}, "
       f"steady state (strain >= {t.strainSteady:g}): sigma_yy = {syy_m:.4g}, sigma_xy = {sxy_m:.4g}, "
       f"mu_eff = {sxy_m / syy_m:.3f}, gammadot = {gd:.4g}, Sa = {sa:.3e}, I = {math.sqrt(sa):.3e}")
 if len(ss) >= 4:  # steady-state check: the two halves of the steady-state samples
@@ -254,7 +251,7 @@ if len(ss) >= 4:  # steady-state check: the two halves of the steady-state sampl
     drift = abs(h2 - h1) / max(abs(h1), abs(h2), 1e-300)
     print(f"[{SCENE}] steady-state check: mean sigma_yy {h1:.4g} (first half) vs {h2:.4g} (second half), "
           f"relative change {drift:.2f}" + ("  WARNING: not steady (> 0.2); raise strainSteady/strainEnd" if drift > 0.2 else ""))
-for path, strain, syy, sxy, sa in S["states"]:
+for path, strain, syy, sxy, sa in STATES.states:
     print(f"[{SCENE}] state: {path}  strain = {strain:.3f}  sigma_yy = {syy:.4g}  Sa = {sa:.3e}")
 scene.report_cost(SCENE, WALL)
 sys.exit(0)

@@ -83,3 +83,33 @@ def ke_parts(ids):
             rat += a + r
     n = len(ids)
     return tr / n, ro / n, rat / n
+
+
+class StrainSchedule:
+    """States in steady state: one every ``every`` of strain from ``first`` up to ``end``.
+
+    :meth:`due` says whether the strain has reached the next state (to 1e-9);
+    :meth:`saved` records a written state and pauses the simulation after
+    the last one. :attr:`k` is the index of the next state (file names).
+    """
+
+    def __init__(self, first: float, every: float, end: float):
+        self.next, self.every, self.end = first, every, end
+        self.states = []
+
+    @property
+    def k(self) -> int:
+        """Number of states recorded so far (index of the next one)."""
+        return len(self.states)
+
+    def due(self, strain: float) -> bool:
+        """True when ``strain`` has reached the next state's strain."""
+        return strain >= self.next - 1e-9
+
+    def saved(self, entry) -> None:
+        """Record ``entry`` for the state just written; pause after the last state (strain > end)."""
+        from yade import O
+        self.states.append(entry)
+        self.next += self.every
+        if self.next > self.end + 1e-9:
+            O.pause()
