@@ -121,26 +121,25 @@ def _seed_fraction(text):
     return v
 
 
-def _positive_int(text):
+def _int_at_least(text, low, expected):
+    """int(text) if it is >= low, else ArgumentTypeError "must be <expected>, got 'text'"."""
     try:
         v = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+        v = None
+    if v is None or v < low:
+        raise argparse.ArgumentTypeError(f"must be {expected}, got {text!r}")
     return v
+
+
+def _positive_int(text):
+    return _int_at_least(text, 1, "a positive integer")
 
 
 def _int_or_all(text):
     if text == "all":
         return "all"
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0 or 'all', got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0 or 'all', got {text!r}")
-    return v
+    return _int_at_least(text, 0, "an integer >= 0 or 'all'")
 
 
 def _check_files(paths, what="state file"):
