@@ -189,15 +189,20 @@ def _system_size(ens):
     return float(np.mean(vals)), vals
 
 
-def cmd_analyze(args):
+def _ensemble_analysis(args, **extra):
+    """EnsembleAnalysis set up from the options that ``ensemble_options`` adds (see build_parser)."""
     from .ensemble import EnsembleAnalysis
 
+    return EnsembleAnalysis(r=_r_grid(args.r_step), seed_fraction=args.seed_fraction, seed=args.seed,
+                            jobs=args.jobs, clusters=not args.no_clusters,
+                            spanning_sample=args.spanning_sample, **extra)
+
+
+def cmd_analyze(args):
     _check_files(args.states)
     _check_outdir(args.out)
     t0 = time.perf_counter()
-    ens = EnsembleAnalysis(r=_r_grid(args.r_step), seed_fraction=args.seed_fraction, seed=args.seed,
-                           jobs=args.jobs, clusters=not args.no_clusters,
-                           spanning_sample=args.spanning_sample, weight=args.weight).compute(args.states)
+    ens = _ensemble_analysis(args, weight=args.weight).compute(args.states)
     out = _outdir(args.out)
     figures = _write_ensemble(out, ens, args.prog)
     L, L_values = _system_size(ens)
@@ -215,7 +220,6 @@ def cmd_analyze(args):
 
 
 def cmd_rgg(args):
-    from .ensemble import EnsembleAnalysis
     from .rgg import random_geometric_graph, rgg_count
 
     if not (math.isfinite(args.size) and args.size > 2):
@@ -233,9 +237,7 @@ def cmd_rgg(args):
     else:
         sources = [functools.partial(random_geometric_graph, args.size, seed=s, rho=args.rho, k_mean=args.k_mean)
                    for s in seeds]
-    ens = EnsembleAnalysis(r=_r_grid(args.r_step), seed_fraction=args.seed_fraction, seed=args.seed,
-                           jobs=args.jobs, clusters=not args.no_clusters,
-                           spanning_sample=args.spanning_sample).compute(sources, names=names)
+    ens = _ensemble_analysis(args).compute(sources, names=names)
     figures = _write_ensemble(out, ens, args.prog)
     write_run_json(out, [], L=args.size, L_source="--size", n_states=ens.n_states, n_used=ens.n_used,
                    n_skipped=len(ens.skipped), n_nonperc=ens.n_nonperc, seeds=[seeds[0], seeds[-1]],
@@ -475,7 +477,7 @@ def build_parser():
     p.add_argument("--version", action="version", version=f"granperc {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    def ensemble_options(q):
+    def ensemble_options(q):  # read by _ensemble_analysis
         q.add_argument("--r-step", type=float, default=0.01, help="step of the linearity grid over [0, 1] (default 0.01)")
         q.add_argument("--seed-fraction", type=_seed_fraction, default=0.1,
                        help="fraction of directed contacts used as cluster seeds, or 'all' (default 0.1)")
