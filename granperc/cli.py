@@ -448,20 +448,27 @@ def cmd_info(args):
 
 
 def cmd_demo(args):
-    """RGG ensembles at three small sizes, then finite-size scaling of them."""
+    """RGG ensembles at three small sizes, then finite-size scaling of them.
+
+    Each step is the 'rgg' or 'fss' command with that command's defaults
+    (parsed by the same parser), except --n-boot 200.
+    """
     out = _outdir(args.out)
+    parser = build_parser()
+
+    def step(*argv):
+        ns = parser.parse_args([str(a) for a in argv])
+        ns.prog = args.prog
+        return ns
+
     dirs = []
     for L in args.sizes:
         d = os.path.join(out, f"rgg_L{L:g}")
-        ns = argparse.Namespace(size=float(L), count=args.count, seed=args.seed, out=d, jobs=args.jobs,
-                                save_states=False, seed_fraction=0.1, r_step=0.01, no_clusters=False,
-                                spanning_sample=SPANNING_SAMPLE_DEFAULT, rho=0.6363, k_mean=6.0, prog=args.prog)
-        cmd_rgg(ns)
+        cmd_rgg(step("rgg", f"--size={float(L)!r}", f"--count={args.count}", f"--seed={args.seed}",
+                     f"--out={d}", f"--jobs={args.jobs}"))
         dirs.append(d)
-    ns = argparse.Namespace(dirs=dirs, out=os.path.join(out, "fss"), conf=0.95, n_boot=200, seed=args.seed,
-                            prog=args.prog)
     try:
-        cmd_fss(ns)
+        cmd_fss(step("fss", f"--out={os.path.join(out, 'fss')}", "--n-boot=200", f"--seed={args.seed}", "--", *dirs))
     except GranpercError as exc:  # tiny ensembles: say why, keep the per-size results
         _warn(args.prog, f"fss: {_one_line(exc)} (try more graphs, --count, or larger --sizes)")
     write_run_json(out, [], sizes=list(args.sizes), count=args.count, outputs=dirs + [os.path.join(out, "fss")])
