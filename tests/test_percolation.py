@@ -272,3 +272,28 @@ def test_fast_path_equals_stored_graph_and_full_search_on_rggs():
             assert 0.3 < p.r_span[ax] < 0.9
         assert p.r_span_max == max(p.r_span.values())
         assert np.array_equal(p.percolates, p.r <= p.r_span_max + 1e-9)
+
+
+def test_heap_helpers_pop_in_decreasing_order_binary_and_4ary():
+    from granperc.kernels import heap_pop, heap_push
+
+    vals = np.random.default_rng(5).integers(0, 40, size=300).astype(float)  # many ties
+    for arity in (2, 4):
+        hv, hn = np.empty(len(vals) + 1), np.empty(len(vals) + 1, dtype=np.int64)
+        size, got = 0, []
+        for i, v in enumerate(vals[:200]):
+            size = heap_push(hv, hn, size, v, i, arity)
+        for _ in range(50):  # interleave pops and pushes
+            val, node, size = heap_pop(hv, hn, size, arity)
+            got.append((val, node))
+        for i, v in enumerate(vals[200:], start=200):
+            size = heap_push(hv, hn, size, v, i, arity)
+        while size:
+            val, node, size = heap_pop(hv, hn, size, arity)
+            got.append((val, node))
+        assert len(got) == 300 and sorted(n for _, n in got) == list(range(300))
+        assert all(vals[n] == v for v, n in got)  # each node keeps its value
+        first = [v for v, _ in got[:50]]
+        assert first == sorted(vals[:200], reverse=True)[:50]
+        rest = [v for v, _ in got[50:]]
+        assert rest == sorted(rest, reverse=True)
