@@ -173,14 +173,26 @@ def read_table_line(name, line=0):
     return {h: ast.literal_eval(v) for h, v in zip(head, vals) if h != "description"}
 
 
+def paper_check_run(name, tmp_path, max_steps, **expect):
+    """Run line 0 of scenarios/NAME.table as a check run of ``max_steps`` steps; return its stdout.
+
+    The table must hold the published contact model (kn, dtDiv) and the
+    values ``expect``; the run must exit 0 after a check-run stop.
+    """
+    params = read_table_line(name)
+    assert params["kn"] == 1.336e5 and params["dtDiv"] == 50.0
+    for k, v in expect.items():
+        assert params[k] == v, k
+    params.update(outdir=str(tmp_path), maxSteps=max_steps)
+    res = run_scene(name, params, tmp_path, timeout=600)
+    assert res.returncode == 0, res.stdout[-3000:]
+    assert "check run: stopped at step" in res.stdout
+    return res.stdout
+
+
 @pytest.mark.slow
 @pytest.mark.yade
 @pytest.mark.parametrize("name", ["shear3d", "column3d"])
 def test_paper_table_starts(name, tmp_path):
     """The paper-scale table builds its scene and runs 3000 steps (check run, not to the end)."""
-    params = read_table_line(name)
-    assert params["kn"] == 1.336e5 and params["dtDiv"] == 50.0
-    params.update(outdir=str(tmp_path), maxSteps=3000)
-    res = run_scene(name, params, tmp_path, timeout=600)
-    assert res.returncode == 0, res.stdout[-3000:]
-    assert "check run: stopped at step" in res.stdout
+    paper_check_run(name, tmp_path, 3000)

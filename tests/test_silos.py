@@ -197,14 +197,10 @@ def test_silo_bad_geometry_fails_fast(tmp_path):
 @pytest.mark.parametrize("name", ["silo2d", "silo3d"])
 def test_paper_table_starts(name, tmp_path):
     """The paper-scale table builds its silo and runs 3000 steps (check run, not to the end)."""
-    from test_scenes_3d import read_table_line
-    params = read_table_line(name)
-    assert params["kn"] == 1.336e5 and params["pourFraction"] == 0.01
-    params.update(outdir=str(tmp_path), maxSteps=8000)  # two pours (stage runner every 4099 steps)
-    res = run_scene(name, params, tmp_path, timeout=600)
-    assert res.returncode == 0, res.stdout[-3000:]
     import re
-    m = re.search(r"check run: stopped at step (\d+) .* grains = (\d+)", res.stdout)
+    from test_scenes_3d import paper_check_run
+    out = paper_check_run(name, tmp_path, 8000, pourFraction=0.01)  # two pours (stage runner every 4099 steps)
+    m = re.search(r"check run: stopped at step (\d+) .* grains = (\d+)", out)
     assert m and int(m.group(1)) >= 8000
     # one region at fraction 0.01: ~82 grains in 2D (40 x 163), ~810 in 3D (20 x 25 x 88)
     assert int(m.group(2)) > (40 if name == "silo2d" else 400)
