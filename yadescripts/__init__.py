@@ -16,7 +16,10 @@ One idea per module; scenes (``scenarios/*.py``) combine them:
 * :mod:`.export` -- granperc states from the running scene, positions and
   contacts of the same step;
 * :mod:`.progress` -- progress lines (and the Savage number);
-* :mod:`.rain`, :mod:`.silo` -- raining insertion and silo geometry (3D and silo scenes).
+* :mod:`.rain`, :mod:`.silo` -- raining insertion, silo geometry and the pour -> settle
+  stages (:class:`.silo.SiloFill`) of silo2d, silo3d and column3d;
+* :mod:`.channel` -- the 2D channel periodic along x between two walls (uniaxial2d, shear2d);
+* :mod:`.scene` -- the ``maxSteps`` step limit, the run with its exit statuses, the cost line.
 
 Importing this package does not import yade; the YADE-dependent functions
 import it when called.
