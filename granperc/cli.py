@@ -27,7 +27,7 @@ import numpy as np
 
 from ._version import __version__
 from .errors import GranpercError
-from .state import _json_default  # numpy scalars/arrays in JSON, as in state files' meta
+from .state import json_default  # numpy scalars/arrays in JSON, as in state files' meta
 
 #: Default --spanning-sample; equal to granperc.clusters.SPANNING_SAMPLE_DEFAULT
 #: (tested), repeated so that the CLI starts without importing numba.
@@ -82,7 +82,7 @@ def write_run_json(outdir, inputs=(), **extra):
     info.update(extra)
     path = os.path.join(outdir, "run.json")
     with open(path, "w") as fh:
-        json.dump(info, fh, indent=2, sort_keys=False, default=_json_default)
+        json.dump(info, fh, indent=2, sort_keys=False, default=json_default)
         fh.write("\n")
     return path
 
@@ -441,7 +441,7 @@ def cmd_info(args):
                                    f"{int(np.count_nonzero(st.wall == k))} particles)"
                                    for k, w in enumerate(st.walls)) or "none"),
         f"dfn        {'yes' if st.dfn is not None else 'no'}; force {'yes' if st.force is not None else 'no'}",
-        "meta       " + json.dumps(st.meta, sort_keys=True, default=_json_default)[:2000],
+        "meta       " + json.dumps(st.meta, sort_keys=True, default=json_default)[:2000],
     ]
     print("\n".join(lines))
     return 0

@@ -365,7 +365,7 @@ class State:
         meta = dict(self.meta)
         meta.setdefault("granperc_version", __version__)
         try:
-            meta_json = json.dumps(meta, sort_keys=True, default=_json_default)
+            meta_json = json.dumps(meta, sort_keys=True, default=json_default)
         except TypeError as exc:
             raise StateError(f"meta: not JSON-serialisable ({exc})") from None
         arrays = dict(
@@ -492,7 +492,8 @@ def _check_shape(arr, shape, name):
         raise StateError(f"{name}: expected shape {tuple(shape)}, got {got}")
 
 
-def _json_default(o):
+def json_default(o):
+    """``json.dumps`` default: numpy scalars and arrays as plain Python values."""
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):
