@@ -495,7 +495,7 @@ def acceptance_summary(an, fss):
         return []
     out = ["## Acceptance summary", "", "| criterion (issue 2) | measured | |", "|---|---|---|"]
     out += [f"| {c} | {m} | {'met' if ok else '**NOT met**'} |" for c, m, ok in rows]
-    out += ["", "Times on the shared, loaded 2-core machine (load averages above); see each section.", ""]
+    out += ["", "Times on the shared 2-core machine (load averages in each section).", ""]
     return out
 
 
@@ -542,8 +542,8 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
     L += ["Made by `/usr/bin/python3 benchmarks/analysis.py` (parts a-d) and "
           "`/usr/bin/python3 benchmarks/rgg_fss.py` (RGG finite-size scaling); raw numbers in "
           "`benchmarks/results/*.json`. Times are wall-clock seconds (`time.perf_counter`). "
-          "**The machine is shared**: other engineers' tests and YADE runs were running at the "
-          "same time (load averages below), so absolute times are pessimistic and noisy; the "
+          "**The machine is shared**: other engineers' tests and YADE runs may run at the same "
+          "time (the load averages of each run are given), so absolute times can be pessimistic and noisy; the "
           "fast/naive ratios are measured in one process, back to back, and are the robust numbers. "
           "Where given, 'CPU' is the process CPU time of the same call (`time.process_time`): for "
           "single-threaded code it is close to what the wall time would be on an idle machine. "
