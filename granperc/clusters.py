@@ -29,6 +29,8 @@ weighted by the exact number of spanning seeds (a stratified estimate).
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .errors import GranpercError, UndefinedError
@@ -40,6 +42,17 @@ from .percolation import boundary_note, spanning_threshold
 #: EnsembleAnalysis, the CLI's --spanning-sample). See docs/method.md for
 #: its measured error against "all".
 SPANNING_SAMPLE_DEFAULT = 64
+#: Seeds per block of the cluster search; blocks are fixed so that results do
+#: not depend on the number of threads.
+SEED_BLOCK = 2048
+
+
+def available_cores() -> int:
+    """Number of CPU cores this process may run on (``n_jobs="auto"``)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
 class SeededClusters:
@@ -66,10 +79,13 @@ class SeededClusters:
         Number of orientation bins over [0, 180) degrees for :attr:`P_cl`.
     weight : {"fn", "dfn"}
         Contact force when ``compute`` is given a state.
-    n_jobs : int >= 1
-        Threads for the cluster searches (seeds are dealt round-robin to
-        threads; the compiled search releases the GIL). Results do not
-        depend on it except for floating-point summation order.
+    n_jobs : int >= 1 or "auto"
+        Threads for the cluster searches (the compiled search releases the
+        GIL). "auto" (default): the cores this process may use
+        (``os.sched_getaffinity``). The seeds are cut into fixed blocks of
+        :data:`SEED_BLOCK` that do not depend on ``n_jobs`` and the block
+        sums are added in block order, so the results are bit-identical for
+        every ``n_jobs``.
 
     Results (properties, after :meth:`compute`) are listed below; ``r``
     (n_r,) float is the grid.
@@ -100,7 +116,7 @@ class SeededClusters:
     graph = Result("TripletGraph: the graph analysed.")
 
     def __init__(self, r=None, seed_fraction=0.1, seed=0, spanning_sample=SPANNING_SAMPLE_DEFAULT,
-                 n_theta=36, weight="fn", n_jobs=1):
+                 n_theta=36, weight="fn", n_jobs="auto"):
         self.r = check_r_grid(r)
         if isinstance(seed_fraction, str):
             if seed_fraction != "all":
@@ -126,8 +142,10 @@ class SeededClusters:
         except (TypeError, ValueError):
             raise GranpercError(f"seed: must be an integer, got {seed!r}") from None
         self.weight = weight
-        if not is_integer(n_jobs) or n_jobs < 1:
-            raise GranpercError(f"n_jobs: must be an integer >= 1, got {n_jobs!r}")
+        if n_jobs == "auto":
+            n_jobs = available_cores()
+        elif not is_integer(n_jobs) or n_jobs < 1:
+            raise GranpercError(f"n_jobs: must be an integer >= 1 or 'auto', got {n_jobs!r}")
         self.n_jobs = int(n_jobs)
 
     def compute(self, state_or_graph) -> "SeededClusters":
@@ -201,20 +219,25 @@ class SeededClusters:
         st = g.state
         args = (g.indptr, g.indices, ekey, len(self.r))
         tail = (g.src, g.dst, g.branch, st.pos, st.wall < 0, g.force, self.n_theta)
-        nj = min(self.n_jobs, len(seeds))
-        if nj <= 1:
-            return seed_clusters(*args, seeds, i_start, i_span, *tail)
-        from concurrent.futures import ThreadPoolExecutor
+        # fixed blocks (independent of n_jobs), summed in block order: the
+        # same bits for any number of threads
+        blocks = [slice(b, min(b + SEED_BLOCK, len(seeds))) for b in range(0, len(seeds), SEED_BLOCK)] or [slice(0, 0)]
 
-        blocks = [np.arange(b, len(seeds), nj) for b in range(nj)]
-        with ThreadPoolExecutor(max_workers=nj) as ex:
-            outs = list(ex.map(lambda idx: seed_clusters(*args, seeds[idx], i_start[idx], i_span[idx], *tail),
-                               blocks))
-        sizes = np.empty((len(seeds), len(self.r)), dtype=np.int32)
+        def run(sl):
+            return seed_clusters(*args, seeds[sl], i_start[sl], i_span[sl], *tail)
+
+        nj = min(self.n_jobs, len(blocks))
+        if nj <= 1:
+            outs = [run(sl) for sl in blocks]
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(max_workers=nj) as ex:
+                outs = list(ex.map(run, blocks))
+        sizes = np.concatenate([o[0] for o in outs], axis=0)
         acc = np.zeros_like(outs[0][1])
         pcl = np.zeros_like(outs[0][2])
-        for idx, (sz, a, p) in zip(blocks, outs):
-            sizes[idx] = sz
+        for _, a, p in outs:
             acc += a
             pcl += p
         return sizes, acc, pcl

@@ -59,7 +59,7 @@ def _resolve(source):
 
 
 def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight="fn",
-                spanning_sample=SPANNING_SAMPLE_DEFAULT) -> dict:
+                spanning_sample=SPANNING_SAMPLE_DEFAULT, threads="auto") -> dict:
     """Analyse one configuration; return a small, picklable dict of results.
 
     Keys: ``status`` ("ok", "nonperc" or "skipped"), ``note``, ``r_span``
@@ -94,7 +94,7 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
     if clusters:
         try:
             c = SeededClusters(r=r, seed_fraction=seed_fraction, seed=seed,
-                               spanning_sample=spanning_sample).compute(g)
+                               spanning_sample=spanning_sample, n_jobs=threads).compute(g)
             for k in ("S", "S_num", "S_den", "Fbar", "Rg", "N"):
                 out[k] = np.asarray(getattr(c, k), dtype=np.float64)
         except UndefinedError as exc:
@@ -201,6 +201,8 @@ class EnsembleAnalysis:
             raise GranpercError(f"ensemble: {len(names)} names for {len(sources)} states")
         kw = dict(r=self.r, seed_fraction=self.seed_fraction, clusters=self.clusters,
                   weight=self.weight, spanning_sample=self.spanning_sample)
+        # one process per state: threads inside a single process, never both
+        kw["threads"] = "auto" if self.jobs == 1 or len(sources) == 1 else 1
         tasks = [(i, s, dict(kw, seed=self.seed + i)) for i, s in enumerate(sources)]
         results: List[Optional[dict]] = [None] * len(tasks)
         bar = Progress(len(tasks), desc="states", enabled=self.progress)

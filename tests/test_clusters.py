@@ -145,15 +145,27 @@ def test_no_contacts():
         SeededClusters().compute(st2)
 
 
-def test_threads_give_the_same_result():
+def test_threads_give_the_same_result(monkeypatch):
+    import granperc.clusters as gc
+
     g = TripletGraph().compute(lattice(6, 5))
-    a = SeededClusters(r=R, seed_fraction="all", spanning_sample=5, seed=3).compute(g)
+    a = SeededClusters(r=R, seed_fraction="all", spanning_sample=5, seed=3, n_jobs=1).compute(g)
     b = SeededClusters(r=R, seed_fraction="all", spanning_sample=5, seed=3, n_jobs=3).compute(g)
     assert np.array_equal(a.sizes, b.sizes) and np.array_equal(a.S_num, b.S_num)
     assert np.allclose(a.Fbar, b.Fbar) and np.allclose(a.Rg, b.Rg) and np.allclose(a.N, b.N)
     assert np.allclose(a.P_cl, b.P_cl, equal_nan=True)
+    # with many blocks (small SEED_BLOCK) the threaded sums are bit-identical to one thread
+    monkeypatch.setattr(gc, "SEED_BLOCK", 7)
+    c1 = SeededClusters(r=R, seed_fraction="all", spanning_sample=5, seed=3, n_jobs=1).compute(g)
+    c4 = SeededClusters(r=R, seed_fraction="all", spanning_sample=5, seed=3, n_jobs=4).compute(g)
+    for name in ("sizes", "S_num", "S_den", "Fbar", "Rg", "N", "P_cl"):
+        assert np.array_equal(getattr(c1, name), getattr(c4, name), equal_nan=name != "sizes"), name
+    assert np.array_equal(c1.sizes, a.sizes)
+    assert SeededClusters().n_jobs == gc.available_cores() >= 1
     with pytest.raises(GranpercError, match="n_jobs"):
         SeededClusters(n_jobs=0)
+    with pytest.raises(GranpercError, match="n_jobs"):
+        SeededClusters(n_jobs="many")
 
 
 def test_small_fraction_gives_at_least_one_seed_and_accepts_graph():
