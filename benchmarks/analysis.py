@@ -154,7 +154,7 @@ def part_a(n, naive_seeds, repeat, quick):
     (g, p, c10), t10 = timed(lambda: fast_all(st, 0.1), repeat)
     (_, _, c100), t100 = timed(lambda: fast_all(st, "all"), repeat)
     _, t100_ns = timed(lambda: fast_all(st, "all", spanning_sample=0), repeat)
-    _, t100_j2 = timed(lambda: fast_all(st, "all", n_jobs=2), repeat)
+    _, t100_j2 = timed(lambda: fast_all(st, "all", n_jobs="auto"), repeat)  # the default: all cores
     _, t_graph = timed(lambda: TripletGraph().compute(st).indptr, repeat)  # CSR is built lazily
     _, t_perc = timed(lambda: Percolation().compute(TripletGraph().compute(st)), repeat)
     res.update({"cpu_" + k: CPU[id(v)] for k, v in (("t_fast10", t10), ("t_fast100", t100), ("t_fast100_nospan", t100_ns),
@@ -467,8 +467,8 @@ def acceptance_summary(an, fss):
                      f"{t:.2f} s wall" + (f", {np.median(cpu):.2f} s CPU" if cpu else ""), t <= 0.5))
         if a.get("t_fast100_jobs2"):
             t2 = float(np.median(a["t_fast100_jobs2"]))
-            rows.append(("(a) the same with `SeededClusters(n_jobs=2)` (the machine's 2 cores)", f"{t2:.2f} s wall",
-                         t2 <= 0.5))
+            rows.append(("(a) the same with the default `SeededClusters(n_jobs='auto')` (all cores: 2 here; "
+                         "bit-identical results)", f"{t2:.2f} s wall", t2 <= 0.5))
         rows.append(("(a) >= 1000x faster than naive at 10 % seeds", f"{a['ratio10']:.0f}x", a["ratio10"] >= 1000))
         same = a["P_mismatch"] == 0 and a["sizes_maxdiff"] == 0 and a["spanning_mismatch"] == 0 \
             and a.get("sizes_maxdiff_full_r", 0) == 0 and a.get("spanning_mismatch_full_r", 0) == 0 \
@@ -579,7 +579,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"| graph + exact P, r_span (all r) | {_fmt_t(a['t_graph_perc'], a.get('cpu_t_graph_perc'))} |",
               f"| fast, all r, 10 % seeds ({a['n_seeds10']}) | {_fmt_t(a['t_fast10'], a.get('cpu_t_fast10'))} |",
               f"| **fast, all r, 100 % seeds ({a['n_seeds100']})** | **{_fmt_t(a['t_fast100'], a.get('cpu_t_fast100'))}** |",
-              f"| fast, all r, 100 % seeds, `SeededClusters(n_jobs=2)` (2 threads on the 2 shared cores) | {_fmt_t(a['t_fast100_jobs2'], a.get('cpu_t_fast100_jobs2'))} |",
+              f"| fast, all r, 100 % seeds, default `SeededClusters(n_jobs='auto')` (2 threads on the 2 cores) | {_fmt_t(a['t_fast100_jobs2'], a.get('cpu_t_fast100_jobs2'))} |",
               f"| fast, all r, 100 % seeds, `spanning_sample=0` (no full search of spanning clusters: Fbar, N undefined below r_span) | {_fmt_t(a['t_fast100_nospan'], a.get('cpu_t_fast100_nospan'))} |",
               f"| fast clusters, 10 % seeds, `spanning_sample='all'` (exact Fbar, N) | {_fmt_t(a['t_fast10_exact_clusters'])} |",
               f"| naive P on the grid ({a['n_r']} BFS) | {a['t_naive_perc_grid']:.3g} s |",
@@ -600,10 +600,10 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
               f"- ratio naive/fast at 10 % seeds: **{a['ratio10']:.0f}x** (acceptance >= 1000x: "
               f"{'met' if ok_r else 'NOT met'}); at 100 % seeds {a['ratio100']:.0f}x; against the exact "
               f"(`spanning_sample='all'`) fast mode at 10 %: {a['ratio10_exact']:.0f}x.",
-              f"- fast all-r 100 %-seed analysis: median {np.median(a['t_fast100']):.3g} s per state "
-              f"(acceptance <= 0.5 s: {'met' if ok_t else 'NOT met'} on this shared machine)"
+              f"- fast all-r 100 %-seed analysis with one thread: median {np.median(a['t_fast100']):.3g} s per state "
+              f"(acceptance <= 0.5 s: {'met' if ok_t else 'NOT met'} with one thread)"
               + (f"; CPU time {np.median(a['cpu_t_fast100']):.3g} s with one thread, wall "
-                 f"{np.median(a['t_fast100_jobs2']):.3g} s with `n_jobs=2`; with `spanning_sample=0` "
+                 f"{np.median(a['t_fast100_jobs2']):.3g} s with the default `n_jobs='auto'` (2 threads, same bits); with `spanning_sample=0` "
                  f"(no full search of spanning clusters) still {np.median(a['cpu_t_fast100_nospan']):.3g} s CPU, "
                  "i.e. the pruned searches of the non-spanning levels alone cost that much."
                  if a.get("cpu_t_fast100") else "."),
