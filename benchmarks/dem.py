@@ -219,15 +219,17 @@ def write_doc(path, results, info):
              f"granperc {info['granperc']}")
     L.append(f"- command: `{info['command']}`")
     L.append("")
-    L.append("**The machine was shared with other jobs (3-4 other engineers' tests) while this was measured**, "
-             "so the numbers are lower bounds of what an idle machine gives, and the 2-thread/1-thread "
-             "ratio in particular is depressed: with 2 logical CPUs and other processes running, the "
-             "second thread often has no free core. Repeats were interleaved (1, 2, 1, 2, ... threads) "
-             "and the best repeat of each is reported. The CPU share column (CPU seconds of all threads / wall "
-             "seconds) tells how many cores a run actually got: a 2-thread run with a CPU share well below 2 "
-             f"(here at most {max([r.get('cpu_share', float('nan')) for r in results if r['threads'] > 1] or [float('nan')]):.2f}) "
-             "had its second thread starved, so its ratio measures the load of the machine, "
-             "not YADE's parallel scaling; rerun `benchmarks/dem.py` on an idle machine for that.\n")
+    share2 = max([r.get("cpu_share", float("nan")) for r in results if r["threads"] > 1] or [float("nan")])
+    load1 = float(info["load_before"][0]) if info.get("load_before") else float("nan")
+    L.append("Repeats were interleaved (1, 2, 1, 2, ... threads) and the best repeat of each is reported. "
+             "The CPU share column (CPU seconds of all threads / wall seconds) tells how many cores a run "
+             f"actually got (2-thread runs here: at most {share2:.2f}).")
+    if not (share2 >= 1.6) or load1 > 1.0:
+        L.append("**The machine was busy with other jobs while this was measured** (1-minute load "
+                 f"{load1:.2f} before): the numbers are lower bounds of what an idle machine gives, and a "
+                 "2-thread run whose CPU share is well below 2 had its second thread starved, so its ratio "
+                 "measures the load of the machine, not YADE's parallel scaling.")
+    L.append("")
     L.append("## Set-up\n")
     L.append("Dense jammed packings from `granperc.synthetic.jammed_packing` (polydisperse, d in [0.8, 1.2] d_p, "
              "between two particle walls, periodic along x (and z in 3D)), loaded into YADE with the "
