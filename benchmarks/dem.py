@@ -273,8 +273,8 @@ def write_doc(path, results, info):
     L.append("Linear extrapolation of the best 1-thread and 2-thread wall-time throughput (YADE's per-step "
              "work is O(N + M) and the contact number per grain of a dense packing does not depend on N). "
              "This is an upper estimate for a whole run: the dilute early stages of a compression or a silo "
-             "fill cost less per step (compare the scenes' body-steps per second below), and an idle core "
-             "would be faster than this shared one (CPU share above). The "
+             "fill cost less per step (compare the scenes' body-steps per second below). "
+             "The "
              "scenes also run a Python stage runner every `checkEvery` steps (guard, kinetic energy, "
              "controllers: one Python pass over the grains, O(N) like a step but once per checkEvery = "
              "100-1000 steps), which is not included here.\n")
