@@ -547,7 +547,9 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
           "fast/naive ratios are measured in one process, back to back, and are the robust numbers. "
           "Where given, 'CPU' is the process CPU time of the same call (`time.process_time`): for "
           "single-threaded code it is close to what the wall time would be on an idle machine. "
-          "No wall time is asserted in a test.", ""]
+          "No wall time is asserted in a test.", "",
+          "YADE (DEM) throughput, 2D and 3D, one and two threads: [dem-benchmark.md](dem-benchmark.md) "
+          "(`benchmarks/dem.py`).", ""]
     if quick:
         L += ["**QUICK RUN (small sizes): not the reference numbers.**", ""]
     info = (analysis or fss or {}).get("machine", {})
