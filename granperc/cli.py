@@ -447,6 +447,34 @@ def cmd_info(args):
     return 0
 
 
+def cmd_packing(args):
+    """Solid fraction and coordination (rattlers excluded) of each state, then mean and spread."""
+    import pandas as pd
+
+    from .packing import PackingStats
+
+    ps = PackingStats(min_contacts=args.min_contacts)
+    rows = []
+    for path in args.states:
+        row = {"state": path}
+        row.update(ps.compute(path).as_dict())
+        rows.append(row)
+    df = pd.DataFrame(rows, columns=["state", "n_grains", "fraction", "z", "z_all", "rattler_fraction"])
+    num = df.drop(columns="state")
+    summary = pd.DataFrame({"mean": num.mean(), "sd": num.std(ddof=1), "se": num.std(ddof=1) / np.sqrt(len(df))})
+    if args.out:
+        out = _outdir(args.out)
+        df.to_csv(os.path.join(out, "packing.csv"), index=False)
+        summary.to_csv(os.path.join(out, "packing_summary.csv"), index_label="quantity")
+        write_run_json(out, inputs=args.states, min_contacts=args.min_contacts)
+    with pd.option_context("display.width", 200, "display.max_colwidth", 60):
+        print(df.to_string(index=False))
+        print(f"\n{len(df)} state(s); mean, sample standard deviation and standard error "
+              f"(rattlers: < {args.min_contacts} force-bearing contacts):")
+        print(summary.to_string(float_format=lambda v: f"{v:.4g}"))
+    return 0
+
+
 def cmd_demo(args):
     """RGG ensembles at three small sizes, then finite-size scaling of them.
 
@@ -566,6 +594,17 @@ def build_parser():
                        description="Print counts, walls, box, periodic axes and metadata of a state.")
     q.add_argument("state", metavar="STATE")
     q.set_defaults(func=cmd_info)
+
+    q = sub.add_parser("packing", help="solid fraction and coordination (rattlers excluded) of states",
+                       description="Area (2D) or volume (3D) fraction between the walls and mean coordination "
+                       "number of the non-rattler grains (rattlers removed iteratively), per state and as "
+                       "mean, standard deviation and standard error (granperc.packing, docs/method.md).")
+    q.add_argument("states", nargs="+", metavar="STATE", help="state files (.npz)")
+    q.add_argument("-o", "--out", default=None, metavar="DIR",
+                   help="also write DIR/packing.csv, DIR/packing_summary.csv and DIR/run.json")
+    q.add_argument("--min-contacts", type=_positive_int, default=2,
+                   help="a grain with fewer force-bearing contacts is a rattler (default 2, frictional)")
+    q.set_defaults(func=cmd_packing)
 
     q = sub.add_parser("demo", help="a small end-to-end run (RGG ensembles + finite-size scaling)",
                        description="Random geometric graphs at a few small sizes through 'rgg' and 'fss' "

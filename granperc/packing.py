@@ -1,0 +1,145 @@
+"""Packing statistics of a state: solid fraction and mean coordination without rattlers.
+
+``PackingStats(min_contacts=2).compute(state)`` gives the area (2D) or volume
+(3D) fraction of the grains in the domain, and the mean coordination number
+of the load-bearing grains, rattlers removed.
+
+Definitions (documented in docs/method.md, "Packing statistics"):
+
+* **Domain.** Along a periodic axis, the period. Along a walled side, the
+  inner face of the wall (for the low wall: the largest ``pos + radius`` of its
+  particles along the axis; for the high wall: the smallest ``pos - radius``).
+  Along a wall-less, non-periodic side, the box bound (a silo's free surface
+  is the highest grain centre, so the fraction there is a slight
+  underestimate of the bulk value). In 2D the fraction is an area fraction of
+  disks of the grains' radii; in 3D a volume fraction of spheres.
+* **Rattlers.** Force-bearing contacts are those with ``fn > 0`` (wall-wall
+  contacts never count). A grain with fewer than ``min_contacts``
+  force-bearing contacts is a rattler; removing it can make its neighbours
+  rattlers, so the removal is repeated until no grain changes (O(M) per
+  pass). The default ``min_contacts = 2`` is the smallest number of contacts
+  a frictional grain can be in equilibrium with; frictionless packings use
+  ``dim + 1``.
+* **Coordination.** Z = (number of contact ends on non-rattler grains, from
+  contacts with other non-rattlers or with wall particles) / (number of
+  non-rattler grains). ``Z_all`` is the same over every grain and every
+  force-bearing contact, rattlers included.
+
+Complexity O(N + M x passes); the number of passes is small (< 10 in practice).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import GranpercError, UndefinedError
+from .graph import NotComputedError
+from .state import coerce_state
+
+
+class PackingStats:
+    """Solid fraction and mean coordination number (rattlers excluded) of one state.
+
+    Parameters
+    ----------
+    min_contacts : int
+        A grain with fewer force-bearing contacts than this is a rattler
+        (default 2, frictional grains).
+    """
+
+    def __init__(self, min_contacts: int = 2):
+        if isinstance(min_contacts, bool) or not isinstance(min_contacts, (int, np.integer)) or min_contacts < 1:
+            raise GranpercError(f"min_contacts: must be an integer >= 1, got {min_contacts!r}")
+        self.min_contacts = int(min_contacts)
+        self._done = False
+
+    def compute(self, state) -> "PackingStats":
+        """Compute the statistics of ``state`` (State or path); return self."""
+        st = coerce_state(state)
+        grain = st.wall < 0
+        if not grain.any():
+            raise UndefinedError("packing statistics: the state has no grains")
+        self._fraction, self._domain = _solid_fraction(st, grain)
+        ci = st.contact_index() if st.n_contacts else np.zeros((0, 2), dtype=np.int64)
+        keep = st.fn > 0 if st.n_contacts else np.zeros(0, dtype=bool)
+        keep &= ~(~grain[ci[:, 0]] & ~grain[ci[:, 1]])  # wall-wall pairs are not contacts
+        a, b = ci[keep, 0], ci[keep, 1]
+        n = st.n_particles
+        # Z over all grains, rattlers included
+        ends = np.bincount(a, minlength=n) + np.bincount(b, minlength=n)
+        self._z_all = float(ends[grain].sum() / grain.sum())
+        # iterative rattler removal
+        active = grain.copy()
+        while True:
+            live = (active[a] | ~grain[a]) & (active[b] | ~grain[b])  # both ends alive (walls always alive)
+            deg = np.bincount(a[live], minlength=n) + np.bincount(b[live], minlength=n)
+            new = active & (deg >= self.min_contacts)
+            if np.array_equal(new, active):
+                break
+            active = new
+        self._rattler = grain & ~active
+        n_active = int(active.sum())
+        self._z = float(deg[active].sum() / n_active) if n_active else float("nan")
+        self._n_grains = int(grain.sum())
+        self._done = True
+        return self
+
+    def _get(self, name):
+        if not self._done:
+            raise NotComputedError(f"PackingStats.{name}: call compute() first")
+        return getattr(self, "_" + name)
+
+    @property
+    def fraction(self) -> float:
+        """float: area (2D) or volume (3D) fraction of the grains in the domain."""
+        return self._get("fraction")
+
+    @property
+    def domain(self) -> np.ndarray:
+        """(dim, 2) float: low and high bounds of the domain along each axis."""
+        return self._get("domain")
+
+    @property
+    def z(self) -> float:
+        """float: mean coordination number of the non-rattler grains (NaN if all rattle)."""
+        return self._get("z")
+
+    @property
+    def z_all(self) -> float:
+        """float: mean number of force-bearing contacts per grain, rattlers included."""
+        return self._get("z_all")
+
+    @property
+    def rattler(self) -> np.ndarray:
+        """(N,) bool: True for grains removed as rattlers."""
+        return self._get("rattler")
+
+    @property
+    def rattler_fraction(self) -> float:
+        """float: fraction of the grains that are rattlers."""
+        return float(self._get("rattler").sum() / self._get("n_grains"))
+
+    def as_dict(self) -> dict:
+        """The scalar results, for tables."""
+        return dict(fraction=self.fraction, z=self.z, z_all=self.z_all,
+                    rattler_fraction=self.rattler_fraction, n_grains=self._get("n_grains"))
+
+
+def _solid_fraction(st, grain):
+    dim = st.dim
+    dom = np.empty((dim, 2))
+    for ax in range(dim):
+        for k, side in enumerate((-1, 1)):
+            w = st.wall_of_side(ax, side)
+            if st.periodic[ax] or w is None:
+                dom[ax, k] = st.box_lo[ax] if side < 0 else st.box_hi[ax]
+            else:
+                sel = st.wall == w
+                face = st.pos[sel, ax] + side * -1 * st.radius[sel]
+                dom[ax, k] = face.max() if side < 0 else face.min()
+    size = dom[:, 1] - dom[:, 0]
+    if np.any(size <= 0):
+        raise UndefinedError(f"packing statistics: empty domain between the walls (sizes {size.tolist()})")
+    r = st.radius[grain]
+    solid = np.sum(np.pi * r ** 2) if dim == 2 else np.sum(4.0 / 3.0 * np.pi * r ** 3)
+    return float(solid / np.prod(size)), dom
