@@ -63,6 +63,7 @@ DEFAULTS = dict(
     outdir="out/iso2d",
 )
 DEFAULTS["kn"] = 2e4       # shortcut: softer than the published 1.336e5
+DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution at the softer kn
 DEFAULTS["dtDiv"] = 25.0   # shortcut: published 50
 
 t, P = read_params(SCENE, DEFAULTS, checks=(

@@ -27,6 +27,7 @@ Seed ensemble::
 
 Units d_p = m_p = g = 1. Exit 0 on success; 2 bad parameters/geometry; 3 run failure.
 """
+import math
 import os
 import sys
 
@@ -58,6 +59,7 @@ DEFAULTS = dict(
     outdir="out/pointforce2d",
 )
 DEFAULTS["kn"] = 2e4
+DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution at the softer kn
 DEFAULTS["dtDiv"] = 25.0
 
 t, P = read_params(SCENE, DEFAULTS, checks=(

@@ -65,6 +65,7 @@ DEFAULTS = dict(
     outdir="out/uniaxial2d",
 )
 DEFAULTS["kn"] = 2e4
+DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution at the softer kn
 DEFAULTS["dtDiv"] = 25.0
 
 t, P = read_params(SCENE, DEFAULTS, checks=(

@@ -116,13 +116,28 @@ def test_pointforce2d(tmp_path):
     k = int(np.flatnonzero(st.ids == tid)[0])
     assert abs(st.pos[k, 0] - 4.0) <= 1.0 + 1e-9
     assert st.pos[k, 1] + st.radius[k] > st.box_hi[1] - 1.5
-    # vertical balance of the loaded grain: its contacts carry the extra m_p g
+    # static balance of the loaded grain from the exported contact forces (normal and tangential:
+    # -fn n + ft on the first particle of a pair): its contacts carry its weight before the point
+    # force, and its weight plus the extra m_p g after it
     ci = st.contact_index()
+    assert (ci == k).any(axis=1).any()
+    kb = int(np.flatnonzero(before.ids == tid)[0])
+    assert contact_force_on(st, k)[1] == pytest.approx(st.mass[k] + 1.0, rel=0.05)
+    assert contact_force_on(before, kb)[1] == pytest.approx(before.mass[kb], rel=0.05)
+    # the normal-force changes of its contacts point the same way: most of the extra load
     b = st.branch_vectors(ci)
     n = b / np.linalg.norm(b, axis=1)[:, None]
     mine = (ci == k).any(axis=1)
-    assert mine.any()
-    assert np.sum(st.dfn[mine] * np.abs(n[mine, 1])) == pytest.approx(1.0, rel=0.2)
+    assert 0.5 < np.sum(st.dfn[mine] * np.abs(n[mine, 1])) < 1.5
+
+
+def contact_force_on(st, k):
+    """Total contact force on particle row k from the state's fn, ft and branch vectors."""
+    ci = st.contact_index()
+    b = st.branch_vectors(ci)
+    n = b / np.linalg.norm(b, axis=1)[:, None]
+    f_first = -st.fn[:, None] * n + st.ft          # force on the first particle of each pair
+    return f_first[ci[:, 0] == k].sum(axis=0) - f_first[ci[:, 1] == k].sum(axis=0)
 
 
 @needs_yade
