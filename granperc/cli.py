@@ -297,12 +297,12 @@ def cmd_fss(args):
     return 0
 
 
-def _force_one(path, F):
+def _force_one(path, F, weight="fn"):
     from .forceperc import ForcePercolation
     from .errors import UndefinedError
 
     try:
-        fp = ForcePercolation(F=F).compute(path)
+        fp = ForcePercolation(F=F, weight=weight).compute(path)
     except UndefinedError as exc:
         return path, None, None, str(exc)
     return path, fp.percolates.copy(), fp.r_m.copy(), ""
@@ -324,13 +324,14 @@ def cmd_force_perc(args):
     try:
         if args.jobs == 1 or len(args.states) == 1:
             for i, p in enumerate(args.states):
-                results[i] = _force_one(p, F)
+                results[i] = _force_one(p, F, args.weight)
                 bar.update()
         else:
             from concurrent.futures import ProcessPoolExecutor
 
             with ProcessPoolExecutor(max_workers=min(args.jobs, len(args.states))) as ex:
-                for i, res in enumerate(ex.map(_force_one, args.states, [F] * len(args.states))):
+                n = len(args.states)
+                for i, res in enumerate(ex.map(_force_one, args.states, [F] * n, [args.weight] * n)):
                     results[i] = res
                     bar.update()
     finally:
@@ -358,6 +359,7 @@ def cmd_force_perc(args):
     ax = plot.plot_force_percolation(F, table["P_F"], table["r_m"], P_F_se=table["P_F_se"], r_m_se=table["r_m_se"])
     plot.savefig(ax, os.path.join(out, "force_percolation.png"))
     write_run_json(out, args.states, n_states=len(results), n_used=n, F_max=args.F_max, F_step=args.F_step,
+                   weight=args.weight,
                    figures=["force_percolation.png"])
     print(f"force percolation of {n} of {len(results)} state(s) -> {out}/forceperc.csv")
     return 0
@@ -570,6 +572,8 @@ def build_parser():
     q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory")
     q.add_argument("--F-max", type=float, default=3.0, help="largest force cut (default 3)")
     q.add_argument("--F-step", type=float, default=0.05, help="force cut step (default 0.05)")
+    q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
+                   help="contact force: fn, or dfn (point-force states: contacts with dfn > 0, cut in units of <dfn>)")
     q.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
     q.set_defaults(func=cmd_force_perc)
 

@@ -8,12 +8,20 @@ wall particle as its middle particle j) and wall-wall contacts are not
 contacts. This is the graph of Krishnaraj & Nott, Phys. Rev. Lett. 124,
 198002 (2020); G(r) keeps the edges with r_ab >= r.
 
-The build is pure numpy: directed contacts are sorted by their head
-particle, and every a = (i->j) is paired with the out-contacts of j by a
-vectorised ``np.repeat`` expansion. Cost O(N + C + T) time and memory for
-N particles, C contacts and T = sum_j deg(j)^2 candidate triplets (about
-z C for mean coordination z); there is no Python loop over contacts or
-triplets.
+The default build (``build="numba"``) is a compiled two-pass kernel
+(``kernels.directed_contacts``, ``kernels.triplet_csr``: count the triplets
+of each directed contact, then fill the CSR arrays, dropping r_ab < 0 on the
+fly). The reference build (``build="numpy"``) is pure numpy: directed
+contacts are sorted by their head particle, and every a = (i->j) is paired
+with the out-contacts of j by a vectorised ``np.repeat`` expansion; the
+tests check that both give the same edges and weights. Either way the cost
+is O(N + C + T) time and memory for N particles, C contacts and
+T = sum_j deg(j)^2 candidate triplets (about z C for mean coordination z),
+with no Python loop over contacts or triplets. The graph is kept as CSR
+arrays for the compiled searches; :meth:`TripletGraph.to_igraph` gives the
+same graph as a python-igraph ``Graph`` (built in one call, filtered by a
+mask), which the tests and the naive benchmark use as the independent
+cross-check.
 """
 
 from __future__ import annotations

@@ -420,8 +420,9 @@ def load_state(path: str | os.PathLike, validate: bool = True) -> State:
         raise StateError(f"{path}: no such file")
     try:
         data = np.load(path, allow_pickle=False)
-    except Exception as exc:  # zipfile / pickle / OSError
-        raise StateError(f"{path}: not a granperc state file (cannot read it as .npz: {exc})") from None
+    except Exception:  # zipfile / pickle / OSError: the file is not an .npz archive
+        size = os.path.getsize(path)
+        raise StateError(f"{path}: not a granperc state file (not an .npz archive; {size} bytes)") from None
     with data:
         if "format" not in data.files or str(data["format"]) != FORMAT_NAME:
             raise StateError(f"{path}: not a granperc state file (field 'format' missing or not {FORMAT_NAME!r})")

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from granperc.forceperc import ForcePercolation
 from granperc.lammps import write_lammps
 from granperc.percolation import Percolation
 from granperc.rgg import random_geometric_graph
@@ -166,6 +167,27 @@ def test_force_perc(files, tmp_path):
     assert t["P_F"][0] == 1 and t["r_m"][0] == pytest.approx(Percolation().compute(files["states"]["a"]).r_span_max)
     assert t["P_F"].iloc[-1] <= t["P_F"][0]
     assert (tmp_path / "fp" / "force_percolation.png").exists() and (tmp_path / "fp" / "run.json").exists()
+
+
+def test_force_perc_point_force_weight(files, tmp_path):
+    # dfn = fn on the contacts above half the median force, < 0 elsewhere: --weight dfn analyses the
+    # dfn > 0 subnetwork only, with cuts in units of its mean dfn
+    a = files["states"]["a"]
+    dfn = np.where(a.fn > 0.5 * np.median(a.fn), a.fn, -a.fn)
+    st = State.from_arrays(a.pos, a.radius, a.contacts, a.fn, dim=2, ids=a.ids, wall=a.wall, walls=a.walls,
+                           box_lo=a.box_lo, box_hi=a.box_hi, periodic=a.periodic, perc_axes=a.perc_axes, dfn=dfn)
+    path = st.save(tmp_path / "pf.npz")
+    p = granperc("force-perc", path, "-o", tmp_path / "fpd", "--weight", "dfn", "--F-max", 1, "--F-step", 0.5)
+    assert p.returncode == 0, p.stderr
+    fp = ForcePercolation(F=[0.0, 0.5, 1.0], weight="dfn").compute(st)
+    t = pd.read_csv(tmp_path / "fpd" / "forceperc.csv")
+    np.testing.assert_array_equal(t["P_F"].to_numpy(), fp.percolates.astype(float))
+    np.testing.assert_allclose(t["r_m"].to_numpy(), fp.r_m)
+    assert t["P_F"][0] == 1
+    # the dfn > 0 subnetwork is a part of the whole network: its best spanning path is no straighter
+    assert t["r_m"][0] <= Percolation().compute(a).r_span_max
+    assert json.load(open(tmp_path / "fpd" / "run.json"))["weight"] == "dfn"
+    assert granperc("force-perc", path, "-o", tmp_path / "x", "--weight", "bogus").returncode == 2
 
 
 def test_convert_and_info(files, tmp_path):
