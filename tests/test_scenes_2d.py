@@ -141,10 +141,9 @@ def contact_force_on(st, k):
 
 
 @needs_yade
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["iso2d", "uniaxial2d", "shear2d", "pointforce2d"])
 def test_paper_table_starts(tmp_path, name):
-    """The paper-scale table line runs (checked for 3000 steps, not to the end): ~10 s each."""
+    """The paper-scale table line runs (checked for 3000 steps, not to the end): ~5-10 s each."""
     from conftest import REPO, run_yade, write_table
     rows = [ln.split() for ln in open(os.path.join(REPO, "scenarios", name + ".table"))
             if ln.strip() and not ln.startswith("#")]

@@ -190,7 +190,6 @@ def paper_check_run(name, tmp_path, max_steps, **expect):
     return res.stdout
 
 
-@pytest.mark.slow
 @pytest.mark.yade
 @pytest.mark.parametrize("name", ["shear3d", "column3d"])
 def test_paper_table_starts(name, tmp_path):

@@ -192,7 +192,6 @@ def test_silo_bad_geometry_fails_fast(tmp_path):
     assert "pourFraction" in res.stdout
 
 
-@pytest.mark.slow
 @pytest.mark.yade
 @pytest.mark.parametrize("name", ["silo2d", "silo3d"])
 def test_paper_table_starts(name, tmp_path):
