@@ -51,7 +51,7 @@ from yade import O, PyRunner
 
 from yadescripts import progress, scene, stop
 from yadescripts.export import checkpoint, export_state
-from yadescripts.model import engines
+from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import contact_params, read_params
 from yadescripts.silo import SiloFill, silo_checks
 
@@ -77,9 +77,7 @@ DEFAULTS = dict(
     seed=1,
     outdir="out/column3d",
 )
-DEFAULTS["kn"] = 2e4                                  # shortcut: published 1.336e5
-DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution
-DEFAULTS["dtDiv"] = 25.0                              # shortcut: published 50
+DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
 t, P = read_params(SCENE, DEFAULTS, checks=silo_checks(3, (
     ("keSettle", lambda v: v > 0, "must be > 0"),

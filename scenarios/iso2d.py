@@ -41,7 +41,7 @@ from yade import O, PyRunner
 from yadescripts import guard, packing, progress, scene, stop, walls
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
-from yadescripts.model import engines
+from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
 
 SCENE = "iso2d"
@@ -62,9 +62,7 @@ DEFAULTS = dict(
     seed=1,
     outdir="out/iso2d",
 )
-DEFAULTS["kn"] = 2e4       # shortcut: softer than the published 1.336e5
-DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution at the softer kn
-DEFAULTS["dtDiv"] = 25.0   # shortcut: published 50
+DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
 t, P = read_params(SCENE, DEFAULTS, checks=(
     ("L", lambda v: v >= 4, "box side must be >= 4 d_p"),

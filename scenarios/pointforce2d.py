@@ -27,7 +27,6 @@ Seed ensemble::
 
 Units d_p = m_p = g = 1. Exit 0 on success; 2 bad parameters/geometry; 3 run failure.
 """
-import math
 import os
 import sys
 
@@ -37,7 +36,7 @@ from yade import O, PyRunner
 from yadescripts import guard, packing, progress, scene, stop, walls
 from yadescripts.controllers import point_force
 from yadescripts.export import checkpoint, export_state, normal_forces
-from yadescripts.model import engines
+from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
 
 SCENE = "pointforce2d"
@@ -58,9 +57,7 @@ DEFAULTS = dict(
     seed=1,
     outdir="out/pointforce2d",
 )
-DEFAULTS["kn"] = 2e4
-DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution at the softer kn
-DEFAULTS["dtDiv"] = 25.0
+DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
 t, P = read_params(SCENE, DEFAULTS, checks=(
     ("W2", lambda v: v >= 4, "bed width must be >= 4 d_p"),

@@ -55,7 +55,7 @@ from yade import O, PyRunner
 from granperc.errors import GranpercError
 from yadescripts import guard, packing, progress, scene, stop, walls
 from yadescripts.export import checkpoint, export_state
-from yadescripts.model import engines
+from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import contact_params, read_params
 
 SCENE = "shear3d"
@@ -80,9 +80,7 @@ DEFAULTS = dict(
     seed=1,
     outdir="out/shear3d",
 )
-DEFAULTS["kn"] = 2e4                                  # shortcut: published 1.336e5
-DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution
-DEFAULTS["dtDiv"] = 25.0                              # shortcut: published 50
+DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
 t, P = read_params(SCENE, DEFAULTS, checks=(
     ("Lx", lambda v: v >= 3, "period Lx must be >= 3 d_p"),

@@ -32,7 +32,6 @@ Units: d_p = m_p = g = 1; stress in m_p g/d_p^2 per unit depth d_p.
 Exit status 0 on success; 2 for bad parameters or impossible geometry; 3 when
 the run fails (instability, lost grains, not filled or settled by tMax).
 """
-import math
 import os
 import sys
 
@@ -40,7 +39,7 @@ from yade import O, PyRunner
 
 from yadescripts import scene
 from yadescripts.export import checkpoint
-from yadescripts.model import engines
+from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import contact_params, read_params
 from yadescripts.silo import SiloFill, silo_checks
 
@@ -61,9 +60,7 @@ DEFAULTS = dict(
     seed=1,
     outdir="out/silo2d",
 )
-DEFAULTS["kn"] = 2e4                                  # shortcut: published 1.336e5
-DEFAULTS["gammaN"] = 87.82 * math.sqrt(2e4 / 1.336e5)  # keeps the published restitution
-DEFAULTS["dtDiv"] = 25.0                              # shortcut: published 50
+DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
 t, P = read_params(SCENE, DEFAULTS, checks=silo_checks(2, (("keStop", lambda v: v > 0, "must be > 0"),)))
 cp = contact_params(SCENE, P)

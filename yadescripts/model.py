@@ -77,6 +77,16 @@ MODEL_DEFAULTS = dict(
     dMax=1.2,          # largest grain diameter [d_p]
 )
 
+#: The contact-model shortcuts of every scene's small default (each scene's
+#: ``.table`` restores the published values): a softer k_n, gamma_n scaled by
+#: sqrt(k_n / 1.336e5) so that the restitution stays the published one (e_n
+#: depends on gamma_n sqrt(m_eff / k_n) only), and dt = t_coll/25.
+FAST_DEFAULTS = dict(
+    kn=2e4,
+    gammaN=MODEL_DEFAULTS["gammaN"] * math.sqrt(2e4 / MODEL_DEFAULTS["kn"]),
+    dtDiv=25.0,
+)
+
 
 def t_coll(kn: float, gamma_n: float, m_eff: float = 0.5) -> float:
     """Contact duration ``pi (k_n/m_eff - gamma_n^2/4)^(-1/2)`` of a linear spring-dashpot.
