@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GranpercError, UndefinedError
-from .graph import NotComputedError
+from .graph import NotComputedError, is_integer
 from .state import coerce_state
 
 
@@ -48,7 +48,7 @@ class PackingStats:
     """
 
     def __init__(self, min_contacts: int = 2):
-        if isinstance(min_contacts, bool) or not isinstance(min_contacts, (int, np.integer)) or min_contacts < 1:
+        if not is_integer(min_contacts) or min_contacts < 1:
             raise GranpercError(f"min_contacts: must be an integer >= 1, got {min_contacts!r}")
         self.min_contacts = int(min_contacts)
         self._done = False
@@ -135,7 +135,7 @@ def _solid_fraction(st, grain):
                 dom[ax, k] = st.box_lo[ax] if side < 0 else st.box_hi[ax]
             else:
                 sel = st.wall == w
-                face = st.pos[sel, ax] + side * -1 * st.radius[sel]
+                face = st.pos[sel, ax] - side * st.radius[sel]  # inner faces
                 dom[ax, k] = face.max() if side < 0 else face.min()
     size = dom[:, 1] - dom[:, 0]
     if np.any(size <= 0):
