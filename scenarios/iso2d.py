@@ -53,6 +53,8 @@ DEFAULTS = dict(
     sigma=2.45,        # target wall stress [m_p g/d_p^2]
     tRamp=100.0,       # ramp time [sqrt(d_p/g)] (paper 940)
     keStop=1e-6,       # stop when KE/grain < keStop [m_p g d_p] (paper 1e-11; rattlers carry most of the rest)
+    keGrains="all",    # KE of the stop criterion over 'all' grains or the load-bearing grains only ('bearing')
+    keSnapshots="",    # extra states when KE crosses these thresholds, e.g. "1e-7,1e-9" (both criteria)
     stressTol=0.01,    # and every wall stress within this fraction of sigma
     tMax=400.0,        # fail if not converged by then
     checkEvery=100,    # iterPeriod of the stage PyRunner
@@ -70,6 +72,8 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("sigma", lambda v: v > 0, "wall stress must be > 0"),
     ("tRamp", lambda v: v >= 0, "ramp time must be >= 0"),
     ("keStop", lambda v: v > 0, "must be > 0"),
+    ("keGrains", lambda v: v in ("all", "bearing"), "must be 'all' or 'bearing'"),
+    ("keSnapshots", stop.valid_thresholds, "must be comma-separated positive numbers, e.g. '1e-7,1e-9'"),
     ("stressTol", lambda v: v > 0, "must be > 0"),
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
     *RUN_CHECKS_2D,
@@ -100,10 +104,21 @@ tag = f"{SCENE}-L{t.L:g}-seed{int(t.seed)}"
 STATE = os.path.join(t.outdir, tag + ".npz")
 nextReport = [0.0]
 result = {}
+SNAP = {(kind, thr): None for thr in stop.parse_thresholds(t.keSnapshots) for kind in ("all", "bearing")}
 
 print(f"[{SCENE}] N = {n} grains, L0 = {L0:.2f}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g}), "
       f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}")
 sys.stdout.flush()
+
+
+def save(path, stresses, info):
+    """Write the state to ``path`` with the wall stresses, box side and ``info`` in its metadata."""
+    side = [W[1].face() - W[0].face(), W[3].face() - W[2].face()]
+    st = export_state(path, SCENE, P, perc_axes=(0, 1), dim=2,
+                      extra_meta=dict(info, wall_stress=stresses, box_side=side, n_grains=n,
+                                      e_n_pair=cp.restitution(0.5), e_n_wall=cp.restitution(1.0),
+                                      contact=cp.as_dict()))
+    return side, st
 
 
 def stage():
@@ -121,13 +136,27 @@ def stage():
         nextReport[0] += t.reportDt
         progress.report(SCENE, "ramp" if tm < t.tRamp else "hold", tm, O.iter, ke,
                         stress=float(np.mean(stresses)), overlap=grd.largest_overlap)
-    if tm > t.tRamp and ke < t.keStop and all(abs(s - t.sigma) <= t.stressTol * t.sigma for s in stresses):
-        side = [W[1].face() - W[0].face(), W[3].face() - W[2].face()]
-        st = export_state(STATE, SCENE, P, perc_axes=(0, 1), dim=2,
-                          extra_meta=dict(ke_per_grain=ke, wall_stress=stresses, box_side=side,
-                                          n_grains=n, e_n_pair=cp.restitution(0.5),
-                                          e_n_wall=cp.restitution(1.0), contact=cp.as_dict()))
-        result.update(ke=ke, stresses=stresses, side=side, contacts=st.n_contacts)
+    held = tm > t.tRamp and all(abs(s - t.sigma) <= t.stressTol * t.sigma for s in stresses)
+    if held and (SNAP or t.keGrains == "bearing"):
+        keb, rat_frac, nb = stop.ke_bearing(grains)
+        info = dict(ke_per_grain=ke, ke_bearing=keb, ke_rattler_fraction=rat_frac, n_bearing=nb)
+        for (kind, thr), done in SNAP.items():
+            if done is None and (ke if kind == "all" else keb) < thr:
+                path = os.path.join(t.outdir, f"{tag}-{'ke' if kind == 'all' else 'keb'}{thr:g}.npz")
+                save(path, stresses, dict(info, snapshot=dict(criterion=kind, threshold=thr)))
+                SNAP[(kind, thr)] = path
+                print(f"[{SCENE}] snapshot at KE({kind}) < {thr:g}: t = {tm:.5g}, KE/grain = {ke:.3g}, "
+                      f"KE/bearing grain = {keb:.3g}, rattlers hold {100 * rat_frac:.1f}% of the KE: {path}")
+                sys.stdout.flush()
+    else:
+        info = dict(ke_per_grain=ke)
+    ke_stop = ke if t.keGrains == "all" else info.get("ke_bearing", float("inf"))
+    if held and ke_stop < t.keStop and all(v is not None for v in SNAP.values()):
+        if "ke_rattler_fraction" not in info:
+            keb, rat_frac, nb = stop.ke_bearing(grains)
+            info.update(ke_bearing=keb, ke_rattler_fraction=rat_frac, n_bearing=nb)
+        side, st = save(STATE, stresses, info)
+        result.update(ke=ke, stresses=stresses, side=side, contacts=st.n_contacts, info=info)
         O.pause()
     elif tm > t.tMax:
         kt, kr, kq = stop.ke_parts(grains)
@@ -142,6 +171,9 @@ phi = float(np.sum(np.pi * diam ** 2 / 4) / (result["side"][0] * result["side"][
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, KE/grain = {result['ke']:.3g}, "
       f"wall stresses = {[round(s, 4) for s in result['stresses']]}, box = {result['side'][0]:.3f} x "
       f"{result['side'][1]:.3f}, area fraction = {phi:.4f}, contacts = {result['contacts']}")
+print(f"[{SCENE}] kinetic energy left: {result['ke']:.3g} per grain, {result['info']['ke_bearing']:.3g} per "
+      f"load-bearing grain ({result['info']['n_bearing']} of {n}); rattlers hold "
+      f"{100 * result['info']['ke_rattler_fraction']:.1f}% of it")
 print(f"[{SCENE}] state: {STATE}")
 sys.stdout.flush()
 sys.exit(0)

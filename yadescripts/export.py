@@ -13,7 +13,9 @@
   the tangential dashpot, zero at rest, is not stored by YADE), contact point;
 * the cell: dim, box bounds, periodic axes, gravity; perc_axes,
   boundary_width; ``dfn`` when given; metadata (scene, all params, time,
-  step, seed, YADE and granperc versions, walls, anything in ``extra_meta``).
+  step, seed, YADE and granperc versions, walls, ``cpu_s`` (CPU seconds of
+  the process when the state was written: the cost of the state), anything
+  in ``extra_meta``).
 
 Same step. Call it from a PyRunner placed after NewtonIntegrator (the
 canonical order). At that point the contact forces and geometry were computed
@@ -29,6 +31,8 @@ Positions are wrapped into the cell along periodic axes.
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 
@@ -187,6 +191,7 @@ def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, df
         dt=float(dt), seed=params.get("seed") if seed is None else seed,
         yade_version=_yade_version(), granperc_version=granperc.__version__,
         walls=[w.as_dict() for w in walls],
+        cpu_s=time.process_time(),  # CPU seconds of this process so far (the cost of the state)
     )
     if extra_meta:
         meta.update(extra_meta)

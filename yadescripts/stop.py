@@ -113,3 +113,63 @@ class StrainSchedule:
         self.next += self.every
         if self.next > self.end + 1e-9:
             O.pause()
+
+
+def bearing_ids(ids, min_contacts: int = 2):
+    """The load-bearing grains of ``ids``: iteratively drop grains with < ``min_contacts`` contacts.
+
+    A contact is a real interaction with overlap > 0 (wall particles count as
+    partners and are never dropped); a grain left with fewer than
+    ``min_contacts`` contacts to grains still in the set (or to walls) is a
+    rattler and is removed, until none is left to remove (the same rattler
+    definition as :class:`granperc.packing.PackingStats`). O(N + M) per pass,
+    a few passes.
+    """
+    from yade import O
+    keep = set(ids)
+    nbr = {i: [] for i in keep}
+    for it in O.interactions:
+        if not it.isReal or it.geom.penetrationDepth <= 0:
+            continue
+        a, b = it.id1, it.id2
+        if a in nbr:
+            nbr[a].append(b)
+        if b in nbr:
+            nbr[b].append(a)
+    while True:
+        drop = [i for i in keep if sum(1 for j in nbr[i] if j in keep or j not in nbr) < min_contacts]
+        if not drop:
+            return sorted(keep)
+        keep.difference_update(drop)
+
+
+def ke_bearing(ids):
+    """(KE per load-bearing grain, fraction of the total KE held by the rattlers, number of bearing grains).
+
+    The bearing grains are :func:`bearing_ids`; KE in m_p g d_p. When the
+    residual kinetic energy of a nearly static packing sits in rattlers, a
+    stop criterion on the bearing grains alone ends the run much earlier with
+    the same load-bearing network (benchmarks/speed_accuracy.py measures it).
+    """
+    bear = bearing_ids(ids)
+    total = ke_per_grain(ids) * len(ids)
+    kb = ke_per_grain(bear) * len(bear) if bear else 0.0
+    frac = (total - kb) / total if total > 0 else 0.0
+    return (kb / len(bear) if bear else 0.0), frac, len(bear)
+
+
+def parse_thresholds(text) -> list:
+    """Thresholds from a comma-separated string ("1e-7,1e-9"), sorted descending; "" gives []."""
+    if isinstance(text, (int, float)):
+        return [float(text)]
+    items = [x.strip() for x in str(text).split(",") if x.strip()]
+    return sorted((float(x) for x in items), reverse=True)
+
+
+def valid_thresholds(text) -> bool:
+    """True when :func:`parse_thresholds` reads ``text`` as positive finite numbers."""
+    try:
+        vals = parse_thresholds(text)
+    except ValueError:
+        return False
+    return all(np.isfinite(v) and v > 0 for v in vals)
