@@ -142,6 +142,16 @@ def _int_or_all(text):
     return _int_at_least(text, 0, "an integer >= 0 or 'all'")
 
 
+def _int_at_least_0(text):
+    return _int_at_least(text, 0, "an integer >= 0")
+
+
+def _min_configurations():
+    from .ensemble_size import min_configurations
+
+    return min_configurations()
+
+
 def _check_files(paths, what="state file"):
     for p in paths:
         if not os.path.exists(p):
@@ -262,8 +272,23 @@ def cmd_fss(args):
             raise CLIError(f"{d['path']}: its r grid differs from that of {data[0]['path']}")
     S = [d["S"] for d in data] if all(d["S"] is not None for d in data) else None
     out = _outdir(args.out)
-    f = FiniteSizeScaling(conf=args.conf, n_boot=args.n_boot, seed=args.seed).compute(
-        sizes, [d["r_span"] for d in data], r=r, P=[d["P"] for d in data], S=S)
+    import warnings
+
+    from .ensemble_size import EnsembleSizeWarning
+
+    # one 'warning:' line per size below the measured minimum (granperc.ensemble_size)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", EnsembleSizeWarning)
+        try:
+            f = FiniteSizeScaling(conf=args.conf, n_boot=args.n_boot, seed=args.seed,
+                                  min_configurations=args.min_configurations).compute(
+                sizes, [d["r_span"] for d in data], r=r, P=[d["P"] for d in data], S=S)
+        finally:
+            for w in caught:
+                if issubclass(w.category, EnsembleSizeWarning):
+                    _warn(args.prog, str(w.message))
+                else:
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     res = f.to_dict()
     res["inputs"] = [d["path"] for d in data]
     with open(os.path.join(out, "fss.json"), "w") as fh:
@@ -562,6 +587,9 @@ def build_parser():
     q.add_argument("--conf", type=float, default=0.95, help="confidence level (default 0.95)")
     q.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples over configurations (default 1000; 0: none)")
     q.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    q.add_argument("--min-configurations", type=_int_at_least_0, default=None, metavar="N",
+                   help="warn for each size with fewer configurations (default: the measured minimum, "
+                   f"{_min_configurations()}; see docs/ensemble-size.md; 0: never)")
     q.set_defaults(func=cmd_fss)
 
     q = sub.add_parser("force-perc", help="force percolation P_F(F) and r_m(F)",

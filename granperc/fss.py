@@ -32,6 +32,14 @@ Exponents
       with replacement within each L, the whole regression is redone, and
       percentile 95 % intervals of nu and r_c are reported.
 
+Ensemble size
+    A size L with fewer configurations than the measured minimum
+    (:func:`granperc.ensemble_size.min_configurations`, see
+    ``docs/ensemble-size.md``) gets one
+    :class:`~granperc.ensemble_size.EnsembleSizeWarning` naming L, its
+    count and the minimum (:attr:`FiniteSizeScaling.size_warnings`); the
+    result is still computed.
+
 With three sizes there is one residual degree of freedom (t_0.975 = 12.7),
 so the regression intervals are honest but wide; with two sizes they are
 undefined (NaN). Cost: O(n_L + sum n) per fit, O(n_boot sum n) bootstrap.
@@ -46,6 +54,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from .ensemble_size import min_configurations, warn_small_ensembles
 from .errors import GranpercError
 
 __all__ = ["FiniteSizeScaling", "linear_fit", "erf_fit", "load_size_dir", "collapse"]
@@ -137,6 +146,11 @@ class FiniteSizeScaling:
         Bootstrap resamples over configurations (0: none).
     seed : int
         Seed of the bootstrap.
+    min_configurations : int, optional
+        Sizes with fewer configurations (percolating or not) get an
+        :class:`~granperc.ensemble_size.EnsembleSizeWarning`. Default
+        (None): the measured minimum,
+        :func:`granperc.ensemble_size.min_configurations`; 0 disables.
 
     Attributes (after :meth:`compute`)
     ----------------------------------
@@ -155,9 +169,19 @@ class FiniteSizeScaling:
         From the peak of S(r) vs L (NaN without S curves).
     nu_ci_boot, r_c_ci_boot : [lo, hi]
         Bootstrap percentile intervals (NaN without bootstrap).
+    size_warnings : list of str
+        One message per size below ``min_configurations`` (also issued as
+        :class:`~granperc.ensemble_size.EnsembleSizeWarning`).
     """
 
-    def __init__(self, conf: float = 0.95, n_boot: int = 0, seed: int = 0):
+    def __init__(self, conf: float = 0.95, n_boot: int = 0, seed: int = 0,
+                 min_configurations: Optional[int] = None):
+        if min_configurations is None:
+            min_configurations = _default_min()
+        if (isinstance(min_configurations, bool) or not isinstance(min_configurations, (int, np.integer))
+                or min_configurations < 0):
+            raise GranpercError(f"min_configurations: must be an integer >= 0, got {min_configurations!r}")
+        self.min_configurations = int(min_configurations)
         if not (0.0 < float(conf) < 1.0):
             raise GranpercError(f"conf: must lie in (0, 1), got {conf}")
         if int(n_boot) < 0:
@@ -249,6 +273,8 @@ class FiniteSizeScaling:
         import pandas as pd
 
         self.table = pd.DataFrame(rows)
+        counts = [len(spans[k]) + int(extra[k]) for k in range(len(sizes))]
+        self.size_warnings = warn_small_ensembles(sizes, counts, self.min_configurations)
         inv_nu, inv_ci, lr = self._regress(sizes, self.table["r_c_eff"].to_numpy(), self.table["Delta"].to_numpy())
         self.inv_nu, self.inv_nu_ci = inv_nu, inv_ci
         self.nu = 1.0 / inv_nu
@@ -318,11 +344,16 @@ class FiniteSizeScaling:
             "nu_ci_bootstrap": [f(v) for v in self.nu_ci_boot],
             "r_c_ci_bootstrap": [f(v) for v in self.r_c_ci_boot],
             "conf": self.conf, "dof": int(self.dof), "n_boot": self.n_boot,
+            "min_configurations": self.min_configurations, "size_warnings": list(self.size_warnings),
             "estimator": "r_c_eff = mean of r_span over configurations, Delta = its standard deviation; "
                          "erf fit of P(r) as cross-check (r_c_erf, Delta_erf)",
             "per_L": [{k: (f(v) if isinstance(v, float) else v) for k, v in row.items()}
                       for row in self.table.to_dict(orient="records")],
         }
+
+
+def _default_min() -> int:
+    return min_configurations()
 
 
 def load_size_dir(path) -> dict:
