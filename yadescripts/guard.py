@@ -60,8 +60,19 @@ def die(msg: str, code: int = 2) -> None:
     sys.exit(code)
 
 
-def check_time_step(cp: ContactParams, dt: float, d_min: float = 0.8) -> None:
-    """Exit non-zero if ``dt`` is too large for the stiffness (lightest pair, m_eff = d_min^3/2)."""
+def warn(msg: str) -> None:
+    """Print ``granperc: warning: msg`` to stderr (flushed)."""
+    sys.stdout.flush()
+    sys.stderr.write(f"granperc: warning: {msg}\n")
+    sys.stderr.flush()
+
+
+def check_time_step(cp: ContactParams, dt: float, d_min: float = 0.8, refuse: bool = True) -> None:
+    """Exit non-zero if ``dt`` is too large for the stiffness (lightest pair, m_eff = d_min^3/2).
+
+    ``refuse=False`` (the scenes' ``dtCheck=0``, stability maps only) prints a
+    warning instead of exiting.
+    """
     m_eff = d_min ** 3 / 2.0
     try:
         tc = t_coll(cp.kn, cp.gamma_n, m_eff)
@@ -70,15 +81,27 @@ def check_time_step(cp: ContactParams, dt: float, d_min: float = 0.8) -> None:
     if not (dt > 0 and math.isfinite(dt)):
         die(f"dtDiv: time step must be > 0, got dt = {dt}")
     if dt > tc / MIN_DT_DIV:
-        die(
-            f"dtDiv: time step dt = {dt:.4g} is too large for the stiffness kn = {cp.kn:.4g}: "
-            f"need dt <= t_coll(lightest pair)/{MIN_DT_DIV:g} = {tc / MIN_DT_DIV:.4g} "
-            f"(dt = t_coll/{cp.t_coll() / dt:.3g}; the published choice is t_coll/50)"
-        )
+        msg = (f"dtDiv: time step dt = {dt:.4g} is too large for the stiffness kn = {cp.kn:.4g}: "
+               f"need dt <= t_coll(lightest pair)/{MIN_DT_DIV:g} = {tc / MIN_DT_DIV:.4g} "
+               f"(dt = t_coll/{cp.t_coll() / dt:.3g}; the published choice is t_coll/50)")
+        if refuse:
+            die(msg)
+        warn(msg + "; NOT refused because dtCheck = 0 (stability maps only)")
 
 
 class Guard:
     """Runtime checks; call :meth:`check` from the stage PyRunner.
+
+    Checks, in this order (the first that fails names the cause):
+
+    1. NaN/inf position or velocity of a grain -> ``instability: ... non-finite``;
+    2. energy growth (``ke`` given): KE per grain above ``max_ke``, or more
+       than ``growth`` times its (non-zero) value at the previous check while
+       above ``ke_floor`` -> ``instability: kinetic energy ...``. Grains set
+       moving from rest (previous KE zero) or small energies are not tested:
+       walls and impacts legitimately multiply small energies;
+    3. a grain outside the box -> ``particle lost: ...``;
+    4. the largest overlap above ``max_overlap`` d_p -> ``overlap too large: ...``.
 
     Parameters
     ----------
@@ -90,17 +113,30 @@ class Guard:
         Largest allowed overlap as a fraction of d_p (default 0.05).
     max_ke : float
         Largest allowed KE per grain [m_p g d_p] (default 1e3).
+    growth : float
+        Largest allowed factor of KE growth between two checks (default 10).
+    ke_floor : float
+        The growth test applies only above this KE per grain [m_p g d_p]
+        (default 1: a grain moving at about 1.4 sqrt(g d_p)).
+
+    Notes
+    -----
+    Cost O(N + M) per check (N watched grains, M interactions).
     """
 
-    def __init__(self, ids, lo, hi, max_overlap=0.05, max_ke=1e3):
+    def __init__(self, ids, lo, hi, max_overlap=0.05, max_ke=1e3, growth=10.0, ke_floor=1.0):
         self.ids = list(ids)
         self.lo, self.hi = list(lo), list(hi)
         self.max_overlap, self.max_ke = float(max_overlap), float(max_ke)
+        self.growth, self.ke_floor = float(growth), float(ke_floor)
         self.largest_overlap = 0.0
+        self.prev_ke = None      # KE/grain at the previous check
+        self.prev_step = None
 
     def check(self, ke=None) -> bool:
         """Run the checks; on failure call :func:`fail` and return False."""
         from yade import O
+        lost = None
         for i in self.ids:
             s = O.bodies[i].state
             p = s.pos
@@ -109,11 +145,30 @@ class Guard:
                 fail(f"instability: grain {i} has a non-finite position or velocity (NaN/inf) at "
                      f"step {O.iter}; the time step is too large or the loading too violent")
                 return False
-            for a in range(3):
-                if p[a] < self.lo[a] or p[a] > self.hi[a]:
-                    fail(f"particle lost: grain {i} left the box along {'xyz'[a]} "
-                         f"(at {p[a]:.4g}, box {self.lo[a]:.4g}..{self.hi[a]:.4g}) at step {O.iter}")
-                    return False
+            if lost is None:
+                for a in range(3):
+                    if p[a] < self.lo[a] or p[a] > self.hi[a]:
+                        lost = (i, a, p[a])
+                        break
+        if ke is not None:
+            prev, pstep = self.prev_ke, self.prev_step
+            self.prev_ke, self.prev_step = ke, O.iter
+            if not math.isfinite(ke) or ke > self.max_ke:
+                fail(f"instability: kinetic energy per grain {ke:.3g} m_p g d_p exceeds {self.max_ke:g} "
+                     f"at step {O.iter} (energy growing without bound; time step too large?)")
+                return False
+            if prev and ke > self.ke_floor and ke > self.growth * prev:
+                fail(f"instability: kinetic energy growing: KE/grain rose from {prev:.3g} to {ke:.3g} "
+                     f"m_p g d_p (x{ke / prev:.3g}) in {O.iter - pstep} steps, at step {O.iter}; "
+                     f"the time step is too large for the stiffness (or the loading too violent)")
+                return False
+        if lost is not None:
+            i, a, x = lost
+            kes = "" if ke is None else f", KE/grain {ke:.3g} m_p g d_p"
+            fail(f"particle lost: grain {i} left the box along {'xyz'[a]} "
+                 f"(at {x:.4g}, box {self.lo[a]:.4g}..{self.hi[a]:.4g}) at step {O.iter}{kes}; "
+                 f"a grain that passes through a wall means the time step is too large or the load too violent")
+            return False
         ov = 0.0
         for it in O.interactions:
             if it.isReal:
@@ -124,9 +179,5 @@ class Guard:
         if ov > self.max_overlap:
             fail(f"overlap too large: largest overlap {ov:.3g} d_p exceeds {self.max_overlap:g} d_p at "
                  f"step {O.iter}; kn is too soft for the load or the run is unstable")
-            return False
-        if ke is not None and (not math.isfinite(ke) or ke > self.max_ke):
-            fail(f"instability: kinetic energy per grain {ke:.3g} m_p g d_p exceeds {self.max_ke:g} "
-                 f"at step {O.iter} (energy growing without bound; time step too large?)")
             return False
         return True

@@ -12,9 +12,10 @@ one-line message naming the parameter when
   (:func:`yadescripts.guard.check_time_step`),
 * a scene-specific check fails (``checks``: ``(name, predicate, text)``).
 
-The model parameters (:data:`yadescripts.model.MODEL_DEFAULTS`) are added to
-every scene's defaults, so every scene accepts kn, ktRatio, gammaN,
-gammaTRatio, mu, en, dtDiv, dMin, dMax.
+The model parameters (:data:`yadescripts.model.MODEL_DEFAULTS`) and the
+run-wide parameters (:data:`RUN_DEFAULTS`) are added to every scene's
+defaults, so every scene accepts kn, ktRatio, gammaN, gammaTRatio, mu, en,
+dtDiv, dMin, dMax and dtCheck.
 """
 
 from __future__ import annotations
@@ -23,6 +24,13 @@ import math
 
 from .guard import die, check_time_step
 from .model import MODEL_DEFAULTS, ContactParams
+
+#: Run-wide parameters every scene accepts (this is the ONE place they are defined).
+#: ``dtCheck``: 1 (default) refuses a time step beyond the stability threshold at
+#: set-up (:func:`yadescripts.guard.check_time_step`); 0 disables the refusal
+#: (for the stability map, benchmarks/stability_map.py, only: the run then
+#: relies on the runtime guard).
+RUN_DEFAULTS = dict(dtCheck=1)
 
 #: Checks applied to every scene: (name, predicate, requirement text).
 MODEL_CHECKS = (
@@ -34,6 +42,7 @@ MODEL_CHECKS = (
     ("en", lambda v: 0 <= v <= 1, "restitution must be in [0, 1] (0: use gammaN)"),
     ("dtDiv", lambda v: v > 0, "dt = t_coll/dtDiv needs dtDiv > 0"),
     ("dMin", lambda v: v > 0, "smallest diameter must be > 0"),
+    ("dtCheck", lambda v: v in (0, 1), "must be 1 (refuse an unstable time step) or 0 (maps only)"),
 )
 
 #: Checks of the dilute start shared by the 2D scenes (iso2d, uniaxial2d, shear2d, pointforce2d).
@@ -74,6 +83,7 @@ def read_params(scene: str, defaults: dict, checks=()):
     from yade import utils
     import yade.params
     full = dict(MODEL_DEFAULTS)
+    full.update(RUN_DEFAULTS)
     full.update(defaults)
     try:
         utils.readParamsFromTable(noTableOk=True, **full)
@@ -101,7 +111,7 @@ def read_params(scene: str, defaults: dict, checks=()):
     if params["dMax"] < params["dMin"]:
         die(f"{scene}: parameter dMax = {params['dMax']!r} is invalid: must be >= dMin = {params['dMin']!r}")
     cp = contact_params(scene, params)
-    check_time_step(cp, cp.dt(params["dtDiv"]), params["dMin"])
+    check_time_step(cp, cp.dt(params["dtDiv"]), params["dMin"], refuse=bool(params["dtCheck"]))
     return t, params
 
 
