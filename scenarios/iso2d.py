@@ -10,7 +10,15 @@ linearly from 0 to sigma over tRamp, then held (the force is sigma times the
 current distance between the facing walls, per unit depth d_p, so the wall
 STRESS is at the target). The run ends when t > tRamp, the kinetic energy per
 grain (grains only) is below keStop and every wall stress is within stressTol
-of sigma; the final state is written to outdir.
+of sigma; the final state is written to outdir. With keGrains = 'bearing' the
+KE of the stop criterion is that of the load-bearing grains only (rattlers,
+grains left with < 2 contacts after iterative removal, excluded): the
+leftover KE of a static packing sits almost all in rattlers (about 99%), so
+this ends runs far earlier with the same load-bearing network
+(docs/speed-accuracy.md). keSnapshots writes extra states the first time
+each criterion ('all', 'bearing') drops below each listed threshold
+(``-ke1e-07.npz``, ``-keb1e-07.npz``, ...), and keContinue holds on after
+the final state for the snapshots not yet reached.
 
 The box side at the end is about L: the number of grains is
 N = phiEst L^2 / (pi <d^2>/4).
@@ -55,6 +63,7 @@ DEFAULTS = dict(
     keStop=1e-6,       # stop when KE/grain < keStop [m_p g d_p] (paper 1e-11; rattlers carry most of the rest)
     keGrains="all",    # KE of the stop criterion over 'all' grains or the load-bearing grains only ('bearing')
     keSnapshots="",    # extra states when KE crosses these thresholds, e.g. "1e-7,1e-9" (both criteria)
+    keContinue=0.0,    # after the final state, hold up to this long more for snapshots not yet reached
     stressTol=0.01,    # and every wall stress within this fraction of sigma
     tMax=400.0,        # fail if not converged by then
     checkEvery=100,    # iterPeriod of the stage PyRunner
@@ -74,6 +83,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("keStop", lambda v: v > 0, "must be > 0"),
     ("keGrains", lambda v: v in ("all", "bearing"), "must be 'all' or 'bearing'"),
     ("keSnapshots", stop.valid_thresholds, "must be comma-separated positive numbers, e.g. '1e-7,1e-9'"),
+    ("keContinue", lambda v: v >= 0, "must be >= 0"),
     ("stressTol", lambda v: v > 0, "must be > 0"),
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
     *RUN_CHECKS_2D,
@@ -151,14 +161,19 @@ def stage():
     else:
         info = dict(ke_per_grain=ke)
     ke_stop = ke if t.keGrains == "all" else info.get("ke_bearing", float("inf"))
-    if held and ke_stop < t.keStop and all(v is not None for v in SNAP.values()):
+    if result:  # final state written: hold on (keContinue) only for snapshots not reached yet
+        if all(v is not None for v in SNAP.values()) or tm > result["t"] + t.keContinue:
+            O.pause()
+        return
+    if held and ke_stop < t.keStop:
         if "ke_rattler_fraction" not in info:
             keb, rat_frac, nb = stop.ke_bearing(grains)
             info.update(ke_bearing=keb, ke_rattler_fraction=rat_frac, n_bearing=nb)
         side, st = save(STATE, stresses, info)
-        result.update(ke=ke, stresses=stresses, side=side, contacts=st.n_contacts, info=info)
-        O.pause()
-    elif tm > t.tMax:
+        result.update(ke=ke, stresses=stresses, side=side, contacts=st.n_contacts, info=info, t=tm)
+        if t.keContinue <= 0 or all(v is not None for v in SNAP.values()):
+            O.pause()
+    elif tm > t.tMax:  # (not reached once the final state is written)
         kt, kr, kq = stop.ke_parts(grains)
         guard.fail(f"not converged: KE/grain = {ke:.3g} (translational {kt:.3g}, rotational {kr:.3g}, "
                    f"of which rattlers with < 2 contacts {kq:.3g}; target {t.keStop:g}), wall stresses "
@@ -168,7 +183,7 @@ def stage():
 scene.run(LIMIT)
 checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
 phi = float(np.sum(np.pi * diam ** 2 / 4) / (result["side"][0] * result["side"][1]))
-print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, KE/grain = {result['ke']:.3g}, "
+print(f"[{SCENE}] done: final state at t = {result['t']:.5g} (run ended at t = {O.time:.5g}, step {O.iter}), KE/grain = {result['ke']:.3g}, "
       f"wall stresses = {[round(s, 4) for s in result['stresses']]}, box = {result['side'][0]:.3f} x "
       f"{result['side'][1]:.3f}, area fraction = {phi:.4f}, contacts = {result['contacts']}")
 print(f"[{SCENE}] kinetic energy left: {result['ke']:.3g} per grain, {result['info']['ke_bearing']:.3g} per "

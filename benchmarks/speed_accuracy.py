@@ -1,0 +1,512 @@
+# -*- coding: utf-8 -*-
+"""Speed against accuracy of the DEM shortcuts (issue 4, item 1): a resumable sweep.
+
+For the 2D isotropic compression (``scenarios/iso2d.py``) and the 2D plane
+shear (``scenarios/shear2d.py``) each shortcut is varied ON ITS OWN, all else
+at the reference setting (:data:`REFERENCE`), and every configuration is run
+for several seeds; each point's CPU time and its error against the reference
+on the same seeds are measured for the area fraction, the mean coordination
+number (rattlers excluded), the wall stress (shear: the effective friction
+tau/sigma), the mean of r_span, the P(r) curve (largest |Delta P|), the peak
+of S(r) and Fbar_n(r).
+
+Commands (all resumable; finished work is never redone)::
+
+    /usr/bin/python3 benchmarks/speed_accuracy.py status            # what is done, what is left, est. CPU
+    /usr/bin/python3 benchmarks/speed_accuracy.py run [--seeds 5] [--scene iso2d] [--points ref,dt10]
+                                                     [--max-cpu-h 2] [-j 2]
+    /usr/bin/python3 benchmarks/speed_accuracy.py collect           # analyse finished states -> records
+    /usr/bin/python3 benchmarks/speed_accuracy.py report            # charts + docs/speed-accuracy.md
+
+``run`` collects what is already finished, writes a ``yade-batch`` table of
+the (point, seed) jobs still missing (cheapest first within each seed
+round, seeds 1..n in rounds so that every point gets its first seeds before
+any point gets its last), runs ``yade-batch -j J`` on it, and collects again.
+Interrupt it at any time: the next ``run`` continues. ``make speed-accuracy``
+runs ``report`` (the charts and the document from the committed records
+alone; no YADE, no states).
+
+Storage. The states live in ``benchmarks/cache/speed_accuracy/`` (ignored by
+git); each analysed configuration becomes ONE line of
+``benchmarks/results/speed_accuracy/runs.jsonl`` (committed): that file is
+what makes the sweep resumable across machines and sessions, and what the
+report is made from. A failed run (the stability guard, non-convergence)
+is recorded with its message and is not retried.
+
+Statistics. Configurations of different settings are independent
+realisations (the dynamics is chaotic: the same seed gives the same dilute
+start, not the same packing), so a difference between a point and the
+reference is judged against the seed-to-seed scatter: for each metric the
+error bar is the bootstrap standard error (resampling the seeds of both
+ensembles, 2000 repeats) and the NOISE FLOOR is the 95th percentile of the
+same statistic under the null hypothesis, from a permutation test (the
+configurations of the point and of the reference pooled and split at
+random, 2000 repeats). A shortcut changes the answer when its error is
+above the noise floor (p < 0.05). Sheared configurations give several
+states per seed; their metrics are first averaged per seed.
+
+Cost: one YADE run per (point, seed); the analysis of a state is O(M)
+contacts (exact r_span, all seeds for S and Fbar).
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+CACHE = os.path.join(HERE, "cache", "speed_accuracy")
+RESULTS = os.path.join(HERE, "results", "speed_accuracy")
+RUNS = os.path.join(RESULTS, "runs.jsonl")
+DOC = os.path.join(REPO, "docs", "speed-accuracy.md")
+FIGDIR = os.path.join(REPO, "docs", "figures")
+
+KN_PUB, GN_PUB = 1.336e5, 87.82
+#: r grid of every record (SPEC: 101 points over [0, 1]).
+R_GRID = np.round(np.linspace(0.0, 1.0, 101), 10)
+
+#: Reference settings: the published protocol (SPEC sections 1-2) at the affordable size L = 10.
+#: Isotropic compression: published model, dt = t_coll/50, ramp 940, stop at KE < 1e-11 per
+#: LOAD-BEARING grain (the published all-grain 1e-11 is not reached in affordable time: the
+#: rattlers keep ~99% of the KE; the run holds on 500 more time units and snapshots the all-grain
+#: thresholds where they are reached: points ke1e-7, ke1e-9, ke1e-11).
+#: Plane shear: the published contact model and time step; I = 1e-3 (the quasistatic bound of issue 4;
+#: the paper's I ~ 1e-4 costs 10x more strain time), normal-stress ramp 300 (strain 0.23 during the
+#: ramp; the published ramp 1880 at I ~ 1e-4 is strain 0.14), five states over the strain window
+#: (0.5, 1.0] after the ramp.
+REFERENCE = {
+    "iso2d": dict(L=10.0, kn=KN_PUB, gammaN=GN_PUB, dtDiv=50.0, tRamp=940.0, keStop=1e-11,
+                  keGrains="bearing", keSnapshots="1e-7,1e-9,1e-11", keContinue=500.0, stressTol=0.01,
+                  checkEvery=1000, reportDt=200.0, maxOverlap=0.05),
+    "shear2d": dict(L=10, aspect=1.0, kn=KN_PUB, gammaN=GN_PUB, dtDiv=50.0, tRamp=300.0, inertial=1e-3,
+                    window=1.0, nStates=5, checkEvery=1000, reportDt=200.0, maxOverlap=0.05),
+}
+
+
+def _kn(f):
+    """Stiffness shortcut: k_n = f x published, gamma_n scaled by sqrt(f) (same restitution)."""
+    return dict(kn=KN_PUB * f, gammaN=GN_PUB * math.sqrt(f))
+
+
+#: The fast protocol (docs/speed-accuracy.md): every shortcut that showed no effect above the noise
+#: floor on its own, combined. A table row scenarios/iso2d-fast.table carries it.
+FAST_ISO = dict(kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1), dtDiv=20.0, tRamp=100.0, keStop=1e-9,
+                keGrains="bearing", keSnapshots="")
+FAST_SHEAR = dict(kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1), dtDiv=20.0, tRamp=100.0, inertial=1e-3)
+
+#: Sweep points: name -> (group, overrides of the reference, label). "ref" is the reference itself.
+#: KE-threshold points of iso2d are snapshots of the reference runs (no run of their own).
+POINTS = {
+    "iso2d": {
+        "ref": ("ref", {}, "reference"),
+        "dt10": ("dt", dict(dtDiv=10.0), "dt = t_coll/10"),
+        "dt20": ("dt", dict(dtDiv=20.0), "dt = t_coll/20"),
+        "dt100": ("dt", dict(dtDiv=100.0), "dt = t_coll/100"),
+        "kn0.1": ("kn", _kn(0.1), "k_n x 0.1"),
+        "kn0.3": ("kn", _kn(0.3), "k_n x 0.3"),
+        "ramp300": ("ramp", dict(tRamp=300.0), "ramp 300"),
+        "ramp100": ("ramp", dict(tRamp=100.0), "ramp 100"),
+        "ramp30": ("ramp", dict(tRamp=30.0), "ramp 30"),
+        "ke1e-7": ("ke", None, "KE < 1e-7 (all grains)"),
+        "ke1e-9": ("ke", None, "KE < 1e-9 (all grains)"),
+        "ke1e-11": ("ke", None, "KE < 1e-11 (all grains)"),
+        "keb1e-7": ("keb", None, "KE < 1e-7 (load-bearing)"),
+        "keb1e-9": ("keb", None, "KE < 1e-9 (load-bearing)"),
+        "fast": ("combo", FAST_ISO, "fast protocol"),
+        "fastL20": ("size", dict(FAST_ISO, L=20.0), "fast, L = 20"),
+        "fastL30": ("size", dict(FAST_ISO, L=30.0), "fast, L = 30"),
+        "fastL50": ("size", dict(FAST_ISO, L=50.0), "fast, L = 50"),
+        "refL20": ("size-ref", dict(L=20.0), "reference, L = 20"),
+        "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
+    },
+    "shear2d": {
+        "ref": ("ref", {}, "reference"),
+        "dt10": ("dt", dict(dtDiv=10.0), "dt = t_coll/10"),
+        "dt20": ("dt", dict(dtDiv=20.0), "dt = t_coll/20"),
+        "dt100": ("dt", dict(dtDiv=100.0), "dt = t_coll/100"),
+        "kn0.1": ("kn", _kn(0.1), "k_n x 0.1"),
+        "kn0.3": ("kn", _kn(0.3), "k_n x 0.3"),
+        "ramp940": ("ramp", dict(tRamp=940.0), "ramp 940"),
+        "ramp100": ("ramp", dict(tRamp=100.0), "ramp 100"),
+        "ramp30": ("ramp", dict(tRamp=30.0), "ramp 30"),
+        "I1e-2": ("inertial", dict(inertial=1e-2), "I = 1e-2"),
+        "I3e-2": ("inertial", dict(inertial=3e-2), "I = 3e-2"),
+        "fast": ("combo", FAST_SHEAR, "fast protocol"),
+        "fastL20": ("size", dict(FAST_SHEAR, L=20), "fast, L = 20"),
+        "fastL30": ("size", dict(FAST_SHEAR, L=30), "fast, L = 30"),
+    },
+}
+
+#: Snapshot points of the iso2d reference runs: point -> file suffix.
+SNAPSHOTS = {"ke1e-7": "-ke1e-07", "ke1e-9": "-ke1e-09", "ke1e-11": "-ke1e-11",
+             "keb1e-7": "-keb1e-07", "keb1e-9": "-keb1e-09"}
+#: Seeds per point by default (the issue: at least 5; "many" is the ensemble-size data set).
+DEFAULT_SEEDS = 5
+SEEDS_OF = {"many": 40}
+
+
+# ----------------------------------------------------------------------------- parameters of a job
+def point_params(scene, point):
+    """Full scene-table parameters (before seed/outdir) of a sweep point."""
+    group, over, _ = POINTS[scene][point]
+    p = dict(REFERENCE[scene])
+    p.update(over or {})
+    if scene == "iso2d":
+        p["tMax"] = p["tRamp"] + (3000.0 if p["keStop"] < 1e-10 else 1500.0)
+        if point != "ref":
+            p["keSnapshots"], p["keContinue"] = "", 0.0
+    scale = math.sqrt(p["kn"] / KN_PUB) * 50.0 / p["dtDiv"]   # dt relative to the reference dt
+    p["checkEvery"] = max(20, int(round(REFERENCE[scene]["checkEvery"] / scale)))
+    if scene == "shear2d":
+        sigma = 0.75
+        gap = p["L"] * p["aspect"]
+        gdot = p.pop("inertial") * math.sqrt(sigma / (4.0 / math.pi))   # I = gammadot sqrt(rho/P)
+        p["Vw"] = gdot * gap / 2.0
+        s_ramp = gdot * p["tRamp"]
+        window = p.pop("window")
+        p["strainSteady"] = round(s_ramp + 0.5 * window, 6)   # nStates states over (ramp + w/2, ramp + w]
+        p["strainEnd"] = round(s_ramp + window, 6)
+        p["tMax"] = 3.0 * (p["tRamp"] + window / gdot)
+    return p
+
+
+def job_name(scene, point, seed):
+    """yade-batch description (also the log name) of one job."""
+    return f"{scene}-{point}-s{seed}"
+
+
+def outdir(scene, point, seed):
+    return os.path.join(CACHE, scene, point, f"s{seed}")
+
+
+def est_cost(scene, point):
+    """Rough CPU seconds of one run (for ordering and `status`): steps x grains x 0.33 us."""
+    p = point_params(scene, point)
+    from yadescripts.model import t_coll
+    dt = t_coll(p["kn"], p["gammaN"]) / p["dtDiv"]
+    if scene == "iso2d":
+        t_run = p["tRamp"] + (200.0 if p["keStop"] < 1e-10 else 100.0) + p.get("keContinue", 0.0)
+        n = 0.82 * p["L"] ** 2 / (math.pi * 1.0133 / 4)
+    else:
+        gdot = 2 * p["Vw"] / (p["L"] * p["aspect"])
+        t_run = p["strainEnd"] / gdot
+        n = 0.8 * p["L"] ** 2 * p["aspect"] / (math.pi * 1.0133 / 4)
+    return t_run / dt * n * 0.33e-6
+
+
+# ----------------------------------------------------------------------------- records
+def load_records(path=RUNS):
+    """All records of runs.jsonl (list of dicts); [] when absent."""
+    if not os.path.exists(path):
+        return []
+    out = []
+    with open(path) as f:
+        for line in f:
+            line = line.strip()
+            if line:
+                out.append(json.loads(line))
+    return out
+
+
+def append_records(recs, path=RUNS):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "a") as f:
+        for r in recs:
+            f.write(json.dumps(r, sort_keys=True, allow_nan=False, default=_json_default) + "\n")
+
+
+def _json_default(x):
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.floating):
+        return float(x)
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(type(x).__name__)
+
+
+def _clean(a, digits=6):
+    """List of floats rounded to ``digits`` significant digits, NaN/inf as None (valid JSON)."""
+    out = []
+    for v in np.asarray(a, dtype=float).ravel():
+        out.append(float(f"{v:.{digits}g}") if np.isfinite(v) else None)
+    return out
+
+
+def analyse_state(path):
+    """Metrics of one state file: dict (no scene/point/seed keys)."""
+    from granperc.ensemble import analyze_one
+    from granperc.packing import PackingStats
+    from granperc.state import load_state
+    st = load_state(path)
+    meta = st.meta
+    pk = PackingStats().compute(st)
+    small = st.n_contacts < 5000
+    res = analyze_one(st, r=R_GRID, seed_fraction="all", seed=0,
+                      spanning_sample="all" if small else 64, threads=1)
+    rs = [v for v in res["r_span"].values() if v is not None and np.isfinite(v)]
+    ws = meta.get("wall_stress")
+    rec = dict(
+        status="ok", state=os.path.relpath(path, CACHE), n_grains=int(st.n_grains), n_contacts=int(st.n_contacts),
+        cpu_s=float(meta.get("cpu_s", float("nan"))), steps=int(meta["step"]), time=float(meta["time"]),
+        phi=float(pk.fraction), z=float(pk.z), rattler_fraction=float(pk.rattler_fraction),
+        wall_stress=float(np.mean(ws)) if ws is not None else None,
+        mu_eff=meta.get("mu_eff"), strain=meta.get("strain"), inertial=meta.get("inertial"),
+        ke_per_grain=meta.get("ke_per_grain"), ke_bearing=meta.get("ke_bearing"),
+        ke_rattler_fraction=meta.get("ke_rattler_fraction"),
+        r_span=float(max(rs)) if rs else None,
+        percolates="".join("1" if b else "0" for b in res["percolates"]),
+        S_num=_clean(res.get("S_num", np.full(len(R_GRID), np.nan))),
+        S_den=_clean(res.get("S_den", np.full(len(R_GRID), np.nan))),
+        Fbar=_clean(res.get("Fbar", np.full(len(R_GRID), np.nan))),
+        analysis_status=res["status"], analysis_note=res["note"],
+    )
+    return rec
+
+
+def _states_of(scene, point, seed):
+    """[(point, sample, path)] of the finished states of one job (iso2d ref: also its snapshots)."""
+    d = outdir(scene, point, seed)
+    if scene == "iso2d":
+        out = []
+        main = glob.glob(os.path.join(d, f"iso2d-L*-seed{seed}.npz"))
+        if main:
+            out.append((point, 0, main[0]))
+            if point == "ref":
+                for sp, suf in SNAPSHOTS.items():
+                    f = glob.glob(os.path.join(d, f"iso2d-L*-seed{seed}{suf}.npz"))
+                    if f:
+                        out.append((sp, 0, f[0]))
+        return out
+    files = sorted(glob.glob(os.path.join(d, f"shear2d-L*-seed{seed}-strain*.npz")),
+                   key=lambda f: float(re.search(r"strain([0-9.]+)\.npz$", f).group(1)))
+    nst = point_params(scene, point)["nStates"]
+    if len(files) < nst:
+        return []
+    return [(point, k, f) for k, f in enumerate(files)]
+
+
+def _log_of(scene, point, seed):
+    return os.path.join(CACHE, "logs", job_name(scene, point, seed) + ".log")
+
+
+def _failure_of(scene, point, seed):
+    """(status, message) of a finished-but-failed job from its log ("failed": stopped by the guard or
+    not converged; "refused": rejected at set-up, retried by every `run`), or None."""
+    log = _log_of(scene, point, seed)
+    if not os.path.exists(log):
+        return None
+    txt = open(log, errors="replace").read()
+    m = re.search(r"granperc: (FAILED|error): (.*)", txt)
+    if not m:
+        return None
+    return ("failed" if m.group(1) == "FAILED" else "refused"), m.group(2).strip()
+
+
+def collect(verbose=True):
+    """Analyse every finished state without a record; record failed jobs. Returns the number added."""
+    cur = current_records()
+    have = {(r["scene"], r["point"], r["seed"], r.get("sample", 0)) for r in cur}
+    done_jobs = {(r["scene"], r["job_point"], r["seed"]) for r in cur if r["status"] != "refused"}
+    added = 0
+    for scene in POINTS:
+        for point, (group, over, _) in POINTS[scene].items():
+            if over is None:
+                continue
+            for d in sorted(glob.glob(os.path.join(CACHE, scene, point, "s*"))):
+                seed = int(os.path.basename(d)[1:])
+                states = _states_of(scene, point, seed)
+                recs = []
+                for sp, k, f in states:
+                    if (scene, sp, seed, k) in have:
+                        continue
+                    t0 = time.time()
+                    try:
+                        rec = analyse_state(f)
+                    except Exception as exc:  # a state the analysis rejects is a result too
+                        rec = dict(status="failed", message=f"analysis: {exc}")
+                    rec.update(scene=scene, point=sp, job_point=point, group=POINTS[scene][sp][0], seed=seed,
+                               sample=k, L=float(point_params(scene, point)["L"]),
+                               params=point_params(scene, point))
+                    recs.append(rec)
+                    if verbose:
+                        print(f"  collected {scene} {sp} seed {seed} sample {k}: phi = {rec.get('phi', float('nan')):.4f}, "
+                              f"r_span = {rec.get('r_span')}, cpu = {rec.get('cpu_s', float('nan')):.1f} s "
+                              f"(analysis {time.time() - t0:.2f} s)", flush=True)
+                if not states and (scene, point, seed) not in done_jobs:
+                    fl = _failure_of(scene, point, seed)
+                    if fl and not any(r["scene"] == scene and r["job_point"] == point and r["seed"] == seed
+                                      and r["status"] == fl[0] and r.get("message") == fl[1] for r in cur):
+                        kind, msg = fl
+                        recs.append(dict(status=kind, message=msg, scene=scene, point=point, job_point=point,
+                                         group=group, seed=seed, sample=0,
+                                         L=float(point_params(scene, point)["L"]),
+                                         params=point_params(scene, point)))
+                        if verbose:
+                            print(f"  {kind.upper()} {scene} {point} seed {seed}: {msg}", flush=True)
+                append_records(recs)
+                added += len(recs)
+    return added
+
+
+# ----------------------------------------------------------------------------- jobs
+def current_records():
+    """Records whose point still has the parameters they were run with (stale ones are ignored)."""
+    out = []
+    for r in load_records():
+        if r["scene"] in POINTS and r["job_point"] in POINTS[r["scene"]] and \
+                r.get("params") == point_params(r["scene"], r["job_point"]):
+            out.append(r)
+    return out
+
+
+def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
+    """[(scene, point, seed)] not yet recorded, in run order (seed rounds, cheap first)."""
+    done = {(r["scene"], r["job_point"], r["seed"]) for r in current_records() if r["status"] != "refused"}
+    jobs = []
+    for scene in scenes:
+        for point, (group, over, _) in POINTS[scene].items():
+            if over is None or (points and point not in points):
+                continue
+            n = seeds if seeds is not None else SEEDS_OF.get(point, DEFAULT_SEEDS)
+            if max_seed:
+                n = min(n, max_seed)
+            for s in range(1, n + 1):
+                if (scene, point, s) not in done:
+                    jobs.append((scene, point, s))
+    jobs.sort(key=lambda j: (j[2] if j[1] != "many" else 10 + j[2] / 10.0, est_cost(j[0], j[1])))
+    return jobs
+
+
+def write_table(path, jobs):
+    """One yade-batch table per scene (its own column set); returns [(scene, table path, n)]."""
+    out = []
+    for scene in sorted({j[0] for j in jobs}):
+        rows = [j for j in jobs if j[0] == scene]
+        names = None
+        lines = []
+        for _, point, seed in rows:
+            p = point_params(scene, point)
+            p.update(seed=seed, outdir=outdir(scene, point, seed))
+            if names is None:
+                names = ["description"] + list(p)
+            vals = [job_name(scene, point, seed)] + [repr(p[k]).replace(" ", "") for k in names[1:]]
+            lines.append(" ".join(vals))
+        tpath = f"{path}-{scene}.table"
+        with open(tpath, "w") as f:
+            f.write(" ".join(names) + "\n" + "\n".join(lines) + "\n")
+        out.append((scene, tpath, len(rows)))
+    return out
+
+
+def run(args):
+    scenes = [args.scene] if args.scene else list(POINTS)
+    points = set(args.points.split(",")) if args.points else None
+    print("collecting finished states ...", flush=True)
+    collect()
+    jobs = missing_jobs(scenes, points, args.seeds)
+    if args.max_cpu_h:
+        keep, tot = [], 0.0
+        for j in jobs:
+            c = est_cost(j[0], j[1])
+            if tot + c > args.max_cpu_h * 3600:
+                continue
+            keep.append(j)
+            tot += c
+        jobs = keep
+    if not jobs:
+        print("nothing left to run for this selection")
+        return 0
+    tot = sum(est_cost(j[0], j[1]) for j in jobs)
+    print(f"{len(jobs)} jobs to run, estimated {tot / 3600:.2f} CPU-hours ({tot / 3600 / args.jobs:.2f} h wall "
+          f"with -j{args.jobs})", flush=True)
+    if args.dry_run:
+        for j in jobs:
+            print("  ", job_name(*j), f"~{est_cost(j[0], j[1]):.0f} s")
+        return 0
+    os.makedirs(os.path.join(CACHE, "logs"), exist_ok=True)
+    tables = write_table(os.path.join(CACHE, "pending"), jobs)
+    env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE",
+               PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    yb = shutil.which("yade-batch")
+    if yb is None:
+        sys.exit("speed_accuracy: yade-batch not found: run `bash install.sh` first")
+    for scene, tpath, n in tables:
+        script = os.path.join(REPO, "scenarios", scene + ".py")
+        print(f"yade-batch -j{args.jobs}: {n} {scene} jobs ({tpath})", flush=True)
+        subprocess.run([yb, "-j", str(args.jobs), "--job-threads", "1", "--log",
+                        os.path.join(CACHE, "logs", "@.log"), "--global-log",
+                        os.path.join(CACHE, "logs", f"batch-{scene}.log"), tpath, script],
+                       cwd=REPO, env=env, stdout=subprocess.DEVNULL)
+        collect()
+    return 0
+
+
+def status(args):
+    recs = current_records()
+    ok = {}
+    for r in recs:
+        key = (r["scene"], r["point"])
+        ok.setdefault(key, {"ok": set(), "failed": set(), "cpu": []})
+        ok[key]["ok" if r["status"] == "ok" else "failed"].add(r["seed"])
+        if r["status"] == "ok" and r.get("sample", 0) == 0:
+            ok[key]["cpu"].append(r["cpu_s"])
+    left = 0.0
+    for scene in POINTS:
+        print(f"{scene}:")
+        for point, (group, over, label) in POINTS[scene].items():
+            e = ok.get((scene, point), {"ok": set(), "failed": set(), "cpu": []})
+            n = SEEDS_OF.get(point, DEFAULT_SEEDS)
+            cost = est_cost(scene, point) if over is not None else 0.0
+            miss = max(0, n - len(e["ok"]) - len(e["failed"])) if over is not None else 0
+            left += miss * cost
+            cpu = f"{np.mean(e['cpu']):8.1f} s" if e["cpu"] else "       -  "
+            print(f"  {point:10s} {label:32s} ok {len(e['ok']):3d}  failed {len(e['failed']):2d}  "
+                  f"cpu/run {cpu}  left {miss:3d} (~{miss * cost / 60:.0f} CPU-min)")
+    print(f"left at the default seed counts: ~{left / 3600:.2f} CPU-hours")
+    return 0
+
+
+# ----------------------------------------------------------------------------- report
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="run the missing jobs with yade-batch (resumable)")
+    r.add_argument("--scene", choices=list(POINTS))
+    r.add_argument("--points", help="comma-separated point names (default: all)")
+    r.add_argument("--seeds", type=int, help="seeds per point (default: 5; 'many': 40)")
+    r.add_argument("--max-cpu-h", type=float, help="run only jobs fitting this estimated CPU budget")
+    r.add_argument("-j", "--jobs", type=int, default=2, help="yade-batch parallel jobs (default 2)")
+    r.add_argument("--dry-run", action="store_true", help="list the jobs, run nothing")
+    sub.add_parser("collect", help="analyse finished states into runs.jsonl")
+    sub.add_parser("status", help="done / left per point")
+    sub.add_parser("report", help="charts and docs/speed-accuracy.md from runs.jsonl")
+    a = ap.parse_args(argv)
+    sys.path.insert(0, REPO)
+    if a.cmd == "run":
+        return run(a)
+    if a.cmd == "collect":
+        print(f"{collect()} records added")
+        return 0
+    if a.cmd == "status":
+        return status(a)
+    if a.cmd == "report":
+        from speed_accuracy_report import report  # noqa: E402 (benchmarks/ is on sys.path as the script dir)
+        return report(load_records())
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

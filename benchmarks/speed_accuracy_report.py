@@ -1,0 +1,390 @@
+# -*- coding: utf-8 -*-
+"""Statistics, charts and document of the speed/accuracy sweep (``speed_accuracy.py report``).
+
+Input: the records of ``benchmarks/results/speed_accuracy/runs.jsonl`` (one
+per analysed configuration, see :mod:`speed_accuracy`). Nothing here needs
+YADE or the states.
+
+Unit of resampling: the SEED. A seed's block holds its configuration(s)
+(one for iso2d, ``nStates`` sampled states for shear2d); scalar metrics are
+averaged within a block first.
+
+Metrics of an ensemble of blocks (:func:`ensemble_stats`):
+
+* ``phi``: mean area fraction; ``z``: mean coordination number, rattlers
+  excluded (granperc.packing.PackingStats); ``wall``: mean wall stress
+  (iso2d) or effective friction tau/sigma_yy (shear2d); ``r_span``: mean of
+  r_span over configurations;
+* ``P``: P(r), the fraction of configurations percolating at r;
+* ``S``: pooled S(r) = sum s^2 n(s) / sum s n(s) over all configurations;
+  its peak height and position;
+* ``Fbar``: mean over configurations of Fbar_n(r).
+
+Error of a point against the reference (:func:`error_stats`): the signed
+difference of the means for the scalars (reported as absolute values), the
+largest |Delta P(r)| over r for P, the relative difference of the peak of
+S(r), the largest |Delta Fbar_n(r)| over r for Fbar. Error bar: bootstrap
+standard error (blocks of each ensemble resampled with replacement, B =
+2000). Noise floor: the 95th percentile of the same statistic when the
+blocks of the point and of the reference are pooled and randomly split into
+two groups of the same sizes (permutation test, B = 2000); p-value = the
+fraction of splits at least as large as the observed error. An error above
+its noise floor (p < 0.05) is a real effect of the shortcut at this number of
+seeds; one below it is not distinguishable from seed-to-seed scatter.
+Cost: O(B x blocks x 101) per metric.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+import os
+from collections import OrderedDict
+
+import numpy as np
+
+import speed_accuracy as sa
+
+B_BOOT = 2000
+B_PERM = 2000
+METRICS = OrderedDict([
+    ("phi", "area fraction"),
+    ("z", "Z (rattlers excl.)"),
+    ("wall", "wall stress / mu_eff"),
+    ("r_span", "mean r_span"),
+    ("P", "max |dP(r)|"),
+    ("S", "S(r) peak (rel.)"),
+    ("Fbar", "max |dFbar_n(r)|"),
+])
+
+
+# ----------------------------------------------------------------------------- blocks
+def blocks_of(records, scene, point):
+    """Seed blocks of one point: list of dicts of arrays (see module docstring)."""
+    by_seed = {}
+    for r in records:
+        if r["scene"] == scene and r["point"] == point and r["status"] == "ok":
+            by_seed.setdefault(r["seed"], []).append(r)
+    out = []
+    for seed in sorted(by_seed):
+        rs = sorted(by_seed[seed], key=lambda r: r.get("sample", 0))
+        wall = [r["mu_eff"] if scene == "shear2d" else r["wall_stress"] for r in rs]
+        out.append(dict(
+            seed=seed, n=len(rs),
+            phi=np.mean([r["phi"] for r in rs]), z=np.mean([r["z"] for r in rs]),
+            wall=np.mean([np.nan if w is None else w for w in wall]),
+            r_span=np.array([np.nan if r["r_span"] is None else r["r_span"] for r in rs]),
+            perc=np.array([[c == "1" for c in r["percolates"]] for r in rs], dtype=float),
+            S_num=np.array([_arr(r["S_num"]) for r in rs]), S_den=np.array([_arr(r["S_den"]) for r in rs]),
+            Fbar=np.array([_arr(r["Fbar"]) for r in rs]),
+            cpu=max(r["cpu_s"] for r in rs), steps=max(r["steps"] for r in rs),
+            time=max(r["time"] for r in rs), n_grains=rs[0]["n_grains"],
+            ke_rattler=np.mean([np.nan if r.get("ke_rattler_fraction") is None else r["ke_rattler_fraction"]
+                                for r in rs]),
+        ))
+    return out
+
+
+def _arr(x):
+    return np.array([np.nan if v is None else v for v in x], dtype=float)
+
+
+def ensemble_stats(blocks):
+    """Metrics of an ensemble of blocks: dict of scalars and curves (see module docstring)."""
+    perc = np.concatenate([b["perc"] for b in blocks])
+    num = np.nansum(np.concatenate([b["S_num"] for b in blocks]), axis=0)
+    den = np.nansum(np.concatenate([b["S_den"] for b in blocks]), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        S = np.where(den > 0, num / den, np.nan)
+        Fb = np.nanmean(np.concatenate([b["Fbar"] for b in blocks]), axis=0)
+    rs = np.concatenate([b["r_span"] for b in blocks])
+    i = int(np.nanargmax(S)) if np.isfinite(S).any() else 0
+    return dict(phi=np.mean([b["phi"] for b in blocks]), z=np.mean([b["z"] for b in blocks]),
+                wall=np.nanmean([b["wall"] for b in blocks]), r_span=np.nanmean(rs),
+                P=perc.mean(axis=0), S=S, S_peak=S[i], S_r=sa.R_GRID[i], Fbar=Fb)
+
+
+def error_stat(a, b):
+    """Error statistics of ensemble stats ``a`` (point) against ``b`` (reference): dict metric -> float."""
+    out = {k: a[k] - b[k] for k in ("phi", "z", "wall", "r_span")}
+    out["P"] = float(np.max(np.abs(a["P"] - b["P"])))
+    out["S"] = (a["S_peak"] - b["S_peak"]) / b["S_peak"] if b["S_peak"] else np.nan
+    d = np.abs(a["Fbar"] - b["Fbar"])
+    out["Fbar"] = float(np.nanmax(d)) if np.isfinite(d).any() else np.nan
+    return out
+
+
+def error_stats(pb, rb, seed=0):
+    """Observed error, bootstrap SE, permutation noise floor and p-value per metric.
+
+    Returns dict metric -> dict(err, se, floor, p) (signed err for the scalars
+    and S; |.| is used for the SE, floor and p of every metric).
+    """
+    rng = np.random.default_rng(seed)
+    obs = error_stat(ensemble_stats(pb), ensemble_stats(rb))
+    boots = {k: [] for k in obs}
+    for _ in range(B_BOOT):
+        a = [pb[i] for i in rng.integers(0, len(pb), len(pb))]
+        b = [rb[i] for i in rng.integers(0, len(rb), len(rb))]
+        e = error_stat(ensemble_stats(a), ensemble_stats(b))
+        for k in e:
+            boots[k].append(e[k])
+    pool = list(pb) + list(rb)
+    perms = {k: [] for k in obs}
+    for _ in range(B_PERM):
+        idx = rng.permutation(len(pool))
+        a = [pool[i] for i in idx[:len(pb)]]
+        b = [pool[i] for i in idx[len(pb):]]
+        e = error_stat(ensemble_stats(a), ensemble_stats(b))
+        for k in e:
+            perms[k].append(abs(e[k]))
+    out = {}
+    for k in obs:
+        bt = np.asarray(boots[k], dtype=float)
+        pm = np.asarray(perms[k], dtype=float)
+        pm = pm[np.isfinite(pm)]
+        out[k] = dict(err=float(obs[k]), se=float(np.nanstd(bt, ddof=1)),
+                      floor=float(np.quantile(pm, 0.95)) if len(pm) else np.nan,
+                      p=float(np.mean(pm >= abs(obs[k]) - 1e-12)) if len(pm) else np.nan)
+    return out
+
+
+# ----------------------------------------------------------------------------- table of the sweep
+def sweep_table(records):
+    """Rows (dicts) of every point with data: cost, speed-up and the error stats against 'ref'."""
+    rows = []
+    for scene in sa.POINTS:
+        rb = blocks_of(records, scene, "ref")
+        for point, (group, _, label) in sa.POINTS[scene].items():
+            pb = blocks_of(records, scene, point)
+            if not pb:
+                continue
+            n_failed = len({r["seed"] for r in records if r["scene"] == scene and r["point"] == point
+                            and r["status"] != "ok"})
+            fails = sorted({r["message"][:160] for r in records if r["scene"] == scene and r["point"] == point
+                            and r["status"] != "ok"})
+            st = ensemble_stats(pb)
+            cpu = float(np.mean([b["cpu"] for b in pb]))
+            cpu_se = float(np.std([b["cpu"] for b in pb], ddof=1) / math.sqrt(len(pb))) if len(pb) > 1 else np.nan
+            row = dict(scene=scene, point=point, group=group, label=label, n=len(pb), n_failed=n_failed,
+                       failures=fails, cpu=cpu, cpu_se=cpu_se, L=pb[0].get("n_grains"),
+                       n_grains=float(np.mean([b["n_grains"] for b in pb])),
+                       steps=float(np.mean([b["steps"] for b in pb])), time=float(np.mean([b["time"] for b in pb])),
+                       ke_rattler=float(np.nanmean([b["ke_rattler"] for b in pb])) if scene == "iso2d" else np.nan,
+                       stats=st)
+            comparable = group not in ("size", "size-ref", "ensemble") and point != "ref"
+            if rb and comparable and len(rb) >= 2 and len(pb) >= 2:
+                row["err"] = error_stats(pb, rb, seed=zlib.crc32(f"{scene}-{point}".encode()))
+                row["speedup"] = float(np.mean([b["cpu"] for b in rb])) / cpu
+            rows.append(row)
+    return rows
+
+
+# ----------------------------------------------------------------------------- charts
+GROUP_STYLE = {"ref": ("k", "*"), "dt": ("tab:blue", "o"), "kn": ("tab:orange", "s"), "ramp": ("tab:green", "^"),
+               "ke": ("tab:red", "v"), "keb": ("tab:purple", "D"), "inertial": ("tab:brown", "P"),
+               "combo": ("tab:cyan", "X")}
+
+
+def plot_cost_error(rows, scene, path):
+    """Cost (CPU s per configuration) against error, one panel per metric, noise floor drawn."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rs = [r for r in rows if r["scene"] == scene and ("err" in r or r["point"] == "ref")]
+    if not rs:
+        return None
+    fig, axes = plt.subplots(2, 4, figsize=(17, 8))
+    ref = next((r for r in rs if r["point"] == "ref"), None)
+    for ax, (m, title) in zip(axes.ravel(), METRICS.items()):
+        for r in rs:
+            if r["point"] == "ref":
+                continue
+            col, mk = GROUP_STYLE.get(r["group"], ("gray", "o"))
+            e = r["err"][m]
+            y = abs(e["err"])
+            ax.errorbar(r["cpu"], y, yerr=e["se"], color=col, marker=mk, ms=7, capsize=3, ls="none",
+                        mfc=col if e["p"] < 0.05 else "white")
+            ax.plot([r["cpu"] / 1.25, r["cpu"] * 1.25], [e["floor"]] * 2, color="0.55", lw=3, alpha=0.6,
+                    solid_capstyle="butt")
+            ax.annotate(r["point"], (r["cpu"], y), textcoords="offset points", xytext=(5, 4), fontsize=7)
+        if ref is not None:
+            ax.axvline(ref["cpu"], color="k", ls=":", lw=1)
+        ax.set_xscale("log")
+        ax.set_title(title + (" [rel.]" if m == "S" else ""), fontsize=10)
+        ax.set_xlabel("CPU s per configuration")
+        ax.set_ylabel("|error| vs reference")
+        ax.set_ylim(bottom=0)
+    ax = axes.ravel()[-1]
+    ax.axis("off")
+    handles = [plt.Line2D([], [], color=c, marker=m, ls="none", label=g) for g, (c, m) in GROUP_STYLE.items()
+               if any(r["group"] == g for r in rs) and g != "ref"]
+    handles.append(plt.Line2D([], [], color="0.55", lw=3, alpha=0.6, label="noise floor (95% perm.)"))
+    handles.append(plt.Line2D([], [], color="k", ls=":", label="reference cost"))
+    ax.legend(handles=handles, loc="center", fontsize=9, title="filled: error > noise floor (p < 0.05)",
+              title_fontsize=9)
+    n_ref = ref["n"] if ref else 0
+    fig.suptitle(f"{scene}: cost against error of each shortcut on its own (L = 10, reference: "
+                 f"{n_ref} seeds; error bars: bootstrap SE)", fontsize=12)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_combined(rows, path):
+    """Error / noise floor of every metric for the recommended combinations, with their speed-ups."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rs = [r for r in rows if "err" in r and r["group"] in ("combo",)]
+    if not rs:
+        return None
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ms = list(METRICS)
+    w = 0.8 / len(rs)
+    for k, r in enumerate(rs):
+        ratio = [abs(r["err"][m]["err"]) / r["err"][m]["floor"] if r["err"][m]["floor"] > 0 else np.nan for m in ms]
+        ax.bar(np.arange(len(ms)) + (k - (len(rs) - 1) / 2) * w, ratio, w,
+               label=f"{r['scene']} {r['label']}: {r['speedup']:.0f}x faster ({r['n']} seeds)")
+    ax.axhline(1.0, color="k", ls="--", lw=1)
+    ax.text(len(ms) - 0.5, 1.02, "noise floor", ha="right", va="bottom", fontsize=8)
+    ax.set_xticks(np.arange(len(ms)))
+    ax.set_xticklabels([METRICS[m] for m in ms], rotation=20, fontsize=9)
+    ax.set_ylabel("|error| / noise floor")
+    ax.set_title("Recommended combination against the reference protocol (below 1: within seed scatter)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_size(rows, path):
+    """Finite-size dependence of every metric under the fast protocol (L = 10, 20, 30, 50)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 5, figsize=(17, 3.6))
+    for scene, mk in (("iso2d", "o"), ("shear2d", "s")):
+        pts = [r for r in rows if r["scene"] == scene and r["point"] in ("fast", "fastL20", "fastL30", "fastL50")]
+        if not pts:
+            continue
+        Ls = [float(sa.point_params(scene, r["point"])["L"]) for r in pts]
+        o = np.argsort(Ls)
+        for ax, m in zip(axes, ("phi", "z", "wall", "r_span", "S_peak")):
+            ax.plot(np.asarray(Ls)[o], [pts[i]["stats"][m] for i in o], marker=mk, label=scene)
+            ax.set_xlabel("L [d_p]")
+            ax.set_title({"phi": "area fraction", "z": "Z (rattlers excl.)", "wall": "wall stress / mu_eff",
+                          "r_span": "mean r_span", "S_peak": "S(r) peak"}[m], fontsize=10)
+    axes[0].legend()
+    fig.suptitle("fast protocol: dependence on the system size", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# ----------------------------------------------------------------------------- document
+def _fmt(e, m):
+    if e is None:
+        return "-"
+    star = " **\\***" if e["p"] < 0.05 else ""
+    if m == "S":
+        return f"{100 * e['err']:+.1f}% ± {100 * e['se']:.1f} ({100 * e['floor']:.1f}){star}"
+    return f"{e['err']:+.4f} ± {e['se']:.4f} ({e['floor']:.4f}){star}"
+
+
+def write_doc(rows, figs, path=None):
+    path = path or sa.DOC
+    lines = ["# Speed against accuracy of the DEM shortcuts", "",
+             "Generated by `make speed-accuracy` (`/usr/bin/python3 benchmarks/speed_accuracy.py report`) "
+             "from `benchmarks/results/speed_accuracy/runs.jsonl`; the sweep itself is "
+             "`benchmarks/speed_accuracy.py run` (resumable; see its docstring). Statistics: "
+             "`benchmarks/speed_accuracy_report.py`.", ""]
+    lines += [open(os.path.join(sa.HERE, "speed_accuracy_notes.md")).read().rstrip(), ""] \
+        if os.path.exists(os.path.join(sa.HERE, "speed_accuracy_notes.md")) else []
+    for scene in sa.POINTS:
+        rs = [r for r in rows if r["scene"] == scene]
+        if not rs:
+            continue
+        ref = next((r for r in rs if r["point"] == "ref"), None)
+        lines += [f"## {scene}: every shortcut on its own", ""]
+        if ref:
+            st = ref["stats"]
+            lines += [f"Reference ({ref['n']} seeds, L = {sa.REFERENCE[scene]['L']:g}, {ref['n_grains']:.0f} grains): "
+                      f"{ref['cpu']:.0f} ± {ref['cpu_se']:.0f} CPU s, {ref['steps']:.3g} steps per configuration; "
+                      f"area fraction {st['phi']:.4f}, Z {st['z']:.3f}, "
+                      f"{'wall stress' if scene == 'iso2d' else 'mu_eff'} {st['wall']:.4f}, mean r_span "
+                      f"{st['r_span']:.3f}, S peak {st['S_peak']:.2f} at r = {st['S_r']:.2f}.", ""]
+        if f"cost_{scene}" in figs:
+            lines += [f"![cost against error, {scene}](figures/{os.path.basename(figs['cost_' + scene])})", ""]
+        lines += ["Each cell: error against the reference ± bootstrap SE (noise floor: 95th percentile of the "
+                  "permutation null); **\\*** marks an error above the noise floor (p < 0.05).", "",
+                  "| point | seeds | CPU s/config | speed-up | " + " | ".join(METRICS.values()) + " |",
+                  "|---|---|---|---|" + "---|" * len(METRICS)]
+        for r in rs:
+            if r["point"] == "ref" or "err" not in r:
+                continue
+            fail = f" (+{r['n_failed']} failed)" if r["n_failed"] else ""
+            lines.append(f"| {r['label']} | {r['n']}{fail} | {r['cpu']:.1f} | {r['speedup']:.1f}x | "
+                         + " | ".join(_fmt(r["err"][m], m) for m in METRICS) + " |")
+        failed = [r for r in rs if r["n_failed"]]
+        for r in failed:
+            lines.append(f"\nFailed runs of {r['label']}: {r['n_failed']} — " + "; ".join(r["failures"]))
+        if scene == "iso2d":
+            kr = [r for r in rs if r["group"] in ("ref", "ke", "keb")]
+            if kr:
+                lines += ["", "Kinetic energy left in rattlers (share of the total KE held by grains outside the "
+                          "load-bearing network, at the moment each state was written): "
+                          + ", ".join(f"{r['label']}: {100 * r['ke_rattler']:.1f}%" for r in kr if np.isfinite(r["ke_rattler"]))
+                          + "."]
+        lines.append("")
+    size = [r for r in rows if r["group"] in ("size", "size-ref", "ensemble") or r["point"] == "fast"]
+    if size:
+        lines += ["## System size and ensembles (absolute values)", "",
+                  "| scene | point | seeds | CPU s/config | grains | area fraction | Z | wall stress / mu_eff | "
+                  "mean r_span | S peak (r) |", "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in size:
+            st = r["stats"]
+            lines.append(f"| {r['scene']} | {r['label']} | {r['n']} | {r['cpu']:.1f} | {r['n_grains']:.0f} | "
+                         f"{st['phi']:.4f} | {st['z']:.3f} | {st['wall']:.4f} | {st['r_span']:.3f} | "
+                         f"{st['S_peak']:.2f} ({st['S_r']:.2f}) |")
+        if "size" in figs:
+            lines += ["", f"![size dependence](figures/{os.path.basename(figs['size'])})"]
+        lines.append("")
+    if "combined" in figs:
+        lines += ["## The recommended combination", "", f"![combined](figures/{os.path.basename(figs['combined'])})", ""]
+    with open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return path
+
+
+def report(records):
+    """Charts (docs/figures/speed_accuracy_*.png) and docs/speed-accuracy.md from the records."""
+    records = [r for r in records if r.get("params") == sa.point_params(r["scene"], r["job_point"])] \
+        if records else []
+    if not records:
+        print("no records yet: run `benchmarks/speed_accuracy.py run` first")
+        return 1
+    rows = sweep_table(records)
+    os.makedirs(sa.FIGDIR, exist_ok=True)
+    figs = {}
+    for scene in sa.POINTS:
+        p = plot_cost_error(rows, scene, os.path.join(sa.FIGDIR, f"speed_accuracy_{scene}.png"))
+        if p:
+            figs["cost_" + scene] = p
+    p = plot_combined(rows, os.path.join(sa.FIGDIR, "speed_accuracy_combined.png"))
+    if p:
+        figs["combined"] = p
+    p = plot_size(rows, os.path.join(sa.FIGDIR, "speed_accuracy_size.png"))
+    if p:
+        figs["size"] = p
+    doc = write_doc(rows, figs)
+    for r in rows:
+        if "err" in r:
+            flags = [m for m in METRICS if r["err"][m]["p"] < 0.05]
+            print(f"{r['scene']:8s} {r['point']:9s} n={r['n']:2d} cpu={r['cpu']:8.1f} s  speed-up {r['speedup']:6.1f}x  "
+                  f"above noise: {', '.join(flags) if flags else 'none'}")
+    print(f"wrote {doc} and {len(figs)} figures")
+    return 0

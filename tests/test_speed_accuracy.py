@@ -1,0 +1,112 @@
+"""The speed/accuracy sweep (benchmarks/speed_accuracy.py): parameters and statistics.
+
+The sweep itself is hours of YADE; here: every point's parameters are
+accepted by its scene (names and checks, without running it), and the
+statistics (bootstrap error bars, permutation noise floor) detect a shift
+they should detect and do not flag two samples of the same distribution.
+"""
+
+import importlib
+import os
+import sys
+
+import numpy as np
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+BENCH = os.path.join(os.path.dirname(HERE), "benchmarks")
+sys.path.insert(0, BENCH)
+sa = importlib.import_module("speed_accuracy")
+rep = importlib.import_module("speed_accuracy_report")
+
+
+def _scene_defaults(scene):
+    """The DEFAULTS dict literal of scenarios/SCENE.py, read without YADE (names only)."""
+    import ast
+    src = open(os.path.join(os.path.dirname(HERE), "scenarios", scene + ".py")).read()
+    tree = ast.parse(src)
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "DEFAULTS":
+            return {kw.arg for kw in node.value.keywords}
+    raise AssertionError("no DEFAULTS in " + scene)
+
+
+@pytest.mark.parametrize("scene", list(sa.POINTS))
+def test_every_point_uses_only_scene_parameters(scene):
+    from yadescripts.model import MODEL_DEFAULTS
+    names = _scene_defaults(scene) | set(MODEL_DEFAULTS)
+    for point, (_, over, _) in sa.POINTS[scene].items():
+        if over is None:
+            assert point in sa.SNAPSHOTS
+            continue
+        p = sa.point_params(scene, point)
+        unknown = set(p) - names
+        assert not unknown, f"{scene}/{point}: parameters the scene does not have: {unknown}"
+        assert p["checkEvery"] >= 20
+
+
+def test_shear_points_keep_the_inertial_number():
+    # I = gammadot sqrt(rho/sigma) with gammadot = 2 Vw / gap (gap ~ L aspect)
+    p = sa.point_params("shear2d", "ref")
+    gdot = 2 * p["Vw"] / (p["L"] * p["aspect"])
+    assert gdot * np.sqrt((4 / np.pi) / 0.75) == pytest.approx(1e-3, rel=1e-9)
+    q = sa.point_params("shear2d", "I1e-2")
+    assert q["Vw"] / p["Vw"] == pytest.approx(10.0)
+    # the states lie after the ramp: steady window starts half a strain after the ramp's strain
+    assert p["strainSteady"] == pytest.approx(gdot * p["tRamp"] + 0.5, rel=1e-6)
+
+
+def test_stiffness_points_keep_the_restitution():
+    from yadescripts.model import restitution
+    ref = sa.point_params("iso2d", "ref")
+    for pt in ("kn0.1", "kn0.3"):
+        p = sa.point_params("iso2d", pt)
+        assert restitution(p["kn"], p["gammaN"]) == pytest.approx(restitution(ref["kn"], ref["gammaN"]), abs=1e-12)
+
+
+def _records(point, n, shift=0.0, seed=0, scene="iso2d"):
+    """Synthetic records: phi ~ N(0.8 + shift, 0.005); r_span ~ N(0.6 + shift, 0.05)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for s in range(n):
+        rspan = 0.6 + shift + 0.05 * rng.standard_normal()
+        perc = "".join("1" if r <= rspan else "0" for r in sa.R_GRID)
+        num = 10 * np.exp(-((sa.R_GRID - 0.6 - shift) / 0.1) ** 2) * (1 + 0.1 * rng.standard_normal())
+        out.append(dict(status="ok", scene=scene, point=point, job_point=point, group="dt", seed=s + 1, sample=0,
+                        phi=0.8 + shift + 0.005 * rng.standard_normal(), z=3.1 + 0.03 * rng.standard_normal(),
+                        wall_stress=2.45, mu_eff=None, r_span=rspan, percolates=perc,
+                        S_num=list(num + 1.0), S_den=[1.0] * len(sa.R_GRID), Fbar=list(1 + 0.1 * sa.R_GRID),
+                        cpu_s=10.0, steps=100, time=1.0, n_grains=100, ke_rattler_fraction=0.99))
+    return out
+
+
+def test_permutation_floor_flags_a_real_shift_only():
+    ref = rep.blocks_of(_records("ref", 10, seed=1), "iso2d", "ref")
+    same = rep.blocks_of(_records("a", 10, seed=2), "iso2d", "a")
+    moved = rep.blocks_of(_records("b", 10, shift=0.02, seed=3), "iso2d", "b")   # 4 sd of phi, 0.4 sd of r_span
+    e_same = rep.error_stats(same, ref, seed=0)
+    e_moved = rep.error_stats(moved, ref, seed=0)
+    assert e_moved["phi"]["p"] < 0.01 and abs(e_moved["phi"]["err"]) > e_moved["phi"]["floor"]
+    assert e_same["phi"]["p"] > 0.05 and abs(e_same["phi"]["err"]) < e_same["phi"]["floor"]
+    # the noise floor of a mean difference is about 1.96 sqrt(2/n) sd (two samples of n = 10)
+    assert e_same["phi"]["floor"] == pytest.approx(1.96 * np.sqrt(2 / 10) * 0.005, rel=0.35)
+    # bootstrap SE of the difference of means: sqrt(2/n) sd
+    assert e_same["phi"]["se"] == pytest.approx(np.sqrt(2 / 10) * 0.005, rel=0.35)
+    # P(r) of 10 configurations: its largest |dP| under the null is of order 0.4-0.6
+    assert 0.2 <= e_same["P"]["floor"] <= 0.8
+
+
+def test_pooled_S_and_the_report_document(tmp_path, monkeypatch):
+    recs = _records("ref", 6, seed=4) + _records("dt10", 6, shift=0.05, seed=5)
+    for r in recs:
+        r["params"] = sa.point_params("iso2d", r["job_point"])
+    monkeypatch.setattr(sa, "DOC", str(tmp_path / "doc.md"))
+    monkeypatch.setattr(sa, "FIGDIR", str(tmp_path))
+    monkeypatch.setattr(rep, "B_BOOT", 200)
+    monkeypatch.setattr(rep, "B_PERM", 200)
+    st = rep.ensemble_stats(rep.blocks_of(recs, "iso2d", "dt10"))
+    assert st["S_r"] == pytest.approx(0.65, abs=0.011)        # the peak of the synthetic S(r)
+    assert rep.report(recs) == 0
+    doc = (tmp_path / "doc.md").read_text()
+    assert "dt = t_coll/10" in doc and "speed-up" in doc
+    assert (tmp_path / "speed_accuracy_iso2d.png").stat().st_size > 10000
