@@ -2,7 +2,7 @@
 PY := /usr/bin/python3
 OUT ?= demo_out
 
-.PHONY: install demo test test-slow bench
+.PHONY: install demo test test-slow bench speed-accuracy speed-accuracy-run
 
 install:            ## install YADE, the dependencies and granperc (needs root)
 	bash install.sh
@@ -18,3 +18,10 @@ test-slow:          ## the long runs too (paper-scale checks, large benchmarks)
 
 bench:              ## the analysis benchmarks, written to docs/benchmarks.md
 	$(PY) benchmarks/analysis.py
+
+speed-accuracy:     ## charts + docs/speed-accuracy.md from the committed sweep records (no YADE; ~1 min)
+	$(PY) benchmarks/speed_accuracy.py report
+
+speed-accuracy-run: ## continue the DEM speed/accuracy sweep (resumable, yade-batch -j2; hours)
+	$(PY) benchmarks/speed_accuracy.py run
+	$(PY) benchmarks/speed_accuracy.py report
