@@ -49,7 +49,7 @@ import sys
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import progress, scene, stop
+from yadescripts import inertial, progress, scene, stop
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import contact_params, read_params
@@ -102,6 +102,7 @@ os.makedirs(t.outdir, exist_ok=True)
 tag = f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{int(t.seed)}"
 STATES = stop.StrainSchedule(t.strainSteady, t.strainEvery, t.strainEnd)  # states in steady state
 S = dict(prof=[], surf0=None, t0=None, x0=None)
+INERTIAL = inertial.Monitor(SCENE)  # one "not quasistatic" warning per stage
 HEADER = "height,sx,sy,sz"
 
 print(f"[{SCENE}] 2W = {t.width:g}, L = {t.length:g}, H = {t.height:g}, Vw = {t.Vw:g}, dt = {O.dt:.4g} "
@@ -129,10 +130,14 @@ def shear_stage():
         strain = float(O.bodies[MOVING.clump].state.pos[0] - S["x0"]) / t.width
         sig = STILL.normal_load() / (t.length * max(surf - geom.floor, 1.0))
         sa = progress.savage(t.Vw / t.width, sig, dim=3)
+        INERTIAL.update("shear", math.sqrt(sa), tm, what="moving wall too fast: lower Vw")
         if strain >= t.strainSteady:
             z, pr = fill.profile(STILL, surf)
             S["prof"].append((z, pr))
             S.setdefault("fill", []).append(surf - geom.floor)
+    if sa is None and tm >= fill.next_report:
+        # fill (pour, settle): local gravity definition, reported as Sa = I^2, no warning (deposition)
+        sa = inertial.gravity_inertial(fill.rain.grains, surf - geom.floor, m["phi"], 3) ** 2
     fill.report(tm, ke, m, strain=strain, sa=sa if sa is not None and math.isfinite(sa) else None,
                 target="fill target")
     if fill.settled(tm, ke, m):

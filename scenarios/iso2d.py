@@ -46,7 +46,7 @@ import sys
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, packing, progress, scene, stop, walls
+from yadescripts import guard, inertial, packing, progress, scene, stop, walls
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
@@ -114,6 +114,8 @@ tag = f"{SCENE}-L{t.L:g}-seed{int(t.seed)}"
 STATE = os.path.join(t.outdir, tag + ".npz")
 nextReport = [0.0]
 result = {}
+RATE = inertial.StrainRate(t.reportDt)   # wall stress and |d ln(gap)/dt|, gap = sqrt(box area), smoothed over reportDt
+INERTIAL = inertial.Monitor(SCENE)      # one "not quasistatic" warning per stage
 SNAP = {(kind, thr): None for thr in stop.parse_thresholds(t.keSnapshots) for kind in ("all", "bearing")}
 
 print(f"[{SCENE}] N = {n} grains, L0 = {L0:.2f}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g}), "
@@ -126,6 +128,7 @@ def save(path, stresses, info):
     side = [W[1].face() - W[0].face(), W[3].face() - W[2].face()]
     st = export_state(path, SCENE, P, perc_axes=(0, 1), dim=2,
                       extra_meta=dict(info, wall_stress=stresses, box_side=side, n_grains=n,
+                                      inertial_max=dict(INERTIAL.largest),
                                       e_n_pair=cp.restitution(0.5), e_n_wall=cp.restitution(1.0),
                                       contact=cp.as_dict()))
     return side, st
@@ -142,10 +145,14 @@ def stage():
     if LIMIT.partial_state(os.path.join(t.outdir, tag + "-partial.npz"), P, ke, perc_axes=(0, 1), dim=2):
         return
     stresses = [ctl.stress(w) for w in W]
+    p_wall = float(np.mean(stresses))
+    stg = "ramp" if tm < t.tRamp else "hold"
+    RATE.add(tm, math.sqrt((W[1].face() - W[0].face()) * (W[3].face() - W[2].face())), p_wall)
+    i_num = INERTIAL.update(stg, RATE.inertial(2), tm, loaded=RATE.pressure >= inertial.LOAD_FRACTION * t.sigma,
+                            what="compression too fast: raise tRamp")
     if tm >= nextReport[0]:
         nextReport[0] += t.reportDt
-        progress.report(SCENE, "ramp" if tm < t.tRamp else "hold", tm, O.iter, ke,
-                        stress=float(np.mean(stresses)), overlap=grd.largest_overlap)
+        progress.report(SCENE, stg, tm, O.iter, ke, stress=p_wall, overlap=grd.largest_overlap, inertial_i=i_num)
     held = tm > t.tRamp and all(abs(s - t.sigma) <= t.stressTol * t.sigma for s in stresses)
     if held and (SNAP or t.keGrains == "bearing"):
         keb, rat_frac, nb = stop.ke_bearing(grains)

@@ -33,7 +33,7 @@ import sys
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, packing, progress, scene, stop, walls
+from yadescripts import guard, inertial, packing, progress, scene, stop, walls
 from yadescripts.controllers import point_force
 from yadescripts.export import checkpoint, export_state, normal_forces
 from yadescripts.model import FAST_DEFAULTS, engines
@@ -90,6 +90,7 @@ O.engines = engines([PyRunner(command="stage()", iterPeriod=int(t.checkEvery), l
 os.makedirs(t.outdir, exist_ok=True)
 tag = f"{SCENE}-W{t.W2:g}-H{t.H:g}-seed{int(t.seed)}"
 S = dict(stage="settle", t0=0.0, next_report=0.0, before=None, target=None)
+INERTIAL = inertial.Monitor(SCENE)  # one "not quasistatic" warning per stage (the point-force stage)
 print(f"[{SCENE}] N = {n} grains, 2W = {t.W2:g}, fill from height {H0:.1f}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g})")
 sys.stdout.flush()
 
@@ -121,8 +122,12 @@ def stage():
         return
     if tm >= S["next_report"]:
         S["next_report"] += t.reportDt
+        # local gravity I (yadescripts.inertial): v_rms/d_p against the mid-depth pressure of the bed;
+        # warned about in the point-force stage only (settling from the dilute start is deposition)
+        i_num = INERTIAL.update(S["stage"], inertial.gravity_inertial(grains, free_surface(), t.phiEst, 2), tm,
+                                loaded=S["stage"] == "force", what="the bed is still moving under the point force")
         progress.report(SCENE, S["stage"], tm, O.iter, ke, stress=W[2].normal_load() / t.W2,
-                        overlap=grd.largest_overlap)
+                        overlap=grd.largest_overlap, inertial_i=i_num)
     static = ke < t.keStop and tm - S["t0"] >= t.tSettleMin
     if static and S["stage"] == "settle":
         top = free_surface()

@@ -37,7 +37,7 @@ import sys
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, progress, scene, stop
+from yadescripts import guard, inertial, progress, scene, stop
 from yadescripts.channel import build_channel
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
@@ -96,6 +96,7 @@ tag = f"{SCENE}-L{Lx:g}-seed{int(t.seed)}"
 nS = int(t.nStates)
 targets = [t.strainEnd] if nS == 1 else list(t.strainSteady + (t.strainEnd - t.strainSteady) * (np.arange(1, nS + 1) / nS))
 S = dict(strain=0.0, last=0.0, next_report=0.0, saved=[], friction=stop.SteadyState(window=5, rtol=0.1))
+INERTIAL = inertial.Monitor(SCENE)  # one "not quasistatic" warning per stage (I = Sa^(1/2))
 print(f"[{SCENE}] N = {n} grains, L = {Lx:g}, H0 = {H0:.2f}, Vw = {t.Vw:g}, dt = {O.dt:.4g} "
       f"(t_coll/{t.dtDiv:g}), states at strains {[round(x, 4) for x in targets]}")
 sys.stdout.flush()
@@ -120,10 +121,13 @@ def stage():
     gdot = 2.0 * t.Vw / gap
     sa = progress.savage(gdot, t.sigma, 2)
     mu_eff = shear / sig if sig > 0 else float("nan")
+    stg = "ramp" if tm < t.tRamp else "shear"
+    INERTIAL.update(stg, math.sqrt(sa), tm, loaded=sig >= inertial.LOAD_FRACTION * t.sigma,
+                    what="walls too fast for the normal stress: lower Vw")
     if tm >= S["next_report"]:
         S["next_report"] += t.reportDt
         S["friction"].add(mu_eff)
-        progress.report(SCENE, "ramp" if tm < t.tRamp else "shear", tm, O.iter, ke, stress=sig,
+        progress.report(SCENE, stg, tm, O.iter, ke, stress=sig,
                         overlap=grd.largest_overlap, strain=S["strain"], sa=sa)
     k = len(S["saved"])
     if k < len(targets) and S["strain"] >= targets[k] and tm >= t.tRamp:

@@ -53,7 +53,7 @@ import numpy as np
 from yade import O, PyRunner
 
 from granperc.errors import GranpercError
-from yadescripts import guard, packing, progress, scene, stop, walls
+from yadescripts import guard, inertial, packing, progress, scene, stop, walls
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import contact_params, read_params
@@ -143,6 +143,7 @@ tag = f"{SCENE}-{Lx:g}x{t.Ly:g}x{Lz:.3g}-seed{int(t.seed)}"
 phase = ["compress"]
 STATES = stop.StrainSchedule(t.strainSteady, t.strainEvery, t.strainEnd)  # states in steady state
 S = dict(t0=None, x0=None, nextReport=0.0, samples=[])
+INERTIAL = inertial.Monitor(SCENE)  # one "not quasistatic" warning per stage
 
 print(f"[{SCENE}] N = {n} grains, cell {Lx:g} x {cellY:.3g} x {Lz:.4g}, initial gap {h0:.3f}, target gap "
       f"{hTarget:.4f} (phi = {t.phi:g}), wall spheres = {len(bot.members) + len(top.members)}, "
@@ -217,10 +218,18 @@ def stage_work():
         if strain >= t.strainSteady:
             S["samples"].append((syy, sxy))
     sa = progress.savage(gd, syy, dim=3) if gd is not None else None
+    i_comp = None
+    if sa is not None:
+        INERTIAL.update("shear", math.sqrt(sa), tm, what="walls too fast: lower Vw")
+    elif phase[0] in ("compress", "land"):
+        # compression at the gap strain rate compRate; I meaningful once the pack forms
+        # (load on the walls and the gap within 5 % of its target)
+        i_comp = INERTIAL.update("compress", inertial.inertial_number(t.compRate, syy, 3), tm,
+                                 loaded=syy > 0 and h <= 1.05 * hTarget, what="compression too fast: lower compRate")
     if tm >= S["nextReport"]:
         S["nextReport"] += t.reportDt
         progress.report(SCENE, phase[0], tm, O.iter, ke, stress=syy, overlap=grd.largest_overlap,
-                        strain=strain, sa=sa if sa is not None and math.isfinite(sa) else None)
+                        strain=strain, sa=sa if sa is not None and math.isfinite(sa) else None, inertial_i=i_comp)
     if phase[0] == "shear" and STATES.due(strain):
         vt = tuple(O.bodies[top.clump].state.vel)
         vb = tuple(O.bodies[bot.clump].state.vel)

@@ -37,7 +37,7 @@ import sys
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, progress, scene, stop
+from yadescripts import guard, inertial, progress, scene, stop
 from yadescripts.channel import build_channel
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
@@ -92,6 +92,8 @@ tag = f"{SCENE}-L{Lx:g}-seed{int(t.seed)}"
 STATE = os.path.join(t.outdir, tag + ".npz")
 nextReport = [0.0]
 result = {}
+RATE = inertial.StrainRate(t.reportDt)   # wall stress and |d ln(gap)/dt| of the wall gap, smoothed over reportDt
+INERTIAL = inertial.Monitor(SCENE)      # one "not quasistatic" warning per stage
 print(f"[{SCENE}] N = {n} grains, L = {Lx:g}, H0 = {H0:.2f}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g})")
 sys.stdout.flush()
 
@@ -107,14 +109,19 @@ def stage():
                            perc_axes=(1,), dim=2, periodic=(True, False, False)):
         return
     stresses = [ctl.stress(w) for w in W]
+    p_wall = float(np.mean(stresses))
+    stg = "ramp" if tm < t.tRamp else "hold"
+    RATE.add(tm, W[1].face() - W[0].face(), p_wall)
+    i_num = INERTIAL.update(stg, RATE.inertial(2), tm, loaded=RATE.pressure >= inertial.LOAD_FRACTION * t.sigma,
+                            what="compression too fast: raise tRamp")
     if tm >= nextReport[0]:
         nextReport[0] += t.reportDt
-        progress.report(SCENE, "ramp" if tm < t.tRamp else "hold", tm, O.iter, ke,
-                        stress=float(np.mean(stresses)), overlap=grd.largest_overlap)
+        progress.report(SCENE, stg, tm, O.iter, ke, stress=p_wall, overlap=grd.largest_overlap, inertial_i=i_num)
     if tm > t.tRamp and ke < t.keStop and all(abs(s - t.sigma) <= t.stressTol * t.sigma for s in stresses):
         gap = W[1].face() - W[0].face()
         st = export_state(STATE, SCENE, P, perc_axes=(1,), dim=2, periodic=(True, False, False),
                           extra_meta=dict(ke_per_grain=ke, wall_stress=stresses, gap=gap, n_grains=n,
+                                          inertial_max=dict(INERTIAL.largest),
                                           contact=cp.as_dict()))
         result.update(ke=ke, stresses=stresses, gap=gap, contacts=st.n_contacts)
         O.pause()

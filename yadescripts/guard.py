@@ -22,8 +22,13 @@ import sys
 
 from .model import ContactParams, t_coll
 
-#: dt must be <= t_coll(lightest pair) / MIN_DT_DIV.
-MIN_DT_DIV = 10.0
+#: dt must be <= t_coll(lightest pair) / MIN_DT_DIV (= t_coll(mean pair)/4.9 for dMin = 0.8):
+#: the stability map (docs/stability.md) fails at dtDiv <= 2 and runs at dtDiv >= 2.5 (kn >= 3e3)
+#: (the binary-collision Verlet limit of the lightest pair is dtDiv = 2.19); 3.5 keeps a
+#: factor 2.4 from the observed failures (2 from the last stable dtDiv) and accepts the accuracy sweep's t_coll/10.
+MIN_DT_DIV = 3.5
+#: below dtDiv = t_coll(mean pair)/dt = ADVICE_DT_DIV a warning is printed (accuracy, not stability).
+ADVICE_DT_DIV = 20.0
 #: exit status of a run stopped by the guard or a scene failure.
 EXIT_FAILURE = 3
 
@@ -87,6 +92,21 @@ def check_time_step(cp: ContactParams, dt: float, d_min: float = 0.8, refuse: bo
         if refuse:
             die(msg)
         warn(msg + "; NOT refused because dtCheck = 0 (stability maps only)")
+    dt_div = cp.t_coll() / dt
+    if dt_div < ADVICE_DT_DIV:
+        warn(f"dtDiv: time step dt = t_coll/{dt_div:.3g} is stable but coarse: below t_coll/{ADVICE_DT_DIV:g} "
+             f"the contact forces and restitution lose accuracy (the published choice is t_coll/50; "
+             f"docs/stability.md)")
+
+
+def refusal_dt_div(cp: ContactParams = None, d_min: float = 0.8) -> float:
+    """The refusal threshold as a dtDiv of the mean pair: dtDiv below it is refused.
+
+    ``MIN_DT_DIV t_coll(mean pair) / t_coll(lightest pair)``; with gamma_n
+    scaled by sqrt(k_n) (the published restitution) it does not depend on k_n.
+    """
+    cp = cp or ContactParams()
+    return MIN_DT_DIV * cp.t_coll(0.5) / t_coll(cp.kn, cp.gamma_n, d_min ** 3 / 2.0)
 
 
 class Guard:

@@ -1,8 +1,9 @@
 """Progress lines: one line per report, flushed, with the quantities a user watches.
 
 :func:`line` formats time, step, KE per grain, wall stress, largest overlap and,
-where given, strain and the Savage and inertial numbers of sheared scenes
-(SPEC section 2: Sa = rho_p d_p^2 gammadot^2 / sigma_yy, I = Sa^(1/2)).
+where given, strain, the Savage number Sa and the inertial number I = Sa^(1/2)
+(SPEC section 2: Sa = rho_p d_p^2 gammadot^2 / sigma_yy). The definitions of I
+for every scene family are in :mod:`yadescripts.inertial`.
 """
 
 from __future__ import annotations
@@ -10,15 +11,16 @@ from __future__ import annotations
 import math
 import sys
 
+from . import inertial
+
 
 def savage(gammadot: float, sigma: float, dim: int = 2) -> float:
-    """Savage number rho_p d_p^2 gammadot^2 / sigma (rho_p = 4/pi in 2D per unit depth, 6/pi in 3D)."""
-    rho = 4.0 / math.pi if dim == 2 else 6.0 / math.pi
-    return rho * gammadot ** 2 / sigma if sigma > 0 else float("inf")
+    """Savage number rho_p d_p^2 gammadot^2 / sigma (:func:`yadescripts.inertial.savage`)."""
+    return inertial.savage(gammadot, sigma, dim)
 
 
-def line(scene, stage, time, step, ke, stress=None, overlap=None, strain=None, sa=None) -> str:
-    """One progress line (see module docstring)."""
+def line(scene, stage, time, step, ke, stress=None, overlap=None, strain=None, sa=None, inertial_i=None) -> str:
+    """One progress line (see module docstring); ``inertial_i`` is I where no Sa is given."""
     parts = [f"[{scene}] {stage:<8s} t={time:10.4g} step={step:9d} KE/grain={ke:9.3e}"]
     if stress is not None:
         parts.append(f"wall stress={stress:8.4g}")
@@ -28,6 +30,8 @@ def line(scene, stage, time, step, ke, stress=None, overlap=None, strain=None, s
         parts.append(f"strain={strain:7.3f}")
     if sa is not None:
         parts.append(f"Sa={sa:8.2e} I={math.sqrt(sa):8.2e}")
+    elif inertial_i is not None:
+        parts.append(f"I={inertial_i:8.2e}")
     return "  ".join(parts)
 
 

@@ -1,0 +1,326 @@
+# -*- coding: utf-8 -*-
+"""Stability map of the DEM integration over the time-step fraction and the stiffness.
+
+Where does a scene's integration fail? Each point of a grid in
+``dtDiv`` (dt = t_coll/dtDiv, t_coll of a pair of mean grains,
+:func:`yadescripts.model.t_coll`) and ``kn`` (gamma_n scaled by
+sqrt(kn/1.336e5), so the restitution stays the published e_n = 0.765 for a
+mean pair) is one tiny 2D isotropic compression (scenarios/iso2d.py: L = 6,
+37 grains, stress ramped to 2.45 over tRamp = 10, then held) run for a fixed
+physical time (``--t-end``, default 20 sqrt(d_p/g), i.e. maxSteps =
+t_end/dt) with the set-up refusal disabled (``dtCheck=0``) and the
+guard's overlap limit at 5 % of d_p (``maxOverlap=0.05``). The outcome is
+read from the run's exit status and the guard's message
+(:mod:`yadescripts.guard`):
+
+=========  ==========================================================
+ok         ran to t_end (exit 0)
+energy     ``instability: ...``: NaN/inf, KE per grain above 1e3, or a tenfold KE jump
+lost       ``particle lost: ...``: a grain left the box (through a wall)
+overlap    ``overlap too large: ...``: largest overlap above 0.05 d_p
+refused    exit 2 at set-up (bad parameters)
+other      anything else (exit status and message kept)
+=========  ==========================================================
+
+Every point also records the wall time, the steps run, and the largest KE
+per grain and overlap that its progress lines showed.
+
+Run (about 3-5 minutes on two cores, two YADE runs at a time)::
+
+    /usr/bin/python3 benchmarks/stability_map.py            # run what is missing, then plot
+    /usr/bin/python3 benchmarks/stability_map.py --plot     # only redraw the figure from the JSON
+    /usr/bin/python3 benchmarks/stability_map.py --seeds 1,2,3 -j 2
+
+Resumable: every finished point is written at once to
+benchmarks/results/stability_map.json (keyed by dtDiv, kn and seed) and
+skipped by the next invocation, so an interrupted map continues where it
+stopped; ``--redo`` reruns everything. The figure
+docs/figures/stability_map.png is drawn from the JSON alone: a categorical
+map (dtDiv across, kn up; colour = the worst outcome over the seeds, a dot
+where the seeds disagree), the set-up refusal line
+(:data:`yadescripts.guard.MIN_DT_DIV`, as a dtDiv of the mean pair), the
+accuracy-advice line (:data:`yadescripts.guard.ADVICE_DT_DIV`) and the
+binary-collision stability limit of velocity Verlet for the lightest pair
+(dt = 2/omega). docs/stability.md reads the map.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
+
+from yadescripts.model import MODEL_DEFAULTS, t_coll  # noqa: E402  (pure functions, no YADE)
+
+RESULTS = os.path.join(REPO, "benchmarks", "results", "stability_map.json")
+FIGURE = os.path.join(REPO, "docs", "figures", "stability_map.png")
+SCRIPT = os.path.join(REPO, "scenarios", "iso2d.py")
+
+DT_DIVS = (1.5, 2.0, 2.5, 3.0, 4.0, 6.0, 10.0, 20.0, 50.0)
+KNS = (1e2, 3e2, 1e3, 2e3, 3e3, 1e4, 2e4, 4e4, 1.336e5)
+#: the tiny scene every point runs (iso2d parameters; kn, gammaN, dtDiv, maxSteps, seed added per point)
+BASE = dict(L=6.0, tRamp=10.0, tMax=1000.0, reportDt=1.0, checkEvery=100, maxOverlap=0.05, dtCheck=0)
+#: outcome -> (rank: larger is worse, colour)
+OUTCOMES = {
+    "ok": (0, "#4daf4a"),
+    "overlap": (1, "#ff7f00"),
+    "lost": (2, "#984ea3"),
+    "energy": (3, "#e41a1c"),
+    "refused": (4, "#999999"),
+    "other": (5, "#000000"),
+}
+
+
+def gamma_for(kn: float) -> float:
+    """gamma_n scaled by sqrt(kn / 1.336e5): the published restitution at any kn."""
+    return MODEL_DEFAULTS["gammaN"] * math.sqrt(kn / MODEL_DEFAULTS["kn"])
+
+
+def key(dt_div, kn, seed) -> str:
+    """JSON key of one point."""
+    return f"dtDiv={dt_div:g},kn={kn:g},seed={int(seed)}"
+
+
+def classify(rc: int, out: str):
+    """(outcome, message) of a finished run from its exit status and output (see module docstring)."""
+    fail = [ln for ln in out.splitlines() if ln.startswith(("granperc: FAILED:", "granperc: error:"))]
+    msg = fail[-1] if fail else ""
+    if rc == 0:
+        return "ok", ""
+    if rc == 2:
+        return "refused", msg
+    body = msg.split(":", 2)[-1].strip()
+    if rc == 3 and body.startswith("instability"):
+        return "energy", msg
+    if rc == 3 and body.startswith("particle lost"):
+        return "lost", msg
+    if rc == 3 and body.startswith("overlap too large"):
+        return "overlap", msg
+    return "other", msg or f"exit status {rc}: " + out.strip()[-300:]
+
+
+_NUM = r"([-+0-9.eE]+|nan|inf)"
+
+
+def progress_maxima(out: str):
+    """(largest KE per grain, largest overlap) seen in the run's progress lines (None if none)."""
+    ke = [float(x) for x in re.findall(r"KE/grain=\s*" + _NUM, out)]
+    ov = [float(x) for x in re.findall(r"max overlap=\s*" + _NUM, out)]
+    return (max(ke) if ke else None), (max(ov) if ov else None)
+
+
+def run_point(dt_div, kn, seed, t_end, timeout):
+    """Run one point in a temporary directory; return its JSON record."""
+    g = gamma_for(kn)
+    dt = t_coll(kn, g, 0.5) / dt_div
+    params = dict(BASE, kn=float(kn), gammaN=g, dtDiv=float(dt_div), seed=int(seed),
+                  maxSteps=int(math.ceil(t_end / dt)))
+    tmp = tempfile.mkdtemp(prefix="stabmap-")
+    try:
+        params["outdir"] = tmp
+        table = os.path.join(tmp, "p.table")
+        with open(table, "w") as f:
+            f.write(" ".join(params) + "\n" + " ".join(repr(v).replace(" ", "") for v in params.values()) + "\n")
+        env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE", YADE_BATCH=table + ":2",
+                   PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        w0 = time.time()
+        try:
+            r = subprocess.run(["yade", "-n", "-x", "-j1", SCRIPT], cwd=tmp, env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True, timeout=timeout)
+            rc, out = r.returncode, r.stdout
+        except subprocess.TimeoutExpired as exc:
+            rc, out = -1, (exc.stdout or b"").decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+            out += f"\ntimeout after {timeout} s"
+        wall = time.time() - w0
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    outcome, msg = classify(rc, out)
+    steps = re.findall(r"step=\s*(\d+)", out)
+    ke_max, ov_max = progress_maxima(out)
+    return dict(dtDiv=float(dt_div), kn=float(kn), seed=int(seed), gammaN=g, dt=dt, t_end=t_end,
+                max_steps=params["maxSteps"], outcome=outcome, message=msg, exit_status=rc,
+                last_reported_step=int(steps[-1]) if steps else 0, ke_max=ke_max, overlap_max=ov_max,
+                wall_s=round(wall, 2))
+
+
+def load(path=RESULTS) -> dict:
+    """The JSON results ({'meta': ..., 'points': {key: record}}), empty if none yet."""
+    if os.path.exists(path):
+        with open(path) as f:
+            return json.load(f)
+    return dict(meta={}, points={})
+
+
+def save(data, path=RESULTS) -> None:
+    """Write the results atomically (a crash leaves the previous file intact)."""
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(data, f, indent=1, sort_keys=True)
+    os.replace(tmp, path)
+
+
+def run_map(dt_divs, kns, seeds, t_end, jobs, timeout, redo=False, path=RESULTS) -> dict:
+    """Run the missing points (all with ``redo``), ``jobs`` at a time, saving after each."""
+    from yadescripts import guard
+    data = load(path)
+    if redo:
+        data["points"] = {}
+    data["meta"] = dict(scene="iso2d", base=BASE, t_end=t_end, d_min=0.8,
+                        gamma_rule="gammaN = 87.82 sqrt(kn/1.336e5)",
+                        refusal_dt_div_lightest=guard.MIN_DT_DIV,
+                        refusal_dt_div_mean=guard.refusal_dt_div(), advice_dt_div=guard.ADVICE_DT_DIV,
+                        yade="yade -n -x -j1", date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+    todo = [(d, k, s) for k in kns for d in dt_divs for s in seeds if key(d, k, s) not in data["points"]]
+    n_all = len(dt_divs) * len(kns) * len(seeds)
+    print(f"stability map: {n_all} points, {n_all - len(todo)} done, {len(todo)} to run ({jobs} at a time)")
+    sys.stdout.flush()
+    save(data, path)
+    t0 = time.time()
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futs = {pool.submit(run_point, d, k, s, t_end, timeout): (d, k, s) for d, k, s in todo}
+        for i, fut in enumerate(as_completed(futs), 1):
+            d, k, s = futs[fut]
+            rec = fut.result()
+            data["points"][key(d, k, s)] = rec
+            save(data, path)
+            print(f"[{i}/{len(todo)}] dtDiv={d:<5g} kn={k:<8g} seed={s}: {rec['outcome']:8s} "
+                  f"({rec['wall_s']:.1f} s, {rec['last_reported_step']} steps) {rec['message'][:110]}")
+            sys.stdout.flush()
+    print(f"stability map: {len(todo)} points run in {time.time() - t0:.0f} s; results in {path}")
+    return data
+
+
+def grid(data):
+    """(dtDivs, kns, worst outcome[k][d], mixed[k][d]) over the seeds of the stored points."""
+    pts = list(data["points"].values())
+    dts = sorted({p["dtDiv"] for p in pts})
+    kns = sorted({p["kn"] for p in pts})
+    worst = [[None] * len(dts) for _ in kns]
+    mixed = [[False] * len(dts) for _ in kns]
+    for p in pts:
+        i, j = kns.index(p["kn"]), dts.index(p["dtDiv"])
+        cur = worst[i][j]
+        if cur is not None and cur != p["outcome"]:
+            mixed[i][j] = True
+        if cur is None or OUTCOMES[p["outcome"]][0] > OUTCOMES[cur][0]:
+            worst[i][j] = p["outcome"]
+    return dts, kns, worst, mixed
+
+
+def plot(data, out=FIGURE, ax=None):
+    """Draw the categorical map from ``data`` (the JSON) to ``out``; return the axes."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+    dts, kns, worst, mixed = grid(data)
+    names = list(OUTCOMES)
+    codes = [[names.index(w) if w is not None else math.nan for w in row] for row in worst]
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    cmap = ListedColormap([OUTCOMES[n][1] for n in names])
+    ax.imshow(codes, origin="lower", cmap=cmap, vmin=-0.5, vmax=len(names) - 0.5, aspect="auto")
+    for i in range(len(kns)):
+        for j in range(len(dts)):
+            if mixed[i][j]:
+                ax.plot(j, i, "o", color="white", ms=5, mec="black")
+    ax.set_xticks(range(len(dts)), [f"{d:g}" for d in dts])
+    ax.set_yticks(range(len(kns)), [f"{k:.3g}" for k in kns])
+    ax.set_xlabel("dtDiv  (dt = t_coll / dtDiv, mean pair)")
+    ax.set_ylabel("k_n  [m_p g / d_p]  (gamma_n ~ sqrt(k_n))")
+
+    def xpos(v):  # position of a dtDiv value on the categorical axis (log interpolation)
+        lv = [math.log(d) for d in dts]
+        x = math.log(v)
+        if x <= lv[0]:
+            return (x - lv[0]) / (lv[1] - lv[0])
+        for j in range(len(lv) - 1):
+            if x <= lv[j + 1]:
+                return j + (x - lv[j]) / (lv[j + 1] - lv[j])
+        return len(lv) - 1 + (x - lv[-1]) / (lv[-1] - lv[-2])
+
+    meta = data.get("meta", {})
+    lines = []
+    if meta.get("refusal_dt_div_mean"):
+        x = xpos(meta["refusal_dt_div_mean"])
+        ax.axvline(x, color="black", lw=2)
+        lines.append(("black", "-", f"set-up refusal: dtDiv < {meta['refusal_dt_div_mean']:.3g}"))
+    if meta.get("advice_dt_div"):
+        ax.axvline(xpos(meta["advice_dt_div"]), color="black", lw=1.2, ls="--")
+        lines.append(("black", "--", f"warning: dtDiv < {meta['advice_dt_div']:g}"))
+    # velocity-Verlet limit of one binary collision, lightest pair: dt = 2/omega
+    d_min = meta.get("d_min", 0.8)
+    lim = (math.pi / 2.0) * t_coll(1.0, gamma_for(1.0), 0.5) / t_coll(1.0, gamma_for(1.0), d_min ** 3 / 2)
+    ax.axvline(xpos(lim), color="grey", lw=1.2, ls=":")
+    lines.append(("grey", ":", f"Verlet limit, lightest pair: dtDiv = {lim:.2f}"))
+    from matplotlib.lines import Line2D
+    present = sorted({w for row in worst for w in row if w is not None}, key=lambda n: OUTCOMES[n][0])
+    handles = [Patch(color=OUTCOMES[n][1], label=n) for n in present]
+    handles += [Line2D([], [], color=c, ls=s, label=t) for c, s, t in lines]
+    if any(any(r) for r in mixed):
+        handles.append(Line2D([], [], marker="o", color="white", mec="black", ls="", label="seeds disagree"))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    base = meta.get("base", {})
+    ax.set_title(f"iso2d L = {base.get('L', '?')}, tRamp = {base.get('tRamp', '?')}, run to t = "
+                 f"{meta.get('t_end', '?')}; overlap limit {base.get('maxOverlap', '?')} d_p", fontsize=9)
+    if own:
+        fig.tight_layout()
+        os.makedirs(os.path.dirname(out), exist_ok=True)
+        fig.savefig(out, dpi=120)
+        plt.close(fig)
+        print(f"figure: {out}")
+    return ax
+
+
+def main(argv=None):
+    """Command line: run the missing points (unless --plot) and draw the figure."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--plot", action="store_true", help="only redraw the figure from the JSON")
+    ap.add_argument("--seeds", default="1,2", help="comma-separated seeds per point (default 1,2)")
+    ap.add_argument("--dtdiv", default=",".join(f"{d:g}" for d in DT_DIVS), help="comma-separated dtDiv values")
+    ap.add_argument("--kn", default=",".join(f"{k:g}" for k in KNS), help="comma-separated kn values")
+    ap.add_argument("--t-end", type=float, default=20.0, help="physical run time of a point (default 20)")
+    ap.add_argument("-j", "--jobs", type=int, default=2, help="YADE runs at a time (default 2, at most 2)")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds per run (default 120)")
+    ap.add_argument("--redo", action="store_true", help="discard the stored points and rerun all")
+    ap.add_argument("--json", default=RESULTS, help="results file")
+    ap.add_argument("--out", default=FIGURE, help="figure file")
+    a = ap.parse_args(argv)
+    try:
+        seeds = [int(s) for s in a.seeds.split(",")]
+        dts = [float(s) for s in a.dtdiv.split(",")]
+        kns = [float(s) for s in a.kn.split(",")]
+    except ValueError as exc:
+        ap.error(f"cannot parse a list: {exc}")
+    if not 1 <= a.jobs <= 2:
+        ap.error("--jobs must be 1 or 2 (the machine has two shared cores)")
+    if any(d <= 0 for d in dts) or any(k <= 0 for k in kns):
+        ap.error("--dtdiv and --kn values must be > 0")
+    if a.plot:
+        data = load(a.json)
+        if not data["points"]:
+            ap.error(f"{a.json}: no points yet; run without --plot first")
+    else:
+        if shutil.which("yade") is None:
+            ap.error("yade not found on PATH (run install.sh)")
+        data = run_map(dts, kns, seeds, a.t_end, a.jobs, a.timeout, a.redo, a.json)
+    plot(data, a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
