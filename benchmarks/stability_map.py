@@ -246,6 +246,8 @@ def plot(data, out=FIGURE, ax=None):
     def xpos(v):  # position of a dtDiv value on the categorical axis (log interpolation)
         lv = [math.log(d) for d in dts]
         x = math.log(v)
+        if len(lv) < 2:  # one column: one column width per factor 2
+            return (x - lv[0]) / math.log(2.0)
         if x <= lv[0]:
             return (x - lv[0]) / (lv[1] - lv[0])
         for j in range(len(lv) - 1):
