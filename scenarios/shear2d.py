@@ -97,6 +97,7 @@ nS = int(t.nStates)
 targets = [t.strainEnd] if nS == 1 else list(t.strainSteady + (t.strainEnd - t.strainSteady) * (np.arange(1, nS + 1) / nS))
 S = dict(strain=0.0, last=0.0, next_report=0.0, saved=[], friction=stop.SteadyState(window=5, rtol=0.1))
 INERTIAL = inertial.Monitor(SCENE)  # one "not quasistatic" warning per stage (I = Sa^(1/2))
+LOAD = inertial.StrainRate(t.reportDt)  # median wall stress over reportDt: is the pack loaded?
 print(f"[{SCENE}] N = {n} grains, L = {Lx:g}, H0 = {H0:.2f}, Vw = {t.Vw:g}, dt = {O.dt:.4g} "
       f"(t_coll/{t.dtDiv:g}), states at strains {[round(x, 4) for x in targets]}")
 sys.stdout.flush()
@@ -122,7 +123,8 @@ def stage():
     sa = progress.savage(gdot, t.sigma, 2)
     mu_eff = shear / sig if sig > 0 else float("nan")
     stg = "ramp" if tm < t.tRamp else "shear"
-    INERTIAL.update(stg, math.sqrt(sa), tm, loaded=sig >= inertial.LOAD_FRACTION * t.sigma,
+    LOAD.add(tm, gap, sig)
+    INERTIAL.update(stg, math.sqrt(sa), tm, loaded=LOAD.pressure >= inertial.LOAD_FRACTION * t.sigma,
                     what="walls too fast for the normal stress: lower Vw")
     if tm >= S["next_report"]:
         S["next_report"] += t.reportDt
