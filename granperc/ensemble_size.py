@@ -197,22 +197,31 @@ def n_for_tolerance(ns: Sequence[int], spread: Sequence[float], tol: float):
     Returns
     -------
     (int, str)
-        ``(n, "measured")``: the smallest n of ``ns`` at which the spread is
-        within ``tol`` and stays within it for every larger n of ``ns``;
+        ``(n, "measured")``: the spread is within ``tol`` at some n of
+        ``ns`` and at every larger one; n is interpolated linearly in
+        log n - log spread between that grid point and the one below it
+        (rounded up; the first grid point itself if it already meets tol).
         ``(n, "extrapolated")``: no n of ``ns`` meets it, so the 1/sqrt(n)
         law is continued from the largest n with a finite spread,
         n = ceil(n_max (spread(n_max) / tol)^2).
     """
-    ns = np.asarray(ns, dtype=np.int64)
+    ns = np.asarray(ns, dtype=np.float64)
     sp = np.asarray(spread, dtype=np.float64)
-    ok = np.isfinite(sp)
+    ok = np.isfinite(sp) & (sp > 0)
     ns, sp = ns[ok], sp[ok]
     if not len(ns):
-        raise GranpercError("n_for_tolerance: no finite spread")
+        raise GranpercError("n_for_tolerance: no finite, positive spread")
+    if not tol > 0:
+        raise GranpercError(f"n_for_tolerance: tolerance must be > 0, got {tol}")
     order = np.argsort(ns)
     ns, sp = ns[order], sp[order]
     good = sp <= tol
     for k in range(len(ns)):
         if good[k:].all():
-            return int(ns[k]), "measured"
-    return int(math.ceil(ns[-1] * (sp[-1] / tol) ** 2)), "extrapolated"
+            if k == 0:
+                return int(ns[0]), "measured"
+            x0, x1 = math.log(ns[k - 1]), math.log(ns[k])
+            y0, y1 = math.log(sp[k - 1]), math.log(sp[k])
+            x = x0 + (math.log(tol) - y0) * (x1 - x0) / (y1 - y0)
+            return int(min(ns[k], math.ceil(math.exp(x) - 1e-9))), "measured"
+    return int(math.ceil(ns[-1] * (sp[-1] / tol) ** 2 - 1e-9)), "extrapolated"

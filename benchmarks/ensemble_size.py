@@ -1,0 +1,460 @@
+#!/usr/bin/python3
+"""Minimum ensemble sizes for stable P(r), S(r) and r_c_eff (issue 4, item 5): one command.
+
+    /usr/bin/python3 benchmarks/ensemble_size.py            # full run (~5 min the first time)
+    /usr/bin/python3 benchmarks/ensemble_size.py --quick    # small RGG ensembles, output in benchmarks/cache/
+
+Data
+    * DEM: the per-configuration records of the speed/accuracy sweep,
+      ``benchmarks/results/speed_accuracy/runs.jsonl`` (benchmarks/speed_accuracy.py;
+      read only). Every (scene, point, L) with at least ``--min-units``
+      seeds is one data set; shear states of one seed are resampled together
+      (one unit = one seed with all its samples).
+    * RGG: ``granperc.rgg`` ensembles at L = 10, 20, 40 with the default
+      analysis (10 % seeds), per-configuration results cached in
+      ``benchmarks/cache/ensemble_size/`` (git-ignored).
+
+Method (``granperc.ensemble_size``)
+    For n = 2, 3, 5, 10, 20, ... (up to half the data set), ``--repeats``
+    subsamples of n units without replacement; on each: P_n(r), the peak
+    height and position of S(r) (mean of the per-configuration curves, as
+    ``granperc fss`` uses, and pooled sum S_num / sum S_den), the mean of
+    r_span (r_c_eff), the sd of r_span (Delta) and the erf-fit midpoint.
+    Spreads over subsamples, divided by the finite-population factor
+    sqrt((N - n)/(N - 1)), are compared with the binomial / CLT expectation
+    and with the tolerances of ``granperc.ensemble_size.TOLERANCES``; the
+    smallest n within tolerance is the minimum. A last part measures the
+    per-configuration error of S(r) and Fbar_n(r) against 100 % seeds as a
+    function of the seed fraction.
+
+Outputs: ``benchmarks/results/ensemble_size.json``, ``docs/figures/ensemble_size.png``.
+The numbers are written into ``docs/ensemble-size.md`` by hand from the JSON
+(the script prints them) and into ``granperc/ensemble_size.py``
+(MIN_CONFIGURATIONS); the script says whether the code's values still cover
+the measured ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+import warnings  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+# erf fits of tiny subsamples (P_n a step function) make scipy complain; failures are counted instead
+warnings.filterwarnings("ignore", module="scipy.optimize")
+warnings.filterwarnings("ignore", category=RuntimeWarning)
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+sys.path.insert(0, REPO)
+
+from granperc.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEED_FRACTION, TOLERANCES,  # noqa: E402
+                                    binomial_sd, fpc, n_for_tolerance, resample)
+from granperc.fss import erf_fit  # noqa: E402
+from granperc.graph import default_r_grid  # noqa: E402
+
+RUNS = os.path.join(HERE, "results", "speed_accuracy", "runs.jsonl")
+CACHE = os.path.join(HERE, "cache", "ensemble_size")
+OUT_JSON = os.path.join(HERE, "results", "ensemble_size.json")
+OUT_PNG = os.path.join(REPO, "docs", "figures", "ensemble_size.png")
+NS = (2, 3, 5, 10, 20, 30, 50, 100, 200)
+#: extra criteria reported (not in the code's minimum): peak position of S, Delta, erf midpoint
+EXTRA_TOL = {"S_peak_pos": 0.02, "Delta_rel": 0.15, "r_c_erf": 0.01}
+R = default_r_grid()
+
+
+# ------------------------------------------------------------------ data
+def _arr(v):
+    return np.array([np.nan if x is None else x for x in v], dtype=np.float64)
+
+
+def load_dem(path, min_units):
+    """Data sets from the sweep's runs.jsonl: {(scene, point, L): dataset}."""
+    if not os.path.exists(path):
+        return [], {"path": os.path.relpath(path, REPO), "records": 0, "note": "absent"}
+    recs, bad = [], 0
+    with open(path) as fh:
+        for line in fh:
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError:
+                bad += 1  # a line being written while we read
+                continue
+            if r.get("status") == "ok" and r.get("percolates") and len(r["percolates"]) == len(R):
+                recs.append(r)
+    groups = {}
+    for r in recs:
+        groups.setdefault((r["scene"], r["point"], float(r["L"])), []).append(r)
+    sets = []
+    counts = {}
+    for (scene, point, L), rs in sorted(groups.items()):
+        # one record per (seed, sample): the last one written wins
+        uniq = {}
+        for r in rs:
+            uniq[(int(r["seed"]), int(r.get("sample", 0)))] = r
+        by_seed = {}
+        for (s, _), r in sorted(uniq.items()):
+            by_seed.setdefault(s, []).append(r)
+        counts[f"{scene}/{point}/L{L:g}"] = {"seeds": len(by_seed), "configurations": len(uniq)}
+        if not by_seed:
+            continue
+        m = int(np.bincount([len(v) for v in by_seed.values()]).argmax())
+        keep = {s: v for s, v in by_seed.items() if len(v) == m}
+        if len(keep) < min_units:
+            continue
+        flat = [r for s in sorted(keep) for r in keep[s]]
+        sets.append(_dataset(
+            name=f"DEM {scene} {point} L={L:g}", kind="dem", L=L,
+            percolates=np.array([[c == "1" for c in r["percolates"]] for r in flat]),
+            S_num=np.array([_arr(r["S_num"]) for r in flat]), S_den=np.array([_arr(r["S_den"]) for r in flat]),
+            r_span=np.array([np.nan if r.get("r_span") is None else float(r["r_span"]) for r in flat]),
+            groups=np.array([int(r["seed"]) for r in flat]) if m > 1 else None,
+            n_contacts=float(np.mean([r.get("n_contacts", np.nan) for r in flat])),
+            extra={"samples_per_seed": m, "seeds_dropped_unequal_samples": len(by_seed) - len(keep)}))
+    return sets, {"path": os.path.relpath(path, REPO), "records_ok": len(recs), "unreadable_lines": bad,
+                  "groups": counts}
+
+
+def _dataset(name, kind, L, percolates, S_num, S_den, r_span, groups=None, n_contacts=float("nan"), extra=None):
+    units = len(np.unique(groups)) if groups is not None else len(r_span)
+    return dict(name=name, kind=kind, L=L, percolates=percolates.astype(np.float64), S_num=S_num, S_den=S_den,
+                r_span=r_span, groups=groups, n_units=int(units), n_configurations=int(len(r_span)),
+                n_contacts=n_contacts, extra=extra or {})
+
+
+def rgg_dataset(L, count, seed0=5000, seed_fraction=0.1):
+    """RGG ensemble with clusters; per-configuration arrays cached as .npz."""
+    from granperc.ensemble import analyze_one
+    from granperc.rgg import random_geometric_graph
+
+    os.makedirs(CACHE, exist_ok=True)
+    path = os.path.join(CACHE, f"rgg_L{L:g}_n{count}_s{seed0}_f{seed_fraction:g}.npz")
+    if os.path.exists(path):
+        z = np.load(path)
+        print(f"  RGG L = {L:g}: {count} graphs from the cache ({os.path.relpath(path, REPO)})", flush=True)
+        arrs = {k: z[k] for k in z.files}
+    else:
+        t = time.perf_counter()
+        rows = []
+        for i in range(count):
+            res = analyze_one(random_geometric_graph(L, seed=seed0 + i), seed_fraction=seed_fraction,
+                              seed=seed0 + i, threads=1)
+            rs = [v for v in res["r_span"].values() if np.isfinite(v)]
+            rows.append((res["percolates"], res.get("S_num"), res.get("S_den"), max(rs) if rs else np.nan,
+                         res["n_contacts"]))
+        arrs = dict(percolates=np.array([x[0] for x in rows]), S_num=np.array([x[1] for x in rows]),
+                    S_den=np.array([x[2] for x in rows]), r_span=np.array([x[3] for x in rows]),
+                    n_contacts=np.array([x[4] for x in rows], dtype=np.float64),
+                    wall_s=np.array(time.perf_counter() - t))
+        np.savez_compressed(path, **arrs)
+        print(f"  RGG L = {L:g}: {count} graphs in {float(arrs['wall_s']):.1f} s", flush=True)
+    return _dataset(f"RGG L={L:g}", "rgg", float(L), arrs["percolates"], arrs["S_num"], arrs["S_den"],
+                    arrs["r_span"], n_contacts=float(np.mean(arrs["n_contacts"])),
+                    extra={"seeds": [seed0, seed0 + count - 1], "seed_fraction": seed_fraction})
+
+
+# ------------------------------------------------------------- statistics
+def _mean_S(sub_num, sub_den):
+    """Mean over configurations (axis 1) of S = S_num / S_den (NaN where undefined), and pooled S."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per = np.where(sub_den > 0, sub_num / np.where(sub_den > 0, sub_den, 1.0), np.nan)
+        mean = np.nanmean(per, axis=1) if per.ndim == 3 else np.nanmean(per, axis=0)
+        ax = 1 if sub_num.ndim == 3 else 0
+        dsum = np.nansum(sub_den, axis=ax)
+        pooled = np.where(dsum > 0, np.nansum(sub_num, axis=ax) / np.where(dsum > 0, dsum, 1.0), np.nan)
+    return mean, pooled
+
+
+def _peak(curves):
+    """Peak height and its r position of each row of (k, n_r) curves (NaN rows -> NaN)."""
+    curves = np.atleast_2d(curves)
+    ok = np.isfinite(curves).any(axis=1)
+    filled = np.where(np.isfinite(curves), curves, -np.inf)
+    i = np.argmax(filled, axis=1)
+    h = np.where(ok, filled[np.arange(len(curves)), i], np.nan)
+    return h, np.where(ok, R[i], np.nan)
+
+
+def analyse(ds, repeats, seed=0, erf_repeats=100):
+    """Spreads over subsamples of n units for one data set; min n per criterion."""
+    N = ds["n_units"]
+    ns = [n for n in NS if n <= N // 2] or [max(2, N // 2)]
+    g = ds["groups"]
+    Pall = ds["percolates"].mean(axis=0)
+    Smean_all, Spool_all = _mean_S(ds["S_num"], ds["S_den"])
+    hm_all, pm_all = _peak(Smean_all)
+    hp_all, pp_all = _peak(Spool_all)
+    rs = ds["r_span"]
+    rs_ok = rs[np.isfinite(rs)]
+    sd_rs = float(np.std(rs_ok, ddof=0)) if len(rs_ok) > 1 else float("nan")
+    rc_erf_all, _ = erf_fit(R, Pall)
+
+    def stat_P(sub):
+        return sub.mean(axis=1)
+
+    def stat_S(sub):
+        num, den = sub
+        m, p = _mean_S(num, den)
+        return np.stack([_peak(m)[0], _peak(m)[1], _peak(p)[0], _peak(p)[1]], axis=1)
+
+    def stat_r(sub):  # mean and sd of r_span (non-percolating configurations left out, as in fss)
+        with np.errstate(invalid="ignore"):
+            return np.stack([np.nanmean(sub, axis=1), np.nanstd(sub, axis=1, ddof=1)], axis=1)
+
+    Pn = resample(ds["percolates"], stat_P, ns, repeats, seed, groups=g)
+    Sn = resample((ds["S_num"], ds["S_den"]), stat_S, ns, repeats, seed + 1, groups=g)
+    rn = resample(rs, stat_r, ns, repeats, seed + 2, groups=g)
+    Pe = resample(ds["percolates"], stat_P, ns, erf_repeats, seed + 3, groups=g)
+    rows = []
+    per_unit = ds["n_configurations"] / N
+    for n in ns:
+        c = fpc(n, N)
+        P = Pn[n]
+        sdP = np.std(P, axis=0)
+        devP = np.max(np.abs(P - Pall[None, :]), axis=1)
+        S = Sn[n]
+        r = rn[n]
+        erf = np.array([erf_fit(R, p)[0] for p in Pe[n]])
+        row = dict(
+            n=n, configurations=int(round(n * per_unit)), fpc=c,
+            P_sd_max=float(np.max(sdP) / c),
+            P_sd_max_binomial=float(np.max(binomial_sd(Pall, n * per_unit))),
+            P_maxdev_q95=float(np.quantile(devP, 0.95) / c),
+            P_maxdev_mean=float(np.mean(devP) / c),
+            S_peak_rel_sd=float(np.nanstd(S[:, 0]) / hm_all / c),
+            S_peak_pos_sd=float(np.nanstd(S[:, 1]) / c),
+            S_pooled_peak_rel_sd=float(np.nanstd(S[:, 2]) / hp_all / c),
+            S_pooled_peak_pos_sd=float(np.nanstd(S[:, 3]) / c),
+            r_c_eff_sd=float(np.nanstd(r[:, 0]) / c),
+            r_c_eff_sd_clt=float(sd_rs / math.sqrt(n * per_unit)),
+            Delta_rel_sd=float(np.nanstd(r[:, 1]) / np.nanstd(rs_ok, ddof=1) / c) if n > 2 else float("nan"),
+            Delta_rel_sd_normal=float(1.0 / math.sqrt(2.0 * (n * per_unit - 1))) if n * per_unit > 1 else float("nan"),
+            r_c_erf_sd=float(np.nanstd(erf) / c), r_c_erf_failed=int(np.count_nonzero(~np.isfinite(erf))),
+        )
+        rows.append(row)
+
+    def need(key, tol, how="<="):
+        n, src = n_for_tolerance([x["n"] for x in rows], [x[key] for x in rows], tol)
+        return {"n_units": n, "configurations": int(math.ceil(n * per_unit)), "how": src, "tolerance": tol}
+
+    minimum = {
+        "P": need("P_maxdev_q95", TOLERANCES["P"]),
+        "S_peak": need("S_peak_rel_sd", TOLERANCES["S_peak"]),
+        "S_pooled_peak": need("S_pooled_peak_rel_sd", TOLERANCES["S_peak"]),
+        "r_c_eff": need("r_c_eff_sd", TOLERANCES["r_c_eff"]),
+        "S_peak_pos": need("S_peak_pos_sd", EXTRA_TOL["S_peak_pos"]),
+        "Delta_rel": need("Delta_rel_sd", EXTRA_TOL["Delta_rel"]),
+        "r_c_erf": need("r_c_erf_sd", EXTRA_TOL["r_c_erf"]),
+    }
+    return dict(name=ds["name"], kind=ds["kind"], L=ds["L"], n_units=N, n_configurations=ds["n_configurations"],
+                n_contacts_mean=ds["n_contacts"], extra=ds["extra"],
+                full=dict(r_c_eff=float(np.mean(rs_ok)) if len(rs_ok) else None,
+                          r_span_sd=float(np.std(rs_ok, ddof=1)) if len(rs_ok) > 1 else None,
+                          n_nonperc=int(np.count_nonzero(~np.isfinite(rs))), r_c_erf=rc_erf_all,
+                          S_peak=float(hm_all), S_peak_r=float(pm_all), S_pooled_peak=float(hp_all),
+                          S_pooled_peak_r=float(pp_all), P_max_var=float(np.max(Pall * (1 - Pall)))),
+                repeats=repeats, erf_repeats=erf_repeats, rows=rows, minimum=minimum)
+
+
+# --------------------------------------------------------- seed fraction
+def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5):
+    """Per-configuration error of S(r), its peak and Fbar_n(r) against 100 % seeds (exact spanning part)."""
+    from granperc.clusters import SeededClusters
+    from granperc.graph import TripletGraph
+    from granperc.rgg import random_geometric_graph
+    from granperc.synthetic import cached_packing
+
+    states = [(f"RGG L=20 seed {s}", lambda s=s: random_geometric_graph(20, seed=9000 + s)) for s in range(3)]
+    if not quick:
+        states += [(f"RGG L=40 seed {s}", lambda s=s: random_geometric_graph(40, seed=9100 + s)) for s in range(2)]
+        os.makedirs(CACHE, exist_ok=True)
+        states += [(f"jammed 2D packing 400 grains seed {s}",
+                    lambda s=s: cached_packing(os.path.join(CACHE, f"pack2d_400_s{s}.npz"), n=400, dim=2, seed=70 + s))
+                   for s in range(2)]
+    out = []
+    for name, make in states:
+        st = make()
+        g = TripletGraph().compute(st)
+        ref = SeededClusters(seed_fraction="all", spanning_sample="all", n_jobs=1).compute(g)
+        hr, _ = _peak(ref.S)
+        okS = np.isfinite(ref.S) & (ref.S > 0)
+        okF = np.isfinite(ref.Fbar) & (ref.Fbar > 0)
+        for f in fractions:
+            e_peak, e_S, e_F = [], [], []
+            for sn in range(n_seed_numbers):
+                c = SeededClusters(seed_fraction=f, seed=sn, n_jobs=1).compute(g)
+                h, _ = _peak(c.S)
+                e_peak.append(abs(h[0] - hr[0]) / hr[0])
+                e_S.append(float(np.mean(np.abs(np.where(np.isfinite(c.S[okS]), c.S[okS], 0) - ref.S[okS]) / ref.S[okS])))
+                e_F.append(float(np.mean(np.abs(np.where(np.isfinite(c.Fbar[okF]), c.Fbar[okF], 0) - ref.Fbar[okF])
+                                         / ref.Fbar[okF])))
+            out.append(dict(state=name, n_contacts=int(st.n_contacts), fraction=f,
+                            n_seeds=int(len(c.seeds)),
+                            err_S_peak=float(np.mean(e_peak)), err_S_peak_max=float(np.max(e_peak)),
+                            err_S=float(np.mean(e_S)), err_Fbar=float(np.mean(e_F)),
+                            err_Fbar_max=float(np.max(e_F))))
+            print(f"  {name}: f = {f:g}: S peak err {np.mean(e_peak):.3f} (max {np.max(e_peak):.3f}), "
+                  f"S(r) {np.mean(e_S):.3f}, Fbar {np.mean(e_F):.4f}", flush=True)
+    return out
+
+
+# ------------------------------------------------------------------ plot
+def plot(results, seedf, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axs = plt.subplots(2, 2, figsize=(10, 8))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, res in enumerate(results):
+        col = colors[k % len(colors)]
+        n = np.array([x["configurations"] for x in res["rows"]])
+        lab = f"{res['name']} (N={res['n_configurations']})"
+        mk = "o-" if res["kind"] == "dem" else "s--"
+        ax = axs[0, 0]
+        ax.plot(n, [x["P_maxdev_q95"] for x in res["rows"]], mk, color=col, label=lab, ms=4)
+        ax.plot(n, [x["P_sd_max"] for x in res["rows"]], mk[0] + ":", color=col, ms=3, alpha=0.7)
+        ax.plot(n, [x["P_sd_max_binomial"] for x in res["rows"]], "-", color=col, lw=0.8, alpha=0.5)
+        ax = axs[0, 1]
+        ax.plot(n, [x["S_peak_rel_sd"] for x in res["rows"]], mk, color=col, label=lab, ms=4)
+        ax.plot(n, [x["S_pooled_peak_rel_sd"] for x in res["rows"]], mk[0] + ":", color=col, ms=3, alpha=0.7)
+        ax = axs[1, 0]
+        ax.plot(n, [x["r_c_eff_sd"] for x in res["rows"]], mk, color=col, label=lab, ms=4)
+        ax.plot(n, [x["r_c_eff_sd_clt"] for x in res["rows"]], "-", color=col, lw=0.8, alpha=0.5)
+        ax.plot(n, [x["r_c_erf_sd"] for x in res["rows"]], mk[0] + ":", color=col, ms=3, alpha=0.7)
+    nn = np.array([2, 300])
+    axs[0, 0].plot(nn, 0.5 / np.sqrt(nn), "k-", lw=1.2, label="binomial max sd 0.5/sqrt(n)")
+    axs[0, 0].axhline(TOLERANCES["P"], color="k", ls="--", lw=0.8)
+    axs[0, 0].set_ylabel("P(r): 95 % max|P_n - P| (solid), max sd (dotted)")
+    axs[0, 1].axhline(TOLERANCES["S_peak"], color="k", ls="--", lw=0.8)
+    axs[0, 1].set_ylabel("S peak height: relative sd (mean S solid, pooled dotted)")
+    axs[1, 0].axhline(TOLERANCES["r_c_eff"], color="k", ls="--", lw=0.8)
+    axs[1, 0].set_ylabel("sd of r_c_eff = mean r_span (erf midpoint dotted)")
+    for ax in (axs[0, 0], axs[0, 1], axs[1, 0]):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("configurations n")
+        ax.grid(True, which="both", alpha=0.2)
+    axs[0, 0].legend(fontsize=6)
+    ax = axs[1, 1]
+    names = sorted({x["state"].rsplit(" seed", 1)[0] for x in seedf})
+    for k, nm in enumerate(names):
+        sel = [x for x in seedf if x["state"].startswith(nm)]
+        fr = sorted({x["fraction"] for x in sel})
+        for key, mk in (("err_S_peak", "o-"), ("err_Fbar", "s:")):
+            y = [np.mean([x[key] for x in sel if x["fraction"] == f]) for f in fr]
+            ax.plot(np.array(fr) * 100, y, mk, color=colors[k % len(colors)], ms=4,
+                    label=f"{nm}: {'S peak' if key == 'err_S_peak' else 'Fbar_n(r)'}")
+    ax.axhline(TOLERANCES["S_peak"], color="k", ls="--", lw=0.8)
+    ax.axvline(MIN_SEED_FRACTION * 100, color="grey", ls=":", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("seed fraction (%)")
+    ax.set_ylabel("per-configuration rel. error vs 100 % seeds")
+    ax.legend(fontsize=6)
+    ax.grid(True, which="both", alpha=0.2)
+    fig.suptitle("Ensemble size: spread over subsamples of n configurations (finite-population corrected); "
+                 "thin lines: binomial/CLT; dashed: tolerance", fontsize=9)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _clean(v):
+    """JSON-ready: numpy scalars to Python, NaN/inf to None."""
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _clean(v.tolist())
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(float(v)) else None
+    return v
+
+
+# ------------------------------------------------------------------ main
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small RGG ensembles only; outputs under benchmarks/cache/")
+    ap.add_argument("--runs", default=RUNS, help="runs.jsonl of the DEM sweep (default %(default)s)")
+    ap.add_argument("--repeats", type=int, default=400, help="subsamples per n (default 400)")
+    ap.add_argument("--min-units", type=int, default=16, help="smallest DEM data set used (seeds; default 16)")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    out_json, out_png = OUT_JSON, OUT_PNG
+    if args.quick:
+        out_json = os.path.join(CACHE, "quick", "ensemble_size.json")
+        out_png = os.path.join(CACHE, "quick", "ensemble_size.png")
+    print("DEM records ...", flush=True)
+    dem, dem_info = load_dem(args.runs, args.min_units)
+    print(f"  {dem_info}", flush=True)
+    print("RGG ensembles ...", flush=True)
+    rgg_plan = [(10, 100), (20, 100)] if args.quick else [(10, 400), (20, 400), (40, 400), (80, 200)]
+    rgg = [rgg_dataset(L, c) for L, c in rgg_plan]
+    results = []
+    for ds in dem + rgg:
+        res = analyse(ds, args.repeats if not args.quick else 100)
+        results.append(res)
+        m = res["minimum"]
+        print(f"  {res['name']}: N = {res['n_configurations']}, min configurations: "
+              + ", ".join(f"{k} {v['configurations']}{'*' if v['how'] == 'extrapolated' else ''}"
+                          for k, v in m.items()), flush=True)
+    print("seed fraction ...", flush=True)
+    seedf = seed_fraction_part(args.quick)
+    basis = [r for r in results if r["kind"] == "dem"] or [r for r in results if r["kind"] == "rgg" and r["L"] == 20]
+    measured = {q: max(r["minimum"][q]["configurations"] for r in basis) for q in MIN_CONFIGURATIONS}
+    covered = {q: MIN_CONFIGURATIONS[q] >= measured[q] for q in MIN_CONFIGURATIONS}
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
+                                text=True).stdout.strip()
+    except OSError:
+        commit = ""
+    doc = dict(
+        run=dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC"), commit=commit,
+                 loadavg=list(os.getloadavg()), wall_s=None, quick=args.quick),
+        tolerances=dict(TOLERANCES, **EXTRA_TOL),
+        criteria={"P": "95 % quantile over subsamples of max over r of |P_n(r) - P(r)|",
+                  "S_peak": "relative sd of the peak height of S(r), mean of the configurations' curves "
+                            "(the S of curves.csv that granperc fss uses)",
+                  "S_pooled_peak": "relative sd of the peak height of the pooled S = sum S_num / sum S_den "
+                                   "(reported, not in the code minimum)",
+                  "r_c_eff": "sd of the mean of r_span",
+                  "S_peak_pos": "sd of the r of the peak of S (mean of configurations)",
+                  "Delta_rel": "relative sd of Delta = sd of r_span",
+                  "r_c_erf": "sd of the midpoint of the erf fit of P_n(r)"},
+        dem_data=dem_info, datasets=results, seed_fraction=seedf,
+        basis=[r["name"] for r in basis], measured_minimum=measured,
+        code_minimum=dict(MIN_CONFIGURATIONS), code_covers_measured=covered,
+        code_min_seed_fraction=MIN_SEED_FRACTION)
+    doc["run"]["wall_s"] = round(time.perf_counter() - t0, 1)
+    os.makedirs(os.path.dirname(out_json), exist_ok=True)
+    with open(out_json, "w") as fh:
+        json.dump(_clean(doc), fh, indent=1)
+        fh.write("\n")
+    plot(results, seedf, out_png)
+    print(f"measured minimum on {', '.join(doc['basis'])}: {measured}; code: {dict(MIN_CONFIGURATIONS)}"
+          f"{'' if all(covered.values()) else '  <-- the code values do NOT cover the measurement'}")
+    print(f"-> {os.path.relpath(out_json, REPO)}, {os.path.relpath(out_png, REPO)} ({doc['run']['wall_s']} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
