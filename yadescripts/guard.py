@@ -1,13 +1,18 @@
 """Stability guard: stop a run with a clear message naming the cause.
 
-* :func:`check_time_step` (at set-up): dt must not exceed
-  t_coll(lightest pair)/:data:`MIN_DT_DIV`; the velocity-Verlet stability
-  limit of a linear spring is 2/omega = (2/pi) t_coll, and SPEC's accuracy
-  needs far less (t_coll/50).
-* :class:`Guard` (called from the scene's stage PyRunner): NaN positions or
-  velocities, particles outside the box (lost), the largest overlap above a
-  fraction of d_p (k_n too soft for the load, or a blow-up), kinetic energy per
-  grain above a bound (growing without bound). Cost O(N + M) per check.
+* :func:`check_time_step` (at set-up): refuses (exit 2) dt >
+  t_coll(lightest pair)/:data:`MIN_DT_DIV` (= dtDiv < 4.9 of the mean pair
+  for dMin = 0.8, :func:`refusal_dt_div`) and warns below dtDiv =
+  :data:`ADVICE_DT_DIV` (accuracy). The threshold comes from the stability
+  map of docs/stability.md (benchmarks/stability_map.py): failures at
+  dtDiv <= 2, stable from 2.5 (the velocity-Verlet limit 2/omega of the
+  lightest pair is dtDiv = 2.2). The scenes' ``dtCheck=0`` turns the
+  refusal into a warning (maps only).
+* :class:`Guard` (called from the scene's stage PyRunner), in this order:
+  NaN positions or velocities, kinetic energy per grain above a bound or
+  growing tenfold between checks (energy growth), particles outside the box
+  (lost), the largest overlap above a fraction of d_p (k_n too soft for the
+  load). Cost O(N + M) per check.
 
 A failure calls :func:`fail`, which records the message and pauses the
 simulation; the scene's main thread then calls :func:`exit_status`, which
