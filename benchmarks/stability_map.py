@@ -25,7 +25,7 @@ other      anything else (exit status and message kept)
 Every point also records the wall time, the steps run, and the largest KE
 per grain and overlap that its progress lines showed.
 
-Run (about 3-5 minutes on two cores, two YADE runs at a time)::
+Run (about 4-5 minutes on two shared cores for the full map: 162 runs of 1.7-9.5 s, two at a time)::
 
     /usr/bin/python3 benchmarks/stability_map.py            # run what is missing, then plot
     /usr/bin/python3 benchmarks/stability_map.py --plot     # only redraw the figure from the JSON
