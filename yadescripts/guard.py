@@ -28,9 +28,10 @@ import sys
 from .model import ContactParams, t_coll
 
 #: dt must be <= t_coll(lightest pair) / MIN_DT_DIV (= t_coll(mean pair)/4.9 for dMin = 0.8):
-#: the stability map (docs/stability.md) fails at dtDiv <= 2 and runs at dtDiv >= 2.5 (kn >= 3e3)
-#: (the binary-collision Verlet limit of the lightest pair is dtDiv = 2.19); 3.5 keeps a
-#: factor 2.4 from the observed failures (2 from the last stable dtDiv) and accepts the accuracy sweep's t_coll/10.
+#: the stability map (docs/stability.md, 2D) fails at dtDiv <= 2 and runs at dtDiv >= 2.5 (kn >= 3e3;
+#: the binary-collision Verlet limit of the lightest pair is dtDiv = 2.2), 3D spot checks fail at
+#: dtDiv <= 2.5 and run from 3; 3.5 keeps a factor 2 from the failures and accepts the accuracy
+#: sweep's t_coll/10.
 MIN_DT_DIV = 3.5
 #: below dtDiv = t_coll(mean pair)/dt = ADVICE_DT_DIV a warning is printed (accuracy, not stability).
 ADVICE_DT_DIV = 20.0
