@@ -58,8 +58,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, REPO)
 
-from granperc.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEED_FRACTION, TOLERANCES,  # noqa: E402
-                                    binomial_sd, fpc, n_for_tolerance, resample)
+from granperc.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEEDS, TOLERANCES,  # noqa: E402
+                                    binomial_sd, fpc, min_configurations, n_for_tolerance, resample)
 from granperc.fss import erf_fit  # noqa: E402
 from granperc.graph import default_r_grid  # noqa: E402
 
@@ -130,7 +130,7 @@ def load_dem(path, min_units):
 
 def _dataset(name, kind, L, percolates, S_num, S_den, r_span, groups=None, n_contacts=float("nan"), extra=None):
     units = len(np.unique(groups)) if groups is not None else len(r_span)
-    return dict(name=name, kind=kind, L=L, percolates=percolates.astype(np.float64), S_num=S_num, S_den=S_den,
+    return dict(name=name, kind=kind, L=L, percolates=np.asarray(percolates, dtype=bool), S_num=S_num, S_den=S_den,
                 r_span=r_span, groups=groups, n_units=int(units), n_configurations=int(len(r_span)),
                 n_contacts=n_contacts, extra=extra or {})
 
@@ -270,7 +270,37 @@ def analyse(ds, repeats, seed=0, erf_repeats=100):
 
 
 # --------------------------------------------------------- seed fraction
-def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5):
+def dem_states(path, per_scene=2):
+    """[(name, factory)] of up to ``per_scene`` DEM states per scene named by runs.jsonl (reference point first)."""
+    from granperc.state import load_state
+
+    if not os.path.exists(path):
+        return []
+    recs = []
+    with open(path) as fh:
+        for line in fh:
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if r.get("status") == "ok" and r.get("state"):
+                f = os.path.join(HERE, "cache", "speed_accuracy", r["state"])
+                if os.path.exists(f):
+                    recs.append((r["scene"], r["point"], int(r["seed"]), int(r.get("sample", 0)), float(r["L"]), f))
+    pref = {"ref": 0, "many": 1, "fast": 2}
+    out = []
+    for scene in ("iso2d", "shear2d"):
+        sel = sorted([x for x in recs if x[0] == scene], key=lambda x: (pref.get(x[1], 9), x[1], x[2], x[3]))
+        seen = set()
+        for sc, point, seed, sample, L, f in sel:
+            if len(seen) >= per_scene or (point, seed) in seen:
+                continue
+            seen.add((point, seed))
+            out.append((f"DEM {sc} {point} L={L:g} seed {seed}", lambda f=f: load_state(f)))
+    return out
+
+
+def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs=RUNS):
     """Per-configuration error of S(r), its peak and Fbar_n(r) against 100 % seeds (exact spanning part)."""
     from granperc.clusters import SeededClusters
     from granperc.graph import TripletGraph
@@ -284,6 +314,7 @@ def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5):
         states += [(f"jammed 2D packing 400 grains seed {s}",
                     lambda s=s: cached_packing(os.path.join(CACHE, f"pack2d_400_s{s}.npz"), n=400, dim=2, seed=70 + s))
                    for s in range(2)]
+    states += dem_states(runs)
     out = []
     for name, make in states:
         st = make()
@@ -351,25 +382,27 @@ def plot(results, seedf, path):
         ax.grid(True, which="both", alpha=0.2)
     axs[0, 0].legend(fontsize=6)
     ax = axs[1, 1]
-    names = sorted({x["state"].rsplit(" seed", 1)[0] for x in seedf})
+    names = list(dict.fromkeys(x["state"].rsplit(" seed", 1)[0] for x in seedf))
     for k, nm in enumerate(names):
-        sel = [x for x in seedf if x["state"].startswith(nm)]
-        fr = sorted({x["fraction"] for x in sel})
-        for key, mk in (("err_S_peak", "o-"), ("err_Fbar", "s:")):
-            y = [np.mean([x[key] for x in sel if x["fraction"] == f]) for f in fr]
-            ax.plot(np.array(fr) * 100, y, mk, color=colors[k % len(colors)], ms=4,
+        sel = [x for x in seedf if x["state"].rsplit(" seed", 1)[0] == nm]
+        for key, mk in (("err_S_peak", "o"), ("err_Fbar", "s")):
+            pts = [(x["n_seeds"], x[key]) for x in sel if x[key] > 0]
+            if not pts:
+                continue
+            ax.plot(*zip(*pts), mk, color=colors[k % len(colors)], ms=4 if mk == "o" else 3,
+                    mfc="none" if mk == "s" else None,
                     label=f"{nm}: {'S peak' if key == 'err_S_peak' else 'Fbar_n(r)'}")
     ax.axhline(TOLERANCES["S_peak"], color="k", ls="--", lw=0.8)
-    ax.axvline(MIN_SEED_FRACTION * 100, color="grey", ls=":", lw=0.8)
+    ax.axvline(MIN_SEEDS, color="grey", ls=":", lw=0.8)
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("seed fraction (%)")
+    ax.set_xlabel("seeds per configuration (3, 10, 30 % of directed contacts)")
     ax.set_ylabel("per-configuration rel. error vs 100 % seeds")
     ax.legend(fontsize=6)
     ax.grid(True, which="both", alpha=0.2)
-    fig.suptitle("Ensemble size: spread over subsamples of n configurations (finite-population corrected); "
-                 "thin lines: binomial/CLT; dashed: tolerance", fontsize=9)
-    fig.tight_layout()
+    fig.suptitle("Spread over subsamples of n configurations (finite-population corrected); "
+                 "thin lines: binomial / CLT; dashed: tolerance", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     os.makedirs(os.path.dirname(path), exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -418,10 +451,14 @@ def main(argv=None):
               + ", ".join(f"{k} {v['configurations']}{'*' if v['how'] == 'extrapolated' else ''}"
                           for k, v in m.items()), flush=True)
     print("seed fraction ...", flush=True)
-    seedf = seed_fraction_part(args.quick)
-    basis = [r for r in results if r["kind"] == "dem"] or [r for r in results if r["kind"] == "rgg" and r["L"] == 20]
-    measured = {q: max(r["minimum"][q]["configurations"] for r in basis) for q in MIN_CONFIGURATIONS}
+    seedf = seed_fraction_part(args.quick, runs=args.runs)
+    measured = {q: max(r["minimum"][q]["configurations"] for r in results) for q in MIN_CONFIGURATIONS}
     covered = {q: MIN_CONFIGURATIONS[q] >= measured[q] for q in MIN_CONFIGURATIONS}
+    # r_c_eff: the code's rule (Delta / tol)^2 against the resampled minimum, per data set
+    rule = [dict(name=r["name"], Delta=r["full"]["r_span_sd"], rule=min_configurations(r["full"]["r_span_sd"]),
+                 rule_r_c_eff_only=int(math.ceil((r["full"]["r_span_sd"] / TOLERANCES["r_c_eff"]) ** 2)),
+                 resampled=r["minimum"]["r_c_eff"]["configurations"], how=r["minimum"]["r_c_eff"]["how"])
+            for r in results if r["full"]["r_span_sd"]]
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
                                 text=True).stdout.strip()
@@ -441,17 +478,19 @@ def main(argv=None):
                   "Delta_rel": "relative sd of Delta = sd of r_span",
                   "r_c_erf": "sd of the midpoint of the erf fit of P_n(r)"},
         dem_data=dem_info, datasets=results, seed_fraction=seedf,
-        basis=[r["name"] for r in basis], measured_minimum=measured,
-        code_minimum=dict(MIN_CONFIGURATIONS), code_covers_measured=covered,
-        code_min_seed_fraction=MIN_SEED_FRACTION)
+        measured_minimum=measured, code_minimum=dict(MIN_CONFIGURATIONS), code_covers_measured=covered,
+        r_c_eff_rule=rule, code_min_seeds=MIN_SEEDS)
     doc["run"]["wall_s"] = round(time.perf_counter() - t0, 1)
     os.makedirs(os.path.dirname(out_json), exist_ok=True)
     with open(out_json, "w") as fh:
         json.dump(_clean(doc), fh, indent=1)
         fh.write("\n")
     plot(results, seedf, out_png)
-    print(f"measured minimum on {', '.join(doc['basis'])}: {measured}; code: {dict(MIN_CONFIGURATIONS)}"
+    print(f"measured minimum (largest over the data sets): {measured}; code: {dict(MIN_CONFIGURATIONS)}"
           f"{'' if all(covered.values()) else '  <-- the code values do NOT cover the measurement'}")
+    for x in rule:
+        print(f"  r_c_eff {x['name']}: Delta = {x['Delta']:.4f}, (Delta/tol)^2 = {x['rule_r_c_eff_only']}, "
+              f"resampled {x['resampled']} ({x['how']}); code minimum there {x['rule']}")
     print(f"-> {os.path.relpath(out_json, REPO)}, {os.path.relpath(out_png, REPO)} ({doc['run']['wall_s']} s)")
     return 0
 

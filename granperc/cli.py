@@ -588,8 +588,9 @@ def build_parser():
     q.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples over configurations (default 1000; 0: none)")
     q.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     q.add_argument("--min-configurations", type=_int_at_least_0, default=None, metavar="N",
-                   help="warn for each size with fewer configurations (default: the measured minimum, "
-                   f"{_min_configurations()}; see docs/ensemble-size.md; 0: never)")
+                   help="warn for each size with fewer configurations than N (default: the measured "
+                   f"minimum, max({_min_configurations()}, (Delta/0.01)^2) at the size's width Delta; "
+                   "see docs/ensemble-size.md; 0: never)")
     q.set_defaults(func=cmd_fss)
 
     q = sub.add_parser("force-perc", help="force percolation P_F(F) and r_m(F)",

@@ -2,7 +2,7 @@
 
 The one place in the code where the minimum number of configurations per
 system size (and the minimum cluster-seed fraction) is kept. The numbers in
-:data:`MIN_CONFIGURATIONS` and :data:`MIN_SEED_FRACTION` were measured by
+:data:`MIN_CONFIGURATIONS`, :data:`TOLERANCES` and :data:`MIN_SEEDS` were measured by
 ``benchmarks/ensemble_size.py`` (results in
 ``benchmarks/results/ensemble_size.json``; method, data and tolerances in
 ``docs/ensemble-size.md``) by resampling: subsamples of n configurations,
@@ -24,8 +24,8 @@ an infinite ensemble (exact for means, approximate for maxima and fits).
 
 :class:`granperc.fss.FiniteSizeScaling` (and so ``granperc fss``) issues one
 :class:`EnsembleSizeWarning` per system size L whose ensemble has fewer
-configurations than :func:`min_configurations` (the result is still
-computed).
+configurations than :func:`min_configurations` at its width Delta(L) (the
+result is still computed).
 """
 
 from __future__ import annotations
@@ -38,60 +38,96 @@ import numpy as np
 
 from .errors import GranpercError
 
-__all__ = ["MIN_CONFIGURATIONS", "MIN_SEED_FRACTION", "TOLERANCES", "EnsembleSizeWarning",
+__all__ = ["MIN_CONFIGURATIONS", "MIN_SEEDS", "TOLERANCES", "EnsembleSizeWarning",
            "min_configurations", "size_warnings", "warn_small_ensembles", "subsample_indices",
            "resample", "fpc", "binomial_sd", "n_for_tolerance"]
 
 #: Tolerances of the stability criteria (docs/ensemble-size.md, section "Criteria").
 #: ``P``: 95 % of subsamples have max over r of |P_n(r) - P(r)| <= 0.2;
-#: ``S_peak``: relative standard deviation of the peak height of the pooled S(r) <= 10 %;
+#: ``S_peak``: relative standard deviation of the peak height of S(r) (mean of
+#: the configurations' curves, the S that ``granperc fss`` uses) <= 10 %;
 #: ``r_c_eff``: standard deviation of the mean of r_span <= 0.01.
 TOLERANCES: Dict[str, float] = {"P": 0.2, "S_peak": 0.10, "r_c_eff": 0.01}
 
-#: Minimum configurations per system size for each estimator to meet its
-#: tolerance (:data:`TOLERANCES`). Measured by benchmarks/ensemble_size.py;
-#: the largest value over the data sets measured there (see docs/ensemble-size.md).
-MIN_CONFIGURATIONS: Dict[str, int] = {"P": 40, "S_peak": 20, "r_c_eff": 40}
+#: Minimum configurations per system size for P(r) and the S(r) peak to meet
+#: their tolerances (:data:`TOLERANCES`): the largest value measured by
+#: benchmarks/ensemble_size.py over its data sets (DEM and RGG, all sizes;
+#: these two do not depend on L there), see docs/ensemble-size.md.
+MIN_CONFIGURATIONS: Dict[str, int] = {"P": 40, "S_peak": 50}
 
-#: Minimum fraction of directed contacts used as cluster seeds for per-
-#: configuration S(r) and Fbar_n(r) within tolerance (docs/ensemble-size.md).
-MIN_SEED_FRACTION: float = 0.1
+#: Minimum cluster seeds per configuration for that configuration's own S(r)
+#: peak within ~10 % and Fbar_n(r) within ~1 % of the all-seeds result
+#: (docs/ensemble-size.md): use seed_fraction >= MIN_SEEDS / (2 n_contacts),
+#: or "all" for small states. Ensemble curves over at least
+#: min_configurations() states are fine with the default 10 %.
+MIN_SEEDS: int = 500
 
 
 class EnsembleSizeWarning(UserWarning):
-    """An ensemble is smaller than the measured minimum (:data:`MIN_CONFIGURATIONS`)."""
+    """An ensemble is smaller than the measured minimum (:func:`min_configurations`)."""
 
 
-def min_configurations(quantities: Iterable[str] = ("P", "S_peak", "r_c_eff")) -> int:
-    """Largest minimum over ``quantities`` (keys of :data:`MIN_CONFIGURATIONS`)."""
-    try:
-        return max(int(MIN_CONFIGURATIONS[q]) for q in quantities)
-    except KeyError as exc:
-        raise GranpercError(f"ensemble size: unknown quantity {exc.args[0]!r} "
-                            f"(known: {', '.join(MIN_CONFIGURATIONS)})") from None
+def min_configurations(delta: float = None) -> int:
+    """Minimum configurations of one system size.
+
+    ``max(MIN_CONFIGURATIONS.values())`` (P(r) and the S peak), and, when the
+    width ``delta`` (sd of r_span at that size) is given, at least
+    ceil((delta / tol)^2) with tol = ``TOLERANCES["r_c_eff"]``: the n at
+    which the standard error delta / sqrt(n) of r_c_eff reaches tol (the
+    central-limit law, which the resampling of benchmarks/ensemble_size.py
+    reproduces within a few per cent).
+    """
+    base = max(int(v) for v in MIN_CONFIGURATIONS.values())
+    if delta is not None:
+        d = float(delta)
+        if math.isfinite(d) and d > 0:
+            base = max(base, int(math.ceil((d / TOLERANCES["r_c_eff"]) ** 2 - 1e-9)))
+    return base
 
 
-def size_warnings(sizes: Sequence[float], counts: Sequence[int], minimum: int = None) -> List[str]:
-    """One message per size L with fewer than ``minimum`` configurations (default :func:`min_configurations`).
+def size_warnings(sizes: Sequence[float], counts: Sequence[int], deltas: Sequence[float] = None,
+                  minimum: int = None) -> List[str]:
+    """One message per size L with fewer configurations than its minimum.
+
+    Parameters
+    ----------
+    sizes, counts : sequences
+        System sizes and their numbers of configurations.
+    deltas : sequence of float, optional
+        Width (sd of r_span) per size, for the r_c_eff part of
+        :func:`min_configurations`.
+    minimum : int, optional
+        A fixed minimum instead of :func:`min_configurations` (0: no warnings).
 
     Returns
     -------
     list of str
-        e.g. ``"L = 20: 12 configurations, fewer than the minimum 40 for stable
-        P(r), S(r) and r_c_eff (docs/ensemble-size.md); results are noisy"``.
+        e.g. ``"L = 20: 12 configurations, fewer than the minimum 59 for
+        stable P(r), S(r) and r_c_eff (...)"``.
     """
-    m = min_configurations() if minimum is None else int(minimum)
+    if deltas is None:
+        deltas = [None] * len(sizes)
+    base = max(int(v) for v in MIN_CONFIGURATIONS.values())
     out = []
-    for L, c in zip(sizes, counts):
-        if int(c) < m:
-            out.append(f"L = {float(L):g}: {int(c)} configurations, fewer than the minimum {m} for stable "
-                       "P(r), S(r) and r_c_eff (docs/ensemble-size.md); results are computed but noisy")
+    for L, c, d in zip(sizes, counts, deltas):
+        m = min_configurations(d) if minimum is None else int(minimum)
+        if int(c) >= m:
+            continue
+        if minimum is not None:
+            why = "given minimum"
+        elif m > base:
+            why = (f"r_c_eff to {TOLERANCES['r_c_eff']:g} needs (Delta/{TOLERANCES['r_c_eff']:g})^2 at "
+                   f"Delta = {float(d):.3g}; P(r) and S(r) need {base}")
+        else:
+            why = f"P(r) within {TOLERANCES['P']:g} and the S(r) peak within {TOLERANCES['S_peak']:.0%}"
+        out.append(f"L = {float(L):g}: {int(c)} configurations, fewer than the minimum {m} for stable "
+                   f"P(r), S(r) and r_c_eff ({why}; docs/ensemble-size.md); results are computed but noisy")
     return out
 
 
-def warn_small_ensembles(sizes, counts, minimum=None, stacklevel=3) -> List[str]:
+def warn_small_ensembles(sizes, counts, deltas=None, minimum=None, stacklevel=3) -> List[str]:
     """Issue one :class:`EnsembleSizeWarning` per message of :func:`size_warnings`; return the messages."""
-    msgs = size_warnings(sizes, counts, minimum)
+    msgs = size_warnings(sizes, counts, deltas, minimum)
     for m in msgs:
         warnings.warn(m, EnsembleSizeWarning, stacklevel=stacklevel)
     return msgs

@@ -34,7 +34,7 @@ Exponents
 
 Ensemble size
     A size L with fewer configurations than the measured minimum
-    (:func:`granperc.ensemble_size.min_configurations`, see
+    at its width Delta(L) (:func:`granperc.ensemble_size.min_configurations`, see
     ``docs/ensemble-size.md``) gets one
     :class:`~granperc.ensemble_size.EnsembleSizeWarning` naming L, its
     count and the minimum (:attr:`FiniteSizeScaling.size_warnings`); the
@@ -149,8 +149,9 @@ class FiniteSizeScaling:
     min_configurations : int, optional
         Sizes with fewer configurations (percolating or not) get an
         :class:`~granperc.ensemble_size.EnsembleSizeWarning`. Default
-        (None): the measured minimum,
-        :func:`granperc.ensemble_size.min_configurations`; 0 disables.
+        (None): the measured minimum at each size's width Delta,
+        :func:`granperc.ensemble_size.min_configurations` (Delta); an
+        integer: that fixed minimum; 0 disables.
 
     Attributes (after :meth:`compute`)
     ----------------------------------
@@ -176,12 +177,11 @@ class FiniteSizeScaling:
 
     def __init__(self, conf: float = 0.95, n_boot: int = 0, seed: int = 0,
                  min_configurations: Optional[int] = None):
-        if min_configurations is None:
-            min_configurations = _default_min()
-        if (isinstance(min_configurations, bool) or not isinstance(min_configurations, (int, np.integer))
+        if min_configurations is not None and (
+                isinstance(min_configurations, bool) or not isinstance(min_configurations, (int, np.integer))
                 or min_configurations < 0):
-            raise GranpercError(f"min_configurations: must be an integer >= 0, got {min_configurations!r}")
-        self.min_configurations = int(min_configurations)
+            raise GranpercError(f"min_configurations: must be an integer >= 0 or None, got {min_configurations!r}")
+        self.min_configurations = None if min_configurations is None else int(min_configurations)
         if not (0.0 < float(conf) < 1.0):
             raise GranpercError(f"conf: must lie in (0, 1), got {conf}")
         if int(n_boot) < 0:
@@ -274,7 +274,8 @@ class FiniteSizeScaling:
 
         self.table = pd.DataFrame(rows)
         counts = [len(spans[k]) + int(extra[k]) for k in range(len(sizes))]
-        self.size_warnings = warn_small_ensembles(sizes, counts, self.min_configurations)
+        self.size_warnings = warn_small_ensembles(sizes, counts, self.table["Delta"].to_numpy(),
+                                                  self.min_configurations)
         inv_nu, inv_ci, lr = self._regress(sizes, self.table["r_c_eff"].to_numpy(), self.table["Delta"].to_numpy())
         self.inv_nu, self.inv_nu_ci = inv_nu, inv_ci
         self.nu = 1.0 / inv_nu
@@ -344,16 +345,14 @@ class FiniteSizeScaling:
             "nu_ci_bootstrap": [f(v) for v in self.nu_ci_boot],
             "r_c_ci_bootstrap": [f(v) for v in self.r_c_ci_boot],
             "conf": self.conf, "dof": int(self.dof), "n_boot": self.n_boot,
-            "min_configurations": self.min_configurations, "size_warnings": list(self.size_warnings),
+            "min_configurations": self.min_configurations if self.min_configurations is not None
+            else [min_configurations(d) for d in self.table["Delta"]],
+            "size_warnings": list(self.size_warnings),
             "estimator": "r_c_eff = mean of r_span over configurations, Delta = its standard deviation; "
                          "erf fit of P(r) as cross-check (r_c_erf, Delta_erf)",
             "per_L": [{k: (f(v) if isinstance(v, float) else v) for k, v in row.items()}
                       for row in self.table.to_dict(orient="records")],
         }
-
-
-def _default_min() -> int:
-    return min_configurations()
 
 
 def load_size_dir(path) -> dict:

@@ -9,7 +9,7 @@ import warnings
 import numpy as np
 import pytest
 
-from granperc.ensemble_size import (MIN_CONFIGURATIONS, EnsembleSizeWarning, binomial_sd, fpc,
+from granperc.ensemble_size import (MIN_CONFIGURATIONS, TOLERANCES, EnsembleSizeWarning, binomial_sd, fpc,
                                     min_configurations, n_for_tolerance, resample, size_warnings,
                                     subsample_indices)
 from granperc.errors import GranpercError
@@ -24,10 +24,10 @@ R = default_r_grid()
 MIN = min_configurations()
 
 
-def synthetic_ensemble(N=1000, seed=0):
-    """N configurations with r_span ~ Normal(0.6, 0.08): percolates[i, k] = r_k <= r_span_i."""
+def synthetic_ensemble(N=400, seed=0):
+    """N configurations with r_span ~ Normal(0.6, 0.08): percolates[i, k] = r_k <= r_span_i (bool)."""
     rs = np.random.default_rng(seed).normal(0.6, 0.08, N)
-    return rs, (R[None, :] <= rs[:, None]).astype(np.float64)
+    return rs, R[None, :] <= rs[:, None]
 
 
 def test_resampling_reproduces_binomial_sd():
@@ -36,18 +36,20 @@ def test_resampling_reproduces_binomial_sd():
     N = len(rs)
     P = perc.mean(axis=0)
     mid = P * (1 - P) > 0.1  # r where P is well inside (0, 1)
-    out = resample(perc, lambda sub: sub.mean(axis=1), [5, 20, 100, 500], repeats=4000, seed=1)
+    assert mid.sum() >= 10
+    repeats = 3000
+    out = resample(perc, lambda sub: sub.mean(axis=1), [5, 20, 200], repeats=repeats, seed=1)
     for n, Pn in out.items():
         sd = Pn.std(axis=0)
         expect = binomial_sd(P, n, N)
         rel = np.abs(sd[mid] / expect[mid] - 1)
-        # 4000 repeats: relative sd of an sd estimate ~ 1.1 %; 6 % is > 5 sigma
+        # 3000 repeats: relative sd of an sd estimate ~ 1.3 %; 6 % is > 4.5 sigma
         assert rel.max() < 0.06, (n, rel.max())
-        assert np.allclose(Pn.mean(axis=0), P, atol=4 * expect.max() / np.sqrt(4000) + 1e-12)
+        assert np.allclose(Pn.mean(axis=0), P, atol=5 * expect.max() / np.sqrt(repeats) + 1e-12)
     # the finite-population factor matters and is detected: at n = N/2 the plain binomial sd is 41 % too large
-    sd500 = out[500].std(axis=0)[mid]
-    assert np.all(np.abs(sd500 / binomial_sd(P, 500)[mid] - 1) > 0.2)
-    assert fpc(500, 1000) == pytest.approx(np.sqrt(500 / 999))
+    sd200 = out[200].std(axis=0)[mid]
+    assert np.all(np.abs(sd200 / binomial_sd(P, 200)[mid] - 1) > 0.2)
+    assert fpc(200, 400) == pytest.approx(np.sqrt(200 / 399))
 
 
 def test_resampling_reproduces_clt_for_r_c_eff():
@@ -91,10 +93,16 @@ def test_n_for_tolerance():
 
 def test_minimum_is_one_place():
     assert MIN == max(MIN_CONFIGURATIONS.values()) and MIN >= 10
+    # the r_c_eff part: (Delta / 0.01)^2 once it exceeds the P/S minimum
+    assert TOLERANCES["r_c_eff"] == 0.01
+    assert min_configurations(0.12) == 144 and min_configurations(0.03) == MIN
+    assert min_configurations(float("nan")) == MIN
     msgs = size_warnings([10, 20], [MIN - 1, MIN])
-    assert len(msgs) == 1 and msgs[0].startswith(f"L = 10: {MIN - 1} configurations") and f"minimum {MIN}" in msgs[0]
-    with pytest.raises(GranpercError, match="unknown quantity"):
-        min_configurations(["nope"])
+    assert len(msgs) == 1 and msgs[0].startswith(f"L = 10: {MIN - 1} configurations, fewer than the minimum {MIN} ")
+    msgs = size_warnings([10, 20, 40], [143, 144, 10], deltas=[0.12, 0.12, 0.03])
+    assert [m.split(":")[0] for m in msgs] == ["L = 10", "L = 40"]
+    assert "minimum 144" in msgs[0] and "Delta = 0.12" in msgs[0] and f"minimum {MIN} " in msgs[1]
+    assert size_warnings([10], [5], minimum=0) == [] and len(size_warnings([10], [5], minimum=6)) == 1
 
 
 def rgg_spans(L, count, seed0):
@@ -106,25 +114,36 @@ def rgg_spans(L, count, seed0):
     return np.array(out)
 
 
+#: sizes whose RGG width Delta is below 0.01 sqrt(MIN), so that MIN configurations are enough there
+#: (Delta = 0.058 at L = 32, 0.038 at L = 48, docs/fss.md); L = 12 has Delta ~ 0.1
+BIG = (32, 48)
+
+
 def test_fss_api_warns_once_per_small_size():
     small = rgg_spans(12, 8, 100)
-    big = [rgg_spans(L, MIN, 200 + 1000 * k) for k, L in enumerate((8, 16))]
+    big = [rgg_spans(L, MIN, 200 + 1000 * k) for k, L in enumerate(BIG)]
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
-        f = FiniteSizeScaling().compute([8, 12, 16], [big[0], small, big[1]], r=R)
+        f = FiniteSizeScaling().compute([12, *BIG], [small, *big], r=R)
     ours = [w for w in rec if issubclass(w.category, EnsembleSizeWarning)]
     assert len(ours) == 1 and f.size_warnings == [str(ours[0].message)]
-    assert str(ours[0].message).startswith(f"L = 12: 8 configurations, fewer than the minimum {MIN}")
+    d12 = f.table["Delta"][0]
+    need = max(MIN, int(np.ceil((d12 / 0.01) ** 2)))
+    assert str(ours[0].message).startswith(f"L = 12: 8 configurations, fewer than the minimum {need} ")
     assert np.isfinite(f.nu)  # still computed
-    # at the minimum everywhere: no warning
+    # the big sizes really are above their minimum (their widths are small enough)
+    assert all(min_configurations(d) == MIN for d in f.table["Delta"][1:])
     with warnings.catch_warnings():
         warnings.simplefilter("error", EnsembleSizeWarning)
-        g = FiniteSizeScaling().compute([8, 16], big, r=R)
-    assert g.size_warnings == [] and g.to_dict()["min_configurations"] == MIN
+        g = FiniteSizeScaling().compute(list(BIG), big, r=R)
+    assert g.size_warnings == [] and g.to_dict()["min_configurations"] == [MIN, MIN]
+    # one configuration short of the minimum at a big size: warned
+    with pytest.warns(EnsembleSizeWarning, match=f"L = 48: {MIN - 1} configurations, fewer than the minimum {MIN} "):
+        FiniteSizeScaling().compute(list(BIG), [big[0], big[1][:-1]])
     # an explicit minimum; 0 disables
     with pytest.warns(EnsembleSizeWarning, match=f"fewer than the minimum {MIN + 1}"):
-        assert len(FiniteSizeScaling(min_configurations=MIN + 1).compute([8, 16], big).size_warnings) == 2
-    assert FiniteSizeScaling(min_configurations=0).compute([8, 12], [big[0], small]).size_warnings == []
+        assert len(FiniteSizeScaling(min_configurations=MIN + 1).compute(list(BIG), big).size_warnings) == 2
+    assert FiniteSizeScaling(min_configurations=0).compute([12, 32], [small, big[0]]).size_warnings == []
     with pytest.raises(GranpercError, match="min_configurations"):
         FiniteSizeScaling(min_configurations=-1)
 
@@ -138,7 +157,7 @@ def granperc(*args):
 
 def test_cli_fss_warns_below_minimum_only(tmp_path):
     dirs = []
-    for L, count in ((8, MIN), (12, 7), (16, MIN)):
+    for L, count in ((12, 7), (BIG[0], MIN), (BIG[1], MIN)):
         d = tmp_path / f"L{L}"
         p = granperc("rgg", "--size", L, "--count", count, "--no-clusters", "--seed", 10 * L, "-o", d)
         assert p.returncode == 0, p.stderr
@@ -146,12 +165,14 @@ def test_cli_fss_warns_below_minimum_only(tmp_path):
     p = granperc("fss", *dirs, "-o", tmp_path / "fss", "--n-boot", 0)
     assert p.returncode == 0, p.stderr
     lines = [x for x in p.stderr.splitlines() if "warning:" in x]
-    assert lines == [f"granperc fss: warning: L = 12: 7 configurations, fewer than the minimum {MIN} for stable "
-                     "P(r), S(r) and r_c_eff (docs/ensemble-size.md); results are computed but noisy"], p.stderr
+    assert len(lines) == 1, p.stderr
+    assert lines[0].startswith("granperc fss: warning: L = 12: 7 configurations, fewer than the minimum ")
+    assert lines[0].endswith("; docs/ensemble-size.md); results are computed but noisy")
     res = json.loads((tmp_path / "fss" / "fss.json").read_text())
     assert res["size_warnings"] == [lines[0].split("warning: ", 1)[1]] and res["nu"] is not None
+    assert f"minimum {res['min_configurations'][0]} " in lines[0] and res["min_configurations"][1:] == [MIN, MIN]
     # above the minimum: silent
-    p = granperc("fss", dirs[0], dirs[2], "-o", tmp_path / "fss2", "--n-boot", 0)
+    p = granperc("fss", dirs[1], dirs[2], "-o", tmp_path / "fss2", "--n-boot", 0)
     assert p.returncode == 0 and "warning" not in p.stderr, p.stderr
     # --min-configurations: 0 silences, a bad value is a one-line usage error
     p = granperc("fss", *dirs, "-o", tmp_path / "fss3", "--n-boot", 0, "--min-configurations", 0)

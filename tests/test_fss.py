@@ -11,6 +11,8 @@ from granperc.fss import FiniteSizeScaling, erf_fit, linear_fit, load_size_dir
 R_C, NU, A, B = 0.62, 4.0 / 3.0, -0.9, 1.1
 SIZES = [16, 32, 64, 128, 256]
 GRID = np.round(np.arange(0, 1.0001, 0.01), 2)
+# the synthetic ensembles are small for their widths on purpose; the warning is tested in test_ensemble_size.py
+pytestmark = pytest.mark.filterwarnings("ignore::granperc.ensemble_size.EnsembleSizeWarning")
 
 
 def synthetic(seed, n=400, sizes=SIZES):
