@@ -108,7 +108,13 @@ def load_dem(path, min_units):
         by_seed = {}
         for (s, _), r in sorted(uniq.items()):
             by_seed.setdefault(s, []).append(r)
-        counts[f"{scene}/{point}/L{L:g}"] = {"seeds": len(by_seed), "configurations": len(uniq)}
+        rsp = np.array([np.nan if r.get("r_span") is None else float(r["r_span"]) for r in uniq.values()])
+        ok = rsp[np.isfinite(rsp)]
+        counts[f"{scene}/{point}/L{L:g}"] = {
+            "seeds": len(by_seed), "configurations": len(uniq), "n_nonperc": int(len(rsp) - len(ok)),
+            "r_c_eff": float(np.mean(ok)) if len(ok) else None,
+            "Delta": float(np.std(ok, ddof=1)) if len(ok) > 1 else None,
+            "min_configurations": min_configurations(float(np.std(ok, ddof=1))) if len(ok) > 2 else None}
         if not by_seed:
             continue
         m = int(np.bincount([len(v) for v in by_seed.values()]).argmax())
@@ -429,7 +435,8 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="small RGG ensembles only; outputs under benchmarks/cache/")
     ap.add_argument("--runs", default=RUNS, help="runs.jsonl of the DEM sweep (default %(default)s)")
     ap.add_argument("--repeats", type=int, default=400, help="subsamples per n (default 400)")
-    ap.add_argument("--min-units", type=int, default=16, help="smallest DEM data set used (seeds; default 16)")
+    ap.add_argument("--min-units", type=int, default=10,
+                    help="smallest DEM data set resampled (seeds; default 10; smaller ones only give Delta)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     out_json, out_png = OUT_JSON, OUT_PNG
@@ -438,7 +445,11 @@ def main(argv=None):
         out_png = os.path.join(CACHE, "quick", "ensemble_size.png")
     print("DEM records ...", flush=True)
     dem, dem_info = load_dem(args.runs, args.min_units)
-    print(f"  {dem_info}", flush=True)
+    print(f"  {dem_info['path']}: {dem_info.get('records_ok', 0)} records", flush=True)
+    for k, v in dem_info.get("groups", {}).items():
+        if v["Delta"] is not None:
+            print(f"    {k}: {v['configurations']} configurations, r_c_eff {v['r_c_eff']:.3f}, Delta {v['Delta']:.3f} "
+                  f"-> minimum {v['min_configurations']}", flush=True)
     print("RGG ensembles ...", flush=True)
     rgg_plan = [(10, 100), (20, 100)] if args.quick else [(10, 400), (20, 400), (40, 400), (80, 200)]
     rgg = [rgg_dataset(L, c) for L, c in rgg_plan]
