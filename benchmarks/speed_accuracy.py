@@ -263,6 +263,7 @@ def analyse_state(path):
         phi=float(pk.fraction), z=float(pk.z), rattler_fraction=float(pk.rattler_fraction),
         wall_stress=float(np.mean(ws)) if ws is not None else None,
         mu_eff=meta.get("mu_eff"), strain=meta.get("strain"), inertial=meta.get("inertial"),
+        inertial_max=meta.get("inertial_max"),
         ke_per_grain=meta.get("ke_per_grain"), ke_bearing=meta.get("ke_bearing"),
         ke_rattler_fraction=meta.get("ke_rattler_fraction"),
         r_span=float(max(rs)) if rs else None,
