@@ -27,11 +27,12 @@ Method (``granperc.ensemble_size``)
     per-configuration error of S(r) and Fbar_n(r) against 100 % seeds as a
     function of the seed fraction.
 
-Outputs: ``benchmarks/results/ensemble_size.json``, ``docs/figures/ensemble_size.png``.
-The numbers are written into ``docs/ensemble-size.md`` by hand from the JSON
-(the script prints them) and into ``granperc/ensemble_size.py``
-(MIN_CONFIGURATIONS); the script says whether the code's values still cover
-the measured ones.
+Outputs: ``benchmarks/results/ensemble_size.json``, ``docs/figures/ensemble_size.png``
+and the results block of ``docs/ensemble-size.md`` (between its markers; the
+prose around it is written by hand). The minimum sizes in the code
+(``granperc/ensemble_size.py``: MIN_CONFIGURATIONS, TOLERANCES, MIN_SEEDS)
+are set by hand from these numbers; the script says whether the code's
+values still cover the measured ones.
 """
 
 from __future__ import annotations
@@ -172,6 +173,34 @@ def rgg_dataset(L, count, seed0=5000, seed_fraction=0.1):
                     extra={"seeds": [seed0, seed0 + count - 1], "seed_fraction": seed_fraction})
 
 
+def states_dataset(directory):
+    """A DEM ensemble of saved states (one per seed), analysed here with 100 % seeds (as the sweep does)."""
+    import glob
+
+    from granperc.ensemble import analyze_one
+    from granperc.state import load_state
+
+    files = sorted(glob.glob(os.path.join(directory, "*.npz")))
+    if len(files) < 3:
+        return None
+    rows, scene, L = [], None, None
+    for f in files:
+        st = load_state(f)
+        scene = st.meta.get("scene", scene)
+        L = (st.meta.get("params") or {}).get("L", L)
+        small = st.n_contacts < 5000
+        res = analyze_one(st, seed_fraction="all", spanning_sample="all" if small else 64, threads=1)
+        if res["status"] == "skipped":
+            continue
+        rs = [v for v in res["r_span"].values() if np.isfinite(v)]
+        rows.append((res["percolates"], res["S_num"], res["S_den"], max(rs) if rs else np.nan, res["n_contacts"]))
+    rel = os.path.relpath(directory, REPO)
+    return _dataset(f"DEM {scene} L={float(L):g} [{rel}]", "dem", float(L), np.array([x[0] for x in rows]),
+                    np.array([x[1] for x in rows]), np.array([x[2] for x in rows]),
+                    np.array([x[3] for x in rows]), n_contacts=float(np.mean([x[4] for x in rows])),
+                    extra={"directory": rel, "files": len(files), "seed_fraction": "all"})
+
+
 # ------------------------------------------------------------- statistics
 def _mean_S(sub_num, sub_den):
     """Mean over configurations (axis 1) of S = S_num / S_den (NaN where undefined), and pooled S."""
@@ -306,7 +335,7 @@ def dem_states(path, per_scene=2):
     return out
 
 
-def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs=RUNS):
+def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs=RUNS, extra_dirs=()):
     """Per-configuration error of S(r), its peak and Fbar_n(r) against 100 % seeds (exact spanning part)."""
     from granperc.clusters import SeededClusters
     from granperc.graph import TripletGraph
@@ -321,6 +350,12 @@ def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs
                     lambda s=s: cached_packing(os.path.join(CACHE, f"pack2d_400_s{s}.npz"), n=400, dim=2, seed=70 + s))
                    for s in range(2)]
     states += dem_states(runs)
+    import glob
+
+    from granperc.state import load_state
+    for d in extra_dirs:
+        for f in sorted(glob.glob(os.path.join(REPO, d, "*.npz")))[:2]:
+            states.append((f"DEM {os.path.basename(f)[:-4].replace('-seed', ' seed ')}", lambda f=f: load_state(f)))
     out = []
     for name, make in states:
         st = make()
@@ -429,6 +464,94 @@ def _clean(v):
     return v
 
 
+# ------------------------------------------------------------------- doc
+DOC = os.path.join(REPO, "docs", "ensemble-size.md")
+BEGIN, END = "<!-- results:begin (benchmarks/ensemble_size.py writes this block) -->", "<!-- results:end -->"
+
+
+def _f(v, fmt=".3g"):
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def render(doc):
+    """Markdown of the measured numbers (the block between BEGIN and END in docs/ensemble-size.md)."""
+    run = doc["run"]
+    L = [BEGIN, "",
+         f"Run {run['date']} at commit {run['commit']}, {run['wall_s']} s wall, load average "
+         f"{run['loadavg'][0]:.1f} at the start; {doc['datasets'][0]['repeats']} subsamples per n "
+         f"({doc['datasets'][0]['erf_repeats']} for the erf fits).", "",
+         "### Minimum configurations per data set", "",
+         "Smallest n (configurations) at which each spread is within its tolerance (`*`: not reached "
+         "with n <= N/2, continued with the 1/sqrt(n) law from the largest n; `rule`: the code's "
+         "minimum at this Delta, max(" + str(max(doc["code_minimum"].values())) + ", (Delta/0.01)^2)).", "",
+         "| data set | N | Delta | r_c_eff | P | S peak | r_c_eff | rule | S peak position | Delta (15 %) | erf midpoint | pooled S peak |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in doc["datasets"]:
+        m = r["minimum"]
+
+        def c(k):
+            return f"{m[k]['configurations']}{'*' if m[k]['how'] == 'extrapolated' else ''}"
+        rule = next((x["rule"] for x in doc["r_c_eff_rule"] if x["name"] == r["name"]), None)
+        L.append(f"| {r['name']} | {r['n_configurations']} | {_f(r['full']['r_span_sd'], '.4f')} | "
+                 f"{_f(r['full']['r_c_eff'], '.4f')} | {c('P')} | {c('S_peak')} | {c('r_c_eff')} | {_f(rule, 'd')} | "
+                 f"{c('S_peak_pos')} | {c('Delta_rel')} | {c('r_c_erf')} | {c('S_pooled_peak')} |")
+    L += ["", f"Largest measured minimum over the data sets: P {doc['measured_minimum']['P']}, "
+          f"S peak {doc['measured_minimum']['S_peak']}; in the code (granperc/ensemble_size.py): "
+          f"{doc['code_minimum']} ({'covers' if all(doc['code_covers_measured'].values()) else 'does NOT cover'} "
+          "the measurement).", "",
+          "### Spread against n, with the binomial / CLT expectation", "",
+          "Finite-population corrected (divided by sqrt((N - n)/(N - 1))).", "",
+          "| data set | n | 95 % max_r abs(P_n - P) | max_r sd(P_n) | binomial max_r sqrt(P(1-P)/n) | "
+          "S peak rel. sd | sd(r_c_eff) | CLT sd(r_span)/sqrt(n) | rel. sd(Delta) | normal 1/sqrt(2(n-1)) |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in doc["datasets"]:
+        for x in r["rows"]:
+            if x["n"] in (5, 10, 20, 50, 100):
+                L.append(f"| {r['name']} | {x['configurations']} | {_f(x['P_maxdev_q95'])} | {_f(x['P_sd_max'])} | "
+                         f"{_f(x['P_sd_max_binomial'])} | {_f(x['S_peak_rel_sd'])} | {_f(x['r_c_eff_sd'])} | "
+                         f"{_f(x['r_c_eff_sd_clt'])} | {_f(x['Delta_rel_sd'])} | {_f(x['Delta_rel_sd_normal'])} |")
+    allg = (doc["dem_data"] or {}).get("groups") or {}
+    groups = {k: v for k, v in allg.items() if v["seeds"] >= 3}
+    if allg and not groups:
+        L += ["", f"DEM sweep records: {len(allg)} point(s) in {doc['dem_data'].get('path')}, none with 3 or "
+              "more seeds yet at the time of this run."]
+    if groups:
+        L += ["", "### DEM sweep points (runs.jsonl): width and the code's minimum", "",
+              "| scene/point/L | seeds | configurations | r_c_eff | Delta | minimum at this Delta |", "|---|---|---|---|---|---|"]
+        for k, v in groups.items():
+            L.append(f"| {k} | {v['seeds']} | {v['configurations']} | {_f(v['r_c_eff'], '.4f')} | "
+                     f"{_f(v['Delta'], '.4f')} | {_f(v['min_configurations'], 'd')} |")
+        if len(allg) > len(groups):
+            L += ["", f"({len(allg) - len(groups)} more point(s) with fewer than 3 seeds not shown.)"]
+    elif not allg:
+        L += ["", f"DEM sweep records: none in {doc['dem_data'].get('path')} at the time of this run."]
+    L += ["", "### Seed fraction, per configuration", "",
+          "Error against 100 % seeds with every spanning cluster searched (`spanning_sample='all'`), mean "
+          "(and max) over 5 seed numbers: relative error of the peak height of S(r), and the mean over r of "
+          "the relative error of Fbar_n(r) (RGG: every force is 1, so Fbar = 1 exactly and is not shown).", "",
+          "| state | contacts | fraction | seeds | S peak rel. error (max) | Fbar_n(r) rel. error (max) |",
+          "|---|---|---|---|---|---|"]
+    for x in doc["seed_fraction"]:
+        fb = "-" if x["state"].startswith("RGG") else f"{x['err_Fbar']:.3f} ({x['err_Fbar_max']:.3f})"
+        L.append(f"| {x['state']} | {x['n_contacts']} | {x['fraction']:g} | {x['n_seeds']} | "
+                 f"{x['err_S_peak']:.3f} ({x['err_S_peak_max']:.3f}) | {fb} |")
+    L += ["", END]
+    return "\n".join(L)
+
+
+def write_doc(doc, path=DOC):
+    """Replace the results block of docs/ensemble-size.md (append it if the markers are missing)."""
+    block = render(doc)
+    text = open(path).read() if os.path.exists(path) else "# Ensemble size\n\n"
+    if BEGIN in text and END in text:
+        a, b = text.index(BEGIN), text.index(END) + len(END)
+        text = text[:a] + block + text[b:]
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    with open(path, "w") as fh:
+        fh.write(text)
+
+
 # ------------------------------------------------------------------ main
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -437,7 +560,12 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=400, help="subsamples per n (default 400)")
     ap.add_argument("--min-units", type=int, default=10,
                     help="smallest DEM data set resampled (seeds; default 10; smaller ones only give Delta)")
+    ap.add_argument("--states", action="append", default=None, metavar="DIR",
+                    help="also a directory of DEM states of one ensemble (repeatable; default: out/iso2d-seeds, "
+                    "the 10-seed iso2d L = 20 ensemble of docs/scenes-2d.md, when present)")
     args = ap.parse_args(argv)
+    if args.states is None:
+        args.states = [d for d in ("out/iso2d-seeds",) if os.path.isdir(os.path.join(REPO, d))]
     t0 = time.perf_counter()
     out_json, out_png = OUT_JSON, OUT_PNG
     if args.quick:
@@ -450,6 +578,11 @@ def main(argv=None):
         if v["Delta"] is not None:
             print(f"    {k}: {v['configurations']} configurations, r_c_eff {v['r_c_eff']:.3f}, Delta {v['Delta']:.3f} "
                   f"-> minimum {v['min_configurations']}", flush=True)
+    for d in args.states:
+        ds = states_dataset(os.path.join(REPO, d) if not os.path.isabs(d) else d)
+        if ds is not None:
+            dem.append(ds)
+            print(f"  {ds['name']}: {ds['n_configurations']} states", flush=True)
     print("RGG ensembles ...", flush=True)
     rgg_plan = [(10, 100), (20, 100)] if args.quick else [(10, 400), (20, 400), (40, 400), (80, 200)]
     rgg = [rgg_dataset(L, c) for L, c in rgg_plan]
@@ -462,7 +595,7 @@ def main(argv=None):
               + ", ".join(f"{k} {v['configurations']}{'*' if v['how'] == 'extrapolated' else ''}"
                           for k, v in m.items()), flush=True)
     print("seed fraction ...", flush=True)
-    seedf = seed_fraction_part(args.quick, runs=args.runs)
+    seedf = seed_fraction_part(args.quick, runs=args.runs, extra_dirs=args.states)
     measured = {q: max(r["minimum"][q]["configurations"] for r in results) for q in MIN_CONFIGURATIONS}
     covered = {q: MIN_CONFIGURATIONS[q] >= measured[q] for q in MIN_CONFIGURATIONS}
     # r_c_eff: the code's rule (Delta / tol)^2 against the resampled minimum, per data set
@@ -497,6 +630,8 @@ def main(argv=None):
         json.dump(_clean(doc), fh, indent=1)
         fh.write("\n")
     plot(results, seedf, out_png)
+    if not args.quick:
+        write_doc(_clean(doc))
     print(f"measured minimum (largest over the data sets): {measured}; code: {dict(MIN_CONFIGURATIONS)}"
           f"{'' if all(covered.values()) else '  <-- the code values do NOT cover the measurement'}")
     for x in rule:
