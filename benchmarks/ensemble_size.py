@@ -497,8 +497,8 @@ def render(doc):
                  f"{c('S_peak_pos')} | {c('Delta_rel')} | {c('r_c_erf')} | {c('S_pooled_peak')} |")
     L += ["", f"Largest measured minimum over the data sets: P {doc['measured_minimum']['P']}, "
           f"S peak {doc['measured_minimum']['S_peak']}; in the code (granperc/ensemble_size.py): "
-          f"{doc['code_minimum']} ({'covers' if all(doc['code_covers_measured'].values()) else 'does NOT cover'} "
-          "the measurement).", "",
+          f"{doc['code_minimum']}, the largest of which, {max(doc['code_minimum'].values())}, is used for every "
+          f"size ({'covers' if all(doc['code_covers_measured'].values()) else 'does NOT cover'} the measurement).", "",
           "### Spread against n, with the binomial / CLT expectation", "",
           "Finite-population corrected (divided by sqrt((N - n)/(N - 1))).", "",
           "| data set | n | 95 % max_r abs(P_n - P) | max_r sd(P_n) | binomial max_r sqrt(P(1-P)/n) | "
@@ -597,7 +597,8 @@ def main(argv=None):
     print("seed fraction ...", flush=True)
     seedf = seed_fraction_part(args.quick, runs=args.runs, extra_dirs=args.states)
     measured = {q: max(r["minimum"][q]["configurations"] for r in results) for q in MIN_CONFIGURATIONS}
-    covered = {q: MIN_CONFIGURATIONS[q] >= measured[q] for q in MIN_CONFIGURATIONS}
+    # the code uses the largest of MIN_CONFIGURATIONS for every size (min_configurations())
+    covered = {q: min_configurations() >= measured[q] for q in MIN_CONFIGURATIONS}
     # r_c_eff: the code's rule (Delta / tol)^2 against the resampled minimum, per data set
     rule = [dict(name=r["name"], Delta=r["full"]["r_span_sd"], rule=min_configurations(r["full"]["r_span_sd"]),
                  rule_r_c_eff_only=int(math.ceil((r["full"]["r_span_sd"] / TOLERANCES["r_c_eff"]) ** 2)),
@@ -632,7 +633,8 @@ def main(argv=None):
     plot(results, seedf, out_png)
     if not args.quick:
         write_doc(_clean(doc))
-    print(f"measured minimum (largest over the data sets): {measured}; code: {dict(MIN_CONFIGURATIONS)}"
+    print(f"measured minimum (largest over the data sets): {measured}; code: {dict(MIN_CONFIGURATIONS)}, "
+          f"used for every size: {min_configurations()}"
           f"{'' if all(covered.values()) else '  <-- the code values do NOT cover the measurement'}")
     for x in rule:
         print(f"  r_c_eff {x['name']}: Delta = {x['Delta']:.4f}, (Delta/tol)^2 = {x['rule_r_c_eff_only']}, "
