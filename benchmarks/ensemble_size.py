@@ -413,7 +413,7 @@ def plot(results, seedf, path):
     axs[0, 0].axhline(TOLERANCES["P"], color="k", ls="--", lw=0.8)
     axs[0, 0].set_ylabel("P(r): 95 % max|P_n - P| (solid), max sd (dotted)")
     axs[0, 1].axhline(TOLERANCES["S_peak"], color="k", ls="--", lw=0.8)
-    axs[0, 1].set_ylabel("S peak height: relative sd (mean S solid, pooled dotted)")
+    axs[0, 1].set_ylabel("S peak height: rel. sd (mean S solid, pooled dotted)")
     axs[1, 0].axhline(TOLERANCES["r_c_eff"], color="k", ls="--", lw=0.8)
     axs[1, 0].set_ylabel("sd of r_c_eff = mean r_span (erf midpoint dotted)")
     for ax in (axs[0, 0], axs[0, 1], axs[1, 0]):

@@ -1,16 +1,18 @@
 """Minimum ensemble sizes for stable P(r), S(r) and r_c_eff, and the resampling that measures them.
 
 The one place in the code where the minimum number of configurations per
-system size (and the minimum cluster-seed fraction) is kept. The numbers in
+system size (and the minimum number of cluster seeds) is kept. The numbers in
 :data:`MIN_CONFIGURATIONS`, :data:`TOLERANCES` and :data:`MIN_SEEDS` were measured by
 ``benchmarks/ensemble_size.py`` (results in
 ``benchmarks/results/ensemble_size.json``; method, data and tolerances in
 ``docs/ensemble-size.md``) by resampling: subsamples of n configurations,
 drawn without replacement from a large ensemble, many times, and the spread
-of each estimator over those subsamples as a function of n (Efron &
-Tibshirani, *An Introduction to the Bootstrap*, 1993, ch. 3; the
-finite-population correction is that of sampling without replacement,
-Cochran, *Sampling Techniques*, 3rd ed., 1977, eq. 2.8).
+of each estimator over those subsamples as a function of n (subsampling:
+Politis, Romano & Wolf, *Subsampling*, Springer 1999; the finite-population
+correction is that of sampling without replacement, Cochran, *Sampling
+Techniques*, 3rd ed., 1977, eq. 2.8). The estimators are those of
+Krishnaraj & Nott, PRL 124, 198002 (2020): P(r), the mean cluster size S(r)
+and r_c_eff (SPEC section 4).
 
 Spread of a subsample mean without replacement (n of N):
 
@@ -32,7 +34,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Callable, Dict, Iterable, List, Sequence
+from typing import Callable, Dict, List, Sequence
 
 import numpy as np
 
