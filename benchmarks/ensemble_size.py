@@ -383,6 +383,53 @@ def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs
     return out
 
 
+def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_numbers=5):
+    """Error of the *ensemble* mean-S peak and mean Fbar_n(r) with a seed fraction, against 100 % seeds.
+
+    Ensembles: 50 RGG at L = 20 (20 with --quick) and each DEM state directory. The seed noise of the
+    configurations is independent, so it should fall as 1/sqrt(n) and stay below the configuration spread.
+    """
+    import glob
+
+    from granperc.clusters import SeededClusters
+    from granperc.graph import TripletGraph
+    from granperc.rgg import random_geometric_graph
+    from granperc.state import load_state
+
+    sets = [("RGG L=20", [lambda s=s: random_geometric_graph(20, seed=7000 + s) for s in range(20 if quick else 50)])]
+    for d in extra_dirs:
+        files = sorted(glob.glob(os.path.join(REPO, d, "*.npz")))
+        if files:
+            sets.append((f"DEM [{d}]", [lambda f=f: load_state(f) for f in files]))
+    out = []
+    for name, makers in sets:
+        graphs = [TripletGraph().compute(m()) for m in makers]
+
+        def ens(frac, sn):
+            S, F = [], []
+            for k, g in enumerate(graphs):
+                c = SeededClusters(seed_fraction=frac, seed=1000 * sn + k, n_jobs=1,
+                                   spanning_sample="all" if frac == "all" else 64).compute(g)
+                S.append(c.S)
+                F.append(c.Fbar)
+            with np.errstate(invalid="ignore"):
+                return np.nanmean(np.array(S), axis=0), np.nanmean(np.array(F), axis=0)
+        S_ref, F_ref = ens("all", 0)
+        h_ref = _peak(S_ref)[0][0]
+        okF = np.isfinite(F_ref) & (F_ref > 0)
+        for f in fractions:
+            eS, eF = [], []
+            for sn in range(n_seed_numbers):
+                S, F = ens(f, sn + 1)
+                eS.append(abs(_peak(S)[0][0] - h_ref) / h_ref)
+                eF.append(float(np.mean(np.abs(F[okF] - F_ref[okF]) / F_ref[okF])) if okF.any() else float("nan"))
+            out.append(dict(ensemble=name, configurations=len(graphs), fraction=f, err_S_peak=float(np.mean(eS)),
+                            err_S_peak_max=float(np.max(eS)), err_Fbar=float(np.mean(eF))))
+            print(f"  ensemble {name} ({len(graphs)}): f = {f:g}: mean-S peak err {np.mean(eS):.4f} "
+                  f"(max {np.max(eS):.4f}), Fbar {np.mean(eF):.4f}", flush=True)
+    return out
+
+
 # ------------------------------------------------------------------ plot
 def plot(results, seedf, path):
     import matplotlib
@@ -535,6 +582,17 @@ def render(doc):
         fb = "-" if x["state"].startswith("RGG") else f"{x['err_Fbar']:.3f} ({x['err_Fbar_max']:.3f})"
         L.append(f"| {x['state']} | {x['n_contacts']} | {x['fraction']:g} | {x['n_seeds']} | "
                  f"{x['err_S_peak']:.3f} ({x['err_S_peak_max']:.3f}) | {fb} |")
+    if doc.get("seed_fraction_ensemble"):
+        L += ["", "### Seed fraction, ensemble curves", "",
+              "Relative error of the peak of the ensemble's mean S(r) and mean over r of the relative error of "
+              "the ensemble's mean Fbar_n(r), against the same ensemble with 100 % seeds; mean (max) over 5 seed "
+              "numbers (RGG: Fbar = 1 exactly).", "",
+              "| ensemble | configurations | fraction | S peak rel. error (max) | Fbar_n(r) rel. error |",
+              "|---|---|---|---|---|"]
+        for x in doc["seed_fraction_ensemble"]:
+            fb = "-" if x["ensemble"].startswith("RGG") else _f(x["err_Fbar"], ".4f")
+            L.append(f"| {x['ensemble']} | {x['configurations']} | {x['fraction']:g} | "
+                     f"{x['err_S_peak']:.4f} ({x['err_S_peak_max']:.4f}) | {fb} |")
     L += ["", END]
     return "\n".join(L)
 
@@ -596,6 +654,8 @@ def main(argv=None):
                           for k, v in m.items()), flush=True)
     print("seed fraction ...", flush=True)
     seedf = seed_fraction_part(args.quick, runs=args.runs, extra_dirs=args.states)
+    print("seed fraction, ensembles ...", flush=True)
+    seede = ensemble_seed_part(args.quick, extra_dirs=args.states)
     measured = {q: max(r["minimum"][q]["configurations"] for r in results) for q in MIN_CONFIGURATIONS}
     # the code uses the largest of MIN_CONFIGURATIONS for every size (min_configurations())
     covered = {q: min_configurations() >= measured[q] for q in MIN_CONFIGURATIONS}
@@ -622,7 +682,7 @@ def main(argv=None):
                   "S_peak_pos": "sd of the r of the peak of S (mean of configurations)",
                   "Delta_rel": "relative sd of Delta = sd of r_span",
                   "r_c_erf": "sd of the midpoint of the erf fit of P_n(r)"},
-        dem_data=dem_info, datasets=results, seed_fraction=seedf,
+        dem_data=dem_info, datasets=results, seed_fraction=seedf, seed_fraction_ensemble=seede,
         measured_minimum=measured, code_minimum=dict(MIN_CONFIGURATIONS), code_covers_measured=covered,
         r_c_eff_rule=rule, code_min_seeds=MIN_SEEDS)
     doc["run"]["wall_s"] = round(time.perf_counter() - t0, 1)
