@@ -87,7 +87,7 @@ R_GRID = np.round(np.linspace(0.0, 1.0, 101), 10)
 #: (0.5, 1.0] after the ramp.
 REFERENCE = {
     "iso2d": dict(L=10.0, kn=KN_PUB, gammaN=GN_PUB, dtDiv=50.0, tRamp=940.0, keStop=1e-11,
-                  keGrains="bearing", keSnapshots="1e-7,1e-9,1e-11", keContinue=500.0, stressTol=0.01,
+                  keGrains="bearing", keSnapshots="1e-7,1e-9,1e-11", keContinue=500.0, stressTol=0.01, vMax=0.0,
                   checkEvery=1000, reportDt=200.0, maxOverlap=0.05),
     "shear2d": dict(L=10, aspect=1.0, kn=KN_PUB, gammaN=GN_PUB, dtDiv=50.0, tRamp=300.0, inertial=1e-3,
                     window=1.0, nStates=5, checkEvery=1000, reportDt=200.0, maxOverlap=0.05),
@@ -102,7 +102,7 @@ def _kn(f):
 #: The fast protocol (docs/speed-accuracy.md): every shortcut that showed no effect above the noise
 #: floor on its own, combined. A table row scenarios/iso2d-fast.table carries it.
 FAST_ISO = dict(kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1), dtDiv=20.0, tRamp=100.0, keStop=1e-9,
-                keGrains="bearing", keSnapshots="")
+                keGrains="bearing", keSnapshots="", vMax=0.5)
 FAST_SHEAR = dict(kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1), dtDiv=20.0, tRamp=100.0, inertial=1e-3)
 
 #: Sweep points: name -> (group, overrides of the reference, label). "ref" is the reference itself.
@@ -118,6 +118,7 @@ POINTS = {
         "ramp300": ("ramp", dict(tRamp=300.0), "ramp 300"),
         "ramp100": ("ramp", dict(tRamp=100.0), "ramp 100"),
         "ramp30": ("ramp", dict(tRamp=30.0), "ramp 30"),
+        "ramp100cap": ("cap", dict(tRamp=100.0, vMax=0.5), "ramp 100, walls <= 0.5"),
         "ke1e-7": ("ke", None, "KE < 1e-7 (all grains)"),
         "ke1e-9": ("ke", None, "KE < 1e-9 (all grains)"),
         "ke1e-11": ("ke", None, "KE < 1e-11 (all grains)"),

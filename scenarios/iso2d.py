@@ -65,6 +65,7 @@ DEFAULTS = dict(
     keSnapshots="",    # extra states when KE crosses these thresholds, e.g. "1e-7,1e-9" (both criteria)
     keContinue=0.0,    # after the final state, hold up to this long more for snapshots not yet reached
     stressTol=0.01,    # and every wall stress within this fraction of sigma
+    vMax=0.0,          # > 0: cap of the walls' inward speed [sqrt(g d_p)] (fast protocol: no impact on the dilute pack)
     tMax=400.0,        # fail if not converged by then
     checkEvery=100,    # iterPeriod of the stage PyRunner
     reportDt=10.0,      # progress line every reportDt time units
@@ -85,6 +86,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("keSnapshots", stop.valid_thresholds, "must be comma-separated positive numbers, e.g. '1e-7,1e-9'"),
     ("keContinue", lambda v: v >= 0, "must be >= 0"),
     ("stressTol", lambda v: v > 0, "must be > 0"),
+    ("vMax", lambda v: v >= 0, "must be >= 0 (0: no cap)"),
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
     *RUN_CHECKS_2D,
 ))
@@ -138,7 +140,7 @@ def stage():
     """The ONE stage runner: ramp/hold the stress, guard, report, stop and export."""
     tm = O.time
     sig = ramp(tm, t.tRamp, t.sigma)
-    ctl.apply(sig, common=tm < t.tRamp)
+    ctl.apply(sig, common=tm < t.tRamp, v_max=t.vMax)
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return

@@ -74,8 +74,15 @@ class StressControl:
         for w in self.walls:
             w.drive(force=0.0, vel=vel.get(w.name))
 
-    def apply(self, sigma: float, common: bool = False) -> None:
+    def apply(self, sigma: float, common: bool = False, v_max: float = 0.0) -> None:
         """Set every driven wall's inward force to ``sigma`` times its loaded extent.
+
+        ``v_max > 0`` also caps each driven wall's inward speed at ``v_max``
+        (its velocity along its axis is clipped at every call): the walls of
+        a dilute pack, pushed by a force nothing resists yet, otherwise gain
+        speed as sigma t^2 / (2 t_ramp) and hit the grains hard (impact
+        overlaps ~ v sqrt(m_eff/k_n)). Once the pack carries the load the
+        walls move far slower than any sensible cap, which then does nothing.
 
         ``common=True`` uses the MEAN extent of the driven walls for all of
         them (equal forces). Use it while the walls close in on a dilute
@@ -88,6 +95,14 @@ class StressControl:
             ext = [float(np.mean(ext))] * len(ext)
         for w, e in zip(self.walls, ext):
             w.set_force(sigma * e)
+        if v_max > 0:
+            from yade import O
+            for w in self.walls:
+                st = O.bodies[w.clump].state
+                v = st.vel
+                if -w.side * v[w.axis] > v_max:
+                    v[w.axis] = -w.side * v_max
+                    st.vel = v
 
     def stress(self, w) -> float:
         """Normal stress the grains exert on wall ``w`` (contact force / loaded extent)."""
