@@ -87,7 +87,7 @@ R_GRID = np.round(np.linspace(0.0, 1.0, 101), 10)
 #: (0.5, 1.0] after the ramp.
 REFERENCE = {
     "iso2d": dict(L=10.0, kn=KN_PUB, gammaN=GN_PUB, dtDiv=50.0, tRamp=940.0, keStop=1e-11,
-                  keGrains="bearing", keSnapshots="1e-7,1e-9,1e-11", keContinue=500.0, stressTol=0.01, vMax=0.0,
+                  keGrains="bearing", keSnapshots="1e-7,1e-9,1e-11", keContinue=500.0, stressTol=0.01,
                   checkEvery=1000, reportDt=200.0, maxOverlap=0.05),
     "shear2d": dict(L=10, aspect=1.0, kn=KN_PUB, gammaN=GN_PUB, dtDiv=50.0, tRamp=300.0, inertial=1e-3,
                     window=1.0, nStates=5, checkEvery=1000, reportDt=200.0, maxOverlap=0.05),
