@@ -52,9 +52,9 @@ METRICS = OrderedDict([
     ("z", "Z (rattlers excl.)"),
     ("wall", "wall stress / mu_eff"),
     ("r_span", "mean r_span"),
-    ("P", "max |dP(r)|"),
+    ("P", "max abs dP(r)"),
     ("S", "S(r) peak (rel.)"),
-    ("Fbar", "max |dFbar_n(r)|"),
+    ("Fbar", "max abs dFbar_n(r)"),
 ])
 
 
@@ -353,11 +353,52 @@ def write_doc(rows, figs, path=None):
         if "size" in figs:
             lines += ["", f"![size dependence](figures/{os.path.basename(figs['size'])})"]
         lines.append("")
-    if "combined" in figs:
-        lines += ["## The recommended combination", "", f"![combined](figures/{os.path.basename(figs['combined'])})", ""]
+    lines += fast_section(rows, figs)
     with open(path, "w") as f:
         f.write("\n".join(lines) + "\n")
     return path
+
+
+def _params_table(scene):
+    ref = dict(sa.REFERENCE[scene])
+    fast = dict(ref)
+    fast.update(sa.FAST_ISO if scene == "iso2d" else sa.FAST_SHEAR)
+    keys = ["kn", "gammaN", "dtDiv", "tRamp"] + (["keStop", "keGrains", "vMax"] if scene == "iso2d" else ["inertial"])
+    out = ["| parameter | reference | fast |", "|---|---|---|"]
+    for k in keys:
+        out.append(f"| {k} | {ref.get(k, 0.0 if k == 'vMax' else '-')!r} | {fast.get(k)!r} |".replace("'", ""))
+    return out
+
+
+def fast_section(rows, figs):
+    """The fast protocol: parameters, speed-up and agreement (numbers from the rows)."""
+    lines = ["## The fast protocol", ""]
+    for scene in sa.POINTS:
+        r = next((x for x in rows if x["scene"] == scene and x["point"] == "fast" and "err" in x), None)
+        ref = next((x for x in rows if x["scene"] == scene and x["point"] == "ref"), None)
+        if r is None or ref is None:
+            continue
+        above = [rep for rep in METRICS if r["err"][rep]["p"] < 0.05]
+        lines += [f"### {scene}", "", f"Table row: `scenarios/{scene}-fast.table` (L = {sa.FAST_TABLE_L[scene]:g}, "
+                  f"seeds 1-{sa.FAST_TABLE_SEEDS}; `yade-batch -j2 scenarios/{scene}-fast.table scenarios/{scene}.py`).", ""]
+        lines += _params_table(scene) + [""]
+        se = r["speedup"] * math.hypot(ref["cpu_se"] / ref["cpu"], r["cpu_se"] / r["cpu"])
+        lines += [f"Speed-up at L = {sa.REFERENCE[scene]['L']:g}: **{r['speedup']:.0f}x** ± {se:.0f} "
+                  f"({ref['cpu']:.0f} ± {ref['cpu_se']:.0f} CPU s per configuration for the reference, "
+                  f"{r['cpu']:.1f} ± {r['cpu_se']:.1f} for the fast protocol; {ref['n']} and {r['n']} seeds, the same "
+                  f"`yade-batch` sweep on the same machine). Agreement with the reference (error ± SE, noise floor in "
+                  f"brackets): " + "; ".join(f"{METRICS[m]} {_fmt(r['err'][m], m)}" for m in METRICS) + ". "
+                  + ("Every error is below its noise floor: the fast protocol agrees with the published protocol "
+                     "within the seed-to-seed scatter." if not above else
+                     f"Above the noise floor: {', '.join(METRICS[m] for m in above)}."), ""]
+        big = [x for x in rows if x["scene"] == scene and x["group"] == "size"]
+        if big:
+            lines += ["Cost at larger sizes (fast protocol, measured): " + ", ".join(
+                f"{x['label'].split(', ')[-1]}: {x['cpu']:.0f} CPU s per configuration ({x['n']} seeds"
+                + (f", {x['n_failed']} failed" if x["n_failed"] else "") + ")" for x in big) + ".", ""]
+    if "combined" in figs:
+        lines += [f"![combined](figures/{os.path.basename(figs['combined'])})", ""]
+    return lines
 
 
 def report(records):
