@@ -103,7 +103,7 @@ def _kn(f):
 #: floor on its own, combined. A table row scenarios/iso2d-fast.table carries it.
 FAST_ISO = dict(kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1), dtDiv=20.0, tRamp=100.0, keStop=1e-9,
                 keGrains="bearing", keSnapshots="", vMax=0.5)
-FAST_SHEAR = dict(kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1), dtDiv=20.0, tRamp=100.0, inertial=1e-3)
+FAST_SHEAR = dict(kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1), dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
 
 #: Sweep points: name -> (group, overrides of the reference, label). "ref" is the reference itself.
 #: KE-threshold points of iso2d are snapshots of the reference runs (no run of their own).

@@ -52,6 +52,7 @@ DEFAULTS = dict(
     phi0=0.1,          # initial area fraction
     spacing=1.5,       # minimum initial centre spacing [d_p]
     sigma=0.75,        # normal stress sigma_yy [m_p g/d_p^2]
+    vMax=0.0,          # > 0: cap of the walls' inward (y) speed [sqrt(g d_p)] (fast protocol: no impact on the dilute pack)
     tRamp=30.0,        # normal-stress ramp time (paper 1880)
     Vw=0.1,            # wall speed; walls at +Vw (top) and -Vw (bottom) [sqrt(g d_p)]
     strainSteady=1.0,  # strain after which the flow is taken as steady (paper ~10)
@@ -72,6 +73,7 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("aspect", lambda v: v > 0, "must be > 0"),
     *DILUTE_CHECKS_2D,
     ("sigma", lambda v: v > 0, "normal stress must be > 0"),
+    ("vMax", lambda v: v >= 0, "must be >= 0 (0: no cap)"),
     ("tRamp", lambda v: v >= 0, "ramp time must be >= 0"),
     ("Vw", lambda v: v > 0, "wall speed must be > 0"),
     ("strainSteady", lambda v: v >= 0, "must be >= 0"),
@@ -106,7 +108,7 @@ sys.stdout.flush()
 def stage():
     """The ONE stage runner: ramp/hold sigma_yy, accumulate strain, guard, report, sample states."""
     tm = O.time
-    ctl.apply(ramp(tm, t.tRamp, t.sigma))
+    ctl.apply(ramp(tm, t.tRamp, t.sigma), v_max=t.vMax)
     gap = W[1].face() - W[0].face()
     S["strain"] += 2.0 * t.Vw * (tm - S["last"]) / gap
     S["last"] = tm
