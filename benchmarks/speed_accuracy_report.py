@@ -422,6 +422,8 @@ def report(records):
     if p:
         figs["size"] = p
     doc = write_doc(rows, figs)
+    for t in sa.write_fast_tables():
+        print(f"wrote {t}")
     for r in rows:
         if "err" in r:
             flags = [m for m in METRICS if r["err"][m]["p"] < 0.05]
