@@ -316,6 +316,19 @@ def _state_matches(path, params):
     return True
 
 
+def _hold_ke(scene, point, seed, t_final):
+    """[(t, KE/grain over all grains)] of the progress lines after the final state (the keContinue hold)."""
+    log = _log_of(scene, point, seed)
+    if not os.path.exists(log):
+        return []
+    out = []
+    for m in re.finditer(r"\] hold\s+t=\s*([0-9.eE+-]+)\s+step=\s*\d+\s+KE/grain=\s*([0-9.eE+-]+)", open(log).read()):
+        t, ke = float(m.group(1)), float(m.group(2))
+        if t >= t_final - 1e-9:
+            out.append((t, ke))
+    return out
+
+
 def _log_of(scene, point, seed):
     return os.path.join(CACHE, "logs", job_name(scene, point, seed) + ".log")
 
@@ -359,6 +372,8 @@ def collect(verbose=True):
                         rec = analyse_state(f)
                     except Exception as exc:  # a state the analysis rejects is a result too
                         rec = dict(status="failed", message=f"analysis: {exc}")
+                    if sp == "ref" and scene == "iso2d" and rec.get("status") == "ok":
+                        rec["ke_all_hold"] = _hold_ke(scene, point, seed, rec["time"])
                     rec.update(scene=scene, point=sp, job_point=point, group=POINTS[scene][sp][0], seed=seed,
                                sample=k, L=float(point_params(scene, point)["L"]),
                                params=point_params(scene, point))

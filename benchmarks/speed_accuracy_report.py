@@ -114,27 +114,45 @@ def error_stat(a, b):
     return out
 
 
-def error_stats(pb, rb, seed=0):
+def error_stats(pb, rb, seed=0, paired=False):
     """Observed error, bootstrap SE, permutation noise floor and p-value per metric.
 
     Returns dict metric -> dict(err, se, floor, p) (signed err for the scalars
     and S; |.| is used for the SE, floor and p of every metric).
+
+    ``paired=True`` (states of the SAME runs, e.g. the KE snapshots of the
+    reference runs): only the seeds present in both are used; the bootstrap
+    resamples seeds jointly and the null swaps point and reference within a
+    seed at random (paired permutation test).
     """
     rng = np.random.default_rng(seed)
+    if paired:
+        common = sorted({b["seed"] for b in pb} & {b["seed"] for b in rb})
+        pb = [next(b for b in pb if b["seed"] == s) for s in common]
+        rb = [next(b for b in rb if b["seed"] == s) for s in common]
     obs = error_stat(ensemble_stats(pb), ensemble_stats(rb))
     boots = {k: [] for k in obs}
+    perms = {k: [] for k in obs}
     for _ in range(B_BOOT):
-        a = [pb[i] for i in rng.integers(0, len(pb), len(pb))]
-        b = [rb[i] for i in rng.integers(0, len(rb), len(rb))]
+        if paired:
+            i = rng.integers(0, len(pb), len(pb))
+            a, b = [pb[k] for k in i], [rb[k] for k in i]
+        else:
+            a = [pb[i] for i in rng.integers(0, len(pb), len(pb))]
+            b = [rb[i] for i in rng.integers(0, len(rb), len(rb))]
         e = error_stat(ensemble_stats(a), ensemble_stats(b))
         for k in e:
             boots[k].append(e[k])
     pool = list(pb) + list(rb)
-    perms = {k: [] for k in obs}
     for _ in range(B_PERM):
-        idx = rng.permutation(len(pool))
-        a = [pool[i] for i in idx[:len(pb)]]
-        b = [pool[i] for i in idx[len(pb):]]
+        if paired:
+            sw = rng.random(len(pb)) < 0.5
+            a = [rb[k] if sw[k] else pb[k] for k in range(len(pb))]
+            b = [pb[k] if sw[k] else rb[k] for k in range(len(pb))]
+        else:
+            idx = rng.permutation(len(pool))
+            a = [pool[i] for i in idx[:len(pb)]]
+            b = [pool[i] for i in idx[len(pb):]]
         e = error_stat(ensemble_stats(a), ensemble_stats(b))
         for k in e:
             perms[k].append(abs(e[k]))
@@ -145,7 +163,8 @@ def error_stats(pb, rb, seed=0):
         pm = pm[np.isfinite(pm)]
         out[k] = dict(err=float(obs[k]), se=float(np.nanstd(bt, ddof=1)),
                       floor=float(np.quantile(pm, 0.95)) if len(pm) else np.nan,
-                      p=float(np.mean(pm >= abs(obs[k]) - 1e-12)) if len(pm) else np.nan)
+                      p=float(np.mean(pm >= abs(obs[k]) - 1e-12)) if len(pm) else np.nan,
+                      paired=bool(paired))
     return out
 
 
@@ -174,7 +193,8 @@ def sweep_table(records):
                        stats=st)
             comparable = group not in ("size", "size-ref", "ensemble") and point != "ref"
             if rb and comparable and len(rb) >= 2 and len(pb) >= 2:
-                row["err"] = error_stats(pb, rb, seed=zlib.crc32(f"{scene}-{point}".encode()))
+                row["err"] = error_stats(pb, rb, seed=zlib.crc32(f"{scene}-{point}".encode()),
+                                         paired=point in sa.SNAPSHOTS)
                 row["speedup"] = float(np.mean([b["cpu"] for b in rb])) / cpu
             rows.append(row)
     return rows

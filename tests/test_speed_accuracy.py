@@ -110,3 +110,56 @@ def test_pooled_S_and_the_report_document(tmp_path, monkeypatch):
     doc = (tmp_path / "doc.md").read_text()
     assert "dt = t_coll/10" in doc and "speed-up" in doc
     assert (tmp_path / "speed_accuracy_iso2d.png").stat().st_size > 10000
+
+
+@pytest.mark.parametrize("scene", list(sa.POINTS))
+def test_fast_tables_are_the_documented_protocol(scene):
+    """scenarios/SCENE-fast.table is generated from speed_accuracy.FAST_* (no drift by hand edits)."""
+    path = os.path.join(os.path.dirname(HERE), "scenarios", f"{scene}-fast.table")
+    assert open(path).read() == sa.fast_table_text(scene)
+
+
+def _table_row(scene, k=1):
+    from conftest import REPO
+    rows = [ln.split() for ln in open(os.path.join(REPO, "scenarios", scene + "-fast.table"))
+            if ln.strip() and not ln.startswith("#")]
+    return {n: eval(v) for n, v in zip(rows[0], rows[k]) if n != "description"}
+
+
+@pytest.mark.yade
+def test_fast_iso2d_table_row_runs_to_its_state(tmp_path):
+    """The first row of the iso2d fast table (L = 20) runs to its final state with YADE (~15 s)."""
+    from conftest import run_yade
+    from granperc.state import load_state
+    params = _table_row("iso2d")
+    params["outdir"] = str(tmp_path)
+    r = run_yade(os.path.join("scenarios", "iso2d.py"), params, cwd=str(tmp_path), timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:]
+    st = load_state(str(tmp_path / "iso2d-L20-seed1.npz"))
+    assert st.meta["params"]["keGrains"] == sa.FAST_ISO["keGrains"]
+    assert st.meta["ke_bearing"] < sa.FAST_ISO["keStop"]
+    assert st.n_grains > 350 and st.n_contacts > 500
+    assert "rattlers hold" in r.stdout
+
+
+@pytest.mark.yade
+def test_fast_shear2d_table_row_starts(tmp_path):
+    """The first row of the shear2d fast table is accepted and runs (3000 steps, partial state)."""
+    from conftest import run_yade
+    params = _table_row("shear2d")
+    params.update(outdir=str(tmp_path), maxSteps=3000)
+    r = run_yade(os.path.join("scenarios", "shear2d.py"), params, cwd=str(tmp_path), timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:]
+    assert os.path.exists(str(tmp_path / "shear2d-L20-seed1-partial.npz"))
+
+
+def test_paired_statistics_of_snapshots_of_the_same_runs():
+    """Snapshots of the reference runs: a tiny but systematic shift is resolved by the paired test."""
+    ref = _records("ref", 8, seed=6)
+    snap = [dict(r, point="keb1e-9", phi=r["phi"] + 1e-4) for r in ref]   # same states, phi + 1e-4
+    rb, pb = rep.blocks_of(ref, "iso2d", "ref"), rep.blocks_of(snap, "iso2d", "keb1e-9")
+    paired = rep.error_stats(pb, rb, seed=0, paired=True)["phi"]
+    unpaired = rep.error_stats(pb, rb, seed=0, paired=False)["phi"]
+    assert paired["err"] == pytest.approx(1e-4, rel=1e-6)
+    assert paired["se"] < 1e-9 and paired["p"] <= 0.01          # every pair moved the same way: 2^-8 null
+    assert unpaired["p"] > 0.5 and unpaired["floor"] > 20 * 1e-4  # lost in the seed scatter when unpaired
