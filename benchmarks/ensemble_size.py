@@ -61,6 +61,7 @@ sys.path.insert(0, REPO)
 
 from granperc.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEEDS, TOLERANCES,  # noqa: E402
                                     binomial_sd, fpc, min_configurations, n_for_tolerance, resample)
+from granperc.errors import GranpercError  # noqa: E402
 from granperc.fss import erf_fit  # noqa: E402
 from granperc.graph import default_r_grid  # noqa: E402
 
@@ -173,19 +174,35 @@ def rgg_dataset(L, count, seed0=5000, seed_fraction=0.1):
                     extra={"seeds": [seed0, seed0 + count - 1], "seed_fraction": seed_fraction})
 
 
-def states_dataset(directory):
-    """A DEM ensemble of saved states (one per seed), analysed here with 100 % seeds (as the sweep does)."""
+def state_files(where):
+    """State files of one ensemble: a directory (its *.npz) or a glob pattern; only the final
+    ``...-seedN.npz`` states when there are such (not snapshots or checkpoints)."""
     import glob
+    import re
 
+    pattern = where if any(c in where for c in "*?[") else os.path.join(where, "*.npz")
+    files = sorted(glob.glob(pattern))
+    final = [f for f in files if re.search(r"-seed\d+\.npz$", f)]
+    return final or files
+
+
+def states_dataset(where):
+    """A DEM ensemble of saved states (one per seed), analysed here with 100 % seeds (as the sweep does)."""
     from granperc.ensemble import analyze_one
+    from granperc.errors import StateError
     from granperc.state import load_state
 
-    files = sorted(glob.glob(os.path.join(directory, "*.npz")))
+    directory = os.path.dirname(where.split("*")[0]) if "*" in where else where
+    files = state_files(where)
     if len(files) < 3:
         return None
     rows, scene, L = [], None, None
     for f in files:
-        st = load_state(f)
+        try:
+            st = load_state(f)
+        except StateError as exc:  # a state being written right now
+            print(f"  skipped {os.path.relpath(f, REPO)}: {exc}", flush=True)
+            continue
         scene = st.meta.get("scene", scene)
         L = (st.meta.get("params") or {}).get("L", L)
         small = st.n_contacts < 5000
@@ -281,8 +298,11 @@ def analyse(ds, repeats, seed=0, erf_repeats=100):
         )
         rows.append(row)
 
-    def need(key, tol, how="<="):
-        n, src = n_for_tolerance([x["n"] for x in rows], [x[key] for x in rows], tol)
+    def need(key, tol):
+        try:
+            n, src = n_for_tolerance([x["n"] for x in rows], [x[key] for x in rows], tol)
+        except GranpercError:  # no finite spread at any n (too few configurations)
+            return {"n_units": None, "configurations": None, "how": "undefined", "tolerance": tol}
         return {"n_units": n, "configurations": int(math.ceil(n * per_unit)), "how": src, "tolerance": tol}
 
     minimum = {
@@ -354,7 +374,7 @@ def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs
 
     from granperc.state import load_state
     for d in extra_dirs:
-        for f in sorted(glob.glob(os.path.join(REPO, d, "*.npz")))[:2]:
+        for f in state_files(os.path.join(REPO, d))[:2]:
             states.append((f"DEM {os.path.basename(f)[:-4].replace('-seed', ' seed ')}", lambda f=f: load_state(f)))
     out = []
     for name, make in states:
@@ -398,7 +418,7 @@ def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_
 
     sets = [("RGG L=20", [lambda s=s: random_geometric_graph(20, seed=7000 + s) for s in range(20 if quick else 50)])]
     for d in extra_dirs:
-        files = sorted(glob.glob(os.path.join(REPO, d, "*.npz")))
+        files = state_files(os.path.join(REPO, d))
         if files:
             sets.append((f"DEM [{d}]", [lambda f=f: load_state(f) for f in files]))
     out = []
@@ -537,6 +557,8 @@ def render(doc):
         m = r["minimum"]
 
         def c(k):
+            if m[k]["configurations"] is None:
+                return "-"
             return f"{m[k]['configurations']}{'*' if m[k]['how'] == 'extrapolated' else ''}"
         rule = next((x["rule"] for x in doc["r_c_eff_rule"] if x["name"] == r["name"]), None)
         L.append(f"| {r['name']} | {r['n_configurations']} | {_f(r['full']['r_span_sd'], '.4f')} | "
@@ -624,6 +646,10 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.states is None:
         args.states = [d for d in ("out/iso2d-seeds",) if os.path.isdir(os.path.join(REPO, d))]
+        # the sweep's 'many' states, read directly while runs.jsonl has no records of them yet
+        many = os.path.join("benchmarks", "cache", "speed_accuracy", "iso2d", "many", "s*")
+        if len(state_files(os.path.join(REPO, many, "*.npz"))) >= 3:
+            args.states.append(os.path.join(many, "*.npz"))
     t0 = time.perf_counter()
     out_json, out_png = OUT_JSON, OUT_PNG
     if args.quick:
@@ -636,9 +662,15 @@ def main(argv=None):
         if v["Delta"] is not None:
             print(f"    {k}: {v['configurations']} configurations, r_c_eff {v['r_c_eff']:.3f}, Delta {v['Delta']:.3f} "
                   f"-> minimum {v['min_configurations']}", flush=True)
+    have = {(d["name"].split()[1], d["L"]) for d in dem if "many" in d["name"]}
     for d in args.states:
+        if "speed_accuracy" in d and ("iso2d", 10.0) in have:
+            continue  # runs.jsonl already has the 'many' records
         ds = states_dataset(os.path.join(REPO, d) if not os.path.isabs(d) else d)
-        if ds is not None:
+        if ds is not None and ds["n_units"] < args.min_units:
+            print(f"  {ds['name']}: only {ds['n_units']} states (< --min-units {args.min_units}), not resampled",
+                  flush=True)
+        elif ds is not None:
             dem.append(ds)
             print(f"  {ds['name']}: {ds['n_configurations']} states", flush=True)
     print("RGG ensembles ...", flush=True)
@@ -650,13 +682,13 @@ def main(argv=None):
         results.append(res)
         m = res["minimum"]
         print(f"  {res['name']}: N = {res['n_configurations']}, min configurations: "
-              + ", ".join(f"{k} {v['configurations']}{'*' if v['how'] == 'extrapolated' else ''}"
+              + ", ".join(f"{k} {v['configurations'] or '-'}{'*' if v['how'] == 'extrapolated' else ''}"
                           for k, v in m.items()), flush=True)
     print("seed fraction ...", flush=True)
     seedf = seed_fraction_part(args.quick, runs=args.runs, extra_dirs=args.states)
     print("seed fraction, ensembles ...", flush=True)
     seede = ensemble_seed_part(args.quick, extra_dirs=args.states)
-    measured = {q: max(r["minimum"][q]["configurations"] for r in results) for q in MIN_CONFIGURATIONS}
+    measured = {q: max((r["minimum"][q]["configurations"] or 0) for r in results) for q in MIN_CONFIGURATIONS}
     # the code uses the largest of MIN_CONFIGURATIONS for every size (min_configurations())
     covered = {q: min_configurations() >= measured[q] for q in MIN_CONFIGURATIONS}
     # r_c_eff: the code's rule (Delta / tol)^2 against the resampled minimum, per data set
