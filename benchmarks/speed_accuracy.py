@@ -316,6 +316,15 @@ def _state_matches(path, params):
     return True
 
 
+def _job_matches(scene, point, seed):
+    """True when the job.json of (scene, point, seed) holds the point's current parameters."""
+    path = os.path.join(outdir(scene, point, seed), "job.json")
+    if not os.path.exists(path):
+        return False
+    with open(path) as f:
+        return json.load(f) == json.loads(json.dumps(point_params(scene, point), sort_keys=True))
+
+
 def _hold_ke(scene, point, seed, t_final):
     """[(t, KE/grain over all grains)] of the progress lines after the final state (the keContinue hold)."""
     log = _log_of(scene, point, seed)
@@ -384,6 +393,10 @@ def collect(verbose=True):
                               f"(analysis {time.time() - t0:.2f} s)", flush=True)
                 if not states and (scene, point, seed) not in done_jobs:
                     fl = _failure_of(scene, point, seed)
+                    if fl and not _job_matches(scene, point, seed):
+                        if verbose:
+                            print(f"  failure of a job run with other parameters, ignored: {scene} {point} seed {seed}")
+                        fl = None
                     if fl and not any(r["scene"] == scene and r["job_point"] == point and r["seed"] == seed
                                       and r["status"] == fl[0] and r.get("message") == fl[1] for r in cur):
                         kind, msg = fl
@@ -436,7 +449,11 @@ def write_table(path, jobs):
         lines = []
         for _, point, seed in rows:
             p = point_params(scene, point)
-            p.update(seed=seed, outdir=outdir(scene, point, seed))
+            d = outdir(scene, point, seed)
+            os.makedirs(d, exist_ok=True)
+            with open(os.path.join(d, "job.json"), "w") as f:   # what this job was run with (for failures)
+                json.dump(point_params(scene, point), f, sort_keys=True)
+            p.update(seed=seed, outdir=d)
             if names is None:
                 names = ["description"] + list(p)
             vals = [job_name(scene, point, seed)] + [repr(p[k]).replace(" ", "") for k in names[1:]]
