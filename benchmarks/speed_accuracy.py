@@ -316,6 +316,12 @@ def _state_matches(path, params):
     return True
 
 
+def _job_finished(scene, point, seed):
+    """True when yade-batch wrote the job's summary into its log (the run has ended)."""
+    log = _log_of(scene, point, seed)
+    return os.path.exists(log) and "JOB SUMMARY" in open(log, errors="replace").read()
+
+
 def _job_matches(scene, point, seed):
     """True when the job.json of (scene, point, seed) holds the point's current parameters."""
     path = os.path.join(outdir(scene, point, seed), "job.json")
@@ -367,6 +373,8 @@ def collect(verbose=True):
                 continue
             for d in sorted(glob.glob(os.path.join(CACHE, scene, point, "s*"))):
                 seed = int(os.path.basename(d)[1:])
+                if not _job_finished(scene, point, seed):
+                    continue  # still running (or never started): its states may not all be there yet
                 states = _states_of(scene, point, seed)
                 recs = []
                 if states and not _state_matches(states[0][2], point_params(scene, point)):

@@ -176,6 +176,14 @@ def sweep_table(records):
         rb = blocks_of(records, scene, "ref")
         for point, (group, _, label) in sa.POINTS[scene].items():
             pb = blocks_of(records, scene, point)
+            if point == "fast" and "many" in sa.POINTS[scene] and \
+                    sa.point_params(scene, "many") == sa.point_params(scene, "fast"):
+                # 'many' runs the same protocol for more seeds (YADE is deterministic: seeds 1-5 are the same runs)
+                more = blocks_of(records, scene, "many")
+                have = {b["seed"] for b in pb}
+                pb = pb + [b for b in more if b["seed"] not in have]
+                if more:
+                    label = f"{label} (seeds of 'many' included)"
             if not pb:
                 continue
             n_failed = len({r["seed"] for r in records if r["scene"] == scene and r["point"] == point
