@@ -211,7 +211,7 @@ def sweep_table(records):
 # ----------------------------------------------------------------------------- charts
 GROUP_STYLE = {"ref": ("k", "*"), "dt": ("tab:blue", "o"), "kn": ("tab:orange", "s"), "ramp": ("tab:green", "^"),
                "ke": ("tab:red", "v"), "keb": ("tab:purple", "D"), "inertial": ("tab:brown", "P"),
-               "combo": ("tab:cyan", "X")}
+               "combo": ("tab:cyan", "X"), "cap": ("tab:gray", "h")}
 
 
 def plot_cost_error(rows, scene, path):
