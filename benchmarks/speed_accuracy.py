@@ -101,8 +101,12 @@ def _kn(f):
 
 #: The fast protocol (docs/speed-accuracy.md): every shortcut that showed no effect above the noise
 #: floor on its own, combined. A table row scenarios/iso2d-fast.table carries it.
-FAST_ISO = dict(kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1), dtDiv=20.0, tRamp=100.0, keStop=1e-9,
+FAST_ISO = dict(kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3), dtDiv=20.0, tRamp=100.0, keStop=1e-9,
                 keGrains="bearing", keSnapshots="", vMax=0.5)
+#: The first fast candidate: k_n x 0.1. It agrees with the reference at L = 10 (40 seeds) but from
+#: L = 20 up its first wall contacts, carrying sigma x (wall length) on a few grains, overlap by more
+#: than 5 % d_p in most seeds; FAST_ISO therefore uses k_n x 0.3.
+FAST_ISO_SOFT = dict(FAST_ISO, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
 FAST_SHEAR = dict(kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1), dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
 
 #: Sweep points: name -> (group, overrides of the reference, label). "ref" is the reference itself.
@@ -125,6 +129,7 @@ POINTS = {
         "keb1e-7": ("keb", None, "KE < 1e-7 (load-bearing)"),
         "keb1e-9": ("keb", None, "KE < 1e-9 (load-bearing)"),
         "fast": ("combo", FAST_ISO, "fast protocol"),
+        "fast01": ("combo", FAST_ISO_SOFT, "fast, k_n x 0.1 (L = 10 only)"),
         "fastL20": ("size", dict(FAST_ISO, L=20.0), "fast, L = 20"),
         "fastL30": ("size", dict(FAST_ISO, L=30.0), "fast, L = 30"),
         "fastL50": ("size", dict(FAST_ISO, L=50.0), "fast, L = 50"),
@@ -154,7 +159,7 @@ SNAPSHOTS = {"ke1e-7": "-ke1e-07", "ke1e-9": "-ke1e-09", "ke1e-11": "-ke1e-11",
              "keb1e-7": "-keb1e-07", "keb1e-9": "-keb1e-09"}
 #: Seeds per point by default (the issue: at least 5; "many" is the ensemble-size data set).
 DEFAULT_SEEDS = 5
-SEEDS_OF = {"many": 40}
+SEEDS_OF = {"many": 40, "fast01": 40}
 
 
 # ----------------------------------------------------------------------------- parameters of a job
@@ -449,26 +454,23 @@ def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
 
 
 def write_table(path, jobs):
-    """One yade-batch table per scene (its own column set); returns [(scene, table path, n)]."""
+    """yade-batch tables of ``jobs``, one per (scene, parameter-name set): [(scene, table path, n)]."""
+    groups = {}
+    for scene, point, seed in jobs:
+        p = point_params(scene, point)
+        d = outdir(scene, point, seed)
+        os.makedirs(d, exist_ok=True)
+        with open(os.path.join(d, "job.json"), "w") as f:   # what this job was run with (for failures)
+            json.dump(point_params(scene, point), f, sort_keys=True)
+        p.update(seed=seed, outdir=d)
+        groups.setdefault((scene, tuple(p)), []).append((job_name(scene, point, seed), p))
     out = []
-    for scene in sorted({j[0] for j in jobs}):
-        rows = [j for j in jobs if j[0] == scene]
-        names = None
-        lines = []
-        for _, point, seed in rows:
-            p = point_params(scene, point)
-            d = outdir(scene, point, seed)
-            os.makedirs(d, exist_ok=True)
-            with open(os.path.join(d, "job.json"), "w") as f:   # what this job was run with (for failures)
-                json.dump(point_params(scene, point), f, sort_keys=True)
-            p.update(seed=seed, outdir=d)
-            if names is None:
-                names = ["description"] + list(p)
-            vals = [job_name(scene, point, seed)] + [repr(p[k]).replace(" ", "") for k in names[1:]]
-            lines.append(" ".join(vals))
-        tpath = f"{path}-{scene}.table"
+    for k, ((scene, names), rows) in enumerate(groups.items()):
+        tpath = f"{path}-{scene}-{k}.table"
         with open(tpath, "w") as f:
-            f.write(" ".join(names) + "\n" + "\n".join(lines) + "\n")
+            f.write(" ".join(("description",) + names) + "\n")
+            for name, p in rows:
+                f.write(" ".join([name] + [repr(p[n]).replace(" ", "") for n in names]) + "\n")
         out.append((scene, tpath, len(rows)))
     return out
 
