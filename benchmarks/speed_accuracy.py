@@ -71,6 +71,7 @@ RESULTS = os.path.join(HERE, "results", "speed_accuracy")
 RUNS = os.path.join(RESULTS, "runs.jsonl")
 DOC = os.path.join(REPO, "docs", "speed-accuracy.md")
 FIGDIR = os.path.join(REPO, "docs", "figures")
+TABLE_DIR = os.path.join(REPO, "scenarios")
 
 KN_PUB, GN_PUB = 1.336e5, 87.82
 #: r grid of every record (SPEC: 101 points over [0, 1]).
@@ -582,7 +583,7 @@ def fast_table_text(scene):
 def write_fast_tables():
     out = []
     for scene in POINTS:
-        path = os.path.join(REPO, "scenarios", f"{scene}-fast.table")
+        path = os.path.join(TABLE_DIR, f"{scene}-fast.table")
         with open(path, "w") as f:
             f.write(fast_table_text(scene))
         out.append(path)

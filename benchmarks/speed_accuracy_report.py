@@ -325,7 +325,8 @@ def _fmt(e, m):
 
 def ke_section(records, rs):
     """Which grains hold the kinetic energy, and how long the all-grain criterion would take."""
-    refs = [r for r in records if r["scene"] == "iso2d" and r["point"] == "ref" and r["status"] == "ok"]
+    refs = [r for r in records if r["scene"] == "iso2d" and r["point"] == "ref" and r["status"] == "ok"
+            and r.get("ke_rattler_fraction") is not None and r.get("ke_bearing") is not None]
     if not refs:
         return []
     lines = ["", "**Kinetic energy at the end.** "]

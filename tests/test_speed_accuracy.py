@@ -102,6 +102,7 @@ def test_pooled_S_and_the_report_document(tmp_path, monkeypatch):
         r["params"] = sa.point_params("iso2d", r["job_point"])
     monkeypatch.setattr(sa, "DOC", str(tmp_path / "doc.md"))
     monkeypatch.setattr(sa, "FIGDIR", str(tmp_path))
+    monkeypatch.setattr(sa, "TABLE_DIR", str(tmp_path))
     monkeypatch.setattr(rep, "B_BOOT", 200)
     monkeypatch.setattr(rep, "B_PERM", 200)
     st = rep.ensemble_stats(rep.blocks_of(recs, "iso2d", "dt10"))
