@@ -72,5 +72,6 @@ def build_channel(scene, cp, t, rng) -> Channel:
     W = [walls.line_wall(cp, "y-", 1, -1, y0, 0, 0.0, Lx, periodic=True, z=zc),
          walls.line_wall(cp, "y+", 1, +1, y0 + 2 * wr + H0, 0, 0.0, Lx, periodic=True, z=zc)]
     inf = float("inf")
-    grd = guard.Guard(grains, (-inf, 0.0, 0.0), (inf, Ly, Lz), max_overlap=t.maxOverlap)
+    grd = guard.Guard(grains, (-inf, 0.0, 0.0), (inf, Ly, Lz), max_overlap=t.maxOverlap,
+                      follow=[(1, W[0], W[1])])   # the wall pair may drift along y as a whole
     return Channel(Lx, n, H0, Ly, Lz, diam, grains, W, grd)

@@ -145,12 +145,24 @@ class Guard:
         The growth test applies only above this KE per grain [m_p g d_p]
         (default 1: a grain moving at about 1.4 sqrt(g d_p)).
 
+    follow : list of (axis, low wall, high wall) or None
+        Along these axes the box follows two moving walls (ParticleWall):
+        a grain is lost when it is more than ``margin`` beyond a wall's centre
+        line. Force-driven wall pairs with no gravity (plane shear,
+        uniaxial compression) can drift together as a whole: a fixed box
+        would call that drift a loss.
+    margin : float
+        Distance beyond a followed wall's centre line at which a grain counts
+        as lost [d_p] (default 1.5).
+
     Notes
     -----
     Cost O(N + M) per check (N watched grains, M interactions).
     """
 
-    def __init__(self, ids, lo, hi, max_overlap=0.05, max_ke=1e3, growth=10.0, ke_floor=1.0):
+    def __init__(self, ids, lo, hi, max_overlap=0.05, max_ke=1e3, growth=10.0, ke_floor=1.0, follow=None,
+                 margin=1.5):
+        self.follow, self.margin = list(follow or []), float(margin)
         self.ids = list(ids)
         self.lo, self.hi = list(lo), list(hi)
         self.max_overlap, self.max_ke = float(max_overlap), float(max_ke)
@@ -162,6 +174,9 @@ class Guard:
     def check(self, ke=None) -> bool:
         """Run the checks; on failure call :func:`fail` and return False."""
         from yade import O
+        for axis, w_lo, w_hi in self.follow:
+            self.lo[axis] = w_lo.position() - self.margin
+            self.hi[axis] = w_hi.position() + self.margin
         lost = None
         for i in self.ids:
             s = O.bodies[i].state
