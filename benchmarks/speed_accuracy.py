@@ -158,9 +158,19 @@ POINTS = {
 #: Snapshot points of the iso2d reference runs: point -> file suffix.
 SNAPSHOTS = {"ke1e-7": "-ke1e-07", "ke1e-9": "-ke1e-09", "ke1e-11": "-ke1e-11",
              "keb1e-7": "-keb1e-07", "keb1e-9": "-keb1e-09"}
-#: Seeds per point by default (the issue: at least 5; "many" is the ensemble-size data set).
-DEFAULT_SEEDS = 5
-SEEDS_OF = {"many": 40, "fast01": 40}
+#: Seeds per point by default (the issue: at least 5, 10 or more where affordable; "many" is the
+#: ensemble-size data set). The first session ran every point it could to 5 seeds; the next ones
+#: take the iso2d points and the shear reference and fast protocol to 10 (the noise floors shrink as
+#: 1/sqrt(seeds)); the costliest (dt100, refL20, the other shear points) stay at 5.
+DEFAULT_SEEDS = 10
+SEEDS_OF = {"many": 40, "fast01": 40, "dt100": 5, "refL20": 5}
+SEEDS_OF_SCENE = {"shear2d": {"ref": 10, "fast": 10, "_default": 5}}
+
+
+def n_seeds(scene, point):
+    """Seeds a point is run for (see :data:`DEFAULT_SEEDS`)."""
+    per = SEEDS_OF_SCENE.get(scene, {})
+    return per.get(point, SEEDS_OF.get(point, per.get("_default", DEFAULT_SEEDS)))
 
 
 # ----------------------------------------------------------------------------- parameters of a job
@@ -444,7 +454,7 @@ def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
         for point, (group, over, _) in POINTS[scene].items():
             if over is None or (points and point not in points):
                 continue
-            n = seeds if seeds is not None else SEEDS_OF.get(point, DEFAULT_SEEDS)
+            n = seeds if seeds is not None else n_seeds(scene, point)
             if max_seed:
                 n = min(n, max_seed)
             for s in range(1, n + 1):
@@ -533,7 +543,7 @@ def status(args):
         print(f"{scene}:")
         for point, (group, over, label) in POINTS[scene].items():
             e = ok.get((scene, point), {"ok": set(), "failed": set(), "cpu": []})
-            n = SEEDS_OF.get(point, DEFAULT_SEEDS)
+            n = n_seeds(scene, point)
             cost = est_cost(scene, point) if over is not None else 0.0
             miss = max(0, n - len(e["ok"]) - len(e["failed"])) if over is not None else 0
             left += miss * cost
