@@ -68,15 +68,7 @@ class PackingStats:
         # Z over all grains, rattlers included
         ends = np.bincount(a, minlength=n) + np.bincount(b, minlength=n)
         self._z_all = float(ends[grain].sum() / grain.sum())
-        # iterative rattler removal
-        active = grain.copy()
-        while True:
-            live = (active[a] | ~grain[a]) & (active[b] | ~grain[b])  # both ends alive (walls always alive)
-            deg = np.bincount(a[live], minlength=n) + np.bincount(b[live], minlength=n)
-            new = active & (deg >= self.min_contacts)
-            if np.array_equal(new, active):
-                break
-            active = new
+        active, deg = load_bearing(a, b, grain, self.min_contacts)
         self._rattler = grain & ~active
         n_active = int(active.sum())
         self._z = float(deg[active].sum() / n_active) if n_active else float("nan")
@@ -123,6 +115,31 @@ class PackingStats:
         """The scalar results, for tables."""
         return dict(fraction=self.fraction, z=self.z, z_all=self.z_all,
                     rattler_fraction=self.rattler_fraction, n_grains=self._get("n_grains"))
+
+
+def load_bearing(a, b, grain, min_contacts: int = 2):
+    """(n,) bool: the load-bearing grains, by iterative removal of rattlers; and (n,) int: their degrees.
+
+    ``a``, ``b`` (M,) int: the particle indices of the contacts (force-bearing
+    ones only); ``grain`` (n,) bool: which particles are grains (the others,
+    wall particles, are never removed and always count as partners). A grain
+    with fewer than ``min_contacts`` contacts with particles still in the set
+    is a rattler and is removed, until none changes. O(M) per pass, a few
+    passes. Used by :class:`PackingStats` on saved states and by the YADE
+    scenes' load-bearing KE criterion (``yadescripts.stop.bearing_ids``), so
+    both use one definition.
+    """
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    grain = np.asarray(grain, dtype=bool)
+    n = len(grain)
+    active = grain.copy()
+    while True:
+        live = (active[a] | ~grain[a]) & (active[b] | ~grain[b])  # both ends alive (walls always alive)
+        deg = np.bincount(a[live], minlength=n) + np.bincount(b[live], minlength=n)
+        new = active & (deg >= min_contacts)
+        if np.array_equal(new, active):
+            return active, deg
+        active = new
 
 
 def _solid_fraction(st, grain):

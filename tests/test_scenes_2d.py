@@ -179,3 +179,22 @@ def test_dilute_pack_geometry():
     from granperc.errors import GranpercError
     with pytest.raises(GranpercError, match="cannot place"):
         packing.dilute_positions(200, (0, 0, 0), (10.0, 10.0, 0), rng, 1.5, 2)
+
+
+@needs_yade
+def test_iso2d_load_bearing_stop_and_snapshots(tmp_path):
+    """keGrains='bearing': the stop and the snapshots use the load-bearing grains, which are exactly the
+    non-rattlers of granperc.packing.PackingStats on the saved state (one definition on both sides)."""
+    from conftest import run_scene
+    from granperc.packing import PackingStats
+    r = run_scene("iso2d", dict(L=8.0, tRamp=20.0, keStop=1e-8, keGrains="bearing", keSnapshots="1e-6",
+                                tMax=600.0), tmp_path)
+    assert r.returncode == 0, r.stdout[-3000:]
+    st = load_state(str(tmp_path / "iso2d-L8-seed1.npz"))
+    assert st.meta["ke_bearing"] < 1e-8 <= st.meta["ke_per_grain"] * 10   # rattlers keep far more
+    assert st.meta["ke_rattler_fraction"] > 0.5
+    pk = PackingStats().compute(st)
+    assert abs(st.meta["n_bearing"] - (st.n_grains - int(pk.rattler.sum()))) <= 1
+    snap = load_state(str(tmp_path / "iso2d-L8-seed1-keb1e-06.npz"))      # bearing KE passed 1e-6 first
+    assert snap.meta["snapshot"] == dict(criterion="bearing", threshold=1e-6)
+    assert snap.meta["ke_bearing"] < 1e-6 and snap.meta["time"] <= st.meta["time"]

@@ -119,28 +119,26 @@ def bearing_ids(ids, min_contacts: int = 2):
     """The load-bearing grains of ``ids``: iteratively drop grains with < ``min_contacts`` contacts.
 
     A contact is a real interaction with overlap > 0 (wall particles count as
-    partners and are never dropped); a grain left with fewer than
-    ``min_contacts`` contacts to grains still in the set (or to walls) is a
-    rattler and is removed, until none is left to remove (the same rattler
-    definition as :class:`granperc.packing.PackingStats`). O(N + M) per pass,
-    a few passes.
+    partners and are never dropped); the removal is
+    :func:`granperc.packing.load_bearing`, the same definition as
+    :class:`granperc.packing.PackingStats` on saved states. O(N + M).
     """
     from yade import O
-    keep = set(ids)
-    nbr = {i: [] for i in keep}
+    from granperc.packing import load_bearing
+    ids = list(ids)
+    index = {i: k for k, i in enumerate(ids)}
+    a, b = [], []
     for it in O.interactions:
         if not it.isReal or it.geom.penetrationDepth <= 0:
             continue
-        a, b = it.id1, it.id2
-        if a in nbr:
-            nbr[a].append(b)
-        if b in nbr:
-            nbr[b].append(a)
-    while True:
-        drop = [i for i in keep if sum(1 for j in nbr[i] if j in keep or j not in nbr) < min_contacts]
-        if not drop:
-            return sorted(keep)
-        keep.difference_update(drop)
+        for end, other in ((it.id1, a), (it.id2, b)):
+            if end not in index:             # a wall particle: an extra, never-removed partner
+                index[end] = len(index)
+            other.append(index[end])
+    grain = np.zeros(len(index), dtype=bool)
+    grain[:len(ids)] = True
+    active, _ = load_bearing(np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64), grain, min_contacts)
+    return [i for k, i in enumerate(ids) if active[k]]
 
 
 def ke_bearing(ids):
