@@ -233,13 +233,17 @@ def load_records(path=RUNS):
     """All records of runs.jsonl (list of dicts); [] when absent."""
     if not os.path.exists(path):
         return []
-    out = []
+    out = {}
     with open(path) as f:
         for line in f:
             line = line.strip()
             if line:
-                out.append(json.loads(line))
-    return out
+                r = json.loads(line)   # one record per (scene, point, seed, sample, parameters): the last wins
+                key = (r["scene"], r["point"], r["seed"], r.get("sample", 0), r["status"] == "ok",
+                       json.dumps(r.get("params"), sort_keys=True))
+                out.pop(key, None)
+                out[key] = r
+    return list(out.values())
 
 
 def append_records(recs, path=RUNS):
