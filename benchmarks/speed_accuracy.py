@@ -564,6 +564,57 @@ def status(args):
     return 0
 
 
+# ----------------------------------------------------------------------------- speed-up in one run
+SPEEDUP = os.path.join(RESULTS, "speedup.json")
+
+
+def speedup(args):
+    """Run the reference and the fast protocol for one seed, one after the other in this one invocation
+    (one thread each, `yade -n -x -j1`), and report the ratio of their CPU times (metadata ``cpu_s`` of
+    each final state). The reference's hold-on for snapshots is switched off (it comes after the final
+    state and does not change its cost)."""
+    out = {}
+    for point in ("ref", "fast"):
+        p = point_params(args.scene, point)
+        if args.scene == "iso2d":
+            p.update(keSnapshots="", keContinue=0.0)
+        d = os.path.join(CACHE, "speedup", args.scene, point)
+        shutil.rmtree(d, ignore_errors=True)
+        os.makedirs(d)
+        p.update(seed=args.seed, outdir=d)
+        table = os.path.join(d, "job.table")
+        with open(table, "w") as f:
+            f.write(" ".join(["description"] + list(p)) + "\n")
+            f.write(" ".join([point] + [repr(p[k]).replace(" ", "") for k in p]) + "\n")
+        env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE", YADE_BATCH=table + ":2",
+                   PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        print(f"speedup: running {args.scene} {point}, seed {args.seed} ...", flush=True)
+        t0 = time.time()
+        r = subprocess.run(["yade", "-n", "-x", "-j1", os.path.join(REPO, "scenarios", args.scene + ".py")],
+                           cwd=d, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        wall = time.time() - t0
+        if r.returncode != 0:
+            sys.exit(f"speedup: {point} failed (exit {r.returncode}):\n{r.stdout[-2000:]}")
+        from granperc.state import load_state
+        states = sorted(glob.glob(os.path.join(d, "*.npz")))
+        meta = load_state(states[-1]).meta
+        out[point] = dict(cpu_s=meta["cpu_s"], wall_s=wall, steps=meta["step"], time=meta["time"],
+                          n_grains=meta.get("n_grains"))
+        print(f"  {point}: {meta['cpu_s']:.1f} CPU s, {wall:.1f} s wall, {meta['step']} steps", flush=True)
+    ratio = out["ref"]["cpu_s"] / out["fast"]["cpu_s"]
+    res = dict(scene=args.scene, seed=args.seed, date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+               ratio_cpu=ratio, ratio_wall=out["ref"]["wall_s"] / out["fast"]["wall_s"], runs=out,
+               load_average=os.getloadavg()[0])
+    allres = json.load(open(SPEEDUP)) if os.path.exists(SPEEDUP) else {}
+    allres[args.scene] = res
+    os.makedirs(RESULTS, exist_ok=True)
+    with open(SPEEDUP, "w") as f:
+        json.dump(allres, f, indent=1, sort_keys=True)
+    print(f"speed-up of the fast protocol, {args.scene} seed {args.seed}: {ratio:.1f}x in CPU time "
+          f"({res['ratio_wall']:.1f}x wall), written to {SPEEDUP}")
+    return 0
+
+
 # ----------------------------------------------------------------------------- the fast-protocol tables
 FAST_TABLE_L = {"iso2d": 20.0, "shear2d": 20}
 FAST_TABLE_SEEDS = 10
@@ -608,6 +659,9 @@ def main(argv=None):
     r.add_argument("--max-cpu-h", type=float, help="run only jobs fitting this estimated CPU budget")
     r.add_argument("-j", "--jobs", type=int, default=2, help="yade-batch parallel jobs (default 2)")
     r.add_argument("--dry-run", action="store_true", help="list the jobs, run nothing")
+    sp = sub.add_parser("speedup", help="reference and fast protocol for one seed in this one run: CPU ratio")
+    sp.add_argument("--scene", choices=list(POINTS), default="iso2d")
+    sp.add_argument("--seed", type=int, default=1)
     sub.add_parser("collect", help="analyse finished states into runs.jsonl")
     sub.add_parser("status", help="done / left per point")
     sub.add_parser("report", help="charts and docs/speed-accuracy.md from runs.jsonl")
@@ -620,6 +674,8 @@ def main(argv=None):
         return 0
     if a.cmd == "status":
         return status(a)
+    if a.cmd == "speedup":
+        return speedup(a)
     if a.cmd == "report":
         from speed_accuracy_report import report  # noqa: E402 (benchmarks/ is on sys.path as the script dir)
         return report(load_records())
