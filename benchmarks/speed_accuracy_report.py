@@ -449,10 +449,20 @@ def fast_section(rows, figs):
                   f"seeds 1-{sa.FAST_TABLE_SEEDS}; `yade-batch -j2 scenarios/{scene}-fast.table scenarios/{scene}.py`).", ""]
         lines += _params_table(scene) + [""]
         se = r["speedup"] * math.hypot(ref["cpu_se"] / ref["cpu"], r["cpu_se"] / r["cpu"])
-        lines += [f"Speed-up at L = {sa.REFERENCE[scene]['L']:g}: **{r['speedup']:.0f}x** ± {se:.0f} "
+        one = {}
+        if os.path.exists(sa.SPEEDUP):
+            import json
+            one = json.load(open(sa.SPEEDUP)).get(scene, {})
+        if one:
+            lines += [f"Speed-up measured in ONE run (`benchmarks/speed_accuracy.py speedup --scene {scene}`, "
+                      f"seed {one['seed']}, reference then fast protocol in one invocation, {one['date']}): "
+                      f"**{one['ratio_cpu']:.1f}x** in CPU time ({one['runs']['ref']['cpu_s']:.0f} s against "
+                      f"{one['runs']['fast']['cpu_s']:.1f} s; {one['ratio_wall']:.1f}x in wall time, load "
+                      f"average {one['load_average']:.1f}).", ""]
+        lines += [f"Over the sweep at L = {sa.REFERENCE[scene]['L']:g}: **{r['speedup']:.0f}x** ± {se:.0f} "
                   f"({ref['cpu']:.0f} ± {ref['cpu_se']:.0f} CPU s per configuration for the reference, "
-                  f"{r['cpu']:.1f} ± {r['cpu_se']:.1f} for the fast protocol; {ref['n']} and {r['n']} seeds, the same "
-                  f"`yade-batch` sweep on the same machine). Agreement with the reference (error ± SE, noise floor in "
+                  f"{r['cpu']:.1f} ± {r['cpu_se']:.1f} for the fast protocol; {ref['n']} and {r['n']} seeds, "
+                  f"one thread per run, on the same machine). Agreement with the reference (error ± SE, noise floor in "
                   f"brackets): " + "; ".join(f"{METRICS[m]} {_fmt(r['err'][m], m)}" for m in METRICS) + ". "
                   + ("Every error is below its noise floor: the fast protocol agrees with the published protocol "
                      "within the seed-to-seed scatter." if not above else
