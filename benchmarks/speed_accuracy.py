@@ -108,10 +108,12 @@ FAST_ISO = dict(kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3), dtDiv=20.0, tRa
 #: L = 20 up its first wall contacts, carrying sigma x (wall length) on a few grains, overlap by more
 #: than 5 % d_p in most seeds; FAST_ISO therefore uses k_n x 0.3.
 FAST_ISO_SOFT = dict(FAST_ISO, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
-FAST_SHEAR = dict(kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3), dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
-#: The first shear candidate, k_n x 0.1: 7x faster, but the softer contacts last longer and a flow at
-#: fixed I then holds more of them (Z + 0.12, above the noise floor; k_n x 0.1 alone: Z + 0.13).
+FAST_SHEAR = dict(dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
+#: The first shear candidates, k_n x 0.1 (7x faster) and k_n x 0.3 (4.4x): the softer contacts last
+#: longer and a flow at fixed I then holds more of them (Z + 0.12 and + 0.09, above the noise floor;
+#: k_n x 0.1 alone: Z + 0.13). The shear fast protocol keeps the published stiffness.
 FAST_SHEAR_SOFT = dict(FAST_SHEAR, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
+FAST_SHEAR_03 = dict(FAST_SHEAR, kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3))
 
 #: Sweep points: name -> (group, overrides of the reference, label). "ref" is the reference itself.
 #: KE-threshold points of iso2d are snapshots of the reference runs (no run of their own).
@@ -154,6 +156,7 @@ POINTS = {
         "I3e-2": ("inertial", dict(inertial=3e-2), "I = 3e-2"),
         "fast": ("combo", FAST_SHEAR, "fast protocol"),
         "fast01": ("combo", FAST_SHEAR_SOFT, "fast, k_n x 0.1"),
+        "fast03": ("combo", FAST_SHEAR_03, "fast, k_n x 0.3"),
         "fastL20": ("size", dict(FAST_SHEAR, L=20), "fast, L = 20"),
         "fastL30": ("size", dict(FAST_SHEAR, L=30), "fast, L = 30"),
     },
@@ -168,7 +171,7 @@ SNAPSHOTS = {"ke1e-7": "-ke1e-07", "ke1e-9": "-ke1e-09", "ke1e-11": "-ke1e-11",
 #: 1/sqrt(seeds)); the costliest (dt100, refL20, the other shear points) stay at 5.
 DEFAULT_SEEDS = 10
 SEEDS_OF = {"many": 40, "fast01": 40, "dt100": 5, "refL20": 5}
-SEEDS_OF_SCENE = {"shear2d": {"ref": 10, "fast": 10, "fast01": 5, "_default": 5}}
+SEEDS_OF_SCENE = {"shear2d": {"ref": 10, "fast": 10, "fast01": 5, "fast03": 5, "_default": 5}}
 
 
 def n_seeds(scene, point):
