@@ -37,7 +37,7 @@ import sys
 
 from yade import O, PyRunner
 
-from yadescripts import inertial, scene
+from yadescripts import scene
 from yadescripts.export import checkpoint
 from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import contact_params, read_params
@@ -87,17 +87,8 @@ sys.stdout.flush()
 
 def stage():
     """The ONE stage runner: pour (raining insertion) -> settle (KE/grain) -> export."""
-    tm = O.time
-    got = fill.advance()
-    if got is not None:
-        m, ke = got
-        sa = None
-        if tm >= fill.next_report:  # local gravity I (yadescripts.inertial), as Sa = I^2; deposition: no warning
-            sa = inertial.gravity_inertial(fill.rain.grains, m["surface"] - geom.floor, m["phi"], 2) ** 2
-        fill.report(tm, ke, m, sa=sa)
-        if fill.settled(tm, ke, m):
-            fill.export_settled(STATE, PROFILE, P, ke, m)
-            O.pause()
+    if fill.pour_and_settle(O.time, STATE, PROFILE, P):
+        O.pause()
     LIMIT.check_run()
 
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import guard as guard_
-from . import progress, stop
+from . import inertial, progress, stop
 from . import walls as W_
 
 #: Margin (d_p) between the walls' outer spheres and the periodic cell's faces.
@@ -354,6 +354,28 @@ class SiloFill:
             guard_.fail(f"not filled/settled: phase {self.phase}, free surface {m['surface'] - self.geom.floor:.3f} "
                         f"(target {t.height:g}), {m['n_flight']} grains in flight, KE/grain = {ke:.3g} "
                         f"(target {self.ke_stop:g}) at t = {tm:.4g} > tMax = {t.tMax:g}")
+        return False
+
+    def pour_and_settle(self, tm, state_path, profile_path, params) -> bool:
+        """One stage-runner call of a plain silo (pour -> settle -> export); True once the state is written.
+
+        :meth:`advance`, :meth:`report` with the local gravity inertial number
+        (:func:`yadescripts.inertial.gravity_inertial`, as Sa = I^2; deposition
+        is dynamic by design, so no warning), :meth:`settled`, and
+        :meth:`export_settled` when settled.
+        """
+        got = self.advance()
+        if got is None:
+            return False
+        m, ke = got
+        sa = None
+        if tm >= self.next_report:
+            sa = inertial.gravity_inertial(self.rain.grains, m["surface"] - self.geom.floor, m["phi"],
+                                           self.geom.dim) ** 2
+        self.report(tm, ke, m, sa=sa)
+        if self.settled(tm, ke, m):
+            self.export_settled(state_path, profile_path, params, ke, m)
+            return True
         return False
 
     def profile(self, wall, surf):
