@@ -282,6 +282,7 @@ def analyse_state(path):
     st = load_state(path)
     meta = st.meta
     pk = PackingStats().compute(st)
+    cs = contact_stress(st)
     small = st.n_contacts < 5000
     res = analyze_one(st, r=R_GRID, seed_fraction="all", seed=0,
                       spanning_sample="all" if small else 64, threads=1)
@@ -292,6 +293,7 @@ def analyse_state(path):
         cpu_s=float(meta.get("cpu_s", float("nan"))), steps=int(meta["step"]), time=float(meta["time"]),
         phi=float(pk.fraction), z=float(pk.z), rattler_fraction=float(pk.rattler_fraction),
         wall_stress=float(np.mean(ws)) if ws is not None else None,
+        **cs,
         mu_eff=meta.get("mu_eff"), strain=meta.get("strain"), inertial=meta.get("inertial"),
         inertial_max=meta.get("inertial_max"),
         ke_per_grain=meta.get("ke_per_grain"), ke_bearing=meta.get("ke_bearing"),
@@ -304,6 +306,41 @@ def analyse_state(path):
         analysis_status=res["status"], analysis_note=res["note"],
     )
     return rec
+
+
+def contact_stress(st):
+    """Love-Weber stress of the grains (granperc.stress): ``p_contact`` (mean pressure / the imposed sigma)
+    and ``s_contact`` (the tensor, row-major, compression positive, not normalised)."""
+    from granperc.stress import ContactStress
+    c = ContactStress().compute(st)
+    sigma = float(st.meta.get("params", {}).get("sigma", float("nan")))
+    return dict(p_contact=c.pressure / sigma, s_contact=_clean(c.tensor))
+
+
+def backfill(args):
+    """Add the fields of later analysis versions (so far: the contact stress) to the records whose state
+    is still in the cache, and rewrite runs.jsonl deduplicated (atomic replace). Do not run it while a
+    sweep is collecting (the sweep appends to the same file)."""
+    from granperc.state import load_state
+    recs = load_records()
+    n = 0
+    for r in recs:
+        if r["status"] != "ok" or "p_contact" in r:
+            continue
+        f = os.path.join(CACHE, r["state"])
+        if not os.path.exists(f):
+            continue
+        r.update(contact_stress(load_state(f)))
+        n += 1
+    tmp = RUNS + ".tmp"
+    if os.path.exists(tmp):
+        os.remove(tmp)
+    append_records(recs, tmp)
+    os.replace(tmp, RUNS)
+    left = sum(1 for r in recs if r["status"] == "ok" and "p_contact" not in r)
+    print(f"backfill: contact stress added to {n} records ({left} ok records without a cached state left as they "
+          f"are); {len(recs)} records written to {RUNS}")
+    return 0
 
 
 def _states_of(scene, point, seed):
@@ -460,7 +497,8 @@ def current_records():
 
 
 def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
-    """[(scene, point, seed)] not yet recorded, in run order (seed rounds, cheap first)."""
+    """[(scene, point, seed)] not yet recorded, in run order (seed rounds; in a round the costliest first, so
+    that the last job of a ``yade-batch -j2`` table, which runs alone, is a cheap one)."""
     done = {(r["scene"], r["job_point"], r["seed"]) for r in current_records() if r["status"] != "refused"}
     jobs = []
     for scene in scenes:
@@ -473,7 +511,7 @@ def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
             for s in range(1, n + 1):
                 if (scene, point, s) not in done:
                     jobs.append((scene, point, s))
-    jobs.sort(key=lambda j: (j[2] if j[1] != "many" else 10 + j[2] / 10.0, est_cost(j[0], j[1])))
+    jobs.sort(key=lambda j: (j[2] if j[1] != "many" else 10 + j[2] / 10.0, -est_cost(j[0], j[1])))
     return jobs
 
 
@@ -667,6 +705,7 @@ def main(argv=None):
     sp.add_argument("--seed", type=int, default=1)
     sub.add_parser("collect", help="analyse finished states into runs.jsonl")
     sub.add_parser("status", help="done / left per point")
+    sub.add_parser("backfill", help="add later analysis fields (contact stress) to the records from cached states")
     sub.add_parser("report", help="charts and docs/speed-accuracy.md from runs.jsonl")
     a = ap.parse_args(argv)
     sys.path.insert(0, REPO)
@@ -677,6 +716,8 @@ def main(argv=None):
         return 0
     if a.cmd == "status":
         return status(a)
+    if a.cmd == "backfill":
+        return backfill(a)
     if a.cmd == "speedup":
         return speedup(a)
     if a.cmd == "report":

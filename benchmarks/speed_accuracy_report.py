@@ -13,7 +13,10 @@ Metrics of an ensemble of blocks (:func:`ensemble_stats`):
 
 * ``phi``: mean area fraction; ``z``: mean coordination number, rattlers
   excluded (granperc.packing.PackingStats); ``wall``: mean wall stress
-  (iso2d) or effective friction tau/sigma_yy (shear2d); ``r_span``: mean of
+  (iso2d) or effective friction tau/sigma_yy (shear2d); ``pc``: mean
+  Love-Weber pressure of the contact network over the imposed sigma
+  (granperc.stress; an independent check of the stress the walls impose,
+  which the iso2d controller holds at sigma by construction); ``r_span``: mean of
   r_span over configurations;
 * ``P``: P(r), the fraction of configurations percolating at r;
 * ``S``: pooled S(r) = sum s^2 n(s) / sum s n(s) over all configurations;
@@ -51,6 +54,7 @@ METRICS = OrderedDict([
     ("phi", "area fraction"),
     ("z", "Z (rattlers excl.)"),
     ("wall", "wall stress / mu_eff"),
+    ("pc", "contact pressure / sigma"),
     ("r_span", "mean r_span"),
     ("P", "max abs dP(r)"),
     ("S", "S(r) peak (rel.)"),
@@ -73,6 +77,7 @@ def blocks_of(records, scene, point):
             seed=seed, n=len(rs),
             phi=np.mean([r["phi"] for r in rs]), z=np.mean([r["z"] for r in rs]),
             wall=np.mean([np.nan if w is None else w for w in wall]),
+            pc=np.mean([r.get("p_contact", np.nan) for r in rs]),
             r_span=np.array([np.nan if r["r_span"] is None else r["r_span"] for r in rs]),
             perc=np.array([[c == "1" for c in r["percolates"]] for r in rs], dtype=float),
             S_num=np.array([_arr(r["S_num"]) for r in rs]), S_den=np.array([_arr(r["S_den"]) for r in rs]),
@@ -100,13 +105,14 @@ def ensemble_stats(blocks):
     rs = np.concatenate([b["r_span"] for b in blocks])
     i = int(np.nanargmax(S)) if np.isfinite(S).any() else 0
     return dict(phi=np.mean([b["phi"] for b in blocks]), z=np.mean([b["z"] for b in blocks]),
-                wall=np.nanmean([b["wall"] for b in blocks]), r_span=np.nanmean(rs),
+                wall=np.nanmean([b["wall"] for b in blocks]), pc=np.nanmean([b["pc"] for b in blocks]),
+                r_span=np.nanmean(rs),
                 P=perc.mean(axis=0), S=S, S_peak=S[i], S_r=sa.R_GRID[i], Fbar=Fb)
 
 
 def error_stat(a, b):
     """Error statistics of ensemble stats ``a`` (point) against ``b`` (reference): dict metric -> float."""
-    out = {k: a[k] - b[k] for k in ("phi", "z", "wall", "r_span")}
+    out = {k: a[k] - b[k] for k in ("phi", "z", "wall", "pc", "r_span")}
     out["P"] = float(np.max(np.abs(a["P"] - b["P"])))
     out["S"] = (a["S_peak"] - b["S_peak"]) / b["S_peak"] if b["S_peak"] else np.nan
     d = np.abs(a["Fbar"] - b["Fbar"])
@@ -222,7 +228,7 @@ def plot_cost_error(rows, scene, path):
     rs = [r for r in rows if r["scene"] == scene and ("err" in r or r["point"] == "ref")]
     if not rs:
         return None
-    fig, axes = plt.subplots(2, 4, figsize=(17, 8))
+    fig, axes = plt.subplots(3, 3, figsize=(16, 12))   # 8 metrics and the legend
     ref = next((r for r in rs if r["point"] == "ref"), None)
     for ax, (m, title) in zip(axes.ravel(), METRICS.items()):
         for r in rs:
@@ -300,10 +306,10 @@ def plot_size(rows, path):
             continue
         Ls = [float(sa.point_params(scene, r["point"])["L"]) for r in pts]
         o = np.argsort(Ls)
-        for ax, m in zip(axes, ("phi", "z", "wall", "r_span", "S_peak")):
+        for ax, m in zip(axes, ("phi", "z", "pc", "r_span", "S_peak")):
             ax.plot(np.asarray(Ls)[o], [pts[i]["stats"][m] for i in o], marker=mk, label=scene)
             ax.set_xlabel("L [d_p]")
-            ax.set_title({"phi": "area fraction", "z": "Z (rattlers excl.)", "wall": "wall stress / mu_eff",
+            ax.set_title({"phi": "area fraction", "z": "Z (rattlers excl.)", "pc": "contact pressure / sigma",
                           "r_span": "mean r_span", "S_peak": "S(r) peak"}[m], fontsize=10)
     axes[0].legend()
     fig.suptitle("fast protocol: dependence on the system size", fontsize=11)
@@ -410,11 +416,11 @@ def write_doc(rows, figs, path=None, records_all=()):
     if size:
         lines += ["## System size and ensembles (absolute values)", "",
                   "| scene | point | seeds | CPU s/config | grains | area fraction | Z | wall stress / mu_eff | "
-                  "mean r_span | S peak (r) |", "|---|---|---|---|---|---|---|---|---|---|"]
+                  "contact pressure / sigma | mean r_span | S peak (r) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in size:
             st = r["stats"]
             lines.append(f"| {r['scene']} | {r['label']} | {r['n']} | {r['cpu']:.1f} | {r['n_grains']:.0f} | "
-                         f"{st['phi']:.4f} | {st['z']:.3f} | {st['wall']:.4f} | {st['r_span']:.3f} | "
+                         f"{st['phi']:.4f} | {st['z']:.3f} | {st['wall']:.4f} | {st['pc']:.3f} | {st['r_span']:.3f} | "
                          f"{st['S_peak']:.2f} ({st['S_r']:.2f}) |")
         if "size" in figs:
             lines += ["", f"![size dependence](figures/{os.path.basename(figs['size'])})"]

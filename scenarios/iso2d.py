@@ -20,6 +20,13 @@ each criterion ('all', 'bearing') drops below each listed threshold
 (``-ke1e-07.npz``, ``-keb1e-07.npz``, ...), and keContinue holds on after
 the final state for the snapshots not yet reached.
 
+Every state's metadata holds ``p_contact``, the Love-Weber mean pressure of
+the contact network (granperc.stress) over sigma: about 1 for a packing
+that carries the wall stress. The walls are lines of bumpy spheres that
+cross at the corners, and a grain wedged between two walls there can hold
+them apart; the network then carries less (p_contact < 0.8 warns: 1 in 5-20
+states at L = 10-30, the worst 0.13; docs/speed-accuracy.md).
+
 The box side at the end is about L: the number of grains is
 N = phiEst L^2 / (pi <d^2>/4).
 
@@ -51,8 +58,12 @@ from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
+from granperc.stress import ContactStress
 
 SCENE = "iso2d"
+#: below this ratio of the contact network's pressure to sigma the state is reported as corner-jammed
+#: (docs/speed-accuracy.md: 1 in 5-20 states at L = 10-30 falls below it)
+JAM_RATIO = 0.8
 DEFAULTS = dict(
     L=20.0,            # target box side at the end [d_p]
     phiEst=0.82,       # expected final area fraction (sets N)
@@ -126,13 +137,24 @@ sys.stdout.flush()
 
 
 def save(path, stresses, info):
-    """Write the state to ``path`` with the wall stresses, box side and ``info`` in its metadata."""
+    """Write the state to ``path`` with the wall stresses, box side, ``info`` and the contact network's
+    pressure (Love-Weber, granperc.stress; ``p_contact`` = its ratio to sigma) in its metadata. A ratio
+    below JAM_RATIO means the walls are held apart by a few grains wedged between two walls at a corner
+    (bumpy particle walls cross there) rather than by the packing: warned, the state is still written."""
     side = [W[1].face() - W[0].face(), W[3].face() - W[2].face()]
-    st = export_state(path, SCENE, P, perc_axes=(0, 1), dim=2,
+    st = export_state(path, SCENE, P, perc_axes=(0, 1), dim=2, save=False,
                       extra_meta=dict(info, wall_stress=stresses, box_side=side, n_grains=n,
                                       inertial_max=dict(INERTIAL.largest),
                                       e_n_pair=cp.restitution(0.5), e_n_wall=cp.restitution(1.0),
                                       contact=cp.as_dict()))
+    cs = ContactStress().compute(st)
+    ratio = cs.pressure / t.sigma
+    st.meta.update(p_contact=ratio, s_contact=cs.tensor.tolist())
+    if ratio < JAM_RATIO:
+        print(f"[{SCENE}] WARNING: the contact network carries {100 * ratio:.0f}% of the wall stress "
+              f"(Love-Weber pressure {cs.pressure:.4g}, sigma {t.sigma:g}): the walls are jammed at a corner "
+              f"by grains wedged between two walls; this state is not a packing at sigma ({path})")
+    st.save(path)
     return side, st
 
 

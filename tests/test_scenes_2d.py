@@ -12,6 +12,7 @@ import pytest
 
 from conftest import needs_yade, run_scene
 from granperc import load_state
+from granperc.stress import ContactStress
 
 COMMON = dict(kn=2e4, dtDiv=25.0, checkEvery=100, reportDt=5.0)
 
@@ -45,6 +46,20 @@ def test_iso2d(tmp_path):
     # area fraction of a dense frictional 2D pack
     phi = np.sum(np.pi * st.radius[st.is_grain] ** 2) / (length[0] * length[1])
     assert 0.72 < phi < 0.90
+    # Love-Weber stress of the grains: the grain form (branch vectors, granperc.stress) equals the boundary
+    # form -(1/V) sum over wall contacts of x_c (x) f(on the grain) for grains in equilibrium, and the
+    # scene stored its ratio to sigma
+    cs = ContactStress().compute(st)
+    ci = st.contact_index()
+    l = st.branch_vectors(ci)
+    fa = -st.fn[:, None] * l / np.linalg.norm(l, axis=1)[:, None] + st.ft
+    on_wall = ~st.is_grain[ci[:, 1]] & st.is_grain[ci[:, 0]]
+    on_wall_a = ~st.is_grain[ci[:, 0]] & st.is_grain[ci[:, 1]]
+    bound = -(np.einsum("ki,kj->ij", st.cpoint[on_wall], fa[on_wall])
+              - np.einsum("ki,kj->ij", st.cpoint[on_wall_a], fa[on_wall_a]))[:2, :2] / cs.volume
+    assert cs.tensor == pytest.approx(bound, abs=0.02 * 2.45)
+    assert st.meta["p_contact"] == pytest.approx(cs.pressure / 2.45, rel=1e-9)
+    assert 0.3 < st.meta["p_contact"] < 1.2
 
 
 @needs_yade
@@ -74,6 +89,9 @@ def test_uniaxial2d(tmp_path):
     assert np.all(np.linalg.norm(rel - expect, axis=1) < 1e-9)
     for s in st.meta["wall_stress"]:
         assert s == pytest.approx(0.75, rel=0.01)
+    # no side walls (periodic x): the contact network carries the wall stress, sigma_yy = 0.75 (Love-Weber)
+    cs = ContactStress().compute(st)
+    assert cs.tensor[1, 1] == pytest.approx(0.75, rel=0.03)
 
 
 @needs_yade

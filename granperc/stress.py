@@ -1,0 +1,129 @@
+"""Mean stress of the grains from their contact forces (Love-Weber formula).
+
+``ContactStress().compute(state)`` gives the mean Cauchy stress tensor of the
+grains of a state from its contact forces alone:
+
+.. math::
+
+    \\sigma_{ij} = -\\frac{1}{V} \\sum_{p \\in \\mathrm{grains}} \\sum_{c \\in p}
+        (x^c - x^p)_i \\, f^{c,p}_j
+
+(compression positive), where the inner sum runs over the contacts ``c`` of
+grain ``p``, ``x^c`` is the contact point, ``x^p`` the grain centre and
+``f^{c,p}`` the contact force on ``p`` (normal and tangential). For a
+contact between two grains the two ends combine into the branch form
+``-l_i f^a_j`` with ``l = x^b - x^a`` (minimum image) and ``f^a`` the force
+on ``a``, so the contact point is needed only at a wall particle (YADE's
+contact point, minimum image from the grain centre). ``V`` is the domain of
+:class:`granperc.packing.PackingStats` (the period along a periodic axis,
+the walls' inner faces along a walled one). References: A. E. H. Love,
+*A Treatise on the Mathematical Theory of Elasticity* (1927), sec. 3;
+K. Weber, Bull. Liaison Lab. Ponts Chauss. 20, 1 (1966); J. Christoffersen,
+M. M. Mehrabadi, S. Nemat-Nasser, J. Appl. Mech. 48, 339 (1981), eq. (3.7).
+
+The formula is exact for grains in static equilibrium (no inertia, no body
+force); the kinetic part (``-m v v / V``) is not included because states
+carry no velocities. Gravity and unbalanced forces make the tensor depend
+on the reference point chosen inside each grain (the contact-point form
+above is the usual choice). Its use here is as an independent check on the
+wall stress of a compression scene: the walls impose ``sigma`` and, at
+equilibrium, the contact network must carry the same mean pressure
+(``benchmarks/speed_accuracy.py`` records ``p_contact / sigma``).
+
+Sign conventions of a state (docs/state-format.md): ``fn >= 0`` is the
+magnitude of the normal force, repulsive, along ``n = l / |l|`` from the first
+particle of the pair to the second; ``ft`` is the tangential force on the
+first particle. Force on the first particle: ``-fn n + ft``; on the second,
+its opposite.
+
+Complexity O(M) in the contacts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import UndefinedError
+from .graph import NotComputedError
+from .packing import PackingStats
+from .state import coerce_state
+
+
+class ContactStress:
+    """Mean stress tensor of the grains from contact forces (Love-Weber), compression positive.
+
+    No settings; the domain volume is the one of
+    :class:`granperc.packing.PackingStats` (walls' inner faces, periods).
+    """
+
+    def __init__(self):
+        self._done = False
+
+    def compute(self, state) -> "ContactStress":
+        """Compute the stress of ``state`` (State or path); return self."""
+        st = coerce_state(state)
+        dim = st.dim
+        grain = st.wall < 0
+        if not grain.any():
+            raise UndefinedError("contact stress: the state has no grains")
+        dom = PackingStats().compute(st).domain
+        volume = float(np.prod(dom[:, 1] - dom[:, 0]))
+        sig = np.zeros((3, 3))
+        if st.n_contacts:
+            ci = st.contact_index()
+            ga, gb = grain[ci[:, 0]], grain[ci[:, 1]]
+            l = st.branch_vectors(ci)
+            dist = np.linalg.norm(l, axis=1)
+            loaded = (st.fn != 0.0) | np.any(st.ft != 0.0, axis=1)
+            used = (ga | gb) & loaded           # wall-wall pairs and force-free contacts add nothing
+            if np.any(used & (dist <= 0)):
+                k = int(np.flatnonzero(used & (dist <= 0))[0])
+                raise UndefinedError(
+                    f"contact stress: contact {k} joins coincident particles "
+                    f"(ids {int(st.contacts[k, 0])}, {int(st.contacts[k, 1])}): no normal direction")
+            n = np.divide(l, dist[:, None], out=np.zeros_like(l), where=dist[:, None] > 0)
+            fa = -st.fn[:, None] * n + st.ft                 # force on the first particle
+            both = used & ga & gb
+            sig -= np.einsum("ki,kj->ij", l[both], fa[both])
+            # grain-wall contacts: the grain's end only, arm = contact point - grain centre
+            for end, sign, g_end, g_other in ((0, 1.0, ga, gb), (1, -1.0, gb, ga)):
+                sel = used & g_end & ~g_other
+                if sel.any():
+                    arm = st.minimum_image(st.cpoint[sel] - st.pos[ci[sel, end]])
+                    sig -= np.einsum("ki,kj->ij", arm, sign * fa[sel])
+        sig /= volume
+        self._tensor = sig[:dim, :dim]
+        self._volume = volume
+        self._done = True
+        return self
+
+    def _get(self, name):
+        if not self._done:
+            raise NotComputedError(f"ContactStress.{name}: call compute() first")
+        return getattr(self, "_" + name)
+
+    @property
+    def tensor(self) -> np.ndarray:
+        """(dim, dim) float: mean stress tensor sigma_ij of the grains, compression positive."""
+        return self._get("tensor")
+
+    @property
+    def pressure(self) -> float:
+        """float: mean pressure p = trace(sigma) / dim."""
+        t = self._get("tensor")
+        return float(np.trace(t) / len(t))
+
+    @property
+    def volume(self) -> float:
+        """float: area (2D) or volume (3D) of the domain the stress is averaged over."""
+        return self._get("volume")
+
+    def as_dict(self) -> dict:
+        """The pressure and the tensor components (``s_xx``, ``s_xy``, ...), for tables."""
+        t = self.tensor
+        out = {"pressure": self.pressure}
+        ax = "xyz"
+        for i in range(len(t)):
+            for j in range(i, len(t)):
+                out[f"s_{ax[i]}{ax[j]}"] = float(0.5 * (t[i, j] + t[j, i]))
+        return out
