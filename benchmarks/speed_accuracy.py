@@ -319,27 +319,35 @@ def contact_stress(st):
 
 def backfill(args):
     """Add the fields of later analysis versions (so far: the contact stress) to the records whose state
-    is still in the cache, and rewrite runs.jsonl deduplicated (atomic replace). Do not run it while a
+    is still in the cache and was made with the record's parameters (a renamed point's directory may hold
+    a newer run), and rewrite runs.jsonl deduplicated (atomic replace). Do not run it while a
     sweep is collecting (the sweep appends to the same file)."""
     from granperc.state import load_state
     recs = load_records()
-    n = 0
+    n = dropped = 0
     for r in recs:
-        if r["status"] != "ok" or "p_contact" in r:
+        if r["status"] != "ok":
             continue
         f = os.path.join(CACHE, r["state"])
-        if not os.path.exists(f):
+        st = load_state(f) if os.path.exists(f) else None
+        if st is not None and not _state_matches(f, r["params"]):
+            st = None   # the directory was rerun with other parameters since (a renamed point): not this record's
+        if st is None:
+            if r.pop("p_contact", None) is not None:
+                r.pop("s_contact", None)
+                dropped += 1
             continue
-        r.update(contact_stress(load_state(f)))
-        n += 1
+        if "p_contact" not in r:
+            r.update(contact_stress(st))
+            n += 1
     tmp = RUNS + ".tmp"
     if os.path.exists(tmp):
         os.remove(tmp)
     append_records(recs, tmp)
     os.replace(tmp, RUNS)
     left = sum(1 for r in recs if r["status"] == "ok" and "p_contact" not in r)
-    print(f"backfill: contact stress added to {n} records ({left} ok records without a cached state left as they "
-          f"are); {len(recs)} records written to {RUNS}")
+    print(f"backfill: contact stress added to {n} records, removed from {dropped} whose state file now holds "
+          f"another run; {left} ok records without it; {len(recs)} records written to {RUNS}")
     return 0
 
 

@@ -40,6 +40,7 @@ Cost: O(B x blocks x 101) per metric.
 from __future__ import annotations
 
 import math
+import warnings
 import zlib
 import os
 from collections import OrderedDict
@@ -95,7 +96,14 @@ def _arr(x):
 
 
 def ensemble_stats(blocks):
-    """Metrics of an ensemble of blocks: dict of scalars and curves (see module docstring)."""
+    """Metrics of an ensemble of blocks: dict of scalars and curves (see module docstring; a metric no
+    block recorded is NaN)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _ensemble_stats(blocks)
+
+
+def _ensemble_stats(blocks):
     perc = np.concatenate([b["perc"] for b in blocks])
     num = np.nansum(np.concatenate([b["S_num"] for b in blocks]), axis=0)
     den = np.nansum(np.concatenate([b["S_den"] for b in blocks]), axis=0)
@@ -164,6 +172,9 @@ def error_stats(pb, rb, seed=0, paired=False):
             perms[k].append(abs(e[k]))
     out = {}
     for k in obs:
+        if not np.isfinite(obs[k]):   # not recorded for this point (e.g. a metric added after its states went)
+            out[k] = dict(err=np.nan, se=np.nan, floor=np.nan, p=np.nan, paired=bool(paired))
+            continue
         bt = np.asarray(boots[k], dtype=float)
         pm = np.asarray(perms[k], dtype=float)
         pm = pm[np.isfinite(pm)]
@@ -236,6 +247,8 @@ def plot_cost_error(rows, scene, path):
                 continue
             col, mk = GROUP_STYLE.get(r["group"], ("gray", "o"))
             e = r["err"][m]
+            if not np.isfinite(e["err"]):
+                continue
             y = abs(e["err"])
             ax.errorbar(r["cpu"], y, yerr=e["se"], color=col, marker=mk, ms=7, capsize=3, ls="none",
                         mfc=col if e["p"] < 0.05 else "white")
@@ -321,7 +334,7 @@ def plot_size(rows, path):
 
 # ----------------------------------------------------------------------------- document
 def _fmt(e, m):
-    if e is None:
+    if e is None or not np.isfinite(e["err"]):
         return "-"
     star = " **\\***" if e["p"] < 0.05 else ""
     if m == "S":
