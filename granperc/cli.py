@@ -475,18 +475,24 @@ def cmd_info(args):
 
 
 def cmd_packing(args):
-    """Solid fraction and coordination (rattlers excluded) of each state, then mean and spread."""
+    """Solid fraction, coordination (rattlers excluded) and contact pressure of each state, then mean and
+    spread."""
     import pandas as pd
 
     from .packing import PackingStats
+    from .state import load_state
+    from .stress import ContactStress
 
     ps = PackingStats(min_contacts=args.min_contacts)
     rows = []
     for path in args.states:
+        st = load_state(path)
         row = {"state": path}
-        row.update(ps.compute(path).as_dict())
+        row.update(ps.compute(st).as_dict())
+        row["pressure"] = ContactStress().compute(st).pressure
         rows.append(row)
-    df = pd.DataFrame(rows, columns=["state", "n_grains", "fraction", "z", "z_all", "rattler_fraction"])
+    df = pd.DataFrame(rows, columns=["state", "n_grains", "fraction", "z", "z_all", "rattler_fraction",
+                                     "pressure"])
     num = df.drop(columns="state")
     summary = pd.DataFrame({"mean": num.mean(), "sd": num.std(ddof=1), "se": num.std(ddof=1) / np.sqrt(len(df))})
     if args.out:
@@ -628,10 +634,12 @@ def build_parser():
     q.add_argument("state", metavar="STATE")
     q.set_defaults(func=cmd_info)
 
-    q = sub.add_parser("packing", help="solid fraction and coordination (rattlers excluded) of states",
-                       description="Area (2D) or volume (3D) fraction between the walls and mean coordination "
-                       "number of the non-rattler grains (rattlers removed iteratively), per state and as "
-                       "mean, standard deviation and standard error (granperc.packing, docs/method.md).")
+    q = sub.add_parser("packing", help="solid fraction, coordination (rattlers excluded) and contact pressure "
+                       "of states",
+                       description="Area (2D) or volume (3D) fraction between the walls, mean coordination "
+                       "number of the non-rattler grains (rattlers removed iteratively) and the mean pressure "
+                       "the contact network carries (Love-Weber, granperc.stress), per state and as mean, "
+                       "standard deviation and standard error (docs/method.md).")
     q.add_argument("states", nargs="+", metavar="STATE", help="state files (.npz)")
     q.add_argument("-o", "--out", default=None, metavar="DIR",
                    help="also write DIR/packing.csv, DIR/packing_summary.csv and DIR/run.json")

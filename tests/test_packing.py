@@ -96,8 +96,10 @@ def test_packing_command(tmp_path):
     import pandas as pd
 
     df = pd.read_csv(out / "packing.csv")
-    assert list(df.columns) == ["state", "n_grains", "fraction", "z", "z_all", "rattler_fraction"]
+    assert list(df.columns) == ["state", "n_grains", "fraction", "z", "z_all", "rattler_fraction", "pressure"]
     np.testing.assert_allclose(df["fraction"], np.pi / 4)
+    # Love-Weber: every contact (length 1, or 1/2 to a wall) carries fn = 1 over one unit area per grain
+    np.testing.assert_allclose(df["pressure"], 1.0)
     np.testing.assert_allclose(df["z"], 4.0)
     assert df["n_grains"].tolist() == [12, 10]
     summ = pd.read_csv(out / "packing_summary.csv", index_col=0)
