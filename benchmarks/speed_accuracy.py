@@ -159,19 +159,20 @@ POINTS = {
         "fast03": ("combo", FAST_SHEAR_03, "fast, k_n x 0.3"),
         "fastL20": ("size", dict(FAST_SHEAR, L=20), "fast, L = 20"),
         "fastL30": ("size", dict(FAST_SHEAR, L=30), "fast, L = 30"),
+        "refL20": ("size-ref", dict(L=20), "reference, L = 20"),
     },
 }
 
 #: Snapshot points of the iso2d reference runs: point -> file suffix.
 SNAPSHOTS = {"ke1e-7": "-ke1e-07", "ke1e-9": "-ke1e-09", "ke1e-11": "-ke1e-11",
              "keb1e-7": "-keb1e-07", "keb1e-9": "-keb1e-09"}
-#: Seeds per point by default (the issue: at least 5, 10 or more where affordable; "many" is the
-#: ensemble-size data set). The first session ran every point it could to 5 seeds; the next ones
-#: take the iso2d points and the shear reference and fast protocol to 10 (the noise floors shrink as
-#: 1/sqrt(seeds)); the costliest (dt100, refL20, the other shear points) stay at 5.
-DEFAULT_SEEDS = 10
-SEEDS_OF = {"many": 40, "fast01": 40, "dt100": 5, "refL20": 5}
-SEEDS_OF_SCENE = {"shear2d": {"ref": 10, "fast": 10, "fast01": 5, "fast03": 5, "_default": 5}}
+#: Seeds per point (the issue: at least 5, 10 or more where affordable, within about 15 CPU-hours
+#: for the whole sweep; "many" is the ensemble-size data set). Every point has 5; the references and
+#: the fast protocols, which every comparison and the recommendation rest on, get 10 (noise floors
+#: shrink as 1/sqrt(seeds)). Ten seeds of every iso2d point would add ~2 CPU-hours beyond the budget.
+DEFAULT_SEEDS = 5
+SEEDS_OF = {"ref": 10, "fast": 10, "many": 40, "fast01": 40}
+SEEDS_OF_SCENE = {"shear2d": {"fast01": 5}}
 
 
 def n_seeds(scene, point):
@@ -593,20 +594,20 @@ def status(args):
     ok = {}
     for r in recs:
         key = (r["scene"], r["point"])
-        ok.setdefault(key, {"ok": set(), "failed": set(), "cpu": []})
+        ok.setdefault(key, {"ok": set(), "failed": set(), "cpu": {}})
         ok[key]["ok" if r["status"] == "ok" else "failed"].add(r["seed"])
-        if r["status"] == "ok" and r.get("sample", 0) == 0:
-            ok[key]["cpu"].append(r["cpu_s"])
+        if r["status"] == "ok":   # a job's cost: its last state (shear2d writes nStates per run)
+            ok[key]["cpu"][r["seed"]] = max(ok[key]["cpu"].get(r["seed"], 0.0), r["cpu_s"])
     left = 0.0
     for scene in POINTS:
         print(f"{scene}:")
         for point, (group, over, label) in POINTS[scene].items():
-            e = ok.get((scene, point), {"ok": set(), "failed": set(), "cpu": []})
+            e = ok.get((scene, point), {"ok": set(), "failed": set(), "cpu": {}})
             n = n_seeds(scene, point)
             cost = est_cost(scene, point) if over is not None else 0.0
             miss = max(0, n - len(e["ok"]) - len(e["failed"])) if over is not None else 0
             left += miss * cost
-            cpu = f"{np.mean(e['cpu']):8.1f} s" if e["cpu"] else "       -  "
+            cpu = f"{np.mean(list(e['cpu'].values())):8.1f} s" if e["cpu"] else "       -  "
             print(f"  {point:10s} {label:32s} ok {len(e['ok']):3d}  failed {len(e['failed']):2d}  "
                   f"cpu/run {cpu}  left {miss:3d} (~{miss * cost / 60:.0f} CPU-min)")
     print(f"left at the default seed counts: ~{left / 3600:.2f} CPU-hours")

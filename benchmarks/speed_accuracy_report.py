@@ -221,8 +221,26 @@ def sweep_table(records):
                 row["err"] = error_stats(pb, rb, seed=zlib.crc32(f"{scene}-{point}".encode()),
                                          paired=point in sa.SNAPSHOTS)
                 row["speedup"] = float(np.mean([b["cpu"] for b in rb])) / cpu
+            ref_L = _size_reference(scene, point, group)
+            if ref_L:   # a larger-L point with a reference run at its own L: its error AT that L ("err_L")
+                rbl = blocks_of(records, scene, ref_L)
+                if len(rbl) >= 2 and len(pb) >= 2:
+                    row["err_L"] = error_stats(pb, rbl, seed=zlib.crc32(f"{scene}-{point}-L".encode()))
+                    row["ref_L"], row["n_ref_L"] = ref_L, len(rbl)
+                    row["speedup_L"] = float(np.mean([b["cpu"] for b in rbl])) / cpu
             rows.append(row)
     return rows
+
+
+def _size_reference(scene, point, group):
+    """The 'size-ref' point (reference protocol) at the L of the 'size' point ``point``, or None."""
+    if group != "size":
+        return None
+    L = float(sa.point_params(scene, point)["L"])
+    for p, (g, over, _) in sa.POINTS[scene].items():
+        if g == "size-ref" and over is not None and float(sa.point_params(scene, p)["L"]) == L:
+            return p
+    return None
 
 
 # ----------------------------------------------------------------------------- charts
@@ -455,6 +473,30 @@ def _params_table(scene):
     return out
 
 
+def size_dependence(rows, scene, r10):
+    """How the fast protocol's error depends on L: its error against the reference at L = 10 (``r10``)
+    beside its error against a reference run at the larger L, where one was run."""
+    big = [x for x in rows if x["scene"] == scene and "err_L" in x]
+    if not big:
+        return ["The size dependence of the fast protocol's error is **not measured** for this scene (no "
+                "reference run at L > 10): agreement is shown at L = 10 only.", ""]
+    out = ["Size dependence of the error (fast protocol against the reference protocol run at the SAME L; "
+           "error ± SE (noise floor); **\*** above the floor):", "",
+           "| metric | L = 10 | " + " | ".join(f"L = {float(sa.point_params(scene, x['point'])['L']):g} "
+                                            f"({x['n']} / {x['n_ref_L']} seeds)" for x in big) + " |",
+           "|---|---|" + "---|" * len(big)]
+    for m in METRICS:
+        out.append(f"| {METRICS[m]} | {_fmt(r10['err'][m], m)} | "
+                   + " | ".join(_fmt(x["err_L"][m], m) for x in big) + " |")
+    out.append("| speed-up | " + f"{r10['speedup']:.1f}x | " + " | ".join(f"{x['speedup_L']:.1f}x" for x in big) + " |")
+    for x in big:
+        above = [METRICS[m] for m in METRICS if np.isfinite(x["err_L"][m]["p"]) and x["err_L"][m]["p"] < 0.05]
+        out += ["", f"At L = {float(sa.point_params(scene, x['point'])['L']):g}: "
+                + (f"above the noise floor: {', '.join(above)}." if above else
+                   "every error is below its noise floor (measured, not extrapolated).")]
+    return out + [""]
+
+
 def fast_section(rows, figs):
     """The fast protocol: parameters, speed-up and agreement (numbers from the rows)."""
     lines = ["## The fast protocol", ""]
@@ -491,6 +533,7 @@ def fast_section(rows, figs):
             lines += ["Cost at larger sizes (fast protocol, measured): " + ", ".join(
                 f"{x['label'].split(', ')[-1]}: {x['cpu']:.0f} CPU s per configuration ({x['n']} seeds"
                 + (f", {x['n_failed']} failed" if x["n_failed"] else "") + ")" for x in big) + ".", ""]
+        lines += size_dependence(rows, scene, r)
     if "combined" in figs:
         lines += [f"![combined](figures/{os.path.basename(figs['combined'])})", ""]
     return lines
