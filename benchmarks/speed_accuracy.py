@@ -172,7 +172,8 @@ SNAPSHOTS = {"ke1e-7": "-ke1e-07", "ke1e-9": "-ke1e-09", "ke1e-11": "-ke1e-11",
 #: shrink as 1/sqrt(seeds)). Ten seeds of every iso2d point would add ~2 CPU-hours beyond the budget.
 DEFAULT_SEEDS = 5
 SEEDS_OF = {"ref": 10, "fast": 10, "many": 40, "fast01": 40}
-SEEDS_OF_SCENE = {"shear2d": {"fast01": 5}}
+SEEDS_OF_SCENE = {"shear2d": {"fast01": 5},
+                  "iso2d": {"fast": 5}}   # iso2d 'many' runs the fast protocol for seeds 1-40 (merged in the report)
 
 
 def n_seeds(scene, point):
