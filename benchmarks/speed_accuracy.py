@@ -166,6 +166,9 @@ POINTS = {
 #: Snapshot points of the iso2d reference runs: point -> file suffix.
 SNAPSHOTS = {"ke1e-7": "-ke1e-07", "ke1e-9": "-ke1e-09", "ke1e-11": "-ke1e-11",
              "keb1e-7": "-keb1e-07", "keb1e-9": "-keb1e-09"}
+#: Points run after every other missing job (the most expensive, beyond the ~15 CPU-hour plan if the
+#: estimates hold: a session that runs out of time has done the rest first).
+LAST = {"shear2d": ("refL20", "fastL30")}
 #: Seeds per point (the issue: at least 5, 10 or more where affordable, within about 15 CPU-hours
 #: for the whole sweep; "many" is the ensemble-size data set). Every point has 5; the references and
 #: the fast protocols, which every comparison and the recommendation rest on, get 10 (noise floors
@@ -521,7 +524,8 @@ def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
             for s in range(1, n + 1):
                 if (scene, point, s) not in done:
                     jobs.append((scene, point, s))
-    jobs.sort(key=lambda j: (j[2] if j[1] != "many" else 10 + j[2] / 10.0, -est_cost(j[0], j[1])))
+    jobs.sort(key=lambda j: (LAST.get(j[0], ()).count(j[1]), j[2] if j[1] != "many" else 10 + j[2] / 10.0,
+                             -est_cost(j[0], j[1])))
     return jobs
 
 
