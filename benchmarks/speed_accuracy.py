@@ -255,10 +255,22 @@ def load_records(path=RUNS):
 
 
 def append_records(recs, path=RUNS):
+    """Append ``recs`` as JSON lines; a non-finite float (e.g. Z of a state whose grains all rattle) is
+    stored as null."""
     os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "a") as f:
         for r in recs:
-            f.write(json.dumps(r, sort_keys=True, allow_nan=False, default=_json_default) + "\n")
+            f.write(json.dumps(_finite(r), sort_keys=True, allow_nan=False, default=_json_default) + "\n")
+
+
+def _finite(x):
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    if isinstance(x, (float, np.floating)) and not np.isfinite(x):
+        return None
+    return x
 
 
 def _json_default(x):

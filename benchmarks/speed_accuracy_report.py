@@ -76,7 +76,7 @@ def blocks_of(records, scene, point):
         wall = [r["mu_eff"] if scene == "shear2d" else r["wall_stress"] for r in rs]
         out.append(dict(
             seed=seed, n=len(rs),
-            phi=np.mean([r["phi"] for r in rs]), z=np.mean([r["z"] for r in rs]),
+            phi=np.mean([_num(r["phi"]) for r in rs]), z=np.nanmean([_num(r["z"]) for r in rs]),
             wall=np.mean([np.nan if w is None else w for w in wall]),
             pc=np.mean([r.get("p_contact", np.nan) for r in rs]),
             r_span=np.array([np.nan if r["r_span"] is None else r["r_span"] for r in rs]),
@@ -89,6 +89,11 @@ def blocks_of(records, scene, point):
                                 for r in rs]),
         ))
     return out
+
+
+def _num(v):
+    """float of a record value; None (a non-finite value as stored) is NaN."""
+    return np.nan if v is None else float(v)
 
 
 def _arr(x):
