@@ -422,7 +422,8 @@ def write_doc(rows, figs, path=None, records_all=()):
             lines += [f"Reference ({ref['n']} seeds, L = {sa.REFERENCE[scene]['L']:g}, {ref['n_grains']:.0f} grains): "
                       f"{ref['cpu']:.0f} ± {ref['cpu_se']:.0f} CPU s, {ref['steps']:.3g} steps per configuration; "
                       f"area fraction {st['phi']:.4f}, Z {st['z']:.3f}, "
-                      f"{'wall stress' if scene == 'iso2d' else 'mu_eff'} {st['wall']:.4f}, mean r_span "
+                      f"{'wall stress' if scene == 'iso2d' else 'mu_eff'} {st['wall']:.4f}, contact pressure / "
+                      f"sigma {st['pc']:.3f}, mean r_span "
                       f"{st['r_span']:.3f}, S peak {st['S_peak']:.2f} at r = {st['S_r']:.2f}.", ""]
         if f"cost_{scene}" in figs:
             lines += [f"![cost against error, {scene}](figures/{os.path.basename(figs['cost_' + scene])})", ""]
