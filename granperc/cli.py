@@ -226,6 +226,12 @@ def cmd_analyze(args):
                    wall_time_s=round(time.perf_counter() - t0, 3))
     print(f"analysed {ens.n_used} of {ens.n_states} state(s) -> {out}/rspan.csv, curves.csv, "
           f"{len(figures)} figure(s)")
+    if ens.jammed:
+        from .stress import JAM_RATIO
+        names = ", ".join(f"{os.path.basename(str(n))} ({100 * p:.0f}%)" for n, p in ens.jammed[:5])
+        print(f"warning: {len(ens.jammed)} state(s) whose contact network carries less than "
+              f"{100 * JAM_RATIO:.0f}% of the wall stress (metadata p_contact; walls jammed at a corner, "
+              f"docs/method.md 5c): {names}{', ...' if len(ens.jammed) > 5 else ''}", file=sys.stderr)
     return 0
 
 

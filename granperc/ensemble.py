@@ -38,6 +38,7 @@ from .graph import TripletGraph, check_r_grid
 from .percolation import Percolation
 from .progress import Progress
 from .state import AXIS_NAMES, State, coerce_state
+from .stress import JAM_RATIO
 
 __all__ = ["EnsembleAnalysis", "analyze_one", "CURVE_NAMES"]
 
@@ -77,7 +78,7 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
     st = _resolve(source)
     out = {"status": "ok", "note": "", "r_span": {}, "notes": {}, "n_grains": st.n_grains,
            "n_contacts": st.n_contacts, "percolates": np.zeros(len(r), dtype=bool),
-           "meta_L": _meta_size(st.meta),
+           "meta_L": _meta_size(st.meta), "p_contact": _finite_or_none(st.meta.get("p_contact")),
            "box": st.box_size.tolist(), "perc_axes": list(st.perc_axes)}
     # P and r_span alone: the on-the-fly search on the state (no edge arrays);
     # with clusters: one Morton-ordered graph shared by both passes
@@ -100,6 +101,14 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
         except UndefinedError as exc:
             out["note"] = (out["note"] + "; " if out["note"] else "") + f"clusters undefined: {exc}"
     return out
+
+
+def _finite_or_none(v):
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return None
+    return v if np.isfinite(v) else None
 
 
 def _task(args):
@@ -157,6 +166,11 @@ class EnsembleAnalysis:
         never percolates).
     skipped : list of (str, str)
         (state name, reason) of the skipped states.
+    jammed : list of (str, float)
+        (state name, p_contact) of the states whose metadata says their
+        contact network carries less than :data:`granperc.stress.JAM_RATIO`
+        of the imposed stress (corner-jammed walls; they are analysed, not
+        skipped).
     n_states, n_used : int
         States given, and states that entered the averages.
     results : list of dict
@@ -247,6 +261,8 @@ class EnsembleAnalysis:
                 rows.append({"state": name, "axis": AXIS_NAMES[ax], "r_span": res["r_span"].get(ax, np.nan),
                              "note": res["notes"].get(ax, ""), "status": res["status"]})
         self.rspan = pd.DataFrame(rows, columns=["state", "axis", "r_span", "note", "status"])
+        self.jammed = [(name, res["p_contact"]) for name, res in zip(self.names, self.results)
+                       if res.get("p_contact") is not None and res["p_contact"] < JAM_RATIO]
         self.n_states, self.n_used = len(self.results), len(used)
         if not used:
             why = "; ".join(f"{n}: {w}" for n, w in self.skipped[:3])

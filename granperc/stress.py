@@ -49,6 +49,12 @@ from .packing import PackingStats
 from .state import coerce_state
 
 
+#: A walled scene whose contact network carries less than this fraction of its imposed stress
+#: (``meta['p_contact']``) is reported as jammed: its walls rest on a few grains wedged at a corner
+#: rather than on the packing (iso2d warns when it writes such a state; ``granperc analyze`` lists them).
+JAM_RATIO = 0.8
+
+
 class ContactStress:
     """Mean stress tensor of the grains from contact forces (Love-Weber), compression positive.
 

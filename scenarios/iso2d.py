@@ -58,12 +58,9 @@ from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
-from granperc.stress import ContactStress
+from granperc.stress import JAM_RATIO, ContactStress
 
 SCENE = "iso2d"
-#: below this ratio of the contact network's pressure to sigma the state is reported as corner-jammed
-#: (docs/speed-accuracy.md: 1 in 5-20 states at L = 10-30 falls below it)
-JAM_RATIO = 0.8
 DEFAULTS = dict(
     L=20.0,            # target box side at the end [d_p]
     phiEst=0.82,       # expected final area fraction (sets N)

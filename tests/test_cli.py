@@ -95,6 +95,20 @@ def test_analyze(files, tmp_path):
     assert run["L"] == pytest.approx(files["states"]["a"].box_size[1], rel=0.05)
 
 
+def test_analyze_warns_on_jammed_states(files, tmp_path):
+    # a state whose metadata says its network carries half the wall stress (iso2d's p_contact) is
+    # analysed and named in one warning; the others are not
+    st = files["states"]["a"]
+    jam = State.from_arrays(st.pos, st.radius, st.contacts, st.fn, dim=2, ids=st.ids, wall=st.wall,
+                            walls=st.walls, box_lo=st.box_lo, box_hi=st.box_hi, periodic=st.periodic,
+                            perc_axes=st.perc_axes, meta=dict(st.meta, p_contact=0.5)).save(tmp_path / "jam.npz")
+    p = granperc("analyze", files["a"], jam, "-o", tmp_path / "an", "--seed-fraction", "0.2")
+    assert p.returncode == 0, p.stderr
+    assert "warning: 1 state(s)" in p.stderr and "jam.npz (50%)" in p.stderr and "a.npz" not in p.stderr
+    p = granperc("analyze", files["a"], "-o", tmp_path / "an2", "--seed-fraction", "0.2")
+    assert p.returncode == 0 and "warning" not in p.stderr
+
+
 def test_rgg(tmp_path):
     d = tmp_path / "L6"
     p = granperc("rgg", "--size", 6, "--count", 12, "--seed", 3, "-o", d, "--r-step", 0.02)
