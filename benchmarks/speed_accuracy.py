@@ -237,8 +237,9 @@ def est_cost(scene, point):
 
 
 # ----------------------------------------------------------------------------- records
-def load_records(path=RUNS):
-    """All records of runs.jsonl (list of dicts); [] when absent."""
+def load_records(path=None):
+    """All records of runs.jsonl (``path``, default :data:`RUNS`; list of dicts); [] when absent."""
+    path = path or RUNS
     if not os.path.exists(path):
         return []
     out = {}
@@ -254,9 +255,10 @@ def load_records(path=RUNS):
     return list(out.values())
 
 
-def append_records(recs, path=RUNS):
-    """Append ``recs`` as JSON lines; a non-finite float (e.g. Z of a state whose grains all rattle) is
-    stored as null."""
+def append_records(recs, path=None):
+    """Append ``recs`` as JSON lines to ``path`` (default :data:`RUNS`); a non-finite float (e.g. Z of a
+    state whose grains all rattle) is stored as null."""
+    path = path or RUNS
     os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "a") as f:
         for r in recs:

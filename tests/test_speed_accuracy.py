@@ -164,3 +164,38 @@ def test_paired_statistics_of_snapshots_of_the_same_runs():
     assert paired["err"] == pytest.approx(1e-4, rel=1e-6)
     assert paired["se"] < 1e-9 and paired["p"] <= 0.01          # every pair moved the same way: 2^-8 null
     assert unpaired["p"] > 0.5 and unpaired["floor"] > 20 * 1e-4  # lost in the seed scatter when unpaired
+
+
+def test_backfill_uses_only_states_made_with_the_records_parameters(tmp_path, monkeypatch):
+    """backfill adds the contact pressure from a record's own state; a state directory rerun with other
+    parameters since (a renamed point) gives nothing; non-finite values are stored as null."""
+    import json
+
+    from granperc import State
+    from granperc.state import Wall
+    monkeypatch.setattr(sa, "CACHE", str(tmp_path))
+    monkeypatch.setattr(sa, "RUNS", str(tmp_path / "runs.jsonl"))
+    ref = sa.point_params("iso2d", "ref")
+    sigma = 2.45   # the scene's default, in the metadata's full parameter set as YADE writes it
+    # one grain pressed between two wall spheres with fn = 2 sigma in a cell of period 1: p = sigma
+    # (sigma_yy = 2 sigma, sigma_xx = 0, domain 1 x 1)
+
+    def state(params, name):
+        st = State.from_arrays(pos=[[0.5, 0.0], [0.5, 1.0], [0.5, 2.0]], radius=[0.5] * 3, wall=[0, -1, 1],
+                               walls=[Wall("y-", 1, -1), Wall("y+", 1, 1)], contacts=[[0, 1], [1, 2]],
+                               fn=[2 * sigma] * 2, dim=2, box_lo=[0, -0.5, -0.5], box_hi=[1, 2.5, 0.5],
+                               periodic=(True, False, False), perc_axes=(1,),
+                               meta={"params": dict(params, sigma=sigma)})
+        return os.path.relpath(st.save(tmp_path / name), tmp_path)
+
+    mine = state(ref, "mine.npz")
+    other = state(dict(ref, kn=ref["kn"] * 0.3), "other.npz")
+    base = dict(status="ok", scene="iso2d", point="ref", job_point="ref", sample=0, params=ref, z=float("nan"))
+    sa.append_records([dict(base, seed=1, state=mine), dict(base, seed=2, state=other, p_contact=0.9)])
+    line = open(sa.RUNS).readline()
+    assert '"z": null' in line and "NaN" not in line
+    assert sa.backfill(None) == 0
+    got = {r["seed"]: r for r in sa.load_records()}
+    assert got[1]["p_contact"] == pytest.approx(1.0)
+    assert "p_contact" not in got[2]                    # its state now holds another run
+    assert json.loads(open(sa.RUNS).readline())["z"] is None
