@@ -140,6 +140,10 @@ POINTS = {
         "fastL30": ("size", dict(FAST_ISO, L=30.0), "fast, L = 30"),
         "fastL50": ("size", dict(FAST_ISO, L=50.0), "fast, L = 50"),
         "refL20": ("size-ref", dict(L=20.0), "reference, L = 20"),
+        # the fast protocol's parts one at a time at L = 20 (against refL20): which one makes its L = 20 error
+        "kn0.3L20": ("size-single", dict(_kn(0.3), L=20.0), "k_n x 0.3, L = 20"),
+        "dt20L20": ("size-single", dict(dtDiv=20.0, L=20.0), "dt = t_coll/20, L = 20"),
+        "ramp100capL20": ("size-single", dict(tRamp=100.0, vMax=0.5, L=20.0), "ramp 100, walls <= 0.5, L = 20"),
         "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
     },
     "shear2d": {

@@ -221,7 +221,7 @@ def sweep_table(records):
                        steps=float(np.mean([b["steps"] for b in pb])), time=float(np.mean([b["time"] for b in pb])),
                        ke_rattler=float(np.nanmean([b["ke_rattler"] for b in pb])) if scene == "iso2d" else np.nan,
                        stats=st)
-            comparable = group not in ("size", "size-ref", "ensemble") and point != "ref"
+            comparable = group not in ("size", "size-single", "size-ref", "ensemble") and point != "ref"
             if rb and comparable and len(rb) >= 2 and len(pb) >= 2:
                 row["err"] = error_stats(pb, rb, seed=zlib.crc32(f"{scene}-{point}".encode()),
                                          paired=point in sa.SNAPSHOTS)
@@ -238,8 +238,9 @@ def sweep_table(records):
 
 
 def _size_reference(scene, point, group):
-    """The 'size-ref' point (reference protocol) at the L of the 'size' point ``point``, or None."""
-    if group != "size":
+    """The 'size-ref' point (reference protocol) at the L of the 'size' or 'size-single' point ``point``,
+    or None."""
+    if group not in ("size", "size-single"):
         return None
     L = float(sa.point_params(scene, point)["L"])
     for p, (g, over, _) in sa.POINTS[scene].items():
@@ -449,7 +450,7 @@ def write_doc(rows, figs, path=None, records_all=()):
                           + ", ".join(f"{r['label']}: {100 * r['ke_rattler']:.1f}%" for r in kr if np.isfinite(r["ke_rattler"]))
                           + "."]
         lines.append("")
-    size = [r for r in rows if r["group"] in ("size", "size-ref", "ensemble") or r["point"] == "fast"]
+    size = [r for r in rows if r["group"] in ("size", "size-single", "size-ref", "ensemble") or r["point"] == "fast"]
     if size:
         lines += ["## System size and ensembles (absolute values)", "",
                   "| scene | point | seeds | CPU s/config | grains | area fraction | Z | wall stress / mu_eff | "
@@ -481,15 +482,16 @@ def _params_table(scene):
 
 def size_dependence(rows, scene, r10):
     """How the fast protocol's error depends on L: its error against the reference at L = 10 (``r10``)
-    beside its error against a reference run at the larger L, where one was run."""
+    beside the errors of the larger-L points (the fast protocol, and its parts one at a time) against a
+    reference run at their own L, where one was run."""
     big = [x for x in rows if x["scene"] == scene and "err_L" in x]
     if not big:
         return ["The size dependence of the fast protocol's error is **not measured** for this scene (no "
                 "reference run at L > 10): agreement is shown at L = 10 only.", ""]
     out = ["Size dependence of the error (fast protocol against the reference protocol run at the SAME L; "
            "error ± SE (noise floor); **\*** above the floor):", "",
-           "| metric | L = 10 | " + " | ".join(f"L = {float(sa.point_params(scene, x['point'])['L']):g} "
-                                            f"({x['n']} / {x['n_ref_L']} seeds)" for x in big) + " |",
+           "| metric | fast, L = 10 | " + " | ".join(f"{x['label']} ({x['n']} / {x['n_ref_L']} seeds)"
+                                                  for x in big) + " |",
            "|---|---|" + "---|" * len(big)]
     for m in METRICS:
         out.append(f"| {METRICS[m]} | {_fmt(r10['err'][m], m)} | "
@@ -497,7 +499,7 @@ def size_dependence(rows, scene, r10):
     out.append("| speed-up | " + f"{r10['speedup']:.1f}x | " + " | ".join(f"{x['speedup_L']:.1f}x" for x in big) + " |")
     for x in big:
         above = [METRICS[m] for m in METRICS if np.isfinite(x["err_L"][m]["p"]) and x["err_L"][m]["p"] < 0.05]
-        out += ["", f"At L = {float(sa.point_params(scene, x['point'])['L']):g}: "
+        out += ["", f"{x['label']}: "
                 + (f"above the noise floor: {', '.join(above)}." if above else
                    "every error is below its noise floor (measured, not extrapolated).")]
     return out + [""]
