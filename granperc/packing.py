@@ -143,6 +143,16 @@ def load_bearing(a, b, grain, min_contacts: int = 2):
 
 
 def _solid_fraction(st, grain):
+    dom = domain_bounds(st)
+    size = dom[:, 1] - dom[:, 0]
+    r = st.radius[grain]
+    solid = np.sum(np.pi * r ** 2) if st.dim == 2 else np.sum(4.0 / 3.0 * np.pi * r ** 3)
+    return float(solid / np.prod(size)), dom
+
+
+def domain_bounds(st) -> np.ndarray:
+    """(dim, 2) float: low and high bounds of the domain of a state along each axis (module docstring:
+    the period, the walls' inner faces, or the box bound); raises UndefinedError if it is empty."""
     dim = st.dim
     dom = np.empty((dim, 2))
     for ax in range(dim):
@@ -157,6 +167,4 @@ def _solid_fraction(st, grain):
     size = dom[:, 1] - dom[:, 0]
     if np.any(size <= 0):
         raise UndefinedError(f"packing statistics: empty domain between the walls (sizes {size.tolist()})")
-    r = st.radius[grain]
-    solid = np.sum(np.pi * r ** 2) if dim == 2 else np.sum(4.0 / 3.0 * np.pi * r ** 3)
-    return float(solid / np.prod(size)), dom
+    return dom

@@ -15,7 +15,7 @@ contact between two grains the two ends combine into the branch form
 ``-l_i f^a_j`` with ``l = x^b - x^a`` (minimum image) and ``f^a`` the force
 on ``a``, so the contact point is needed only at a wall particle (YADE's
 contact point, minimum image from the grain centre). ``V`` is the domain of
-:class:`granperc.packing.PackingStats` (the period along a periodic axis,
+:func:`granperc.packing.domain_bounds` (the period along a periodic axis,
 the walls' inner faces along a walled one). References: A. E. H. Love,
 *A Treatise on the Mathematical Theory of Elasticity* (1927), sec. 3;
 K. Weber, Bull. Liaison Lab. Ponts Chauss. 20, 1 (1966); J. Christoffersen,
@@ -45,7 +45,7 @@ import numpy as np
 
 from .errors import UndefinedError
 from .graph import NotComputedError
-from .packing import PackingStats
+from .packing import domain_bounds
 from .state import coerce_state
 
 
@@ -58,8 +58,8 @@ JAM_RATIO = 0.8
 class ContactStress:
     """Mean stress tensor of the grains from contact forces (Love-Weber), compression positive.
 
-    No settings; the domain volume is the one of
-    :class:`granperc.packing.PackingStats` (walls' inner faces, periods).
+    No settings; the domain volume is the one of the packing statistics
+    (:func:`granperc.packing.domain_bounds`: walls' inner faces, periods).
     """
 
     def __init__(self):
@@ -72,7 +72,7 @@ class ContactStress:
         grain = st.wall < 0
         if not grain.any():
             raise UndefinedError("contact stress: the state has no grains")
-        dom = PackingStats().compute(st).domain
+        dom = domain_bounds(st)
         volume = float(np.prod(dom[:, 1] - dom[:, 0]))
         sig = np.zeros((3, 3))
         if st.n_contacts:
