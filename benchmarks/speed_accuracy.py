@@ -353,7 +353,7 @@ def backfill(args):
             continue
         f = os.path.join(CACHE, r["state"])
         st = load_state(f) if os.path.exists(f) else None
-        if st is not None and not _state_matches(f, r["params"]):
+        if st is not None and not _params_match(st.meta.get("params", {}), r["params"]):
             st = None   # the directory was rerun with other parameters since (a renamed point): not this record's
         if st is None:
             if r.pop("p_contact", None) is not None:
@@ -399,7 +399,12 @@ def _states_of(scene, point, seed):
 def _state_matches(path, params):
     """True when the state at ``path`` was made with ``params`` (its metadata's scene parameters)."""
     from granperc.state import load_state
-    made = load_state(path).meta.get("params", {})
+    return _params_match(load_state(path).meta.get("params", {}), params)
+
+
+def _params_match(made, params):
+    """True when the scene parameters ``made`` (a state's metadata) agree with ``params`` on every key of
+    ``params`` (floats to 1e-9 relative)."""
     for k, v in params.items():
         w = made.get(k)
         if isinstance(v, float) or isinstance(w, float):
