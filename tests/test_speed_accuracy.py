@@ -113,6 +113,27 @@ def test_pooled_S_and_the_report_document(tmp_path, monkeypatch):
     assert (tmp_path / "speed_accuracy_iso2d.png").stat().st_size > 10000
 
 
+def test_flag_count_against_chance():
+    """Flags (p < 0.05) counted over a scene's unpaired tests, the controlled iso2d wall stress and the
+    paired snapshot rows left out; the chance probability is the binomial tail, computed here by hand."""
+    from math import comb
+
+    def row(scene, ps, paired=False):
+        return dict(scene=scene, label="x", err={m: dict(p=ps.get(m, 0.5), paired=paired) for m in rep.METRICS})
+
+    rows = [row("iso2d", {"phi": 0.01, "wall": 0.001}),           # wall: controlled, not counted
+            row("iso2d", {"z": 0.03, "S": 0.2}),
+            row("iso2d", {"phi": 0.001}, paired=True),             # snapshots of the same runs: not counted
+            row("shear2d", {"wall": 0.01})]
+    out = rep.flag_count(rows)
+    n_iso = 2 * (len(rep.METRICS) - 1)
+    t, k, expect, pk = out["iso2d"]
+    assert (t, k) == (n_iso, 2) and expect == pytest.approx(0.05 * n_iso)
+    by_hand = 1 - sum(comb(n_iso, i) * 0.05 ** i * 0.95 ** (n_iso - i) for i in range(2))
+    assert pk == pytest.approx(by_hand, rel=1e-9)
+    assert out["shear2d"][:2] == (len(rep.METRICS), 1)
+
+
 @pytest.mark.parametrize("scene", list(sa.POINTS))
 def test_fast_tables_are_the_documented_protocol(scene):
     """scenarios/SCENE-fast.table is generated from speed_accuracy.FAST_* (no drift by hand edits)."""
