@@ -144,6 +144,9 @@ POINTS = {
         "kn0.3L20": ("size-single", dict(_kn(0.3), L=20.0), "k_n x 0.3, L = 20"),
         "dt20L20": ("size-single", dict(dtDiv=20.0, L=20.0), "dt = t_coll/20, L = 20"),
         "ramp100capL20": ("size-single", dict(tRamp=100.0, vMax=0.5, L=20.0), "ramp 100, walls <= 0.5, L = 20"),
+        # the fast protocol with the ramp of 300 (3x longer): the candidate if the ramp of 100 is what moves
+        # r_span and Fbar_n at L = 20
+        "fast300L20": ("size", dict(FAST_ISO, tRamp=300.0, L=20.0), "fast with ramp 300, L = 20"),
         "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
     },
     "shear2d": {
@@ -552,8 +555,20 @@ def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
     return jobs
 
 
+def scene_defaults(scene):
+    """{name: default} of the DEFAULTS literal of scenarios/SCENE.py, read without YADE."""
+    import ast
+    tree = ast.parse(open(os.path.join(REPO, "scenarios", scene + ".py")).read())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "DEFAULTS":
+            return {kw.arg: ast.literal_eval(kw.value) for kw in node.value.keywords}
+    raise ValueError(f"scenarios/{scene}.py has no DEFAULTS")
+
+
 def write_table(path, jobs):
-    """yade-batch tables of ``jobs``, one per (scene, parameter-name set): [(scene, table path, n)]."""
+    """yade-batch tables of ``jobs``, one per scene (columns: the union of the jobs' parameter names; a job
+    without one of them gets the scene's default, which is what it would run with anyway), so that
+    ``yade-batch -j2`` keeps both cores busy across points: [(scene, table path, n)]."""
     groups = {}
     for scene, point, seed in jobs:
         p = point_params(scene, point)
@@ -562,9 +577,21 @@ def write_table(path, jobs):
         with open(os.path.join(d, "job.json"), "w") as f:   # what this job was run with (for failures)
             json.dump(point_params(scene, point), f, sort_keys=True)
         p.update(seed=seed, outdir=d)
-        groups.setdefault((scene, tuple(p)), []).append((job_name(scene, point, seed), p))
+        groups.setdefault(scene, []).append((job_name(scene, point, seed), p))
     out = []
-    for k, ((scene, names), rows) in enumerate(groups.items()):
+    for k, (scene, rows) in enumerate(groups.items()):
+        names = []
+        for _, p in rows:
+            names += [n for n in p if n not in names]
+        if any(set(p) != set(names) for _, p in rows):
+            dflt = scene_defaults(scene)
+            for _, p in rows:
+                for n in names:
+                    if n not in p:
+                        if n not in dflt:
+                            raise ValueError(f"{scene}: parameter {n!r} has no default in scenarios/{scene}.py")
+                        p[n] = dflt[n]
+        names = tuple(names)
         tpath = f"{path}-{scene}-{k}.table"
         with open(tpath, "w") as f:
             f.write(" ".join(("description",) + names) + "\n")

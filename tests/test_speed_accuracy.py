@@ -113,6 +113,19 @@ def test_pooled_S_and_the_report_document(tmp_path, monkeypatch):
     assert (tmp_path / "speed_accuracy_iso2d.png").stat().st_size > 10000
 
 
+def test_one_table_per_scene_fills_missing_parameters_with_scene_defaults(tmp_path, monkeypatch):
+    """Points with different parameter names share one yade-batch table (both cores stay busy); a job
+    without a column gets the scene's own default, so it runs exactly as it would without it."""
+    monkeypatch.setattr(sa, "CACHE", str(tmp_path))
+    tables = sa.write_table(str(tmp_path / "pending"), [("shear2d", "ref", 1), ("shear2d", "fast", 1)])
+    assert [(sc, n) for sc, _, n in tables] == [("shear2d", 2)]
+    head, ref, fast = open(tables[0][1]).read().split("\n")[:3]
+    col = head.split().index("vMax")
+    assert "vMax" not in sa.point_params("shear2d", "ref")
+    assert float(ref.split()[col]) == sa.scene_defaults("shear2d")["vMax"] == 0.0
+    assert float(fast.split()[col]) == sa.FAST_SHEAR["vMax"]
+
+
 def test_flag_count_against_chance():
     """Flags (p < 0.05) counted over a scene's unpaired tests, the controlled iso2d wall stress and the
     paired snapshot rows left out; the chance probability is the binomial tail, computed here by hand."""
