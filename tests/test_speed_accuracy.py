@@ -20,21 +20,10 @@ sa = importlib.import_module("speed_accuracy")
 rep = importlib.import_module("speed_accuracy_report")
 
 
-def _scene_defaults(scene):
-    """The DEFAULTS dict literal of scenarios/SCENE.py, read without YADE (names only)."""
-    import ast
-    src = open(os.path.join(os.path.dirname(HERE), "scenarios", scene + ".py")).read()
-    tree = ast.parse(src)
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "DEFAULTS":
-            return {kw.arg for kw in node.value.keywords}
-    raise AssertionError("no DEFAULTS in " + scene)
-
-
 @pytest.mark.parametrize("scene", list(sa.POINTS))
 def test_every_point_uses_only_scene_parameters(scene):
     from yadescripts.model import MODEL_DEFAULTS
-    names = _scene_defaults(scene) | set(MODEL_DEFAULTS)
+    names = set(sa.scene_defaults(scene)) | set(MODEL_DEFAULTS)
     for point, (_, over, _) in sa.POINTS[scene].items():
         if over is None:
             assert point in sa.SNAPSHOTS
