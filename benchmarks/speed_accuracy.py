@@ -108,6 +108,10 @@ FAST_ISO = dict(kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3), dtDiv=20.0, tRa
 #: L = 20 up its first wall contacts, carrying sigma x (wall length) on a few grains, overlap by more
 #: than 5 % d_p in most seeds; FAST_ISO therefore uses k_n x 0.3.
 FAST_ISO_SOFT = dict(FAST_ISO, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
+#: The fast protocol for L >= 20, the iso2d table row: FAST_ISO with the ramp of 300. At L = 20 the ramp
+#: of 100 moves Fbar_n(r) and r_span (measured against the reference protocol at L = 20, points
+#: fast300L20 / fastL20 / ramp100capL20); the ramp of 300 does not, at 14x instead of 36x.
+FAST_ISO_L20 = dict(FAST_ISO, tRamp=300.0)
 FAST_SHEAR = dict(dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
 #: The first shear candidates, k_n x 0.1 (7x faster) and k_n x 0.3 (4.4x): the softer contacts last
 #: longer and a flow at fixed I then holds more of them (Z + 0.12 and + 0.09, above the noise floor;
@@ -146,7 +150,7 @@ POINTS = {
         "ramp100capL20": ("size-single", dict(tRamp=100.0, vMax=0.5, L=20.0), "ramp 100, walls <= 0.5, L = 20"),
         # the fast protocol with the ramp of 300 (3x longer): the candidate if the ramp of 100 is what moves
         # r_span and Fbar_n at L = 20
-        "fast300L20": ("size", dict(FAST_ISO, tRamp=300.0, L=20.0), "fast with ramp 300, L = 20"),
+        "fast300L20": ("size", dict(FAST_ISO_L20, L=20.0), "fast with ramp 300, L = 20"),
         "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
     },
     "shear2d": {
@@ -536,8 +540,10 @@ def current_records():
 
 
 def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
-    """[(scene, point, seed)] not yet recorded, in run order (seed rounds; in a round the costliest first, so
-    that the last job of a ``yade-batch -j2`` table, which runs alone, is a cheap one)."""
+    """[(scene, point, seed)] not yet recorded, in run order. ``points`` a list: the points in the order
+    named, seed by seed (the user chose what must finish first); otherwise seed rounds, in a round the
+    costliest first, so that the last job of a ``yade-batch -j2`` table, which runs alone, is a cheap one,
+    and the :data:`LAST` points after everything else."""
     done = {(r["scene"], r["job_point"], r["seed"]) for r in current_records() if r["status"] != "refused"}
     jobs = []
     for scene in scenes:
@@ -550,6 +556,9 @@ def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
             for s in range(1, n + 1):
                 if (scene, point, s) not in done:
                     jobs.append((scene, point, s))
+    if isinstance(points, (list, tuple)):   # points named in an order: run them in that order
+        jobs.sort(key=lambda j: (points.index(j[1]), j[2]))
+        return jobs
     jobs.sort(key=lambda j: (LAST.get(j[0], ()).count(j[1]), j[2] if j[1] != "many" else 10 + j[2] / 10.0,
                              -est_cost(j[0], j[1])))
     return jobs
@@ -603,7 +612,7 @@ def write_table(path, jobs):
 
 def run(args):
     scenes = [args.scene] if args.scene else list(POINTS)
-    points = set(args.points.split(",")) if args.points else None
+    points = args.points.split(",") if args.points else None
     print("collecting finished states ...", flush=True)
     collect()
     jobs = missing_jobs(scenes, points, args.seeds)
@@ -677,9 +686,13 @@ def speedup(args):
     """Run the reference and the fast protocol for one seed, one after the other in this one invocation
     (one thread each, `yade -n -x -j1`), and report the ratio of their CPU times (metadata ``cpu_s`` of
     each final state). The reference's hold-on for snapshots is switched off (it comes after the final
-    state and does not change its cost)."""
+    state and does not change its cost). ``--ref``/``--fast`` name other points (e.g. ``refL20`` and
+    ``fast300L20``: the table row's protocol against the reference at its L); the result is stored under
+    the scene's name, or ``scene:fast`` for other points."""
     out = {}
-    for point in ("ref", "fast"):
+    for role, point in (("ref", args.ref), ("fast", args.fast)):
+        if point not in POINTS[args.scene] or POINTS[args.scene][point][1] is None:
+            sys.exit(f"speedup: {args.scene} has no run point {point!r}")
         p = point_params(args.scene, point)
         if args.scene == "iso2d":
             p.update(keSnapshots="", keContinue=0.0)
@@ -703,15 +716,15 @@ def speedup(args):
         from granperc.state import load_state
         states = sorted(glob.glob(os.path.join(d, "*.npz")))
         meta = load_state(states[-1]).meta
-        out[point] = dict(cpu_s=meta["cpu_s"], wall_s=wall, steps=meta["step"], time=meta["time"],
-                          n_grains=meta.get("n_grains"))
+        out[role] = dict(point=point, cpu_s=meta["cpu_s"], wall_s=wall, steps=meta["step"], time=meta["time"],
+                         n_grains=meta.get("n_grains"))
         print(f"  {point}: {meta['cpu_s']:.1f} CPU s, {wall:.1f} s wall, {meta['step']} steps", flush=True)
     ratio = out["ref"]["cpu_s"] / out["fast"]["cpu_s"]
     res = dict(scene=args.scene, seed=args.seed, date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                ratio_cpu=ratio, ratio_wall=out["ref"]["wall_s"] / out["fast"]["wall_s"], runs=out,
                load_average=os.getloadavg()[0])
     allres = json.load(open(SPEEDUP)) if os.path.exists(SPEEDUP) else {}
-    allres[args.scene] = res
+    allres[args.scene if (args.ref, args.fast) == ("ref", "fast") else f"{args.scene}:{args.fast}"] = res
     os.makedirs(RESULTS, exist_ok=True)
     with open(SPEEDUP, "w") as f:
         json.dump(allres, f, indent=1, sort_keys=True)
@@ -722,17 +735,21 @@ def speedup(args):
 
 # ----------------------------------------------------------------------------- the fast-protocol tables
 FAST_TABLE_L = {"iso2d": 20.0, "shear2d": 20}
+#: The sweep point whose protocol each table row carries (iso2d: the one measured at the table's L).
+FAST_TABLE_POINT = {"iso2d": "fast300L20", "shear2d": "fast"}
+FAST_TABLE_SOURCE = {"iso2d": "FAST_ISO_L20", "shear2d": "FAST_SHEAR"}
 FAST_TABLE_SEEDS = 10
 
 
 def fast_table_text(scene):
-    """Text of scenarios/SCENE-fast.table: the fast protocol (:data:`FAST_ISO` / :data:`FAST_SHEAR`) at
-    L = 20 for seeds 1..10, every parameter written out (the table is what users run)."""
-    p = point_params(scene, "fast", L=FAST_TABLE_L[scene])
+    """Text of scenarios/SCENE-fast.table: the fast protocol (:data:`FAST_ISO_L20` / :data:`FAST_SHEAR`,
+    the point :data:`FAST_TABLE_POINT`) at L = 20 for seeds 1..10, every parameter written out (the table
+    is what users run)."""
+    p = point_params(scene, FAST_TABLE_POINT[scene], L=FAST_TABLE_L[scene])
     p["reportDt"] = 20.0
     names = list(p) + ["seed", "outdir"]
     head = (f"# The FAST protocol of docs/speed-accuracy.md for {scene} (generated by "
-            f"`benchmarks/speed_accuracy.py report` from speed_accuracy.FAST_{'ISO' if scene == 'iso2d' else 'SHEAR'};\n"
+            f"`benchmarks/speed_accuracy.py report` from speed_accuracy.{FAST_TABLE_SOURCE[scene]};\n"
             f"# do not edit by hand). Agreement with the published protocol and the measured speed-up: "
             f"docs/speed-accuracy.md.\n# Run: yade-batch -j2 scenarios/{scene}-fast.table scenarios/{scene}.py\n")
     rows = []
@@ -759,7 +776,8 @@ def main(argv=None):
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run the missing jobs with yade-batch (resumable)")
     r.add_argument("--scene", choices=list(POINTS))
-    r.add_argument("--points", help="comma-separated point names (default: all)")
+    r.add_argument("--points", help="comma-separated point names, run in the order named, seed by seed "
+                   "(default: all, cheapest seed rounds first)")
     r.add_argument("--seeds", type=int, help="seeds per point (default: 5; 'many': 40)")
     r.add_argument("--max-cpu-h", type=float, help="run only jobs fitting this estimated CPU budget")
     r.add_argument("-j", "--jobs", type=int, default=2, help="yade-batch parallel jobs (default 2)")
@@ -767,6 +785,8 @@ def main(argv=None):
     sp = sub.add_parser("speedup", help="reference and fast protocol for one seed in this one run: CPU ratio")
     sp.add_argument("--scene", choices=list(POINTS), default="iso2d")
     sp.add_argument("--seed", type=int, default=1)
+    sp.add_argument("--ref", default="ref", help="the baseline point (default: ref; e.g. refL20)")
+    sp.add_argument("--fast", default="fast", help="the point timed against it (default: fast; e.g. fast300L20)")
     sub.add_parser("collect", help="analyse finished states into runs.jsonl")
     sub.add_parser("status", help="done / left per point")
     sub.add_parser("backfill", help="add later analysis fields (contact stress) to the records from cached states")

@@ -511,14 +511,32 @@ def write_doc(rows, figs, path=None, records_all=(), fdr=None):
 
 
 def _params_table(scene):
+    """Parameters of the reference, the fast protocol of the L = 10 sweep and, where it differs, the
+    table row's protocol (:data:`speed_accuracy.FAST_TABLE_POINT`)."""
     ref = dict(sa.REFERENCE[scene])
-    fast = dict(ref)
-    fast.update(sa.FAST_ISO if scene == "iso2d" else sa.FAST_SHEAR)
-    keys = ["kn", "gammaN", "dtDiv", "tRamp"] + (["keStop", "keGrains", "vMax"] if scene == "iso2d" else ["inertial"])
-    out = ["| parameter | reference | fast |", "|---|---|---|"]
+    cols = [("reference", ref), ("fast (L = 10)", sa.point_params(scene, "fast"))]
+    tp = sa.FAST_TABLE_POINT[scene]
+    if tp != "fast":
+        cols.append((f"table row (`{tp}`)", sa.point_params(scene, tp)))
+    keys = ["kn", "gammaN", "dtDiv", "tRamp"] + (["keStop", "keGrains", "vMax"] if scene == "iso2d" else ["inertial", "vMax"])
+    out = ["| parameter | " + " | ".join(c for c, _ in cols) + " |", "|---|" + "---|" * len(cols)]
     for k in keys:
-        out.append(f"| {k} | {ref.get(k, 0.0 if k == 'vMax' else '-')!r} | {fast.get(k)!r} |".replace("'", ""))
+        out.append(f"| {k} | " + " | ".join(f"{p.get(k, 0.0 if k == 'vMax' else '-')!r}" for _, p in cols).replace("'", "")
+                   + " |")
     return out
+
+
+def _one_run(scene, key, ref_label, fast_label, cmd):
+    """The sentence of a one-run speed-up of speedup.json[key], or []."""
+    import json
+    one = json.load(open(sa.SPEEDUP)).get(key, {}) if os.path.exists(sa.SPEEDUP) else {}
+    if not one:
+        return []
+    return [f"Speed-up measured in ONE run (`benchmarks/speed_accuracy.py speedup --scene {scene}{cmd}`, "
+            f"seed {one['seed']}, {ref_label} then {fast_label} in one invocation, {one['date']}): "
+            f"**{one['ratio_cpu']:.1f}x** in CPU time ({one['runs']['ref']['cpu_s']:.0f} s against "
+            f"{one['runs']['fast']['cpu_s']:.1f} s; {one['ratio_wall']:.1f}x in wall time, load "
+            f"average {one['load_average']:.1f}).", ""]
 
 
 def size_dependence(rows, scene, r10):
@@ -559,16 +577,7 @@ def fast_section(rows, figs):
                   f"seeds 1-{sa.FAST_TABLE_SEEDS}; `yade-batch -j2 scenarios/{scene}-fast.table scenarios/{scene}.py`).", ""]
         lines += _params_table(scene) + [""]
         se = r["speedup"] * math.hypot(ref["cpu_se"] / ref["cpu"], r["cpu_se"] / r["cpu"])
-        one = {}
-        if os.path.exists(sa.SPEEDUP):
-            import json
-            one = json.load(open(sa.SPEEDUP)).get(scene, {})
-        if one:
-            lines += [f"Speed-up measured in ONE run (`benchmarks/speed_accuracy.py speedup --scene {scene}`, "
-                      f"seed {one['seed']}, reference then fast protocol in one invocation, {one['date']}): "
-                      f"**{one['ratio_cpu']:.1f}x** in CPU time ({one['runs']['ref']['cpu_s']:.0f} s against "
-                      f"{one['runs']['fast']['cpu_s']:.1f} s; {one['ratio_wall']:.1f}x in wall time, load "
-                      f"average {one['load_average']:.1f}).", ""]
+        lines += _one_run(scene, scene, "reference", "fast protocol", "")
         lines += [f"Over the sweep at L = {sa.REFERENCE[scene]['L']:g}: **{r['speedup']:.{1 if r['speedup'] < 10 else 0}f}x** ± {se:.{1 if r['speedup'] < 10 else 0}f} "
                   f"({ref['cpu']:.0f} ± {ref['cpu_se']:.0f} CPU s per configuration for the reference, "
                   f"{r['cpu']:.1f} ± {r['cpu_se']:.1f} for the fast protocol; {ref['n']} and {r['n']} seeds, "
@@ -579,10 +588,19 @@ def fast_section(rows, figs):
                      f"Above the noise floor: {', '.join(METRICS[m] for m in above)}."), ""]
         big = [x for x in rows if x["scene"] == scene and x["group"] == "size"]
         if big:
-            lines += ["Cost at larger sizes (fast protocol, measured): " + ", ".join(
-                f"{x['label'].split(', ')[-1]}: {x['cpu']:.0f} CPU s per configuration ({x['n']} seeds"
+            lines += ["Cost at larger sizes (measured): " + ", ".join(
+                f"{x['label']}: {x['cpu']:.0f} CPU s per configuration ({x['n']} seeds"
                 + (f", {x['n_failed']} failed" if x["n_failed"] else "") + ")" for x in big) + ".", ""]
         lines += size_dependence(rows, scene, r)
+        tp = sa.FAST_TABLE_POINT[scene]
+        t = next((x for x in rows if x["scene"] == scene and x["point"] == tp and "err_L" in x), None)
+        if tp != "fast" and t is not None:
+            ab = [METRICS[m] for m in METRICS if t["err_L"][m]["p"] < 0.05]
+            lines += [f"**The table row** (`{tp}`: {t['label']}) against the reference protocol at its own L "
+                      f"({t['n']} / {t['n_ref_L']} seeds): **{t['speedup_L']:.1f}x** over the sweep; "
+                      + "; ".join(f"{METRICS[m]} {_fmt(t['err_L'][m], m)}" for m in METRICS) + ". "
+                      + (f"Above the noise floor: {', '.join(ab)}." if ab else "Every error is below its noise floor."), ""]
+            lines += _one_run(scene, f"{scene}:{tp}", t["ref_L"], tp, f" --ref {t['ref_L']} --fast {tp}")
     if "combined" in figs:
         lines += [f"![combined](figures/{os.path.basename(figs['combined'])})", ""]
     return lines

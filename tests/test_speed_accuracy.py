@@ -115,6 +115,19 @@ def test_one_table_per_scene_fills_missing_parameters_with_scene_defaults(tmp_pa
     assert float(fast.split()[col]) == sa.FAST_SHEAR["vMax"]
 
 
+def test_missing_jobs_run_named_points_in_the_order_named(tmp_path, monkeypatch):
+    """``run --points B,A`` runs B's seeds, then A's; without names the seed rounds come first and the
+    LAST points (the costly shear ones) after everything else."""
+    monkeypatch.setattr(sa, "RUNS", str(tmp_path / "runs.jsonl"))   # nothing recorded
+    jobs = sa.missing_jobs(["shear2d"], ["refL20", "dt100"], seeds=2)
+    assert jobs == [("shear2d", "refL20", 1), ("shear2d", "refL20", 2), ("shear2d", "dt100", 1),
+                    ("shear2d", "dt100", 2)]
+    every = sa.missing_jobs(["shear2d"], seeds=2)
+    firsts = [p for _, p, s in every if s == 1]
+    assert every[-1][1] in sa.LAST["shear2d"] and every[0][2] == 1
+    assert "refL20" not in firsts[:len(firsts) - len(sa.LAST["shear2d"])]
+
+
 def test_flag_count_against_chance():
     """Flags (p < 0.05) counted over a scene's unpaired tests, the controlled iso2d wall stress and the
     paired snapshot rows left out; the chance probability is the binomial tail, computed here by hand."""
@@ -152,7 +165,7 @@ def _table_row(scene, k=1):
 
 @pytest.mark.yade
 def test_fast_iso2d_table_row_runs_to_its_state(tmp_path):
-    """The first row of the iso2d fast table (L = 20) runs to its final state with YADE (~15 s)."""
+    """The first row of the iso2d fast table (L = 20, ramp 300) runs to its final state with YADE (~70 s)."""
     from conftest import run_yade
     from granperc.state import load_state
     params = _table_row("iso2d")
@@ -160,8 +173,9 @@ def test_fast_iso2d_table_row_runs_to_its_state(tmp_path):
     r = run_yade(os.path.join("scenarios", "iso2d.py"), params, cwd=str(tmp_path), timeout=600)
     assert r.returncode == 0, r.stdout[-3000:]
     st = load_state(str(tmp_path / "iso2d-L20-seed1.npz"))
-    assert st.meta["params"]["keGrains"] == sa.FAST_ISO["keGrains"]
-    assert st.meta["ke_bearing"] < sa.FAST_ISO["keStop"]
+    assert st.meta["params"]["keGrains"] == sa.FAST_ISO_L20["keGrains"]
+    assert st.meta["params"]["tRamp"] == sa.FAST_ISO_L20["tRamp"] == 300.0
+    assert st.meta["ke_bearing"] < sa.FAST_ISO_L20["keStop"]
     assert st.n_grains > 350 and st.n_contacts > 500
     assert "rattlers hold" in r.stdout
 
