@@ -333,27 +333,38 @@ def plot_cost_error(rows, scene, path):
 
 
 def plot_combined(rows, path):
-    """Error / noise floor of every metric for the recommended combinations, with their speed-ups."""
+    """Error / noise floor of every metric for the fast protocols (the L = 10 combinations against the
+    reference at L = 10, the table rows that differ from them against the reference at their own L), with
+    their speed-ups; the candidates that were rejected are hatched."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    rs = [r for r in rows if "err" in r and r["group"] in ("combo",)]
-    if not rs:
+    bars = []   # (label, err dict, rejected)
+    for r in rows:
+        if "err" in r and r["group"] == "combo":
+            bars.append((f"{r['scene']} {r['label']}: {r['speedup']:.0f}x faster ({r['n']} seeds)"
+                         + ("" if r["point"] == "fast" else ", rejected"), r["err"], r["point"] != "fast"))
+    for r in rows:
+        tp = sa.FAST_TABLE_POINT.get(r["scene"])
+        if tp != "fast" and r["point"] == tp and "err_L" in r:
+            bars.append((f"{r['scene']} table row, {r['label']}: {r['speedup_L']:.0f}x faster "
+                         f"({r['n']} / {r['n_ref_L']} seeds, against the reference at its L)", r["err_L"], False))
+    if not bars:
         return None
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    fig, ax = plt.subplots(figsize=(10.5, 6))
     ms = list(METRICS)
-    w = 0.8 / len(rs)
-    for k, r in enumerate(rs):
-        ratio = [abs(r["err"][m]["err"]) / r["err"][m]["floor"] if r["err"][m]["floor"] > 0 else np.nan for m in ms]
-        ax.bar(np.arange(len(ms)) + (k - (len(rs) - 1) / 2) * w, ratio, w,
-               label=f"{r['scene']} {r['label']}: {r['speedup']:.0f}x faster ({r['n']} seeds)")
+    w = 0.8 / len(bars)
+    for k, (label, err, rejected) in enumerate(bars):
+        ratio = [abs(err[m]["err"]) / err[m]["floor"] if err[m]["floor"] > 0 else np.nan for m in ms]
+        ax.bar(np.arange(len(ms)) + (k - (len(bars) - 1) / 2) * w, ratio, w, label=label,
+               hatch="//" if rejected else None, alpha=0.6 if rejected else 1.0)
     ax.axhline(1.0, color="k", ls="--", lw=1)
     ax.text(len(ms) - 0.5, 1.02, "noise floor", ha="right", va="bottom", fontsize=8)
     ax.set_xticks(np.arange(len(ms)))
     ax.set_xticklabels([METRICS[m] for m in ms], rotation=20, fontsize=9)
     ax.set_ylabel("|error| / noise floor")
-    ax.set_title("Recommended combination against the reference protocol (below 1: within seed scatter)")
-    ax.legend(fontsize=8)
+    ax.set_title("Fast protocols against the reference protocol (below 1: within the seed scatter)")
+    ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
