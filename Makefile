@@ -10,7 +10,7 @@ install:            ## install YADE, the dependencies and granperc (needs root)
 demo:               ## run a small scene with YADE, then analyse its states, ending in figures
 	bash scripts/demo.sh $(OUT)
 
-test:               ## the default test suite (real YADE runs included; about 2-3 minutes on 2 cores)
+test:               ## the default test suite (real YADE runs included; about 6 minutes on 2 cores)
 	$(PY) -m pytest -q
 
 test-slow:          ## the long runs too (paper-scale checks, large benchmarks)

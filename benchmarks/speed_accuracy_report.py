@@ -559,7 +559,7 @@ def size_dependence(rows, scene, r10):
         return ["The size dependence of the fast protocol's error is **not measured** for this scene (no "
                 "reference run at L > 10): agreement is shown at L = 10 only.", ""]
     out = ["Size dependence of the error (fast protocol against the reference protocol run at the SAME L; "
-           "error ± SE (noise floor); **\*** above the floor):", "",
+           "error ± SE (noise floor); **\\*** above the floor):", "",
            "| metric | fast, L = 10 | " + " | ".join(f"{x['label']} ({x['n']} / {x['n_ref_L']} seeds)"
                                                   for x in big) + " |",
            "|---|---|" + "---|" * len(big)]
