@@ -188,8 +188,8 @@ DEFAULT_SEEDS = 5
 SEEDS_OF = {"ref": 10, "fast": 10, "many": 40, "fast01": 40}
 SEEDS_OF_SCENE = {"shear2d": {"fast01": 5},
                   # iso2d 'many' runs the fast protocol for seeds 1-40 (merged in the report); the reference at
-                  # L = 20 and the table row measured against it get 10 as well
-                  "iso2d": {"fast": 5, "refL20": 10, "fast300L20": 10}}
+                  # L = 20 and the two fast protocols measured against it get 10 as well
+                  "iso2d": {"fast": 5, "refL20": 10, "fast300L20": 10, "fastL20": 10}}
 
 
 def n_seeds(scene, point):

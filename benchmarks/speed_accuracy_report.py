@@ -64,11 +64,32 @@ METRICS = OrderedDict([
 
 
 # ----------------------------------------------------------------------------- blocks
+#: A boxed packing (iso2d: walls on both axes, crossing at the corners) whose contact network carries
+#: less than this fraction of the imposed stress is not a packing at sigma: the walls are held apart by
+#: grains wedged at a corner (the scene warns below granperc.stress.JAM_RATIO = 0.8; below a half the
+#: walls, not the grains, carry most of sigma). Such a run is counted as a failed configuration, not
+#: averaged in.
+NOT_A_PACKING = 0.5
+BOXED = ("iso2d",)
+
+
+def failure(r):
+    """Why record ``r`` is not a configuration of its point (a message), or None."""
+    if r["status"] != "ok":
+        return r.get("message") or r["status"]
+    pc = r.get("p_contact")
+    if r["scene"] in BOXED and pc is not None and pc < NOT_A_PACKING:
+        return (f"walls jammed at a corner: the contact network carries {100 * pc:.0f}% of sigma "
+                f"(< {100 * NOT_A_PACKING:.0f}%), {r.get('n_contacts', '?')} contacts")
+    return None
+
+
 def blocks_of(records, scene, point):
-    """Seed blocks of one point: list of dicts of arrays (see module docstring)."""
+    """Seed blocks of one point: list of dicts of arrays (see module docstring); runs with a
+    :func:`failure` are left out."""
     by_seed = {}
     for r in records:
-        if r["scene"] == scene and r["point"] == point and r["status"] == "ok":
+        if r["scene"] == scene and r["point"] == point and failure(r) is None:
             by_seed.setdefault(r["seed"], []).append(r)
     out = []
     for seed in sorted(by_seed):
@@ -208,10 +229,9 @@ def sweep_table(records):
                     label = f"{label} (seeds of 'many' included)"
             if not pb:
                 continue
-            n_failed = len({r["seed"] for r in records if r["scene"] == scene and r["point"] == point
-                            and r["status"] != "ok"})
-            fails = sorted({r["message"][:160] for r in records if r["scene"] == scene and r["point"] == point
-                            and r["status"] != "ok"})
+            bad = [r for r in records if r["scene"] == scene and r["point"] == point and failure(r)]
+            n_failed = len({r["seed"] for r in bad})
+            fails = sorted({f"seed {r['seed']}: {failure(r)[:160]}" for r in bad})
             st = ensemble_stats(pb)
             cpu = float(np.mean([b["cpu"] for b in pb]))
             cpu_se = float(np.std([b["cpu"] for b in pb], ddof=1) / math.sqrt(len(pb))) if len(pb) > 1 else np.nan
