@@ -128,6 +128,23 @@ def test_missing_jobs_run_named_points_in_the_order_named(tmp_path, monkeypatch)
     assert "refL20" not in firsts[:len(firsts) - len(sa.LAST["shear2d"])]
 
 
+def test_a_jammed_box_is_a_failed_configuration_not_an_average():
+    """An iso2d run whose contact network carries less than half of sigma (walls jammed at a corner) is
+    counted as failed and left out of its point's seed blocks; the same ratio in a sheared periodic cell
+    (no corners: a collisional flow) is kept, and 0.6 (warned by the scene, still a packing) is kept."""
+    def rec(scene, seed, pc):
+        return dict(scene=scene, point="ref", job_point="ref", seed=seed, sample=0, status="ok", phi=0.8,
+                    z=3.1, wall_stress=2.45, mu_eff=0.3, p_contact=pc, r_span=0.6, percolates="11",
+                    S_num=[1.0], S_den=[2.0], Fbar=[1.0], cpu_s=10.0, steps=100, time=1.0, n_grains=103,
+                    n_contacts=6)
+    recs = [rec("iso2d", 1, 0.95), rec("iso2d", 2, 0.06), rec("iso2d", 3, 0.6), rec("shear2d", 1, 0.3)]
+    assert "carries 6% of sigma" in rep.failure(recs[1]) and "6 contacts" in rep.failure(recs[1])
+    assert rep.failure(recs[0]) is None and rep.failure(recs[2]) is None and rep.failure(recs[3]) is None
+    assert [b["seed"] for b in rep.blocks_of(recs, "iso2d", "ref")] == [1, 3]
+    assert [b["seed"] for b in rep.blocks_of(recs, "shear2d", "ref")] == [1]
+    assert rep.failure(dict(recs[0], status="failed", message="guard: overlap")) == "guard: overlap"
+
+
 def test_flag_count_against_chance():
     """Flags (p < 0.05) counted over a scene's unpaired tests, the controlled iso2d wall stress and the
     paired snapshot rows left out; the chance probability is the binomial tail, computed here by hand."""
