@@ -108,9 +108,10 @@ FAST_ISO = dict(kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3), dtDiv=20.0, tRa
 #: L = 20 up its first wall contacts, carrying sigma x (wall length) on a few grains, overlap by more
 #: than 5 % d_p in most seeds; FAST_ISO therefore uses k_n x 0.3.
 FAST_ISO_SOFT = dict(FAST_ISO, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
-#: The fast protocol for L >= 20, the iso2d table row: FAST_ISO with the ramp of 300. At L = 20 the ramp
-#: of 100 moves Fbar_n(r) and r_span (measured against the reference protocol at L = 20, points
-#: fast300L20 / fastL20 / ramp100capL20); the ramp of 300 does not, at 14x instead of 36x.
+#: The fast protocol for L >= 20, the iso2d table row: FAST_ISO with the ramp of 300. At L = 20 FAST_ISO
+#: (ramp 100) moves Fbar_n(r) above the noise floor against the reference protocol at L = 20 (points
+#: fastL20 / refL20, 9 v 9 seeds); with the ramp of 300 (fast300L20) every metric is within the
+#: scatter, at 13.7x (one run) instead of about 36x.
 FAST_ISO_L20 = dict(FAST_ISO, tRamp=300.0)
 FAST_SHEAR = dict(dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
 #: The first shear candidates, k_n x 0.1 (7x faster) and k_n x 0.3 (4.4x): the softer contacts last
