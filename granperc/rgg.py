@@ -33,7 +33,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .errors import GranpercError
+from .errors import GranpercError, StateError
 from .state import State
 
 __all__ = ["random_geometric_graph", "rgg_radius", "rgg_count", "RHO_DEFAULT", "K_MEAN_DEFAULT"]
@@ -55,7 +55,8 @@ def rgg_count(L, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT) -> int:
     return int(round(float(rho) * (float(L) * R) ** 2))
 
 
-def random_geometric_graph(L, seed=0, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT, poisson=False) -> State:
+def random_geometric_graph(L, seed=0, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT, poisson=False,
+                           validate=False) -> State:
     """One random geometric graph of size ``L`` as a 2D :class:`State`.
 
     Parameters
@@ -71,6 +72,10 @@ def random_geometric_graph(L, seed=0, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT, po
         Target mean degree rho pi R^2 (sets R).
     poisson : bool
         Draw the number of points from a Poisson law (default: fixed N).
+    validate : bool
+        Also run the full :meth:`State.validate` on the result (default
+        False: only the checks that can fail for a generated graph are made,
+        see Notes; the state is the same either way).
 
     Returns
     -------
@@ -79,10 +84,29 @@ def random_geometric_graph(L, seed=0, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT, po
         ``perc_axes = (0, 1)``, ``fn = 1`` on every link; ``meta`` records
         scene ``"rgg"``, L, R, rho, k_mean, seed, N.
 
+    Raises
+    ------
+    GranpercError
+        Bad L, rho or k_mean, or fewer than 2 points.
+    StateError
+        Two linked points coincide (centre distance <= 1e-9 R/2; what
+        :meth:`State.validate` refuses), or, with ``validate=True``, any
+        other validation failure.
+
     Notes
     -----
     Pairs come from ``scipy.spatial.cKDTree.query_pairs`` (O(N log N + M)
-    for N points and M links, vectorised).
+    for N points and M links, vectorised), in its order, each as (i, j)
+    with i < j; pairs at distance exactly >= R are dropped. The state is
+    built directly (ids = row numbers, contact points = midpoints), without
+    :meth:`State.from_arrays`' id search and without the full validation:
+    pairs from ``query_pairs`` are distinct and never self-pairs, points are
+    finite and in the plane z = 0, and the cell is fixed, so of
+    :meth:`State.validate` only the coincident-point check can fail, and it
+    is made. The arrays are bit for bit those that ``State.from_arrays(...)``
+    with the default validation gives (``tests/test_rgg.py`` checks it
+    against a copy of that construction; ``benchmarks/rgg_speed.py`` times
+    both).
     """
     try:
         L = float(L)
@@ -102,15 +126,58 @@ def random_geometric_graph(L, seed=0, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT, po
     if n < 2:
         raise GranpercError(f"rgg: only {n} point(s) for L={L}; use a larger L")
     xy = rng.uniform(0.0, side, size=(n, 2))
-    pairs = cKDTree(xy).query_pairs(R, output_type="ndarray").astype(np.int64)
-    if len(pairs):
-        d = np.linalg.norm(xy[pairs[:, 1]] - xy[pairs[:, 0]], axis=1)
-        pairs = pairs[d < R]  # "closer than R": query_pairs includes d == R
+    pairs, x, y, dx, dy, d = _pairs_closer_than(xy, R)
     m = len(pairs)
-    return State.from_arrays(
-        xy, np.full(n, 0.5 * R), pairs, np.ones(m), dim=2,
-        box_lo=(0.0, 0.0, 0.0), box_hi=(side, side, 0.0), periodic=(False, False, False),
-        perc_axes=(0, 1), boundary_width=R,
+    radius = np.full(n, 0.5 * R)
+    pos = np.zeros((n, 3))
+    pos[:, :2] = xy
+    cpoint = np.zeros((m, 3))
+    if m:
+        # State.from_arrays' default contact point, pos_i + (pos_j - pos_i) / 2, in the same operations
+        i = pairs[:, 0]
+        cpoint[:, 0] = x[i] + 0.5 * dx
+        cpoint[:, 1] = y[i] + 0.5 * dy
+        tiny = d <= 1e-9 * float(np.mean(radius))  # State.validate's coincident-particle rule
+        if tiny.any():
+            k = int(np.argmax(tiny))
+            raise StateError(f"coincident particles: ids {int(pairs[k, 0])} and {int(pairs[k, 1])} "
+                             f"are in contact with centre distance {d[k]:.3g}")
+    st = State(
+        ids=np.arange(n, dtype=np.int64), pos=pos, radius=radius, mass=(2.0 * radius) ** 3,
+        wall=np.full(n, -1, dtype=np.int64), walls=[], contacts=pairs, fn=np.ones(m),
+        ft=np.zeros((m, 3)), cpoint=cpoint, dim=2,
+        box_lo=np.zeros(3), box_hi=np.array([side, side, 0.0]), periodic=np.zeros(3, dtype=bool),
+        gravity=np.zeros(3), perc_axes=(0, 1), boundary_width=float(R),
         meta={"scene": "rgg", "L": L, "R": R, "rho": rho, "k_mean": k_mean, "seed": seed,
               "N": n, "poisson": bool(poisson)},
     )
+    if validate:
+        st.validate()
+    return st
+
+
+def _pairs_closer_than(xy, R):
+    """Pairs (i < j) of rows of ``xy`` (N, 2) at distance < R, in ``cKDTree.query_pairs`` order.
+
+    Returns ``(pairs, x, y, dx, dy, d)``: pairs (M, 2) int64, the coordinate
+    columns x, y (N,), and per pair dx = x_j - x_i, dy = y_j - y_i and
+    d = sqrt(dx^2 + dy^2) (M,): the same floating-point operations as
+    ``numpy.linalg.norm(xy[j] - xy[i], axis=1)``, so the d < R cut is bit
+    for bit the one of that expression. ``query_pairs`` includes d <= R (in
+    its own arithmetic); the cut keeps "closer than R".
+    """
+    pairs = cKDTree(xy).query_pairs(R, output_type="ndarray")
+    pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2)
+    x = np.ascontiguousarray(xy[:, 0])
+    y = np.ascontiguousarray(xy[:, 1])
+    i = np.ascontiguousarray(pairs[:, 0])
+    j = np.ascontiguousarray(pairs[:, 1])
+    dx = x.take(j) - x.take(i)
+    dy = y.take(j) - y.take(i)
+    d = np.sqrt(dx * dx + dy * dy)
+    if len(pairs) and np.any(i >= j):  # query_pairs' contract; a self or reversed pair would break the State
+        raise StateError("rgg: cKDTree.query_pairs returned a pair with i >= j")
+    keep = d < R
+    if not keep.all():
+        pairs, dx, dy, d = pairs[keep], dx[keep], dy[keep], d[keep]
+    return pairs, x, y, dx, dy, d

@@ -84,3 +84,127 @@ def test_boundary_rule_within_R():
 def test_bad_size(L):
     with pytest.raises(GranpercError, match="rgg"):
         random_geometric_graph(L)
+
+
+# ------------------------------------------------------------------ fast generator against the old construction
+def reference_rgg(L, seed=0, rho=0.6363, k_mean=6.0, poisson=False):
+    """A copy of ``random_geometric_graph`` as it was before the fast path (git 42f204b).
+
+    cKDTree pairs, the d < R cut with ``np.linalg.norm``, then
+    ``State.from_arrays`` with its default contact points and full validation.
+    """
+    from scipy.spatial import cKDTree
+    from granperc.state import State
+
+    rng = np.random.default_rng(seed)
+    R = rgg_radius(rho, k_mean)
+    side = float(L) * R
+    n_mean = rho * side * side
+    n = int(rng.poisson(n_mean)) if poisson else int(round(n_mean))
+    xy = rng.uniform(0.0, side, size=(n, 2))
+    pairs = cKDTree(xy).query_pairs(R, output_type="ndarray").astype(np.int64)
+    if len(pairs):
+        d = np.linalg.norm(xy[pairs[:, 1]] - xy[pairs[:, 0]], axis=1)
+        pairs = pairs[d < R]
+    m = len(pairs)
+    return State.from_arrays(
+        xy, np.full(n, 0.5 * R), pairs, np.ones(m), dim=2,
+        box_lo=(0.0, 0.0, 0.0), box_hi=(side, side, 0.0), periodic=(False, False, False),
+        perc_axes=(0, 1), boundary_width=R,
+        meta={"scene": "rgg", "L": float(L), "R": R, "rho": float(rho), "k_mean": float(k_mean), "seed": seed,
+              "N": n, "poisson": bool(poisson)},
+    )
+
+
+STATE_ARRAYS = ("ids", "pos", "radius", "mass", "wall", "contacts", "fn", "ft", "cpoint",
+                "box_lo", "box_hi", "periodic", "gravity")
+
+
+def assert_same_state(a, b):
+    """Bit-identical states: every array with equal dtype, shape and bytes; equal scalars and meta."""
+    for name in STATE_ARRAYS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype and x.shape == y.shape, (name, x.dtype, y.dtype, x.shape, y.shape)
+        assert x.tobytes() == y.tobytes(), name
+    assert a.dfn is None and b.dfn is None and a.force is None and b.force is None
+    assert a.walls == b.walls and a.dim == b.dim and a.perc_axes == b.perc_axes
+    assert a.boundary_width == b.boundary_width and type(a.boundary_width) is type(b.boundary_width)
+    assert a.meta == b.meta
+
+
+@pytest.mark.parametrize("L,seeds", [(2.5, range(6)), (5, range(6)), (12, range(4)), (40, (0, 7)), (100, (3,))])
+@pytest.mark.parametrize("poisson", [False, True])
+def test_fast_generator_is_bit_identical_to_the_old_construction(L, seeds, poisson):
+    for seed in seeds:
+        new = random_geometric_graph(L, seed=seed, poisson=poisson)
+        assert_same_state(new, reference_rgg(L, seed=seed, poisson=poisson))
+        assert_same_state(new, random_geometric_graph(L, seed=seed, poisson=poisson, validate=True))
+        new.validate()  # the fast path's state passes the full check
+
+
+def test_fast_generator_other_density_and_degree():
+    for rho, k in ((1.0, 4.5), (0.2, 9.0)):
+        new = random_geometric_graph(15, seed=11, rho=rho, k_mean=k)
+        assert_same_state(new, reference_rgg(15, seed=11, rho=rho, k_mean=k))
+
+
+def test_link_rule_brute_force_with_pairs_at_distance_R():
+    """d < R, not d <= R: points on a lattice of spacing R (many pairs at distance R to rounding)."""
+    from granperc.rgg import _pairs_closer_than
+    R = rgg_radius()
+    g = np.arange(12) * R
+    xy = np.column_stack([np.repeat(g, 12), np.tile(g, 12)])
+    xy = xy + np.random.default_rng(0).normal(scale=1e-16 * R, size=xy.shape) * (np.arange(len(xy)) % 2)[:, None]
+    pairs, *_ = _pairs_closer_than(xy, R)
+    d = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
+    i, j = np.nonzero(np.triu(d < R, k=1))
+    assert sorted(map(tuple, pairs.tolist())) == sorted(zip(i.tolist(), j.tolist()))
+    assert np.all(pairs[:, 0] < pairs[:, 1])
+    # and on a random graph: every pair, checked by brute force, with the order of query_pairs
+    st = random_geometric_graph(9, seed=5)
+    xy = st.pos[:, :2]
+    d = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
+    i, j = np.nonzero(np.triu(d < R, k=1))
+    assert sorted(map(tuple, st.contacts.tolist())) == sorted(zip(i.tolist(), j.tolist()))
+    assert np.allclose(st.cpoint[:, :2], 0.5 * (xy[st.contacts[:, 0]] + xy[st.contacts[:, 1]]))
+
+
+def test_fast_generator_same_analysis():
+    from granperc.percolation import Percolation
+    for seed in (1, 2):
+        a = Percolation().compute(random_geometric_graph(30, seed=seed))
+        b = Percolation().compute(reference_rgg(30, seed=seed))
+        assert a.r_span == b.r_span or all(np.isnan(a.r_span[k]) and np.isnan(b.r_span[k]) for k in a.r_span)
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(L=2), "size L"), (dict(L=float("inf")), "size L"), (dict(L=None), "numbers"),
+    (dict(L=10, rho=0), "rho and k_mean"), (dict(L=10, rho=-1), "rho and k_mean"),
+    (dict(L=10, k_mean=float("nan")), "rho and k_mean"), (dict(L=10, k_mean="x"), "numbers"),
+    (dict(L=2.01, k_mean=0.1), "only 0 point"),
+])
+def test_bad_parameters_still_raise(kw, match):
+    for validate in (False, True):
+        with pytest.raises(GranpercError, match=match):
+            random_geometric_graph(validate=validate, **kw)
+
+
+def test_coincident_linked_points_are_refused(monkeypatch):
+    """The one State.validate check a generated graph can fail is kept on the fast path."""
+    from granperc.errors import StateError
+
+    real = np.random.default_rng
+
+    class SamePoint:  # the generator's draws, with point 3 moved onto point 1
+        def __init__(self, seed):
+            self.rng = real(seed)
+
+        def uniform(self, low, high, size):
+            xy = self.rng.uniform(low, high, size=size)
+            xy[3] = xy[1]
+            return xy
+
+    monkeypatch.setattr(np.random, "default_rng", SamePoint)
+    for validate in (False, True):
+        with pytest.raises(StateError, match="coincident particles: ids 1 and 3"):
+            random_geometric_graph(6, seed=0, validate=validate)
