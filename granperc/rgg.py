@@ -126,24 +126,25 @@ def random_geometric_graph(L, seed=0, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT, po
     if n < 2:
         raise GranpercError(f"rgg: only {n} point(s) for L={L}; use a larger L")
     xy = rng.uniform(0.0, side, size=(n, 2))
-    pairs, x, y, dx, dy, d = _pairs_closer_than(xy, R)
+    pairs, xi, yi, dx, dy, d = _pairs_closer_than(xy, R)
     m = len(pairs)
     radius = np.full(n, 0.5 * R)
+    # State.from_arrays' default mass (2 radius)^3, by the same ufunc; every grain has the same one
+    mass = np.full(n, ((2.0 * radius[:1]) ** 3)[0])
     pos = np.zeros((n, 3))
     pos[:, :2] = xy
     cpoint = np.zeros((m, 3))
     if m:
         # State.from_arrays' default contact point, pos_i + (pos_j - pos_i) / 2, in the same operations
-        i = pairs[:, 0]
-        cpoint[:, 0] = x[i] + 0.5 * dx
-        cpoint[:, 1] = y[i] + 0.5 * dy
-        tiny = d <= 1e-9 * float(np.mean(radius))  # State.validate's coincident-particle rule
-        if tiny.any():
-            k = int(np.argmax(tiny))
+        cpoint[:, 0] = xi + 0.5 * dx
+        cpoint[:, 1] = yi + 0.5 * dy
+        tiny_d = 1e-9 * float(np.mean(radius))  # State.validate's coincident-particle rule
+        if d.min() <= tiny_d:
+            k = int(np.argmax(d <= tiny_d))
             raise StateError(f"coincident particles: ids {int(pairs[k, 0])} and {int(pairs[k, 1])} "
                              f"are in contact with centre distance {d[k]:.3g}")
     st = State(
-        ids=np.arange(n, dtype=np.int64), pos=pos, radius=radius, mass=(2.0 * radius) ** 3,
+        ids=np.arange(n, dtype=np.int64), pos=pos, radius=radius, mass=mass,
         wall=np.full(n, -1, dtype=np.int64), walls=[], contacts=pairs, fn=np.ones(m),
         ft=np.zeros((m, 3)), cpoint=cpoint, dim=2,
         box_lo=np.zeros(3), box_hi=np.array([side, side, 0.0]), periodic=np.zeros(3, dtype=bool),
@@ -159,8 +160,8 @@ def random_geometric_graph(L, seed=0, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT, po
 def _pairs_closer_than(xy, R):
     """Pairs (i < j) of rows of ``xy`` (N, 2) at distance < R, in ``cKDTree.query_pairs`` order.
 
-    Returns ``(pairs, x, y, dx, dy, d)``: pairs (M, 2) int64, the coordinate
-    columns x, y (N,), and per pair dx = x_j - x_i, dy = y_j - y_i and
+    Returns ``(pairs, xi, yi, dx, dy, d)``: pairs (M, 2) int64 and, per
+    pair, the coordinates xi, yi of point i, dx = x_j - x_i, dy = y_j - y_i and
     d = sqrt(dx^2 + dy^2) (M,): the same floating-point operations as
     ``numpy.linalg.norm(xy[j] - xy[i], axis=1)``, so the d < R cut is bit
     for bit the one of that expression. ``query_pairs`` includes d <= R (in
@@ -172,12 +173,14 @@ def _pairs_closer_than(xy, R):
     y = np.ascontiguousarray(xy[:, 1])
     i = np.ascontiguousarray(pairs[:, 0])
     j = np.ascontiguousarray(pairs[:, 1])
-    dx = x.take(j) - x.take(i)
-    dy = y.take(j) - y.take(i)
+    xi = x.take(i)
+    yi = y.take(i)
+    dx = x.take(j) - xi
+    dy = y.take(j) - yi
     d = np.sqrt(dx * dx + dy * dy)
     if len(pairs) and np.any(i >= j):  # query_pairs' contract; a self or reversed pair would break the State
         raise StateError("rgg: cKDTree.query_pairs returned a pair with i >= j")
     keep = d < R
     if not keep.all():
-        pairs, dx, dy, d = pairs[keep], dx[keep], dy[keep], d[keep]
-    return pairs, x, y, dx, dy, d
+        pairs, xi, yi, dx, dy, d = pairs[keep], xi[keep], yi[keep], dx[keep], dy[keep], d[keep]
+    return pairs, xi, yi, dx, dy, d

@@ -208,3 +208,31 @@ def test_coincident_linked_points_are_refused(monkeypatch):
     for validate in (False, True):
         with pytest.raises(StateError, match="coincident particles: ids 1 and 3"):
             random_geometric_graph(6, seed=0, validate=validate)
+
+
+def test_bit_identical_when_the_cut_drops_pairs(monkeypatch):
+    """Points on a lattice of step R/2: query_pairs returns pairs at distance R (to rounding) that d < R drops."""
+    from granperc.rgg import _pairs_closer_than
+    real = np.random.default_rng
+    R = rgg_radius()
+
+    class Lattice:
+        def __init__(self, seed):
+            self.rng = real(seed)
+
+        def uniform(self, low, high, size):
+            n = size[0]
+            k = int(np.ceil(np.sqrt(n)))
+            g = np.arange(k) * (R / 2)
+            xy = np.column_stack([np.repeat(g, k), np.tile(g, k)])[:n]
+            return xy + self.rng.uniform(0, 1e-15, size=xy.shape) * (np.arange(n) % 3 == 0)[:, None]
+
+        def poisson(self, lam):
+            return self.rng.poisson(lam)
+
+    monkeypatch.setattr(np.random, "default_rng", Lattice)
+    xy = Lattice(0).uniform(0, 1, (rgg_count(6), 2))
+    from scipy.spatial import cKDTree
+    assert len(cKDTree(xy).query_pairs(R, output_type="ndarray")) > len(_pairs_closer_than(xy, R)[0])
+    for seed in range(3):
+        assert_same_state(random_geometric_graph(6, seed=seed), reference_rgg(6, seed=seed))
