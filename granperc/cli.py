@@ -27,6 +27,7 @@ import numpy as np
 
 from ._version import __version__
 from .errors import GranpercError
+from .outputs import ResultDir, atomic_write_text
 from .state import json_default  # numpy scalars/arrays in JSON, as in state files' meta
 
 #: Default --spanning-sample; equal to granperc.clusters.SPANNING_SAMPLE_DEFAULT
@@ -81,10 +82,11 @@ def write_run_json(outdir, inputs=(), **extra):
     }
     info.update(extra)
     path = os.path.join(outdir, "run.json")
-    with open(path, "w") as fh:
-        json.dump(info, fh, indent=2, sort_keys=False, default=json_default)
-        fh.write("\n")
-    return path
+    try:
+        text = json.dumps(info, indent=2, sort_keys=False, default=json_default, allow_nan=False) + "\n"
+    except ValueError as exc:  # a NaN or inf would make invalid JSON
+        raise GranpercError(f"run.json: a recorded value is not finite ({exc})") from None
+    return atomic_write_text(path, text)
 
 
 def _check_outdir(path):
@@ -146,6 +148,17 @@ def _int_at_least_0(text):
     return _int_at_least(text, 0, "an integer >= 0")
 
 
+def _positive_float(text):
+    """float(text) if it is finite and > 0, else ArgumentTypeError."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = None
+    if v is None or not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return v
+
+
 def _min_configurations():
     from .ensemble_size import min_configurations
 
@@ -155,7 +168,7 @@ def _min_configurations():
 def _check_files(paths, what="state file"):
     for p in paths:
         if not os.path.exists(p):
-            raise CLIError(f"{p}: no such {what}")
+            raise CLIError(f"{p}: no such {what} (no such file or directory)")
         if os.path.isdir(p):
             raise CLIError(f"{p}: is a directory, expected a {what}")
 
@@ -208,22 +221,47 @@ def _ensemble_analysis(args, **extra):
                             spanning_sample=args.spanning_sample, **extra)
 
 
-def cmd_analyze(args):
+def _screen(args):
+    """Screen the input states (granperc.ensemble.screen_states): duplicates warned, mixed sizes refused."""
+    from .ensemble import screen_states
+
     _check_files(args.states)
-    _check_outdir(args.out)
-    t0 = time.perf_counter()
-    ens = _ensemble_analysis(args, weight=args.weight).compute(args.states)
-    out = _outdir(args.out)
-    figures = _write_ensemble(out, ens, args.prog)
-    L, L_values = _system_size(ens)
-    source = "meta L / box size along the percolation axis"
-    if args.L is not None:
-        L, source = args.L, "--L"
-    write_run_json(out, args.states, L=L, L_source=source, L_values=sorted(set(L_values)),
-                   n_states=ens.n_states, n_used=ens.n_used, n_skipped=len(ens.skipped),
-                   n_nonperc=ens.n_nonperc, seed_fraction=args.seed_fraction, seed=args.seed,
-                   r_step=args.r_step, weight=args.weight, figures=figures,
-                   wall_time_s=round(time.perf_counter() - t0, 3))
+    scr = screen_states(args.states, strict=args.strict, allow_partial=args.allow_partial)
+    for group in scr.duplicates:
+        _warn(args.prog, f"the same state is given {len(group)} times (identical files: "
+              f"{', '.join(group[:3])}{', ...' if len(group) > 3 else ''}); each copy counts as a configuration")
+    if getattr(args, "L", "absent") is None:
+        rec = scr.recorded_sizes()
+        if len(rec) > 1:
+            raise CLIError(f"the states are of {len(rec)} different system sizes (metadata L = "
+                           f"{', '.join(f'{v:g}' for v in rec[:6])}{', ...' if len(rec) > 6 else ''}): analyse each "
+                           "size on its own, or give --L to record one size for all")
+        spread = scr.box_size_spread()
+        if spread and spread[1] > 1.1 * spread[0]:
+            _warn(args.prog, f"the box sizes along the percolation axis differ from {spread[0]:.4g} to "
+                  f"{spread[1]:.4g} (states without a recorded L): is this one system size? (--L records one)")
+    return scr
+
+
+def cmd_analyze(args):
+    _screen(args)
+    with ResultDir(args.out, args.prog).check() as rd:
+        t0 = time.perf_counter()
+        ens = _ensemble_analysis(args, weight=args.weight, strict=args.strict,
+                                 allow_partial=args.allow_partial).compute(args.states)
+        out = rd.tmp
+        figures = _write_ensemble(out, ens, args.prog)
+        L, L_values = _system_size(ens)
+        source = "meta L / box size along the percolation axis"
+        if args.L is not None:
+            L, source = args.L, "--L"
+        write_run_json(out, args.states, L=L, L_source=source, L_values=sorted(set(L_values)),
+                       n_states=ens.n_states, n_used=ens.n_used, n_skipped=len(ens.skipped),
+                       n_nonperc=ens.n_nonperc, seed_fraction=args.seed_fraction, seed=args.seed,
+                       r_step=args.r_step, weight=args.weight, figures=figures,
+                       skipped=[{"state": n, "why": w} for n, w in ens.skipped],
+                       wall_time_s=round(time.perf_counter() - t0, 3))
+    out = rd.path
     print(f"analysed {ens.n_used} of {ens.n_states} state(s) -> {out}/rspan.csv, curves.csv, "
           f"{len(figures)} figure(s)")
     if ens.jammed:
@@ -236,11 +274,18 @@ def cmd_analyze(args):
 
 
 def cmd_rgg(args):
-    from .rgg import random_geometric_graph, rgg_count
-
     if not (math.isfinite(args.size) and args.size > 2):
         raise CLIError(f"--size must be a number > 2 (units of the connection distance), got {args.size:g}")
-    out = _outdir(args.out)
+    with ResultDir(args.out, args.prog).check() as rd:
+        _rgg_into(args, rd.tmp)
+    print(f"{args.count} random geometric graph(s) at L = {args.size:g} -> {rd.path}")
+    return 0
+
+
+def _rgg_into(args, out):
+    """The work of cmd_rgg, written into ``out``."""
+    from .rgg import random_geometric_graph, rgg_count
+
     t0 = time.perf_counter()
     seeds = [args.seed + i for i in range(args.count)]
     names = [f"rgg_L{args.size:g}_s{s}" for s in seeds]
@@ -260,8 +305,6 @@ def cmd_rgg(args):
                    n_points=rgg_count(args.size, args.rho, args.k_mean), rho=args.rho, k_mean=args.k_mean,
                    seed_fraction=args.seed_fraction, r_step=args.r_step, figures=figures,
                    wall_time_s=round(time.perf_counter() - t0, 3))
-    print(f"{ens.n_states} random geometric graph(s) at L = {args.size:g} -> {out}")
-    return 0
 
 
 def cmd_fss(args):
@@ -328,41 +371,45 @@ def cmd_fss(args):
     return 0
 
 
-def _force_one(path, F, weight="fn"):
+def _force_one(path, F, weight="fn", strict=False, allow_partial=False):
+    from .ensemble import load_checked
     from .forceperc import ForcePercolation
     from .errors import UndefinedError
 
+    st, why = load_checked(path, strict=strict, allow_partial=allow_partial)
+    if st is None:
+        return path, None, None, why
     try:
-        fp = ForcePercolation(F=F, weight=weight).compute(path)
+        fp = ForcePercolation(F=F, weight=weight).compute(st)
     except UndefinedError as exc:
         return path, None, None, str(exc)
     return path, fp.percolates.copy(), fp.r_m.copy(), ""
 
 
 def cmd_force_perc(args):
-    import pandas as pd
-
-    from . import plot
     from .progress import Progress
 
-    _check_files(args.states)
     if not (args.F_step > 0 and args.F_max >= 0 and math.isfinite(args.F_step) and math.isfinite(args.F_max)):
         raise CLIError("--F-step must be > 0 and --F-max >= 0")
+    if args.F_max / args.F_step > 1e6:
+        raise CLIError(f"--F-max / --F-step = {args.F_max / args.F_step:.3g} force cuts: at most 1e6")
+    _screen(args)
     F = np.round(np.arange(0.0, args.F_max + 1e-9, args.F_step), 10)
-    _check_outdir(args.out)
+    rd = ResultDir(args.out, args.prog).check()
     results = [None] * len(args.states)
     bar = Progress(len(args.states), desc="states")
     try:
         if args.jobs == 1 or len(args.states) == 1:
             for i, p in enumerate(args.states):
-                results[i] = _force_one(p, F, args.weight)
+                results[i] = _force_one(p, F, args.weight, args.strict, args.allow_partial)
                 bar.update()
         else:
             from concurrent.futures import ProcessPoolExecutor
 
             with ProcessPoolExecutor(max_workers=min(args.jobs, len(args.states))) as ex:
                 n = len(args.states)
-                for i, res in enumerate(ex.map(_force_one, args.states, [F] * n, [args.weight] * n)):
+                for i, res in enumerate(ex.map(_force_one, args.states, [F] * n, [args.weight] * n,
+                                               [args.strict] * n, [args.allow_partial] * n)):
                     results[i] = res
                     bar.update()
     finally:
@@ -373,7 +420,18 @@ def cmd_force_perc(args):
     for p, _, _, why in results:
         if why:
             _warn(args.prog, f"skipped {p}: {why}")
-    out = _outdir(args.out)
+    with rd:
+        _force_write(args, rd.tmp, F, results, used)
+    print(f"force percolation of {len(used)} of {len(results)} state(s) -> {rd.path}/forceperc.csv")
+    return 0
+
+
+def _force_write(args, out, F, results, used):
+    """forceperc.csv, the figure and run.json of cmd_force_perc, written into ``out``."""
+    import pandas as pd
+
+    from . import plot
+
     perc = np.array([u[1] for u in used], dtype=np.float64)
     rm = np.array([u[2] for u in used], dtype=np.float64)
     n = len(used)
@@ -390,10 +448,8 @@ def cmd_force_perc(args):
     ax = plot.plot_force_percolation(F, table["P_F"], table["r_m"], P_F_se=table["P_F_se"], r_m_se=table["r_m_se"])
     plot.savefig(ax, os.path.join(out, "force_percolation.png"))
     write_run_json(out, args.states, n_states=len(results), n_used=n, F_max=args.F_max, F_step=args.F_step,
-                   weight=args.weight,
+                   weight=args.weight, skipped=[{"state": p, "why": w} for p, _, _, w in results if w],
                    figures=["force_percolation.png"])
-    print(f"force percolation of {n} of {len(results)} state(s) -> {out}/forceperc.csv")
-    return 0
 
 
 def _parse_wall_types(items):
@@ -486,26 +542,36 @@ def cmd_packing(args):
     import pandas as pd
 
     from .packing import PackingStats
-    from .state import load_state
     from .stress import ContactStress
 
+    from .ensemble import load_checked
+
+    _screen(args)
+    rd = ResultDir(args.out, args.prog).check() if args.out else None
     ps = PackingStats(min_contacts=args.min_contacts)
-    rows = []
+    rows, skipped = [], []
     for path in args.states:
-        st = load_state(path)
+        st, why = load_checked(path, strict=args.strict, allow_partial=args.allow_partial)
+        if st is None:
+            skipped.append((path, why))
+            _warn(args.prog, f"skipped {path}: {why}")
+            continue
         row = {"state": path}
         row.update(ps.compute(st).as_dict())
         row["pressure"] = ContactStress().compute(st).pressure
         rows.append(row)
+    if not rows:
+        raise GranpercError(f"no state could be read ({skipped[0][0]}: {skipped[0][1]})")
     df = pd.DataFrame(rows, columns=["state", "n_grains", "fraction", "z", "z_all", "rattler_fraction",
                                      "pressure"])
     num = df.drop(columns="state")
     summary = pd.DataFrame({"mean": num.mean(), "sd": num.std(ddof=1), "se": num.std(ddof=1) / np.sqrt(len(df))})
-    if args.out:
-        out = _outdir(args.out)
-        df.to_csv(os.path.join(out, "packing.csv"), index=False)
-        summary.to_csv(os.path.join(out, "packing_summary.csv"), index_label="quantity")
-        write_run_json(out, inputs=args.states, min_contacts=args.min_contacts)
+    if rd is not None:
+        with rd:
+            df.to_csv(os.path.join(rd.tmp, "packing.csv"), index=False)
+            summary.to_csv(os.path.join(rd.tmp, "packing_summary.csv"), index_label="quantity")
+            write_run_json(rd.tmp, inputs=args.states, min_contacts=args.min_contacts,
+                           skipped=[{"state": p, "why": w} for p, w in skipped])
     with pd.option_context("display.width", 200, "display.max_colwidth", 60):
         print(df.to_string(index=False))
         print(f"\n{len(df)} state(s); mean, sample standard deviation and standard error "
@@ -551,6 +617,14 @@ def build_parser():
     p.add_argument("--version", action="version", version=f"granperc {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
+    def input_options(q):  # read by _screen and the skip-and-report of analyze, force-perc, packing
+        q.add_argument("--strict", action="store_true",
+                       help="stop at the first file that is not a readable, complete state (default: skip it "
+                       "and report it, as the undefined states)")
+        q.add_argument("--allow-partial", action="store_true",
+                       help="also analyse partial states (meta partial: check runs stopped at maxSteps; "
+                       "default: skipped, they are not results)")
+
     def ensemble_options(q):  # read by _ensemble_analysis
         q.add_argument("--r-step", type=float, default=0.01, help="step of the linearity grid over [0, 1] (default 0.01)")
         q.add_argument("--seed-fraction", type=_seed_fraction, default=0.1,
@@ -571,11 +645,13 @@ def build_parser():
     q.add_argument("states", nargs="+", metavar="STATE", help="state files (.npz)")
     q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory")
     ensemble_options(q)
+    input_options(q)
     q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
                    help="contact force: fn, or dfn (point-force states: contacts with dfn > 0)")
-    q.add_argument("--L", type=float, default=None,
+    q.add_argument("--L", type=_positive_float, default=None,
                    help="system size recorded for 'granperc fss' (default: the states' meta L, "
-                   "else the box size along the first percolation axis)")
+                   "else the box size along the first percolation axis; states of different recorded "
+                   "sizes are refused without it)")
     q.set_defaults(func=cmd_analyze)
 
     q = sub.add_parser("rgg", help="random geometric graphs through the same analysis",
@@ -616,6 +692,7 @@ def build_parser():
     q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
                    help="contact force: fn, or dfn (point-force states: contacts with dfn > 0, cut in units of <dfn>)")
     q.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
+    input_options(q)
     q.set_defaults(func=cmd_force_perc)
 
     q = sub.add_parser("convert", help="LAMMPS atom + contact dumps to a state file",
@@ -651,6 +728,7 @@ def build_parser():
                    help="also write DIR/packing.csv, DIR/packing_summary.csv and DIR/run.json")
     q.add_argument("--min-contacts", type=_positive_int, default=2,
                    help="a grain with fewer force-bearing contacts is a rattler (default 2, frictional)")
+    input_options(q)
     q.set_defaults(func=cmd_packing)
 
     q = sub.add_parser("demo", help="a small end-to-end run (RGG ensembles + finite-size scaling)",

@@ -19,7 +19,13 @@ as non-percolating (its r_span is NaN with the reason in the note). A
 configuration for which percolation is undefined (no contacts, no contact
 touching a boundary of any percolation axis: :class:`~granperc.errors.UndefinedError`)
 is reported in :attr:`EnsembleAnalysis.skipped` and in the r_span table
-(``status = "skipped"``) and left out of every average.
+(``status = "skipped"``) and left out of every average. So is, with
+``strict=False`` (the ``granperc`` command's default), a file that cannot be read as a state (damaged, not a
+state, invalid: the reason names the problem), and, unless
+``allow_partial=True``, a partial state (metadata ``partial``: a check run
+stopped at ``maxSteps``, not a result). :func:`screen_states` checks a list
+of files cheaply before an analysis (unreadable, partial, the same file
+twice, the system size of each).
 
 Cost: one graph build, one percolation and one cluster pass per state
 (see those modules); ``jobs > 1`` spreads states over processes.
@@ -37,10 +43,16 @@ from .errors import GranpercError, UndefinedError
 from .graph import TripletGraph, check_r_grid
 from .percolation import Percolation
 from .progress import Progress
-from .state import AXIS_NAMES, State, coerce_state
+from .state import AXIS_NAMES, State, coerce_state, peek_state
 from .stress import JAM_RATIO
+from .errors import StateError
 
-__all__ = ["EnsembleAnalysis", "analyze_one", "CURVE_NAMES"]
+__all__ = ["EnsembleAnalysis", "analyze_one", "load_checked", "screen_states", "Screen", "CURVE_NAMES",
+           "PARTIAL_NOTE"]
+
+#: Why a partial state is skipped (the note of its row in the r_span table).
+PARTIAL_NOTE = ("partial state (meta partial: a check run stopped at maxSteps, not a result; "
+                "--allow-partial analyses it)")
 
 #: Curves averaged over states (each gets a ``_se`` column).
 CURVE_NAMES = ("P", "S", "Fbar", "Rg", "N")
@@ -59,8 +71,119 @@ def _resolve(source):
                         "(give States, paths to .npz state files, or callables returning States)")
 
 
+def _strip_path(msg, source):
+    """A StateError message without its leading ``path: `` (the name is shown beside it)."""
+    if isinstance(source, (str, os.PathLike)):
+        prefix = os.fspath(source) + ": "
+        if msg.startswith(prefix):
+            return msg[len(prefix):]
+    return msg
+
+
+def load_checked(source, strict=True, allow_partial=False):
+    """Resolve one source to a usable state: ``(State, "")`` or ``(None, why)``.
+
+    Parameters
+    ----------
+    source : State, path or callable
+        What :class:`EnsembleAnalysis` accepts.
+    strict : bool
+        Raise the :class:`~granperc.errors.StateError` of an unreadable or
+        invalid file (default) instead of returning it as the reason to skip it.
+    allow_partial : bool
+        Use partial states (metadata ``partial``) instead of skipping them.
+    """
+    try:
+        st = _resolve(source)
+    except StateError as exc:
+        if strict:
+            raise
+        return None, _strip_path(str(exc), source)
+    if not allow_partial and isinstance(st.meta, dict) and st.meta.get("partial"):
+        if strict:
+            raise StateError(f"{_name(source, 0)}: {PARTIAL_NOTE}")
+        return None, PARTIAL_NOTE
+    return st, ""
+
+
+class Screen:
+    """What :func:`screen_states` found in a list of state files.
+
+    Attributes
+    ----------
+    usable : list of str
+        Files that read as complete states (in input order).
+    skipped : list of (str, str)
+        (file, reason): unreadable or invalid files, and partial states.
+    duplicates : list of list of str
+        Groups of inputs with identical content (the same file named twice,
+        or a copy of it).
+    sizes : dict
+        file -> (L, source): the system size recorded in the metadata
+        ("meta", see :func:`_meta_size`) or the box size along the first
+        percolation axis ("box").
+    """
+
+    def __init__(self):
+        self.usable, self.skipped, self.duplicates, self.sizes = [], [], [], {}
+
+    def recorded_sizes(self):
+        """Distinct recorded (metadata) system sizes of the usable states, sorted."""
+        return sorted({L for L, src in self.sizes.values() if src == "meta"})
+
+    def box_size_spread(self):
+        """(min, max) of the box-size estimates of L of the usable states without a recorded L, or None."""
+        vals = [L for L, src in self.sizes.values() if src == "box"]
+        return (min(vals), max(vals)) if vals else None
+
+
+def screen_states(paths, strict=False, allow_partial=False) -> Screen:
+    """Check state files before an ensemble analysis, reading only their small fields.
+
+    O(n) cheap reads (:func:`granperc.state.peek_state`: metadata and box)
+    plus one SHA-1 of each file's bytes (for duplicates).
+
+    Raises
+    ------
+    StateError
+        With ``strict``, at the first unreadable file or partial state.
+    """
+    import hashlib
+
+    out = Screen()
+    by_hash = {}
+    for p in paths:
+        p = os.fspath(p)
+        try:
+            info = peek_state(p)
+        except StateError as exc:
+            if strict:
+                raise
+            out.skipped.append((p, _strip_path(str(exc), p)))
+            continue
+        if info["meta"].get("partial") and not allow_partial:
+            if strict:
+                raise StateError(f"{p}: {PARTIAL_NOTE}")
+            out.skipped.append((p, PARTIAL_NOTE))
+            continue
+        h = hashlib.sha1()
+        with open(p, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+        by_hash.setdefault(h.hexdigest(), []).append(p)
+        out.usable.append(p)
+        L = _meta_size(info["meta"])
+        if L is not None:
+            out.sizes[p] = (L, "meta")
+        elif info["perc_axes"]:
+            out.sizes[p] = (float(info["box_size"][info["perc_axes"][0]]), "box")
+    out.duplicates = [g for g in by_hash.values() if len(g) > 1]
+    return out
+
+
 def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight="fn",
-                spanning_sample=SPANNING_SAMPLE_DEFAULT, threads="auto") -> dict:
+                spanning_sample=SPANNING_SAMPLE_DEFAULT, threads="auto", strict=True,
+                allow_partial=False) -> dict:
     """Analyse one configuration; return a small, picklable dict of results.
 
     Keys: ``status`` ("ok", "nonperc" or "skipped"), ``note``, ``r_span``
@@ -69,13 +192,19 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
     for "ok"/"nonperc" with ``clusters``: ``S, S_num, S_den, Fbar, Rg, N``
     (n_r,) float, ``n_contacts``, ``n_grains``.
 
+    A partial state, and with ``strict=False`` an unreadable file, is
+    "skipped" with the reason as its note (:func:`load_checked`).
+
     Raises
     ------
     StateError
-        If a path is not a readable state (bad input, not a skipped state).
+        With ``strict``, if a path is not a readable state or is partial.
     """
     r = check_r_grid(r)
-    st = _resolve(source)
+    st, why = load_checked(source, strict=strict, allow_partial=allow_partial)
+    if st is None:
+        return {"status": "skipped", "note": why, "r_span": {}, "notes": {}, "percolates": np.zeros(len(r), bool),
+                "meta_L": None, "p_contact": None, "perc_axes": []}
     out = {"status": "ok", "note": "", "r_span": {}, "notes": {}, "n_grains": st.n_grains,
            "n_contacts": st.n_contacts, "percolates": np.zeros(len(r), dtype=bool),
            "meta_L": _meta_size(st.meta), "p_contact": _finite_or_none(st.meta.get("p_contact")),
@@ -151,6 +280,13 @@ class EnsembleAnalysis:
         Contact force (``"dfn"``: point-force variant).
     progress : bool or None
         Progress bar on stderr (None: only when stderr is a terminal).
+    strict : bool
+        Stop at the first file that is not a readable state (raise its
+        :class:`~granperc.errors.StateError`; default) instead of skipping
+        it and reporting it in :attr:`skipped` (``strict=False``, what the
+        ``granperc`` command does unless ``--strict``).
+    allow_partial : bool
+        Analyse partial states (metadata ``partial``) instead of skipping them.
 
     Attributes (after :meth:`compute`)
     ----------------------------------
@@ -178,8 +314,10 @@ class EnsembleAnalysis:
     """
 
     def __init__(self, r=None, seed_fraction=0.1, seed=0, jobs=1, clusters=True,
-                 spanning_sample=SPANNING_SAMPLE_DEFAULT, weight="fn", progress=None):
+                 spanning_sample=SPANNING_SAMPLE_DEFAULT, weight="fn", progress=None, strict=True,
+                 allow_partial=False):
         self.r = check_r_grid(r)
+        self.strict, self.allow_partial = bool(strict), bool(allow_partial)
         self.seed_fraction = seed_fraction
         try:
             self.seed = int(seed)
@@ -201,7 +339,8 @@ class EnsembleAnalysis:
         Raises
         ------
         StateError
-            If a path is missing or not a valid state file.
+            With ``strict``, if a path is missing or not a valid state file
+            (else the file is skipped with the reason).
         UndefinedError
             If no state could be used (every one skipped).
         """
@@ -214,7 +353,8 @@ class EnsembleAnalysis:
         if len(names) != len(sources):
             raise GranpercError(f"ensemble: {len(names)} names for {len(sources)} states")
         kw = dict(r=self.r, seed_fraction=self.seed_fraction, clusters=self.clusters,
-                  weight=self.weight, spanning_sample=self.spanning_sample)
+                  weight=self.weight, spanning_sample=self.spanning_sample, strict=self.strict,
+                  allow_partial=self.allow_partial)
         # one process per state: threads inside a single process, never both
         kw["threads"] = "auto" if self.jobs == 1 or len(sources) == 1 else 1
         tasks = [(i, s, dict(kw, seed=self.seed + i)) for i, s in enumerate(sources)]

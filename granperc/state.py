@@ -169,11 +169,11 @@ class State:
             pos = np.column_stack([pos, np.zeros(len(pos))])
         n = len(pos)
         radius = _as_float(radius, "radius").reshape(-1)
-        contacts = np.asarray(contacts, dtype=np.int64).reshape(-1, 2)
+        contacts = _as_int(contacts, "contacts").reshape(-1, 2)
         m = len(contacts)
-        ids = np.arange(n, dtype=np.int64) if ids is None else np.asarray(ids, dtype=np.int64)
+        ids = np.arange(n, dtype=np.int64) if ids is None else _as_int(ids, "ids")
         mass = (2.0 * radius) ** 3 if mass is None else _as_float(mass, "mass")
-        wall = np.full(n, -1, dtype=np.int64) if wall is None else np.asarray(wall, dtype=np.int64)
+        wall = np.full(n, -1, dtype=np.int64) if wall is None else _as_int(wall, "wall")
         fn = _as_float(fn, "fn").reshape(-1)
         ft = np.zeros((m, 3)) if ft is None else _as_float(ft, "ft")
         box_lo = _as_float(box_lo, "box_lo")
@@ -235,10 +235,11 @@ class State:
         pos = np.searchsorted(sorted_ids, flat)
         pos = np.clip(pos, 0, max(len(sorted_ids) - 1, 0))
         if len(flat) and (len(sorted_ids) == 0 or np.any(sorted_ids[pos] != flat)):
-            bad = flat[(len(sorted_ids) == 0) | (sorted_ids[pos] != flat)]
+            missing = (len(sorted_ids) == 0) | (sorted_ids[pos] != flat)
+            bad_rows = missing.reshape(-1, 2).any(axis=1)
             raise StateError(
-                f"contacts: {len(np.unique(bad))} contact(s) refer to particle ids that do "
-                f"not exist (first: {int(bad[0])})"
+                f"contacts: {int(np.count_nonzero(bad_rows))} contact(s) refer to particle ids that do "
+                f"not exist ({len(np.unique(flat[missing]))} distinct id(s); first: {int(flat[missing][0])})"
             )
         return order[pos].reshape(-1, 2)
 
@@ -332,6 +333,11 @@ class State:
             arr = getattr(self, name)
             if arr is not None and not np.all(np.isfinite(arr)):
                 raise StateError(f"{name}: non-finite value (NaN or inf) in contact data")
+        if m and np.any(self.fn < 0):
+            k = int(np.argmax(self.fn < 0))
+            raise StateError(
+                f"fn: normal force magnitudes must be >= 0 (contact {int(self.contacts[k, 0])}-"
+                f"{int(self.contacts[k, 1])} has {self.fn[k]:.6g}; {int(np.count_nonzero(self.fn < 0))} negative)")
         if m:
             if np.any(self.contacts[:, 0] == self.contacts[:, 1]):
                 k = int(np.argmax(self.contacts[:, 0] == self.contacts[:, 1]))
@@ -391,9 +397,22 @@ class State:
         if self.force is not None:
             arrays["force"] = self.force.astype(np.float64)
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        tmp = path + ".tmp.npz"
-        np.savez_compressed(tmp, **arrays)
-        os.replace(tmp, path)
+        remove_stale_temporaries(path)
+        # written under a name that no "*.npz" glob matches, then renamed: a reader
+        # never sees a half-written state, and a kill leaves only the temporary
+        tmp = f"{path}{TMP_INFIX}{os.getpid()}"
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.remove(tmp)
+            except OSError:
+                pass
+            raise
         return path
 
 
@@ -405,69 +424,184 @@ REQUIRED_FIELDS = (
 )
 
 
+#: Kinds of every stored field: "float" (any real number dtype), "int" (integer
+#: dtype, or floats with integral values), "bool" (bool, or integers 0/1), "str".
+FIELD_KINDS = dict(
+    format="str", format_version="int", ids="int", pos="float", radius="float", mass="float",
+    wall="int", wall_names="str", wall_axis="int", wall_side="int", contacts="int", fn="float",
+    ft="float", cpoint="float", dim="int", box_lo="float", box_hi="float", periodic="bool",
+    gravity="float", perc_axes="int", boundary_width="float", meta_json="str", dfn="float", force="float",
+)
+
+
+def _read_member(data, name, path):
+    """One archive member as an array of the kind :data:`FIELD_KINDS` gives it; StateError naming it."""
+    try:
+        arr = data[name]
+    except ValueError as exc:
+        if "allow_pickle" in str(exc):
+            raise StateError(f"{path}: field {name!r} is an object array (pickled Python objects are "
+                             "refused; store numbers)") from None
+        raise StateError(f"{path}: field {name!r} is unreadable ({_exc_line(exc)})") from None
+    except Exception as exc:  # zipfile.BadZipFile, zlib.error, EOFError, OSError: a damaged archive
+        raise StateError(f"{path}: field {name!r} is unreadable, the file is damaged "
+                         f"({type(exc).__name__}: {_exc_line(exc)})") from None
+    if not isinstance(arr, np.ndarray):
+        raise StateError(f"{path}: field {name!r} is not an array")
+    kind = FIELD_KINDS.get(name, "float")
+    try:
+        if kind == "str":
+            if arr.dtype.kind not in "US":
+                raise StateError(f"field {name!r}: expected text, stored as {arr.dtype}")
+            return arr
+        if kind == "bool":
+            if arr.dtype.kind == "b":
+                return arr
+            if arr.dtype.kind in "iu" and np.all((arr == 0) | (arr == 1)):
+                return arr.astype(bool)
+            raise StateError(f"field {name!r}: expected booleans, stored as {arr.dtype}")
+        if kind == "int":
+            return _as_int(arr, f"field {name!r}")
+        if arr.dtype.kind not in "fiu":
+            raise StateError(f"field {name!r}: expected numbers, stored as {arr.dtype}")
+        return arr.astype(np.float64)
+    except StateError as exc:
+        raise StateError(f"{path}: {exc}") from None
+
+
+def _scalar(arr, name, path):
+    if arr.shape != () and arr.size != 1:
+        raise StateError(f"{path}: field {name!r} must be a single value, got shape {arr.shape}")
+    return arr.reshape(())[()]
+
+
 def load_state(path: str | os.PathLike, validate: bool = True) -> State:
     """Read a state written by :meth:`State.save` and validate it.
+
+    Every member of the archive is read through one checked reader: a damaged
+    archive (bad CRC, truncated, not a zip), an object (pickled) array, a field
+    of the wrong kind (text where numbers belong, non-integral ids, a
+    non-integer ``format_version``) or of the wrong shape is a
+    :class:`StateError` naming the file and the field.
 
     Raises
     ------
     StateError
-        If the file is missing, not a granperc state, of an unknown format
-        version, lacks a field, or fails :meth:`State.validate`. The message
-        names the file and the problem.
+        If the file is missing, not a granperc state, damaged, of an unknown
+        format version, lacks a field, or fails :meth:`State.validate`. The
+        message names the file and the problem.
     """
     path = os.fspath(path)
     if not os.path.exists(path):
         raise StateError(f"{path}: no such file")
+    if os.path.isdir(path):
+        raise StateError(f"{path}: is a directory, not a state file")
     try:
         data = np.load(path, allow_pickle=False)
     except Exception:  # zipfile / pickle / OSError: the file is not an .npz archive
         size = os.path.getsize(path)
         raise StateError(f"{path}: not a granperc state file (not an .npz archive; {size} bytes)") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise StateError(f"{path}: not a granperc state file (a single .npy array, not an .npz archive)")
     with data:
-        if "format" not in data.files or str(data["format"]) != FORMAT_NAME:
+        files = set(data.files)
+        if "format" not in files or str(_scalar(_read_member(data, "format", path), "format", path)) != FORMAT_NAME:
             raise StateError(f"{path}: not a granperc state file (field 'format' missing or not {FORMAT_NAME!r})")
-        if "format_version" not in data.files:
+        if "format_version" not in files:
             raise StateError(f"{path}: missing field 'format_version'")
-        version = int(data["format_version"])
+        version = int(_scalar(_read_member(data, "format_version", path), "format_version", path))
         if version != FORMAT_VERSION:
             raise StateError(
                 f"{path}: unknown state format version {version} (this granperc {__version__} reads version {FORMAT_VERSION})"
             )
-        missing = [f for f in REQUIRED_FIELDS if f not in data.files]
+        missing = [f for f in REQUIRED_FIELDS if f not in files]
         if missing:
             raise StateError(f"{path}: missing field(s) {', '.join(missing)}")
-        d = {k: data[k] for k in data.files}
+        d = {k: _read_member(data, k, path) for k in data.files if k in FIELD_KINDS}
     try:
-        meta = json.loads(str(d["meta_json"]))
+        meta = json.loads(str(_scalar(d["meta_json"], "meta_json", path)))
     except json.JSONDecodeError as exc:
         raise StateError(f"{path}: field 'meta_json' is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise StateError(f"{path}: field 'meta_json' must hold a JSON object, got {type(meta).__name__}")
     try:
         names, axes, sides = d["wall_names"].reshape(-1), d["wall_axis"].reshape(-1), d["wall_side"].reshape(-1)
         if not (len(names) == len(axes) == len(sides)):
             raise StateError("wall_names, wall_axis, wall_side: lengths differ")
+
+        def rows(a, k):  # (M, k) also for an empty contact list
+            return a.reshape(-1, k) if a.size == 0 else a
+
         st = State(
-            ids=d["ids"].astype(np.int64), pos=d["pos"].astype(np.float64),
-            radius=d["radius"].astype(np.float64), mass=d["mass"].astype(np.float64),
-            wall=d["wall"].astype(np.int64),
+            ids=d["ids"], pos=d["pos"], radius=d["radius"], mass=d["mass"], wall=d["wall"],
             walls=[Wall(str(n), int(a), int(s)) for n, a, s in zip(names, axes, sides)],
-            contacts=d["contacts"].astype(np.int64).reshape(-1, 2) if d["contacts"].size == 0 else d["contacts"].astype(np.int64),
-            fn=d["fn"].astype(np.float64), ft=d["ft"].astype(np.float64).reshape(-1, 3) if d["ft"].size == 0 else d["ft"].astype(np.float64),
-            cpoint=d["cpoint"].astype(np.float64).reshape(-1, 3) if d["cpoint"].size == 0 else d["cpoint"].astype(np.float64),
-            dim=int(d["dim"]), box_lo=d["box_lo"].astype(np.float64), box_hi=d["box_hi"].astype(np.float64),
-            periodic=d["periodic"].astype(bool), gravity=d["gravity"].astype(np.float64),
+            contacts=rows(d["contacts"], 2), fn=d["fn"], ft=rows(d["ft"], 3), cpoint=rows(d["cpoint"], 3),
+            dim=int(_scalar(d["dim"], "dim", path)), box_lo=d["box_lo"], box_hi=d["box_hi"],
+            periodic=d["periodic"], gravity=d["gravity"],
             perc_axes=tuple(int(a) for a in d["perc_axes"].reshape(-1)),
-            boundary_width=float(d["boundary_width"]),
-            dfn=d["dfn"].astype(np.float64) if "dfn" in d else None,
-            force=d["force"].astype(np.float64) if "force" in d else None,
-            meta=meta,
+            boundary_width=float(_scalar(d["boundary_width"], "boundary_width", path)),
+            dfn=d.get("dfn"), force=d.get("force"), meta=meta,
         )
         if validate:
             st.validate()
     except StateError as exc:
         raise StateError(f"{path}: {exc}") from None
-    except (ValueError, TypeError) as exc:
-        raise StateError(f"{path}: malformed field ({exc})") from None
+    except (ValueError, TypeError, IndexError) as exc:
+        raise StateError(f"{path}: malformed field ({_exc_line(exc)})") from None
     return st
+
+
+def peek_state(path: str | os.PathLike) -> dict:
+    """The small fields of a state file, without reading its particle and contact arrays.
+
+    Reads only ``format``, ``format_version``, ``meta_json``, ``box_lo``,
+    ``box_hi`` and ``perc_axes`` (an ``.npz`` member is decompressed only
+    when read), so an ensemble can be checked (partial states, mixed sizes)
+    before it is analysed. O(1) in the size of the state.
+
+    Returns
+    -------
+    dict
+        ``meta`` (dict), ``box_size`` ((3,) float), ``perc_axes`` (tuple).
+
+    Raises
+    ------
+    StateError
+        As :func:`load_state`, for the fields it reads.
+    """
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise StateError(f"{path}: no such file" if not os.path.exists(path) else f"{path}: not a file")
+    try:
+        data = np.load(path, allow_pickle=False)
+    except Exception:
+        raise StateError(f"{path}: not a granperc state file (not an .npz archive; "
+                         f"{os.path.getsize(path)} bytes)") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise StateError(f"{path}: not a granperc state file (a single .npy array, not an .npz archive)")
+    with data:
+        files = set(data.files)
+        need = ("format", "format_version", "meta_json", "box_lo", "box_hi", "perc_axes")
+        missing = [f for f in need if f not in files]
+        if "format" in missing or str(_scalar(_read_member(data, "format", path), "format", path)) != FORMAT_NAME:
+            raise StateError(f"{path}: not a granperc state file (field 'format' missing or not {FORMAT_NAME!r})")
+        if missing:
+            raise StateError(f"{path}: missing field(s) {', '.join(missing)}")
+        version = int(_scalar(_read_member(data, "format_version", path), "format_version", path))
+        if version != FORMAT_VERSION:
+            raise StateError(f"{path}: unknown state format version {version} (this granperc {__version__} "
+                             f"reads version {FORMAT_VERSION})")
+        d = {k: _read_member(data, k, path) for k in need[2:]}
+    try:
+        meta = json.loads(str(_scalar(d["meta_json"], "meta_json", path)))
+    except json.JSONDecodeError as exc:
+        raise StateError(f"{path}: field 'meta_json' is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise StateError(f"{path}: field 'meta_json' must hold a JSON object")
+    if d["box_lo"].shape != (3,) or d["box_hi"].shape != (3,):
+        raise StateError(f"{path}: box_lo/box_hi: expected shape (3,)")
+    return {"meta": meta, "box_size": d["box_hi"] - d["box_lo"],
+            "perc_axes": tuple(int(a) for a in d["perc_axes"].reshape(-1))}
 
 
 def coerce_state(obj) -> State:
@@ -485,6 +619,69 @@ def _as_float(a, name):
         return np.asarray(a, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise StateError(f"{name}: cannot convert to float array ({exc})") from None
+
+
+def _as_int(a, name):
+    """int64 array of ``a``; StateError when a value is not an integer (0.5 is refused, not truncated)."""
+    try:
+        arr = np.asarray(a)
+    except (TypeError, ValueError) as exc:
+        raise StateError(f"{name}: cannot convert to an integer array ({exc})") from None
+    if arr.dtype.kind in "iu":
+        return arr.astype(np.int64)
+    if arr.size == 0:
+        return arr.astype(np.int64)
+    if arr.dtype.kind == "f":
+        if not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
+            bad = arr[~np.isfinite(arr) | (arr != np.round(arr))].reshape(-1)[0]
+            raise StateError(f"{name}: must be integers, got {bad!r}")
+        return arr.astype(np.int64)
+    if arr.dtype.kind == "O":
+        try:
+            return _as_int(np.asarray(arr.tolist(), dtype=np.float64), name)
+        except (TypeError, ValueError):
+            pass
+    raise StateError(f"{name}: must be integers, got values of type {arr.dtype}")
+
+
+def _exc_line(exc):
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+#: Infix of the temporary file a save writes before renaming it (``X.npz.tmp-PID``):
+#: it does not end in ``.npz``, so no state glob matches a half-written file.
+TMP_INFIX = ".tmp-"
+
+
+def remove_stale_temporaries(path) -> int:
+    """Remove temporaries of ``path`` (``path.tmp-PID``) whose writing process is gone; return the count.
+
+    A save killed during its write leaves such a file; :meth:`State.save`
+    calls this before writing, so a rerun cleans up after an interrupted one.
+    A temporary whose process still runs on this machine is left alone.
+    """
+    import glob
+
+    removed = 0
+    for tmp in glob.glob(glob.escape(os.fspath(path)) + TMP_INFIX + "*"):
+        try:
+            pid = int(tmp.rsplit(TMP_INFIX, 1)[1])
+        except ValueError:
+            continue
+        if pid != os.getpid():
+            try:
+                os.kill(pid, 0)
+                continue  # still running
+            except ProcessLookupError:
+                pass
+            except PermissionError:
+                continue  # someone else's live process
+        try:
+            os.remove(tmp)
+            removed += 1
+        except OSError:
+            pass
+    return removed
 
 
 def _check_shape(arr, shape, name):

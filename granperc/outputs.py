@@ -1,0 +1,155 @@
+"""Result directories and files written atomically: a reader never sees a half-written result.
+
+A command's results (CSV tables, figures, ``run.json``) are written into a
+temporary sibling directory, ``.NAME.tmp-PID``, and moved into place as a
+whole when they are complete (:class:`ResultDir`). An existing result
+directory (one that holds a ``run.json``) is replaced as a whole, with a
+one-line notice, so outputs of an earlier run with other options never stay
+beside new ones; a directory that exists, is not empty and holds no
+``run.json`` is not granperc's and is refused rather than deleted. A kill
+at any moment leaves either the old result or the new one under NAME (plus
+a temporary that the next run removes), never a mixture.
+
+:func:`atomic_write_text` does the same for one file (temporary name, then
+``os.replace``).
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import shutil
+import sys
+
+from .errors import GranpercError
+
+__all__ = ["ResultDir", "atomic_write_text", "RESULT_MARKER"]
+
+#: The file that marks a directory as a granperc result (written last).
+RESULT_MARKER = "run.json"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _remove_stale(parent: str, name: str) -> None:
+    """Remove ``.NAME.tmp-PID`` / ``.NAME.old-PID`` siblings left by killed runs."""
+    for pat in (f".{name}.tmp-*", f".{name}.old-*"):
+        for d in glob.glob(os.path.join(glob.escape(parent), pat)):
+            try:
+                pid = int(d.rsplit("-", 1)[1])
+            except ValueError:
+                continue
+            if pid == os.getpid() or not _pid_alive(pid):
+                shutil.rmtree(d, ignore_errors=True)
+
+
+class ResultDir:
+    """Context manager: write into a temporary directory, move it to ``path`` on success.
+
+    Parameters
+    ----------
+    path : str
+        The result directory.
+    prog : str, optional
+        Command name for the one-line notice on stderr when an existing
+        result is replaced (None: no notice).
+
+    Attributes
+    ----------
+    path : str
+        The final directory.
+    tmp : str
+        The directory to write into (inside the ``with`` block).
+    replaced : bool
+        True when an earlier result was replaced.
+
+    Raises
+    ------
+    GranpercError
+        On entry, if ``path`` exists and is not a directory, or is a
+        non-empty directory without ``run.json`` (not a granperc result), or
+        its parent cannot be written.
+
+    Examples
+    --------
+    >>> with ResultDir("results/L20") as rd:          # doctest: +SKIP
+    ...     df.to_csv(os.path.join(rd.tmp, "rspan.csv"))
+    """
+
+    def __init__(self, path, prog=None):
+        self.path = os.path.normpath(os.fspath(path))
+        self.prog = prog
+        self.replaced = False
+        self.tmp = None
+
+    def check(self) -> "ResultDir":
+        """Refuse an output that is a file or a foreign non-empty directory (before any work)."""
+        p = self.path
+        if os.path.exists(p) and not os.path.isdir(p):
+            raise GranpercError(f"output {p} exists and is not a directory")
+        if os.path.isdir(p) and os.listdir(p) and not os.path.isfile(os.path.join(p, RESULT_MARKER)):
+            raise GranpercError(f"output {p} is a non-empty directory that holds no granperc result "
+                                f"(no {RESULT_MARKER}); choose a new or empty directory")
+        return self
+
+    def __enter__(self):
+        self.check()
+        parent, name = os.path.split(os.path.abspath(self.path))
+        try:
+            os.makedirs(parent, exist_ok=True)
+        except OSError as exc:
+            raise GranpercError(f"cannot create output directory {parent}: {exc.strerror}") from None
+        _remove_stale(parent, name)
+        self.tmp = os.path.join(parent, f".{name}.tmp-{os.getpid()}")
+        shutil.rmtree(self.tmp, ignore_errors=True)
+        try:
+            os.makedirs(self.tmp)
+        except OSError as exc:
+            raise GranpercError(f"cannot write output directory {self.path}: {exc.strerror}") from None
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            return False
+        parent, name = os.path.split(os.path.abspath(self.path))
+        final = os.path.join(parent, name)
+        old = None
+        if os.path.isdir(final):
+            old = os.path.join(parent, f".{name}.old-{os.getpid()}")
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(final, old)
+            self.replaced = True
+        os.replace(self.tmp, final)
+        if old:
+            shutil.rmtree(old, ignore_errors=True)
+            if self.prog:
+                sys.stderr.write(f"{self.prog}: note: replaced the earlier result in {self.path}\n")
+        return False
+
+
+def atomic_write_text(path, text: str) -> str:
+    """Write ``text`` to ``path`` through a temporary file and ``os.replace``; return ``path``."""
+    path = os.fspath(path)
+    tmp = f"{path}.tmp-{os.getpid()}"
+    try:
+        with open(tmp, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.remove(tmp)
+        except OSError:
+            pass
+        raise
+    return path
