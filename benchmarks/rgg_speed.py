@@ -445,12 +445,24 @@ def render(res):
           "in the profile above; it would change the order of the contacts (not the graph, nor r_span, whose "
           "value does not depend on the order), so it is not used.",
           f"- The analysis alone (`Percolation().compute`) takes {fmt(goal['rspan_ms'])} ms at L = {goal['L']:g} "
-          f"({fmt(goal['rspan_ms'] / GOAL_MS * 100)} % of the {GOAL_MS:g} ms budget), leaving "
-          f"{fmt(GOAL_MS - goal['rspan_ms'])} ms for the generation, which takes {fmt(goal['gen_ms'])} ms, "
-          f"of which cKDTree build + query_pairs alone {fmt(goal['tree_pairs_ms'])} ms "
-          f"({fmt(goal['tree_pairs_cpu_ms'])} ms CPU; the cell list: {fmt(goal['cell_list_ms'])} ms, "
-          f"{fmt(goal['cell_list_cpu_ms'])} ms CPU). Its parts are in the "
-          "profile above (granperc/graph.py, granperc/kernels.py, granperc/percolation.py; not changed here).", ""]
+          f"({goal['rspan_ms'] / GOAL_MS * 100:.0f} % of the {GOAL_MS:g} ms budget); "
+          + (f"that leaves {fmt(GOAL_MS - goal['rspan_ms'])} ms" if goal['rspan_ms'] < GOAL_MS
+             else "so the budget is spent before any generation")
+          + f" for a generation that takes {fmt(goal['gen_ms'])} ms, of which cKDTree build + query_pairs "
+          f"alone {fmt(goal['tree_pairs_ms'])} ms ({fmt(goal['tree_pairs_cpu_ms'])} ms CPU; the cell list: "
+          f"{fmt(goal['cell_list_ms'])} ms, {fmt(goal['cell_list_cpu_ms'])} ms CPU). The analysis' parts are in "
+          "the profile above (granperc/graph.py, granperc/kernels.py, granperc/percolation.py; not changed here): "
+          "most of it is the two early-stopped widest-path searches, then building the directed contacts and "
+          "the slot layout.", ""]
+    prev = res.get("previous_c")
+    if prev:
+        L += [f"- For scale: `benchmarks/analysis.py` part (c) ([benchmarks.md](benchmarks.md)) measured r_span at "
+              f"L = 160 as {prev['rspan_ms']:.0f} ms ({prev['rspan_cpu_ms']:.0f} ms CPU) on {prev['cpu']} "
+              f"({prev['date']}, load {prev['load']}), with a generation of about 150 ms. This run is on "
+              f"{m['cpu']}, with the load given above. If the new/old ratio measured here ({goal['ratio']:.3f}) "
+              f"holds there, the generation would take about {150 * goal['ratio']:.0f} ms there and generation + "
+              f"r_span about {150 * goal['ratio'] + prev['rspan_ms']:.0f} ms: an estimate, not a measurement; "
+              "either way r_span alone is at the 30 ms budget.", ""]
     return "\n".join(L) + "\n"
 
 
@@ -522,6 +534,15 @@ def main(argv=None):
     res["goal"]["tree_pairs_cpu_ms"] = prof["cKDTree build"][1] + prof["query_pairs (ndarray)"][1]
     cl = prof.get("alternative: compiled cell list, pairs sorted by (i, j)")
     res["goal"]["cell_list_ms"], res["goal"]["cell_list_cpu_ms"] = cl if cl else (None, None)
+    try:
+        with open(os.path.join(RESULTS, "analysis.json")) as f:
+            a = json.load(f)
+        c = [x for x in a.get("c", []) if x.get("L") == 160][0]
+        res["previous_c"] = dict(rspan_ms=1e3 * c["t_rspan_median"], rspan_cpu_ms=1e3 * c["cpu_rspan_median"],
+                                 cpu=a["machine"]["cpu"], date=a["machine"]["date"],
+                                 load=tuple(round(v, 2) for v in a["machine"]["loadavg_start"]))
+    except (OSError, KeyError, IndexError, ValueError):
+        pass
     if q:
         out_dir = os.path.join(CACHE, "quick")
         os.makedirs(out_dir, exist_ok=True)
