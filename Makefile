@@ -4,16 +4,16 @@ OUT ?= demo_out
 
 .PHONY: install demo test test-slow bench speed-accuracy speed-accuracy-run
 
-install:            ## install YADE, the dependencies and granperc (needs root)
+install:            ## install YADE, the dependencies and granperc (needs root; quick when all is there)
 	bash install.sh
 
-demo:               ## run a small scene with YADE, then analyse its states, ending in figures
+demo: install       ## install what is missing, run a small scene with YADE, analyse its states, end in figures
 	bash scripts/demo.sh $(OUT)
 
-test:               ## the default test suite (real YADE runs included; about 6 minutes on 2 cores)
+test: install       ## install what is missing, then the default test suite (real YADE runs; about 7 minutes on 2 cores)
 	$(PY) -m pytest -q
 
-test-slow:          ## the long runs too (paper-scale checks, large benchmarks)
+test-slow: install  ## the long runs too (paper-scale checks, large benchmarks)
 	$(PY) -m pytest -q -m "slow or not slow"
 
 bench:              ## the analysis benchmarks, written to docs/benchmarks.md

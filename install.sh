@@ -19,6 +19,14 @@ if [ -n "$missing" ]; then
   $SUDO apt-get update -q
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends $missing
 fi
+# granperc itself: skipped when this checkout is already the one installed (editable) and the
+# console script exists, so `make demo` / `make test` can call this script every time
+here="$(pwd -P)"
+installed="$(cd / && /usr/bin/python3 -c 'import granperc, yadescripts, os; print(os.path.dirname(os.path.dirname(os.path.realpath(granperc.__file__))))' 2>/dev/null || true)"
+if [ "$installed" = "$here" ] && command -v granperc >/dev/null; then
+  echo "install.sh: everything is installed (YADE, dependencies, granperc from $here)"
+  exit 0
+fi
 echo "install.sh: installing granperc (editable) into /usr/bin/python3"
 $SUDO /usr/bin/python3 -m pip install -q --break-system-packages --no-deps \
       --no-build-isolation --root-user-action=ignore -e .

@@ -257,15 +257,25 @@ def load_records(path=None):
     if not os.path.exists(path):
         return []
     out = {}
+    torn = []
     with open(path) as f:
-        for line in f:
+        for k, line in enumerate(f, 1):
             line = line.strip()
-            if line:
+            if not line:
+                continue
+            try:
                 r = json.loads(line)   # one record per (scene, point, seed, sample, parameters): the last wins
                 key = (r["scene"], r["point"], r["seed"], r.get("sample", 0), r["status"] == "ok",
                        json.dumps(r.get("params"), sort_keys=True))
-                out.pop(key, None)
-                out[key] = r
+            except (json.JSONDecodeError, KeyError, TypeError):
+                torn.append(k)  # a line cut by a kill during its write, or not a record
+                continue
+            out.pop(key, None)
+            out[key] = r
+    if torn:
+        sys.stderr.write(f"speed_accuracy: warning: {path}: skipped {len(torn)} unreadable line(s) "
+                         f"(line {', '.join(map(str, torn[:5]))}{', ...' if len(torn) > 5 else ''}: a torn write "
+                         "or not a record); the rest is used\n")
     return list(out.values())
 
 
@@ -274,7 +284,15 @@ def append_records(recs, path=None):
     state whose grains all rattle) is stored as null."""
     path = path or RUNS
     os.makedirs(os.path.dirname(path), exist_ok=True)
+    # a torn last line (a kill during a write) must not swallow the next record
+    torn_tail = False
+    if os.path.exists(path) and os.path.getsize(path):
+        with open(path, "rb") as f:
+            f.seek(-1, os.SEEK_END)
+            torn_tail = f.read(1) != b"\n"
     with open(path, "a") as f:
+        if torn_tail:
+            f.write("\n")
         for r in recs:
             f.write(json.dumps(_finite(r), sort_keys=True, allow_nan=False, default=_json_default) + "\n")
 

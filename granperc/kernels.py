@@ -1,4 +1,4 @@
-"""Compiled hot loops (numba ``@njit(cache=True)``) on the CSR triplet graph.
+"""Compiled hot loops (numba ``@njit(cache=CACHE)``) on the CSR triplet graph.
 
 All kernels take the graph as CSR arrays: ``indptr`` (V+1,), ``indices``
 (E,) (edge targets, grouped by source) and either float weights (exact
@@ -27,11 +27,56 @@ from ``np.searchsorted(r, w + R_TOL, "right")``.
 
 from __future__ import annotations
 
+import os
+import sys
+
 import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+def _writable_dir(path):
+    """True when ``path`` is (or can be made) a directory this process may write."""
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(path, os.W_OK | os.X_OK)
+
+
+def cache_possible() -> bool:
+    """Whether numba can cache the compiled kernels for this process.
+
+    numba writes its cache next to this file (``__pycache__``), else under
+    ``NUMBA_CACHE_DIR``, else in the user's cache directory
+    (``~/.cache/numba``); a non-root user of a system-wide install with an
+    unwritable HOME has none of them, and ``@njit(cache=CACHE)`` would then
+    fail at import. O(1).
+    """
+    here = os.path.dirname(os.path.abspath(__file__))
+    if _writable_dir(os.path.join(here, "__pycache__")):
+        return True
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    if env:
+        return _writable_dir(env)
+    try:
+        from numba.misc.appdirs import AppDirs
+
+        user_cache = AppDirs(appname="numba", appauthor=False).user_cache_dir
+    except Exception:  # pragma: no cover - numba's layout changed
+        user_cache = os.path.join(os.path.expanduser("~"), ".cache", "numba")
+    return _writable_dir(user_cache)
+
+
+#: Cache the compiled kernels on disk (False, with one warning, where no cache
+#: directory is writable: the kernels are then compiled in every process).
+CACHE = cache_possible()
+if not CACHE:
+    sys.stderr.write("granperc: warning: no writable numba cache directory (the package directory, "
+                     "NUMBA_CACHE_DIR and ~/.cache/numba are not writable): compiling the kernels without a "
+                     "cache, about 10-20 s per process; set NUMBA_CACHE_DIR to a writable directory to keep them\n")
+
+
+@njit(cache=CACHE)
 def heap_push(hv, hn, size, val, node, arity):
     """Insert (val, node) into the ``arity``-ary max-heap ``hv[:size], hn[:size]``; return the new size.
 
@@ -52,7 +97,7 @@ def heap_push(hv, hn, size, val, node, arity):
     return size + 1
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def heap_pop(hv, hn, size, arity):
     """Remove the root of the ``arity``-ary max-heap ``hv[:size], hn[:size]`` (size >= 1).
 
@@ -93,7 +138,7 @@ def heap_pop(hv, hn, size, arity):
     return val, node, size
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def widest_search(indptr, indices, weight, is_source, is_target):
     """Multi-source widest-path (max-min) search, stopped at the first target.
 
@@ -138,7 +183,7 @@ def widest_search(indptr, indices, weight, is_source, is_target):
     return best, -np.inf
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def widest_from(indptr, indices, weight, is_source):
     """Bottleneck value from a set of sources to every vertex.
 
@@ -150,7 +195,7 @@ def widest_from(indptr, indices, weight, is_source):
                          np.zeros(len(indptr) - 1, dtype=np.bool_))[0]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=CACHE, nogil=True)
 def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
                   src, dst, branch, pos, is_grain, force, n_theta):
     """Clusters of every seed at every grid level, with their statistics.
@@ -363,7 +408,7 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
     return sizes, acc, pcl
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def wall_angles(indptr, indices, ekey, kmin, seeds, src, dst, branch, pos, up):
     """Mean-angle sums of the clusters of wall seeds at one level.
 
@@ -425,7 +470,7 @@ def wall_angles(indptr, indices, ekey, kmin, seeds, src, dst, branch, pos, up):
     return out_sum, out_cnt
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def triplet_csr(src, dst, unit, is_wall, n_particles):
     """Triplet edges of the directed contacts as CSR arrays, in compiled passes.
 
@@ -501,7 +546,7 @@ def triplet_csr(src, dst, unit, is_wall, n_particles):
     return indptr, ind, wt
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def widest_to_target(indptr, indices, weight, is_source, is_target):
     """Best bottleneck value of a path from any source to any target.
 
@@ -515,7 +560,7 @@ def widest_to_target(indptr, indices, weight, is_source, is_target):
     return widest_search(indptr, indices, weight, is_source, is_target)[1]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def tail_groups(src, unit, n_particles):
     """Directed contacts grouped by tail particle, with their unit vectors.
 
@@ -545,7 +590,7 @@ def tail_groups(src, unit, n_particles):
     return start, out, uout
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def directed_contacts(pair, pos, box_size, periodic, dim):
     """Directed-contact arrays of C contacts in one pass.
 
@@ -585,7 +630,7 @@ def directed_contacts(pair, pos, box_size, periodic, dim):
     return src, dst, unit, branch
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def slot_layout(src, dst, unit, pos, dim, n_particles):
     """Cache-friendly layout of the directed contacts for on-the-fly triplet searches.
 
@@ -666,7 +711,7 @@ def slot_layout(src, dst, unit, pos, dim, n_particles):
     return rank, start, out, slot_of, shead, srev, uout, n_cand
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def widest_span_slots(start, out, shead, srev, uout, wall_rank, n_cand, is_source, is_target):
     """Best source-to-target bottleneck on the slot layout, triplet edges on the fly.
 

@@ -417,7 +417,11 @@ def read_lammps(
         else:
             walls.append(w)
             type_to_wall[t] = len(walls) - 1
+    present = set(np.unique(types).astype(int).tolist())
     for t, k in type_to_wall.items():
+        if t not in present:
+            raise StateError(f"{a_path}: wall_types names atom type {t}, but no atom has that type "
+                             f"(types present: {', '.join(str(v) for v in sorted(present))})")
         wall[types == t] = k
 
     # ---- percolation axes
@@ -465,8 +469,9 @@ def read_lammps(
     if not np.all(known):
         bad = contacts[~known]
         row = int(np.flatnonzero(~known.all(axis=1))[0])
-        raise StateError(f"{c_path}: {len(np.unique(bad))} contact(s) name atom ids missing from the atom dump "
-                         f"{a_path} (first: id {int(bad[0])} in contact row {row + 1})")
+        raise StateError(f"{c_path}: {int(np.count_nonzero(~known.all(axis=1)))} contact(s) name atom ids "
+                         f"missing from the atom dump {a_path} ({len(np.unique(bad))} distinct id(s); first: "
+                         f"id {int(bad[0])} in contact row {row + 1})")
 
     dropped = 0
     if drop_inactive and len(contacts):
@@ -496,11 +501,17 @@ def read_lammps(
     }
     full_meta = {"source": "lammps", "lammps": info}
     full_meta.update(meta or {})
-    return State.from_arrays(
-        pos, radius, contacts, fn, dim=dim, box_lo=lo, box_hi=hi, periodic=periodic,
-        perc_axes=perc, ids=ids, mass=mass, wall=wall, walls=walls, ft=ft, cpoint=cpoint,
-        gravity=gravity, boundary_width=boundary_width, dfn=dfn, meta=full_meta,
-    )
+    try:
+        return State.from_arrays(
+            pos, radius, contacts, fn, dim=dim, box_lo=lo, box_hi=hi, periodic=periodic,
+            perc_axes=perc, ids=ids, mass=mass, wall=wall, walls=walls, ft=ft, cpoint=cpoint,
+            gravity=gravity, boundary_width=boundary_width, dfn=dfn, meta=full_meta,
+        )
+    except StateError as exc:  # name the dump the offending field came from
+        msg = str(exc)
+        field_name = msg.split(":", 1)[0].split()[0]
+        where = c_path if field_name in ("contacts", "fn", "ft", "cpoint", "dfn", "coincident") else a_path
+        raise StateError(f"{where}: {msg}") from None
 
 
 # ------------------------------------------------------------------ writer
