@@ -43,13 +43,12 @@ Units: d_p = m_p = g = 1; stress in m_p g/d_p^2. Exit status 0 on success;
 (instability, lost grains, not filled or settled by tMax).
 """
 import math
-import os
 import sys
 
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import inertial, progress, scene, stop
+from yadescripts import inertial, naming, packing, progress, scene, stop
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import contact_params, read_params
@@ -86,6 +85,10 @@ t, P = read_params(SCENE, DEFAULTS, checks=silo_checks(3, (
     ("strainEvery", lambda v: v > 0, "must be > 0"),
     ("strainEnd", lambda v, p: v >= p["strainSteady"], "must be >= strainSteady"),
 ), fraction="volume"))
+packing.check_packable(SCENE, (t.length, t.width, t.height), packing.POURED_FRACTION[3], 3, t.dMin, t.dMax,
+                       dict(width=t.width, length=t.length, height=t.height))
+OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{t.seed}",
+                    shown=("width", "length", "height", "seed"), writes=("-[0-9]*",))
 cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 
@@ -98,8 +101,6 @@ O.dt = cp.dt(t.dtDiv)
 O.engines = engines(
     [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
     gravity=geom.gravity())
-os.makedirs(t.outdir, exist_ok=True)
-tag = f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{int(t.seed)}"
 STATES = stop.StrainSchedule(t.strainSteady, t.strainEvery, t.strainEnd)  # states in steady state
 S = dict(prof=[], surf0=None, t0=None, x0=None)
 INERTIAL = inertial.Monitor(SCENE)  # one "not quasistatic" warning per stage
@@ -143,7 +144,7 @@ def shear_stage():
     if fill.settled(tm, ke, m):
         S["surf0"], S["t0"] = surf, tm
         S["x0"] = float(O.bodies[MOVING.clump].state.pos[0])
-        checkpoint(os.path.join(t.outdir, tag + "-settled.checkpoint.yade.gz"))
+        checkpoint(OUT.path("-settled.checkpoint.yade.gz"))
         MOVING.drive(vel=(t.Vw, 0.0, 0.0))
         fill.phase = "shear"
         print(f"[{SCENE}] settled: {len(fill.rain.grains)} grains, free surface {surf - geom.floor:.3f} at t = {tm:.4g}; "
@@ -151,7 +152,7 @@ def shear_stage():
         sys.stdout.flush()
     elif fill.phase == "shear" and STATES.due(strain):
         z, pr = fill.profile(STILL, surf)
-        base = os.path.join(t.outdir, f"{tag}-{STATES.k:03d}")
+        base = OUT.path(f"-{STATES.k:03d}")
         np.savetxt(base + "-profile.csv", np.column_stack([z, pr]), delimiter=",", header=HEADER, comments="")
         vm = tuple(O.bodies[MOVING.clump].state.vel)
         vs = tuple(O.bodies[STILL.clump].state.vel)
@@ -170,11 +171,11 @@ def shear_stage():
 
 
 WALL = scene.run(LIMIT)
-checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+checkpoint(OUT.path(".checkpoint.yade.gz"))
 nb = min(len(z) for z, _ in S["prof"])
 zmean = S["prof"][0][0][:nb]
 pmean = np.mean([pr[:nb] for _, pr in S["prof"]], axis=0)
-np.savetxt(os.path.join(t.outdir, tag + "-profile-mean.csv"), np.column_stack([zmean, pmean]), delimiter=",",
+np.savetxt(OUT.path("-profile-mean.csv"), np.column_stack([zmean, pmean]), delimiter=",",
            header=HEADER, comments="")
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(fill.rain.grains)}, "
       f"fill height settled {S['surf0'] - geom.floor:.3f} -> sheared {STATES.states[-1][2]:.3f}; "

@@ -47,13 +47,12 @@ Exit status 0 on success; 2 for bad parameters or impossible geometry; 3 when
 the run fails (instability, lost particles, no convergence by tMax).
 """
 import math
-import os
 import sys
 
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, inertial, packing, progress, scene, stop, walls
+from yadescripts import guard, inertial, naming, packing, progress, scene, stop, walls
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
@@ -98,9 +97,14 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
     *RUN_CHECKS_2D,
 ))
+packing.check_packable(SCENE, (t.L, t.L), t.phiEst, 2, t.dMin, t.dMax, dict(L=t.L, phiEst=t.phiEst))
+SNAP_SUFFIXES = {(kind, thr): f"-{'ke' if kind == 'all' else 'keb'}{thr:g}"
+                 for thr in stop.parse_thresholds(t.keSnapshots) for kind in ("all", "bearing")}
+OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"),
+                    writes=("",) + (("-partial",) if t.maxSteps else ()) + tuple(SNAP_SUFFIXES.values()))
 cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
-rng = np.random.default_rng(int(t.seed))
+rng = np.random.default_rng(t.seed)
 
 # ------------------------------------------------------------------ geometry
 n = packing.n_for_fraction((t.L, t.L), t.phiEst, 2, t.dMin, t.dMax)
@@ -119,14 +123,12 @@ grd = guard.Guard(grains, (-2, -2, -1), (L0 + 2, L0 + 2, 1), max_overlap=t.maxOv
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines(
     [PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")])
-os.makedirs(t.outdir, exist_ok=True)
-tag = f"{SCENE}-L{t.L:g}-seed{int(t.seed)}"
-STATE = os.path.join(t.outdir, tag + ".npz")
+STATE = OUT.state()              # the final state; every file of the run is OUTDIR/TAG... (yadescripts.naming)
 nextReport = [0.0]
 result = {}
 RATE = inertial.StrainRate(t.reportDt)   # wall stress and |d ln(gap)/dt|, gap = sqrt(box area), smoothed over reportDt
 INERTIAL = inertial.Monitor(SCENE)      # one "not quasistatic" warning per stage
-SNAP = {(kind, thr): None for thr in stop.parse_thresholds(t.keSnapshots) for kind in ("all", "bearing")}
+SNAP = {key: None for key in SNAP_SUFFIXES}
 
 print(f"[{SCENE}] N = {n} grains, L0 = {L0:.2f}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g}), "
       f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}")
@@ -151,7 +153,8 @@ def save(path, stresses, info):
         print(f"[{SCENE}] WARNING: the contact network carries {100 * ratio:.0f}% of the wall stress "
               f"(Love-Weber pressure {cs.pressure:.4g}, sigma {t.sigma:g}): the walls are jammed at a corner "
               f"by grains wedged between two walls; this state is not a packing at sigma ({path})")
-    st.save(path)
+    if naming.may_write(SCENE, path, P):   # a state of other parameters there is refused (exit 2)
+        st.save(path)
     return side, st
 
 
@@ -163,7 +166,7 @@ def stage():
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
-    if LIMIT.partial_state(os.path.join(t.outdir, tag + "-partial.npz"), P, ke, perc_axes=(0, 1), dim=2):
+    if LIMIT.partial_state(OUT.state("-partial"), P, ke, perc_axes=(0, 1), dim=2):
         return
     stresses = [ctl.stress(w) for w in W]
     p_wall = float(np.mean(stresses))
@@ -180,7 +183,7 @@ def stage():
         info = dict(ke_per_grain=ke, ke_bearing=keb, ke_rattler_fraction=rat_frac, n_bearing=nb)
         for (kind, thr), done in SNAP.items():
             if done is None and (ke if kind == "all" else keb) < thr:
-                path = os.path.join(t.outdir, f"{tag}-{'ke' if kind == 'all' else 'keb'}{thr:g}.npz")
+                path = OUT.state(SNAP_SUFFIXES[(kind, thr)])
                 save(path, stresses, dict(info, snapshot=dict(criterion=kind, threshold=thr)))
                 SNAP[(kind, thr)] = path
                 print(f"[{SCENE}] snapshot at KE({kind}) < {thr:g}: t = {tm:.5g}, KE/grain = {ke:.3g}, "
@@ -209,7 +212,7 @@ def stage():
 
 
 scene.run(LIMIT)
-checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+checkpoint(OUT.path(".checkpoint.yade.gz"))
 phi = float(np.sum(np.pi * diam ** 2 / 4) / (result["side"][0] * result["side"][1]))
 print(f"[{SCENE}] done: final state at t = {result['t']:.5g} (run ended at t = {O.time:.5g}, step {O.iter}), KE/grain = {result['ke']:.3g}, "
       f"wall stresses = {[round(s, 4) for s in result['stresses']]}, box = {result['side'][0]:.3f} x "

@@ -27,13 +27,12 @@ Seed ensemble::
 
 Units d_p = m_p = g = 1. Exit 0 on success; 2 bad parameters/geometry; 3 run failure.
 """
-import os
 import sys
 
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, inertial, packing, progress, scene, stop, walls
+from yadescripts import guard, inertial, naming, packing, progress, scene, stop, walls
 from yadescripts.controllers import point_force
 from yadescripts.export import checkpoint, export_state, normal_forces
 from yadescripts.model import FAST_DEFAULTS, engines
@@ -69,9 +68,12 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v: v > 0, "must be > 0"),
     *RUN_CHECKS_2D,
 ))
+packing.check_packable(SCENE, (t.W2, t.H), t.phiEst, 2, t.dMin, t.dMax, dict(W2=t.W2, H=t.H, phiEst=t.phiEst))
+OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.W2:g}-H{t.H:g}-seed{t.seed}", shown=("W2", "H", "seed"),
+                    writes=("-before", "") + (("-partial",) if t.maxSteps else ()))
 cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
-rng = np.random.default_rng(int(t.seed))
+rng = np.random.default_rng(t.seed)
 
 # ------------------------------------------------------------------ geometry
 n = packing.n_for_fraction((t.W2, t.H), t.phiEst, 2, t.dMin, t.dMax)
@@ -87,8 +89,6 @@ GRAV = (0.0, -1.0, 0.0)
 
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines([PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")], gravity=GRAV)
-os.makedirs(t.outdir, exist_ok=True)
-tag = f"{SCENE}-W{t.W2:g}-H{t.H:g}-seed{int(t.seed)}"
 S = dict(stage="settle", t0=0.0, next_report=0.0, before=None, target=None)
 INERTIAL = inertial.Monitor(SCENE)  # one "not quasistatic" warning per stage (the point-force stage)
 print(f"[{SCENE}] N = {n} grains, 2W = {t.W2:g}, fill from height {H0:.1f}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g})")
@@ -117,7 +117,7 @@ def stage():
     if not grd.check(ke):
         return
     if LIMIT.reached():
-        LIMIT.partial_state(os.path.join(t.outdir, tag + "-partial.npz"), P, ke, perc_axes=(1,), dim=2,
+        LIMIT.partial_state(OUT.state("-partial"), P, ke, perc_axes=(1,), dim=2,
                             gravity=GRAV, box_hi=(None, free_surface(), None))
         return
     if tm >= S["next_report"]:
@@ -131,7 +131,7 @@ def stage():
     static = ke < t.keStop and tm - S["t0"] >= t.tSettleMin
     if static and S["stage"] == "settle":
         top = free_surface()
-        export_state(os.path.join(t.outdir, tag + "-before.npz"), SCENE, P, perc_axes=(1,), dim=2,
+        export_state(OUT.state("-before"), SCENE, P, perc_axes=(1,), dim=2,
                      gravity=GRAV, box_hi=(None, top, None),
                      extra_meta=dict(stage="before", ke_per_grain=ke, free_surface=top, n_grains=n))
         S["before"] = normal_forces()
@@ -142,7 +142,7 @@ def stage():
               f"on grain {S['target']} at {tuple(round(x, 3) for x in O.bodies[S['target']].state.pos)}")
         sys.stdout.flush()
     elif static and S["stage"] == "force":
-        path = os.path.join(t.outdir, tag + ".npz")
+        path = OUT.state()
         st = export_state(path, SCENE, P, perc_axes=(1,), dim=2, gravity=GRAV, dfn=S["before"],
                           box_hi=(None, S["top"], None),
                           extra_meta=dict(stage="after", ke_per_grain=ke, free_surface=S["top"],
@@ -156,7 +156,7 @@ def stage():
 
 
 scene.run(LIMIT)
-checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+checkpoint(OUT.path(".checkpoint.yade.gz"))
 d = S["dfn"]
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, contacts = {len(d)}, "
       f"Delta F_n > 0 on {int(np.sum(d > 1e-9))}, max Delta F_n = {d.max():.4g}, sum over bottom wall "

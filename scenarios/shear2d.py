@@ -31,13 +31,12 @@ Seed ensemble::
 Units d_p = m_p = g = 1. Exit 0 on success; 2 bad parameters/geometry; 3 run failure.
 """
 import math
-import os
 import sys
 
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, inertial, progress, scene, stop
+from yadescripts import guard, inertial, naming, packing, progress, scene, stop
 from yadescripts.channel import build_channel
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
@@ -82,9 +81,13 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v: v > 0, "must be > 0"),
     *RUN_CHECKS_2D,
 ))
+packing.check_packable(SCENE, (t.L, t.aspect * t.L), t.phiEst, 2, t.dMin, t.dMax,
+                       dict(L=t.L, aspect=t.aspect, phiEst=t.phiEst))
+OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"),
+                    writes=("-strain*",) + (("-partial",) if t.maxSteps else ()))
 cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
-rng = np.random.default_rng(int(t.seed))
+rng = np.random.default_rng(t.seed)
 
 # ------------------------------------------------------------------ geometry
 ch = build_channel(SCENE, cp, t, rng)  # periodic cell, dilute grains, walls y-/y+, guard
@@ -93,8 +96,6 @@ ctl = StressControl(W, W, 2, periods=(Lx, None, None), vel={"y-": (-t.Vw, 0, 0),
 
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines([PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")])
-os.makedirs(t.outdir, exist_ok=True)
-tag = f"{SCENE}-L{Lx:g}-seed{int(t.seed)}"
 nS = int(t.nStates)
 targets = [t.strainEnd] if nS == 1 else list(t.strainSteady + (t.strainEnd - t.strainSteady) * (np.arange(1, nS + 1) / nS))
 S = dict(strain=0.0, last=0.0, next_report=0.0, saved=[], friction=stop.SteadyState(window=5, rtol=0.1))
@@ -115,7 +116,7 @@ def stage():
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
-    if LIMIT.partial_state(os.path.join(t.outdir, tag + "-partial.npz"), P, ke,
+    if LIMIT.partial_state(OUT.state("-partial"), P, ke,
                            perc_axes=(1,), dim=2, periodic=(True, False, False)):
         return
     stresses = [ctl.stress(w) for w in W]
@@ -135,7 +136,7 @@ def stage():
                         overlap=grd.largest_overlap, strain=S["strain"], sa=sa)
     k = len(S["saved"])
     if k < len(targets) and S["strain"] >= targets[k] and tm >= t.tRamp:
-        path = os.path.join(t.outdir, f"{tag}-strain{S['strain']:.3f}.npz")
+        path = OUT.state(f"-strain{S['strain']:.3f}")
         wv = [float(O.bodies[w.clump].state.vel[0]) for w in W]
         export_state(path, SCENE, P, perc_axes=(1,), dim=2, periodic=(True, False, False),
                      extra_meta=dict(strain=S["strain"], gap=gap, wall_vel_x=wv, wall_stress=stresses,
@@ -153,7 +154,7 @@ def stage():
 
 
 scene.run(LIMIT)
-checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+checkpoint(OUT.path(".checkpoint.yade.gz"))
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, strain = {S['strain']:.4f}, "
       f"{len(S['saved'])} states in {t.outdir}")
 sys.stdout.flush()

@@ -46,14 +46,13 @@ impossible geometry; 3 when the run fails (instability, lost grains,
 compression not finished by tMax).
 """
 import math
-import os
 import sys
 
 import numpy as np
 from yade import O, PyRunner
 
 from granperc.errors import GranpercError
-from yadescripts import guard, inertial, packing, progress, scene, stop, walls
+from yadescripts import guard, inertial, naming, packing, progress, scene, stop, walls
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import contact_params, read_params
@@ -101,14 +100,18 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
 ))
 if t.Vw <= 0 and t.strainEnd > 0:
     guard.die(f"{SCENE}: parameter Vw = {t.Vw!r} is invalid: a strain of {t.strainEnd:g} needs Vw > 0")
-cp = contact_params(SCENE, P)
-LIMIT = scene.StepLimit(SCENE, t.maxSteps)
-rng = np.random.default_rng(int(t.seed))
-
-# ------------------------------------------------------------------ geometry
 ROW = math.sqrt(3.0) / 2.0
 Lx = float(t.Lx)
 Lz = 2 * ROW * max(1, int(round(t.Lz / (2 * ROW))))   # even number of lattice rows
+packing.check_packable(SCENE, (Lx, t.Ly, Lz), t.phi, 3, t.dMin, t.dMax, dict(Lx=t.Lx, Ly=t.Ly, Lz=t.Lz, phi=t.phi))
+# Lz is shown rounded to whole lattice rows: not exactly, so an Lz off its default is in the hash
+OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-{Lx:g}x{t.Ly:g}x{Lz:.3g}-seed{t.seed}", shown=("Lx", "Ly", "seed"),
+                    writes=("-[0-9]*",))
+cp = contact_params(SCENE, P)
+LIMIT = scene.StepLimit(SCENE, t.maxSteps)
+rng = np.random.default_rng(t.seed)
+
+# ------------------------------------------------------------------ geometry
 vmean = packing.mean_volume(t.dMin, t.dMax)
 n = packing.n_for_fraction((Lx, t.Ly, Lz), t.phi, 3, t.dMin, t.dMax)
 diam = packing.diameters(n, rng, t.dMin, t.dMax)
@@ -138,8 +141,6 @@ grd = guard.Guard(grains, (-math.inf, 0.0, -math.inf), (math.inf, cellY, math.in
 O.dt = cp.dt(t.dtDiv)
 PERIOD = max(1, int(round(t.checkDt / O.dt)))
 O.engines = engines([PyRunner(command="stage()", iterPeriod=PERIOD, label="stageRunner")])
-os.makedirs(t.outdir, exist_ok=True)
-tag = f"{SCENE}-{Lx:g}x{t.Ly:g}x{Lz:.3g}-seed{int(t.seed)}"
 phase = ["compress"]
 STATES = stop.StrainSchedule(t.strainSteady, t.strainEvery, t.strainEnd)  # states in steady state
 S = dict(t0=None, x0=None, nextReport=0.0, samples=[])
@@ -210,7 +211,7 @@ def stage_work():
         print(f"[{SCENE}] compressed: gap {h:.5f} (target {hTarget:.5f}), phi = {vol / (AREA * h):.5f} "
               f"at t = {tm:.4g}; shearing at Vw = +-{t.Vw:g}")
         sys.stdout.flush()
-        checkpoint(os.path.join(t.outdir, tag + "-compressed.checkpoint.yade.gz"))
+        checkpoint(OUT.path("-compressed.checkpoint.yade.gz"))
     if phase[0] == "shear":
         disp = float(O.bodies[top.clump].state.pos[0] - O.bodies[bot.clump].state.pos[0]) - S["x0"]
         strain = disp / S["h"]
@@ -233,7 +234,7 @@ def stage_work():
     if phase[0] == "shear" and STATES.due(strain):
         vt = tuple(O.bodies[top.clump].state.vel)
         vb = tuple(O.bodies[bot.clump].state.vel)
-        path = os.path.join(t.outdir, f"{tag}-{STATES.k:03d}.npz")
+        path = OUT.state(f"-{STATES.k:03d}")
         export_state(path, SCENE, P, perc_axes=(1,), dim=3, periodic=(True, False, True),
                      extra_meta=dict(max_overlap=grd.largest_overlap, strain=strain, gammadot=gd, wall_velocity=t.Vw,
                                      top_wall_velocity=vt, bottom_wall_velocity=vb,
@@ -245,7 +246,7 @@ def stage_work():
 
 
 WALL = scene.run(LIMIT)
-checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+checkpoint(OUT.path(".checkpoint.yade.gz"))
 ss = np.array(S["samples"]) if S["samples"] else np.full((1, 2), np.nan)
 syy_m, sxy_m = float(np.mean(ss[:, 0])), float(np.mean(ss[:, 1]))
 gd = 2.0 * t.Vw / S["h"]

@@ -34,12 +34,11 @@ Units: d_p = m_p = g = 1; stress in m_p g/d_p^2.
 Exit status 0 on success; 2 for bad parameters or impossible geometry; 3 when
 the run fails (instability, lost grains, not filled or settled by tMax).
 """
-import os
 import sys
 
 from yade import O, PyRunner
 
-from yadescripts import scene
+from yadescripts import naming, packing, scene
 from yadescripts.export import checkpoint
 from yadescripts.model import FAST_DEFAULTS, engines
 from yadescripts.params import contact_params, read_params
@@ -66,6 +65,10 @@ DEFAULTS = dict(
 DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
 t, P = read_params(SCENE, DEFAULTS, checks=silo_checks(3, (("keStop", lambda v: v > 0, "must be > 0"),)))
+packing.check_packable(SCENE, (t.length, t.width, t.height), packing.POURED_FRACTION[3], 3, t.dMin, t.dMax,
+                       dict(width=t.width, length=t.length, height=t.height))
+OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{t.seed}",
+                    shown=("width", "length", "height", "seed"), writes=("",))
 cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 
@@ -77,10 +80,8 @@ O.dt = cp.dt(t.dtDiv)
 O.engines = engines(
     [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
     gravity=geom.gravity())
-os.makedirs(t.outdir, exist_ok=True)
-tag = f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{int(t.seed)}"
-STATE = os.path.join(t.outdir, tag + ".npz")
-PROFILE = os.path.join(t.outdir, tag + "-profile.csv")
+STATE = OUT.state()              # every file of the run is OUTDIR/TAG... (yadescripts.naming)
+PROFILE = OUT.path("-profile.csv")
 
 print(f"[{SCENE}] 2W = {t.width:g}, L = {t.length:g}, H = {t.height:g}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g}), "
       f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}, "
@@ -96,7 +97,7 @@ def stage():
 
 
 WALL = scene.run(LIMIT)
-checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+checkpoint(OUT.path(".checkpoint.yade.gz"))
 fill.print_done(STATE)
 scene.report_cost(SCENE, WALL)
 sys.exit(0)

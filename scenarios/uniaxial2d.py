@@ -31,13 +31,12 @@ Seed ensemble::
 
 Units d_p = m_p = g = 1. Exit 0 on success; 2 bad parameters/geometry; 3 run failure.
 """
-import os
 import sys
 
 import numpy as np
 from yade import O, PyRunner
 
-from yadescripts import guard, inertial, progress, scene, stop
+from yadescripts import guard, inertial, naming, packing, progress, scene, stop
 from yadescripts.channel import build_channel
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
@@ -46,7 +45,7 @@ from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, 
 
 SCENE = "uniaxial2d"
 DEFAULTS = dict(
-    L=20,              # period along x [d_p] (rounded to an integer: the walls are L touching spheres)
+    L=20,              # period along x [d_p] (an integer: the walls are L touching spheres)
     aspect=1.0,        # expected final height / L
     phiEst=0.82,       # expected final area fraction (sets N)
     phi0=0.1,          # initial area fraction
@@ -76,9 +75,13 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
     *RUN_CHECKS_2D,
 ))
+packing.check_packable(SCENE, (t.L, t.aspect * t.L), t.phiEst, 2, t.dMin, t.dMax,
+                       dict(L=t.L, aspect=t.aspect, phiEst=t.phiEst))
+OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"),
+                    writes=("",) + (("-partial",) if t.maxSteps else ()))
 cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
-rng = np.random.default_rng(int(t.seed))
+rng = np.random.default_rng(t.seed)
 
 # ------------------------------------------------------------------ geometry
 ch = build_channel(SCENE, cp, t, rng)  # periodic cell, dilute grains, walls y-/y+, guard
@@ -87,9 +90,7 @@ ctl = StressControl(W, W, 2, periods=(Lx, None, None))
 
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines([PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")])
-os.makedirs(t.outdir, exist_ok=True)
-tag = f"{SCENE}-L{Lx:g}-seed{int(t.seed)}"
-STATE = os.path.join(t.outdir, tag + ".npz")
+STATE = OUT.state()              # the final state; every file of the run is OUTDIR/TAG... (yadescripts.naming)
 nextReport = [0.0]
 result = {}
 RATE = inertial.StrainRate(t.reportDt)   # wall stress and |d ln(gap)/dt| of the wall gap, smoothed over reportDt
@@ -105,7 +106,7 @@ def stage():
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
-    if LIMIT.partial_state(os.path.join(t.outdir, tag + "-partial.npz"), P, ke,
+    if LIMIT.partial_state(OUT.state("-partial"), P, ke,
                            perc_axes=(1,), dim=2, periodic=(True, False, False)):
         return
     stresses = [ctl.stress(w) for w in W]
@@ -133,7 +134,7 @@ def stage():
 
 
 scene.run(LIMIT)
-checkpoint(os.path.join(t.outdir, tag + ".checkpoint.yade.gz"))
+checkpoint(OUT.path(".checkpoint.yade.gz"))
 phi = float(np.sum(np.pi * diam ** 2 / 4) / (Lx * result["gap"]))
 print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, KE/grain = {result['ke']:.3g}, "
       f"wall stresses = {[round(s, 4) for s in result['stresses']]}, gap = {result['gap']:.3f}, "

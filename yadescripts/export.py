@@ -40,6 +40,7 @@ import granperc
 from granperc.state import State, Wall
 
 from .model import GRAIN_MASK
+from .naming import may_write
 from .walls import all_walls
 
 
@@ -131,7 +132,10 @@ def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, df
     seed : int or None
         Seed of the pack (metadata; default ``params['seed']``).
     save : bool
-        Write the file (else only return the state).
+        Write the file (else only return the state). A file at ``path`` made
+        with other parameters, or not a state, is not overwritten: the write
+        is refused and the run ends with exit 2
+        (:func:`yadescripts.naming.may_write`).
 
     Returns
     -------
@@ -205,7 +209,7 @@ def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, df
         gravity=gravity, boundary_width=boundary_width, dfn=dfn_arr,
         force=np.asarray(force, dtype=float).reshape(-1, 3), meta=meta,
     )
-    if save:
+    if save and may_write(scene, path, params):   # a state of other parameters at path is refused
         st.save(path)
     return st
 

@@ -7,6 +7,10 @@ minimum centre spacing and periodic axes; :func:`box_side_for_fraction`
 sizes a region for a target area/volume fraction. :func:`add_grains` turns
 them into YADE bodies (one material per grain, see :mod:`yadescripts.model`).
 
+:func:`check_packable` refuses (exit 2, at set-up) geometry that cannot make a
+packing: fewer than :data:`MIN_GRAINS` grains, or a region less than
+:data:`MIN_DIAMETERS` mean grain diameters across.
+
 Every draw goes through a ``numpy.random.Generator`` seeded by the scene's
 ``seed`` parameter, so a pack is reproducible.
 """
@@ -44,6 +48,49 @@ def n_for_fraction(size, fraction: float, dim: int, d_min=0.8, d_max=1.2) -> int
     vol = float(np.prod(size[:dim]))
     per = mean_area(d_min, d_max) if dim == 2 else mean_volume(d_min, d_max)
     return max(int(round(fraction * vol / per)), 1)
+
+
+#: fewest grains of a packing: fewer make no contact network to speak of (no load paths, no
+#: percolation to measure); the smallest default scene has about 200, the smallest test runs 16 or more.
+MIN_GRAINS = 10
+#: fewest mean grain diameters across every extent of a packed region: below two, grains cannot sit
+#: side by side (a chain or a single grain, not a packing).
+MIN_DIAMETERS = 2.0
+#: nominal solid fraction of a poured, settled bed (2D, 3D): the grain count of a silo scene's fill
+POURED_FRACTION = {2: 0.8, 3: 0.6}
+
+
+def packable(size, fraction: float, dim: int, d_min=0.8, d_max=1.2):
+    """Why a region of extents ``size`` at ``fraction`` cannot make a packing (one line), or None.
+
+    Refused: an extent below :data:`MIN_DIAMETERS` mean diameters, or fewer
+    than :data:`MIN_GRAINS` grains (:func:`n_for_fraction`).
+    """
+    ext = " x ".join(f"{float(x):.4g}" for x in size[:dim])
+    need = MIN_DIAMETERS * 0.5 * (d_min + d_max)
+    for a, x in enumerate(size[:dim]):
+        if not x >= need:
+            return (f"the {ext} d_p region is less than two grain diameters ({need:g} d_p) across along "
+                    f"{'xyz'[a]}; a packing needs room for two grains side by side")
+    n = int(round(fraction * float(np.prod(size[:dim])) / (mean_area(d_min, d_max) if dim == 2
+                                                             else mean_volume(d_min, d_max))))
+    if n < MIN_GRAINS:
+        return (f"{n} grain{'' if n == 1 else 's'} in the {ext} d_p region at fraction {fraction:g}; a packing "
+                f"needs at least {MIN_GRAINS} grains (fewer make no contact network)")
+    return None
+
+
+def check_packable(scene, size, fraction: float, dim: int, d_min, d_max, given) -> None:
+    """Exit 2 with one line (``scene: impossible geometry (given): why``) if :func:`packable` refuses.
+
+    ``given``: dict name -> value of the parameters that set ``size`` and
+    ``fraction`` (named in the message).
+    """
+    why = packable(size, fraction, dim, d_min, d_max)
+    if why is not None:
+        from .guard import die
+        names = ", ".join(f"{k} = {v!r}" for k, v in given.items())
+        die(f"{scene}: impossible geometry ({names}): {why}")
 
 
 def dilute_positions(n: int, lo, hi, rng, spacing: float = 1.5, dim: int = 2,

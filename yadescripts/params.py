@@ -6,6 +6,11 @@ one-line message naming the parameter when
 
 * the table names a parameter the scene does not have (unknown name),
 * a value cannot be parsed,
+* a parameter whose default is an integer (``seed``, ``maxSteps``,
+  ``checkEvery``, ``nStates``, ``dtCheck``, the channels' ``L``) is given a
+  non-integer value (an integral float such as ``5e3`` is taken as that
+  integer), or ``seed`` is negative (numpy's ``default_rng`` takes no
+  negative seeds),
 * a contact-model value is impossible (kn <= 0, negative ratios, mu < 0,
   en outside [0, 1], dMin > dMax, ...),
 * the time step ``t_coll/dtDiv`` is too large for the stiffness
@@ -15,7 +20,12 @@ one-line message naming the parameter when
 The model parameters (:data:`yadescripts.model.MODEL_DEFAULTS`) and the
 run-wide parameters (:data:`RUN_DEFAULTS`) are added to every scene's
 defaults, so every scene accepts kn, ktRatio, gammaN, gammaTRatio, mu, en,
-dtDiv, dMin, dMax and dtCheck.
+dtDiv, dMin, dMax and dtCheck (:func:`full_defaults`).
+
+Values are made canonical, in the returned dict and in the table alike: an
+integer given for a float parameter becomes a float (``L=20`` is ``20.0``),
+an integral float given for an integer parameter becomes an int, so equal
+parameters compare, print and hash (:mod:`yadescripts.naming`) the same.
 """
 
 from __future__ import annotations
@@ -60,6 +70,43 @@ RUN_CHECKS_2D = (
 )
 
 
+#: Checks applied to every scene that has the parameter (after the integer check).
+SEED_CHECKS = (
+    ("seed", lambda v: v >= 0, "must be >= 0 (numpy's default_rng takes no negative seeds)"),
+)
+
+
+def full_defaults(defaults: dict) -> dict:
+    """Every parameter of a scene with its default: model, run-wide, then the scene's ``defaults``."""
+    full = dict(MODEL_DEFAULTS)
+    full.update(RUN_DEFAULTS)
+    full.update(defaults)
+    return full
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def canonical_value(scene: str, name: str, value, default):
+    """``value`` in the type of ``default`` (int or float); exits 2 for a non-integer integer parameter.
+
+    Bool defaults and values of other types are returned unchanged (the
+    scene's checks judge them).
+    """
+    if isinstance(default, bool):
+        return value
+    if _is_int(default):
+        if _is_int(value):
+            return value
+        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+            return int(value)
+        die(f"{scene}: parameter {name} = {value!r} is invalid: must be an integer")
+    if isinstance(default, float) and _is_int(value):
+        return float(value)
+    return value
+
+
 def read_params(scene: str, defaults: dict, checks=()):
     """Read and validate the scene's parameters; return (table, params dict).
 
@@ -82,9 +129,7 @@ def read_params(scene: str, defaults: dict, checks=()):
     """
     from yade import utils
     import yade.params
-    full = dict(MODEL_DEFAULTS)
-    full.update(RUN_DEFAULTS)
-    full.update(defaults)
+    full = full_defaults(defaults)
     try:
         utils.readParamsFromTable(noTableOk=True, **full)
     except NameError as exc:
@@ -99,8 +144,12 @@ def read_params(scene: str, defaults: dict, checks=()):
     except RuntimeError as exc:
         die(f"{scene}: {exc}")
     t = yade.params.table
-    params = {k: getattr(t, k) for k in full}
-    for name, pred, text in tuple(MODEL_CHECKS) + tuple(checks):
+    params = {}
+    for k, default in full.items():
+        params[k] = canonical_value(scene, k, getattr(t, k), default)
+        setattr(t, k, params[k])   # the table holds the same canonical value
+    seed_checks = tuple(c for c in SEED_CHECKS if c[0] in params)
+    for name, pred, text in tuple(MODEL_CHECKS) + seed_checks + tuple(checks):
         v = params[name]
         try:
             ok = pred(v, params) if pred.__code__.co_argcount == 2 else pred(v)

@@ -8,9 +8,11 @@ run after that many steps (a check run of a large table). Two kinds of stop:
 * :meth:`StepLimit.partial_state` (2D scenes): called inside the stage
   runner; the run stops after writing a ``-partial`` state.
 
-:func:`run` then runs the scene to its end (``O.run(); O.wait()``), exits
-non-zero with the guard's message after a failure
-(:func:`yadescripts.guard.exit_status`) and exits 0 with a one-line note
+:func:`run` then runs the scene to its end (``O.run(); O.wait()``), exits 2
+after a refused write (a state of other parameters at a target name,
+:func:`yadescripts.naming.exit_refused`), exits non-zero with the guard's
+message after a failure (:func:`yadescripts.guard.exit_status`) and exits 0
+with a one-line note
 after a step-limit stop; otherwise it returns the wall time.
 :func:`report_cost` prints the cost line (body-steps per second).
 """
@@ -20,7 +22,7 @@ from __future__ import annotations
 import sys
 import time
 
-from . import guard, stop
+from . import guard, naming, stop
 
 
 class StepLimit:
@@ -70,14 +72,16 @@ class StepLimit:
 def run(limit: StepLimit) -> float:
     """Run the scene to its end; return the wall time [s].
 
-    Exits with :data:`yadescripts.guard.EXIT_FAILURE` after a recorded
-    failure and with 0 after a step-limit stop (printing what was stopped).
+    Exits with 2 after a refused write (:func:`yadescripts.naming.may_write`),
+    with :data:`yadescripts.guard.EXIT_FAILURE` after a recorded failure and
+    with 0 after a step-limit stop (printing what was stopped).
     """
     from yade import O
     w0 = time.time()
     O.run()
     O.wait()
     wall = time.time() - w0
+    naming.exit_refused()
     guard.exit_status()
     if limit.stopped_at is not None:
         print(f"[{limit.scene}] check run: stopped at step {limit.stopped_at} (maxSteps = {int(limit.max_steps)}), "
