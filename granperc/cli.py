@@ -324,20 +324,30 @@ def cmd_fss(args):
     import warnings
 
     from .ensemble_size import EnsembleSizeWarning
+    from .fss import DegenerateBootstrapWarning
 
-    # one 'warning:' line per size below the measured minimum (granperc.ensemble_size)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", EnsembleSizeWarning)
-        try:
+    # warnings of the computation are recorded, then printed after the recording block (one
+    # re-emitted inside it would append to the list being read): one 'warning:' line each, once
+    caught = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", EnsembleSizeWarning)
+            warnings.simplefilter("always", DegenerateBootstrapWarning)
             f = FiniteSizeScaling(conf=args.conf, n_boot=args.n_boot, seed=args.seed,
                                   min_configurations=args.min_configurations).compute(
                 sizes, [d["r_span"] for d in data], r=r, P=[d["P"] for d in data], S=S)
-        finally:
-            for w in caught:
-                if issubclass(w.category, EnsembleSizeWarning):
-                    _warn(args.prog, str(w.message))
-                else:
-                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    except GranpercError as exc:
+        # an error about one size names that size's input directory, any other all the inputs
+        where = {d["L"]: d["path"] for d in data}.get(getattr(exc, "size", None))
+        raise GranpercError(f"{where or ', '.join(d['path'] for d in data)}: {exc}") from None
+    finally:
+        seen = set()
+        for w in caught:
+            own = issubclass(w.category, (EnsembleSizeWarning, DegenerateBootstrapWarning))
+            msg = " ".join((str(w.message) if own else f"{w.category.__name__}: {w.message}").split())
+            if msg not in seen:
+                seen.add(msg)
+                _warn(args.prog, msg)
     res = f.to_dict()
     res["inputs"] = [d["path"] for d in data]
     with open(os.path.join(out, "fss.json"), "w") as fh:
@@ -351,7 +361,7 @@ def cmd_fss(args):
     plot.savefig(ax, os.path.join(out, "P_vs_r.png"))
     figures.append("P_vs_r.png")
     cp = f.collapse_P()
-    xs = np.concatenate([x[(y > 0.005) & (y < 0.995)] for x, y in cp])
+    xs = np.concatenate([x[(y > 0.005) & (y < 0.995) & np.isfinite(x)] for x, y in cp])
     xlim = None
     if len(xs) and np.ptp(xs) > 0:
         pad = 0.5 * np.ptp(xs)

@@ -31,6 +31,13 @@ Exponents
     * Optional bootstrap (``n_boot > 0``): configurations are resampled
       with replacement within each L, the whole regression is redone, and
       percentile 95 % intervals of nu and r_c are reported.
+    * Degenerate resamples: a resample in which some size has fewer than 2
+      distinct r_span values (width 0) or a non-finite width, or whose
+      regression fails (1/nu <= 0, L^(-1/nu) not separating the sizes), is
+      counted (``n_boot_degenerate``) and left out, never passed to a log.
+      The percentile intervals use the other resamples; when more than
+      half are degenerate they are NaN. Either case is reported once
+      (:class:`DegenerateBootstrapWarning`, ``bootstrap_note``).
 
 Ensemble size
     A size L with fewer configurations than the measured minimum
@@ -38,7 +45,9 @@ Ensemble size
     ``docs/ensemble-size.md``) gets one
     :class:`~granperc.ensemble_size.EnsembleSizeWarning` naming L, its
     count and the minimum (:attr:`FiniteSizeScaling.size_warnings`); the
-    result is still computed.
+    result is still computed. A size whose percolating configurations all
+    have the same r_span (width 0) is refused with a :class:`GranpercError`
+    naming L (its ``size`` attribute holds L).
 
 With three sizes there is one residual degree of freedom (t_0.975 = 12.7),
 so the regression intervals are honest but wide; with two sizes they are
@@ -50,6 +59,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 from typing import Optional, Sequence
 
 import numpy as np
@@ -57,7 +67,19 @@ import numpy as np
 from .ensemble_size import min_configurations, warn_small_ensembles
 from .errors import GranpercError
 
-__all__ = ["FiniteSizeScaling", "linear_fit", "erf_fit", "load_size_dir", "collapse"]
+__all__ = ["FiniteSizeScaling", "DegenerateBootstrapWarning", "linear_fit", "erf_fit", "load_size_dir",
+           "collapse"]
+
+
+class DegenerateBootstrapWarning(UserWarning):
+    """Some bootstrap resamples of :class:`FiniteSizeScaling` were degenerate (counted and left out)."""
+
+
+def _size_error(L, msg) -> GranpercError:
+    """A GranpercError about one system size L, with L in its ``size`` attribute (the CLI names the input)."""
+    exc = GranpercError(msg)
+    exc.size = float(L)
+    return exc
 
 
 def linear_fit(x, y, conf=0.95):
@@ -116,9 +138,16 @@ def erf_fit(r, P):
     # start: where P crosses 1/2, width from the 16-84 % span
     rc0 = float(np.interp(0.5, P[::-1], r[::-1])) if P[0] >= 0.5 >= P[-1] else float(np.mean(r))
     d0 = max(float(np.ptp(r)) / 20.0, 1e-3)
+    # the covariance is not used: its OptimizeWarning and floating-point warnings of the fit are silenced
+    from scipy.optimize import OptimizeWarning
+
     try:
-        (rc, d), _ = curve_fit(model, r, P, p0=(rc0, d0), maxfev=5000)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", OptimizeWarning)
+            (rc, d), _ = curve_fit(model, r, P, p0=(rc0, d0), maxfev=5000)
     except (RuntimeError, ValueError):
+        return float("nan"), float("nan")
+    if not (math.isfinite(rc) and math.isfinite(d)):
         return float("nan"), float("nan")
     return float(rc), float(abs(d))
 
@@ -169,7 +198,17 @@ class FiniteSizeScaling:
     gamma_over_nu, gamma_over_nu_ci : float, [lo, hi]
         From the peak of S(r) vs L (NaN without S curves).
     nu_ci_boot, r_c_ci_boot : [lo, hi]
-        Bootstrap percentile intervals (NaN without bootstrap).
+        Bootstrap percentile intervals over the non-degenerate resamples
+        (NaN without bootstrap, or when more than half are degenerate).
+    n_boot_degenerate : int
+        Bootstrap resamples left out: some size with fewer than 2 distinct
+        r_span values (width 0) or a non-finite width, or a failed
+        regression (0 without bootstrap).
+    n_boot_degenerate_by_reason : dict
+        The same count split into ``"width_0"`` and ``"regression"``.
+    bootstrap_note : str
+        How many resamples were degenerate and what the intervals use
+        ("" when none; also issued as :class:`DegenerateBootstrapWarning`).
     size_warnings : list of str
         One message per size below ``min_configurations`` (also issued as
         :class:`~granperc.ensemble_size.EnsembleSizeWarning`).
@@ -199,13 +238,20 @@ class FiniteSizeScaling:
         return mean, sd
 
     def _regress(self, sizes, rc_eff, delta):
+        """Fits of log Delta vs log L and r_c_eff vs L^(-1/nu); ``delta`` must be finite and > 0."""
         lf = linear_fit(np.log(sizes), np.log(delta), self.conf)
         inv_nu = -lf["slope"]
         inv_ci = sorted([-lf["slope_ci"][1], -lf["slope_ci"][0]])
         if not inv_nu > 0:
-            raise GranpercError(f"fss: the width Delta(L) does not shrink with L (fitted 1/nu = {inv_nu:.3g}); "
-                                "finite-size scaling needs more configurations or larger sizes")
-        x = np.asarray(sizes, dtype=np.float64) ** (-inv_nu)
+            widths = ", ".join(f"{d:.3g} at L = {L:g}" for L, d in zip(sizes, delta))
+            raise GranpercError(f"fss: the width Delta(L) does not shrink with L (Delta = {widths}; fitted "
+                                f"1/nu = {inv_nu:.3g}); finite-size scaling needs more configurations or larger sizes")
+        with np.errstate(under="ignore", over="ignore"):
+            x = np.asarray(sizes, dtype=np.float64) ** (-inv_nu)
+        # L^(-1/nu) and L^(1/nu) (the collapse) must be finite, and the sizes distinct in x
+        if not (np.all(x > 1e-300) and np.all(np.isfinite(x)) and np.ptp(x) > 0):
+            raise GranpercError(f"fss: the fitted 1/nu = {inv_nu:.3g} is too large for L^(-1/nu) to separate "
+                                "the sizes; finite-size scaling needs more configurations or larger sizes")
         lr = linear_fit(x, rc_eff, self.conf)
         return inv_nu, inv_ci, lr
 
@@ -242,8 +288,12 @@ class FiniteSizeScaling:
         clean = [s[np.isfinite(s)] for s in spans]
         for L, s in zip(sizes, clean):
             if len(s) < 2:
-                raise GranpercError(f"fss: size L={L:g} has {len(s)} percolating configuration(s); "
-                                    "need at least 2 for a width")
+                raise _size_error(L, f"fss: size L={L:g} has {len(s)} percolating configuration(s); "
+                                     "need at least 2 for a width")
+            if np.ptp(s) == 0:
+                raise _size_error(L, f"fss: size L={L:g} has width Delta = 0: its {len(s)} percolating "
+                                     f"configurations all have r_span = {s[0]:.6g}; need at least 2 distinct "
+                                     "values")
         self.r = None if r is None else np.asarray(r, dtype=np.float64)
         if P is not None:
             P = [np.asarray(P[k], dtype=np.float64) for k in order]
@@ -294,28 +344,74 @@ class FiniteSizeScaling:
         else:
             self.gamma_over_nu, self.gamma_over_nu_ci = float("nan"), [float("nan"), float("nan")]
 
-        self.nu_ci_boot = self.r_c_ci_boot = [float("nan"), float("nan")]
-        if self.n_boot:
-            rng = np.random.default_rng(self.seed)
-            nus, rcs = [], []
-            for _ in range(self.n_boot):
-                rc_b, d_b = [], []
-                for s in clean:
-                    b = s[rng.integers(0, len(s), len(s))]
-                    m, sd = self._moments(b)
-                    rc_b.append(m)
-                    d_b.append(sd)
-                try:
-                    i_b, _, l_b = self._regress(sizes, np.array(rc_b), np.array(d_b))
-                except GranpercError:
-                    continue
-                nus.append(1.0 / i_b)
-                rcs.append(l_b["intercept"])
-            if nus:
-                q = [50 * (1 - self.conf), 50 * (1 + self.conf)]
-                self.nu_ci_boot = np.percentile(nus, q).tolist()
-                self.r_c_ci_boot = np.percentile(rcs, q).tolist()
+        self._bootstrap(sizes, clean)
         return self
+
+    def _bootstrap(self, sizes, clean):
+        """Percentile intervals of nu and r_c over resamples; degenerate resamples counted and left out.
+
+        A resample is degenerate when some size has fewer than 2 distinct
+        r_span values (width 0) or a non-finite width, or when
+        :meth:`_regress` refuses it or gives a non-finite nu or r_c. The
+        intervals use the other resamples, and are NaN when more than half
+        are degenerate. Sets ``nu_ci_boot``, ``r_c_ci_boot``,
+        ``n_boot_degenerate`` and ``bootstrap_note`` (issued once as a
+        :class:`DegenerateBootstrapWarning` when not empty).
+        """
+        nan2 = [float("nan"), float("nan")]
+        self.nu_ci_boot, self.r_c_ci_boot = list(nan2), list(nan2)
+        self.n_boot_degenerate, self.bootstrap_note = 0, ""
+        self.n_boot_degenerate_by_reason = {"width_0": 0, "regression": 0}
+        if not self.n_boot:
+            return
+        rng = np.random.default_rng(self.seed)
+        nus, rcs = [], []
+        n_width = n_fit = 0
+        for _ in range(self.n_boot):
+            rc_b, d_b = [], []
+            flat = False
+            for s in clean:
+                b = s[rng.integers(0, len(s), len(s))]
+                m, sd = self._moments(b)
+                # fewer than 2 distinct values: width 0 (the moments may still round to a tiny sd)
+                if np.ptp(b) == 0 or not (math.isfinite(sd) and sd > 0):
+                    flat = True
+                rc_b.append(m)
+                d_b.append(sd)
+            if flat:
+                n_width += 1
+                continue
+            try:
+                i_b, _, l_b = self._regress(sizes, np.array(rc_b), np.array(d_b))
+            except GranpercError:
+                n_fit += 1
+                continue
+            if not (math.isfinite(1.0 / i_b) and math.isfinite(l_b["intercept"])):
+                n_fit += 1
+                continue
+            nus.append(1.0 / i_b)
+            rcs.append(l_b["intercept"])
+        n_bad = n_width + n_fit
+        self.n_boot_degenerate = n_bad
+        self.n_boot_degenerate_by_reason = {"width_0": n_width, "regression": n_fit}
+        if n_bad == 0:
+            q = [50 * (1 - self.conf), 50 * (1 + self.conf)]
+            self.nu_ci_boot = np.percentile(nus, q).tolist()
+            self.r_c_ci_boot = np.percentile(rcs, q).tolist()
+            return
+        why = (f"{n_bad} of {self.n_boot} bootstrap resamples were degenerate ({n_width} with a size of fewer "
+               f"than 2 distinct r_span values, width 0; {n_fit} where the regression failed, e.g. Delta not "
+               "shrinking with L)")
+        if 2 * n_bad > self.n_boot:
+            self.bootstrap_note = (f"{why}: more than half, so the bootstrap intervals are not given (NaN); "
+                                   "more configurations per size are needed")
+        else:
+            q = [50 * (1 - self.conf), 50 * (1 + self.conf)]
+            self.nu_ci_boot = np.percentile(nus, q).tolist()
+            self.r_c_ci_boot = np.percentile(rcs, q).tolist()
+            self.bootstrap_note = (f"{why}; the bootstrap intervals use the other "
+                                   f"{self.n_boot - n_bad}")
+        warnings.warn(self.bootstrap_note, DegenerateBootstrapWarning, stacklevel=3)
 
     # -------------------------------------------------------------- results
     def collapse_P(self):
@@ -345,6 +441,9 @@ class FiniteSizeScaling:
             "nu_ci_bootstrap": [f(v) for v in self.nu_ci_boot],
             "r_c_ci_bootstrap": [f(v) for v in self.r_c_ci_boot],
             "conf": self.conf, "dof": int(self.dof), "n_boot": self.n_boot,
+            "n_boot_degenerate": int(self.n_boot_degenerate),
+            "n_boot_degenerate_by_reason": dict(self.n_boot_degenerate_by_reason),
+            "bootstrap_note": self.bootstrap_note,
             "min_configurations": self.min_configurations if self.min_configurations is not None
             else [min_configurations(d) for d in self.table["Delta"]],
             "size_warnings": list(self.size_warnings),

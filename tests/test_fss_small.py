@@ -129,9 +129,12 @@ def test_fss_cli_tiny_rgg_ensembles_finish_bounded(tmp_path, rgg_ensembles):
     # one 'warning:' line per size below its minimum, and no numpy warning (no log of zero)
     assert sum("configurations, fewer than the minimum" in ln for ln in lines) == 3, p.stderr
     assert "RuntimeWarning" not in p.stderr and "divide by zero" not in p.stderr, p.stderr
-    # 3 draws from 3 distinct values are all equal with probability 1/9
-    assert res["n_boot"] == 1000 and 50 < res["n_boot_degenerate"] < 200, res["n_boot_degenerate"]
+    # 3 draws from 3 distinct values are all equal with probability 1/9; other resamples fail the fit
+    by = res["n_boot_degenerate_by_reason"]
+    assert res["n_boot"] == 1000 and 111 - 35 < by["width_0"] < 111 + 35, by
+    assert res["n_boot_degenerate"] == by["width_0"] + by["regression"]
     assert sum("degenerate" in ln for ln in lines) == 1, p.stderr
+    assert f"warning: {res['bootstrap_note']}" in p.stderr
 
 
 @pytest.fixture(scope="module")
@@ -281,6 +284,6 @@ def test_fuzz_tiny_ensembles(tmp_path, rgg_ensembles):
         out = tmp_path / f"case{k}" / "fss"
         p, _ = granperc_bounded("fss", *dirs, "-o", out, "--n-boot", 200)
         res = check_outcome(p, out)
-        if isinstance(res, str):  # a refusal names the input
-            assert any(str(d) in res for d in dirs) or "L=" in res or "L = " in res, res
+        if isinstance(res, str):  # a refusal names the input directory
+            assert any(str(d) in res for d in dirs), res
     assert time.perf_counter() - t0 < 60
