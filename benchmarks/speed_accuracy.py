@@ -402,21 +402,28 @@ def backfill(args):
     return 0
 
 
+def _globs(d, base, rest):
+    """Files ``base + rest`` and ``base-p<8 hex> + rest`` in ``d`` (readable or hashed state names,
+    docs/scenes.md); ``-partial`` and other suffixes are not matched unless ``rest`` names them."""
+    hashed = "-p" + "[0-9a-f]" * 8
+    return glob.glob(os.path.join(d, base + rest)) + glob.glob(os.path.join(d, base + hashed + rest))
+
+
 def _states_of(scene, point, seed):
     """[(point, sample, path)] of the finished states of one job (iso2d ref: also its snapshots)."""
     d = outdir(scene, point, seed)
     if scene == "iso2d":
         out = []
-        main = glob.glob(os.path.join(d, f"iso2d-L*-seed{seed}.npz"))
+        main = _globs(d, f"iso2d-L*-seed{seed}", ".npz")
         if main:
             out.append((point, 0, main[0]))
             if point == "ref":
                 for sp, suf in SNAPSHOTS.items():
-                    f = glob.glob(os.path.join(d, f"iso2d-L*-seed{seed}{suf}.npz"))
+                    f = _globs(d, f"iso2d-L*-seed{seed}", f"{suf}.npz")
                     if f:
                         out.append((sp, 0, f[0]))
         return out
-    files = sorted(glob.glob(os.path.join(d, f"shear2d-L*-seed{seed}-strain*.npz")),
+    files = sorted(_globs(d, f"shear2d-L*-seed{seed}", "-strain*.npz"),
                    key=lambda f: float(re.search(r"strain([0-9.]+)\.npz$", f).group(1)))
     nst = point_params(scene, point)["nStates"]
     if len(files) < nst:

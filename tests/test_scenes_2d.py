@@ -17,6 +17,15 @@ from granperc.stress import ContactStress
 COMMON = dict(kn=2e4, dtDiv=25.0, checkEvery=100, reportDt=5.0)
 
 
+def state_file(outdir, base, suffix=""):
+    """The one state ``base-p<8 hex>suffix.npz`` in ``outdir``: the name of a run with parameters off their
+    defaults (docs/scenes.md, file names)."""
+    from yadescripts.naming import HASH_GLOB
+    paths = glob.glob(os.path.join(str(outdir), base + HASH_GLOB + suffix + ".npz"))
+    assert len(paths) == 1, (base, suffix, sorted(os.listdir(str(outdir))))
+    return paths[0]
+
+
 def _run(name, params, tmp_path):
     p = dict(COMMON)
     p.update(params)
@@ -28,8 +37,7 @@ def _run(name, params, tmp_path):
 @needs_yade
 def test_iso2d(tmp_path):
     _run("iso2d", dict(L=8.0, tRamp=20.0, keStop=1e-5, stressTol=0.01, tMax=300.0, seed=3), tmp_path)
-    (path,) = glob.glob(str(tmp_path / "iso2d-L8-seed3.npz"))
-    st = load_state(path)
+    st = load_state(state_file(tmp_path, "iso2d-L8-seed3"))
     assert st.dim == 2 and not st.periodic.any() and st.perc_axes == (0, 1)
     assert [w.name for w in st.walls] == ["x-", "x+", "y-", "y+"]
     # wall stress from the saved per-particle forces: |sum of F along the axis| / loaded length
@@ -65,7 +73,7 @@ def test_iso2d(tmp_path):
 @needs_yade
 def test_uniaxial2d(tmp_path):
     _run("uniaxial2d", dict(L=10, tRamp=20.0, keStop=1e-5, tMax=300.0, seed=2), tmp_path)
-    st = load_state(str(tmp_path / "uniaxial2d-L10-seed2.npz"))
+    st = load_state(state_file(tmp_path, "uniaxial2d-L10-seed2"))
     # x is periodic and has no walls; the walls bound y
     assert list(st.periodic) == [True, False, False]
     assert all(w.axis == 1 for w in st.walls) and len(st.walls) == 2
@@ -99,7 +107,7 @@ def test_shear2d(tmp_path):
     vw = 0.2
     r = _run("shear2d", dict(L=10, aspect=0.6, tRamp=10.0, Vw=vw, strainSteady=0.2, strainEnd=0.5,
                              nStates=2, seed=1), tmp_path)
-    paths = sorted(glob.glob(str(tmp_path / "shear2d-L10-seed1-strain*.npz")))
+    paths = sorted(glob.glob(str(tmp_path / "shear2d-L10-seed1-p*-strain*.npz")))
     assert len(paths) == 2
     a, b = load_state(paths[0]), load_state(paths[1])
     assert b.meta["strain"] >= 0.5 > a.meta["strain"] >= 0.35
@@ -122,8 +130,8 @@ def test_shear2d(tmp_path):
 @needs_yade
 def test_pointforce2d(tmp_path):
     _run("pointforce2d", dict(W2=8.0, H=5.0, keStop=1e-6, tSettleMin=3.0, tMax=300.0, seed=4), tmp_path)
-    st = load_state(str(tmp_path / "pointforce2d-W8-H5-seed4.npz"))
-    before = load_state(str(tmp_path / "pointforce2d-W8-H5-seed4-before.npz"))
+    st = load_state(state_file(tmp_path, "pointforce2d-W8-H5-seed4"))
+    before = load_state(state_file(tmp_path, "pointforce2d-W8-H5-seed4", "-before"))
     assert before.dfn is None and st.dfn is not None
     assert st.dfn.shape == (st.n_contacts,)
     assert np.abs(st.dfn).max() > 0.1          # recorded and nonzero
@@ -208,11 +216,11 @@ def test_iso2d_load_bearing_stop_and_snapshots(tmp_path):
     r = run_scene("iso2d", dict(L=8.0, tRamp=20.0, keStop=1e-8, keGrains="bearing", keSnapshots="1e-6",
                                 tMax=600.0), tmp_path)
     assert r.returncode == 0, r.stdout[-3000:]
-    st = load_state(str(tmp_path / "iso2d-L8-seed1.npz"))
+    st = load_state(state_file(tmp_path, "iso2d-L8-seed1"))
     assert st.meta["ke_bearing"] < 1e-8 <= st.meta["ke_per_grain"] * 10   # rattlers keep far more
     assert st.meta["ke_rattler_fraction"] > 0.5
     pk = PackingStats().compute(st)
     assert abs(st.meta["n_bearing"] - (st.n_grains - int(pk.rattler.sum()))) <= 1
-    snap = load_state(str(tmp_path / "iso2d-L8-seed1-keb1e-06.npz"))      # bearing KE passed 1e-6 first
+    snap = load_state(state_file(tmp_path, "iso2d-L8-seed1", "-keb1e-06"))   # bearing KE passed 1e-6 first
     assert snap.meta["snapshot"] == dict(criterion="bearing", threshold=1e-6)
     assert snap.meta["ke_bearing"] < 1e-6 and snap.meta["time"] <= st.meta["time"]

@@ -189,7 +189,8 @@ def test_fast_iso2d_table_row_runs_to_its_state(tmp_path):
     params["outdir"] = str(tmp_path)
     r = run_yade(os.path.join("scenarios", "iso2d.py"), params, cwd=str(tmp_path), timeout=600)
     assert r.returncode == 0, r.stdout[-3000:]
-    st = load_state(str(tmp_path / "iso2d-L20-seed1.npz"))
+    from test_scenes_2d import state_file
+    st = load_state(state_file(tmp_path, "iso2d-L20-seed1"))   # parameters off their defaults: hashed name
     assert st.meta["params"]["keGrains"] == sa.FAST_ISO_L20["keGrains"]
     assert st.meta["params"]["tRamp"] == sa.FAST_ISO_L20["tRamp"] == 300.0
     assert st.meta["ke_bearing"] < sa.FAST_ISO_L20["keStop"]
@@ -205,7 +206,8 @@ def test_fast_shear2d_table_row_starts(tmp_path):
     params.update(outdir=str(tmp_path), maxSteps=3000)
     r = run_yade(os.path.join("scenarios", "shear2d.py"), params, cwd=str(tmp_path), timeout=300)
     assert r.returncode == 0, r.stdout[-3000:]
-    assert os.path.exists(str(tmp_path / "shear2d-L20-seed1-partial.npz"))
+    from test_scenes_2d import state_file
+    assert os.path.exists(state_file(tmp_path, "shear2d-L20-seed1", "-partial"))
 
 
 def test_paired_statistics_of_snapshots_of_the_same_runs():

@@ -144,7 +144,7 @@ def test_energy_growth_stops_run(tmp_path):
     assert "instability" in line and "kinetic energy" in line
     ke = float(re.search(r"kinetic energy per grain ([0-9.e+]+)", line).group(1))
     assert ke > 1e3
-    assert not list(tmp_path.glob("iso2d-L6-seed1.npz"))
+    assert not [f for f in tmp_path.glob("iso2d-L6-seed1*.npz") if not f.name.endswith("-partial.npz")]
 
 
 @needs_yade
@@ -174,7 +174,8 @@ def test_safe_run_finishes_and_reports_inertial_number(tmp_path):
     fast 10-time-unit ramp of a 6 d_p box is not quasistatic: one warning for each stage, none before load."""
     r = run_scene("iso2d", dict(TINY), tmp_path, timeout=120)
     assert r.returncode == 0, r.stdout[-2000:]
-    assert (tmp_path / "iso2d-L6-seed1.npz").exists()
+    from test_scenes_2d import state_file
+    path = state_file(tmp_path, "iso2d-L6-seed1")     # parameters off their defaults: hashed name
     prog = [ln for ln in r.stdout.splitlines() if ln.startswith("[iso2d] ramp") or ln.startswith("[iso2d] hold")]
     vals = [float(re.search(r"I=\s*(\S+)", ln).group(1)) for ln in prog]
     assert len(vals) == len(prog) > 5
@@ -185,7 +186,7 @@ def test_safe_run_finishes_and_reports_inertial_number(tmp_path):
     t_warn = float(re.search(r"at t = ([0-9.]+)", warns[0]).group(1))
     assert t_warn > 5.0                            # only once the pack carries load (about t = 8.6)
     from granperc.state import load_state
-    meta = load_state(str(tmp_path / "iso2d-L6-seed1.npz")).meta
+    meta = load_state(path).meta
     assert meta["inertial_max"]["ramp"] > 1e-3
 
 
