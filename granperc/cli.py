@@ -320,7 +320,7 @@ def cmd_fss(args):
         if len(d["r"]) != len(r) or not np.allclose(d["r"], r):
             raise CLIError(f"{d['path']}: its r grid differs from that of {data[0]['path']}")
     S = [d["S"] for d in data] if all(d["S"] is not None for d in data) else None
-    out = _outdir(args.out)
+    rd = ResultDir(args.out, args.prog).check()
     import warnings
 
     from .ensemble_size import EnsembleSizeWarning
@@ -348,36 +348,38 @@ def cmd_fss(args):
             if msg not in seen:
                 seen.add(msg)
                 _warn(args.prog, msg)
-    res = f.to_dict()
-    res["inputs"] = [d["path"] for d in data]
-    with open(os.path.join(out, "fss.json"), "w") as fh:
-        json.dump(res, fh, indent=2)
-        fh.write("\n")
-    f.table.to_csv(os.path.join(out, "fss_table.csv"), index=False)
-    figures = []
-    ax = None
-    for L, P in zip(f.sizes, f.P):
-        ax = plot.plot_curve(r, P, ax=ax, label=f"L = {L:g}", ylabel="percolation probability P")
-    plot.savefig(ax, os.path.join(out, "P_vs_r.png"))
-    figures.append("P_vs_r.png")
-    cp = f.collapse_P()
-    xs = np.concatenate([x[(y > 0.005) & (y < 0.995) & np.isfinite(x)] for x, y in cp])
-    xlim = None
-    if len(xs) and np.ptp(xs) > 0:
-        pad = 0.5 * np.ptp(xs)
-        xlim = (float(xs.min() - pad), float(xs.max() + pad))
-    plot.savefig(plot.plot_collapse(cp, f.sizes, ylabel="P", xlim=xlim), os.path.join(out, "collapse_P.png"))
-    figures.append("collapse_P.png")
-    if S is not None and np.isfinite(f.gamma_over_nu):
-        plot.savefig(plot.plot_collapse(f.collapse_S(), f.sizes, ylabel=r"$S\,L^{-\gamma/\nu}$", logy=True),
-                     os.path.join(out, "collapse_S.png"))
-        figures.append("collapse_S.png")
-    runs = [os.path.join(d, "run.json") for d in args.dirs]
-    write_run_json(out, runs + [os.path.join(d, "rspan.csv") for d in args.dirs], figures=figures,
-                   sizes=sorted(sizes))
+    with rd:
+        out = rd.tmp
+        res = f.to_dict()
+        res["inputs"] = [d["path"] for d in data]
+        with open(os.path.join(out, "fss.json"), "w") as fh:
+            json.dump(res, fh, indent=2)
+            fh.write("\n")
+        f.table.to_csv(os.path.join(out, "fss_table.csv"), index=False)
+        figures = []
+        ax = None
+        for L, P in zip(f.sizes, f.P):
+            ax = plot.plot_curve(r, P, ax=ax, label=f"L = {L:g}", ylabel="percolation probability P")
+        plot.savefig(ax, os.path.join(out, "P_vs_r.png"))
+        figures.append("P_vs_r.png")
+        cp = f.collapse_P()
+        xs = np.concatenate([x[(y > 0.005) & (y < 0.995) & np.isfinite(x)] for x, y in cp])
+        xlim = None
+        if len(xs) and np.ptp(xs) > 0:
+            pad = 0.5 * np.ptp(xs)
+            xlim = (float(xs.min() - pad), float(xs.max() + pad))
+        plot.savefig(plot.plot_collapse(cp, f.sizes, ylabel="P", xlim=xlim), os.path.join(out, "collapse_P.png"))
+        figures.append("collapse_P.png")
+        if S is not None and np.isfinite(f.gamma_over_nu):
+            plot.savefig(plot.plot_collapse(f.collapse_S(), f.sizes, ylabel=r"$S\,L^{-\gamma/\nu}$", logy=True),
+                         os.path.join(out, "collapse_S.png"))
+            figures.append("collapse_S.png")
+        runs = [os.path.join(d, "run.json") for d in args.dirs]
+        write_run_json(out, runs + [os.path.join(d, "rspan.csv") for d in args.dirs], figures=figures,
+                       sizes=sorted(sizes))
     ci = res["nu_ci"]
     print(f"r_c = {f.r_c:.4f} [{res['r_c_ci'][0]}, {res['r_c_ci'][1]}], nu = {f.nu:.3f} [{ci[0]}, {ci[1]}], "
-          f"gamma/nu = {f.gamma_over_nu:.3f} -> {out}/fss.json")
+          f"gamma/nu = {f.gamma_over_nu:.3f} -> {rd.path}/fss.json")
     return 0
 
 
