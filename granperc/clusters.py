@@ -33,8 +33,9 @@ import os
 
 import numpy as np
 
+from ._compute import R_TOL, Compute, Result, check_r_grid, is_integer
 from .errors import GranpercError, UndefinedError
-from .graph import R_TOL, NotComputedError, Result, as_graph, check_r_grid, is_integer
+from .graph import as_graph
 from .kernels import seed_clusters
 from .percolation import boundary_note, spanning_threshold
 
@@ -55,7 +56,7 @@ def available_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-class SeededClusters:
+class SeededClusters(Compute):
     """Statistics of seeded clusters at every linearity of a grid.
 
     Parameters
@@ -176,7 +177,7 @@ class SeededClusters:
         t = spanning_threshold(g)[seeds]
         self.threshold = t
         i_span = np.searchsorted(r, t + R_TOL, side="right").astype(np.int64)
-        self._i_span = i_span
+        self._set("i_span", i_span)  # private result (first non-spanning level of each seed)
         ever = np.flatnonzero(i_span > 0)
         if self.spanning_sample == "all":
             sampled = ever
@@ -191,7 +192,6 @@ class SeededClusters:
         ekey = np.searchsorted(r, g.weight + R_TOL, side="right").astype(np.int64)
         sizes, acc, pcl = self._search(g, ekey, seeds, i_start, i_span)
         self.sizes = sizes
-        self._acc = acc
         self.n_grains = st.n_grains
         self.mean_force = float(np.mean(g.force))
         # seeds spanning at level i: those with i_span > i
@@ -245,9 +245,8 @@ class SeededClusters:
     @property
     def spanning(self) -> np.ndarray:
         """(n_seeds, n_r) bool: whether each seed's cluster spans (holds contacts touching both boundaries of a percolation axis) at each r."""
-        if "_i_span" not in self.__dict__:
-            raise NotComputedError("SeededClusters.spanning: call compute() first")
-        return self._i_span[:, None] > np.arange(len(self.r))[None, :]
+        i_span = self._get("i_span", as_="spanning")
+        return i_span[:, None] > np.arange(len(self.r))[None, :]
 
     def size_distribution(self, i_r: int):
         """(s, n_s): the sizes s and the number n(s) of non-spanning clusters at r index i_r."""
@@ -256,6 +255,6 @@ class SeededClusters:
         if not (-n_r <= int(i_r) < n_r):
             raise GranpercError(f"size_distribution: r index {i_r} out of range for {n_r} grid points")
         i_r = int(i_r) % n_r
-        mask = self._i_span <= i_r
+        mask = self._get("i_span") <= i_r
         s, n = np.unique(self.sizes[mask, i_r], return_counts=True)
         return s.astype(np.int64), n.astype(np.int64)

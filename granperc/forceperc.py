@@ -19,13 +19,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._compute import Compute, Result, as_float_grid
 from .errors import GranpercError, UndefinedError
-from .graph import Result, as_float_grid, as_graph
+from .graph import as_graph
 from .kernels import widest_to_target
 from .percolation import boundary_note, undefined_everywhere
 
 
-class ForcePercolation:
+class ForcePercolation(Compute):
     """Force percolation P_F and maximal spanning linearity r_m over a grid of force cuts.
 
     Parameters

@@ -30,86 +30,16 @@ from typing import Optional
 
 import numpy as np
 
+# The compute base lives in granperc._compute (numpy only); these names are
+# re-exported here for the imports that predate it (tests, benchmarks).
+from ._compute import (R_TOL, Compute, NotComputedError, Result, as_float_grid,  # noqa: F401
+                       check_r_grid, default_r_grid, is_integer)
 from .errors import GranpercError
 from .kernels import directed_contacts, slot_layout, triplet_csr
 from .state import AXIS_NAMES, State, coerce_state
 
-#: Tolerance on linearity comparisons: an edge of weight w belongs to G(r)
-#: when w >= r - R_TOL, so that geometrically exact values (a straight
-#: chain, r = 1; a bend of exactly cos a) are not lost to round-off.
-#: Weights within 1e-12 of 1 are set to exactly 1 when the graph is built.
-R_TOL = 1e-9
 
-
-class NotComputedError(GranpercError, AttributeError):
-    """A result was read before ``compute`` was called."""
-
-
-class Result:
-    """A documented, read-after-compute result property (freud style).
-
-    The first line of ``doc`` gives the shape and meaning. Reading it before
-    ``compute`` raises :class:`NotComputedError` naming the property.
-    """
-
-    def __init__(self, doc: str):
-        self.__doc__ = doc
-
-    def __set_name__(self, owner, name):
-        self.public = name
-        self.key = "_res_" + name
-
-    def __get__(self, obj, objtype=None):
-        if obj is None:
-            return self
-        try:
-            return obj.__dict__[self.key]
-        except KeyError:
-            raise NotComputedError(f"{type(obj).__name__}.{self.public}: call compute() first") from None
-
-    def __set__(self, obj, value):
-        obj.__dict__[self.key] = value
-
-
-def default_r_grid() -> np.ndarray:
-    """(101,) float: the default linearity grid 0, 0.01, ..., 1.0."""
-    return np.round(np.arange(0, 1.0 + 1e-9, 0.01), 2)
-
-
-def is_integer(x) -> bool:
-    """Whether ``x`` is a Python or numpy integer (a bool is not), for parameter checks."""
-    return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
-
-
-def as_float_grid(values, name: str) -> np.ndarray:
-    """``values`` as a 1D float64 array; :class:`GranpercError` "<name>: cannot convert ..." if impossible."""
-    try:
-        return np.asarray(values, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise GranpercError(f"{name}: cannot convert to a float array ({exc})") from None
-
-
-def check_r_grid(r) -> np.ndarray:
-    """Validate a linearity grid: 1D, finite, strictly increasing, within [0, 1].
-
-    ``None`` gives :func:`default_r_grid`. Raises :class:`GranpercError`
-    naming the problem.
-    """
-    if r is None:
-        return default_r_grid()
-    r = as_float_grid(r, "r grid")
-    if r.size == 0:
-        raise GranpercError("r grid: empty; give at least one linearity value in [0, 1]")
-    if not np.all(np.isfinite(r)):
-        raise GranpercError("r grid: contains NaN or inf")
-    if r.min() < 0 or r.max() > 1:
-        raise GranpercError(f"r grid: values must lie in [0, 1] (got {r.min():g} .. {r.max():g})")
-    if r.size > 1 and np.any(np.diff(r) <= 0):
-        raise GranpercError("r grid: values must be strictly increasing")
-    return r
-
-
-class TripletGraph:
+class TripletGraph(Compute):
     """Triplet digraph of a state's contact network.
 
     Parameters
@@ -236,8 +166,7 @@ class TripletGraph:
         ``build="numpy"``: the reference :func:`triplet_edges_numpy`. Both
         give the same arrays (edges sorted by source, then target).
         """
-        if "_res_state" not in self.__dict__:
-            raise NotComputedError(f"TripletGraph.{name}: call compute() first")
+        self._get("state", as_=name)  # NotComputedError before compute()
         if "csr" not in self._cache:
             st = self.state
             if self.build == "numba":
@@ -267,6 +196,24 @@ class TripletGraph:
             wall_rank[rank] = self._is_wall
             self._cache["slots"] = (start, out, shead, srev, uout, wall_rank, n_cand)
         return self._cache["slots"]
+
+    def cached(self, key, make):
+        """The value cached on this graph under ``key``, made by ``make()`` on first use.
+
+        For quantities other modules derive from a built graph and reuse
+        (:func:`granperc.percolation.bottleneck_from`,
+        :func:`~granperc.percolation.spanning_threshold`). ``key`` is any
+        hashable; the graph itself uses the keys ``"edges"``, ``"csr"``,
+        ``"slots"`` and ``("touch", axis, side)``, so callers use others
+        (a tuple starting with their own tag). :meth:`compute` empties the
+        cache. Raises :class:`NotComputedError` before :meth:`compute`.
+        """
+        self._get("state", as_="cached")
+        try:
+            return self._cache[key]
+        except KeyError:
+            value = self._cache[key] = make()
+            return value
 
     # ---------------------------------------------------------------- derived
     @property

@@ -215,12 +215,11 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
     Returns
     -------
     sizes : (S, n_r) int32, -1 at levels not searched.
-    acc : (11, n_r) float64 per-level sums, rows:
+    acc : (9, n_r) float64 per-level sums, rows:
         0 S_num (sum s^2), 1 S_den (sum s), 2 n_nonspanning,
         3 sum of cluster mean force (non-spanning), 4 sum of grains (non-spanning),
         5 sum of R_g (non-spanning), 6 sum of cluster mean force (spanning, searched),
-        7 sum of grains (spanning, searched), 8 n spanning searched,
-        9 sum of particles (non-spanning), 10 sum of particles (spanning searched).
+        7 sum of grains (spanning, searched), 8 n spanning searched.
     pcl_delta : (n_r, n_theta) float64 orientation counts, to be summed from
         the top level down (value at i = sum over j >= i).
 
@@ -231,7 +230,7 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
     npart = len(pos)
     ns = len(seeds)
     sizes = np.full((ns, n_r), -1, dtype=np.int32)
-    acc = np.zeros((11, n_r))
+    acc = np.zeros((9, n_r))
     pcl = np.zeros((n_r, n_theta))
     # keyt[v] = tag * kb + (bucket key of v) for the current seed's tag; older
     # tags are smaller, and key kb - 1 marks a finalised vertex (one array
@@ -399,12 +398,10 @@ def seed_clusters(indptr, indices, ekey, n_r, seeds, i_start, i_span,
                 if rg2 < 0.0:
                     rg2 = 0.0
                 acc[5, i] += np.sqrt(rg2)
-                acc[9, i] += pa
             else:
                 acc[6, i] += fs / sz
                 acc[7, i] += gr
                 acc[8, i] += 1.0
-                acc[10, i] += pa
     return sizes, acc, pcl
 
 

@@ -32,89 +32,86 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._compute import Compute, Result, is_integer
 from .errors import GranpercError, UndefinedError
-from .graph import NotComputedError, is_integer
 from .state import coerce_state
 
 
-class PackingStats:
+class PackingStats(Compute):
     """Solid fraction and mean coordination number (rattlers excluded) of one state.
 
     Parameters
     ----------
     min_contacts : int
         A grain with fewer force-bearing contacts than this is a rattler
-        (default 2, frictional grains).
+        (default 2, frictional grains; ``dim + 1`` is the frictionless
+        convention, :func:`granperc.synthetic.coordination`).
+
+    Results (properties, after :meth:`compute`) are listed below.
     """
+
+    fraction = Result("float: area (2D) or volume (3D) fraction of the grains in the domain.")
+    domain = Result("(dim, 2) float: low and high bounds of the domain along each axis.")
+    z = Result("float: mean coordination number of the non-rattler grains (NaN if all rattle).")
+    z_all = Result("float: mean number of force-bearing contacts per grain, rattlers included.")
+    rattler = Result("(N,) bool: True for grains removed as rattlers.")
+    n_grains = Result("int: number of grains (particles that are not wall particles).")
 
     def __init__(self, min_contacts: int = 2):
         if not is_integer(min_contacts) or min_contacts < 1:
             raise GranpercError(f"min_contacts: must be an integer >= 1, got {min_contacts!r}")
         self.min_contacts = int(min_contacts)
-        self._done = False
 
     def compute(self, state) -> "PackingStats":
         """Compute the statistics of ``state`` (State or path); return self."""
+        self._clear_results()
         st = coerce_state(state)
         grain = st.wall < 0
         if not grain.any():
             raise UndefinedError("packing statistics: the state has no grains")
-        self._fraction, self._domain = _solid_fraction(st, grain)
+        fraction, domain = _solid_fraction(st, grain)
         ci = st.contact_index() if st.n_contacts else np.zeros((0, 2), dtype=np.int64)
         keep = st.fn > 0 if st.n_contacts else np.zeros(0, dtype=bool)
         keep &= ~(~grain[ci[:, 0]] & ~grain[ci[:, 1]])  # wall-wall pairs are not contacts
-        a, b = ci[keep, 0], ci[keep, 1]
-        n = st.n_particles
-        # Z over all grains, rattlers included
-        ends = np.bincount(a, minlength=n) + np.bincount(b, minlength=n)
-        self._z_all = float(ends[grain].sum() / grain.sum())
-        active, deg = load_bearing(a, b, grain, self.min_contacts)
-        self._rattler = grain & ~active
-        n_active = int(active.sum())
-        self._z = float(deg[active].sum() / n_active) if n_active else float("nan")
-        self._n_grains = int(grain.sum())
-        self._done = True
+        z, z_all, rattler = coordination_of(ci[keep, 0], ci[keep, 1], grain, self.min_contacts)
+        self.fraction, self.domain = fraction, domain
+        self.z, self.z_all, self.rattler = z, z_all, rattler
+        self.n_grains = int(grain.sum())
         return self
-
-    def _get(self, name):
-        if not self._done:
-            raise NotComputedError(f"PackingStats.{name}: call compute() first")
-        return getattr(self, "_" + name)
-
-    @property
-    def fraction(self) -> float:
-        """float: area (2D) or volume (3D) fraction of the grains in the domain."""
-        return self._get("fraction")
-
-    @property
-    def domain(self) -> np.ndarray:
-        """(dim, 2) float: low and high bounds of the domain along each axis."""
-        return self._get("domain")
-
-    @property
-    def z(self) -> float:
-        """float: mean coordination number of the non-rattler grains (NaN if all rattle)."""
-        return self._get("z")
-
-    @property
-    def z_all(self) -> float:
-        """float: mean number of force-bearing contacts per grain, rattlers included."""
-        return self._get("z_all")
-
-    @property
-    def rattler(self) -> np.ndarray:
-        """(N,) bool: True for grains removed as rattlers."""
-        return self._get("rattler")
 
     @property
     def rattler_fraction(self) -> float:
         """float: fraction of the grains that are rattlers."""
-        return float(self._get("rattler").sum() / self._get("n_grains"))
+        return float(self._get("rattler", as_="rattler_fraction").sum() / self.n_grains)
 
     def as_dict(self) -> dict:
         """The scalar results, for tables."""
         return dict(fraction=self.fraction, z=self.z, z_all=self.z_all,
-                    rattler_fraction=self.rattler_fraction, n_grains=self._get("n_grains"))
+                    rattler_fraction=self.rattler_fraction, n_grains=self.n_grains)
+
+
+def coordination_of(a, b, grain, min_contacts: int = 2):
+    """(z, z_all, rattler): mean coordination without and with rattlers, and the rattlers.
+
+    ``a``, ``b`` (M,) int: particle indices of the force-bearing contacts
+    (wall-wall pairs left out); ``grain`` (n,) bool: which particles are
+    grains. ``z_all``: contact ends on grains / number of grains (every
+    contact counts). Rattlers are found by :func:`load_bearing` with
+    ``min_contacts``; ``z``: contact ends on non-rattler grains from contacts
+    with other non-rattlers or wall particles / number of non-rattler grains
+    (NaN if every grain rattles); ``rattler`` (n,) bool. The one definition
+    behind :class:`PackingStats` and :func:`granperc.synthetic.coordination`.
+    O(M) per removal pass.
+    """
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    grain = np.asarray(grain, dtype=bool)
+    n = len(grain)
+    ends = np.bincount(a, minlength=n) + np.bincount(b, minlength=n)
+    z_all = float(ends[grain].sum() / grain.sum())
+    active, deg = load_bearing(a, b, grain, min_contacts)
+    n_active = int(active.sum())
+    z = float(deg[active].sum() / n_active) if n_active else float("nan")
+    return z, z_all, grain & ~active
 
 
 def load_bearing(a, b, grain, min_contacts: int = 2):

@@ -27,8 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._compute import R_TOL, Compute, Result, check_r_grid
 from .errors import UndefinedError
-from .graph import R_TOL, Result, TripletGraph, as_graph, check_r_grid
+from .graph import TripletGraph, as_graph
 from .kernels import widest_from, widest_span_slots, widest_to_target
 from .state import AXIS_NAMES
 
@@ -41,10 +42,8 @@ def bottleneck_from(g: TripletGraph, axis: int, side: int) -> np.ndarray:
     best value of a path from directed contact x *to* the boundary is
     ``bottleneck_from(g, axis, side)[x ^ 1]``.
     """
-    key = ("B", int(axis), int(side))
-    if key not in g._cache:
-        g._cache[key] = widest_from(g.indptr, g.indices, g.weight, g.touches(axis, side))
-    return g._cache[key]
+    return g.cached(("B", int(axis), int(side)),
+                    lambda: widest_from(g.indptr, g.indices, g.weight, g.touches(axis, side)))
 
 
 #: Note of an axis whose boundaries are both touched but joined by no path at any r >= 0.
@@ -69,11 +68,6 @@ def undefined_everywhere(what: str, notes: dict) -> UndefinedError:
     """
     why = "; ".join(f"axis {AXIS_NAMES[a]}: {n}" for a, n in notes.items())
     return UndefinedError(f"{what} undefined on every percolation axis ({why})")
-
-
-def axis_defined(g: TripletGraph, axis: int) -> bool:
-    """Whether percolation along ``axis`` can be asked: contacts touch both of its boundaries."""
-    return g.n_contacts > 0 and bool(g.touches(axis, -1).any()) and bool(g.touches(axis, 1).any())
 
 
 def span_value(g: TripletGraph, axis: int) -> float:
@@ -117,8 +111,11 @@ def spanning_threshold(g: TripletGraph) -> np.ndarray:
     seed x spans at r iff r <= T(x). -inf where it never spans; +inf when x
     touches both boundaries of an axis.
     """
-    if "T" in g._cache:
-        return g._cache["T"]
+    return g.cached(("T",), lambda: _spanning_threshold(g))
+
+
+def _spanning_threshold(g: TripletGraph) -> np.ndarray:
+    """:func:`spanning_threshold` without the cache."""
     nd = g.n_directed
     t = np.full(nd, -np.inf)
     rev = np.arange(nd) ^ 1
@@ -128,11 +125,10 @@ def spanning_threshold(g: TripletGraph) -> np.ndarray:
         lo = bottleneck_from(g, ax, -1)[rev]
         hi = bottleneck_from(g, ax, 1)[rev]
         t = np.maximum(t, np.minimum(lo, hi))
-    g._cache["T"] = t
     return t
 
 
-class Percolation:
+class Percolation(Compute):
     """Exact linearity percolation of one configuration at every r.
 
     Parameters

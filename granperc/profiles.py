@@ -21,12 +21,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._compute import R_TOL, Compute, Result, is_integer
 from .errors import GranpercError
-from .graph import R_TOL, Result, as_graph, is_integer
+from .graph import as_graph
 from .kernels import wall_angles
 
 
-class WallProfiles:
+class WallProfiles(Compute):
     """Angle theta(z) of wall clusters and wall shear stress sigma_yz(z), binned along gravity.
 
     Parameters

@@ -43,8 +43,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._compute import Compute, Result
 from .errors import UndefinedError
-from .graph import NotComputedError
 from .packing import domain_bounds
 from .state import coerce_state
 
@@ -55,18 +55,20 @@ from .state import coerce_state
 JAM_RATIO = 0.8
 
 
-class ContactStress:
+class ContactStress(Compute):
     """Mean stress tensor of the grains from contact forces (Love-Weber), compression positive.
 
     No settings; the domain volume is the one of the packing statistics
     (:func:`granperc.packing.domain_bounds`: walls' inner faces, periods).
+    Results (properties, after :meth:`compute`) are listed below.
     """
 
-    def __init__(self):
-        self._done = False
+    tensor = Result("(dim, dim) float: mean stress tensor sigma_ij of the grains, compression positive.")
+    volume = Result("float: area (2D) or volume (3D) of the domain the stress is averaged over.")
 
     def compute(self, state) -> "ContactStress":
         """Compute the stress of ``state`` (State or path); return self."""
+        self._clear_results()
         st = coerce_state(state)
         dim = st.dim
         grain = st.wall < 0
@@ -98,31 +100,15 @@ class ContactStress:
                     arm = st.minimum_image(st.cpoint[sel] - st.pos[ci[sel, end]])
                     sig -= np.einsum("ki,kj->ij", arm, sign * fa[sel])
         sig /= volume
-        self._tensor = sig[:dim, :dim]
-        self._volume = volume
-        self._done = True
+        self.tensor = sig[:dim, :dim]
+        self.volume = volume
         return self
-
-    def _get(self, name):
-        if not self._done:
-            raise NotComputedError(f"ContactStress.{name}: call compute() first")
-        return getattr(self, "_" + name)
-
-    @property
-    def tensor(self) -> np.ndarray:
-        """(dim, dim) float: mean stress tensor sigma_ij of the grains, compression positive."""
-        return self._get("tensor")
 
     @property
     def pressure(self) -> float:
         """float: mean pressure p = trace(sigma) / dim."""
-        t = self._get("tensor")
+        t = self._get("tensor", as_="pressure")
         return float(np.trace(t) / len(t))
-
-    @property
-    def volume(self) -> float:
-        """float: area (2D) or volume (3D) of the domain the stress is averaged over."""
-        return self._get("volume")
 
     def as_dict(self) -> dict:
         """The pressure and the tensor components (``s_xx``, ``s_xy``, ...), for tables."""

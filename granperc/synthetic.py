@@ -34,6 +34,7 @@ from scipy.spatial import cKDTree
 
 from ._version import __version__
 from .errors import GranpercError
+from .packing import PackingStats, coordination_of
 from .state import State, Wall, load_state
 
 __all__ = ["jammed_packing", "cached_packing", "coordination"]
@@ -225,7 +226,6 @@ def jammed_packing(
         raise GranpercError(
             f"jammed_packing: no contacts after minimisation (phi={phi} is below jamming); raise phi"
         )
-    z_all, z_nr, n_ratt = coordination(pairs, n, dim)
     mean_ov = float(np.mean(ov))
     if mean_ov < 1e-6:
         raise GranpercError(
@@ -234,16 +234,6 @@ def jammed_packing(
         )
     wall_arr = np.concatenate([np.full(n, -1, dtype=np.int64), wflag.astype(np.int64)])
     wall_list = [Wall("y-", 1, -1), Wall("y+", 1, +1)] if walls else []
-    info.update(
-        mean_overlap=mean_ov,
-        max_overlap=float(np.max(ov)),
-        max_overlap_rel=float(np.max(ov / (2.0 * np.minimum(allrad[pairs[:, 0]], allrad[pairs[:, 1]])))),
-        z_mean=z_all,
-        z_nonrattler=z_nr,
-        n_rattlers=int(n_ratt),
-        n_contacts=int(len(pairs)),
-        time_s=time.perf_counter() - t0,
-    )
     params = dict(n=n, dim=dim, seed=seed, phi=phi, walls=bool(walls), periodic_x=bool(periodic_x),
                   periodic_z=bool(periodic_z), aspect=aspect, k=k, d_min=d_min, d_max=d_max,
                   ftol=ftol, max_iter=max_iter, skin=skin)
@@ -254,6 +244,19 @@ def jammed_packing(
         dim=dim, box_lo=box_lo, box_hi=box_hi, periodic=per, perc_axes=(1,),
         wall=wall_arr, walls=wall_list, boundary_width=1.0, meta=meta,
     )
+    # coordination: the packing statistics' rattler definition, frictionless convention (dim + 1)
+    ps = PackingStats(min_contacts=dim + 1).compute(st)
+    z_all, z_nr, n_ratt = ps.z_all, ps.z, int(np.count_nonzero(ps.rattler))
+    st.meta["packing"].update(
+        mean_overlap=mean_ov,
+        max_overlap=float(np.max(ov)),
+        max_overlap_rel=float(np.max(ov / (2.0 * np.minimum(allrad[pairs[:, 0]], allrad[pairs[:, 1]])))),
+        z_mean=z_all,
+        z_nonrattler=z_nr,
+        n_rattlers=n_ratt,
+        n_contacts=int(len(pairs)),
+        time_s=time.perf_counter() - t0,
+    )
     if verbose:
         print(f"jammed_packing: {n} grains, {len(pairs)} contacts, Z={z_all:.3f} "
               f"(non-rattlers {z_nr:.3f}), {info['iterations']} steps, {info['time_s']:.1f} s")
@@ -261,16 +264,21 @@ def jammed_packing(
 
 
 def coordination(pairs: np.ndarray, n_grains: int, dim: int):
-    """Mean coordination of the grains from contact row pairs.
+    """Mean coordination of the grains from contact row pairs, frictionless convention.
 
-    Grains are rows ``0 .. n_grains - 1``; wall particles (rows >= n_grains)
-    are not counted as grains, but a grain's contacts with them count in its
-    coordination. O(C) for C contacts.
+    The rattler definition of :class:`granperc.packing.PackingStats` with
+    ``min_contacts = dim + 1`` (:func:`granperc.packing.coordination_of`):
+    a grain with fewer than ``dim + 1`` contacts is a rattler, removed
+    repeatedly until none changes. Grains are rows ``0 .. n_grains - 1``;
+    wall particles (rows >= n_grains) are not grains, but a grain's contacts
+    with them count in its coordination. For a state, prefer
+    ``PackingStats(min_contacts=dim + 1).compute(state)``. O(C) per removal
+    pass for C contacts.
 
     Parameters
     ----------
     pairs : (C, 2) int
-        Particle rows of the contacts.
+        Particle rows of the contacts (all force-bearing, none wall-wall).
     n_grains : int
         Number of grains.
     dim : {2, 3}
@@ -279,21 +287,22 @@ def coordination(pairs: np.ndarray, n_grains: int, dim: int):
     Returns
     -------
     z_all : float
-        Sum of the grains' contact numbers / n_grains.
+        Sum of the grains' contact numbers / n_grains (0 without grains).
     z_nonrattler : float
-        The same over the grains with at least ``dim + 1`` contacts (the
-        usual jamming convention; 0 if there are none).
+        :attr:`PackingStats.z`: contact ends of the non-rattler grains with
+        non-rattlers or wall particles / their number (0 if there are none).
     n_rattlers : int
-        Number of grains with fewer than ``dim + 1`` contacts.
+        Number of rattlers.
     """
     if dim not in (2, 3):
         raise GranpercError(f"coordination: dim must be 2 or 3, got {dim}")
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    cnt = np.bincount(pairs.reshape(-1), minlength=n_grains)[:n_grains]
-    z_all = float(np.mean(cnt)) if n_grains else 0.0
-    nr = cnt >= dim + 1
-    z_nr = float(np.mean(cnt[nr])) if np.any(nr) else 0.0
-    return z_all, z_nr, int(np.count_nonzero(~nr))
+    if n_grains <= 0:
+        return 0.0, 0.0, 0
+    n = max(int(n_grains), int(pairs.max()) + 1 if len(pairs) else 0)
+    grain = np.arange(n) < n_grains
+    z_nr, z_all, rattler = coordination_of(pairs[:, 0], pairs[:, 1], grain, dim + 1)
+    return z_all, (z_nr if np.isfinite(z_nr) else 0.0), int(np.count_nonzero(rattler))
 
 
 def cached_packing(path: str, **kwargs) -> State:

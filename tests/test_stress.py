@@ -10,7 +10,7 @@ import pytest
 
 from granperc import State
 from granperc.errors import UndefinedError
-from granperc.graph import NotComputedError
+from granperc._compute import NotComputedError
 from granperc.state import Wall
 from granperc.stress import ContactStress
 
