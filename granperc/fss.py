@@ -64,6 +64,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ._compute import Compute, Result
 from .ensemble_size import min_configurations, warn_small_ensembles
 from .errors import GranpercError
 
@@ -164,7 +165,7 @@ def collapse(r, curves, sizes, r_c, nu, y_exponent=0.0):
     return out
 
 
-class FiniteSizeScaling:
+class FiniteSizeScaling(Compute):
     """Critical linearity r_c and exponents nu, gamma/nu from ensembles at several sizes.
 
     Parameters
@@ -182,37 +183,38 @@ class FiniteSizeScaling:
         :func:`granperc.ensemble_size.min_configurations` (Delta); an
         integer: that fixed minimum; 0 disables.
 
-    Attributes (after :meth:`compute`)
-    ----------------------------------
-    table : pandas.DataFrame
-        One row per size: L, n, n_nonperc, r_c_eff, r_c_eff_se, Delta,
-        Delta_se, r_c_erf, Delta_erf, S_max, r_S_max.
-    inv_nu, inv_nu_ci : float, [lo, hi]
-        1/nu and its interval (from log Delta vs log L).
-    nu, nu_ci : float, [lo, hi]
-        nu = 1/(1/nu) and its interval.
-    r_c, r_c_ci : float, [lo, hi]
-        Critical linearity (intercept of r_c_eff vs L^(-1/nu)).
-    a : float
-        Slope of r_c_eff vs L^(-1/nu).
-    gamma_over_nu, gamma_over_nu_ci : float, [lo, hi]
-        From the peak of S(r) vs L (NaN without S curves).
-    nu_ci_boot, r_c_ci_boot : [lo, hi]
-        Bootstrap percentile intervals over the non-degenerate resamples
-        (NaN without bootstrap, or when more than half are degenerate).
-    n_boot_degenerate : int
-        Bootstrap resamples left out: some size with fewer than 2 distinct
-        r_span values (width 0) or a non-finite width, or a failed
-        regression (0 without bootstrap).
-    n_boot_degenerate_by_reason : dict
-        The same count split into ``"width_0"`` and ``"regression"``.
-    bootstrap_note : str
-        How many resamples were degenerate and what the intervals use
-        ("" when none; also issued as :class:`DegenerateBootstrapWarning`).
-    size_warnings : list of str
-        One message per size below ``min_configurations`` (also issued as
-        :class:`~granperc.ensemble_size.EnsembleSizeWarning`).
+    Results (properties, after :meth:`compute`; reading one before raises
+    :class:`~granperc._compute.NotComputedError`) are listed below.
     """
+
+    table = Result("pandas.DataFrame: one row per size: L, n, n_nonperc, r_c_eff, r_c_eff_se, Delta, "
+                   "Delta_se, r_c_erf, Delta_erf, S_max, r_S_max.")
+    sizes = Result("(n_L,) float: the system sizes L, increasing.")
+    r = Result("(n_r,) float or None: grid of the P and S curves (None when not given).")
+    P = Result("list of (n_r,) float or None: P(r) per size (given, or from r_span on r).")
+    S = Result("list of (n_r,) float or None: S(r) per size, as given.")
+    inv_nu = Result("float: 1/nu (from log Delta vs log L).")
+    inv_nu_ci = Result("[lo, hi]: confidence interval of 1/nu.")
+    nu = Result("float: nu = 1/(1/nu).")
+    nu_ci = Result("[lo, hi]: confidence interval of nu (the image of the 1/nu interval).")
+    r_c = Result("float: critical linearity (intercept of r_c_eff vs L^(-1/nu)).")
+    r_c_ci = Result("[lo, hi]: confidence interval of r_c.")
+    r_c_se = Result("float: standard error of r_c (the intercept).")
+    a = Result("float: slope of r_c_eff vs L^(-1/nu).")
+    dof = Result("int: residual degrees of freedom of the r_c regression.")
+    gamma_over_nu = Result("float: gamma/nu from the peak of S(r) vs L (NaN without S curves).")
+    gamma_over_nu_ci = Result("[lo, hi]: confidence interval of gamma/nu.")
+    nu_ci_boot = Result("[lo, hi]: bootstrap percentile interval of nu over the non-degenerate resamples "
+                        "(NaN without bootstrap, or when more than half are degenerate).")
+    r_c_ci_boot = Result("[lo, hi]: bootstrap percentile interval of r_c (as nu_ci_boot).")
+    n_boot_degenerate = Result("int: bootstrap resamples left out: some size with fewer than 2 distinct r_span "
+                               "values (width 0) or a non-finite width, or a failed regression "
+                               "(0 without bootstrap).")
+    n_boot_degenerate_by_reason = Result('dict: the same count split into "width_0" and "regression".')
+    bootstrap_note = Result('str: how many resamples were degenerate and what the intervals use ("" when '
+                            "none; also issued as DegenerateBootstrapWarning).")
+    size_warnings = Result("list of str: one message per size below min_configurations (also issued as "
+                           "EnsembleSizeWarning).")
 
     def __init__(self, conf: float = 0.95, n_boot: int = 0, seed: int = 0,
                  min_configurations: Optional[int] = None):
@@ -274,6 +276,7 @@ class FiniteSizeScaling:
         n_nonperc : sequence of int, optional
             Extra non-percolating configurations per size (not in r_span).
         """
+        self._clear_results()
         sizes = np.asarray(sizes, dtype=np.float64).reshape(-1)
         if len(sizes) != len(r_span):
             raise GranpercError(f"fss: {len(sizes)} sizes but {len(r_span)} r_span sets")
