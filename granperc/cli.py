@@ -12,14 +12,10 @@ line, the granperc version, the input files with their sha1, and the date.
 from __future__ import annotations
 
 import argparse
-import datetime
 import functools
-import hashlib
 import json
 import math
 import os
-import platform
-import shlex
 import sys
 import time
 
@@ -27,8 +23,8 @@ import numpy as np
 
 from ._version import __version__
 from .errors import GranpercError
-from .outputs import ResultDir, atomic_write_text
-from .state import json_default  # numpy scalars/arrays in JSON, as in state files' meta
+from .outputs import ResultDir
+from .provenance import write_run_json
 
 #: Default --spanning-sample; equal to granperc.clusters.SPANNING_SAMPLE_DEFAULT
 #: (tested), repeated so that the CLI starts without importing numba.
@@ -51,44 +47,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 # ------------------------------------------------------------------ helpers
-def _sha1(path, block=1 << 20):
-    h = hashlib.sha1()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(block), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def _inputs(paths):
-    out = []
-    for p in paths:
-        entry = {"path": os.path.abspath(p)}
-        if os.path.isfile(p):
-            entry.update(sha1=_sha1(p), bytes=os.path.getsize(p))
-        out.append(entry)
-    return out
-
-
-def write_run_json(outdir, inputs=(), **extra):
-    """Write ``outdir/run.json`` (command line, version, inputs with sha1, date, extra keys)."""
-    info = {
-        "command": " ".join(shlex.quote(a) for a in ["granperc"] + sys.argv[1:]),
-        "argv": sys.argv[1:],
-        "granperc_version": __version__,
-        "python": platform.python_version(),
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "cwd": os.getcwd(),
-        "inputs": _inputs(inputs),
-    }
-    info.update(extra)
-    path = os.path.join(outdir, "run.json")
-    try:
-        text = json.dumps(info, indent=2, sort_keys=False, default=json_default, allow_nan=False) + "\n"
-    except ValueError as exc:  # a NaN or inf would make invalid JSON
-        raise GranpercError(f"run.json: a recorded value is not finite ({exc})") from None
-    return atomic_write_text(path, text)
-
-
 def _check_outdir(path):
     if os.path.exists(path) and not os.path.isdir(path):
         raise CLIError(f"output {path} exists and is not a directory")
@@ -178,40 +136,6 @@ def _warn(prog, msg):
 
 
 # ----------------------------------------------------------------- ensemble
-def _write_ensemble(outdir, ens, prog):
-    """rspan.csv, curves.csv and the PNG figures of one ensemble."""
-    from . import plot
-
-    ens.rspan.to_csv(os.path.join(outdir, "rspan.csv"), index=False)
-    ens.curves.to_csv(os.path.join(outdir, "curves.csv"), index=False)
-    figures = ["P.png"]
-    plot.savefig(plot.plot_P(ens.curves), os.path.join(outdir, "P.png"))
-    if ens.clusters:
-        labels = {"S": "mean cluster size S", "Fbar": r"mean cluster force $\bar F_n$",
-                  "Rg": r"radius of gyration $R_g$", "N": "fraction of grains in clusters N"}
-        for k, lab in labels.items():
-            if k == "S":
-                ax = plot.plot_S(ens.curves)
-            else:
-                ax = plot.plot_curve(ens.curves["r"], ens.curves[k], ens.curves[k + "_se"], ylabel=lab)
-            plot.savefig(ax, os.path.join(outdir, f"{k}.png"))
-            figures.append(f"{k}.png")
-    for name, why in ens.skipped:
-        _warn(prog, f"skipped {name}: {why}")
-    return figures
-
-
-def _system_size(ens):
-    """L of an ensemble: each state's meta 'L' (or meta params 'L'), else its box size along its first percolation axis."""
-    vals = []
-    for res in ens.used_results:
-        L = res.get("meta_L")
-        if L is None:
-            L = res["box"][res["perc_axes"][0]]
-        vals.append(float(L))
-    return float(np.mean(vals)), vals
-
-
 def _ensemble_analysis(args, **extra):
     """EnsembleAnalysis set up from the options that ``ensemble_options`` adds (see build_parser)."""
     from .ensemble import EnsembleAnalysis
@@ -221,90 +145,73 @@ def _ensemble_analysis(args, **extra):
                             spanning_sample=args.spanning_sample, **extra)
 
 
+def _input_settings(args):
+    """The skip-and-report settings that ``input_options`` adds (see build_parser)."""
+    return dict(strict=args.strict, allow_partial=args.allow_partial)
+
+
 def _screen(args):
-    """Screen the input states (granperc.ensemble.screen_states): duplicates warned, mixed sizes refused."""
+    """Screen the input states (granperc.ensemble.screen_states): warnings printed, mixed sizes refused."""
     from .ensemble import screen_states
 
     _check_files(args.states)
-    scr = screen_states(args.states, strict=args.strict, allow_partial=args.allow_partial)
-    for group in scr.duplicates:
-        _warn(args.prog, f"the same state is given {len(group)} times (identical files: "
-              f"{', '.join(group[:3])}{', ...' if len(group) > 3 else ''}); each copy counts as a configuration")
-    if getattr(args, "L", "absent") is None:
-        rec = scr.recorded_sizes()
-        if len(rec) > 1:
-            raise CLIError(f"the states are of {len(rec)} different system sizes (metadata L = "
-                           f"{', '.join(f'{v:g}' for v in rec[:6])}{', ...' if len(rec) > 6 else ''}): analyse each "
-                           "size on its own, or give --L to record one size for all")
-        spread = scr.box_size_spread()
-        if spread and spread[1] > 1.1 * spread[0]:
-            _warn(args.prog, f"the box sizes along the percolation axis differ from {spread[0]:.4g} to "
-                  f"{spread[1]:.4g} (states without a recorded L): is this one system size? (--L records one)")
+    scr = screen_states(args.states, **_input_settings(args))
+    error, warnings = scr.size_check(getattr(args, "L", 1.0))
+    for w in warnings:
+        _warn(args.prog, w)
+    if error:
+        raise CLIError(error)
     return scr
+
+
+def _report_skipped(prog, ens):
+    for name, why in ens.skipped:
+        _warn(prog, f"skipped {name}: {why}")
 
 
 def cmd_analyze(args):
     _screen(args)
+    t0 = time.perf_counter()
     with ResultDir(args.out, args.prog).check() as rd:
-        t0 = time.perf_counter()
-        ens = _ensemble_analysis(args, weight=args.weight, strict=args.strict,
-                                 allow_partial=args.allow_partial).compute(args.states)
-        out = rd.tmp
-        figures = _write_ensemble(out, ens, args.prog)
-        L, L_values = _system_size(ens)
-        source = "meta L / box size along the percolation axis"
-        if args.L is not None:
-            L, source = args.L, "--L"
-        write_run_json(out, args.states, L=L, L_source=source, L_values=sorted(set(L_values)),
-                       n_states=ens.n_states, n_used=ens.n_used, n_skipped=len(ens.skipped),
-                       n_nonperc=ens.n_nonperc, seed_fraction=args.seed_fraction, seed=args.seed,
-                       r_step=args.r_step, weight=args.weight, figures=figures,
-                       skipped=[{"state": n, "why": w} for n, w in ens.skipped],
-                       wall_time_s=round(time.perf_counter() - t0, 3))
-    out = rd.path
-    print(f"analysed {ens.n_used} of {ens.n_states} state(s) -> {out}/rspan.csv, curves.csv, "
+        ens = _ensemble_analysis(args, weight=args.weight, **_input_settings(args)).compute(args.states)
+        figures = ens.save(rd.tmp, L=args.L, inputs=args.states, r_step=args.r_step,
+                           wall_time_s=round(time.perf_counter() - t0, 3))
+    _report_skipped(args.prog, ens)
+    print(f"analysed {ens.n_used} of {ens.n_states} state(s) -> {rd.path}/rspan.csv, curves.csv, "
           f"{len(figures)} figure(s)")
     if ens.jammed:
         from .stress import JAM_RATIO
         names = ", ".join(f"{os.path.basename(str(n))} ({100 * p:.0f}%)" for n, p in ens.jammed[:5])
-        print(f"warning: {len(ens.jammed)} state(s) whose contact network carries less than "
-              f"{100 * JAM_RATIO:.0f}% of the wall stress (metadata p_contact; walls jammed at a corner, "
-              f"docs/method.md 5c): {names}{', ...' if len(ens.jammed) > 5 else ''}", file=sys.stderr)
+        _warn(args.prog, f"{len(ens.jammed)} state(s) whose contact network carries less than "
+              f"{100 * JAM_RATIO:.0f}% of the imposed stress (p_contact; walls jammed at a corner, "
+              f"docs/method.md 5c): {names}{', ...' if len(ens.jammed) > 5 else ''}")
     return 0
 
 
 def cmd_rgg(args):
-    if not (math.isfinite(args.size) and args.size > 2):
-        raise CLIError(f"--size must be a number > 2 (units of the connection distance), got {args.size:g}")
-    with ResultDir(args.out, args.prog).check() as rd:
-        _rgg_into(args, rd.tmp)
-    print(f"{args.count} random geometric graph(s) at L = {args.size:g} -> {rd.path}")
-    return 0
-
-
-def _rgg_into(args, out):
-    """The work of cmd_rgg, written into ``out``."""
     from .rgg import random_geometric_graph, rgg_count
 
+    if not (math.isfinite(args.size) and args.size > 2):
+        raise CLIError(f"--size must be a number > 2 (units of the connection distance), got {args.size:g}")
     t0 = time.perf_counter()
     seeds = [args.seed + i for i in range(args.count)]
     names = [f"rgg_L{args.size:g}_s{s}" for s in seeds]
-    if args.save_states:
-        sdir = _outdir(os.path.join(out, "states"))
-        sources = []
-        for s, nm in zip(seeds, names):
-            st = random_geometric_graph(args.size, seed=s, rho=args.rho, k_mean=args.k_mean)
-            sources.append(st.save(os.path.join(sdir, nm + ".npz")))
-    else:
-        sources = [functools.partial(random_geometric_graph, args.size, seed=s, rho=args.rho, k_mean=args.k_mean)
-                   for s in seeds]
-    ens = _ensemble_analysis(args).compute(sources, names=names)
-    figures = _write_ensemble(out, ens, args.prog)
-    write_run_json(out, [], L=args.size, L_source="--size", n_states=ens.n_states, n_used=ens.n_used,
-                   n_skipped=len(ens.skipped), n_nonperc=ens.n_nonperc, seeds=[seeds[0], seeds[-1]],
-                   n_points=rgg_count(args.size, args.rho, args.k_mean), rho=args.rho, k_mean=args.k_mean,
-                   seed_fraction=args.seed_fraction, r_step=args.r_step, figures=figures,
-                   wall_time_s=round(time.perf_counter() - t0, 3))
+    with ResultDir(args.out, args.prog).check() as rd:
+        if args.save_states:
+            sdir = os.path.join(rd.tmp, "states")
+            os.makedirs(sdir)
+            sources = [random_geometric_graph(args.size, seed=s, rho=args.rho, k_mean=args.k_mean).save(
+                os.path.join(sdir, nm + ".npz")) for s, nm in zip(seeds, names)]
+        else:
+            sources = [functools.partial(random_geometric_graph, args.size, seed=s, rho=args.rho,
+                                         k_mean=args.k_mean) for s in seeds]
+        ens = _ensemble_analysis(args).compute(sources, names=names)
+        ens.save(rd.tmp, L=args.size, L_source="--size", seeds=[seeds[0], seeds[-1]],
+                 n_points=rgg_count(args.size, args.rho, args.k_mean), rho=args.rho, k_mean=args.k_mean,
+                 r_step=args.r_step, wall_time_s=round(time.perf_counter() - t0, 3))
+    _report_skipped(args.prog, ens)
+    print(f"{ens.n_states} random geometric graph(s) at L = {args.size:g} -> {rd.path}")
+    return 0
 
 
 def cmd_fss(args):
@@ -383,23 +290,8 @@ def cmd_fss(args):
     return 0
 
 
-def _force_one(path, F, weight="fn", strict=False, allow_partial=False):
-    from .ensemble import load_checked
-    from .forceperc import ForcePercolation
-    from .errors import UndefinedError
-
-    st, why = load_checked(path, strict=strict, allow_partial=allow_partial)
-    if st is None:
-        return path, None, None, why
-    try:
-        fp = ForcePercolation(F=F, weight=weight).compute(st)
-    except UndefinedError as exc:
-        return path, None, None, str(exc)
-    return path, fp.percolates.copy(), fp.r_m.copy(), ""
-
-
 def cmd_force_perc(args):
-    from .progress import Progress
+    from .ensemble import ForcePercolationEnsemble
 
     if not (args.F_step > 0 and args.F_max >= 0 and math.isfinite(args.F_step) and math.isfinite(args.F_max)):
         raise CLIError("--F-step must be > 0 and --F-max >= 0")
@@ -407,61 +299,13 @@ def cmd_force_perc(args):
         raise CLIError(f"--F-max / --F-step = {args.F_max / args.F_step:.3g} force cuts: at most 1e6")
     _screen(args)
     F = np.round(np.arange(0.0, args.F_max + 1e-9, args.F_step), 10)
-    rd = ResultDir(args.out, args.prog).check()
-    results = [None] * len(args.states)
-    bar = Progress(len(args.states), desc="states")
-    try:
-        if args.jobs == 1 or len(args.states) == 1:
-            for i, p in enumerate(args.states):
-                results[i] = _force_one(p, F, args.weight, args.strict, args.allow_partial)
-                bar.update()
-        else:
-            from concurrent.futures import ProcessPoolExecutor
-
-            with ProcessPoolExecutor(max_workers=min(args.jobs, len(args.states))) as ex:
-                n = len(args.states)
-                for i, res in enumerate(ex.map(_force_one, args.states, [F] * n, [args.weight] * n,
-                                               [args.strict] * n, [args.allow_partial] * n)):
-                    results[i] = res
-                    bar.update()
-    finally:
-        bar.close()
-    used = [r for r in results if r[1] is not None]
-    if not used:
-        raise GranpercError(f"no state could be analysed ({results[0][0]}: {results[0][3]})")
-    for p, _, _, why in results:
-        if why:
-            _warn(args.prog, f"skipped {p}: {why}")
-    with rd:
-        _force_write(args, rd.tmp, F, results, used)
-    print(f"force percolation of {len(used)} of {len(results)} state(s) -> {rd.path}/forceperc.csv")
+    with ResultDir(args.out, args.prog).check() as rd:
+        ens = ForcePercolationEnsemble(F, weight=args.weight, jobs=args.jobs, **_input_settings(args)).compute(
+            args.states)
+        ens.save(rd.tmp, inputs=args.states, F_max=args.F_max, F_step=args.F_step)
+    _report_skipped(args.prog, ens)
+    print(f"force percolation of {ens.n_used} of {ens.n_states} state(s) -> {rd.path}/forceperc.csv")
     return 0
-
-
-def _force_write(args, out, F, results, used):
-    """forceperc.csv, the figure and run.json of cmd_force_perc, written into ``out``."""
-    import pandas as pd
-
-    from . import plot
-
-    perc = np.array([u[1] for u in used], dtype=np.float64)
-    rm = np.array([u[2] for u in used], dtype=np.float64)
-    n = len(used)
-    P = perc.mean(axis=0)
-    cnt = np.count_nonzero(np.isfinite(rm), axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rm_mean = np.where(cnt > 0, np.nansum(rm, axis=0) / np.maximum(cnt, 1), np.nan)
-        dev = np.where(np.isfinite(rm), rm - rm_mean, 0.0)
-        rm_se = np.where(cnt > 1, np.sqrt(np.sum(dev ** 2, axis=0) / np.maximum(cnt - 1, 1) / np.maximum(cnt, 1)),
-                         np.nan)
-    table = pd.DataFrame({"F": F, "P_F": P, "P_F_se": np.sqrt(P * (1 - P) / n), "r_m": rm_mean,
-                          "r_m_se": rm_se, "n_r_m": cnt, "n": n})
-    table.to_csv(os.path.join(out, "forceperc.csv"), index=False)
-    ax = plot.plot_force_percolation(F, table["P_F"], table["r_m"], P_F_se=table["P_F_se"], r_m_se=table["r_m_se"])
-    plot.savefig(ax, os.path.join(out, "force_percolation.png"))
-    write_run_json(out, args.states, n_states=len(results), n_used=n, F_max=args.F_max, F_step=args.F_step,
-                   weight=args.weight, skipped=[{"state": p, "why": w} for p, _, _, w in results if w],
-                   figures=["force_percolation.png"])
 
 
 def _parse_wall_types(items):
@@ -491,6 +335,7 @@ def _parse_columns(text):
 
 def cmd_convert(args):
     from .lammps import read_lammps
+    from .provenance import run_record
 
     _check_files([args.atom_dump, args.contact_dump], what="LAMMPS dump")
     gravity = (0.0, 0.0, 0.0)
@@ -501,19 +346,15 @@ def cmd_convert(args):
             raise CLIError(f"--gravity {args.gravity!r}: expected three numbers gx,gy,gz") from None
         if len(gravity) != 3:
             raise CLIError(f"--gravity {args.gravity!r}: expected three numbers gx,gy,gz")
-    prov = {"command": " ".join(shlex.quote(a) for a in ["granperc"] + sys.argv[1:]),
-            "granperc_version": __version__,
-            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            "inputs": _inputs([args.atom_dump, args.contact_dump])}
-    st = read_lammps(args.atom_dump, args.contact_dump, wall_types=_parse_wall_types(args.wall_type),
-                     perc_axes=args.perc_axes, dim=args.dim, columns=_parse_columns(args.contact_columns),
-                     timestep=args.timestep, gravity=gravity, boundary_width=args.boundary_width,
-                     meta={"provenance": prov})
     if not args.out.endswith(".npz"):
         raise CLIError(f"-o {args.out!r}: the state file name must end in .npz")
     d = os.path.dirname(os.path.abspath(args.out))
     if not os.path.isdir(d):
         raise CLIError(f"-o {args.out}: directory {d} does not exist")
+    st = read_lammps(args.atom_dump, args.contact_dump, wall_types=_parse_wall_types(args.wall_type),
+                     perc_axes=args.perc_axes, dim=args.dim, columns=_parse_columns(args.contact_columns),
+                     timestep=args.timestep, gravity=gravity, boundary_width=args.boundary_width,
+                     meta={"provenance": run_record([args.atom_dump, args.contact_dump])})
     path = st.save(args.out)
     print(f"{st.n_particles} particles ({st.n_grains} grains), {st.n_contacts} contacts, "
           f"{len(st.walls)} wall(s) -> {path}")
@@ -521,30 +362,9 @@ def cmd_convert(args):
 
 
 def cmd_info(args):
-    from .state import AXIS_NAMES, load_state
+    from .state import load_state
 
-    st = load_state(args.state)
-    ci = st.contact_index() if st.n_contacts else np.zeros((0, 2), dtype=int)
-    ww = int(np.count_nonzero((st.wall[ci[:, 0]] >= 0) & (st.wall[ci[:, 1]] >= 0))) if st.n_contacts else 0
-    z = 2.0 * st.n_contacts / max(st.n_particles, 1)
-    lines = [
-        f"state      {args.state}",
-        f"dim        {st.dim}",
-        f"particles  {st.n_particles} ({st.n_grains} grains, {st.n_particles - st.n_grains} wall particles)",
-        f"contacts   {st.n_contacts} ({ww} wall-wall), mean contacts per particle {z:.3f}",
-        f"fn         mean {np.mean(st.fn):.6g}, max {np.max(st.fn):.6g}" if st.n_contacts else "fn         (no contacts)",
-        f"box        lo {np.round(st.box_lo, 6).tolist()}  hi {np.round(st.box_hi, 6).tolist()}",
-        f"periodic   {''.join(a for a, p in zip(AXIS_NAMES, st.periodic) if p) or 'none'}",
-        f"perc axes  {''.join(AXIS_NAMES[a] for a in st.perc_axes)}",
-        f"gravity    {st.gravity.tolist()}",
-        f"boundary   width {st.boundary_width:g}",
-        "walls      " + (", ".join(f"{w.name} ({AXIS_NAMES[w.axis]}{'-' if w.side < 0 else '+'}, "
-                                   f"{int(np.count_nonzero(st.wall == k))} particles)"
-                                   for k, w in enumerate(st.walls)) or "none"),
-        f"dfn        {'yes' if st.dfn is not None else 'no'}; force {'yes' if st.force is not None else 'no'}",
-        "meta       " + json.dumps(st.meta, sort_keys=True, default=json_default)[:2000],
-    ]
-    print("\n".join(lines))
+    print("\n".join([f"state      {args.state}"] + load_state(args.state).describe()))
     return 0
 
 
@@ -553,42 +373,20 @@ def cmd_packing(args):
     spread."""
     import pandas as pd
 
-    from .packing import PackingStats
-    from .stress import ContactStress
-
-    from .ensemble import load_checked
+    from .ensemble import PackingEnsemble
 
     _screen(args)
     rd = ResultDir(args.out, args.prog).check() if args.out else None
-    ps = PackingStats(min_contacts=args.min_contacts)
-    rows, skipped = [], []
-    for path in args.states:
-        st, why = load_checked(path, strict=args.strict, allow_partial=args.allow_partial)
-        if st is None:
-            skipped.append((path, why))
-            _warn(args.prog, f"skipped {path}: {why}")
-            continue
-        row = {"state": path}
-        row.update(ps.compute(st).as_dict())
-        row["pressure"] = ContactStress().compute(st).pressure
-        rows.append(row)
-    if not rows:
-        raise GranpercError(f"no state could be read ({skipped[0][0]}: {skipped[0][1]})")
-    df = pd.DataFrame(rows, columns=["state", "n_grains", "fraction", "z", "z_all", "rattler_fraction",
-                                     "pressure"])
-    num = df.drop(columns="state")
-    summary = pd.DataFrame({"mean": num.mean(), "sd": num.std(ddof=1), "se": num.std(ddof=1) / np.sqrt(len(df))})
+    ens = PackingEnsemble(min_contacts=args.min_contacts, **_input_settings(args)).compute(args.states)
+    _report_skipped(args.prog, ens)
     if rd is not None:
         with rd:
-            df.to_csv(os.path.join(rd.tmp, "packing.csv"), index=False)
-            summary.to_csv(os.path.join(rd.tmp, "packing_summary.csv"), index_label="quantity")
-            write_run_json(rd.tmp, inputs=args.states, min_contacts=args.min_contacts,
-                           skipped=[{"state": p, "why": w} for p, w in skipped])
+            ens.save(rd.tmp, inputs=args.states)
     with pd.option_context("display.width", 200, "display.max_colwidth", 60):
-        print(df.to_string(index=False))
-        print(f"\n{len(df)} state(s); mean, sample standard deviation and standard error "
+        print(ens.table.to_string(index=False))
+        print(f"\n{len(ens.table)} state(s); mean, sample standard deviation and standard error "
               f"(rattlers: < {args.min_contacts} force-bearing contacts):")
-        print(summary.to_string(float_format=lambda v: f"{v:.4g}"))
+        print(ens.summary.to_string(float_format=lambda v: f"{v:.4g}"))
     return 0
 
 

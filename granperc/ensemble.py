@@ -1,31 +1,59 @@
-"""Ensemble averages over many configurations, with standard errors.
+"""Ensembles: one loop over many states, with standard errors.
 
-For every state: exact percolation (:class:`granperc.percolation.Percolation`)
-and seeded cluster statistics (:class:`granperc.clusters.SeededClusters`)
-on one shared :class:`granperc.graph.TripletGraph`; then, over states, the
-curves of SPEC section 4 (Krishnaraj & Nott, PRL 124, 198002 (2020)):
+The pattern (MDAnalysis' ``AnalysisBase``): an :class:`Ensemble` subclass
+says what to do *per state* (``_per_state``, a small picklable dict per
+state) and how to *conclude* over the states (``_conclude``); the base owns
+the rest, the same for every ensemble: resolving each source (a
+:class:`~granperc.state.State`, a path, or a callable returning a state),
+skipping bad and partial files (:func:`load_checked`), one process pool
+(``jobs``), one progress bar, and one mean/standard-error helper
+(:func:`mean_se`). Three ensembles use it:
 
-* P(r): the fraction of configurations percolating at r (any percolation
-  axis), standard error sqrt(P (1 - P) / n) (binomial);
-* S(r), Fbar(r), Rg(r), N(r): the mean over configurations of each
-  configuration's curve, standard error std / sqrt(n) (sample standard
-  deviation, ddof = 1; n = configurations with a finite value at that r, so
-  the SE is NaN where n < 2). ``S_pooled`` pools n(s) over configurations
-  instead (sum of s^2 over sum of s).
+* :class:`EnsembleAnalysis` -- exact percolation
+  (:class:`granperc.percolation.Percolation`) and seeded cluster statistics
+  (:class:`granperc.clusters.SeededClusters`) on one shared
+  :class:`granperc.graph.TripletGraph` per state; over states, the curves
+  of SPEC section 4 (Krishnaraj & Nott, PRL 124, 198002 (2020)):
+
+  * P(r): the fraction of configurations percolating at r (any percolation
+    axis), standard error sqrt(P (1 - P) / n) (binomial);
+  * S(r), Fbar(r), Rg(r), N(r): the mean over configurations of each
+    configuration's curve, standard error std / sqrt(n) (sample standard
+    deviation, ddof = 1; n = configurations with a finite value at that r,
+    so the SE is NaN where n < 2). ``S_pooled`` pools n(s) over
+    configurations instead (sum of s^2 over sum of s).
+
+  It owns its files: :meth:`EnsembleAnalysis.save` writes ``rspan.csv``,
+  ``curves.csv``, the figures and ``run.json`` of a result directory and
+  :meth:`EnsembleAnalysis.load` reads them back (``granperc fss`` reads its
+  inputs through it).
+* :class:`ForcePercolationEnsemble` -- P_F(F) and r_m(F)
+  (:class:`granperc.forceperc.ForcePercolation`), ``forceperc.csv``.
+* :class:`PackingEnsemble` -- solid fraction, coordination without
+  rattlers and contact pressure (:class:`granperc.packing.PackingStats`,
+  :class:`granperc.stress.ContactStress`), ``packing.csv`` and its summary.
 
 A configuration whose contacts touch both boundaries of a percolation axis
 but which has no spanning path even at r = 0 is *defined* and counts in P
 as non-percolating (its r_span is NaN with the reason in the note). A
 configuration for which percolation is undefined (no contacts, no contact
 touching a boundary of any percolation axis: :class:`~granperc.errors.UndefinedError`)
-is reported in :attr:`EnsembleAnalysis.skipped` and in the r_span table
-(``status = "skipped"``) and left out of every average. So is, with
-``strict=False`` (the ``granperc`` command's default), a file that cannot be read as a state (damaged, not a
-state, invalid: the reason names the problem), and, unless
-``allow_partial=True``, a partial state (metadata ``partial``: a check run
-stopped at ``maxSteps``, not a result). :func:`screen_states` checks a list
-of files cheaply before an analysis (unreadable, partial, the same file
-twice, the system size of each).
+is reported in :attr:`Ensemble.skipped` and in the r_span table
+(``status = "skipped"``) and left out of every average. So is a partial
+state (metadata ``partial``: a check run stopped at ``maxSteps``, not a
+result) unless ``allow_partial=True``, and, with ``strict=False`` (the
+``granperc`` command's default), a file that cannot be read as a state
+(damaged, not a state, invalid: the reason names the problem); with
+``strict=True`` (the library's default) such a file, or a partial state,
+raises a :class:`~granperc.errors.StateError`. :func:`screen_states` checks
+a list of files cheaply before an analysis (unreadable, partial, the same
+file twice, the system size of each).
+
+For every walled state with an imposed stress (metadata ``params.sigma``)
+the analysis computes ``p_contact``: the contact network's Love-Weber
+normal stress along the walled axes over sigma (:func:`contact_load_ratio`;
+about 1 for a packing that carries the wall stress, below
+:data:`granperc.stress.JAM_RATIO` for walls jammed at a corner).
 
 Cost: one graph build, one percolation and one cluster pass per state
 (see those modules); ``jobs > 1`` spreads states over processes.
@@ -47,7 +75,8 @@ from .state import AXIS_NAMES, State, coerce_state, peek_state
 from .stress import JAM_RATIO
 from .errors import StateError
 
-__all__ = ["EnsembleAnalysis", "analyze_one", "load_checked", "screen_states", "Screen", "CURVE_NAMES",
+__all__ = ["Ensemble", "EnsembleAnalysis", "ForcePercolationEnsemble", "PackingEnsemble", "analyze_one",
+           "load_checked", "screen_states", "Screen", "mean_se", "contact_load_ratio", "CURVE_NAMES",
            "PARTIAL_NOTE"]
 
 #: Why a partial state is skipped (the note of its row in the r_span table).
@@ -136,6 +165,30 @@ class Screen:
         vals = [L for L, src in self.sizes.values() if src == "box"]
         return (min(vals), max(vals)) if vals else None
 
+    def size_check(self, L_given=None):
+        """Whether the states make one system size: (error or None, list of warnings).
+
+        States whose metadata records different sizes are an error unless
+        ``L_given`` names the one size to record; box-size estimates that
+        differ by more than 10 % are a warning. Duplicates are a warning.
+        """
+        warnings = [f"the same state is given {len(g)} times (identical files: "
+                    f"{', '.join(g[:3])}{', ...' if len(g) > 3 else ''}); each copy counts as a configuration"
+                    for g in self.duplicates]
+        if L_given is not None:
+            return None, warnings
+        rec = self.recorded_sizes()
+        if len(rec) > 1:
+            return (f"the states are of {len(rec)} different system sizes (metadata L = "
+                    f"{', '.join(f'{v:g}' for v in rec[:6])}{', ...' if len(rec) > 6 else ''}): analyse each "
+                    "size on its own, or give --L to record one size for all"), warnings
+        spread = self.box_size_spread()
+        if spread and spread[1] > 1.1 * spread[0]:
+            warnings.append(f"the box sizes along the percolation axis differ from {spread[0]:.4g} to "
+                            f"{spread[1]:.4g} (states without a recorded L): is this one system size? "
+                            "(--L records one)")
+        return None, warnings
+
 
 def screen_states(paths, strict=False, allow_partial=False) -> Screen:
     """Check state files before an ensemble analysis, reading only their small fields.
@@ -188,9 +241,10 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
 
     Keys: ``status`` ("ok", "nonperc" or "skipped"), ``note``, ``r_span``
     {axis: float}, ``notes`` {axis: str}, ``defined`` {axis: bool} (not for
-    "skipped"), ``percolates`` (n_r,) bool, and
-    for "ok"/"nonperc" with ``clusters``: ``S, S_num, S_den, Fbar, Rg, N``
-    (n_r,) float, ``n_contacts``, ``n_grains``.
+    "skipped"), ``percolates`` (n_r,) bool, ``p_contact``
+    (:func:`contact_load_ratio`, or None), and for "ok"/"nonperc" with
+    ``clusters``: ``S, S_num, S_den, Fbar, Rg, N`` (n_r,) float,
+    ``n_contacts``, ``n_grains``.
 
     A partial state, and with ``strict=False`` an unreadable file, is
     "skipped" with the reason as its note (:func:`load_checked`).
@@ -203,11 +257,20 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
     r = check_r_grid(r)
     st, why = load_checked(source, strict=strict, allow_partial=allow_partial)
     if st is None:
-        return {"status": "skipped", "note": why, "r_span": {}, "notes": {}, "percolates": np.zeros(len(r), bool),
-                "meta_L": None, "p_contact": None, "perc_axes": []}
+        return _skipped(why, len(r))
+    return _analyze_state(st, r, seed_fraction, seed, clusters, weight, spanning_sample, threads)
+
+
+def _skipped(why, n_r):
+    return {"status": "skipped", "note": why, "r_span": {}, "notes": {}, "percolates": np.zeros(n_r, bool),
+            "meta_L": None, "p_contact": None, "perc_axes": []}
+
+
+def _analyze_state(st, r, seed_fraction, seed, clusters, weight, spanning_sample, threads):
+    """The per-state step of :class:`EnsembleAnalysis` (see :func:`analyze_one`)."""
     out = {"status": "ok", "note": "", "r_span": {}, "notes": {}, "n_grains": st.n_grains,
            "n_contacts": st.n_contacts, "percolates": np.zeros(len(r), dtype=bool),
-           "meta_L": _meta_size(st.meta), "p_contact": _finite_or_none(st.meta.get("p_contact")),
+           "meta_L": _meta_size(st.meta), "p_contact": contact_load_ratio(st),
            "box": st.box_size.tolist(), "perc_axes": list(st.perc_axes)}
     # P and r_span alone: the on-the-fly search on the state (no edge arrays);
     # with clusters: one Morton-ordered graph shared by both passes
@@ -232,6 +295,33 @@ def analyze_one(source, r=None, seed_fraction=0.1, seed=0, clusters=True, weight
     return out
 
 
+def contact_load_ratio(st: State) -> Optional[float]:
+    """p_contact: the network's normal stress along the walled axes over the imposed stress, or None.
+
+    ``mean_a sigma_aa / sigma`` over the axes ``a`` that have walls, with
+    sigma_aa the Love-Weber stress of the grains
+    (:class:`granperc.stress.ContactStress`) and sigma the imposed stress
+    of the scene (metadata ``params.sigma``; for iso2d, walled along x and
+    y, it is the network pressure over sigma, the scene's own ``p_contact``).
+    Without walls or an imposed stress: the metadata's ``p_contact`` if
+    the producer wrote one, else None; None too where the stress is
+    undefined. O(M).
+    """
+    meta = st.meta if isinstance(st.meta, dict) else {}
+    params = meta.get("params")
+    sigma = _finite_or_none(params.get("sigma")) if isinstance(params, dict) else None
+    if not st.walls or not sigma or sigma <= 0:
+        return _finite_or_none(meta.get("p_contact"))
+    from .stress import ContactStress
+
+    try:
+        t = ContactStress().compute(st).tensor
+    except UndefinedError:
+        return None
+    axes = sorted({w.axis for w in st.walls})
+    return _finite_or_none(np.mean([t[a, a] for a in axes]) / sigma)
+
+
 def _finite_or_none(v):
     try:
         v = float(v)
@@ -240,13 +330,23 @@ def _finite_or_none(v):
     return v if np.isfinite(v) else None
 
 
-def _task(args):
-    idx, source, kw = args
-    return idx, analyze_one(source, **kw)
+def mean_se(stack):
+    """Mean and standard error (ddof=1) over axis 0, ignoring NaN; n per column.
 
+    Parameters
+    ----------
+    stack : (n_states, k) float
+        One row per state; NaN where a state has no value.
 
-def _mean_se(stack):
-    """Mean and standard error (ddof=1) over axis 0, ignoring NaN; n per column."""
+    Returns
+    -------
+    mean, se : (k,) float
+        Mean of the finite values, and sample standard deviation / sqrt(n)
+        (NaN where fewer than 2 values).
+    n : (k,) int
+        Finite values per column. O(n_states k).
+    """
+    stack = np.asarray(stack, dtype=np.float64)
     n = np.count_nonzero(np.isfinite(stack), axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         total = np.nansum(stack, axis=0)
@@ -257,27 +357,33 @@ def _mean_se(stack):
     return mean, np.where(n > 1, se, np.nan), n
 
 
-class EnsembleAnalysis:
-    """Percolation and cluster curves averaged over an ensemble of states.
+#: The former private name of :func:`mean_se`.
+_mean_se = mean_se
+
+
+def _task(args):
+    """One state in a worker: resolve it (skipping bad/partial files), then the ensemble's step."""
+    ens, idx, source = args
+    st, why = load_checked(source, strict=ens.strict, allow_partial=ens.allow_partial)
+    if st is None:
+        return idx, ens._skipped_result(why)
+    return idx, ens._per_state(st, idx)
+
+
+class Ensemble:
+    """Base of the ensembles: prepare, one step per state, conclude; one loop, pool and progress bar.
+
+    Subclasses set their settings in ``__init__`` (calling this one) and
+    implement :meth:`_per_state` (one state -> a small picklable dict with
+    at least ``status`` and ``note``; ``status = "skipped"`` leaves it out)
+    and :meth:`_conclude` (over :attr:`results`); :meth:`_prepare` is
+    optional.
 
     Parameters
     ----------
-    r : array_like, optional
-        Linearity grid (default 0, 0.01, ..., 1).
-    seed_fraction : float or "all"
-        Seed fraction of :class:`~granperc.clusters.SeededClusters`.
-    seed : int
-        Base seed; state ``i`` (in input order) uses ``seed + i``, so
-        results do not depend on ``jobs``.
     jobs : int
         Worker processes (``concurrent.futures.ProcessPoolExecutor``); 1
         runs in this process.
-    clusters : bool
-        Compute the cluster curves (False: P and r_span only, much faster).
-    spanning_sample : int or "all"
-        Passed to :class:`~granperc.clusters.SeededClusters` (default 64).
-    weight : {"fn", "dfn"}
-        Contact force (``"dfn"``: point-force variant).
     progress : bool or None
         Progress bar on stderr (None: only when stderr is a terminal).
     strict : bool
@@ -286,55 +392,53 @@ class EnsembleAnalysis:
         it and reporting it in :attr:`skipped` (``strict=False``, what the
         ``granperc`` command does unless ``--strict``).
     allow_partial : bool
-        Analyse partial states (metadata ``partial``) instead of skipping them.
+        Use partial states (metadata ``partial``) instead of skipping them.
 
     Attributes (after :meth:`compute`)
     ----------------------------------
-    rspan : pandas.DataFrame
-        One row per (state, percolation axis): state, axis (letter),
-        r_span (NaN if undefined), note, status ("ok", "nonperc",
-        "skipped"; a skipped state has one row with axis "").
-    curves : pandas.DataFrame
-        Columns r, P, P_se, S, S_se, Fbar, Fbar_se, Rg, Rg_se, N, N_se,
-        then S_pooled and n (configurations used, the n of P_se).
-    r_span_config : (n_used,) float
-        Each used configuration's r_span (largest over axes; NaN if it
-        never percolates).
+    results : list of dict
+        The per-state results (input order).
+    names : list of str
+        The states' names (paths, or ``state<i>``).
     skipped : list of (str, str)
         (state name, reason) of the skipped states.
-    jammed : list of (str, float)
-        (state name, p_contact) of the states whose metadata says their
-        contact network carries less than :data:`granperc.stress.JAM_RATIO`
-        of the imposed stress (corner-jammed walls; they are analysed, not
-        skipped).
     n_states, n_used : int
         States given, and states that entered the averages.
-    results : list of dict
-        The per-state results of :func:`analyze_one` (input order).
     """
 
-    def __init__(self, r=None, seed_fraction=0.1, seed=0, jobs=1, clusters=True,
-                 spanning_sample=SPANNING_SAMPLE_DEFAULT, weight="fn", progress=None, strict=True,
-                 allow_partial=False):
-        self.r = check_r_grid(r)
-        self.strict, self.allow_partial = bool(strict), bool(allow_partial)
-        self.seed_fraction = seed_fraction
+    #: Label of the progress bar.
+    progress_label = "states"
+
+    def __init__(self, jobs=1, progress=None, strict=True, allow_partial=False):
         try:
-            self.seed = int(seed)
             self.jobs = int(jobs)
         except (TypeError, ValueError):
-            raise GranpercError(f"seed and jobs must be integers, got {seed!r}, {jobs!r}") from None
+            raise GranpercError(f"jobs must be an integer, got {jobs!r}") from None
         if self.jobs < 1:
             raise GranpercError(f"jobs: must be >= 1, got {jobs}")
-        self.clusters = bool(clusters)
-        self.spanning_sample = spanning_sample
-        self.weight = weight
         self.progress = progress
-        if clusters:  # validate the cluster settings now, not in a worker
-            SeededClusters(r=self.r, seed_fraction=seed_fraction, seed=self.seed, spanning_sample=spanning_sample)
+        self.strict, self.allow_partial = bool(strict), bool(allow_partial)
+        self.results = None
 
-    def compute(self, states: Iterable, names: Optional[Sequence[str]] = None) -> "EnsembleAnalysis":
-        """Analyse every state (State, path or callable returning a State); return self.
+    # ------------------------------------------------------------ hooks
+    def _prepare(self, n_states: int) -> None:
+        """Called once before the loop (in this process) with the number of states."""
+
+    def _per_state(self, state: State, index: int) -> dict:
+        """The step of one state (runs in a worker process when ``jobs > 1``)."""
+        raise NotImplementedError
+
+    def _conclude(self) -> None:
+        """Called once after the loop: averages over :attr:`results`."""
+        raise NotImplementedError
+
+    def _skipped_result(self, why: str) -> dict:
+        """The result of a state skipped before its step (unreadable or partial)."""
+        return {"status": "skipped", "note": why}
+
+    # ------------------------------------------------------------- loop
+    def compute(self, states: Iterable, names: Optional[Sequence[str]] = None) -> "Ensemble":
+        """Run the step on every state (State, path or callable returning a State), then conclude; return self.
 
         Raises
         ------
@@ -352,16 +456,14 @@ class EnsembleAnalysis:
         names = [str(n) for n in names]
         if len(names) != len(sources):
             raise GranpercError(f"ensemble: {len(names)} names for {len(sources)} states")
-        kw = dict(r=self.r, seed_fraction=self.seed_fraction, clusters=self.clusters,
-                  weight=self.weight, spanning_sample=self.spanning_sample, strict=self.strict,
-                  allow_partial=self.allow_partial)
-        # one process per state: threads inside a single process, never both
-        kw["threads"] = "auto" if self.jobs == 1 or len(sources) == 1 else 1
-        tasks = [(i, s, dict(kw, seed=self.seed + i)) for i, s in enumerate(sources)]
+        self.results = None
+        self._parallel = not (self.jobs == 1 or len(sources) == 1)
+        self._prepare(len(sources))
+        tasks = [(self, i, s) for i, s in enumerate(sources)]
         results: List[Optional[dict]] = [None] * len(tasks)
-        bar = Progress(len(tasks), desc="states", enabled=self.progress)
+        bar = Progress(len(tasks), desc=self.progress_label, enabled=self.progress)
         try:
-            if self.jobs == 1 or len(tasks) == 1:
+            if not self._parallel:
                 for t in tasks:
                     i, res = _task(t)
                     results[i] = res
@@ -383,17 +485,100 @@ class EnsembleAnalysis:
         finally:
             bar.close()
         self.results, self.names = results, names
-        self._summarise()
+        self.skipped = [(n, r["note"]) for n, r in zip(names, results) if r["status"] == "skipped"]
+        self.n_states = len(results)
+        self.n_used = self.n_states - len(self.skipped)
+        if not self.n_used:
+            why = "; ".join(f"{n}: {w}" for n, w in self.skipped[:3])
+            raise UndefinedError(f"no state could be analysed ({why}{'; ...' if len(self.skipped) > 3 else ''})")
+        self._conclude()
         return self
 
-    def _summarise(self):
+    def __getstate__(self):  # a worker needs the settings, not earlier results
+        d = dict(self.__dict__)
+        d["results"] = None
+        return d
+
+
+class EnsembleAnalysis(Ensemble):
+    """Percolation and cluster curves averaged over an ensemble of states.
+
+    Parameters
+    ----------
+    r : array_like, optional
+        Linearity grid (default 0, 0.01, ..., 1).
+    seed_fraction : float or "all"
+        Seed fraction of :class:`~granperc.clusters.SeededClusters`.
+    seed : int
+        Base seed; state ``i`` (in input order) uses ``seed + i``, so
+        results do not depend on ``jobs``.
+    jobs, progress, strict, allow_partial
+        See :class:`Ensemble`.
+    clusters : bool
+        Compute the cluster curves (False: P and r_span only, much faster).
+    spanning_sample : int or "all"
+        Passed to :class:`~granperc.clusters.SeededClusters` (default 64).
+    weight : {"fn", "dfn"}
+        Contact force (``"dfn"``: point-force variant).
+
+    Attributes (after :meth:`compute` or :meth:`load`)
+    --------------------------------------------------
+    rspan : pandas.DataFrame
+        One row per (state, percolation axis): state, axis (letter),
+        r_span (NaN if undefined), note, status ("ok", "nonperc",
+        "skipped"; a skipped state has one row with axis "").
+    curves : pandas.DataFrame
+        Columns r, P, P_se, S, S_se, Fbar, Fbar_se, Rg, Rg_se, N, N_se,
+        then S_pooled and n (configurations used, the n of P_se).
+    r_span_config : (n_used,) float
+        Each used configuration's r_span (largest over axes; NaN if it
+        never percolates).
+    n_nonperc : int
+        Used configurations that percolate at no r >= 0.
+    jammed : list of (str, float)
+        (state name, p_contact) of the states whose contact network carries
+        less than :data:`granperc.stress.JAM_RATIO` of the imposed stress
+        (:func:`contact_load_ratio`; corner-jammed walls; analysed, not
+        skipped). After :meth:`compute` only.
+    system_size : (float, list of float)
+        L of the ensemble (mean over the states of the recorded L, else of
+        the box size along the first percolation axis) and the per-state
+        values. After :meth:`compute` only.
+    """
+
+    progress_label = "states"
+
+    def __init__(self, r=None, seed_fraction=0.1, seed=0, jobs=1, clusters=True,
+                 spanning_sample=SPANNING_SAMPLE_DEFAULT, weight="fn", progress=None, strict=True,
+                 allow_partial=False):
+        super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial)
+        self.r = check_r_grid(r)
+        self.seed_fraction = seed_fraction
+        try:
+            self.seed = int(seed)
+        except (TypeError, ValueError):
+            raise GranpercError(f"seed and jobs must be integers, got {seed!r}, {jobs!r}") from None
+        self.clusters = bool(clusters)
+        self.spanning_sample = spanning_sample
+        self.weight = weight
+        if clusters:  # validate the cluster settings now, not in a worker
+            SeededClusters(r=self.r, seed_fraction=seed_fraction, seed=self.seed, spanning_sample=spanning_sample)
+
+    def _skipped_result(self, why):
+        return _skipped(why, len(self.r))
+
+    def _per_state(self, st, index):
+        # one process per state: threads inside a single process, never both
+        threads = 1 if self._parallel else "auto"
+        return _analyze_state(st, self.r, self.seed_fraction, self.seed + index, self.clusters, self.weight,
+                              self.spanning_sample, threads)
+
+    def _conclude(self):
         import pandas as pd
 
-        rows, self.skipped = [], []
-        used = []
+        rows, used = [], []
         for name, res in zip(self.names, self.results):
             if res["status"] == "skipped":
-                self.skipped.append((name, res["note"]))
                 rows.append({"state": name, "axis": "", "r_span": np.nan, "note": res["note"], "status": "skipped"})
                 continue
             used.append(res)
@@ -403,13 +588,10 @@ class EnsembleAnalysis:
         self.rspan = pd.DataFrame(rows, columns=["state", "axis", "r_span", "note", "status"])
         self.jammed = [(name, res["p_contact"]) for name, res in zip(self.names, self.results)
                        if res.get("p_contact") is not None and res["p_contact"] < JAM_RATIO]
-        self.n_states, self.n_used = len(self.results), len(used)
-        if not used:
-            why = "; ".join(f"{n}: {w}" for n, w in self.skipped[:3])
-            raise UndefinedError(f"no state could be analysed ({why}{'; ...' if len(self.skipped) > 3 else ''})")
         self.used_results = used
         self.r_span_config = np.array([max([v for v in res["r_span"].values() if np.isfinite(v)], default=np.nan)
                                        for res in used])
+        self.n_nonperc = int(sum(res["status"] == "nonperc" for res in used))
         n_r = len(self.r)
         cols = {"r": self.r}
         perc = np.array([res["percolates"] for res in used], dtype=np.float64)
@@ -418,7 +600,7 @@ class EnsembleAnalysis:
         cols["P"], cols["P_se"] = P, np.sqrt(P * (1.0 - P) / n)
         for k in CURVE_NAMES[1:]:
             stack = np.array([res.get(k, np.full(n_r, np.nan)) for res in used], dtype=np.float64)
-            cols[k], cols[k + "_se"], _ = _mean_se(stack)
+            cols[k], cols[k + "_se"], _ = mean_se(stack)
         num = np.array([res.get("S_num", np.full(n_r, np.nan)) for res in used])
         den = np.array([res.get("S_den", np.full(n_r, np.nan)) for res in used])
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -428,9 +610,258 @@ class EnsembleAnalysis:
         self.curves = pd.DataFrame(cols)
 
     @property
-    def n_nonperc(self) -> int:
-        """Used configurations that percolate at no r >= 0."""
-        return int(sum(res["status"] == "nonperc" for res in self.used_results))
+    def system_size(self):
+        """(L, per-state values): the states' recorded L, else the box size along their first percolation axis."""
+        vals = []
+        for res in self.used_results:
+            L = res.get("meta_L")
+            if L is None:
+                L = res["box"][res["perc_axes"][0]]
+            vals.append(float(L))
+        return float(np.mean(vals)), vals
+
+    # ------------------------------------------------------------- files
+    #: The figures :meth:`save` draws: name -> (curve, axis label).
+    FIGURES = {"S": ("S", "mean cluster size S"), "Fbar": ("Fbar", r"mean cluster force $\bar F_n$"),
+               "Rg": ("Rg", r"radius of gyration $R_g$"), "N": ("N", "fraction of grains in clusters N")}
+
+    def save(self, outdir, L=None, L_source="--L", inputs=(), figures=True, **extra) -> list:
+        """Write the result directory: rspan.csv, curves.csv, PNG figures and run.json; return the figure names.
+
+        Parameters
+        ----------
+        outdir : str
+            An existing directory (the ``granperc`` command passes the
+            temporary directory of a :class:`granperc.outputs.ResultDir`).
+        L : float, optional
+            System size recorded for finite-size scaling (default:
+            :attr:`system_size`).
+        L_source : str
+            Where a given ``L`` came from (recorded as ``L_source``).
+        inputs : sequence of str
+            Input files for the provenance record (with their SHA-1).
+        figures : bool
+            Draw P.png (and S, Fbar, Rg, N with clusters).
+        **extra
+            More keys for run.json (settings of the command).
+        """
+        from .provenance import write_run_json
+
+        self.rspan.to_csv(os.path.join(outdir, "rspan.csv"), index=False)
+        self.curves.to_csv(os.path.join(outdir, "curves.csv"), index=False)
+        names = []
+        if figures:
+            from . import plot
+
+            plot.savefig(plot.plot_P(self.curves), os.path.join(outdir, "P.png"))
+            names.append("P.png")
+            if self.clusters:
+                for k, (col, label) in self.FIGURES.items():
+                    c = self.curves
+                    ax = plot.plot_S(c) if k == "S" else plot.plot_curve(c["r"], c[col], c[col + "_se"], ylabel=label)
+                    plot.savefig(ax, os.path.join(outdir, f"{k}.png"))
+                    names.append(f"{k}.png")
+        L_mean, L_values = self.system_size
+        source = "meta L / box size along the percolation axis"
+        if L is not None:
+            L_mean, source = float(L), L_source
+        write_run_json(outdir, inputs, L=L_mean, L_source=source, L_values=sorted(set(L_values)),
+                       n_states=self.n_states, n_used=self.n_used, n_skipped=len(self.skipped),
+                       n_nonperc=self.n_nonperc, seed_fraction=self.seed_fraction, seed=self.seed,
+                       clusters=self.clusters, weight=self.weight, figures=names,
+                       skipped=[{"state": n, "why": w} for n, w in self.skipped], **extra)
+        return names
+
+    @classmethod
+    def load(cls, path) -> "EnsembleAnalysis":
+        """Read a result directory written by :meth:`save` (``granperc analyze`` / ``rgg``).
+
+        Returns an :class:`EnsembleAnalysis` with :attr:`rspan`,
+        :attr:`curves`, :attr:`r` (the grid), :attr:`r_span_config`,
+        :attr:`n_nonperc`, ``L`` and ``run`` (the run.json record), ``path``;
+        the per-state results are not stored, so :attr:`results` is None.
+
+        Raises
+        ------
+        GranpercError
+            Missing directory, run.json without ``L``, or missing/malformed CSVs.
+        """
+        import json
+
+        import pandas as pd
+
+        path = os.fspath(path)
+        if not os.path.isdir(path):
+            raise GranpercError(f"{path}: no such directory (expected an output directory of 'granperc analyze' "
+                                "or 'rgg')")
+        run = os.path.join(path, "run.json")
+        try:
+            with open(run) as fh:
+                info = json.load(fh)
+        except FileNotFoundError:
+            raise GranpercError(f"{run}: missing (is {path} an output directory of 'granperc analyze' or "
+                                "'rgg'?)") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise GranpercError(f"{run}: not valid JSON ({exc})") from None
+        if not isinstance(info, dict):
+            raise GranpercError(f"{run}: not a granperc run record")
+        L = info.get("L")
+        if L is None:
+            raise GranpercError(f"{run}: no system size 'L' recorded (rerun 'granperc analyze' with --L)")
+        try:
+            L = float(L)
+        except (TypeError, ValueError):
+            raise GranpercError(f"{run}: system size 'L' is not a number ({L!r})") from None
+        if not (np.isfinite(L) and L > 0):
+            raise GranpercError(f"{run}: system size 'L' must be a finite number > 0, got {L}")
+        try:
+            rs = pd.read_csv(os.path.join(path, "rspan.csv"))
+            cv = pd.read_csv(os.path.join(path, "curves.csv"))
+        except FileNotFoundError as exc:
+            raise GranpercError(f"{path}: missing {os.path.basename(exc.filename)}") from None
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+            raise GranpercError(f"{path}: cannot read its CSV files ({exc})") from None
+        for need, df, name in ((("state", "r_span"), rs, "rspan.csv"), (("r", "P"), cv, "curves.csv")):
+            missing = [c for c in need if c not in df.columns]
+            if missing:
+                raise GranpercError(f"{os.path.join(path, name)}: missing column(s) {', '.join(missing)}")
+        try:
+            used = rs if "status" not in rs.columns else rs[rs["status"] != "skipped"]
+            per_state = used.groupby("state", sort=False)["r_span"].max()
+            r_span = per_state.to_numpy(dtype=np.float64)
+            r = cv["r"].to_numpy(dtype=np.float64)
+            cv["P"].to_numpy(dtype=np.float64)
+        except (ValueError, TypeError) as exc:
+            raise GranpercError(f"{path}: non-numeric values in its CSV files ({exc})") from None
+        ens = cls.__new__(cls)
+        ens.results, ens.path, ens.run, ens.L = None, path, info, L
+        ens.rspan, ens.curves, ens.r = rs, cv, r
+        ens.r_span_config = r_span
+        ens.n_nonperc = int(np.count_nonzero(~np.isfinite(r_span)))
+        ens.n_used = len(r_span)
+        ens.clusters = "S" in cv.columns and bool(np.any(np.isfinite(cv["S"].to_numpy(dtype=np.float64))))
+        return ens
+
+
+class ForcePercolationEnsemble(Ensemble):
+    """Force percolation over an ensemble: P_F(F) and the mean r_m(F) with standard errors.
+
+    Per state :class:`granperc.forceperc.ForcePercolation` at the force cuts
+    ``F``; over states P_F(F) = fraction of states whose subnetwork
+    F_n >= F spans (binomial standard error) and r_m(F) = mean over the
+    states where it spans (:func:`mean_se`).
+
+    Parameters
+    ----------
+    F : array_like
+        Force cuts in units of the state's mean force.
+    weight : {"fn", "dfn"}
+        Contact force.
+    jobs, progress, strict, allow_partial
+        See :class:`Ensemble`.
+
+    Attributes (after :meth:`compute`)
+    ----------------------------------
+    table : pandas.DataFrame
+        Columns F, P_F, P_F_se, r_m, r_m_se, n_r_m (states with a spanning
+        path at F), n (states used).
+    """
+
+    progress_label = "states"
+
+    def __init__(self, F, weight="fn", jobs=1, progress=None, strict=True, allow_partial=False):
+        super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial)
+        self.F = np.asarray(F, dtype=np.float64).reshape(-1)
+        self.weight = weight
+
+    def _per_state(self, st, index):
+        from .forceperc import ForcePercolation
+
+        try:
+            fp = ForcePercolation(F=self.F, weight=self.weight).compute(st)
+        except UndefinedError as exc:
+            return {"status": "skipped", "note": str(exc)}
+        return {"status": "ok", "note": "", "percolates": np.asarray(fp.percolates, dtype=bool),
+                "r_m": np.asarray(fp.r_m, dtype=np.float64)}
+
+    def _conclude(self):
+        import pandas as pd
+
+        used = [r for r in self.results if r["status"] != "skipped"]
+        perc = np.array([u["percolates"] for u in used], dtype=np.float64)
+        n = len(used)
+        P = perc.mean(axis=0)
+        rm_mean, rm_se, cnt = mean_se(np.array([u["r_m"] for u in used], dtype=np.float64))
+        self.table = pd.DataFrame({"F": self.F, "P_F": P, "P_F_se": np.sqrt(P * (1 - P) / n), "r_m": rm_mean,
+                                   "r_m_se": rm_se, "n_r_m": cnt, "n": n})
+
+    def save(self, outdir, inputs=(), **extra) -> list:
+        """Write forceperc.csv, force_percolation.png and run.json into ``outdir``; return the figure names."""
+        from . import plot
+        from .provenance import write_run_json
+
+        t = self.table
+        t.to_csv(os.path.join(outdir, "forceperc.csv"), index=False)
+        ax = plot.plot_force_percolation(t["F"], t["P_F"], t["r_m"], P_F_se=t["P_F_se"], r_m_se=t["r_m_se"])
+        plot.savefig(ax, os.path.join(outdir, "force_percolation.png"))
+        write_run_json(outdir, inputs, n_states=self.n_states, n_used=self.n_used, weight=self.weight,
+                       skipped=[{"state": n, "why": w} for n, w in self.skipped],
+                       figures=["force_percolation.png"], **extra)
+        return ["force_percolation.png"]
+
+
+class PackingEnsemble(Ensemble):
+    """Packing figures per state and over the ensemble: solid fraction, coordination, contact pressure.
+
+    Per state :class:`granperc.packing.PackingStats` (rattlers: fewer than
+    ``min_contacts`` force-bearing contacts, removed iteratively) and the
+    Love-Weber pressure of :class:`granperc.stress.ContactStress`; over
+    states the mean, sample standard deviation and standard error of each
+    column.
+
+    Attributes (after :meth:`compute`)
+    ----------------------------------
+    table : pandas.DataFrame
+        One row per used state: state, n_grains, fraction, z, z_all,
+        rattler_fraction, pressure.
+    summary : pandas.DataFrame
+        Index: the numeric columns; columns mean, sd, se.
+    """
+
+    COLUMNS = ("state", "n_grains", "fraction", "z", "z_all", "rattler_fraction", "pressure")
+
+    def __init__(self, min_contacts=2, jobs=1, progress=None, strict=True, allow_partial=False):
+        super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial)
+        from .packing import PackingStats
+
+        self.min_contacts = min_contacts
+        PackingStats(min_contacts=min_contacts)  # validate now
+
+    def _per_state(self, st, index):
+        from .packing import PackingStats
+        from .stress import ContactStress
+
+        row = dict(PackingStats(min_contacts=self.min_contacts).compute(st).as_dict())
+        row["pressure"] = ContactStress().compute(st).pressure
+        return {"status": "ok", "note": "", "row": row}
+
+    def _conclude(self):
+        import pandas as pd
+
+        rows = [dict(r["row"], state=n) for n, r in zip(self.names, self.results) if r["status"] != "skipped"]
+        self.table = pd.DataFrame(rows, columns=list(self.COLUMNS))
+        num = self.table.drop(columns="state")
+        self.summary = pd.DataFrame({"mean": num.mean(), "sd": num.std(ddof=1),
+                                     "se": num.std(ddof=1) / np.sqrt(len(num))})
+
+    def save(self, outdir, inputs=(), **extra) -> None:
+        """Write packing.csv, packing_summary.csv and run.json into ``outdir``."""
+        from .provenance import write_run_json
+
+        self.table.to_csv(os.path.join(outdir, "packing.csv"), index=False)
+        self.summary.to_csv(os.path.join(outdir, "packing_summary.csv"), index_label="quantity")
+        write_run_json(outdir, inputs, min_contacts=self.min_contacts,
+                       skipped=[{"state": n, "why": w} for n, w in self.skipped], **extra)
 
 
 def _meta_size(meta):

@@ -56,9 +56,7 @@ undefined (NaN). Cost: O(n_L + sum n) per fit, O(n_boot sum n) bootstrap.
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import warnings
 from typing import Optional, Sequence
 
@@ -460,51 +458,25 @@ class FiniteSizeScaling(Compute):
 def load_size_dir(path) -> dict:
     """Read one ``granperc analyze``/``rgg`` output directory (one system size).
 
+    Reads through :meth:`granperc.ensemble.EnsembleAnalysis.load`, the owner
+    of those files.
+
     Returns
     -------
     dict
         ``L`` (from run.json), ``r_span`` (per-state largest r_span over the
         axes; NaN where no axis percolates), ``n_nonperc``, ``r``, ``P``,
-        ``S`` (from curves.csv; S may be None).
+        ``S`` (from curves.csv; S may be None), ``path``.
 
     Raises
     ------
     GranpercError
         Missing directory, run.json without ``L``, or missing/malformed CSVs.
     """
-    import pandas as pd
+    from .ensemble import EnsembleAnalysis
 
-    path = os.fspath(path)
-    if not os.path.isdir(path):
-        raise GranpercError(f"{path}: no such directory (expected an output directory of 'granperc analyze' or 'rgg')")
-    run = os.path.join(path, "run.json")
-    try:
-        with open(run) as fh:
-            info = json.load(fh)
-    except FileNotFoundError:
-        raise GranpercError(f"{run}: missing (is {path} an output directory of 'granperc analyze' or 'rgg'?)") from None
-    except json.JSONDecodeError as exc:
-        raise GranpercError(f"{run}: not valid JSON ({exc})") from None
-    L = info.get("L")
-    if L is None:
-        raise GranpercError(f"{run}: no system size 'L' recorded (rerun 'granperc analyze' with --L)")
-    out = {"L": float(L), "path": path}
-    try:
-        rs = pd.read_csv(os.path.join(path, "rspan.csv"))
-        cv = pd.read_csv(os.path.join(path, "curves.csv"))
-    except FileNotFoundError as exc:
-        raise GranpercError(f"{path}: missing {os.path.basename(exc.filename)}") from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise GranpercError(f"{path}: cannot read its CSV files ({exc})") from None
-    for need, df, name in ((("state", "r_span"), rs, "rspan.csv"), (("r", "P"), cv, "curves.csv")):
-        missing = [c for c in need if c not in df.columns]
-        if missing:
-            raise GranpercError(f"{os.path.join(path, name)}: missing column(s) {', '.join(missing)}")
-    used = rs if "status" not in rs.columns else rs[rs["status"] != "skipped"]
-    per_state = used.groupby("state", sort=False)["r_span"].max()
-    out["r_span"] = per_state.to_numpy(dtype=np.float64)
-    out["n_nonperc"] = int(np.count_nonzero(~np.isfinite(out["r_span"])))
-    out["r"] = cv["r"].to_numpy(dtype=np.float64)
-    out["P"] = cv["P"].to_numpy(dtype=np.float64)
-    out["S"] = cv["S"].to_numpy(dtype=np.float64) if "S" in cv.columns else None
-    return out
+    ens = EnsembleAnalysis.load(path)
+    cv = ens.curves
+    return {"L": ens.L, "path": ens.path, "r_span": ens.r_span_config, "n_nonperc": ens.n_nonperc,
+            "r": ens.r, "P": cv["P"].to_numpy(dtype=np.float64),
+            "S": cv["S"].to_numpy(dtype=np.float64) if "S" in cv.columns else None}

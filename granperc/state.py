@@ -265,6 +265,32 @@ class State:
                 return k
         return None
 
+    def describe(self) -> List[str]:
+        """Summary lines (what ``granperc info`` prints): counts, mean contacts, forces, box, walls, meta.
+
+        O(N + M).
+        """
+        ci = self.contact_index() if self.n_contacts else np.zeros((0, 2), dtype=int)
+        ww = int(np.count_nonzero((self.wall[ci[:, 0]] >= 0) & (self.wall[ci[:, 1]] >= 0))) if self.n_contacts else 0
+        z = 2.0 * self.n_contacts / max(self.n_particles, 1)
+        return [
+            f"dim        {self.dim}",
+            f"particles  {self.n_particles} ({self.n_grains} grains, {self.n_particles - self.n_grains} wall particles)",
+            f"contacts   {self.n_contacts} ({ww} wall-wall), mean contacts per particle {z:.3f}",
+            f"fn         mean {np.mean(self.fn):.6g}, max {np.max(self.fn):.6g}" if self.n_contacts
+            else "fn         (no contacts)",
+            f"box        lo {np.round(self.box_lo, 6).tolist()}  hi {np.round(self.box_hi, 6).tolist()}",
+            f"periodic   {''.join(a for a, p in zip(AXIS_NAMES, self.periodic) if p) or 'none'}",
+            f"perc axes  {''.join(AXIS_NAMES[a] for a in self.perc_axes)}",
+            f"gravity    {self.gravity.tolist()}",
+            f"boundary   width {self.boundary_width:g}",
+            "walls      " + (", ".join(f"{w.name} ({AXIS_NAMES[w.axis]}{'-' if w.side < 0 else '+'}, "
+                                       f"{int(np.count_nonzero(self.wall == k))} particles)"
+                                       for k, w in enumerate(self.walls)) or "none"),
+            f"dfn        {'yes' if self.dfn is not None else 'no'}; force {'yes' if self.force is not None else 'no'}",
+            "meta       " + json.dumps(self.meta, sort_keys=True, default=json_default)[:2000],
+        ]
+
     # ------------------------------------------------------------- validation
     def validate(self) -> "State":
         """Check shapes, types and consistency; raise :class:`StateError` naming the problem.
