@@ -420,14 +420,27 @@ def cmd_demo(args):
 
 
 # ------------------------------------------------------------------ parser
-def build_parser():
-    """The argparse parser of the ``granperc`` command."""
-    p = _Parser(prog="granperc", description="Linearity percolation of granular contact networks "
-                "(Krishnaraj & Nott, PRL 124, 198002 (2020)). See docs/cli.md.")
-    p.add_argument("--version", action="version", version=f"granperc {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+class _Options:
+    """Options shared by several subcommands, each declared once."""
 
-    def input_options(q):  # read by _screen and the skip-and-report of analyze, force-perc, packing
+    @staticmethod
+    def out(q, required=True, metavar="DIR", help="output directory (written whole: see docs/cli.md)"):
+        q.add_argument("-o", "--out", required=required, default=None, metavar=metavar, help=help)
+
+    @staticmethod
+    def jobs(q):
+        q.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
+
+    @staticmethod
+    def weight(q, extra=""):
+        q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
+                       help=f"contact force: fn, or dfn (point-force states: contacts with dfn > 0{extra})")
+
+    @staticmethod
+    def states(q, out_required=True, out_help="output directory (written whole: see docs/cli.md)"):
+        """STATE... and -o, and the skip-and-report settings read by _screen / _input_settings."""
+        q.add_argument("states", nargs="+", metavar="STATE", help="state files (.npz)")
+        _Options.out(q, required=out_required, help=out_help)
         q.add_argument("--strict", action="store_true",
                        help="stop at the first file that is not a readable, complete state (default: skip it "
                        "and report it, as the undefined states)")
@@ -435,12 +448,14 @@ def build_parser():
                        help="also analyse partial states (meta partial: check runs stopped at maxSteps; "
                        "default: skipped, they are not results)")
 
-    def ensemble_options(q):  # read by _ensemble_analysis
+    @staticmethod
+    def ensemble(q):
+        """The EnsembleAnalysis settings read by _ensemble_analysis."""
         q.add_argument("--r-step", type=float, default=0.01, help="step of the linearity grid over [0, 1] (default 0.01)")
         q.add_argument("--seed-fraction", type=_seed_fraction, default=0.1,
                        help="fraction of directed contacts used as cluster seeds, or 'all' (default 0.1)")
         q.add_argument("--seed", type=int, default=0, help="seed of the seed choice; state i uses SEED+i (default 0)")
-        q.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
+        _Options.jobs(q)
         q.add_argument("--no-clusters", action="store_true", help="only exact percolation (P, r_span): much faster")
         q.add_argument("--spanning-sample", type=_int_or_all, default=SPANNING_SAMPLE_DEFAULT,
                        help="spanning clusters searched in full per state for Fbar and N, or 'all' "
@@ -448,40 +463,43 @@ def build_parser():
                        "9e-4 in N on a 2D packing of 1e4 grains, up to 1.4e-2 and 1.8e-2 on 412-grain "
                        "states, where 'all' is cheap; see docs/method.md)")
 
+
+def _parser_analyze(sub):
     q = sub.add_parser("analyze", help="percolation and cluster statistics of saved states",
                        description="Exact r_span and P(r), and seeded cluster curves S, Fbar, Rg, N with "
                        "standard errors, over the given states. Writes DIR/rspan.csv, DIR/curves.csv, "
                        "PNG figures and DIR/run.json.")
-    q.add_argument("states", nargs="+", metavar="STATE", help="state files (.npz)")
-    q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory")
-    ensemble_options(q)
-    input_options(q)
-    q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
-                   help="contact force: fn, or dfn (point-force states: contacts with dfn > 0)")
+    _Options.states(q)
+    _Options.ensemble(q)
+    _Options.weight(q)
     q.add_argument("--L", type=_positive_float, default=None,
                    help="system size recorded for 'granperc fss' (default: the states' meta L, "
                    "else the box size along the first percolation axis; states of different recorded "
                    "sizes are refused without it)")
     q.set_defaults(func=cmd_analyze)
 
+
+def _parser_rgg(sub):
     q = sub.add_parser("rgg", help="random geometric graphs through the same analysis",
                        description="Generate COUNT random geometric graphs of size L (units of the connection "
                        "distance; density 0.6363, mean degree 6) and write the same files as 'analyze'.")
     q.add_argument("--size", type=float, required=True, metavar="L", help="side of the square in units of R")
     q.add_argument("--count", type=_positive_int, required=True, metavar="N", help="number of graphs")
-    q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory")
+    _Options.out(q)
     q.add_argument("--save-states", action="store_true", help="also write every graph as DIR/states/*.npz")
     q.add_argument("--rho", type=float, default=0.6363, help="number density (default 0.6363)")
     q.add_argument("--k-mean", type=float, default=6.0, help="mean degree rho pi R^2 (default 6)")
-    ensemble_options(q)
+    _Options.ensemble(q)
     q.set_defaults(func=cmd_rgg)
 
+
+def _parser_fss(sub):
     q = sub.add_parser("fss", help="finite-size scaling over several analyze/rgg output directories",
                        description="Each DIR is one system size (its L in DIR/run.json). Writes fss.json "
                        "(r_c, r_c_ci, nu, nu_ci, gamma_over_nu, its CI, per-L table), fss_table.csv and "
                        "collapse figures.")
     q.add_argument("dirs", nargs="+", metavar="DIR", help="output directories of 'analyze' or 'rgg'")
-    q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory")
+    _Options.out(q)
     q.add_argument("--conf", type=float, default=0.95, help="confidence level (default 0.95)")
     q.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples over configurations (default 1000; 0: none)")
     q.add_argument("--seed", type=int, default=0, help="bootstrap seed")
@@ -491,26 +509,27 @@ def build_parser():
                    "see docs/ensemble-size.md; 0: never)")
     q.set_defaults(func=cmd_fss)
 
+
+def _parser_force_perc(sub):
     q = sub.add_parser("force-perc", help="force percolation P_F(F) and r_m(F)",
                        description="For force cuts F (units of <F_n>): the fraction of states whose "
                        "subnetwork F_n >= F spans (P_F) and the maximal linearity r_m of a spanning path. "
                        "Writes DIR/forceperc.csv and DIR/force_percolation.png.")
-    q.add_argument("states", nargs="+", metavar="STATE", help="state files (.npz)")
-    q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory")
+    _Options.states(q)
     q.add_argument("--F-max", type=float, default=3.0, help="largest force cut (default 3)")
     q.add_argument("--F-step", type=float, default=0.05, help="force cut step (default 0.05)")
-    q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
-                   help="contact force: fn, or dfn (point-force states: contacts with dfn > 0, cut in units of <dfn>)")
-    q.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
-    input_options(q)
+    _Options.weight(q, ", cut in units of <dfn>")
+    _Options.jobs(q)
     q.set_defaults(func=cmd_force_perc)
 
+
+def _parser_convert(sub):
     q = sub.add_parser("convert", help="LAMMPS atom + contact dumps to a state file",
                        description="Read a LAMMPS atom dump (id type x y z radius ...) and a local dump of "
                        "contacts (patom1 patom2 force ...) into a granperc state (docs/lammps.md).")
     q.add_argument("atom_dump", metavar="ATOMDUMP")
     q.add_argument("contact_dump", metavar="CONTACTDUMP")
-    q.add_argument("-o", "--out", required=True, metavar="STATE.npz", help="state file to write")
+    _Options.out(q, metavar="STATE.npz", help="state file to write")
     q.add_argument("--wall-type", action="append", metavar="T=SPEC",
                    help="atom type T is a wall: SPEC = AXIS SIDE (y-, x+, ...) or NAME:AXIS SIDE; repeatable")
     q.add_argument("--perc-axes", default=None, help="percolation axes, e.g. y or xy (default: axes walled on both sides)")
@@ -522,34 +541,49 @@ def build_parser():
     q.add_argument("--gravity", default=None, metavar="GX,GY,GZ", help="gravity vector (default none)")
     q.set_defaults(func=cmd_convert)
 
+
+def _parser_info(sub):
     q = sub.add_parser("info", help="summary of a state file",
                        description="Print counts, walls, box, periodic axes and metadata of a state.")
     q.add_argument("state", metavar="STATE")
     q.set_defaults(func=cmd_info)
 
+
+def _parser_packing(sub):
     q = sub.add_parser("packing", help="solid fraction, coordination (rattlers excluded) and contact pressure "
                        "of states",
                        description="Area (2D) or volume (3D) fraction between the walls, mean coordination "
                        "number of the non-rattler grains (rattlers removed iteratively) and the mean pressure "
                        "the contact network carries (Love-Weber, granperc.stress), per state and as mean, "
                        "standard deviation and standard error (docs/method.md).")
-    q.add_argument("states", nargs="+", metavar="STATE", help="state files (.npz)")
-    q.add_argument("-o", "--out", default=None, metavar="DIR",
-                   help="also write DIR/packing.csv, DIR/packing_summary.csv and DIR/run.json")
+    _Options.states(q, out_required=False,
+                    out_help="also write DIR/packing.csv, DIR/packing_summary.csv and DIR/run.json")
     q.add_argument("--min-contacts", type=_positive_int, default=2,
                    help="a grain with fewer force-bearing contacts is a rattler (default 2, frictional)")
-    input_options(q)
     q.set_defaults(func=cmd_packing)
 
+
+def _parser_demo(sub):
     q = sub.add_parser("demo", help="a small end-to-end run (RGG ensembles + finite-size scaling)",
                        description="Random geometric graphs at a few small sizes through 'rgg' and 'fss' "
                        "(under a minute).")
-    q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory")
+    _Options.out(q)
     q.add_argument("--sizes", type=float, nargs="+", default=[10.0, 20.0, 40.0], help="system sizes (default 10 20 40)")
     q.add_argument("--count", type=_positive_int, default=40, help="graphs per size (default 40)")
     q.add_argument("--seed", type=int, default=0)
-    q.add_argument("--jobs", type=_positive_int, default=1)
+    _Options.jobs(q)
     q.set_defaults(func=cmd_demo)
+
+
+def build_parser():
+    """The argparse parser of the ``granperc`` command."""
+    p = _Parser(prog="granperc", description="Linearity percolation of granular contact networks "
+                "(Krishnaraj & Nott, PRL 124, 198002 (2020)). See docs/cli.md.")
+    p.add_argument("--version", action="version", version=f"granperc {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for add in (_parser_analyze, _parser_rgg, _parser_fss, _parser_force_perc, _parser_convert, _parser_info,
+                _parser_packing, _parser_demo):
+        add(sub)
     return p
 
 
