@@ -135,3 +135,16 @@ def test_load_size_dir(tmp_path):
     assert list(out["S"]) == [3, 5]
     with pytest.raises(GranpercError, match="no such directory"):
         load_size_dir(tmp_path / "nope")
+
+
+def test_results_before_compute_say_so():
+    from granperc._compute import NotComputedError
+
+    f = FiniteSizeScaling()
+    for name in ("r_c", "nu", "table", "size_warnings", "n_boot_degenerate", "r"):
+        with pytest.raises(NotComputedError, match=f"FiniteSizeScaling.{name}: call compute"):
+            getattr(f, name)
+    with pytest.raises(NotComputedError):
+        f.to_dict()
+    f.compute(SIZES, synthetic(0), r=GRID)
+    assert np.isfinite(f.r_c) and set(FiniteSizeScaling.result_names()) >= {"r_c", "nu", "table"}

@@ -137,3 +137,68 @@ def test_dfn_variant_and_masks():
         TripletGraph(weight="ft")
     g = TripletGraph(contact_mask=np.array([True, True, False, True])).compute(st)
     assert g.n_contacts == 3 and g.n_edges == 2
+
+
+def test_compute_base_names_are_re_exported_by_graph():
+    import granperc
+    import granperc._compute as base
+    import granperc.graph as graph
+
+    for name in ("R_TOL", "NotComputedError", "Result", "Compute", "check_r_grid", "default_r_grid",
+                 "is_integer", "as_float_grid"):
+        assert getattr(graph, name) is getattr(base, name)
+    assert granperc.NotComputedError is base.NotComputedError
+    assert issubclass(base.NotComputedError, GranpercError) and issubclass(base.NotComputedError, AttributeError)
+
+
+def test_compute_base_results():
+    from granperc._compute import Compute, NotComputedError, Result
+
+    class Thing(Compute):
+        x = Result("int: x.")
+        y = Result("int: y.")
+
+        def compute(self, v):
+            self._clear_results()
+            self.x = v
+            self._set("hidden", v + 1)
+            return self
+
+        @property
+        def twice(self):
+            return 2 * self._get("x", as_="twice")
+
+    t = Thing()
+    assert Thing.result_names() == ("x", "y") and Thing.x.__doc__ == "int: x."
+    for name in ("x", "twice"):
+        with pytest.raises(NotComputedError, match=f"Thing.{name}: call compute"):
+            getattr(t, name)
+    assert not hasattr(t, "x") and not t.has_result("x")
+    assert t.compute(3) is t and (t.x, t.twice, t._get("hidden")) == (3, 6, 4)
+    assert t.has_result("x") and not t.has_result("y")
+    t.y = 1
+    t.compute(5)
+    assert t.x == 5 and not t.has_result("y")  # a new compute starts from nothing
+
+
+def test_graph_cache_method():
+    st = chain([[0, y] for y in range(6)])
+    g = TripletGraph()
+    with pytest.raises(GranpercError, match="cached: call compute"):
+        g.cached(("mine",), lambda: 1)
+    g.compute(st)
+    calls = []
+
+    def make():
+        calls.append(1)
+        return np.arange(3)
+
+    a = g.cached(("mine", 1), make)
+    assert g.cached(("mine", 1), make) is a and len(calls) == 1
+    g.compute(st)  # a new build empties the cache
+    assert g.cached(("mine", 1), make) is not a and len(calls) == 2
+    from granperc.percolation import bottleneck_from, spanning_threshold
+
+    b = bottleneck_from(g, 1, -1)
+    assert bottleneck_from(g, 1, -1) is b and g.cached(("B", 1, -1), make) is b
+    assert spanning_threshold(g) is spanning_threshold(g)

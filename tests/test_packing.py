@@ -109,3 +109,28 @@ def test_packing_command(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "granperc.cli", "packing", str(tmp_path / "missing.npz")],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "no such file" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_results_before_compute_and_recompute():
+    from granperc._compute import NotComputedError
+
+    ps = PackingStats()
+    for name in ("fraction", "domain", "z", "z_all", "rattler", "rattler_fraction", "n_grains"):
+        with pytest.raises(NotComputedError, match=f"PackingStats.{name}: call compute"):
+            getattr(ps, name)
+    a = ps.compute(square_lattice(4, 3)).as_dict()
+    b = ps.compute(square_lattice(5, 3)).as_dict()
+    assert a["n_grains"] == 12 and b["n_grains"] == 15 and ps.rattler.shape == (15 + 10,)
+
+
+def test_coordination_of_is_the_packing_definition():
+    from granperc.packing import coordination_of
+
+    st = square_lattice(4, 3)
+    st.fn[:3] = 0.0  # a few contacts carry nothing: rattlers appear
+    ps = PackingStats(min_contacts=3).compute(st)
+    ci = st.contact_index()
+    grain = st.wall < 0
+    keep = (st.fn > 0) & (grain[ci[:, 0]] | grain[ci[:, 1]])
+    z, z_all, rattler = coordination_of(ci[keep, 0], ci[keep, 1], grain, 3)
+    assert (z, z_all) == (ps.z, ps.z_all) and np.array_equal(rattler, ps.rattler)

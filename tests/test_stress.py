@@ -79,3 +79,11 @@ def test_errors():
                                    box_hi=[1, 1, 0.5], periodic=(True, False, False), perc_axes=(1,))
     with pytest.raises(UndefinedError, match="no grains"):
         ContactStress().compute(walls_only)
+
+
+def test_results_before_compute_name_the_property():
+    cs = ContactStress()
+    for name in ("tensor", "pressure", "volume"):
+        with pytest.raises(NotComputedError, match=f"ContactStress.{name}: call compute"):
+            getattr(cs, name)
+    assert ContactStress.result_names() == ("tensor", "volume")

@@ -179,3 +179,27 @@ def test_fast_analysis_equals_naive_baseline_on_a_packing(pack2d):
     assert np.array_equal(c.spanning, nc["spanning"])
     assert np.allclose(c.S, nc["S"], equal_nan=True)
     assert np.allclose(c.Fbar, nc["Fbar"], rtol=1e-12, equal_nan=True)
+
+
+@pytest.mark.parametrize("which", ["pack2d", "pack3d"])
+def test_coordination_is_packing_stats_frictionless(which, request):
+    """One rattler definition: coordination() and the packing's meta are PackingStats(min_contacts=dim + 1)."""
+    from granperc.packing import PackingStats
+
+    st = request.getfixturevalue(which)
+    ps = PackingStats(min_contacts=st.dim + 1).compute(st)
+    z_all, z_nr, n_ratt = coordination(st.contact_index(), st.n_grains, st.dim)
+    assert (z_all, z_nr, n_ratt) == (ps.z_all, ps.z, int(ps.rattler.sum()))
+    info = st.meta["packing"]
+    assert (info["z_mean"], info["z_nonrattler"], info["n_rattlers"]) == (z_all, z_nr, n_ratt)
+
+
+def test_coordination_rattlers_cascade():
+    """A grain left with too few contacts once its rattling neighbours go is a rattler too."""
+    # grain 0: 3 contacts (1, 2, 3); grains 1, 2: one contact each (rattlers in 2D); then 0 has one left;
+    # grains 3-6: a tetrahedron of contacts, 4-6 also touching wall particle 7
+    pairs = [(0, 1), (0, 2), (0, 3), (3, 4), (3, 5), (3, 6), (4, 5), (4, 6), (5, 6), (4, 7), (5, 7), (6, 7)]
+    z_all, z_nr, n_ratt = coordination(pairs, 7, 2)  # row 7 is a wall particle
+    assert n_ratt == 3
+    assert z_all == pytest.approx(21 / 7) and z_nr == pytest.approx(15 / 4)  # walls count as partners
+    assert coordination(np.zeros((0, 2), int), 3, 2) == (0.0, 0.0, 3)
