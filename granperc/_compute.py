@@ -7,7 +7,7 @@ holds what they share:
 
 * :class:`Result`: the read-after-compute result descriptor;
 * :class:`Compute`: the base class (``result_names``, ``has_result``,
-  ``_get``, ``_set``, ``_clear_results``);
+  ``_get``, ``_set``, ``_clear_results``, ``_settings_dict``);
 * :class:`NotComputedError`;
 * the linearity grid: :data:`R_TOL`, :func:`default_r_grid`,
   :func:`check_r_grid`, and the parameter helpers :func:`is_integer`,
@@ -115,6 +115,14 @@ class Compute:
         """Forget every stored result (a new ``compute`` starts from nothing)."""
         for key in [k for k in self.__dict__ if k.startswith(_KEY)]:
             del self.__dict__[key]
+
+    def _settings_dict(self) -> dict:
+        """A copy of the instance dictionary without the stored results.
+
+        For ``__getstate__`` of an object sent to worker processes, which
+        need its settings and not its earlier results.
+        """
+        return {k: v for k, v in self.__dict__.items() if not k.startswith(_KEY)}
 
 
 def default_r_grid() -> np.ndarray:

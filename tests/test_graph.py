@@ -177,8 +177,10 @@ def test_compute_base_results():
     assert t.compute(3) is t and (t.x, t.twice, t._get("hidden")) == (3, 6, 4)
     assert t.has_result("x") and not t.has_result("y")
     t.y = 1
+    t.setting = "s"
     t.compute(5)
     assert t.x == 5 and not t.has_result("y")  # a new compute starts from nothing
+    assert t._settings_dict() == {"setting": "s"}
 
 
 def test_graph_cache_method():
