@@ -23,7 +23,7 @@ import sys
 
 from .errors import GranpercError
 
-__all__ = ["ResultDir", "atomic_write_text", "RESULT_MARKER"]
+__all__ = ["ResultDir", "atomic_write", "atomic_write_text", "remove_stale_temporaries", "RESULT_MARKER", "TMP_INFIX"]
 
 #: The file that marks a directory as a granperc result (written last).
 RESULT_MARKER = "run.json"
@@ -136,13 +136,46 @@ class ResultDir:
         return False
 
 
-def atomic_write_text(path, text: str) -> str:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace``; return ``path``."""
+#: Infix of the temporary file an atomic write uses before renaming it (``X.npz.tmp-PID``):
+#: it does not end in the target's extension, so no glob of results matches a half-written file.
+TMP_INFIX = ".tmp-"
+
+
+def remove_stale_temporaries(path) -> int:
+    """Remove temporaries of ``path`` (``path.tmp-PID``) whose writing process is gone; return the count.
+
+    A write killed midway leaves such a file; :func:`atomic_write` calls
+    this first, so a rerun cleans up after an interrupted one. A temporary
+    whose process still runs on this machine is left alone.
+    """
+    removed = 0
+    for tmp in glob.glob(glob.escape(os.fspath(path)) + TMP_INFIX + "*"):
+        try:
+            pid = int(tmp.rsplit(TMP_INFIX, 1)[1])
+        except ValueError:
+            continue
+        if pid != os.getpid() and _pid_alive(pid):
+            continue
+        try:
+            os.remove(tmp)
+            removed += 1
+        except OSError:
+            pass
+    return removed
+
+
+def atomic_write(path, write, mode="wb") -> str:
+    """Write a file through ``write(fh)`` into ``path.tmp-PID``, flush it to disk, rename it; return ``path``.
+
+    A reader sees the old file or the complete new one, never a part; a
+    kill leaves only the temporary, which the next write removes.
+    """
     path = os.fspath(path)
-    tmp = f"{path}.tmp-{os.getpid()}"
+    remove_stale_temporaries(path)
+    tmp = f"{path}{TMP_INFIX}{os.getpid()}"
     try:
-        with open(tmp, "w") as fh:
-            fh.write(text)
+        with open(tmp, mode) as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -153,3 +186,8 @@ def atomic_write_text(path, text: str) -> str:
             pass
         raise
     return path
+
+
+def atomic_write_text(path, text: str) -> str:
+    """Write ``text`` to ``path`` through :func:`atomic_write`; return ``path``."""
+    return atomic_write(path, lambda fh: fh.write(text), mode="w")

@@ -24,6 +24,7 @@ import numpy as np
 
 from ._version import __version__
 from .errors import StateError
+from .outputs import TMP_INFIX, atomic_write, remove_stale_temporaries  # noqa: F401 (re-exported)
 
 #: Version of the on-disk state format written by this release.
 FORMAT_VERSION = 1
@@ -423,23 +424,9 @@ class State:
         if self.force is not None:
             arrays["force"] = self.force.astype(np.float64)
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        remove_stale_temporaries(path)
-        # written under a name that no "*.npz" glob matches, then renamed: a reader
+        # written as PATH.tmp-PID (no "*.npz" glob matches it), then renamed: a reader
         # never sees a half-written state, and a kill leaves only the temporary
-        tmp = f"{path}{TMP_INFIX}{os.getpid()}"
-        try:
-            with open(tmp, "wb") as fh:
-                np.savez_compressed(fh, **arrays)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.remove(tmp)
-            except OSError:
-                pass
-            raise
-        return path
+        return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
 
 
 #: Fields every state file must hold (beyond ``format`` and ``format_version``).
@@ -501,6 +488,49 @@ def _scalar(arr, name, path):
     return arr.reshape(())[()]
 
 
+def _read_archive(path, fields):
+    """Open a state file, check its format and version, and read ``fields`` (checked members); O(size read).
+
+    ``fields`` None reads every known member, after checking that the
+    required ones are present.
+    """
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise StateError(f"{path}: no such file")
+    if os.path.isdir(path):
+        raise StateError(f"{path}: is a directory, not a state file")
+    try:
+        data = np.load(path, allow_pickle=False)
+    except Exception:  # zipfile / pickle / OSError: the file is not an .npz archive
+        raise StateError(f"{path}: not a granperc state file (not an .npz archive; "
+                         f"{os.path.getsize(path)} bytes)") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise StateError(f"{path}: not a granperc state file (a single .npy array, not an .npz archive)")
+    with data:
+        files = set(data.files)
+        if "format" not in files or str(_scalar(_read_member(data, "format", path), "format", path)) != FORMAT_NAME:
+            raise StateError(f"{path}: not a granperc state file (field 'format' missing or not {FORMAT_NAME!r})")
+        if "format_version" not in files:
+            raise StateError(f"{path}: missing field 'format_version'")
+        version = int(_scalar(_read_member(data, "format_version", path), "format_version", path))
+        if version != FORMAT_VERSION:
+            raise StateError(f"{path}: unknown state format version {version} (this granperc {__version__} "
+                             f"reads version {FORMAT_VERSION})")
+        need = REQUIRED_FIELDS if fields is None else fields
+        missing = [f for f in need if f not in files]
+        if missing:
+            raise StateError(f"{path}: missing field(s) {', '.join(missing)}")
+        names = [k for k in data.files if k in FIELD_KINDS] if fields is None else list(fields)
+        d = {k: _read_member(data, k, path) for k in names}
+    try:
+        meta = json.loads(str(_scalar(d["meta_json"], "meta_json", path)))
+    except json.JSONDecodeError as exc:
+        raise StateError(f"{path}: field 'meta_json' is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise StateError(f"{path}: field 'meta_json' must hold a JSON object, got {type(meta).__name__}")
+    return path, d, meta
+
+
 def load_state(path: str | os.PathLike, validate: bool = True) -> State:
     """Read a state written by :meth:`State.save` and validate it.
 
@@ -517,39 +547,7 @@ def load_state(path: str | os.PathLike, validate: bool = True) -> State:
         format version, lacks a field, or fails :meth:`State.validate`. The
         message names the file and the problem.
     """
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise StateError(f"{path}: no such file")
-    if os.path.isdir(path):
-        raise StateError(f"{path}: is a directory, not a state file")
-    try:
-        data = np.load(path, allow_pickle=False)
-    except Exception:  # zipfile / pickle / OSError: the file is not an .npz archive
-        size = os.path.getsize(path)
-        raise StateError(f"{path}: not a granperc state file (not an .npz archive; {size} bytes)") from None
-    if not isinstance(data, np.lib.npyio.NpzFile):
-        raise StateError(f"{path}: not a granperc state file (a single .npy array, not an .npz archive)")
-    with data:
-        files = set(data.files)
-        if "format" not in files or str(_scalar(_read_member(data, "format", path), "format", path)) != FORMAT_NAME:
-            raise StateError(f"{path}: not a granperc state file (field 'format' missing or not {FORMAT_NAME!r})")
-        if "format_version" not in files:
-            raise StateError(f"{path}: missing field 'format_version'")
-        version = int(_scalar(_read_member(data, "format_version", path), "format_version", path))
-        if version != FORMAT_VERSION:
-            raise StateError(
-                f"{path}: unknown state format version {version} (this granperc {__version__} reads version {FORMAT_VERSION})"
-            )
-        missing = [f for f in REQUIRED_FIELDS if f not in files]
-        if missing:
-            raise StateError(f"{path}: missing field(s) {', '.join(missing)}")
-        d = {k: _read_member(data, k, path) for k in data.files if k in FIELD_KINDS}
-    try:
-        meta = json.loads(str(_scalar(d["meta_json"], "meta_json", path)))
-    except json.JSONDecodeError as exc:
-        raise StateError(f"{path}: field 'meta_json' is not valid JSON ({exc})") from None
-    if not isinstance(meta, dict):
-        raise StateError(f"{path}: field 'meta_json' must hold a JSON object, got {type(meta).__name__}")
+    path, d, meta = _read_archive(path, None)
     try:
         names, axes, sides = d["wall_names"].reshape(-1), d["wall_axis"].reshape(-1), d["wall_side"].reshape(-1)
         if not (len(names) == len(axes) == len(sides)):
@@ -595,35 +593,7 @@ def peek_state(path: str | os.PathLike) -> dict:
     StateError
         As :func:`load_state`, for the fields it reads.
     """
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise StateError(f"{path}: no such file" if not os.path.exists(path) else f"{path}: not a file")
-    try:
-        data = np.load(path, allow_pickle=False)
-    except Exception:
-        raise StateError(f"{path}: not a granperc state file (not an .npz archive; "
-                         f"{os.path.getsize(path)} bytes)") from None
-    if not isinstance(data, np.lib.npyio.NpzFile):
-        raise StateError(f"{path}: not a granperc state file (a single .npy array, not an .npz archive)")
-    with data:
-        files = set(data.files)
-        need = ("format", "format_version", "meta_json", "box_lo", "box_hi", "perc_axes")
-        missing = [f for f in need if f not in files]
-        if "format" in missing or str(_scalar(_read_member(data, "format", path), "format", path)) != FORMAT_NAME:
-            raise StateError(f"{path}: not a granperc state file (field 'format' missing or not {FORMAT_NAME!r})")
-        if missing:
-            raise StateError(f"{path}: missing field(s) {', '.join(missing)}")
-        version = int(_scalar(_read_member(data, "format_version", path), "format_version", path))
-        if version != FORMAT_VERSION:
-            raise StateError(f"{path}: unknown state format version {version} (this granperc {__version__} "
-                             f"reads version {FORMAT_VERSION})")
-        d = {k: _read_member(data, k, path) for k in need[2:]}
-    try:
-        meta = json.loads(str(_scalar(d["meta_json"], "meta_json", path)))
-    except json.JSONDecodeError as exc:
-        raise StateError(f"{path}: field 'meta_json' is not valid JSON ({exc})") from None
-    if not isinstance(meta, dict):
-        raise StateError(f"{path}: field 'meta_json' must hold a JSON object")
+    path, d, meta = _read_archive(path, ("meta_json", "box_lo", "box_hi", "perc_axes"))
     if d["box_lo"].shape != (3,) or d["box_hi"].shape != (3,):
         raise StateError(f"{path}: box_lo/box_hi: expected shape (3,)")
     return {"meta": meta, "box_size": d["box_hi"] - d["box_lo"],
@@ -672,42 +642,6 @@ def _as_int(a, name):
 
 def _exc_line(exc):
     return " ".join(str(exc).split()) or type(exc).__name__
-
-
-#: Infix of the temporary file a save writes before renaming it (``X.npz.tmp-PID``):
-#: it does not end in ``.npz``, so no state glob matches a half-written file.
-TMP_INFIX = ".tmp-"
-
-
-def remove_stale_temporaries(path) -> int:
-    """Remove temporaries of ``path`` (``path.tmp-PID``) whose writing process is gone; return the count.
-
-    A save killed during its write leaves such a file; :meth:`State.save`
-    calls this before writing, so a rerun cleans up after an interrupted one.
-    A temporary whose process still runs on this machine is left alone.
-    """
-    import glob
-
-    removed = 0
-    for tmp in glob.glob(glob.escape(os.fspath(path)) + TMP_INFIX + "*"):
-        try:
-            pid = int(tmp.rsplit(TMP_INFIX, 1)[1])
-        except ValueError:
-            continue
-        if pid != os.getpid():
-            try:
-                os.kill(pid, 0)
-                continue  # still running
-            except ProcessLookupError:
-                pass
-            except PermissionError:
-                continue  # someone else's live process
-        try:
-            os.remove(tmp)
-            removed += 1
-        except OSError:
-            pass
-    return removed
 
 
 def _check_shape(arr, shape, name):
