@@ -2,7 +2,7 @@
 
 Every bad-parameter case must stop at set-up (before any time step), so each
 run costs only YADE's start-up (about a second). The file-name and overwrite
-tests (issue 14) make their states with a check run of a 6 d_p iso2d box
+tests make their states with a check run of a 6 d_p iso2d box
 (2000 steps, a few seconds): the -partial state is a state like any other.
 """
 

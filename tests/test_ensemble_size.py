@@ -1,4 +1,4 @@
-"""Minimum ensemble sizes (granperc.ensemble_size) and the fss warning below them (issue 4, item 5)."""
+"""Minimum ensemble sizes (granperc.ensemble_size) and the fss warning below them."""
 
 import json
 import os

@@ -1,4 +1,4 @@
-"""Finite-size scaling on tiny ensembles: bounded time and memory, degenerate bootstrap resamples (issue 14).
+"""Finite-size scaling on tiny ensembles: bounded time and memory, degenerate bootstrap resamples.
 
 ``granperc fss`` on sizes with a handful of configurations used to loop
 forever: a bootstrap resample with zero width warned (log of 0) inside the

@@ -1,4 +1,4 @@
-"""Bad files, interrupted writes and reused output directories (issue 14, items 3-6).
+"""Bad files, interrupted writes and reused output directories.
 
 Every input gets exit 0 or exit 2 with a one-line error naming the file,
 never exit 1 (an internal error), never a traceback, never a silent wrong
@@ -79,7 +79,7 @@ def rewrite(src, dst, **changes):
     return str(dst)
 
 
-# ---------------------------------------------------------------- item 3
+# ---------------------------------------------------------------- damaged and malformed files
 def test_every_damaged_member_is_named(real, tmp_path, capsys):
     """A flipped byte in the stored data of EACH archive member: StateError naming the file and the member."""
     src = real["packing"]
@@ -156,7 +156,7 @@ def test_single_npy_named_npz_is_not_a_state(tmp_path, capsys):
     assert rc == 2 and "array.npz" in err and "not a granperc state" in err
 
 
-# ---------------------------------------------------------------- item 4
+# ---------------------------------------------------------------- half-written and non-result files
 def test_save_writes_a_temporary_no_state_glob_matches(tmp_path, monkeypatch):
     """The temporary is X.npz.tmp-PID (not *.npz); it is renamed only when complete."""
     st = random_geometric_graph(6, seed=1)
@@ -237,7 +237,7 @@ def test_peek_reads_small_fields_only(real):
     np.testing.assert_allclose(info["box_size"][:2], load_state(real["rgg"]).box_size[:2])
 
 
-# ---------------------------------------------------------------- item 5
+# ---------------------------------------------------------------- result directories
 def test_result_directory_replaced_as_a_whole(real, tmp_path, capsys):
     out = tmp_path / "res"
     rc, _, err = run_cli(capsys, "analyze", real["rgg"], "-o", out, "--seed-fraction", 0.5)
@@ -273,7 +273,7 @@ def test_kill_during_analyze_keeps_the_old_result(tmp_path):
     assert p.returncode == 0 and not glob.glob(str(tmp_path / ".res.*"))
 
 
-# ---------------------------------------------------------------- item 6
+# ---------------------------------------------------------------- options and messages
 @pytest.mark.parametrize("L", ["-5", "nan", "inf", "0"])
 def test_bad_L_refused(real, tmp_path, L, capsys):
     with pytest.raises(SystemExit) as exc:
