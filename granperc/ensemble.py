@@ -68,7 +68,8 @@ import numpy as np
 
 from .clusters import SPANNING_SAMPLE_DEFAULT, SeededClusters
 from .errors import GranpercError, UndefinedError
-from .graph import TripletGraph, check_r_grid
+from ._compute import Compute, Result, check_r_grid
+from .graph import TripletGraph
 from .percolation import Percolation
 from .progress import Progress
 from .state import AXIS_NAMES, State, coerce_state, peek_state
@@ -370,7 +371,7 @@ def _task(args):
     return idx, ens._per_state(st, idx)
 
 
-class Ensemble:
+class Ensemble(Compute):
     """Base of the ensembles: prepare, one step per state, conclude; one loop, pool and progress bar.
 
     Subclasses set their settings in ``__init__`` (calling this one) and
@@ -406,6 +407,12 @@ class Ensemble:
         States given, and states that entered the averages.
     """
 
+    results = Result("list of dict: the per-state results (input order).")
+    names = Result("list of str: the states' names (paths, or state<i>).")
+    skipped = Result("list of (str, str): (state name, reason) of the skipped states.")
+    n_states = Result("int: states given.")
+    n_used = Result("int: states that entered the averages.")
+
     #: Label of the progress bar.
     progress_label = "states"
 
@@ -418,7 +425,6 @@ class Ensemble:
             raise GranpercError(f"jobs: must be >= 1, got {jobs}")
         self.progress = progress
         self.strict, self.allow_partial = bool(strict), bool(allow_partial)
-        self.results = None
 
     # ------------------------------------------------------------ hooks
     def _prepare(self, n_states: int) -> None:
@@ -456,7 +462,7 @@ class Ensemble:
         names = [str(n) for n in names]
         if len(names) != len(sources):
             raise GranpercError(f"ensemble: {len(names)} names for {len(sources)} states")
-        self.results = None
+        self._clear_results()
         self._parallel = not (self.jobs == 1 or len(sources) == 1)
         self._prepare(len(sources))
         tasks = [(self, i, s) for i, s in enumerate(sources)]
@@ -495,9 +501,7 @@ class Ensemble:
         return self
 
     def __getstate__(self):  # a worker needs the settings, not earlier results
-        d = dict(self.__dict__)
-        d["results"] = None
-        return d
+        return self._settings_dict()
 
 
 class EnsembleAnalysis(Ensemble):
@@ -545,6 +549,13 @@ class EnsembleAnalysis(Ensemble):
         the box size along the first percolation axis) and the per-state
         values. After :meth:`compute` only.
     """
+
+    rspan = Result("pandas.DataFrame: one row per (state, percolation axis): state, axis, r_span, note, status.")
+    curves = Result("pandas.DataFrame: r, P, P_se, S, S_se, Fbar, Fbar_se, Rg, Rg_se, N, N_se, S_pooled, n.")
+    r_span_config = Result("(n_used,) float: each used configuration's r_span (NaN if it never percolates).")
+    n_nonperc = Result("int: used configurations that percolate at no r >= 0.")
+    jammed = Result("list of (str, float): (state name, p_contact) of the corner-jammed states.")
+    used_results = Result("list of dict: the per-state results that entered the averages.")
 
     progress_label = "states"
 
