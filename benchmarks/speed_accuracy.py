@@ -64,120 +64,25 @@ import time
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-REPO = os.path.dirname(HERE)
-CACHE = os.path.join(HERE, "cache", "speed_accuracy")
-RESULTS = os.path.join(HERE, "results", "speed_accuracy")
-RUNS = os.path.join(RESULTS, "runs.jsonl")
-DOC = os.path.join(REPO, "docs", "speed-accuracy.md")
-FIGDIR = os.path.join(REPO, "docs", "figures")
-TABLE_DIR = os.path.join(REPO, "scenarios")
-
-KN_PUB, GN_PUB = 1.336e5, 87.82
-#: r grid of every record (SPEC: 101 points over [0, 1]).
-R_GRID = np.round(np.linspace(0.0, 1.0, 101), 10)
-
-#: Reference settings: the published protocol (SPEC sections 1-2) at the affordable size L = 10.
-#: Isotropic compression: published model, dt = t_coll/50, ramp 940, stop at KE < 1e-11 per
-#: LOAD-BEARING grain (the published all-grain 1e-11 is not reached in affordable time: the
-#: rattlers keep ~99% of the KE; the run holds on 500 more time units and snapshots the all-grain
-#: thresholds where they are reached: points ke1e-7, ke1e-9, ke1e-11).
-#: Plane shear: the published contact model and time step; I = 1e-3 (the quasistatic bound of issue 4;
-#: the paper's I ~ 1e-4 costs 10x more strain time), normal-stress ramp 300 (strain 0.23 during the
-#: ramp; the published ramp 1880 at I ~ 1e-4 is strain 0.14), five states over the strain window
-#: (0.5, 1.0] after the ramp.
-REFERENCE = {
-    "iso2d": dict(L=10.0, kn=KN_PUB, gammaN=GN_PUB, dtDiv=50.0, tRamp=940.0, keStop=1e-11,
-                  keGrains="bearing", keSnapshots="1e-7,1e-9,1e-11", keContinue=500.0, stressTol=0.01,
-                  checkEvery=1000, reportDt=200.0, maxOverlap=0.05),
-    "shear2d": dict(L=10, aspect=1.0, kn=KN_PUB, gammaN=GN_PUB, dtDiv=50.0, tRamp=300.0, inertial=1e-3,
-                    window=1.0, nStates=5, checkEvery=1000, reportDt=200.0, maxOverlap=0.05),
-}
+from _common import REPO, run_failure, state_summary
+# what the sweep is (points, reference, fast protocol, records) lives in speed_accuracy_config, shared
+# with the report (which imports that module, not this one); its names stay importable from here too
+from speed_accuracy_config import (CACHE, FAST_ISO, FAST_ISO_L20, FAST_ISO_SOFT, FAST_SHEAR, FAST_SHEAR_03,
+                                   FAST_SHEAR_SOFT, FAST_TABLE_L, FAST_TABLE_POINT, FAST_TABLE_SEEDS,
+                                   FAST_TABLE_SOURCE, GN_PUB, HERE, KN_PUB, POINTS, R_GRID, REFERENCE, RESULTS,
+                                   RUNS, SNAPSHOTS, SPEEDUP, fast_table_text, point_params)
+import speed_accuracy_config as _config
 
 
-def _kn(f):
-    """Stiffness shortcut: k_n = f x published, gamma_n scaled by sqrt(f) (same restitution)."""
-    return dict(kn=KN_PUB * f, gammaN=GN_PUB * math.sqrt(f))
+#: This module's commands and helpers, and the sweep's definition (from speed_accuracy_config).
+__all__ = ["CACHE", "DEFAULT_SEEDS", "FAST_ISO", "FAST_ISO_L20", "FAST_ISO_SOFT", "FAST_SHEAR", "FAST_SHEAR_03",
+           "FAST_SHEAR_SOFT", "FAST_TABLE_L", "FAST_TABLE_POINT", "FAST_TABLE_SEEDS", "FAST_TABLE_SOURCE",
+           "GN_PUB", "HERE", "KN_PUB", "LAST", "POINTS", "REFERENCE", "REPO", "RESULTS", "RUNS", "R_GRID",
+           "SEEDS_OF", "SEEDS_OF_SCENE", "SNAPSHOTS", "SPEEDUP", "analyse_state", "append_records", "backfill",
+           "collect", "contact_stress", "current_records", "est_cost", "fast_table_text", "job_name",
+           "load_records", "main", "missing_jobs", "n_seeds", "outdir", "point_params", "run", "scene_defaults",
+           "speedup", "status", "write_table"]
 
-
-#: The fast protocol (docs/speed-accuracy.md): every shortcut that showed no effect above the noise
-#: floor on its own, combined. A table row scenarios/iso2d-fast.table carries it.
-FAST_ISO = dict(kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3), dtDiv=20.0, tRamp=100.0, keStop=1e-9,
-                keGrains="bearing", keSnapshots="", vMax=0.5)
-#: The first fast candidate: k_n x 0.1. It agrees with the reference at L = 10 (40 seeds) but from
-#: L = 20 up its first wall contacts, carrying sigma x (wall length) on a few grains, overlap by more
-#: than 5 % d_p in most seeds; FAST_ISO therefore uses k_n x 0.3.
-FAST_ISO_SOFT = dict(FAST_ISO, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
-#: The fast protocol for L >= 20, the iso2d table row: FAST_ISO with the ramp of 300. At L = 20 FAST_ISO
-#: (ramp 100) moves Fbar_n(r) above the noise floor against the reference protocol at L = 20 (points
-#: fastL20 / refL20, 9 v 9 seeds); with the ramp of 300 (fast300L20) every metric is within the
-#: scatter, at 13.7x (one run) instead of about 36x.
-FAST_ISO_L20 = dict(FAST_ISO, tRamp=300.0)
-FAST_SHEAR = dict(dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
-#: The first shear candidates, k_n x 0.1 (7x faster) and k_n x 0.3 (4.4x): the softer contacts last
-#: longer and a flow at fixed I then holds more of them (Z + 0.12 and + 0.09, above the noise floor;
-#: k_n x 0.1 alone: Z + 0.13). The shear fast protocol keeps the published stiffness.
-FAST_SHEAR_SOFT = dict(FAST_SHEAR, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
-FAST_SHEAR_03 = dict(FAST_SHEAR, kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3))
-
-#: Sweep points: name -> (group, overrides of the reference, label). "ref" is the reference itself.
-#: KE-threshold points of iso2d are snapshots of the reference runs (no run of their own).
-POINTS = {
-    "iso2d": {
-        "ref": ("ref", {}, "reference"),
-        "dt10": ("dt", dict(dtDiv=10.0), "dt = t_coll/10"),
-        "dt20": ("dt", dict(dtDiv=20.0), "dt = t_coll/20"),
-        "dt100": ("dt", dict(dtDiv=100.0), "dt = t_coll/100"),
-        "kn0.1": ("kn", _kn(0.1), "k_n x 0.1"),
-        "kn0.3": ("kn", _kn(0.3), "k_n x 0.3"),
-        "ramp300": ("ramp", dict(tRamp=300.0), "ramp 300"),
-        "ramp100": ("ramp", dict(tRamp=100.0), "ramp 100"),
-        "ramp30": ("ramp", dict(tRamp=30.0), "ramp 30"),
-        "ramp100cap": ("cap", dict(tRamp=100.0, vMax=0.5), "ramp 100, walls <= 0.5"),
-        "ke1e-7": ("ke", None, "KE < 1e-7 (all grains)"),
-        "ke1e-9": ("ke", None, "KE < 1e-9 (all grains)"),
-        "ke1e-11": ("ke", None, "KE < 1e-11 (all grains)"),
-        "keb1e-7": ("keb", None, "KE < 1e-7 (load-bearing)"),
-        "keb1e-9": ("keb", None, "KE < 1e-9 (load-bearing)"),
-        "fast": ("combo", FAST_ISO, "fast protocol"),
-        "fast01": ("combo", FAST_ISO_SOFT, "fast, k_n x 0.1 (L = 10 only)"),
-        "fastL20": ("size", dict(FAST_ISO, L=20.0), "fast, L = 20"),
-        "fastL30": ("size", dict(FAST_ISO, L=30.0), "fast, L = 30"),
-        "fastL50": ("size", dict(FAST_ISO, L=50.0), "fast, L = 50"),
-        "refL20": ("size-ref", dict(L=20.0), "reference, L = 20"),
-        # the fast protocol's parts one at a time at L = 20 (against refL20): which one makes its L = 20 error
-        "kn0.3L20": ("size-single", dict(_kn(0.3), L=20.0), "k_n x 0.3, L = 20"),
-        "dt20L20": ("size-single", dict(dtDiv=20.0, L=20.0), "dt = t_coll/20, L = 20"),
-        "ramp100capL20": ("size-single", dict(tRamp=100.0, vMax=0.5, L=20.0), "ramp 100, walls <= 0.5, L = 20"),
-        # the fast protocol with the ramp of 300 (3x longer): the candidate if the ramp of 100 is what moves
-        # r_span and Fbar_n at L = 20
-        "fast300L20": ("size", dict(FAST_ISO_L20, L=20.0), "fast with ramp 300, L = 20"),
-        "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
-    },
-    "shear2d": {
-        "ref": ("ref", {}, "reference"),
-        "dt10": ("dt", dict(dtDiv=10.0), "dt = t_coll/10"),
-        "dt20": ("dt", dict(dtDiv=20.0), "dt = t_coll/20"),
-        "dt100": ("dt", dict(dtDiv=100.0), "dt = t_coll/100"),
-        "kn0.1": ("kn", _kn(0.1), "k_n x 0.1"),
-        "kn0.3": ("kn", _kn(0.3), "k_n x 0.3"),
-        "ramp940": ("ramp", dict(tRamp=940.0), "ramp 940"),
-        "ramp100": ("ramp", dict(tRamp=100.0), "ramp 100"),
-        "ramp30": ("ramp", dict(tRamp=30.0), "ramp 30"),
-        "I1e-2": ("inertial", dict(inertial=1e-2), "I = 1e-2"),
-        "I3e-2": ("inertial", dict(inertial=3e-2), "I = 3e-2"),
-        "fast": ("combo", FAST_SHEAR, "fast protocol"),
-        "fast01": ("combo", FAST_SHEAR_SOFT, "fast, k_n x 0.1"),
-        "fast03": ("combo", FAST_SHEAR_03, "fast, k_n x 0.3"),
-        "fastL20": ("size", dict(FAST_SHEAR, L=20), "fast, L = 20"),
-        "fastL30": ("size", dict(FAST_SHEAR, L=30), "fast, L = 30"),
-        "refL20": ("size-ref", dict(L=20), "reference, L = 20"),
-    },
-}
-
-#: Snapshot points of the iso2d reference runs: point -> file suffix.
-SNAPSHOTS = {"ke1e-7": "-ke1e-07", "ke1e-9": "-ke1e-09", "ke1e-11": "-ke1e-11",
-             "keb1e-7": "-keb1e-07", "keb1e-9": "-keb1e-09"}
 #: Points run after every other missing job (the most expensive, beyond the ~15 CPU-hour plan if the
 #: estimates hold: a session that runs out of time has done the rest first).
 LAST = {"shear2d": ("refL20", "fastL30")}
@@ -197,33 +102,6 @@ def n_seeds(scene, point):
     """Seeds a point is run for (see :data:`DEFAULT_SEEDS`)."""
     per = SEEDS_OF_SCENE.get(scene, {})
     return per.get(point, SEEDS_OF.get(point, per.get("_default", DEFAULT_SEEDS)))
-
-
-# ----------------------------------------------------------------------------- parameters of a job
-def point_params(scene, point, **override):
-    """Full scene-table parameters (before seed/outdir) of a sweep point (``override``: e.g. another L,
-    applied before the derived parameters: shear wall speed, strain window, check period, tMax)."""
-    group, over, _ = POINTS[scene][point]
-    p = dict(REFERENCE[scene])
-    p.update(over or {})
-    p.update(override)
-    if scene == "iso2d":
-        p["tMax"] = p["tRamp"] + (3000.0 if p["keStop"] < 1e-10 else 1500.0)
-        if point != "ref":
-            p["keSnapshots"], p["keContinue"] = "", 0.0
-    scale = math.sqrt(KN_PUB / p["kn"]) * 50.0 / p["dtDiv"]   # dt relative to the reference dt (t_coll ~ kn^-1/2)
-    p["checkEvery"] = max(20, int(round(REFERENCE[scene]["checkEvery"] / scale)))
-    if scene == "shear2d":
-        sigma = 0.75
-        gap = p["L"] * p["aspect"]
-        gdot = p.pop("inertial") * math.sqrt(sigma / (4.0 / math.pi))   # I = gammadot sqrt(rho/P)
-        p["Vw"] = gdot * gap / 2.0
-        s_ramp = gdot * p["tRamp"]
-        window = p.pop("window")
-        p["strainSteady"] = round(s_ramp + 0.5 * window, 6)   # nStates states over (ramp + w/2, ramp + w]
-        p["strainEnd"] = round(s_ramp + window, 6)
-        p["tMax"] = 3.0 * (p["tRamp"] + window / gdot)
-    return p
 
 
 def job_name(scene, point, seed):
@@ -252,31 +130,10 @@ def est_cost(scene, point):
 
 # ----------------------------------------------------------------------------- records
 def load_records(path=None):
-    """All records of runs.jsonl (``path``, default :data:`RUNS`; list of dicts); [] when absent."""
-    path = path or RUNS
-    if not os.path.exists(path):
-        return []
-    out = {}
-    torn = []
-    with open(path) as f:
-        for k, line in enumerate(f, 1):
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                r = json.loads(line)   # one record per (scene, point, seed, sample, parameters): the last wins
-                key = (r["scene"], r["point"], r["seed"], r.get("sample", 0), r["status"] == "ok",
-                       json.dumps(r.get("params"), sort_keys=True))
-            except (json.JSONDecodeError, KeyError, TypeError):
-                torn.append(k)  # a line cut by a kill during its write, or not a record
-                continue
-            out.pop(key, None)
-            out[key] = r
-    if torn:
-        sys.stderr.write(f"speed_accuracy: warning: {path}: skipped {len(torn)} unreadable line(s) "
-                         f"(line {', '.join(map(str, torn[:5]))}{', ...' if len(torn) > 5 else ''}: a torn write "
-                         "or not a record); the rest is used\n")
-    return list(out.values())
+    """All records of runs.jsonl (``path``, default :data:`RUNS` of this module): see
+    :func:`speed_accuracy_config.load_records`."""
+    return _config.load_records(path or RUNS)
+
 
 
 def append_records(recs, path=None):
@@ -468,17 +325,18 @@ def _job_matches(scene, point, seed):
         return json.load(f) == json.loads(json.dumps(point_params(scene, point), sort_keys=True))
 
 
-def _hold_ke(scene, point, seed, t_final):
-    """[(t, KE/grain over all grains)] of the progress lines after the final state (the keContinue hold)."""
-    log = _log_of(scene, point, seed)
-    if not os.path.exists(log):
-        return []
-    out = []
-    for m in re.finditer(r"\] hold\s+t=\s*([0-9.eE+-]+)\s+step=\s*\d+\s+KE/grain=\s*([0-9.eE+-]+)", open(log).read()):
-        t, ke = float(m.group(1)), float(m.group(2))
-        if t >= t_final - 1e-9:
-            out.append((t, ke))
-    return out
+def _hold_ke(scene, point, seed, t_final, state=None):
+    """[(t, KE/grain over all grains)] of the progress reports after the final state (the keContinue hold),
+    from the run summary of the final state ``state`` (``_common.state_summary``: the scene's summary
+    JSON, else the job's YADE log)."""
+    s = state_summary(state, log=_log_of(scene, point, seed))
+    return [(p["t"], p["ke"]) for p in s.get("progress", [])
+            if p["stage"] == "hold" and _is_num(p["t"]) and _is_num(p["ke"]) and p["t"] >= t_final - 1e-9]
+
+
+def _is_num(x):
+    """A finite number (a summary's progress value may be null, a log's nan or inf)."""
+    return x is not None and math.isfinite(x)
 
 
 def _log_of(scene, point, seed):
@@ -486,16 +344,10 @@ def _log_of(scene, point, seed):
 
 
 def _failure_of(scene, point, seed):
-    """(status, message) of a finished-but-failed job from its log ("failed": stopped by the guard or
-    not converged; "refused": rejected at set-up, retried by every `run`), or None."""
-    log = _log_of(scene, point, seed)
-    if not os.path.exists(log):
-        return None
-    txt = open(log, errors="replace").read()
-    m = re.search(r"granperc: (FAILED|error): (.*)", txt)
-    if not m:
-        return None
-    return ("failed" if m.group(1) == "FAILED" else "refused"), m.group(2).strip()
+    """(status, message) of a finished-but-failed job ("failed": stopped by the guard or not converged;
+    "refused": rejected at set-up, retried by every `run`), or None: from the run summaries in its output
+    directory, else from its YADE log (``_common.run_failure``)."""
+    return run_failure(outdir(scene, point, seed), log=_log_of(scene, point, seed), pattern=f"{scene}-*")
 
 
 def collect(verbose=True):
@@ -527,7 +379,7 @@ def collect(verbose=True):
                     except Exception as exc:  # a state the analysis rejects is a result too
                         rec = dict(status="failed", message=f"analysis: {exc}")
                     if sp == "ref" and scene == "iso2d" and rec.get("status") == "ok":
-                        rec["ke_all_hold"] = _hold_ke(scene, point, seed, rec["time"])
+                        rec["ke_all_hold"] = _hold_ke(scene, point, seed, rec["time"], f)
                     rec.update(scene=scene, point=sp, job_point=point, group=POINTS[scene][sp][0], seed=seed,
                                sample=k, L=float(point_params(scene, point)["L"]),
                                params=point_params(scene, point))
@@ -707,7 +559,6 @@ def status(args):
 
 
 # ----------------------------------------------------------------------------- speed-up in one run
-SPEEDUP = os.path.join(RESULTS, "speedup.json")
 
 
 def speedup(args):
@@ -761,42 +612,6 @@ def speedup(args):
     return 0
 
 
-# ----------------------------------------------------------------------------- the fast-protocol tables
-FAST_TABLE_L = {"iso2d": 20.0, "shear2d": 20}
-#: The sweep point whose protocol each table row carries (iso2d: the one measured at the table's L).
-FAST_TABLE_POINT = {"iso2d": "fast300L20", "shear2d": "fast"}
-FAST_TABLE_SOURCE = {"iso2d": "FAST_ISO_L20", "shear2d": "FAST_SHEAR"}
-FAST_TABLE_SEEDS = 10
-
-
-def fast_table_text(scene):
-    """Text of scenarios/SCENE-fast.table: the fast protocol (:data:`FAST_ISO_L20` / :data:`FAST_SHEAR`,
-    the point :data:`FAST_TABLE_POINT`) at L = 20 for seeds 1..10, every parameter written out (the table
-    is what users run)."""
-    p = point_params(scene, FAST_TABLE_POINT[scene], L=FAST_TABLE_L[scene])
-    p["reportDt"] = 20.0
-    names = list(p) + ["seed", "outdir"]
-    head = (f"# The FAST protocol of docs/speed-accuracy.md for {scene} (generated by "
-            f"`benchmarks/speed_accuracy.py report` from speed_accuracy.{FAST_TABLE_SOURCE[scene]};\n"
-            f"# do not edit by hand). Agreement with the published protocol and the measured speed-up: "
-            f"docs/speed-accuracy.md.\n# Run: yade-batch -j2 scenarios/{scene}-fast.table scenarios/{scene}.py\n")
-    rows = []
-    for seed in range(1, FAST_TABLE_SEEDS + 1):
-        vals = dict(p, seed=seed, outdir=f"out/{scene}-fast")
-        rows.append(" ".join([f"{scene}-fast-L{p['L']:g}-s{seed}"] + [repr(vals[k]).replace(" ", "") for k in names]))
-    return head + "description " + " ".join(names) + "\n" + "\n".join(rows) + "\n"
-
-
-def write_fast_tables():
-    out = []
-    for scene in POINTS:
-        path = os.path.join(TABLE_DIR, f"{scene}-fast.table")
-        with open(path, "w") as f:
-            f.write(fast_table_text(scene))
-        out.append(path)
-    return out
-
-
 # ----------------------------------------------------------------------------- report
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
@@ -833,7 +648,7 @@ def main(argv=None):
     if a.cmd == "speedup":
         return speedup(a)
     if a.cmd == "report":
-        from speed_accuracy_report import report  # noqa: E402 (benchmarks/ is on sys.path as the script dir)
+        from speed_accuracy_report import report  # the report needs matplotlib: imported for this command only
         return report(load_records())
     return 2
 

@@ -2,7 +2,8 @@
 """Statistics, charts and document of the speed/accuracy sweep (``speed_accuracy.py report``).
 
 Input: the records of ``benchmarks/results/speed_accuracy/runs.jsonl`` (one
-per analysed configuration, see :mod:`speed_accuracy`). Nothing here needs
+per analysed configuration, see :mod:`speed_accuracy`; read with
+:func:`speed_accuracy_config.load_records`). Nothing here needs
 YADE or the states.
 
 Unit of resampling: the SEED. A seed's block holds its configuration(s)
@@ -47,7 +48,14 @@ from collections import OrderedDict
 
 import numpy as np
 
-import speed_accuracy as sa
+from _common import REPO
+# the sweep's definition and records (not speed_accuracy, which imports this module for its report command)
+import speed_accuracy_config as cfg
+
+#: What the report writes: the document, its figures, and the fast-protocol table rows.
+DOC = os.path.join(REPO, "docs", "speed-accuracy.md")
+FIGDIR = os.path.join(REPO, "docs", "figures")
+TABLE_DIR = os.path.join(REPO, "scenarios")
 
 B_BOOT = 2000
 B_PERM = 2000
@@ -141,7 +149,7 @@ def _ensemble_stats(blocks):
     return dict(phi=np.mean([b["phi"] for b in blocks]), z=np.mean([b["z"] for b in blocks]),
                 wall=np.nanmean([b["wall"] for b in blocks]), pc=np.nanmean([b["pc"] for b in blocks]),
                 r_span=np.nanmean(rs),
-                P=perc.mean(axis=0), S=S, S_peak=S[i], S_r=sa.R_GRID[i], Fbar=Fb)
+                P=perc.mean(axis=0), S=S, S_peak=S[i], S_r=cfg.R_GRID[i], Fbar=Fb)
 
 
 def error_stat(a, b):
@@ -215,12 +223,12 @@ def error_stats(pb, rb, seed=0, paired=False):
 def sweep_table(records):
     """Rows (dicts) of every point with data: cost, speed-up and the error stats against 'ref'."""
     rows = []
-    for scene in sa.POINTS:
+    for scene in cfg.POINTS:
         rb = blocks_of(records, scene, "ref")
-        for point, (group, _, label) in sa.POINTS[scene].items():
+        for point, (group, _, label) in cfg.POINTS[scene].items():
             pb = blocks_of(records, scene, point)
-            if point == "fast" and "many" in sa.POINTS[scene] and \
-                    sa.point_params(scene, "many") == sa.point_params(scene, "fast"):
+            if point == "fast" and "many" in cfg.POINTS[scene] and \
+                    cfg.point_params(scene, "many") == cfg.point_params(scene, "fast"):
                 # 'many' runs the same protocol for more seeds (YADE is deterministic: seeds 1-5 are the same runs)
                 more = blocks_of(records, scene, "many")
                 have = {b["seed"] for b in pb}
@@ -244,7 +252,7 @@ def sweep_table(records):
             comparable = group not in ("size", "size-single", "size-ref", "ensemble") and point != "ref"
             if rb and comparable and len(rb) >= 2 and len(pb) >= 2:
                 row["err"] = error_stats(pb, rb, seed=zlib.crc32(f"{scene}-{point}".encode()),
-                                         paired=point in sa.SNAPSHOTS)
+                                         paired=point in cfg.SNAPSHOTS)
                 row["speedup"] = float(np.mean([b["cpu"] for b in rb])) / cpu
             ref_L = _size_reference(scene, point, group)
             if ref_L:   # a larger-L point with a reference run at its own L: its error AT that L ("err_L")
@@ -262,9 +270,9 @@ def _size_reference(scene, point, group):
     or None."""
     if group not in ("size", "size-single"):
         return None
-    L = float(sa.point_params(scene, point)["L"])
-    for p, (g, over, _) in sa.POINTS[scene].items():
-        if g == "size-ref" and over is not None and float(sa.point_params(scene, p)["L"]) == L:
+    L = float(cfg.point_params(scene, point)["L"])
+    for p, (g, over, _) in cfg.POINTS[scene].items():
+        if g == "size-ref" and over is not None and float(cfg.point_params(scene, p)["L"]) == L:
             return p
     return None
 
@@ -290,7 +298,7 @@ def flag_count(rows):
     Returns {scene: (T, flags, expected flags, P(Binomial(T, 0.05) >= flags))}."""
     from scipy.stats import binom
     out = {}
-    for scene in sa.POINTS:
+    for scene in cfg.POINTS:
         p = np.array([r["err"][m]["p"] for r in rows if r["scene"] == scene for m in METRICS if fdr_family(r, m)])
         if len(p):
             k = int(np.sum(p < 0.05))
@@ -365,7 +373,7 @@ def plot_combined(rows, path):
             bars.append((f"{r['scene']} {r['label']}: {r['speedup']:.0f}x faster ({r['n']} seeds)"
                          + ("" if r["point"] == "fast" else ", rejected"), r["err"], r["point"] != "fast"))
     for r in rows:
-        tp = sa.FAST_TABLE_POINT.get(r["scene"])
+        tp = cfg.FAST_TABLE_POINT.get(r["scene"])
         if tp != "fast" and r["point"] == tp and "err_L" in r:
             bars.append((f"{r['scene']} table row, {r['label']}: {r['speedup_L']:.0f}x faster "
                          f"({r['n']} / {r['n_ref_L']} seeds, against the reference at its L)", r["err_L"], False))
@@ -401,7 +409,7 @@ def plot_size(rows, path):
         pts = [r for r in rows if r["scene"] == scene and r["point"] in ("fast", "fastL20", "fastL30", "fastL50")]
         if not pts:
             continue
-        Ls = [float(sa.point_params(scene, r["point"])["L"]) for r in pts]
+        Ls = [float(cfg.point_params(scene, r["point"])["L"]) for r in pts]
         o = np.argsort(Ls)
         for ax, m in zip(axes, ("phi", "z", "pc", "r_span", "S_peak")):
             ax.plot(np.asarray(Ls)[o], [pts[i]["stats"][m] for i in o], marker=mk, label=scene)
@@ -449,13 +457,13 @@ def ke_section(records, rs):
             t_need.append(tau * math.log(k1 / 1e-11) + (t1 - r["time"]))
     reached = {p: len({r["seed"] for r in records if r["scene"] == "iso2d" and r["point"] == p and r["status"] == "ok"})
                for p in ("ke1e-9", "ke1e-11")}
-    txt += (f"Holding on {sa.REFERENCE['iso2d']['keContinue']:g} more time units, the all-grain KE fell below 1e-9 "
+    txt += (f"Holding on {cfg.REFERENCE['iso2d']['keContinue']:g} more time units, the all-grain KE fell below 1e-9 "
             f"in {reached['ke1e-9']} and below 1e-11 in {reached['ke1e-11']} of {len(refs)} seeds. ")
     if taus:
         txt += (f"It decays with an e-folding time of {min(taus):.0f}-{max(taus):.0f} time units (fit of the hold's "
                 f"progress lines), so the publication's all-grain 1e-11 would need about "
                 f"{min(t_need):.0f}-{max(t_need):.0f} time units more than the load-bearing criterion "
-                f"({min(t_need) / sa.REFERENCE['iso2d']['tRamp']:.0f}-{max(t_need) / sa.REFERENCE['iso2d']['tRamp']:.0f} "
+                f"({min(t_need) / cfg.REFERENCE['iso2d']['tRamp']:.0f}-{max(t_need) / cfg.REFERENCE['iso2d']['tRamp']:.0f} "
                 f"times the whole ramp). This is an EXTRAPOLATION of the measured decay, not a measurement. "
                 f"The load-bearing network does not move meanwhile: the snapshots at 1e-7 and 1e-9 "
                 f"(same runs, paired comparison) differ from the final state by the amounts in the table.")
@@ -464,15 +472,15 @@ def ke_section(records, rs):
 
 
 def write_doc(rows, figs, path=None, records_all=(), fdr=None):
-    path = path or sa.DOC
+    path = path or DOC
     lines = ["# Speed against accuracy of the DEM shortcuts", "",
              "Generated by `make speed-accuracy` (`/usr/bin/python3 benchmarks/speed_accuracy.py report`) "
              "from `benchmarks/results/speed_accuracy/runs.jsonl`; the sweep itself is "
              "`benchmarks/speed_accuracy.py run` (resumable; see its docstring). Statistics: "
              "`benchmarks/speed_accuracy_report.py`.", ""]
-    lines += [open(os.path.join(sa.HERE, "speed_accuracy_notes.md")).read().rstrip(), ""] \
-        if os.path.exists(os.path.join(sa.HERE, "speed_accuracy_notes.md")) else []
-    for scene in sa.POINTS:
+    lines += [open(os.path.join(cfg.HERE, "speed_accuracy_notes.md")).read().rstrip(), ""] \
+        if os.path.exists(os.path.join(cfg.HERE, "speed_accuracy_notes.md")) else []
+    for scene in cfg.POINTS:
         rs = [r for r in rows if r["scene"] == scene]
         if not rs:
             continue
@@ -480,7 +488,7 @@ def write_doc(rows, figs, path=None, records_all=(), fdr=None):
         lines += [f"## {scene}: every shortcut on its own", ""]
         if ref:
             st = ref["stats"]
-            lines += [f"Reference ({ref['n']} seeds, L = {sa.REFERENCE[scene]['L']:g}, {ref['n_grains']:.0f} grains): "
+            lines += [f"Reference ({ref['n']} seeds, L = {cfg.REFERENCE[scene]['L']:g}, {ref['n_grains']:.0f} grains): "
                       f"{ref['cpu']:.0f} ± {ref['cpu_se']:.0f} CPU s, {ref['steps']:.3g} steps per configuration; "
                       f"area fraction {st['phi']:.4f}, Z {st['z']:.3f}, "
                       f"{'wall stress' if scene == 'iso2d' else 'mu_eff'} {st['wall']:.4f}, contact pressure / "
@@ -543,12 +551,12 @@ def write_doc(rows, figs, path=None, records_all=(), fdr=None):
 
 def _params_table(scene):
     """Parameters of the reference, the fast protocol of the L = 10 sweep and, where it differs, the
-    table row's protocol (:data:`speed_accuracy.FAST_TABLE_POINT`)."""
-    ref = dict(sa.REFERENCE[scene])
-    cols = [("reference", ref), ("fast (L = 10)", sa.point_params(scene, "fast"))]
-    tp = sa.FAST_TABLE_POINT[scene]
+    table row's protocol (:data:`speed_accuracy_config.FAST_TABLE_POINT`)."""
+    ref = dict(cfg.REFERENCE[scene])
+    cols = [("reference", ref), ("fast (L = 10)", cfg.point_params(scene, "fast"))]
+    tp = cfg.FAST_TABLE_POINT[scene]
     if tp != "fast":
-        cols.append((f"table row (`{tp}`)", sa.point_params(scene, tp)))
+        cols.append((f"table row (`{tp}`)", cfg.point_params(scene, tp)))
     keys = ["kn", "gammaN", "dtDiv", "tRamp"] + (["keStop", "keGrains", "vMax"] if scene == "iso2d" else ["inertial", "vMax"])
     out = ["| parameter | " + " | ".join(c for c, _ in cols) + " |", "|---|" + "---|" * len(cols)]
     for k in keys:
@@ -560,7 +568,7 @@ def _params_table(scene):
 def _one_run(scene, key, ref_label, fast_label, cmd):
     """The sentence of a one-run speed-up of speedup.json[key], or []."""
     import json
-    one = json.load(open(sa.SPEEDUP)).get(key, {}) if os.path.exists(sa.SPEEDUP) else {}
+    one = json.load(open(cfg.SPEEDUP)).get(key, {}) if os.path.exists(cfg.SPEEDUP) else {}
     if not one:
         return []
     return [f"Speed-up measured in ONE run (`benchmarks/speed_accuracy.py speedup --scene {scene}{cmd}`, "
@@ -598,18 +606,18 @@ def size_dependence(rows, scene, r10):
 def fast_section(rows, figs):
     """The fast protocol: parameters, speed-up and agreement (numbers from the rows)."""
     lines = ["## The fast protocol", ""]
-    for scene in sa.POINTS:
+    for scene in cfg.POINTS:
         r = next((x for x in rows if x["scene"] == scene and x["point"] == "fast" and "err" in x), None)
         ref = next((x for x in rows if x["scene"] == scene and x["point"] == "ref"), None)
         if r is None or ref is None:
             continue
         above = [rep for rep in METRICS if r["err"][rep]["p"] < 0.05]
-        lines += [f"### {scene}", "", f"Table row: `scenarios/{scene}-fast.table` (L = {sa.FAST_TABLE_L[scene]:g}, "
-                  f"seeds 1-{sa.FAST_TABLE_SEEDS}; `yade-batch -j2 scenarios/{scene}-fast.table scenarios/{scene}.py`).", ""]
+        lines += [f"### {scene}", "", f"Table row: `scenarios/{scene}-fast.table` (L = {cfg.FAST_TABLE_L[scene]:g}, "
+                  f"seeds 1-{cfg.FAST_TABLE_SEEDS}; `yade-batch -j2 scenarios/{scene}-fast.table scenarios/{scene}.py`).", ""]
         lines += _params_table(scene) + [""]
         se = r["speedup"] * math.hypot(ref["cpu_se"] / ref["cpu"], r["cpu_se"] / r["cpu"])
         lines += _one_run(scene, scene, "reference", "fast protocol", "")
-        lines += [f"Over the sweep at L = {sa.REFERENCE[scene]['L']:g}: **{r['speedup']:.{1 if r['speedup'] < 10 else 0}f}x** ± {se:.{1 if r['speedup'] < 10 else 0}f} "
+        lines += [f"Over the sweep at L = {cfg.REFERENCE[scene]['L']:g}: **{r['speedup']:.{1 if r['speedup'] < 10 else 0}f}x** ± {se:.{1 if r['speedup'] < 10 else 0}f} "
                   f"({ref['cpu']:.0f} ± {ref['cpu_se']:.0f} CPU s per configuration for the reference, "
                   f"{r['cpu']:.1f} ± {r['cpu_se']:.1f} for the fast protocol; {ref['n']} and {r['n']} seeds, "
                   f"one thread per run, on the same machine). Agreement with the reference (error ± SE, noise floor in "
@@ -623,7 +631,7 @@ def fast_section(rows, figs):
                 f"{x['label']}: {x['cpu']:.0f} CPU s per configuration ({x['n']} seeds"
                 + (f", {x['n_failed']} failed" if x["n_failed"] else "") + ")" for x in big) + ".", ""]
         lines += size_dependence(rows, scene, r)
-        tp = sa.FAST_TABLE_POINT[scene]
+        tp = cfg.FAST_TABLE_POINT[scene]
         t = next((x for x in rows if x["scene"] == scene and x["point"] == tp and "err_L" in x), None)
         if tp != "fast" and t is not None:
             ab = [METRICS[m] for m in METRICS if t["err_L"][m]["p"] < 0.05]
@@ -639,27 +647,27 @@ def fast_section(rows, figs):
 
 def report(records):
     """Charts (docs/figures/speed_accuracy_*.png) and docs/speed-accuracy.md from the records."""
-    records = [r for r in records if r.get("params") == sa.point_params(r["scene"], r["job_point"])] \
+    records = [r for r in records if r.get("params") == cfg.point_params(r["scene"], r["job_point"])] \
         if records else []
     if not records:
         print("no records yet: run `benchmarks/speed_accuracy.py run` first")
         return 1
     rows = sweep_table(records)
     fdr = flag_count(rows)
-    os.makedirs(sa.FIGDIR, exist_ok=True)
+    os.makedirs(FIGDIR, exist_ok=True)
     figs = {}
-    for scene in sa.POINTS:
-        p = plot_cost_error(rows, scene, os.path.join(sa.FIGDIR, f"speed_accuracy_{scene}.png"))
+    for scene in cfg.POINTS:
+        p = plot_cost_error(rows, scene, os.path.join(FIGDIR, f"speed_accuracy_{scene}.png"))
         if p:
             figs["cost_" + scene] = p
-    p = plot_combined(rows, os.path.join(sa.FIGDIR, "speed_accuracy_combined.png"))
+    p = plot_combined(rows, os.path.join(FIGDIR, "speed_accuracy_combined.png"))
     if p:
         figs["combined"] = p
-    p = plot_size(rows, os.path.join(sa.FIGDIR, "speed_accuracy_size.png"))
+    p = plot_size(rows, os.path.join(FIGDIR, "speed_accuracy_size.png"))
     if p:
         figs["size"] = p
     doc = write_doc(rows, figs, records_all=records, fdr=fdr)
-    for t in sa.write_fast_tables():
+    for t in cfg.write_fast_tables(TABLE_DIR):
         print(f"wrote {t}")
     for r in rows:
         if "err" in r:

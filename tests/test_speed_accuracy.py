@@ -89,9 +89,9 @@ def test_pooled_S_and_the_report_document(tmp_path, monkeypatch):
     recs = _records("ref", 6, seed=4) + _records("dt10", 6, shift=0.05, seed=5)
     for r in recs:
         r["params"] = sa.point_params("iso2d", r["job_point"])
-    monkeypatch.setattr(sa, "DOC", str(tmp_path / "doc.md"))
-    monkeypatch.setattr(sa, "FIGDIR", str(tmp_path))
-    monkeypatch.setattr(sa, "TABLE_DIR", str(tmp_path))
+    monkeypatch.setattr(rep, "DOC", str(tmp_path / "doc.md"))     # the report's outputs (its module's names)
+    monkeypatch.setattr(rep, "FIGDIR", str(tmp_path))
+    monkeypatch.setattr(rep, "TABLE_DIR", str(tmp_path))
     monkeypatch.setattr(rep, "B_BOOT", 200)
     monkeypatch.setattr(rep, "B_PERM", 200)
     st = rep.ensemble_stats(rep.blocks_of(recs, "iso2d", "dt10"))

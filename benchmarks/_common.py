@@ -1,0 +1,193 @@
+# -*- coding: utf-8 -*-
+"""What several benchmarks share: paths, machine information, generated blocks of documents, and the
+summary of a YADE run.
+
+* :data:`BENCH`, :data:`REPO`: this directory and the repository.
+* :func:`cpu_model`, :func:`git_commit`, :func:`load_average`, :func:`machine_line`: the machine a
+  benchmark ran on (each benchmark keeps its own record layout; these are its parts).
+* :func:`replace_block`, :func:`write_block`: put a generated block into a hand-written document (between
+  two marker lines, or as a ``## `` section at the end), leaving the rest of the document as it is.
+* :func:`state_summary`, :func:`run_summaries`: the summary of a scene run. The scenes write
+  ``<state path without .npz>.summary.json`` next to each state (keys ``scene``, ``params``, ``steps``,
+  ``time``, ``cpu_s``, ``wall_s``, ``n_bodies``, ``n_grains``, ``status`` and scene-specific ones; the keys
+  the benchmarks read are listed at :data:`SUMMARY_KEYS`); where there is none (a state made before the
+  scenes wrote them) the same keys are read from the run's YADE log (:func:`log_summary`), so no other
+  benchmark module parses a YADE log.
+
+Standard library only: benchmarks/dem.py imports it inside YADE's interpreter too.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import re
+import subprocess
+
+BENCH = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(BENCH)
+
+
+# ----------------------------------------------------------------------------- machine
+def cpu_model(default="unknown"):
+    """The CPU's model name (first ``model name`` line of /proc/cpuinfo), or ``default``."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return default
+
+
+def git_commit(default="?"):
+    """Short hash of the repository's HEAD (``git rev-parse --short HEAD``; empty output if git fails),
+    or ``default`` when git cannot be run."""
+    try:
+        return subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return default
+
+
+def load_average(digits=None):
+    """The 1, 5 and 15 minute load averages (rounded to ``digits`` if given); NaNs where unknown."""
+    try:
+        la = os.getloadavg()
+    except OSError:
+        return (float("nan"),) * 3
+    return tuple(round(x, digits) for x in la) if digits is not None else la
+
+
+def machine_line():
+    """One line: CPU model, logical CPUs, operating system and kernel."""
+    import platform
+    return f"{cpu_model('unknown CPU')}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
+
+
+# ----------------------------------------------------------------------------- generated blocks
+def replace_block(text, block, begin, end=None):
+    """``text`` with its generated block replaced by ``block``.
+
+    With ``end``: the block runs from the line ``begin`` through the line ``end`` (both markers are part
+    of ``block``) and is replaced where it stands. Without: ``begin`` is a section heading (``## ...``);
+    the section, up to the next ``## `` heading, is taken out and ``block`` goes at the end of the text.
+    A block not found is appended, after one blank line. The result ends with a newline.
+    """
+    if end is not None and begin in text and end in text:
+        a, b = text.index(begin), text.index(end) + len(end)
+        return text[:a] + block + text[b:]
+    if end is None:
+        k = text.find(begin)
+        if k >= 0:
+            nxt = text.find("\n## ", k + len(begin))
+            rest = text[nxt + 1:] if nxt >= 0 else ""
+            text = text[:k].rstrip("\n") + "\n\n" + rest
+    return text.rstrip("\n") + "\n\n" + block + ("" if block.endswith("\n") else "\n")
+
+
+def write_block(path, block, begin, end=None, new=None):
+    """Put ``block`` into the document ``path`` (:func:`replace_block`). A missing document is started
+    with the text ``new``, or, if ``new`` is None, left alone (returns False). Returns True when written."""
+    if os.path.exists(path):
+        with open(path) as f:
+            text = f.read()
+    elif new is None:
+        return False
+    else:
+        text = new
+    text = replace_block(text, block, begin, end)
+    with open(path, "w") as f:
+        f.write(text)
+    return True
+
+
+# ----------------------------------------------------------------------------- run summaries
+#: The summary keys the benchmarks read, and who reads them (the scenes' side must write at least these).
+SUMMARY_KEYS = {
+    "status": "'ok', 'failed' (stopped by the guard, not converged) or 'refused' (set-up error, exit 2): "
+              "speed_accuracy collect (failed jobs), stability_map (the outcome's message)",
+    "message": "the failure's text (what follows 'granperc: FAILED: ' / 'granperc: error: ' on stderr): "
+               "speed_accuracy collect, stability_map",
+    "progress": "the run's progress reports, to the END of the run (iso2d: the keContinue hold after the "
+                "final state too), each {'stage', 't', 'step', 'ke', 'max_overlap'} ('ke': KE per grain over "
+                "all grains; 'max_overlap' null where not reported): speed_accuracy collect (ke_all_hold: the "
+                "'hold' reports from the final state on), stability_map (largest 'ke' and 'max_overlap', last "
+                "'step')",
+}
+
+_NUM = r"([-+0-9.eE]+|nan|inf)"
+_PROGRESS = re.compile(r"\] (\S+)\s+t=\s*" + _NUM + r"\s+step=\s*(\d+)\s+KE/grain=\s*" + _NUM
+                       + r"(?:.*?max overlap=\s*" + _NUM + r")?")
+_FAILURE = re.compile(r"granperc: (FAILED|error): (.*)")
+
+
+def summary_path(state_path):
+    """``<state path without .npz>.summary.json``."""
+    base = state_path[:-4] if state_path.endswith(".npz") else state_path
+    return base + ".summary.json"
+
+
+def log_summary(text):
+    """The summary keys a YADE log holds (the fallback of :func:`state_summary`): ``progress`` (every
+    progress line of :mod:`yadescripts.progress`), and ``status`` and ``message`` where a line
+    ``granperc: FAILED: ...`` (status 'failed') or ``granperc: error: ...`` ('refused') is found (the
+    first one)."""
+    out = dict(progress=[])
+    for m in _PROGRESS.finditer(text):
+        out["progress"].append(dict(stage=m.group(1), t=float(m.group(2)), step=int(m.group(3)),
+                                    ke=float(m.group(4)),
+                                    max_overlap=float(m.group(5)) if m.group(5) is not None else None))
+    m = _FAILURE.search(text)
+    if m:
+        out["status"] = "failed" if m.group(1) == "FAILED" else "refused"
+        out["message"] = m.group(2).strip()
+    return out
+
+
+def _read_log(log):
+    if log is None or not os.path.exists(log):
+        return None
+    with open(log, errors="replace") as f:
+        return f.read()
+
+
+def state_summary(state_path, log=None, log_text=None):
+    """The summary of the run that wrote the state ``state_path``: the scene's JSON
+    (:func:`summary_path`) when there is one, otherwise :func:`log_summary` of the run's YADE log (the
+    file ``log``, or its text ``log_text``), otherwise {}. ``state_path`` may be None (no state: only
+    the log is read)."""
+    p = summary_path(state_path) if state_path else None
+    if p and os.path.exists(p):
+        with open(p) as f:
+            return json.load(f)
+    text = log_text if log_text is not None else _read_log(log)
+    return log_summary(text) if text is not None else {}
+
+
+def run_summaries(directory, pattern="*"):
+    """The scene summaries ``pattern + '.summary.json'`` in ``directory`` (one run's output directory),
+    oldest first (by modification time, then name): [(path, summary)]."""
+    paths = glob.glob(os.path.join(directory, pattern + ".summary.json"))
+    out = []
+    for p in sorted(paths, key=lambda q: (os.path.getmtime(q), q)):
+        try:
+            with open(p) as f:
+                out.append((p, json.load(f)))
+        except (OSError, ValueError):
+            continue  # being written
+    return out
+
+
+def run_failure(directory, log=None, log_text=None, pattern="*"):
+    """(status, message) of a run that failed ('failed' or 'refused'): from the scene summaries in its
+    output ``directory`` (the last one whose status is not 'ok'), else from its YADE log; None when
+    neither tells of a failure."""
+    bad = [s for _, s in run_summaries(directory, pattern) if s.get("status") not in (None, "ok")]
+    s = bad[-1] if bad else state_summary(None, log=log, log_text=log_text)
+    if s.get("status") in (None, "ok"):
+        return None
+    return s["status"], s.get("message", "")
+
