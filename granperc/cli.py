@@ -12,8 +12,8 @@ line, the granperc version, the input files with their sha1, and the date.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
-import json
 import math
 import os
 import sys
@@ -214,78 +214,43 @@ def cmd_rgg(args):
     return 0
 
 
-def cmd_fss(args):
-    from . import plot
-    from .fss import FiniteSizeScaling, load_size_dir
+@contextlib.contextmanager
+def _warnings_once(prog, own=()):
+    """Record the warnings of a computation and print them after it, one 'warning:' line each, once.
 
-    data = [load_size_dir(d) for d in args.dirs]
-    sizes = [d["L"] for d in data]
-    if len(set(sizes)) != len(sizes):
-        raise CLIError(f"two input directories have the same system size L (sizes: {sizes})")
-    r = data[0]["r"]
-    for d in data[1:]:
-        if len(d["r"]) != len(r) or not np.allclose(d["r"], r):
-            raise CLIError(f"{d['path']}: its r grid differs from that of {data[0]['path']}")
-    S = [d["S"] for d in data] if all(d["S"] is not None for d in data) else None
-    rd = ResultDir(args.out, args.prog).check()
+    Printing inside the recording block would append to the list being
+    read; categories in ``own`` are printed as their message alone.
+    """
     import warnings
 
-    from .ensemble_size import EnsembleSizeWarning
-    from .fss import DegenerateBootstrapWarning
-
-    # warnings of the computation are recorded, then printed after the recording block (one
-    # re-emitted inside it would append to the list being read): one 'warning:' line each, once
     caught = []
     try:
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", EnsembleSizeWarning)
-            warnings.simplefilter("always", DegenerateBootstrapWarning)
-            f = FiniteSizeScaling(conf=args.conf, n_boot=args.n_boot, seed=args.seed,
-                                  min_configurations=args.min_configurations).compute(
-                sizes, [d["r_span"] for d in data], r=r, P=[d["P"] for d in data], S=S)
-    except GranpercError as exc:
-        # an error about one size names that size's input directory, any other all the inputs
-        where = {d["L"]: d["path"] for d in data}.get(getattr(exc, "size", None))
-        raise GranpercError(f"{where or ', '.join(d['path'] for d in data)}: {exc}") from None
+            for cat in own:
+                warnings.simplefilter("always", cat)
+            yield
     finally:
         seen = set()
         for w in caught:
-            own = issubclass(w.category, (EnsembleSizeWarning, DegenerateBootstrapWarning))
-            msg = " ".join((str(w.message) if own else f"{w.category.__name__}: {w.message}").split())
+            msg = str(w.message) if issubclass(w.category, tuple(own)) else f"{w.category.__name__}: {w.message}"
+            msg = " ".join(msg.split())
             if msg not in seen:
                 seen.add(msg)
-                _warn(args.prog, msg)
+                _warn(prog, msg)
+
+
+def cmd_fss(args):
+    from .ensemble_size import EnsembleSizeWarning
+    from .fss import DegenerateBootstrapWarning, FiniteSizeScaling
+
+    rd = ResultDir(args.out, args.prog).check()
+    with _warnings_once(args.prog, own=(EnsembleSizeWarning, DegenerateBootstrapWarning)):
+        f = FiniteSizeScaling(conf=args.conf, n_boot=args.n_boot, seed=args.seed,
+                              min_configurations=args.min_configurations).compute_dirs(args.dirs)
     with rd:
-        out = rd.tmp
-        res = f.to_dict()
-        res["inputs"] = [d["path"] for d in data]
-        with open(os.path.join(out, "fss.json"), "w") as fh:
-            json.dump(res, fh, indent=2)
-            fh.write("\n")
-        f.table.to_csv(os.path.join(out, "fss_table.csv"), index=False)
-        figures = []
-        ax = None
-        for L, P in zip(f.sizes, f.P):
-            ax = plot.plot_curve(r, P, ax=ax, label=f"L = {L:g}", ylabel="percolation probability P")
-        plot.savefig(ax, os.path.join(out, "P_vs_r.png"))
-        figures.append("P_vs_r.png")
-        cp = f.collapse_P()
-        xs = np.concatenate([x[(y > 0.005) & (y < 0.995) & np.isfinite(x)] for x, y in cp])
-        xlim = None
-        if len(xs) and np.ptp(xs) > 0:
-            pad = 0.5 * np.ptp(xs)
-            xlim = (float(xs.min() - pad), float(xs.max() + pad))
-        plot.savefig(plot.plot_collapse(cp, f.sizes, ylabel="P", xlim=xlim), os.path.join(out, "collapse_P.png"))
-        figures.append("collapse_P.png")
-        if S is not None and np.isfinite(f.gamma_over_nu):
-            plot.savefig(plot.plot_collapse(f.collapse_S(), f.sizes, ylabel=r"$S\,L^{-\gamma/\nu}$", logy=True),
-                         os.path.join(out, "collapse_S.png"))
-            figures.append("collapse_S.png")
-        runs = [os.path.join(d, "run.json") for d in args.dirs]
-        write_run_json(out, runs + [os.path.join(d, "rspan.csv") for d in args.dirs], figures=figures,
-                       sizes=sorted(sizes))
-    ci = res["nu_ci"]
-    print(f"r_c = {f.r_c:.4f} [{res['r_c_ci'][0]}, {res['r_c_ci'][1]}], nu = {f.nu:.3f} [{ci[0]}, {ci[1]}], "
+        f.save(rd.tmp, inputs=args.dirs)
+    lo, hi = f.nu_ci
+    print(f"r_c = {f.r_c:.4f} [{f.r_c_ci[0]:.4g}, {f.r_c_ci[1]:.4g}], nu = {f.nu:.3f} [{lo:.4g}, {hi:.4g}], "
           f"gamma/nu = {f.gamma_over_nu:.3f} -> {rd.path}/fss.json")
     return 0
 

@@ -57,6 +57,7 @@ undefined (NaN). Cost: O(n_L + sum n) per fit, O(n_boot sum n) bootstrap.
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from typing import Optional, Sequence
 
@@ -415,6 +416,69 @@ class FiniteSizeScaling(Compute):
         warnings.warn(self.bootstrap_note, DegenerateBootstrapWarning, stacklevel=3)
 
     # -------------------------------------------------------------- results
+    def compute_dirs(self, dirs) -> "FiniteSizeScaling":
+        """Run :meth:`compute` on result directories of ``granperc analyze``/``rgg``, one per size; return self.
+
+        Each directory is read through :func:`load_size_dir`; they must have
+        distinct L and one r grid. An error about one size names that size's
+        directory, any other error all of them.
+        """
+        data = [load_size_dir(d) for d in dirs]
+        sizes = [d["L"] for d in data]
+        if len(set(sizes)) != len(sizes):
+            raise GranpercError(f"two input directories have the same system size L (sizes: {sizes})")
+        r = data[0]["r"]
+        for d in data[1:]:
+            if len(d["r"]) != len(r) or not np.allclose(d["r"], r):
+                raise GranpercError(f"{d['path']}: its r grid differs from that of {data[0]['path']}")
+        S = [d["S"] for d in data] if all(d["S"] is not None for d in data) else None
+        try:
+            self.compute(sizes, [d["r_span"] for d in data], r=r, P=[d["P"] for d in data], S=S)
+        except GranpercError as exc:
+            where = {d["L"]: d["path"] for d in data}.get(getattr(exc, "size", None))
+            raise GranpercError(f"{where or ', '.join(d['path'] for d in data)}: {exc}") from None
+        self.inputs = [d["path"] for d in data]
+        return self
+
+    def save(self, outdir, inputs=()) -> list:
+        """Write fss.json, fss_table.csv, the P and collapse figures and run.json into ``outdir``.
+
+        ``inputs``: the result directories (their run.json and rspan.csv go
+        into the provenance record). Returns the figure names.
+        """
+        import json
+
+        from . import plot
+        from .provenance import write_run_json
+
+        res = self.to_dict()
+        res["inputs"] = [os.fspath(d) for d in inputs]
+        with open(os.path.join(outdir, "fss.json"), "w") as fh:
+            json.dump(res, fh, indent=2)
+            fh.write("\n")
+        self.table.to_csv(os.path.join(outdir, "fss_table.csv"), index=False)
+        figures = []
+        ax = None
+        for L, P in zip(self.sizes, self.P):
+            ax = plot.plot_curve(self.r, P, ax=ax, label=f"L = {L:g}", ylabel="percolation probability P")
+        plot.savefig(ax, os.path.join(outdir, "P_vs_r.png"))
+        figures.append("P_vs_r.png")
+        cp = self.collapse_P()
+        xs = np.concatenate([x[(y > 0.005) & (y < 0.995) & np.isfinite(x)] for x, y in cp])
+        xlim = None
+        if len(xs) and np.ptp(xs) > 0:
+            pad = 0.5 * np.ptp(xs)
+            xlim = (float(xs.min() - pad), float(xs.max() + pad))
+        plot.savefig(plot.plot_collapse(cp, self.sizes, ylabel="P", xlim=xlim), os.path.join(outdir, "collapse_P.png"))
+        figures.append("collapse_P.png")
+        if self.S is not None and np.isfinite(self.gamma_over_nu):
+            plot.savefig(plot.plot_collapse(self.collapse_S(), self.sizes, ylabel=r"$S\,L^{-\gamma/\nu}$",
+                                            logy=True), os.path.join(outdir, "collapse_S.png"))
+            figures.append("collapse_S.png")
+        files = [os.path.join(d, f) for d in inputs for f in ("run.json", "rspan.csv")]
+        write_run_json(outdir, files, figures=figures, sizes=sorted(float(L) for L in self.sizes))
+        return figures
+
     def collapse_P(self):
         """Collapse of P: list of (x, y) per size, x = (r - r_c) L^(1/nu)."""
         if self.P is None or self.r is None:
