@@ -119,8 +119,9 @@ SUMMARY_KEYS = {
 }
 
 _NUM = r"([-+0-9.eE]+|nan|inf)"
-_PROGRESS = re.compile(r"\] (\S+)\s+t=\s*" + _NUM + r"\s+step=\s*(\d+)\s+KE/grain=\s*" + _NUM
-                       + r"(?:.*?max overlap=\s*" + _NUM + r")?")
+#: The fields of a progress line (yadescripts.progress.line), each found on its own.
+_FIELDS = (("stage_t", re.compile(r"\] (\S+)\s+t=\s*" + _NUM)), ("step", re.compile(r"step=\s*(\d+)")),
+           ("ke", re.compile(r"KE/grain=\s*" + _NUM)), ("max_overlap", re.compile(r"max overlap=\s*" + _NUM)))
 _FAILURE = re.compile(r"granperc: (FAILED|error): (.*)")
 
 
@@ -131,15 +132,23 @@ def summary_path(state_path):
 
 
 def log_summary(text):
-    """The summary keys a YADE log holds (the fallback of :func:`state_summary`): ``progress`` (every
-    progress line of :mod:`yadescripts.progress`), and ``status`` and ``message`` where a line
-    ``granperc: FAILED: ...`` (status 'failed') or ``granperc: error: ...`` ('refused') is found (the
+    """The summary keys a YADE log holds (the fallback of :func:`state_summary`): ``progress``, one entry
+    per line that reports a step, KE/grain or max overlap (the progress lines of
+    :mod:`yadescripts.progress`; a field the line lacks is None), and ``status`` and ``message`` where a
+    line ``granperc: FAILED: ...`` (status 'failed') or ``granperc: error: ...`` ('refused') is found (the
     first one)."""
-    out = dict(progress=[])
-    for m in _PROGRESS.finditer(text):
-        out["progress"].append(dict(stage=m.group(1), t=float(m.group(2)), step=int(m.group(3)),
-                                    ke=float(m.group(4)),
-                                    max_overlap=float(m.group(5)) if m.group(5) is not None else None))
+    progress = []
+    for line in text.splitlines():
+        found = {name: rx.search(line) for name, rx in _FIELDS}
+        if not (found["step"] or found["ke"] or found["max_overlap"]):
+            continue
+        st = found.pop("stage_t")
+        p = dict(stage=st.group(1) if st else None, t=float(st.group(2)) if st else None)
+        p["step"] = int(found["step"].group(1)) if found["step"] else None
+        for name in ("ke", "max_overlap"):
+            p[name] = float(found[name].group(1)) if found[name] else None
+        progress.append(p)
+    out = dict(progress=progress)
     m = _FAILURE.search(text)
     if m:
         out["status"] = "failed" if m.group(1) == "FAILED" else "refused"

@@ -38,8 +38,8 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
+from _common import REPO, cpu_model, git_commit  # noqa: E402
 sys.path.insert(0, REPO)
 
 from granperc.clusters import SeededClusters  # noqa: E402
@@ -61,20 +61,8 @@ def machine_info():
     import numba
     import scipy
 
-    cpu = "unknown"
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    try:
-        commit = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"],
-                                capture_output=True, text=True).stdout.strip()
-    except OSError:
-        commit = "?"
+    cpu = cpu_model()
+    commit = git_commit()
     from granperc import __version__
 
     return dict(

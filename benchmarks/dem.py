@@ -47,7 +47,10 @@ import os
 import sys
 
 JOB_ENV = "GRANPERC_DEM_JOB"
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_HERE = os.path.dirname(os.path.abspath(__file__))
+if _HERE not in sys.path:  # loaded by path (tests) or run by YADE: the sibling module must be importable
+    sys.path.insert(0, _HERE)
+from _common import REPO, load_average, machine_line  # noqa: E402
 
 
 # ====================================================================== worker (inside YADE)
@@ -168,24 +171,11 @@ def run_job(state, threads, steps, warmup, vw, timeout=900):
 
 
 def _machine():
-    import platform
-    model = "unknown CPU"
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
+    return machine_line()
 
 
 def _load():
-    try:
-        return tuple(round(x, 2) for x in os.getloadavg())
-    except OSError:
-        return (float("nan"),) * 3
+    return load_average(2)
 
 
 def projected(throughput, n_bodies, n_steps):

@@ -42,7 +42,6 @@ import datetime
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 
@@ -56,7 +55,8 @@ warnings.filterwarnings("ignore", module="scipy.optimize")
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-REPO = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from _common import REPO, git_commit, write_block  # noqa: E402
 sys.path.insert(0, REPO)
 
 from granperc.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEEDS, TOLERANCES,  # noqa: E402
@@ -621,15 +621,7 @@ def render(doc):
 
 def write_doc(doc, path=DOC):
     """Replace the results block of docs/ensemble-size.md (append it if the markers are missing)."""
-    block = render(doc)
-    text = open(path).read() if os.path.exists(path) else "# Ensemble size\n\n"
-    if BEGIN in text and END in text:
-        a, b = text.index(BEGIN), text.index(END) + len(END)
-        text = text[:a] + block + text[b:]
-    else:
-        text = text.rstrip("\n") + "\n\n" + block + "\n"
-    with open(path, "w") as fh:
-        fh.write(text)
+    write_block(path, render(doc), BEGIN, END, new="# Ensemble size\n\n")
 
 
 # ------------------------------------------------------------------ main
@@ -697,11 +689,7 @@ def main(argv=None):
                  rule_r_c_eff_only=int(math.ceil((r["full"]["r_span_sd"] / TOLERANCES["r_c_eff"]) ** 2)),
                  resampled=r["minimum"]["r_c_eff"]["configurations"], how=r["minimum"]["r_c_eff"]["how"])
             for r in results if r["full"]["r_span_sd"]]
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
-                                text=True).stdout.strip()
-    except OSError:
-        commit = ""
+    commit = git_commit(default="")
     doc = dict(
         run=dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC"), commit=commit,
                  loadavg=list(os.getloadavg()), wall_s=None, quick=args.quick),

@@ -39,7 +39,8 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _common import REPO, cpu_model, git_commit, write_block  # noqa: E402
 sys.path.insert(0, REPO)
 
 from granperc.errors import GranpercError  # noqa: E402
@@ -205,20 +206,8 @@ def _cell_pairs_kernel():
 def machine_info():
     import scipy
 
-    cpu = "unknown"
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    try:
-        commit = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"],
-                                capture_output=True, text=True).stdout.strip()
-    except OSError:
-        commit = "?"
+    cpu = cpu_model()
+    commit = git_commit()
     nproc = subprocess.run(["nproc"], capture_output=True, text=True).stdout.strip()
     return dict(date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
                 commit=commit, cpu=cpu, nproc=int(nproc) if nproc.isdigit() else os.cpu_count(),
@@ -483,18 +472,7 @@ def bench_section(res):
 
 def update_bench_doc(res):
     """Put the section at the end of docs/benchmarks.md (replacing an earlier copy of it)."""
-    if not os.path.exists(BENCH_DOC):
-        return
-    with open(BENCH_DOC) as f:
-        text = f.read()
-    k = text.find(SECTION)
-    if k >= 0:
-        nxt = text.find("\n## ", k + len(SECTION))
-        rest = text[nxt + 1:] if nxt >= 0 else ""
-        text = text[:k].rstrip("\n") + "\n\n" + rest
-    text = text.rstrip("\n") + "\n\n" + bench_section(res)
-    with open(BENCH_DOC, "w") as f:
-        f.write(text)
+    write_block(BENCH_DOC, bench_section(res), SECTION)
 
 
 def main(argv=None):

@@ -50,7 +50,6 @@ import argparse
 import json
 import math
 import os
-import re
 import shutil
 import subprocess
 import sys
@@ -58,7 +57,10 @@ import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_HERE = os.path.dirname(os.path.abspath(__file__))
+if _HERE not in sys.path:  # loaded by path (tests): the sibling module must be importable
+    sys.path.insert(0, _HERE)
+from _common import REPO, run_summaries, state_summary  # noqa: E402
 sys.path.insert(0, REPO)
 
 from yadescripts.model import MODEL_DEFAULTS, t_coll  # noqa: E402  (pure functions, no YADE)
@@ -110,14 +112,25 @@ def classify(rc: int, out: str):
     return "other", msg or f"exit status {rc}: " + out.strip()[-300:]
 
 
-_NUM = r"([-+0-9.eE]+|nan|inf)"
-
-
 def progress_maxima(out: str):
-    """(largest KE per grain, largest overlap) seen in the run's progress lines (None if none)."""
-    ke = [float(x) for x in re.findall(r"KE/grain=\s*" + _NUM, out)]
-    ov = [float(x) for x in re.findall(r"max overlap=\s*" + _NUM, out)]
+    """(largest KE per grain, largest overlap) seen in the progress lines of the run's output ``out``
+    (None if none)."""
+    return _maxima(state_summary(None, log_text=out))
+
+
+def _maxima(summary):
+    """(largest KE per grain, largest overlap) of a run summary's progress reports (None if none)."""
+    prog = summary.get("progress", [])
+    ke = [p["ke"] for p in prog if p.get("ke") is not None]
+    ov = [p["max_overlap"] for p in prog if p.get("max_overlap") is not None]
     return (max(ke) if ke else None), (max(ov) if ov else None)
+
+
+def _summary(directory, out):
+    """The run's summary: the last scene summary in its output ``directory`` (``_common.run_summaries``),
+    else what its output ``out`` says (``_common.state_summary``: the log fallback)."""
+    found = run_summaries(directory)
+    return found[-1][1] if found else state_summary(None, log_text=out)
 
 
 def run_point(dt_div, kn, seed, t_end, timeout):
@@ -143,11 +156,12 @@ def run_point(dt_div, kn, seed, t_end, timeout):
             rc, out = -1, (exc.stdout or b"").decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
             out += f"\ntimeout after {timeout} s"
         wall = time.time() - w0
+        summary = _summary(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     outcome, msg = classify(rc, out)
-    steps = re.findall(r"step=\s*(\d+)", out)
-    ke_max, ov_max = progress_maxima(out)
+    steps = [p["step"] for p in summary.get("progress", []) if p.get("step") is not None]
+    ke_max, ov_max = _maxima(summary)
     return dict(dtDiv=float(dt_div), kn=float(kn), seed=int(seed), gammaN=g, dt=dt, t_end=t_end,
                 max_steps=params["maxSteps"], outcome=outcome, message=msg, exit_status=rc,
                 last_reported_step=int(steps[-1]) if steps else 0, ke_max=ke_max, overlap_max=ov_max,
