@@ -1,0 +1,845 @@
+"""Export a state with its linearity clusters for 3D viewers: VTK (ParaView), GSD and LAMMPS dumps (OVITO), CSV.
+
+``StateExport(r=None).compute(state)`` builds two tables (``docs/viewers.md``):
+
+* **particles** (one row per particle, state order): ``id``, ``x y z``,
+  ``radius``, ``mass``, ``wall`` (-1 for a grain, else the wall index),
+  ``wall_name`` ('' for a grain), ``grain`` and ``load_bearing`` (not a
+  rattler in the sense of :class:`granperc.packing.PackingStats`: a grain
+  with fewer than ``min_contacts`` force-bearing contacts, removed
+  iteratively; wall particles are never rattlers, so they are load-bearing).
+* **contacts** (one row per stored contact, state order): the particle ids
+  ``i j``, ``fn``, the tangential force ``ft_x ft_y ft_z`` and ``ft_abs``
+  = |F_t|, the branch vector ``branch_x branch_y branch_z`` (x_j - x_i,
+  minimum image) and ``branch_length``, the contact point ``cx cy cz``, and
+  the cluster columns at one linearity r (default: the state's r_span):
+
+  ``in_graph``
+      1 if the contact is a vertex of the triplet digraph (wall-wall
+      contacts are not; with ``weight="dfn"`` only contacts with dfn > 0 are).
+  ``cluster``, ``cluster_size``
+      Its cluster at r: the connected component of G(r) (edges followed in
+      either direction) that holds it, as an undirected contact. The two
+      directed contacts of one contact always lie in mirror-image components
+      (the reversal symmetry of the graph), so these components partition
+      the contacts. Ids 0, 1, ... by decreasing size (ties: by first state
+      row); -1 outside the graph. ``cluster_size`` = its number of contacts.
+  ``spanning``
+      1 if the contact lies, at r, on a wall-to-wall path of G(r) along a
+      percolation axis: one of its two directed contacts is reachable from
+      a contact touching one boundary and reaches a contact touching the
+      opposite one. Equivalent: ``threshold >= r``.
+  ``cluster_spans``
+      1 if its cluster holds such a path (some contact of it is
+      ``spanning``). No cluster spans at r > r_span.
+  ``threshold``
+      The largest r at which the contact is ``spanning`` (its linearity
+      threshold): max over percolation axes and over its two directions x
+      of min(B_lo(x), B_hi(rev x)), with B_side the widest-path (bottleneck)
+      value from that boundary of the exact percolation pass
+      (:func:`granperc.percolation.bottleneck_from`; by the reversal symmetry
+      B_hi(rev x) is the best path value from x *to* the high boundary), and
+      the same with the boundaries swapped. 1 for a contact touching both
+      boundaries; -1 where it is on no wall-to-wall path at any r >= 0 (and
+      outside the graph). The largest threshold is r_span.
+
+Writers (each writes to a temporary name, then renames: a reader never sees
+a half-written file): :meth:`StateExport.write_vtk` (a ``.vtp`` PolyData
+through VTK's own XML writer), :func:`write_pvd` (a ParaView collection of
+several), :meth:`StateExport.write_gsd` (HOOMD GSD with bonds, through the
+``gsd`` package), :meth:`StateExport.write_dump_local` (a LAMMPS atom dump
+and a local dump of the contacts, readable back by
+:func:`granperc.lammps.read_lammps`), :meth:`StateExport.write_csv`.
+
+The command ``granperc export STATE... --format vtk|gsd|dump-local|csv -o DIR
+[--r R]`` is :func:`add_parser` / :func:`cmd_export`.
+
+Cost: O(N + M) for the tables plus two full widest-path passes per
+percolation axis (O((C + E) log C)) and one connected-components pass
+(O(C + E), scipy); about 0.1 s for 10^4 grains in 2D.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from ._compute import R_TOL, Compute, Result
+from .errors import GranpercError, StateError, UndefinedError
+from .outputs import TMP_INFIX, atomic_write, atomic_write_text, remove_stale_temporaries
+from .state import AXIS_NAMES, State, coerce_state
+
+__all__ = ["StateExport", "FORMATS", "NEVER", "contact_thresholds", "contact_clusters", "write_pvd",
+           "export_states", "add_parser", "cmd_export"]
+
+#: The export formats (``granperc export --format``) and the files each writes per state.
+FORMATS = {
+    "vtk": ("{stem}.vtp",),
+    "gsd": ("{stem}.gsd",),
+    "dump-local": ("{stem}.atoms.dump", "{stem}.contacts.dump"),
+    "csv": ("{stem}.contacts.csv", "{stem}.particles.csv"),
+}
+
+#: Threshold of a contact that is on no wall-to-wall path at any r >= 0 (and of contacts outside the graph).
+NEVER = -1.0
+
+#: Bond types of the GSD file (typeid = ``spanning``).
+GSD_BOND_TYPES = ("not_spanning", "spanning")
+#: Particle types of the GSD file (typeid 0 grain, 1 wall particle).
+GSD_PARTICLE_TYPES = ("grain", "wall")
+
+#: Per-contact columns of the cluster analysis, in table order.
+CLUSTER_COLUMNS = ("in_graph", "cluster", "cluster_size", "cluster_spans", "spanning", "threshold")
+#: Columns of the contact table, in order.
+CONTACT_COLUMNS = ("i", "j", "fn", "ft_x", "ft_y", "ft_z", "ft_abs", "branch_x", "branch_y", "branch_z",
+                   "branch_length", "cx", "cy", "cz") + CLUSTER_COLUMNS
+#: Columns of the particle table, in order.
+PARTICLE_COLUMNS = ("id", "x", "y", "z", "radius", "mass", "wall", "wall_name", "grain", "load_bearing")
+
+
+# ------------------------------------------------------------ the analysis
+def contact_thresholds(g) -> np.ndarray:
+    """(C,) float: the linearity threshold of every kept contact of a built graph (module docstring).
+
+    For each percolation axis whose two boundaries are touched, the two
+    full widest-path passes of the exact percolation
+    (:func:`granperc.percolation.bottleneck_from`, cached on the graph) give
+    B_lo and B_hi; directed contact x lies on a low-to-high path of G(r) iff
+    B_lo(x) >= r and B_hi(x ^ 1) >= r (reversal symmetry), so its value is
+    min(B_lo(x), B_hi(x ^ 1)); a contact takes the larger of its two
+    directions (the high-to-low paths through x are the low-to-high paths
+    through x ^ 1), then the maximum over the axes. +inf (a contact touching
+    both boundaries) becomes 1, -inf (never) :data:`NEVER`. O((C + E) log C)
+    per axis.
+    """
+    from .percolation import bottleneck_from
+
+    nd = g.n_directed
+    best = np.full(nd, -np.inf)
+    rev = np.arange(nd) ^ 1
+    for ax in g.state.perc_axes:
+        if not (g.touches(ax, -1).any() and g.touches(ax, 1).any()):
+            continue
+        lo = bottleneck_from(g, ax, -1)
+        hi = bottleneck_from(g, ax, 1)
+        best = np.maximum(best, np.minimum(lo, hi[rev]))
+    per = np.maximum(best[0::2], best[1::2]) if nd else np.zeros(0)
+    per = np.where(per == -np.inf, NEVER, np.minimum(per, 1.0))
+    return per
+
+
+def contact_clusters(g, r: float):
+    """(labels (C,) int, sizes (n,) int): the clusters of the kept contacts of a built graph at ``r``.
+
+    Components of the undirected contact graph with an edge between the
+    contacts of a and b for every triplet edge a -> b of G(r) (weight
+    >= r - R_TOL). They are the connected components of G(r) with edges
+    followed either way, the two directed contacts of a contact merged:
+    since rev(b) -> rev(a) is an edge whenever a -> b is, the component of
+    x ^ 1 is the mirror image of that of x and holds the same undirected
+    contacts. Labels 0, 1, ... by decreasing size, ties by smallest contact
+    index. O(C + E) (``scipy.sparse.csgraph.connected_components``).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    c = g.n_contacts
+    if c == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    keep = g.weight >= float(r) - R_TOL
+    e = g.edges[keep] // 2
+    adj = coo_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(c, c)).tocsr()
+    n, raw = connected_components(adj, directed=False)
+    sizes = np.bincount(raw, minlength=n)
+    first = np.full(n, c, dtype=np.int64)
+    np.minimum.at(first, raw, np.arange(c))
+    order = np.lexsort((first, -sizes))  # largest first, then by first member
+    relabel = np.empty(n, dtype=np.int64)
+    relabel[order] = np.arange(n)
+    return relabel[raw], sizes[order].astype(np.int64)
+
+
+def _check_r(r):
+    if r is None:
+        return None
+    try:
+        v = float(r)
+    except (TypeError, ValueError):
+        raise GranpercError(f"r: must be a number in [0, 1], got {r!r}") from None
+    if not (np.isfinite(v) and 0.0 <= v <= 1.0):
+        raise GranpercError(f"r: must be a number in [0, 1], got {r!r}")
+    return v
+
+
+class StateExport(Compute):
+    """Per-particle and per-contact tables of one state with its linearity clusters at one r, and their writers.
+
+    Parameters
+    ----------
+    r : float in [0, 1], optional
+        Linearity at which clusters and spanning are evaluated. Default:
+        the state's r_span (:attr:`granperc.percolation.Percolation.r_span_max`);
+        0 when the state does not percolate at any r or percolation is
+        undefined (:attr:`note` says why).
+    weight : {"fn", "dfn"}
+        Contact selection and force of the graph
+        (:class:`granperc.graph.TripletGraph`).
+    min_contacts : int
+        Rattler criterion of the load-bearing flag (:class:`granperc.packing.PackingStats`).
+
+    Results (properties, after :meth:`compute`) are listed below; the
+    column meanings are in the module docstring and ``docs/viewers.md``.
+    """
+
+    state = Result("State: the exported state.")
+    r = Result("float: the linearity of the cluster columns.")
+    r_span = Result("float: the state's r_span (NaN when it does not percolate or percolation is undefined).")
+    note = Result("str: why r is not r_span by default ('' when it is, or when r was given).")
+    particles = Result("pandas.DataFrame: one row per particle (PARTICLE_COLUMNS).")
+    contacts = Result("pandas.DataFrame: one row per stored contact, state order (CONTACT_COLUMNS).")
+    n_clusters = Result("int: number of clusters at r (of the contacts in the graph).")
+    n_spanning_clusters = Result("int: number of clusters at r that hold a wall-to-wall path.")
+    graph = Result("TripletGraph: the graph analysed.")
+
+    def __init__(self, r=None, weight: str = "fn", min_contacts: int = 2):
+        self.r_given = _check_r(r)
+        if weight not in ("fn", "dfn"):
+            raise GranpercError(f"weight: must be 'fn' or 'dfn', got {weight!r}")
+        self.weight = weight
+        self.min_contacts = min_contacts
+
+    def compute(self, state) -> "StateExport":
+        """Build the tables of ``state`` (a State or a path); return self.
+
+        Raises
+        ------
+        StateError
+            If the state cannot be read.
+        """
+        import pandas as pd
+
+        from .graph import TripletGraph, contact_rows_of
+        from .packing import PackingStats
+        from .percolation import Percolation
+
+        self._clear_results()
+        st = coerce_state(state)
+        g = TripletGraph(weight=self.weight).compute(st)
+        note = ""
+        try:
+            r_span = float(Percolation(weight=self.weight).compute(g).r_span_max)
+            if not np.isfinite(r_span):
+                note = "the state does not percolate at any r >= 0"
+        except UndefinedError as exc:
+            r_span, note = float("nan"), str(exc)
+        if self.r_given is not None:
+            r, note = self.r_given, ""
+        elif np.isfinite(r_span):
+            r = r_span
+        else:
+            r, note = 0.0, note + "; clusters at r = 0"
+
+        # ---- particles
+        try:
+            rattler = PackingStats(self.min_contacts).compute(st).rattler
+        except UndefinedError:  # no grains
+            rattler = np.zeros(st.n_particles, dtype=bool)
+        names = np.array([w.name for w in st.walls] + [""], dtype=object)
+        self.particles = pd.DataFrame({
+            "id": st.ids.astype(np.int64),
+            "x": st.pos[:, 0], "y": st.pos[:, 1], "z": st.pos[:, 2],
+            "radius": st.radius, "mass": st.mass,
+            "wall": st.wall.astype(np.int64),
+            "wall_name": names[st.wall],  # index -1 is the '' of grains
+            "grain": (st.wall < 0).astype(np.int8),
+            "load_bearing": (~rattler).astype(np.int8),
+        }, columns=list(PARTICLE_COLUMNS))
+
+        # ---- contacts
+        m = st.n_contacts
+        ci = contact_rows_of(st) if m else np.zeros((0, 2), dtype=np.int64)
+        b = st.branch_vectors(ci) if m else np.zeros((0, 3))
+        thr = contact_thresholds(g)
+        labels, sizes = contact_clusters(g, r)
+        rows = g.contact_rows
+        in_graph = np.zeros(m, dtype=np.int8)
+        in_graph[rows] = 1
+        cluster = np.full(m, -1, dtype=np.int64)
+        cluster[rows] = labels
+        csize = np.zeros(m, dtype=np.int64)
+        csize[rows] = sizes[labels]
+        threshold = np.full(m, NEVER)
+        threshold[rows] = thr
+        spanning = (threshold >= r - R_TOL) & (in_graph == 1)
+        span_cl = np.zeros(len(sizes), dtype=bool)
+        span_cl[cluster[spanning]] = True
+        cl_spans = np.zeros(m, dtype=np.int8)
+        cl_spans[rows] = span_cl[labels]
+        self.contacts = pd.DataFrame({
+            "i": st.contacts[:, 0].astype(np.int64), "j": st.contacts[:, 1].astype(np.int64),
+            "fn": st.fn,
+            "ft_x": st.ft[:, 0], "ft_y": st.ft[:, 1], "ft_z": st.ft[:, 2],
+            "ft_abs": np.linalg.norm(st.ft, axis=1),
+            "branch_x": b[:, 0], "branch_y": b[:, 1], "branch_z": b[:, 2],
+            "branch_length": np.linalg.norm(b[:, :st.dim], axis=1),
+            "cx": st.cpoint[:, 0], "cy": st.cpoint[:, 1], "cz": st.cpoint[:, 2],
+            "in_graph": in_graph, "cluster": cluster, "cluster_size": csize,
+            "cluster_spans": cl_spans, "spanning": spanning.astype(np.int8), "threshold": threshold,
+        }, columns=list(CONTACT_COLUMNS))
+        self._set("rows", ci)  # private: contacts as particle rows
+        self.state, self.graph = st, g
+        self.r, self.r_span, self.note = float(r), r_span, note
+        self.n_clusters = int(len(sizes))
+        self.n_spanning_clusters = int(span_cl.sum())
+        return self
+
+    # --------------------------------------------------------------- helpers
+    def _rows(self):
+        return self._get("rows", as_="writers")
+
+    def field_data(self) -> dict:
+        """The scalars every file records: r, r_span (NaN -> -1), dim, perc axes, source, granperc version."""
+        from ._version import __version__
+
+        st = self.state
+        return {
+            "r": self.r, "r_span": self.r_span if np.isfinite(self.r_span) else NEVER,
+            "dim": st.dim, "perc_axes": "".join(AXIS_NAMES[a] for a in st.perc_axes),
+            "scene": str(st.meta.get("scene", "")), "granperc_version": __version__,
+            "n_clusters": self.n_clusters, "n_spanning_clusters": self.n_spanning_clusters,
+        }
+
+    def _timestep(self) -> int:
+        step = self.state.meta.get("step", 0)
+        try:
+            return int(step)
+        except (TypeError, ValueError):
+            return 0
+
+    def image_points(self):
+        """(q (K,) contact rows, (K, 3) points): contacts that cross a periodic boundary and the image of
+        their second particle (x_i + branch), which the VTK file adds as extra points so that no line
+        spans the box."""
+        ci = self._rows()
+        if len(ci) == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+        st = self.state
+        b = self.contacts[["branch_x", "branch_y", "branch_z"]].to_numpy()
+        direct = st.pos[ci[:, 1]] - st.pos[ci[:, 0]]
+        scale = max(float(np.mean(st.radius)), 1e-300)
+        q = np.flatnonzero(np.any(np.abs(direct - b) > 1e-9 * scale, axis=1))
+        return q, st.pos[ci[q, 0]] + b[q]
+
+    # ---------------------------------------------------------------- writers
+    def write_vtk(self, path) -> str:
+        """Write one ``.vtp`` (VTK XML PolyData, zlib-compressed, raw appended) through VTK; return the path.
+
+        Points: the particles (state order), then one image point per
+        contact that crosses a periodic boundary (the second particle's
+        image, ``image`` = 1, carrying that particle's data). Point data:
+        ``id``, ``radius``, ``mass``, ``wall``, ``wall_name`` (string),
+        ``grain``, ``load_bearing``, ``image``. Cells: one line per contact
+        (state order) from its first particle to its second (or that
+        particle's image); cell data: every contact column (``ft``,
+        ``branch`` and ``cpoint`` as 3-vectors). Field data: :meth:`field_data`.
+        Needs VTK's Python module (Debian: python3-vtk9).
+        """
+        vtk = _vtk()
+        from vtkmodules.util.numpy_support import numpy_to_vtk
+
+        st, P, C = self.state, self.particles, self.contacts
+        ci = self._rows()
+        q, img = self.image_points()
+        n = st.n_particles
+        src = np.concatenate([np.arange(n), ci[q, 1]]).astype(np.int64)  # particle row of each point
+        pts = np.vstack([st.pos, img]) if len(q) else st.pos
+
+        def arr(values, name, dtype=None):
+            a = np.ascontiguousarray(values if dtype is None else np.asarray(values, dtype=dtype))
+            v = numpy_to_vtk(a, deep=1)
+            v.SetName(name)
+            return v
+
+        poly = vtk.vtkPolyData()
+        points = vtk.vtkPoints()
+        points.SetData(arr(pts.astype(np.float64), "Points"))
+        poly.SetPoints(points)
+        pd_ = poly.GetPointData()
+        pd_.AddArray(arr(P["id"].to_numpy()[src], "id", np.int64))
+        pd_.AddArray(arr(P["radius"].to_numpy()[src], "radius", np.float64))
+        pd_.AddArray(arr(P["mass"].to_numpy()[src], "mass", np.float64))
+        pd_.AddArray(arr(P["wall"].to_numpy()[src], "wall", np.int32))
+        pd_.AddArray(arr(P["grain"].to_numpy()[src], "grain", np.int32))
+        pd_.AddArray(arr(P["load_bearing"].to_numpy()[src], "load_bearing", np.int32))
+        pd_.AddArray(arr(np.r_[np.zeros(n), np.ones(len(q))], "image", np.int32))
+        names = vtk.vtkStringArray()
+        names.SetName("wall_name")
+        wn = P["wall_name"].to_numpy()[src]
+        names.SetNumberOfValues(len(src))
+        for k, s in enumerate(wn):
+            names.SetValue(k, s)
+        pd_.AddArray(names)
+
+        m = len(C)
+        ends = ci[:, 1].copy()
+        ends[q] = n + np.arange(len(q))
+        conn = np.column_stack([ci[:, 0], ends]).reshape(-1).astype(np.int64)
+        offsets = np.arange(0, 2 * m + 1, 2, dtype=np.int64)
+        lines = vtk.vtkCellArray()
+        lines.SetData(numpy_to_vtk(offsets, deep=1, array_type=vtk.VTK_ID_TYPE),
+                      numpy_to_vtk(conn, deep=1, array_type=vtk.VTK_ID_TYPE))
+        poly.SetLines(lines)
+        cd = poly.GetCellData()
+        for name, dtype in (("i", np.int64), ("j", np.int64), ("fn", np.float64), ("ft_abs", np.float64),
+                            ("branch_length", np.float64), ("in_graph", np.int32), ("cluster", np.int64),
+                            ("cluster_size", np.int64), ("cluster_spans", np.int32), ("spanning", np.int32),
+                            ("threshold", np.float64)):
+            cd.AddArray(arr(C[name].to_numpy(), name, dtype))
+        for name, cols in (("ft", ("ft_x", "ft_y", "ft_z")), ("branch", ("branch_x", "branch_y", "branch_z")),
+                           ("cpoint", ("cx", "cy", "cz"))):
+            cd.AddArray(arr(C[list(cols)].to_numpy(dtype=np.float64), name))
+        fd = poly.GetFieldData()
+        for key, val in self.field_data().items():
+            if isinstance(val, str):
+                s = vtk.vtkStringArray()
+                s.SetName(key)
+                s.InsertNextValue(val)
+                fd.AddArray(s)
+            else:
+                fd.AddArray(arr(np.array([val], dtype=np.float64), key))
+
+        w = vtk.vtkXMLPolyDataWriter()
+        w.SetInputData(poly)
+        w.SetDataModeToAppended()
+        w.EncodeAppendedDataOff()
+        w.SetCompressorTypeToZLib()
+
+        def write(tmp):
+            w.SetFileName(tmp)
+            if w.Write() != 1:
+                raise GranpercError(f"{path}: VTK could not write the file")
+
+        return _atomic_by_name(path, write)
+
+    def write_gsd(self, path) -> str:
+        """Write one GSD (HOOMD schema) frame with bonds through the ``gsd`` package; return the path.
+
+        Particles: ``particles/types`` = grain, wall (``typeid`` 0/1),
+        positions **relative to the box centre** (GSD boxes are centred on
+        the origin; ``log/box_center`` holds the shift) in float32 (GSD's
+        type), ``diameter`` = 2 radius, ``mass``; ``log/particles/``
+        ``id``, ``wall``, ``load_bearing``. Bonds: every contact
+        (state order), ``bonds/types`` = not_spanning, spanning
+        (``typeid`` = the ``spanning`` column, so OVITO colours the
+        spanning set by bond type out of the box), ``log/bonds/`` every
+        contact column (``ft``, ``branch``, ``cpoint`` as (M, 3)). The box
+        is the state's cell (Lz = 0 in 2D); OVITO treats every GSD box as
+        periodic and draws bonds by minimum image. Global scalars
+        (:meth:`field_data`, numbers only) under ``log/granperc/``.
+        Needs the gsd package (Debian: python3-gsd).
+        """
+        gsd_hoomd = _gsd()
+        st, P, C = self.state, self.particles, self.contacts
+        ci = self._rows()
+        frame = (getattr(gsd_hoomd, "Frame", None) or gsd_hoomd.Snapshot)()
+        size = st.box_size.astype(np.float64)
+        if st.dim == 2:
+            size[2] = 0.0
+        centre = 0.5 * (st.box_lo + st.box_hi)
+        frame.configuration.step = self._timestep()
+        frame.configuration.dimensions = int(st.dim)
+        frame.configuration.box = np.array([size[0], size[1], size[2], 0.0, 0.0, 0.0], dtype=np.float32)
+        n = st.n_particles
+        frame.particles.N = n
+        frame.particles.types = list(GSD_PARTICLE_TYPES)
+        frame.particles.typeid = (st.wall >= 0).astype(np.uint32)
+        pos = st.pos - centre
+        if st.dim == 2:
+            pos[:, 2] = 0.0
+        frame.particles.position = pos.astype(np.float32)
+        frame.particles.diameter = (2.0 * st.radius).astype(np.float32)
+        frame.particles.mass = st.mass.astype(np.float32)
+        m = len(C)
+        frame.bonds.N = m
+        frame.bonds.types = list(GSD_BOND_TYPES)
+        frame.bonds.typeid = C["spanning"].to_numpy().astype(np.uint32)
+        frame.bonds.group = ci.astype(np.uint32).reshape(m, 2)
+        log = {"box_center": centre.astype(np.float64)}
+        for key, val in self.field_data().items():
+            if not isinstance(val, str):
+                log[f"granperc/{key}"] = np.array([val], dtype=np.float64)
+        log["particles/id"] = P["id"].to_numpy(dtype=np.int64)
+        log["particles/wall"] = P["wall"].to_numpy(dtype=np.int32)
+        log["particles/load_bearing"] = P["load_bearing"].to_numpy(dtype=np.int32)
+        for name in ("i", "j", "fn", "ft_abs", "branch_length", "in_graph", "cluster", "cluster_size",
+                     "cluster_spans", "spanning", "threshold"):
+            col = C[name].to_numpy()
+            log[f"bonds/{name}"] = col.astype(np.float64 if col.dtype.kind == "f" else
+                                              (np.int64 if name in ("i", "j") else np.int32))
+        for name, cols in (("ft", ("ft_x", "ft_y", "ft_z")), ("branch", ("branch_x", "branch_y", "branch_z")),
+                           ("cpoint", ("cx", "cy", "cz"))):
+            log[f"bonds/{name}"] = np.ascontiguousarray(C[list(cols)].to_numpy(dtype=np.float64))
+        frame.log = log
+        import gsd
+
+        mode = "w" if int(str(gsd.__version__).split(".")[0]) >= 3 else "wb"
+
+        def write(tmp):
+            with gsd_hoomd.open(tmp, mode) as traj:
+                traj.append(frame)
+
+        return _atomic_by_name(path, write)
+
+    def write_dump_local(self, atom_path, local_path) -> dict:
+        """Write a LAMMPS atom dump and a local dump of the contacts; return the ``wall_types`` mapping.
+
+        Atom dump: ``ITEM: ATOMS id type x y z radius mass wall load_bearing``
+        (type 1 for grains, ``k + 2`` for wall k, as
+        :func:`granperc.lammps.write_lammps`). Local dump: ``ITEM: NUMBER OF
+        ENTRIES`` (the LAMMPS default label, which OVITO reads as bonds),
+        ``ITEM: ENTRIES patom1 patom2 fn ftx fty ftz cx cy cz ft_abs bx by bz
+        branch_length in_graph cluster cluster_size cluster_spans spanning
+        threshold``, state order. Same box header (``pp`` / ``ff`` flags);
+        floats with 17 significant digits, so
+        ``granperc.lammps.read_lammps(atom_path, local_path,
+        wall_types=returned mapping, perc_axes=...)`` gives back the state's
+        arrays. In OVITO: open the atom dump, add a Load trajectory modifier
+        on the local dump and map patom1, patom2 to Particle Identifiers.A/.B
+        (``docs/viewers.md``).
+        """
+        st, P, C = self.state, self.particles, self.contacts
+        types = np.where(st.wall < 0, 1, st.wall + 2).astype(np.int64)
+        flags = " ".join("pp" if (p or (st.dim == 2 and ax == 2)) else "ff" for ax, p in enumerate(st.periodic))
+        box = "\n".join(f"{lo!r} {hi!r}" for lo, hi in zip(st.box_lo.tolist(), st.box_hi.tolist()))
+        step = self._timestep()
+
+        def header(count_item, n):
+            return f"ITEM: TIMESTEP\n{step}\nITEM: {count_item}\n{n}\nITEM: BOX BOUNDS {flags}\n{box}\n"
+
+        def atoms(fh):
+            fh.write(header("NUMBER OF ATOMS", st.n_particles))
+            fh.write("ITEM: ATOMS id type x y z radius mass wall load_bearing\n")
+            _write_rows(fh, [P["id"].to_numpy(), types], [st.pos, st.radius, st.mass],
+                        [P["wall"].to_numpy(), P["load_bearing"].to_numpy()])
+
+        def local(fh):
+            fh.write(header("NUMBER OF ENTRIES", len(C)))
+            fh.write("ITEM: ENTRIES patom1 patom2 fn ftx fty ftz cx cy cz ft_abs bx by bz branch_length "
+                     "in_graph cluster cluster_size cluster_spans spanning threshold\n")
+            _write_rows(fh, [C["i"].to_numpy(), C["j"].to_numpy()],
+                        [C[["fn", "ft_x", "ft_y", "ft_z", "cx", "cy", "cz", "ft_abs", "branch_x", "branch_y",
+                            "branch_z", "branch_length"]].to_numpy(dtype=np.float64)],
+                        [C[["in_graph", "cluster", "cluster_size", "cluster_spans", "spanning"]].to_numpy()],
+                        [C["threshold"].to_numpy()])
+
+        atomic_write(atom_path, atoms, mode="w")
+        atomic_write(local_path, local, mode="w")
+        return {k + 2: f"{w.name}:{AXIS_NAMES[w.axis]}{'-' if w.side < 0 else '+'}" for k, w in enumerate(st.walls)}
+
+    def write_csv(self, path, particles_path=None) -> str:
+        """Write the contact table as CSV (header row, floats round-trip exact); optionally the particle table.
+
+        Columns: :data:`CONTACT_COLUMNS` (i, j: particle ids). Read it with
+        ``pandas.read_csv`` and e.g. ``networkx.from_pandas_edgelist(df,
+        "i", "j", edge_attr=True)``. Returns ``path``.
+        """
+        atomic_write(path, lambda fh: self.contacts.to_csv(fh, index=False, lineterminator="\n"), mode="w")
+        if particles_path is not None:
+            atomic_write(particles_path, lambda fh: self.particles.to_csv(fh, index=False, lineterminator="\n"),
+                         mode="w")
+        return os.fspath(path)
+
+    def write(self, fmt: str, outdir, stem: str) -> list:
+        """Write format ``fmt`` (a key of :data:`FORMATS`) as ``outdir/stem...``; return the paths written."""
+        if fmt not in FORMATS:
+            raise GranpercError(f"format {fmt!r}: expected one of {', '.join(FORMATS)}")
+        paths = [os.path.join(outdir, p.format(stem=stem)) for p in FORMATS[fmt]]
+        if fmt == "vtk":
+            self.write_vtk(paths[0])
+        elif fmt == "gsd":
+            self.write_gsd(paths[0])
+        elif fmt == "dump-local":
+            self.write_dump_local(*paths)
+        else:
+            self.write_csv(*paths)
+        return paths
+
+
+def _write_rows(fh, *groups):
+    """Write rows of int columns / float columns (17 significant digits) / int / float ..., space-separated.
+
+    ``groups``: lists of 1D or 2D arrays, alternating int and float kinds
+    (int first).
+    """
+    blocks = []
+    fmts = []
+    for k, group in enumerate(groups):
+        for a in group:
+            a = np.asarray(a)
+            a = a.reshape(len(a), -1)
+            blocks.append(a.astype(np.float64) if k % 2 else a.astype(np.int64))
+            fmts += (["%.17g"] if k % 2 else ["%d"]) * a.shape[1]
+    if not blocks or len(blocks[0]) == 0:
+        return
+    n = len(blocks[0])
+    cols = [b[:, q] for b in blocks for q in range(b.shape[1])]
+    table = np.empty((n, len(cols)), dtype=object)
+    for q, col in enumerate(cols):
+        table[:, q] = col.tolist()
+    line = " ".join(fmts) + "\n"
+    fh.write("".join(line % tuple(row) for row in table.tolist()))
+
+
+def _atomic_by_name(path, write) -> str:
+    """:func:`granperc.outputs.atomic_write` for writers that open the file by name: ``write(tmp_name)``,
+    flush to disk, rename to ``path``; the temporary is removed on failure. Returns ``path``."""
+    path = os.fspath(path)
+    remove_stale_temporaries(path)
+    tmp = f"{path}{TMP_INFIX}{os.getpid()}"
+    try:
+        write(tmp)
+        if not os.path.isfile(tmp):
+            raise GranpercError(f"{path}: the writer produced no file")
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # as open() would make it (gsd's C library uses 0640)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.remove(tmp)
+        except OSError:
+            pass
+        raise
+    return path
+
+
+def _vtk():
+    """VTK's data-model and XML-writer classes (``vtkmodules``, without the rendering modules)."""
+    try:
+        from types import SimpleNamespace
+
+        from vtkmodules.vtkCommonCore import VTK_ID_TYPE, vtkPoints, vtkStringArray
+        from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+        from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+    except ImportError:
+        raise GranpercError("--format vtk needs VTK's Python module (Debian: apt-get install python3-vtk9; "
+                            "PyPI: vtk)") from None
+    return SimpleNamespace(vtkPoints=vtkPoints, vtkStringArray=vtkStringArray, vtkCellArray=vtkCellArray,
+                           vtkPolyData=vtkPolyData, vtkXMLPolyDataWriter=vtkXMLPolyDataWriter,
+                           VTK_ID_TYPE=VTK_ID_TYPE)
+
+
+def _gsd():
+    try:
+        import gsd.hoomd
+    except ImportError:
+        raise GranpercError("--format gsd needs the gsd package (Debian: apt-get install python3-gsd; "
+                            "PyPI: gsd)") from None
+    return gsd.hoomd
+
+
+def write_pvd(path, entries) -> str:
+    """Write a ParaView collection (``.pvd``) of ``entries`` [(time, file), ...]; return the path.
+
+    ``file`` is written relative to the directory of ``path`` (ParaView
+    resolves it there). ParaView opens the collection as one time series.
+    """
+    root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
+    coll = ET.SubElement(root, "Collection")
+    base = os.path.dirname(os.path.abspath(path))
+    for t, f in entries:
+        rel = os.path.relpath(os.path.abspath(f), base)
+        ET.SubElement(coll, "DataSet", timestep=repr(float(t)), group="", part="0", file=rel)
+    ET.indent(root)
+    text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    return atomic_write_text(path, text)
+
+
+# ---------------------------------------------------------------- several states
+def _stems(paths):
+    """File stems of the inputs (``a/x.npz`` -> ``x``); GranpercError when two inputs share one."""
+    stems = []
+    seen = {}
+    for p in paths:
+        s = os.path.basename(os.fspath(p))
+        s = s[:-4] if s.endswith(".npz") else s
+        if s in seen:
+            raise GranpercError(f"two inputs have the same name {s!r} ({seen[s]} and {p}): their exports "
+                                "would overwrite each other; export them to different directories")
+        seen[s] = p
+        stems.append(s)
+    return stems
+
+
+def _times(states):
+    """ParaView times: the states' meta 'time' when every state has a distinct numeric one, else 0, 1, ..."""
+    ts = []
+    for st in states:
+        t = st.meta.get("time") if isinstance(st.meta, dict) else None
+        if isinstance(t, (int, float)) and not isinstance(t, bool) and np.isfinite(t):
+            ts.append(float(t))
+        else:
+            return list(range(len(states)))
+    return ts if len(set(ts)) == len(ts) else list(range(len(states)))
+
+
+def export_states(sources, outdir, formats=("vtk",), r=None, stems=None, weight="fn", pvd_name="states.pvd"):
+    """Export every state of ``sources`` (States or paths) into ``outdir`` in each format; return a summary.
+
+    ``stems`` name the files (default: the input file names without
+    ``.npz``; States without a name are ``state0``, ``state1``, ...).
+    With format "vtk" and several states, ``outdir/pvd_name`` collects the
+    ``.vtp`` files. Returns a dict: ``files`` (list of paths), ``states``
+    (one dict per state: name, r, r_span, note, counts).
+    """
+    formats = list(dict.fromkeys(formats))
+    for f in formats:
+        if f not in FORMATS:
+            raise GranpercError(f"format {f!r}: expected one of {', '.join(FORMATS)}")
+    sources = list(sources)
+    if stems is None:
+        named = [s for s in sources if not isinstance(s, State)]
+        stems = _stems(named) if len(named) == len(sources) else [f"state{k}" for k in range(len(sources))]
+    files, info, vtps, states = [], [], [], []
+    for src, stem in zip(sources, stems):
+        ex = StateExport(r=r, weight=weight).compute(src)
+        for f in formats:
+            written = ex.write(f, outdir, stem)
+            files += written
+            if f == "vtk":
+                vtps.append(written[0])
+        states.append(ex.state)
+        info.append({"name": stem, "r": ex.r, "r_span": ex.r_span if np.isfinite(ex.r_span) else None,
+                     "note": ex.note, "particles": ex.state.n_particles, "contacts": ex.state.n_contacts,
+                     "clusters": ex.n_clusters, "spanning_clusters": ex.n_spanning_clusters,
+                     "spanning_contacts": int(ex.contacts["spanning"].sum())})
+    if "vtk" in formats and len(vtps) > 1:
+        files.append(write_pvd(os.path.join(outdir, pvd_name), list(zip(_times(states), vtps))))
+    return {"files": files, "states": info}
+
+
+# ---------------------------------------------------------------- command line
+def _r_arg(text):
+    import argparse
+
+    try:
+        return _check_r(text)
+    except GranpercError:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1], got {text!r}") from None
+
+
+def _formats_arg(text):
+    import argparse
+
+    names = list(FORMATS) if text == "all" else [t.strip() for t in text.split(",") if t.strip()]
+    bad = [t for t in names if t not in FORMATS]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f"expected {', '.join(FORMATS)}, a comma-separated list of them or "
+                                         f"'all', got {text!r}")
+    return names
+
+
+def add_parser(sub, options=None):
+    """Add the ``export`` subcommand to ``sub`` (the subparsers object of ``granperc``'s parser); return it.
+
+    ``options``: the CLI's shared-options class (``granperc.cli._Options``);
+    its ``states`` helper adds STATE..., ``-o`` and ``--strict`` /
+    ``--allow-partial``. Without it the same arguments are added here.
+    """
+    q = sub.add_parser(
+        "export", help="write states with their linearity clusters for ParaView, OVITO, LAMMPS tools or CSV",
+        description="Write each state with its clusters at linearity R (default: the state's r_span) as VTK "
+        "PolyData (.vtp, plus states.pvd for several), GSD with bonds, a LAMMPS atom dump + local dump of "
+        "the contacts, or CSV tables, into DIR, with DIR/run.json (docs/viewers.md).")
+    if options is not None and hasattr(options, "states"):
+        options.states(q, out_help="output directory (written whole: see docs/cli.md)")
+    else:
+        q.add_argument("states", nargs="+", metavar="STATE", help="state files (.npz)")
+        q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory (written whole)")
+        q.add_argument("--strict", action="store_true",
+                       help="stop at the first file that is not a readable, complete state (default: skip it)")
+        q.add_argument("--allow-partial", action="store_true",
+                       help="also export partial states (meta partial; default: skipped)")
+    q.add_argument("--format", type=_formats_arg, default=["vtk"], metavar="FMT",
+                   help=f"{', '.join(FORMATS)}, a comma-separated list or 'all' (default vtk)")
+    q.add_argument("--r", type=_r_arg, default=None, metavar="R",
+                   help="linearity of the cluster columns, in [0, 1] (default: each state's r_span)")
+    q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
+                   help="contact force: fn, or dfn (point-force states: contacts with dfn > 0)")
+    q.set_defaults(func=cmd_export)
+    return q
+
+
+def _load_inputs(paths, strict, allow_partial, warn):
+    from .state import load_state
+
+    usable = []
+    for p in paths:
+        if os.path.isdir(p):
+            raise GranpercError(f"{p}: is a directory, expected a state file")
+        try:
+            st = load_state(p)
+        except StateError as exc:
+            if strict:
+                raise
+            warn(f"skipped {p}: {_strip(str(exc), p)}")
+            continue
+        if st.meta.get("partial") and not allow_partial:
+            why = "partial state (meta partial: a check run stopped at maxSteps; --allow-partial exports it)"
+            if strict:
+                raise StateError(f"{p}: {why}")
+            warn(f"skipped {p}: {why}")
+            continue
+        usable.append((p, st))
+    return usable
+
+
+def _strip(msg, p):
+    prefix = f"{p}: "
+    return msg[len(prefix):] if msg.startswith(prefix) else msg
+
+
+def cmd_export(args):
+    """``granperc export``: write the states in the chosen formats into a result directory with run.json."""
+    import time
+
+    from .outputs import ResultDir
+    from .provenance import write_run_json
+
+    prog = getattr(args, "prog", "granperc export")
+
+    def warn(msg):
+        sys.stderr.write(f"{prog}: warning: {msg}\n")
+
+    t0 = time.perf_counter()
+    formats = args.format
+    if "vtk" in formats:
+        _vtk()
+    if "gsd" in formats:
+        _gsd()
+    rd = ResultDir(args.out, prog).check()
+    missing = [p for p in args.states if not os.path.exists(p)]
+    if missing and getattr(args, "strict", False):
+        raise GranpercError(f"{missing[0]}: no such state file")
+    usable = _load_inputs(args.states, getattr(args, "strict", False), getattr(args, "allow_partial", False), warn)
+    if not usable:
+        raise GranpercError(f"none of the {len(args.states)} input(s) is a usable state")
+    names = _stems([p for p, _ in usable])
+    with rd:
+        out = export_states([st for _, st in usable], rd.tmp, formats, r=args.r, stems=names,
+                            weight=args.weight)
+        for s in out["states"]:
+            if s["note"]:
+                warn(f"{s['name']}: {s['note']}")
+        rel = [os.path.relpath(f, rd.tmp) for f in out["files"]]
+        write_run_json(rd.tmp, [p for p, _ in usable], formats=formats, r=args.r, weight=args.weight,
+                       outputs=rel, states=out["states"], skipped=len(args.states) - len(usable),
+                       wall_time_s=round(time.perf_counter() - t0, 3))
+    print(f"exported {len(usable)} of {len(args.states)} state(s) as {', '.join(formats)} -> {rd.path} "
+          f"({len(rel)} file(s))")
+    return 0
