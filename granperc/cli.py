@@ -142,7 +142,12 @@ def _ensemble_analysis(args, **extra):
 
     return EnsembleAnalysis(r=_r_grid(args.r_step), seed_fraction=args.seed_fraction, seed=args.seed,
                             jobs=args.jobs, clusters=not args.no_clusters,
-                            spanning_sample=args.spanning_sample, **extra)
+                            spanning_sample=args.spanning_sample, progress=_progress(args), **extra)
+
+
+def _progress(args):
+    """The progress setting of a command: False with --quiet, else None (granperc.progress.progress_bar)."""
+    return False if getattr(args, "quiet", False) else None
 
 
 def _input_settings(args):
@@ -245,7 +250,7 @@ def cmd_fss(args):
 
     rd = ResultDir(args.out, args.prog).check()
     with _warnings_once(args.prog, own=(EnsembleSizeWarning, DegenerateBootstrapWarning)):
-        f = FiniteSizeScaling(conf=args.conf, n_boot=args.n_boot, seed=args.seed,
+        f = FiniteSizeScaling(conf=args.conf, n_boot=args.n_boot, seed=args.seed, progress=_progress(args),
                               min_configurations=args.min_configurations).compute_dirs(args.dirs)
     with rd:
         f.save(rd.tmp, inputs=args.dirs)
@@ -265,8 +270,8 @@ def cmd_force_perc(args):
     _screen(args)
     F = np.round(np.arange(0.0, args.F_max + 1e-9, args.F_step), 10)
     with ResultDir(args.out, args.prog).check() as rd:
-        ens = ForcePercolationEnsemble(F, weight=args.weight, jobs=args.jobs, **_input_settings(args)).compute(
-            args.states)
+        ens = ForcePercolationEnsemble(F, weight=args.weight, jobs=args.jobs, progress=_progress(args),
+                                       **_input_settings(args)).compute(args.states)
         ens.save(rd.tmp, inputs=args.states, F_max=args.F_max, F_step=args.F_step)
     _report_skipped(args.prog, ens)
     print(f"force percolation of {ens.n_used} of {ens.n_states} state(s) -> {rd.path}/forceperc.csv")
@@ -342,7 +347,8 @@ def cmd_packing(args):
 
     _screen(args)
     rd = ResultDir(args.out, args.prog).check() if args.out else None
-    ens = PackingEnsemble(min_contacts=args.min_contacts, **_input_settings(args)).compute(args.states)
+    ens = PackingEnsemble(min_contacts=args.min_contacts, progress=_progress(args),
+                          **_input_settings(args)).compute(args.states)
     _report_skipped(args.prog, ens)
     if rd is not None:
         with rd:
@@ -393,6 +399,11 @@ class _Options:
         q.add_argument("-o", "--out", required=required, default=None, metavar=metavar, help=help)
 
     @staticmethod
+    def quiet(q):
+        q.add_argument("--quiet", action="store_true",
+                       help="no progress bar (default: a tqdm bar on a terminal, plain lines in a log)")
+
+    @staticmethod
     def jobs(q):
         q.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
 
@@ -421,6 +432,7 @@ class _Options:
                        help="fraction of directed contacts used as cluster seeds, or 'all' (default 0.1)")
         q.add_argument("--seed", type=int, default=0, help="seed of the seed choice; state i uses SEED+i (default 0)")
         _Options.jobs(q)
+        _Options.quiet(q)
         q.add_argument("--no-clusters", action="store_true", help="only exact percolation (P, r_span): much faster")
         q.add_argument("--spanning-sample", type=_int_or_all, default=SPANNING_SAMPLE_DEFAULT,
                        help="spanning clusters searched in full per state for Fbar and N, or 'all' "
@@ -472,6 +484,7 @@ def _parser_fss(sub):
                    help="warn for each size with fewer configurations than N (default: the measured "
                    f"minimum, max({_min_configurations()}, (Delta/0.01)^2) at the size's width Delta; "
                    "see docs/ensemble-size.md; 0: never)")
+    _Options.quiet(q)
     q.set_defaults(func=cmd_fss)
 
 
@@ -485,6 +498,7 @@ def _parser_force_perc(sub):
     q.add_argument("--F-step", type=float, default=0.05, help="force cut step (default 0.05)")
     _Options.weight(q, ", cut in units of <dfn>")
     _Options.jobs(q)
+    _Options.quiet(q)
     q.set_defaults(func=cmd_force_perc)
 
 
@@ -525,6 +539,7 @@ def _parser_packing(sub):
                     out_help="also write DIR/packing.csv, DIR/packing_summary.csv and DIR/run.json")
     q.add_argument("--min-contacts", type=_positive_int, default=2,
                    help="a grain with fewer force-bearing contacts is a rattler (default 2, frictional)")
+    _Options.quiet(q)
     q.set_defaults(func=cmd_packing)
 
 

@@ -71,7 +71,7 @@ from .errors import GranpercError, UndefinedError
 from ._compute import Compute, Result, check_r_grid
 from .graph import TripletGraph
 from .percolation import Percolation
-from .progress import Progress
+from .progress import progress_bar
 from .state import AXIS_NAMES, State, coerce_state, peek_state
 from .stress import JAM_RATIO
 from .errors import StateError
@@ -386,7 +386,8 @@ class Ensemble(Compute):
         Worker processes (``concurrent.futures.ProcessPoolExecutor``); 1
         runs in this process.
     progress : bool or None
-        Progress bar on stderr (None: only when stderr is a terminal).
+        Progress on stderr (:func:`granperc.progress.progress_bar`: a tqdm bar
+        on a terminal, plain lines elsewhere for loops over 2 s; False: none).
     strict : bool
         Stop at the first file that is not a readable state (raise its
         :class:`~granperc.errors.StateError`; default) instead of skipping
@@ -467,7 +468,7 @@ class Ensemble(Compute):
         self._prepare(len(sources))
         tasks = [(self, i, s) for i, s in enumerate(sources)]
         results: List[Optional[dict]] = [None] * len(tasks)
-        bar = Progress(len(tasks), desc=self.progress_label, enabled=self.progress)
+        bar = progress_bar(len(tasks), desc=self.progress_label, enabled=self.progress)
         try:
             if not self._parallel:
                 for t in tasks:

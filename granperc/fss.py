@@ -181,6 +181,8 @@ class FiniteSizeScaling(Compute):
         (None): the measured minimum at each size's width Delta,
         :func:`granperc.ensemble_size.min_configurations` (Delta); an
         integer: that fixed minimum; 0 disables.
+    progress : bool or None
+        Progress bar of the bootstrap on stderr (granperc.progress; False: none).
 
     Results (properties, after :meth:`compute`; reading one before raises
     :class:`~granperc._compute.NotComputedError`) are listed below.
@@ -216,7 +218,7 @@ class FiniteSizeScaling(Compute):
                            "EnsembleSizeWarning).")
 
     def __init__(self, conf: float = 0.95, n_boot: int = 0, seed: int = 0,
-                 min_configurations: Optional[int] = None):
+                 min_configurations: Optional[int] = None, progress=None):
         if min_configurations is not None and (
                 isinstance(min_configurations, bool) or not isinstance(min_configurations, (int, np.integer))
                 or min_configurations < 0):
@@ -229,6 +231,7 @@ class FiniteSizeScaling(Compute):
         self.conf = float(conf)
         self.n_boot = int(n_boot)
         self.seed = int(seed)
+        self.progress = progress
 
     # ----------------------------------------------------------------- core
     @staticmethod
@@ -366,10 +369,14 @@ class FiniteSizeScaling(Compute):
         self.n_boot_degenerate_by_reason = {"width_0": 0, "regression": 0}
         if not self.n_boot:
             return
+        from .progress import progress_bar
+
         rng = np.random.default_rng(self.seed)
         nus, rcs = [], []
         n_width = n_fit = 0
+        bar = progress_bar(self.n_boot, desc="fss bootstrap", enabled=self.progress, unit="resample")
         for _ in range(self.n_boot):
+            bar.update()
             rc_b, d_b = [], []
             flat = False
             for s in clean:
@@ -393,6 +400,7 @@ class FiniteSizeScaling(Compute):
                 continue
             nus.append(1.0 / i_b)
             rcs.append(l_b["intercept"])
+        bar.close()
         n_bad = n_width + n_fit
         self.n_boot_degenerate = n_bad
         self.n_boot_degenerate_by_reason = {"width_0": n_width, "regression": n_fit}

@@ -95,22 +95,39 @@ def test_all_skipped_and_bad_paths(tmp_path):
         EnsembleAnalysis().compute([str(tmp_path / "missing.npz")])
 
 
-def test_progress_bar_draws_counts_only_when_enabled():
+def test_progress_bar_modes():
+    """tqdm on a terminal, plain lines (after a quiet start) elsewhere, nothing when disabled."""
     import io
+    import time
 
-    from granperc.progress import Progress
+    from granperc.progress import progress_bar
 
-    buf = io.StringIO()
-    with Progress(4, desc="states", stream=buf, enabled=True, width=8, min_interval=0) as bar:
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Terminal()
+    with progress_bar(4, desc="states", stream=tty) as bar:
         for _ in range(4):
+            time.sleep(0.15)  # past tqdm's redraw interval (0.1 s)
             bar.update()
-    text = buf.getvalue()
-    assert text.count("\r") == 5 and "[####....] 2/4" in text and "[########] 4/4" in text
-    assert text.rstrip().endswith("states") and text.endswith("\n")
-    quiet = io.StringIO()  # not a terminal: nothing drawn by default
-    with Progress(3, stream=quiet) as bar:
+    text = tty.getvalue()
+    assert "\r" in text and "3/4" in text and "states" in text and "state/s" in text
+    log = io.StringIO()  # not a terminal: whole lines, no carriage returns
+    with progress_bar(3, desc="graphs", stream=log, interval_s=0, quiet_s=0) as bar:
+        for _ in range(3):
+            bar.update()
+    lines = log.getvalue().splitlines()
+    assert "\r" not in log.getvalue() and lines and lines[-1].startswith("graphs") and "3/3" in lines[-1]
+    short = io.StringIO()  # a loop shorter than the quiet start prints nothing
+    with progress_bar(3, stream=short, quiet_s=60) as bar:
         bar.update(3)
-    assert quiet.getvalue() == ""
+    assert short.getvalue() == ""
+    off = io.StringIO()
+    with progress_bar(3, stream=off, enabled=False, quiet_s=0) as bar:
+        time.sleep(0.01)
+        bar.update(3)
+    assert off.getvalue() == ""
 
 
 def test_point_force_variant_uses_positive_dfn_only():
