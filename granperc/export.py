@@ -73,7 +73,7 @@ from .outputs import TMP_INFIX, atomic_write, atomic_write_text, remove_stale_te
 from .state import AXIS_NAMES, State, coerce_state
 
 __all__ = ["StateExport", "FORMATS", "NEVER", "contact_thresholds", "contact_clusters", "write_pvd",
-           "export_states", "add_parser", "cmd_export"]
+           "export_states", "ovito_dump_columns", "add_parser", "cmd_export"]
 
 #: The export formats (``granperc export --format``) and the files each writes per state.
 FORMATS = {
@@ -96,6 +96,12 @@ CLUSTER_COLUMNS = ("in_graph", "cluster", "cluster_size", "cluster_spans", "span
 #: Columns of the contact table, in order.
 CONTACT_COLUMNS = ("i", "j", "fn", "ft_x", "ft_y", "ft_z", "ft_abs", "branch_x", "branch_y", "branch_z",
                    "branch_length", "cx", "cy", "cz") + CLUSTER_COLUMNS
+#: Columns of the local (contact) dump, in order: patom1 patom2 are the particle ids.
+DUMP_LOCAL_COLUMNS = ("patom1", "patom2", "fn", "ftx", "fty", "ftz", "cx", "cy", "cz", "ft_abs", "bx", "by", "bz",
+                      "branch_length", "in_graph", "cluster", "cluster_size", "cluster_spans", "spanning",
+                      "threshold")
+#: Columns of the atom dump, in order.
+DUMP_ATOM_COLUMNS = ("id", "type", "x", "y", "z", "radius", "mass", "wall", "load_bearing")
 #: Columns of the particle table, in order.
 PARTICLE_COLUMNS = ("id", "x", "y", "z", "radius", "mass", "wall", "wall_name", "grain", "load_bearing")
 
@@ -521,14 +527,13 @@ class StateExport(Compute):
 
         def atoms(fh):
             fh.write(header("NUMBER OF ATOMS", st.n_particles))
-            fh.write("ITEM: ATOMS id type x y z radius mass wall load_bearing\n")
+            fh.write("ITEM: ATOMS " + " ".join(DUMP_ATOM_COLUMNS) + "\n")
             _write_rows(fh, [P["id"].to_numpy(), types], [st.pos, st.radius, st.mass],
                         [P["wall"].to_numpy(), P["load_bearing"].to_numpy()])
 
         def local(fh):
             fh.write(header("NUMBER OF ENTRIES", len(C)))
-            fh.write("ITEM: ENTRIES patom1 patom2 fn ftx fty ftz cx cy cz ft_abs bx by bz branch_length "
-                     "in_graph cluster cluster_size cluster_spans spanning threshold\n")
+            fh.write("ITEM: ENTRIES " + " ".join(DUMP_LOCAL_COLUMNS) + "\n")
             _write_rows(fh, [C["i"].to_numpy(), C["j"].to_numpy()],
                         [C[["fn", "ft_x", "ft_y", "ft_z", "cx", "cy", "cz", "ft_abs", "branch_x", "branch_y",
                             "branch_z", "branch_length"]].to_numpy(dtype=np.float64)],
@@ -543,7 +548,7 @@ class StateExport(Compute):
         """Write the contact table as CSV (header row, floats round-trip exact); optionally the particle table.
 
         Columns: :data:`CONTACT_COLUMNS` (i, j: particle ids). Read it with
-        ``pandas.read_csv`` and e.g. ``networkx.from_pandas_edgelist(df,
+        ``pandas.read_csv(path, float_precision="round_trip")`` (exact floats) and e.g. ``networkx.from_pandas_edgelist(df,
         "i", "j", edge_attr=True)``. Returns ``path``.
         """
         atomic_write(path, lambda fh: self.contacts.to_csv(fh, index=False, lineterminator="\n"), mode="w")
@@ -566,6 +571,19 @@ class StateExport(Compute):
         else:
             self.write_csv(*paths)
         return paths
+
+
+def ovito_dump_columns() -> list:
+    """The ``columns`` argument of OVITO's LAMMPS dump local reader for our local dump.
+
+    ``patom1``, ``patom2`` map to the standard bond property Particle
+    Identifiers (components 1 and 2, OVITO 3.10+), every other column to a
+    bond property of the same name::
+
+        mod = LoadTrajectoryModifier(); pipeline.modifiers.append(mod)
+        mod.source.load("x.contacts.dump", columns=granperc.export.ovito_dump_columns())
+    """
+    return ["Particle Identifiers.1", "Particle Identifiers.2"] + list(DUMP_LOCAL_COLUMNS[2:])
 
 
 def _write_rows(fh, *groups):
