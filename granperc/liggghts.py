@@ -1,0 +1,343 @@
+"""Read LIGGGHTS dumps (``dump custom`` atoms + ``dump local`` of ``compute pair/gran/local``) as a State.
+
+LIGGGHTS (checked on Debian's LIGGGHTS-PUBLIC 3.8.0) writes LAMMPS text dumps,
+so the atom dump is read exactly as by :mod:`granperc.lammps` (``id type x y
+z radius [mass]``, box and periodic flags from its header, wall particles as
+atom types through ``wall_types``). The contacts come from
+
+.. code-block:: none
+
+    compute cpgl all pair/gran/local pos id force force_normal force_tangential contactPoint
+    dump    pairs all local N pairs.dump c_cpgl[1] c_cpgl[2] ... c_cpgl[21]
+
+whose columns are not named: ``c_cpgl[k]`` is the k-th value of the compute,
+in LIGGGHTS's fixed order whatever the order of the keywords (compute
+pair/gran/local doc page of 3.8 and its source):
+
+==================  =======  ==============================================
+keyword             values   meaning
+==================  =======  ==============================================
+``pos``             6        x, y, z of atom i, then of atom j (wrapped)
+``vel``             6        velocities of i and j
+``id``              3        ids of i and j, 1 if the pair crosses a periodic boundary
+``force``           3        contact force on atom i
+``force_normal``    3        its component along x_j - x_i
+``force_tangential`` 3       the rest (force - force_normal)
+``torque``          3        torque / radius
+``history``         H        contact history (H depends on the pair style)
+``contactArea``     1
+``delta``           1        overlap
+``heatFlux``        1
+``contactPoint``    3        where the force acts
+==================  =======  ==============================================
+
+The reader is told the keywords (``keywords=``, default
+:data:`DEFAULT_KEYWORDS`, the line above) and ``history=H`` if ``history``
+was requested, checks that the column count is their total, and takes
+
+* ``ids`` from ``id`` (required);
+* ``fn`` = ``|force_normal|`` (or the projection of ``force`` on the line of
+  centres when ``force_normal`` was not requested). A repulsive normal force
+  on atom i points from j to i; a contact whose normal force points the other
+  way (a damping-dominated contact about to open) is kept with its magnitude,
+  as YADE's exporter does (``attractive="keep"``, counted in
+  ``meta["liggghts"]["attractive"]``), or dropped (``"drop"``) or refused
+  (``"refuse"``);
+* ``ft`` = ``force_tangential`` (on atom i, like :attr:`State.ft`), or
+  ``force`` minus its normal part, or zero;
+* ``cpoint`` = ``contactPoint`` (default: midpoint of the centres).
+
+``compute pair/gran/local`` lists only touching pairs (distance < r_i + r_j)
+once each (also across periodic boundaries with ``newton off``).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from typing import Mapping, Optional, Sequence
+
+import numpy as np
+
+from .errors import StateError
+from .lammps import parse_axes, parse_wall_spec, read_dump
+from .state import AXIS_NAMES, State, Wall
+
+__all__ = ["read_liggghts", "KEYWORD_ORDER", "KEYWORD_WIDTH", "DEFAULT_KEYWORDS", "contact_columns"]
+
+#: LIGGGHTS's output order of the compute pair/gran/local keywords.
+KEYWORD_ORDER = ("pos", "vel", "id", "force", "force_normal", "force_tangential", "torque", "history",
+                 "contactArea", "delta", "heatFlux", "contactPoint")
+#: Values per keyword (``history``: given by the ``history`` argument).
+KEYWORD_WIDTH = dict(pos=6, vel=6, id=3, force=3, force_normal=3, force_tangential=3, torque=3, history=None,
+                     contactArea=1, delta=1, heatFlux=1, contactPoint=3)
+#: The keywords of the documented compute line (docs/formats.md).
+DEFAULT_KEYWORDS = ("pos", "id", "force", "force_normal", "force_tangential", "contactPoint")
+
+_COL_RE = re.compile(r"^c_([^\[\]]+)\[(\d+)\]$")
+
+
+def contact_columns(keywords=DEFAULT_KEYWORDS, history: int = 0) -> dict:
+    """{keyword: (first 0-based column, width)} of a compute pair/gran/local with ``keywords``."""
+    kw = list(keywords)
+    unknown = [k for k in kw if k not in KEYWORD_WIDTH]
+    if unknown:
+        raise StateError(f"keywords: unknown compute pair/gran/local keyword(s) {', '.join(unknown)} "
+                         f"(known: {' '.join(KEYWORD_ORDER)})")
+    if "history" in kw and int(history) <= 0:
+        raise StateError("keywords: 'history' needs the number of history values (history=H)")
+    out, q = {}, 0
+    for k in KEYWORD_ORDER:
+        if k in kw:
+            w = int(history) if k == "history" else KEYWORD_WIDTH[k]
+            out[k] = (q, w)
+            q += w
+    return out
+
+
+def read_liggghts(
+    atom_dump,
+    contact_dump,
+    *,
+    keywords: Sequence[str] = DEFAULT_KEYWORDS,
+    history: int = 0,
+    compute_id: Optional[str] = None,
+    wall_types: Optional[Mapping] = None,
+    perc_axes=None,
+    dim: Optional[int] = None,
+    timestep: Optional[int] = None,
+    gravity: Sequence[float] = (0.0, 0.0, 0.0),
+    boundary_width: float = 1.0,
+    attractive: str = "keep",
+    meta: Optional[dict] = None,
+) -> State:
+    """Build a :class:`State` from a LIGGGHTS atom dump and a dump local of ``compute pair/gran/local``.
+
+    Parameters
+    ----------
+    atom_dump, contact_dump : str or os.PathLike
+        ``dump custom ... id type x y z radius [mass]`` and ``dump local ...
+        c_ID[1] ... c_ID[n]`` of the same step.
+    keywords : sequence of str
+        The keywords of the compute (any order; :data:`KEYWORD_ORDER` is the
+        column order). ``id`` is required, and ``force_normal`` or ``force``.
+    history : int
+        Number of history values, when ``history`` is among the keywords.
+    compute_id : str, optional
+        The compute's ID, when the dump has columns of several computes.
+    wall_types, perc_axes, dim, timestep, gravity, boundary_width, meta :
+        As :func:`granperc.lammps.read_lammps`.
+    attractive : {"keep", "drop", "refuse"}
+        What to do with contacts whose normal force is attractive (module doc).
+
+    Raises
+    ------
+    StateError
+        One line naming the file: the LAMMPS-dump errors of
+        :func:`granperc.lammps.read_dump`, a column count that does not match
+        the keywords, unknown atom ids, refused attractive contacts, bad walls.
+    """
+    a_path, c_path = os.fspath(atom_dump), os.fspath(contact_dump)
+    if attractive not in ("keep", "drop", "refuse"):
+        raise StateError(f"attractive: expected 'keep', 'drop' or 'refuse', got {attractive!r}")
+    layout = contact_columns(keywords, history)
+    if "id" not in layout:
+        raise StateError("keywords: 'id' is required (the ids of the two atoms)")
+    if "force_normal" not in layout and "force" not in layout:
+        raise StateError("keywords: 'force_normal' or 'force' is required (the normal force)")
+    ncol = sum(w for _, w in layout.values())
+
+    aframes = read_dump(a_path, "ATOMS")
+    afr = _pick(a_path, aframes, timestep)
+    cframes = read_dump(c_path, "ENTRIES")
+    cfr = _pick(c_path, cframes, afr.timestep if (len(cframes) > 1 or timestep is not None) else None)
+    if afr.timestep is not None and cfr.timestep is not None and afr.timestep != cfr.timestep:
+        raise StateError(f"timesteps differ: atom dump {a_path} is at {afr.timestep}, "
+                         f"contact dump {c_path} at {cfr.timestep}")
+    if afr.bounds is None or afr.flags is None:
+        raise StateError(f"{a_path}: no 'ITEM: BOX BOUNDS' header before the atoms")
+
+    # ---- compute columns: c_ID[k], k = 1..n
+    groups = {}
+    for q, name in enumerate(cfr.columns):
+        m = _COL_RE.match(name)
+        if m:
+            groups.setdefault(m.group(1), {})[int(m.group(2))] = q
+    if compute_id is not None:
+        if compute_id.lower() not in groups:
+            raise StateError(f"{c_path}: no columns c_{compute_id}[k] (columns found: {' '.join(cfr.columns)})")
+        cols = groups[compute_id.lower()]
+    elif len(groups) == 1:
+        cols = next(iter(groups.values()))
+    else:
+        raise StateError(f"{c_path}: " + ("no c_ID[k] columns of a compute pair/gran/local" if not groups else
+                                          f"columns of several computes ({', '.join(sorted(groups))}): give compute_id")
+                         + f" (columns found: {' '.join(cfr.columns)})")
+    if sorted(cols) != list(range(1, len(cols) + 1)) or len(cols) != ncol:
+        raise StateError(
+            f"{c_path}: the compute's columns are {len(cols)} (c_ID[1..{max(cols) if cols else 0}]), keywords "
+            f"{' '.join(k for k in KEYWORD_ORDER if k in layout)} give {ncol}: dump every column of the compute "
+            "and give its keywords (keywords=..., CLI --keywords)")
+    data = cfr.data[:, [cols[k + 1] for k in range(ncol)]]
+
+    def block(k):
+        q, w = layout[k]
+        return data[:, q:q + w]
+
+    # ---- atoms
+    ids = _ids(_col(afr, a_path, "id"), a_path, "id")
+    types = _ids(_col(afr, a_path, "type"), a_path, "type")
+    if len(ids) == 0:
+        raise StateError(f"{a_path}: the atom dump holds no atoms")
+    if len(np.unique(ids)) != len(ids):
+        raise StateError(f"{a_path}: atom ids are not unique")
+    lo, hi = afr.bounds[:, 0].copy(), afr.bounds[:, 1].copy()
+    pos = None
+    for names in (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs")):
+        if all(n in afr.columns for n in names):
+            pos = np.column_stack([afr.data[:, afr.columns.index(n)] for n in names])
+            if names[0] == "xs":
+                pos = lo + pos * (hi - lo)
+            break
+    if pos is None:
+        raise StateError(f"{a_path}: missing position columns: need x y z (or xu yu zu, or xs ys zs) "
+                         f"(columns found: {' '.join(afr.columns)})")
+    if "radius" in afr.columns:
+        radius = afr.data[:, afr.columns.index("radius")].copy()
+    elif "diameter" in afr.columns:
+        radius = 0.5 * afr.data[:, afr.columns.index("diameter")]
+    else:
+        raise StateError(f"{a_path}: missing column radius (or diameter) (columns found: {' '.join(afr.columns)})")
+    mass = afr.data[:, afr.columns.index("mass")].copy() if "mass" in afr.columns else None
+    if dim is None:
+        scale = max(float(np.mean(np.abs(radius))), 1e-300)
+        dim = 2 if np.ptp(pos[:, 2]) <= 1e-9 * scale else 3
+    dim = int(dim)
+    if dim not in (2, 3):
+        raise StateError(f"dim: must be 2 or 3, got {dim}")
+    periodic = np.array([f == "pp" for f in afr.flags], dtype=bool)
+    if dim == 2:
+        periodic[2] = False
+    walls, wall, type_to_wall = _walls(a_path, wall_types, types)
+    if perc_axes is None:
+        perc = tuple(ax for ax in range(dim) if any(w.axis == ax and w.side == -1 for w in walls)
+                     and any(w.axis == ax and w.side == 1 for w in walls))
+        if not perc:
+            raise StateError("perc_axes: no axis has walls on both sides; say which axes count for "
+                             "percolation (e.g. perc_axes='z', CLI --perc-axes z)")
+    else:
+        perc = parse_axes(perc_axes)
+
+    # ---- contacts
+    idb = block("id")
+    contacts = np.column_stack([_ids(idb[:, 0], c_path, "id (atom i)"), _ids(idb[:, 1], c_path, "id (atom j)")])
+    known = np.isin(contacts, ids)
+    if not np.all(known):
+        bad = contacts[~known]
+        raise StateError(f"{c_path}: {int(np.count_nonzero(~known.all(axis=1)))} contact(s) name atom ids missing "
+                         f"from the atom dump {a_path} (first: id {int(bad[0])})")
+    order = np.argsort(ids)
+    ci = order[np.searchsorted(ids[order], contacts)]
+    d = pos[ci[:, 1]] - pos[ci[:, 0]]
+    size = hi - lo
+    for ax in range(3):
+        if periodic[ax]:
+            d[:, ax] -= size[ax] * np.round(d[:, ax] / size[ax])
+    dist = np.linalg.norm(d, axis=1)
+    nij = d / np.where(dist > 0, dist, 1.0)[:, None]
+    if "force_normal" in layout:
+        fnv = block("force_normal")
+    else:
+        f = block("force")
+        fnv = np.sum(f * nij, axis=1)[:, None] * nij
+    signed = -np.sum(fnv * nij, axis=1)   # > 0: pushes i away from j (repulsive)
+    fn = np.linalg.norm(fnv, axis=1)
+    if "force_tangential" in layout:
+        ft = block("force_tangential").copy()
+    elif "force" in layout:
+        ft = block("force") - fnv
+    else:
+        ft = None
+    cpoint = block("contactPoint").copy() if "contactPoint" in layout else None
+    attractive_rows = np.flatnonzero((signed < 0) & (fn > 0))
+    if len(attractive_rows) and attractive == "refuse":
+        k = int(attractive_rows[0])
+        raise StateError(f"{c_path}: {len(attractive_rows)} contact(s) with an attractive normal force (first: atoms "
+                         f"{int(contacts[k, 0])}-{int(contacts[k, 1])}, {signed[k]:.6g}); use attractive='keep' or 'drop'")
+    dropped = 0
+    if len(attractive_rows) and attractive == "drop":
+        keep = np.ones(len(fn), bool)
+        keep[attractive_rows] = False
+        dropped = len(attractive_rows)
+        contacts, fn = contacts[keep], fn[keep]
+        ft = None if ft is None else ft[keep]
+        cpoint = None if cpoint is None else cpoint[keep]
+    info = {
+        "atom_dump": a_path, "contact_dump": c_path, "timestep": afr.timestep,
+        "keywords": [k for k in KEYWORD_ORDER if k in layout], "history": int(history),
+        "wall_types": {str(t): f"{walls[k].name}:{AXIS_NAMES[walls[k].axis]}{'-' if walls[k].side < 0 else '+'}"
+                       for t, k in type_to_wall.items()},
+        "boundary_flags": " ".join(afr.flags), "attractive": int(len(attractive_rows)),
+        "attractive_policy": attractive, "dropped_attractive": dropped,
+        "periodic_pairs": int(np.count_nonzero(idb[:, 2] != 0)),
+        "mass_from": "mass column" if mass is not None else "(2 radius)^3",
+    }
+    full_meta = {"source": "liggghts", "liggghts": info}
+    full_meta.update(meta or {})
+    try:
+        return State.from_arrays(
+            pos, radius, contacts, fn, dim=dim, box_lo=lo, box_hi=hi, periodic=periodic, perc_axes=perc, ids=ids,
+            mass=mass, wall=wall, walls=walls, ft=ft, cpoint=cpoint, gravity=gravity,
+            boundary_width=boundary_width, meta=full_meta)
+    except StateError as exc:
+        msg = str(exc)
+        where = c_path if msg.split(":", 1)[0].split()[0] in ("contacts", "fn", "ft", "cpoint", "coincident") else a_path
+        raise StateError(f"{where}: {msg}") from None
+
+
+# ---------------------------------------------------------------- helpers
+def _pick(path, frames, timestep):
+    if timestep is None:
+        return frames[-1]
+    for fr in frames:
+        if fr.timestep == timestep:
+            return fr
+    raise StateError(f"{path}: no snapshot at timestep {timestep} (found {[fr.timestep for fr in frames][:5]})")
+
+
+def _col(frame, path, name):
+    if name not in frame.columns:
+        raise StateError(f"{path}: missing column {name} (columns found: {' '.join(frame.columns)})")
+    return frame.data[:, frame.columns.index(name)]
+
+
+def _ids(values, path, what):
+    if not np.all(np.isfinite(values)) or np.any(values != np.round(values)):
+        raise StateError(f"{path}: column {what} must hold integers")
+    return values.astype(np.int64)
+
+
+def _walls(path, wall_types, types):
+    """Walls from ``{atom type: spec}`` (several types may form one wall), as granperc.lammps does."""
+    walls, type_to_wall = [], {}
+    wall = np.full(len(types), -1, dtype=np.int64)
+    for t, spec in (wall_types or {}).items():
+        try:
+            t = int(t)
+        except (TypeError, ValueError):
+            raise StateError(f"wall_types: atom type {t!r} is not an integer") from None
+        w: Wall = parse_wall_spec(spec)
+        k = next((j for j, o in enumerate(walls) if o.name == w.name), None)
+        if k is None:
+            walls.append(w)
+            k = len(walls) - 1
+        elif (walls[k].axis, walls[k].side) != (w.axis, w.side):
+            raise StateError(f"wall_types: wall {w.name!r} given with two different axis/side")
+        type_to_wall[t] = k
+    present = set(np.unique(types).tolist())
+    for t, k in type_to_wall.items():
+        if t not in present:
+            raise StateError(f"{path}: wall_types names atom type {t}, but no atom has that type "
+                             f"(types present: {', '.join(str(v) for v in sorted(present))})")
+        wall[types == t] = k
+    return walls, wall, type_to_wall
