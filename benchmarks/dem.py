@@ -47,10 +47,13 @@ import os
 import sys
 
 JOB_ENV = "GRANPERC_DEM_JOB"
-_HERE = os.path.dirname(os.path.abspath(__file__))
-if _HERE not in sys.path:  # loaded by path (tests) or run by YADE: the sibling module must be importable
-    sys.path.insert(0, _HERE)
-from _common import REPO, load_average, machine_line  # noqa: E402
+if not os.environ.get(JOB_ENV):
+    # the driver. (The worker needs none of this, and inside YADE __file__ is the yade executable, so
+    # the sibling module could not be found from it.)
+    _HERE = os.path.dirname(os.path.abspath(__file__))
+    if _HERE not in sys.path:  # loaded by its path (tests): the sibling module must be importable
+        sys.path.insert(0, _HERE)
+    from _common import REPO, load_average, machine_line
 
 
 # ====================================================================== worker (inside YADE)
