@@ -108,9 +108,10 @@ def write_block(path, block, begin, end=None, new=None):
 #: The summary keys the benchmarks read, and who reads them (the scenes' side must write at least these).
 SUMMARY_KEYS = {
     "status": "'ok', 'failed' (stopped by the guard, not converged) or 'refused' (set-up error, exit 2): "
-              "speed_accuracy collect (failed jobs), stability_map (the outcome's message)",
+              "speed_accuracy collect (failed jobs; a run that writes no state needs a summary in its output "
+              "directory all the same, e.g. at the final state's summary path)",
     "message": "the failure's text (what follows 'granperc: FAILED: ' / 'granperc: error: ' on stderr): "
-               "speed_accuracy collect, stability_map",
+               "speed_accuracy collect",
     "progress": "the run's progress reports, to the END of the run (iso2d: the keContinue hold after the "
                 "final state too), each {'stage', 't', 'step', 'ke', 'max_overlap'} ('ke': KE per grain over "
                 "all grains; 'max_overlap' null where not reported): speed_accuracy collect (ke_all_hold: the "
