@@ -304,10 +304,11 @@ def _parse_columns(text):
 
 
 def cmd_convert(args):
-    from .lammps import read_lammps
+    from .formats import guess_format, read_state
     from .provenance import run_record
 
-    _check_files([args.atom_dump, args.contact_dump], what="LAMMPS dump")
+    fmt = args.format or guess_format(args.inputs)
+    _check_files(args.inputs, what="LAMMPS dump" if fmt == "lammps" else f"{fmt} input file")
     gravity = (0.0, 0.0, 0.0)
     if args.gravity:
         try:
@@ -321,10 +322,16 @@ def cmd_convert(args):
     d = os.path.dirname(os.path.abspath(args.out))
     if not os.path.isdir(d):
         raise CLIError(f"-o {args.out}: directory {d} does not exist")
-    st = read_lammps(args.atom_dump, args.contact_dump, wall_types=_parse_wall_types(args.wall_type),
-                     perc_axes=args.perc_axes, dim=args.dim, columns=_parse_columns(args.contact_columns),
-                     timestep=args.timestep, gravity=gravity, boundary_width=args.boundary_width,
-                     meta={"provenance": run_record([args.atom_dump, args.contact_dump])})
+    if fmt == "granperc":
+        raise CLIError(f"{args.inputs[0]}: is already a granperc state (nothing to convert)")
+    keywords = args.keywords.replace(",", " ").split() if args.keywords else None
+    st = read_state(args.inputs, fmt, wall_types=_parse_wall_types(args.wall_type) or None,
+                    perc_axes=args.perc_axes, dim=args.dim, columns=_parse_columns(args.contact_columns),
+                    timestep=args.timestep, gravity=gravity if args.gravity else None,
+                    boundary_width=args.boundary_width,
+                    keywords=keywords, history=args.history, attractive=args.attractive, periodic=args.periodic,
+                    time=args.time, wall_field=args.wall_field,
+                    meta={"provenance": run_record(list(args.inputs)), "input_format": fmt})
     path = st.save(args.out)
     print(f"{st.n_particles} particles ({st.n_grains} grains), {st.n_contacts} contacts, "
           f"{len(st.walls)} wall(s) -> {path}")
@@ -503,14 +510,32 @@ def _parser_force_perc(sub):
 
 
 def _parser_convert(sub):
-    q = sub.add_parser("convert", help="LAMMPS atom + contact dumps to a state file",
-                       description="Read a LAMMPS atom dump (id type x y z radius ...) and a local dump of "
-                       "contacts (patom1 patom2 force ...) into a granperc state (docs/lammps.md).")
-    q.add_argument("atom_dump", metavar="ATOMDUMP")
-    q.add_argument("contact_dump", metavar="CONTACTDUMP")
+    q = sub.add_parser("convert", help="LAMMPS, LIGGGHTS, MercuryDPM or YADE VTK output to a state file",
+                       description="Read one configuration written by another program into a granperc state: "
+                       "LAMMPS atom + contact dumps (docs/lammps.md), LIGGGHTS atom dump + compute pair/gran/local "
+                       "dump, MercuryDPM .data + .fstat, YADE VTKRecorder spheres .vtu + intrs .vtp "
+                       "(docs/formats.md).")
+    q.add_argument("inputs", nargs="+", metavar="FILE",
+                   help="ATOMDUMP CONTACTDUMP (lammps, liggghts: in this order), NAME.data NAME.fstat (mercury), "
+                   "SPHERES.vtu INTRS.vtp (yade-vtk)")
     _Options.out(q, metavar="STATE.npz", help="state file to write")
+    q.add_argument("--format", default=None, choices=("lammps", "liggghts", "mercury", "yade-vtk"),
+                   help="input format (default: from the file names: .data+.fstat mercury, .vtu+.vtp yade-vtk, "
+                   "'liggghts' in a name liggghts, else lammps)")
     q.add_argument("--wall-type", action="append", metavar="T=SPEC",
-                   help="atom type T is a wall: SPEC = AXIS SIDE (y-, x+, ...) or NAME:AXIS SIDE; repeatable")
+                   help="T is a wall: SPEC = AXIS SIDE (y-, x+, ...) or NAME:AXIS SIDE; repeatable. T = atom type "
+                   "(lammps, liggghts), species or -k for the fstat's wall j = -k (mercury: --wall-type=-1=z-), "
+                   "value of --wall-field (yade-vtk)")
+    q.add_argument("--keywords", default=None, metavar="KW,...",
+                   help="liggghts: keywords of compute pair/gran/local (default pos,id,force,force_normal,"
+                   "force_tangential,contactPoint)")
+    q.add_argument("--history", type=int, default=None, help="liggghts: number of history values, with 'history'")
+    q.add_argument("--attractive", default=None, choices=("keep", "drop", "refuse"),
+                   help="liggghts: contacts with an attractive normal force (default keep, |Fn|)")
+    q.add_argument("--periodic", default=None, metavar="AXES", help="mercury: periodic axes, e.g. x or xy")
+    q.add_argument("--time", type=float, default=None, help="mercury: snapshot time (default: the last)")
+    q.add_argument("--wall-field", default=None, metavar="NAME",
+                   help="yade-vtk: sphere array naming walls for --wall-type (default clumpId; or mask, id)")
     q.add_argument("--perc-axes", default=None, help="percolation axes, e.g. y or xy (default: axes walled on both sides)")
     q.add_argument("--dim", type=int, choices=(2, 3), default=None, help="2 or 3 (default: 2 if all z are equal)")
     q.add_argument("--timestep", type=int, default=None, help="snapshot to read (default: the last)")
