@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Benchmarks of the granperc analysis (issue 2, item 9): one command.
+"""Benchmarks of the granperc analysis: one command.
 
     /usr/bin/python3 benchmarks/analysis.py            # full run, writes docs/benchmarks.md
     /usr/bin/python3 benchmarks/analysis.py --quick    # small sizes, writes benchmarks/cache/quick/

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Minimum ensemble sizes for stable P(r), S(r) and r_c_eff (issue 4, item 5): one command.
+"""Minimum ensemble sizes for stable P(r), S(r) and r_c_eff: one command.
 
     /usr/bin/python3 benchmarks/ensemble_size.py            # full run (~5 min the first time)
     /usr/bin/python3 benchmarks/ensemble_size.py --quick    # small RGG ensembles, output in benchmarks/cache/

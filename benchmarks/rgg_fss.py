@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""RGG finite-size-scaling benchmark through the CLI, timed end to end (issue 2, acceptance).
+"""RGG finite-size-scaling benchmark through the CLI, timed end to end.
 
     /usr/bin/python3 benchmarks/rgg_fss.py [--count 200] [--sizes 20 40 80] [--jobs 2] [--no-clusters]
 

@@ -1,4 +1,4 @@
-"""RGG generation + r_span per graph: today's generator against the fast one (issue 11, part 1).
+"""RGG generation + r_span per graph: today's generator against the fast one.
 
     /usr/bin/python3 benchmarks/rgg_speed.py            # L = 80, 160 (12 graphs each) and 320 (4 graphs)
     /usr/bin/python3 benchmarks/rgg_speed.py --quick    # small sizes, output under benchmarks/cache/quick/

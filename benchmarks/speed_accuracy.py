@@ -1,5 +1,5 @@
 # -*- coding: utf-8 -*-
-"""Speed against accuracy of the DEM shortcuts (issue 4, item 1): a resumable sweep.
+"""Speed against accuracy of the DEM shortcuts: a resumable sweep.
 
 For the 2D isotropic compression (``scenarios/iso2d.py``) and the 2D plane
 shear (``scenarios/shear2d.py``) each shortcut is varied ON ITS OWN, all else

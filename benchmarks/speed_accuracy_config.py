@@ -1,5 +1,5 @@
 # -*- coding: utf-8 -*-
-"""What the speed/accuracy sweep IS (issue 4, item 1): its points, the reference, the fast protocol and
+"""What the speed/accuracy sweep IS: its points, the reference, the fast protocol and
 its table rows, the paths of its records, and the reader of the records.
 
 Shared by the sweep (:mod:`speed_accuracy`: run, collect, status, speedup, backfill) and its report
@@ -38,7 +38,7 @@ R_GRID = np.round(np.linspace(0.0, 1.0, 101), 10)
 #: LOAD-BEARING grain (the published all-grain 1e-11 is not reached in affordable time: the
 #: rattlers keep ~99% of the KE; the run holds on 500 more time units and snapshots the all-grain
 #: thresholds where they are reached: points ke1e-7, ke1e-9, ke1e-11).
-#: Plane shear: the published contact model and time step; I = 1e-3 (the quasistatic bound of issue 4;
+#: Plane shear: the published contact model and time step; I = 1e-3 (the quasistatic bound, docs/stability.md;
 #: the paper's I ~ 1e-4 costs 10x more strain time), normal-stress ramp 300 (strain 0.23 during the
 #: ramp; the published ramp 1880 at I ~ 1e-4 is strain 0.14), five states over the strain window
 #: (0.5, 1.0] after the ramp.
