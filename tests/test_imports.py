@@ -7,9 +7,8 @@
   acyclic: (1) everything, with the imports run when a module is imported
   (module-level and class-body statements, ``if``/``try`` blocks included);
   (2) the two packages, with every import, those inside functions too;
-  (3) everything, with every import but the one lazy import of benchmarks/
-  that closes a known cycle (:data:`KNOWN_LAZY_CYCLE_EDGES`). An implicit
-  import of a package's ``__init__`` by its submodules is not an edge.
+  (3) everything, with every import. An implicit import of a package's
+  ``__init__`` by its submodules is not an edge.
 * ``granperc.stress`` and ``granperc.packing`` run inside YADE's interpreter
   (the iso2d scene calls ContactStress at export), so they must import and
   compute with numpy alone: a subprocess makes ``import numba`` fail and
@@ -153,18 +152,9 @@ def test_no_import_cycle_in_the_packages_lazy_imports_included():
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
 
 
-#: Lazy imports (inside a function) that close a known cycle outside granperc: left out of the
-#: all-imports check of everything, so that any other cycle still fails it. benchmarks/speed_accuracy.py
-#: imports speed_accuracy_report inside its report command, and speed_accuracy_report imports
-#: speed_accuracy at module level.
-KNOWN_LAZY_CYCLE_EDGES = {("benchmarks.speed_accuracy", "benchmarks.speed_accuracy_report")}
-
-
 def test_no_import_cycle_anywhere_lazy_imports_included():
-    """Everything, every import, less :data:`KNOWN_LAZY_CYCLE_EDGES`."""
+    """Everything (granperc, yadescripts, benchmarks, scenarios), every import, those inside functions too."""
     graph = import_graph(module_level_only=False)
-    for a, b in KNOWN_LAZY_CYCLE_EDGES:
-        graph.get(a, set()).discard(b)
     cycle = find_cycle(graph)
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
 
