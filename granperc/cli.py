@@ -174,11 +174,33 @@ def _report_skipped(prog, ens):
         _warn(prog, f"skipped {name}: {why}")
 
 
+def _foreign_sources(args):
+    """States of another program's output (--format): the files grouped per configuration, read lazily.
+
+    Returns (sources, names): callables reading one configuration each
+    (granperc.formats.read_state), named by their first file.
+    """
+    from .formats import FORMATS, read_state
+
+    _check_files(args.states, what=f"{args.format} file")
+    k = len(FORMATS[args.format].files)
+    if len(args.states) % k:
+        raise CLIError(f"--format {args.format} takes {k} files per configuration "
+                       f"({' '.join(FORMATS[args.format].files)}); got {len(args.states)} files")
+    groups = [args.states[i:i + k] for i in range(0, len(args.states), k)]
+    opts = dict(wall_types=_parse_wall_types(args.wall_type) or None, perc_axes=args.perc_axes)
+    return [functools.partial(read_state, g, args.format, **opts) for g in groups], [g[0] for g in groups]
+
+
 def cmd_analyze(args):
-    _screen(args)
     t0 = time.perf_counter()
+    if args.format == "granperc":
+        _screen(args)
+        sources, names = args.states, None
+    else:
+        sources, names = _foreign_sources(args)
     with ResultDir(args.out, args.prog).check() as rd:
-        ens = _ensemble_analysis(args, weight=args.weight, **_input_settings(args)).compute(args.states)
+        ens = _ensemble_analysis(args, weight=args.weight, **_input_settings(args)).compute(sources, names=names)
         figures = ens.save(rd.tmp, L=args.L, inputs=args.states, r_step=args.r_step,
                            wall_time_s=round(time.perf_counter() - t0, 3))
     _report_skipped(args.prog, ens)
@@ -460,6 +482,14 @@ def _parser_analyze(sub):
                    help="system size recorded for 'granperc fss' (default: the states' meta L, "
                    "else the box size along the first percolation axis; states of different recorded "
                    "sizes are refused without it)")
+    from .formats import FORMATS
+
+    q.add_argument("--format", choices=tuple(FORMATS), default="granperc",
+                   help="input format (docs/formats.md): granperc states (default), or another program's "
+                   "output, its files per configuration in order (lammps: ATOMDUMP CONTACTDUMP ...)")
+    q.add_argument("--wall-type", action="append", metavar="T=SPEC",
+                   help="with --format: atom type (or wall) T is a wall, SPEC = AXIS SIDE or NAME:AXIS SIDE")
+    q.add_argument("--perc-axes", default=None, help="with --format: percolation axes, e.g. y or xy")
     q.set_defaults(func=cmd_analyze)
 
 
