@@ -127,12 +127,14 @@ def table(rec):
             f"{', '.join(f'{x:g}' for x in rec['load_average_end'])} at the end; granperc {rec['granperc_version']} "
             f"({rec['git_commit']}), VTK {rec['vtk_version']}, gsd {rec['gsd_version']}. Median of "
             f"{rec['repeats']} after a warm-up; wall time (process CPU time).", "",
-            "| step | time | file size |", "|---|---|---|",
+            "| step | time | analysis + write | file size |", "|---|---|---|---|",
             f"| analysis (`StateExport().compute`: graph, thresholds, clusters, rattlers, tables) | "
-            f"{rec['compute']['wall_s']:.3f} s ({rec['compute']['cpu_s']:.3f} s) | |"]
+            f"{rec['compute']['wall_s']:.3f} s ({rec['compute']['cpu_s']:.3f} s) | | |"]
     for fmt, r in rec["formats"].items():
         size = " + ".join(f"{b / 1e6:.2f} MB" for b in r["bytes"].values())
-        rows.append(f"| write {names.get(fmt, fmt)} | {r['wall_s']:.3f} s ({r['cpu_s']:.3f} s) | {size} |")
+        tot = r["wall_s"] + rec["compute"]["wall_s"]
+        rows.append(f"| write {names.get(fmt, fmt)} | {r['wall_s']:.3f} s ({r['cpu_s']:.3f} s) | {tot:.3f} s | "
+                    f"{size} |")
     rows += ["", "(`benchmarks/results/export.json`; rerun: `/usr/bin/python3 benchmarks/export.py`.)", "", END]
     return "\n".join(rows)
 
@@ -152,7 +154,9 @@ def render_vtk(vtp, png, size=(1200, 1200)):
     from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
     from vtkmodules.vtkRenderingCore import (vtkActor, vtkPolyDataMapper, vtkRenderer, vtkRenderWindow,
                                              vtkWindowToImageFilter)
-    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401 (registers the OpenGL back end)
+    import importlib
+
+    importlib.import_module("vtkmodules.vtkRenderingOpenGL2")  # registers the OpenGL back end
 
     rd = vtkXMLPolyDataReader()
     rd.SetFileName(vtp)
