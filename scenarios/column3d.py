@@ -51,7 +51,7 @@ from yade import O, PyRunner
 from yadescripts import inertial, naming, packing, progress, scene, stop
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
-from yadescripts.params import contact_params, read_params
+from yadescripts.params import read_params
 from yadescripts.silo import SiloFill, silo_checks
 
 SCENE = "column3d"
@@ -78,7 +78,7 @@ DEFAULTS = dict(
 )
 DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
-t, P = read_params(SCENE, DEFAULTS, checks=silo_checks(3, (
+t, P, cp = read_params(SCENE, DEFAULTS, checks=silo_checks(3, (
     ("keSettle", lambda v: v > 0, "must be > 0"),
     ("Vw", lambda v: v > 0, "wall speed must be > 0"),
     ("strainSteady", lambda v: v >= 0, "must be >= 0"),
@@ -89,7 +89,6 @@ packing.check_packable(SCENE, (t.length, t.width, t.height), packing.POURED_FRAC
                        dict(width=t.width, length=t.length, height=t.height))
 OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{t.seed}",
                     shown=("width", "length", "height", "seed"), writes=("-[0-9]*",))
-cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 
 # ------------------------------------------------------------------ geometry
@@ -100,7 +99,7 @@ STILL, MOVING = geom.left, geom.right          # y- stays, y+ moves along x
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines(
     [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
-    gravity=geom.gravity())
+    gravity=geom.gravity)
 STATES = stop.StrainSchedule(t.strainSteady, t.strainEvery, t.strainEnd)  # states in steady state
 S = dict(prof=[], surf0=None, t0=None, x0=None)
 INERTIAL = inertial.Monitor(SCENE)  # one "not quasistatic" warning per stage
@@ -156,8 +155,7 @@ def shear_stage():
         np.savetxt(base + "-profile.csv", np.column_stack([z, pr]), delimiter=",", header=HEADER, comments="")
         vm = tuple(O.bodies[MOVING.clump].state.vel)
         vs = tuple(O.bodies[STILL.clump].state.vel)
-        export_state(base + ".npz", SCENE, P, perc_axes=(geom.gaxis,), dim=3, gravity=geom.gravity(),
-                     periodic=geom.periodic(), box_hi=fill.box_hi(surf), boundary_width=1.0,
+        export_state(base + ".npz", SCENE, P, geom, box_hi=fill.box_hi(surf), boundary_width=1.0,
                      extra_meta=dict(max_overlap=fill.guard.largest_overlap, strain=strain, gammadot=t.Vw / t.width,
                                      wall_velocity=t.Vw, moving_wall=MOVING.name, stationary_wall=STILL.name,
                                      moving_wall_velocity=vm, stationary_wall_velocity=vs,
@@ -165,8 +163,7 @@ def shear_stage():
                                      settled_fill_height=S["surf0"] - geom.floor, dilation=surf - S["surf0"],
                                      floor=geom.floor, savage=sa, inertial=math.sqrt(sa),
                                      profile_height=z.tolist(), profile_stress=pr.tolist(),
-                                     ke_per_grain=ke, n_grains=len(fill.rain.grains),
-                                     e_n_pair=cp.restitution(0.5), contact=cp.as_dict()))
+                                     ke_per_grain=ke, n_grains=len(fill.rain.grains)))
         STATES.saved((base + ".npz", strain, surf - geom.floor, sa))
 
 

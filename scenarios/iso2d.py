@@ -55,8 +55,9 @@ from yade import O, PyRunner
 from yadescripts import guard, inertial, naming, packing, progress, scene, stop, walls
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
+from yadescripts.geometry import Box
 from yadescripts.model import FAST_DEFAULTS, engines
-from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
+from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, read_params
 from granperc.stress import JAM_RATIO, ContactStress
 
 SCENE = "iso2d"
@@ -83,7 +84,7 @@ DEFAULTS = dict(
 )
 DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
-t, P = read_params(SCENE, DEFAULTS, checks=(
+t, P, cp = read_params(SCENE, DEFAULTS, checks=(
     ("L", lambda v: v >= 4, "box side must be >= 4 d_p"),
     *DILUTE_CHECKS_2D,
     ("sigma", lambda v: v > 0, "wall stress must be > 0"),
@@ -102,7 +103,6 @@ SNAP_SUFFIXES = {(kind, thr): f"-{'ke' if kind == 'all' else 'keb'}{thr:g}"
                  for thr in stop.parse_thresholds(t.keSnapshots) for kind in ("all", "bearing")}
 OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"),
                     writes=("",) + (("-partial",) if t.maxSteps else ()) + tuple(SNAP_SUFFIXES.values()))
-cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 rng = np.random.default_rng(t.seed)
 
@@ -117,6 +117,7 @@ W = [walls.line_wall(cp, "x-", 0, -1, -wr, 1, -wr, L0 + wr),
      walls.line_wall(cp, "x+", 0, +1, L0 + wr, 1, -wr, L0 + wr),
      walls.line_wall(cp, "y-", 1, -1, -wr, 0, -wr, L0 + wr),
      walls.line_wall(cp, "y+", 1, +1, L0 + wr, 0, -wr, L0 + wr)]
+BOX = Box(W, perc_axes=(0, 1))
 ctl = StressControl(W, W, 2)
 grd = guard.Guard(grains, (-2, -2, -1), (L0 + 2, L0 + 2, 1), max_overlap=t.maxOverlap)
 
@@ -141,11 +142,9 @@ def save(path, stresses, info):
     below JAM_RATIO means the walls are held apart by a few grains wedged between two walls at a corner
     (bumpy particle walls cross there) rather than by the packing: warned, the state is still written."""
     side = [W[1].face() - W[0].face(), W[3].face() - W[2].face()]
-    st = export_state(path, SCENE, P, perc_axes=(0, 1), dim=2, save=False,
+    st = export_state(path, SCENE, P, BOX, save=False,
                       extra_meta=dict(info, wall_stress=stresses, box_side=side, n_grains=n,
-                                      inertial_max=dict(INERTIAL.largest),
-                                      e_n_pair=cp.restitution(0.5), e_n_wall=cp.restitution(1.0),
-                                      contact=cp.as_dict()))
+                                      inertial_max=dict(INERTIAL.largest)))
     cs = ContactStress().compute(st)
     ratio = cs.pressure / t.sigma
     st.meta.update(p_contact=ratio, s_contact=cs.tensor.tolist())
@@ -166,7 +165,7 @@ def stage():
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
-    if LIMIT.partial_state(OUT.state("-partial"), P, ke, perc_axes=(0, 1), dim=2):
+    if LIMIT.partial_state(OUT.state("-partial"), P, ke, BOX):
         return
     stresses = [ctl.stress(w) for w in W]
     p_wall = float(np.mean(stresses))

@@ -35,8 +35,9 @@ from yade import O, PyRunner
 from yadescripts import guard, inertial, naming, packing, progress, scene, stop, walls
 from yadescripts.controllers import point_force
 from yadescripts.export import checkpoint, export_state, normal_forces
+from yadescripts.geometry import Box
 from yadescripts.model import FAST_DEFAULTS, engines
-from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
+from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, read_params
 
 SCENE = "pointforce2d"
 DEFAULTS = dict(
@@ -58,7 +59,7 @@ DEFAULTS = dict(
 )
 DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
-t, P = read_params(SCENE, DEFAULTS, checks=(
+t, P, cp = read_params(SCENE, DEFAULTS, checks=(
     ("W2", lambda v: v >= 4, "bed width must be >= 4 d_p"),
     ("H", lambda v: v >= 2, "bed height must be >= 2 d_p"),
     *DILUTE_CHECKS_2D,
@@ -71,7 +72,6 @@ t, P = read_params(SCENE, DEFAULTS, checks=(
 packing.check_packable(SCENE, (t.W2, t.H), t.phiEst, 2, t.dMin, t.dMax, dict(W2=t.W2, H=t.H, phiEst=t.phiEst))
 OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.W2:g}-H{t.H:g}-seed{t.seed}", shown=("W2", "H", "seed"),
                     writes=("-before", "") + (("-partial",) if t.maxSteps else ()))
-cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 rng = np.random.default_rng(t.seed)
 
@@ -86,6 +86,7 @@ W = [walls.line_wall(cp, "x-", 0, -1, -wr, 1, -wr, H0 + 1.0),
      walls.line_wall(cp, "y-", 1, -1, -wr, 0, -wr, t.W2 + wr)]
 grd = guard.Guard(grains, (-1.0, -1.0, -1.0), (t.W2 + 1.0, H0 + 2.0, 1.0), max_overlap=t.maxOverlap)
 GRAV = (0.0, -1.0, 0.0)
+BED = Box(W, perc_axes=(1,), gravity=GRAV)
 
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines([PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")], gravity=GRAV)
@@ -117,8 +118,7 @@ def stage():
     if not grd.check(ke):
         return
     if LIMIT.reached():
-        LIMIT.partial_state(OUT.state("-partial"), P, ke, perc_axes=(1,), dim=2,
-                            gravity=GRAV, box_hi=(None, free_surface(), None))
+        LIMIT.partial_state(OUT.state("-partial"), P, ke, BED, box_hi=(None, free_surface(), None))
         return
     if tm >= S["next_report"]:
         S["next_report"] += t.reportDt
@@ -131,8 +131,7 @@ def stage():
     static = ke < t.keStop and tm - S["t0"] >= t.tSettleMin
     if static and S["stage"] == "settle":
         top = free_surface()
-        export_state(OUT.state("-before"), SCENE, P, perc_axes=(1,), dim=2,
-                     gravity=GRAV, box_hi=(None, top, None),
+        export_state(OUT.state("-before"), SCENE, P, BED, box_hi=(None, top, None),
                      extra_meta=dict(stage="before", ke_per_grain=ke, free_surface=top, n_grains=n))
         S["before"] = normal_forces()
         S["target"] = pick_target()
@@ -143,11 +142,10 @@ def stage():
         sys.stdout.flush()
     elif static and S["stage"] == "force":
         path = OUT.state()
-        st = export_state(path, SCENE, P, perc_axes=(1,), dim=2, gravity=GRAV, dfn=S["before"],
-                          box_hi=(None, S["top"], None),
+        st = export_state(path, SCENE, P, BED, dfn=S["before"], box_hi=(None, S["top"], None),
                           extra_meta=dict(stage="after", ke_per_grain=ke, free_surface=S["top"],
                                           point_force_id=S["target"], point_force=[0.0, -t.pointForce, 0.0],
-                                          n_grains=n, contact=cp.as_dict()))
+                                          n_grains=n))
         S.update(stage="done", path=path, dfn=st.dfn)
         O.pause()
     elif tm > t.tMax:

@@ -41,7 +41,7 @@ from yadescripts.channel import build_channel
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
-from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
+from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, read_params
 
 SCENE = "shear2d"
 DEFAULTS = dict(
@@ -67,7 +67,7 @@ DEFAULTS = dict(
 )
 DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
-t, P = read_params(SCENE, DEFAULTS, checks=(
+t, P, cp = read_params(SCENE, DEFAULTS, checks=(
     ("L", lambda v: v >= 4, "period must be >= 4 d_p"),
     ("aspect", lambda v: v > 0, "must be > 0"),
     *DILUTE_CHECKS_2D,
@@ -85,7 +85,6 @@ packing.check_packable(SCENE, (t.L, t.aspect * t.L), t.phiEst, 2, t.dMin, t.dMax
                        dict(L=t.L, aspect=t.aspect, phiEst=t.phiEst))
 OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"),
                     writes=("-strain*",) + (("-partial",) if t.maxSteps else ()))
-cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 rng = np.random.default_rng(t.seed)
 
@@ -116,8 +115,7 @@ def stage():
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
-    if LIMIT.partial_state(OUT.state("-partial"), P, ke,
-                           perc_axes=(1,), dim=2, periodic=(True, False, False)):
+    if LIMIT.partial_state(OUT.state("-partial"), P, ke, ch):
         return
     stresses = [ctl.stress(w) for w in W]
     sig = float(np.mean(stresses))
@@ -138,11 +136,11 @@ def stage():
     if k < len(targets) and S["strain"] >= targets[k] and tm >= t.tRamp:
         path = OUT.state(f"-strain{S['strain']:.3f}")
         wv = [float(O.bodies[w.clump].state.vel[0]) for w in W]
-        export_state(path, SCENE, P, perc_axes=(1,), dim=2, periodic=(True, False, False),
+        export_state(path, SCENE, P, ch,
                      extra_meta=dict(strain=S["strain"], gap=gap, wall_vel_x=wv, wall_stress=stresses,
                                      shear_stress=shear, mu_eff=mu_eff, gammadot=gdot, savage=sa,
                                      inertial=math.sqrt(sa), ke_per_grain=ke, n_grains=n,
-                                     steady=S["friction"].steady(S["strain"]), contact=cp.as_dict()))
+                                     steady=S["friction"].steady(S["strain"])))
         S["saved"].append(path)
         print(f"[{SCENE}] state {k + 1}/{len(targets)} at strain {S['strain']:.4f}: {path}  "
               f"(Sa = {sa:.3g}, I = {math.sqrt(sa):.3g}, mu_eff = {mu_eff:.3f})")

@@ -54,8 +54,9 @@ from yade import O, PyRunner
 from granperc.errors import GranpercError
 from yadescripts import guard, inertial, naming, packing, progress, scene, stop, walls
 from yadescripts.export import checkpoint, export_state
+from yadescripts.geometry import Geometry
 from yadescripts.model import FAST_DEFAULTS, engines
-from yadescripts.params import contact_params, read_params
+from yadescripts.params import read_params
 
 SCENE = "shear3d"
 DEFAULTS = dict(
@@ -81,7 +82,7 @@ DEFAULTS = dict(
 )
 DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
-t, P = read_params(SCENE, DEFAULTS, checks=(
+t, P, cp = read_params(SCENE, DEFAULTS, checks=(
     ("Lx", lambda v: v >= 3, "period Lx must be >= 3 d_p"),
     ("Ly", lambda v, p: v >= 2 * p["dMax"], "gap Ly must be at least two grain diameters"),
     ("Lz", lambda v: v >= 3, "period Lz must be >= 3 d_p"),
@@ -107,7 +108,6 @@ packing.check_packable(SCENE, (Lx, t.Ly, Lz), t.phi, 3, t.dMin, t.dMax, dict(Lx=
 # Lz is shown rounded to whole lattice rows: not exactly, so an Lz off its default is in the hash
 OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-{Lx:g}x{t.Ly:g}x{Lz:.3g}-seed{t.seed}", shown=("Lx", "Ly", "seed"),
                     writes=("-[0-9]*",))
-cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 rng = np.random.default_rng(t.seed)
 
@@ -136,6 +136,7 @@ bot = walls.lattice_wall(cp, "y-", 1, -1, yBot, 0, (0.0, Lx), 2, (0.0, Lz), peri
 top = walls.lattice_wall(cp, "y+", 1, +1, yTop, 0, (0.0, Lx), 2, (0.0, Lz), periodic1=True, periodic2=True,
                          material=mat)
 AREA = Lx * Lz
+CELL = Geometry(3, perc_axes=(1,), periodic=(True, False, True), walls=(bot, top))
 grd = guard.Guard(grains, (-math.inf, 0.0, -math.inf), (math.inf, cellY, math.inf), max_overlap=t.maxOverlap)
 
 O.dt = cp.dt(t.dtDiv)
@@ -235,13 +236,12 @@ def stage_work():
         vt = tuple(O.bodies[top.clump].state.vel)
         vb = tuple(O.bodies[bot.clump].state.vel)
         path = OUT.state(f"-{STATES.k:03d}")
-        export_state(path, SCENE, P, perc_axes=(1,), dim=3, periodic=(True, False, True),
+        export_state(path, SCENE, P, CELL,
                      extra_meta=dict(max_overlap=grd.largest_overlap, strain=strain, gammadot=gd, wall_velocity=t.Vw,
                                      top_wall_velocity=vt, bottom_wall_velocity=vb,
                                      sigma_yy=syy, sigma_xy=sxy, savage=sa, inertial=math.sqrt(sa),
                                      mu_eff=sxy / syy if syy > 0 else None, gap=h,
-                                     phi=vol / (AREA * h), ke_per_grain=ke, n_grains=n,
-                                     e_n_pair=cp.restitution(0.5), contact=cp.as_dict()))
+                                     phi=vol / (AREA * h), ke_per_grain=ke, n_grains=n))
         STATES.saved((path, strain, syy, sxy, sa))
 
 

@@ -39,7 +39,7 @@ from yade import O, PyRunner
 from yadescripts import naming, packing, scene
 from yadescripts.export import checkpoint
 from yadescripts.model import FAST_DEFAULTS, engines
-from yadescripts.params import contact_params, read_params
+from yadescripts.params import read_params
 from yadescripts.silo import SiloFill, silo_checks
 
 SCENE = "silo2d"
@@ -61,12 +61,11 @@ DEFAULTS = dict(
 )
 DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
-t, P = read_params(SCENE, DEFAULTS, checks=silo_checks(2, (("keStop", lambda v: v > 0, "must be > 0"),)))
+t, P, cp = read_params(SCENE, DEFAULTS, checks=silo_checks(2, (("keStop", lambda v: v > 0, "must be > 0"),)))
 packing.check_packable(SCENE, (t.width, t.height), packing.POURED_FRACTION[2], 2, t.dMin, t.dMax,
                        dict(width=t.width, height=t.height))
 OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.width:g}-H{t.height:g}-seed{t.seed}",
                     shown=("width", "height", "seed"), writes=("",))
-cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 
 # ------------------------------------------------------------------ geometry
@@ -76,7 +75,7 @@ geom = fill.geom
 O.dt = cp.dt(t.dtDiv)
 O.engines = engines(
     [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
-    gravity=geom.gravity())
+    gravity=geom.gravity)
 STATE = OUT.state()              # every file of the run is OUTDIR/TAG... (yadescripts.naming)
 PROFILE = OUT.path("-profile.csv")
 

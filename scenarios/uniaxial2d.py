@@ -41,7 +41,7 @@ from yadescripts.channel import build_channel
 from yadescripts.controllers import StressControl, ramp
 from yadescripts.export import checkpoint, export_state
 from yadescripts.model import FAST_DEFAULTS, engines
-from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, contact_params, read_params
+from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, read_params
 
 SCENE = "uniaxial2d"
 DEFAULTS = dict(
@@ -64,7 +64,7 @@ DEFAULTS = dict(
 )
 DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
-t, P = read_params(SCENE, DEFAULTS, checks=(
+t, P, cp = read_params(SCENE, DEFAULTS, checks=(
     ("L", lambda v: v >= 4, "period must be >= 4 d_p"),
     ("aspect", lambda v: v > 0, "must be > 0"),
     *DILUTE_CHECKS_2D,
@@ -79,7 +79,6 @@ packing.check_packable(SCENE, (t.L, t.aspect * t.L), t.phiEst, 2, t.dMin, t.dMax
                        dict(L=t.L, aspect=t.aspect, phiEst=t.phiEst))
 OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"),
                     writes=("",) + (("-partial",) if t.maxSteps else ()))
-cp = contact_params(SCENE, P)
 LIMIT = scene.StepLimit(SCENE, t.maxSteps)
 rng = np.random.default_rng(t.seed)
 
@@ -106,8 +105,7 @@ def stage():
     ke = stop.ke_per_grain(grains)
     if not grd.check(ke):
         return
-    if LIMIT.partial_state(OUT.state("-partial"), P, ke,
-                           perc_axes=(1,), dim=2, periodic=(True, False, False)):
+    if LIMIT.partial_state(OUT.state("-partial"), P, ke, ch):
         return
     stresses = [ctl.stress(w) for w in W]
     p_wall = float(np.mean(stresses))
@@ -120,10 +118,9 @@ def stage():
         progress.report(SCENE, stg, tm, O.iter, ke, stress=p_wall, overlap=grd.largest_overlap, inertial_i=i_num)
     if tm > t.tRamp and ke < t.keStop and all(abs(s - t.sigma) <= t.stressTol * t.sigma for s in stresses):
         gap = W[1].face() - W[0].face()
-        st = export_state(STATE, SCENE, P, perc_axes=(1,), dim=2, periodic=(True, False, False),
+        st = export_state(STATE, SCENE, P, ch,
                           extra_meta=dict(ke_per_grain=ke, wall_stress=stresses, gap=gap, n_grains=n,
-                                          inertial_max=dict(INERTIAL.largest),
-                                          contact=cp.as_dict()))
+                                          inertial_max=dict(INERTIAL.largest)))
         result.update(ke=ke, stresses=stresses, gap=gap, contacts=st.n_contacts)
         O.pause()
     elif tm > t.tMax:

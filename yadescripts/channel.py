@@ -15,11 +15,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import guard, packing, walls
+from .geometry import Geometry
 
 
 @dataclass
-class Channel:
-    """What :func:`build_channel` made.
+class Channel(Geometry):
+    """What :func:`build_channel` made: a 2D geometry periodic along x, percolation along y, no gravity.
 
     Attributes
     ----------
@@ -50,6 +51,14 @@ class Channel:
     grains: list
     walls: list
     guard: object
+
+    dim = 2
+    perc_axes = (1,)
+    periodic = (True, False, False)
+
+    def gap(self) -> float:
+        """Distance between the walls' inner faces."""
+        return self.walls[1].face() - self.walls[0].face()
 
 
 def build_channel(scene, cp, t, rng) -> Channel:

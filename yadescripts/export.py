@@ -14,8 +14,10 @@
 * the cell: dim, box bounds, periodic axes, gravity; perc_axes,
   boundary_width; ``dfn`` when given; metadata (scene, all params, time,
   step, seed, YADE and granperc versions, walls, ``cpu_s`` (CPU seconds of
-  the process when the state was written: the cost of the state), anything
-  in ``extra_meta``).
+  the process when the state was written: the cost of the state), the
+  contact model and its restitutions, anything in ``extra_meta``). The
+  geometry (dim, periodic and percolation axes, gravity) comes from the
+  scene's geometry object (:mod:`yadescripts.geometry`).
 
 Same step. Call it from a PyRunner placed after NewtonIntegrator (the
 canonical order). At that point the contact forces and geometry were computed
@@ -39,7 +41,7 @@ import numpy as np
 import granperc
 from granperc.state import State, Wall
 
-from .model import GRAIN_MASK
+from .model import GRAIN_MASK, ContactParams
 from .naming import may_write
 from .walls import all_walls
 
@@ -93,9 +95,8 @@ def dfn_against(before: dict, pairs: np.ndarray, fn: np.ndarray) -> np.ndarray:
     return out
 
 
-def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, dfn=None,
-                 box_lo=None, box_hi=None, boundary_width=1.0, dim=2, gravity=(0.0, 0.0, 0.0),
-                 periodic=(False, False, False), seed=None, save=True):
+def export_state(path, scene, params, geom, extra_meta=None, dfn=None, box_lo=None, box_hi=None,
+                 boundary_width=1.0, walls=None, seed=None, save=True):
     """Build a granperc :class:`~granperc.state.State` of the current scene and save it.
 
     Parameters
@@ -106,12 +107,15 @@ def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, df
         Scene name (metadata).
     params : dict
         All scene parameters (metadata).
-    perc_axes : tuple of int
-        Axes along which percolation is tested.
-    walls : list of ParticleWall or None
-        Walls, in index order (default: :func:`yadescripts.walls.all_walls`).
+    geom : yadescripts.geometry.Geometry
+        The scene's geometry: ``dim``, ``periodic`` (axes periodic for the
+        analysis; YADE's cell is periodic along all three, only these are
+        stored as periodic), ``perc_axes`` (axes along which percolation is
+        tested) and ``gravity``.
     extra_meta : dict or None
-        Added to the metadata.
+        Added to the metadata (after the contact model: ``contact``, the
+        :class:`~yadescripts.model.ContactParams` of ``params``, and its
+        restitutions ``e_n_pair`` (m_eff = 1/2) and ``e_n_wall`` (m_eff = 1)).
     dfn : dict or callable or None
         Point-force scene: a dict (min id, max id) -> F_n before the force
         (from :func:`normal_forces`); the state then holds
@@ -122,13 +126,8 @@ def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, df
         spheres, other axes enclose the particles (silo: give the free surface).
     boundary_width : float
         See :class:`granperc.state.State`.
-    dim : int
-        2 or 3.
-    gravity : sequence of 3 floats
-        Gravity vector of the scene.
-    periodic : sequence of 3 bool
-        Axes periodic for the analysis (YADE's cell is periodic along all
-        three; only these are stored as periodic).
+    walls : list of ParticleWall or None
+        Walls, in index order (default: :func:`yadescripts.walls.all_walls`).
     seed : int or None
         Seed of the pack (metadata; default ``params['seed']``).
     save : bool
@@ -147,7 +146,8 @@ def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, df
     member = {m: k for k, w in enumerate(walls) for m in w.members}
     clumps = {w.clump for w in walls}
     dt = O.dt
-    per = np.asarray(periodic, dtype=bool)
+    dim, perc_axes, gravity = geom.dim, geom.perc_axes, geom.gravity
+    per = np.asarray(geom.periodic, dtype=bool)
     size = np.asarray(O.cell.size) if O.periodic else None
     ids, pos, rad, wall, force = [], [], [], [], []
     for b in O.bodies:
@@ -197,6 +197,8 @@ def export_state(path, scene, params, perc_axes, walls=None, extra_meta=None, df
         walls=[w.as_dict() for w in walls],
         cpu_s=time.process_time(),  # CPU seconds of this process so far (the cost of the state)
     )
+    cp = ContactParams.from_table(params)
+    meta.update(contact=cp.as_dict(), e_n_pair=cp.restitution(0.5), e_n_wall=cp.restitution(1.0))
     if extra_meta:
         meta.update(extra_meta)
     dfn_arr = None

@@ -78,11 +78,13 @@ def warn(msg: str) -> None:
     sys.stderr.flush()
 
 
-def check_time_step(cp: ContactParams, dt: float, d_min: float = 0.8, refuse: bool = True) -> None:
+def check_time_step(cp: ContactParams, dt: float, d_min: float = 0.8, refuse: bool = True,
+                    dt_div: float = None) -> None:
     """Exit non-zero if ``dt`` is too large for the stiffness (lightest pair, m_eff = d_min^3/2).
 
     ``refuse=False`` (the scenes' ``dtCheck=0``, stability maps only) prints a
-    warning instead of exiting.
+    warning instead of exiting. ``dt_div``: ``t_coll(mean pair)/dt`` when the
+    caller knows it (the scenes' dtDiv), else computed from ``dt``.
     """
     m_eff = d_min ** 3 / 2.0
     try:
@@ -91,14 +93,15 @@ def check_time_step(cp: ContactParams, dt: float, d_min: float = 0.8, refuse: bo
         die(f"gammaN: {exc}")
     if not (dt > 0 and math.isfinite(dt)):
         die(f"dtDiv: time step must be > 0, got dt = {dt}")
+    if dt_div is None:
+        dt_div = cp.t_coll() / dt
     if dt > tc / MIN_DT_DIV:
         msg = (f"dtDiv: time step dt = {dt:.4g} is too large for the stiffness kn = {cp.kn:.4g}: "
                f"need dt <= t_coll(lightest pair)/{MIN_DT_DIV:g} = {tc / MIN_DT_DIV:.4g} "
-               f"(dt = t_coll/{cp.t_coll() / dt:.3g}; the published choice is t_coll/50)")
+               f"(dt = t_coll/{dt_div:.3g}; the published choice is t_coll/50)")
         if refuse:
             die(msg)
         warn(msg + "; NOT refused because dtCheck = 0 (stability maps only)")
-    dt_div = cp.t_coll() / dt
     if dt_div < ADVICE_DT_DIV:
         warn(f"dtDiv: time step dt = t_coll/{dt_div:.3g} is stable but coarse: below t_coll/{ADVICE_DT_DIV:g} "
              f"the contact forces and restitution lose accuracy (the published choice is t_coll/50; "

@@ -1,7 +1,8 @@
 """Scene parameters: ``yade.utils.readParamsFromTable`` plus validation.
 
 :func:`read_params` reads the table line named by ``YADE_BATCH`` (as
-``yade-batch`` sets it) with the scene's defaults, and exits NON-ZERO with a
+``yade-batch`` sets it) with the scene's defaults, returns the table, the
+parameters and the contact parameters, and exits NON-ZERO with a
 one-line message naming the parameter when
 
 * the table names a parameter the scene does not have (unknown name),
@@ -126,6 +127,9 @@ def read_params(scene: str, defaults: dict, checks=()):
         Attribute access to the values.
     params : dict
         name -> value, for state metadata.
+    cp : yadescripts.model.ContactParams
+        The contact parameters of ``params`` (built once, here; the time
+        step is ``cp.dt(table.dtDiv)``).
     """
     from yade import utils
     import yade.params
@@ -159,16 +163,10 @@ def read_params(scene: str, defaults: dict, checks=()):
             die(f"{scene}: parameter {name} = {v!r} is invalid: {text}")
     if params["dMax"] < params["dMin"]:
         die(f"{scene}: parameter dMax = {params['dMax']!r} is invalid: must be >= dMin = {params['dMin']!r}")
-    cp = contact_params(scene, params)
-    check_time_step(cp, cp.dt(params["dtDiv"]), params["dMin"], refuse=bool(params["dtCheck"]))
-    return t, params
-
-
-def contact_params(scene: str, params: dict) -> ContactParams:
-    """The :class:`ContactParams` of validated ``params`` (exits on an overdamped en/gammaN)."""
     try:
         cp = ContactParams.from_table(params)
-        cp.t_coll()
+        dt = cp.dt(params["dtDiv"])   # t_coll(mean pair)/dtDiv; raises for an overdamped en/gammaN
     except ValueError as exc:
         die(f"{scene}: parameter gammaN/en: {exc}")
-    return cp
+    check_time_step(cp, dt, params["dMin"], refuse=bool(params["dtCheck"]), dt_div=params["dtDiv"])
+    return t, params, cp

@@ -53,18 +53,19 @@ class StepLimit:
             self.stopped_at = O.iter
             O.pause()
 
-    def partial_state(self, path, params, ke, **export_kw) -> bool:
+    def partial_state(self, path, params, ke, geom, **export_kw) -> bool:
         """At the limit: write the partial state to ``path``, pause and return True (else False).
 
-        The state is :func:`yadescripts.export.export_state` of ``params``
-        with ``export_kw`` and metadata ``partial=True`` and the KE/grain ``ke``.
+        The state is :func:`yadescripts.export.export_state` of ``params`` in
+        the geometry ``geom`` with ``export_kw`` and metadata ``partial=True``
+        and the KE/grain ``ke``.
         """
         from yade import O
         from .export import export_state
         if not self.reached():
             return False
         self.partial = path
-        export_state(path, self.scene, params, extra_meta=dict(partial=True, ke_per_grain=ke), **export_kw)
+        export_state(path, self.scene, params, geom, extra_meta=dict(partial=True, ke_per_grain=ke), **export_kw)
         O.pause()
         return True
 

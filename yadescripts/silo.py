@@ -101,21 +101,33 @@ class SiloGeometry:
             return [self.inner_lo], [self.inner_hi]
         return [0.0, self.inner_lo], [self.length, self.inner_hi]
 
+    @property
     def periodic(self):
         """(3,) bool: periodic axes (of the saved state)."""
         p = [False, False, False]
         if self.paxis is not None:
             p[self.paxis] = True
-        return p
+        return tuple(p)
+
+    @property
+    def perc_axes(self):
+        """Percolation axes of the saved state: the gravity axis."""
+        return (self.gaxis,)
+
+    @property
+    def walls(self):
+        """The side walls and the floor."""
+        return [self.left, self.right, self.bottom]
 
     def period(self):
         """(3,) cell size along every axis (zeros in 2D)."""
         return [0.0, 0.0, 0.0] if self.cell is None else list(self.cell)
 
-    def gravity(self, g=1.0):
-        """Gravity vector, magnitude ``g`` along -gaxis."""
+    @property
+    def gravity(self):
+        """Gravity vector, magnitude g = 1 along -gaxis."""
         v = [0.0, 0.0, 0.0]
-        v[self.gaxis] = -float(g)
+        v[self.gaxis] = -1.0
         return tuple(v)
 
     def wall_spheres(self) -> int:
@@ -186,7 +198,7 @@ def make_rain(geom, cp, t, seed):
     def make(pos, r):
         return add_grain(cp, pos, 2.0 * r, dim)
 
-    return Rain(dim, geom.gaxis, lo, hi, geom.periodic(), geom.period(), geom.floor, float(t.height),
+    return Rain(dim, geom.gaxis, lo, hi, list(geom.periodic), geom.period(), geom.floor, float(t.height),
                 make, gap=float(t.pourGap), height=float(t.pourHeight) * float(t.height),
                 fraction=float(t.pourFraction), dmin=float(t.dMin), dmax=float(t.dMax), seed=int(seed),
                 floor_ids=geom.bottom.members, ceiling=geom.wall_top)
@@ -395,18 +407,16 @@ class SiloFill:
         (grains left in the pouring region); :meth:`print_done` prints it.
         """
         from .export import export_state
-        g, cp = self.geom, self.cp
+        g = self.geom
         surf = m["surface"]
         z, prof = self.profile(g.left, surf)
         np.savetxt(profile_path, np.column_stack([z, prof]), delimiter=",", header="height,sx,sy,sz", comments="")
-        st = export_state(state_path, self.scene, params, perc_axes=(g.gaxis,), dim=g.dim, gravity=g.gravity(),
-                          periodic=g.periodic(), box_hi=self.box_hi(surf), boundary_width=1.0,
+        st = export_state(state_path, self.scene, params, g, box_hi=self.box_hi(surf), boundary_width=1.0,
                           extra_meta=dict(max_overlap=self.guard.largest_overlap, ke_per_grain=ke,
                                           fill_height=surf - g.floor, free_surface=surf, floor=g.floor,
                                           target_height=self.t.height, n_grains=len(self.rain.grains),
                                           in_pouring_region=m["in_region"], pour_region_lo=m["pour_lo"],
-                                          n_flight=m["n_flight"], e_n_pair=cp.restitution(0.5),
-                                          e_n_wall=cp.restitution(1.0), contact=cp.as_dict()))
+                                          n_flight=m["n_flight"]))
         self.result = dict(ke=ke, fill=surf - g.floor, contacts=st.n_contacts, region=m["in_region"])
         return self.result
 
