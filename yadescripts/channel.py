@@ -60,6 +60,19 @@ class Channel(Geometry):
         """Distance between the walls' inner faces."""
         return self.walls[1].face() - self.walls[0].face()
 
+    def size_meta(self) -> dict:
+        """State metadata of the channel's size: ``gap``."""
+        return dict(gap=self.gap())
+
+    def area(self, size) -> float:
+        """Area of a :meth:`size_meta` (period times gap)."""
+        return self.Lx * size["gap"]
+
+    @staticmethod
+    def size_text(size) -> str:
+        """A :meth:`size_meta` for the summary line."""
+        return f"gap = {size['gap']:.3f}"
+
 
 def build_channel(scene, cp, t, rng) -> Channel:
     """Build the periodic cell, the dilute grains and the two walls from the scene's table ``t``.

@@ -65,3 +65,18 @@ class Box(Geometry):
         """The compression's gap of a box with walls x-, x+, y-, y+: sqrt(box area)."""
         W = self.walls
         return math.sqrt((W[1].face() - W[0].face()) * (W[3].face() - W[2].face()))
+
+    def size_meta(self) -> dict:
+        """State metadata of the box's size: ``box_side``, the distances between facing walls (x, y)."""
+        W = self.walls
+        return dict(box_side=[W[1].face() - W[0].face(), W[3].face() - W[2].face()])
+
+    @staticmethod
+    def area(size) -> float:
+        """Area of a :meth:`size_meta`."""
+        return size["box_side"][0] * size["box_side"][1]
+
+    @staticmethod
+    def size_text(size) -> str:
+        """A :meth:`size_meta` for the summary line."""
+        return f"box = {size['box_side'][0]:.3f} x {size['box_side'][1]:.3f}"

@@ -15,6 +15,8 @@ message after a failure (:func:`yadescripts.guard.exit_status`) and exits 0
 with a one-line note
 after a step-limit stop; otherwise it returns the wall time.
 :func:`report_cost` prints the cost line (body-steps per second).
+:class:`Stage` is the base of the stage classes (compression, plane shear,
+silo fill): the time step, the engines with the ONE PyRunner, the run.
 """
 
 from __future__ import annotations
@@ -94,6 +96,81 @@ def run(limit: StepLimit) -> float:
               f"{limit.partial} (a check run, not a result)")
         sys.exit(0)
     return wall
+
+
+#: name under which the running stage is reachable from the PyRunner's namespace (``__main__``)
+RUNNER_NAME = "_granperc_stage"
+
+
+class Stage:
+    """The base of the stage classes (compression, plane shear, silo fill): ONE PyRunner calls it.
+
+    A scene builds its geometry, then one stage object, then calls
+    :meth:`start` (time step ``cp.dt(t.dtDiv)``, the canonical engine list
+    with gravity from the geometry and the ONE PyRunner, every
+    ``t.checkEvery`` steps or every ``t.checkDt`` time units) and
+    :meth:`run` (runs to the end with the exits of :func:`run`, writes the
+    checkpoint, calls :meth:`done` with the wall time and exits 0).
+    Subclasses define :meth:`step` (one PyRunner call) and :meth:`done`;
+    phases and counters are attributes of the object.
+
+    Parameters
+    ----------
+    scene : str
+        Scene name.
+    t : yade.params.table
+        The scene's parameters (attribute access).
+    params : dict
+        The same, for metadata (:func:`yadescripts.params.read_params`).
+    cp : yadescripts.model.ContactParams
+        Contact parameters.
+    out : yadescripts.naming.Output
+        The run's files.
+    geom : yadescripts.geometry.Geometry
+        The scene's geometry (dim, periodic and percolation axes, gravity, walls).
+    """
+
+    #: :meth:`StepLimit.check_run` after every call (scenes with no partial state)
+    check_run = False
+
+    def __init__(self, scene, t, params, cp, out, geom):
+        self.scene, self.t, self.params, self.cp, self.out, self.geom = scene, t, params, cp, out, geom
+        self.limit = StepLimit(scene, t.maxSteps)
+        self.period = self.dt = None
+
+    def start(self):
+        """Set the time step and the engines (the ONE PyRunner calling this object)."""
+        import __main__
+        from yade import O, PyRunner
+        from .model import engines
+        O.dt = self.dt = self.cp.dt(self.t.dtDiv)
+        if hasattr(self.t, "checkEvery"):
+            self.period = int(self.t.checkEvery)
+        else:
+            self.period = max(1, int(round(self.t.checkDt / O.dt)))
+        setattr(__main__, RUNNER_NAME, self)
+        O.engines = engines([PyRunner(command=f"{RUNNER_NAME}()", iterPeriod=self.period)],
+                            gravity=self.geom.gravity)
+
+    def __call__(self):
+        self.step()
+        if self.check_run:
+            self.limit.check_run()
+
+    def step(self):  # pragma: no cover - defined by every stage
+        raise NotImplementedError
+
+    def done(self, wall):
+        """After the run: the scene's summary lines (``wall``: wall time of the run [s])."""
+
+    def run(self):
+        """Run to the end (:func:`run`), write the checkpoint, print :meth:`done` and exit 0."""
+        from .export import checkpoint
+        wall = run(self.limit)
+        checkpoint(self.out.path(".checkpoint.yade.gz"))
+        self.done(wall)
+        sys.stdout.flush()
+        sys.exit(0)
 
 
 def report_cost(scene: str, wall: float) -> None:
