@@ -215,7 +215,9 @@ class StateExport(Compute):
         if weight not in ("fn", "dfn"):
             raise GranpercError(f"weight: must be 'fn' or 'dfn', got {weight!r}")
         self.weight = weight
-        self.min_contacts = min_contacts
+        from .packing import PackingStats
+
+        self.min_contacts = PackingStats(min_contacts).min_contacts  # GranpercError if not an integer >= 1
 
     def compute(self, state) -> "StateExport":
         """Build the tables of ``state`` (a State or a path); return self.
@@ -597,10 +599,12 @@ def _write_rows(fh, *groups):
     for k, group in enumerate(groups):
         for a in group:
             a = np.asarray(a)
+            if len(a) == 0:
+                return  # no rows
             a = a.reshape(len(a), -1)
             blocks.append(a.astype(np.float64) if k % 2 else a.astype(np.int64))
             fmts += (["%.17g"] if k % 2 else ["%d"]) * a.shape[1]
-    if not blocks or len(blocks[0]) == 0:
+    if not blocks:
         return
     n = len(blocks[0])
     cols = [b[:, q] for b in blocks for q in range(b.shape[1])]
@@ -841,9 +845,6 @@ def cmd_export(args):
     if "gsd" in formats:
         _gsd()
     rd = ResultDir(args.out, prog).check()
-    missing = [p for p in args.states if not os.path.exists(p)]
-    if missing and getattr(args, "strict", False):
-        raise GranpercError(f"{missing[0]}: no such state file")
     usable = _load_inputs(args.states, getattr(args, "strict", False), getattr(args, "allow_partial", False), warn)
     if not usable:
         raise GranpercError(f"none of the {len(args.states)} input(s) is a usable state")

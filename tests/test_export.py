@@ -638,3 +638,14 @@ def test_import_has_no_side_effects():
     code = "import sys, granperc.export; print('vtkmodules' in sys.modules, 'gsd' in sys.modules)"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
     assert res.stdout.split() == ["False", "False"]
+
+
+def test_state_without_contacts(tmp_path):
+    st = State.from_arrays(np.array([[0, 0], [3, 0.0]]), [0.5, 0.5], np.zeros((0, 2)), np.zeros(0), dim=2,
+                           box_lo=[-1, -1, -0.5], box_hi=[4, 1, 0.5], perc_axes=(1,))
+    ex = StateExport().compute(st)
+    assert ex.r == 0.0 and "no contacts" in ex.note and ex.n_clusters == 0 and len(ex.contacts) == 0
+    for fmt in export.FORMATS:
+        ex.write(fmt, str(tmp_path), "z")
+    v = read_vtp(tmp_path / "z.vtp")
+    assert len(v["points"]) == 2 and v["n_lines"] == 0
