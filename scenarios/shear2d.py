@@ -30,18 +30,16 @@ Seed ensemble::
 
 Units d_p = m_p = g = 1. Exit 0 on success; 2 bad parameters/geometry; 3 run failure.
 """
-import math
 import sys
 
 import numpy as np
-from yade import O, PyRunner
 
-from yadescripts import guard, inertial, naming, packing, progress, scene, stop
+from yadescripts import packing
 from yadescripts.channel import build_channel
-from yadescripts.controllers import StressControl, ramp
-from yadescripts.export import checkpoint, export_state
-from yadescripts.model import FAST_DEFAULTS, engines
+from yadescripts.model import FAST_DEFAULTS
+from yadescripts.naming import Output
 from yadescripts.params import DILUTE_CHECKS_2D, RUN_CHECKS_2D, read_params
+from yadescripts.shear import PlaneShear
 
 SCENE = "shear2d"
 DEFAULTS = dict(
@@ -83,77 +81,17 @@ t, P, cp = read_params(SCENE, DEFAULTS, checks=(
 ))
 packing.check_packable(SCENE, (t.L, t.aspect * t.L), t.phiEst, 2, t.dMin, t.dMax,
                        dict(L=t.L, aspect=t.aspect, phiEst=t.phiEst))
-OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"),
-                    writes=("-strain*",) + (("-partial",) if t.maxSteps else ()))
-LIMIT = scene.StepLimit(SCENE, t.maxSteps)
+OUT = Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"),
+             writes=PlaneShear.writes(t, "stress"))
 rng = np.random.default_rng(t.seed)
 
-# ------------------------------------------------------------------ geometry
-ch = build_channel(SCENE, cp, t, rng)  # periodic cell, dilute grains, walls y-/y+, guard
-Lx, n, H0, diam, grains, W, grd = ch.Lx, ch.n, ch.H0, ch.diam, ch.grains, ch.walls, ch.guard
-ctl = StressControl(W, W, 2, periods=(Lx, None, None), vel={"y-": (-t.Vw, 0, 0), "y+": (t.Vw, 0, 0)})
+# ------------------------------------------------------------------ geometry: the periodic channel
+CH = build_channel(SCENE, cp, t, rng)  # periodic cell, dilute grains, walls y-/y+, guard
 
-O.dt = cp.dt(t.dtDiv)
-O.engines = engines([PyRunner(command="stage()", iterPeriod=int(t.checkEvery), label="stageRunner")])
-nS = int(t.nStates)
-targets = [t.strainEnd] if nS == 1 else list(t.strainSteady + (t.strainEnd - t.strainSteady) * (np.arange(1, nS + 1) / nS))
-S = dict(strain=0.0, last=0.0, next_report=0.0, saved=[], friction=stop.SteadyState(window=5, rtol=0.1))
-INERTIAL = inertial.Monitor(SCENE)  # one "not quasistatic" warning per stage (I = Sa^(1/2))
-LOAD = inertial.StrainRate(t.reportDt)  # median wall stress over reportDt: is the pack loaded?
-print(f"[{SCENE}] N = {n} grains, L = {Lx:g}, H0 = {H0:.2f}, Vw = {t.Vw:g}, dt = {O.dt:.4g} "
-      f"(t_coll/{t.dtDiv:g}), states at strains {[round(x, 4) for x in targets]}")
+# ------------------------------------------------------------------ stage: plane shear at constant normal stress
+STAGE = PlaneShear(SCENE, t, P, cp, OUT, CH, mode="stress")
+STAGE.start()
+print(f"[{SCENE}] N = {CH.n} grains, L = {CH.Lx:g}, H0 = {CH.H0:.2f}, Vw = {t.Vw:g}, dt = {STAGE.dt:.4g} "
+      f"(t_coll/{t.dtDiv:g}), states at strains {[round(x, 4) for x in STAGE.targets]}")
 sys.stdout.flush()
-
-
-def stage():
-    """The ONE stage runner: ramp/hold sigma_yy, accumulate strain, guard, report, sample states."""
-    tm = O.time
-    ctl.apply(ramp(tm, t.tRamp, t.sigma), v_max=t.vMax)
-    gap = W[1].face() - W[0].face()
-    S["strain"] += 2.0 * t.Vw * (tm - S["last"]) / gap
-    S["last"] = tm
-    ke = stop.ke_per_grain(grains)
-    if not grd.check(ke):
-        return
-    if LIMIT.partial_state(OUT.state("-partial"), P, ke, ch):
-        return
-    stresses = [ctl.stress(w) for w in W]
-    sig = float(np.mean(stresses))
-    shear = float(np.mean([abs(w.contact_force()[0]) for w in W])) / Lx
-    gdot = 2.0 * t.Vw / gap
-    sa = progress.savage(gdot, t.sigma, 2)
-    mu_eff = shear / sig if sig > 0 else float("nan")
-    stg = "ramp" if tm < t.tRamp else "shear"
-    LOAD.add(tm, gap, sig)
-    INERTIAL.update(stg, math.sqrt(sa), tm, loaded=LOAD.pressure >= inertial.LOAD_FRACTION * t.sigma,
-                    what="walls too fast for the normal stress: lower Vw")
-    if tm >= S["next_report"]:
-        S["next_report"] += t.reportDt
-        S["friction"].add(mu_eff)
-        progress.report(SCENE, stg, tm, O.iter, ke, stress=sig,
-                        overlap=grd.largest_overlap, strain=S["strain"], sa=sa)
-    k = len(S["saved"])
-    if k < len(targets) and S["strain"] >= targets[k] and tm >= t.tRamp:
-        path = OUT.state(f"-strain{S['strain']:.3f}")
-        wv = [float(O.bodies[w.clump].state.vel[0]) for w in W]
-        export_state(path, SCENE, P, ch,
-                     extra_meta=dict(strain=S["strain"], gap=gap, wall_vel_x=wv, wall_stress=stresses,
-                                     shear_stress=shear, mu_eff=mu_eff, gammadot=gdot, savage=sa,
-                                     inertial=math.sqrt(sa), ke_per_grain=ke, n_grains=n,
-                                     steady=S["friction"].steady(S["strain"])))
-        S["saved"].append(path)
-        print(f"[{SCENE}] state {k + 1}/{len(targets)} at strain {S['strain']:.4f}: {path}  "
-              f"(Sa = {sa:.3g}, I = {math.sqrt(sa):.3g}, mu_eff = {mu_eff:.3f})")
-        sys.stdout.flush()
-        if len(S["saved"]) == len(targets):
-            O.pause()
-    elif tm > t.tMax:
-        guard.fail(f"not finished: strain {S['strain']:.4g} < strainEnd = {t.strainEnd:g} at t = {tm:.4g} > tMax = {t.tMax:g}")
-
-
-scene.run(LIMIT)
-checkpoint(OUT.path(".checkpoint.yade.gz"))
-print(f"[{SCENE}] done: t = {O.time:.4g}, steps = {O.iter}, strain = {S['strain']:.4f}, "
-      f"{len(S['saved'])} states in {t.outdir}")
-sys.stdout.flush()
-sys.exit(0)
+STAGE.run()

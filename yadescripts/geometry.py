@@ -31,10 +31,11 @@ class Geometry:
     periodic = (False, False, False)
     gravity = NO_GRAVITY
 
-    def __init__(self, dim, perc_axes, periodic=(False, False, False), gravity=NO_GRAVITY, walls=()):
+    def __init__(self, dim, perc_axes, periodic=(False, False, False), gravity=NO_GRAVITY, walls=(), **extra):
         self.dim, self.perc_axes = int(dim), tuple(perc_axes)
         self.periodic, self.gravity = tuple(periodic), tuple(gravity)
         self.walls = list(walls)
+        self.__dict__.update(extra)   # what the scene's stage needs besides (grains, guard, n, ...)
 
     def export_kw(self) -> dict:
         """The keyword arguments of :class:`granperc.state.State` these attributes stand for."""
