@@ -32,13 +32,9 @@ Units: d_p = m_p = g = 1; stress in m_p g/d_p^2 per unit depth d_p.
 Exit status 0 on success; 2 for bad parameters or impossible geometry; 3 when
 the run fails (instability, lost grains, not filled or settled by tMax).
 """
-import sys
-
-from yade import O, PyRunner
-
-from yadescripts import naming, packing, scene
-from yadescripts.export import checkpoint
-from yadescripts.model import FAST_DEFAULTS, engines
+from yadescripts import packing
+from yadescripts.model import FAST_DEFAULTS
+from yadescripts.naming import Output
 from yadescripts.params import read_params
 from yadescripts.silo import SiloFill, silo_checks
 
@@ -64,36 +60,11 @@ DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t
 t, P, cp = read_params(SCENE, DEFAULTS, checks=silo_checks(2, (("keStop", lambda v: v > 0, "must be > 0"),)))
 packing.check_packable(SCENE, (t.width, t.height), packing.POURED_FRACTION[2], 2, t.dMin, t.dMax,
                        dict(width=t.width, height=t.height))
-OUT = naming.Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.width:g}-H{t.height:g}-seed{t.seed}",
-                    shown=("width", "height", "seed"), writes=("",))
-LIMIT = scene.StepLimit(SCENE, t.maxSteps)
+OUT = Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.width:g}-H{t.height:g}-seed{t.seed}",
+             shown=("width", "height", "seed"), writes=("",))
 
-# ------------------------------------------------------------------ geometry
-fill = SiloFill(SCENE, cp, t, 2, t.keStop)  # silo walls, raining inserter, guard
-geom = fill.geom
-
-O.dt = cp.dt(t.dtDiv)
-O.engines = engines(
-    [PyRunner(command="stage()", iterPeriod=max(1, int(round(t.checkDt / O.dt))), label="stageRunner")],
-    gravity=geom.gravity)
-STATE = OUT.state()              # every file of the run is OUTDIR/TAG... (yadescripts.naming)
-PROFILE = OUT.path("-profile.csv")
-
-print(f"[{SCENE}] 2W = {t.width:g}, H = {t.height:g}, dt = {O.dt:.4g} (t_coll/{t.dtDiv:g}), "
-      f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}, "
-      f"wall spheres = {geom.wall_spheres()}")
-sys.stdout.flush()
-
-
-def stage():
-    """The ONE stage runner: pour (raining insertion) -> settle (KE/grain) -> export."""
-    if fill.pour_and_settle(O.time, STATE, PROFILE, P):
-        O.pause()
-    LIMIT.check_run()
-
-
-WALL = scene.run(LIMIT)
-checkpoint(OUT.path(".checkpoint.yade.gz"))
-fill.print_done(STATE)
-scene.report_cost(SCENE, WALL)
-sys.exit(0)
+# ------------------------------------------------------------------ geometry and stage: the silo, pour -> settle
+STAGE = SiloFill(SCENE, t, P, cp, OUT, 2, t.keStop)  # silo walls, raining inserter, guard
+STAGE.start()
+STAGE.describe()
+STAGE.run()

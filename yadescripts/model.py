@@ -203,7 +203,7 @@ def wall_material(cp: ContactParams) -> int:
     from yade import O, ViscElMat
     return O.materials.append(ViscElMat(
         kn=2.0 * cp.kn, ks=2.0 * cp.kt, cn=0.0, cs=0.0, density=DENSITY,
-        frictionAngle=math.atan(cp.mu), label="wallMat"))
+        frictionAngle=math.atan(cp.mu)))
 
 
 def add_grain(cp: ContactParams, center, diameter: float, dim: int = 2) -> int:
@@ -219,18 +219,17 @@ def add_grain(cp: ContactParams, center, diameter: float, dim: int = 2) -> int:
 
 
 def engines(runners=(), gravity=None, verlet=None):
-    """The canonical engine list, in order, with labels.
+    """The canonical engine list, in order.
 
-    ``ForceResetter``, ``InsertionSortCollider`` (label ``collider``, wall
-    self-interaction masked), ``InteractionLoop`` (``iloop``: ScGeom,
-    ViscElPhys, ViscElPhys law), ``NewtonIntegrator`` (``newton``,
-    damping = 0, gravity only if given), then ``runners`` (labelled
-    PyRunners with iterPeriod, built by the scene).
+    ``ForceResetter``, ``InsertionSortCollider`` (wall self-interaction
+    masked), ``InteractionLoop`` (ScGeom, ViscElPhys, ViscElPhys law),
+    ``NewtonIntegrator`` (damping = 0, gravity only if given), then
+    ``runners`` (the scene's stage PyRunner, :meth:`yadescripts.scene.Stage.start`).
     """
     from yade import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, InteractionLoop,
                       Ig2_Sphere_Sphere_ScGeom, Ip2_ViscElMat_ViscElMat_ViscElPhys,
                       Law2_ScGeom_ViscElPhys_Basic, NewtonIntegrator)
-    coll = InsertionSortCollider([Bo1_Sphere_Aabb()], label="collider")
+    coll = InsertionSortCollider([Bo1_Sphere_Aabb()])
     coll.avoidSelfInteractionMask = AVOID_MASK
     if verlet is not None:
         coll.verletDist = verlet
@@ -239,6 +238,6 @@ def engines(runners=(), gravity=None, verlet=None):
         ForceResetter(),
         coll,
         InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_ViscElMat_ViscElMat_ViscElPhys()],
-                        [Law2_ScGeom_ViscElPhys_Basic()], label="iloop"),
-        NewtonIntegrator(damping=0.0, gravity=g, label="newton"),
+                        [Law2_ScGeom_ViscElPhys_Basic()]),
+        NewtonIntegrator(damping=0.0, gravity=g),
     ] + list(runners)

@@ -107,7 +107,8 @@ class Stage:
 
     A scene builds its geometry, then one stage object, then calls
     :meth:`start` (time step ``cp.dt(t.dtDiv)``, the canonical engine list
-    with gravity from the geometry and the ONE PyRunner, every
+    with gravity from the geometry and the ONE PyRunner, labelled
+    ``stageRunner``, every
     ``t.checkEvery`` steps or every ``t.checkDt`` time units) and
     :meth:`run` (runs to the end with the exits of :func:`run`, writes the
     checkpoint, calls :meth:`done` with the wall time and exits 0).
@@ -149,7 +150,7 @@ class Stage:
         else:
             self.period = max(1, int(round(self.t.checkDt / O.dt)))
         setattr(__main__, RUNNER_NAME, self)
-        O.engines = engines([PyRunner(command=f"{RUNNER_NAME}()", iterPeriod=self.period)],
+        O.engines = engines([PyRunner(command=f"{RUNNER_NAME}()", iterPeriod=self.period, label="stageRunner")],
                             gravity=self.geom.gravity)
 
     def __call__(self):

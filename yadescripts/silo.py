@@ -39,6 +39,8 @@ import numpy as np
 from . import guard as guard_
 from . import inertial, progress, stop
 from . import walls as W_
+from .export import checkpoint, export_state
+from .scene import Stage, report_cost
 
 #: Margin (d_p) between the walls' outer spheres and the periodic cell's faces.
 CELL_MARGIN = 3.0
@@ -280,39 +282,48 @@ def silo_checks(dim, middle=(), fraction="area"):
     return tuple(head) + tuple(middle) + tail
 
 
-class SiloFill:
-    """The pour -> settle stages of a silo scene, called from its ONE stage runner.
+class SiloFill(Stage):
+    """The pour -> settle stages of a silo scene: the ONE stage runner of silo2d and silo3d.
 
     Builds the silo (:func:`build_silo`; in 3D periodic along x with period
     ``t.length``), its raining inserter (:func:`make_rain`) and the stability
     guard watching the growing list of rained grains. Each stage-runner call
-    does :meth:`advance` (pour or measure the bed, guard), :meth:`report`
-    (every ``t.reportDt``) and :meth:`settled` (True once KE/grain <
-    ``ke_stop`` with the silo still filled; back to pouring when the fill
-    dropped; failure past ``t.tMax``). A scene that goes on after the fill
-    (the sheared column) sets :attr:`phase` to its own stage name; from then
-    on the bed is measured with every grain counted as bed and tMax no longer
-    applies. Cost per call: O(N + M) (measurement, guard, KE).
+    (:meth:`step`, then the ``maxSteps`` check) does :meth:`advance` (pour or
+    measure the bed, guard), :meth:`report` (every ``t.reportDt``) and
+    :meth:`settled` (True once KE/grain < ``ke_stop`` with the silo still
+    filled; back to pouring when the fill dropped; failure past ``t.tMax``);
+    once settled, :meth:`export_settled` writes the state and the left wall's
+    profile and the run ends. A stage that goes on after the fill
+    (:class:`ShearedColumn`) sets :attr:`phase` to its own stage name; from
+    then on the bed is measured with every grain counted as bed and tMax no
+    longer applies. Cost per call: O(N + M) (measurement, guard, KE).
 
     Parameters
     ----------
     scene : str
         Scene name (messages, metadata).
-    cp : yadescripts.model.ContactParams
-        Contact parameters.
     t : yade.params.table
         The scene's table (width, height, pour*, dMin, dMax, seed, tMax,
-        reportDt, binWidth, maxOverlap; length in 3D).
+        checkDt, reportDt, binWidth, maxOverlap, maxSteps; length in 3D).
+    params : dict
+        The parameters (metadata).
+    cp : yadescripts.model.ContactParams
+        Contact parameters.
+    out : yadescripts.naming.Output
+        The run's files (state ``TAG.npz``, profile ``TAG-profile.csv``).
     dim : int
         2 or 3.
     ke_stop : float
         Settled when KE/grain < ke_stop [m_p g d_p].
     """
 
-    def __init__(self, scene, cp, t, dim, ke_stop):
-        self.scene, self.cp, self.t, self.ke_stop = scene, cp, t, ke_stop
+    check_run = True   # no partial state: a maxSteps stop ends the run with no state
+
+    def __init__(self, scene, t, params, cp, out, dim, ke_stop):
         length = t.length if dim == 3 else None
-        self.geom = geom = build_silo(cp, dim, t.width, wall_top_needed(t), length=length)
+        geom = build_silo(cp, dim, t.width, wall_top_needed(t), length=length)
+        super().__init__(scene, t, params, cp, out, geom)
+        self.ke_stop = ke_stop
         self.rain = make_rain(geom, cp, t, int(t.seed))
         if dim == 2:
             lo, hi = (0.0, 0.0, -1.0), (t.width + 2.0, geom.wall_top + 2.0, 1.0)
@@ -327,6 +338,27 @@ class SiloFill:
         self.phase = "pour"
         self.next_report = 0.0
         self.result = None  # summary of the settled silo (export_settled)
+        self.state = out.state()
+
+    def describe(self, extra=""):
+        """The start-up line: size, time step, restitutions, wall spheres."""
+        t, g, cp = self.t, self.geom, self.cp
+        size = f"2W = {t.width:g}, " + (f"L = {t.length:g}, " if g.dim == 3 else "") + f"H = {t.height:g}, "
+        print(f"[{self.scene}] {size}{extra}dt = {self.dt:.4g} (t_coll/{t.dtDiv:g}), "
+              f"e_n(pair) = {cp.restitution(0.5):.4f}, e_n(wall) = {cp.restitution(1.0):.4f}, "
+              f"wall spheres = {g.wall_spheres()}")
+        sys.stdout.flush()
+
+    def step(self):
+        """One call of a plain silo: pour (raining insertion) -> settle (KE/grain) -> export."""
+        from yade import O
+        if self.pour_and_settle(O.time, self.state, self.out.path("-profile.csv"), self.params):
+            O.pause()
+
+    def done(self, wall):
+        """After the run: the summary of the settled silo, the state and the cost line."""
+        self.print_done(self.state)
+        report_cost(self.scene, wall)
 
     def advance(self):
         """Pour (or measure the bed) and run the guard; return (measurement, KE/grain), None on failure."""
@@ -406,7 +438,6 @@ class SiloFill:
         The summary holds ke, fill (fill height), contacts and region
         (grains left in the pouring region); :meth:`print_done` prints it.
         """
-        from .export import export_state
         g = self.geom
         surf = m["surface"]
         z, prof = self.profile(g.left, surf)
@@ -428,3 +459,104 @@ class SiloFill:
               f"fill height = {r['fill']:.3f} (target {self.t.height:g}), KE/grain = {r['ke']:.3g}, "
               f"grains left in the pouring region = {r['region']}, contacts = {r['contacts']}")
         print(f"[{self.scene}] state: {state_path}")
+
+
+class ShearedColumn(SiloFill):
+    """column3d: the 3D silo fill, then one side wall moving along the periodic axis; states in steady state.
+
+    After :class:`SiloFill`'s pour and settle (KE/grain < ``t.keSettle``) the
+    side wall ``y+`` moves at ``t.Vw`` along x while ``y-`` stays fixed; the
+    shear strain is Vw t / 2W. From ``t.strainSteady`` on a state is written
+    every ``t.strainEvery`` until ``t.strainEnd``
+    (:class:`yadescripts.stop.StrainSchedule`), each with the CSV profile of the
+    force per unit area of the grains on the STATIONARY wall
+    (``TAG-NNN-profile.csv``); :meth:`done` writes the profile averaged over
+    every call in steady state (``TAG-profile-mean.csv``). The Savage number
+    uses gammadot = Vw / 2W and the mean normal stress on the stationary wall.
+    """
+
+    HEADER = "height,sx,sy,sz"
+
+    def __init__(self, scene, t, params, cp, out):
+        super().__init__(scene, t, params, cp, out, 3, t.keSettle)
+        self.still, self.moving = self.geom.left, self.geom.right   # y- stays, y+ moves along x
+        self.schedule = stop.StrainSchedule(t.strainSteady, t.strainEvery, t.strainEnd)  # states in steady state
+        self.inertial = inertial.Monitor(scene)  # one "not quasistatic" warning per stage
+        self.prof, self.fill_heights = [], []   # wall profiles and fill heights of every call in steady state
+        self.surf0 = self.x0 = None
+
+    def step(self):
+        """One call: pour -> settle -> shear (moving side wall) -> states in steady state."""
+        from yade import O
+        t, geom = self.t, self.geom
+        tm = O.time
+        got = self.advance()
+        if got is None:
+            return
+        m, ke = got
+        surf = m["surface"]
+        strain = sa = None
+        if self.phase == "shear":
+            strain = float(O.bodies[self.moving.clump].state.pos[0] - self.x0) / t.width
+            sig = self.still.normal_load() / (t.length * max(surf - geom.floor, 1.0))
+            sa = inertial.savage(t.Vw / t.width, sig, dim=3)
+            self.inertial.update("shear", math.sqrt(sa), tm, what="moving wall too fast: lower Vw")
+            if strain >= t.strainSteady:
+                z, pr = self.profile(self.still, surf)
+                self.prof.append((z, pr))
+                self.fill_heights.append(surf - geom.floor)
+        if sa is None and tm >= self.next_report:
+            # fill (pour, settle): local gravity definition, reported as Sa = I^2, no warning (deposition)
+            sa = inertial.gravity_inertial(self.rain.grains, surf - geom.floor, m["phi"], 3) ** 2
+        self.report(tm, ke, m, strain=strain, sa=sa if sa is not None and math.isfinite(sa) else None,
+                    target="fill target")
+        if self.settled(tm, ke, m):
+            self.surf0 = surf
+            self.x0 = float(O.bodies[self.moving.clump].state.pos[0])
+            checkpoint(self.out.path("-settled.checkpoint.yade.gz"))
+            self.moving.drive(vel=(t.Vw, 0.0, 0.0))
+            self.phase = "shear"
+            print(f"[{self.scene}] settled: {len(self.rain.grains)} grains, free surface {surf - geom.floor:.3f} "
+                  f"at t = {tm:.4g}; wall {self.moving.name} now moves at {t.Vw:g} along x")
+            sys.stdout.flush()
+        elif self.phase == "shear" and self.schedule.due(strain):
+            z, pr = self.profile(self.still, surf)
+            base = self.out.path(f"-{self.schedule.k:03d}")
+            np.savetxt(base + "-profile.csv", np.column_stack([z, pr]), delimiter=",", header=self.HEADER,
+                       comments="")
+            vm = tuple(O.bodies[self.moving.clump].state.vel)
+            vs = tuple(O.bodies[self.still.clump].state.vel)
+            export_state(base + ".npz", self.scene, self.params, geom, box_hi=self.box_hi(surf), boundary_width=1.0,
+                         extra_meta=dict(max_overlap=self.guard.largest_overlap, strain=strain,
+                                         gammadot=t.Vw / t.width, wall_velocity=t.Vw, moving_wall=self.moving.name,
+                                         stationary_wall=self.still.name, moving_wall_velocity=vm,
+                                         stationary_wall_velocity=vs, free_surface=surf,
+                                         fill_height=surf - geom.floor, settled_fill_height=self.surf0 - geom.floor,
+                                         dilation=surf - self.surf0, floor=geom.floor, savage=sa,
+                                         inertial=math.sqrt(sa), profile_height=z.tolist(),
+                                         profile_stress=pr.tolist(), ke_per_grain=ke, n_grains=len(self.rain.grains)))
+            self.schedule.saved((base + ".npz", strain, surf - geom.floor, sa))
+
+    def done(self, wall):
+        """After the run: the mean profile CSV, the summary, the steady-state check, the states, the cost."""
+        from yade import O
+        geom, prof = self.geom, self.prof
+        nb = min(len(z) for z, _ in prof)
+        zmean = prof[0][0][:nb]
+        pmean = np.mean([pr[:nb] for _, pr in prof], axis=0)
+        np.savetxt(self.out.path("-profile-mean.csv"), np.column_stack([zmean, pmean]), delimiter=",",
+                   header=self.HEADER, comments="")
+        print(f"[{self.scene}] done: t = {O.time:.4g}, steps = {O.iter}, grains = {len(self.rain.grains)}, "
+              f"fill height settled {self.surf0 - geom.floor:.3f} -> sheared {self.schedule.states[-1][2]:.3f}; "
+              f"mean wall shear stress sigma_yz on {self.still.name} (steady state, {len(prof)} samples): "
+              + ", ".join(f"{a:.3g}" for a in pmean[:, geom.gaxis]))
+        fh = np.asarray(self.fill_heights)
+        if len(fh) >= 4:  # steady-state check: the column stops dilating
+            h1, h2 = fh[: len(fh) // 2].mean(), fh[len(fh) // 2:].mean()
+            print(f"[{self.scene}] steady-state check: mean fill height {h1:.4g} (first half) vs {h2:.4g} "
+                  f"(second half) of the steady-state samples"
+                  + ("  WARNING: still dilating (> 0.5 d_p); raise strainSteady/strainEnd" if abs(h2 - h1) > 0.5
+                     else ""))
+        for path, strain, height, sa in self.schedule.states:
+            print(f"[{self.scene}] state: {path}  strain = {strain:.3f}  fill height = {height:.3f}  Sa = {sa:.3e}")
+        report_cost(self.scene, wall)
