@@ -1,7 +1,7 @@
 """The ``granperc`` command: analysis of saved states from the shell (``docs/cli.md``).
 
-Commands: ``analyze``, ``fss``, ``rgg``, ``force-perc``, ``convert``,
-``info``, ``demo``. Every command has ``--help``. Bad input (missing or
+Commands: ``analyze``, ``fss``, ``rgg``, ``force-perc``, ``packing``,
+``convert``, ``export``, ``info``, ``demo``. Every command has ``--help``. Bad input (missing or
 malformed files, undefined statistics, bad options) ends with a one-line
 ``granperc <command>: error: ...`` on stderr and exit status 2, never a
 traceback; an unexpected internal failure exits 1 (set ``GRANPERC_DEBUG=1``
@@ -619,6 +619,9 @@ def build_parser():
     for add in (_parser_analyze, _parser_rgg, _parser_fss, _parser_force_perc, _parser_convert, _parser_info,
                 _parser_packing, _parser_demo):
         add(sub)
+    from .export import add_parser as add_export_parser  # imports no vtk/gsd until a file is written
+
+    add_export_parser(sub, _Options)
     return p
 
 

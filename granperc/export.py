@@ -710,15 +710,19 @@ def _times(states):
     return ts if len(set(ts)) == len(ts) else list(range(len(states)))
 
 
-def export_states(sources, outdir, formats=("vtk",), r=None, stems=None, weight="fn", pvd_name="states.pvd"):
+def export_states(sources, outdir, formats=("vtk",), r=None, stems=None, weight="fn", pvd_name="states.pvd",
+                  progress=None):
     """Export every state of ``sources`` (States or paths) into ``outdir`` in each format; return a summary.
 
     ``stems`` name the files (default: the input file names without
     ``.npz``; States without a name are ``state0``, ``state1``, ...).
     With format "vtk" and several states, ``outdir/pvd_name`` collects the
-    ``.vtp`` files. Returns a dict: ``files`` (list of paths), ``states``
+    ``.vtp`` files. ``progress``: the bar of :func:`granperc.progress.progress_bar`
+    (False: none). Returns a dict: ``files`` (list of paths), ``states``
     (one dict per state: name, r, r_span, note, counts).
     """
+    from .progress import progress_bar
+
     formats = list(dict.fromkeys(formats))
     for f in formats:
         if f not in FORMATS:
@@ -728,7 +732,9 @@ def export_states(sources, outdir, formats=("vtk",), r=None, stems=None, weight=
         named = [s for s in sources if not isinstance(s, State)]
         stems = _stems(named) if len(named) == len(sources) else [f"state{k}" for k in range(len(sources))]
     files, info, vtps, states = [], [], [], []
+    bar = progress_bar(len(sources), desc="export", enabled=progress)
     for src, stem in zip(sources, stems):
+        bar.update()
         ex = StateExport(r=r, weight=weight).compute(src)
         for f in formats:
             written = ex.write(f, outdir, stem)
@@ -740,6 +746,7 @@ def export_states(sources, outdir, formats=("vtk",), r=None, stems=None, weight=
                      "note": ex.note, "particles": ex.state.n_particles, "contacts": ex.state.n_contacts,
                      "clusters": ex.n_clusters, "spanning_clusters": ex.n_spanning_clusters,
                      "spanning_contacts": int(ex.contacts["spanning"].sum())})
+    bar.close()
     if "vtk" in formats and len(vtps) > 1:
         files.append(write_pvd(os.path.join(outdir, pvd_name), list(zip(_times(states), vtps))))
     return {"files": files, "states": info}
@@ -793,6 +800,8 @@ def add_parser(sub, options=None):
                    help="linearity of the cluster columns, in [0, 1] (default: each state's r_span)")
     q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
                    help="contact force: fn, or dfn (point-force states: contacts with dfn > 0)")
+    if options is not None and hasattr(options, "quiet"):
+        options.quiet(q)
     q.set_defaults(func=cmd_export)
     return q
 
@@ -851,7 +860,7 @@ def cmd_export(args):
     names = _stems([p for p, _ in usable])
     with rd:
         out = export_states([st for _, st in usable], rd.tmp, formats, r=args.r, stems=names,
-                            weight=args.weight)
+                            weight=args.weight, progress=False if getattr(args, "quiet", False) else None)
         for s in out["states"]:
             if s["note"]:
                 warn(f"{s['name']}: {s['note']}")
