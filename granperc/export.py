@@ -69,7 +69,7 @@ import numpy as np
 
 from ._compute import R_TOL, Compute, Result
 from .errors import GranpercError, StateError, UndefinedError
-from .outputs import TMP_INFIX, atomic_write, atomic_write_text, remove_stale_temporaries
+from .outputs import atomic_write, atomic_write_by_name, atomic_write_text
 from .state import AXIS_NAMES, State, coerce_state
 
 __all__ = ["StateExport", "FORMATS", "NEVER", "contact_thresholds", "contact_clusters", "write_pvd",
@@ -430,7 +430,7 @@ class StateExport(Compute):
             if w.Write() != 1:
                 raise GranpercError(f"{path}: VTK could not write the file")
 
-        return _atomic_by_name(path, write)
+        return atomic_write_by_name(path, write)
 
     def write_gsd(self, path) -> str:
         """Write one GSD (HOOMD schema) frame with bonds through the ``gsd`` package; return the path.
@@ -499,7 +499,7 @@ class StateExport(Compute):
             with gsd_hoomd.open(tmp, mode) as traj:
                 traj.append(frame)
 
-        return _atomic_by_name(path, write)
+        return atomic_write_by_name(path, write)
 
     def write_dump_local(self, atom_path, local_path) -> dict:
         """Write a LAMMPS atom dump and a local dump of the contacts; return the ``wall_types`` mapping.
@@ -613,31 +613,6 @@ def _write_rows(fh, *groups):
         table[:, q] = col.tolist()
     line = " ".join(fmts) + "\n"
     fh.write("".join(line % tuple(row) for row in table.tolist()))
-
-
-def _atomic_by_name(path, write) -> str:
-    """:func:`granperc.outputs.atomic_write` for writers that open the file by name: ``write(tmp_name)``,
-    flush to disk, rename to ``path``; the temporary is removed on failure. Returns ``path``."""
-    path = os.fspath(path)
-    remove_stale_temporaries(path)
-    tmp = f"{path}{TMP_INFIX}{os.getpid()}"
-    try:
-        write(tmp)
-        if not os.path.isfile(tmp):
-            raise GranpercError(f"{path}: the writer produced no file")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # as open() would make it (gsd's C library uses 0640)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.remove(tmp)
-        except OSError:
-            pass
-        raise
-    return path
 
 
 def _vtk():

@@ -23,7 +23,7 @@ import sys
 
 from .errors import GranpercError
 
-__all__ = ["ResultDir", "atomic_write", "atomic_write_text", "remove_stale_temporaries", "RESULT_MARKER", "TMP_INFIX"]
+__all__ = ["ResultDir", "atomic_write", "atomic_write_by_name", "atomic_write_text", "remove_stale_temporaries", "RESULT_MARKER", "TMP_INFIX"]
 
 #: The file that marks a directory as a granperc result (written last).
 RESULT_MARKER = "run.json"
@@ -164,19 +164,26 @@ def remove_stale_temporaries(path) -> int:
     return removed
 
 
-def atomic_write(path, write, mode="wb") -> str:
-    """Write a file through ``write(fh)`` into ``path.tmp-PID``, flush it to disk, rename it; return ``path``.
+def atomic_write_by_name(path, write) -> str:
+    """Write a file through ``write(tmp_name)`` (a writer that opens the file by name), then flush and rename.
 
-    A reader sees the old file or the complete new one, never a part; a
-    kill leaves only the temporary, which the next write removes.
+    The temporary is ``path.tmp-PID``; it is flushed to disk and renamed to
+    ``path`` (with the permissions ``open`` would give it: some C writers use
+    0640), and removed on failure. Returns ``path``. A reader sees the old
+    file or the complete new one, never a part; a kill leaves only the
+    temporary, which the next write removes.
     """
     path = os.fspath(path)
     remove_stale_temporaries(path)
     tmp = f"{path}{TMP_INFIX}{os.getpid()}"
     try:
-        with open(tmp, mode) as fh:
-            write(fh)
-            fh.flush()
+        write(tmp)
+        if not os.path.isfile(tmp):
+            raise GranpercError(f"{path}: the writer produced no file")
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
@@ -186,6 +193,15 @@ def atomic_write(path, write, mode="wb") -> str:
             pass
         raise
     return path
+
+
+def atomic_write(path, write, mode="wb") -> str:
+    """Write a file through ``write(fh)`` on an open temporary (:func:`atomic_write_by_name`); return ``path``."""
+    def by_name(tmp):
+        with open(tmp, mode) as fh:
+            write(fh)
+
+    return atomic_write_by_name(path, by_name)
 
 
 def atomic_write_text(path, text: str) -> str:
