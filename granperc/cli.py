@@ -347,6 +347,9 @@ def cmd_convert(args):
     if fmt == "granperc":
         raise CLIError(f"{args.inputs[0]}: is already a granperc state (nothing to convert)")
     keywords = args.keywords.replace(",", " ").split() if args.keywords else None
+    from .progress import progress_bar
+
+    bar = progress_bar(2, desc=f"convert {fmt}", enabled=_progress(args), unit="step")  # read, then save
     st = read_state(args.inputs, fmt, wall_types=_parse_wall_types(args.wall_type) or None,
                     perc_axes=args.perc_axes, dim=args.dim, columns=_parse_columns(args.contact_columns),
                     timestep=args.timestep, gravity=gravity if args.gravity else None,
@@ -354,7 +357,10 @@ def cmd_convert(args):
                     keywords=keywords, history=args.history, attractive=args.attractive, periodic=args.periodic,
                     time=args.time, wall_field=args.wall_field,
                     meta={"provenance": run_record(list(args.inputs)), "input_format": fmt})
+    bar.update()
     path = st.save(args.out)
+    bar.update()
+    bar.close()
     print(f"{st.n_particles} particles ({st.n_grains} grains), {st.n_contacts} contacts, "
           f"{len(st.walls)} wall(s) -> {path}")
     return 0
@@ -573,6 +579,7 @@ def _parser_convert(sub):
                    help="map contact columns, e.g. id1=c_pl[1],id2=c_pl[2],fn=c_pf[1] (names or 1-based numbers)")
     q.add_argument("--boundary-width", type=float, default=1.0, help="State.boundary_width (default 1)")
     q.add_argument("--gravity", default=None, metavar="GX,GY,GZ", help="gravity vector (default none)")
+    _Options.quiet(q)
     q.set_defaults(func=cmd_convert)
 
 
