@@ -12,6 +12,9 @@ to the grain nearest the middle of the free surface (the highest grain within
 with ``dfn`` = F_n - F_n(before) of every contact (0 before for new
 contacts). The settled bed before the force is saved too. Percolation axis:
 y (gravity); box_hi along y is the free surface (top of the highest grain).
+The KE criterion is iso2d's (yadescripts.compression): keGrains = 'bearing'
+counts the load-bearing grains only; keSnapshots/keContinue write extra
+states under the force when KE crosses thresholds.
 
 Run alone (small default)::
 
@@ -47,6 +50,9 @@ DEFAULTS = dict(
     spacing=1.5,       # minimum initial centre spacing [d_p]
     pointForce=1.0,    # applied force [m_p g], downward
     keStop=1e-6,       # KE/grain threshold for "static" (paper 1e-12)
+    keGrains="all",    # KE of the "static" criterion over 'all' grains or the load-bearing grains only ('bearing')
+    keSnapshots="",    # extra states under the force when KE crosses these thresholds, e.g. "1e-7,1e-9"
+    keContinue=0.0,    # after the final state, hold up to this long more for snapshots not yet reached
     tSettleMin=5.0,    # minimum settling time after release / after the force
     tMax=500.0,        # fail if not static by then
     checkEvery=100,    # iterPeriod of the stage PyRunner

@@ -9,7 +9,12 @@ periodic along x (period L). Both walls are force-driven along y; the stress
 sigma_yy is ramped linearly from 0 to sigma over tRamp (force sigma L per unit
 depth d_p on each wall), then held. The run ends when t > tRamp, KE per grain
 (grains only) < keStop and both wall stresses are within stressTol of sigma.
-Percolation axis: y (the walled axis).
+Percolation axis: y (the walled axis). The stage is iso2d's
+(yadescripts.compression): keGrains = 'bearing' stops on the KE of the
+load-bearing grains only, keSnapshots/keContinue write extra states when KE
+crosses thresholds (``-ke1e-07.npz``, ``-keb1e-07.npz``), pContact = 'yy'
+records the contact network's Love-Weber sigma_yy over sigma (``p_contact``,
+warned below 0.8).
 
 YADE's cell is periodic along all three axes: the cell is made taller than
 the wall gap (y) and thicker than twice the largest bounding box (z), so only
@@ -52,6 +57,10 @@ DEFAULTS = dict(
     sigma=0.75,        # target sigma_yy [m_p g/d_p^2]
     tRamp=100.0,       # ramp time (paper 940)
     keStop=1e-6,       # KE/grain threshold (paper 1e-11)
+    keGrains="all",    # KE of the stop criterion over 'all' grains or the load-bearing grains only ('bearing')
+    keSnapshots="",    # extra states when KE crosses these thresholds, e.g. "1e-7,1e-9" (both criteria)
+    keContinue=0.0,    # after the final state, hold up to this long more for snapshots not yet reached
+    pContact="off",    # contact-network check: 'yy' puts Love-Weber sigma_yy / sigma in the metadata (p_contact)
     stressTol=0.01,    # wall stresses within this fraction of sigma
     tMax=400.0,        # fail if not converged by then
     checkEvery=100,    # iterPeriod of the stage PyRunner
