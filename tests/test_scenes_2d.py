@@ -187,7 +187,7 @@ def test_paper_table_starts(tmp_path, name):
 
 def test_dilute_pack_geometry():
     """The scenes' initial packs: spacing honoured (minimum image along periodic x), seeded, sized."""
-    from yadescripts import packing
+    from yadescripts import packers as packing
     rng = np.random.default_rng(7)
     n = packing.n_for_fraction((30.0, 30.0), 0.1, 2)
     assert n == round(0.1 * 900 / (np.pi / 4 * (0.64 + 0.96 + 1.44) / 3))
@@ -224,3 +224,55 @@ def test_iso2d_load_bearing_stop_and_snapshots(tmp_path):
     snap = load_state(state_file(tmp_path, "iso2d-L8-seed1", "-keb1e-06"))   # bearing KE passed 1e-6 first
     assert snap.meta["snapshot"] == dict(criterion="bearing", threshold=1e-6)
     assert snap.meta["ke_bearing"] < 1e-6 and snap.meta["time"] <= st.meta["time"]
+
+
+def summary_of(state_path):
+    """The run summary ``PATH.summary.json`` written next to the state ``PATH.npz``."""
+    import json
+    path = state_path[:-4] + ".summary.json"
+    assert os.path.exists(path), sorted(os.listdir(os.path.dirname(state_path)))
+    with open(path) as f:
+        return json.load(f)
+
+
+@needs_yade
+def test_summary_next_to_each_state(tmp_path):
+    """Every state a scene writes has its run summary PATH.summary.json beside it, with the state's steps,
+    time, scene, parameters and grains, a status ('final' / 'snapshot' / 'partial') and the run's cost;
+    no temporary file is left, and a state glob does not pick the summaries up."""
+    _run("pointforce2d", dict(W2=8.0, H=5.0, keStop=1e-6, tSettleMin=3.0, tMax=300.0, seed=4), tmp_path)
+    for suffix, status in (("", "final"), ("-before", "snapshot")):
+        path = state_file(tmp_path, "pointforce2d-W8-H5-seed4", suffix)
+        st, s = load_state(path), summary_of(path)
+        assert s["status"] == status and s["scene"] == "pointforce2d" == st.meta["scene"]
+        assert s["steps"] == st.meta["step"] and s["time"] == st.meta["time"]
+        assert s["params"] == st.meta["params"] and s["cpu_s"] == st.meta["cpu_s"]
+        assert s["n_grains"] == st.n_grains and s["n_contacts"] == st.n_contacts
+        assert s["n_bodies"] > st.n_grains and s["wall_s"] > 0 and s["body_steps_per_s"] > 0
+        assert s["ke_per_grain"] == st.meta["ke_per_grain"] < 1e-6
+        assert s["progress"] and s["progress"][-1]["step"] <= s["steps"]
+    assert not [f for f in os.listdir(str(tmp_path)) if f.endswith(".tmp") or ".tmp" in f]
+    assert all(f.endswith(".npz") for f in glob.glob(str(tmp_path / "*.npz")))
+    # a maxSteps stop: the partial state's summary says so
+    part = tmp_path / "partial"
+    part.mkdir()
+    _run("uniaxial2d", dict(L=10, tRamp=20.0, keStop=1e-5, tMax=300.0, seed=2, maxSteps=2000), part)
+    path = state_file(part, "uniaxial2d-L10-seed2", "-partial")
+    s = summary_of(path)
+    assert s["status"] == "partial" and s["steps"] == load_state(path).meta["step"] == 2000
+
+
+@needs_yade
+def test_uniaxial2d_family_features(tmp_path):
+    """uniaxial2d has iso2d's stage: the load-bearing KE stop, KE snapshots and the contact-network check
+    (pContact='yy': Love-Weber sigma_yy of the contacts over sigma in the metadata)."""
+    _run("uniaxial2d", dict(L=10, tRamp=20.0, keStop=1e-7, keGrains="bearing", keSnapshots="1e-5",
+                            pContact="yy", tMax=400.0, seed=2), tmp_path)
+    st = load_state(state_file(tmp_path, "uniaxial2d-L10-seed2"))
+    assert st.meta["ke_bearing"] < 1e-7
+    assert st.meta["p_contact"] == pytest.approx(ContactStress().compute(st).tensor[1, 1] / 0.75, rel=1e-9)
+    assert 0.8 < st.meta["p_contact"] < 1.2
+    snap = load_state(state_file(tmp_path, "uniaxial2d-L10-seed2", "-keb1e-05"))   # bearing KE passed 1e-5 first
+    assert snap.meta["snapshot"] == dict(criterion="bearing", threshold=1e-5)
+    assert snap.meta["ke_bearing"] < 1e-5 and snap.meta["time"] <= st.meta["time"]
+    assert summary_of(state_file(tmp_path, "uniaxial2d-L10-seed2", "-keb1e-05"))["status"] == "snapshot"

@@ -44,9 +44,9 @@ import sys
 import numpy as np
 
 from . import guard as guard_
-from . import inertial, naming, progress, stop
+from . import inertial, progress, stop
 from .controllers import StressControl, point_force, ramp
-from .export import export_state, normal_forces
+from .export import export_state, normal_forces, save_state
 from .scene import Stage
 
 
@@ -155,7 +155,7 @@ class Compression(Stage):
         """Suffixes of the states a run of table ``t`` may write (final, partial, KE snapshots)."""
         return ("",) + (("-partial",) if t.maxSteps else ()) + tuple(snapshot_suffixes(t).values())
 
-    def save(self, path, stresses, info):
+    def save(self, path, stresses, info, status="final"):
         """Write the state to ``path`` with the wall stresses, the geometry's size, ``info`` and (pContact)
         the contact network's stress over sigma in its metadata; return the state. A ratio below
         JAM_RATIO means the walls are held apart by a few grains wedged between two walls at a corner
@@ -175,8 +175,7 @@ class Compression(Stage):
                       f"(Love-Weber {'pressure' if self.p_contact == 'mean' else 'sigma_yy'} {carried:.4g}, "
                       f"sigma {self.t.sigma:g}): the walls are jammed at a corner by grains wedged between two "
                       f"walls; this state is not a packing at sigma ({path})")
-        if naming.may_write(self.scene, path, self.params):   # a state of other parameters there: exit 2
-            st.save(path)
+        save_state(st, path, self.scene, self.params, status)   # a state of other parameters there: exit 2
         return st
 
     def step(self):
@@ -205,7 +204,7 @@ class Compression(Stage):
         info = self.static.info(ke, held)
         for kind, thr, suffix in self.static.due(info):
             path = self.out.state(suffix)
-            self.save(path, stresses, dict(info, snapshot=dict(criterion=kind, threshold=thr)))
+            self.save(path, stresses, dict(info, snapshot=dict(criterion=kind, threshold=thr)), status="snapshot")
             self.static.snap[(kind, thr)] = path
             print(f"[{self.scene}] snapshot at KE({kind}) < {thr:g}: t = {tm:.5g}, KE/grain = {ke:.3g}, "
                   f"KE/bearing grain = {info['ke_bearing']:.3g}, rattlers hold "
@@ -318,7 +317,7 @@ class PointForce(Compression):
             for kind, thr, suffix in self.static.due(info):
                 path = self.out.state(suffix)
                 self.export(path, ke, dict(info, snapshot=dict(criterion=kind, threshold=thr)), dfn=self.before,
-                            meta=self.force_meta())
+                            meta=self.force_meta(), status="snapshot")
                 self.static.snap[(kind, thr)] = path
                 print(f"[{self.scene}] snapshot at KE({kind}) < {thr:g}: t = {tm:.5g}, KE/grain = {ke:.3g}: {path}")
                 sys.stdout.flush()
@@ -328,7 +327,7 @@ class PointForce(Compression):
             return
         if static and self.phase == "settle":
             self.top = self.free_surface()
-            self.export(self.out.state("-before"), ke, dict(stage="before"))
+            self.export(self.out.state("-before"), ke, dict(stage="before"), status="snapshot")
             self.before = normal_forces()
             self.target = self.pick_target()
             point_force(self.target, (0.0, -t.pointForce, 0.0))

@@ -30,10 +30,17 @@ advanced its counters (checked on 2023.02a: a runner sees ``O.iter = n``,
 ``time = O.time`` are those of x_n. Do not call it from the main thread after
 ``O.wait()`` (the counters have then advanced).
 Positions are wrapped into the cell along periodic axes.
+
+Every state written goes with its run summary ``PATH.summary.json`` (written
+atomically: a temporary name, then a rename; :func:`run_summary`): steps,
+time, CPU and wall seconds, bodies, grains, status and what the scene's
+progress and cost lines print, so that no benchmark parses YADE logs.
 """
 
 from __future__ import annotations
 
+import json
+import os
 import time
 
 import numpy as np
@@ -95,8 +102,82 @@ def dfn_against(before: dict, pairs: np.ndarray, fn: np.ndarray) -> np.ndarray:
     return out
 
 
+#: wall-clock time when the exporter was imported (a scene imports it at start-up): the origin of ``wall_s``
+_WALL0 = time.time()
+
+#: metadata keys copied into the run summary where a state has them (what the scenes' lines print)
+SUMMARY_META = ("ke_per_grain", "ke_bearing", "ke_rattler_fraction", "n_bearing", "inertial_max", "p_contact",
+                "strain", "gammadot", "savage", "inertial", "mu_eff", "fill_height", "max_overlap", "snapshot",
+                "partial", "stage")
+
+#: the ``status`` of a summary: the run's result states, a ``maxSteps`` stop, an intermediate state
+STATUSES = ("final", "partial", "snapshot")
+
+
+def summary_path(state_path) -> str:
+    """``PATH.summary.json`` of the state ``PATH.npz``."""
+    base = state_path[:-4] if str(state_path).endswith(".npz") else str(state_path)
+    return base + ".summary.json"
+
+
+def run_summary(st, status, path) -> dict:
+    """The summary of the run at the state ``st`` (written next to it by :func:`write_summary`).
+
+    Keys: scene, params, state (file name), status ('final': a result state
+    of the run; 'partial': the ``maxSteps`` stop; 'snapshot': an extra state
+    on the way, KE snapshots and pointforce2d's ``-before``), steps, time,
+    dt, cpu_s (CPU seconds of the process), wall_s (wall seconds since the
+    scene started), n_bodies (YADE bodies, clumps included, as in the cost
+    line), body_steps_per_s (n_bodies steps / wall_s), n_grains,
+    n_particles, n_contacts, progress (the progress lines so far,
+    :data:`yadescripts.progress.RECORDS`), and the metadata of
+    :data:`SUMMARY_META` the state has (KE at the stop, rattlers' share of
+    the KE, largest inertial number per stage, p_contact, strain, Sa, ...).
+    """
+    from yade import O
+    from .progress import RECORDS
+    if status not in STATUSES:
+        raise ValueError(f"summary status must be one of {STATUSES}, got {status!r}")
+    meta = st.meta
+    wall = time.time() - _WALL0
+    n_bodies = len(O.bodies)
+    out = dict(scene=meta["scene"], params=meta["params"], state=os.path.basename(str(path)), status=status,
+               steps=meta["step"], time=meta["time"], dt=meta["dt"], cpu_s=meta["cpu_s"], wall_s=wall,
+               n_bodies=n_bodies, body_steps_per_s=n_bodies * meta["step"] / max(wall, 1e-9),
+               n_grains=int(st.n_grains), n_particles=int(len(st.ids)), n_contacts=int(st.n_contacts),
+               progress=list(RECORDS))
+    out.update({k: meta[k] for k in SUMMARY_META if k in meta})
+    return out
+
+
+def write_summary(st, status, path) -> str:
+    """Write :func:`run_summary` to :func:`summary_path` of ``path`` (temporary name, then rename); return it."""
+    from granperc.outputs import atomic_write_text
+    target = summary_path(path)
+    atomic_write_text(target, json.dumps(run_summary(st, status, path), indent=1, default=_json_default) + "\n")
+    return target
+
+
+def _json_default(x):
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return str(x)
+
+
+def save_state(st, path, scene, params, status="final") -> bool:
+    """Save ``st`` to ``path`` and its run summary next to it, unless a state of other parameters is
+    there (refused: the run ends with exit 2, :func:`yadescripts.naming.may_write`); True when written."""
+    if not may_write(scene, path, params):
+        return False
+    st.save(path)
+    write_summary(st, status, path)
+    return True
+
+
 def export_state(path, scene, params, geom, extra_meta=None, dfn=None, box_lo=None, box_hi=None,
-                 boundary_width=1.0, walls=None, seed=None, save=True):
+                 boundary_width=1.0, walls=None, seed=None, save=True, status="final"):
     """Build a granperc :class:`~granperc.state.State` of the current scene and save it.
 
     Parameters
@@ -131,10 +212,13 @@ def export_state(path, scene, params, geom, extra_meta=None, dfn=None, box_lo=No
     seed : int or None
         Seed of the pack (metadata; default ``params['seed']``).
     save : bool
-        Write the file (else only return the state). A file at ``path`` made
-        with other parameters, or not a state, is not overwritten: the write
-        is refused and the run ends with exit 2
+        Write the file and its run summary ``PATH.summary.json``
+        (:func:`save_state`; else only return the state). A file at ``path``
+        made with other parameters, or not a state, is not overwritten: the
+        write is refused and the run ends with exit 2
         (:func:`yadescripts.naming.may_write`).
+    status : str
+        The summary's status (:data:`STATUSES`): 'final', 'partial' or 'snapshot'.
 
     Returns
     -------
@@ -211,8 +295,8 @@ def export_state(path, scene, params, geom, extra_meta=None, dfn=None, box_lo=No
         gravity=gravity, boundary_width=boundary_width, dfn=dfn_arr,
         force=np.asarray(force, dtype=float).reshape(-1, 3), meta=meta,
     )
-    if save and may_write(scene, path, params):   # a state of other parameters at path is refused
-        st.save(path)
+    if save:   # a state of other parameters at path is refused
+        save_state(st, path, scene, params, status)
     return st
 
 

@@ -35,7 +35,19 @@ def line(scene, stage, time, step, ke, stress=None, overlap=None, strain=None, s
     return "  ".join(parts)
 
 
-def report(*args, **kw) -> None:
-    """Print :func:`line` and flush."""
-    print(line(*args, **kw))
+#: every progress line of the run so far, as {stage, t, step, ke, max_overlap, stress, strain, sa, I}
+#: (None where a line lacks a field): the run summaries (:func:`yadescripts.export.run_summary`) hold them
+RECORDS = []
+
+
+def report(scene, stage, time, step, ke, stress=None, overlap=None, strain=None, sa=None, inertial_i=None) -> None:
+    """Print :func:`line` and flush; record it in :data:`RECORDS`."""
+    print(line(scene, stage, time, step, ke, stress=stress, overlap=overlap, strain=strain, sa=sa,
+               inertial_i=inertial_i))
     sys.stdout.flush()
+    i = math.sqrt(sa) if sa is not None else inertial_i
+    RECORDS.append(dict(stage=stage, t=float(time), step=int(step), ke=float(ke),
+                        max_overlap=None if overlap is None else float(overlap),
+                        stress=None if stress is None else float(stress),
+                        strain=None if strain is None else float(strain),
+                        sa=None if sa is None else float(sa), I=None if i is None else float(i)))

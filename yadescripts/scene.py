@@ -67,7 +67,8 @@ class StepLimit:
         if not self.reached():
             return False
         self.partial = path
-        export_state(path, self.scene, params, geom, extra_meta=dict(partial=True, ke_per_grain=ke), **export_kw)
+        export_state(path, self.scene, params, geom, extra_meta=dict(partial=True, ke_per_grain=ke), status="partial",
+                     **export_kw)
         O.pause()
         return True
 
