@@ -491,6 +491,30 @@ class Ensemble(Compute):
                         raise
         finally:
             bar.close()
+        return self.conclude_results(results, names)
+
+    def conclude_results(self, results: Sequence[dict], names: Sequence[str]) -> "Ensemble":
+        """Conclude over per-state results computed elsewhere (one per state, input order); return self.
+
+        The one aggregation path: :meth:`compute` ends here, and so does a
+        campaign (``granperc campaign report``), whose per-state results are
+        the dicts of :meth:`_per_state` (for :class:`EnsembleAnalysis`,
+        :func:`analyze_one`) computed as separate tasks. Sets :attr:`results`,
+        :attr:`names`, :attr:`skipped`, :attr:`n_states`, :attr:`n_used`, then
+        the subclass's conclusions.
+
+        Raises
+        ------
+        GranpercError
+            If names and results differ in number, or none is given.
+        UndefinedError
+            If no state could be used (every one skipped).
+        """
+        results, names = list(results), [str(n) for n in names]
+        if not results:
+            raise GranpercError("ensemble: no states given")
+        if len(names) != len(results):
+            raise GranpercError(f"ensemble: {len(names)} names for {len(results)} states")
         self.results, self.names = results, names
         self.skipped = [(n, r["note"]) for n, r in zip(names, results) if r["status"] == "skipped"]
         self.n_states = len(results)
