@@ -19,6 +19,15 @@ if [ -n "$missing" ]; then
   $SUDO apt-get update -q
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends $missing
 fi
+# dask-jobqueue (campaign --cluster slurm / pbs) is not in Debian: from PyPI, pinned to the newest
+# release that runs on Debian's dask/distributed 2022.12 (0.9.0 needs dask, distributed >= 2022.02),
+# --no-deps so pip leaves Debian's dask alone; skipped when that version is there
+DJQ=0.9.0
+if [ "$(/usr/bin/python3 -c 'import importlib.metadata as m; print(m.version("dask-jobqueue"))' 2>/dev/null)" != "$DJQ" ]; then
+  echo "install.sh: installing dask-jobqueue==$DJQ (PyPI, no deps) into /usr/bin/python3"
+  $SUDO /usr/bin/python3 -m pip install -q --break-system-packages --no-deps \
+        --root-user-action=ignore "dask-jobqueue==$DJQ"
+fi
 # granperc itself: skipped when this checkout is already the one installed (editable) and the
 # console script exists, so `make demo` / `make test` can call this script every time
 here="$(pwd -P)"
