@@ -1,0 +1,188 @@
+"""Slurm: the single-node cluster of ``scripts/slurm_local.sh`` and dask-jobqueue's SLURMCluster on it.
+
+The session fixture ``slurm`` starts a one-node Slurm on this machine (slurm-wlm and munge from
+Debian, installed if missing; munged, slurmctld and slurmd run as root without systemd) and stops
+it at the end unless it was already running. It needs root: without it the tests are skipped. In CI
+(`bash .ci/run`, as root) the cluster is already up, so nothing is skipped there; a start that fails
+as root is a failed test, not a skip.
+"""
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import REPO
+
+SCRIPT = os.path.join(REPO, "scripts", "slurm_local.sh")
+PY = "/usr/bin/python3"  # the interpreter granperc and YADE are installed into
+
+
+def _sh(*args, timeout=300):
+    return subprocess.run(["bash", SCRIPT, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="session")
+def slurm():
+    """A running single-node Slurm; yields its node name."""
+    if os.geteuid() != 0:
+        pytest.skip("the single-node Slurm (scripts/slurm_local.sh) needs root: it installs slurm-wlm "
+                    "and munge and runs munged, slurmctld and slurmd as root")
+    if shutil.which("apt-get") is None and shutil.which("slurmctld") is None:
+        pytest.skip("no slurmctld and no apt-get to install slurm-wlm (scripts/slurm_local.sh is for Debian)")
+    was_running = _sh("status", timeout=60).returncode == 0
+    p = _sh("start")
+    assert p.returncode == 0, "scripts/slurm_local.sh start failed:\n" + p.stdout + p.stderr
+    node = subprocess.run(["sinfo", "-h", "-o", "%n"], capture_output=True, text=True,
+                          timeout=30).stdout.split()[0]
+    yield node
+    if not was_running:
+        p = _sh("stop", timeout=120)
+        assert p.returncode == 0, p.stdout + p.stderr
+
+
+def _job_state(jobid):
+    out = subprocess.run(["scontrol", "show", "job", str(jobid)], capture_output=True, text=True,
+                         timeout=30).stdout
+    m = re.search(r"JobState=(\S+)", out)
+    return m.group(1) if m else None
+
+
+def _wait_job(jobid, timeout=90):
+    """Wait until the job leaves PENDING/RUNNING/COMPLETING; return its final state."""
+    t0 = time.time()
+    while True:
+        st = _job_state(jobid)
+        if st not in ("PENDING", "CONFIGURING", "RUNNING", "COMPLETING"):
+            return st
+        if time.time() - t0 > timeout:
+            subprocess.run(["scancel", str(jobid)], timeout=30)
+            pytest.fail(f"Slurm job {jobid} still {st} after {timeout} s")
+        time.sleep(0.5)
+
+
+def test_slurm_local_status_and_idempotent_start(slurm):
+    """`start` on a running cluster does nothing; `status` says running and lists the partition."""
+    p = _sh("start", timeout=60)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "already running" in p.stdout, p.stdout
+    s = _sh("status", timeout=60)
+    assert s.returncode == 0 and "running" in s.stdout and "debug" in s.stdout, s.stdout + s.stderr
+    conf = open("/etc/slurm/slurm.conf").read()
+    for line in ("ProctrackType=proctrack/linuxproc", "TaskPlugin=task/none",
+                 "AccountingStorageType=accounting_storage/none", "PartitionName=debug"):
+        assert line in conf
+
+
+def test_sbatch_trivial_job_writes_its_job_id(slurm, tmp_path):
+    """sbatch --wrap runs on the node; its output file holds its own SLURM_JOB_ID and the host."""
+    out = tmp_path / "job-%j.out"
+    p = subprocess.run(["sbatch", "--parsable", "-J", "granperc-test", "-o", str(out), "-t", "00:02:00",
+                        "--wrap", 'echo "JOB=$SLURM_JOB_ID"; echo "HOST=$(hostname -s)"'],
+                       capture_output=True, text=True, timeout=60, cwd=str(tmp_path))
+    assert p.returncode == 0, p.stdout + p.stderr
+    jobid = int(p.stdout.strip().split(";")[0])
+    assert _wait_job(jobid) == "COMPLETED"
+    path = tmp_path / f"job-{jobid}.out"
+    for _ in range(50):  # the output file is flushed by slurmstepd as the job completes
+        if path.exists() and "HOST=" in path.read_text():
+            break
+        time.sleep(0.1)
+    text = path.read_text()
+    assert f"JOB={jobid}" in text, text
+    assert f"HOST={slurm}" in text, text
+
+
+def _slurm_cluster(tmp_path, **kw):
+    from dask_jobqueue import SLURMCluster
+    opts = dict(cores=1, memory="1GB", processes=1, walltime="00:05:00", queue="debug",
+                python=PY, interface="lo", local_directory=str(tmp_path / "dask"),
+                log_directory=str(tmp_path / "logs"),
+                scheduler_options={"dashboard_address": None},
+                worker_extra_args=["--no-dashboard"])
+    opts.update(kw)
+    return SLURMCluster(**opts)
+
+
+def _where_fn():
+    """A function for client.run: a local one, so cloudpickle sends it by value (the workers cannot
+    import this test module)."""
+    def where():
+        import os
+        import socket
+        import sys
+        import granperc
+        return (os.environ.get("SLURM_JOB_ID"), socket.gethostname(), sys.executable,
+                os.path.dirname(os.path.dirname(os.path.realpath(granperc.__file__))))
+    return where
+
+
+def _job_ids_in_queue():
+    out = subprocess.run(["squeue", "-h", "-o", "%i"], capture_output=True, text=True, timeout=30).stdout
+    return set(out.split())
+
+
+def test_dask_jobqueue_slurmcluster_two_workers(slurm, tmp_path):
+    """dask-jobqueue's SLURMCluster scales to 2 workers, each a Slurm job running /usr/bin/python3 with
+    granperc importable; closing the cluster cancels the jobs."""
+    pytest.importorskip("dask_jobqueue", reason="dask-jobqueue missing: run `bash install.sh`")
+    from dask.distributed import Client
+    cluster = _slurm_cluster(tmp_path)
+    script = cluster.job_script()
+    assert "#SBATCH -p debug" in script and "#SBATCH -t 00:05:00" in script, script
+    assert script.rstrip().splitlines()[-1].startswith(PY + " -m distributed.cli.dask_worker"), script
+    try:
+        cluster.scale(2)
+        with Client(cluster) as client:
+            client.wait_for_workers(2, timeout=180)
+            where = client.run(_where_fn())
+    finally:
+        cluster.close()
+    assert len(where) == 2, where
+    ids = [w[0] for w in where.values()]
+    assert all(i is not None and i.isdigit() for i in ids), where
+    assert len(set(ids)) == 2, where  # one Slurm job per worker
+    for jobid, host, exe, src in where.values():
+        assert host == socket.gethostname()
+        assert exe == PY
+        assert src == REPO
+    t0 = time.time()
+    while set(ids) & _job_ids_in_queue() and time.time() - t0 < 60:
+        time.sleep(0.5)
+    assert not set(ids) & _job_ids_in_queue(), "worker jobs still queued after cluster.close()"
+
+
+# ---------------------------------------------------------------------------------------------
+# the campaign engine (granperc/campaign, issue 10) through Slurm
+
+
+def _make_cluster():
+    try:
+        from granperc.campaign import make_cluster
+    except ImportError as e:
+        pytest.skip(f"granperc.campaign.make_cluster not there yet (campaign engine of issue 10): {e}")
+    return make_cluster
+
+
+def test_make_cluster_slurm(slurm, tmp_path):
+    """make_cluster("slurm", 2, queue=..., walltime=..., memory=..., cores_per_job=1) gives a Client whose
+    two workers are Slurm jobs."""
+    make_cluster = _make_cluster()
+    pytest.importorskip("dask_jobqueue", reason="dask-jobqueue missing: run `bash install.sh`")
+    client = make_cluster("slurm", 2, queue="debug", walltime="00:05:00", memory="1GB", cores_per_job=1,
+                          local_directory=str(tmp_path / "dask"))
+    try:
+        client.wait_for_workers(2, timeout=180)
+        where = client.run(_where_fn())
+    finally:
+        cluster = getattr(client, "cluster", None)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    ids = sorted(w[0] for w in where.values())
+    assert len(ids) == 2 and all(i and i.isdigit() for i in ids) and ids[0] != ids[1], where
