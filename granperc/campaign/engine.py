@@ -1,0 +1,716 @@
+"""The campaign engine: yade-batch rows as Dask tasks, a ledger, resume, per-state analysis tasks.
+
+:class:`Campaign` prepares the jobs (every table read and every script
+checked before any job starts), submits the ones to run to a Dask client
+(:func:`make_cluster`), records each finished job in the ledger
+(:class:`~granperc.campaign.ledger.Ledger`) and submits the per-state
+analysis of its states (:func:`granperc.ensemble.analyze_one`) as tasks on
+the same workers. Dask places, retries (a dead worker's task goes to
+another) and reports the tasks; the engine schedules nothing itself.
+
+A job is one table row run as ``yade -n -x -j1 SCRIPT`` with
+``YADE_BATCH=DIR/tables/<job>.table:2``: a one-row table of the row's own
+values (:func:`~granperc.campaign.table.write_row_table`), with ``outdir``
+set to ``DIR/states/<job>/``; the log is ``DIR/logs/<job>.log``. The job
+id is a stable hash of the script and the row's parameters
+(:func:`job_id`), so a rerun of the same command finds its jobs again.
+
+Resume rules (:meth:`Campaign.plan`): a job recorded done (or partial) whose
+state files still have their recorded SHA-1 is skipped; a done job whose
+states changed or went missing, and every pending or running job (the
+campaign died under it) is run again, its state directory emptied first
+(:func:`clean_outdir`, the hook where keeping a long job's checkpoint
+belongs); a failed job is reported, and run again only with
+``retry_failed``. Only states recorded in the ledger count: a file a killed
+job left behind (partial, truncated, without its run summary) is never a
+result.
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import os
+import shutil
+import signal
+import socket
+import sys
+import time
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Sequence, Tuple
+
+from ..errors import GranpercError
+from .ledger import Ledger
+from .table import Row, evaluate, read_table, write_row_table
+
+__all__ = ["Job", "Campaign", "make_cluster", "job_id", "run_job", "analyze_state", "clean_outdir",
+           "encode_result", "decode_result", "ANALYSIS_DEFAULTS", "read_campaign_toml"]
+
+#: Per-state analysis settings (those of ``granperc analyze``) and their defaults.
+ANALYSIS_DEFAULTS = dict(r_step=0.01, seed_fraction=0.1, seed=0, clusters=True, spanning_sample=64, weight="fn")
+
+#: Files of a job's state directory kept when the job is run again (none yet: the checkpoint hook).
+KEEP_ON_RERUN: Tuple[str, ...] = ()
+
+#: Free space a campaign directory needs before any job starts (MiB).
+MIN_FREE_MB = 100.0
+
+
+# ------------------------------------------------------------------ jobs
+@dataclass
+class Job:
+    """One table row to run: id, script, row, and its paths under the campaign directory."""
+
+    id: str
+    script: str
+    row: Row
+    outdir: str
+    log: str
+    table_file: str
+    order: Tuple[int, int]
+
+    @property
+    def threads(self) -> int:
+        sp = self.row.special
+        return int(sp.get("!THREADS", sp.get("!OMP_NUM_THREADS", 1)))
+
+
+def job_id(script, row: Row) -> str:
+    """``<script stem>-<12 hex>``: SHA-1 of the script's real path and the row's evaluated parameters.
+
+    ``outdir`` and ``description`` are left out (the campaign sets the
+    first, the second is a label), so a rerun matches rows whatever their
+    place or label in the table.
+    """
+    params = {k: ("*" if v == "*" else repr(evaluate(v))) for k, v in row.params.items() if k != "outdir"}
+    special = {k: v for k, v in row.special.items() if k in ("!EXEC",)}
+    blob = json.dumps({"script": os.path.realpath(script), "params": params, "special": special}, sort_keys=True)
+    stem = os.path.splitext(os.path.basename(script))[0]
+    return f"{stem}-{hashlib.sha1(blob.encode()).hexdigest()[:12]}"
+
+
+def clean_outdir(path, keep: Sequence[str] = KEEP_ON_RERUN) -> None:
+    """Empty a job's state directory before the job runs (again), keeping files matching ``keep``.
+
+    The hook for checkpoints of long jobs: a scene that can restart from
+    its checkpoint would keep it here (``KEEP_ON_RERUN``) and be told to
+    restart from it; today every rerun starts from nothing.
+    """
+    import fnmatch
+
+    os.makedirs(path, exist_ok=True)
+    for name in os.listdir(path):
+        if any(fnmatch.fnmatch(name, k) for k in keep):
+            continue
+        p = os.path.join(path, name)
+        if os.path.isdir(p) and not os.path.islink(p):
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            try:
+                os.remove(p)
+            except OSError:
+                pass
+
+
+def _first_error_line(log, rc) -> str:
+    """The guard's or the error's first line of a job's log (``granperc: FAILED:`` / ``error:``), else its last."""
+    try:
+        with open(log, errors="replace") as fh:
+            lines = [ln.strip() for ln in fh]
+    except OSError:
+        lines = []
+    for prefix in ("granperc: FAILED:", "granperc: error:"):
+        for ln in lines:
+            if ln.startswith(prefix):
+                return ln
+    errors = [ln for ln in lines if "Error" in ln and not ln.startswith("File ")]
+    tail = [ln for ln in lines if ln]
+    return errors[-1] if errors else (tail[-1] if tail else f"exit status {rc}, empty log")
+
+
+def _collect_states(outdir, campaign_dir) -> List[dict]:
+    """The states a job wrote: every ``*.npz`` with its run summary (``.summary.json``), with SHA-1 and status."""
+    from ..provenance import sha1_file
+
+    out = []
+    for p in sorted(glob.glob(os.path.join(glob.escape(outdir), "*.npz"))):
+        summ = p[:-4] + ".summary.json"
+        try:
+            with open(summ) as fh:
+                status = json.load(fh).get("status", "final")
+        except (OSError, ValueError):
+            continue  # a state without its summary: the run did not finish writing it
+        out.append({"path": os.path.relpath(p, campaign_dir), "sha1": sha1_file(p), "bytes": os.path.getsize(p),
+                    "status": status})
+    return out
+
+
+def _set_pdeathsig():  # the yade process dies with the worker thread that started it
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except Exception:
+        pass
+
+
+def run_job(spec: dict) -> dict:
+    """Run one job (in a Dask worker): ``yade -n -x -jN SCRIPT`` with its one-row table; return its record.
+
+    ``spec``: id, script, executable, threads, table (``FILE:2``), outdir,
+    log, marker, campaign_dir, env. The marker file (host, worker, pid,
+    start) says the job runs; the driver turns it into the ledger's
+    ``running``. Returns exit_code, message, states, cpu_s, host, worker,
+    pid, slurm_job_id, started, ended. Never raises for a failing job.
+    """
+    import subprocess
+
+    started = time.time()
+    try:
+        from distributed import get_worker
+
+        worker = get_worker().address
+    except Exception:
+        worker = ""
+    host = socket.gethostname()
+    base = dict(host=host, worker=worker, pid=os.getpid(), slurm_job_id=os.environ.get("SLURM_JOB_ID"),
+                started=started)
+    clean_outdir(spec["outdir"])
+    from ..outputs import atomic_write_text
+
+    atomic_write_text(spec["marker"], json.dumps(base))
+    env = dict(os.environ)
+    env.update(spec["env"])
+    env.update(YADE_BATCH=spec["table"], DISPLAY="", OMP_NUM_THREADS=str(spec["threads"]),
+               OMP_WAIT_POLICY="PASSIVE")
+    cmd = [spec["executable"], "-n", "-x", f"-j{spec['threads']}", spec["script"]]
+    try:
+        with open(spec["log"], "w") as log:
+            log.write(f"# granperc campaign job {spec['id']} on {host} ({worker}): YADE_BATCH={spec['table']} "
+                      f"{' '.join(cmd)}\n")
+            log.flush()
+            proc = subprocess.Popen(cmd, cwd=spec["outdir"], env=env, stdout=log, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, preexec_fn=_set_pdeathsig)
+            _, status, ru = os.wait4(proc.pid, 0)
+            proc.returncode = rc = os.waitstatus_to_exitcode(status)
+        cpu = ru.ru_utime + ru.ru_stime
+    except OSError as exc:
+        return dict(base, exit_code=127, message=f"cannot start {cmd[0]}: {exc.strerror or exc}", states=[],
+                    cpu_s=0.0, ended=time.time())
+    states = _collect_states(spec["outdir"], spec["campaign_dir"]) if rc == 0 else []
+    if rc == 0:
+        message = "" if states else "exit 0 but no state written (no .npz with its run summary)"
+    elif rc < 0:
+        message = f"killed by signal {-rc}"
+    else:
+        message = _first_error_line(spec["log"], rc)
+    return dict(base, exit_code=rc, message=message, states=states, cpu_s=round(cpu, 3), ended=time.time())
+
+
+# -------------------------------------------------------------- analysis
+def encode_result(obj):
+    """A per-state result (:func:`granperc.ensemble.analyze_one`) as JSON-able data; :func:`decode_result` inverts it."""
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return {"__ndarray__": obj.tolist(), "dtype": str(obj.dtype)}
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, dict):
+        if all(isinstance(k, str) for k in obj):
+            return {k: encode_result(v) for k, v in obj.items()}
+        return {"__items__": [[k, encode_result(v)] for k, v in obj.items()]}
+    if isinstance(obj, (list, tuple)):
+        return [encode_result(v) for v in obj]
+    return obj
+
+
+def decode_result(obj):
+    import numpy as np
+
+    if isinstance(obj, dict):
+        if "__ndarray__" in obj:
+            return np.asarray(obj["__ndarray__"], dtype=obj["dtype"])
+        if "__items__" in obj:
+            return {k: decode_result(v) for k, v in obj["__items__"]}
+        return {k: decode_result(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [decode_result(v) for v in obj]
+    return obj
+
+
+def r_grid(step):
+    """The linearity grid of ``--r-step`` (as ``granperc analyze``)."""
+    import math
+
+    import numpy as np
+
+    if not (isinstance(step, float) and math.isfinite(step) and 0 < step <= 1):
+        raise GranpercError(f"r_step must be a number in (0, 1], got {step}")
+    n = int(math.floor(1.0 / step + 1e-9))
+    return np.round(np.arange(n + 1) * step, 10)
+
+
+def analyze_state(path, settings: dict, seed: int) -> str:
+    """The per-state analysis of ``granperc analyze`` of one state (a Dask task): analyze_one's dict as JSON."""
+    from ..ensemble import analyze_one
+
+    res = analyze_one(path, r=r_grid(float(settings["r_step"])), seed_fraction=settings["seed_fraction"],
+                      seed=seed, clusters=settings["clusters"], weight=settings["weight"],
+                      spanning_sample=settings["spanning_sample"], threads=1, strict=False)
+    return json.dumps(encode_result(res))
+
+
+def make_ensemble(settings: dict):
+    """The :class:`~granperc.ensemble.EnsembleAnalysis` of the campaign's analysis settings."""
+    from ..ensemble import EnsembleAnalysis
+
+    return EnsembleAnalysis(r=r_grid(float(settings["r_step"])), seed_fraction=settings["seed_fraction"],
+                            seed=settings["seed"], clusters=settings["clusters"],
+                            spanning_sample=settings["spanning_sample"], weight=settings["weight"],
+                            progress=False, strict=False)
+
+
+# ------------------------------------------------------------- clusters
+def make_cluster(kind="local", workers=None, **opts):
+    """A Dask client for ``kind``: the one place a cluster is chosen.
+
+    * ``"local"``: a :class:`distributed.LocalCluster` of ``workers`` (default:
+      the cores) single-threaded worker processes, OMP_NUM_THREADS=1 and
+      OMP_WAIT_POLICY=PASSIVE (one core per job);
+    * ``"tcp://HOST:PORT"``: a running scheduler (``Client(address)``);
+    * ``"slurm"``, ``"pbs"``: batch systems through dask-jobqueue
+      (docs/cluster.md).
+
+    ``opts`` go to the cluster class. Raises GranpercError for an unknown
+    kind or a scheduler that cannot be reached.
+    """
+    import logging
+
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise GranpercError("the campaign engine needs dask.distributed (apt-get install python3-distributed; "
+                            "bash install.sh)") from None
+    kind = str(kind or "local")
+    if kind == "local":
+        n = int(workers or os.cpu_count() or 1)
+        if n < 1:
+            raise GranpercError(f"--workers must be >= 1, got {n}")
+        env = {"OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE", "NUMBA_NUM_THREADS": "1"}
+        os.environ.update(env)  # the worker processes inherit it
+        opts.setdefault("silence_logs", logging.ERROR)
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               memory_limit=0, env=env, **opts)
+        return Client(cluster)
+    if kind.startswith("tcp://"):
+        try:
+            return Client(kind, timeout=opts.pop("timeout", 30), **opts)
+        except (OSError, TimeoutError) as exc:
+            raise GranpercError(f"cannot reach the Dask scheduler at {kind}: {exc}") from None
+    if kind in ("slurm", "pbs"):
+        raise GranpercError(f"--cluster {kind} needs dask-jobqueue (see docs/cluster.md)")
+    raise GranpercError(f"--cluster must be local, slurm, pbs or tcp://HOST:PORT, got {kind!r}")
+
+
+# ----------------------------------------------------------------- TOML
+def read_campaign_toml(path) -> dict:
+    """A campaign file: ``[[batch]]`` tables (``table``, ``script``, relative to the file), ``[analysis]``,
+    and optional ``outdir``, ``cluster``, ``workers``, ``retry_failed``. Returns the checked dict."""
+    import tomllib
+
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except FileNotFoundError:
+        raise GranpercError(f"{path}: no such campaign file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise GranpercError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise GranpercError(f"{path}: cannot read it ({exc.strerror})") from None
+    known = {"batch", "analysis", "outdir", "cluster", "workers", "retry_failed"}
+    bad = sorted(set(doc) - known)
+    if bad:
+        raise GranpercError(f"{path}: unknown key {bad[0]!r} (known: {', '.join(sorted(known))})")
+    batches = doc.get("batch")
+    if not isinstance(batches, list) or not batches:
+        raise GranpercError(f"{path}: no [[batch]] entry (each with table = \"...\" and script = \"...\")")
+    base = os.path.dirname(os.path.abspath(path))
+    pairs = []
+    for i, b in enumerate(batches, 1):
+        if not isinstance(b, dict) or not isinstance(b.get("table"), str) or not isinstance(b.get("script"), str):
+            raise GranpercError(f"{path}: [[batch]] entry {i} needs table = \"FILE\" and script = \"FILE\" "
+                                "(strings)")
+        extra = sorted(set(b) - {"table", "script"})
+        if extra:
+            raise GranpercError(f"{path}: [[batch]] entry {i}: unknown key {extra[0]!r}")
+        pairs.append((os.path.join(base, b["table"]), os.path.join(base, b["script"])))
+    analysis = doc.get("analysis", {})
+    if not isinstance(analysis, dict):
+        raise GranpercError(f"{path}: [analysis] must be a table")
+    enabled = analysis.pop("enabled", True)
+    bad = sorted(set(analysis) - set(ANALYSIS_DEFAULTS))
+    if bad:
+        raise GranpercError(f"{path}: [analysis]: unknown key {bad[0]!r} (known: enabled, "
+                            f"{', '.join(ANALYSIS_DEFAULTS)})")
+    out = {"pairs": pairs, "analysis": dict(ANALYSIS_DEFAULTS, **analysis) if enabled else None}
+    for k in ("outdir", "cluster", "workers", "retry_failed"):
+        if k in doc:
+            out[k] = os.path.join(base, doc[k]) if k == "outdir" else doc[k]
+    return out
+
+
+def check_analysis_settings(s: dict) -> dict:
+    """Validate analysis settings (as ``granperc analyze`` would) before any job starts."""
+    s = dict(ANALYSIS_DEFAULTS, **s)
+    try:
+        s["r_step"] = float(s["r_step"])
+        r_grid(s["r_step"])
+        s["seed"] = int(s["seed"])
+        if s["seed_fraction"] != "all":
+            s["seed_fraction"] = float(s["seed_fraction"])
+            if not 0 < s["seed_fraction"] <= 1:
+                raise ValueError("seed_fraction must lie in (0, 1] or be 'all'")
+        if s["spanning_sample"] != "all":
+            s["spanning_sample"] = int(s["spanning_sample"])
+        if s["weight"] not in ("fn", "dfn"):
+            raise ValueError("weight must be fn or dfn")
+        s["clusters"] = bool(s["clusters"])
+    except (TypeError, ValueError) as exc:
+        raise GranpercError(f"analysis settings: {exc}") from None
+    return s
+
+
+
+def ordered_jobs(rows: Dict[str, dict], pairs) -> List[dict]:
+    """Ledger rows in campaign order: the tables in the order given (others after), then line numbers."""
+    place = {os.path.abspath(t): i for i, (t, _) in enumerate(pairs)}
+    return sorted(rows.values(), key=lambda r: (place.get(os.path.abspath(r["tbl"] or ""), len(place)),
+                                                r["tbl"] or "", r["line"] or 0, r["job"]))
+
+
+def final_states(rows: Dict[str, dict], pairs, blocking=()) -> Tuple[List[Tuple[str, dict]], bool]:
+    """(job id, state record) of every final state of the done jobs in campaign order, and whether complete.
+
+    State i of this list is analysed with seed + i, as ``granperc analyze``
+    on the same list of files. The list stops (complete False) at the first
+    job in ``blocking`` still pending or running: the places after it are
+    not settled yet.
+    """
+    out = []
+    for r in ordered_jobs(rows, pairs):
+        if r["status"] in ("pending", "running"):
+            if r["job"] in blocking:
+                return out, False
+            continue
+        if r["status"] == "done":
+            out += [(r["job"], s) for s in r["states"] if s.get("status") == "final"]
+    return out, True
+
+
+# -------------------------------------------------------------- campaign
+class Campaign:
+    """A campaign directory and its jobs: prepare, plan, run on a Dask client.
+
+    Parameters
+    ----------
+    outdir : str
+        The campaign directory (ledger, states/, logs/, tables/, analysis).
+    pairs : sequence of (table, script)
+        yade-batch tables and the script each row runs (a row's ``!SCRIPT``
+        column overrides it).
+    analysis : dict or None
+        Per-state analysis settings (:data:`ANALYSIS_DEFAULTS`), None: none.
+    retry_failed : bool
+        Run failed jobs again.
+    executable : str
+        The YADE command (default ``yade``; a row's ``!EXEC`` overrides it).
+    min_free_mb : float
+        Refuse a directory with less free space.
+    """
+
+    def __init__(self, outdir, pairs, analysis=None, retry_failed=False, executable="yade",
+                 min_free_mb=MIN_FREE_MB, progress=None, log=None):
+        self.outdir = os.path.abspath(os.fspath(outdir))
+        self.pairs = [(os.fspath(t), os.fspath(s)) for t, s in pairs]
+        self.analysis = check_analysis_settings(analysis) if analysis is not None else None
+        self.retry_failed = bool(retry_failed)
+        self.executable = executable
+        self.min_free_mb = float(min_free_mb)
+        self.progress = progress
+        self.log = log or (lambda msg: print(msg, flush=True))
+        self.jobs: List[Job] = []
+        self.ledger: Optional[Ledger] = None
+
+    # ----------------------------------------------------------- prepare
+    def prepare(self) -> List[Job]:
+        """Read every table, check every script and the directory; build the jobs. Nothing runs yet.
+
+        Raises GranpercError (one line) for a missing script or table, a
+        malformed table, the same job twice, or a directory that cannot be
+        written or is nearly full.
+        """
+        jobs, seen = [], {}
+        if not self.pairs:
+            raise GranpercError("no (table, script) pair given")
+        for bi, (table, script) in enumerate(self.pairs):
+            rows = read_table(table)
+            for row in rows:
+                scr = row.special.get("!SCRIPT", script)
+                if "!SCRIPT" in row.special and not os.path.isabs(scr):
+                    scr = os.path.join(os.path.dirname(os.path.abspath(table)), scr)
+                scr = os.path.abspath(scr)
+                if not os.path.isfile(scr):
+                    raise GranpercError(f"{scr}: no such script" + (f" (row {row.where()})" if script != scr else ""))
+                jid = job_id(scr, row)
+                if jid in seen:
+                    raise GranpercError(f"{row.where()}: the same parameters as {seen[jid]} (one job; remove one "
+                                        "row, or give it another parameter)")
+                seen[jid] = row.where()
+                jobs.append(Job(jid, scr, row, os.path.join(self.outdir, "states", jid),
+                                os.path.join(self.outdir, "logs", jid + ".log"),
+                                os.path.join(self.outdir, "tables", jid + ".table"), (bi, row.line)))
+        exe = shutil.which(self.executable)
+        if exe is None and any("!EXEC" not in j.row.special for j in jobs):
+            raise GranpercError(f"{self.executable}: YADE executable not found on PATH (bash install.sh)")
+        self._check_outdir()
+        self.jobs = jobs
+        return jobs
+
+    def _check_outdir(self):
+        d = self.outdir
+        if os.path.exists(d) and not os.path.isdir(d):
+            raise GranpercError(f"output {d} exists and is not a directory")
+        try:
+            for sub in ("", "states", "logs", "tables", "running", "analysis"):
+                os.makedirs(os.path.join(d, sub), exist_ok=True)
+            probe = os.path.join(d, f".probe-{os.getpid()}")
+            with open(probe, "wb") as fh:
+                fh.write(b"\0" * 4096)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.remove(probe)
+        except OSError as exc:
+            raise GranpercError(f"cannot write the campaign directory {d}: {exc.strerror or exc}") from None
+        st = os.statvfs(d)
+        free = st.f_bavail * st.f_frsize / 2 ** 20
+        if free < self.min_free_mb:
+            raise GranpercError(f"campaign directory {d}: only {free:.0f} MiB free on its filesystem (needs "
+                                f"{self.min_free_mb:g} MiB)")
+
+    def _lock(self):
+        import fcntl
+
+        self._lockfh = open(os.path.join(self.outdir, "campaign.lock"), "a+")
+        try:
+            fcntl.flock(self._lockfh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._lockfh.seek(0)
+            who = self._lockfh.read().strip()
+            raise GranpercError(f"{self.outdir}: another 'granperc campaign run' is using it ({who or 'running'})")
+        self._lockfh.seek(0)
+        self._lockfh.truncate()
+        self._lockfh.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
+        self._lockfh.flush()
+
+    # -------------------------------------------------------------- plan
+    def _states_intact(self, row) -> bool:
+        from ..provenance import sha1_file
+
+        if not row["states"]:
+            return False
+        for s in row["states"]:
+            p = os.path.join(self.outdir, s["path"])
+            try:
+                if os.path.getsize(p) != s["bytes"] or sha1_file(p) != s["sha1"]:
+                    return False
+            except OSError:
+                return False
+        return True
+
+    def plan(self):
+        """Sort the jobs: (to_run, skipped_done, failed_reported, changed) against the ledger."""
+        rows = self.ledger.jobs()
+        run, done, failed, changed = [], [], [], []
+        for j in self.jobs:
+            r = rows.get(j.id)
+            st = r["status"] if r else "pending"
+            if st in ("done", "partial"):
+                if self._states_intact(r):
+                    done.append(j)
+                    continue
+                changed.append(j)
+            elif st == "failed" and not self.retry_failed:
+                failed.append(j)
+                continue
+            run.append(j)
+        return run, done, failed, changed
+
+    # --------------------------------------------------------------- run
+    def _spec(self, j: Job) -> dict:
+        table = write_row_table(j.table_file, j.row, {"outdir": repr(j.outdir)})
+        sp = j.row.special
+        env = {k[1:]: v for k, v in sp.items() if k not in ("!SCRIPT", "!THREADS", "!OMP_NUM_THREADS", "!EXEC")}
+        repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        if os.path.isdir(os.path.join(repo, "yadescripts")):  # the scenes' library beside this granperc
+            env["PYTHONPATH"] = repo + os.pathsep + os.environ.get("PYTHONPATH", "")
+        return dict(id=j.id, script=j.script, executable=sp.get("!EXEC", self.executable), threads=j.threads,
+                    table=table, outdir=j.outdir, log=j.log, marker=self._marker(j), campaign_dir=self.outdir,
+                    env=env)
+
+    def _marker(self, j):
+        return os.path.join(self.outdir, "running", j.id + ".json")
+
+    def run(self, client) -> dict:
+        """Run the planned jobs on ``client``; return the summary (counts). KeyboardInterrupt stops cleanly."""
+        from distributed import as_completed
+
+        from ..progress import progress_bar
+
+        self._lock()
+        self.ledger = Ledger(self.outdir, create=True)
+        self.ledger.register(self.jobs)
+        if self.analysis is not None:
+            self.ledger.set_meta(analysis=self.analysis)
+        self.ledger.set_meta(pairs=[[os.path.abspath(t), os.path.abspath(s)] for t, s in self.pairs])
+        run, done, failed, changed = self.plan()
+        for f in glob.glob(os.path.join(self.outdir, "running", "*.json")):
+            os.remove(f)  # markers of a campaign that died: those jobs are pending again
+        self.ledger.mark([j.id for j in run], "pending")
+        msg = f"campaign: {len(self.jobs)} job(s): {len(run)} to run"
+        if done:
+            msg += f", {len(done)} done earlier (skipped)"
+        if changed:
+            msg += f", {len(changed)} done earlier whose states changed or went missing (run again)"
+        if failed:
+            msg += f", {len(failed)} failed earlier (not retried without --retry-failed)"
+        self.log(msg)
+        jobs_by_id = {j.id: j for j in run}
+        self._run_ids = set(jobs_by_id)
+        futs = {}
+        ac = as_completed()
+        for j in sorted(run, key=lambda j: j.order):
+            fut = client.submit(run_job, self._spec(j), key=f"job-{j.id}-{os.urandom(4).hex()}", pure=False)
+            futs[fut.key] = ("job", j.id, fut)
+            ac.add(fut)
+        counts = {"done": 0, "failed": 0, "partial": 0}
+        running = set()
+        self._submitted_analysis = set()
+        bar = progress_bar(len(run), desc="jobs", enabled=self.progress, unit="job")
+        tty = self.progress is not False and sys.stderr.isatty()
+        try:
+            self._submit_analyses(client, ac, futs)
+            while not ac.is_empty():
+                if not ac.has_ready():
+                    self._poll_markers(jobs_by_id, running)
+                    bar.set_postfix_str(f"done {counts['done']} failed {counts['failed']} running {len(running)}",
+                                        refresh=False)
+                    if tty:
+                        bar.refresh()
+                    time.sleep(0.2)
+                    continue
+                for fut in ac.next_batch(block=False):
+                    kind, ident, _ = futs.pop(fut.key)
+                    if kind == "job":
+                        status = self._record_job(jobs_by_id[ident], fut)
+                        counts[status] += 1
+                        running.discard(ident)
+                        bar.update()
+                        bar.set_postfix_str(f"done {counts['done']} failed {counts['failed']} running "
+                                            f"{len(running)}", refresh=tty)
+                        self._submit_analyses(client, ac, futs)
+                    else:
+                        self._record_analysis(ident, fut)
+        except KeyboardInterrupt:
+            bar.close()
+            client.cancel([f for _, _, f in futs.values()])
+            c = self.ledger.counts()
+            self.log(f"campaign: interrupted; {c['done'] + c['partial']} job(s) done, "
+                     f"{c['pending'] + c['running']} left: the same command again runs the rest")
+            raise
+        finally:
+            bar.close()
+        c = self.ledger.counts()
+        c["run"] = len(run)
+        c["skipped"] = len(done)
+        c["failed_earlier"] = len(failed)
+        return c
+
+    def _poll_markers(self, jobs_by_id, running):
+        for f in glob.glob(os.path.join(self.outdir, "running", "*.json")):
+            jid = os.path.basename(f)[:-5]
+            if jid in running or jid not in jobs_by_id:
+                continue
+            try:
+                with open(f) as fh:
+                    m = json.load(fh)
+            except (OSError, ValueError):
+                continue
+            running.add(jid)
+            self.ledger.mark([jid], "running", host=m.get("host"), worker=m.get("worker"), pid=m.get("pid"),
+                             slurm_job_id=m.get("slurm_job_id"), started=m.get("started"))
+
+    def _record_job(self, j: Job, fut) -> str:
+        try:
+            res = fut.result()
+        except Exception as exc:  # KilledWorker (the worker died on it too often), or an engine bug
+            res = dict(exit_code=None, message=f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}",
+                       states=[], ended=time.time())
+        if res.get("exit_code") == 0 and res["states"]:
+            status = "done" if any(s["status"] == "final" for s in res["states"]) else "partial"
+        else:
+            status = "failed"
+        self.ledger.finish(j.id, status, res)
+        try:
+            os.remove(self._marker(j))
+        except OSError:
+            pass
+        return status
+
+    def _submit_analyses(self, client, ac, futs):
+        """Submit the analysis of every final state whose place (hence seed) is settled and not yet stored.
+
+        State i of the campaign order uses seed + i, as ``granperc analyze``
+        on the same states; its place is settled once every job before it
+        has ended.
+        """
+        if self.analysis is None:
+            return
+        states, _ = final_states(self.ledger.jobs(), self.pairs, blocking=self._run_ids)
+        stored = self.ledger.analysis()
+        for i, (jid, s) in enumerate(states):
+            seed = self.analysis["seed"] + i
+            a = stored.get(s["path"])
+            if a and a["state_sha1"] == s["sha1"] and a["seed"] == seed and a["settings"] == self.analysis:
+                continue
+            ident = (s["path"], jid, s["sha1"], seed)
+            if ident in self._submitted_analysis:
+                continue
+            self._submitted_analysis.add(ident)
+            fut = client.submit(analyze_state, os.path.join(self.outdir, s["path"]), self.analysis, seed,
+                                key=f"analysis-{jid}-{os.urandom(4).hex()}", pure=False)
+            futs[fut.key] = ("analysis", ident, fut)
+            ac.add(fut)
+
+    def _record_analysis(self, ident, fut):
+        path, jid, sha1, seed = ident
+        try:
+            text = fut.result()
+        except Exception as exc:
+            self.log(f"campaign: warning: the analysis of {path} failed ({type(exc).__name__}: {exc}); "
+                     "'granperc campaign report' computes it")
+            return
+        self.ledger.store_analysis(path, jid, sha1, self.analysis, seed, text)
+
+
+def campaign_from_ledger(outdir) -> Campaign:
+    """The Campaign of an existing directory (its pairs and analysis settings from the ledger's meta)."""
+    led = Ledger(outdir)
+    meta = led.meta()
+    c = Campaign(outdir, [tuple(p) for p in meta.get("pairs", [])])
+    c.analysis = meta.get("analysis")
+    c.ledger = led
+    return c
+
