@@ -51,13 +51,14 @@ work beyond splitting lines).
 from __future__ import annotations
 
 import os
-import re
 from typing import Dict, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
+from ._readers import (as_ids, parse_axes, parse_wall_spec, percolation_axes, require_file, state_from_arrays,
+                       wall_text, walls_from_types)
 from .errors import StateError
-from .state import AXIS_NAMES, State, Wall
+from .state import State
 
 __all__ = ["read_lammps", "write_lammps", "parse_wall_spec", "parse_axes", "read_dump"]
 
@@ -73,50 +74,6 @@ CONTACT_VECTORS = {
     "ft": (("ftx", "fty", "ftz"), ("ft1", "ft2", "ft3")),
     "cpoint": (("cx", "cy", "cz"), ("cpx", "cpy", "cpz")),
 }
-
-_WALL_RE = re.compile(r"^(?:(?P<name>[^:=\s]+):)?(?P<axis>[xyzXYZ])(?P<side>[+-])$")
-
-
-# ------------------------------------------------------------------ specs
-def parse_wall_spec(spec) -> Wall:
-    """Turn ``"y-"``, ``"bottom:y-"``, a Wall or ``(name, axis, side)`` into a :class:`Wall`.
-
-    Raises
-    ------
-    StateError
-        If the spec is not one of these forms.
-    """
-    if isinstance(spec, Wall):
-        return spec
-    if isinstance(spec, (tuple, list)) and len(spec) == 3:
-        name, axis, side = spec
-        return Wall(str(name), int(axis), int(side))
-    if isinstance(spec, str):
-        m = _WALL_RE.match(spec.strip())
-        if m:
-            axis = AXIS_NAMES.index(m.group("axis").lower())
-            side = -1 if m.group("side") == "-" else 1
-            tag = f"{AXIS_NAMES[axis]}{m.group('side')}"
-            return Wall(m.group("name") or tag, axis, side)
-    raise StateError(
-        f"wall spec {spec!r}: expected AXIS SIDE like 'y-' or 'x+', optionally named as 'NAME:y-'"
-    )
-
-
-def parse_axes(axes) -> tuple:
-    """Turn ``"y"``, ``"xy"``, ``"x,y"``, ``1`` or ``(0, 1)`` into a tuple of axis indices."""
-    if isinstance(axes, (int, np.integer)):
-        return (int(axes),)
-    if isinstance(axes, str):
-        letters = axes.replace(",", "").replace(" ", "").lower()
-        if not letters or any(c not in AXIS_NAMES for c in letters):
-            raise StateError(f"percolation axes {axes!r}: expected letters from 'xyz', e.g. 'y' or 'xy'")
-        return tuple(AXIS_NAMES.index(c) for c in letters)
-    try:
-        return tuple(int(a) for a in axes)
-    except (TypeError, ValueError):
-        raise StateError(f"percolation axes {axes!r}: expected axis letters or integers") from None
-
 
 # ---------------------------------------------------------------- parsing
 class _Frame:
@@ -146,9 +103,7 @@ def read_dump(path, kind) -> list:
         Missing file, no snapshot, truncated snapshot, non-numeric data, or a
         header that is not a LAMMPS dump header.
     """
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise StateError(f"{path}: no such file")
+    path = require_file(path)
     try:
         with open(path, "r") as fh:
             lines = fh.read().splitlines()
@@ -256,7 +211,7 @@ def _parse_block(path, block, ncol, first_line):
     return data.reshape(len(block), ncol)
 
 
-def _pick_frame(path, frames, timestep):
+def pick_frame(path, frames, timestep):
     if timestep is None:
         return frames[-1]
     for fr in frames:
@@ -289,10 +244,83 @@ def _mapped(frame, path, key):
     return frame.data[:, frame.columns.index(name)]
 
 
-def _as_ids(values, path, what):
-    if not np.all(np.isfinite(values)) or np.any(values != np.round(values)):
-        raise StateError(f"{path}: column {what} must hold integers")
-    return values.astype(np.int64)
+# ------------------------------------------- shared by the readers of LAMMPS-format dumps (also liggghts)
+def read_dump_pair(a_path, c_path, timestep=None):
+    """The atom-dump frame and the contact-dump frame of one step (``timestep``, default the atom dump's last).
+
+    A contact dump of one snapshot is taken whatever its step unless
+    ``timestep`` is given; the two steps must agree and the atom frame must
+    have a box.
+    """
+    afr = pick_frame(a_path, read_dump(a_path, "ATOMS"), timestep)
+    cframes = read_dump(c_path, "ENTRIES")
+    cfr = pick_frame(c_path, cframes, afr.timestep) if len(cframes) > 1 or timestep is not None else cframes[0]
+    if afr.timestep is not None and cfr.timestep is not None and afr.timestep != cfr.timestep:
+        raise StateError(f"timesteps differ: atom dump {a_path} is at {afr.timestep}, "
+                         f"contact dump {c_path} at {cfr.timestep}")
+    if afr.bounds is None or afr.flags is None:
+        raise StateError(f"{a_path}: no 'ITEM: BOX BOUNDS' header before the atoms")
+    return afr, cfr
+
+
+class DumpAtoms:
+    """The atoms of one atom-dump frame: ``ids``, ``types``, ``pos``, ``radius``, ``mass`` (or None),
+    box ``lo``, ``hi``, ``dim`` and ``periodic`` (see :func:`dump_atoms`)."""
+
+    def __init__(self, **fields):
+        self.__dict__.update(fields)
+
+
+def dump_atoms(afr, a_path, dim=None) -> DumpAtoms:
+    """Ids, types, positions (``x y z``, ``xu yu zu`` or scaled ``xs ys zs``), radii (``radius`` or
+    ``diameter``), masses, box, dimension (default 2 when all z are equal) and periodic axes of a frame."""
+    ids = as_ids(_col(afr, a_path, ("id",), "atom id"), a_path, "id")
+    types = as_ids(_col(afr, a_path, ("type",), "atom type"), a_path, "type")
+    lo, hi = afr.bounds[:, 0].copy(), afr.bounds[:, 1].copy()
+    pos = None
+    for names in (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs")):
+        if all(n in afr.columns for n in names):
+            pos = np.column_stack([afr.data[:, afr.columns.index(n)] for n in names])
+            if names[0] == "xs":
+                pos = lo + pos * (hi - lo)
+            break
+    if pos is None:
+        raise StateError(f"{a_path}: missing position columns: need x y z (or xu yu zu, or xs ys zs) "
+                         f"(columns found: {' '.join(afr.columns)})")
+    if "radius" in afr.columns:
+        radius = afr.data[:, afr.columns.index("radius")].copy()
+    elif "diameter" in afr.columns:
+        radius = 0.5 * afr.data[:, afr.columns.index("diameter")]
+    else:
+        raise StateError(f"{a_path}: missing column radius (or diameter) (columns found: {' '.join(afr.columns)})")
+    mass = afr.data[:, afr.columns.index("mass")].copy() if "mass" in afr.columns else None
+    if len(ids) == 0:
+        raise StateError(f"{a_path}: the atom dump holds no atoms")
+    if len(np.unique(ids)) != len(ids):
+        raise StateError(f"{a_path}: atom ids are not unique")
+    if dim is None:
+        scale = max(float(np.mean(np.abs(radius))), 1e-300)
+        dim = 2 if np.ptp(pos[:, 2]) <= 1e-9 * scale else 3
+    dim = int(dim)
+    if dim not in (2, 3):
+        raise StateError(f"dim: must be 2 or 3, got {dim}")
+    periodic = np.array([f == "pp" for f in afr.flags], dtype=bool)
+    if dim == 2:
+        periodic[2] = False
+    return DumpAtoms(ids=ids, types=types, pos=pos, radius=radius, mass=mass, lo=lo, hi=hi, dim=dim,
+                     periodic=periodic)
+
+
+def pair_vectors(ids, pos, contacts, periodic, lo, hi):
+    """Rows ``ci`` (M, 2) of each contact's atoms in ``ids`` and their minimum-image ``x_j - x_i`` (M, 3)."""
+    order = np.argsort(ids)
+    ci = order[np.searchsorted(ids[order], contacts)]
+    d = pos[ci[:, 1]] - pos[ci[:, 0]]
+    size = hi - lo
+    for ax in range(3):
+        if periodic[ax]:
+            d[:, ax] -= size[ax] * np.round(d[:, ax] / size[ax])
+    return ci, d
 
 
 # ------------------------------------------------------------------ reader
@@ -352,88 +380,12 @@ def read_lammps(
         naming unknown atom ids, mismatched timesteps, bad wall specs.
     """
     a_path, c_path = os.fspath(atom_dump), os.fspath(contact_dump)
-    afr = _pick_frame(a_path, read_dump(a_path, "ATOMS"), timestep)
-    cframes = read_dump(c_path, "ENTRIES")
-    cfr = _pick_frame(c_path, cframes, afr.timestep) if len(cframes) > 1 or timestep is not None else cframes[0]
-    if afr.timestep is not None and cfr.timestep is not None and afr.timestep != cfr.timestep:
-        raise StateError(f"timesteps differ: atom dump {a_path} is at {afr.timestep}, "
-                         f"contact dump {c_path} at {cfr.timestep}")
-    if afr.bounds is None or afr.flags is None:
-        raise StateError(f"{a_path}: no 'ITEM: BOX BOUNDS' header before the atoms")
-
-    # ---- atoms
-    ids = _as_ids(_col(afr, a_path, ("id",), "atom id"), a_path, "id")
-    types = _as_ids(_col(afr, a_path, ("type",), "atom type"), a_path, "type")
-    lo, hi = afr.bounds[:, 0].copy(), afr.bounds[:, 1].copy()
-    pos = None
-    for names in (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs")):
-        if all(n in afr.columns for n in names):
-            pos = np.column_stack([afr.data[:, afr.columns.index(n)] for n in names])
-            if names[0] == "xs":
-                pos = lo + pos * (hi - lo)
-            break
-    if pos is None:
-        raise StateError(f"{a_path}: missing position columns: need x y z (or xu yu zu, or xs ys zs) "
-                         f"(columns found: {' '.join(afr.columns)})")
-    if "radius" in afr.columns:
-        radius = afr.data[:, afr.columns.index("radius")].copy()
-    elif "diameter" in afr.columns:
-        radius = 0.5 * afr.data[:, afr.columns.index("diameter")]
-    else:
-        raise StateError(f"{a_path}: missing column radius (or diameter) (columns found: {' '.join(afr.columns)})")
-    mass = afr.data[:, afr.columns.index("mass")].copy() if "mass" in afr.columns else None
-    if len(ids) == 0:
-        raise StateError(f"{a_path}: the atom dump holds no atoms")
-    if len(np.unique(ids)) != len(ids):
-        raise StateError(f"{a_path}: atom ids are not unique")
-
-    # ---- dimension and periodicity
-    if dim is None:
-        scale = max(float(np.mean(np.abs(radius))), 1e-300)
-        dim = 2 if np.ptp(pos[:, 2]) <= 1e-9 * scale else 3
-    dim = int(dim)
-    if dim not in (2, 3):
-        raise StateError(f"dim: must be 2 or 3, got {dim}")
-    periodic = np.array([f == "pp" for f in afr.flags], dtype=bool)
-    if dim == 2:
-        periodic[2] = False
-
-    # ---- walls
-    walls = []
-    wall = np.full(len(ids), -1, dtype=np.int64)
-    type_to_wall = {}
-    for t, spec in (wall_types or {}).items():
-        try:
-            t = int(t)
-        except (TypeError, ValueError):
-            raise StateError(f"wall_types: atom type {t!r} is not an integer") from None
-        w = parse_wall_spec(spec)
-        for k, other in enumerate(walls):
-            if other.name == w.name:
-                if (other.axis, other.side) != (w.axis, w.side):
-                    raise StateError(f"wall_types: wall {w.name!r} given with two different axis/side")
-                type_to_wall[t] = k
-                break
-        else:
-            walls.append(w)
-            type_to_wall[t] = len(walls) - 1
-    present = set(np.unique(types).astype(int).tolist())
-    for t, k in type_to_wall.items():
-        if t not in present:
-            raise StateError(f"{a_path}: wall_types names atom type {t}, but no atom has that type "
-                             f"(types present: {', '.join(str(v) for v in sorted(present))})")
-        wall[types == t] = k
-
-    # ---- percolation axes
-    if perc_axes is None:
-        perc = tuple(ax for ax in range(dim)
-                     if any(w.axis == ax and w.side == -1 for w in walls)
-                     and any(w.axis == ax and w.side == 1 for w in walls))
-        if not perc:
-            raise StateError("perc_axes: no axis has walls on both sides; say which axes count for "
-                             "percolation (e.g. perc_axes='y', CLI --perc-axes y)")
-    else:
-        perc = parse_axes(perc_axes)
+    afr, cfr = read_dump_pair(a_path, c_path, timestep)
+    at = dump_atoms(afr, a_path, dim)
+    ids, pos, radius, mass, lo, hi, dim, periodic = (at.ids, at.pos, at.radius, at.mass, at.lo, at.hi, at.dim,
+                                                     at.periodic)
+    walls, wall, type_to_wall = walls_from_types(a_path, wall_types, at.types)
+    perc = percolation_axes(perc_axes, walls, dim)
 
     # ---- contacts
     cmap = {k.lower(): v for k, v in (columns or {}).items()}
@@ -457,8 +409,8 @@ def read_lammps(
                 return np.column_stack([cfr.data[:, cfr.columns.index(n)] for n in names])
         return None
 
-    id1 = _as_ids(role("id1"), c_path, "id1")
-    id2 = _as_ids(role("id2"), c_path, "id2")
+    id1 = as_ids(role("id1"), c_path, "id1")
+    id2 = as_ids(role("id2"), c_path, "id2")
     fn = role("fn").copy()
     dfn = role("dfn", required=False)
     ft = vector("ft", ("ftx", "fty", "ftz"))
@@ -475,13 +427,7 @@ def read_lammps(
 
     dropped = 0
     if drop_inactive and len(contacts):
-        order = np.argsort(ids)
-        ci = order[np.searchsorted(ids[order], contacts)]
-        d = pos[ci[:, 1]] - pos[ci[:, 0]]
-        size = hi - lo
-        for ax in range(3):
-            if periodic[ax]:
-                d[:, ax] -= size[ax] * np.round(d[:, ax] / size[ax])
+        ci, d = pair_vectors(ids, pos, contacts, periodic, lo, hi)
         dist = np.linalg.norm(d[:, :dim], axis=1)
         inactive = (fn == 0) & (dist >= radius[ci[:, 0]] + radius[ci[:, 1]])
         dropped = int(np.count_nonzero(inactive))
@@ -494,24 +440,17 @@ def read_lammps(
 
     info = {
         "atom_dump": a_path, "contact_dump": c_path, "timestep": afr.timestep,
-        "wall_types": {str(t): f"{walls[k].name}:{AXIS_NAMES[walls[k].axis]}{'-' if walls[k].side < 0 else '+'}"
-                       for t, k in type_to_wall.items()},
+        "wall_types": {str(t): wall_text(walls[k]) for t, k in type_to_wall.items()},
         "boundary_flags": " ".join(afr.flags), "dropped_inactive": dropped,
         "mass_from": "mass column" if mass is not None else "(2 radius)^3",
     }
     full_meta = {"source": "lammps", "lammps": info}
     full_meta.update(meta or {})
-    try:
-        return State.from_arrays(
-            pos, radius, contacts, fn, dim=dim, box_lo=lo, box_hi=hi, periodic=periodic,
-            perc_axes=perc, ids=ids, mass=mass, wall=wall, walls=walls, ft=ft, cpoint=cpoint,
-            gravity=gravity, boundary_width=boundary_width, dfn=dfn, meta=full_meta,
-        )
-    except StateError as exc:  # name the dump the offending field came from
-        msg = str(exc)
-        field_name = msg.split(":", 1)[0].split()[0]
-        where = c_path if field_name in ("contacts", "fn", "ft", "cpoint", "dfn", "coincident") else a_path
-        raise StateError(f"{where}: {msg}") from None
+    return state_from_arrays(  # an error names the dump the offending field came from
+        a_path, c_path, pos, radius, contacts, fn, dim=dim, box_lo=lo, box_hi=hi, periodic=periodic,
+        perc_axes=perc, ids=ids, mass=mass, wall=wall, walls=walls, ft=ft, cpoint=cpoint,
+        gravity=gravity, boundary_width=boundary_width, dfn=dfn, meta=full_meta,
+    )
 
 
 # ------------------------------------------------------------------ writer
@@ -552,4 +491,4 @@ def write_lammps(state: State, atom_path, contact_path, timestep: int = 0) -> Di
         vals = np.column_stack(parts) if st.n_contacts else np.zeros((0, 1))
         fh.writelines(f"{a} {b} " + " ".join(repr(v) for v in row) + "\n"
                       for (a, b), row in zip(st.contacts.tolist(), vals.tolist()))
-    return {k + 2: f"{w.name}:{AXIS_NAMES[w.axis]}{'-' if w.side < 0 else '+'}" for k, w in enumerate(st.walls)}
+    return {k + 2: wall_text(w) for k, w in enumerate(st.walls)}

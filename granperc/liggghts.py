@@ -59,9 +59,10 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
+from ._readers import as_ids, percolation_axes, state_from_arrays, wall_text, walls_from_types
 from .errors import StateError
-from .lammps import parse_axes, parse_wall_spec, read_dump
-from .state import AXIS_NAMES, State, Wall
+from .lammps import dump_atoms, pair_vectors, read_dump_pair
+from .state import State
 
 __all__ = ["read_liggghts", "KEYWORD_ORDER", "KEYWORD_WIDTH", "DEFAULT_KEYWORDS", "contact_columns"]
 
@@ -147,15 +148,7 @@ def read_liggghts(
         raise StateError("keywords: 'force_normal' or 'force' is required (the normal force)")
     ncol = sum(w for _, w in layout.values())
 
-    aframes = read_dump(a_path, "ATOMS")
-    afr = _pick(a_path, aframes, timestep)
-    cframes = read_dump(c_path, "ENTRIES")
-    cfr = _pick(c_path, cframes, afr.timestep if (len(cframes) > 1 or timestep is not None) else None)
-    if afr.timestep is not None and cfr.timestep is not None and afr.timestep != cfr.timestep:
-        raise StateError(f"timesteps differ: atom dump {a_path} is at {afr.timestep}, "
-                         f"contact dump {c_path} at {cfr.timestep}")
-    if afr.bounds is None or afr.flags is None:
-        raise StateError(f"{a_path}: no 'ITEM: BOX BOUNDS' header before the atoms")
+    afr, cfr = read_dump_pair(a_path, c_path, timestep)
 
     # ---- compute columns: c_ID[k], k = 1..n
     groups = {}
@@ -184,65 +177,22 @@ def read_liggghts(
         q, w = layout[k]
         return data[:, q:q + w]
 
-    # ---- atoms
-    ids = _ids(_col(afr, a_path, "id"), a_path, "id")
-    types = _ids(_col(afr, a_path, "type"), a_path, "type")
-    if len(ids) == 0:
-        raise StateError(f"{a_path}: the atom dump holds no atoms")
-    if len(np.unique(ids)) != len(ids):
-        raise StateError(f"{a_path}: atom ids are not unique")
-    lo, hi = afr.bounds[:, 0].copy(), afr.bounds[:, 1].copy()
-    pos = None
-    for names in (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs")):
-        if all(n in afr.columns for n in names):
-            pos = np.column_stack([afr.data[:, afr.columns.index(n)] for n in names])
-            if names[0] == "xs":
-                pos = lo + pos * (hi - lo)
-            break
-    if pos is None:
-        raise StateError(f"{a_path}: missing position columns: need x y z (or xu yu zu, or xs ys zs) "
-                         f"(columns found: {' '.join(afr.columns)})")
-    if "radius" in afr.columns:
-        radius = afr.data[:, afr.columns.index("radius")].copy()
-    elif "diameter" in afr.columns:
-        radius = 0.5 * afr.data[:, afr.columns.index("diameter")]
-    else:
-        raise StateError(f"{a_path}: missing column radius (or diameter) (columns found: {' '.join(afr.columns)})")
-    mass = afr.data[:, afr.columns.index("mass")].copy() if "mass" in afr.columns else None
-    if dim is None:
-        scale = max(float(np.mean(np.abs(radius))), 1e-300)
-        dim = 2 if np.ptp(pos[:, 2]) <= 1e-9 * scale else 3
-    dim = int(dim)
-    if dim not in (2, 3):
-        raise StateError(f"dim: must be 2 or 3, got {dim}")
-    periodic = np.array([f == "pp" for f in afr.flags], dtype=bool)
-    if dim == 2:
-        periodic[2] = False
-    walls, wall, type_to_wall = _walls(a_path, wall_types, types)
-    if perc_axes is None:
-        perc = tuple(ax for ax in range(dim) if any(w.axis == ax and w.side == -1 for w in walls)
-                     and any(w.axis == ax and w.side == 1 for w in walls))
-        if not perc:
-            raise StateError("perc_axes: no axis has walls on both sides; say which axes count for "
-                             "percolation (e.g. perc_axes='z', CLI --perc-axes z)")
-    else:
-        perc = parse_axes(perc_axes)
+    # ---- atoms (as granperc.lammps reads them), walls, percolation axes
+    at = dump_atoms(afr, a_path, dim)
+    ids, pos, radius, mass, lo, hi, dim, periodic = (at.ids, at.pos, at.radius, at.mass, at.lo, at.hi, at.dim,
+                                                     at.periodic)
+    walls, wall, type_to_wall = walls_from_types(a_path, wall_types, at.types)
+    perc = percolation_axes(perc_axes, walls, dim, "e.g. perc_axes='z', CLI --perc-axes z")
 
     # ---- contacts
     idb = block("id")
-    contacts = np.column_stack([_ids(idb[:, 0], c_path, "id (atom i)"), _ids(idb[:, 1], c_path, "id (atom j)")])
+    contacts = np.column_stack([as_ids(idb[:, 0], c_path, "id (atom i)"), as_ids(idb[:, 1], c_path, "id (atom j)")])
     known = np.isin(contacts, ids)
     if not np.all(known):
         bad = contacts[~known]
         raise StateError(f"{c_path}: {int(np.count_nonzero(~known.all(axis=1)))} contact(s) name atom ids missing "
                          f"from the atom dump {a_path} (first: id {int(bad[0])})")
-    order = np.argsort(ids)
-    ci = order[np.searchsorted(ids[order], contacts)]
-    d = pos[ci[:, 1]] - pos[ci[:, 0]]
-    size = hi - lo
-    for ax in range(3):
-        if periodic[ax]:
-            d[:, ax] -= size[ax] * np.round(d[:, ax] / size[ax])
+    _, d = pair_vectors(ids, pos, contacts, periodic, lo, hi)
     dist = np.linalg.norm(d, axis=1)
     nij = d / np.where(dist > 0, dist, 1.0)[:, None]
     if "force_normal" in layout:
@@ -275,8 +225,7 @@ def read_liggghts(
     info = {
         "atom_dump": a_path, "contact_dump": c_path, "timestep": afr.timestep,
         "keywords": [k for k in KEYWORD_ORDER if k in layout], "history": int(history),
-        "wall_types": {str(t): f"{walls[k].name}:{AXIS_NAMES[walls[k].axis]}{'-' if walls[k].side < 0 else '+'}"
-                       for t, k in type_to_wall.items()},
+        "wall_types": {str(t): wall_text(walls[k]) for t, k in type_to_wall.items()},
         "boundary_flags": " ".join(afr.flags), "attractive": int(len(attractive_rows)),
         "attractive_policy": attractive, "dropped_attractive": dropped,
         "periodic_pairs": int(np.count_nonzero(idb[:, 2] != 0)),
@@ -284,60 +233,7 @@ def read_liggghts(
     }
     full_meta = {"source": "liggghts", "liggghts": info}
     full_meta.update(meta or {})
-    try:
-        return State.from_arrays(
-            pos, radius, contacts, fn, dim=dim, box_lo=lo, box_hi=hi, periodic=periodic, perc_axes=perc, ids=ids,
-            mass=mass, wall=wall, walls=walls, ft=ft, cpoint=cpoint, gravity=gravity,
-            boundary_width=boundary_width, meta=full_meta)
-    except StateError as exc:
-        msg = str(exc)
-        where = c_path if msg.split(":", 1)[0].split()[0] in ("contacts", "fn", "ft", "cpoint", "coincident") else a_path
-        raise StateError(f"{where}: {msg}") from None
-
-
-# ---------------------------------------------------------------- helpers
-def _pick(path, frames, timestep):
-    if timestep is None:
-        return frames[-1]
-    for fr in frames:
-        if fr.timestep == timestep:
-            return fr
-    raise StateError(f"{path}: no snapshot at timestep {timestep} (found {[fr.timestep for fr in frames][:5]})")
-
-
-def _col(frame, path, name):
-    if name not in frame.columns:
-        raise StateError(f"{path}: missing column {name} (columns found: {' '.join(frame.columns)})")
-    return frame.data[:, frame.columns.index(name)]
-
-
-def _ids(values, path, what):
-    if not np.all(np.isfinite(values)) or np.any(values != np.round(values)):
-        raise StateError(f"{path}: column {what} must hold integers")
-    return values.astype(np.int64)
-
-
-def _walls(path, wall_types, types):
-    """Walls from ``{atom type: spec}`` (several types may form one wall), as granperc.lammps does."""
-    walls, type_to_wall = [], {}
-    wall = np.full(len(types), -1, dtype=np.int64)
-    for t, spec in (wall_types or {}).items():
-        try:
-            t = int(t)
-        except (TypeError, ValueError):
-            raise StateError(f"wall_types: atom type {t!r} is not an integer") from None
-        w: Wall = parse_wall_spec(spec)
-        k = next((j for j, o in enumerate(walls) if o.name == w.name), None)
-        if k is None:
-            walls.append(w)
-            k = len(walls) - 1
-        elif (walls[k].axis, walls[k].side) != (w.axis, w.side):
-            raise StateError(f"wall_types: wall {w.name!r} given with two different axis/side")
-        type_to_wall[t] = k
-    present = set(np.unique(types).tolist())
-    for t, k in type_to_wall.items():
-        if t not in present:
-            raise StateError(f"{path}: wall_types names atom type {t}, but no atom has that type "
-                             f"(types present: {', '.join(str(v) for v in sorted(present))})")
-        wall[types == t] = k
-    return walls, wall, type_to_wall
+    return state_from_arrays(
+        a_path, c_path, pos, radius, contacts, fn, dim=dim, box_lo=lo, box_hi=hi, periodic=periodic,
+        perc_axes=perc, ids=ids, mass=mass, wall=wall, walls=walls, ft=ft, cpoint=cpoint, gravity=gravity,
+        boundary_width=boundary_width, meta=full_meta)

@@ -57,20 +57,17 @@ from typing import Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
+from ._readers import (add_wall, parse_axes, parse_wall_spec, percolation_axes, require_file, state_from_arrays,
+                       wall_text)
 from .errors import StateError
-from .lammps import parse_axes, parse_wall_spec
-from .state import AXIS_NAMES, State, Wall
+from .state import State, Wall
 
 __all__ = ["read_mercury", "write_mercury", "read_data", "read_fstat"]
 
 
 # ---------------------------------------------------------------- parsing
 def _lines(path):
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise StateError(f"{path}: no such file")
-    if os.path.isdir(path):
-        raise StateError(f"{path}: is a directory")
+    path = require_file(path, "is a directory")
     try:
         with open(path) as fh:
             return fh.read().splitlines()
@@ -267,22 +264,13 @@ def read_mercury(
             raise StateError(f"wall_types: {t!r} is not an integer (species >= 0, or -k for fstat wall j = -k)") from None
         given[t] = parse_wall_spec(spec)
 
-    def wall_index(w: Wall):
-        for k, o in enumerate(walls):
-            if o.name == w.name:
-                if (o.axis, o.side) != (w.axis, w.side):
-                    raise StateError(f"wall_types: wall {w.name!r} given with two different axis/side")
-                return k
-        walls.append(w)
-        return len(walls) - 1
-
     for t, w in sorted(given.items()):  # species walls first, in species order (the writer's wall order)
         if t >= 0:
             sel = info == t
             if not np.any(sel):
                 raise StateError(f"{d_path}: wall_types names species {t}, but no particle has it (species present: "
                                  f"{', '.join(str(int(v)) for v in np.unique(info)[:12])})")
-            wall[sel] = wall_index(w)
+            wall[sel] = add_wall(walls, w)
     wall_rows = np.flatnonzero(j_idx < 0)
     wall_of_contact = {}
     for jw in sorted(set(j_idx[wall_rows].tolist()), reverse=True):
@@ -291,11 +279,11 @@ def read_mercury(
             w = given[jw]
         else:
             w = _infer_wall(f_path, jw, pos[i_idx[sel]], cp[sel], nrm[sel], dim)
-        wall_of_contact[jw] = wall_index(w)
+        wall_of_contact[jw] = add_wall(walls, w)
     unused = [t for t in given if t < 0 and t not in wall_of_contact]
     # a wall given but without contacts still exists (it bounds its side; nothing touches it)
     for t in unused:
-        wall_index(given[t])
+        add_wall(walls, given[t])
 
     # virtual wall particles: mirror of the particle through the contact point
     nv = len(wall_rows)
@@ -311,30 +299,19 @@ def read_mercury(
     jj = j_idx.copy()
     jj[wall_rows] = n + np.arange(nv)
     contacts = np.column_stack([i_idx, jj])
-    if perc_axes is None:
-        perc = tuple(a for a in range(dim) if any(w.axis == a and w.side < 0 for w in walls)
-                     and any(w.axis == a and w.side > 0 for w in walls))
-        if not perc:
-            raise StateError("perc_axes: no axis has walls on both sides; say which axes count for percolation "
-                             "(perc_axes='z', CLI --perc-axes z)")
-    else:
-        perc = parse_axes(perc_axes)
+    perc = percolation_axes(perc_axes, walls, dim, "perc_axes='z', CLI --perc-axes z")
     info_meta = {
         "data": d_path, "fstat": f_path, "time": ds["time"], "fstat_version": fs["version"],
         "particles": n, "virtual_wall_particles": int(nv),
         "walls": {str(j): walls[k].name for j, k in wall_of_contact.items()},
-        "species_walls": {str(t): f"{w.name}:{AXIS_NAMES[w.axis]}{'-' if w.side < 0 else '+'}"
-                          for t, w in given.items() if t >= 0},
+        "species_walls": {str(t): wall_text(w) for t, w in given.items() if t >= 0},
         "mass_from": "(2 radius)^3",
     }
     full_meta = {"source": "mercury", "mercury": info_meta}
     full_meta.update(meta or {})
-    try:
-        return State.from_arrays(all_pos, all_rad, contacts, fn, dim=dim, box_lo=ds["lo"], box_hi=ds["hi"],
-                                 periodic=per, perc_axes=perc, ids=ids, wall=all_wall, walls=walls, ft=ftv,
-                                 cpoint=cp, gravity=gravity, boundary_width=boundary_width, meta=full_meta)
-    except StateError as exc:
-        raise StateError(f"{f_path}: {exc}") from None
+    return state_from_arrays(f_path, f_path, all_pos, all_rad, contacts, fn, dim=dim, box_lo=ds["lo"],
+                             box_hi=ds["hi"], periodic=per, perc_axes=perc, ids=ids, wall=all_wall, walls=walls,
+                             ft=ftv, cpoint=cp, gravity=gravity, boundary_width=boundary_width, meta=full_meta)
 
 
 def _infer_wall(path, jw, xi, c, nrm, dim) -> Wall:
@@ -417,4 +394,4 @@ def write_mercury(state: State, data_path, fstat_path, time: float = 0.0) -> Dic
                 fh.write(line(a, b, k, 1.0))
             if not wb:
                 fh.write(line(b, a, k, -1.0))
-    return {k + 1: f"{w.name}:{AXIS_NAMES[w.axis]}{'-' if w.side < 0 else '+'}" for k, w in enumerate(st.walls)}
+    return {k + 1: wall_text(w) for k, w in enumerate(st.walls)}

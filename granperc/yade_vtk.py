@@ -48,9 +48,9 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
+from ._readers import add_wall, parse_wall_spec, percolation_axes, require_file, state_from_arrays, wall_text
 from .errors import StateError
-from .lammps import parse_axes, parse_wall_spec
-from .state import AXIS_NAMES, State
+from .state import State
 
 __all__ = ["read_yade_vtk", "read_vtk_xml"]
 
@@ -68,11 +68,7 @@ class _VtkArrays:
 
 def read_vtk_xml(path) -> _VtkArrays:
     """Parse a VTK XML ``.vtu``/``.vtp`` file (one piece; ascii, binary or appended; zlib or uncompressed)."""
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise StateError(f"{path}: no such file")
-    if os.path.isdir(path):
-        raise StateError(f"{path}: is a directory, expected a VTK XML file")
+    path = require_file(path, "is a directory, expected a VTK XML file")
     with open(path, "rb") as fh:
         raw = fh.read()
     at = raw.find(b"<AppendedData")
@@ -310,13 +306,7 @@ def read_yade_vtk(
                              f"{' '.join(sph.point_data)}; record it: recorders 'clumpids', 'mask' or 'ids')")
         field = sph.point_data[wall_field].reshape(-1)
         for value, spec in wall_types.items():
-            w = parse_wall_spec(spec)
-            k = next((j for j, o in enumerate(walls) if o.name == w.name), None)
-            if k is None:
-                walls.append(w)
-                k = len(walls) - 1
-            elif (walls[k].axis, walls[k].side) != (w.axis, w.side):
-                raise StateError(f"wall_types: wall {w.name!r} given with two different axis/side")
+            k = add_wall(walls, parse_wall_spec(spec))
             sel = field == float(value)
             if not np.any(sel):
                 raise StateError(f"{s_path}: no sphere has {wall_field} = {value} (values present: "
@@ -346,14 +336,7 @@ def read_yade_vtk(
             for a, v in enumerate(user):
                 if v is not None:
                     arr[a] = float(v)
-    if perc_axes is None:
-        perc = tuple(a for a in range(dim) if any(w.axis == a and w.side < 0 for w in walls)
-                     and any(w.axis == a and w.side > 0 for w in walls))
-        if not perc:
-            raise StateError("perc_axes: no axis has walls on both sides; say which axes count for percolation "
-                             "(perc_axes='y', CLI --perc-axes y)")
-    else:
-        perc = parse_axes(perc_axes)
+    perc = percolation_axes(perc_axes, walls, dim, "perc_axes='y', CLI --perc-axes y")
     info = {
         "spheres": s_path, "intrs": i_path, "ids_from": id_from,
         "ids_not_container_order": len(mismatch),
@@ -362,14 +345,10 @@ def read_yade_vtk(
         "fn": "|forceN| (forceN = normalForce . normal, signed in the file)",
         "negative_forceN": int(np.count_nonzero(forceN < 0)),
         "wall_field": wall_field if wall_types else None,
-        "wall_types": {str(v): (lambda w: f"{w.name}:{AXIS_NAMES[w.axis]}{'-' if w.side < 0 else '+'}")(
-            parse_wall_spec(spec)) for v, spec in (wall_types or {}).items()},
+        "wall_types": {str(v): wall_text(parse_wall_spec(spec)) for v, spec in (wall_types or {}).items()},
     }
     full_meta = {"source": "yade-vtk", "yade_vtk": info}
     full_meta.update(meta or {})
-    try:
-        return State.from_arrays(pos, radius, contacts, fn, dim=dim, box_lo=lo, box_hi=hi, perc_axes=perc, ids=ids,
-                                 wall=wall, walls=walls, ft=np.zeros((len(fn), 3)), gravity=gravity,
-                                 boundary_width=boundary_width, meta=full_meta)
-    except StateError as exc:
-        raise StateError(f"{i_path}: {exc}") from None
+    return state_from_arrays(i_path, i_path, pos, radius, contacts, fn, dim=dim, box_lo=lo, box_hi=hi,
+                             perc_axes=perc, ids=ids, wall=wall, walls=walls, ft=np.zeros((len(fn), 3)),
+                             gravity=gravity, boundary_width=boundary_width, meta=full_meta)
