@@ -65,7 +65,7 @@ def _worker(job):
     from yade import O
 
     from granperc.state import load_state
-    from yadescripts import packing, walls
+    from yadescripts import packers as packing, walls
     from yadescripts.model import PUBLISHED, engines
 
     st = load_state(job["state"])

@@ -42,7 +42,7 @@ Units: d_p = m_p = g = 1; stress in m_p g/d_p^2. Exit status 0 on success;
 2 for bad parameters or impossible geometry; 3 when the run fails
 (instability, lost grains, not filled or settled by tMax).
 """
-from yadescripts import packing
+from yadescripts import packers
 from yadescripts.model import FAST_DEFAULTS
 from yadescripts.naming import Output
 from yadescripts.params import read_params
@@ -79,7 +79,7 @@ t, P, cp = read_params(SCENE, DEFAULTS, checks=silo_checks(3, (
     ("strainEvery", lambda v: v > 0, "must be > 0"),
     ("strainEnd", lambda v, p: v >= p["strainSteady"], "must be >= strainSteady"),
 ), fraction="volume"))
-packing.check_packable(SCENE, (t.length, t.width, t.height), packing.POURED_FRACTION[3], 3, t.dMin, t.dMax,
+packers.check_packable(SCENE, (t.length, t.width, t.height), packers.POURED_FRACTION[3], 3, t.dMin, t.dMax,
                        dict(width=t.width, length=t.length, height=t.height))
 OUT = Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{t.seed}",
              shown=("width", "length", "height", "seed"), writes=("-[0-9]*",))

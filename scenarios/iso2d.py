@@ -15,10 +15,9 @@ KE of the stop criterion is that of the load-bearing grains only (rattlers,
 grains left with < 2 contacts after iterative removal, excluded): the
 leftover KE of a static packing sits almost all in rattlers (about 99%), so
 this ends runs far earlier with the same load-bearing network
-(docs/speed-accuracy.md). keSnapshots writes extra states the first time
-each criterion ('all', 'bearing') drops below each listed threshold
-(``-ke1e-07.npz``, ``-keb1e-07.npz``, ...), and keContinue holds on after
-the final state for the snapshots not yet reached.
+(docs/speed-accuracy.md). keSnapshots/keContinue: extra states when each
+criterion first drops below a threshold (``-ke1e-07.npz``, ``-keb1e-07.npz``).
+The stage (yadescripts.compression) is uniaxial2d's and pointforce2d's too.
 
 Every state's metadata holds ``p_contact``, the Love-Weber mean pressure of
 the contact network (granperc.stress) over sigma: about 1 for a packing
@@ -51,7 +50,7 @@ import sys
 
 import numpy as np
 
-from yadescripts import guard, packing, walls
+from yadescripts import guard, packers, walls
 from yadescripts.compression import Compression, feature_checks
 from yadescripts.geometry import Box
 from yadescripts.model import FAST_DEFAULTS
@@ -94,15 +93,15 @@ t, P, cp = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
     *RUN_CHECKS_2D,
 ))
-packing.check_packable(SCENE, (t.L, t.L), t.phiEst, 2, t.dMin, t.dMax, dict(L=t.L, phiEst=t.phiEst))
+packers.check_packable(SCENE, (t.L, t.L), t.phiEst, 2, t.dMin, t.dMax, dict(L=t.L, phiEst=t.phiEst))
 OUT = Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"), writes=Compression.writes(t))
 rng = np.random.default_rng(t.seed)
 
 # ------------------------------------------------------------------ geometry: a square box of four walls
-n = packing.n_for_fraction((t.L, t.L), t.phiEst, 2, t.dMin, t.dMax)
-L0 = math.sqrt(n * packing.mean_area(t.dMin, t.dMax) / t.phi0)
+n = packers.n_for_fraction((t.L, t.L), t.phiEst, 2, t.dMin, t.dMax)
+L0 = math.sqrt(n * packers.mean_area(t.dMin, t.dMax) / t.phi0)
 rmax, wr = 0.5 * t.dMax, 0.5
-diam, grains = packing.dilute_grains(SCENE, cp, n, (rmax, rmax, 0.0), (L0 - rmax, L0 - rmax, 0.0), rng,
+diam, grains = packers.dilute_grains(SCENE, cp, n, (rmax, rmax, 0.0), (L0 - rmax, L0 - rmax, 0.0), rng,
                                      t.spacing, t.dMin, t.dMax, 2)
 W = [walls.line_wall(cp, "x-", 0, -1, -wr, 1, -wr, L0 + wr),
      walls.line_wall(cp, "x+", 0, +1, L0 + wr, 1, -wr, L0 + wr),

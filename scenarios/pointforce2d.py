@@ -34,7 +34,7 @@ import sys
 
 import numpy as np
 
-from yadescripts import guard, packing, walls
+from yadescripts import guard, packers, walls
 from yadescripts.compression import PointForce, feature_checks
 from yadescripts.geometry import Box
 from yadescripts.model import FAST_DEFAULTS
@@ -75,16 +75,16 @@ t, P, cp = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v: v > 0, "must be > 0"),
     *RUN_CHECKS_2D,
 ))
-packing.check_packable(SCENE, (t.W2, t.H), t.phiEst, 2, t.dMin, t.dMax, dict(W2=t.W2, H=t.H, phiEst=t.phiEst))
+packers.check_packable(SCENE, (t.W2, t.H), t.phiEst, 2, t.dMin, t.dMax, dict(W2=t.W2, H=t.H, phiEst=t.phiEst))
 OUT = Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.W2:g}-H{t.H:g}-seed{t.seed}", shown=("W2", "H", "seed"),
              writes=PointForce.writes(t))
 rng = np.random.default_rng(t.seed)
 
 # ------------------------------------------------------------------ geometry: a bed between two side walls, gravity -y
-n = packing.n_for_fraction((t.W2, t.H), t.phiEst, 2, t.dMin, t.dMax)
-H0 = n * packing.mean_area(t.dMin, t.dMax) / (t.phi0 * t.W2)
+n = packers.n_for_fraction((t.W2, t.H), t.phiEst, 2, t.dMin, t.dMax)
+H0 = n * packers.mean_area(t.dMin, t.dMax) / (t.phi0 * t.W2)
 rmax, wr = 0.5 * t.dMax, 0.5
-diam, grains = packing.dilute_grains(SCENE, cp, n, (rmax, rmax, 0.0), (t.W2 - rmax, H0 - rmax, 0.0), rng,
+diam, grains = packers.dilute_grains(SCENE, cp, n, (rmax, rmax, 0.0), (t.W2 - rmax, H0 - rmax, 0.0), rng,
                                      t.spacing, t.dMin, t.dMax, 2)
 W = [walls.line_wall(cp, "x-", 0, -1, -wr, 1, -wr, H0 + 1.0),
      walls.line_wall(cp, "x+", 0, +1, t.W2 + wr, 1, -wr, H0 + 1.0),

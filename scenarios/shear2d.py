@@ -34,7 +34,7 @@ import sys
 
 import numpy as np
 
-from yadescripts import packing
+from yadescripts import packers
 from yadescripts.channel import build_channel
 from yadescripts.model import FAST_DEFAULTS
 from yadescripts.naming import Output
@@ -79,7 +79,7 @@ t, P, cp = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v: v > 0, "must be > 0"),
     *RUN_CHECKS_2D,
 ))
-packing.check_packable(SCENE, (t.L, t.aspect * t.L), t.phiEst, 2, t.dMin, t.dMax,
+packers.check_packable(SCENE, (t.L, t.aspect * t.L), t.phiEst, 2, t.dMin, t.dMax,
                        dict(L=t.L, aspect=t.aspect, phiEst=t.phiEst))
 OUT = Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"),
              writes=PlaneShear.writes(t, "stress"))

@@ -6,7 +6,8 @@ Reproduces the 3D plane-shear packings of Krishnaraj & Nott, PRL 124, 198002
 (period Lx) and z (period Lz), between a bottom and a top wall of fixed spheres
 on triangular lattices (normal y). No gravity.
 
-Stages, chained by ONE PyRunner (``stageRunner``, iterPeriod from checkDt):
+Stages of yadescripts.shear.PlaneShear (shear2d's, at constant volume here), called by ONE
+PyRunner (``stageRunner``, iterPeriod from checkDt):
 
 1. ``compress``: from a dilute pack (volume fraction ``phi0``, centre spacing
    >= ``spacing``) the two walls approach each other at the speed
@@ -18,15 +19,11 @@ Stages, chained by ONE PyRunner (``stageRunner``, iterPeriod from checkDt):
    strain passes ``strainSteady`` the run is in steady state and a state is
    written every ``strainEvery`` of strain until ``strainEnd``.
 
-Progress lines report the wall normal stress sigma_yy, the shear stress
-sigma_xy, the strain and the Savage and inertial numbers
-Sa = rho_p d_p^2 gammadot^2 / sigma_yy, I = Sa^(1/2) (rho_p = 6/pi). The
-saved states carry them in their metadata, with the imposed and the measured
-wall velocities.
+Progress lines and states report sigma_yy, sigma_xy, the strain, Sa = rho_p d_p^2
+gammadot^2 / sigma_yy and I = Sa^(1/2) (rho_p = 6/pi); states also the wall velocities.
 
-The number of grains is N = phi Lx Ly Lz / <v>, Ly = ``Ly`` the final gap; Lz
-is rounded to an even number of lattice rows (row spacing sqrt(3)/2 d_p) so
-the walls tile the period.
+N = phi Lx Ly Lz / <v> grains, Ly the final gap; Lz is rounded to an even number
+of lattice rows (spacing sqrt(3)/2 d_p) so the walls tile the period.
 
 Run alone (small default, 6 x 6 x 6, strain 4, about a minute on one core)::
 
@@ -50,7 +47,7 @@ import sys
 
 import numpy as np
 
-from yadescripts import guard, packing
+from yadescripts import guard, packers
 from yadescripts.model import FAST_DEFAULTS
 from yadescripts.naming import Output
 from yadescripts.params import read_params
@@ -102,7 +99,7 @@ if t.Vw <= 0 and t.strainEnd > 0:
 ROW = math.sqrt(3.0) / 2.0
 Lx = float(t.Lx)
 Lz = 2 * ROW * max(1, int(round(t.Lz / (2 * ROW))))   # even number of lattice rows
-packing.check_packable(SCENE, (Lx, t.Ly, Lz), t.phi, 3, t.dMin, t.dMax, dict(Lx=t.Lx, Ly=t.Ly, Lz=t.Lz, phi=t.phi))
+packers.check_packable(SCENE, (Lx, t.Ly, Lz), t.phi, 3, t.dMin, t.dMax, dict(Lx=t.Lx, Ly=t.Ly, Lz=t.Lz, phi=t.phi))
 # Lz is shown rounded to whole lattice rows: not exactly, so an Lz off its default is in the hash
 OUT = Output(SCENE, P, DEFAULTS, f"{SCENE}-{Lx:g}x{t.Ly:g}x{Lz:.3g}-seed{t.seed}", shown=("Lx", "Ly", "seed"),
              writes=PlaneShear.writes(t, "volume"))

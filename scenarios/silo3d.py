@@ -34,7 +34,7 @@ Units: d_p = m_p = g = 1; stress in m_p g/d_p^2.
 Exit status 0 on success; 2 for bad parameters or impossible geometry; 3 when
 the run fails (instability, lost grains, not filled or settled by tMax).
 """
-from yadescripts import packing
+from yadescripts import packers
 from yadescripts.model import FAST_DEFAULTS
 from yadescripts.naming import Output
 from yadescripts.params import read_params
@@ -61,7 +61,7 @@ DEFAULTS = dict(
 DEFAULTS.update(FAST_DEFAULTS)  # shortcuts: softer kn, same restitution, dt = t_coll/25 (tables: published)
 
 t, P, cp = read_params(SCENE, DEFAULTS, checks=silo_checks(3, (("keStop", lambda v: v > 0, "must be > 0"),)))
-packing.check_packable(SCENE, (t.length, t.width, t.height), packing.POURED_FRACTION[3], 3, t.dMin, t.dMax,
+packers.check_packable(SCENE, (t.length, t.width, t.height), packers.POURED_FRACTION[3], 3, t.dMin, t.dMax,
                        dict(width=t.width, length=t.length, height=t.height))
 OUT = Output(SCENE, P, DEFAULTS, f"{SCENE}-W{t.width:g}-L{t.length:g}-H{t.height:g}-seed{t.seed}",
              shown=("width", "length", "height", "seed"), writes=("",))

@@ -40,7 +40,7 @@ import sys
 
 import numpy as np
 
-from yadescripts import packing
+from yadescripts import packers
 from yadescripts.channel import build_channel
 from yadescripts.compression import Compression, feature_checks
 from yadescripts.model import FAST_DEFAULTS
@@ -84,7 +84,7 @@ t, P, cp = read_params(SCENE, DEFAULTS, checks=(
     ("tMax", lambda v, p: v > p["tRamp"], "must exceed tRamp"),
     *RUN_CHECKS_2D,
 ))
-packing.check_packable(SCENE, (t.L, t.aspect * t.L), t.phiEst, 2, t.dMin, t.dMax,
+packers.check_packable(SCENE, (t.L, t.aspect * t.L), t.phiEst, 2, t.dMin, t.dMax,
                        dict(L=t.L, aspect=t.aspect, phiEst=t.phiEst))
 OUT = Output(SCENE, P, DEFAULTS, f"{SCENE}-L{t.L:g}-seed{t.seed}", shown=("L", "seed"), writes=Compression.writes(t))
 rng = np.random.default_rng(t.seed)

@@ -201,7 +201,7 @@ def test_write_block_missing_document(tmp_path):
 # ----------------------------------------------------------------------------- run summaries
 def _log():
     """A YADE log as the iso2d scene writes it (progress lines of yadescripts.progress), with a failure."""
-    from yadescripts import progress
+    from yadescripts import progress_lines as progress
     lines = ["[iso2d] N = 103 grains, L0 = 12.00, dt = 1e-3",
              progress.line("iso2d", "ramp", 10.0, 1000, 2.5e-3, stress=1.2, overlap=0.0123, inertial_i=1e-3),
              progress.line("iso2d", "hold", 940.0, 94000, 1.25e-9, stress=2.45, overlap=0.0301, inertial_i=1e-4),

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import guard, packing, walls
+from . import guard, packers, walls
 from .geometry import Geometry
 
 
@@ -83,13 +83,13 @@ def build_channel(scene, cp, t, rng) -> Channel:
     """
     from yade import O
     Lx = float(round(t.L))
-    n = packing.n_for_fraction((Lx, t.aspect * Lx), t.phiEst, 2, t.dMin, t.dMax)
-    H0 = n * packing.mean_area(t.dMin, t.dMax) / (t.phi0 * Lx)
+    n = packers.n_for_fraction((Lx, t.aspect * Lx), t.phiEst, 2, t.dMin, t.dMax)
+    H0 = n * packers.mean_area(t.dMin, t.dMax) / (t.phi0 * Lx)
     rmax, wr, y0, zc = 0.5 * t.dMax, 0.5, 3.0, 2.5
     Ly, Lz = H0 + 2 * y0 + 4.0, 5.0
     O.periodic = True
     O.cell.setBox(Lx, Ly, Lz)
-    diam, grains = packing.dilute_grains(scene, cp, n, (0.0, y0 + wr + rmax, zc), (Lx, y0 + wr + H0 - rmax, zc),
+    diam, grains = packers.dilute_grains(scene, cp, n, (0.0, y0 + wr + rmax, zc), (Lx, y0 + wr + H0 - rmax, zc),
                                          rng, t.spacing, t.dMin, t.dMax, 2, periodic=(True, False, False))
     W = [walls.line_wall(cp, "y-", 1, -1, y0, 0, 0.0, Lx, periodic=True, z=zc),
          walls.line_wall(cp, "y+", 1, +1, y0 + 2 * wr + H0, 0, 0.0, Lx, periodic=True, z=zc)]

@@ -44,7 +44,7 @@ import sys
 import numpy as np
 
 from . import guard as guard_
-from . import inertial, progress, stop
+from . import inertial, progress_lines, stop
 from .controllers import StressControl, point_force, ramp
 from .export import export_state, normal_forces, save_state
 from .scene import Stage
@@ -198,8 +198,8 @@ class Compression(Stage):
                                      what="compression too fast: raise tRamp")
         if tm >= self.next_report:
             self.next_report += t.reportDt
-            progress.report(self.scene, stg, tm, O.iter, ke, stress=p_wall, overlap=g.guard.largest_overlap,
-                            inertial_i=i_num)
+            progress_lines.report(self.scene, stg, tm, O.iter, ke, stress=p_wall, overlap=g.guard.largest_overlap,
+                                  inertial_i=i_num)
         held = tm > t.tRamp and all(abs(s - t.sigma) <= t.stressTol * t.sigma for s in stresses)
         info = self.static.info(ke, held)
         for kind, thr, suffix in self.static.due(info):
@@ -308,8 +308,8 @@ class PointForce(Compression):
                                                                                 t.phiEst, 2), tm,
                                          loaded=self.phase == "force",
                                          what="the bed is still moving under the point force")
-            progress.report(self.scene, self.phase, tm, O.iter, ke, stress=g.walls[2].normal_load() / t.W2,
-                            overlap=g.guard.largest_overlap, inertial_i=i_num)
+            progress_lines.report(self.scene, self.phase, tm, O.iter, ke, stress=g.walls[2].normal_load() / t.W2,
+                                  overlap=g.guard.largest_overlap, inertial_i=i_num)
         settled = tm - self.t0 >= t.tSettleMin
         info = self.static.info(ke, settled)
         static = settled and self.static.ke(info) < t.keStop

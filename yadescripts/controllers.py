@@ -8,8 +8,6 @@
   along periodic axes. Updating A keeps the STRESS, not only the force, at the
   target as the box shrinks (isotropic compression) - the wall stress of the
   saved state is then within the tolerance of the target.
-* :func:`fix_gap`: constant volume (walls fixed where they are, tangential
-  velocities kept).
 * :func:`point_force`: a permanent force on one grain.
 
 Costs: O(number of wall spheres) per call.
@@ -107,19 +105,6 @@ class StressControl:
     def stress(self, w) -> float:
         """Normal stress the grains exert on wall ``w`` (contact force / loaded extent)."""
         return w.normal_load() / loaded_extent(w, self.all, self.dim, self.periods)
-
-    def mean_stress(self) -> float:
-        """Mean of :meth:`stress` over the driven walls."""
-        return float(np.mean([self.stress(w) for w in self.walls]))
-
-
-def fix_gap(walls) -> None:
-    """Constant volume: block every wall's normal DOF, keep imposed tangential velocities."""
-    from yade import O
-    for w in walls:
-        v = list(O.bodies[w.clump].state.vel)
-        v[w.axis] = 0.0
-        w.drive(force=None, vel=v)
 
 
 def point_force(body_id: int, force) -> None:

@@ -130,12 +130,12 @@ def run_summary(st, status, path) -> dict:
     scene started), n_bodies (YADE bodies, clumps included, as in the cost
     line), body_steps_per_s (n_bodies steps / wall_s), n_grains,
     n_particles, n_contacts, progress (the progress lines so far,
-    :data:`yadescripts.progress.RECORDS`), and the metadata of
+    :data:`yadescripts.progress_lines.RECORDS`), and the metadata of
     :data:`SUMMARY_META` the state has (KE at the stop, rattlers' share of
     the KE, largest inertial number per stage, p_contact, strain, Sa, ...).
     """
     from yade import O
-    from .progress import RECORDS
+    from .progress_lines import RECORDS
     if status not in STATUSES:
         raise ValueError(f"summary status must be one of {STATUSES}, got {status!r}")
     meta = st.meta

@@ -33,7 +33,7 @@ import sys
 import numpy as np
 
 from . import guard as guard_
-from . import inertial, packing, progress, stop, walls
+from . import inertial, packers, progress_lines, stop, walls
 from .controllers import StressControl, ramp
 from .export import checkpoint, export_state
 from .geometry import Geometry
@@ -52,8 +52,8 @@ def build_cell(scene, cp, t, rng, Lx, Lz):
     """
     from yade import O
     from granperc.errors import GranpercError
-    n = packing.n_for_fraction((Lx, t.Ly, Lz), t.phi, 3, t.dMin, t.dMax)
-    diam = packing.diameters(n, rng, t.dMin, t.dMax)
+    n = packers.n_for_fraction((Lx, t.Ly, Lz), t.phi, 3, t.dMin, t.dMax)
+    diam = packers.diameters(n, rng, t.dMin, t.dMax)
     vol = float(np.sum(math.pi / 6.0 * diam ** 3))
     h_target = vol / (t.phi * Lx * Lz)                     # gap giving exactly phi with these grains
     h0 = vol / (t.phi0 * Lx * Lz)
@@ -64,11 +64,11 @@ def build_cell(scene, cp, t, rng, Lx, Lz):
     O.cell.setBox(Lx, cell_y, Lz)
     rmax = 0.5 * t.dMax
     try:
-        pos = packing.dilute_positions(n, (0.0, y_bot + 0.5 + rmax, 0.0), (Lx, y_top - 0.5 - rmax, Lz), rng,
+        pos = packers.dilute_positions(n, (0.0, y_bot + 0.5 + rmax, 0.0), (Lx, y_top - 0.5 - rmax, Lz), rng,
                                        t.spacing, 3, periodic=(True, False, True))
     except GranpercError as exc:
         guard_.die(f"{scene}: impossible geometry: {exc}")
-    grains = packing.add_grains(cp, pos, diam, 3)
+    grains = packers.add_grains(cp, pos, diam, 3)
     mat = walls.wall_material(cp)
     bot = walls.lattice_wall(cp, "y-", 1, -1, y_bot, 0, (0.0, Lx), 2, (0.0, Lz), periodic1=True, periodic2=True,
                              material=mat)
@@ -179,8 +179,8 @@ class PlaneShear(Stage):
         if tm >= self.next_report:
             self.next_report += t.reportDt
             self.friction.add(mu_eff)
-            progress.report(self.scene, self.phase, tm, O.iter, ke, stress=sig,
-                            overlap=g.guard.largest_overlap, strain=self.strain, sa=sa)
+            progress_lines.report(self.scene, self.phase, tm, O.iter, ke, stress=sig,
+                                  overlap=g.guard.largest_overlap, strain=self.strain, sa=sa)
         k = len(self.saved)
         if k < len(self.targets) and self.strain >= self.targets[k] and tm >= t.tRamp:
             path = self.out.state(f"-strain{self.strain:.3f}")
@@ -252,9 +252,9 @@ class PlaneShear(Stage):
                                           what="compression too fast: lower compRate")
         if tm >= self.next_report:
             self.next_report += t.reportDt
-            progress.report(self.scene, self.phase, tm, O.iter, ke, stress=syy, overlap=g.guard.largest_overlap,
-                            strain=strain, sa=sa if sa is not None and math.isfinite(sa) else None,
-                            inertial_i=i_comp)
+            progress_lines.report(self.scene, self.phase, tm, O.iter, ke, stress=syy, overlap=g.guard.largest_overlap,
+                                  strain=strain, sa=sa if sa is not None and math.isfinite(sa) else None,
+                                  inertial_i=i_comp)
         if self.phase == "shear" and self.schedule.due(strain):
             self.strain = strain
             vt = tuple(O.bodies[top.clump].state.vel)

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import guard as guard_
-from . import inertial, progress, stop
+from . import inertial, progress_lines, stop
 from . import walls as W_
 from .export import checkpoint, export_state
 from .scene import Stage, report_cost
@@ -381,8 +381,8 @@ class SiloFill(Stage):
             return
         g = self.geom
         self.next_report += self.t.reportDt
-        progress.report(self.scene, self.phase, tm, O.iter, ke, stress=g.bottom.normal_load() / self.floor_area,
-                        overlap=self.guard.largest_overlap, strain=strain, sa=sa)
+        progress_lines.report(self.scene, self.phase, tm, O.iter, ke, stress=g.bottom.normal_load() / self.floor_area,
+                              overlap=self.guard.largest_overlap, strain=strain, sa=sa)
         print(f"[{self.scene}]   grains = {len(self.rain.grains)}, in flight = {m['n_flight']}, "
               f"free surface = {m['surface'] - g.floor:.3f} ({target} {self.t.height:g})")
         sys.stdout.flush()

@@ -34,11 +34,6 @@ def ke_per_grain(ids) -> float:
     return ke / len(ids)
 
 
-def shear_strain(displacement: float, gap: float) -> float:
-    """Shear strain = relative wall displacement / wall gap."""
-    return float(displacement) / float(gap)
-
-
 class SteadyState:
     """Steady-state detector on a scalar series sampled at equal strain intervals.
 

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from .model import WALL_MASK, DENSITY, ContactParams, wall_material
+from .model import WALL_MASK, ContactParams, wall_material
 
 _TAG = "granperc_walls"
 
@@ -249,17 +249,3 @@ def lattice_wall(cp: ContactParams, name, axis, side, position, a1, range1, a2, 
             spheres.append(utils.sphere(tuple(p), 0.5 * d, material=mat))
     return _register(name, axis, side, spheres, 0.5 * d)
 
-
-def wall_member_index():
-    """Dict YADE member id -> wall index, for the exporter."""
-    return {m: k for k, w in enumerate(all_walls()) for m in w.members}
-
-
-def clump_ids():
-    """Set of the wall clumps' body ids (not particles; skipped by the exporter)."""
-    return {w.clump for w in all_walls()}
-
-
-def wall_mass(w: ParticleWall) -> float:
-    """Mass of a wall clump (sum of its members' nominal masses d^3)."""
-    return len(w.members) * (2 * w.radius) ** 3 * DENSITY * math.pi / 6.0

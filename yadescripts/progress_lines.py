@@ -1,4 +1,4 @@
-"""Progress lines: one line per report, flushed, with the quantities a user watches.
+"""Progress lines of a running scene (the YADE side): one line per report, flushed, and recorded.
 
 :func:`line` formats time, step, KE per grain, wall stress, largest overlap and,
 where given, strain, the Savage number Sa and the inertial number I = Sa^(1/2)
@@ -10,13 +10,6 @@ from __future__ import annotations
 
 import math
 import sys
-
-from . import inertial
-
-
-def savage(gammadot: float, sigma: float, dim: int = 2) -> float:
-    """Savage number rho_p d_p^2 gammadot^2 / sigma (:func:`yadescripts.inertial.savage`)."""
-    return inertial.savage(gammadot, sigma, dim)
 
 
 def line(scene, stage, time, step, ke, stress=None, overlap=None, strain=None, sa=None, inertial_i=None) -> str:

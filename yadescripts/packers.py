@@ -1,10 +1,13 @@
-"""Seeded dilute initial packings (SPEC section 2: area fraction 0.1, centre spacing >= 1.5 d_p).
+"""Packers: seeded dilute initial packings of the scenes (SPEC section 2: area fraction 0.1, spacing >= 1.5 d_p).
+
+These make packings on the YADE side; ``granperc.packing``, on the analysis
+side, measures saved ones (solid fraction, coordination, rattlers).
 
 The geometry is pure numpy (no yade): :func:`diameters` draws diameters
 uniform in [dMin, dMax]; :func:`dilute_positions` places centres by random
 sequential addition with a cell grid (expected O(N) work), honouring a
-minimum centre spacing and periodic axes; :func:`box_side_for_fraction`
-sizes a region for a target area/volume fraction. :func:`add_grains` turns
+minimum centre spacing and periodic axes; :func:`n_for_fraction`
+counts the grains of a region at a target area/volume fraction. :func:`add_grains` turns
 them into YADE bodies (one material per grain, see :mod:`yadescripts.model`).
 
 :func:`check_packable` refuses (exit 2, at set-up) geometry that cannot make a
