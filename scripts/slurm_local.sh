@@ -14,6 +14,8 @@
 # proctrack/linuxproc and task/none (no cgroups), and every daemon bound to 127.0.0.1.
 # Environment: GRANPERC_SLURM_DIR, GRANPERC_SLURM_WAIT (seconds to wait for the node, default 60).
 set -euo pipefail
+# nproc and slurmd count the CPUs OMP_NUM_THREADS allows (CI sets it to 1): the node gets them all
+unset OMP_NUM_THREADS OMP_THREAD_LIMIT
 
 DIR="${GRANPERC_SLURM_DIR:-/var/lib/granperc-slurm}"
 WAIT="${GRANPERC_SLURM_WAIT:-60}"
@@ -30,6 +32,10 @@ alive() {  # alive NAME: the daemon whose pid is recorded in $DIR/NAME.pid is ru
   [ -s "$f" ] || return 1
   pid="$(cat "$f")"
   [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null
+}
+
+dead() {  # dead NAME T0: its pid file names a dead process, or it has written none 10 s after T0
+  if [ -s "$DIR/$1.pid" ]; then ! alive "$1"; else [ $(( $(date +%s) - $2 )) -ge 10 ]; fi
 }
 
 node_state() { sinfo -h -n "$NODE" -o '%T' 2>/dev/null | head -n1 || true; }
@@ -168,6 +174,11 @@ cmd_start() {
         # ReturnToService=2 brings it back once slurmd registers; nudge it in case it was set by hand
         scontrol update NodeName="$NODE" State=RESUME >/dev/null 2>&1 || true ;;
     esac
+    if dead slurmctld "$t0" || dead slurmd "$t0"; then
+      echo "slurm_local: ERROR: $(dead slurmctld "$t0" && echo slurmctld) $(dead slurmd "$t0" && echo slurmd) died while starting" >&2
+      tails
+      exit 1
+    fi
     if [ $(( $(date +%s) - t0 )) -ge "$WAIT" ]; then
       echo "slurm_local: ERROR: node $NODE is '${st:-unknown}' after ${WAIT}s, not idle" >&2
       sinfo -N -l >&2 2>&1 || true
