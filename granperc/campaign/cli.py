@@ -64,20 +64,21 @@ def _campaign(args):
 
 
 def cmd_run(args):
-    from .engine import make_cluster
+    from .engine import check_cluster_kind, make_cluster
 
     c, cluster, workers = _campaign(args)
+    check_cluster_kind(cluster)
     c.prepare()  # every table, script and the directory checked: one line before any job starts
     t0 = time.time()
-    client = make_cluster(cluster, workers)
     try:
         try:
-            summary = c.run(client)
+            summary = c.run(lambda: make_cluster(cluster, workers))
         except KeyboardInterrupt:
             sys.stderr.write(f"{args.prog}: interrupted; rerun the same command to run the rest\n")
             return 130
     finally:
-        _close(client)
+        if c.client is not None:
+            _close(c.client)
     n_ok = summary["done"] + summary["partial"]
     print(f"campaign {c.outdir}: {n_ok} of {len(c.jobs)} job(s) done ({summary['run']} run now, "
           f"{summary['skipped']} earlier), {summary['failed']} failed, {time.time() - t0:.1f} s; "

@@ -314,6 +314,16 @@ def make_cluster(kind="local", workers=None, **opts):
     raise GranpercError(f"--cluster must be local, slurm, pbs or tcp://HOST:PORT, got {kind!r}")
 
 
+def check_cluster_kind(kind) -> str:
+    """Refuse an unknown or not yet available ``--cluster`` in one line, before any job starts."""
+    kind = str(kind or "local")
+    if kind in ("slurm", "pbs"):
+        raise GranpercError(f"--cluster {kind} needs dask-jobqueue (see docs/cluster.md)")
+    if kind != "local" and not kind.startswith("tcp://"):
+        raise GranpercError(f"--cluster must be local, slurm, pbs or tcp://HOST:PORT, got {kind!r}")
+    return kind
+
+
 # ----------------------------------------------------------------- TOML
 def read_campaign_toml(path) -> dict:
     """A campaign file: ``[[batch]]`` tables (``table``, ``script``, relative to the file), ``[analysis]``,
@@ -443,6 +453,7 @@ class Campaign:
         self.log = log or (lambda msg: print(msg, flush=True))
         self.jobs: List[Job] = []
         self.ledger: Optional[Ledger] = None
+        self.client = None
 
     # ----------------------------------------------------------- prepare
     def prepare(self) -> List[Job]:
@@ -564,7 +575,12 @@ class Campaign:
         return os.path.join(self.outdir, "running", j.id + ".json")
 
     def run(self, client) -> dict:
-        """Run the planned jobs on ``client``; return the summary (counts). KeyboardInterrupt stops cleanly."""
+        """Run the planned jobs on ``client``; return the summary (counts). KeyboardInterrupt stops cleanly.
+
+        ``client`` is a Dask client, or a zero-argument callable returning
+        one (:func:`make_cluster`), called only when there is work to do
+        (:attr:`client` then holds it, for the caller to close).
+        """
         from distributed import as_completed
 
         from ..progress import progress_bar
@@ -589,6 +605,11 @@ class Campaign:
         self.log(msg)
         jobs_by_id = {j.id: j for j in run}
         self._run_ids = set(jobs_by_id)
+        if callable(client) and not hasattr(client, "submit"):
+            if not run and not self._analyses_needed():
+                return self._summary(run, done, failed)
+            client = client()
+        self.client = client
         futs = {}
         ac = as_completed()
         for j in sorted(run, key=lambda j: j.order):
@@ -632,11 +653,26 @@ class Campaign:
             raise
         finally:
             bar.close()
+        return self._summary(run, done, failed)
+
+    def _summary(self, run, done, failed):
         c = self.ledger.counts()
         c["run"] = len(run)
         c["skipped"] = len(done)
         c["failed_earlier"] = len(failed)
         return c
+
+    def _analyses_needed(self) -> bool:
+        if self.analysis is None:
+            return False
+        states, _ = final_states(self.ledger.jobs(), self.pairs, blocking=self._run_ids)
+        stored = self.ledger.analysis()
+        for i, (_, s) in enumerate(states):
+            a = stored.get(s["path"])
+            if not (a and a["state_sha1"] == s["sha1"] and a["seed"] == self.analysis["seed"] + i
+                    and a["settings"] == self.analysis):
+                return True
+        return False
 
     def _poll_markers(self, jobs_by_id, running):
         for f in glob.glob(os.path.join(self.outdir, "running", "*.json")):
