@@ -12,6 +12,7 @@ again runs the rest).
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
@@ -205,10 +206,55 @@ def cmd_report(args):
 
 
 # --------------------------------------------------------------- parser
+# argument types (those of granperc.cli, here so that this module never imports granperc.cli: it imports us)
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return v
+
+
+def _int_or_all(text):
+    if text == "all":
+        return "all"
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0 or 'all', got {text!r}")
+    return v
+
+
+def _seed_fraction(text):
+    if text == "all":
+        return "all"
+    try:
+        v = float(text)
+    except ValueError:
+        v = -1.0
+    if not 0 < v <= 1:
+        raise argparse.ArgumentTypeError(f"must lie in (0, 1] (or be 'all'), got {text!r}")
+    return v
+
+
+def _positive_float(text):
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        v = -1.0
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return v
+
+
 def add_parser(sub, options):
     """Add ``campaign`` (run, status, report) to the ``granperc`` subcommands; ``options`` is granperc.cli._Options."""
-    from .. import cli as _cli
-
     p = sub.add_parser("campaign", help="run yade-batch tables as a Dask campaign with a ledger (docs/campaign.md)",
                        description="Run every row of yade-batch tables as a job on Dask workers (local cores, "
                        "a scheduler, a batch system), with a ledger (DIR/campaign.sqlite), resume, and the "
@@ -225,17 +271,17 @@ def add_parser(sub, options):
     options.out(q, required=False, help="the campaign directory (ledger, states/, logs/, analysis)")
     q.add_argument("--cluster", default=None, metavar="local|slurm|pbs|tcp://HOST:PORT",
                    help="where the jobs run (default local: one single-threaded worker process per core)")
-    q.add_argument("--workers", type=_cli._positive_int, default=None,
+    q.add_argument("--workers", type=_positive_int, default=None,
                    help="worker processes (default: the cores, for local)")
     q.add_argument("--retry-failed", action="store_true", help="run the jobs that failed earlier again")
     q.add_argument("--no-analysis", action="store_true", help="run the jobs only, no per-state analysis")
     q.add_argument("--r-step", type=float, default=None, help="analysis: step of the linearity grid (default 0.01)")
-    q.add_argument("--seed-fraction", type=_cli._seed_fraction, default=None,
+    q.add_argument("--seed-fraction", type=_seed_fraction, default=None,
                    help="analysis: seed fraction of the cluster statistics, or 'all' (default 0.1)")
     q.add_argument("--seed", type=int, default=None, help="analysis: base seed; state i uses SEED+i (default 0)")
     q.add_argument("--no-clusters", action="store_true",
                    help="analysis: exact percolation only (P, r_span)")
-    q.add_argument("--spanning-sample", type=_cli._int_or_all, default=None,
+    q.add_argument("--spanning-sample", type=_int_or_all, default=None,
                    help="analysis: spanning clusters searched in full per state (default 64)")
     q.add_argument("--weight", choices=("fn", "dfn"), default=None, help="analysis: contact force (default fn)")
     q.add_argument("--yade", default="yade", help="the YADE command (default yade)")
@@ -256,7 +302,7 @@ def add_parser(sub, options):
                         "the same code as 'granperc analyze'.")
     q.add_argument("dir", metavar="CAMPAIGN_DIR", help="the campaign directory")
     options.out(q)
-    q.add_argument("--L", type=_cli._positive_float, default=None,
+    q.add_argument("--L", type=_positive_float, default=None,
                    help="system size recorded for 'granperc fss' (default: the states' meta L)")
     q.set_defaults(func=cmd_report)
     return p
