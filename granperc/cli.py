@@ -1,7 +1,7 @@
 """The ``granperc`` command: analysis of saved states from the shell (``docs/cli.md``).
 
 Commands: ``analyze``, ``fss``, ``rgg``, ``force-perc``, ``packing``,
-``convert``, ``export``, ``info``, ``demo``. Every command has ``--help``. Bad input (missing or
+``convert``, ``export``, ``campaign``, ``info``, ``demo``. Every command has ``--help``. Bad input (missing or
 malformed files, undefined statistics, bad options) ends with a one-line
 ``granperc <command>: error: ...`` on stderr and exit status 2, never a
 traceback; an unexpected internal failure exits 1 (set ``GRANPERC_DEBUG=1``
@@ -629,6 +629,9 @@ def build_parser():
     from .export import add_parser as add_export_parser  # imports no vtk/gsd until a file is written
 
     add_export_parser(sub, _Options)
+    from .campaign.cli import add_parser as add_campaign_parser  # imports no dask until a campaign runs
+
+    add_campaign_parser(sub, _Options)
     return p
 
 
