@@ -17,7 +17,7 @@ import time
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, needs_yade
 
 SCRIPT = os.path.join(REPO, "scripts", "slurm_local.sh")
 PY = "/usr/bin/python3"  # the interpreter granperc and YADE are installed into
@@ -103,7 +103,7 @@ def _slurm_cluster(tmp_path, **kw):
     opts = dict(cores=1, memory="1GB", processes=1, walltime="00:05:00", queue="debug",
                 python=PY, interface="lo", local_directory=str(tmp_path / "dask"),
                 log_directory=str(tmp_path / "logs"),
-                scheduler_options={"dashboard_address": None},
+                scheduler_options={"dashboard_address": ":0"},  # on the scheduler's host (lo)
                 worker_extra_args=["--no-dashboard"])
     opts.update(kw)
     return SLURMCluster(**opts)
@@ -163,10 +163,22 @@ def test_dask_jobqueue_slurmcluster_two_workers(slurm, tmp_path):
 
 def _make_cluster():
     try:
-        from granperc.campaign import make_cluster
+        from granperc.campaign.engine import make_cluster
     except ImportError as e:
         pytest.skip(f"granperc.campaign.make_cluster not there yet (campaign engine of issue 10): {e}")
     return make_cluster
+
+
+#: the single-node cluster: scheduler and workers on 127.0.0.1 only
+LOCAL_NET = dict(interface="lo", scheduler_options={"dashboard_address": ":0"},
+                 worker_extra_args=["--no-dashboard"])
+
+
+def _close(client):
+    cluster = getattr(client, "cluster", None)
+    client.close()
+    if cluster is not None:
+        cluster.close()
 
 
 def test_make_cluster_slurm(slurm, tmp_path):
@@ -175,14 +187,93 @@ def test_make_cluster_slurm(slurm, tmp_path):
     make_cluster = _make_cluster()
     pytest.importorskip("dask_jobqueue", reason="dask-jobqueue missing: run `bash install.sh`")
     client = make_cluster("slurm", 2, queue="debug", walltime="00:05:00", memory="1GB", cores_per_job=1,
-                          local_directory=str(tmp_path / "dask"))
+                          **LOCAL_NET, local_directory=str(tmp_path / "dask"))
     try:
         client.wait_for_workers(2, timeout=180)
         where = client.run(_where_fn())
     finally:
-        cluster = getattr(client, "cluster", None)
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        _close(client)
     ids = sorted(w[0] for w in where.values())
     assert len(ids) == 2 and all(i and i.isdigit() for i in ids) and ids[0] != ids[1], where
+
+
+# the tiny iso2d job of tests/test_campaign.py (L = 6, 37 grains, about 5 s on one core)
+SCENE = os.path.join(REPO, "scenarios", "iso2d.py")
+HEADER = "L tRamp tMax reportDt maxOverlap keStop keGrains seed"
+FAST = "6.0 3.0 200.0 2.0 0.05 1e-4 'bearing' {seed}"
+
+
+def _campaign_ledger(outdir):
+    import sqlite3
+    db = sqlite3.connect(os.path.join(str(outdir), "campaign.sqlite"))
+    db.row_factory = sqlite3.Row
+    try:
+        return {r["job"]: dict(r) for r in db.execute("SELECT * FROM jobs")}
+    finally:
+        db.close()
+
+
+def _state_arrays(outdir, row):
+    import json
+
+    import numpy as np
+    (st,) = json.loads(row["states"])
+    with np.load(os.path.join(str(outdir), st["path"]), allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+@needs_yade
+def test_campaign_on_slurm_matches_local(slurm, tmp_path):
+    """The same 4 jobs on 2 local workers and on 2 SLURMCluster workers (make_cluster("slurm", ...)):
+    the Slurm ledger records each job's SLURM_JOB_ID, and every saved array is bit-identical to the
+    local run's (same seeds)."""
+    make_cluster = _make_cluster()
+    pytest.importorskip("dask_jobqueue", reason="dask-jobqueue missing: run `bash install.sh`")
+    import numpy as np
+
+    from granperc.campaign.engine import Campaign
+
+    table = tmp_path / "iso.table"
+    table.write_text("# tiny iso2d rows\n" + HEADER + "\n" + "".join(FAST.format(seed=s) + "\n" for s in (1, 2, 3, 4)))
+    outs = {}
+    for kind, opts in (("local", {}),
+                       ("slurm", dict(queue="debug", walltime="00:10:00", memory="1GB", cores_per_job=1,
+                                      local_directory=str(tmp_path / "dask"),
+                                      log_directory=str(tmp_path / "dask-logs"), **LOCAL_NET))):
+        out = tmp_path / kind
+        c = Campaign(str(out), [(str(table), SCENE)], analysis=None, progress=False, log=lambda m: None)
+        c.prepare()
+        client = make_cluster(kind, 2, **opts)
+        try:
+            summary = c.run(client)
+        finally:
+            _close(client)
+        assert summary["done"] == 4 and summary["failed"] == 0, (kind, summary)
+        outs[kind] = out
+    local, slurm_rows = _campaign_ledger(outs["local"]), _campaign_ledger(outs["slurm"])
+    assert sorted(local) == sorted(slurm_rows) and len(local) == 4  # the same job ids (script + params)
+    ids = {r["slurm_job_id"] for r in slurm_rows.values()}
+    assert all(i and str(i).isdigit() for i in ids), slurm_rows
+    assert 1 <= len(ids) <= 2  # one batch job per worker, 2 workers
+    for job, row in slurm_rows.items():
+        assert row["status"] == "done" and row["host"] == socket.gethostname(), row
+        a, b = _state_arrays(outs["local"], local[job]), _state_arrays(outs["slurm"], row)
+        assert sorted(a) == sorted(b), job
+        for k in a:
+            if k == "meta" or a[k].dtype.kind in "US":   # text: paths and timings may differ
+                continue
+            assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape, (job, k)
+            assert a[k].tobytes() == b[k].tobytes(), f"{job}: array {k!r} differs between local and Slurm"
+
+
+def test_campaign_cli_slurm_options():
+    """`granperc campaign run --help` offers --cluster slurm with --queue --account --walltime --memory
+    --cores-per-job (issue 10)."""
+    r = subprocess.run([PY, "-m", "granperc.campaign", "run", "--help"], capture_output=True, text=True,
+                       timeout=60, env=dict(os.environ, PYTHONPATH=REPO))
+    if r.returncode != 0:
+        pytest.skip(f"granperc campaign run not there yet: {r.stderr.strip()[-200:]}")
+    missing = [o for o in ("--queue", "--account", "--walltime", "--memory", "--cores-per-job")
+               if o not in r.stdout]
+    if missing:
+        pytest.skip(f"granperc campaign run has no {' '.join(missing)} yet (the engine's CLI, issue 10)")

@@ -280,8 +280,11 @@ def make_cluster(kind="local", workers=None, **opts):
       the cores) single-threaded worker processes, OMP_NUM_THREADS=1 and
       OMP_WAIT_POLICY=PASSIVE (one core per job);
     * ``"tcp://HOST:PORT"``: a running scheduler (``Client(address)``);
-    * ``"slurm"``, ``"pbs"``: batch systems through dask-jobqueue
-      (docs/cluster.md).
+    * ``"slurm"``, ``"pbs"``: batch systems through dask-jobqueue's
+      SLURMCluster / PBSCluster (docs/cluster.md): ``workers`` single-threaded
+      workers in batch jobs of ``cores_per_job`` cores each; ``queue``,
+      ``account``, ``walltime``, ``memory`` (per batch job) default to
+      jobqueue.yaml.
 
     ``opts`` go to the cluster class. Raises GranpercError for an unknown
     kind or a scheduler that cannot be reached.
@@ -310,7 +313,42 @@ def make_cluster(kind="local", workers=None, **opts):
         except (OSError, TimeoutError) as exc:
             raise GranpercError(f"cannot reach the Dask scheduler at {kind}: {exc}") from None
     if kind in ("slurm", "pbs"):
-        raise GranpercError(f"--cluster {kind} needs dask-jobqueue (see docs/cluster.md)")
+        # dask-jobqueue: the scheduler runs here (login node), each worker is a batch job of
+        # cores_per_job cores holding that many single-threaded worker processes (one core per
+        # YADE job, like "local"); `workers` in all, so ceil(workers / cores_per_job) batch jobs.
+        # queue, account, walltime, memory (per batch job) left None fall back to jobqueue.yaml
+        # (dask config jobqueue.slurm / jobqueue.pbs); memory then to 2 GB per core. Any other
+        # opts (interface, python, job_extra_directives, local_directory, ...) go to the cluster.
+        try:
+            import dask
+            import dask_jobqueue
+        except ImportError:
+            raise GranpercError(f"--cluster {kind} needs dask-jobqueue (bash install.sh; docs/cluster.md)") from None
+        n = int(workers or 1)
+        if n < 1:
+            raise GranpercError(f"--workers must be >= 1, got {n}")
+        cores = opts.pop("cores_per_job", None) or dask.config.get(f"jobqueue.{kind}.cores", None) or 1
+        cores = int(cores)
+        if cores < 1:
+            raise GranpercError(f"--cores-per-job must be >= 1, got {cores}")
+        for key in ("queue", "account", "walltime", "memory"):
+            if opts.get(key) is None:
+                opts.pop(key, None)
+        if "memory" not in opts and not dask.config.get(f"jobqueue.{kind}.memory", None):
+            opts["memory"] = f"{2 * cores}GB"
+        opts.setdefault("processes", cores)
+        opts.setdefault("python", sys.executable)
+        prologue = list(opts.pop("job_script_prologue", None)
+                        or dask.config.get(f"jobqueue.{kind}.job-script-prologue", None) or [])
+        opts["job_script_prologue"] = prologue + [
+            "export OMP_NUM_THREADS=1", "export OMP_WAIT_POLICY=PASSIVE", "export NUMBA_NUM_THREADS=1"]
+        cls = dask_jobqueue.SLURMCluster if kind == "slurm" else dask_jobqueue.PBSCluster
+        try:
+            cluster = cls(cores=cores, **opts)
+        except (ValueError, TypeError) as exc:
+            raise GranpercError(f"--cluster {kind}: {exc}") from None
+        cluster.scale(n)
+        return Client(cluster)
     raise GranpercError(f"--cluster must be local, slurm, pbs or tcp://HOST:PORT, got {kind!r}")
 
 
