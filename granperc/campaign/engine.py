@@ -336,8 +336,10 @@ def make_cluster(kind="local", workers=None, **opts):
                 opts.pop(key, None)
         if "memory" not in opts and not dask.config.get(f"jobqueue.{kind}.memory", None):
             opts["memory"] = f"{2 * cores}GB"
-        opts.setdefault("processes", cores)
-        opts.setdefault("python", sys.executable)
+        if not dask.config.get(f"jobqueue.{kind}.processes", None):
+            opts.setdefault("processes", cores)  # one single-threaded worker per core
+        if not dask.config.get(f"jobqueue.{kind}.python", None):
+            opts.setdefault("python", sys.executable)
         prologue = list(opts.pop("job_script_prologue", None)
                         or dask.config.get(f"jobqueue.{kind}.job-script-prologue", None) or [])
         opts["job_script_prologue"] = prologue + [
