@@ -277,3 +277,50 @@ def test_campaign_cli_slurm_options():
                if o not in r.stdout]
     if missing:
         pytest.skip(f"granperc campaign run has no {' '.join(missing)} yet (the engine's CLI, issue 10)")
+
+
+@needs_yade
+def test_campaign_cli_on_slurm(slurm, tmp_path):
+    """`granperc campaign run TABLE SCRIPT -o DIR --cluster slurm --workers 2 --queue --walltime --memory
+    --cores-per-job` (docs/cluster.md's command) runs the 4 jobs as Slurm jobs; the network interface
+    comes from a jobqueue.yaml, as a user would set it."""
+    test_campaign_cli_slurm_options()  # skips until the CLI has the options
+    cfg = tmp_path / "dask-config"
+    cfg.mkdir()
+    (cfg / "jobqueue.yaml").write_text(
+        "jobqueue:\n  slurm:\n    interface: lo\n    worker-extra-args: [--no-dashboard]\n"
+        f"    local-directory: {tmp_path / 'dask'}\n    log-directory: {tmp_path / 'dask-logs'}\n"
+        "    scheduler-options: {dashboard_address: ':0'}\n")
+    table = tmp_path / "iso.table"
+    table.write_text("# tiny iso2d rows\n" + HEADER + "\n" + "".join(FAST.format(seed=s) + "\n" for s in (1, 2, 3, 4)))
+    out = tmp_path / "camp"
+    r = subprocess.run([PY, "-m", "granperc.campaign", "run", str(table), SCENE, "-o", str(out), "--cluster", "slurm",
+                        "--workers", "2", "--queue", "debug", "--walltime", "00:10:00", "--memory", "1GB",
+                        "--cores-per-job", "1", "--no-analysis", "--quiet"],
+                       capture_output=True, text=True, timeout=300, cwd=str(tmp_path),
+                       env=dict(os.environ, PYTHONPATH=REPO, DASK_CONFIG=str(cfg)))
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = _campaign_ledger(out)
+    assert len(rows) == 4 and all(x["status"] == "done" for x in rows.values()), rows
+    ids = {x["slurm_job_id"] for x in rows.values()}
+    assert all(i and str(i).isdigit() for i in ids) and 1 <= len(ids) <= 2, rows
+
+
+def test_make_cluster_pbs_job_script(tmp_path):
+    """make_cluster("pbs", ...) writes the PBS script from the same options (no PBS here: its qsub fails
+    in the background and only the script is checked)."""
+    import contextlib
+
+    make_cluster = _make_cluster()
+    pytest.importorskip("dask_jobqueue", reason="dask-jobqueue missing: run `bash install.sh`")
+    client = make_cluster("pbs", 4, queue="workq", account="proj", walltime="01:00:00", memory="4GB",
+                          cores_per_job=2, local_directory=str(tmp_path / "dask"), **LOCAL_NET)
+    try:
+        script = client.cluster.job_script()
+    finally:
+        with contextlib.suppress(Exception):
+            _close(client)
+    for line in ("#PBS -q workq", "#PBS -A proj", "#PBS -l walltime=01:00:00", "export OMP_NUM_THREADS=1"):
+        assert line in script, script
+    assert "#PBS -l select=1:ncpus=2:mem=3815MB" in script, script  # 4 GB = 3815 MiB
+    assert "--nthreads 1" in script and "--nworkers 2" in script, script  # 2 workers of 1 thread per job
