@@ -107,7 +107,9 @@ def write_block(path, block, begin, end=None, new=None):
 # ----------------------------------------------------------------------------- run summaries
 #: The summary keys the benchmarks read, and who reads them (the scenes' side must write at least these).
 SUMMARY_KEYS = {
-    "status": "'ok', 'failed' (stopped by the guard, not converged) or 'refused' (set-up error, exit 2): "
+    "status": "a written state: 'final', 'partial' (maxSteps stop) or 'snapshot' (the scenes' values; 'ok' "
+              "in summaries read from logs); a failure: 'failed' (stopped by the guard, not converged) or "
+              "'refused' (set-up error, exit 2): "
               "speed_accuracy collect (failed jobs; a run that writes no state needs a summary in its output "
               "directory all the same, e.g. at the final state's summary path)",
     "message": "the failure's text (what follows 'granperc: FAILED: ' / 'granperc: error: ' on stderr): "
@@ -120,7 +122,7 @@ SUMMARY_KEYS = {
 }
 
 _NUM = r"([-+0-9.eE]+|nan|inf)"
-#: The fields of a progress line (yadescripts.progress.line), each found on its own.
+#: The fields of a progress line (yadescripts.progress_lines.line), each found on its own.
 _FIELDS = (("stage_t", re.compile(r"\] (\S+)\s+t=\s*" + _NUM)), ("step", re.compile(r"step=\s*(\d+)")),
            ("ke", re.compile(r"KE/grain=\s*" + _NUM)), ("max_overlap", re.compile(r"max overlap=\s*" + _NUM)))
 _FAILURE = re.compile(r"granperc: (FAILED|error): (.*)")
@@ -135,7 +137,7 @@ def summary_path(state_path):
 def log_summary(text):
     """The summary keys a YADE log holds (the fallback of :func:`state_summary`): ``progress``, one entry
     per line that reports a step, KE/grain or max overlap (the progress lines of
-    :mod:`yadescripts.progress`; a field the line lacks is None), and ``status`` and ``message`` where a
+    :mod:`yadescripts.progress_lines`; a field the line lacks is None), and ``status`` and ``message`` where a
     line ``granperc: FAILED: ...`` (status 'failed') or ``granperc: error: ...`` ('refused') is found (the
     first one)."""
     progress = []
@@ -170,11 +172,25 @@ def state_summary(state_path, log=None, log_text=None):
     file ``log``, or its text ``log_text``), otherwise {}. ``state_path`` may be None (no state: only
     the log is read)."""
     p = summary_path(state_path) if state_path else None
+    s = {}
     if p and os.path.exists(p):
         with open(p) as f:
-            return json.load(f)
+            s = json.load(f)
     text = log_text if log_text is not None else _read_log(log)
-    return log_summary(text) if text is not None else {}
+    if text is None:
+        return s
+    from_log = log_summary(text)
+    if not s:
+        return from_log
+    # a scene writes the summary with the state; a run that goes on after it (iso2d's keContinue hold)
+    # reports to the end of the run only in its log
+    if len(from_log.get("progress") or []) > len(s.get("progress") or []):
+        s = dict(s, progress=from_log["progress"])
+    return s
+
+
+#: Summary statuses of a failed run (every other status is a state that was written).
+FAILED_STATUSES = ("failed", "refused")
 
 
 def run_summaries(directory, pattern="*"):
@@ -193,11 +209,11 @@ def run_summaries(directory, pattern="*"):
 
 def run_failure(directory, log=None, log_text=None, pattern="*"):
     """(status, message) of a run that failed ('failed' or 'refused'): from the scene summaries in its
-    output ``directory`` (the last one whose status is not 'ok'), else from its YADE log; None when
+    output ``directory`` (the last one whose status is in :data:`FAILED_STATUSES`), else from its YADE log; None when
     neither tells of a failure."""
-    bad = [s for _, s in run_summaries(directory, pattern) if s.get("status") not in (None, "ok")]
+    bad = [s for _, s in run_summaries(directory, pattern) if s.get("status") in FAILED_STATUSES]
     s = bad[-1] if bad else state_summary(None, log=log, log_text=log_text)
-    if s.get("status") in (None, "ok"):
+    if s.get("status") not in FAILED_STATUSES:
         return None
     return s["status"], s.get("message", "")
 

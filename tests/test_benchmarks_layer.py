@@ -200,7 +200,7 @@ def test_write_block_missing_document(tmp_path):
 
 # ----------------------------------------------------------------------------- run summaries
 def _log():
-    """A YADE log as the iso2d scene writes it (progress lines of yadescripts.progress), with a failure."""
+    """A YADE log as the iso2d scene writes it (progress lines of yadescripts.progress_lines), with a failure."""
     from yadescripts import progress_lines as progress
     lines = ["[iso2d] N = 103 grains, L0 = 12.00, dt = 1e-3",
              progress.line("iso2d", "ramp", 10.0, 1000, 2.5e-3, stress=1.2, overlap=0.0123, inertial_i=1e-3),
@@ -246,10 +246,20 @@ def test_state_summary_prefers_the_scenes_json(tmp_path):
     with open(_common.summary_path(state), "w") as fh:
         json.dump(summ, fh)
     assert _common.summary_path(state) == str(tmp_path / "iso2d-L10-seed1.summary.json")
-    assert _common.state_summary(state, log=str(log)) == summ
+    got = _common.state_summary(state, log=str(log))
+    # the JSON wins, but the log's progress reports, which run past the state (iso2d's hold), replace
+    # the shorter list written with the state
+    assert {k: v for k, v in got.items() if k != "progress"} == {k: v for k, v in summ.items() if k != "progress"}
+    assert got["progress"] == _common.log_summary(_log())["progress"] and len(got["progress"]) > 1
+    assert _common.state_summary(state) == summ                                        # no log: the JSON alone
     assert _common.run_summaries(str(tmp_path)) == [(_common.summary_path(state), summ)]
     # a status 'ok' summary tells of no failure: the log still does (a run that failed after this state)
     assert _common.run_failure(str(tmp_path), log=str(log)) == ("failed", "not converged: KE/grain = 1e-3")
+    # the scenes' own statuses of written states ('final', 'partial', 'snapshot') are no failures
+    for status in ("final", "partial", "snapshot"):
+        with open(_common.summary_path(state), "w") as fh:
+            json.dump(dict(summ, status=status), fh)
+        assert _common.run_failure(str(tmp_path), log_text="") is None
     bad = dict(summ, status="refused", message="iso2d: bad parameter")
     with open(str(tmp_path / "iso2d-L10-seed1-x.summary.json"), "w") as fh:
         json.dump(bad, fh)
