@@ -307,8 +307,8 @@ def test_bad_input_one_line(tmp_path, case):
         args += ["--min-free-mb", "1e12"]
         words = "MiB free on its filesystem (needs 1e+12 MiB)"
     else:
-        args += ["--cluster", "slurm"]
-        words = "--cluster slurm needs dask-jobqueue (see docs/cluster.md)"
+        args += ["--cluster", "condor"]
+        words = "--cluster must be local, slurm, pbs or tcp://HOST:PORT, got 'condor'"
     r = campaign(*args, cwd=tmp_path, timeout=60)
     assert r.returncode == 2, r.stdout + r.stderr
     lines = r.stderr.strip().splitlines()

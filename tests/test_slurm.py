@@ -12,7 +12,7 @@ import re
 import shutil
 import socket
 import subprocess
-import sys
+
 import time
 
 import pytest
@@ -187,7 +187,7 @@ def test_make_cluster_slurm(slurm, tmp_path):
     make_cluster = _make_cluster()
     pytest.importorskip("dask_jobqueue", reason="dask-jobqueue missing: run `bash install.sh`")
     client = make_cluster("slurm", 2, queue="debug", walltime="00:05:00", memory="1GB", cores_per_job=1,
-                          **LOCAL_NET, local_directory=str(tmp_path / "dask"))
+                          **LOCAL_NET, local_directory=str(tmp_path / "dask"), log_directory=str(tmp_path / "logs"))
     try:
         client.wait_for_workers(2, timeout=180)
         where = client.run(_where_fn())
@@ -271,12 +271,10 @@ def test_campaign_cli_slurm_options():
     --cores-per-job (issue 10)."""
     r = subprocess.run([PY, "-m", "granperc.campaign", "run", "--help"], capture_output=True, text=True,
                        timeout=60, env=dict(os.environ, PYTHONPATH=REPO))
-    if r.returncode != 0:
-        pytest.skip(f"granperc campaign run not there yet: {r.stderr.strip()[-200:]}")
+    assert r.returncode == 0, r.stderr
     missing = [o for o in ("--queue", "--account", "--walltime", "--memory", "--cores-per-job")
                if o not in r.stdout]
-    if missing:
-        pytest.skip(f"granperc campaign run has no {' '.join(missing)} yet (the engine's CLI, issue 10)")
+    assert not missing, f"granperc campaign run has no {' '.join(missing)}"
 
 
 @needs_yade
@@ -284,7 +282,6 @@ def test_campaign_cli_on_slurm(slurm, tmp_path):
     """`granperc campaign run TABLE SCRIPT -o DIR --cluster slurm --workers 2 --queue --walltime --memory
     --cores-per-job` (docs/cluster.md's command) runs the 4 jobs as Slurm jobs; the network interface
     comes from a jobqueue.yaml, as a user would set it."""
-    test_campaign_cli_slurm_options()  # skips until the CLI has the options
     cfg = tmp_path / "dask-config"
     cfg.mkdir()
     (cfg / "jobqueue.yaml").write_text(
@@ -314,7 +311,8 @@ def test_make_cluster_pbs_job_script(tmp_path):
     make_cluster = _make_cluster()
     pytest.importorskip("dask_jobqueue", reason="dask-jobqueue missing: run `bash install.sh`")
     client = make_cluster("pbs", 4, queue="workq", account="proj", walltime="01:00:00", memory="4GB",
-                          cores_per_job=2, local_directory=str(tmp_path / "dask"), **LOCAL_NET)
+                          cores_per_job=2, local_directory=str(tmp_path / "dask"), log_directory=str(tmp_path / "logs"),
+                          **LOCAL_NET)
     try:
         script = client.cluster.job_script()
     finally:

@@ -73,7 +73,7 @@ def cmd_run(args):
     t0 = time.time()
     try:
         try:
-            summary = c.run(lambda: make_cluster(cluster, workers))
+            summary = c.run(lambda: make_cluster(cluster, workers, **_batch_options(args, cluster, c.outdir)))
         except KeyboardInterrupt:
             sys.stderr.write(f"{args.prog}: interrupted; rerun the same command to run the rest\n")
             return 130
@@ -88,6 +88,22 @@ def cmd_run(args):
         _warn(args.prog, f"failed {f['job']} ({f['tbl']}:{f['line']}, exit {f['exit_code']}): {f['message']} "
               f"[log {os.path.join(c.outdir, f['log'] or '')}]")
     return EXIT_FAILED if summary["failed"] else 0
+
+
+def _batch_options(args, cluster, outdir) -> dict:
+    """The batch-system options of ``make_cluster`` for --cluster slurm/pbs ({} for the others).
+
+    The workers' batch-job logs go to DIR/logs/dask unless jobqueue.yaml names a log directory.
+    """
+    if cluster not in ("slurm", "pbs"):
+        return {}
+    import dask
+
+    opts = dict(queue=args.queue, account=args.account, walltime=args.walltime, memory=args.memory,
+                cores_per_job=args.cores_per_job)
+    if not dask.config.get(f"jobqueue.{cluster}.log-directory", None):
+        opts["log_directory"] = os.path.join(outdir, "logs", "dask")
+    return opts
 
 
 def _close(client):
@@ -273,6 +289,14 @@ def add_parser(sub, options):
                    help="where the jobs run (default local: one single-threaded worker process per core)")
     q.add_argument("--workers", type=_positive_int, default=None,
                    help="worker processes (default: the cores, for local)")
+    q.add_argument("--queue", default=None, help="slurm/pbs: the partition or queue (default: jobqueue.yaml)")
+    q.add_argument("--account", default=None, help="slurm/pbs: the account to charge (default: jobqueue.yaml)")
+    q.add_argument("--walltime", default=None, metavar="HH:MM:SS",
+                   help="slurm/pbs: walltime of each worker's batch job (default: jobqueue.yaml)")
+    q.add_argument("--memory", default=None, metavar="SIZE",
+                   help="slurm/pbs: memory of each batch job, e.g. 4GB (default: jobqueue.yaml, else 2GB per core)")
+    q.add_argument("--cores-per-job", type=_positive_int, default=None, metavar="N",
+                   help="slurm/pbs: cores (single-threaded workers) per batch job (default: jobqueue.yaml, else 1)")
     q.add_argument("--retry-failed", action="store_true", help="run the jobs that failed earlier again")
     q.add_argument("--no-analysis", action="store_true", help="run the jobs only, no per-state analysis")
     q.add_argument("--r-step", type=float, default=None, help="analysis: step of the linearity grid (default 0.01)")

@@ -355,11 +355,14 @@ def make_cluster(kind="local", workers=None, **opts):
 
 
 def check_cluster_kind(kind) -> str:
-    """Refuse an unknown or not yet available ``--cluster`` in one line, before any job starts."""
+    """Refuse an unknown ``--cluster`` (or a batch system without dask-jobqueue) in one line, before any job starts."""
     kind = str(kind or "local")
     if kind in ("slurm", "pbs"):
-        raise GranpercError(f"--cluster {kind} needs dask-jobqueue (see docs/cluster.md)")
-    if kind != "local" and not kind.startswith("tcp://"):
+        try:
+            import dask_jobqueue  # noqa: F401
+        except ImportError:
+            raise GranpercError(f"--cluster {kind} needs dask-jobqueue (bash install.sh; see docs/cluster.md)") from None
+    elif kind != "local" and not kind.startswith("tcp://"):
         raise GranpercError(f"--cluster must be local, slurm, pbs or tcp://HOST:PORT, got {kind!r}")
     return kind
 
