@@ -143,6 +143,19 @@ def as_float_grid(values, name: str) -> np.ndarray:
         raise GranpercError(f"{name}: cannot convert to a float array ({exc})") from None
 
 
+def r_grid_of_step(step, name="--r-step") -> np.ndarray:
+    """The linearity grid 0, step, 2 step, ... <= 1 (rounded to 1e-10) of a step in (0, 1].
+
+    Raises GranpercError naming ``name`` for a step outside (0, 1] or not finite.
+    """
+    import math
+
+    if not (isinstance(step, float) and math.isfinite(step) and 0 < step <= 1):
+        raise GranpercError(f"{name} must be a number in (0, 1], got {step}")
+    n = int(math.floor(1.0 / step + 1e-9))
+    return np.round(np.arange(n + 1) * step, 10)
+
+
 def check_r_grid(r) -> np.ndarray:
     """Validate a linearity grid: 1D, finite, strictly increasing, within [0, 1].
 

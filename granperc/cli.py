@@ -25,6 +25,9 @@ from ._version import __version__
 from .errors import GranpercError
 from .outputs import ResultDir
 from .provenance import write_run_json
+from ._argtypes import (int_at_least_0 as _int_at_least_0, int_or_all as _int_or_all,  # noqa: F401
+                        positive_float as _positive_float, positive_int as _positive_int,
+                        seed_fraction as _seed_fraction)
 
 #: Default --spanning-sample; equal to granperc.clusters.SPANNING_SAMPLE_DEFAULT
 #: (tested), repeated so that the CLI starts without importing numba.
@@ -63,58 +66,9 @@ def _outdir(path):
 
 
 def _r_grid(step):
-    if not (isinstance(step, float) and math.isfinite(step) and 0 < step <= 1):
-        raise CLIError(f"--r-step must be a number in (0, 1], got {step}")
-    n = int(math.floor(1.0 / step + 1e-9))
-    return np.round(np.arange(n + 1) * step, 10)
+    from ._compute import r_grid_of_step
 
-
-def _seed_fraction(text):
-    if text == "all":
-        return "all"
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number in (0, 1] or 'all', got {text!r}") from None
-    if not 0 < v <= 1:
-        raise argparse.ArgumentTypeError(f"must lie in (0, 1] (or be 'all'), got {text!r}")
-    return v
-
-
-def _int_at_least(text, low, expected):
-    """int(text) if it is >= low, else ArgumentTypeError "must be <expected>, got 'text'"."""
-    try:
-        v = int(text)
-    except ValueError:
-        v = None
-    if v is None or v < low:
-        raise argparse.ArgumentTypeError(f"must be {expected}, got {text!r}")
-    return v
-
-
-def _positive_int(text):
-    return _int_at_least(text, 1, "a positive integer")
-
-
-def _int_or_all(text):
-    if text == "all":
-        return "all"
-    return _int_at_least(text, 0, "an integer >= 0 or 'all'")
-
-
-def _int_at_least_0(text):
-    return _int_at_least(text, 0, "an integer >= 0")
-
-
-def _positive_float(text):
-    """float(text) if it is finite and > 0, else ArgumentTypeError."""
-    try:
-        v = float(text)
-    except ValueError:
-        v = None
-    if v is None or not math.isfinite(v) or v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return v
+    return r_grid_of_step(step, "--r-step")
 
 
 def _min_configurations():
@@ -203,15 +157,10 @@ def cmd_analyze(args):
         ens = _ensemble_analysis(args, weight=args.weight, **_input_settings(args)).compute(sources, names=names)
         figures = ens.save(rd.tmp, L=args.L, inputs=args.states, r_step=args.r_step,
                            wall_time_s=round(time.perf_counter() - t0, 3))
-    _report_skipped(args.prog, ens)
+    for w in ens.warnings():
+        _warn(args.prog, w)
     print(f"analysed {ens.n_used} of {ens.n_states} state(s) -> {rd.path}/rspan.csv, curves.csv, "
           f"{len(figures)} figure(s)")
-    if ens.jammed:
-        from .stress import JAM_RATIO
-        names = ", ".join(f"{os.path.basename(str(n))} ({100 * p:.0f}%)" for n, p in ens.jammed[:5])
-        _warn(args.prog, f"{len(ens.jammed)} state(s) whose contact network carries less than "
-              f"{100 * JAM_RATIO:.0f}% of the imposed stress (p_contact; walls jammed at a corner, "
-              f"docs/method.md 5c): {names}{', ...' if len(ens.jammed) > 5 else ''}")
     return 0
 
 

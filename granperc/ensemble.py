@@ -645,6 +645,16 @@ class EnsembleAnalysis(Ensemble):
         cols["n"] = np.full(n_r, n, dtype=np.int64)
         self.curves = pd.DataFrame(cols)
 
+    def warnings(self) -> List[str]:
+        """One line per skipped state and one for the corner-jammed states (what the commands print)."""
+        out = [f"skipped {name}: {why}" for name, why in self.skipped]
+        if self.jammed:
+            names = ", ".join(f"{os.path.basename(str(n))} ({100 * p:.0f}%)" for n, p in self.jammed[:5])
+            out.append(f"{len(self.jammed)} state(s) whose contact network carries less than "
+                       f"{100 * JAM_RATIO:.0f}% of the imposed stress (p_contact; walls jammed at a corner, "
+                       f"docs/method.md 5c): {names}{', ...' if len(self.jammed) > 5 else ''}")
+        return out
+
     @property
     def system_size(self):
         """(L, per-state values): the states' recorded L, else the box size along their first percolation axis."""

@@ -12,11 +12,12 @@ again runs the rest).
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
 
+from .._argtypes import positive_float as _positive_float, positive_int as _positive_int
+from .._argtypes import int_or_all as _int_or_all, seed_fraction as _seed_fraction
 from ..errors import GranpercError
 
 __all__ = ["add_parser", "cmd_run", "cmd_status", "cmd_report", "EXIT_FAILED"]
@@ -204,71 +205,17 @@ def cmd_report(args):
     with rd:
         figures = ens.save(rd.tmp, L=args.L, inputs=paths, r_step=settings["r_step"], campaign=os.path.abspath(args.dir),
                            wall_time_s=round(time.perf_counter() - t0, 3))
-    for name, why in ens.skipped:
-        _warn(args.prog, f"skipped {name}: {why}")
+    for w in ens.warnings():
+        _warn(args.prog, w)
     if n_computed:
         _warn(args.prog, f"{n_computed} per-state analysis(es) computed here (not stored by the campaign, or "
               "their place in the ensemble changed)")
     print(f"analysed {ens.n_used} of {ens.n_states} state(s) -> {rd.path}/rspan.csv, curves.csv, "
           f"{len(figures)} figure(s)")
-    if ens.jammed:
-        from ..stress import JAM_RATIO
-
-        names = ", ".join(f"{os.path.basename(str(n))} ({100 * p:.0f}%)" for n, p in ens.jammed[:5])
-        _warn(args.prog, f"{len(ens.jammed)} state(s) whose contact network carries less than "
-              f"{100 * JAM_RATIO:.0f}% of the imposed stress (p_contact; walls jammed at a corner, "
-              f"docs/method.md 5c): {names}{', ...' if len(ens.jammed) > 5 else ''}")
     return 0
 
 
 # --------------------------------------------------------------- parser
-# argument types (those of granperc.cli, here so that this module never imports granperc.cli: it imports us)
-def _positive_int(text):
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return v
-
-
-def _int_or_all(text):
-    if text == "all":
-        return "all"
-    try:
-        v = int(text)
-    except ValueError:
-        v = -1
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0 or 'all', got {text!r}")
-    return v
-
-
-def _seed_fraction(text):
-    if text == "all":
-        return "all"
-    try:
-        v = float(text)
-    except ValueError:
-        v = -1.0
-    if not 0 < v <= 1:
-        raise argparse.ArgumentTypeError(f"must lie in (0, 1] (or be 'all'), got {text!r}")
-    return v
-
-
-def _positive_float(text):
-    import math
-
-    try:
-        v = float(text)
-    except ValueError:
-        v = -1.0
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return v
-
-
 def add_parser(sub, options):
     """Add ``campaign`` (run, status, report) to the ``granperc`` subcommands; ``options`` is granperc.cli._Options."""
     p = sub.add_parser("campaign", help="run yade-batch tables as a Dask campaign with a ledger (docs/campaign.md)",

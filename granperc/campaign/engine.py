@@ -241,15 +241,10 @@ def decode_result(obj):
 
 
 def r_grid(step):
-    """The linearity grid of ``--r-step`` (as ``granperc analyze``)."""
-    import math
+    """The linearity grid of ``--r-step`` (as ``granperc analyze``: :func:`granperc._compute.r_grid_of_step`)."""
+    from .._compute import r_grid_of_step
 
-    import numpy as np
-
-    if not (isinstance(step, float) and math.isfinite(step) and 0 < step <= 1):
-        raise GranpercError(f"r_step must be a number in (0, 1], got {step}")
-    n = int(math.floor(1.0 / step + 1e-9))
-    return np.round(np.arange(n + 1) * step, 10)
+    return r_grid_of_step(step, "r_step")
 
 
 def analyze_state(path, settings: dict, seed: int) -> str:
@@ -359,7 +354,7 @@ def check_cluster_kind(kind) -> str:
     kind = str(kind or "local")
     if kind in ("slurm", "pbs"):
         try:
-            import dask_jobqueue  # noqa: F401
+            import dask_jobqueue  # noqa: F401 (only whether it imports)
         except ImportError:
             raise GranpercError(f"--cluster {kind} needs dask-jobqueue (bash install.sh; see docs/cluster.md)") from None
     elif kind != "local" and not kind.startswith("tcp://"):
