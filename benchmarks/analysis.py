@@ -537,7 +537,8 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
           "single-threaded code it is close to what the wall time would be on an idle machine. "
           "No wall time is asserted in a test.", "",
           "YADE (DEM) throughput, 2D and 3D, one and two threads: [dem-benchmark.md](dem-benchmark.md) "
-          "(`benchmarks/dem.py`).", ""]
+          "(`benchmarks/dem.py`). RGG generation speed: [rgg-speed.md](rgg-speed.md) (`benchmarks/rgg_speed.py`). "
+          "Export formats: [viewers.md](viewers.md) (`benchmarks/export.py`).", ""]
     if quick:
         L += ["**QUICK RUN (small sizes): not the reference numbers.**", ""]
     info = (analysis or fss or {}).get("machine", {})
