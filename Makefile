@@ -10,7 +10,7 @@ install:            ## install YADE, the dependencies and granperc (needs root; 
 demo: install       ## install what is missing, run a small scene with YADE, analyse its states, end in figures
 	bash scripts/demo.sh $(OUT)
 
-test: install       ## install what is missing, then the default test suite (real YADE runs; about 7 minutes on 2 cores)
+test: install       ## install what is missing, then the default test suite (real YADE runs; about 13 minutes on 2 cores)
 	$(PY) -m pytest -q
 
 test-slow: install  ## the long runs too (paper-scale checks, large benchmarks)
