@@ -71,3 +71,27 @@ def yade_run():
 def scene_run():
     """The :func:`run_scene` helper, as a fixture."""
     return run_scene
+
+
+#: A tiny iso2d row that runs to its final state in a few seconds (campaign tests: local and Slurm).
+CAMPAIGN_HEADER = "L tRamp tMax reportDt maxOverlap keStop keGrains seed"
+CAMPAIGN_ROW = "6.0 3.0 200.0 2.0 0.05 1e-4 'bearing' {seed}"
+
+
+def campaign_table(path, seeds):
+    """Write a yade-batch table of :data:`CAMPAIGN_ROW` for ``seeds`` at ``path`` (a pathlib.Path); return it as str."""
+    path.write_text("# tiny iso2d rows\n" + CAMPAIGN_HEADER + "\n"
+                    + "".join(CAMPAIGN_ROW.format(seed=s) + "\n" for s in seeds))
+    return str(path)
+
+
+def campaign_ledger(outdir):
+    """The rows of a campaign's ledger table ``jobs`` read straight from DIR/campaign.sqlite: {job: row}."""
+    import sqlite3
+
+    db = sqlite3.connect(os.path.join(str(outdir), "campaign.sqlite"))
+    db.row_factory = sqlite3.Row
+    try:
+        return {r["job"]: dict(r) for r in db.execute("SELECT * FROM jobs")}
+    finally:
+        db.close()

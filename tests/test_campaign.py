@@ -19,21 +19,15 @@ import time
 
 import pytest
 
-from conftest import REPO, YADE, needs_yade
+from conftest import CAMPAIGN_HEADER as HEADER, REPO, YADE, campaign_ledger as ledger, needs_yade
+from conftest import campaign_table as fast_table
 
 from granperc.campaign.table import Row, evaluate, read_table
 from granperc.errors import GranpercError
 
 SCRIPT = os.path.join(REPO, "scenarios", "iso2d.py")
-HEADER = "L tRamp tMax reportDt maxOverlap keStop keGrains seed"
-FAST = "6.0 3.0 200.0 2.0 0.05 1e-4 'bearing' {seed}"
 FAIL_HEADER = "L tRamp tMax reportDt maxOverlap dtDiv dtCheck maxSteps seed"
 FAIL = "6.0 10.0 200.0 2.0 0.05 1.0 0 3000 {seed}"
-
-
-def fast_table(path, seeds):
-    path.write_text("# tiny iso2d rows\n" + HEADER + "\n" + "".join(FAST.format(seed=s) + "\n" for s in seeds))
-    return str(path)
 
 
 def campaign(*args, cwd, timeout=240, wait=True):
@@ -44,15 +38,6 @@ def campaign(*args, cwd, timeout=240, wait=True):
                                 text=True, start_new_session=True)
     return subprocess.run(cmd, cwd=str(cwd), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                           timeout=timeout)
-
-
-def ledger(outdir):
-    db = sqlite3.connect(os.path.join(str(outdir), "campaign.sqlite"))
-    db.row_factory = sqlite3.Row
-    try:
-        return {r["job"]: dict(r) for r in db.execute("SELECT * FROM jobs")}
-    finally:
-        db.close()
 
 
 def wait_for(pred, timeout=120, what="condition"):

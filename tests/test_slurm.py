@@ -17,7 +17,7 @@ import time
 
 import pytest
 
-from conftest import REPO, needs_yade
+from conftest import REPO, campaign_ledger, campaign_table, needs_yade
 
 SCRIPT = os.path.join(REPO, "scripts", "slurm_local.sh")
 PY = "/usr/bin/python3"  # the interpreter granperc and YADE are installed into
@@ -199,18 +199,6 @@ def test_make_cluster_slurm(slurm, tmp_path):
 
 # the tiny iso2d job of tests/test_campaign.py (L = 6, 37 grains, about 5 s on one core)
 SCENE = os.path.join(REPO, "scenarios", "iso2d.py")
-HEADER = "L tRamp tMax reportDt maxOverlap keStop keGrains seed"
-FAST = "6.0 3.0 200.0 2.0 0.05 1e-4 'bearing' {seed}"
-
-
-def _campaign_ledger(outdir):
-    import sqlite3
-    db = sqlite3.connect(os.path.join(str(outdir), "campaign.sqlite"))
-    db.row_factory = sqlite3.Row
-    try:
-        return {r["job"]: dict(r) for r in db.execute("SELECT * FROM jobs")}
-    finally:
-        db.close()
 
 
 def _state_arrays(outdir, row):
@@ -234,7 +222,7 @@ def test_campaign_on_slurm_matches_local(slurm, tmp_path):
     from granperc.campaign.engine import Campaign
 
     table = tmp_path / "iso.table"
-    table.write_text("# tiny iso2d rows\n" + HEADER + "\n" + "".join(FAST.format(seed=s) + "\n" for s in (1, 2, 3, 4)))
+    campaign_table(table, (1, 2, 3, 4))
     outs = {}
     for kind, opts in (("local", {}),
                        ("slurm", dict(queue="debug", walltime="00:10:00", memory="1GB", cores_per_job=1,
@@ -250,7 +238,7 @@ def test_campaign_on_slurm_matches_local(slurm, tmp_path):
             _close(client)
         assert summary["done"] == 4 and summary["failed"] == 0, (kind, summary)
         outs[kind] = out
-    local, slurm_rows = _campaign_ledger(outs["local"]), _campaign_ledger(outs["slurm"])
+    local, slurm_rows = campaign_ledger(outs["local"]), campaign_ledger(outs["slurm"])
     assert sorted(local) == sorted(slurm_rows) and len(local) == 4  # the same job ids (script + params)
     ids = {r["slurm_job_id"] for r in slurm_rows.values()}
     assert all(i and str(i).isdigit() for i in ids), slurm_rows
@@ -289,7 +277,7 @@ def test_campaign_cli_on_slurm(slurm, tmp_path):
         f"    local-directory: {tmp_path / 'dask'}\n    log-directory: {tmp_path / 'dask-logs'}\n"
         "    scheduler-options: {dashboard_address: ':0'}\n")
     table = tmp_path / "iso.table"
-    table.write_text("# tiny iso2d rows\n" + HEADER + "\n" + "".join(FAST.format(seed=s) + "\n" for s in (1, 2, 3, 4)))
+    campaign_table(table, (1, 2, 3, 4))
     out = tmp_path / "camp"
     r = subprocess.run([PY, "-m", "granperc.campaign", "run", str(table), SCENE, "-o", str(out), "--cluster", "slurm",
                         "--workers", "2", "--queue", "debug", "--walltime", "00:10:00", "--memory", "1GB",
@@ -297,7 +285,7 @@ def test_campaign_cli_on_slurm(slurm, tmp_path):
                        capture_output=True, text=True, timeout=300, cwd=str(tmp_path),
                        env=dict(os.environ, PYTHONPATH=REPO, DASK_CONFIG=str(cfg)))
     assert r.returncode == 0, r.stdout + r.stderr
-    rows = _campaign_ledger(out)
+    rows = campaign_ledger(out)
     assert len(rows) == 4 and all(x["status"] == "done" for x in rows.values()), rows
     ids = {x["slurm_job_id"] for x in rows.values()}
     assert all(i and str(i).isdigit() for i in ids) and 1 <= len(ids) <= 2, rows
