@@ -202,7 +202,7 @@ def screen_states(paths, strict=False, allow_partial=False) -> Screen:
     StateError
         With ``strict``, at the first unreadable file or partial state.
     """
-    import hashlib
+    from .provenance import sha1_file
 
     out = Screen()
     by_hash = {}
@@ -220,11 +220,7 @@ def screen_states(paths, strict=False, allow_partial=False) -> Screen:
                 raise StateError(f"{p}: {PARTIAL_NOTE}")
             out.skipped.append((p, PARTIAL_NOTE))
             continue
-        h = hashlib.sha1()
-        with open(p, "rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                h.update(chunk)
-        by_hash.setdefault(h.hexdigest(), []).append(p)
+        by_hash.setdefault(sha1_file(p), []).append(p)
         out.usable.append(p)
         L = _meta_size(info["meta"])
         if L is not None:

@@ -11,6 +11,7 @@ counts. :func:`write_run_json` writes it (atomically) as ``DIR/run.json``;
 from __future__ import annotations
 
 import datetime
+import functools
 import hashlib
 import json
 import os
@@ -27,7 +28,17 @@ __all__ = ["sha1_file", "inputs_record", "run_record", "write_run_json"]
 
 
 def sha1_file(path, block=1 << 20) -> str:
-    """SHA-1 (hex) of a file's bytes, read in blocks (O(size), constant memory)."""
+    """SHA-1 (hex) of a file's bytes, read in blocks (O(size), constant memory).
+
+    Remembered per (real path, size, modification time), so a command that
+    screens its inputs and then records them in run.json reads each once.
+    """
+    st = os.stat(path)
+    return _sha1_of(os.path.realpath(path), st.st_size, st.st_mtime_ns, block)
+
+
+@functools.lru_cache(maxsize=65536)
+def _sha1_of(path, size, mtime_ns, block):
     h = hashlib.sha1()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(block), b""):
