@@ -108,6 +108,7 @@ class StressControl:
 
 
 def point_force(body_id: int, force) -> None:
-    """Apply a permanent force vector on one grain (``O.forces.setPermF``)."""
-    from yade import O
-    O.forces.setPermF(int(body_id), tuple(float(f) for f in force))
+    """Apply a permanent force vector on one grain (``O.forces.setPermF``, through
+    :func:`yadescripts.restart.set_perm_force`)."""
+    from .restart import set_perm_force
+    set_perm_force(body_id, force)

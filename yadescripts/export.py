@@ -14,7 +14,8 @@
 * the cell: dim, box bounds, periodic axes, gravity; perc_axes,
   boundary_width; ``dfn`` when given; metadata (scene, all params, time,
   step, seed, YADE and granperc versions, walls, ``cpu_s`` (CPU seconds of
-  the process when the state was written: the cost of the state), the
+  the run when the state was written, earlier segments of a run continued
+  from a restart checkpoint included: the cost of the state), the
   contact model and its restitutions, anything in ``extra_meta``). The
   geometry (dim, periodic and percolation axes, gravity) comes from the
   scene's geometry object (:mod:`yadescripts.geometry`).
@@ -41,13 +42,13 @@ from __future__ import annotations
 
 import json
 import os
-import time
 
 import numpy as np
 
 import granperc
 from granperc.state import State, Wall
 
+from . import restart
 from .model import GRAIN_MASK, ContactParams
 from .naming import may_write
 from .walls import all_walls
@@ -102,9 +103,6 @@ def dfn_against(before: dict, pairs: np.ndarray, fn: np.ndarray) -> np.ndarray:
     return out
 
 
-#: wall-clock time when the exporter was imported (a scene imports it at start-up): the origin of ``wall_s``
-_WALL0 = time.time()
-
 #: metadata keys copied into the run summary where a state has them (what the scenes' lines print)
 SUMMARY_META = ("ke_per_grain", "ke_bearing", "ke_rattler_fraction", "n_bearing", "inertial_max", "p_contact",
                 "strain", "gammadot", "savage", "inertial", "mu_eff", "fill_height", "max_overlap", "snapshot",
@@ -126,8 +124,9 @@ def run_summary(st, status, path) -> dict:
     Keys: scene, params, state (file name), status ('final': a result state
     of the run; 'partial': the ``maxSteps`` stop; 'snapshot': an extra state
     on the way, KE snapshots and pointforce2d's ``-before``), steps, time,
-    dt, cpu_s (CPU seconds of the process), wall_s (wall seconds since the
-    scene started), n_bodies (YADE bodies, clumps included, as in the cost
+    dt, cpu_s (CPU seconds of the run), wall_s (wall seconds since the
+    scene started; both include the earlier segments of a run continued
+    from a restart checkpoint, :mod:`yadescripts.restart`), n_bodies (YADE bodies, clumps included, as in the cost
     line), body_steps_per_s (n_bodies steps / wall_s), n_grains,
     n_particles, n_contacts, progress (the progress lines so far,
     :data:`yadescripts.progress_lines.RECORDS`), and the metadata of
@@ -139,7 +138,7 @@ def run_summary(st, status, path) -> dict:
     if status not in STATUSES:
         raise ValueError(f"summary status must be one of {STATUSES}, got {status!r}")
     meta = st.meta
-    wall = time.time() - _WALL0
+    wall = restart.wall_seconds()
     n_bodies = len(O.bodies)
     out = dict(scene=meta["scene"], params=meta["params"], state=os.path.basename(str(path)), status=status,
                steps=meta["step"], time=meta["time"], dt=meta["dt"], cpu_s=meta["cpu_s"], wall_s=wall,
@@ -279,7 +278,7 @@ def export_state(path, scene, params, geom, extra_meta=None, dfn=None, box_lo=No
         dt=float(dt), seed=params.get("seed") if seed is None else seed,
         yade_version=_yade_version(), granperc_version=granperc.__version__,
         walls=[w.as_dict() for w in walls],
-        cpu_s=time.process_time(),  # CPU seconds of this process so far (the cost of the state)
+        cpu_s=restart.cpu_seconds(),  # CPU seconds of the run so far, earlier segments of a continued run included
     )
     cp = ContactParams.from_table(params)
     meta.update(contact=cp.as_dict(), e_n_pair=cp.restitution(0.5), e_n_wall=cp.restitution(1.0))

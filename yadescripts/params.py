@@ -41,7 +41,14 @@ from .model import MODEL_DEFAULTS, ContactParams
 #: set-up (:func:`yadescripts.guard.check_time_step`); 0 disables the refusal
 #: (for the stability map, benchmarks/stability_map.py, only: the run then
 #: relies on the runtime guard).
-RUN_DEFAULTS = dict(dtCheck=1)
+#: ``checkpointEvery``: > 0 writes a restart checkpoint every that many time units
+#: and a run killed after one continues from it when run again
+#: (:mod:`yadescripts.restart`); 0 (default): none.
+RUN_DEFAULTS = dict(dtCheck=1, checkpointEvery=0.0)
+
+#: Run-wide parameters left out of the params dict (state metadata, names, hashes) at these values:
+#: a run without checkpoints has the parameters, names and metadata it had before checkpoints existed.
+OMITTED_AT = dict(checkpointEvery=0.0)
 
 #: Checks applied to every scene: (name, predicate, requirement text).
 MODEL_CHECKS = (
@@ -54,6 +61,7 @@ MODEL_CHECKS = (
     ("dtDiv", lambda v: v > 0, "dt = t_coll/dtDiv needs dtDiv > 0"),
     ("dMin", lambda v: v > 0, "smallest diameter must be > 0"),
     ("dtCheck", lambda v: v in (0, 1), "must be 1 (refuse an unstable time step) or 0 (maps only)"),
+    ("checkpointEvery", lambda v: v >= 0, "must be >= 0 time units (0: no restart checkpoints)"),
 )
 
 #: Checks of the dilute start shared by the 2D scenes (iso2d, uniaxial2d, shear2d, pointforce2d).
@@ -169,4 +177,7 @@ def read_params(scene: str, defaults: dict, checks=()):
     except ValueError as exc:
         die(f"{scene}: parameter gammaN/en: {exc}")
     check_time_step(cp, dt, params["dMin"], refuse=bool(params["dtCheck"]), dt_div=params["dtDiv"])
+    for k, v in OMITTED_AT.items():
+        if params.get(k) == v:
+            del params[k]
     return t, params, cp

@@ -73,18 +73,28 @@ class StepLimit:
         return True
 
 
-def run(limit: StepLimit) -> float:
+def run(limit: StepLimit, restart=None) -> float:
     """Run the scene to its end; return the wall time [s].
 
-    Exits with 2 after a refused write (:func:`yadescripts.naming.may_write`),
-    with :data:`yadescripts.guard.EXIT_FAILURE` after a recorded failure and
+    With ``restart`` (:class:`yadescripts.restart.Restart`), every pause it
+    asked for writes a restart checkpoint and the run goes on from it; its
+    files are removed when the run ends. Exits with 2 after a refused write
+    (:func:`yadescripts.naming.may_write`), with
+    :data:`yadescripts.guard.EXIT_FAILURE` after a recorded failure and
     with 0 after a step-limit stop (printing what was stopped).
     """
     from yade import O
     w0 = time.time()
-    O.run()
-    O.wait()
+    while True:
+        O.run()
+        O.wait()
+        if restart is None or not restart.due:
+            break
+        restart.write_and_reload()
     wall = time.time() - w0
+    if restart is not None:
+        from . import restart as restart_
+        restart_.remove(restart.base)
     naming.exit_refused()
     guard.exit_status()
     if limit.stopped_at is not None:
@@ -139,6 +149,8 @@ class Stage:
         self.scene, self.t, self.params, self.cp, self.out, self.geom = scene, t, params, cp, out, geom
         self.limit = StepLimit(scene, t.maxSteps)
         self.period = self.dt = None
+        from .restart import Restart
+        self.restart = Restart(self, getattr(t, "checkpointEvery", 0.0))
 
     def start(self):
         """Set the time step and the engines (the ONE PyRunner calling this object)."""
@@ -158,6 +170,7 @@ class Stage:
         self.step()
         if self.check_run:
             self.limit.check_run()
+        self.restart.poll()
 
     def step(self):  # pragma: no cover - defined by every stage
         raise NotImplementedError
@@ -166,9 +179,11 @@ class Stage:
         """After the run: the scene's summary lines (``wall``: wall time of the run [s])."""
 
     def run(self):
-        """Run to the end (:func:`run`), write the checkpoint, print :meth:`done` and exit 0."""
+        """Continue from a restart checkpoint if there is one, run to the end (:func:`run`), write the final
+        checkpoint, print :meth:`done` and exit 0."""
         from .export import checkpoint
-        wall = run(self.limit)
+        self.restart.resume()
+        wall = run(self.limit, self.restart)
         checkpoint(self.out.path(".checkpoint.yade.gz"))
         self.done(wall)
         sys.stdout.flush()

@@ -115,10 +115,10 @@ class ParticleWall:
 
     def set_force(self, force: float):
         """Permanent inward force of magnitude ``force`` on the clump (re-apply after O.load)."""
-        from yade import O
+        from .restart import set_perm_force
         f = [0.0, 0.0, 0.0]
         f[self.axis] = -self.side * float(force)
-        O.forces.setPermF(self.clump, tuple(f))
+        set_perm_force(self.clump, f)
 
     def as_dict(self) -> dict:
         """JSON-serialisable description (stored in O.tags and state metadata)."""

@@ -19,8 +19,8 @@ Resume rules (:meth:`Campaign.plan`): a job recorded done (or partial) whose
 state files still have their recorded SHA-1 is skipped; a done job whose
 states changed or went missing, and every pending or running job (the
 campaign died under it) is run again, its state directory emptied first
-(:func:`clean_outdir`, the hook where keeping a long job's checkpoint
-belongs); a failed job is reported, and run again only with
+(:func:`clean_outdir`), unless it holds a restart checkpoint of the job
+(scenes with ``checkpointEvery > 0``): then the job continues from it; a failed job is reported, and run again only with
 ``retry_failed``. Only states recorded in the ledger count: a file a killed
 job left behind (partial, truncated, without its run summary) is never a
 result.
@@ -38,20 +38,17 @@ import socket
 import sys
 import time
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Tuple
 
 from ..errors import GranpercError
 from .ledger import Ledger
 from .table import Row, evaluate, read_table, write_row_table
 
 __all__ = ["Job", "Campaign", "make_cluster", "job_id", "run_job", "analyze_state", "clean_outdir",
-           "encode_result", "decode_result", "ANALYSIS_DEFAULTS", "read_campaign_toml"]
+           "encode_result", "decode_result", "ANALYSIS_DEFAULTS", "read_campaign_toml", "CONTINUED"]
 
 #: Per-state analysis settings (those of ``granperc analyze``) and their defaults.
 ANALYSIS_DEFAULTS = dict(r_step=0.01, seed_fraction=0.1, seed=0, clusters=True, spanning_sample=64, weight="fn")
-
-#: Files of a job's state directory kept when the job is run again (none yet: the checkpoint hook).
-KEEP_ON_RERUN: Tuple[str, ...] = ()
 
 #: Free space a campaign directory needs before any job starts (MiB).
 MIN_FREE_MB = 100.0
@@ -90,18 +87,25 @@ def job_id(script, row: Row) -> str:
     return f"{stem}-{hashlib.sha1(blob.encode()).hexdigest()[:12]}"
 
 
-def clean_outdir(path, keep: Sequence[str] = KEEP_ON_RERUN) -> None:
-    """Empty a job's state directory before the job runs (again), keeping files matching ``keep``.
+def clean_outdir(path) -> bool:
+    """Make a job's state directory ready for the job to run (again); True if it will continue from a checkpoint.
 
-    The hook for checkpoints of long jobs: a scene that can restart from
-    its checkpoint would keep it here (``KEEP_ON_RERUN``) and be told to
-    restart from it; today every rerun starts from nothing.
+    A directory holding a restart checkpoint (``*.restart.pkl``, written by a
+    scene with ``checkpointEvery > 0``, :mod:`yadescripts.restart`) keeps
+    everything but temporaries: the scene continues from the checkpoint (it
+    checks the checkpoint's parameters, code and checksum, and otherwise
+    starts again and removes its earlier states), and the states written
+    before the checkpoint stay (complete files, written through a temporary
+    name; the continued run rewrites the later ones bit for bit). Any other
+    directory is emptied: a rerun starts from nothing.
     """
-    import fnmatch
+    from ..outputs import TMP_INFIX
 
     os.makedirs(path, exist_ok=True)
-    for name in os.listdir(path):
-        if any(fnmatch.fnmatch(name, k) for k in keep):
+    names = os.listdir(path)
+    resume = any(n.endswith(".restart.pkl") for n in names)
+    for name in names:
+        if resume and TMP_INFIX not in name:
             continue
         p = os.path.join(path, name)
         if os.path.isdir(p) and not os.path.islink(p):
@@ -111,6 +115,24 @@ def clean_outdir(path, keep: Sequence[str] = KEEP_ON_RERUN) -> None:
                 os.remove(p)
             except OSError:
                 pass
+    return resume
+
+
+#: the line a scene prints when it continues from a restart checkpoint (yadescripts/restart.py)
+CONTINUED = "continuing from the restart checkpoint"
+
+
+def _continued_line(log) -> str:
+    """The scene's last "continuing from the restart checkpoint ..." line in a job's log, else ''."""
+    line = ""
+    try:
+        with open(log, errors="replace") as fh:
+            for ln in fh:
+                if CONTINUED in ln:
+                    line = ln.strip()
+    except OSError:
+        pass
+    return line
 
 
 def _first_error_line(log, rc) -> str:
@@ -176,7 +198,7 @@ def run_job(spec: dict) -> dict:
     host = socket.gethostname()
     base = dict(host=host, worker=worker, pid=os.getpid(), slurm_job_id=os.environ.get("SLURM_JOB_ID"),
                 started=started)
-    clean_outdir(spec["outdir"])
+    resume = clean_outdir(spec["outdir"])
     from ..outputs import atomic_write_text
 
     atomic_write_text(spec["marker"], json.dumps(base))
@@ -186,7 +208,7 @@ def run_job(spec: dict) -> dict:
                OMP_WAIT_POLICY="PASSIVE")
     cmd = [spec["executable"], "-n", "-x", f"-j{spec['threads']}", spec["script"]]
     try:
-        with open(spec["log"], "w") as log:
+        with open(spec["log"], "a" if resume else "w") as log:
             log.write(f"# granperc campaign job {spec['id']} on {host} ({worker}): YADE_BATCH={spec['table']} "
                       f"{' '.join(cmd)}\n")
             log.flush()
@@ -200,7 +222,8 @@ def run_job(spec: dict) -> dict:
                     cpu_s=0.0, ended=time.time())
     states = _collect_states(spec["outdir"], spec["campaign_dir"]) if rc == 0 else []
     if rc == 0:
-        message = "" if states else "exit 0 but no state written (no .npz with its run summary)"
+        message = _continued_line(spec["log"]) if states else "exit 0 but no state written (no .npz with its run " \
+                                                              "summary)"
     elif rc < 0:
         message = f"killed by signal {-rc}"
     else:
