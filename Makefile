@@ -7,7 +7,7 @@ OUT ?= demo_out
 install:            ## install YADE, the dependencies and granperc (needs root; quick when all is there)
 	bash install.sh
 
-demo: install       ## install what is missing, run a small scene with YADE, analyse its states, end in figures
+demo: install       ## install what is missing, a small YADE campaign (granperc campaign run, 2 workers), its analysis and figures
 	bash scripts/demo.sh $(OUT)
 
 test: install       ## install what is missing, then the default test suite (real YADE runs; about 13 minutes on 2 cores)
@@ -22,6 +22,6 @@ bench:              ## the analysis benchmarks, written to docs/benchmarks.md
 speed-accuracy:     ## charts + docs/speed-accuracy.md from the committed sweep records (no YADE; ~1 min)
 	$(PY) benchmarks/speed_accuracy.py report
 
-speed-accuracy-run: ## continue the DEM speed/accuracy sweep (resumable, yade-batch -j2; hours)
+speed-accuracy-run: ## continue the DEM speed/accuracy sweep (resumable, on the campaign engine, 2 workers; hours)
 	$(PY) benchmarks/speed_accuracy.py run
 	$(PY) benchmarks/speed_accuracy.py report

@@ -18,11 +18,16 @@ Commands (all resumable; finished work is never redone)::
     /usr/bin/python3 benchmarks/speed_accuracy.py collect           # analyse finished states -> records
     /usr/bin/python3 benchmarks/speed_accuracy.py report            # charts + docs/speed-accuracy.md
 
-``run`` collects what is already finished, writes a ``yade-batch`` table of
-the (point, seed) jobs still missing (cheapest first within each seed
-round, seeds 1..n in rounds so that every point gets its first seeds before
-any point gets its last), runs ``yade-batch -j J`` on it, and collects again.
-Interrupt it at any time: the next ``run`` continues. ``make speed-accuracy``
+``run`` collects what is already finished, writes a one-row ``yade-batch``
+table for each (point, seed) job still missing (cheapest first within each
+seed round, seeds 1..n in rounds so that every point gets its first seeds
+before any point gets its last) and runs them, in that order, as ONE
+campaign on the campaign engine (:class:`granperc.campaign.engine.Campaign`
+on a LocalCluster of ``-j`` workers; the ledger is
+``benchmarks/cache/speed_accuracy/campaign/campaign.sqlite``), and collects
+again from the ledger (each job's states, log, exit code and message).
+Interrupt it at any time: the next ``run`` continues (jobs the ledger holds
+as done are skipped). ``make speed-accuracy``
 runs ``report`` (the charts and the document from the committed records
 alone; no YADE, no states).
 
@@ -81,7 +86,7 @@ __all__ = ["CACHE", "DEFAULT_SEEDS", "FAST_ISO", "FAST_ISO_L20", "FAST_ISO_SOFT"
            "SEEDS_OF", "SEEDS_OF_SCENE", "SNAPSHOTS", "SPEEDUP", "analyse_state", "append_records", "backfill",
            "collect", "contact_stress", "current_records", "est_cost", "fast_table_text", "job_name",
            "load_records", "main", "missing_jobs", "n_seeds", "outdir", "point_params", "run", "scene_defaults",
-           "speedup", "status", "write_table"]
+           "speedup", "status", "write_tables", "job_row", "ledger_job", "campaign_dir"]
 
 #: Points run after every other missing job (the most expensive, beyond the ~15 CPU-hour plan if the
 #: estimates hold: a session that runs out of time has done the rest first).
@@ -109,7 +114,43 @@ def job_name(scene, point, seed):
     return f"{scene}-{point}-s{seed}"
 
 
+def campaign_dir():
+    """The sweep's campaign directory on the campaign engine (ledger, states/, logs/, tables/): CACHE/campaign."""
+    return os.path.join(CACHE, "campaign")
+
+
+def job_row(scene, point, seed) -> dict:
+    """The table row of one job: the point's parameters and the seed (the campaign sets outdir)."""
+    return dict(point_params(scene, point), seed=seed)
+
+
+def _row_text(params) -> dict:
+    """{column: value text} of a row as the table holds it (and the ledger's ``params`` records it)."""
+    return {k: repr(v).replace(" ", "") for k, v in params.items()}
+
+
+def ledger_job(scene, point, seed):
+    """The campaign ledger's row of the job with the point's CURRENT parameters, or None."""
+    path = os.path.join(campaign_dir(), "campaign.sqlite")
+    if not os.path.exists(path):
+        return None
+    from granperc.campaign.ledger import Ledger
+    want = _row_text(job_row(scene, point, seed))
+    led = Ledger(campaign_dir())
+    try:
+        rows = [r for r in led.jobs().values() if r["description"] == job_name(scene, point, seed)
+                and {k: v for k, v in r["params"].items() if k != "description"} == want]
+    finally:
+        led.close()
+    return max(rows, key=lambda r: r["ended"] or 0.0) if rows else None
+
+
 def outdir(scene, point, seed):
+    """The job's state directory: the campaign's (DIR/states/JOB) when the ledger has the job, else the
+    directory of the sweep's earlier yade-batch runs (CACHE/scene/point/sSEED)."""
+    r = ledger_job(scene, point, seed)
+    if r is not None:
+        return os.path.join(campaign_dir(), "states", r["job"])
     return os.path.join(CACHE, scene, point, f"s{seed}")
 
 
@@ -311,13 +352,20 @@ def _params_match(made, params):
 
 
 def _job_finished(scene, point, seed):
-    """True when yade-batch wrote the job's summary into its log (the run has ended)."""
+    """True when the job has ended: recorded done, partial or failed in the campaign ledger, or (earlier
+    yade-batch runs) yade-batch wrote its summary into the log."""
+    r = ledger_job(scene, point, seed)
+    if r is not None:
+        return r["status"] in ("done", "partial", "failed")
     log = _log_of(scene, point, seed)
     return os.path.exists(log) and "JOB SUMMARY" in open(log, errors="replace").read()
 
 
 def _job_matches(scene, point, seed):
-    """True when the job.json of (scene, point, seed) holds the point's current parameters."""
+    """True when the job was run with the point's current parameters (the ledger matches them; earlier
+    yade-batch runs: their job.json)."""
+    if ledger_job(scene, point, seed) is not None:
+        return True
     path = os.path.join(outdir(scene, point, seed), "job.json")
     if not os.path.exists(path):
         return False
@@ -340,7 +388,27 @@ def _is_num(x):
 
 
 def _log_of(scene, point, seed):
+    r = ledger_job(scene, point, seed)
+    if r is not None:
+        return os.path.join(campaign_dir(), r["log"]) if not os.path.isabs(r["log"] or "") else r["log"]
     return os.path.join(CACHE, "logs", job_name(scene, point, seed) + ".log")
+
+
+def _seeds_run(scene, point):
+    """Seeds of (scene, point) with a job: in the campaign ledger or in the earlier yade-batch layout."""
+    seeds = {int(os.path.basename(d)[1:]) for d in glob.glob(os.path.join(CACHE, scene, point, "s*"))
+             if os.path.basename(d)[1:].isdigit()}
+    path = os.path.join(campaign_dir(), "campaign.sqlite")
+    if os.path.exists(path):
+        from granperc.campaign.ledger import Ledger
+        led = Ledger(campaign_dir())
+        try:
+            pre = f"{scene}-{point}-s"
+            seeds |= {int(r["description"][len(pre):]) for r in led.jobs().values()
+                      if (r["description"] or "").startswith(pre) and r["description"][len(pre):].isdigit()}
+        finally:
+            led.close()
+    return sorted(seeds)
 
 
 def _failure_of(scene, point, seed):
@@ -360,8 +428,7 @@ def collect(verbose=True):
         for point, (group, over, _) in POINTS[scene].items():
             if over is None:
                 continue
-            for d in sorted(glob.glob(os.path.join(CACHE, scene, point, "s*"))):
-                seed = int(os.path.basename(d)[1:])
+            for seed in _seeds_run(scene, point):
                 if not _job_finished(scene, point, seed):
                     continue  # still running (or never started): its states may not all be there yet
                 states = _states_of(scene, point, seed)
@@ -454,40 +521,19 @@ def scene_defaults(scene):
     raise ValueError(f"scenarios/{scene}.py has no DEFAULTS")
 
 
-def write_table(path, jobs):
-    """yade-batch tables of ``jobs``, one per scene (columns: the union of the jobs' parameter names; a job
-    without one of them gets the scene's default, which is what it would run with anyway), so that
-    ``yade-batch -j2`` keeps both cores busy across points: [(scene, table path, n)]."""
-    groups = {}
+def write_tables(directory, jobs):
+    """One one-row yade-batch table per job (its point's parameters and seed; the campaign sets outdir),
+    in ``directory``: [(table path, script)] in the order of ``jobs``, the campaign's order."""
+    os.makedirs(directory, exist_ok=True)
+    pairs = []
     for scene, point, seed in jobs:
-        p = point_params(scene, point)
-        d = outdir(scene, point, seed)
-        os.makedirs(d, exist_ok=True)
-        with open(os.path.join(d, "job.json"), "w") as f:   # what this job was run with (for failures)
-            json.dump(point_params(scene, point), f, sort_keys=True)
-        p.update(seed=seed, outdir=d)
-        groups.setdefault(scene, []).append((job_name(scene, point, seed), p))
-    out = []
-    for k, (scene, rows) in enumerate(groups.items()):
-        names = []
-        for _, p in rows:
-            names += [n for n in p if n not in names]
-        if any(set(p) != set(names) for _, p in rows):
-            dflt = scene_defaults(scene)
-            for _, p in rows:
-                for n in names:
-                    if n not in p:
-                        if n not in dflt:
-                            raise ValueError(f"{scene}: parameter {n!r} has no default in scenarios/{scene}.py")
-                        p[n] = dflt[n]
-        names = tuple(names)
-        tpath = f"{path}-{scene}-{k}.table"
+        row = _row_text(job_row(scene, point, seed))
+        tpath = os.path.join(directory, job_name(scene, point, seed) + ".table")
         with open(tpath, "w") as f:
-            f.write(" ".join(("description",) + names) + "\n")
-            for name, p in rows:
-                f.write(" ".join([name] + [repr(p[n]).replace(" ", "") for n in names]) + "\n")
-        out.append((scene, tpath, len(rows)))
-    return out
+            f.write(" ".join(("description",) + tuple(row)) + "\n")
+            f.write(" ".join((job_name(scene, point, seed),) + tuple(row.values())) + "\n")
+        pairs.append((tpath, os.path.join(REPO, "scenarios", scene + ".py")))
+    return pairs
 
 
 def run(args):
@@ -515,20 +561,20 @@ def run(args):
         for j in jobs:
             print("  ", job_name(*j), f"~{est_cost(j[0], j[1]):.0f} s")
         return 0
-    os.makedirs(os.path.join(CACHE, "logs"), exist_ok=True)
-    tables = write_table(os.path.join(CACHE, "pending"), jobs)
-    env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE",
-               PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    yb = shutil.which("yade-batch")
-    if yb is None:
-        sys.exit("speed_accuracy: yade-batch not found: run `bash install.sh` first")
-    for scene, tpath, n in tables:
-        script = os.path.join(REPO, "scenarios", scene + ".py")
-        print(f"yade-batch -j{args.jobs}: {n} {scene} jobs ({tpath})", flush=True)
-        subprocess.run([yb, "-j", str(args.jobs), "--job-threads", "1", "--log",
-                        os.path.join(CACHE, "logs", "@.log"), "--global-log",
-                        os.path.join(CACHE, "logs", f"batch-{scene}.log"), tpath, script],
-                       cwd=REPO, env=env, stdout=subprocess.DEVNULL)
+    from granperc.campaign.engine import Campaign, close_client, make_cluster
+    pairs = write_tables(os.path.join(campaign_dir(), "tables-in"), jobs)
+    os.environ["PYTHONPATH"] = REPO + os.pathsep + os.environ.get("PYTHONPATH", "")
+    camp = Campaign(campaign_dir(), pairs, analysis=None)
+    camp.prepare()
+    print(f"campaign engine, {args.jobs} worker(s): {len(pairs)} jobs ({campaign_dir()})", flush=True)
+    try:
+        camp.run(lambda: make_cluster("local", args.jobs))
+    except KeyboardInterrupt:
+        print("interrupted: the next `run` continues", flush=True)
+        return 130
+    finally:
+        if camp.client is not None:
+            close_client(camp.client)
         collect()
     return 0
 
@@ -617,13 +663,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="run the missing jobs with yade-batch (resumable)")
+    r = sub.add_parser("run", help="run the missing jobs on the campaign engine (resumable)")
     r.add_argument("--scene", choices=list(POINTS))
     r.add_argument("--points", help="comma-separated point names, run in the order named, seed by seed "
                    "(default: all, cheapest seed rounds first)")
     r.add_argument("--seeds", type=int, help="seeds per point (default: 5; 'many': 40)")
     r.add_argument("--max-cpu-h", type=float, help="run only jobs fitting this estimated CPU budget")
-    r.add_argument("-j", "--jobs", type=int, default=2, help="yade-batch parallel jobs (default 2)")
+    r.add_argument("-j", "--jobs", type=int, default=2, help="campaign workers, one job each (default 2)")
     r.add_argument("--dry-run", action="store_true", help="list the jobs, run nothing")
     sp = sub.add_parser("speedup", help="reference and fast protocol for one seed in this one run: CPU ratio")
     sp.add_argument("--scene", choices=list(POINTS), default="iso2d")

@@ -90,13 +90,25 @@ def _warn(prog, msg):
 
 
 # ----------------------------------------------------------------- ensemble
+def _engine(args):
+    """The ensemble's engine settings from --jobs / --cluster (_Options.jobs): jobs, cluster, cluster_options."""
+    from .campaign.cli import batch_options
+    from .campaign.engine import check_cluster_kind
+
+    cluster = getattr(args, "cluster", None)
+    if cluster is not None:
+        check_cluster_kind(cluster)
+    log_dir = os.path.join(os.path.dirname(os.path.abspath(args.out or ".")), "dask-logs")
+    return dict(jobs=args.jobs, cluster=cluster, cluster_options=batch_options(args, cluster, log_dir))
+
+
 def _ensemble_analysis(args, **extra):
     """EnsembleAnalysis set up from the options that ``ensemble_options`` adds (see build_parser)."""
     from .ensemble import EnsembleAnalysis
 
     return EnsembleAnalysis(r=_r_grid(args.r_step), seed_fraction=args.seed_fraction, seed=args.seed,
-                            jobs=args.jobs, clusters=not args.no_clusters,
-                            spanning_sample=args.spanning_sample, progress=_progress(args), **extra)
+                            clusters=not args.no_clusters, spanning_sample=args.spanning_sample,
+                            progress=_progress(args), **_engine(args), **extra)
 
 
 def _progress(args):
@@ -164,7 +176,14 @@ def cmd_analyze(args):
     return 0
 
 
+def rgg_store_path(out) -> str:
+    """The result store of an unfinished ``granperc rgg -o OUT``: ``OUT.resume.sqlite`` beside OUT."""
+    return os.path.abspath(os.fspath(out)).rstrip(os.sep) + ".resume.sqlite"
+
+
 def cmd_rgg(args):
+    from . import __version__
+    from .campaign.ledger import ResultStore
     from .rgg import random_geometric_graph, rgg_count
 
     if not (math.isfinite(args.size) and args.size > 2):
@@ -172,7 +191,19 @@ def cmd_rgg(args):
     t0 = time.perf_counter()
     seeds = [args.seed + i for i in range(args.count)]
     names = [f"rgg_L{args.size:g}_s{s}" for s in seeds]
+    engine = _engine(args)
     with ResultDir(args.out, args.prog).check() as rd:
+        # each graph's result is stored as it ends: an interrupted run, started again, continues
+        settings = dict(size=args.size, seeds=[seeds[0], seeds[-1]], rho=args.rho, k_mean=args.k_mean,
+                        r_step=args.r_step, seed_fraction=args.seed_fraction, seed=args.seed,
+                        clusters=not args.no_clusters, spanning_sample=args.spanning_sample, version=__version__)
+        store = ResultStore(rgg_store_path(args.out), settings)
+        if store.note:
+            _warn(args.prog, store.note)
+        n_before = store.count()
+        if n_before:
+            print(f"{args.prog}: continuing: {n_before} of {args.count} graph(s) done earlier "
+                  f"({store.path})", file=sys.stderr)
         if args.save_states:
             sdir = os.path.join(rd.tmp, "states")
             os.makedirs(sdir)
@@ -181,10 +212,17 @@ def cmd_rgg(args):
         else:
             sources = [functools.partial(random_geometric_graph, args.size, seed=s, rho=args.rho,
                                          k_mean=args.k_mean) for s in seeds]
-        ens = _ensemble_analysis(args).compute(sources, names=names)
+        try:
+            ens = _ensemble_analysis(args).compute(sources, names=names, store=store)
+        except KeyboardInterrupt:
+            print(f"{args.prog}: interrupted: {store.count()} of {args.count} graph(s) stored in {store.path}; "
+                  "the same command again continues", file=sys.stderr)
+            raise
         ens.save(rd.tmp, L=args.size, L_source="--size", seeds=[seeds[0], seeds[-1]],
                  n_points=rgg_count(args.size, args.rho, args.k_mean), rho=args.rho, k_mean=args.k_mean,
-                 r_step=args.r_step, wall_time_s=round(time.perf_counter() - t0, 3))
+                 r_step=args.r_step, wall_time_s=round(time.perf_counter() - t0, 3), continued_from=n_before,
+                 jobs=engine["jobs"], cluster=engine["cluster"] or ("local" if engine["jobs"] > 1 else None))
+    store.remove()
     _report_skipped(args.prog, ens)
     print(f"{ens.n_states} random geometric graph(s) at L = {args.size:g} -> {rd.path}")
     return 0
@@ -241,7 +279,7 @@ def cmd_force_perc(args):
     _screen(args)
     F = np.round(np.arange(0.0, args.F_max + 1e-9, args.F_step), 10)
     with ResultDir(args.out, args.prog).check() as rd:
-        ens = ForcePercolationEnsemble(F, weight=args.weight, jobs=args.jobs, progress=_progress(args),
+        ens = ForcePercolationEnsemble(F, weight=args.weight, progress=_progress(args), **_engine(args),
                                        **_input_settings(args)).compute(args.states)
         ens.save(rd.tmp, inputs=args.states, F_max=args.F_max, F_step=args.F_step)
     _report_skipped(args.prog, ens)
@@ -389,7 +427,12 @@ class _Options:
 
     @staticmethod
     def jobs(q):
-        q.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
+        """--jobs and the campaign engine's --cluster options, read by _engine."""
+        from .campaign.cli import add_cluster_arguments
+
+        q.add_argument("--jobs", type=_positive_int, default=1,
+                       help="workers (default 1: in this process; more: Dask tasks on the campaign engine)")
+        add_cluster_arguments(q, "states")
 
     @staticmethod
     def weight(q, extra=""):

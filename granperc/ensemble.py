@@ -367,6 +367,21 @@ def _task(args):
     return idx, ens._per_state(st, idx)
 
 
+def _chunk_task(args):
+    """A chunk of states in one Dask task: [(index, result)] (see :meth:`Ensemble.compute`)."""
+    ens, items = args
+    return [_task((ens, i, src)) for i, src in items]
+
+
+def chunk_size(n_tasks: int, workers: int) -> int:
+    """States per engine task: about 8 tasks per worker (so the last ones balance), 1 to 64 states each.
+
+    A task costs the engine a few milliseconds (scheduling, pickling, the
+    store's transaction); 64 states of the smallest graphs take about 0.1 s.
+    """
+    return max(1, min(64, -(-n_tasks // (8 * max(1, workers)))))
+
+
 class Ensemble(Compute):
     """Base of the ensembles: prepare, one step per state, conclude; one loop, pool and progress bar.
 
@@ -379,8 +394,16 @@ class Ensemble(Compute):
     Parameters
     ----------
     jobs : int
-        Worker processes (``concurrent.futures.ProcessPoolExecutor``); 1
-        runs in this process.
+        Workers: 1 runs in this process; > 1 runs the states as Dask tasks
+        on the campaign engine's cluster (:func:`granperc.campaign.engine.make_cluster`:
+        a LocalCluster of ``jobs`` single-threaded worker processes unless
+        ``cluster`` says otherwise), in chunks of :func:`chunk_size` states.
+    cluster : str or None
+        The engine's cluster: None (local when ``jobs > 1``), ``"local"``,
+        ``"slurm"``, ``"pbs"`` or ``"tcp://HOST:PORT"``; ``jobs`` workers.
+    cluster_options : dict or None
+        Options of ``make_cluster`` (queue, account, walltime, memory,
+        cores_per_job for the batch systems).
     progress : bool or None
         Progress on stderr (:func:`granperc.progress.progress_bar`: a tqdm bar
         on a terminal, plain lines elsewhere for loops over 2 s; False: none).
@@ -413,7 +436,7 @@ class Ensemble(Compute):
     #: Label of the progress bar.
     progress_label = "states"
 
-    def __init__(self, jobs=1, progress=None, strict=True, allow_partial=False):
+    def __init__(self, jobs=1, progress=None, strict=True, allow_partial=False, cluster=None, cluster_options=None):
         try:
             self.jobs = int(jobs)
         except (TypeError, ValueError):
@@ -422,6 +445,8 @@ class Ensemble(Compute):
             raise GranpercError(f"jobs: must be >= 1, got {jobs}")
         self.progress = progress
         self.strict, self.allow_partial = bool(strict), bool(allow_partial)
+        self.cluster = None if cluster is None else str(cluster)
+        self.cluster_options = dict(cluster_options or {})
 
     # ------------------------------------------------------------ hooks
     def _prepare(self, n_states: int) -> None:
@@ -440,8 +465,14 @@ class Ensemble(Compute):
         return {"status": "skipped", "note": why}
 
     # ------------------------------------------------------------- loop
-    def compute(self, states: Iterable, names: Optional[Sequence[str]] = None) -> "Ensemble":
+    def compute(self, states: Iterable, names: Optional[Sequence[str]] = None, store=None) -> "Ensemble":
         """Run the step on every state (State, path or callable returning a State), then conclude; return self.
+
+        ``store`` (a :class:`granperc.campaign.ledger.ResultStore`) keeps
+        each state's result as it ends and gives back those of an earlier,
+        interrupted run with the same settings and names, which are not
+        computed again. Results do not depend on ``jobs``, the cluster or
+        the store (each state's step depends on its index only).
 
         Raises
         ------
@@ -460,34 +491,47 @@ class Ensemble(Compute):
         if len(names) != len(sources):
             raise GranpercError(f"ensemble: {len(names)} names for {len(sources)} states")
         self._clear_results()
-        self._parallel = not (self.jobs == 1 or len(sources) == 1)
+        self._parallel = self.cluster is not None or not (self.jobs == 1 or len(sources) == 1)
         self._prepare(len(sources))
-        tasks = [(self, i, s) for i, s in enumerate(sources)]
-        results: List[Optional[dict]] = [None] * len(tasks)
-        bar = progress_bar(len(tasks), desc=self.progress_label, enabled=self.progress)
+        results: List[Optional[dict]] = [None] * len(sources)
+        if store is not None:
+            for i, res in store.load(names).items():
+                results[i] = res
+        todo = [i for i, r in enumerate(results) if r is None]
+        bar = progress_bar(len(sources), desc=self.progress_label, enabled=self.progress)
+        bar.update(len(sources) - len(todo))
         try:
             if not self._parallel:
-                for t in tasks:
-                    i, res = _task(t)
+                for i in todo:
+                    _, res = _task((self, i, sources[i]))
                     results[i] = res
+                    if store is not None:
+                        store.put([(i, names[i], res)])
                     bar.update()
-            else:
-                from concurrent.futures import ProcessPoolExecutor, as_completed
-
-                with ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks))) as ex:
-                    futures = [ex.submit(_task, t) for t in tasks]
-                    try:
-                        for fut in as_completed(futures):
-                            i, res = fut.result()
-                            results[i] = res
-                            bar.update()
-                    except BaseException:
-                        for fut in futures:
-                            fut.cancel()
-                        raise
+            elif todo:
+                self._compute_on_engine(sources, names, todo, results, bar, store)
         finally:
             bar.close()
         return self.conclude_results(results, names)
+
+    def _compute_on_engine(self, sources, names, todo, results, bar, store):
+        """The states ``todo`` as chunked Dask tasks on the campaign engine's cluster (see ``jobs``)."""
+        from .campaign.engine import close_client, make_cluster, map_tasks
+
+        chunk = chunk_size(len(todo), self.jobs)
+        chunks = [[(i, sources[i]) for i in todo[k:k + chunk]] for k in range(0, len(todo), chunk)]
+        client = make_cluster(self.cluster or "local", self.jobs, **self.cluster_options)
+        try:
+            def done(_, pairs):
+                for i, res in pairs:
+                    results[i] = res
+                if store is not None:
+                    store.put([(i, names[i], res) for i, res in pairs])
+                bar.update(len(pairs))
+
+            map_tasks(client, _chunk_task, [(self, c) for c in chunks], done, name=self.progress_label)
+        finally:
+            close_client(client)
 
     def conclude_results(self, results: Sequence[dict], names: Sequence[str]) -> "Ensemble":
         """Conclude over per-state results computed elsewhere (one per state, input order); return self.
@@ -537,7 +581,7 @@ class EnsembleAnalysis(Ensemble):
     seed : int
         Base seed; state ``i`` (in input order) uses ``seed + i``, so
         results do not depend on ``jobs``.
-    jobs, progress, strict, allow_partial
+    jobs, progress, strict, allow_partial, cluster, cluster_options
         See :class:`Ensemble`.
     clusters : bool
         Compute the cluster curves (False: P and r_span only, much faster).
@@ -582,8 +626,9 @@ class EnsembleAnalysis(Ensemble):
 
     def __init__(self, r=None, seed_fraction=0.1, seed=0, jobs=1, clusters=True,
                  spanning_sample=SPANNING_SAMPLE_DEFAULT, weight="fn", progress=None, strict=True,
-                 allow_partial=False):
-        super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial)
+                 allow_partial=False, cluster=None, cluster_options=None):
+        super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial, cluster=cluster,
+                         cluster_options=cluster_options)
         self.r = check_r_grid(r)
         self.seed_fraction = seed_fraction
         try:
@@ -799,7 +844,7 @@ class ForcePercolationEnsemble(Ensemble):
         Force cuts in units of the state's mean force.
     weight : {"fn", "dfn"}
         Contact force.
-    jobs, progress, strict, allow_partial
+    jobs, progress, strict, allow_partial, cluster, cluster_options
         See :class:`Ensemble`.
 
     Attributes (after :meth:`compute`)
@@ -811,8 +856,10 @@ class ForcePercolationEnsemble(Ensemble):
 
     progress_label = "states"
 
-    def __init__(self, F, weight="fn", jobs=1, progress=None, strict=True, allow_partial=False):
-        super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial)
+    def __init__(self, F, weight="fn", jobs=1, progress=None, strict=True, allow_partial=False, cluster=None,
+                 cluster_options=None):
+        super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial, cluster=cluster,
+                         cluster_options=cluster_options)
         self.F = np.asarray(F, dtype=np.float64).reshape(-1)
         self.weight = weight
 
@@ -872,8 +919,10 @@ class PackingEnsemble(Ensemble):
 
     COLUMNS = ("state", "n_grains", "fraction", "z", "z_all", "rattler_fraction", "pressure")
 
-    def __init__(self, min_contacts=2, jobs=1, progress=None, strict=True, allow_partial=False):
-        super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial)
+    def __init__(self, min_contacts=2, jobs=1, progress=None, strict=True, allow_partial=False, cluster=None,
+                 cluster_options=None):
+        super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial, cluster=cluster,
+                         cluster_options=cluster_options)
         from .packing import PackingStats
 
         self.min_contacts = min_contacts

@@ -1,35 +1,39 @@
 #!/usr/bin/env bash
 # The README's run command (`make demo`): a small seed ensemble of the 2D
-# isotropic compression made with YADE (yade-batch, two jobs of one thread),
-# then its linearity-percolation analysis with granperc, ending in figures.
+# isotropic compression made with YADE on the campaign engine (`granperc
+# campaign run`: a Dask LocalCluster of two single-threaded workers, a ledger,
+# resumable), each state analysed by a task on the same workers, then the
+# report (`granperc campaign report`: the files and figures of `granperc
+# analyze`) and a figure of one packing.
 #   bash scripts/demo.sh [OUTDIR]        (default demo_out; about 1-2 minutes on 2 cores)
+# Run it again and the finished jobs are skipped (the same command resumes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-demo_out}
 SEEDS=${DEMO_SEEDS:-4}
 L=${DEMO_L:-20}
-mkdir -p "$OUT/states" "$OUT/logs"
-TABLE="$OUT/iso2d-demo.table"
+CAMP="$OUT/campaign-L$L-n$SEEDS"
+mkdir -p "$OUT"
+TABLE="$OUT/iso2d-demo-L$L-n$SEEDS.table"
 {
-  echo "description seed L outdir"
-  for s in $(seq 1 "$SEEDS"); do echo "demo-seed$s $s $L '$OUT/states'"; done
+  echo "description seed L"
+  for s in $(seq 1 "$SEEDS"); do echo "demo-seed$s $s $L"; done
 } > "$TABLE"
-echo "demo: $SEEDS seeds of the 2D isotropic compression at L = $L (yade-batch -j2) ..."
+echo "demo: $SEEDS seeds of the 2D isotropic compression at L = $L (granperc campaign run, 2 workers) ..."
 export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=PASSIVE MPLBACKEND=Agg
-yade-batch -j2 --job-threads 1 --log "$OUT/logs/@.log" --global-log "$OUT/logs/batch.log" \
-    "$TABLE" scenarios/iso2d.py > /dev/null 2>&1 || {
-  echo "demo: a YADE job failed; see $OUT/logs/" >&2; tail -n 5 "$OUT"/logs/*.log >&2; exit 1; }
-ls "$OUT"/states/*.npz | grep -v partial > "$OUT/states.txt"
-echo "demo: $(wc -l < "$OUT/states.txt") states made; analysing (all seeds) ..."
-granperc analyze $(cat "$OUT/states.txt") -o "$OUT/analysis" --seed-fraction all --jobs 2
-/usr/bin/python3 - "$OUT" <<'PY'
-import sys, os
+granperc campaign run "$TABLE" scenarios/iso2d.py -o "$CAMP" --workers 2 --seed-fraction all --quiet || {
+  echo "demo: a YADE job failed; see granperc campaign status $CAMP and $CAMP/logs/" >&2; exit 1; }
+granperc campaign report "$CAMP" -o "$OUT/analysis"
+/usr/bin/python3 - "$OUT" "$CAMP" <<'PY'
+import sys, os, json
 import matplotlib; matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import granperc
+from granperc.campaign.ledger import Ledger
 from granperc.plot import plot_state
-out = sys.argv[1]
-path = open(os.path.join(out, "states.txt")).read().split()[0]
+out, camp = sys.argv[1], sys.argv[2]
+done = sorted((r for r in Ledger(camp).jobs().values() if r["status"] == "done"), key=lambda r: r["line"])
+path = os.path.join(camp, done[0]["states"][0]["path"])
 st = granperc.load_state(path)
 fig, ax = plt.subplots(figsize=(6, 6))
 plot_state(st, ax=ax)

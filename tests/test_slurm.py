@@ -310,3 +310,26 @@ def test_make_cluster_pbs_job_script(tmp_path):
         assert line in script, script
     assert "#PBS -l select=1:ncpus=2:mem=3815MB" in script, script  # 4 GB = 3815 MiB
     assert "--nthreads 1" in script and "--nworkers 2" in script, script  # 2 workers of 1 thread per job
+
+
+def test_rgg_on_slurm_matches_in_process(slurm, tmp_path):
+    """`granperc rgg --cluster slurm --jobs 2`: the graphs (generation and analysis) run as Dask tasks in Slurm
+    batch jobs, with the same results as in one process."""
+    cfg = tmp_path / "dask-config"
+    cfg.mkdir()
+    (cfg / "jobqueue.yaml").write_text(
+        "jobqueue:\n  slurm:\n    interface: lo\n    worker-extra-args: [--no-dashboard]\n"
+        f"    local-directory: {tmp_path / 'dask'}\n    log-directory: {tmp_path / 'dask-logs'}\n"
+        "    scheduler-options: {dashboard_address: ':0'}\n")
+    env = dict(os.environ, PYTHONPATH=REPO, DASK_CONFIG=str(cfg))
+    base = [PY, "-m", "granperc.cli", "rgg", "--size", "12", "--count", "40", "--seed", "7", "--quiet"]
+    r = subprocess.run(base + ["-o", str(tmp_path / "slurm"), "--cluster", "slurm", "--jobs", "2", "--walltime",
+                               "00:10:00", "--memory", "1GB"], capture_output=True, text=True, timeout=300,
+                       cwd=str(tmp_path), env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    r1 = subprocess.run(base + ["-o", str(tmp_path / "one")], capture_output=True, text=True, timeout=300,
+                        cwd=str(tmp_path), env=env)
+    assert r1.returncode == 0, r1.stderr
+    for name in ("rspan.csv", "curves.csv"):
+        assert (tmp_path / "slurm" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()
+    assert list((tmp_path / "dask-logs").glob("*.out")) or list((tmp_path / "dask-logs").glob("*.err"))

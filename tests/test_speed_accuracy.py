@@ -1,6 +1,6 @@
 """The speed/accuracy sweep (benchmarks/speed_accuracy.py): parameters and statistics.
 
-The sweep itself is hours of YADE; here: every point's parameters are
+The sweep itself is hours of YADE; here: one tiny job through the campaign engine, every point's parameters are
 accepted by its scene (names and checks, without running it), and the
 statistics (bootstrap error bars, permutation noise floor) detect a shift
 they should detect and do not flag two samples of the same distribution.
@@ -12,6 +12,8 @@ import sys
 
 import numpy as np
 import pytest
+
+from conftest import needs_yade
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 BENCH = os.path.join(os.path.dirname(HERE), "benchmarks")
@@ -102,17 +104,48 @@ def test_pooled_S_and_the_report_document(tmp_path, monkeypatch):
     assert (tmp_path / "speed_accuracy_iso2d.png").stat().st_size > 10000
 
 
-def test_one_table_per_scene_fills_missing_parameters_with_scene_defaults(tmp_path, monkeypatch):
-    """Points with different parameter names share one yade-batch table (both cores stay busy); a job
-    without a column gets the scene's own default, so it runs exactly as it would without it."""
+def test_one_table_per_job_with_stable_job_ids(tmp_path, monkeypatch):
+    """Each job is a one-row table of exactly its point's parameters and its seed, so its campaign job id
+    does not depend on which other jobs run with it; the campaign runs them in the sweep's order."""
+    from granperc.campaign.engine import Campaign
+
     monkeypatch.setattr(sa, "CACHE", str(tmp_path))
-    tables = sa.write_table(str(tmp_path / "pending"), [("shear2d", "ref", 1), ("shear2d", "fast", 1)])
-    assert [(sc, n) for sc, _, n in tables] == [("shear2d", 2)]
-    head, ref, fast = open(tables[0][1]).read().split("\n")[:3]
-    col = head.split().index("vMax")
-    assert "vMax" not in sa.point_params("shear2d", "ref")
-    assert float(ref.split()[col]) == sa.scene_defaults("shear2d")["vMax"] == 0.0
-    assert float(fast.split()[col]) == sa.FAST_SHEAR["vMax"]
+    jobs = [("shear2d", "ref", 1), ("shear2d", "fast", 1), ("iso2d", "ref", 2)]
+    pairs = sa.write_tables(str(tmp_path / "t"), jobs)
+    head, row = open(pairs[1][0]).read().split("\n")[:2]
+    assert head.split() == ["description"] + list(sa.point_params("shear2d", "fast")) + ["seed"]
+    assert row.split()[0] == "shear2d-fast-s1" and pairs[2][1].endswith("scenarios/iso2d.py")
+    c1 = Campaign(tmp_path / "c", pairs).prepare()
+    c2 = Campaign(tmp_path / "c", sa.write_tables(str(tmp_path / "u"), jobs[1:2])).prepare()
+    assert [j.id for j in c1][1] == c2[0].id
+    assert [j.order for j in c1] == sorted(j.order for j in c1)
+
+
+@needs_yade
+def test_run_goes_through_the_campaign_engine_and_collects_from_its_ledger(tmp_path, monkeypatch):
+    """`speed_accuracy.py run` of one (tiny) job: run on the campaign engine, recorded in its ledger,
+    collected into runs.jsonl from the ledger's state directory; a second run finds nothing to do."""
+    import argparse
+
+    from granperc.campaign.ledger import Ledger
+
+    sys.path.insert(0, os.path.dirname(HERE))
+    from yadescripts.model import FAST_DEFAULTS
+
+    tiny = dict(FAST_DEFAULTS, L=6.0, tRamp=3.0, tMax=200.0, reportDt=2.0, maxOverlap=0.05, keStop=1e-4,
+                keGrains="bearing")
+    monkeypatch.setattr(sa, "CACHE", str(tmp_path))
+    monkeypatch.setattr(sa, "RUNS", str(tmp_path / "runs.jsonl"))
+    monkeypatch.setattr(sa, "point_params", lambda scene, point: dict(tiny))
+    args = argparse.Namespace(scene="iso2d", points="fast", seeds=1, max_cpu_h=None, dry_run=False, jobs=1)
+    assert sa.run(args) == 0
+    (row,) = Ledger(sa.campaign_dir()).jobs().values()
+    assert row["status"] == "done" and row["description"] == "iso2d-fast-s1"
+    recs = sa.load_records()
+    assert len(recs) == 1 and recs[0]["status"] == "ok" and recs[0]["point"] == "fast" and recs[0]["seed"] == 1
+    assert sa.outdir("iso2d", "fast", 1) == os.path.join(sa.campaign_dir(), "states", row["job"])
+    assert recs[0]["cpu_s"] > 0 and 0.6 < recs[0]["phi"] < 0.95
+    assert sa.missing_jobs(["iso2d"], ["fast"], 1) == []
 
 
 def test_missing_jobs_run_named_points_in_the_order_named(tmp_path, monkeypatch):

@@ -20,7 +20,8 @@ from .._argtypes import positive_float as _positive_float, positive_int as _posi
 from .._argtypes import int_or_all as _int_or_all, seed_fraction as _seed_fraction
 from ..errors import GranpercError
 
-__all__ = ["add_parser", "cmd_run", "cmd_status", "cmd_report", "EXIT_FAILED"]
+__all__ = ["add_parser", "cmd_run", "cmd_status", "cmd_report", "EXIT_FAILED", "add_cluster_arguments",
+           "batch_options"]
 
 EXIT_FAILED = 3
 
@@ -91,10 +92,26 @@ def cmd_run(args):
     return EXIT_FAILED if summary["failed"] else 0
 
 
-def _batch_options(args, cluster, outdir) -> dict:
+def add_cluster_arguments(q, what="tasks"):
+    """``--cluster`` and the batch-system options (``--queue --account --walltime --memory --cores-per-job``):
+    the campaign's, and every ensemble command's (analyze, rgg, force-perc), read by :func:`batch_options`."""
+    q.add_argument("--cluster", default=None, metavar="local|slurm|pbs|tcp://HOST:PORT",
+                   help=f"where the {what} run, on the campaign engine (default local: single-threaded worker "
+                   "processes on this machine; docs/cluster.md)")
+    q.add_argument("--queue", default=None, help="slurm/pbs: the partition or queue (default: jobqueue.yaml)")
+    q.add_argument("--account", default=None, help="slurm/pbs: the account to charge (default: jobqueue.yaml)")
+    q.add_argument("--walltime", default=None, metavar="HH:MM:SS",
+                   help="slurm/pbs: walltime of each worker's batch job (default: jobqueue.yaml)")
+    q.add_argument("--memory", default=None, metavar="SIZE",
+                   help="slurm/pbs: memory of each batch job, e.g. 4GB (default: jobqueue.yaml, else 2GB per core)")
+    q.add_argument("--cores-per-job", type=_positive_int, default=None, metavar="N",
+                   help="slurm/pbs: cores (single-threaded workers) per batch job (default: jobqueue.yaml, else 1)")
+
+
+def batch_options(args, cluster, log_dir) -> dict:
     """The batch-system options of ``make_cluster`` for --cluster slurm/pbs ({} for the others).
 
-    The workers' batch-job logs go to DIR/logs/dask unless jobqueue.yaml names a log directory.
+    The workers' batch-job logs go to ``log_dir`` unless jobqueue.yaml names a log directory.
     """
     if cluster not in ("slurm", "pbs"):
         return {}
@@ -103,19 +120,19 @@ def _batch_options(args, cluster, outdir) -> dict:
     opts = dict(queue=args.queue, account=args.account, walltime=args.walltime, memory=args.memory,
                 cores_per_job=args.cores_per_job)
     if not dask.config.get(f"jobqueue.{cluster}.log-directory", None):
-        opts["log_directory"] = os.path.join(outdir, "logs", "dask")
+        opts["log_directory"] = log_dir
     return opts
 
 
-def _close(client):
-    import contextlib
+def _batch_options(args, cluster, outdir) -> dict:
+    """:func:`batch_options` of a campaign: the batch-job logs in DIR/logs/dask."""
+    return batch_options(args, cluster, os.path.join(outdir, "logs", "dask"))
 
-    cluster = getattr(client, "cluster", None)
-    with contextlib.suppress(Exception):
-        client.close(timeout=10)
-    if cluster is not None:
-        with contextlib.suppress(Exception):
-            cluster.close(timeout=10)
+
+def _close(client):
+    from .engine import close_client
+
+    close_client(client)
 
 
 # --------------------------------------------------------------- status
@@ -232,18 +249,9 @@ def add_parser(sub, options):
                         "are skipped, interrupted ones run again, failed ones are reported (--retry-failed).")
     q.add_argument("inputs", nargs="+", metavar="TABLE SCRIPT | CAMPAIGN.toml")
     options.out(q, required=False, help="the campaign directory (ledger, states/, logs/, analysis)")
-    q.add_argument("--cluster", default=None, metavar="local|slurm|pbs|tcp://HOST:PORT",
-                   help="where the jobs run (default local: one single-threaded worker process per core)")
     q.add_argument("--workers", type=_positive_int, default=None,
                    help="worker processes (default: the cores, for local)")
-    q.add_argument("--queue", default=None, help="slurm/pbs: the partition or queue (default: jobqueue.yaml)")
-    q.add_argument("--account", default=None, help="slurm/pbs: the account to charge (default: jobqueue.yaml)")
-    q.add_argument("--walltime", default=None, metavar="HH:MM:SS",
-                   help="slurm/pbs: walltime of each worker's batch job (default: jobqueue.yaml)")
-    q.add_argument("--memory", default=None, metavar="SIZE",
-                   help="slurm/pbs: memory of each batch job, e.g. 4GB (default: jobqueue.yaml, else 2GB per core)")
-    q.add_argument("--cores-per-job", type=_positive_int, default=None, metavar="N",
-                   help="slurm/pbs: cores (single-threaded workers) per batch job (default: jobqueue.yaml, else 1)")
+    add_cluster_arguments(q, "jobs")
     q.add_argument("--retry-failed", action="store_true", help="run the jobs that failed earlier again")
     q.add_argument("--no-analysis", action="store_true", help="run the jobs only, no per-state analysis")
     q.add_argument("--r-step", type=float, default=None, help="analysis: step of the linearity grid (default 0.01)")

@@ -45,7 +45,8 @@ from .ledger import Ledger
 from .table import Row, evaluate, read_table, write_row_table
 
 __all__ = ["Job", "Campaign", "make_cluster", "job_id", "run_job", "analyze_state", "clean_outdir",
-           "encode_result", "decode_result", "ANALYSIS_DEFAULTS", "read_campaign_toml", "CONTINUED"]
+           "encode_result", "decode_result", "ANALYSIS_DEFAULTS", "read_campaign_toml", "CONTINUED",
+           "map_tasks", "close_client"]
 
 #: Per-state analysis settings (those of ``granperc analyze``) and their defaults.
 ANALYSIS_DEFAULTS = dict(r_step=0.01, seed_fraction=0.1, seed=0, clusters=True, spanning_sample=64, weight="fn")
@@ -291,6 +292,12 @@ def make_ensemble(settings: dict):
 
 
 # ------------------------------------------------------------- clusters
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
 def make_cluster(kind="local", workers=None, **opts):
     """A Dask client for ``kind``: the one place a cluster is chosen.
 
@@ -322,8 +329,15 @@ def make_cluster(kind="local", workers=None, **opts):
         env = {"OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE", "NUMBA_NUM_THREADS": "1"}
         os.environ.update(env)  # the worker processes inherit it
         opts.setdefault("silence_logs", logging.ERROR)
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               memory_limit=0, env=env, **opts)
+        # the worker processes ignore SIGINT (a Ctrl-C reaches the whole process group): the driver
+        # stops them cleanly instead of each printing a KeyboardInterrupt traceback
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+        try:
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   memory_limit=0, env=env, **opts)
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
         return Client(cluster)
     if kind.startswith("tcp://"):
         try:
@@ -370,6 +384,41 @@ def make_cluster(kind="local", workers=None, **opts):
         cluster.scale(n)
         return Client(cluster)
     raise GranpercError(f"--cluster must be local, slurm, pbs or tcp://HOST:PORT, got {kind!r}")
+
+
+def map_tasks(client, fn, items, on_done, name="task") -> None:
+    """Run ``fn(item)`` for every item as Dask tasks on ``client``; ``on_done(i, result)`` as each ends.
+
+    The engine's loop for work that is not a YADE job (the chunks of an
+    ensemble: :meth:`granperc.ensemble.Ensemble.compute`): Dask places the
+    tasks and runs a lost worker's task again; results arrive in completion
+    order. An exception of a task, or KeyboardInterrupt, cancels the rest
+    and is raised.
+    """
+    from distributed import as_completed
+
+    tag = os.urandom(4).hex()
+    futs = {}
+    for i, item in enumerate(items):
+        futs[client.submit(fn, item, key=f"{name}-{tag}-{i}", pure=False)] = i
+    try:
+        for fut in as_completed(list(futs)):
+            on_done(futs[fut], fut.result())
+    except BaseException:
+        client.cancel(list(futs))
+        raise
+
+
+def close_client(client) -> None:
+    """Close a client of :func:`make_cluster` and the cluster it started (quietly)."""
+    import contextlib
+
+    cluster = getattr(client, "cluster", None)
+    with contextlib.suppress(Exception):
+        client.close(timeout=10)
+    if cluster is not None:
+        with contextlib.suppress(Exception):
+            cluster.close(timeout=10)
 
 
 def check_cluster_kind(kind) -> str:

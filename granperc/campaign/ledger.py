@@ -33,7 +33,7 @@ from typing import Dict, List, Optional
 
 from ..errors import GranpercError
 
-__all__ = ["Ledger", "LEDGER_NAME", "STATUSES"]
+__all__ = ["Ledger", "ResultStore", "LEDGER_NAME", "STATUSES"]
 
 LEDGER_NAME = "campaign.sqlite"
 STATUSES = ("pending", "running", "done", "partial", "failed")
@@ -169,3 +169,78 @@ class Ledger:
 
     def get(self, job_id) -> Optional[dict]:
         return self.jobs().get(job_id)
+
+
+class ResultStore:
+    """Per-state results of a long ensemble (``granperc rgg``), kept across interruptions: ``PATH`` (sqlite3, WAL).
+
+    ``results(idx INTEGER PRIMARY KEY, name TEXT, result BLOB)`` holds each
+    finished state's result (a pickle of the ensemble's per-state dict),
+    written a chunk per transaction as the chunks end; ``meta(key, value)``
+    the settings the results belong to. Opening a store whose settings
+    differ from ``settings`` empties it (the results are of another run:
+    they are never mixed), with :attr:`note` saying so.
+
+    Parameters
+    ----------
+    path : str
+        The store file.
+    settings : dict
+        JSON-able settings the results depend on (sizes, seeds, analysis settings, version).
+    """
+
+    def __init__(self, path, settings: dict):
+        self.path = os.fspath(path)
+        self.settings = json.dumps(settings, sort_keys=True)
+        self.note = ""
+        try:
+            self.db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.executescript("CREATE TABLE IF NOT EXISTS results (idx INTEGER PRIMARY KEY, name TEXT, "
+                                  "result BLOB); CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);")
+            row = self.db.execute("SELECT value FROM meta WHERE key = 'settings'").fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise GranpercError(f"{self.path}: not a result store of granperc ({exc}); delete it") from None
+        if row is None or row[0] != self.settings:
+            n = self.db.execute("SELECT count(*) FROM results").fetchone()[0]
+            if n:
+                self.note = f"{self.path}: {n} stored result(s) of other settings discarded"
+            self.db.execute("BEGIN IMMEDIATE")
+            self.db.execute("DELETE FROM results")
+            self.db.execute("INSERT OR REPLACE INTO meta VALUES ('settings', ?)", (self.settings,))
+            self.db.execute("COMMIT")
+
+    def load(self, names) -> Dict[int, dict]:
+        """{index: result} of the stored results whose index and name match ``names``."""
+        import pickle
+
+        out = {}
+        for idx, name, blob in self.db.execute("SELECT idx, name, result FROM results"):
+            if 0 <= idx < len(names) and names[idx] == name:
+                out[idx] = pickle.loads(blob)
+        return out
+
+    def put(self, items) -> None:
+        """Store ``[(index, name, result)]`` in one transaction."""
+        import pickle
+
+        blobs = [(int(i), str(n), pickle.dumps(r, protocol=4)) for i, n, r in items]
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            self.db.executemany("INSERT OR REPLACE INTO results VALUES (?, ?, ?)", blobs)
+            self.db.execute("COMMIT")
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+
+    def count(self) -> int:
+        return self.db.execute("SELECT count(*) FROM results").fetchone()[0]
+
+    def remove(self) -> None:
+        """Close and delete the store (its run's result is written)."""
+        self.db.close()
+        for suffix in ("", "-wal", "-shm"):
+            try:
+                os.remove(self.path + suffix)
+            except OSError:
+                pass

@@ -1,0 +1,112 @@
+"""Ensembles on the campaign engine: `granperc rgg` / `analyze` with --jobs > 1 run their states as chunked
+Dask tasks (granperc.ensemble.Ensemble.compute, granperc.campaign.engine.map_tasks) with the results of one
+process; `granperc rgg` keeps each graph's result in OUT.resume.sqlite and an interrupted run continues."""
+
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from conftest import REPO
+
+PY = "/usr/bin/python3"
+ENV = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def rgg(*args, cwd, wait=True, timeout=300):
+    cmd = [PY, "-m", "granperc.cli", "rgg", *map(str, args)]
+    if not wait:
+        return subprocess.Popen(cmd, cwd=str(cwd), env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, start_new_session=True)
+    return subprocess.run(cmd, cwd=str(cwd), env=ENV, capture_output=True, text=True, timeout=timeout)
+
+
+def same_results(a, b):
+    for name in ("rspan.csv", "curves.csv"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_chunk_size():
+    from granperc.ensemble import chunk_size
+
+    assert chunk_size(10, 2) == 1 and chunk_size(10_000, 2) == 64 and chunk_size(800, 2) == 50
+    assert chunk_size(1, 100) == 1
+
+
+def test_rgg_on_two_local_workers_equals_one_process(tmp_path):
+    args = ("--size", 14, "--count", 60, "--seed", 3, "--quiet")
+    r1 = rgg(*args, "-o", tmp_path / "one", cwd=tmp_path)
+    r2 = rgg(*args, "-o", tmp_path / "two", "--jobs", 2, cwd=tmp_path)
+    assert r1.returncode == 0 and r2.returncode == 0, r1.stderr + r2.stderr
+    same_results(tmp_path / "one", tmp_path / "two")
+    assert not list(tmp_path.glob("*.resume.sqlite*"))   # a finished run leaves no store
+
+
+def test_rgg_interrupted_continues_with_the_same_result(tmp_path):
+    args = ("--size", 20, "--count", 600, "--seed", 11, "--jobs", 2)
+    out = tmp_path / "rgg"
+    p = rgg(*args, "-o", out, cwd=tmp_path, wait=False)
+    store = tmp_path / "rgg.resume.sqlite"
+    t0 = time.time()
+    try:
+        import sqlite3
+        while time.time() - t0 < 120:
+            time.sleep(0.5)
+            if store.exists():
+                try:
+                    n = sqlite3.connect(str(store)).execute("SELECT count(*) FROM results").fetchone()[0]
+                except sqlite3.OperationalError:
+                    continue
+                if n >= 150:
+                    break
+        assert p.poll() is None, "finished before it could be interrupted"
+        os.killpg(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 130, err
+    assert "the same command again continues" in err and "Traceback" not in err
+    assert not out.exists() and store.exists()
+    r = rgg(*args, "-o", out, "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "continuing:" in r.stderr and " of 600 graph(s) done earlier" in r.stderr
+    assert not store.exists()
+    whole = rgg(*args, "-o", tmp_path / "whole", "--quiet", cwd=tmp_path)
+    assert whole.returncode == 0, whole.stderr
+    same_results(out, tmp_path / "whole")
+
+
+def test_store_of_other_settings_is_discarded(tmp_path):
+    from granperc.campaign.ledger import ResultStore
+
+    s = ResultStore(tmp_path / "x.sqlite", dict(size=10, seeds=[0, 9]))
+    s.put([(0, "a", {"status": "ok", "v": 1.5}), (1, "b", {"status": "ok", "v": 2.5})])
+    assert ResultStore(tmp_path / "x.sqlite", dict(size=10, seeds=[0, 9])).load(["a", "b"])[1]["v"] == 2.5
+    assert ResultStore(tmp_path / "x.sqlite", dict(size=10, seeds=[0, 9])).load(["a", "c"]).keys() == {0}
+    other = ResultStore(tmp_path / "x.sqlite", dict(size=12, seeds=[0, 9]))
+    assert "2 stored result(s) of other settings discarded" in other.note and other.load(["a", "b"]) == {}
+
+
+def test_analyze_on_the_engine_equals_one_process(tmp_path):
+    """`granperc analyze --jobs 2` (Dask tasks) writes the files `--jobs 1` writes, byte for byte."""
+    from granperc.rgg import random_geometric_graph
+
+    paths = [random_geometric_graph(10, seed=s).save(str(tmp_path / f"g{s}.npz")) for s in range(6)]
+    outs = []
+    for jobs in (1, 2):
+        out = tmp_path / f"a{jobs}"
+        r = subprocess.run([PY, "-m", "granperc.cli", "analyze", *paths, "-o", str(out), "--jobs", str(jobs),
+                            "--quiet", "--L", "10"], cwd=str(tmp_path), env=ENV, capture_output=True, text=True,
+                           timeout=300)
+        assert r.returncode == 0, r.stderr
+        outs.append(out)
+    same_results(*outs)
+
+
+@pytest.mark.parametrize("bad", ["--cluster=nowhere", "--jobs=0"])
+def test_bad_engine_options_one_line(tmp_path, bad):
+    r = rgg("--size", 10, "--count", 3, "-o", tmp_path / "x", bad, cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
