@@ -35,6 +35,25 @@ Throughput = (grains + wall spheres) x steps / wall seconds. The per-step
 cost of YADE is O(N + M) (N bodies, M contacts): collider sweep, contact
 law, integration.
 
+Scenes, before and after, and LAMMPS (issue 15; ``--scenes``, about 20-30 CPU minutes)::
+
+    /usr/bin/python3 benchmarks/dem.py --scenes --baseline 2d82ffc [--no-dense] [--shear-row full]
+
+runs, one after the other on one thread, each case of :data:`SCENE_CASES` (the cases of
+``benchmarks/dem_profile.py``: the 330-grain published-protocol iso2d box, the iso2d table row at
+L = 20, the small defaults of shear2d and silo2d, the shear2d table row) with the code of the
+``--baseline`` commit ("before": ``git archive`` of its scenarios/, yadescripts/ and granperc/ into
+benchmarks/cache/, the repository itself untouched) and with this checkout ("after"), interleaved
+(before, after, before, after, ... with ``--repeat``), and LAMMPS (:func:`lammps_iso2d`: Debian's
+``lmp``, the input benchmarks/lammps/iso2d.in) on the 330-grain box from the same dilute start right
+after its YADE pair. Each YADE run is the scene itself in a fresh ``yade -n -x -j1`` process
+(``dem_profile``'s worker in "cost" mode: no timing, no profiler), whose CPU time is split into start-up
+(before the first step) and run; cost per step = run CPU / steps, time to the final state = the CPU
+seconds the scene records in the final state's summary. LAMMPS: the CPU time of the ``lmp`` process
+(``getrusage``), its own loop time and task breakdown; cost per step = process CPU / steps. Results
+go to benchmarks/results/dem_scenes.json and the section "Scenes: before and after, and LAMMPS" of
+the report. ``lmp`` absent: the LAMMPS row is skipped with that reason.
+
 The worker part of this file runs inside YADE (it is selected by the
 ``GRANPERC_DEM_JOB`` environment variable, a JSON job description) and
 prints one line ``DEMBENCH {json}``.
@@ -293,9 +312,21 @@ def write_doc(path, results, info):
     L.append(f"dt = t_coll/50 = {dt:.4g} sqrt(d_p/g) with the published k_n and gamma_n, so one time unit is "
              f"{1 / dt:.4g} steps.\n")
     L.extend(_scene_section(os.path.join(REPO, "docs", "figures", "scene-costs.json")))
+    L.extend(extra_sections())
     with open(path, "w") as f:
         f.write("\n".join(L))
     return best
+
+
+def extra_sections():
+    """The generated sections of issue 15 (profile, scenes before/after and LAMMPS) from their JSON files."""
+    import dem_profile
+    L = []
+    for lines in (dem_profile.profile_section(PROFILE_JSON), scenes_section(SCENES_JSON)):
+        if lines:
+            L.append("")
+            L.extend(lines)
+    return L
 
 
 def _scene_section(costs_path):
@@ -326,6 +357,270 @@ def _scene_section(costs_path):
     return L
 
 
+# ====================================================================== scenes before/after, and LAMMPS (issue 15)
+RESULTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
+PROFILE_JSON = os.path.join(RESULTS, "dem_profile.json")
+SCENES_JSON = os.path.join(RESULTS, "dem_scenes.json")
+DENSE_JSON = os.path.join(RESULTS, "dem_dense.json")
+#: The scene cases of ``--scenes`` (names of dem_profile.CASES), in the order they run.
+SCENE_CASES = ("iso2d-pub330", "iso2d-fast-row", "shear2d", "silo2d", "shear2d-fast-row")
+SCENES_TITLE = "## Scenes: before and after, and LAMMPS (issue 15)"
+LAMMPS_INPUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "lammps", "iso2d.in")
+
+
+def baseline_code(commit, cache=None):
+    """A directory holding ``scenarios/``, ``yadescripts/`` and ``granperc/`` of ``commit`` (``git archive``
+    into ``benchmarks/cache/dem-baseline-<commit>``; made once, the repository's work tree and index are not
+    touched). Returns its path."""
+    import subprocess
+    import tarfile
+    import io
+    sha = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", commit], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    d = os.path.join(cache or os.path.join(REPO, "benchmarks", "cache"), f"dem-baseline-{sha}")
+    if not os.path.isdir(os.path.join(d, "yadescripts")):
+        tar = subprocess.run(["git", "-C", REPO, "archive", "--format=tar", sha, "scenarios", "yadescripts", "granperc"],
+                             capture_output=True, check=True).stdout
+        os.makedirs(d, exist_ok=True)
+        with tarfile.open(fileobj=io.BytesIO(tar)) as t:
+            t.extractall(d)
+    return d
+
+
+def lammps_exe():
+    """Path of Debian's LAMMPS binary (``lmp``, else ``lmp_serial``), or None."""
+    import shutil
+    return shutil.which("lmp") or shutil.which("lmp_serial")
+
+
+def iso2d_start(L, seed, phi_est=0.82, phi0=0.1, spacing=1.5, d_min=0.8, d_max=1.2):
+    """iso2d's dilute start and walls for box side ``L`` and ``seed``, without YADE: (grain centres (n, 3),
+    diameters (n,), L0, {wall name: (n_w, 3) sphere centres}). The same numbers as scenarios/iso2d.py draws
+    (:mod:`yadescripts.packers`: centres, then diameters, from ``numpy.random.default_rng(seed)``) and
+    the same wall lines as :func:`yadescripts.walls.line_wall` (spheres of diameter 1 from -0.5 to L0 + 0.5)."""
+    import math
+    import numpy as np
+    from yadescripts import packers
+    rng = np.random.default_rng(seed)
+    n = packers.n_for_fraction((L, L), phi_est, 2, d_min, d_max)
+    L0 = math.sqrt(n * packers.mean_area(d_min, d_max) / phi0)
+    rmax, wr = 0.5 * d_max, 0.5
+    pos = packers.dilute_positions(n, (rmax, rmax, 0.0), (L0 - rmax, L0 - rmax, 0.0), rng, spacing, 2)
+    diam = packers.diameters(n, rng, d_min, d_max)
+    lo, hi = -wr, L0 + wr
+    m = int(math.ceil((hi - lo) / 1.0 - 1e-9)) + 1
+    c = lo + np.arange(m) * 1.0
+    z = np.zeros(m)
+    walls_ = {"x-": np.c_[np.full(m, -wr), c, z], "x+": np.c_[np.full(m, L0 + wr), c, z],
+              "y-": np.c_[c, np.full(m, -wr), z], "y+": np.c_[c, np.full(m, L0 + wr), z]}
+    return pos, diam, L0, walls_
+
+
+def lammps_data(path, pos, diam, L0, walls_):
+    """Write the LAMMPS data file (atom_style sphere, 2D: density = mass/area = 4 d/pi so that the mass is d^3)
+    of grains (type 1, ids 1..n) and walls (type 2, in the order x-, x+, y-, y+); return {wall: "a:b" id range}."""
+    import math
+    lines, ranges = [], {}
+    k = 0
+    for p, d in zip(pos, diam):
+        k += 1
+        lines.append(f"{k} 1 {d:.17g} {4.0 * d / math.pi:.17g} {p[0]:.17g} {p[1]:.17g} 0")
+    for name in ("x-", "x+", "y-", "y+"):
+        a = k + 1
+        for p in walls_[name]:
+            k += 1
+            lines.append(f"{k} 2 1 {4.0 / math.pi:.17g} {p[0]:.17g} {p[1]:.17g} 0")
+        ranges[name] = f"{a}:{k}"
+    with open(path, "w") as f:
+        f.write(f"granperc iso2d start for LAMMPS (benchmarks/dem.py)\n\n{k} atoms\n2 atom types\n\n"
+                f"-3 {L0 + 3:.17g} xlo xhi\n-3 {L0 + 3:.17g} ylo yhi\n-0.5 0.5 zlo zhi\n\nAtoms # sphere\n\n")
+        f.write("\n".join(lines) + "\n")
+    return ranges
+
+
+def lammps_iso2d(L, seed, params, workdir, timeout=3600, lmp=None):
+    """Run LAMMPS on iso2d's box (``params``: kn, gammaN, dtDiv, tRamp, sigma, keStop, stressTol, checkEvery,
+    tMax); return dict (steps, time, cpu_s of the process, loop_s, us_per_step (CPU), task breakdown, the
+    final line's values, reached: whether the stop criterion held)."""
+    import re
+    import resource
+    import subprocess
+    import time
+    from yadescripts.model import ContactParams
+    lmp = lmp or lammps_exe()
+    if lmp is None:
+        raise RuntimeError("LAMMPS (lmp) is not installed")
+    os.makedirs(workdir, exist_ok=True)
+    pos, diam, L0, walls_ = iso2d_start(L, seed)
+    data = os.path.join(workdir, f"iso2d-L{L:g}-seed{seed}.data")
+    ranges = lammps_data(data, pos, diam, L0, walls_)
+    cp = ContactParams(kn=params["kn"], kt=params["kn"] * 2.0 / 7.0, gamma_n=params["gammaN"],
+                       gamma_t=params["gammaN"] / 2.0, mu=0.5)
+    dt = cp.dt(params["dtDiv"])
+    check = int(params["checkEvery"])
+    maxsteps = int(params["tMax"] / dt) + check
+    var = dict(data=data, kn=repr(cp.kn), gn=repr(cp.gamma_n), dt=repr(dt), sigma=repr(params["sigma"]),
+               tramp=repr(params["tRamp"]), kestop=repr(params["keStop"]), stol=repr(params["stressTol"]),
+               tmax=repr(params["tMax"]), check=str(check), report=str(max(check, int(round(params.get("reportDt", 10.0) / dt)))),
+               maxsteps=str(maxsteps), skin=repr(params.get("skin", 0.4)), xlo_ids=ranges["x-"], xhi_ids=ranges["x+"],
+               ylo_ids=ranges["y-"], yhi_ids=ranges["y+"])
+    cmd = [lmp, "-in", LAMMPS_INPUT, "-log", os.path.join(workdir, "log.lammps"), "-screen", "none"]
+    for k, v in var.items():
+        cmd += ["-var", k, v]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    w0 = time.perf_counter()
+    p = subprocess.run(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout,
+                       env=dict(os.environ, OMP_NUM_THREADS="1"))
+    wall = time.perf_counter() - w0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    try:
+        with open(os.path.join(workdir, "log.lammps")) as f:
+            log = f.read()
+    except OSError:
+        log = p.stdout
+    if p.returncode != 0 or "LMPRESULT" not in log:
+        tail = " | ".join(log.strip().splitlines()[-4:])
+        raise RuntimeError(f"lmp exited {p.returncode}: {tail}")
+    res = {}
+    line = [x for x in log.splitlines() if x.startswith("LMPRESULT")][-1].split()[1:]
+    for k, v in zip(line[::2], line[1::2]):
+        res[k] = float(v)
+    loops = [(float(a), int(b), int(c)) for a, b, c in
+             re.findall(r"Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", log)]
+    loop_s, steps, atoms = loops[0]   # the run (the second 'run 0' only makes the computes current)
+    tasks = {}
+    for name in ("Pair", "Neigh", "Comm", "Output", "Modify", "Other"):
+        m = re.search(rf"^{name}\s*\|[^|]*\|\s*([0-9.eE+-]+)\s*\|[^|]*\|[^|]*\|\s*([0-9.]+)", log, re.M)
+        if m:
+            tasks[name] = dict(avg_s=float(m.group(1)), percent=float(m.group(2)))
+    version = re.search(r"LAMMPS \((.*?)\)", log)
+    return dict(steps=int(res.get("step", steps)), time=res.get("time"), cpu_s=cpu, wall_s=wall, loop_s=loop_s,
+                atoms=atoms, us_per_step=1e6 * cpu / max(steps, 1), loop_us_per_step=1e6 * loop_s / max(steps, 1),
+                tasks=tasks, final=res, reached=bool(res.get("held", 0) > 0.5 and res.get("keb", 1) < params["keStop"]),
+                lammps=version.group(1) if version else "?", grains=len(diam), wall_spheres=sum(len(w) for w in walls_.values()),
+                skin=params.get("skin", 0.4), dt=dt)
+
+
+def _case_numbers(case):
+    """The table parameters (as Python values) of a dem_profile case (for the LAMMPS run of the same box)."""
+    import ast
+    import dem_profile
+    _scene, params = dem_profile.case_params(case, REPO)
+    defaults = dict(sigma=2.45, stressTol=0.01, checkEvery=100, tMax=400.0, reportDt=10.0)
+    out = dict(defaults)
+    for k, v in params.items():
+        out[k] = ast.literal_eval(v)
+    return out
+
+
+def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammps=True):
+    """The scene comparison (module docstring): list of result dicts, in the order run."""
+    import tempfile
+    import dem_profile
+    after = REPO
+    before = baseline_code(baseline) if baseline else None
+    out = []
+    lmp = lammps_exe() if lammps else None
+    with tempfile.TemporaryDirectory(prefix="demscenes-") as tmp:
+        work = workdir or tmp
+        for rep in range(repeat):
+            for case in cases:
+                extra = {"maxSteps": "0"} if (case == "shear2d-fast-row" and shear_row == "full") else None
+                for label, code in (("before", before), ("after", after)):
+                    if code is None:
+                        continue
+                    la = _load()
+                    r = dem_profile.run_case(case, code, work, extra=extra, mode="cost", tag=f"-{label}{rep}")
+                    r.update(label=label, repeat=rep, load_before=la, load_after=_load())
+                    out.append(r)
+                    fin = [x for x in r["states"] if x["status"] == "final"]
+                    sys.stderr.write(f"dem.py: {case} {label}: {r['steps']} steps, run {r['cpu_run']:.1f} CPU s = "
+                                     f"{1e6 * r['cpu_run'] / max(r['steps'], 1):.1f} us/step; final state at "
+                                     f"{fin[0]['cpu_s'] if fin else float('nan'):.1f} CPU s; load {la}\n")
+                if case == "iso2d-pub330":
+                    la = _load()
+                    if lmp is None:
+                        out.append(dict(case=case, label="lammps", repeat=rep, skipped="lmp not found on PATH "
+                                        "(apt-get install lammps)"))
+                        continue
+                    pr = _case_numbers(case)
+                    try:
+                        lm = lammps_iso2d(pr["L"], int(pr.get("seed", 1)), pr, os.path.join(work, f"lammps{rep}"), lmp=lmp)
+                    except (RuntimeError, OSError) as exc:
+                        out.append(dict(case=case, label="lammps", repeat=rep, skipped=f"LAMMPS failed: {exc}"))
+                        sys.stderr.write(f"dem.py: LAMMPS failed: {exc}\n")
+                        continue
+                    lm.update(case=case, label="lammps", repeat=rep, load_before=la, load_after=_load())
+                    out.append(lm)
+                    sys.stderr.write(f"dem.py: {case} LAMMPS: {lm['steps']} steps, {lm['cpu_s']:.1f} CPU s = "
+                                     f"{lm['us_per_step']:.1f} us/step (loop {lm['loop_us_per_step']:.1f}); "
+                                     f"stop reached: {lm['reached']}\n")
+    return out
+
+
+def scenes_section(path):
+    """Markdown lines of the scenes section from the JSON ``path`` (empty when there is none)."""
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except (OSError, ValueError):
+        return []
+    res, info = data.get("results", []), data.get("info", {})
+    if not res:
+        return []
+    L = [SCENES_TITLE, "",
+         f"Generated by `{info.get('command', '/usr/bin/python3 benchmarks/dem.py --scenes')}` (module docstring: "
+         "the method), "
+         f"{info.get('date', '?')} UTC, {info.get('machine', '?')}; load average (1, 5, 15 min) before: "
+         f"{info.get('load_before')}, after: {info.get('load_after')}. 'before' = the code of commit "
+         f"{info.get('baseline', '?')}, 'after' = commit {info.get('commit', '?')} (this checkout); one thread, "
+         "one run after the other, interleaved. Run CPU: the process's CPU seconds from the first step to the "
+         "end (YADE start-up, imports and the dilute pack, excluded and listed); to final state: the CPU "
+         "seconds the scene records when it writes its final state (start-up included).", "",
+         "| case | code | steps | final state at t | bodies (end) | start-up CPU s | run CPU s | us/step | "
+         "to final state, CPU s | after / before (us/step) | load (1 min) |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
+    base = {}
+    for r in res:
+        if r.get("label") == "before" and "steps" in r:
+            base.setdefault(r["case"], r)
+    for r in res:
+        if r.get("skipped"):
+            L.append(f"| {r['case']} | {r['label']} | skipped: {r['skipped']} | | | | | | | | |")
+            continue
+        if r["label"] == "lammps":
+            reached = "" if r["reached"] else " (stop not reached by tMax)"
+            L.append(f"| {r['case']} | LAMMPS {r.get('lammps', '')} | {r['steps']} | {r['final'].get('time', float('nan')):.5g}"
+                     f"{reached} | {r['atoms']} | {r['cpu_s'] - r['loop_s']:.1f} | {r['loop_s']:.1f} (loop) | "
+                     f"{r['us_per_step']:.1f} | {r['cpu_s']:.1f} | | {r.get('load_before', ['?'])[0]} |")
+            continue
+        us = 1e6 * r["cpu_run"] / max(r["steps"], 1)
+        fin = [x for x in r.get("states", []) if x["status"] == "final"]
+        tfin = f"{fin[0]['time']:.5g}" if fin else "(no final state: maxSteps)"
+        cfin = f"{fin[0]['cpu_s']:.1f}" if fin else ""
+        ratio = ""
+        b = base.get(r["case"])
+        if r["label"] == "after" and b is not None:
+            ratio = f"{us / (1e6 * b['cpu_run'] / max(b['steps'], 1)):.2f}"
+        L.append(f"| {r['case']} | {r['label']} | {r['steps']} | {tfin} | {r['bodies']} ({r['wall_spheres']} wall) | "
+                 f"{r['cpu_setup']:.1f} | {r['cpu_run']:.1f} | {us:.1f} | {cfin} | {ratio} | {r.get('load_before', ['?'])[0]} |")
+    L.append("")
+    lm = [r for r in res if r.get("label") == "lammps" and not r.get("skipped")]
+    for r in lm:
+        y = [x for x in res if x.get("case") == r["case"] and x.get("label") in ("before", "after") and "steps" in x
+             and x.get("repeat") == r.get("repeat")]
+        parts = ", ".join(f"{x['label']} {1e6 * x['cpu_run'] / max(x['steps'], 1) / r['us_per_step']:.2f}x" for x in y)
+        tasks = ", ".join(f"{k} {v['percent']:.0f}%" for k, v in r["tasks"].items())
+        L.append(f"YADE / LAMMPS, CPU per step, same run ({r['case']}, repeat {r.get('repeat', 0)}): {parts}. LAMMPS: "
+                 f"{r['grains']} grains + {r['wall_spheres']} frozen wall spheres, dt = {r['dt']:.4g}, neighbour skin "
+                 f"{r['skin']:g} (YADE's Verlet distance 0.2 on each body's bounding box), loop time "
+                 f"{r['loop_s']:.1f} s, tasks: {tasks}. Input: `benchmarks/lammps/iso2d.in` (its header: what it "
+                 "models and how it differs from iso2d).")
+        L.append("")
+    return L
+
+
 def main(argv=None):
     """Driver: make the packings, run the YADE jobs, print and write the results."""
     import argparse
@@ -349,6 +644,17 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="smoke run: 300/500 grains, 200 steps, no report")
     ap.add_argument("--from-json", default=None, metavar="JSON",
                     help="only rewrite the report from a --json file of an earlier run (no YADE runs)")
+    ap.add_argument("--scenes", action="store_true",
+                    help="also run the scenes before/after and LAMMPS (issue 15; see the module docstring)")
+    ap.add_argument("--baseline", default=None, metavar="COMMIT",
+                    help="the 'before' code of --scenes (a commit; default: none, 'after' only)")
+    ap.add_argument("--scene-cases", default=",".join(SCENE_CASES), help="cases of --scenes (dem_profile.CASES)")
+    ap.add_argument("--scene-repeat", type=int, default=1, help="repeats of --scenes, interleaved (default 1)")
+    ap.add_argument("--shear-row", choices=("steps", "full"), default="steps",
+                    help="shear2d table row: its first 200000 steps (default) or the whole run (~5-10 CPU min each)")
+    ap.add_argument("--no-dense", action="store_true",
+                    help="skip the dense-packing runs (the report takes them from benchmarks/results/dem_dense.json)")
+    ap.add_argument("--no-lammps", action="store_true", help="--scenes without the LAMMPS run")
     a = ap.parse_args(argv)
     if a.from_json:
         try:
@@ -371,9 +677,35 @@ def main(argv=None):
             _fail(f"--{name} must be >= 1")
     if a.quick:
         a.n2d, a.n3d, a.steps2d, a.steps3d, a.warmup = 300, 500, 200, 200, 50
+    command = "/usr/bin/python3 benchmarks/dem.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    if a.scenes:
+        from _common import git_commit
+        cases = [c for c in a.scene_cases.split(",") if c]
+        sinfo = dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), machine=_machine(), load_before=_load(),
+                     command=command, baseline=a.baseline, commit=git_commit(), lammps_input="benchmarks/lammps/iso2d.in")
+        try:
+            sres = run_scenes(cases, a.baseline, a.scene_repeat, shear_row=a.shear_row, lammps=not a.no_lammps)
+        except (RuntimeError, OSError, KeyError) as exc:
+            _fail(str(exc), 3)
+        sinfo["load_after"] = _load()
+        os.makedirs(RESULTS, exist_ok=True)
+        with open(SCENES_JSON, "w") as f:
+            json.dump(dict(info=sinfo, results=sres), f, indent=1)
+        sys.stderr.write(f"dem.py: wrote {SCENES_JSON}\n")
+    if a.no_dense:
+        try:
+            with open(DENSE_JSON) as f:
+                raw = json.load(f)
+            write_doc(a.out, raw["results"], raw["info"])
+        except (OSError, ValueError, KeyError):
+            from _common import write_block
+            lines = scenes_section(SCENES_JSON)
+            if lines:
+                write_block(a.out, "\n".join(lines), SCENES_TITLE)
+        sys.stderr.write(f"dem.py: wrote {a.out}\n")
+        return 0
     info = dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), machine=_machine(),
-                load_before=_load(), python=platform.python_version(), vw=a.vw,
-                command="/usr/bin/python3 benchmarks/dem.py " + " ".join(sys.argv[1:] if argv is None else argv))
+                load_before=_load(), python=platform.python_version(), vw=a.vw, command=command)
     import numpy
     import granperc
     info.update(numpy=numpy.__version__, granperc=granperc.__version__)
@@ -400,6 +732,9 @@ def main(argv=None):
         with open(a.json, "w") as f:
             json.dump(dict(info=info, results=results), f, indent=1)
     if not a.quick:
+        os.makedirs(RESULTS, exist_ok=True)
+        with open(DENSE_JSON, "w") as f:
+            json.dump(dict(info=info, results=results), f, indent=1)
         write_doc(a.out, results, info)
         sys.stderr.write(f"dem.py: wrote {a.out}\n")
     return 0
