@@ -160,7 +160,9 @@ class Guard:
 
     Notes
     -----
-    Cost O(N + M) per check (N watched grains, M interactions).
+    Cost O(N + M) per check (N watched grains, M interactions); the grains and contacts are read
+    from YADE once per step (:func:`yadescripts.stop.grain_pass`, :func:`yadescripts.stop.contact_pass`,
+    shared with the KE criterion of the same stage call).
     """
 
     def __init__(self, ids, lo, hi, max_overlap=0.05, max_ke=1e3, growth=10.0, ke_floor=1.0, follow=None,
@@ -180,12 +182,11 @@ class Guard:
         for axis, w_lo, w_hi in self.follow:
             self.lo[axis] = w_lo.position() - self.margin
             self.hi[axis] = w_hi.position() + self.margin
+        from .stop import contact_pass, grain_pass
         lost = None
-        for i in self.ids:
-            s = O.bodies[i].state
-            p = s.pos
-            if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])
-                    and math.isfinite(s.vel.norm())):
+        gp = grain_pass(self.ids)   # the step's one read of the grains (shared with the KE criterion)
+        for i, p, v2 in zip(self.ids, gp["pos"], gp["v2"]):
+            if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2]) and math.isfinite(v2)):
                 fail(f"instability: grain {i} has a non-finite position or velocity (NaN/inf) at "
                      f"step {O.iter}; the time step is too large or the loading too violent")
                 return False
@@ -214,11 +215,9 @@ class Guard:
                  f"a grain that passes through a wall means the time step is too large or the load too violent")
             return False
         ov = 0.0
-        for it in O.interactions:
-            if it.isReal:
-                pd = it.geom.penetrationDepth
-                if pd > ov:
-                    ov = pd
+        for pd in contact_pass()[2]:
+            if pd > ov:
+                ov = pd
         self.largest_overlap = ov
         if ov > self.max_overlap:
             fail(f"overlap too large: largest overlap {ov:.3g} d_p exceeds {self.max_overlap:g} d_p at "

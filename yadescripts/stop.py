@@ -21,17 +21,74 @@ def grain_ids():
             and not b.isClump and b.isStandalone]
 
 
-def ke_per_grain(ids) -> float:
-    """Mean kinetic energy (1/2 m v^2 + 1/2 w.I w) of the grains ``ids`` [m_p g d_p]."""
+#: The grain and contact passes of the current step (:func:`grain_pass`, :func:`contact_pass`): one YADE
+#: read of every grain and of every contact per step, shared by the KE, the load-bearing KE and the guard.
+#: Keyed by (O.iter, O.time) and, for the grains, by the id list itself; module state, not stage state
+#: (a restart checkpoint holds none of it; the first call after a reload reads YADE again).
+_PASS = {}
+
+
+def grain_pass(ids):
+    """One read of the grains ``ids`` at the current step: dict of lists in the order of ``ids``.
+
+    ``ke``: 1/2 m v^2 + 1/2 w.I w of each grain [m_p g d_p] (the expression, and so the floats, of the
+    KE loop this replaces); ``pos``: (x, y, z); ``v2``: |v|^2 (finite exactly when |v| is). Cached for
+    the step: the KE criterion, the load-bearing KE and :meth:`yadescripts.guard.Guard.check` of the
+    same stage call share it. O(N) Boost.Python reads, once per step.
+    """
     from yade import O
+    ids = ids if isinstance(ids, list) else list(ids)
+    key = (O.iter, O.time)
+    hit = _PASS.get("grains")
+    if hit is not None and hit[0] == key and hit[1] == ids:
+        return hit[2]
+    bodies = O.bodies
+    ke, pos, v2 = [], [], []
+    for i in ids:
+        s = bodies[i].state
+        w, inertia = s.angVel, s.inertia
+        sq = s.vel.squaredNorm()
+        ke.append(0.5 * s.mass * sq + 0.5 * (inertia[0] * w[0] ** 2 + inertia[1] * w[1] ** 2 + inertia[2] * w[2] ** 2))
+        p = s.pos
+        pos.append((p[0], p[1], p[2]))
+        v2.append(sq)
+    data = dict(ke=ke, pos=pos, v2=v2)
+    _PASS["grains"] = (key, list(ids), data)
+    return data
+
+
+def contact_pass():
+    """The real interactions at the current step: (id1 list, id2 list, penetration depth list), in
+    ``O.interactions`` order; cached for the step (the guard's largest overlap and :func:`bearing_ids`)."""
+    from yade import O
+    key = (O.iter, O.time)
+    hit = _PASS.get("contacts")
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    a, b, pd = [], [], []
+    for it in O.interactions:
+        if it.isReal:
+            pd.append(it.geom.penetrationDepth)
+            a.append(it.id1)
+            b.append(it.id2)
+    out = (a, b, pd)
+    _PASS["contacts"] = (key, out)
+    return out
+
+
+def _sum(values):
+    """Left-to-right float sum (the accumulation order of the loops it replaces)."""
+    s = 0.0
+    for v in values:
+        s += v
+    return s
+
+
+def ke_per_grain(ids) -> float:
+    """Mean kinetic energy (1/2 m v^2 + 1/2 w.I w) of the grains ``ids`` [m_p g d_p] (:func:`grain_pass`)."""
     if not ids:
         return 0.0
-    ke = 0.0
-    for i in ids:
-        s = O.bodies[i].state
-        v, w, inertia = s.vel, s.angVel, s.inertia
-        ke += 0.5 * s.mass * v.squaredNorm() + 0.5 * (inertia[0] * w[0] ** 2 + inertia[1] * w[1] ** 2 + inertia[2] * w[2] ** 2)
-    return ke / len(ids)
+    return _sum(grain_pass(ids)["ke"]) / len(ids)
 
 
 class SteadyState:
@@ -116,24 +173,29 @@ def bearing_ids(ids, min_contacts: int = 2):
     A contact is a real interaction with overlap > 0 (wall particles count as
     partners and are never dropped); the removal is
     :func:`granperc.packing.load_bearing`, the same definition as
-    :class:`granperc.packing.PackingStats` on saved states. O(N + M).
+    :class:`granperc.packing.PackingStats` on saved states. O(N + M) (the contacts from
+    :func:`contact_pass`).
     """
-    from yade import O
+    return [ids[k] for k in _bearing_index(ids, min_contacts)]
+
+
+def _bearing_index(ids, min_contacts=2):
+    """Positions in ``ids`` of its load-bearing grains (:func:`bearing_ids`), ascending."""
     from granperc.packing import load_bearing
     ids = list(ids)
     index = {i: k for k, i in enumerate(ids)}
     a, b = [], []
-    for it in O.interactions:
-        if not it.isReal or it.geom.penetrationDepth <= 0:
+    for i1, i2, pd in zip(*contact_pass()):
+        if pd <= 0:
             continue
-        for end, other in ((it.id1, a), (it.id2, b)):
+        for end, other in ((i1, a), (i2, b)):
             if end not in index:             # a wall particle: an extra, never-removed partner
                 index[end] = len(index)
             other.append(index[end])
     grain = np.zeros(len(index), dtype=bool)
     grain[:len(ids)] = True
     active, _ = load_bearing(np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64), grain, min_contacts)
-    return [i for k, i in enumerate(ids) if active[k]]
+    return [k for k in range(len(ids)) if active[k]]
 
 
 def ke_bearing(ids):
@@ -143,12 +205,15 @@ def ke_bearing(ids):
     residual kinetic energy of a nearly static packing sits in rattlers, a
     stop criterion on the bearing grains alone ends the run much earlier with
     the same load-bearing network (benchmarks/speed_accuracy.py measures it).
+    One :func:`grain_pass` (shared with the KE of the same step).
     """
-    bear = bearing_ids(ids)
-    total = ke_per_grain(ids) * len(ids)
-    kb = ke_per_grain(bear) * len(bear) if bear else 0.0
+    ids = list(ids)
+    keep = _bearing_index(ids)
+    terms = grain_pass(ids)["ke"] if ids else []
+    total = (_sum(terms) / len(ids)) * len(ids) if ids else 0.0          # = ke_per_grain(ids) * len(ids)
+    kb = (_sum(terms[k] for k in keep) / len(keep)) * len(keep) if keep else 0.0   # = ke_per_grain(bear) * len(bear)
     frac = (total - kb) / total if total > 0 else 0.0
-    return (kb / len(bear) if bear else 0.0), frac, len(bear)
+    return (kb / len(keep) if keep else 0.0), frac, len(keep)
 
 
 def parse_thresholds(text) -> list:

@@ -70,20 +70,25 @@ class ParticleWall:
         """Coordinate of the inner face (centre line + radius toward the grains)."""
         return self.position() - self.side * self.radius
 
-    def contact_force(self):
-        """(3,) total force on the members from their contacts (numpy array).
+    def axis_force(self, axis: int) -> float:
+        """Component ``axis`` of the total force on the members from their contacts.
 
-        Read from ``O.forces`` after the step's InteractionLoop (a PyRunner).
+        ``utils.sumForces(members, e_axis)``: one C++ loop over the members, the same left-to-right sum of
+        the same floats as summing ``O.forces.f(m)[axis]`` in Python (the dot product with a unit vector
+        adds only zeros). Read after the step's InteractionLoop (a PyRunner).
         """
-        from yade import O
-        f = np.zeros(3)
-        for m in self.members:
-            f += np.asarray(O.forces.f(m))
-        return f
+        from yade import utils
+        e = [0.0, 0.0, 0.0]
+        e[int(axis)] = 1.0
+        return float(utils.sumForces(self.members, tuple(e)))
+
+    def contact_force(self):
+        """(3,) total force on the members from their contacts (numpy array; :meth:`axis_force` per axis)."""
+        return np.array([self.axis_force(a) for a in range(3)])
 
     def normal_load(self) -> float:
         """Force the grains exert on the wall along its outward normal (>= 0 when pressed)."""
-        return float(self.side * self.contact_force()[self.axis])
+        return float(self.side * self.axis_force(self.axis))
 
     # -------------------------------------------------------------- driving
     def drive(self, force=None, vel=None):
