@@ -320,9 +320,10 @@ def write_doc(path, results, info):
 
 def extra_sections():
     """The generated sections of issue 15 (profile, scenes before/after and LAMMPS) from their JSON files."""
+    import dem_cuts
     import dem_profile
     L = []
-    for lines in (dem_profile.profile_section(PROFILE_JSON), scenes_section(SCENES_JSON)):
+    for lines in (dem_profile.profile_section(PROFILE_JSON), scenes_section(SCENES_JSON), dem_cuts.cuts_section()):
         if lines:
             L.append("")
             L.extend(lines)
@@ -366,25 +367,6 @@ DENSE_JSON = os.path.join(RESULTS, "dem_dense.json")
 SCENE_CASES = ("iso2d-pub330", "iso2d-fast-row", "shear2d", "silo2d", "shear2d-fast-row")
 SCENES_TITLE = "## Scenes: before and after, and LAMMPS (issue 15)"
 LAMMPS_INPUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "lammps", "iso2d.in")
-
-
-def baseline_code(commit, cache=None):
-    """A directory holding ``scenarios/``, ``yadescripts/`` and ``granperc/`` of ``commit`` (``git archive``
-    into ``benchmarks/cache/dem-baseline-<commit>``; made once, the repository's work tree and index are not
-    touched). Returns its path."""
-    import subprocess
-    import tarfile
-    import io
-    sha = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", commit], capture_output=True, text=True,
-                         check=True).stdout.strip()
-    d = os.path.join(cache or os.path.join(REPO, "benchmarks", "cache"), f"dem-baseline-{sha}")
-    if not os.path.isdir(os.path.join(d, "yadescripts")):
-        tar = subprocess.run(["git", "-C", REPO, "archive", "--format=tar", sha, "scenarios", "yadescripts", "granperc"],
-                             capture_output=True, check=True).stdout
-        os.makedirs(d, exist_ok=True)
-        with tarfile.open(fileobj=io.BytesIO(tar)) as t:
-            t.extractall(d)
-    return d
 
 
 def lammps_exe():
@@ -519,7 +501,7 @@ def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammp
     import tempfile
     import dem_profile
     after = REPO
-    before = baseline_code(baseline) if baseline else None
+    before = dem_profile.baseline_code(baseline) if baseline else None
     out = []
     lmp = lammps_exe() if lammps else None
     with tempfile.TemporaryDirectory(prefix="demscenes-") as tmp:

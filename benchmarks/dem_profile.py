@@ -186,6 +186,26 @@ def _short(fn):
 
 
 # ====================================================================== driver
+def baseline_code(commit, cache=None):
+    """A directory holding ``scenarios/``, ``yadescripts/`` and ``granperc/`` of ``commit`` (``git archive``
+    into ``benchmarks/cache/dem-baseline-<commit>``; made once, the repository's work tree and index are not
+    touched). Returns its path."""
+    import subprocess
+    import tarfile
+    import io
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    sha = subprocess.run(["git", "-C", repo, "rev-parse", "--short", commit], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    d = os.path.join(cache or os.path.join(repo, "benchmarks", "cache"), f"dem-baseline-{sha}")
+    if not os.path.isdir(os.path.join(d, "yadescripts")):
+        tar = subprocess.run(["git", "-C", repo, "archive", "--format=tar", sha, "scenarios", "yadescripts", "granperc"],
+                             capture_output=True, check=True).stdout
+        os.makedirs(d, exist_ok=True)
+        with tarfile.open(fileobj=io.BytesIO(tar)) as t:
+            t.extractall(d)
+    return d
+
+
 def table_row(path):
     """(header names, first data row values as text, its 1-based line number) of a yade-batch table."""
     with open(path) as f:
