@@ -399,19 +399,20 @@ def iso2d_start(L, seed, phi_est=0.82, phi0=0.1, spacing=1.5, d_min=0.8, d_max=1
 
 
 def lammps_data(path, pos, diam, L0, walls_):
-    """Write the LAMMPS data file (atom_style sphere, 2D: density = mass/area = 4 d/pi so that the mass is d^3)
+    """Write the LAMMPS data file (atom_style sphere; density 6/pi so that the mass is d^3: this LAMMPS
+    (2022) takes the sphere's volume in 2D too, checked by the input's LMPMASS line)
     of grains (type 1, ids 1..n) and walls (type 2, in the order x-, x+, y-, y+); return {wall: "a:b" id range}."""
     import math
     lines, ranges = [], {}
     k = 0
     for p, d in zip(pos, diam):
         k += 1
-        lines.append(f"{k} 1 {d:.17g} {4.0 * d / math.pi:.17g} {p[0]:.17g} {p[1]:.17g} 0")
+        lines.append(f"{k} 1 {d:.17g} {6.0 / math.pi:.17g} {p[0]:.17g} {p[1]:.17g} 0")
     for name in ("x-", "x+", "y-", "y+"):
         a = k + 1
         for p in walls_[name]:
             k += 1
-            lines.append(f"{k} 2 1 {4.0 / math.pi:.17g} {p[0]:.17g} {p[1]:.17g} 0")
+            lines.append(f"{k} 2 1 {6.0 / math.pi:.17g} {p[0]:.17g} {p[1]:.17g} 0")
         ranges[name] = f"{a}:{k}"
     with open(path, "w") as f:
         f.write(f"granperc iso2d start for LAMMPS (benchmarks/dem.py)\n\n{k} atoms\n2 atom types\n\n"
@@ -445,7 +446,8 @@ def lammps_iso2d(L, seed, params, workdir, timeout=3600, lmp=None):
                tramp=repr(params["tRamp"]), kestop=repr(params["keStop"]), stol=repr(params["stressTol"]),
                tmax=repr(params["tMax"]), check=str(check), report=str(max(check, int(round(params.get("reportDt", 10.0) / dt)))),
                maxsteps=str(maxsteps), skin=repr(params.get("skin", 0.4)), xlo_ids=ranges["x-"], xhi_ids=ranges["x+"],
-               ylo_ids=ranges["y-"], yhi_ids=ranges["y+"])
+               ylo_ids=ranges["y-"], yhi_ids=ranges["y+"], mainlog=os.path.join(workdir, "log.lammps"),
+               chunklog=os.path.join(workdir, "chunks.lammps"))
     cmd = [lmp, "-in", LAMMPS_INPUT, "-log", os.path.join(workdir, "log.lammps"), "-screen", "none"]
     for k, v in var.items():
         cmd += ["-var", k, v]
@@ -468,14 +470,12 @@ def lammps_iso2d(L, seed, params, workdir, timeout=3600, lmp=None):
     line = [x for x in log.splitlines() if x.startswith("LMPRESULT")][-1].split()[1:]
     for k, v in zip(line[::2], line[1::2]):
         res[k] = float(v)
+    with open(os.path.join(workdir, "chunks.lammps")) as f:
+        chunks = f.read()
     loops = [(float(a), int(b), int(c)) for a, b, c in
-             re.findall(r"Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", log)]
-    loop_s, steps, atoms = loops[0]   # the run (the second 'run 0' only makes the computes current)
-    tasks = {}
-    for name in ("Pair", "Neigh", "Comm", "Output", "Modify", "Other"):
-        m = re.search(rf"^{name}\s*\|[^|]*\|\s*([0-9.eE+-]+)\s*\|[^|]*\|[^|]*\|\s*([0-9.]+)", log, re.M)
-        if m:
-            tasks[name] = dict(avg_s=float(m.group(1)), percent=float(m.group(2)))
+             re.findall(r"Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", chunks)]
+    loop_s, steps, atoms = sum(x[0] for x in loops), sum(x[1] for x in loops), loops[-1][2]   # the chunks
+    tasks = {}   # (the chunks run with 'post no': no task breakdown)
     version = re.search(r"LAMMPS \((.*?)\)", log)
     return dict(steps=int(res.get("step", steps)), time=res.get("time"), cpu_s=cpu, wall_s=wall, loop_s=loop_s,
                 atoms=atoms, us_per_step=1e6 * cpu / max(steps, 1), loop_us_per_step=1e6 * loop_s / max(steps, 1),

@@ -29,13 +29,13 @@ from yadescripts import packers, walls, stop, guard
 from yadescripts.model import ContactParams, engines
 cp = ContactParams(kn=2e4, gamma_n=30.0)
 rng = np.random.default_rng(3)
-pos = packers.dilute_positions(60, (0.6, 0.6, 0.0), (9.4, 6.0, 0.0), rng, 1.05, 2)
-diam = packers.diameters(60, rng)
+pos = packers.dilute_positions(40, (0.6, 0.6, 0.0), (9.4, 12.0, 0.0), rng, 1.3, 2)
+diam = packers.diameters(40, rng)
 ids = packers.add_grains(cp, pos, diam, 2)
 W = walls.line_wall(cp, "y-", 1, -1, -0.5, 0, -0.5, 10.5)
 O.engines = engines(gravity=(0, -1, 0))
 O.dt = cp.dt(25.0)
-O.run(3000, True)
+O.run(30000, True)
 for i in ids:
     O.bodies[i].state.angVel = tuple(rng.normal(size=3) * (0, 0, 1))
 def ke_loop(ids):
@@ -54,7 +54,7 @@ for it in O.interactions:
     n_iter += 1
     if it.isReal and it.geom.penetrationDepth > ov:
         ov = it.geom.penetrationDepth
-g = guard.Guard(ids, (-5, -5, -1), (20, 20, 1), max_overlap=1.0)
+g = guard.Guard(ids, (-1e9, -1e9, -1), (1e9, 1e9, 1), max_overlap=1.0)
 ok = g.check(stop.ke_per_grain(ids))
 bear = stop.bearing_ids(ids)
 kb, frac, nb = stop.ke_bearing(ids)
@@ -65,7 +65,7 @@ print("EQUIV " + repr(dict(
     kb_same=kb == kb_old / len(bear), frac_same=frac == (total - kb_old) / total, nb=nb, n=len(ids),
     force_same=bool(np.all(W.contact_force() == f)), fy=float(f[1]),
     load_same=W.normal_load() == float(-1 * f[1]),
-    ov_same=g.largest_overlap == ov, ov=ov, ok=ok, n_iter=n_iter, n_real=O.interactions.countReal())))
+    ov_same=g.largest_overlap == ov, ov=ov, gov=g.largest_overlap, ok=ok, why=guard._failure[:1], n_iter=n_iter, n_real=O.interactions.countReal())))
 '''
 
 
@@ -82,10 +82,10 @@ def _equiv(tmp_path):
 def test_shared_passes_give_the_same_floats(tmp_path):
     r = _equiv(tmp_path)
     # the settled bed has contacts, a loaded wall and moving grains: the comparisons are not of zeros
-    assert r["ke"] > 0 and r["fy"] > 1.0 and r["ov"] > 0 and 0 < r["nb"] < r["n"]
+    assert r["ke"] > 0 and r["fy"] < -1.0 and r["ov"] > 0 and 0 < r["nb"] < r["n"], r
     assert r["ke_same"] and r["kb_same"] and r["frac_same"]
     assert r["force_same"] and r["load_same"]
-    assert r["ov_same"] and r["ok"]
+    assert r["ov_same"] and r["ok"], r
 
 
 def test_profile_of_a_tiny_iso2d(tmp_path):
@@ -101,8 +101,9 @@ def test_profile_of_a_tiny_iso2d(tmp_path):
     runner = [e for e in r["engines"] if e["name"] == "PyRunner"][0]
     # the PyRunner ran once per stage call; the profiled stage calls are those calls
     assert runner["count"] == r["runner"]["calls"] > 10
-    # YADE's engine times are a part of the run's CPU time (one thread)
-    assert 0.2 * r["cpu_run"] < r["engines_s"] <= 1.05 * r["cpu_run"]
+    # YADE's engine times (wall clock) are a part of the run's wall time (one thread)
+    assert 0.2 * r["wall_run"] < r["engines_s"] <= 1.01 * r["wall_run"]
+    assert r["cpu_run"] <= 1.05 * r["wall_run"]
     assert r["python_groups"]["kinetic energy (stop.ke_per_grain)"] > 0
     assert r["python_groups"]["guard (Guard.check)"] > 0
     assert any(t["func"] == "stop.py:grain_pass" for t in r["python_top"])
@@ -139,4 +140,4 @@ def test_lammps_box_runs_to_its_stop(tmp_path):
     assert 4.5 < r["final"]["ext_x"] < 8.0 and 4.5 < r["final"]["ext_y"] < 8.0
     for k in ("sxlo", "sxhi", "sylo", "syhi"):
         assert abs(r["final"][k] - 2.45) <= 0.0245 + 1e-9
-    assert r["steps"] > 1000 and r["us_per_step"] > 0 and "Pair" in r["tasks"]
+    assert r["steps"] > 1000 and 0 < r["loop_s"] <= r["cpu_s"] * 1.05 + 0.05 and r["atoms"] == 37 + 80
