@@ -51,6 +51,18 @@ __all__ = ["Job", "Campaign", "make_cluster", "job_id", "run_job", "analyze_stat
 #: Per-state analysis settings (those of ``granperc analyze``) and their defaults.
 ANALYSIS_DEFAULTS = dict(r_step=0.01, seed_fraction=0.1, seed=0, clusters=True, spanning_sample=64, weight="fn")
 
+#: The environment of every worker process (local and batch): one core per task (OpenMP, numba), and
+#: Dask's own per-worker activity kept off the compute thread's GIL: the statistical profiler (a thread
+#: sampling every stack each 10 ms) off, the event-loop tick at 1 s instead of 20 ms. With them on, a
+#: Python-heavy task (an RGG ensemble chunk) ran 1.4 times slower than in a process pool
+#: (benchmarks/campaign.py, docs/benchmarks.md): each wake-up takes the GIL from the computing thread.
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE", "NUMBA_NUM_THREADS": "1",
+              "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
+              "DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "1s"}
+
+#: The same as dask configuration (a LocalCluster's nanny hands the driver's configuration to its workers).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s"}
+
 #: Free space a campaign directory needs before any job starts (MiB).
 MIN_FREE_MB = 100.0
 
@@ -326,8 +338,11 @@ def make_cluster(kind="local", workers=None, **opts):
         n = int(workers or os.cpu_count() or 1)
         if n < 1:
             raise GranpercError(f"--workers must be >= 1, got {n}")
-        env = {"OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE", "NUMBA_NUM_THREADS": "1"}
+        env = dict(WORKER_ENV)
         os.environ.update(env)  # the worker processes inherit it
+        import dask
+
+        dask.config.set(WORKER_CONFIG)  # the nanny hands its config to the worker processes
         opts.setdefault("silence_logs", logging.ERROR)
         # the worker processes ignore SIGINT (a Ctrl-C reaches the whole process group): the driver
         # stops them cleanly instead of each printing a KeyboardInterrupt traceback
@@ -374,8 +389,7 @@ def make_cluster(kind="local", workers=None, **opts):
             opts.setdefault("python", sys.executable)
         prologue = list(opts.pop("job_script_prologue", None)
                         or dask.config.get(f"jobqueue.{kind}.job-script-prologue", None) or [])
-        opts["job_script_prologue"] = prologue + [
-            "export OMP_NUM_THREADS=1", "export OMP_WAIT_POLICY=PASSIVE", "export NUMBA_NUM_THREADS=1"]
+        opts["job_script_prologue"] = prologue + [f"export {k}={v}" for k, v in WORKER_ENV.items()]
         cls = dask_jobqueue.SLURMCluster if kind == "slurm" else dask_jobqueue.PBSCluster
         try:
             cluster = cls(cores=cores, **opts)
