@@ -69,16 +69,20 @@ def _seeds(text):
     return out
 
 
-def variant_code(name, work):
+def variant_code(name, work, patch=None):
     """This checkout's scenarios/, yadescripts/, granperc/ copied to ``work/variant-NAME`` with the text change
-    of :data:`VARIANTS`; returns the directory."""
-    f, old, new = VARIANTS[name]
+    of :data:`VARIANTS` (or, with ``patch``, that unified diff applied by ``patch -p1``); returns the directory."""
     d = os.path.join(work, f"variant-{name}")
     if os.path.isdir(d):
         shutil.rmtree(d)
     for sub in ("scenarios", "yadescripts", "granperc"):
         shutil.copytree(os.path.join(REPO, sub), os.path.join(d, sub),
                         ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.log"))
+    if patch is not None:
+        import subprocess
+        subprocess.run(["patch", "-s", "-p1", "-d", d, "-i", os.path.abspath(patch)], check=True)
+        return d
+    f, old, new = VARIANTS[name]
     p = os.path.join(d, f)
     text = open(p).read()
     if old not in text:
@@ -132,6 +136,8 @@ def main(argv=None):
     ap.add_argument("--before-records", default=None, metavar="POINT",
                     help="'before' from the sweep's records of this point (runs.jsonl), checked against a fresh run of "
                          "the first seed with --before")
+    ap.add_argument("--after-patch", default=None, metavar="DIFF",
+                    help="'after' = this checkout with this unified diff applied (a cut not yet in the checkout)")
     ap.add_argument("--seeds", default="1-5", help="seeds, e.g. 1-5 or 1,3,7 (default 1-5)")
     ap.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
     ap.add_argument("--work", default=os.path.join(HERE, "cache", "dem_cuts"), help="run directory (reused)")
@@ -143,7 +149,10 @@ def main(argv=None):
     import dem_profile
     seeds = _seeds(a.seeds)
     os.makedirs(a.work, exist_ok=True)
-    after_code = variant_code(a.cut, a.work) if a.cut in VARIANTS else REPO
+    if a.after_patch:
+        after_code = variant_code(a.cut, a.work, a.after_patch)
+    else:
+        after_code = variant_code(a.cut, a.work) if a.cut in VARIANTS else REPO
     before_code = dem_profile.baseline_code(a.before) if a.before else None
     scene = dem_profile.CASES[a.case][0]
     info = dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), machine=machine_line(),
@@ -155,7 +164,7 @@ def main(argv=None):
     if a.before_records:
         from speed_accuracy_config import load_records
         before_recs = [dict(r, point="before") for r in load_records() if r["scene"] == scene
-                       and r["point"] == a.before_records]
+                       and r["point"] == a.before_records and r["seed"] in seeds]   # the same seeds
         if before_code is not None:
             jobs.insert(0, (seeds[0], "before", before_code))
     elif before_code is not None:

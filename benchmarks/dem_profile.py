@@ -81,7 +81,7 @@ def _worker(job):
     import yadescripts.scene as scene_mod
 
     t_proc0 = time.process_time()
-    prof = cProfile.Profile()
+    prof = cProfile.Profile(builtins=False)   # Python frames only: builtins traced would cost more than they take
     acc = dict(calls=0, cpu=0.0, start_cpu=None, start_iter=None)
 
     orig_start, orig_call = scene_mod.Stage.start, scene_mod.Stage.__call__
