@@ -496,12 +496,14 @@ def _case_numbers(case):
     return out
 
 
-def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammps=True):
-    """The scene comparison (module docstring): list of result dicts, in the order run."""
+def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammps=True, also=()):
+    """The scene comparison (module docstring): list of result dicts, in the order run. ``also``: more
+    (label, commit) code versions, run between 'before' and 'after' (one cut at a time)."""
     import tempfile
     import dem_profile
-    after = REPO
-    before = dem_profile.baseline_code(baseline) if baseline else None
+    codes = [("before", dem_profile.baseline_code(baseline) if baseline else None)]
+    codes += [(lab, dem_profile.baseline_code(c)) for lab, c in also]
+    codes.append(("after", REPO))
     out = []
     lmp = lammps_exe() if lammps else None
     with tempfile.TemporaryDirectory(prefix="demscenes-") as tmp:
@@ -509,7 +511,7 @@ def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammp
         for rep in range(repeat):
             for case in cases:
                 extra = {"maxSteps": "0"} if (case == "shear2d-fast-row" and shear_row == "full") else None
-                for label, code in (("before", before), ("after", after)):
+                for label, code in codes:
                     if code is None:
                         continue
                     la = _load()
@@ -556,7 +558,8 @@ def scenes_section(path):
          "the method), "
          f"{info.get('date', '?')} UTC, {info.get('machine', '?')}; load average (1, 5, 15 min) before: "
          f"{info.get('load_before')}, after: {info.get('load_after')}. 'before' = the code of commit "
-         f"{info.get('baseline', '?')}, 'after' = commit {info.get('commit', '?')} (this checkout); one thread, "
+         f"{info.get('baseline', '?')}, " + "".join(f"'{x.split('=', 1)[0]}' = commit {x.split('=', 1)[1]}, " for x in info.get("also", []))
+         + f"'after' = commit {info.get('commit', '?')} (this checkout); one thread, "
          "one run after the other, interleaved. Run CPU: the process's CPU seconds from the first step to the "
          "end (YADE start-up, imports and the dilute pack, excluded and listed); to final state: the CPU "
          "seconds the scene records when it writes its final state (start-up included).", "",
@@ -583,14 +586,14 @@ def scenes_section(path):
         cfin = f"{fin[0]['cpu_s']:.1f}" if fin else ""
         ratio = ""
         b = base.get(r["case"])
-        if r["label"] == "after" and b is not None:
+        if r["label"] != "before" and b is not None:
             ratio = f"{us / (1e6 * b['cpu_run'] / max(b['steps'], 1)):.2f}"
         L.append(f"| {r['case']} | {r['label']} | {r['steps']} | {tfin} | {r['bodies']} ({r['wall_spheres']} wall) | "
                  f"{r['cpu_setup']:.1f} | {r['cpu_run']:.1f} | {us:.1f} | {cfin} | {ratio} | {r.get('load_before', ['?'])[0]} |")
     L.append("")
     lm = [r for r in res if r.get("label") == "lammps" and not r.get("skipped")]
     for r in lm:
-        y = [x for x in res if x.get("case") == r["case"] and x.get("label") in ("before", "after") and "steps" in x
+        y = [x for x in res if x.get("case") == r["case"] and x.get("label") != "lammps" and "steps" in x
              and x.get("repeat") == r.get("repeat")]
         parts = ", ".join(f"{x['label']} {1e6 * x['cpu_run'] / max(x['steps'], 1) / r['us_per_step']:.2f}x" for x in y)
         tasks = ", ".join(f"{k} {v['percent']:.0f}%" for k, v in r["tasks"].items())
@@ -630,6 +633,8 @@ def main(argv=None):
                     help="also run the scenes before/after and LAMMPS (issue 15; see the module docstring)")
     ap.add_argument("--baseline", default=None, metavar="COMMIT",
                     help="the 'before' code of --scenes (a commit; default: none, 'after' only)")
+    ap.add_argument("--also", action="append", default=[], metavar="LABEL=COMMIT",
+                    help="another code version of --scenes, run between before and after (repeatable)")
     ap.add_argument("--scene-cases", default=",".join(SCENE_CASES), help="cases of --scenes (dem_profile.CASES)")
     ap.add_argument("--scene-repeat", type=int, default=1, help="repeats of --scenes, interleaved (default 1)")
     ap.add_argument("--shear-row", choices=("steps", "full"), default="steps",
@@ -664,9 +669,12 @@ def main(argv=None):
         from _common import git_commit
         cases = [c for c in a.scene_cases.split(",") if c]
         sinfo = dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), machine=_machine(), load_before=_load(),
-                     command=command, baseline=a.baseline, commit=git_commit(), lammps_input="benchmarks/lammps/iso2d.in")
+                     command=command, baseline=a.baseline, commit=git_commit(), lammps_input="benchmarks/lammps/iso2d.in",
+                     also=a.also)
         try:
-            sres = run_scenes(cases, a.baseline, a.scene_repeat, shear_row=a.shear_row, lammps=not a.no_lammps)
+            also = [tuple(x.split("=", 1)) for x in a.also]
+            sres = run_scenes(cases, a.baseline, a.scene_repeat, shear_row=a.shear_row, lammps=not a.no_lammps,
+                              also=also)
         except (RuntimeError, OSError, KeyError) as exc:
             _fail(str(exc), 3)
         sinfo["load_after"] = _load()

@@ -360,7 +360,7 @@ def profile_section(path):
         cells = summary_rows(r)
         c = " | ".join(f"{cells[k][0]:.1f} ({100 * cells[k][1]:.0f}%)" if k in cells else "" for k in COLUMNS)
         info = r.get("info", {})
-        L.append(f"| {r['case']} | {info.get('commit', '?')} | {r['steps']} | {r['bodies']} ({r['grains']} + "
+        L.append(f"| {r['case']} | {r.get('label') or info.get('commit', '?')} | {r['steps']} | {r['bodies']} ({r['grains']} + "
                  f"{r['wall_spheres']}) | {r['contacts_end']} | {r['cpu_setup']:.1f} | {r['cpu_run']:.1f} | "
                  f"{1e6 * r['cpu_run'] / max(r['steps'], 1):.1f} | {c} | {r.get('collider_runs')} | "
                  f"{r['runner']['calls']} | {r['runner']['us_per_call']:.0f} | "
@@ -381,7 +381,7 @@ def profile_section(path):
         g = " | ".join(f"{r['python_groups'].get(k, 0.0):.2f} ({1e6 * r['python_groups'].get(k, 0.0) / calls:.0f})"
                        for k in labels)
         top = ", ".join(f"{t['func']} {t['tottime']:.2f}" for t in r["python_top"][:4])
-        L.append(f"| {r['case']} | {r['runner']['cpu_s']:.2f} | {g} | {top} |")
+        L.append(f"| {r['case']} {r.get('label', '')} | {r['runner']['cpu_s']:.2f} | {g} | {top} |")
     L.append("")
     dates = sorted({r.get("info", {}).get("date", "?") for r in res})
     loads = sorted({str(r.get("load_before")) for r in res})
@@ -416,6 +416,8 @@ def main(argv=None):
     ap.add_argument("--json", default=os.path.join(here, "results", "dem_profile.json"))
     ap.add_argument("--workdir", default=None, help="where the runs write their states (default: a temporary directory)")
     ap.add_argument("--no-doc", action="store_true", help="do not rewrite docs/dem-benchmark.md")
+    ap.add_argument("--label", default="", help="a name for the code profiled (e.g. 'before'); its cases are kept "
+                                                "apart from those of other labels in the JSON")
     a = ap.parse_args(argv)
     cases = [c for c in a.cases.split(",") if c]
     bad = [c for c in cases if c not in CASES]
@@ -430,8 +432,9 @@ def main(argv=None):
         work = a.workdir or tmp
         for c in cases:
             la = load_average(2)
-            r = run_case(c, os.path.abspath(a.code), work)
+            r = run_case(c, os.path.abspath(a.code), work, tag=f"-{a.label}" if a.label else "")
             r["load_before"] = la
+            r["label"] = a.label
             results.append(r)
             run = r["cpu_run"]
             sys.stderr.write(f"dem_profile.py: {c}: {r['steps']} steps, {r['bodies']} bodies, run {run:.1f} CPU s "
@@ -443,12 +446,13 @@ def main(argv=None):
     if os.path.exists(a.json):
         try:
             with open(a.json) as f:
-                old = {r["case"]: r for r in json.load(f).get("results", [])}
+                old = {(r["case"], r.get("label", "")): r for r in json.load(f).get("results", [])}
         except (OSError, ValueError):
             old = {}
-    for r in results:   # a partial rerun replaces its cases and keeps the others
-        old[r["case"]] = dict(r, info=info)
-    merged = [old[c] for c in CASES if c in old]
+    for r in results:   # a partial rerun replaces its cases (of its label) and keeps the others
+        old[(r["case"], a.label)] = dict(r, info=info)
+    merged = sorted(old.values(), key=lambda r: (list(CASES).index(r["case"]) if r["case"] in CASES else 99,
+                                                 r.get("label", "")))
     with open(a.json, "w") as f:
         json.dump(dict(info=info, results=merged), f, indent=1)
     sys.stderr.write(f"dem_profile.py: wrote {a.json}\n")
