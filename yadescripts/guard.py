@@ -182,19 +182,24 @@ class Guard:
         for axis, w_lo, w_hi in self.follow:
             self.lo[axis] = w_lo.position() - self.margin
             self.hi[axis] = w_hi.position() + self.margin
+        import numpy as np
         from .stop import contact_pass, grain_pass
-        lost = None
         gp = grain_pass(self.ids)   # the step's one read of the grains (shared with the KE criterion)
-        for i, p, v2 in zip(self.ids, gp["pos"], gp["v2"]):
-            if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2]) and math.isfinite(v2)):
+        lost = None
+        if gp["pos"]:
+            P = np.array(gp["pos"], dtype=float)
+            bad = ~(np.isfinite(P).all(axis=1) & np.isfinite(np.array(gp["v2"], dtype=float)))
+            if bad.any():   # the first grain (in order) with a non-finite position or velocity
+                i = self.ids[int(np.argmax(bad))]
                 fail(f"instability: grain {i} has a non-finite position or velocity (NaN/inf) at "
                      f"step {O.iter}; the time step is too large or the loading too violent")
                 return False
-            if lost is None:
-                for a in range(3):
-                    if p[a] < self.lo[a] or p[a] > self.hi[a]:
-                        lost = (i, a, p[a])
-                        break
+            out = (P < np.array(self.lo, dtype=float)) | (P > np.array(self.hi, dtype=float))
+            rows = out.any(axis=1)
+            if rows.any():  # the first lost grain, along its first axis out of the box
+                k = int(np.argmax(rows))
+                a = int(np.argmax(out[k]))
+                lost = (self.ids[k], a, gp["pos"][k][a])
         if ke is not None:
             prev, pstep = self.prev_ke, self.prev_step
             self.prev_ke, self.prev_step = ke, O.iter
@@ -215,7 +220,7 @@ class Guard:
                  f"a grain that passes through a wall means the time step is too large or the load too violent")
             return False
         ov = 0.0
-        for pd in contact_pass()[2]:
+        for pd in contact_pass(ids=False)[2]:
             if pd > ov:
                 ov = pd
         self.largest_overlap = ov

@@ -57,20 +57,28 @@ def grain_pass(ids):
     return data
 
 
-def contact_pass():
-    """The real interactions at the current step: (id1 list, id2 list, penetration depth list), in
-    ``O.interactions`` order; cached for the step (the guard's largest overlap and :func:`bearing_ids`)."""
+def contact_pass(ids=True):
+    """The real interactions at the current step, in ``O.interactions`` order (which yields only real
+    ones), cached for the step: (id1 list, id2 list, penetration depth list); with ``ids=False`` only the
+    depths are needed (the guard's largest overlap: None, None, depths), read alone unless the full
+    pass of the step is there (:func:`bearing_ids` reads it)."""
     from yade import O
     key = (O.iter, O.time)
     hit = _PASS.get("contacts")
     if hit is not None and hit[0] == key:
         return hit[1]
+    if not ids:
+        hit = _PASS.get("depths")
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        out = (None, None, [it.geom.penetrationDepth for it in O.interactions])
+        _PASS["depths"] = (key, out)
+        return out
     a, b, pd = [], [], []
     for it in O.interactions:
-        if it.isReal:
-            pd.append(it.geom.penetrationDepth)
-            a.append(it.id1)
-            b.append(it.id2)
+        pd.append(it.geom.penetrationDepth)
+        a.append(it.id1)
+        b.append(it.id2)
     out = (a, b, pd)
     _PASS["contacts"] = (key, out)
     return out
