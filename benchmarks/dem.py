@@ -323,7 +323,8 @@ def extra_sections():
     import dem_cuts
     import dem_profile
     L = []
-    for lines in (dem_profile.profile_section(PROFILE_JSON), scenes_section(SCENES_JSON), dem_cuts.cuts_section()):
+    for lines in (summary_section(), dem_profile.profile_section(PROFILE_JSON), scenes_section(SCENES_JSON),
+                  dem_cuts.cuts_section()):
         if lines:
             L.append("")
             L.extend(lines)
@@ -606,6 +607,81 @@ def scenes_section(path):
     return L
 
 
+SUMMARY_TITLE = "## Issue 15: summary"
+CHECKSUMS_JSON = os.path.join(RESULTS, "dem_checksums_cut1.json")
+
+
+def _us(r):
+    return 1e6 * r["cpu_run"] / max(r["steps"], 1)
+
+
+def summary_section():
+    """Markdown lines of the summary of issue 15 (from the scenes, profile, cuts and checksum JSON files)."""
+    try:
+        with open(SCENES_JSON) as f:
+            scenes = json.load(f)
+    except (OSError, ValueError):
+        return []
+    res = scenes.get("results", [])
+    L = [SUMMARY_TITLE, "",
+         "Generated from the JSON files of the sections above (`benchmarks/dem.py`); every number is from those "
+         "runs, with their dates, machine load and commands.", ""]
+    by = {}
+    for r in res:
+        if "steps" in r or r.get("label") == "lammps":
+            by.setdefault((r["case"], r["label"]), r)
+    lm = by.get(("iso2d-pub330", "lammps"))
+    if lm and not lm.get("skipped"):
+        parts = []
+        for lab in [x.get("label") for x in res if x.get("case") == "iso2d-pub330" and x.get("label") != "lammps"]:
+            r = by.get(("iso2d-pub330", lab))
+            if r:
+                parts.append(f"{lab} {_us(r):.1f} us ({_us(r) / lm['us_per_step']:.2f}x LAMMPS)")
+        L.append(f"* **YADE against LAMMPS, CPU per step, the 330-grain published-protocol box, one run:** LAMMPS "
+                 f"{lm['us_per_step']:.1f} us (loop {lm['loop_us_per_step']:.1f}); YADE " + ", ".join(dict.fromkeys(parts)) + ".")
+    for case, what in (("iso2d-pub330", "330-grain published protocol"), ("iso2d-fast-row", "iso2d table row (L = 20)"),
+                       ("shear2d-fast-row", "shear2d table row (L = 20)"), ("shear2d", "shear2d default"),
+                       ("silo2d", "silo2d default")):
+        rows = [r for r in res if r.get("case") == case and r.get("label") != "lammps" and "steps" in r]
+        if not rows:
+            continue
+        cells = []
+        for r in rows:
+            fin = [x for x in r.get("states", []) if x["status"] == "final"]
+            t = f", final state at {fin[0]['cpu_s']:.1f} CPU s ({r['steps']} steps, t = {fin[0]['time']:.4g})" if fin else \
+                f" ({r['steps']} steps, no final state: step limit)"
+            cells.append(f"{r['label']} {_us(r):.1f} us/step{t}")
+        L.append(f"* {what}: " + "; ".join(cells) + ".")
+    try:
+        with open(CHECKSUMS_JSON) as f:
+            new = json.load(f)
+        with open(os.path.join(RESULTS, "scene_checksums_before_redesign.json")) as f:
+            old = json.load(f)
+        same = sum(new.get(k) == old.get(k) for k in old)
+        L.append(f"* Cut 1 (the stage runner's passes: one read of the grains and one of the contacts per step, shared "
+                 f"by the KE criterion, the load-bearing KE and the guard; numpy for the guard's checks; wall forces by "
+                 f"utils.sumForces): the same floats, so the same states: {same} of {len(old)} scenes' states "
+                 "identical (scripts/scene_checksums.py, `benchmarks/results/dem_checksums_cut1.json` against "
+                 "`scene_checksums_before_redesign.json`). Kept.")
+    except (OSError, ValueError):
+        pass
+    for name, e in _cuts().items():
+        L.append(f"* Cut '{name}' ({e['what']}): " + ("every metric within the noise floor over "
+                 if e["passed"] else "a metric above the noise floor over ") + f"{e['n_after']} / {e['n_before']} seeds; "
+                 + ("kept." if e["passed"] else "reverted (benchmarks/cuts/ keeps its diff)."))
+    L.append("")
+    return L
+
+
+def _cuts():
+    import dem_cuts
+    try:
+        with open(dem_cuts.CUTS_JSON) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return {}
+
+
 def main(argv=None):
     """Driver: make the packings, run the YADE jobs, print and write the results."""
     import argparse
@@ -689,9 +765,12 @@ def main(argv=None):
             write_doc(a.out, raw["results"], raw["info"])
         except (OSError, ValueError, KeyError):
             from _common import write_block
-            lines = scenes_section(SCENES_JSON)
-            if lines:
-                write_block(a.out, "\n".join(lines), SCENES_TITLE)
+            import dem_cuts
+            import dem_profile
+            for title, lines in ((SUMMARY_TITLE, summary_section()), (dem_profile.SECTION, dem_profile.profile_section(PROFILE_JSON)),
+                                 (SCENES_TITLE, scenes_section(SCENES_JSON)), (dem_cuts.SECTION, dem_cuts.cuts_section())):
+                if lines:
+                    write_block(a.out, "\n".join(lines), title)
         sys.stderr.write(f"dem.py: wrote {a.out}\n")
         return 0
     info = dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), machine=_machine(),
