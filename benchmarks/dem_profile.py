@@ -355,7 +355,7 @@ def profile_section(path):
     L.append("| case | code | steps | bodies (grains + wall spheres) | contacts (end) | start-up CPU s | run CPU s | "
              "us/step (CPU) | " + " | ".join(COLUMNS) + " | collider runs | runner calls | runner us/call (CPU) | "
              "CPU share | load (1 min) |")
-    L.append("|---" * (14 + len(COLUMNS)) + "|")
+    L.append("|---" * (13 + len(COLUMNS)) + "|")
     for r in res:
         cells = summary_rows(r)
         c = " | ".join(f"{cells[k][0]:.1f} ({100 * cells[k][1]:.0f}%)" if k in cells else "" for k in COLUMNS)
