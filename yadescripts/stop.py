@@ -5,6 +5,12 @@ translational + rotational, in units of m_p g d_p, computed over GRAINS ONLY
 (moving or force-driven walls would otherwise count). Cost O(N grains) per
 evaluation, so scenes evaluate it from their stage PyRunner (every
 ``iterPeriod`` steps), not every step.
+
+The stage runner's Python work is mostly reading YADE (one Boost.Python call per attribute per
+grain or contact): :func:`grain_pass` reads every grain once per step and :func:`contact_pass`
+every contact once per step, and the KE criterion, the load-bearing KE and
+:class:`yadescripts.guard.Guard` of the same stage call share them (issue 15; the floats are those
+of the separate loops they replace: scripts/scene_checksums.py gives the same states).
 """
 
 from __future__ import annotations
