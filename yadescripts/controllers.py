@@ -109,6 +109,6 @@ class StressControl:
 
 def point_force(body_id: int, force) -> None:
     """Apply a permanent force vector on one grain (``O.forces.setPermF``, through
-    :func:`yadescripts.restart.set_perm_force`)."""
-    from .restart import set_perm_force
+    :func:`yadescripts.forces.set_perm_force`)."""
+    from .forces import set_perm_force
     set_perm_force(body_id, force)

@@ -12,7 +12,7 @@ the start. A checkpoint is two files next to the run's states:
   object's own state (phases, counters, controllers' histories, guard, the
   raining inserter's random generator, the walls' registry, the progress
   records of the run summaries), the permanent forces (not saved by YADE:
-  the force-driven walls, a point force; :func:`set_perm_force`), the CPU and
+  the force-driven walls, a point force; :func:`yadescripts.forces.set_perm_force`), the CPU and
   wall seconds of the earlier segments, the parameters, a fingerprint of
   the code (the scene script and ``yadescripts/``) and the SHA-1 of the
   ``.yade.gz`` it goes with. It is written last, through a temporary name,
@@ -58,6 +58,10 @@ import pickle
 import sys
 import time
 import types
+
+#: name under which the running stage is reachable from the PyRunner's namespace (``__main__``);
+#: :mod:`yadescripts.scene` uses it (defined here so that this module does not import the scene module)
+RUNNER_NAME = "_granperc_stage"
 
 #: pickle protocol of the stage state
 PROTOCOL = 4
@@ -211,23 +215,6 @@ def remove(base) -> None:
             pass
 
 
-#: {body id: force} of every permanent force set through :func:`set_perm_force` (``O.save`` does not keep them)
-PERM_FORCES: dict = {}
-
-
-def set_perm_force(body_id: int, force) -> None:
-    """``O.forces.setPermF(body_id, force)``, remembered in :data:`PERM_FORCES` for the restart checkpoints.
-
-    Every permanent force of the scenes goes through here (force-driven walls, the point force): YADE's
-    ``O.save`` does not keep them, and reading them back from YADE before a step has synced the force
-    container is not safe.
-    """
-    from yade import O
-    f = tuple(float(x) for x in force)
-    PERM_FORCES[int(body_id)] = f
-    O.forces.setPermF(int(body_id), f)
-
-
 #: CPU and wall seconds of the earlier segments of a continued run (0 for a run from the start)
 EARLIER = dict(cpu_s=0.0, wall_s=0.0, segments=0)
 _T0 = time.time()
@@ -289,6 +276,7 @@ class Restart:
         from yade import O
         from granperc.outputs import atomic_write
         self.due = False
+        from .forces import PERM_FORCES
         forces = dict(PERM_FORCES)
         yade_file = f"{self.base}.restart-{O.iter}.yade.gz"
         tmp = f"{self.base}.restart-{O.iter}.tmp-{os.getpid()}.yade.gz"
@@ -310,8 +298,8 @@ class Restart:
     def _load_scene(self, yade_file, forces) -> None:
         import __main__
         from yade import O
-        from .scene import RUNNER_NAME
         O.load(yade_file)
+        from .forces import PERM_FORCES, set_perm_force
         PERM_FORCES.clear()
         for i, f in forces.items():
             set_perm_force(i, f)

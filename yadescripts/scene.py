@@ -109,8 +109,7 @@ def run(limit: StepLimit, restart=None) -> float:
     return wall
 
 
-#: name under which the running stage is reachable from the PyRunner's namespace (``__main__``)
-RUNNER_NAME = "_granperc_stage"
+from .restart import RUNNER_NAME  # noqa: E402 (the stage's name in the PyRunner's namespace)
 
 
 class Stage:

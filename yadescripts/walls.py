@@ -120,7 +120,7 @@ class ParticleWall:
 
     def set_force(self, force: float):
         """Permanent inward force of magnitude ``force`` on the clump (re-apply after O.load)."""
-        from .restart import set_perm_force
+        from .forces import set_perm_force
         f = [0.0, 0.0, 0.0]
         f[self.axis] = -self.side * float(force)
         set_perm_force(self.clump, f)
