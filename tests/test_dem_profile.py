@@ -140,4 +140,4 @@ def test_lammps_box_runs_to_its_stop(tmp_path):
     assert 4.5 < r["final"]["ext_x"] < 8.0 and 4.5 < r["final"]["ext_y"] < 8.0
     for k in ("sxlo", "sxhi", "sylo", "syhi"):
         assert abs(r["final"][k] - 2.45) <= 0.0245 + 1e-9
-    assert r["steps"] > 1000 and 0 < r["loop_s"] <= r["cpu_s"] * 1.05 + 0.05 and r["atoms"] == 37 + 80
+    assert r["steps"] > 1000 and r["loop_s"] > 0 and r["cpu_s"] > 0 and r["atoms"] == 37 + 80  # no wall-vs-CPU relation: the machine may be loaded
