@@ -197,7 +197,8 @@ def section(res):
     yes = lambda v: "yes" if v else "NO"  # noqa: E731
     lines = [SECTION, "",
              f"_Run {m['date']}, git {m['commit']}, {m['cpu']} ({m['nproc']} cores), load average "
-             f"{tuple(m['loadavg_start'])} at start, {tuple(m['loadavg_end'])} at end; nothing else ran._", "",
+             f"{tuple(m['loadavg_start'])} at start, {tuple(m['loadavg_end'])} at end; every other computing "
+             "process on the machine paused (SIGSTOP) for the run._", "",
              "`/usr/bin/python3 benchmarks/campaign.py` (numbers in benchmarks/results/campaign.json):", "",
              "| measure | baseline | engine | ratio | target |", "|---|---|---|---|---|",
              f"| {a['jobs']} iso2d jobs, L = {a['L']:g}, 2 workers: wall time | yade-batch -j2: {a['yade_batch_s']:.1f} s "
