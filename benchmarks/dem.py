@@ -497,14 +497,14 @@ def _case_numbers(case):
     return out
 
 
-def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammps=True, also=()):
+def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammps=True, also=(), after=None):
     """The scene comparison (module docstring): list of result dicts, in the order run. ``also``: more
     (label, commit) code versions, run between 'before' and 'after' (one cut at a time)."""
     import tempfile
     import dem_profile
     codes = [("before", dem_profile.baseline_code(baseline) if baseline else None)]
     codes += [(lab, dem_profile.baseline_code(c)) for lab, c in also]
-    codes.append(("after", REPO))
+    codes.append(("after", after or REPO))
     out = []
     lmp = lammps_exe() if lammps else None
     with tempfile.TemporaryDirectory(prefix="demscenes-") as tmp:
@@ -711,6 +711,9 @@ def main(argv=None):
                     help="the 'before' code of --scenes (a commit; default: none, 'after' only)")
     ap.add_argument("--also", action="append", default=[], metavar="LABEL=COMMIT",
                     help="another code version of --scenes, run between before and after (repeatable)")
+    ap.add_argument("--after-code", default=None, metavar="DIR",
+                    help="the 'after' code of --scenes: a directory with scenarios/, yadescripts/, granperc/ (default: "
+                         "this checkout)")
     ap.add_argument("--scene-cases", default=",".join(SCENE_CASES), help="cases of --scenes (dem_profile.CASES)")
     ap.add_argument("--scene-repeat", type=int, default=1, help="repeats of --scenes, interleaved (default 1)")
     ap.add_argument("--shear-row", choices=("steps", "full"), default="steps",
@@ -746,11 +749,11 @@ def main(argv=None):
         cases = [c for c in a.scene_cases.split(",") if c]
         sinfo = dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), machine=_machine(), load_before=_load(),
                      command=command, baseline=a.baseline, commit=git_commit(), lammps_input="benchmarks/lammps/iso2d.in",
-                     also=a.also)
+                     also=a.also, after_code=a.after_code)
         try:
             also = [tuple(x.split("=", 1)) for x in a.also]
             sres = run_scenes(cases, a.baseline, a.scene_repeat, shear_row=a.shear_row, lammps=not a.no_lammps,
-                              also=also)
+                              also=also, after=a.after_code)
         except (RuntimeError, OSError, KeyError) as exc:
             _fail(str(exc), 3)
         sinfo["load_after"] = _load()
