@@ -497,7 +497,8 @@ def _case_numbers(case):
     return out
 
 
-def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammps=True, also=(), after=None):
+def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammps=True, also=(), after=None,
+               also_cases=None):
     """The scene comparison (module docstring): list of result dicts, in the order run. ``also``: more
     (label, commit) code versions, run between 'before' and 'after' (one cut at a time)."""
     import tempfile
@@ -514,6 +515,8 @@ def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammp
                 extra = {"maxSteps": "0"} if (case == "shear2d-fast-row" and shear_row == "full") else None
                 for label, code in codes:
                     if code is None:
+                        continue
+                    if also_cases and label not in ("before", "after") and case not in also_cases:
                         continue
                     la = _load()
                     r = dem_profile.run_case(case, code, work, extra=extra, mode="cost", tag=f"-{label}{rep}")
@@ -711,6 +714,7 @@ def main(argv=None):
                     help="the 'before' code of --scenes (a commit; default: none, 'after' only)")
     ap.add_argument("--also", action="append", default=[], metavar="LABEL=COMMIT",
                     help="another code version of --scenes, run between before and after (repeatable)")
+    ap.add_argument("--also-cases", default=None, help="cases the --also versions run (default: all)")
     ap.add_argument("--after-code", default=None, metavar="DIR",
                     help="the 'after' code of --scenes: a directory with scenarios/, yadescripts/, granperc/ (default: "
                          "this checkout)")
@@ -753,7 +757,8 @@ def main(argv=None):
         try:
             also = [tuple(x.split("=", 1)) for x in a.also]
             sres = run_scenes(cases, a.baseline, a.scene_repeat, shear_row=a.shear_row, lammps=not a.no_lammps,
-                              also=also, after=a.after_code)
+                              also=also, after=a.after_code,
+                              also_cases=a.also_cases.split(",") if a.also_cases else None)
         except (RuntimeError, OSError, KeyError) as exc:
             _fail(str(exc), 3)
         sinfo["load_after"] = _load()
