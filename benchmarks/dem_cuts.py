@@ -237,7 +237,9 @@ def cuts_section(path=CUTS_JSON):
         mean = lambda v: sum(v) / len(v) if v else float("nan")  # noqa: E731
         L.append(f"**{name}**: {e['what']}. Case `{e['case']}`, seeds {e['seeds']}; {e['n_after']} states after, "
                  f"{e['n_before']} before. Verdict: **{'kept (every metric within the noise floor)' if e['passed'] else 'above the noise floor: reverted'}**. "
-                 f"CPU s per configuration (to the final state): before {mean(cpu_b):.1f}, after {mean(cpu_a):.1f}.")
+                 f"CPU s per configuration (to the final state): before {mean(cpu_b):.1f}, after {mean(cpu_a):.1f} (NOT a speed "
+                 "comparison: the records and these runs come from different sessions and machine loads, the "
+                 "runs ran two at a time; the one-run cost is in the scenes section).")
         L.append("")
         L.append("| " + " | ".join(m.values()) + " |")
         L.append("|---" * len(m) + "|")
