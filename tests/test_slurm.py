@@ -265,17 +265,24 @@ def test_campaign_cli_slurm_options():
     assert not missing, f"granperc campaign run has no {' '.join(missing)}"
 
 
-@needs_yade
-def test_campaign_cli_on_slurm(slurm, tmp_path):
-    """`granperc campaign run TABLE SCRIPT -o DIR --cluster slurm --workers 2 --queue --walltime --memory
-    --cores-per-job` (docs/cluster.md's command) runs the 4 jobs as Slurm jobs; the network interface
-    comes from a jobqueue.yaml, as a user would set it."""
+def _jobqueue_config(tmp_path):
+    """A DASK_CONFIG directory with the jobqueue.yaml a user of this machine would write: workers on the
+    loopback interface, no dashboards, Dask's files and the batch-job logs under ``tmp_path``."""
     cfg = tmp_path / "dask-config"
     cfg.mkdir()
     (cfg / "jobqueue.yaml").write_text(
         "jobqueue:\n  slurm:\n    interface: lo\n    worker-extra-args: [--no-dashboard]\n"
         f"    local-directory: {tmp_path / 'dask'}\n    log-directory: {tmp_path / 'dask-logs'}\n"
         "    scheduler-options: {dashboard_address: ':0'}\n")
+    return cfg
+
+
+@needs_yade
+def test_campaign_cli_on_slurm(slurm, tmp_path):
+    """`granperc campaign run TABLE SCRIPT -o DIR --cluster slurm --workers 2 --queue --walltime --memory
+    --cores-per-job` (docs/cluster.md's command) runs the 4 jobs as Slurm jobs; the network interface
+    comes from a jobqueue.yaml, as a user would set it."""
+    cfg = _jobqueue_config(tmp_path)
     table = tmp_path / "iso.table"
     campaign_table(table, (1, 2, 3, 4))
     out = tmp_path / "camp"
@@ -315,12 +322,7 @@ def test_make_cluster_pbs_job_script(tmp_path):
 def test_rgg_on_slurm_matches_in_process(slurm, tmp_path):
     """`granperc rgg --cluster slurm --jobs 2`: the graphs (generation and analysis) run as Dask tasks in Slurm
     batch jobs, with the same results as in one process."""
-    cfg = tmp_path / "dask-config"
-    cfg.mkdir()
-    (cfg / "jobqueue.yaml").write_text(
-        "jobqueue:\n  slurm:\n    interface: lo\n    worker-extra-args: [--no-dashboard]\n"
-        f"    local-directory: {tmp_path / 'dask'}\n    log-directory: {tmp_path / 'dask-logs'}\n"
-        "    scheduler-options: {dashboard_address: ':0'}\n")
+    cfg = _jobqueue_config(tmp_path)
     env = dict(os.environ, PYTHONPATH=REPO, DASK_CONFIG=str(cfg))
     base = [PY, "-m", "granperc.cli", "rgg", "--size", "12", "--count", "40", "--seed", "7", "--quiet"]
     r = subprocess.run(base + ["-o", str(tmp_path / "slurm"), "--cluster", "slurm", "--jobs", "2", "--walltime",
