@@ -505,7 +505,7 @@ def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammp
     import dem_profile
     codes = [("before", dem_profile.baseline_code(baseline) if baseline else None)]
     codes += [(lab, dem_profile.baseline_code(c)) for lab, c in also]
-    codes.append(("after", after or REPO))
+    codes.append(("after", os.path.abspath(after) if after else REPO))
     out = []
     lmp = lammps_exe() if lammps else None
     with tempfile.TemporaryDirectory(prefix="demscenes-") as tmp:
