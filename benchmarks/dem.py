@@ -595,6 +595,9 @@ def scenes_section(path):
         L.append(f"| {r['case']} | {r['label']} | {r['steps']} | {tfin} | {r['bodies']} ({r['wall_spheres']} wall) | "
                  f"{r['cpu_setup']:.1f} | {r['cpu_run']:.1f} | {us:.1f} | {cfin} | {ratio} | {r.get('load_before', ['?'])[0]} |")
     L.append("")
+    for note in info.get("notes", []):
+        L.append(note)
+        L.append("")
     lm = [r for r in res if r.get("label") == "lammps" and not r.get("skipped")]
     for r in lm:
         y = [x for x in res if x.get("case") == r["case"] and x.get("label") != "lammps" and "steps" in x
