@@ -674,7 +674,7 @@ def summary_section():
     for name, e in _cuts().items():
         L.append(f"* Cut '{name}' ({e['what']}): " + ("every metric within the noise floor over "
                  if e["passed"] else "a metric above the noise floor over ") + f"{e['n_after']} / {e['n_before']} seeds; "
-                 + ("superseded (its code had a bug; not the code kept)." if name.endswith("-bug") else
+                 + ("superseded (its code had a bug)." if name.endswith("-bug") else e["reverted"] if e.get("reverted") else
                     "kept." if e["passed"] else "reverted (benchmarks/cuts/ keeps its diff)."))
     L.append("")
     return L

@@ -240,6 +240,9 @@ def cuts_section(path=CUTS_JSON):
                  f"CPU s per configuration (to the final state): before {mean(cpu_b):.1f}, after {mean(cpu_a):.1f} (NOT a speed "
                  "comparison: the records and these runs come from different sessions and machine loads, the "
                  "runs ran two at a time; the one-run cost is in the scenes section).")
+        if e.get("reverted"):
+            L.append("")
+            L.append(f"**{e['reverted']}**")
         L.append("")
         L.append("| " + " | ".join(m.values()) + " |")
         L.append("|---" * len(m) + "|")

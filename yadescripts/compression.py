@@ -55,10 +55,6 @@ def table_value(t, name, default):
     return getattr(t, name, default)
 
 
-#: wall spheres further than this beyond the centre lines of the walls across are deleted as the box of
-#: four walls shrinks (:meth:`Compression.trim_walls`; a grain inside the box touches none beyond them)
-TRIM_MARGIN = 2.0
-
 #: the parameters of the family features, with the defaults that keep a scene's behaviour
 FEATURE_DEFAULTS = dict(keGrains="all", keSnapshots="", keContinue=0.0, pContact="off")
 
@@ -153,31 +149,11 @@ class Compression(Stage):
         self.next_report = 0.0
         self.result = {}
         self.state = out.state()
-        # a box of four walls (iso2d): walls sized to the box as it shrinks (trim_walls)
-        axes = sorted(w.axis for w in geom.walls)
-        self.trimmed = {} if axes == [0, 0, 1, 1] and periods is None else None
 
     @staticmethod
     def writes(t):
         """Suffixes of the states a run of table ``t`` may write (final, partial, KE snapshots)."""
         return ("",) + (("-partial",) if t.maxSteps else ()) + tuple(snapshot_suffixes(t).values())
-
-    def trim_walls(self):
-        """Size the walls of a four-wall box to the box: delete the wall spheres more than
-        :data:`TRIM_MARGIN` beyond the centre lines of the two walls across (no grain inside the box can
-        touch them), re-checked each time a wall across has moved in by another d_p. Each wall keeps its
-        mass (:meth:`yadescripts.walls.ParticleWall.trim`). O(wall spheres) per trim, O(1) otherwise."""
-        W = self.geom.walls
-        for w in W:
-            b = 1 - w.axis
-            lo_w = [v for v in W if v.axis == b and v.side < 0][0]
-            hi_w = [v for v in W if v.axis == b and v.side > 0][0]
-            lo, hi = lo_w.position() - TRIM_MARGIN, hi_w.position() + TRIM_MARGIN
-            prev = self.trimmed.get(w.name)
-            if prev is not None and lo < prev[0] + 1.0 and hi > prev[1] - 1.0:
-                continue
-            w.trim(b, lo, hi)
-            self.trimmed[w.name] = (lo, hi)
 
     def save(self, path, stresses, info, status="final"):
         """Write the state to ``path`` with the wall stresses, the geometry's size, ``info`` and (pContact)
@@ -208,8 +184,6 @@ class Compression(Stage):
         t, g = self.t, self.geom
         tm = O.time
         self.ctl.apply(ramp(tm, t.tRamp, t.sigma), common=self.common and tm < t.tRamp, v_max=self.v_max)
-        if self.trimmed is not None:
-            self.trim_walls()
         ke = stop.ke_per_grain(g.grains)
         if not g.guard.check(ke):
             return

@@ -125,35 +125,6 @@ class ParticleWall:
         f[self.axis] = -self.side * float(force)
         set_perm_force(self.clump, f)
 
-    def trim(self, along: int, lo: float, hi: float) -> int:
-        """Delete the members whose coordinate along ``along`` (the wall's line) is outside [lo, hi].
-
-        For a wall whose ends no grain can reach any more (iso2d: a wall of the dilute start's full width
-        once the box has shrunk). The wall keeps its mass (the clump's mass is set back to its value
-        before: a force-driven wall moves as before), its velocity, blocked DOFs and permanent force; the
-        remaining members keep their positions. At least one member is kept. Returns the number deleted.
-        """
-        from yade import O
-        bodies = O.bodies
-        gone = [m for m in self.members if not lo <= bodies[m].state.pos[along] <= hi]
-        if not gone or len(gone) == len(self.members):
-            return 0
-        clump = bodies[self.clump]
-        # copies: state.vel is a reference to YADE's vector, which deleteClumpMember zeroes
-        mass, vel = float(clump.state.mass), tuple(clump.state.vel)
-        for m in gone:
-            bodies.deleteClumpMember(clump, bodies[m])
-        st = bodies[self.clump].state
-        st.mass, st.vel = mass, vel
-        st.angVel = (0.0, 0.0, 0.0)
-        drop = set(gone)
-        self.members = [m for m in self.members if m not in drop]
-        for w in all_walls():   # the registry's copy of this wall (another object after a restart reload)
-            if w.clump == self.clump and w is not self:
-                w.members = list(self.members)
-        _save_registry()
-        return len(gone)
-
     def as_dict(self) -> dict:
         """JSON-serialisable description (stored in O.tags and state metadata)."""
         return dict(name=self.name, axis=self.axis, side=self.side, clump=self.clump,
