@@ -9,7 +9,7 @@ SUDO=""
 if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
 PKGS="yade python3 python3-numpy python3-scipy python3-pandas python3-matplotlib
       python3-igraph python3-numba python3-pytest python3-pip python3-setuptools
-      python3-wheel python3-tqdm python3-vtk9 python3-gsd python3-dask python3-distributed liggghts make"
+      python3-wheel python3-tqdm python3-vtk9 python3-gsd python3-dask python3-distributed liggghts lammps make"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
