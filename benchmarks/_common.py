@@ -52,6 +52,15 @@ def git_commit(default="?"):
         return default
 
 
+def read_json(path):
+    """The JSON document at ``path``, or None when it is missing or not valid JSON (a section not run yet)."""
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
 def load_average(digits=None):
     """The 1, 5 and 15 minute load averages (rounded to ``digits`` if given); NaNs where unknown."""
     try:

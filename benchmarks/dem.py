@@ -549,10 +549,9 @@ def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammp
 
 def scenes_section(path):
     """Markdown lines of the scenes section from the JSON ``path`` (empty when there is none)."""
-    try:
-        with open(path) as f:
-            data = json.load(f)
-    except (OSError, ValueError):
+    from _common import read_json
+    data = read_json(path)
+    if data is None:
         return []
     res, info = data.get("results", []), data.get("info", {})
     if not res:

@@ -334,10 +334,9 @@ COLUMNS = ("collider (+ bounds)", "contact geometry + law", "Newton", "force res
 
 def profile_section(path):
     """The Markdown lines of the profile section from the JSON ``path`` (empty when there is none)."""
-    try:
-        with open(path) as f:
-            data = json.load(f)
-    except (OSError, ValueError):
+    from _common import read_json
+    data = read_json(path)
+    if data is None:
         return []
     res = data.get("results", [])
     if not res:
