@@ -67,7 +67,7 @@ def _campaign(args):
 
 
 def cmd_run(args):
-    from .engine import check_cluster_kind, make_cluster
+    from .engine import check_cluster_kind, close_client, make_cluster
 
     c, cluster, workers = _campaign(args)
     check_cluster_kind(cluster)
@@ -81,7 +81,7 @@ def cmd_run(args):
             return 130
     finally:
         if c.client is not None:
-            _close(c.client)
+            close_client(c.client)
     n_ok = summary["done"] + summary["partial"]
     print(f"campaign {c.outdir}: {n_ok} of {len(c.jobs)} job(s) done ({summary['run']} run now, "
           f"{summary['skipped']} earlier), {summary['failed']} failed, {time.time() - t0:.1f} s; "
@@ -127,12 +127,6 @@ def batch_options(args, cluster, log_dir) -> dict:
 def _batch_options(args, cluster, outdir) -> dict:
     """:func:`batch_options` of a campaign: the batch-job logs in DIR/logs/dask."""
     return batch_options(args, cluster, os.path.join(outdir, "logs", "dask"))
-
-
-def _close(client):
-    from .engine import close_client
-
-    close_client(client)
 
 
 # --------------------------------------------------------------- status
