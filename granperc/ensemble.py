@@ -502,12 +502,21 @@ class Ensemble(Compute):
         bar.update(len(sources) - len(todo))
         try:
             if not self._parallel:
-                for i in todo:
-                    _, res = _task((self, i, sources[i]))
-                    results[i] = res
-                    if store is not None:
-                        store.put([(i, names[i], res)])
-                    bar.update()
+                # the store gets the results a chunk at a time (one transaction each, as on the engine);
+                # the last, partial chunk is stored even when the loop is interrupted
+                pending = []
+                try:
+                    for i in todo:
+                        _, res = _task((self, i, sources[i]))
+                        results[i] = res
+                        pending.append((i, names[i], res))
+                        if store is not None and len(pending) >= chunk_size(len(todo), 1):
+                            store.put(pending)
+                            pending = []
+                        bar.update()
+                finally:
+                    if store is not None and pending:
+                        store.put(pending)
             elif todo:
                 self._compute_on_engine(sources, names, todo, results, bar, store)
         finally:
