@@ -110,3 +110,44 @@ def test_analyze_on_the_engine_equals_one_process(tmp_path):
 def test_bad_engine_options_one_line(tmp_path, bad):
     r = rgg("--size", 10, "--count", 3, "-o", tmp_path / "x", bad, cwd=tmp_path)
     assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+FAULTS = """
+import resource
+import numpy as np
+
+def faults():
+    a = np.ones(1 << 17)  # 1 MiB
+    del a
+    r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(50):
+        a = np.ones(1 << 17)
+        del a
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0
+"""
+
+
+def _faults_fn():
+    ns = {}
+    exec(FAULTS, ns)
+    return ns["faults"]
+
+
+def test_workers_allocate_from_the_heap():
+    """Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, which turns glibc's dynamic mmap
+    threshold off: each 1 MiB array is then a fresh mmap, 256 page faults (measured here in a process
+    started that way). The engine's workers (engine.WorkerSetup, tune_worker_malloc) take such blocks
+    from the heap again, and the variable is gone from their environment (the YADE jobs they start)."""
+    from granperc.campaign.engine import close_client, make_cluster
+
+    plain = subprocess.run([PY, "-c", FAULTS + "\nprint(faults())"], env=dict(ENV, MALLOC_TRIM_THRESHOLD_="65536"),
+                           capture_output=True, text=True, timeout=120)
+    assert int(plain.stdout) > 50 * 200, plain  # the nanny's setting: one mmap per array
+    client = make_cluster("local", 1)
+    try:
+        faults = client.submit(_faults_fn(), pure=False).result(timeout=120)
+        env = list(client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_")).values())
+    finally:
+        close_client(client)
+    assert faults < 50 * 20, faults
+    assert env == [None]

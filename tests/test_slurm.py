@@ -191,10 +191,21 @@ def test_make_cluster_slurm(slurm, tmp_path):
     try:
         client.wait_for_workers(2, timeout=180)
         where = client.run(_where_fn())
+        malloc_env = client.run(_malloc_env_fn())
     finally:
         _close(client)
     ids = sorted(w[0] for w in where.values())
     assert len(ids) == 2 and all(i and i.isdigit() for i in ids) and ids[0] != ids[1], where
+    # the engine's worker setup ran in the batch jobs' workers too (engine.tune_worker_malloc)
+    assert list(malloc_env.values()) == [None, None], malloc_env
+
+
+def _malloc_env_fn():
+    """A function for client.run (sent by value): the worker's MALLOC_TRIM_THRESHOLD_."""
+    def malloc_env():
+        import os
+        return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+    return malloc_env
 
 
 # the tiny iso2d job of tests/test_campaign.py (L = 6, 37 grains, about 5 s on one core)

@@ -46,7 +46,7 @@ from .table import Row, evaluate, read_table, write_row_table
 
 __all__ = ["Job", "Campaign", "make_cluster", "job_id", "run_job", "analyze_state", "clean_outdir",
            "encode_result", "decode_result", "ANALYSIS_DEFAULTS", "read_campaign_toml", "CONTINUED",
-           "map_tasks", "close_client"]
+           "map_tasks", "close_client", "tune_worker_malloc"]
 
 #: Per-state analysis settings (those of ``granperc analyze``) and their defaults.
 ANALYSIS_DEFAULTS = dict(r_step=0.01, seed_fraction=0.1, seed=0, clusters=True, spanning_sample=64, weight="fn")
@@ -62,6 +62,12 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE", "NUMBA_NUM_T
 
 #: The same as dask configuration (a LocalCluster's nanny hands the driver's configuration to its workers).
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s"}
+
+#: glibc malloc thresholds every worker process sets (:func:`tune_worker_malloc`) [bytes]: blocks below
+#: MMAP_THRESHOLD come from the heap, and the heap gives memory back to the system only when more than
+#: TRIM_THRESHOLD is free at its top. 32 MiB is the most glibc's own dynamic threshold would rise to.
+MMAP_THRESHOLD = 32 << 20
+TRIM_THRESHOLD = 64 << 20
 
 #: Free space a campaign directory needs before any job starts (MiB).
 MIN_FREE_MB = 100.0
@@ -310,6 +316,50 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+def tune_worker_malloc() -> bool:
+    """Set glibc's malloc thresholds of this (worker) process: MMAP_THRESHOLD and TRIM_THRESHOLD.
+
+    Dask's nanny starts every worker process with ``MALLOC_TRIM_THRESHOLD_=65536`` (its
+    ``distributed.nanny.pre-spawn-environ``, to hand memory back to the system quickly). Setting any
+    malloc threshold turns glibc's dynamic mmap threshold off, so every array above 128 KiB is then a
+    fresh mmap, page-faulted in and unmapped when freed: an RGG chunk at L = 80 spent 2.6 CPU-s in a
+    worker against 1.9 s in a plain process, most of the difference system time (benchmarks/campaign.py,
+    docs/benchmarks.md). With the thresholds fixed at the largest values the dynamic rule reaches, the
+    same chunk takes 1.2 s. The variable is also removed from this process's environment, so the YADE
+    jobs it starts run with glibc's defaults, as under yade-batch. Returns whether mallopt was applied
+    (False off glibc).
+    """
+    import ctypes
+
+    if os.environ.get("MALLOC_TRIM_THRESHOLD_") == "65536":
+        del os.environ["MALLOC_TRIM_THRESHOLD_"]
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+        return bool(libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD) and libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    except (OSError, AttributeError):
+        return False
+
+
+class WorkerSetup:
+    """A Dask worker plugin (``Client.register_worker_plugin``): :func:`tune_worker_malloc` in every worker,
+    those joining later included."""
+
+    name = "granperc-worker-setup"
+
+    def setup(self, worker=None):
+        tune_worker_malloc()
+
+
+def _with_worker_setup(client):
+    """``client`` with the worker setup plugin registered (every current and future worker runs it)."""
+    import contextlib
+
+    with contextlib.suppress(Exception):  # a scheduler refusing plugins still runs the tasks, only slower
+        client.register_worker_plugin(WorkerSetup(), name=WorkerSetup.name)
+    return client
+
+
 def make_cluster(kind="local", workers=None, **opts):
     """A Dask client for ``kind``: the one place a cluster is chosen.
 
@@ -353,10 +403,10 @@ def make_cluster(kind="local", workers=None, **opts):
         finally:
             if old is not None:
                 signal.signal(signal.SIGINT, old)
-        return Client(cluster)
+        return _with_worker_setup(Client(cluster))
     if kind.startswith("tcp://"):
         try:
-            return Client(kind, timeout=opts.pop("timeout", 30), **opts)
+            return _with_worker_setup(Client(kind, timeout=opts.pop("timeout", 30), **opts))
         except (OSError, TimeoutError) as exc:
             raise GranpercError(f"cannot reach the Dask scheduler at {kind}: {exc}") from None
     if kind in ("slurm", "pbs"):
@@ -396,7 +446,7 @@ def make_cluster(kind="local", workers=None, **opts):
         except (ValueError, TypeError) as exc:
             raise GranpercError(f"--cluster {kind}: {exc}") from None
         cluster.scale(n)
-        return Client(cluster)
+        return _with_worker_setup(Client(cluster))
     raise GranpercError(f"--cluster must be local, slurm, pbs or tcp://HOST:PORT, got {kind!r}")
 
 
