@@ -223,15 +223,34 @@ def section(res):
                  f"take about {b['graphs'] * c['pool_s'] / c['graphs'] / 3600:.1f} hours per variant on these two "
                  "cores; without the cluster curves the engine's per-task costs weigh the most, with them "
                  "the work per task does (measured on fewer graphs)" if c else "") + ".", ""]
-    p = res.get("previous")
-    if p:
-        lines += [f"An earlier run ({p['machine']['date']}, git {p['machine']['commit']}, with Dask's per-worker "
-                  f"statistical profiler and its 20 ms event-loop tick on: `WORKER_ENV` in "
-                  f"granperc/campaign/engine.py) measured {p['dem']['ratio']:.3f} for the DEM campaign, "
-                  f"{p['dem']['overhead_per_job_s']:.3f} s overhead per job and {p['rgg']['ratio']:.3f} for the "
-                  f"RGG ensemble without cluster curves: a Python-heavy task lost the GIL to those threads "
-                  "every few milliseconds, and the YADE jobs lost CPU to them.", ""]
+    if c:
+        ratios = [h["rgg_clusters"]["ratio"] for h in res.get("history", []) if h.get("rgg_clusters")] + [c["ratio"]]
+        lines += [f"The full-analysis row is a check beyond the issue's target (the {b['graphs']}-graph row): "
+                  f"{c['graphs']} graphs, about {c['engine_s']:.0f} s, of which starting and closing the "
+                  f"LocalCluster takes about 2.5 s (2 % of it; the process pool starts in a fraction of a "
+                  f"second); its ratio in the runs so far, oldest first: "
+                  f"{', '.join(f'{x:.3f}' for x in ratios)}.", ""]
+    for p in res.get("history", []):
+        m = p["machine"]
+        parts = [f"{p['dem']['ratio']:.3f} for the DEM campaign", f"{p['dem']['overhead_per_job_s']:.3f} s overhead per job",
+                 f"{p['rgg']['ratio']:.3f} for the RGG ensemble without cluster curves"]
+        if p.get("rgg_clusters"):
+            parts.append(f"{p['rgg_clusters']['ratio']:.3f} with them")
+        lines += [f"An earlier run ({m['date']}, git {m['commit']}) measured {', '.join(parts[:-1])} and {parts[-1]}; "
+                  f"its code: {HISTORY_NOTES.get(m['commit'], 'see its commit')}.", ""]
     return "\n".join(lines) + "\n"
+
+
+#: What the engine's code of an earlier run (by commit) did differently, for the report's history lines.
+HISTORY_NOTES = {
+    "2d82ffc": "Dask's per-worker statistical profiler and its 20 ms event-loop tick on (`WORKER_ENV` in "
+               "granperc/campaign/engine.py): a Python-heavy task lost the GIL to those threads every few "
+               "milliseconds, and the YADE jobs lost CPU to them",
+    "694c393": "the workers ran with the nanny's MALLOC_TRIM_THRESHOLD_=65536, which turns glibc's dynamic "
+               "mmap threshold off: every numpy array above 128 KiB was a fresh mmap, page-faulted in and "
+               "unmapped again (2000 graphs at L = 80: 24.9 s of system CPU against the pool's 17.3 s, and "
+               "1.0 s once engine.tune_worker_malloc sets the thresholds)",
+}
 
 
 def main(argv=None):
@@ -262,9 +281,13 @@ def main(argv=None):
         if os.path.exists(RESULT):  # the run before: kept beside the new one when made by other code
             with open(RESULT) as f:
                 prev = json.load(f)
-            prev.pop("previous", None)
+            history = prev.pop("history", [])
+            if "previous" in prev:  # the format before the history list
+                history.append(prev.pop("previous"))
             if prev.get("machine", {}).get("commit") != res["machine"]["commit"]:
-                res["previous"] = prev
+                history.append(prev)
+            if history:
+                res["history"] = history
         with open(RESULT, "w") as f:
             json.dump(res, f, indent=1)
         write_block(DOC, section(res), SECTION)
