@@ -73,23 +73,35 @@ def correction_fit(table, nu, conf=0.95):
                 dof=dof, chi2_per_dof=chi2 / dof if dof > 0 else None)
 
 
+def compute(n_boot=1000):
+    """The fits of the stored records (the content of fss.json), as a dict."""
+    if REPO not in sys.path:
+        sys.path.insert(0, REPO)
+    dirs = size_dirs()
+    if len(dirs) < 3:
+        raise SystemExit(f"reproduction_rgg: {len(dirs)} size(s) in {RGG}; the fit needs 3 or more")
+    out = {"inputs": [os.path.relpath(d, REPO) for d in dirs], "n_boot": n_boot, "fits": {}}
+    for name, ds in (("all", dirs), ("without smallest", dirs[1:]), ("without two smallest", dirs[2:])):
+        if len(ds) >= 3:
+            out["fits"][name], f = fit(ds, n_boot)
+            if name == "all":
+                out["correction"] = correction_fit(out["fits"]["all"]["table"], f.nu)
+    return out
+
+
+def dumps(out):
+    """fss.json's text of ``out`` (the same dict gives the same bytes)."""
+    return json.dumps(out, indent=1, default=float)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n-boot", type=int, default=1000)
     a = ap.parse_args(argv)
-    sys.path.insert(0, REPO)
-    dirs = size_dirs()
-    if len(dirs) < 3:
-        raise SystemExit(f"reproduction_rgg: {len(dirs)} size(s) in {RGG}; the fit needs 3 or more")
-    out = {"inputs": [os.path.relpath(d, REPO) for d in dirs], "n_boot": a.n_boot, "fits": {}}
-    for name, ds in (("all", dirs), ("without smallest", dirs[1:]), ("without two smallest", dirs[2:])):
-        if len(ds) >= 3:
-            out["fits"][name], f = fit(ds, a.n_boot)
-            if name == "all":
-                out["correction"] = correction_fit(out["fits"]["all"]["table"], f.nu)
+    out = compute(a.n_boot)
     path = os.path.join(RGG, "fss.json")
     with open(path + ".tmp", "w") as fh:
-        json.dump(out, fh, indent=1, default=float)
+        fh.write(dumps(out))
     os.replace(path + ".tmp", path)
     t = out["fits"]["all"]["table"]
     print("| L | graphs | r_c_eff(L) | SE | Delta(L) |\n|---|---|---|---|---|")

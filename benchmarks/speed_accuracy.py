@@ -100,7 +100,9 @@ SEEDS_OF = {"ref": 10, "fast": 10, "many": 40, "fast01": 40}
 SEEDS_OF_SCENE = {"shear2d": {"fast01": 5},
                   # iso2d 'many' runs the fast protocol for seeds 1-40 (merged in the report); the reference at
                   # L = 20 and the two fast protocols measured against it get 10 as well
-                  "iso2d": {"fast": 5, "refL20": 10, "fast300L20": 10, "fastL20": 10}}
+                  "iso2d": {"fast": 5, "refL20": 10, "fast300L20": 10, "fastL20": 10,
+                            # issue 11, part 2: the table row's protocol at L = 30 against the reference
+                            "refL30": 6, "fast300L30": 10}}
 
 
 def n_seeds(scene, point):

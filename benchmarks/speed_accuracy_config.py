@@ -108,6 +108,11 @@ POINTS = {
         # the fast protocol with the ramp of 300 (3x longer): the candidate if the ramp of 100 is what moves
         # r_span and Fbar_n at L = 20
         "fast300L20": ("size", dict(FAST_ISO_L20, L=20.0), "fast with ramp 300, L = 20"),
+        # the table row's protocol validated at L = 30 (issue 11, part 2: at least 6 seeds of the reference
+        # against 10 of the table row). The reference runs take about 50 CPU-minutes each, so they write
+        # restart checkpoints (every 100 time units, about 16 per run) and an interrupted sweep continues them.
+        "refL30": ("size-ref", dict(L=30.0, checkpointEvery=100.0), "reference, L = 30"),
+        "fast300L30": ("size", dict(FAST_ISO_L20, L=30.0), "fast with ramp 300, L = 30 (the table row's protocol)"),
         "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
     },
     "shear2d": {

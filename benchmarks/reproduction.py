@@ -1,0 +1,333 @@
+# -*- coding: utf-8 -*-
+"""The reproduction campaign of issue 11 (docs/reproduction.md): run it, report it, check it.
+
+    /usr/bin/python3 benchmarks/reproduction.py run      # the missing parts, resumable (make reproduce)
+    /usr/bin/python3 benchmarks/reproduction.py report   # the report's generated blocks from the stored records
+    /usr/bin/python3 benchmarks/reproduction.py quick    # about 5-10 minutes (make reproduce-quick)
+
+What is stored. Per-configuration records only, under ``benchmarks/results/reproduction/``: for the
+random geometric graphs (part 1, :data:`RGG_SIZES`) each size's ``granperc rgg`` output directory
+``rgg/L<L>/`` (``rspan.csv``: r_span of every graph and axis; ``curves.csv``: the ensemble curves;
+``run.json``: the command and settings), the FSS fits ``rgg/fss.json`` (``reproduction_rgg.py``) and
+the measured cost ``rgg/cost.json``. The DEM parts go through the campaign engine (docs/campaign.md)
+and store their records the same way (part 2's validation at L = 30: the speed-accuracy sweep's
+records, benchmarks/results/speed_accuracy/runs.jsonl, points ``refL30`` and ``fast300L30``).
+
+``run`` runs every part whose records are missing or short of their target, in the issue's order, each
+resumable (``granperc rgg`` keeps finished graphs in ``OUT.resume.sqlite``; the DEM jobs are campaign
+jobs with restart checkpoints), then ``report``.
+
+``report`` regenerates the blocks of docs/reproduction.md marked ``<!-- generated: NAME -->`` from the
+stored records alone: the same records give the same bytes (the bootstrap is seeded). ``report --check``
+writes nothing and exits 1 when a block differs from what the records give.
+
+``quick`` is the same code on a subset: for each stored RGG size it makes the first graphs again
+(:data:`QUICK_GRAPHS`, the stored seeds, the stored settings) and requires their r_span rows to equal
+the stored ones bit for bit, then runs ``report --check`` (the fits of all the stored records, 1000
+bootstrap resamples, the report blocks byte for byte). Exit 0 only if everything matches.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import difflib
+import json
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+if HERE not in sys.path:
+    sys.path.insert(0, HERE)
+if REPO not in sys.path:
+    sys.path.insert(0, REPO)
+
+from _common import replace_block  # noqa: E402
+
+PY = "/usr/bin/python3"
+RESULTS = os.path.join(HERE, "results", "reproduction")
+RGG = os.path.join(RESULTS, "rgg")
+DOC = os.path.join(REPO, "docs", "reproduction.md")
+QUICK_DIR = os.path.join(HERE, "cache", "reproduction-quick")
+
+#: Part 1: L -> (graphs, cluster curves). The issue: >= 10^4 graphs at each L <= 80, 5000 at 160, 1000 at
+#: 320; the cluster curves (3.2 CPU-s per graph at L = 80) only where affordable.
+RGG_SIZES = {20: (10000, True), 40: (10000, True), 80: (10000, False), 160: (5000, False), 320: (1000, False)}
+RGG_SEED = 1000000
+#: The graphs ``quick`` makes again per size (the first ones of the stored seeds).
+QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10}
+N_BOOT = 1000
+
+
+# ----------------------------------------------------------------------------- part 1 records
+def rgg_dir(L, root=RGG):
+    return os.path.join(root, f"L{L:g}")
+
+
+def rgg_args(L, count, clusters, out, jobs=2):
+    """The ``granperc rgg`` arguments of part 1 for size ``L``."""
+    args = ["rgg", "--size", f"{L:g}", "--count", str(count), "--seed", str(RGG_SEED), "--jobs", str(jobs),
+            "--quiet", "-o", out]
+    return args + ([] if clusters else ["--no-clusters"])
+
+
+def rgg_done(L):
+    """Graphs stored for size ``L`` with part 1's settings (0 when none, or other settings)."""
+    try:
+        with open(os.path.join(rgg_dir(L), "run.json")) as f:
+            run = json.load(f)
+    except (OSError, ValueError):
+        return 0
+    count, clusters = RGG_SIZES[L]
+    if run.get("seed") != RGG_SEED or float(run.get("L", -1)) != float(L) or bool(run.get("clusters")) != clusters:
+        return 0
+    return int(run.get("n_states", 0))
+
+
+def read_rspan(path):
+    """{(state, axis): the r_span text} of an ``rspan.csv`` (the text itself: compared bit for bit)."""
+    with open(path, newline="") as f:
+        return {(r["state"], r["axis"]): (r["r_span"], r["status"]) for r in csv.DictReader(f)}
+
+
+def compare_rspan(new_path, stored_path):
+    """Rows of ``new_path`` that differ from the same (state, axis) rows of ``stored_path``, as one-line
+    descriptions (empty: all equal). A row missing from the stored file counts as a difference."""
+    new, old = read_rspan(new_path), read_rspan(stored_path)
+    bad = []
+    for key, val in new.items():
+        if key not in old:
+            bad.append(f"{key[0]} axis {key[1]}: not in {stored_path}")
+        elif old[key] != val:
+            bad.append(f"{key[0]} axis {key[1]}: r_span {val[0]} ({val[1]}) against stored {old[key][0]} ({old[key][1]})")
+    return bad
+
+
+def _granperc(args, log=None):
+    """Run ``python -m granperc.cli ARGS``; its CPU seconds (children's rusage) and exit code."""
+    env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    before = os.times()
+    p = subprocess.run([PY, "-m", "granperc.cli", *args], cwd=REPO, env=env, capture_output=log is None, text=True)
+    after = os.times()
+    cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
+    if p.returncode != 0 and log is None:
+        sys.stderr.write(p.stderr[-2000:])
+    return cpu, p.returncode
+
+
+def run_rgg():
+    """Part 1: every size short of its target, resumable; the measured CPU into rgg/cost.json."""
+    cost_path = os.path.join(RGG, "cost.json")
+    cost = _read_json(cost_path) or {}
+    for L, (count, clusters) in RGG_SIZES.items():
+        done = rgg_done(L)
+        if done >= count:
+            print(f"part 1: L = {L}: {done} graphs stored (target {count})")
+            continue
+        print(f"part 1: L = {L}: {done} of {count} graphs stored; running granperc rgg (resumable) ...", flush=True)
+        t0 = time.time()
+        cpu, rc = _granperc(rgg_args(L, count, clusters, os.path.relpath(rgg_dir(L), REPO)), log=True)
+        if rc != 0:
+            raise SystemExit(f"reproduction: part 1, L = {L}: granperc rgg failed (exit {rc})")
+        cost[str(L)] = dict(cpu_h=round(cpu / 3600, 4), wall_s=round(time.time() - t0, 1), graphs=count,
+                            date=time.strftime("%Y-%m-%d", time.gmtime()), how="children's rusage of granperc rgg")
+        _write_json(cost_path, cost)
+
+
+def fit_rgg():
+    """The FSS fits of the stored records (``reproduction_rgg.compute``): (dict, fss.json's text)."""
+    import reproduction_rgg
+    out = reproduction_rgg.compute(N_BOOT)
+    return out, reproduction_rgg.dumps(out)
+
+
+def run_part2_validation():
+    """Part 2, first step: the table row's protocol against the published one at L = 30 (points refL30 and
+    fast300L30 of the speed-accuracy sweep, on the campaign engine, resumable; the reference runs continue
+    from their restart checkpoints)."""
+    print("part 2: the fast protocol's validation at L = 30 (benchmarks/speed_accuracy.py run) ...", flush=True)
+    p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "run", "--scene", "iso2d", "--points",
+                        "fast300L30,refL30"], cwd=REPO)
+    if p.returncode != 0:
+        raise SystemExit(f"reproduction: part 2 validation: speed_accuracy.py run failed (exit {p.returncode})")
+
+
+# ----------------------------------------------------------------------------- report
+BLOCKS = ("part1-records", "part1-fits")
+
+
+def _marks(name):
+    return (f"<!-- generated: {name} (benchmarks/reproduction.py report; do not edit) -->",
+            f"<!-- end: {name} -->")
+
+
+def _fmt_n(n):
+    return "10^4" if n == 10000 else f"{n}"
+
+
+def block_part1_records(fss, cost):
+    t = fss["fits"]["all"]["table"]
+    lines = ["| L | graphs (target) | done | cluster curves | r_c_eff(L) = mean r_span | SE | Delta(L) = sd | "
+             "CPU-hours | measured |", "|---|---|---|---|---|---|---|---|---|"]
+    for i, L in enumerate(t["L"]):
+        count, clusters = RGG_SIZES.get(int(L), (None, None))
+        c = cost.get(f"{L:g}", {})
+        lines.append(f"| {L:g} | {_fmt_n(count) if count else '?'} | {_fmt_n(int(t['n'][i]))} | "
+                     f"{'yes' if clusters else 'no'} | {t['r_c_eff'][i]:.4f} | {t['r_c_eff_se'][i]:.4f} | "
+                     f"{t['Delta'][i]:.4f} | {c.get('cpu_h', float('nan')):.2f} | {c.get('date', '?')} |")
+    total = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
+    lines += ["", f"Part 1 in all: {total:.1f} CPU-hours (`rgg/cost.json`: {_cost_how(cost)})."]
+    return lines
+
+
+def _cost_how(cost):
+    hows = sorted({c.get("how", "?") for c in cost.values()})
+    return "; ".join(hows)
+
+
+def block_part1_fits(fss):
+    lines = ["| fit | sizes | r_c | 95 % (regression) | 95 % (bootstrap) | nu | 95 % (regression) | 95 % (bootstrap) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, r in fss["fits"].items():
+        lines.append(f"| {name} | {', '.join(f'{x:g}' for x in r['sizes'])} | {r['r_c']:.4f} | "
+                     f"[{r['r_c_ci'][0]:.4f}, {r['r_c_ci'][1]:.4f}] | [{r['r_c_ci_boot'][0]:.4f}, "
+                     f"{r['r_c_ci_boot'][1]:.4f}] | {r['nu']:.3f} | [{r['nu_ci'][0]:.3f}, {r['nu_ci'][1]:.3f}] | "
+                     f"[{r['nu_ci_boot'][0]:.3f}, {r['nu_ci_boot'][1]:.3f}] |")
+    c = fss.get("correction")
+    if c:
+        lines.append(f"| second correction, {c['form']} (nu = {c['nu']:.3f}) | all {len(fss['fits']['all']['sizes'])} | "
+                     f"{c['r_c']:.4f} | [{c['r_c_ci'][0]:.4f}, {c['r_c_ci'][1]:.4f}] (t, {c['dof']} dof, chi^2/dof "
+                     f"{c['chi2_per_dof']:.2f}) | | | | |")
+    lines += ["", f"Bootstrap: {fss.get('n_boot')} resamples of the configurations within each size (seeded: the same "
+              "records give the same intervals)."]
+    return lines
+
+
+def render_blocks(fss):
+    """{block name: its text with markers} from the fits ``fss`` and the stored cost."""
+    cost = _read_json(os.path.join(RGG, "cost.json")) or {}
+    out = {}
+    for name, lines in (("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss))):
+        b, e = _marks(name)
+        out[name] = "\n".join([b, *lines, e])
+    return out
+
+
+def report(check=False, doc=DOC):
+    """Recompute fss.json and the generated blocks of ``doc`` from the stored records and write them (or,
+    with ``check``, only compare them, bit for bit); returns the names that differ(ed)."""
+    fss, fss_text = fit_rgg()
+    fss_path = os.path.join(RGG, "fss.json")
+    changed = []
+    try:
+        with open(fss_path) as f:
+            if f.read() != fss_text:
+                changed.append("rgg/fss.json")
+    except OSError:
+        changed.append("rgg/fss.json")
+    with open(doc) as f:
+        text = f.read()
+    new = text
+    for name, block in render_blocks(fss).items():
+        b, e = _marks(name)
+        if b not in new or e not in new:
+            raise SystemExit(f"reproduction: {doc}: no block '{name}' (markers {b!r} ... {e!r})")
+        new = replace_block(new, block, b, e)
+    changed += [n for n in BLOCKS if _block(text, n) != _block(new, n)]
+    if check:
+        if new != text:
+            diff = difflib.unified_diff(text.splitlines(), new.splitlines(), doc, "from the records", lineterm="")
+            sys.stderr.write("\n".join(list(diff)[:60]) + "\n")
+        return changed
+    if "rgg/fss.json" in changed:
+        with open(fss_path + ".tmp", "w") as f:
+            f.write(fss_text)
+        os.replace(fss_path + ".tmp", fss_path)
+    if new != text:
+        with open(doc + ".tmp", "w") as f:
+            f.write(new)
+        os.replace(doc + ".tmp", doc)
+    return changed
+
+
+def _block(text, name):
+    b, e = _marks(name)
+    if b not in text or e not in text:
+        return None
+    return text[text.index(b):text.index(e)]
+
+
+# ----------------------------------------------------------------------------- quick
+def quick():
+    """Make the first graphs of each stored size again and compare; then ``report --check``. Exit code."""
+    ok = True
+    for L, (count, clusters) in RGG_SIZES.items():
+        if not rgg_done(L):
+            print(f"quick: L = {L}: no stored records, skipped")
+            continue
+        k = min(QUICK_GRAPHS.get(L, 10), rgg_done(L))
+        out = os.path.join(QUICK_DIR, f"L{L:g}")
+        t0 = time.time()
+        cpu, rc = _granperc(rgg_args(L, k, clusters, out))
+        if rc != 0:
+            print(f"quick: L = {L}: granperc rgg failed (exit {rc})")
+            ok = False
+            continue
+        bad = compare_rspan(os.path.join(out, "rspan.csv"), os.path.join(rgg_dir(L), "rspan.csv"))
+        n = len(read_rspan(os.path.join(out, "rspan.csv")))
+        print(f"quick: L = {L}: {k} graphs made again ({time.time() - t0:.0f} s, {cpu:.0f} CPU s): "
+              + ("all %d r_span rows equal to the stored ones" % n if not bad else f"{len(bad)} of {n} rows DIFFER"))
+        for line in bad[:5]:
+            print("   " + line)
+        ok = ok and not bad
+    t0 = time.time()
+    changed = report(check=True)
+    print(f"quick: report blocks from the stored records ({time.time() - t0:.0f} s): "
+          + ("identical to docs/reproduction.md" if not changed else f"DIFFER: {', '.join(changed)}"))
+    ok = ok and not changed
+    print("quick: " + ("PASSED" if ok else "FAILED"))
+    return 0 if ok else 1
+
+
+# ----------------------------------------------------------------------------- helpers
+def _read_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def _write_json(path, obj):
+    with open(path + ".tmp", "w") as f:
+        json.dump(obj, f, indent=1, sort_keys=True)
+        f.write("\n")
+    os.replace(path + ".tmp", path)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    sub.add_parser("run", help="run the missing parts (resumable), then report")
+    r = sub.add_parser("report", help="the generated blocks of docs/reproduction.md from the stored records")
+    r.add_argument("--check", action="store_true", help="compare only; exit 1 when a block differs")
+    sub.add_parser("quick", help="make a subset again and compare it with the stored records; report --check")
+    a = ap.parse_args(argv)
+    if a.cmd == "run":
+        run_rgg()
+        run_part2_validation()
+        changed = report()
+        print(f"report: {', '.join(changed) or 'unchanged'}")
+        return 0
+    if a.cmd == "report":
+        changed = report(check=a.check)
+        print(("differ: " if a.check else "rewritten: ") + ", ".join(changed) if changed else "report: unchanged")
+        return 1 if (a.check and changed) else 0
+    return quick()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
