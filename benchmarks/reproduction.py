@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import csv
 import difflib
+import functools
 import json
 import os
 import subprocess
@@ -137,8 +138,10 @@ def run_rgg():
         _write_json(cost_path, cost)
 
 
+@functools.lru_cache(maxsize=1)
 def fit_rgg():
-    """The FSS fits of the stored records (``reproduction_rgg.compute``): (dict, fss.json's text)."""
+    """The FSS fits of the stored records (``reproduction_rgg.compute``): (dict, fss.json's text); computed
+    once per process (the records do not change while it runs)."""
     import reproduction_rgg
     out = reproduction_rgg.compute(N_BOOT)
     return out, reproduction_rgg.dumps(out)
@@ -170,14 +173,16 @@ def _fmt_n(n):
 
 def block_part1_records(fss, cost):
     t = fss["fits"]["all"]["table"]
-    lines = ["| L | graphs (target) | done | cluster curves | r_c_eff(L) = mean r_span | SE | Delta(L) = sd | "
-             "CPU-hours | measured |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| L | graphs (target) | done | in the fits (spanning) | cluster curves | r_c_eff(L) = mean r_span | SE | "
+             "Delta(L) = sd | CPU-hours | measured |", "|---|---|---|---|---|---|---|---|---|---|"]
     for i, L in enumerate(t["L"]):
         count, clusters = RGG_SIZES.get(int(L), (None, None))
         c = cost.get(f"{L:g}", {})
-        lines.append(f"| {L:g} | {_fmt_n(count) if count else '?'} | {_fmt_n(int(t['n'][i]))} | "
-                     f"{'yes' if clusters else 'no'} | {t['r_c_eff'][i]:.4f} | {t['r_c_eff_se'][i]:.4f} | "
-                     f"{t['Delta'][i]:.4f} | {c.get('cpu_h', float('nan')):.2f} | {c.get('date', '?')} |")
+        run = _read_json(os.path.join(rgg_dir(L), "run.json")) or {}
+        lines.append(f"| {L:g} | {_fmt_n(count) if count else '?'} | {_fmt_n(int(run.get('n_states', 0)))} | "
+                     f"{int(t['n'][i])} | {'yes' if clusters else 'no'} | {t['r_c_eff'][i]:.4f} | "
+                     f"{t['r_c_eff_se'][i]:.4f} | {t['Delta'][i]:.4f} | {c.get('cpu_h', float('nan')):.2f} | "
+                     f"{c.get('date', '?')} |")
     total = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
     lines += ["", f"Part 1 in all: {total:.1f} CPU-hours (`rgg/cost.json`: {_cost_how(cost)})."]
     return lines
