@@ -485,6 +485,46 @@ def lammps_iso2d(L, seed, params, workdir, timeout=3600, lmp=None):
                 skin=params.get("skin", 0.4), dt=dt)
 
 
+#: State metadata that differs between two runs of the same trajectory (not part of the state).
+RUN_METADATA = ("cpu_s", "params.outdir")
+
+
+def compare_states(dir_a, dir_b):
+    """Compare the states (``*.npz``) two runs of a case wrote in ``dir_a`` and ``dir_b``, array by array.
+
+    Returns a dict: ``states`` (files compared), ``identical`` (all arrays equal, and the metadata equal but
+    :data:`RUN_METADATA`), ``differing`` (list of "file: array or metadata key") and ``missing`` (files in
+    ``dir_a`` without a twin)."""
+    import glob
+
+    import numpy as np
+
+    def flat(d, pre=""):
+        out = {}
+        for k, v in d.items():
+            out.update(flat(v, pre + k + ".") if isinstance(v, dict) else {pre + k: v})
+        return out
+
+    differing, missing, n = [], [], 0
+    for fa in sorted(glob.glob(os.path.join(dir_a, "*.npz"))):
+        fb = os.path.join(dir_b, os.path.basename(fa))
+        if not os.path.exists(fb):
+            missing.append(os.path.basename(fa))
+            continue
+        n += 1
+        with np.load(fa, allow_pickle=False) as a, np.load(fb, allow_pickle=False) as b:
+            for k in sorted(set(a.files) | set(b.files)):
+                if k not in a.files or k not in b.files:
+                    differing.append(f"{os.path.basename(fa)}: {k}")
+                elif k == "meta_json":
+                    ma, mb = flat(json.loads(str(a[k]))), flat(json.loads(str(b[k])))
+                    differing += [f"{os.path.basename(fa)}: meta {m}" for m in sorted(set(ma) | set(mb))
+                                  if m not in RUN_METADATA and ma.get(m) != mb.get(m)]
+                elif a[k].shape != b[k].shape or not np.array_equal(a[k], b[k]):
+                    differing.append(f"{os.path.basename(fa)}: {k}")
+    return dict(states=n, identical=bool(n) and not differing and not missing, differing=differing, missing=missing)
+
+
 def _case_numbers(case):
     """The table parameters (as Python values) of a dem_profile case (for the LAMMPS run of the same box)."""
     import ast
@@ -521,6 +561,9 @@ def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammp
                     la = _load()
                     r = dem_profile.run_case(case, code, work, extra=extra, mode="cost", tag=f"-{label}{rep}")
                     r.update(label=label, repeat=rep, load_before=la, load_after=_load())
+                    if label != "before" and codes[0][1] is not None:
+                        r["agreement"] = compare_states(os.path.join(work, f"{case}-before{rep}"),
+                                                        os.path.join(work, f"{case}-{label}{rep}"))
                     out.append(r)
                     fin = [x for x in r["states"] if x["status"] == "final"]
                     sys.stderr.write(f"dem.py: {case} {label}: {r['steps']} steps, run {r['cpu_run']:.1f} CPU s = "
@@ -656,7 +699,31 @@ def summary_section():
             t = f", final state at {fin[0]['cpu_s']:.1f} CPU s ({r['steps']} steps, t = {fin[0]['time']:.4g})" if fin else \
                 f" ({r['steps']} steps, no final state: step limit)"
             cells.append(f"{r['label']} {_us(r):.1f} us/step{t}")
+        fins = {r["label"]: [x for x in r.get("states", []) if x["status"] == "final"] for r in rows}
+        if fins.get("before") and fins.get("after"):
+            cells.append(f"CPU to the final state after / before {fins['after'][0]['cpu_s'] / fins['before'][0]['cpu_s']:.3f}")
+        ag = [r["agreement"] for r in rows if r.get("agreement")]
+        if ag:
+            a = ag[0]
+            cells.append("states of after and before: " + (
+                f"identical ({a['states']} state file(s), every array; metadata equal but {', '.join(RUN_METADATA)})"
+                if a["identical"] else f"DIFFER ({', '.join((a['differing'] + a['missing'])[:4])})"))
         L.append(f"* {what}: " + "; ".join(cells) + ".")
+    fl = floor_numbers(lm)
+    if fl:
+        L.append(f"* **The floor (YADE's engines alone), iso2d-pub330, committed code** (profile section, "
+                 f"`{fl['label']}` row, {fl['date']} UTC): collider {fl['collider']:.1f}, contact geometry + law "
+                 f"{fl['loop']:.1f}, Newton {fl['newton']:.1f}, force reset {fl['reset']:.1f}: **{fl['engines']:.1f} "
+                 f"us/step**" + (f", {fl['engines'] / lm['us_per_step']:.2f}x LAMMPS's whole step" if lm and not lm.get("skipped") else "")
+                 + f"; the stage runner adds {fl['runner']:.1f} us/step and the rest of the step (YADE's loop, "
+                 f"Python between engines) {fl['outside']:.1f}. For {fl['bodies']} bodies ({fl['grains']} grains, "
+                 f"{fl['wall_spheres']} wall spheres, {fl['clumps']} wall clumps) and {fl['interactions']} interactions "
+                 f"at the end ({fl['contacts']} in contact): Newton {fl['ns_body']:.0f} ns per body, the interaction "
+                 f"loop {fl['ns_inter']:.0f} ns per interaction. LAMMPS models the same bodies (the wall spheres "
+                 f"frozen, {lm.get('atoms', '546') if lm else '546'} atoms), so the floor is set by YADE's C++ "
+                 "engines per body and per interaction (3D ScGeom contact geometry and Law2 with functor dispatch, "
+                 "the 3D Newton integrator with blocked DOFs and clump members), not by the scene: with a stage "
+                 "runner costing nothing the step would still be above 2x LAMMPS.")
     try:
         with open(CHECKSUMS_JSON) as f:
             new = json.load(f)
@@ -677,6 +744,28 @@ def summary_section():
                     "kept." if e["passed"] else "reverted (benchmarks/cuts/ keeps its diff)."))
     L.append("")
     return L
+
+
+def floor_numbers(lammps=None, case="iso2d-pub330", label="after"):
+    """The floor of ``case`` from the profile JSON (its ``label`` row): YADE's engines in us per step and
+    per body / interaction, the stage runner and the rest; None when the profile has no such row."""
+    import dem_profile
+    from _common import read_json
+    data = read_json(PROFILE_JSON)
+    rows = [r for r in (data or {}).get("results", []) if r.get("case") == case and r.get("label") == label]
+    if not rows:
+        return None
+    r = rows[0]
+    cells = dem_profile.summary_rows(r)
+    us = lambda k: cells.get(k, (0.0, 0.0))[0]  # noqa: E731
+    eng = us("collider (+ bounds)") + us("contact geometry + law") + us("Newton") + us("force reset")
+    inter = max(int(r.get("interactions_end") or r.get("contacts_end") or 1), 1)
+    return dict(label=label, date=r.get("info", {}).get("date", "?"), collider=us("collider (+ bounds)"),
+                loop=us("contact geometry + law"), newton=us("Newton"), reset=us("force reset"), engines=eng,
+                runner=us("stage runner (PyRunner)"), outside=us("outside the engines"), bodies=r["bodies"],
+                grains=r["grains"], wall_spheres=r["wall_spheres"], clumps=r.get("clumps", 0), interactions=inter,
+                contacts=r.get("contacts_end"), ns_body=1e3 * us("Newton") / max(r["bodies"], 1),
+                ns_inter=1e3 * us("contact geometry + law") / inter)
 
 
 def _cuts():
