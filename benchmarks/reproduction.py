@@ -46,7 +46,7 @@ if HERE not in sys.path:
 if REPO not in sys.path:
     sys.path.insert(0, REPO)
 
-from _common import replace_block  # noqa: E402
+from _common import read_json as _read_json, replace_block  # noqa: E402
 
 PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction")
@@ -298,14 +298,6 @@ def quick():
 
 
 # ----------------------------------------------------------------------------- helpers
-def _read_json(path):
-    try:
-        with open(path) as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return None
-
-
 def _write_json(path, obj):
     with open(path + ".tmp", "w") as f:
         json.dump(obj, f, indent=1, sort_keys=True)
