@@ -716,7 +716,13 @@ def summary_section():
                  f"{fl['loop']:.1f}, Newton {fl['newton']:.1f}, force reset {fl['reset']:.1f}: **{fl['engines']:.1f} "
                  f"us/step**" + (f", {fl['engines'] / lm['us_per_step']:.2f}x LAMMPS's whole step" if lm and not lm.get("skipped") else "")
                  + f"; the stage runner adds {fl['runner']:.1f} us/step and the rest of the step (YADE's loop, "
-                 f"Python between engines) {fl['outside']:.1f}. For {fl['bodies']} bodies ({fl['grains']} grains, "
+                 f"Python between engines) {fl['outside']:.1f}." + (
+                     f" The profile run (engine timing and cProfile on) costs {fl['us_step']:.1f} us/step against "
+                     f"the cost run's {_us(by[('iso2d-pub330', 'after')]):.1f}; the engines' share of it "
+                     f"({100 * fl['engines'] / fl['us_step']:.0f} %) of the cost run is "
+                     f"{fl['engines'] / fl['us_step'] * _us(by[('iso2d-pub330', 'after')]):.1f} us/step = "
+                     f"{fl['engines'] / fl['us_step'] * _us(by[('iso2d-pub330', 'after')]) / lm['us_per_step']:.2f}x "
+                     "LAMMPS." if ("iso2d-pub330", "after") in by and lm and not lm.get("skipped") else "") + f" For {fl['bodies']} bodies ({fl['grains']} grains, "
                  f"{fl['wall_spheres']} wall spheres, {fl['clumps']} wall clumps) and {fl['interactions']} interactions "
                  f"at the end ({fl['contacts']} in contact): Newton {fl['ns_body']:.0f} ns per body, the interaction "
                  f"loop {fl['ns_inter']:.0f} ns per interaction. LAMMPS models the same bodies (the wall spheres "
@@ -765,6 +771,7 @@ def floor_numbers(lammps=None, case="iso2d-pub330", label="after"):
                 runner=us("stage runner (PyRunner)"), outside=us("outside the engines"), bodies=r["bodies"],
                 grains=r["grains"], wall_spheres=r["wall_spheres"], clumps=r.get("clumps", 0), interactions=inter,
                 contacts=r.get("contacts_end"), ns_body=1e3 * us("Newton") / max(r["bodies"], 1),
+                us_step=1e6 * r["cpu_run"] / max(r["steps"], 1),
                 ns_inter=1e3 * us("contact geometry + law") / inter)
 
 

@@ -62,6 +62,18 @@ RGG_SEED = 1000000
 QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10}
 N_BOOT = 1000
 
+#: Part 2: L -> configurations of the 2D isotropic FSS (docs/reproduction.md, part 2: the standard error of
+#: r_c_eff <= 0.005, i.e. (sd(r_span) / 0.005)^2 and at least 50, sd from the sweep's records).
+ISO2D_SIZES = {10: 354, 20: 52, 30: 52, 40: 50}
+#: The protocol of every part 2 configuration: the iso2d table row's (scenarios/iso2d-fast.table), the sweep
+#: point fast300L20 with L set per size.
+ISO2D_POINT = "fast300L20"
+#: The sizes at which that protocol is validated against the published one (docs/speed-accuracy.md: L = 10
+#: and 20); L = 30 and 40 join once part 2 step 1 (refL30 / fast300L30) finds every metric within the scatter.
+ISO2D_VALIDATED = (10, 20)
+ISO2D = os.path.join(RESULTS, "iso2d")
+PART2_CACHE = os.path.join(HERE, "cache", "reproduction", "iso2d")
+
 
 # ----------------------------------------------------------------------------- part 1 records
 def rgg_dir(L, root=RGG):
@@ -145,6 +157,51 @@ def fit_rgg():
     import reproduction_rgg
     out = reproduction_rgg.compute(N_BOOT)
     return out, reproduction_rgg.dumps(out)
+
+
+def iso2d_table(L, n):
+    """The yade-batch table of part 2 at size ``L``: seeds 1..n of the table row's protocol (written under
+    benchmarks/cache/, rewritten only when its text changes). Returns its path."""
+    import speed_accuracy_config as cfg
+    p = cfg.point_params("iso2d", ISO2D_POINT, L=float(L))
+    names = list(p) + ["seed"]
+    rows = [" ".join([f"iso2d-fss-L{L:g}-s{seed}"] + [repr(dict(p, seed=seed)[k]).replace(" ", "") for k in names])
+            for seed in range(1, n + 1)]
+    text = (f"# Reproduction part 2 (benchmarks/reproduction.py): iso2d at L = {L:g}, the table row's protocol "
+            f"(speed-accuracy point {ISO2D_POINT}), seeds 1-{n}\ndescription " + " ".join(names) + "\n"
+            + "\n".join(rows) + "\n")
+    path = os.path.join(PART2_CACHE, "tables", f"iso2d-L{L:g}.table")
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    try:
+        with open(path) as f:
+            same = f.read() == text
+    except OSError:
+        same = False
+    if not same:
+        with open(path + ".tmp", "w") as f:
+            f.write(text)
+        os.replace(path + ".tmp", path)
+    return path
+
+
+def run_part2(sizes=ISO2D_VALIDATED, workers=2, count=None):
+    """Part 2: for each size a campaign of its table (resumable: done jobs are skipped), then its report
+    (the per-configuration records) into benchmarks/results/reproduction/iso2d/L<L>/. ``count`` (tests,
+    quick runs) caps the configurations per size."""
+    for L in sizes:
+        n = min(ISO2D_SIZES[L], count or ISO2D_SIZES[L])
+        table = iso2d_table(L, n)
+        camp = os.path.join(PART2_CACHE, f"L{L:g}")
+        print(f"part 2: iso2d at L = {L:g}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
+        cpu, rc = _granperc(["campaign", "run", table, os.path.join(REPO, "scenarios", "iso2d.py"), "-o", camp,
+                             "--workers", str(workers)], log=True)
+        if rc != 0:
+            raise SystemExit(f"reproduction: part 2, L = {L:g}: granperc campaign run failed (exit {rc}); "
+                             f"`granperc campaign status {os.path.relpath(camp, REPO)}` lists the failures")
+        out = os.path.join(ISO2D, f"L{L:g}") if count is None else os.path.join(camp, "report")
+        cpu, rc = _granperc(["campaign", "report", camp, "-o", out], log=True)
+        if rc != 0:
+            raise SystemExit(f"reproduction: part 2, L = {L:g}: granperc campaign report failed (exit {rc})")
 
 
 def run_part2_validation():
@@ -316,6 +373,7 @@ def main(argv=None):
     if a.cmd == "run":
         run_rgg()
         run_part2_validation()
+        run_part2()
         changed = report()
         print(f"report: {', '.join(changed) or 'unchanged'}")
         return 0
