@@ -304,3 +304,28 @@ def test_bad_input_one_line(tmp_path, case):
 
 def test_row_type_is_public():
     assert Row("t", 2, {"a": "1"}).params == {"a": "1"} and sys.version_info >= (3, 11)
+
+
+@needs_yade
+def test_sigterm_stops_like_an_interrupt(tmp_path):
+    """SIGTERM to `campaign run` (a batch system's walltime, scancel): it stops as on Ctrl-C, one line, exit
+    143, no traceback; the done jobs stay done and the rerun runs only the rest, each job once."""
+    table = fast_table(tmp_path / "iso.table", [1, 2, 3])
+    out = tmp_path / "camp"
+    args = ("run", table, SCRIPT, "-o", out, "--workers", 1, "--no-analysis")
+    proc = campaign(*args, cwd=tmp_path, wait=False)
+    try:
+        wait_for(lambda: (out / "campaign.sqlite").exists() and n_done(out) >= 1, what="one job done")
+        os.kill(proc.pid, signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 143, stdout + stderr
+    assert "terminated (SIGTERM)" in stderr and "Traceback" not in stderr
+    k = n_done(out)
+    assert 1 <= k < 3
+    r = campaign(*args, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"{3 - k} to run, {k} done earlier (skipped)" in r.stdout
+    assert all(x["status"] == "done" and x["runs"] == 1 for x in ledger(out).values())

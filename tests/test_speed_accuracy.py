@@ -25,7 +25,9 @@ rep = importlib.import_module("speed_accuracy_report")
 @pytest.mark.parametrize("scene", list(sa.POINTS))
 def test_every_point_uses_only_scene_parameters(scene):
     from yadescripts.model import MODEL_DEFAULTS
-    names = set(sa.scene_defaults(scene)) | set(MODEL_DEFAULTS)
+    from yadescripts.params import RUN_DEFAULTS
+    # every scene's own parameters, the contact model's, and the run-wide ones every scene takes (checkpointEvery)
+    names = set(sa.scene_defaults(scene)) | set(MODEL_DEFAULTS) | set(RUN_DEFAULTS)
     for point, (_, over, _) in sa.POINTS[scene].items():
         if over is None:
             assert point in sa.SNAPSHOTS

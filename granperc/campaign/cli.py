@@ -13,7 +13,9 @@ again runs the rest).
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 import time
 
 from .._argtypes import positive_float as _positive_float, positive_int as _positive_int
@@ -66,6 +68,16 @@ def _campaign(args):
     return c, cluster, workers
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a batch system's walltime or ``scancel``, ``kill``) received by ``campaign run``: the campaign
+    stops as it does on Ctrl-C (the running jobs' rows stay 'running', so the same command reruns them, from
+    their restart checkpoints where they have one), and the command exits 143."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
 def cmd_run(args):
     from .engine import check_cluster_kind, close_client, make_cluster
 
@@ -73,13 +85,18 @@ def cmd_run(args):
     check_cluster_kind(cluster)
     c.prepare()  # every table, script and the directory checked: one line before any job starts
     t0 = time.time()
+    main = threading.current_thread() is threading.main_thread()
+    old_term = signal.signal(signal.SIGTERM, _raise_terminated) if main else None
     try:
         try:
             summary = c.run(lambda: make_cluster(cluster, workers, **_batch_options(args, cluster, c.outdir)))
-        except KeyboardInterrupt:
-            sys.stderr.write(f"{args.prog}: interrupted; rerun the same command to run the rest\n")
-            return 130
+        except KeyboardInterrupt as exc:
+            what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
+            sys.stderr.write(f"{args.prog}: {what}; rerun the same command to run the rest\n")
+            return 143 if isinstance(exc, Terminated) else 130
     finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
         if c.client is not None:
             close_client(c.client)
     n_ok = summary["done"] + summary["partial"]
