@@ -229,21 +229,28 @@ def test_worker_killed_during_a_job(tmp_path):
     assert all(x["pid"] != m["pid"] for x in rows.values())
 
 
-@needs_yade
-def test_interrupted_campaign_resumes(tmp_path):
-    """SIGINT stops cleanly and the rerun runs only the rest; after SIGKILL the rerun finishes, nothing is
-    duplicated and the killed job's leftovers never count."""
-    table = fast_table(tmp_path / "iso.table", [1, 2, 3, 4])
+def _signal_after_one_job(tmp_path, seeds, sig):
+    """A one-worker campaign of ``seeds`` sent ``sig`` (the driver alone) once a job is done: (campaign dir,
+    run arguments, the process, its stdout and stderr)."""
+    table = fast_table(tmp_path / "iso.table", seeds)
     out = tmp_path / "camp"
     args = ("run", table, SCRIPT, "-o", out, "--workers", 1, "--no-analysis")
     proc = campaign(*args, cwd=tmp_path, wait=False)
     try:
         wait_for(lambda: (out / "campaign.sqlite").exists() and n_done(out) >= 1, what="one job done")
-        os.kill(proc.pid, signal.SIGINT)
+        os.kill(proc.pid, sig)
         stdout, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+    return out, args, proc, stdout, stderr
+
+
+@needs_yade
+def test_interrupted_campaign_resumes(tmp_path):
+    """SIGINT stops cleanly and the rerun runs only the rest; after SIGKILL the rerun finishes, nothing is
+    duplicated and the killed job's leftovers never count."""
+    out, args, proc, stdout, stderr = _signal_after_one_job(tmp_path, [1, 2, 3, 4], signal.SIGINT)
     assert proc.returncode == 130, stdout + stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     k = n_done(out)
@@ -310,17 +317,7 @@ def test_row_type_is_public():
 def test_sigterm_stops_like_an_interrupt(tmp_path):
     """SIGTERM to `campaign run` (a batch system's walltime, scancel): it stops as on Ctrl-C, one line, exit
     143, no traceback; the done jobs stay done and the rerun runs only the rest, each job once."""
-    table = fast_table(tmp_path / "iso.table", [1, 2, 3])
-    out = tmp_path / "camp"
-    args = ("run", table, SCRIPT, "-o", out, "--workers", 1, "--no-analysis")
-    proc = campaign(*args, cwd=tmp_path, wait=False)
-    try:
-        wait_for(lambda: (out / "campaign.sqlite").exists() and n_done(out) >= 1, what="one job done")
-        os.kill(proc.pid, signal.SIGTERM)
-        stdout, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+    out, args, proc, stdout, stderr = _signal_after_one_job(tmp_path, [1, 2, 3], signal.SIGTERM)
     assert proc.returncode == 143, stdout + stderr
     assert "terminated (SIGTERM)" in stderr and "Traceback" not in stderr
     k = n_done(out)
