@@ -709,27 +709,32 @@ def summary_section():
                 f"identical ({a['states']} state file(s), every array; metadata equal but {', '.join(RUN_METADATA)})"
                 if a["identical"] else f"DIFFER ({', '.join((a['differing'] + a['missing'])[:4])})"))
         L.append(f"* {what}: " + "; ".join(cells) + ".")
-    fl = floor_numbers(lm)
+    fl = floor_numbers()
     if fl:
-        L.append(f"* **The floor (YADE's engines alone), iso2d-pub330, committed code** (profile section, "
-                 f"`{fl['label']}` row, {fl['date']} UTC): collider {fl['collider']:.1f}, contact geometry + law "
-                 f"{fl['loop']:.1f}, Newton {fl['newton']:.1f}, force reset {fl['reset']:.1f}: **{fl['engines']:.1f} "
-                 f"us/step**" + (f", {fl['engines'] / lm['us_per_step']:.2f}x LAMMPS's whole step" if lm and not lm.get("skipped") else "")
-                 + f"; the stage runner adds {fl['runner']:.1f} us/step and the rest of the step (YADE's loop, "
-                 f"Python between engines) {fl['outside']:.1f}." + (
-                     f" The profile run (engine timing and cProfile on) costs {fl['us_step']:.1f} us/step against "
-                     f"the cost run's {_us(by[('iso2d-pub330', 'after')]):.1f}; the engines' share of it "
-                     f"({100 * fl['engines'] / fl['us_step']:.0f} %) of the cost run is "
-                     f"{fl['engines'] / fl['us_step'] * _us(by[('iso2d-pub330', 'after')]):.1f} us/step = "
-                     f"{fl['engines'] / fl['us_step'] * _us(by[('iso2d-pub330', 'after')]) / lm['us_per_step']:.2f}x "
-                     "LAMMPS." if ("iso2d-pub330", "after") in by and lm and not lm.get("skipped") else "") + f" For {fl['bodies']} bodies ({fl['grains']} grains, "
-                 f"{fl['wall_spheres']} wall spheres, {fl['clumps']} wall clumps) and {fl['interactions']} interactions "
-                 f"at the end ({fl['contacts']} in contact): Newton {fl['ns_body']:.0f} ns per body, the interaction "
-                 f"loop {fl['ns_inter']:.0f} ns per interaction. LAMMPS models the same bodies (the wall spheres "
-                 f"frozen, {lm.get('atoms', '546') if lm else '546'} atoms), so the floor is set by YADE's C++ "
-                 "engines per body and per interaction (3D ScGeom contact geometry and Law2 with functor dispatch, "
-                 "the 3D Newton integrator with blocked DOFs and clump members), not by the scene: with a stage "
-                 "runner costing nothing the step would still be above 2x LAMMPS.")
+        lam = lm if lm and not lm.get("skipped") else None
+        cost = by.get(("iso2d-pub330", "after"))
+        text = (f"* **The floor (YADE's engines alone), iso2d-pub330, committed code** (profile section, "
+                f"`{fl['label']}` row, {fl['date']} UTC): collider {fl['collider']:.1f}, contact geometry + law "
+                f"{fl['loop']:.1f}, Newton {fl['newton']:.1f}, force reset {fl['reset']:.1f}: **{fl['engines']:.1f} "
+                f"us/step**")
+        if lam:
+            text += f", {fl['engines'] / lam['us_per_step']:.2f}x LAMMPS's whole step"
+        text += (f"; the stage runner adds {fl['runner']:.1f} us/step and the rest of the step (YADE's loop, "
+                 f"Python between engines) {fl['outside']:.1f}.")
+        if lam and cost:
+            share = fl["engines"] / fl["us_step"]
+            text += (f" The profile run (engine timing and cProfile on) costs {fl['us_step']:.1f} us/step against "
+                     f"the cost run's {_us(cost):.1f}; the engines' share of it ({100 * share:.0f} %) of the cost run "
+                     f"is {share * _us(cost):.1f} us/step = {share * _us(cost) / lam['us_per_step']:.2f}x LAMMPS.")
+        text += (f" For {fl['bodies']} bodies ({fl['grains']} grains, {fl['wall_spheres']} wall spheres, "
+                 f"{fl['clumps']} wall clumps) and {fl['interactions']} interactions at the end ({fl['contacts']} in "
+                 f"contact): Newton {fl['ns_body']:.0f} ns per body, the interaction loop {fl['ns_inter']:.0f} ns per "
+                 f"interaction. LAMMPS models the same bodies (the wall spheres frozen"
+                 + (f", {lam['atoms']} atoms" if lam else "") + "), so the floor is set by YADE's C++ engines per "
+                 "body and per interaction (3D ScGeom contact geometry and Law2 with functor dispatch, the 3D Newton "
+                 "integrator with blocked DOFs and clump members), not by the scene: with a stage runner costing "
+                 "nothing the step would still be above 2x LAMMPS.")
+        L.append(text)
     try:
         with open(CHECKSUMS_JSON) as f:
             new = json.load(f)
@@ -752,7 +757,7 @@ def summary_section():
     return L
 
 
-def floor_numbers(lammps=None, case="iso2d-pub330", label="after"):
+def floor_numbers(case="iso2d-pub330", label="after"):
     """The floor of ``case`` from the profile JSON (its ``label`` row): YADE's engines in us per step and
     per body / interaction, the stage runner and the rest; None when the profile has no such row."""
     import dem_profile

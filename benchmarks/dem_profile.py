@@ -53,25 +53,16 @@ CASES = {
     "shear3d": ("shear3d", {}, "small default"),
     "silo3d": ("silo3d", {}, "small default"),
     "column3d": ("column3d", {}, "small default"),
-    # the paper-size rows (L = 100: about 10^4 grains), their first steps only (a whole run is CPU-hours):
-    # the per-step split at the size the publication ran
-    "iso2d-paper-row": ("iso2d", {"table": "scenarios/iso2d.table", "maxSteps": 20000},
-                        "paper row (L = 100), first 20000 steps"),
-    "uniaxial2d-paper-row": ("uniaxial2d", {"table": "scenarios/uniaxial2d.table", "maxSteps": 20000},
-                             "paper row (L = 100), first 20000 steps"),
-    "pointforce2d-paper-row": ("pointforce2d", {"table": "scenarios/pointforce2d.table", "maxSteps": 20000},
-                               "paper row (100 x 50), first 20000 steps"),
-    "shear2d-paper-row": ("shear2d", {"table": "scenarios/shear2d.table", "maxSteps": 20000},
-                          "paper row (L = 100), first 20000 steps"),
-    "silo2d-paper-row": ("silo2d", {"table": "scenarios/silo2d.table", "maxSteps": 20000},
-                         "paper row (40 x 490), first 20000 steps of the pour"),
-    "shear3d-paper-row": ("shear3d", {"table": "scenarios/shear3d.table", "maxSteps": 20000},
-                          "paper row (30 x 20 x 21), first 20000 steps"),
-    "silo3d-paper-row": ("silo3d", {"table": "scenarios/silo3d.table", "maxSteps": 20000},
-                         "paper row (20 x 25 x 265), first 20000 steps of the pour"),
-    "column3d-paper-row": ("column3d", {"table": "scenarios/column3d.table", "maxSteps": 20000},
-                           "paper row (20 x 25 x 265), first 20000 steps of the pour"),
 }
+#: The paper-size rows (``scenarios/SCENE.table``: L = 100, about 10^4 grains, or the paper's box), their
+#: first 20000 steps only (a whole run is CPU-hours): the per-step split at the size the publication ran.
+#: scene -> what the row is.
+PAPER_ROWS = {"iso2d": "L = 100", "uniaxial2d": "L = 100", "pointforce2d": "100 x 50", "shear2d": "L = 100",
+              "silo2d": "40 x 490", "shear3d": "30 x 20 x 21", "silo3d": "20 x 25 x 265", "column3d": "20 x 25 x 265"}
+CASES.update({f"{scene}-paper-row": (scene, {"table": f"scenarios/{scene}.table", "maxSteps": 20000},
+                                     f"paper row ({box}), first 20000 steps" + (" of the pour" if "silo" in scene
+                                                                                or scene == "column3d" else ""))
+              for scene, box in PAPER_ROWS.items()})
 DEFAULT_CASES = list(CASES)
 
 #: Profile groups: label -> names of Python functions (``module:function``, suffix match) whose

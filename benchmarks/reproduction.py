@@ -119,14 +119,16 @@ def compare_rspan(new_path, stored_path):
     return bad
 
 
-def _granperc(args, log=None):
-    """Run ``python -m granperc.cli ARGS``; its CPU seconds (children's rusage) and exit code."""
+def _granperc(args, show=False):
+    """Run ``python -m granperc.cli ARGS``; its CPU seconds (children's rusage) and exit code. ``show``: its
+    output goes to this terminal (long runs: their progress); otherwise it is kept and, on failure, the end
+    of its stderr printed."""
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
     before = os.times()
-    p = subprocess.run([PY, "-m", "granperc.cli", *args], cwd=REPO, env=env, capture_output=log is None, text=True)
+    p = subprocess.run([PY, "-m", "granperc.cli", *args], cwd=REPO, env=env, capture_output=not show, text=True)
     after = os.times()
     cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
-    if p.returncode != 0 and log is None:
+    if p.returncode != 0 and not show:
         sys.stderr.write(p.stderr[-2000:])
     return cpu, p.returncode
 
@@ -142,7 +144,7 @@ def run_rgg():
             continue
         print(f"part 1: L = {L}: {done} of {count} graphs stored; running granperc rgg (resumable) ...", flush=True)
         t0 = time.time()
-        cpu, rc = _granperc(rgg_args(L, count, clusters, os.path.relpath(rgg_dir(L), REPO)), log=True)
+        cpu, rc = _granperc(rgg_args(L, count, clusters, os.path.relpath(rgg_dir(L), REPO)), show=True)
         if rc != 0:
             raise SystemExit(f"reproduction: part 1, L = {L}: granperc rgg failed (exit {rc})")
         cost[str(L)] = dict(cpu_h=round(cpu / 3600, 4), wall_s=round(time.time() - t0, 1), graphs=count,
@@ -194,12 +196,12 @@ def run_part2(sizes=ISO2D_VALIDATED, workers=2, count=None):
         camp = os.path.join(PART2_CACHE, f"L{L:g}")
         print(f"part 2: iso2d at L = {L:g}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
         cpu, rc = _granperc(["campaign", "run", table, os.path.join(REPO, "scenarios", "iso2d.py"), "-o", camp,
-                             "--workers", str(workers)], log=True)
+                             "--workers", str(workers)], show=True)
         if rc != 0:
             raise SystemExit(f"reproduction: part 2, L = {L:g}: granperc campaign run failed (exit {rc}); "
                              f"`granperc campaign status {os.path.relpath(camp, REPO)}` lists the failures")
         out = os.path.join(ISO2D, f"L{L:g}") if count is None else os.path.join(camp, "report")
-        cpu, rc = _granperc(["campaign", "report", camp, "-o", out], log=True)
+        cpu, rc = _granperc(["campaign", "report", camp, "-o", out], show=True)
         if rc != 0:
             raise SystemExit(f"reproduction: part 2, L = {L:g}: granperc campaign report failed (exit {rc})")
 

@@ -504,13 +504,13 @@ class Ensemble(Compute):
             if not self._parallel:
                 # the store gets the results a chunk at a time (one transaction each, as on the engine);
                 # the last, partial chunk is stored even when the loop is interrupted
-                pending = []
+                pending, per_put = [], chunk_size(len(todo), 1)
                 try:
                     for i in todo:
                         _, res = _task((self, i, sources[i]))
                         results[i] = res
                         pending.append((i, names[i], res))
-                        if store is not None and len(pending) >= chunk_size(len(todo), 1):
+                        if store is not None and len(pending) >= per_put:
                             store.put(pending)
                             pending = []
                         bar.update()

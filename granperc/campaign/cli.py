@@ -15,7 +15,6 @@ from __future__ import annotations
 import os
 import signal
 import sys
-import threading
 import time
 
 from .._argtypes import positive_float as _positive_float, positive_int as _positive_int
@@ -79,14 +78,13 @@ def _raise_terminated(signum, frame):
 
 
 def cmd_run(args):
-    from .engine import check_cluster_kind, close_client, make_cluster
+    from .engine import _main_thread, check_cluster_kind, close_client, make_cluster
 
     c, cluster, workers = _campaign(args)
     check_cluster_kind(cluster)
     c.prepare()  # every table, script and the directory checked: one line before any job starts
     t0 = time.time()
-    main = threading.current_thread() is threading.main_thread()
-    old_term = signal.signal(signal.SIGTERM, _raise_terminated) if main else None
+    old_term = signal.signal(signal.SIGTERM, _raise_terminated) if _main_thread() else None
     try:
         try:
             summary = c.run(lambda: make_cluster(cluster, workers, **_batch_options(args, cluster, c.outdir)))
