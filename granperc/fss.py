@@ -152,6 +152,97 @@ def erf_fit(r, P):
     return float(rc), float(abs(d))
 
 
+def peak_linearity(r, curves, groups=None, n_boot=1000, conf=0.95, seed=0):
+    """The linearity of the maximum of an ensemble-mean curve, with a bootstrap interval over configurations.
+
+    The estimator of the critical linearity of anisotropic systems (SPEC
+    section 4, "mean cluster force Fbar_n(r)"; Krishnaraj & Nott, PRL 124,
+    198002 (2020), Fig. 3): r* = argmax_r of the mean over configurations
+    of the per-configuration curves (Fbar_n(r), or S(r)). Where the maximum
+    is a plateau of equal values on the grid (curves built from a finite
+    set of triplet linearities are step functions of r), r* is its middle
+    grid point.
+
+    Interval: the configurations (or the groups of rows, ``groups``: e.g.
+    the several steady-state states of one sheared run, which are not
+    independent) are resampled with replacement ``n_boot`` times; r* of each
+    resampled mean curve; the percentile interval at ``conf``. Seeded: the
+    same input gives the same interval. Cost O(n_boot n_rows n_r).
+
+    Parameters
+    ----------
+    r : (n_r,) float
+        Linearity grid.
+    curves : (n_rows, n_r) float
+        One curve per row (state); NaN where undefined (a NaN entry is left
+        out of that column's mean; a column NaN in every row is never the peak).
+    groups : (n_rows,) hashable, optional
+        Rows of one group are averaged first and resampled together.
+    n_boot : int
+        Bootstrap resamples (0: no interval).
+    conf : float
+        Confidence level of the interval.
+    seed : int
+        Seed of the resampling.
+
+    Returns
+    -------
+    dict
+        ``r_peak``, ``value`` (the mean curve's maximum), ``ci`` ([lo, hi];
+        NaN with fewer than 2 groups or ``n_boot = 0``), ``n_groups``,
+        ``n_rows``, ``boot`` (the resampled r*, an array).
+
+    Raises
+    ------
+    GranpercError
+        On shapes that do not match or a mean curve without a finite value.
+    """
+    r = np.asarray(r, dtype=np.float64)
+    c = np.atleast_2d(np.asarray(curves, dtype=np.float64))
+    if r.ndim != 1 or c.shape[1] != len(r) or c.shape[0] == 0:
+        raise GranpercError(f"peak: curves of shape {c.shape} on a grid of {len(r)} values")
+    if groups is None:
+        g = c
+    else:
+        groups = list(groups)
+        if len(groups) != c.shape[0]:
+            raise GranpercError(f"peak: {len(groups)} group labels for {c.shape[0]} curves")
+        keys = list(dict.fromkeys(groups))
+        idx = {k: i for i, k in enumerate(keys)}
+        lab = np.array([idx[k] for k in groups])
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            g = np.array([np.nanmean(c[lab == i], axis=0) for i in range(len(keys))])
+
+    def argpeak(mean):
+        if not np.isfinite(mean).any():
+            return float("nan"), float("nan")
+        m = np.nanmax(mean)
+        i0 = int(np.nanargmax(mean))
+        i1 = i0
+        while i1 + 1 < len(mean) and mean[i1 + 1] == m:
+            i1 += 1
+        return float(r[(i0 + i1) // 2]), float(m)
+
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r_peak, value = argpeak(np.nanmean(g, axis=0))
+        if not math.isfinite(r_peak):
+            raise GranpercError("peak: the mean curve has no finite value")
+        n = len(g)
+        boot = np.full(int(n_boot) if n >= 2 else 0, np.nan)
+        rng = np.random.default_rng(seed)
+        for b in range(len(boot)):
+            boot[b] = argpeak(np.nanmean(g[rng.integers(0, n, n)], axis=0))[0]
+    ok = boot[np.isfinite(boot)]
+    if len(ok):
+        a = (1.0 - conf) / 2.0
+        ci = [float(np.quantile(ok, a)), float(np.quantile(ok, 1.0 - a))]
+    else:
+        ci = [float("nan"), float("nan")]
+    return {"r_peak": r_peak, "value": value, "ci": ci, "n_groups": n, "n_rows": int(c.shape[0]), "boot": boot}
+
+
 def collapse(r, curves, sizes, r_c, nu, y_exponent=0.0):
     """Data-collapse coordinates: x = (r - r_c) L^(1/nu), y = curve * L^(-y_exponent).
 
