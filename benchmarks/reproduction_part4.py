@@ -1,0 +1,444 @@
+# -*- coding: utf-8 -*-
+"""Part 4 of the reproduction (issue 11, docs/reproduction.md): the anisotropic systems.
+
+For each of the six anisotropic scenes (:data:`SYSTEMS`) a campaign of :data:`N_CONFIG` seeds of one
+protocol (``granperc campaign run``, resumable), its per-state analysis (exact percolation and the cluster
+curves, every directed contact a seed), then, per configuration:
+
+* Fbar_n(r) (SPEC section 4; pointforce2d with the Delta F_n > 0 weighting), whose maximum over r
+  estimates the critical linearity of an anisotropic system (Krishnaraj & Nott, PRL 124, 198002 (2020),
+  Fig. 3): r* of the mean curve with a bootstrap interval over configurations
+  (:func:`granperc.fss.peak_linearity`; the several steady-state states of one sheared run are one group);
+* P_cl(theta, r*) of the 2D systems (:class:`granperc.clusters.SeededClusters` at r*);
+* theta(z) and sigma_yz(z) of the silos and the column at r* (:class:`granperc.profiles.WallProfiles`);
+* the packing: solid fraction and Z with rattlers excluded (:class:`granperc.packing.PackingStats`).
+
+Stored (the records, small): ``benchmarks/results/reproduction/part4/<scene>/`` ``configs.csv`` (one row per
+state: job, seed, grains, contacts, r_span, phi, Z), ``fbar.csv`` (Fbar_n(r) per state), ``pcl.csv``
+(P_cl(theta, r*) per state, 2D), ``profiles.csv`` (theta and sigma_yz per state and bin: silos and
+column), ``run.json`` (protocol, analysis settings, CPU seconds per job from the campaign's ledger).
+:func:`compute` turns the stored records into the numbers of the report; :func:`figures` into its PNGs.
+
+    /usr/bin/python3 benchmarks/reproduction_part4.py run [--scenes a,b] [--workers 2] [--count n]
+    /usr/bin/python3 benchmarks/reproduction_part4.py records [--scenes ...]   # records of finished campaigns
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+for _p in (HERE, REPO):
+    if _p not in sys.path:
+        sys.path.insert(0, _p)
+
+import numpy as np  # noqa: E402
+
+from granperc.fss import peak_linearity  # noqa: E402
+
+PY = "/usr/bin/python3"
+RESULTS = os.path.join(HERE, "results", "reproduction", "part4")
+CACHE = os.path.join(HERE, "cache", "reproduction", "part4")
+FIGURES = os.path.join(REPO, "docs", "figures")
+N_CONFIG = 30
+N_BOOT = 1000
+BOOT_SEED = 11
+
+
+def _shear2d_fast_L10():
+    import speed_accuracy_config as cfg
+    return cfg.point_params("shear2d", "fast")
+
+
+#: scene -> protocol. ``params``: the table's parameters besides the seed (a callable: computed when the
+#: table is written); ``weight``: the contact force of the analysis; ``profiles``: the wall-profile bin
+#: width (silos and column) or None; ``what``: the report's description.
+SYSTEMS = {
+    "uniaxial2d": dict(params={}, weight="fn", dim=2, profiles=None,
+                       what="uniaxial compression 2D, L = 20 (small default: ramp 100, KE/grain 1e-6)"),
+    "shear2d": dict(params=_shear2d_fast_L10, weight="fn", dim=2, profiles=None,
+                    what="plane shear 2D, L = 10, the validated fast protocol (docs/speed-accuracy.md, I = 1e-3), "
+                         "5 steady-state states per run"),
+    "silo2d": dict(params={}, weight="fn", dim=2, profiles=2.0,
+                   what="silo 2D, 2W = 10, H = 20 (small default, KE/grain 1e-6)"),
+    "silo3d": dict(params={}, weight="fn", dim=3, profiles=2.0,
+                   what="silo 3D, 2W = 6, L = 6, H = 12 (small default)"),
+    "column3d": dict(params={}, weight="fn", dim=3, profiles=2.0,
+                     what="sheared column 3D, 2W = 6, D = 6, H = 12 (small default, 3 states at strain 1-2 in "
+                          "steady state; profiles along the stationary wall)"),
+    "pointforce2d": dict(params={}, weight="dfn", dim=2, profiles=None,
+                         what="point force 2D, 2W = 20, H = 10 (small default), Delta F_n > 0 weighting"),
+}
+#: The campaign's per-state analysis: every directed contact a seed (small systems: no seed sampling noise).
+ANALYSIS = ["--seed-fraction", "all"]
+
+
+def params_of(scene):
+    p = SYSTEMS[scene]["params"]
+    return dict(p() if callable(p) else p)
+
+
+def table(scene, n):
+    """The yade-batch table of ``scene``: seeds 1..n of its protocol (under benchmarks/cache/, rewritten
+    only when its text changes). Returns its path."""
+    p = params_of(scene)
+    names = list(p) + ["seed"]
+    rows = [" ".join([f"{scene}-p4-s{seed}"] + [repr(dict(p, seed=seed)[k]).replace(" ", "") for k in names])
+            for seed in range(1, n + 1)]
+    text = (f"# Reproduction part 4 (benchmarks/reproduction_part4.py): {scene}, seeds 1-{n}: "
+            f"{SYSTEMS[scene]['what']}\ndescription " + " ".join(names) + "\n" + "\n".join(rows) + "\n")
+    path = os.path.join(CACHE, "tables", f"{scene}.table")
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    try:
+        with open(path) as f:
+            if f.read() == text:
+                return path
+    except OSError:
+        pass
+    with open(path + ".tmp", "w") as f:
+        f.write(text)
+    os.replace(path + ".tmp", path)
+    return path
+
+
+def campaign_dir(scene, root=CACHE):
+    return os.path.join(root, scene)
+
+
+def run(scene, workers=2, count=None, cache=CACHE, results=RESULTS):
+    """The campaign of ``scene`` (resumable), then its records. Returns the records directory."""
+    n = min(N_CONFIG, count or N_CONFIG)
+    camp = campaign_dir(scene, cache)
+    print(f"part 4: {scene}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
+    env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    args = [PY, "-m", "granperc.cli", "campaign", "run", table(scene, n), os.path.join(REPO, "scenarios", f"{scene}.py"),
+            "-o", camp, "--workers", str(workers), "--weight", SYSTEMS[scene]["weight"], *ANALYSIS]
+    p = subprocess.run(args, cwd=REPO, env=env)
+    if p.returncode != 0:
+        raise SystemExit(f"reproduction part 4: {scene}: granperc campaign run failed (exit {p.returncode}); "
+                         f"`granperc campaign status {os.path.relpath(camp, REPO)}` lists the failures")
+    return records(scene, camp, os.path.join(results, scene))
+
+
+# ----------------------------------------------------------------------------- records
+def _job_cpu(camp):
+    from granperc.campaign.ledger import Ledger
+    led = Ledger(camp)
+    try:
+        jobs = led.jobs()
+    finally:
+        led.close()
+    return {j: r for j, r in jobs.items()}
+
+
+def records(scene, camp, out):
+    """Write the per-configuration records of the finished campaign ``camp`` into ``out`` (each file written
+    to a temporary name, then renamed). Returns ``out``."""
+    from granperc.campaign.cli import collect_results
+    from granperc.campaign.engine import make_ensemble
+    from granperc.clusters import SeededClusters
+    from granperc.errors import GranpercError
+    from granperc.graph import TripletGraph
+    from granperc.packing import PackingStats
+    from granperc.profiles import WallProfiles
+    from granperc.state import load_state
+
+    sysd = SYSTEMS[scene]
+    paths, results, settings, _ = collect_results(camp)
+    ens = make_ensemble(settings).conclude_results(results, paths)
+    r = np.asarray(ens.r)
+    jobs = _job_cpu(camp)
+    by_path = {}
+    for jid, row in jobs.items():
+        for s in row["states"]:
+            by_path[os.path.normpath(os.path.join(camp, s["path"]))] = jid
+    rows, fbar, groups = [], [], []
+    for path, res in zip(paths, results):
+        jid = by_path[os.path.normpath(path)]
+        st = load_state(path)
+        if "Fbar" in res:
+            fb = np.asarray(res["Fbar"], dtype=float)
+        else:  # percolation undefined (pointforce2d: no Delta F_n > 0 contact on the floor): clusters still are
+            try:
+                fb = np.asarray(SeededClusters(r=r, seed_fraction="all", weight=sysd["weight"], n_jobs=1)
+                                .compute(TripletGraph(weight=sysd["weight"]).compute(st)).Fbar, dtype=float)
+            except GranpercError as exc:
+                print(f"part 4: {scene}: {path}: no cluster curves ({exc})", flush=True)
+                continue
+        ps = PackingStats().compute(st)
+        rs = max([v for v in res["r_span"].values() if np.isfinite(v)], default=float("nan"))
+        rows.append(dict(state=os.path.relpath(path, camp), job=jid, seed=jobs[jid]["params"].get("seed"),
+                         grains=st.n_grains, contacts=st.n_contacts, r_span=rs, phi=ps.fraction, Z=ps.z,
+                         note=res["note"].replace(",", ";")))
+        fbar.append(fb)
+        groups.append(jid)
+    if not rows:
+        raise SystemExit(f"reproduction part 4: {scene}: no analysed state in {camp}")
+    pk = peak_linearity(r, np.array(fbar), groups=groups, n_boot=0)
+    r_star = pk["r_peak"]
+    pcl, prof = [], []
+    for row in rows:
+        path = os.path.join(camp, row["state"])
+        g = TripletGraph(weight=sysd["weight"]).compute(load_state(path))
+        if sysd["dim"] == 2:
+            c = SeededClusters(r=[r_star], seed_fraction="all", weight=sysd["weight"], n_jobs=1).compute(g)
+            pcl.append(np.asarray(c.P_cl[0], dtype=float))
+        if sysd["profiles"]:
+            # the column: the stationary wall (SPEC section 2); the silos: both side walls
+            walls = [g.state.meta["stationary_wall"]] if g.state.meta.get("stationary_wall") else None
+            w = WallProfiles(r=r_star, bin_width=sysd["profiles"], walls=walls, weight=sysd["weight"]).compute(g)
+            for k in range(len(w.z)):
+                prof.append(dict(state=row["state"], job=row["job"], z=round(float(w.z[k]), 6),
+                                 theta=float(w.theta[k]), sigma_yz=float(w.sigma_yz[k]), counts=int(w.counts[k]),
+                                 n_wall=int(w.n_wall[k])))
+    os.makedirs(out, exist_ok=True)
+    _write_csv(os.path.join(out, "configs.csv"), list(rows[0]), rows)
+    _write_csv(os.path.join(out, "fbar.csv"), ["state", "job"] + [f"{x:.2f}" for x in r],
+               [dict(state=a["state"], job=a["job"], **{f"{x:.2f}": _g(v) for x, v in zip(r, f)})
+                for a, f in zip(rows, fbar)])
+    if pcl:
+        edges = np.linspace(0.0, 180.0, len(pcl[0]) + 1)
+        cols = [f"{0.5 * (edges[i] + edges[i + 1]):g}" for i in range(len(pcl[0]))]
+        _write_csv(os.path.join(out, "pcl.csv"), ["state", "job", "r"] + cols,
+                   [dict(state=a["state"], job=a["job"], r=f"{r_star:.2f}", **{c: _g(v) for c, v in zip(cols, p)})
+                    for a, p in zip(rows, pcl)])
+    if prof:
+        _write_csv(os.path.join(out, "profiles.csv"), list(prof[0]), prof)
+    cpu = {jid: round(float(j["cpu_s"] or 0.0), 2) for jid, j in jobs.items() if j["status"] == "done"}
+    meta = dict(scene=scene, protocol=params_of(scene), what=sysd["what"], weight=sysd["weight"],
+                analysis=settings, r_star_records=r_star, n_jobs_done=len(cpu), cpu_s=cpu,
+                cpu_h=round(sum(cpu.values()) / 3600.0, 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                command=f"/usr/bin/python3 benchmarks/reproduction_part4.py run --scenes {scene}")
+    _write_json(os.path.join(out, "run.json"), meta)
+    return out
+
+
+def _g(v):
+    return "nan" if not np.isfinite(v) else f"{v:.6g}"
+
+
+def _write_csv(path, fields, rows):
+    with open(path + ".tmp", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields, lineterminator="\n")
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: (_g(v) if isinstance(v, float) else v) for k, v in row.items()})
+    os.replace(path + ".tmp", path)
+
+
+def _write_json(path, obj):
+    with open(path + ".tmp", "w") as f:
+        json.dump(obj, f, indent=1, sort_keys=True)
+        f.write("\n")
+    os.replace(path + ".tmp", path)
+
+
+# ----------------------------------------------------------------------------- from the stored records
+def _read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _mean_se(a, axis=0):
+    a = np.asarray(a, dtype=float)
+    n = np.sum(np.isfinite(a), axis=axis)
+    import warnings
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        m = np.nanmean(a, axis=axis)
+        se = np.nanstd(a, axis=axis, ddof=1) / np.sqrt(n)
+    return m, se, n
+
+
+def _group_means(values, groups):
+    keys = list(dict.fromkeys(groups))
+    lab = np.array([keys.index(g) for g in groups])
+    v = np.asarray(values, dtype=float)
+    import warnings
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.array([np.nanmean(v[lab == i], axis=0) for i in range(len(keys))])
+
+
+def load(scene, root=RESULTS):
+    """The stored records of ``scene`` (dict), or None when there are none."""
+    d = os.path.join(root, scene)
+    if not os.path.exists(os.path.join(d, "run.json")):
+        return None
+    with open(os.path.join(d, "run.json")) as f:
+        meta = json.load(f)
+    fb = _read_csv(os.path.join(d, "fbar.csv"))
+    rcols = [c for c in fb[0] if c not in ("state", "job")]
+    out = dict(meta=meta, configs=_read_csv(os.path.join(d, "configs.csv")), r=np.array([float(c) for c in rcols]),
+               fbar=np.array([[float(row[c]) for c in rcols] for row in fb]), groups=[row["job"] for row in fb])
+    if os.path.exists(os.path.join(d, "pcl.csv")):
+        pc = _read_csv(os.path.join(d, "pcl.csv"))
+        tcols = [c for c in pc[0] if c not in ("state", "job", "r")]
+        out["pcl_theta"] = np.array([float(c) for c in tcols])
+        out["pcl"] = np.array([[float(row[c]) for c in tcols] for row in pc])
+        out["pcl_groups"] = [row["job"] for row in pc]
+        out["pcl_r"] = float(pc[0]["r"])
+    if os.path.exists(os.path.join(d, "profiles.csv")):
+        out["profiles"] = _read_csv(os.path.join(d, "profiles.csv"))
+    return out
+
+
+def summarize(scene, rec, n_boot=N_BOOT):
+    """The report's numbers of one system from its records (dict)."""
+    pk = peak_linearity(rec["r"], rec["fbar"], groups=rec["groups"], n_boot=n_boot, seed=BOOT_SEED)
+    cfg = rec["configs"]
+    jobs = [c["job"] for c in cfg]
+    phi = _group_means([float(c["phi"]) for c in cfg], jobs)
+    Z = _group_means([float(c["Z"]) for c in cfg], jobs)
+    rs = _group_means([float(c["r_span"]) for c in cfg], jobs)
+    out = dict(scene=scene, n_configs=pk["n_groups"], n_states=pk["n_rows"], r_peak=pk["r_peak"], r_peak_ci=pk["ci"],
+               fbar_max=pk["value"], cpu_h=rec["meta"].get("cpu_h"), grains=float(np.mean([float(c["grains"]) for c in cfg])))
+    for name, v in (("phi", phi), ("Z", Z), ("r_span", rs)):
+        m, se, n = _mean_se(v)
+        out[name], out[name + "_se"] = float(m), float(se)
+    if "pcl" in rec:
+        g = _group_means(rec["pcl"], rec["pcl_groups"])
+        m, se, _ = _mean_se(g)
+        k = int(np.nanargmax(m))
+        out.update(pcl_r=rec["pcl_r"], pcl_theta_max=float(rec["pcl_theta"][k]), pcl_max=float(m[k]))
+    return out
+
+
+def profile_table(rec):
+    """(z, theta mean, theta SE, sigma mean, sigma SE, configurations) over configurations, per bin centre
+    (a configuration's value: the mean over its states)."""
+    pr = rec["profiles"]
+    zs = sorted({float(p["z"]) for p in pr})
+    jobs = list(dict.fromkeys(p["job"] for p in pr))
+    th = np.full((len(jobs), len(zs)), np.nan)
+    sg = np.full((len(jobs), len(zs)), np.nan)
+    acc = {}
+    for p in pr:
+        key = (jobs.index(p["job"]), zs.index(float(p["z"])))
+        acc.setdefault(key, []).append((float(p["theta"]), float(p["sigma_yz"])))
+    for (i, k), vals in acc.items():
+        v = np.array(vals)
+        with np.errstate(all="ignore"):
+            th[i, k] = np.nanmean(v[:, 0]) if np.isfinite(v[:, 0]).any() else np.nan
+            sg[i, k] = np.nanmean(v[:, 1]) if np.isfinite(v[:, 1]).any() else np.nan
+    tm, tse, tn = _mean_se(th)
+    sm, sse, _ = _mean_se(sg)
+    keep = tn > 0   # bins with wall clusters in some configuration (not the empty wall above the fill)
+    return np.array(zs)[keep], tm[keep], tse[keep], sm[keep], sse[keep], tn[keep]
+
+
+def compute(root=RESULTS, n_boot=N_BOOT):
+    """{scene: summary} of every system with stored records."""
+    out = {}
+    for scene in SYSTEMS:
+        rec = load(scene, root)
+        if rec is not None:
+            out[scene] = summarize(scene, rec, n_boot)
+    return out
+
+
+def figures(root=RESULTS, outdir=FIGURES):
+    """The part 4 PNGs from the stored records; returns their paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    recs = {s: load(s, root) for s in SYSTEMS}
+    recs = {s: r for s, r in recs.items() if r is not None}
+    if not recs:
+        return []
+    paths = []
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+    for ax, scene in zip(axes.flat, SYSTEMS):
+        ax.set_title(scene)
+        if scene not in recs:
+            ax.text(0.5, 0.5, "not run", ha="center", transform=ax.transAxes)
+            continue
+        rec = recs[scene]
+        g = _group_means(rec["fbar"], rec["groups"])
+        m, se, _ = _mean_se(g)
+        s = summarize(scene, rec)
+        ax.fill_between(rec["r"], m - se, m + se, alpha=0.3)
+        ax.plot(rec["r"], m, lw=1.2)
+        ax.axvspan(*s["r_peak_ci"], color="C3", alpha=0.15)
+        ax.axvline(s["r_peak"], color="C3", lw=1, label=f"r* = {s['r_peak']:.2f} [{s['r_peak_ci'][0]:.2f}, "
+                   f"{s['r_peak_ci'][1]:.2f}]")
+        ax.set_ylabel(r"$\bar F_n(r)$" + (r" ($\Delta F_n$)" if SYSTEMS[scene]["weight"] == "dfn" else ""))
+        ax.legend(fontsize=7, loc="upper left")
+    for ax in axes[-1]:
+        ax.set_xlabel("r")
+    fig.suptitle(f"Part 4: mean cluster force, {N_CONFIG} configurations per system (mean +- SE; "
+                 "peak with its 95 % bootstrap interval)", fontsize=9)
+    fig.tight_layout()
+    paths.append(_save(fig, os.path.join(outdir, "reproduction_part4_fbar.png")))
+    plt.close(fig)
+
+    two_d = [s for s in SYSTEMS if SYSTEMS[s]["dim"] == 2 and s in recs and "pcl" in recs[s]]
+    if two_d:
+        fig, ax = plt.subplots(figsize=(6.5, 4))
+        for scene in two_d:
+            rec = recs[scene]
+            m, se, _ = _mean_se(_group_means(rec["pcl"], rec["pcl_groups"]))
+            ax.errorbar(rec["pcl_theta"], m, yerr=se, marker=".", ms=3, lw=1, capsize=0,
+                        label=f"{scene} (r* = {rec['pcl_r']:.2f})")
+        ax.set_xlabel(r"$\theta$ (degrees, x-y plane, modulo 180)")
+        ax.set_ylabel(r"$P_{cl}(\theta, r^*)$")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(_save(fig, os.path.join(outdir, "reproduction_part4_pcl.png")))
+        plt.close(fig)
+
+    walls = [s for s in SYSTEMS if SYSTEMS[s]["profiles"] and s in recs and "profiles" in recs[s]]
+    if walls:
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), sharey=True)
+        for scene in walls:
+            z, tm, tse, sm, sse, _ = profile_table(recs[scene])
+            axes[0].errorbar(tm, z, xerr=tse, marker="o", ms=3, lw=1, label=scene)
+            axes[1].errorbar(sm, z, xerr=sse, marker="o", ms=3, lw=1, label=scene)
+        axes[0].set_xlabel(r"$\theta(z)$ at r* (degrees to the horizontal)")
+        axes[1].set_xlabel(r"$\sigma_{yz}(z)$ ($m_p g / d_p^2$)")
+        axes[0].set_ylabel("z (d_p, height of the bin centre)")
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(_save(fig, os.path.join(outdir, "reproduction_part4_walls.png")))
+        plt.close(fig)
+    return paths
+
+
+def _save(fig, path):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = path[:-4] + ".tmp.png"
+    fig.savefig(tmp, dpi=110, metadata={"Software": None})
+    os.replace(tmp, path)
+    return path
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("cmd", choices=("run", "records"))
+    ap.add_argument("--scenes", default=",".join(SYSTEMS), help="comma-separated (default: all six, in order)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--count", type=int, default=None, help="at most this many configurations (tests)")
+    a = ap.parse_args(argv)
+    scenes = [s for s in a.scenes.split(",") if s]
+    bad = [s for s in scenes if s not in SYSTEMS]
+    if bad:
+        ap.error(f"unknown scene(s): {', '.join(bad)} (known: {', '.join(SYSTEMS)})")
+    for s in scenes:
+        if a.cmd == "run":
+            run(s, a.workers, a.count)
+        else:
+            records(s, campaign_dir(s), os.path.join(RESULTS, s))
+        print(f"part 4: {s}: records in {os.path.relpath(os.path.join(RESULTS, s), REPO)}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
