@@ -60,6 +60,8 @@ RGG_SIZES = {20: (10000, True), 40: (10000, True), 80: (10000, False), 160: (500
 RGG_SEED = 1000000
 #: The graphs ``quick`` makes again per size (the first ones of the stored seeds).
 QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10}
+#: Part 4: the configurations ``quick`` runs again with YADE (the cheapest systems, about 10 CPU-s each).
+QUICK_PART4 = {"pointforce2d": 2, "silo2d": 2}
 N_BOOT = 1000
 
 #: Part 2: L -> configurations of the 2D isotropic FSS (docs/reproduction.md, part 2: the standard error of
@@ -204,6 +206,16 @@ def run_part2(sizes=ISO2D_VALIDATED, workers=2, count=None):
         cpu, rc = _granperc(["campaign", "report", camp, "-o", out], show=True)
         if rc != 0:
             raise SystemExit(f"reproduction: part 2, L = {L:g}: granperc campaign report failed (exit {rc})")
+        _write_json(os.path.join(out, "cpu.json"), _campaign_cpu(camp))
+
+
+def _campaign_cpu(camp):
+    """The CPU seconds of every done job of a campaign (its ledger) and their sum in hours."""
+    import reproduction_part4
+    jobs = reproduction_part4._job_cpu(camp)
+    cpu = {j: round(float(r["cpu_s"] or 0.0), 2) for j, r in jobs.items() if r["status"] == "done"}
+    return dict(cpu_s=cpu, cpu_h=round(sum(cpu.values()) / 3600.0, 4), n_jobs_done=len(cpu),
+                date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
 
 
 def run_part2_validation():
@@ -217,8 +229,15 @@ def run_part2_validation():
         raise SystemExit(f"reproduction: part 2 validation: speed_accuracy.py run failed (exit {p.returncode})")
 
 
+def run_part4(workers=2):
+    """Part 4: the six anisotropic systems (benchmarks/reproduction_part4.py; resumable campaigns)."""
+    import reproduction_part4
+    for scene in reproduction_part4.SYSTEMS:
+        reproduction_part4.run(scene, workers)
+
+
 # ----------------------------------------------------------------------------- report
-BLOCKS = ("part1-records", "part1-fits")
+BLOCKS = ("part1-records", "part1-fits", "part4", "part5")
 
 
 def _marks(name):
@@ -270,11 +289,128 @@ def block_part1_fits(fss):
     return lines
 
 
+def _pm(m, se, fmt):
+    return (fmt % m) + ("" if se != se else " +- " + (fmt % se))
+
+
+def block_part4(summary=None):
+    """The table of part 4 from the stored records (``reproduction_part4.compute``)."""
+    import reproduction_part4 as p4
+    s = p4.compute() if summary is None else summary
+    lines = ["| system | protocol | configurations (states) | grains | solid fraction | Z (no rattlers) | "
+             "mean r_span | r* = argmax Fbar_n | 95 % (bootstrap) | Fbar_n(r*) | P_cl peak at r* (deg) | CPU-hours |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for scene, sysd in p4.SYSTEMS.items():
+        if scene not in s:
+            lines.append(f"| {scene} | {sysd['what']} | 0 (target {p4.N_CONFIG}) | | | | | | | | | |")
+            continue
+        a = s[scene]
+        pcl = f"{a['pcl_theta_max']:g}" if "pcl_theta_max" in a else "(3D)"
+        lines.append(f"| {scene} | {sysd['what']} | {a['n_configs']} ({a['n_states']}) | {a['grains']:.0f} | "
+                     f"{_pm(a['phi'], a['phi_se'], '%.4f')} | {_pm(a['Z'], a['Z_se'], '%.3f')} | "
+                     f"{_pm(a['r_span'], a['r_span_se'], '%.3f')} | {a['r_peak']:.2f} | "
+                     f"[{a['r_peak_ci'][0]:.2f}, {a['r_peak_ci'][1]:.2f}] | {a['fbar_max']:.3f} | {pcl} | "
+                     f"{a['cpu_h']:.2f} |")
+    done = [a for a in s.values()]
+    lines += ["", f"Part 4 in all: {sum(a['cpu_h'] for a in done):.2f} CPU-hours over {len(done)} of "
+              f"{len(p4.SYSTEMS)} systems (run.json of each: the CPU seconds of every job, from the campaign's ledger). "
+              f"Bootstrap: {p4.N_BOOT} resamples of the configurations (a sheared run's steady-state states "
+              f"together), seed {p4.BOOT_SEED}."]
+    walls = [sc for sc in p4.SYSTEMS if p4.SYSTEMS[sc]["profiles"] and sc in s]
+    for scene in walls:
+        z, tm, tse, sm, sse, tn = p4.profile_table(p4.load(scene))
+        lines += ["", f"{scene}: theta(z) and sigma_yz(z) at r* = {s[scene]['r_peak']:.2f} (bins of "
+                  f"{p4.SYSTEMS[scene]['profiles']:g} d_p; mean +- SE over configurations)", "",
+                  "| z | configurations | theta (deg) | sigma_yz |", "|---|---|---|---|"]
+        for k in range(len(z)):
+            lines.append(f"| {z[k]:g} | {int(tn[k])} | {_pm(tm[k], tse[k], '%.1f')} | {_pm(sm[k], sse[k], '%.3f')} |")
+    return lines
+
+
+#: Projected CPU-hours of ONE configuration at the publication's scale with the published contact model,
+#: from the measured dense throughput of each scene (docs/scenes-2d.md, docs/scenes-3d.md: projected, not
+#: run to the end; measured before issue 15's cut, which took 8-21 % off a step). Ranges: the middle value.
+PAPER_CONFIG_H = {"iso2d": 8.5, "uniaxial2d": 8.5, "shear2d": 2160.0, "pointforce2d": 1.0, "silo2d": 38.0,
+                  "silo3d": 360.0, "column3d": 864.0}
+#: The publication-scale design of each part (configurations): part 2: the FSS at L = 25, 50, 75, 100 with
+#: 50 configurations each (docs/ensemble-size.md's minimum), a configuration's cost ~ L^2 at a fixed ramp;
+#: part 3: 9 variants x 30 at L = 100, plus the FSS of 3 friction coefficients (as part 2 each); part 4: 30
+#: per system at the paper's geometry.
+PAPER_FSS_SIZES = (25, 50, 75, 100)
+PAPER_FSS_N = 50
+CORES = (1, 100, 1000)
+
+
+def _paper_designs():
+    fss = sum((L / 100.0) ** 2 for L in PAPER_FSS_SIZES) * PAPER_FSS_N * PAPER_CONFIG_H["iso2d"]
+    rows = [("2: 2D isotropic FSS", f"L = {', '.join(map(str, PAPER_FSS_SIZES))}, {PAPER_FSS_N} each",
+             PAPER_FSS_N * len(PAPER_FSS_SIZES), fss, PAPER_CONFIG_H["iso2d"]),
+            ("3: stress, friction, stiffness", "9 variants x 30 at L = 100, FSS of 3 mu as part 2",
+             9 * 30 + 3 * PAPER_FSS_N * len(PAPER_FSS_SIZES), 9 * 30 * PAPER_CONFIG_H["iso2d"] * 1.2 + 3 * fss,
+             PAPER_CONFIG_H["iso2d"] * 1.7)]
+    import reproduction_part4 as p4
+    four = sum(30 * PAPER_CONFIG_H[s] for s in p4.SYSTEMS)
+    rows.append(("4: six anisotropic systems", "30 each at the paper's geometry", 30 * len(p4.SYSTEMS), four,
+                 max(PAPER_CONFIG_H[s] for s in p4.SYSTEMS)))
+    return rows
+
+
+def _wall_h(total_h, n_jobs, longest_h, cores):
+    """Wall hours of ``n_jobs`` single-core jobs on ``cores`` cores: at least the longest job, at least the
+    total spread over the cores (jobs of unequal cost: a lower bound reached within a factor 2 by greedy
+    scheduling longest first)."""
+    return max(longest_h, total_h / min(cores, n_jobs))
+
+
+def _fmt_h(h):
+    if h >= 48:
+        return f"{h / 24:.0f} days" if h < 24 * 365 else f"{h / 24 / 365:.1f} years"
+    return f"{h:.1f} h"
+
+
+def block_part5():
+    """CPU-hours per part (measured, from the stored records) and the publication-scale projection."""
+    import speed_accuracy_config as cfg
+    import reproduction_part4 as p4
+    cost = _read_json(os.path.join(RGG, "cost.json")) or {}
+    p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
+    val = [r for r in cfg.load_records() if r.get("point") in ("refL30", "fast300L30") and r.get("status") == "ok"
+           and r.get("sample", 0) == 0]
+    p2v = sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0
+    p2 = 0.0
+    n2 = 0
+    for L in ISO2D_SIZES:
+        run = _read_json(os.path.join(ISO2D, f"L{L:g}", "cpu.json")) or {}
+        p2 += float(run.get("cpu_h", 0.0))
+        n2 += int(run.get("n_jobs_done", 0))
+    s4 = p4.compute()
+    p4h = sum(a["cpu_h"] for a in s4.values())
+    n4 = sum(a["n_configs"] for a in s4.values())
+    lines = ["| part | what ran | configurations | CPU-hours (measured) |", "|---|---|---|---|",
+             f"| 1 | RGG ensembles, L = 20-320 | {sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
+             f"| 2, step 1 | the L = 30 validation (refL30, fast300L30) | {len(val)} | {p2v:.2f} |",
+             f"| 2, steps 2-3 | the FSS ensembles | {n2} | {p2:.2f} |",
+             "| 3 | (not started) | 0 | 0 |",
+             f"| 4 | six anisotropic systems, small sizes | {n4} | {p4h:.2f} |",
+             f"| all | | | {p1 + p2v + p2 + p4h:.2f} |", "",
+             "The publication's scale (projected from the measured throughput; a configuration is one single-core "
+             "YADE job, so N cores run N at once and the wall time is at least the longest job):", "",
+             "| part | design | configurations | CPU-hours | longest job | " + " | ".join(f"wall, {n} core{'s' if n > 1 else ''}" for n in CORES) + " |",
+             "|---|---|---|---|---|" + "---|" * len(CORES)]
+    for name, design, n, total, longest in _paper_designs():
+        lines.append(f"| {name} | {design} | {n} | {total:,.0f} | {_fmt_h(longest)} | "
+                     + " | ".join(_fmt_h(_wall_h(total, n, longest, c)) for c in CORES) + " |")
+    lines += ["", "Per configuration (CPU-hours, `PAPER_CONFIG_H`): " + ", ".join(f"{k} {v:g}" for k, v in
+                                                                               PAPER_CONFIG_H.items()) + "."]
+    return lines
+
+
 def render_blocks(fss):
     """{block name: its text with markers} from the fits ``fss`` and the stored cost."""
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     out = {}
-    for name, lines in (("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss))):
+    for name, lines in (("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
+                        ("part4", block_part4()), ("part5", block_part5())):
         b, e = _marks(name)
         out[name] = "\n".join([b, *lines, e])
     return out
@@ -314,6 +450,8 @@ def report(check=False, doc=DOC):
         with open(doc + ".tmp", "w") as f:
             f.write(new)
         os.replace(doc + ".tmp", doc)
+    import reproduction_part4
+    reproduction_part4.figures()
     return changed
 
 
@@ -347,6 +485,8 @@ def quick():
         for line in bad[:5]:
             print("   " + line)
         ok = ok and not bad
+    for scene, k in QUICK_PART4.items():
+        ok = quick_part4(scene, k) and ok
     t0 = time.time()
     changed = report(check=True)
     print(f"quick: report blocks from the stored records ({time.time() - t0:.0f} s): "
@@ -354,6 +494,57 @@ def quick():
     ok = ok and not changed
     print("quick: " + ("PASSED" if ok else "FAILED"))
     return 0 if ok else 1
+
+
+def part4_rows(d):
+    """{seed: (configs.csv row without its paths, fbar.csv values)} of a part 4 records directory: the
+    per-configuration text, compared bit for bit (the campaign's paths name the checkout and are left out)."""
+    out = {}
+    with open(os.path.join(d, "configs.csv"), newline="") as f:
+        configs = list(csv.DictReader(f))
+    with open(os.path.join(d, "fbar.csv"), newline="") as f:
+        fbar = list(csv.DictReader(f))
+    for c, fb in zip(configs, fbar):
+        key = (c["seed"], os.path.basename(c["state"]))
+        out[key] = ({k: v for k, v in c.items() if k not in ("state", "job")},
+                    {k: v for k, v in fb.items() if k not in ("state", "job")})
+    return out
+
+
+def compare_part4(new_dir, stored_dir):
+    """One-line descriptions of the configurations of ``new_dir`` whose records differ from the stored ones."""
+    new, old = part4_rows(new_dir), part4_rows(stored_dir)
+    bad = []
+    for key, (c, fb) in new.items():
+        if key not in old:
+            bad.append(f"seed {key[0]} ({key[1]}): not in {stored_dir}")
+            continue
+        for what, a, b in (("configs.csv", c, old[key][0]), ("fbar.csv", fb, old[key][1])):
+            diff = [k for k in a if a[k] != b.get(k)]
+            if diff:
+                bad.append(f"seed {key[0]} ({key[1]}): {what} differs in {', '.join(diff[:4])}"
+                           f"{' ...' if len(diff) > 4 else ''} ({diff[0]}: {a[diff[0]]} against stored {b.get(diff[0])})")
+    return bad
+
+
+def quick_part4(scene, k):
+    """Run the first ``k`` configurations of part 4's ``scene`` again (YADE, a campaign under
+    benchmarks/cache/reproduction-quick/) and compare their records with the stored ones. True if equal."""
+    import reproduction_part4 as p4
+    stored = os.path.join(p4.RESULTS, scene)
+    if not os.path.exists(os.path.join(stored, "run.json")):
+        print(f"quick: part 4 {scene}: no stored records, skipped")
+        return True
+    t0 = time.time()
+    cache = os.path.join(QUICK_DIR, "part4")
+    out = p4.run(scene, workers=2, count=k, cache=cache, results=os.path.join(QUICK_DIR, "part4-records"))
+    bad = compare_part4(out, stored)
+    n = len(part4_rows(out))
+    print(f"quick: part 4 {scene}: {k} configurations run again ({time.time() - t0:.0f} s): "
+          + (f"all {n} states' records equal to the stored ones" if not bad else f"{len(bad)} of {n} DIFFER"))
+    for line in bad[:5]:
+        print("   " + line)
+    return not bad
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -376,6 +567,7 @@ def main(argv=None):
         run_rgg()
         run_part2_validation()
         run_part2()
+        run_part4()
         changed = report()
         print(f"report: {', '.join(changed) or 'unchanged'}")
         return 0

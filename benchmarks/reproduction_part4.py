@@ -5,7 +5,8 @@ For each of the six anisotropic scenes (:data:`SYSTEMS`) a campaign of :data:`N_
 protocol (``granperc campaign run``, resumable), its per-state analysis (exact percolation and the cluster
 curves, every directed contact a seed), then, per configuration:
 
-* Fbar_n(r) (SPEC section 4; pointforce2d with the Delta F_n > 0 weighting), whose maximum over r
+* Fbar_n(r) (SPEC section 4; pointforce2d with the Delta F_n > 0 weighting; exact: every directed contact
+  a seed and every spanning cluster searched in full), whose maximum over r
   estimates the critical linearity of an anisotropic system (Krishnaraj & Nott, PRL 124, 198002 (2020),
   Fig. 3): r* of the mean curve with a bootstrap interval over configurations
   (:func:`granperc.fss.peak_linearity`; the several steady-state states of one sheared run are one group);
@@ -85,16 +86,16 @@ def params_of(scene):
     return dict(p() if callable(p) else p)
 
 
-def table(scene, n):
-    """The yade-batch table of ``scene``: seeds 1..n of its protocol (under benchmarks/cache/, rewritten
-    only when its text changes). Returns its path."""
+def table(scene, n, cache=CACHE):
+    """The yade-batch table of ``scene``: seeds 1..n of its protocol (under ``cache``, rewritten only when
+    its text changes). Returns its path."""
     p = params_of(scene)
     names = list(p) + ["seed"]
     rows = [" ".join([f"{scene}-p4-s{seed}"] + [repr(dict(p, seed=seed)[k]).replace(" ", "") for k in names])
             for seed in range(1, n + 1)]
     text = (f"# Reproduction part 4 (benchmarks/reproduction_part4.py): {scene}, seeds 1-{n}: "
             f"{SYSTEMS[scene]['what']}\ndescription " + " ".join(names) + "\n" + "\n".join(rows) + "\n")
-    path = os.path.join(CACHE, "tables", f"{scene}.table")
+    path = os.path.join(cache, "tables", f"{scene}.table")
     os.makedirs(os.path.dirname(path), exist_ok=True)
     try:
         with open(path) as f:
@@ -118,7 +119,7 @@ def run(scene, workers=2, count=None, cache=CACHE, results=RESULTS):
     camp = campaign_dir(scene, cache)
     print(f"part 4: {scene}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    args = [PY, "-m", "granperc.cli", "campaign", "run", table(scene, n), os.path.join(REPO, "scenarios", f"{scene}.py"),
+    args = [PY, "-m", "granperc.cli", "campaign", "run", table(scene, n, cache), os.path.join(REPO, "scenarios", f"{scene}.py"),
             "-o", camp, "--workers", str(workers), "--weight", SYSTEMS[scene]["weight"], *ANALYSIS]
     p = subprocess.run(args, cwd=REPO, env=env)
     if p.returncode != 0:
@@ -163,15 +164,16 @@ def records(scene, camp, out):
     for path, res in zip(paths, results):
         jid = by_path[os.path.normpath(path)]
         st = load_state(path)
-        if "Fbar" in res:
-            fb = np.asarray(res["Fbar"], dtype=float)
-        else:  # percolation undefined (pointforce2d: no Delta F_n > 0 contact on the floor): clusters still are
-            try:
-                fb = np.asarray(SeededClusters(r=r, seed_fraction="all", weight=sysd["weight"], n_jobs=1)
-                                .compute(TripletGraph(weight=sysd["weight"]).compute(st)).Fbar, dtype=float)
-            except GranpercError as exc:
-                print(f"part 4: {scene}: {path}: no cluster curves ({exc})", flush=True)
-                continue
+        # the curves exactly, here: every seed, every spanning cluster searched in full (the campaign's
+        # per-state analysis samples 64 spanning seeds; it gives r_span, and the curves of states whose
+        # percolation is undefined are made here too: pointforce2d with no Delta F_n > 0 contact on the floor)
+        try:
+            fb = np.asarray(SeededClusters(r=r, seed_fraction="all", spanning_sample="all", weight=sysd["weight"],
+                                           n_jobs=1).compute(TripletGraph(weight=sysd["weight"]).compute(st)).Fbar,
+                            dtype=float)
+        except GranpercError as exc:
+            print(f"part 4: {scene}: {path}: no cluster curves ({exc})", flush=True)
+            continue
         ps = PackingStats().compute(st)
         rs = max([v for v in res["r_span"].values() if np.isfinite(v)], default=float("nan"))
         rows.append(dict(state=os.path.relpath(path, camp), job=jid, seed=jobs[jid]["params"].get("seed"),
@@ -188,7 +190,8 @@ def records(scene, camp, out):
         path = os.path.join(camp, row["state"])
         g = TripletGraph(weight=sysd["weight"]).compute(load_state(path))
         if sysd["dim"] == 2:
-            c = SeededClusters(r=[r_star], seed_fraction="all", weight=sysd["weight"], n_jobs=1).compute(g)
+            c = SeededClusters(r=[r_star], seed_fraction="all", spanning_sample="all", weight=sysd["weight"],
+                               n_jobs=1).compute(g)
             pcl.append(np.asarray(c.P_cl[0], dtype=float))
         if sysd["profiles"]:
             # the column: the stationary wall (SPEC section 2); the silos: both side walls

@@ -67,3 +67,39 @@ def test_make_reproduce_quick():
     for L in reproduction.RGG_SIZES:
         assert f"quick: L = {L}:" in p.stdout
     assert "DIFFER" not in p.stdout
+
+
+@pytest.mark.yade
+def test_part4_records_of_a_small_campaign(tmp_path):
+    """Part 4 on two configurations of pointforce2d (YADE, a campaign on 2 workers): the records hold one row
+    per state; each stored Fbar_n(r) equals the cluster curve computed here from the state itself (every
+    contact a seed, Delta F_n weighting), r* is the argmax of their mean, and the stored records are made
+    again bit for bit by a second campaign; one changed digit in a copy is found with its seed."""
+    import numpy as np
+    import reproduction_part4 as p4
+    from granperc.clusters import SeededClusters
+    from granperc.graph import TripletGraph
+    from granperc.state import load_state
+
+    out = p4.run("pointforce2d", workers=2, count=2, cache=str(tmp_path / "c1"), results=str(tmp_path / "r1"))
+    rec = p4.load("pointforce2d", str(tmp_path / "r1"))
+    assert len(rec["configs"]) == 2 and rec["fbar"].shape == (2, 101)
+    for row, fb in zip(rec["configs"], rec["fbar"]):
+        st = load_state(os.path.join(tmp_path, "c1", "pointforce2d", row["state"]))
+        c = SeededClusters(r=rec["r"], seed_fraction="all", spanning_sample="all", n_jobs=1).compute(
+            TripletGraph(weight="dfn").compute(st))
+        np.testing.assert_allclose(fb, np.asarray(c.Fbar), rtol=1e-5)
+    s = p4.summarize("pointforce2d", rec, n_boot=200)
+    mean = rec["fbar"].mean(axis=0)
+    assert mean[np.isclose(rec["r"], s["r_peak"])][0] == pytest.approx(mean.max())
+    assert s["r_peak_ci"][0] <= s["r_peak"] <= s["r_peak_ci"][1]
+    assert rec["pcl"].shape == (2, 36) and np.allclose(rec["pcl"].sum(axis=1), 1.0, atol=1e-4)
+    again = p4.run("pointforce2d", workers=2, count=2, cache=str(tmp_path / "c2"), results=str(tmp_path / "r2"))
+    assert reproduction.compare_part4(again, out) == []
+    text = open(os.path.join(out, "fbar.csv")).read().splitlines(True)
+    cells = text[1].split(",")
+    cells[40] = repr(float(cells[40]) + 1e-3)
+    text[1] = ",".join(cells)
+    open(os.path.join(out, "fbar.csv"), "w").write("".join(text))
+    bad = reproduction.compare_part4(again, out)
+    assert len(bad) == 1 and "fbar.csv" in bad[0] and f"seed {rec['configs'][0]['seed']}" in bad[0], bad
