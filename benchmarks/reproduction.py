@@ -211,8 +211,8 @@ def run_part2(sizes=ISO2D_VALIDATED, workers=2, count=None):
 
 def _campaign_cpu(camp):
     """The CPU seconds of every done job of a campaign (its ledger) and their sum in hours."""
-    import reproduction_part4
-    jobs = reproduction_part4._job_cpu(camp)
+    import reproduction_dem
+    jobs = reproduction_dem._job_cpu(camp)
     cpu = {j: round(float(r["cpu_s"] or 0.0), 2) for j, r in jobs.items() if r["status"] == "done"}
     return dict(cpu_s=cpu, cpu_h=round(sum(cpu.values()) / 3600.0, 4), n_jobs_done=len(cpu),
                 date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
@@ -230,14 +230,21 @@ def run_part2_validation():
 
 
 def run_part4(workers=2):
-    """Part 4: the six anisotropic systems (benchmarks/reproduction_part4.py; resumable campaigns)."""
-    import reproduction_part4
-    for scene in reproduction_part4.SYSTEMS:
-        reproduction_part4.run(scene, workers)
+    """Part 4: the six anisotropic systems (benchmarks/reproduction_dem.py; resumable campaigns)."""
+    import reproduction_dem
+    for scene in reproduction_dem.SYSTEMS:
+        reproduction_dem.run(scene, workers)
+
+
+def run_part3(workers=2):
+    """Part 3: iso2d at L = 20 with one parameter changed (benchmarks/reproduction_dem.py, PART3)."""
+    import reproduction_dem
+    for name in reproduction_dem.PART3:
+        reproduction_dem.run(name, workers)
 
 
 # ----------------------------------------------------------------------------- report
-BLOCKS = ("part1-records", "part1-fits", "part4", "part5")
+BLOCKS = ("part1-records", "part1-fits", "part3", "part4", "part5")
 
 
 def _marks(name):
@@ -293,9 +300,28 @@ def _pm(m, se, fmt):
     return (fmt % m) + ("" if se != se else " +- " + (fmt % se))
 
 
+def block_part3(summary=None):
+    """The table of part 3 from the stored records (``reproduction_dem.compute(systems=PART3)``)."""
+    import reproduction_dem as dem
+    s = dem.compute(systems=dem.PART3) if summary is None else summary
+    lines = ["| variant | protocol | configurations | solid fraction | Z (no rattlers) | r_c_eff = mean r_span | "
+             "r* = argmax Fbar_n | 95 % (bootstrap) | CPU-hours |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, spec in dem.PART3.items():
+        if name not in s:
+            lines.append(f"| {name} | {spec['what']} | 0 (target {dem.N_CONFIG}) | | | | | | |")
+            continue
+        a = s[name]
+        lines.append(f"| {name} | {spec['what']} | {a['n_configs']} | {_pm(a['phi'], a['phi_se'], '%.4f')} | "
+                     f"{_pm(a['Z'], a['Z_se'], '%.3f')} | {_pm(a['r_span'], a['r_span_se'], '%.3f')} | "
+                     f"{a['r_peak']:.2f} | [{a['r_peak_ci'][0]:.2f}, {a['r_peak_ci'][1]:.2f}] | {a['cpu_h']:.2f} |")
+    lines += ["", f"Part 3 so far: {sum(a['cpu_h'] for a in s.values()):.2f} CPU-hours over {len(s)} of "
+              f"{len(dem.PART3)} variants."]
+    return lines
+
+
 def block_part4(summary=None):
-    """The table of part 4 from the stored records (``reproduction_part4.compute``)."""
-    import reproduction_part4 as p4
+    """The table of part 4 from the stored records (``reproduction_dem.compute``)."""
+    import reproduction_dem as p4
     s = p4.compute() if summary is None else summary
     lines = ["| system | protocol | configurations (states) | grains | solid fraction | Z (no rattlers) | "
              "mean r_span | r* = argmax Fbar_n | 95 % (bootstrap) | Fbar_n(r*) | P_cl peak at r* (deg) | CPU-hours |",
@@ -348,7 +374,7 @@ def _paper_designs():
             ("3: stress, friction, stiffness", "9 variants x 30 at L = 100, FSS of 3 mu as part 2",
              9 * 30 + 3 * PAPER_FSS_N * len(PAPER_FSS_SIZES), 9 * 30 * PAPER_CONFIG_H["iso2d"] * 1.2 + 3 * fss,
              PAPER_CONFIG_H["iso2d"] * 1.7)]
-    import reproduction_part4 as p4
+    import reproduction_dem as p4
     four = sum(30 * PAPER_CONFIG_H[s] for s in p4.SYSTEMS)
     rows.append(("4: six anisotropic systems", "30 each at the paper's geometry", 30 * len(p4.SYSTEMS), four,
                  max(PAPER_CONFIG_H[s] for s in p4.SYSTEMS)))
@@ -371,7 +397,7 @@ def _fmt_h(h):
 def block_part5():
     """CPU-hours per part (measured, from the stored records) and the publication-scale projection."""
     import speed_accuracy_config as cfg
-    import reproduction_part4 as p4
+    import reproduction_dem as p4
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
     val = [r for r in cfg.load_records() if r.get("point") in ("refL30", "fast300L30") and r.get("status") == "ok"
@@ -383,6 +409,9 @@ def block_part5():
         run = _read_json(os.path.join(ISO2D, f"L{L:g}", "cpu.json")) or {}
         p2 += float(run.get("cpu_h", 0.0))
         n2 += int(run.get("n_jobs_done", 0))
+    s3 = p4.compute(systems=p4.PART3)
+    p3h = sum(a["cpu_h"] for a in s3.values())
+    n3 = sum(a["n_configs"] for a in s3.values())
     s4 = p4.compute()
     p4h = sum(a["cpu_h"] for a in s4.values())
     n4 = sum(a["n_configs"] for a in s4.values())
@@ -390,9 +419,9 @@ def block_part5():
              f"| 1 | RGG ensembles, L = 20-320 | {sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
              f"| 2, step 1 | the L = 30 validation (refL30, fast300L30) | {len(val)} | {p2v:.2f} |",
              f"| 2, steps 2-3 | the FSS ensembles | {n2} | {p2:.2f} |",
-             "| 3 | (not started) | 0 | 0 |",
+             f"| 3 | iso2d at L = 20, one parameter changed | {n3} | {p3h:.2f} |",
              f"| 4 | six anisotropic systems, small sizes | {n4} | {p4h:.2f} |",
-             f"| all | | | {p1 + p2v + p2 + p4h:.2f} |", "",
+             f"| all | | | {p1 + p2v + p2 + p3h + p4h:.2f} |", "",
              "The publication's scale (projected from the measured throughput; a configuration is one single-core "
              "YADE job, so N cores run N at once and the wall time is at least the longest job):", "",
              "| part | design | configurations | CPU-hours | longest job | " + " | ".join(f"wall, {n} core{'s' if n > 1 else ''}" for n in CORES) + " |",
@@ -410,7 +439,7 @@ def render_blocks(fss):
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     out = {}
     for name, lines in (("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
-                        ("part4", block_part4()), ("part5", block_part5())):
+                        ("part3", block_part3()), ("part4", block_part4()), ("part5", block_part5())):
         b, e = _marks(name)
         out[name] = "\n".join([b, *lines, e])
     return out
@@ -450,8 +479,8 @@ def report(check=False, doc=DOC):
         with open(doc + ".tmp", "w") as f:
             f.write(new)
         os.replace(doc + ".tmp", doc)
-    import reproduction_part4
-    reproduction_part4.figures()
+    import reproduction_dem
+    reproduction_dem.figures()
     return changed
 
 
@@ -530,7 +559,7 @@ def compare_part4(new_dir, stored_dir):
 def quick_part4(scene, k):
     """Run the first ``k`` configurations of part 4's ``scene`` again (YADE, a campaign under
     benchmarks/cache/reproduction-quick/) and compare their records with the stored ones. True if equal."""
-    import reproduction_part4 as p4
+    import reproduction_dem as p4
     stored = os.path.join(p4.RESULTS, scene)
     if not os.path.exists(os.path.join(stored, "run.json")):
         print(f"quick: part 4 {scene}: no stored records, skipped")
@@ -568,6 +597,7 @@ def main(argv=None):
         run_part2_validation()
         run_part2()
         run_part4()
+        run_part3()
         changed = report()
         print(f"report: {', '.join(changed) or 'unchanged'}")
         return 0

@@ -76,7 +76,7 @@ def test_part4_records_of_a_small_campaign(tmp_path):
     contact a seed, Delta F_n weighting), r* is the argmax of their mean, and the stored records are made
     again bit for bit by a second campaign; one changed digit in a copy is found with its seed."""
     import numpy as np
-    import reproduction_part4 as p4
+    import reproduction_dem as p4
     from granperc.clusters import SeededClusters
     from granperc.graph import TripletGraph
     from granperc.state import load_state

@@ -20,8 +20,8 @@ state: job, seed, grains, contacts, r_span, phi, Z), ``fbar.csv`` (Fbar_n(r) per
 column), ``run.json`` (protocol, analysis settings, CPU seconds per job from the campaign's ledger).
 :func:`compute` turns the stored records into the numbers of the report; :func:`figures` into its PNGs.
 
-    /usr/bin/python3 benchmarks/reproduction_part4.py run [--scenes a,b] [--workers 2] [--count n]
-    /usr/bin/python3 benchmarks/reproduction_part4.py records [--scenes ...]   # records of finished campaigns
+    /usr/bin/python3 benchmarks/reproduction_dem.py run [--scenes a,b] [--workers 2] [--count n]
+    /usr/bin/python3 benchmarks/reproduction_dem.py records [--scenes ...]   # records of finished campaigns
 """
 
 from __future__ import annotations
@@ -47,6 +47,9 @@ from granperc.fss import peak_linearity  # noqa: E402
 PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction", "part4")
 CACHE = os.path.join(HERE, "cache", "reproduction", "part4")
+#: Where each part's records and campaigns live.
+RESULTS_OF = {3: os.path.join(HERE, "results", "reproduction", "part3"), 4: RESULTS}
+CACHE_OF = {3: os.path.join(HERE, "cache", "reproduction", "part3"), 4: CACHE}
 FIGURES = os.path.join(REPO, "docs", "figures")
 N_CONFIG = 30
 N_BOOT = 1000
@@ -58,9 +61,10 @@ def _shear2d_fast_L10():
     return cfg.point_params("shear2d", "fast")
 
 
-#: scene -> protocol. ``params``: the table's parameters besides the seed (a callable: computed when the
-#: table is written); ``weight``: the contact force of the analysis; ``profiles``: the wall-profile bin
-#: width (silos and column) or None; ``what``: the report's description.
+#: Part 4: system -> protocol. ``scene``: the script scenarios/SCENE.py; ``params``: the table's parameters
+#: besides the seed (a callable: computed when the table is written); ``weight``: the contact force of the
+#: analysis; ``profiles``: the wall-profile bin width (silos and column) or None; ``what``: the report's
+#: description; ``part``: the part of the report.
 SYSTEMS = {
     "uniaxial2d": dict(params={}, weight="fn", dim=2, profiles=None,
                        what="uniaxial compression 2D, L = 20 (small default: ramp 100, KE/grain 1e-6)"),
@@ -81,21 +85,66 @@ SYSTEMS = {
 ANALYSIS = ["--seed-fraction", "all"]
 
 
-def params_of(scene):
-    p = SYSTEMS[scene]["params"]
+def _iso2d_row_L20(**over):
+    """The iso2d table row's protocol at L = 20 (part 2's, speed-accuracy point fast300L20) with ``over``."""
+    def params():
+        import speed_accuracy_config as cfg
+        p = cfg.point_params("iso2d", "fast300L20", L=20.0)
+        if "kn_factor" in over:
+            f = over["kn_factor"]
+            p["kn"], p["gammaN"] = p["kn"] * f, p["gammaN"] * f ** 0.5   # the restitution kept
+            # dt ~ t_coll ~ kn^-1/2: the stage runner's period in steps follows, as point_params does
+            p["checkEvery"] = max(20, int(round(p["checkEvery"] / f ** 0.5)))
+        p.update({k: v for k, v in over.items() if k != "kn_factor"})
+        return p
+    return params
+
+
+#: Part 3: iso2d at L = 20 with one parameter of the table row's protocol changed (the baseline,
+#: sigma = 2.45, mu = 0.5, the row's k_n, is part 2's L = 20 ensemble).
+PART3 = {
+    "sigma0.8": dict(params=_iso2d_row_L20(sigma=0.8), what="sigma = 0.8"),
+    "sigma7.5": dict(params=_iso2d_row_L20(sigma=7.5), what="sigma = 7.5"),
+    "mu0.1": dict(params=_iso2d_row_L20(mu=0.1), what="mu = 0.1"),
+    "mu0.3": dict(params=_iso2d_row_L20(mu=0.3), what="mu = 0.3"),
+    "mu1.0": dict(params=_iso2d_row_L20(mu=1.0), what="mu = 1.0"),
+    "kn0.3": dict(params=_iso2d_row_L20(kn_factor=0.3), what="k_n x 0.3, gamma_n x 0.3^(1/2)"),
+    "kn3": dict(params=_iso2d_row_L20(kn_factor=3.0), what="k_n x 3, gamma_n x 3^(1/2)"),
+}
+for _s in SYSTEMS.values():
+    _s.setdefault("part", 4)
+for _name, _s in SYSTEMS.items():
+    _s.setdefault("scene", _name)
+for _s in PART3.values():
+    _s.update(scene="iso2d", weight="fn", dim=2, profiles=None, part=3)
+    _s["what"] = "iso2d, L = 20, table row's protocol, " + _s["what"]
+
+
+def spec_of(name):
+    """The protocol of a part 3 variant or a part 4 system."""
+    if name in SYSTEMS:
+        return SYSTEMS[name]
+    if name in PART3:
+        return PART3[name]
+    raise SystemExit(f"reproduction: unknown system {name!r} (part 3: {', '.join(PART3)}; part 4: {', '.join(SYSTEMS)})")
+
+
+def params_of(name):
+    p = spec_of(name)["params"]
     return dict(p() if callable(p) else p)
 
 
-def table(scene, n, cache=CACHE):
-    """The yade-batch table of ``scene``: seeds 1..n of its protocol (under ``cache``, rewritten only when
-    its text changes). Returns its path."""
-    p = params_of(scene)
+def table(name, n, cache=CACHE):
+    """The yade-batch table of system ``name``: seeds 1..n of its protocol (under ``cache``, rewritten only
+    when its text changes). Returns its path."""
+    spec = spec_of(name)
+    p = params_of(name)
     names = list(p) + ["seed"]
-    rows = [" ".join([f"{scene}-p4-s{seed}"] + [repr(dict(p, seed=seed)[k]).replace(" ", "") for k in names])
+    rows = [" ".join([f"{name}-p{spec['part']}-s{seed}"] + [repr(dict(p, seed=seed)[k]).replace(" ", "") for k in names])
             for seed in range(1, n + 1)]
-    text = (f"# Reproduction part 4 (benchmarks/reproduction_part4.py): {scene}, seeds 1-{n}: "
-            f"{SYSTEMS[scene]['what']}\ndescription " + " ".join(names) + "\n" + "\n".join(rows) + "\n")
-    path = os.path.join(cache, "tables", f"{scene}.table")
+    text = (f"# Reproduction part {spec['part']} (benchmarks/reproduction_dem.py): {name}, seeds 1-{n}: "
+            f"{spec['what']}\ndescription " + " ".join(names) + "\n" + "\n".join(rows) + "\n")
+    path = os.path.join(cache, "tables", f"{name}.table")
     os.makedirs(os.path.dirname(path), exist_ok=True)
     try:
         with open(path) as f:
@@ -113,17 +162,22 @@ def campaign_dir(scene, root=CACHE):
     return os.path.join(root, scene)
 
 
-def run(scene, workers=2, count=None, cache=CACHE, results=RESULTS):
-    """The campaign of ``scene`` (resumable), then its records. Returns the records directory."""
+def run(scene, workers=2, count=None, cache=None, results=None):
+    """The campaign of system ``scene`` (resumable), then its records. Returns the records directory.
+    ``cache``, ``results``: the roots of the campaign and of the records (default: the part's)."""
+    spec = spec_of(scene)
+    cache = cache or CACHE_OF[spec["part"]]
+    results = results or RESULTS_OF[spec["part"]]
     n = min(N_CONFIG, count or N_CONFIG)
     camp = campaign_dir(scene, cache)
-    print(f"part 4: {scene}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
+    print(f"part {spec['part']}: {scene}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    args = [PY, "-m", "granperc.cli", "campaign", "run", table(scene, n, cache), os.path.join(REPO, "scenarios", f"{scene}.py"),
-            "-o", camp, "--workers", str(workers), "--weight", SYSTEMS[scene]["weight"], *ANALYSIS]
+    args = [PY, "-m", "granperc.cli", "campaign", "run", table(scene, n, cache),
+            os.path.join(REPO, "scenarios", f"{spec['scene']}.py"), "-o", camp, "--workers", str(workers),
+            "--weight", spec["weight"], *ANALYSIS]
     p = subprocess.run(args, cwd=REPO, env=env)
     if p.returncode != 0:
-        raise SystemExit(f"reproduction part 4: {scene}: granperc campaign run failed (exit {p.returncode}); "
+        raise SystemExit(f"reproduction part {spec['part']}: {scene}: granperc campaign run failed (exit {p.returncode}); "
                          f"`granperc campaign status {os.path.relpath(camp, REPO)}` lists the failures")
     return records(scene, camp, os.path.join(results, scene))
 
@@ -151,7 +205,7 @@ def records(scene, camp, out):
     from granperc.profiles import WallProfiles
     from granperc.state import load_state
 
-    sysd = SYSTEMS[scene]
+    sysd = spec_of(scene)
     paths, results, settings, _ = collect_results(camp)
     ens = make_ensemble(settings).conclude_results(results, paths)
     r = np.asarray(ens.r)
@@ -172,7 +226,7 @@ def records(scene, camp, out):
                                            n_jobs=1).compute(TripletGraph(weight=sysd["weight"]).compute(st)).Fbar,
                             dtype=float)
         except GranpercError as exc:
-            print(f"part 4: {scene}: {path}: no cluster curves ({exc})", flush=True)
+            print(f"part {sysd['part']}: {scene}: {path}: no cluster curves ({exc})", flush=True)
             continue
         ps = PackingStats().compute(st)
         rs = max([v for v in res["r_span"].values() if np.isfinite(v)], default=float("nan"))
@@ -182,7 +236,7 @@ def records(scene, camp, out):
         fbar.append(fb)
         groups.append(jid)
     if not rows:
-        raise SystemExit(f"reproduction part 4: {scene}: no analysed state in {camp}")
+        raise SystemExit(f"reproduction part {sysd['part']}: {scene}: no analysed state in {camp}")
     pk = peak_linearity(r, np.array(fbar), groups=groups, n_boot=0)
     r_star = pk["r_peak"]
     pcl, prof = [], []
@@ -218,7 +272,7 @@ def records(scene, camp, out):
     meta = dict(scene=scene, protocol=params_of(scene), what=sysd["what"], weight=sysd["weight"],
                 analysis=settings, r_star_records=r_star, n_jobs_done=len(cpu), cpu_s=cpu,
                 cpu_h=round(sum(cpu.values()) / 3600.0, 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-                command=f"/usr/bin/python3 benchmarks/reproduction_part4.py run --scenes {scene}")
+                command=f"/usr/bin/python3 benchmarks/reproduction_dem.py run --systems {scene}")
     _write_json(os.path.join(out, "run.json"), meta)
     return out
 
@@ -270,9 +324,9 @@ def _group_means(values, groups):
         return np.array([np.nanmean(v[lab == i], axis=0) for i in range(len(keys))])
 
 
-def load(scene, root=RESULTS):
-    """The stored records of ``scene`` (dict), or None when there are none."""
-    d = os.path.join(root, scene)
+def load(scene, root=None):
+    """The stored records of system ``scene`` (dict), or None when there are none."""
+    d = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene)
     if not os.path.exists(os.path.join(d, "run.json")):
         return None
     with open(os.path.join(d, "run.json")) as f:
@@ -337,17 +391,17 @@ def profile_table(rec):
     return np.array(zs)[keep], tm[keep], tse[keep], sm[keep], sse[keep], tn[keep]
 
 
-def compute(root=RESULTS, n_boot=N_BOOT):
-    """{scene: summary} of every system with stored records."""
+def compute(root=None, n_boot=N_BOOT, systems=SYSTEMS):
+    """{name: summary} of every system of ``systems`` (part 4's, or :data:`PART3`) with stored records."""
     out = {}
-    for scene in SYSTEMS:
+    for scene in systems:
         rec = load(scene, root)
         if rec is not None:
             out[scene] = summarize(scene, rec, n_boot)
     return out
 
 
-def figures(root=RESULTS, outdir=FIGURES):
+def figures(root=None, outdir=FIGURES):
     """The part 4 PNGs from the stored records; returns their paths."""
     import matplotlib
     matplotlib.use("Agg")
@@ -426,20 +480,23 @@ def _save(fig, path):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("cmd", choices=("run", "records"))
-    ap.add_argument("--scenes", default=",".join(SYSTEMS), help="comma-separated (default: all six, in order)")
+    ap.add_argument("--systems", "--scenes", default=None,
+                    help="comma-separated part 3 variants or part 4 systems (default: all of --part, in order)")
+    ap.add_argument("--part", type=int, choices=(3, 4), default=4, help="the part whose systems are the default")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--count", type=int, default=None, help="at most this many configurations (tests)")
     a = ap.parse_args(argv)
-    scenes = [s for s in a.scenes.split(",") if s]
-    bad = [s for s in scenes if s not in SYSTEMS]
+    names = [s for s in (a.systems or ",".join(PART3 if a.part == 3 else SYSTEMS)).split(",") if s]
+    bad = [s for s in names if s not in SYSTEMS and s not in PART3]
     if bad:
-        ap.error(f"unknown scene(s): {', '.join(bad)} (known: {', '.join(SYSTEMS)})")
-    for s in scenes:
+        ap.error(f"unknown system(s): {', '.join(bad)} (part 3: {', '.join(PART3)}; part 4: {', '.join(SYSTEMS)})")
+    for s in names:
+        part = spec_of(s)["part"]
         if a.cmd == "run":
-            run(s, a.workers, a.count)
+            out = run(s, a.workers, a.count)
         else:
-            records(s, campaign_dir(s), os.path.join(RESULTS, s))
-        print(f"part 4: {s}: records in {os.path.relpath(os.path.join(RESULTS, s), REPO)}", flush=True)
+            out = records(s, campaign_dir(s, CACHE_OF[part]), os.path.join(RESULTS_OF[part], s))
+        print(f"part {part}: {s}: records in {os.path.relpath(out, REPO)}", flush=True)
     return 0
 
 
