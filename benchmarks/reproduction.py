@@ -47,6 +47,7 @@ if REPO not in sys.path:
     sys.path.insert(0, REPO)
 
 from _common import read_json as _read_json, replace_block  # noqa: E402
+import reproduction_dem  # noqa: E402
 
 PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction")
@@ -64,17 +65,12 @@ QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10}
 QUICK_PART4 = {"pointforce2d": 2, "silo2d": 2}
 N_BOOT = 1000
 
-#: Part 2: L -> configurations of the 2D isotropic FSS (docs/reproduction.md, part 2: the standard error of
-#: r_c_eff <= 0.005, i.e. (sd(r_span) / 0.005)^2 and at least 50, sd from the sweep's records).
-ISO2D_SIZES = {10: 354, 20: 52, 30: 52, 40: 50}
-#: The protocol of every part 2 configuration: the iso2d table row's (scenarios/iso2d-fast.table), the sweep
-#: point fast300L20 with L set per size.
-ISO2D_POINT = "fast300L20"
+#: Part 2: L -> configurations of the 2D isotropic FSS (reproduction_dem.PART2_SIZES); the protocol of every
+#: configuration is the iso2d table row's (scenarios/iso2d-fast.table, the sweep point fast300L20) at that L.
+ISO2D_SIZES = reproduction_dem.PART2_SIZES
 #: The sizes at which that protocol is validated against the published one (docs/speed-accuracy.md: L = 10
 #: and 20); L = 30 and 40 join once part 2 step 1 (refL30 / fast300L30) finds every metric within the scatter.
 ISO2D_VALIDATED = (10, 20)
-ISO2D = os.path.join(RESULTS, "iso2d")
-PART2_CACHE = os.path.join(HERE, "cache", "reproduction", "iso2d")
 
 
 # ----------------------------------------------------------------------------- part 1 records
@@ -163,59 +159,13 @@ def fit_rgg():
     return out, reproduction_rgg.dumps(out)
 
 
-def iso2d_table(L, n):
-    """The yade-batch table of part 2 at size ``L``: seeds 1..n of the table row's protocol (written under
-    benchmarks/cache/, rewritten only when its text changes). Returns its path."""
-    import speed_accuracy_config as cfg
-    p = cfg.point_params("iso2d", ISO2D_POINT, L=float(L))
-    names = list(p) + ["seed"]
-    rows = [" ".join([f"iso2d-fss-L{L:g}-s{seed}"] + [repr(dict(p, seed=seed)[k]).replace(" ", "") for k in names])
-            for seed in range(1, n + 1)]
-    text = (f"# Reproduction part 2 (benchmarks/reproduction.py): iso2d at L = {L:g}, the table row's protocol "
-            f"(speed-accuracy point {ISO2D_POINT}), seeds 1-{n}\ndescription " + " ".join(names) + "\n"
-            + "\n".join(rows) + "\n")
-    path = os.path.join(PART2_CACHE, "tables", f"iso2d-L{L:g}.table")
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    try:
-        with open(path) as f:
-            same = f.read() == text
-    except OSError:
-        same = False
-    if not same:
-        with open(path + ".tmp", "w") as f:
-            f.write(text)
-        os.replace(path + ".tmp", path)
-    return path
-
-
 def run_part2(sizes=ISO2D_VALIDATED, workers=2, count=None):
-    """Part 2: for each size a campaign of its table (resumable: done jobs are skipped), then its report
-    (the per-configuration records) into benchmarks/results/reproduction/iso2d/L<L>/. ``count`` (tests,
-    quick runs) caps the configurations per size."""
+    """Part 2: for each size a campaign of seeds 1..n of the table row's protocol (resumable: done jobs are
+    skipped; benchmarks/reproduction_dem.py, PART2), then its per-configuration records into
+    benchmarks/results/reproduction/part2/iso2d-L<L>/. ``count`` (tests, quick runs) caps the
+    configurations per size."""
     for L in sizes:
-        n = min(ISO2D_SIZES[L], count or ISO2D_SIZES[L])
-        table = iso2d_table(L, n)
-        camp = os.path.join(PART2_CACHE, f"L{L:g}")
-        print(f"part 2: iso2d at L = {L:g}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
-        cpu, rc = _granperc(["campaign", "run", table, os.path.join(REPO, "scenarios", "iso2d.py"), "-o", camp,
-                             "--workers", str(workers)], show=True)
-        if rc != 0:
-            raise SystemExit(f"reproduction: part 2, L = {L:g}: granperc campaign run failed (exit {rc}); "
-                             f"`granperc campaign status {os.path.relpath(camp, REPO)}` lists the failures")
-        out = os.path.join(ISO2D, f"L{L:g}") if count is None else os.path.join(camp, "report")
-        cpu, rc = _granperc(["campaign", "report", camp, "-o", out], show=True)
-        if rc != 0:
-            raise SystemExit(f"reproduction: part 2, L = {L:g}: granperc campaign report failed (exit {rc})")
-        _write_json(os.path.join(out, "cpu.json"), _campaign_cpu(camp))
-
-
-def _campaign_cpu(camp):
-    """The CPU seconds of every done job of a campaign (its ledger) and their sum in hours."""
-    import reproduction_dem
-    jobs = reproduction_dem._job_cpu(camp)
-    cpu = {j: round(float(r["cpu_s"] or 0.0), 2) for j, r in jobs.items() if r["status"] == "done"}
-    return dict(cpu_s=cpu, cpu_h=round(sum(cpu.values()) / 3600.0, 4), n_jobs_done=len(cpu),
-                date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+        reproduction_dem.run(f"iso2d-L{L:g}", workers, count)
 
 
 def run_part2_validation():
@@ -231,20 +181,18 @@ def run_part2_validation():
 
 def run_part4(workers=2):
     """Part 4: the six anisotropic systems (benchmarks/reproduction_dem.py; resumable campaigns)."""
-    import reproduction_dem
     for scene in reproduction_dem.SYSTEMS:
         reproduction_dem.run(scene, workers)
 
 
 def run_part3(workers=2):
     """Part 3: iso2d at L = 20 with one parameter changed (benchmarks/reproduction_dem.py, PART3)."""
-    import reproduction_dem
     for name in reproduction_dem.PART3:
         reproduction_dem.run(name, workers)
 
 
 # ----------------------------------------------------------------------------- report
-BLOCKS = ("part1-records", "part1-fits", "part3", "part4", "part5")
+BLOCKS = ("part1-records", "part1-fits", "part2", "part3", "part4", "part5")
 
 
 def _marks(name):
@@ -300,9 +248,47 @@ def _pm(m, se, fmt):
     return (fmt % m) + ("" if se != se else " +- " + (fmt % se))
 
 
+def _ci(c, fmt="%.3f"):
+    return "[" + ", ".join(fmt % x for x in c) + "]"
+
+
+def block_part2(part2=None):
+    """The per-size table, the extrapolations and the FSS of part 2 from the stored records."""
+    dem = reproduction_dem
+    summaries, recs, fss = dem.compute_part2() if part2 is None else part2
+    lines = ["| L | configurations (target) | grains | area fraction | Z (no rattlers) | r_c_eff = mean r_span | "
+             "Delta | r* = argmax Fbar_n [95 %] | r of the S(r) peak [95 %] | F_c / <F_n> [95 %] | r_m(F_c) | "
+             "CPU-hours |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, spec in dem.PART2.items():
+        if name not in summaries:
+            lines.append(f"| {spec['L']} | 0 ({spec['n']}) | | | | | | | | | | |")
+            continue
+        a = summaries[name]
+        lines.append(f"| {spec['L']} | {a['n_configs']} ({spec['n']}) | {a['grains']:.0f} | "
+                     f"{_pm(a['phi'], a['phi_se'], '%.4f')} | {_pm(a['Z'], a['Z_se'], '%.3f')} | "
+                     f"{_pm(a['r_span'], a['r_span_se'], '%.4f')} | {a['Delta']:.4f} | "
+                     f"{a['r_peak']:.2f} {_ci(a['r_peak_ci'], '%.2f')} | {a['r_S_peak']:.2f} "
+                     f"{_ci(a['r_S_peak_ci'], '%.2f')} | {a['F_c']:.2f} {_ci(a['F_c_ci'], '%.2f')} | "
+                     f"{_pm(a.get('r_m_Fc', float('nan')), a.get('r_m_Fc_se', float('nan')), '%.3f')} | "
+                     f"{a['cpu_h']:.2f} |")
+    lines.append("")
+    if fss is None:
+        lines.append(f"FSS: needs records at 3 or more sizes ({len(summaries)} so far).")
+    elif "error" in fss:
+        lines.append(f"FSS over L = {', '.join(f'{x:g}' for x in fss['sizes'])}: not defined ({fss['error']}).")
+    else:
+        lines += [f"FSS over L = {', '.join(f'{x:g}' for x in fss['sizes'])}: r_c = {fss['r_c']:.4f} "
+                  f"{_ci(fss['r_c_ci'], '%.4f')} (regression) {_ci(fss['r_c_ci_boot'], '%.4f')} (bootstrap); "
+                  f"nu = {fss['nu']:.3f} {_ci(fss['nu_ci'])} {_ci(fss['nu_ci_boot'])}; gamma/nu = "
+                  f"{fss['gamma_over_nu']:.3f} {_ci(fss['gamma_over_nu_ci'])}.", "",
+                  f"Extrapolated (a + b/L, t interval): area fraction {fss['phi_inf']:.4f} {_ci(fss['phi_inf_ci'], '%.4f')}, "
+                  f"Z {fss['Z_inf']:.3f} {_ci(fss['Z_inf_ci'])}."]
+    return lines
+
+
 def block_part3(summary=None):
     """The table of part 3 from the stored records (``reproduction_dem.compute(systems=PART3)``)."""
-    import reproduction_dem as dem
+    dem = reproduction_dem
     s = dem.compute(systems=dem.PART3) if summary is None else summary
     lines = ["| variant | protocol | configurations | solid fraction | Z (no rattlers) | r_c_eff = mean r_span | "
              "r* = argmax Fbar_n | 95 % (bootstrap) | CPU-hours |", "|---|---|---|---|---|---|---|---|---|"]
@@ -321,7 +307,7 @@ def block_part3(summary=None):
 
 def block_part4(summary=None):
     """The table of part 4 from the stored records (``reproduction_dem.compute``)."""
-    import reproduction_dem as p4
+    p4 = reproduction_dem
     s = p4.compute() if summary is None else summary
     lines = ["| system | protocol | configurations (states) | grains | solid fraction | Z (no rattlers) | "
              "mean r_span | r* = argmax Fbar_n | 95 % (bootstrap) | Fbar_n(r*) | P_cl peak at r* (deg) | CPU-hours |",
@@ -374,7 +360,7 @@ def _paper_designs():
             ("3: stress, friction, stiffness", "9 variants x 30 at L = 100, FSS of 3 mu as part 2",
              9 * 30 + 3 * PAPER_FSS_N * len(PAPER_FSS_SIZES), 9 * 30 * PAPER_CONFIG_H["iso2d"] * 1.2 + 3 * fss,
              PAPER_CONFIG_H["iso2d"] * 1.7)]
-    import reproduction_dem as p4
+    p4 = reproduction_dem
     four = sum(30 * PAPER_CONFIG_H[s] for s in p4.SYSTEMS)
     rows.append(("4: six anisotropic systems", "30 each at the paper's geometry", 30 * len(p4.SYSTEMS), four,
                  max(PAPER_CONFIG_H[s] for s in p4.SYSTEMS)))
@@ -397,18 +383,15 @@ def _fmt_h(h):
 def block_part5():
     """CPU-hours per part (measured, from the stored records) and the publication-scale projection."""
     import speed_accuracy_config as cfg
-    import reproduction_dem as p4
+    p4 = reproduction_dem
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
     val = [r for r in cfg.load_records() if r.get("point") in ("refL30", "fast300L30") and r.get("status") == "ok"
            and r.get("sample", 0) == 0]
     p2v = sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0
-    p2 = 0.0
-    n2 = 0
-    for L in ISO2D_SIZES:
-        run = _read_json(os.path.join(ISO2D, f"L{L:g}", "cpu.json")) or {}
-        p2 += float(run.get("cpu_h", 0.0))
-        n2 += int(run.get("n_jobs_done", 0))
+    s2 = p4.compute(systems=p4.PART2, n_boot=0)
+    p2 = sum(a["cpu_h"] for a in s2.values())
+    n2 = sum(a["n_configs"] for a in s2.values())
     s3 = p4.compute(systems=p4.PART3)
     p3h = sum(a["cpu_h"] for a in s3.values())
     n3 = sum(a["n_configs"] for a in s3.values())
@@ -439,7 +422,7 @@ def render_blocks(fss):
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     out = {}
     for name, lines in (("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
-                        ("part3", block_part3()), ("part4", block_part4()), ("part5", block_part5())):
+                        ("part2", block_part2()), ("part3", block_part3()), ("part4", block_part4()), ("part5", block_part5())):
         b, e = _marks(name)
         out[name] = "\n".join([b, *lines, e])
     return out
@@ -479,8 +462,8 @@ def report(check=False, doc=DOC):
         with open(doc + ".tmp", "w") as f:
             f.write(new)
         os.replace(doc + ".tmp", doc)
-    import reproduction_dem
     reproduction_dem.figures()
+    reproduction_dem.figures_part2(*reproduction_dem.compute_part2())
     return changed
 
 
@@ -559,7 +542,7 @@ def compare_part4(new_dir, stored_dir):
 def quick_part4(scene, k):
     """Run the first ``k`` configurations of part 4's ``scene`` again (YADE, a campaign under
     benchmarks/cache/reproduction-quick/) and compare their records with the stored ones. True if equal."""
-    import reproduction_dem as p4
+    p4 = reproduction_dem
     stored = os.path.join(p4.RESULTS, scene)
     if not os.path.exists(os.path.join(stored, "run.json")):
         print(f"quick: part 4 {scene}: no stored records, skipped")

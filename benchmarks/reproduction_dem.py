@@ -48,8 +48,12 @@ PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction", "part4")
 CACHE = os.path.join(HERE, "cache", "reproduction", "part4")
 #: Where each part's records and campaigns live.
-RESULTS_OF = {3: os.path.join(HERE, "results", "reproduction", "part3"), 4: RESULTS}
-CACHE_OF = {3: os.path.join(HERE, "cache", "reproduction", "part3"), 4: CACHE}
+RESULTS_OF = {2: os.path.join(HERE, "results", "reproduction", "part2"),
+              3: os.path.join(HERE, "results", "reproduction", "part3"), 4: RESULTS}
+CACHE_OF = {2: os.path.join(HERE, "cache", "reproduction", "part2"),
+            3: os.path.join(HERE, "cache", "reproduction", "part3"), 4: CACHE}
+#: The force cuts of the force percolation (units of <F_n>; part 2).
+F_GRID = np.round(np.linspace(0.0, 3.0, 61), 10)
 FIGURES = os.path.join(REPO, "docs", "figures")
 N_CONFIG = 30
 N_BOOT = 1000
@@ -85,11 +89,12 @@ SYSTEMS = {
 ANALYSIS = ["--seed-fraction", "all"]
 
 
-def _iso2d_row_L20(**over):
-    """The iso2d table row's protocol at L = 20 (part 2's, speed-accuracy point fast300L20) with ``over``."""
+def _iso2d_row_L20(L=20.0, **over):
+    """The iso2d table row's protocol (part 2's, speed-accuracy point fast300L20) at size ``L`` (default 20)
+    with the parameters ``over`` changed."""
     def params():
         import speed_accuracy_config as cfg
-        p = cfg.point_params("iso2d", "fast300L20", L=20.0)
+        p = cfg.point_params("iso2d", "fast300L20", L=float(L))
         if "kn_factor" in over:
             f = over["kn_factor"]
             p["kn"], p["gammaN"] = p["kn"] * f, p["gammaN"] * f ** 0.5   # the restitution kept
@@ -120,13 +125,22 @@ for _s in PART3.values():
     _s["what"] = "iso2d, L = 20, table row's protocol, " + _s["what"]
 
 
+#: Part 2: L -> configurations of the 2D isotropic FSS (docs/reproduction.md, part 2: a standard error of
+#: r_c_eff <= 0.005, i.e. (sd(r_span) / 0.005)^2 and at least 50, sd from the sweep's records).
+PART2_SIZES = {10: 354, 20: 52, 30: 52, 40: 50}
+PART2 = {f"iso2d-L{L}": dict(params=_iso2d_row_L20(L=float(L)), scene="iso2d", weight="fn", dim=2, profiles=None,
+                             part=2, n=n, L=L, extra=True, pcl=False,
+                             what=f"iso2d, L = {L}, the table row's protocol (speed-accuracy point fast300L20)")
+         for L, n in PART2_SIZES.items()}
+
+
 def spec_of(name):
-    """The protocol of a part 3 variant or a part 4 system."""
-    if name in SYSTEMS:
-        return SYSTEMS[name]
-    if name in PART3:
-        return PART3[name]
-    raise SystemExit(f"reproduction: unknown system {name!r} (part 3: {', '.join(PART3)}; part 4: {', '.join(SYSTEMS)})")
+    """The protocol of a part 2 size, a part 3 variant or a part 4 system."""
+    for group in (SYSTEMS, PART3, PART2):
+        if name in group:
+            return group[name]
+    raise SystemExit(f"reproduction: unknown system {name!r} (part 2: {', '.join(PART2)}; part 3: "
+                     f"{', '.join(PART3)}; part 4: {', '.join(SYSTEMS)})")
 
 
 def params_of(name):
@@ -168,7 +182,8 @@ def run(scene, workers=2, count=None, cache=None, results=None):
     spec = spec_of(scene)
     cache = cache or CACHE_OF[spec["part"]]
     results = results or RESULTS_OF[spec["part"]]
-    n = min(N_CONFIG, count or N_CONFIG)
+    n = spec.get("n", N_CONFIG)
+    n = min(n, count or n)
     camp = campaign_dir(scene, cache)
     print(f"part {spec['part']}: {scene}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -200,6 +215,7 @@ def records(scene, camp, out):
     from granperc.campaign.engine import make_ensemble
     from granperc.clusters import SeededClusters
     from granperc.errors import GranpercError
+    from granperc.forceperc import ForcePercolation
     from granperc.graph import TripletGraph
     from granperc.packing import PackingStats
     from granperc.profiles import WallProfiles
@@ -214,7 +230,7 @@ def records(scene, camp, out):
     for jid, row in jobs.items():
         for s in row["states"]:
             by_path[os.path.normpath(os.path.join(camp, s["path"]))] = jid
-    rows, fbar, groups = [], [], []
+    rows, fbar, groups, extra = [], [], [], {}
     for path, res in zip(paths, results):
         jid = by_path[os.path.normpath(path)]
         st = load_state(path)
@@ -222,17 +238,27 @@ def records(scene, camp, out):
         # per-state analysis samples 64 spanning seeds; it gives r_span, and the curves of states whose
         # percolation is undefined are made here too: pointforce2d with no Delta F_n > 0 contact on the floor)
         try:
-            fb = np.asarray(SeededClusters(r=r, seed_fraction="all", spanning_sample="all", weight=sysd["weight"],
-                                           n_jobs=1).compute(TripletGraph(weight=sysd["weight"]).compute(st)).Fbar,
-                            dtype=float)
+            cl = SeededClusters(r=r, seed_fraction="all", spanning_sample="all", weight=sysd["weight"],
+                                n_jobs=1).compute(TripletGraph(weight=sysd["weight"]).compute(st))
+            fb = np.asarray(cl.Fbar, dtype=float)
         except GranpercError as exc:
             print(f"part {sysd['part']}: {scene}: {path}: no cluster curves ({exc})", flush=True)
             continue
         ps = PackingStats().compute(st)
         rs = max([v for v in res["r_span"].values() if np.isfinite(v)], default=float("nan"))
-        rows.append(dict(state=os.path.relpath(path, camp), job=jid, seed=jobs[jid]["params"].get("seed"),
-                         grains=st.n_grains, contacts=st.n_contacts, r_span=rs, phi=ps.fraction, Z=ps.z,
-                         note=res["note"].replace(",", ";")))
+        row = dict(state=os.path.relpath(path, camp), job=jid, seed=jobs[jid]["params"].get("seed"),
+                   grains=st.n_grains, contacts=st.n_contacts, r_span=rs, phi=ps.fraction, Z=ps.z)
+        if sysd.get("extra"):
+            # part 2: the other cluster curves (S pooled from its sums), and force percolation: the largest
+            # force cut at which the subnetwork F_n >= F <F_n> still spans, and r_m(F) on the grid
+            for k in ("S_num", "S_den", "Rg", "N"):
+                extra.setdefault(k, []).append(np.asarray(getattr(cl, k), dtype=float))
+            fp = ForcePercolation(F=F_GRID, weight=sysd["weight"]).compute(st)
+            perc = np.asarray(fp.percolates, dtype=bool)
+            row["F_span"] = float(F_GRID[perc].max()) if perc.any() else float("nan")
+            extra.setdefault("r_m", []).append(np.asarray(fp.r_m, dtype=float))
+        row["note"] = res["note"].replace(",", ";")
+        rows.append(row)
         fbar.append(fb)
         groups.append(jid)
     if not rows:
@@ -243,7 +269,7 @@ def records(scene, camp, out):
     for row in rows:
         path = os.path.join(camp, row["state"])
         g = TripletGraph(weight=sysd["weight"]).compute(load_state(path))
-        if sysd["dim"] == 2:
+        if sysd.get("pcl", sysd["dim"] == 2):
             c = SeededClusters(r=[r_star], seed_fraction="all", spanning_sample="all", weight=sysd["weight"],
                                n_jobs=1).compute(g)
             pcl.append(np.asarray(c.P_cl[0], dtype=float))
@@ -260,6 +286,11 @@ def records(scene, camp, out):
     _write_csv(os.path.join(out, "fbar.csv"), ["state", "job"] + [f"{x:.2f}" for x in r],
                [dict(state=a["state"], job=a["job"], **{f"{x:.2f}": _g(v) for x, v in zip(r, f)})
                 for a, f in zip(rows, fbar)])
+    for k, curves in extra.items():
+        grid = F_GRID if k == "r_m" else r
+        _write_csv(os.path.join(out, f"{k.lower()}.csv"), ["state", "job"] + [f"{x:.2f}" for x in grid],
+                   [dict(state=a["state"], job=a["job"], **{f"{x:.2f}": _g(v) for x, v in zip(grid, f)})
+                    for a, f in zip(rows, curves)])
     if pcl:
         edges = np.linspace(0.0, 180.0, len(pcl[0]) + 1)
         cols = [f"{0.5 * (edges[i] + edges[i + 1]):g}" for i in range(len(pcl[0]))]
@@ -344,7 +375,140 @@ def load(scene, root=None):
         out["pcl_r"] = float(pc[0]["r"])
     if os.path.exists(os.path.join(d, "profiles.csv")):
         out["profiles"] = _read_csv(os.path.join(d, "profiles.csv"))
+    for k in ("s_num", "s_den", "rg", "n", "r_m"):
+        f = os.path.join(d, f"{k}.csv")
+        if os.path.exists(f):
+            rows = _read_csv(f)
+            cols = [c for c in rows[0] if c not in ("state", "job")]
+            out[k] = np.array([[float(row[c]) for c in cols] for row in rows])
+            if k == "r_m":
+                out["F"] = np.array([float(c) for c in cols])
     return out
+
+
+def _pooled_peak(r, num, den):
+    with np.errstate(all="ignore"):
+        S = num.sum(axis=0) / den.sum(axis=0)
+    S = np.where(np.isfinite(S), S, np.nan)
+    if not np.isfinite(S).any():
+        return float("nan"), S
+    m = np.nanmax(S)
+    i0 = int(np.nanargmax(S))
+    i1 = i0
+    while i1 + 1 < len(S) and S[i1 + 1] == m:
+        i1 += 1
+    return float(r[(i0 + i1) // 2]), S
+
+
+def summarize_part2(name, rec, n_boot=N_BOOT):
+    """Part 2's numbers of one size: those of :func:`summarize`, the width Delta = sd(r_span), the r of the
+    peak of the pooled S(r) = sum s^2 n(s) / sum s n(s) over the configurations, the critical force F_c
+    (P_F(F_c) = 1/2: the median over configurations of the largest spanning force cut, a configuration that
+    never spans counted below every cut) and r_m(F_c) (the mean over the configurations that span at the
+    grid cut nearest F_c); bootstrap intervals over configurations (seeded)."""
+    out = summarize(name, rec, n_boot)
+    rs = np.array([float(c["r_span"]) for c in rec["configs"]])
+    ok = rs[np.isfinite(rs)]
+    out["Delta"] = float(np.std(ok, ddof=1)) if len(ok) > 1 else float("nan")
+    out["n_nonperc"] = int(np.sum(~np.isfinite(rs)))
+    rng = np.random.default_rng(BOOT_SEED)
+    n = len(rs)
+    if "s_num" in rec:
+        out["r_S_peak"], out["S_pooled"] = _pooled_peak(rec["r"], rec["s_num"], rec["s_den"])
+        boot = [_pooled_peak(rec["r"], rec["s_num"][i], rec["s_den"][i])[0]
+                for i in (rng.integers(0, n, n) for _ in range(n_boot))] if n > 1 else []
+        out["r_S_peak_ci"] = list(np.quantile(boot, [0.025, 0.975])) if len(boot) else [float("nan")] * 2
+    if "r_m" in rec:
+        fs = np.array([float(c["F_span"]) for c in rec["configs"]])
+        fs = np.where(np.isfinite(fs), fs, -np.inf)
+        out["F_c"] = float(np.median(fs))
+        boot = [float(np.median(fs[rng.integers(0, n, n)])) for _ in range(n_boot)] if n > 1 else []
+        out["F_c_ci"] = list(np.quantile(boot, [0.025, 0.975])) if len(boot) else [float("nan")] * 2
+        k = int(np.argmin(np.abs(rec["F"] - out["F_c"]))) if np.isfinite(out["F_c"]) else None
+        if k is not None:
+            v = rec["r_m"][:, k]
+            m, se, nn = _mean_se(v[np.isfinite(v)])
+            out["r_m_Fc"], out["r_m_Fc_se"], out["r_m_Fc_n"] = float(m), float(se), int(nn)
+    return out
+
+
+def part2_fss(summaries, recs, n_boot=N_BOOT):
+    """The FSS of the part 2 sizes (:class:`granperc.fss.FiniteSizeScaling`, bootstrap seeded) and the
+    extrapolations phi(L), Z(L) = a + b / L; None with fewer than 3 sizes. Returns a dict."""
+    from granperc.fss import FiniteSizeScaling, linear_fit
+    names = [k for k in summaries if k in recs]
+    if len(names) < 3:
+        return None
+    Ls = [float(spec_of(k)["L"]) for k in names]
+    r = recs[names[0]]["r"]
+    rspan = [np.array([float(c["r_span"]) for c in recs[k]["configs"]]) for k in names]
+    S = [summaries[k]["S_pooled"] for k in names]
+    from granperc.errors import GranpercError
+    try:
+        f = FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, progress=False).compute(Ls, rspan, r=r, S=S)
+    except GranpercError as exc:
+        return dict(sizes=Ls, error=str(exc))
+    out = dict(sizes=Ls, r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot), nu=f.nu,
+               nu_ci=list(f.nu_ci), nu_ci_boot=list(f.nu_ci_boot), gamma_over_nu=f.gamma_over_nu,
+               gamma_over_nu_ci=list(f.gamma_over_nu_ci), P=f.P, r=r, S=S)
+    x = [1.0 / L for L in Ls]
+    for q in ("phi", "Z"):
+        fit = linear_fit(x, [summaries[k][q] for k in names])
+        out[q + "_inf"], out[q + "_inf_ci"], out[q + "_b"] = fit["intercept"], fit["intercept_ci"], fit["slope"]
+    return out
+
+
+def figures_part2(summaries, recs, fss, outdir=FIGURES):
+    """P(r), Fbar_n(r), S(r), R_g(r) and N(r) per size; the collapses of P and S when the FSS exists."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    if not summaries:
+        return []
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+    for name, s in summaries.items():
+        rec = recs[name]
+        r = rec["r"]
+        rs = np.array([float(c["r_span"]) for c in rec["configs"]])
+        P = np.array([np.mean(np.where(np.isfinite(rs), rs, -1.0) >= x - 1e-12) for x in r])
+        lab = f"L = {spec_of(name)['L']} ({s['n_configs']})"
+        axes[0, 0].plot(r, P, label=lab)
+        for ax, key in ((axes[0, 1], "fbar"), (axes[1, 1], "rg"), (axes[1, 2], "n")):
+            if key in rec:
+                m, se, _ = _mean_se(rec[key])
+                ax.plot(r, m, label=lab)
+                ax.fill_between(r, m - se, m + se, alpha=0.25)
+        if "S_pooled" in s:
+            axes[0, 2].plot(r, s["S_pooled"], label=lab)
+        axes[1, 0].errorbar([1.0 / spec_of(name)["L"]], [s["phi"]], yerr=[s["phi_se"]], marker="o", color="k")
+    for ax, yl in zip(axes.flat, ("P(r)", r"$\bar F_n(r)$", "S(r) (pooled)", "area fraction against 1/L",
+                                  r"$R_g(r)$", r"$N(r)/N_T$")):
+        ax.set_ylabel(yl)
+    axes[1, 0].set_xlabel("1/L")
+    for ax in (axes[1, 1], axes[1, 2]):
+        ax.set_xlabel("r")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Part 2: 2D isotropic compression per size (mean +- SE over configurations)", fontsize=9)
+    fig.tight_layout()
+    paths = [_save(fig, os.path.join(outdir, "reproduction_part2_curves.png"))]
+    plt.close(fig)
+    if fss and "error" not in fss:
+        from granperc.fss import collapse
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        for (x, y), L in zip(collapse(fss["r"], fss["P"], fss["sizes"], fss["r_c"], fss["nu"]), fss["sizes"]):
+            axes[0].plot(x, y, label=f"L = {L:g}")
+        for (x, y), L in zip(collapse(fss["r"], fss["S"], fss["sizes"], fss["r_c"], fss["nu"],
+                                      fss["gamma_over_nu"]), fss["sizes"]):
+            axes[1].plot(x, y, label=f"L = {L:g}")
+        axes[0].set_xlabel(r"$(r - r_c) L^{1/\nu}$")
+        axes[1].set_xlabel(r"$(r - r_c) L^{1/\nu}$")
+        axes[0].set_ylabel("P")
+        axes[1].set_ylabel(r"$S L^{-\gamma/\nu}$")
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(_save(fig, os.path.join(outdir, "reproduction_part2_collapse.png")))
+        plt.close(fig)
+    return paths
 
 
 def summarize(scene, rec, n_boot=N_BOOT):
@@ -392,13 +556,22 @@ def profile_table(rec):
 
 
 def compute(root=None, n_boot=N_BOOT, systems=SYSTEMS):
-    """{name: summary} of every system of ``systems`` (part 4's, or :data:`PART3`) with stored records."""
+    """{name: summary} of every system of ``systems`` (part 4's, :data:`PART3` or :data:`PART2`) with stored
+    records."""
     out = {}
     for scene in systems:
         rec = load(scene, root)
         if rec is not None:
-            out[scene] = summarize(scene, rec, n_boot)
+            out[scene] = (summarize_part2 if spec_of(scene)["part"] == 2 else summarize)(scene, rec, n_boot)
     return out
+
+
+def compute_part2(root=None, n_boot=N_BOOT):
+    """(summaries, records, fss) of part 2 from the stored records."""
+    recs = {k: load(k, root) for k in PART2}
+    recs = {k: v for k, v in recs.items() if v is not None}
+    summaries = {k: summarize_part2(k, v, n_boot) for k, v in recs.items()}
+    return summaries, recs, part2_fss(summaries, recs, n_boot)
 
 
 def figures(root=None, outdir=FIGURES):

@@ -103,3 +103,54 @@ def test_part4_records_of_a_small_campaign(tmp_path):
     open(os.path.join(out, "fbar.csv"), "w").write("".join(text))
     bad = reproduction.compare_part4(again, out)
     assert len(bad) == 1 and "fbar.csv" in bad[0] and f"seed {rec['configs'][0]['seed']}" in bad[0], bad
+
+
+def _synthetic_part2(root, L, n, rng, r_c=0.62, a=0.4, inv_nu=0.75):
+    """Records of one part 2 size written as reproduction_dem writes them, with r_span ~ normal(r_c +
+    a L^(-1/nu), 0.3 L^(-1/nu)), area fraction 0.83 - 0.3/L (+ noise), Fbar_n peaked at 0.55 and S at 0.6."""
+    import csv
+    import numpy as np
+    d = os.path.join(root, f"iso2d-L{L}")
+    os.makedirs(d)
+    r = np.round(np.arange(0, 1.0001, 0.01), 2)
+    w = L ** -inv_nu
+    rs = rng.normal(r_c + a * w, 0.3 * w, n)
+    cols = [f"{x:.2f}" for x in r]
+    with open(os.path.join(d, "configs.csv"), "w", newline="") as f:
+        wr = csv.writer(f)
+        wr.writerow(["state", "job", "seed", "grains", "contacts", "r_span", "phi", "Z", "F_span", "note"])
+        for i in range(n):
+            wr.writerow([f"s{i}.npz", f"j{i}", i + 1, L * L, 2 * L * L, rs[i], 0.83 - 0.3 / L + 1e-4 * rng.normal(),
+                         3.2 - 1.0 / L, 1.2 + 0.01 * i, ""])
+    for name, peak in (("fbar", 0.55), ("s_num", 0.6), ("s_den", None), ("rg", 0.6), ("n", 0.6), ("r_m", None)):
+        grid = cols if name != "r_m" else [f"{x:.2f}" for x in np.round(np.linspace(0, 3, 61), 10)]
+        with open(os.path.join(d, f"{name}.csv"), "w", newline="") as f:
+            wr = csv.writer(f)
+            wr.writerow(["state", "job"] + grid)
+            for i in range(n):
+                v = np.ones(len(grid)) if peak is None else 1 + np.exp(-(r - peak) ** 2 / 0.002) * L ** 0.5
+                wr.writerow([f"s{i}.npz", f"j{i}"] + list(v))
+    with open(os.path.join(d, "run.json"), "w") as f:
+        f.write('{"cpu_h": 0.5}')
+
+
+def test_part2_summaries_and_fss_from_records(tmp_path):
+    """Part 2's numbers from records with known answers: per size the peaks of Fbar_n and S, F_c (the median
+    of the largest spanning cut); over four sizes the FSS recovers r_c and 1/nu within its intervals and the
+    a + b/L extrapolation of the area fraction gives 0.83."""
+    import numpy as np
+    import reproduction_dem as dem
+    rng = np.random.default_rng(5)
+    for L in (10, 20, 30, 40):
+        _synthetic_part2(str(tmp_path), L, 400, rng)
+    summaries, recs, fss = dem.compute_part2(root=str(tmp_path), n_boot=200)
+    assert list(summaries) == ["iso2d-L10", "iso2d-L20", "iso2d-L30", "iso2d-L40"]
+    s = summaries["iso2d-L20"]
+    assert s["r_peak"] == pytest.approx(0.55) and s["r_S_peak"] == pytest.approx(0.60)
+    assert s["F_c"] == pytest.approx(np.median(1.2 + 0.01 * np.arange(400)))
+    assert s["n_configs"] == 400 and s["Delta"] == pytest.approx(0.3 * 20 ** -0.75, rel=0.15)
+    assert fss["r_c_ci"][0] < 0.62 < fss["r_c_ci"][1] and abs(fss["r_c"] - 0.62) < 0.01
+    assert fss["nu_ci"][0] < 1 / 0.75 < fss["nu_ci"][1]
+    assert fss["phi_inf"] == pytest.approx(0.83, abs=2e-4)
+    block = "\n".join(reproduction.block_part2((summaries, recs, fss)))
+    assert f"r_c = {fss['r_c']:.4f}" in block and "| 20 | 400 (52) |" in block
