@@ -23,8 +23,13 @@ writes nothing and exits 1 when a block differs from what the records give.
 
 ``quick`` is the same code on a subset: for each stored RGG size it makes the first graphs again
 (:data:`QUICK_GRAPHS`, the stored seeds, the stored settings) and requires their r_span rows to equal
-the stored ones bit for bit, then runs ``report --check`` (the fits of all the stored records, 1000
-bootstrap resamples, the report blocks byte for byte). Exit 0 only if everything matches.
+the stored ones bit for bit; it runs the first configurations of part 4's cheapest systems again with
+YADE (:data:`QUICK_PART4`, a fresh campaign each time) and requires their records (configs.csv, fbar.csv)
+to equal the stored ones bit for bit; then it runs ``report --check`` (the fits of all the stored records,
+1000 bootstrap resamples, every report block byte for byte). Exit 0 only if everything matches.
+
+The DEM parts (2-4) are campaigns of ``reproduction_dem.py``, each with its records under
+``benchmarks/results/reproduction/part<N>/<system>/`` (see that module).
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ import difflib
 import functools
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -549,6 +555,7 @@ def quick_part4(scene, k):
         return True
     t0 = time.time()
     cache = os.path.join(QUICK_DIR, "part4")
+    shutil.rmtree(os.path.join(cache, scene), ignore_errors=True)   # run again, not the last quick's campaign
     out = p4.run(scene, workers=2, count=k, cache=cache, results=os.path.join(QUICK_DIR, "part4-records"))
     bad = compare_part4(out, stored)
     n = len(part4_rows(out))
