@@ -63,10 +63,11 @@ QUICK_DIR = os.path.join(HERE, "cache", "reproduction-quick")
 
 #: Part 1: L -> (graphs, cluster curves). The issue: >= 10^4 graphs at each L <= 80, 5000 at 160, 1000 at
 #: 320; the cluster curves (3.2 CPU-s per graph at L = 80) only where affordable.
-RGG_SIZES = {20: (10000, True), 40: (10000, True), 80: (10000, False), 160: (5000, False), 320: (1000, False)}
+RGG_SIZES = {20: (10000, True), 40: (10000, True), 80: (10000, False), 160: (5000, False), 320: (1000, False),
+             640: (1000, False)}
 RGG_SEED = 1000000
 #: The graphs ``quick`` makes again per size (the first ones of the stored seeds).
-QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10}
+QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10, 640: 3}
 #: Part 4: the configurations ``quick`` runs again with YADE (the cheapest systems, about 10 CPU-s each).
 QUICK_PART4 = {"pointforce2d": 2, "silo2d": 2}
 N_BOOT = 1000
@@ -577,17 +578,21 @@ def _write_json(path, obj):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
-    sub.add_parser("run", help="run the missing parts (resumable), then report")
+    q = sub.add_parser("run", help="run the missing parts (resumable), then report")
+    q.add_argument("--parts", default="1,2v,2,4,3",
+                   help="comma-separated, in this order: 1 (RGG), 2v (part 2's validation), 2, 4, 3 (default: all)")
     r = sub.add_parser("report", help="the generated blocks of docs/reproduction.md from the stored records")
     r.add_argument("--check", action="store_true", help="compare only; exit 1 when a block differs")
     sub.add_parser("quick", help="make a subset again and compare it with the stored records; report --check")
     a = ap.parse_args(argv)
     if a.cmd == "run":
-        run_rgg()
-        run_part2_validation()
-        run_part2()
-        run_part4()
-        run_part3()
+        parts = [s for s in a.parts.split(",") if s]
+        steps = {"1": run_rgg, "2v": run_part2_validation, "2": run_part2, "4": run_part4, "3": run_part3}
+        bad = [s for s in parts if s not in steps]
+        if bad:
+            ap.error(f"--parts: unknown part(s) {', '.join(bad)} (known: {', '.join(steps)})")
+        for s in parts:
+            steps[s]()
         changed = report()
         print(f"report: {', '.join(changed) or 'unchanged'}")
         return 0
