@@ -317,14 +317,15 @@ def block_part4(summary=None):
     p4 = reproduction_dem
     s = p4.compute() if summary is None else summary
     lines = ["| system | protocol | configurations (states) | grains | solid fraction | Z (no rattlers) | "
-             "mean r_span | r* = argmax Fbar_n | 95 % (bootstrap) | Fbar_n(r*) | P_cl peak at r* (deg) | CPU-hours |",
+             "mean r_span | r* = argmax Fbar_n | 95 % (bootstrap) | Fbar_n(r*) | <cos 2 theta> of P_cl(theta, r*) | "
+             "CPU-hours |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for scene, sysd in p4.SYSTEMS.items():
         if scene not in s:
             lines.append(f"| {scene} | {sysd['what']} | 0 (target {p4.N_CONFIG}) | | | | | | | | | |")
             continue
         a = s[scene]
-        pcl = f"{a['pcl_theta_max']:g}" if "pcl_theta_max" in a else "(3D)"
+        pcl = _pm(a["pcl_cos2"], a["pcl_cos2_se"], "%.3f") if "pcl_cos2" in a else "(3D)"
         lines.append(f"| {scene} | {sysd['what']} | {a['n_configs']} ({a['n_states']}) | {a['grains']:.0f} | "
                      f"{_pm(a['phi'], a['phi_se'], '%.4f')} | {_pm(a['Z'], a['Z_se'], '%.3f')} | "
                      f"{_pm(a['r_span'], a['r_span_se'], '%.3f')} | {a['r_peak']:.2f} | "

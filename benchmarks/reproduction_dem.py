@@ -525,10 +525,12 @@ def summarize(scene, rec, n_boot=N_BOOT):
         m, se, n = _mean_se(v)
         out[name], out[name + "_se"] = float(m), float(se)
     if "pcl" in rec:
+        # the orientation order of the clusters at r*: <cos 2 theta> over P_cl (+1 all horizontal, -1 all
+        # vertical, 0 isotropic), per configuration, then mean +- SE over configurations
         g = _group_means(rec["pcl"], rec["pcl_groups"])
-        m, se, _ = _mean_se(g)
-        k = int(np.nanargmax(m))
-        out.update(pcl_r=rec["pcl_r"], pcl_theta_max=float(rec["pcl_theta"][k]), pcl_max=float(m[k]))
+        c2 = np.nansum(g * np.cos(2.0 * np.radians(rec["pcl_theta"]))[None, :], axis=1)
+        m, se, _ = _mean_se(c2)
+        out.update(pcl_r=rec["pcl_r"], pcl_cos2=float(m), pcl_cos2_se=float(se))
     return out
 
 
