@@ -259,6 +259,16 @@ def _ci(c, fmt="%.3f"):
     return "[" + ", ".join(fmt % x for x in c) + "]"
 
 
+def _rows(systems, summaries, n_cols, missing, cells):
+    """Markdown rows of a table with one row per system: ``cells(name, spec, summary)`` where there are
+    records, else ``missing(name, spec)`` padded with empty cells to ``n_cols``."""
+    out = []
+    for name, spec in systems.items():
+        c = cells(name, spec, summaries[name]) if name in summaries else missing(name, spec)
+        out.append("|" + "|".join(f" {x} " if x else " " for x in c + [""] * (n_cols - len(c))) + "|")
+    return out
+
+
 def block_part2(part2=None):
     """The per-size table, the extrapolations and the FSS of part 2 from the stored records."""
     dem = reproduction_dem
@@ -266,18 +276,16 @@ def block_part2(part2=None):
     lines = ["| L | configurations (target) | grains | area fraction | Z (no rattlers) | r_c_eff = mean r_span | "
              "Delta | r* = argmax Fbar_n [95 %] | r of the S(r) peak [95 %] | F_c / <F_n> [95 %] | r_m(F_c) | "
              "CPU-hours |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for name, spec in dem.PART2.items():
-        if name not in summaries:
-            lines.append(f"| {spec['L']} | 0 ({spec['n']}) | | | | | | | | | | |")
-            continue
-        a = summaries[name]
-        lines.append(f"| {spec['L']} | {a['n_configs']} ({spec['n']}) | {a['grains']:.0f} | "
-                     f"{_pm(a['phi'], a['phi_se'], '%.4f')} | {_pm(a['Z'], a['Z_se'], '%.3f')} | "
-                     f"{_pm(a['r_span'], a['r_span_se'], '%.4f')} | {a['Delta']:.4f} | "
-                     f"{a['r_peak']:.2f} {_ci(a['r_peak_ci'], '%.2f')} | {a['r_S_peak']:.2f} "
-                     f"{_ci(a['r_S_peak_ci'], '%.2f')} | {a['F_c']:.2f} {_ci(a['F_c_ci'], '%.2f')} | "
-                     f"{_pm(a.get('r_m_Fc', float('nan')), a.get('r_m_Fc_se', float('nan')), '%.3f')} | "
-                     f"{a['cpu_h']:.2f} |")
+    lines += _rows(dem.PART2, summaries, 12, lambda name, spec: [str(spec["L"]), f"0 ({spec['n']})"],
+                   lambda name, spec, a: [
+                       str(spec["L"]), f"{a['n_configs']} ({spec['n']})", f"{a['grains']:.0f}",
+                       _pm(a["phi"], a["phi_se"], "%.4f"), _pm(a["Z"], a["Z_se"], "%.3f"),
+                       _pm(a["r_span"], a["r_span_se"], "%.4f"), f"{a['Delta']:.4f}",
+                       f"{a['r_peak']:.2f} {_ci(a['r_peak_ci'], '%.2f')}",
+                       f"{a['r_S_peak']:.2f} {_ci(a['r_S_peak_ci'], '%.2f')}",
+                       f"{a['F_c']:.2f} {_ci(a['F_c_ci'], '%.2f')}",
+                       _pm(a.get("r_m_Fc", float("nan")), a.get("r_m_Fc_se", float("nan")), "%.3f"),
+                       f"{a['cpu_h']:.2f}"])
     lines.append("")
     if fss is None:
         lines.append(f"FSS: needs records at 3 or more sizes ({len(summaries)} so far).")
@@ -299,14 +307,11 @@ def block_part3(summary=None):
     s = dem.compute(systems=dem.PART3) if summary is None else summary
     lines = ["| variant | protocol | configurations | solid fraction | Z (no rattlers) | r_c_eff = mean r_span | "
              "r* = argmax Fbar_n | 95 % (bootstrap) | CPU-hours |", "|---|---|---|---|---|---|---|---|---|"]
-    for name, spec in dem.PART3.items():
-        if name not in s:
-            lines.append(f"| {name} | {spec['what']} | 0 (target {dem.N_CONFIG}) | | | | | | |")
-            continue
-        a = s[name]
-        lines.append(f"| {name} | {spec['what']} | {a['n_configs']} | {_pm(a['phi'], a['phi_se'], '%.4f')} | "
-                     f"{_pm(a['Z'], a['Z_se'], '%.3f')} | {_pm(a['r_span'], a['r_span_se'], '%.3f')} | "
-                     f"{a['r_peak']:.2f} | [{a['r_peak_ci'][0]:.2f}, {a['r_peak_ci'][1]:.2f}] | {a['cpu_h']:.2f} |")
+    lines += _rows(dem.PART3, s, 9, lambda name, spec: [name, spec["what"], f"0 (target {dem.N_CONFIG})"],
+                   lambda name, spec, a: [
+                       name, spec["what"], str(a["n_configs"]), _pm(a["phi"], a["phi_se"], "%.4f"),
+                       _pm(a["Z"], a["Z_se"], "%.3f"), _pm(a["r_span"], a["r_span_se"], "%.3f"),
+                       f"{a['r_peak']:.2f}", _ci(a["r_peak_ci"], "%.2f"), f"{a['cpu_h']:.2f}"])
     lines += ["", f"Part 3 so far: {sum(a['cpu_h'] for a in s.values()):.2f} CPU-hours over {len(s)} of "
               f"{len(dem.PART3)} variants."]
     return lines
@@ -320,17 +325,14 @@ def block_part4(summary=None):
              "mean r_span | r* = argmax Fbar_n | 95 % (bootstrap) | Fbar_n(r*) | <cos 2 theta> of P_cl(theta, r*) | "
              "CPU-hours |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for scene, sysd in p4.SYSTEMS.items():
-        if scene not in s:
-            lines.append(f"| {scene} | {sysd['what']} | 0 (target {p4.N_CONFIG}) | | | | | | | | | |")
-            continue
-        a = s[scene]
-        pcl = _pm(a["pcl_cos2"], a["pcl_cos2_se"], "%.3f") if "pcl_cos2" in a else "(3D)"
-        lines.append(f"| {scene} | {sysd['what']} | {a['n_configs']} ({a['n_states']}) | {a['grains']:.0f} | "
-                     f"{_pm(a['phi'], a['phi_se'], '%.4f')} | {_pm(a['Z'], a['Z_se'], '%.3f')} | "
-                     f"{_pm(a['r_span'], a['r_span_se'], '%.3f')} | {a['r_peak']:.2f} | "
-                     f"[{a['r_peak_ci'][0]:.2f}, {a['r_peak_ci'][1]:.2f}] | {a['fbar_max']:.3f} | {pcl} | "
-                     f"{a['cpu_h']:.2f} |")
+    lines += _rows(p4.SYSTEMS, s, 12, lambda name, spec: [name, spec["what"], f"0 (target {p4.N_CONFIG})"],
+                   lambda name, spec, a: [
+                       name, spec["what"], f"{a['n_configs']} ({a['n_states']})", f"{a['grains']:.0f}",
+                       _pm(a["phi"], a["phi_se"], "%.4f"), _pm(a["Z"], a["Z_se"], "%.3f"),
+                       _pm(a["r_span"], a["r_span_se"], "%.3f"), f"{a['r_peak']:.2f}", _ci(a["r_peak_ci"], "%.2f"),
+                       f"{a['fbar_max']:.3f}",
+                       _pm(a["pcl_cos2"], a["pcl_cos2_se"], "%.3f") if "pcl_cos2" in a else "(3D)",
+                       f"{a['cpu_h']:.2f}"])
     done = [a for a in s.values()]
     lines += ["", f"Part 4 in all: {sum(a['cpu_h'] for a in done):.2f} CPU-hours over {len(done)} of "
               f"{len(p4.SYSTEMS)} systems (run.json of each: the CPU seconds of every job, from the campaign's ledger). "
