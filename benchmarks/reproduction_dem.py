@@ -652,15 +652,39 @@ def _save(fig, path):
     return path
 
 
+def paper_table(scene, n, out):
+    """Write ``out``: seeds 1..n of the paper row of scenarios/SCENE.table (the publication's scale and
+    protocol; every other column as in that row; ``outdir`` left to the campaign). Returns ``out``."""
+    from granperc.campaign.table import read_table
+    from granperc.outputs import atomic_write_text
+    rows = read_table(os.path.join(REPO, "scenarios", f"{scene}.table"))
+    row = rows[0].values
+    names = [k for k in row if k not in ("description", "outdir", "seed")] + ["seed"]
+    lines = [f"# Seeds 1-{n} of the paper row of scenarios/{scene}.table (benchmarks/reproduction_dem.py paper-table)",
+             "description " + " ".join(names)]
+    lines += [" ".join([f"{row.get('description') or scene}-s{s}"] + [row[k] if k != "seed" else str(s) for k in names])
+              for s in range(1, n + 1)]
+    atomic_write_text(out, "\n".join(lines) + "\n")
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("cmd", choices=("run", "records"))
+    ap.add_argument("cmd", choices=("run", "records", "paper-table"),
+                    help="run: campaigns then records; records: records of finished campaigns; paper-table: "
+                         "write --count seeds of a scene's paper row to -o (the part 5 cluster runs)")
+    ap.add_argument("-o", "--out", default=None, help="paper-table: the table to write")
     ap.add_argument("--systems", "--scenes", default=None,
                     help="comma-separated part 3 variants or part 4 systems (default: all of --part, in order)")
     ap.add_argument("--part", type=int, choices=(3, 4), default=4, help="the part whose systems are the default")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--count", type=int, default=None, help="at most this many configurations (tests)")
     a = ap.parse_args(argv)
+    if a.cmd == "paper-table":
+        if not (a.systems and a.out and a.count):
+            ap.error("paper-table needs --systems SCENE, --count N and -o TABLE")
+        print(paper_table(a.systems, a.count, a.out))
+        return 0
     names = [s for s in (a.systems or ",".join(PART3 if a.part == 3 else SYSTEMS)).split(",") if s]
     bad = [s for s in names if s not in SYSTEMS and s not in PART3]
     if bad:
