@@ -154,3 +154,17 @@ def test_part2_summaries_and_fss_from_records(tmp_path):
     assert fss["phi_inf"] == pytest.approx(0.83, abs=2e-4)
     block = "\n".join(reproduction.block_part2((summaries, recs, fss)))
     assert f"r_c = {fss['r_c']:.4f}" in block and "| 20 | 400 (52) |" in block
+
+
+def test_paper_table_is_the_paper_row_with_seeds(tmp_path):
+    """paper-table: N rows, each the paper row of scenarios/SCENE.table with its own seed and no outdir."""
+    import reproduction_dem as dem
+    from granperc.campaign.table import read_table
+    out = dem.paper_table("iso2d", 4, str(tmp_path / "t.table"))
+    paper = read_table(os.path.join(REPO, "scenarios", "iso2d.table"))[0].params
+    rows = read_table(out)
+    assert [r.params["seed"] for r in rows] == ["1", "2", "3", "4"]
+    for r in rows:
+        assert "outdir" not in r.params
+        assert {k: v for k, v in r.params.items() if k != "seed"} == {k: v for k, v in paper.items()
+                                                                      if k not in ("seed", "outdir")}
