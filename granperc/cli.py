@@ -640,6 +640,12 @@ def main(argv=None):
     except GranpercError as exc:
         sys.stderr.write(f"{args.prog}: error: {_one_line(exc)}\n")
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # the reader of our output stopped (``| head``): not an error; stdout goes to /dev/null so that the
+        # interpreter's final flush does not fail again, and the status is that of a SIGPIPE end
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 128 + 13
     except (OSError, MemoryError) as exc:
         sys.stderr.write(f"{args.prog}: error: {_one_line(exc)}\n")
         return EXIT_BAD_INPUT

@@ -269,3 +269,14 @@ def test_bad_options_exit_2(files, tmp_path):
         p = granperc(*args)
         lines = p.stderr.strip().splitlines()
         assert p.returncode == 2 and len(lines) == 1 and message in lines[0], (args, p.stderr)
+
+
+def test_closed_stdout_is_not_an_error(files):
+    """Output piped into a reader that stops early (`granperc info S | head -1`): no error line, the exit
+    status of a process ended by SIGPIPE (141), no 'Exception ignored' at exit."""
+    p = subprocess.Popen([PY, "-m", "granperc.cli", "info", str(files["a"])], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    p.stdout.close()   # the reader is gone before the first line is written
+    err = p.stderr.read().decode()
+    assert p.wait() == 141, err
+    assert err == ""
