@@ -356,20 +356,22 @@ PAPER_CONFIG_H = {"iso2d": 8.5, "uniaxial2d": 8.5, "shear2d": 2160.0, "pointforc
                   "silo3d": 360.0, "column3d": 864.0}
 #: The publication-scale design of each part (configurations): part 2: the FSS at L = 25, 50, 75, 100 with
 #: 50 configurations each (docs/ensemble-size.md's minimum), a configuration's cost ~ L^2 at a fixed ramp;
-#: part 3: 9 variants x 30 at L = 100, plus the FSS of 3 friction coefficients (as part 2 each); part 4: 30
-#: per system at the paper's geometry.
+#: part 3: the variants of reproduction_dem.PART3 x 30 at L = 100 (one of them, k_n x 3, 1.7 times the cost:
+#: dt ~ k_n^(-1/2)), plus the FSS of 3 friction coefficients (as part 2 each); part 4: 30 per system at the
+#: paper's geometry.
 PAPER_FSS_SIZES = (25, 50, 75, 100)
 PAPER_FSS_N = 50
 CORES = (1, 100, 1000)
 
 
 def _paper_designs():
+    nv = len(reproduction_dem.PART3)
     fss = sum((L / 100.0) ** 2 for L in PAPER_FSS_SIZES) * PAPER_FSS_N * PAPER_CONFIG_H["iso2d"]
     rows = [("2: 2D isotropic FSS", f"L = {', '.join(map(str, PAPER_FSS_SIZES))}, {PAPER_FSS_N} each",
              PAPER_FSS_N * len(PAPER_FSS_SIZES), fss, PAPER_CONFIG_H["iso2d"]),
-            ("3: stress, friction, stiffness", "9 variants x 30 at L = 100, FSS of 3 mu as part 2",
-             9 * 30 + 3 * PAPER_FSS_N * len(PAPER_FSS_SIZES), 9 * 30 * PAPER_CONFIG_H["iso2d"] * 1.2 + 3 * fss,
-             PAPER_CONFIG_H["iso2d"] * 1.7)]
+            ("3: stress, friction, stiffness", f"{nv} variants x 30 at L = 100, FSS of 3 mu as part 2",
+             nv * 30 + 3 * PAPER_FSS_N * len(PAPER_FSS_SIZES),
+             (nv - 1 + 1.7) * 30 * PAPER_CONFIG_H["iso2d"] + 3 * fss, PAPER_CONFIG_H["iso2d"] * 1.7)]
     p4 = reproduction_dem
     four = sum(30 * PAPER_CONFIG_H[s] for s in p4.SYSTEMS)
     rows.append(("4: six anisotropic systems", "30 each at the paper's geometry", 30 * len(p4.SYSTEMS), four,
