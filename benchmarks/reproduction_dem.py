@@ -676,7 +676,7 @@ def main(argv=None):
     ap.add_argument("-o", "--out", default=None, help="paper-table: the table to write")
     ap.add_argument("--systems", "--scenes", default=None,
                     help="comma-separated part 3 variants or part 4 systems (default: all of --part, in order)")
-    ap.add_argument("--part", type=int, choices=(3, 4), default=4, help="the part whose systems are the default")
+    ap.add_argument("--part", type=int, choices=(2, 3, 4), default=4, help="the part whose systems are the default")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--count", type=int, default=None, help="at most this many configurations (tests)")
     a = ap.parse_args(argv)
@@ -685,10 +685,12 @@ def main(argv=None):
             ap.error("paper-table needs --systems SCENE, --count N and -o TABLE")
         print(paper_table(a.systems, a.count, a.out))
         return 0
-    names = [s for s in (a.systems or ",".join(PART3 if a.part == 3 else SYSTEMS)).split(",") if s]
-    bad = [s for s in names if s not in SYSTEMS and s not in PART3]
+    groups = {2: PART2, 3: PART3, 4: SYSTEMS}
+    names = [s for s in (a.systems or ",".join(groups[a.part])).split(",") if s]
+    bad = [s for s in names if not any(s in g for g in groups.values())]
     if bad:
-        ap.error(f"unknown system(s): {', '.join(bad)} (part 3: {', '.join(PART3)}; part 4: {', '.join(SYSTEMS)})")
+        ap.error(f"unknown system(s): {', '.join(bad)} ("
+                 + "; ".join(f"part {k}: {', '.join(g)}" for k, g in groups.items()) + ")")
     for s in names:
         part = spec_of(s)["part"]
         if a.cmd == "run":

@@ -168,3 +168,17 @@ def test_paper_table_is_the_paper_row_with_seeds(tmp_path):
         assert "outdir" not in r.params
         assert {k: v for k, v in r.params.items() if k != "seed"} == {k: v for k, v in paper.items()
                                                                       if k not in ("seed", "outdir")}
+
+
+def test_every_part_s_systems_are_accepted_by_the_command_line(capsys, tmp_path):
+    """reproduction_dem.py refuses an unknown system naming those of every part (2, 3 and 4), and each part's
+    names resolve to a protocol whose table is written."""
+    import reproduction_dem as dem
+    with pytest.raises(SystemExit) as e:
+        dem.main(["run", "--systems", "iso2d-L20x"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "part 2: iso2d-L10" in err and "part 3: sigma0.8" in err and "part 4: uniaxial2d" in err
+    for name in ("iso2d-L20", "mu0.1", "silo2d"):
+        assert dem.spec_of(name)["part"] in (2, 3, 4)
+        assert dem.table(name, 1, cache=str(tmp_path)).endswith(f"{name}.table")
