@@ -42,7 +42,8 @@ for _p in (HERE, REPO):
 
 import numpy as np  # noqa: E402
 
-from granperc.fss import peak_linearity  # noqa: E402
+from granperc.ensemble import mean_se  # noqa: E402
+from granperc.fss import group_means, peak_linearity, plateau_peak  # noqa: E402
 
 PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction", "part4")
@@ -334,25 +335,13 @@ def _read_csv(path):
         return list(csv.DictReader(f))
 
 
-def _mean_se(a, axis=0):
+def _mean_se(a):
+    """granperc.ensemble.mean_se over axis 0 of ``a``, for one value per row (1-D) as for curves (2-D)."""
     a = np.asarray(a, dtype=float)
-    n = np.sum(np.isfinite(a), axis=axis)
-    import warnings
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore", RuntimeWarning)
-        m = np.nanmean(a, axis=axis)
-        se = np.nanstd(a, axis=axis, ddof=1) / np.sqrt(n)
-    return m, se, n
-
-
-def _group_means(values, groups):
-    keys = list(dict.fromkeys(groups))
-    lab = np.array([keys.index(g) for g in groups])
-    v = np.asarray(values, dtype=float)
-    import warnings
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return np.array([np.nanmean(v[lab == i], axis=0) for i in range(len(keys))])
+    if a.ndim == 1:
+        m, se, n = mean_se(a[:, None])
+        return m[0], se[0], n[0]
+    return mean_se(a)
 
 
 def load(scene, root=None):
@@ -387,17 +376,11 @@ def load(scene, root=None):
 
 
 def _pooled_peak(r, num, den):
+    """(r of the peak, the curve) of the pooled S(r) = sum num / sum den over the rows."""
     with np.errstate(all="ignore"):
         S = num.sum(axis=0) / den.sum(axis=0)
     S = np.where(np.isfinite(S), S, np.nan)
-    if not np.isfinite(S).any():
-        return float("nan"), S
-    m = np.nanmax(S)
-    i0 = int(np.nanargmax(S))
-    i1 = i0
-    while i1 + 1 < len(S) and S[i1 + 1] == m:
-        i1 += 1
-    return float(r[(i0 + i1) // 2]), S
+    return plateau_peak(r, S)[0], S
 
 
 def summarize_part2(name, rec, n_boot=N_BOOT):
@@ -516,9 +499,9 @@ def summarize(scene, rec, n_boot=N_BOOT):
     pk = peak_linearity(rec["r"], rec["fbar"], groups=rec["groups"], n_boot=n_boot, seed=BOOT_SEED)
     cfg = rec["configs"]
     jobs = [c["job"] for c in cfg]
-    phi = _group_means([float(c["phi"]) for c in cfg], jobs)
-    Z = _group_means([float(c["Z"]) for c in cfg], jobs)
-    rs = _group_means([float(c["r_span"]) for c in cfg], jobs)
+    phi = group_means([float(c["phi"]) for c in cfg], jobs)
+    Z = group_means([float(c["Z"]) for c in cfg], jobs)
+    rs = group_means([float(c["r_span"]) for c in cfg], jobs)
     out = dict(scene=scene, n_configs=pk["n_groups"], n_states=pk["n_rows"], r_peak=pk["r_peak"], r_peak_ci=pk["ci"],
                fbar_max=pk["value"], cpu_h=rec["meta"].get("cpu_h"), grains=float(np.mean([float(c["grains"]) for c in cfg])))
     for name, v in (("phi", phi), ("Z", Z), ("r_span", rs)):
@@ -527,7 +510,7 @@ def summarize(scene, rec, n_boot=N_BOOT):
     if "pcl" in rec:
         # the orientation order of the clusters at r*: <cos 2 theta> over P_cl (+1 all horizontal, -1 all
         # vertical, 0 isotropic), per configuration, then mean +- SE over configurations
-        g = _group_means(rec["pcl"], rec["pcl_groups"])
+        g = group_means(rec["pcl"], rec["pcl_groups"])
         c2 = np.nansum(g * np.cos(2.0 * np.radians(rec["pcl_theta"]))[None, :], axis=1)
         m, se, _ = _mean_se(c2)
         out.update(pcl_r=rec["pcl_r"], pcl_cos2=float(m), pcl_cos2_se=float(se))
@@ -594,7 +577,7 @@ def figures(root=None, outdir=FIGURES):
             ax.text(0.5, 0.5, "not run", ha="center", transform=ax.transAxes)
             continue
         rec = recs[scene]
-        g = _group_means(rec["fbar"], rec["groups"])
+        g = group_means(rec["fbar"], rec["groups"])
         m, se, _ = _mean_se(g)
         s = summarize(scene, rec)
         ax.fill_between(rec["r"], m - se, m + se, alpha=0.3)
@@ -617,7 +600,7 @@ def figures(root=None, outdir=FIGURES):
         fig, ax = plt.subplots(figsize=(6.5, 4))
         for scene in two_d:
             rec = recs[scene]
-            m, se, _ = _mean_se(_group_means(rec["pcl"], rec["pcl_groups"]))
+            m, se, _ = _mean_se(group_means(rec["pcl"], rec["pcl_groups"]))
             ax.errorbar(rec["pcl_theta"], m, yerr=se, marker=".", ms=3, lw=1, capsize=0,
                         label=f"{scene} (r* = {rec['pcl_r']:.2f})")
         ax.set_xlabel(r"$\theta$ (degrees, x-y plane, modulo 180)")

@@ -152,6 +152,33 @@ def erf_fit(r, P):
     return float(rc), float(abs(d))
 
 
+def plateau_peak(r, curve):
+    """(r, value) of the maximum of ``curve`` on the grid ``r``, NaN entries ignored; where the maximum is a
+    plateau of equal values, its middle grid point. (NaN, NaN) when no value is finite. O(n_r)."""
+    curve = np.asarray(curve, dtype=np.float64)
+    if not np.isfinite(curve).any():
+        return float("nan"), float("nan")
+    m = np.nanmax(curve)
+    i0 = int(np.nanargmax(curve))
+    i1 = i0
+    while i1 + 1 < len(curve) and curve[i1 + 1] == m:
+        i1 += 1
+    return float(r[(i0 + i1) // 2]), float(m)
+
+
+def group_means(values, groups):
+    """The NaN-ignoring mean over the rows of each group, groups in order of first appearance.
+
+    ``values`` (n_rows, ...) float, ``groups`` (n_rows,) hashable labels; returns (n_groups, ...). A group
+    whose entries are all NaN gives NaN there (no warning). O(n_rows)."""
+    v = np.asarray(values, dtype=np.float64)
+    keys = {}
+    lab = np.array([keys.setdefault(k, len(keys)) for k in groups])
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.array([np.nanmean(v[lab == i], axis=0) for i in range(len(keys))])
+
+
 def peak_linearity(r, curves, groups=None, n_boot=1000, conf=0.95, seed=0):
     """The linearity of the maximum of an ensemble-mean curve, with a bootstrap interval over configurations.
 
@@ -207,33 +234,18 @@ def peak_linearity(r, curves, groups=None, n_boot=1000, conf=0.95, seed=0):
         groups = list(groups)
         if len(groups) != c.shape[0]:
             raise GranpercError(f"peak: {len(groups)} group labels for {c.shape[0]} curves")
-        keys = list(dict.fromkeys(groups))
-        idx = {k: i for i, k in enumerate(keys)}
-        lab = np.array([idx[k] for k in groups])
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore", RuntimeWarning)
-            g = np.array([np.nanmean(c[lab == i], axis=0) for i in range(len(keys))])
-
-    def argpeak(mean):
-        if not np.isfinite(mean).any():
-            return float("nan"), float("nan")
-        m = np.nanmax(mean)
-        i0 = int(np.nanargmax(mean))
-        i1 = i0
-        while i1 + 1 < len(mean) and mean[i1 + 1] == m:
-            i1 += 1
-        return float(r[(i0 + i1) // 2]), float(m)
+        g = group_means(c, groups)
 
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)
-        r_peak, value = argpeak(np.nanmean(g, axis=0))
+        r_peak, value = plateau_peak(r, np.nanmean(g, axis=0))
         if not math.isfinite(r_peak):
             raise GranpercError("peak: the mean curve has no finite value")
         n = len(g)
         boot = np.full(int(n_boot) if n >= 2 else 0, np.nan)
         rng = np.random.default_rng(seed)
         for b in range(len(boot)):
-            boot[b] = argpeak(np.nanmean(g[rng.integers(0, n, n)], axis=0))[0]
+            boot[b] = plateau_peak(r, np.nanmean(g[rng.integers(0, n, n)], axis=0))[0]
     ok = boot[np.isfinite(boot)]
     if len(ok):
         a = (1.0 - conf) / 2.0
