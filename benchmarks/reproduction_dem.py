@@ -199,21 +199,21 @@ def run(scene, workers=2, count=None, cache=None, results=None):
 
 
 # ----------------------------------------------------------------------------- records
-def _job_cpu(camp):
+def _jobs(camp):
+    """The ledger's job rows of campaign ``camp`` (job id -> row)."""
     from granperc.campaign.ledger import Ledger
     led = Ledger(camp)
     try:
-        jobs = led.jobs()
+        return led.jobs()
     finally:
         led.close()
-    return {j: r for j, r in jobs.items()}
 
 
 def records(scene, camp, out):
     """Write the per-configuration records of the finished campaign ``camp`` into ``out`` (each file written
     to a temporary name, then renamed). Returns ``out``."""
     from granperc.campaign.cli import collect_results
-    from granperc.campaign.engine import make_ensemble
+    from granperc.campaign.engine import r_grid
     from granperc.clusters import SeededClusters
     from granperc.errors import GranpercError
     from granperc.forceperc import ForcePercolation
@@ -224,23 +224,23 @@ def records(scene, camp, out):
 
     sysd = spec_of(scene)
     paths, results, settings, _ = collect_results(camp)
-    ens = make_ensemble(settings).conclude_results(results, paths)
-    r = np.asarray(ens.r)
-    jobs = _job_cpu(camp)
+    r = np.asarray(r_grid(float(settings["r_step"])))
+    jobs = _jobs(camp)
     by_path = {}
     for jid, row in jobs.items():
         for s in row["states"]:
             by_path[os.path.normpath(os.path.join(camp, s["path"]))] = jid
-    rows, fbar, groups, extra = [], [], [], {}
+    rows, fbar, groups, graphs, extra = [], [], [], [], {}
     for path, res in zip(paths, results):
         jid = by_path[os.path.normpath(path)]
         st = load_state(path)
+        g = TripletGraph(weight=sysd["weight"]).compute(st)
         # the curves exactly, here: every seed, every spanning cluster searched in full (the campaign's
         # per-state analysis samples 64 spanning seeds; it gives r_span, and the curves of states whose
         # percolation is undefined are made here too: pointforce2d with no Delta F_n > 0 contact on the floor)
         try:
             cl = SeededClusters(r=r, seed_fraction="all", spanning_sample="all", weight=sysd["weight"],
-                                n_jobs=1).compute(TripletGraph(weight=sysd["weight"]).compute(st))
+                                n_jobs=1).compute(g)
             fb = np.asarray(cl.Fbar, dtype=float)
         except GranpercError as exc:
             print(f"part {sysd['part']}: {scene}: {path}: no cluster curves ({exc})", flush=True)
@@ -254,7 +254,7 @@ def records(scene, camp, out):
             # force cut at which the subnetwork F_n >= F <F_n> still spans, and r_m(F) on the grid
             for k in ("S_num", "S_den", "Rg", "N"):
                 extra.setdefault(k, []).append(np.asarray(getattr(cl, k), dtype=float))
-            fp = ForcePercolation(F=F_GRID, weight=sysd["weight"]).compute(st)
+            fp = ForcePercolation(F=F_GRID, weight=sysd["weight"]).compute(g)
             perc = np.asarray(fp.percolates, dtype=bool)
             row["F_span"] = float(F_GRID[perc].max()) if perc.any() else float("nan")
             extra.setdefault("r_m", []).append(np.asarray(fp.r_m, dtype=float))
@@ -262,14 +262,13 @@ def records(scene, camp, out):
         rows.append(row)
         fbar.append(fb)
         groups.append(jid)
+        graphs.append(g)
     if not rows:
         raise SystemExit(f"reproduction part {sysd['part']}: {scene}: no analysed state in {camp}")
     pk = peak_linearity(r, np.array(fbar), groups=groups, n_boot=0)
     r_star = pk["r_peak"]
     pcl, prof = [], []
-    for row in rows:
-        path = os.path.join(camp, row["state"])
-        g = TripletGraph(weight=sysd["weight"]).compute(load_state(path))
+    for row, g in zip(rows, graphs):   # the second pass, at r*: the graphs of the first
         if sysd.get("pcl", sysd["dim"] == 2):
             c = SeededClusters(r=[r_star], seed_fraction="all", spanning_sample="all", weight=sysd["weight"],
                                n_jobs=1).compute(g)
