@@ -392,22 +392,19 @@ def _fmt_h(h):
     return f"{h:.1f} h"
 
 
-def block_part5():
-    """CPU-hours per part (measured, from the stored records) and the publication-scale projection."""
+def block_part5(s2, s3, s4):
+    """CPU-hours per part (measured, from the stored records: ``s2``, ``s3``, ``s4`` the summaries of parts
+    2-4, :func:`dem_summaries`) and the publication-scale projection."""
     import speed_accuracy_config as cfg
-    p4 = reproduction_dem
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
     val = [r for r in cfg.load_records() if r.get("point") in ("refL30", "fast300L30") and r.get("status") == "ok"
            and r.get("sample", 0) == 0]
     p2v = sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0
-    s2 = p4.compute(systems=p4.PART2, n_boot=0)
     p2 = sum(a["cpu_h"] for a in s2.values())
     n2 = sum(a["n_configs"] for a in s2.values())
-    s3 = p4.compute(systems=p4.PART3)
     p3h = sum(a["cpu_h"] for a in s3.values())
     n3 = sum(a["n_configs"] for a in s3.values())
-    s4 = p4.compute()
     p4h = sum(a["cpu_h"] for a in s4.values())
     n4 = sum(a["n_configs"] for a in s4.values())
     lines = ["| part | what ran | configurations | CPU-hours (measured) |", "|---|---|---|---|",
@@ -429,12 +426,23 @@ def block_part5():
     return lines
 
 
-def render_blocks(fss):
-    """{block name: its text with markers} from the fits ``fss`` and the stored cost."""
+def dem_summaries():
+    """The numbers of parts 2-4 from their stored records, computed once per report: {"part2": (summaries,
+    records, fss), "part3": summaries, "part4": summaries}."""
+    dem = reproduction_dem
+    return {"part2": dem.compute_part2(), "part3": dem.compute(systems=dem.PART3), "part4": dem.compute()}
+
+
+def render_blocks(fss, dem=None):
+    """{block name: its text with markers} from the fits ``fss``, the DEM parts' summaries ``dem``
+    (:func:`dem_summaries`, computed here when not given) and the stored cost."""
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
+    dem = dem or dem_summaries()
     out = {}
     for name, lines in (("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
-                        ("part2", block_part2()), ("part3", block_part3()), ("part4", block_part4()), ("part5", block_part5())):
+                        ("part2", block_part2(dem["part2"])), ("part3", block_part3(dem["part3"])),
+                        ("part4", block_part4(dem["part4"])),
+                        ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"]))):
         b, e = _marks(name)
         out[name] = "\n".join([b, *lines, e])
     return out
@@ -455,7 +463,8 @@ def report(check=False, doc=DOC):
     with open(doc) as f:
         text = f.read()
     new = text
-    for name, block in render_blocks(fss).items():
+    dem = dem_summaries()
+    for name, block in render_blocks(fss, dem).items():
         b, e = _marks(name)
         if b not in new or e not in new:
             raise SystemExit(f"reproduction: {doc}: no block '{name}' (markers {b!r} ... {e!r})")
@@ -474,8 +483,8 @@ def report(check=False, doc=DOC):
         with open(doc + ".tmp", "w") as f:
             f.write(new)
         os.replace(doc + ".tmp", doc)
-    reproduction_dem.figures()
-    reproduction_dem.figures_part2(*reproduction_dem.compute_part2())
+    reproduction_dem.figures(summaries=dem["part4"])
+    reproduction_dem.figures_part2(*dem["part2"])
     return changed
 
 

@@ -558,8 +558,9 @@ def compute_part2(root=None, n_boot=N_BOOT):
     return summaries, recs, part2_fss(summaries, recs, n_boot)
 
 
-def figures(root=None, outdir=FIGURES):
-    """The part 4 PNGs from the stored records; returns their paths."""
+def figures(root=None, outdir=FIGURES, summaries=None):
+    """The part 4 PNGs from the stored records (``summaries``: those of :func:`compute` when already made);
+    returns their paths."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -578,7 +579,7 @@ def figures(root=None, outdir=FIGURES):
         rec = recs[scene]
         g = group_means(rec["fbar"], rec["groups"])
         m, se, _ = _mean_se(g)
-        s = summarize(scene, rec)
+        s = summaries[scene] if summaries and scene in summaries else summarize(scene, rec)
         ax.fill_between(rec["r"], m - se, m + se, alpha=0.3)
         ax.plot(rec["r"], m, lw=1.2)
         ax.axvspan(*s["r_peak_ci"], color="C3", alpha=0.15)
