@@ -52,6 +52,15 @@ def git_commit(default="?"):
         return default
 
 
+def write_json(path, obj):
+    """Write ``obj`` to ``path`` as indented JSON with sorted keys and a final newline (to a temporary name,
+    then renamed: a reader never sees half a file)."""
+    with open(path + ".tmp", "w") as f:
+        json.dump(obj, f, indent=1, sort_keys=True)
+        f.write("\n")
+    os.replace(path + ".tmp", path)
+
+
 def read_json(path):
     """The JSON document at ``path``, or None when it is missing or not valid JSON (a section not run yet)."""
     try:

@@ -52,7 +52,7 @@ if HERE not in sys.path:
 if REPO not in sys.path:
     sys.path.insert(0, REPO)
 
-from _common import read_json as _read_json, replace_block  # noqa: E402
+from _common import read_json as _read_json, replace_block, write_json as _write_json  # noqa: E402
 import reproduction_dem  # noqa: E402
 
 PY = "/usr/bin/python3"
@@ -582,13 +582,6 @@ def quick_part4(scene, k):
 
 
 # ----------------------------------------------------------------------------- helpers
-def _write_json(path, obj):
-    with open(path + ".tmp", "w") as f:
-        json.dump(obj, f, indent=1, sort_keys=True)
-        f.write("\n")
-    os.replace(path + ".tmp", path)
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)

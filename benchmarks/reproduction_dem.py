@@ -42,6 +42,7 @@ for _p in (HERE, REPO):
 
 import numpy as np  # noqa: E402
 
+from _common import write_json as _write_json  # noqa: E402
 from granperc.ensemble import mean_se  # noqa: E402
 from granperc.fss import group_means, peak_linearity, plateau_peak  # noqa: E402
 
@@ -318,13 +319,6 @@ def _write_csv(path, fields, rows):
         w.writeheader()
         for row in rows:
             w.writerow({k: (_g(v) if isinstance(v, float) else v) for k, v in row.items()})
-    os.replace(path + ".tmp", path)
-
-
-def _write_json(path, obj):
-    with open(path + ".tmp", "w") as f:
-        json.dump(obj, f, indent=1, sort_keys=True)
-        f.write("\n")
     os.replace(path + ".tmp", path)
 
 
