@@ -72,11 +72,9 @@ QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10, 640: 3}
 QUICK_PART4 = {"pointforce2d": 2, "silo2d": 2}
 N_BOOT = 1000
 
-#: Part 2: L -> configurations of the 2D isotropic FSS (reproduction_dem.PART2_SIZES); the protocol of every
-#: configuration is the iso2d table row's (scenarios/iso2d-fast.table, the sweep point fast300L20) at that L.
-ISO2D_SIZES = reproduction_dem.PART2_SIZES
-#: The sizes at which that protocol is validated against the published one (docs/speed-accuracy.md: L = 10
-#: and 20); L = 30 and 40 join once part 2 step 1 (refL30 / fast300L30) finds every metric within the scatter.
+#: Part 2's sizes (reproduction_dem.PART2_SIZES, the iso2d table row's protocol at each L) at which that
+#: protocol is validated against the published one (docs/speed-accuracy.md: L = 10 and 20); L = 30 and 40
+#: join once part 2 step 1 (refL30 / fast300L30) finds every metric within the scatter.
 ISO2D_VALIDATED = (10, 20)
 
 
