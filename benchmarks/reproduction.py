@@ -73,9 +73,14 @@ QUICK_PART4 = {"pointforce2d": 2, "silo2d": 2}
 N_BOOT = 1000
 
 #: Part 2's sizes (reproduction_dem.PART2_SIZES, the iso2d table row's protocol at each L) at which that
-#: protocol is validated against the published one (docs/speed-accuracy.md: L = 10 and 20); L = 30 and 40
-#: join once part 2 step 1 (refL30 / fast300L30) finds every metric within the scatter.
+#: protocol is validated against the published one (docs/speed-accuracy.md: L = 10 and 20).
 ISO2D_VALIDATED = (10, 20)
+#: The sizes that join once part 2 step 1 passes (:func:`validation_l30`).
+ISO2D_AFTER_L30 = (30, 40)
+#: Part 2 step 1 (the issue): the table row at L = 30 (speed-accuracy point ``fast300L30``, at least 10
+#: seeds) against the published protocol at L = 30 (``refL30``, at least 6 seeds); it passes when every
+#: metric is within the seed-to-seed scatter (permutation p >= 0.05).
+VALIDATION = dict(scene="iso2d", point="fast300L30", n_min=10, n_ref_min=6)
 
 
 # ----------------------------------------------------------------------------- part 1 records
@@ -164,11 +169,45 @@ def fit_rgg():
     return out, reproduction_rgg.dumps(out)
 
 
-def run_part2(sizes=ISO2D_VALIDATED, workers=2, count=None):
-    """Part 2: for each size a campaign of seeds 1..n of the table row's protocol (resumable: done jobs are
-    skipped; benchmarks/reproduction_dem.py, PART2), then its per-configuration records into
-    benchmarks/results/reproduction/part2/iso2d-L<L>/. ``count`` (tests, quick runs) caps the
-    configurations per size."""
+@functools.lru_cache(maxsize=1)
+def validation_l30():
+    """Part 2 step 1 from the stored speed-accuracy records (:data:`VALIDATION`;
+    ``speed_accuracy_report.validation``'s dict): computed once per process."""
+    import speed_accuracy_config as cfg
+    import speed_accuracy_report as sar
+    v = dict(VALIDATION)
+    return sar.validation(sar.current(cfg.load_records()), v.pop("scene"), v.pop("point"), **v)
+
+
+def part2_sizes(check=None):
+    """The sizes part 2 runs: :data:`ISO2D_VALIDATED`, and :data:`ISO2D_AFTER_L30` once the L = 30
+    validation ``check`` (default :func:`validation_l30`) has passed."""
+    check = validation_l30() if check is None else check
+    return ISO2D_VALIDATED + (ISO2D_AFTER_L30 if check["passed"] else ())
+
+
+def validation_sentence(v):
+    """One line of the L = 30 validation's state (``v``: :func:`validation_l30`'s dict)."""
+    head = (f"Step 1, the table row at L = 30 ({v['point']}, {v['n']} of {VALIDATION['n_min']} seeds) against the "
+            f"published protocol ({v['ref']}, {v['n_ref']} of {VALIDATION['n_ref_min']} seeds): ")
+    if v["passed"]:
+        return head + ("**passed**, every metric within the seed-to-seed scatter (docs/speed-accuracy.md); "
+                       f"part 2 runs L = {', '.join(f'{L:g}' for L in ISO2D_VALIDATED + ISO2D_AFTER_L30)}.")
+    if v["complete"] and v["flagged"]:
+        return head + (f"**failed**: beyond the scatter: {', '.join(v['flagged'])}; the table row must change "
+                       f"before L = 30, 40 run (part 2 runs L = {', '.join(f'{L:g}' for L in ISO2D_VALIDATED)}).")
+    return head + (f"in progress; until it passes part 2 runs L = {', '.join(f'{L:g}' for L in ISO2D_VALIDATED)}"
+                   + (f" (so far beyond the scatter: {', '.join(v['flagged'])})" if v["flagged"] else "") + ".")
+
+
+def run_part2(sizes=None, workers=2, count=None):
+    """Part 2: for each size (default :func:`part2_sizes`) a campaign of seeds 1..n of the table row's
+    protocol (resumable: done jobs are skipped; benchmarks/reproduction_dem.py, PART2), then its
+    per-configuration records into benchmarks/results/reproduction/part2/iso2d-L<L>/. ``count`` (tests,
+    quick runs) caps the configurations per size."""
+    if sizes is None:
+        print("part 2: " + validation_sentence(validation_l30()), flush=True)
+        sizes = part2_sizes()
     for L in sizes:
         reproduction_dem.run(f"iso2d-L{L:g}", workers, count)
 
@@ -182,6 +221,7 @@ def run_part2_validation():
                         "fast300L30,refL30"], cwd=REPO)
     if p.returncode != 0:
         raise SystemExit(f"reproduction: part 2 validation: speed_accuracy.py run failed (exit {p.returncode})")
+    validation_l30.cache_clear()   # the records just grew
 
 
 def run_part4(workers=2):
@@ -267,11 +307,14 @@ def _rows(systems, summaries, n_cols, missing, cells):
     return out
 
 
-def block_part2(part2=None):
-    """The per-size table, the extrapolations and the FSS of part 2 from the stored records."""
+def block_part2(part2=None, check=None):
+    """The validation's state (``check``: :func:`validation_l30`'s dict, computed when not given; None
+    leaves its line out), the per-size table, the extrapolations and the FSS of part 2 from the stored
+    records."""
     dem = reproduction_dem
     summaries, recs, fss = dem.compute_part2() if part2 is None else part2
-    lines = ["| L | configurations (target) | grains | area fraction | Z (no rattlers) | r_c_eff = mean r_span | "
+    lines = [validation_sentence(check), ""] if check else []
+    lines += ["| L | configurations (target) | grains | area fraction | Z (no rattlers) | r_c_eff = mean r_span | "
              "Delta | r* = argmax Fbar_n [95 %] | r of the S(r) peak [95 %] | F_c / <F_n> [95 %] | r_m(F_c) | "
              "CPU-hours |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     lines += _rows(dem.PART2, summaries, 12, lambda name, spec: [str(spec["L"]), f"0 ({spec['n']})"],
@@ -426,9 +469,11 @@ def block_part5(s2, s3, s4):
 
 def dem_summaries():
     """The numbers of parts 2-4 from their stored records, computed once per report: {"part2": (summaries,
-    records, fss), "part3": summaries, "part4": summaries}."""
+    records, fss), "part3": summaries, "part4": summaries, "validation": part 2 step 1
+    (:func:`validation_l30`)}."""
     dem = reproduction_dem
-    return {"part2": dem.compute_part2(), "part3": dem.compute(systems=dem.PART3), "part4": dem.compute()}
+    return {"part2": dem.compute_part2(), "part3": dem.compute(systems=dem.PART3), "part4": dem.compute(),
+            "validation": validation_l30()}
 
 
 def render_blocks(fss, dem=None):
@@ -438,7 +483,7 @@ def render_blocks(fss, dem=None):
     dem = dem or dem_summaries()
     out = {}
     for name, lines in (("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
-                        ("part2", block_part2(dem["part2"])), ("part3", block_part3(dem["part3"])),
+                        ("part2", block_part2(dem["part2"], dem.get("validation"))), ("part3", block_part3(dem["part3"])),
                         ("part4", block_part4(dem["part4"])),
                         ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"]))):
         b, e = _marks(name)

@@ -277,6 +277,49 @@ def _size_reference(scene, point, group):
     return None
 
 
+def current(records):
+    """The records made with their point's CURRENT parameters (the report's input; older runs of a point
+    whose parameters changed since are left out)."""
+    return [r for r in records if r.get("params") == cfg.point_params(r["scene"], r["job_point"])]
+
+
+def validation(records, scene, point, n_min, n_ref_min):
+    """The check of a larger-L table row ``point`` against the reference protocol run at its own L.
+
+    The same comparison, with the same resampling seed, as the report's "The table row ... against the
+    reference protocol at its own L" sentence (:func:`sweep_table`'s ``err_L``): every metric of
+    :data:`METRICS` is tested; one with p < 0.05 is a difference beyond the seed-to-seed scatter.
+
+    Parameters
+    ----------
+    records : list of dict
+        Records of the sweep (:func:`current` ones).
+    scene, point : str
+        The table row's point, of group 'size' or 'size-single', with a 'size-ref' point at its L.
+    n_min, n_ref_min : int
+        Seeds the check needs of the point and of the reference before it can pass.
+
+    Returns
+    -------
+    dict
+        ``point``, ``ref`` (the reference point), ``n``, ``n_ref`` (seeds with a configuration), ``err``
+        (:func:`error_stats`' dict, None while either side has fewer than 2 seeds), ``flagged`` (labels
+        of the metrics with p < 0.05), ``complete`` (both seed counts reached) and ``passed`` (complete
+        and nothing flagged). Cost: one :func:`error_stats`, O(B x seeds x 101).
+    """
+    group = cfg.POINTS[scene][point][0]
+    ref = _size_reference(scene, point, group)
+    if ref is None:
+        raise ValueError(f"{scene}/{point}: no reference point at its L")
+    pb, rb = blocks_of(records, scene, point), blocks_of(records, scene, ref)
+    err = (error_stats(pb, rb, seed=zlib.crc32(f"{scene}-{point}-L".encode()))
+           if len(pb) >= 2 and len(rb) >= 2 else None)
+    flagged = [METRICS[m] for m in METRICS if err and np.isfinite(err[m]["p"]) and err[m]["p"] < 0.05]
+    complete = len(pb) >= n_min and len(rb) >= n_ref_min
+    return dict(point=point, ref=ref, n=len(pb), n_ref=len(rb), err=err, flagged=flagged, complete=complete,
+                passed=bool(complete and err is not None and not flagged))
+
+
 def fdr_family(row, metric):
     """Whether (row, metric) counts in the scene's family of tests (:func:`flag_count`): every unpaired
     comparison of a shortcut or combination with the reference, except the iso2d wall stress (held at

@@ -182,3 +182,39 @@ def test_every_part_s_systems_are_accepted_by_the_command_line(capsys, tmp_path)
     for name in ("iso2d-L20", "mu0.1", "silo2d"):
         assert dem.spec_of(name)["part"] in (2, 3, 4)
         assert dem.table(name, 1, cache=str(tmp_path)).endswith(f"{name}.table")
+
+
+def _validation_record(point, seed, phi, n_r=101):
+    """A speed-accuracy record of iso2d ``point`` (what speed_accuracy_report.blocks_of reads)."""
+    return dict(scene="iso2d", point=point, job_point=point, seed=seed, sample=0, status="ok", phi=phi, z=3.1,
+                wall_stress=2.45, p_contact=1.0, r_span=0.62, percolates="1" * 62 + "0" * (n_r - 62),
+                S_num=[2.0] * n_r, S_den=[1.0] * n_r, Fbar=[1.0] * n_r, cpu_s=60.0, steps=1, time=1.0,
+                n_grains=927, ke_rattler_fraction=0.1)
+
+
+def test_l30_validation_decides_part2_s_sizes():
+    """Part 2 step 1: L = 30 and 40 join part 2 only once the table row's 10 seeds and the reference's 6 are
+    there and no metric differs beyond the seed-to-seed scatter; a shifted area fraction is found and named."""
+    import numpy as np
+    import speed_accuracy_report as sar
+    v = reproduction.VALIDATION
+    same = [_validation_record("fast300L30", s, 0.80) for s in range(1, 11)] + \
+           [_validation_record("refL30", s, 0.80) for s in range(1, 7)]
+    ok = sar.validation(same, v["scene"], v["point"], v["n_min"], v["n_ref_min"])
+    assert ok["passed"] and ok["n"] == 10 and ok["n_ref"] == 6 and abs(ok["err"]["phi"]["err"]) < 1e-12
+    assert reproduction.part2_sizes(ok) == (10, 20, 30, 40)
+    assert "**passed**" in reproduction.validation_sentence(ok)
+
+    short = sar.validation(same[:-1], v["scene"], v["point"], v["n_min"], v["n_ref_min"])
+    assert not short["complete"] and not short["passed"] and short["n_ref"] == 5
+    assert reproduction.part2_sizes(short) == (10, 20)
+    assert "5 of 6 seeds" in reproduction.validation_sentence(short)
+
+    rng = np.random.default_rng(3)
+    shifted = [_validation_record("fast300L30", s, 0.85 + 0.002 * rng.normal()) for s in range(1, 11)] + \
+              [_validation_record("refL30", s, 0.80 + 0.002 * rng.normal()) for s in range(1, 7)]
+    bad = sar.validation(shifted, v["scene"], v["point"], v["n_min"], v["n_ref_min"])
+    assert bad["complete"] and not bad["passed"] and bad["flagged"] == ["area fraction"]
+    assert bad["err"]["phi"]["err"] == pytest.approx(0.05, abs=0.004)
+    assert reproduction.part2_sizes(bad) == (10, 20)
+    assert "**failed**" in reproduction.validation_sentence(bad)
