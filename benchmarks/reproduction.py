@@ -231,8 +231,15 @@ def run_part4(workers=2):
 
 
 def run_part3(workers=2):
-    """Part 3: iso2d at L = 20 with one parameter changed (benchmarks/reproduction_dem.py, PART3)."""
+    """Part 3: iso2d at L = 20 with one parameter changed (benchmarks/reproduction_dem.py, PART3), then the
+    sizes of the FSS of r_c(mu) (PART3_FSS; L = 30 only once part 2's L = 30 validation has passed)."""
     for name in reproduction_dem.PART3:
+        reproduction_dem.run(name, workers)
+    ok30 = 30 in part2_sizes()
+    for name, spec in reproduction_dem.PART3_FSS.items():
+        if spec["L"] == 30 and not ok30:
+            print(f"part 3: {name}: waits for part 2's L = 30 validation", flush=True)
+            continue
         reproduction_dem.run(name, workers)
 
 
@@ -342,10 +349,13 @@ def block_part2(part2=None, check=None):
     return lines
 
 
-def block_part3(summary=None):
-    """The table of part 3 from the stored records (``reproduction_dem.compute(systems=PART3)``)."""
+def block_part3(summary=None, fss=None):
+    """The tables of part 3 from the stored records: the variants (``summary``:
+    ``reproduction_dem.compute(systems=PART3_ALL)``) and the FSS of r_c(mu) (``fss``:
+    ``reproduction_dem.compute_part3_fss``)."""
     dem = reproduction_dem
-    s = dem.compute(systems=dem.PART3) if summary is None else summary
+    s = dem.compute(systems=dem.PART3_ALL) if summary is None else summary
+    fss = dem.compute_part3_fss() if fss is None else fss
     lines = ["| variant | protocol | configurations | solid fraction | Z (no rattlers) | r_c_eff = mean r_span | "
              "r* = argmax Fbar_n | 95 % (bootstrap) | CPU-hours |", "|---|---|---|---|---|---|---|---|---|"]
     lines += _rows(dem.PART3, s, 9, lambda name, spec: [name, spec["what"], f"0 (target {dem.N_CONFIG})"],
@@ -353,8 +363,24 @@ def block_part3(summary=None):
                        name, spec["what"], str(a["n_configs"]), _pm(a["phi"], a["phi_se"], "%.4f"),
                        _pm(a["Z"], a["Z_se"], "%.3f"), _pm(a["r_span"], a["r_span_se"], "%.3f"),
                        f"{a['r_peak']:.2f}", _ci(a["r_peak_ci"], "%.2f"), f"{a['cpu_h']:.2f}"])
-    lines += ["", f"Part 3 so far: {sum(a['cpu_h'] for a in s.values()):.2f} CPU-hours over {len(s)} of "
-              f"{len(dem.PART3)} variants."]
+    lines += ["", "The FSS of r_c(mu) (granperc.fss.FiniteSizeScaling over L = 10, 20, 30; mu = 0.5 is part 2's "
+              "ensembles; 95 % intervals, regression and bootstrap):", "",
+              "| mu | configurations at L = 10, 20, 30 (target) | r_c_eff(L) +- SE | r_c [95 %, regression] | "
+              "[95 %, bootstrap] | nu [95 %] | Z at L = 10, 20, 30 |", "|---|---|---|---|---|---|---|"]
+    for mu, v in fss.items():
+        Ls = sorted(v["sizes"])
+        per = v["per_L"]
+        cells = [f"{mu:g}", ", ".join(f"{v['sizes'][L][0]} ({v['sizes'][L][1]})" for L in Ls),
+                 ", ".join(_pm(per[L]["r_c_eff"], per[L]["r_c_eff_se"], "%.3f") if L in per else "-" for L in Ls)]
+        if "r_c" in v:
+            cells += [f"{v['r_c']:.3f} {_ci(v['r_c_ci'])}", _ci(v["r_c_ci_boot"]), f"{v['nu']:.2f} {_ci(v['nu_ci'], '%.2f')}"]
+        else:
+            cells += [v.get("error", "needs all three sizes"), "", ""]
+        cells.append(", ".join(_pm(per[L]["Z"], per[L]["Z_se"], "%.3f") if L in per else "-" for L in Ls))
+        lines.append("| " + " | ".join(cells) + " |")
+    n_var = len([k for k in s if k in dem.PART3])
+    lines += ["", f"Part 3 so far: {sum(a['cpu_h'] for a in s.values()):.2f} CPU-hours over {n_var} of "
+              f"{len(dem.PART3)} variants and {len(s) - n_var} of {len(dem.PART3_FSS)} FSS sizes."]
     return lines
 
 
@@ -452,7 +478,7 @@ def block_part5(s2, s3, s4):
              f"| 1 | RGG ensembles, L = 20-320 | {sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
              f"| 2, step 1 | the L = 30 validation (refL30, fast300L30) | {len(val)} | {p2v:.2f} |",
              f"| 2, steps 2-3 | the FSS ensembles | {n2} | {p2:.2f} |",
-             f"| 3 | iso2d at L = 20, one parameter changed | {n3} | {p3h:.2f} |",
+             f"| 3 | iso2d at L = 20, one parameter changed; the FSS of r_c(mu) | {n3} | {p3h:.2f} |",
              f"| 4 | six anisotropic systems, small sizes | {n4} | {p4h:.2f} |",
              f"| all | | | {p1 + p2v + p2 + p3h + p4h:.2f} |", "",
              "The publication's scale (projected from the measured throughput; a configuration is one single-core "
@@ -469,11 +495,12 @@ def block_part5(s2, s3, s4):
 
 def dem_summaries():
     """The numbers of parts 2-4 from their stored records, computed once per report: {"part2": (summaries,
-    records, fss), "part3": summaries, "part4": summaries, "validation": part 2 step 1
+    records, fss), "part3": summaries (variants and FSS sizes), "part3_fss": the FSS of r_c(mu)
+    (``reproduction_dem.compute_part3_fss``), "part4": summaries, "validation": part 2 step 1
     (:func:`validation_l30`)}."""
     dem = reproduction_dem
-    return {"part2": dem.compute_part2(), "part3": dem.compute(systems=dem.PART3), "part4": dem.compute(),
-            "validation": validation_l30()}
+    return {"part2": dem.compute_part2(), "part3": dem.compute(systems=dem.PART3_ALL),
+            "part3_fss": dem.compute_part3_fss(), "part4": dem.compute(), "validation": validation_l30()}
 
 
 def render_blocks(fss, dem=None):
@@ -483,7 +510,7 @@ def render_blocks(fss, dem=None):
     dem = dem or dem_summaries()
     out = {}
     for name, lines in (("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
-                        ("part2", block_part2(dem["part2"], dem.get("validation"))), ("part3", block_part3(dem["part3"])),
+                        ("part2", block_part2(dem["part2"], dem.get("validation"))), ("part3", block_part3(dem["part3"], dem["part3_fss"])),
                         ("part4", block_part4(dem["part4"])),
                         ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"]))):
         b, e = _marks(name)
@@ -528,6 +555,7 @@ def report(check=False, doc=DOC):
         os.replace(doc + ".tmp", doc)
     reproduction_dem.figures(summaries=dem["part4"])
     reproduction_dem.figures_part2(*dem["part2"])
+    reproduction_dem.figure_part3(dem["part3"], dem["part3_fss"], dem["part2"][0])
     return changed
 
 

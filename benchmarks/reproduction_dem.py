@@ -136,13 +136,29 @@ PART2 = {f"iso2d-L{L}": dict(params=_iso2d_row_L20(L=float(L)), scene="iso2d", w
          for L, n in PART2_SIZES.items()}
 
 
+#: Part 3's FSS of r_c at L = 10, 20 and 30 for three friction coefficients: mu -> {L: system}. mu = 0.5 is
+#: part 2's ensembles; L = 20 of mu = 0.1 and 1.0 are the part 3 variants; the others are
+#: :data:`PART3_FSS`, with configurations for a standard error of r_c_eff of about 0.01 per size
+#: ((sd(r_span) / 0.01)^2 with part 2's sd: 0.094 at L = 10, 0.036 at L = 30; at least 30).
+PART3_FSS_N = {10: 90, 30: 30}
+MU_FSS = {mu: {10: f"mu{mu}-L10", 20: f"mu{mu}", 30: f"mu{mu}-L30"} for mu in (0.1, 1.0)}
+MU_FSS[0.5] = {10: "iso2d-L10", 20: "iso2d-L20", 30: "iso2d-L30"}
+MU_FSS = dict(sorted(MU_FSS.items()))
+PART3_FSS = {f"mu{mu}-L{L}": dict(params=_iso2d_row_L20(L=float(L), mu=mu), scene="iso2d", weight="fn", dim=2,
+                                  profiles=None, part=3, n=n, L=L, pcl=False,
+                                  what=f"iso2d, L = {L}, table row's protocol, mu = {mu}")
+             for mu in (0.1, 1.0) for L, n in PART3_FSS_N.items()}
+#: Every campaign of part 3: the variants, then the FSS sizes.
+PART3_ALL = {**PART3, **PART3_FSS}
+
+
 def spec_of(name):
-    """The protocol of a part 2 size, a part 3 variant or a part 4 system."""
-    for group in (SYSTEMS, PART3, PART2):
+    """The protocol of a part 2 size, a part 3 variant or FSS size, or a part 4 system."""
+    for group in (SYSTEMS, PART3, PART3_FSS, PART2):
         if name in group:
             return group[name]
     raise SystemExit(f"reproduction: unknown system {name!r} (part 2: {', '.join(PART2)}; part 3: "
-                     f"{', '.join(PART3)}; part 4: {', '.join(SYSTEMS)})")
+                     f"{', '.join(PART3_ALL)}; part 4: {', '.join(SYSTEMS)})")
 
 
 def params_of(name):
@@ -552,6 +568,102 @@ def compute_part2(root=None, n_boot=N_BOOT):
     return summaries, recs, part2_fss(summaries, recs, n_boot)
 
 
+def compute_part3_fss(roots=None, n_boot=N_BOOT):
+    """Part 3's FSS of r_c for each friction coefficient of :data:`MU_FSS` from the stored records.
+
+    Parameters
+    ----------
+    roots : dict, optional
+        {part: records root} (default :data:`RESULTS_OF`): part 2's for mu = 0.5, part 3's for the others.
+    n_boot : int
+        Bootstrap resamples of the FSS (seeded).
+
+    Returns
+    -------
+    dict
+        mu -> dict(sizes: {L: (configurations, target)}, per_L: {L: dict(r_c_eff, r_c_eff_se, Delta, phi,
+        phi_se, Z, Z_se)}, and once all three sizes have records: r_c, r_c_ci, r_c_ci_boot, nu, nu_ci, or
+        error (the FSS is not defined). :class:`granperc.fss.FiniteSizeScaling` over L = 10, 20, 30
+        (three sizes: one residual degree of freedom in each regression, hence wide t intervals).
+    """
+    from granperc.errors import GranpercError
+    from granperc.fss import FiniteSizeScaling
+    roots = {**RESULTS_OF, **(roots or {})}
+    out = {}
+    for mu, by_L in MU_FSS.items():
+        recs = {L: load(name, roots[spec_of(name)["part"]]) for L, name in by_L.items()}
+        row = dict(sizes={L: (0 if recs[L] is None else len(recs[L]["configs"]), spec_of(name).get("n", N_CONFIG))
+                          for L, name in by_L.items()}, per_L={})
+        for L, rec in recs.items():
+            if rec is None:
+                continue
+            v = {}
+            for q, col in (("r_c_eff", "r_span"), ("phi", "phi"), ("Z", "Z")):
+                a = np.array([float(c[col]) for c in rec["configs"]])
+                a = a[np.isfinite(a)]
+                m, se, _ = _mean_se(a)
+                v[q], v[q + "_se"] = float(m), float(se)
+                if q == "r_c_eff":
+                    v["Delta"] = float(np.std(a, ddof=1)) if len(a) > 1 else float("nan")
+            row["per_L"][L] = v
+        if len(row["per_L"]) == len(by_L):
+            Ls = sorted(by_L)
+            rspan = [np.array([float(c["r_span"]) for c in recs[L]["configs"]]) for L in Ls]
+            try:
+                f = FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, min_configurations=0,
+                                      progress=False).compute([float(L) for L in Ls], rspan)
+                row.update(r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot), nu=f.nu,
+                           nu_ci=list(f.nu_ci))
+            except GranpercError as exc:
+                row["error"] = str(exc)
+        out[mu] = row
+    return out
+
+
+def figure_part3(s3, fss3, s2, outdir=FIGURES):
+    """r_c against Z over all of part 3 (the variants' r_c_eff at L = 20 and the FSS r_c of the three
+    friction coefficients against Z at L = 30), and r_c(mu); one PNG, or None without records.
+    ``s3``: :func:`compute` of :data:`PART3_ALL`; ``fss3``: :func:`compute_part3_fss`; ``s2``: part 2's
+    summaries (the baseline at L = 20)."""
+    pts = [(name, s3[name]) for name in PART3 if name in s3]
+    if "iso2d-L20" in s2:
+        pts.append(("baseline", s2["iso2d-L20"]))
+    if not pts and not any(v["per_L"] for v in fss3.values()):
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(11, 4.3))
+    for name, a in pts:
+        a0.errorbar([a["Z"]], [a["r_span"]], xerr=[a["Z_se"]], yerr=[a["r_span_se"]], marker="o", ms=4,
+                    color="C0", capsize=2)
+        a0.annotate(name, (a["Z"], a["r_span"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    for k, (mu, v) in enumerate(fss3.items()):
+        if "r_c" in v and 30 in v["per_L"]:
+            z = v["per_L"][30]
+            a0.errorbar([z["Z"]], [v["r_c"]], xerr=[z["Z_se"]], yerr=[[v["r_c"] - v["r_c_ci"][0]],
+                        [v["r_c_ci"][1] - v["r_c"]]], marker="s", mfc="none", color="C3", capsize=2,
+                        label="FSS r_c (L = 10-30) against Z at L = 30" if k == 0 else None)
+            a1.errorbar([mu], [v["r_c"]], yerr=[[v["r_c"] - v["r_c_ci"][0]], [v["r_c_ci"][1] - v["r_c"]]],
+                        marker="s", color="C3", capsize=3, label="r_c (FSS, 95 %)" if k == 0 else None)
+        for j, (L, q) in enumerate(sorted(v["per_L"].items())):
+            a1.errorbar([mu * (1 + 0.04 * (j - 1))], [q["r_c_eff"]], yerr=[q["r_c_eff_se"]], marker=".",
+                        color=f"C{j}", lw=0.8, label=f"r_c_eff, L = {L}" if k == 0 else None)
+    a0.set_xlabel("Z (rattlers excluded)")
+    a0.set_ylabel("r_c_eff (L = 20; circles) or r_c (squares)")
+    a0.legend(fontsize=7)
+    a1.set_xscale("log")
+    a1.set_xlabel(r"$\mu$")
+    a1.set_ylabel("critical linearity")
+    a1.legend(fontsize=7)
+    fig.suptitle("Part 3: critical linearity against Z over all variants, and r_c(mu) (mean +- SE; FSS 95 %)",
+                 fontsize=9)
+    fig.tight_layout()
+    path = _save(fig, os.path.join(outdir, "reproduction_part3_rc.png"))
+    plt.close(fig)
+    return path
+
+
 def figures(root=None, outdir=FIGURES, summaries=None):
     """The part 4 PNGs from the stored records (``summaries``: those of :func:`compute` when already made);
     returns their paths."""
@@ -662,7 +774,7 @@ def main(argv=None):
             ap.error("paper-table needs --systems SCENE, --count N and -o TABLE")
         print(paper_table(a.systems, a.count, a.out))
         return 0
-    groups = {2: PART2, 3: PART3, 4: SYSTEMS}
+    groups = {2: PART2, 3: PART3_ALL, 4: SYSTEMS}
     names = [s for s in (a.systems or ",".join(groups[a.part])).split(",") if s]
     bad = [s for s in names if not any(s in g for g in groups.values())]
     if bad:

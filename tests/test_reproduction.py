@@ -105,12 +105,13 @@ def test_part4_records_of_a_small_campaign(tmp_path):
     assert len(bad) == 1 and "fbar.csv" in bad[0] and f"seed {rec['configs'][0]['seed']}" in bad[0], bad
 
 
-def _synthetic_part2(root, L, n, rng, r_c=0.62, a=0.4, inv_nu=0.75):
-    """Records of one part 2 size written as reproduction_dem writes them, with r_span ~ normal(r_c +
-    a L^(-1/nu), 0.3 L^(-1/nu)), area fraction 0.83 - 0.3/L (+ noise), Fbar_n peaked at 0.55 and S at 0.6."""
+def _synthetic_part2(root, L, n, rng, r_c=0.62, a=0.4, inv_nu=0.75, name=None):
+    """Records of one part 2 size (or of system ``name``) written as reproduction_dem writes them, with
+    r_span ~ normal(r_c + a L^(-1/nu), 0.3 L^(-1/nu)), area fraction 0.83 - 0.3/L (+ noise), Fbar_n peaked
+    at 0.55 and S at 0.6."""
     import csv
     import numpy as np
-    d = os.path.join(root, f"iso2d-L{L}")
+    d = os.path.join(root, name or f"iso2d-L{L}")
     os.makedirs(d)
     r = np.round(np.arange(0, 1.0001, 0.01), 2)
     w = L ** -inv_nu
@@ -218,3 +219,36 @@ def test_l30_validation_decides_part2_s_sizes():
     assert bad["err"]["phi"]["err"] == pytest.approx(0.05, abs=0.004)
     assert reproduction.part2_sizes(bad) == (10, 20)
     assert "**failed**" in reproduction.validation_sentence(bad)
+
+
+def test_part3_fss_of_r_c_mu_from_records(tmp_path):
+    """Part 3's r_c(mu): the FSS over L = 10, 20, 30 of each friction coefficient (mu = 0.5 from part 2's
+    records, the others from part 3's) recovers the r_c each was made with; a missing size leaves its FSS
+    out; the table and the r_c-against-Z figure follow."""
+    import numpy as np
+    import reproduction_dem as dem
+    from matplotlib.image import imread
+    rng = np.random.default_rng(7)
+    p2, p3 = str(tmp_path / "p2"), str(tmp_path / "p3")
+    true = {0.1: 0.58, 0.5: 0.62, 1.0: 0.66}
+    for mu, rc in true.items():
+        for L, name in dem.MU_FSS[mu].items():
+            _synthetic_part2(p2 if mu == 0.5 else p3, L, 300, rng, r_c=rc, name=name)
+    fss = dem.compute_part3_fss(roots={2: p2, 3: p3}, n_boot=200)
+    assert list(fss) == [0.1, 0.5, 1.0]
+    for mu, rc in true.items():
+        v = fss[mu]
+        assert v["r_c_ci"][0] < rc < v["r_c_ci"][1] and abs(v["r_c"] - rc) < 0.01, (mu, v["r_c"], v["r_c_ci"])
+        assert v["per_L"][20]["r_c_eff"] == pytest.approx(rc + 0.4 * 20 ** -0.75, abs=0.01)
+    s3 = dem.compute(root=p3, systems=dem.PART3_ALL, n_boot=50)
+    block = "\n".join(reproduction.block_part3(s3, fss))
+    assert "| 0.1 | 300 (90), 300 (30), 300 (30) |" in block and f"{fss[1.0]['r_c']:.3f}" in block
+    assert "0 of 7 variants" not in block and "2 of 7 variants and 4 of 4 FSS sizes" in block
+    path = dem.figure_part3(s3, fss, {}, outdir=str(tmp_path))
+    assert imread(path).shape[0] > 100
+
+    import shutil
+    shutil.rmtree(os.path.join(p3, "mu1.0-L30"))
+    fss = dem.compute_part3_fss(roots={2: p2, 3: p3}, n_boot=0)
+    assert "r_c" not in fss[1.0] and sorted(fss[1.0]["per_L"]) == [10, 20] and fss[1.0]["sizes"][30] == (0, 30)
+    assert "needs all three sizes" in "\n".join(reproduction.block_part3(s3, fss))
