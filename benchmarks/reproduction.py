@@ -314,6 +314,18 @@ def _rows(systems, summaries, n_cols, missing, cells):
     return out
 
 
+def jammed_line(jammed):
+    """The sentence of the states left out as corner-jammed (``jammed``: {system: [(seed, p_contact)]}), or
+    [] when none."""
+    jammed = {k: v for k, v in jammed.items() if v}
+    if not jammed:
+        return []
+    return ["", "Left out as not packings at sigma (walls jammed at a corner: the contact network carries "
+            "less than half the wall stress, p_contact < 0.5, the rule of docs/speed-accuracy.md): "
+            + "; ".join(f"{k}: seed{'s' if len(v) > 1 else ''} " + ", ".join(f"{sd} ({pc:.2f})" for sd, pc in v)
+                        for k, v in jammed.items()) + "."]
+
+
 def block_part2(part2=None, check=None):
     """The validation's state (``check``: :func:`validation_l30`'s dict, computed when not given; None
     leaves its line out), the per-size table, the extrapolations and the FSS of part 2 from the stored
@@ -334,6 +346,7 @@ def block_part2(part2=None, check=None):
                        f"{a['F_c']:.2f} {_ci(a['F_c_ci'], '%.2f')}",
                        _pm(a.get("r_m_Fc", float("nan")), a.get("r_m_Fc_se", float("nan")), "%.3f"),
                        f"{a['cpu_h']:.2f}"])
+    lines += jammed_line({k: a.get("jammed") for k, a in summaries.items()})
     lines.append("")
     if fss is None:
         lines.append(f"FSS: needs records at 3 or more sizes ({len(summaries)} so far).")
@@ -378,6 +391,10 @@ def block_part3(summary=None, fss=None):
             cells += [v.get("error", "needs all three sizes"), "", ""]
         cells.append(", ".join(_pm(per[L]["Z"], per[L]["Z_se"], "%.3f") if L in per else "-" for L in Ls))
         lines.append("| " + " | ".join(cells) + " |")
+    jam = {k: a.get("jammed") for k, a in s.items()}
+    for v in fss.values():
+        jam.update({k: j for k, j in v.get("jammed", {}).items() if k not in jam})
+    lines += jammed_line(jam)
     n_var = len([k for k in s if k in dem.PART3])
     lines += ["", f"Part 3 so far: {sum(a['cpu_h'] for a in s.values()):.2f} CPU-hours over {n_var} of "
               f"{len(dem.PART3)} variants and {len(s) - n_var} of {len(dem.PART3_FSS)} FSS sizes."]

@@ -123,7 +123,7 @@ for _s in SYSTEMS.values():
 for _name, _s in SYSTEMS.items():
     _s.setdefault("scene", _name)
 for _s in PART3.values():
-    _s.update(scene="iso2d", weight="fn", dim=2, profiles=None, part=3)
+    _s.update(scene="iso2d", weight="fn", dim=2, profiles=None, part=3, jam=True)
     _s["what"] = "iso2d, L = 20, table row's protocol, " + _s["what"]
 
 
@@ -131,7 +131,7 @@ for _s in PART3.values():
 #: r_c_eff <= 0.005, i.e. (sd(r_span) / 0.005)^2 and at least 50, sd from the sweep's records).
 PART2_SIZES = {10: 354, 20: 52, 30: 52, 40: 50}
 PART2 = {f"iso2d-L{L}": dict(params=_iso2d_row_L20(L=float(L)), scene="iso2d", weight="fn", dim=2, profiles=None,
-                             part=2, n=n, L=L, extra=True, pcl=False,
+                             part=2, n=n, L=L, extra=True, pcl=False, jam=True,
                              what=f"iso2d, L = {L}, the table row's protocol (speed-accuracy point fast300L20)")
          for L, n in PART2_SIZES.items()}
 
@@ -145,7 +145,7 @@ MU_FSS = {mu: {10: f"mu{mu}-L10", 20: f"mu{mu}", 30: f"mu{mu}-L30"} for mu in (0
 MU_FSS[0.5] = {10: "iso2d-L10", 20: "iso2d-L20", 30: "iso2d-L30"}
 MU_FSS = dict(sorted(MU_FSS.items()))
 PART3_FSS = {f"mu{mu}-L{L}": dict(params=_iso2d_row_L20(L=float(L), mu=mu), scene="iso2d", weight="fn", dim=2,
-                                  profiles=None, part=3, n=n, L=L, pcl=False,
+                                  profiles=None, part=3, n=n, L=L, pcl=False, jam=True,
                                   what=f"iso2d, L = {L}, table row's protocol, mu = {mu}")
              for mu in (0.1, 1.0) for L, n in PART3_FSS_N.items()}
 #: Every campaign of part 3: the variants, then the FSS sizes.
@@ -266,6 +266,10 @@ def records(scene, camp, out):
         rs = max([v for v in res["r_span"].values() if np.isfinite(v)], default=float("nan"))
         row = dict(state=os.path.relpath(path, camp), job=jid, seed=jobs[jid]["params"].get("seed"),
                    grains=st.n_grains, contacts=st.n_contacts, r_span=rs, phi=ps.fraction, Z=ps.z)
+        if sysd.get("jam"):
+            # the box: the contact network's share of the wall stress (the scene's Love-Weber p_contact);
+            # load() leaves out the states whose walls are jammed at a corner
+            row["p_contact"] = float(st.meta.get("p_contact", float("nan")))
         if sysd.get("extra"):
             # part 2: the other cluster curves (S pooled from its sums), and force percolation: the largest
             # force cut at which the subnetwork F_n >= F <F_n> still spans, and r_m(F) on the grid
@@ -353,8 +357,31 @@ def _mean_se(a):
     return mean_se(a)
 
 
+def _drop_jammed(out):
+    """Leave out of the records ``out`` (in place) the states of a box whose walls are jammed at a corner:
+    p_contact < NOT_A_PACKING, the speed-accuracy sweep's rule (speed_accuracy_report.failure), under which
+    the table row's protocol was validated. Their (seed, p_contact) go to ``out["jammed"]``."""
+    from speed_accuracy_report import NOT_A_PACKING
+    pc = np.array([float(c.get("p_contact") or "nan") for c in out["configs"]])
+    bad = np.isfinite(pc) & (pc < NOT_A_PACKING)
+    out["jammed"] = [(out["configs"][i]["seed"], float(pc[i])) for i in np.flatnonzero(bad)]
+    if not bad.any():
+        return out
+    keep = np.flatnonzero(~bad)
+    out["configs"] = [out["configs"][i] for i in keep]
+    out["groups"] = [out["groups"][i] for i in keep]
+    for k in ("fbar", "s_num", "s_den", "rg", "n", "r_m"):
+        if k in out:
+            out[k] = out[k][keep]
+    if "pcl" in out:   # P_cl rows are per state too, in the same order
+        out["pcl"] = out["pcl"][keep]
+        out["pcl_groups"] = [out["pcl_groups"][i] for i in keep]
+    return out
+
+
 def load(scene, root=None):
-    """The stored records of system ``scene`` (dict), or None when there are none."""
+    """The stored records of system ``scene`` (dict), or None when there are none. A box's corner-jammed
+    states are left out (:func:`_drop_jammed`; listed in ``["jammed"]``)."""
     d = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene)
     if not os.path.exists(os.path.join(d, "run.json")):
         return None
@@ -381,7 +408,7 @@ def load(scene, root=None):
             out[k] = np.array([[float(row[c]) for c in cols] for row in rows])
             if k == "r_m":
                 out["F"] = np.array([float(c) for c in cols])
-    return out
+    return _drop_jammed(out)
 
 
 def _pooled_peak(r, num, den):
@@ -512,7 +539,8 @@ def summarize(scene, rec, n_boot=N_BOOT):
     Z = group_means([float(c["Z"]) for c in cfg], jobs)
     rs = group_means([float(c["r_span"]) for c in cfg], jobs)
     out = dict(scene=scene, n_configs=pk["n_groups"], n_states=pk["n_rows"], r_peak=pk["r_peak"], r_peak_ci=pk["ci"],
-               fbar_max=pk["value"], cpu_h=rec["meta"].get("cpu_h"), grains=float(np.mean([float(c["grains"]) for c in cfg])))
+               fbar_max=pk["value"], cpu_h=rec["meta"].get("cpu_h"), grains=float(np.mean([float(c["grains"]) for c in cfg])),
+               jammed=list(rec.get("jammed", [])))
     for name, v in (("phi", phi), ("Z", Z), ("r_span", rs)):
         m, se, n = _mean_se(v)
         out[name], out[name + "_se"] = float(m), float(se)
@@ -593,7 +621,8 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
     for mu, by_L in MU_FSS.items():
         recs = {L: load(name, roots[spec_of(name)["part"]]) for L, name in by_L.items()}
         row = dict(sizes={L: (0 if recs[L] is None else len(recs[L]["configs"]), spec_of(name).get("n", N_CONFIG))
-                          for L, name in by_L.items()}, per_L={})
+                          for L, name in by_L.items()}, per_L={},
+                   jammed={name: recs[L]["jammed"] for L, name in by_L.items() if recs[L] and recs[L]["jammed"]})
         for L, rec in recs.items():
             if rec is None:
                 continue

@@ -105,10 +105,10 @@ def test_part4_records_of_a_small_campaign(tmp_path):
     assert len(bad) == 1 and "fbar.csv" in bad[0] and f"seed {rec['configs'][0]['seed']}" in bad[0], bad
 
 
-def _synthetic_part2(root, L, n, rng, r_c=0.62, a=0.4, inv_nu=0.75, name=None):
+def _synthetic_part2(root, L, n, rng, r_c=0.62, a=0.4, inv_nu=0.75, name=None, jammed=()):
     """Records of one part 2 size (or of system ``name``) written as reproduction_dem writes them, with
     r_span ~ normal(r_c + a L^(-1/nu), 0.3 L^(-1/nu)), area fraction 0.83 - 0.3/L (+ noise), Fbar_n peaked
-    at 0.55 and S at 0.6."""
+    at 0.55 and S at 0.6; the configurations ``jammed`` (indices) with p_contact 0.2, the others 0.98."""
     import csv
     import numpy as np
     d = os.path.join(root, name or f"iso2d-L{L}")
@@ -119,10 +119,10 @@ def _synthetic_part2(root, L, n, rng, r_c=0.62, a=0.4, inv_nu=0.75, name=None):
     cols = [f"{x:.2f}" for x in r]
     with open(os.path.join(d, "configs.csv"), "w", newline="") as f:
         wr = csv.writer(f)
-        wr.writerow(["state", "job", "seed", "grains", "contacts", "r_span", "phi", "Z", "F_span", "note"])
+        wr.writerow(["state", "job", "seed", "grains", "contacts", "r_span", "phi", "Z", "F_span", "p_contact", "note"])
         for i in range(n):
             wr.writerow([f"s{i}.npz", f"j{i}", i + 1, L * L, 2 * L * L, rs[i], 0.83 - 0.3 / L + 1e-4 * rng.normal(),
-                         3.2 - 1.0 / L, 1.2 + 0.01 * i, ""])
+                         3.2 - 1.0 / L, 1.2 + 0.01 * i, 0.2 if i in jammed else 0.98, ""])
     for name, peak in (("fbar", 0.55), ("s_num", 0.6), ("s_den", None), ("rg", 0.6), ("n", 0.6), ("r_m", None)):
         grid = cols if name != "r_m" else [f"{x:.2f}" for x in np.round(np.linspace(0, 3, 61), 10)]
         with open(os.path.join(d, f"{name}.csv"), "w", newline="") as f:
@@ -252,3 +252,18 @@ def test_part3_fss_of_r_c_mu_from_records(tmp_path):
     fss = dem.compute_part3_fss(roots={2: p2, 3: p3}, n_boot=0)
     assert "r_c" not in fss[1.0] and sorted(fss[1.0]["per_L"]) == [10, 20] and fss[1.0]["sizes"][30] == (0, 30)
     assert "needs all three sizes" in "\n".join(reproduction.block_part3(s3, fss))
+
+
+def test_corner_jammed_boxes_are_left_out_and_named(tmp_path):
+    """A box state whose walls rest on grains wedged at a corner (p_contact < 0.5) is not a configuration of
+    the ensemble: its r_span, packing and curves leave every number, and the report names its seed."""
+    import numpy as np
+    import reproduction_dem as dem
+    _synthetic_part2(str(tmp_path), 20, 40, np.random.default_rng(2), jammed=(3, 17))
+    rec = dem.load("iso2d-L20", str(tmp_path))
+    assert len(rec["configs"]) == 38 and rec["fbar"].shape[0] == 38 and rec["s_num"].shape[0] == 38
+    assert [c["seed"] for c in rec["configs"]].count("4") == 0 and rec["jammed"] == [("4", 0.2), ("18", 0.2)]
+    s = dem.summarize_part2("iso2d-L20", rec, n_boot=20)
+    assert s["n_configs"] == 38
+    block = "\n".join(reproduction.block_part2(({"iso2d-L20": s}, {"iso2d-L20": rec}, None)))
+    assert "| 20 | 38 (52) |" in block and "iso2d-L20: seeds 4 (0.20), 18 (0.20)." in block
