@@ -1,9 +1,11 @@
 # -*- coding: utf-8 -*-
-"""Part 4 of the reproduction (issue 11, docs/reproduction.md): the anisotropic systems.
+"""The DEM parts of the reproduction (issue 11, docs/reproduction.md): one pipeline for part 2 (the 2D
+isotropic FSS, :data:`PART2`), part 3 (iso2d with one parameter changed, :data:`PART3`, and the FSS of
+r_c(mu), :data:`PART3_FSS` / :data:`MU_FSS`) and part 4 (the anisotropic systems, :data:`SYSTEMS`).
 
-For each of the six anisotropic scenes (:data:`SYSTEMS`) a campaign of :data:`N_CONFIG` seeds of one
-protocol (``granperc campaign run``, resumable), its per-state analysis (exact percolation and the cluster
-curves, every directed contact a seed), then, per configuration:
+For each system a campaign of seeds of one protocol (``granperc campaign run``, resumable; :data:`N_CONFIG`
+unless the system says ``n``), its per-state analysis (exact percolation and the cluster curves, every
+directed contact a seed), then, per configuration:
 
 * Fbar_n(r) (SPEC section 4; pointforce2d with the Delta F_n > 0 weighting; exact: every directed contact
   a seed and every spanning cluster searched in full), whose maximum over r
@@ -12,7 +14,10 @@ curves, every directed contact a seed), then, per configuration:
   (:func:`granperc.fss.peak_linearity`; the several steady-state states of one sheared run are one group);
 * P_cl(theta, r*) of the 2D systems (:class:`granperc.clusters.SeededClusters` at r*);
 * theta(z) and sigma_yz(z) of the silos and the column at r* (:class:`granperc.profiles.WallProfiles`);
-* the packing: solid fraction and Z with rattlers excluded (:class:`granperc.packing.PackingStats`).
+* the packing: solid fraction and Z with rattlers excluded (:class:`granperc.packing.PackingStats`);
+* part 2: the S sums, R_g(r), N(r)/N_T and force percolation (the largest spanning cut, r_m(F));
+* the box (parts 2, 3): p_contact, the network's share of the wall stress (corner-jammed states, p_contact
+  < 0.5, are left out when the records are read: :func:`load`).
 
 Stored (the records, small): ``benchmarks/results/reproduction/part4/<scene>/`` ``configs.csv`` (one row per
 state: job, seed, grains, contacts, r_span, phi, Z), ``fbar.csv`` (Fbar_n(r) per state), ``pcl.csv``
