@@ -19,14 +19,15 @@ directed contact a seed), then, per configuration:
 * the box (parts 2, 3): p_contact, the network's share of the wall stress (corner-jammed states, p_contact
   < 0.5, are left out when the records are read: :func:`load`).
 
-Stored (the records, small): ``benchmarks/results/reproduction/part4/<scene>/`` ``configs.csv`` (one row per
-state: job, seed, grains, contacts, r_span, phi, Z), ``fbar.csv`` (Fbar_n(r) per state), ``pcl.csv``
+Stored (the records, small): ``benchmarks/results/reproduction/part<N>/<system>/`` ``configs.csv`` (one row
+per state: job, seed, grains, contacts, r_span, phi, Z; part 2: F_span; the box: p_contact), ``fbar.csv``
+(Fbar_n(r) per state; part 2 also ``s_num.csv``, ``s_den.csv``, ``rg.csv``, ``n.csv``, ``r_m.csv``), ``pcl.csv``
 (P_cl(theta, r*) per state, 2D), ``profiles.csv`` (theta and sigma_yz per state and bin: silos and
 column), ``run.json`` (protocol, analysis settings, CPU seconds per job from the campaign's ledger).
 :func:`compute` turns the stored records into the numbers of the report; :func:`figures` into its PNGs.
 
-    /usr/bin/python3 benchmarks/reproduction_dem.py run [--scenes a,b] [--workers 2] [--count n]
-    /usr/bin/python3 benchmarks/reproduction_dem.py records [--scenes ...]   # records of finished campaigns
+    /usr/bin/python3 benchmarks/reproduction_dem.py run [--part 2|3|4] [--systems a,b] [--workers 2] [--count n]
+    /usr/bin/python3 benchmarks/reproduction_dem.py records [--systems ...]   # records of finished campaigns
 """
 
 from __future__ import annotations
