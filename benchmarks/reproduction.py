@@ -54,6 +54,7 @@ if REPO not in sys.path:
 
 from _common import read_json as _read_json, replace_block, write_json as _write_json  # noqa: E402
 import reproduction_dem  # noqa: E402
+from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
 
 PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction")
@@ -66,6 +67,10 @@ QUICK_DIR = os.path.join(HERE, "cache", "reproduction-quick")
 RGG_SIZES = {20: (10000, True), 40: (10000, True), 80: (10000, False), 160: (5000, False), 320: (1000, False),
              640: (1000, False)}
 RGG_SEED = 1000000
+#: Part 1's S(r) at L >= 80 (gamma/nu, the S collapse): L -> graphs with the cluster curves (10 % seeds, as
+#: L = 20 and 40), the first graphs of the same seeds, in rgg/S/L<L>/. Their cost grows as L^2 per graph
+#: (2.3 CPU-s at L = 80): about 0.64, 1.0 and 1.0 CPU-hours.
+RGG_S_SIZES = {80: 1000, 160: 400, 320: 100}
 #: The graphs ``quick`` makes again per size (the first ones of the stored seeds).
 QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10, 640: 3}
 #: Part 4: the configurations ``quick`` runs again with YADE (the cheapest systems, about 10 CPU-s each).
@@ -108,25 +113,6 @@ def rgg_done(L):
     return int(run.get("n_states", 0))
 
 
-def read_rspan(path):
-    """{(state, axis): the r_span text} of an ``rspan.csv`` (the text itself: compared bit for bit)."""
-    with open(path, newline="") as f:
-        return {(r["state"], r["axis"]): (r["r_span"], r["status"]) for r in csv.DictReader(f)}
-
-
-def compare_rspan(new_path, stored_path):
-    """Rows of ``new_path`` that differ from the same (state, axis) rows of ``stored_path``, as one-line
-    descriptions (empty: all equal). A row missing from the stored file counts as a difference."""
-    new, old = read_rspan(new_path), read_rspan(stored_path)
-    bad = []
-    for key, val in new.items():
-        if key not in old:
-            bad.append(f"{key[0]} axis {key[1]}: not in {stored_path}")
-        elif old[key] != val:
-            bad.append(f"{key[0]} axis {key[1]}: r_span {val[0]} ({val[1]}) against stored {old[key][0]} ({old[key][1]})")
-    return bad
-
-
 def _granperc(args, show=False):
     """Run ``python -m granperc.cli ARGS``; its CPU seconds (children's rusage) and exit code. ``show``: its
     output goes to this terminal (long runs: their progress); otherwise it is kept and, on failure, the end
@@ -158,6 +144,31 @@ def run_rgg():
         cost[str(L)] = dict(cpu_h=round(cpu / 3600, 4), wall_s=round(time.time() - t0, 1), graphs=count,
                             date=time.strftime("%Y-%m-%d", time.gmtime()), how="children's rusage of granperc rgg")
         _write_json(cost_path, cost)
+
+
+def rgg_s_dir(L, root=RGG):
+    return os.path.join(root, "S", f"L{L:g}")
+
+
+def run_rgg_s():
+    """Part 1's S(r) ensembles at L >= 80 (:data:`RGG_S_SIZES`; resumable), their CPU into rgg/cost.json
+    (keys ``S<L>``)."""
+    cost_path = os.path.join(RGG, "cost.json")
+    cost = _read_json(cost_path) or {}
+    for L, count in RGG_S_SIZES.items():
+        run = _read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}
+        if run.get("seed") == RGG_SEED and int(run.get("n_states", 0)) >= count and run.get("clusters"):
+            print(f"part 1, S(r): L = {L}: {run['n_states']} graphs stored (target {count})")
+            continue
+        print(f"part 1, S(r): L = {L}: {count} graphs with cluster curves (granperc rgg, resumable) ...", flush=True)
+        t0 = time.time()
+        cpu, rc = _granperc(rgg_args(L, count, True, os.path.relpath(rgg_s_dir(L), REPO)), show=True)
+        if rc != 0:
+            raise SystemExit(f"reproduction: part 1, S(r) at L = {L}: granperc rgg failed (exit {rc})")
+        cost[f"S{L}"] = dict(cpu_h=round(cpu / 3600, 4), wall_s=round(time.time() - t0, 1), graphs=count,
+                             date=time.strftime("%Y-%m-%d", time.gmtime()), how="children's rusage of granperc rgg")
+        _write_json(cost_path, cost)
+    fit_rgg.cache_clear()
 
 
 @functools.lru_cache(maxsize=1)
@@ -293,6 +304,23 @@ def block_part1_fits(fss):
                      f"{c['chi2_per_dof']:.2f}) | | | | |")
     lines += ["", f"Bootstrap: {fss.get('n_boot')} resamples of the configurations within each size (seeded: the same "
               "records give the same intervals)."]
+    g = fss.get("gamma")
+    if not g or "all" not in g:
+        lines += ["", "gamma/nu: needs S(r) at 3 or more sizes (S(r) so far at L = "
+                  + (", ".join(f"{x:g}" for x in g["sizes"]) if g else "20, 40") + ")."]
+        return lines
+    lines += ["", "| gamma/nu fit (log S_max against log L) | sizes (graphs with S) | gamma/nu | 95 % (regression) | "
+              "S_max per size | r of the S peak per size |", "|---|---|---|---|---|---|"]
+    for name in ("all", "without smallest"):
+        if name in g:
+            x = g[name]
+            n_of = dict(zip(g["sizes"], g["graphs_S"]))
+            lines.append(f"| {name} | {', '.join(f'{L:g} ({_fmt_n(n_of[L])})' for L in x['sizes'])} | "
+                         f"{x['gamma_over_nu']:.3f} | {_ci(x['gamma_over_nu_ci'])} | "
+                         f"{', '.join(f'{v:.4g}' for v in x['S_max'])} | {', '.join(f'{v:.2f}' for v in x['r_S_max'])} |")
+    lines += ["", f"The S(r) ensembles at L >= 80 are the first graphs of the same seeds as the main records: "
+              f"{g['rspan_rows_checked']} of their r_span rows checked against the main records, "
+              f"{g['n_rspan_mismatches']} differ."]
     return lines
 
 
@@ -492,7 +520,8 @@ def block_part5(s2, s3, s4):
     p4h = sum(a["cpu_h"] for a in s4.values())
     n4 = sum(a["n_configs"] for a in s4.values())
     lines = ["| part | what ran | configurations | CPU-hours (measured) |", "|---|---|---|---|",
-             f"| 1 | RGG ensembles, L = 20-320 | {sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
+             f"| 1 | RGG ensembles (r_span at L = {min(RGG_SIZES)}-{max(RGG_SIZES)}, and the S(r) ensembles) | "
+             f"{sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
              f"| 2, step 1 | the L = 30 validation (refL30, fast300L30) | {len(val)} | {p2v:.2f} |",
              f"| 2, steps 2-3 | the FSS ensembles | {n2} | {p2:.2f} |",
              f"| 3 | iso2d at L = 20, one parameter changed; the FSS of r_c(mu) | {n3} | {p3h:.2f} |",
@@ -570,6 +599,8 @@ def report(check=False, doc=DOC):
         with open(doc + ".tmp", "w") as f:
             f.write(new)
         os.replace(doc + ".tmp", doc)
+    import reproduction_rgg
+    reproduction_rgg.figures(fss)
     reproduction_dem.figures(summaries=dem["part4"])
     reproduction_dem.figures_part2(*dem["part2"])
     reproduction_dem.figure_part3(dem["part3"], dem["part3_fss"], dem["part2"][0])
@@ -674,15 +705,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     q = sub.add_parser("run", help="run the missing parts (resumable), then report")
-    q.add_argument("--parts", default="1,2v,2,4,3",
-                   help="comma-separated, in this order: 1 (RGG), 2v (part 2's validation), 2, 4, 3 (default: all)")
+    q.add_argument("--parts", default="1,2v,2,4,3,1s",
+                   help="comma-separated, in this order: 1 (RGG), 2v (part 2's validation), 2, 4, 3, 1s (part 1's S(r) at L >= 80) (default: all)")
     r = sub.add_parser("report", help="the generated blocks of docs/reproduction.md from the stored records")
     r.add_argument("--check", action="store_true", help="compare only; exit 1 when a block differs")
     sub.add_parser("quick", help="make a subset again and compare it with the stored records; report --check")
     a = ap.parse_args(argv)
     if a.cmd == "run":
         parts = [s for s in a.parts.split(",") if s]
-        steps = {"1": run_rgg, "2v": run_part2_validation, "2": run_part2, "4": run_part4, "3": run_part3}
+        steps = {"1": run_rgg, "2v": run_part2_validation, "2": run_part2, "4": run_part4, "3": run_part3,
+                 "1s": run_rgg_s}
         bad = [s for s in parts if s not in steps]
         if bad:
             ap.error(f"--parts: unknown part(s) {', '.join(bad)} (known: {', '.join(steps)})")

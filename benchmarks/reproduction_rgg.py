@@ -17,13 +17,19 @@ log Delta = c - (1/nu) log L; r_c_eff(L) = r_c + a L^(-1/nu)), with regression a
   standard errors, its 95 % interval from the t distribution with n_L - 3 degrees of freedom (covariance
   from the standard errors, scaled up by chi^2/dof when that exceeds 1; nu held at its fitted value).
 
+gamma/nu (:func:`gamma_fit`) from the peak of S(r) against L over every size with cluster curves: L = 20 and
+40 from their own records, larger sizes from the smaller cluster-curve ensembles ``rgg/S/L<L>/`` (the first
+graphs of the same seeds; their r_span rows must equal the main records', which :func:`gamma_fit` checks).
+
 Writes ``benchmarks/results/reproduction/rgg/fss.json`` and prints a markdown table for
 docs/reproduction.md. The numbers are those of the stored records: the same command gives the same file.
+:func:`figures` draws P(r), S(r) and their collapses from the same records.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import glob
 import json
 import os
@@ -36,10 +42,86 @@ REPO = os.path.dirname(HERE)
 RGG = os.path.join(HERE, "results", "reproduction", "rgg")
 
 
-def size_dirs():
-    """The record directories L<L> with a run.json, by increasing L."""
-    dirs = [d for d in glob.glob(os.path.join(RGG, "L*")) if os.path.isfile(os.path.join(d, "run.json"))]
+def size_dirs(root=None):
+    """The record directories L<L> with a run.json under ``root`` (default :data:`RGG`), by increasing L."""
+    dirs = [d for d in glob.glob(os.path.join(root or RGG, "L*")) if os.path.isfile(os.path.join(d, "run.json"))]
     return sorted(dirs, key=lambda d: float(os.path.basename(d)[1:]))
+
+
+def read_rspan(path):
+    """{(state, axis): (r_span text, status)} of an ``rspan.csv`` (the text itself: compared bit for bit)."""
+    with open(path, newline="") as f:
+        return {(r["state"], r["axis"]): (r["r_span"], r["status"]) for r in csv.DictReader(f)}
+
+
+def compare_rspan(new_path, stored_path):
+    """Rows of ``new_path`` that differ from the same (state, axis) rows of ``stored_path``, as one-line
+    descriptions (empty: all equal). A row missing from the stored file counts as a difference."""
+    new, old = read_rspan(new_path), read_rspan(stored_path)
+    bad = []
+    for key, val in new.items():
+        if key not in old:
+            bad.append(f"{key[0]} axis {key[1]}: not in {stored_path}")
+        elif old[key] != val:
+            bad.append(f"{key[0]} axis {key[1]}: r_span {val[0]} ({val[1]}) against stored {old[key][0]} ({old[key][1]})")
+    return bad
+
+
+def _curves(d):
+    """(r, P, S or None) of the curves.csv of record directory ``d``."""
+    from granperc.fss import load_size_dir
+    x = load_size_dir(d)
+    return x["r"], x["P"], x["S"]
+
+
+def gamma_fit(root=None):
+    """gamma/nu from the peaks of S(r) over every size with cluster curves (module docstring).
+
+    For each size L of the main records: S(r) from ``L<L>/curves.csv`` if it has cluster curves, else from
+    ``S/L<L>/`` when that exists. :class:`granperc.fss.FiniteSizeScaling` on those sizes (the main records'
+    r_span, so nu and r_c of this fit use the large ensembles) gives gamma/nu with its regression interval
+    (log S_max against log L), over all of them and without the smallest. Returns a dict (None with fewer
+    than 3 sizes): sizes, graphs of the S curves per size, gamma_over_nu, its CI, the same without the
+    smallest size, and ``rspan_mismatches``: rows of the S ensembles whose r_span differs from the main
+    records' (0 when the same seeds gave the same graphs).
+    """
+    from granperc.fss import FiniteSizeScaling, load_size_dir
+    root = root or RGG
+    rows = []
+    mismatches, checked = [], 0
+    def has_S(x):   # --no-clusters records carry an S column of NaN
+        return x["S"] is not None and bool(np.isfinite(x["S"]).any())
+
+    for d in size_dirs(root):
+        main = load_size_dir(d)
+        sd = os.path.join(root, "S", os.path.basename(d))
+        if has_S(main):
+            S, n_S, src = main["S"], len(main["r_span"]), d
+        elif os.path.isfile(os.path.join(sd, "run.json")):
+            aux = load_size_dir(sd)
+            S, n_S, src = aux["S"], len(aux["r_span"]), sd
+            bad = compare_rspan(os.path.join(sd, "rspan.csv"), os.path.join(d, "rspan.csv"))
+            mismatches += [f"{os.path.relpath(sd, REPO)}: {b}" for b in bad]
+            checked += len(read_rspan(os.path.join(sd, "rspan.csv")))
+        else:
+            continue
+        if S is None or not np.isfinite(S).any():
+            continue
+        rows.append(dict(L=main["L"], r=main["r"], r_span=main["r_span"], S=S, n_S=n_S,
+                         source=os.path.relpath(src, REPO)))
+    if len(rows) < 3:
+        return None
+    out = dict(sizes=[x["L"] for x in rows], graphs_S=[x["n_S"] for x in rows], sources=[x["source"] for x in rows],
+               rspan_rows_checked=checked, rspan_mismatches=mismatches[:20], n_rspan_mismatches=len(mismatches))
+    for name, sel in (("all", rows), ("without smallest", rows[1:])):
+        if len(sel) < 3:
+            continue
+        f = FiniteSizeScaling(n_boot=0, progress=False, min_configurations=0).compute(
+            [x["L"] for x in sel], [x["r_span"] for x in sel], r=sel[0]["r"], S=[x["S"] for x in sel])
+        out[name] = dict(sizes=[x["L"] for x in sel], gamma_over_nu=f.gamma_over_nu,
+                         gamma_over_nu_ci=list(f.gamma_over_nu_ci), S_max=f.table["S_max"].tolist(),
+                         r_S_max=f.table["r_S_max"].tolist())
+    return out
 
 
 def fit(dirs, n_boot, seed=0):
@@ -86,7 +168,79 @@ def compute(n_boot=1000):
             out["fits"][name], f = fit(ds, n_boot)
             if name == "all":
                 out["correction"] = correction_fit(out["fits"]["all"]["table"], f.nu)
+    out["gamma"] = gamma_fit()
     return out
+
+
+def figures(out, outdir=None, root=None):
+    """docs/figures/reproduction_part1_P.png (P(r) per size and its collapse with the r_c and nu of the fit
+    without the two smallest sizes) and, with S curves at 3 or more sizes, reproduction_part1_S.png (S(r) per
+    size and its collapse with gamma/nu of :func:`gamma_fit`); from the stored records. Returns the paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from granperc.fss import collapse
+    from reproduction_dem import _save   # the PNG writer of the report (atomic, no timestamp)
+    root = root or RGG
+    outdir = outdir or os.path.join(REPO, "docs", "figures")
+    os.makedirs(outdir, exist_ok=True)
+    fit_name = "without two smallest" if "without two smallest" in out["fits"] else "all"
+    fit_ = out["fits"][fit_name]
+    from granperc.fss import load_size_dir
+    dirs = size_dirs(root)
+    # P(r) from the exact r_span of every graph on a fine grid (the stored curves are on the 0.01 grid, coarse
+    # next to the width of P at L >= 160): P(r) = the fraction of graphs with r_span >= r
+    rf = np.linspace(0.5, 0.8, 1201)
+    Ls, Ps = [], []
+    for d in dirs:
+        x = load_size_dir(d)
+        rs = np.where(np.isfinite(x["r_span"]), x["r_span"], -np.inf)
+        Ls.append(float(x["L"]))
+        Ps.append((rs[None, :] >= rf[:, None]).mean(axis=1))
+    r = _curves(dirs[0])[0]
+    paths = []
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4))
+    for L, P in zip(Ls, Ps):
+        a0.plot(rf, P, label=f"L = {L:g}")
+    a0.set_xlim(0.5, 0.8)
+    a0.set_xlabel("r")
+    a0.set_ylabel("P(r)")
+    a0.axvline(fit_["r_c"], color="k", lw=0.6, ls=":")
+    for (x, y), L in zip(collapse(rf, Ps, Ls, fit_["r_c"], fit_["nu"]), Ls):
+        a1.plot(x, y, label=f"L = {L:g}")
+    a1.set_xlim(-3, 3)
+    a1.set_xlabel(r"$(r - r_c) L^{1/\nu}$")
+    a1.set_ylabel("P")
+    a1.legend(fontsize=7)
+    fig.suptitle(f"Part 1, RGGs: P(r) and its collapse (r_c = {fit_['r_c']:.4f}, nu = {fit_['nu']:.3f}: fit "
+                 f"{fit_name})", fontsize=9)
+    fig.tight_layout()
+    paths.append(_save(fig, os.path.join(outdir, "reproduction_part1_P.png")))
+    plt.close(fig)
+    g = out.get("gamma")
+    if g and "all" in g:
+        Sc, Ls_S = [], []
+        for L, src in zip(g["sizes"], g["sources"]):
+            Sc.append(_curves(os.path.join(REPO, src))[2])
+            Ls_S.append(L)
+        fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4))
+        for L, S, n in zip(Ls_S, Sc, g["graphs_S"]):
+            a0.semilogy(r, S, label=f"L = {L:g} ({n} graphs)")
+        a0.set_xlabel("r")
+        a0.set_ylabel("S(r)")
+        a0.legend(fontsize=7)
+        gn = g["all"]["gamma_over_nu"]
+        for (x, y), L in zip(collapse(r, Sc, Ls_S, fit_["r_c"], fit_["nu"], gn), Ls_S):
+            a1.plot(x, y, label=f"L = {L:g}")
+        a1.set_xlim(-4, 4)
+        a1.set_xlabel(r"$(r - r_c) L^{1/\nu}$")
+        a1.set_ylabel(r"$S L^{-\gamma/\nu}$")
+        fig.suptitle(f"Part 1, RGGs: S(r) and its collapse (gamma/nu = {gn:.3f}; r_c, nu as for P)", fontsize=9)
+        fig.tight_layout()
+        paths.append(_save(fig, os.path.join(outdir, "reproduction_part1_S.png")))
+        plt.close(fig)
+    return paths
+
 
 
 def dumps(out):

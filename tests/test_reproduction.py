@@ -267,3 +267,36 @@ def test_corner_jammed_boxes_are_left_out_and_named(tmp_path):
     assert s["n_configs"] == 38
     block = "\n".join(reproduction.block_part2(({"iso2d-L20": s}, {"iso2d-L20": rec}, None)))
     assert "| 20 | 38 (52) |" in block and "iso2d-L20: seeds 4 (0.20), 18 (0.20)." in block
+
+
+def test_gamma_over_nu_from_the_s_ensembles_of_the_same_graphs(tmp_path):
+    """Part 1's gamma/nu: S(r) of the sizes whose main records have no cluster curves comes from the smaller
+    S ensembles of the same seeds (real granperc rgg runs); the slope of log S_max against log L is the one
+    of the stored curves, and an S ensemble whose graphs are not the main records' is found."""
+    import numpy as np
+    import pandas as pd
+    import reproduction_rgg as rr
+
+    def rgg(L, n, out, clusters):
+        args = ["rgg", "--size", str(L), "--count", str(n), "--seed", "1000000", "--jobs", "1", "--quiet",
+                "-o", str(out)] + ([] if clusters else ["--no-clusters"])
+        p = subprocess.run([PY, "-m", "granperc.cli", *args], env=ENV, capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+
+    rgg(8, 40, tmp_path / "L8", True)
+    for L in (12, 16):
+        rgg(L, 40, tmp_path / f"L{L}", False)
+        rgg(L, 25, tmp_path / "S" / f"L{L}", True)
+    g = rr.gamma_fit(str(tmp_path))
+    assert g["sizes"] == [8.0, 12.0, 16.0] and g["graphs_S"] == [40, 25, 25]
+    assert g["n_rspan_mismatches"] == 0 and g["rspan_rows_checked"] == 2 * 25 * 2   # 2 axes per graph
+    smax = [pd.read_csv(tmp_path / d / "curves.csv")["S"].max() for d in ("L8", "S/L12", "S/L16")]
+    slope = np.polyfit(np.log([8, 12, 16]), np.log(smax), 1)[0]
+    assert g["all"]["S_max"] == pytest.approx(smax) and g["all"]["gamma_over_nu"] == pytest.approx(slope)
+    assert g["all"]["gamma_over_nu_ci"][0] < slope < g["all"]["gamma_over_nu_ci"][1]
+
+    p = tmp_path / "S" / "L16" / "rspan.csv"
+    lines = p.read_text().splitlines()
+    lines[1] = lines[1].replace(lines[1].split(",")[2], "0.123456", 1)
+    p.write_text("\n".join(lines) + "\n")
+    assert rr.gamma_fit(str(tmp_path))["n_rspan_mismatches"] == 1
