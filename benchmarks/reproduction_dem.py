@@ -494,8 +494,7 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
     for name, s in summaries.items():
         rec = recs[name]
         r = rec["r"]
-        rs = np.array([float(c["r_span"]) for c in rec["configs"]])
-        P = np.array([np.mean(np.where(np.isfinite(rs), rs, -1.0) >= x - 1e-12) for x in r])
+        P = p_of_r(rec["configs"], r)
         lab = f"L = {spec_of(name)['L']} ({s['n_configs']})"
         axes[0, 0].plot(r, P, label=lab)
         for ax, key in ((axes[0, 1], "fbar"), (axes[1, 1], "rg"), (axes[1, 2], "n")):
@@ -655,11 +654,20 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
     return out
 
 
-def figure_part3(s3, fss3, s2, outdir=FIGURES):
-    """r_c against Z over all of part 3 (the variants' r_c_eff at L = 20 and the FSS r_c of the three
-    friction coefficients against Z at L = 30), and r_c(mu); one PNG, or None without records.
-    ``s3``: :func:`compute` of :data:`PART3_ALL`; ``fss3``: :func:`compute_part3_fss`; ``s2``: part 2's
-    summaries (the baseline at L = 20)."""
+def p_of_r(configs, r):
+    """P(r) of the configurations' records: the fraction whose r_span >= r (a configuration that never
+    percolates counts as below every r). O(n_r x n)."""
+    rs = np.array([float(c["r_span"]) for c in configs])
+    rs = np.where(np.isfinite(rs), rs, -np.inf)
+    return (rs[None, :] >= np.asarray(r, dtype=float)[:, None] - 1e-12).mean(axis=1)
+
+
+def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
+    """P(r) of every part 3 variant and of the baseline at L = 20; r_c against Z over all of part 3 (the
+    variants' r_c_eff at L = 20 and the FSS r_c of the three friction coefficients against Z at L = 30);
+    and r_c(mu); one PNG, or None without records. ``s3``: :func:`compute` of :data:`PART3_ALL`; ``fss3``:
+    :func:`compute_part3_fss`; ``s2``: part 2's summaries (the baseline at L = 20); ``root``: part 3's
+    records root (default its :data:`RESULTS_OF`)."""
     pts = [(name, s3[name]) for name in PART3 if name in s3]
     if "iso2d-L20" in s2:
         pts.append(("baseline", s2["iso2d-L20"]))
@@ -668,7 +676,16 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (a0, a1) = plt.subplots(1, 2, figsize=(11, 4.3))
+    fig, (ap, a0, a1) = plt.subplots(1, 3, figsize=(15, 4.3))
+    rf = np.linspace(0.3, 1.0, 701)
+    for name in [n for n, _ in pts]:
+        rec = load("iso2d-L20") if name == "baseline" else load(name, root)
+        if rec is not None:
+            ap.plot(rf, p_of_r(rec["configs"], rf), label=f"{name} ({len(rec['configs'])})",
+                    color="k" if name == "baseline" else None, lw=1.6 if name == "baseline" else 1.0)
+    ap.set_xlabel("r")
+    ap.set_ylabel("P(r), L = 20")
+    ap.legend(fontsize=7)
     for name, a in pts:
         a0.errorbar([a["Z"]], [a["r_span"]], xerr=[a["Z_se"]], yerr=[a["r_span_se"]], marker="o", ms=4,
                     color="C0", capsize=2)
@@ -691,7 +708,8 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES):
     a1.set_xlabel(r"$\mu$")
     a1.set_ylabel("critical linearity")
     a1.legend(fontsize=7)
-    fig.suptitle("Part 3: critical linearity against Z over all variants, and r_c(mu) (mean +- SE; FSS 95 %)",
+    fig.suptitle("Part 3: P(r) of the variants at L = 20, the critical linearity against Z over all of part 3, and "
+                 "r_c(mu) (mean +- SE; FSS 95 %)",
                  fontsize=9)
     fig.tight_layout()
     path = _save(fig, os.path.join(outdir, "reproduction_part3_rc.png"))
