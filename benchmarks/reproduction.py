@@ -127,23 +127,28 @@ def _granperc(args, show=False):
     return cpu, p.returncode
 
 
+def _run_rgg_ensemble(L, count, clusters, out, key, what):
+    """One ``granperc rgg`` ensemble of part 1 (resumable), its measured CPU into rgg/cost.json[key]."""
+    cost_path = os.path.join(RGG, "cost.json")
+    t0 = time.time()
+    cpu, rc = _granperc(rgg_args(L, count, clusters, os.path.relpath(out, REPO)), show=True)
+    if rc != 0:
+        raise SystemExit(f"reproduction: part 1, {what}: granperc rgg failed (exit {rc})")
+    cost = _read_json(cost_path) or {}
+    cost[key] = dict(cpu_h=round(cpu / 3600, 4), wall_s=round(time.time() - t0, 1), graphs=count,
+                     date=time.strftime("%Y-%m-%d", time.gmtime()), how="children's rusage of granperc rgg")
+    _write_json(cost_path, cost)
+
+
 def run_rgg():
     """Part 1: every size short of its target, resumable; the measured CPU into rgg/cost.json."""
-    cost_path = os.path.join(RGG, "cost.json")
-    cost = _read_json(cost_path) or {}
     for L, (count, clusters) in RGG_SIZES.items():
         done = rgg_done(L)
         if done >= count:
             print(f"part 1: L = {L}: {done} graphs stored (target {count})")
             continue
         print(f"part 1: L = {L}: {done} of {count} graphs stored; running granperc rgg (resumable) ...", flush=True)
-        t0 = time.time()
-        cpu, rc = _granperc(rgg_args(L, count, clusters, os.path.relpath(rgg_dir(L), REPO)), show=True)
-        if rc != 0:
-            raise SystemExit(f"reproduction: part 1, L = {L}: granperc rgg failed (exit {rc})")
-        cost[str(L)] = dict(cpu_h=round(cpu / 3600, 4), wall_s=round(time.time() - t0, 1), graphs=count,
-                            date=time.strftime("%Y-%m-%d", time.gmtime()), how="children's rusage of granperc rgg")
-        _write_json(cost_path, cost)
+        _run_rgg_ensemble(L, count, clusters, rgg_dir(L), str(L), f"L = {L}")
 
 
 def rgg_s_dir(L, root=RGG):
@@ -153,21 +158,13 @@ def rgg_s_dir(L, root=RGG):
 def run_rgg_s():
     """Part 1's S(r) ensembles at L >= 80 (:data:`RGG_S_SIZES`; resumable), their CPU into rgg/cost.json
     (keys ``S<L>``)."""
-    cost_path = os.path.join(RGG, "cost.json")
-    cost = _read_json(cost_path) or {}
     for L, count in RGG_S_SIZES.items():
         run = _read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}
         if run.get("seed") == RGG_SEED and int(run.get("n_states", 0)) >= count and run.get("clusters"):
             print(f"part 1, S(r): L = {L}: {run['n_states']} graphs stored (target {count})")
             continue
         print(f"part 1, S(r): L = {L}: {count} graphs with cluster curves (granperc rgg, resumable) ...", flush=True)
-        t0 = time.time()
-        cpu, rc = _granperc(rgg_args(L, count, True, os.path.relpath(rgg_s_dir(L), REPO)), show=True)
-        if rc != 0:
-            raise SystemExit(f"reproduction: part 1, S(r) at L = {L}: granperc rgg failed (exit {rc})")
-        cost[f"S{L}"] = dict(cpu_h=round(cpu / 3600, 4), wall_s=round(time.time() - t0, 1), graphs=count,
-                             date=time.strftime("%Y-%m-%d", time.gmtime()), how="children's rusage of granperc rgg")
-        _write_json(cost_path, cost)
+        _run_rgg_ensemble(L, count, True, rgg_s_dir(L), f"S{L}", f"S(r) at L = {L}")
     fit_rgg.cache_clear()
 
 

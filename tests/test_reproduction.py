@@ -304,3 +304,21 @@ def test_gamma_over_nu_from_the_s_ensembles_of_the_same_graphs(tmp_path):
     lines[1] = lines[1].replace(lines[1].split(",")[2], "0.123456", 1)
     p.write_text("\n".join(lines) + "\n")
     assert rr.gamma_fit(str(tmp_path))["n_rspan_mismatches"] == 1
+
+
+def test_s_ensembles_run_once_and_record_their_cost(tmp_path, monkeypatch, capsys):
+    """run --parts 1s: each S(r) ensemble short of its target is run with the cluster curves (real granperc
+    rgg), its CPU goes into cost.json; a second run finds it stored and runs nothing."""
+    import json
+    monkeypatch.setattr(reproduction, "RGG", str(tmp_path))
+    monkeypatch.setattr(reproduction, "RGG_S_SIZES", {10: 6})
+    monkeypatch.setattr(reproduction, "rgg_s_dir", lambda L: str(tmp_path / "S" / f"L{L:g}"))
+    reproduction.run_rgg_s()
+    run = json.loads((tmp_path / "S" / "L10" / "run.json").read_text())
+    assert run["n_states"] == 6 and run["clusters"] and run["seed"] == reproduction.RGG_SEED
+    cost = json.loads((tmp_path / "cost.json").read_text())
+    assert list(cost) == ["S10"] and cost["S10"]["graphs"] == 6 and cost["S10"]["cpu_h"] > 0
+    capsys.readouterr()
+    reproduction.run_rgg_s()
+    assert "6 graphs stored (target 6)" in capsys.readouterr().out
+    assert json.loads((tmp_path / "cost.json").read_text()) == cost
