@@ -322,3 +322,29 @@ def test_s_ensembles_run_once_and_record_their_cost(tmp_path, monkeypatch, capsy
     reproduction.run_rgg_s()
     assert "6 graphs stored (target 6)" in capsys.readouterr().out
     assert json.loads((tmp_path / "cost.json").read_text()) == cost
+
+
+def test_part2_records_of_a_real_iso2d_run(tmp_path):
+    """Part 2's records of one iso2d configuration at L = 10 with the table row's protocol (YADE, a campaign):
+    one row with the packing, the box's p_contact (a packing at sigma carries the wall stress: about 1) and
+    force percolation, consistent with the exact percolation: at the cut F = 0 the subnetwork is the whole
+    network, so r_m(0), the best bottleneck linearity of a spanning path, is r_span; the contacts of the largest spanning cut F_span still span, so
+    r_m(F_span) is defined, and above every cut it is not; the S sums give S(r) >= 1 where defined."""
+    import numpy as np
+    import reproduction_dem as dem
+    dem.run("iso2d-L10", workers=1, count=1, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
+    rec = dem.load("iso2d-L10", str(tmp_path / "r"))
+    assert len(rec["configs"]) == 1 and rec["jammed"] == []
+    c = rec["configs"][0]
+    assert 0.75 < float(c["phi"]) < 0.86 and 2.9 < float(c["Z"]) < 4.2
+    assert 0.8 < float(c["p_contact"]) < 1.2
+    r_span, f_span = float(c["r_span"]), float(c["F_span"])
+    r_m, F = rec["r_m"][0], rec["F"]
+    assert F[0] == 0.0 and r_m[0] == pytest.approx(r_span, abs=2e-6)   # both exact, stored to 6 digits
+    k = int(np.argmin(np.abs(F - f_span)))
+    assert np.isfinite(r_m[k]) and not np.isfinite(r_m[k + 1:]).any()
+    with np.errstate(all="ignore"):
+        S = rec["s_num"][0] / rec["s_den"][0]
+    assert np.all(S[np.isfinite(S)] >= 1.0) and np.isfinite(S).sum() > 10
+    s = dem.summarize_part2("iso2d-L10", rec, n_boot=20)
+    assert s["n_configs"] == 1 and s["F_c"] == f_span and s["r_span"] == pytest.approx(r_span)
