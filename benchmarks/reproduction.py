@@ -252,7 +252,7 @@ def run_part3(workers=2):
 
 
 # ----------------------------------------------------------------------------- report
-BLOCKS = ("part1-records", "part1-fits", "part2", "part3", "part4", "part5")
+BLOCKS = ("status", "part1-records", "part1-fits", "part2", "part3", "part4", "part5")
 
 
 def _marks(name):
@@ -262,6 +262,46 @@ def _marks(name):
 
 def _fmt_n(n):
     return "10^4" if n == 10000 else f"{n}"
+
+
+def _ran(meta):
+    """When a DEM system's jobs ran (its run.json): "first start - last end" (UTC), else the records' date."""
+    a, b = meta.get("jobs_started"), meta.get("jobs_ended")
+    if a and b:
+        return f"{a} - {b[11:] if a[:10] == b[:10] else b}"
+    return f"records of {meta.get('date', '?')}"
+
+
+def block_status(cost, dem):
+    """What has run, per part and system: done against the target, measured CPU-hours, and when (UTC), from
+    the stored records (``cost``: rgg/cost.json; ``dem``: :func:`dem_summaries`)."""
+    p = reproduction_dem
+    lines = ["| part | what | done (target) | CPU-hours | ran (UTC) |", "|---|---|---|---|---|"]
+    for L, (count, clusters) in RGG_SIZES.items():
+        c = cost.get(str(L), {})
+        lines.append(f"| 1 | RGG, L = {L}{'' if clusters else ', r_span only'} | {_fmt_n(rgg_done(L))} ({_fmt_n(count)}) | "
+                     f"{c.get('cpu_h', 0.0):.2f} | {c.get('date', '')} |")
+    for L, count in RGG_S_SIZES.items():
+        c = cost.get(f"S{L}", {})
+        run = _read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}
+        lines.append(f"| 1 | RGG S(r), L = {L} | {int(run.get('n_states', 0))} ({count}) | "
+                     f"{c.get('cpu_h', 0.0):.2f} | {c.get('date', '')} |")
+    v = dem.get("validation")
+    if v:
+        lines.append(f"| 2, step 1 | validation at L = 30: {v['point']} / {v['ref']} | {v['n']} / {v['n_ref']} "
+                     f"({VALIDATION['n_min']} / {VALIDATION['n_ref_min']}) | {validation_cost()[1]:.2f} | "
+                     f"{'passed' if v['passed'] else 'failed' if v['complete'] else 'running'} |")
+    groups = ((2, p.PART2, dem["part2"][0]), (3, p.PART3_ALL, dem["part3"]), (4, p.SYSTEMS, dem["part4"]))
+    for part, systems, summaries in groups:
+        for name, spec in systems.items():
+            target = spec.get("n", p.N_CONFIG)
+            a = summaries.get(name)
+            if a is None:
+                lines.append(f"| {part} | {name} | 0 ({target}) | | |")
+                continue
+            meta = p.load_meta(name)
+            lines.append(f"| {part} | {name} | {a['n_configs']} ({target}) | {a['cpu_h']:.2f} | {_ran(meta)} |")
+    return lines
 
 
 def block_part1_records(fss, cost):
@@ -501,15 +541,20 @@ def _fmt_h(h):
     return f"{h:.1f} h"
 
 
+def validation_cost():
+    """(configurations, CPU-hours) of part 2 step 1 so far, from the speed-accuracy records."""
+    import speed_accuracy_config as cfg
+    val = [r for r in cfg.load_records() if r.get("point") in ("refL30", "fast300L30") and r.get("status") == "ok"
+           and r.get("sample", 0) == 0]
+    return len(val), sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0
+
+
 def block_part5(s2, s3, s4):
     """CPU-hours per part (measured, from the stored records: ``s2``, ``s3``, ``s4`` the summaries of parts
     2-4, :func:`dem_summaries`) and the publication-scale projection."""
-    import speed_accuracy_config as cfg
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
-    val = [r for r in cfg.load_records() if r.get("point") in ("refL30", "fast300L30") and r.get("status") == "ok"
-           and r.get("sample", 0) == 0]
-    p2v = sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0
+    n_val, p2v = validation_cost()
     p2 = sum(a["cpu_h"] for a in s2.values())
     n2 = sum(a["n_configs"] for a in s2.values())
     p3h = sum(a["cpu_h"] for a in s3.values())
@@ -519,7 +564,7 @@ def block_part5(s2, s3, s4):
     lines = ["| part | what ran | configurations | CPU-hours (measured) |", "|---|---|---|---|",
              f"| 1 | RGG ensembles (r_span at L = {min(RGG_SIZES)}-{max(RGG_SIZES)}, and the S(r) ensembles) | "
              f"{sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
-             f"| 2, step 1 | the L = 30 validation (refL30, fast300L30) | {len(val)} | {p2v:.2f} |",
+             f"| 2, step 1 | the L = 30 validation (refL30, fast300L30) | {n_val} | {p2v:.2f} |",
              f"| 2, steps 2-3 | the FSS ensembles | {n2} | {p2:.2f} |",
              f"| 3 | iso2d at L = 20, one parameter changed; the FSS of r_c(mu) | {n3} | {p3h:.2f} |",
              f"| 4 | six anisotropic systems, small sizes | {n4} | {p4h:.2f} |",
@@ -552,7 +597,8 @@ def render_blocks(fss, dem=None):
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     dem = dem or dem_summaries()
     out = {}
-    for name, lines in (("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
+    for name, lines in (("status", block_status(cost, dem)),
+                        ("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
                         ("part2", block_part2(dem["part2"], dem.get("validation"))), ("part3", block_part3(dem["part3"], dem["part3_fss"])),
                         ("part4", block_part4(dem["part4"])),
                         ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"]))):

@@ -327,12 +327,20 @@ def records(scene, camp, out):
     if prof:
         _write_csv(os.path.join(out, "profiles.csv"), list(prof[0]), prof)
     cpu = {jid: round(float(j["cpu_s"] or 0.0), 2) for jid, j in jobs.items() if j["status"] == "done"}
+    done = [j for j in jobs.values() if j["status"] == "done" and j.get("started") and j.get("ended")]
+    when = {}
+    if done:   # when the jobs ran (the report's status block)
+        when = dict(jobs_started=_utc(min(j["started"] for j in done)), jobs_ended=_utc(max(j["ended"] for j in done)))
     meta = dict(scene=scene, protocol=params_of(scene), what=sysd["what"], weight=sysd["weight"],
-                analysis=settings, r_star_records=r_star, n_jobs_done=len(cpu), cpu_s=cpu,
+                analysis=settings, r_star_records=r_star, n_jobs_done=len(cpu), cpu_s=cpu, **when,
                 cpu_h=round(sum(cpu.values()) / 3600.0, 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                 command=f"/usr/bin/python3 benchmarks/reproduction_dem.py run --systems {scene}")
     _write_json(os.path.join(out, "run.json"), meta)
     return out
+
+
+def _utc(t):
+    return time.strftime("%Y-%m-%d %H:%M", time.gmtime(float(t)))
 
 
 def _g(v):
@@ -383,6 +391,16 @@ def _drop_jammed(out):
         out["pcl"] = out["pcl"][keep]
         out["pcl_groups"] = [out["pcl_groups"][i] for i in keep]
     return out
+
+
+def load_meta(scene, root=None):
+    """The run.json of system ``scene``'s records ({} when there are none)."""
+    path = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene, "run.json")
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except OSError:
+        return {}
 
 
 def load(scene, root=None):

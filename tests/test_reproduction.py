@@ -348,3 +348,26 @@ def test_part2_records_of_a_real_iso2d_run(tmp_path):
     assert np.all(S[np.isfinite(S)] >= 1.0) and np.isfinite(S).sum() > 10
     s = dem.summarize_part2("iso2d-L10", rec, n_boot=20)
     assert s["n_configs"] == 1 and s["F_c"] == f_span and s["r_span"] == pytest.approx(r_span)
+
+
+def test_status_block_says_what_ran_and_when():
+    """The status block: one row per RGG size, S ensemble, the validation and every DEM system, with done
+    against the target; a system's run period from its ledger's first start and last end."""
+    v = dict(point="fast300L30", ref="refL30", n=10, n_ref=3, complete=False, passed=False, flagged=[])
+    dem = {"part2": ({"iso2d-L20": dict(n_configs=17, cpu_h=0.42)}, {}, None), "part3": {}, "part4": {},
+           "validation": v}
+    lines = reproduction.block_status({}, dem)
+    n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + len(reproduction_dem_all()))
+    assert len(lines) == 2 + n_rows
+    assert "| 2 | iso2d-L20 | 17 (52) | 0.42 |" in "\n".join(lines)
+    assert "| 10 / 3 (10 / 6) |" in "\n".join(lines) and "| running |" in "\n".join(lines)
+    assert "| 3 | mu1.0-L30 | 0 (30) | | |" in lines
+    assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-17 22:31")) == \
+        "2026-12-17 20:52 - 22:31"
+    assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-18 01:05")) == \
+        "2026-12-17 20:52 - 2026-12-18 01:05"
+
+
+def reproduction_dem_all():
+    import reproduction_dem as dem
+    return {**dem.PART2, **dem.PART3_ALL, **dem.SYSTEMS}
