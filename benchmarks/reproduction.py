@@ -216,8 +216,7 @@ def run_part2(sizes=None, workers=2, count=None):
     if sizes is None:
         print("part 2: " + validation_sentence(validation_l30()), flush=True)
         sizes = part2_sizes()
-    for L in sizes:
-        reproduction_dem.run(f"iso2d-L{L:g}", workers, count)
+    return reproduction_dem.run_all([f"iso2d-L{L:g}" for L in sizes], workers, count)
 
 
 def run_part2_validation():
@@ -233,22 +232,22 @@ def run_part2_validation():
 
 
 def run_part4(workers=2):
-    """Part 4: the six anisotropic systems (benchmarks/reproduction_dem.py; resumable campaigns)."""
-    for scene in reproduction_dem.SYSTEMS:
-        reproduction_dem.run(scene, workers)
+    """Part 4: the six anisotropic systems (benchmarks/reproduction_dem.py; resumable campaigns). Returns the
+    messages of the systems that failed."""
+    return reproduction_dem.run_all(list(reproduction_dem.SYSTEMS), workers)
 
 
 def run_part3(workers=2):
     """Part 3: iso2d at L = 20 with one parameter changed (benchmarks/reproduction_dem.py, PART3), then the
     sizes of the FSS of r_c(mu) (PART3_FSS; L = 30 only once part 2's L = 30 validation has passed)."""
-    for name in reproduction_dem.PART3:
-        reproduction_dem.run(name, workers)
     ok30 = 30 in part2_sizes()
+    names = list(reproduction_dem.PART3)
     for name, spec in reproduction_dem.PART3_FSS.items():
         if spec["L"] == 30 and not ok30:
             print(f"part 3: {name}: waits for part 2's L = 30 validation", flush=True)
             continue
-        reproduction_dem.run(name, workers)
+        names.append(name)
+    return reproduction_dem.run_all(names, workers)
 
 
 # ----------------------------------------------------------------------------- report
@@ -300,7 +299,10 @@ def block_status(cost, dem):
                 lines.append(f"| {part} | {name} | 0 ({target}) | | |")
                 continue
             meta = p.load_meta(name)
-            lines.append(f"| {part} | {name} | {a['n_configs']} ({target}) | {a['cpu_h']:.2f} | {_ran(meta)} |")
+            bad = meta.get("failed_seeds") or []
+            lines.append(f"| {part} | {name} | {a['n_configs']} ({target})"
+                         + (f"; failed: seed{'s' if len(bad) > 1 else ''} {', '.join(bad)}" if bad else "")
+                         + f" | {a['cpu_h']:.2f} | {_ran(meta)} |")
     return lines
 
 
@@ -761,10 +763,15 @@ def main(argv=None):
         bad = [s for s in parts if s not in steps]
         if bad:
             ap.error(f"--parts: unknown part(s) {', '.join(bad)} (known: {', '.join(steps)})")
+        failed = []
         for s in parts:
-            steps[s]()
+            failed += steps[s]() or []
         changed = report()
         print(f"report: {', '.join(changed) or 'unchanged'}")
+        if failed:
+            print(f"reproduction: {len(failed)} system(s) without records (the rest ran):\n  " + "\n  ".join(failed),
+                  file=sys.stderr)
+            return 1
         return 0
     if a.cmd == "report":
         changed = report(check=a.check)

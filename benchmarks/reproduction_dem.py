@@ -215,10 +215,34 @@ def run(scene, workers=2, count=None, cache=None, results=None):
             os.path.join(REPO, "scenarios", f"{spec['scene']}.py"), "-o", camp, "--workers", str(workers),
             "--weight", spec["weight"], *ANALYSIS]
     p = subprocess.run(args, cwd=REPO, env=env)
-    if p.returncode != 0:
-        raise SystemExit(f"reproduction part {spec['part']}: {scene}: granperc campaign run failed (exit {p.returncode}); "
-                         f"`granperc campaign status {os.path.relpath(camp, REPO)}` lists the failures")
+    from granperc.campaign.cli import EXIT_FAILED
+    if p.returncode == EXIT_FAILED:
+        # some jobs failed, the others are done: their records are written (run.json counts the failures)
+        print(f"part {spec['part']}: {scene}: WARNING: some jobs failed (`granperc campaign status "
+              f"{os.path.relpath(camp, REPO)}` lists them); records of the done ones", flush=True)
+    elif p.returncode != 0:
+        raise SystemFailed(f"reproduction part {spec['part']}: {scene}: granperc campaign run failed (exit "
+                           f"{p.returncode}); `granperc campaign status {os.path.relpath(camp, REPO)}` says more")
     return records(scene, camp, os.path.join(results, scene))
+
+
+class SystemFailed(SystemExit):
+    """One system's campaign or records could not be made (the message says why); a loop over systems
+    (:func:`run_all`) goes on with the next one."""
+
+
+def run_all(names, workers=2, count=None, **kw):
+    """:func:`run` for each of ``names`` in order (``kw``: its ``cache`` and ``results``); a system that fails
+    (:class:`SystemFailed`) is reported and the others still run. Returns the messages of the failed ones
+    (empty: all made their records)."""
+    failed = []
+    for name in names:
+        try:
+            run(name, workers, count, **kw)
+        except SystemFailed as exc:
+            print(f"{exc}; going on with the next system", flush=True)
+            failed.append(str(exc))
+    return failed
 
 
 # ----------------------------------------------------------------------------- records
@@ -246,7 +270,10 @@ def records(scene, camp, out):
     from granperc.state import load_state
 
     sysd = spec_of(scene)
-    paths, results, settings, _ = collect_results(camp)
+    try:
+        paths, results, settings, _ = collect_results(camp)
+    except GranpercError as exc:   # e.g. no job has a final state
+        raise SystemFailed(f"reproduction part {sysd['part']}: {scene}: no analysed state ({exc})") from None
     r = np.asarray(r_grid(float(settings["r_step"])))
     jobs = _jobs(camp)
     by_path = {}
@@ -291,7 +318,7 @@ def records(scene, camp, out):
         groups.append(jid)
         graphs.append(g)
     if not rows:
-        raise SystemExit(f"reproduction part {sysd['part']}: {scene}: no analysed state in {camp}")
+        raise SystemFailed(f"reproduction part {sysd['part']}: {scene}: no analysed state in {camp}")
     pk = peak_linearity(r, np.array(fbar), groups=groups, n_boot=0)
     r_star = pk["r_peak"]
     pcl, prof = [], []
@@ -327,12 +354,14 @@ def records(scene, camp, out):
     if prof:
         _write_csv(os.path.join(out, "profiles.csv"), list(prof[0]), prof)
     cpu = {jid: round(float(j["cpu_s"] or 0.0), 2) for jid, j in jobs.items() if j["status"] == "done"}
+    failed = sorted(str(j["params"].get("seed")) for j in jobs.values() if j["status"] == "failed")
     done = [j for j in jobs.values() if j["status"] == "done" and j.get("started") and j.get("ended")]
     when = {}
     if done:   # when the jobs ran (the report's status block)
         when = dict(jobs_started=_utc(min(j["started"] for j in done)), jobs_ended=_utc(max(j["ended"] for j in done)))
     meta = dict(scene=scene, protocol=params_of(scene), what=sysd["what"], weight=sysd["weight"],
                 analysis=settings, r_star_records=r_star, n_jobs_done=len(cpu), cpu_s=cpu, **when,
+                **({"failed_seeds": failed} if failed else {}),
                 cpu_h=round(sum(cpu.values()) / 3600.0, 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                 command=f"/usr/bin/python3 benchmarks/reproduction_dem.py run --systems {scene}")
     _write_json(os.path.join(out, "run.json"), meta)
@@ -851,12 +880,15 @@ def main(argv=None):
     if bad:
         ap.error(f"unknown system(s): {', '.join(bad)} ("
                  + "; ".join(f"part {k}: {', '.join(g)}" for k, g in groups.items()) + ")")
+    if a.cmd == "run":
+        failed = run_all(names, a.workers, a.count)
+        if failed:
+            print(f"reproduction: {len(failed)} system(s) without records:\n  " + "\n  ".join(failed), file=sys.stderr)
+            return 1
+        return 0
     for s in names:
         part = spec_of(s)["part"]
-        if a.cmd == "run":
-            out = run(s, a.workers, a.count)
-        else:
-            out = records(s, campaign_dir(s, CACHE_OF[part]), os.path.join(RESULTS_OF[part], s))
+        out = records(s, campaign_dir(s, CACHE_OF[part]), os.path.join(RESULTS_OF[part], s))
         print(f"part {part}: {s}: records in {os.path.relpath(out, REPO)}", flush=True)
     return 0
 

@@ -350,16 +350,20 @@ def test_part2_records_of_a_real_iso2d_run(tmp_path):
     assert s["n_configs"] == 1 and s["F_c"] == f_span and s["r_span"] == pytest.approx(r_span)
 
 
-def test_status_block_says_what_ran_and_when():
+def test_status_block_says_what_ran_and_when(monkeypatch):
     """The status block: one row per RGG size, S ensemble, the validation and every DEM system, with done
-    against the target; a system's run period from its ledger's first start and last end."""
+    against the target and the seeds that failed; a system's run period from its ledger's first start and
+    last end."""
+    import reproduction_dem as dem_mod
+    meta = {"iso2d-L20": dict(jobs_started="2026-12-18 00:10", jobs_ended="2026-12-18 00:51", failed_seeds=["3", "9"])}
+    monkeypatch.setattr(dem_mod, "load_meta", lambda name, root=None: meta.get(name, {}))
     v = dict(point="fast300L30", ref="refL30", n=10, n_ref=3, complete=False, passed=False, flagged=[])
     dem = {"part2": ({"iso2d-L20": dict(n_configs=17, cpu_h=0.42)}, {}, None), "part3": {}, "part4": {},
            "validation": v}
     lines = reproduction.block_status({}, dem)
     n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + len(reproduction_dem_all()))
     assert len(lines) == 2 + n_rows
-    assert "| 2 | iso2d-L20 | 17 (52) | 0.42 |" in "\n".join(lines)
+    assert "| 2 | iso2d-L20 | 17 (52); failed: seeds 3, 9 | 0.42 | 2026-12-18 00:10 - 00:51 |" in lines
     assert "| 10 / 3 (10 / 6) |" in "\n".join(lines) and "| running |" in "\n".join(lines)
     assert "| 3 | mu1.0-L30 | 0 (30) | | |" in lines
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-17 22:31")) == \
@@ -371,3 +375,17 @@ def test_status_block_says_what_ran_and_when():
 def reproduction_dem_all():
     import reproduction_dem as dem
     return {**dem.PART2, **dem.PART3_ALL, **dem.SYSTEMS}
+
+
+def test_a_failed_system_does_not_stop_the_others(tmp_path, monkeypatch):
+    """run_all (the loop of every part): a system whose every job fails (YADE refuses its table) is reported
+    and the next system still runs and writes its records (real campaigns)."""
+    import reproduction_dem as dem
+    monkeypatch.setitem(dem.SYSTEMS, "bogus2d", dict(scene="pointforce2d", params={"noSuchParameter": 1.0},
+                                                     weight="dfn", dim=2, profiles=None, part=4,
+                                                     what="a protocol the scene refuses"))
+    failed = dem.run_all(["bogus2d", "pointforce2d"], workers=1, count=1, cache=str(tmp_path / "c"),
+                         results=str(tmp_path / "r"))
+    assert len(failed) == 1 and "bogus2d" in failed[0] and "no analysed state" in failed[0]
+    assert len(dem.load("pointforce2d", str(tmp_path / "r"))["configs"]) == 1
+    assert not os.path.exists(tmp_path / "r" / "bogus2d")
