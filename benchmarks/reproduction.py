@@ -229,6 +229,11 @@ def run_part2_validation():
     if p.returncode != 0:
         raise SystemExit(f"reproduction: part 2 validation: speed_accuracy.py run failed (exit {p.returncode})")
     validation_l30.cache_clear()   # the records just grew
+    # docs/speed-accuracy.md's table-row comparison at L = 30 from the grown records
+    p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "report"], cwd=REPO)
+    if p.returncode != 0:
+        print(f"part 2: speed_accuracy.py report failed (exit {p.returncode}); the validation's state is "
+              "still decided from the records", flush=True)
 
 
 def run_part4(workers=2):
