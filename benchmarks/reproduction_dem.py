@@ -65,6 +65,9 @@ F_GRID = np.round(np.linspace(0.0, 3.0, 61), 10)
 FIGURES = os.path.join(REPO, "docs", "figures")
 N_CONFIG = 30
 N_BOOT = 1000
+#: The version of what :func:`records` writes (run.json's ``records_version``): records of the same version,
+#: protocol and done jobs are current and not made again; change it when :func:`records` changes.
+RECORDS_VERSION = 2
 BOOT_SEED = 11
 
 
@@ -223,7 +226,21 @@ def run(scene, workers=2, count=None, cache=None, results=None):
     elif p.returncode != 0:
         raise SystemFailed(f"reproduction part {spec['part']}: {scene}: granperc campaign run failed (exit "
                            f"{p.returncode}); `granperc campaign status {os.path.relpath(camp, REPO)}` says more")
-    return records(scene, camp, os.path.join(results, scene))
+    out = os.path.join(results, scene)
+    if records_current(scene, camp, out):
+        print(f"part {spec['part']}: {scene}: records up to date ({os.path.relpath(out, REPO)})", flush=True)
+        return out
+    return records(scene, camp, out)
+
+
+def records_current(scene, camp, out):
+    """Whether the records in ``out`` are those :func:`records` would write now: the same
+    :data:`RECORDS_VERSION`, protocol and done jobs of campaign ``camp``."""
+    meta = load_meta(scene, os.path.dirname(out)) if os.path.basename(out) == scene else {}
+    if not meta or meta.get("records_version") != RECORDS_VERSION or meta.get("protocol") != params_of(scene):
+        return False
+    done = {jid for jid, j in _jobs(camp).items() if j["status"] == "done"}
+    return done == set(meta.get("cpu_s", {}))
 
 
 class SystemFailed(SystemExit):
@@ -359,7 +376,8 @@ def records(scene, camp, out):
     when = {}
     if done:   # when the jobs ran (the report's status block)
         when = dict(jobs_started=_utc(min(j["started"] for j in done)), jobs_ended=_utc(max(j["ended"] for j in done)))
-    meta = dict(scene=scene, protocol=params_of(scene), what=sysd["what"], weight=sysd["weight"],
+    meta = dict(scene=scene, records_version=RECORDS_VERSION, protocol=params_of(scene), what=sysd["what"],
+                weight=sysd["weight"],
                 analysis=settings, r_star_records=r_star, n_jobs_done=len(cpu), cpu_s=cpu, **when,
                 **({"failed_seeds": failed} if failed else {}),
                 cpu_h=round(sum(cpu.values()) / 3600.0, 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),

@@ -96,6 +96,16 @@ def test_part4_records_of_a_small_campaign(tmp_path):
     assert rec["pcl"].shape == (2, 36) and np.allclose(rec["pcl"].sum(axis=1), 1.0, atol=1e-4)
     again = p4.run("pointforce2d", workers=2, count=2, cache=str(tmp_path / "c2"), results=str(tmp_path / "r2"))
     assert reproduction.compare_part4(again, out) == []
+    # the same campaign again: nothing to run, and its records are current (not made again)
+    meta = open(os.path.join(out, "run.json")).read()
+    assert p4.records_current("pointforce2d", os.path.join(tmp_path, "c1", "pointforce2d"), out)
+    p4.run("pointforce2d", workers=2, count=2, cache=str(tmp_path / "c1"), results=str(tmp_path / "r1"))
+    assert open(os.path.join(out, "run.json")).read() == meta
+    p4.RECORDS_VERSION += 1   # records of another version of records() are not current
+    try:
+        assert not p4.records_current("pointforce2d", os.path.join(tmp_path, "c1", "pointforce2d"), out)
+    finally:
+        p4.RECORDS_VERSION -= 1
     text = open(os.path.join(out, "fbar.csv")).read().splitlines(True)
     cells = text[1].split(",")
     cells[40] = repr(float(cells[40]) + 1e-3)
