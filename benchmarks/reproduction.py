@@ -299,6 +299,8 @@ def block_status(cost, dem):
     for part, systems, summaries in groups:
         for name, spec in systems.items():
             target = spec.get("n", p.N_CONFIG)
+            if part == 2 and name in dem["part2"][1]:
+                target = p.configurations_needed(name, dem["part2"][1][name])
             a = summaries.get(name)
             if a is None:
                 lines.append(f"| {part} | {name} | 0 ({target}) | | |")
@@ -410,7 +412,8 @@ def block_part2(part2=None, check=None):
              "CPU-hours |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     lines += _rows(dem.PART2, summaries, 12, lambda name, spec: [str(spec["L"]), f"0 ({spec['n']})"],
                    lambda name, spec, a: [
-                       str(spec["L"]), f"{a['n_configs']} ({spec['n']})", f"{a['grains']:.0f}",
+                       str(spec["L"]), f"{a['n_configs']} ({dem.configurations_needed(name, recs[name])})",
+                       f"{a['grains']:.0f}",
                        _pm(a["phi"], a["phi_se"], "%.4f"), _pm(a["Z"], a["Z_se"], "%.3f"),
                        _pm(a["r_span"], a["r_span_se"], "%.4f"), f"{a['Delta']:.4f}",
                        f"{a['r_peak']:.2f} {_ci(a['r_peak_ci'], '%.2f')}",

@@ -68,6 +68,10 @@ N_BOOT = 1000
 #: The version of what :func:`records` writes (run.json's ``records_version``): records of the same version,
 #: protocol and done jobs are current and not made again; change it when :func:`records` changes.
 RECORDS_VERSION = 2
+#: Part 2: the standard error of r_c_eff each size must reach (the issue), and the most a size's campaign may
+#: grow beyond its planned configurations to reach it (:func:`configurations_needed`).
+SE_TARGET = 0.005
+SE_GROW_MAX = 2.0
 BOOT_SEED = 11
 
 
@@ -203,14 +207,41 @@ def campaign_dir(scene, root=CACHE):
     return os.path.join(root, scene)
 
 
+def configurations_needed(scene, rec):
+    """Configurations a part 2 size needs for the standard error :data:`SE_TARGET` of r_c_eff, from its
+    records ``rec``: (sd(r_span) / SE_TARGET)^2 percolating packings plus the configurations that are not
+    (never percolating, corner-jammed), at least the planned ``n``, at most :data:`SE_GROW_MAX` times it."""
+    n0 = spec_of(scene)["n"]
+    rs = np.array([float(c["r_span"]) for c in rec["configs"]])
+    ok = rs[np.isfinite(rs)]
+    if len(ok) < 2:
+        return n0
+    need = int(np.ceil((np.std(ok, ddof=1) / SE_TARGET) ** 2)) + int(np.sum(~np.isfinite(rs))) + len(rec["jammed"])
+    return int(min(max(n0, need), int(SE_GROW_MAX * n0)))
+
+
 def run(scene, workers=2, count=None, cache=None, results=None):
     """The campaign of system ``scene`` (resumable), then its records. Returns the records directory.
-    ``cache``, ``results``: the roots of the campaign and of the records (default: the part's)."""
+    ``cache``, ``results``: the roots of the campaign and of the records (default: the part's). A part 2
+    size whose records miss :data:`SE_TARGET` grows to :func:`configurations_needed` (seeds n+1, ...: the
+    done jobs stay) and runs again, unless ``count`` caps it."""
+    spec = spec_of(scene)
+    n = min(spec.get("n", N_CONFIG), count or spec.get("n", N_CONFIG))
+    out = _run_n(scene, n, workers, cache, results)
+    if spec["part"] == 2 and count is None:
+        need = configurations_needed(scene, load(scene, os.path.dirname(out)))
+        if need > n:
+            print(f"part 2: {scene}: the standard error of r_c_eff is above {SE_TARGET} with {n} configurations; "
+                  f"growing to {need} (configurations_needed)", flush=True)
+            out = _run_n(scene, need, workers, cache, results)
+    return out
+
+
+def _run_n(scene, n, workers, cache, results):
+    """:func:`run`'s campaign of seeds 1..n, then its records (when not current)."""
     spec = spec_of(scene)
     cache = cache or CACHE_OF[spec["part"]]
     results = results or RESULTS_OF[spec["part"]]
-    n = spec.get("n", N_CONFIG)
-    n = min(n, count or n)
     camp = campaign_dir(scene, cache)
     print(f"part {spec['part']}: {scene}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -755,24 +786,31 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
         a0.errorbar([a["Z"]], [a["r_span"]], xerr=[a["Z_se"]], yerr=[a["r_span_se"]], marker="o", ms=4,
                     color="C0", capsize=2)
         a0.annotate(name, (a["Z"], a["r_span"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
-    for k, (mu, v) in enumerate(fss3.items()):
+    labelled = set()
+    for mu, v in fss3.items():
         if "r_c" in v and 30 in v["per_L"]:
             z = v["per_L"][30]
             a0.errorbar([z["Z"]], [v["r_c"]], xerr=[z["Z_se"]], yerr=[[v["r_c"] - v["r_c_ci"][0]],
                         [v["r_c_ci"][1] - v["r_c"]]], marker="s", mfc="none", color="C3", capsize=2,
-                        label="FSS r_c (L = 10-30) against Z at L = 30" if k == 0 else None)
+                        label=None if "fss" in labelled else "FSS r_c (L = 10-30) against Z at L = 30")
             a1.errorbar([mu], [v["r_c"]], yerr=[[v["r_c"] - v["r_c_ci"][0]], [v["r_c_ci"][1] - v["r_c"]]],
-                        marker="s", color="C3", capsize=3, label="r_c (FSS, 95 %)" if k == 0 else None)
-        for j, (L, q) in enumerate(sorted(v["per_L"].items())):
+                        marker="s", color="C3", capsize=3, label=None if "fss" in labelled else "r_c (FSS, 95 %)")
+            labelled.add("fss")
+        for L, q in sorted(v["per_L"].items()):
+            j = sorted(MU_FSS[mu]).index(L)
             a1.errorbar([mu * (1 + 0.04 * (j - 1))], [q["r_c_eff"]], yerr=[q["r_c_eff_se"]], marker=".",
-                        color=f"C{j}", lw=0.8, label=f"r_c_eff, L = {L}" if k == 0 else None)
+                        color=f"C{j}", lw=0.8, label=None if L in labelled else f"r_c_eff, L = {L}")
+            labelled.add(L)
     a0.set_xlabel("Z (rattlers excluded)")
     a0.set_ylabel("r_c_eff (L = 20; circles) or r_c (squares)")
-    a0.legend(fontsize=7)
     a1.set_xscale("log")
     a1.set_xlabel(r"$\mu$")
     a1.set_ylabel("critical linearity")
-    a1.legend(fontsize=7)
+    for ax in (a0, a1):
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.03, 0.95, "no FSS yet", ha="left", va="top", transform=ax.transAxes, fontsize=8)
     fig.suptitle("Part 3: P(r) of the variants at L = 20, the critical linearity against Z over all of part 3, and "
                  "r_c(mu) (mean +- SE; FSS 95 %)",
                  fontsize=9)

@@ -334,31 +334,6 @@ def test_s_ensembles_run_once_and_record_their_cost(tmp_path, monkeypatch, capsy
     assert json.loads((tmp_path / "cost.json").read_text()) == cost
 
 
-def test_part2_records_of_a_real_iso2d_run(tmp_path):
-    """Part 2's records of one iso2d configuration at L = 10 with the table row's protocol (YADE, a campaign):
-    one row with the packing, the box's p_contact (a packing at sigma carries the wall stress: about 1) and
-    force percolation, consistent with the exact percolation: at the cut F = 0 the subnetwork is the whole
-    network, so r_m(0), the best bottleneck linearity of a spanning path, is r_span; the contacts of the largest spanning cut F_span still span, so
-    r_m(F_span) is defined, and above every cut it is not; the S sums give S(r) >= 1 where defined."""
-    import numpy as np
-    import reproduction_dem as dem
-    dem.run("iso2d-L10", workers=1, count=1, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
-    rec = dem.load("iso2d-L10", str(tmp_path / "r"))
-    assert len(rec["configs"]) == 1 and rec["jammed"] == []
-    c = rec["configs"][0]
-    assert 0.75 < float(c["phi"]) < 0.86 and 2.9 < float(c["Z"]) < 4.2
-    assert 0.8 < float(c["p_contact"]) < 1.2
-    r_span, f_span = float(c["r_span"]), float(c["F_span"])
-    r_m, F = rec["r_m"][0], rec["F"]
-    assert F[0] == 0.0 and r_m[0] == pytest.approx(r_span, abs=2e-6)   # both exact, stored to 6 digits
-    k = int(np.argmin(np.abs(F - f_span)))
-    assert np.isfinite(r_m[k]) and not np.isfinite(r_m[k + 1:]).any()
-    with np.errstate(all="ignore"):
-        S = rec["s_num"][0] / rec["s_den"][0]
-    assert np.all(S[np.isfinite(S)] >= 1.0) and np.isfinite(S).sum() > 10
-    s = dem.summarize_part2("iso2d-L10", rec, n_boot=20)
-    assert s["n_configs"] == 1 and s["F_c"] == f_span and s["r_span"] == pytest.approx(r_span)
-
 
 def test_status_block_says_what_ran_and_when(monkeypatch):
     """The status block: one row per RGG size, S ensemble, the validation and every DEM system, with done
@@ -399,3 +374,58 @@ def test_a_failed_system_does_not_stop_the_others(tmp_path, monkeypatch):
     assert len(failed) == 1 and "bogus2d" in failed[0] and "no analysed state" in failed[0]
     assert len(dem.load("pointforce2d", str(tmp_path / "r"))["configs"]) == 1
     assert not os.path.exists(tmp_path / "r" / "bogus2d")
+
+
+def test_configurations_needed_for_the_standard_error(tmp_path):
+    """A part 2 size needs (sd / 0.005)^2 percolating packings plus those that are not, never fewer than
+    planned, at most twice as many."""
+    import numpy as np
+    import reproduction_dem as dem
+    _synthetic_part2(str(tmp_path), 20, 60, np.random.default_rng(4), jammed=(5,))
+    rec = dem.load("iso2d-L20", str(tmp_path))
+    sd = np.std([float(c["r_span"]) for c in rec["configs"]], ddof=1)
+    assert dem.configurations_needed("iso2d-L20", rec) == 52          # sd ~ 0.032: 41 + 1 jammed < 52 planned
+    rec["configs"] = [dict(c, r_span=str(0.64 + 1.5 * (float(c["r_span"]) - 0.64))) for c in rec["configs"]]
+    want = int(np.ceil((1.5 * sd / 0.005) ** 2)) + 1
+    assert 52 < want < 104 and dem.configurations_needed("iso2d-L20", rec) == want
+    rec["configs"] = [dict(c, r_span=str(0.64 + 3.0 * (float(c["r_span"]) - 0.64))) for c in rec["configs"]]
+    assert dem.configurations_needed("iso2d-L20", rec) == 104          # capped at 2 x 52
+
+
+def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch):
+    """Part 2 on real iso2d configurations at L = 10 with the table row's protocol (YADE, a campaign).
+
+    Growth: a size whose records ask for more configurations runs seeds n+1.. on the same campaign (the done
+    jobs are not run again) and writes the records of all of them.
+
+    Records: the packing, the box's p_contact (a packing at sigma carries the wall stress: about 1) and force
+    percolation, consistent with the exact percolation: at the cut F = 0 the subnetwork is the whole network,
+    so r_m(0), the best bottleneck linearity of a spanning path, is r_span; the contacts of the largest
+    spanning cut F_span still span, so r_m(F_span) is defined, and above every cut it is not; the S sums give
+    S(r) >= 1 where defined."""
+    import numpy as np
+    import reproduction_dem as dem
+    from granperc.campaign.ledger import Ledger
+    monkeypatch.setitem(dem.PART2, "iso2d-L10", dict(dem.PART2["iso2d-L10"], n=1))
+    monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 2)
+    out = dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
+    rec = dem.load("iso2d-L10", os.path.dirname(out))
+    assert sorted(c["seed"] for c in rec["configs"]) == ["1", "2"]
+    led = Ledger(str(tmp_path / "c" / "iso2d-L10"))
+    try:
+        jobs = led.jobs()
+    finally:
+        led.close()
+    assert len(jobs) == 2 and all(j["status"] == "done" and j["runs"] == 1 for j in jobs.values())
+    assert rec["jammed"] == [] and rec["r_m"].shape[0] == 2
+    c = rec["configs"][0]
+    assert 0.75 < float(c["phi"]) < 0.86 and 2.9 < float(c["Z"]) < 4.2
+    assert 0.8 < float(c["p_contact"]) < 1.2
+    r_span, f_span = float(c["r_span"]), float(c["F_span"])
+    r_m, F = rec["r_m"][0], rec["F"]
+    assert F[0] == 0.0 and r_m[0] == pytest.approx(r_span, abs=2e-6)   # both exact, stored to 6 digits
+    k = int(np.argmin(np.abs(F - f_span)))
+    assert np.isfinite(r_m[k]) and not np.isfinite(r_m[k + 1:]).any()
+    with np.errstate(all="ignore"):
+        S = rec["s_num"][0] / rec["s_den"][0]
+    assert np.all(S[np.isfinite(S)] >= 1.0) and np.isfinite(S).sum() > 10
