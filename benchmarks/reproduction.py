@@ -67,10 +67,13 @@ QUICK_DIR = os.path.join(HERE, "cache", "reproduction-quick")
 RGG_SIZES = {20: (10000, True), 40: (10000, True), 80: (10000, False), 160: (5000, False), 320: (1000, False),
              640: (1000, False)}
 RGG_SEED = 1000000
-#: Part 1's S(r) at L >= 80 (gamma/nu, the S collapse): L -> graphs with the cluster curves (10 % seeds, as
-#: L = 20 and 40), the first graphs of the same seeds, in rgg/S/L<L>/. Their cost grows as L^2 per graph
-#: (2.3 CPU-s at L = 80): about 0.64, 1.0 and 1.0 CPU-hours.
-RGG_S_SIZES = {80: 1000, 160: 400, 320: 100}
+#: Part 1's S(r) at L >= 80 (gamma/nu, the S collapse): L -> (graphs with the cluster curves, seed fraction),
+#: the first graphs of the same seeds, in rgg/S/L<L>/. At a fixed seed fraction the cost per graph grows
+#: about 30-fold per doubling of L (measured: 1.8 CPU-s at L = 80, about 52 at L = 160 with 10 % seeds: the
+#: seeds grow as L^2 and so do the clusters near r_c), so the seed fraction falls as (80/L)^2, which keeps
+#: the number of seeds per graph (about 2400) and the cost per seed's search about that of a near-critical
+#: cluster; S(r) is a ratio of sums over the sampled clusters, unbiased in the seed fraction.
+RGG_S_SIZES = {80: (1000, 0.1), 160: (200, 0.025), 320: (30, 0.00625)}
 #: The graphs ``quick`` makes again per size (the first ones of the stored seeds).
 QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10, 640: 3}
 #: Part 4: the configurations ``quick`` runs again with YADE (the cheapest systems, about 10 CPU-s each).
@@ -93,10 +96,12 @@ def rgg_dir(L, root=RGG):
     return os.path.join(root, f"L{L:g}")
 
 
-def rgg_args(L, count, clusters, out, jobs=2):
+def rgg_args(L, count, clusters, out, jobs=2, seed_fraction=None):
     """The ``granperc rgg`` arguments of part 1 for size ``L``."""
     args = ["rgg", "--size", f"{L:g}", "--count", str(count), "--seed", str(RGG_SEED), "--jobs", str(jobs),
             "--quiet", "-o", out]
+    if seed_fraction is not None:
+        args += ["--seed-fraction", f"{seed_fraction:g}"]
     return args + ([] if clusters else ["--no-clusters"])
 
 
@@ -127,11 +132,12 @@ def _granperc(args, show=False):
     return cpu, p.returncode
 
 
-def _run_rgg_ensemble(L, count, clusters, out, key, what):
+def _run_rgg_ensemble(L, count, clusters, out, key, what, seed_fraction=None):
     """One ``granperc rgg`` ensemble of part 1 (resumable), its measured CPU into rgg/cost.json[key]."""
     cost_path = os.path.join(RGG, "cost.json")
     t0 = time.time()
-    cpu, rc = _granperc(rgg_args(L, count, clusters, os.path.relpath(out, REPO)), show=True)
+    cpu, rc = _granperc(rgg_args(L, count, clusters, os.path.relpath(out, REPO), seed_fraction=seed_fraction),
+                        show=True)
     if rc != 0:
         raise SystemExit(f"reproduction: part 1, {what}: granperc rgg failed (exit {rc})")
     cost = _read_json(cost_path) or {}
@@ -158,13 +164,15 @@ def rgg_s_dir(L, root=RGG):
 def run_rgg_s():
     """Part 1's S(r) ensembles at L >= 80 (:data:`RGG_S_SIZES`; resumable), their CPU into rgg/cost.json
     (keys ``S<L>``)."""
-    for L, count in RGG_S_SIZES.items():
+    for L, (count, frac) in RGG_S_SIZES.items():
         run = _read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}
-        if run.get("seed") == RGG_SEED and int(run.get("n_states", 0)) >= count and run.get("clusters"):
+        if run.get("seed") == RGG_SEED and int(run.get("n_states", 0)) >= count and run.get("clusters") \
+                and float(run.get("seed_fraction", -1)) == frac:
             print(f"part 1, S(r): L = {L}: {run['n_states']} graphs stored (target {count})")
             continue
-        print(f"part 1, S(r): L = {L}: {count} graphs with cluster curves (granperc rgg, resumable) ...", flush=True)
-        _run_rgg_ensemble(L, count, True, rgg_s_dir(L), f"S{L}", f"S(r) at L = {L}")
+        print(f"part 1, S(r): L = {L}: {count} graphs with cluster curves, seed fraction {frac:g} (granperc rgg, "
+              "resumable) ...", flush=True)
+        _run_rgg_ensemble(L, count, True, rgg_s_dir(L), f"S{L}", f"S(r) at L = {L}", seed_fraction=frac)
     fit_rgg.cache_clear()
 
 
@@ -285,7 +293,7 @@ def block_status(cost, dem):
         c = cost.get(str(L), {})
         lines.append(f"| 1 | RGG, L = {L}{'' if clusters else ', r_span only'} | {_fmt_n(rgg_done(L))} ({_fmt_n(count)}) | "
                      f"{c.get('cpu_h', 0.0):.2f} | {c.get('date', '')} |")
-    for L, count in RGG_S_SIZES.items():
+    for L, (count, _) in RGG_S_SIZES.items():
         c = cost.get(f"S{L}", {})
         run = _read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}
         lines.append(f"| 1 | RGG S(r), L = {L} | {int(run.get('n_states', 0))} ({count}) | "

@@ -321,11 +321,11 @@ def test_s_ensembles_run_once_and_record_their_cost(tmp_path, monkeypatch, capsy
     rgg), its CPU goes into cost.json; a second run finds it stored and runs nothing."""
     import json
     monkeypatch.setattr(reproduction, "RGG", str(tmp_path))
-    monkeypatch.setattr(reproduction, "RGG_S_SIZES", {10: 6})
+    monkeypatch.setattr(reproduction, "RGG_S_SIZES", {10: (6, 0.5)})
     monkeypatch.setattr(reproduction, "rgg_s_dir", lambda L: str(tmp_path / "S" / f"L{L:g}"))
     reproduction.run_rgg_s()
     run = json.loads((tmp_path / "S" / "L10" / "run.json").read_text())
-    assert run["n_states"] == 6 and run["clusters"] and run["seed"] == reproduction.RGG_SEED
+    assert run["n_states"] == 6 and run["clusters"] and run["seed"] == reproduction.RGG_SEED and run["seed_fraction"] == 0.5
     cost = json.loads((tmp_path / "cost.json").read_text())
     assert list(cost) == ["S10"] and cost["S10"]["graphs"] == 6 and cost["S10"]["cpu_h"] > 0
     capsys.readouterr()
