@@ -71,7 +71,7 @@ RGG_SEED = 1000000
 #: the first graphs of the same seeds, in rgg/S/L<L>/. At a fixed seed fraction the cost per graph grows
 #: about 30-fold per doubling of L (measured: 1.8 CPU-s at L = 80, about 52 at L = 160 with 10 % seeds: the
 #: seeds grow as L^2 and so do the clusters near r_c), so the seed fraction falls as (80/L)^2, which keeps
-#: the number of seeds per graph (about 2400) and the cost per seed's search about that of a near-critical
+#: the number of seeds per graph (about 7300: 36 400 contacts at L = 80) and the cost per seed's search that of a near-critical
 #: cluster; S(r) is a ratio of sums over the sampled clusters, unbiased in the seed fraction.
 RGG_S_SIZES = {80: (1000, 0.1), 160: (200, 0.025), 320: (30, 0.00625)}
 #: The graphs ``quick`` makes again per size (the first ones of the stored seeds).
