@@ -372,6 +372,11 @@ def block_part1_fits(fss):
             lines.append(f"| {name} | {', '.join(f'{L:g} ({_fmt_n(n_of[L])})' for L in x['sizes'])} | "
                          f"{x['gamma_over_nu']:.3f} | {_ci(x['gamma_over_nu_ci'])} | "
                          f"{', '.join(f'{v:.4g}' for v in x['S_max'])} | {', '.join(f'{v:.2f}' for v in x['r_S_max'])} |")
+    if g.get("refined"):
+        x = g["refined"]
+        lines.append(f"| all, the peak between grid points (parabola through the grid maximum and its neighbours) | "
+                     f"{', '.join(f'{L:g}' for L in x['sizes'])} | {x['gamma_over_nu']:.3f} | "
+                     f"{_ci(x['gamma_over_nu_ci'])} | {', '.join(f'{v:.4g}' for v in x['S_max'])} | |")
     lines += ["", f"The S(r) ensembles at L >= 80 are the first graphs of the same seeds as the main records: "
               f"{g['rspan_rows_checked']} of their r_span rows checked against the main records, "
               f"{g['n_rspan_mismatches']} differ."]

@@ -121,7 +121,30 @@ def gamma_fit(root=None):
         out[name] = dict(sizes=[x["L"] for x in sel], gamma_over_nu=f.gamma_over_nu,
                          gamma_over_nu_ci=list(f.gamma_over_nu_ci), S_max=f.table["S_max"].tolist(),
                          r_S_max=f.table["r_S_max"].tolist())
+    # the grid's share of the error: at L >= 160 the S peak is about as wide as the grid step (Delta(160) =
+    # 0.016 against 0.01), so its grid maximum is below the peak; the parabola through the grid maximum and
+    # its two neighbours estimates the peak between grid points
+    from granperc.fss import linear_fit
+    ref = [parabola_peak(x["r"], x["S"]) for x in rows]
+    fit_ = linear_fit(np.log([x["L"] for x in rows]), np.log(ref))
+    out["refined"] = dict(sizes=out["sizes"], S_max=ref, gamma_over_nu=fit_["slope"],
+                          gamma_over_nu_ci=list(fit_["slope_ci"]))
     return out
+
+
+def parabola_peak(r, y):
+    """The height of the parabola through the grid maximum of ``y`` and its two neighbours (the grid maximum
+    itself at an end of the grid or where the three points do not bend down). O(n_r)."""
+    y = np.asarray(y, dtype=float)
+    i = int(np.nanargmax(y))
+    if i == 0 or i == len(y) - 1 or not np.isfinite(y[i - 1:i + 2]).all():
+        return float(y[i])
+    y0, y1, y2 = y[i - 1], y[i], y[i + 1]
+    den = y0 - 2.0 * y1 + y2
+    if den >= 0:
+        return float(y1)
+    d = 0.5 * (y0 - y2) / den
+    return float(y1 - 0.25 * (y0 - y2) * d)
 
 
 def fit(dirs, n_boot, seed=0):

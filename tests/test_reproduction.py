@@ -308,6 +308,9 @@ def test_gamma_over_nu_from_the_s_ensembles_of_the_same_graphs(tmp_path):
     slope = np.polyfit(np.log([8, 12, 16]), np.log(smax), 1)[0]
     assert g["all"]["S_max"] == pytest.approx(smax) and g["all"]["gamma_over_nu"] == pytest.approx(slope)
     assert g["all"]["gamma_over_nu_ci"][0] < slope < g["all"]["gamma_over_nu_ci"][1]
+    r = np.linspace(0, 1, 11)   # the refined peak: exact for a parabola, the grid maximum at the grid's end
+    assert rr.parabola_peak(r, 5 - (r - 0.537) ** 2) == pytest.approx(5.0)
+    assert rr.parabola_peak(r, r) == 1.0 and g["refined"]["S_max"][0] >= g["all"]["S_max"][0]
 
     p = tmp_path / "S" / "L16" / "rspan.csv"
     lines = p.read_text().splitlines()
