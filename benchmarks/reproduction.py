@@ -192,7 +192,7 @@ def validation_l30():
     import speed_accuracy_config as cfg
     import speed_accuracy_report as sar
     v = dict(VALIDATION)
-    return sar.validation(sar.current(cfg.load_records()), v.pop("scene"), v.pop("point"), **v)
+    return sar.validation(cfg.current(cfg.load_records()), v.pop("scene"), v.pop("point"), **v)
 
 
 def part2_sizes(check=None):

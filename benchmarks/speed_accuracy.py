@@ -479,13 +479,9 @@ def collect(verbose=True):
 
 # ----------------------------------------------------------------------------- jobs
 def current_records():
-    """Records whose point still has the parameters they were run with (stale ones are ignored)."""
-    out = []
-    for r in load_records():
-        if r["scene"] in POINTS and r["job_point"] in POINTS[r["scene"]] and \
-                r.get("params") == point_params(r["scene"], r["job_point"]):
-            out.append(r)
-    return out
+    """Records whose point still has the parameters they were run with (stale ones are ignored;
+    :func:`speed_accuracy_config.current`)."""
+    return _config.current(load_records(), point_params)
 
 
 def missing_jobs(scenes, points=None, seeds=None, max_seed=None):

@@ -197,6 +197,15 @@ def load_records(path=None):
     return list(out.values())
 
 
+def current(records, params_of=None):
+    """The records of ``records`` whose point still exists and has the parameters they were run with (a
+    point whose parameters changed since, or that was dropped, leaves its older records out).
+    ``params_of``: the points' parameters (default :func:`point_params`)."""
+    params_of = params_of or point_params
+    return [r for r in records if r["scene"] in POINTS and r["job_point"] in POINTS[r["scene"]]
+            and r.get("params") == params_of(r["scene"], r["job_point"])]
+
+
 # ----------------------------------------------------------------------------- the fast-protocol tables
 FAST_TABLE_L = {"iso2d": 20.0, "shear2d": 20}
 #: The sweep point whose protocol each table row carries (iso2d: the one measured at the table's L).

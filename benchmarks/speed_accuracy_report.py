@@ -277,12 +277,6 @@ def _size_reference(scene, point, group):
     return None
 
 
-def current(records):
-    """The records made with their point's CURRENT parameters (the report's input; older runs of a point
-    whose parameters changed since are left out)."""
-    return [r for r in records if r.get("params") == cfg.point_params(r["scene"], r["job_point"])]
-
-
 def validation(records, scene, point, n_min, n_ref_min):
     """The check of a larger-L table row ``point`` against the reference protocol run at its own L.
 
@@ -293,7 +287,7 @@ def validation(records, scene, point, n_min, n_ref_min):
     Parameters
     ----------
     records : list of dict
-        Records of the sweep (:func:`current` ones).
+        Records of the sweep (``speed_accuracy_config.current`` ones).
     scene, point : str
         The table row's point, of group 'size' or 'size-single', with a 'size-ref' point at its L.
     n_min, n_ref_min : int
@@ -690,8 +684,7 @@ def fast_section(rows, figs):
 
 def report(records):
     """Charts (docs/figures/speed_accuracy_*.png) and docs/speed-accuracy.md from the records."""
-    records = [r for r in records if r.get("params") == cfg.point_params(r["scene"], r["job_point"])] \
-        if records else []
+    records = cfg.current(records) if records else []
     if not records:
         print("no records yet: run `benchmarks/speed_accuracy.py run` first")
         return 1
