@@ -50,7 +50,7 @@ import numpy as np  # noqa: E402
 
 from _common import write_json as _write_json  # noqa: E402
 from granperc.ensemble import mean_se  # noqa: E402
-from granperc.fss import group_means, peak_linearity, plateau_peak  # noqa: E402
+from granperc.fss import group_means, peak_linearity, percolation_probability, plateau_peak  # noqa: E402
 
 PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction", "part4")
@@ -751,11 +751,9 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
 
 
 def p_of_r(configs, r):
-    """P(r) of the configurations' records: the fraction whose r_span >= r (a configuration that never
-    percolates counts as below every r). O(n_r x n)."""
-    rs = np.array([float(c["r_span"]) for c in configs])
-    rs = np.where(np.isfinite(rs), rs, -np.inf)
-    return (rs[None, :] >= np.asarray(r, dtype=float)[:, None] - 1e-12).mean(axis=1)
+    """P(r) of the configurations' records (:func:`granperc.fss.percolation_probability`: the fraction whose
+    r_span >= r; one that never percolates counts as below every r)."""
+    return percolation_probability([float(c["r_span"]) for c in configs], r)
 
 
 def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):

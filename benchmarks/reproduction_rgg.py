@@ -67,13 +67,6 @@ def compare_rspan(new_path, stored_path):
     return bad
 
 
-def _curves(d):
-    """(r, P, S or None) of the curves.csv of record directory ``d``."""
-    from granperc.fss import load_size_dir
-    x = load_size_dir(d)
-    return x["r"], x["P"], x["S"]
-
-
 def gamma_fit(root=None):
     """gamma/nu from the peaks of S(r) over every size with cluster curves (module docstring).
 
@@ -202,25 +195,22 @@ def figures(out, outdir=None, root=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from granperc.fss import collapse
+    from granperc.fss import collapse, load_size_dir, percolation_probability
     from reproduction_dem import _save   # the PNG writer of the report (atomic, no timestamp)
     root = root or RGG
     outdir = outdir or os.path.join(REPO, "docs", "figures")
     os.makedirs(outdir, exist_ok=True)
     fit_name = "without two smallest" if "without two smallest" in out["fits"] else "all"
     fit_ = out["fits"][fit_name]
-    from granperc.fss import load_size_dir
-    dirs = size_dirs(root)
     # P(r) from the exact r_span of every graph on a fine grid (the stored curves are on the 0.01 grid, coarse
     # next to the width of P at L >= 160): P(r) = the fraction of graphs with r_span >= r
     rf = np.linspace(0.5, 0.8, 1201)
     Ls, Ps = [], []
-    for d in dirs:
+    for d in size_dirs(root):
         x = load_size_dir(d)
-        rs = np.where(np.isfinite(x["r_span"]), x["r_span"], -np.inf)
         Ls.append(float(x["L"]))
-        Ps.append((rs[None, :] >= rf[:, None]).mean(axis=1))
-    r = _curves(dirs[0])[0]
+        Ps.append(percolation_probability(x["r_span"], rf))
+    r = x["r"]   # the r grid of the stored curves (one for all sizes)
     paths = []
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4))
     for L, P in zip(Ls, Ps):
@@ -244,7 +234,7 @@ def figures(out, outdir=None, root=None):
     if g and "all" in g:
         Sc, Ls_S = [], []
         for L, src in zip(g["sizes"], g["sources"]):
-            Sc.append(_curves(os.path.join(REPO, src))[2])
+            Sc.append(load_size_dir(os.path.join(REPO, src))["S"])
             Ls_S.append(L)
         fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4))
         for L, S, n in zip(Ls_S, Sc, g["graphs_S"]):

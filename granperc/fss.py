@@ -152,6 +152,18 @@ def erf_fit(r, P):
     return float(rc), float(abs(d))
 
 
+def percolation_probability(r_span, r, n_nonperc=0):
+    """P(r) of an ensemble: the fraction of its configurations with r_span >= r (SPEC section 4).
+
+    ``r_span``: one value per configuration, NaN for one that never percolates; ``n_nonperc`` more
+    configurations that never percolate and are not in ``r_span``. Returns (n_r,) float. O(n_r x n).
+    """
+    rs = np.asarray(r_span, dtype=np.float64)
+    c = rs[np.isfinite(rs)]
+    r = np.asarray(r, dtype=np.float64)
+    return np.count_nonzero(c[None, :] >= r[:, None] - 1e-9, axis=1) / float(len(rs) + n_nonperc)
+
+
 def plateau_peak(r, curve):
     """(r, value) of the maximum of ``curve`` on the grid ``r``, NaN entries ignored; where the maximum is a
     plateau of equal values, its middle grid point. (NaN, NaN) when no value is finite. O(n_r)."""
@@ -407,8 +419,7 @@ class FiniteSizeScaling(Compute):
             P = [np.asarray(P[k], dtype=np.float64) for k in order]
         elif self.r is not None:
             # P(r) = fraction of all configurations (non-percolating included) with r <= r_span
-            P = [np.count_nonzero(c[None, :] >= self.r[:, None] - 1e-9, axis=1) / float(len(s) + e)
-                 for s, c, e in zip(spans, clean, extra)]
+            P = [percolation_probability(s, self.r, e) for s, e in zip(spans, extra)]
         S = None if S is None else [np.asarray(S[k], dtype=np.float64) for k in order]
         self.sizes, self.P, self.S = sizes, P, S
 

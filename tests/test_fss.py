@@ -148,3 +148,11 @@ def test_results_before_compute_say_so():
         f.to_dict()
     f.compute(SIZES, synthetic(0), r=GRID)
     assert np.isfinite(f.r_c) and set(FiniteSizeScaling.result_names()) >= {"r_c", "nu", "table"}
+
+
+def test_percolation_probability_counts_every_configuration():
+    """P(r) = the fraction of ALL configurations with r_span >= r: a NaN r_span and the extra never-percolating
+    ones count in the denominator only; r_span equal to a grid value percolates there."""
+    from granperc.fss import percolation_probability
+    P = percolation_probability([0.2, 0.5, float("nan"), 0.7], [0.0, 0.5, 0.6, 0.8], n_nonperc=1)
+    assert list(P) == [3 / 5, 2 / 5, 1 / 5, 0.0]
