@@ -301,15 +301,13 @@ def block_status(cost, dem):
     v = dem.get("validation")
     if v:
         lines.append(f"| 2, step 1 | validation at L = 30: {v['point']} / {v['ref']} | {v['n']} / {v['n_ref']} "
-                     f"({VALIDATION['n_min']} / {VALIDATION['n_ref_min']}) | {validation_cost()[1]:.2f} | "
+                     f"({VALIDATION['n_min']} / {VALIDATION['n_ref_min']}) | {dem['validation_cost'][1]:.2f} | "
                      f"{'passed' if v['passed'] else 'failed' if v['complete'] else 'running'} |")
     groups = ((2, p.PART2, dem["part2"][0]), (3, p.PART3_ALL, dem["part3"]), (4, p.SYSTEMS, dem["part4"]))
     for part, systems, summaries in groups:
         for name, spec in systems.items():
-            target = spec.get("n", p.N_CONFIG)
-            if part == 2 and name in dem["part2"][1]:
-                target = p.configurations_needed(name, dem["part2"][1][name])
             a = summaries.get(name)
+            target = a.get("target", spec.get("n", p.N_CONFIG)) if a else spec.get("n", p.N_CONFIG)
             if a is None:
                 lines.append(f"| {part} | {name} | 0 ({target}) | | |")
                 continue
@@ -425,7 +423,7 @@ def block_part2(part2=None, check=None):
              "CPU-hours |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     lines += _rows(dem.PART2, summaries, 12, lambda name, spec: [str(spec["L"]), f"0 ({spec['n']})"],
                    lambda name, spec, a: [
-                       str(spec["L"]), f"{a['n_configs']} ({dem.configurations_needed(name, recs[name])})",
+                       str(spec["L"]), f"{a['n_configs']} ({a['target']})",
                        f"{a['grains']:.0f}",
                        _pm(a["phi"], a["phi_se"], "%.4f"), _pm(a["Z"], a["Z_se"], "%.3f"),
                        _pm(a["r_span"], a["r_span_se"], "%.4f"), f"{a['Delta']:.4f}",
@@ -572,12 +570,13 @@ def validation_cost():
     return len(val), sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0
 
 
-def block_part5(s2, s3, s4):
+def block_part5(s2, s3, s4, v_cost):
     """CPU-hours per part (measured, from the stored records: ``s2``, ``s3``, ``s4`` the summaries of parts
-    2-4, :func:`dem_summaries`) and the publication-scale projection."""
+    2-4, ``v_cost`` part 2 step 1's (configurations, CPU-hours), :func:`dem_summaries`) and the
+    publication-scale projection."""
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
-    n_val, p2v = validation_cost()
+    n_val, p2v = v_cost
     p2 = sum(a["cpu_h"] for a in s2.values())
     n2 = sum(a["n_configs"] for a in s2.values())
     p3h = sum(a["cpu_h"] for a in s3.values())
@@ -608,10 +607,11 @@ def dem_summaries():
     """The numbers of parts 2-4 from their stored records, computed once per report: {"part2": (summaries,
     records, fss), "part3": summaries (variants and FSS sizes), "part3_fss": the FSS of r_c(mu)
     (``reproduction_dem.compute_part3_fss``), "part4": summaries, "validation": part 2 step 1
-    (:func:`validation_l30`)}."""
+    (:func:`validation_l30`), "validation_cost": its (configurations, CPU-hours) (:func:`validation_cost`)}."""
     dem = reproduction_dem
     return {"part2": dem.compute_part2(), "part3": dem.compute(systems=dem.PART3_ALL),
-            "part3_fss": dem.compute_part3_fss(), "part4": dem.compute(), "validation": validation_l30()}
+            "part3_fss": dem.compute_part3_fss(), "part4": dem.compute(), "validation": validation_l30(),
+            "validation_cost": validation_cost()}
 
 
 def render_blocks(fss, dem=None):
@@ -624,7 +624,7 @@ def render_blocks(fss, dem=None):
                         ("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
                         ("part2", block_part2(dem["part2"], dem.get("validation"))), ("part3", block_part3(dem["part3"], dem["part3_fss"])),
                         ("part4", block_part4(dem["part4"])),
-                        ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"]))):
+                        ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"], dem["validation_cost"]))):
         b, e = _marks(name)
         out[name] = "\n".join([b, *lines, e])
     return out

@@ -48,7 +48,7 @@ for _p in (HERE, REPO):
 
 import numpy as np  # noqa: E402
 
-from _common import write_json as _write_json  # noqa: E402
+from _common import read_json as _read_json, write_json as _write_json  # noqa: E402
 from granperc.ensemble import mean_se  # noqa: E402
 from granperc.fss import group_means, peak_linearity, percolation_probability, plateau_peak  # noqa: E402
 
@@ -267,7 +267,7 @@ def _run_n(scene, n, workers, cache, results):
 def records_current(scene, camp, out):
     """Whether the records in ``out`` are those :func:`records` would write now: the same
     :data:`RECORDS_VERSION`, protocol and done jobs of campaign ``camp``."""
-    meta = load_meta(scene, os.path.dirname(out)) if os.path.basename(out) == scene else {}
+    meta = load_meta(scene, os.path.dirname(out))
     if not meta or meta.get("records_version") != RECORDS_VERSION or meta.get("protocol") != params_of(scene):
         return False
     done = {jid for jid, j in _jobs(camp).items() if j["status"] == "done"}
@@ -473,12 +473,7 @@ def _drop_jammed(out):
 
 def load_meta(scene, root=None):
     """The run.json of system ``scene``'s records ({} when there are none)."""
-    path = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene, "run.json")
-    try:
-        with open(path) as f:
-            return json.load(f)
-    except OSError:
-        return {}
+    return _read_json(os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene, "run.json")) or {}
 
 
 def load(scene, root=None):
@@ -528,6 +523,7 @@ def summarize_part2(name, rec, n_boot=N_BOOT):
     never spans counted below every cut) and r_m(F_c) (the mean over the configurations that span at the
     grid cut nearest F_c); bootstrap intervals over configurations (seeded)."""
     out = summarize(name, rec, n_boot)
+    out["target"] = configurations_needed(name, rec)
     rs = np.array([float(c["r_span"]) for c in rec["configs"]])
     ok = rs[np.isfinite(rs)]
     out["Delta"] = float(np.std(ok, ddof=1)) if len(ok) > 1 else float("nan")

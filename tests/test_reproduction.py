@@ -347,12 +347,12 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     monkeypatch.setattr(dem_mod, "load_meta", lambda name, root=None: meta.get(name, {}))
     v = dict(point="fast300L30", ref="refL30", n=10, n_ref=3, complete=False, passed=False, flagged=[])
     dem = {"part2": ({"iso2d-L20": dict(n_configs=17, cpu_h=0.42)}, {}, None), "part3": {}, "part4": {},
-           "validation": v}
+           "validation": v, "validation_cost": (13, 1.25)}
     lines = reproduction.block_status({}, dem)
     n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + len(reproduction_dem_all()))
     assert len(lines) == 2 + n_rows
     assert "| 2 | iso2d-L20 | 17 (52); failed: seeds 3, 9 | 0.42 | 2026-12-18 00:10 - 00:51 |" in lines
-    assert "| 10 / 3 (10 / 6) |" in "\n".join(lines) and "| running |" in "\n".join(lines)
+    assert "| 10 / 3 (10 / 6) | 1.25 | running |" in "\n".join(lines)
     assert "| 3 | mu1.0-L30 | 0 (30) | | |" in lines
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-17 22:31")) == \
         "2026-12-17 20:52 - 22:31"
