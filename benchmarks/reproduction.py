@@ -444,7 +444,8 @@ def block_part2(part2=None, check=None):
                   f"nu = {fss['nu']:.3f} {_ci(fss['nu_ci'])} {_ci(fss['nu_ci_boot'])}; gamma/nu = "
                   f"{fss['gamma_over_nu']:.3f} {_ci(fss['gamma_over_nu_ci'])}.", "",
                   f"Extrapolated (a + b/L, t interval): area fraction {fss['phi_inf']:.4f} {_ci(fss['phi_inf_ci'], '%.4f')}, "
-                  f"Z {fss['Z_inf']:.3f} {_ci(fss['Z_inf_ci'])}."]
+                  f"Z {fss['Z_inf']:.3f} {_ci(fss['Z_inf_ci'])}.", "",
+                  "![P and S collapses; area fraction and Z against 1/L](figures/reproduction_part2_fss.png)"]
     return lines
 
 

@@ -576,7 +576,9 @@ def part2_fss(summaries, recs, n_boot=N_BOOT):
 
 
 def figures_part2(summaries, recs, fss, outdir=FIGURES):
-    """P(r), Fbar_n(r), S(r), R_g(r) and N(r) per size; the collapses of P and S when the FSS exists."""
+    """P(r), Fbar_n(r), S(r), R_g(r) and N(r) per size (reproduction_part2_curves.png); when the FSS exists,
+    the collapses of P and S and the area fraction and Z against 1/L with their a + b/L fits
+    (reproduction_part2_fss.png). Returns the paths written."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -610,7 +612,7 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
     plt.close(fig)
     if fss and "error" not in fss:
         from granperc.fss import collapse
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        fig, axes = plt.subplots(1, 4, figsize=(16, 4))
         for (x, y), L in zip(collapse(fss["r"], fss["P"], fss["sizes"], fss["r_c"], fss["nu"]), fss["sizes"]):
             axes[0].plot(x, y, label=f"L = {L:g}")
         for (x, y), L in zip(collapse(fss["r"], fss["S"], fss["sizes"], fss["r_c"], fss["nu"],
@@ -621,8 +623,22 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
         axes[0].set_ylabel("P")
         axes[1].set_ylabel(r"$S L^{-\gamma/\nu}$")
         axes[0].legend(fontsize=7)
+        # the box averages against 1/L with their a + b/L fit and its extrapolation to L -> infinity
+        x = np.array([1.0 / L for L in fss["sizes"]])
+        xs = np.linspace(0.0, x.max() * 1.05, 50)
+        for ax, q, lab in ((axes[2], "phi", "area fraction"), (axes[3], "Z", "Z (no rattlers)")):
+            names = [k for k in summaries if k in recs]
+            ax.errorbar(x, [summaries[k][q] for k in names], yerr=[summaries[k][q + "_se"] for k in names],
+                        marker="o", ls="none", color="k", label="per size (mean +- SE)")
+            ax.plot(xs, fss[q + "_inf"] + fss[q + "_b"] * xs, color="C3", label="a + b/L")
+            lo, hi = fss[q + "_inf_ci"]
+            ax.errorbar([0.0], [fss[q + "_inf"]], yerr=[[fss[q + "_inf"] - lo], [hi - fss[q + "_inf"]]],
+                        marker="s", color="C3", capsize=3, label="L -> infinity (95 %)")
+            ax.set_xlabel("1/L")
+            ax.set_ylabel(lab)
+            ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(_save(fig, os.path.join(outdir, "reproduction_part2_collapse.png")))
+        paths.append(_save(fig, os.path.join(outdir, "reproduction_part2_fss.png")))
         plt.close(fig)
     return paths
 

@@ -163,8 +163,12 @@ def test_part2_summaries_and_fss_from_records(tmp_path):
     assert fss["r_c_ci"][0] < 0.62 < fss["r_c_ci"][1] and abs(fss["r_c"] - 0.62) < 0.01
     assert fss["nu_ci"][0] < 1 / 0.75 < fss["nu_ci"][1]
     assert fss["phi_inf"] == pytest.approx(0.83, abs=2e-4)
+    assert fss["Z_inf"] == pytest.approx(3.2) and fss["Z_b"] == pytest.approx(-1.0)
     block = "\n".join(reproduction.block_part2((summaries, recs, fss)))
     assert f"r_c = {fss['r_c']:.4f}" in block and "| 20 | 400 (52) |" in block
+    paths = dem.figures_part2(summaries, recs, fss, outdir=str(tmp_path / "fig"))
+    assert [os.path.basename(p) for p in paths] == ["reproduction_part2_curves.png", "reproduction_part2_fss.png"]
+    assert "figures/reproduction_part2_fss.png" in block
 
 
 def test_paper_table_is_the_paper_row_with_seeds(tmp_path):
