@@ -89,6 +89,10 @@ ISO2D_AFTER_L30 = (30, 40)
 #: seeds) against the published protocol at L = 30 (``refL30``, at least 6 seeds); it passes when every
 #: metric is within the seed-to-seed scatter (permutation p >= 0.05).
 VALIDATION = dict(scene="iso2d", point="fast300L30", n_min=10, n_ref_min=6)
+#: CPU-seconds per seed of the validation's points before they have run (the sweep's estimates,
+#: ``speed_accuracy.py run --dry-run``: the published protocol about 48 CPU-minutes at L = 30), for the
+#: estimate of what is left to run; measured means replace them once seeds are done.
+VALIDATION_CPU_S = {"fast300L30": 253.0, "refL30": 2880.0}
 
 
 # ----------------------------------------------------------------------------- part 1 records
@@ -288,34 +292,48 @@ def block_status(cost, dem):
     """What has run, per part and system: done against the target, measured CPU-hours, and when (UTC), from
     the stored records (``cost``: rgg/cost.json; ``dem``: :func:`dem_summaries`)."""
     p = reproduction_dem
-    lines = ["| part | what | done (target) | CPU-hours | ran (UTC) |", "|---|---|---|---|---|"]
+    lines = ["| part | what | done (target) | CPU-hours | left to run, CPU-hours (est.) | ran (UTC) |",
+             "|---|---|---|---|---|---|"]
+    spent, left = [], []
+
+    def row(part, what, done, h, to_go, when):
+        spent.append(h)
+        left.append(to_go or 0.0)
+        lines.append(f"| {part} | {what} | {done} | {h:.2f} | {'' if not to_go else f'{to_go:.2f}'} | {when} |")
+
     for L, (count, clusters) in RGG_SIZES.items():
-        c = cost.get(str(L), {})
-        lines.append(f"| 1 | RGG, L = {L}{'' if clusters else ', r_span only'} | {_fmt_n(rgg_done(L))} ({_fmt_n(count)}) | "
-                     f"{c.get('cpu_h', 0.0):.2f} | {c.get('date', '')} |")
+        c, n = cost.get(str(L), {}), rgg_done(L)
+        h = float(c.get("cpu_h", 0.0))
+        row(1, f"RGG, L = {L}{'' if clusters else ', r_span only'}", f"{_fmt_n(n)} ({_fmt_n(count)})", h,
+            h / n * (count - n) if 0 < n < count else None, c.get("date", ""))
     for L, (count, _) in RGG_S_SIZES.items():
         c = cost.get(f"S{L}", {})
-        run = _read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}
-        lines.append(f"| 1 | RGG S(r), L = {L} | {int(run.get('n_states', 0))} ({count}) | "
-                     f"{c.get('cpu_h', 0.0):.2f} | {c.get('date', '')} |")
+        n = int((_read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}).get("n_states", 0))
+        h = float(c.get("cpu_h", 0.0))
+        row(1, f"RGG S(r), L = {L}", f"{n} ({count})", h, h / n * (count - n) if 0 < n < count else None,
+            c.get("date", ""))
     v = dem.get("validation")
     if v:
-        lines.append(f"| 2, step 1 | validation at L = 30: {v['point']} / {v['ref']} | {v['n']} / {v['n_ref']} "
-                     f"({VALIDATION['n_min']} / {VALIDATION['n_ref_min']}) | {dem['validation_cost'][1]:.2f} | "
-                     f"{'passed' if v['passed'] else 'failed' if v['complete'] else 'running'} |")
+        row("2, step 1", f"validation at L = 30: {v['point']} / {v['ref']}",
+            f"{v['n']} / {v['n_ref']} ({VALIDATION['n_min']} / {VALIDATION['n_ref_min']})", dem["validation_cost"][1],
+            _left_h(v, dem["validation_cost"]), "passed" if v["passed"] else "failed" if v["complete"] else "running")
     groups = ((2, p.PART2, dem["part2"][0]), (3, p.PART3_ALL, dem["part3"]), (4, p.SYSTEMS, dem["part4"]))
     for part, systems, summaries in groups:
         for name, spec in systems.items():
             a = summaries.get(name)
             target = a.get("target", spec.get("n", p.N_CONFIG)) if a else spec.get("n", p.N_CONFIG)
+            meta = p.load_meta(name) if a else {}
+            done_jobs = int(meta.get("n_jobs_done") or 0)
+            rate = p.cpu_s_per_config(name) if done_jobs < target else None
+            to_go = rate * (target - done_jobs) / 3600.0 if rate else None
             if a is None:
-                lines.append(f"| {part} | {name} | 0 ({target}) | | |")
+                row(part, name, f"0 ({target})", 0.0, to_go, "")
                 continue
-            meta = p.load_meta(name)
             bad = meta.get("failed_seeds") or []
-            lines.append(f"| {part} | {name} | {a['n_configs']} ({target})"
-                         + (f"; failed: seed{'s' if len(bad) > 1 else ''} {', '.join(bad)}" if bad else "")
-                         + f" | {a['cpu_h']:.2f} | {_ran(meta)} |")
+            row(part, name, f"{a['n_configs']} ({target})"
+                + (f"; failed: seed{'s' if len(bad) > 1 else ''} {', '.join(bad)}" if bad else ""),
+                a["cpu_h"], to_go, _ran(meta))
+    lines.append(f"| all | | | {sum(spent):.2f} | {sum(left):.2f} | |")
     return lines
 
 
@@ -564,11 +582,25 @@ def _fmt_h(h):
 
 
 def validation_cost():
-    """(configurations, CPU-hours) of part 2 step 1 so far, from the speed-accuracy records."""
+    """(configurations, CPU-hours, {point: measured CPU-s per seed}) of part 2 step 1 so far, from the
+    speed-accuracy records."""
     import speed_accuracy_config as cfg
-    val = [r for r in cfg.load_records() if r.get("point") in ("refL30", "fast300L30") and r.get("status") == "ok"
+    val = [r for r in cfg.load_records() if r.get("point") in VALIDATION_CPU_S and r.get("status") == "ok"
            and r.get("sample", 0) == 0]
-    return len(val), sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0
+    per = {}
+    for pt in VALIDATION_CPU_S:
+        c = [float(r.get("cpu_s") or 0.0) for r in val if r["point"] == pt]
+        if c:
+            per[pt] = sum(c) / len(c)
+    return len(val), sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0, per
+
+
+def _left_h(v, v_cost):
+    """Estimated CPU-hours left of part 2 step 1 (``v``: :func:`validation_l30`'s dict)."""
+    per = v_cost[2]
+    rate = {pt: per.get(pt, c) for pt, c in VALIDATION_CPU_S.items()}
+    return (max(0, VALIDATION["n_min"] - v["n"]) * rate[v["point"]]
+            + max(0, VALIDATION["n_ref_min"] - v["n_ref"]) * rate[v["ref"]]) / 3600.0
 
 
 def block_part5(s2, s3, s4, v_cost):
@@ -577,7 +609,7 @@ def block_part5(s2, s3, s4, v_cost):
     publication-scale projection."""
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
-    n_val, p2v = v_cost
+    n_val, p2v = v_cost[:2]
     p2 = sum(a["cpu_h"] for a in s2.values())
     n2 = sum(a["n_configs"] for a in s2.values())
     p3h = sum(a["cpu_h"] for a in s3.values())

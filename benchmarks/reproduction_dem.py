@@ -128,8 +128,8 @@ PART3 = {
     "mu0.1": dict(params=_iso2d_row_L20(mu=0.1), what="mu = 0.1"),
     "mu0.3": dict(params=_iso2d_row_L20(mu=0.3), what="mu = 0.3"),
     "mu1.0": dict(params=_iso2d_row_L20(mu=1.0), what="mu = 1.0"),
-    "kn0.3": dict(params=_iso2d_row_L20(kn_factor=0.3), what="k_n x 0.3, gamma_n x 0.3^(1/2)"),
-    "kn3": dict(params=_iso2d_row_L20(kn_factor=3.0), what="k_n x 3, gamma_n x 3^(1/2)"),
+    "kn0.3": dict(params=_iso2d_row_L20(kn_factor=0.3), what="k_n x 0.3, gamma_n x 0.3^(1/2)", cost=0.3 ** 0.5),
+    "kn3": dict(params=_iso2d_row_L20(kn_factor=3.0), what="k_n x 3, gamma_n x 3^(1/2)", cost=3.0 ** 0.5),
 }
 for _s in SYSTEMS.values():
     _s.setdefault("part", 4)
@@ -163,6 +163,36 @@ PART3_FSS = {f"mu{mu}-L{L}": dict(params=_iso2d_row_L20(L=float(L), mu=mu), scen
              for mu in (0.1, 1.0) for L, n in PART3_FSS_N.items()}
 #: Every campaign of part 3: the variants, then the FSS sizes.
 PART3_ALL = {**PART3, **PART3_FSS}
+
+
+#: CPU-seconds per configuration of the table row's protocol at L before a campaign at that L has run
+#: (docs/reproduction.md, part 2's plan: measured in the speed-accuracy sweep at L = 10, 20, 30; L = 40
+#: interpolated); the estimate of what is left to run (:func:`cpu_s_per_config`).
+PLAN_CPU_S = {10: 37.0, 20: 89.0, 30: 253.0, 40: 450.0}
+
+
+def cpu_s_per_config(name, meta_of=None):
+    """CPU-seconds per configuration of system ``name`` for the estimate of what is left to run: its own
+    measured mean when jobs of it have run, else the measured mean of part 2's size at its L, else
+    :data:`PLAN_CPU_S`; times the spec's ``cost`` factor (k_n x f: the time step ~ f^(-1/2), so the steps
+    ~ f^(1/2)). ``meta_of(name)``: a system's run.json dict (default :func:`load_meta`); None when neither
+    is known (part 4's systems)."""
+    meta_of = meta_of or load_meta
+    spec = spec_of(name)
+
+    def measured(n):
+        m = meta_of(n) or {}
+        k = int(m.get("n_jobs_done") or 0)
+        return float(m["cpu_h"]) * 3600.0 / k if k and m.get("cpu_h") else None
+
+    own = measured(name)
+    if own is not None:
+        return own
+    if spec["scene"] != "iso2d":
+        return None
+    L = int(spec.get("L", 20))
+    base = measured(f"iso2d-L{L}") if f"iso2d-L{L}" in PART2 else None
+    return (base if base is not None else PLAN_CPU_S[L]) * spec.get("cost", 1.0)
 
 
 def spec_of(name):

@@ -344,20 +344,28 @@ def test_s_ensembles_run_once_and_record_their_cost(tmp_path, monkeypatch, capsy
 
 def test_status_block_says_what_ran_and_when(monkeypatch):
     """The status block: one row per RGG size, S ensemble, the validation and every DEM system, with done
-    against the target and the seeds that failed; a system's run period from its ledger's first start and
-    last end."""
+    against the target, the seeds that failed and the CPU-hours left to run (a system's own measured cost per
+    configuration, else part 2's at its L, else the plan's, times the k_n variants' step factor); a system's
+    run period from its ledger's first start and last end."""
     import reproduction_dem as dem_mod
-    meta = {"iso2d-L20": dict(jobs_started="2026-12-18 00:10", jobs_ended="2026-12-18 00:51", failed_seeds=["3", "9"])}
+    meta = {"iso2d-L20": dict(jobs_started="2026-12-18 00:10", jobs_ended="2026-12-18 00:51", failed_seeds=["3", "9"],
+                              n_jobs_done=17, cpu_h=0.42)}
     monkeypatch.setattr(dem_mod, "load_meta", lambda name, root=None: meta.get(name, {}))
     v = dict(point="fast300L30", ref="refL30", n=10, n_ref=3, complete=False, passed=False, flagged=[])
     dem = {"part2": ({"iso2d-L20": dict(n_configs=17, cpu_h=0.42)}, {}, None), "part3": {}, "part4": {},
-           "validation": v, "validation_cost": (13, 1.25)}
+           "validation": v, "validation_cost": (13, 1.25, {"fast300L30": 250.0})}
     lines = reproduction.block_status({}, dem)
-    n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + len(reproduction_dem_all()))
+    n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + len(reproduction_dem_all()) + 1)
     assert len(lines) == 2 + n_rows
-    assert "| 2 | iso2d-L20 | 17 (52); failed: seeds 3, 9 | 0.42 | 2026-12-18 00:10 - 00:51 |" in lines
-    assert "| 10 / 3 (10 / 6) | 1.25 | running |" in "\n".join(lines)
-    assert "| 3 | mu1.0-L30 | 0 (30) | | |" in lines
+    per20 = 0.42 * 3600 / 17   # CPU-s per configuration measured at L = 20
+    assert (f"| 2 | iso2d-L20 | 17 (52); failed: seeds 3, 9 | 0.42 | {(52 - 17) * per20 / 3600:.2f} | "
+            "2026-12-18 00:10 - 00:51 |") in lines
+    # 3 reference seeds to go at the sweep's estimate of 48 CPU-minutes each
+    assert "| 10 / 3 (10 / 6) | 1.25 | 2.40 | running |" in "\n".join(lines)
+    assert f"| 3 | mu1.0-L30 | 0 (30) | 0.00 | {30 * 253 / 3600:.2f} |  |" in lines
+    assert f"| 3 | kn3 | 0 (30) | 0.00 | {30 * per20 * 3 ** 0.5 / 3600:.2f} |  |" in lines
+    assert "| 4 | silo2d | 0 (30) | 0.00 |  |  |" in lines
+    assert lines[-1].startswith("| all | | | 1.67 | ")
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-17 22:31")) == \
         "2026-12-17 20:52 - 22:31"
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-18 01:05")) == \
