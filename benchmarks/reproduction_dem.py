@@ -739,6 +739,15 @@ def compute_part2(root=None, n_boot=N_BOOT):
     return summaries, recs, part2_fss(summaries, recs, n_boot)
 
 
+def _target(name, rec):
+    """The configurations system ``name`` runs to: a part 2 size's :func:`configurations_needed` from its
+    records ``rec`` (None: the plan's), another system's planned ``n``."""
+    spec = spec_of(name)
+    if spec["part"] == 2 and rec is not None:
+        return configurations_needed(name, rec)
+    return spec.get("n", N_CONFIG)
+
+
 def compute_part3_fss(roots=None, n_boot=N_BOOT):
     """Part 3's FSS of r_c for each friction coefficient of :data:`MU_FSS` from the stored records.
 
@@ -763,7 +772,7 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
     out = {}
     for mu, by_L in MU_FSS.items():
         recs = {L: load(name, roots[spec_of(name)["part"]]) for L, name in by_L.items()}
-        row = dict(sizes={L: (0 if recs[L] is None else len(recs[L]["configs"]), spec_of(name).get("n", N_CONFIG))
+        row = dict(sizes={L: (0 if recs[L] is None else len(recs[L]["configs"]), _target(name, recs[L]))
                           for L, name in by_L.items()}, per_L={},
                    jammed={name: recs[L]["jammed"] for L, name in by_L.items() if recs[L] and recs[L]["jammed"]})
         for L, rec in recs.items():
