@@ -372,6 +372,18 @@ def block_part1_fits(fss):
         lines.append(f"| second correction, {c['form']} (nu = {c['nu']:.3f}) | all {len(fss['fits']['all']['sizes'])} | "
                      f"{c['r_c']:.4f} | [{c['r_c_ci'][0]:.4f}, {c['r_c_ci'][1]:.4f}] (t, {c['dof']} dof, chi^2/dof "
                      f"{c['chi2_per_dof']:.2f}) | | | | |")
+    c = fss.get("correction_free")
+    if c:
+        lines.append(f"| second correction, free exponent: r_c + a L^(-1/nu) + b L^(-omega) (nu = {c['nu']:.3f}; omega = "
+                     f"{c['omega']:.2f} {_ci(c['omega_ci'], '%.2f')}) | all {len(fss['fits']['all']['sizes'])} | "
+                     f"{c['r_c']:.4f} | {_ci(c['r_c_ci'], '%.4f')} (t, {c['dof']} dof, chi^2/dof "
+                     f"{c['chi2_per_dof']:.2f}) | | | | |")
+    for w in fss.get("width_correction", []):
+        om = (f"omega = {w['omega']:.2f} {_ci(w['omega_ci'], '%.2f')}, free" if w["omega_ci"] else
+              f"omega = {w['omega']:g} fixed")
+        lines.append(f"| nu with a correction to the width: Delta = c L^(-1/nu) (1 + d L^(-omega)), {om} | all "
+                     f"{len(w['sizes'])} | | | | {w['nu']:.3f} | {_ci(w['nu_ci'])} (t, {w['dof']} dof, chi^2/dof "
+                     f"{w['chi2_per_dof']:.2f}) | |")
     lines += ["", f"Bootstrap: {fss.get('n_boot')} resamples of the configurations within each size (seeded: the same "
               "records give the same intervals)."]
     g = fss.get("gamma")

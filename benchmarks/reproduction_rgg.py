@@ -15,7 +15,12 @@ log Delta = c - (1/nu) log L; r_c_eff(L) = r_c + a L^(-1/nu)), with regression a
 * a fit with a second correction term, r_c_eff(L) = r_c + a L^(-1/nu) + b L^(-2/nu) (the leading
   analytic correction; nu from the all-size width fit), weighted least squares with the per-size
   standard errors, its 95 % interval from the t distribution with n_L - 3 degrees of freedom (covariance
-  from the standard errors, scaled up by chi^2/dof when that exceeds 1; nu held at its fitted value).
+  from the standard errors, scaled up by chi^2/dof when that exceeds 1; nu held at its fitted value);
+* the same with a free second correction exponent, r_c + a L^(-1/nu) + b L^(-omega) (:func:`free_correction_fit`,
+  n_L - 4 degrees of freedom);
+* nu with a correction to scaling of the width, Delta(L) = c L^(-1/nu) (1 + d L^(-omega))
+  (:func:`width_correction_fit`): omega = 3/2, the leading correction exponent of 2D percolation
+  (Ziff, Phys. Rev. E 83, 020107 (2011): Omega = 72/91, omega = Omega d_f = 3/2), and omega free.
 
 gamma/nu (:func:`gamma_fit`) from the peak of S(r) against L over every size with cluster curves: L = 20 and
 40 from their own records, larger sizes from the smaller cluster-curve ensembles ``rgg/S/L<L>/`` (the first
@@ -171,6 +176,70 @@ def correction_fit(table, nu, conf=0.95):
                 dof=dof, chi2_per_dof=chi2 / dof if dof > 0 else None)
 
 
+def _weighted_nls(f, x, y, se, p0, bounds, conf):
+    """Weighted least squares of y = f(x, *p) (scipy's curve_fit, trust region, deterministic) with
+    the per-point standard errors ``se``; covariance scaled up by chi^2/dof when that exceeds 1, t
+    quantile with n - len(p) degrees of freedom. Returns (p, half-widths of the ``conf`` intervals, dof,
+    chi^2/dof); half-widths NaN with no degree of freedom left."""
+    from scipy import stats
+    from scipy.optimize import curve_fit
+
+    p, cov = curve_fit(f, x, y, p0=p0, sigma=se, absolute_sigma=True, bounds=bounds, method="trf", maxfev=20000)
+    dof = len(x) - len(p)
+    chi2 = float(np.sum(((f(x, *p) - y) / se) ** 2))
+    if dof <= 0:
+        return p, np.full(len(p), np.nan), dof, None
+    half = stats.t.ppf(0.5 + conf / 2, dof) * np.sqrt(np.diag(cov) * max(1.0, chi2 / dof))
+    return p, half, dof, chi2 / dof
+
+
+def free_correction_fit(table, nu, conf=0.95):
+    """r_c_eff = r_c + a L^(-1/nu) + b L^(-omega) with omega free (0.1 <= omega <= 6, nu held), weighted by
+    1/SE^2 (:func:`_weighted_nls`; 4 parameters). Starts from :func:`correction_fit` (omega = 2/nu).
+    Returns r_c, its CI, a, b, omega (with its CI), dof, chi^2/dof. O(iterations x n_L)."""
+    L = np.asarray(table["L"], float)
+    y = np.asarray(table["r_c_eff"], float)
+    se = np.asarray(table["r_c_eff_se"], float)
+    c = correction_fit(table, nu, conf)
+
+    def f(L, rc, a, b, om):
+        return rc + a * L ** (-1.0 / nu) + b * L ** (-om)
+
+    p, half, dof, chi = _weighted_nls(f, L, y, se, [c["r_c"], c["a"], c["b"], 2.0 / nu],
+                                      ([-np.inf, -np.inf, -np.inf, 0.1], [np.inf, np.inf, np.inf, 6.0]), conf)
+    return dict(form="r_c + a L^(-1/nu) + b L^(-omega), omega free", nu=nu, r_c=float(p[0]),
+                r_c_ci=[float(p[0] - half[0]), float(p[0] + half[0])], a=float(p[1]), b=float(p[2]),
+                omega=float(p[3]), omega_ci=[float(p[3] - half[3]), float(p[3] + half[3])], dof=dof,
+                chi2_per_dof=chi)
+
+
+def width_correction_fit(table, omega=None, conf=0.95):
+    """nu from Delta(L) = c L^(-1/nu) (1 + d L^(-omega)), weighted by 1/SE(Delta)^2 (:func:`_weighted_nls`):
+    ``omega`` fixed (e.g. 3/2) or None (free, 0.1 <= omega <= 6). Starts from the power law through the
+    end sizes. Returns nu with its CI (from that of 1/nu), d, omega, dof, chi^2/dof. O(iterations x n_L)."""
+    L = np.asarray(table["L"], float)
+    D = np.asarray(table["Delta"], float)
+    se = np.asarray(table["Delta_se"], float)
+    inv0 = -np.log(D[-1] / D[0]) / np.log(L[-1] / L[0])
+    c0 = D[-1] * L[-1] ** inv0
+    if omega is None:
+        def f(L, c, inv, d, om):
+            return c * L ** (-inv) * (1.0 + d * L ** (-om))
+        p0, bounds = [c0, inv0, 0.0, 1.0], ([0, 0.05, -np.inf, 0.1], [np.inf, 5, np.inf, 6.0])
+    else:
+        def f(L, c, inv, d):
+            return c * L ** (-inv) * (1.0 + d * L ** (-omega))
+        p0, bounds = [c0, inv0, 0.0], ([0, 0.05, -np.inf], [np.inf, 5, np.inf])
+    p, half, dof, chi = _weighted_nls(f, L, D, se, p0, bounds, conf)
+    inv, h = float(p[1]), float(half[1])
+    om = float(p[3]) if omega is None else float(omega)
+    return dict(form="Delta = c L^(-1/nu) (1 + d L^(-omega))" + (", omega free" if omega is None else
+                                                                 f", omega = {omega:g}"),
+                nu=1.0 / inv, nu_ci=[1.0 / (inv + h), 1.0 / (inv - h) if inv > h else float("inf")], d=float(p[2]),
+                omega=om, omega_ci=([float(p[3] - half[3]), float(p[3] + half[3])] if omega is None else None),
+                sizes=[float(x) for x in L], dof=dof, chi2_per_dof=chi)
+
+
 def compute(n_boot=1000):
     """The fits of the stored records (the content of fss.json), as a dict."""
     if REPO not in sys.path:
@@ -183,7 +252,10 @@ def compute(n_boot=1000):
         if len(ds) >= 3:
             out["fits"][name], f = fit(ds, n_boot)
             if name == "all":
-                out["correction"] = correction_fit(out["fits"]["all"]["table"], f.nu)
+                t = out["fits"]["all"]["table"]
+                out["correction"] = correction_fit(t, f.nu)
+                out["correction_free"] = free_correction_fit(t, f.nu)
+                out["width_correction"] = [width_correction_fit(t, 1.5), width_correction_fit(t, None)]
     out["gamma"] = gamma_fit()
     return out
 
@@ -274,17 +346,8 @@ def main(argv=None):
     print("| L | graphs | r_c_eff(L) | SE | Delta(L) |\n|---|---|---|---|---|")
     for i, L in enumerate(t["L"]):
         print(f"| {L:g} | {t['n'][i]} | {t['r_c_eff'][i]:.4f} | {t['r_c_eff_se'][i]:.4f} | {t['Delta'][i]:.4f} |")
-    print("\n| fit | sizes | r_c | 95 % (regression) | 95 % (bootstrap) | nu | 95 % (regression) | 95 % (bootstrap) |")
-    print("|---|---|---|---|---|---|---|---|")
-    for name, r in out["fits"].items():
-        print(f"| {name} | {', '.join(f'{x:g}' for x in r['sizes'])} | {r['r_c']:.4f} | "
-              f"[{r['r_c_ci'][0]:.4f}, {r['r_c_ci'][1]:.4f}] | [{r['r_c_ci_boot'][0]:.4f}, {r['r_c_ci_boot'][1]:.4f}] | "
-              f"{r['nu']:.3f} | [{r['nu_ci'][0]:.3f}, {r['nu_ci'][1]:.3f}] | "
-              f"[{r['nu_ci_boot'][0]:.3f}, {r['nu_ci_boot'][1]:.3f}] |")
-    c = out["correction"]
-    print(f"\ncorrection fit {c['form']} (nu = {c['nu']:.3f}): r_c = {c['r_c']:.4f} "
-          f"[{c['r_c_ci'][0]:.4f}, {c['r_c_ci'][1]:.4f}], a = {c['a']:.3f}, b = {c['b']:.3f}, dof {c['dof']}, "
-          f"chi2/dof {c['chi2_per_dof']}")
+    import reproduction   # the report's block of the fits (docs/reproduction.md), from the same dict
+    print("\n" + "\n".join(reproduction.block_part1_fits(out)))
     print(f"written {path}")
     return 0
 

@@ -444,3 +444,26 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch):
     with np.errstate(all="ignore"):
         S = rec["s_num"][0] / rec["s_den"][0]
     assert np.all(S[np.isfinite(S)] >= 1.0) and np.isfinite(S).sum() > 10
+
+
+def test_corrections_to_scaling_recover_known_exponents():
+    """The corrected fits of part 1 on exact data with known parameters: r_c and the free second exponent of
+    r_c + a L^(-1/nu) + b L^(-omega); nu of Delta = c L^(-1/nu) (1 + d L^(-omega)) with omega fixed at its
+    true value and free (the plain power law, fitted to the same widths, misses nu)."""
+    import numpy as np
+    import reproduction_rgg as rr
+    L = np.array([20.0, 40, 80, 160, 320, 640])
+    nu = 4.0 / 3
+    x = L ** (-1 / nu)
+    r_c_eff = 0.65 + 0.3 * x + 4.0 * L ** -1.8
+    delta = 0.5 * x * (1 + 3.0 * L ** -1.5)
+    t = dict(L=list(L), r_c_eff=list(r_c_eff), r_c_eff_se=list(1e-5 * np.ones(6)),
+             Delta=list(delta), Delta_se=list(1e-3 * delta))
+    c = rr.free_correction_fit(t, nu)
+    assert c["r_c"] == pytest.approx(0.65, abs=1e-6) and c["omega"] == pytest.approx(1.8, abs=1e-3)
+    assert c["dof"] == 2 and c["r_c_ci"][0] <= 0.65 <= c["r_c_ci"][1]
+    fixed, free = rr.width_correction_fit(t, 1.5), rr.width_correction_fit(t, None)
+    assert fixed["nu"] == pytest.approx(nu, rel=1e-6) and fixed["d"] == pytest.approx(3.0, rel=1e-4)
+    assert free["nu"] == pytest.approx(nu, rel=1e-3) and free["omega"] == pytest.approx(1.5, rel=1e-2)
+    plain = -np.polyfit(np.log(L), np.log(delta), 1)[0]
+    assert abs(1 / plain - nu) > 0.01   # the correction matters at these sizes
