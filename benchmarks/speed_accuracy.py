@@ -102,7 +102,7 @@ SEEDS_OF_SCENE = {"shear2d": {"fast01": 5},
                   # L = 20 and the two fast protocols measured against it get 10 as well
                   "iso2d": {"fast": 5, "refL20": 10, "fast300L20": 10, "fastL20": 10,
                             # issue 11, part 2: the table row's protocol at L = 30 against the reference
-                            "refL30": 6, "fast300L30": 10}}
+                            "refL30": 6, "fast300L30": 10, "fast300kn05L30": 10, "fast300kn05L20": 10}}
 
 
 def n_seeds(scene, point):

@@ -69,6 +69,12 @@ FAST_ISO_SOFT = dict(FAST_ISO, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
 #: fastL20 / refL20, 9 v 9 seeds); with the ramp of 300 (fast300L20) every metric is within the
 #: scatter, at 13.7x (one run) instead of about 36x.
 FAST_ISO_L20 = dict(FAST_ISO, tRamp=300.0)
+#: FAST_ISO_L20 with k_n x 0.5 (gamma_n x 0.5^(1/2)): at L = 30 FAST_ISO_L20 gives Z (rattlers excl.)
+#: +0.0225 +- 0.0074 above the noise floor 0.0220 against the reference at L = 30 (fast300L30 / refL30,
+#: 10 v 6 seeds; +0.021 at L = 20, just below its floor): the softer contacts' larger overlaps (~1/k_n)
+#: close more near-contacts. Halving the overlap excess (1/0.5 - 1 = 1 against 1/0.3 - 1 = 2.3) should
+#: shrink that bias to about 0.01, at 0.5^(-1/2) / 0.3^(-1/2) = 1.29 times the steps.
+FAST_ISO_KN05 = dict(FAST_ISO_L20, kn=KN_PUB * 0.5, gammaN=GN_PUB * math.sqrt(0.5))
 FAST_SHEAR = dict(dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
 #: The first shear candidates, k_n x 0.1 (7x faster) and k_n x 0.3 (4.4x): the softer contacts last
 #: longer and a flow at fixed I then holds more of them (Z + 0.12 and + 0.09, above the noise floor;
@@ -113,6 +119,9 @@ POINTS = {
         # restart checkpoints (every 100 time units, about 16 per run) and an interrupted sweep continues them.
         "refL30": ("size-ref", dict(L=30.0, checkpointEvery=100.0), "reference, L = 30"),
         "fast300L30": ("size", dict(FAST_ISO_L20, L=30.0), "fast with ramp 300, L = 30 (the table row's protocol)"),
+        # the candidate after fast300L30's Z flag: k_n x 0.5 (FAST_ISO_KN05), against refL30 and refL20
+        "fast300kn05L30": ("size", dict(FAST_ISO_KN05, L=30.0), "fast with ramp 300, k_n x 0.5, L = 30"),
+        "fast300kn05L20": ("size", dict(FAST_ISO_KN05, L=20.0), "fast with ramp 300, k_n x 0.5, L = 20"),
         "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
     },
     "shear2d": {
