@@ -346,8 +346,14 @@ def main(argv=None):
     print("| L | graphs | r_c_eff(L) | SE | Delta(L) |\n|---|---|---|---|---|")
     for i, L in enumerate(t["L"]):
         print(f"| {L:g} | {t['n'][i]} | {t['r_c_eff'][i]:.4f} | {t['r_c_eff_se'][i]:.4f} | {t['Delta'][i]:.4f} |")
-    import reproduction   # the report's block of the fits (docs/reproduction.md), from the same dict
-    print("\n" + "\n".join(reproduction.block_part1_fits(out)))
+    for name, r in out["fits"].items():
+        print(f"{name}: r_c = {r['r_c']:.4f} [{r['r_c_ci'][0]:.4f}, {r['r_c_ci'][1]:.4f}], "
+              f"nu = {r['nu']:.3f} [{r['nu_ci'][0]:.3f}, {r['nu_ci'][1]:.3f}]")
+    for c in (out["correction"], out["correction_free"]):
+        print(f"{c['form']}: r_c = {c['r_c']:.4f} [{c['r_c_ci'][0]:.4f}, {c['r_c_ci'][1]:.4f}]")
+    for w in out["width_correction"]:
+        print(f"{w['form']}: nu = {w['nu']:.3f} [{w['nu_ci'][0]:.3f}, {w['nu_ci'][1]:.3f}]")
+    print("the report's tables: /usr/bin/python3 benchmarks/reproduction.py report")
     print(f"written {path}")
     return 0
 
