@@ -200,9 +200,12 @@ def validation_l30():
 
 
 def part2_sizes(check=None):
-    """The sizes part 2 runs: :data:`ISO2D_VALIDATED`, and :data:`ISO2D_AFTER_L30` once the L = 30
-    validation ``check`` (default :func:`validation_l30`) has passed."""
+    """The sizes part 2 runs: :data:`ISO2D_VALIDATED` while the L = 30 validation ``check`` (default
+    :func:`validation_l30`) is in progress, and :data:`ISO2D_AFTER_L30` too once it has passed; none once
+    it has failed (the table row must change, and every size then runs with the new row)."""
     check = validation_l30() if check is None else check
+    if check["complete"] and not check["passed"]:
+        return ()
     return ISO2D_VALIDATED + (ISO2D_AFTER_L30 if check["passed"] else ())
 
 
@@ -215,7 +218,7 @@ def validation_sentence(v):
                        f"part 2 runs L = {', '.join(f'{L:g}' for L in ISO2D_VALIDATED + ISO2D_AFTER_L30)}.")
     if v["complete"] and v["flagged"]:
         return head + (f"**failed**: beyond the scatter: {', '.join(v['flagged'])}; the table row must change "
-                       f"before L = 30, 40 run (part 2 runs L = {', '.join(f'{L:g}' for L in ISO2D_VALIDATED)}).")
+                       "before part 2 runs (every size with the new row).")
     return head + (f"in progress; until it passes part 2 runs L = {', '.join(f'{L:g}' for L in ISO2D_VALIDATED)}"
                    + (f" (so far beyond the scatter: {', '.join(v['flagged'])})" if v["flagged"] else "") + ".")
 
@@ -257,7 +260,11 @@ def run_part4(workers=2):
 def run_part3(workers=2):
     """Part 3: iso2d at L = 20 with one parameter changed (benchmarks/reproduction_dem.py, PART3), then the
     sizes of the FSS of r_c(mu) (PART3_FSS; L = 30 only once part 2's L = 30 validation has passed)."""
-    ok30 = 30 in part2_sizes()
+    sizes = part2_sizes()
+    if not sizes:   # the table row failed at L = 30: part 3 is that row with one parameter changed
+        print("part 3: waits for part 2's table row (it failed its L = 30 validation and must change)", flush=True)
+        return []
+    ok30 = 30 in sizes
     names = list(reproduction_dem.PART3)
     for name, spec in reproduction_dem.PART3_FSS.items():
         if spec["L"] == 30 and not ok30:

@@ -231,7 +231,7 @@ def test_l30_validation_decides_part2_s_sizes():
     bad = sar.validation(shifted, v["scene"], v["point"], v["n_min"], v["n_ref_min"])
     assert bad["complete"] and not bad["passed"] and bad["flagged"] == ["area fraction"]
     assert bad["err"]["phi"]["err"] == pytest.approx(0.05, abs=0.004)
-    assert reproduction.part2_sizes(bad) == (10, 20)
+    assert reproduction.part2_sizes(bad) == ()
     assert "**failed**" in reproduction.validation_sentence(bad)
 
 
