@@ -92,7 +92,9 @@ VALIDATION = dict(scene="iso2d", point="fast300L30", n_min=10, n_ref_min=6)
 #: CPU-seconds per seed of the validation's points before they have run (the sweep's estimates,
 #: ``speed_accuracy.py run --dry-run``: the published protocol about 48 CPU-minutes at L = 30), for the
 #: estimate of what is left to run; measured means replace them once seeds are done.
-VALIDATION_CPU_S = {"fast300L30": 253.0, "refL30": 2880.0}
+VALIDATION_CPU_S = {VALIDATION["point"]: 253.0, "refL30": 2880.0}
+#: The sweep points part 2 step 1 runs and counts: the table row at L = 30 and the reference there.
+VALIDATION_POINTS = tuple(VALIDATION_CPU_S)
 
 
 # ----------------------------------------------------------------------------- part 1 records
@@ -239,8 +241,8 @@ def run_part2_validation():
     fast300L30 of the speed-accuracy sweep, on the campaign engine, resumable; the reference runs continue
     from their restart checkpoints)."""
     print("part 2: the fast protocol's validation at L = 30 (benchmarks/speed_accuracy.py run) ...", flush=True)
-    p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "run", "--scene", "iso2d", "--points",
-                        "fast300L30,refL30"], cwd=REPO)
+    p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "run", "--scene", VALIDATION["scene"],
+                        "--points", ",".join(VALIDATION_POINTS)], cwd=REPO)
     if p.returncode != 0:
         raise SystemExit(f"reproduction: part 2 validation: speed_accuracy.py run failed (exit {p.returncode})")
     validation_l30.cache_clear()   # the records just grew
@@ -299,6 +301,7 @@ def block_status(cost, dem):
     """What has run, per part and system: done against the target, measured CPU-hours, and when (UTC), from
     the stored records (``cost``: rgg/cost.json; ``dem``: :func:`dem_summaries`)."""
     p = reproduction_dem
+    meta_of = functools.lru_cache(maxsize=None)(lambda name: p.load_meta(name))
     lines = ["| part | what | done (target) | CPU-hours | left to run, CPU-hours (est.) | ran (UTC) |",
              "|---|---|---|---|---|---|"]
     spent, left = [], []
@@ -328,10 +331,10 @@ def block_status(cost, dem):
     for part, systems, summaries in groups:
         for name, spec in systems.items():
             a = summaries.get(name)
-            target = a.get("target", spec.get("n", p.N_CONFIG)) if a else spec.get("n", p.N_CONFIG)
-            meta = p.load_meta(name) if a else {}
+            target = (a or {}).get("target") or p.target_of(name, None)
+            meta = meta_of(name) if a else {}
             done_jobs = int(meta.get("n_jobs_done") or 0)
-            rate = p.cpu_s_per_config(name) if done_jobs < target else None
+            rate = p.cpu_s_per_config(name, meta_of) if done_jobs < target else None
             to_go = rate * (target - done_jobs) / 3600.0 if rate else None
             if a is None:
                 row(part, name, f"0 ({target})", 0.0, to_go, "")
@@ -374,17 +377,15 @@ def block_part1_fits(fss):
                      f"[{r['r_c_ci'][0]:.4f}, {r['r_c_ci'][1]:.4f}] | [{r['r_c_ci_boot'][0]:.4f}, "
                      f"{r['r_c_ci_boot'][1]:.4f}] | {r['nu']:.3f} | [{r['nu_ci'][0]:.3f}, {r['nu_ci'][1]:.3f}] | "
                      f"[{r['nu_ci_boot'][0]:.3f}, {r['nu_ci_boot'][1]:.3f}] |")
-    c = fss.get("correction")
-    if c:
-        lines.append(f"| second correction, {c['form']} (nu = {c['nu']:.3f}) | all {len(fss['fits']['all']['sizes'])} | "
-                     f"{c['r_c']:.4f} | [{c['r_c_ci'][0]:.4f}, {c['r_c_ci'][1]:.4f}] (t, {c['dof']} dof, chi^2/dof "
-                     f"{c['chi2_per_dof']:.2f}) | | | | |")
-    c = fss.get("correction_free")
-    if c:
-        lines.append(f"| second correction, free exponent: r_c + a L^(-1/nu) + b L^(-omega) (nu = {c['nu']:.3f}; omega = "
-                     f"{c['omega']:.2f} {_ci(c['omega_ci'], '%.2f')}) | all {len(fss['fits']['all']['sizes'])} | "
-                     f"{c['r_c']:.4f} | {_ci(c['r_c_ci'], '%.4f')} (t, {c['dof']} dof, chi^2/dof "
-                     f"{c['chi2_per_dof']:.2f}) | | | | |")
+    n_all = len(fss["fits"]["all"]["sizes"])
+    for key, label in (("correction", None), ("correction_free", "free exponent: r_c + a L^(-1/nu) + b L^(-omega)")):
+        c = fss.get(key)
+        if not c:
+            continue
+        what = f"{c['form']} (nu = {c['nu']:.3f})" if label is None else \
+            f"{label} (nu = {c['nu']:.3f}; omega = {c['omega']:.2f} {_ci(c['omega_ci'], '%.2f')})"
+        lines.append(f"| second correction, {what} | all {n_all} | {c['r_c']:.4f} | {_ci(c['r_c_ci'], '%.4f')} "
+                     f"(t, {c['dof']} dof, chi^2/dof {c['chi2_per_dof']:.2f}) | | | | |")
     for w in fss.get("width_correction", []):
         om = (f"omega = {w['omega']:.2f} {_ci(w['omega_ci'], '%.2f')}, free" if w["omega_ci"] else
               f"omega = {w['omega']:g} fixed")
@@ -604,10 +605,10 @@ def validation_cost():
     """(configurations, CPU-hours, {point: measured CPU-s per seed}) of part 2 step 1 so far, from the
     speed-accuracy records."""
     import speed_accuracy_config as cfg
-    val = [r for r in cfg.load_records() if r.get("point") in VALIDATION_CPU_S and r.get("status") == "ok"
+    val = [r for r in cfg.load_records() if r.get("point") in VALIDATION_POINTS and r.get("status") == "ok"
            and r.get("sample", 0) == 0]
     per = {}
-    for pt in VALIDATION_CPU_S:
+    for pt in VALIDATION_POINTS:
         c = [float(r.get("cpu_s") or 0.0) for r in val if r["point"] == pt]
         if c:
             per[pt] = sum(c) / len(c)
@@ -638,7 +639,7 @@ def block_part5(s2, s3, s4, v_cost):
     lines = ["| part | what ran | configurations | CPU-hours (measured) |", "|---|---|---|---|",
              f"| 1 | RGG ensembles (r_span at L = {min(RGG_SIZES)}-{max(RGG_SIZES)}, and the S(r) ensembles) | "
              f"{sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
-             f"| 2, step 1 | the L = 30 validation (refL30, fast300L30) | {n_val} | {p2v:.2f} |",
+             f"| 2, step 1 | the L = 30 validation ({', '.join(reversed(VALIDATION_POINTS))}) | {n_val} | {p2v:.2f} |",
              f"| 2, steps 2-3 | the FSS ensembles | {n2} | {p2:.2f} |",
              f"| 3 | iso2d at L = 20, one parameter changed; the FSS of r_c(mu) | {n3} | {p3h:.2f} |",
              f"| 4 | six anisotropic systems, small sizes | {n4} | {p4h:.2f} |",

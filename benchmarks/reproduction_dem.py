@@ -553,7 +553,6 @@ def summarize_part2(name, rec, n_boot=N_BOOT):
     never spans counted below every cut) and r_m(F_c) (the mean over the configurations that span at the
     grid cut nearest F_c); bootstrap intervals over configurations (seeded)."""
     out = summarize(name, rec, n_boot)
-    out["target"] = configurations_needed(name, rec)
     rs = np.array([float(c["r_span"]) for c in rec["configs"]])
     ok = rs[np.isfinite(rs)]
     out["Delta"] = float(np.std(ok, ddof=1)) if len(ok) > 1 else float("nan")
@@ -595,7 +594,7 @@ def part2_fss(summaries, recs, n_boot=N_BOOT):
         f = FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, progress=False).compute(Ls, rspan, r=r, S=S)
     except GranpercError as exc:
         return dict(sizes=Ls, error=str(exc))
-    out = dict(sizes=Ls, r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot), nu=f.nu,
+    out = dict(systems=names, sizes=Ls, r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot), nu=f.nu,
                nu_ci=list(f.nu_ci), nu_ci_boot=list(f.nu_ci_boot), gamma_over_nu=f.gamma_over_nu,
                gamma_over_nu_ci=list(f.gamma_over_nu_ci), P=f.P, r=r, S=S)
     x = [1.0 / L for L in Ls]
@@ -656,8 +655,8 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
         # the box averages against 1/L with their a + b/L fit and its extrapolation to L -> infinity
         x = np.array([1.0 / L for L in fss["sizes"]])
         xs = np.linspace(0.0, x.max() * 1.05, 50)
+        names = fss["systems"]
         for ax, q, lab in ((axes[2], "phi", "area fraction"), (axes[3], "Z", "Z (no rattlers)")):
-            names = [k for k in summaries if k in recs]
             ax.errorbar(x, [summaries[k][q] for k in names], yerr=[summaries[k][q + "_se"] for k in names],
                         marker="o", ls="none", color="k", label="per size (mean +- SE)")
             ax.plot(xs, fss[q + "_inf"] + fss[q + "_b"] * xs, color="C3", label="a + b/L")
@@ -683,7 +682,7 @@ def summarize(scene, rec, n_boot=N_BOOT):
     rs = group_means([float(c["r_span"]) for c in cfg], jobs)
     out = dict(scene=scene, n_configs=pk["n_groups"], n_states=pk["n_rows"], r_peak=pk["r_peak"], r_peak_ci=pk["ci"],
                fbar_max=pk["value"], cpu_h=rec["meta"].get("cpu_h"), grains=float(np.mean([float(c["grains"]) for c in cfg])),
-               jammed=list(rec.get("jammed", [])))
+               jammed=list(rec.get("jammed", [])), target=target_of(scene, rec))
     for name, v in (("phi", phi), ("Z", Z), ("r_span", rs)):
         m, se, n = _mean_se(v)
         out[name], out[name + "_se"] = float(m), float(se)
@@ -739,7 +738,7 @@ def compute_part2(root=None, n_boot=N_BOOT):
     return summaries, recs, part2_fss(summaries, recs, n_boot)
 
 
-def _target(name, rec):
+def target_of(name, rec):
     """The configurations system ``name`` runs to: a part 2 size's :func:`configurations_needed` from its
     records ``rec`` (None: the plan's), another system's planned ``n``."""
     spec = spec_of(name)
@@ -772,7 +771,7 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
     out = {}
     for mu, by_L in MU_FSS.items():
         recs = {L: load(name, roots[spec_of(name)["part"]]) for L, name in by_L.items()}
-        row = dict(sizes={L: (0 if recs[L] is None else len(recs[L]["configs"]), _target(name, recs[L]))
+        row = dict(sizes={L: (0 if recs[L] is None else len(recs[L]["configs"]), target_of(name, recs[L]))
                           for L, name in by_L.items()}, per_L={},
                    jammed={name: recs[L]["jammed"] for L, name in by_L.items() if recs[L] and recs[L]["jammed"]})
         for L, rec in recs.items():
