@@ -11,7 +11,7 @@ random geometric graphs (part 1, :data:`RGG_SIZES`) each size's ``granperc rgg``
 ``run.json``: the command and settings), the FSS fits ``rgg/fss.json`` (``reproduction_rgg.py``) and
 the measured cost ``rgg/cost.json``. The DEM parts go through the campaign engine (docs/campaign.md)
 and store their records the same way (part 2's validation at L = 30: the speed-accuracy sweep's
-records, benchmarks/results/speed_accuracy/runs.jsonl, points ``refL30`` and ``fast300L30``).
+records, benchmarks/results/speed_accuracy/runs.jsonl, points ``refL30`` and ``fast300kn05L30``).
 
 ``run`` runs every part whose records are missing or short of their target, in the issue's order, each
 resumable (``granperc rgg`` keeps finished graphs in ``OUT.resume.sqlite``; the DEM jobs are campaign
@@ -85,14 +85,15 @@ N_BOOT = 1000
 ISO2D_VALIDATED = (10, 20)
 #: The sizes that join once part 2 step 1 passes (:func:`validation_l30`).
 ISO2D_AFTER_L30 = (30, 40)
-#: Part 2 step 1 (the issue): the table row at L = 30 (speed-accuracy point ``fast300L30``, at least 10
+#: Part 2 step 1 (the issue): the table row at L = 30 (speed-accuracy point ``fast300kn05L30``, at least 10
 #: seeds) against the published protocol at L = 30 (``refL30``, at least 6 seeds); it passes when every
-#: metric is within the seed-to-seed scatter (permutation p >= 0.05).
-VALIDATION = dict(scene="iso2d", point="fast300L30", n_min=10, n_ref_min=6)
+#: metric is within the seed-to-seed scatter (permutation p >= 0.05). The first row (``fast300L30``,
+#: k_n x 0.3) failed it on Z; docs/reproduction.md, part 2 step 1.
+VALIDATION = dict(scene="iso2d", point="fast300kn05L30", n_min=10, n_ref_min=6)
 #: CPU-seconds per seed of the validation's points before they have run (the sweep's estimates,
 #: ``speed_accuracy.py run --dry-run``: the published protocol about 48 CPU-minutes at L = 30), for the
 #: estimate of what is left to run; measured means replace them once seeds are done.
-VALIDATION_CPU_S = {VALIDATION["point"]: 253.0, "refL30": 2880.0}
+VALIDATION_CPU_S = {VALIDATION["point"]: 296.0, "refL30": 2880.0}
 #: The sweep points part 2 step 1 runs and counts: the table row at L = 30 and the reference there.
 VALIDATION_POINTS = tuple(VALIDATION_CPU_S)
 
@@ -238,7 +239,7 @@ def run_part2(sizes=None, workers=2, count=None):
 
 def run_part2_validation():
     """Part 2, first step: the table row's protocol against the published one at L = 30 (points refL30 and
-    fast300L30 of the speed-accuracy sweep, on the campaign engine, resumable; the reference runs continue
+    fast300kn05L30 of the speed-accuracy sweep, on the campaign engine, resumable; the reference runs continue
     from their restart checkpoints)."""
     print("part 2: the fast protocol's validation at L = 30 (benchmarks/speed_accuracy.py run) ...", flush=True)
     p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "run", "--scene", VALIDATION["scene"],

@@ -105,11 +105,12 @@ ANALYSIS = ["--seed-fraction", "all"]
 
 
 def _iso2d_row_L20(L=20.0, **over):
-    """The iso2d table row's protocol (part 2's, speed-accuracy point fast300L20) at size ``L`` (default 20)
-    with the parameters ``over`` changed."""
+    """The iso2d table row's protocol (part 2's, speed-accuracy point
+    ``speed_accuracy_config.FAST_TABLE_POINT["iso2d"]``) at size ``L`` (default 20) with the parameters
+    ``over`` changed."""
     def params():
         import speed_accuracy_config as cfg
-        p = cfg.point_params("iso2d", "fast300L20", L=float(L))
+        p = cfg.point_params("iso2d", cfg.FAST_TABLE_POINT["iso2d"], L=float(L))
         if "kn_factor" in over:
             f = over["kn_factor"]
             p["kn"], p["gammaN"] = p["kn"] * f, p["gammaN"] * f ** 0.5   # the restitution kept
@@ -145,7 +146,7 @@ for _s in PART3.values():
 PART2_SIZES = {10: 354, 20: 52, 30: 52, 40: 50}
 PART2 = {f"iso2d-L{L}": dict(params=_iso2d_row_L20(L=float(L)), scene="iso2d", weight="fn", dim=2, profiles=None,
                              part=2, n=n, L=L, extra=True, pcl=False, jam=True,
-                             what=f"iso2d, L = {L}, the table row's protocol (speed-accuracy point fast300L20)")
+                             what=f"iso2d, L = {L}, the table row's protocol (speed-accuracy point fast300kn05L20)")
          for L, n in PART2_SIZES.items()}
 
 
@@ -166,9 +167,11 @@ PART3_ALL = {**PART3, **PART3_FSS}
 
 
 #: CPU-seconds per configuration of the table row's protocol at L before a campaign at that L has run
-#: (docs/reproduction.md, part 2's plan: measured in the speed-accuracy sweep at L = 10, 20, 30; L = 40
-#: interpolated); the estimate of what is left to run (:func:`cpu_s_per_config`).
-PLAN_CPU_S = {10: 37.0, 20: 89.0, 30: 253.0, 40: 450.0}
+#: (docs/reproduction.md, part 2's plan: measured in the speed-accuracy sweep at L = 20 and 30, points
+#: fast300kn05L20 and fast300kn05L30; L = 10 the old row's 37 CPU-s x 1.29 (its steps with k_n x 0.5 in place
+#: of 0.3), L = 40 interpolated as 30 -> 40 of the old row, x 1.78); the estimate of what is left to run
+#: (:func:`cpu_s_per_config`).
+PLAN_CPU_S = {10: 48.0, 20: 138.0, 30: 296.0, 40: 527.0}
 
 
 def cpu_s_per_config(name, meta_of=None):
@@ -267,12 +270,50 @@ def run(scene, workers=2, count=None, cache=None, results=None):
     return out
 
 
+def _protocol_tag(protocol):
+    """A short name of a protocol (its parameters): the first 8 hex digits of the SHA-1 of its sorted JSON."""
+    import hashlib
+    return hashlib.sha1(json.dumps(protocol, sort_keys=True).encode()).hexdigest()[:8]
+
+
+def supersede(scene, camp, out):
+    """Move aside what system ``scene`` holds from another protocol (its parameters changed: e.g. part 2's
+    table row did), so that it is never mixed with, or overwritten by, what the new protocol makes: records
+    ``out`` whose run.json has another protocol go to ``<out's parent>/superseded/<scene>-<tag>``, and the
+    campaign ``camp`` when one of its jobs ran other parameters to ``<camp's parent>/superseded/<scene>-<tag>``
+    (tag: :func:`_protocol_tag` of the old protocol, or of the old jobs' parameters). Returns the moves made
+    as ``(from, to)`` pairs. Cost: one read of run.json and of the ledger."""
+    now = params_of(scene)
+    moves = []
+    meta = load_meta(scene, os.path.dirname(out), any_protocol=True)
+    if meta and meta.get("protocol") != now:
+        moves.append((out, os.path.join(os.path.dirname(out), "superseded",
+                                        f"{scene}-{_protocol_tag(meta.get('protocol'))}")))
+    if os.path.exists(os.path.join(camp, "campaign.sqlite")):
+        want = {k: repr(v).replace(" ", "") for k, v in now.items()}
+        old = [{k: v for k, v in j["params"].items() if k not in ("description", "seed")}
+               for j in _jobs(camp).values()]
+        other = [o for o in old if o != want]
+        if other:
+            moves.append((camp, os.path.join(os.path.dirname(camp), "superseded", f"{scene}-{_protocol_tag(other[0])}")))
+    for src, dst in moves:
+        if os.path.exists(dst):   # moved before with the same old protocol: keep both
+            dst += time.strftime("-%Y%m%dT%H%M%S", time.gmtime())
+        os.makedirs(os.path.dirname(dst), exist_ok=True)
+        os.replace(src, dst)
+        print(f"{scene}: made with other parameters than its protocol now: {os.path.relpath(src, REPO)} moved to "
+              f"{os.path.relpath(dst, REPO)}", flush=True)
+    return moves
+
+
 def _run_n(scene, n, workers, cache, results):
-    """:func:`run`'s campaign of seeds 1..n, then its records (when not current)."""
+    """:func:`run`'s campaign of seeds 1..n, then its records (when not current). Records and a campaign
+    of another protocol are moved aside first (:func:`supersede`)."""
     spec = spec_of(scene)
     cache = cache or CACHE_OF[spec["part"]]
     results = results or RESULTS_OF[spec["part"]]
     camp = campaign_dir(scene, cache)
+    supersede(scene, camp, os.path.join(results, scene))
     print(f"part {spec['part']}: {scene}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
     args = [PY, "-m", "granperc.cli", "campaign", "run", table(scene, n, cache),
@@ -501,19 +542,23 @@ def _drop_jammed(out):
     return out
 
 
-def load_meta(scene, root=None):
-    """The run.json of system ``scene``'s records ({} when there are none)."""
-    return _read_json(os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene, "run.json")) or {}
+def load_meta(scene, root=None, any_protocol=False):
+    """The run.json of system ``scene``'s records ({} when there are none, or when they were made with
+    another protocol than the system's now, unless ``any_protocol``: :func:`supersede` moves those aside)."""
+    meta = _read_json(os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene, "run.json")) or {}
+    if meta and not any_protocol and meta.get("protocol") != params_of(scene):
+        return {}
+    return meta
 
 
 def load(scene, root=None):
-    """The stored records of system ``scene`` (dict), or None when there are none. A box's corner-jammed
-    states are left out (:func:`_drop_jammed`; listed in ``["jammed"]``)."""
+    """The stored records of system ``scene`` (dict), or None when there are none or they were made with
+    another protocol (:func:`load_meta`). A box's corner-jammed states are left out (:func:`_drop_jammed`;
+    listed in ``["jammed"]``)."""
     d = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene)
-    if not os.path.exists(os.path.join(d, "run.json")):
+    meta = load_meta(scene, root)
+    if not meta:
         return None
-    with open(os.path.join(d, "run.json")) as f:
-        meta = json.load(f)
     fb = _read_csv(os.path.join(d, "fbar.csv"))
     rcols = [c for c in fb[0] if c not in ("state", "job")]
     out = dict(meta=meta, configs=_read_csv(os.path.join(d, "configs.csv")), r=np.array([float(c) for c in rcols]),

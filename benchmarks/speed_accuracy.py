@@ -72,7 +72,7 @@ import numpy as np
 from _common import REPO, run_failure, state_summary
 # what the sweep is (points, reference, fast protocol, records) lives in speed_accuracy_config, shared
 # with the report (which imports that module, not this one); its names stay importable from here too
-from speed_accuracy_config import (CACHE, FAST_ISO, FAST_ISO_L20, FAST_ISO_SOFT, FAST_SHEAR, FAST_SHEAR_03,
+from speed_accuracy_config import (CACHE, FAST_ISO, FAST_ISO_KN05, FAST_ISO_L20, FAST_ISO_SOFT, FAST_SHEAR, FAST_SHEAR_03,
                                    FAST_SHEAR_SOFT, FAST_TABLE_L, FAST_TABLE_POINT, FAST_TABLE_SEEDS,
                                    FAST_TABLE_SOURCE, GN_PUB, HERE, KN_PUB, POINTS, R_GRID, REFERENCE, RESULTS,
                                    RUNS, SNAPSHOTS, SPEEDUP, fast_table_text, point_params)
@@ -80,12 +80,12 @@ import speed_accuracy_config as _config
 
 
 #: This module's commands and helpers, and the sweep's definition (from speed_accuracy_config).
-__all__ = ["CACHE", "DEFAULT_SEEDS", "FAST_ISO", "FAST_ISO_L20", "FAST_ISO_SOFT", "FAST_SHEAR", "FAST_SHEAR_03",
+__all__ = ["CACHE", "DEFAULT_SEEDS", "FAST_ISO", "FAST_ISO_KN05", "FAST_ISO_L20", "FAST_ISO_SOFT", "FAST_SHEAR", "FAST_SHEAR_03",
            "FAST_SHEAR_SOFT", "FAST_TABLE_L", "FAST_TABLE_POINT", "FAST_TABLE_SEEDS", "FAST_TABLE_SOURCE",
            "GN_PUB", "HERE", "KN_PUB", "LAST", "POINTS", "REFERENCE", "REPO", "RESULTS", "RUNS", "R_GRID",
            "SEEDS_OF", "SEEDS_OF_SCENE", "SNAPSHOTS", "SPEEDUP", "analyse_state", "append_records", "backfill",
            "collect", "contact_stress", "current_records", "est_cost", "fast_table_text", "job_name",
-           "load_records", "main", "missing_jobs", "n_seeds", "outdir", "point_params", "run", "scene_defaults",
+           "load_records", "main", "missing_jobs", "speedup_key", "n_seeds", "outdir", "point_params", "run", "scene_defaults",
            "speedup", "status", "write_tables", "job_row", "ledger_job", "campaign_dir"]
 
 #: Points run after every other missing job (the most expensive, beyond the ~15 CPU-hour plan if the
@@ -605,13 +605,24 @@ def status(args):
 # ----------------------------------------------------------------------------- speed-up in one run
 
 
+def speedup_key(scene, ref, fast):
+    """Where :func:`speedup` stores a ratio in speedup.json: ``scene`` (the reference against the fast
+    protocol), ``scene:fast`` (a point against a reference protocol run, e.g. refL20), ``scene:fast/ref``
+    (a point against another fast point)."""
+    if (ref, fast) == ("ref", "fast"):
+        return scene
+    return f"{scene}:{fast}" if POINTS[scene][ref][0] in ("ref", "size-ref") else f"{scene}:{fast}/{ref}"
+
+
 def speedup(args):
     """Run the reference and the fast protocol for one seed, one after the other in this one invocation
     (one thread each, `yade -n -x -j1`), and report the ratio of their CPU times (metadata ``cpu_s`` of
     each final state). The reference's hold-on for snapshots is switched off (it comes after the final
     state and does not change its cost). ``--ref``/``--fast`` name other points (e.g. ``refL20`` and
     ``fast300L20``: the table row's protocol against the reference at its L); the result is stored under
-    the scene's name, or ``scene:fast`` for other points."""
+    the scene's name, ``scene:fast`` for other points against a reference, or ``scene:fast/ref`` when
+    ``ref`` is itself a fast point (a new table row against the old one: the report chains that ratio with
+    the old row's own one-run speed-up)."""
     out = {}
     for role, point in (("ref", args.ref), ("fast", args.fast)):
         if point not in POINTS[args.scene] or POINTS[args.scene][point][1] is None:
@@ -647,7 +658,7 @@ def speedup(args):
                ratio_cpu=ratio, ratio_wall=out["ref"]["wall_s"] / out["fast"]["wall_s"], runs=out,
                load_average=os.getloadavg()[0])
     allres = json.load(open(SPEEDUP)) if os.path.exists(SPEEDUP) else {}
-    allres[args.scene if (args.ref, args.fast) == ("ref", "fast") else f"{args.scene}:{args.fast}"] = res
+    allres[speedup_key(args.scene, args.ref, args.fast)] = res
     os.makedirs(RESULTS, exist_ok=True)
     with open(SPEEDUP, "w") as f:
         json.dump(allres, f, indent=1, sort_keys=True)

@@ -64,16 +64,17 @@ FAST_ISO = dict(kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3), dtDiv=20.0, tRa
 #: L = 20 up its first wall contacts, carrying sigma x (wall length) on a few grains, overlap by more
 #: than 5 % d_p in most seeds; FAST_ISO therefore uses k_n x 0.3.
 FAST_ISO_SOFT = dict(FAST_ISO, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
-#: The fast protocol for L >= 20, the iso2d table row: FAST_ISO with the ramp of 300. At L = 20 FAST_ISO
+#: The fast protocol for L >= 20 (FAST_ISO_KN05 is it with stiffer contacts): FAST_ISO with the ramp of 300. At L = 20 FAST_ISO
 #: (ramp 100) moves Fbar_n(r) above the noise floor against the reference protocol at L = 20 (points
 #: fastL20 / refL20, 9 v 9 seeds); with the ramp of 300 (fast300L20) every metric is within the
 #: scatter, at 13.7x (one run) instead of about 36x.
 FAST_ISO_L20 = dict(FAST_ISO, tRamp=300.0)
-#: FAST_ISO_L20 with k_n x 0.5 (gamma_n x 0.5^(1/2)): at L = 30 FAST_ISO_L20 gives Z (rattlers excl.)
-#: +0.0225 +- 0.0074 above the noise floor 0.0220 against the reference at L = 30 (fast300L30 / refL30,
-#: 10 v 6 seeds; +0.021 at L = 20, just below its floor): the softer contacts' larger overlaps (~1/k_n)
-#: close more near-contacts. Halving the overlap excess (1/0.5 - 1 = 1 against 1/0.3 - 1 = 2.3) should
-#: shrink that bias to about 0.01, at 0.5^(-1/2) / 0.3^(-1/2) = 1.29 times the steps.
+#: The iso2d table row: FAST_ISO_L20 with k_n x 0.5 (gamma_n x 0.5^(1/2)). At L = 30
+#: FAST_ISO_L20 gives Z (rattlers excl.) +0.0225 +- 0.0074 above the noise floor 0.0220 against the
+#: reference at L = 30 (fast300L30 / refL30, 10 v 6 seeds; +0.021 at L = 20, just below its floor): the
+#: softer contacts' larger overlaps (~1/k_n) close more near-contacts. With k_n x 0.5 (overlap excess
+#: 1/0.5 - 1 = 1 against 1/0.3 - 1 = 2.3) every metric is within the scatter at L = 30 (fast300kn05L30,
+#: Z +0.0069) and at L = 20 (fast300kn05L20, Z +0.0014), at 0.5^(-1/2) / 0.3^(-1/2) = 1.29 times the steps.
 FAST_ISO_KN05 = dict(FAST_ISO_L20, kn=KN_PUB * 0.5, gammaN=GN_PUB * math.sqrt(0.5))
 FAST_SHEAR = dict(dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
 #: The first shear candidates, k_n x 0.1 (7x faster) and k_n x 0.3 (4.4x): the softer contacts last
@@ -118,10 +119,10 @@ POINTS = {
         # against 10 of the table row). The reference runs take about 50 CPU-minutes each, so they write
         # restart checkpoints (every 100 time units, about 16 per run) and an interrupted sweep continues them.
         "refL30": ("size-ref", dict(L=30.0, checkpointEvery=100.0), "reference, L = 30"),
-        "fast300L30": ("size", dict(FAST_ISO_L20, L=30.0), "fast with ramp 300, L = 30 (the table row's protocol)"),
-        # the candidate after fast300L30's Z flag: k_n x 0.5 (FAST_ISO_KN05), against refL30 and refL20
+        "fast300L30": ("size", dict(FAST_ISO_L20, L=30.0), "fast with ramp 300, L = 30 (the first table row)"),
+        # the table row after fast300L30's Z flag: k_n x 0.5 (FAST_ISO_KN05), against refL30 and refL20
         "fast300kn05L30": ("size", dict(FAST_ISO_KN05, L=30.0), "fast with ramp 300, k_n x 0.5, L = 30"),
-        "fast300kn05L20": ("size", dict(FAST_ISO_KN05, L=20.0), "fast with ramp 300, k_n x 0.5, L = 20"),
+        "fast300kn05L20": ("size", dict(FAST_ISO_KN05, L=20.0), "fast with ramp 300, k_n x 0.5, L = 20 (the table row's protocol)"),
         "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
     },
     "shear2d": {
@@ -218,13 +219,13 @@ def current(records, params_of=None):
 # ----------------------------------------------------------------------------- the fast-protocol tables
 FAST_TABLE_L = {"iso2d": 20.0, "shear2d": 20}
 #: The sweep point whose protocol each table row carries (iso2d: the one measured at the table's L).
-FAST_TABLE_POINT = {"iso2d": "fast300L20", "shear2d": "fast"}
-FAST_TABLE_SOURCE = {"iso2d": "FAST_ISO_L20", "shear2d": "FAST_SHEAR"}
+FAST_TABLE_POINT = {"iso2d": "fast300kn05L20", "shear2d": "fast"}
+FAST_TABLE_SOURCE = {"iso2d": "FAST_ISO_KN05", "shear2d": "FAST_SHEAR"}
 FAST_TABLE_SEEDS = 10
 
 
 def fast_table_text(scene):
-    """Text of scenarios/SCENE-fast.table: the fast protocol (:data:`FAST_ISO_L20` / :data:`FAST_SHEAR`,
+    """Text of scenarios/SCENE-fast.table: the fast protocol (:data:`FAST_ISO_KN05` / :data:`FAST_SHEAR`,
     the point :data:`FAST_TABLE_POINT`) at L = 20 for seeds 1..10, every parameter written out (the table
     is what users run)."""
     p = point_params(scene, FAST_TABLE_POINT[scene], L=FAST_TABLE_L[scene])

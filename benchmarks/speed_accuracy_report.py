@@ -615,6 +615,27 @@ def _one_run(scene, key, ref_label, fast_label, cmd):
             f"average {one['load_average']:.1f}).", ""]
 
 
+def _one_run_chained(scene, tp, ref_L):
+    """The sentence of a table row's one-run speed-up through an older row ``old``: speedup.json's
+    ``scene:tp/old`` (the old row against ``tp`` in one run) times ``scene:old`` (the reference ``ref_L``
+    against the old row in one run), or [] when either is missing."""
+    import json
+    allres = json.load(open(cfg.SPEEDUP)) if os.path.exists(cfg.SPEEDUP) else {}
+    for key, one in sorted(allres.items()):
+        old = key.split("/", 1)[1] if key.startswith(f"{scene}:{tp}/") else None
+        base = allres.get(f"{scene}:{old}") if old else None
+        if not base:
+            continue
+        return [f"Speed-up measured in ONE run against the previous row (`benchmarks/speed_accuracy.py speedup "
+                f"--scene {scene} --ref {old} --fast {tp}`, seed {one['seed']}, {one['date']}): {tp} takes "
+                f"**{1.0 / one['ratio_cpu']:.2f}x** {old}'s CPU time ({one['runs']['ref']['cpu_s']:.1f} s against "
+                f"{one['runs']['fast']['cpu_s']:.1f} s; load average {one['load_average']:.1f}); with {old}'s "
+                f"own one-run speed-up against {ref_L} ({base['ratio_cpu']:.1f}x, {base['date']}) the table "
+                f"row is **{base['ratio_cpu'] * one['ratio_cpu']:.1f}x** faster than the reference protocol "
+                f"at its L (two one-run ratios chained).", ""]
+    return []
+
+
 def size_dependence(rows, scene, r10):
     """How the fast protocol's error depends on L: its error against the reference at L = 10 (``r10``)
     beside the errors of the larger-L points (the fast protocol, and its parts one at a time) against a
@@ -676,7 +697,8 @@ def fast_section(rows, figs):
                       f"({t['n']} / {t['n_ref_L']} seeds): **{t['speedup_L']:.1f}x** over the sweep; "
                       + "; ".join(f"{METRICS[m]} {_fmt(t['err_L'][m], m)}" for m in METRICS) + ". "
                       + (f"Above the noise floor: {', '.join(ab)}." if ab else "Every error is below its noise floor."), ""]
-            lines += _one_run(scene, f"{scene}:{tp}", t["ref_L"], tp, f" --ref {t['ref_L']} --fast {tp}")
+            lines += (_one_run(scene, f"{scene}:{tp}", t["ref_L"], tp, f" --ref {t['ref_L']} --fast {tp}")
+                      or _one_run_chained(scene, tp, t["ref_L"]))
     if "combined" in figs:
         lines += [f"![combined](figures/{os.path.basename(figs['combined'])})", ""]
     return lines

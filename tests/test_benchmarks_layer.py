@@ -134,7 +134,7 @@ def test_speed_accuracy_names_stay_importable_from_the_sweep():
     import speed_accuracy as sa
     import speed_accuracy_config as cfg
     import speed_accuracy_report as rep
-    for n in ("POINTS", "REFERENCE", "SNAPSHOTS", "FAST_TABLE_POINT", "FAST_ISO_L20", "FAST_SHEAR", "R_GRID",
+    for n in ("POINTS", "REFERENCE", "SNAPSHOTS", "FAST_TABLE_POINT", "FAST_ISO_L20", "FAST_ISO_KN05", "FAST_SHEAR", "R_GRID",
               "RUNS", "CACHE", "point_params", "fast_table_text"):
         assert getattr(sa, n) is getattr(cfg, n), n
     assert set(sa.__all__) <= set(dir(sa))

@@ -226,9 +226,10 @@ def test_fast_iso2d_table_row_runs_to_its_state(tmp_path):
     assert r.returncode == 0, r.stdout[-3000:]
     from test_scenes_2d import state_file
     st = load_state(state_file(tmp_path, "iso2d-L20-seed1"))   # parameters off their defaults: hashed name
-    assert st.meta["params"]["keGrains"] == sa.FAST_ISO_L20["keGrains"]
-    assert st.meta["params"]["tRamp"] == sa.FAST_ISO_L20["tRamp"] == 300.0
-    assert st.meta["ke_bearing"] < sa.FAST_ISO_L20["keStop"]
+    assert st.meta["params"]["keGrains"] == sa.FAST_ISO_KN05["keGrains"]
+    assert st.meta["params"]["tRamp"] == sa.FAST_ISO_KN05["tRamp"] == 300.0
+    assert st.meta["params"]["kn"] == pytest.approx(0.5 * sa.KN_PUB)
+    assert st.meta["ke_bearing"] < sa.FAST_ISO_KN05["keStop"]
     assert st.n_grains > 350 and st.n_contacts > 500
     assert "rattlers hold" in r.stdout
 
