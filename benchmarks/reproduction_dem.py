@@ -290,10 +290,10 @@ def supersede(scene, camp, out):
         moves.append((out, os.path.join(os.path.dirname(out), "superseded",
                                         f"{scene}-{_protocol_tag(meta.get('protocol'))}")))
     if os.path.exists(os.path.join(camp, "campaign.sqlite")):
-        want = {k: repr(v).replace(" ", "") for k, v in now.items()}
-        old = [{k: v for k, v in j["params"].items() if k not in ("description", "seed")}
+        import ast   # a ledger row's parameters are the table's cells: Python literals (reproduction_dem.table)
+        old = [{k: ast.literal_eval(v) for k, v in j["params"].items() if k not in ("description", "seed")}
                for j in _jobs(camp).values()]
-        other = [o for o in old if o != want]
+        other = [o for o in old if o != now]
         if other:
             moves.append((camp, os.path.join(os.path.dirname(camp), "superseded", f"{scene}-{_protocol_tag(other[0])}")))
     for src, dst in moves:

@@ -133,16 +133,18 @@ def _synthetic_part2(root, L, n, rng, r_c=0.62, a=0.4, inv_nu=0.75, name=None, j
         for i in range(n):
             wr.writerow([f"s{i}.npz", f"j{i}", i + 1, L * L, 2 * L * L, rs[i], 0.83 - 0.3 / L + 1e-4 * rng.normal(),
                          3.2 - 1.0 / L, 1.2 + 0.01 * i, 0.2 if i in jammed else 0.98, ""])
-    for name, peak in (("fbar", 0.55), ("s_num", 0.6), ("s_den", None), ("rg", 0.6), ("n", 0.6), ("r_m", None)):
-        grid = cols if name != "r_m" else [f"{x:.2f}" for x in np.round(np.linspace(0, 3, 61), 10)]
-        with open(os.path.join(d, f"{name}.csv"), "w", newline="") as f:
+    for curve, peak in (("fbar", 0.55), ("s_num", 0.6), ("s_den", None), ("rg", 0.6), ("n", 0.6), ("r_m", None)):
+        grid = cols if curve != "r_m" else [f"{x:.2f}" for x in np.round(np.linspace(0, 3, 61), 10)]
+        with open(os.path.join(d, f"{curve}.csv"), "w", newline="") as f:
             wr = csv.writer(f)
             wr.writerow(["state", "job"] + grid)
             for i in range(n):
                 v = np.ones(len(grid)) if peak is None else 1 + np.exp(-(r - peak) ** 2 / 0.002) * L ** 0.5
                 wr.writerow([f"s{i}.npz", f"j{i}"] + list(v))
+    import json
+    import reproduction_dem as dem
     with open(os.path.join(d, "run.json"), "w") as f:
-        f.write('{"cpu_h": 0.5}')
+        json.dump({"cpu_h": 0.5, "protocol": dem.params_of(name or f"iso2d-L{L}")}, f)
 
 
 def test_part2_summaries_and_fss_from_records(tmp_path):
@@ -213,7 +215,7 @@ def test_l30_validation_decides_part2_s_sizes():
     import numpy as np
     import speed_accuracy_report as sar
     v = reproduction.VALIDATION
-    same = [_validation_record("fast300L30", s, 0.80) for s in range(1, 11)] + \
+    same = [_validation_record(v["point"], s, 0.80) for s in range(1, 11)] + \
            [_validation_record("refL30", s, 0.80) for s in range(1, 7)]
     ok = sar.validation(same, v["scene"], v["point"], v["n_min"], v["n_ref_min"])
     assert ok["passed"] and ok["n"] == 10 and ok["n_ref"] == 6 and abs(ok["err"]["phi"]["err"]) < 1e-12
@@ -226,7 +228,7 @@ def test_l30_validation_decides_part2_s_sizes():
     assert "5 of 6 seeds" in reproduction.validation_sentence(short)
 
     rng = np.random.default_rng(3)
-    shifted = [_validation_record("fast300L30", s, 0.85 + 0.002 * rng.normal()) for s in range(1, 11)] + \
+    shifted = [_validation_record(v["point"], s, 0.85 + 0.002 * rng.normal()) for s in range(1, 11)] + \
               [_validation_record("refL30", s, 0.80 + 0.002 * rng.normal()) for s in range(1, 7)]
     bad = sar.validation(shifted, v["scene"], v["point"], v["n_min"], v["n_ref_min"])
     assert bad["complete"] and not bad["passed"] and bad["flagged"] == ["area fraction"]
@@ -350,10 +352,11 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     import reproduction_dem as dem_mod
     meta = {"iso2d-L20": dict(jobs_started="2026-12-18 00:10", jobs_ended="2026-12-18 00:51", failed_seeds=["3", "9"],
                               n_jobs_done=17, cpu_h=0.42)}
-    monkeypatch.setattr(dem_mod, "load_meta", lambda name, root=None: meta.get(name, {}))
-    v = dict(point="fast300L30", ref="refL30", n=10, n_ref=3, complete=False, passed=False, flagged=[])
+    monkeypatch.setattr(dem_mod, "load_meta", lambda name, root=None, **kw: meta.get(name, {}))
+    pt = reproduction.VALIDATION["point"]
+    v = dict(point=pt, ref="refL30", n=10, n_ref=3, complete=False, passed=False, flagged=[])
     dem = {"part2": ({"iso2d-L20": dict(n_configs=17, cpu_h=0.42)}, {}, None), "part3": {}, "part4": {},
-           "validation": v, "validation_cost": (13, 1.25, {"fast300L30": 250.0})}
+           "validation": v, "validation_cost": (13, 1.25, {pt: 250.0})}
     lines = reproduction.block_status({}, dem)
     n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + len(reproduction_dem_all()) + 1)
     assert len(lines) == 2 + n_rows
@@ -362,7 +365,7 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
             "2026-12-18 00:10 - 00:51 |") in lines
     # 3 reference seeds to go at the sweep's estimate of 48 CPU-minutes each
     assert "| 10 / 3 (10 / 6) | 1.25 | 2.40 | running |" in "\n".join(lines)
-    assert f"| 3 | mu1.0-L30 | 0 (30) | 0.00 | {30 * 253 / 3600:.2f} |  |" in lines
+    assert f"| 3 | mu1.0-L30 | 0 (30) | 0.00 | {30 * dem_mod.PLAN_CPU_S[30] / 3600:.2f} |  |" in lines
     assert f"| 3 | kn3 | 0 (30) | 0.00 | {30 * per20 * 3 ** 0.5 / 3600:.2f} |  |" in lines
     assert "| 4 | silo2d | 0 (30) | 0.00 |  |  |" in lines
     assert lines[-1].startswith("| all | | | 1.67 | ")
@@ -467,3 +470,52 @@ def test_corrections_to_scaling_recover_known_exponents():
     assert free["nu"] == pytest.approx(nu, rel=1e-3) and free["omega"] == pytest.approx(1.5, rel=1e-2)
     plain = -np.polyfit(np.log(L), np.log(delta), 1)[0]
     assert abs(1 / plain - nu) > 0.01   # the correction matters at these sizes
+
+
+def _ledger_of(camp, cache, name, n):
+    """A campaign ledger at ``camp`` holding seeds 1..n of system ``name``'s table (reproduction_dem.table) as
+    the engine registers them (Campaign.prepare, Ledger.register), marked done."""
+    import reproduction_dem as dem
+    from granperc.campaign.engine import Campaign
+    from granperc.campaign.ledger import Ledger
+    c = Campaign(str(camp), [(dem.table(name, n, str(cache)), os.path.join(REPO, "scenarios", "iso2d.py"))])
+    jobs = c.prepare()
+    led = Ledger(str(camp), create=True)
+    try:
+        led.register(jobs)
+        led.mark([j.id for j in jobs], "done")
+    finally:
+        led.close()
+
+
+def test_records_of_another_protocol_are_moved_aside_not_mixed(tmp_path, monkeypatch, capsys):
+    """A system whose protocol changed (part 2's table row did): its old records are neither read as the
+    system's (load, load_meta) nor overwritten, and its campaign, whose jobs ran the old parameters, is moved
+    aside so that none of its states joins the new records; a campaign of the current protocol stays."""
+    import json
+    import numpy as np
+    import reproduction_dem as dem
+    res, cache = tmp_path / "r", tmp_path / "c"
+    _synthetic_part2(str(res), 20, 5, np.random.default_rng(1))
+    assert dem.load("iso2d-L20", str(res)) is not None
+    meta = json.loads((res / "iso2d-L20" / "run.json").read_text())
+    old = dict(meta["protocol"], kn=40080.0, gammaN=48.10099500010368)     # the first row's contacts
+    meta["protocol"] = old
+    (res / "iso2d-L20" / "run.json").write_text(json.dumps(meta))
+    assert dem.load("iso2d-L20", str(res)) is None and dem.load_meta("iso2d-L20", str(res)) == {}
+    assert dem.load_meta("iso2d-L20", str(res), any_protocol=True)["protocol"]["kn"] == 40080.0
+    camp = cache / "iso2d-L20"
+    with monkeypatch.context() as m:   # the campaign of the old protocol: 2 jobs done
+        m.setitem(dem.PART2, "iso2d-L20", dict(dem.PART2["iso2d-L20"], params=old))
+        _ledger_of(camp, cache, "iso2d-L20", 2)
+    moves = dem.supersede("iso2d-L20", str(camp), str(res / "iso2d-L20"))
+    tag = dem._protocol_tag(old)
+    assert [os.path.relpath(b, tmp_path) for _, b in moves] == [f"r/superseded/iso2d-L20-{tag}",
+                                                                f"c/superseded/iso2d-L20-{tag}"]
+    assert not (res / "iso2d-L20").exists() and not camp.exists()
+    assert json.loads((res / "superseded" / f"iso2d-L20-{tag}" / "run.json").read_text()) == meta
+    assert (cache / "superseded" / f"iso2d-L20-{tag}" / "campaign.sqlite").exists()
+    assert "moved to" in capsys.readouterr().out
+    # a campaign of the current protocol is left where it is
+    _ledger_of(camp, cache, "iso2d-L20", 2)
+    assert dem.supersede("iso2d-L20", str(camp), str(res / "iso2d-L20")) == [] and camp.exists()

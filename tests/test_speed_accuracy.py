@@ -291,3 +291,26 @@ def test_backfill_uses_only_states_made_with_the_records_parameters(tmp_path, mo
     assert got[1]["p_contact"] == pytest.approx(1.0)
     assert "p_contact" not in got[2]                    # its state now holds another run
     assert json.loads(open(sa.RUNS).readline())["z"] is None
+
+
+def test_one_run_speedup_of_a_new_row_is_chained_through_the_old(tmp_path, monkeypatch):
+    """A table row measured in one run against the previous row (speedup.json ``scene:new/old``) gets the
+    product of that ratio and the previous row's own one-run ratio against the reference; a point measured
+    against a reference protocol run keeps ``scene:point``."""
+    import json
+    cfg = importlib.import_module("speed_accuracy_config")
+    assert sa.speedup_key("iso2d", "ref", "fast") == "iso2d"
+    assert sa.speedup_key("iso2d", "refL20", "fast300L20") == "iso2d:fast300L20"
+    assert sa.speedup_key("iso2d", "fast300L20", "fast300kn05L20") == "iso2d:fast300kn05L20/fast300L20"
+
+    def one(ref_cpu, fast_cpu):
+        return dict(seed=1, date="2026-12-18 06:46 UTC", ratio_cpu=ref_cpu / fast_cpu, ratio_wall=1.0,
+                    load_average=1.0, runs=dict(ref=dict(cpu_s=ref_cpu), fast=dict(cpu_s=fast_cpu)))
+    path = tmp_path / "speedup.json"
+    path.write_text(json.dumps({"iso2d:fast300L20": one(1400.0, 100.0),
+                                "iso2d:fast300kn05L20/fast300L20": one(100.0, 125.0)}))
+    monkeypatch.setattr(cfg, "SPEEDUP", str(path))
+    text = " ".join(rep._one_run_chained("iso2d", "fast300kn05L20", "refL20"))
+    assert "**1.25x** fast300L20's CPU time" in text and "(14.0x" in text and "**11.2x**" in text
+    assert rep._one_run("iso2d", "iso2d:fast300kn05L20", "refL20", "fast300kn05L20", "") == []
+    assert rep._one_run_chained("iso2d", "fast300L20", "refL20") == []     # nothing measured against it
