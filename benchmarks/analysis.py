@@ -348,7 +348,6 @@ def _rel_err(x, ref):
 
 
 def part_d(n, n_states, n_seed_numbers, quick):
-    r = default_r_grid()
     rows, span_rows = [], []
     ref_times = []
     for k in range(n_states):

@@ -212,7 +212,6 @@ def projected(throughput, n_bodies, n_steps):
 
 def write_doc(path, results, info):
     """Write the Markdown report of ``results`` (list of worker dicts) to ``path``."""
-    import math
     from yadescripts.model import PUBLISHED
     dt = PUBLISHED.dt(50.0)
     best = {}

@@ -370,7 +370,6 @@ def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs
                     lambda s=s: cached_packing(os.path.join(CACHE, f"pack2d_400_s{s}.npz"), n=400, dim=2, seed=70 + s))
                    for s in range(2)]
     states += dem_states(runs)
-    import glob
 
     from granperc.state import load_state
     for d in extra_dirs:
@@ -409,7 +408,6 @@ def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_
     Ensembles: 50 RGG at L = 20 (20 with --quick) and each DEM state directory. The seed noise of the
     configurations is independent, so it should fall as 1/sqrt(n) and stay below the configuration spread.
     """
-    import glob
 
     from granperc.clusters import SeededClusters
     from granperc.graph import TripletGraph
