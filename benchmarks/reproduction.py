@@ -344,6 +344,10 @@ def block_status(cost, dem):
             row(part, name, f"{a['n_configs']} ({target})"
                 + (f"; failed: seed{'s' if len(bad) > 1 else ''} {', '.join(bad)}" if bad else ""),
                 a["cpu_h"], to_go, _ran(meta))
+    for part, scene, dname, meta, diff in p.superseded():   # spent, and replaced by the protocol's runs above
+        what = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in diff.items())
+        row(part, f"{scene}, superseded ({what}; superseded/{dname})",
+            f"{int(meta.get('n_jobs_done') or 0)} (replaced)", float(meta.get("cpu_h") or 0.0), None, _ran(meta))
     lines.append(f"| all | | | {sum(spent):.2f} | {sum(left):.2f} | |")
     return lines
 

@@ -306,6 +306,27 @@ def supersede(scene, camp, out):
     return moves
 
 
+def superseded(roots=None):
+    """The records moved aside by :func:`supersede`: (part, system, directory name, run.json, the old
+    protocol's parameters that differ from the system's now) for each, in part and name order. ``roots``:
+    part -> records root (default :data:`RESULTS_OF`)."""
+    out = []
+    for part, root in sorted((roots or RESULTS_OF).items()):
+        d = os.path.join(root, "superseded")
+        for name in sorted(os.listdir(d)) if os.path.isdir(d) else []:
+            meta = _read_json(os.path.join(d, name, "run.json")) or {}
+            scene = meta.get("scene")
+            if not scene:
+                continue
+            try:
+                now = params_of(scene)
+            except SystemExit:   # a system no longer defined
+                now = {}
+            old = meta.get("protocol") or {}
+            out.append((part, scene, name, meta, {k: v for k, v in old.items() if now.get(k) != v}))
+    return out
+
+
 def _run_n(scene, n, workers, cache, results):
     """:func:`run`'s campaign of seeds 1..n, then its records (when not current). Records and a campaign
     of another protocol are moved aside first (:func:`supersede`)."""

@@ -144,7 +144,7 @@ def _synthetic_part2(root, L, n, rng, r_c=0.62, a=0.4, inv_nu=0.75, name=None, j
     import json
     import reproduction_dem as dem
     with open(os.path.join(d, "run.json"), "w") as f:
-        json.dump({"cpu_h": 0.5, "protocol": dem.params_of(name or f"iso2d-L{L}")}, f)
+        json.dump({"scene": name or f"iso2d-L{L}", "cpu_h": 0.5, "protocol": dem.params_of(name or f"iso2d-L{L}")}, f)
 
 
 def test_part2_summaries_and_fss_from_records(tmp_path):
@@ -353,12 +353,16 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     meta = {"iso2d-L20": dict(jobs_started="2026-12-18 00:10", jobs_ended="2026-12-18 00:51", failed_seeds=["3", "9"],
                               n_jobs_done=17, cpu_h=0.42)}
     monkeypatch.setattr(dem_mod, "load_meta", lambda name, root=None, **kw: meta.get(name, {}))
+    # records moved aside: counted as spent, nothing left to run for them
+    old = dict(n_jobs_done=65, cpu_h=1.83, jobs_started="2026-12-18 00:03", jobs_ended="2026-12-18 02:06")
+    monkeypatch.setattr(dem_mod, "superseded", lambda: [(2, "iso2d-L20", "iso2d-L20-438dcd13", old,
+                                                         {"kn": 40080.0, "gammaN": 48.10099500010368})])
     pt = reproduction.VALIDATION["point"]
     v = dict(point=pt, ref="refL30", n=10, n_ref=3, complete=False, passed=False, flagged=[])
     dem = {"part2": ({"iso2d-L20": dict(n_configs=17, cpu_h=0.42)}, {}, None), "part3": {}, "part4": {},
            "validation": v, "validation_cost": (13, 1.25, {pt: 250.0})}
     lines = reproduction.block_status({}, dem)
-    n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + len(reproduction_dem_all()) + 1)
+    n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + len(reproduction_dem_all()) + 1 + 1)
     assert len(lines) == 2 + n_rows
     per20 = 0.42 * 3600 / 17   # CPU-s per configuration measured at L = 20
     assert (f"| 2 | iso2d-L20 | 17 (52); failed: seeds 3, 9 | 0.42 | {(52 - 17) * per20 / 3600:.2f} | "
@@ -368,7 +372,9 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     assert f"| 3 | mu1.0-L30 | 0 (30) | 0.00 | {30 * dem_mod.PLAN_CPU_S[30] / 3600:.2f} |  |" in lines
     assert f"| 3 | kn3 | 0 (30) | 0.00 | {30 * per20 * 3 ** 0.5 / 3600:.2f} |  |" in lines
     assert "| 4 | silo2d | 0 (30) | 0.00 |  |  |" in lines
-    assert lines[-1].startswith("| all | | | 1.67 | ")
+    assert ("| 2 | iso2d-L20, superseded (kn = 40080, gammaN = 48.101; superseded/iso2d-L20-438dcd13) | "
+            "65 (replaced) | 1.83 |  | 2026-12-18 00:03 - 02:06 |") in lines
+    assert lines[-1].startswith(f"| all | | | {1.67 + 1.83:.2f} | ")
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-17 22:31")) == \
         "2026-12-17 20:52 - 22:31"
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-18 01:05")) == \
@@ -516,6 +522,11 @@ def test_records_of_another_protocol_are_moved_aside_not_mixed(tmp_path, monkeyp
     assert json.loads((res / "superseded" / f"iso2d-L20-{tag}" / "run.json").read_text()) == meta
     assert (cache / "superseded" / f"iso2d-L20-{tag}" / "campaign.sqlite").exists()
     assert "moved to" in capsys.readouterr().out
+    # the status block's superseded rows: the old protocol's parameters that differ from the system's now
+    [(part, scene, dname, smeta, diff)] = dem.superseded(roots={2: str(res)})
+    assert (part, scene, dname, smeta) == (2, "iso2d-L20", f"iso2d-L20-{tag}", meta)
+    assert diff == {k: old[k] for k in ("kn", "gammaN", "checkEvery") if old[k] != dem.params_of("iso2d-L20")[k]}
+    assert set(diff) >= {"kn", "gammaN"}
     # a campaign of the current protocol is left where it is
     _ledger_of(camp, cache, "iso2d-L20", 2)
     assert dem.supersede("iso2d-L20", str(camp), str(res / "iso2d-L20")) == [] and camp.exists()
