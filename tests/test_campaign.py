@@ -187,6 +187,27 @@ def test_local_campaign_ledger_report_resume(tmp_path):
     assert sha1_file(str(p3)) == json.loads(after[rows_by_line[2]["job"]]["states"])[0]["sha1"]
 
 
+@needs_yade
+def test_an_edited_table_is_named_when_its_old_jobs_stay(tmp_path):
+    """A row edited after it ran is a new job; the old job's state stays in the directory's results, and the
+    rerun says so, naming the table and the row (a state made with other parameters is never counted
+    silently). An unedited table gives no such line."""
+    table = fast_table(tmp_path / "iso.table", [1])
+    out = tmp_path / "camp"
+    r = campaign("run", table, SCRIPT, "-o", out, "--workers", 1, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    r = campaign("run", table, SCRIPT, "-o", out, "--workers", 1, cwd=tmp_path)
+    assert r.returncode == 0 and "1 done earlier (skipped)" in r.stdout and "WARNING" not in r.stdout
+    old = next(iter(ledger(out).values()))
+    fast_table(tmp_path / "iso.table", [2])            # the same line, another seed: an edited row
+    r = campaign("run", table, SCRIPT, "-o", out, "--workers", 1, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    line = next(x for x in r.stdout.splitlines() if "WARNING" in x)
+    assert f"1 job(s) done earlier from {table} are no longer rows of it" in line
+    assert old["description"] in line and str(out) in line
+    assert len(ledger(out)) == 2
+
+
 # ------------------------------------------------------------------ faults
 @needs_yade
 def test_failed_job_recorded_not_retried(tmp_path):

@@ -733,6 +733,26 @@ class Campaign:
             run.append(j)
         return run, done, failed, changed
 
+    def edited_rows(self) -> Dict[str, List[str]]:
+        """Jobs done earlier from one of this campaign's tables that are no longer rows of it (the table was
+        edited, or rows removed, since they ran): table -> their descriptions. Their states still count
+        among the directory's results (:func:`final_states` takes every done job of the ledger). O(jobs)."""
+        tables = {os.path.abspath(t) for t, _ in self.pairs}
+        ids = {j.id for j in self.jobs}
+        out: Dict[str, List[str]] = {}
+        for r in self.ledger.jobs().values():
+            if (r["status"] in ("done", "partial") and r["job"] not in ids and r["tbl"]
+                    and os.path.abspath(r["tbl"]) in tables):
+                out.setdefault(os.path.abspath(r["tbl"]), []).append(r["description"] or r["job"])
+        return out
+
+    def _warn_edited_tables(self):
+        for table, rows in sorted(self.edited_rows().items()):
+            shown = ", ".join(sorted(rows)[:3]) + (" ..." if len(rows) > 3 else "")
+            self.log(f"campaign: WARNING: {len(rows)} job(s) done earlier from {table} are no longer rows of it "
+                     f"(the table was edited since they ran: {shown}); their states stay among the results of "
+                     f"{self.outdir}. Run an edited table into a new -o directory to keep its results apart.")
+
     # --------------------------------------------------------------- run
     def _spec(self, j: Job) -> dict:
         table = write_row_table(j.table_file, j.row, {"outdir": repr(j.outdir)})
@@ -766,6 +786,7 @@ class Campaign:
             self.ledger.set_meta(analysis=self.analysis)
         self.ledger.set_meta(pairs=[[os.path.abspath(t), os.path.abspath(s)] for t, s in self.pairs])
         run, done, failed, changed = self.plan()
+        self._warn_edited_tables()
         for f in glob.glob(os.path.join(self.outdir, "running", "*.json")):
             os.remove(f)  # markers of a campaign that died: those jobs are pending again
         self.ledger.mark([j.id for j in run], "pending")
