@@ -641,6 +641,9 @@ def block_part5(s2, s3, s4, v_cost):
     n3 = sum(a["n_configs"] for a in s3.values())
     p4h = sum(a["cpu_h"] for a in s4.values())
     n4 = sum(a["n_configs"] for a in s4.values())
+    old = reproduction_dem.superseded()
+    n_old = sum(int(m.get("n_jobs_done") or 0) for *_, m, _ in old)
+    h_old = sum(float(m.get("cpu_h") or 0.0) for *_, m, _ in old)
     lines = ["| part | what ran | configurations | CPU-hours (measured) |", "|---|---|---|---|",
              f"| 1 | RGG ensembles (r_span at L = {min(RGG_SIZES)}-{max(RGG_SIZES)}, and the S(r) ensembles) | "
              f"{sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
@@ -648,7 +651,9 @@ def block_part5(s2, s3, s4, v_cost):
              f"| 2, steps 2-3 | the FSS ensembles | {n2} | {p2:.2f} |",
              f"| 3 | iso2d at L = 20, one parameter changed; the FSS of r_c(mu) | {n3} | {p3h:.2f} |",
              f"| 4 | six anisotropic systems, small sizes | {n4} | {p4h:.2f} |",
-             f"| all | | | {p1 + p2v + p2 + p3h + p4h:.2f} |", "",
+             *([f"| {', '.join(sorted({str(x[0]) for x in old}))} | records of an earlier protocol (superseded, "
+                f"replaced) | {n_old} | {h_old:.2f} |"] if old else []),
+             f"| all | | | {p1 + p2v + p2 + p3h + p4h + h_old:.2f} |", "",
              "The publication's scale (projected from the measured throughput; a configuration is one single-core "
              "YADE job, so N cores run N at once and the wall time is at least the longest job):", "",
              "| part | design | configurations | CPU-hours | longest job | " + " | ".join(f"wall, {n} core{'s' if n > 1 else ''}" for n in CORES) + " |",

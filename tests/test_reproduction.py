@@ -375,6 +375,10 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     assert ("| 2 | iso2d-L20, superseded (kn = 40080, gammaN = 48.101; superseded/iso2d-L20-438dcd13) | "
             "65 (replaced) | 1.83 |  | 2026-12-18 00:03 - 02:06 |") in lines
     assert lines[-1].startswith(f"| all | | | {1.67 + 1.83:.2f} | ")
+    p5 = reproduction.block_part5({}, {}, {}, (0, 0.0))   # the superseded records' CPU in part 5's total
+    assert "| 2 | records of an earlier protocol (superseded, replaced) | 65 | 1.83 |" in p5
+    p1 = float(p5[2].split("|")[-2])
+    assert next(x for x in p5 if x.startswith("| all")) == f"| all | | | {p1 + 1.83:.2f} |"
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-17 22:31")) == \
         "2026-12-17 20:52 - 22:31"
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-18 01:05")) == \
