@@ -290,8 +290,8 @@ def supersede(scene, camp, out):
         moves.append((out, os.path.join(os.path.dirname(out), "superseded",
                                         f"{scene}-{_protocol_tag(meta.get('protocol'))}")))
     if os.path.exists(os.path.join(camp, "campaign.sqlite")):
-        import ast   # a ledger row's parameters are the table's cells: Python literals (reproduction_dem.table)
-        old = [{k: ast.literal_eval(v) for k, v in j["params"].items() if k not in ("description", "seed")}
+        from granperc.campaign.table import evaluate   # a ledger row's parameters: the table's cells as YADE reads them
+        old = [{k: evaluate(v) for k, v in j["params"].items() if k not in ("description", "seed")}
                for j in _jobs(camp).values()]
         other = [o for o in old if o != now]
         if other:
