@@ -212,15 +212,19 @@ def params_of(name):
     return dict(p() if callable(p) else p)
 
 
-def table(name, n, cache=CACHE):
-    """The yade-batch table of system ``name``: seeds 1..n of its protocol (under ``cache``, rewritten only
-    when its text changes). Returns its path."""
+def table(name, n, cache=CACHE, skip=()):
+    """The yade-batch table of system ``name``: seeds 1..n of its protocol but those in ``skip`` (seeds whose
+    records are kept from a campaign no longer cached: :func:`carried`), under ``cache``, rewritten only
+    when its text changes. Returns its path."""
     spec = spec_of(name)
     p = params_of(name)
     names = list(p) + ["seed"]
+    skip = {int(s) for s in skip}
+    seeds = [s for s in range(1, n + 1) if s not in skip]
     rows = [" ".join([f"{name}-p{spec['part']}-s{seed}"] + [repr(dict(p, seed=seed)[k]).replace(" ", "") for k in names])
-            for seed in range(1, n + 1)]
-    text = (f"# Reproduction part {spec['part']} (benchmarks/reproduction_dem.py): {name}, seeds 1-{n}: "
+            for seed in seeds]
+    which = f"seeds 1-{n}" + (f" but the {n - len(seeds)} recorded earlier" if len(seeds) < n else "")
+    text = (f"# Reproduction part {spec['part']} (benchmarks/reproduction_dem.py): {name}, {which}: "
             f"{spec['what']}\ndescription " + " ".join(names) + "\n" + "\n".join(rows) + "\n")
     path = os.path.join(cache, "tables", f"{name}.table")
     os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -334,10 +338,25 @@ def _run_n(scene, n, workers, cache, results):
     cache = cache or CACHE_OF[spec["part"]]
     results = results or RESULTS_OF[spec["part"]]
     camp = campaign_dir(scene, cache)
-    supersede(scene, camp, os.path.join(results, scene))
+    out = os.path.join(results, scene)
+    supersede(scene, camp, out)
+    car = carried(scene, camp, out)
+    skip = sorted(s for s in (car["seeds"] if car else ()) if s <= n)
+    if skip and len(skip) < n and second_pass(scene):
+        print(f"part {spec['part']}: {scene}: the records of seeds {_seed_ranges(skip)} are made again: their "
+              f"campaign is not in {os.path.relpath(camp, REPO)}, and P_cl or the profiles at r* need every state",
+              flush=True)
+        skip = []
+    if skip:
+        print(f"part {spec['part']}: {scene}: seeds {_seed_ranges(skip)} recorded from an earlier campaign (not in "
+              f"{os.path.relpath(camp, REPO)}): kept, not run again", flush=True)
+    if len(skip) == n:
+        if records_current(scene, camp, out):
+            return out
+        return records(scene, camp, out)
     print(f"part {spec['part']}: {scene}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    args = [PY, "-m", "granperc.cli", "campaign", "run", table(scene, n, cache),
+    args = [PY, "-m", "granperc.cli", "campaign", "run", table(scene, n, cache, skip),
             os.path.join(REPO, "scenarios", f"{spec['scene']}.py"), "-o", camp, "--workers", str(workers),
             "--weight", spec["weight"], *ANALYSIS]
     p = subprocess.run(args, cwd=REPO, env=env)
@@ -349,7 +368,6 @@ def _run_n(scene, n, workers, cache, results):
     elif p.returncode != 0:
         raise SystemFailed(f"reproduction part {spec['part']}: {scene}: granperc campaign run failed (exit "
                            f"{p.returncode}); `granperc campaign status {os.path.relpath(camp, REPO)}` says more")
-    out = os.path.join(results, scene)
     if records_current(scene, camp, out):
         print(f"part {spec['part']}: {scene}: records up to date ({os.path.relpath(out, REPO)})", flush=True)
         return out
@@ -358,12 +376,27 @@ def _run_n(scene, n, workers, cache, results):
 
 def records_current(scene, camp, out):
     """Whether the records in ``out`` are those :func:`records` would write now: the same
-    :data:`RECORDS_VERSION`, protocol and done jobs of campaign ``camp``."""
+    :data:`RECORDS_VERSION`, protocol, and done jobs of campaign ``camp`` with those kept from an earlier
+    campaign (:func:`carried`)."""
     meta = load_meta(scene, os.path.dirname(out))
     if not meta or meta.get("records_version") != RECORDS_VERSION or meta.get("protocol") != params_of(scene):
         return False
     done = {jid for jid, j in _jobs(camp).items() if j["status"] == "done"}
-    return done == set(meta.get("cpu_s", {}))
+    car = carried(scene, camp, out)
+    return done | (car["jobs"] if car else set()) == set(meta.get("cpu_s", {}))
+
+
+def _seed_ranges(seeds):
+    """"1-30, 41" for [1, ..., 30, 41]."""
+    out, seeds = [], sorted(seeds)
+    i = 0
+    while i < len(seeds):
+        j = i
+        while j + 1 < len(seeds) and seeds[j + 1] == seeds[j] + 1:
+            j += 1
+        out.append(f"{seeds[i]}" if i == j else f"{seeds[i]}-{seeds[j]}")
+        i = j + 1
+    return ", ".join(out)
 
 
 class SystemFailed(SystemExit):
@@ -387,8 +420,11 @@ def run_all(names, workers=2, count=None, **kw):
 
 # ----------------------------------------------------------------------------- records
 def _jobs(camp):
-    """The ledger's job rows of campaign ``camp`` (job id -> row)."""
-    from granperc.campaign.ledger import Ledger
+    """The ledger's job rows of campaign ``camp`` (job id -> row; empty when ``camp`` has no ledger: a fresh
+    checkout, whose benchmarks/cache/ is empty)."""
+    from granperc.campaign.ledger import LEDGER_NAME, Ledger
+    if not os.path.isfile(os.path.join(camp, LEDGER_NAME)):
+        return {}
     led = Ledger(camp)
     try:
         return led.jobs()
@@ -396,9 +432,45 @@ def _jobs(camp):
         led.close()
 
 
+def second_pass(scene):
+    """Whether system ``scene``'s records have a second pass at r* (P_cl(theta, r*), wall profiles): those
+    need every state's graph, so records kept from an earlier campaign (:func:`carried`) are merged with new
+    ones only while r* stays where it was."""
+    sysd = spec_of(scene)
+    return bool(sysd.get("pcl", sysd["dim"] == 2) or sysd["profiles"])
+
+
+def carried(scene, camp, out):
+    """The records in ``out`` to keep although campaign ``camp`` does not hold their states: those of seeds
+    recorded with the system's protocol now and :data:`RECORDS_VERSION` whose job is not done in ``camp``'s
+    ledger. A fresh checkout has the records (in the repository) but not the campaigns (benchmarks/cache/ is
+    not): these seeds are not run again (:func:`table`'s ``skip``) and :func:`records` writes them back
+    beside the new ones. Returns None when there are none, else a dict: ``seeds`` (int), ``jobs`` (their job
+    ids in the records), ``files`` (file name -> (its columns, its rows of those jobs, as stored)),
+    ``cpu_s`` (job -> CPU seconds, from run.json) and ``meta`` (the records' run.json).
+    Cost: one read of the records and of the ledger."""
+    meta = load_meta(scene, os.path.dirname(out))
+    if not meta or meta.get("records_version") != RECORDS_VERSION or not os.path.isfile(os.path.join(out, "configs.csv")):
+        return None
+    done = {int(str(j["params"].get("seed"))) for j in _jobs(camp).values() if j["status"] == "done"}
+    cfg = _read_csv(os.path.join(out, "configs.csv"))
+    jobs = {c["job"] for c in cfg if int(c["seed"]) not in done}
+    if not jobs:
+        return None
+    files = {}
+    for name in sorted(os.listdir(out)):
+        if name.endswith(".csv"):
+            with open(os.path.join(out, name), newline="") as f:
+                rd = csv.DictReader(f)
+                files[name] = (list(rd.fieldnames), [row for row in rd if row["job"] in jobs])
+    return dict(seeds={int(c["seed"]) for c in cfg if c["job"] in jobs}, jobs=jobs, files=files, meta=meta,
+                cpu_s={j: v for j, v in meta.get("cpu_s", {}).items() if j in jobs})
+
+
 def records(scene, camp, out):
     """Write the per-configuration records of the finished campaign ``camp`` into ``out`` (each file written
-    to a temporary name, then renamed). Returns ``out``."""
+    to a temporary name, then renamed), beside those kept from an earlier campaign (:func:`carried`): the
+    kept rows first, as stored, then the new ones. Returns ``out``."""
     from granperc.campaign.cli import collect_results
     from granperc.campaign.engine import r_grid
     from granperc.clusters import SeededClusters
@@ -410,6 +482,11 @@ def records(scene, camp, out):
     from granperc.state import load_state
 
     sysd = spec_of(scene)
+    car = carried(scene, camp, out)
+    if car and not any(j["status"] == "done" for j in _jobs(camp).values()):
+        print(f"part {sysd['part']}: {scene}: records of {len(car['seeds'])} seeds kept as they are (their campaign "
+              f"is not in {os.path.relpath(camp, REPO)}; none of its jobs is done)", flush=True)
+        return out
     try:
         paths, results, settings, _ = collect_results(camp)
     except GranpercError as exc:   # e.g. no job has a final state
@@ -459,8 +536,29 @@ def records(scene, camp, out):
         graphs.append(g)
     if not rows:
         raise SystemFailed(f"reproduction part {sysd['part']}: {scene}: no analysed state in {camp}")
-    pk = peak_linearity(r, np.array(fbar), groups=groups, n_boot=0)
+    kept_fbar, kept_groups = [], []
+    if car:
+        if car["meta"].get("analysis") != json.loads(json.dumps(settings)):
+            raise SystemFailed(f"reproduction part {sysd['part']}: {scene}: the records kept in "
+                               f"{os.path.relpath(out, REPO)} were analysed with other settings than campaign "
+                               f"{os.path.relpath(camp, REPO)}; move them aside to make them again")
+        fields, kept = car["files"]["fbar.csv"]
+        cols = [c for c in fields if c not in ("state", "job")]
+        if cols != [f"{x:.2f}" for x in r]:
+            raise SystemFailed(f"reproduction part {sysd['part']}: {scene}: the records kept in "
+                               f"{os.path.relpath(out, REPO)} have another r grid than campaign {os.path.relpath(camp, REPO)}")
+        kept_fbar = [[float(row[c]) for c in cols] for row in kept]
+        kept_groups = [row["job"] for row in kept]
+        print(f"part {sysd['part']}: {scene}: records of {len(car['seeds'])} seeds kept from an earlier campaign, "
+              f"{len(rows)} states of {os.path.relpath(camp, REPO)} added", flush=True)
+    pk = peak_linearity(r, np.array(kept_fbar + fbar), groups=kept_groups + groups, n_boot=0)
     r_star = pk["r_peak"]
+    if car and second_pass(scene) and r_star != car["meta"].get("r_star_records"):
+        raise SystemFailed(f"reproduction part {sysd['part']}: {scene}: r* moved from "
+                           f"{car['meta'].get('r_star_records')} to {r_star} with the new states, and the "
+                           f"{len(car['seeds'])} seeds kept in {os.path.relpath(out, REPO)} have no states here to "
+                           f"make P_cl and the profiles at the new r*; their records are left as they were (run "
+                           f"the system with its campaign complete: `reproduction_dem.py run --systems {scene}`)")
     pcl, prof = [], []
     for row, g in zip(rows, graphs):   # the second pass, at r*: the graphs of the first
         if sysd.get("pcl", sysd["dim"] == 2):
@@ -476,33 +574,45 @@ def records(scene, camp, out):
                                  theta=float(w.theta[k]), sigma_yz=float(w.sigma_yz[k]), counts=int(w.counts[k]),
                                  n_wall=int(w.n_wall[k])))
     os.makedirs(out, exist_ok=True)
-    _write_csv(os.path.join(out, "configs.csv"), list(rows[0]), rows)
-    _write_csv(os.path.join(out, "fbar.csv"), ["state", "job"] + [f"{x:.2f}" for x in r],
-               [dict(state=a["state"], job=a["job"], **{f"{x:.2f}": _g(v) for x, v in zip(r, f)})
-                for a, f in zip(rows, fbar)])
+    files = {"configs.csv": (list(rows[0]), rows),
+             "fbar.csv": (["state", "job"] + [f"{x:.2f}" for x in r],
+                          [dict(state=a["state"], job=a["job"], **{f"{x:.2f}": _g(v) for x, v in zip(r, f)})
+                           for a, f in zip(rows, fbar)])}
     for k, curves in extra.items():
         grid = F_GRID if k == "r_m" else r
-        _write_csv(os.path.join(out, f"{k.lower()}.csv"), ["state", "job"] + [f"{x:.2f}" for x in grid],
-                   [dict(state=a["state"], job=a["job"], **{f"{x:.2f}": _g(v) for x, v in zip(grid, f)})
-                    for a, f in zip(rows, curves)])
+        files[f"{k.lower()}.csv"] = (["state", "job"] + [f"{x:.2f}" for x in grid],
+                                     [dict(state=a["state"], job=a["job"], **{f"{x:.2f}": _g(v) for x, v in zip(grid, f)})
+                                      for a, f in zip(rows, curves)])
     if pcl:
         edges = np.linspace(0.0, 180.0, len(pcl[0]) + 1)
         cols = [f"{0.5 * (edges[i] + edges[i + 1]):g}" for i in range(len(pcl[0]))]
-        _write_csv(os.path.join(out, "pcl.csv"), ["state", "job", "r"] + cols,
-                   [dict(state=a["state"], job=a["job"], r=f"{r_star:.2f}", **{c: _g(v) for c, v in zip(cols, p)})
-                    for a, p in zip(rows, pcl)])
+        files["pcl.csv"] = (["state", "job", "r"] + cols,
+                            [dict(state=a["state"], job=a["job"], r=f"{r_star:.2f}", **{c: _g(v) for c, v in zip(cols, p)})
+                             for a, p in zip(rows, pcl)])
     if prof:
-        _write_csv(os.path.join(out, "profiles.csv"), list(prof[0]), prof)
-    cpu = {jid: round(float(j["cpu_s"] or 0.0), 2) for jid, j in jobs.items() if j["status"] == "done"}
+        files["profiles.csv"] = (list(prof[0]), prof)
+    if car:
+        if set(car["files"]) != set(files) or any(car["files"][k][0] != files[k][0] for k in files):
+            raise SystemFailed(f"reproduction part {sysd['part']}: {scene}: the records kept in "
+                               f"{os.path.relpath(out, REPO)} have other files or columns than the new ones")
+        files = {k: (fields, car["files"][k][1] + new) for k, (fields, new) in files.items()}
+    for name, (fields, frows) in files.items():
+        _write_csv(os.path.join(out, name), fields, frows)
+    cpu = dict(car["cpu_s"]) if car else {}
+    cpu.update({jid: round(float(j["cpu_s"] or 0.0), 2) for jid, j in jobs.items() if j["status"] == "done"})
     failed = sorted(str(j["params"].get("seed")) for j in jobs.values() if j["status"] == "failed")
     done = [j for j in jobs.values() if j["status"] == "done" and j.get("started") and j.get("ended")]
     when = {}
     if done:   # when the jobs ran (the report's status block)
         when = dict(jobs_started=_utc(min(j["started"] for j in done)), jobs_ended=_utc(max(j["ended"] for j in done)))
+        if car:   # "%Y-%m-%d %H:%M" strings order as times
+            when = {k: f(v for v in (car["meta"].get(k), when[k]) if v)
+                    for k, f in (("jobs_started", min), ("jobs_ended", max))}
     meta = dict(scene=scene, records_version=RECORDS_VERSION, protocol=params_of(scene), what=sysd["what"],
                 weight=sysd["weight"],
                 analysis=settings, r_star_records=r_star, n_jobs_done=len(cpu), cpu_s=cpu, **when,
                 **({"failed_seeds": failed} if failed else {}),
+                **({"kept_from_earlier_campaign": len(car["jobs"])} if car else {}),
                 cpu_h=round(sum(cpu.values()) / 3600.0, 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                 command=f"/usr/bin/python3 benchmarks/reproduction_dem.py run --systems {scene}")
     _write_json(os.path.join(out, "run.json"), meta)

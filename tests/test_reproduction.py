@@ -424,7 +424,8 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch):
     """Part 2 on real iso2d configurations at L = 10 with the table row's protocol (YADE, a campaign).
 
     Growth: a size whose records ask for more configurations runs seeds n+1.. on the same campaign (the done
-    jobs are not run again) and writes the records of all of them.
+    jobs are not run again) and writes the records of all of them. Without its campaign (a fresh checkout:
+    benchmarks/cache/ is not in the repository) the recorded seeds are kept, not run again.
 
     Records: the packing, the box's p_contact (a packing at sigma carries the wall stress: about 1) and force
     percolation, consistent with the exact percolation: at the cut F = 0 the subnetwork is the whole network,
@@ -457,6 +458,40 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch):
     with np.errstate(all="ignore"):
         S = rec["s_num"][0] / rec["s_den"][0]
     assert np.all(S[np.isfinite(S)] >= 1.0) and np.isfinite(S).sum() > 10
+
+    # a fresh checkout: the records are in the repository, the campaign (benchmarks/cache/) is not. Growing
+    # to 3 runs seed 3 only; the records of seeds 1 and 2 are kept as stored, the new row after them
+    import json
+    import shutil
+    stored = {f: open(os.path.join(out, f)).read().splitlines() for f in os.listdir(out) if f.endswith(".csv")}
+    cpu_before = json.load(open(os.path.join(out, "run.json")))["cpu_s"]
+    shutil.rmtree(tmp_path / "c")
+    camp = str(tmp_path / "c" / "iso2d-L10")
+    assert dem.carried("iso2d-L10", camp, out)["seeds"] == {1, 2} and dem.records_current("iso2d-L10", camp, out)
+    assert dem.second_pass("iso2d-L10") is False and dem.second_pass("pointforce2d") is True
+    monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 3)
+    out = dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
+    led = Ledger(camp)
+    try:
+        jobs = led.jobs()
+    finally:
+        led.close()
+    assert [j["params"]["seed"] for j in jobs.values()] == ["3"]
+    rec = dem.load("iso2d-L10", os.path.dirname(out))
+    assert [c["seed"] for c in rec["configs"]] == ["1", "2", "3"]
+    for f, lines in stored.items():
+        now = open(os.path.join(out, f)).read().splitlines()
+        assert now[:3] == lines and len(now) == 4, f
+    meta = json.load(open(os.path.join(out, "run.json")))
+    assert meta["kept_from_earlier_campaign"] == 2 and meta["n_jobs_done"] == 3
+    assert {k: meta["cpu_s"][k] for k in cpu_before} == cpu_before and len(meta["cpu_s"]) == 3
+    assert dem.carried("iso2d-L10", camp, out)["seeds"] == {1, 2} and dem.records_current("iso2d-L10", camp, out)
+    # with no campaign at all every seed is recorded: nothing runs and the records stay as they are
+    text = {f: open(os.path.join(out, f)).read() for f in os.listdir(out)}
+    shutil.rmtree(tmp_path / "c")
+    dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
+    assert not os.path.exists(os.path.join(camp, "campaign.sqlite"))
+    assert {f: open(os.path.join(out, f)).read() for f in os.listdir(out)} == text
 
 
 def test_corrections_to_scaling_recover_known_exponents():
