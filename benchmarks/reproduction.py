@@ -96,6 +96,10 @@ VALIDATION = dict(scene="iso2d", point="fast300kn05L30", n_min=10, n_ref_min=6)
 VALIDATION_CPU_S = {VALIDATION["point"]: 296.0, "refL30": 2880.0}
 #: The sweep points part 2 step 1 runs and counts: the table row at L = 30 and the reference there.
 VALIDATION_POINTS = tuple(VALIDATION_CPU_S)
+#: The sweep points step 1 ran before the table row changed to the one now (spent, counted in the status
+#: and part 5 tables; docs/reproduction.md, part 2 step 1): point -> what it was.
+VALIDATION_EARLIER = {"fast300L30": "the first table row (k_n x 0.3) at L = 30, failed on Z",
+                      "fast300kn05L20": "the row now (k_n x 0.5) at L = 20, before the switch"}
 
 
 # ----------------------------------------------------------------------------- part 1 records
@@ -328,6 +332,8 @@ def block_status(cost, dem):
         row("2, step 1", f"validation at L = 30: {v['point']} / {v['ref']}",
             f"{v['n']} / {v['n_ref']} ({VALIDATION['n_min']} / {VALIDATION['n_ref_min']})", dem["validation_cost"][1],
             _left_h(v, dem["validation_cost"]), "passed" if v["passed"] else "failed" if v["complete"] else "running")
+    for pt, (what, n, h) in dem.get("validation_earlier", {}).items():
+        row("2, step 1", f"{what} ({pt})", f"{n} (done)", h, None, "speed-accuracy records")
     groups = ((2, p.PART2, dem["part2"][0]), (3, p.PART3_ALL, dem["part3"]), (4, p.SYSTEMS, dem["part4"]))
     for part, systems, summaries in groups:
         for name, spec in systems.items():
@@ -620,6 +626,19 @@ def validation_cost():
     return len(val), sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0, per
 
 
+def validation_earlier_cost():
+    """{point: (what, configurations, CPU-hours)} of :data:`VALIDATION_EARLIER`, from the speed-accuracy
+    records (points without records left out)."""
+    import speed_accuracy_config as cfg
+    recs = [r for r in cfg.load_records() if r.get("status") == "ok" and r.get("sample", 0) == 0]
+    out = {}
+    for pt, what in VALIDATION_EARLIER.items():
+        c = [float(r.get("cpu_s") or 0.0) for r in recs if r.get("point") == pt]
+        if c:
+            out[pt] = (what, len(c), sum(c) / 3600.0)
+    return out
+
+
 def _left_h(v, v_cost):
     """Estimated CPU-hours left of part 2 step 1 (``v``: :func:`validation_l30`'s dict)."""
     per = v_cost[2]
@@ -628,10 +647,13 @@ def _left_h(v, v_cost):
             + max(0, VALIDATION["n_ref_min"] - v["n_ref"]) * rate[v["ref"]]) / 3600.0
 
 
-def block_part5(s2, s3, s4, v_cost):
+def block_part5(s2, s3, s4, v_cost, earlier=None):
     """CPU-hours per part (measured, from the stored records: ``s2``, ``s3``, ``s4`` the summaries of parts
-    2-4, ``v_cost`` part 2 step 1's (configurations, CPU-hours), :func:`dem_summaries`) and the
-    publication-scale projection."""
+    2-4, ``v_cost`` part 2 step 1's (configurations, CPU-hours), ``earlier`` its points before the row
+    changed (:func:`validation_earlier_cost`), :func:`dem_summaries`) and the publication-scale projection."""
+    earlier = earlier or {}
+    n_ear = sum(n for _, n, _ in earlier.values())
+    h_ear = sum(h for _, _, h in earlier.values())
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
     n_val, p2v = v_cost[:2]
@@ -648,12 +670,14 @@ def block_part5(s2, s3, s4, v_cost):
              f"| 1 | RGG ensembles (r_span at L = {min(RGG_SIZES)}-{max(RGG_SIZES)}, and the S(r) ensembles) | "
              f"{sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
              f"| 2, step 1 | the L = 30 validation ({', '.join(reversed(VALIDATION_POINTS))}) | {n_val} | {p2v:.2f} |",
+             *([f"| 2, step 1 | table rows checked before the switch ({', '.join(earlier)}) | {n_ear} | {h_ear:.2f} |"]
+               if earlier else []),
              f"| 2, steps 2-3 | the FSS ensembles | {n2} | {p2:.2f} |",
              f"| 3 | iso2d at L = 20, one parameter changed; the FSS of r_c(mu) | {n3} | {p3h:.2f} |",
              f"| 4 | six anisotropic systems, small sizes | {n4} | {p4h:.2f} |",
              *([f"| {', '.join(sorted({str(x[0]) for x in old}))} | records of an earlier protocol (superseded, "
                 f"replaced) | {n_old} | {h_old:.2f} |"] if old else []),
-             f"| all | | | {p1 + p2v + p2 + p3h + p4h + h_old:.2f} |", "",
+             f"| all | | | {p1 + p2v + h_ear + p2 + p3h + p4h + h_old:.2f} |", "",
              "The publication's scale (projected from the measured throughput; a configuration is one single-core "
              "YADE job, so N cores run N at once and the wall time is at least the longest job):", "",
              "| part | design | configurations | CPU-hours | longest job | " + " | ".join(f"wall, {n} core{'s' if n > 1 else ''}" for n in CORES) + " |",
@@ -670,11 +694,12 @@ def dem_summaries():
     """The numbers of parts 2-4 from their stored records, computed once per report: {"part2": (summaries,
     records, fss), "part3": summaries (variants and FSS sizes), "part3_fss": the FSS of r_c(mu)
     (``reproduction_dem.compute_part3_fss``), "part4": summaries, "validation": part 2 step 1
-    (:func:`validation_l30`), "validation_cost": its (configurations, CPU-hours) (:func:`validation_cost`)}."""
+    (:func:`validation_l30`), "validation_cost": its (configurations, CPU-hours) (:func:`validation_cost`),
+    "validation_earlier": :func:`validation_earlier_cost`}."""
     dem = reproduction_dem
     return {"part2": dem.compute_part2(), "part3": dem.compute(systems=dem.PART3_ALL),
             "part3_fss": dem.compute_part3_fss(), "part4": dem.compute(), "validation": validation_l30(),
-            "validation_cost": validation_cost()}
+            "validation_cost": validation_cost(), "validation_earlier": validation_earlier_cost()}
 
 
 def render_blocks(fss, dem=None):
@@ -687,7 +712,8 @@ def render_blocks(fss, dem=None):
                         ("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
                         ("part2", block_part2(dem["part2"], dem.get("validation"))), ("part3", block_part3(dem["part3"], dem["part3_fss"])),
                         ("part4", block_part4(dem["part4"])),
-                        ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"], dem["validation_cost"]))):
+                        ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"], dem["validation_cost"],
+                                              dem.get("validation_earlier")))):
         b, e = _marks(name)
         out[name] = "\n".join([b, *lines, e])
     return out

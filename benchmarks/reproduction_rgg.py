@@ -328,9 +328,33 @@ def figures(out, outdir=None, root=None):
 
 
 
+#: Significant digits of fss.json's numbers: the fits' last bits differ between CPUs (the BLAS picks its
+#: kernels by instruction set), ten digits do not, and are far below every interval.
+FSS_DIGITS = 10
+
+
+def _rounded(x):
+    """``x`` with every float (numpy's too) to :data:`FSS_DIGITS` significant digits, containers walked."""
+    if isinstance(x, dict):
+        return {k: _rounded(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_rounded(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _rounded(x.tolist())
+    if isinstance(x, (bool, int, str, np.bool_)) or x is None:
+        return x
+    if isinstance(x, np.integer):
+        return int(x)
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return x
+    return float(f"{v:.{FSS_DIGITS}g}") if np.isfinite(v) else v
+
+
 def dumps(out):
-    """fss.json's text of ``out`` (the same dict gives the same bytes)."""
-    return json.dumps(out, indent=1, default=float)
+    """fss.json's text of ``out`` (the same dict gives the same bytes, on any CPU: :data:`FSS_DIGITS`)."""
+    return json.dumps(_rounded(out), indent=1, default=float)
 
 
 def main(argv=None):

@@ -360,9 +360,10 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     pt = reproduction.VALIDATION["point"]
     v = dict(point=pt, ref="refL30", n=10, n_ref=3, complete=False, passed=False, flagged=[])
     dem = {"part2": ({"iso2d-L20": dict(n_configs=17, cpu_h=0.42)}, {}, None), "part3": {}, "part4": {},
-           "validation": v, "validation_cost": (13, 1.25, {pt: 250.0})}
+           "validation": v, "validation_cost": (13, 1.25, {pt: 250.0}),
+           "validation_earlier": {"fast300L30": ("the first row", 10, 0.70)}}
     lines = reproduction.block_status({}, dem)
-    n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + len(reproduction_dem_all()) + 1 + 1)
+    n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + 1 + len(reproduction_dem_all()) + 1 + 1)
     assert len(lines) == 2 + n_rows
     per20 = 0.42 * 3600 / 17   # CPU-s per configuration measured at L = 20
     assert (f"| 2 | iso2d-L20 | 17 (52); failed: seeds 3, 9 | 0.42 | {(52 - 17) * per20 / 3600:.2f} | "
@@ -374,11 +375,15 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     assert "| 4 | silo2d | 0 (30) | 0.00 |  |  |" in lines
     assert ("| 2 | iso2d-L20, superseded (kn = 40080, gammaN = 48.101; superseded/iso2d-L20-438dcd13) | "
             "65 (replaced) | 1.83 |  | 2026-12-18 00:03 - 02:06 |") in lines
-    assert lines[-1].startswith(f"| all | | | {1.67 + 1.83:.2f} | ")
-    p5 = reproduction.block_part5({}, {}, {}, (0, 0.0))   # the superseded records' CPU in part 5's total
+    # step 1's points before the row changed: spent, nothing left
+    assert "| 2, step 1 | the first row (fast300L30) | 10 (done) | 0.70 |  | speed-accuracy records |" in lines
+    assert lines[-1].startswith(f"| all | | | {1.67 + 1.83 + 0.70:.2f} | ")
+    p5 = reproduction.block_part5({}, {}, {}, (0, 0.0), {"fast300L30": ("the first row", 10, 0.70)})
+    # the superseded records' CPU and the earlier rows' in part 5's total
     assert "| 2 | records of an earlier protocol (superseded, replaced) | 65 | 1.83 |" in p5
+    assert "| 2, step 1 | table rows checked before the switch (fast300L30) | 10 | 0.70 |" in p5
     p1 = float(p5[2].split("|")[-2])
-    assert next(x for x in p5 if x.startswith("| all")) == f"| all | | | {p1 + 1.83:.2f} |"
+    assert next(x for x in p5 if x.startswith("| all")) == f"| all | | | {p1 + 1.83 + 0.70:.2f} |"
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-17 22:31")) == \
         "2026-12-17 20:52 - 22:31"
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-18 01:05")) == \
