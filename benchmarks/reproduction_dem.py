@@ -69,9 +69,11 @@ N_BOOT = 1000
 #: protocol and done jobs are current and not made again; change it when :func:`records` changes.
 RECORDS_VERSION = 2
 #: Part 2: the standard error of r_c_eff each size must reach (the issue), and the most a size's campaign may
-#: grow beyond its planned configurations to reach it (:func:`configurations_needed`).
+#: grow beyond its planned configurations to reach it (:func:`configurations_needed`): three times, since
+#: the plan's sd(r_span) came from 10-20 seeds of the sweep (L = 20 measured 0.058 on its first 30
+#: configurations against the plan's 0.032: 136 configurations for 52 planned).
 SE_TARGET = 0.005
-SE_GROW_MAX = 2.0
+SE_GROW_MAX = 3.0
 BOOT_SEED = 11
 
 
@@ -261,16 +263,18 @@ def run(scene, workers=2, count=None, cache=None, results=None):
     """The campaign of system ``scene`` (resumable), then its records. Returns the records directory.
     ``cache``, ``results``: the roots of the campaign and of the records (default: the part's). A part 2
     size whose records miss :data:`SE_TARGET` grows to :func:`configurations_needed` (seeds n+1, ...: the
-    done jobs stay) and runs again, unless ``count`` caps it."""
+    done jobs stay) and runs again, until its records reach it or the cap, unless ``count`` caps it."""
     spec = spec_of(scene)
     n = min(spec.get("n", N_CONFIG), count or spec.get("n", N_CONFIG))
     out = _run_n(scene, n, workers, cache, results)
-    if spec["part"] == 2 and count is None:
+    while spec["part"] == 2 and count is None:   # ends: configurations_needed is capped
         need = configurations_needed(scene, load(scene, os.path.dirname(out)))
-        if need > n:
-            print(f"part 2: {scene}: the standard error of r_c_eff is above {SE_TARGET} with {n} configurations; "
-                  f"growing to {need} (configurations_needed)", flush=True)
-            out = _run_n(scene, need, workers, cache, results)
+        if need <= n:
+            break
+        print(f"part 2: {scene}: the standard error of r_c_eff is above {SE_TARGET} with {n} configurations; "
+              f"growing to {need} (configurations_needed)", flush=True)
+        n = need
+        out = _run_n(scene, n, workers, cache, results)
     return out
 
 

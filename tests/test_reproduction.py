@@ -411,7 +411,7 @@ def test_a_failed_system_does_not_stop_the_others(tmp_path, monkeypatch):
 
 def test_configurations_needed_for_the_standard_error(tmp_path):
     """A part 2 size needs (sd / 0.005)^2 percolating packings plus those that are not, never fewer than
-    planned, at most twice as many."""
+    planned, at most three times as many."""
     import numpy as np
     import reproduction_dem as dem
     _synthetic_part2(str(tmp_path), 20, 60, np.random.default_rng(4), jammed=(5,))
@@ -420,9 +420,9 @@ def test_configurations_needed_for_the_standard_error(tmp_path):
     assert dem.configurations_needed("iso2d-L20", rec) == 52          # sd ~ 0.032: 41 + 1 jammed < 52 planned
     rec["configs"] = [dict(c, r_span=str(0.64 + 1.5 * (float(c["r_span"]) - 0.64))) for c in rec["configs"]]
     want = int(np.ceil((1.5 * sd / 0.005) ** 2)) + 1
-    assert 52 < want < 104 and dem.configurations_needed("iso2d-L20", rec) == want
-    rec["configs"] = [dict(c, r_span=str(0.64 + 3.0 * (float(c["r_span"]) - 0.64))) for c in rec["configs"]]
-    assert dem.configurations_needed("iso2d-L20", rec) == 104          # capped at 2 x 52
+    assert 52 < want < 156 and dem.configurations_needed("iso2d-L20", rec) == want
+    rec["configs"] = [dict(c, r_span=str(0.64 + 4.0 * (float(c["r_span"]) - 0.64))) for c in rec["configs"]]
+    assert dem.configurations_needed("iso2d-L20", rec) == 156          # capped at 3 x 52
 
 
 def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch):
