@@ -793,7 +793,7 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
     import matplotlib.pyplot as plt
     if not summaries:
         return []
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
     for name, s in summaries.items():
         rec = recs[name]
         r = rec["r"]
@@ -808,11 +808,13 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
         if "S_pooled" in s:
             axes[0, 2].plot(r, s["S_pooled"], label=lab)
         axes[1, 0].errorbar([1.0 / spec_of(name)["L"]], [s["phi"]], yerr=[s["phi_se"]], marker="o", color="k")
-    for ax, yl in zip(axes.flat, ("P(r)", r"$\bar F_n(r)$", "S(r) (pooled)", "area fraction against 1/L",
+    for ax, yl in zip(axes.flat, ("P(r)", r"$\bar F_n(r)$", "S(r) (pooled)", "area fraction (mean +- SE)",
                                   r"$R_g(r)$", r"$N(r)/N_T$")):
         ax.set_ylabel(yl)
     axes[1, 0].set_xlabel("1/L")
-    for ax in (axes[1, 1], axes[1, 2]):
+    axes[1, 0].set_xlim(0.0, 1.15 / min(spec_of(name)["L"] for name in summaries))
+    for ax in (axes[0, 0], axes[0, 1], axes[0, 2], axes[1, 1], axes[1, 2]):   # the r panels
+        ax.set_xlim(0.0, 1.0)
         ax.set_xlabel("r")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Part 2: 2D isotropic compression per size (mean +- SE over configurations)", fontsize=9)
