@@ -494,6 +494,10 @@ def block_part2(part2=None, check=None):
                   f"{fss['gamma_over_nu']:.3f} {_ci(fss['gamma_over_nu_ci'])}.", "",
                   f"Extrapolated (a + b/L, t interval): area fraction {fss['phi_inf']:.4f} {_ci(fss['phi_inf_ci'], '%.4f')}, "
                   f"Z {fss['Z_inf']:.3f} {_ci(fss['Z_inf_ci'])}.", "",
+                  "Against r_c: " + "; ".join(
+                      f"L = {spec['L']}: r* - r_c = {a['r_peak'] - fss['r_c']:+.3f}, S peak - r_c = "
+                      f"{a['r_S_peak'] - fss['r_c']:+.3f}"
+                      for name, spec in dem.PART2.items() for a in [summaries.get(name)] if a) + ".", "",
                   "![P and S collapses; area fraction and Z against 1/L](figures/reproduction_part2_fss.png)"]
     return lines
 

@@ -776,7 +776,7 @@ def part2_fss(summaries, recs, n_boot=N_BOOT):
         return dict(sizes=Ls, error=str(exc))
     out = dict(systems=names, sizes=Ls, r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot), nu=f.nu,
                nu_ci=list(f.nu_ci), nu_ci_boot=list(f.nu_ci_boot), gamma_over_nu=f.gamma_over_nu,
-               gamma_over_nu_ci=list(f.gamma_over_nu_ci), P=f.P, r=r, S=S)
+               gamma_over_nu_ci=list(f.gamma_over_nu_ci), a=f.a, P=f.P, r=r, S=S)
     x = [1.0 / L for L in Ls]
     for q in ("phi", "Z"):
         fit = linear_fit(x, [summaries[k][q] for k in names])
@@ -786,8 +786,9 @@ def part2_fss(summaries, recs, n_boot=N_BOOT):
 
 def figures_part2(summaries, recs, fss, outdir=FIGURES):
     """P(r), Fbar_n(r), S(r), R_g(r) and N(r) per size (reproduction_part2_curves.png); when the FSS exists,
-    the collapses of P and S and the area fraction and Z against 1/L with their a + b/L fits
-    (reproduction_part2_fss.png). Returns the paths written."""
+    the collapses of P and S, r_c_eff, r* (the Fbar_n peak) and the S peak against L^(-1/nu) with r_c, and the
+    area fraction and Z against 1/L with their a + b/L fits (reproduction_part2_fss.png). Returns the paths
+    written."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -823,7 +824,7 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
     plt.close(fig)
     if fss and "error" not in fss:
         from granperc.fss import collapse
-        fig, axes = plt.subplots(1, 4, figsize=(16, 4))
+        fig, axes = plt.subplots(1, 5, figsize=(20, 4))
         for (x, y), L in zip(collapse(fss["r"], fss["P"], fss["sizes"], fss["r_c"], fss["nu"]), fss["sizes"]):
             axes[0].plot(x, y, label=f"L = {L:g}")
         for (x, y), L in zip(collapse(fss["r"], fss["S"], fss["sizes"], fss["r_c"], fss["nu"],
@@ -834,10 +835,29 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
         axes[0].set_ylabel("P")
         axes[1].set_ylabel(r"$S L^{-\gamma/\nu}$")
         axes[0].legend(fontsize=7)
+        # the linearities of each size against L^(-1/nu): r_c_eff with its FSS line r_c + a L^(-1/nu), the
+        # Fbar_n and S peaks with their bootstrap intervals, r_c with its regression interval at 0
+        ax = axes[4]
+        names = fss["systems"]
+        w = np.array([L ** (-1.0 / fss["nu"]) for L in fss["sizes"]])
+        ws = np.linspace(0.0, w.max() * 1.05, 50)
+        ax.errorbar(w, [summaries[k]["r_span"] for k in names], yerr=[summaries[k]["r_span_se"] for k in names],
+                    marker="o", ls="none", color="k", label=r"$r_{c,\mathrm{eff}}$ (mean $r_{span}$ +- SE)")
+        ax.plot(ws, fss["r_c"] + fss["a"] * ws, color="k", lw=0.8)
+        for key, lab, c, dx in (("r_peak", r"$r^*$: $\bar F_n$ peak", "C0", -0.004), ("r_S_peak", "S peak", "C2", 0.004)):
+            y = np.array([summaries[k][key] for k in names])
+            ci = np.array([summaries[k][key + "_ci"] for k in names])
+            ax.errorbar(w + dx * w.max(), y, yerr=[y - ci[:, 0], ci[:, 1] - y], marker="^", ls="none", color=c,
+                        capsize=2, label=lab + " [95 %]")
+        lo, hi = fss["r_c_ci"]
+        ax.errorbar([0.0], [fss["r_c"]], yerr=[[fss["r_c"] - lo], [hi - fss["r_c"]]], marker="s", color="C3",
+                    capsize=3, label=r"$r_c$ (FSS, 95 %)")
+        ax.set_xlabel(r"$L^{-1/\nu}$")
+        ax.set_ylabel("r")
+        ax.legend(fontsize=7)
         # the box averages against 1/L with their a + b/L fit and its extrapolation to L -> infinity
         x = np.array([1.0 / L for L in fss["sizes"]])
         xs = np.linspace(0.0, x.max() * 1.05, 50)
-        names = fss["systems"]
         for ax, q, lab in ((axes[2], "phi", "area fraction"), (axes[3], "Z", "Z (no rattlers)")):
             ax.errorbar(x, [summaries[k][q] for k in names], yerr=[summaries[k][q + "_se"] for k in names],
                         marker="o", ls="none", color="k", label="per size (mean +- SE)")

@@ -168,6 +168,10 @@ def test_part2_summaries_and_fss_from_records(tmp_path):
     assert fss["Z_inf"] == pytest.approx(3.2) and fss["Z_b"] == pytest.approx(-1.0)
     block = "\n".join(reproduction.block_part2((summaries, recs, fss)))
     assert f"r_c = {fss['r_c']:.4f}" in block and "| 20 | 400 (52) |" in block
+    # the peaks against r_c (Fbar_n at 0.55, S at 0.6) and the slope a of r_c_eff = r_c + a L^(-1/nu)
+    for name, L in (("iso2d-L10", 10), ("iso2d-L40", 40)):
+        assert fss["r_c"] + fss["a"] * L ** (-1 / fss["nu"]) == pytest.approx(0.62 + 0.4 * L ** -0.75, abs=0.003)
+    assert f"L = 20: r* - r_c = {0.55 - fss['r_c']:+.3f}, S peak - r_c = {0.60 - fss['r_c']:+.3f}" in block
     paths = dem.figures_part2(summaries, recs, fss, outdir=str(tmp_path / "fig"))
     assert [os.path.basename(p) for p in paths] == ["reproduction_part2_curves.png", "reproduction_part2_fss.png"]
     assert "figures/reproduction_part2_fss.png" in block
