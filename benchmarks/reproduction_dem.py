@@ -266,6 +266,13 @@ def run(scene, workers=2, count=None, cache=None, results=None):
     done jobs stay) and runs again, until its records reach it or the cap, unless ``count`` caps it."""
     spec = spec_of(scene)
     n = min(spec.get("n", N_CONFIG), count or spec.get("n", N_CONFIG))
+    if spec["part"] == 2 and count is None:
+        # a size that grew before starts where it stands: its table never loses the seeds its campaign ran
+        # (the engine warns about done jobs that are no longer rows of their table)
+        rec = load(scene, results or RESULTS_OF[2])
+        camp = campaign_dir(scene, cache or CACHE_OF[2])
+        ran = [int(str(j["params"].get("seed"))) for j in _jobs(camp).values()] if os.path.isdir(camp) else []
+        n = max([n, configurations_needed(scene, rec) if rec else n] + ran)
     out = _run_n(scene, n, workers, cache, results)
     while spec["part"] == 2 and count is None:   # ends: configurations_needed is capped
         need = configurations_needed(scene, load(scene, os.path.dirname(out)))

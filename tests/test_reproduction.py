@@ -429,7 +429,7 @@ def test_configurations_needed_for_the_standard_error(tmp_path):
     assert dem.configurations_needed("iso2d-L20", rec) == 156          # capped at 3 x 52
 
 
-def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch):
+def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capfd):
     """Part 2 on real iso2d configurations at L = 10 with the table row's protocol (YADE, a campaign).
 
     Growth: a size whose records ask for more configurations runs seeds n+1.. on the same campaign (the done
@@ -467,6 +467,15 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch):
     with np.errstate(all="ignore"):
         S = rec["s_num"][0] / rec["s_den"][0]
     assert np.all(S[np.isfinite(S)] >= 1.0) and np.isfinite(S).sum() > 10
+
+    # a size whose need fell after it grew keeps the seeds it ran in its table (no rows lost, so no warning
+    # from the engine about done jobs that are no longer rows of it)
+    monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 1)
+    capfd.readouterr()
+    dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
+    seen = capfd.readouterr()
+    assert "no longer rows" not in seen.out + seen.err
+    assert "iso2d-L10-p2-s2 " in open(os.path.join(tmp_path, "c", "tables", "iso2d-L10.table")).read()
 
     # a fresh checkout: the records are in the repository, the campaign (benchmarks/cache/) is not. Growing
     # to 3 runs seed 3 only; the records of seeds 1 and 2 are kept as stored, the new row after them
