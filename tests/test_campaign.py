@@ -347,3 +347,30 @@ def test_sigterm_stops_like_an_interrupt(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert f"{3 - k} to run, {k} done earlier (skipped)" in r.stdout
     assert all(x["status"] == "done" and x["runs"] == 1 for x in ledger(out).values())
+
+
+def test_two_local_clusters_side_by_side_start_quietly():
+    """A local cluster started while another one (another campaign on the same machine) holds the
+    scheduler's default HTTP port 8787 starts without a warning and runs a task: no dashboard, the HTTP
+    routes on a free port."""
+    import socket
+    import warnings
+
+    from granperc.campaign.engine import close_client, make_cluster
+    holder = socket.socket()
+    try:
+        try:
+            holder.bind(("0.0.0.0", 8787))
+            holder.listen(1)
+        except OSError:   # in use already: the case itself
+            pass
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            client = make_cluster("local", 1)
+        assert [str(w.message) for w in seen if "in use" in str(w.message)] == []
+        try:
+            assert client.submit(sum, [40, 2]).result() == 42
+        finally:
+            close_client(client)
+    finally:
+        holder.close()

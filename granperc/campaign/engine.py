@@ -397,6 +397,9 @@ def make_cluster(kind="local", workers=None, **opts):
         # the worker processes ignore SIGINT (a Ctrl-C reaches the whole process group): the driver
         # stops them cleanly instead of each printing a KeyboardInterrupt traceback
         old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+        # no dashboard; the scheduler's HTTP routes (health, metrics) on a free port: the default 8787 is
+        # taken by a second campaign on the same machine, which then warned "Port 8787 is already in use"
+        opts["scheduler_kwargs"] = dict({"dashboard_address": ":0"}, **opts.get("scheduler_kwargs") or {})
         try:
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                    memory_limit=0, env=env, **opts)
