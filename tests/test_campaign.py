@@ -250,16 +250,20 @@ def test_worker_killed_during_a_job(tmp_path):
     assert all(x["pid"] != m["pid"] for x in rows.values())
 
 
-def _signal_after_one_job(tmp_path, seeds, sig):
-    """A one-worker campaign of ``seeds`` sent ``sig`` (the driver alone) once a job is done: (campaign dir,
-    run arguments, the process, its stdout and stderr)."""
+def _signal_after_one_job(tmp_path, seeds, sig, group=False, workers=1):
+    """A campaign of ``seeds`` on ``workers`` sent ``sig`` once a job is done, to the driver alone or, with
+    ``group``, to its whole process group (workers and YADE jobs too: ``kill -- -PGID``, a batch system's
+    walltime): (campaign dir, run arguments, the process, its stdout and stderr)."""
     table = fast_table(tmp_path / "iso.table", seeds)
     out = tmp_path / "camp"
-    args = ("run", table, SCRIPT, "-o", out, "--workers", 1, "--no-analysis")
+    args = ("run", table, SCRIPT, "-o", out, "--workers", workers, "--no-analysis")
     proc = campaign(*args, cwd=tmp_path, wait=False)
     try:
         wait_for(lambda: (out / "campaign.sqlite").exists() and n_done(out) >= 1, what="one job done")
-        os.kill(proc.pid, sig)
+        if group:
+            os.killpg(proc.pid, sig)
+        else:
+            os.kill(proc.pid, sig)
         stdout, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
@@ -346,6 +350,37 @@ def test_sigterm_stops_like_an_interrupt(tmp_path):
     r = campaign(*args, cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert f"{3 - k} to run, {k} done earlier (skipped)" in r.stdout
+    assert all(x["status"] == "done" and x["runs"] == 1 for x in ledger(out).values())
+
+
+def _processes_in(directory):
+    """Pids of the processes whose working directory is under ``directory`` (the YADE jobs run in theirs)."""
+    d = os.path.realpath(directory)
+    out = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            if os.path.realpath(os.readlink(f"/proc/{pid}/cwd")).startswith(d + os.sep):
+                out.append(int(pid))
+        except OSError:
+            pass
+    return out
+
+
+@needs_yade
+def test_sigterm_to_the_whole_process_group(tmp_path):
+    """SIGTERM to every process of the campaign at once (``kill -TERM -- -PGID``; Slurm's walltime signals
+    the whole job step): exit 143 with one line and no worker's teardown traceback, no job recorded as
+    failed by the signal, no YADE job left running; the rerun runs each remaining job once."""
+    out, args, proc, stdout, stderr = _signal_after_one_job(tmp_path, [1, 2, 3, 4], signal.SIGTERM, group=True,
+                                                            workers=2)
+    assert proc.returncode == 143, stdout + stderr
+    assert "terminated (SIGTERM)" in stderr and "Traceback" not in stdout + stderr, stdout + stderr
+    assert all(x["status"] in ("done", "pending", "running") for x in ledger(out).values())
+    wait_for(lambda: not _processes_in(out), what="the YADE jobs gone")
+    k = n_done(out)
+    r = campaign(*args, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"{4 - k} to run, {k} done earlier (skipped)" in r.stdout
     assert all(x["status"] == "done" and x["runs"] == 1 for x in ledger(out).values())
 
 

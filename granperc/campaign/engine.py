@@ -394,9 +394,13 @@ def make_cluster(kind="local", workers=None, **opts):
 
         dask.config.set(WORKER_CONFIG)  # the nanny hands its config to the worker processes
         opts.setdefault("silence_logs", logging.ERROR)
-        # the worker processes ignore SIGINT (a Ctrl-C reaches the whole process group): the driver
-        # stops them cleanly instead of each printing a KeyboardInterrupt traceback
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+        # the worker processes (and the YADE jobs they start) ignore SIGINT and SIGTERM: a Ctrl-C, a
+        # `kill -TERM -- -PGID` or a batch system's walltime signal reaches the whole process group, and
+        # the driver stops them cleanly (the nanny's stop, then SIGKILL; a job dies with its worker,
+        # PR_SET_PDEATHSIG) instead of each worker printing a KeyboardInterrupt or teardown traceback, and
+        # before a job killed by the signal could be recorded as failed
+        held = (signal.SIGINT, signal.SIGTERM)
+        old = {s: signal.signal(s, signal.SIG_IGN) for s in held} if _main_thread() else None
         # no dashboard; the scheduler's HTTP routes (health, metrics) on a free port: the default 8787 is
         # taken by a second campaign on the same machine, which then warned "Port 8787 is already in use"
         opts["scheduler_kwargs"] = dict({"dashboard_address": ":0"}, **opts.get("scheduler_kwargs") or {})
@@ -404,8 +408,8 @@ def make_cluster(kind="local", workers=None, **opts):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                    memory_limit=0, env=env, **opts)
         finally:
-            if old is not None:
-                signal.signal(signal.SIGINT, old)
+            for s, h in (old or {}).items():
+                signal.signal(s, h)
         return _with_worker_setup(Client(cluster))
     if kind.startswith("tcp://"):
         try:
