@@ -269,8 +269,9 @@ def run(scene, workers=2, count=None, cache=None, results=None):
     if spec["part"] == 2 and count is None:
         # a size that grew before starts where it stands: its table never loses the seeds its campaign ran
         # (the engine warns about done jobs that are no longer rows of their table)
-        rec = load(scene, results or RESULTS_OF[2])
         camp = campaign_dir(scene, cache or CACHE_OF[2])
+        supersede(scene, camp, os.path.join(results or RESULTS_OF[2], scene))   # another protocol's seeds do not count
+        rec = load(scene, results or RESULTS_OF[2])
         ran = [int(str(j["params"].get("seed"))) for j in _jobs(camp).values()] if os.path.isdir(camp) else []
         n = max([n, configurations_needed(scene, rec) if rec else n] + ran)
     out = _run_n(scene, n, workers, cache, results)

@@ -587,3 +587,25 @@ def test_records_of_another_protocol_are_moved_aside_not_mixed(tmp_path, monkeyp
     # a campaign of the current protocol is left where it is
     _ledger_of(camp, cache, "iso2d-L20", 2)
     assert dem.supersede("iso2d-L20", str(camp), str(res / "iso2d-L20")) == [] and camp.exists()
+
+
+def test_a_part2_size_starts_at_its_seeds_of_this_protocol(tmp_path, monkeypatch):
+    """run()'s first table of a part 2 size: the planned n, or more when the campaign already ran more seeds
+    of the protocol now (its table never shrinks); the seeds of a campaign of another protocol do not count
+    (it is moved aside first)."""
+    import reproduction_dem as dem
+    res, cache = tmp_path / "r", tmp_path / "c"
+    asked = []
+    monkeypatch.setattr(dem, "_run_n", lambda scene, n, workers, c, r: asked.append(n) or str(res / scene))
+    monkeypatch.setattr(dem, "load", lambda scene, root=None: None)
+    monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 0)
+    camp = cache / "iso2d-L20"
+    old = dict(dem.params_of("iso2d-L20"), kn=40080.0)
+    with monkeypatch.context() as m:   # 60 seeds done with another protocol
+        m.setitem(dem.PART2, "iso2d-L20", dict(dem.PART2["iso2d-L20"], params=old))
+        _ledger_of(camp, cache, "iso2d-L20", 60)
+    dem.run("iso2d-L20", cache=str(cache), results=str(res))
+    assert asked == [52] and not camp.exists()
+    _ledger_of(camp, cache, "iso2d-L20", 70)   # 70 seeds of this protocol
+    dem.run("iso2d-L20", cache=str(cache), results=str(res))
+    assert asked == [52, 70] and camp.exists()
