@@ -498,7 +498,7 @@ def block_part2(part2=None, check=None):
                       f"L = {spec['L']}: r* - r_c = {a['r_peak'] - fss['r_c']:+.3f}, S peak - r_c = "
                       f"{a['r_S_peak'] - fss['r_c']:+.3f}"
                       for name, spec in dem.PART2.items() for a in [summaries.get(name)] if a) + ".", "",
-                  "![P and S collapses; area fraction and Z against 1/L](figures/reproduction_part2_fss.png)"]
+                  "![P and S collapses; area fraction and Z against 1/L; r_c_eff, r* and the S peak against L^(-1/nu)](figures/reproduction_part2_fss.png)"]
     return lines
 
 
