@@ -616,31 +616,33 @@ def _fmt_h(h):
     return f"{h:.1f} h"
 
 
-def validation_cost():
-    """(configurations, CPU-hours, {point: measured CPU-s per seed}) of part 2 step 1 so far, from the
-    speed-accuracy records."""
+def sweep_cpu_s(points):
+    """{point: [CPU-s of each seed]} of the speed-accuracy sweep's finished runs (status ok, the first
+    sample) of ``points``; points without runs left out. One read of the sweep's records."""
     import speed_accuracy_config as cfg
-    val = [r for r in cfg.load_records() if r.get("point") in VALIDATION_POINTS and r.get("status") == "ok"
-           and r.get("sample", 0) == 0]
-    per = {}
-    for pt in VALIDATION_POINTS:
-        c = [float(r.get("cpu_s") or 0.0) for r in val if r["point"] == pt]
-        if c:
-            per[pt] = sum(c) / len(c)
-    return len(val), sum(float(r.get("cpu_s") or 0.0) for r in val) / 3600.0, per
-
-
-def validation_earlier_cost():
-    """{point: (what, configurations, CPU-hours)} of :data:`VALIDATION_EARLIER`, from the speed-accuracy
-    records (points without records left out)."""
-    import speed_accuracy_config as cfg
-    recs = [r for r in cfg.load_records() if r.get("status") == "ok" and r.get("sample", 0) == 0]
     out = {}
-    for pt, what in VALIDATION_EARLIER.items():
-        c = [float(r.get("cpu_s") or 0.0) for r in recs if r.get("point") == pt]
-        if c:
-            out[pt] = (what, len(c), sum(c) / 3600.0)
+    for r in cfg.load_records():
+        if r.get("point") in points and r.get("status") == "ok" and r.get("sample", 0) == 0:
+            out.setdefault(r["point"], []).append(float(r.get("cpu_s") or 0.0))
     return out
+
+
+def validation_cost(cpu=None):
+    """(configurations, CPU-hours, {point: measured CPU-s per seed}) of part 2 step 1 so far, from the
+    speed-accuracy records (``cpu``: :func:`sweep_cpu_s` of at least :data:`VALIDATION_POINTS`, read when
+    not given)."""
+    cpu = sweep_cpu_s(VALIDATION_POINTS) if cpu is None else cpu
+    val = [cpu[pt] for pt in VALIDATION_POINTS if pt in cpu]
+    per = {pt: sum(cpu[pt]) / len(cpu[pt]) for pt in VALIDATION_POINTS if pt in cpu}
+    return sum(len(c) for c in val), sum(sum(c) for c in val) / 3600.0, per
+
+
+def validation_earlier_cost(cpu=None):
+    """{point: (what, configurations, CPU-hours)} of :data:`VALIDATION_EARLIER`, from the speed-accuracy
+    records (points without records left out; ``cpu``: :func:`sweep_cpu_s` of at least those points, read
+    when not given)."""
+    cpu = sweep_cpu_s(tuple(VALIDATION_EARLIER)) if cpu is None else cpu
+    return {pt: (what, len(cpu[pt]), sum(cpu[pt]) / 3600.0) for pt, what in VALIDATION_EARLIER.items() if pt in cpu}
 
 
 def _left_h(v, v_cost):
@@ -701,9 +703,10 @@ def dem_summaries():
     (:func:`validation_l30`), "validation_cost": its (configurations, CPU-hours) (:func:`validation_cost`),
     "validation_earlier": :func:`validation_earlier_cost`}."""
     dem = reproduction_dem
+    cpu = sweep_cpu_s(VALIDATION_POINTS + tuple(VALIDATION_EARLIER))   # one read of the sweep's records for both
     return {"part2": dem.compute_part2(), "part3": dem.compute(systems=dem.PART3_ALL),
             "part3_fss": dem.compute_part3_fss(), "part4": dem.compute(), "validation": validation_l30(),
-            "validation_cost": validation_cost(), "validation_earlier": validation_earlier_cost()}
+            "validation_cost": validation_cost(cpu), "validation_earlier": validation_earlier_cost(cpu)}
 
 
 def render_blocks(fss, dem=None):

@@ -272,8 +272,7 @@ def run(scene, workers=2, count=None, cache=None, results=None):
         camp = campaign_dir(scene, cache or CACHE_OF[2])
         supersede(scene, camp, os.path.join(results or RESULTS_OF[2], scene))   # another protocol's seeds do not count
         rec = load(scene, results or RESULTS_OF[2])
-        ran = [int(str(j["params"].get("seed"))) for j in _jobs(camp).values()] if os.path.isdir(camp) else []
-        n = max([n, configurations_needed(scene, rec) if rec else n] + ran)
+        n = max([n, configurations_needed(scene, rec) if rec else n] + list(_ledger_seeds(camp)))
     out = _run_n(scene, n, workers, cache, results)
     while spec["part"] == 2 and count is None:   # ends: configurations_needed is capped
         need = configurations_needed(scene, load(scene, os.path.dirname(out)))
@@ -464,7 +463,7 @@ def carried(scene, camp, out):
     meta = load_meta(scene, os.path.dirname(out))
     if not meta or meta.get("records_version") != RECORDS_VERSION or not os.path.isfile(os.path.join(out, "configs.csv")):
         return None
-    done = {int(str(j["params"].get("seed"))) for j in _jobs(camp).values() if j["status"] == "done"}
+    done = _ledger_seeds(camp, "done")
     cfg = _read_csv(os.path.join(out, "configs.csv"))
     jobs = {c["job"] for c in cfg if int(c["seed"]) not in done}
     if not jobs:
@@ -477,6 +476,12 @@ def carried(scene, camp, out):
                 files[name] = (list(rd.fieldnames), [row for row in rd if row["job"] in jobs])
     return dict(seeds={int(c["seed"]) for c in cfg if c["job"] in jobs}, jobs=jobs, files=files, meta=meta,
                 cpu_s={j: v for j, v in meta.get("cpu_s", {}).items() if j in jobs})
+
+
+def _ledger_seeds(camp, status=None):
+    """The seeds of campaign ``camp``'s ledger jobs (those of ``status`` only, when given); empty without a
+    ledger."""
+    return {int(str(j["params"].get("seed"))) for j in _jobs(camp).values() if status in (None, j["status"])}
 
 
 def records(scene, camp, out):
