@@ -513,7 +513,10 @@ def block_part3(summary=None, fss=None):
              "r* = argmax Fbar_n | 95 % (bootstrap) | CPU-hours |", "|---|---|---|---|---|---|---|---|---|"]
     lines += _rows(dem.PART3, s, 9, lambda name, spec: [name, spec["what"], f"0 (target {dem.N_CONFIG})"],
                    lambda name, spec, a: [
-                       name, spec["what"], str(a["n_configs"]), _pm(a["phi"], a["phi_se"], "%.4f"),
+                       # short of its target (configurations run, a corner-jammed one among them): the target
+                       name, spec["what"], str(a["n_configs"]) + (
+                           f" (target {a['target']})" if a["n_configs"] + len(a["jammed"]) < a["target"] else ""),
+                       _pm(a["phi"], a["phi_se"], "%.4f"),
                        _pm(a["Z"], a["Z_se"], "%.3f"), _pm(a["r_span"], a["r_span_se"], "%.3f"),
                        f"{a['r_peak']:.2f}", _ci(a["r_peak_ci"], "%.2f"), f"{a['cpu_h']:.2f}"])
     lines += ["", "The FSS of r_c(mu) (granperc.fss.FiniteSizeScaling over L = 10, 20, 30; mu = 0.5 is part 2's "

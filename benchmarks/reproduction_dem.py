@@ -247,39 +247,55 @@ def campaign_dir(scene, root=CACHE):
 
 
 def configurations_needed(scene, rec):
-    """Configurations a part 2 size needs for the standard error :data:`SE_TARGET` of r_c_eff, from its
-    records ``rec``: (sd(r_span) / SE_TARGET)^2 percolating packings plus the configurations that are not
-    (never percolating, corner-jammed), at least the planned ``n``, at most :data:`SE_GROW_MAX` times it."""
-    n0 = spec_of(scene)["n"]
-    rs = np.array([float(c["r_span"]) for c in rec["configs"]])
-    ok = rs[np.isfinite(rs)]
-    if len(ok) < 2:
+    """Configurations a box system (``jam``: parts 2, 3) runs to, from its records ``rec``.
+
+    A part 2 size: (sd(r_span) / :data:`SE_TARGET`)^2 percolating packings, the issue's standard error of
+    r_c_eff, plus the configurations that are not (never percolating, corner-jammed), at least the planned
+    ``n``. A part 3 system: its planned ``n`` packings, so ``n`` plus its corner-jammed states (left out as
+    not packings at sigma; a never percolating packing counts, for P(r)). At most :data:`SE_GROW_MAX` times
+    the plan. Another system: its planned ``n``. Cost: O(configurations)."""
+    spec = spec_of(scene)
+    n0 = spec.get("n", N_CONFIG)
+    if not spec.get("jam"):
         return n0
-    need = int(np.ceil((np.std(ok, ddof=1) / SE_TARGET) ** 2)) + int(np.sum(~np.isfinite(rs))) + len(rec["jammed"])
+    if spec["part"] == 2:
+        rs = np.array([float(c["r_span"]) for c in rec["configs"]])
+        ok = rs[np.isfinite(rs)]
+        if len(ok) < 2:
+            return n0
+        need = (int(np.ceil((np.std(ok, ddof=1) / SE_TARGET) ** 2)) + int(np.sum(~np.isfinite(rs)))
+                + len(rec["jammed"]))
+    else:
+        need = n0 + len(rec["jammed"])
     return int(min(max(n0, need), int(SE_GROW_MAX * n0)))
 
 
 def run(scene, workers=2, count=None, cache=None, results=None):
     """The campaign of system ``scene`` (resumable), then its records. Returns the records directory.
-    ``cache``, ``results``: the roots of the campaign and of the records (default: the part's). A part 2
-    size whose records miss :data:`SE_TARGET` grows to :func:`configurations_needed` (seeds n+1, ...: the
-    done jobs stay) and runs again, until its records reach it or the cap, unless ``count`` caps it."""
+    ``cache``, ``results``: the roots of the campaign and of the records (default: the part's). A box system
+    (parts 2, 3) whose records fall short of :func:`configurations_needed` (a part 2 size's standard error,
+    the packings a corner-jammed state left out) grows to it (seeds n+1, ...: the done jobs stay) and runs
+    again, until its records reach it or the cap, unless ``count`` caps it."""
     spec = spec_of(scene)
     n = min(spec.get("n", N_CONFIG), count or spec.get("n", N_CONFIG))
-    if spec["part"] == 2 and count is None:
-        # a size that grew before starts where it stands: its table never loses the seeds its campaign ran
+    grows = bool(spec.get("jam")) and count is None
+    if grows:
+        # a system that grew before starts where it stands: its table never loses the seeds its campaign ran
         # (the engine warns about done jobs that are no longer rows of their table)
-        camp = campaign_dir(scene, cache or CACHE_OF[2])
-        supersede(scene, camp, os.path.join(results or RESULTS_OF[2], scene))   # another protocol's seeds do not count
-        rec = load(scene, results or RESULTS_OF[2])
+        camp = campaign_dir(scene, cache or CACHE_OF[spec["part"]])
+        res = results or RESULTS_OF[spec["part"]]
+        supersede(scene, camp, os.path.join(res, scene))   # another protocol's seeds do not count
+        rec = load(scene, res)
         n = max([n, configurations_needed(scene, rec) if rec else n] + list(_ledger_seeds(camp)))
     out = _run_n(scene, n, workers, cache, results)
-    while spec["part"] == 2 and count is None:   # ends: configurations_needed is capped
-        need = configurations_needed(scene, load(scene, os.path.dirname(out)))
+    while grows:   # ends: configurations_needed is capped
+        rec = load(scene, os.path.dirname(out))
+        need = configurations_needed(scene, rec)
         if need <= n:
             break
-        print(f"part 2: {scene}: the standard error of r_c_eff is above {SE_TARGET} with {n} configurations; "
-              f"growing to {need} (configurations_needed)", flush=True)
+        why = (f"the standard error of r_c_eff is above {SE_TARGET} with {n} configurations" if spec["part"] == 2
+               else f"{len(rec['jammed'])} of its {n} configurations left out as corner-jammed")
+        print(f"part {spec['part']}: {scene}: {why}; growing to {need} (configurations_needed)", flush=True)
         n = need
         out = _run_n(scene, n, workers, cache, results)
     return out
@@ -954,10 +970,10 @@ def compute_part2(root=None, n_boot=N_BOOT):
 
 
 def target_of(name, rec):
-    """The configurations system ``name`` runs to: a part 2 size's :func:`configurations_needed` from its
-    records ``rec`` (None: the plan's), another system's planned ``n``."""
+    """The configurations system ``name`` runs to: :func:`configurations_needed` from its records ``rec``
+    (None: the plan's ``n``)."""
     spec = spec_of(name)
-    if spec["part"] == 2 and rec is not None:
+    if rec is not None:
         return configurations_needed(name, rec)
     return spec.get("n", N_CONFIG)
 

@@ -429,6 +429,40 @@ def test_configurations_needed_for_the_standard_error(tmp_path):
     assert dem.configurations_needed("iso2d-L20", rec) == 156          # capped at 3 x 52
 
 
+def test_a_part3_system_replaces_its_corner_jammed_states():
+    """A part 3 system runs one more seed for each corner-jammed state, so that it keeps its planned packings
+    (a never percolating packing counts); capped at three times its plan. A part 4 system keeps its plan."""
+    import reproduction_dem as dem
+    rec = {"configs": [dict(r_span=str(0.6 + 0.001 * i)) for i in range(28)] + [dict(r_span="nan")],
+           "jammed": [(10, 0.07)]}
+    assert dem.configurations_needed("sigma0.8", rec) == 31
+    assert dem.target_of("sigma0.8", rec) == 31 and dem.target_of("sigma0.8", None) == 30
+    assert dem.configurations_needed("mu0.1-L10", rec) == 91
+    rec["jammed"] = [(s, 0.1) for s in range(100)]
+    assert dem.configurations_needed("sigma0.8", rec) == 90
+    assert dem.configurations_needed("silo2d", rec) == dem.SYSTEMS["silo2d"].get("n", dem.N_CONFIG)
+
+
+def test_a_part3_system_grows_on_its_campaign(tmp_path, monkeypatch, capfd):
+    """A part 3 system whose records ask for more configurations (real iso2d runs, at L = 10 to be cheap)
+    runs the seeds after its plan on the same campaign; the done job is not run again."""
+    import reproduction_dem as dem
+    from granperc.campaign.ledger import Ledger
+    monkeypatch.setitem(dem.PART3, "sigma0.8", dict(dem.PART3["sigma0.8"], n=1,
+                                                    params=dem._iso2d_row_L20(L=10.0, sigma=0.8)))
+    monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 2)
+    out = dem.run("sigma0.8", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
+    assert "sigma0.8: 0 of its 1 configurations left out as corner-jammed; growing to 2" in capfd.readouterr().out
+    rec = dem.load("sigma0.8", os.path.dirname(out))
+    assert sorted(c["seed"] for c in rec["configs"]) == ["1", "2"]
+    led = Ledger(str(tmp_path / "c" / "sigma0.8"))
+    try:
+        jobs = led.jobs()
+    finally:
+        led.close()
+    assert len(jobs) == 2 and all(j["status"] == "done" and j["runs"] == 1 for j in jobs.values())
+
+
 def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capfd):
     """Part 2 on real iso2d configurations at L = 10 with the table row's protocol (YADE, a campaign).
 
