@@ -1083,6 +1083,12 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
     a0.set_xlabel("Z (rattlers excluded)")
     a0.set_ylabel("r_c_eff (L = 20; circles) or r_c (squares)")
     a1.set_xscale("log")
+    # the friction coefficients of the FSS as the only ticks, whichever of them have records yet
+    from matplotlib.ticker import FixedLocator, FixedFormatter, NullLocator
+    a1.set_xlim(0.7 * min(MU_FSS), 1.4 * max(MU_FSS))
+    a1.xaxis.set_major_locator(FixedLocator(sorted(MU_FSS)))
+    a1.xaxis.set_major_formatter(FixedFormatter([f"{mu:g}" for mu in sorted(MU_FSS)]))
+    a1.xaxis.set_minor_locator(NullLocator())
     a1.set_xlabel(r"$\mu$")
     a1.set_ylabel("critical linearity")
     for ax in (a0, a1):
