@@ -429,6 +429,16 @@ def test_configurations_needed_for_the_standard_error(tmp_path):
     assert dem.configurations_needed("iso2d-L20", rec) == 156          # capped at 3 x 52
 
 
+def _ledger_jobs(camp):
+    """The jobs of the campaign ledger in directory ``camp`` (closed after reading)."""
+    from granperc.campaign.ledger import Ledger
+    led = Ledger(str(camp))
+    try:
+        return led.jobs()
+    finally:
+        led.close()
+
+
 def test_a_part3_system_replaces_its_corner_jammed_states():
     """A part 3 system runs one more seed for each corner-jammed state, so that it keeps its planned packings
     (a never percolating packing counts); capped at three times its plan. A part 4 system keeps its plan."""
@@ -447,7 +457,6 @@ def test_a_part3_system_grows_on_its_campaign(tmp_path, monkeypatch, capfd):
     """A part 3 system whose records ask for more configurations (real iso2d runs, at L = 10 to be cheap)
     runs the seeds after its plan on the same campaign; the done job is not run again."""
     import reproduction_dem as dem
-    from granperc.campaign.ledger import Ledger
     monkeypatch.setitem(dem.PART3, "sigma0.8", dict(dem.PART3["sigma0.8"], n=1,
                                                     params=dem._iso2d_row_L20(L=10.0, sigma=0.8)))
     monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 2)
@@ -455,11 +464,7 @@ def test_a_part3_system_grows_on_its_campaign(tmp_path, monkeypatch, capfd):
     assert "sigma0.8: 0 of its 1 configurations left out as corner-jammed; growing to 2" in capfd.readouterr().out
     rec = dem.load("sigma0.8", os.path.dirname(out))
     assert sorted(c["seed"] for c in rec["configs"]) == ["1", "2"]
-    led = Ledger(str(tmp_path / "c" / "sigma0.8"))
-    try:
-        jobs = led.jobs()
-    finally:
-        led.close()
+    jobs = _ledger_jobs(str(tmp_path / "c" / "sigma0.8"))
     assert len(jobs) == 2 and all(j["status"] == "done" and j["runs"] == 1 for j in jobs.values())
 
 
@@ -477,17 +482,12 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capf
     S(r) >= 1 where defined."""
     import numpy as np
     import reproduction_dem as dem
-    from granperc.campaign.ledger import Ledger
     monkeypatch.setitem(dem.PART2, "iso2d-L10", dict(dem.PART2["iso2d-L10"], n=1))
     monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 2)
     out = dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
     rec = dem.load("iso2d-L10", os.path.dirname(out))
     assert sorted(c["seed"] for c in rec["configs"]) == ["1", "2"]
-    led = Ledger(str(tmp_path / "c" / "iso2d-L10"))
-    try:
-        jobs = led.jobs()
-    finally:
-        led.close()
+    jobs = _ledger_jobs(str(tmp_path / "c" / "iso2d-L10"))
     assert len(jobs) == 2 and all(j["status"] == "done" and j["runs"] == 1 for j in jobs.values())
     assert rec["jammed"] == [] and rec["r_m"].shape[0] == 2
     c = rec["configs"][0]
@@ -523,11 +523,7 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capf
     assert dem.second_pass("iso2d-L10") is False and dem.second_pass("pointforce2d") is True
     monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 3)
     out = dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
-    led = Ledger(camp)
-    try:
-        jobs = led.jobs()
-    finally:
-        led.close()
+    jobs = _ledger_jobs(camp)
     assert [j["params"]["seed"] for j in jobs.values()] == ["3"]
     rec = dem.load("iso2d-L10", os.path.dirname(out))
     assert [c["seed"] for c in rec["configs"]] == ["1", "2", "3"]
