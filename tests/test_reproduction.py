@@ -429,16 +429,6 @@ def test_configurations_needed_for_the_standard_error(tmp_path):
     assert dem.configurations_needed("iso2d-L20", rec) == 156          # capped at 3 x 52
 
 
-def _ledger_jobs(camp):
-    """The jobs of the campaign ledger in directory ``camp`` (closed after reading)."""
-    from granperc.campaign.ledger import Ledger
-    led = Ledger(str(camp))
-    try:
-        return led.jobs()
-    finally:
-        led.close()
-
-
 def test_a_part3_system_replaces_its_corner_jammed_states():
     """A part 3 system runs one more seed for each corner-jammed state, so that it keeps its planned packings
     (a never percolating packing counts); capped at three times its plan. A part 4 system keeps its plan."""
@@ -464,7 +454,7 @@ def test_a_part3_system_grows_on_its_campaign(tmp_path, monkeypatch, capfd):
     assert "sigma0.8: 0 of its 1 configurations left out as corner-jammed; growing to 2" in capfd.readouterr().out
     rec = dem.load("sigma0.8", os.path.dirname(out))
     assert sorted(c["seed"] for c in rec["configs"]) == ["1", "2"]
-    jobs = _ledger_jobs(str(tmp_path / "c" / "sigma0.8"))
+    jobs = dem._jobs(str(tmp_path / "c" / "sigma0.8"))
     assert len(jobs) == 2 and all(j["status"] == "done" and j["runs"] == 1 for j in jobs.values())
 
 
@@ -487,7 +477,7 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capf
     out = dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
     rec = dem.load("iso2d-L10", os.path.dirname(out))
     assert sorted(c["seed"] for c in rec["configs"]) == ["1", "2"]
-    jobs = _ledger_jobs(str(tmp_path / "c" / "iso2d-L10"))
+    jobs = dem._jobs(str(tmp_path / "c" / "iso2d-L10"))
     assert len(jobs) == 2 and all(j["status"] == "done" and j["runs"] == 1 for j in jobs.values())
     assert rec["jammed"] == [] and rec["r_m"].shape[0] == 2
     c = rec["configs"][0]
@@ -523,7 +513,7 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capf
     assert dem.second_pass("iso2d-L10") is False and dem.second_pass("pointforce2d") is True
     monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 3)
     out = dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
-    jobs = _ledger_jobs(camp)
+    jobs = dem._jobs(camp)
     assert [j["params"]["seed"] for j in jobs.values()] == ["3"]
     rec = dem.load("iso2d-L10", os.path.dirname(out))
     assert [c["seed"] for c in rec["configs"]] == ["1", "2", "3"]
