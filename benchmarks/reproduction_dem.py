@@ -1051,7 +1051,7 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (ap, a0, a1) = plt.subplots(1, 3, figsize=(15, 4.3))
+    fig, (ap, a0, a1) = plt.subplots(1, 3, figsize=(15, 5.0))
     rf = np.linspace(0.3, 1.0, 701)
     for name in [n for n, _ in pts]:
         rec = load("iso2d-L20") if name == "baseline" else load(name, root)
@@ -1071,9 +1071,14 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
             z = v["per_L"][30]
             a0.errorbar([z["Z"]], [v["r_c"]], xerr=[z["Z_se"]], yerr=[[v["r_c"] - v["r_c_ci"][0]],
                         [v["r_c_ci"][1] - v["r_c"]]], marker="s", mfc="none", color="C3", capsize=2,
-                        label=None if "fss" in labelled else "FSS r_c (L = 10-30) against Z at L = 30")
+                        label=None if "fss" in labelled else "FSS r_c (L = 10-30) against Z at L = 30,\n"
+                        "95 %: regression (thin), bootstrap (thick)")
             a1.errorbar([mu], [v["r_c"]], yerr=[[v["r_c"] - v["r_c_ci"][0]], [v["r_c_ci"][1] - v["r_c"]]],
-                        marker="s", color="C3", capsize=3, label=None if "fss" in labelled else "r_c (FSS, 95 %)")
+                        marker="s", color="C3", capsize=3, lw=0.8,
+                        label=None if "fss" in labelled else "r_c (FSS), 95 %:\nregression (thin), bootstrap (thick)")
+            # the bootstrap interval as a thick bar over the regression's (one residual dof: t = 12.7)
+            for ax, x in ((a0, z["Z"]), (a1, mu)):
+                ax.plot([x, x], v["r_c_ci_boot"], color="C3", lw=4, alpha=0.5, solid_capstyle="butt")
             labelled.add("fss")
         for L, q in sorted(v["per_L"].items()):
             j = sorted(MU_FSS[mu]).index(L)
@@ -1093,7 +1098,8 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
     a1.set_ylabel("critical linearity")
     for ax in (a0, a1):
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
+            # below the axes: the FSS bars span most of the height wherever their mu or Z falls
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
         else:
             ax.text(0.03, 0.95, "no FSS yet", ha="left", va="top", transform=ax.transAxes, fontsize=8)
     fig.suptitle("Part 3: P(r) of the variants at L = 20, the critical linearity against Z over all of part 3, and "
