@@ -534,6 +534,15 @@ def block_part3(summary=None, fss=None):
             cells += [v.get("error", "needs all three sizes"), "", ""]
         cells.append(", ".join(_pm(per[L]["Z"], per[L]["Z_se"], "%.3f") if L in per else "-" for L in Ls))
         lines.append("| " + " | ".join(cells) + " |")
+    fit = dem.rc_against_z(s, fss)
+    if fit is not None:
+        lines += ["", f"r_c_eff(L = 20) against Z over the {fit['n']} L = 20 ensembles ({', '.join(fit['names'])}; "
+                  f"weighted least squares, weights 1/SE^2, `reproduction_dem.rc_against_z`): slope "
+                  f"{fit['slope']:.3f} +- {fit['slope_se']:.3f} per unit Z, 95 % {_ci(fit['slope_ci'])}; "
+                  f"chi^2 = {fit['chi2']:.1f} for {fit['dof']} dof (p = {fit['p_chi2']:.2g}: "
+                  + ("the line is consistent with their errors" if fit["p_chi2"] >= 0.05 else
+                     "more scatter about the line than their errors allow, at the 5 % level")
+                  + f"); Pearson r = {fit['pearson']:.2f}."]
     jam = {k: a.get("jammed") for k, a in s.items()}
     for v in fss.values():
         jam.update({k: j for k, j in v.get("jammed", {}).items() if k not in jam})

@@ -1031,6 +1031,43 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
     return out
 
 
+def rc_against_z(s3, fss3):
+    """Weighted least squares of r_c_eff(L = 20) on Z over part 3's L = 20 ensembles: the variants of
+    :data:`PART3` in ``s3`` (:func:`compute`) and the baseline (part 2's L = 20, from ``fss3``'s mu = 0.5).
+
+    The model is r_c_eff = a + b Z with weights 1 / SE(r_c_eff)^2 (Z's own errors, a few 0.001, are
+    ignored against its range). chi^2 / dof says whether Z alone orders the ensembles within their errors;
+    when it exceeds 1 the slope's SE is scaled by (chi^2 / dof)^(1/2) and its 95 % interval uses Student's
+    t with n - 2 dof. Cost O(n).
+
+    Returns
+    -------
+    dict or None
+        n, names, slope, slope_se, slope_ci, intercept, chi2, dof, p_chi2 (probability of a chi^2 as large
+        if Z alone set r_c_eff), pearson; None with fewer than three ensembles or one Z for all.
+    """
+    from scipy import stats
+    pts = [(name, a["Z"], a["r_span"], a["r_span_se"]) for name, a in s3.items() if name in PART3]
+    base = fss3.get(0.5, {}).get("per_L", {}).get(20)
+    if base is not None:
+        pts.append(("baseline", base["Z"], base["r_c_eff"], base["r_c_eff_se"]))
+    pts = [p for p in pts if np.isfinite(p[1:]).all() and p[3] > 0]
+    z, r, se = (np.array([p[k] for p in pts], dtype=float) for k in (1, 2, 3))
+    if len(pts) < 3 or np.ptp(z) == 0:
+        return None
+    w = 1.0 / se ** 2
+    A = np.column_stack([np.ones_like(z), z])
+    cov = np.linalg.inv(A.T @ (A * w[:, None]))
+    a, b = cov @ (A.T @ (w * r))
+    chi2 = float(np.sum(w * (r - a - b * z) ** 2))
+    dof = len(pts) - 2
+    b_se = float(np.sqrt(cov[1, 1]) * max(1.0, np.sqrt(chi2 / dof)))
+    t = float(stats.t.ppf(0.975, dof))
+    return dict(n=len(pts), names=[p[0] for p in pts], slope=float(b), slope_se=b_se,
+                slope_ci=[float(b - t * b_se), float(b + t * b_se)], intercept=float(a), chi2=chi2, dof=dof,
+                p_chi2=float(stats.chi2.sf(chi2, dof)), pearson=float(np.corrcoef(z, r)[0, 1]))
+
+
 def p_of_r(configs, r):
     """P(r) of the configurations' records (:func:`granperc.fss.percolation_probability`: the fraction whose
     r_span >= r; one that never percolates counts as below every r)."""
@@ -1051,7 +1088,7 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (ap, a0, a1) = plt.subplots(1, 3, figsize=(15, 5.0))
+    fig, (ap, a0, a1) = plt.subplots(1, 3, figsize=(15, 5.3))
     rf = np.linspace(0.3, 1.0, 701)
     for name in [n for n, _ in pts]:
         rec = load("iso2d-L20") if name == "baseline" else load(name, root)
@@ -1065,6 +1102,12 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
         a0.errorbar([a["Z"]], [a["r_span"]], xerr=[a["Z_se"]], yerr=[a["r_span_se"]], marker="o", ms=4,
                     color="C0", capsize=2)
         a0.annotate(name, (a["Z"], a["r_span"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    fit = rc_against_z(s3, fss3)
+    if fit is not None:
+        zz = np.array([min(a["Z"] for _, a in pts), max(a["Z"] for _, a in pts)])
+        a0.plot(zz, fit["intercept"] + fit["slope"] * zz, "--", color="C0", lw=0.8,
+                label=f"r_c_eff(20) = a + b Z: b = {fit['slope']:.3f} +- {fit['slope_se']:.3f}, "
+                      f"chi2/dof = {fit['chi2']:.1f}/{fit['dof']}")
     labelled = set()
     for mu, v in fss3.items():
         if "r_c" in v and 30 in v["per_L"]:
@@ -1099,7 +1142,7 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
     for ax in (a0, a1):
         if ax.get_legend_handles_labels()[0]:
             # below the axes: the FSS bars span most of the height wherever their mu or Z falls
-            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1 if ax is a0 else 2)
         else:
             ax.text(0.03, 0.95, "no FSS yet", ha="left", va="top", transform=ax.transAxes, fontsize=8)
     fig.suptitle("Part 3: P(r) of the variants at L = 20, the critical linearity against Z over all of part 3, and "

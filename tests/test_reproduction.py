@@ -276,6 +276,8 @@ def test_part3_fss_of_r_c_mu_from_records(tmp_path):
     fss = dem.compute_part3_fss(roots={2: p2, 3: p3}, n_boot=0)
     assert "r_c" not in fss[1.0] and sorted(fss[1.0]["per_L"]) == [10, 20] and fss[1.0]["sizes"][30] == (0, 30)
     assert "needs all three sizes" in "\n".join(reproduction.block_part3(s3, fss))
+    assert dem.rc_against_z(s3, fss) is None   # one Z for every synthetic ensemble: no slope, no line
+    assert "against Z over" not in "\n".join(reproduction.block_part3(s3, fss))
 
 
 def test_corner_jammed_boxes_are_left_out_and_named(tmp_path):
@@ -629,3 +631,30 @@ def test_a_part2_size_starts_at_its_seeds_of_this_protocol(tmp_path, monkeypatch
     _ledger_of(camp, cache, "iso2d-L20", 70)   # 70 seeds of this protocol
     dem.run("iso2d-L20", cache=str(cache), results=str(res))
     assert asked == [52, 70] and camp.exists()
+
+
+def test_part3_rc_against_z_fit():
+    """r_c_eff(L = 20) against Z over part 3's ensembles: points on a line give its slope and intercept with
+    chi^2 = 0; scatter beyond the errors raises chi^2, lowers its p and widens the slope's SE by
+    (chi^2 / dof)^(1/2); the baseline comes from the mu = 0.5 FSS row; under three ensembles, no fit."""
+    import numpy as np
+    import reproduction_dem as dem
+    zs = dict(zip(dem.PART3, [3.0, 3.1, 3.2, 3.3, 3.4, 3.5, 3.6]))
+    s3 = {n: dict(Z=z, Z_se=0.005, r_span=0.3 + 0.1 * z, r_span_se=0.01, n_configs=30, jammed=[], target=30,
+                  phi=0.8, phi_se=0.001, r_peak=0.55, r_peak_ci=[0.5, 0.6], cpu_h=0.5) for n, z in zs.items()}
+    fss = {0.5: dict(per_L={20: dict(Z=3.05, r_c_eff=0.3 + 0.1 * 3.05, r_c_eff_se=0.005)})}
+    fit = dem.rc_against_z(s3, fss)
+    assert fit["n"] == 8 and fit["names"][-1] == "baseline" and fit["dof"] == 6
+    assert fit["slope"] == pytest.approx(0.1, abs=1e-9) and fit["intercept"] == pytest.approx(0.3, abs=1e-9)
+    assert fit["chi2"] == pytest.approx(0.0, abs=1e-12) and fit["p_chi2"] == pytest.approx(1.0)
+    # the unscaled slope SE: 0.01 / sqrt(sum (z - zbar)^2) for equal weights (baseline's weight 4x)
+    assert 0.01 / np.sqrt(0.28 + 0.2) < fit["slope_se"] < 0.01 / np.sqrt(0.28)
+    # alternate +-0.03 (3 SE): chi^2 ~ 9 per point, the slope's SE scaled by sqrt(chi^2/dof)
+    bumped = {n: dict(a, r_span=a["r_span"] + (0.03 if k % 2 else -0.03)) for k, (n, a) in enumerate(s3.items())}
+    bad = dem.rc_against_z(bumped, {})
+    assert bad["n"] == 7 and bad["chi2"] > 40 and bad["p_chi2"] < 1e-6
+    assert bad["slope_se"] > 2.5 * 0.01 / np.sqrt(0.28) and bad["slope_ci"][0] < bad["slope"] < bad["slope_ci"][1]
+    assert dem.rc_against_z({n: s3[n] for n in list(s3)[:2]}, {}) is None
+    block = "\n".join(reproduction.block_part3(s3, {}))
+    assert "against Z over the 7 L = 20 ensembles" in block and "slope 0.100 +- 0.0" in block
+    assert "p = 1: the line is consistent with their errors" in block
