@@ -13,8 +13,11 @@ summary of a YADE run.
   the benchmarks read are listed at :data:`SUMMARY_KEYS`); where there is none (a state made before the
   scenes wrote them) the same keys are read from the run's YADE log (:func:`log_summary`), so no other
   benchmark module parses a YADE log.
+* :func:`weighted_fit`: the weighted least squares, with its interval rule, that every fit of the
+  reproduction (docs/reproduction.md) uses.
 
-Standard library only: benchmarks/dem.py imports it inside YADE's interpreter too.
+Standard library only at import (:func:`weighted_fit` imports numpy and scipy when called):
+benchmarks/dem.py imports it inside YADE's interpreter too.
 """
 
 from __future__ import annotations
@@ -235,3 +238,38 @@ def run_failure(directory, log=None, log_text=None, pattern="*"):
         return None
     return s["status"], s.get("message", "")
 
+
+
+# ----------------------------------------------------------------------------- fits
+def weighted_fit(f, x, y, se, p0, bounds=(-float("inf"), float("inf")), conf=0.95):
+    """Weighted least squares of y = f(x, *p) with the per-point standard errors ``se`` (weights 1/se^2).
+
+    The one rule every fit of the reproduction uses: scipy's ``curve_fit`` (trust region, deterministic,
+    ``absolute_sigma=True``, so the SEs are taken as known); the parameters' covariance scaled up by
+    chi^2/dof when that exceeds 1 (scatter beyond the stated errors widens the interval, scatter below
+    them does not narrow it); Student's t with dof = n - len(p) for the ``conf`` intervals. Cost
+    O(iterations x n x len(p)^2). numpy and scipy are imported here, so this module stays importable
+    with the standard library alone.
+
+    Returns
+    -------
+    dict
+        ``p`` (array), ``se`` (the scaled standard errors), ``half`` (half-widths of the ``conf``
+        intervals), ``dof``, ``chi2`` (unscaled) and ``chi2_per_dof``; with no degree of freedom left,
+        ``se`` and ``half`` are NaN and ``chi2_per_dof`` is None.
+    """
+    import numpy as np
+    from scipy import stats
+    from scipy.optimize import curve_fit
+
+    x, y, se = (np.asarray(v, dtype=float) for v in (x, y, se))
+    p, cov = curve_fit(f, x, y, p0=p0, sigma=se, absolute_sigma=True, bounds=bounds, method="trf",
+                       maxfev=20000)
+    dof = len(x) - len(p)
+    chi2 = float(np.sum(((f(x, *p) - y) / se) ** 2))
+    if dof <= 0:
+        nan = np.full(len(p), np.nan)
+        return dict(p=p, se=nan, half=nan, dof=dof, chi2=chi2, chi2_per_dof=None)
+    s = np.sqrt(np.diag(cov) * max(1.0, chi2 / dof))
+    return dict(p=p, se=s, half=float(stats.t.ppf(0.5 + conf / 2, dof)) * s, dof=dof, chi2=chi2,
+                chi2_per_dof=chi2 / dof)

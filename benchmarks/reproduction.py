@@ -19,7 +19,8 @@ jobs with restart checkpoints), then ``report``.
 
 ``report`` regenerates the blocks of docs/reproduction.md marked ``<!-- generated: NAME -->`` from the
 stored records alone: the same records give the same bytes (the bootstrap is seeded). ``report --check``
-writes nothing and exits 1 when a block differs from what the records give.
+writes nothing and exits 1 when a block differs from what the records give, or fss.json by more than
+``reproduction_rgg.FSS_TOL`` (the fits with omega free move in their fifth digit between CPUs).
 
 ``quick`` is the same code on a subset: for each stored RGG size it makes the first graphs again
 (:data:`QUICK_GRAPHS`, the stored seeds, the stored settings) and requires their r_span rows to equal
@@ -740,13 +741,16 @@ def render_blocks(fss, dem=None):
 
 def report(check=False, doc=DOC):
     """Recompute fss.json and the generated blocks of ``doc`` from the stored records and write them (or,
-    with ``check``, only compare them, bit for bit); returns the names that differ(ed)."""
+    with ``check``, only compare them); returns the names that differ(ed). The blocks are compared bit for
+    bit; fss.json number by number, within ``reproduction_rgg.FSS_TOL`` (its ill-conditioned fits move in
+    the fifth digit between CPUs), and rewritten only when it differs by more."""
+    import reproduction_rgg
     fss, fss_text = fit_rgg()
     fss_path = os.path.join(RGG, "fss.json")
     changed = []
     try:
         with open(fss_path) as f:
-            if f.read() != fss_text:
+            if not reproduction_rgg.same_fits(f.read(), fss_text):
                 changed.append("rgg/fss.json")
     except OSError:
         changed.append("rgg/fss.json")
@@ -773,7 +777,6 @@ def report(check=False, doc=DOC):
         with open(doc + ".tmp", "w") as f:
             f.write(new)
         os.replace(doc + ".tmp", doc)
-    import reproduction_rgg
     reproduction_rgg.figures(fss)
     reproduction_dem.figures(summaries=dem["part4"])
     reproduction_dem.figures_part2(*dem["part2"])

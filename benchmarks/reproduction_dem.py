@@ -48,7 +48,7 @@ for _p in (HERE, REPO):
 
 import numpy as np  # noqa: E402
 
-from _common import read_json as _read_json, write_json as _write_json  # noqa: E402
+from _common import read_json as _read_json, weighted_fit, write_json as _write_json  # noqa: E402
 from granperc.ensemble import mean_se  # noqa: E402
 from granperc.fss import group_means, peak_linearity, percolation_probability, plateau_peak  # noqa: E402
 
@@ -1036,9 +1036,10 @@ def rc_against_z(s3, fss3):
     :data:`PART3` in ``s3`` (:func:`compute`) and the baseline (part 2's L = 20, from ``fss3``'s mu = 0.5).
 
     The model is r_c_eff = a + b Z with weights 1 / SE(r_c_eff)^2 (Z's own errors, a few 0.001, are
-    ignored against its range). chi^2 / dof says whether Z alone orders the ensembles within their errors;
-    when it exceeds 1 the slope's SE is scaled by (chi^2 / dof)^(1/2) and its 95 % interval uses Student's
-    t with n - 2 dof. Cost O(n).
+    ignored against its range), fitted by :func:`_common.weighted_fit`, the rule of every fit in the
+    reproduction: chi^2 / dof says whether Z alone orders the ensembles within their errors; when it
+    exceeds 1 the slope's SE is scaled by (chi^2 / dof)^(1/2); its 95 % interval uses Student's t with
+    n - 2 dof. Cost O(n).
 
     Returns
     -------
@@ -1055,17 +1056,12 @@ def rc_against_z(s3, fss3):
     z, r, se = (np.array([p[k] for p in pts], dtype=float) for k in (1, 2, 3))
     if len(pts) < 3 or np.ptp(z) == 0:
         return None
-    w = 1.0 / se ** 2
-    A = np.column_stack([np.ones_like(z), z])
-    cov = np.linalg.inv(A.T @ (A * w[:, None]))
-    a, b = cov @ (A.T @ (w * r))
-    chi2 = float(np.sum(w * (r - a - b * z) ** 2))
-    dof = len(pts) - 2
-    b_se = float(np.sqrt(cov[1, 1]) * max(1.0, np.sqrt(chi2 / dof)))
-    t = float(stats.t.ppf(0.975, dof))
-    return dict(n=len(pts), names=[p[0] for p in pts], slope=float(b), slope_se=b_se,
-                slope_ci=[float(b - t * b_se), float(b + t * b_se)], intercept=float(a), chi2=chi2, dof=dof,
-                p_chi2=float(stats.chi2.sf(chi2, dof)), pearson=float(np.corrcoef(z, r)[0, 1]))
+    w = weighted_fit(lambda z, a, b: a + b * z, z, r, se, np.polyfit(z, r, 1)[::-1])
+    (a, b), (_, b_se), (_, b_half) = w["p"], w["se"], w["half"]
+    return dict(n=len(pts), names=[p[0] for p in pts], slope=float(b), slope_se=float(b_se),
+                slope_ci=[float(b - b_half), float(b + b_half)], intercept=float(a), chi2=w["chi2"],
+                dof=w["dof"], p_chi2=float(stats.chi2.sf(w["chi2"], w["dof"])),
+                pearson=float(np.corrcoef(z, r)[0, 1]))
 
 
 def p_of_r(configs, r):

@@ -40,10 +40,14 @@ import json
 import os
 import sys
 
-import numpy as np
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
+if HERE not in sys.path:
+    sys.path.insert(0, HERE)
+
+import numpy as np  # noqa: E402
+
+from _common import weighted_fit  # noqa: E402
 RGG = os.path.join(HERE, "results", "reproduction", "rgg")
 
 
@@ -176,26 +180,9 @@ def correction_fit(table, nu, conf=0.95):
                 dof=dof, chi2_per_dof=chi2 / dof if dof > 0 else None)
 
 
-def _weighted_nls(f, x, y, se, p0, bounds, conf):
-    """Weighted least squares of y = f(x, *p) (scipy's curve_fit, trust region, deterministic) with
-    the per-point standard errors ``se``; covariance scaled up by chi^2/dof when that exceeds 1, t
-    quantile with n - len(p) degrees of freedom. Returns (p, half-widths of the ``conf`` intervals, dof,
-    chi^2/dof); half-widths NaN with no degree of freedom left."""
-    from scipy import stats
-    from scipy.optimize import curve_fit
-
-    p, cov = curve_fit(f, x, y, p0=p0, sigma=se, absolute_sigma=True, bounds=bounds, method="trf", maxfev=20000)
-    dof = len(x) - len(p)
-    chi2 = float(np.sum(((f(x, *p) - y) / se) ** 2))
-    if dof <= 0:
-        return p, np.full(len(p), np.nan), dof, None
-    half = stats.t.ppf(0.5 + conf / 2, dof) * np.sqrt(np.diag(cov) * max(1.0, chi2 / dof))
-    return p, half, dof, chi2 / dof
-
-
 def free_correction_fit(table, nu, conf=0.95):
     """r_c_eff = r_c + a L^(-1/nu) + b L^(-omega) with omega free (0.1 <= omega <= 6, nu held), weighted by
-    1/SE^2 (:func:`_weighted_nls`; 4 parameters). Starts from :func:`correction_fit` (omega = 2/nu).
+    1/SE^2 (:func:`_common.weighted_fit`; 4 parameters). Starts from :func:`correction_fit` (omega = 2/nu).
     Returns r_c, its CI, a, b, omega (with its CI), dof, chi^2/dof. O(iterations x n_L)."""
     L = np.asarray(table["L"], float)
     y = np.asarray(table["r_c_eff"], float)
@@ -205,8 +192,9 @@ def free_correction_fit(table, nu, conf=0.95):
     def f(L, rc, a, b, om):
         return rc + a * L ** (-1.0 / nu) + b * L ** (-om)
 
-    p, half, dof, chi = _weighted_nls(f, L, y, se, [c["r_c"], c["a"], c["b"], 2.0 / nu],
-                                      ([-np.inf, -np.inf, -np.inf, 0.1], [np.inf, np.inf, np.inf, 6.0]), conf)
+    w = weighted_fit(f, L, y, se, [c["r_c"], c["a"], c["b"], 2.0 / nu],
+                     ([-np.inf, -np.inf, -np.inf, 0.1], [np.inf, np.inf, np.inf, 6.0]), conf)
+    p, half, dof, chi = w["p"], w["half"], w["dof"], w["chi2_per_dof"]
     return dict(form="r_c + a L^(-1/nu) + b L^(-omega), omega free", nu=nu, r_c=float(p[0]),
                 r_c_ci=[float(p[0] - half[0]), float(p[0] + half[0])], a=float(p[1]), b=float(p[2]),
                 omega=float(p[3]), omega_ci=[float(p[3] - half[3]), float(p[3] + half[3])], dof=dof,
@@ -214,7 +202,7 @@ def free_correction_fit(table, nu, conf=0.95):
 
 
 def width_correction_fit(table, omega=None, conf=0.95):
-    """nu from Delta(L) = c L^(-1/nu) (1 + d L^(-omega)), weighted by 1/SE(Delta)^2 (:func:`_weighted_nls`):
+    """nu from Delta(L) = c L^(-1/nu) (1 + d L^(-omega)), weighted by 1/SE(Delta)^2 (:func:`_common.weighted_fit`):
     ``omega`` fixed (e.g. 3/2) or None (free, 0.1 <= omega <= 6). Starts from the power law through the
     end sizes. Returns nu with its CI (from that of 1/nu), d, omega, dof, chi^2/dof. O(iterations x n_L)."""
     L = np.asarray(table["L"], float)
@@ -230,7 +218,8 @@ def width_correction_fit(table, omega=None, conf=0.95):
         def f(L, c, inv, d):
             return c * L ** (-inv) * (1.0 + d * L ** (-omega))
         p0, bounds = [c0, inv0, 0.0], ([0, 0.05, -np.inf], [np.inf, 5, np.inf])
-    p, half, dof, chi = _weighted_nls(f, L, D, se, p0, bounds, conf)
+    w = weighted_fit(f, L, D, se, p0, bounds, conf)
+    p, half, dof, chi = w["p"], w["half"], w["dof"], w["chi2_per_dof"]
     inv, h = float(p[1]), float(half[1])
     om = float(p[3]) if omega is None else float(omega)
     return dict(form="Delta = c L^(-1/nu) (1 + d L^(-omega))" + (", omega free" if omega is None else
@@ -328,9 +317,16 @@ def figures(out, outdir=None, root=None):
 
 
 
-#: Significant digits of fss.json's numbers: the fits' last bits differ between CPUs (the BLAS picks its
-#: kernels by instruction set), ten digits do not, and are far below every interval.
+#: Significant digits of fss.json's numbers (far below every interval).
 FSS_DIGITS = 10
+
+#: How far fss.json's numbers may move between CPUs and still be the same fits (:func:`same_fits`): the
+#: BLAS picks its kernels by instruction set, and the nonlinear fits with omega free are so ill-conditioned
+#: (an omega interval several units wide from six sizes) that the point where the trust region stops moves
+#: by up to ~4e-5 between kernels (seen between OpenBLAS's Prescott and Haswell kernels on one AMD EPYC:
+#: omega_ci[0] -0.10286 against -0.10282), whatever its tolerances. 1e-4 of max(1, |value|) is far below
+#: every interval the documents quote and far above that scatter.
+FSS_TOL = 1e-4
 
 
 def _rounded(x):
@@ -353,8 +349,31 @@ def _rounded(x):
 
 
 def dumps(out):
-    """fss.json's text of ``out`` (the same dict gives the same bytes, on any CPU: :data:`FSS_DIGITS`)."""
+    """fss.json's text of ``out`` (numbers to :data:`FSS_DIGITS` significant digits)."""
     return json.dumps(_rounded(out), indent=1, default=float)
+
+
+def same_fits(a, b, tol=FSS_TOL):
+    """Whether two fss.json texts hold the same fits: the same keys, lengths, strings, integers and None,
+    and every float within ``tol`` x max(1, |a|, |b|) of the other (NaN equal to NaN, an infinity to
+    itself). Byte equality is too strict across CPUs (:data:`FSS_TOL`). O(size of the texts)."""
+    import math
+
+    def same(x, y):
+        if isinstance(x, dict):
+            return isinstance(y, dict) and x.keys() == y.keys() and all(same(x[k], y[k]) for k in x)
+        if isinstance(x, list):
+            return isinstance(y, list) and len(x) == len(y) and all(same(u, v) for u, v in zip(x, y))
+        if isinstance(x, float) and isinstance(y, (int, float)) and not isinstance(y, bool):
+            if math.isnan(x) or math.isnan(y) or math.isinf(x) or math.isinf(y):
+                return (math.isnan(x) and math.isnan(y)) or x == y
+            return abs(x - y) <= tol * max(1.0, abs(x), abs(y))
+        return type(x) is type(y) and x == y
+
+    try:
+        return same(json.loads(a), json.loads(b))
+    except ValueError:
+        return False
 
 
 def main(argv=None):

@@ -57,6 +57,33 @@ def test_report_blocks_follow_the_records(tmp_path):
     assert reproduction.report(check=True, doc=str(doc)) == ["part1-records"]
 
 
+def test_fss_json_is_compared_within_the_cpu_tolerance():
+    """fss.json's fits equal a recomputation on another CPU to FSS_TOL, not bit for bit: a number moved by
+    a tenth of the tolerance is the same fit, one moved by ten times it, a changed key, a NaN for a number
+    or a string for a number is not."""
+    import json
+    import reproduction_rgg as rr
+    text = open(os.path.join(reproduction.RGG, "fss.json")).read()
+    assert rr.same_fits(text, text)
+    d = json.loads(text)
+    om = d["correction_free"]["omega"]
+
+    def moved(by):
+        e = json.loads(text)
+        e["correction_free"]["omega"] = om + by * max(1.0, abs(om))
+        return json.dumps(e)
+    assert rr.same_fits(text, moved(0.1 * rr.FSS_TOL))
+    assert not rr.same_fits(text, moved(10 * rr.FSS_TOL))
+    e = json.loads(text)
+    e["correction_free"]["omega_"] = e["correction_free"].pop("omega")
+    assert not rr.same_fits(text, json.dumps(e))
+    for bad in (float("nan"), "1.97"):
+        e = json.loads(text)
+        e["correction_free"]["omega"] = bad
+        assert not rr.same_fits(text, json.dumps(e))
+    assert not rr.same_fits(text, text[:-5])
+
+
 @pytest.mark.slow
 def test_make_reproduce_quick():
     """`make reproduce-quick` in this checkout (on CI: a fresh clone): every stored size's first graphs made
