@@ -6,7 +6,7 @@
 
 Parts (``--parts a,b,c,d``):
 
-(a) 2D jammed packing of ~1e4 grains (granperc.synthetic): exact P and r_span
+(a) 2D jammed packing of ~1e4 grains (granperc.generators.synthetic): exact P and r_span
     on the 101-point grid, S(r) with 10 % and 100 % seeds, fast path against
     the naive igraph baseline (benchmarks/naive.py) in the same process:
     times, ratio and agreement on shared seeds;
@@ -42,10 +42,10 @@ sys.path.insert(0, HERE)
 from _common import REPO, cpu_model, git_commit  # noqa: E402
 sys.path.insert(0, REPO)
 
-from granperc.clusters import SeededClusters  # noqa: E402
-from granperc.graph import TripletGraph, default_r_grid  # noqa: E402
-from granperc.percolation import Percolation  # noqa: E402
-from granperc.synthetic import cached_packing, coordination  # noqa: E402
+from granperc.analysis.clusters import SeededClusters  # noqa: E402
+from granperc.analysis.graph import TripletGraph, default_r_grid  # noqa: E402
+from granperc.analysis.percolation import Percolation  # noqa: E402
+from granperc.generators.synthetic import cached_packing, coordination  # noqa: E402
 
 CACHE = os.path.join(HERE, "cache")
 #: r values at which the naive baseline runs with every one of the 10 % seeds
@@ -152,7 +152,7 @@ def part_a(n, naive_seeds, repeat, quick):
                t_fast10=t10, t_fast100=t100, t_fast100_nospan=t100_ns, t_fast100_jobs2=t100_j2, t_graph=t_graph, t_graph_perc=t_perc,
                n_seeds10=len(c10.seeds), n_seeds100=len(c100.seeds))
     # work of the pruned searches: each seed's cluster at its first non-spanning level
-    from granperc.graph import R_TOL
+    from granperc.analysis.graph import R_TOL
 
     i_span = np.searchsorted(r, c100.threshold + R_TOL, side="right")
     okk = i_span < len(r)
@@ -306,7 +306,7 @@ def part_b(n):
 
 # ----------------------------------------------------------------- part (c)
 def part_c(L, count):
-    from granperc.rgg import random_geometric_graph
+    from granperc.generators.rgg import random_geometric_graph
 
     gen, ana, rsp, npts, nlinks, split, cpus = [], [], [], [], [], [], []
     for i in range(count):
@@ -492,7 +492,7 @@ def packing_section(an):
     if not (a or b):
         return []
     out = ["## The synthetic packings", "",
-           "`granperc.synthetic.jammed_packing`: polydisperse frictionless spheres (diameters uniform in "
+           "`granperc.generators.synthetic.jammed_packing`: polydisperse frictionless spheres (diameters uniform in "
            "[0.8, 1.2]) at random positions at a packing fraction above jamming (default 0.85 in 2D, 0.655 "
            "in 3D, over the gap between the wall rows), then FIRE minimisation of the harmonic overlap "
            "energy (compiled steps, cKDTree Verlet lists) between two rows of fixed wall particles "
@@ -559,7 +559,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
         ok_t = np.median(a["t_fast100"]) <= 0.5
         ok_r = a["ratio10"] >= 1000
         L += ["## (a) 2D state, fast path against the naive baseline", ""] + _stamp(a) + [
-              f"State: `granperc.synthetic.jammed_packing(n={a['n_grains']}, dim=2, seed=0)` "
+              f"State: `granperc.generators.synthetic.jammed_packing(n={a['n_grains']}, dim=2, seed=0)` "
               f"({a['n_particles']} particles with the wall rows, {a['n_contacts']} contacts, "
               f"{a['n_directed']} directed contacts, {a['n_edges']} triplet edges; mean coordination "
               f"{a['z_mean']:.3f}, {a['z_nonrattler']:.3f} without the {a['n_rattlers']} rattlers; made in "
@@ -657,7 +657,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
     if cs:
         cs = cs if isinstance(cs, list) else [cs]
         L += ["## (c) random geometric graphs: time per configuration for r_span", ""] + _stamp(cs) + [
-              "`granperc.rgg.random_geometric_graph(L, seed)`, L in units of the connection distance R "
+              "`granperc.generators.rgg.random_geometric_graph(L, seed)`, L in units of the connection distance R "
               "(B's convention, N = round(6 L^2 / pi)); the issue's \"L = 160, about 19,000 points\" does "
               "not fit it (L = 160 gives 48,892 points; about 19,000 points is L = 100), so both are timed. "
               "Time = `Percolation().compute(state)`: graph build + exact r_span on both axes.", "",
@@ -743,7 +743,7 @@ def fss_section(fss):
     L = ["## RGG finite-size scaling through the CLI", "",
          f"`granperc rgg --size L --count {fss['count']} --seed {fss['seed']} -o DIR --jobs {fss['jobs']}`"
          + ("" if fss.get("clusters", True) else " --no-clusters")
-         + f" for L = {sizes} (L in units of the connection distance R, B's `granperc.rgg` convention), "
+         + f" for L = {sizes} (L in units of the connection distance R, B's `granperc.generators.rgg` convention), "
          "then `granperc fss DIR... -o DIR`; each command a separate process started by "
          "`benchmarks/rgg_fss.py`, default 10 % seeds and r grid step 0.01. Run on "
          f"{fss.get('machine', {}).get('date')}, load average at start "

@@ -8,7 +8,7 @@ Run (about 2-4 minutes on two cores; writes docs/dem-benchmark.md)::
 
 What is measured. A dense, jammed, polydisperse packing (diameters uniform
 in [0.8, 1.2] d_p) between two particle walls, periodic along the other
-axes, is made without YADE by :func:`granperc.synthetic.jammed_packing`
+axes, is made without YADE by :func:`granperc.generators.synthetic.jammed_packing`
 (cached in benchmarks/cache/) and loaded into YADE with the project's
 contact model and walls (:mod:`yadescripts.model`, :mod:`yadescripts.walls`):
 every grain its own ``ViscElMat`` (published SPEC parameters: k_n = 1.336e5,
@@ -161,7 +161,7 @@ def _fail(msg, code=2):
 
 
 def _packing(dim, n, seed, cache):
-    from granperc.synthetic import cached_packing
+    from granperc.generators.synthetic import cached_packing
     os.makedirs(cache, exist_ok=True)
     path = os.path.join(cache, f"dem{dim}d_{n}_seed{seed}.npz")
     cached_packing(path, n=n, dim=dim, seed=seed)
@@ -242,7 +242,7 @@ def write_doc(path, results, info):
                  "measures the load of the machine, not YADE's parallel scaling.")
     L.append("")
     L.append("## Set-up\n")
-    L.append("Dense jammed packings from `granperc.synthetic.jammed_packing` (polydisperse, d in [0.8, 1.2] d_p, "
+    L.append("Dense jammed packings from `granperc.generators.synthetic.jammed_packing` (polydisperse, d in [0.8, 1.2] d_p, "
              "between two particle walls, periodic along x (and z in 3D)), loaded into YADE with the "
              "project's contact model (`yadescripts.model`: own ViscElMat per grain, published k_n = 1.336e5, "
              "gamma_n = 87.82, mu = 0.5, k_t = 2/7 k_n, dt = t_coll/50 = "

@@ -10,11 +10,11 @@ Data
       read only). Every (scene, point, L) with at least ``--min-units``
       seeds is one data set; shear states of one seed are resampled together
       (one unit = one seed with all its samples).
-    * RGG: ``granperc.rgg`` ensembles at L = 10, 20, 40 with the default
+    * RGG: ``granperc.generators.rgg`` ensembles at L = 10, 20, 40 with the default
       analysis (10 % seeds), per-configuration results cached in
       ``benchmarks/cache/ensemble_size/`` (git-ignored).
 
-Method (``granperc.ensemble_size``)
+Method (``granperc.stats.ensemble_size``)
     For n = 2, 3, 5, 10, 20, ... (up to half the data set), ``--repeats``
     subsamples of n units without replacement; on each: P_n(r), the peak
     height and position of S(r) (mean of the per-configuration curves, as
@@ -22,7 +22,7 @@ Method (``granperc.ensemble_size``)
     r_span (r_c_eff), the sd of r_span (Delta) and the erf-fit midpoint.
     Spreads over subsamples, divided by the finite-population factor
     sqrt((N - n)/(N - 1)), are compared with the binomial / CLT expectation
-    and with the tolerances of ``granperc.ensemble_size.TOLERANCES``; the
+    and with the tolerances of ``granperc.stats.ensemble_size.TOLERANCES``; the
     smallest n within tolerance is the minimum. A last part measures the
     per-configuration error of S(r) and Fbar_n(r) against 100 % seeds as a
     function of the seed fraction.
@@ -30,7 +30,7 @@ Method (``granperc.ensemble_size``)
 Outputs: ``benchmarks/results/ensemble_size.json``, ``docs/figures/ensemble_size.png``
 and the results block of ``docs/ensemble-size.md`` (between its markers; the
 prose around it is written by hand). The minimum sizes in the code
-(``granperc/ensemble_size.py``: MIN_CONFIGURATIONS, TOLERANCES, MIN_SEEDS)
+(``granperc/stats/ensemble_size.py``: MIN_CONFIGURATIONS, TOLERANCES, MIN_SEEDS)
 are set by hand from these numbers; the script says whether the code's
 values still cover the measured ones.
 """
@@ -59,11 +59,11 @@ sys.path.insert(0, HERE)
 from _common import REPO, git_commit, write_block  # noqa: E402
 sys.path.insert(0, REPO)
 
-from granperc.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEEDS, TOLERANCES,  # noqa: E402
+from granperc.stats.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEEDS, TOLERANCES,  # noqa: E402
                                     binomial_sd, fpc, min_configurations, n_for_tolerance, resample)
 from granperc.errors import GranpercError  # noqa: E402
-from granperc.fss import erf_fit  # noqa: E402
-from granperc.graph import default_r_grid  # noqa: E402
+from granperc.stats.fss import erf_fit  # noqa: E402
+from granperc.analysis.graph import default_r_grid  # noqa: E402
 
 RUNS = os.path.join(HERE, "results", "speed_accuracy", "runs.jsonl")
 CACHE = os.path.join(HERE, "cache", "ensemble_size")
@@ -145,8 +145,8 @@ def _dataset(name, kind, L, percolates, S_num, S_den, r_span, groups=None, n_con
 
 def rgg_dataset(L, count, seed0=5000, seed_fraction=0.1):
     """RGG ensemble with clusters; per-configuration arrays cached as .npz."""
-    from granperc.ensemble import analyze_one
-    from granperc.rgg import random_geometric_graph
+    from granperc.analysis.ensemble import analyze_one
+    from granperc.generators.rgg import random_geometric_graph
 
     os.makedirs(CACHE, exist_ok=True)
     path = os.path.join(CACHE, f"rgg_L{L:g}_n{count}_s{seed0}_f{seed_fraction:g}.npz")
@@ -188,7 +188,7 @@ def state_files(where):
 
 def states_dataset(where):
     """A DEM ensemble of saved states (one per seed), analysed here with 100 % seeds (as the sweep does)."""
-    from granperc.ensemble import analyze_one
+    from granperc.analysis.ensemble import analyze_one
     from granperc.errors import StateError
     from granperc.state import load_state
 
@@ -357,10 +357,10 @@ def dem_states(path, per_scene=2):
 
 def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs=RUNS, extra_dirs=()):
     """Per-configuration error of S(r), its peak and Fbar_n(r) against 100 % seeds (exact spanning part)."""
-    from granperc.clusters import SeededClusters
-    from granperc.graph import TripletGraph
-    from granperc.rgg import random_geometric_graph
-    from granperc.synthetic import cached_packing
+    from granperc.analysis.clusters import SeededClusters
+    from granperc.analysis.graph import TripletGraph
+    from granperc.generators.rgg import random_geometric_graph
+    from granperc.generators.synthetic import cached_packing
 
     states = [(f"RGG L=20 seed {s}", lambda s=s: random_geometric_graph(20, seed=9000 + s)) for s in range(3)]
     if not quick:
@@ -409,9 +409,9 @@ def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_
     configurations is independent, so it should fall as 1/sqrt(n) and stay below the configuration spread.
     """
 
-    from granperc.clusters import SeededClusters
-    from granperc.graph import TripletGraph
-    from granperc.rgg import random_geometric_graph
+    from granperc.analysis.clusters import SeededClusters
+    from granperc.analysis.graph import TripletGraph
+    from granperc.generators.rgg import random_geometric_graph
     from granperc.state import load_state
 
     sets = [("RGG L=20", [lambda s=s: random_geometric_graph(20, seed=7000 + s) for s in range(20 if quick else 50)])]
@@ -563,7 +563,7 @@ def render(doc):
                  f"{_f(r['full']['r_c_eff'], '.4f')} | {c('P')} | {c('S_peak')} | {c('r_c_eff')} | {_f(rule, 'd')} | "
                  f"{c('S_peak_pos')} | {c('Delta_rel')} | {c('r_c_erf')} | {c('S_pooled_peak')} |")
     L += ["", f"Largest measured minimum over the data sets: P {doc['measured_minimum']['P']}, "
-          f"S peak {doc['measured_minimum']['S_peak']}; in the code (granperc/ensemble_size.py): "
+          f"S peak {doc['measured_minimum']['S_peak']}; in the code (granperc/stats/ensemble_size.py): "
           f"{doc['code_minimum']}, the largest of which, {max(doc['code_minimum'].values())}, is used for every "
           f"size ({'covers' if all(doc['code_covers_measured'].values()) else 'does NOT cover'} the measurement).", "",
           "### Spread against n, with the binomial / CLT expectation", "",

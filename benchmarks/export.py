@@ -1,7 +1,7 @@
 """Benchmark of ``granperc export`` (issue 13): each format timed on a 2D jammed packing of 10^4 grains, with
 its file size; and the viewer screenshots of docs/viewers.md.
 
-Not a test: it measures. State: ``granperc.synthetic.jammed_packing(10000, dim=2, seed=0)`` (cached in
+Not a test: it measures. State: ``granperc.generators.synthetic.jammed_packing(10000, dim=2, seed=0)`` (cached in
 ``benchmarks/cache/pack2d_10000.npz``, the same packing as benchmarks/analysis.py part (a)). Timed, after
 one warm-up (numba compilation, module imports): the analysis (``StateExport().compute``: graph, exact
 thresholds, clusters at r_span, rattlers, tables) and each writer on its own, median of 3 (wall and process
@@ -68,14 +68,14 @@ def bench(repeats):
 
     from granperc import __version__
     from granperc.export import FORMATS, StateExport
-    from granperc.synthetic import cached_packing
+    from granperc.generators.synthetic import cached_packing
 
     st = cached_packing(os.path.join(CACHE, "pack2d_10000.npz"), n=10000, dim=2, seed=0)
     StateExport().compute(st)  # warm-up: numba, imports
     ex = StateExport()
     wall, cpu, walls = _time(lambda: ex.compute(st), repeats)
     rec = {
-        "state": "granperc.synthetic.jammed_packing(10000, dim=2, seed=0)",
+        "state": "granperc.generators.synthetic.jammed_packing(10000, dim=2, seed=0)",
         "n_grains": st.n_grains, "n_particles": st.n_particles, "n_contacts": st.n_contacts,
         "r_span": ex.r_span, "n_clusters": ex.n_clusters, "n_spanning_clusters": ex.n_spanning_clusters,
         "spanning_contacts": int(ex.contacts["spanning"].sum()),
@@ -318,7 +318,7 @@ def ovito_python():
 
 def figures():
     from granperc.export import StateExport
-    from granperc.synthetic import cached_packing
+    from granperc.generators.synthetic import cached_packing
 
     st = cached_packing(os.path.join(CACHE, "pack2d_1500_s1.npz"), n=1500, dim=2, seed=1)
     ex = StateExport(r=FIGURE_R).compute(st)

@@ -1,10 +1,10 @@
-"""Naive baseline of the linearity-percolation analysis, written independently of granperc.kernels.
+"""Naive baseline of the linearity-percolation analysis, written independently of granperc.analysis.kernels.
 
 For every r of the grid, G(r) is built with python-igraph in one call from
-the triplet edges of weight >= r (:class:`granperc.graph.TripletGraph` gives
+the triplet edges of weight >= r (:class:`granperc.analysis.graph.TripletGraph` gives
 the edges, which :func:`compare_triplets` checks against an independent
 plain-Python triplet build, :func:`naive_triplets`; nothing of
-``granperc.kernels``, ``percolation`` or ``clusters`` is used), and then
+``granperc.analysis.kernels``, ``percolation`` or ``clusters`` is used), and then
 
 - exact percolation: one BFS (``subcomponent``) from a virtual source joined
   to every directed contact touching the low boundary of a percolation axis;
@@ -33,11 +33,11 @@ import time
 import igraph as ig
 import numpy as np
 
-from granperc.graph import R_TOL, check_r_grid
+from granperc.analysis.graph import R_TOL, check_r_grid
 
 
 def naive_triplets(st):
-    """Triplet edges built independently of granperc.graph, by plain Python loops.
+    """Triplet edges built independently of granperc.analysis.graph, by plain Python loops.
 
     For every grain j and every ordered pair of its contacts (i, j), (j, k)
     with k != i, the triplet i -> j -> k has linearity n_ij . n_jk (unit
@@ -126,7 +126,7 @@ def naive_percolation(g, r=None):
 
     Parameters
     ----------
-    g : granperc.graph.TripletGraph
+    g : granperc.analysis.graph.TripletGraph
         A built graph.
     r : array_like, optional
         Grid (default 0, 0.01, ..., 1).
@@ -177,7 +177,7 @@ def naive_clusters(g, seeds, r=None):
 
     Parameters
     ----------
-    g : granperc.graph.TripletGraph
+    g : granperc.analysis.graph.TripletGraph
         A built graph.
     seeds : array_like of int
         Seed directed contacts.

@@ -442,7 +442,7 @@ def block_part1_fits(fss):
                      f"x = {m['x']:.3f}) | all {len(m['sizes'])} | {m['r_c']:.4f} | "
                      + (_ci(m["r_c_ci"], "%.4f") if m["r_c_ci"] else "(no dof)")
                      + f" (t, {m['dof']} dof, chi^2 = {m['chi2']:.1f} against the SEs) | | | | |")
-    lines += ["", "Weighting: the FSS rows (granperc.fss.FiniteSizeScaling) fit r_c_eff(L) = r_c + a L^(-1/nu) and the "
+    lines += ["", "Weighting: the FSS rows (granperc.stats.fss.FiniteSizeScaling) fit r_c_eff(L) = r_c + a L^(-1/nu) and the "
               "width by UNWEIGHTED least squares; the second-correction, width-correction and free-exponent rows are "
               "weighted by 1/SE^2 unless marked (`_common.weighted_fit`, `_common.means_fit`).", "",
               f"Bootstrap: {fss.get('n_boot')} resamples of the configurations within each size (seeded: the same "
@@ -551,7 +551,7 @@ def block_rc_model_error(me, fss):
     if not me:
         return []
     lines = ["r_c with its model error (issue 30, C; `reproduction_dem.rc_model_error`). The FSS "
-             "(granperc.fss.FiniteSizeScaling) fits r_c_eff(L) = r_c + a L^(-1/nu) by UNWEIGHTED least squares "
+             "(granperc.stats.fss.FiniteSizeScaling) fits r_c_eff(L) = r_c + a L^(-1/nu) by UNWEIGHTED least squares "
              "with nu from the width Delta(L); the fits of the means below are weighted by 1/SE^2 or unweighted, "
              "as marked; chi^2 is against the SEs in both; acceptable: a degree of freedom left and p(chi^2) >= 0.05; "
              "the interval each brings to the union: the FSS fits' bootstrap, the others' regression interval.",
@@ -659,7 +659,7 @@ def block_part3(summary=None, fss=None, s2=None):
                        _pm(a["phi"], a["phi_se"], "%.4f"),
                        _pm(a["Z"], a["Z_se"], "%.3f"), _pm(a["r_span"], a["r_span_se"], "%.3f"),
                        f"{a['r_peak']:.2f}", _ci(a["r_peak_ci"], "%.2f"), f"{a['cpu_h']:.2f}"])
-    lines += ["", "The FSS of r_c(mu) (granperc.fss.FiniteSizeScaling over L = 10, 20, 30; mu = 0.5 is part 2's "
+    lines += ["", "The FSS of r_c(mu) (granperc.stats.fss.FiniteSizeScaling over L = 10, 20, 30; mu = 0.5 is part 2's "
               "ensembles; 95 % intervals, regression and bootstrap):", "",
               "| mu | configurations at L = 10, 20, 30 (target) | r_c_eff(L) +- SE | r_c [95 %, regression] | "
               "[95 %, bootstrap] | nu [95 %] | Z at L = 10, 20, 30 |", "|---|---|---|---|---|---|---|"]

@@ -5,7 +5,7 @@ For each system of :data:`SYSTEMS` (part 2's L = 30 and 40 isotropic boxes and p
 ``n`` seeds are run again on a campaign of their own (``reproduction_dem.run`` with the system's protocol,
 ``count=n``), their per-configuration records are checked against the stored ones (configs.csv and fbar.csv
 bit for bit: the states are the stored ensemble's), and every state is compared with
-:func:`granperc.chaincompare.compare_one` at the system's critical linearity :data:`R_C`: the contacts of the
+:func:`granperc.analysis.chaincompare.compare_one` at the system's critical linearity :data:`R_C`: the contacts of the
 spanning clusters of G(r) at r = r_span and at r_c (with and without their dead ends: ``span``/``span_path``,
 ``rc``/``rc_path``), the strong network at the force-percolation threshold F_c (``strong``) and the
 Peters et al. force chains (``chains``; PRE 72, 041307 (2005); docs/method.md, section 5d).
@@ -45,7 +45,7 @@ SYSTEMS = {"iso2d-L30": 20, "iso2d-L40": 20, "silo2d": 30}
 #: part 2: 0.5938) for the boxes, silo2d's r* = argmax Fbar_n at its small default (part 4: 0.55). Fixed
 #: here (not read from the records, which grow) so that the stored comparison stays what it was.
 R_C = {"iso2d-L30": 0.5938, "iso2d-L40": 0.5938, "silo2d": 0.55}
-#: The comparison's settings (granperc.chaincompare.ChainComparison's defaults: Peters et al.'s threshold of
+#: The comparison's settings (granperc.analysis.chaincompare.ChainComparison's defaults: Peters et al.'s threshold of
 #: the mean major stress, 45 degrees, chains of 3 or more grains).
 SETTINGS = dict(threshold=1.0, angle=45.0, min_length=3)
 #: The version of chains.csv; change it when what :func:`compare` writes changes.
@@ -97,7 +97,7 @@ def compare(name, camp, check, regenerated):
     """The comparison of every final state of campaign ``camp`` at r_c = :data:`R_C` [name], written to
     RESULTS/<name>/chains.csv (a temporary name, then renamed) with its run.json. Cost: one
     compare_one per state (milliseconds to tens of milliseconds)."""
-    from granperc.chaincompare import compare_one
+    from granperc.analysis.chaincompare import compare_one
     rows, cpu = [], []
     for jid, seed, path in _states(camp):
         t0 = time.process_time()
@@ -142,7 +142,7 @@ def load(name, root=RESULTS):
 def summarize(rows, keys=REPORT_KEYS):
     """{key: (mean, SE, configurations)} over the rows (a configuration's value: the mean over its states;
     NaN values, a fraction of an empty set, left out)."""
-    from granperc.fss import group_means
+    from granperc.stats.fss import group_means
     jobs = [r["job"] for r in rows]
     out = {}
     for k in keys:

@@ -11,10 +11,10 @@ directed contact a seed), then, per configuration:
   a seed and every spanning cluster searched in full), whose maximum over r
   estimates the critical linearity of an anisotropic system (Krishnaraj & Nott, PRL 124, 198002 (2020),
   Fig. 3): r* of the mean curve with a bootstrap interval over configurations
-  (:func:`granperc.fss.peak_linearity`; the several steady-state states of one sheared run are one group);
-* P_cl(theta, r*) of the 2D systems (:class:`granperc.clusters.SeededClusters` at r*);
-* theta(z) and sigma_yz(z) of the silos and the column at r* (:class:`granperc.profiles.WallProfiles`);
-* the packing: solid fraction and Z with rattlers excluded (:class:`granperc.packing.PackingStats`);
+  (:func:`granperc.stats.fss.peak_linearity`; the several steady-state states of one sheared run are one group);
+* P_cl(theta, r*) of the 2D systems (:class:`granperc.analysis.clusters.SeededClusters` at r*);
+* theta(z) and sigma_yz(z) of the silos and the column at r* (:class:`granperc.analysis.profiles.WallProfiles`);
+* the packing: solid fraction and Z with rattlers excluded (:class:`granperc.analysis.packing.PackingStats`);
 * part 2: the S sums, R_g(r), N(r)/N_T and force percolation (the largest spanning cut, r_m(F));
 * the box (parts 2, 3): p_contact, the network's share of the wall stress (corner-jammed states, p_contact
   < 0.5, are left out when the records are read: :func:`load`).
@@ -49,8 +49,8 @@ for _p in (HERE, REPO):
 import numpy as np  # noqa: E402
 
 from _common import read_json as _read_json, weighted_fit, write_json as _write_json  # noqa: E402
-from granperc.ensemble import mean_se  # noqa: E402
-from granperc.fss import group_means, peak_linearity, percolation_probability, plateau_peak  # noqa: E402
+from granperc.analysis.ensemble import mean_se  # noqa: E402
+from granperc.stats.fss import group_means, peak_linearity, percolation_probability, plateau_peak  # noqa: E402
 
 PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction", "part4")
@@ -386,7 +386,7 @@ def configurations_needed(scene, rec):
 
 def peak_interval(rec, n_boot=N_BOOT):
     """(configurations, half-width of the 95 % bootstrap interval of r* = argmax Fbar_n) of records ``rec``
-    (:func:`granperc.fss.peak_linearity`, seeded as the report's)."""
+    (:func:`granperc.stats.fss.peak_linearity`, seeded as the report's)."""
     pk = peak_linearity(rec["r"], rec["fbar"], groups=rec["groups"], n_boot=n_boot, seed=BOOT_SEED)
     lo, hi = pk["ci"]
     return int(pk["n_groups"]), 0.5 * (float(hi) - float(lo))
@@ -523,7 +523,7 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
             os.path.join(REPO, "scenarios", f"{spec['scene']}.py"), "-o", camp, "--workers", str(workers),
             "--weight", spec["weight"], *ANALYSIS]
     p = subprocess.run(args, cwd=REPO, env=env)
-    from granperc.campaign.cli import EXIT_FAILED
+    from granperc.campaign.command import EXIT_FAILED
     if p.returncode == EXIT_FAILED:
         # some jobs failed, the others are done: their records are written (run.json counts the failures)
         print(f"part {spec['part']}: {scene}: WARNING: some jobs failed (`granperc campaign status "
@@ -645,14 +645,14 @@ def records(scene, camp, out):
     """Write the per-configuration records of the finished campaign ``camp`` into ``out`` (each file written
     to a temporary name, then renamed), beside those kept from an earlier campaign (:func:`carried`): the
     kept rows first, as stored, then the new ones. Returns ``out``."""
-    from granperc.campaign.cli import collect_results
+    from granperc.campaign.command import collect_results
     from granperc.campaign.engine import r_grid
-    from granperc.clusters import SeededClusters
+    from granperc.analysis.clusters import SeededClusters
     from granperc.errors import GranpercError
-    from granperc.forceperc import ForcePercolation
-    from granperc.graph import TripletGraph
-    from granperc.packing import PackingStats
-    from granperc.profiles import WallProfiles
+    from granperc.analysis.forceperc import ForcePercolation
+    from granperc.analysis.graph import TripletGraph
+    from granperc.analysis.packing import PackingStats
+    from granperc.analysis.profiles import WallProfiles
     from granperc.state import load_state
 
     sysd = spec_of(scene)
@@ -846,7 +846,7 @@ def _read_csv(path):
 
 
 def _mean_se(a):
-    """granperc.ensemble.mean_se over axis 0 of ``a``, for one value per row (1-D) as for curves (2-D)."""
+    """granperc.analysis.ensemble.mean_se over axis 0 of ``a``, for one value per row (1-D) as for curves (2-D)."""
     a = np.asarray(a, dtype=float)
     if a.ndim == 1:
         m, se, n = mean_se(a[:, None])
@@ -958,9 +958,9 @@ def summarize_part2(name, rec, n_boot=N_BOOT):
 
 
 def part2_fss(summaries, recs, n_boot=N_BOOT):
-    """The FSS of the part 2 sizes (:class:`granperc.fss.FiniteSizeScaling`, bootstrap seeded) and the
+    """The FSS of the part 2 sizes (:class:`granperc.stats.fss.FiniteSizeScaling`, bootstrap seeded) and the
     extrapolations phi(L), Z(L) = a + b / L; None with fewer than 3 sizes. Returns a dict."""
-    from granperc.fss import FiniteSizeScaling, linear_fit
+    from granperc.stats.fss import FiniteSizeScaling, linear_fit
     names = [k for k in summaries if k in recs]
     if len(names) < 3:
         return None
@@ -1005,7 +1005,7 @@ def extrapolation_fits(summaries):
 
 def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
     """Part 2's r_c with its model error (issue 30, C), as part 1 states its own: the FSS (unweighted least
-    squares, nu from the width; :class:`granperc.fss.FiniteSizeScaling`) over all sizes and without the
+    squares, nu from the width; :class:`granperc.stats.fss.FiniteSizeScaling`) over all sizes and without the
     smallest one and two (while 3 sizes remain), and fits of the means r_c_eff(L) +- SE
     (``_common.means_fit``): r_c + a L^(-1/nu) with nu = the FSS's and 4/3, a correction term
     b L^(-2/nu), and the shift exponent free, each weighted (1/SE^2) and unweighted.
@@ -1025,7 +1025,7 @@ def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
     """
     from _common import means_fit
     from granperc.errors import GranpercError
-    from granperc.fss import FiniteSizeScaling
+    from granperc.stats.fss import FiniteSizeScaling
     if not fss or "r_c" not in fss:
         return None
     names = [k for k in summaries if k in recs]
@@ -1115,7 +1115,7 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
     paths = [_save(fig, os.path.join(outdir, "reproduction_part2_curves.png"))]
     plt.close(fig)
     if fss and "error" not in fss:
-        from granperc.fss import collapse
+        from granperc.stats.fss import collapse
         fig, axes = plt.subplots(1, 5, figsize=(20, 4))
         for (x, y), L in zip(collapse(fss["r"], fss["P"], fss["sizes"], fss["r_c"], fss["nu"]), fss["sizes"]):
             axes[0].plot(x, y, label=f"L = {L:g}")
@@ -1327,11 +1327,11 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
     dict
         mu -> dict(sizes: {L: (configurations, target)}, per_L: {L: dict(r_c_eff, r_c_eff_se, Delta, phi,
         phi_se, Z, Z_se)}, and once all three sizes have records: r_c, r_c_ci, r_c_ci_boot, nu, nu_ci, or
-        error (the FSS is not defined). :class:`granperc.fss.FiniteSizeScaling` over L = 10, 20, 30
+        error (the FSS is not defined). :class:`granperc.stats.fss.FiniteSizeScaling` over L = 10, 20, 30
         (three sizes: one residual degree of freedom in each regression, hence wide t intervals).
     """
     from granperc.errors import GranpercError
-    from granperc.fss import FiniteSizeScaling
+    from granperc.stats.fss import FiniteSizeScaling
     roots = {**RESULTS_OF, **(roots or {})}
     out = {}
     for mu, by_L in MU_FSS.items():
@@ -1464,7 +1464,7 @@ def kn_trend(s3, s2, r_span_of=None):
 
 
 def p_of_r(configs, r):
-    """P(r) of the configurations' records (:func:`granperc.fss.percolation_probability`: the fraction whose
+    """P(r) of the configurations' records (:func:`granperc.stats.fss.percolation_probability`: the fraction whose
     r_span >= r; one that never percolates counts as below every r)."""
     return percolation_probability([float(c["r_span"]) for c in configs], r)
 

@@ -5,7 +5,7 @@
 
 Reads the per-configuration records ``benchmarks/results/reproduction/rgg/L<L>/`` (the output of
 ``granperc rgg --size L --count N --seed 1000000 ... -o DIR``; only r_span and P(r) are used, so records
-made with ``--no-clusters`` serve) and fits, with :class:`granperc.fss.FiniteSizeScaling`
+made with ``--no-clusters`` serve) and fits, with :class:`granperc.stats.fss.FiniteSizeScaling`
 (``docs/fss.md``: r_c_eff(L) = mean r_span, Delta(L) = its standard deviation;
 log Delta = c - (1/nu) log L; r_c_eff(L) = r_c + a L^(-1/nu)), with regression and bootstrap
 (configurations resampled within each size) 95 % intervals:
@@ -80,14 +80,14 @@ def gamma_fit(root=None):
     """gamma/nu from the peaks of S(r) over every size with cluster curves (module docstring).
 
     For each size L of the main records: S(r) from ``L<L>/curves.csv`` if it has cluster curves, else from
-    ``S/L<L>/`` when that exists. :class:`granperc.fss.FiniteSizeScaling` on those sizes (the main records'
+    ``S/L<L>/`` when that exists. :class:`granperc.stats.fss.FiniteSizeScaling` on those sizes (the main records'
     r_span, so nu and r_c of this fit use the large ensembles) gives gamma/nu with its regression interval
     (log S_max against log L), over all of them and without the smallest. Returns a dict (None with fewer
     than 3 sizes): sizes, graphs of the S curves per size, gamma_over_nu, its CI, the same without the
     smallest size, and ``rspan_mismatches``: rows of the S ensembles whose r_span differs from the main
     records' (0 when the same seeds gave the same graphs).
     """
-    from granperc.fss import FiniteSizeScaling, load_size_dir
+    from granperc.stats.fss import FiniteSizeScaling, load_size_dir
     root = root or RGG
     rows = []
     mismatches, checked = [], 0
@@ -126,7 +126,7 @@ def gamma_fit(root=None):
     # the grid's share of the error: at L >= 160 the S peak is about as wide as the grid step (Delta(160) =
     # 0.016 against 0.01), so its grid maximum is below the peak; the parabola through the grid maximum and
     # its two neighbours estimates the peak between grid points
-    from granperc.fss import linear_fit
+    from granperc.stats.fss import linear_fit
     ref = [parabola_peak(x["r"], x["S"]) for x in rows]
     fit_ = linear_fit(np.log([x["L"] for x in rows]), np.log(ref))
     out["refined"] = dict(sizes=out["sizes"], S_max=ref, gamma_over_nu=fit_["slope"],
@@ -150,7 +150,7 @@ def parabola_peak(r, y):
 
 
 def fit(dirs, n_boot, seed=0):
-    from granperc.fss import FiniteSizeScaling
+    from granperc.stats.fss import FiniteSizeScaling
 
     f = FiniteSizeScaling(n_boot=n_boot, seed=seed, progress=False).compute_dirs(dirs)
     return dict(sizes=[float(x) for x in f.sizes], r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot),
@@ -265,7 +265,7 @@ def figures(out, outdir=None, root=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from granperc.fss import collapse, load_size_dir, percolation_probability
+    from granperc.stats.fss import collapse, load_size_dir, percolation_probability
     from reproduction_dem import _save   # the PNG writer of the report (atomic, no timestamp)
     root = root or RGG
     outdir = outdir or os.path.join(REPO, "docs", "figures")

@@ -9,8 +9,8 @@ on one core.
 
 In one process, back to back, for every graph (seed) of every size: the old
 generator (:func:`old_random_geometric_graph`, a faithful copy of
-``granperc.rgg.random_geometric_graph`` at git 42f204b, the baseline), the new
-``granperc.rgg.random_geometric_graph``, and the analysis of the new state;
+``granperc.generators.rgg.random_geometric_graph`` at git 42f204b, the baseline), the new
+``granperc.generators.rgg.random_geometric_graph``, and the analysis of the new state;
 the order old/new alternates from seed to seed. Every new state is compared
 with the old one array by array (bit for bit). Medians over the graphs of the
 wall time (``time.perf_counter``) and of the process CPU time
@@ -50,10 +50,10 @@ from _common import REPO, cpu_model, git_commit, write_block  # noqa: E402
 sys.path.insert(0, REPO)
 
 from granperc.errors import GranpercError  # noqa: E402
-from granperc.graph import TripletGraph  # noqa: E402
-from granperc.percolation import Percolation, axis_status  # noqa: E402
-from granperc.rgg import _pairs_closer_than, rgg_radius  # noqa: E402
-from granperc.rgg import random_geometric_graph as _rgg  # noqa: E402
+from granperc.analysis.graph import TripletGraph  # noqa: E402
+from granperc.analysis.percolation import Percolation, axis_status  # noqa: E402
+from granperc.generators.rgg import _pairs_closer_than, rgg_radius  # noqa: E402
+from granperc.generators.rgg import random_geometric_graph as _rgg  # noqa: E402
 
 
 def random_geometric_graph(L, seed=0, **kw):
@@ -74,7 +74,7 @@ NOTE_33 = ('**Since issue 33** the default generator finds the pairs with a comp
 
 # ------------------------------------------------------------------ baseline
 def old_random_geometric_graph(L, seed=0, rho=0.6363, k_mean=6.0, poisson=False) -> State:
-    """``granperc.rgg.random_geometric_graph`` as of git 42f204b (before the fast path), verbatim."""
+    """``granperc.generators.rgg.random_geometric_graph`` as of git 42f204b (before the fast path), verbatim."""
     import math
     try:
         L = float(L)
@@ -324,7 +324,7 @@ def profile_parts(L, seeds, cell_pairs=None):
         add("old:   of which contact_index (argsort + searchsorted)", 1e3 * (t3 - t2))
         add("old: State.validate (full)", 1e3 * (t5 - t4))
         add("old:   of which np.unique(axis=0) of the sorted pairs", 1e3 * (t4 - t3))
-        # new tail: everything of random_geometric_graph after query_pairs (see granperc/rgg.py)
+        # new tail: everything of random_geometric_graph after query_pairs (see granperc/generators/rgg.py)
         t0 = t()
         _pairs_closer_than(xy, R)
         t1 = t()
@@ -385,8 +385,8 @@ def render(res):
     goal = res["goal"]
     L = ["# RGG generation speed (issue 11, part 1)", "",
          "Made by `/usr/bin/python3 benchmarks/rgg_speed.py` (raw numbers: `benchmarks/results/rgg_speed.json`). "
-         "Goal: `granperc.rgg.random_geometric_graph(160, seed)` plus the r_span analysis "
-         "`granperc.percolation.Percolation().compute(state)` (what `granperc rgg --no-clusters` does per graph) "
+         "Goal: `granperc.generators.rgg.random_geometric_graph(160, seed)` plus the r_span analysis "
+         "`granperc.analysis.percolation.Percolation().compute(state)` (what `granperc rgg --no-clusters` does per graph) "
          f"at most {GOAL_MS:g} ms per graph on one core. L is in units of the connection distance R "
          "(L = 160: 48,892 points).", "",
          NOTE_33, "",
@@ -402,7 +402,7 @@ def render(res):
          f"- load average (1, 5, 15 min) at start {la}, at end {lb}", "",
          "## Per graph (medians over the graphs)", "",
          "Old = `random_geometric_graph` as of git 42f204b (copied verbatim into the benchmark as the baseline); "
-         "new = today's `granperc.rgg.random_geometric_graph`; r_span = `Percolation().compute(state)` on the new "
+         "new = today's `granperc.generators.rgg.random_geometric_graph`; r_span = `Percolation().compute(state)` on the new "
          "state. 'identical' = every new state equals the old one bit for bit (points, pairs in the same order, "
          "every State array, meta).", "",
          "| L | graphs | points | links | old gen (ms) | new gen (ms) | new/old | r_span (ms) | **new gen + r_span (ms)** | "
@@ -455,7 +455,7 @@ def render(res):
           + f" for a generation that takes {fmt(goal['gen_ms'])} ms, of which cKDTree build + query_pairs "
           f"alone {fmt(goal['tree_pairs_ms'])} ms ({fmt(goal['tree_pairs_cpu_ms'])} ms CPU; the cell list: "
           f"{fmt(goal['cell_list_ms'])} ms, {fmt(goal['cell_list_cpu_ms'])} ms CPU). The analysis' parts are in "
-          "the profile above (granperc/graph.py, granperc/kernels.py, granperc/percolation.py; not changed here): "
+          "the profile above (granperc/analysis/graph.py, granperc/analysis/kernels.py, granperc/analysis/percolation.py; not changed here): "
           "most of it is the two early-stopped widest-path searches, then building the directed contacts and "
           "the slot layout.", ""]
     prev = res.get("previous_c")

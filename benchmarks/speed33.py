@@ -21,7 +21,7 @@ Parts, each against the baseline on the same graphs / states:
     and links compared (today's generator orders the contacts otherwise);
 (b) RGG at L = 1280 (3.1 million points): the same, time per graph and peak
     memory, the baseline on one graph, today's code on three;
-(c) the 10^4-grain 2D jammed packing (``granperc.synthetic.jammed_packing(
+(c) the 10^4-grain 2D jammed packing (``granperc.generators.synthetic.jammed_packing(
     10000, dim=2, seed=0)``, that of benchmarks/analysis.py part a): graph,
     exact percolation and the 100 %-seed cluster curves on the default r
     grid (S, Fbar, R_g, N, P_cl; default ``spanning_sample``), today with the
@@ -99,10 +99,10 @@ def packages():
     import granperc_base.rgg as r0
     import granperc_base.state as s0
 
-    import granperc.clusters as c1
-    import granperc.graph as g1
-    import granperc.percolation as p1
-    import granperc.rgg as r1
+    import granperc.analysis.clusters as c1
+    import granperc.analysis.graph as g1
+    import granperc.analysis.percolation as p1
+    import granperc.generators.rgg as r1
     import granperc.state as s1
 
     def ns(c, g, p, r, s):
@@ -169,7 +169,7 @@ def warm_up(old, new):
 
 
 def _jammed_path(quick=False):
-    from granperc.synthetic import cached_packing
+    from granperc.generators.synthetic import cached_packing
     n = 300 if quick else 10000
     path = os.path.join(CACHE, f"pack2d_{n}.npz")
     cached_packing(path, n=n, dim=2, seed=0)

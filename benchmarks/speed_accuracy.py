@@ -227,8 +227,8 @@ def _clean(a, digits=6):
 
 def analyse_state(path):
     """Metrics of one state file: dict (no scene/point/seed keys)."""
-    from granperc.ensemble import analyze_one
-    from granperc.packing import PackingStats
+    from granperc.analysis.ensemble import analyze_one
+    from granperc.analysis.packing import PackingStats
     from granperc.state import load_state
     st = load_state(path)
     meta = st.meta
@@ -260,9 +260,9 @@ def analyse_state(path):
 
 
 def contact_stress(st):
-    """Love-Weber stress of the grains (granperc.stress): ``p_contact`` (mean pressure / the imposed sigma)
+    """Love-Weber stress of the grains (granperc.analysis.stress): ``p_contact`` (mean pressure / the imposed sigma)
     and ``s_contact`` (the tensor, row-major, compression positive, not normalised)."""
-    from granperc.stress import ContactStress
+    from granperc.analysis.stress import ContactStress
     c = ContactStress().compute(st)
     sigma = float(st.meta.get("params", {}).get("sigma", float("nan")))
     return dict(p_contact=c.pressure / sigma, s_contact=_clean(c.tensor))

@@ -13,10 +13,10 @@ averaged within a block first.
 Metrics of an ensemble of blocks (:func:`ensemble_stats`):
 
 * ``phi``: mean area fraction; ``z``: mean coordination number, rattlers
-  excluded (granperc.packing.PackingStats); ``wall``: mean wall stress
+  excluded (granperc.analysis.packing.PackingStats); ``wall``: mean wall stress
   (iso2d) or effective friction tau/sigma_yy (shear2d); ``pc``: mean
   Love-Weber pressure of the contact network over the imposed sigma
-  (granperc.stress; an independent check of the stress the walls impose,
+  (granperc.analysis.stress; an independent check of the stress the walls impose,
   which the iso2d controller holds at sigma by construction); ``r_span``: mean of
   r_span over configurations;
 * ``P``: P(r), the fraction of configurations percolating at r;
@@ -74,7 +74,7 @@ METRICS = OrderedDict([
 # ----------------------------------------------------------------------------- blocks
 #: A boxed packing (iso2d: walls on both axes, crossing at the corners) whose contact network carries
 #: less than this fraction of the imposed stress is not a packing at sigma: the walls are held apart by
-#: grains wedged at a corner (the scene warns below granperc.stress.JAM_RATIO = 0.8; below a half the
+#: grains wedged at a corner (the scene warns below granperc.analysis.stress.JAM_RATIO = 0.8; below a half the
 #: walls, not the grains, carry most of sigma). Such a run is counted as a failed configuration, not
 #: averaged in.
 NOT_A_PACKING = 0.5

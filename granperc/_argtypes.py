@@ -1,4 +1,4 @@
-"""Argument types of the ``granperc`` command line, shared by every subcommand (granperc.cli, granperc.campaign.cli).
+"""Argument types of the ``granperc`` command line, shared by every subcommand (granperc.cli, granperc.campaign.command).
 
 Each returns the parsed value or raises :class:`argparse.ArgumentTypeError`
 with a one-line reason (argparse turns it into ``error: argument --X: ...``).

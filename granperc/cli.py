@@ -29,7 +29,7 @@ from ._argtypes import (int_at_least_0 as _int_at_least_0, int_or_all as _int_or
                         nonneg_float as _nonneg_float, positive_float as _positive_float,
                         positive_int as _positive_int, seed_fraction as _seed_fraction)
 
-#: Default --spanning-sample; equal to granperc.clusters.SPANNING_SAMPLE_DEFAULT
+#: Default --spanning-sample; equal to granperc.analysis.clusters.SPANNING_SAMPLE_DEFAULT
 #: (tested), repeated so that the CLI starts without importing numba.
 SPANNING_SAMPLE_DEFAULT = 64
 
@@ -67,13 +67,13 @@ def _outdir(path):
 
 
 def _r_grid(step):
-    from ._compute import r_grid_of_step
+    from .analysis._compute import r_grid_of_step
 
     return r_grid_of_step(step, "--r-step")
 
 
 def _min_configurations():
-    from .ensemble_size import min_configurations
+    from .stats.ensemble_size import min_configurations
 
     return min_configurations()
 
@@ -93,7 +93,7 @@ def _warn(prog, msg):
 # ----------------------------------------------------------------- ensemble
 def _engine(args):
     """The ensemble's engine settings from --jobs / --cluster (_Options.jobs): jobs, cluster, cluster_options."""
-    from .campaign.cli import batch_options
+    from .campaign.command import batch_options
     from .campaign.engine import check_cluster_kind
 
     cluster = getattr(args, "cluster", None)
@@ -105,7 +105,7 @@ def _engine(args):
 
 def _ensemble_analysis(args, **extra):
     """EnsembleAnalysis set up from the options that ``ensemble_options`` adds (see build_parser)."""
-    from .ensemble import EnsembleAnalysis
+    from .analysis.ensemble import EnsembleAnalysis
 
     return EnsembleAnalysis(r=_r_grid(args.r_step), seed_fraction=args.seed_fraction, seed=args.seed,
                             clusters=not args.no_clusters, spanning_sample=args.spanning_sample,
@@ -123,8 +123,8 @@ def _input_settings(args):
 
 
 def _screen(args):
-    """Screen the input states (granperc.ensemble.screen_states): warnings printed, mixed sizes refused."""
-    from .ensemble import screen_states
+    """Screen the input states (granperc.analysis.ensemble.screen_states): warnings printed, mixed sizes refused."""
+    from .analysis.ensemble import screen_states
 
     _check_files(args.states)
     scr = screen_states(args.states, **_input_settings(args))
@@ -145,9 +145,9 @@ def _foreign_sources(args):
     """States of another program's output (--format): the files grouped per configuration, read lazily.
 
     Returns (sources, names): callables reading one configuration each
-    (granperc.formats.read_state, its reader warnings printed on stderr), named by their first file.
+    (granperc.io.formats.read_state, its reader warnings printed on stderr), named by their first file.
     """
-    from .formats import FORMATS
+    from .io.formats import FORMATS
 
     _check_files(args.states, what=f"{args.format} file")
     k = len(FORMATS[args.format].files)
@@ -177,11 +177,11 @@ def _foreign_sources(args):
 
 
 def read_foreign(paths, fmt, prog, **opts):
-    """granperc.formats.read_state, its :class:`ReaderWarning` lines printed as ``PROG: warning: ...``."""
+    """granperc.io.formats.read_state, its :class:`ReaderWarning` lines printed as ``PROG: warning: ...``."""
     import warnings
 
-    from ._readers import ReaderWarning
-    from .formats import read_state
+    from .io._readers import ReaderWarning
+    from .io.formats import read_state
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReaderWarning)
@@ -196,7 +196,7 @@ def read_foreign(paths, fmt, prog, **opts):
 
 def _unit_options(args):
     """--length-unit, --box, --boundary-width: read_state's own options for every foreign format (checked here)."""
-    from ._readers import parse_box, parse_length_unit
+    from .io._readers import parse_box, parse_length_unit
 
     for option, check, value in (("--length-unit", parse_length_unit, args.length_unit),
                                  ("--box", parse_box, args.box)):
@@ -247,7 +247,7 @@ def rgg_store_path(out) -> str:
 def cmd_rgg(args):
     from . import __version__
     from .campaign.ledger import ResultStore
-    from .rgg import random_geometric_graph, rgg_count
+    from .generators.rgg import random_geometric_graph, rgg_count
 
     if not (math.isfinite(args.size) and args.size > 2):
         raise CLIError(f"--size must be a number > 2 (units of the connection distance), got {args.size:g}")
@@ -320,8 +320,8 @@ def _warnings_once(prog, own=()):
 
 
 def cmd_fss(args):
-    from .ensemble_size import EnsembleSizeWarning
-    from .fss import DegenerateBootstrapWarning, FiniteSizeScaling
+    from .stats.ensemble_size import EnsembleSizeWarning
+    from .stats.fss import DegenerateBootstrapWarning, FiniteSizeScaling
 
     rd = ResultDir(args.out, args.prog).check()
     with _warnings_once(args.prog, own=(EnsembleSizeWarning, DegenerateBootstrapWarning)):
@@ -336,7 +336,7 @@ def cmd_fss(args):
 
 
 def cmd_force_perc(args):
-    from .ensemble import ForcePercolationEnsemble
+    from .analysis.ensemble import ForcePercolationEnsemble
 
     if not (args.F_step > 0 and args.F_max >= 0 and math.isfinite(args.F_step) and math.isfinite(args.F_max)):
         raise CLIError("--F-step must be > 0 and --F-max >= 0")
@@ -392,7 +392,7 @@ def _parse_columns(text):
 
 
 def cmd_convert(args):
-    from .formats import guess_format_why
+    from .io.formats import guess_format_why
     from .provenance import run_record, sha1_file
     from .state import overwrite_conflict
 
@@ -471,7 +471,7 @@ def cmd_packing(args):
     spread."""
     import pandas as pd
 
-    from .ensemble import PackingEnsemble
+    from .analysis.ensemble import PackingEnsemble
 
     _screen(args)
     rd = ResultDir(args.out, args.prog).check() if args.out else None
@@ -491,8 +491,8 @@ def cmd_packing(args):
 
 def cmd_compare_chains(args):
     """Spanning quasilinear clusters, strong network at F_c and Peters et al. force chains of each state, their
-    overlaps, then mean and standard error over the states (granperc.chaincompare)."""
-    from .chaincompare import ChainComparisonEnsemble
+    overlaps, then mean and standard error over the states (granperc.analysis.chaincompare)."""
+    from .analysis.chaincompare import ChainComparisonEnsemble
 
     if args.r_c is not None and not (math.isfinite(args.r_c) and 0.0 <= args.r_c <= 1.0):
         raise CLIError(f"--r-c must be a number in [0, 1], got {args.r_c}")
@@ -560,7 +560,7 @@ class _Options:
     @staticmethod
     def jobs(q):
         """--jobs and the campaign engine's --cluster options, read by _engine."""
-        from .campaign.cli import add_cluster_arguments
+        from .campaign.command import add_cluster_arguments
 
         q.add_argument("--jobs", type=_positive_int, default=1,
                        help="workers (default 1: in this process; more: Dask tasks on the campaign engine)")
@@ -625,7 +625,7 @@ def _parser_analyze(sub):
                    help="system size recorded for 'granperc fss' (default: the states' meta L, "
                    "else the box size along the first percolation axis; states of different recorded "
                    "sizes are refused without it)")
-    from .formats import FORMATS
+    from .io.formats import FORMATS
 
     q.add_argument("--format", choices=tuple(FORMATS), default="granperc",
                    help="input format (docs/formats.md): granperc states (default), or another program's "
@@ -759,7 +759,7 @@ def _parser_packing(sub):
                        "of states",
                        description="Area (2D) or volume (3D) fraction between the walls, mean coordination "
                        "number of the non-rattler grains (rattlers removed iteratively) and the mean pressure "
-                       "the contact network carries (Love-Weber, granperc.stress), per state and as mean, "
+                       "the contact network carries (Love-Weber, granperc.analysis.stress), per state and as mean, "
                        "standard deviation and standard error (docs/method.md).")
     _Options.states(q, out_required=False,
                     out_help="also write DIR/packing.csv, DIR/packing_summary.csv and DIR/run.json")
@@ -825,7 +825,7 @@ def build_parser():
     from .render import add_parser as add_render_parser  # imports no matplotlib until a picture is drawn
 
     add_render_parser(sub, _Options)
-    from .campaign.cli import add_parser as add_campaign_parser  # imports no dask until a campaign runs
+    from .campaign.command import add_parser as add_campaign_parser  # imports no dask until a campaign runs
 
     add_campaign_parser(sub, _Options)
     return p

@@ -5,19 +5,19 @@
 * **particles** (one row per particle, state order): ``id``, ``x y z``,
   ``radius``, ``mass``, ``wall`` (-1 for a grain, else the wall index),
   ``wall_name`` ('' for a grain), ``grain`` and ``load_bearing`` (not a
-  rattler in the sense of :class:`granperc.packing.PackingStats`: a grain
+  rattler in the sense of :class:`granperc.analysis.packing.PackingStats`: a grain
   with fewer than ``min_contacts`` force-bearing contacts, removed
   iteratively; wall particles are never rattlers, so they are load-bearing),
   then the per-grain stress and force-chain columns :data:`STRESS_COLUMNS`
   (docs/method.md section 5d): the Love-Weber stress of each grain
-  (:class:`granperc.grainstress.GrainStress`, compression positive; the
+  (:class:`granperc.analysis.grainstress.GrainStress`, compression positive; the
   symmetric part ``s_xx s_yy s_zz s_xy s_xz s_yz``, z components 0 in 2D),
   its principal values ``s1 >= s2 (>= s3)`` (``s3`` NaN in 2D), the major
   principal direction ``s_dir_x s_dir_y s_dir_z`` and the mean stress
   ``s_p``; ``highly_stressed`` (1: major stress at or above the mean) and
   ``chain`` (index of the grain's force chain, -1 if none), the chains of
   Peters et al., Phys. Rev. E 72, 041307 (2005), with their default
-  settings (:class:`granperc.forcechains.ForceChains`). NaN (stress) and
+  settings (:class:`granperc.analysis.forcechains.ForceChains`). NaN (stress) and
   0 / -1 on wall particles. When the state has velocities (optional
   fields ``vel``, ``angvel``), the columns :data:`MOTION_COLUMNS`
   ``vel_x vel_y vel_z angvel_x angvel_y angvel_z`` follow (each pair of
@@ -52,7 +52,7 @@
       threshold): max over percolation axes and over its two directions x
       of min(B_lo(x), B_hi(rev x)), with B_side the widest-path (bottleneck)
       value from that boundary of the exact percolation pass
-      (:func:`granperc.percolation.bottleneck_from`; by the reversal symmetry
+      (:func:`granperc.analysis.percolation.bottleneck_from`; by the reversal symmetry
       B_hi(rev x) is the best path value from x *to* the high boundary), and
       the same with the boundaries swapped. 1 for a contact touching both
       boundaries; -1 where it is on no wall-to-wall path at any r >= 0 (and
@@ -64,7 +64,7 @@ through VTK's own XML writer), :func:`write_pvd` (a ParaView collection of
 several), :meth:`StateExport.write_gsd` (HOOMD GSD with bonds, through the
 ``gsd`` package), :meth:`StateExport.write_dump_local` (a LAMMPS atom dump
 and a local dump of the contacts, readable back by
-:func:`granperc.lammps.read_lammps`), :meth:`StateExport.write_csv`.
+:func:`granperc.io.lammps.read_lammps`), :meth:`StateExport.write_csv`.
 
 The command ``granperc export STATE... --format vtk|gsd|dump-local|csv -o DIR
 [--r R]`` is :func:`add_parser` / :func:`cmd_export`.
@@ -82,7 +82,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from ._compute import R_TOL, Compute, Result
+from .analysis._compute import R_TOL, Compute, Result
 from .errors import GranpercError, StateError, UndefinedError
 from .outputs import atomic_write, atomic_write_by_name, atomic_write_text
 from .state import AXIS_NAMES, State, coerce_state
@@ -133,7 +133,7 @@ def contact_thresholds(g) -> np.ndarray:
 
     For each percolation axis whose two boundaries are touched, the two
     full widest-path passes of the exact percolation
-    (:func:`granperc.percolation.bottleneck_from`, cached on the graph) give
+    (:func:`granperc.analysis.percolation.bottleneck_from`, cached on the graph) give
     B_lo and B_hi; directed contact x lies on a low-to-high path of G(r) iff
     B_lo(x) >= r and B_hi(x ^ 1) >= r (reversal symmetry), so its value is
     min(B_lo(x), B_hi(x ^ 1)); a contact takes the larger of its two
@@ -142,7 +142,7 @@ def contact_thresholds(g) -> np.ndarray:
     both boundaries) becomes 1, -inf (never) :data:`NEVER`. O((C + E) log C)
     per axis.
     """
-    from .percolation import bottleneck_from
+    from .analysis.percolation import bottleneck_from
 
     nd = g.n_directed
     best = np.full(nd, -np.inf)
@@ -194,13 +194,13 @@ def stress_columns(st):
 
     Returns ``(columns, contact_chain)``: {name: (N,) array} and (M,) int
     (the chain a contact links, -1 if none). Per-grain stress of
-    :class:`granperc.grainstress.GrainStress`; chains of
-    :class:`granperc.forcechains.ForceChains` (default settings, Peters et
+    :class:`granperc.analysis.grainstress.GrainStress`; chains of
+    :class:`granperc.analysis.forcechains.ForceChains` (default settings, Peters et
     al. 2005). A state without grains has NaN stresses; one without a
     compressed grain has no chains. O(N + M log M).
     """
-    from .forcechains import ForceChains
-    from .grainstress import GrainStress
+    from .analysis.forcechains import ForceChains
+    from .analysis.grainstress import GrainStress
 
     n, m = st.n_particles, st.n_contacts
     cols = {name: np.full(n, np.nan) for name in STRESS_COLUMNS[:13]}
@@ -258,14 +258,14 @@ class StateExport(Compute):
     ----------
     r : float in [0, 1], optional
         Linearity at which clusters and spanning are evaluated. Default:
-        the state's r_span (:attr:`granperc.percolation.Percolation.r_span_max`);
+        the state's r_span (:attr:`granperc.analysis.percolation.Percolation.r_span_max`);
         0 when the state does not percolate at any r or percolation is
         undefined (:attr:`note` says why).
     weight : {"fn", "dfn"}
         Contact selection and force of the graph
-        (:class:`granperc.graph.TripletGraph`).
+        (:class:`granperc.analysis.graph.TripletGraph`).
     min_contacts : int
-        Rattler criterion of the load-bearing flag (:class:`granperc.packing.PackingStats`).
+        Rattler criterion of the load-bearing flag (:class:`granperc.analysis.packing.PackingStats`).
 
     Results (properties, after :meth:`compute`) are listed below; the
     column meanings are in the module docstring and ``docs/viewers.md``.
@@ -286,7 +286,7 @@ class StateExport(Compute):
         if weight not in ("fn", "dfn"):
             raise GranpercError(f"weight: must be 'fn' or 'dfn', got {weight!r}")
         self.weight = weight
-        from .packing import PackingStats
+        from .analysis.packing import PackingStats
 
         self.min_contacts = PackingStats(min_contacts).min_contacts  # GranpercError if not an integer >= 1
 
@@ -300,9 +300,9 @@ class StateExport(Compute):
         """
         import pandas as pd
 
-        from .graph import TripletGraph, contact_rows_of
-        from .packing import PackingStats
-        from .percolation import Percolation
+        from .analysis.graph import TripletGraph, contact_rows_of
+        from .analysis.packing import PackingStats
+        from .analysis.percolation import Percolation
 
         self._clear_results()
         st = coerce_state(state)
@@ -666,13 +666,13 @@ class StateExport(Compute):
 
         Atom dump: ``ITEM: ATOMS id type x y z radius mass wall load_bearing``
         (type 1 for grains, ``k + 2`` for wall k, as
-        :func:`granperc.lammps.write_lammps`). Local dump: ``ITEM: NUMBER OF
+        :func:`granperc.io.lammps.write_lammps`). Local dump: ``ITEM: NUMBER OF
         ENTRIES`` (the LAMMPS default label, which OVITO reads as bonds),
         ``ITEM: ENTRIES patom1 patom2 fn ftx fty ftz cx cy cz ft_abs bx by bz
         branch_length in_graph cluster cluster_size cluster_spans spanning
         threshold``, state order. Same box header (``pp`` / ``ff`` flags);
         floats with 17 significant digits, so
-        ``granperc.lammps.read_lammps(atom_path, local_path,
+        ``granperc.io.lammps.read_lammps(atom_path, local_path,
         wall_types=returned mapping, perc_axes=...)`` gives back the state's
         arrays. In OVITO: open the atom dump, add a Load trajectory modifier
         on the local dump and map patom1, patom2 to Particle Identifiers.A/.B

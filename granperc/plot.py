@@ -183,7 +183,7 @@ CHAIN_SET_STYLE = {
 
 
 def plot_chain_comparison(comparison, ax=None, sets=None, proj=None, particles=True, legend=True):
-    """The contact sets of a :class:`granperc.chaincompare.ChainComparison` drawn on one packing.
+    """The contact sets of a :class:`granperc.analysis.chaincompare.ChainComparison` drawn on one packing.
 
     Each set is a LineCollection of its contacts (centre to centre, minimum
     image) in the style of :data:`CHAIN_SET_STYLE`: the spanning clusters as

@@ -9,7 +9,7 @@ Two pictures of one state (docs/viewers.md):
   the other clusters thin and pale; grains as light discs / spheres, wall
   particles faded. r defaults to the state's r_span.
 * **chains** (``chains=True``, ``--chains``): issue 34's three force-chain
-  sets on one packing (:class:`granperc.chaincompare.ChainComparison`): the
+  sets on one packing (:class:`granperc.analysis.chaincompare.ChainComparison`): the
   spanning clusters and their paths at r_span (or at ``r``), the strong
   network at F_c and the classical force chains of Peters et al. (2005), in
   the style of :func:`granperc.plot.plot_chain_comparison`.
@@ -501,7 +501,7 @@ def _particle_look(st):
 
 def _render_chains(st, path, r, name, use, size_px, dpi, timeout):
     """The three force-chain sets (issue 34) drawn on one packing; returns the info entries."""
-    from .chaincompare import ChainComparison
+    from .analysis.chaincompare import ChainComparison
     from .plot import CHAIN_SET_STYLE, _plt, plot_chain_comparison
 
     cmp_ = ChainComparison(r_c=r).compute(st)

@@ -20,7 +20,7 @@ criterion first drops below a threshold (``-ke1e-07.npz``, ``-keb1e-07.npz``).
 The stage (yadescripts.compression) is uniaxial2d's and pointforce2d's too.
 
 Every state's metadata holds ``p_contact``, the Love-Weber mean pressure of
-the contact network (granperc.stress) over sigma: about 1 for a packing
+the contact network (granperc.analysis.stress) over sigma: about 1 for a packing
 that carries the wall stress. The walls are lines of bumpy spheres that
 cross at the corners, and a grain wedged between two walls there can hold
 them apart; the network then carries less (p_contact < 0.8 warns: 1 in 5-20

@@ -8,10 +8,10 @@ import sys
 import numpy as np
 import pandas as pd
 
-from granperc.lammps import write_lammps
-from granperc.liggghts import read_liggghts
-from granperc.percolation import Percolation
-from granperc.synthetic import jammed_packing
+from granperc.io.lammps import write_lammps
+from granperc.io.liggghts import read_liggghts
+from granperc.analysis.percolation import Percolation
+from granperc.generators.synthetic import jammed_packing
 
 PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "liggghts")

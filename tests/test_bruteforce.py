@@ -14,10 +14,10 @@ from collections import deque
 import numpy as np
 import pytest
 
-from granperc.clusters import SeededClusters
+from granperc.analysis.clusters import SeededClusters
 from granperc.errors import UndefinedError
-from granperc.graph import TripletGraph
-from granperc.percolation import Percolation
+from granperc.analysis.graph import TripletGraph
+from granperc.analysis.percolation import Percolation
 from granperc.state import State, Wall
 
 GRID = np.array([0.0, 0.15, 0.4, 0.6, 0.8, 0.95, 1.0])
@@ -322,7 +322,7 @@ def _edge_set(g):
 
 
 def test_numba_build_equals_numpy_reference():
-    from granperc.rgg import random_geometric_graph
+    from granperc.generators.rgg import random_geometric_graph
 
     states = CASES[:120] + [random_geometric_graph(8, seed=s) for s in range(3)]
     n_edges = 0

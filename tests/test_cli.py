@@ -10,12 +10,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from granperc.forceperc import ForcePercolation
-from granperc.lammps import write_lammps
-from granperc.percolation import Percolation
-from granperc.rgg import random_geometric_graph
+from granperc.analysis.forceperc import ForcePercolation
+from granperc.io.lammps import write_lammps
+from granperc.analysis.percolation import Percolation
+from granperc.generators.rgg import random_geometric_graph
 from granperc.state import State, load_state
-from granperc.synthetic import jammed_packing
+from granperc.generators.synthetic import jammed_packing
 
 PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
 COMMANDS = ("analyze", "rgg", "fss", "force-perc", "convert", "info", "demo")
@@ -60,7 +60,9 @@ def test_help_on_every_command():
 def test_spanning_sample_default_is_64_everywhere():
     import inspect
 
-    from granperc import cli, clusters, ensemble
+    from granperc import cli
+
+    from granperc.analysis import clusters, ensemble
 
     assert cli.SPANNING_SAMPLE_DEFAULT == clusters.SPANNING_SAMPLE_DEFAULT == 64
     for fn in (clusters.SeededClusters.__init__, ensemble.EnsembleAnalysis.__init__, ensemble.analyze_one):

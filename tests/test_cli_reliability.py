@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from granperc import cli
-from granperc.lammps import write_lammps
+from granperc.io.lammps import write_lammps
 from granperc.state import State, Wall, load_state
-from granperc.synthetic import jammed_packing
+from granperc.generators.synthetic import jammed_packing
 
 PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from granperc.clusters import SeededClusters
+from granperc.analysis.clusters import SeededClusters
 from granperc.errors import GranpercError, UndefinedError
-from granperc.graph import TripletGraph
+from granperc.analysis.graph import TripletGraph
 from granperc.state import State, Wall
 
 R = np.array([0.0, 0.5, 1.0])
@@ -126,8 +126,8 @@ def test_integer_parameters_reject_bools_and_floats_accept_numpy_ints():
 
 
 def test_results_before_compute_say_so():
-    from granperc.forceperc import ForcePercolation
-    from granperc.percolation import Percolation
+    from granperc.analysis.forceperc import ForcePercolation
+    from granperc.analysis.percolation import Percolation
 
     for obj, name in ((SeededClusters(), "S"), (SeededClusters(), "spanning"), (Percolation(), "r_span"),
                       (TripletGraph(), "edges"), (ForcePercolation(), "r_m")):
@@ -146,7 +146,7 @@ def test_no_contacts():
 
 
 def test_threads_give_the_same_result(monkeypatch):
-    import granperc.clusters as gc
+    import granperc.analysis.clusters as gc
 
     g = TripletGraph().compute(lattice(6, 5))
     a = SeededClusters(r=R, seed_fraction="all", spanning_sample=5, seed=3, n_jobs=1).compute(g)

@@ -1,5 +1,5 @@
 """Ensembles on the campaign engine: `granperc rgg` / `analyze` with --jobs > 1 run their states as chunked
-Dask tasks (granperc.ensemble.Ensemble.compute, granperc.campaign.engine.map_tasks) with the results of one
+Dask tasks (granperc.analysis.ensemble.Ensemble.compute, granperc.campaign.engine.map_tasks) with the results of one
 process; `granperc rgg` keeps each graph's result in OUT.resume.sqlite and an interrupted run continues."""
 
 import os
@@ -38,7 +38,7 @@ def same_results(a, b):
 
 
 def test_chunk_size():
-    from granperc.ensemble import chunk_size
+    from granperc.analysis.ensemble import chunk_size
 
     assert chunk_size(10, 2) == 1 and chunk_size(10_000, 2) == 64 and chunk_size(800, 2) == 50
     assert chunk_size(1, 100) == 1
@@ -101,7 +101,7 @@ def test_store_of_other_settings_is_discarded(tmp_path):
 
 def test_analyze_on_the_engine_equals_one_process(tmp_path):
     """`granperc analyze --jobs 2` (Dask tasks) writes the files `--jobs 1` writes, byte for byte."""
-    from granperc.rgg import random_geometric_graph
+    from granperc.generators.rgg import random_geometric_graph
 
     paths = [random_geometric_graph(10, seed=s).save(str(tmp_path / f"g{s}.npz")) for s in range(6)]
     outs = []

@@ -1,4 +1,4 @@
-"""Ensemble averages and standard errors (granperc.ensemble)."""
+"""Ensemble averages and standard errors (granperc.analysis.ensemble)."""
 
 import functools
 import math
@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from granperc.clusters import SeededClusters
-from granperc.ensemble import EnsembleAnalysis, analyze_one, _mean_se
+from granperc.analysis.clusters import SeededClusters
+from granperc.analysis.ensemble import EnsembleAnalysis, analyze_one, _mean_se
 from granperc.errors import StateError, UndefinedError
-from granperc.rgg import random_geometric_graph
+from granperc.generators.rgg import random_geometric_graph
 from granperc.state import State, Wall
 
 
@@ -141,7 +141,7 @@ def test_point_force_variant_uses_positive_dfn_only():
 
 
 def test_system_size_from_metadata():
-    from granperc.ensemble import _meta_size
+    from granperc.analysis.ensemble import _meta_size
 
     assert _meta_size({"params": {"L": 20.0}}) == 20.0  # YADE scenes
     assert _meta_size({"L": 40, "params": {"L": 1}}) == 40.0  # RGG and explicit L win

@@ -1,4 +1,4 @@
-"""Minimum ensemble sizes (granperc.ensemble_size) and the fss warning below them."""
+"""Minimum ensemble sizes (granperc.stats.ensemble_size) and the fss warning below them."""
 
 import json
 import os
@@ -8,14 +8,14 @@ import warnings
 import numpy as np
 import pytest
 
-from granperc.ensemble_size import (MIN_CONFIGURATIONS, TOLERANCES, EnsembleSizeWarning, binomial_sd, fpc,
+from granperc.stats.ensemble_size import (MIN_CONFIGURATIONS, TOLERANCES, EnsembleSizeWarning, binomial_sd, fpc,
                                     min_configurations, n_for_tolerance, resample, size_warnings,
                                     subsample_indices)
 from granperc.errors import GranpercError
-from granperc.fss import FiniteSizeScaling
-from granperc.graph import default_r_grid
-from granperc.percolation import Percolation
-from granperc.rgg import random_geometric_graph
+from granperc.stats.fss import FiniteSizeScaling
+from granperc.analysis.graph import default_r_grid
+from granperc.analysis.percolation import Percolation
+from granperc.generators.rgg import random_geometric_graph
 
 PY = "/usr/bin/python3"
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -29,10 +29,10 @@ from conftest import ovito_venv, pip_unreachable
 from granperc import export
 from granperc.errors import GranpercError
 from granperc.export import NEVER, StateExport, export_states, write_pvd
-from granperc.graph import R_TOL, TripletGraph
-from granperc.packing import PackingStats
+from granperc.analysis.graph import R_TOL, TripletGraph
+from granperc.analysis.packing import PackingStats
 from granperc.state import State, Wall, load_state
-from granperc.synthetic import jammed_packing
+from granperc.generators.synthetic import jammed_packing
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -367,7 +367,7 @@ def test_gsd_read_by_gsd(exported, packing):
 
 # ---------------------------------------------------------------- LAMMPS dumps
 def test_dump_local_read_by_granperc_lammps_reader(exported, packing):
-    from granperc.lammps import read_lammps
+    from granperc.io.lammps import read_lammps
 
     d, ex, out = exported
     st = packing

@@ -14,13 +14,13 @@
 import numpy as np
 import pytest
 
-from granperc.clusters import SEED_BLOCK, SeededClusters, _periodic_wraps
+from granperc.analysis.clusters import SEED_BLOCK, SeededClusters, _periodic_wraps
 from granperc.errors import GranpercError
-from granperc.graph import R_TOL, TripletGraph
-from granperc.kernels import (block_clusters, seed_clusters, seed_clusters_reference, widest_flood,
+from granperc.analysis.graph import R_TOL, TripletGraph
+from granperc.analysis.kernels import (block_clusters, seed_clusters, seed_clusters_reference, widest_flood,
                               widest_search)
-from granperc.percolation import Percolation, SpanLayout, spanning_threshold
-from granperc.rgg import _pairs_closer_than, random_geometric_graph, rgg_count, rgg_radius
+from granperc.analysis.percolation import Percolation, SpanLayout, spanning_threshold
+from granperc.generators.rgg import _pairs_closer_than, random_geometric_graph, rgg_count, rgg_radius
 from test_bruteforce import random_state
 
 STATE_ARRAYS = ("ids", "pos", "radius", "mass", "wall", "fn", "ft", "cpoint", "box_lo", "box_hi", "periodic",
@@ -66,8 +66,8 @@ def test_cell_list_other_densities_and_brute_force():
 def test_cell_list_on_a_lattice_at_distance_R_and_a_buffer_too_small(monkeypatch):
     """Pairs at distance R to rounding (dropped by d < R), points on cell edges, and the retry when the
     expected number of links is too small a buffer (k_mean far below the real degree)."""
-    from granperc import rgg as rgg_mod
-    from granperc.kernels import rgg_cell_pairs
+    from granperc.generators import rgg as rgg_mod
+    from granperc.analysis.kernels import rgg_cell_pairs
 
     R = rgg_radius()
     k = 40
@@ -91,7 +91,7 @@ def test_cell_list_on_a_lattice_at_distance_R_and_a_buffer_too_small(monkeypatch
 
 
 def test_cell_list_reports_the_coincident_pair():
-    from granperc import rgg as rgg_mod
+    from granperc.generators import rgg as rgg_mod
 
     xy = np.random.default_rng(3).uniform(0, 10, size=(200, 2))
     xy[17] = xy[120]
@@ -315,7 +315,7 @@ def test_block_search_threads_and_seed_block_boundaries():
 def test_particles_numbered_along_the_graph_give_the_same_bits():
     """SeededClusters numbers the particles along the graph's Morton order (memory locality): the
     per-seed search on those arrays is still the reference search on the state's, bit for bit."""
-    from granperc.clusters import _local_particles
+    from granperc.analysis.clusters import _local_particles
 
     rng = np.random.default_rng(3)
     r = np.linspace(0, 1, 21)

@@ -1,5 +1,5 @@
-"""Classical force chains (granperc.forcechains, Peters et al. 2005) and their comparison with the spanning
-quasilinear clusters and the strong network (granperc.chaincompare).
+"""Classical force chains (granperc.analysis.forcechains, Peters et al. 2005) and their comparison with the spanning
+quasilinear clusters and the strong network (granperc.analysis.chaincompare).
 
 Hand-made configurations whose chains are known (a loaded column, a zigzag on either side of the angle
 tolerance, a square lattice under anisotropic load, a Y junction), random packings and a small YADE state
@@ -15,16 +15,16 @@ import pytest
 
 from conftest import needs_yade, run_scene
 from granperc import State, Wall
-from granperc._compute import NotComputedError
-from granperc.chaincompare import (ChainComparison, ChainComparisonEnsemble, compare_one, force_threshold,
+from granperc.analysis._compute import NotComputedError
+from granperc.analysis.chaincompare import (ChainComparison, ChainComparisonEnsemble, compare_one, force_threshold,
                                    spanning_cluster_contacts, spanning_path_contacts)
 from granperc.errors import GranpercError, UndefinedError
-from granperc.forcechains import ForceChains
-from granperc.forceperc import ForcePercolation
-from granperc.grainstress import GrainStress
-from granperc.graph import TripletGraph
-from granperc.stress import ContactStress
-from granperc.synthetic import jammed_packing
+from granperc.analysis.forcechains import ForceChains
+from granperc.analysis.forceperc import ForcePercolation
+from granperc.analysis.grainstress import GrainStress
+from granperc.analysis.graph import TripletGraph
+from granperc.analysis.stress import ContactStress
+from granperc.generators.synthetic import jammed_packing
 
 R = 0.5  # grain radius of the hand-made configurations (touching grains one unit apart)
 
@@ -130,7 +130,7 @@ def brute_chains(st, threshold=1.0, angle=45.0, min_length=3, mean_over="all"):
     """The Peters et al. criterion of docs/method.md by plain loops: {tuple of grain rows} of the chains.
 
     Its own stress sum, closed-form 2D principal axes, arccos angles, dictionaries of best choices and a
-    walk over an adjacency dict; shares nothing with granperc.forcechains but the State.
+    walk over an adjacency dict; shares nothing with granperc.analysis.forcechains but the State.
     """
     n = st.n_particles
     row = {int(i): k for k, i in enumerate(st.ids)}

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from granperc.errors import GranpercError, UndefinedError
-from granperc.forceperc import ForcePercolation
+from granperc.analysis.forceperc import ForcePercolation
 from granperc.state import State, Wall
 
 

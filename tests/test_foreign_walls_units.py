@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 
 from conftest import YADE, needs_yade
-from granperc._readers import ReaderWarning
+from granperc.io._readers import ReaderWarning
 from granperc.errors import StateError
-from granperc.formats import guess_format_why, read_state
-from granperc.lammps import read_lammps
-from granperc.liggghts import read_liggghts
-from granperc.percolation import Percolation
+from granperc.io.formats import guess_format_why, read_state
+from granperc.io.lammps import read_lammps
+from granperc.io.liggghts import read_liggghts
+from granperc.analysis.percolation import Percolation
 from granperc.state import load_state
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -400,7 +400,7 @@ def test_yade_vtk_floor_only_axis_bounded_by_the_spheres(tmp_path, recwarn):
     assert not [w for w in recwarn if "of the scene" in str(w.message)]              # the clump is no plane wall
     assert st.box_lo[1] == -0.5 and st.box_hi[1] == pytest.approx(3.4, abs=1e-6)   # was [-0.5, 0.5]
     assert st.meta["yade_vtk"]["non_sphere_bodies"] == 0
-    from granperc.yade_vtk import read_yade_vtk
+    from granperc.io.yade_vtk import read_yade_vtk
 
     raw = read_yade_vtk(s, i, wall_types={5: "floor:y-"}, perc_axes="y")               # the reader's own box, too
     assert raw.box_hi[1] == pytest.approx(3.4, abs=1e-6)

@@ -1,4 +1,4 @@
-"""Finite-size scaling (granperc.fss) on synthetic ensembles with known r_c, nu, gamma/nu."""
+"""Finite-size scaling (granperc.stats.fss) on synthetic ensembles with known r_c, nu, gamma/nu."""
 
 import json
 
@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from granperc.errors import GranpercError
-from granperc.fss import FiniteSizeScaling, erf_fit, linear_fit, load_size_dir
+from granperc.stats.fss import FiniteSizeScaling, erf_fit, linear_fit, load_size_dir
 
 R_C, NU, A, B = 0.62, 4.0 / 3.0, -0.9, 1.1
 SIZES = [16, 32, 64, 128, 256]
 GRID = np.round(np.arange(0, 1.0001, 0.01), 2)
 # the synthetic ensembles are small for their widths on purpose; the warning is tested in test_ensemble_size.py
-pytestmark = pytest.mark.filterwarnings("ignore::granperc.ensemble_size.EnsembleSizeWarning")
+pytestmark = pytest.mark.filterwarnings("ignore::granperc.stats.ensemble_size.EnsembleSizeWarning")
 
 
 def synthetic(seed, n=400, sizes=SIZES):
@@ -138,7 +138,7 @@ def test_load_size_dir(tmp_path):
 
 
 def test_results_before_compute_say_so():
-    from granperc._compute import NotComputedError
+    from granperc.analysis._compute import NotComputedError
 
     f = FiniteSizeScaling()
     for name in ("r_c", "nu", "table", "size_warnings", "n_boot_degenerate", "r"):
@@ -153,6 +153,6 @@ def test_results_before_compute_say_so():
 def test_percolation_probability_counts_every_configuration():
     """P(r) = the fraction of ALL configurations with r_span >= r: a NaN r_span and the extra never-percolating
     ones count in the denominator only; r_span equal to a grid value percolates there."""
-    from granperc.fss import percolation_probability
+    from granperc.stats.fss import percolation_probability
     P = percolation_probability([0.2, 0.5, float("nan"), 0.7], [0.0, 0.5, 0.6, 0.8], n_nonperc=1)
     assert list(P) == [3 / 5, 2 / 5, 1 / 5, 0.0]

@@ -6,7 +6,7 @@ forever: a bootstrap resample with zero width warned (log of 0) inside the
 warning into the list it was iterating. These tests run the command as a
 subprocess under a time limit and an address-space limit, and check the
 explicit handling of degenerate resamples in
-:class:`granperc.fss.FiniteSizeScaling`.
+:class:`granperc.stats.fss.FiniteSizeScaling`.
 """
 
 import json
@@ -21,12 +21,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from granperc.ensemble import EnsembleAnalysis
-from granperc.ensemble_size import EnsembleSizeWarning, min_configurations, size_warnings
+from granperc.analysis.ensemble import EnsembleAnalysis
+from granperc.stats.ensemble_size import EnsembleSizeWarning, min_configurations, size_warnings
 from granperc.errors import GranpercError
-from granperc.fss import FiniteSizeScaling
-from granperc.rgg import random_geometric_graph
-from granperc.synthetic import jammed_packing
+from granperc.stats.fss import FiniteSizeScaling
+from granperc.generators.rgg import random_geometric_graph
+from granperc.generators.synthetic import jammed_packing
 
 PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
 GRID = np.round(np.arange(0, 1.0001, 0.01), 2)

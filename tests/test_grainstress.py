@@ -1,4 +1,4 @@
-"""Per-grain Love-Weber stress (granperc.grainstress.GrainStress) against hand-computed cases,
+"""Per-grain Love-Weber stress (granperc.analysis.grainstress.GrainStress) against hand-computed cases,
 a plain-loop reference, and the identity sum_p V_p sigma_p = V sigma of ContactStress."""
 
 import math
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from granperc import State, Wall
-from granperc._compute import NotComputedError
+from granperc.analysis._compute import NotComputedError
 from granperc.errors import UndefinedError
-from granperc.grainstress import GrainStress, grain_volume
-from granperc.stress import ContactStress
-from granperc.synthetic import jammed_packing
+from granperc.analysis.grainstress import GrainStress, grain_volume
+from granperc.analysis.stress import ContactStress
+from granperc.generators.synthetic import jammed_packing
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -200,8 +200,8 @@ def test_grainstress_and_forcechains_import_and_compute_without_numba():
         sys.modules["numba"] = None  # import numba now fails
         import numpy as np
         from granperc import State
-        from granperc.grainstress import GrainStress
-        from granperc.forcechains import ForceChains
+        from granperc.analysis.grainstress import GrainStress
+        from granperc.analysis.forcechains import ForceChains
         pos = [[0.5, 0.5 + k] for k in range(4)] + [[3.5, 0.5], [3.5, 2.5], [3.5, 4.5], [4.5, 1.5]]
         st = State.from_arrays(pos, [0.5] * 8, [[0, 1], [1, 2], [2, 3]], [1.0, 1.0, 1.0], dim=2,
                                box_lo=[0, 0, -0.5], box_hi=[5, 5, 0.5], perc_axes=(1,))

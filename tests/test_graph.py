@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from granperc.errors import GranpercError
-from granperc.graph import TripletGraph, check_r_grid, default_r_grid
+from granperc.analysis.graph import TripletGraph, check_r_grid, default_r_grid
 from granperc.state import State, Wall
 
 WALLS_Y = [Wall("y-", 1, -1), Wall("y+", 1, 1)]
@@ -141,8 +141,8 @@ def test_dfn_variant_and_masks():
 
 def test_compute_base_names_are_re_exported_by_graph():
     import granperc
-    import granperc._compute as base
-    import granperc.graph as graph
+    import granperc.analysis._compute as base
+    import granperc.analysis.graph as graph
 
     for name in ("R_TOL", "NotComputedError", "Result", "Compute", "check_r_grid", "default_r_grid",
                  "is_integer", "as_float_grid"):
@@ -152,7 +152,7 @@ def test_compute_base_names_are_re_exported_by_graph():
 
 
 def test_compute_base_results():
-    from granperc._compute import Compute, NotComputedError, Result
+    from granperc.analysis._compute import Compute, NotComputedError, Result
 
     class Thing(Compute):
         x = Result("int: x.")
@@ -199,7 +199,7 @@ def test_graph_cache_method():
     assert g.cached(("mine", 1), make) is a and len(calls) == 1
     g.compute(st)  # a new build empties the cache
     assert g.cached(("mine", 1), make) is not a and len(calls) == 2
-    from granperc.percolation import bottleneck_from, spanning_threshold
+    from granperc.analysis.percolation import bottleneck_from, spanning_threshold
 
     b = bottleneck_from(g, 1, -1)
     assert bottleneck_from(g, 1, -1) is b and g.cached(("B", 1, -1), make) is b

@@ -9,7 +9,7 @@
   (2) the two packages, with every import, those inside functions too;
   (3) everything, with every import. An implicit import of a package's
   ``__init__`` by its submodules is not an edge.
-* ``granperc.stress`` and ``granperc.packing`` run inside YADE's interpreter
+* ``granperc.analysis.stress`` and ``granperc.analysis.packing`` run inside YADE's interpreter
   (the iso2d scene calls ContactStress at export), so they must import and
   compute with numpy alone: a subprocess makes ``import numba`` fail and
   uses them on a small state. ``import granperc`` must not load numba.
@@ -121,12 +121,12 @@ def find_cycle(graph):
 
 def test_the_import_graph_sees_known_edges():
     g = import_graph(module_level_only=True)
-    assert "granperc.kernels" in g["granperc.graph"]
-    assert "granperc._compute" in g["granperc.stress"] and "granperc.packing" in g["granperc.stress"]
+    assert "granperc.analysis.kernels" in g["granperc.analysis.graph"]
+    assert "granperc.analysis._compute" in g["granperc.analysis.stress"] and "granperc.analysis.packing" in g["granperc.analysis.stress"]
     assert "granperc.state" in g["yadescripts.export"]
-    assert "granperc.graph" not in g["granperc.packing"] and "granperc.graph" not in g["granperc.stress"]
+    assert "granperc.analysis.graph" not in g["granperc.analysis.packing"] and "granperc.analysis.graph" not in g["granperc.analysis.stress"]
     lazy = import_graph(module_level_only=False)
-    assert "granperc.ensemble" in lazy["granperc.cli"] and "granperc.ensemble" not in g["granperc.cli"]
+    assert "granperc.analysis.ensemble" in lazy["granperc.cli"] and "granperc.analysis.ensemble" not in g["granperc.cli"]
     assert "benchmarks.naive" in lazy["benchmarks.analysis"]
 
 
@@ -161,7 +161,7 @@ def test_no_import_cycle_anywhere_lazy_imports_included():
 
 def test_compute_base_is_numpy_only():
     g = import_graph(module_level_only=False)
-    assert g["granperc._compute"] <= {"granperc.errors"}
+    assert g["granperc.analysis._compute"] <= {"granperc.errors"}
 
 
 def _run(code):
@@ -192,12 +192,12 @@ def test_stress_and_packing_import_and_compute_without_numba():
 
         import numpy as np
         import granperc
-        import granperc.packing
-        import granperc.stress
+        import granperc.analysis.packing
+        import granperc.analysis.stress
         from granperc import State
-        from granperc._compute import NotComputedError
-        from granperc.packing import PackingStats
-        from granperc.stress import ContactStress
+        from granperc.analysis._compute import NotComputedError
+        from granperc.analysis.packing import PackingStats
+        from granperc.analysis.stress import ContactStress
 
         # a 2x2 square of unit grains in a 2x2 box, periodic along x
         pos = np.array([[0.5, 0.5, 0], [1.5, 0.5, 0], [0.5, 1.5, 0], [1.5, 1.5, 0]], float)
@@ -215,7 +215,7 @@ def test_stress_and_packing_import_and_compute_without_numba():
         cs = ContactStress().compute(st)
         print("RESULT", ps.fraction, ps.z_all, cs.pressure, cs.volume)
         try:
-            import granperc.graph  # needs the kernels, hence numba
+            import granperc.analysis.graph  # needs the kernels, hence numba
         except ImportError:
             print("graph needs numba")
         assert not any(m.split(".")[0] in ("numba", "llvmlite") and sys.modules[m] is not None
@@ -235,7 +235,7 @@ def test_import_granperc_does_not_load_numba():
     proc = _run("""
         import sys
         import granperc
-        import granperc._compute, granperc.packing, granperc.stress, granperc.state, granperc.errors
+        import granperc.analysis._compute, granperc.analysis.packing, granperc.analysis.stress, granperc.state, granperc.errors
         print("NUMBA", "numba" in sys.modules)
     """)
     assert proc.returncode == 0, proc.stderr

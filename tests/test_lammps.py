@@ -1,10 +1,10 @@
-"""LAMMPS dump reader and writer (granperc.lammps)."""
+"""LAMMPS dump reader and writer (granperc.io.lammps)."""
 
 import numpy as np
 import pytest
 
 from granperc.errors import StateError
-from granperc.lammps import parse_axes, parse_wall_spec, read_lammps, write_lammps
+from granperc.io.lammps import parse_axes, parse_wall_spec, read_lammps, write_lammps
 from granperc.state import State, Wall
 
 FIELDS = ("ids", "pos", "radius", "mass", "wall", "contacts", "fn", "ft", "cpoint",

@@ -1,4 +1,4 @@
-"""LIGGGHTS reader (granperc.liggghts) on output made by LIGGGHTS itself (tests/data/liggghts)."""
+"""LIGGGHTS reader (granperc.io.liggghts) on output made by LIGGGHTS itself (tests/data/liggghts)."""
 
 import os
 import shutil
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from granperc.errors import StateError
-from granperc.formats import guess_format, read_state
-from granperc.lammps import read_dump, read_lammps, write_lammps
-from granperc.liggghts import DEFAULT_KEYWORDS, contact_columns, read_liggghts
-from granperc.percolation import Percolation
+from granperc.io.formats import guess_format, read_state
+from granperc.io.lammps import read_dump, read_lammps, write_lammps
+from granperc.io.liggghts import DEFAULT_KEYWORDS, contact_columns, read_liggghts
+from granperc.analysis.percolation import Percolation
 
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "liggghts")
 ATOMS, PAIRS = os.path.join(DATA, "atoms.dump"), os.path.join(DATA, "pairs.dump")

@@ -1,4 +1,4 @@
-"""MercuryDPM reader and writer (granperc.mercury) on fixtures written from granperc states and by hand."""
+"""MercuryDPM reader and writer (granperc.io.mercury) on fixtures written from granperc states and by hand."""
 
 import importlib.util
 import math
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from granperc.errors import StateError
-from granperc.formats import guess_format, read_state
-from granperc.mercury import read_mercury, write_mercury
-from granperc.percolation import Percolation
+from granperc.io.formats import guess_format, read_state
+from granperc.io.mercury import read_mercury, write_mercury
+from granperc.analysis.percolation import Percolation
 from granperc.state import Wall, load_state
 
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "mercury")

@@ -1,4 +1,4 @@
-"""Packing statistics (granperc.packing) against hand-computed fixtures, and the `packing` command."""
+"""Packing statistics (granperc.analysis.packing) against hand-computed fixtures, and the `packing` command."""
 
 import os
 import subprocess
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from granperc import GranpercError, State, UndefinedError, Wall
-from granperc.packing import PackingStats
+from granperc.analysis.packing import PackingStats
 
 
 def square_lattice(n=4, m=3, fn=1.0):
@@ -112,7 +112,7 @@ def test_packing_command(tmp_path):
 
 
 def test_results_before_compute_and_recompute():
-    from granperc._compute import NotComputedError
+    from granperc.analysis._compute import NotComputedError
 
     ps = PackingStats()
     for name in ("fraction", "domain", "z", "z_all", "rattler", "rattler_fraction", "n_grains"):
@@ -124,7 +124,7 @@ def test_results_before_compute_and_recompute():
 
 
 def test_coordination_of_is_the_packing_definition():
-    from granperc.packing import coordination_of
+    from granperc.analysis.packing import coordination_of
 
     st = square_lattice(4, 3)
     st.fn[:3] = 0.0  # a few contacts carry nothing: rattlers appear

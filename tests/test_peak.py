@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from granperc.errors import GranpercError
-from granperc.fss import peak_linearity
+from granperc.stats.fss import peak_linearity
 
 R = np.round(np.arange(0.0, 1.0 + 1e-9, 0.01), 10)
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from granperc.errors import GranpercError, UndefinedError
-from granperc.graph import TripletGraph, default_r_grid
-from granperc.percolation import Percolation
+from granperc.analysis.graph import TripletGraph, default_r_grid
+from granperc.analysis.percolation import Percolation
 from granperc.state import State, Wall
 
 
@@ -209,7 +209,7 @@ def test_against_igraph_on_a_larger_network():
     """r_span, P(r) and seeded sizes against python-igraph reachability on a 900-grain network."""
     from scipy.spatial import cKDTree
 
-    from granperc.clusters import SeededClusters
+    from granperc.analysis.clusters import SeededClusters
 
     rng = np.random.default_rng(5)
     h = np.sqrt(3) / 2
@@ -257,8 +257,8 @@ def test_point_force_variant_and_path_input(tmp_path):
 
 
 def test_fast_path_equals_stored_graph_and_full_search_on_rggs():
-    from granperc.kernels import widest_from
-    from granperc.rgg import random_geometric_graph
+    from granperc.analysis.kernels import widest_from
+    from granperc.generators.rgg import random_geometric_graph
 
     for seed in range(4):
         st = random_geometric_graph(24, seed=seed)
@@ -275,7 +275,7 @@ def test_fast_path_equals_stored_graph_and_full_search_on_rggs():
 
 
 def test_heap_helpers_pop_in_decreasing_order_binary_and_4ary():
-    from granperc.kernels import heap_pop, heap_push
+    from granperc.analysis.kernels import heap_pop, heap_push
 
     vals = np.random.default_rng(5).integers(0, 40, size=300).astype(float)  # many ties
     for arity in (2, 4):

@@ -10,7 +10,7 @@ import pytest
 from matplotlib.collections import EllipseCollection, LineCollection
 
 from granperc import plot
-from granperc.rgg import random_geometric_graph
+from granperc.generators.rgg import random_geometric_graph
 from granperc.state import State
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from granperc.errors import GranpercError
-from granperc.profiles import WallProfiles
+from granperc.analysis.profiles import WallProfiles
 from granperc.state import State, Wall
 
 A1 = np.deg2rad(30.0)    # lower bin: chains leave the wall 30 degrees upwards ...

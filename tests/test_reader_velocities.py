@@ -8,9 +8,9 @@ import os
 import numpy as np
 import pytest
 
-from granperc.formats import read_state
-from granperc.lammps import read_lammps
-from granperc.liggghts import read_liggghts
+from granperc.io.formats import read_state
+from granperc.io.lammps import read_lammps
+from granperc.io.liggghts import read_liggghts
 
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "liggghts")
 ATOMS, PAIRS = os.path.join(DATA, "atoms.dump"), os.path.join(DATA, "pairs.dump")

@@ -20,9 +20,9 @@ import pytest
 
 from granperc import cli
 from granperc.errors import StateError
-from granperc.rgg import random_geometric_graph
+from granperc.generators.rgg import random_geometric_graph
 from granperc.state import State, load_state
-from granperc.synthetic import jammed_packing
+from granperc.generators.synthetic import jammed_packing
 
 PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -282,7 +282,7 @@ def test_bad_L_refused(real, tmp_path, L, capsys):
 
 
 def test_convert_wall_type_absent_and_bad_contact_count(tmp_path, capsys):
-    from granperc.lammps import write_lammps
+    from granperc.io.lammps import write_lammps
 
     st = jammed_packing(60, seed=1)
     types = write_lammps(st, tmp_path / "atoms.dump", tmp_path / "pairs.dump")
@@ -303,7 +303,7 @@ def test_convert_wall_type_absent_and_bad_contact_count(tmp_path, capsys):
 
 
 def test_convert_names_the_dump_of_a_nan_position(tmp_path, capsys):
-    from granperc.lammps import write_lammps
+    from granperc.io.lammps import write_lammps
 
     types = write_lammps(jammed_packing(40, seed=2), tmp_path / "atoms.dump", tmp_path / "pairs.dump")
     lines = open(tmp_path / "atoms.dump").read().splitlines()

@@ -26,7 +26,7 @@ from granperc import render as R
 from granperc.errors import GranpercError
 from granperc.export import StateExport, export_states
 from granperc.state import State, load_state
-from granperc.synthetic import jammed_packing
+from granperc.generators.synthetic import jammed_packing
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -104,8 +104,8 @@ def test_part4_records_of_a_small_campaign(tmp_path):
     again bit for bit by a second campaign; one changed digit in a copy is found with its seed."""
     import numpy as np
     import reproduction_dem as p4
-    from granperc.clusters import SeededClusters
-    from granperc.graph import TripletGraph
+    from granperc.analysis.clusters import SeededClusters
+    from granperc.analysis.graph import TripletGraph
     from granperc.state import load_state
 
     out = p4.run("pointforce2d", workers=2, count=2, cache=str(tmp_path / "c1"), results=str(tmp_path / "r1"))

@@ -1,4 +1,4 @@
-"""Random geometric graphs (granperc.rgg)."""
+"""Random geometric graphs (granperc.generators.rgg)."""
 
 import math
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from granperc.errors import GranpercError
-from granperc.graph import TripletGraph
-from granperc.rgg import random_geometric_graph, rgg_count, rgg_radius
+from granperc.analysis.graph import TripletGraph
+from granperc.generators.rgg import random_geometric_graph, rgg_count, rgg_radius
 
 
 def test_links_are_exactly_the_pairs_closer_than_R():
@@ -150,7 +150,7 @@ def test_fast_generator_other_density_and_degree():
 
 def test_link_rule_brute_force_with_pairs_at_distance_R():
     """d < R, not d <= R: points on a lattice of spacing R (many pairs at distance R to rounding)."""
-    from granperc.rgg import _pairs_closer_than
+    from granperc.generators.rgg import _pairs_closer_than
     R = rgg_radius()
     g = np.arange(12) * R
     xy = np.column_stack([np.repeat(g, 12), np.tile(g, 12)])
@@ -170,7 +170,7 @@ def test_link_rule_brute_force_with_pairs_at_distance_R():
 
 
 def test_fast_generator_same_analysis():
-    from granperc.percolation import Percolation
+    from granperc.analysis.percolation import Percolation
     for seed in (1, 2):
         a = Percolation().compute(random_geometric_graph(30, seed=seed))
         b = Percolation().compute(reference_rgg(30, seed=seed))
@@ -212,7 +212,7 @@ def test_coincident_linked_points_are_refused(monkeypatch):
 
 def test_bit_identical_when_the_cut_drops_pairs(monkeypatch):
     """Points on a lattice of step R/2: query_pairs returns pairs at distance R (to rounding) that d < R drops."""
-    from granperc.rgg import _pairs_closer_than
+    from granperc.generators.rgg import _pairs_closer_than
     real = np.random.default_rng
     R = rgg_radius()
 

@@ -14,7 +14,7 @@ import pytest
 
 from conftest import REPO, needs_yade
 from granperc.state import State, Wall
-from granperc.synthetic import jammed_packing
+from granperc.generators.synthetic import jammed_packing
 
 
 def _load(rel, name):

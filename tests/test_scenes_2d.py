@@ -12,7 +12,7 @@ import pytest
 
 from conftest import needs_yade, run_scene
 from granperc import load_state
-from granperc.stress import ContactStress
+from granperc.analysis.stress import ContactStress
 
 COMMON = dict(kn=2e4, dtDiv=25.0, checkEvery=100, reportDt=5.0)
 
@@ -54,7 +54,7 @@ def test_iso2d(tmp_path):
     # area fraction of a dense frictional 2D pack
     phi = np.sum(np.pi * st.radius[st.is_grain] ** 2) / (length[0] * length[1])
     assert 0.72 < phi < 0.90
-    # Love-Weber stress of the grains: the grain form (branch vectors, granperc.stress) equals the boundary
+    # Love-Weber stress of the grains: the grain form (branch vectors, granperc.analysis.stress) equals the boundary
     # form -(1/V) sum over wall contacts of x_c (x) f(on the grain) for grains in equilibrium, and the
     # scene stored its ratio to sigma
     cs = ContactStress().compute(st)
@@ -218,9 +218,9 @@ def test_dilute_pack_geometry():
 @needs_yade
 def test_iso2d_load_bearing_stop_and_snapshots(tmp_path):
     """keGrains='bearing': the stop and the snapshots use the load-bearing grains, which are exactly the
-    non-rattlers of granperc.packing.PackingStats on the saved state (one definition on both sides)."""
+    non-rattlers of granperc.analysis.packing.PackingStats on the saved state (one definition on both sides)."""
     from conftest import run_scene
-    from granperc.packing import PackingStats
+    from granperc.analysis.packing import PackingStats
     r = run_scene("iso2d", dict(L=8.0, tRamp=20.0, keStop=1e-8, keGrains="bearing", keSnapshots="1e-6",
                                 tMax=600.0), tmp_path)
     assert r.returncode == 0, r.stdout[-3000:]

@@ -1,4 +1,4 @@
-"""Love-Weber contact stress (granperc.stress) against hand-computed cases.
+"""Love-Weber contact stress (granperc.analysis.stress) against hand-computed cases.
 
 The YADE checks (the stress of a walled periodic cell equals its wall stress;
 the grain form equals the boundary form) are in tests/test_scenes_2d.py,
@@ -10,9 +10,9 @@ import pytest
 
 from granperc import State
 from granperc.errors import UndefinedError
-from granperc._compute import NotComputedError
+from granperc.analysis._compute import NotComputedError
 from granperc.state import Wall
-from granperc.stress import ContactStress
+from granperc.analysis.stress import ContactStress
 
 
 def square_lattice(n, f, t=0.0):

@@ -1,4 +1,4 @@
-"""Tests of granperc.synthetic: small jammed packings are valid, jammed states."""
+"""Tests of granperc.generators.synthetic: small jammed packings are valid, jammed states."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ from scipy.spatial.distance import pdist, squareform
 
 from granperc.errors import GranpercError
 from granperc.state import load_state
-from granperc.synthetic import K_N, cached_packing, coordination, jammed_packing
+from granperc.generators.synthetic import K_N, cached_packing, coordination, jammed_packing
 
 
 @pytest.fixture(scope="module")
@@ -160,9 +160,9 @@ def test_fast_analysis_equals_naive_baseline_on_a_packing(pack2d):
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
     from naive import compare_triplets, naive_clusters, naive_percolation
 
-    from granperc.clusters import SeededClusters
-    from granperc.graph import TripletGraph
-    from granperc.percolation import Percolation
+    from granperc.analysis.clusters import SeededClusters
+    from granperc.analysis.graph import TripletGraph
+    from granperc.analysis.percolation import Percolation
 
     g = TripletGraph().compute(pack2d)
     tri = compare_triplets(g)
@@ -184,7 +184,7 @@ def test_fast_analysis_equals_naive_baseline_on_a_packing(pack2d):
 @pytest.mark.parametrize("which", ["pack2d", "pack3d"])
 def test_coordination_is_packing_stats_frictionless(which, request):
     """One rattler definition: coordination() and the packing's meta are PackingStats(min_contacts=dim + 1)."""
-    from granperc.packing import PackingStats
+    from granperc.analysis.packing import PackingStats
 
     st = request.getfixturevalue(which)
     ps = PackingStats(min_contacts=st.dim + 1).compute(st)

@@ -43,10 +43,10 @@ import numpy as np
 import pytest
 
 from conftest import run_yade
-from granperc.packing import PackingStats
-from granperc.percolation import Percolation
+from granperc.analysis.packing import PackingStats
+from granperc.analysis.percolation import Percolation
 from granperc.state import load_state
-from granperc.stress import ContactStress
+from granperc.analysis.stress import ContactStress
 
 SCRIPT = r'''
 # A user's script: spheres and clumps poured into a box (SI units).

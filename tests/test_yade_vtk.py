@@ -1,4 +1,4 @@
-"""YADE VTKRecorder reader (granperc.yade_vtk) against the exporter's state of the same step, from a real YADE run."""
+"""YADE VTKRecorder reader (granperc.io.yade_vtk) against the exporter's state of the same step, from a real YADE run."""
 
 import glob
 import itertools
@@ -11,10 +11,10 @@ import pytest
 
 from conftest import REPO, YADE, needs_yade
 from granperc.errors import StateError
-from granperc.formats import guess_format, read_state
-from granperc.percolation import Percolation
+from granperc.io.formats import guess_format, read_state
+from granperc.analysis.percolation import Percolation
 from granperc.state import load_state
-from granperc.yade_vtk import read_vtk_xml, read_yade_vtk
+from granperc.io.yade_vtk import read_vtk_xml, read_yade_vtk
 
 SCENE = os.path.join("tests", "data", "yade_vtk", "vtk_scene.py")
 

@@ -24,9 +24,9 @@ What the family shares (:class:`StaticCriterion` and :meth:`Compression.save`):
   held (``-ke1e-07.npz``, ``-keb1e-07.npz``), and ``keContinue``: hold up to
   this long after the final state for the snapshots not reached yet;
 * the contact-network pressure check (``pContact``): the Love-Weber stress
-  of the contact network (:class:`granperc.stress.ContactStress`) over the
+  of the contact network (:class:`granperc.analysis.stress.ContactStress`) over the
   applied stress, in the state's metadata ``p_contact`` (and the tensor
-  ``s_contact``), with a warning below :data:`granperc.stress.JAM_RATIO`
+  ``s_contact``), with a warning below :data:`granperc.analysis.stress.JAM_RATIO`
   (walls held apart by grains wedged at a corner). 'mean': the mean
   pressure over sigma (iso2d); 'yy': sigma_yy over sigma (uniaxial2d);
   'off': not computed.
@@ -165,7 +165,7 @@ class Compression(Stage):
                           extra_meta=dict(info, wall_stress=stresses, **g.size_meta(), n_grains=g.n,
                                           inertial_max=dict(self.inertial.largest)))
         if self.p_contact != "off":
-            from granperc.stress import JAM_RATIO, ContactStress
+            from granperc.analysis.stress import JAM_RATIO, ContactStress
             cs = ContactStress().compute(st)
             carried = cs.pressure if self.p_contact == "mean" else float(cs.tensor[1, 1])
             ratio = carried / self.t.sigma

@@ -1,6 +1,6 @@
 """Packers: seeded dilute initial packings of the scenes (SPEC section 2: area fraction 0.1, spacing >= 1.5 d_p).
 
-These make packings on the YADE side; ``granperc.packing``, on the analysis
+These make packings on the YADE side; ``granperc.analysis.packing``, on the analysis
 side, measures saved ones (solid fraction, coordination, rattlers).
 
 The geometry is pure numpy (no yade): :func:`diameters` draws diameters

@@ -186,8 +186,8 @@ def bearing_ids(ids, min_contacts: int = 2):
 
     A contact is a real interaction with overlap > 0 (wall particles count as
     partners and are never dropped); the removal is
-    :func:`granperc.packing.load_bearing`, the same definition as
-    :class:`granperc.packing.PackingStats` on saved states. O(N + M) (the contacts from
+    :func:`granperc.analysis.packing.load_bearing`, the same definition as
+    :class:`granperc.analysis.packing.PackingStats` on saved states. O(N + M) (the contacts from
     :func:`contact_pass`).
     """
     return [ids[k] for k in _bearing_index(ids, min_contacts)]
@@ -195,7 +195,7 @@ def bearing_ids(ids, min_contacts: int = 2):
 
 def _bearing_index(ids, min_contacts=2):
     """Positions in ``ids`` of its load-bearing grains (:func:`bearing_ids`), ascending."""
-    from granperc.packing import load_bearing
+    from granperc.analysis.packing import load_bearing
     ids = list(ids)
     index = {i: k for k, i in enumerate(ids)}
     a, b = [], []

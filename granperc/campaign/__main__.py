@@ -1,6 +1,6 @@
 """``python3 -m granperc.campaign ACTION ...``: the ``granperc campaign`` command on its own.
 
-The same parser (:func:`granperc.campaign.cli.add_parser`) and the same
+The same parser (:func:`granperc.campaign.command.add_parser`) and the same
 error handling as ``granperc.cli.main``: bad input is one line and exit 2.
 """
 
@@ -10,7 +10,7 @@ import sys
 def main(argv=None):
     from .. import cli as gcli
     from ..errors import GranpercError
-    from .cli import add_parser
+    from .command import add_parser
 
     p = gcli._Parser(prog="granperc")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=gcli._Parser)

@@ -4,7 +4,7 @@
 checked before any job starts), submits the ones to run to a Dask client
 (:func:`make_cluster`), records each finished job in the ledger
 (:class:`~granperc.campaign.ledger.Ledger`) and submits the per-state
-analysis of its states (:func:`granperc.ensemble.analyze_one`) as tasks on
+analysis of its states (:func:`granperc.analysis.ensemble.analyze_one`) as tasks on
 the same workers. Dask places, retries (a dead worker's task goes to
 another) and reports the tasks; the engine schedules nothing itself.
 
@@ -258,7 +258,7 @@ def run_job(spec: dict) -> dict:
 
 # -------------------------------------------------------------- analysis
 def encode_result(obj):
-    """A per-state result (:func:`granperc.ensemble.analyze_one`) as JSON-able data; :func:`decode_result` inverts it."""
+    """A per-state result (:func:`granperc.analysis.ensemble.analyze_one`) as JSON-able data; :func:`decode_result` inverts it."""
     import numpy as np
 
     if isinstance(obj, np.ndarray):
@@ -289,15 +289,15 @@ def decode_result(obj):
 
 
 def r_grid(step):
-    """The linearity grid of ``--r-step`` (as ``granperc analyze``: :func:`granperc._compute.r_grid_of_step`)."""
-    from .._compute import r_grid_of_step
+    """The linearity grid of ``--r-step`` (as ``granperc analyze``: :func:`granperc.analysis._compute.r_grid_of_step`)."""
+    from ..analysis._compute import r_grid_of_step
 
     return r_grid_of_step(step, "r_step")
 
 
 def analyze_state(path, settings: dict, seed: int) -> str:
     """The per-state analysis of ``granperc analyze`` of one state (a Dask task): analyze_one's dict as JSON."""
-    from ..ensemble import analyze_one
+    from ..analysis.ensemble import analyze_one
 
     res = analyze_one(path, r=r_grid(float(settings["r_step"])), seed_fraction=settings["seed_fraction"],
                       seed=seed, clusters=settings["clusters"], weight=settings["weight"],
@@ -306,8 +306,8 @@ def analyze_state(path, settings: dict, seed: int) -> str:
 
 
 def make_ensemble(settings: dict):
-    """The :class:`~granperc.ensemble.EnsembleAnalysis` of the campaign's analysis settings."""
-    from ..ensemble import EnsembleAnalysis
+    """The :class:`~granperc.analysis.ensemble.EnsembleAnalysis` of the campaign's analysis settings."""
+    from ..analysis.ensemble import EnsembleAnalysis
 
     return EnsembleAnalysis(r=r_grid(float(settings["r_step"])), seed_fraction=settings["seed_fraction"],
                             seed=settings["seed"], clusters=settings["clusters"],
@@ -467,7 +467,7 @@ def map_tasks(client, fn, items, on_done, name="task") -> None:
     """Run ``fn(item)`` for every item as Dask tasks on ``client``; ``on_done(i, result)`` as each ends.
 
     The engine's loop for work that is not a YADE job (the chunks of an
-    ensemble: :meth:`granperc.ensemble.Ensemble.compute`): Dask places the
+    ensemble: :meth:`granperc.analysis.ensemble.Ensemble.compute`): Dask places the
     tasks and runs a lost worker's task again; results arrive in completion
     order. An exception of a task, or KeyboardInterrupt, cancels the rest
     and is raised.
@@ -686,7 +686,7 @@ class System:
     name : str
         The name of its result directory in a report (:func:`systems`).
     paths, results : list
-        Filled by :func:`granperc.campaign.cli.collect_systems`.
+        Filled by :func:`granperc.campaign.command.collect_systems`.
     """
 
     script: str

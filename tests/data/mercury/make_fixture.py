@@ -2,7 +2,7 @@
 
     /usr/bin/python3 tests/data/mercury/make_fixture.py [DIR]
 
-writes ``box3d.data``/``box3d.fstat`` and ``column2d.data``/``column2d.fstat`` (granperc.mercury.write_mercury
+writes ``box3d.data``/``box3d.fstat`` and ``column2d.data``/``column2d.fstat`` (granperc.io.mercury.write_mercury
 of :func:`state_3d` and :func:`state_2d`). ``hand2d.data``/``hand2d.fstat`` are written by hand (see
 tests/test_mercury.py::test_hand_checked_2d for what each number means).
 """
@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from granperc.mercury import write_mercury
+from granperc.io.mercury import write_mercury
 from granperc.state import State, Wall
 
 

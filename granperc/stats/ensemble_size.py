@@ -24,7 +24,7 @@ sd(P_n) = sqrt(P (1 - P) / n) for N >> n. Spreads reported by the benchmark
 are divided by sqrt((N - n) / (N - 1)) so that they estimate the spread for
 an infinite ensemble (exact for means, approximate for maxima and fits).
 
-:class:`granperc.fss.FiniteSizeScaling` (and so ``granperc fss``) issues one
+:class:`granperc.stats.fss.FiniteSizeScaling` (and so ``granperc fss``) issues one
 :class:`EnsembleSizeWarning` per system size L whose ensemble has fewer
 configurations than :func:`min_configurations` at its width Delta(L) (the
 result is still computed).
@@ -38,7 +38,7 @@ from typing import Callable, Dict, List, Sequence
 
 import numpy as np
 
-from .errors import GranpercError
+from ..errors import GranpercError
 
 __all__ = ["MIN_CONFIGURATIONS", "MIN_SEEDS", "TOLERANCES", "EnsembleSizeWarning",
            "min_configurations", "size_warnings", "warn_small_ensembles", "subsample_indices",

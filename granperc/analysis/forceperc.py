@@ -7,7 +7,7 @@ any triplets of r_ab >= 0), and r_m(F) is the largest r such that a
 wall-to-wall path exists whose triplets all have r_ab >= r: the bottleneck
 (max-min) value of the widest path, found with a priority-queue
 (Dijkstra-type) search stopped at the first far-boundary contact
-(:func:`granperc.kernels.widest_to_target`).
+(:func:`granperc.analysis.kernels.widest_to_target`).
 
 The triplet graph is built once; for each F its edges are filtered to those
 joining two contacts that pass the force cut (numpy masks), so the cost is
@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._compute import Compute, Result, as_float_grid
-from .errors import GranpercError, UndefinedError
+from ..errors import GranpercError, UndefinedError
 from .graph import as_graph
 from .kernels import widest_to_target
 from .percolation import boundary_note, undefined_everywhere
@@ -35,7 +35,7 @@ class ForcePercolation(Compute):
         Force cuts in units of <F_n> (finite, >= 0); default
         ``np.linspace(0, 3, 61)``.
     weight : {"fn", "dfn"}
-        Contact force (see :class:`granperc.graph.TripletGraph`).
+        Contact force (see :class:`granperc.analysis.graph.TripletGraph`).
 
     Results (properties, after :meth:`compute`) are listed below; ``F``
     (n_F,) float holds the force cuts in units of <F_n>.

@@ -15,7 +15,7 @@ contact between two grains the two ends combine into the branch form
 ``-l_i f^a_j`` with ``l = x^b - x^a`` (minimum image) and ``f^a`` the force
 on ``a``, so the contact point is needed only at a wall particle (YADE's
 contact point, minimum image from the grain centre). ``V`` is the domain of
-:func:`granperc.packing.domain_bounds` (the period along a periodic axis,
+:func:`granperc.analysis.packing.domain_bounds` (the period along a periodic axis,
 the walls' inner faces along a walled one). References: A. E. H. Love,
 *A Treatise on the Mathematical Theory of Elasticity* (1927), sec. 3;
 K. Weber, Bull. Liaison Lab. Ponts Chauss. 20, 1 (1966); J. Christoffersen,
@@ -44,9 +44,9 @@ from __future__ import annotations
 import numpy as np
 
 from ._compute import Compute, Result
-from .errors import UndefinedError
+from ..errors import UndefinedError
 from .packing import domain_bounds
-from .state import coerce_state
+from ..state import coerce_state
 
 
 #: A walled scene whose contact network carries less than this fraction of its imposed stress
@@ -82,7 +82,7 @@ class ContactStress(Compute):
     """Mean stress tensor of the grains from contact forces (Love-Weber), compression positive.
 
     No settings; the domain volume is the one of the packing statistics
-    (:func:`granperc.packing.domain_bounds`: walls' inner faces, periods).
+    (:func:`granperc.analysis.packing.domain_bounds`: walls' inner faces, periods).
     Results (properties, after :meth:`compute`) are listed below.
     """
 

@@ -5,7 +5,7 @@ From ensembles at several system sizes L (Krishnaraj & Nott, PRL 124,
 
 Estimators (per L, ``docs/fss.md``)
     Each configuration has a spanning linearity r_span (the largest r at
-    which it percolates, :class:`granperc.percolation.Percolation`), so
+    which it percolates, :class:`granperc.analysis.percolation.Percolation`), so
     P(r) = Prob(r_span >= r) = 1 - CDF(r). The effective critical
     linearity r_c_eff(L) is the **mean** of the r_span distribution over
     configurations and the width Delta(L) its **standard deviation**
@@ -41,9 +41,9 @@ Exponents
 
 Ensemble size
     A size L with fewer configurations than the measured minimum
-    at its width Delta(L) (:func:`granperc.ensemble_size.min_configurations`, see
+    at its width Delta(L) (:func:`granperc.stats.ensemble_size.min_configurations`, see
     ``docs/ensemble-size.md``) gets one
-    :class:`~granperc.ensemble_size.EnsembleSizeWarning` naming L, its
+    :class:`~granperc.stats.ensemble_size.EnsembleSizeWarning` naming L, its
     count and the minimum (:attr:`FiniteSizeScaling.size_warnings`); the
     result is still computed. A size whose percolating configurations all
     have the same r_span (width 0) is refused with a :class:`GranpercError`
@@ -63,9 +63,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ._compute import Compute, Result
+from ..analysis._compute import Compute, Result
 from .ensemble_size import min_configurations, warn_small_ensembles
-from .errors import GranpercError
+from ..errors import GranpercError
 
 __all__ = ["FiniteSizeScaling", "DegenerateBootstrapWarning", "linear_fit", "erf_fit", "load_size_dir", "system_kind",
            "collapse"]
@@ -292,15 +292,15 @@ class FiniteSizeScaling(Compute):
         Seed of the bootstrap.
     min_configurations : int, optional
         Sizes with fewer configurations (percolating or not) get an
-        :class:`~granperc.ensemble_size.EnsembleSizeWarning`. Default
+        :class:`~granperc.stats.ensemble_size.EnsembleSizeWarning`. Default
         (None): the measured minimum at each size's width Delta,
-        :func:`granperc.ensemble_size.min_configurations` (Delta); an
+        :func:`granperc.stats.ensemble_size.min_configurations` (Delta); an
         integer: that fixed minimum; 0 disables.
     progress : bool or None
         Progress bar of the bootstrap on stderr (granperc.progress; False: none).
 
     Results (properties, after :meth:`compute`; reading one before raises
-    :class:`~granperc._compute.NotComputedError`) are listed below.
+    :class:`~granperc.analysis._compute.NotComputedError`) are listed below.
     """
 
     table = Result("pandas.DataFrame: one row per size: L, n, n_nonperc, r_c_eff, r_c_eff_se, Delta, "
@@ -483,7 +483,7 @@ class FiniteSizeScaling(Compute):
         self.n_boot_degenerate_by_reason = {"width_0": 0, "regression": 0}
         if not self.n_boot:
             return
-        from .progress import progress_bar
+        from ..progress import progress_bar
 
         rng = np.random.default_rng(self.seed)
         nus, rcs = [], []
@@ -579,8 +579,8 @@ class FiniteSizeScaling(Compute):
         """
         import json
 
-        from . import plot
-        from .provenance import write_run_json
+        from .. import plot
+        from ..provenance import write_run_json
 
         res = self.to_dict()
         res["inputs"] = [os.fspath(d) for d in inputs]
@@ -674,7 +674,7 @@ def system_kind(run: dict) -> str:
 def load_size_dir(path) -> dict:
     """Read one ``granperc analyze``/``rgg`` output directory (one system size).
 
-    Reads through :meth:`granperc.ensemble.EnsembleAnalysis.load`, the owner
+    Reads through :meth:`granperc.analysis.ensemble.EnsembleAnalysis.load`, the owner
     of those files.
 
     Returns
@@ -690,7 +690,7 @@ def load_size_dir(path) -> dict:
     GranpercError
         Missing directory, run.json without ``L``, or missing/malformed CSVs.
     """
-    from .ensemble import EnsembleAnalysis
+    from ..analysis.ensemble import EnsembleAnalysis
 
     ens = EnsembleAnalysis.load(path)
     cv = ens.curves

@@ -16,8 +16,8 @@ import re
 
 import numpy as np
 
-from .errors import StateError
-from .state import AXIS_NAMES, State, Wall
+from ..errors import StateError
+from ..state import AXIS_NAMES, State, Wall
 
 __all__ = ["parse_wall_spec", "parse_axes", "wall_text", "add_wall", "walls_from_types", "percolation_axes",
            "state_from_arrays", "as_ids", "require_file", "CONTACT_FIELDS", "parse_box", "parse_length_unit",
@@ -193,7 +193,7 @@ def require_file(path, directory: str = None) -> str:
     return path
 
 
-# ------------------------------------------------------------------ units, box, sanity (granperc.formats.read_state)
+# ------------------------------------------------------------------ units, box, sanity (granperc.io.formats.read_state)
 class ReaderWarning(UserWarning):
     """Something in another program's output the state keeps but the user should know (one line, names it)."""
 
@@ -278,7 +278,7 @@ def _warn(where, msg):
 
 def to_granperc_units(st: State, where: str, length_unit="dp", boundary_width=1.0, box=None,
                       isolated_gap=ISOLATED_GAP, band_share=BAND_SHARE) -> State:
-    """Box, units and sanity of a state read from another program (``granperc.formats.read_state``).
+    """Box, units and sanity of a state read from another program (``granperc.io.formats.read_state``).
 
     In this order: ``box`` (input length units) replaces the bounds it gives;
     a non-periodic axis with a wall on one side only gets its other bound

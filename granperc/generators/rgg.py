@@ -33,8 +33,8 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .errors import GranpercError, StateError
-from .state import State
+from ..errors import GranpercError, StateError
+from ..state import State
 
 __all__ = ["random_geometric_graph", "rgg_radius", "rgg_count", "RHO_DEFAULT", "K_MEAN_DEFAULT"]
 
@@ -82,7 +82,7 @@ def random_geometric_graph(L, seed=0, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT, po
         see Notes; the state is the same either way).
     finder : {"cells", "kdtree"}
         How the pairs closer than R are found. "cells" (default): a compiled
-        cell list (:func:`granperc.kernels.rgg_cell_pairs`), contacts in the
+        cell list (:func:`granperc.analysis.kernels.rgg_cell_pairs`), contacts in the
         order of its row-major sweep of cells of side >= R. "kdtree":
         ``scipy.spatial.cKDTree.query_pairs``, contacts in its order: the
         states of granperc before issue 33 bit for bit (their cluster curves
@@ -185,14 +185,14 @@ def random_geometric_graph(L, seed=0, rho=RHO_DEFAULT, k_mean=K_MEAN_DEFAULT, po
 
 
 def _cell_pairs(xy, R, side, tiny, k_mean):
-    """(pairs (M, 2), cpoint (M, 3), first coincident pair or -1) from :func:`granperc.kernels.rgg_cell_pairs`.
+    """(pairs (M, 2), cpoint (M, 3), first coincident pair or -1) from :func:`granperc.analysis.kernels.rgg_cell_pairs`.
 
     The buffers are sized for the expected number of links plus a margin
     (untouched pages cost nothing) and made again at the exact size in the
     rare case the graph has more (the kernel needs one spare row); the arrays
     returned are their first M rows.
     """
-    from .kernels import rgg_cell_pairs
+    from ..analysis.kernels import rgg_cell_pairs
 
     n = len(xy)
     cap = int(0.5 * float(k_mean) * n * 1.05) + 1024

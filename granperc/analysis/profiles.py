@@ -3,7 +3,7 @@
 Seeds are the contacts of the wall particles of the side walls (directed
 wall -> grain), in bins of width ``bin_width`` along the gravity axis. For
 each seed, its cluster at one linearity r (the reachable set in G(r)) is
-searched (BFS, O(V_s + E_s), :func:`granperc.kernels.wall_angles`); theta of
+searched (BFS, O(V_s + E_s), :func:`granperc.analysis.kernels.wall_angles`); theta of
 a wall particle is the mean, over the clusters of its contacts and the
 distinct particles of each (the wall particle itself excluded), of the
 angle of the line from the wall particle to that particle with the
@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._compute import R_TOL, Compute, Result, is_integer
-from .errors import GranpercError
+from ..errors import GranpercError
 from .graph import as_graph
 from .kernels import wall_angles
 
@@ -40,7 +40,7 @@ class WallProfiles(Compute):
         Names or indices of the walls to use; default all walls whose axis
         is not the gravity axis (the side walls).
     weight : {"fn", "dfn"}
-        Contact force (see :class:`granperc.graph.TripletGraph`).
+        Contact force (see :class:`granperc.analysis.graph.TripletGraph`).
 
     Results (properties, after :meth:`compute`) are listed below.
     """

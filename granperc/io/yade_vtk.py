@@ -34,7 +34,7 @@ What it cannot recover, and what it does about it:
   with spheres (``skipFacetIntr=True``, its default) and the file does not
   say how many there were; every body of the container that is neither a
   recorded sphere nor a clump (``clumpId``) is named in a
-  :class:`~granperc._readers.ReaderWarning` (and counted in
+  :class:`~granperc.io._readers.ReaderWarning` (and counted in
   ``meta["yade_vtk"]["non_sphere_bodies"]``): the state lacks those wall
   contacts, never silently;
 * an axis walled on one side only (a floor) is bounded on the other by the
@@ -59,8 +59,8 @@ from typing import Mapping, Optional, Sequence
 import numpy as np
 
 from ._readers import add_wall, as_ids, parse_wall_spec, percolation_axes, require_file, state_from_arrays, wall_text
-from .errors import StateError
-from .state import State
+from ..errors import StateError
+from ..state import State
 
 __all__ = ["read_yade_vtk", "read_vtk_xml"]
 
@@ -225,13 +225,13 @@ def read_yade_vtk(
     wall_types : mapping {value: spec}, optional
         Spheres whose ``wall_field`` array has ``value`` are wall particles of
         the wall ``spec`` (``"y-"``, ``"bottom:y-"``, as in
-        :func:`granperc.lammps.parse_wall_spec`). With yadescripts walls (one
+        :func:`granperc.io.lammps.parse_wall_spec`). With yadescripts walls (one
         clump per wall) the clump ids: ``{clump_id: "y-", ...}``.
     wall_field : str
         Point-data array naming the walls: ``clumpId`` (recorder ``clumpids``,
         default), ``mask`` (recorder ``mask``) or ``id``.
     perc_axes, dim, gravity, boundary_width :
-        As :func:`granperc.lammps.read_lammps` (dim: 2 when all z are equal).
+        As :func:`granperc.io.lammps.read_lammps` (dim: 2 when all z are equal).
     box_lo, box_hi : sequence of 3 (float or None), optional
         Box bounds; a None entry is computed (walled axes enclose the wall
         spheres, others all spheres: :func:`yadescripts.export.export_state`'s rule).

@@ -32,10 +32,10 @@ from typing import Optional
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._version import __version__
-from .errors import GranpercError
-from .packing import PackingStats, coordination_of
-from .state import State, Wall, load_state
+from .._version import __version__
+from ..errors import GranpercError
+from ..analysis.packing import PackingStats, coordination_of
+from ..state import State, Wall, load_state
 
 __all__ = ["jammed_packing", "cached_packing", "coordination"]
 
@@ -266,8 +266,8 @@ def jammed_packing(
 def coordination(pairs: np.ndarray, n_grains: int, dim: int):
     """Mean coordination of the grains from contact row pairs, frictionless convention.
 
-    The rattler definition of :class:`granperc.packing.PackingStats` with
-    ``min_contacts = dim + 1`` (:func:`granperc.packing.coordination_of`):
+    The rattler definition of :class:`granperc.analysis.packing.PackingStats` with
+    ``min_contacts = dim + 1`` (:func:`granperc.analysis.packing.coordination_of`):
     a grain with fewer than ``dim + 1`` contacts is a rattler, removed
     repeatedly until none changes. Grains are rows ``0 .. n_grains - 1``;
     wall particles (rows >= n_grains) are not grains, but a grain's contacts

@@ -10,7 +10,7 @@ chains", fixes every choice):
 
 1. **Particle stress.** sigma^p of every grain, its most compressive
    (major) principal stress s1(p) and direction d(p)
-   (:class:`granperc.grainstress.GrainStress`; compression positive).
+   (:class:`granperc.analysis.grainstress.GrainStress`; compression positive).
 2. **Highly stressed grains** (candidates): s1(p) > 0 and
    s1(p) >= ``threshold`` x <s1>, <s1> the mean of s1 over all grains
    (``mean_over="all"``, rattlers included, as Peters et al.'s average over
@@ -60,7 +60,7 @@ import math
 import numpy as np
 
 from ._compute import Compute, Result, is_integer
-from .errors import GranpercError, UndefinedError
+from ..errors import GranpercError, UndefinedError
 from .grainstress import GrainStress
 
 __all__ = ["ForceChains", "THRESHOLD_DEFAULT", "ANGLE_DEFAULT", "MIN_LENGTH_DEFAULT"]
@@ -96,7 +96,7 @@ class ForceChains(Compute):
     -----
     The criterion, step by step, is in the module docstring. ``compute``
     takes a State, a path, or a computed
-    :class:`~granperc.grainstress.GrainStress` (reused). Results
+    :class:`~granperc.analysis.grainstress.GrainStress` (reused). Results
     (properties, after :meth:`compute`) are listed below; chains are sorted
     by decreasing length, then by their first grain's row.
     """

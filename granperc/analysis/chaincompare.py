@@ -8,7 +8,7 @@ and how much they overlap (docs/method.md, "Force chains three ways"):
   (directed contact) is what it reaches in G(r); it spans when it holds
   contacts touching both boundaries of a percolation axis, i.e. when
   r <= T(seed), T the spanning threshold
-  (:func:`granperc.percolation.spanning_threshold`). The set is the union
+  (:func:`granperc.analysis.percolation.spanning_threshold`). The set is the union
   of the clusters of all spanning seeds (one multi-source breadth-first
   search in G(r) from every x with T(x) >= r), as undirected contacts.
   ``span_path``: the part of them on a wall-to-wall path of G(r_span)
@@ -18,12 +18,12 @@ and how much they overlap (docs/method.md, "Force chains three ways"):
 * ``strong``: the **strong network at the force-percolation threshold**:
   the contacts with F_n >= F_c <F_n>, F_c the largest force cut at which
   the subnetwork F_n >= F <F_n> still spans
-  (:class:`granperc.forceperc.ForcePercolation`'s criterion: a wall-to-wall
+  (:class:`granperc.analysis.forceperc.ForcePercolation`'s criterion: a wall-to-wall
   path in its triplet graph at r >= 0), found exactly as a widest path
   whose edge a -> b has the value min(F(a), F(b)), rather than on a grid;
   or the contacts with F_n >= ``F`` <F_n> for a given cut ``F``.
 * ``chains``: the links of the **classical force chains** of Peters et al.,
-  Phys. Rev. E 72, 041307 (2005) (:class:`granperc.forcechains.ForceChains`).
+  Phys. Rev. E 72, 041307 (2005) (:class:`granperc.analysis.forcechains.ForceChains`).
 
 Overlaps, over the contacts of a *universe* (default ``contacts="grain"``:
 the force-bearing grain-grain contacts, the only ones a chain can hold;
@@ -55,12 +55,12 @@ import numpy as np
 
 from ._compute import R_TOL, Compute, Result, is_integer
 from .ensemble import Ensemble, mean_se
-from .errors import GranpercError, UndefinedError
+from ..errors import GranpercError, UndefinedError
 from .forcechains import ANGLE_DEFAULT, MIN_LENGTH_DEFAULT, THRESHOLD_DEFAULT, ForceChains
 from .graph import TripletGraph
 from .kernels import widest_to_target
 from .percolation import Percolation, spanning_threshold
-from .state import coerce_state
+from ..state import coerce_state
 
 __all__ = ["ChainComparison", "ChainComparisonEnsemble", "compare_one", "spanning_cluster_contacts",
            "spanning_path_contacts", "force_threshold", "SET_NAMES"]
@@ -77,7 +77,7 @@ def spanning_cluster_contacts(g: TripletGraph, r: float) -> np.ndarray:
     """(C,) bool over the kept contacts of a built graph: the contacts of the spanning clusters of G(r).
 
     Sources: every directed contact x with T(x) >= r - R_TOL (its cluster
-    spans at r, :func:`granperc.percolation.spanning_threshold`); one
+    spans at r, :func:`granperc.analysis.percolation.spanning_threshold`); one
     breadth-first search in G(r) (edges of weight >= r - R_TOL) from all of
     them at once (a virtual source joined to each), with
     ``scipy.sparse.csgraph.breadth_first_order``; a contact is in the set
@@ -110,7 +110,7 @@ def spanning_path_contacts(g: TripletGraph, r: float) -> np.ndarray:
 
     Directed contact x lies on a path from the low to the high boundary of
     an axis iff B_lo(x) >= r and B_hi(x ^ 1) >= r (B the widest-path values
-    from each boundary, :func:`granperc.percolation.bottleneck_from`, and the
+    from each boundary, :func:`granperc.analysis.percolation.bottleneck_from`, and the
     reversal symmetry); a contact is in the set when one of its two
     directions is, along some percolation axis. This is the ``spanning``
     column of ``granperc export`` (:func:`granperc.export.contact_thresholds`
@@ -137,10 +137,10 @@ def force_threshold(g: TripletGraph) -> float:
 
     The subnetwork F_n >= F <F_n> spans along an axis when a path of its
     triplet graph (edges with r_ab >= 0, wall particles ending paths, as in
-    :class:`granperc.forceperc.ForcePercolation`) joins contacts touching
+    :class:`granperc.analysis.forceperc.ForcePercolation`) joins contacts touching
     the two boundaries; a path passes the cut iff its weakest contact does,
     so F_c <F_n> = max over wall-to-wall paths of the min contact force: a
-    widest path with edge values min(F(a), F(b)) (:func:`granperc.kernels.widest_to_target`),
+    widest path with edge values min(F(a), F(b)) (:func:`granperc.analysis.kernels.widest_to_target`),
     and the force of a single contact touching both boundaries. Max over
     the percolation axes; NaN when nothing spans even at F = 0.
     O((C + E) log C) per axis.
@@ -199,7 +199,7 @@ class ChainComparison(Compute):
         Force cut of the strong network in units of <F_n>; default (None)
         the state's force-percolation threshold F_c (:func:`force_threshold`).
     threshold, angle, min_length, mean_over
-        The force-chain criterion (:class:`granperc.forcechains.ForceChains`;
+        The force-chain criterion (:class:`granperc.analysis.forcechains.ForceChains`;
         defaults 1.0, 45 degrees, 3, "all": Peters et al. 2005).
     contacts : {"grain", "all"}
         Universe of the overlap statistics: force-bearing grain-grain
@@ -419,7 +419,7 @@ class ChainComparisonEnsemble(Ensemble):
     r_c, F, threshold, angle, min_length, mean_over, contacts, n_theta
         As :class:`ChainComparison`.
     jobs, progress, strict, allow_partial, cluster, cluster_options
-        See :class:`granperc.ensemble.Ensemble`.
+        See :class:`granperc.analysis.ensemble.Ensemble`.
 
     Attributes (after :meth:`compute`)
     ----------------------------------
@@ -474,8 +474,8 @@ class ChainComparisonEnsemble(Ensemble):
 
         Returns the figure names.
         """
-        from . import plot
-        from .provenance import write_run_json
+        from .. import plot
+        from ..provenance import write_run_json
 
         self.table.to_csv(os.path.join(outdir, "compare_chains.csv"), index=False)
         self.summary.to_csv(os.path.join(outdir, "compare_chains_summary.csv"), index_label="quantity")
@@ -497,7 +497,7 @@ class ChainComparisonEnsemble(Ensemble):
         return figures
 
     def compute(self, states, names=None, store=None):
-        """As :meth:`granperc.ensemble.Ensemble.compute`; keeps the sources for the figure of :meth:`save`."""
+        """As :meth:`granperc.analysis.ensemble.Ensemble.compute`; keeps the sources for the figure of :meth:`save`."""
         self._sources = list(states)
         return super().compute(self._sources, names=names, store=store)
 

@@ -14,15 +14,15 @@ holds what they share:
   :func:`as_float_grid`.
 
 It imports only numpy and :mod:`granperc.errors`, so the modules that YADE's
-interpreter imports (:mod:`granperc.stress`, :mod:`granperc.packing`) stay
-free of numba; :mod:`granperc.graph` re-exports these names for old imports.
+interpreter imports (:mod:`granperc.analysis.stress`, :mod:`granperc.analysis.packing`) stay
+free of numba; :mod:`granperc.analysis.graph` re-exports these names for old imports.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .errors import GranpercError
+from ..errors import GranpercError
 
 __all__ = ["R_TOL", "NotComputedError", "Result", "Compute", "default_r_grid", "check_r_grid",
            "as_float_grid", "is_integer"]

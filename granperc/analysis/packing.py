@@ -33,8 +33,8 @@ from __future__ import annotations
 import numpy as np
 
 from ._compute import Compute, Result, is_integer
-from .errors import GranpercError, UndefinedError
-from .state import coerce_state
+from ..errors import GranpercError, UndefinedError
+from ..state import coerce_state
 
 
 class PackingStats(Compute):
@@ -45,7 +45,7 @@ class PackingStats(Compute):
     min_contacts : int
         A grain with fewer force-bearing contacts than this is a rattler
         (default 2, frictional grains; ``dim + 1`` is the frictionless
-        convention, :func:`granperc.synthetic.coordination`).
+        convention, :func:`granperc.generators.synthetic.coordination`).
 
     Results (properties, after :meth:`compute`) are listed below.
     """
@@ -100,7 +100,7 @@ def coordination_of(a, b, grain, min_contacts: int = 2):
     ``min_contacts``; ``z``: contact ends on non-rattler grains from contacts
     with other non-rattlers or wall particles / number of non-rattler grains
     (NaN if every grain rattles); ``rattler`` (n,) bool. The one definition
-    behind :class:`PackingStats` and :func:`granperc.synthetic.coordination`.
+    behind :class:`PackingStats` and :func:`granperc.generators.synthetic.coordination`.
     O(M) per removal pass.
     """
     a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)

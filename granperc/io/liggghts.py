@@ -1,7 +1,7 @@
 """Read LIGGGHTS dumps (``dump custom`` atoms + ``dump local`` of ``compute pair/gran/local``) as a State.
 
 LIGGGHTS (checked on Debian's LIGGGHTS-PUBLIC 3.8.0) writes LAMMPS text dumps,
-so the atom dump is read exactly as by :mod:`granperc.lammps` (``id type x y
+so the atom dump is read exactly as by :mod:`granperc.io.lammps` (``id type x y
 z radius [mass]``, box and periodic flags from its header, wall particles as
 atom types through ``wall_types``). The contacts come from
 
@@ -78,9 +78,9 @@ from typing import Mapping, Optional, Sequence
 import numpy as np
 
 from ._readers import as_ids, percolation_axes, state_from_arrays, wall_text, walls_from_types
-from .errors import StateError
+from ..errors import StateError
 from .lammps import dump_atoms, dump_columns, padded_motion, pair_vectors, read_dump_pair
-from .state import State
+from ..state import State
 
 __all__ = ["read_liggghts", "KEYWORD_ORDER", "KEYWORD_WIDTH", "DEFAULT_KEYWORDS", "contact_columns"]
 
@@ -149,7 +149,7 @@ def read_liggghts(
     compute_id : str, optional
         The compute's ID, when the dump has columns of several computes.
     wall_types, perc_axes, dim, timestep, gravity, boundary_width, meta :
-        As :func:`granperc.lammps.read_lammps`.
+        As :func:`granperc.io.lammps.read_lammps`.
     attractive : {"keep", "drop", "refuse"}
         What to do with contacts whose normal force is attractive (module doc).
     wall_forces : mapping {fix ID: spec}, optional
@@ -171,7 +171,7 @@ def read_liggghts(
     ------
     StateError
         One line naming the file: the LAMMPS-dump errors of
-        :func:`granperc.lammps.read_dump`, a column count that does not match
+        :func:`granperc.io.lammps.read_dump`, a column count that does not match
         the keywords, unknown atom ids, refused attractive contacts, bad walls.
     """
     a_path, c_path = os.fspath(atom_dump), os.fspath(contact_dump)
@@ -213,7 +213,7 @@ def read_liggghts(
         q, w = layout[k]
         return data[:, q:q + w]
 
-    # ---- atoms (as granperc.lammps reads them), walls, percolation axes
+    # ---- atoms (as granperc.io.lammps reads them), walls, percolation axes
     at = dump_atoms(afr, a_path, dim)
     from ._readers import unread_fix_columns
 
@@ -320,7 +320,7 @@ def _wall_contacts(a_path, afr, wall_forces, walls, ids, pos, radius, mass, wall
     for the metadata and the number of attractive wall contacts (kept or dropped by ``attractive``).
     """
     from ._readers import add_wall, parse_wall_spec
-    from .state import AXIS_NAMES
+    from ..state import AXIS_NAMES
 
     grain = wall < 0
     next_id = int(ids.max()) + 1
@@ -404,7 +404,7 @@ def _mesh_contacts(w_path, afr, keywords, history, wall_meshes, walls, ids, pos,
     """Append the contacts of a dump local of ``compute wall/gran/local`` as contacts with virtual wall particles."""
     from ._readers import add_wall, parse_wall_spec
     from .lammps import read_dump
-    from .state import AXIS_NAMES
+    from ..state import AXIS_NAMES
 
     layout = contact_columns(keywords, history)
     for need in ("pos", "id"):

@@ -4,10 +4,10 @@
 name            files (in any order where the names tell)    reader
 ==============  ===========================================  ==========================================
 ``granperc``    one ``STATE.npz``                            :func:`granperc.state.load_state`
-``lammps``      atom dump, contact dump (this order)         :func:`granperc.lammps.read_lammps`
-``liggghts``    atom dump, pair/gran/local dump (order)      :func:`granperc.liggghts.read_liggghts`
-``mercury``     ``NAME.data``, ``NAME.fstat``                :func:`granperc.mercury.read_mercury`
-``yade-vtk``    ``*spheres*.vtu``, ``*intrs*.vtp``           :func:`granperc.yade_vtk.read_yade_vtk`
+``lammps``      atom dump, contact dump (this order)         :func:`granperc.io.lammps.read_lammps`
+``liggghts``    atom dump, pair/gran/local dump (order)      :func:`granperc.io.liggghts.read_liggghts`
+``mercury``     ``NAME.data``, ``NAME.fstat``                :func:`granperc.io.mercury.read_mercury`
+``yade-vtk``    ``*spheres*.vtu``, ``*intrs*.vtp``           :func:`granperc.io.yade_vtk.read_yade_vtk`
 ==============  ===========================================  ==========================================
 
 :func:`read_state` is the one entry point (``granperc convert`` uses it;
@@ -20,7 +20,7 @@ LIGGGHTS (``compute pair/gran/local``), any other two files LAMMPS. Readers
 are imported only when used.
 
 Every foreign state then goes through
-:func:`granperc._readers.to_granperc_units` (options :data:`UNIT_OPTIONS`
+:func:`granperc.io._readers.to_granperc_units` (options :data:`UNIT_OPTIONS`
 and ``boundary_width``): ``box``, the free side of a floor-only axis bounded
 by the particles, lengths in d_p (``length_unit``), ``boundary_width`` in
 those units, and the checks (a contacting particle far from all others, a
@@ -34,8 +34,8 @@ import os
 from dataclasses import dataclass
 from typing import Sequence, Tuple, Union
 
-from .errors import StateError
-from .state import State
+from ..errors import StateError
+from ..state import State
 
 __all__ = ["FORMATS", "Format", "read_state", "guess_format", "guess_format_why", "order_paths", "UNIT_OPTIONS"]
 
@@ -56,7 +56,7 @@ class Format:
 
 
 _COMMON = ("perc_axes", "gravity", "boundary_width", "meta")
-#: Options :func:`read_state` applies itself to every foreign format (granperc._readers.to_granperc_units).
+#: Options :func:`read_state` applies itself to every foreign format (granperc.io._readers.to_granperc_units).
 UNIT_OPTIONS = ("length_unit", "box", "isolated_gap", "band_share")
 
 #: The registry: format name -> :class:`Format`.

@@ -4,7 +4,7 @@
 stress of the grain from the forces at its contacts (Love 1927; Weber 1966;
 Christoffersen, Mehrabadi & Nemat-Nasser, J. Appl. Mech. 48, 339 (1981),
 eq. 3.7 applied to one grain), compression positive, in the sign convention
-of :class:`granperc.stress.ContactStress`:
+of :class:`granperc.analysis.stress.ContactStress`:
 
 .. math::
 
@@ -17,15 +17,15 @@ stored contact point, ``l^{c,p}`` the arm from the grain centre to it
 tangential: ``-fn n + ft`` on the first particle of a contact, its opposite
 on the second, ``n`` from the first to the second). ``V_p`` is the grain's
 own volume: the disc area ``pi R_p^2`` in 2D (stress per unit depth d_p,
-as :class:`~granperc.stress.ContactStress` in 2D: forces over areas) and the
+as :class:`~granperc.analysis.stress.ContactStress` in 2D: forces over areas) and the
 sphere volume ``4/3 pi R_p^3`` in 3D. This is the particle stress of
 Peters, Muthuswamy, Wibowo & Tordesillas, Phys. Rev. E 72, 041307 (2005),
 eq. (1), in our sign convention (their force chains use its most
-compressive principal stress: :class:`granperc.forcechains.ForceChains`).
+compressive principal stress: :class:`granperc.analysis.forcechains.ForceChains`).
 
 Identity with the contact stress: for a grain-grain contact the two ends
 give ``l^{c,a} (x) f^a + l^{c,b} (x) f^b = (x^b - x^a) (x) f^a`` (the branch
-form of :class:`~granperc.stress.ContactStress`), and both use the contact
+form of :class:`~granperc.analysis.stress.ContactStress`), and both use the contact
 point at a wall particle, so ``sum over grains of V_p sigma^p = V sigma``
 exactly (up to round-off), V the domain of ContactStress. Tested.
 
@@ -50,8 +50,8 @@ from __future__ import annotations
 import numpy as np
 
 from ._compute import Compute, Result
-from .errors import UndefinedError
-from .state import coerce_state
+from ..errors import UndefinedError
+from ..state import coerce_state
 from .stress import loaded_contacts
 
 __all__ = ["GrainStress", "grain_volume"]

@@ -7,7 +7,7 @@ widest-path passes) or integer *edge keys* (grid searches). An edge key
 from ``np.searchsorted(r, w + R_TOL, "right")``. Each kernel states its cost;
 each fast kernel has a reference it is tested against
 (``tests/test_fast_kernels.py``, ``tests/test_bruteforce.py``; the triplet
-build's reference is numpy, :func:`granperc.graph.triplet_edges_numpy`).
+build's reference is numpy, :func:`granperc.analysis.graph.triplet_edges_numpy`).
 
 - :func:`heap_push`, :func:`heap_pop` : the d-ary max-heap (parallel value
   and node arrays) shared by the widest-path searches.
@@ -23,7 +23,7 @@ build's reference is numpy, :func:`granperc.graph.triplet_edges_numpy`).
   bytes each in 2D), the flood search expanding triplets on the fly with
   the weights of :func:`triplet_csr`. (:func:`slot_layout` and
   :func:`widest_span_slots`, the earlier on-the-fly search, are kept for
-  :meth:`granperc.graph.TripletGraph.slot_layout`.)
+  :meth:`granperc.analysis.graph.TripletGraph.slot_layout`.)
 - :func:`rgg_cell_pairs` : the links of a random geometric graph by a cell
   list, O(N + M).
 - :func:`seed_clusters` (releases the GIL, so seed blocks can run in
@@ -507,7 +507,7 @@ def triplet_csr(src, dst, unit, is_wall, n_particles):
         Edge a -> b for every a = (i->j), b = (j->k), k != i, with j not a
         wall particle and r_ab = n_a . n_b >= 0 (values within 1e-12 of 1
         set to 1). Within a row, targets ascend: the same arrays as the
-        numpy reference build :func:`granperc.graph.triplet_edges_numpy`.
+        numpy reference build :func:`granperc.analysis.graph.triplet_edges_numpy`.
 
     Notes
     -----
@@ -933,7 +933,7 @@ def rgg_cell_pairs(xy, R, side, tiny, pairs, cpoint):
     each cell is paired with itself and its half stencil (+1, 0), (-1, +1),
     (0, +1), (+1, +1), cells in row-major order. Each pair is (i, j), i < j,
     with d = sqrt(dx^2 + dy^2), dx = x_j - x_i, dy = y_j - y_i, kept when
-    d < R (the operations of :func:`granperc.rgg._pairs_closer_than`, hence
+    d < R (the operations of :func:`granperc.generators.rgg._pairs_closer_than`, hence
     the same pairs and bits), and the contact point (x_i + dx/2, y_i + dy/2, 0).
     Time O(N + M) (about 8.6 candidates per point at the RGG's mean degree
     6), memory O(N + cap).
@@ -1010,7 +1010,7 @@ def span_layout(pair, pos, box_size, periodic, dim, pbits, is_wall):
     pair : (C, 2) int64 particle rows (i, j) of the kept contacts.
     pos : (N, 3); box_size : (3,); periodic : (3,) bool; dim : 2 or 3.
     pbits : (N,) uint8 boundary bits of the particles (bit ``2 axis + (side > 0)``:
-        :func:`granperc.graph.boundary_bits`).
+        :func:`granperc.analysis.graph.boundary_bits`).
     is_wall : (N,) bool; a wall particle ends paths.
 
     Returns
@@ -1910,7 +1910,7 @@ def first_appearance_order(dst, n):
 
     ``order[k]`` is the particle given number k, ``new[p]`` the number of
     particle p. On the Morton-ordered directed contacts of a
-    :class:`~granperc.graph.TripletGraph` this numbers the particles
+    :class:`~granperc.analysis.graph.TripletGraph` this numbers the particles
     along the same curve, so the particle arrays a cluster search reads are
     close in memory (the ids of a state, e.g. an RGG's, are in no spatial
     order). O(V + N).

@@ -9,7 +9,7 @@ directed contact a, B_lo(a) = the best bottleneck of a path from the low
 boundary to a; then r_span = max over contacts a touching the high boundary
 of B_lo(a). No seeds and no r grid are involved: P(r) = [r <= r_span] for
 every r at once. Cost O((C + E) log C) per axis at worst (Dijkstra with a
-max-heap, :func:`granperc.kernels.widest_from` for the full pass used by
+max-heap, :func:`granperc.analysis.kernels.widest_from` for the full pass used by
 the cluster thresholds).
 
 The search is stopped at the first contact of the high boundary finalised
@@ -17,13 +17,13 @@ The search is stopped at the first contact of the high boundary finalised
 the graph whose bottleneck from the wall exceeds r_span. Every vertex taken
 at value v floods its successors through edges of weight >= v at once (they
 get v, which nothing later can beat); only the lower edges go through the
-heap (:func:`granperc.kernels.widest_flood`).
+heap (:func:`granperc.analysis.kernels.widest_flood`).
 
 Given a state rather than a built graph, no triplet edge and no
 directed-contact array is made: the contacts are laid out by particle in
-one compiled pass (:func:`granperc.kernels.span_layout`: particles ranked
+one compiled pass (:func:`granperc.analysis.kernels.span_layout`: particles ranked
 on a grid, 21 bytes per directed contact in 2D) and the search expands the
-triplets on the fly (:func:`granperc.kernels.span_search`), with the
+triplets on the fly (:func:`granperc.analysis.kernels.span_search`), with the
 floating-point weights of the stored graph, so r_span is the same to the
 bit. :attr:`Percolation.graph` is then built on first access.
 
@@ -39,10 +39,10 @@ from __future__ import annotations
 import numpy as np
 
 from ._compute import R_TOL, Compute, Result, check_r_grid
-from .errors import UndefinedError
+from ..errors import UndefinedError
 from .graph import TripletGraph, as_graph, boundary_bit, boundary_bits, boundary_name, kept_contacts
 from .kernels import span_layout, span_search, widest_from, widest_to_target
-from .state import AXIS_NAMES, coerce_state
+from ..state import AXIS_NAMES, coerce_state
 
 
 def bottleneck_from(g: TripletGraph, axis: int, side: int) -> np.ndarray:
@@ -65,8 +65,8 @@ def boundary_note(g: TripletGraph, axis: int) -> str:
     """Why ``axis`` is undefined: "no contact touches <boundary>[ or <boundary>]", or '' when defined.
 
     The one wording of the note used by :class:`Percolation`,
-    :class:`granperc.clusters.SeededClusters` and
-    :class:`granperc.forceperc.ForcePercolation`.
+    :class:`granperc.analysis.clusters.SeededClusters` and
+    :class:`granperc.analysis.forceperc.ForcePercolation`.
     """
     missing = [g.boundary_name(axis, s) for s in (-1, 1) if not g.touches(axis, s).any()]
     return ("no contact touches " + " or ".join(missing)) if missing else ""
@@ -85,10 +85,10 @@ def span_value(g: TripletGraph, axis: int) -> float:
     """Best wall-to-wall bottleneck along ``axis`` (+inf: one contact touches both; -inf: no path).
 
     Early-stopped widest-path search from the low boundary
-    (:func:`granperc.kernels.widest_to_target`); when the graph's edge
+    (:func:`granperc.analysis.kernels.widest_to_target`); when the graph's edge
     arrays are not built yet, the edges are expanded on the fly and never
     stored (:class:`SpanLayout` of the graph's contacts,
-    :func:`granperc.kernels.span_search`). Same value either way (the same
+    :func:`granperc.analysis.kernels.span_search`). Same value either way (the same
     floating-point weights).
     """
     if g.edges_built:
@@ -105,17 +105,17 @@ class SpanLayout:
     ----------
     st : State
     weight : {"fn", "dfn"}
-        Which contacts are kept (:func:`granperc.graph.kept_contacts`).
+        Which contacts are kept (:func:`granperc.analysis.graph.kept_contacts`).
     rows : (C,) int, optional
         The kept state rows (default: those of ``weight``), e.g. a graph's
-        :attr:`~granperc.graph.TripletGraph.contact_rows`.
+        :attr:`~granperc.analysis.graph.TripletGraph.contact_rows`.
 
     Notes
     -----
-    One compiled pass, :func:`granperc.kernels.span_layout` (O(N + C)),
+    One compiled pass, :func:`granperc.analysis.kernels.span_layout` (O(N + C)),
     then one early-stopped search per axis,
-    :func:`granperc.kernels.span_search`, sharing one work array. The
-    boundary rule is :func:`granperc.graph.boundary_bits`, the one of
+    :func:`granperc.analysis.kernels.span_search`, sharing one work array. The
+    boundary rule is :func:`granperc.analysis.graph.boundary_bits`, the one of
     :meth:`TripletGraph.touches`.
     """
 
@@ -206,10 +206,10 @@ class Percolation(Compute):
     ----------
     r : array_like, optional
         Linearity grid (strictly increasing, in [0, 1]); default
-        :func:`granperc.graph.default_r_grid` (0, 0.01, ..., 1).
+        :func:`granperc.analysis.graph.default_r_grid` (0, 0.01, ..., 1).
     weight : {"fn", "dfn"}
         Contact force used when ``compute`` is given a state (see
-        :class:`granperc.graph.TripletGraph`).
+        :class:`granperc.analysis.graph.TripletGraph`).
 
     Notes
     -----
@@ -217,7 +217,7 @@ class Percolation(Compute):
     layout pass, then one early-stopped widest-path search per axis with
     the triplet edges expanded on the fly; :attr:`graph` is built in state
     order if it is asked for). Given a built
-    :class:`~granperc.graph.TripletGraph`, its CSR arrays are searched.
+    :class:`~granperc.analysis.graph.TripletGraph`, its CSR arrays are searched.
     Both give identical r_span.
 
     An axis is *defined* when contacts touch both of its boundaries. A

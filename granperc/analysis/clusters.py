@@ -10,20 +10,20 @@ at every r at once: a directed contact is in the cluster at r_i iff its
 bottleneck value from the seed is >= r_i. Edge weights are first turned into
 integer grid keys, so the search is a bucket queue over the n_r levels,
 O(V_s + E_s + n_r) for the V_s contacts and E_s triplets it reaches
-(:func:`granperc.kernels.seed_clusters`). Whether a cluster spans is known
+(:func:`granperc.analysis.kernels.seed_clusters`). Whether a cluster spans is known
 beforehand without searching: two multi-source widest-path passes per
 percolation axis (one from each boundary) and the reversal symmetry give
 every directed contact's spanning threshold T (it spans exactly for
-r <= T, :func:`granperc.percolation.spanning_threshold`). Non-spanning
+r <= T, :func:`granperc.analysis.percolation.spanning_threshold`). Non-spanning
 statistics (n(s), S, R_g, P_cl) therefore only need the levels above T, and
 the search is pruned there, which keeps it small.
 
 Two searches give the same clusters (``SeededClusters(search=...)``):
 ``"seed"`` runs one bucket-queue search per seed
-(:func:`granperc.kernels.seed_clusters`, the float sums in the order of
+(:func:`granperc.analysis.kernels.seed_clusters`, the float sums in the order of
 earlier versions, bit for bit); ``"block"`` runs 64 seeds at once, each
 directed contact holding the set of seeds whose cluster contains it as the
-bits of one word (:func:`granperc.kernels.block_clusters`): nearby seeds
+bits of one word (:func:`granperc.analysis.kernels.block_clusters`): nearby seeds
 share most of their clusters, so one edge visit serves many of them. Sizes,
 S, N and P_cl are the same either way; Fbar and R_g agree to rounding (the
 float sums are added in another order; Fbar exactly when every force is 1,
@@ -47,7 +47,7 @@ import os
 import numpy as np
 
 from ._compute import R_TOL, Compute, Result, check_r_grid, is_integer
-from .errors import GranpercError, UndefinedError
+from ..errors import GranpercError, UndefinedError
 from .graph import as_graph
 from .kernels import block_clusters, first_appearance_order, seed_clusters, seed_clusters_reference
 from .percolation import boundary_note, spanning_threshold
@@ -73,7 +73,7 @@ def available_cores() -> int:
 
 def _local_particles(g):
     """(src, dst, pos, is_grain) of ``g`` with the particles numbered along the graph's Morton order
-    (:func:`granperc.kernels.first_appearance_order`): the same clusters and the same sums, with the
+    (:func:`granperc.analysis.kernels.first_appearance_order`): the same clusters and the same sums, with the
     particle arrays of a search close in memory. Cached on the graph. O(V + N)."""
     def make():
         st = g.state
@@ -85,11 +85,11 @@ def _local_particles(g):
 
 def _hub_contact(g) -> int:
     """A directed contact in the bulk of the best wall-to-wall paths: the hub of
-    :func:`granperc.kernels.block_clusters` for the spanning sample (any contact gives the same numbers;
+    :func:`granperc.analysis.kernels.block_clusters` for the spanning sample (any contact gives the same numbers;
     this one is reached early by the spanning clusters).
 
     The contact x, touching no boundary of the axis, with the largest
-    min(B_lo(x), B_lo(x^1), B_hi(x), B_hi(x^1)) (:func:`granperc.percolation.bottleneck_from`, cached
+    min(B_lo(x), B_lo(x^1), B_hi(x), B_hi(x^1)) (:func:`granperc.analysis.percolation.bottleneck_from`, cached
     from the spanning thresholds: x lies on good paths between both walls in both directions, so it
     belongs to the giant strongly connected set from a high level on); -1 without a defined axis. O(C).
     """
@@ -111,7 +111,7 @@ def _hub_contact(g) -> int:
 
 
 def _periodic_wraps(g):
-    """(wrap, pbox, pax) of :func:`granperc.kernels.block_clusters`: for each directed contact the whole
+    """(wrap, pbox, pax) of :func:`granperc.analysis.kernels.block_clusters`: for each directed contact the whole
     periods between its head and the image of the head its branch vector points to, along each periodic
     axis (x_tail + branch = x_head + wrap box), the periods and the axes. Cached on the graph. O(C)."""
     def make():
@@ -157,9 +157,9 @@ class SeededClusters(Compute):
         sums are added in block order, so the results are bit-identical for
         every ``n_jobs``.
     search : {"auto", "seed", "block"}
-        "seed": one search per seed (:func:`granperc.kernels.seed_clusters`;
+        "seed": one search per seed (:func:`granperc.analysis.kernels.seed_clusters`;
         the results of earlier versions bit for bit). "block": 64 seeds at a
-        time, bit-parallel (:func:`granperc.kernels.block_clusters`, the
+        time, bit-parallel (:func:`granperc.analysis.kernels.block_clusters`, the
         seeds searched in full grouped last): the same sizes, S, N and P_cl,
         Fbar and R_g to rounding (relative differences of order 1e-15; a
         cluster that wraps all the way round a periodic axis may keep another

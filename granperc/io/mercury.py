@@ -59,8 +59,8 @@ import numpy as np
 
 from ._readers import (add_wall, as_ids, parse_axes, parse_wall_spec, percolation_axes, require_file,
                        state_from_arrays, wall_text)
-from .errors import StateError
-from .state import State, Wall
+from ..errors import StateError
+from ..state import State, Wall
 
 __all__ = ["read_mercury", "write_mercury", "read_data", "read_fstat"]
 
@@ -175,7 +175,7 @@ def read_mercury(
     wall_types : mapping {int: spec}, optional
         ``-k`` (k >= 1): the infinite wall written as ``j = -k`` in the fstat
         (wall index k - 1); ``s >= 0``: the particles of species (``info``)
-        ``s`` are wall particles. Spec as :func:`granperc.lammps.parse_wall_spec`.
+        ``s`` are wall particles. Spec as :func:`granperc.io.lammps.parse_wall_spec`.
         Infinite walls not given are inferred (module docstring).
     perc_axes : optional
         Default: the axes with walls on both sides.
@@ -185,7 +185,7 @@ def read_mercury(
         Snapshot to read (default: the last of the .data; the .fstat must have
         one at the same time, or a single snapshot).
     gravity, boundary_width, meta :
-        As :func:`granperc.lammps.read_lammps`.
+        As :func:`granperc.io.lammps.read_lammps`.
 
     Raises
     ------

@@ -30,13 +30,13 @@ from typing import Optional
 
 import numpy as np
 
-# The compute base lives in granperc._compute (numpy only); these names are
+# The compute base lives in granperc.analysis._compute (numpy only); these names are
 # re-exported here for the imports that predate it (tests, benchmarks).
 from ._compute import (R_TOL, Compute, NotComputedError, Result, as_float_grid,  # noqa: F401
                        check_r_grid, default_r_grid, is_integer)
-from .errors import GranpercError
+from ..errors import GranpercError
 from .kernels import directed_contacts, slot_layout, triplet_csr
-from .state import AXIS_NAMES, State, coerce_state
+from ..state import AXIS_NAMES, State, coerce_state
 
 
 class TripletGraph(Compute):
@@ -146,7 +146,7 @@ class TripletGraph(Compute):
     def _csr(self, name: str = "edges"):
         """(indptr, indices, weight) of the triplet edges, built on first use.
 
-        ``build="numba"``: :func:`granperc.kernels.triplet_csr`;
+        ``build="numba"``: :func:`granperc.analysis.kernels.triplet_csr`;
         ``build="numpy"``: the reference :func:`triplet_edges_numpy`. Both
         give the same arrays (edges sorted by source, then target).
         """
@@ -165,10 +165,10 @@ class TripletGraph(Compute):
         return self._cache["csr"]
 
     def slot_layout(self):
-        """Slot layout of the directed contacts (:func:`granperc.kernels.slot_layout`), cached.
+        """Slot layout of the directed contacts (:func:`granperc.analysis.kernels.slot_layout`), cached.
 
         Returns ``(start, out, shead, srev, uout, wall_rank, n_cand)``, the
-        arguments of :func:`granperc.kernels.widest_span_slots` after the
+        arguments of :func:`granperc.analysis.kernels.widest_span_slots` after the
         two masks. Used by the percolation fast path, which expands triplet
         edges on the fly instead of storing them. O(N + C).
         """
@@ -185,8 +185,8 @@ class TripletGraph(Compute):
         """The value cached on this graph under ``key``, made by ``make()`` on first use.
 
         For quantities other modules derive from a built graph and reuse
-        (:func:`granperc.percolation.bottleneck_from`,
-        :func:`~granperc.percolation.spanning_threshold`). ``key`` is any
+        (:func:`granperc.analysis.percolation.bottleneck_from`,
+        :func:`~granperc.analysis.percolation.spanning_threshold`). ``key`` is any
         hashable; the graph itself uses the keys ``"edges"``, ``"csr"``,
         ``"slots"`` and ``("touch", axis, side)``, so callers use others
         (a tuple starting with their own tag). :meth:`compute` empties the
@@ -349,7 +349,7 @@ def contact_rows_of(st: State) -> np.ndarray:
 def triplet_edges_numpy(src, dst, unit, is_wall, n_particles):
     """Reference (pure numpy) triplet build: (a, b, w) arrays, sorted by a then b.
 
-    Same edges as :func:`granperc.kernels.triplet_csr`: directed contacts
+    Same edges as :func:`granperc.analysis.kernels.triplet_csr`: directed contacts
     are grouped by tail particle (stable argsort), every a = (i->j) with a
     non-wall j is paired with the deg(j) out-contacts of j by a vectorised
     ``np.repeat`` expansion, the reverse of a and pairs with r_ab < 0 are

@@ -58,8 +58,8 @@ import numpy as np
 
 from ._readers import (as_ids, parse_axes, parse_wall_spec, percolation_axes, require_file, state_from_arrays,
                        wall_text, walls_from_types)
-from .errors import StateError
-from .state import State
+from ..errors import StateError
+from ..state import State
 
 __all__ = ["read_lammps", "write_lammps", "parse_wall_spec", "parse_axes", "read_dump"]
 
@@ -528,7 +528,7 @@ def _wall_fix_contacts(a_path, afr, wall_fixes, walls, ids, pos, radius, mass, w
     with its magnitude), ft = F - (F . n) n (on the atom, first of the pair).
     """
     from ._readers import add_wall
-    from .state import AXIS_NAMES
+    from ..state import AXIS_NAMES
 
     next_id = int(ids.max()) + 1
     parts, record = [], {}

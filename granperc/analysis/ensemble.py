@@ -10,9 +10,9 @@ skipping bad and partial files (:func:`load_checked`), one process pool
 (:func:`mean_se`). Three ensembles use it:
 
 * :class:`EnsembleAnalysis` -- exact percolation
-  (:class:`granperc.percolation.Percolation`) and seeded cluster statistics
-  (:class:`granperc.clusters.SeededClusters`) on one shared
-  :class:`granperc.graph.TripletGraph` per state; over states, the curves
+  (:class:`granperc.analysis.percolation.Percolation`) and seeded cluster statistics
+  (:class:`granperc.analysis.clusters.SeededClusters`) on one shared
+  :class:`granperc.analysis.graph.TripletGraph` per state; over states, the curves
   of SPEC section 4 (Krishnaraj & Nott, PRL 124, 198002 (2020)):
 
   * P(r): the fraction of configurations percolating at r (any percolation
@@ -28,10 +28,10 @@ skipping bad and partial files (:func:`load_checked`), one process pool
   :meth:`EnsembleAnalysis.load` reads them back (``granperc fss`` reads its
   inputs through it).
 * :class:`ForcePercolationEnsemble` -- P_F(F) and r_m(F)
-  (:class:`granperc.forceperc.ForcePercolation`), ``forceperc.csv``.
+  (:class:`granperc.analysis.forceperc.ForcePercolation`), ``forceperc.csv``.
 * :class:`PackingEnsemble` -- solid fraction, coordination without
-  rattlers and contact pressure (:class:`granperc.packing.PackingStats`,
-  :class:`granperc.stress.ContactStress`), ``packing.csv`` and its summary.
+  rattlers and contact pressure (:class:`granperc.analysis.packing.PackingStats`,
+  :class:`granperc.analysis.stress.ContactStress`), ``packing.csv`` and its summary.
 
 A configuration whose contacts touch both boundaries of a percolation axis
 but which has no spanning path even at r = 0 is *defined* and counts in P
@@ -53,7 +53,7 @@ For every walled state with an imposed stress (metadata ``params.sigma``)
 the analysis computes ``p_contact``: the contact network's Love-Weber
 normal stress along the walled axes over sigma (:func:`contact_load_ratio`;
 about 1 for a packing that carries the wall stress, below
-:data:`granperc.stress.JAM_RATIO` for walls jammed at a corner).
+:data:`granperc.analysis.stress.JAM_RATIO` for walls jammed at a corner).
 
 Cost: one graph build, one percolation and one cluster pass per state
 (see those modules); ``jobs > 1`` spreads states over processes.
@@ -67,14 +67,14 @@ from typing import Iterable, List, Optional, Sequence
 import numpy as np
 
 from .clusters import SPANNING_SAMPLE_DEFAULT, SeededClusters
-from .errors import GranpercError, UndefinedError
+from ..errors import GranpercError, UndefinedError
 from ._compute import Compute, Result, check_r_grid
 from .graph import TripletGraph
 from .percolation import Percolation
-from .progress import progress_bar
-from .state import AXIS_NAMES, State, coerce_state, peek_state
+from ..progress import progress_bar
+from ..state import AXIS_NAMES, State, coerce_state, peek_state
 from .stress import JAM_RATIO
-from .errors import StateError
+from ..errors import StateError
 
 __all__ = ["Ensemble", "EnsembleAnalysis", "ForcePercolationEnsemble", "PackingEnsemble", "analyze_one",
            "load_checked", "screen_states", "Screen", "mean_se", "contact_load_ratio", "CURVE_NAMES",
@@ -202,7 +202,7 @@ def screen_states(paths, strict=False, allow_partial=False) -> Screen:
     StateError
         With ``strict``, at the first unreadable file or partial state.
     """
-    from .provenance import sha1_file
+    from ..provenance import sha1_file
 
     out = Screen()
     by_hash = {}
@@ -297,7 +297,7 @@ def contact_load_ratio(st: State) -> Optional[float]:
 
     ``mean_a sigma_aa / sigma`` over the axes ``a`` that have walls, with
     sigma_aa the Love-Weber stress of the grains
-    (:class:`granperc.stress.ContactStress`) and sigma the imposed stress
+    (:class:`granperc.analysis.stress.ContactStress`) and sigma the imposed stress
     of the scene (metadata ``params.sigma``; for iso2d, walled along x and
     y, it is the network pressure over sigma, the scene's own ``p_contact``).
     Without walls or an imposed stress: the metadata's ``p_contact`` if
@@ -525,7 +525,7 @@ class Ensemble(Compute):
 
     def _compute_on_engine(self, sources, names, todo, results, bar, store):
         """The states ``todo`` as chunked Dask tasks on the campaign engine's cluster (see ``jobs``)."""
-        from .campaign.engine import close_client, make_cluster, map_tasks
+        from ..campaign.engine import close_client, make_cluster, map_tasks
 
         chunk = chunk_size(len(todo), self.jobs)
         chunks = [[(i, sources[i]) for i in todo[k:k + chunk]] for k in range(0, len(todo), chunk)]
@@ -586,7 +586,7 @@ class EnsembleAnalysis(Ensemble):
     r : array_like, optional
         Linearity grid (default 0, 0.01, ..., 1).
     seed_fraction : float or "all"
-        Seed fraction of :class:`~granperc.clusters.SeededClusters`.
+        Seed fraction of :class:`~granperc.analysis.clusters.SeededClusters`.
     seed : int
         Base seed; state ``i`` (in input order) uses ``seed + i``, so
         results do not depend on ``jobs``.
@@ -595,7 +595,7 @@ class EnsembleAnalysis(Ensemble):
     clusters : bool
         Compute the cluster curves (False: P and r_span only, much faster).
     spanning_sample : int or "all"
-        Passed to :class:`~granperc.clusters.SeededClusters` (default 64).
+        Passed to :class:`~granperc.analysis.clusters.SeededClusters` (default 64).
     weight : {"fn", "dfn"}
         Contact force (``"dfn"``: point-force variant).
 
@@ -615,7 +615,7 @@ class EnsembleAnalysis(Ensemble):
         Used configurations that percolate at no r >= 0.
     jammed : list of (str, float)
         (state name, p_contact) of the states whose contact network carries
-        less than :data:`granperc.stress.JAM_RATIO` of the imposed stress
+        less than :data:`granperc.analysis.stress.JAM_RATIO` of the imposed stress
         (:func:`contact_load_ratio`; corner-jammed walls; analysed, not
         skipped). After :meth:`compute` only.
     system_size : (float, list of float)
@@ -741,13 +741,13 @@ class EnsembleAnalysis(Ensemble):
         **extra
             More keys for run.json (settings of the command).
         """
-        from .provenance import write_run_json
+        from ..provenance import write_run_json
 
         self.rspan.to_csv(os.path.join(outdir, "rspan.csv"), index=False)
         self.curves.to_csv(os.path.join(outdir, "curves.csv"), index=False)
         names = []
         if figures:
-            from . import plot
+            from .. import plot
 
             plot.savefig(plot.plot_P(self.curves), os.path.join(outdir, "P.png"))
             names.append("P.png")
@@ -842,7 +842,7 @@ class EnsembleAnalysis(Ensemble):
 class ForcePercolationEnsemble(Ensemble):
     """Force percolation over an ensemble: P_F(F) and the mean r_m(F) with standard errors.
 
-    Per state :class:`granperc.forceperc.ForcePercolation` at the force cuts
+    Per state :class:`granperc.analysis.forceperc.ForcePercolation` at the force cuts
     ``F``; over states P_F(F) = fraction of states whose subnetwork
     F_n >= F spans (binomial standard error) and r_m(F) = mean over the
     states where it spans (:func:`mean_se`).
@@ -895,8 +895,8 @@ class ForcePercolationEnsemble(Ensemble):
 
     def save(self, outdir, inputs=(), **extra) -> list:
         """Write forceperc.csv, force_percolation.png and run.json into ``outdir``; return the figure names."""
-        from . import plot
-        from .provenance import write_run_json
+        from .. import plot
+        from ..provenance import write_run_json
 
         t = self.table
         t.to_csv(os.path.join(outdir, "forceperc.csv"), index=False)
@@ -911,9 +911,9 @@ class ForcePercolationEnsemble(Ensemble):
 class PackingEnsemble(Ensemble):
     """Packing figures per state and over the ensemble: solid fraction, coordination, contact pressure.
 
-    Per state :class:`granperc.packing.PackingStats` (rattlers: fewer than
+    Per state :class:`granperc.analysis.packing.PackingStats` (rattlers: fewer than
     ``min_contacts`` force-bearing contacts, removed iteratively) and the
-    Love-Weber pressure of :class:`granperc.stress.ContactStress`; over
+    Love-Weber pressure of :class:`granperc.analysis.stress.ContactStress`; over
     states the mean, sample standard deviation and standard error of each
     column.
 
@@ -956,7 +956,7 @@ class PackingEnsemble(Ensemble):
 
     def save(self, outdir, inputs=(), **extra) -> None:
         """Write packing.csv, packing_summary.csv and run.json into ``outdir``."""
-        from .provenance import write_run_json
+        from ..provenance import write_run_json
 
         self.table.to_csv(os.path.join(outdir, "packing.csv"), index=False)
         self.summary.to_csv(os.path.join(outdir, "packing_summary.csv"), index_label="quantity")
