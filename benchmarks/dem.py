@@ -743,7 +743,7 @@ def summary_section():
         L.append(f"* Cut 1 (the stage runner's passes: one read of the grains and one of the contacts per step, shared "
                  f"by the KE criterion, the load-bearing KE and the guard; numpy for the guard's checks; wall forces by "
                  f"utils.sumForces): the same floats, so the same states: {same} of {len(old)} scenes' states "
-                 "identical (scripts/scene_checksums.py, `benchmarks/results/dem_checksums_cut1.json` against "
+                 "identical (scripts/scene_checksums.py, `studies/results/dem_checksums_cut1.json` against "
                  "`scene_checksums_before_redesign.json`). Kept.")
     except (OSError, ValueError):
         pass

@@ -28,7 +28,7 @@ Parts, each against the baseline on the same graphs / states:
     default ``search="auto"`` (here the per-seed search) and with
     ``search="block"``;
 (d) one RGG at L = 320 with the seed fraction of part 1 there
-    (benchmarks/reproduction.py ``RGG_S_SIZES``: 0.00625): the same curves
+    (studies/reproduction.py ``RGG_S_SIZES``: 0.00625): the same curves
     (``search="auto"``: the bit-parallel block search), two graphs.
 
 Times: process CPU time (``time.process_time``) and wall time; the machine
@@ -67,7 +67,7 @@ CACHE = os.path.join(HERE, "cache")
 RESULTS = os.path.join(HERE, "results")
 BENCH_DOC = os.path.join(REPO, "docs", "benchmarks.md")
 SECTION = "## Speed of the analysis (issue 33)"
-#: Part 1's seeds (benchmarks/reproduction.py RGG_SEED) and its seed fraction at L = 320 (RGG_S_SIZES).
+#: Part 1's seeds (studies/reproduction.py RGG_SEED) and its seed fraction at L = 320 (RGG_S_SIZES).
 RGG_SEED = 1000000
 FRAC_320 = 0.00625
 CURVES = ("S", "Fbar", "Rg", "N", "P_cl", "sizes")

@@ -156,7 +156,7 @@ def test_machine_information():
 
 # ----------------------------------------------------------------------------- generated blocks
 def _old_marker_block(text, block, begin, end):
-    """benchmarks/ensemble_size.py's writer before _common (text of an existing document)."""
+    """studies/ensemble_size_study.py's writer before _common (text of an existing document)."""
     if begin in text and end in text:
         a, b = text.index(begin), text.index(end) + len(end)
         return text[:a] + block + text[b:]

@@ -1,4 +1,4 @@
-"""The reproduction campaign's tooling (benchmarks/reproduction.py, docs/reproduction.md): the stored RGG
+"""The reproduction campaign's tooling (studies/reproduction.py, docs/reproduction.md): the stored RGG
 records are made again bit for bit by the same code, and the report's generated blocks are what the stored
 records give."""
 

@@ -1,4 +1,4 @@
-"""Issue 30's additions to the reproduction (benchmarks/reproduction_dem.py, benchmarks/reproduction.py): the
+"""Issue 30's additions to the reproduction (studies/reproduction_dem.py, studies/reproduction.py): the
 size series of the anisotropic systems (growth by r*'s interval, r*(L) fits, the estimate of their cost, the
 report block), the stiffness test's trend, and a kept seed's records made again only when r* moves."""
 

@@ -1,4 +1,4 @@
-"""The speed/accuracy sweep (benchmarks/speed_accuracy.py): parameters and statistics.
+"""The speed/accuracy sweep (studies/speed_accuracy.py): parameters and statistics.
 
 The sweep itself is hours of YADE; here: one tiny job through the campaign engine, every point's parameters are
 accepted by its scene (names and checks, without running it), and the

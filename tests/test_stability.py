@@ -3,7 +3,7 @@
 Every YADE run is a tiny 2D isotropic compression (L = 6, 37 grains) that
 stops within a few thousand steps, so the whole file takes well under a
 minute. The failing and safe points are taken from the stability map
-(benchmarks/results/stability_map.json), where both seeds agree.
+(studies/results/stability_map.json), where both seeds agree.
 """
 
 import importlib.util

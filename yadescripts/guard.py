@@ -4,7 +4,7 @@
   t_coll(lightest pair)/:data:`MIN_DT_DIV` (= dtDiv < 4.9 of the mean pair
   for dMin = 0.8, :func:`refusal_dt_div`) and warns below dtDiv =
   :data:`ADVICE_DT_DIV` (accuracy). The threshold comes from the stability
-  map of docs/stability.md (benchmarks/stability_map.py): failures at
+  map of docs/stability.md (studies/stability_map.py): failures at
   dtDiv <= 2, stable from 2.5 (the velocity-Verlet limit 2/omega of the
   lightest pair is dtDiv = 2.2). The scenes' ``dtCheck=0`` turns the
   refusal into a warning (maps only).

@@ -39,7 +39,7 @@ from .model import MODEL_DEFAULTS, ContactParams
 #: Run-wide parameters every scene accepts (this is the ONE place they are defined).
 #: ``dtCheck``: 1 (default) refuses a time step beyond the stability threshold at
 #: set-up (:func:`yadescripts.guard.check_time_step`); 0 disables the refusal
-#: (for the stability map, benchmarks/stability_map.py, only: the run then
+#: (for the stability map, studies/stability_map.py, only: the run then
 #: relies on the runtime guard).
 #: ``checkpointEvery``: > 0 writes a restart checkpoint every that many time units
 #: and a run killed after one continues from it when run again

@@ -218,7 +218,7 @@ def ke_bearing(ids):
     The bearing grains are :func:`bearing_ids`; KE in m_p g d_p. When the
     residual kinetic energy of a nearly static packing sits in rattlers, a
     stop criterion on the bearing grains alone ends the run much earlier with
-    the same load-bearing network (benchmarks/speed_accuracy.py measures it).
+    the same load-bearing network (studies/speed_accuracy.py measures it).
     One :func:`grain_pass` (shared with the KE of the same step).
     """
     ids = list(ids)

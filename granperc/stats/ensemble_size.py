@@ -3,8 +3,8 @@
 The one place in the code where the minimum number of configurations per
 system size (and the minimum number of cluster seeds) is kept. The numbers in
 :data:`MIN_CONFIGURATIONS`, :data:`TOLERANCES` and :data:`MIN_SEEDS` were measured by
-``benchmarks/ensemble_size.py`` (results in
-``benchmarks/results/ensemble_size.json``; method, data and tolerances in
+``studies/ensemble_size_study.py`` (results in
+``studies/results/ensemble_size.json``; method, data and tolerances in
 ``docs/ensemble-size.md``) by resampling: subsamples of n configurations,
 drawn without replacement from a large ensemble, many times, and the spread
 of each estimator over those subsamples as a function of n (subsampling:
@@ -53,7 +53,7 @@ TOLERANCES: Dict[str, float] = {"P": 0.2, "S_peak": 0.10, "r_c_eff": 0.01}
 
 #: Minimum configurations per system size for P(r) and the S(r) peak to meet
 #: their tolerances (:data:`TOLERANCES`): the largest value measured by
-#: benchmarks/ensemble_size.py over its data sets (DEM and RGG, all sizes;
+#: studies/ensemble_size_study.py over its data sets (DEM and RGG, all sizes;
 #: these two do not depend on L there), see docs/ensemble-size.md.
 MIN_CONFIGURATIONS: Dict[str, int] = {"P": 40, "S_peak": 50}
 
@@ -76,7 +76,7 @@ def min_configurations(delta: float = None) -> int:
     width ``delta`` (sd of r_span at that size) is given, at least
     ceil((delta / tol)^2) with tol = ``TOLERANCES["r_c_eff"]``: the n at
     which the standard error delta / sqrt(n) of r_c_eff reaches tol (the
-    central-limit law, which the resampling of benchmarks/ensemble_size.py
+    central-limit law, which the resampling of studies/ensemble_size_study.py
     reproduces within a few per cent).
     """
     base = max(int(v) for v in MIN_CONFIGURATIONS.values())

@@ -1,17 +1,17 @@
 # -*- coding: utf-8 -*-
 """The reproduction campaign of issue 11 (docs/reproduction.md): run it, report it, check it.
 
-    /usr/bin/python3 benchmarks/reproduction.py run      # the missing parts, resumable (make reproduce)
-    /usr/bin/python3 benchmarks/reproduction.py report   # the report's generated blocks from the stored records
-    /usr/bin/python3 benchmarks/reproduction.py quick    # about 5-10 minutes (make reproduce-quick)
+    /usr/bin/python3 studies/reproduction.py run      # the missing parts, resumable (make reproduce)
+    /usr/bin/python3 studies/reproduction.py report   # the report's generated blocks from the stored records
+    /usr/bin/python3 studies/reproduction.py quick    # about 5-10 minutes (make reproduce-quick)
 
-What is stored. Per-configuration records only, under ``benchmarks/results/reproduction/``: for the
+What is stored. Per-configuration records only, under ``studies/results/reproduction/``: for the
 random geometric graphs (part 1, :data:`RGG_SIZES`) each size's ``granperc rgg`` output directory
 ``rgg/L<L>/`` (``rspan.csv``: r_span of every graph and axis; ``curves.csv``: the ensemble curves;
 ``run.json``: the command and settings), the FSS fits ``rgg/fss.json`` (``reproduction_rgg.py``) and
 the measured cost ``rgg/cost.json``. The DEM parts go through the campaign engine (docs/campaign.md)
 and store their records the same way (part 2's validation at L = 30: the speed-accuracy sweep's
-records, benchmarks/results/speed_accuracy/runs.jsonl, points ``refL30`` and ``fast300kn05L30``).
+records, studies/results/speed_accuracy/runs.jsonl, points ``refL30`` and ``fast300kn05L30``).
 
 ``run`` runs every part whose records are missing or short of their target, in the issue's order, each
 resumable (``granperc rgg`` keeps finished graphs in ``OUT.resume.sqlite``; the DEM jobs are campaign
@@ -32,7 +32,7 @@ to equal the stored ones bit for bit; then it runs ``report --check`` (the fits 
 matches.
 
 The DEM parts (2-4) are campaigns of ``reproduction_dem.py``, each with its records under
-``benchmarks/results/reproduction/part<N>/<system>/`` (see that module).
+``studies/results/reproduction/part<N>/<system>/`` (see that module).
 """
 
 from __future__ import annotations
@@ -237,8 +237,8 @@ def validation_sentence(v):
 
 def run_part2(sizes=None, workers=2, count=None):
     """Part 2: for each size (default :func:`part2_sizes`) a campaign of seeds 1..n of the table row's
-    protocol (resumable: done jobs are skipped; benchmarks/reproduction_dem.py, PART2), then its
-    per-configuration records into benchmarks/results/reproduction/part2/iso2d-L<L>/. ``count`` (tests,
+    protocol (resumable: done jobs are skipped; studies/reproduction_dem.py, PART2), then its
+    per-configuration records into studies/results/reproduction/part2/iso2d-L<L>/. ``count`` (tests,
     quick runs) caps the configurations per size."""
     if sizes is None:
         print("part 2: " + validation_sentence(validation_l30()), flush=True)
@@ -250,7 +250,7 @@ def run_part2_validation():
     """Part 2, first step: the table row's protocol against the published one at L = 30 (points refL30 and
     fast300kn05L30 of the speed-accuracy sweep, on the campaign engine, resumable; the reference runs continue
     from their restart checkpoints)."""
-    print("part 2: the fast protocol's validation at L = 30 (benchmarks/speed_accuracy.py run) ...", flush=True)
+    print("part 2: the fast protocol's validation at L = 30 (studies/speed_accuracy.py run) ...", flush=True)
     p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "run", "--scene", VALIDATION["scene"],
                         "--points", ",".join(VALIDATION_POINTS)], cwd=REPO)
     if p.returncode != 0:
@@ -264,13 +264,13 @@ def run_part2_validation():
 
 
 def run_part4(workers=2):
-    """Part 4: the six anisotropic systems (benchmarks/reproduction_dem.py; resumable campaigns). Returns the
+    """Part 4: the six anisotropic systems (studies/reproduction_dem.py; resumable campaigns). Returns the
     messages of the systems that failed."""
     return reproduction_dem.run_all(list(reproduction_dem.SYSTEMS), workers)
 
 
 def run_part4_sizes(workers=2, which="2d"):
-    """Part 4's size series (benchmarks/reproduction_dem.py, SIZES4; resumable campaigns, each grown until
+    """Part 4's size series (studies/reproduction_dem.py, SIZES4; resumable campaigns, each grown until
     r*'s interval is +-0.02): ``which`` "2d", the cheap 2D systems (silo2d, pointforce2d, uniaxial2d; the
     first of issue 30's campaigns), or "rest", the 3D systems and shear2d (after part 3's stiffness test).
     Returns the messages of the systems that failed."""
@@ -280,7 +280,7 @@ def run_part4_sizes(workers=2, which="2d"):
 
 
 def run_part3(workers=2):
-    """Part 3: iso2d at L = 20 with one parameter changed (benchmarks/reproduction_dem.py, PART3), then the
+    """Part 3: iso2d at L = 20 with one parameter changed (studies/reproduction_dem.py, PART3), then the
     sizes of the FSS of r_c(mu) (PART3_FSS; L = 30 only once part 2's L = 30 validation has passed)."""
     sizes = part2_sizes()
     if not sizes:   # the table row failed at L = 30: part 3 is that row with one parameter changed
@@ -311,7 +311,7 @@ BLOCKS = ("status", "part1-records", "part1-fits", "part2", "part3", "part4", "p
 
 
 def _marks(name):
-    return (f"<!-- generated: {name} (benchmarks/reproduction.py report; do not edit) -->",
+    return (f"<!-- generated: {name} (studies/reproduction.py report; do not edit) -->",
             f"<!-- end: {name} -->")
 
 
@@ -581,7 +581,7 @@ def block_rc_model_error(me, fss):
 
 def block_part6():
     """Part 6 (issue 34): force chains three ways on the stored ensembles, from the records of
-    benchmarks/reproduction_chains.py: one column per system, the mean +- SE over configurations of each
+    studies/reproduction_chains.py: one column per system, the mean +- SE over configurations of each
     overlap."""
     import reproduction_chains as ch
     names = list(ch.SYSTEMS)
@@ -1056,7 +1056,7 @@ def quick():
 
 def quick_part4(scene, k):
     """Run the first ``k`` configurations of part 4's ``scene`` again (YADE, a campaign under
-    benchmarks/cache/reproduction-quick/) and compare their records with the stored ones. True if equal."""
+    studies/cache/reproduction-quick/) and compare their records with the stored ones. True if equal."""
     p4 = reproduction_dem
     stored = os.path.join(p4.RESULTS, scene)
     if not os.path.exists(os.path.join(stored, "run.json")):

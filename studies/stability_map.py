@@ -27,12 +27,12 @@ per grain and overlap that its progress lines showed.
 
 Run (about 4-5 minutes on two shared cores for the full map: 162 runs of 1.7-9.5 s, two at a time)::
 
-    /usr/bin/python3 benchmarks/stability_map.py            # run what is missing, then plot
-    /usr/bin/python3 benchmarks/stability_map.py --plot     # only redraw the figure from the JSON
-    /usr/bin/python3 benchmarks/stability_map.py --seeds 1,2,3 -j 2
+    /usr/bin/python3 studies/stability_map.py            # run what is missing, then plot
+    /usr/bin/python3 studies/stability_map.py --plot     # only redraw the figure from the JSON
+    /usr/bin/python3 studies/stability_map.py --seeds 1,2,3 -j 2
 
 Resumable: every finished point is written at once to
-benchmarks/results/stability_map.json (keyed by dtDiv, kn and seed) and
+studies/results/stability_map.json (keyed by dtDiv, kn and seed) and
 skipped by the next invocation, so an interrupted map continues where it
 stopped; ``--redo`` reruns everything. The figure
 docs/figures/stability_map.png is drawn from the JSON alone: a categorical

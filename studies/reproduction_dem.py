@@ -19,15 +19,15 @@ directed contact a seed), then, per configuration:
 * the box (parts 2, 3): p_contact, the network's share of the wall stress (corner-jammed states, p_contact
   < 0.5, are left out when the records are read: :func:`load`).
 
-Stored (the records, small): ``benchmarks/results/reproduction/part<N>/<system>/`` ``configs.csv`` (one row
+Stored (the records, small): ``studies/results/reproduction/part<N>/<system>/`` ``configs.csv`` (one row
 per state: job, seed, grains, contacts, r_span, phi, Z; part 2: F_span; the box: p_contact), ``fbar.csv``
 (Fbar_n(r) per state; part 2 also ``s_num.csv``, ``s_den.csv``, ``rg.csv``, ``n.csv``, ``r_m.csv``), ``pcl.csv``
 (P_cl(theta, r*) per state, 2D), ``profiles.csv`` (theta and sigma_yz per state and bin: silos and
 column), ``run.json`` (protocol, analysis settings, CPU seconds per job from the campaign's ledger).
 :func:`compute` turns the stored records into the numbers of the report; :func:`figures` into its PNGs.
 
-    /usr/bin/python3 benchmarks/reproduction_dem.py run [--part 2|3|4] [--systems a,b] [--workers 2] [--count n]
-    /usr/bin/python3 benchmarks/reproduction_dem.py records [--systems ...]   # records of finished campaigns
+    /usr/bin/python3 studies/reproduction_dem.py run [--part 2|3|4] [--systems a,b] [--workers 2] [--count n]
+    /usr/bin/python3 studies/reproduction_dem.py records [--systems ...]   # records of finished campaigns
 """
 
 from __future__ import annotations
@@ -332,7 +332,7 @@ def table(name, n, cache=CACHE, skip=()):
     rows = [" ".join([f"{name}-p{spec['part']}-s{seed}"] + [repr(dict(p, seed=seed)[k]).replace(" ", "") for k in names])
             for seed in seeds]
     which = f"seeds 1-{n}" + (f" but the {n - len(seeds)} recorded earlier" if len(seeds) < n else "")
-    text = (f"# Reproduction part {spec['part']} (benchmarks/reproduction_dem.py): {name}, {which}: "
+    text = (f"# Reproduction part {spec['part']} (studies/reproduction_dem.py): {name}, {which}: "
             f"{spec['what']}\ndescription " + " ".join(names) + "\n" + "\n".join(rows) + "\n")
     path = os.path.join(cache, "tables", f"{name}.table")
     os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -786,7 +786,7 @@ def records(scene, camp, out):
                 **({"failed_seeds": failed} if failed else {}),
                 **({"kept_from_earlier_campaign": len(car["jobs"])} if car else {}),
                 cpu_h=round(sum(cpu.values()) / 3600.0, 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-                command=f"/usr/bin/python3 benchmarks/reproduction_dem.py run --systems {scene}")
+                command=f"/usr/bin/python3 studies/reproduction_dem.py run --systems {scene}")
     _write_json(os.path.join(out, "run.json"), meta)
     return out
 
@@ -1670,7 +1670,7 @@ def paper_table(scene, n, out):
     rows = read_table(os.path.join(REPO, "scenarios", f"{scene}.table"))
     row = rows[0].values
     names = [k for k in row if k not in ("description", "outdir", "seed")] + ["seed"]
-    lines = [f"# Seeds 1-{n} of the paper row of scenarios/{scene}.table (benchmarks/reproduction_dem.py paper-table)",
+    lines = [f"# Seeds 1-{n} of the paper row of scenarios/{scene}.table (studies/reproduction_dem.py paper-table)",
              "description " + " ".join(names)]
     lines += [" ".join([f"{row.get('description') or scene}-s{s}"] + [row[k] if k != "seed" else str(s) for k in names])
               for s in range(1, n + 1)]

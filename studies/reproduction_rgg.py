@@ -1,9 +1,9 @@
 # -*- coding: utf-8 -*-
 """Reproduction part 1 (issue 11): finite-size scaling of the RGG records, with the model error in view.
 
-    /usr/bin/python3 benchmarks/reproduction_rgg.py [--n-boot 1000]
+    /usr/bin/python3 studies/reproduction_rgg.py [--n-boot 1000]
 
-Reads the per-configuration records ``benchmarks/results/reproduction/rgg/L<L>/`` (the output of
+Reads the per-configuration records ``studies/results/reproduction/rgg/L<L>/`` (the output of
 ``granperc rgg --size L --count N --seed 1000000 ... -o DIR``; only r_span and P(r) are used, so records
 made with ``--no-clusters`` serve) and fits, with :class:`granperc.stats.fss.FiniteSizeScaling`
 (``docs/fss.md``: r_c_eff(L) = mean r_span, Delta(L) = its standard deviation;
@@ -26,7 +26,7 @@ gamma/nu (:func:`gamma_fit`) from the peak of S(r) against L over every size wit
 40 from their own records, larger sizes from the smaller cluster-curve ensembles ``rgg/S/L<L>/`` (the first
 graphs of the same seeds; their r_span rows must equal the main records', which :func:`gamma_fit` checks).
 
-Writes ``benchmarks/results/reproduction/rgg/fss.json`` and prints a markdown table for
+Writes ``studies/results/reproduction/rgg/fss.json`` and prints a markdown table for
 docs/reproduction.md. The numbers are those of the stored records: the same command gives the same file.
 :func:`figures` draws P(r), S(r) and their collapses from the same records.
 """
@@ -405,7 +405,7 @@ def main(argv=None):
         print(f"{c['form']}: r_c = {c['r_c']:.4f} [{c['r_c_ci'][0]:.4f}, {c['r_c_ci'][1]:.4f}]")
     for w in out["width_correction"]:
         print(f"{w['form']}: nu = {w['nu']:.3f} [{w['nu_ci'][0]:.3f}, {w['nu_ci'][1]:.3f}]")
-    print("the report's tables: /usr/bin/python3 benchmarks/reproduction.py report")
+    print("the report's tables: /usr/bin/python3 studies/reproduction.py report")
     print(f"written {path}")
     return 0
 

@@ -12,11 +12,11 @@ of S(r) and Fbar_n(r).
 
 Commands (all resumable; finished work is never redone)::
 
-    /usr/bin/python3 benchmarks/speed_accuracy.py status            # what is done, what is left, est. CPU
-    /usr/bin/python3 benchmarks/speed_accuracy.py run [--seeds 5] [--scene iso2d] [--points ref,dt10]
+    /usr/bin/python3 studies/speed_accuracy.py status            # what is done, what is left, est. CPU
+    /usr/bin/python3 studies/speed_accuracy.py run [--seeds 5] [--scene iso2d] [--points ref,dt10]
                                                      [--max-cpu-h 2] [-j 2]
-    /usr/bin/python3 benchmarks/speed_accuracy.py collect           # analyse finished states -> records
-    /usr/bin/python3 benchmarks/speed_accuracy.py report            # charts + docs/speed-accuracy.md
+    /usr/bin/python3 studies/speed_accuracy.py collect           # analyse finished states -> records
+    /usr/bin/python3 studies/speed_accuracy.py report            # charts + docs/speed-accuracy.md
 
 ``run`` collects what is already finished, writes a one-row ``yade-batch``
 table for each (point, seed) job still missing (cheapest first within each
@@ -24,16 +24,16 @@ seed round, seeds 1..n in rounds so that every point gets its first seeds
 before any point gets its last) and runs them, in that order, as ONE
 campaign on the campaign engine (:class:`granperc.campaign.engine.Campaign`
 on a LocalCluster of ``-j`` workers; the ledger is
-``benchmarks/cache/speed_accuracy/campaign/campaign.sqlite``), and collects
+``studies/cache/speed_accuracy/campaign/campaign.sqlite``), and collects
 again from the ledger (each job's states, log, exit code and message).
 Interrupt it at any time: the next ``run`` continues (jobs the ledger holds
 as done are skipped). ``make speed-accuracy``
 runs ``report`` (the charts and the document from the committed records
 alone; no YADE, no states).
 
-Storage. The states live in ``benchmarks/cache/speed_accuracy/`` (ignored by
+Storage. The states live in ``studies/cache/speed_accuracy/`` (ignored by
 git); each analysed configuration becomes ONE line of
-``benchmarks/results/speed_accuracy/runs.jsonl`` (committed): that file is
+``studies/results/speed_accuracy/runs.jsonl`` (committed): that file is
 what makes the sweep resumable across machines and sessions, and what the
 report is made from. A failed run (the stability guard, non-convergence)
 is recorded with its message and is not retried.

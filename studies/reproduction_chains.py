@@ -10,11 +10,11 @@ spanning clusters of G(r) at r = r_span and at r_c (with and without their dead 
 ``rc``/``rc_path``), the strong network at the force-percolation threshold F_c (``strong``) and the
 Peters et al. force chains (``chains``; PRE 72, 041307 (2005); docs/method.md, section 5d).
 
-Stored (small): ``benchmarks/results/reproduction/chains/<system>/chains.csv`` (one row per state: job,
+Stored (small): ``studies/results/reproduction/chains/<system>/chains.csv`` (one row per state: job,
 seed, every number of compare_one) and ``run.json`` (r_c, the comparison's settings, the check against
 the stored records, the jobs' CPU seconds, the comparison's CPU seconds per state).
 
-    /usr/bin/python3 benchmarks/reproduction_chains.py run [--systems iso2d-L30,iso2d-L40,silo2d] [--workers 1]
+    /usr/bin/python3 studies/reproduction_chains.py run [--systems iso2d-L30,iso2d-L40,silo2d] [--workers 1]
 """
 
 from __future__ import annotations
@@ -122,7 +122,7 @@ def compare(name, camp, check, regenerated):
         protocol=dem.params_of(name), check=check, regenerated=bool(regenerated),
         cpu_s_jobs={j: round(float(r["cpu_s"] or 0.0), 2) for j, r in jobs.items() if r["status"] == "done"},
         cpu_s_compare_per_state=round(float(np.mean(cpu)), 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-        command=f"/usr/bin/python3 benchmarks/reproduction_chains.py run --systems {name}"))
+        command=f"/usr/bin/python3 studies/reproduction_chains.py run --systems {name}"))
     print(f"chains: {name}: {len(rows)} states compared ({np.mean(cpu) * 1e3:.0f} ms CPU each) -> "
           f"{os.path.relpath(out, REPO)}", flush=True)
     return out

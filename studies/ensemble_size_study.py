@@ -1,18 +1,18 @@
 #!/usr/bin/python3
 """Minimum ensemble sizes for stable P(r), S(r) and r_c_eff: one command.
 
-    /usr/bin/python3 benchmarks/ensemble_size.py            # full run (~5 min the first time)
-    /usr/bin/python3 benchmarks/ensemble_size.py --quick    # small RGG ensembles, output in benchmarks/cache/
+    /usr/bin/python3 studies/ensemble_size_study.py            # full run (~5 min the first time)
+    /usr/bin/python3 studies/ensemble_size_study.py --quick    # small RGG ensembles, output in benchmarks/cache/
 
 Data
     * DEM: the per-configuration records of the speed/accuracy sweep,
-      ``benchmarks/results/speed_accuracy/runs.jsonl`` (benchmarks/speed_accuracy.py;
+      ``studies/results/speed_accuracy/runs.jsonl`` (studies/speed_accuracy.py;
       read only). Every (scene, point, L) with at least ``--min-units``
       seeds is one data set; shear states of one seed are resampled together
       (one unit = one seed with all its samples).
     * RGG: ``granperc.generators.rgg`` ensembles at L = 10, 20, 40 with the default
       analysis (10 % seeds), per-configuration results cached in
-      ``benchmarks/cache/ensemble_size/`` (git-ignored).
+      ``studies/cache/ensemble_size/`` (git-ignored).
 
 Method (``granperc.stats.ensemble_size``)
     For n = 2, 3, 5, 10, 20, ... (up to half the data set), ``--repeats``
@@ -27,7 +27,7 @@ Method (``granperc.stats.ensemble_size``)
     per-configuration error of S(r) and Fbar_n(r) against 100 % seeds as a
     function of the seed fraction.
 
-Outputs: ``benchmarks/results/ensemble_size.json``, ``docs/figures/ensemble_size.png``
+Outputs: ``studies/results/ensemble_size.json``, ``docs/figures/ensemble_size.png``
 and the results block of ``docs/ensemble-size.md`` (between its markers; the
 prose around it is written by hand). The minimum sizes in the code
 (``granperc/stats/ensemble_size.py``: MIN_CONFIGURATIONS, TOLERANCES, MIN_SEEDS)
@@ -531,7 +531,7 @@ def _clean(v):
 
 # ------------------------------------------------------------------- doc
 DOC = os.path.join(REPO, "docs", "ensemble-size.md")
-BEGIN, END = "<!-- results:begin (benchmarks/ensemble_size.py writes this block) -->", "<!-- results:end -->"
+BEGIN, END = "<!-- results:begin (studies/ensemble_size_study.py writes this block) -->", "<!-- results:end -->"
 
 
 def _f(v, fmt=".3g"):
