@@ -64,7 +64,9 @@ through VTK's own XML writer), :func:`write_pvd` (a ParaView collection of
 several), :meth:`StateExport.write_gsd` (HOOMD GSD with bonds, through the
 ``gsd`` package), :meth:`StateExport.write_dump_local` (a LAMMPS atom dump
 and a local dump of the contacts, readable back by
-:func:`granperc.io.lammps.read_lammps`), :meth:`StateExport.write_csv`.
+:func:`granperc.io.lammps.read_lammps`), :meth:`StateExport.write_csv`. They
+turn the tables into arrays; the formats are written by
+:mod:`granperc.io.writers`, which knows nothing of the analysis.
 
 The command ``granperc export STATE... --format vtk|gsd|dump-local|csv -o DIR
 [--r R]`` is :func:`add_parser` / :func:`cmd_export`.
@@ -78,14 +80,16 @@ from __future__ import annotations
 
 import os
 import sys
-import xml.etree.ElementTree as ET
 
 import numpy as np
 
 from .analysis._compute import R_TOL, Compute, Result
 from .errors import GranpercError, StateError, UndefinedError
-from .outputs import atomic_write, atomic_write_by_name, atomic_write_text
+from .io.writers import (dump_header, gsd_box, gsd_hoomd, vtk_modules, write_csv, write_dump, write_gsd,
+                         write_pvd, write_vtp)
 from .state import AXIS_NAMES, State, coerce_state
+
+_vtk, _gsd = vtk_modules, gsd_hoomd  # the checks of ``granperc export`` that VTK / gsd are installed
 
 __all__ = ["StateExport", "FORMATS", "NEVER", "contact_thresholds", "contact_clusters", "stress_columns", "write_pvd",
            "export_states", "ovito_dump_columns", "add_parser", "cmd_export"]
@@ -434,21 +438,20 @@ class StateExport(Compute):
         Points: the particles (state order), then one image point per
         contact that crosses a periodic boundary (the second particle's
         image, ``image`` = 1, carrying that particle's data). Point data:
-        ``id``, ``radius``, ``mass``, ``wall``, ``wall_name`` (string),
-        ``grain``, ``load_bearing``, ``image``, the grain stress ``stress``
+        ``id``, ``radius``, ``mass``, ``wall``, ``grain``,
+        ``load_bearing``, ``image``, the grain stress ``stress``
         (3 x 3 symmetric part, 9 components, zeros of z in 2D, NaN on wall
         particles) with ``s1``, ``s2``, ``s3``, ``s_p`` and ``s_dir`` (the
         major principal direction, a 3-vector), ``highly_stressed``,
-        ``chain``, and the 3-vectors ``vel``, ``angvel`` when the state has
-        them. Cells: one line per contact (state order) from its
-        first particle to its second (or that particle's image); cell
-        data: every contact column (``ft``, ``branch`` and ``cpoint`` as
-        3-vectors). Field data: :meth:`field_data`.
-        Needs VTK's Python module (Debian: python3-vtk9).
+        ``chain``, the 3-vectors ``vel``, ``angvel`` when the state has
+        them, and ``wall_name`` (string). Cells: one line per contact (state
+        order) from its first particle to its second (or that particle's
+        image); cell data: every contact column (``ft``, ``branch`` and
+        ``cpoint`` as 3-vectors). Field data: :meth:`field_data`. Written by
+        :func:`granperc.io.writers.write_vtp`; needs VTK's Python module
+        (Debian: python3-vtk9).
         """
-        vtk = _vtk()
-        from vtkmodules.util.numpy_support import numpy_to_vtk
-
+        vtk_modules()
         st, P, C = self.state, self.particles, self.contacts
         ci = self._rows()
         q, img = self.image_points()
@@ -456,124 +459,48 @@ class StateExport(Compute):
         src = np.concatenate([np.arange(n), ci[q, 1]]).astype(np.int64)  # particle row of each point
         pts = np.vstack([st.pos, img]) if len(q) else st.pos
 
-        def arr(values, name, dtype=None):
-            a = np.ascontiguousarray(values if dtype is None else np.asarray(values, dtype=dtype))
-            v = numpy_to_vtk(a, deep=1)
-            v.SetName(name)
-            return v
+        def col(name, dtype):
+            return np.asarray(P[name].to_numpy()[src], dtype=dtype)
 
-        poly = vtk.vtkPolyData()
-        points = vtk.vtkPoints()
-        points.SetData(arr(pts.astype(np.float64), "Points"))
-        poly.SetPoints(points)
-        pd_ = poly.GetPointData()
-        pd_.AddArray(arr(P["id"].to_numpy()[src], "id", np.int64))
-        pd_.AddArray(arr(P["radius"].to_numpy()[src], "radius", np.float64))
-        pd_.AddArray(arr(P["mass"].to_numpy()[src], "mass", np.float64))
-        pd_.AddArray(arr(P["wall"].to_numpy()[src], "wall", np.int32))
-        pd_.AddArray(arr(P["grain"].to_numpy()[src], "grain", np.int32))
-        pd_.AddArray(arr(P["load_bearing"].to_numpy()[src], "load_bearing", np.int32))
-        pd_.AddArray(arr(np.r_[np.zeros(n), np.ones(len(q))], "image", np.int32))
+        point_data = {name: col(name, dtype) for name, dtype in (
+            ("id", np.int64), ("radius", np.float64), ("mass", np.float64), ("wall", np.int32),
+            ("grain", np.int32), ("load_bearing", np.int32))}
+        point_data["image"] = np.asarray(np.r_[np.zeros(n), np.ones(len(q))], dtype=np.int32)
         tensor = P[["s_xx", "s_xy", "s_xz", "s_xy", "s_yy", "s_yz", "s_xz", "s_yz", "s_zz"]].to_numpy(np.float64)
-        pd_.AddArray(arr(tensor[src], "stress"))
+        point_data["stress"] = tensor[src]
         for name in ("s1", "s2", "s3", "s_p"):
-            pd_.AddArray(arr(P[name].to_numpy()[src], name, np.float64))
-        pd_.AddArray(arr(P[["s_dir_x", "s_dir_y", "s_dir_z"]].to_numpy(np.float64)[src], "s_dir"))
-        pd_.AddArray(arr(P["highly_stressed"].to_numpy()[src], "highly_stressed", np.int32))
-        pd_.AddArray(arr(P["chain"].to_numpy()[src], "chain", np.int64))
+            point_data[name] = col(name, np.float64)
+        point_data["s_dir"] = P[["s_dir_x", "s_dir_y", "s_dir_z"]].to_numpy(np.float64)[src]
+        point_data["highly_stressed"] = col("highly_stressed", np.int32)
+        point_data["chain"] = col("chain", np.int64)
         for name in ("vel", "angvel"):   # 3-vectors, when the state has them
             if f"{name}_x" in P:
-                pd_.AddArray(arr(P[[f"{name}_{a}" for a in AXIS_NAMES]].to_numpy(np.float64)[src], name))
-        names = vtk.vtkStringArray()
-        names.SetName("wall_name")
-        wn = P["wall_name"].to_numpy()[src]
-        names.SetNumberOfValues(len(src))
-        for k, s in enumerate(wn):
-            names.SetValue(k, s)
-        pd_.AddArray(names)
+                point_data[name] = P[[f"{name}_{a}" for a in AXIS_NAMES]].to_numpy(np.float64)[src]
+        point_data["wall_name"] = P["wall_name"].to_numpy()[src]
 
-        m = len(C)
         ends = ci[:, 1].copy()
         ends[q] = n + np.arange(len(q))
-        conn = np.column_stack([ci[:, 0], ends]).reshape(-1).astype(np.int64)
-        offsets = np.arange(0, 2 * m + 1, 2, dtype=np.int64)
-        lines = vtk.vtkCellArray()
-        lines.SetData(numpy_to_vtk(offsets, deep=1, array_type=vtk.VTK_ID_TYPE),
-                      numpy_to_vtk(conn, deep=1, array_type=vtk.VTK_ID_TYPE))
-        poly.SetLines(lines)
-        cd = poly.GetCellData()
-        for name, dtype in (("i", np.int64), ("j", np.int64), ("fn", np.float64), ("ft_abs", np.float64),
-                            ("branch_length", np.float64), ("chain", np.int64), ("in_graph", np.int32),
-                            ("cluster", np.int64),
-                            ("cluster_size", np.int64), ("cluster_spans", np.int32), ("spanning", np.int32),
-                            ("threshold", np.float64)):
-            cd.AddArray(arr(C[name].to_numpy(), name, dtype))
+        cell_data = {name: np.asarray(C[name].to_numpy(), dtype=dtype) for name, dtype in (
+            ("i", np.int64), ("j", np.int64), ("fn", np.float64), ("ft_abs", np.float64),
+            ("branch_length", np.float64), ("chain", np.int64), ("in_graph", np.int32), ("cluster", np.int64),
+            ("cluster_size", np.int64), ("cluster_spans", np.int32), ("spanning", np.int32),
+            ("threshold", np.float64))}
         for name, cols in (("ft", ("ft_x", "ft_y", "ft_z")), ("branch", ("branch_x", "branch_y", "branch_z")),
                            ("cpoint", ("cx", "cy", "cz"))):
-            cd.AddArray(arr(C[list(cols)].to_numpy(dtype=np.float64), name))
-        fd = poly.GetFieldData()
-        for key, val in self.field_data().items():
-            if isinstance(val, str):
-                s = vtk.vtkStringArray()
-                s.SetName(key)
-                s.InsertNextValue(val)
-                fd.AddArray(s)
-            else:
-                fd.AddArray(arr(np.array([val], dtype=np.float64), key))
-
-        w = vtk.vtkXMLPolyDataWriter()
-        w.SetInputData(poly)
-        w.SetDataModeToAppended()
-        w.EncodeAppendedDataOff()
-        w.SetCompressorTypeToZLib()
-
-        def write(tmp):
-            w.SetFileName(tmp)
-            if w.Write() != 1:
-                raise GranpercError(f"{path}: VTK could not write the file")
-
-        return atomic_write_by_name(path, write)
+            cell_data[name] = C[list(cols)].to_numpy(dtype=np.float64)
+        return write_vtp(path, pts.astype(np.float64), point_data, np.column_stack([ci[:, 0], ends]),
+                         cell_data, self.field_data())
 
     def gsd_box(self):
         """(centre (3,) float64, size (3,) float64, positions (N, 3) float32): the GSD box and positions.
 
-        HOOMD's box is centred on the origin and needs -L/2 <= x < L/2 for
-        every particle along each axis. Periodic axis: the period, centred
-        on the cell, positions wrapped into it. Other axes: the union of the
-        state's cell and every particle's extent (centre +- radius), so
-        wall particles beyond the cell (iso2d's crossing walls) are inside.
-        2D: Lz = 0 and z = 0. Positions are relative to ``centre`` and in
-        float32, checked against the float32 box after rounding.
+        :func:`granperc.io.writers.gsd_box` of the state: along a periodic
+        axis the period (positions wrapped into it), along any other the
+        state's cell widened to every particle's extent (iso2d's crossing
+        walls reach past the cell); 2D: Lz = 0 and z = 0.
         """
         st = self.state
-        lo, hi = st.box_lo.astype(np.float64).copy(), st.box_hi.astype(np.float64).copy()
-        pos = st.pos.astype(np.float64).copy()
-        for ax in range(st.dim):
-            if st.periodic[ax]:
-                length = hi[ax] - lo[ax]
-                pos[:, ax] = lo[ax] + np.mod(pos[:, ax] - lo[ax], length)
-            elif len(pos):
-                lo[ax] = min(lo[ax], float(np.min(pos[:, ax] - st.radius)))
-                hi[ax] = max(hi[ax], float(np.max(pos[:, ax] + st.radius)))
-        centre = 0.5 * (lo + hi)
-        size = hi - lo
-        if st.dim == 2:
-            size[2] = 0.0
-        rel = pos - centre
-        if st.dim == 2:
-            rel[:, 2] = 0.0
-        out = rel.astype(np.float32)
-        half = 0.5 * size.astype(np.float32)
-        for ax in range(st.dim):
-            # float32 rounding may put a wrapped position on +L/2 or a walled one past it: fold or clip
-            top = out[:, ax] >= half[ax]
-            if st.periodic[ax]:
-                out[top, ax] -= np.float32(size[ax])
-            else:
-                out[top, ax] = np.nextafter(half[ax], np.float32(0))
-            low = out[:, ax] < -half[ax]
-            out[low, ax] = -half[ax]
-        return centre, size, out
+        return gsd_box(st.box_lo, st.box_hi, st.pos, st.radius, st.periodic, st.dim)
 
     def write_gsd(self, path) -> str:
         """Write one GSD (HOOMD schema) frame with bonds through the ``gsd`` package; return the path.
@@ -592,35 +519,23 @@ class StateExport(Compute):
         spanning set by bond type out of the box), ``log/bonds/`` every
         contact column (``ft``, ``branch``, ``cpoint`` as (M, 3)). The box
         (:meth:`gsd_box`) holds every particle, as HOOMD requires
-        (-L/2 <= x < L/2): along a periodic axis it is the period (positions
-        wrapped into it), along any other axis the state's cell widened to
-        every particle's extent (centre +- radius: e.g. iso2d's walls reach
-        past the cell); Lz = 0 in 2D. ``log/state_box_lo``,
-        ``log/state_box_hi`` keep the state's own cell. OVITO treats every
-        GSD box as periodic and draws bonds by minimum image. Global scalars
-        (:meth:`field_data`, numbers only) under ``log/granperc/``.
-        Needs the gsd package (Debian: python3-gsd).
+        (-L/2 <= x < L/2); ``log/state_box_lo``, ``log/state_box_hi`` keep
+        the state's own cell. OVITO treats every GSD box as periodic and
+        draws bonds by minimum image. Global scalars (:meth:`field_data`,
+        numbers only) under ``log/granperc/``. Written by
+        :func:`granperc.io.writers.write_gsd`; needs the gsd package
+        (Debian: python3-gsd).
         """
-        gsd_hoomd = _gsd()
+        gsd_hoomd()
         st, P, C = self.state, self.particles, self.contacts
         ci = self._rows()
-        frame = (getattr(gsd_hoomd, "Frame", None) or gsd_hoomd.Snapshot)()
         centre, size, pos = self.gsd_box()
-        frame.configuration.step = self._timestep()
-        frame.configuration.dimensions = int(st.dim)
-        frame.configuration.box = np.array([size[0], size[1], size[2], 0.0, 0.0, 0.0], dtype=np.float32)
-        n = st.n_particles
-        frame.particles.N = n
-        frame.particles.types = list(GSD_PARTICLE_TYPES)
-        frame.particles.typeid = (st.wall >= 0).astype(np.uint32)
-        frame.particles.position = pos
-        frame.particles.diameter = (2.0 * st.radius).astype(np.float32)
-        frame.particles.mass = st.mass.astype(np.float32)
         m = len(C)
-        frame.bonds.N = m
-        frame.bonds.types = list(GSD_BOND_TYPES)
-        frame.bonds.typeid = C["spanning"].to_numpy().astype(np.uint32)
-        frame.bonds.group = ci.astype(np.uint32).reshape(m, 2)
+        particles = {"N": st.n_particles, "types": list(GSD_PARTICLE_TYPES),
+                     "typeid": (st.wall >= 0).astype(np.uint32), "position": pos,
+                     "diameter": (2.0 * st.radius).astype(np.float32), "mass": st.mass.astype(np.float32)}
+        bonds = {"N": m, "types": list(GSD_BOND_TYPES), "typeid": C["spanning"].to_numpy().astype(np.uint32),
+                 "group": ci.astype(np.uint32).reshape(m, 2)}
         log = {"box_center": centre.astype(np.float64), "state_box_lo": st.box_lo.astype(np.float64),
                "state_box_hi": st.box_hi.astype(np.float64)}
         for key, val in self.field_data().items():
@@ -641,7 +556,7 @@ class StateExport(Compute):
                 log[f"particles/{name}"] = np.ascontiguousarray(
                     P[[f"{name}_{a}" for a in AXIS_NAMES]].to_numpy(dtype=np.float64))
         if "vel_x" in P:
-            frame.particles.velocity = log["particles/vel"].astype(np.float32)
+            particles["velocity"] = log["particles/vel"].astype(np.float32)
         for name in ("i", "j", "fn", "ft_abs", "branch_length", "chain", "in_graph", "cluster", "cluster_size",
                      "cluster_spans", "spanning", "threshold"):
             col = C[name].to_numpy()
@@ -650,16 +565,7 @@ class StateExport(Compute):
         for name, cols in (("ft", ("ft_x", "ft_y", "ft_z")), ("branch", ("branch_x", "branch_y", "branch_z")),
                            ("cpoint", ("cx", "cy", "cz"))):
             log[f"bonds/{name}"] = np.ascontiguousarray(C[list(cols)].to_numpy(dtype=np.float64))
-        frame.log = log
-        import gsd
-
-        mode = "w" if int(str(gsd.__version__).split(".")[0]) >= 3 else "wb"
-
-        def write(tmp):
-            with gsd_hoomd.open(tmp, mode) as traj:
-                traj.append(frame)
-
-        return atomic_write_by_name(path, write)
+        return write_gsd(path, self._timestep(), st.dim, size, particles, bonds, log)
 
     def write_dump_local(self, atom_path, local_path) -> dict:
         """Write a LAMMPS atom dump and a local dump of the contacts; return the ``wall_types`` mapping.
@@ -680,30 +586,20 @@ class StateExport(Compute):
         """
         st, P, C = self.state, self.particles, self.contacts
         types = np.where(st.wall < 0, 1, st.wall + 2).astype(np.int64)
-        flags = " ".join("pp" if (p or (st.dim == 2 and ax == 2)) else "ff" for ax, p in enumerate(st.periodic))
-        box = "\n".join(f"{lo!r} {hi!r}" for lo, hi in zip(st.box_lo.tolist(), st.box_hi.tolist()))
         step = self._timestep()
 
         def header(count_item, n):
-            return f"ITEM: TIMESTEP\n{step}\nITEM: {count_item}\n{n}\nITEM: BOX BOUNDS {flags}\n{box}\n"
+            return dump_header(step, count_item, n, st.box_lo, st.box_hi, st.periodic, st.dim)
 
-        def atoms(fh):
-            fh.write(header("NUMBER OF ATOMS", st.n_particles))
-            fh.write("ITEM: ATOMS " + " ".join(DUMP_ATOM_COLUMNS) + "\n")
-            _write_rows(fh, [P["id"].to_numpy(), types], [st.pos, st.radius, st.mass],
-                        [P["wall"].to_numpy(), P["load_bearing"].to_numpy()])
-
-        def local(fh):
-            fh.write(header("NUMBER OF ENTRIES", len(C)))
-            fh.write("ITEM: ENTRIES " + " ".join(DUMP_LOCAL_COLUMNS) + "\n")
-            _write_rows(fh, [C["i"].to_numpy(), C["j"].to_numpy()],
-                        [C[["fn", "ft_x", "ft_y", "ft_z", "cx", "cy", "cz", "ft_abs", "branch_x", "branch_y",
-                            "branch_z", "branch_length"]].to_numpy(dtype=np.float64)],
-                        [C[["in_graph", "cluster", "cluster_size", "cluster_spans", "spanning"]].to_numpy()],
-                        [C["threshold"].to_numpy()])
-
-        atomic_write(atom_path, atoms, mode="w")
-        atomic_write(local_path, local, mode="w")
+        write_dump(atom_path, header("NUMBER OF ATOMS", st.n_particles), "ATOMS", DUMP_ATOM_COLUMNS,
+                   [P["id"].to_numpy(), types], [st.pos, st.radius, st.mass],
+                   [P["wall"].to_numpy(), P["load_bearing"].to_numpy()])
+        write_dump(local_path, header("NUMBER OF ENTRIES", len(C)), "ENTRIES", DUMP_LOCAL_COLUMNS,
+                   [C["i"].to_numpy(), C["j"].to_numpy()],
+                   [C[["fn", "ft_x", "ft_y", "ft_z", "cx", "cy", "cz", "ft_abs", "branch_x", "branch_y",
+                       "branch_z", "branch_length"]].to_numpy(dtype=np.float64)],
+                   [C[["in_graph", "cluster", "cluster_size", "cluster_spans", "spanning"]].to_numpy()],
+                   [C["threshold"].to_numpy()])
         return {k + 2: f"{w.name}:{AXIS_NAMES[w.axis]}{'-' if w.side < 0 else '+'}" for k, w in enumerate(st.walls)}
 
     def write_csv(self, path, particles_path=None) -> str:
@@ -713,10 +609,9 @@ class StateExport(Compute):
         ``pandas.read_csv(path, float_precision="round_trip")`` (exact floats) and e.g. ``networkx.from_pandas_edgelist(df,
         "i", "j", edge_attr=True)``. Returns ``path``.
         """
-        atomic_write(path, lambda fh: self.contacts.to_csv(fh, index=False, lineterminator="\n"), mode="w")
+        write_csv(path, self.contacts)
         if particles_path is not None:
-            atomic_write(particles_path, lambda fh: self.particles.to_csv(fh, index=False, lineterminator="\n"),
-                         mode="w")
+            write_csv(particles_path, self.particles)
         return os.fspath(path)
 
     def write(self, fmt: str, outdir, stem: str) -> list:
@@ -748,73 +643,6 @@ def ovito_dump_columns() -> list:
     return ["Particle Identifiers.1", "Particle Identifiers.2"] + list(DUMP_LOCAL_COLUMNS[2:])
 
 
-def _write_rows(fh, *groups):
-    """Write rows of int columns / float columns (17 significant digits) / int / float ..., space-separated.
-
-    ``groups``: lists of 1D or 2D arrays, alternating int and float kinds
-    (int first).
-    """
-    blocks = []
-    fmts = []
-    for k, group in enumerate(groups):
-        for a in group:
-            a = np.asarray(a)
-            if len(a) == 0:
-                return  # no rows
-            a = a.reshape(len(a), -1)
-            blocks.append(a.astype(np.float64) if k % 2 else a.astype(np.int64))
-            fmts += (["%.17g"] if k % 2 else ["%d"]) * a.shape[1]
-    if not blocks:
-        return
-    n = len(blocks[0])
-    cols = [b[:, q] for b in blocks for q in range(b.shape[1])]
-    table = np.empty((n, len(cols)), dtype=object)
-    for q, col in enumerate(cols):
-        table[:, q] = col.tolist()
-    line = " ".join(fmts) + "\n"
-    fh.write("".join(line % tuple(row) for row in table.tolist()))
-
-
-def _vtk():
-    """VTK's data-model and XML-writer classes (``vtkmodules``, without the rendering modules)."""
-    try:
-        from types import SimpleNamespace
-
-        from vtkmodules.vtkCommonCore import VTK_ID_TYPE, vtkPoints, vtkStringArray
-        from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
-        from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
-    except ImportError:
-        raise GranpercError("--format vtk needs VTK's Python module (Debian: apt-get install python3-vtk9; "
-                            "PyPI: vtk)") from None
-    return SimpleNamespace(vtkPoints=vtkPoints, vtkStringArray=vtkStringArray, vtkCellArray=vtkCellArray,
-                           vtkPolyData=vtkPolyData, vtkXMLPolyDataWriter=vtkXMLPolyDataWriter,
-                           VTK_ID_TYPE=VTK_ID_TYPE)
-
-
-def _gsd():
-    try:
-        import gsd.hoomd
-    except ImportError:
-        raise GranpercError("--format gsd needs the gsd package (Debian: apt-get install python3-gsd; "
-                            "PyPI: gsd)") from None
-    return gsd.hoomd
-
-
-def write_pvd(path, entries) -> str:
-    """Write a ParaView collection (``.pvd``) of ``entries`` [(time, file), ...]; return the path.
-
-    ``file`` is written relative to the directory of ``path`` (ParaView
-    resolves it there). ParaView opens the collection as one time series.
-    """
-    root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
-    coll = ET.SubElement(root, "Collection")
-    base = os.path.dirname(os.path.abspath(path))
-    for t, f in entries:
-        rel = os.path.relpath(os.path.abspath(f), base)
-        ET.SubElement(coll, "DataSet", timestep=repr(float(t)), group="", part="0", file=rel)
-    ET.indent(root)
-    text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-    return atomic_write_text(path, text)
 
 
 # ---------------------------------------------------------------- several states
