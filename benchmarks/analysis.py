@@ -38,10 +38,10 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-from _common import REPO, cpu_model, git_commit  # noqa: E402
+REPO = os.path.dirname(HERE)
 sys.path.insert(0, REPO)
 
+from granperc.provenance import cpu_model, git_commit  # noqa: E402
 from granperc.analysis.clusters import SeededClusters  # noqa: E402
 from granperc.analysis.graph import TripletGraph, default_r_grid  # noqa: E402
 from granperc.analysis.percolation import Percolation  # noqa: E402

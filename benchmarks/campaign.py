@@ -47,7 +47,10 @@ import time
 
 import numpy as np
 
-from _common import REPO, cpu_model, git_commit, write_block
+from granperc.outputs import write_block
+from granperc.provenance import cpu_model, git_commit
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 CACHE = os.path.join(REPO, "benchmarks", "cache", "campaign")
 RESULT = os.path.join(REPO, "benchmarks", "results", "campaign.json")

@@ -72,7 +72,8 @@ if not os.environ.get(JOB_ENV):
     _HERE = os.path.dirname(os.path.abspath(__file__))
     if _HERE not in sys.path:  # loaded by its path (tests): the sibling module must be importable
         sys.path.insert(0, _HERE)
-    from _common import REPO, load_average, machine_line
+    REPO = os.path.dirname(_HERE)
+    from granperc.provenance import load_average, machine_line
 
 
 # ====================================================================== worker (inside YADE)
@@ -591,7 +592,7 @@ def run_scenes(cases, baseline, repeat=1, workdir=None, shear_row="steps", lammp
 
 def scenes_section(path):
     """Markdown lines of the scenes section from the JSON ``path`` (empty when there is none)."""
-    from _common import read_json
+    from granperc.outputs import read_json
     data = read_json(path)
     if data is None:
         return []
@@ -760,7 +761,7 @@ def floor_numbers(case="iso2d-pub330", label="after"):
     """The floor of ``case`` from the profile JSON (its ``label`` row): YADE's engines in us per step and
     per body / interaction, the stage runner and the rest; None when the profile has no such row."""
     import dem_profile
-    from _common import read_json
+    from granperc.outputs import read_json
     data = read_json(PROFILE_JSON)
     rows = [r for r in (data or {}).get("results", []) if r.get("case") == case and r.get("label") == label]
     if not rows:
@@ -852,7 +853,7 @@ def main(argv=None):
         a.n2d, a.n3d, a.steps2d, a.steps3d, a.warmup = 300, 500, 200, 200, 50
     command = "/usr/bin/python3 benchmarks/dem.py " + " ".join(sys.argv[1:] if argv is None else argv)
     if a.scenes:
-        from _common import git_commit
+        from granperc.provenance import git_commit
         cases = [c for c in a.scene_cases.split(",") if c]
         sinfo = dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), machine=_machine(), load_before=_load(),
                      command=command, baseline=a.baseline, commit=git_commit(), lammps_input="benchmarks/lammps/iso2d.in",
@@ -875,7 +876,7 @@ def main(argv=None):
                 raw = json.load(f)
             write_doc(a.out, raw["results"], raw["info"])
         except (OSError, ValueError, KeyError):
-            from _common import write_block
+            from granperc.outputs import write_block
             import dem_cuts
             import dem_profile
             for title, lines in ((SUMMARY_TITLE, summary_section()), (dem_profile.SECTION, dem_profile.profile_section(PROFILE_JSON)),

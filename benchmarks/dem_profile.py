@@ -343,7 +343,7 @@ COLUMNS = ("collider (+ bounds)", "contact geometry + law", "Newton", "force res
 
 def profile_section(path):
     """The Markdown lines of the profile section from the JSON ``path`` (empty when there is none)."""
-    from _common import read_json
+    from granperc.outputs import read_json
     data = read_json(path)
     if data is None:
         return []
@@ -402,8 +402,7 @@ def profile_section(path):
 
 def write_section(doc, path):
     """Put the profile section of ``path`` into the document ``doc`` (replacing an older one)."""
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from _common import write_block
+    from granperc.outputs import write_block
     lines = profile_section(path)
     if lines:
         write_block(doc, "\n".join(lines), SECTION)
@@ -416,8 +415,7 @@ def main(argv=None):
     import tempfile
     here = os.path.dirname(os.path.abspath(__file__))
     repo = os.path.dirname(here)
-    sys.path.insert(0, here)
-    from _common import git_commit, load_average, machine_line
+    from granperc.provenance import git_commit, load_average, machine_line
     ap = argparse.ArgumentParser(description="Profile the scenes (YADE engine timing + Python profile of the runner).")
     ap.add_argument("--cases", default=",".join(DEFAULT_CASES), help="comma-separated cases (default: all of CASES)")
     ap.add_argument("--code", default=repo, help="checkout whose scenarios/ and yadescripts/ are profiled (default: this one)")

@@ -45,11 +45,12 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import REPO, cpu_model, git_commit, write_block  # noqa: E402
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
 
 from granperc.errors import GranpercError  # noqa: E402
+from granperc.outputs import write_block  # noqa: E402
+from granperc.provenance import cpu_model, git_commit  # noqa: E402
 from granperc.analysis.graph import TripletGraph  # noqa: E402
 from granperc.analysis.percolation import Percolation, axis_status  # noqa: E402
 from granperc.generators.rgg import _pairs_closer_than, rgg_radius  # noqa: E402

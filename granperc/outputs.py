@@ -11,7 +11,9 @@ at any moment leaves either the old result or the new one under NAME (plus
 a temporary that the next run removes), never a mixture.
 
 :func:`atomic_write_text` does the same for one file (temporary name, then
-``os.replace``). :class:`DirectoryLock` keeps a second run of a command
+``os.replace``); :func:`write_json` / :func:`read_json` keep a JSON record
+that way, and :func:`write_block` puts a generated block into a hand-written
+document (:func:`replace_block`). :class:`DirectoryLock` keeps a second run of a command
 from using the same output at the same time (``granperc rgg``, whose resume
 store beside its output another run would discard).
 """
@@ -19,6 +21,7 @@ store beside its output another run would discard).
 from __future__ import annotations
 
 import glob
+import json
 import os
 import shutil
 import sys
@@ -26,7 +29,7 @@ import sys
 from .errors import GranpercError
 
 __all__ = ["ResultDir", "DirectoryLock", "file_in_the_way", "check_no_file_in_the_way", "atomic_write",
-           "atomic_write_by_name", "atomic_write_text",
+           "atomic_write_by_name", "atomic_write_text", "write_json", "read_json", "replace_block", "write_block",
            "remove_stale_temporaries", "RESULT_MARKER", "TMP_INFIX"]
 
 #: The file that marks a directory as a granperc result (written last).
@@ -342,3 +345,54 @@ def atomic_write(path, write, mode="wb") -> str:
 def atomic_write_text(path, text: str) -> str:
     """Write ``text`` to ``path`` through :func:`atomic_write`; return ``path``."""
     return atomic_write(path, lambda fh: fh.write(text), mode="w")
+
+
+# ----------------------------------------------------------------------------- records and documents
+def write_json(path, obj) -> str:
+    """Write ``obj`` to ``path`` as indented JSON (``indent=1``) with sorted keys and a final newline,
+    atomically (:func:`atomic_write_text`); return ``path``."""
+    return atomic_write_text(path, json.dumps(obj, indent=1, sort_keys=True) + "\n")
+
+
+def read_json(path):
+    """The JSON document at ``path``, or None when it is missing or not valid JSON (a record not written yet)."""
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def replace_block(text, block, begin, end=None) -> str:
+    """``text`` with its generated block replaced by ``block``.
+
+    With ``end``: the block runs from the line ``begin`` through the line ``end`` (both markers are part
+    of ``block``) and is replaced where it stands. Without: ``begin`` is a section heading (``## ...``);
+    the section, up to the next ``## `` heading, is taken out and ``block`` goes at the end of the text.
+    A block not found is appended, after one blank line. The result ends with a newline.
+    """
+    if end is not None and begin in text and end in text:
+        a, b = text.index(begin), text.index(end) + len(end)
+        return text[:a] + block + text[b:]
+    if end is None:
+        k = text.find(begin)
+        if k >= 0:
+            nxt = text.find("\n## ", k + len(begin))
+            rest = text[nxt + 1:] if nxt >= 0 else ""
+            text = text[:k].rstrip("\n") + "\n\n" + rest
+    return text.rstrip("\n") + "\n\n" + block + ("" if block.endswith("\n") else "\n")
+
+
+def write_block(path, block, begin, end=None, new=None) -> bool:
+    """Put ``block`` into the document ``path`` (:func:`replace_block`), atomically. A missing document is
+    started with the text ``new``, or, if ``new`` is None, left alone (returns False). Returns True when
+    written."""
+    if os.path.exists(path):
+        with open(path) as f:
+            text = f.read()
+    elif new is None:
+        return False
+    else:
+        text = new
+    atomic_write_text(path, replace_block(text, block, begin, end))
+    return True

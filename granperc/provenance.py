@@ -6,6 +6,10 @@ the input files with their size and SHA-1, plus the caller's settings and
 counts. :func:`write_run_json` writes it (atomically) as ``DIR/run.json``;
 ``granperc convert`` stores the same record in the state's
 ``meta["provenance"]``.
+
+:func:`cpu_model`, :func:`git_commit`, :func:`load_average` and
+:func:`machine_line` describe the machine and checkout a measurement ran on
+(the benchmarks' and studies' records).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import json
 import os
 import platform
 import shlex
+import subprocess
 import sys
 
 from ._version import __version__
@@ -24,7 +29,11 @@ from .errors import GranpercError
 from .outputs import atomic_write_text
 from .state import json_default
 
-__all__ = ["sha1_file", "inputs_record", "run_record", "write_run_json"]
+__all__ = ["sha1_file", "inputs_record", "run_record", "write_run_json", "cpu_model", "git_commit",
+           "load_average", "machine_line"]
+
+#: The checkout this package is imported from (the directory above ``granperc/``).
+SOURCE_TREE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def sha1_file(path, block=1 << 20) -> str:
@@ -91,3 +100,40 @@ def write_run_json(outdir, inputs=(), **extra) -> str:
     except ValueError as exc:
         raise GranpercError(f"run.json: a recorded value is not finite ({exc})") from None
     return atomic_write_text(os.path.join(outdir, "run.json"), text)
+
+
+# ----------------------------------------------------------------------------- the machine
+def cpu_model(default="unknown") -> str:
+    """The CPU's model name (first ``model name`` line of /proc/cpuinfo), or ``default``."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return default
+
+
+def git_commit(default="?", repo=None) -> str:
+    """Short hash of the HEAD of the git checkout ``repo`` (default :data:`SOURCE_TREE`) by
+    ``git rev-parse --short HEAD`` (empty output if git fails), or ``default`` when git cannot be run."""
+    try:
+        return subprocess.run(["git", "-C", repo or SOURCE_TREE, "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return default
+
+
+def load_average(digits=None) -> tuple:
+    """The 1, 5 and 15 minute load averages (rounded to ``digits`` if given); NaNs where unknown."""
+    try:
+        la = os.getloadavg()
+    except OSError:
+        return (float("nan"),) * 3
+    return tuple(round(x, digits) for x in la) if digits is not None else la
+
+
+def machine_line() -> str:
+    """One line: CPU model, logical CPUs, operating system and kernel."""
+    return f"{cpu_model('unknown CPU')}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"

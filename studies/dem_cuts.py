@@ -128,7 +128,7 @@ def main(argv=None):
     import argparse
     import datetime
     from concurrent.futures import ThreadPoolExecutor
-    from _common import git_commit, load_average, machine_line
+    from granperc.provenance import git_commit, load_average, machine_line
     ap = argparse.ArgumentParser(description="State agreement of a DEM cut (noise-floor test over seeds).")
     ap.add_argument("--cut", default="walls", help="name of the cut (a VARIANTS entry, or the change made in this checkout)")
     ap.add_argument("--case", default="iso2d-fast-row", help="dem_profile case (default: the iso2d table row)")
@@ -275,7 +275,7 @@ def cuts_section(path=CUTS_JSON):
 
 def write_section():
     """Put the cuts section into docs/dem-benchmark.md."""
-    from _common import write_block
+    from granperc.outputs import write_block
     lines = cuts_section()
     if lines:
         write_block(DOC, "\n".join(lines), SECTION)

@@ -56,8 +56,10 @@ warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from _common import REPO, git_commit, write_block  # noqa: E402
+REPO = os.path.dirname(HERE)
 sys.path.insert(0, REPO)
+from granperc.outputs import write_block  # noqa: E402
+from granperc.provenance import git_commit  # noqa: E402
 
 from granperc.stats.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEEDS, TOLERANCES,  # noqa: E402
                                     binomial_sd, fpc, min_configurations, n_for_tolerance, resample)

@@ -55,7 +55,7 @@ if HERE not in sys.path:
 if REPO not in sys.path:
     sys.path.insert(0, REPO)
 
-from _common import read_json as _read_json, replace_block, write_json as _write_json  # noqa: E402
+from granperc.outputs import read_json as _read_json, replace_block, write_json as _write_json  # noqa: E402
 import reproduction_dem  # noqa: E402
 from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
 

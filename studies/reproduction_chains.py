@@ -34,7 +34,7 @@ for _p in (HERE, REPO):
 import numpy as np  # noqa: E402
 
 import reproduction_dem as dem  # noqa: E402
-from _common import read_json, write_json  # noqa: E402
+from granperc.outputs import read_json, write_json  # noqa: E402
 
 RESULTS = os.path.join(HERE, "results", "reproduction", "chains")
 CACHE = os.path.join(HERE, "cache", "reproduction", "chains")

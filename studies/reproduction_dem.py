@@ -48,7 +48,8 @@ for _p in (HERE, REPO):
 
 import numpy as np  # noqa: E402
 
-from _common import read_json as _read_json, weighted_fit, write_json as _write_json  # noqa: E402
+from granperc.outputs import read_json as _read_json, write_json as _write_json  # noqa: E402
+from granperc.stats.fits import weighted_fit  # noqa: E402
 from granperc.analysis.ensemble import mean_se  # noqa: E402
 from granperc.stats.fss import group_means, peak_linearity, percolation_probability, plateau_peak  # noqa: E402
 
@@ -1023,7 +1024,7 @@ def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
         fits (list of dicts: label, weighted, sizes, r_c, r_c_ci, r_c_ci_boot (the FSS fits), dof, chi2,
         p_chi2, x, acceptable), union_fixed, union_all, nu; None with fewer than 3 sizes or no FSS.
     """
-    from _common import means_fit
+    from granperc.stats.fits import means_fit
     from granperc.errors import GranpercError
     from granperc.stats.fss import FiniteSizeScaling
     if not fss or "r_c" not in fss:

@@ -47,7 +47,7 @@ if HERE not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from _common import weighted_fit  # noqa: E402
+from granperc.stats.fits import weighted_fit  # noqa: E402
 RGG = os.path.join(HERE, "results", "reproduction", "rgg")
 
 
@@ -232,7 +232,7 @@ def width_correction_fit(table, omega=None, conf=0.95):
 def means_free_fits(table):
     """r_c_eff(L) = r_c + a L^(-x) with the shift exponent x free, weighted by 1/SE^2 and unweighted
     (``_common.means_fit``): the form that assumes neither nu nor a correction. Returns the two fits."""
-    from _common import means_fit
+    from granperc.stats.fits import means_fit
     L, y, se = (np.asarray(table[k], float) for k in ("L", "r_c_eff", "r_c_eff_se"))
     return [means_fit(L, y, se, "free", weighted=w) for w in (True, False)]
 

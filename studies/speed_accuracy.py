@@ -69,7 +69,7 @@ import time
 
 import numpy as np
 
-from _common import REPO, run_failure, state_summary
+from granperc.campaign.summaries import run_failure, state_summary
 # what the sweep is (points, reference, fast protocol, records) lives in speed_accuracy_config, shared
 # with the report (which imports that module, not this one); its names stay importable from here too
 from speed_accuracy_config import (CACHE, FAST_ISO, FAST_ISO_KN05, FAST_ISO_L20, FAST_ISO_SOFT, FAST_SHEAR, FAST_SHEAR_03,
@@ -77,6 +77,8 @@ from speed_accuracy_config import (CACHE, FAST_ISO, FAST_ISO_KN05, FAST_ISO_L20,
                                    FAST_TABLE_SOURCE, GN_PUB, HERE, KN_PUB, POINTS, R_GRID, REFERENCE, RESULTS,
                                    RUNS, SNAPSHOTS, SPEEDUP, fast_table_text, point_params)
 import speed_accuracy_config as _config
+
+REPO = os.path.dirname(HERE)
 
 
 #: This module's commands and helpers, and the sweep's definition (from speed_accuracy_config).

@@ -21,9 +21,7 @@ import sys
 
 import numpy as np
 
-from _common import BENCH
-
-HERE = BENCH
+HERE = os.path.dirname(os.path.abspath(__file__))
 CACHE = os.path.join(HERE, "cache", "speed_accuracy")
 RESULTS = os.path.join(HERE, "results", "speed_accuracy")
 RUNS = os.path.join(RESULTS, "runs.jsonl")

@@ -48,7 +48,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from _common import REPO
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # the sweep's definition and records (not speed_accuracy, which imports this module for its report command)
 import speed_accuracy_config as cfg
 

@@ -60,12 +60,13 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 _HERE = os.path.dirname(os.path.abspath(__file__))
 if _HERE not in sys.path:  # loaded by path (tests): the sibling module must be importable
     sys.path.insert(0, _HERE)
-from _common import REPO, run_summaries, state_summary  # noqa: E402
+REPO = os.path.dirname(_HERE)
 sys.path.insert(0, REPO)
+from granperc.campaign.summaries import run_summaries, state_summary  # noqa: E402
 
 from yadescripts.model import MODEL_DEFAULTS, t_coll  # noqa: E402  (pure functions, no YADE)
 
-RESULTS = os.path.join(REPO, "benchmarks", "results", "stability_map.json")
+RESULTS = os.path.join(_HERE, "results", "stability_map.json")
 FIGURE = os.path.join(REPO, "docs", "figures", "stability_map.png")
 SCRIPT = os.path.join(REPO, "scenarios", "iso2d.py")
 

@@ -170,7 +170,7 @@ def test_means_fit_recovers_known_forms_and_weights():
     """r_c_eff(L) = 0.6 + 0.2 L^(-0.75) exactly: the shift at nu = 4/3 and the free exponent give 0.6 and x =
     0.75 (weighted or not); at another nu the shift misses with a chi^2 that says so; the weighted fit follows
     the small-SE sizes, the unweighted one does not."""
-    import _common
+    from granperc.stats import fits as _common
     L = np.array([10.0, 20.0, 30.0, 40.0, 50.0])
     y = 0.6 + 0.2 * L ** (-0.75)
     se = np.full(5, 0.001)

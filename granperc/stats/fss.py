@@ -66,6 +66,7 @@ import numpy as np
 from ..analysis._compute import Compute, Result
 from .ensemble_size import min_configurations, warn_small_ensembles
 from ..errors import GranpercError
+from .fits import erf_fit, linear_fit, plateau_peak  # noqa: F401  (importable from here too)
 
 __all__ = ["FiniteSizeScaling", "DegenerateBootstrapWarning", "linear_fit", "erf_fit", "load_size_dir", "system_kind",
            "collapse"]
@@ -82,76 +83,6 @@ def _size_error(L, msg) -> GranpercError:
     return exc
 
 
-def linear_fit(x, y, conf=0.95):
-    """Ordinary least squares y = c + s x with t-based confidence intervals.
-
-    Returns
-    -------
-    dict
-        ``slope, slope_se, slope_ci, intercept, intercept_se, intercept_ci,
-        dof``; SEs and CIs are NaN when there are fewer than 3 points.
-    """
-    from scipy import stats
-
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    ok = np.isfinite(x) & np.isfinite(y)
-    x, y = x[ok], y[ok]
-    n = len(x)
-    if n < 2 or np.ptp(x) == 0:
-        raise GranpercError(f"fit: need at least 2 distinct sizes with finite values, got {n}")
-    xm, ym = x.mean(), y.mean()
-    sxx = float(np.sum((x - xm) ** 2))
-    slope = float(np.sum((x - xm) * (y - ym)) / sxx)
-    intercept = float(ym - slope * xm)
-    dof = n - 2
-    if dof > 0:
-        resid = y - (intercept + slope * x)
-        s2 = float(np.sum(resid ** 2) / dof)
-        slope_se = math.sqrt(s2 / sxx)
-        intercept_se = math.sqrt(s2 * (1.0 / n + xm * xm / sxx))
-        t = float(stats.t.ppf(0.5 + conf / 2.0, dof))
-    else:
-        slope_se = intercept_se = t = float("nan")
-    return {
-        "slope": slope, "slope_se": slope_se, "slope_ci": [slope - t * slope_se, slope + t * slope_se],
-        "intercept": intercept, "intercept_se": intercept_se,
-        "intercept_ci": [intercept - t * intercept_se, intercept + t * intercept_se], "dof": dof,
-    }
-
-
-def erf_fit(r, P):
-    """Fit P(r) = erfc((r - r_c) / (sqrt(2) Delta)) / 2; return (r_c, Delta) (NaN if it fails)."""
-    from scipy.optimize import curve_fit
-    from scipy.special import erfc
-
-    r = np.asarray(r, dtype=np.float64)
-    P = np.asarray(P, dtype=np.float64)
-    ok = np.isfinite(P)
-    r, P = r[ok], P[ok]
-    if len(r) < 3 or np.ptp(P) == 0:
-        return float("nan"), float("nan")
-
-    def model(x, rc, d):
-        return 0.5 * erfc((x - rc) / (math.sqrt(2.0) * abs(d) + 1e-300))
-
-    # start: where P crosses 1/2, width from the 16-84 % span
-    rc0 = float(np.interp(0.5, P[::-1], r[::-1])) if P[0] >= 0.5 >= P[-1] else float(np.mean(r))
-    d0 = max(float(np.ptp(r)) / 20.0, 1e-3)
-    # the covariance is not used: its OptimizeWarning and floating-point warnings of the fit are silenced
-    from scipy.optimize import OptimizeWarning
-
-    try:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore", OptimizeWarning)
-            (rc, d), _ = curve_fit(model, r, P, p0=(rc0, d0), maxfev=5000)
-    except (RuntimeError, ValueError):
-        return float("nan"), float("nan")
-    if not (math.isfinite(rc) and math.isfinite(d)):
-        return float("nan"), float("nan")
-    return float(rc), float(abs(d))
-
-
 def percolation_probability(r_span, r, n_nonperc=0):
     """P(r) of an ensemble: the fraction of its configurations with r_span >= r (SPEC section 4).
 
@@ -162,20 +93,6 @@ def percolation_probability(r_span, r, n_nonperc=0):
     c = rs[np.isfinite(rs)]
     r = np.asarray(r, dtype=np.float64)
     return np.count_nonzero(c[None, :] >= r[:, None] - 1e-9, axis=1) / float(len(rs) + n_nonperc)
-
-
-def plateau_peak(r, curve):
-    """(r, value) of the maximum of ``curve`` on the grid ``r``, NaN entries ignored; where the maximum is a
-    plateau of equal values, its middle grid point. (NaN, NaN) when no value is finite. O(n_r)."""
-    curve = np.asarray(curve, dtype=np.float64)
-    if not np.isfinite(curve).any():
-        return float("nan"), float("nan")
-    m = np.nanmax(curve)
-    i0 = int(np.nanargmax(curve))
-    i1 = i0
-    while i1 + 1 < len(curve) and curve[i1 + 1] == m:
-        i1 += 1
-    return float(r[(i0 + i1) // 2]), float(m)
 
 
 def group_means(values, groups):
