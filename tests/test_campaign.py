@@ -113,7 +113,7 @@ def test_table_errors(tmp_path, text, words):
 def test_result_codec_roundtrip():
     import numpy as np
 
-    from granperc.campaign.engine import decode_result, encode_result
+    from granperc.campaign.analysis import decode_result, encode_result
 
     res = {"status": "ok", "r_span": {0: 0.5, 1: float("nan")}, "notes": {0: "", 1: "x"},
            "percolates": np.array([True, False]), "S": np.array([1.0, np.nan]), "n_grains": np.int64(3),
@@ -389,7 +389,7 @@ def test_two_local_clusters_side_by_side_start_quietly():
     import socket
     import warnings
 
-    from granperc.campaign.engine import close_client, make_cluster
+    from granperc.parallel import close_client, make_cluster
     holder = socket.socket()
     try:
         try:

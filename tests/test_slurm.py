@@ -163,9 +163,9 @@ def test_dask_jobqueue_slurmcluster_two_workers(slurm, tmp_path):
 
 def _make_cluster():
     try:
-        from granperc.campaign.engine import make_cluster
+        from granperc.parallel import make_cluster
     except ImportError as e:
-        pytest.skip(f"granperc.campaign.make_cluster not there yet (campaign engine of issue 10): {e}")
+        pytest.skip(f"granperc.parallel.make_cluster cannot be imported: {e}")
     return make_cluster
 
 
@@ -196,7 +196,7 @@ def test_make_cluster_slurm(slurm, tmp_path):
         _close(client)
     ids = sorted(w[0] for w in where.values())
     assert len(ids) == 2 and all(i and i.isdigit() for i in ids) and ids[0] != ids[1], where
-    # the engine's worker setup ran in the batch jobs' workers too (engine.tune_worker_malloc)
+    # the engine's worker setup ran in the batch jobs' workers too (granperc.parallel.tune_worker_malloc)
     assert list(malloc_env.values()) == [None, None], malloc_env
 
 

@@ -35,7 +35,10 @@ def _warn(prog, msg):
 def _campaign(args):
     """The Campaign, cluster kind and workers of ``campaign run``'s arguments, every one checked (nothing is
     written yet)."""
-    from .engine import ANALYSIS_DEFAULTS, Campaign, parse_group_by, read_campaign_toml
+    from .analysis import ANALYSIS_DEFAULTS
+    from .config import read_campaign_toml
+    from .engine import Campaign
+    from .systems import parse_group_by
 
     cfg = {}
     if len(args.inputs) == 1:
@@ -83,7 +86,7 @@ def _raise_terminated(signum, frame):
 
 
 def cmd_run(args):
-    from .engine import _main_thread, check_cluster_kind, close_client, make_cluster
+    from ..parallel import _main_thread, check_cluster_kind, close_client, make_cluster
 
     c, cluster, workers = _campaign(args)
     check_cluster_kind(cluster)
@@ -164,10 +167,10 @@ def status_text(outdir, verify=False) -> str:
 
     A job the ledger records running is *interrupted* when the campaign's
     driver (the ledger's meta ``driver``: pid and host) is no longer
-    running (:func:`granperc.campaign.engine.driver_state`). A done (or
+    running (:func:`granperc.campaign.driver.driver_state`). A done (or
     partial) job counts as done only while its states are there with their
     recorded sizes, and with ``verify`` their recorded SHA-1
-    (:func:`granperc.campaign.engine.state_problems`); otherwise it is
+    (:func:`granperc.campaign.jobs.state_problems`); otherwise it is
     listed, as the next ``campaign run`` runs it again.
 
     Parameters
@@ -181,7 +184,8 @@ def status_text(outdir, verify=False) -> str:
     -------
     str
     """
-    from .engine import driver_state, state_problems
+    from .driver import driver_state
+    from .jobs import state_problems
     from .ledger import STATUSES, Ledger
 
     led = Ledger(outdir)
@@ -255,14 +259,14 @@ RECORDED = object()
 def collect_systems(outdir, group_by=RECORDED):
     """(systems, settings, n_computed): the campaign's systems with their final states and per-state results.
 
-    Rows group into systems as :func:`granperc.campaign.engine.systems`
+    Rows group into systems as :func:`granperc.campaign.systems.systems`
     (``group_by``: column names, None: every scene parameter but the seed;
     default: what the campaign recorded). State i of a system is analysed
     with seed + i, as ``granperc analyze`` on that system's states. Results
     stored by the campaign's analysis tasks are used when the state still
     has its recorded SHA-1 and was analysed with that seed and the
     campaign's settings; others are computed here
-    (:func:`granperc.campaign.engine.analyze_state`).
+    (:func:`granperc.campaign.analysis.state_task`).
 
     Returns
     -------
@@ -283,7 +287,8 @@ def collect_systems(outdir, group_by=RECORDED):
     import json
 
     from ..provenance import sha1_file
-    from .engine import ANALYSIS_DEFAULTS, analyze_state, decode_result, systems
+    from .analysis import ANALYSIS_DEFAULTS, decode_result, state_task
+    from .systems import systems
     from .ledger import Ledger
 
     led = Ledger(outdir)
@@ -320,7 +325,7 @@ def collect_systems(outdir, group_by=RECORDED):
             if a and a["state_sha1"] == s["sha1"] and a["seed"] == seed and a["settings"] == settings:
                 text = a["result"]
             else:
-                text = analyze_state(path, settings, seed)
+                text = state_task(path, settings, seed)
                 n_computed += 1
             sysm.paths.append(path)
             sysm.results.append(decode_result(json.loads(text)))
@@ -358,7 +363,8 @@ def _recorded_sizes(results) -> list:
 def cmd_report(args):
     from ..outputs import ResultDir
     from ..provenance import write_run_json
-    from .engine import make_ensemble, parse_group_by
+    from .analysis import make_ensemble
+    from .systems import parse_group_by
 
     t0 = time.perf_counter()
     group_by = RECORDED if args.group_by is None else parse_group_by(args.group_by)

@@ -1,26 +1,23 @@
-"""The campaign engine: yade-batch rows as Dask tasks, a ledger, resume, per-state analysis tasks.
+"""The campaign engine: :class:`Campaign`, a campaign directory's jobs run as Dask tasks with a ledger and resume.
 
 :class:`Campaign` prepares the jobs (every table read and every script
-checked before any job starts), submits the ones to run to a Dask client
-(:func:`make_cluster`), records each finished job in the ledger
-(:class:`~granperc.campaign.ledger.Ledger`) and submits the per-state
-analysis of its states (:func:`granperc.analysis.ensemble.analyze_one`) as tasks on
-the same workers. Dask places, retries (a dead worker's task goes to
-another) and reports the tasks; the engine schedules nothing itself.
-
-A job is one table row run as ``yade -n -x -j1 SCRIPT`` with
-``YADE_BATCH=DIR/tables/<job>.table:2``: a one-row table of the row's own
-values (:func:`~granperc.campaign.table.write_row_table`), with ``outdir``
-set to ``DIR/states/<job>/``; the log is ``DIR/logs/<job>.log``. The job
-id is a stable hash of the script and the row's parameters
-(:func:`job_id`), so a rerun of the same command finds its jobs again.
+checked before any job starts: :class:`~granperc.campaign.jobs.Job`),
+submits the ones to run to a Dask client
+(:func:`granperc.parallel.make_cluster`) as
+:func:`~granperc.campaign.jobs.run_job` tasks, records each finished job in
+the ledger (:class:`~granperc.campaign.ledger.Ledger`) and submits the
+per-state analysis of its states
+(:func:`granperc.campaign.analysis.state_task`) as tasks on the same
+workers. Dask places, retries (a dead worker's task goes to another) and
+reports the tasks; the engine schedules nothing itself.
 
 Resume rules (:meth:`Campaign.plan`): a job recorded done (or partial) whose
 state files still have their recorded SHA-1 is skipped; a done job whose
 states changed or went missing, and every pending or running job (the
 campaign died under it) is run again, its state directory emptied first
-(:func:`clean_outdir`), unless it holds a restart checkpoint of the job
-(scenes with ``checkpointEvery > 0``): then the job continues from it; a failed job is reported, and run again only with
+(:func:`~granperc.campaign.jobs.clean_outdir`), unless it holds a restart
+checkpoint of the job (scenes with ``checkpointEvery > 0``): then the job
+continues from it; a failed job is reported, and run again only with
 ``retry_failed``. Only states recorded in the ledger count: a file a killed
 job left behind (partial, truncated, without its run summary) is never a
 result.
@@ -30,32 +27,30 @@ from __future__ import annotations
 
 import contextlib
 import glob
-import hashlib
 import json
 import os
-import re
 import shutil
-import signal
 import socket
 import sys
 import time
-from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
 from ..errors import GranpercError
 from ..parallel import (MMAP_THRESHOLD, TRIM_THRESHOLD, WORKER_CONFIG, WORKER_ENV, WorkerSetup,  # noqa: F401
                         _main_thread, _with_worker_setup, check_cluster_kind, close_client, make_cluster, map_tasks,
                         tune_worker_malloc)
+from .analysis import check_analysis_settings, state_task
+from .driver import driver_record
+from .jobs import Job, job_id, run_job, state_problems
 from .ledger import STATUSES, Ledger
-from .table import Row, evaluate, read_table, table_literal, write_row_table
+from .systems import check_group_by, systems
+from .table import read_table, table_literal, write_row_table
 
-__all__ = ["Job", "Campaign", "make_cluster", "job_id", "run_job", "analyze_state", "clean_outdir",
-           "encode_result", "decode_result", "ANALYSIS_DEFAULTS", "read_campaign_toml", "CONTINUED",
-           "map_tasks", "close_client", "tune_worker_malloc", "System", "systems", "system_params", "NOT_SYSTEM",
-           "state_problems", "driver_record", "driver_state"]
+__all__ = ["Campaign", "campaign_from_ledger", "MIN_FREE_MB"]
 
 #: Free space a campaign directory needs before any job starts (MiB).
 MIN_FREE_MB = 100.0
+
 
 # -------------------------------------------------------------- campaign
 class Campaign:
@@ -69,7 +64,7 @@ class Campaign:
         yade-batch tables and the script each row runs (a row's ``!SCRIPT``
         column overrides it).
     analysis : dict or None
-        Per-state analysis settings (:data:`ANALYSIS_DEFAULTS`), None: none.
+        Per-state analysis settings (:data:`~granperc.campaign.analysis.ANALYSIS_DEFAULTS`), None: none.
     retry_failed : bool
         Run failed jobs again.
     executable : str
@@ -82,7 +77,7 @@ class Campaign:
     log : callable, optional
         Where the campaign's lines go (default: print).
     group_by : list of str or None
-        The columns that name a system (:func:`systems`; None: every scene
+        The columns that name a system (:func:`~granperc.campaign.systems.systems`; None: every scene
         parameter but the seed). The per-state analysis seeds count within
         each system, and ``report`` writes one result per system.
     """
@@ -223,7 +218,8 @@ class Campaign:
     def edited_rows(self) -> Dict[str, List[str]]:
         """Jobs done earlier from one of this campaign's tables that are no longer rows of it (the table was
         edited, or rows removed, since they ran): table -> their descriptions. Their states still count
-        among the directory's results (:func:`final_states` takes every done job of the ledger). O(jobs)."""
+        among the directory's results (:func:`~granperc.campaign.systems.final_states` takes every done job of
+        the ledger). O(jobs)."""
         tables = {os.path.abspath(t) for t, _ in self.pairs}
         ids = {j.id for j in self.jobs}
         out: Dict[str, List[str]] = {}
@@ -264,7 +260,7 @@ class Campaign:
         """Run the planned jobs on ``client``; return the summary (counts). KeyboardInterrupt stops cleanly.
 
         ``client`` is a Dask client, or a zero-argument callable returning
-        one (:func:`make_cluster`), called only when there is work to do
+        one (:func:`granperc.parallel.make_cluster`), called only when there is work to do
         (:attr:`client` then holds it, for the caller to close).
         """
         self._lock()
@@ -371,7 +367,7 @@ class Campaign:
 
     def _seeded_states(self):
         """(job id, state record, seed) of every final state whose place in its system is settled: state i of
-        a system (:func:`systems`) has seed + i."""
+        a system (:func:`~granperc.campaign.systems.systems`) has seed + i."""
         base = self.analysis["seed"]
         for sysm in systems(self.ledger.jobs(), self.pairs, self.group_by, blocking=self._run_ids):
             for i, (jid, s) in enumerate(sysm.states):
@@ -421,7 +417,7 @@ class Campaign:
     def _submit_analyses(self, client, ac, futs):
         """Submit the analysis of every final state whose place (hence seed) is settled and not yet stored.
 
-        State i of a system (:func:`systems`, in campaign order) uses seed +
+        State i of a system (:func:`~granperc.campaign.systems.systems`, in campaign order) uses seed +
         i, as ``granperc analyze`` on that system's states; its place is
         settled once every job of its system before it has ended.
         """
@@ -436,7 +432,7 @@ class Campaign:
             if ident in self._submitted_analysis:
                 continue
             self._submitted_analysis.add(ident)
-            fut = client.submit(analyze_state, os.path.join(self.outdir, s["path"]), self.analysis, seed,
+            fut = client.submit(state_task, os.path.join(self.outdir, s["path"]), self.analysis, seed,
                                 key=f"analysis-{jid}-{os.urandom(4).hex()}", pure=False)
             futs[fut.key] = ("analysis", ident, fut)
             ac.add(fut)
@@ -460,3 +456,30 @@ def campaign_from_ledger(outdir) -> Campaign:
     c.analysis = meta.get("analysis")
     c.ledger = led
     return c
+
+
+#: Names this module held before the campaign package was split: name -> (module, name) now. Served with a
+#: DeprecationWarning naming the new place (:func:`__getattr__`) for one release.
+MOVED_NAMES = {
+    **{n: ("granperc.campaign.jobs", n) for n in ("CONTINUED", "clean_outdir")},
+    **{n: ("granperc.campaign.analysis", n) for n in ("ANALYSIS_DEFAULTS", "encode_result", "decode_result",
+                                                       "r_grid", "make_ensemble")},
+    "analyze_state": ("granperc.campaign.analysis", "state_task"),
+    **{n: ("granperc.campaign.systems", n) for n in ("NOT_SYSTEM", "ordered_jobs", "final_states",
+                                                      "system_params", "System", "parse_group_by")},
+    "driver_state": ("granperc.campaign.driver", "driver_state"),
+    "read_campaign_toml": ("granperc.campaign.config", "read_campaign_toml"),
+}
+
+
+def __getattr__(name):
+    """PEP 562: a name that moved out of this module (:data:`MOVED_NAMES`), with a DeprecationWarning."""
+    if name not in MOVED_NAMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    from .._moved import _warn
+
+    module, new = MOVED_NAMES[name]
+    _warn(f"{__name__}.{name}", f"{module}.{new}", 2)
+    return getattr(importlib.import_module(module), new)
