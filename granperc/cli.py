@@ -94,7 +94,7 @@ def _warn(prog, msg):
 def _engine(args):
     """The ensemble's engine settings from --jobs / --cluster (_Options.jobs): jobs, cluster, cluster_options."""
     from .campaign.command import batch_options
-    from .campaign.engine import check_cluster_kind
+    from .parallel import check_cluster_kind
 
     cluster = getattr(args, "cluster", None)
     if cluster is not None:
