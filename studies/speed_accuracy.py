@@ -561,7 +561,8 @@ def run(args):
         for j in jobs:
             print("  ", job_name(*j), f"~{est_cost(j[0], j[1]):.0f} s")
         return 0
-    from granperc.campaign.engine import Campaign, close_client, make_cluster
+    from granperc.campaign.engine import Campaign
+    from granperc.parallel import close_client, make_cluster
     pairs = write_tables(os.path.join(campaign_dir(), "tables-in"), jobs)
     os.environ["PYTHONPATH"] = REPO + os.pathsep + os.environ.get("PYTHONPATH", "")
     camp = Campaign(campaign_dir(), pairs, analysis=None)
