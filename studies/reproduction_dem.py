@@ -647,7 +647,7 @@ def records(scene, camp, out):
     to a temporary name, then renamed), beside those kept from an earlier campaign (:func:`carried`): the
     kept rows first, as stored, then the new ones. Returns ``out``."""
     from granperc.campaign.command import collect_results
-    from granperc.campaign.engine import r_grid
+    from granperc.campaign.analysis import r_grid
     from granperc.analysis.clusters import SeededClusters
     from granperc.errors import GranpercError
     from granperc.analysis.forceperc import ForcePercolation
