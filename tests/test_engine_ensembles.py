@@ -148,7 +148,7 @@ def test_workers_allocate_from_the_heap():
     threshold off: each 1 MiB array is then a fresh mmap, 256 page faults (measured here in a process
     started that way). The engine's workers (engine.WorkerSetup, tune_worker_malloc) take such blocks
     from the heap again, and the variable is gone from their environment (the YADE jobs they start)."""
-    from granperc.campaign.engine import close_client, make_cluster
+    from granperc.parallel import close_client, make_cluster
 
     plain = subprocess.run([PY, "-c", FAULTS + "\nprint(faults())"], env=dict(ENV, MALLOC_TRIM_THRESHOLD_="65536"),
                            capture_output=True, text=True, timeout=120)
