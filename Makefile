@@ -17,7 +17,7 @@ test-slow: install  ## the default suite and the tests marked slow (make reprodu
 	$(PY) -m pytest -q -m "slow or not slow"
 
 bench:              ## the analysis benchmarks, written to docs/benchmarks.md
-	$(PY) benchmarks/analysis.py
+	$(PY) benchmarks/analysis_speed.py
 
 speed-accuracy:     ## charts + docs/speed-accuracy.md from the committed sweep records (no YADE; ~1 min)
 	$(PY) studies/speed_accuracy.py report

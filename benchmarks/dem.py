@@ -312,23 +312,45 @@ def write_doc(path, results, info):
     L.append(f"dt = t_coll/50 = {dt:.4g} sqrt(d_p/g) with the published k_n and gamma_n, so one time unit is "
              f"{1 / dt:.4g} steps.\n")
     L.extend(_scene_section(os.path.join(REPO, "docs", "figures", "scene-costs.json")))
-    L.extend(extra_sections())
+    L.extend(extra_sections(path))
     with open(path, "w") as f:
         f.write("\n".join(L))
     return best
 
 
-def extra_sections():
-    """The generated sections of issue 15 (profile, scenes before/after and LAMMPS) from their JSON files."""
-    import dem_cuts
+def extra_sections(doc):
+    """The generated sections of issue 15 (profile, scenes before/after and LAMMPS) from their JSON files, then
+    the sections of the document ``doc`` that a study writes (:func:`study_sections`), as they stand there."""
     import dem_profile
     L = []
     for lines in (summary_section(), dem_profile.profile_section(PROFILE_JSON), scenes_section(SCENES_JSON),
-                  dem_cuts.cuts_section()):
+                  *(lines for _, lines in study_sections(doc))):
         if lines:
             L.append("")
             L.extend(lines)
     return L
+
+
+#: The sections of docs/dem-benchmark.md that a study writes (``studies/dem_cuts.py --report``), at its end.
+STUDY_SECTIONS = ("## Cuts: do the states agree? (issue 15)",)
+
+
+def study_sections(doc):
+    """The sections :data:`STUDY_SECTIONS` of the document ``doc`` as they stand there, [(title, lines up to
+    the next ``## `` heading)], so that rewriting the document keeps them; a section (or the document)
+    missing is left out (``studies/dem_cuts.py --report`` writes it again)."""
+    try:
+        with open(doc) as f:
+            text = f.read()
+    except OSError:
+        return []
+    out = []
+    for title in STUDY_SECTIONS:
+        k = text.find("\n" + title + "\n")
+        if k >= 0:
+            nxt = text.find("\n## ", k + len(title) + 1)
+            out.append((title, text[k + 1:nxt + 1 if nxt >= 0 else len(text)].split("\n")))
+    return out
 
 
 def _scene_section(costs_path):
@@ -656,7 +678,10 @@ def scenes_section(path):
 
 
 SUMMARY_TITLE = "## Issue 15: summary"
-CHECKSUMS_JSON = os.path.join(RESULTS, "dem_checksums_cut1.json")
+#: The records of the DEM cuts (studies/dem_cuts.py) that the summary cites.
+STUDY_RESULTS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "studies", "results")
+CHECKSUMS_JSON = os.path.join(STUDY_RESULTS, "dem_checksums_cut1.json")
+CUTS_JSON = os.path.join(STUDY_RESULTS, "dem_cuts.json")
 
 
 def _us(r):
@@ -781,12 +806,8 @@ def floor_numbers(case="iso2d-pub330", label="after"):
 
 
 def _cuts():
-    import dem_cuts
-    try:
-        with open(dem_cuts.CUTS_JSON) as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return {}
+    from granperc.outputs import read_json
+    return read_json(CUTS_JSON) or {}
 
 
 def main(argv=None):
@@ -877,10 +898,10 @@ def main(argv=None):
             write_doc(a.out, raw["results"], raw["info"])
         except (OSError, ValueError, KeyError):
             from granperc.outputs import write_block
-            import dem_cuts
             import dem_profile
             for title, lines in ((SUMMARY_TITLE, summary_section()), (dem_profile.SECTION, dem_profile.profile_section(PROFILE_JSON)),
-                                 (SCENES_TITLE, scenes_section(SCENES_JSON)), (dem_cuts.SECTION, dem_cuts.cuts_section())):
+                                 (SCENES_TITLE, scenes_section(SCENES_JSON)),
+                                 *study_sections(a.out)):
                 if lines:
                     write_block(a.out, "\n".join(lines), title)
         sys.stderr.write(f"dem.py: wrote {a.out}\n")

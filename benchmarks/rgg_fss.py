@@ -10,7 +10,7 @@ user would), each in its own process, timing every step with
 (git-ignored); the P(r) and collapse figures are copied to ``docs/figures/``
 as ``rgg_fss_*.png``; the numbers and the command lines to
 ``benchmarks/results/rgg_fss.json``; and ``docs/benchmarks.md`` is rendered
-again (with the results of ``benchmarks/analysis.py`` where present).
+again (with the results of ``benchmarks/analysis_speed.py`` where present).
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def main(argv=None):
             dst = "rgg_fss_" + name
             shutil.copyfile(src, os.path.join(REPO, "docs", "figures", dst))
             figs.append(dst)
-    from analysis import machine_info, render_doc
+    from analysis_speed import machine_info, render_doc
 
     info = machine_info()
     info["loadavg_start"] = load0

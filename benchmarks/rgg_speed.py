@@ -27,7 +27,7 @@ generator by ``benchmarks/speed33.py``; here the generator is issue 11's
 
 Writes ``benchmarks/results/rgg_speed.json`` and ``docs/rgg-speed.md``, and
 (re)appends the short section "RGG generation speed" at the end of
-``docs/benchmarks.md`` (that file is rewritten by ``benchmarks/analysis.py``;
+``docs/benchmarks.md`` (that file is rewritten by ``benchmarks/analysis_speed.py``;
 rerun this script afterwards to put the section back).
 """
 
@@ -461,7 +461,7 @@ def render(res):
           "the slot layout.", ""]
     prev = res.get("previous_c")
     if prev:
-        L += [f"- For scale: `benchmarks/analysis.py` part (c) ([benchmarks.md](benchmarks.md)) measured r_span at "
+        L += [f"- For scale: `benchmarks/analysis_speed.py` part (c) ([benchmarks.md](benchmarks.md)) measured r_span at "
               f"L = 160 as {prev['rspan_ms']:.0f} ms ({prev['rspan_cpu_ms']:.0f} ms CPU) on {prev['cpu']} "
               f"({prev['date']}, load {prev['load']}), with a generation of about 150 ms. This run is on "
               f"{m['cpu']}, with the load given above. If the new/old ratio measured here ({goal['ratio']:.3f}) "

@@ -120,7 +120,7 @@ def _scripts_with_argparse(folder):
 
 
 def test_the_entry_points_are_found():
-    assert {"analysis", "dem", "rgg_speed", "rgg_fss"} <= set(_scripts_with_argparse("benchmarks"))
+    assert {"analysis_speed", "dem", "rgg_speed", "rgg_fss", "export_speed", "campaign_overhead"} <= set(_scripts_with_argparse("benchmarks"))
     assert {"speed_accuracy", "stability_map", "ensemble_size_study", "dem_cuts"} <= set(_scripts_with_argparse("studies"))
 
 

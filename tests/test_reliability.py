@@ -347,7 +347,7 @@ def test_unwritable_home_falls_back_to_no_numba_cache(real, tmp_path):
 
 
 def test_torn_records_line_skipped_and_not_glued(tmp_path, capsys):
-    sys.path.insert(0, os.path.join(REPO, "benchmarks"))
+    sys.path.insert(0, os.path.join(REPO, "studies"))
     try:
         import speed_accuracy as sa
     finally:

@@ -16,8 +16,8 @@ import pytest
 from conftest import needs_yade
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-BENCH = os.path.join(os.path.dirname(HERE), "benchmarks")
-sys.path.insert(0, BENCH)
+STUDIES = os.path.join(os.path.dirname(HERE), "studies")
+sys.path.insert(0, STUDIES)
 sa = importlib.import_module("speed_accuracy")
 rep = importlib.import_module("speed_accuracy_report")
 

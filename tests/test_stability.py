@@ -33,7 +33,7 @@ def failed_line(out):
 
 
 def load_map_module():
-    spec = importlib.util.spec_from_file_location("stability_map", os.path.join(REPO, "benchmarks", "stability_map.py"))
+    spec = importlib.util.spec_from_file_location("stability_map", os.path.join(REPO, "studies", "stability_map.py"))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod

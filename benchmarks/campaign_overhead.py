@@ -1,9 +1,9 @@
 # -*- coding: utf-8 -*-
 """The campaign engine against what it replaced, in ONE run: three ratios.
 
-    /usr/bin/python3 benchmarks/campaign.py [--jobs 20] [--L 10] [--graphs 10000] [--rgg-L 80]
+    /usr/bin/python3 benchmarks/campaign_overhead.py [--jobs 20] [--L 10] [--graphs 10000] [--rgg-L 80]
                                             [--cluster-graphs 100] [--quick]
-    /usr/bin/python3 benchmarks/campaign.py --render     # the doc section from benchmarks/results/campaign.json
+    /usr/bin/python3 benchmarks/campaign_overhead.py --render     # the doc section from benchmarks/results/campaign.json
 
 1. **DEM campaign.** The same yade-batch table of ``--jobs`` iso2d rows
    (seeds 1..N at ``--L``, the scene's fast defaults) run by ``yade-batch -j2
@@ -202,7 +202,7 @@ def section(res):
              f"_Run {m['date']}, git {m['commit']}, {m['cpu']} ({m['nproc']} cores), load average "
              f"{tuple(m['loadavg_start'])} at start, {tuple(m['loadavg_end'])} at end; every other computing "
              "process on the machine paused (SIGSTOP) for the run._", "",
-             "`/usr/bin/python3 benchmarks/campaign.py` (numbers in benchmarks/results/campaign.json):", "",
+             "`/usr/bin/python3 benchmarks/campaign_overhead.py` (numbers in benchmarks/results/campaign.json):", "",
              "| measure | baseline | engine | ratio | target |", "|---|---|---|---|---|",
              f"| {a['jobs']} iso2d jobs, L = {a['L']:g}, 2 workers: wall time | yade-batch -j2: {a['yade_batch_s']:.1f} s "
              f"| granperc campaign run: {a['campaign_s']:.1f} s | {a['ratio']:.3f} | within 5 %: "

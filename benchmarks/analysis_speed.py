@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """Benchmarks of the granperc analysis: one command.
 
-    /usr/bin/python3 benchmarks/analysis.py            # full run, writes docs/benchmarks.md
-    /usr/bin/python3 benchmarks/analysis.py --quick    # small sizes, writes benchmarks/cache/quick/
+    /usr/bin/python3 benchmarks/analysis_speed.py            # full run, writes docs/benchmarks.md
+    /usr/bin/python3 benchmarks/analysis_speed.py --quick    # small sizes, writes benchmarks/cache/quick/
 
 Parts (``--parts a,b,c,d``):
 
@@ -526,7 +526,7 @@ def _stamp(x):
 def render_doc(path_md, analysis=None, fss=None, quick=False):
     """Write docs/benchmarks.md from the results dicts (either may be None)."""
     L = ["# granperc benchmarks", ""]
-    L += ["Made by `/usr/bin/python3 benchmarks/analysis.py` (parts a-d) and "
+    L += ["Made by `/usr/bin/python3 benchmarks/analysis_speed.py` (parts a-d) and "
           "`/usr/bin/python3 benchmarks/rgg_fss.py` (RGG finite-size scaling); raw numbers in "
           "`benchmarks/results/*.json`. Times are wall-clock seconds (`time.perf_counter`). "
           "**The machine is shared**: other engineers' tests and YADE runs may run at the same "
@@ -539,7 +539,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
           "(`benchmarks/dem.py`). RGG generation speed: [rgg-speed.md](rgg-speed.md) (`benchmarks/rgg_speed.py`). "
           "The speed of issue 33 (RGG r_span at L = 160 and 1280, cluster curves), old code against new: the "
           "section 'Speed of the analysis (issue 33)' below (`benchmarks/speed33.py`). "
-          "Export formats: [viewers.md](viewers.md) (`benchmarks/export.py`).", ""]
+          "Export formats: [viewers.md](viewers.md) (`benchmarks/export_speed.py`).", ""]
     if quick:
         L += ["**QUICK RUN (small sizes): not the reference numbers.**", ""]
     info = (analysis or fss or {}).get("machine", {})
@@ -708,7 +708,7 @@ def render_doc(path_md, analysis=None, fss=None, quick=False):
 
 def foreign_sections(path_md, own):
     """The lines of the ``## ... (issue N)`` sections of the existing ``path_md`` whose heading is not in
-    ``own``: those other benchmarks write there (benchmarks/rgg_speed.py, campaign.py, speed33.py), kept
+    ``own``: those other benchmarks write there (benchmarks/rgg_speed.py, campaign_overhead.py, speed33.py), kept
     as they are after this script's own sections. Empty when the file does not exist."""
     if not os.path.exists(path_md):
         return []
