@@ -48,9 +48,11 @@ from collections import OrderedDict
 
 import numpy as np
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from granperc.analysis.stress import NOT_A_PACKING
 # the sweep's definition and records (not speed_accuracy, which imports this module for its report command)
 import speed_accuracy_config as cfg
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: What the report writes: the document, its figures, and the fast-protocol table rows.
 DOC = os.path.join(REPO, "docs", "speed-accuracy.md")
@@ -72,12 +74,8 @@ METRICS = OrderedDict([
 
 
 # ----------------------------------------------------------------------------- blocks
-#: A boxed packing (iso2d: walls on both axes, crossing at the corners) whose contact network carries
-#: less than this fraction of the imposed stress is not a packing at sigma: the walls are held apart by
-#: grains wedged at a corner (the scene warns below granperc.analysis.stress.JAM_RATIO = 0.8; below a half the
-#: walls, not the grains, carry most of sigma). Such a run is counted as a failed configuration, not
-#: averaged in.
-NOT_A_PACKING = 0.5
+#: The boxed scenes, whose runs with a contact network carrying less than NOT_A_PACKING of sigma
+#: (granperc.analysis.stress: walls held apart by grains wedged at a corner) are failed configurations.
 BOXED = ("iso2d",)
 
 

@@ -54,6 +54,13 @@ from ..state import coerce_state
 #: rather than on the packing (iso2d warns when it writes such a state; ``granperc analyze`` lists them).
 JAM_RATIO = 0.8
 
+#: A boxed packing (walls on both axes, crossing at the corners: iso2d) whose contact network carries less
+#: than this fraction of its imposed stress is not a packing at sigma: the walls, not the grains, carry
+#: most of sigma. The studies count such a state as a failed configuration and leave it out of their
+#: averages (the speed-accuracy sweep, the reproduction's box ensembles). Two cuts, two uses:
+#: :data:`JAM_RATIO` flags a state to look at (it is still analysed); this one excludes it.
+NOT_A_PACKING = 0.5
+
 
 def loaded_contacts(st, grain, what):
     """The contacts of ``st`` that carry the stress of the grains ``grain`` (bool per particle): a grain at
