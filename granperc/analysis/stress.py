@@ -41,6 +41,8 @@ Complexity O(M) in the contacts.
 
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 
 from ._compute import Compute, Result
@@ -137,3 +139,36 @@ class ContactStress(Compute):
             for j in range(i, len(t)):
                 out[f"s_{ax[i]}{ax[j]}"] = float(0.5 * (t[i, j] + t[j, i]))
         return out
+
+
+def contact_load_ratio(st) -> Optional[float]:
+    """p_contact: the network's normal stress along the walled axes over the imposed stress, or None.
+
+    ``mean_a sigma_aa / sigma`` over the axes ``a`` that have walls, with
+    sigma_aa the Love-Weber stress of the grains
+    (:class:`ContactStress`) and sigma the imposed stress
+    of the scene (metadata ``params.sigma``; for iso2d, walled along x and
+    y, it is the network pressure over sigma, the scene's own ``p_contact``).
+    Without walls or an imposed stress: the metadata's ``p_contact`` if
+    the producer wrote one, else None; None too where the stress is
+    undefined. O(M).
+    """
+    meta = st.meta if isinstance(st.meta, dict) else {}
+    params = meta.get("params")
+    sigma = _finite_or_none(params.get("sigma")) if isinstance(params, dict) else None
+    if not st.walls or not sigma or sigma <= 0:
+        return _finite_or_none(meta.get("p_contact"))
+    try:
+        t = ContactStress().compute(st).tensor
+    except UndefinedError:
+        return None
+    axes = sorted({w.axis for w in st.walls})
+    return _finite_or_none(np.mean([t[a, a] for a in axes]) / sigma)
+
+
+def _finite_or_none(v):
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return None
+    return v if np.isfinite(v) else None
