@@ -1,5 +1,5 @@
 """Issue 15: the scene profiler (benchmarks/dem_profile.py), the runner's shared passes (yadescripts.stop),
-the wall forces by utils.sumForces, the walls sized to the box, and the LAMMPS box (benchmarks/dem.py).
+the wall forces by utils.sumForces, the walls sized to the box, and the LAMMPS box (benchmarks/dem_scenes.py).
 
 Real YADE (and LAMMPS where installed) runs; each asserts a number that a wrong implementation changes.
 """
@@ -14,8 +14,8 @@ from conftest import REPO, run_yade
 BENCH = os.path.join(REPO, "benchmarks")
 sys.path[:0] = [BENCH]
 
-import dem  # noqa: E402  (benchmarks/dem.py, driver side)
 import dem_profile  # noqa: E402
+import dem_scenes  # noqa: E402  (benchmarks/dem_scenes.py: the scenes before/after, LAMMPS)
 
 TINY = dict(L=6.0, tRamp=3.0, tMax=200.0, reportDt=2.0, maxOverlap=0.05, keStop=1e-4, keGrains="bearing", seed=2)
 
@@ -124,17 +124,17 @@ def test_table_row_reader(tmp_path):
 
 def test_iso2d_start_matches_the_scene():
     # the LAMMPS data file's grains: the same count and first draws as scenarios/iso2d.py at L = 17.9
-    pos, diam, L0, w = dem.iso2d_start(17.9, 1)
+    pos, diam, L0, w = dem_scenes.iso2d_start(17.9, 1)
     assert len(diam) == 330 and 51.0 < L0 < 51.5
     assert 0.8 <= diam.min() and diam.max() <= 1.2
     assert {k: len(v) for k, v in w.items()} == {k: 54 for k in ("x-", "x+", "y-", "y+")}
 
 
-@pytest.mark.skipif(dem.lammps_exe() is None, reason="LAMMPS (lmp) is not installed")
+@pytest.mark.skipif(dem_scenes.lammps_exe() is None, reason="LAMMPS (lmp) is not installed")
 def test_lammps_box_runs_to_its_stop(tmp_path):
     pr = dict(L=6.0, kn=2e4, gammaN=87.82 * (2e4 / 1.336e5) ** 0.5, dtDiv=25.0, tRamp=3.0, sigma=2.45,
               keStop=1e-4, stressTol=0.01, checkEvery=100, tMax=200.0, reportDt=2.0)
-    r = dem.lammps_iso2d(6.0, 2, pr, str(tmp_path))
+    r = dem_scenes.lammps_iso2d(6.0, 2, pr, str(tmp_path))
     assert r["reached"], r["final"]
     # the box shrank from L0 (about 3.2 L) to about L: the walls moved under the stress control
     assert 4.5 < r["final"]["ext_x"] < 8.0 and 4.5 < r["final"]["ext_y"] < 8.0
