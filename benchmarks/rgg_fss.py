@@ -89,7 +89,8 @@ def main(argv=None):
             dst = "rgg_fss_" + name
             shutil.copyfile(src, os.path.join(REPO, "docs", "figures", dst))
             figs.append(dst)
-    from analysis_speed import machine_info, render_doc
+    from analysis_report import render_doc
+    from analysis_speed import machine_info
 
     info = machine_info()
     info["loadavg_start"] = load0
