@@ -160,7 +160,7 @@ def test_the_graph_walks_the_subpackages():
     mods = _modules()
     for name in ("granperc", "granperc.analysis", "granperc.analysis.kernels", "granperc.io.lammps",
                  "granperc.stats.fss", "granperc.generators.rgg", "granperc.campaign.engine",
-                 "granperc.campaign.command", "yadescripts.export", "benchmarks._common", "scenarios.iso2d"):
+                 "granperc.campaign.command", "yadescripts.snapshot", "benchmarks._common", "scenarios.iso2d"):
         assert any(m == name or m.startswith(name + ".") for m in mods), name
     assert not any(".cache." in m or ".results." in m for m in mods)
 
@@ -189,7 +189,7 @@ def test_the_import_graph_sees_known_edges(eager, lazy):
     assert "granperc.analysis.kernels" in g["granperc.analysis.graph"]
     assert "granperc.analysis._compute" in g["granperc.analysis.stress"]
     assert "granperc.analysis.packing" in g["granperc.analysis.stress"]
-    assert "granperc.state" in g["yadescripts.export"]
+    assert "granperc.state" in g["yadescripts.snapshot"]
     assert "granperc.analysis.graph" not in g["granperc.analysis.packing"]
     assert "granperc.analysis.graph" not in g["granperc.analysis.stress"]
     assert "granperc.io._readers" in g["granperc.io.lammps"] and "granperc.state" in g["granperc.io.lammps"]

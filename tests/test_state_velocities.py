@@ -4,7 +4,7 @@ Round trip through ``State.save`` / ``load_state`` (exact float64), files
 without them still loading (no format version bump), validation errors
 naming the field, the export writers carrying them (VTK read back by
 VTK's XML reader, GSD by the gsd package, CSV by pandas), and the scenes'
-exporter (``yadescripts.export.export_state``, in a 4-sphere YADE run)
+exporter (``yadescripts.snapshot.export_state``, in a 4-sphere YADE run)
 writing YADE's ``state.vel`` and ``state.angVel``. (The callback for any
 script, ``yadescripts.granperc_export``, is tested in test_user_yade.py.)
 """
@@ -164,7 +164,7 @@ EXPORTER_SCRIPT = r'''
 from yade import utils
 from yade import *
 import numpy as np
-from yadescripts.export import export_state
+from yadescripts.snapshot import export_state
 from yadescripts.geometry import Geometry
 O.materials.append(FrictMat(young=1e5, poisson=0.3, frictionAngle=0.5, density=1.0))
 ids = [O.bodies.append(utils.sphere((1.1 * k, 0, 0.5 * k), 0.5)) for k in range(4)]

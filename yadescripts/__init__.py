@@ -13,8 +13,9 @@ One idea per module; scenes (``scenarios/*.py``) combine them:
 * :mod:`.guard` -- time-step check at set-up and the runtime stability guard;
   clean non-zero exits;
 * :mod:`.params` -- readParamsFromTable with validation (unknown names, bad values);
-* :mod:`.export` -- granperc states from the running scene, positions and
-  contacts of the same step, and the run summary written next to each;
+* :mod:`.snapshot` -- granperc states from the running scene, positions and
+  contacts of the same step, and the run summary written next to each (the
+  old path ``yadescripts.export`` imports it with a DeprecationWarning);
 * :mod:`.userexport` -- :func:`granperc_export`, the exporter for ANY YADE
   script (spheres, clumps, ``Wall``, ``Facet`` and ``Box`` bodies; contacts
   with non-sphere bodies as virtual wall particles): ``from yadescripts
@@ -35,10 +36,21 @@ Importing this package does not import yade; the YADE-dependent functions
 import it when called.
 """
 
+from granperc import _moved as _m
+
+#: old module path -> new module path, served with a DeprecationWarning (:mod:`granperc._moved`).
+MOVED = {"yadescripts.export": "yadescripts.snapshot"}
+_m.install(MOVED)
+
 
 def __getattr__(name):
-    """``from yadescripts import granperc_export`` (loaded on first use: importing the package stays light)."""
+    """``from yadescripts import granperc_export`` (loaded on first use: importing the package stays light);
+    a moved module by its old name (``yadescripts.export``), with a DeprecationWarning."""
     if name == "granperc_export":
         from .userexport import granperc_export
         return granperc_export
+    if f"{__name__}.{name}" in MOVED:
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module 'yadescripts' has no attribute {name!r}")

@@ -46,7 +46,7 @@ import numpy as np
 from . import guard as guard_
 from . import inertial, progress_lines, stop
 from .controllers import StressControl, point_force, ramp
-from .export import export_state, normal_forces, save_state
+from .snapshot import export_state, normal_forces, save_state
 from .scene import Stage
 
 

@@ -11,7 +11,7 @@ carries
   along which percolation is tested) and ``gravity`` ((3,) vector);
 * ``walls``: the scene's particle walls in index order.
 
-:func:`yadescripts.export.export_state` and
+:func:`yadescripts.snapshot.export_state` and
 :meth:`yadescripts.scene.StepLimit.partial_state` take it instead of the
 same keyword arguments at every call.
 """

@@ -18,7 +18,7 @@ Every scene names its files through one :class:`Output` (docs/scenes.md, "File n
   parameters: the file is rewritten (a rerun). :meth:`Output.check` does it
   before the run (right after the parameters are read, so no CPU is spent);
   :func:`may_write` again when a state is written
-  (:func:`yadescripts.export.export_state`), for a file that appeared during
+  (:func:`yadescripts.snapshot.export_state`), for a file that appeared during
   the run.
 * ``outdir`` must be a directory or creatable (:func:`make_outdir`), else
   exit 2 with one line.

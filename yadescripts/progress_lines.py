@@ -29,7 +29,7 @@ def line(scene, stage, time, step, ke, stress=None, overlap=None, strain=None, s
 
 
 #: every progress line of the run so far, as {stage, t, step, ke, max_overlap, stress, strain, sa, I}
-#: (None where a line lacks a field): the run summaries (:func:`yadescripts.export.run_summary`) hold them
+#: (None where a line lacks a field): the run summaries (:func:`yadescripts.snapshot.run_summary`) hold them
 RECORDS = []
 
 

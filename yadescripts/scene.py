@@ -58,12 +58,12 @@ class StepLimit:
     def partial_state(self, path, params, ke, geom, **export_kw) -> bool:
         """At the limit: write the partial state to ``path``, pause and return True (else False).
 
-        The state is :func:`yadescripts.export.export_state` of ``params`` in
+        The state is :func:`yadescripts.snapshot.export_state` of ``params`` in
         the geometry ``geom`` with ``export_kw`` and metadata ``partial=True``
         and the KE/grain ``ke``.
         """
         from yade import O
-        from .export import export_state
+        from .snapshot import export_state
         if not self.reached():
             return False
         self.partial = path
@@ -180,7 +180,7 @@ class Stage:
     def run(self):
         """Continue from a restart checkpoint if there is one, run to the end (:func:`run`), write the final
         checkpoint, print :meth:`done` and exit 0."""
-        from .export import checkpoint
+        from .snapshot import checkpoint
         self.restart.resume()
         wall = run(self.limit, self.restart)
         checkpoint(self.out.path(".checkpoint.yade.gz"))

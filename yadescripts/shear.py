@@ -35,7 +35,7 @@ import numpy as np
 from . import guard as guard_
 from . import inertial, packers, progress_lines, stop, walls
 from .controllers import StressControl, ramp
-from .export import checkpoint, export_state
+from .snapshot import checkpoint, export_state
 from .geometry import Geometry
 from .scene import Stage
 

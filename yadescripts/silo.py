@@ -39,7 +39,7 @@ import numpy as np
 from . import guard as guard_
 from . import inertial, progress_lines, stop
 from . import walls as W_
-from .export import checkpoint, export_state
+from .snapshot import checkpoint, export_state
 from .scene import Stage, report_cost
 
 #: Margin (d_p) between the walls' outer spheres and the periodic cell's faces.

@@ -1,6 +1,6 @@
 """Export the running scene of ANY YADE script as a granperc state: :func:`granperc_export`.
 
-The scenes of this project use :func:`yadescripts.export.export_state`,
+The scenes of this project use :func:`yadescripts.snapshot.export_state`,
 which needs their geometry objects and particle-wall registry. A user's
 own script has neither; it has spheres, clumps, plane walls
 (``utils.wall``), facets (``utils.facet``, ``utils.facetBox``, meshes) and

@@ -6,7 +6,7 @@ does, in a temporary directory), CASE one of
 * ``box``: a 2D box, 36 grains between four particle walls (yadescripts.walls.line_wall, one
   clump each), settled 300 steps under gravity; writes ``box-spheres.300.vtu`` and
   ``box-intrs.300.vtp`` (VTKRecorder, recorders spheres intr ids mask clumpids) and
-  ``box-reference.npz`` (yadescripts.export.export_state at the same step: the reference);
+  ``box-reference.npz`` (yadescripts.snapshot.export_state at the same step: the reference);
 * ``min``: the same scene and step with recorders=['spheres', 'intr'] only (``min-*``);
 * ``peri``: a periodic cell with a contact across the x boundary (``peri-*``).
 
@@ -27,7 +27,7 @@ import numpy as np
 from yade import O, PyRunner, VTKRecorder
 
 from yadescripts import walls as W
-from yadescripts.export import export_state
+from yadescripts.snapshot import export_state
 from yadescripts.geometry import Box
 from yadescripts.model import FAST_DEFAULTS, MODEL_DEFAULTS, ContactParams, add_grain, engines
 

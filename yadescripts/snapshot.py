@@ -1,4 +1,8 @@
-"""Export the current YADE scene as a granperc state (docs/state-format.md).
+"""Export the current YADE scene as a granperc state (docs/state-format.md): a snapshot of the run.
+
+(Named ``snapshot`` so that no two modules of the repository share a name: :mod:`granperc.export` writes a
+state with its clusters for viewers; this module writes the state itself. The old path
+``yadescripts.export`` still imports it, with a DeprecationWarning.)
 
 :func:`export_state` collects, in one pass over ``O.bodies`` and
 ``O.interactions`` (O(N + M)):
