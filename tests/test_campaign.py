@@ -407,3 +407,47 @@ def test_two_local_clusters_side_by_side_start_quietly():
             close_client(client)
     finally:
         holder.close()
+
+
+# ------------------------------------------------------------------ the modules
+def test_engine_serves_the_names_that_moved_with_a_warning():
+    """A name of granperc.campaign.engine before the split (make_cluster, analyze_state, System, ...) is the
+    object at its new place, with one DeprecationWarning naming it; an unknown name is an AttributeError."""
+    import warnings
+
+    import granperc.campaign.engine as engine
+    from granperc import parallel
+    from granperc.campaign import analysis, systems
+
+    for old, new, obj in (("make_cluster", "granperc.parallel.make_cluster", parallel.make_cluster),
+                          ("analyze_state", "granperc.campaign.analysis.state_task", analysis.state_task),
+                          ("System", "granperc.campaign.systems.System", systems.System)):
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            assert getattr(engine, old) is obj
+        assert [str(w.message).split(";")[0] for w in seen] == [f"granperc.campaign.engine.{old} has moved to {new}"]
+        assert seen[0].category is DeprecationWarning
+    with pytest.raises(AttributeError):
+        engine.no_such_name
+
+
+def test_importing_the_dask_plumbing_or_the_campaign_imports_no_dask():
+    code = ("import sys, granperc.parallel, granperc.campaign.engine, granperc.campaign.command; "
+            "print(sorted(m for m in ('dask', 'distributed', 'dask_jobqueue') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                       cwd=REPO, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stderr
+
+
+def test_check_analysis_settings_reads_the_analysis_settings():
+    """The campaign's analysis settings are AnalysisSettings': its defaults, its checks and messages."""
+    from granperc.analysis.settings import AnalysisSettings
+    from granperc.campaign.analysis import ANALYSIS_DEFAULTS, check_analysis_settings
+
+    assert ANALYSIS_DEFAULTS == AnalysisSettings().as_dict()
+    assert check_analysis_settings({"r_step": "0.02", "seed": 3.0}) == dict(ANALYSIS_DEFAULTS, r_step=0.02, seed=3)
+    for bad, words in (({"seed_fraction": 2}, "seed_fraction must lie in (0, 1]"), ({"weight": "x"}, "weight"),
+                       ({"r_stpe": 0.1}, "unknown key 'r_stpe'")):
+        with pytest.raises(GranpercError, match="^analysis settings: ") as e:
+            check_analysis_settings(bad)
+        assert words in str(e.value)

@@ -36,9 +36,6 @@ import time
 from typing import Dict, List, Optional
 
 from ..errors import GranpercError
-from ..parallel import (MMAP_THRESHOLD, TRIM_THRESHOLD, WORKER_CONFIG, WORKER_ENV, WorkerSetup,  # noqa: F401
-                        _main_thread, _with_worker_setup, check_cluster_kind, close_client, make_cluster, map_tasks,
-                        tune_worker_malloc)
 from .analysis import check_analysis_settings, state_task
 from .driver import driver_record
 from .jobs import Job, job_id, run_job, state_problems
@@ -469,6 +466,10 @@ MOVED_NAMES = {
                                                       "system_params", "System", "parse_group_by")},
     "driver_state": ("granperc.campaign.driver", "driver_state"),
     "read_campaign_toml": ("granperc.campaign.config", "read_campaign_toml"),
+    **{n: ("granperc.parallel", n) for n in ("WORKER_ENV", "WORKER_CONFIG", "MMAP_THRESHOLD", "TRIM_THRESHOLD",
+                                             "tune_worker_malloc", "WorkerSetup", "make_cluster", "map_tasks",
+                                             "close_client", "check_cluster_kind", "_main_thread",
+                                             "_with_worker_setup")},
 }
 
 
