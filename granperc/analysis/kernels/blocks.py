@@ -19,7 +19,7 @@ def block_clusters(indptr, edge, n_r, seeds, i_start, i_span,
                    src, dst, mid, m0s, pos, is_grain, force, n_theta, use_z, wrap, pbox, pax, hub=-1):
     """Clusters of every seed at every grid level, 64 seeds at a time (bit-parallel reachability).
 
-    The same quantities as :func:`seed_clusters`, for seeds taken in blocks
+    The same quantities as :func:`~granperc.analysis.kernels.seed_clusters`, for seeds taken in blocks
     of 64 (the order given). Each directed contact v holds the bit set
     R[v] of the block's seeds whose cluster contains it; the levels are
     visited from the top (r = 1) down, and at level i the bits spread along
@@ -30,12 +30,12 @@ def block_clusters(indptr, edge, n_r, seeds, i_start, i_span,
     all the bits its source has then. Seed a takes part at levels >= its
     ``i_start`` (its bit is masked out below). A bit set at v at level i
     means that v is in that seed's cluster from level i down, i.e. its
-    bottleneck key is i + 1, exactly what :func:`seed_clusters` finds; the
+    bottleneck key is i + 1, exactly what :func:`~granperc.analysis.kernels.seed_clusters` finds; the
     first bit of a contact (either direction) and of a particle give the
     per-seed, per-level counts. Nearby seeds share most of their clusters,
     so one edge visit serves many seeds.
 
-    Differences from :func:`seed_clusters`, whose integer results (sizes,
+    Differences from :func:`~granperc.analysis.kernels.seed_clusters`, whose integer results (sizes,
     S_num, S_den, the counts of non-spanning clusters and grains, P_cl) it
     reproduces: positions are the stored ones, shifted by whole periods
     along periodic axes (``wrap``: the period crossed by each directed
@@ -49,9 +49,9 @@ def block_clusters(indptr, edge, n_r, seeds, i_start, i_span,
     Parameters
     ----------
     indptr, edge, n_r, seeds, i_start, i_span, src, dst, pos, is_grain, force, n_theta, use_z :
-        as :func:`seed_clusters`.
+        as :func:`~granperc.analysis.kernels.seed_clusters`.
     mid : (V, 2) float64 x, y of each directed contact's midpoint as seen from its head,
-        ``pos[dst] - branch / 2`` (the orientation's operations of :func:`seed_clusters`).
+        ``pos[dst] - branch / 2`` (the orientation's operations of :func:`~granperc.analysis.kernels.seed_clusters`).
     m0s : (S, 2) float64 x, y of each seed's midpoint from its tail, ``pos[src] + branch / 2``.
     hub : int
         A directed contact whose cluster the seeds' clusters contain once they reach it, or -1. With a

@@ -101,13 +101,13 @@ def slot_layout(src, dst, unit, pos, dim, n_particles):
 def widest_span_slots(start, out, shead, srev, uout, wall_rank, n_cand, is_source, is_target):
     """Best source-to-target bottleneck on the slot layout, triplet edges on the fly.
 
-    The early-stopped max-heap search of :func:`widest_to_target` (here
+    The early-stopped max-heap search of :func:`~granperc.analysis.kernels.widest_to_target` (here
     with a 4-ary heap, about 20 % faster than the binary one), run on
     the :func:`slot_layout` of the directed contacts: the out-edges of
     slot q are the slots q' of ``start[h]:start[h + 1]`` (h = ``shead[q]``,
     not a wall particle, ``wall_rank[h]`` False) other than ``srev[q]``
     with weight ``uout[q] . uout[q'] >= 0`` (values within 1e-12 of 1 count
-    as 1) -- the same floating-point weights as :func:`triplet_csr`, so the
+    as 1) -- the same floating-point weights as :func:`~granperc.analysis.kernels.triplet_csr`, so the
     result is identical to the search on the stored graph. ``is_source``
     and ``is_target`` are (V,) masks over directed contacts (not slots).
 
@@ -199,7 +199,7 @@ def span_layout(pair, pos, box_size, periodic, dim, pbits, is_wall):
         ``start[h]:start[h + 1]`` (contact k in state order gives i->j and
         j->i in the slots of ranks of i and j). Slot q holds the rank
         ``head[q]`` of its head particle, its unit vector ``uxy[q]`` (the
-        operations of :func:`directed_contacts`: minimum image, z = 0 in
+        operations of :func:`~granperc.analysis.kernels.directed_contacts`: minimum image, z = 0 in
         2D, the reverse exactly negated), and ``bits[q]``: the boundary bits
         of its two particles (bits 0-5), bit 6 when its head is a wall
         particle (no successors), bit 7 for the direction i->j of the stored
@@ -292,14 +292,14 @@ def span_layout(pair, pos, box_size, periodic, dim, pbits, is_wall):
 def span_search(start, head, uxy, bits, lo_bit, hi_bit, best):
     """Best bottleneck of a path from the ``lo_bit`` boundary to the ``hi_bit`` one, on :func:`span_layout`.
 
-    The flood search of :func:`widest_flood` with the triplet edges expanded
+    The flood search of :func:`~granperc.analysis.kernels.widest_flood` with the triplet edges expanded
     on the fly: the successors of slot v are the slots u of rank
     ``head[v]`` (none when bit 6 says the head is a wall particle), with
     weight ``w = uxy[v] . uxy[u]`` summed as ``(x x' + y y') + z z'`` (in 2D
     the z term is the signed zero of bit 7, added only when the sum is
     zero), kept when ``w >= 0`` (NaN and the reverse, w = -1, dropped) and
     set to 1 within 1e-12 of 1: the floating-point weights of
-    :func:`triplet_csr`, so the result is identical to the search on the
+    :func:`~granperc.analysis.kernels.triplet_csr`, so the result is identical to the search on the
     stored graph. Finished vertices are marked by ``best = 2`` (above every
     weight), so no separate flag array is read. ``best`` (2C,) is a work
     array. Returns +inf when a contact touches both boundaries, -inf when no

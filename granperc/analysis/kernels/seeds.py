@@ -27,7 +27,7 @@ def seed_clusters_reference(indptr, indices, ekey, n_r, seeds, i_start, i_span,
     """Clusters of every seed at every grid level, with their statistics (the reference search).
 
     The straightforward version of :func:`seed_clusters` (which gives the
-    same bits faster) and of :func:`block_clusters`, kept for the tests.
+    same bits faster) and of :func:`~granperc.analysis.kernels.block_clusters`, kept for the tests.
 
     Parameters
     ----------
