@@ -12,9 +12,11 @@ a temporary that the next run removes), never a mixture.
 
 :func:`atomic_write_text` does the same for one file (temporary name, then
 ``os.replace``); :func:`write_json` / :func:`read_json` keep a JSON record
-that way, and :func:`write_block` puts a generated block into a hand-written
-document (:func:`replace_block`). :class:`DirectoryLock` keeps a second run of a command
-from using the same output at the same time (``granperc rgg``, whose resume
+that way (:func:`json_ready`: numpy values and NaN made JSON's),
+:func:`read_jsonl` / :func:`append_lines` a record of JSON lines, and
+:func:`write_block` puts a generated block into a hand-written document
+(:func:`replace_block`). :class:`DirectoryLock` keeps a second run of a
+command from using the same output at the same time (``granperc rgg``, whose resume
 store beside its output another run would discard).
 """
 
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import glob
 import json
+import math
 import os
 import shutil
 import sys
@@ -29,7 +32,8 @@ import sys
 from .errors import GranpercError
 
 __all__ = ["ResultDir", "DirectoryLock", "file_in_the_way", "check_no_file_in_the_way", "atomic_write",
-           "atomic_write_by_name", "atomic_write_text", "write_json", "read_json", "replace_block", "write_block",
+           "atomic_write_by_name", "atomic_write_text", "write_json", "read_json", "json_ready", "read_jsonl",
+           "append_lines", "replace_block", "write_block",
            "remove_stale_temporaries", "RESULT_MARKER", "TMP_INFIX"]
 
 #: The file that marks a directory as a granperc result (written last).
@@ -348,10 +352,58 @@ def atomic_write_text(path, text: str) -> str:
 
 
 # ----------------------------------------------------------------------------- records and documents
-def write_json(path, obj) -> str:
-    """Write ``obj`` to ``path`` as indented JSON (``indent=1``) with sorted keys and a final newline,
-    atomically (:func:`atomic_write_text`); return ``path``."""
-    return atomic_write_text(path, json.dumps(obj, indent=1, sort_keys=True) + "\n")
+def write_json(path, obj, end="\n", indent=1, sort_keys=True, **dumps) -> str:
+    """Write ``obj`` to ``path`` as JSON (``json.dumps`` with ``indent``, ``sort_keys`` and ``dumps``), then
+    ``end``, atomically (:func:`atomic_write_text`); return ``path``."""
+    return atomic_write_text(path, json.dumps(obj, indent=indent, sort_keys=sort_keys, **dumps) + end)
+
+
+def json_ready(v):
+    """``v`` as plain JSON values: dicts (keys as text), lists (from tuples and numpy arrays too), and
+    numpy scalars as Python numbers, with every non-finite float as None (JSON has no NaN). O(size)."""
+    if isinstance(v, dict):
+        return {str(k): json_ready(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_ready(x) for x in v]
+    if type(v).__module__ == "numpy" and hasattr(v, "tolist"):   # an array or a numpy scalar
+        return json_ready(v.tolist())
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    return v
+
+
+def read_jsonl(path):
+    """The JSON lines of ``path``: ([(line number, value)], [numbers of the lines that are not JSON: a line
+    cut by a kill during its write]); blank lines are skipped, a missing file gives ([], []). O(size)."""
+    rows, bad = [], []
+    if not os.path.exists(path):
+        return rows, bad
+    with open(path) as f:
+        for k, line in enumerate(f, 1):
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                rows.append((k, json.loads(line)))
+            except json.JSONDecodeError:
+                bad.append(k)
+    return rows, bad
+
+
+def append_lines(path, lines) -> None:
+    """Append ``lines`` (texts without their newline) to ``path``, one per line (the file is created if
+    missing). A last line left without its newline (a kill during a write) is ended first, so that it
+    does not swallow the first new line."""
+    torn_tail = False
+    if os.path.exists(path) and os.path.getsize(path):
+        with open(path, "rb") as f:
+            f.seek(-1, os.SEEK_END)
+            torn_tail = f.read(1) != b"\n"
+    with open(path, "a") as f:
+        if torn_tail:
+            f.write("\n")
+        for line in lines:
+            f.write(line + "\n")
 
 
 def read_json(path):

@@ -128,6 +128,7 @@ def main(argv=None):
     import argparse
     import datetime
     from concurrent.futures import ThreadPoolExecutor
+    from granperc.outputs import write_json
     from granperc.provenance import git_commit, load_average, machine_line
     ap = argparse.ArgumentParser(description="State agreement of a DEM cut (noise-floor test over seeds).")
     ap.add_argument("--cut", default="walls", help="name of the cut (a VARIANTS entry, or the change made in this checkout)")
@@ -205,8 +206,7 @@ def main(argv=None):
             data = json.load(f)
     data[a.cut] = entry
     os.makedirs(os.path.dirname(CUTS_JSON), exist_ok=True)
-    with open(CUTS_JSON, "w") as f:
-        json.dump(data, f, indent=1, default=float)
+    write_json(CUTS_JSON, data, end="", sort_keys=False, default=float)
     for k, v in stats.items():
         sys.stderr.write(f"dem_cuts.py: {a.cut} {k}: {v['err']:+.4g} +- {v['se']:.2g} (floor {v['floor']:.3g}, p {v['p']:.3g})\n")
     sys.stderr.write(f"dem_cuts.py: {a.cut}: {'PASS' if passed else 'FAIL'} ({n_after} after / {n_before} before); "

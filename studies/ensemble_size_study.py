@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import json
 import math
 import os
 import sys
@@ -58,7 +57,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, REPO)
-from granperc.outputs import write_block  # noqa: E402
+from granperc.outputs import json_ready, read_jsonl, write_block, write_json  # noqa: E402
 from granperc.provenance import git_commit  # noqa: E402
 
 from granperc.stats.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEEDS, TOLERANCES,  # noqa: E402
@@ -86,19 +85,9 @@ def load_dem(path, min_units):
     """Data sets from the sweep's runs.jsonl: {(scene, point, L): dataset}."""
     if not os.path.exists(path):
         return [], {"path": os.path.relpath(path, REPO), "records": 0, "note": "absent"}
-    recs, bad = [], 0
-    with open(path) as fh:
-        for line in fh:
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                r = json.loads(line)
-            except json.JSONDecodeError:
-                bad += 1  # a line being written while we read
-                continue
-            if r.get("status") == "ok" and r.get("percolates") and len(r["percolates"]) == len(R):
-                recs.append(r)
+    rows, bad = read_jsonl(path)   # bad: lines being written while we read
+    bad = len(bad)
+    recs = [r for _, r in rows if r.get("status") == "ok" and r.get("percolates") and len(r["percolates"]) == len(R)]
     groups = {}
     for r in recs:
         groups.setdefault((r["scene"], r["point"], float(r["L"])), []).append(r)
@@ -331,19 +320,12 @@ def dem_states(path, per_scene=2):
     """[(name, factory)] of up to ``per_scene`` DEM states per scene named by runs.jsonl (reference point first)."""
     from granperc.state import load_state
 
-    if not os.path.exists(path):
-        return []
     recs = []
-    with open(path) as fh:
-        for line in fh:
-            try:
-                r = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if r.get("status") == "ok" and r.get("state"):
-                f = os.path.join(HERE, "cache", "speed_accuracy", r["state"])
-                if os.path.exists(f):
-                    recs.append((r["scene"], r["point"], int(r["seed"]), int(r.get("sample", 0)), float(r["L"]), f))
+    for _, r in read_jsonl(path)[0]:
+        if r.get("status") == "ok" and r.get("state"):
+            f = os.path.join(HERE, "cache", "speed_accuracy", r["state"])
+            if os.path.exists(f):
+                recs.append((r["scene"], r["point"], int(r["seed"]), int(r.get("sample", 0)), float(r["L"]), f))
     pref = {"ref": 0, "many": 1, "fast": 2}
     out = []
     for scene in ("iso2d", "shear2d"):
@@ -514,21 +496,6 @@ def plot(results, seedf, path):
     os.makedirs(os.path.dirname(path), exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def _clean(v):
-    """JSON-ready: numpy scalars to Python, NaN/inf to None."""
-    if isinstance(v, dict):
-        return {str(k): _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return _clean(v.tolist())
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        return float(v) if math.isfinite(float(v)) else None
-    return v
 
 
 # ------------------------------------------------------------------- doc
@@ -708,12 +675,10 @@ def main(argv=None):
         r_c_eff_rule=rule, code_min_seeds=MIN_SEEDS)
     doc["run"]["wall_s"] = round(time.perf_counter() - t0, 1)
     os.makedirs(os.path.dirname(out_json), exist_ok=True)
-    with open(out_json, "w") as fh:
-        json.dump(_clean(doc), fh, indent=1)
-        fh.write("\n")
+    write_json(out_json, json_ready(doc), sort_keys=False)
     plot(results, seedf, out_png)
     if not args.quick:
-        write_doc(_clean(doc))
+        write_doc(json_ready(doc))
     print(f"measured minimum (largest over the data sets): {measured}; code: {dict(MIN_CONFIGURATIONS)}, "
           f"used for every size: {min_configurations()}"
           f"{'' if all(covered.values()) else '  <-- the code values do NOT cover the measurement'}")

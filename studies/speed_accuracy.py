@@ -70,6 +70,7 @@ import time
 import numpy as np
 
 from granperc.campaign.summaries import run_failure, state_summary
+from granperc.outputs import append_lines, json_ready, write_json
 # what the sweep is (points, reference, fast protocol, records) lives in speed_accuracy_config, shared
 # with the report (which imports that module, not this one); its names stay importable from here too
 from speed_accuracy_config import (CACHE, FAST_ISO, FAST_ISO_KN05, FAST_ISO_L20, FAST_ISO_SOFT, FAST_SHEAR, FAST_SHEAR_03,
@@ -182,41 +183,12 @@ def load_records(path=None):
 
 
 def append_records(recs, path=None):
-    """Append ``recs`` as JSON lines to ``path`` (default :data:`RUNS`); a non-finite float (e.g. Z of a
-    state whose grains all rattle) is stored as null."""
+    """Append ``recs`` as JSON lines to ``path`` (default :data:`RUNS`; a torn last line, from a kill during
+    a write, is ended first); a non-finite float (e.g. Z of a state whose grains all rattle) is stored as
+    null."""
     path = path or RUNS
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    # a torn last line (a kill during a write) must not swallow the next record
-    torn_tail = False
-    if os.path.exists(path) and os.path.getsize(path):
-        with open(path, "rb") as f:
-            f.seek(-1, os.SEEK_END)
-            torn_tail = f.read(1) != b"\n"
-    with open(path, "a") as f:
-        if torn_tail:
-            f.write("\n")
-        for r in recs:
-            f.write(json.dumps(_finite(r), sort_keys=True, allow_nan=False, default=_json_default) + "\n")
-
-
-def _finite(x):
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    if isinstance(x, (float, np.floating)) and not np.isfinite(x):
-        return None
-    return x
-
-
-def _json_default(x):
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.floating):
-        return float(x)
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(type(x).__name__)
+    append_lines(path, [json.dumps(json_ready(r), sort_keys=True, allow_nan=False) for r in recs])
 
 
 def _clean(a, digits=6):
@@ -379,7 +351,7 @@ def _job_matches(scene, point, seed):
 
 def _hold_ke(scene, point, seed, t_final, state=None):
     """[(t, KE/grain over all grains)] of the progress reports after the final state (the keContinue hold),
-    from the run summary of the final state ``state`` (``_common.state_summary``: the scene's summary
+    from the run summary of the final state ``state`` (``summaries.state_summary``: the scene's summary
     JSON, else the job's YADE log)."""
     s = state_summary(state, log=_log_of(scene, point, seed))
     return [(p["t"], p["ke"]) for p in s.get("progress", [])
@@ -418,7 +390,7 @@ def _seeds_run(scene, point):
 def _failure_of(scene, point, seed):
     """(status, message) of a finished-but-failed job ("failed": stopped by the guard or not converged;
     "refused": rejected at set-up, retried by every `run`), or None: from the run summaries in its output
-    directory, else from its YADE log (``_common.run_failure``)."""
+    directory, else from its YADE log (``summaries.run_failure``)."""
     return run_failure(outdir(scene, point, seed), log=_log_of(scene, point, seed), pattern=f"{scene}-*")
 
 
@@ -663,8 +635,7 @@ def speedup(args):
     allres = json.load(open(SPEEDUP)) if os.path.exists(SPEEDUP) else {}
     allres[speedup_key(args.scene, args.ref, args.fast)] = res
     os.makedirs(RESULTS, exist_ok=True)
-    with open(SPEEDUP, "w") as f:
-        json.dump(allres, f, indent=1, sort_keys=True)
+    write_json(SPEEDUP, allres, end="")
     print(f"speed-up of the fast protocol, {args.scene} seed {args.seed}: {ratio:.1f}x in CPU time "
           f"({res['ratio_wall']:.1f}x wall), written to {SPEEDUP}")
     return 0

@@ -21,6 +21,8 @@ import sys
 
 import numpy as np
 
+from granperc.outputs import read_jsonl
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 CACHE = os.path.join(HERE, "cache", "speed_accuracy")
 RESULTS = os.path.join(HERE, "results", "speed_accuracy")
@@ -180,24 +182,18 @@ def point_params(scene, point, **override):
 def load_records(path=None):
     """All records of runs.jsonl (``path``, default :data:`RUNS`; list of dicts); [] when absent."""
     path = path or RUNS
-    if not os.path.exists(path):
-        return []
+    rows, torn = read_jsonl(path)   # torn: lines cut by a kill during their write
     out = {}
-    torn = []
-    with open(path) as f:
-        for k, line in enumerate(f, 1):
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                r = json.loads(line)   # one record per (scene, point, seed, sample, parameters): the last wins
-                key = (r["scene"], r["point"], r["seed"], r.get("sample", 0), r["status"] == "ok",
-                       json.dumps(r.get("params"), sort_keys=True))
-            except (json.JSONDecodeError, KeyError, TypeError):
-                torn.append(k)  # a line cut by a kill during its write, or not a record
-                continue
-            out.pop(key, None)
-            out[key] = r
+    for k, r in rows:
+        try:   # one record per (scene, point, seed, sample, parameters): the last wins
+            key = (r["scene"], r["point"], r["seed"], r.get("sample", 0), r["status"] == "ok",
+                   json.dumps(r.get("params"), sort_keys=True))
+        except (KeyError, TypeError):
+            torn.append(k)  # not a record
+            continue
+        out.pop(key, None)
+        out[key] = r
+    torn.sort()
     if torn:
         sys.stderr.write(f"speed_accuracy: warning: {path}: skipped {len(torn)} unreadable line(s) "
                          f"(line {', '.join(map(str, torn[:5]))}{', ...' if len(torn) > 5 else ''}: a torn write "

@@ -63,6 +63,7 @@ if _HERE not in sys.path:  # loaded by path (tests): the sibling module must be 
 REPO = os.path.dirname(_HERE)
 sys.path.insert(0, REPO)
 from granperc.campaign.summaries import run_summaries, state_summary  # noqa: E402
+from granperc.outputs import write_json  # noqa: E402
 
 from yadescripts.model import MODEL_DEFAULTS, t_coll  # noqa: E402  (pure functions, no YADE)
 
@@ -128,8 +129,8 @@ def _maxima(summary):
 
 
 def _summary(directory, out):
-    """The run's summary: the last scene summary in its output ``directory`` (``_common.run_summaries``),
-    else what its output ``out`` says (``_common.state_summary``: the log fallback)."""
+    """The run's summary: the last scene summary in its output ``directory`` (``run_summaries``),
+    else what its output ``out`` says (``state_summary``: the log fallback)."""
     found = run_summaries(directory)
     return found[-1][1] if found else state_summary(None, log_text=out)
 
@@ -180,10 +181,7 @@ def load(path=RESULTS) -> dict:
 def save(data, path=RESULTS) -> None:
     """Write the results atomically (a crash leaves the previous file intact)."""
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=1, sort_keys=True)
-    os.replace(tmp, path)
+    write_json(path, data, end="")
 
 
 def run_map(dt_divs, kns, seeds, t_end, jobs, timeout, redo=False, path=RESULTS) -> dict:

@@ -300,3 +300,17 @@ def test_json_records(tmp_path):
     assert outputs.read_json(p) == {"a": [1.5, None], "b": 1} and os.listdir(tmp_path) == ["r.json"]
     (tmp_path / "bad.json").write_text("{")
     assert outputs.read_json(str(tmp_path / "bad.json")) is None
+
+
+def test_json_ready_and_json_lines(tmp_path):
+    import numpy as np
+    v = {"a": np.array([1.0, np.nan]), "b": np.int64(3), "c": (np.float32(0.5), float("inf")), 4: [True, None]}
+    assert outputs.json_ready(v) == {"a": [1.0, None], "b": 3, "c": [0.5, None], "4": [True, None]}
+    p = str(tmp_path / "r.jsonl")
+    assert outputs.read_jsonl(p) == ([], [])
+    with open(p, "w") as fh:
+        fh.write('{"a": 1}\n\n{"b": 2}\n{"torn')
+    outputs.append_lines(p, ['{"c": 3}'])      # the torn last line is ended first, not glued to the new one
+    assert outputs.read_jsonl(p) == ([(1, {"a": 1}), (3, {"b": 2}), (5, {"c": 3})], [4])
+    outputs.append_lines(p, [])
+    assert open(p).read().endswith('{"torn\n{"c": 3}\n')
