@@ -456,7 +456,7 @@ def render(res):
           + f" for a generation that takes {fmt(goal['gen_ms'])} ms, of which cKDTree build + query_pairs "
           f"alone {fmt(goal['tree_pairs_ms'])} ms ({fmt(goal['tree_pairs_cpu_ms'])} ms CPU; the cell list: "
           f"{fmt(goal['cell_list_ms'])} ms, {fmt(goal['cell_list_cpu_ms'])} ms CPU). The analysis' parts are in "
-          "the profile above (granperc/analysis/graph.py, granperc/analysis/kernels.py, granperc/analysis/percolation.py; not changed here): "
+          "the profile above (granperc/analysis/graph.py, granperc/analysis/kernels/, granperc/analysis/percolation.py; not changed here): "
           "most of it is the two early-stopped widest-path searches, then building the directed contacts and "
           "the slot layout.", ""]
     prev = res.get("previous_c")

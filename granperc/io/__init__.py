@@ -1,6 +1,8 @@
-"""granperc.io: readers of other programs' output (LAMMPS, LIGGGHTS, MercuryDPM, YADE VTK) and their registry.
+"""granperc.io: other programs' files, read and written.
 
-Each reader produces a :class:`granperc.state.State` through ``State.from_arrays`` and knows nothing of the
-analysis; :func:`granperc.io.formats.read_state` picks one by format name or file. Importing this package
-imports no reader (each is loaded when its format is used).
+Readers of other programs' output (LAMMPS, LIGGGHTS, MercuryDPM, YADE VTK), each producing a
+:class:`granperc.state.State` through ``State.from_arrays``, and their registry
+(:func:`granperc.io.formats.read_state` picks one by format name or file); the viewers' file writers
+(:mod:`.writers`: VTK XML, ParaView PVD, GSD, LAMMPS dump, CSV), which take arrays. Nothing here knows the
+analysis. Importing this package imports no reader or writer (each is loaded when its format is used).
 """

@@ -234,7 +234,7 @@ def read_yade_vtk(
         As :func:`granperc.io.lammps.read_lammps` (dim: 2 when all z are equal).
     box_lo, box_hi : sequence of 3 (float or None), optional
         Box bounds; a None entry is computed (walled axes enclose the wall
-        spheres, others all spheres: :func:`yadescripts.export.export_state`'s rule).
+        spheres, others all spheres: :func:`yadescripts.snapshot.export_state`'s rule).
     meta : dict, optional
         Extra metadata merged into ``State.meta``.
 
@@ -268,7 +268,7 @@ def read_yade_vtk(
         raise StateError(
             f"{i_path}: {len(forceN)} forceN values for {n_lines} interaction lines: VTKRecorder records an "
             "interaction across a periodic boundary twice without its lines, so the forces cannot be matched "
-            "to contacts (periodic scenes cannot be read from VTK; export the state with yadescripts.export)")
+            "to contacts (periodic scenes cannot be read from VTK; export the state with yadescripts.snapshot)")
     if n_lines and (np.any(np.diff(np.concatenate([[0], offs])) != 2) or len(conn) != 2 * n_lines):
         raise StateError(f"{i_path}: interaction cells are not two-point lines")
     ends = conn.reshape(-1, 2)
