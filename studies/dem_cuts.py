@@ -25,7 +25,8 @@ out, as in the sweep.
 
 Results: studies/results/dem_cuts.json (one entry per cut: seeds, CPU s per configuration before
 and after, the statistics per metric, the verdict) and the section "Cuts: do the states agree?" of
-docs/dem-benchmark.md (written by ``benchmarks/dem.py`` and by ``--report``).
+docs/dem-benchmark.md (written by ``--report``; ``benchmarks/dem.py`` keeps it as it stands when it rewrites
+the document).
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
-sys.path[:0] = [HERE, REPO]
+# the runs are the scene profiler's (benchmarks/dem_profile.py: run_case, baseline_code, CASES)
+sys.path[:0] = [HERE, REPO, os.path.join(REPO, "benchmarks")]
 
 CUTS_JSON = os.path.join(HERE, "results", "dem_cuts.json")
 SECTION = "## Cuts: do the states agree? (issue 15)"
@@ -267,8 +269,10 @@ def cuts_section(path=CUTS_JSON):
             L.append("Failed configurations (left out): " + "; ".join(f"seed {k}: {v}" for k, v in e["failed_configs"].items()))
             L.append("")
         inf = e["info"]
+        # the command with this script's present path (a record made before it moved names benchmarks/)
+        cmd = inf["command"].replace("benchmarks/dem_cuts.py", "studies/dem_cuts.py")
         L.append(f"Measured {inf['date']} UTC, {inf['machine']}, load {inf['load_before']} before, {inf.get('load_after')} "
-                 f"after; commit {inf['commit']}; command `{inf['command']}`.")
+                 f"after; commit {inf['commit']}; command `{cmd}`.")
         L.append("")
     return L
 

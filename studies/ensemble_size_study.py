@@ -2,7 +2,7 @@
 """Minimum ensemble sizes for stable P(r), S(r) and r_c_eff: one command.
 
     /usr/bin/python3 studies/ensemble_size_study.py            # full run (~5 min the first time)
-    /usr/bin/python3 studies/ensemble_size_study.py --quick    # small RGG ensembles, output in benchmarks/cache/
+    /usr/bin/python3 studies/ensemble_size_study.py --quick    # small RGG ensembles, output in studies/cache/
 
 Data
     * DEM: the per-configuration records of the speed/accuracy sweep,
@@ -594,7 +594,7 @@ def write_doc(doc, path=DOC):
 # ------------------------------------------------------------------ main
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="small RGG ensembles only; outputs under benchmarks/cache/")
+    ap.add_argument("--quick", action="store_true", help="small RGG ensembles only; outputs under studies/cache/ensemble_size/quick/")
     ap.add_argument("--runs", default=RUNS, help="runs.jsonl of the DEM sweep (default %(default)s)")
     ap.add_argument("--repeats", type=int, default=400, help="subsamples per n (default 400)")
     ap.add_argument("--min-units", type=int, default=10,
@@ -607,7 +607,7 @@ def main(argv=None):
         args.states = [d for d in ("out/iso2d-seeds",) if os.path.isdir(os.path.join(REPO, d))]
         # the sweep's 'many' states, read directly while runs.jsonl has no records of them yet
         for point in ("many", "fast01"):  # fast01: the same 40-seed protocol, kept under that name
-            many = os.path.join("benchmarks", "cache", "speed_accuracy", "iso2d", point, "s*")
+            many = os.path.join("studies", "cache", "speed_accuracy", "iso2d", point, "s*")
             if len(state_files(os.path.join(REPO, many, "*.npz"))) >= 3:
                 args.states.append(os.path.join(many, "*.npz"))
     t0 = time.perf_counter()
