@@ -196,10 +196,11 @@ def test_the_import_graph_sees_known_edges(eager, lazy):
     assert "granperc.campaign.table" in g["granperc.campaign"]
     assert "granperc.analysis._compute" in g["granperc"]
     assert "granperc.analysis.ensemble" in lazy["granperc.cli"] and "granperc.analysis.ensemble" not in g["granperc.cli"]
-    assert "granperc.plot" in lazy["granperc.analysis.ensemble"]  # "from .. import plot" in a method
-    assert "granperc.plot" not in g["granperc.analysis.ensemble"]
-    assert "granperc.analysis.ensemble" in lazy["granperc.stats.fss"]
-    assert "benchmarks.naive" in lazy["benchmarks.analysis"]  # a sibling script
+    assert "granperc.plot" in lazy["granperc.analysis.chaincompare"]  # "from .. import plot" in a method
+    assert "granperc.plot" not in g["granperc.analysis.chaincompare"]
+    assert "granperc.analysis.ensemble_analysis" in lazy["granperc.analysis.ensemble"]  # a re-export
+    assert "granperc.analysis.ensemble" in lazy["granperc.stats.fss"] and "granperc.analysis.ensemble" not in g["granperc.stats.fss"]
+    assert "benchmarks.naive" in lazy["benchmarks.analysis_speed"]  # a sibling script
 
 
 def test_find_cycle_finds_one():
