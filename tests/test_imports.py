@@ -195,11 +195,11 @@ def test_the_import_graph_sees_known_edges(eager, lazy):
     assert "granperc.io._readers" in g["granperc.io.lammps"] and "granperc.state" in g["granperc.io.lammps"]
     assert "granperc.campaign.table" in g["granperc.campaign"]
     assert "granperc.analysis._compute" in g["granperc"]
-    assert "granperc.analysis.ensemble" in lazy["granperc.cli"] and "granperc.analysis.ensemble" not in g["granperc.cli"]
+    for m in ("granperc.cli", "granperc.stats.fss"):  # imported inside functions only
+        assert "granperc.analysis.ensemble" in lazy[m] and "granperc.analysis.ensemble" not in g[m], m
     assert "granperc.plot" in lazy["granperc.analysis.chaincompare"]  # "from .. import plot" in a method
     assert "granperc.plot" not in g["granperc.analysis.chaincompare"]
     assert "granperc.analysis.ensemble_analysis" in lazy["granperc.analysis.ensemble"]  # a re-export
-    assert "granperc.analysis.ensemble" in lazy["granperc.stats.fss"] and "granperc.analysis.ensemble" not in g["granperc.stats.fss"]
     assert "benchmarks.naive" in lazy["benchmarks.analysis_speed"]  # a sibling script
 
 
