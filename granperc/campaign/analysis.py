@@ -74,15 +74,15 @@ def r_grid(step):
 def state_task(path, settings: dict, seed: int) -> str:
     """The Dask task that analyses one state file as ``granperc analyze`` does: analyze_one's dict as JSON.
 
-    ``settings``: checked analysis settings (:func:`check_analysis_settings`);
+    ``settings``: the campaign's analysis settings (:func:`check_analysis_settings`);
     ``seed``: the state's seed (the system's base seed + its place).
     :func:`decode_result` of ``json.loads`` of the text gives the result back.
     """
     from ..analysis.ensemble import analyze_one
 
-    res = analyze_one(path, r=r_grid(float(settings["r_step"])), seed_fraction=settings["seed_fraction"],
-                      seed=seed, clusters=settings["clusters"], weight=settings["weight"],
-                      spanning_sample=settings["spanning_sample"], threads=1, strict=False)
+    s = AnalysisSettings.from_mapping(settings, "analysis settings")
+    res = analyze_one(path, r=s.r_grid(), seed_fraction=s.seed_fraction, seed=seed, clusters=s.clusters,
+                      weight=s.weight, spanning_sample=s.spanning_sample, threads=1, strict=False)
     return json.dumps(encode_result(res))
 
 
@@ -90,7 +90,5 @@ def make_ensemble(settings: dict):
     """The :class:`~granperc.analysis.ensemble.EnsembleAnalysis` of the campaign's analysis settings."""
     from ..analysis.ensemble import EnsembleAnalysis
 
-    return EnsembleAnalysis(r=r_grid(float(settings["r_step"])), seed_fraction=settings["seed_fraction"],
-                            seed=settings["seed"], clusters=settings["clusters"],
-                            spanning_sample=settings["spanning_sample"], weight=settings["weight"],
-                            progress=False, strict=False)
+    return EnsembleAnalysis.from_settings(AnalysisSettings.from_mapping(settings, "analysis settings"),
+                                          progress=False, strict=False)
