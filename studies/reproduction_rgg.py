@@ -182,7 +182,7 @@ def correction_fit(table, nu, conf=0.95):
 
 def free_correction_fit(table, nu, conf=0.95):
     """r_c_eff = r_c + a L^(-1/nu) + b L^(-omega) with omega free (0.1 <= omega <= 6, nu held), weighted by
-    1/SE^2 (:func:`_common.weighted_fit`; 4 parameters). Starts from :func:`correction_fit` (omega = 2/nu).
+    1/SE^2 (:func:`granperc.stats.fits.weighted_fit`; 4 parameters). Starts from :func:`correction_fit` (omega = 2/nu).
     Returns r_c, its CI, a, b, omega (with its CI), dof, chi^2/dof. O(iterations x n_L)."""
     L = np.asarray(table["L"], float)
     y = np.asarray(table["r_c_eff"], float)
@@ -202,7 +202,7 @@ def free_correction_fit(table, nu, conf=0.95):
 
 
 def width_correction_fit(table, omega=None, conf=0.95):
-    """nu from Delta(L) = c L^(-1/nu) (1 + d L^(-omega)), weighted by 1/SE(Delta)^2 (:func:`_common.weighted_fit`):
+    """nu from Delta(L) = c L^(-1/nu) (1 + d L^(-omega)), weighted by 1/SE(Delta)^2 (:func:`granperc.stats.fits.weighted_fit`):
     ``omega`` fixed (e.g. 3/2) or None (free, 0.1 <= omega <= 6). Starts from the power law through the
     end sizes. Returns nu with its CI (from that of 1/nu), d, omega, dof, chi^2/dof. O(iterations x n_L)."""
     L = np.asarray(table["L"], float)
@@ -231,7 +231,7 @@ def width_correction_fit(table, omega=None, conf=0.95):
 
 def means_free_fits(table):
     """r_c_eff(L) = r_c + a L^(-x) with the shift exponent x free, weighted by 1/SE^2 and unweighted
-    (``_common.means_fit``): the form that assumes neither nu nor a correction. Returns the two fits."""
+    (``granperc.stats.fits.means_fit``): the form that assumes neither nu nor a correction. Returns the two fits."""
     from granperc.stats.fits import means_fit
     L, y, se = (np.asarray(table[k], float) for k in ("L", "r_c_eff", "r_c_eff_se"))
     return [means_fit(L, y, se, "free", weighted=w) for w in (True, False)]

@@ -12,7 +12,7 @@ from conftest import REPO
 
 PY = "/usr/bin/python3"
 ENV = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
-sys.path.insert(0, os.path.join(REPO, "benchmarks"))
+sys.path.insert(0, os.path.join(REPO, "studies"))
 
 import reproduction  # noqa: E402
 
@@ -502,7 +502,7 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capf
 
     Growth: a size whose records ask for more configurations runs seeds n+1.. on the same campaign (the done
     jobs are not run again) and writes the records of all of them. Without its campaign (a fresh checkout:
-    benchmarks/cache/ is not in the repository) the recorded seeds are kept, not run again.
+    studies/cache/ is not in the repository) the recorded seeds are kept, not run again.
 
     Records: the packing, the box's p_contact (a packing at sigma carries the wall stress: about 1) and force
     percolation, consistent with the exact percolation: at the cut F = 0 the subnetwork is the whole network,
@@ -541,7 +541,7 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capf
     assert "no longer rows" not in seen.out + seen.err
     assert "iso2d-L10-p2-s2 " in open(os.path.join(tmp_path, "c", "tables", "iso2d-L10.table")).read()
 
-    # a fresh checkout: the records are in the repository, the campaign (benchmarks/cache/) is not. Growing
+    # a fresh checkout: the records are in the repository, the campaign (studies/cache/) is not. Growing
     # to 3 runs seed 3 only; the records of seeds 1 and 2 are kept as stored, the new row after them
     import json
     import shutil

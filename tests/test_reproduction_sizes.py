@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(REPO, "benchmarks"))
+sys.path.insert(0, os.path.join(REPO, "studies"))
 
 
 def _peaked_records(n, width, noise, seed=0, r0=0.55):
@@ -208,8 +208,9 @@ def _part2_like(Ls, rc=0.6, a=0.3, sd=0.05, n=200, seed=0):
 
 def test_rc_model_error_unions_the_acceptable_fits(monkeypatch):
     import reproduction_dem as dem
+    import reproduction_systems
     Ls = (10, 20, 30, 40, 50)
-    monkeypatch.setattr(dem, "PART2", {f"iso2d-L{L}": dict(L=L, part=2, scene="iso2d", params={}) for L in Ls})
+    monkeypatch.setattr(reproduction_systems, "PART2", {f"iso2d-L{L}": dict(L=L, part=2, scene="iso2d", params={}) for L in Ls})
     summaries, recs = _part2_like(Ls)
     me = dem.rc_model_error(summaries, recs, dict(r_c=0.6, nu=4 / 3), n_boot=50)
     labels = [f["label"] for f in me["fits"]]

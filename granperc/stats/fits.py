@@ -6,7 +6,8 @@ height and place of a peak on a grid.
 * :func:`weighted_fit`, :func:`unweighted_fit`: least squares of any form, with the interval rule that
   every fit of the reproduction (docs/reproduction.md) uses;
 * :func:`means_fit` (:data:`MEANS_FORMS`): r_c from the means r_c_eff(L);
-* :func:`plateau_peak`, :func:`parabola_peak`: the maximum of a curve on a grid.
+* :func:`plateau_peak`, :func:`parabola_peak`: the maximum of a curve on a grid; :func:`pooled_peak`: that of
+  a ratio of sums over states (the pooled mean cluster size S(r)).
 
 numpy at import; scipy when a fit is called.
 """
@@ -21,7 +22,7 @@ import numpy as np
 from ..errors import GranpercError
 
 __all__ = ["linear_fit", "erf_fit", "weighted_fit", "unweighted_fit", "MEANS_FORMS", "means_fit", "plateau_peak",
-           "parabola_peak"]
+           "parabola_peak", "pooled_peak"]
 
 
 def linear_fit(x, y, conf=0.95):
@@ -218,3 +219,22 @@ def parabola_peak(r, y):
         return float(y1)
     d = 0.5 * (y0 - y2) / den
     return float(y1 - 0.25 * (y0 - y2) * d)
+
+
+def pooled_peak(r, num, den):
+    """The peak of a pooled ratio curve, S(r) = sum num / sum den over the rows (states) of ``num`` and ``den``.
+
+    A column with a NaN or a zero denominator sum is NaN (a state without the sums at that r leaves the
+    pooled value undefined); the peak is :func:`plateau_peak`'s. O(n_states n_r).
+
+    Returns
+    -------
+    r_peak : float
+        The r of the maximum (NaN when no value is finite).
+    S : (n_r,) float
+        The pooled curve.
+    """
+    with np.errstate(all="ignore"):
+        S = np.asarray(num, dtype=float).sum(axis=0) / np.asarray(den, dtype=float).sum(axis=0)
+    S = np.where(np.isfinite(S), S, np.nan)
+    return plateau_peak(r, S)[0], S

@@ -1,0 +1,524 @@
+# -*- coding: utf-8 -*-
+"""The numbers of the reproduction's DEM parts from their stored records (docs/reproduction.md, parts 2-4):
+each system's summary (:func:`summarize`, :func:`summarize_part2`: r* = argmax Fbar_n with its bootstrap
+interval, the packing, part 2's S peak and force percolation), how many configurations a system runs to
+(:func:`configurations_needed`), the FSS of part 2 and of r_c(mu) (:func:`part2_fss`,
+:func:`compute_part3_fss`), r_c with its model error (:func:`rc_model_error`), the fits of r*(L)
+(:func:`peak_fits`) and part 3's trends (:func:`rc_against_z`, :func:`kn_trend`). Every weighted fit is
+:func:`granperc.stats.fits.weighted_fit`'s; bootstraps are seeded (:data:`~reproduction_systems.BOOT_SEED`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from granperc.analysis.ensemble import mean_se
+from granperc.stats.fits import pooled_peak, weighted_fit
+from granperc.stats.fss import group_means, peak_linearity, percolation_probability
+from reproduction_records import load
+from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, KN_ROW_OF_PUBLISHED, KN_SERIES, MU_FSS, N_BOOT,
+                                  N_CONFIG, PART2, PART3, PEAK_GROW_MAX, PEAK_HW_TARGET, RESULTS_OF, SE_GROW_MAX,
+                                  SE_TARGET, SIZE_OF, SIZES4, SYSTEMS, spec_of)
+
+
+def configurations_needed(scene, rec):
+    """Configurations a box system (``jam``: parts 2, 3) runs to, from its records ``rec``.
+
+    A part 2 size: (sd(r_span) / :data:`SE_TARGET`)^2 percolating packings, the issue's standard error of
+    r_c_eff, plus the configurations that are not (never percolating, corner-jammed), at least the planned
+    ``n``. A part 3 system: its planned ``n`` packings, so ``n`` plus its corner-jammed states (left out as
+    not packings at sigma; a never percolating packing counts, for P(r)). At most :data:`SE_GROW_MAX` times
+    the plan. A size-series system of part 4 (``peak_grow``: :data:`SIZES4`): n (hw / :data:`PEAK_HW_TARGET`)^2
+    for the half-width hw of r*'s 95 % bootstrap interval over its n configurations (:func:`peak_interval`),
+    at most :data:`PEAK_GROW_MAX` times the plan. Another system: its planned ``n``. Cost: O(configurations);
+    the size series' rule a bootstrap of :data:`N_BOOT` resamples."""
+    spec = spec_of(scene)
+    n0 = spec.get("n", N_CONFIG)
+    if spec.get("peak_grow"):
+        n, hw = peak_interval(rec)
+        if n < 2 or not np.isfinite(hw) or hw <= PEAK_HW_TARGET:
+            return max(n0, n)
+        return int(min(max(n0, int(np.ceil(n * (hw / PEAK_HW_TARGET) ** 2))), int(PEAK_GROW_MAX * n0)))
+    if not spec.get("jam"):
+        return n0
+    if spec["part"] == 2:
+        rs = np.array([float(c["r_span"]) for c in rec["configs"]])
+        ok = rs[np.isfinite(rs)]
+        if len(ok) < 2:
+            return n0
+        need = (int(np.ceil((np.std(ok, ddof=1) / SE_TARGET) ** 2)) + int(np.sum(~np.isfinite(rs)))
+                + len(rec["jammed"]))
+    else:
+        need = n0 + len(rec["jammed"])
+    return int(min(max(n0, need), int(SE_GROW_MAX * n0)))
+
+
+def peak_interval(rec, n_boot=N_BOOT):
+    """(configurations, half-width of the 95 % bootstrap interval of r* = argmax Fbar_n) of records ``rec``
+    (:func:`granperc.stats.fss.peak_linearity`, seeded as the report's)."""
+    pk = peak_linearity(rec["r"], rec["fbar"], groups=rec["groups"], n_boot=n_boot, seed=BOOT_SEED)
+    lo, hi = pk["ci"]
+    return int(pk["n_groups"]), 0.5 * (float(hi) - float(lo))
+
+
+def _mean_se(a):
+    """granperc.analysis.ensemble.mean_se over axis 0 of ``a``, for one value per row (1-D) as for curves (2-D)."""
+    a = np.asarray(a, dtype=float)
+    if a.ndim == 1:
+        m, se, n = mean_se(a[:, None])
+        return m[0], se[0], n[0]
+    return mean_se(a)
+
+
+def summarize_part2(name, rec, n_boot=N_BOOT):
+    """Part 2's numbers of one size: those of :func:`summarize`, the width Delta = sd(r_span), the r of the
+    peak of the pooled S(r) = sum s^2 n(s) / sum s n(s) over the configurations, the critical force F_c
+    (P_F(F_c) = 1/2: the median over configurations of the largest spanning force cut, a configuration that
+    never spans counted below every cut) and r_m(F_c) (the mean over the configurations that span at the
+    grid cut nearest F_c); bootstrap intervals over configurations (seeded)."""
+    out = summarize(name, rec, n_boot)
+    rs = np.array([float(c["r_span"]) for c in rec["configs"]])
+    ok = rs[np.isfinite(rs)]
+    out["Delta"] = float(np.std(ok, ddof=1)) if len(ok) > 1 else float("nan")
+    out["n_nonperc"] = int(np.sum(~np.isfinite(rs)))
+    rng = np.random.default_rng(BOOT_SEED)
+    n = len(rs)
+    if "s_num" in rec:
+        out["r_S_peak"], out["S_pooled"] = pooled_peak(rec["r"], rec["s_num"], rec["s_den"])
+        boot = [pooled_peak(rec["r"], rec["s_num"][i], rec["s_den"][i])[0]
+                for i in (rng.integers(0, n, n) for _ in range(n_boot))] if n > 1 else []
+        out["r_S_peak_ci"] = list(np.quantile(boot, [0.025, 0.975])) if len(boot) else [float("nan")] * 2
+    if "r_m" in rec:
+        fs = np.array([float(c["F_span"]) for c in rec["configs"]])
+        fs = np.where(np.isfinite(fs), fs, -np.inf)
+        out["F_c"] = float(np.median(fs))
+        boot = [float(np.median(fs[rng.integers(0, n, n)])) for _ in range(n_boot)] if n > 1 else []
+        out["F_c_ci"] = list(np.quantile(boot, [0.025, 0.975])) if len(boot) else [float("nan")] * 2
+        k = int(np.argmin(np.abs(rec["F"] - out["F_c"]))) if np.isfinite(out["F_c"]) else None
+        if k is not None:
+            v = rec["r_m"][:, k]
+            m, se, nn = _mean_se(v[np.isfinite(v)])
+            out["r_m_Fc"], out["r_m_Fc_se"], out["r_m_Fc_n"] = float(m), float(se), int(nn)
+    return out
+
+
+def part2_fss(summaries, recs, n_boot=N_BOOT):
+    """The FSS of the part 2 sizes (:class:`granperc.stats.fss.FiniteSizeScaling`, bootstrap seeded) and the
+    extrapolations phi(L), Z(L) = a + b / L; None with fewer than 3 sizes. Returns a dict."""
+    from granperc.stats.fss import FiniteSizeScaling, linear_fit
+    names = [k for k in summaries if k in recs]
+    if len(names) < 3:
+        return None
+    Ls = [float(spec_of(k)["L"]) for k in names]
+    r = recs[names[0]]["r"]
+    rspan = [np.array([float(c["r_span"]) for c in recs[k]["configs"]]) for k in names]
+    S = [summaries[k]["S_pooled"] for k in names]
+    from granperc.errors import GranpercError
+    try:
+        f = FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, progress=False).compute(Ls, rspan, r=r, S=S)
+    except GranpercError as exc:
+        return dict(sizes=Ls, error=str(exc))
+    out = dict(systems=names, sizes=Ls, r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot), nu=f.nu,
+               nu_ci=list(f.nu_ci), nu_ci_boot=list(f.nu_ci_boot), gamma_over_nu=f.gamma_over_nu,
+               gamma_over_nu_ci=list(f.gamma_over_nu_ci), a=f.a, P=f.P, r=r, S=S)
+    x = [1.0 / L for L in Ls]
+    for q in ("phi", "Z"):
+        fit = linear_fit(x, [summaries[k][q] for k in names])
+        out[q + "_inf"], out[q + "_inf_ci"], out[q + "_b"] = fit["intercept"], fit["intercept_ci"], fit["slope"]
+    return out
+
+
+def extrapolation_fits(summaries):
+    """The solid fraction and Z of part 2's sizes extrapolated as a + b/L, weighted by 1/SE^2
+    (``granperc.stats.fits.weighted_fit``: the interval widened by (chi^2/dof)^(1/2) when the form misses the sizes):
+    {"phi": fit, "Z": fit}, each a dict value, ci, chi2, dof, p_chi2; {} with fewer than 3 sizes."""
+    from scipy import stats
+    names = sorted(summaries, key=lambda k: spec_of(k)["L"])
+    if len(names) < 3:
+        return {}
+    x = np.array([1.0 / float(spec_of(k)["L"]) for k in names])
+    out = {}
+    for q in ("phi", "Z"):
+        y = np.array([summaries[k][q] for k in names])
+        se = np.array([summaries[k][q + "_se"] for k in names])
+        w = weighted_fit(lambda x, a, b: a + b * x, x, y, se, np.polyfit(x, y, 1)[::-1])
+        a, h = float(w["p"][0]), float(w["half"][0])
+        out[q] = dict(value=a, ci=[a - h, a + h], chi2=w["chi2"], dof=w["dof"],
+                      p_chi2=float(stats.chi2.sf(w["chi2"], w["dof"])))
+    return out
+
+
+def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
+    """Part 2's r_c with its model error (issue 30, C), as part 1 states its own: the FSS (unweighted least
+    squares, nu from the width; :class:`granperc.stats.fss.FiniteSizeScaling`) over all sizes and without the
+    smallest one and two (while 3 sizes remain), and fits of the means r_c_eff(L) +- SE
+    (``granperc.stats.fits.means_fit``): r_c + a L^(-1/nu) with nu = the FSS's and 4/3, a correction term
+    b L^(-2/nu), and the shift exponent free, each weighted (1/SE^2) and unweighted.
+
+    A fit is acceptable when it has a degree of freedom left and its chi^2 against the SEs has
+    p >= 0.05; its interval is the FSS's bootstrap interval (the FSS fits) or the regression interval (the
+    fits of the means). Two intervals: ``union_fixed``, the union of the acceptable fixed-form fits'
+    intervals (the FSS fits and the shifts at fixed nu); ``union_all``, with the correction-term and
+    free-exponent fits too (what the sizes can say once the form is not assumed). Cost: three FSS bootstraps of
+    ``n_boot`` resamples, O(n_L) fits.
+
+    Returns
+    -------
+    dict or None
+        fits (list of dicts: label, weighted, sizes, r_c, r_c_ci, r_c_ci_boot (the FSS fits), dof, chi2,
+        p_chi2, x, acceptable), union_fixed, union_all, nu; None with fewer than 3 sizes or no FSS.
+    """
+    from granperc.stats.fits import means_fit
+    from granperc.errors import GranpercError
+    from granperc.stats.fss import FiniteSizeScaling
+    if not fss or "r_c" not in fss:
+        return None
+    names = [k for k in summaries if k in recs]
+    Ls = np.array([float(spec_of(k)["L"]) for k in names])
+    order = np.argsort(Ls)
+    names, Ls = [names[i] for i in order], Ls[order]
+    y = np.array([summaries[k]["r_span"] for k in names])
+    se = np.array([summaries[k]["r_span_se"] for k in names])
+    nu = float(fss["nu"])
+    fits = []
+    for label, drop in (("FSS, all sizes", 0), ("FSS without the smallest size", 1),
+                        ("FSS without the two smallest sizes", 2)):
+        sub = names[drop:]
+        if len(sub) < 3:
+            continue
+        rs = [np.array([float(c["r_span"]) for c in recs[k]["configs"]]) for k in sub]
+        try:
+            f = FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, progress=False).compute(list(Ls[drop:]), rs)
+        except GranpercError:
+            continue
+        # the FSS's own shift fit is unweighted; its chi^2 against the SEs is that of the same curve
+        chi = means_fit(Ls[drop:], y[drop:], se[drop:], "shift", nu=f.nu, weighted=False)
+        fits.append(dict(label=label, fixed=True, weighted=False, sizes=list(Ls[drop:]), r_c=float(f.r_c),
+                         r_c_ci=[float(v) for v in f.r_c_ci], r_c_ci_boot=[float(v) for v in f.r_c_ci_boot],
+                         dof=chi["dof"], chi2=chi["chi2"], p_chi2=chi["p_chi2"], x=1.0 / float(f.nu)))
+    for label, form, nu_, fixed in ((f"r_c + a L^(-1/nu), nu = {nu:.3f} (the FSS's)", "shift", nu, True),
+                                    ("r_c + a L^(-1/nu), nu = 4/3", "shift", 4.0 / 3.0, True),
+                                    (f"r_c + a L^(-1/nu) + b L^(-2/nu), nu = {nu:.3f}", "correction", nu, False),
+                                    ("r_c + a L^(-x), x free", "free", None, False)):
+        if len(Ls) < 3:
+            continue
+        for weighted in (True, False):
+            try:
+                m = means_fit(Ls, y, se, form, nu=nu_, weighted=weighted)
+            except (RuntimeError, ValueError):
+                continue
+            fits.append(dict(m, label=label, fixed=fixed, r_c_ci_boot=None))
+    for f in fits:
+        # the interval a fit brings to the union: the FSS's bootstrap (its regression interval has t = 12.7
+        # with one residual dof), the regression interval of the fits of the means
+        f["interval"] = f["r_c_ci_boot"] if f.get("r_c_ci_boot") else f["r_c_ci"]
+        f["acceptable"] = bool(f["interval"] is not None and f["dof"] > 0 and (f["p_chi2"] or 0.0) >= 0.05)
+
+    def union(group):
+        ends = [v for f in group if f["acceptable"] for v in f["interval"]]
+        return [float(min(ends)), float(max(ends))] if ends else None
+    return dict(fits=fits, nu=nu, sizes=list(Ls), union_fixed=union([f for f in fits if f["fixed"]]),
+                union_all=union(fits), summaries={k: summaries[k] for k in names})
+
+
+def summarize(scene, rec, n_boot=N_BOOT):
+    """The report's numbers of one system from its records (dict)."""
+    pk = peak_linearity(rec["r"], rec["fbar"], groups=rec["groups"], n_boot=n_boot, seed=BOOT_SEED)
+    cfg = rec["configs"]
+    jobs = [c["job"] for c in cfg]
+    phi = group_means([float(c["phi"]) for c in cfg], jobs)
+    Z = group_means([float(c["Z"]) for c in cfg], jobs)
+    rs = group_means([float(c["r_span"]) for c in cfg], jobs)
+    out = dict(scene=scene, n_configs=pk["n_groups"], n_states=pk["n_rows"], r_peak=pk["r_peak"], r_peak_ci=pk["ci"],
+               fbar_max=pk["value"], cpu_h=rec["meta"].get("cpu_h"), grains=float(np.mean([float(c["grains"]) for c in cfg])),
+               jammed=list(rec.get("jammed", [])), target=target_of(scene, rec))
+    for name, v in (("phi", phi), ("Z", Z), ("r_span", rs)):
+        m, se, n = _mean_se(v)
+        out[name], out[name + "_se"] = float(m), float(se)
+    if "pcl" in rec:
+        # the orientation order of the clusters at r*: <cos 2 theta> over P_cl (+1 all horizontal, -1 all
+        # vertical, 0 isotropic), per configuration, then mean +- SE over configurations
+        g = group_means(rec["pcl"], rec["pcl_groups"])
+        c2 = np.nansum(g * np.cos(2.0 * np.radians(rec["pcl_theta"]))[None, :], axis=1)
+        m, se, _ = _mean_se(c2)
+        out.update(pcl_r=rec["pcl_r"], pcl_cos2=float(m), pcl_cos2_se=float(se))
+    return out
+
+
+def profile_table(rec):
+    """(z, theta mean, theta SE, sigma mean, sigma SE, configurations) over configurations, per bin centre
+    (a configuration's value: the mean over its states)."""
+    pr = rec["profiles"]
+    zs = sorted({float(p["z"]) for p in pr})
+    jobs = list(dict.fromkeys(p["job"] for p in pr))
+    th = np.full((len(jobs), len(zs)), np.nan)
+    sg = np.full((len(jobs), len(zs)), np.nan)
+    acc = {}
+    for p in pr:
+        key = (jobs.index(p["job"]), zs.index(float(p["z"])))
+        acc.setdefault(key, []).append((float(p["theta"]), float(p["sigma_yz"])))
+    for (i, k), vals in acc.items():
+        v = np.array(vals)
+        with np.errstate(all="ignore"):
+            th[i, k] = np.nanmean(v[:, 0]) if np.isfinite(v[:, 0]).any() else np.nan
+            sg[i, k] = np.nanmean(v[:, 1]) if np.isfinite(v[:, 1]).any() else np.nan
+    tm, tse, tn = _mean_se(th)
+    sm, sse, _ = _mean_se(sg)
+    keep = tn > 0   # bins with wall clusters in some configuration (not the empty wall above the fill)
+    return np.array(zs)[keep], tm[keep], tse[keep], sm[keep], sse[keep], tn[keep]
+
+
+def compute(root=None, n_boot=N_BOOT, systems=SYSTEMS):
+    """{name: summary} of every system of ``systems`` (part 4's, :data:`PART3` or :data:`PART2`) with stored
+    records."""
+    out = {}
+    for scene in systems:
+        rec = load(scene, root)
+        if rec is not None:
+            out[scene] = (summarize_part2 if spec_of(scene)["part"] == 2 else summarize)(scene, rec, n_boot)
+    return out
+
+
+def peak_series(s4, s_sizes, s2=None):
+    """The size series of r* = argmax Fbar_n: {system: [(size, name, summary), ...] in size order} for each
+    part 4 system (``s4``: its summaries at the small default, ``s_sizes``: those of :data:`SIZES4`) with at
+    least one size recorded, and ``iso2d`` from part 2's sizes (``s2``: :func:`compute_part2`'s summaries)."""
+    out = {}
+    for base in SYSTEMS:
+        members = {k: o for k, o in SIZES4.items() if o["series"] == base}
+        # the small default is the series' first size unless a member of the series runs that size again
+        # (with the series' own protocol: uniaxial2d's load-bearing KE)
+        own = base in s4 and not any(o["size"] == SIZE_OF[base] for o in members.values())
+        rows = [(SIZE_OF[base], base, s4[base])] if own else []
+        rows += [(o["size"], k, s_sizes[k]) for k, o in members.items() if k in s_sizes]
+        if rows:
+            out[base] = sorted(rows, key=lambda t: t[0])
+    if s2:
+        out["iso2d"] = sorted(((spec_of(k)["L"], k, a) for k, a in s2.items()), key=lambda t: t[0])
+    return out
+
+
+#: The standard error of r* taken from its 95 % bootstrap interval (half-width / 1.96), never below the
+#: r grid's rounding error (step / sqrt(12)): a peak whose resamples all fall on one grid point is still
+#: known only to the grid.
+R_GRID_STEP = 0.01
+
+
+def peak_se(ci):
+    lo, hi = ci
+    return max(0.5 * (float(hi) - float(lo)) / 1.96, R_GRID_STEP / 12 ** 0.5)
+
+
+def peak_fits(rows, nus):
+    """Fits of r*(L) = r*_inf + a L^(-1/nu) over one size series ``rows`` (:func:`peak_series`' list), each
+    size weighted by 1/SE^2 (:func:`peak_se`; ``granperc.stats.fits.weighted_fit``: the covariance scaled by chi^2/dof
+    above 1, Student t).
+
+    Returns a dict: ``fixed`` {label: fit} for each fixed exponent of ``nus`` ({label: nu}) and ``free``
+    (nu a parameter too; None with fewer than 4 sizes: no degree of freedom), each fit a dict r_inf,
+    r_inf_ci (None without a degree of freedom), a, nu, chi2, dof; ``union``: the smallest interval holding
+    every fixed-exponent fit's 95 % interval and the free fit's r_inf (the interval with the fit-choice
+    spread), None with fewer than 3 sizes."""
+    L = np.array([float(t[0]) for t in rows])
+    y = np.array([float(t[2]["r_peak"]) for t in rows])
+    se = np.array([peak_se(t[2]["r_peak_ci"]) for t in rows])
+    out = dict(sizes=list(L), fixed={}, free=None, union=None)
+    if len(L) < 2:
+        return out
+
+    def one(f, p0, nu, bounds=(-np.inf, np.inf)):
+        fit = weighted_fit(f, L, y, se, p0, bounds=bounds)
+        p = fit["p"]
+        ok = fit["dof"] > 0
+        return dict(r_inf=float(p[0]), a=float(p[1]), nu=float(nu if nu is not None else 1.0 / p[2]),
+                    r_inf_ci=[float(p[0] - fit["half"][0]), float(p[0] + fit["half"][0])] if ok else None,
+                    chi2=fit["chi2"], dof=fit["dof"])
+
+    for label, nu in nus.items():
+        out["fixed"][label] = one(lambda x, r0, a, nu=nu: r0 + a * x ** (-1.0 / nu), [y[-1], 0.0], nu)
+    if len(L) >= 4:
+        try:
+            out["free"] = one(lambda x, r0, a, k: r0 + a * x ** (-k), [y[-1], 0.0, 0.7], None,
+                              bounds=([-np.inf, -np.inf, 0.05], [np.inf, np.inf, 5.0]))
+        except (RuntimeError, ValueError):
+            out["free"] = None
+    ends = [v for f in out["fixed"].values() if f["r_inf_ci"] for v in f["r_inf_ci"]]
+    if out["free"] is not None:
+        ends.append(out["free"]["r_inf"])
+    if len(L) >= 3 and ends:
+        out["union"] = [float(min(ends)), float(max(ends))]
+    return out
+
+
+def compute_part2(root=None, n_boot=N_BOOT):
+    """(summaries, records, fss) of part 2 from the stored records."""
+    recs = {k: load(k, root) for k in PART2}
+    recs = {k: v for k, v in recs.items() if v is not None}
+    summaries = {k: summarize_part2(k, v, n_boot) for k, v in recs.items()}
+    return summaries, recs, part2_fss(summaries, recs, n_boot)
+
+
+def target_of(name, rec):
+    """The configurations system ``name`` runs to: :func:`configurations_needed` from its records ``rec``
+    (None: the plan's ``n``)."""
+    spec = spec_of(name)
+    if rec is not None:
+        return configurations_needed(name, rec)
+    return spec.get("n", N_CONFIG)
+
+
+def compute_part3_fss(roots=None, n_boot=N_BOOT):
+    """Part 3's FSS of r_c for each friction coefficient of :data:`MU_FSS` from the stored records.
+
+    Parameters
+    ----------
+    roots : dict, optional
+        {part: records root} (default :data:`RESULTS_OF`): part 2's for mu = 0.5, part 3's for the others.
+    n_boot : int
+        Bootstrap resamples of the FSS (seeded).
+
+    Returns
+    -------
+    dict
+        mu -> dict(sizes: {L: (configurations, target)}, per_L: {L: dict(r_c_eff, r_c_eff_se, Delta, phi,
+        phi_se, Z, Z_se)}, and once all three sizes have records: r_c, r_c_ci, r_c_ci_boot, nu, nu_ci, or
+        error (the FSS is not defined). :class:`granperc.stats.fss.FiniteSizeScaling` over L = 10, 20, 30
+        (three sizes: one residual degree of freedom in each regression, hence wide t intervals).
+    """
+    from granperc.errors import GranpercError
+    from granperc.stats.fss import FiniteSizeScaling
+    roots = {**RESULTS_OF, **(roots or {})}
+    out = {}
+    for mu, by_L in MU_FSS.items():
+        recs = {L: load(name, roots[spec_of(name)["part"]]) for L, name in by_L.items()}
+        row = dict(sizes={L: (0 if recs[L] is None else len(recs[L]["configs"]), target_of(name, recs[L]))
+                          for L, name in by_L.items()}, per_L={},
+                   jammed={name: recs[L]["jammed"] for L, name in by_L.items() if recs[L] and recs[L]["jammed"]})
+        for L, rec in recs.items():
+            if rec is None:
+                continue
+            v = {}
+            for q, col in (("r_c_eff", "r_span"), ("phi", "phi"), ("Z", "Z")):
+                a = np.array([float(c[col]) for c in rec["configs"]])
+                a = a[np.isfinite(a)]
+                m, se, _ = _mean_se(a)
+                v[q], v[q + "_se"] = float(m), float(se)
+                if q == "r_c_eff":
+                    v["Delta"] = float(np.std(a, ddof=1)) if len(a) > 1 else float("nan")
+            row["per_L"][L] = v
+        if len(row["per_L"]) == len(by_L):
+            Ls = sorted(by_L)
+            rspan = [np.array([float(c["r_span"]) for c in recs[L]["configs"]]) for L in Ls]
+            try:
+                f = FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, min_configurations=0,
+                                      progress=False).compute([float(L) for L in Ls], rspan)
+                row.update(r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot), nu=f.nu,
+                           nu_ci=list(f.nu_ci))
+            except GranpercError as exc:
+                row["error"] = str(exc)
+        out[mu] = row
+    return out
+
+
+def rc_against_z(s3, fss3):
+    """Weighted least squares of r_c_eff(L = 20) on Z over part 3's L = 20 ensembles: the variants of
+    :data:`PART3` (of the table row's protocol: not :data:`KN_PUBLISHED_CHECK`) in ``s3`` (:func:`compute`) and the baseline (part 2's L = 20, from ``fss3``'s mu = 0.5).
+
+    The model is r_c_eff = a + b Z with weights 1 / SE(r_c_eff)^2 (Z's own errors, a few 0.001, are
+    ignored against its range), fitted by :func:`granperc.stats.fits.weighted_fit`, the rule of every fit in the
+    reproduction: chi^2 / dof says whether Z alone orders the ensembles within their errors; when it
+    exceeds 1 the slope's SE is scaled by (chi^2 / dof)^(1/2); its 95 % interval uses Student's t with
+    n - 2 dof. Cost O(n).
+
+    Returns
+    -------
+    dict or None
+        n, names, slope, slope_se, slope_ci, intercept, chi2, dof, p_chi2 (probability of a chi^2 as large
+        if Z alone set r_c_eff), pearson; None with fewer than three ensembles or one Z for all.
+    """
+    from scipy import stats
+    pts = [(name, a["Z"], a["r_span"], a["r_span_se"]) for name, a in s3.items()
+           if name in PART3 and name not in KN_PUBLISHED_CHECK]
+    base = fss3.get(0.5, {}).get("per_L", {}).get(20)
+    if base is not None:
+        pts.append(("baseline", base["Z"], base["r_c_eff"], base["r_c_eff_se"]))
+    pts = [p for p in pts if np.isfinite(p[1:]).all() and p[3] > 0]
+    z, r, se = (np.array([p[k] for p in pts], dtype=float) for k in (1, 2, 3))
+    if len(pts) < 3 or np.ptp(z) == 0:
+        return None
+    w = weighted_fit(lambda z, a, b: a + b * z, z, r, se, np.polyfit(z, r, 1)[::-1])
+    (a, b), (_, b_se), (_, b_half) = w["p"], w["se"], w["half"]
+    return dict(n=len(pts), names=[p[0] for p in pts], slope=float(b), slope_se=float(b_se),
+                slope_ci=[float(b - b_half), float(b + b_half)], intercept=float(a), chi2=w["chi2"],
+                dof=w["dof"], p_chi2=float(stats.chi2.sf(w["chi2"], w["dof"])),
+                pearson=float(np.corrcoef(z, r)[0, 1]))
+
+
+def kn_trend(s3, s2, r_span_of=None):
+    """The stiffness test (issue 30, B) over the L = 20 ensembles of :data:`KN_SERIES` with records: the
+    variants in ``s3`` (:func:`compute`), the baseline in ``s2`` (part 2's summaries).
+
+    r_c_eff = a + b log10(k_n / k_n,pub) by weighted least squares (weights 1 / SE^2,
+    :func:`granperc.stats.fits.weighted_fit`: the SE scaled by (chi^2 / dof)^(1/2) above 1), the slope's two-sided p
+    from Student's t with n - 2 dof; and the end points (the softest against the stiffest): their difference
+    in combined SE and Welch's t test on the configurations' r_span (``r_span_of(name)``: those values,
+    default from the stored records). The same line for Z and the solid fraction. Cost O(configurations).
+
+    Returns
+    -------
+    dict or None
+        rows [(name, k_n / k_n,pub, summary)], and for "r_span", "Z", "phi": slope, slope_se, slope_ci,
+        p_slope, chi2, dof; ends (the two names), diff (soft minus stiff), diff_se, diff_in_se, p_welch;
+        None with fewer than three ensembles.
+    """
+    from scipy import stats
+    rows = []
+    for name, f in KN_SERIES.items():
+        a = (s2 if name in PART2 else s3).get(name)
+        if a is not None:
+            rows.append((name, f * KN_ROW_OF_PUBLISHED, a))
+    if len(rows) < 3:
+        return None
+    x = np.log10([t[1] for t in rows])
+    out = dict(rows=rows, n=len(rows))
+    for q in ("r_span", "Z", "phi"):
+        y = np.array([t[2][q] for t in rows], dtype=float)
+        se = np.array([t[2][q + "_se"] for t in rows], dtype=float)
+        w = weighted_fit(lambda x, a, b: a + b * x, x, y, se, np.polyfit(x, y, 1)[::-1])
+        b, b_se, b_half = w["p"][1], w["se"][1], w["half"][1]
+        out[q] = dict(slope=float(b), slope_se=float(b_se), slope_ci=[float(b - b_half), float(b + b_half)],
+                      p_slope=float(2.0 * stats.t.sf(abs(b / b_se), w["dof"])), chi2=w["chi2"], dof=w["dof"])
+    soft, stiff = rows[0], rows[-1]
+    d = soft[2]["r_span"] - stiff[2]["r_span"]
+    d_se = float(np.hypot(soft[2]["r_span_se"], stiff[2]["r_span_se"]))
+
+    def rspan(name):
+        rec = load(name)
+        cfg = rec["configs"]
+        v = np.asarray(group_means([float(c["r_span"]) for c in cfg], [c["job"] for c in cfg]), dtype=float)
+        return v[np.isfinite(v)]
+    r_span_of = r_span_of or rspan
+    welch = stats.ttest_ind(r_span_of(soft[0]), r_span_of(stiff[0]), equal_var=False)
+    out.update(ends=(soft[0], stiff[0]), diff=float(d), diff_se=d_se, diff_in_se=float(d / d_se),
+               p_welch=float(welch.pvalue))
+    # the published protocol's end points (KN_PUBLISHED_CHECK), against the fast protocol's same pair
+    pub = [s3.get(k) for k in KN_PUBLISHED_CHECK]
+    if all(a is not None for a in pub):
+        fast = [s3.get(k) for k in KN_PUBLISHED_CHECK.values()]
+        dp = pub[0]["r_span"] - pub[1]["r_span"]
+        dp_se = float(np.hypot(pub[0]["r_span_se"], pub[1]["r_span_se"]))
+        df = fast[0]["r_span"] - fast[1]["r_span"] if all(a is not None for a in fast) else float("nan")
+        df_se = float(np.hypot(fast[0]["r_span_se"], fast[1]["r_span_se"])) if np.isfinite(df) else float("nan")
+        out["published"] = dict(names=list(KN_PUBLISHED_CHECK), rows=pub, diff=float(dp), diff_se=dp_se,
+                                p_welch=float(stats.ttest_ind(r_span_of(list(KN_PUBLISHED_CHECK)[0]),
+                                                              r_span_of(list(KN_PUBLISHED_CHECK)[1]),
+                                                              equal_var=False).pvalue),
+                                fast_diff=float(df), fast_diff_se=df_se,
+                                protocol_diff_in_se=float((dp - df) / np.hypot(dp_se, df_se)))
+    return out
+
+
+def p_of_r(configs, r):
+    """P(r) of the configurations' records (:func:`granperc.stats.fss.percolation_probability`: the fraction whose
+    r_span >= r; one that never percolates counts as below every r)."""
+    return percolation_probability([float(c["r_span"]) for c in configs], r)

@@ -1,0 +1,401 @@
+# -*- coding: utf-8 -*-
+"""The per-configuration records of the reproduction's DEM parts (docs/reproduction.md; written by
+``reproduction_dem.py run``): :class:`StateRecords`, the ensemble that makes them from a campaign's final
+states and owns their files' schema; :func:`records`, which writes them beside those kept from an earlier
+campaign (:func:`carried`); :func:`load`, which reads them back (a box's corner-jammed states left out).
+
+Stored in ``studies/results/reproduction/part<N>/<system>/``: ``configs.csv`` (one row per state: state, job,
+seed, grains, contacts, r_span, phi, Z; the box: p_contact; part 2: F_span; the campaign's note),
+``fbar.csv`` (Fbar_n(r) per state; part 2 also ``s_num.csv``, ``s_den.csv``, ``rg.csv``, ``n.csv`` and
+``r_m.csv``, r_m(F) on :data:`~reproduction_systems.F_GRID`), ``pcl.csv`` (P_cl(theta, r*) per state, 2D),
+``profiles.csv`` (theta and sigma_yz per state and bin: silos and column) and ``run.json`` (protocol, analysis
+settings, r*, CPU seconds per job from the campaign's ledger). Numbers are written with 6 significant digits.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import time
+
+import numpy as np
+
+from granperc.analysis.ensemble import Ensemble
+from granperc.outputs import atomic_write_text, write_json
+from reproduction_systems import F_GRID, RECORDS_VERSION, REPO, RESULTS_OF, load_meta, params_of, spec_of
+
+#: The curve files of part 2 besides fbar.csv: the per-state result's key -> the file's name.
+EXTRA_CURVES = {"S_num": "s_num.csv", "S_den": "s_den.csv", "Rg": "rg.csv", "N": "n.csv", "r_m": "r_m.csv"}
+
+
+class SystemFailed(SystemExit):
+    """One system's campaign or records could not be made (the message says why); a loop over systems
+    (``reproduction_dem.run_all``) goes on with the next one."""
+
+
+class RStarMoved(SystemFailed):
+    """The records kept from an earlier campaign were made at another r* than the new states give
+    (``reproduction_dem._run_n`` then makes their states again)."""
+
+
+class StateRecords(Ensemble):
+    """The records of one system's states: one step per state, the files of :meth:`tables`.
+
+    The first pass (``r_star`` None) computes each state's curves exactly (every directed contact a seed,
+    every spanning cluster searched in full: the campaign's per-state analysis samples 64 spanning seeds; it
+    gives r_span) with :class:`~granperc.analysis.clusters.SeededClusters` and its packing
+    (:class:`~granperc.analysis.packing.PackingStats`: solid fraction, Z without rattlers); a box (``jam``)
+    its p_contact, the contact network's share of the wall stress; part 2 (``extra``) the other cluster
+    curves and force percolation (:class:`~granperc.analysis.forceperc.ForcePercolation` on ``F_GRID``: the
+    largest force cut that still spans, r_m(F)). A state without cluster curves (pointforce2d with no
+    Delta F_n > 0 contact on the floor) is skipped with the reason. The second pass (:meth:`at_peak`) gives
+    P_cl(theta, r*) (``pcl``) and the wall profiles theta(z), sigma_yz(z) at r* (``profiles``: the bin
+    width; :class:`~granperc.analysis.profiles.WallProfiles`, the column's stationary wall, the silos' side
+    walls). States run in this process, in input order (``jobs`` > 1: on the campaign engine's workers; the
+    records do not depend on it).
+    """
+
+    progress_label = "records"
+
+    def __init__(self, r, weight="fn", jam=False, extra=False, pcl=False, profiles=None, r_star=None, jobs=1):
+        super().__init__(jobs=jobs, progress=False, strict=True, allow_partial=True)
+        self.r, self.weight, self.jam, self.extra = np.asarray(r, dtype=float), weight, bool(jam), bool(extra)
+        self.pcl, self.profiles, self.r_star = bool(pcl), profiles, r_star
+
+    def at_peak(self, r_star):
+        """The second pass of the same system at ``r_star`` (None when it has nothing to make there)."""
+        if not (self.pcl or self.profiles):
+            return None
+        return StateRecords(self.r, self.weight, pcl=self.pcl, profiles=self.profiles, r_star=r_star, jobs=self.jobs)
+
+    def _per_state(self, st, index):
+        from granperc.analysis.clusters import SeededClusters
+        from granperc.analysis.graph import TripletGraph
+        from granperc.errors import GranpercError
+        g = TripletGraph(weight=self.weight).compute(st)
+        if self.r_star is not None:
+            return self._at_peak(g)
+        try:
+            cl = SeededClusters(r=self.r, seed_fraction="all", spanning_sample="all", weight=self.weight,
+                                n_jobs=1).compute(g)
+        except GranpercError as exc:
+            return {"status": "skipped", "note": f"no cluster curves ({exc})"}
+        from granperc.analysis.packing import PackingStats
+        ps = PackingStats().compute(st)
+        out = dict(status="ok", note="", grains=st.n_grains, contacts=st.n_contacts, phi=ps.fraction, Z=ps.z,
+                   fbar=np.asarray(cl.Fbar, dtype=float))
+        if self.jam:
+            out["p_contact"] = float(st.meta.get("p_contact", float("nan")))
+        if self.extra:
+            from granperc.analysis.forceperc import ForcePercolation
+            out.update({k: np.asarray(getattr(cl, k), dtype=float) for k in ("S_num", "S_den", "Rg", "N")})
+            fp = ForcePercolation(F=F_GRID, weight=self.weight).compute(g)
+            perc = np.asarray(fp.percolates, dtype=bool)
+            out["F_span"] = float(F_GRID[perc].max()) if perc.any() else float("nan")
+            out["r_m"] = np.asarray(fp.r_m, dtype=float)
+        return out
+
+    def _at_peak(self, g):
+        from granperc.analysis.clusters import SeededClusters
+        from granperc.analysis.profiles import WallProfiles
+        out = dict(status="ok", note="")
+        if self.pcl:
+            c = SeededClusters(r=[self.r_star], seed_fraction="all", spanning_sample="all", weight=self.weight,
+                               n_jobs=1).compute(g)
+            out["pcl"] = np.asarray(c.P_cl[0], dtype=float)
+        if self.profiles:
+            walls = [g.state.meta["stationary_wall"]] if g.state.meta.get("stationary_wall") else None
+            w = WallProfiles(r=self.r_star, bin_width=self.profiles, walls=walls, weight=self.weight).compute(g)
+            out["profiles"] = [dict(z=round(float(w.z[k]), 6), theta=float(w.theta[k]), sigma_yz=float(w.sigma_yz[k]),
+                                    counts=int(w.counts[k]), n_wall=int(w.n_wall[k])) for k in range(len(w.z))]
+        return out
+
+    def _conclude(self):
+        self.used = [res for res in self.results if res["status"] != "skipped"]
+
+    def tables(self, keys, peak=None):
+        """{file name: (columns, rows)} of the used states (``keys``: one dict per used state, in order,
+        with its state, job, seed, r_span and note; ``peak``: :meth:`at_peak`'s ensemble over the same
+        states, computed)."""
+        rows = []
+        for k, res in zip(keys, self.used):
+            row = dict(state=k["state"], job=k["job"], seed=k["seed"], grains=res["grains"], contacts=res["contacts"],
+                       r_span=k["r_span"], phi=res["phi"], Z=res["Z"])
+            row.update({c: res[c] for c in ("p_contact", "F_span") if c in res})
+            rows.append(dict(row, note=k["note"]))
+
+        def curves(results, key, cols, **first):
+            return (["state", "job", *first] + cols,
+                    [dict(state=a["state"], job=a["job"], **first, **dict(zip(cols, map(_g, res[key]))))
+                     for a, res in zip(rows, results)])
+        grid = [f"{x:.2f}" for x in self.r]
+        files = {"configs.csv": (list(rows[0]), rows), "fbar.csv": curves(self.used, "fbar", grid)}
+        for k, name in EXTRA_CURVES.items():
+            if self.extra:
+                files[name] = curves(self.used, k, [f"{x:.2f}" for x in F_GRID] if k == "r_m" else grid)
+        done = peak.used if peak is not None else []
+        if done and "pcl" in done[0]:
+            edges = np.linspace(0.0, 180.0, len(done[0]["pcl"]) + 1)
+            cols = [f"{0.5 * (edges[i] + edges[i + 1]):g}" for i in range(len(edges) - 1)]
+            files["pcl.csv"] = curves(done, "pcl", cols, r=f"{peak.r_star:.2f}")
+        prof = [dict(state=a["state"], job=a["job"], **p) for a, res in zip(rows, done) for p in res.get("profiles", [])]
+        if prof:
+            files["profiles.csv"] = (list(prof[0]), prof)
+        return files
+
+
+def _jobs(camp):
+    """The ledger's job rows of campaign ``camp`` (job id -> row; empty when ``camp`` has no ledger: a fresh
+    checkout, whose studies/cache/ is empty)."""
+    from granperc.campaign.ledger import LEDGER_NAME, Ledger
+    if not os.path.isfile(os.path.join(camp, LEDGER_NAME)):
+        return {}
+    led = Ledger(camp)
+    try:
+        return led.jobs()
+    finally:
+        led.close()
+
+
+def second_pass(scene):
+    """Whether system ``scene``'s records have a second pass at r* (P_cl(theta, r*), wall profiles): those
+    need every state's graph, so records kept from an earlier campaign (:func:`carried`) are merged with new
+    ones only while r* stays where it was."""
+    sysd = spec_of(scene)
+    return bool(sysd.get("pcl", sysd["dim"] == 2) or sysd["profiles"])
+
+
+def carried(scene, camp, out):
+    """The records in ``out`` to keep although campaign ``camp`` does not hold their states: those of seeds
+    recorded with the system's protocol now and :data:`RECORDS_VERSION` whose job is not done in ``camp``'s
+    ledger. A fresh checkout has the records (in the repository) but not the campaigns (studies/cache/ is
+    not): these seeds are not run again (``reproduction_systems.table``'s ``skip``) and :func:`records`
+    writes them back beside the new ones. Returns None when there are none, else a dict: ``seeds`` (int),
+    ``jobs`` (their job ids in the records), ``files`` (file name -> (its columns, its rows of those jobs, as
+    stored)), ``cpu_s`` (job -> CPU seconds, from run.json) and ``meta`` (the records' run.json).
+    Cost: one read of the records and of the ledger."""
+    meta = load_meta(scene, os.path.dirname(out))
+    if not meta or meta.get("records_version") != RECORDS_VERSION or not os.path.isfile(os.path.join(out, "configs.csv")):
+        return None
+    done = _ledger_seeds(camp, "done")
+    cfg = _read_csv(os.path.join(out, "configs.csv"))
+    jobs = {c["job"] for c in cfg if int(c["seed"]) not in done}
+    if not jobs:
+        return None
+    files = {}
+    for name in sorted(os.listdir(out)):
+        if name.endswith(".csv"):
+            with open(os.path.join(out, name), newline="") as f:
+                rd = csv.DictReader(f)
+                files[name] = (list(rd.fieldnames), [row for row in rd if row["job"] in jobs])
+    return dict(seeds={int(c["seed"]) for c in cfg if c["job"] in jobs}, jobs=jobs, files=files, meta=meta,
+                cpu_s={j: v for j, v in meta.get("cpu_s", {}).items() if j in jobs})
+
+
+def _ledger_seeds(camp, status=None):
+    """The seeds of campaign ``camp``'s ledger jobs (those of ``status`` only, when given); empty without a
+    ledger."""
+    return {int(str(j["params"].get("seed"))) for j in _jobs(camp).values() if status in (None, j["status"])}
+
+
+def records(scene, camp, out):
+    """Write the per-configuration records of the finished campaign ``camp`` into ``out`` (each file written
+    atomically), beside those kept from an earlier campaign (:func:`carried`): the kept rows first, as
+    stored, then the new ones; r* (the second pass's linearity) from the mean Fbar_n of them all. Returns
+    ``out``."""
+    from granperc.analysis.settings import AnalysisSettings
+    from granperc.campaign.command import collect_results
+    from granperc.errors import GranpercError, UndefinedError
+    from granperc.stats.fss import peak_linearity
+
+    sysd = spec_of(scene)
+    where = f"reproduction part {sysd['part']}: {scene}"
+    car = carried(scene, camp, out)
+    jobs = _jobs(camp)
+    if car and not any(j["status"] == "done" for j in jobs.values()):
+        print(f"part {sysd['part']}: {scene}: records of {len(car['seeds'])} seeds kept as they are (their campaign "
+              f"is not in {os.path.relpath(camp, REPO)}; none of its jobs is done)", flush=True)
+        return out
+    try:
+        paths, results, settings, _ = collect_results(camp)
+    except GranpercError as exc:   # e.g. no job has a final state
+        raise SystemFailed(f"{where}: no analysed state ({exc})") from None
+    ens = StateRecords(AnalysisSettings(r_step=float(settings["r_step"])).r_grid(), sysd["weight"], jam=sysd.get("jam"),
+                       extra=sysd.get("extra"), pcl=sysd.get("pcl", sysd["dim"] == 2), profiles=sysd["profiles"])
+    try:
+        ens.compute(paths)
+    except UndefinedError:
+        raise SystemFailed(f"{where}: no analysed state in {camp}") from None
+    for path, why in ens.skipped:
+        print(f"part {sysd['part']}: {scene}: {path}: {why}", flush=True)
+    job_of = {os.path.normpath(os.path.join(camp, s["path"])): jid for jid, row in jobs.items() for s in row["states"]}
+    keys, used = [], []
+    for path, res, own in zip(paths, results, ens.results):
+        if own["status"] == "skipped":
+            continue
+        jid = job_of[os.path.normpath(path)]
+        keys.append(dict(state=os.path.relpath(path, camp), job=jid, seed=jobs[jid]["params"].get("seed"),
+                         r_span=max([v for v in res["r_span"].values() if np.isfinite(v)], default=float("nan")),
+                         note=res["note"].replace(",", ";")))
+        used.append(path)
+    kept_fbar, kept_groups = [], []
+    if car:
+        if car["meta"].get("analysis") != json.loads(json.dumps(settings)):
+            raise SystemFailed(f"{where}: the records kept in {os.path.relpath(out, REPO)} were analysed with other "
+                               f"settings than campaign {os.path.relpath(camp, REPO)}; move them aside to make them again")
+        fields, kept = car["files"]["fbar.csv"]
+        cols = [c for c in fields if c not in ("state", "job")]
+        if cols != [f"{x:.2f}" for x in ens.r]:
+            raise SystemFailed(f"{where}: the records kept in {os.path.relpath(out, REPO)} have another r grid than "
+                               f"campaign {os.path.relpath(camp, REPO)}")
+        kept_fbar = [[float(row[c]) for c in cols] for row in kept]
+        kept_groups = [row["job"] for row in kept]
+        print(f"part {sysd['part']}: {scene}: records of {len(car['seeds'])} seeds kept from an earlier campaign, "
+              f"{len(keys)} states of {os.path.relpath(camp, REPO)} added", flush=True)
+    pk = peak_linearity(ens.r, np.array(kept_fbar + [res["fbar"] for res in ens.used]),
+                        groups=kept_groups + [k["job"] for k in keys], n_boot=0)
+    r_star = pk["r_peak"]
+    if car and second_pass(scene) and r_star != car["meta"].get("r_star_records"):
+        raise RStarMoved(f"r* moved from {car['meta'].get('r_star_records')} to {r_star} with the new states, and "
+                         f"the {len(car['seeds'])} seeds kept in {os.path.relpath(out, REPO)} have no states here "
+                         f"to make P_cl and the profiles at the new r*")
+    peak = ens.at_peak(r_star)
+    files = ens.tables(keys, peak.compute(used) if peak is not None else None)
+    if car:
+        if set(car["files"]) != set(files) or any(car["files"][k][0] != files[k][0] for k in files):
+            raise SystemFailed(f"{where}: the records kept in {os.path.relpath(out, REPO)} have other files or columns "
+                               "than the new ones")
+        files = {k: (fields, car["files"][k][1] + new) for k, (fields, new) in files.items()}
+    os.makedirs(out, exist_ok=True)
+    for name, (fields, frows) in files.items():
+        write_csv(os.path.join(out, name), fields, frows)
+    write_json(os.path.join(out, "run.json"), run_meta(scene, jobs, settings, r_star, car))
+    return out
+
+
+def run_meta(scene, jobs, settings, r_star, car=None):
+    """The records' run.json: the protocol, the analysis ``settings``, r*, the CPU seconds of every done job
+    of the ledger rows ``jobs`` (and of the jobs kept from an earlier campaign, ``car``), when they ran."""
+    sysd = spec_of(scene)
+    cpu = dict(car["cpu_s"]) if car else {}
+    cpu.update({jid: round(float(j["cpu_s"] or 0.0), 2) for jid, j in jobs.items() if j["status"] == "done"})
+    failed = sorted(str(j["params"].get("seed")) for j in jobs.values() if j["status"] == "failed")
+    done = [j for j in jobs.values() if j["status"] == "done" and j.get("started") and j.get("ended")]
+    when = {}
+    if done:   # when the jobs ran (the report's status block)
+        when = dict(jobs_started=_utc(min(j["started"] for j in done)), jobs_ended=_utc(max(j["ended"] for j in done)))
+        if car:   # "%Y-%m-%d %H:%M" strings order as times
+            when = {k: f(v for v in (car["meta"].get(k), when[k]) if v)
+                    for k, f in (("jobs_started", min), ("jobs_ended", max))}
+    return dict(scene=scene, records_version=RECORDS_VERSION, protocol=params_of(scene), what=sysd["what"],
+                weight=sysd["weight"], analysis=settings, r_star_records=r_star, n_jobs_done=len(cpu), cpu_s=cpu, **when,
+                **({"failed_seeds": failed} if failed else {}),
+                **({"kept_from_earlier_campaign": len(car["jobs"])} if car else {}),
+                cpu_h=round(sum(cpu.values()) / 3600.0, 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                command=f"/usr/bin/python3 studies/reproduction_dem.py run --systems {scene}")
+
+
+def record_rows(d):
+    """{seed: (configs.csv row without its paths, fbar.csv values)} of a records directory: the
+    per-configuration text, compared bit for bit (the campaign's paths name the checkout and are left out)."""
+    out = {}
+    for c, fb in zip(_read_csv(os.path.join(d, "configs.csv")), _read_csv(os.path.join(d, "fbar.csv"))):
+        out[(c["seed"], os.path.basename(c["state"]))] = ({k: v for k, v in c.items() if k not in ("state", "job")},
+                                                          {k: v for k, v in fb.items() if k not in ("state", "job")})
+    return out
+
+
+def compare_records(new_dir, stored_dir):
+    """One-line descriptions of the configurations of ``new_dir`` whose records differ from the stored ones."""
+    new, old = record_rows(new_dir), record_rows(stored_dir)
+    bad = []
+    for key, (c, fb) in new.items():
+        if key not in old:
+            bad.append(f"seed {key[0]} ({key[1]}): not in {stored_dir}")
+            continue
+        for what, a, b in (("configs.csv", c, old[key][0]), ("fbar.csv", fb, old[key][1])):
+            diff = [k for k in a if a[k] != b.get(k)]
+            if diff:
+                bad.append(f"seed {key[0]} ({key[1]}): {what} differs in {', '.join(diff[:4])}"
+                           f"{' ...' if len(diff) > 4 else ''} ({diff[0]}: {a[diff[0]]} against stored {b.get(diff[0])})")
+    return bad
+
+
+def _utc(t):
+    return time.strftime("%Y-%m-%d %H:%M", time.gmtime(float(t)))
+
+
+def _g(v):
+    return "nan" if not np.isfinite(v) else f"{v:.6g}"
+
+
+def write_csv(path, fields, rows):
+    """Write ``rows`` (dicts) under the header ``fields``, floats as :func:`_g`, atomically."""
+    f = io.StringIO()
+    w = csv.DictWriter(f, fieldnames=fields, lineterminator="\n")
+    w.writeheader()
+    for row in rows:
+        w.writerow({k: (_g(v) if isinstance(v, float) else v) for k, v in row.items()})
+    atomic_write_text(path, f.getvalue())
+
+
+def _read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _curves(path, skip=("state", "job")):
+    """(the rows, the column values as floats, the values as an array) of a curve file."""
+    rows = _read_csv(path)
+    cols = [c for c in rows[0] if c not in skip]
+    return rows, np.array([float(c) for c in cols]), np.array([[float(row[c]) for c in cols] for row in rows])
+
+
+def _drop_jammed(out):
+    """Leave out of the records ``out`` (in place) the states of a box whose walls are jammed at a corner:
+    p_contact < :data:`granperc.analysis.stress.NOT_A_PACKING`, the speed-accuracy sweep's rule
+    (speed_accuracy_report.failure), under which the table row's protocol was validated. Their
+    (seed, p_contact) go to ``out["jammed"]``."""
+    from granperc.analysis.stress import NOT_A_PACKING
+    pc = np.array([float(c.get("p_contact") or "nan") for c in out["configs"]])
+    bad = np.isfinite(pc) & (pc < NOT_A_PACKING)
+    out["jammed"] = [(out["configs"][i]["seed"], float(pc[i])) for i in np.flatnonzero(bad)]
+    if not bad.any():
+        return out
+    keep = np.flatnonzero(~bad)
+    out["configs"] = [out["configs"][i] for i in keep]
+    out["groups"] = [out["groups"][i] for i in keep]
+    for k in ("fbar", "s_num", "s_den", "rg", "n", "r_m"):
+        if k in out:
+            out[k] = out[k][keep]
+    if "pcl" in out:   # P_cl rows are per state too, in the same order
+        out["pcl"] = out["pcl"][keep]
+        out["pcl_groups"] = [out["pcl_groups"][i] for i in keep]
+    return out
+
+
+def load(scene, root=None):
+    """The stored records of system ``scene`` (dict), or None when there are none or they were made with
+    another protocol (``reproduction_systems.load_meta``). A box's corner-jammed states are left out
+    (:func:`_drop_jammed`; listed in ``["jammed"]``)."""
+    d = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene)
+    meta = load_meta(scene, root)
+    if not meta:
+        return None
+    fb, r, fbar = _curves(os.path.join(d, "fbar.csv"))
+    out = dict(meta=meta, configs=_read_csv(os.path.join(d, "configs.csv")), r=r, fbar=fbar, groups=[row["job"] for row in fb])
+    if os.path.exists(os.path.join(d, "pcl.csv")):
+        pc, out["pcl_theta"], out["pcl"] = _curves(os.path.join(d, "pcl.csv"), ("state", "job", "r"))
+        out["pcl_groups"] = [row["job"] for row in pc]
+        out["pcl_r"] = float(pc[0]["r"])
+    if os.path.exists(os.path.join(d, "profiles.csv")):
+        out["profiles"] = _read_csv(os.path.join(d, "profiles.csv"))
+    for name in EXTRA_CURVES.values():
+        if os.path.exists(os.path.join(d, name)):
+            k = name[:-4]
+            _, grid, out[k] = _curves(os.path.join(d, name))
+            if k == "r_m":
+                out["F"] = grid
+    return _drop_jammed(out)

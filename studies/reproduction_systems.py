@@ -1,0 +1,343 @@
+# -*- coding: utf-8 -*-
+"""The systems of the reproduction's DEM parts (docs/reproduction.md; run by ``reproduction_dem.py``): the
+protocol of every campaign of part 2 (:data:`PART2`), part 3 (:data:`PART3`, :data:`PART3_FSS`) and part 4
+(:data:`SYSTEMS` and their size series :data:`SIZES4`), where their records and campaigns live, their
+yade-batch tables (:func:`table`, :func:`paper_table`) and the estimate of their cost (:func:`cpu_s_per_config`).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from granperc.outputs import atomic_write_text, read_json
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+
+PY = "/usr/bin/python3"
+RESULTS = os.path.join(HERE, "results", "reproduction", "part4")
+CACHE = os.path.join(HERE, "cache", "reproduction", "part4")
+#: Where each part's records and campaigns live.
+RESULTS_OF = {2: os.path.join(HERE, "results", "reproduction", "part2"),
+              3: os.path.join(HERE, "results", "reproduction", "part3"), 4: RESULTS}
+CACHE_OF = {2: os.path.join(HERE, "cache", "reproduction", "part2"),
+            3: os.path.join(HERE, "cache", "reproduction", "part3"), 4: CACHE}
+#: The force cuts of the force percolation (units of <F_n>; part 2).
+F_GRID = np.round(np.linspace(0.0, 3.0, 61), 10)
+FIGURES = os.path.join(REPO, "docs", "figures")
+N_CONFIG = 30
+N_BOOT = 1000
+#: The version of what :func:`records` writes (run.json's ``records_version``): records of the same version,
+#: protocol and done jobs are current and not made again; change it when :func:`records` changes.
+RECORDS_VERSION = 2
+#: Part 2: the standard error of r_c_eff each size must reach (the issue), and the most a size's campaign may
+#: grow beyond its planned configurations to reach it (:func:`configurations_needed`): three times, since
+#: the plan's sd(r_span) came from 10-20 seeds of the sweep (L = 20 measured 0.058 on its first 30
+#: configurations against the plan's 0.032: 136 configurations for 52 planned).
+SE_TARGET = 0.005
+SE_GROW_MAX = 3.0
+BOOT_SEED = 11
+
+
+def _shear2d_fast_L10():
+    import speed_accuracy_config as cfg
+    return cfg.point_params("shear2d", "fast")
+
+
+#: Part 4: system -> protocol. ``scene``: the script scenarios/SCENE.py; ``params``: the table's parameters
+#: besides the seed (a callable: computed when the table is written); ``weight``: the contact force of the
+#: analysis; ``profiles``: the wall-profile bin width (silos and column) or None; ``what``: the report's
+#: description; ``part``: the part of the report.
+SYSTEMS = {
+    "uniaxial2d": dict(params={}, weight="fn", dim=2, profiles=None,
+                       what="uniaxial compression 2D, L = 20 (small default: ramp 100, KE/grain 1e-6)"),
+    "shear2d": dict(params=_shear2d_fast_L10, weight="fn", dim=2, profiles=None,
+                    what="plane shear 2D, L = 10, the validated fast protocol (docs/speed-accuracy.md, I = 1e-3), "
+                         "5 steady-state states per run"),
+    "silo2d": dict(params={}, weight="fn", dim=2, profiles=2.0,
+                   what="silo 2D, 2W = 10, H = 20 (small default, KE/grain 1e-6)"),
+    "silo3d": dict(params={}, weight="fn", dim=3, profiles=2.0,
+                   what="silo 3D, 2W = 6, L = 6, H = 12 (small default)"),
+    "column3d": dict(params={}, weight="fn", dim=3, profiles=2.0,
+                     what="sheared column 3D, 2W = 6, D = 6, H = 12 (small default, 3 states at strain 1-2 in "
+                          "steady state; profiles along the stationary wall)"),
+    "pointforce2d": dict(params={}, weight="dfn", dim=2, profiles=None,
+                         what="point force 2D, 2W = 20, H = 10 (small default), Delta F_n > 0 weighting"),
+}
+#: The campaign's per-state analysis besides the defaults and the system's weight: every directed contact a seed
+#: (small systems: no seed sampling noise).
+ANALYSIS = dict(seed_fraction="all")
+
+
+def _iso2d_row_L20(L=20.0, **over):
+    """The iso2d table row's protocol (part 2's, speed-accuracy point
+    ``speed_accuracy_config.FAST_TABLE_POINT["iso2d"]``) at size ``L`` (default 20) with the parameters
+    ``over`` changed."""
+    def params():
+        import speed_accuracy_config as cfg
+        p = cfg.point_params("iso2d", cfg.FAST_TABLE_POINT["iso2d"], L=float(L))
+        if "kn_factor" in over:
+            f = over["kn_factor"]
+            p["kn"], p["gammaN"] = p["kn"] * f, p["gammaN"] * f ** 0.5   # the restitution kept
+            # dt ~ t_coll ~ kn^-1/2: the stage runner's period in steps follows, as point_params does
+            p["checkEvery"] = max(20, int(round(p["checkEvery"] / f ** 0.5)))
+        p.update({k: v for k, v in over.items() if k != "kn_factor"})
+        return p
+    return params
+
+
+def _shear2d_fast(L):
+    def params():
+        import speed_accuracy_config as cfg
+        return cfg.point_params("shear2d", "fast", L=L)
+    return params
+
+
+#: Part 4's size series (issue 30, A): each anisotropic system at larger sizes with its geometry's shape kept
+#: (a silo's fill height H = 2 x 2W, the point-force bed's 2W = 2 H, uniaxial compression's aspect 1, the 3D
+#: systems' cross-section and fill ratio; shear2d on the validated fast protocol at the same inertial number:
+#: the wall speed follows the gap). The smallest size of each series is the part 4 system itself
+#: (:data:`SYSTEMS`); ``series`` names it, ``size`` is the linear size the fits of r*(L) use (2W for the
+#: silos, the bed and the column, L for the boxes). ``tMax`` (a failure cutoff only: it changes no state)
+#: grows with the fill. These systems, like those of :data:`SYSTEMS`, grow until the 95 % bootstrap interval
+#: of r* is at most +-:data:`PEAK_HW_TARGET` (:func:`configurations_needed`; ``n`` is the first campaign's size).
+SIZES4 = {
+    "silo2d-W20": dict(series="silo2d", size=20, n=30, params=dict(width=20.0, height=40.0, tMax=4000.0),
+                       what="silo 2D, 2W = 20, H = 40 (KE/grain 1e-6)"),
+    "silo2d-W40": dict(series="silo2d", size=40, n=20, params=dict(width=40.0, height=80.0, tMax=8000.0),
+                       what="silo 2D, 2W = 40, H = 80 (KE/grain 1e-6)"),
+    "pointforce2d-W40": dict(series="pointforce2d", size=40, n=30, params=dict(W2=40.0, H=20.0, tMax=1000.0),
+                             what="point force 2D, 2W = 40, H = 20, Delta F_n > 0 weighting"),
+    "pointforce2d-W80": dict(series="pointforce2d", size=80, n=20, params=dict(W2=80.0, H=40.0, tMax=2000.0),
+                             what="point force 2D, 2W = 80, H = 40, Delta F_n > 0 weighting"),
+    # uniaxial compression stops on the LOAD-BEARING grains' KE at every size of its series: from L = 30 on,
+    # spinning rattlers (no contact to slow them) kept the all-grain KE above 1e-6 to tMax in 3 of 19 seeds
+    # (2026-12-24, superseded/uniaxial2d-L30-*), so the series runs L = 20 again with the same criterion
+    "uniaxial2d-L20": dict(series="uniaxial2d", size=20, n=30, params=dict(L=20, keGrains="bearing", tMax=800.0),
+                           what="uniaxial compression 2D, L = 20 (ramp 100, load-bearing KE/grain 1e-6)"),
+    "uniaxial2d-L30": dict(series="uniaxial2d", size=30, n=30, params=dict(L=30, keGrains="bearing", tMax=800.0),
+                           what="uniaxial compression 2D, L = 30 (ramp 100, load-bearing KE/grain 1e-6)"),
+    "uniaxial2d-L40": dict(series="uniaxial2d", size=40, n=20, params=dict(L=40, keGrains="bearing", tMax=800.0),
+                           what="uniaxial compression 2D, L = 40 (ramp 100, load-bearing KE/grain 1e-6)"),
+    "silo3d-W12": dict(series="silo3d", size=12, n=20, params=dict(width=12.0, length=12.0, height=24.0, tMax=4000.0),
+                       what="silo 3D, 2W = 12, L = 12, H = 24"),
+    "column3d-W12": dict(series="column3d", size=12, n=20, params=dict(width=12.0, length=12.0, height=24.0),
+                         what="sheared column 3D, 2W = 12, D = 12, H = 24 (3 states at strain 1-2)"),
+    "shear2d-L20": dict(series="shear2d", size=20, n=30, params=_shear2d_fast(20),
+                        what="plane shear 2D, L = 20, the validated fast protocol at I = 1e-3, 5 steady-state states"),
+}
+#: The half-width of r*'s 95 % bootstrap interval a size-series system grows to (issue 30: +-0.02), and the
+#: most it grows beyond its first ``n`` (:func:`configurations_needed`).
+PEAK_HW_TARGET = 0.02
+PEAK_GROW_MAX = 3.0
+#: The linear size of each part 4 system at its small default (the first of its size series).
+SIZE_OF = {"uniaxial2d": 20, "shear2d": 10, "silo2d": 10, "silo3d": 6, "column3d": 6, "pointforce2d": 20}
+for _name, _s in SIZES4.items():
+    _b = SYSTEMS[_s["series"]]
+    _s.update(scene=_b.get("scene", _s["series"]), weight=_b["weight"], dim=_b["dim"], profiles=_b["profiles"], part=4,
+              peak_grow=True)
+
+
+#: Part 3: iso2d at L = 20 with one parameter of the table row's protocol changed (the baseline,
+#: sigma = 2.45, mu = 0.5, the row's k_n, is part 2's L = 20 ensemble).
+PART3 = {
+    "sigma0.8": dict(params=_iso2d_row_L20(sigma=0.8), what="sigma = 0.8"),
+    "sigma7.5": dict(params=_iso2d_row_L20(sigma=7.5), what="sigma = 7.5"),
+    "mu0.1": dict(params=_iso2d_row_L20(mu=0.1), what="mu = 0.1"),
+    "mu0.3": dict(params=_iso2d_row_L20(mu=0.3), what="mu = 0.3"),
+    "mu1.0": dict(params=_iso2d_row_L20(mu=1.0), what="mu = 1.0"),
+    "kn0.3": dict(params=_iso2d_row_L20(kn_factor=0.3), what="k_n x 0.3, gamma_n x 0.3^(1/2)", cost=0.3 ** 0.5,
+                  n=100),
+    "kn3": dict(params=_iso2d_row_L20(kn_factor=3.0), what="k_n x 3, gamma_n x 3^(1/2)", cost=3.0 ** 0.5, n=100),
+    "kn10": dict(params=_iso2d_row_L20(kn_factor=10.0), what="k_n x 10, gamma_n x 10^(1/2)", cost=10.0 ** 0.5,
+                 n=100),
+}
+def _iso2d_published_L20(kn_pub_factor):
+    """The published protocol at L = 20 (speed-accuracy point ``refL20``: dt = t_coll/50, ramp 940,
+    load-bearing KE < 1e-11, restart checkpoints every 100 time units) with k_n = ``kn_pub_factor`` x the
+    published and gamma_n x its square root; without the reference's KE snapshots after the final state (the
+    final state is the same)."""
+    def params():
+        import speed_accuracy_config as cfg
+        p = cfg.point_params("iso2d", "refL20", **cfg._kn(kn_pub_factor))
+        p.update(keSnapshots="", keContinue=0.0)
+        return p
+    return params
+
+
+#: The measured cost of the published protocol at L = 20 against the table row's (speed-accuracy records:
+#: refL20 1139 CPU-s, fast300kn05L20 138 CPU-s per seed), for the estimate of the check below.
+PUBLISHED_L20_COST = 1139.3 / 138.4
+#: The stiffness test's check with the published protocol (issue 30, B: if r_c_eff falls with k_n in the fast
+#: protocol's ensembles, the same end points with the published protocol, at least 10 seeds each).
+PART3.update({
+    "kn0.3-pub": dict(params=_iso2d_published_L20(0.15), n=10, cost=PUBLISHED_L20_COST * 0.15 ** 0.5 / 0.5 ** 0.5,
+                      what="the published protocol (dt = t_coll/50, ramp 940, load-bearing KE < 1e-11), k_n x 0.15 "
+                           "of the published, gamma_n x 0.15^(1/2)"),
+    "kn3-pub": dict(params=_iso2d_published_L20(1.5), n=10, cost=PUBLISHED_L20_COST * 1.5 ** 0.5 / 0.5 ** 0.5,
+                    what="the published protocol (dt = t_coll/50, ramp 940, load-bearing KE < 1e-11), k_n x 1.5 "
+                         "of the published, gamma_n x 1.5^(1/2)"),
+})
+#: The stiffness test (issue 30, B): the L = 20 ensembles at four k_n, as (the table row's k_n factor, the
+#: factor of the published k_n: the row has 0.5 x the published k_n), the baseline part 2's L = 20. At least
+#: 100 packings each (the baseline has 131), gamma_n x f^(1/2) (the normal restitution kept).
+KN_SERIES = {"kn0.3": 0.3, "iso2d-L20": 1.0, "kn3": 3.0, "kn10": 10.0}
+KN_ROW_OF_PUBLISHED = 0.5
+#: The published protocol's check of the stiffness trend: its system -> the fast protocol's at the same k_n.
+KN_PUBLISHED_CHECK = {"kn0.3-pub": "kn0.3", "kn3-pub": "kn3"}
+for _s in SYSTEMS.values():
+    # each part 4 system grows until r*'s interval is +-PEAK_HW_TARGET (issue 30: at every size of its series)
+    _s.setdefault("part", 4)
+    _s.setdefault("peak_grow", True)
+for _name, _s in SYSTEMS.items():
+    _s.setdefault("scene", _name)
+for _s in PART3.values():
+    _s.update(scene="iso2d", weight="fn", dim=2, profiles=None, part=3, jam=True)
+    _s["what"] = "iso2d, L = 20, " + ("" if _s["what"].startswith("the published") else "table row's protocol, ") \
+        + _s["what"]
+
+
+#: Part 2: L -> configurations of the 2D isotropic FSS (docs/reproduction.md, part 2: a standard error of
+#: r_c_eff <= 0.005, i.e. (sd(r_span) / 0.005)^2 and at least 50, sd from the sweep's records).
+PART2_SIZES = {10: 354, 20: 52, 30: 52, 40: 50}
+PART2 = {f"iso2d-L{L}": dict(params=_iso2d_row_L20(L=float(L)), scene="iso2d", weight="fn", dim=2, profiles=None,
+                             part=2, n=n, L=L, extra=True, pcl=False, jam=True,
+                             what=f"iso2d, L = {L}, the table row's protocol (speed-accuracy point fast300kn05L20)")
+         for L, n in PART2_SIZES.items()}
+
+
+#: Part 3's FSS of r_c at L = 10, 20 and 30 for three friction coefficients: mu -> {L: system}. mu = 0.5 is
+#: part 2's ensembles; L = 20 of mu = 0.1 and 1.0 are the part 3 variants; the others are
+#: :data:`PART3_FSS`, with configurations for a standard error of r_c_eff of about 0.01 per size
+#: ((sd(r_span) / 0.01)^2 with part 2's sd: 0.094 at L = 10, 0.036 at L = 30; at least 30).
+PART3_FSS_N = {10: 90, 30: 30}
+MU_FSS = {mu: {10: f"mu{mu}-L10", 20: f"mu{mu}", 30: f"mu{mu}-L30"} for mu in (0.1, 1.0)}
+MU_FSS[0.5] = {10: "iso2d-L10", 20: "iso2d-L20", 30: "iso2d-L30"}
+MU_FSS = dict(sorted(MU_FSS.items()))
+PART3_FSS = {f"mu{mu}-L{L}": dict(params=_iso2d_row_L20(L=float(L), mu=mu), scene="iso2d", weight="fn", dim=2,
+                                  profiles=None, part=3, n=n, L=L, pcl=False, jam=True,
+                                  what=f"iso2d, L = {L}, table row's protocol, mu = {mu}")
+             for mu in (0.1, 1.0) for L, n in PART3_FSS_N.items()}
+#: Every campaign of part 3: the variants, then the FSS sizes.
+PART3_ALL = {**PART3, **PART3_FSS}
+
+
+#: CPU-seconds per configuration of the table row's protocol at L before a campaign at that L has run
+#: (docs/reproduction.md, part 2's plan: measured in the speed-accuracy sweep at L = 20 and 30, points
+#: fast300kn05L20 and fast300kn05L30; L = 10 the old row's 37 CPU-s x 1.29 (its steps with k_n x 0.5 in place
+#: of 0.3), L = 40 interpolated as 30 -> 40 of the old row, x 1.78); the estimate of what is left to run
+#: (:func:`cpu_s_per_config`).
+PLAN_CPU_S = {10: 48.0, 20: 138.0, 30: 296.0, 40: 527.0}
+
+
+def cpu_s_per_config(name, meta_of=None):
+    """CPU-seconds per configuration of system ``name`` for the estimate of what is left to run: its own
+    measured mean when jobs of it have run, else the measured mean of part 2's size at its L, else
+    :data:`PLAN_CPU_S`; times the spec's ``cost`` factor (k_n x f: the time step ~ f^(-1/2), so the steps
+    ~ f^(1/2)). ``meta_of(name)``: a system's run.json dict (default :func:`load_meta`); None when neither
+    is known (part 4's systems)."""
+    meta_of = meta_of or load_meta
+    spec = spec_of(name)
+
+    def measured(n):
+        m = meta_of(n) or {}
+        k = int(m.get("n_jobs_done") or 0)
+        return float(m["cpu_h"]) * 3600.0 / k if k and m.get("cpu_h") else None
+
+    own = measured(name)
+    if own is not None:
+        return own
+    if spec.get("series"):
+        # a size series: the largest measured smaller member's cost, times (size ratio)^(dim + 1) (grains ~
+        # size^dim, settling or filling time ~ size), shear2d's ^2 (the same strain window at the same shear
+        # rate: time fixed)
+        members = [(SIZE_OF[spec["series"]], spec["series"])] + [
+            (o["size"], k) for k, o in SIZES4.items() if o["series"] == spec["series"] and o["size"] < spec["size"]]
+        if spec["size"] == SIZE_OF[spec["series"]]:   # the small default's size again: its own measured cost
+            members = [(spec["size"], spec["series"])]
+            known = [(sz, measured(k)) for sz, k in members if measured(k) is not None]
+            return known[0][1] if known else None
+        known = [(sz, measured(k)) for sz, k in sorted(members) if measured(k) is not None]
+        if not known:
+            return None
+        sz, c = known[-1]
+        return c * (spec["size"] / sz) ** (2 if spec["series"] == "shear2d" else spec["dim"] + 1)
+    if spec["scene"] != "iso2d":
+        return None
+    L = int(spec.get("L", 20))
+    base = measured(f"iso2d-L{L}") if f"iso2d-L{L}" in PART2 else None
+    return (base if base is not None else PLAN_CPU_S[L]) * spec.get("cost", 1.0)
+
+
+def spec_of(name):
+    """The protocol of a part 2 size, a part 3 variant or FSS size, or a part 4 system."""
+    for group in (SYSTEMS, SIZES4, PART3, PART3_FSS, PART2):
+        if name in group:
+            return group[name]
+    raise SystemExit(f"reproduction: unknown system {name!r} (part 2: {', '.join(PART2)}; part 3: "
+                     f"{', '.join(PART3_ALL)}; part 4: {', '.join(SYSTEMS)}; its size series: {', '.join(SIZES4)})")
+
+
+def params_of(name):
+    p = spec_of(name)["params"]
+    return dict(p() if callable(p) else p)
+
+
+def table(name, n, cache=CACHE, skip=()):
+    """The yade-batch table of system ``name``: seeds 1..n of its protocol but those in ``skip`` (seeds whose
+    records are kept from a campaign no longer cached: :func:`carried`), under ``cache``, rewritten only
+    when its text changes. Returns its path."""
+    spec = spec_of(name)
+    p = params_of(name)
+    names = list(p) + ["seed"]
+    skip = {int(s) for s in skip}
+    seeds = [s for s in range(1, n + 1) if s not in skip]
+    rows = [" ".join([f"{name}-p{spec['part']}-s{seed}"] + [repr(dict(p, seed=seed)[k]).replace(" ", "") for k in names])
+            for seed in seeds]
+    which = f"seeds 1-{n}" + (f" but the {n - len(seeds)} recorded earlier" if len(seeds) < n else "")
+    text = (f"# Reproduction part {spec['part']} (studies/reproduction_dem.py): {name}, {which}: "
+            f"{spec['what']}\ndescription " + " ".join(names) + "\n" + "\n".join(rows) + "\n")
+    path = os.path.join(cache, "tables", f"{name}.table")
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    if read_text(path) != text:
+        atomic_write_text(path, text)
+    return path
+
+
+def read_text(path):
+    """The text of file ``path``, or None when it cannot be read."""
+    try:
+        with open(path) as f:
+            return f.read()
+    except OSError:
+        return None
+
+
+def campaign_dir(scene, root=CACHE):
+    return os.path.join(root, scene)
+
+
+def load_meta(scene, root=None, any_protocol=False):
+    """The run.json of system ``scene``'s records ({} when there are none, or when they were made with
+    another protocol than the system's now, unless ``any_protocol``: :func:`supersede` moves those aside)."""
+    meta = read_json(os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene, "run.json")) or {}
+    if meta and not any_protocol and meta.get("protocol") != params_of(scene):
+        return {}
+    return meta
+
+
+def paper_table(scene, n, out):
+    """Write ``out``: seeds 1..n of the paper row of scenarios/SCENE.table (the publication's scale and
+    protocol; every other column as in that row; ``outdir`` left to the campaign). Returns ``out``."""
+    from granperc.campaign.table import read_table
+    rows = read_table(os.path.join(REPO, "scenarios", f"{scene}.table"))
+    row = rows[0].values
+    names = [k for k in row if k not in ("description", "outdir", "seed")] + ["seed"]
+    lines = [f"# Seeds 1-{n} of the paper row of scenarios/{scene}.table (studies/reproduction_dem.py paper-table)",
+             "description " + " ".join(names)]
+    lines += [" ".join([f"{row.get('description') or scene}-s{s}"] + [row[k] if k != "seed" else str(s) for k in names])
+              for s in range(1, n + 1)]
+    atomic_write_text(out, "\n".join(lines) + "\n")
+    return out
