@@ -25,13 +25,14 @@ from ._version import __version__
 from .errors import GranpercError
 from .outputs import DirectoryLock, ResultDir, check_no_file_in_the_way
 from .provenance import write_run_json
-from ._argtypes import (int_at_least_0 as _int_at_least_0, int_or_all as _int_or_all,  # noqa: F401
-                        nonneg_float as _nonneg_float, positive_float as _positive_float,
-                        positive_int as _positive_int, seed_fraction as _seed_fraction)
+from .analysis.settings import DEFAULTS, AnalysisSettings
+from ._argtypes import (convert_options, export_formats, gravity_vector, int_at_least_0 as _int_at_least_0,
+                        int_or_all as _int_or_all, linearity, nonneg_float as _nonneg_float,  # noqa: F401
+                        positive_float as _positive_float, positive_int as _positive_int, reader_options,
+                        seed_fraction as _seed_fraction)
 
-#: Default --spanning-sample; equal to granperc.analysis.clusters.SPANNING_SAMPLE_DEFAULT
-#: (tested), repeated so that the CLI starts without importing numba.
-SPANNING_SAMPLE_DEFAULT = 64
+#: Default --spanning-sample (granperc.analysis.settings.AnalysisSettings, numpy only: the CLI starts without numba).
+SPANNING_SAMPLE_DEFAULT = DEFAULTS.spanning_sample
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 1
@@ -66,50 +67,29 @@ def _outdir(path):
     return path
 
 
-def _r_grid(step):
-    from .analysis._compute import r_grid_of_step
-
-    return r_grid_of_step(step, "--r-step")
-
-
-def _min_configurations():
-    from .stats.ensemble_size import min_configurations
-
-    return min_configurations()
-
-
-def _check_files(paths, what="state file"):
-    for p in paths:
-        if not os.path.exists(p):
-            raise CLIError(f"{p}: no such {what} (no such file or directory)")
-        if os.path.isdir(p):
-            raise CLIError(f"{p}: is a directory, expected a {what}")
-
-
 def _warn(prog, msg):
     sys.stderr.write(f"{prog}: warning: {msg}\n")
 
 
 # ----------------------------------------------------------------- ensemble
-def _engine(args):
-    """The ensemble's engine settings from --jobs / --cluster (_Options.jobs): jobs, cluster, cluster_options."""
+def _executor(args, check=True):
+    """Where an ensemble's states run, from --jobs / --cluster (_Options.jobs): a granperc Executor.
+
+    ``check``: refuse an unknown --cluster now (else the library does, before the run)."""
+    from .analysis.ensemble import Executor
     from .campaign.command import batch_options
-    from .parallel import check_cluster_kind
 
     cluster = getattr(args, "cluster", None)
-    if cluster is not None:
-        check_cluster_kind(cluster)
     log_dir = os.path.join(os.path.dirname(os.path.abspath(args.out or ".")), "dask-logs")
-    return dict(jobs=args.jobs, cluster=cluster, cluster_options=batch_options(args, cluster, log_dir))
+    ex = Executor(args.jobs, cluster, batch_options(args, cluster, log_dir), name="jobs")
+    return ex.check() if check else ex
 
 
-def _ensemble_analysis(args, **extra):
-    """EnsembleAnalysis set up from the options that ``ensemble_options`` adds (see build_parser)."""
-    from .analysis.ensemble import EnsembleAnalysis
-
-    return EnsembleAnalysis(r=_r_grid(args.r_step), seed_fraction=args.seed_fraction, seed=args.seed,
+def _settings(args) -> AnalysisSettings:
+    """The analysis settings of the options that ``_Options.ensemble`` adds (checked where they are used)."""
+    return AnalysisSettings(r_step=args.r_step, seed_fraction=args.seed_fraction, seed=args.seed,
                             clusters=not args.no_clusters, spanning_sample=args.spanning_sample,
-                            progress=_progress(args), **_engine(args), **extra)
+                            weight=getattr(args, "weight", DEFAULTS.weight))
 
 
 def _progress(args):
@@ -118,22 +98,16 @@ def _progress(args):
 
 
 def _input_settings(args):
-    """The skip-and-report settings that ``input_options`` adds (see build_parser)."""
+    """The skip-and-report settings that ``_Options.states`` adds."""
     return dict(strict=args.strict, allow_partial=args.allow_partial)
 
 
 def _screen(args):
-    """Screen the input states (granperc.analysis.ensemble.screen_states): warnings printed, mixed sizes refused."""
-    from .analysis.ensemble import screen_states
+    """Screen the input states (granperc.analysis.screening.screen_files): warnings printed, mixed sizes refused."""
+    from .analysis.screening import screen_files
 
-    _check_files(args.states)
-    scr = screen_states(args.states, **_input_settings(args))
-    error, warnings = scr.size_check(getattr(args, "L", 1.0))
-    for w in warnings:
-        _warn(args.prog, w)
-    if error:
-        raise CLIError(error)
-    return scr
+    return screen_files(args.states, L_given=getattr(args, "L", 1.0), warn=functools.partial(_warn, args.prog),
+                        **_input_settings(args))
 
 
 def _report_skipped(prog, ens):
@@ -142,100 +116,28 @@ def _report_skipped(prog, ens):
 
 
 def _foreign_sources(args):
-    """States of another program's output (--format): the files grouped per configuration, read lazily.
+    """States of another program's output (--format): callables reading one configuration each (its reader
+    warnings printed on stderr: granperc.analysis.screening.read_configuration), named by their first file."""
+    from .analysis.screening import group_files, read_configuration
 
-    Returns (sources, names): callables reading one configuration each
-    (granperc.io.formats.read_state, its reader warnings printed on stderr), named by their first file.
-    """
-    from .io.formats import FORMATS
-
-    _check_files(args.states, what=f"{args.format} file")
-    k = len(FORMATS[args.format].files)
-    if len(args.states) % k:
-        raise CLIError(f"--format {args.format} takes {k} files per configuration "
-                       f"({' '.join(FORMATS[args.format].files)}); got {len(args.states)} files")
-    groups = [args.states[i:i + k] for i in range(0, len(args.states), k)]
-    opts = dict(wall_types=_parse_wall_types(args.wall_type) or None, perc_axes=args.perc_axes,
-                **_unit_options(args))
-    wall_dumps = [None] * len(groups)
-    if args.format == "liggghts":
-        opts["wall_forces"] = _parse_wall_forces(args.wall_force)
-        opts["wall_meshes"] = _parse_wall_types(args.wall_mesh, "--wall-mesh") or None
-        if args.wall_dump:
-            if len(args.wall_dump) != len(groups):
-                raise CLIError(f"--wall-dump: give one per configuration ({len(groups)}), got {len(args.wall_dump)}")
-            _check_files(args.wall_dump, what="wall/gran/local dump")
-            wall_dumps = list(args.wall_dump)
-    elif args.wall_force or args.wall_dump or args.wall_mesh:
-        raise CLIError("--wall-force, --wall-dump and --wall-mesh are for --format liggghts")
-    if args.format == "lammps":
-        opts["wall_fixes"] = _parse_wall_forces(args.wall_fix, "--wall-fix")
-    elif args.wall_fix:
-        raise CLIError("--wall-fix is for --format lammps (fix wall/gran ... contacts)")
-    return ([functools.partial(read_foreign, g, args.format, args.prog, **opts, wall_dump=wd)
+    groups = group_files(args.states, args.format)
+    opts, wall_dumps = reader_options(args, len(groups))
+    return ([functools.partial(read_configuration, g, args.format, args.prog, **opts, wall_dump=wd)
              for g, wd in zip(groups, wall_dumps)], [g[0] for g in groups])
 
 
-def read_foreign(paths, fmt, prog, **opts):
-    """granperc.io.formats.read_state, its :class:`ReaderWarning` lines printed as ``PROG: warning: ...``."""
-    import warnings
-
-    from .io._readers import ReaderWarning
-    from .io.formats import read_state
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ReaderWarning)
-        st = read_state(paths, fmt, **opts)
-    for w in caught:
-        if issubclass(w.category, ReaderWarning):
-            _warn(prog, str(w.message))
-        else:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    return st
-
-
-def _unit_options(args):
-    """--length-unit, --box, --boundary-width: read_state's own options for every foreign format (checked here)."""
-    from .io._readers import parse_box, parse_length_unit
-
-    for option, check, value in (("--length-unit", parse_length_unit, args.length_unit),
-                                 ("--box", parse_box, args.box)):
-        try:
-            check(value)
-        except GranpercError as exc:
-            raise CLIError(f"{option}: {exc}") from None
-    return dict(length_unit=args.length_unit, box=args.box, boundary_width=args.boundary_width)
-
-
-def _parse_wall_forces(items, option="--wall-force"):
-    """``--wall-force ID=SPEC ...`` (or ``--wall-fix``) as ``{ID: SPEC}`` (an ID given twice with different specs is
-    refused)."""
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise CLIError(f"{option} {item!r}: expected FIXID=SPEC, e.g. floor=z- or floor=bottom:z-")
-        k, spec = item.split("=", 1)
-        if k in out and out[k] != spec:
-            raise CLIError(f"{option}: fix {k} given twice, as {out[k]} and as {spec}")
-        out[k] = spec
-    return out or None
-
-
 def cmd_analyze(args):
+    """One AnalyzeRun of the options (settings, inputs, executor), run by the library: screen, compute, write."""
+    from .analysis.analyze_run import AnalyzeRun
+
     t0 = time.perf_counter()
-    if args.format == "granperc":
-        _screen(args)
-        sources, names = args.states, None
-    else:
-        sources, names = _foreign_sources(args)
-    with ResultDir(args.out, args.prog).check() as rd:
-        ens = _ensemble_analysis(args, weight=args.weight, **_input_settings(args)).compute(sources, names=names)
-        figures = ens.save(rd.tmp, L=args.L, inputs=args.states, r_step=args.r_step,
-                           wall_time_s=round(time.perf_counter() - t0, 3))
-    for w in ens.warnings():
-        _warn(args.prog, w)
-    print(f"analysed {ens.n_used} of {ens.n_states} state(s) -> {rd.path}/rspan.csv, curves.csv, "
-          f"{len(figures)} figure(s)")
+    sources, names = _foreign_sources(args) if args.format != "granperc" else (None, None)
+    job = AnalyzeRun(args.states, _settings(args), sources=sources, names=names, L=args.L,
+                     executor=_executor(args, check=False), progress=_progress(args), r_name="--r-step",
+                     **_input_settings(args))
+    res = job.run(args.out, args.prog, warn=functools.partial(_warn, args.prog), t0=t0)
+    print(f"analysed {res.ensemble.n_used} of {res.ensemble.n_states} state(s) -> {res.path}/rspan.csv, curves.csv, "
+          f"{len(res.figures)} figure(s)")
     return 0
 
 
@@ -246,6 +148,7 @@ def rgg_store_path(out) -> str:
 
 def cmd_rgg(args):
     from . import __version__
+    from .analysis.ensemble import EnsembleAnalysis
     from .campaign.ledger import ResultStore
     from .generators.rgg import random_geometric_graph, rgg_count
 
@@ -254,8 +157,10 @@ def cmd_rgg(args):
     t0 = time.perf_counter()
     seeds = [args.seed + i for i in range(args.count)]
     names = [f"rgg_L{args.size:g}_s{s}" for s in seeds]
-    engine = _engine(args)
+    executor = _executor(args)
     rd = ResultDir(args.out, args.prog).check()
+    ens = EnsembleAnalysis.from_settings(_settings(args), r_name="--r-step", executor=executor,
+                                         progress=_progress(args))
     # one run at a time per output: a second would discard the first's resume store (campaign run does the same)
     with DirectoryLock(args.out, args.prog):
         with rd:
@@ -279,7 +184,7 @@ def cmd_rgg(args):
                 sources = [functools.partial(random_geometric_graph, args.size, seed=s, rho=args.rho,
                                              k_mean=args.k_mean) for s in seeds]
             try:
-                ens = _ensemble_analysis(args).compute(sources, names=names, store=store)
+                ens.compute(sources, names=names, store=store)
             except KeyboardInterrupt:
                 print(f"{args.prog}: interrupted: {store.count()} of {args.count} graph(s) stored in {store.path}; "
                       "the same command again continues", file=sys.stderr)
@@ -287,7 +192,7 @@ def cmd_rgg(args):
             ens.save(rd.tmp, L=args.size, L_source="--size", seeds=[seeds[0], seeds[-1]],
                      n_points=rgg_count(args.size, args.rho, args.k_mean), rho=args.rho, k_mean=args.k_mean,
                      r_step=args.r_step, wall_time_s=round(time.perf_counter() - t0, 3), continued_from=n_before,
-                     jobs=engine["jobs"], cluster=engine["cluster"] or ("local" if engine["jobs"] > 1 else None))
+                     jobs=executor.workers, cluster=executor.cluster or ("local" if executor.workers > 1 else None))
         store.remove()  # under the lock: a run that starts next finds no store, or its own
     _report_skipped(args.prog, ens)
     print(f"{ens.n_states} random geometric graph(s) at L = {args.size:g} -> {rd.path}")
@@ -345,7 +250,7 @@ def cmd_force_perc(args):
     _screen(args)
     F = np.round(np.arange(0.0, args.F_max + 1e-9, args.F_step), 10)
     with ResultDir(args.out, args.prog).check() as rd:
-        ens = ForcePercolationEnsemble(F, weight=args.weight, progress=_progress(args), **_engine(args),
+        ens = ForcePercolationEnsemble(F, weight=args.weight, progress=_progress(args), executor=_executor(args),
                                        **_input_settings(args)).compute(args.states)
         ens.save(rd.tmp, inputs=args.states, F_max=args.F_max, F_step=args.F_step)
     _report_skipped(args.prog, ens)
@@ -353,45 +258,8 @@ def cmd_force_perc(args):
     return 0
 
 
-def _parse_wall_types(items, option="--wall-type"):
-    """``--wall-type T=SPEC ...`` as ``{int T: SPEC}``.
-
-    Raises
-    ------
-    CLIError
-        An item without ``=``, a T that is not an integer, or a T given twice
-        with different specs (the last would silently replace the first, and
-        a wall would be lost); the same item repeated is taken once.
-    """
-    out, given = {}, {}
-    for item in items or []:
-        if "=" not in item:
-            raise CLIError(f"{option} {item!r}: expected TYPE=SPEC, e.g. 2=y- or 3=top:y+")
-        t, spec = item.split("=", 1)
-        try:
-            key = int(t)
-        except ValueError:
-            raise CLIError(f"{option} {item!r}: {t!r} is not an integer") from None
-        if key in out and out[key].strip() != spec.strip():
-            raise CLIError(f"{option}: type {key} given twice, as {given[key]} and as {item}; "
-                           "give each type once (several types may form one wall)")
-        out[key], given[key] = spec, item
-    return out
-
-
-def _parse_columns(text):
-    if not text:
-        return None
-    out = {}
-    for part in text.split(","):
-        if "=" not in part:
-            raise CLIError(f"--contact-columns {text!r}: expected ROLE=COLUMN pairs, e.g. id1=c_pl[1],id2=c_pl[2],fn=c_pf[1]")
-        k, v = part.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
-
-
 def cmd_convert(args):
+    from .analysis.screening import check_files, read_configuration
     from .io.formats import guess_format_why
     from .provenance import run_record, sha1_file
     from .state import overwrite_conflict
@@ -402,15 +270,8 @@ def cmd_convert(args):
         fmt, why = guess_format_why(args.inputs)
         if fmt != "granperc":
             print(f"format {fmt} (guessed: {why}; --format to choose)")
-    _check_files(args.inputs, what="LAMMPS dump" if fmt == "lammps" else f"{fmt} input file")
-    gravity = (0.0, 0.0, 0.0)
-    if args.gravity:
-        try:
-            gravity = tuple(float(v) for v in args.gravity.split(","))
-        except ValueError:
-            raise CLIError(f"--gravity {args.gravity!r}: expected three numbers gx,gy,gz") from None
-        if len(gravity) != 3:
-            raise CLIError(f"--gravity {args.gravity!r}: expected three numbers gx,gy,gz")
+    check_files(args.inputs, what="LAMMPS dump" if fmt == "lammps" else f"{fmt} input file")
+    gravity = gravity_vector(args.gravity) if args.gravity else None
     if not args.out.endswith(".npz"):
         raise CLIError(f"-o {args.out!r}: the state file name must end in .npz")
     check_no_file_in_the_way(args.out)
@@ -423,29 +284,21 @@ def cmd_convert(args):
     conflict = overwrite_conflict(args.out, "granperc convert", "convert")
     if conflict:
         raise CLIError(conflict)
-    keywords = args.keywords.replace(",", " ").split() if args.keywords else None
     from .progress import progress_bar
 
-    options = dict(wall_types=_parse_wall_types(args.wall_type) or None,
-                   perc_axes=args.perc_axes, dim=args.dim, columns=_parse_columns(args.contact_columns),
-                   timestep=args.timestep, gravity=gravity if args.gravity else None,
-                   keywords=keywords, history=args.history, attractive=args.attractive, periodic=args.periodic,
-                   time=args.time, wall_field=args.wall_field, wall_forces=_parse_wall_forces(args.wall_force),
-                   wall_fixes=_parse_wall_forces(args.wall_fix, "--wall-fix"),
-                   wall_dump=args.wall_dump, wall_meshes=_parse_wall_types(args.wall_mesh, "--wall-mesh") or None,
-                   wall_keywords=args.wall_keywords.replace(",", " ").split() if args.wall_keywords else None,
-                   **_unit_options(args))
+    options = convert_options(args, gravity)
     if args.wall_dump:
-        _check_files([args.wall_dump], what="wall/gran/local dump")
+        check_files([args.wall_dump], what="wall/gran/local dump")
     # the settings a state at -o must have been made with to be replaced: the inputs' contents and the options
     settings = dict(format=fmt, inputs=sorted(sha1_file(p) for p in args.inputs),
                     **{k: v for k, v in options.items() if k != "wall_dump"})
     if args.wall_dump:
         settings["wall_dump"] = sha1_file(args.wall_dump)
     bar = progress_bar(2, desc=f"convert {fmt}", enabled=_progress(args), unit="step")  # read, then save
-    st = read_foreign(args.inputs, fmt, args.prog, **options,
-                      meta={"provenance": run_record(list(args.inputs) + ([args.wall_dump] if args.wall_dump else [])),
-                            "input_format": fmt, "convert": settings})
+    st = read_configuration(args.inputs, fmt, args.prog, **options,
+                            meta={"provenance": run_record(list(args.inputs) + ([args.wall_dump] if args.wall_dump
+                                                                                else [])),
+                                  "input_format": fmt, "convert": settings})
     bar.update()
     # ... nor one this command made from other inputs or with other options (checked after the inputs' errors)
     conflict = overwrite_conflict(args.out, "granperc convert", "convert", settings)
@@ -502,7 +355,7 @@ def cmd_compare_chains(args):
     with ResultDir(args.out, args.prog).check() as rd:
         ens = ChainComparisonEnsemble(r_c=args.r_c, F=args.F, threshold=args.threshold, angle=args.angle,
                                       min_length=args.min_length, mean_over=args.mean_over, contacts=args.contacts,
-                                      progress=_progress(args), **_engine(args),
+                                      progress=_progress(args), executor=_executor(args),
                                       **_input_settings(args)).compute(args.states)
         ens.save(rd.tmp, inputs=args.states)
     _report_skipped(args.prog, ens)
@@ -512,6 +365,42 @@ def cmd_compare_chains(args):
         for key in (f"frac_chains_in_{x}", f"frac_{x}_in_chains", f"jaccard_{x}_chains"):
             print(f"{key:28s} {sm.loc[key, 'mean']:.4f} +- {sm.loc[key, 'se']:.4f}  ({int(sm.loc[key, 'n'])} states)")
     print(f"force chains of {ens.n_used} of {ens.n_states} state(s) -> {rd.path}/compare_chains.csv")
+    return 0
+
+
+#: Why ``granperc export`` skips a partial state.
+EXPORT_PARTIAL_NOTE = "partial state (meta partial: a check run stopped at maxSteps; --allow-partial exports it)"
+
+
+def cmd_export(args):
+    """The states with their clusters in the chosen formats (granperc.export) in a result directory with run.json."""
+    from .analysis.screening import load_states
+    from .export import _stems, export_states
+    from .io.writers import gsd_hoomd, vtk_modules
+
+    t0 = time.perf_counter()
+    if "vtk" in args.format:
+        vtk_modules()
+    if "gsd" in args.format:
+        gsd_hoomd()
+    rd = ResultDir(args.out, args.prog).check()
+    usable = load_states(args.states, args.strict, args.allow_partial, functools.partial(_warn, args.prog),
+                         partial_note=EXPORT_PARTIAL_NOTE)
+    if not usable:
+        raise CLIError(f"none of the {len(args.states)} input(s) is a usable state")
+    names = _stems([p for p, _ in usable])
+    with rd:
+        out = export_states([st for _, st in usable], rd.tmp, args.format, r=args.r, stems=names,
+                            weight=args.weight, progress=_progress(args))
+        for s in out["states"]:
+            if s["note"]:
+                _warn(args.prog, f"{s['name']}: {s['note']}")
+        rel = [os.path.relpath(f, rd.tmp) for f in out["files"]]
+        write_run_json(rd.tmp, [p for p, _ in usable], formats=args.format, r=args.r, weight=args.weight,
+                       outputs=rel, states=out["states"], skipped=len(args.states) - len(usable),
+                       wall_time_s=round(time.perf_counter() - t0, 3))
+    print(f"exported {len(usable)} of {len(args.states)} state(s) as {', '.join(args.format)} -> {rd.path} "
+          f"({len(rel)} file(s))")
     return 0
 
 
@@ -559,7 +448,7 @@ class _Options:
 
     @staticmethod
     def jobs(q):
-        """--jobs and the campaign engine's --cluster options, read by _engine."""
+        """--jobs and the campaign engine's --cluster options, read by _executor."""
         from .campaign.command import add_cluster_arguments
 
         q.add_argument("--jobs", type=_positive_int, default=1,
@@ -568,7 +457,7 @@ class _Options:
 
     @staticmethod
     def weight(q, extra=""):
-        q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
+        q.add_argument("--weight", choices=("fn", "dfn"), default=DEFAULTS.weight,
                        help=f"contact force: fn, or dfn (point-force states: contacts with dfn > 0{extra})")
 
     @staticmethod
@@ -598,17 +487,20 @@ class _Options:
 
     @staticmethod
     def ensemble(q):
-        """The EnsembleAnalysis settings read by _ensemble_analysis."""
-        q.add_argument("--r-step", type=float, default=0.01, help="step of the linearity grid over [0, 1] (default 0.01)")
-        q.add_argument("--seed-fraction", type=_seed_fraction, default=0.1,
-                       help="fraction of directed contacts used as cluster seeds, or 'all' (default 0.1)")
-        q.add_argument("--seed", type=int, default=0, help="seed of the seed choice; state i uses SEED+i (default 0)")
+        """The analysis settings (granperc.analysis.settings.AnalysisSettings) read by _settings."""
+        d = DEFAULTS
+        q.add_argument("--r-step", type=float, default=d.r_step,
+                       help=f"step of the linearity grid over [0, 1] (default {d.r_step:g})")
+        q.add_argument("--seed-fraction", type=_seed_fraction, default=d.seed_fraction,
+                       help=f"fraction of directed contacts used as cluster seeds, or 'all' (default {d.seed_fraction:g})")
+        q.add_argument("--seed", type=int, default=d.seed,
+                       help=f"seed of the seed choice; state i uses SEED+i (default {d.seed})")
         _Options.jobs(q)
         _Options.quiet(q)
         q.add_argument("--no-clusters", action="store_true", help="only exact percolation (P, r_span): much faster")
-        q.add_argument("--spanning-sample", type=_int_or_all, default=SPANNING_SAMPLE_DEFAULT,
+        q.add_argument("--spanning-sample", type=_int_or_all, default=d.spanning_sample,
                        help="spanning clusters searched in full per state for Fbar and N, or 'all' "
-                       "(exact, slower; default 64: measured max abs error vs 'all' 1.2e-4 in Fbar and "
+                       f"(exact, slower; default {d.spanning_sample}: measured max abs error vs 'all' 1.2e-4 in Fbar and "
                        "9e-4 in N on a 2D packing of 1e4 grains, up to 1.4e-2 and 1.8e-2 on 412-grain "
                        "states, where 'all' is cheap; see docs/method.md)")
 
@@ -664,6 +556,8 @@ def _parser_rgg(sub):
 
 
 def _parser_fss(sub):
+    from .stats.ensemble_size import min_configurations
+
     q = sub.add_parser("fss", help="finite-size scaling over several analyze/rgg output directories",
                        description="Each DIR is one system size (its L in DIR/run.json). Writes fss.json "
                        "(r_c, r_c_ci, nu, nu_ci, gamma_over_nu, its CI, per-L table), fss_table.csv and "
@@ -675,7 +569,7 @@ def _parser_fss(sub):
     q.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     q.add_argument("--min-configurations", type=_int_at_least_0, default=None, metavar="N",
                    help="warn for each size with fewer configurations than N (default: the measured "
-                   f"minimum, max({_min_configurations()}, (Delta/0.01)^2) at the size's width Delta; "
+                   f"minimum, max({min_configurations()}, (Delta/0.01)^2) at the size's width Delta; "
                    "see docs/ensemble-size.md; 0: never)")
     _Options.quiet(q)
     q.set_defaults(func=cmd_fss)
@@ -810,6 +704,24 @@ def _parser_demo(sub):
     q.set_defaults(func=cmd_demo)
 
 
+def _parser_export(sub):
+    from .export import FORMATS  # imports no vtk/gsd until a file is written
+
+    q = sub.add_parser(
+        "export", help="write states with their linearity clusters for ParaView, OVITO, LAMMPS tools or CSV",
+        description="Write each state with its clusters at linearity R (default: the state's r_span) as VTK "
+        "PolyData (.vtp, plus states.pvd for several), GSD with bonds, a LAMMPS atom dump + local dump of "
+        "the contacts, or CSV tables, into DIR, with DIR/run.json (docs/viewers.md).")
+    _Options.states(q)
+    q.add_argument("--format", type=export_formats, default=["vtk"], metavar="FMT",
+                   help=f"{', '.join(FORMATS)}, a comma-separated list or 'all' (default vtk)")
+    q.add_argument("--r", type=linearity, default=None, metavar="R",
+                   help="linearity of the cluster columns, in [0, 1] (default: each state's r_span)")
+    _Options.weight(q)
+    _Options.quiet(q)
+    q.set_defaults(func=cmd_export)
+
+
 def build_parser():
     """The argparse parser of the ``granperc`` command."""
     p = _Parser(prog="granperc", description="Linearity percolation of granular contact networks "
@@ -817,11 +729,8 @@ def build_parser():
     p.add_argument("--version", action="version", version=f"granperc {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for add in (_parser_analyze, _parser_rgg, _parser_fss, _parser_force_perc, _parser_convert, _parser_info,
-                _parser_packing, _parser_compare_chains, _parser_demo):
+                _parser_packing, _parser_compare_chains, _parser_demo, _parser_export):
         add(sub)
-    from .export import add_parser as add_export_parser  # imports no vtk/gsd until a file is written
-
-    add_export_parser(sub, _Options)
     from .render import add_parser as add_render_parser  # imports no matplotlib until a picture is drawn
 
     add_render_parser(sub, _Options)

@@ -69,7 +69,7 @@ turn the tables into arrays; the formats are written by
 :mod:`granperc.io.writers`, which knows nothing of the analysis.
 
 The command ``granperc export STATE... --format vtk|gsd|dump-local|csv -o DIR
-[--r R]`` is :func:`add_parser` / :func:`cmd_export`.
+[--r R]`` (:func:`granperc.cli.cmd_export`) calls :func:`export_states`.
 
 Cost: O(N + M) for the tables plus two full widest-path passes per
 percolation axis (O((C + E) log C)) and one connected-components pass
@@ -79,20 +79,18 @@ percolation axis (O((C + E) log C)) and one connected-components pass
 from __future__ import annotations
 
 import os
-import sys
 
 import numpy as np
 
 from .analysis._compute import R_TOL, Compute, Result
-from .errors import GranpercError, StateError, UndefinedError
+from ._argtypes import linearity as _r_arg  # noqa: F401 (granperc render's --r)
+from .errors import GranpercError, UndefinedError
 from .io.writers import (dump_header, gsd_box, gsd_hoomd, vtk_modules, write_csv, write_dump, write_gsd,
                          write_pvd, write_vtp)
 from .state import AXIS_NAMES, State, coerce_state
 
-_vtk, _gsd = vtk_modules, gsd_hoomd  # the checks of ``granperc export`` that VTK / gsd are installed
-
 __all__ = ["StateExport", "FORMATS", "NEVER", "contact_thresholds", "contact_clusters", "stress_columns", "write_pvd",
-           "export_states", "ovito_dump_columns", "add_parser", "cmd_export"]
+           "export_states", "ovito_dump_columns"]
 
 #: The export formats (``granperc export --format``) and the files each writes per state.
 FORMATS = {
@@ -704,124 +702,3 @@ def export_states(sources, outdir, formats=("vtk",), r=None, stems=None, weight=
         # (each .vtp keeps its state's time and step in its field data)
         files.append(write_pvd(os.path.join(outdir, pvd_name), list(zip(range(len(vtps)), vtps))))
     return {"files": files, "states": info}
-
-
-# ---------------------------------------------------------------- command line
-def _r_arg(text):
-    import argparse
-
-    try:
-        return _check_r(text)
-    except GranpercError:
-        raise argparse.ArgumentTypeError(f"must be a number in [0, 1], got {text!r}") from None
-
-
-def _formats_arg(text):
-    import argparse
-
-    names = list(FORMATS) if text == "all" else [t.strip() for t in text.split(",") if t.strip()]
-    bad = [t for t in names if t not in FORMATS]
-    if bad or not names:
-        raise argparse.ArgumentTypeError(f"expected {', '.join(FORMATS)}, a comma-separated list of them or "
-                                         f"'all', got {text!r}")
-    return names
-
-
-def add_parser(sub, options=None):
-    """Add the ``export`` subcommand to ``sub`` (the subparsers object of ``granperc``'s parser); return it.
-
-    ``options``: the CLI's shared-options class (``granperc.cli._Options``);
-    its ``states`` helper adds STATE..., ``-o`` and ``--strict`` /
-    ``--allow-partial``. Without it the same arguments are added here.
-    """
-    q = sub.add_parser(
-        "export", help="write states with their linearity clusters for ParaView, OVITO, LAMMPS tools or CSV",
-        description="Write each state with its clusters at linearity R (default: the state's r_span) as VTK "
-        "PolyData (.vtp, plus states.pvd for several), GSD with bonds, a LAMMPS atom dump + local dump of "
-        "the contacts, or CSV tables, into DIR, with DIR/run.json (docs/viewers.md).")
-    if options is not None and hasattr(options, "states"):
-        options.states(q, out_help="output directory (written whole: see docs/cli.md)")
-    else:
-        q.add_argument("states", nargs="+", metavar="STATE", help="state files (.npz)")
-        q.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory (written whole)")
-        q.add_argument("--strict", action="store_true",
-                       help="stop at the first file that is not a readable, complete state (default: skip it)")
-        q.add_argument("--allow-partial", action="store_true",
-                       help="also export partial states (meta partial; default: skipped)")
-    q.add_argument("--format", type=_formats_arg, default=["vtk"], metavar="FMT",
-                   help=f"{', '.join(FORMATS)}, a comma-separated list or 'all' (default vtk)")
-    q.add_argument("--r", type=_r_arg, default=None, metavar="R",
-                   help="linearity of the cluster columns, in [0, 1] (default: each state's r_span)")
-    q.add_argument("--weight", choices=("fn", "dfn"), default="fn",
-                   help="contact force: fn, or dfn (point-force states: contacts with dfn > 0)")
-    if options is not None and hasattr(options, "quiet"):
-        options.quiet(q)
-    q.set_defaults(func=cmd_export)
-    return q
-
-
-def _load_inputs(paths, strict, allow_partial, warn):
-    from .state import load_state
-
-    usable = []
-    for p in paths:
-        if os.path.isdir(p):
-            raise GranpercError(f"{p}: is a directory, expected a state file")
-        try:
-            st = load_state(p)
-        except StateError as exc:
-            if strict:
-                raise
-            warn(f"skipped {p}: {_strip(str(exc), p)}")
-            continue
-        if st.meta.get("partial") and not allow_partial:
-            why = "partial state (meta partial: a check run stopped at maxSteps; --allow-partial exports it)"
-            if strict:
-                raise StateError(f"{p}: {why}")
-            warn(f"skipped {p}: {why}")
-            continue
-        usable.append((p, st))
-    return usable
-
-
-def _strip(msg, p):
-    prefix = f"{p}: "
-    return msg[len(prefix):] if msg.startswith(prefix) else msg
-
-
-def cmd_export(args):
-    """``granperc export``: write the states in the chosen formats into a result directory with run.json."""
-    import time
-
-    from .outputs import ResultDir
-    from .provenance import write_run_json
-
-    prog = getattr(args, "prog", "granperc export")
-
-    def warn(msg):
-        sys.stderr.write(f"{prog}: warning: {msg}\n")
-
-    t0 = time.perf_counter()
-    formats = args.format
-    if "vtk" in formats:
-        _vtk()
-    if "gsd" in formats:
-        _gsd()
-    rd = ResultDir(args.out, prog).check()
-    usable = _load_inputs(args.states, getattr(args, "strict", False), getattr(args, "allow_partial", False), warn)
-    if not usable:
-        raise GranpercError(f"none of the {len(args.states)} input(s) is a usable state")
-    names = _stems([p for p, _ in usable])
-    with rd:
-        out = export_states([st for _, st in usable], rd.tmp, formats, r=args.r, stems=names,
-                            weight=args.weight, progress=False if getattr(args, "quiet", False) else None)
-        for s in out["states"]:
-            if s["note"]:
-                warn(f"{s['name']}: {s['note']}")
-        rel = [os.path.relpath(f, rd.tmp) for f in out["files"]]
-        write_run_json(rd.tmp, [p for p, _ in usable], formats=formats, r=args.r, weight=args.weight,
-                       outputs=rel, states=out["states"], skipped=len(args.states) - len(usable),
-                       wall_time_s=round(time.perf_counter() - t0, 3))
-    print(f"exported {len(usable)} of {len(args.states)} state(s) as {', '.join(formats)} -> {rd.path} "
-          f"({len(rel)} file(s))")
-    return 0

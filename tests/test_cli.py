@@ -63,8 +63,9 @@ def test_spanning_sample_default_is_64_everywhere():
     from granperc import cli
 
     from granperc.analysis import clusters, ensemble
+    from granperc.analysis.settings import AnalysisSettings
 
-    assert cli.SPANNING_SAMPLE_DEFAULT == clusters.SPANNING_SAMPLE_DEFAULT == 64
+    assert AnalysisSettings().spanning_sample == cli.SPANNING_SAMPLE_DEFAULT == clusters.SPANNING_SAMPLE_DEFAULT == 64
     for fn in (clusters.SeededClusters.__init__, ensemble.EnsembleAnalysis.__init__, ensemble.analyze_one):
         assert inspect.signature(fn).parameters["spanning_sample"].default == 64, fn
     for cmd in ("analyze", "rgg"):

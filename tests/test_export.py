@@ -512,21 +512,9 @@ def test_ovito_reads_gsd_and_dump_local(exported, packing):
 
 # ---------------------------------------------------------------------- CLI
 def run_cli(argv, monkeypatch, capsys):
-    """``granperc`` main() with the export subcommand (wired here if cli.build_parser lacks it)."""
+    """``granperc`` main() (``granperc export`` is granperc.cli.cmd_export)."""
     from granperc import cli
 
-    parser = cli.build_parser()
-    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
-    if "export" not in sub.choices:
-        orig = cli.build_parser
-
-        def build():
-            p = orig()
-            s = next(a for a in p._actions if a.__class__.__name__ == "_SubParsersAction")
-            export.add_parser(s, cli._Options)
-            return p
-
-        monkeypatch.setattr(cli, "build_parser", build)
     try:
         rc = cli.main(argv)
     except SystemExit as exc:  # argparse's own errors (exit status 2)

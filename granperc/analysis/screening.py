@@ -24,7 +24,7 @@ from ..errors import GranpercError, StateError
 from ..state import State, coerce_state, peek_state
 
 __all__ = ["PARTIAL_NOTE", "load_checked", "Screen", "screen_states", "check_files", "screen_files",
-           "source_name", "meta_size"]
+           "source_name", "meta_size", "group_files", "read_configuration", "load_states"]
 
 #: Why a partial state is skipped (the note of its row in the r_span table).
 PARTIAL_NOTE = ("partial state (meta partial: a check run stopped at maxSteps, not a result; "
@@ -53,18 +53,20 @@ def _strip_path(msg, source):
     return msg
 
 
-def load_checked(source, strict=True, allow_partial=False):
+def load_checked(source, strict=True, allow_partial=False, partial_note=PARTIAL_NOTE):
     """Resolve one source to a usable state: ``(State, "")`` or ``(None, why)``.
 
     Parameters
     ----------
     source : State, path or callable
-        What :class:`EnsembleAnalysis` accepts.
+        What :class:`~granperc.analysis.ensemble_analysis.EnsembleAnalysis` accepts.
     strict : bool
         Raise the :class:`~granperc.errors.StateError` of an unreadable or
         invalid file (default) instead of returning it as the reason to skip it.
     allow_partial : bool
         Use partial states (metadata ``partial``) instead of skipping them.
+    partial_note : str
+        Why a partial state is skipped (default :data:`PARTIAL_NOTE`).
     """
     try:
         st = _resolve(source)
@@ -74,8 +76,8 @@ def load_checked(source, strict=True, allow_partial=False):
         return None, _strip_path(str(exc), source)
     if not allow_partial and isinstance(st.meta, dict) and st.meta.get("partial"):
         if strict:
-            raise StateError(f"{source_name(source, 0)}: {PARTIAL_NOTE}")
-        return None, PARTIAL_NOTE
+            raise StateError(f"{source_name(source, 0)}: {partial_note}")
+        return None, partial_note
     return st, ""
 
 
@@ -173,6 +175,25 @@ def screen_states(paths, strict=False, allow_partial=False) -> Screen:
     out.duplicates = [g for g in by_hash.values() if len(g) > 1]
     return out
 
+def load_states(paths, strict=False, allow_partial=False, warn=None, partial_note=PARTIAL_NOTE) -> list:
+    """(path, State) of each usable file of ``paths``, in order (:func:`load_checked` of each).
+
+    A directory is refused (GranpercError); an unreadable or partial file
+    is skipped with a ``skipped PATH: why`` line to ``warn`` (with
+    ``strict``: its StateError raised).
+    """
+    usable = []
+    for p in paths:
+        if os.path.isdir(p):
+            raise GranpercError(f"{p}: is a directory, expected a state file")
+        st, why = load_checked(p, strict, allow_partial, partial_note=partial_note)
+        if st is not None:
+            usable.append((p, st))
+        elif warn is not None:
+            warn(f"skipped {p}: {why}")
+    return usable
+
+
 def check_files(paths, what="state file"):
     """Refuse a missing path or a directory among ``paths`` (GranpercError naming it and ``what`` was expected)."""
     for p in paths:
@@ -205,6 +226,43 @@ def screen_files(paths, strict=False, allow_partial=False, L_given=None, warn=No
     if error:
         raise GranpercError(error)
     return scr
+
+
+def group_files(paths, fmt):
+    """Another program's output files grouped per configuration (each group in the order of
+    ``granperc.io.formats.FORMATS[fmt].files``).
+
+    Raises GranpercError for a missing file or directory, or a number of
+    files that is not a multiple of the files per configuration.
+    """
+    from ..io.formats import FORMATS
+
+    check_files(paths, what=f"{fmt} file")
+    k = len(FORMATS[fmt].files)
+    if len(paths) % k:
+        raise GranpercError(f"--format {fmt} takes {k} files per configuration "
+                            f"({' '.join(FORMATS[fmt].files)}); got {len(paths)} files")
+    return [list(paths[i:i + k]) for i in range(0, len(paths), k)]
+
+
+def read_configuration(paths, fmt, prog, **opts):
+    """granperc.io.formats.read_state, its :class:`~granperc.io._readers.ReaderWarning` lines printed on stderr
+    as ``PROG: warning: ...`` (a source of an ensemble that reads another program's output in its worker)."""
+    import sys
+    import warnings
+
+    from ..io._readers import ReaderWarning
+    from ..io.formats import read_state
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ReaderWarning)
+        st = read_state(paths, fmt, **opts)
+    for w in caught:
+        if issubclass(w.category, ReaderWarning):
+            sys.stderr.write(f"{prog}: warning: {w.message}\n")
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return st
 
 
 def meta_size(meta):
