@@ -22,7 +22,7 @@ Parts, each against the baseline on the same graphs / states:
 (b) RGG at L = 1280 (3.1 million points): the same, time per graph and peak
     memory, the baseline on one graph, today's code on three;
 (c) the 10^4-grain 2D jammed packing (``granperc.generators.synthetic.jammed_packing(
-    10000, dim=2, seed=0)``, that of benchmarks/analysis.py part a): graph,
+    10000, dim=2, seed=0)``, that of benchmarks/analysis_speed.py part a): graph,
     exact percolation and the 100 %-seed cluster curves on the default r
     grid (S, Fbar, R_g, N, P_cl; default ``spanning_sample``), today with the
     default ``search="auto"`` (here the per-seed search) and with
@@ -57,9 +57,10 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-from _common import REPO, cpu_model, git_commit, write_block  # noqa: E402
+REPO = os.path.dirname(HERE)
 sys.path.insert(0, REPO)
+from granperc.outputs import write_block  # noqa: E402
+from granperc.provenance import cpu_model, git_commit  # noqa: E402
 
 #: The commit before issue 33's kernels (granperc as it was: the baseline).
 BASELINE = "f696202481315c8988786fffda8fbe05fc2324f9"
