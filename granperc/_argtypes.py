@@ -17,7 +17,7 @@ import math
 from .errors import GranpercError
 
 __all__ = ["seed_fraction", "int_at_least", "positive_int", "int_or_all", "int_at_least_0", "positive_float",
-           "nonneg_float", "linearity", "export_formats", "wall_types", "wall_forces", "contact_columns", "unit_options",
+           "nonneg_float", "linearity", "name_list", "wall_types", "wall_forces", "contact_columns", "unit_options",
            "reader_options", "gravity_vector", "convert_options"]
 
 
@@ -91,15 +91,17 @@ def linearity(text):
     return v
 
 
-def export_formats(text):
-    """``--format`` of ``granperc export``: a list of :data:`granperc.export.FORMATS` names ('all': every one)."""
-    from .export import FORMATS
+def name_list(choices):
+    """An argument type: a comma-separated list of names among ``choices``, or 'all' (every one), as a list."""
+    choices = list(choices)
 
-    names = list(FORMATS) if text == "all" else [t.strip() for t in text.split(",") if t.strip()]
-    bad = [t for t in names if t not in FORMATS]
-    if bad or not names:
-        raise argparse.ArgumentTypeError(f"expected {', '.join(FORMATS)}, a comma-separated list of them or "
-                                         f"'all', got {text!r}")
+    def names(text):
+        out = list(choices) if text == "all" else [t.strip() for t in text.split(",") if t.strip()]
+        if not out or any(t not in choices for t in out):
+            raise argparse.ArgumentTypeError(f"expected {', '.join(choices)}, a comma-separated list of them or "
+                                             f"'all', got {text!r}")
+        return out
+
     return names
 
 

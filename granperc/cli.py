@@ -26,10 +26,10 @@ from .errors import GranpercError
 from .outputs import DirectoryLock, ResultDir, check_no_file_in_the_way
 from .provenance import write_run_json
 from .analysis.settings import DEFAULTS, AnalysisSettings
-from ._argtypes import (convert_options, export_formats, gravity_vector, int_at_least_0 as _int_at_least_0,
+from ._argtypes import (convert_options, gravity_vector, int_at_least_0 as _int_at_least_0,
                         int_or_all as _int_or_all, linearity, nonneg_float as _nonneg_float,  # noqa: F401
-                        positive_float as _positive_float, positive_int as _positive_int, reader_options,
-                        seed_fraction as _seed_fraction)
+                        name_list, positive_float as _positive_float, positive_int as _positive_int,
+                        reader_options, seed_fraction as _seed_fraction)
 
 #: Default --spanning-sample (granperc.analysis.settings.AnalysisSettings, numpy only: the CLI starts without numba).
 SPANNING_SAMPLE_DEFAULT = DEFAULTS.spanning_sample
@@ -353,10 +353,11 @@ def cmd_compare_chains(args):
         raise CLIError(f"--F must be a force cut >= 0 in units of <F_n>, got {args.F}")
     _screen(args)
     with ResultDir(args.out, args.prog).check() as rd:
+        ex = _executor(args)  # ChainComparisonEnsemble takes the executor as its three settings
         ens = ChainComparisonEnsemble(r_c=args.r_c, F=args.F, threshold=args.threshold, angle=args.angle,
                                       min_length=args.min_length, mean_over=args.mean_over, contacts=args.contacts,
-                                      progress=_progress(args), executor=_executor(args),
-                                      **_input_settings(args)).compute(args.states)
+                                      progress=_progress(args), jobs=ex.workers, cluster=ex.cluster,
+                                      cluster_options=ex.options, **_input_settings(args)).compute(args.states)
         ens.save(rd.tmp, inputs=args.states)
     _report_skipped(args.prog, ens)
     sm = ens.summary
@@ -713,7 +714,7 @@ def _parser_export(sub):
         "PolyData (.vtp, plus states.pvd for several), GSD with bonds, a LAMMPS atom dump + local dump of "
         "the contacts, or CSV tables, into DIR, with DIR/run.json (docs/viewers.md).")
     _Options.states(q)
-    q.add_argument("--format", type=export_formats, default=["vtk"], metavar="FMT",
+    q.add_argument("--format", type=name_list(FORMATS), default=["vtk"], metavar="FMT",
                    help=f"{', '.join(FORMATS)}, a comma-separated list or 'all' (default vtk)")
     q.add_argument("--r", type=linearity, default=None, metavar="R",
                    help="linearity of the cluster columns, in [0, 1] (default: each state's r_span)")
