@@ -27,7 +27,7 @@ __all__ = ["WORKER_ENV", "WORKER_CONFIG", "MMAP_THRESHOLD", "TRIM_THRESHOLD", "t
 #: Dask's own per-worker activity kept off the compute thread's GIL: the statistical profiler (a thread
 #: sampling every stack each 10 ms) off, the event-loop tick at 1 s instead of 20 ms. With them on, a
 #: Python-heavy task (an RGG ensemble chunk) ran 1.4 times slower than in a process pool
-#: (benchmarks/campaign.py, docs/benchmarks.md): each wake-up takes the GIL from the computing thread.
+#: (benchmarks/campaign_overhead.py, docs/benchmarks.md): each wake-up takes the GIL from the computing thread.
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE", "NUMBA_NUM_THREADS": "1",
               "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
               "DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "1s"}
@@ -55,7 +55,7 @@ def tune_worker_malloc() -> bool:
     ``distributed.nanny.pre-spawn-environ``, to hand memory back to the system quickly). Setting any
     malloc threshold turns glibc's dynamic mmap threshold off, so every array above 128 KiB is then a
     fresh mmap, page-faulted in and unmapped when freed: an RGG chunk at L = 80 spent 2.6 CPU-s in a
-    worker against 1.9 s in a plain process, most of the difference system time (benchmarks/campaign.py,
+    worker against 1.9 s in a plain process, most of the difference system time (benchmarks/campaign_overhead.py,
     docs/benchmarks.md). With the thresholds fixed at the largest values the dynamic rule reaches, the
     same chunk takes 1.2 s. The variable is also removed from this process's environment, so the YADE
     jobs it starts run with glibc's defaults, as under yade-batch. Returns whether mallopt was applied

@@ -1,5 +1,5 @@
 """Ensembles on the campaign engine: `granperc rgg` / `analyze` with --jobs > 1 run their states as chunked
-Dask tasks (granperc.analysis.ensemble.Ensemble.compute, granperc.campaign.engine.map_tasks) with the results of one
+Dask tasks (granperc.analysis.ensemble.Ensemble.compute, granperc.campaign.granperc.parallel.map_tasks) with the results of one
 process; `granperc rgg` keeps each graph's result in OUT.resume.sqlite and an interrupted run continues."""
 
 import os
@@ -146,7 +146,7 @@ def _faults_fn():
 def test_workers_allocate_from_the_heap():
     """Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, which turns glibc's dynamic mmap
     threshold off: each 1 MiB array is then a fresh mmap, 256 page faults (measured here in a process
-    started that way). The engine's workers (engine.WorkerSetup, tune_worker_malloc) take such blocks
+    started that way). The engine's workers (granperc.parallel.WorkerSetup, tune_worker_malloc) take such blocks
     from the heap again, and the variable is gone from their environment (the YADE jobs they start)."""
     from granperc.parallel import close_client, make_cluster
 
