@@ -1,5 +1,5 @@
 """Ensembles on the campaign engine: `granperc rgg` / `analyze` with --jobs > 1 run their states as chunked
-Dask tasks (granperc.analysis.ensemble.Ensemble.compute, granperc.campaign.granperc.parallel.map_tasks) with the results of one
+Dask tasks (granperc.analysis.ensemble.Ensemble.compute, granperc.parallel.map_tasks) with the results of one
 process; `granperc rgg` keeps each graph's result in OUT.resume.sqlite and an interrupted run continues."""
 
 import os
