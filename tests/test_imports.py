@@ -160,7 +160,8 @@ def test_the_graph_walks_the_subpackages():
     mods = _modules()
     for name in ("granperc", "granperc.analysis", "granperc.analysis.kernels", "granperc.io.lammps",
                  "granperc.stats.fss", "granperc.generators.rgg", "granperc.campaign.engine",
-                 "granperc.campaign.command", "yadescripts.snapshot", "benchmarks._common", "scenarios.iso2d"):
+                 "granperc.campaign.command", "yadescripts.snapshot", "benchmarks.naive", "studies.reproduction",
+                 "scenarios.iso2d", "scripts.scene_checksums"):
         assert any(m == name or m.startswith(name + ".") for m in mods), name
     assert not any(".cache." in m or ".results." in m for m in mods)
 
