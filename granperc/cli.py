@@ -493,7 +493,8 @@ class _Options:
         q.add_argument("--r-step", type=float, default=d.r_step,
                        help=f"step of the linearity grid over [0, 1] (default {d.r_step:g})")
         q.add_argument("--seed-fraction", type=_seed_fraction, default=d.seed_fraction,
-                       help=f"fraction of directed contacts used as cluster seeds, or 'all' (default {d.seed_fraction:g})")
+                       help="fraction of directed contacts used as cluster seeds, or 'all' "
+                       f"(default {d.seed_fraction:g})")
         q.add_argument("--seed", type=int, default=d.seed,
                        help=f"seed of the seed choice; state i uses SEED+i (default {d.seed})")
         _Options.jobs(q)
@@ -501,8 +502,8 @@ class _Options:
         q.add_argument("--no-clusters", action="store_true", help="only exact percolation (P, r_span): much faster")
         q.add_argument("--spanning-sample", type=_int_or_all, default=d.spanning_sample,
                        help="spanning clusters searched in full per state for Fbar and N, or 'all' "
-                       f"(exact, slower; default {d.spanning_sample}: measured max abs error vs 'all' 1.2e-4 in Fbar and "
-                       "9e-4 in N on a 2D packing of 1e4 grains, up to 1.4e-2 and 1.8e-2 on 412-grain "
+                       f"(exact, slower; default {d.spanning_sample}: measured max abs error vs 'all' 1.2e-4 in "
+                       "Fbar and 9e-4 in N on a 2D packing of 1e4 grains, up to 1.4e-2 and 1.8e-2 on 412-grain "
                        "states, where 'all' is cheap; see docs/method.md)")
 
 

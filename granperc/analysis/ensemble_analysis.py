@@ -1,4 +1,4 @@
-"""Percolation and cluster curves over an ensemble: :class:`EnsembleAnalysis` and its per-state step :func:`analyze_one`.
+"""Percolation and cluster curves over an ensemble: :class:`EnsembleAnalysis`, its per-state step :func:`analyze_one`.
 
 Per state, exact percolation (:class:`granperc.analysis.percolation.Percolation`)
 and seeded cluster statistics (:class:`granperc.analysis.clusters.SeededClusters`)
@@ -201,7 +201,8 @@ class EnsembleAnalysis(Ensemble):
             SeededClusters(r=self.r, seed_fraction=seed_fraction, seed=self.seed, spanning_sample=spanning_sample)
 
     @classmethod
-    def from_settings(cls, settings: AnalysisSettings = DEFAULTS, r=None, r_name="r_step", **kwargs) -> "EnsembleAnalysis":
+    def from_settings(cls, settings: AnalysisSettings = DEFAULTS, r=None, r_name="r_step",
+                      **kwargs) -> "EnsembleAnalysis":
         """The ensemble of one :class:`~granperc.analysis.settings.AnalysisSettings`.
 
         ``r``: a grid instead of ``settings.r_grid()`` (whose error names

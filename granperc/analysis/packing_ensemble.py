@@ -1,4 +1,4 @@
-"""Packing figures over an ensemble of states: :class:`PackingEnsemble` and its ``packing.csv``, ``packing_summary.csv``."""
+"""Packing figures over an ensemble of states: :class:`PackingEnsemble`, ``packing.csv`` and ``packing_summary.csv``."""
 
 from __future__ import annotations
 

@@ -28,7 +28,9 @@ on the reference point chosen inside each grain (the contact-point form
 above is the usual choice). Its use here is as an independent check on the
 wall stress of a compression scene: the walls impose ``sigma`` and, at
 equilibrium, the contact network must carry the same mean pressure
-(``studies/speed_accuracy.py`` records ``p_contact / sigma``).
+(``studies/speed_accuracy.py`` records ``p_contact / sigma``);
+:func:`contact_load_ratio` is that ratio of one state (the ``p_contact`` of
+the ensembles, below :data:`JAM_RATIO` for walls jammed at a corner).
 
 Sign conventions of a state (docs/state-format.md): ``fn >= 0`` is the
 magnitude of the normal force, repulsive, along ``n = l / |l|`` from the first
