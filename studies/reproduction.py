@@ -656,18 +656,12 @@ def quick():
 def quick_part4(scene, k):
     """Run the first ``k`` configurations of part 4's ``scene`` again (YADE, a campaign under
     studies/cache/reproduction-quick/) and compare their records with the stored ones. True if equal."""
-    p4 = reproduction_dem
-    stored = os.path.join(p4.RESULTS, scene)
+    stored = os.path.join(reproduction_dem.RESULTS, scene)
     if not os.path.exists(os.path.join(stored, "run.json")):
         print(f"quick: part 4 {scene}: no stored records, skipped")
         return True
     t0 = time.time()
-    cache = os.path.join(QUICK_DIR, "part4")
-    # run again: neither the last quick's campaign nor its records (records there would be kept as an
-    # earlier campaign's, and nothing would run)
-    shutil.rmtree(os.path.join(cache, scene), ignore_errors=True)
-    shutil.rmtree(os.path.join(QUICK_DIR, "part4-records", scene), ignore_errors=True)
-    out = p4.run(scene, workers=2, count=k, cache=cache, results=os.path.join(QUICK_DIR, "part4-records"))
+    out = _run_again(scene, k)
     bad = reproduction_dem.compare_records(out, stored)
     n = len(reproduction_dem.record_rows(out))
     print(f"quick: part 4 {scene}: {k} configurations run again ({time.time() - t0:.0f} s): "
@@ -675,6 +669,17 @@ def quick_part4(scene, k):
     for line in bad[:5]:
         print("   " + line)
     return not bad
+
+
+def _run_again(scene, k):
+    """The first ``k`` configurations of ``scene`` on a fresh campaign under :data:`QUICK_DIR`: neither the
+    last quick's campaign nor its records are kept (records there would be kept as an earlier campaign's,
+    and nothing would run). Returns the records directory."""
+    cache = os.path.join(QUICK_DIR, "part4")
+    shutil.rmtree(reproduction_dem.campaign_dir(scene, cache), ignore_errors=True)
+    shutil.rmtree(os.path.join(QUICK_DIR, "part4-records", scene), ignore_errors=True)
+    return reproduction_dem.run(scene, workers=2, count=k, cache=cache,
+                                results=os.path.join(QUICK_DIR, "part4-records"))
 
 
 def quick_chains(scene, k):
@@ -686,12 +691,9 @@ def quick_chains(scene, k):
     if stored is None:
         print(f"quick: part 6 {scene}: no stored records, skipped")
         return True
-    cache = os.path.join(QUICK_DIR, "part4")
-    camp = reproduction_dem.campaign_dir(scene, cache)
+    camp = reproduction_dem.campaign_dir(scene, os.path.join(QUICK_DIR, "part4"))
     if len(ch._states(camp)) < k:
-        shutil.rmtree(camp, ignore_errors=True)
-        shutil.rmtree(os.path.join(QUICK_DIR, "part4-records", scene), ignore_errors=True)
-        reproduction_dem.run(scene, workers=2, count=k, cache=cache, results=os.path.join(QUICK_DIR, "part4-records"))
+        _run_again(scene, k)
     root = os.path.join(QUICK_DIR, "chains")
     shutil.rmtree(os.path.join(root, scene), ignore_errors=True)
     saved = ch.RESULTS
@@ -700,10 +702,10 @@ def quick_chains(scene, k):
         ch.compare(scene, camp, "quick", regenerated=True)
     finally:
         ch.RESULTS = saved
-    with open(os.path.join(root, scene, "chains.csv"), newline="") as f:
-        new = {(r["seed"], r["state"]): {c: v for c, v in r.items() if c != "job"} for r in csv.DictReader(f)}
-    with open(os.path.join(ch.RESULTS, scene, "chains.csv"), newline="") as f:
-        old = {(r["seed"], r["state"]): {c: v for c, v in r.items() if c != "job"} for r in csv.DictReader(f)}
+    def rows(d):
+        with open(os.path.join(d, scene, "chains.csv"), newline="") as f:
+            return {(r["seed"], r["state"]): {c: v for c, v in r.items() if c != "job"} for r in csv.DictReader(f)}
+    new, old = rows(root), rows(ch.RESULTS)
     bad = [key for key, row in new.items() if old.get(key) != row]
     print(f"quick: part 6 {scene}: {len(new)} states compared again: "
           + (f"all rows equal to the stored chains.csv" if not bad else f"{len(bad)} DIFFER (seed {bad[0][0]})"))

@@ -101,11 +101,11 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
 
 
 def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
-    """P(r) of every part 3 variant and of the baseline at L = 20; r_c against Z over all of part 3 (the
-    variants' r_c_eff at L = 20 and the FSS r_c of the three friction coefficients against Z at L = 30);
-    and r_c(mu); one PNG, or None without records. ``s3``: :func:`compute` of :data:`PART3_ALL`; ``fss3``:
-    :func:`compute_part3_fss`; ``s2``: part 2's summaries (the baseline at L = 20); ``root``: part 3's
-    records root (default its :data:`RESULTS_OF`)."""
+    """P(r) of every part 3 variant and of the baseline at L = 20; r_c against Z over all of part 3 (the variants'
+    r_c_eff at L = 20 and the FSS r_c of the three friction coefficients against Z at L = 30); and r_c(mu); one PNG,
+    or None without records. ``s3``: :func:`~reproduction_fits.compute` of :data:`~reproduction_systems.PART3_ALL`;
+    ``fss3``: :func:`~reproduction_fits.compute_part3_fss`; ``s2``: part 2's summaries (the baseline at L = 20);
+    ``root``: part 3's records root (default its :data:`~reproduction_systems.RESULTS_OF`)."""
     pts = [(name, s3[name]) for name in PART3 if name in s3]
     if "iso2d-L20" in s2:
         pts.append(("baseline", s2["iso2d-L20"]))
@@ -178,8 +178,8 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
 
 
 def figures(root=None, outdir=FIGURES, summaries=None):
-    """The part 4 PNGs from the stored records (``summaries``: those of :func:`compute` when already made);
-    returns their paths."""
+    """The part 4 PNGs from the stored records (``summaries``: those of :func:`~reproduction_fits.compute` when already
+    made); returns their paths."""
     plt = _pyplot()
 
     recs = {s: load(s, root) for s in SYSTEMS}
@@ -242,9 +242,10 @@ def figures(root=None, outdir=FIGURES, summaries=None):
 
 
 def figure_sizes(series, fits, nu, r_c=None, outdir=FIGURES):
-    """r*(L) of every size series (:func:`peak_series`) against L^(-1/nu), with the fits at fixed ``nu``
-    (``fits``: {system: :func:`peak_fits`}, label "nu = part 2") and part 2's FSS r_c (``r_c``: (value, ci))
-    on the axis L^(-1/nu) = 0; returns the PNG's path (None without a series of 2 or more sizes)."""
+    """r*(L) of every size series (:func:`~reproduction_fits.peak_series`) against L^(-1/nu), with the fits at fixed
+    ``nu`` (``fits``: {system: :func:`~reproduction_fits.peak_fits`}, label "nu = part 2") and part 2's FSS r_c
+    (``r_c``: (value, ci)) on the axis L^(-1/nu) = 0; returns the PNG's path (None without a series of 2 or more
+    sizes)."""
     if not any(len(rows) > 1 for rows in series.values()):
         return None
     plt = _pyplot()

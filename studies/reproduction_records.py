@@ -132,9 +132,8 @@ class StateRecords(Ensemble):
                      for a, res in zip(rows, results)])
         grid = [f"{x:.2f}" for x in self.r]
         files = {"configs.csv": (list(rows[0]), rows), "fbar.csv": curves(self.used, "fbar", grid)}
-        for k, name in EXTRA_CURVES.items():
-            if self.extra:
-                files[name] = curves(self.used, k, [f"{x:.2f}" for x in F_GRID] if k == "r_m" else grid)
+        for k, name in EXTRA_CURVES.items() if self.extra else ():
+            files[name] = curves(self.used, k, [f"{x:.2f}" for x in F_GRID] if k == "r_m" else grid)
         done = peak.used if peak is not None else []
         if done and "pcl" in done[0]:
             edges = np.linspace(0.0, 180.0, len(done[0]["pcl"]) + 1)

@@ -47,7 +47,7 @@ if HERE not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from granperc.stats.fits import weighted_fit  # noqa: E402
+from granperc.stats.fits import parabola_peak, weighted_fit  # noqa: E402
 RGG = os.path.join(HERE, "results", "reproduction", "rgg")
 
 
@@ -132,21 +132,6 @@ def gamma_fit(root=None):
     out["refined"] = dict(sizes=out["sizes"], S_max=ref, gamma_over_nu=fit_["slope"],
                           gamma_over_nu_ci=list(fit_["slope_ci"]))
     return out
-
-
-def parabola_peak(r, y):
-    """The height of the parabola through the grid maximum of ``y`` and its two neighbours (the grid maximum
-    itself at an end of the grid or where the three points do not bend down). O(n_r)."""
-    y = np.asarray(y, dtype=float)
-    i = int(np.nanargmax(y))
-    if i == 0 or i == len(y) - 1 or not np.isfinite(y[i - 1:i + 2]).all():
-        return float(y[i])
-    y0, y1, y2 = y[i - 1], y[i], y[i + 1]
-    den = y0 - 2.0 * y1 + y2
-    if den >= 0:
-        return float(y1)
-    d = 0.5 * (y0 - y2) / den
-    return float(y1 - 0.25 * (y0 - y2) * d)
 
 
 def fit(dirs, n_boot, seed=0):

@@ -29,12 +29,13 @@ F_GRID = np.round(np.linspace(0.0, 3.0, 61), 10)
 FIGURES = os.path.join(REPO, "docs", "figures")
 N_CONFIG = 30
 N_BOOT = 1000
-#: The version of what :func:`records` writes (run.json's ``records_version``): records of the same version,
-#: protocol and done jobs are current and not made again; change it when :func:`records` changes.
+#: The version of what :func:`~reproduction_records.records` writes (run.json's ``records_version``): records of
+#: the same version, protocol and done jobs are current and not made again; change it when
+#: :func:`~reproduction_records.records` changes.
 RECORDS_VERSION = 2
-#: Part 2: the standard error of r_c_eff each size must reach (the issue), and the most a size's campaign may
-#: grow beyond its planned configurations to reach it (:func:`configurations_needed`): three times, since
-#: the plan's sd(r_span) came from 10-20 seeds of the sweep (L = 20 measured 0.058 on its first 30
+#: Part 2: the standard error of r_c_eff each size must reach (the issue), and the most a size's campaign may grow
+#: beyond its planned configurations to reach it (:func:`~reproduction_fits.configurations_needed`): three times,
+#: since the plan's sd(r_span) came from 10-20 seeds of the sweep (L = 20 measured 0.058 on its first 30
 #: configurations against the plan's 0.032: 136 configurations for 52 planned).
 SE_TARGET = 0.005
 SE_GROW_MAX = 3.0
@@ -95,14 +96,14 @@ def _shear2d_fast(L):
     return params
 
 
-#: Part 4's size series (issue 30, A): each anisotropic system at larger sizes with its geometry's shape kept
-#: (a silo's fill height H = 2 x 2W, the point-force bed's 2W = 2 H, uniaxial compression's aspect 1, the 3D
-#: systems' cross-section and fill ratio; shear2d on the validated fast protocol at the same inertial number:
-#: the wall speed follows the gap). The smallest size of each series is the part 4 system itself
-#: (:data:`SYSTEMS`); ``series`` names it, ``size`` is the linear size the fits of r*(L) use (2W for the
-#: silos, the bed and the column, L for the boxes). ``tMax`` (a failure cutoff only: it changes no state)
-#: grows with the fill. These systems, like those of :data:`SYSTEMS`, grow until the 95 % bootstrap interval
-#: of r* is at most +-:data:`PEAK_HW_TARGET` (:func:`configurations_needed`; ``n`` is the first campaign's size).
+#: Part 4's size series (issue 30, A): each anisotropic system at larger sizes with its geometry's shape kept (a
+#: silo's fill height H = 2 x 2W, the point-force bed's 2W = 2 H, uniaxial compression's aspect 1, the 3D systems'
+#: cross-section and fill ratio; shear2d on the validated fast protocol at the same inertial number: the wall speed
+#: follows the gap). The smallest size of each series is the part 4 system itself (:data:`SYSTEMS`); ``series``
+#: names it, ``size`` is the linear size the fits of r*(L) use (2W for the silos, the bed and the column, L for the
+#: boxes). ``tMax`` (a failure cutoff only: it changes no state) grows with the fill. These systems, like those of
+#: :data:`SYSTEMS`, grow until the 95 % bootstrap interval of r* is at most +-:data:`PEAK_HW_TARGET`
+#: (:func:`~reproduction_fits.configurations_needed`; ``n`` is the first campaign's size).
 SIZES4 = {
     "silo2d-W20": dict(series="silo2d", size=20, n=30, params=dict(width=20.0, height=40.0, tMax=4000.0),
                        what="silo 2D, 2W = 20, H = 40 (KE/grain 1e-6)"),
@@ -129,7 +130,7 @@ SIZES4 = {
                         what="plane shear 2D, L = 20, the validated fast protocol at I = 1e-3, 5 steady-state states"),
 }
 #: The half-width of r*'s 95 % bootstrap interval a size-series system grows to (issue 30: +-0.02), and the
-#: most it grows beyond its first ``n`` (:func:`configurations_needed`).
+#: most it grows beyond its first ``n`` (:func:`~reproduction_fits.configurations_needed`).
 PEAK_HW_TARGET = 0.02
 PEAK_GROW_MAX = 3.0
 #: The linear size of each part 4 system at its small default (the first of its size series).
@@ -286,9 +287,9 @@ def params_of(name):
 
 
 def table(name, n, cache=CACHE, skip=()):
-    """The yade-batch table of system ``name``: seeds 1..n of its protocol but those in ``skip`` (seeds whose
-    records are kept from a campaign no longer cached: :func:`carried`), under ``cache``, rewritten only
-    when its text changes. Returns its path."""
+    """The yade-batch table of system ``name``: seeds 1..n of its protocol but those in ``skip`` (seeds whose records
+    are kept from a campaign no longer cached: :func:`~reproduction_records.carried`), under ``cache``, rewritten
+    only when its text changes. Returns its path."""
     spec = spec_of(name)
     p = params_of(name)
     names = list(p) + ["seed"]
@@ -320,8 +321,8 @@ def campaign_dir(scene, root=CACHE):
 
 
 def load_meta(scene, root=None, any_protocol=False):
-    """The run.json of system ``scene``'s records ({} when there are none, or when they were made with
-    another protocol than the system's now, unless ``any_protocol``: :func:`supersede` moves those aside)."""
+    """The run.json of system ``scene``'s records ({} when there are none, or when they were made with another protocol
+    than the system's now, unless ``any_protocol``: :func:`~reproduction_dem.supersede` moves those aside)."""
     meta = read_json(os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene, "run.json")) or {}
     if meta and not any_protocol and meta.get("protocol") != params_of(scene):
         return {}

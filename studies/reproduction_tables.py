@@ -11,7 +11,7 @@ import reproduction_dem
 #: Part 2's sizes (reproduction_dem.PART2_SIZES, the iso2d table row's protocol at each L) at which that
 #: protocol is validated against the published one (docs/speed-accuracy.md: L = 10 and 20).
 ISO2D_VALIDATED = (10, 20)
-#: The sizes that join once part 2 step 1 passes (:func:`validation_l30`).
+#: The sizes that join once part 2 step 1 passes (:func:`~reproduction.validation_l30`).
 ISO2D_AFTER_L30 = (30, 40)
 #: Part 2 step 1 (the issue): the table row at L = 30 (speed-accuracy point ``fast300kn05L30``, at least 10
 #: seeds) against the published protocol at L = 30 (``refL30``, at least 6 seeds); it passes when every
@@ -31,7 +31,7 @@ VALIDATION_EARLIER = {"fast300L30": "the first table row (k_n x 0.3) at L = 30, 
 
 
 def validation_sentence(v):
-    """One line of the L = 30 validation's state (``v``: :func:`validation_l30`'s dict)."""
+    """One line of the L = 30 validation's state (``v``: :func:`~reproduction.validation_l30`'s dict)."""
     head = (f"Step 1, the table row at L = 30 ({v['point']}, {v['n']} of {VALIDATION['n_min']} seeds) against the "
             f"published protocol ({v['ref']}, {v['n_ref']} of {VALIDATION['n_ref_min']} seeds): ")
     if v["passed"]:
@@ -75,7 +75,7 @@ def jammed_line(jammed):
 
 
 def block_part2(part2=None, check=None):
-    """The validation's state (``check``: :func:`validation_l30`'s dict, computed when not given; None
+    """The validation's state (``check``: :func:`~reproduction.validation_l30`'s dict, computed when not given; None
     leaves its line out), the per-size table, the extrapolations and the FSS of part 2 from the stored
     records."""
     dem = reproduction_dem
