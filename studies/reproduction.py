@@ -55,7 +55,8 @@ if HERE not in sys.path:
 if REPO not in sys.path:
     sys.path.insert(0, REPO)
 
-from granperc.outputs import read_json as _read_json, replace_block, write_json as _write_json  # noqa: E402
+from granperc.outputs import (atomic_write_text, read_json as _read_json, replace_block,  # noqa: E402
+                             write_json as _write_json)
 import reproduction_dem  # noqa: E402
 from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
 from reproduction_tables import (CORES, ISO2D_AFTER_L30, ISO2D_VALIDATED, PAPER_CONFIG_H,  # noqa: E402,F401
@@ -592,13 +593,9 @@ def report(check=False, doc=DOC):
             sys.stderr.write("\n".join(list(diff)[:60]) + "\n")
         return changed
     if "rgg/fss.json" in changed:
-        with open(fss_path + ".tmp", "w") as f:
-            f.write(fss_text)
-        os.replace(fss_path + ".tmp", fss_path)
+        atomic_write_text(fss_path, fss_text)
     if new != text:
-        with open(doc + ".tmp", "w") as f:
-            f.write(new)
-        os.replace(doc + ".tmp", doc)
+        atomic_write_text(doc, new)
     reproduction_rgg.figures(fss)
     reproduction_dem.figures(summaries=dem["part4"])
     _, series, fits, nu2 = block_part4_sizes(dem["part4"], dem["part4_sizes"], dem["part2"])

@@ -47,6 +47,7 @@ if HERE not in sys.path:
 
 import numpy as np  # noqa: E402
 
+from granperc.outputs import atomic_write_text  # noqa: E402
 from granperc.stats.fits import parabola_peak, weighted_fit  # noqa: E402
 RGG = os.path.join(HERE, "results", "reproduction", "rgg")
 
@@ -247,11 +248,9 @@ def figures(out, outdir=None, root=None):
     """docs/figures/reproduction_part1_P.png (P(r) per size and its collapse with the r_c and nu of the fit
     without the two smallest sizes) and, with S curves at 3 or more sizes, reproduction_part1_S.png (S(r) per
     size and its collapse with gamma/nu of :func:`gamma_fit`); from the stored records. Returns the paths."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from granperc.stats.fss import collapse, load_size_dir, percolation_probability
-    from reproduction_dem import _save   # the PNG writer of the report (atomic, no timestamp)
+    from reproduction_figures import _pyplot, _save   # the report's PNG writer (atomic, no timestamp)
+    plt = _pyplot()
     root = root or RGG
     outdir = outdir or os.path.join(REPO, "docs", "figures")
     os.makedirs(outdir, exist_ok=True)
@@ -284,7 +283,6 @@ def figures(out, outdir=None, root=None):
                  f"{fit_name})", fontsize=9)
     fig.tight_layout()
     paths.append(_save(fig, os.path.join(outdir, "reproduction_part1_P.png")))
-    plt.close(fig)
     g = out.get("gamma")
     if g and "all" in g:
         Sc, Ls_S = [], []
@@ -306,9 +304,7 @@ def figures(out, outdir=None, root=None):
         fig.suptitle(f"Part 1, RGGs: S(r) and its collapse (gamma/nu = {gn:.3f}; r_c, nu as for P)", fontsize=9)
         fig.tight_layout()
         paths.append(_save(fig, os.path.join(outdir, "reproduction_part1_S.png")))
-        plt.close(fig)
     return paths
-
 
 
 #: Significant digits of fss.json's numbers (far below every interval).
@@ -375,10 +371,7 @@ def main(argv=None):
     ap.add_argument("--n-boot", type=int, default=1000)
     a = ap.parse_args(argv)
     out = compute(a.n_boot)
-    path = os.path.join(RGG, "fss.json")
-    with open(path + ".tmp", "w") as fh:
-        fh.write(dumps(out))
-    os.replace(path + ".tmp", path)
+    path = atomic_write_text(os.path.join(RGG, "fss.json"), dumps(out))
     t = out["fits"]["all"]["table"]
     print("| L | graphs | r_c_eff(L) | SE | Delta(L) |\n|---|---|---|---|---|")
     for i, L in enumerate(t["L"]):
