@@ -190,17 +190,20 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
     spec = spec_of(scene)
     where = f"reproduction part {spec['part']}: {scene}"
     print(f"part {spec['part']}: {scene}: {n} configurations (campaign {os.path.relpath(camp, REPO)}) ...", flush=True)
-    os.environ["PYTHONPATH"] = REPO + os.pathsep + os.environ.get("PYTHONPATH", "")   # the jobs import granperc
-    c = Campaign(camp, [(table(scene, n, cache, skip), os.path.join(REPO, "scenarios", f"{spec['scene']}.py"))],
-                 analysis=dict(ANALYSIS_DEFAULTS, weight=spec["weight"], **ANALYSIS))
+    if REPO not in os.environ.get("PYTHONPATH", "").split(os.pathsep):   # the jobs import this checkout's granperc
+        os.environ["PYTHONPATH"] = REPO + os.pathsep + os.environ.get("PYTHONPATH", "")
+    c = None
     try:
+        c = Campaign(camp, [(table(scene, n, cache, skip), os.path.join(REPO, "scenarios", f"{spec['scene']}.py"))],
+                     analysis=dict(ANALYSIS_DEFAULTS, weight=spec["weight"], **ANALYSIS))
         c.prepare()
         summary = c.run(lambda: make_cluster("local", workers))
-    except GranpercError as exc:
-        raise SystemFailed(f"{where}: the campaign failed ({exc}); `granperc campaign status "
+    except Exception as exc:   # the next system still runs (run_all)
+        why = str(exc) if isinstance(exc, GranpercError) else f"{type(exc).__name__}: {exc}"
+        raise SystemFailed(f"{where}: the campaign failed ({why}); `granperc campaign status "
                            f"{os.path.relpath(camp, REPO)}` says more") from None
     finally:
-        if c.client is not None:
+        if c is not None and c.client is not None:
             close_client(c.client)
     if summary["failed"]:
         # some jobs failed, the others are done: their records are written (run.json counts the failures)
