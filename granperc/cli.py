@@ -353,11 +353,10 @@ def cmd_compare_chains(args):
         raise CLIError(f"--F must be a force cut >= 0 in units of <F_n>, got {args.F}")
     _screen(args)
     with ResultDir(args.out, args.prog).check() as rd:
-        ex = _executor(args)  # ChainComparisonEnsemble takes the executor as its three settings
         ens = ChainComparisonEnsemble(r_c=args.r_c, F=args.F, threshold=args.threshold, angle=args.angle,
                                       min_length=args.min_length, mean_over=args.mean_over, contacts=args.contacts,
-                                      progress=_progress(args), jobs=ex.workers, cluster=ex.cluster,
-                                      cluster_options=ex.options, **_input_settings(args)).compute(args.states)
+                                      progress=_progress(args), executor=_executor(args),
+                                      **_input_settings(args)).compute(args.states)
         ens.save(rd.tmp, inputs=args.states)
     _report_skipped(args.prog, ens)
     sm = ens.summary

@@ -83,7 +83,6 @@ import os
 import numpy as np
 
 from .analysis._compute import R_TOL, Compute, Result
-from ._argtypes import linearity as _r_arg  # noqa: F401 (granperc render's --r)
 from .errors import GranpercError, UndefinedError
 from .io.writers import (dump_header, gsd_box, gsd_hoomd, vtk_modules, write_csv, write_dump, write_gsd,
                          write_pvd, write_vtp)

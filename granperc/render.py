@@ -566,7 +566,7 @@ def _dpi_arg(text):
 
 def add_parser(sub, options=None):
     """Add the ``render`` subcommand to ``sub`` (the subparsers of ``granperc``'s parser); return it."""
-    from .export import _r_arg
+    from ._argtypes import linearity as _r_arg
 
     q = sub.add_parser(
         "render", help="a picture (PNG) of a state's linearity clusters or of its force chains three ways",

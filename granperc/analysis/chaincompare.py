@@ -435,9 +435,9 @@ class ChainComparisonEnsemble(Ensemble):
     """
 
     def __init__(self, r_c=None, F=None, jobs=1, progress=None, strict=True, allow_partial=False, cluster=None,
-                 cluster_options=None, **settings):
+                 cluster_options=None, executor=None, **settings):
         super().__init__(jobs=jobs, progress=progress, strict=strict, allow_partial=allow_partial, cluster=cluster,
-                         cluster_options=cluster_options)
+                         cluster_options=cluster_options, executor=executor)
         ChainComparison(r_c=r_c, F=F, **settings)  # GranpercError on bad settings now
         self.r_c, self.F, self.settings = r_c, F, dict(settings)
 

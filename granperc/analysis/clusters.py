@@ -51,11 +51,12 @@ from ..errors import GranpercError, UndefinedError
 from .graph import as_graph
 from .kernels import block_clusters, first_appearance_order, seed_clusters, seed_clusters_reference
 from .percolation import boundary_note, spanning_threshold
+from .settings import DEFAULTS
 
 #: Default number of spanning seeds searched in full (SeededClusters,
 #: EnsembleAnalysis, the CLI's --spanning-sample). See docs/method.md for
 #: its measured error against "all".
-SPANNING_SAMPLE_DEFAULT = 64
+SPANNING_SAMPLE_DEFAULT = DEFAULTS.spanning_sample
 #: Seeds per block of the cluster search; blocks are fixed so that results do
 #: not depend on the number of threads.
 SEED_BLOCK = 2048
