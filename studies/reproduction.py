@@ -41,7 +41,6 @@ import argparse
 import csv
 import difflib
 import functools
-import json
 import os
 import shutil
 import subprocess
@@ -107,11 +106,7 @@ def rgg_args(L, count, clusters, out, jobs=2, seed_fraction=None):
 
 def rgg_done(L):
     """Graphs stored for size ``L`` with part 1's settings (0 when none, or other settings)."""
-    try:
-        with open(os.path.join(rgg_dir(L), "run.json")) as f:
-            run = json.load(f)
-    except (OSError, ValueError):
-        return 0
+    run = _read_json(os.path.join(rgg_dir(L), "run.json")) or {}
     count, clusters = RGG_SIZES[L]
     if run.get("seed") != RGG_SEED or float(run.get("L", -1)) != float(L) or bool(run.get("clusters")) != clusters:
         return 0
