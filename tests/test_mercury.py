@@ -21,7 +21,7 @@ EXACT = ("ids", "pos", "radius", "mass", "wall", "contacts", "fn", "cpoint", "bo
 
 
 def fixture_module():
-    spec = importlib.util.spec_from_file_location("mercury_fixture", os.path.join(DATA, "make_fixture.py"))
+    spec = importlib.util.spec_from_file_location("mercury_fixture", os.path.join(DATA, "make_mercury_fixture.py"))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod

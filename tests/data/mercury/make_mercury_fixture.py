@@ -1,6 +1,6 @@
 """Write the MercuryDPM fixtures of tests/test_mercury.py from granperc states.
 
-    /usr/bin/python3 tests/data/mercury/make_fixture.py [DIR]
+    /usr/bin/python3 tests/data/mercury/make_mercury_fixture.py [DIR]
 
 writes ``box3d.data``/``box3d.fstat`` and ``column2d.data``/``column2d.fstat`` (granperc.io.mercury.write_mercury
 of :func:`state_3d` and :func:`state_2d`). ``hand2d.data``/``hand2d.fstat`` are written by hand (see
