@@ -7,26 +7,24 @@ Run (resumable: finished runs are reused from the work directory)::
     /usr/bin/python3 studies/dem_cuts.py --cut walls --before-records fast300L20 --seeds 1-5
     /usr/bin/python3 studies/dem_cuts.py --report          # the document section from the JSON only
 
-A cut that changes the trajectory (the walls sized to the box, the collider's Verlet distance, ...)
-is kept only if the states it writes are indistinguishable from today's over the same seeds. For each
-seed the case (``--case``, default the iso2d table row, ``benchmarks/dem_profile.py`` CASES) runs with
-the code "before" (a commit, as ``git archive`` of its scenarios/, yadescripts/ and granperc/; or the
-sweep's records of the same protocol, ``--before-records POINT`` of
-``studies/results/speed_accuracy/runs.jsonl``, checked against one fresh run of the first seed) and
-"after" (this checkout, or the variant of :data:`VARIANTS` named by ``--cut``: this checkout with one
-text change, for cuts measured before they are made). Every final state is analysed as the sweep
-analyses its states (:func:`speed_accuracy.analyse_state`: area fraction, Z without rattlers, wall stress,
-contact pressure, r_span, P(r), S(r), Fbar_n(r)) and the two ensembles are compared with
-:func:`speed_accuracy_report.error_stats` (bootstrap standard error, permutation noise floor = 95th
-percentile of the null, p-value; unpaired, seeds are independent realisations of a chaotic dynamics).
-A cut passes when every metric's error is below its noise floor. Runs of an iso2d box whose contact
-network carries less than half of sigma (walls jammed at a corner) are failed configurations and left
-out, as in the sweep.
+A cut that changes the trajectory (the walls sized to the box, the collider's Verlet distance, ...) is
+kept only if its states are indistinguishable from today's over the same seeds. For each seed the case
+(``--case``, default the iso2d table row, ``benchmarks/dem_profile.py`` CASES) runs with the code
+"before" (a commit, as ``git archive`` of its scenarios/, yadescripts/ and granperc/; or the sweep's
+records of the same protocol, ``--before-records POINT``, checked against one fresh run of the first
+seed) and "after" (this checkout, or the variant of :data:`VARIANTS` named by ``--cut``, or
+``--after-patch``: this checkout with one text change, for cuts measured before they are made). Every
+final state is analysed as the sweep analyses its states (:func:`speed_accuracy.analyse_state`) and
+the two ensembles are compared with :func:`speed_accuracy_report.error_stats` (bootstrap SE,
+permutation noise floor = 95th percentile of the null, p-value; unpaired: seeds are independent
+realisations of a chaotic dynamics). A cut passes when every metric's error is below its noise floor.
+Runs of an iso2d box whose contact network carries less than half of sigma (walls jammed at a corner)
+are failed configurations and left out, as in the sweep.
 
-Results: studies/results/dem_cuts.json (one entry per cut: seeds, CPU s per configuration before
-and after, the statistics per metric, the verdict) and the section "Cuts: do the states agree?" of
-docs/dem-benchmark.md (written by ``--report``; ``benchmarks/dem.py`` keeps it as it stands when it rewrites
-the document).
+Results: studies/results/dem_cuts.json (one entry per cut: seeds, CPU s per configuration before and
+after, the statistics per metric, the verdict) and the section "Cuts: do the states agree?" of
+docs/dem-benchmark.md (written by ``--report``; ``benchmarks/dem.py`` keeps it when it rewrites the
+document).
 """
 
 from __future__ import annotations
@@ -61,13 +59,11 @@ WHAT = {
 
 
 def _seeds(text):
+    """[seeds] of "1-5", "1,3,7" or "1-3,7"."""
     out = []
-    for part in str(text).split(","):
-        if "-" in part:
-            a, b = part.split("-")
-            out.extend(range(int(a), int(b) + 1))
-        elif part.strip():
-            out.append(int(part))
+    for part in (p for p in str(text).split(",") if p.strip()):
+        a, _, b = part.partition("-")
+        out.extend(range(int(a), int(b or a) + 1))
     return out
 
 
@@ -100,12 +96,11 @@ def run_one(case, code, seed, work, label):
     import glob
     import dem_profile
     import speed_accuracy
+    from granperc.outputs import read_json
     d = os.path.join(work, f"{case}-{label}-s{seed}")
     done = os.path.join(d, "run.json")
-    if os.path.exists(done):
-        with open(done) as f:
-            run = json.load(f)
-    else:
+    run = read_json(done)
+    if run is None:
         run = dem_profile.run_case(case, code, work, extra={"seed": str(seed)}, mode="cost", tag=f"-{label}-s{seed}")
         with open(done, "w") as f:
             json.dump(run, f)
@@ -219,11 +214,8 @@ def main(argv=None):
 
 def cuts_section(path=CUTS_JSON):
     """Markdown lines of the cuts section (empty when there is no JSON)."""
-    try:
-        with open(path) as f:
-            data = json.load(f)
-    except (OSError, ValueError):
-        return []
+    from granperc.outputs import read_json
+    data = read_json(path)
     if not data:
         return []
     L = [SECTION, "",
@@ -243,11 +235,8 @@ def cuts_section(path=CUTS_JSON):
                  "comparison: the records and these runs come from different sessions and machine loads, the "
                  "runs ran two at a time; the one-run cost is in the scenes section).")
         if e.get("reverted"):
-            L.append("")
-            L.append(f"**{e['reverted']}**")
-        L.append("")
-        L.append("| " + " | ".join(m.values()) + " |")
-        L.append("|---" * len(m) + "|")
+            L += ["", f"**{e['reverted']}**"]
+        L += ["", "| " + " | ".join(m.values()) + " |", "|---" * len(m) + "|"]
         cells = []
         for k in m:
             v = e["stats"][k]
@@ -257,23 +246,20 @@ def cuts_section(path=CUTS_JSON):
             fmt = (lambda x: f"{100 * x:+.1f}%") if k == "S" else (lambda x: f"{x:+.4f}")
             flag = " **\\***" if abs(v["err"]) >= v["floor"] else ""
             cells.append(f"{fmt(v['err'])} ± {fmt(v['se']).lstrip('+')} ({fmt(v['floor']).lstrip('+')}){flag}")
-        L.append("| " + " | ".join(cells) + " |")
-        L.append("")
+        L += ["| " + " | ".join(cells) + " |", ""]
         if e.get("record_check"):
             c = e["record_check"]
-            L.append(f"'Before' = the sweep's records ({e['info'].get('before_records')}); a fresh run of seed {c['seed']} "
-                     f"with commit {e['info'].get('before')} gives {'the identical' if c['identical'] else 'a DIFFERENT'} "
-                     "state (area fraction, Z, r_span, contacts, steps, P(r)).")
-            L.append("")
+            L += [f"'Before' = the sweep's records ({e['info'].get('before_records')}); a fresh run of seed {c['seed']} "
+                  f"with commit {e['info'].get('before')} gives {'the identical' if c['identical'] else 'a DIFFERENT'} "
+                  "state (area fraction, Z, r_span, contacts, steps, P(r)).", ""]
         if e.get("failed_configs"):
-            L.append("Failed configurations (left out): " + "; ".join(f"seed {k}: {v}" for k, v in e["failed_configs"].items()))
-            L.append("")
+            L += ["Failed configurations (left out): "
+                  + "; ".join(f"seed {k}: {v}" for k, v in e["failed_configs"].items()), ""]
         inf = e["info"]
         # the command with this script's present path (a record made before it moved names benchmarks/)
         cmd = inf["command"].replace("benchmarks/dem_cuts.py", "studies/dem_cuts.py")
-        L.append(f"Measured {inf['date']} UTC, {inf['machine']}, load {inf['load_before']} before, {inf.get('load_after')} "
-                 f"after; commit {inf['commit']}; command `{cmd}`.")
-        L.append("")
+        L += [f"Measured {inf['date']} UTC, {inf['machine']}, load {inf['load_before']} before, {inf.get('load_after')} "
+              f"after; commit {inf['commit']}; command `{cmd}`.", ""]
     return L
 
 

@@ -4,35 +4,18 @@
     /usr/bin/python3 studies/ensemble_size_study.py            # full run (~5 min the first time)
     /usr/bin/python3 studies/ensemble_size_study.py --quick    # small RGG ensembles, output in studies/cache/
 
-Data
-    * DEM: the per-configuration records of the speed/accuracy sweep,
-      ``studies/results/speed_accuracy/runs.jsonl`` (studies/speed_accuracy.py;
-      read only). Every (scene, point, L) with at least ``--min-units``
-      seeds is one data set; shear states of one seed are resampled together
-      (one unit = one seed with all its samples).
-    * RGG: ``granperc.generators.rgg`` ensembles at L = 10, 20, 40 with the default
-      analysis (10 % seeds), per-configuration results cached in
-      ``studies/cache/ensemble_size/`` (git-ignored).
+Data: the DEM records of the speed/accuracy sweep (``studies/results/speed_accuracy/runs.jsonl``, read
+only; every (scene, point, L) with at least ``--min-units`` seeds is one data set, the shear states of one
+seed resampled together), DEM state directories (``--states``), and ``granperc.generators.rgg`` ensembles
+(per-configuration results cached in ``studies/cache/ensemble_size/``, git-ignored). Method
+(subsamples without replacement, ``granperc.stats.ensemble_size``; spreads over the finite-population
+factor sqrt((N - n)/(N - 1)) against the binomial / CLT expectation and the tolerances; the seed-fraction
+part): docs/ensemble-size.md.
 
-Method (``granperc.stats.ensemble_size``)
-    For n = 2, 3, 5, 10, 20, ... (up to half the data set), ``--repeats``
-    subsamples of n units without replacement; on each: P_n(r), the peak
-    height and position of S(r) (mean of the per-configuration curves, as
-    ``granperc fss`` uses, and pooled sum S_num / sum S_den), the mean of
-    r_span (r_c_eff), the sd of r_span (Delta) and the erf-fit midpoint.
-    Spreads over subsamples, divided by the finite-population factor
-    sqrt((N - n)/(N - 1)), are compared with the binomial / CLT expectation
-    and with the tolerances of ``granperc.stats.ensemble_size.TOLERANCES``; the
-    smallest n within tolerance is the minimum. A last part measures the
-    per-configuration error of S(r) and Fbar_n(r) against 100 % seeds as a
-    function of the seed fraction.
-
-Outputs: ``studies/results/ensemble_size.json``, ``docs/figures/ensemble_size.png``
-and the results block of ``docs/ensemble-size.md`` (between its markers; the
-prose around it is written by hand). The minimum sizes in the code
-(``granperc/stats/ensemble_size.py``: MIN_CONFIGURATIONS, TOLERANCES, MIN_SEEDS)
-are set by hand from these numbers; the script says whether the code's
-values still cover the measured ones.
+Outputs: ``studies/results/ensemble_size.json``, ``docs/figures/ensemble_size.png`` and the results block
+of ``docs/ensemble-size.md`` (between its markers; the prose around it is written by hand). The minimum
+sizes in the code (``granperc/stats/ensemble_size.py``: MIN_CONFIGURATIONS, TOLERANCES, MIN_SEEDS) are set
+by hand from these numbers; the script says whether the code's values still cover the measured ones.
 """
 
 from __future__ import annotations

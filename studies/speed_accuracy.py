@@ -1,14 +1,10 @@
 # -*- coding: utf-8 -*-
 """Speed against accuracy of the DEM shortcuts: a resumable sweep.
 
-For the 2D isotropic compression (``scenarios/iso2d.py``) and the 2D plane
-shear (``scenarios/shear2d.py``) each shortcut is varied ON ITS OWN, all else
-at the reference setting (:data:`REFERENCE`), and every configuration is run
-for several seeds; each point's CPU time and its error against the reference
-on the same seeds are measured for the area fraction, the mean coordination
-number (rattlers excluded), the wall stress (shear: the effective friction
-tau/sigma), the mean of r_span, the P(r) curve (largest |Delta P|), the peak
-of S(r) and Fbar_n(r).
+For iso2d and shear2d each shortcut is varied on its own, all else at the reference
+(:data:`speed_accuracy_config.REFERENCE`), over several seeds; each point's CPU time and its error
+against the reference are measured (method, metrics and results: docs/speed-accuracy.md; statistics:
+:mod:`speed_accuracy_report`).
 
 Commands (all resumable; finished work is never redone)::
 
@@ -17,41 +13,20 @@ Commands (all resumable; finished work is never redone)::
                                                      [--max-cpu-h 2] [-j 2]
     /usr/bin/python3 studies/speed_accuracy.py collect           # analyse finished states -> records
     /usr/bin/python3 studies/speed_accuracy.py report            # charts + docs/speed-accuracy.md
+    /usr/bin/python3 studies/speed_accuracy.py speedup|backfill  # one-run CPU ratio; add later fields
 
-``run`` collects what is already finished, writes a one-row ``yade-batch``
-table for each (point, seed) job still missing (cheapest first within each
-seed round, seeds 1..n in rounds so that every point gets its first seeds
-before any point gets its last) and runs them, in that order, as ONE
-campaign on the campaign engine (:class:`granperc.campaign.engine.Campaign`
-on a LocalCluster of ``-j`` workers; the ledger is
-``studies/cache/speed_accuracy/campaign/campaign.sqlite``), and collects
-again from the ledger (each job's states, log, exit code and message).
-Interrupt it at any time: the next ``run`` continues (jobs the ledger holds
-as done are skipped). ``make speed-accuracy``
-runs ``report`` (the charts and the document from the committed records
-alone; no YADE, no states).
+``run`` collects what is finished, writes a one-row ``yade-batch`` table per missing (point, seed) job
+(seed rounds 1..n, the costliest first within a round) and runs them as ONE campaign
+(:class:`granperc.campaign.engine.Campaign` on ``-j`` local workers; ledger
+``studies/cache/speed_accuracy/campaign/campaign.sqlite``), then collects again from the ledger.
+Interrupted, the next ``run`` continues. ``report`` (``make speed-accuracy``) needs the committed
+records only (no YADE, no states).
 
-Storage. The states live in ``studies/cache/speed_accuracy/`` (ignored by
-git); each analysed configuration becomes ONE line of
-``studies/results/speed_accuracy/runs.jsonl`` (committed): that file is
-what makes the sweep resumable across machines and sessions, and what the
-report is made from. A failed run (the stability guard, non-convergence)
-is recorded with its message and is not retried.
-
-Statistics. Configurations of different settings are independent
-realisations (the dynamics is chaotic: the same seed gives the same dilute
-start, not the same packing), so a difference between a point and the
-reference is judged against the seed-to-seed scatter: for each metric the
-error bar is the bootstrap standard error (resampling the seeds of both
-ensembles, 2000 repeats) and the NOISE FLOOR is the 95th percentile of the
-same statistic under the null hypothesis, from a permutation test (the
-configurations of the point and of the reference pooled and split at
-random, 2000 repeats). A shortcut changes the answer when its error is
-above the noise floor (p < 0.05). Sheared configurations give several
-states per seed; their metrics are first averaged per seed.
-
-Cost: one YADE run per (point, seed); the analysis of a state is O(M)
-contacts (exact r_span, all seeds for S and Fbar).
+Storage: the states in ``studies/cache/speed_accuracy/`` (ignored by git); each analysed configuration
+is ONE line of ``studies/results/speed_accuracy/runs.jsonl`` (committed), what makes the sweep
+resumable across machines and what the report is made from. A failed run (the stability guard,
+non-convergence) is recorded with its message and not retried. Cost: one YADE run per (point, seed);
+the analysis of a state is O(M) contacts (exact r_span, all seeds for S and Fbar).
 """
 
 from __future__ import annotations
@@ -71,25 +46,22 @@ import numpy as np
 
 from granperc.campaign.summaries import run_failure, state_summary
 from granperc.outputs import append_lines, json_ready, write_json
-# what the sweep is (points, reference, fast protocol, records) lives in speed_accuracy_config, shared
-# with the report (which imports that module, not this one); its names stay importable from here too
-from speed_accuracy_config import (CACHE, FAST_ISO, FAST_ISO_KN05, FAST_ISO_L20, FAST_ISO_SOFT, FAST_SHEAR, FAST_SHEAR_03,
-                                   FAST_SHEAR_SOFT, FAST_TABLE_L, FAST_TABLE_POINT, FAST_TABLE_SEEDS,
-                                   FAST_TABLE_SOURCE, GN_PUB, HERE, KN_PUB, POINTS, R_GRID, REFERENCE, RESULTS,
-                                   RUNS, SNAPSHOTS, SPEEDUP, fast_table_text, point_params)
+# the sweep's definition (speed_accuracy_config, shared with the report), importable from here too
+from speed_accuracy_config import (CACHE, FAST_ISO, FAST_ISO_KN05, FAST_ISO_L20, FAST_ISO_SOFT, FAST_SHEAR,  # noqa: F401
+                                   FAST_SHEAR_03, FAST_SHEAR_SOFT, FAST_TABLE_L, FAST_TABLE_POINT, FAST_TABLE_SEEDS,
+                                   FAST_TABLE_SOURCE, GN_PUB, HERE, KN_PUB, POINTS, R_GRID, REFERENCE, RESULTS, RUNS,
+                                   SNAPSHOTS, SPEEDUP, fast_table_text, point_params)
 import speed_accuracy_config as _config
 
 REPO = os.path.dirname(HERE)
-
-
 #: This module's commands and helpers, and the sweep's definition (from speed_accuracy_config).
-__all__ = ["CACHE", "DEFAULT_SEEDS", "FAST_ISO", "FAST_ISO_KN05", "FAST_ISO_L20", "FAST_ISO_SOFT", "FAST_SHEAR", "FAST_SHEAR_03",
-           "FAST_SHEAR_SOFT", "FAST_TABLE_L", "FAST_TABLE_POINT", "FAST_TABLE_SEEDS", "FAST_TABLE_SOURCE",
-           "GN_PUB", "HERE", "KN_PUB", "LAST", "POINTS", "REFERENCE", "REPO", "RESULTS", "RUNS", "R_GRID",
-           "SEEDS_OF", "SEEDS_OF_SCENE", "SNAPSHOTS", "SPEEDUP", "analyse_state", "append_records", "backfill",
-           "collect", "contact_stress", "current_records", "est_cost", "fast_table_text", "job_name",
-           "load_records", "main", "missing_jobs", "speedup_key", "n_seeds", "outdir", "point_params", "run", "scene_defaults",
-           "speedup", "status", "write_tables", "job_row", "ledger_job", "campaign_dir"]
+__all__ = ["CACHE", "DEFAULT_SEEDS", "FAST_ISO", "FAST_ISO_KN05", "FAST_ISO_L20", "FAST_ISO_SOFT", "FAST_SHEAR",
+           "FAST_SHEAR_03", "FAST_SHEAR_SOFT", "FAST_TABLE_L", "FAST_TABLE_POINT", "FAST_TABLE_SEEDS",
+           "FAST_TABLE_SOURCE", "GN_PUB", "HERE", "KN_PUB", "LAST", "POINTS", "REFERENCE", "REPO", "RESULTS", "RUNS",
+           "R_GRID", "SEEDS_OF", "SEEDS_OF_SCENE", "SNAPSHOTS", "SPEEDUP", "analyse_state", "append_records",
+           "backfill", "collect", "contact_stress", "current_records", "est_cost", "fast_table_text", "job_name",
+           "load_records", "main", "missing_jobs", "speedup_key", "n_seeds", "outdir", "point_params", "run",
+           "run_row", "scene_defaults", "speedup", "status", "write_tables", "job_row", "ledger_job", "campaign_dir"]
 
 #: Points run after every other missing job (the most expensive, beyond the ~15 CPU-hour plan if the
 #: estimates hold: a session that runs out of time has done the rest first).
@@ -134,19 +106,26 @@ def _row_text(params) -> dict:
     return {k: repr(v).replace(" ", "") for k, v in params.items()}
 
 
-def ledger_job(scene, point, seed):
-    """The campaign ledger's row of the job with the point's CURRENT parameters, or None."""
-    path = os.path.join(campaign_dir(), "campaign.sqlite")
-    if not os.path.exists(path):
-        return None
+def _ledger_rows():
+    """The job rows of the sweep's campaign ledger ([] before the first campaign)."""
+    if not os.path.exists(os.path.join(campaign_dir(), "campaign.sqlite")):
+        return []
     from granperc.campaign.ledger import Ledger
-    want = _row_text(job_row(scene, point, seed))
     led = Ledger(campaign_dir())
     try:
-        rows = [r for r in led.jobs().values() if r["description"] == job_name(scene, point, seed)
-                and {k: v for k, v in r["params"].items() if k != "description"} == want]
+        return list(led.jobs().values())
     finally:
         led.close()
+
+
+def ledger_job(scene, point, seed):
+    """The campaign ledger's row of the job with the point's CURRENT parameters, or None."""
+    rows = _ledger_rows()
+    if not rows:
+        return None
+    want = _row_text(job_row(scene, point, seed))
+    rows = [r for r in rows if r["description"] == job_name(scene, point, seed)
+            and {k: v for k, v in r["params"].items() if k != "description"} == want]
     return max(rows, key=lambda r: r["ended"] or 0.0) if rows else None
 
 
@@ -176,10 +155,8 @@ def est_cost(scene, point):
 
 # ----------------------------------------------------------------------------- records
 def load_records(path=None):
-    """All records of runs.jsonl (``path``, default :data:`RUNS` of this module): see
-    :func:`speed_accuracy_config.load_records`."""
+    """:func:`speed_accuracy_config.load_records` of ``path``, default :data:`RUNS` of this module."""
     return _config.load_records(path or RUNS)
-
 
 
 def append_records(recs, path=None):
@@ -193,10 +170,7 @@ def append_records(recs, path=None):
 
 def _clean(a, digits=6):
     """List of floats rounded to ``digits`` significant digits, NaN/inf as None (valid JSON)."""
-    out = []
-    for v in np.asarray(a, dtype=float).ravel():
-        out.append(float(f"{v:.{digits}g}") if np.isfinite(v) else None)
-    return out
+    return [float(f"{v:.{digits}g}") if np.isfinite(v) else None for v in np.asarray(a, dtype=float).ravel()]
 
 
 def analyse_state(path):
@@ -213,7 +187,7 @@ def analyse_state(path):
                       spanning_sample="all" if small else 64, threads=1)
     rs = [v for v in res["r_span"].values() if v is not None and np.isfinite(v)]
     ws = meta.get("wall_stress")
-    rec = dict(
+    return dict(
         status="ok", state=os.path.relpath(path, CACHE), n_grains=int(st.n_grains), n_contacts=int(st.n_contacts),
         cpu_s=float(meta.get("cpu_s", float("nan"))), steps=int(meta["step"]), time=float(meta["time"]),
         phi=float(pk.fraction), z=float(pk.z), rattler_fraction=float(pk.rattler_fraction),
@@ -225,12 +199,9 @@ def analyse_state(path):
         ke_rattler_fraction=meta.get("ke_rattler_fraction"),
         r_span=float(max(rs)) if rs else None,
         percolates="".join("1" if b else "0" for b in res["percolates"]),
-        S_num=_clean(res.get("S_num", np.full(len(R_GRID), np.nan))),
-        S_den=_clean(res.get("S_den", np.full(len(R_GRID), np.nan))),
-        Fbar=_clean(res.get("Fbar", np.full(len(R_GRID), np.nan))),
+        **{k: _clean(res.get(k, np.full(len(R_GRID), np.nan))) for k in ("S_num", "S_den", "Fbar")},
         analysis_status=res["status"], analysis_note=res["note"],
     )
-    return rec
 
 
 def contact_stress(st):
@@ -374,16 +345,9 @@ def _seeds_run(scene, point):
     """Seeds of (scene, point) with a job: in the campaign ledger or in the earlier yade-batch layout."""
     seeds = {int(os.path.basename(d)[1:]) for d in glob.glob(os.path.join(CACHE, scene, point, "s*"))
              if os.path.basename(d)[1:].isdigit()}
-    path = os.path.join(campaign_dir(), "campaign.sqlite")
-    if os.path.exists(path):
-        from granperc.campaign.ledger import Ledger
-        led = Ledger(campaign_dir())
-        try:
-            pre = f"{scene}-{point}-s"
-            seeds |= {int(r["description"][len(pre):]) for r in led.jobs().values()
-                      if (r["description"] or "").startswith(pre) and r["description"][len(pre):].isdigit()}
-        finally:
-            led.close()
+    pre = f"{scene}-{point}-s"
+    seeds |= {int(r["description"][len(pre):]) for r in _ledger_rows()
+              if (r["description"] or "").startswith(pre) and r["description"][len(pre):].isdigit()}
     return sorted(seeds)
 
 
@@ -407,9 +371,10 @@ def collect(verbose=True):
             for seed in _seeds_run(scene, point):
                 if not _job_finished(scene, point, seed):
                     continue  # still running (or never started): its states may not all be there yet
-                states = _states_of(scene, point, seed)
+                states, pp = _states_of(scene, point, seed), point_params(scene, point)
+                job = dict(scene=scene, job_point=point, seed=seed, L=float(pp["L"]), params=pp)
                 recs = []
-                if states and not _state_matches(states[0][2], point_params(scene, point)):
+                if states and not _state_matches(states[0][2], pp):
                     if verbose:
                         print(f"  stale state (made with other parameters), ignored until rerun: {states[0][2]}")
                     continue
@@ -423,9 +388,7 @@ def collect(verbose=True):
                         rec = dict(status="failed", message=f"analysis: {exc}")
                     if sp == "ref" and scene == "iso2d" and rec.get("status") == "ok":
                         rec["ke_all_hold"] = _hold_ke(scene, point, seed, rec["time"], f)
-                    rec.update(scene=scene, point=sp, job_point=point, group=POINTS[scene][sp][0], seed=seed,
-                               sample=k, L=float(point_params(scene, point)["L"]),
-                               params=point_params(scene, point))
+                    rec.update(job, point=sp, group=POINTS[scene][sp][0], sample=k)
                     recs.append(rec)
                     if verbose:
                         print(f"  collected {scene} {sp} seed {seed} sample {k}: phi = {rec.get('phi', float('nan')):.4f}, "
@@ -440,10 +403,7 @@ def collect(verbose=True):
                     if fl and not any(r["scene"] == scene and r["job_point"] == point and r["seed"] == seed
                                       and r["status"] == fl[0] and r.get("message") == fl[1] for r in cur):
                         kind, msg = fl
-                        recs.append(dict(status=kind, message=msg, scene=scene, point=point, job_point=point,
-                                         group=group, seed=seed, sample=0,
-                                         L=float(point_params(scene, point)["L"]),
-                                         params=point_params(scene, point)))
+                        recs.append(dict(job, status=kind, message=msg, point=point, group=group, sample=0))
                         if verbose:
                             print(f"  {kind.upper()} {scene} {point} seed {seed}: {msg}", flush=True)
                 append_records(recs)
@@ -499,13 +459,21 @@ def write_tables(directory, jobs):
     os.makedirs(directory, exist_ok=True)
     pairs = []
     for scene, point, seed in jobs:
-        row = _row_text(job_row(scene, point, seed))
         tpath = os.path.join(directory, job_name(scene, point, seed) + ".table")
-        with open(tpath, "w") as f:
-            f.write(" ".join(("description",) + tuple(row)) + "\n")
-            f.write(" ".join((job_name(scene, point, seed),) + tuple(row.values())) + "\n")
+        write_row(tpath, job_row(scene, point, seed), job_name(scene, point, seed))
         pairs.append((tpath, os.path.join(REPO, "scenarios", scene + ".py")))
     return pairs
+
+
+def write_row(table, params, description=None):
+    """Write ``params`` as a one-row yade-batch table (values as :func:`_row_text`; the first column
+    ``description`` when given)."""
+    row = _row_text(params)
+    names, vals = list(row), list(row.values())
+    if description is not None:
+        names, vals = ["description"] + names, [description] + vals
+    with open(table, "w") as f:
+        f.write(" ".join(names) + "\n" + " ".join(vals) + "\n")
 
 
 def run(args):
@@ -580,6 +548,26 @@ def status(args):
 # ----------------------------------------------------------------------------- speed-up in one run
 
 
+def run_row(script, params, cwd, table, description=None, timeout=None):
+    """Run ``params`` as a one-row yade-batch ``table`` (first column ``description`` when given):
+    ``yade -n -x -j1 script`` in ``cwd``, one thread, this checkout on PYTHONPATH.
+
+    Returns (exit status, output, wall s); a run past ``timeout`` s is killed: status -1, its output so far
+    and a last line "timeout after T s"."""
+    write_row(table, params, description)
+    env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE", YADE_BATCH=table + ":2",
+               PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    t0 = time.time()
+    try:
+        r = subprocess.run(["yade", "-n", "-x", "-j1", script], cwd=cwd, env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True, timeout=timeout)
+        rc, out = r.returncode, r.stdout
+    except subprocess.TimeoutExpired as exc:
+        rc, out = -1, (exc.stdout or b"").decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+        out += f"\ntimeout after {timeout} s"
+    return rc, out, time.time() - t0
+
+
 def speedup_key(scene, ref, fast):
     """Where :func:`speedup` stores a ratio in speedup.json: ``scene`` (the reference against the fast
     protocol), ``scene:fast`` (a point against a reference protocol run, e.g. refL20), ``scene:fast/ref``
@@ -608,20 +596,11 @@ def speedup(args):
         d = os.path.join(CACHE, "speedup", args.scene, point)
         shutil.rmtree(d, ignore_errors=True)
         os.makedirs(d)
-        p.update(seed=args.seed, outdir=d)
-        table = os.path.join(d, "job.table")
-        with open(table, "w") as f:
-            f.write(" ".join(["description"] + list(p)) + "\n")
-            f.write(" ".join([point] + [repr(p[k]).replace(" ", "") for k in p]) + "\n")
-        env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE", YADE_BATCH=table + ":2",
-                   PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
         print(f"speedup: running {args.scene} {point}, seed {args.seed} ...", flush=True)
-        t0 = time.time()
-        r = subprocess.run(["yade", "-n", "-x", "-j1", os.path.join(REPO, "scenarios", args.scene + ".py")],
-                           cwd=d, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        wall = time.time() - t0
-        if r.returncode != 0:
-            sys.exit(f"speedup: {point} failed (exit {r.returncode}):\n{r.stdout[-2000:]}")
+        rc, log, wall = run_row(os.path.join(REPO, "scenarios", args.scene + ".py"),
+                                dict(p, seed=args.seed, outdir=d), d, os.path.join(d, "job.table"), point)
+        if rc != 0:
+            sys.exit(f"speedup: {point} failed (exit {rc}):\n{log[-2000:]}")
         from granperc.state import load_state
         states = sorted(glob.glob(os.path.join(d, "*.npz")))
         meta = load_state(states[-1]).meta
@@ -641,7 +620,7 @@ def speedup(args):
     return 0
 
 
-# ----------------------------------------------------------------------------- report
+# ----------------------------------------------------------------------------- command line
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -665,21 +644,13 @@ def main(argv=None):
     sub.add_parser("report", help="charts and docs/speed-accuracy.md from runs.jsonl")
     a = ap.parse_args(argv)
     sys.path.insert(0, REPO)
-    if a.cmd == "run":
-        return run(a)
     if a.cmd == "collect":
         print(f"{collect()} records added")
         return 0
-    if a.cmd == "status":
-        return status(a)
-    if a.cmd == "backfill":
-        return backfill(a)
-    if a.cmd == "speedup":
-        return speedup(a)
     if a.cmd == "report":
         from speed_accuracy_report import report  # the report needs matplotlib: imported for this command only
         return report(load_records())
-    return 2
+    return {"run": run, "status": status, "backfill": backfill, "speedup": speedup}[a.cmd](a)
 
 
 if __name__ == "__main__":

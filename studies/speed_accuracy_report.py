@@ -1,40 +1,30 @@
 # -*- coding: utf-8 -*-
 """Statistics, charts and document of the speed/accuracy sweep (``speed_accuracy.py report``).
 
-Input: the records of ``studies/results/speed_accuracy/runs.jsonl`` (one
-per analysed configuration, see :mod:`speed_accuracy`; read with
-:func:`speed_accuracy_config.load_records`). Nothing here needs
-YADE or the states.
-
-Unit of resampling: the SEED. A seed's block holds its configuration(s)
-(one for iso2d, ``nStates`` sampled states for shear2d); scalar metrics are
-averaged within a block first.
+Input: the records of ``studies/results/speed_accuracy/runs.jsonl`` (one per analysed configuration, see
+:mod:`speed_accuracy`; read with :func:`speed_accuracy_config.load_records`). Nothing here needs YADE or
+the states. Unit of resampling: the SEED. A seed's block holds its configuration(s) (one for iso2d,
+``nStates`` sampled states for shear2d); scalar metrics are averaged within a block first.
 
 Metrics of an ensemble of blocks (:func:`ensemble_stats`):
 
-* ``phi``: mean area fraction; ``z``: mean coordination number, rattlers
-  excluded (granperc.analysis.packing.PackingStats); ``wall``: mean wall stress
-  (iso2d) or effective friction tau/sigma_yy (shear2d); ``pc``: mean
-  Love-Weber pressure of the contact network over the imposed sigma
-  (granperc.analysis.stress; an independent check of the stress the walls impose,
-  which the iso2d controller holds at sigma by construction); ``r_span``: mean of
-  r_span over configurations;
+* ``phi``: mean area fraction; ``z``: mean coordination number, rattlers excluded
+  (granperc.analysis.packing.PackingStats); ``wall``: mean wall stress (iso2d) or effective friction
+  tau/sigma_yy (shear2d); ``pc``: mean Love-Weber pressure of the contact network over the imposed sigma
+  (granperc.analysis.stress; an independent check of the stress the walls impose, which the iso2d
+  controller holds at sigma by construction); ``r_span``: mean of r_span over configurations;
 * ``P``: P(r), the fraction of configurations percolating at r;
-* ``S``: pooled S(r) = sum s^2 n(s) / sum s n(s) over all configurations;
-  its peak height and position;
+* ``S``: pooled S(r) = sum s^2 n(s) / sum s n(s) over all configurations; its peak height and position;
 * ``Fbar``: mean over configurations of Fbar_n(r).
 
-Error of a point against the reference (:func:`error_stats`): the signed
-difference of the means for the scalars (reported as absolute values), the
-largest |Delta P(r)| over r for P, the relative difference of the peak of
-S(r), the largest |Delta Fbar_n(r)| over r for Fbar. Error bar: bootstrap
-standard error (blocks of each ensemble resampled with replacement, B =
-2000). Noise floor: the 95th percentile of the same statistic when the
-blocks of the point and of the reference are pooled and randomly split into
-two groups of the same sizes (permutation test, B = 2000); p-value = the
-fraction of splits at least as large as the observed error. An error above
-its noise floor (p < 0.05) is a real effect of the shortcut at this number of
-seeds; one below it is not distinguishable from seed-to-seed scatter.
+Error of a point against the reference (:func:`error_stats`): the signed difference of the means for the
+scalars (reported as absolute values), the largest |Delta P(r)| over r for P, the relative difference of
+the peak of S(r), the largest |Delta Fbar_n(r)| over r for Fbar. Error bar: bootstrap standard error
+(blocks of each ensemble resampled with replacement, B = 2000). Noise floor: the 95th percentile of the
+same statistic when the blocks of the point and of the reference are pooled and randomly split into two
+groups of the same sizes (permutation test, B = 2000); p-value = the fraction of splits at least as large
+as the observed error. An error above its noise floor (p < 0.05) is a real effect of the shortcut at this
+number of seeds; one below it is not distinguishable from seed-to-seed scatter.
 Cost: O(B x blocks x 101) per metric.
 """
 

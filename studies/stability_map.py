@@ -1,17 +1,11 @@
 # -*- coding: utf-8 -*-
 """Stability map of the DEM integration over the time-step fraction and the stiffness.
 
-Where does a scene's integration fail? Each point of a grid in
-``dtDiv`` (dt = t_coll/dtDiv, t_coll of a pair of mean grains,
-:func:`yadescripts.model.t_coll`) and ``kn`` (gamma_n scaled by
-sqrt(kn/1.336e5), so the restitution stays the published e_n = 0.765 for a
-mean pair) is one tiny 2D isotropic compression (scenarios/iso2d.py: L = 6,
-37 grains, stress ramped to 2.45 over tRamp = 10, then held) run for a fixed
-physical time (``--t-end``, default 20 sqrt(d_p/g), i.e. maxSteps =
-t_end/dt) with the set-up refusal disabled (``dtCheck=0``) and the
-guard's overlap limit at 5 % of d_p (``maxOverlap=0.05``). The outcome is
-read from the run's exit status and the guard's message
-(:mod:`yadescripts.guard`):
+Each point of a grid in ``dtDiv`` (dt = t_coll/dtDiv, mean pair, :func:`yadescripts.model.t_coll`) and
+``kn`` (gamma_n scaled by sqrt(kn/1.336e5): the published restitution) is one tiny iso2d compression
+(:data:`BASE`) run for a fixed physical time (``--t-end``: maxSteps = t_end/dt) with the set-up refusal
+off (``dtCheck=0``) and the overlap limit at 5 % of d_p. The scene, the figure and what the map shows:
+docs/stability.md. The outcome, from the exit status and the guard's message (:mod:`yadescripts.guard`):
 
 =========  ==========================================================
 ok         ran to t_end (exit 0)
@@ -22,26 +16,19 @@ refused    exit 2 at set-up (bad parameters)
 other      anything else (exit status and message kept)
 =========  ==========================================================
 
-Every point also records the wall time, the steps run, and the largest KE
-per grain and overlap that its progress lines showed.
-
-Run (about 4-5 minutes on two shared cores for the full map: 162 runs of 1.7-9.5 s, two at a time)::
+Every point also records the wall time, the steps run, and the largest KE per grain and overlap that
+its progress lines showed. Run (about 4-5 minutes for the full map, two at a time)::
 
     /usr/bin/python3 studies/stability_map.py            # run what is missing, then plot
     /usr/bin/python3 studies/stability_map.py --plot     # only redraw the figure from the JSON
     /usr/bin/python3 studies/stability_map.py --seeds 1,2,3 -j 2
 
-Resumable: every finished point is written at once to
-studies/results/stability_map.json (keyed by dtDiv, kn and seed) and
-skipped by the next invocation, so an interrupted map continues where it
-stopped; ``--redo`` reruns everything. The figure
-docs/figures/stability_map.png is drawn from the JSON alone: a categorical
-map (dtDiv across, kn up; colour = the worst outcome over the seeds, a dot
-where the seeds disagree), the set-up refusal line
-(:data:`yadescripts.guard.MIN_DT_DIV`, as a dtDiv of the mean pair), the
-accuracy-advice line (:data:`yadescripts.guard.ADVICE_DT_DIV`) and the
-binary-collision stability limit of velocity Verlet for the lightest pair
-(dt = 2/omega). docs/stability.md reads the map.
+Resumable: every finished point is written at once to studies/results/stability_map.json (keyed by
+dtDiv, kn and seed) and skipped by the next invocation; ``--redo`` reruns everything. The figure
+docs/figures/stability_map.png is drawn from the JSON alone: colour = the worst outcome over the seeds,
+a dot where they disagree, the set-up refusal line (:data:`yadescripts.guard.MIN_DT_DIV`, as a dtDiv
+of the mean pair), the advice line (:data:`yadescripts.guard.ADVICE_DT_DIV`) and the binary-collision
+stability limit of velocity Verlet for the lightest pair (dt = 2/omega).
 """
 
 from __future__ import annotations
@@ -51,7 +38,6 @@ import json
 import math
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -64,6 +50,7 @@ REPO = os.path.dirname(_HERE)
 sys.path.insert(0, REPO)
 from granperc.campaign.summaries import run_summaries, state_summary  # noqa: E402
 from granperc.outputs import write_json  # noqa: E402
+from speed_accuracy import run_row  # noqa: E402  (one YADE row, as the sweep's one-run speed-up runs it)
 
 from yadescripts.model import MODEL_DEFAULTS, t_coll  # noqa: E402  (pure functions, no YADE)
 
@@ -144,20 +131,7 @@ def run_point(dt_div, kn, seed, t_end, timeout):
     tmp = tempfile.mkdtemp(prefix="stabmap-")
     try:
         params["outdir"] = tmp
-        table = os.path.join(tmp, "p.table")
-        with open(table, "w") as f:
-            f.write(" ".join(params) + "\n" + " ".join(repr(v).replace(" ", "") for v in params.values()) + "\n")
-        env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE", YADE_BATCH=table + ":2",
-                   PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
-        w0 = time.time()
-        try:
-            r = subprocess.run(["yade", "-n", "-x", "-j1", SCRIPT], cwd=tmp, env=env, stdout=subprocess.PIPE,
-                               stderr=subprocess.STDOUT, text=True, timeout=timeout)
-            rc, out = r.returncode, r.stdout
-        except subprocess.TimeoutExpired as exc:
-            rc, out = -1, (exc.stdout or b"").decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
-            out += f"\ntimeout after {timeout} s"
-        wall = time.time() - w0
+        rc, out, wall = run_row(SCRIPT, params, tmp, os.path.join(tmp, "p.table"), timeout=timeout)
         summary = _summary(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
