@@ -5,34 +5,18 @@
     /usr/bin/python3 studies/reproduction.py report   # the report's generated blocks from the stored records
     /usr/bin/python3 studies/reproduction.py quick    # about 5-10 minutes (make reproduce-quick)
 
-What is stored. Per-configuration records only, under ``studies/results/reproduction/``: for the
-random geometric graphs (part 1, :data:`RGG_SIZES`) each size's ``granperc rgg`` output directory
-``rgg/L<L>/`` (``rspan.csv``: r_span of every graph and axis; ``curves.csv``: the ensemble curves;
-``run.json``: the command and settings), the FSS fits ``rgg/fss.json`` (``reproduction_rgg.py``) and
-the measured cost ``rgg/cost.json``. The DEM parts go through the campaign engine (docs/campaign.md)
-and store their records the same way (part 2's validation at L = 30: the speed-accuracy sweep's
-records, studies/results/speed_accuracy/runs.jsonl, points ``refL30`` and ``fast300kn05L30``).
+Stored: per-configuration records only, under ``studies/results/reproduction/``: part 1's ``granperc rgg``
+outputs ``rgg/L<L>/`` (:data:`RGG_SIZES`; rspan.csv, curves.csv, run.json) and ``rgg/S/L<L>/``, the fits
+``rgg/fss.json`` (``reproduction_rgg.py``) and the measured cost ``rgg/cost.json``; the DEM parts' records
+``part<N>/<system>/`` (``reproduction_dem.py``); part 2 step 1 is the speed-accuracy sweep's records
+(studies/results/speed_accuracy/runs.jsonl, points ``refL30`` and ``fast300kn05L30``).
 
-``run`` runs every part whose records are missing or short of their target, in the issue's order, each
-resumable (``granperc rgg`` keeps finished graphs in ``OUT.resume.sqlite``; the DEM jobs are campaign
-jobs with restart checkpoints), then ``report``.
-
+``run`` runs every part short of its target, in the issue's order, each resumable, then ``report``.
 ``report`` regenerates the blocks of docs/reproduction.md marked ``<!-- generated: NAME -->`` from the
-stored records alone: the same records give the same bytes (the bootstrap is seeded). ``report --check``
-writes nothing and exits 1 when a block differs from what the records give, or fss.json by more than
-``reproduction_rgg.FSS_TOL`` (the fits with omega free move in their fifth digit between CPUs).
-
-``quick`` is the same code on a subset: for each stored RGG size it makes the first graphs again
-(:data:`QUICK_GRAPHS`, the stored seeds, the stored settings) and requires their r_span rows to equal
-the stored ones bit for bit; it runs the first configurations of part 4's cheapest systems again with
-YADE (:data:`QUICK_PART4`, a fresh campaign each time) and requires their records (configs.csv, fbar.csv)
-to equal the stored ones bit for bit; then it runs ``report --check`` (the fits of all the stored records,
-1000 bootstrap resamples, every report block byte for byte); for part 6 it compares the first states of
-:data:`QUICK_CHAINS` again with the stored chains.csv rows (:func:`quick_chains`). Exit 0 only if everything
-matches.
-
-The DEM parts (2-4) are campaigns of ``reproduction_dem.py``, each with its records under
-``studies/results/reproduction/part<N>/<system>/`` (see that module).
+stored records alone (the bootstrap is seeded); ``report --check`` writes nothing and exits 1 when a block
+differs, or fss.json by more than ``reproduction_rgg.FSS_TOL``. ``quick`` makes a subset again and requires
+it to equal the stored records bit for bit (:data:`QUICK_GRAPHS` graphs per RGG size, :data:`QUICK_PART4`
+with YADE, :data:`QUICK_CHAINS` for part 6), then runs ``report --check``; exit 0 only if all match.
 """
 
 from __future__ import annotations
@@ -49,14 +33,16 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
-if HERE not in sys.path:
-    sys.path.insert(0, HERE)
-if REPO not in sys.path:
-    sys.path.insert(0, REPO)
+sys.path[:0] = [p for p in (REPO, HERE) if p not in sys.path]
 
 from granperc.outputs import (atomic_write_text, read_json as _read_json, replace_block,  # noqa: E402
                              write_json as _write_json)
 import reproduction_dem  # noqa: E402
+from reproduction_figures import figure_part3, figure_sizes, figures, figures_part2  # noqa: E402
+from reproduction_fits import compute, compute_part2, compute_part3_fss, kn_trend, target_of  # noqa: E402
+from reproduction_records import compare_records, record_rows  # noqa: E402
+from reproduction_systems import (KN_PUBLISHED_CHECK, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
+                                  SYSTEMS, campaign_dir, cpu_s_per_config)
 from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
 from reproduction_tables import (CORES, ISO2D_AFTER_L30, ISO2D_VALIDATED, PAPER_CONFIG_H,  # noqa: E402,F401
                                  VALIDATION, VALIDATION_CPU_S, VALIDATION_EARLIER, VALIDATION_POINTS, _ci,
@@ -231,7 +217,7 @@ def run_part2_validation():
 def run_part4(workers=2):
     """Part 4: the six anisotropic systems (studies/reproduction_dem.py; resumable campaigns). Returns the
     messages of the systems that failed."""
-    return reproduction_dem.run_all(list(reproduction_dem.SYSTEMS), workers)
+    return reproduction_dem.run_all(list(SYSTEMS), workers)
 
 
 def run_part4_sizes(workers=2, which="2d"):
@@ -239,9 +225,8 @@ def run_part4_sizes(workers=2, which="2d"):
     r*'s interval is +-0.02): ``which`` "2d", the cheap 2D systems (silo2d, pointforce2d, uniaxial2d; the
     first of issue 30's campaigns), or "rest", the 3D systems and shear2d (after part 3's stiffness test).
     Returns the messages of the systems that failed."""
-    dem = reproduction_dem
-    cheap = [k for k, s in dem.SIZES4.items() if s["dim"] == 2 and s["series"] != "shear2d"]
-    return dem.run_all(cheap if which == "2d" else [k for k in dem.SIZES4 if k not in cheap], workers)
+    cheap = [k for k, s in SIZES4.items() if s["dim"] == 2 and s["series"] != "shear2d"]
+    return reproduction_dem.run_all(cheap if which == "2d" else [k for k in SIZES4 if k not in cheap], workers)
 
 
 def run_part3(workers=2):
@@ -252,18 +237,17 @@ def run_part3(workers=2):
         print("part 3: waits for part 2's table row (it failed its L = 30 validation and must change)", flush=True)
         return []
     ok30 = 30 in sizes
-    dem = reproduction_dem
-    names = [k for k in dem.PART3 if k not in dem.KN_PUBLISHED_CHECK]
+    names = [k for k in PART3 if k not in KN_PUBLISHED_CHECK]
     # the published protocol's check of the stiffness trend runs once the fast protocol's ensembles show it:
     # the softest minus the stiffest r_c_eff at least 2 SE (issue 30, B)
-    t = dem.kn_trend(dem.compute(systems=dem.PART3), dem.compute(systems={"iso2d-L20": None}))
+    t = kn_trend(compute(systems=PART3), compute(systems={"iso2d-L20": None}))
     if t is not None and t["ends"] == ("kn0.3", "kn10") and t["diff_in_se"] >= 2.0:
-        names += list(dem.KN_PUBLISHED_CHECK)
+        names += list(KN_PUBLISHED_CHECK)
     else:
         print("part 3: the published protocol's stiffness check waits for the fast protocol's four k_n to show "
               "the trend (kn0.3 minus kn10 >= 2 SE)" + (f"; now {t['ends'][0]} minus {t['ends'][1]}: "
                                                         f"{t['diff_in_se']:+.1f} SE" if t else ""), flush=True)
-    for name, spec in reproduction_dem.PART3_FSS.items():
+    for name, spec in PART3_FSS.items():
         if spec["L"] == 30 and not ok30:
             print(f"part 3: {name}: waits for part 2's L = 30 validation", flush=True)
             continue
@@ -324,15 +308,15 @@ def block_status(cost, dem):
             _left_h(v, dem["validation_cost"]), "passed" if v["passed"] else "failed" if v["complete"] else "running")
     for pt, (what, n, h) in dem.get("validation_earlier", {}).items():
         row("2, step 1", f"{what} ({pt})", f"{n} (done)", h, None, "speed-accuracy records")
-    groups = ((2, p.PART2, dem["part2"][0]), (3, p.PART3_ALL, dem["part3"]), (4, p.SYSTEMS, dem["part4"]),
-              (4, p.SIZES4, dem.get("part4_sizes", {})))
+    groups = ((2, PART2, dem["part2"][0]), (3, PART3_ALL, dem["part3"]), (4, SYSTEMS, dem["part4"]),
+              (4, SIZES4, dem.get("part4_sizes", {})))
     for part, systems, summaries in groups:
         for name, spec in systems.items():
             a = summaries.get(name)
-            target = (a or {}).get("target") or p.target_of(name, None)
+            target = (a or {}).get("target") or target_of(name, None)
             meta = meta_of(name) if a else {}
             done_jobs = int(meta.get("n_jobs_done") or 0)
-            rate = p.cpu_s_per_config(name, meta_of) if done_jobs < target else None
+            rate = cpu_s_per_config(name, meta_of) if done_jobs < target else None
             to_go = rate * (target - done_jobs) / 3600.0 if rate else None
             if a is None:
                 row(part, name, f"0 ({target})", 0.0, to_go, "")
@@ -346,7 +330,7 @@ def block_status(cost, dem):
         rec = ch.load(name)
         done = len(rec[0]["cpu_s_jobs"]) if rec else 0
         h = sum(rec[0]["cpu_s_jobs"].values()) / 3600.0 if rec else 0.0
-        rate = p.cpu_s_per_config(name, meta_of)
+        rate = cpu_s_per_config(name, meta_of)
         row(6, f"{name}, force chains (its first {n} seeds made again)", f"{done} ({n})", h,
             rate * (n - done) / 3600.0 if rate and done < n else None, rec[0]["date"] if rec else "")
     for part, scene, dname, meta, diff in p.superseded():   # spent, and replaced by the protocol's runs above
@@ -530,11 +514,10 @@ def dem_summaries():
     (``reproduction_dem.compute_part3_fss``), "part4": summaries, "validation": part 2 step 1
     (:func:`validation_l30`), "validation_cost": its (configurations, CPU-hours) (:func:`validation_cost`),
     "validation_earlier": :func:`validation_earlier_cost`}."""
-    dem = reproduction_dem
     cpu = sweep_cpu_s(VALIDATION_POINTS + tuple(VALIDATION_EARLIER))   # one read of the sweep's records for both
-    return {"part2": dem.compute_part2(), "part3": dem.compute(systems=dem.PART3_ALL),
-            "part3_fss": dem.compute_part3_fss(), "part4": dem.compute(),
-            "part4_sizes": dem.compute(systems=dem.SIZES4), "validation": validation_l30(),
+    return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL),
+            "part3_fss": compute_part3_fss(), "part4": compute(),
+            "part4_sizes": compute(systems=SIZES4), "validation": validation_l30(),
             "validation_cost": validation_cost(cpu), "validation_earlier": validation_earlier_cost(cpu)}
 
 
@@ -592,13 +575,12 @@ def report(check=False, doc=DOC):
     if new != text:
         atomic_write_text(doc, new)
     reproduction_rgg.figures(fss)
-    reproduction_dem.figures(summaries=dem["part4"])
+    figures(summaries=dem["part4"])
     _, series, fits, nu2 = block_part4_sizes(dem["part4"], dem["part4_sizes"], dem["part2"])
     fss2 = dem["part2"][2]
-    reproduction_dem.figure_sizes(series, fits, nu2, (fss2["r_c"], fss2["r_c_ci_boot"]) if fss2 and "r_c" in fss2
-                                  else None)
-    reproduction_dem.figures_part2(*dem["part2"])
-    reproduction_dem.figure_part3(dem["part3"], dem["part3_fss"], dem["part2"][0])
+    figure_sizes(series, fits, nu2, (fss2["r_c"], fss2["r_c_ci_boot"]) if fss2 and "r_c" in fss2 else None)
+    figures_part2(*dem["part2"])
+    figure_part3(dem["part3"], dem["part3_fss"], dem["part2"][0])
     return changed
 
 
@@ -648,14 +630,14 @@ def quick():
 def quick_part4(scene, k):
     """Run the first ``k`` configurations of part 4's ``scene`` again (YADE, a campaign under
     studies/cache/reproduction-quick/) and compare their records with the stored ones. True if equal."""
-    stored = os.path.join(reproduction_dem.RESULTS, scene)
+    stored = os.path.join(RESULTS_OF[4], scene)
     if not os.path.exists(os.path.join(stored, "run.json")):
         print(f"quick: part 4 {scene}: no stored records, skipped")
         return True
     t0 = time.time()
     out = _run_again(scene, k)
-    bad = reproduction_dem.compare_records(out, stored)
-    n = len(reproduction_dem.record_rows(out))
+    bad = compare_records(out, stored)
+    n = len(record_rows(out))
     print(f"quick: part 4 {scene}: {k} configurations run again ({time.time() - t0:.0f} s): "
           + (f"all {n} states' records equal to the stored ones" if not bad else f"{len(bad)} of {n} DIFFER"))
     for line in bad[:5]:
@@ -668,7 +650,7 @@ def _run_again(scene, k):
     last quick's campaign nor its records are kept (records there would be kept as an earlier campaign's,
     and nothing would run). Returns the records directory."""
     cache = os.path.join(QUICK_DIR, "part4")
-    shutil.rmtree(reproduction_dem.campaign_dir(scene, cache), ignore_errors=True)
+    shutil.rmtree(campaign_dir(scene, cache), ignore_errors=True)
     shutil.rmtree(os.path.join(QUICK_DIR, "part4-records", scene), ignore_errors=True)
     return reproduction_dem.run(scene, workers=2, count=k, cache=cache,
                                 results=os.path.join(QUICK_DIR, "part4-records"))
@@ -683,7 +665,7 @@ def quick_chains(scene, k):
     if stored is None:
         print(f"quick: part 6 {scene}: no stored records, skipped")
         return True
-    camp = reproduction_dem.campaign_dir(scene, os.path.join(QUICK_DIR, "part4"))
+    camp = campaign_dir(scene, os.path.join(QUICK_DIR, "part4"))
     if len(ch._states(camp)) < k:
         _run_again(scene, k)
     root = os.path.join(QUICK_DIR, "chains")

@@ -1,14 +1,11 @@
 # -*- coding: utf-8 -*-
 """Force chains three ways on the reproduction's ensembles (issue 34, item 4; docs/reproduction.md, part 6).
 
-For each system of :data:`SYSTEMS` (part 2's L = 30 and 40 isotropic boxes and part 4's silo2d) the first
-``n`` seeds are run again on a campaign of their own (``reproduction_dem.run`` with the system's protocol,
-``count=n``), their per-configuration records are checked against the stored ones (configs.csv and fbar.csv
-bit for bit: the states are the stored ensemble's), and every state is compared with
-:func:`granperc.analysis.chaincompare.compare_one` at the system's critical linearity :data:`R_C`: the contacts of the
-spanning clusters of G(r) at r = r_span and at r_c (with and without their dead ends: ``span``/``span_path``,
-``rc``/``rc_path``), the strong network at the force-percolation threshold F_c (``strong``) and the
-Peters et al. force chains (``chains``; PRE 72, 041307 (2005); docs/method.md, section 5d).
+For each system of :data:`SYSTEMS` the first ``n`` seeds are run again on a campaign of their own
+(``reproduction_dem.run``, ``count=n``), their records checked bit for bit against the stored ones, and every
+state compared with :func:`granperc.analysis.chaincompare.compare_one` at the system's critical linearity
+:data:`R_C`: the spanning clusters of G(r) at r_span and at r_c (with and without their dead ends), the
+strong network at F_c and the Peters et al. force chains (PRE 72, 041307 (2005); docs/method.md, 5d).
 
 Stored (small): ``studies/results/reproduction/chains/<system>/chains.csv`` (one row per state: job,
 seed, every number of compare_one) and ``run.json`` (r_c, the comparison's settings, the check against
@@ -27,14 +24,14 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
-for _p in (HERE, REPO):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
+sys.path[:0] = [p for p in (REPO, HERE) if p not in sys.path]
 
 import numpy as np  # noqa: E402
 
 import reproduction_dem as dem  # noqa: E402
 from granperc.outputs import read_json, write_json  # noqa: E402
+from reproduction_records import _jobs, compare_records, record_rows  # noqa: E402
+from reproduction_systems import RESULTS_OF, campaign_dir, params_of, spec_of  # noqa: E402
 
 RESULTS = os.path.join(HERE, "results", "reproduction", "chains")
 CACHE = os.path.join(HERE, "cache", "reproduction", "chains")
@@ -66,13 +63,13 @@ REPORT_KEYS = {
 
 
 def stored_dir(name):
-    return os.path.join(dem.RESULTS_OF[dem.spec_of(name)["part"]], name)
+    return os.path.join(RESULTS_OF[spec_of(name)["part"]], name)
 
 
 def _states(camp):
     """(job, seed, state path) of the done jobs' final states of campaign ``camp``, in seed order."""
     out = []
-    for jid, row in dem._jobs(camp).items():
+    for jid, row in _jobs(camp).items():
         if row["status"] != "done":
             continue
         for s in row["states"]:
@@ -86,17 +83,16 @@ def run(name, workers=1):
     n = SYSTEMS[name]
     camp_root, rec_root = os.path.join(CACHE, "campaigns"), os.path.join(CACHE, "records")
     rec = dem.run(name, workers=workers, count=n, cache=camp_root, results=rec_root)
-    bad = dem.compare_records(rec, stored_dir(name))
-    check = (f"{len(dem.record_rows(rec))} states' configs.csv and fbar.csv rows equal to the stored ones "
+    bad = compare_records(rec, stored_dir(name))
+    check = (f"{len(record_rows(rec))} states' configs.csv and fbar.csv rows equal to the stored ones "
              f"bit for bit" if not bad else f"{len(bad)} state(s) differ from the stored records: {bad[0]}")
     print(f"chains: {name}: {check}", flush=True)
-    return compare(name, dem.campaign_dir(name, camp_root), check, regenerated=not bad)
+    return compare(name, campaign_dir(name, camp_root), check, regenerated=not bad)
 
 
 def compare(name, camp, check, regenerated):
-    """The comparison of every final state of campaign ``camp`` at r_c = :data:`R_C` [name], written to
-    RESULTS/<name>/chains.csv (a temporary name, then renamed) with its run.json. Cost: one
-    compare_one per state (milliseconds to tens of milliseconds)."""
+    """The comparison of every final state of campaign ``camp`` at r_c = :data:`R_C` [name], written
+    atomically to RESULTS/<name>/chains.csv with its run.json."""
     from granperc.analysis.chaincompare import compare_one
     rows, cpu = [], []
     for jid, seed, path in _states(camp):
@@ -116,10 +112,10 @@ def compare(name, camp, check, regenerated):
         for r in rows:
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
     os.replace(tmp, os.path.join(out, "chains.csv"))
-    jobs = dem._jobs(camp)
+    jobs = _jobs(camp)
     write_json(os.path.join(out, "run.json"), dict(
         system=name, records_version=RECORDS_VERSION, r_c=R_C[name], settings=SETTINGS, n_states=len(rows),
-        protocol=dem.params_of(name), check=check, regenerated=bool(regenerated),
+        protocol=params_of(name), check=check, regenerated=bool(regenerated),
         cpu_s_jobs={j: round(float(r["cpu_s"] or 0.0), 2) for j, r in jobs.items() if r["status"] == "done"},
         cpu_s_compare_per_state=round(float(np.mean(cpu)), 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         command=f"/usr/bin/python3 studies/reproduction_chains.py run --systems {name}"))

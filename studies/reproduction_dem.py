@@ -1,29 +1,10 @@
 # -*- coding: utf-8 -*-
-"""The DEM parts of the reproduction (issue 11, docs/reproduction.md): one pipeline for part 2 (the 2D
-isotropic FSS, :data:`PART2`), part 3 (iso2d with one parameter changed, :data:`PART3`, and the FSS of
-r_c(mu), :data:`PART3_FSS` / :data:`MU_FSS`) and part 4 (the anisotropic systems, :data:`SYSTEMS`, and their
-size series :data:`SIZES4`); the systems' protocols are in ``reproduction_systems.py``.
+"""The DEM parts of the reproduction (docs/reproduction.md, parts 2-4): for each system (protocols in
+``reproduction_systems.py``) a resumable campaign of seeds (:class:`granperc.campaign.engine.Campaign`), then
+its per-state records (``reproduction_records.py``, which lists the files), grown where a system asks for more
+configurations (``reproduction_fits.configurations_needed``).
 
-For each system a campaign of seeds of one protocol (:class:`granperc.campaign.engine.Campaign`, resumable;
-:data:`N_CONFIG` unless the system says ``n``), its per-state analysis (exact percolation, every directed
-contact a seed), then its per-state records (``reproduction_records.py``: :class:`StateRecords`, the
-ensemble that makes them), per configuration:
-
-* Fbar_n(r) (SPEC section 4; pointforce2d with the Delta F_n > 0 weighting; exact: every directed contact
-  a seed and every spanning cluster searched in full), whose maximum over r
-  estimates the critical linearity of an anisotropic system (Krishnaraj & Nott, PRL 124, 198002 (2020),
-  Fig. 3): r* of the mean curve with a bootstrap interval over configurations
-  (:func:`granperc.stats.fss.peak_linearity`; the several steady-state states of one sheared run are one group);
-* P_cl(theta, r*) of the 2D systems (:class:`granperc.analysis.clusters.SeededClusters` at r*);
-* theta(z) and sigma_yz(z) of the silos and the column at r* (:class:`granperc.analysis.profiles.WallProfiles`);
-* the packing: solid fraction and Z with rattlers excluded (:class:`granperc.analysis.packing.PackingStats`);
-* part 2: the S sums, R_g(r), N(r)/N_T and force percolation (the largest spanning cut, r_m(F));
-* the box (parts 2, 3): p_contact, the network's share of the wall stress (corner-jammed states, p_contact
-  < 0.5, are left out when the records are read: :func:`load`).
-
-Stored (the records, small): ``studies/results/reproduction/part<N>/<system>/`` (``reproduction_records.py``
-lists the files). :func:`compute` turns the stored records into the numbers of the report
-(``reproduction_fits.py``); :func:`figures` into its PNGs (``reproduction_figures.py``).
+Stored: ``studies/results/reproduction/part<N>/<system>/``; the campaigns under ``studies/cache/`` (ignored).
 
     /usr/bin/python3 studies/reproduction_dem.py run [--part 2|3|4] [--systems a,b] [--workers 2] [--count n]
     /usr/bin/python3 studies/reproduction_dem.py records [--systems ...]   # records of finished campaigns
@@ -32,6 +13,7 @@ lists the files). :func:`compute` turns the stored records into the numbers of t
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import sys
@@ -39,31 +21,22 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
-for _p in (HERE, REPO):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
+sys.path[:0] = [p for p in (REPO, HERE) if p not in sys.path]
 
 from granperc.outputs import read_json  # noqa: E402
-from reproduction_figures import figure_part3, figure_sizes, figures, figures_part2  # noqa: E402,F401
-from reproduction_fits import (R_GRID_STEP, compute, compute_part2, compute_part3_fss,  # noqa: E402,F401
-                               configurations_needed, extrapolation_fits, kn_trend, p_of_r, peak_fits,
-                               peak_interval, peak_se, peak_series, profile_table, rc_against_z, rc_model_error,
-                               summarize, summarize_part2, target_of)
-from reproduction_records import (RStarMoved, StateRecords, SystemFailed, _jobs, _ledger_seeds,  # noqa: E402,F401
-                                  carried, compare_records, load, record_rows, records, second_pass)
-from reproduction_systems import (ANALYSIS, BOOT_SEED, CACHE, CACHE_OF, KN_PUBLISHED_CHECK,  # noqa: E402,F401
-                                  KN_ROW_OF_PUBLISHED, KN_SERIES, MU_FSS, N_BOOT, N_CONFIG, PART2, PART2_SIZES,
-                                  PART3, PART3_ALL, PART3_FSS, PEAK_HW_TARGET, PLAN_CPU_S, RECORDS_VERSION,
-                                  RESULTS, RESULTS_OF, SE_TARGET, SIZES4, SYSTEMS, _iso2d_row_L20, campaign_dir,
-                                  cpu_s_per_config, load_meta, paper_table, params_of, spec_of, table)
+from reproduction_fits import configurations_needed, peak_interval  # noqa: E402
+from reproduction_records import (RStarMoved, SystemFailed, _jobs, _ledger_seeds, carried, load,  # noqa: E402
+                                  records, second_pass)
+from reproduction_systems import (ANALYSIS, CACHE_OF, N_CONFIG, PART2, PART3_ALL, PEAK_HW_TARGET,  # noqa: E402
+                                  RECORDS_VERSION, RESULTS_OF, SE_TARGET, SIZES4, SYSTEMS, campaign_dir,
+                                  load_meta, paper_table, params_of, spec_of, table)
 
 
 def run(scene, workers=2, count=None, cache=None, results=None):
-    """The campaign of system ``scene`` (resumable), then its records. Returns the records directory.
-    ``cache``, ``results``: the roots of the campaign and of the records (default: the part's). A box system
-    (parts 2, 3) whose records fall short of :func:`configurations_needed` (a part 2 size's standard error,
-    the packings a corner-jammed state left out) grows to it (seeds n+1, ...: the done jobs stay) and runs
-    again, until its records reach it or the cap, unless ``count`` caps it."""
+    """The campaign of system ``scene`` (resumable), then its records; returns the records directory.
+    ``cache``, ``results``: the roots of the campaign and of the records (default: the part's). A system
+    whose records fall short of :func:`configurations_needed` grows to it (seeds n+1, ...) and runs again,
+    unless ``count`` caps it."""
     spec = spec_of(scene)
     n = min(spec.get("n", N_CONFIG), count or spec.get("n", N_CONFIG))
     grows = bool(spec.get("jam") or spec.get("peak_grow")) and count is None
@@ -95,18 +68,15 @@ def run(scene, workers=2, count=None, cache=None, results=None):
 
 
 def _protocol_tag(protocol):
-    """A short name of a protocol (its parameters): the first 8 hex digits of the SHA-1 of its sorted JSON."""
-    import hashlib
+    """The first 8 hex digits of the SHA-1 of a protocol's sorted JSON."""
     return hashlib.sha1(json.dumps(protocol, sort_keys=True).encode()).hexdigest()[:8]
 
 
 def supersede(scene, camp, out):
-    """Move aside what system ``scene`` holds from another protocol (its parameters changed: e.g. part 2's
-    table row did), so that it is never mixed with, or overwritten by, what the new protocol makes: records
-    ``out`` whose run.json has another protocol go to ``<out's parent>/superseded/<scene>-<tag>``, and the
-    campaign ``camp`` when one of its jobs ran other parameters to ``<camp's parent>/superseded/<scene>-<tag>``
-    (tag: :func:`_protocol_tag` of the old protocol, or of the old jobs' parameters). Returns the moves made
-    as ``(from, to)`` pairs. Cost: one read of run.json and of the ledger."""
+    """Move aside what system ``scene`` holds from another protocol, never mixed with the new one's: records
+    ``out`` whose run.json has another protocol, and campaign ``camp`` when one of its jobs ran other
+    parameters, each to ``<its parent>/superseded/<scene>-<tag>`` (:func:`_protocol_tag` of the old
+    parameters). Returns the ``(from, to)`` moves made."""
     now = params_of(scene)
     moves = []
     meta = load_meta(scene, os.path.dirname(out), any_protocol=True)
@@ -131,9 +101,9 @@ def supersede(scene, camp, out):
 
 
 def superseded(roots=None):
-    """The records moved aside by :func:`supersede`: (part, system, directory name, run.json, the old
-    protocol's parameters that differ from the system's now) for each, in part and name order. ``roots``:
-    part -> records root (default :data:`RESULTS_OF`)."""
+    """(part, system, directory name, run.json, the old parameters that differ from the system's now) of
+    each records directory :func:`supersede` moved aside, in part and name order (``roots``: part ->
+    records root, default :data:`RESULTS_OF`)."""
     out = []
     for part, root in sorted((roots or RESULTS_OF).items()):
         d = os.path.join(root, "superseded")
@@ -152,8 +122,7 @@ def superseded(roots=None):
 
 
 def _run_n(scene, n, workers, cache, results):
-    """:func:`run`'s campaign of seeds 1..n, then its records (when not current). Records and a campaign
-    of another protocol are moved aside first (:func:`supersede`)."""
+    """:func:`run`'s campaign of seeds 1..n (after :func:`supersede`), then its records when not current."""
     spec = spec_of(scene)
     cache = cache or CACHE_OF[spec["part"]]
     results = results or RESULTS_OF[spec["part"]]
@@ -181,8 +150,8 @@ def _run_n(scene, n, workers, cache, results):
 
 
 def _campaign_records(scene, n, workers, cache, camp, out, skip):
-    """:func:`_run_n`'s campaign of seeds 1..n but ``skip`` (:class:`granperc.campaign.engine.Campaign` on a
-    local cluster of ``workers``, resumable: done jobs are skipped), then its records (when not current)."""
+    """:func:`_run_n`'s campaign of seeds 1..n but ``skip`` on a local cluster of ``workers``, then its
+    records when not current."""
     from granperc.campaign.analysis import ANALYSIS_DEFAULTS
     from granperc.campaign.engine import Campaign
     from granperc.errors import GranpercError
@@ -216,9 +185,8 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
 
 
 def records_current(scene, camp, out):
-    """Whether the records in ``out`` are those :func:`records` would write now: the same
-    :data:`RECORDS_VERSION`, protocol, and done jobs of campaign ``camp`` with those kept from an earlier
-    campaign (:func:`carried`)."""
+    """Whether the records in ``out`` have :data:`RECORDS_VERSION`, the protocol now and the done jobs of
+    campaign ``camp`` with those kept from an earlier one (:func:`carried`)."""
     meta = load_meta(scene, os.path.dirname(out))
     if not meta or meta.get("records_version") != RECORDS_VERSION or meta.get("protocol") != params_of(scene):
         return False
@@ -241,9 +209,8 @@ def _seed_ranges(seeds):
 
 
 def run_all(names, workers=2, count=None, **kw):
-    """:func:`run` for each of ``names`` in order (``kw``: its ``cache`` and ``results``); a system that fails
-    (:class:`SystemFailed`) is reported and the others still run. Returns the messages of the failed ones
-    (empty: all made their records)."""
+    """:func:`run` for each of ``names`` (``kw``: its ``cache``, ``results``); a system that fails
+    (:class:`SystemFailed`) is reported and the others run. Returns the failed ones' messages."""
     failed = []
     for name in names:
         try:

@@ -1,11 +1,8 @@
 # -*- coding: utf-8 -*-
 """The numbers of the reproduction's DEM parts from their stored records (docs/reproduction.md, parts 2-4):
-each system's summary (:func:`summarize`, :func:`summarize_part2`: r* = argmax Fbar_n with its bootstrap
-interval, the packing, part 2's S peak and force percolation), how many configurations a system runs to
-(:func:`configurations_needed`), the FSS of part 2 and of r_c(mu) (:func:`part2_fss`,
-:func:`compute_part3_fss`), r_c with its model error (:func:`rc_model_error`), the fits of r*(L)
-(:func:`peak_fits`) and part 3's trends (:func:`rc_against_z`, :func:`kn_trend`). Every weighted fit is
-:func:`granperc.stats.fits.weighted_fit`'s; bootstraps are seeded (:data:`~reproduction_systems.BOOT_SEED`).
+each system's summary, the configurations it runs to, the FSS of part 2 and of r_c(mu), r_c with its model
+error, the fits of r*(L) and part 3's trends. Every weighted fit is :func:`granperc.stats.fits.weighted_fit`'s;
+bootstraps are seeded (:data:`~reproduction_systems.BOOT_SEED`).
 """
 
 from __future__ import annotations
@@ -22,16 +19,11 @@ from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, KN_ROW_OF_PUBLI
 
 
 def configurations_needed(scene, rec):
-    """Configurations a box system (``jam``: parts 2, 3) runs to, from its records ``rec``.
-
-    A part 2 size: (sd(r_span) / :data:`SE_TARGET`)^2 percolating packings, the issue's standard error of
-    r_c_eff, plus the configurations that are not (never percolating, corner-jammed), at least the planned
-    ``n``. A part 3 system: its planned ``n`` packings, so ``n`` plus its corner-jammed states (left out as
-    not packings at sigma; a never percolating packing counts, for P(r)). At most :data:`SE_GROW_MAX` times
-    the plan. A size-series system of part 4 (``peak_grow``: :data:`SIZES4`): n (hw / :data:`PEAK_HW_TARGET`)^2
-    for the half-width hw of r*'s 95 % bootstrap interval over its n configurations (:func:`peak_interval`),
-    at most :data:`PEAK_GROW_MAX` times the plan. Another system: its planned ``n``. Cost: O(configurations);
-    the size series' rule a bootstrap of :data:`N_BOOT` resamples."""
+    """Configurations system ``scene`` runs to, from its records ``rec``, at least its planned ``n``: a part 2
+    size (sd(r_span) / :data:`SE_TARGET`)^2 plus its never percolating and corner-jammed states; a part 3
+    system ``n`` plus its corner-jammed states (both at most :data:`SE_GROW_MAX` x n); a part 4 system
+    (``peak_grow``) n (hw / :data:`PEAK_HW_TARGET`)^2, hw the half-width of r*'s 95 % bootstrap interval
+    over its n configurations (at most :data:`PEAK_GROW_MAX` x n); another system ``n``."""
     spec = spec_of(scene)
     n0 = spec.get("n", N_CONFIG)
     if spec.get("peak_grow"):
@@ -42,7 +34,7 @@ def configurations_needed(scene, rec):
     if not spec.get("jam"):
         return n0
     if spec["part"] == 2:
-        rs = np.array([float(c["r_span"]) for c in rec["configs"]])
+        rs = _col(rec["configs"])
         ok = rs[np.isfinite(rs)]
         if len(ok) < 2:
             return n0
@@ -61,6 +53,22 @@ def peak_interval(rec, n_boot=N_BOOT):
     return int(pk["n_groups"]), 0.5 * (float(hi) - float(lo))
 
 
+def _col(configs, col="r_span"):
+    """The column ``col`` of configs.csv rows as floats."""
+    return np.array([float(c[col]) for c in configs])
+
+
+def _line(x, y, se):
+    """:func:`granperc.stats.fits.weighted_fit` of y = a + b x (weights 1/se^2) from the unweighted line."""
+    return weighted_fit(lambda x, a, b: a + b * x, x, y, se, np.polyfit(x, y, 1)[::-1])
+
+
+def _fss(n_boot, **kw):
+    """:class:`granperc.stats.fss.FiniteSizeScaling` with a seeded bootstrap of ``n_boot``, quiet."""
+    from granperc.stats.fss import FiniteSizeScaling
+    return FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, progress=False, **kw)
+
+
 def _mean_se(a):
     """granperc.analysis.ensemble.mean_se over axis 0 of ``a``, for one value per row (1-D) as for curves (2-D)."""
     a = np.asarray(a, dtype=float)
@@ -71,13 +79,12 @@ def _mean_se(a):
 
 
 def summarize_part2(name, rec, n_boot=N_BOOT):
-    """Part 2's numbers of one size: those of :func:`summarize`, the width Delta = sd(r_span), the r of the
-    peak of the pooled S(r) = sum s^2 n(s) / sum s n(s) over the configurations, the critical force F_c
-    (P_F(F_c) = 1/2: the median over configurations of the largest spanning force cut, a configuration that
-    never spans counted below every cut) and r_m(F_c) (the mean over the configurations that span at the
-    grid cut nearest F_c); bootstrap intervals over configurations (seeded)."""
+    """Part 2's numbers of one size: :func:`summarize`'s, Delta = sd(r_span), the peak of the pooled
+    S(r) = sum s^2 n(s) / sum s n(s), F_c (P_F(F_c) = 1/2: the median of the largest spanning force cut, a
+    configuration that never spans below every cut) and r_m(F_c) (the mean over the configurations that span
+    at the grid cut nearest F_c); seeded bootstrap intervals over configurations."""
     out = summarize(name, rec, n_boot)
-    rs = np.array([float(c["r_span"]) for c in rec["configs"]])
+    rs = _col(rec["configs"])
     ok = rs[np.isfinite(rs)]
     out["Delta"] = float(np.std(ok, ddof=1)) if len(ok) > 1 else float("nan")
     out["n_nonperc"] = int(np.sum(~np.isfinite(rs)))
@@ -89,7 +96,7 @@ def summarize_part2(name, rec, n_boot=N_BOOT):
                 for i in (rng.integers(0, n, n) for _ in range(n_boot))] if n > 1 else []
         out["r_S_peak_ci"] = list(np.quantile(boot, [0.025, 0.975])) if len(boot) else [float("nan")] * 2
     if "r_m" in rec:
-        fs = np.array([float(c["F_span"]) for c in rec["configs"]])
+        fs = _col(rec["configs"], "F_span")
         fs = np.where(np.isfinite(fs), fs, -np.inf)
         out["F_c"] = float(np.median(fs))
         boot = [float(np.median(fs[rng.integers(0, n, n)])) for _ in range(n_boot)] if n > 1 else []
@@ -105,17 +112,17 @@ def summarize_part2(name, rec, n_boot=N_BOOT):
 def part2_fss(summaries, recs, n_boot=N_BOOT):
     """The FSS of the part 2 sizes (:class:`granperc.stats.fss.FiniteSizeScaling`, bootstrap seeded) and the
     extrapolations phi(L), Z(L) = a + b / L; None with fewer than 3 sizes. Returns a dict."""
-    from granperc.stats.fss import FiniteSizeScaling, linear_fit
+    from granperc.errors import GranpercError
+    from granperc.stats.fss import linear_fit
     names = [k for k in summaries if k in recs]
     if len(names) < 3:
         return None
     Ls = [float(spec_of(k)["L"]) for k in names]
     r = recs[names[0]]["r"]
-    rspan = [np.array([float(c["r_span"]) for c in recs[k]["configs"]]) for k in names]
+    rspan = [_col(recs[k]["configs"]) for k in names]
     S = [summaries[k]["S_pooled"] for k in names]
-    from granperc.errors import GranpercError
     try:
-        f = FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, progress=False).compute(Ls, rspan, r=r, S=S)
+        f = _fss(n_boot).compute(Ls, rspan, r=r, S=S)
     except GranpercError as exc:
         return dict(sizes=Ls, error=str(exc))
     out = dict(systems=names, sizes=Ls, r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot), nu=f.nu,
@@ -129,9 +136,9 @@ def part2_fss(summaries, recs, n_boot=N_BOOT):
 
 
 def extrapolation_fits(summaries):
-    """The solid fraction and Z of part 2's sizes extrapolated as a + b/L, weighted by 1/SE^2
-    (``granperc.stats.fits.weighted_fit``: the interval widened by (chi^2/dof)^(1/2) when the form misses the sizes):
-    {"phi": fit, "Z": fit}, each a dict value, ci, chi2, dof, p_chi2; {} with fewer than 3 sizes."""
+    """The solid fraction and Z of part 2's sizes extrapolated as a + b/L, weighted by 1/SE^2 (the interval
+    widened by (chi^2/dof)^(1/2) when the form misses the sizes): {"phi": fit, "Z": fit}, each a dict value,
+    ci, chi2, dof, p_chi2; {} with fewer than 3 sizes."""
     from scipy import stats
     names = sorted(summaries, key=lambda k: spec_of(k)["L"])
     if len(names) < 3:
@@ -141,7 +148,7 @@ def extrapolation_fits(summaries):
     for q in ("phi", "Z"):
         y = np.array([summaries[k][q] for k in names])
         se = np.array([summaries[k][q + "_se"] for k in names])
-        w = weighted_fit(lambda x, a, b: a + b * x, x, y, se, np.polyfit(x, y, 1)[::-1])
+        w = _line(x, y, se)
         a, h = float(w["p"][0]), float(w["half"][0])
         out[q] = dict(value=a, ci=[a - h, a + h], chi2=w["chi2"], dof=w["dof"],
                       p_chi2=float(stats.chi2.sf(w["chi2"], w["dof"])))
@@ -149,18 +156,11 @@ def extrapolation_fits(summaries):
 
 
 def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
-    """Part 2's r_c with its model error (issue 30, C), as part 1 states its own: the FSS (unweighted least
-    squares, nu from the width; :class:`granperc.stats.fss.FiniteSizeScaling`) over all sizes and without the
-    smallest one and two (while 3 sizes remain), and fits of the means r_c_eff(L) +- SE
-    (``granperc.stats.fits.means_fit``): r_c + a L^(-1/nu) with nu = the FSS's and 4/3, a correction term
-    b L^(-2/nu), and the shift exponent free, each weighted (1/SE^2) and unweighted.
-
-    A fit is acceptable when it has a degree of freedom left and its chi^2 against the SEs has
-    p >= 0.05; its interval is the FSS's bootstrap interval (the FSS fits) or the regression interval (the
-    fits of the means). Two intervals: ``union_fixed``, the union of the acceptable fixed-form fits'
-    intervals (the FSS fits and the shifts at fixed nu); ``union_all``, with the correction-term and
-    free-exponent fits too (what the sizes can say once the form is not assumed). Cost: three FSS bootstraps of
-    ``n_boot`` resamples, O(n_L) fits.
+    """Part 2's r_c with its model error (issue 30, C; the rules: the report's text): the FSS over all sizes
+    and without the smallest one and two (while 3 remain), and fits of the means r_c_eff(L) +- SE
+    (``granperc.stats.fits.means_fit``: r_c + a L^(-1/nu) with nu = the FSS's and 4/3, + b L^(-2/nu), the
+    exponent free), each weighted and unweighted. ``union_fixed``: the union of the acceptable fixed-form
+    fits' intervals; ``union_all``: with the correction-term and free-exponent fits too.
 
     Returns
     -------
@@ -170,7 +170,6 @@ def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
     """
     from granperc.stats.fits import means_fit
     from granperc.errors import GranpercError
-    from granperc.stats.fss import FiniteSizeScaling
     if not fss or "r_c" not in fss:
         return None
     names = [k for k in summaries if k in recs]
@@ -186,9 +185,9 @@ def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
         sub = names[drop:]
         if len(sub) < 3:
             continue
-        rs = [np.array([float(c["r_span"]) for c in recs[k]["configs"]]) for k in sub]
+        rs = [_col(recs[k]["configs"]) for k in sub]
         try:
-            f = FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, progress=False).compute(list(Ls[drop:]), rs)
+            f = _fss(n_boot).compute(list(Ls[drop:]), rs)
         except GranpercError:
             continue
         # the FSS's own shift fit is unweighted; its chi^2 against the SEs is that of the same curve
@@ -311,14 +310,10 @@ def peak_se(ci):
 
 def peak_fits(rows, nus):
     """Fits of r*(L) = r*_inf + a L^(-1/nu) over one size series ``rows`` (:func:`peak_series`' list), each
-    size weighted by 1/SE^2 (:func:`peak_se`; ``granperc.stats.fits.weighted_fit``: the covariance scaled by chi^2/dof
-    above 1, Student t).
-
-    Returns a dict: ``fixed`` {label: fit} for each fixed exponent of ``nus`` ({label: nu}) and ``free``
-    (nu a parameter too; None with fewer than 4 sizes: no degree of freedom), each fit a dict r_inf,
-    r_inf_ci (None without a degree of freedom), a, nu, chi2, dof; ``union``: the smallest interval holding
-    every fixed-exponent fit's 95 % interval and the free fit's r_inf (the interval with the fit-choice
-    spread), None with fewer than 3 sizes."""
+    size weighted by 1/:func:`peak_se`^2. Returns a dict: ``fixed`` {label: fit} for each exponent of ``nus``
+    ({label: nu}), ``free`` (nu fitted too; None with fewer than 4 sizes), each fit a dict r_inf, r_inf_ci
+    (None without a degree of freedom), a, nu, chi2, dof; ``union``: the smallest interval holding every
+    fixed fit's 95 % interval and the free fit's r_inf, None with fewer than 3 sizes."""
     L = np.array([float(t[0]) for t in rows])
     y = np.array([float(t[2]["r_peak"]) for t in rows])
     se = np.array([peak_se(t[2]["r_peak_ci"]) for t in rows])
@@ -368,25 +363,12 @@ def target_of(name, rec):
 
 
 def compute_part3_fss(roots=None, n_boot=N_BOOT):
-    """Part 3's FSS of r_c for each friction coefficient of :data:`MU_FSS` from the stored records.
-
-    Parameters
-    ----------
-    roots : dict, optional
-        {part: records root} (default :data:`RESULTS_OF`): part 2's for mu = 0.5, part 3's for the others.
-    n_boot : int
-        Bootstrap resamples of the FSS (seeded).
-
-    Returns
-    -------
-    dict
-        mu -> dict(sizes: {L: (configurations, target)}, per_L: {L: dict(r_c_eff, r_c_eff_se, Delta, phi,
-        phi_se, Z, Z_se)}, and once all three sizes have records: r_c, r_c_ci, r_c_ci_boot, nu, nu_ci, or
-        error (the FSS is not defined). :class:`granperc.stats.fss.FiniteSizeScaling` over L = 10, 20, 30
-        (three sizes: one residual degree of freedom in each regression, hence wide t intervals).
-    """
+    """Part 3's FSS of r_c for each friction coefficient of :data:`MU_FSS` from the stored records
+    (``roots``: {part: records root}, default :data:`RESULTS_OF`). Returns mu -> dict(sizes: {L:
+    (configurations, target)}, jammed, per_L: {L: dict(r_c_eff, r_c_eff_se, Delta, phi, phi_se, Z, Z_se)},
+    and once all three sizes have records r_c, r_c_ci, r_c_ci_boot, nu, nu_ci, or error). Three sizes: one
+    residual degree of freedom in each regression, hence wide t intervals."""
     from granperc.errors import GranpercError
-    from granperc.stats.fss import FiniteSizeScaling
     roots = {**RESULTS_OF, **(roots or {})}
     out = {}
     for mu, by_L in MU_FSS.items():
@@ -399,7 +381,7 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
                 continue
             v = {}
             for q, col in (("r_c_eff", "r_span"), ("phi", "phi"), ("Z", "Z")):
-                a = np.array([float(c[col]) for c in rec["configs"]])
+                a = _col(rec["configs"], col)
                 a = a[np.isfinite(a)]
                 m, se, _ = _mean_se(a)
                 v[q], v[q + "_se"] = float(m), float(se)
@@ -408,10 +390,9 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
             row["per_L"][L] = v
         if len(row["per_L"]) == len(by_L):
             Ls = sorted(by_L)
-            rspan = [np.array([float(c["r_span"]) for c in recs[L]["configs"]]) for L in Ls]
+            rspan = [_col(recs[L]["configs"]) for L in Ls]
             try:
-                f = FiniteSizeScaling(n_boot=n_boot, seed=BOOT_SEED, min_configurations=0,
-                                      progress=False).compute([float(L) for L in Ls], rspan)
+                f = _fss(n_boot, min_configurations=0).compute([float(L) for L in Ls], rspan)
                 row.update(r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot), nu=f.nu,
                            nu_ci=list(f.nu_ci))
             except GranpercError as exc:
@@ -421,21 +402,11 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
 
 
 def rc_against_z(s3, fss3):
-    """Weighted least squares of r_c_eff(L = 20) on Z over part 3's L = 20 ensembles: the variants of
-    :data:`PART3` (of the table row's protocol: not :data:`KN_PUBLISHED_CHECK`) in ``s3`` (:func:`compute`) and the baseline (part 2's L = 20, from ``fss3``'s mu = 0.5).
-
-    The model is r_c_eff = a + b Z with weights 1 / SE(r_c_eff)^2 (Z's own errors, a few 0.001, are
-    ignored against its range), fitted by :func:`granperc.stats.fits.weighted_fit`, the rule of every fit in the
-    reproduction: chi^2 / dof says whether Z alone orders the ensembles within their errors; when it
-    exceeds 1 the slope's SE is scaled by (chi^2 / dof)^(1/2); its 95 % interval uses Student's t with
-    n - 2 dof. Cost O(n).
-
-    Returns
-    -------
-    dict or None
-        n, names, slope, slope_se, slope_ci, intercept, chi2, dof, p_chi2 (probability of a chi^2 as large
-        if Z alone set r_c_eff), pearson; None with fewer than three ensembles or one Z for all.
-    """
+    """r_c_eff(L = 20) = a + b Z by weighted least squares (1 / SE(r_c_eff)^2; Z's own errors, a few 0.001,
+    ignored against its range; the SE scaled by (chi^2 / dof)^(1/2) above 1, Student's t with n - 2 dof)
+    over part 3's L = 20 ensembles of the table row's protocol in ``s3`` (:func:`compute`) and the baseline
+    (part 2's L = 20, ``fss3``'s mu = 0.5). Returns a dict n, names, slope, slope_se, slope_ci, intercept,
+    chi2, dof, p_chi2, pearson; None with fewer than three ensembles or one Z for all."""
     from scipy import stats
     pts = [(name, a["Z"], a["r_span"], a["r_span_se"]) for name, a in s3.items()
            if name in PART3 and name not in KN_PUBLISHED_CHECK]
@@ -446,7 +417,7 @@ def rc_against_z(s3, fss3):
     z, r, se = (np.array([p[k] for p in pts], dtype=float) for k in (1, 2, 3))
     if len(pts) < 3 or np.ptp(z) == 0:
         return None
-    w = weighted_fit(lambda z, a, b: a + b * z, z, r, se, np.polyfit(z, r, 1)[::-1])
+    w = _line(z, r, se)
     (a, b), (_, b_se), (_, b_half) = w["p"], w["se"], w["half"]
     return dict(n=len(pts), names=[p[0] for p in pts], slope=float(b), slope_se=float(b_se),
                 slope_ci=[float(b - b_half), float(b + b_half)], intercept=float(a), chi2=w["chi2"],
@@ -455,22 +426,13 @@ def rc_against_z(s3, fss3):
 
 
 def kn_trend(s3, s2, r_span_of=None):
-    """The stiffness test (issue 30, B) over the L = 20 ensembles of :data:`KN_SERIES` with records: the
-    variants in ``s3`` (:func:`compute`), the baseline in ``s2`` (part 2's summaries).
-
-    r_c_eff = a + b log10(k_n / k_n,pub) by weighted least squares (weights 1 / SE^2,
-    :func:`granperc.stats.fits.weighted_fit`: the SE scaled by (chi^2 / dof)^(1/2) above 1), the slope's two-sided p
-    from Student's t with n - 2 dof; and the end points (the softest against the stiffest): their difference
-    in combined SE and Welch's t test on the configurations' r_span (``r_span_of(name)``: those values,
-    default from the stored records). The same line for Z and the solid fraction. Cost O(configurations).
-
-    Returns
-    -------
-    dict or None
-        rows [(name, k_n / k_n,pub, summary)], and for "r_span", "Z", "phi": slope, slope_se, slope_ci,
-        p_slope, chi2, dof; ends (the two names), diff (soft minus stiff), diff_se, diff_in_se, p_welch;
-        None with fewer than three ensembles.
-    """
+    """The stiffness test (issue 30, B) over the L = 20 ensembles of :data:`KN_SERIES` (variants in ``s3``,
+    the baseline in ``s2``): r_c_eff, Z and phi = a + b log10(k_n / k_n,pub) by weighted least squares (the
+    slope's two-sided p from Student's t, n - 2 dof), and the softest against the stiffest: their difference
+    in combined SE and Welch's t on the configurations' r_span (``r_span_of(name)``, default from the stored
+    records). Returns a dict rows [(name, k_n / k_n,pub, summary)], per quantity slope, slope_se, slope_ci,
+    p_slope, chi2, dof; ends, diff, diff_se, diff_in_se, p_welch (and ``published``); None with fewer than
+    three ensembles."""
     from scipy import stats
     rows = []
     for name, f in KN_SERIES.items():
@@ -484,7 +446,7 @@ def kn_trend(s3, s2, r_span_of=None):
     for q in ("r_span", "Z", "phi"):
         y = np.array([t[2][q] for t in rows], dtype=float)
         se = np.array([t[2][q + "_se"] for t in rows], dtype=float)
-        w = weighted_fit(lambda x, a, b: a + b * x, x, y, se, np.polyfit(x, y, 1)[::-1])
+        w = _line(x, y, se)
         b, b_se, b_half = w["p"][1], w["se"][1], w["half"][1]
         out[q] = dict(slope=float(b), slope_se=float(b_se), slope_ci=[float(b - b_half), float(b + b_half)],
                       p_slope=float(2.0 * stats.t.sf(abs(b / b_se), w["dof"])), chi2=w["chi2"], dof=w["dof"])

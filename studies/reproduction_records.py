@@ -1,8 +1,7 @@
 # -*- coding: utf-8 -*-
 """The per-configuration records of the reproduction's DEM parts (docs/reproduction.md; written by
-``reproduction_dem.py run``): :class:`StateRecords`, the ensemble that makes them from a campaign's final
-states and owns their files' schema; :func:`records`, which writes them beside those kept from an earlier
-campaign (:func:`carried`); :func:`load`, which reads them back (a box's corner-jammed states left out).
+``reproduction_dem.py run``): :class:`StateRecords` makes them from a campaign's final states, :func:`records`
+writes them beside those kept from an earlier campaign (:func:`carried`), :func:`load` reads them back.
 
 Stored in ``studies/results/reproduction/part<N>/<system>/``: ``configs.csv`` (one row per state: state, job,
 seed, grains, contacts, r_span, phi, Z; the box: p_contact; part 2: F_span; the campaign's note),
@@ -31,31 +30,20 @@ EXTRA_CURVES = {"S_num": "s_num.csv", "S_den": "s_den.csv", "Rg": "rg.csv", "N":
 
 
 class SystemFailed(SystemExit):
-    """One system's campaign or records could not be made (the message says why); a loop over systems
-    (``reproduction_dem.run_all``) goes on with the next one."""
+    """One system's campaign or records could not be made (the message says why)."""
 
 
 class RStarMoved(SystemFailed):
-    """The records kept from an earlier campaign were made at another r* than the new states give
-    (``reproduction_dem._run_n`` then makes their states again)."""
+    """The records kept from an earlier campaign were made at another r* than the new states give."""
 
 
 class StateRecords(Ensemble):
-    """The records of one system's states: one step per state, the files of :meth:`tables`.
-
-    The first pass (``r_star`` None) computes each state's curves exactly (every directed contact a seed,
-    every spanning cluster searched in full: the campaign's per-state analysis samples 64 spanning seeds; it
-    gives r_span) with :class:`~granperc.analysis.clusters.SeededClusters` and its packing
-    (:class:`~granperc.analysis.packing.PackingStats`: solid fraction, Z without rattlers); a box (``jam``)
-    its p_contact, the contact network's share of the wall stress; part 2 (``extra``) the other cluster
-    curves and force percolation (:class:`~granperc.analysis.forceperc.ForcePercolation` on ``F_GRID``: the
-    largest force cut that still spans, r_m(F)). A state without cluster curves (pointforce2d with no
-    Delta F_n > 0 contact on the floor) is skipped with the reason. The second pass (:meth:`at_peak`) gives
-    P_cl(theta, r*) (``pcl``) and the wall profiles theta(z), sigma_yz(z) at r* (``profiles``: the bin
-    width; :class:`~granperc.analysis.profiles.WallProfiles`, the column's stationary wall, the silos' side
-    walls). States run in this process, in input order (``jobs`` > 1: on the campaign engine's workers; the
-    records do not depend on it).
-    """
+    """The records of one system's states, the files of :meth:`tables`. The first pass (``r_star`` None):
+    each state's Fbar_n(r) exactly (every directed contact a seed, every spanning cluster searched in full;
+    the campaign's analysis gives r_span) and its packing; a box (``jam``) its p_contact; part 2 (``extra``)
+    the other cluster curves and force percolation on ``F_GRID``. A state without cluster curves (pointforce2d
+    with no Delta F_n > 0 contact on the floor) is skipped with the reason. The second pass (:meth:`at_peak`):
+    P_cl(theta, r*) (``pcl``) and the wall profiles at r* (``profiles``: the bin width)."""
 
     progress_label = "records"
 
@@ -146,8 +134,7 @@ class StateRecords(Ensemble):
 
 
 def _jobs(camp):
-    """The ledger's job rows of campaign ``camp`` (job id -> row; empty when ``camp`` has no ledger: a fresh
-    checkout, whose studies/cache/ is empty)."""
+    """The ledger's job rows of campaign ``camp`` (job id -> row; empty without a ledger)."""
     from granperc.campaign.ledger import LEDGER_NAME, Ledger
     if not os.path.isfile(os.path.join(camp, LEDGER_NAME)):
         return {}
@@ -159,22 +146,17 @@ def _jobs(camp):
 
 
 def second_pass(scene):
-    """Whether system ``scene``'s records have a second pass at r* (P_cl(theta, r*), wall profiles): those
-    need every state's graph, so records kept from an earlier campaign (:func:`carried`) are merged with new
-    ones only while r* stays where it was."""
+    """Whether system ``scene``'s records have a second pass at r* (P_cl, wall profiles): kept records
+    (:func:`carried`) then merge with new ones only while r* stays where it was."""
     sysd = spec_of(scene)
     return bool(sysd.get("pcl", sysd["dim"] == 2) or sysd["profiles"])
 
 
 def carried(scene, camp, out):
-    """The records in ``out`` to keep although campaign ``camp`` does not hold their states: those of seeds
-    recorded with the system's protocol now and :data:`RECORDS_VERSION` whose job is not done in ``camp``'s
-    ledger. A fresh checkout has the records (in the repository) but not the campaigns (studies/cache/ is
-    not): these seeds are not run again (``reproduction_systems.table``'s ``skip``) and :func:`records`
-    writes them back beside the new ones. Returns None when there are none, else a dict: ``seeds`` (int),
-    ``jobs`` (their job ids in the records), ``files`` (file name -> (its columns, its rows of those jobs, as
-    stored)), ``cpu_s`` (job -> CPU seconds, from run.json) and ``meta`` (the records' run.json).
-    Cost: one read of the records and of the ledger."""
+    """The records in ``out`` (of the protocol now and :data:`RECORDS_VERSION`) whose seeds' jobs are not
+    done in campaign ``camp`` (a fresh checkout has the records, not the campaigns): not run again, written
+    back by :func:`records`. None when there are none, else a dict ``seeds``, ``jobs``, ``files`` (name ->
+    (columns, those jobs' rows as stored)), ``cpu_s`` (job -> CPU seconds) and ``meta`` (run.json)."""
     meta = load_meta(scene, os.path.dirname(out))
     if not meta or meta.get("records_version") != RECORDS_VERSION or not os.path.isfile(os.path.join(out, "configs.csv")):
         return None
@@ -200,10 +182,8 @@ def _ledger_seeds(camp, status=None):
 
 
 def records(scene, camp, out):
-    """Write the per-configuration records of the finished campaign ``camp`` into ``out`` (each file written
-    atomically), beside those kept from an earlier campaign (:func:`carried`): the kept rows first, as
-    stored, then the new ones; r* (the second pass's linearity) from the mean Fbar_n of them all. Returns
-    ``out``."""
+    """Write the records of campaign ``camp`` into ``out`` (each file atomically): the rows kept from an earlier
+    campaign (:func:`carried`) first, then the new ones; r* from the mean Fbar_n of them all. Returns ``out``."""
     from granperc.analysis.settings import AnalysisSettings
     from granperc.campaign.command import collect_results
     from granperc.errors import GranpercError, UndefinedError
@@ -275,8 +255,8 @@ def records(scene, camp, out):
 
 
 def run_meta(scene, jobs, settings, r_star, car=None):
-    """The records' run.json: the protocol, the analysis ``settings``, r*, the CPU seconds of every done job
-    of the ledger rows ``jobs`` (and of the jobs kept from an earlier campaign, ``car``), when they ran."""
+    """The records' run.json: protocol, analysis ``settings``, r*, the CPU seconds of the done ``jobs`` (and
+    of those kept, ``car``), when they ran."""
     sysd = spec_of(scene)
     cpu = dict(car["cpu_s"]) if car else {}
     cpu.update({jid: round(float(j["cpu_s"] or 0.0), 2) for jid, j in jobs.items() if j["status"] == "done"})
@@ -297,8 +277,8 @@ def run_meta(scene, jobs, settings, r_star, car=None):
 
 
 def record_rows(d):
-    """{seed: (configs.csv row without its paths, fbar.csv values)} of a records directory: the
-    per-configuration text, compared bit for bit (the campaign's paths name the checkout and are left out)."""
+    """{(seed, state file): (configs.csv row, fbar.csv row)} of a records directory, without the paths (they
+    name the checkout): the text compared bit for bit."""
     out = {}
     for c, fb in zip(_read_csv(os.path.join(d, "configs.csv")), _read_csv(os.path.join(d, "fbar.csv"))):
         out[(c["seed"], os.path.basename(c["state"]))] = ({k: v for k, v in c.items() if k not in ("state", "job")},
@@ -353,10 +333,9 @@ def _curves(path, skip=("state", "job")):
 
 
 def _drop_jammed(out):
-    """Leave out of the records ``out`` (in place) the states of a box whose walls are jammed at a corner:
-    p_contact < :data:`granperc.analysis.stress.NOT_A_PACKING`, the speed-accuracy sweep's rule
-    (speed_accuracy_report.failure), under which the table row's protocol was validated. Their
-    (seed, p_contact) go to ``out["jammed"]``."""
+    """Leave out of the records ``out`` (in place) the states of a box jammed at a corner: p_contact <
+    :data:`granperc.analysis.stress.NOT_A_PACKING` (the speed-accuracy sweep's rule); their (seed, p_contact)
+    go to ``out["jammed"]``."""
     from granperc.analysis.stress import NOT_A_PACKING
     pc = np.array([float(c.get("p_contact") or "nan") for c in out["configs"]])
     bad = np.isfinite(pc) & (pc < NOT_A_PACKING)
@@ -376,9 +355,8 @@ def _drop_jammed(out):
 
 
 def load(scene, root=None):
-    """The stored records of system ``scene`` (dict), or None when there are none or they were made with
-    another protocol (``reproduction_systems.load_meta``). A box's corner-jammed states are left out
-    (:func:`_drop_jammed`; listed in ``["jammed"]``)."""
+    """The stored records of system ``scene`` (dict; corner-jammed states left out, :func:`_drop_jammed`), or
+    None when there are none of its protocol now."""
     d = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene)
     meta = load_meta(scene, root)
     if not meta:

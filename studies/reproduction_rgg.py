@@ -1,34 +1,16 @@
 # -*- coding: utf-8 -*-
-"""Reproduction part 1 (issue 11): finite-size scaling of the RGG records, with the model error in view.
+"""Reproduction part 1 (issue 11; docs/reproduction.md, part 1): finite-size scaling of the RGG records,
+with the model error in view.
 
     /usr/bin/python3 studies/reproduction_rgg.py [--n-boot 1000]
 
-Reads the per-configuration records ``studies/results/reproduction/rgg/L<L>/`` (the output of
-``granperc rgg --size L --count N --seed 1000000 ... -o DIR``; only r_span and P(r) are used, so records
-made with ``--no-clusters`` serve) and fits, with :class:`granperc.stats.fss.FiniteSizeScaling`
-(``docs/fss.md``: r_c_eff(L) = mean r_span, Delta(L) = its standard deviation;
-log Delta = c - (1/nu) log L; r_c_eff(L) = r_c + a L^(-1/nu)), with regression and bootstrap
-(configurations resampled within each size) 95 % intervals:
-
-* all sizes;
-* without the smallest size, and without the two smallest (corrections to scaling show as a drift);
-* a fit with a second correction term, r_c_eff(L) = r_c + a L^(-1/nu) + b L^(-2/nu) (the leading
-  analytic correction; nu from the all-size width fit), weighted least squares with the per-size
-  standard errors, its 95 % interval from the t distribution with n_L - 3 degrees of freedom (covariance
-  from the standard errors, scaled up by chi^2/dof when that exceeds 1; nu held at its fitted value);
-* the same with a free second correction exponent, r_c + a L^(-1/nu) + b L^(-omega) (:func:`free_correction_fit`,
-  n_L - 4 degrees of freedom);
-* nu with a correction to scaling of the width, Delta(L) = c L^(-1/nu) (1 + d L^(-omega))
-  (:func:`width_correction_fit`): omega = 3/2, the leading correction exponent of 2D percolation
-  (Ziff, Phys. Rev. E 83, 020107 (2011): Omega = 72/91, omega = Omega d_f = 3/2), and omega free.
-
-gamma/nu (:func:`gamma_fit`) from the peak of S(r) against L over every size with cluster curves: L = 20 and
-40 from their own records, larger sizes from the smaller cluster-curve ensembles ``rgg/S/L<L>/`` (the first
-graphs of the same seeds; their r_span rows must equal the main records', which :func:`gamma_fit` checks).
-
-Writes ``studies/results/reproduction/rgg/fss.json`` and prints a markdown table for
-docs/reproduction.md. The numbers are those of the stored records: the same command gives the same file.
-:func:`figures` draws P(r), S(r) and their collapses from the same records.
+Reads the records ``studies/results/reproduction/rgg/L<L>/`` (``granperc rgg`` outputs; only r_span and P(r)
+are used) and fits them with :class:`granperc.stats.fss.FiniteSizeScaling` (docs/fss.md) over all sizes,
+without the smallest and without the two smallest, with regression and bootstrap 95 % intervals; then the
+fits with a second correction (:func:`correction_fit`, :func:`free_correction_fit`), nu with a correction to
+the width (:func:`width_correction_fit`), the means with a free exponent (:func:`means_free_fits`) and
+gamma/nu (:func:`gamma_fit`, with the S ensembles ``rgg/S/L<L>/``). Writes ``rgg/fss.json`` (the same
+records give the same file) and prints a markdown table; :func:`figures` draws P(r), S(r) and their collapses.
 """
 
 from __future__ import annotations
@@ -42,8 +24,7 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
-if HERE not in sys.path:
-    sys.path.insert(0, HERE)
+sys.path[:0] = [p for p in (REPO, HERE) if p not in sys.path]
 
 import numpy as np  # noqa: E402
 
@@ -78,16 +59,11 @@ def compare_rspan(new_path, stored_path):
 
 
 def gamma_fit(root=None):
-    """gamma/nu from the peaks of S(r) over every size with cluster curves (module docstring).
-
-    For each size L of the main records: S(r) from ``L<L>/curves.csv`` if it has cluster curves, else from
-    ``S/L<L>/`` when that exists. :class:`granperc.stats.fss.FiniteSizeScaling` on those sizes (the main records'
-    r_span, so nu and r_c of this fit use the large ensembles) gives gamma/nu with its regression interval
-    (log S_max against log L), over all of them and without the smallest. Returns a dict (None with fewer
-    than 3 sizes): sizes, graphs of the S curves per size, gamma_over_nu, its CI, the same without the
-    smallest size, and ``rspan_mismatches``: rows of the S ensembles whose r_span differs from the main
-    records' (0 when the same seeds gave the same graphs).
-    """
+    """gamma/nu (log S_max against log L, regression interval) over every size with cluster curves, from
+    ``L<L>/curves.csv`` or else ``S/L<L>/`` (the first graphs of the same seeds: their r_span rows are checked
+    against the main records'), over all of them and without the smallest; the main records' r_span give
+    r_c and nu. Returns a dict (None with fewer than 3 sizes): sizes, graphs_S, sources, gamma_over_nu with
+    its CI per fit, ``refined`` (the parabola peak), and the r_span rows checked and mismatched."""
     from granperc.stats.fss import FiniteSizeScaling, load_size_dir
     root = root or RGG
     rows = []
@@ -145,7 +121,8 @@ def fit(dirs, n_boot, seed=0):
 
 
 def correction_fit(table, nu, conf=0.95):
-    """r_c_eff = r_c + a x + b x^2, x = L^(-1/nu); weighted by 1/SE^2. Returns r_c, its CI, a, b."""
+    """r_c_eff = r_c + a x + b x^2, x = L^(-1/nu) (nu held), weighted by 1/SE^2; its 95 % interval from t with
+    n_L - 3 dof. Returns r_c, its CI, a, b."""
     from scipy import stats
 
     L = np.asarray(table["L"], float)
@@ -167,9 +144,8 @@ def correction_fit(table, nu, conf=0.95):
 
 
 def free_correction_fit(table, nu, conf=0.95):
-    """r_c_eff = r_c + a L^(-1/nu) + b L^(-omega) with omega free (0.1 <= omega <= 6, nu held), weighted by
-    1/SE^2 (:func:`granperc.stats.fits.weighted_fit`; 4 parameters). Starts from :func:`correction_fit` (omega = 2/nu).
-    Returns r_c, its CI, a, b, omega (with its CI), dof, chi^2/dof. O(iterations x n_L)."""
+    """r_c_eff = r_c + a L^(-1/nu) + b L^(-omega), omega free (0.1 <= omega <= 6, nu held), weighted by
+    1/SE^2, from :func:`correction_fit` (omega = 2/nu). Returns r_c, a, b, omega with CIs, dof, chi^2/dof."""
     L = np.asarray(table["L"], float)
     y = np.asarray(table["r_c_eff"], float)
     se = np.asarray(table["r_c_eff_se"], float)
@@ -188,9 +164,9 @@ def free_correction_fit(table, nu, conf=0.95):
 
 
 def width_correction_fit(table, omega=None, conf=0.95):
-    """nu from Delta(L) = c L^(-1/nu) (1 + d L^(-omega)), weighted by 1/SE(Delta)^2 (:func:`granperc.stats.fits.weighted_fit`):
-    ``omega`` fixed (e.g. 3/2) or None (free, 0.1 <= omega <= 6). Starts from the power law through the
-    end sizes. Returns nu with its CI (from that of 1/nu), d, omega, dof, chi^2/dof. O(iterations x n_L)."""
+    """nu from Delta(L) = c L^(-1/nu) (1 + d L^(-omega)), weighted by 1/SE(Delta)^2: ``omega`` fixed (3/2: 2D
+    percolation's leading correction, Ziff, PRE 83, 020107 (2011)) or None (free, 0.1 <= omega <= 6), from
+    the power law through the end sizes. Returns nu with its CI (from that of 1/nu), d, omega, dof, chi^2/dof."""
     L = np.asarray(table["L"], float)
     D = np.asarray(table["Delta"], float)
     se = np.asarray(table["Delta_se"], float)
@@ -216,8 +192,7 @@ def width_correction_fit(table, omega=None, conf=0.95):
 
 
 def means_free_fits(table):
-    """r_c_eff(L) = r_c + a L^(-x) with the shift exponent x free, weighted by 1/SE^2 and unweighted
-    (``granperc.stats.fits.means_fit``): the form that assumes neither nu nor a correction. Returns the two fits."""
+    """r_c_eff(L) = r_c + a L^(-x), x free, weighted by 1/SE^2 and unweighted (``granperc.stats.fits.means_fit``)."""
     from granperc.stats.fits import means_fit
     L, y, se = (np.asarray(table[k], float) for k in ("L", "r_c_eff", "r_c_eff_se"))
     return [means_fit(L, y, se, "free", weighted=w) for w in (True, False)]
@@ -225,8 +200,6 @@ def means_free_fits(table):
 
 def compute(n_boot=1000):
     """The fits of the stored records (the content of fss.json), as a dict."""
-    if REPO not in sys.path:
-        sys.path.insert(0, REPO)
     dirs = size_dirs()
     if len(dirs) < 3:
         raise SystemExit(f"reproduction_rgg: {len(dirs)} size(s) in {RGG}; the fit needs 3 or more")
@@ -245,9 +218,9 @@ def compute(n_boot=1000):
 
 
 def figures(out, outdir=None, root=None):
-    """docs/figures/reproduction_part1_P.png (P(r) per size and its collapse with the r_c and nu of the fit
-    without the two smallest sizes) and, with S curves at 3 or more sizes, reproduction_part1_S.png (S(r) per
-    size and its collapse with gamma/nu of :func:`gamma_fit`); from the stored records. Returns the paths."""
+    """docs/figures/reproduction_part1_P.png (P(r) per size and its collapse, r_c and nu of the fit without
+    the two smallest sizes) and, with S curves at 3 or more sizes, reproduction_part1_S.png (S(r) and its
+    collapse with :func:`gamma_fit`'s gamma/nu). Returns the paths."""
     from granperc.stats.fss import collapse, load_size_dir, percolation_probability
     from reproduction_figures import _pyplot, _save   # the report's PNG writer (atomic, no timestamp)
     plt = _pyplot()
@@ -310,12 +283,10 @@ def figures(out, outdir=None, root=None):
 #: Significant digits of fss.json's numbers (far below every interval).
 FSS_DIGITS = 10
 
-#: How far fss.json's numbers may move between CPUs and still be the same fits (:func:`same_fits`): the
-#: BLAS picks its kernels by instruction set, and the nonlinear fits with omega free are so ill-conditioned
-#: (an omega interval several units wide from six sizes) that the point where the trust region stops moves
-#: by up to ~4e-5 between kernels (seen between OpenBLAS's Prescott and Haswell kernels on one AMD EPYC:
-#: omega_ci[0] -0.10286 against -0.10282), whatever its tolerances. 1e-4 of max(1, |value|) is far below
-#: every interval the documents quote and far above that scatter.
+#: How far fss.json's numbers may move between CPUs and still be the same fits (:func:`same_fits`): the fits
+#: with omega free are so ill-conditioned that where the trust region stops moves by up to ~4e-5 between BLAS
+#: kernels (OpenBLAS's Prescott and Haswell on one AMD EPYC: omega_ci[0] -0.10286 against -0.10282); 1e-4 of
+#: max(1, |value|) is far below every interval quoted and far above that scatter.
 FSS_TOL = 1e-4
 
 
@@ -345,8 +316,7 @@ def dumps(out):
 
 def same_fits(a, b, tol=FSS_TOL):
     """Whether two fss.json texts hold the same fits: the same keys, lengths, strings, integers and None,
-    and every float within ``tol`` x max(1, |a|, |b|) of the other (NaN equal to NaN, an infinity to
-    itself). Byte equality is too strict across CPUs (:data:`FSS_TOL`). O(size of the texts)."""
+    every float within ``tol`` x max(1, |a|, |b|) of the other (NaN equal to NaN, an infinity to itself)."""
     import math
 
     def same(x, y):

@@ -29,14 +29,12 @@ F_GRID = np.round(np.linspace(0.0, 3.0, 61), 10)
 FIGURES = os.path.join(REPO, "docs", "figures")
 N_CONFIG = 30
 N_BOOT = 1000
-#: The version of what :func:`~reproduction_records.records` writes (run.json's ``records_version``): records of
-#: the same version, protocol and done jobs are current and not made again; change it when
-#: :func:`~reproduction_records.records` changes.
+#: The version of what :func:`~reproduction_records.records` writes (run.json's ``records_version``); change it
+#: when that changes.
 RECORDS_VERSION = 2
-#: Part 2: the standard error of r_c_eff each size must reach (the issue), and the most a size's campaign may grow
-#: beyond its planned configurations to reach it (:func:`~reproduction_fits.configurations_needed`): three times,
-#: since the plan's sd(r_span) came from 10-20 seeds of the sweep (L = 20 measured 0.058 on its first 30
-#: configurations against the plan's 0.032: 136 configurations for 52 planned).
+#: Part 2: the standard error of r_c_eff each size must reach (the issue), and the most a campaign may grow beyond
+#: its plan to reach it: three times, since the plan's sd(r_span) came from 10-20 seeds of the sweep (L = 20
+#: measured 0.058 on its first 30 configurations against the plan's 0.032).
 SE_TARGET = 0.005
 SE_GROW_MAX = 3.0
 BOOT_SEED = 11
@@ -47,10 +45,9 @@ def _shear2d_fast_L10():
     return cfg.point_params("shear2d", "fast")
 
 
-#: Part 4: system -> protocol. ``scene``: the script scenarios/SCENE.py; ``params``: the table's parameters
-#: besides the seed (a callable: computed when the table is written); ``weight``: the contact force of the
-#: analysis; ``profiles``: the wall-profile bin width (silos and column) or None; ``what``: the report's
-#: description; ``part``: the part of the report.
+#: Part 4: system -> protocol. ``scene``: scenarios/SCENE.py; ``params``: the table's parameters but the seed (a
+#: callable: computed when the table is written); ``weight``: the analysis' contact force; ``profiles``: the
+#: wall-profile bin width or None; ``what``: the report's description; ``part``: the report's part.
 SYSTEMS = {
     "uniaxial2d": dict(params={}, weight="fn", dim=2, profiles=None,
                        what="uniaxial compression 2D, L = 20 (small default: ramp 100, KE/grain 1e-6)"),
@@ -67,15 +64,13 @@ SYSTEMS = {
     "pointforce2d": dict(params={}, weight="dfn", dim=2, profiles=None,
                          what="point force 2D, 2W = 20, H = 10 (small default), Delta F_n > 0 weighting"),
 }
-#: The campaign's per-state analysis besides the defaults and the system's weight: every directed contact a seed
-#: (small systems: no seed sampling noise).
+#: The campaign's per-state analysis besides the defaults and the weight: every directed contact a seed.
 ANALYSIS = dict(seed_fraction="all")
 
 
 def _iso2d_row_L20(L=20.0, **over):
-    """The iso2d table row's protocol (part 2's, speed-accuracy point
-    ``speed_accuracy_config.FAST_TABLE_POINT["iso2d"]``) at size ``L`` (default 20) with the parameters
-    ``over`` changed."""
+    """The iso2d table row's protocol (speed-accuracy point ``FAST_TABLE_POINT["iso2d"]``) at size ``L`` with
+    the parameters ``over`` changed (``kn_factor``: k_n x f, gamma_n x f^(1/2))."""
     def params():
         import speed_accuracy_config as cfg
         p = cfg.point_params("iso2d", cfg.FAST_TABLE_POINT["iso2d"], L=float(L))
@@ -96,14 +91,10 @@ def _shear2d_fast(L):
     return params
 
 
-#: Part 4's size series (issue 30, A): each anisotropic system at larger sizes with its geometry's shape kept (a
-#: silo's fill height H = 2 x 2W, the point-force bed's 2W = 2 H, uniaxial compression's aspect 1, the 3D systems'
-#: cross-section and fill ratio; shear2d on the validated fast protocol at the same inertial number: the wall speed
-#: follows the gap). The smallest size of each series is the part 4 system itself (:data:`SYSTEMS`); ``series``
-#: names it, ``size`` is the linear size the fits of r*(L) use (2W for the silos, the bed and the column, L for the
-#: boxes). ``tMax`` (a failure cutoff only: it changes no state) grows with the fill. These systems, like those of
-#: :data:`SYSTEMS`, grow until the 95 % bootstrap interval of r* is at most +-:data:`PEAK_HW_TARGET`
-#: (:func:`~reproduction_fits.configurations_needed`; ``n`` is the first campaign's size).
+#: Part 4's size series (issue 30, A; docs/reproduction.md): each anisotropic system at larger sizes with its
+#: geometry's shape kept. ``series``: the part 4 system that is its smallest size; ``size``: the linear size of
+#: the fits of r*(L) (2W for the silos, the bed and the column, L for the boxes); ``n``: the first campaign's
+#: size; ``tMax`` (a failure cutoff only: it changes no state) grows with the fill.
 SIZES4 = {
     "silo2d-W20": dict(series="silo2d", size=20, n=30, params=dict(width=20.0, height=40.0, tMax=4000.0),
                        what="silo 2D, 2W = 20, H = 40 (KE/grain 1e-6)"),
@@ -113,9 +104,7 @@ SIZES4 = {
                              what="point force 2D, 2W = 40, H = 20, Delta F_n > 0 weighting"),
     "pointforce2d-W80": dict(series="pointforce2d", size=80, n=20, params=dict(W2=80.0, H=40.0, tMax=2000.0),
                              what="point force 2D, 2W = 80, H = 40, Delta F_n > 0 weighting"),
-    # uniaxial compression stops on the LOAD-BEARING grains' KE at every size of its series: from L = 30 on,
-    # spinning rattlers (no contact to slow them) kept the all-grain KE above 1e-6 to tMax in 3 of 19 seeds
-    # (2026-12-24, superseded/uniaxial2d-L30-*), so the series runs L = 20 again with the same criterion
+    # uniaxial compression stops on the load-bearing grains' KE at every size (docs: spinning rattlers at L = 30)
     "uniaxial2d-L20": dict(series="uniaxial2d", size=20, n=30, params=dict(L=20, keGrains="bearing", tMax=800.0),
                            what="uniaxial compression 2D, L = 20 (ramp 100, load-bearing KE/grain 1e-6)"),
     "uniaxial2d-L30": dict(series="uniaxial2d", size=30, n=30, params=dict(L=30, keGrains="bearing", tMax=800.0),
@@ -129,8 +118,7 @@ SIZES4 = {
     "shear2d-L20": dict(series="shear2d", size=20, n=30, params=_shear2d_fast(20),
                         what="plane shear 2D, L = 20, the validated fast protocol at I = 1e-3, 5 steady-state states"),
 }
-#: The half-width of r*'s 95 % bootstrap interval a size-series system grows to (issue 30: +-0.02), and the
-#: most it grows beyond its first ``n`` (:func:`~reproduction_fits.configurations_needed`).
+#: The half-width of r*'s 95 % bootstrap interval a part 4 system grows to (issue 30), and the most it grows.
 PEAK_HW_TARGET = 0.02
 PEAK_GROW_MAX = 3.0
 #: The linear size of each part 4 system at its small default (the first of its size series).
@@ -156,10 +144,8 @@ PART3 = {
                  n=100),
 }
 def _iso2d_published_L20(kn_pub_factor):
-    """The published protocol at L = 20 (speed-accuracy point ``refL20``: dt = t_coll/50, ramp 940,
-    load-bearing KE < 1e-11, restart checkpoints every 100 time units) with k_n = ``kn_pub_factor`` x the
-    published and gamma_n x its square root; without the reference's KE snapshots after the final state (the
-    final state is the same)."""
+    """The published protocol at L = 20 (speed-accuracy point ``refL20``) with k_n = ``kn_pub_factor`` x the
+    published and gamma_n x its square root, without the KE snapshots after the final state (the same state)."""
     def params():
         import speed_accuracy_config as cfg
         p = cfg.point_params("iso2d", "refL20", **cfg._kn(kn_pub_factor))
@@ -181,9 +167,8 @@ PART3.update({
                     what="the published protocol (dt = t_coll/50, ramp 940, load-bearing KE < 1e-11), k_n x 1.5 "
                          "of the published, gamma_n x 1.5^(1/2)"),
 })
-#: The stiffness test (issue 30, B): the L = 20 ensembles at four k_n, as (the table row's k_n factor, the
-#: factor of the published k_n: the row has 0.5 x the published k_n), the baseline part 2's L = 20. At least
-#: 100 packings each (the baseline has 131), gamma_n x f^(1/2) (the normal restitution kept).
+#: The stiffness test (issue 30, B): the L = 20 ensembles at four k_n -> the table row's k_n factor (the row has
+#: :data:`KN_ROW_OF_PUBLISHED` x the published k_n); the baseline is part 2's L = 20.
 KN_SERIES = {"kn0.3": 0.3, "iso2d-L20": 1.0, "kn3": 3.0, "kn10": 10.0}
 KN_ROW_OF_PUBLISHED = 0.5
 #: The published protocol's check of the stiffness trend: its system -> the fast protocol's at the same k_n.
@@ -226,19 +211,15 @@ PART3_ALL = {**PART3, **PART3_FSS}
 
 
 #: CPU-seconds per configuration of the table row's protocol at L before a campaign at that L has run
-#: (docs/reproduction.md, part 2's plan: measured in the speed-accuracy sweep at L = 20 and 30, points
-#: fast300kn05L20 and fast300kn05L30; L = 10 the old row's 37 CPU-s x 1.29 (its steps with k_n x 0.5 in place
-#: of 0.3), L = 40 interpolated as 30 -> 40 of the old row, x 1.78); the estimate of what is left to run
-#: (:func:`cpu_s_per_config`).
+#: (docs/reproduction.md, part 2's plan; L = 40 scaled from 30 as the old row's, x 1.78).
 PLAN_CPU_S = {10: 48.0, 20: 138.0, 30: 296.0, 40: 527.0}
 
 
 def cpu_s_per_config(name, meta_of=None):
-    """CPU-seconds per configuration of system ``name`` for the estimate of what is left to run: its own
-    measured mean when jobs of it have run, else the measured mean of part 2's size at its L, else
-    :data:`PLAN_CPU_S`; times the spec's ``cost`` factor (k_n x f: the time step ~ f^(-1/2), so the steps
-    ~ f^(1/2)). ``meta_of(name)``: a system's run.json dict (default :func:`load_meta`); None when neither
-    is known (part 4's systems)."""
+    """CPU-seconds per configuration of system ``name`` (the estimate of what is left to run): its own measured
+    mean, else part 2's at its L, else :data:`PLAN_CPU_S`, times the spec's ``cost`` (k_n x f: the steps ~
+    f^(1/2)); a size series' from its members. ``meta_of(name)``: a run.json (default :func:`load_meta`).
+    None when not known."""
     meta_of = meta_of or load_meta
     spec = spec_of(name)
 
@@ -287,9 +268,8 @@ def params_of(name):
 
 
 def table(name, n, cache=CACHE, skip=()):
-    """The yade-batch table of system ``name``: seeds 1..n of its protocol but those in ``skip`` (seeds whose records
-    are kept from a campaign no longer cached: :func:`~reproduction_records.carried`), under ``cache``, rewritten
-    only when its text changes. Returns its path."""
+    """The yade-batch table of system ``name`` under ``cache``: seeds 1..n of its protocol but ``skip`` (kept
+    records: :func:`~reproduction_records.carried`), rewritten only when its text changes. Returns its path."""
     spec = spec_of(name)
     p = params_of(name)
     names = list(p) + ["seed"]
@@ -321,8 +301,7 @@ def campaign_dir(scene, root=CACHE):
 
 
 def load_meta(scene, root=None, any_protocol=False):
-    """The run.json of system ``scene``'s records ({} when there are none, or when they were made with another protocol
-    than the system's now, unless ``any_protocol``: :func:`~reproduction_dem.supersede` moves those aside)."""
+    """The run.json of system ``scene``'s records ({} when none, or of another protocol unless ``any_protocol``)."""
     meta = read_json(os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene, "run.json")) or {}
     if meta and not any_protocol and meta.get("protocol") != params_of(scene):
         return {}
@@ -330,8 +309,7 @@ def load_meta(scene, root=None, any_protocol=False):
 
 
 def paper_table(scene, n, out):
-    """Write ``out``: seeds 1..n of the paper row of scenarios/SCENE.table (the publication's scale and
-    protocol; every other column as in that row; ``outdir`` left to the campaign). Returns ``out``."""
+    """Write ``out``: seeds 1..n of the paper row of scenarios/SCENE.table (``outdir`` left to the campaign)."""
     from granperc.campaign.table import read_table
     rows = read_table(os.path.join(REPO, "scenarios", f"{scene}.table"))
     row = rows[0].values

@@ -6,7 +6,11 @@ markdown lines), and the publication-scale projection of part 5 (:data:`PAPER_CO
 
 from __future__ import annotations
 
-import reproduction_dem
+from reproduction_fits import (R_GRID_STEP, compute, compute_part2, compute_part3_fss, extrapolation_fits,
+                               kn_trend, peak_fits, peak_series, profile_table, rc_against_z, rc_model_error)
+from reproduction_records import load
+from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, N_BOOT, N_CONFIG, PART2, PART3, PART3_ALL,
+                                  PART3_FSS, SIZES4, SYSTEMS, spec_of)
 
 #: Part 2's sizes (reproduction_dem.PART2_SIZES, the iso2d table row's protocol at each L) at which that
 #: protocol is validated against the published one (docs/speed-accuracy.md: L = 10 and 20).
@@ -78,13 +82,12 @@ def block_part2(part2=None, check=None):
     """The validation's state (``check``: :func:`~reproduction.validation_l30`'s dict, computed when not given; None
     leaves its line out), the per-size table, the extrapolations and the FSS of part 2 from the stored
     records."""
-    dem = reproduction_dem
-    summaries, recs, fss = dem.compute_part2() if part2 is None else part2
+    summaries, recs, fss = compute_part2() if part2 is None else part2
     lines = [validation_sentence(check), ""] if check else []
     lines += ["| L | configurations (target) | grains | area fraction | Z (no rattlers) | r_c_eff = mean r_span | "
              "Delta | r* = argmax Fbar_n [95 %] | r of the S(r) peak [95 %] | F_c / <F_n> [95 %] | r_m(F_c) | "
              "CPU-hours |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    lines += _rows(dem.PART2, summaries, 12, lambda name, spec: [str(spec["L"]), f"0 ({spec['n']})"],
+    lines += _rows(PART2, summaries, 12, lambda name, spec: [str(spec["L"]), f"0 ({spec['n']})"],
                    lambda name, spec, a: [
                        str(spec["L"]), f"{a['n_configs']} ({a['target']})",
                        f"{a['grains']:.0f}",
@@ -108,11 +111,11 @@ def block_part2(part2=None, check=None):
                   f"{fss['gamma_over_nu']:.3f} {_ci(fss['gamma_over_nu_ci'])}.", "",
                   f"Extrapolated (a + b/L, t interval): area fraction {fss['phi_inf']:.4f} {_ci(fss['phi_inf_ci'], '%.4f')}, "
                   f"Z {fss['Z_inf']:.3f} {_ci(fss['Z_inf_ci'])}.", "",
-                  *block_rc_model_error(dem.rc_model_error(summaries, recs, fss), fss), "",
+                  *block_rc_model_error(rc_model_error(summaries, recs, fss), fss), "",
                   "Against r_c: " + "; ".join(
                       f"L = {spec['L']}: r* - r_c = {a['r_peak'] - fss['r_c']:+.3f}, S peak - r_c = "
                       f"{a['r_S_peak'] - fss['r_c']:+.3f}"
-                      for name, spec in dem.PART2.items() for a in [summaries.get(name)] if a) + ".", "",
+                      for name, spec in PART2.items() for a in [summaries.get(name)] if a) + ".", "",
                   "![P and S collapses; area fraction and Z against 1/L; r_c_eff, r* and the S peak against L^(-1/nu)](figures/reproduction_part2_fss.png)"]
     return lines
 
@@ -140,7 +143,7 @@ def block_rc_model_error(me, fss):
     lines += ["", "r_c with the model error: " + (f"{0.5 * (u[0] + u[1]):.3f} +- {0.5 * (u[1] - u[0]):.3f} "
               f"{_ci(u)} over the acceptable fixed-form fits" if u else "no acceptable fixed-form fit")
               + (f"; {_ci(a)} with the correction-term and free-exponent fits too" if a else "") + "."]
-    ex = reproduction_dem.extrapolation_fits(me["summaries"]) if me.get("summaries") else {}
+    ex = extrapolation_fits(me["summaries"]) if me.get("summaries") else {}
     if ex:
         lines += ["", "The extrapolations a + b/L above are unweighted; weighted by 1/SE^2 (the interval widened by "
                   "(chi^2/dof)^(1/2) where the form misses the sizes): " + "; ".join(
@@ -185,7 +188,7 @@ def block_part6():
 def block_kn(s3, s2):
     """The stiffness test's lines (issue 30, B; ``reproduction_dem.kn_trend``): the four k_n at L = 20 and
     the trend of r_c_eff, Z and the solid fraction on log10 k_n. [] with fewer than three ensembles."""
-    t = reproduction_dem.kn_trend(s3, s2 or {})
+    t = kn_trend(s3, s2 or {})
     if t is None:
         return []
     lines = ["", "The stiffness test at L = 20 (issue 30, B; gamma_n x f^(1/2) keeps the normal restitution; "
@@ -218,12 +221,11 @@ def block_part3(summary=None, fss=None, s2=None):
     """The tables of part 3 from the stored records: the variants (``summary``:
     ``reproduction_dem.compute(systems=PART3_ALL)``) and the FSS of r_c(mu) (``fss``:
     ``reproduction_dem.compute_part3_fss``)."""
-    dem = reproduction_dem
-    s = dem.compute(systems=dem.PART3_ALL) if summary is None else summary
-    fss = dem.compute_part3_fss() if fss is None else fss
+    s = compute(systems=PART3_ALL) if summary is None else summary
+    fss = compute_part3_fss() if fss is None else fss
     lines = ["| variant | protocol | configurations | solid fraction | Z (no rattlers) | r_c_eff = mean r_span | "
              "r* = argmax Fbar_n | 95 % (bootstrap) | CPU-hours |", "|---|---|---|---|---|---|---|---|---|"]
-    lines += _rows(dem.PART3, s, 9, lambda name, spec: [name, spec["what"], f"0 (target {spec.get('n', dem.N_CONFIG)})"],
+    lines += _rows(PART3, s, 9, lambda name, spec: [name, spec["what"], f"0 (target {spec.get('n', N_CONFIG)})"],
                    lambda name, spec, a: [
                        # short of its target (configurations run, a corner-jammed one among them): the target
                        name, spec["what"], str(a["n_configs"]) + (
@@ -246,7 +248,7 @@ def block_part3(summary=None, fss=None, s2=None):
             cells += [v.get("error", "needs all three sizes"), "", ""]
         cells.append(", ".join(_pm(per[L]["Z"], per[L]["Z_se"], "%.3f") if L in per else "-" for L in Ls))
         lines.append("| " + " | ".join(cells) + " |")
-    fit = dem.rc_against_z(s, fss)
+    fit = rc_against_z(s, fss)
     if fit is not None:
         lines += ["", f"r_c_eff(L = 20) against Z over the {fit['n']} L = 20 ensembles ({', '.join(fit['names'])}; "
                   f"weighted least squares, weights 1/SE^2, `reproduction_dem.rc_against_z`): slope "
@@ -260,21 +262,20 @@ def block_part3(summary=None, fss=None, s2=None):
     for v in fss.values():
         jam.update({k: j for k, j in v.get("jammed", {}).items() if k not in jam})
     lines += jammed_line(jam)
-    n_var = len([k for k in s if k in dem.PART3])
+    n_var = len([k for k in s if k in PART3])
     lines += ["", f"Part 3 so far: {sum(a['cpu_h'] for a in s.values()):.2f} CPU-hours over {n_var} of "
-              f"{len(dem.PART3)} variants and {len(s) - n_var} of {len(dem.PART3_FSS)} FSS sizes."]
+              f"{len(PART3)} variants and {len(s) - n_var} of {len(PART3_FSS)} FSS sizes."]
     return lines
 
 
 def block_part4(summary=None):
     """The table of part 4 from the stored records (``reproduction_dem.compute``)."""
-    p4 = reproduction_dem
-    s = p4.compute() if summary is None else summary
+    s = compute() if summary is None else summary
     lines = ["| system | protocol | configurations (states) | grains | solid fraction | Z (no rattlers) | "
              "mean r_span | r* = argmax Fbar_n | 95 % (bootstrap) | Fbar_n(r*) | <cos 2 theta> of P_cl(theta, r*) | "
              "CPU-hours |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    lines += _rows(p4.SYSTEMS, s, 12, lambda name, spec: [name, spec["what"], f"0 (target {p4.N_CONFIG})"],
+    lines += _rows(SYSTEMS, s, 12, lambda name, spec: [name, spec["what"], f"0 (target {N_CONFIG})"],
                    lambda name, spec, a: [
                        name, spec["what"], f"{a['n_configs']} ({a['n_states']})", f"{a['grains']:.0f}",
                        _pm(a["phi"], a["phi_se"], "%.4f"), _pm(a["Z"], a["Z_se"], "%.3f"),
@@ -284,18 +285,18 @@ def block_part4(summary=None):
                        f"{a['cpu_h']:.2f}"])
     done = [a for a in s.values()]
     lines += ["", f"Part 4 in all: {sum(a['cpu_h'] for a in done):.2f} CPU-hours over {len(done)} of "
-              f"{len(p4.SYSTEMS)} systems (run.json of each: the CPU seconds of every job, from the campaign's ledger). "
-              f"Bootstrap: {p4.N_BOOT} resamples of the configurations (a sheared run's steady-state states "
-              f"together), seed {p4.BOOT_SEED}."]
-    walls = [sc for sc in p4.SYSTEMS if p4.SYSTEMS[sc]["profiles"] and sc in s]
+              f"{len(SYSTEMS)} systems (run.json of each: the CPU seconds of every job, from the campaign's ledger). "
+              f"Bootstrap: {N_BOOT} resamples of the configurations (a sheared run's steady-state states "
+              f"together), seed {BOOT_SEED}."]
+    walls = [sc for sc in SYSTEMS if SYSTEMS[sc]["profiles"] and sc in s]
     for scene in walls:
-        lines += profile_lines(scene, p4.load(scene), s[scene]["r_peak"], p4.SYSTEMS[scene]["profiles"])
+        lines += profile_lines(scene, load(scene), s[scene]["r_peak"], SYSTEMS[scene]["profiles"])
     return lines
 
 
 def profile_lines(name, rec, r_peak, bin_width):
     """The lines of system ``name``'s wall profiles theta(z), sigma_yz(z) at r* (``rec``: its records)."""
-    z, tm, tse, sm, sse, tn = reproduction_dem.profile_table(rec)
+    z, tm, tse, sm, sse, tn = profile_table(rec)
     return ["", f"{name}: theta(z) and sigma_yz(z) at r* = {r_peak:.2f} (bins of {bin_width:g} d_p; mean +- SE "
             "over configurations)", "", "| z | configurations | theta (deg) | sigma_yz |", "|---|---|---|---|"] + [
         f"| {z[k]:g} | {int(tn[k])} | {_pm(tm[k], tse[k], '%.1f')} | {_pm(sm[k], sse[k], '%.3f')} |"
@@ -311,9 +312,8 @@ def block_part4_sizes(s4, s_sizes, part2):
     r*(L) = r*_inf + a L^(-1/nu) (nu from part 2's FSS, nu = 4/3, nu free) and r*_inf with the fit-choice
     spread, beside part 2's FSS r_c (``s4``, ``s_sizes``: the summaries of part 4 and of its size series;
     ``part2``: :func:`reproduction_dem.compute_part2`'s triple)."""
-    p4 = reproduction_dem
     s2, _, fss2 = part2
-    series = p4.peak_series(s4, s_sizes, s2)
+    series = peak_series(s4, s_sizes, s2)
     nu2 = float(fss2["nu"]) if fss2 and "nu" in fss2 else NU_PERC_2D
     nus = {"nu = part 2": nu2, "nu = 4/3": NU_PERC_2D}
     lines = ["| system | size L | configurations (target) | grains | r* = argmax Fbar_n | 95 % (bootstrap) | "
@@ -327,18 +327,18 @@ def block_part4_sizes(s4, s_sizes, part2):
                          f"{a['fbar_max']:.3f} | {_pm(a['r_span'], a['r_span_se'], '%.3f')} | "
                          + (_pm(a["pcl_cos2"], a["pcl_cos2_se"], "%.3f") if "pcl_cos2" in a else "") + " | "
                          f"{a['cpu_h']:.2f} |")
-    missing = [k for k in p4.SIZES4 if k not in s_sizes]
+    missing = [k for k in SIZES4 if k not in s_sizes]
     if missing:
         lines += ["", "Not run yet: " + ", ".join(missing) + " (their estimated cost: the status table)."]
     lines += ["", f"Fits of r*(L) = r*_inf + a L^(-1/nu), weighted by 1/SE^2 (SE = the bootstrap half-width / 1.96, "
-              f"at least the r grid's {p4.R_GRID_STEP} / 12^(1/2); `reproduction_dem.peak_fits`), Student t intervals; "
+              f"at least the r grid's {R_GRID_STEP} / 12^(1/2); `reproduction_dem.peak_fits`), Student t intervals; "
               "\"with fit choice\": the smallest interval holding every fixed-exponent fit's 95 % interval and the "
               "free fit's r*_inf.", "",
               f"| system | sizes | r*_inf, nu = {nu2:.3f} (part 2) | chi^2 / dof | r*_inf, nu = 4/3 | chi^2 / dof | "
               "nu free: r*_inf, nu | r*_inf with fit choice |", "|---|---|---|---|---|---|---|---|"]
     fits = {}
     for name, rows in series.items():
-        f = fits[name] = p4.peak_fits(rows, nus)
+        f = fits[name] = peak_fits(rows, nus)
         if len(rows) < 2:
             continue
         cells = [name, ", ".join(f"{x:g}" for x in f["sizes"])]
@@ -355,13 +355,13 @@ def block_part4_sizes(s4, s_sizes, part2):
                   f"{fss2['r_c']:.3f} {_ci(fss2['r_c_ci_boot'])} (bootstrap), nu = {nu2:.3f}."]
     for name, rows in series.items():   # the wall profiles at the largest size recorded above the small default
         size, sysname, a = rows[-1]
-        spec = p4.spec_of(sysname)
-        rec = p4.load(sysname) if sysname in p4.SIZES4 and spec["profiles"] else None
+        spec = spec_of(sysname)
+        rec = load(sysname) if sysname in SIZES4 and spec["profiles"] else None
         if rec is None or "profiles" not in rec:
             continue
         lines += profile_lines(sysname, rec, a["r_peak"], spec["profiles"])
     lines += ["", f"Size series so far: {sum(a['cpu_h'] for a in s_sizes.values()):.2f} CPU-hours over "
-              f"{len(s_sizes)} of {len(p4.SIZES4)} larger sizes."]
+              f"{len(s_sizes)} of {len(SIZES4)} larger sizes."]
     return lines, series, fits, nu2
 
 
@@ -383,7 +383,7 @@ CORES = (1, 100, 1000)
 def _paper_designs():
     # the variants of the design (not the published protocol's check of the stiffness trend), each at its
     # ``cost`` relative to the baseline (k_n x f: dt ~ f^(-1/2), so the steps ~ f^(1/2))
-    design = [spec for name, spec in reproduction_dem.PART3.items() if name not in reproduction_dem.KN_PUBLISHED_CHECK]
+    design = [spec for name, spec in PART3.items() if name not in KN_PUBLISHED_CHECK]
     nv = len(design)
     costs = [spec.get("cost", 1.0) for spec in design]
     cost3, max_cost3 = sum(costs), max(costs)
@@ -393,10 +393,9 @@ def _paper_designs():
             ("3: stress, friction, stiffness", f"{nv} variants x 30 at L = 100, FSS of 3 mu as part 2",
              nv * 30 + 3 * PAPER_FSS_N * len(PAPER_FSS_SIZES),
              cost3 * 30 * PAPER_CONFIG_H["iso2d"] + 3 * fss, PAPER_CONFIG_H["iso2d"] * max_cost3)]
-    p4 = reproduction_dem
-    four = sum(30 * PAPER_CONFIG_H[s] for s in p4.SYSTEMS)
-    rows.append(("4: six anisotropic systems", "30 each at the paper's geometry", 30 * len(p4.SYSTEMS), four,
-                 max(PAPER_CONFIG_H[s] for s in p4.SYSTEMS)))
+    four = sum(30 * PAPER_CONFIG_H[s] for s in SYSTEMS)
+    rows.append(("4: six anisotropic systems", "30 each at the paper's geometry", 30 * len(SYSTEMS), four,
+                 max(PAPER_CONFIG_H[s] for s in SYSTEMS)))
     return rows
 
 

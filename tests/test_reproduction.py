@@ -15,6 +15,10 @@ ENV = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH
 sys.path.insert(0, os.path.join(REPO, "studies"))
 
 import reproduction  # noqa: E402
+import reproduction_figures as rfig  # noqa: E402
+import reproduction_fits as rfits  # noqa: E402
+import reproduction_records as rrec  # noqa: E402
+import reproduction_systems as rsys  # noqa: E402
 
 
 def test_first_graphs_made_again_equal_the_stored_records(tmp_path):
@@ -116,13 +120,13 @@ def test_part4_records_of_a_small_campaign(tmp_path):
         c = SeededClusters(r=rec["r"], seed_fraction="all", spanning_sample="all", n_jobs=1).compute(
             TripletGraph(weight="dfn").compute(st))
         np.testing.assert_allclose(fb, np.asarray(c.Fbar), rtol=1e-5)
-    s = p4.summarize("pointforce2d", rec, n_boot=200)
+    s = rfits.summarize("pointforce2d", rec, n_boot=200)
     mean = rec["fbar"].mean(axis=0)
     assert mean[np.isclose(rec["r"], s["r_peak"])][0] == pytest.approx(mean.max())
     assert s["r_peak_ci"][0] <= s["r_peak"] <= s["r_peak_ci"][1]
     assert rec["pcl"].shape == (2, 36) and np.allclose(rec["pcl"].sum(axis=1), 1.0, atol=1e-4)
     again = p4.run("pointforce2d", workers=2, count=2, cache=str(tmp_path / "c2"), results=str(tmp_path / "r2"))
-    assert p4.compare_records(again, out) == []
+    assert rrec.compare_records(again, out) == []
     # the same campaign again: nothing to run, and its records are current (not made again)
     meta = open(os.path.join(out, "run.json")).read()
     assert p4.records_current("pointforce2d", os.path.join(tmp_path, "c1", "pointforce2d"), out)
@@ -138,7 +142,7 @@ def test_part4_records_of_a_small_campaign(tmp_path):
     cells[40] = repr(float(cells[40]) + 1e-3)
     text[1] = ",".join(cells)
     open(os.path.join(out, "fbar.csv"), "w").write("".join(text))
-    bad = p4.compare_records(again, out)
+    bad = rrec.compare_records(again, out)
     assert len(bad) == 1 and "fbar.csv" in bad[0] and f"seed {rec['configs'][0]['seed']}" in bad[0], bad
 
 
@@ -183,7 +187,7 @@ def test_part2_summaries_and_fss_from_records(tmp_path):
     rng = np.random.default_rng(5)
     for L in (10, 20, 30, 40):
         _synthetic_part2(str(tmp_path), L, 400, rng)
-    summaries, recs, fss = dem.compute_part2(root=str(tmp_path), n_boot=200)
+    summaries, recs, fss = rfits.compute_part2(root=str(tmp_path), n_boot=200)
     assert list(summaries) == ["iso2d-L10", "iso2d-L20", "iso2d-L30", "iso2d-L40"]
     s = summaries["iso2d-L20"]
     assert s["r_peak"] == pytest.approx(0.55) and s["r_S_peak"] == pytest.approx(0.60)
@@ -199,7 +203,7 @@ def test_part2_summaries_and_fss_from_records(tmp_path):
     for name, L in (("iso2d-L10", 10), ("iso2d-L40", 40)):
         assert fss["r_c"] + fss["a"] * L ** (-1 / fss["nu"]) == pytest.approx(0.62 + 0.4 * L ** -0.75, abs=0.003)
     assert f"L = 20: r* - r_c = {0.55 - fss['r_c']:+.3f}, S peak - r_c = {0.60 - fss['r_c']:+.3f}" in block
-    paths = dem.figures_part2(summaries, recs, fss, outdir=str(tmp_path / "fig"))
+    paths = rfig.figures_part2(summaries, recs, fss, outdir=str(tmp_path / "fig"))
     assert [os.path.basename(p) for p in paths] == ["reproduction_part2_curves.png", "reproduction_part2_fss.png"]
     assert "figures/reproduction_part2_fss.png" in block
 
@@ -279,32 +283,32 @@ def test_part3_fss_of_r_c_mu_from_records(tmp_path):
     p2, p3 = str(tmp_path / "p2"), str(tmp_path / "p3")
     true = {0.1: 0.58, 0.5: 0.62, 1.0: 0.66}
     for mu, rc in true.items():
-        for L, name in dem.MU_FSS[mu].items():
+        for L, name in rsys.MU_FSS[mu].items():
             _synthetic_part2(p2 if mu == 0.5 else p3, L, 300, rng, r_c=rc, name=name)
-    fss = dem.compute_part3_fss(roots={2: p2, 3: p3}, n_boot=200)
+    fss = rfits.compute_part3_fss(roots={2: p2, 3: p3}, n_boot=200)
     assert list(fss) == [0.1, 0.5, 1.0]
     for mu, rc in true.items():
         v = fss[mu]
         assert v["r_c_ci"][0] < rc < v["r_c_ci"][1] and abs(v["r_c"] - rc) < 0.01, (mu, v["r_c"], v["r_c_ci"])
         assert v["per_L"][20]["r_c_eff"] == pytest.approx(rc + 0.4 * 20 ** -0.75, abs=0.01)
-    s3 = dem.compute(root=p3, systems=dem.PART3_ALL, n_boot=50)
+    s3 = rfits.compute(root=p3, systems=dem.PART3_ALL, n_boot=50)
     block = "\n".join(reproduction.block_part3(s3, fss))
     assert "| 0.1 | 300 (90), 300 (30), 300 (30) |" in block and f"{fss[1.0]['r_c']:.3f}" in block
-    n_var = len(dem.PART3)
+    n_var = len(rsys.PART3)
     assert f"0 of {n_var} variants" not in block and f"2 of {n_var} variants and 4 of 4 FSS sizes" in block
-    path = dem.figure_part3(s3, fss, {}, outdir=str(tmp_path), root=p3)
+    path = rfig.figure_part3(s3, fss, {}, outdir=str(tmp_path), root=p3)
     w = 20 ** -0.75   # P(r) of r_span ~ normal(r_c + 0.4 w, 0.3 w): 1/2 at the mean, 0.159 one sd above
     for rec, rc in ((dem.load("mu0.1", p3), 0.58), (dem.load("iso2d-L20", p2), 0.62)):
         r = np.array([0.3, rc + 0.4 * w, rc + 0.7 * w, 1.0])
-        assert list(dem.p_of_r(rec["configs"], r)) == pytest.approx([1.0, 0.5, 0.159, 0.0], abs=0.08)
+        assert list(rfits.p_of_r(rec["configs"], r)) == pytest.approx([1.0, 0.5, 0.159, 0.0], abs=0.08)
     assert imread(path).shape[0] > 100
 
     import shutil
     shutil.rmtree(os.path.join(p3, "mu1.0-L30"))
-    fss = dem.compute_part3_fss(roots={2: p2, 3: p3}, n_boot=0)
+    fss = rfits.compute_part3_fss(roots={2: p2, 3: p3}, n_boot=0)
     assert "r_c" not in fss[1.0] and sorted(fss[1.0]["per_L"]) == [10, 20] and fss[1.0]["sizes"][30] == (0, 30)
     assert "needs all three sizes" in "\n".join(reproduction.block_part3(s3, fss))
-    assert dem.rc_against_z(s3, fss) is None   # one Z for every synthetic ensemble: no slope, no line
+    assert rfits.rc_against_z(s3, fss) is None   # one Z for every synthetic ensemble: no slope, no line
     assert "against Z over" not in "\n".join(reproduction.block_part3(s3, fss))
 
 
@@ -317,7 +321,7 @@ def test_corner_jammed_boxes_are_left_out_and_named(tmp_path):
     rec = dem.load("iso2d-L20", str(tmp_path))
     assert len(rec["configs"]) == 38 and rec["fbar"].shape[0] == 38 and rec["s_num"].shape[0] == 38
     assert [c["seed"] for c in rec["configs"]].count("4") == 0 and rec["jammed"] == [("4", 0.2), ("18", 0.2)]
-    s = dem.summarize_part2("iso2d-L20", rec, n_boot=20)
+    s = rfits.summarize_part2("iso2d-L20", rec, n_boot=20)
     assert s["n_configs"] == 38
     block = "\n".join(reproduction.block_part2(({"iso2d-L20": s}, {"iso2d-L20": rec}, None)))
     assert "| 20 | 38 (52) |" in block and "iso2d-L20: seeds 4 (0.20), 18 (0.20)." in block
@@ -407,11 +411,11 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
             "2026-12-18 00:10 - 00:51 |") in lines
     # 3 reference seeds to go at the sweep's estimate of 48 CPU-minutes each
     assert "| 10 / 3 (10 / 6) | 1.25 | 2.40 | running |" in "\n".join(lines)
-    assert f"| 3 | mu1.0-L30 | 0 (30) | 0.00 | {30 * dem_mod.PLAN_CPU_S[30] / 3600:.2f} |  |" in lines
+    assert f"| 3 | mu1.0-L30 | 0 (30) | 0.00 | {30 * rsys.PLAN_CPU_S[30] / 3600:.2f} |  |" in lines
     assert f"| 3 | kn3 | 0 (100) | 0.00 | {100 * per20 * 3 ** 0.5 / 3600:.2f} |  |" in lines
     assert "| 4 | silo2d | 0 (30) | 0.00 |  |  |" in lines
     assert (f"| 6 | iso2d-L30, force chains (its first 20 seeds made again) | 0 (20) | 0.00 | "
-            f"{20 * dem_mod.PLAN_CPU_S[30] / 3600:.2f} |  |") in lines
+            f"{20 * rsys.PLAN_CPU_S[30] / 3600:.2f} |  |") in lines
     assert ("| 2 | iso2d-L20, superseded (kn = 40080, gammaN = 48.101; superseded/iso2d-L20-438dcd13) | "
             "65 (replaced) | 1.83 |  | 2026-12-18 00:03 - 02:06 |") in lines
     # step 1's points before the row changed: spent, nothing left
@@ -472,7 +476,7 @@ def test_a_part3_system_replaces_its_corner_jammed_states():
     rec = {"configs": [dict(r_span=str(0.6 + 0.001 * i)) for i in range(28)] + [dict(r_span="nan")],
            "jammed": [(10, 0.07)]}
     assert dem.configurations_needed("sigma0.8", rec) == 31
-    assert dem.target_of("sigma0.8", rec) == 31 and dem.target_of("sigma0.8", None) == 30
+    assert rfits.target_of("sigma0.8", rec) == 31 and rfits.target_of("sigma0.8", None) == 30
     assert dem.configurations_needed("mu0.1-L10", rec) == 91
     rec["jammed"] = [(s, 0.1) for s in range(100)]
     assert dem.configurations_needed("sigma0.8", rec) == 90
@@ -484,8 +488,8 @@ def test_a_part3_system_grows_on_its_campaign(tmp_path, monkeypatch, capfd):
     instead of 20 and 300 to be cheap: 37 grains, about 2 CPU-s a run) runs the seeds after its plan on the
     same campaign; the done job is not run again."""
     import reproduction_dem as dem
-    monkeypatch.setitem(dem.PART3, "sigma0.8", dict(dem.PART3["sigma0.8"], n=1,
-                                                    params=dem._iso2d_row_L20(L=6.0, sigma=0.8, tRamp=50.0)))
+    monkeypatch.setitem(rsys.PART3, "sigma0.8", dict(rsys.PART3["sigma0.8"], n=1,
+                                                    params=rsys._iso2d_row_L20(L=6.0, sigma=0.8, tRamp=50.0)))
     monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 2)
     out = dem.run("sigma0.8", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
     assert "sigma0.8: 0 of its 1 configurations left out as corner-jammed; growing to 2" in capfd.readouterr().out
@@ -512,7 +516,7 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capf
     import numpy as np
     import reproduction_dem as dem
     monkeypatch.setitem(dem.PART2, "iso2d-L10", dict(dem.PART2["iso2d-L10"], n=1,
-                                                     params=dem._iso2d_row_L20(L=10.0, tRamp=100.0)))
+                                                     params=rsys._iso2d_row_L20(L=10.0, tRamp=100.0)))
     monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 2)
     out = dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
     rec = dem.load("iso2d-L10", os.path.dirname(out))
@@ -677,11 +681,11 @@ def test_part3_rc_against_z_fit():
     (chi^2 / dof)^(1/2); the baseline comes from the mu = 0.5 FSS row; under three ensembles, no fit."""
     import numpy as np
     import reproduction_dem as dem
-    zs = dict(zip(dem.PART3, [3.0, 3.1, 3.2, 3.3, 3.4, 3.5, 3.6]))
+    zs = dict(zip(rsys.PART3, [3.0, 3.1, 3.2, 3.3, 3.4, 3.5, 3.6]))
     s3 = {n: dict(Z=z, Z_se=0.005, r_span=0.3 + 0.1 * z, r_span_se=0.01, n_configs=30, jammed=[], target=30,
                   phi=0.8, phi_se=0.001, r_peak=0.55, r_peak_ci=[0.5, 0.6], cpu_h=0.5) for n, z in zs.items()}
     fss = {0.5: dict(per_L={20: dict(Z=3.05, r_c_eff=0.3 + 0.1 * 3.05, r_c_eff_se=0.005)})}
-    fit = dem.rc_against_z(s3, fss)
+    fit = rfits.rc_against_z(s3, fss)
     assert fit["n"] == 8 and fit["names"][-1] == "baseline" and fit["dof"] == 6
     assert fit["slope"] == pytest.approx(0.1, abs=1e-9) and fit["intercept"] == pytest.approx(0.3, abs=1e-9)
     assert fit["chi2"] == pytest.approx(0.0, abs=1e-12) and fit["p_chi2"] == pytest.approx(1.0)
@@ -689,10 +693,10 @@ def test_part3_rc_against_z_fit():
     assert 0.01 / np.sqrt(0.28 + 0.2) < fit["slope_se"] < 0.01 / np.sqrt(0.28)
     # alternate +-0.03 (3 SE): chi^2 ~ 9 per point, the slope's SE scaled by sqrt(chi^2/dof)
     bumped = {n: dict(a, r_span=a["r_span"] + (0.03 if k % 2 else -0.03)) for k, (n, a) in enumerate(s3.items())}
-    bad = dem.rc_against_z(bumped, {})
+    bad = rfits.rc_against_z(bumped, {})
     assert bad["n"] == 7 and bad["chi2"] > 40 and bad["p_chi2"] < 1e-6
     assert bad["slope_se"] > 2.5 * 0.01 / np.sqrt(0.28) and bad["slope_ci"][0] < bad["slope"] < bad["slope_ci"][1]
-    assert dem.rc_against_z({n: s3[n] for n in list(s3)[:2]}, {}) is None
+    assert rfits.rc_against_z({n: s3[n] for n in list(s3)[:2]}, {}) is None
     block = "\n".join(reproduction.block_part3(s3, {}))
     assert "against Z over the 7 L = 20 ensembles" in block and "slope 0.100 +- 0.0" in block
     assert "p = 1: the line is consistent with their errors" in block

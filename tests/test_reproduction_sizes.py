@@ -11,6 +11,9 @@ import pytest
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(REPO, "studies"))
 
+import reproduction_fits as rfits  # noqa: E402
+import reproduction_systems as rsys  # noqa: E402
+
 
 def _peaked_records(n, width, noise, seed=0, r0=0.55):
     """Records of ``n`` configurations whose Fbar_n(r) is a parabola peaked at ``r0`` (curvature 1/width^2)
@@ -55,7 +58,7 @@ def test_r_star_fits_recover_a_known_limit():
     rows = [(L, f"s{L}", dict(r_peak=0.60 - 0.5 * L ** (-1 / nu), r_peak_ci=(0.6 - 0.5 * L ** (-1 / nu) - 0.01,
                                                                            0.6 - 0.5 * L ** (-1 / nu) + 0.01)))
             for L in (10, 20, 40, 80)]
-    f = dem.peak_fits(rows, {"a": nu, "b": 4 / 3})
+    f = rfits.peak_fits(rows, {"a": nu, "b": 4 / 3})
     a = f["fixed"]["a"]
     assert a["r_inf"] == pytest.approx(0.60, abs=1e-6) and a["chi2"] < 1e-8 and a["dof"] == 2
     assert a["r_inf_ci"][0] < 0.60 < a["r_inf_ci"][1]
@@ -65,24 +68,24 @@ def test_r_star_fits_recover_a_known_limit():
     lo, hi = f["union"]
     assert lo <= min(a["r_inf_ci"][0], b["r_inf_ci"][0]) + 1e-12 and hi >= max(a["r_inf_ci"][1], b["r_inf_ci"][1]) - 1e-12
     # three sizes: no free fit, a union; two sizes: no union
-    f3 = dem.peak_fits(rows[:3], {"a": nu})
+    f3 = rfits.peak_fits(rows[:3], {"a": nu})
     assert f3["free"] is None and f3["union"] is not None
-    assert dem.peak_fits(rows[:2], {"a": nu})["union"] is None
+    assert rfits.peak_fits(rows[:2], {"a": nu})["union"] is None
     # a peak known only to its grid point: its SE is the grid's rounding error, not zero
-    assert dem.peak_se((0.55, 0.55)) == pytest.approx(0.01 / 12 ** 0.5)
+    assert rfits.peak_se((0.55, 0.55)) == pytest.approx(0.01 / 12 ** 0.5)
 
 
 def test_a_size_series_cost_is_estimated_from_its_measured_smaller_size():
     import reproduction_dem as dem
     metas = {"silo2d": dict(n_jobs_done=30, cpu_h=30 * 10.0 / 3600)}
-    est = dem.cpu_s_per_config("silo2d-W40", meta_of=lambda n: metas.get(n, {}))
+    est = rsys.cpu_s_per_config("silo2d-W40", meta_of=lambda n: metas.get(n, {}))
     assert est == pytest.approx(10.0 * 4 ** 3)      # 2D: grains ~ L^2, filling time ~ L
     metas["silo2d-W20"] = dict(n_jobs_done=10, cpu_h=10 * 25.0 / 3600)
-    assert dem.cpu_s_per_config("silo2d-W40", meta_of=lambda n: metas.get(n, {})) == pytest.approx(25.0 * 2 ** 3)
-    assert dem.cpu_s_per_config("silo2d-W20", meta_of=lambda n: metas.get(n, {})) == pytest.approx(25.0)
-    assert dem.cpu_s_per_config("shear2d-L20", meta_of=lambda n: {"shear2d": metas["silo2d"]}.get(n, {})) \
+    assert rsys.cpu_s_per_config("silo2d-W40", meta_of=lambda n: metas.get(n, {})) == pytest.approx(25.0 * 2 ** 3)
+    assert rsys.cpu_s_per_config("silo2d-W20", meta_of=lambda n: metas.get(n, {})) == pytest.approx(25.0)
+    assert rsys.cpu_s_per_config("shear2d-L20", meta_of=lambda n: {"shear2d": metas["silo2d"]}.get(n, {})) \
         == pytest.approx(10.0 * 2 ** 2)             # the same strain window at the same shear rate
-    assert dem.cpu_s_per_config("uniaxial2d-L40", meta_of=lambda n: {}) is None
+    assert rsys.cpu_s_per_config("uniaxial2d-L40", meta_of=lambda n: {}) is None
 
 
 def test_the_sizes_block_lists_every_size_and_fits_a_series():
@@ -112,11 +115,11 @@ def test_the_stiffness_trend_finds_a_planted_slope():
     def a(r, se, n=100):
         return dict(n_configs=n, r_span=r, r_span_se=se, Z=3.1, Z_se=0.005, phi=0.797, phi_se=0.001)
     # r_c_eff = 0.65 - 0.02 log10(k_n / k_n,pub) at the four stiffnesses, SE 0.004
-    f = {k: v * dem.KN_ROW_OF_PUBLISHED for k, v in dem.KN_SERIES.items()}
+    f = {k: v * rsys.KN_ROW_OF_PUBLISHED for k, v in rsys.KN_SERIES.items()}
     s3 = {k: a(0.65 - 0.02 * np.log10(f[k]), 0.004) for k in ("kn0.3", "kn3", "kn10")}
     s2 = {"iso2d-L20": a(0.65 - 0.02 * np.log10(f["iso2d-L20"]), 0.004, 131)}
     rng = np.random.default_rng(1)
-    t = dem.kn_trend(s3, s2, r_span_of=lambda name: rng.normal(s3.get(name, s2.get(name))["r_span"], 0.04, 100))
+    t = rfits.kn_trend(s3, s2, r_span_of=lambda name: rng.normal(s3.get(name, s2.get(name))["r_span"], 0.04, 100))
     assert [row[0] for row in t["rows"]] == ["kn0.3", "iso2d-L20", "kn3", "kn10"]
     g = t["r_span"]
     from scipy import stats
@@ -131,7 +134,7 @@ def test_the_stiffness_trend_finds_a_planted_slope():
     assert "published" not in t
     # the published protocol's end points: their difference against the fast protocol's same pair
     s3p = dict(s3, **{"kn0.3-pub": a(0.70, 0.01, 10), "kn3-pub": a(0.66, 0.01, 10)})
-    tp = dem.kn_trend(s3p, s2, r_span_of=lambda name: rng.normal(s3p.get(name, s2.get(name))["r_span"], 0.04, 100))
+    tp = rfits.kn_trend(s3p, s2, r_span_of=lambda name: rng.normal(s3p.get(name, s2.get(name))["r_span"], 0.04, 100))
     pub = tp["published"]
     fast = s3["kn0.3"]["r_span"] - s3["kn3"]["r_span"]
     assert pub["diff"] == pytest.approx(0.04) and pub["fast_diff"] == pytest.approx(fast)
@@ -139,9 +142,9 @@ def test_the_stiffness_trend_finds_a_planted_slope():
     assert [r[0] for r in tp["rows"]] == ["kn0.3", "iso2d-L20", "kn3", "kn10"]   # the check is not in the trend
     # no trend: the slope's p is large
     flat = {k: a(0.65, 0.004) for k in s3}
-    t0 = dem.kn_trend(flat, {"iso2d-L20": a(0.65, 0.004)}, r_span_of=lambda name: rng.normal(0.65, 0.04, 100))
+    t0 = rfits.kn_trend(flat, {"iso2d-L20": a(0.65, 0.004)}, r_span_of=lambda name: rng.normal(0.65, 0.04, 100))
     assert abs(t0["r_span"]["slope"]) < 1e-9 and t0["r_span"]["p_slope"] > 0.5
-    assert dem.kn_trend({"kn0.3": a(0.6, 0.01)}, {}) is None
+    assert rfits.kn_trend({"kn0.3": a(0.6, 0.01)}, {}) is None
 
 
 def test_kept_seeds_are_made_again_only_when_r_star_moves(tmp_path, monkeypatch):
@@ -212,7 +215,7 @@ def test_rc_model_error_unions_the_acceptable_fits(monkeypatch):
     Ls = (10, 20, 30, 40, 50)
     monkeypatch.setattr(reproduction_systems, "PART2", {f"iso2d-L{L}": dict(L=L, part=2, scene="iso2d", params={}) for L in Ls})
     summaries, recs = _part2_like(Ls)
-    me = dem.rc_model_error(summaries, recs, dict(r_c=0.6, nu=4 / 3), n_boot=50)
+    me = rfits.rc_model_error(summaries, recs, dict(r_c=0.6, nu=4 / 3), n_boot=50)
     labels = [f["label"] for f in me["fits"]]
     assert labels[:3] == ["FSS, all sizes", "FSS without the smallest size", "FSS without the two smallest sizes"]
     assert sum(1 for f in me["fits"] if f["weighted"]) == 4 and me["sizes"] == [10.0, 20.0, 30.0, 40.0, 50.0]
@@ -225,10 +228,10 @@ def test_rc_model_error_unions_the_acceptable_fits(monkeypatch):
     for f in me["fits"]:
         if f["p_chi2"] is not None and f["p_chi2"] < 0.05:
             assert not f["acceptable"]
-    ex = dem.extrapolation_fits(summaries)
+    ex = rfits.extrapolation_fits(summaries)
     assert ex["phi"]["value"] == pytest.approx(0.81, abs=1e-9) and ex["phi"]["chi2"] < 1e-9
     assert ex["Z"]["value"] == pytest.approx(3.2, abs=1e-9)
-    assert dem.rc_model_error(summaries, recs, None) is None
+    assert rfits.rc_model_error(summaries, recs, None) is None
 
 
 def test_part6_summaries_are_means_over_configurations():
