@@ -214,10 +214,9 @@ def contact_stress(st):
 
 
 def backfill(args):
-    """Add the fields of later analysis versions (so far: the contact stress) to the records whose state
-    is still in the cache and was made with the record's parameters (a renamed point's directory may hold
-    a newer run), and rewrite runs.jsonl deduplicated (atomic replace). Do not run it while a
-    sweep is collecting (the sweep appends to the same file)."""
+    """Add the fields of later analysis versions (so far: the contact stress) to the records whose state is
+    still in the cache and was made with the record's parameters (a renamed point's directory may hold a
+    newer run); rewrite runs.jsonl deduplicated (atomic replace). Not while a sweep collects (it appends)."""
     from granperc.state import load_state
     recs = load_records()
     n = dropped = 0
@@ -418,7 +417,7 @@ def current_records():
     return _config.current(load_records(), point_params)
 
 
-def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
+def missing_jobs(scenes, points=None, seeds=None):
     """[(scene, point, seed)] not yet recorded, in run order. ``points`` a list: the points in the order
     named, seed by seed (the user chose what must finish first); otherwise seed rounds, in a round the
     costliest first, so that the last job of a ``yade-batch -j2`` table, which runs alone, is a cheap one,
@@ -430,11 +429,7 @@ def missing_jobs(scenes, points=None, seeds=None, max_seed=None):
             if over is None or (points and point not in points):
                 continue
             n = seeds if seeds is not None else n_seeds(scene, point)
-            if max_seed:
-                n = min(n, max_seed)
-            for s in range(1, n + 1):
-                if (scene, point, s) not in done:
-                    jobs.append((scene, point, s))
+            jobs += [(scene, point, s) for s in range(1, n + 1) if (scene, point, s) not in done]
     if isinstance(points, (list, tuple)):   # points named in an order: run them in that order
         jobs.sort(key=lambda j: (points.index(j[1]), j[2]))
         return jobs
@@ -486,10 +481,9 @@ def run(args):
         keep, tot = [], 0.0
         for j in jobs:
             c = est_cost(j[0], j[1])
-            if tot + c > args.max_cpu_h * 3600:
-                continue
-            keep.append(j)
-            tot += c
+            if tot + c <= args.max_cpu_h * 3600:
+                keep.append(j)
+                tot += c
         jobs = keep
     if not jobs:
         print("nothing left to run for this selection")
@@ -571,21 +565,18 @@ def run_row(script, params, cwd, table, description=None, timeout=None):
 def speedup_key(scene, ref, fast):
     """Where :func:`speedup` stores a ratio in speedup.json: ``scene`` (the reference against the fast
     protocol), ``scene:fast`` (a point against a reference protocol run, e.g. refL20), ``scene:fast/ref``
-    (a point against another fast point)."""
+    (a point against another fast point, e.g. a new table row against the old one: the report chains that
+    ratio with the old row's own one-run speed-up)."""
     if (ref, fast) == ("ref", "fast"):
         return scene
     return f"{scene}:{fast}" if POINTS[scene][ref][0] in ("ref", "size-ref") else f"{scene}:{fast}/{ref}"
 
 
 def speedup(args):
-    """Run the reference and the fast protocol for one seed, one after the other in this one invocation
-    (one thread each, `yade -n -x -j1`), and report the ratio of their CPU times (metadata ``cpu_s`` of
-    each final state). The reference's hold-on for snapshots is switched off (it comes after the final
-    state and does not change its cost). ``--ref``/``--fast`` name other points (e.g. ``refL20`` and
-    ``fast300L20``: the table row's protocol against the reference at its L); the result is stored under
-    the scene's name, ``scene:fast`` for other points against a reference, or ``scene:fast/ref`` when
-    ``ref`` is itself a fast point (a new table row against the old one: the report chains that ratio with
-    the old row's own one-run speed-up)."""
+    """Run the reference and the fast protocol (``--ref``/``--fast``: other points) for one seed, one after
+    the other in this one invocation (:func:`run_row`), and store the ratio of their CPU times (metadata
+    ``cpu_s`` of each final state) in speedup.json under :func:`speedup_key`. The reference's hold-on for
+    snapshots is switched off (it comes after the final state and does not change its cost)."""
     out = {}
     for role, point in (("ref", args.ref), ("fast", args.fast)):
         if point not in POINTS[args.scene] or POINTS[args.scene][point][1] is None:

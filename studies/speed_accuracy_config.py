@@ -1,15 +1,10 @@
 # -*- coding: utf-8 -*-
-"""What the speed/accuracy sweep IS: its points, the reference, the fast protocol and
-its table rows, the paths of its records, and the reader of the records.
+"""What the speed/accuracy sweep IS: its points (:data:`POINTS`, :func:`point_params`), the reference,
+the fast protocols ``FAST_*`` and their table rows (:func:`fast_table_text`), the paths of its records
+(:data:`RUNS`, :data:`SPEEDUP`, :data:`CACHE`) and their reader (:func:`load_records`).
 
-Shared by the sweep (:mod:`speed_accuracy`: run, collect, status, speedup, backfill) and its report
-(:mod:`speed_accuracy_report`), which import this module and not each other. numpy only (no YADE, no
-granperc); importing it runs nothing.
-
-* :data:`REFERENCE`, :data:`POINTS`, :data:`SNAPSHOTS`, the fast protocols ``FAST_*``, :func:`point_params`;
-* the fast-protocol table rows: :data:`FAST_TABLE_POINT`, :func:`fast_table_text`, :func:`write_fast_tables`;
-* the records: :data:`RUNS` (``studies/results/speed_accuracy/runs.jsonl``), :func:`load_records`;
-  :data:`SPEEDUP` (``speedup.json``); :data:`CACHE`, where the sweep keeps its states.
+Shared by the sweep (:mod:`speed_accuracy`) and its report (:mod:`speed_accuracy_report`), which import
+this module and not each other. No YADE; importing it runs nothing. The choices: docs/speed-accuracy.md.
 """
 
 from __future__ import annotations
@@ -21,7 +16,7 @@ import sys
 
 import numpy as np
 
-from granperc.outputs import read_jsonl
+from granperc.outputs import atomic_write_text, read_jsonl
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CACHE = os.path.join(HERE, "cache", "speed_accuracy")
@@ -33,15 +28,10 @@ KN_PUB, GN_PUB = 1.336e5, 87.82
 #: r grid of every record (SPEC: 101 points over [0, 1]).
 R_GRID = np.round(np.linspace(0.0, 1.0, 101), 10)
 
-#: Reference settings: the published protocol (SPEC sections 1-2) at the affordable size L = 10.
-#: Isotropic compression: published model, dt = t_coll/50, ramp 940, stop at KE < 1e-11 per
-#: LOAD-BEARING grain (the published all-grain 1e-11 is not reached in affordable time: the
-#: rattlers keep ~99% of the KE; the run holds on 500 more time units and snapshots the all-grain
-#: thresholds where they are reached: points ke1e-7, ke1e-9, ke1e-11).
-#: Plane shear: the published contact model and time step; I = 1e-3 (the quasistatic bound, docs/stability.md;
-#: the paper's I ~ 1e-4 costs 10x more strain time), normal-stress ramp 300 (strain 0.23 during the
-#: ramp; the published ramp 1880 at I ~ 1e-4 is strain 0.14), five states over the strain window
-#: (0.5, 1.0] after the ramp.
+#: Reference settings: the published protocol (SPEC sections 1-2) at L = 10, with the departures of
+#: docs/speed-accuracy.md ("Design"): iso2d stops at KE < 1e-11 per LOAD-BEARING grain, holds on 500
+#: time units and snapshots the all-grain thresholds; shear2d at I = 1e-3 with a ramp of 300 and five
+#: states over the strain window (0.5, 1.0] after the ramp.
 REFERENCE = {
     "iso2d": dict(L=10.0, kn=KN_PUB, gammaN=GN_PUB, dtDiv=50.0, tRamp=940.0, keStop=1e-11,
                   keGrains="bearing", keSnapshots="1e-7,1e-9,1e-11", keContinue=500.0, stressTol=0.01,
@@ -56,30 +46,21 @@ def _kn(f):
     return dict(kn=KN_PUB * f, gammaN=GN_PUB * math.sqrt(f))
 
 
-#: The fast protocol (docs/speed-accuracy.md): every shortcut that showed no effect above the noise
-#: floor on its own, combined. A table row scenarios/iso2d-fast.table carries it.
+#: The fast protocols and their rejected candidates: docs/speed-accuracy.md ("The fast protocols" and
+#: the findings it comes from). FAST_ISO: every shortcut without an effect above the noise floor, combined.
 FAST_ISO = dict(kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3), dtDiv=20.0, tRamp=100.0, keStop=1e-9,
                 keGrains="bearing", keSnapshots="", vMax=0.5)
-#: The first fast candidate: k_n x 0.1. It agrees with the reference at L = 10 (40 seeds) but from
-#: L = 20 up its first wall contacts, carrying sigma x (wall length) on a few grains, overlap by more
-#: than 5 % d_p in most seeds; FAST_ISO therefore uses k_n x 0.3.
+#: The first candidate, k_n x 0.1: its first wall contacts overlap by more than 5 % d_p from L = 20 up.
 FAST_ISO_SOFT = dict(FAST_ISO, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
-#: The fast protocol for L >= 20 (FAST_ISO_KN05 is it with stiffer contacts): FAST_ISO with the ramp of 300. At L = 20 FAST_ISO
-#: (ramp 100) moves Fbar_n(r) above the noise floor against the reference protocol at L = 20 (points
-#: fastL20 / refL20, 9 v 9 seeds); with the ramp of 300 (fast300L20) every metric is within the
-#: scatter, at 13.7x (one run) instead of about 36x.
+#: The first table row for L >= 20: FAST_ISO with the ramp of 300 (the ramp of 100 moves Fbar_n(r) at L = 20).
 FAST_ISO_L20 = dict(FAST_ISO, tRamp=300.0)
-#: The iso2d table row: FAST_ISO_L20 with k_n x 0.5 (gamma_n x 0.5^(1/2)). At L = 30
-#: FAST_ISO_L20 gives Z (rattlers excl.) +0.0225 +- 0.0074 above the noise floor 0.0220 against the
-#: reference at L = 30 (fast300L30 / refL30, 10 v 6 seeds; +0.021 at L = 20, just below its floor): the
-#: softer contacts' larger overlaps (~1/k_n) close more near-contacts. With k_n x 0.5 (overlap excess
-#: 1/0.5 - 1 = 1 against 1/0.3 - 1 = 2.3) every metric is within the scatter at L = 30 (fast300kn05L30,
-#: Z +0.0069) and at L = 20 (fast300kn05L20, Z +0.0014), at 0.5^(-1/2) / 0.3^(-1/2) = 1.29 times the steps.
+#: The iso2d table row: FAST_ISO_L20 with k_n x 0.5 (gamma_n x 0.5^(1/2)); FAST_ISO_L20 raises Z above the
+#: noise floor at L = 30 (softer contacts' larger overlaps, ~1/k_n, close more near-contacts). Overlap
+#: excess 1/0.5 - 1 = 1 against 1/0.3 - 1 = 2.3, at 0.5^(-1/2) / 0.3^(-1/2) = 1.29 times the steps.
 FAST_ISO_KN05 = dict(FAST_ISO_L20, kn=KN_PUB * 0.5, gammaN=GN_PUB * math.sqrt(0.5))
 FAST_SHEAR = dict(dtDiv=20.0, tRamp=100.0, inertial=1e-3, vMax=0.5)
-#: The first shear candidates, k_n x 0.1 (7x faster) and k_n x 0.3 (4.4x): the softer contacts last
-#: longer and a flow at fixed I then holds more of them (Z + 0.12 and + 0.09, above the noise floor;
-#: k_n x 0.1 alone: Z + 0.13). The shear fast protocol keeps the published stiffness.
+#: The first shear candidates, k_n x 0.1 and x 0.3: a flow at fixed I then holds more (longer) contacts,
+#: Z above the noise floor; the shear fast protocol keeps the published stiffness.
 FAST_SHEAR_SOFT = dict(FAST_SHEAR, kn=KN_PUB * 0.1, gammaN=GN_PUB * math.sqrt(0.1))
 FAST_SHEAR_03 = dict(FAST_SHEAR, kn=KN_PUB * 0.3, gammaN=GN_PUB * math.sqrt(0.3))
 
@@ -108,19 +89,16 @@ POINTS = {
         "fastL30": ("size", dict(FAST_ISO, L=30.0), "fast, L = 30"),
         "fastL50": ("size", dict(FAST_ISO, L=50.0), "fast, L = 50"),
         "refL20": ("size-ref", dict(L=20.0), "reference, L = 20"),
-        # the fast protocol's parts one at a time at L = 20 (against refL20): which one makes its L = 20 error
+        # the fast protocol's parts one at a time at L = 20 (against refL20)
         "kn0.3L20": ("size-single", dict(_kn(0.3), L=20.0), "k_n x 0.3, L = 20"),
         "dt20L20": ("size-single", dict(dtDiv=20.0, L=20.0), "dt = t_coll/20, L = 20"),
         "ramp100capL20": ("size-single", dict(tRamp=100.0, vMax=0.5, L=20.0), "ramp 100, walls <= 0.5, L = 20"),
-        # the fast protocol with the ramp of 300 (3x longer): the candidate if the ramp of 100 is what moves
-        # r_span and Fbar_n at L = 20
         "fast300L20": ("size", dict(FAST_ISO_L20, L=20.0), "fast with ramp 300, L = 20"),
-        # the table row's protocol validated at L = 30 (issue 11, part 2: at least 6 seeds of the reference
-        # against 10 of the table row). The reference runs take about 50 CPU-minutes each, so they write
-        # restart checkpoints (every 100 time units, about 16 per run) and an interrupted sweep continues them.
+        # the table row's protocol validated at L = 30 (issue 11, part 2); the reference runs (~50 CPU-minutes
+        # each) write restart checkpoints every 100 time units, which an interrupted sweep continues
         "refL30": ("size-ref", dict(L=30.0, checkpointEvery=100.0), "reference, L = 30"),
         "fast300L30": ("size", dict(FAST_ISO_L20, L=30.0), "fast with ramp 300, L = 30 (the first table row)"),
-        # the table row after fast300L30's Z flag: k_n x 0.5 (FAST_ISO_KN05), against refL30 and refL20
+        # the table row after fast300L30's Z flag (FAST_ISO_KN05), against refL30 and refL20
         "fast300kn05L30": ("size", dict(FAST_ISO_KN05, L=30.0), "fast with ramp 300, k_n x 0.5, L = 30"),
         "fast300kn05L20": ("size", dict(FAST_ISO_KN05, L=20.0), "fast with ramp 300, k_n x 0.5, L = 20 (the table row's protocol)"),
         "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
@@ -239,10 +217,5 @@ def fast_table_text(scene):
 def write_fast_tables(table_dir):
     """Write scenarios/SCENE-fast.table (:func:`fast_table_text`) of every scene into ``table_dir``:
     the paths written."""
-    out = []
-    for scene in POINTS:
-        path = os.path.join(table_dir, f"{scene}-fast.table")
-        with open(path, "w") as f:
-            f.write(fast_table_text(scene))
-        out.append(path)
-    return out
+    return [atomic_write_text(os.path.join(table_dir, f"{scene}-fast.table"), fast_table_text(scene))
+            for scene in POINTS]

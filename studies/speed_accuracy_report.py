@@ -39,6 +39,7 @@ from collections import OrderedDict
 import numpy as np
 
 from granperc.analysis.stress import NOT_A_PACKING
+from granperc.outputs import atomic_write_text
 # the sweep's definition and records (not speed_accuracy, which imports this module for its report command)
 import speed_accuracy_config as cfg
 
@@ -166,39 +167,35 @@ def error_stats(pb, rb, seed=0, paired=False):
         common = sorted({b["seed"] for b in pb} & {b["seed"] for b in rb})
         pb = [next(b for b in pb if b["seed"] == s) for s in common]
         rb = [next(b for b in rb if b["seed"] == s) for s in common]
-    obs = error_stat(ensemble_stats(pb), ensemble_stats(rb))
-    boots = {k: [] for k in obs}
-    perms = {k: [] for k in obs}
-    for _ in range(B_BOOT):
+    def err(a, b):
+        return error_stat(ensemble_stats(a), ensemble_stats(b))
+
+    def boot():   # blocks resampled with replacement (paired: the same seeds on both sides)
         if paired:
             i = rng.integers(0, len(pb), len(pb))
-            a, b = [pb[k] for k in i], [rb[k] for k in i]
-        else:
-            a = [pb[i] for i in rng.integers(0, len(pb), len(pb))]
-            b = [rb[i] for i in rng.integers(0, len(rb), len(rb))]
-        e = error_stat(ensemble_stats(a), ensemble_stats(b))
-        for k in e:
-            boots[k].append(e[k])
-    pool = list(pb) + list(rb)
-    for _ in range(B_PERM):
+            return err([pb[k] for k in i], [rb[k] for k in i])
+        a = [pb[i] for i in rng.integers(0, len(pb), len(pb))]
+        return err(a, [rb[i] for i in rng.integers(0, len(rb), len(rb))])
+
+    def perm():   # the null: blocks pooled and split at random (paired: swapped within a seed)
         if paired:
             sw = rng.random(len(pb)) < 0.5
-            a = [rb[k] if sw[k] else pb[k] for k in range(len(pb))]
-            b = [pb[k] if sw[k] else rb[k] for k in range(len(pb))]
-        else:
-            idx = rng.permutation(len(pool))
-            a = [pool[i] for i in idx[:len(pb)]]
-            b = [pool[i] for i in idx[len(pb):]]
-        e = error_stat(ensemble_stats(a), ensemble_stats(b))
-        for k in e:
-            perms[k].append(abs(e[k]))
+            return err([rb[k] if sw[k] else pb[k] for k in range(len(pb))],
+                       [pb[k] if sw[k] else rb[k] for k in range(len(pb))])
+        idx = rng.permutation(len(pool))
+        return err([pool[i] for i in idx[:len(pb)]], [pool[i] for i in idx[len(pb):]])
+
+    obs = err(pb, rb)
+    boots = [boot() for _ in range(B_BOOT)]
+    pool = list(pb) + list(rb)
+    perms = [perm() for _ in range(B_PERM)]
     out = {}
     for k in obs:
         if not np.isfinite(obs[k]):   # not recorded for this point (e.g. a metric added after its states went)
             out[k] = dict(err=np.nan, se=np.nan, floor=np.nan, p=np.nan, paired=bool(paired))
             continue
-        bt = np.asarray(boots[k], dtype=float)
-        pm = np.asarray(perms[k], dtype=float)
+        bt = np.asarray([e[k] for e in boots], dtype=float)
+        pm = np.abs(np.asarray([e[k] for e in perms], dtype=float))
         pm = pm[np.isfinite(pm)]
         out[k] = dict(err=float(obs[k]), se=float(np.nanstd(bt, ddof=1)),
                       floor=float(np.quantile(pm, 0.95)) if len(pm) else np.nan,
@@ -332,6 +329,13 @@ def flag_count(rows):
 
 
 # ----------------------------------------------------------------------------- charts
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
 GROUP_STYLE = {"ref": ("k", "*"), "dt": ("tab:blue", "o"), "kn": ("tab:orange", "s"), "ramp": ("tab:green", "^"),
                "ke": ("tab:red", "v"), "keb": ("tab:purple", "D"), "inertial": ("tab:brown", "P"),
                "combo": ("tab:cyan", "X"), "cap": ("tab:gray", "h")}
@@ -339,9 +343,7 @@ GROUP_STYLE = {"ref": ("k", "*"), "dt": ("tab:blue", "o"), "kn": ("tab:orange", 
 
 def plot_cost_error(rows, scene, path):
     """Cost (CPU s per configuration) against error, one panel per metric, noise floor drawn."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     rs = [r for r in rows if r["scene"] == scene and ("err" in r or r["point"] == "ref")]
     if not rs:
         return None
@@ -389,9 +391,7 @@ def plot_combined(rows, path):
     """Error / noise floor of every metric for the fast protocols (the L = 10 combinations against the
     reference at L = 10, the table rows that differ from them against the reference at their own L), with
     their speed-ups; the candidates that were rejected are hatched."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     bars = []   # (label, err dict, rejected)
     for r in rows:
         if "err" in r and r["group"] == "combo":
@@ -426,9 +426,7 @@ def plot_combined(rows, path):
 
 def plot_size(rows, path):
     """Finite-size dependence of every metric under the fast protocol (L = 10, 20, 30, 50)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     fig, axes = plt.subplots(1, 5, figsize=(17, 3.6))
     for scene, mk in (("iso2d", "o"), ("shear2d", "s")):
         pts = [r for r in rows if r["scene"] == scene and r["point"] in ("fast", "fastL20", "fastL30", "fastL50")]
@@ -569,9 +567,7 @@ def write_doc(rows, figs, path=None, records_all=(), fdr=None):
             lines += ["", f"![size dependence](figures/{os.path.basename(figs['size'])})"]
         lines.append("")
     lines += fast_section(rows, figs)
-    with open(path, "w") as f:
-        f.write("\n".join(lines) + "\n")
-    return path
+    return atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 def _params_table(scene):
