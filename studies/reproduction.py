@@ -60,12 +60,9 @@ QUICK_DIR = os.path.join(HERE, "cache", "reproduction-quick")
 RGG_SIZES = {20: (10000, True), 40: (10000, True), 80: (10000, False), 160: (5000, False), 320: (1000, False),
              640: (1000, False)}
 RGG_SEED = 1000000
-#: Part 1's S(r) at L >= 80 (gamma/nu, the S collapse): L -> (graphs with the cluster curves, seed fraction),
-#: the first graphs of the same seeds, in rgg/S/L<L>/. At a fixed seed fraction the cost per graph grows
-#: about 30-fold per doubling of L (measured: 1.8 CPU-s at L = 80, about 52 at L = 160 with 10 % seeds: the
-#: seeds grow as L^2 and so do the clusters near r_c), so the seed fraction falls as (80/L)^2, which keeps
-#: the number of seeds per graph (about 7300: 36 400 contacts at L = 80) and the cost per seed's search that of a near-critical
-#: cluster; S(r) is a ratio of sums over the sampled clusters, unbiased in the seed fraction.
+#: Part 1's S(r) at L >= 80 (docs/reproduction.md, part 1): L -> (graphs with the cluster curves, seed fraction),
+#: the first graphs of the same seeds, in rgg/S/L<L>/; the seed fraction falls as (80/L)^2 (measured: 1.8 CPU-s
+#: per graph at L = 80, about 52 at L = 160 with 10 % seeds).
 RGG_S_SIZES = {80: (1000, 0.1), 160: (200, 0.025), 320: (30, 0.00625)}
 #: The graphs ``quick`` makes again per size (the first ones of the stored seeds).
 QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10, 640: 3}
@@ -101,8 +98,7 @@ def rgg_done(L):
 
 def _granperc(args, show=False):
     """Run ``python -m granperc.cli ARGS``; its CPU seconds (children's rusage) and exit code. ``show``: its
-    output goes to this terminal (long runs: their progress); otherwise it is kept and, on failure, the end
-    of its stderr printed."""
+    output goes to this terminal; otherwise the end of its stderr is printed on failure."""
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
     before = os.times()
     p = subprocess.run([PY, "-m", "granperc.cli", *args], cwd=REPO, env=env, capture_output=not show, text=True)
@@ -159,8 +155,7 @@ def run_rgg_s():
 
 @functools.lru_cache(maxsize=1)
 def fit_rgg():
-    """The FSS fits of the stored records (``reproduction_rgg.compute``): (dict, fss.json's text); computed
-    once per process (the records do not change while it runs)."""
+    """The FSS fits of the stored records (``reproduction_rgg.compute``): (dict, fss.json's text), once per process."""
     import reproduction_rgg
     out = reproduction_rgg.compute(N_BOOT)
     return out, reproduction_rgg.dumps(out)
@@ -168,8 +163,7 @@ def fit_rgg():
 
 @functools.lru_cache(maxsize=1)
 def validation_l30():
-    """Part 2 step 1 from the stored speed-accuracy records (:data:`VALIDATION`;
-    ``speed_accuracy_report.validation``'s dict): computed once per process."""
+    """Part 2 step 1 from the stored speed-accuracy records (``speed_accuracy_report.validation``), once per process."""
     import speed_accuracy_config as cfg
     import speed_accuracy_report as sar
     v = dict(VALIDATION)
@@ -178,8 +172,7 @@ def validation_l30():
 
 def part2_sizes(check=None):
     """The sizes part 2 runs: :data:`ISO2D_VALIDATED` while the L = 30 validation ``check`` (default
-    :func:`validation_l30`) is in progress, and :data:`ISO2D_AFTER_L30` too once it has passed; none once
-    it has failed (the table row must change, and every size then runs with the new row)."""
+    :func:`validation_l30`) runs, :data:`ISO2D_AFTER_L30` too once it has passed, none once it has failed."""
     check = validation_l30() if check is None else check
     if check["complete"] and not check["passed"]:
         return ()
@@ -187,10 +180,8 @@ def part2_sizes(check=None):
 
 
 def run_part2(sizes=None, workers=2, count=None):
-    """Part 2: for each size (default :func:`part2_sizes`) a campaign of seeds 1..n of the table row's
-    protocol (resumable: done jobs are skipped; studies/reproduction_dem.py, PART2), then its
-    per-configuration records into studies/results/reproduction/part2/iso2d-L<L>/. ``count`` (tests,
-    quick runs) caps the configurations per size."""
+    """Part 2: each size (default :func:`part2_sizes`) with ``reproduction_dem.run_all``; ``count`` caps the
+    configurations per size."""
     if sizes is None:
         print("part 2: " + validation_sentence(validation_l30()), flush=True)
         sizes = part2_sizes()
@@ -198,9 +189,7 @@ def run_part2(sizes=None, workers=2, count=None):
 
 
 def run_part2_validation():
-    """Part 2, first step: the table row's protocol against the published one at L = 30 (points refL30 and
-    fast300kn05L30 of the speed-accuracy sweep, on the campaign engine, resumable; the reference runs continue
-    from their restart checkpoints)."""
+    """Part 2 step 1: the speed-accuracy sweep's points of the L = 30 validation (resumable), then its report."""
     print("part 2: the fast protocol's validation at L = 30 (studies/speed_accuracy.py run) ...", flush=True)
     p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "run", "--scene", VALIDATION["scene"],
                         "--points", ",".join(VALIDATION_POINTS)], cwd=REPO)
@@ -215,23 +204,20 @@ def run_part2_validation():
 
 
 def run_part4(workers=2):
-    """Part 4: the six anisotropic systems (studies/reproduction_dem.py; resumable campaigns). Returns the
-    messages of the systems that failed."""
+    """Part 4: the six anisotropic systems. Returns the messages of the systems that failed."""
     return reproduction_dem.run_all(list(SYSTEMS), workers)
 
 
 def run_part4_sizes(workers=2, which="2d"):
-    """Part 4's size series (studies/reproduction_dem.py, SIZES4; resumable campaigns, each grown until
-    r*'s interval is +-0.02): ``which`` "2d", the cheap 2D systems (silo2d, pointforce2d, uniaxial2d; the
-    first of issue 30's campaigns), or "rest", the 3D systems and shear2d (after part 3's stiffness test).
-    Returns the messages of the systems that failed."""
+    """Part 4's size series (SIZES4): ``which`` "2d", the cheap 2D systems, or "rest", the 3D systems and
+    shear2d. Returns the messages of the systems that failed."""
     cheap = [k for k, s in SIZES4.items() if s["dim"] == 2 and s["series"] != "shear2d"]
     return reproduction_dem.run_all(cheap if which == "2d" else [k for k in SIZES4 if k not in cheap], workers)
 
 
 def run_part3(workers=2):
-    """Part 3: iso2d at L = 20 with one parameter changed (studies/reproduction_dem.py, PART3), then the
-    sizes of the FSS of r_c(mu) (PART3_FSS; L = 30 only once part 2's L = 30 validation has passed)."""
+    """Part 3: the variants (PART3; the published protocol's check once the trend shows), then the FSS sizes
+    (PART3_FSS; L = 30 once part 2's L = 30 validation has passed)."""
     sizes = part2_sizes()
     if not sizes:   # the table row failed at L = 30: part 3 is that row with one parameter changed
         print("part 3: waits for part 2's table row (it failed its L = 30 validation and must change)", flush=True)
@@ -277,8 +263,8 @@ def _ran(meta):
 
 
 def block_status(cost, dem):
-    """What has run, per part and system: done against the target, measured CPU-hours, and when (UTC), from
-    the stored records (``cost``: rgg/cost.json; ``dem``: :func:`dem_summaries`)."""
+    """What has run, per part and system: done (target), CPU-hours, left to run and when (``cost``:
+    rgg/cost.json; ``dem``: :func:`dem_summaries`)."""
     p = reproduction_dem
     meta_of = functools.lru_cache(maxsize=None)(lambda name: p.load_meta(name))
     lines = ["| part | what | done (target) | CPU-hours | left to run, CPU-hours (est.) | ran (UTC) |",
@@ -354,13 +340,8 @@ def block_part1_records(fss, cost):
                      f"{t['r_c_eff_se'][i]:.4f} | {t['Delta'][i]:.4f} | {c.get('cpu_h', float('nan')):.2f} | "
                      f"{c.get('date', '?')} |")
     total = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
-    lines += ["", f"Part 1 in all: {total:.1f} CPU-hours (`rgg/cost.json`: {_cost_how(cost)})."]
+    lines += ["", f"Part 1 in all: {total:.1f} CPU-hours (`rgg/cost.json`: {'; '.join(sorted({c.get('how', '?') for c in cost.values()}))})."]
     return lines
-
-
-def _cost_how(cost):
-    hows = sorted({c.get("how", "?") for c in cost.values()})
-    return "; ".join(hows)
 
 
 def block_part1_fits(fss):
@@ -422,8 +403,7 @@ def block_part1_fits(fss):
 
 
 def sweep_cpu_s(points):
-    """{point: [CPU-s of each seed]} of the speed-accuracy sweep's finished runs (status ok, the first
-    sample) of ``points``; points without runs left out. One read of the sweep's records."""
+    """{point: [CPU-s of each seed]} of the speed-accuracy sweep's finished runs (status ok, sample 0) of ``points``."""
     import speed_accuracy_config as cfg
     out = {}
     for r in cfg.load_records():
@@ -433,9 +413,7 @@ def sweep_cpu_s(points):
 
 
 def validation_cost(cpu=None):
-    """(configurations, CPU-hours, {point: measured CPU-s per seed}) of part 2 step 1 so far, from the
-    speed-accuracy records (``cpu``: :func:`sweep_cpu_s` of at least :data:`VALIDATION_POINTS`, read when
-    not given)."""
+    """(configurations, CPU-hours, {point: mean CPU-s per seed}) of part 2 step 1 so far (``cpu``: :func:`sweep_cpu_s`'s)."""
     cpu = sweep_cpu_s(VALIDATION_POINTS) if cpu is None else cpu
     val = [cpu[pt] for pt in VALIDATION_POINTS if pt in cpu]
     per = {pt: sum(cpu[pt]) / len(cpu[pt]) for pt in VALIDATION_POINTS if pt in cpu}
@@ -443,9 +421,7 @@ def validation_cost(cpu=None):
 
 
 def validation_earlier_cost(cpu=None):
-    """{point: (what, configurations, CPU-hours)} of :data:`VALIDATION_EARLIER`, from the speed-accuracy
-    records (points without records left out; ``cpu``: :func:`sweep_cpu_s` of at least those points, read
-    when not given)."""
+    """{point: (what, configurations, CPU-hours)} of :data:`VALIDATION_EARLIER` (``cpu``: :func:`sweep_cpu_s`'s)."""
     cpu = sweep_cpu_s(tuple(VALIDATION_EARLIER)) if cpu is None else cpu
     return {pt: (what, len(cpu[pt]), sum(cpu[pt]) / 3600.0) for pt, what in VALIDATION_EARLIER.items() if pt in cpu}
 
@@ -459,9 +435,8 @@ def _left_h(v, v_cost):
 
 
 def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
-    """CPU-hours per part (measured, from the stored records: ``s2``, ``s3``, ``s4`` the summaries of parts
-    2-4, ``v_cost`` part 2 step 1's (configurations, CPU-hours), ``earlier`` its points before the row
-    changed (:func:`validation_earlier_cost`), :func:`dem_summaries`) and the publication-scale projection."""
+    """CPU-hours per part, measured (``s2``, ``s3``, ``s4``, ``s4_sizes``: summaries; ``v_cost``: part 2 step
+    1's (configurations, CPU-hours); ``earlier``: :func:`validation_earlier_cost`), and the projection."""
     earlier = earlier or {}
     n_ear = sum(n for _, n, _ in earlier.values())
     h_ear = sum(h for _, _, h in earlier.values())
@@ -509,11 +484,8 @@ def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
 
 
 def dem_summaries():
-    """The numbers of parts 2-4 from their stored records, computed once per report: {"part2": (summaries,
-    records, fss), "part3": summaries (variants and FSS sizes), "part3_fss": the FSS of r_c(mu)
-    (``reproduction_dem.compute_part3_fss``), "part4": summaries, "validation": part 2 step 1
-    (:func:`validation_l30`), "validation_cost": its (configurations, CPU-hours) (:func:`validation_cost`),
-    "validation_earlier": :func:`validation_earlier_cost`}."""
+    """The numbers of parts 2-4 from their stored records, once per report: {"part2": compute_part2's triple,
+    "part3", "part3_fss", "part4", "part4_sizes", "validation", "validation_cost", "validation_earlier"}."""
     cpu = sweep_cpu_s(VALIDATION_POINTS + tuple(VALIDATION_EARLIER))   # one read of the sweep's records for both
     return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL),
             "part3_fss": compute_part3_fss(), "part4": compute(),
@@ -522,8 +494,7 @@ def dem_summaries():
 
 
 def render_blocks(fss, dem=None):
-    """{block name: its text with markers} from the fits ``fss``, the DEM parts' summaries ``dem``
-    (:func:`dem_summaries`, computed here when not given) and the stored cost."""
+    """{block name: its text with markers} from the fits ``fss`` and ``dem`` (default :func:`dem_summaries`)."""
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     dem = dem or dem_summaries()
     out = {}
@@ -541,10 +512,8 @@ def render_blocks(fss, dem=None):
 
 
 def report(check=False, doc=DOC):
-    """Recompute fss.json and the generated blocks of ``doc`` from the stored records and write them (or,
-    with ``check``, only compare them); returns the names that differ(ed). The blocks are compared bit for
-    bit; fss.json number by number, within ``reproduction_rgg.FSS_TOL`` (its ill-conditioned fits move in
-    the fifth digit between CPUs), and rewritten only when it differs by more."""
+    """Recompute fss.json and the generated blocks of ``doc`` and write them with the figures (``check``: only
+    compare); returns the names that differ(ed). fss.json is compared within ``reproduction_rgg.FSS_TOL``."""
     import reproduction_rgg
     fss, fss_text = fit_rgg()
     fss_path = os.path.join(RGG, "fss.json")
@@ -628,8 +597,8 @@ def quick():
 
 
 def quick_part4(scene, k):
-    """Run the first ``k`` configurations of part 4's ``scene`` again (YADE, a campaign under
-    studies/cache/reproduction-quick/) and compare their records with the stored ones. True if equal."""
+    """Run the first ``k`` configurations of part 4's ``scene`` again and compare their records with the stored
+    ones. True if equal."""
     stored = os.path.join(RESULTS_OF[4], scene)
     if not os.path.exists(os.path.join(stored, "run.json")):
         print(f"quick: part 4 {scene}: no stored records, skipped")
@@ -646,9 +615,8 @@ def quick_part4(scene, k):
 
 
 def _run_again(scene, k):
-    """The first ``k`` configurations of ``scene`` on a fresh campaign under :data:`QUICK_DIR`: neither the
-    last quick's campaign nor its records are kept (records there would be kept as an earlier campaign's,
-    and nothing would run). Returns the records directory."""
+    """The first ``k`` configurations of ``scene`` on a fresh campaign under :data:`QUICK_DIR` (the last quick's
+    records would be kept as an earlier campaign's, and nothing would run). Returns the records directory."""
     cache = os.path.join(QUICK_DIR, "part4")
     shutil.rmtree(campaign_dir(scene, cache), ignore_errors=True)
     shutil.rmtree(os.path.join(QUICK_DIR, "part4-records", scene), ignore_errors=True)
@@ -657,9 +625,8 @@ def _run_again(scene, k):
 
 
 def quick_chains(scene, k):
-    """Part 6: the comparison of the first ``k`` states of ``scene`` made again (the states of
-    :func:`quick_part4`'s campaign of the same system, else a fresh one) against the stored chains.csv rows,
-    bit for bit. True if equal."""
+    """Part 6: the first ``k`` states of ``scene`` (:func:`quick_part4`'s campaign, else a fresh one) compared
+    again against the stored chains.csv rows, bit for bit. True if equal."""
     import reproduction_chains as ch
     stored = ch.load(scene)
     if stored is None:

@@ -15,10 +15,9 @@ from reproduction_systems import FIGURES, MU_FSS, N_CONFIG, PART3, SYSTEMS, spec
 
 
 def figures_part2(summaries, recs, fss, outdir=FIGURES):
-    """P(r), Fbar_n(r), S(r), R_g(r) and N(r) per size (reproduction_part2_curves.png); when the FSS exists,
-    the collapses of P and S, r_c_eff, r* (the Fbar_n peak) and the S peak against L^(-1/nu) with r_c, and the
-    area fraction and Z against 1/L with their a + b/L fits (reproduction_part2_fss.png). Returns the paths
-    written."""
+    """P(r), Fbar_n(r), S(r), R_g(r) and N(r) per size (reproduction_part2_curves.png); with the FSS the
+    collapses of P and S, the area fraction and Z against 1/L with their a + b/L fits, and r_c_eff, r* and the
+    S peak against L^(-1/nu) with r_c (reproduction_part2_fss.png). Returns the paths written."""
     plt = _pyplot()
     if not summaries:
         return []
@@ -40,11 +39,9 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
     for ax, yl in zip(axes.flat, ("P(r)", r"$\bar F_n(r)$", "S(r) (pooled)", "area fraction (mean +- SE)",
                                   r"$R_g(r)$", r"$N(r)/N_T$")):
         ax.set_ylabel(yl)
-    axes[1, 0].set_xlabel("1/L")
-    axes[1, 0].set_xlim(0.0, 1.15 / min(spec_of(name)["L"] for name in summaries))
+    axes[1, 0].set(xlabel="1/L", xlim=(0.0, 1.15 / min(spec_of(name)["L"] for name in summaries)))
     for ax in (axes[0, 0], axes[0, 1], axes[0, 2], axes[1, 1], axes[1, 2]):   # the r panels
-        ax.set_xlim(0.0, 1.0)
-        ax.set_xlabel("r")
+        ax.set(xlim=(0.0, 1.0), xlabel="r")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Part 2: 2D isotropic compression per size (mean +- SE over configurations)", fontsize=9)
     fig.tight_layout()
@@ -57,10 +54,8 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
         for (x, y), L in zip(collapse(fss["r"], fss["S"], fss["sizes"], fss["r_c"], fss["nu"],
                                       fss["gamma_over_nu"]), fss["sizes"]):
             axes[1].plot(x, y, label=f"L = {L:g}")
-        axes[0].set_xlabel(r"$(r - r_c) L^{1/\nu}$")
-        axes[1].set_xlabel(r"$(r - r_c) L^{1/\nu}$")
-        axes[0].set_ylabel("P")
-        axes[1].set_ylabel(r"$S L^{-\gamma/\nu}$")
+        axes[0].set(xlabel=r"$(r - r_c) L^{1/\nu}$", ylabel="P")
+        axes[1].set(xlabel=r"$(r - r_c) L^{1/\nu}$", ylabel=r"$S L^{-\gamma/\nu}$")
         axes[0].legend(fontsize=7)
         # the linearities of each size against L^(-1/nu): r_c_eff with its FSS line r_c + a L^(-1/nu), the
         # Fbar_n and S peaks with their bootstrap intervals, r_c with its regression interval at 0
@@ -79,8 +74,7 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
         lo, hi = fss["r_c_ci"]
         ax.errorbar([0.0], [fss["r_c"]], yerr=[[fss["r_c"] - lo], [hi - fss["r_c"]]], marker="s", color="C3",
                     capsize=3, label=r"$r_c$ (FSS, 95 %)")
-        ax.set_xlabel(r"$L^{-1/\nu}$")
-        ax.set_ylabel("r")
+        ax.set(xlabel=r"$L^{-1/\nu}$", ylabel="r")
         ax.legend(fontsize=7)
         # the box averages against 1/L with their a + b/L fit and its extrapolation to L -> infinity
         x = np.array([1.0 / L for L in fss["sizes"]])
@@ -92,8 +86,7 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
             lo, hi = fss[q + "_inf_ci"]
             ax.errorbar([0.0], [fss[q + "_inf"]], yerr=[[fss[q + "_inf"] - lo], [hi - fss[q + "_inf"]]],
                         marker="s", color="C3", capsize=3, label="L -> infinity (95 %)")
-            ax.set_xlabel("1/L")
-            ax.set_ylabel(lab)
+            ax.set(xlabel="1/L", ylabel=lab)
             ax.legend(fontsize=7)
         fig.tight_layout()
         paths.append(_save(fig, os.path.join(outdir, "reproduction_part2_fss.png")))
@@ -101,11 +94,9 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
 
 
 def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
-    """P(r) of every part 3 variant and of the baseline at L = 20; r_c against Z over all of part 3 (the variants'
-    r_c_eff at L = 20 and the FSS r_c of the three friction coefficients against Z at L = 30); and r_c(mu); one PNG,
-    or None without records. ``s3``: :func:`~reproduction_fits.compute` of :data:`~reproduction_systems.PART3_ALL`;
-    ``fss3``: :func:`~reproduction_fits.compute_part3_fss`; ``s2``: part 2's summaries (the baseline at L = 20);
-    ``root``: part 3's records root (default its :data:`~reproduction_systems.RESULTS_OF`)."""
+    """P(r) of every part 3 variant and the baseline at L = 20; r_c_eff(20) and the FSS r_c (against Z at L = 30)
+    against Z; and r_c(mu): reproduction_part3_rc.png, or None without records. ``s3``, ``fss3``: the summaries
+    and the FSS of r_c(mu) (``reproduction_fits``); ``s2``: part 2's; ``root``: part 3's records root."""
     pts = [(name, s3[name]) for name in PART3 if name in s3]
     if "iso2d-L20" in s2:
         pts.append(("baseline", s2["iso2d-L20"]))
@@ -119,8 +110,7 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
         if rec is not None:
             ap.plot(rf, p_of_r(rec["configs"], rf), label=f"{name} ({len(rec['configs'])})",
                     color="k" if name == "baseline" else None, lw=1.6 if name == "baseline" else 1.0)
-    ap.set_xlabel("r")
-    ap.set_ylabel("P(r), L = 20")
+    ap.set(xlabel="r", ylabel="P(r), L = 20")
     ap.legend(fontsize=7)
     for name, a in pts:
         a0.errorbar([a["Z"]], [a["r_span"]], xerr=[a["Z_se"]], yerr=[a["r_span_se"]], marker="o", ms=4,
@@ -152,8 +142,7 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
             a1.errorbar([mu * (1 + 0.04 * (j - 1))], [q["r_c_eff"]], yerr=[q["r_c_eff_se"]], marker=".",
                         color=f"C{j}", lw=0.8, label=None if L in labelled else f"r_c_eff, L = {L}")
             labelled.add(L)
-    a0.set_xlabel("Z (rattlers excluded)")
-    a0.set_ylabel("r_c_eff (L = 20; circles) or r_c (squares)")
+    a0.set(xlabel="Z (rattlers excluded)", ylabel="r_c_eff (L = 20; circles) or r_c (squares)")
     a1.set_xscale("log")
     # the friction coefficients of the FSS as the only ticks, whichever of them have records yet
     from matplotlib.ticker import FixedLocator, FixedFormatter, NullLocator
@@ -161,8 +150,7 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
     a1.xaxis.set_major_locator(FixedLocator(sorted(MU_FSS)))
     a1.xaxis.set_major_formatter(FixedFormatter([f"{mu:g}" for mu in sorted(MU_FSS)]))
     a1.xaxis.set_minor_locator(NullLocator())
-    a1.set_xlabel(r"$\mu$")
-    a1.set_ylabel("critical linearity")
+    a1.set(xlabel=r"$\mu$", ylabel="critical linearity")
     for ax in (a0, a1):
         if ax.get_legend_handles_labels()[0]:
             # below the axes: the FSS bars span most of the height wherever their mu or Z falls
@@ -173,15 +161,13 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
                  "r_c(mu) (mean +- SE; FSS 95 %)",
                  fontsize=9)
     fig.tight_layout()
-    path = _save(fig, os.path.join(outdir, "reproduction_part3_rc.png"))
-    return path
+    return _save(fig, os.path.join(outdir, "reproduction_part3_rc.png"))
 
 
 def figures(root=None, outdir=FIGURES, summaries=None):
-    """The part 4 PNGs from the stored records (``summaries``: those of :func:`~reproduction_fits.compute` when already
+    """The part 4 PNGs from the stored records (``summaries``: :func:`~reproduction_fits.compute`'s when
     made); returns their paths."""
     plt = _pyplot()
-
     recs = {s: load(s, root) for s in SYSTEMS}
     recs = {s: r for s, r in recs.items() if r is not None}
     if not recs:
@@ -219,8 +205,7 @@ def figures(root=None, outdir=FIGURES, summaries=None):
             m, se, _ = _mean_se(group_means(rec["pcl"], rec["pcl_groups"]))
             ax.errorbar(rec["pcl_theta"], m, yerr=se, marker=".", ms=3, lw=1, capsize=0,
                         label=f"{scene} (r* = {rec['pcl_r']:.2f})")
-        ax.set_xlabel(r"$\theta$ (degrees, x-y plane, modulo 180)")
-        ax.set_ylabel(r"$P_{cl}(\theta, r^*)$")
+        ax.set(xlabel=r"$\theta$ (degrees, x-y plane, modulo 180)", ylabel=r"$P_{cl}(\theta, r^*)$")
         ax.legend(fontsize=7)
         fig.tight_layout()
         paths.append(_save(fig, os.path.join(outdir, "reproduction_part4_pcl.png")))
@@ -232,9 +217,8 @@ def figures(root=None, outdir=FIGURES, summaries=None):
             z, tm, tse, sm, sse, _ = profile_table(recs[scene])
             axes[0].errorbar(tm, z, xerr=tse, marker="o", ms=3, lw=1, label=scene)
             axes[1].errorbar(sm, z, xerr=sse, marker="o", ms=3, lw=1, label=scene)
-        axes[0].set_xlabel(r"$\theta(z)$ at r* (degrees to the horizontal)")
+        axes[0].set(xlabel=r"$\theta(z)$ at r* (degrees to the horizontal)", ylabel="z (d_p, height of the bin centre)")
         axes[1].set_xlabel(r"$\sigma_{yz}(z)$ ($m_p g / d_p^2$)")
-        axes[0].set_ylabel("z (d_p, height of the bin centre)")
         axes[0].legend(fontsize=7)
         fig.tight_layout()
         paths.append(_save(fig, os.path.join(outdir, "reproduction_part4_walls.png")))
@@ -242,14 +226,12 @@ def figures(root=None, outdir=FIGURES, summaries=None):
 
 
 def figure_sizes(series, fits, nu, r_c=None, outdir=FIGURES):
-    """r*(L) of every size series (:func:`~reproduction_fits.peak_series`) against L^(-1/nu), with the fits at fixed
-    ``nu`` (``fits``: {system: :func:`~reproduction_fits.peak_fits`}, label "nu = part 2") and part 2's FSS r_c
-    (``r_c``: (value, ci)) on the axis L^(-1/nu) = 0; returns the PNG's path (None without a series of 2 or more
-    sizes)."""
+    """r*(L) of every size series against L^(-1/nu), with the fits at ``nu`` (``fits``: {system:
+    :func:`~reproduction_fits.peak_fits`}) and part 2's FSS r_c (``r_c``: (value, ci)) at L^(-1/nu) = 0; returns
+    the PNG's path (None without a series of 2 or more sizes)."""
     if not any(len(rows) > 1 for rows in series.values()):
         return None
     plt = _pyplot()
-
     fig, ax = plt.subplots(figsize=(7.5, 5.0))
     for k, (name, rows) in enumerate(series.items()):
         x = np.array([float(t[0]) ** (-1.0 / nu) for t in rows])
@@ -266,13 +248,11 @@ def figure_sizes(series, fits, nu, r_c=None, outdir=FIGURES):
         v, ci = r_c
         ax.errorbar([0.0], [v], yerr=[[v - ci[0]], [ci[1] - v]], fmt="k*", ms=10, capsize=3,
                     label=f"iso2d FSS r_c = {v:.3f}")
-    ax.set_xlabel(f"L^(-1/nu), nu = {nu:.3f} (part 2's FSS); L: 2W of the silos, column and bed, the box's L")
-    ax.set_ylabel("r* = argmax Fbar_n (95 % bootstrap)")
-    ax.set_xlim(left=-0.01)
+    ax.set(xlabel=f"L^(-1/nu), nu = {nu:.3f} (part 2's FSS); L: 2W of the silos, column and bed, the box's L",
+           ylabel="r* = argmax Fbar_n (95 % bootstrap)", xlim=(-0.01, None))
     ax.legend(fontsize=7, loc="lower left", ncol=2)
     fig.tight_layout()
-    path = _save(fig, os.path.join(outdir, "reproduction_part4_sizes.png"))
-    return path
+    return _save(fig, os.path.join(outdir, "reproduction_part4_sizes.png"))
 
 
 def _pyplot():

@@ -242,15 +242,11 @@ def figures(out, outdir=None, root=None):
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4))
     for L, P in zip(Ls, Ps):
         a0.plot(rf, P, label=f"L = {L:g}")
-    a0.set_xlim(0.5, 0.8)
-    a0.set_xlabel("r")
-    a0.set_ylabel("P(r)")
+    a0.set(xlim=(0.5, 0.8), xlabel="r", ylabel="P(r)")
     a0.axvline(fit_["r_c"], color="k", lw=0.6, ls=":")
     for (x, y), L in zip(collapse(rf, Ps, Ls, fit_["r_c"], fit_["nu"]), Ls):
         a1.plot(x, y, label=f"L = {L:g}")
-    a1.set_xlim(-3, 3)
-    a1.set_xlabel(r"$(r - r_c) L^{1/\nu}$")
-    a1.set_ylabel("P")
+    a1.set(xlim=(-3, 3), xlabel=r"$(r - r_c) L^{1/\nu}$", ylabel="P")
     a1.legend(fontsize=7)
     fig.suptitle(f"Part 1, RGGs: P(r) and its collapse (r_c = {fit_['r_c']:.4f}, nu = {fit_['nu']:.3f}: fit "
                  f"{fit_name})", fontsize=9)
@@ -258,22 +254,17 @@ def figures(out, outdir=None, root=None):
     paths.append(_save(fig, os.path.join(outdir, "reproduction_part1_P.png")))
     g = out.get("gamma")
     if g and "all" in g:
-        Sc, Ls_S = [], []
-        for L, src in zip(g["sizes"], g["sources"]):
-            Sc.append(load_size_dir(os.path.join(REPO, src))["S"])
-            Ls_S.append(L)
+        Ls_S = list(g["sizes"])
+        Sc = [load_size_dir(os.path.join(REPO, src))["S"] for src in g["sources"]]
         fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4))
         for L, S, n in zip(Ls_S, Sc, g["graphs_S"]):
             a0.semilogy(r, S, label=f"L = {L:g} ({n} graphs)")
-        a0.set_xlabel("r")
-        a0.set_ylabel("S(r)")
+        a0.set(xlabel="r", ylabel="S(r)")
         a0.legend(fontsize=7)
         gn = g["all"]["gamma_over_nu"]
         for (x, y), L in zip(collapse(r, Sc, Ls_S, fit_["r_c"], fit_["nu"], gn), Ls_S):
             a1.plot(x, y, label=f"L = {L:g}")
-        a1.set_xlim(-4, 4)
-        a1.set_xlabel(r"$(r - r_c) L^{1/\nu}$")
-        a1.set_ylabel(r"$S L^{-\gamma/\nu}$")
+        a1.set(xlim=(-4, 4), xlabel=r"$(r - r_c) L^{1/\nu}$", ylabel=r"$S L^{-\gamma/\nu}$")
         fig.suptitle(f"Part 1, RGGs: S(r) and its collapse (gamma/nu = {gn:.3f}; r_c, nu as for P)", fontsize=9)
         fig.tight_layout()
         paths.append(_save(fig, os.path.join(outdir, "reproduction_part1_S.png")))
