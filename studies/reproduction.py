@@ -22,7 +22,6 @@ with YADE, :data:`QUICK_CHAINS` for part 6), then runs ``report --check``; exit 
 from __future__ import annotations
 
 import argparse
-import csv
 import difflib
 import functools
 import os
@@ -40,7 +39,7 @@ from granperc.outputs import (atomic_write_text, read_json as _read_json, replac
 import reproduction_dem  # noqa: E402
 from reproduction_figures import figure_part3, figure_sizes, figures, figures_part2  # noqa: E402
 from reproduction_fits import compute, compute_part2, compute_part3_fss, kn_trend, target_of  # noqa: E402
-from reproduction_records import compare_records, record_rows  # noqa: E402
+from reproduction_records import _read_csv, compare_records, record_rows  # noqa: E402
 from reproduction_systems import (KN_PUBLISHED_CHECK, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
                                   SYSTEMS, campaign_dir, cpu_s_per_config)
 from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
@@ -276,17 +275,14 @@ def block_status(cost, dem):
         left.append(to_go or 0.0)
         lines.append(f"| {part} | {what} | {done} | {h:.2f} | {'' if not to_go else f'{to_go:.2f}'} | {when} |")
 
-    for L, (count, clusters) in RGG_SIZES.items():
-        c, n = cost.get(str(L), {}), rgg_done(L)
+    ens = [(str(L), f"RGG, L = {L}{'' if cl else ', r_span only'}", rgg_done(L), count, _fmt_n)
+           for L, (count, cl) in RGG_SIZES.items()]
+    ens += [(f"S{L}", f"RGG S(r), L = {L}", int((_read_json(os.path.join(rgg_s_dir(L), "run.json")) or {})
+                                               .get("n_states", 0)), count, str) for L, (count, _) in RGG_S_SIZES.items()]
+    for key, what, n, count, fmt in ens:
+        c = cost.get(key, {})
         h = float(c.get("cpu_h", 0.0))
-        row(1, f"RGG, L = {L}{'' if clusters else ', r_span only'}", f"{_fmt_n(n)} ({_fmt_n(count)})", h,
-            h / n * (count - n) if 0 < n < count else None, c.get("date", ""))
-    for L, (count, _) in RGG_S_SIZES.items():
-        c = cost.get(f"S{L}", {})
-        n = int((_read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}).get("n_states", 0))
-        h = float(c.get("cpu_h", 0.0))
-        row(1, f"RGG S(r), L = {L}", f"{n} ({count})", h, h / n * (count - n) if 0 < n < count else None,
-            c.get("date", ""))
+        row(1, what, f"{fmt(n)} ({fmt(count)})", h, h / n * (count - n) if 0 < n < count else None, c.get("date", ""))
     v = dem.get("validation")
     if v:
         row("2, step 1", f"validation at L = 30: {v['point']} / {v['ref']}",
@@ -443,17 +439,12 @@ def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
     n_val, p2v = v_cost[:2]
-    p2 = sum(a["cpu_h"] for a in s2.values())
-    n2 = sum(a["n_configs"] for a in s2.values())
-    p3h = sum(a["cpu_h"] for a in s3.values())
-    n3 = sum(a["n_configs"] for a in s3.values())
-    p4h = sum(a["cpu_h"] for a in s4.values())
-    n4 = sum(a["n_configs"] for a in s4.values())
+    def nh(s):   # (configurations, CPU-hours) of summaries ``s``
+        return sum(a["n_configs"] for a in s.values()), sum(a["cpu_h"] for a in s.values())
+    (n2, p2), (n3, p3h), (n4, p4h), (n4s, p4s) = nh(s2), nh(s3), nh(s4), nh(s4_sizes or {})
     import reproduction_chains as ch
     six = [r[0] for r in (ch.load(k) for k in ch.SYSTEMS) if r]
     n6, p6 = sum(len(m["cpu_s_jobs"]) for m in six), sum(sum(m["cpu_s_jobs"].values()) for m in six) / 3600.0
-    p4s = sum(a["cpu_h"] for a in (s4_sizes or {}).values())
-    n4s = sum(a["n_configs"] for a in (s4_sizes or {}).values())
     old = reproduction_dem.superseded()
     n_old = sum(int(m.get("n_jobs_done") or 0) for *_, m, _ in old)
     h_old = sum(float(m.get("cpu_h") or 0.0) for *_, m, _ in old)
@@ -555,9 +546,7 @@ def report(check=False, doc=DOC):
 
 def _block(text, name):
     b, e = _marks(name)
-    if b not in text or e not in text:
-        return None
-    return text[text.index(b):text.index(e)]
+    return text[text.index(b):text.index(e)] if b in text and e in text else None
 
 
 # ----------------------------------------------------------------------------- quick
@@ -637,15 +626,11 @@ def quick_chains(scene, k):
         _run_again(scene, k)
     root = os.path.join(QUICK_DIR, "chains")
     shutil.rmtree(os.path.join(root, scene), ignore_errors=True)
-    saved = ch.RESULTS
-    try:
-        ch.RESULTS = root
-        ch.compare(scene, camp, "quick", regenerated=True)
-    finally:
-        ch.RESULTS = saved
+    ch.compare(scene, camp, "quick", regenerated=True, root=root)
+
     def rows(d):
-        with open(os.path.join(d, scene, "chains.csv"), newline="") as f:
-            return {(r["seed"], r["state"]): {c: v for c, v in r.items() if c != "job"} for r in csv.DictReader(f)}
+        return {(r["seed"], r["state"]): {c: v for c, v in r.items() if c != "job"}
+                for r in _read_csv(os.path.join(d, scene, "chains.csv"))}
     new, old = rows(root), rows(ch.RESULTS)
     bad = [key for key, row in new.items() if old.get(key) != row]
     print(f"quick: part 6 {scene}: {len(new)} states compared again: "

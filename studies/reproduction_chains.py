@@ -90,9 +90,9 @@ def run(name, workers=1):
     return compare(name, campaign_dir(name, camp_root), check, regenerated=not bad)
 
 
-def compare(name, camp, check, regenerated):
+def compare(name, camp, check, regenerated, root=None):
     """The comparison of every final state of campaign ``camp`` at r_c = :data:`R_C` [name], written
-    atomically to RESULTS/<name>/chains.csv with its run.json."""
+    atomically to <root>/<name>/chains.csv with its run.json (``root``: default :data:`RESULTS`)."""
     from granperc.analysis.chaincompare import compare_one
     rows, cpu = [], []
     for jid, seed, path in _states(camp):
@@ -102,7 +102,7 @@ def compare(name, camp, check, regenerated):
         rows.append(dict(state=os.path.basename(path), job=jid, seed=seed, **d))
     if not rows:
         raise SystemExit(f"chains: {name}: no final state in {camp}")
-    out = os.path.join(RESULTS, name)
+    out = os.path.join(root or RESULTS, name)
     os.makedirs(out, exist_ok=True)
     fields = list(rows[0])
     tmp = os.path.join(out, "chains.csv.tmp")

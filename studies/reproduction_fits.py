@@ -451,32 +451,30 @@ def kn_trend(s3, s2, r_span_of=None):
         out[q] = dict(slope=float(b), slope_se=float(b_se), slope_ci=[float(b - b_half), float(b + b_half)],
                       p_slope=float(2.0 * stats.t.sf(abs(b / b_se), w["dof"])), chi2=w["chi2"], dof=w["dof"])
     soft, stiff = rows[0], rows[-1]
-    d = soft[2]["r_span"] - stiff[2]["r_span"]
-    d_se = float(np.hypot(soft[2]["r_span_se"], stiff[2]["r_span_se"]))
 
     def rspan(name):
-        rec = load(name)
-        cfg = rec["configs"]
+        cfg = load(name)["configs"]
         v = np.asarray(group_means([float(c["r_span"]) for c in cfg], [c["job"] for c in cfg]), dtype=float)
         return v[np.isfinite(v)]
     r_span_of = r_span_of or rspan
-    welch = stats.ttest_ind(r_span_of(soft[0]), r_span_of(stiff[0]), equal_var=False)
+
+    def diff(a, b):   # a's minus b's r_span, and its combined SE
+        return a["r_span"] - b["r_span"], float(np.hypot(a["r_span_se"], b["r_span_se"]))
+
+    def welch(a, b):
+        return float(stats.ttest_ind(r_span_of(a), r_span_of(b), equal_var=False).pvalue)
+    d, d_se = diff(soft[2], stiff[2])
     out.update(ends=(soft[0], stiff[0]), diff=float(d), diff_se=d_se, diff_in_se=float(d / d_se),
-               p_welch=float(welch.pvalue))
+               p_welch=welch(soft[0], stiff[0]))
     # the published protocol's end points (KN_PUBLISHED_CHECK), against the fast protocol's same pair
-    pub = [s3.get(k) for k in KN_PUBLISHED_CHECK]
+    pub, fast = [s3.get(k) for k in KN_PUBLISHED_CHECK], [s3.get(k) for k in KN_PUBLISHED_CHECK.values()]
     if all(a is not None for a in pub):
-        fast = [s3.get(k) for k in KN_PUBLISHED_CHECK.values()]
-        dp = pub[0]["r_span"] - pub[1]["r_span"]
-        dp_se = float(np.hypot(pub[0]["r_span_se"], pub[1]["r_span_se"]))
-        df = fast[0]["r_span"] - fast[1]["r_span"] if all(a is not None for a in fast) else float("nan")
-        df_se = float(np.hypot(fast[0]["r_span_se"], fast[1]["r_span_se"])) if np.isfinite(df) else float("nan")
+        nan = float("nan")
+        (dp, dp_se), (df, df_se) = diff(*pub), diff(*fast) if all(a is not None for a in fast) else (nan, nan)
         out["published"] = dict(names=list(KN_PUBLISHED_CHECK), rows=pub, diff=float(dp), diff_se=dp_se,
-                                p_welch=float(stats.ttest_ind(r_span_of(list(KN_PUBLISHED_CHECK)[0]),
-                                                              r_span_of(list(KN_PUBLISHED_CHECK)[1]),
-                                                              equal_var=False).pvalue),
-                                fast_diff=float(df), fast_diff_se=df_se,
-                                protocol_diff_in_se=float((dp - df) / np.hypot(dp_se, df_se)))
+                                p_welch=welch(*KN_PUBLISHED_CHECK), fast_diff=float(df),
+                                fast_diff_se=df_se if np.isfinite(df) else nan,
+                                protocol_diff_in_se=float((dp - df) / np.hypot(dp_se, df_se if np.isfinite(df) else nan)))
     return out
 
 

@@ -40,9 +40,12 @@ SE_GROW_MAX = 3.0
 BOOT_SEED = 11
 
 
-def _shear2d_fast_L10():
-    import speed_accuracy_config as cfg
-    return cfg.point_params("shear2d", "fast")
+def _shear2d_fast(**over):
+    """The validated fast shear2d protocol (speed-accuracy point ``fast``) with ``over`` (e.g. another L)."""
+    def params():
+        import speed_accuracy_config as cfg
+        return cfg.point_params("shear2d", "fast", **over)
+    return params
 
 
 #: Part 4: system -> protocol. ``scene``: scenarios/SCENE.py; ``params``: the table's parameters but the seed (a
@@ -51,7 +54,7 @@ def _shear2d_fast_L10():
 SYSTEMS = {
     "uniaxial2d": dict(params={}, weight="fn", dim=2, profiles=None,
                        what="uniaxial compression 2D, L = 20 (small default: ramp 100, KE/grain 1e-6)"),
-    "shear2d": dict(params=_shear2d_fast_L10, weight="fn", dim=2, profiles=None,
+    "shear2d": dict(params=_shear2d_fast(), weight="fn", dim=2, profiles=None,
                     what="plane shear 2D, L = 10, the validated fast protocol (docs/speed-accuracy.md, I = 1e-3), "
                          "5 steady-state states per run"),
     "silo2d": dict(params={}, weight="fn", dim=2, profiles=2.0,
@@ -84,13 +87,6 @@ def _iso2d_row_L20(L=20.0, **over):
     return params
 
 
-def _shear2d_fast(L):
-    def params():
-        import speed_accuracy_config as cfg
-        return cfg.point_params("shear2d", "fast", L=L)
-    return params
-
-
 #: Part 4's size series (issue 30, A; docs/reproduction.md): each anisotropic system at larger sizes with its
 #: geometry's shape kept. ``series``: the part 4 system that is its smallest size; ``size``: the linear size of
 #: the fits of r*(L) (2W for the silos, the bed and the column, L for the boxes); ``n``: the first campaign's
@@ -105,17 +101,14 @@ SIZES4 = {
     "pointforce2d-W80": dict(series="pointforce2d", size=80, n=20, params=dict(W2=80.0, H=40.0, tMax=2000.0),
                              what="point force 2D, 2W = 80, H = 40, Delta F_n > 0 weighting"),
     # uniaxial compression stops on the load-bearing grains' KE at every size (docs: spinning rattlers at L = 30)
-    "uniaxial2d-L20": dict(series="uniaxial2d", size=20, n=30, params=dict(L=20, keGrains="bearing", tMax=800.0),
-                           what="uniaxial compression 2D, L = 20 (ramp 100, load-bearing KE/grain 1e-6)"),
-    "uniaxial2d-L30": dict(series="uniaxial2d", size=30, n=30, params=dict(L=30, keGrains="bearing", tMax=800.0),
-                           what="uniaxial compression 2D, L = 30 (ramp 100, load-bearing KE/grain 1e-6)"),
-    "uniaxial2d-L40": dict(series="uniaxial2d", size=40, n=20, params=dict(L=40, keGrains="bearing", tMax=800.0),
-                           what="uniaxial compression 2D, L = 40 (ramp 100, load-bearing KE/grain 1e-6)"),
+    **{f"uniaxial2d-L{L}": dict(series="uniaxial2d", size=L, n=n, params=dict(L=L, keGrains="bearing", tMax=800.0),
+                                what=f"uniaxial compression 2D, L = {L} (ramp 100, load-bearing KE/grain 1e-6)")
+       for L, n in ((20, 30), (30, 30), (40, 20))},
     "silo3d-W12": dict(series="silo3d", size=12, n=20, params=dict(width=12.0, length=12.0, height=24.0, tMax=4000.0),
                        what="silo 3D, 2W = 12, L = 12, H = 24"),
     "column3d-W12": dict(series="column3d", size=12, n=20, params=dict(width=12.0, length=12.0, height=24.0),
                          what="sheared column 3D, 2W = 12, D = 12, H = 24 (3 states at strain 1-2)"),
-    "shear2d-L20": dict(series="shear2d", size=20, n=30, params=_shear2d_fast(20),
+    "shear2d-L20": dict(series="shear2d", size=20, n=30, params=_shear2d_fast(L=20),
                         what="plane shear 2D, L = 20, the validated fast protocol at I = 1e-3, 5 steady-state states"),
 }
 #: The half-width of r*'s 95 % bootstrap interval a part 4 system grows to (issue 30), and the most it grows.
@@ -137,12 +130,11 @@ PART3 = {
     "mu0.1": dict(params=_iso2d_row_L20(mu=0.1), what="mu = 0.1"),
     "mu0.3": dict(params=_iso2d_row_L20(mu=0.3), what="mu = 0.3"),
     "mu1.0": dict(params=_iso2d_row_L20(mu=1.0), what="mu = 1.0"),
-    "kn0.3": dict(params=_iso2d_row_L20(kn_factor=0.3), what="k_n x 0.3, gamma_n x 0.3^(1/2)", cost=0.3 ** 0.5,
-                  n=100),
-    "kn3": dict(params=_iso2d_row_L20(kn_factor=3.0), what="k_n x 3, gamma_n x 3^(1/2)", cost=3.0 ** 0.5, n=100),
-    "kn10": dict(params=_iso2d_row_L20(kn_factor=10.0), what="k_n x 10, gamma_n x 10^(1/2)", cost=10.0 ** 0.5,
-                 n=100),
 }
+PART3.update({f"kn{f:g}": dict(params=_iso2d_row_L20(kn_factor=f), what=f"k_n x {f:g}, gamma_n x {f:g}^(1/2)",
+                               cost=f ** 0.5, n=100) for f in (0.3, 3.0, 10.0)})
+
+
 def _iso2d_published_L20(kn_pub_factor):
     """The published protocol at L = 20 (speed-accuracy point ``refL20``) with k_n = ``kn_pub_factor`` x the
     published and gamma_n x its square root, without the KE snapshots after the final state (the same state)."""
@@ -159,14 +151,10 @@ def _iso2d_published_L20(kn_pub_factor):
 PUBLISHED_L20_COST = 1139.3 / 138.4
 #: The stiffness test's check with the published protocol (issue 30, B: if r_c_eff falls with k_n in the fast
 #: protocol's ensembles, the same end points with the published protocol, at least 10 seeds each).
-PART3.update({
-    "kn0.3-pub": dict(params=_iso2d_published_L20(0.15), n=10, cost=PUBLISHED_L20_COST * 0.15 ** 0.5 / 0.5 ** 0.5,
-                      what="the published protocol (dt = t_coll/50, ramp 940, load-bearing KE < 1e-11), k_n x 0.15 "
-                           "of the published, gamma_n x 0.15^(1/2)"),
-    "kn3-pub": dict(params=_iso2d_published_L20(1.5), n=10, cost=PUBLISHED_L20_COST * 1.5 ** 0.5 / 0.5 ** 0.5,
-                    what="the published protocol (dt = t_coll/50, ramp 940, load-bearing KE < 1e-11), k_n x 1.5 "
-                         "of the published, gamma_n x 1.5^(1/2)"),
-})
+PART3.update({name: dict(params=_iso2d_published_L20(f), n=10, cost=PUBLISHED_L20_COST * f ** 0.5 / 0.5 ** 0.5,
+                         what="the published protocol (dt = t_coll/50, ramp 940, load-bearing KE < 1e-11), "
+                              f"k_n x {f:g} of the published, gamma_n x {f:g}^(1/2)")
+              for name, f in (("kn0.3-pub", 0.15), ("kn3-pub", 1.5))})
 #: The stiffness test (issue 30, B): the L = 20 ensembles at four k_n -> the table row's k_n factor (the row has
 #: :data:`KN_ROW_OF_PUBLISHED` x the published k_n); the baseline is part 2's L = 20.
 KN_SERIES = {"kn0.3": 0.3, "iso2d-L20": 1.0, "kn3": 3.0, "kn10": 10.0}
