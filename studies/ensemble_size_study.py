@@ -117,6 +117,17 @@ def _dataset(name, kind, L, percolates, S_num, S_den, r_span, groups=None, n_con
                 n_contacts=n_contacts, extra=extra or {})
 
 
+def _stack(results):
+    """{percolates, S_num, S_den, r_span (the largest finite one; NaN if none), n_contacts}: arrays over the
+    configurations of ``analyze_one`` results."""
+    rs = [[v for v in res["r_span"].values() if np.isfinite(v)] for res in results]
+    return dict(percolates=np.array([res["percolates"] for res in results]),
+                S_num=np.array([res.get("S_num") for res in results]),
+                S_den=np.array([res.get("S_den") for res in results]),
+                r_span=np.array([max(r) if r else np.nan for r in rs]),
+                n_contacts=np.array([res["n_contacts"] for res in results], dtype=np.float64))
+
+
 def rgg_dataset(L, count, seed0=5000, seed_fraction=0.1):
     """RGG ensemble with clusters; per-configuration arrays cached as .npz."""
     from granperc.analysis.ensemble import analyze_one
@@ -130,17 +141,9 @@ def rgg_dataset(L, count, seed0=5000, seed_fraction=0.1):
         arrs = {k: z[k] for k in z.files}
     else:
         t = time.perf_counter()
-        rows = []
-        for i in range(count):
-            res = analyze_one(random_geometric_graph(L, seed=seed0 + i), seed_fraction=seed_fraction,
-                              seed=seed0 + i, threads=1)
-            rs = [v for v in res["r_span"].values() if np.isfinite(v)]
-            rows.append((res["percolates"], res.get("S_num"), res.get("S_den"), max(rs) if rs else np.nan,
-                         res["n_contacts"]))
-        arrs = dict(percolates=np.array([x[0] for x in rows]), S_num=np.array([x[1] for x in rows]),
-                    S_den=np.array([x[2] for x in rows]), r_span=np.array([x[3] for x in rows]),
-                    n_contacts=np.array([x[4] for x in rows], dtype=np.float64),
-                    wall_s=np.array(time.perf_counter() - t))
+        arrs = _stack([analyze_one(random_geometric_graph(L, seed=seed0 + i), seed_fraction=seed_fraction,
+                                   seed=seed0 + i, threads=1) for i in range(count)])
+        arrs["wall_s"] = np.array(time.perf_counter() - t)
         np.savez_compressed(path, **arrs)
         print(f"  RGG L = {L:g}: {count} graphs in {float(arrs['wall_s']):.1f} s", flush=True)
     return _dataset(f"RGG L={L:g}", "rgg", float(L), arrs["percolates"], arrs["S_num"], arrs["S_den"],
@@ -170,7 +173,7 @@ def states_dataset(where):
     files = state_files(where)
     if len(files) < 3:
         return None
-    rows, scene, L = [], None, None
+    results, scene, L = [], None, None
     for f in files:
         try:
             st = load_state(f)
@@ -181,14 +184,11 @@ def states_dataset(where):
         L = (st.meta.get("params") or {}).get("L", L)
         small = st.n_contacts < 5000
         res = analyze_one(st, seed_fraction="all", spanning_sample="all" if small else 64, threads=1)
-        if res["status"] == "skipped":
-            continue
-        rs = [v for v in res["r_span"].values() if np.isfinite(v)]
-        rows.append((res["percolates"], res["S_num"], res["S_den"], max(rs) if rs else np.nan, res["n_contacts"]))
-    rel = os.path.relpath(directory, REPO)
-    return _dataset(f"DEM {scene} L={float(L):g} [{rel}]", "dem", float(L), np.array([x[0] for x in rows]),
-                    np.array([x[1] for x in rows]), np.array([x[2] for x in rows]),
-                    np.array([x[3] for x in rows]), n_contacts=float(np.mean([x[4] for x in rows])),
+        if res["status"] != "skipped":
+            results.append(res)
+    rel, a = os.path.relpath(directory, REPO), _stack(results)
+    return _dataset(f"DEM {scene} L={float(L):g} [{rel}]", "dem", float(L), a["percolates"], a["S_num"], a["S_den"],
+                    a["r_span"], n_contacts=float(np.mean(a["n_contacts"])),
                     extra={"directory": rel, "files": len(files), "seed_fraction": "all"})
 
 

@@ -91,21 +91,17 @@ def blocks_of(records, scene, point):
     out = []
     for seed in sorted(by_seed):
         rs = sorted(by_seed[seed], key=lambda r: r.get("sample", 0))
-        wall = [r["mu_eff"] if scene == "shear2d" else r["wall_stress"] for r in rs]
         out.append(dict(
             seed=seed, n=len(rs),
             phi=np.mean([_num(r["phi"]) for r in rs]), z=np.nanmean([_num(r["z"]) for r in rs]),
-            wall=np.mean([np.nan if w is None else w for w in wall]),
-            pc=np.mean([r.get("p_contact", np.nan) for r in rs]),
-            r_span=np.array([np.nan if r["r_span"] is None else r["r_span"] for r in rs]),
+            wall=np.mean([_num(r["mu_eff"] if scene == "shear2d" else r["wall_stress"]) for r in rs]),
+            pc=np.mean([r.get("p_contact", np.nan) for r in rs]), r_span=np.array([_num(r["r_span"]) for r in rs]),
             perc=np.array([[c == "1" for c in r["percolates"]] for r in rs], dtype=float),
             S_num=np.array([_arr(r["S_num"]) for r in rs]), S_den=np.array([_arr(r["S_den"]) for r in rs]),
             Fbar=np.array([_arr(r["Fbar"]) for r in rs]),
             cpu=max(r["cpu_s"] for r in rs), steps=max(r["steps"] for r in rs),
             time=max(r["time"] for r in rs), n_grains=rs[0]["n_grains"],
-            ke_rattler=np.mean([np.nan if r.get("ke_rattler_fraction") is None else r["ke_rattler_fraction"]
-                                for r in rs]),
-        ))
+            ke_rattler=np.mean([_num(r.get("ke_rattler_fraction")) for r in rs])))
     return out
 
 
@@ -115,30 +111,25 @@ def _num(v):
 
 
 def _arr(x):
+    """float array of a record list; None is NaN."""
     return np.array([np.nan if v is None else v for v in x], dtype=float)
 
 
 def ensemble_stats(blocks):
     """Metrics of an ensemble of blocks: dict of scalars and curves (see module docstring; a metric no
     block recorded is NaN)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return _ensemble_stats(blocks)
-
-
-def _ensemble_stats(blocks):
     perc = np.concatenate([b["perc"] for b in blocks])
     num = np.nansum(np.concatenate([b["S_num"] for b in blocks]), axis=0)
     den = np.nansum(np.concatenate([b["S_den"] for b in blocks]), axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with warnings.catch_warnings(), np.errstate(invalid="ignore", divide="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
         S = np.where(den > 0, num / den, np.nan)
         Fb = np.nanmean(np.concatenate([b["Fbar"] for b in blocks]), axis=0)
-    rs = np.concatenate([b["r_span"] for b in blocks])
-    i = int(np.nanargmax(S)) if np.isfinite(S).any() else 0
-    return dict(phi=np.mean([b["phi"] for b in blocks]), z=np.mean([b["z"] for b in blocks]),
-                wall=np.nanmean([b["wall"] for b in blocks]), pc=np.nanmean([b["pc"] for b in blocks]),
-                r_span=np.nanmean(rs),
-                P=perc.mean(axis=0), S=S, S_peak=S[i], S_r=cfg.R_GRID[i], Fbar=Fb)
+        rs = np.concatenate([b["r_span"] for b in blocks])
+        i = int(np.nanargmax(S)) if np.isfinite(S).any() else 0
+        return dict(phi=np.mean([b["phi"] for b in blocks]), z=np.mean([b["z"] for b in blocks]),
+                    wall=np.nanmean([b["wall"] for b in blocks]), pc=np.nanmean([b["pc"] for b in blocks]),
+                    r_span=np.nanmean(rs), P=perc.mean(axis=0), S=S, S_peak=S[i], S_r=cfg.R_GRID[i], Fbar=Fb)
 
 
 def error_stat(a, b):

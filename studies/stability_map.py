@@ -63,14 +63,8 @@ KNS = (1e2, 3e2, 1e3, 2e3, 3e3, 1e4, 2e4, 4e4, 1.336e5)
 #: the tiny scene every point runs (iso2d parameters; kn, gammaN, dtDiv, maxSteps, seed added per point)
 BASE = dict(L=6.0, tRamp=10.0, tMax=1000.0, reportDt=1.0, checkEvery=100, maxOverlap=0.05, dtCheck=0)
 #: outcome -> (rank: larger is worse, colour)
-OUTCOMES = {
-    "ok": (0, "#4daf4a"),
-    "overlap": (1, "#ff7f00"),
-    "lost": (2, "#984ea3"),
-    "energy": (3, "#e41a1c"),
-    "refused": (4, "#999999"),
-    "other": (5, "#000000"),
-}
+OUTCOMES = {"ok": (0, "#4daf4a"), "overlap": (1, "#ff7f00"), "lost": (2, "#984ea3"), "energy": (3, "#e41a1c"),
+            "refused": (4, "#999999"), "other": (5, "#000000")}
 
 
 def gamma_for(kn: float) -> float:
@@ -92,18 +86,14 @@ def classify(rc: int, out: str):
     if rc == 2:
         return "refused", msg
     body = msg.split(":", 2)[-1].strip()
-    if rc == 3 and body.startswith("instability"):
-        return "energy", msg
-    if rc == 3 and body.startswith("particle lost"):
-        return "lost", msg
-    if rc == 3 and body.startswith("overlap too large"):
-        return "overlap", msg
+    for outcome, start in (("energy", "instability"), ("lost", "particle lost"), ("overlap", "overlap too large")):
+        if rc == 3 and body.startswith(start):
+            return outcome, msg
     return "other", msg or f"exit status {rc}: " + out.strip()[-300:]
 
 
 def progress_maxima(out: str):
-    """(largest KE per grain, largest overlap) seen in the progress lines of the run's output ``out``
-    (None if none)."""
+    """(largest KE per grain, largest overlap) in the progress lines of the run's output (None if none)."""
     return _maxima(state_summary(None, log_text=out))
 
 
@@ -171,20 +161,18 @@ def run_map(dt_divs, kns, seeds, t_end, jobs, timeout, redo=False, path=RESULTS)
                         yade="yade -n -x -j1", date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
     todo = [(d, k, s) for k in kns for d in dt_divs for s in seeds if key(d, k, s) not in data["points"]]
     n_all = len(dt_divs) * len(kns) * len(seeds)
-    print(f"stability map: {n_all} points, {n_all - len(todo)} done, {len(todo)} to run ({jobs} at a time)")
-    sys.stdout.flush()
+    print(f"stability map: {n_all} points, {n_all - len(todo)} done, {len(todo)} to run ({jobs} at a time)",
+          flush=True)
     save(data, path)
     t0 = time.time()
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         futs = {pool.submit(run_point, d, k, s, t_end, timeout): (d, k, s) for d, k, s in todo}
         for i, fut in enumerate(as_completed(futs), 1):
             d, k, s = futs[fut]
-            rec = fut.result()
-            data["points"][key(d, k, s)] = rec
+            rec = data["points"][key(d, k, s)] = fut.result()
             save(data, path)
             print(f"[{i}/{len(todo)}] dtDiv={d:<5g} kn={k:<8g} seed={s}: {rec['outcome']:8s} "
-                  f"({rec['wall_s']:.1f} s, {rec['last_reported_step']} steps) {rec['message'][:110]}")
-            sys.stdout.flush()
+                  f"({rec['wall_s']:.1f} s, {rec['last_reported_step']} steps) {rec['message'][:110]}", flush=True)
     print(f"stability map: {len(todo)} points run in {time.time() - t0:.0f} s; results in {path}")
     return data
 
