@@ -89,20 +89,18 @@ def rgg_args(L, count, clusters, out, jobs=2, seed_fraction=None):
 def rgg_done(L):
     """Graphs stored for size ``L`` with part 1's settings (0 when none, or other settings)."""
     run = _read_json(os.path.join(rgg_dir(L), "run.json")) or {}
-    count, clusters = RGG_SIZES[L]
-    if run.get("seed") != RGG_SEED or float(run.get("L", -1)) != float(L) or bool(run.get("clusters")) != clusters:
-        return 0
-    return int(run.get("n_states", 0))
+    ok = run.get("seed") == RGG_SEED and float(run.get("L", -1)) == float(L) and bool(run.get("clusters")) == RGG_SIZES[L][1]
+    return int(run.get("n_states", 0)) if ok else 0
 
 
 def _granperc(args, show=False):
     """Run ``python -m granperc.cli ARGS``; its CPU seconds (children's rusage) and exit code. ``show``: its
     output goes to this terminal; otherwise the end of its stderr is printed on failure."""
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    before = os.times()
+    t0 = os.times()
     p = subprocess.run([PY, "-m", "granperc.cli", *args], cwd=REPO, env=env, capture_output=not show, text=True)
-    after = os.times()
-    cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
+    t1 = os.times()
+    cpu = (t1.children_user - t0.children_user) + (t1.children_system - t0.children_system)
     if p.returncode != 0 and not show:
         sys.stderr.write(p.stderr[-2000:])
     return cpu, p.returncode
@@ -235,8 +233,8 @@ def run_part3(workers=2):
     for name, spec in PART3_FSS.items():
         if spec["L"] == 30 and not ok30:
             print(f"part 3: {name}: waits for part 2's L = 30 validation", flush=True)
-            continue
-        names.append(name)
+        else:
+            names.append(name)
     return reproduction_dem.run_all(names, workers)
 
 
@@ -245,8 +243,7 @@ BLOCKS = ("status", "part1-records", "part1-fits", "part2", "part3", "part4", "p
 
 
 def _marks(name):
-    return (f"<!-- generated: {name} (studies/reproduction.py report; do not edit) -->",
-            f"<!-- end: {name} -->")
+    return f"<!-- generated: {name} (studies/reproduction.py report; do not edit) -->", f"<!-- end: {name} -->"
 
 
 def _fmt_n(n):
@@ -666,8 +663,7 @@ def main(argv=None):
         if failed:
             print(f"reproduction: {len(failed)} system(s) without records (the rest ran):\n  " + "\n  ".join(failed),
                   file=sys.stderr)
-            return 1
-        return 0
+        return 1 if failed else 0
     if a.cmd == "report":
         changed = report(check=a.check)
         print(("differ: " if a.check else "rewritten: ") + ", ".join(changed) if changed else "report: unchanged")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import itertools
 import json
 import os
 import sys
@@ -197,15 +198,8 @@ def records_current(scene, camp, out):
 
 def _seed_ranges(seeds):
     """"1-30, 41" for [1, ..., 30, 41]."""
-    out, seeds = [], sorted(seeds)
-    i = 0
-    while i < len(seeds):
-        j = i
-        while j + 1 < len(seeds) and seeds[j + 1] == seeds[j] + 1:
-            j += 1
-        out.append(f"{seeds[i]}" if i == j else f"{seeds[i]}-{seeds[j]}")
-        i = j + 1
-    return ", ".join(out)
+    runs = [[s for _, s in g] for _, g in itertools.groupby(enumerate(sorted(seeds)), lambda t: t[1] - t[0])]
+    return ", ".join(f"{r[0]}" if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in runs)
 
 
 def run_all(names, workers=2, count=None, **kw):
@@ -248,8 +242,7 @@ def main(argv=None):
         failed = run_all(names, a.workers, a.count)
         if failed:
             print(f"reproduction: {len(failed)} system(s) without records:\n  " + "\n  ".join(failed), file=sys.stderr)
-            return 1
-        return 0
+        return 1 if failed else 0
     for s in names:
         part = spec_of(s)["part"]
         out = records(s, campaign_dir(s, CACHE_OF[part]), os.path.join(RESULTS_OF[part], s))

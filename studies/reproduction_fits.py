@@ -160,14 +160,9 @@ def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
     and without the smallest one and two (while 3 remain), and fits of the means r_c_eff(L) +- SE
     (``granperc.stats.fits.means_fit``: r_c + a L^(-1/nu) with nu = the FSS's and 4/3, + b L^(-2/nu), the
     exponent free), each weighted and unweighted. ``union_fixed``: the union of the acceptable fixed-form
-    fits' intervals; ``union_all``: with the correction-term and free-exponent fits too.
-
-    Returns
-    -------
-    dict or None
-        fits (list of dicts: label, weighted, sizes, r_c, r_c_ci, r_c_ci_boot (the FSS fits), dof, chi2,
-        p_chi2, x, acceptable), union_fixed, union_all, nu; None with fewer than 3 sizes or no FSS.
-    """
+    fits' intervals; ``union_all``: with the correction-term and free-exponent fits too. Returns a dict fits
+    (dicts label, weighted, sizes, r_c, r_c_ci, r_c_ci_boot, dof, chi2, p_chi2, x, interval, acceptable),
+    union_fixed, union_all, nu, sizes, summaries; None without an FSS."""
     from granperc.stats.fits import means_fit
     from granperc.errors import GranpercError
     if not fss or "r_c" not in fss:
@@ -176,8 +171,7 @@ def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
     Ls = np.array([float(spec_of(k)["L"]) for k in names])
     order = np.argsort(Ls)
     names, Ls = [names[i] for i in order], Ls[order]
-    y = np.array([summaries[k]["r_span"] for k in names])
-    se = np.array([summaries[k]["r_span_se"] for k in names])
+    y, se = (np.array([summaries[k][q] for k in names]) for q in ("r_span", "r_span_se"))
     nu = float(fss["nu"])
     fits = []
     for label, drop in (("FSS, all sizes", 0), ("FSS without the smallest size", 1),
@@ -198,9 +192,7 @@ def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
     for label, form, nu_, fixed in ((f"r_c + a L^(-1/nu), nu = {nu:.3f} (the FSS's)", "shift", nu, True),
                                     ("r_c + a L^(-1/nu), nu = 4/3", "shift", 4.0 / 3.0, True),
                                     (f"r_c + a L^(-1/nu) + b L^(-2/nu), nu = {nu:.3f}", "correction", nu, False),
-                                    ("r_c + a L^(-x), x free", "free", None, False)):
-        if len(Ls) < 3:
-            continue
+                                    ("r_c + a L^(-x), x free", "free", None, False)) if len(Ls) >= 3 else ():
         for weighted in (True, False):
             try:
                 m = means_fit(Ls, y, se, form, nu=nu_, weighted=weighted)
@@ -225,14 +217,11 @@ def summarize(scene, rec, n_boot=N_BOOT):
     pk = peak_linearity(rec["r"], rec["fbar"], groups=rec["groups"], n_boot=n_boot, seed=BOOT_SEED)
     cfg = rec["configs"]
     jobs = [c["job"] for c in cfg]
-    phi = group_means([float(c["phi"]) for c in cfg], jobs)
-    Z = group_means([float(c["Z"]) for c in cfg], jobs)
-    rs = group_means([float(c["r_span"]) for c in cfg], jobs)
     out = dict(scene=scene, n_configs=pk["n_groups"], n_states=pk["n_rows"], r_peak=pk["r_peak"], r_peak_ci=pk["ci"],
                fbar_max=pk["value"], cpu_h=rec["meta"].get("cpu_h"), grains=float(np.mean([float(c["grains"]) for c in cfg])),
                jammed=list(rec.get("jammed", [])), target=target_of(scene, rec))
-    for name, v in (("phi", phi), ("Z", Z), ("r_span", rs)):
-        m, se, n = _mean_se(v)
+    for name in ("phi", "Z", "r_span"):
+        m, se, n = _mean_se(group_means([float(c[name]) for c in cfg], jobs))
         out[name], out[name + "_se"] = float(m), float(se)
     if "pcl" in rec:
         # the orientation order of the clusters at r*: <cos 2 theta> over P_cl (+1 all horizontal, -1 all
@@ -250,17 +239,15 @@ def profile_table(rec):
     pr = rec["profiles"]
     zs = sorted({float(p["z"]) for p in pr})
     jobs = list(dict.fromkeys(p["job"] for p in pr))
-    th = np.full((len(jobs), len(zs)), np.nan)
-    sg = np.full((len(jobs), len(zs)), np.nan)
+    th, sg = np.full((len(jobs), len(zs)), np.nan), np.full((len(jobs), len(zs)), np.nan)
     acc = {}
     for p in pr:
-        key = (jobs.index(p["job"]), zs.index(float(p["z"])))
-        acc.setdefault(key, []).append((float(p["theta"]), float(p["sigma_yz"])))
+        acc.setdefault((jobs.index(p["job"]), zs.index(float(p["z"]))), []).append((float(p["theta"]), float(p["sigma_yz"])))
     for (i, k), vals in acc.items():
         v = np.array(vals)
         with np.errstate(all="ignore"):
-            th[i, k] = np.nanmean(v[:, 0]) if np.isfinite(v[:, 0]).any() else np.nan
-            sg[i, k] = np.nanmean(v[:, 1]) if np.isfinite(v[:, 1]).any() else np.nan
+            for a, col in ((th, 0), (sg, 1)):
+                a[i, k] = np.nanmean(v[:, col]) if np.isfinite(v[:, col]).any() else np.nan
     tm, tse, tn = _mean_se(th)
     sm, sse, _ = _mean_se(sg)
     keep = tn > 0   # bins with wall clusters in some configuration (not the empty wall above the fill)

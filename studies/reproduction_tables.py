@@ -81,15 +81,11 @@ def block_part2(part2=None, check=None):
              "CPU-hours |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     lines += _rows(PART2, summaries, 12, lambda name, spec: [str(spec["L"]), f"0 ({spec['n']})"],
                    lambda name, spec, a: [
-                       str(spec["L"]), f"{a['n_configs']} ({a['target']})",
-                       f"{a['grains']:.0f}",
+                       str(spec["L"]), f"{a['n_configs']} ({a['target']})", f"{a['grains']:.0f}",
                        _pm(a["phi"], a["phi_se"], "%.4f"), _pm(a["Z"], a["Z_se"], "%.3f"),
                        _pm(a["r_span"], a["r_span_se"], "%.4f"), f"{a['Delta']:.4f}",
-                       f"{a['r_peak']:.2f} {_ci(a['r_peak_ci'], '%.2f')}",
-                       f"{a['r_S_peak']:.2f} {_ci(a['r_S_peak_ci'], '%.2f')}",
-                       f"{a['F_c']:.2f} {_ci(a['F_c_ci'], '%.2f')}",
-                       _pm(a.get("r_m_Fc", float("nan")), a.get("r_m_Fc_se", float("nan")), "%.3f"),
-                       f"{a['cpu_h']:.2f}"])
+                       *(f"{a[k]:.2f} {_ci(a[k + '_ci'], '%.2f')}" for k in ("r_peak", "r_S_peak", "F_c")),
+                       _pm(a.get("r_m_Fc", float("nan")), a.get("r_m_Fc_se", float("nan")), "%.3f"), f"{a['cpu_h']:.2f}"])
     lines += jammed_line({k: a.get("jammed") for k, a in summaries.items()})
     lines.append("")
     if fss is None:
@@ -159,15 +155,12 @@ def block_part6():
              "| r_c compared at | " + " | ".join(f"{ch.R_C[k]:g}" for k in names) + " |",
              "| states regenerated bit for bit | " + " | ".join(
                  ("yes" if recs[k][0].get("regenerated") else "NO") if recs[k] else "" for k in names) + " |"]
+
+    def cell(k, key):   # mean +- SE, and the configurations where it is defined when fewer
+        m, se, n = sm[k][key]
+        return _pm(m, se, "%.3f") + ("" if n == n_of[k] else f" ({n})")
     for key, what in ch.REPORT_KEYS.items():
-        cells = []
-        for k in names:
-            if k not in sm:
-                cells.append("")
-                continue
-            m, se, n = sm[k][key]
-            cells.append(_pm(m, se, "%.3f") + ("" if n == n_of[k] else f" ({n})"))
-        lines.append(f"| {what} | " + " | ".join(cells) + " |")
+        lines.append(f"| {what} | " + " | ".join(cell(k, key) if k in sm else "" for k in names) + " |")
     lines.append("| compare_one, CPU-s per state | " + " | ".join(
         f"{recs[k][0]['cpu_s_compare_per_state']:.3f}" if recs[k] else "" for k in names) + " |")
     lines += ["", "Mean +- SE over configurations (in parentheses: the configurations where a number is defined; a "
@@ -219,9 +212,9 @@ def block_part3(summary=None, fss=None, s2=None):
                        # short of its target (configurations run, a corner-jammed one among them): the target
                        name, spec["what"], str(a["n_configs"]) + (
                            f" (target {a['target']})" if a["n_configs"] + len(a["jammed"]) < a["target"] else ""),
-                       _pm(a["phi"], a["phi_se"], "%.4f"),
-                       _pm(a["Z"], a["Z_se"], "%.3f"), _pm(a["r_span"], a["r_span_se"], "%.3f"),
-                       f"{a['r_peak']:.2f}", _ci(a["r_peak_ci"], "%.2f"), f"{a['cpu_h']:.2f}"])
+                       _pm(a["phi"], a["phi_se"], "%.4f"), _pm(a["Z"], a["Z_se"], "%.3f"),
+                       _pm(a["r_span"], a["r_span_se"], "%.3f"), f"{a['r_peak']:.2f}", _ci(a["r_peak_ci"], "%.2f"),
+                       f"{a['cpu_h']:.2f}"])
     lines += ["", "The FSS of r_c(mu) (granperc.stats.fss.FiniteSizeScaling over L = 10, 20, 30; mu = 0.5 is part 2's "
               "ensembles; 95 % intervals, regression and bootstrap):", "",
               "| mu | configurations at L = 10, 20, 30 (target) | r_c_eff(L) +- SE | r_c [95 %, regression] | "
@@ -269,15 +262,13 @@ def block_part4(summary=None):
                        name, spec["what"], f"{a['n_configs']} ({a['n_states']})", f"{a['grains']:.0f}",
                        _pm(a["phi"], a["phi_se"], "%.4f"), _pm(a["Z"], a["Z_se"], "%.3f"),
                        _pm(a["r_span"], a["r_span_se"], "%.3f"), f"{a['r_peak']:.2f}", _ci(a["r_peak_ci"], "%.2f"),
-                       f"{a['fbar_max']:.3f}",
-                       _pm(a["pcl_cos2"], a["pcl_cos2_se"], "%.3f") if "pcl_cos2" in a else "(3D)",
+                       f"{a['fbar_max']:.3f}", _pm(a["pcl_cos2"], a["pcl_cos2_se"], "%.3f") if "pcl_cos2" in a else "(3D)",
                        f"{a['cpu_h']:.2f}"])
     lines += ["", f"Part 4 in all: {sum(a['cpu_h'] for a in s.values()):.2f} CPU-hours over {len(s)} of "
               f"{len(SYSTEMS)} systems (run.json of each: the CPU seconds of every job, from the campaign's ledger). "
               f"Bootstrap: {N_BOOT} resamples of the configurations (a sheared run's steady-state states "
               f"together), seed {BOOT_SEED}."]
-    walls = [sc for sc in SYSTEMS if SYSTEMS[sc]["profiles"] and sc in s]
-    for scene in walls:
+    for scene in [sc for sc in SYSTEMS if SYSTEMS[sc]["profiles"] and sc in s]:
         lines += profile_lines(scene, load(scene), s[scene]["r_peak"], SYSTEMS[scene]["profiles"])
     return lines
 
