@@ -147,18 +147,15 @@ def main(argv=None):
     import dem_profile
     seeds = _seeds(a.seeds)
     os.makedirs(a.work, exist_ok=True)
-    if a.after_patch:
-        after_code = variant_code(a.cut, a.work, a.after_patch)
-    else:
-        after_code = variant_code(a.cut, a.work) if a.cut in VARIANTS else REPO
+    after_code = (variant_code(a.cut, a.work, a.after_patch) if a.after_patch
+                  else variant_code(a.cut, a.work) if a.cut in VARIANTS else REPO)
     before_code = dem_profile.baseline_code(a.before) if a.before else None
     scene = dem_profile.CASES[a.case][0]
     info = dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), machine=machine_line(),
                 load_before=load_average(2), commit=git_commit(), before=a.before, before_records=a.before_records,
                 command="/usr/bin/python3 studies/dem_cuts.py " + " ".join(sys.argv[1:] if argv is None else argv))
     jobs = [(s, "after", after_code) for s in seeds]
-    before_recs = []
-    check = None
+    before_recs, check = [], None
     if a.before_records:
         from speed_accuracy_config import load_records
         before_recs = [dict(r, point="before") for r in load_records() if r["scene"] == scene

@@ -322,6 +322,11 @@ def dem_states(path, per_scene=2):
     return out
 
 
+def _rel_err(x, ref):
+    """Mean relative error of the curve values ``x`` against ``ref`` (a non-finite value of ``x`` counts as 0)."""
+    return float(np.mean(np.abs(np.where(np.isfinite(x), x, 0) - ref) / ref))
+
+
 def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs=RUNS, extra_dirs=()):
     """Per-configuration error of S(r), its peak and Fbar_n(r) against 100 % seeds (exact spanning part)."""
     from granperc.analysis.clusters import SeededClusters
@@ -356,14 +361,11 @@ def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs
                 c = SeededClusters(seed_fraction=f, seed=sn, n_jobs=1).compute(g)
                 h, _ = _peak(c.S)
                 e_peak.append(abs(h[0] - hr[0]) / hr[0])
-                e_S.append(float(np.mean(np.abs(np.where(np.isfinite(c.S[okS]), c.S[okS], 0) - ref.S[okS]) / ref.S[okS])))
-                e_F.append(float(np.mean(np.abs(np.where(np.isfinite(c.Fbar[okF]), c.Fbar[okF], 0) - ref.Fbar[okF])
-                                         / ref.Fbar[okF])))
-            out.append(dict(state=name, n_contacts=int(st.n_contacts), fraction=f,
-                            n_seeds=int(len(c.seeds)),
+                e_S.append(_rel_err(c.S[okS], ref.S[okS]))
+                e_F.append(_rel_err(c.Fbar[okF], ref.Fbar[okF]))
+            out.append(dict(state=name, n_contacts=int(st.n_contacts), fraction=f, n_seeds=int(len(c.seeds)),
                             err_S_peak=float(np.mean(e_peak)), err_S_peak_max=float(np.max(e_peak)),
-                            err_S=float(np.mean(e_S)), err_Fbar=float(np.mean(e_F)),
-                            err_Fbar_max=float(np.max(e_F))))
+                            err_S=float(np.mean(e_S)), err_Fbar=float(np.mean(e_F)), err_Fbar_max=float(np.max(e_F))))
             print(f"  {name}: f = {f:g}: S peak err {np.mean(e_peak):.3f} (max {np.max(e_peak):.3f}), "
                   f"S(r) {np.mean(e_S):.3f}, Fbar {np.mean(e_F):.4f}", flush=True)
     return out
@@ -375,7 +377,6 @@ def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_
     Ensembles: 50 RGG at L = 20 (20 with --quick) and each DEM state directory. The seed noise of the
     configurations is independent, so it should fall as 1/sqrt(n) and stay below the configuration spread.
     """
-
     from granperc.analysis.clusters import SeededClusters
     from granperc.analysis.graph import TripletGraph
     from granperc.generators.rgg import random_geometric_graph
@@ -417,8 +418,8 @@ def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_
 
 # ------------------------------------------------------------------ plot
 def plot(results, seedf, path):
+    """The figure: spreads against n per data set (three panels) and the seed-fraction errors (fourth)."""
     import matplotlib
-
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -427,19 +428,14 @@ def plot(results, seedf, path):
     for k, res in enumerate(results):
         col = colors[k % len(colors)]
         n = np.array([x["configurations"] for x in res["rows"]])
-        lab = f"{res['name']} (N={res['n_configurations']})"
         mk = "o-" if res["kind"] == "dem" else "s--"
-        ax = axs[0, 0]
-        ax.plot(n, [x["P_maxdev_q95"] for x in res["rows"]], mk, color=col, label=lab, ms=4)
-        ax.plot(n, [x["P_sd_max"] for x in res["rows"]], mk[0] + ":", color=col, ms=3, alpha=0.7)
-        ax.plot(n, [x["P_sd_max_binomial"] for x in res["rows"]], "-", color=col, lw=0.8, alpha=0.5)
-        ax = axs[0, 1]
-        ax.plot(n, [x["S_peak_rel_sd"] for x in res["rows"]], mk, color=col, label=lab, ms=4)
-        ax.plot(n, [x["S_pooled_peak_rel_sd"] for x in res["rows"]], mk[0] + ":", color=col, ms=3, alpha=0.7)
-        ax = axs[1, 0]
-        ax.plot(n, [x["r_c_eff_sd"] for x in res["rows"]], mk, color=col, label=lab, ms=4)
-        ax.plot(n, [x["r_c_eff_sd_clt"] for x in res["rows"]], "-", color=col, lw=0.8, alpha=0.5)
-        ax.plot(n, [x["r_c_erf_sd"] for x in res["rows"]], mk[0] + ":", color=col, ms=3, alpha=0.7)
+        main = (mk, dict(color=col, label=f"{res['name']} (N={res['n_configurations']})", ms=4))
+        dot, thin = (mk[0] + ":", dict(color=col, ms=3, alpha=0.7)), ("-", dict(color=col, lw=0.8, alpha=0.5))
+        for ax, curves in ((axs[0, 0], (("P_maxdev_q95", main), ("P_sd_max", dot), ("P_sd_max_binomial", thin))),
+                           (axs[0, 1], (("S_peak_rel_sd", main), ("S_pooled_peak_rel_sd", dot))),
+                           (axs[1, 0], (("r_c_eff_sd", main), ("r_c_eff_sd_clt", thin), ("r_c_erf_sd", dot)))):
+            for key, (fmt, kw) in curves:
+                ax.plot(n, [x[key] for x in res["rows"]], fmt, **kw)
     nn = np.array([2, 300])
     axs[0, 0].plot(nn, 0.5 / np.sqrt(nn), "k-", lw=1.2, label="binomial max sd 0.5/sqrt(n)")
     axs[0, 0].axhline(TOLERANCES["P"], color="k", ls="--", lw=0.8)
@@ -449,9 +445,7 @@ def plot(results, seedf, path):
     axs[1, 0].axhline(TOLERANCES["r_c_eff"], color="k", ls="--", lw=0.8)
     axs[1, 0].set_ylabel("sd of r_c_eff = mean r_span (erf midpoint dotted)")
     for ax in (axs[0, 0], axs[0, 1], axs[1, 0]):
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("configurations n")
+        ax.set(xscale="log", yscale="log", xlabel="configurations n")
         ax.grid(True, which="both", alpha=0.2)
     axs[0, 0].legend(fontsize=6)
     ax = axs[1, 1]
@@ -467,10 +461,8 @@ def plot(results, seedf, path):
                     label=f"{nm}: {'S peak' if key == 'err_S_peak' else 'Fbar_n(r)'}")
     ax.axhline(TOLERANCES["S_peak"], color="k", ls="--", lw=0.8)
     ax.axvline(MIN_SEEDS, color="grey", ls=":", lw=0.8)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("seeds per configuration (3, 10, 30 % of directed contacts)")
-    ax.set_ylabel("per-configuration rel. error vs 100 % seeds")
+    ax.set(xscale="log", yscale="log", xlabel="seeds per configuration (3, 10, 30 % of directed contacts)",
+           ylabel="per-configuration rel. error vs 100 % seeds")
     ax.legend(fontsize=6)
     ax.grid(True, which="both", alpha=0.2)
     fig.suptitle("Spread over subsamples of n configurations (finite-population corrected); "

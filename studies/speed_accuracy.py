@@ -515,14 +515,14 @@ def run(args):
 
 
 def status(args):
+    """Print, per point, the seeds done and failed, the CPU time per run and the estimated cost left."""
     recs = current_records()
     ok = {}
     for r in recs:
-        key = (r["scene"], r["point"])
-        ok.setdefault(key, {"ok": set(), "failed": set(), "cpu": {}})
-        ok[key]["ok" if r["status"] == "ok" else "failed"].add(r["seed"])
+        e = ok.setdefault((r["scene"], r["point"]), {"ok": set(), "failed": set(), "cpu": {}})
+        e["ok" if r["status"] == "ok" else "failed"].add(r["seed"])
         if r["status"] == "ok":   # a job's cost: its last state (shear2d writes nStates per run)
-            ok[key]["cpu"][r["seed"]] = max(ok[key]["cpu"].get(r["seed"], 0.0), r["cpu_s"])
+            e["cpu"][r["seed"]] = max(e["cpu"].get(r["seed"], 0.0), r["cpu_s"])
     left = 0.0
     for scene in POINTS:
         print(f"{scene}:")

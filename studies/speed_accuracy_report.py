@@ -327,6 +327,14 @@ def _pyplot():
     return plt
 
 
+def _save(fig, path):
+    """Lay out ``fig``, write it to ``path`` (110 dpi) and close it; return ``path``."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
 GROUP_STYLE = {"ref": ("k", "*"), "dt": ("tab:blue", "o"), "kn": ("tab:orange", "s"), "ramp": ("tab:green", "^"),
                "ke": ("tab:red", "v"), "keb": ("tab:purple", "D"), "inertial": ("tab:brown", "P"),
                "combo": ("tab:cyan", "X"), "cap": ("tab:gray", "h")}
@@ -372,10 +380,7 @@ def plot_cost_error(rows, scene, path):
     n_ref = ref["n"] if ref else 0
     fig.suptitle(f"{scene}: cost against error of each shortcut on its own (L = 10, reference: "
                  f"{n_ref} seeds; error bars: bootstrap SE)", fontsize=12)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_combined(rows, path):
@@ -409,10 +414,7 @@ def plot_combined(rows, path):
     ax.set_ylabel("|error| / noise floor")
     ax.set_title("Fast protocols against the reference protocol (below 1: within the seed scatter)")
     ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_size(rows, path):
@@ -432,10 +434,7 @@ def plot_size(rows, path):
                           "r_span": "mean r_span", "S_peak": "S(r) peak"}[m], fontsize=10)
     axes[0].legend()
     fig.suptitle("fast protocol: dependence on the system size", fontsize=11)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 # ----------------------------------------------------------------------------- document
