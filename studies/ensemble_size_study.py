@@ -74,13 +74,9 @@ def load_dem(path, min_units):
     groups = {}
     for r in recs:
         groups.setdefault((r["scene"], r["point"], float(r["L"])), []).append(r)
-    sets = []
-    counts = {}
+    sets, counts = [], {}
     for (scene, point, L), rs in sorted(groups.items()):
-        # one record per (seed, sample): the last one written wins
-        uniq = {}
-        for r in rs:
-            uniq[(int(r["seed"]), int(r.get("sample", 0)))] = r
+        uniq = {(int(r["seed"]), int(r.get("sample", 0))): r for r in rs}   # per (seed, sample): the last one wins
         by_seed = {}
         for (s, _), r in sorted(uniq.items()):
             by_seed.setdefault(s, []).append(r)
