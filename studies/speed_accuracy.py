@@ -257,22 +257,13 @@ def _states_of(scene, point, seed):
     """[(point, sample, path)] of the finished states of one job (iso2d ref: also its snapshots)."""
     d = outdir(scene, point, seed)
     if scene == "iso2d":
-        out = []
         main = _globs(d, f"iso2d-L*-seed{seed}", ".npz")
-        if main:
-            out.append((point, 0, main[0]))
-            if point == "ref":
-                for sp, suf in SNAPSHOTS.items():
-                    f = _globs(d, f"iso2d-L*-seed{seed}", f"{suf}.npz")
-                    if f:
-                        out.append((sp, 0, f[0]))
-        return out
+        snaps = [(sp, _globs(d, f"iso2d-L*-seed{seed}", f"{suf}.npz")) for sp, suf in SNAPSHOTS.items()
+                 if main and point == "ref"]
+        return ([(point, 0, main[0])] if main else []) + [(sp, 0, f[0]) for sp, f in snaps if f]
     files = sorted(_globs(d, f"shear2d-L*-seed{seed}", "-strain*.npz"),
                    key=lambda f: float(re.search(r"strain([0-9.]+)\.npz$", f).group(1)))
-    nst = point_params(scene, point)["nStates"]
-    if len(files) < nst:
-        return []
-    return [(point, k, f) for k, f in enumerate(files)]
+    return [(point, k, f) for k, f in enumerate(files)] if len(files) >= point_params(scene, point)["nStates"] else []
 
 
 def _state_matches(path, params):
