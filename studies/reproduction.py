@@ -41,7 +41,7 @@ from reproduction_figures import figure_part3, figure_sizes, figures, figures_pa
 from reproduction_fits import compute, compute_part2, compute_part3_fss, kn_trend, target_of  # noqa: E402
 from reproduction_records import _read_csv, compare_records, record_rows  # noqa: E402
 from reproduction_systems import (KN_PUBLISHED_CHECK, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
-                                  SYSTEMS, campaign_dir, cpu_s_per_config)
+                                  SYSTEMS, campaign_dir, cpu_s_per_config, read_text)
 from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
 from reproduction_tables import (CORES, ISO2D_AFTER_L30, ISO2D_VALIDATED, PAPER_CONFIG_H,  # noqa: E402,F401
                                  VALIDATION, VALIDATION_CPU_S, VALIDATION_EARLIER, VALIDATION_POINTS, _ci,
@@ -505,13 +505,8 @@ def report(check=False, doc=DOC):
     import reproduction_rgg
     fss, fss_text = fit_rgg()
     fss_path = os.path.join(RGG, "fss.json")
-    changed = []
-    try:
-        with open(fss_path) as f:
-            if not reproduction_rgg.same_fits(f.read(), fss_text):
-                changed.append("rgg/fss.json")
-    except OSError:
-        changed.append("rgg/fss.json")
+    old = read_text(fss_path)
+    changed = [] if old is not None and reproduction_rgg.same_fits(old, fss_text) else ["rgg/fss.json"]
     with open(doc) as f:
         text = f.read()
     new = text
@@ -565,14 +560,11 @@ def quick():
         bad = compare_rspan(os.path.join(out, "rspan.csv"), os.path.join(rgg_dir(L), "rspan.csv"))
         n = len(read_rspan(os.path.join(out, "rspan.csv")))
         print(f"quick: L = {L}: {k} graphs made again ({time.time() - t0:.0f} s, {cpu:.0f} CPU s): "
-              + ("all %d r_span rows equal to the stored ones" % n if not bad else f"{len(bad)} of {n} rows DIFFER"))
-        for line in bad[:5]:
-            print("   " + line)
+              + ("all %d r_span rows equal to the stored ones" % n if not bad else f"{len(bad)} of {n} rows DIFFER"),
+              *("   " + line for line in bad[:5]), sep="\n")
         ok = ok and not bad
-    for scene, k in QUICK_PART4.items():
-        ok = quick_part4(scene, k) and ok
-    for scene, k in QUICK_CHAINS.items():
-        ok = quick_chains(scene, k) and ok
+    for check, todo in ((quick_part4, QUICK_PART4), (quick_chains, QUICK_CHAINS)):
+        ok = all([check(scene, k) for scene, k in todo.items()]) and ok
     t0 = time.time()
     changed = report(check=True)
     print(f"quick: report blocks from the stored records ({time.time() - t0:.0f} s): "
@@ -594,9 +586,8 @@ def quick_part4(scene, k):
     bad = compare_records(out, stored)
     n = len(record_rows(out))
     print(f"quick: part 4 {scene}: {k} configurations run again ({time.time() - t0:.0f} s): "
-          + (f"all {n} states' records equal to the stored ones" if not bad else f"{len(bad)} of {n} DIFFER"))
-    for line in bad[:5]:
-        print("   " + line)
+          + (f"all {n} states' records equal to the stored ones" if not bad else f"{len(bad)} of {n} DIFFER"),
+          *("   " + line for line in bad[:5]), sep="\n")
     return not bad
 
 

@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 
 import reproduction_dem as dem  # noqa: E402
 from granperc.outputs import read_json, write_json  # noqa: E402
-from reproduction_records import _jobs, compare_records, record_rows  # noqa: E402
+from reproduction_records import _jobs, _read_csv, compare_records, record_rows  # noqa: E402
 from reproduction_systems import RESULTS_OF, campaign_dir, params_of, spec_of  # noqa: E402
 
 RESULTS = os.path.join(HERE, "results", "reproduction", "chains")
@@ -68,12 +68,8 @@ def stored_dir(name):
 
 def _states(camp):
     """(job, seed, state path) of the done jobs' final states of campaign ``camp``, in seed order."""
-    out = []
-    for jid, row in _jobs(camp).items():
-        if row["status"] != "done":
-            continue
-        for s in row["states"]:
-            out.append((jid, int(str(row["params"].get("seed"))), os.path.join(camp, s["path"])))
+    out = [(jid, int(str(row["params"].get("seed"))), os.path.join(camp, s["path"]))
+           for jid, row in _jobs(camp).items() if row["status"] == "done" for s in row["states"]]
     return sorted(out, key=lambda t: (t[1], t[2]))
 
 
@@ -130,9 +126,8 @@ def load(name, root=RESULTS):
     meta = read_json(os.path.join(root, name, "run.json")) or {}
     if meta.get("records_version") != RECORDS_VERSION or not os.path.exists(os.path.join(root, name, "chains.csv")):
         return None
-    with open(os.path.join(root, name, "chains.csv"), newline="") as f:
-        rows = [{k: (v if k in ("state", "job") else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
-    return meta, rows
+    return meta, [{k: (v if k in ("state", "job") else float(v)) for k, v in r.items()}
+                  for r in _read_csv(os.path.join(root, name, "chains.csv"))]
 
 
 def summarize(rows, keys=REPORT_KEYS):

@@ -16,7 +16,6 @@ from granperc.outputs import atomic_write_text, read_json
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 
-PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction", "part4")
 CACHE = os.path.join(HERE, "cache", "reproduction", "part4")
 #: Where each part's records and campaigns live.
