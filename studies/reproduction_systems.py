@@ -31,9 +31,8 @@ N_BOOT = 1000
 #: The version of what :func:`~reproduction_records.records` writes (run.json's ``records_version``); change it
 #: when that changes.
 RECORDS_VERSION = 2
-#: Part 2: the standard error of r_c_eff each size must reach (the issue), and the most a campaign may grow beyond
-#: its plan to reach it: three times, since the plan's sd(r_span) came from 10-20 seeds of the sweep (L = 20
-#: measured 0.058 on its first 30 configurations against the plan's 0.032).
+#: Part 2: the standard error of r_c_eff each size must reach (the issue), and the most a campaign grows beyond its
+#: plan to reach it (the plan's sd(r_span) came from 10-20 seeds: L = 20 measured 0.058 against the plan's 0.032).
 SE_TARGET = 0.005
 SE_GROW_MAX = 3.0
 BOOT_SEED = 11
@@ -145,11 +144,9 @@ def _iso2d_published_L20(kn_pub_factor):
     return params
 
 
-#: The measured cost of the published protocol at L = 20 against the table row's (speed-accuracy records:
-#: refL20 1139 CPU-s, fast300kn05L20 138 CPU-s per seed), for the estimate of the check below.
+#: The measured cost of the published protocol at L = 20 against the table row's (refL20, fast300kn05L20: CPU-s per seed).
 PUBLISHED_L20_COST = 1139.3 / 138.4
-#: The stiffness test's check with the published protocol (issue 30, B: if r_c_eff falls with k_n in the fast
-#: protocol's ensembles, the same end points with the published protocol, at least 10 seeds each).
+#: The stiffness test's check with the published protocol (issue 30, B): the same end points, 10 seeds each.
 PART3.update({name: dict(params=_iso2d_published_L20(f), n=10, cost=PUBLISHED_L20_COST * f ** 0.5 / 0.5 ** 0.5,
                          what="the published protocol (dt = t_coll/50, ramp 940, load-bearing KE < 1e-11), "
                               f"k_n x {f:g} of the published, gamma_n x {f:g}^(1/2)")
@@ -181,10 +178,9 @@ PART2 = {f"iso2d-L{L}": dict(params=_iso2d_row_L20(L=float(L)), scene="iso2d", w
          for L, n in PART2_SIZES.items()}
 
 
-#: Part 3's FSS of r_c at L = 10, 20 and 30 for three friction coefficients: mu -> {L: system}. mu = 0.5 is
-#: part 2's ensembles; L = 20 of mu = 0.1 and 1.0 are the part 3 variants; the others are
-#: :data:`PART3_FSS`, with configurations for a standard error of r_c_eff of about 0.01 per size
-#: ((sd(r_span) / 0.01)^2 with part 2's sd: 0.094 at L = 10, 0.036 at L = 30; at least 30).
+#: Part 3's FSS of r_c at L = 10, 20, 30 for three friction coefficients: mu -> {L: system} (mu = 0.5: part 2's;
+#: L = 20: the part 3 variants); :data:`PART3_FSS` for a standard error of r_c_eff of about 0.01 per size
+#: ((sd(r_span) / 0.01)^2 with part 2's sd, at least 30).
 PART3_FSS_N = {10: 90, 30: 30}
 MU_FSS = {mu: {10: f"mu{mu}-L10", 20: f"mu{mu}", 30: f"mu{mu}-L30"} for mu in (0.1, 1.0)}
 MU_FSS[0.5] = {10: "iso2d-L10", 20: "iso2d-L20", 30: "iso2d-L30"}
@@ -219,9 +215,8 @@ def cpu_s_per_config(name, meta_of=None):
     if own is not None:
         return own
     if spec.get("series"):
-        # a size series: the largest measured smaller member's cost, times (size ratio)^(dim + 1) (grains ~
-        # size^dim, settling or filling time ~ size), shear2d's ^2 (the same strain window at the same shear
-        # rate: time fixed)
+        # a size series: the largest measured smaller member's cost x (size ratio)^(dim + 1) (grains ~ size^dim,
+        # settling time ~ size); shear2d's ^2 (the same strain window at the same shear rate)
         members = [(SIZE_OF[spec["series"]], spec["series"])] + [
             (o["size"], k) for k, o in SIZES4.items() if o["series"] == spec["series"] and o["size"] < spec["size"]]
         if spec["size"] == SIZE_OF[spec["series"]]:   # the small default's size again: its own measured cost
