@@ -5,18 +5,10 @@
     /usr/bin/python3 studies/reproduction.py report   # the report's generated blocks from the stored records
     /usr/bin/python3 studies/reproduction.py quick    # about 5-10 minutes (make reproduce-quick)
 
-Stored: per-configuration records only, under ``studies/results/reproduction/``: part 1's ``granperc rgg``
-outputs ``rgg/L<L>/`` (:data:`RGG_SIZES`; rspan.csv, curves.csv, run.json) and ``rgg/S/L<L>/``, the fits
-``rgg/fss.json`` (``reproduction_rgg.py``) and the measured cost ``rgg/cost.json``; the DEM parts' records
-``part<N>/<system>/`` (``reproduction_dem.py``); part 2 step 1 is the speed-accuracy sweep's records
-(studies/results/speed_accuracy/runs.jsonl, points ``refL30`` and ``fast300kn05L30``).
-
-``run`` runs every part short of its target, in the issue's order, each resumable, then ``report``.
-``report`` regenerates the blocks of docs/reproduction.md marked ``<!-- generated: NAME -->`` from the
-stored records alone (the bootstrap is seeded); ``report --check`` writes nothing and exits 1 when a block
-differs, or fss.json by more than ``reproduction_rgg.FSS_TOL``. ``quick`` makes a subset again and requires
-it to equal the stored records bit for bit (:data:`QUICK_GRAPHS` graphs per RGG size, :data:`QUICK_PART4`
-with YADE, :data:`QUICK_CHAINS` for part 6), then runs ``report --check``; exit 0 only if all match.
+The records (``studies/results/reproduction/``) and what each command does: docs/reproduction.md.
+``report --check`` writes nothing and exits 1 when a block differs, or fss.json by more than
+``reproduction_rgg.FSS_TOL``; ``quick`` requires its subset (:data:`QUICK_GRAPHS`, :data:`QUICK_PART4`,
+:data:`QUICK_CHAINS`) to equal the stored records bit for bit, then runs ``report --check``.
 """
 
 from __future__ import annotations
@@ -94,8 +86,7 @@ def rgg_done(L):
 
 
 def _granperc(args, show=False):
-    """Run ``python -m granperc.cli ARGS``; its CPU seconds (children's rusage) and exit code. ``show``: its
-    output goes to this terminal; otherwise the end of its stderr is printed on failure."""
+    """``python -m granperc.cli ARGS``: (CPU seconds, exit code); ``show``: its output here, else stderr's end on failure."""
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
     t0 = os.times()
     p = subprocess.run([PY, "-m", "granperc.cli", *args], cwd=REPO, env=env, capture_output=not show, text=True)
@@ -136,8 +127,7 @@ def rgg_s_dir(L, root=RGG):
 
 
 def run_rgg_s():
-    """Part 1's S(r) ensembles at L >= 80 (:data:`RGG_S_SIZES`; resumable), their CPU into rgg/cost.json
-    (keys ``S<L>``)."""
+    """Part 1's S(r) ensembles (:data:`RGG_S_SIZES`; resumable), their CPU into rgg/cost.json[``S<L>``]."""
     for L, (count, frac) in RGG_S_SIZES.items():
         run = _read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}
         if run.get("seed") == RGG_SEED and int(run.get("n_states", 0)) >= count and run.get("clusters") \
@@ -168,8 +158,8 @@ def validation_l30():
 
 
 def part2_sizes(check=None):
-    """The sizes part 2 runs: :data:`ISO2D_VALIDATED` while the L = 30 validation ``check`` (default
-    :func:`validation_l30`) runs, :data:`ISO2D_AFTER_L30` too once it has passed, none once it has failed."""
+    """Part 2's sizes: :data:`ISO2D_VALIDATED` while the L = 30 validation ``check`` (:func:`validation_l30`)
+    runs, with :data:`ISO2D_AFTER_L30` once it passed, none once it failed."""
     check = validation_l30() if check is None else check
     if check["complete"] and not check["passed"]:
         return ()
@@ -177,8 +167,7 @@ def part2_sizes(check=None):
 
 
 def run_part2(sizes=None, workers=2, count=None):
-    """Part 2: each size (default :func:`part2_sizes`) with ``reproduction_dem.run_all``; ``count`` caps the
-    configurations per size."""
+    """Part 2: each size (default :func:`part2_sizes`) with ``reproduction_dem.run_all`` (``count`` per size)."""
     if sizes is None:
         print("part 2: " + validation_sentence(validation_l30()), flush=True)
         sizes = part2_sizes()
@@ -200,21 +189,15 @@ def run_part2_validation():
               "still decided from the records", flush=True)
 
 
-def run_part4(workers=2):
-    """Part 4: the six anisotropic systems. Returns the messages of the systems that failed."""
-    return reproduction_dem.run_all(list(SYSTEMS), workers)
-
-
 def run_part4_sizes(workers=2, which="2d"):
-    """Part 4's size series (SIZES4): ``which`` "2d", the cheap 2D systems, or "rest", the 3D systems and
-    shear2d. Returns the messages of the systems that failed."""
+    """Part 4's size series: ``which`` "2d" (the cheap 2D systems) or "rest" (3D and shear2d); the failures."""
     cheap = [k for k, s in SIZES4.items() if s["dim"] == 2 and s["series"] != "shear2d"]
     return reproduction_dem.run_all(cheap if which == "2d" else [k for k in SIZES4 if k not in cheap], workers)
 
 
 def run_part3(workers=2):
-    """Part 3: the variants (PART3; the published protocol's check once the trend shows), then the FSS sizes
-    (PART3_FSS; L = 30 once part 2's L = 30 validation has passed)."""
+    """Part 3: the variants (the published protocol's check once the trend shows), the FSS sizes (L = 30 once
+    part 2's L = 30 validation passed)."""
     sizes = part2_sizes()
     if not sizes:   # the table row failed at L = 30: part 3 is that row with one parameter changed
         print("part 3: waits for part 2's table row (it failed its L = 30 validation and must change)", flush=True)
@@ -259,8 +242,7 @@ def _ran(meta):
 
 
 def block_status(cost, dem):
-    """What has run, per part and system: done (target), CPU-hours, left to run and when (``cost``:
-    rgg/cost.json; ``dem``: :func:`dem_summaries`)."""
+    """What has run per part and system (``cost``: rgg/cost.json; ``dem``: :func:`dem_summaries`)."""
     p = reproduction_dem
     meta_of = functools.lru_cache(maxsize=None)(lambda name: p.load_meta(name))
     lines = ["| part | what | done (target) | CPU-hours | left to run, CPU-hours (est.) | ran (UTC) |",
@@ -428,8 +410,7 @@ def _left_h(v, v_cost):
 
 
 def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
-    """CPU-hours per part, measured (``s2``, ``s3``, ``s4``, ``s4_sizes``: summaries; ``v_cost``: part 2 step
-    1's (configurations, CPU-hours); ``earlier``: :func:`validation_earlier_cost`), and the projection."""
+    """CPU-hours per part, measured (``s*``: summaries; ``v_cost``, ``earlier``: part 2 step 1's), and the projection."""
     earlier = earlier or {}
     n_ear = sum(n for _, n, _ in earlier.values())
     h_ear = sum(h for _, _, h in earlier.values())
@@ -472,8 +453,7 @@ def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
 
 
 def dem_summaries():
-    """The numbers of parts 2-4 from their stored records, once per report: {"part2": compute_part2's triple,
-    "part3", "part3_fss", "part4", "part4_sizes", "validation", "validation_cost", "validation_earlier"}."""
+    """The numbers of parts 2-4 from their stored records, once per report (dict)."""
     cpu = sweep_cpu_s(VALIDATION_POINTS + tuple(VALIDATION_EARLIER))   # one read of the sweep's records for both
     return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL),
             "part3_fss": compute_part3_fss(), "part4": compute(),
@@ -500,8 +480,8 @@ def render_blocks(fss, dem=None):
 
 
 def report(check=False, doc=DOC):
-    """Recompute fss.json and the generated blocks of ``doc`` and write them with the figures (``check``: only
-    compare); returns the names that differ(ed). fss.json is compared within ``reproduction_rgg.FSS_TOL``."""
+    """Recompute fss.json (within ``reproduction_rgg.FSS_TOL``) and ``doc``'s blocks, write them and the figures
+    (``check``: only compare); returns the names that differ(ed)."""
     import reproduction_rgg
     fss, fss_text = fit_rgg()
     fss_path = os.path.join(RGG, "fss.json")
@@ -575,8 +555,7 @@ def quick():
 
 
 def quick_part4(scene, k):
-    """Run the first ``k`` configurations of part 4's ``scene`` again and compare their records with the stored
-    ones. True if equal."""
+    """Part 4's ``scene``: its first ``k`` configurations run again, True if their records equal the stored ones."""
     stored = os.path.join(RESULTS_OF[4], scene)
     if not os.path.exists(os.path.join(stored, "run.json")):
         print(f"quick: part 4 {scene}: no stored records, skipped")
@@ -592,8 +571,8 @@ def quick_part4(scene, k):
 
 
 def _run_again(scene, k):
-    """The first ``k`` configurations of ``scene`` on a fresh campaign under :data:`QUICK_DIR` (the last quick's
-    records would be kept as an earlier campaign's, and nothing would run). Returns the records directory."""
+    """The first ``k`` configurations of ``scene`` on a fresh campaign under :data:`QUICK_DIR` (else the last
+    quick's records count as an earlier campaign's and nothing runs); the records directory."""
     cache = os.path.join(QUICK_DIR, "part4")
     shutil.rmtree(campaign_dir(scene, cache), ignore_errors=True)
     shutil.rmtree(os.path.join(QUICK_DIR, "part4-records", scene), ignore_errors=True)
@@ -602,8 +581,7 @@ def _run_again(scene, k):
 
 
 def quick_chains(scene, k):
-    """Part 6: the first ``k`` states of ``scene`` (:func:`quick_part4`'s campaign, else a fresh one) compared
-    again against the stored chains.csv rows, bit for bit. True if equal."""
+    """Part 6: True if the first ``k`` states of ``scene`` (:func:`quick_part4`'s campaign) give the stored chains.csv rows."""
     import reproduction_chains as ch
     stored = ch.load(scene)
     if stored is None:
@@ -641,7 +619,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.cmd == "run":
         parts = [s for s in a.parts.split(",") if s]
-        steps = {"1": run_rgg, "2v": run_part2_validation, "2": run_part2, "4": run_part4, "3": run_part3,
+        steps = {"1": run_rgg, "2v": run_part2_validation, "2": run_part2, "4": functools.partial(reproduction_dem.run_all, list(SYSTEMS)), "3": run_part3,
                  "4s": run_part4_sizes, "4t": functools.partial(run_part4_sizes, which="rest"), "1s": run_rgg_s}
         bad = [s for s in parts if s not in steps]
         if bad:

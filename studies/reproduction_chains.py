@@ -1,15 +1,9 @@
 # -*- coding: utf-8 -*-
 """Force chains three ways on the reproduction's ensembles (issue 34, item 4; docs/reproduction.md, part 6).
 
-For each system of :data:`SYSTEMS` the first ``n`` seeds are run again on a campaign of their own
-(``reproduction_dem.run``, ``count=n``), their records checked bit for bit against the stored ones, and every
-state compared with :func:`granperc.analysis.chaincompare.compare_one` at the system's critical linearity
-:data:`R_C`: the spanning clusters of G(r) at r_span and at r_c (with and without their dead ends), the
-strong network at F_c and the Peters et al. force chains (PRE 72, 041307 (2005); docs/method.md, 5d).
-
-Stored (small): ``studies/results/reproduction/chains/<system>/chains.csv`` (one row per state: job,
-seed, every number of compare_one) and ``run.json`` (r_c, the comparison's settings, the check against
-the stored records, the jobs' CPU seconds, the comparison's CPU seconds per state).
+Each system's first seeds (:data:`SYSTEMS`) made again, checked against the stored records, and every state
+compared with :func:`granperc.analysis.chaincompare.compare_one` at :data:`R_C`; stored in
+``studies/results/reproduction/chains/<system>/`` (chains.csv, run.json).
 
     /usr/bin/python3 studies/reproduction_chains.py run [--systems iso2d-L30,iso2d-L40,silo2d] [--workers 1]
 """
@@ -17,7 +11,6 @@ the stored records, the jobs' CPU seconds, the comparison's CPU seconds per stat
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import sys
 import time
@@ -30,7 +23,7 @@ import numpy as np  # noqa: E402
 
 import reproduction_dem as dem  # noqa: E402
 from granperc.outputs import read_json, write_json  # noqa: E402
-from reproduction_records import _jobs, _read_csv, compare_records, record_rows  # noqa: E402
+from reproduction_records import _jobs, _read_csv, compare_records, record_rows, write_csv  # noqa: E402
 from reproduction_systems import RESULTS_OF, campaign_dir, params_of, spec_of  # noqa: E402
 
 RESULTS = os.path.join(HERE, "results", "reproduction", "chains")
@@ -100,14 +93,7 @@ def compare(name, camp, check, regenerated, root=None):
         raise SystemExit(f"chains: {name}: no final state in {camp}")
     out = os.path.join(root or RESULTS, name)
     os.makedirs(out, exist_ok=True)
-    fields = list(rows[0])
-    tmp = os.path.join(out, "chains.csv.tmp")
-    with open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fields, lineterminator="\n")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    os.replace(tmp, os.path.join(out, "chains.csv"))
+    write_csv(os.path.join(out, "chains.csv"), list(rows[0]), rows)   # compare_one's numbers are finite or NaN
     jobs = _jobs(camp)
     write_json(os.path.join(out, "run.json"), dict(
         system=name, records_version=RECORDS_VERSION, r_c=R_C[name], settings=SETTINGS, n_states=len(rows),

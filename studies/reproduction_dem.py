@@ -34,10 +34,8 @@ from reproduction_systems import (ANALYSIS, CACHE_OF, N_CONFIG, PART2, PART3_ALL
 
 
 def run(scene, workers=2, count=None, cache=None, results=None):
-    """The campaign of system ``scene`` (resumable), then its records; returns the records directory.
-    ``cache``, ``results``: the roots of the campaign and of the records (default: the part's). A system
-    whose records fall short of :func:`configurations_needed` grows to it (seeds n+1, ...) and runs again,
-    unless ``count`` caps it."""
+    """The campaign of system ``scene`` (resumable), then its records (``cache``, ``results``: their roots);
+    returns the records directory. It grows to :func:`configurations_needed` unless ``count`` caps it."""
     spec = spec_of(scene)
     n = min(spec.get("n", N_CONFIG), count or spec.get("n", N_CONFIG))
     grows = bool(spec.get("jam") or spec.get("peak_grow")) and count is None
@@ -74,10 +72,8 @@ def _protocol_tag(protocol):
 
 
 def supersede(scene, camp, out):
-    """Move aside what system ``scene`` holds from another protocol, never mixed with the new one's: records
-    ``out`` whose run.json has another protocol, and campaign ``camp`` when one of its jobs ran other
-    parameters, each to ``<its parent>/superseded/<scene>-<tag>`` (:func:`_protocol_tag` of the old
-    parameters). Returns the ``(from, to)`` moves made."""
+    """Move records ``out`` of another protocol and campaign ``camp`` with a job of other parameters to
+    ``<parent>/superseded/<scene>-<tag>`` (:func:`_protocol_tag` of the old ones). Returns the (from, to) moves."""
     now = params_of(scene)
     moves = []
     meta = load_meta(scene, os.path.dirname(out), any_protocol=True)
@@ -102,9 +98,8 @@ def supersede(scene, camp, out):
 
 
 def superseded(roots=None):
-    """(part, system, directory name, run.json, the old parameters that differ from the system's now) of
-    each records directory :func:`supersede` moved aside, in part and name order (``roots``: part ->
-    records root, default :data:`RESULTS_OF`)."""
+    """(part, system, directory name, run.json, the old parameters that differ) of each records directory
+    :func:`supersede` moved aside, in order (``roots``: part -> records root)."""
     out = []
     for part, root in sorted((roots or RESULTS_OF).items()):
         d = os.path.join(root, "superseded")
@@ -151,8 +146,7 @@ def _run_n(scene, n, workers, cache, results):
 
 
 def _campaign_records(scene, n, workers, cache, camp, out, skip):
-    """:func:`_run_n`'s campaign of seeds 1..n but ``skip`` on a local cluster of ``workers``, then its
-    records when not current."""
+    """:func:`_run_n`'s campaign of seeds 1..n but ``skip`` on ``workers``, then its records when not current."""
     from granperc.campaign.analysis import ANALYSIS_DEFAULTS
     from granperc.campaign.engine import Campaign
     from granperc.errors import GranpercError
@@ -186,8 +180,7 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
 
 
 def records_current(scene, camp, out):
-    """Whether the records in ``out`` have :data:`RECORDS_VERSION`, the protocol now and the done jobs of
-    campaign ``camp`` with those kept from an earlier one (:func:`carried`)."""
+    """Whether the records ``out`` have :data:`RECORDS_VERSION`, the protocol and ``camp``'s done jobs (with :func:`carried`'s)."""
     meta = load_meta(scene, os.path.dirname(out))
     if not meta or meta.get("records_version") != RECORDS_VERSION or meta.get("protocol") != params_of(scene):
         return False
@@ -203,8 +196,8 @@ def _seed_ranges(seeds):
 
 
 def run_all(names, workers=2, count=None, **kw):
-    """:func:`run` for each of ``names`` (``kw``: its ``cache``, ``results``); a system that fails
-    (:class:`SystemFailed`) is reported and the others run. Returns the failed ones' messages."""
+    """:func:`run` for each of ``names`` (``kw``: ``cache``, ``results``), going on past a
+    :class:`SystemFailed`; returns the failed ones' messages."""
     failed = []
     for name in names:
         try:

@@ -19,11 +19,10 @@ from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, KN_ROW_OF_PUBLI
 
 
 def configurations_needed(scene, rec):
-    """Configurations system ``scene`` runs to, from its records ``rec``, at least its planned ``n``: a part 2
-    size (sd(r_span) / :data:`SE_TARGET`)^2 plus its never percolating and corner-jammed states; a part 3
-    system ``n`` plus its corner-jammed states (both at most :data:`SE_GROW_MAX` x n); a part 4 system
-    (``peak_grow``) n (hw / :data:`PEAK_HW_TARGET`)^2, hw the half-width of r*'s 95 % bootstrap interval
-    over its n configurations (at most :data:`PEAK_GROW_MAX` x n); another system ``n``."""
+    """Configurations system ``scene`` runs to from its records ``rec``, at least its ``n``: part 2 (sd(r_span)
+    / :data:`SE_TARGET`)^2 plus its non-percolating and jammed states; part 3 ``n`` plus its jammed states
+    (both <= :data:`SE_GROW_MAX` x n); ``peak_grow`` n (hw / :data:`PEAK_HW_TARGET`)^2, hw r*'s bootstrap
+    half-width (<= :data:`PEAK_GROW_MAX` x n)."""
     spec = spec_of(scene)
     n0 = spec.get("n", N_CONFIG)
     if spec.get("peak_grow"):
@@ -110,8 +109,7 @@ def summarize_part2(name, rec, n_boot=N_BOOT):
 
 
 def part2_fss(summaries, recs, n_boot=N_BOOT):
-    """The FSS of the part 2 sizes (:class:`granperc.stats.fss.FiniteSizeScaling`, bootstrap seeded) and the
-    extrapolations phi(L), Z(L) = a + b / L; None with fewer than 3 sizes. Returns a dict."""
+    """The FSS of the part 2 sizes (seeded bootstrap) and phi(L), Z(L) = a + b / L (dict); None under 3 sizes."""
     from granperc.errors import GranpercError
     from granperc.stats.fss import linear_fit
     names = [k for k in summaries if k in recs]
@@ -136,9 +134,8 @@ def part2_fss(summaries, recs, n_boot=N_BOOT):
 
 
 def extrapolation_fits(summaries):
-    """The solid fraction and Z of part 2's sizes extrapolated as a + b/L, weighted by 1/SE^2 (the interval
-    widened by (chi^2/dof)^(1/2) when the form misses the sizes): {"phi": fit, "Z": fit}, each a dict value,
-    ci, chi2, dof, p_chi2; {} with fewer than 3 sizes."""
+    """phi and Z of part 2's sizes extrapolated as a + b/L, weights 1/SE^2: {"phi": fit, "Z": fit}, each a dict
+    value, ci, chi2, dof, p_chi2; {} under 3 sizes."""
     from scipy import stats
     names = sorted(summaries, key=lambda k: spec_of(k)["L"])
     if len(names) < 3:
@@ -156,13 +153,11 @@ def extrapolation_fits(summaries):
 
 
 def rc_model_error(summaries, recs, fss, n_boot=N_BOOT):
-    """Part 2's r_c with its model error (issue 30, C; the rules: the report's text): the FSS over all sizes
-    and without the smallest one and two (while 3 remain), and fits of the means r_c_eff(L) +- SE
-    (``granperc.stats.fits.means_fit``: r_c + a L^(-1/nu) with nu = the FSS's and 4/3, + b L^(-2/nu), the
-    exponent free), each weighted and unweighted. ``union_fixed``: the union of the acceptable fixed-form
-    fits' intervals; ``union_all``: with the correction-term and free-exponent fits too. Returns a dict fits
-    (dicts label, weighted, sizes, r_c, r_c_ci, r_c_ci_boot, dof, chi2, p_chi2, x, interval, acceptable),
-    union_fixed, union_all, nu, sizes, summaries; None without an FSS."""
+    """Part 2's r_c with its model error (issue 30, C; the rules: the report's text): the FSS over all sizes,
+    without the smallest one and two, and ``granperc.stats.fits.means_fit`` of the means, weighted and not.
+    Returns a dict fits (label, weighted, sizes, r_c, r_c_ci, r_c_ci_boot, dof, chi2, p_chi2, x, interval,
+    acceptable), union_fixed, union_all (with the correction and free fits), nu, sizes, summaries; None
+    without an FSS."""
     from granperc.stats.fits import means_fit
     from granperc.errors import GranpercError
     if not fss or "r_c" not in fss:
@@ -234,8 +229,7 @@ def summarize(scene, rec, n_boot=N_BOOT):
 
 
 def profile_table(rec):
-    """(z, theta mean, theta SE, sigma mean, sigma SE, configurations) over configurations, per bin centre
-    (a configuration's value: the mean over its states)."""
+    """(z, theta mean, theta SE, sigma mean, sigma SE, configurations) per bin centre over configurations."""
     pr = rec["profiles"]
     zs = sorted({float(p["z"]) for p in pr})
     jobs = list(dict.fromkeys(p["job"] for p in pr))
@@ -255,8 +249,7 @@ def profile_table(rec):
 
 
 def compute(root=None, n_boot=N_BOOT, systems=SYSTEMS):
-    """{name: summary} of every system of ``systems`` (part 4's, :data:`PART3` or :data:`PART2`) with stored
-    records."""
+    """{name: summary} of every system of ``systems`` with stored records."""
     out = {}
     for scene in systems:
         rec = load(scene, root)
@@ -266,9 +259,8 @@ def compute(root=None, n_boot=N_BOOT, systems=SYSTEMS):
 
 
 def peak_series(s4, s_sizes, s2=None):
-    """The size series of r* = argmax Fbar_n: {system: [(size, name, summary), ...] in size order} for each
-    part 4 system (``s4``: its summaries at the small default, ``s_sizes``: those of :data:`SIZES4`) with at
-    least one size recorded, and ``iso2d`` from part 2's sizes (``s2``: :func:`compute_part2`'s summaries)."""
+    """{system: [(size, name, summary), ...] by size} of r* for each part 4 system with a size recorded
+    (``s4``: at the small default, ``s_sizes``: :data:`SIZES4`) and ``iso2d`` from part 2's ``s2``."""
     out = {}
     for base in SYSTEMS:
         members = {k: o for k, o in SIZES4.items() if o["series"] == base}
@@ -296,11 +288,9 @@ def peak_se(ci):
 
 
 def peak_fits(rows, nus):
-    """Fits of r*(L) = r*_inf + a L^(-1/nu) over one size series ``rows`` (:func:`peak_series`' list), each
-    size weighted by 1/:func:`peak_se`^2. Returns a dict: ``fixed`` {label: fit} for each exponent of ``nus``
-    ({label: nu}), ``free`` (nu fitted too; None with fewer than 4 sizes), each fit a dict r_inf, r_inf_ci
-    (None without a degree of freedom), a, nu, chi2, dof; ``union``: the smallest interval holding every
-    fixed fit's 95 % interval and the free fit's r_inf, None with fewer than 3 sizes."""
+    """Fits of r*(L) = r*_inf + a L^(-1/nu) over a size series ``rows`` (:func:`peak_series`'), weights
+    1/:func:`peak_se`^2: dict ``fixed`` {label: fit} per exponent of ``nus``, ``free`` (nu fitted; None under
+    4 sizes), each a dict r_inf, r_inf_ci (None without dof), a, nu, chi2, dof; ``union`` (None under 3 sizes)."""
     L = np.array([float(t[0]) for t in rows])
     y = np.array([float(t[2]["r_peak"]) for t in rows])
     se = np.array([peak_se(t[2]["r_peak_ci"]) for t in rows])
@@ -341,20 +331,14 @@ def compute_part2(root=None, n_boot=N_BOOT):
 
 
 def target_of(name, rec):
-    """The configurations system ``name`` runs to: :func:`configurations_needed` from its records ``rec``
-    (None: the plan's ``n``)."""
-    spec = spec_of(name)
-    if rec is not None:
-        return configurations_needed(name, rec)
-    return spec.get("n", N_CONFIG)
+    """The configurations system ``name`` runs to: :func:`configurations_needed` of its records ``rec``, else its ``n``."""
+    return configurations_needed(name, rec) if rec is not None else spec_of(name).get("n", N_CONFIG)
 
 
 def compute_part3_fss(roots=None, n_boot=N_BOOT):
-    """Part 3's FSS of r_c for each friction coefficient of :data:`MU_FSS` from the stored records
-    (``roots``: {part: records root}, default :data:`RESULTS_OF`). Returns mu -> dict(sizes: {L:
-    (configurations, target)}, jammed, per_L: {L: dict(r_c_eff, r_c_eff_se, Delta, phi, phi_se, Z, Z_se)},
-    and once all three sizes have records r_c, r_c_ci, r_c_ci_boot, nu, nu_ci, or error). Three sizes: one
-    residual degree of freedom in each regression, hence wide t intervals."""
+    """Part 3's FSS of r_c per friction coefficient of :data:`MU_FSS` (``roots``: {part: records root}).
+    Returns mu -> dict(sizes: {L: (configurations, target)}, jammed, per_L: {L: dict(r_c_eff, r_c_eff_se,
+    Delta, phi, phi_se, Z, Z_se)}, with all three sizes r_c, r_c_ci, r_c_ci_boot, nu, nu_ci, or error)."""
     from granperc.errors import GranpercError
     roots = {**RESULTS_OF, **(roots or {})}
     out = {}
@@ -389,11 +373,9 @@ def compute_part3_fss(roots=None, n_boot=N_BOOT):
 
 
 def rc_against_z(s3, fss3):
-    """r_c_eff(L = 20) = a + b Z by weighted least squares (1 / SE(r_c_eff)^2; Z's own errors, a few 0.001,
-    ignored against its range; the SE scaled by (chi^2 / dof)^(1/2) above 1, Student's t with n - 2 dof)
-    over part 3's L = 20 ensembles of the table row's protocol in ``s3`` (:func:`compute`) and the baseline
-    (part 2's L = 20, ``fss3``'s mu = 0.5). Returns a dict n, names, slope, slope_se, slope_ci, intercept,
-    chi2, dof, p_chi2, pearson; None with fewer than three ensembles or one Z for all."""
+    """r_c_eff(L = 20) = a + b Z, weights 1 / SE(r_c_eff)^2 (Z's own errors, a few 0.001, ignored), over part
+    3's L = 20 ensembles in ``s3`` and the baseline (``fss3``'s mu = 0.5). Returns a dict n, names, slope,
+    slope_se, slope_ci, intercept, chi2, dof, p_chi2, pearson; None under three ensembles or one Z for all."""
     from scipy import stats
     pts = [(name, a["Z"], a["r_span"], a["r_span_se"]) for name, a in s3.items()
            if name in PART3 and name not in KN_PUBLISHED_CHECK]
@@ -413,13 +395,11 @@ def rc_against_z(s3, fss3):
 
 
 def kn_trend(s3, s2, r_span_of=None):
-    """The stiffness test (issue 30, B) over the L = 20 ensembles of :data:`KN_SERIES` (variants in ``s3``,
-    the baseline in ``s2``): r_c_eff, Z and phi = a + b log10(k_n / k_n,pub) by weighted least squares (the
-    slope's two-sided p from Student's t, n - 2 dof), and the softest against the stiffest: their difference
-    in combined SE and Welch's t on the configurations' r_span (``r_span_of(name)``, default from the stored
-    records). Returns a dict rows [(name, k_n / k_n,pub, summary)], per quantity slope, slope_se, slope_ci,
-    p_slope, chi2, dof; ends, diff, diff_se, diff_in_se, p_welch (and ``published``); None with fewer than
-    three ensembles."""
+    """The stiffness test (issue 30, B) over :data:`KN_SERIES` (variants in ``s3``, the baseline in ``s2``):
+    r_c_eff, Z, phi = a + b log10(k_n / k_n,pub) weighted (slope's p: Student's t, n - 2 dof); the softest
+    minus the stiffest in combined SE, Welch's t on r_span (``r_span_of(name)``, default the stored records).
+    Returns a dict rows, per quantity slope, slope_se, slope_ci, p_slope, chi2, dof; ends, diff, diff_se,
+    diff_in_se, p_welch (and ``published``); None with fewer than three ensembles."""
     from scipy import stats
     rows = []
     for name, f in KN_SERIES.items():

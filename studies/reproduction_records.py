@@ -1,14 +1,9 @@
 # -*- coding: utf-8 -*-
-"""The per-configuration records of the reproduction's DEM parts (docs/reproduction.md; written by
-``reproduction_dem.py run``): :class:`StateRecords` makes them from a campaign's final states, :func:`records`
-writes them beside those kept from an earlier campaign (:func:`carried`), :func:`load` reads them back.
-
-Stored in ``studies/results/reproduction/part<N>/<system>/``: ``configs.csv`` (one row per state: state, job,
-seed, grains, contacts, r_span, phi, Z; the box: p_contact; part 2: F_span; the campaign's note),
-``fbar.csv`` (Fbar_n(r) per state; part 2 also ``s_num.csv``, ``s_den.csv``, ``rg.csv``, ``n.csv`` and
-``r_m.csv``, r_m(F) on :data:`~reproduction_systems.F_GRID`), ``pcl.csv`` (P_cl(theta, r*) per state, 2D),
-``profiles.csv`` (theta and sigma_yz per state and bin: silos and column) and ``run.json`` (protocol, analysis
-settings, r*, CPU seconds per job from the campaign's ledger). Numbers are written with 6 significant digits.
+"""The per-configuration records of the reproduction's DEM parts (``reproduction_dem.py run``):
+:class:`StateRecords` makes them from a campaign's final states, :func:`records` writes them beside those kept
+from an earlier campaign (:func:`carried`), :func:`load` reads them back. In ``part<N>/<system>/``: configs.csv
+(a row per state), fbar.csv (Fbar_n(r); part 2 also :data:`EXTRA_CURVES`, r_m on F_GRID), pcl.csv (P_cl(theta,
+r*), 2D), profiles.csv (theta, sigma_yz per bin) and run.json; numbers with 6 significant digits.
 """
 
 from __future__ import annotations
@@ -146,8 +141,7 @@ def _jobs(camp):
 
 
 def second_pass(scene):
-    """Whether system ``scene``'s records have a second pass at r* (P_cl, wall profiles): kept records
-    (:func:`carried`) then merge with new ones only while r* stays where it was."""
+    """Whether ``scene``'s records have a second pass at r* (P_cl, profiles): kept ones merge only while r* stays."""
     sysd = spec_of(scene)
     return bool(sysd.get("pcl", sysd["dim"] == 2) or sysd["profiles"])
 
@@ -176,8 +170,7 @@ def carried(scene, camp, out):
 
 
 def _ledger_seeds(camp, status=None):
-    """The seeds of campaign ``camp``'s ledger jobs (those of ``status`` only, when given); empty without a
-    ledger."""
+    """The seeds of campaign ``camp``'s ledger jobs (of ``status`` only, when given)."""
     return {int(str(j["params"].get("seed"))) for j in _jobs(camp).values() if status in (None, j["status"])}
 
 
@@ -255,8 +248,7 @@ def records(scene, camp, out):
 
 
 def run_meta(scene, jobs, settings, r_star, car=None):
-    """The records' run.json: protocol, analysis ``settings``, r*, the CPU seconds of the done ``jobs`` (and
-    of those kept, ``car``), when they ran."""
+    """The records' run.json: protocol, ``settings``, r*, CPU seconds of the done ``jobs`` (and ``car``'s), when."""
     sysd = spec_of(scene)
     cpu = dict(car["cpu_s"]) if car else {}
     cpu.update({jid: round(float(j["cpu_s"] or 0.0), 2) for jid, j in jobs.items() if j["status"] == "done"})
@@ -277,8 +269,7 @@ def run_meta(scene, jobs, settings, r_star, car=None):
 
 
 def record_rows(d):
-    """{(seed, state file): (configs.csv row, fbar.csv row)} of a records directory, without the paths (they
-    name the checkout): the text compared bit for bit."""
+    """{(seed, state file): (configs.csv row, fbar.csv row)} of a records directory, without the paths."""
     out = {}
     for c, fb in zip(_read_csv(os.path.join(d, "configs.csv")), _read_csv(os.path.join(d, "fbar.csv"))):
         out[(c["seed"], os.path.basename(c["state"]))] = ({k: v for k, v in c.items() if k not in ("state", "job")},
@@ -333,9 +324,8 @@ def _curves(path, skip=("state", "job")):
 
 
 def _drop_jammed(out):
-    """Leave out of the records ``out`` (in place) the states of a box jammed at a corner: p_contact <
-    :data:`granperc.analysis.stress.NOT_A_PACKING` (the speed-accuracy sweep's rule); their (seed, p_contact)
-    go to ``out["jammed"]``."""
+    """Leave out of ``out`` (in place) the states with p_contact < :data:`granperc.analysis.stress.NOT_A_PACKING`
+    (jammed at a corner); their (seed, p_contact) go to ``out["jammed"]``."""
     from granperc.analysis.stress import NOT_A_PACKING
     pc = np.array([float(c.get("p_contact") or "nan") for c in out["configs"]])
     bad = np.isfinite(pc) & (pc < NOT_A_PACKING)
@@ -355,8 +345,7 @@ def _drop_jammed(out):
 
 
 def load(scene, root=None):
-    """The stored records of system ``scene`` (dict; corner-jammed states left out, :func:`_drop_jammed`), or
-    None when there are none of its protocol now."""
+    """The stored records of ``scene`` (dict, :func:`_drop_jammed`), None without records of its protocol now."""
     d = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene)
     meta = load_meta(scene, root)
     if not meta:

@@ -4,13 +4,8 @@ with the model error in view.
 
     /usr/bin/python3 studies/reproduction_rgg.py [--n-boot 1000]
 
-Reads the records ``studies/results/reproduction/rgg/L<L>/`` (``granperc rgg`` outputs; only r_span and P(r)
-are used) and fits them with :class:`granperc.stats.fss.FiniteSizeScaling` (docs/fss.md) over all sizes,
-without the smallest and without the two smallest, with regression and bootstrap 95 % intervals; then the
-fits with a second correction (:func:`correction_fit`, :func:`free_correction_fit`), nu with a correction to
-the width (:func:`width_correction_fit`), the means with a free exponent (:func:`means_free_fits`) and
-gamma/nu (:func:`gamma_fit`, with the S ensembles ``rgg/S/L<L>/``). Writes ``rgg/fss.json`` (the same
-records give the same file) and prints a markdown table; :func:`figures` draws P(r), S(r) and their collapses.
+Fits ``rgg/L<L>/`` (r_span, P(r)) with :class:`granperc.stats.fss.FiniteSizeScaling` and the corrections,
+gamma/nu from ``rgg/S/L<L>/``; writes ``rgg/fss.json`` (the fits in docs/reproduction.md, part 1).
 """
 
 from __future__ import annotations

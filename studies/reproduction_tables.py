@@ -113,7 +113,7 @@ def block_rc_model_error(me, fss):
     extrapolations a + b/L."""
     if not me:
         return []
-    lines = ["r_c with its model error (issue 30, C; `reproduction_dem.rc_model_error`). The FSS "
+    lines = ["r_c with its model error (issue 30, C; `reproduction_fits.rc_model_error`). The FSS "
              "(granperc.stats.fss.FiniteSizeScaling) fits r_c_eff(L) = r_c + a L^(-1/nu) by UNWEIGHTED least squares "
              "with nu from the width Delta(L); the fits of the means below are weighted by 1/SE^2 or unweighted, "
              "as marked; chi^2 is against the SEs in both; acceptable: a degree of freedom left and p(chi^2) >= 0.05; "
@@ -175,7 +175,7 @@ def block_kn(s3, s2):
     if t is None:
         return []
     lines = ["", "The stiffness test at L = 20 (issue 30, B; gamma_n x f^(1/2) keeps the normal restitution; "
-             "`reproduction_dem.kn_trend`):", "",
+             "`reproduction_fits.kn_trend`):", "",
              "| ensemble | k_n / k_n,pub | configurations | solid fraction | Z (no rattlers) | r_c_eff = mean r_span |",
              "|---|---|---|---|---|---|"]
     for name, f, a in t["rows"]:
@@ -233,7 +233,7 @@ def block_part3(summary=None, fss=None, s2=None):
     fit = rc_against_z(s, fss)
     if fit is not None:
         lines += ["", f"r_c_eff(L = 20) against Z over the {fit['n']} L = 20 ensembles ({', '.join(fit['names'])}; "
-                  f"weighted least squares, weights 1/SE^2, `reproduction_dem.rc_against_z`): slope "
+                  f"weighted least squares, weights 1/SE^2, `reproduction_fits.rc_against_z`): slope "
                   f"{fit['slope']:.3f} +- {fit['slope_se']:.3f} per unit Z, 95 % {_ci(fit['slope_ci'])}; "
                   f"chi^2 = {fit['chi2']:.1f} for {fit['dof']} dof (p = {fit['p_chi2']:.2g}: "
                   + ("the line is consistent with their errors" if fit["p_chi2"] >= 0.05 else
@@ -309,7 +309,7 @@ def block_part4_sizes(s4, s_sizes, part2):
     if missing:
         lines += ["", "Not run yet: " + ", ".join(missing) + " (their estimated cost: the status table)."]
     lines += ["", f"Fits of r*(L) = r*_inf + a L^(-1/nu), weighted by 1/SE^2 (SE = the bootstrap half-width / 1.96, "
-              f"at least the r grid's {R_GRID_STEP} / 12^(1/2); `reproduction_dem.peak_fits`), Student t intervals; "
+              f"at least the r grid's {R_GRID_STEP} / 12^(1/2); `reproduction_fits.peak_fits`), Student t intervals; "
               "\"with fit choice\": the smallest interval holding every fixed-exponent fit's 95 % interval and the "
               "free fit's r*_inf.", "",
               f"| system | sizes | r*_inf, nu = {nu2:.3f} (part 2) | chi^2 / dof | r*_inf, nu = 4/3 | chi^2 / dof | "
