@@ -576,11 +576,6 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.states is None:
         args.states = [d for d in ("out/iso2d-seeds",) if os.path.isdir(os.path.join(REPO, d))]
-        # the sweep's 'many' states, read directly while runs.jsonl has no records of them yet
-        for point in ("many", "fast01"):  # fast01: the same 40-seed protocol, kept under that name
-            many = os.path.join("studies", "cache", "speed_accuracy", "iso2d", point, "s*")
-            if len(state_files(os.path.join(REPO, many, "*.npz"))) >= 3:
-                args.states.append(os.path.join(many, "*.npz"))
     t0 = time.perf_counter()
     out_json, out_png = OUT_JSON, OUT_PNG
     if args.quick:
@@ -594,9 +589,6 @@ def main(argv=None):
             print(f"    {k}: {v['configurations']} configurations, r_c_eff {v['r_c_eff']:.3f}, Delta {v['Delta']:.3f} "
                   f"-> minimum {v['min_configurations']}", flush=True)
     for d in args.states:
-        point = d.split("iso2d" + os.sep)[1].split(os.sep)[0] if "speed_accuracy" in d else None
-        if point and any(f" {point} " in x["name"] for x in dem):
-            continue  # runs.jsonl already has the records of these states
         ds = states_dataset(os.path.join(REPO, d) if not os.path.isabs(d) else d)
         if ds is not None and ds["n_units"] < args.min_units:
             print(f"  {ds['name']}: only {ds['n_units']} states (< --min-units {args.min_units}), not resampled",

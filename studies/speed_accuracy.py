@@ -46,22 +46,10 @@ import numpy as np
 
 from granperc.campaign.summaries import run_failure, state_summary
 from granperc.outputs import append_lines, json_ready, write_json
-# the sweep's definition (speed_accuracy_config, shared with the report), importable from here too
-from speed_accuracy_config import (CACHE, FAST_ISO, FAST_ISO_KN05, FAST_ISO_L20, FAST_ISO_SOFT, FAST_SHEAR,  # noqa: F401
-                                   FAST_SHEAR_03, FAST_SHEAR_SOFT, FAST_TABLE_L, FAST_TABLE_POINT, FAST_TABLE_SEEDS,
-                                   FAST_TABLE_SOURCE, GN_PUB, HERE, KN_PUB, POINTS, R_GRID, REFERENCE, RESULTS, RUNS,
-                                   SNAPSHOTS, SPEEDUP, fast_table_text, point_params)
+from speed_accuracy_config import CACHE, HERE, POINTS, R_GRID, RESULTS, RUNS, SNAPSHOTS, SPEEDUP, point_params
 import speed_accuracy_config as _config
 
 REPO = os.path.dirname(HERE)
-#: This module's commands and helpers, and the sweep's definition (from speed_accuracy_config).
-__all__ = ["CACHE", "DEFAULT_SEEDS", "FAST_ISO", "FAST_ISO_KN05", "FAST_ISO_L20", "FAST_ISO_SOFT", "FAST_SHEAR",
-           "FAST_SHEAR_03", "FAST_SHEAR_SOFT", "FAST_TABLE_L", "FAST_TABLE_POINT", "FAST_TABLE_SEEDS",
-           "FAST_TABLE_SOURCE", "GN_PUB", "HERE", "KN_PUB", "LAST", "POINTS", "REFERENCE", "REPO", "RESULTS", "RUNS",
-           "R_GRID", "SEEDS_OF", "SEEDS_OF_SCENE", "SNAPSHOTS", "SPEEDUP", "analyse_state", "append_records",
-           "backfill", "collect", "contact_stress", "current_records", "est_cost", "fast_table_text", "job_name",
-           "load_records", "main", "missing_jobs", "speedup_key", "n_seeds", "outdir", "point_params", "run",
-           "run_row", "scene_defaults", "speedup", "status", "write_tables", "job_row", "ledger_job", "campaign_dir"]
 
 #: Points run after every other missing job (the most expensive, beyond the ~15 CPU-hour plan if the
 #: estimates hold: a session that runs out of time has done the rest first).
@@ -130,12 +118,8 @@ def ledger_job(scene, point, seed):
 
 
 def outdir(scene, point, seed):
-    """The job's state directory: the campaign's (DIR/states/JOB) when the ledger has the job, else the
-    directory of the sweep's earlier yade-batch runs (CACHE/scene/point/sSEED)."""
-    r = ledger_job(scene, point, seed)
-    if r is not None:
-        return os.path.join(campaign_dir(), "states", r["job"])
-    return os.path.join(CACHE, scene, point, f"s{seed}")
+    """The job's state directory in the campaign (DIR/states/JOB; the ledger must have the job)."""
+    return os.path.join(campaign_dir(), "states", ledger_job(scene, point, seed)["job"])
 
 
 def est_cost(scene, point):
@@ -266,48 +250,23 @@ def _states_of(scene, point, seed):
     return [(point, k, f) for k, f in enumerate(files)] if len(files) >= point_params(scene, point)["nStates"] else []
 
 
-def _state_matches(path, params):
-    """True when the state at ``path`` was made with ``params`` (its metadata's scene parameters)."""
-    from granperc.state import load_state
-    return _params_match(load_state(path).meta.get("params", {}), params)
-
-
 def _params_match(made, params):
     """True when the scene parameters ``made`` (a state's metadata) agree with ``params`` on every key of
     ``params`` (floats to 1e-9 relative)."""
-    for k, v in params.items():
-        w = made.get(k)
-        if isinstance(v, float) or isinstance(w, float):
-            try:
-                if not math.isclose(float(v), float(w), rel_tol=1e-9, abs_tol=0.0):
-                    return False
-            except (TypeError, ValueError):
-                return False
-        elif v != w:
+    def same(v, w):
+        if not (isinstance(v, float) or isinstance(w, float)):
+            return v == w
+        try:
+            return math.isclose(float(v), float(w), rel_tol=1e-9, abs_tol=0.0)
+        except (TypeError, ValueError):
             return False
-    return True
+    return all(same(v, made.get(k)) for k, v in params.items())
 
 
 def _job_finished(scene, point, seed):
-    """True when the job has ended: recorded done, partial or failed in the campaign ledger, or (earlier
-    yade-batch runs) yade-batch wrote its summary into the log."""
+    """True when the campaign ledger has the job, with the point's current parameters, done, partial or failed."""
     r = ledger_job(scene, point, seed)
-    if r is not None:
-        return r["status"] in ("done", "partial", "failed")
-    log = _log_of(scene, point, seed)
-    return os.path.exists(log) and "JOB SUMMARY" in open(log, errors="replace").read()
-
-
-def _job_matches(scene, point, seed):
-    """True when the job was run with the point's current parameters (the ledger matches them; earlier
-    yade-batch runs: their job.json)."""
-    if ledger_job(scene, point, seed) is not None:
-        return True
-    path = os.path.join(outdir(scene, point, seed), "job.json")
-    if not os.path.exists(path):
-        return False
-    with open(path) as f:
-        return json.load(f) == json.loads(json.dumps(point_params(scene, point), sort_keys=True))
+    return r is not None and r["status"] in ("done", "partial", "failed")
 
 
 def _hold_ke(scene, point, seed, t_final, state=None):
@@ -316,29 +275,20 @@ def _hold_ke(scene, point, seed, t_final, state=None):
     JSON, else the job's YADE log)."""
     s = state_summary(state, log=_log_of(scene, point, seed))
     return [(p["t"], p["ke"]) for p in s.get("progress", [])
-            if p["stage"] == "hold" and _is_num(p["t"]) and _is_num(p["ke"]) and p["t"] >= t_final - 1e-9]
-
-
-def _is_num(x):
-    """A finite number (a summary's progress value may be null, a log's nan or inf)."""
-    return x is not None and math.isfinite(x)
+            if p["stage"] == "hold" and all(x is not None and math.isfinite(x) for x in (p["t"], p["ke"]))
+            and p["t"] >= t_final - 1e-9]   # a summary's progress value may be null, a log's nan or inf
 
 
 def _log_of(scene, point, seed):
-    r = ledger_job(scene, point, seed)
-    if r is not None:
-        return os.path.join(campaign_dir(), r["log"]) if not os.path.isabs(r["log"] or "") else r["log"]
-    return os.path.join(CACHE, "logs", job_name(scene, point, seed) + ".log")
+    """The YADE log of a job in the ledger (its path, relative to the campaign directory or absolute)."""
+    return os.path.join(campaign_dir(), ledger_job(scene, point, seed)["log"])
 
 
 def _seeds_run(scene, point):
-    """Seeds of (scene, point) with a job: in the campaign ledger or in the earlier yade-batch layout."""
-    seeds = {int(os.path.basename(d)[1:]) for d in glob.glob(os.path.join(CACHE, scene, point, "s*"))
-             if os.path.basename(d)[1:].isdigit()}
+    """Seeds of (scene, point) with a job in the campaign ledger."""
     pre = f"{scene}-{point}-s"
-    seeds |= {int(r["description"][len(pre):]) for r in _ledger_rows()
-              if (r["description"] or "").startswith(pre) and r["description"][len(pre):].isdigit()}
-    return sorted(seeds)
+    return sorted({int(r["description"][len(pre):]) for r in _ledger_rows()
+                   if (r["description"] or "").startswith(pre) and r["description"][len(pre):].isdigit()})
 
 
 def _failure_of(scene, point, seed):
@@ -350,6 +300,7 @@ def _failure_of(scene, point, seed):
 
 def collect(verbose=True):
     """Analyse every finished state without a record; record failed jobs. Returns the number added."""
+    from granperc.state import load_state
     cur = current_records()
     have = {(r["scene"], r["point"], r["seed"], r.get("sample", 0)) for r in cur}
     done_jobs = {(r["scene"], r["job_point"], r["seed"]) for r in cur if r["status"] != "refused"}
@@ -364,7 +315,7 @@ def collect(verbose=True):
                 states, pp = _states_of(scene, point, seed), point_params(scene, point)
                 job = dict(scene=scene, job_point=point, seed=seed, L=float(pp["L"]), params=pp)
                 recs = []
-                if states and not _state_matches(states[0][2], pp):
+                if states and not _params_match(load_state(states[0][2]).meta.get("params", {}), pp):
                     if verbose:
                         print(f"  stale state (made with other parameters), ignored until rerun: {states[0][2]}")
                     continue
@@ -386,10 +337,6 @@ def collect(verbose=True):
                               f"(analysis {time.time() - t0:.2f} s)", flush=True)
                 if not states and (scene, point, seed) not in done_jobs:
                     fl = _failure_of(scene, point, seed)
-                    if fl and not _job_matches(scene, point, seed):
-                        if verbose:
-                            print(f"  failure of a job run with other parameters, ignored: {scene} {point} seed {seed}")
-                        fl = None
                     if fl and not any(r["scene"] == scene and r["job_point"] == point and r["seed"] == seed
                                       and r["status"] == fl[0] and r.get("message") == fl[1] for r in cur):
                         kind, msg = fl

@@ -687,17 +687,10 @@ def report(records):
     rows = sweep_table(records)
     fdr = flag_count(rows)
     os.makedirs(FIGDIR, exist_ok=True)
-    figs = {}
-    for scene in cfg.POINTS:
-        p = plot_cost_error(rows, scene, os.path.join(FIGDIR, f"speed_accuracy_{scene}.png"))
-        if p:
-            figs["cost_" + scene] = p
-    p = plot_combined(rows, os.path.join(FIGDIR, "speed_accuracy_combined.png"))
-    if p:
-        figs["combined"] = p
-    p = plot_size(rows, os.path.join(FIGDIR, "speed_accuracy_size.png"))
-    if p:
-        figs["size"] = p
+    figs = {"cost_" + s: plot_cost_error(rows, s, os.path.join(FIGDIR, f"speed_accuracy_{s}.png")) for s in cfg.POINTS}
+    figs.update(combined=plot_combined(rows, os.path.join(FIGDIR, "speed_accuracy_combined.png")),
+                size=plot_size(rows, os.path.join(FIGDIR, "speed_accuracy_size.png")))
+    figs = {k: v for k, v in figs.items() if v}   # a figure without data is not drawn
     doc = write_doc(rows, figs, records_all=records, fdr=fdr)
     for t in cfg.write_fast_tables(TABLE_DIR):
         print(f"wrote {t}")

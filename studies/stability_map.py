@@ -17,18 +17,11 @@ other      anything else (exit status and message kept)
 =========  ==========================================================
 
 Every point also records the wall time, the steps run, and the largest KE per grain and overlap that
-its progress lines showed. Run (about 4-5 minutes for the full map, two at a time)::
-
-    /usr/bin/python3 studies/stability_map.py            # run what is missing, then plot
-    /usr/bin/python3 studies/stability_map.py --plot     # only redraw the figure from the JSON
-    /usr/bin/python3 studies/stability_map.py --seeds 1,2,3 -j 2
-
-Resumable: every finished point is written at once to studies/results/stability_map.json (keyed by
-dtDiv, kn and seed) and skipped by the next invocation; ``--redo`` reruns everything. The figure
-docs/figures/stability_map.png is drawn from the JSON alone: colour = the worst outcome over the seeds,
-a dot where they disagree, the set-up refusal line (:data:`yadescripts.guard.MIN_DT_DIV`, as a dtDiv
-of the mean pair), the advice line (:data:`yadescripts.guard.ADVICE_DT_DIV`) and the binary-collision
-stability limit of velocity Verlet for the lightest pair (dt = 2/omega).
+its progress lines showed. Commands (``--plot``: the figure from the JSON alone), resumability (each
+finished point written at once to studies/results/stability_map.json, keyed by dtDiv, kn and seed) and
+the figure (colour: the worst outcome over the seeds; a dot where they disagree; the refusal line
+:data:`yadescripts.guard.MIN_DT_DIV`, the advice line :data:`yadescripts.guard.ADVICE_DT_DIV` and the
+velocity-Verlet limit dt = 2/omega of the lightest pair): docs/stability.md.
 """
 
 from __future__ import annotations

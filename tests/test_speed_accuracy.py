@@ -20,6 +20,7 @@ STUDIES = os.path.join(os.path.dirname(HERE), "studies")
 sys.path.insert(0, STUDIES)
 sa = importlib.import_module("speed_accuracy")
 rep = importlib.import_module("speed_accuracy_report")
+cfg = importlib.import_module("speed_accuracy_config")
 
 
 @pytest.mark.parametrize("scene", list(sa.POINTS))
@@ -203,9 +204,9 @@ def test_flag_count_against_chance():
 
 @pytest.mark.parametrize("scene", list(sa.POINTS))
 def test_fast_tables_are_the_documented_protocol(scene):
-    """scenarios/SCENE-fast.table is generated from speed_accuracy.FAST_* (no drift by hand edits)."""
+    """scenarios/SCENE-fast.table is generated from speed_accuracy_config.FAST_* (no drift by hand edits)."""
     path = os.path.join(os.path.dirname(HERE), "scenarios", f"{scene}-fast.table")
-    assert open(path).read() == sa.fast_table_text(scene)
+    assert open(path).read() == cfg.fast_table_text(scene)
 
 
 def _table_row(scene, k=1):
@@ -231,11 +232,11 @@ def test_fast_iso2d_table_row_runs_to_its_state(tmp_path, L):
     assert r.returncode == 0, r.stdout[-3000:]
     from test_scenes_2d import state_file
     st = load_state(state_file(tmp_path, f"iso2d-L{L:g}-seed1"))   # parameters off their defaults: hashed name
-    assert st.meta["params"]["keGrains"] == sa.FAST_ISO_KN05["keGrains"]
-    assert st.meta["params"]["tRamp"] == sa.FAST_ISO_KN05["tRamp"] == 300.0
-    assert st.meta["params"]["kn"] == pytest.approx(0.5 * sa.KN_PUB)
+    assert st.meta["params"]["keGrains"] == cfg.FAST_ISO_KN05["keGrains"]
+    assert st.meta["params"]["tRamp"] == cfg.FAST_ISO_KN05["tRamp"] == 300.0
+    assert st.meta["params"]["kn"] == pytest.approx(0.5 * cfg.KN_PUB)
     assert st.meta["params"]["L"] == L
-    assert st.meta["ke_bearing"] < sa.FAST_ISO_KN05["keStop"]
+    assert st.meta["ke_bearing"] < cfg.FAST_ISO_KN05["keStop"]
     # 412 grains at L = 20 (N ~ L^2), about 1.5 contacts a grain: 350 and 500 at L = 20, a quarter at L = 10
     area = (L / 20.0) ** 2
     assert st.n_grains > 350 * area and st.n_contacts > 500 * area
