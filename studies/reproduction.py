@@ -390,9 +390,8 @@ def sweep_cpu_s(points):
 def validation_cost(cpu=None):
     """(configurations, CPU-hours, {point: mean CPU-s per seed}) of part 2 step 1 so far (``cpu``: :func:`sweep_cpu_s`'s)."""
     cpu = sweep_cpu_s(VALIDATION_POINTS) if cpu is None else cpu
-    val = [cpu[pt] for pt in VALIDATION_POINTS if pt in cpu]
-    per = {pt: sum(cpu[pt]) / len(cpu[pt]) for pt in VALIDATION_POINTS if pt in cpu}
-    return sum(len(c) for c in val), sum(sum(c) for c in val) / 3600.0, per
+    val = {pt: cpu[pt] for pt in VALIDATION_POINTS if pt in cpu}
+    return sum(map(len, val.values())), sum(map(sum, val.values())) / 3600.0, {pt: sum(c) / len(c) for pt, c in val.items()}
 
 
 def validation_earlier_cost(cpu=None):

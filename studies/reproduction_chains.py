@@ -67,8 +67,7 @@ def _states(camp):
 
 
 def run(name, workers=1):
-    """Run system ``name``'s first seeds again (resumable), check their records against the stored ones and
-    write its comparison records. Returns the records directory."""
+    """System ``name``'s first seeds run again (resumable), checked, compared: the records directory."""
     n = SYSTEMS[name]
     camp_root, rec_root = os.path.join(CACHE, "campaigns"), os.path.join(CACHE, "records")
     rec = dem.run(name, workers=workers, count=n, cache=camp_root, results=rec_root)
@@ -80,8 +79,7 @@ def run(name, workers=1):
 
 
 def compare(name, camp, check, regenerated, root=None):
-    """The comparison of every final state of campaign ``camp`` at r_c = :data:`R_C` [name], written
-    atomically to <root>/<name>/chains.csv with its run.json (``root``: default :data:`RESULTS`)."""
+    """Every final state of ``camp`` compared at :data:`R_C` [name], into <root>/<name>/ (chains.csv, run.json)."""
     from granperc.analysis.chaincompare import compare_one
     rows, cpu = [], []
     for jid, seed, path in _states(camp):
@@ -107,8 +105,7 @@ def compare(name, camp, check, regenerated, root=None):
 
 
 def load(name, root=RESULTS):
-    """(run.json dict, rows of chains.csv as dicts of floats but state and job) of system ``name``; None when
-    it has no records of :data:`RECORDS_VERSION`."""
+    """(run.json, chains.csv rows: floats but state and job) of ``name``; None without :data:`RECORDS_VERSION`'s."""
     meta = read_json(os.path.join(root, name, "run.json")) or {}
     if meta.get("records_version") != RECORDS_VERSION or not os.path.exists(os.path.join(root, name, "chains.csv")):
         return None
@@ -117,8 +114,7 @@ def load(name, root=RESULTS):
 
 
 def summarize(rows, keys=REPORT_KEYS):
-    """{key: (mean, SE, configurations)} over the rows (a configuration's value: the mean over its states;
-    NaN values, a fraction of an empty set, left out)."""
+    """{key: (mean, SE, configurations)} over the configurations' means (NaN, an empty set's fraction, left out)."""
     from granperc.stats.fss import group_means
     jobs = [r["job"] for r in rows]
     out = {}

@@ -2,9 +2,7 @@
 """The DEM parts of the reproduction (docs/reproduction.md, parts 2-4): for each system (protocols in
 ``reproduction_systems.py``) a resumable campaign of seeds (:class:`granperc.campaign.engine.Campaign`), then
 its per-state records (``reproduction_records.py``, which lists the files), grown where a system asks for more
-configurations (``reproduction_fits.configurations_needed``).
-
-Stored: ``studies/results/reproduction/part<N>/<system>/``; the campaigns under ``studies/cache/`` (ignored).
+configurations (``reproduction_fits.configurations_needed``). Campaigns under ``studies/cache/`` (ignored).
 
     /usr/bin/python3 studies/reproduction_dem.py run [--part 2|3|4] [--systems a,b] [--workers 2] [--count n]
     /usr/bin/python3 studies/reproduction_dem.py records [--systems ...]   # records of finished campaigns

@@ -15,9 +15,8 @@ from reproduction_systems import FIGURES, MU_FSS, N_CONFIG, PART3, SYSTEMS, spec
 
 
 def figures_part2(summaries, recs, fss, outdir=FIGURES):
-    """P(r), Fbar_n(r), S(r), R_g(r) and N(r) per size (reproduction_part2_curves.png); with the FSS the
-    collapses of P and S, the area fraction and Z against 1/L with their a + b/L fits, and r_c_eff, r* and the
-    S peak against L^(-1/nu) with r_c (reproduction_part2_fss.png). Returns the paths written."""
+    """Part 2's curves per size (reproduction_part2_curves.png) and with the FSS its collapses, extrapolations and
+    linearities against L^(-1/nu) (reproduction_part2_fss.png). Returns the paths written."""
     plt = _pyplot()
     if not summaries:
         return []
@@ -94,9 +93,8 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
 
 
 def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
-    """P(r) of every part 3 variant and the baseline at L = 20; r_c_eff(20) and the FSS r_c (against Z at L = 30)
-    against Z; and r_c(mu): reproduction_part3_rc.png, or None without records. ``s3``, ``fss3``: the summaries
-    and the FSS of r_c(mu) (``reproduction_fits``); ``s2``: part 2's; ``root``: part 3's records root."""
+    """reproduction_part3_rc.png (None without records): P(r) at L = 20, r_c_eff(20) and the FSS r_c against Z,
+    r_c(mu) (``s3``, ``fss3``: summaries, FSS of r_c(mu); ``s2``: part 2's; ``root``: part 3's records)."""
     pts = [(name, s3[name]) for name in PART3 if name in s3]
     if "iso2d-L20" in s2:
         pts.append(("baseline", s2["iso2d-L20"]))
@@ -145,12 +143,9 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
     a0.set(xlabel="Z (rattlers excluded)", ylabel="r_c_eff (L = 20; circles) or r_c (squares)")
     a1.set_xscale("log")
     # the friction coefficients of the FSS as the only ticks, whichever of them have records yet
-    from matplotlib.ticker import FixedLocator, FixedFormatter, NullLocator
-    a1.set_xlim(0.7 * min(MU_FSS), 1.4 * max(MU_FSS))
-    a1.xaxis.set_major_locator(FixedLocator(sorted(MU_FSS)))
-    a1.xaxis.set_major_formatter(FixedFormatter([f"{mu:g}" for mu in sorted(MU_FSS)]))
-    a1.xaxis.set_minor_locator(NullLocator())
-    a1.set(xlabel=r"$\mu$", ylabel="critical linearity")
+    a1.set(xlim=(0.7 * min(MU_FSS), 1.4 * max(MU_FSS)), xlabel=r"$\mu$", ylabel="critical linearity")
+    a1.set_xticks(sorted(MU_FSS), [f"{mu:g}" for mu in sorted(MU_FSS)])
+    a1.minorticks_off()
     for ax in (a0, a1):
         if ax.get_legend_handles_labels()[0]:
             # below the axes: the FSS bars span most of the height wherever their mu or Z falls
@@ -158,15 +153,13 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
         else:
             ax.text(0.03, 0.95, "no FSS yet", ha="left", va="top", transform=ax.transAxes, fontsize=8)
     fig.suptitle("Part 3: P(r) of the variants at L = 20, the critical linearity against Z over all of part 3, and "
-                 "r_c(mu) (mean +- SE; FSS 95 %)",
-                 fontsize=9)
+                 "r_c(mu) (mean +- SE; FSS 95 %)", fontsize=9)
     fig.tight_layout()
     return _save(fig, os.path.join(outdir, "reproduction_part3_rc.png"))
 
 
 def figures(root=None, outdir=FIGURES, summaries=None):
-    """The part 4 PNGs from the stored records (``summaries``: :func:`~reproduction_fits.compute`'s when
-    made); returns their paths."""
+    """The part 4 PNGs from the stored records (``summaries``: :func:`~reproduction_fits.compute`'s); their paths."""
     plt = _pyplot()
     recs = {s: load(s, root) for s in SYSTEMS}
     recs = {s: r for s, r in recs.items() if r is not None}
@@ -226,9 +219,8 @@ def figures(root=None, outdir=FIGURES, summaries=None):
 
 
 def figure_sizes(series, fits, nu, r_c=None, outdir=FIGURES):
-    """r*(L) of every size series against L^(-1/nu), with the fits at ``nu`` (``fits``: {system:
-    :func:`~reproduction_fits.peak_fits`}) and part 2's FSS r_c (``r_c``: (value, ci)) at L^(-1/nu) = 0; returns
-    the PNG's path (None without a series of 2 or more sizes)."""
+    """reproduction_part4_sizes.png (None without a series of 2 sizes): r*(L) against L^(-1/nu) with ``fits`` at
+    ``nu`` and part 2's FSS r_c (``r_c``: (value, ci)) at 0."""
     if not any(len(rows) > 1 for rows in series.values()):
         return None
     plt = _pyplot()

@@ -1,8 +1,7 @@
 # -*- coding: utf-8 -*-
 """The numbers of the reproduction's DEM parts from their stored records (docs/reproduction.md, parts 2-4):
-each system's summary, the configurations it runs to, the FSS of part 2 and of r_c(mu), r_c with its model
-error, the fits of r*(L) and part 3's trends. Every weighted fit is :func:`granperc.stats.fits.weighted_fit`'s;
-bootstraps are seeded (:data:`~reproduction_systems.BOOT_SEED`).
+summaries, configurations needed, FSS, r_c's model error, r*(L) fits, part 3's trends. Weighted fits are
+:func:`granperc.stats.fits.weighted_fit`'s; bootstraps are seeded (:data:`~reproduction_systems.BOOT_SEED`).
 """
 
 from __future__ import annotations

@@ -33,12 +33,10 @@ class RStarMoved(SystemFailed):
 
 
 class StateRecords(Ensemble):
-    """The records of one system's states, the files of :meth:`tables`. The first pass (``r_star`` None):
-    each state's Fbar_n(r) exactly (every directed contact a seed, every spanning cluster searched in full;
-    the campaign's analysis gives r_span) and its packing; a box (``jam``) its p_contact; part 2 (``extra``)
-    the other cluster curves and force percolation on ``F_GRID``. A state without cluster curves (pointforce2d
-    with no Delta F_n > 0 contact on the floor) is skipped with the reason. The second pass (:meth:`at_peak`):
-    P_cl(theta, r*) (``pcl``) and the wall profiles at r* (``profiles``: the bin width)."""
+    """The records of one system's states (:meth:`tables`). First pass (``r_star`` None): Fbar_n(r) exactly
+    (every directed contact a seed), the packing, a box's (``jam``) p_contact, part 2's (``extra``) other curves
+    and force percolation on ``F_GRID``; a state without cluster curves is skipped with the reason. Second pass
+    (:meth:`at_peak`): P_cl(theta, r*) (``pcl``) and the wall profiles at r* (``profiles``: the bin width)."""
 
     progress_label = "records"
 
@@ -99,9 +97,8 @@ class StateRecords(Ensemble):
         self.used = [res for res in self.results if res["status"] != "skipped"]
 
     def tables(self, keys, peak=None):
-        """{file name: (columns, rows)} of the used states (``keys``: one dict per used state, in order,
-        with its state, job, seed, r_span and note; ``peak``: :meth:`at_peak`'s ensemble over the same
-        states, computed)."""
+        """{file name: (columns, rows)} of the used states (``keys``: a dict per used state: state, job, seed,
+        r_span, note; ``peak``: :meth:`at_peak`'s ensemble over them, computed)."""
         rows = []
         for k, res in zip(keys, self.used):
             row = dict(state=k["state"], job=k["job"], seed=k["seed"], grains=res["grains"], contacts=res["contacts"],
@@ -147,10 +144,9 @@ def second_pass(scene):
 
 
 def carried(scene, camp, out):
-    """The records in ``out`` (of the protocol now and :data:`RECORDS_VERSION`) whose seeds' jobs are not
-    done in campaign ``camp`` (a fresh checkout has the records, not the campaigns): not run again, written
-    back by :func:`records`. None when there are none, else a dict ``seeds``, ``jobs``, ``files`` (name ->
-    (columns, those jobs' rows as stored)), ``cpu_s`` (job -> CPU seconds) and ``meta`` (run.json)."""
+    """The records in ``out`` (protocol now, :data:`RECORDS_VERSION`) whose jobs are not done in ``camp``: kept,
+    written back by :func:`records`. None, or a dict seeds, jobs, files (name -> (columns, rows as stored)),
+    cpu_s (job -> CPU seconds), meta (run.json)."""
     meta = load_meta(scene, os.path.dirname(out))
     if not meta or meta.get("records_version") != RECORDS_VERSION or not os.path.isfile(os.path.join(out, "configs.csv")):
         return None
@@ -175,8 +171,7 @@ def _ledger_seeds(camp, status=None):
 
 
 def records(scene, camp, out):
-    """Write the records of campaign ``camp`` into ``out`` (each file atomically): the rows kept from an earlier
-    campaign (:func:`carried`) first, then the new ones; r* from the mean Fbar_n of them all. Returns ``out``."""
+    """Write campaign ``camp``'s records into ``out`` atomically after :func:`carried`'s; r* from them all. ``out``."""
     from granperc.analysis.settings import AnalysisSettings
     from granperc.campaign.command import collect_results
     from granperc.errors import GranpercError, UndefinedError

@@ -41,8 +41,7 @@ def read_rspan(path):
 
 
 def compare_rspan(new_path, stored_path):
-    """Rows of ``new_path`` that differ from the same (state, axis) rows of ``stored_path``, as one-line
-    descriptions (empty: all equal). A row missing from the stored file counts as a difference."""
+    """One line per row of ``new_path`` that differs from (or is missing in) the (state, axis) rows of ``stored_path``."""
     new, old = read_rspan(new_path), read_rspan(stored_path)
     bad = []
     for key, val in new.items():
@@ -54,22 +53,17 @@ def compare_rspan(new_path, stored_path):
 
 
 def gamma_fit(root=None):
-    """gamma/nu (log S_max against log L, regression interval) over every size with cluster curves, from
-    ``L<L>/curves.csv`` or else ``S/L<L>/`` (the first graphs of the same seeds: their r_span rows are checked
-    against the main records'), over all of them and without the smallest; the main records' r_span give
-    r_c and nu. Returns a dict (None with fewer than 3 sizes): sizes, graphs_S, sources, gamma_over_nu with
-    its CI per fit, ``refined`` (the parabola peak), and the r_span rows checked and mismatched."""
+    """gamma/nu (log S_max against log L) over every size with S, from ``L<L>/`` or ``S/L<L>/`` (its r_span rows
+    checked against the main records'), all and without the smallest. Returns a dict (None under 3 sizes):
+    sizes, graphs_S, sources, gamma_over_nu with its CI per fit, ``refined`` (the parabola peak), the checks."""
     from granperc.stats.fss import FiniteSizeScaling, load_size_dir
     root = root or RGG
     rows = []
     mismatches, checked = [], 0
-    def has_S(x):   # --no-clusters records carry an S column of NaN
-        return x["S"] is not None and bool(np.isfinite(x["S"]).any())
-
     for d in size_dirs(root):
         main = load_size_dir(d)
         sd = os.path.join(root, "S", os.path.basename(d))
-        if has_S(main):
+        if main["S"] is not None and np.isfinite(main["S"]).any():   # --no-clusters records: an S column of NaN
             S, n_S, src = main["S"], len(main["r_span"]), d
         elif os.path.isfile(os.path.join(sd, "run.json")):
             aux = load_size_dir(sd)
@@ -108,7 +102,6 @@ def gamma_fit(root=None):
 
 def fit(dirs, n_boot, seed=0):
     from granperc.stats.fss import FiniteSizeScaling
-
     f = FiniteSizeScaling(n_boot=n_boot, seed=seed, progress=False).compute_dirs(dirs)
     return dict(sizes=[float(x) for x in f.sizes], r_c=f.r_c, r_c_ci=list(f.r_c_ci), r_c_ci_boot=list(f.r_c_ci_boot),
                 nu=f.nu, nu_ci=list(f.nu_ci), nu_ci_boot=list(f.nu_ci_boot), a=f.a, dof=f.dof,
@@ -119,7 +112,6 @@ def correction_fit(table, nu, conf=0.95):
     """r_c_eff = r_c + a x + b x^2, x = L^(-1/nu) (nu held), weighted by 1/SE^2; its 95 % interval from t with
     n_L - 3 dof. Returns r_c, its CI, a, b."""
     from scipy import stats
-
     L = np.asarray(table["L"], float)
     y = np.asarray(table["r_c_eff"], float)
     se = np.asarray(table["r_c_eff_se"], float)
@@ -213,9 +205,8 @@ def compute(n_boot=1000):
 
 
 def figures(out, outdir=None, root=None):
-    """docs/figures/reproduction_part1_P.png (P(r) per size and its collapse, r_c and nu of the fit without
-    the two smallest sizes) and, with S curves at 3 or more sizes, reproduction_part1_S.png (S(r) and its
-    collapse with :func:`gamma_fit`'s gamma/nu). Returns the paths."""
+    """reproduction_part1_P.png (P(r) and its collapse) and, with :func:`gamma_fit`'s, reproduction_part1_S.png
+    (S(r) and its collapse). Returns the paths."""
     from granperc.stats.fss import collapse, load_size_dir, percolation_probability
     from reproduction_figures import _pyplot, _save   # the report's PNG writer (atomic, no timestamp)
     plt = _pyplot()

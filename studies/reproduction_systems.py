@@ -1,8 +1,7 @@
 # -*- coding: utf-8 -*-
 """The systems of the reproduction's DEM parts (docs/reproduction.md; run by ``reproduction_dem.py``): the
-protocol of every campaign of part 2 (:data:`PART2`), part 3 (:data:`PART3`, :data:`PART3_FSS`) and part 4
-(:data:`SYSTEMS` and their size series :data:`SIZES4`), where their records and campaigns live, their
-yade-batch tables (:func:`table`, :func:`paper_table`) and the estimate of their cost (:func:`cpu_s_per_config`).
+protocols of parts 2 (:data:`PART2`), 3 (:data:`PART3`, :data:`PART3_FSS`) and 4 (:data:`SYSTEMS`, :data:`SIZES4`),
+where they live, their yade-batch tables (:func:`table`, :func:`paper_table`), their cost (:func:`cpu_s_per_config`).
 """
 
 from __future__ import annotations
@@ -70,8 +69,7 @@ ANALYSIS = dict(seed_fraction="all")
 
 
 def _iso2d_row_L20(L=20.0, **over):
-    """The iso2d table row's protocol (speed-accuracy point ``FAST_TABLE_POINT["iso2d"]``) at size ``L`` with
-    the parameters ``over`` changed (``kn_factor``: k_n x f, gamma_n x f^(1/2))."""
+    """The iso2d table row's protocol at size ``L`` with ``over`` changed (``kn_factor``: k_n x f, gamma_n x f^(1/2))."""
     def params():
         import speed_accuracy_config as cfg
         p = cfg.point_params("iso2d", cfg.FAST_TABLE_POINT["iso2d"], L=float(L))
@@ -134,8 +132,7 @@ PART3.update({f"kn{f:g}": dict(params=_iso2d_row_L20(kn_factor=f), what=f"k_n x 
 
 
 def _iso2d_published_L20(kn_pub_factor):
-    """The published protocol at L = 20 (speed-accuracy point ``refL20``) with k_n = ``kn_pub_factor`` x the
-    published and gamma_n x its square root, without the KE snapshots after the final state (the same state)."""
+    """The published protocol at L = 20 (``refL20``), k_n x ``kn_pub_factor``, gamma_n x its root, no KE snapshots."""
     def params():
         import speed_accuracy_config as cfg
         p = cfg.point_params("iso2d", "refL20", **cfg._kn(kn_pub_factor))
@@ -157,12 +154,9 @@ KN_SERIES = {"kn0.3": 0.3, "iso2d-L20": 1.0, "kn3": 3.0, "kn10": 10.0}
 KN_ROW_OF_PUBLISHED = 0.5
 #: The published protocol's check of the stiffness trend: its system -> the fast protocol's at the same k_n.
 KN_PUBLISHED_CHECK = {"kn0.3-pub": "kn0.3", "kn3-pub": "kn3"}
-for _s in SYSTEMS.values():
-    # each part 4 system grows until r*'s interval is +-PEAK_HW_TARGET (issue 30: at every size of its series)
-    _s.setdefault("part", 4)
-    _s.setdefault("peak_grow", True)
 for _name, _s in SYSTEMS.items():
-    _s.setdefault("scene", _name)
+    # each part 4 system grows until r*'s interval is +-PEAK_HW_TARGET (issue 30: at every size of its series)
+    _s.update({k: _s.get(k, v) for k, v in (("part", 4), ("peak_grow", True), ("scene", _name))})
 for _s in PART3.values():
     _s.update(scene="iso2d", weight="fn", dim=2, profiles=None, part=3, jam=True)
     _s["what"] = "iso2d, L = 20, " + ("" if _s["what"].startswith("the published") else "table row's protocol, ") \
@@ -199,10 +193,8 @@ PLAN_CPU_S = {10: 48.0, 20: 138.0, 30: 296.0, 40: 527.0}
 
 
 def cpu_s_per_config(name, meta_of=None):
-    """CPU-seconds per configuration of system ``name`` (the estimate of what is left to run): its own measured
-    mean, else part 2's at its L, else :data:`PLAN_CPU_S`, times the spec's ``cost`` (k_n x f: the steps ~
-    f^(1/2)); a size series' from its members. ``meta_of(name)``: a run.json (default :func:`load_meta`).
-    None when not known."""
+    """CPU-seconds per configuration of ``name`` (None when not known): its measured mean, else part 2's at its
+    L or :data:`PLAN_CPU_S` times its ``cost``; a size series' from its members. ``meta_of``: run.json by name."""
     meta_of = meta_of or load_meta
     spec = spec_of(name)
 
@@ -217,12 +209,10 @@ def cpu_s_per_config(name, meta_of=None):
     if spec.get("series"):
         # a size series: the largest measured smaller member's cost x (size ratio)^(dim + 1) (grains ~ size^dim,
         # settling time ~ size); shear2d's ^2 (the same strain window at the same shear rate)
+        if spec["size"] == SIZE_OF[spec["series"]]:   # the small default's size again: its own measured cost
+            return measured(spec["series"])
         members = [(SIZE_OF[spec["series"]], spec["series"])] + [
             (o["size"], k) for k, o in SIZES4.items() if o["series"] == spec["series"] and o["size"] < spec["size"]]
-        if spec["size"] == SIZE_OF[spec["series"]]:   # the small default's size again: its own measured cost
-            members = [(spec["size"], spec["series"])]
-            known = [(sz, measured(k)) for sz, k in members if measured(k) is not None]
-            return known[0][1] if known else None
         known = [(sz, measured(k)) for sz, k in sorted(members) if measured(k) is not None]
         if not known:
             return None
@@ -250,8 +240,7 @@ def params_of(name):
 
 
 def table(name, n, cache=CACHE, skip=()):
-    """The yade-batch table of system ``name`` under ``cache``: seeds 1..n of its protocol but ``skip`` (kept
-    records: :func:`~reproduction_records.carried`), rewritten only when its text changes. Returns its path."""
+    """The path of system ``name``'s yade-batch table under ``cache``: seeds 1..n but ``skip``, rewritten on change."""
     spec = spec_of(name)
     p = params_of(name)
     names = list(p) + ["seed"]

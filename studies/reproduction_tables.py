@@ -51,8 +51,7 @@ def _ci(c, fmt="%.3f"):
 
 
 def _rows(systems, summaries, n_cols, missing, cells):
-    """Markdown rows, one per system: ``cells(name, spec, summary)`` with records, else ``missing(name, spec)``,
-    padded with empty cells to ``n_cols``."""
+    """A markdown row per system: ``cells(name, spec, summary)``, else ``missing(name, spec)``, padded to ``n_cols``."""
     out = []
     for name, spec in systems.items():
         c = cells(name, spec, summaries[name]) if name in summaries else missing(name, spec)
@@ -72,8 +71,7 @@ def jammed_line(jammed):
 
 
 def block_part2(part2=None, check=None):
-    """Part 2's block: the validation's state (``check``: :func:`~reproduction.validation_l30`'s dict, None
-    leaves it out), the per-size table, the FSS and the extrapolations (``part2``: compute_part2's triple)."""
+    """Part 2's block: the validation's state (``check``, or none), the sizes, the FSS (``part2``: compute_part2's)."""
     summaries, recs, fss = compute_part2() if part2 is None else part2
     lines = [validation_sentence(check), ""] if check else []
     lines += ["| L | configurations (target) | grains | area fraction | Z (no rattlers) | r_c_eff = mean r_span | "
@@ -109,8 +107,7 @@ def block_part2(part2=None, check=None):
 
 
 def block_rc_model_error(me, fss):
-    """The lines of part 2's r_c with its model error (``me``: :func:`rc_model_error`) and the weighted
-    extrapolations a + b/L."""
+    """Part 2's r_c with its model error (``me``: :func:`rc_model_error`) and the weighted extrapolations."""
     if not me:
         return []
     lines = ["r_c with its model error (issue 30, C; `reproduction_fits.rc_model_error`). The FSS "
@@ -143,8 +140,7 @@ def block_rc_model_error(me, fss):
 
 
 def block_part6():
-    """Part 6 (issue 34) from reproduction_chains' records: one column per system, the mean +- SE over
-    configurations of each overlap."""
+    """Part 6 (issue 34): a column per system, the mean +- SE over configurations of each overlap."""
     import reproduction_chains as ch
     names = list(ch.SYSTEMS)
     recs = {k: ch.load(k) for k in names}
@@ -201,8 +197,8 @@ def block_kn(s3, s2):
 
 
 def block_part3(summary=None, fss=None, s2=None):
-    """Part 3's tables: the variants (``summary``: :func:`compute` of PART3_ALL), the FSS of r_c(mu) (``fss``),
-    r_c_eff against Z and the stiffness test (``s2``: part 2's summaries)."""
+    """Part 3's tables: the variants (``summary``), the FSS of r_c(mu) (``fss``), r_c_eff against Z, the stiffness
+    test (``s2``: part 2's summaries)."""
     s = compute(systems=PART3_ALL) if summary is None else summary
     fss = compute_part3_fss() if fss is None else fss
     lines = ["| variant | protocol | configurations | solid fraction | Z (no rattlers) | r_c_eff = mean r_span | "
@@ -287,9 +283,8 @@ NU_PERC_2D = 4.0 / 3.0
 
 
 def block_part4_sizes(s4, s_sizes, part2):
-    """Part 4's size series: r*(L) of every system, the fits r*(L) = r*_inf + a L^(-1/nu) (nu: part 2's, 4/3,
-    free) beside part 2's FSS r_c (``s4``, ``s_sizes``: summaries; ``part2``: compute_part2's triple).
-    Returns (lines, series, fits, nu of part 2)."""
+    """Part 4's size series: r*(L) and its fits beside part 2's FSS r_c (``s4``, ``s_sizes``: summaries;
+    ``part2``: compute_part2's triple). Returns (lines, series, fits, nu of part 2)."""
     s2, _, fss2 = part2
     series = peak_series(s4, s_sizes, s2)
     nu2 = float(fss2["nu"]) if fss2 and "nu" in fss2 else NU_PERC_2D
@@ -375,8 +370,7 @@ def _paper_designs():
 
 
 def _wall_h(total_h, n_jobs, longest_h, cores):
-    """Wall hours of ``n_jobs`` single-core jobs on ``cores`` cores: the longest job or the total spread over
-    the cores (a lower bound, reached within a factor 2 by greedy scheduling longest first)."""
+    """Wall hours of ``n_jobs`` single-core jobs on ``cores`` cores: a lower bound (greedy scheduling: within 2x)."""
     return max(longest_h, total_h / min(cores, n_jobs))
 
 
