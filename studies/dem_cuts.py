@@ -194,10 +194,7 @@ def main(argv=None):
                  stats=stats, passed=passed, failed_configs={str(k): v for k, v in fails.items()}, runs=runs,
                  cpu_final=cpu, record_check=check, info=dict(info, load_after=load_average(2)),
                  metrics=dict(rep.METRICS))
-    data = {}
-    if os.path.exists(CUTS_JSON):
-        with open(CUTS_JSON) as f:
-            data = json.load(f)
+    data = json.load(open(CUTS_JSON)) if os.path.exists(CUTS_JSON) else {}
     data[a.cut] = entry
     os.makedirs(os.path.dirname(CUTS_JSON), exist_ok=True)
     write_json(CUTS_JSON, data, end="", sort_keys=False, default=float)

@@ -45,9 +45,10 @@ from granperc.provenance import git_commit  # noqa: E402
 
 from granperc.stats.ensemble_size import (MIN_CONFIGURATIONS, MIN_SEEDS, TOLERANCES,  # noqa: E402
                                     binomial_sd, fpc, min_configurations, n_for_tolerance, resample)
-from granperc.errors import GranpercError  # noqa: E402
+from granperc.errors import GranpercError, StateError  # noqa: E402
 from granperc.stats.fss import erf_fit  # noqa: E402
-from granperc.analysis.graph import default_r_grid  # noqa: E402
+from granperc.analysis.graph import TripletGraph, default_r_grid  # noqa: E402
+from granperc.state import load_state  # noqa: E402
 
 RUNS = os.path.join(HERE, "results", "speed_accuracy", "runs.jsonl")
 CACHE = os.path.join(HERE, "cache", "ensemble_size")
@@ -128,7 +129,6 @@ def rgg_dataset(L, count, seed0=5000, seed_fraction=0.1):
     """RGG ensemble with clusters; per-configuration arrays cached as .npz."""
     from granperc.analysis.ensemble import analyze_one
     from granperc.generators.rgg import random_geometric_graph
-
     os.makedirs(CACHE, exist_ok=True)
     path = os.path.join(CACHE, f"rgg_L{L:g}_n{count}_s{seed0}_f{seed_fraction:g}.npz")
     if os.path.exists(path):
@@ -152,7 +152,6 @@ def state_files(where):
     ``...-seedN.npz`` states when there are such (not snapshots or checkpoints)."""
     import glob
     import re
-
     pattern = where if any(c in where for c in "*?[") else os.path.join(where, "*.npz")
     files = sorted(glob.glob(pattern))
     final = [f for f in files if re.search(r"-seed\d+\.npz$", f)]
@@ -162,9 +161,6 @@ def state_files(where):
 def states_dataset(where):
     """A DEM ensemble of saved states (one per seed), analysed here with 100 % seeds (as the sweep does)."""
     from granperc.analysis.ensemble import analyze_one
-    from granperc.errors import StateError
-    from granperc.state import load_state
-
     directory = os.path.dirname(where.split("*")[0]) if "*" in where else where
     files = state_files(where)
     if len(files) < 3:
@@ -243,14 +239,12 @@ def analyse(ds, repeats, seed=0, erf_repeats=100):
     rows = []
     per_unit = ds["n_configurations"] / N
     for n in ns:
-        c = fpc(n, N)
-        P = Pn[n]
+        c, P = fpc(n, N), Pn[n]
         sdP = np.std(P, axis=0)
         devP = np.max(np.abs(P - Pall[None, :]), axis=1)
-        S = Sn[n]
-        r = rn[n]
+        S, r = Sn[n], rn[n]
         erf = np.array([erf_fit(R, p)[0] for p in Pe[n]])
-        row = dict(
+        rows.append(dict(
             n=n, configurations=int(round(n * per_unit)), fpc=c,
             P_sd_max=float(np.max(sdP) / c),
             P_sd_max_binomial=float(np.max(binomial_sd(Pall, n * per_unit))),
@@ -264,9 +258,7 @@ def analyse(ds, repeats, seed=0, erf_repeats=100):
             r_c_eff_sd_clt=float(sd_rs / math.sqrt(n * per_unit)),
             Delta_rel_sd=float(np.nanstd(r[:, 1]) / np.nanstd(rs_ok, ddof=1) / c) if n > 2 else float("nan"),
             Delta_rel_sd_normal=float(1.0 / math.sqrt(2.0 * (n * per_unit - 1))) if n * per_unit > 1 else float("nan"),
-            r_c_erf_sd=float(np.nanstd(erf) / c), r_c_erf_failed=int(np.count_nonzero(~np.isfinite(erf))),
-        )
-        rows.append(row)
+            r_c_erf_sd=float(np.nanstd(erf) / c), r_c_erf_failed=int(np.count_nonzero(~np.isfinite(erf)))))
 
     def need(key, tol):
         try:
@@ -297,8 +289,6 @@ def analyse(ds, repeats, seed=0, erf_repeats=100):
 # --------------------------------------------------------- seed fraction
 def dem_states(path, per_scene=2):
     """[(name, factory)] of up to ``per_scene`` DEM states per scene named by runs.jsonl (reference point first)."""
-    from granperc.state import load_state
-
     recs = []
     for _, r in read_jsonl(path)[0]:
         if r.get("status") == "ok" and r.get("state"):
@@ -326,10 +316,8 @@ def _rel_err(x, ref):
 def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs=RUNS, extra_dirs=()):
     """Per-configuration error of S(r), its peak and Fbar_n(r) against 100 % seeds (exact spanning part)."""
     from granperc.analysis.clusters import SeededClusters
-    from granperc.analysis.graph import TripletGraph
     from granperc.generators.rgg import random_geometric_graph
     from granperc.generators.synthetic import cached_packing
-
     states = [(f"RGG L=20 seed {s}", lambda s=s: random_geometric_graph(20, seed=9000 + s)) for s in range(3)]
     if not quick:
         states += [(f"RGG L=40 seed {s}", lambda s=s: random_geometric_graph(40, seed=9100 + s)) for s in range(2)]
@@ -339,7 +327,6 @@ def seed_fraction_part(quick, fractions=(0.03, 0.1, 0.3), n_seed_numbers=5, runs
                    for s in range(2)]
     states += dem_states(runs)
 
-    from granperc.state import load_state
     for d in extra_dirs:
         for f in state_files(os.path.join(REPO, d))[:2]:
             states.append((f"DEM {os.path.basename(f)[:-4].replace('-seed', ' seed ')}", lambda f=f: load_state(f)))
@@ -374,10 +361,7 @@ def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_
     configurations is independent, so it should fall as 1/sqrt(n) and stay below the configuration spread.
     """
     from granperc.analysis.clusters import SeededClusters
-    from granperc.analysis.graph import TripletGraph
     from granperc.generators.rgg import random_geometric_graph
-    from granperc.state import load_state
-
     sets = [("RGG L=20", [lambda s=s: random_geometric_graph(20, seed=7000 + s) for s in range(20 if quick else 50)])]
     for d in extra_dirs:
         files = state_files(os.path.join(REPO, d))
@@ -418,7 +402,6 @@ def plot(results, seedf, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
     fig, axs = plt.subplots(2, 2, figsize=(10, 8))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, res in enumerate(results):
@@ -434,14 +417,11 @@ def plot(results, seedf, path):
                 ax.plot(n, [x[key] for x in res["rows"]], fmt, **kw)
     nn = np.array([2, 300])
     axs[0, 0].plot(nn, 0.5 / np.sqrt(nn), "k-", lw=1.2, label="binomial max sd 0.5/sqrt(n)")
-    axs[0, 0].axhline(TOLERANCES["P"], color="k", ls="--", lw=0.8)
-    axs[0, 0].set_ylabel("P(r): 95 % max|P_n - P| (solid), max sd (dotted)")
-    axs[0, 1].axhline(TOLERANCES["S_peak"], color="k", ls="--", lw=0.8)
-    axs[0, 1].set_ylabel("S peak height: rel. sd (mean S solid, pooled dotted)")
-    axs[1, 0].axhline(TOLERANCES["r_c_eff"], color="k", ls="--", lw=0.8)
-    axs[1, 0].set_ylabel("sd of r_c_eff = mean r_span (erf midpoint dotted)")
-    for ax in (axs[0, 0], axs[0, 1], axs[1, 0]):
-        ax.set(xscale="log", yscale="log", xlabel="configurations n")
+    for ax, tol, ylabel in ((axs[0, 0], "P", "P(r): 95 % max|P_n - P| (solid), max sd (dotted)"),
+                            (axs[0, 1], "S_peak", "S peak height: rel. sd (mean S solid, pooled dotted)"),
+                            (axs[1, 0], "r_c_eff", "sd of r_c_eff = mean r_span (erf midpoint dotted)")):
+        ax.axhline(TOLERANCES[tol], color="k", ls="--", lw=0.8)
+        ax.set(xscale="log", yscale="log", xlabel="configurations n", ylabel=ylabel)
         ax.grid(True, which="both", alpha=0.2)
     axs[0, 0].legend(fontsize=6)
     ax = axs[1, 1]
@@ -495,9 +475,7 @@ def render(doc):
         m = r["minimum"]
 
         def c(k):
-            if m[k]["configurations"] is None:
-                return "-"
-            return f"{m[k]['configurations']}{'*' if m[k]['how'] == 'extrapolated' else ''}"
+            return "-" if m[k]["configurations"] is None else f"{m[k]['configurations']}{'*' if m[k]['how'] == 'extrapolated' else ''}"
         rule = next((x["rule"] for x in doc["r_c_eff_rule"] if x["name"] == r["name"]), None)
         L.append(f"| {r['name']} | {r['n_configurations']} | {_f(r['full']['r_span_sd'], '.4f')} | "
                  f"{_f(r['full']['r_c_eff'], '.4f')} | {c('P')} | {c('S_peak')} | {c('r_c_eff')} | {_f(rule, 'd')} | "
@@ -577,10 +555,8 @@ def main(argv=None):
     if args.states is None:
         args.states = [d for d in ("out/iso2d-seeds",) if os.path.isdir(os.path.join(REPO, d))]
     t0 = time.perf_counter()
-    out_json, out_png = OUT_JSON, OUT_PNG
-    if args.quick:
-        out_json = os.path.join(CACHE, "quick", "ensemble_size.json")
-        out_png = os.path.join(CACHE, "quick", "ensemble_size.png")
+    out_json, out_png = ((os.path.join(CACHE, "quick", "ensemble_size.json"), os.path.join(CACHE, "quick", "ensemble_size.png"))
+                         if args.quick else (OUT_JSON, OUT_PNG))
     print("DEM records ...", flush=True)
     dem, dem_info = load_dem(args.runs, args.min_units)
     print(f"  {dem_info['path']}: {dem_info.get('records_ok', 0)} records", flush=True)

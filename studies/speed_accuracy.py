@@ -45,7 +45,8 @@ import time
 import numpy as np
 
 from granperc.campaign.summaries import run_failure, state_summary
-from granperc.outputs import append_lines, json_ready, write_json
+from granperc.outputs import append_lines, atomic_write_text, json_ready, write_json
+from granperc.state import load_state
 from speed_accuracy_config import CACHE, HERE, POINTS, R_GRID, RESULTS, RUNS, SNAPSHOTS, SPEEDUP, point_params
 import speed_accuracy_config as _config
 
@@ -108,11 +109,8 @@ def _ledger_rows():
 
 def ledger_job(scene, point, seed):
     """The campaign ledger's row of the job with the point's CURRENT parameters, or None."""
-    rows = _ledger_rows()
-    if not rows:
-        return None
     want = _row_text(job_row(scene, point, seed))
-    rows = [r for r in rows if r["description"] == job_name(scene, point, seed)
+    rows = [r for r in _ledger_rows() if r["description"] == job_name(scene, point, seed)
             and {k: v for k, v in r["params"].items() if k != "description"} == want]
     return max(rows, key=lambda r: r["ended"] or 0.0) if rows else None
 
@@ -161,7 +159,6 @@ def analyse_state(path):
     """Metrics of one state file: dict (no scene/point/seed keys)."""
     from granperc.analysis.ensemble import analyze_one
     from granperc.analysis.packing import PackingStats
-    from granperc.state import load_state
     st = load_state(path)
     meta = st.meta
     pk = PackingStats().compute(st)
@@ -201,7 +198,6 @@ def backfill(args):
     """Add the fields of later analysis versions (so far: the contact stress) to the records whose state is
     still in the cache and was made with the record's parameters (a renamed point's directory may hold a
     newer run); rewrite runs.jsonl deduplicated (atomic replace). Not while a sweep collects (it appends)."""
-    from granperc.state import load_state
     recs = load_records()
     n = dropped = 0
     for r in recs:
@@ -219,11 +215,7 @@ def backfill(args):
         if "p_contact" not in r:
             r.update(contact_stress(st))
             n += 1
-    tmp = RUNS + ".tmp"
-    if os.path.exists(tmp):
-        os.remove(tmp)
-    append_records(recs, tmp)
-    os.replace(tmp, RUNS)
+    atomic_write_text(RUNS, "".join(json.dumps(json_ready(r), sort_keys=True, allow_nan=False) + "\n" for r in recs))
     left = sum(1 for r in recs if r["status"] == "ok" and "p_contact" not in r)
     print(f"backfill: contact stress added to {n} records, removed from {dropped} whose state file now holds "
           f"another run; {left} ok records without it; {len(recs)} records written to {RUNS}")
@@ -300,7 +292,6 @@ def _failure_of(scene, point, seed):
 
 def collect(verbose=True):
     """Analyse every finished state without a record; record failed jobs. Returns the number added."""
-    from granperc.state import load_state
     cur = current_records()
     have = {(r["scene"], r["point"], r["seed"], r.get("sample", 0)) for r in cur}
     done_jobs = {(r["scene"], r["job_point"], r["seed"]) for r in cur if r["status"] != "refused"}
@@ -374,16 +365,6 @@ def missing_jobs(scenes, points=None, seeds=None):
     jobs.sort(key=lambda j: (LAST.get(j[0], ()).count(j[1]), j[2] if j[1] != "many" else 10 + j[2] / 10.0,
                              -est_cost(j[0], j[1])))
     return jobs
-
-
-def scene_defaults(scene):
-    """{name: default} of the DEFAULTS literal of scenarios/SCENE.py, read without YADE."""
-    import ast
-    tree = ast.parse(open(os.path.join(REPO, "scenarios", scene + ".py")).read())
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "DEFAULTS":
-            return {kw.arg: ast.literal_eval(kw.value) for kw in node.value.keywords}
-    raise ValueError(f"scenarios/{scene}.py has no DEFAULTS")
 
 
 def write_tables(directory, jobs):
@@ -530,7 +511,6 @@ def speedup(args):
                                 dict(p, seed=args.seed, outdir=d), d, os.path.join(d, "job.table"), point)
         if rc != 0:
             sys.exit(f"speedup: {point} failed (exit {rc}):\n{log[-2000:]}")
-        from granperc.state import load_state
         states = sorted(glob.glob(os.path.join(d, "*.npz")))
         meta = load_state(states[-1]).meta
         out[role] = dict(point=point, cpu_s=meta["cpu_s"], wall_s=wall, steps=meta["step"], time=meta["time"],

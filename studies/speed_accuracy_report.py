@@ -430,8 +430,7 @@ def plot_size(rows, path):
         for ax, m in zip(axes, ("phi", "z", "pc", "r_span", "S_peak")):
             ax.plot(np.asarray(Ls)[o], [pts[i]["stats"][m] for i in o], marker=mk, label=scene)
             ax.set_xlabel("L [d_p]")
-            ax.set_title({"phi": "area fraction", "z": "Z (rattlers excl.)", "pc": "contact pressure / sigma",
-                          "r_span": "mean r_span", "S_peak": "S(r) peak"}[m], fontsize=10)
+            ax.set_title(dict(METRICS, S_peak="S(r) peak")[m], fontsize=10)
     axes[0].legend()
     fig.suptitle("fast protocol: dependence on the system size", fontsize=11)
     return _save(fig, path)
@@ -454,9 +453,7 @@ def ke_section(records, rs):
     if not refs:
         return []
     lines = ["", "**Kinetic energy at the end.** "]
-    fr = [r["ke_rattler_fraction"] for r in refs if r.get("ke_rattler_fraction") is not None]
-    kb = [r["ke_bearing"] for r in refs if r.get("ke_bearing") is not None]
-    ka = [r["ke_per_grain"] for r in refs if r.get("ke_per_grain") is not None]
+    fr, kb, ka = ([r[k] for r in refs if r.get(k) is not None] for k in ("ke_rattler_fraction", "ke_bearing", "ke_per_grain"))
     txt = (f"When the reference runs stop (KE < 1e-11 per load-bearing grain; {len(refs)} seeds) the rattlers "
            f"hold {100 * min(fr):.1f}-{100 * max(fr):.1f} % of the kinetic energy: {min(ka):.2g}-{max(ka):.2g} "
            f"m_p g d_p per grain over all grains against {min(kb):.2g}-{max(kb):.2g} per load-bearing grain. ")
@@ -531,8 +528,7 @@ def write_doc(rows, figs, path=None, records_all=(), fdr=None):
                                     "real effects; a lone flag may still be scatter." if pk < 0.05 else
                                     "So this table's flags are no more than chance would give: no single "
                                     "flag here is, on its own, evidence of an effect.")]
-        failed = [r for r in rs if r["n_failed"]]
-        for r in failed:
+        for r in (r for r in rs if r["n_failed"]):
             lines.append(f"\nFailed runs of {r['label']}: {r['n_failed']} — " + "; ".join(r["failures"]))
         if scene == "iso2d":
             lines += ke_section(records_all, rs)

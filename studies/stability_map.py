@@ -194,6 +194,7 @@ def plot(data, out=FIGURE, ax=None):
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
+    from granperc.plot import savefig
     dts, kns, worst, mixed = grid(data)
     names = list(OUTCOMES)
     codes = [[names.index(w) if w is not None else math.nan for w in row] for row in worst]
@@ -202,10 +203,8 @@ def plot(data, out=FIGURE, ax=None):
         fig, ax = plt.subplots(figsize=(7.5, 4.8))
     cmap = ListedColormap([OUTCOMES[n][1] for n in names])
     ax.imshow(codes, origin="lower", cmap=cmap, vmin=-0.5, vmax=len(names) - 0.5, aspect="auto")
-    for i in range(len(kns)):
-        for j in range(len(dts)):
-            if mixed[i][j]:
-                ax.plot(j, i, "o", color="white", ms=5, mec="black")
+    for i, j in ((i, j) for i in range(len(kns)) for j in range(len(dts)) if mixed[i][j]):
+        ax.plot(j, i, "o", color="white", ms=5, mec="black")
     ax.set_xticks(range(len(dts)), [f"{d:g}" for d in dts])
     ax.set_yticks(range(len(kns)), [f"{k:.3g}" for k in kns])
     ax.set_xlabel("dtDiv  (dt = t_coll / dtDiv, mean pair)")
@@ -250,9 +249,7 @@ def plot(data, out=FIGURE, ax=None):
     if own:
         fig.tight_layout()
         os.makedirs(os.path.dirname(out), exist_ok=True)
-        fig.savefig(out, dpi=120)
-        plt.close(fig)
-        print(f"figure: {out}")
+        print(f"figure: {savefig(ax, out)}")
     return ax
 
 

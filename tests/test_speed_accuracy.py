@@ -23,12 +23,22 @@ rep = importlib.import_module("speed_accuracy_report")
 cfg = importlib.import_module("speed_accuracy_config")
 
 
+def scene_defaults(scene):
+    """{name: default} of the DEFAULTS literal of scenarios/SCENE.py, read without YADE."""
+    import ast
+    tree = ast.parse(open(os.path.join(os.path.dirname(HERE), "scenarios", scene + ".py")).read())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "DEFAULTS":
+            return {kw.arg: ast.literal_eval(kw.value) for kw in node.value.keywords}
+    raise ValueError(f"scenarios/{scene}.py has no DEFAULTS")
+
+
 @pytest.mark.parametrize("scene", list(sa.POINTS))
 def test_every_point_uses_only_scene_parameters(scene):
     from yadescripts.model import MODEL_DEFAULTS
     from yadescripts.params import RUN_DEFAULTS
     # every scene's own parameters, the contact model's, and the run-wide ones every scene takes (checkpointEvery)
-    names = set(sa.scene_defaults(scene)) | set(MODEL_DEFAULTS) | set(RUN_DEFAULTS)
+    names = set(scene_defaults(scene)) | set(MODEL_DEFAULTS) | set(RUN_DEFAULTS)
     for point, (_, over, _) in sa.POINTS[scene].items():
         if over is None:
             assert point in sa.SNAPSHOTS
