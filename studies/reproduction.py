@@ -243,8 +243,7 @@ def _ran(meta):
 
 def block_status(cost, dem):
     """What has run per part and system (``cost``: rgg/cost.json; ``dem``: :func:`dem_summaries`)."""
-    p = reproduction_dem
-    meta_of = functools.lru_cache(maxsize=None)(lambda name: p.load_meta(name))
+    meta_of = functools.lru_cache(maxsize=None)(reproduction_dem.load_meta)
     lines = ["| part | what | done (target) | CPU-hours | left to run, CPU-hours (est.) | ran (UTC) |",
              "|---|---|---|---|---|---|"]
     spent, left = [], []
@@ -294,7 +293,7 @@ def block_status(cost, dem):
         rate = cpu_s_per_config(name, meta_of)
         row(6, f"{name}, force chains (its first {n} seeds made again)", f"{done} ({n})", h,
             rate * (n - done) / 3600.0 if rate and done < n else None, rec[0]["date"] if rec else "")
-    for part, scene, dname, meta, diff in p.superseded():   # spent, and replaced by the protocol's runs above
+    for part, scene, dname, meta, diff in reproduction_dem.superseded():   # spent, replaced by the runs above
         what = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in diff.items())
         row(part, f"{scene}, superseded ({what}; superseded/{dname})",
             f"{int(meta.get('n_jobs_done') or 0)} (replaced)", float(meta.get("cpu_h") or 0.0), None, _ran(meta))

@@ -48,13 +48,10 @@ def figures_part2(summaries, recs, fss, outdir=FIGURES):
     if fss and "error" not in fss:
         from granperc.stats.fss import collapse
         fig, axes = plt.subplots(1, 5, figsize=(20, 4))
-        for (x, y), L in zip(collapse(fss["r"], fss["P"], fss["sizes"], fss["r_c"], fss["nu"]), fss["sizes"]):
-            axes[0].plot(x, y, label=f"L = {L:g}")
-        for (x, y), L in zip(collapse(fss["r"], fss["S"], fss["sizes"], fss["r_c"], fss["nu"],
-                                      fss["gamma_over_nu"]), fss["sizes"]):
-            axes[1].plot(x, y, label=f"L = {L:g}")
-        axes[0].set(xlabel=r"$(r - r_c) L^{1/\nu}$", ylabel="P")
-        axes[1].set(xlabel=r"$(r - r_c) L^{1/\nu}$", ylabel=r"$S L^{-\gamma/\nu}$")
+        for ax, c, ye, yl in ((axes[0], "P", 0.0, "P"), (axes[1], "S", fss["gamma_over_nu"], r"$S L^{-\gamma/\nu}$")):
+            for (x, y), L in zip(collapse(fss["r"], fss[c], fss["sizes"], fss["r_c"], fss["nu"], ye), fss["sizes"]):
+                ax.plot(x, y, label=f"L = {L:g}")
+            ax.set(xlabel=r"$(r - r_c) L^{1/\nu}$", ylabel=yl)
         axes[0].legend(fontsize=7)
         # the linearities of each size against L^(-1/nu): r_c_eff with its FSS line r_c + a L^(-1/nu), the
         # Fbar_n and S peaks with their bootstrap intervals, r_c with its regression interval at 0
@@ -228,9 +225,8 @@ def figure_sizes(series, fits, nu, r_c=None, outdir=FIGURES):
     for k, (name, rows) in enumerate(series.items()):
         x = np.array([float(t[0]) ** (-1.0 / nu) for t in rows])
         y = np.array([t[2]["r_peak"] for t in rows])
-        lo = y - np.array([t[2]["r_peak_ci"][0] for t in rows])
-        hi = np.array([t[2]["r_peak_ci"][1] for t in rows]) - y
-        ax.errorbar(x + 0.002 * (k - 3), y, yerr=[lo, hi], fmt="os^vDP*"[k % 7] + "-", ms=4, lw=0.8, capsize=2,
+        ci = np.array([t[2]["r_peak_ci"] for t in rows], dtype=float)
+        ax.errorbar(x + 0.002 * (k - 3), y, yerr=[y - ci[:, 0], ci[:, 1] - y], fmt="os^vDP*"[k % 7] + "-", ms=4, lw=0.8, capsize=2,
                     color=f"C{k}", label=name)
         f = (fits.get(name) or {}).get("fixed", {}).get("nu = part 2")
         if f and f["dof"] >= 0 and len(rows) > 1:

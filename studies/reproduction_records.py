@@ -251,7 +251,8 @@ def run_meta(scene, jobs, settings, r_star, car=None):
     done = [j for j in jobs.values() if j["status"] == "done" and j.get("started") and j.get("ended")]
     when = {}
     if done:   # when the jobs ran (the report's status block)
-        when = dict(jobs_started=_utc(min(j["started"] for j in done)), jobs_ended=_utc(max(j["ended"] for j in done)))
+        when = {k: time.strftime("%Y-%m-%d %H:%M", time.gmtime(float(f(j[s] for j in done))))
+                for k, f, s in (("jobs_started", min, "started"), ("jobs_ended", max, "ended"))}
         if car:   # "%Y-%m-%d %H:%M" strings order as times
             when = {k: f(v for v in (car["meta"].get(k), when[k]) if v)
                     for k, f in (("jobs_started", min), ("jobs_ended", max))}
@@ -286,10 +287,6 @@ def compare_records(new_dir, stored_dir):
                 bad.append(f"seed {key[0]} ({key[1]}): {what} differs in {', '.join(diff[:4])}"
                            f"{' ...' if len(diff) > 4 else ''} ({diff[0]}: {a[diff[0]]} against stored {b.get(diff[0])})")
     return bad
-
-
-def _utc(t):
-    return time.strftime("%Y-%m-%d %H:%M", time.gmtime(float(t)))
 
 
 def _g(v):

@@ -24,7 +24,7 @@ sys.path[:0] = [p for p in (REPO, HERE) if p not in sys.path]
 import numpy as np  # noqa: E402
 
 from granperc.outputs import atomic_write_text  # noqa: E402
-from granperc.stats.fits import parabola_peak, weighted_fit  # noqa: E402
+from granperc.stats.fits import means_fit, parabola_peak, weighted_fit  # noqa: E402
 RGG = os.path.join(HERE, "results", "reproduction", "rgg")
 
 
@@ -178,13 +178,6 @@ def width_correction_fit(table, omega=None, conf=0.95):
                 sizes=[float(x) for x in L], dof=dof, chi2_per_dof=chi)
 
 
-def means_free_fits(table):
-    """r_c_eff(L) = r_c + a L^(-x), x free, weighted by 1/SE^2 and unweighted (``granperc.stats.fits.means_fit``)."""
-    from granperc.stats.fits import means_fit
-    L, y, se = (np.asarray(table[k], float) for k in ("L", "r_c_eff", "r_c_eff_se"))
-    return [means_fit(L, y, se, "free", weighted=w) for w in (True, False)]
-
-
 def compute(n_boot=1000):
     """The fits of the stored records (the content of fss.json), as a dict."""
     dirs = size_dirs()
@@ -199,7 +192,9 @@ def compute(n_boot=1000):
                 out["correction"] = correction_fit(t, f.nu)
                 out["correction_free"] = free_correction_fit(t, f.nu)
                 out["width_correction"] = [width_correction_fit(t, 1.5), width_correction_fit(t, None)]
-                out["means_free"] = means_free_fits(t)
+                # the means r_c_eff(L) = r_c + a L^(-x), x free, weighted by 1/SE^2 and unweighted
+                L, y, se = (np.asarray(t[k], float) for k in ("L", "r_c_eff", "r_c_eff_se"))
+                out["means_free"] = [means_fit(L, y, se, "free", weighted=w) for w in (True, False)]
     out["gamma"] = gamma_fit()
     return out
 
