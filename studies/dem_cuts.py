@@ -116,8 +116,7 @@ def run_one(case, code, seed, work, label):
 def compare(before, after, scene):
     """error_stats of the 'after' records against the 'before' records: dict metric -> err/se/floor/p."""
     import speed_accuracy_report as rep
-    pb = rep.blocks_of(after, scene, "after")
-    rb = rep.blocks_of(before, scene, "before")
+    pb, rb = rep.blocks_of(after, scene, "after"), rep.blocks_of(before, scene, "before")
     return rep.error_stats(pb, rb, seed=0), len(pb), len(rb)
 
 

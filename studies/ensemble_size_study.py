@@ -579,10 +579,9 @@ def main(argv=None):
     for ds in dem + rgg:
         res = analyse(ds, args.repeats if not args.quick else 100)
         results.append(res)
-        m = res["minimum"]
         print(f"  {res['name']}: N = {res['n_configurations']}, min configurations: "
               + ", ".join(f"{k} {v['configurations'] or '-'}{'*' if v['how'] == 'extrapolated' else ''}"
-                          for k, v in m.items()), flush=True)
+                          for k, v in res["minimum"].items()), flush=True)
     print("seed fraction ...", flush=True)
     seedf = seed_fraction_part(args.quick, runs=args.runs, extra_dirs=args.states)
     print("seed fraction, ensembles ...", flush=True)

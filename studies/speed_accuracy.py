@@ -255,12 +255,6 @@ def _params_match(made, params):
     return all(same(v, made.get(k)) for k, v in params.items())
 
 
-def _job_finished(scene, point, seed):
-    """True when the campaign ledger has the job, with the point's current parameters, done, partial or failed."""
-    r = ledger_job(scene, point, seed)
-    return r is not None and r["status"] in ("done", "partial", "failed")
-
-
 def _hold_ke(scene, point, seed, t_final, state=None):
     """[(t, KE/grain over all grains)] of the progress reports after the final state (the keContinue hold),
     from the run summary of the final state ``state`` (``summaries.state_summary``: the scene's summary
@@ -276,11 +270,13 @@ def _log_of(scene, point, seed):
     return os.path.join(campaign_dir(), ledger_job(scene, point, seed)["log"])
 
 
-def _seeds_run(scene, point):
-    """Seeds of (scene, point) with a job in the campaign ledger."""
+def _seeds_finished(scene, point):
+    """Seeds of (scene, point) whose job in the campaign ledger, with the point's current parameters, has ended
+    (done, partial or failed; a job still running, or never started, may not have all its states yet)."""
     pre = f"{scene}-{point}-s"
-    return sorted({int(r["description"][len(pre):]) for r in _ledger_rows()
-                   if (r["description"] or "").startswith(pre) and r["description"][len(pre):].isdigit()})
+    seeds = {int(r["description"][len(pre):]) for r in _ledger_rows()
+             if (r["description"] or "").startswith(pre) and r["description"][len(pre):].isdigit()}
+    return [s for s in sorted(seeds) if (ledger_job(scene, point, s) or {}).get("status") in ("done", "partial", "failed")]
 
 
 def _failure_of(scene, point, seed):
@@ -292,6 +288,7 @@ def _failure_of(scene, point, seed):
 
 def collect(verbose=True):
     """Analyse every finished state without a record; record failed jobs. Returns the number added."""
+    say = print if verbose else (lambda *a, **k: None)
     cur = current_records()
     have = {(r["scene"], r["point"], r["seed"], r.get("sample", 0)) for r in cur}
     done_jobs = {(r["scene"], r["job_point"], r["seed"]) for r in cur if r["status"] != "refused"}
@@ -300,15 +297,12 @@ def collect(verbose=True):
         for point, (group, over, _) in POINTS[scene].items():
             if over is None:
                 continue
-            for seed in _seeds_run(scene, point):
-                if not _job_finished(scene, point, seed):
-                    continue  # still running (or never started): its states may not all be there yet
+            for seed in _seeds_finished(scene, point):
                 states, pp = _states_of(scene, point, seed), point_params(scene, point)
                 job = dict(scene=scene, job_point=point, seed=seed, L=float(pp["L"]), params=pp)
                 recs = []
                 if states and not _params_match(load_state(states[0][2]).meta.get("params", {}), pp):
-                    if verbose:
-                        print(f"  stale state (made with other parameters), ignored until rerun: {states[0][2]}")
+                    say(f"  stale state (made with other parameters), ignored until rerun: {states[0][2]}")
                     continue
                 for sp, k, f in states:
                     if (scene, sp, seed, k) in have:
@@ -322,18 +316,16 @@ def collect(verbose=True):
                         rec["ke_all_hold"] = _hold_ke(scene, point, seed, rec["time"], f)
                     rec.update(job, point=sp, group=POINTS[scene][sp][0], sample=k)
                     recs.append(rec)
-                    if verbose:
-                        print(f"  collected {scene} {sp} seed {seed} sample {k}: phi = {rec.get('phi', float('nan')):.4f}, "
-                              f"r_span = {rec.get('r_span')}, cpu = {rec.get('cpu_s', float('nan')):.1f} s "
-                              f"(analysis {time.time() - t0:.2f} s)", flush=True)
+                    say(f"  collected {scene} {sp} seed {seed} sample {k}: phi = {rec.get('phi', float('nan')):.4f}, "
+                        f"r_span = {rec.get('r_span')}, cpu = {rec.get('cpu_s', float('nan')):.1f} s "
+                        f"(analysis {time.time() - t0:.2f} s)", flush=True)
                 if not states and (scene, point, seed) not in done_jobs:
                     fl = _failure_of(scene, point, seed)
                     if fl and not any(r["scene"] == scene and r["job_point"] == point and r["seed"] == seed
                                       and r["status"] == fl[0] and r.get("message") == fl[1] for r in cur):
                         kind, msg = fl
                         recs.append(dict(job, status=kind, message=msg, point=point, group=group, sample=0))
-                        if verbose:
-                            print(f"  {kind.upper()} {scene} {point} seed {seed}: {msg}", flush=True)
+                        say(f"  {kind.upper()} {scene} {point} seed {seed}: {msg}", flush=True)
                 append_records(recs)
                 added += len(recs)
     return added
@@ -511,8 +503,7 @@ def speedup(args):
                                 dict(p, seed=args.seed, outdir=d), d, os.path.join(d, "job.table"), point)
         if rc != 0:
             sys.exit(f"speedup: {point} failed (exit {rc}):\n{log[-2000:]}")
-        states = sorted(glob.glob(os.path.join(d, "*.npz")))
-        meta = load_state(states[-1]).meta
+        meta = load_state(sorted(glob.glob(os.path.join(d, "*.npz")))[-1]).meta
         out[role] = dict(point=point, cpu_s=meta["cpu_s"], wall_s=wall, steps=meta["step"], time=meta["time"],
                          n_grains=meta.get("n_grains"))
         print(f"  {point}: {meta['cpu_s']:.1f} CPU s, {wall:.1f} s wall, {meta['step']} steps", flush=True)

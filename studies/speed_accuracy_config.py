@@ -207,10 +207,9 @@ def fast_table_text(scene):
             f"`studies/speed_accuracy.py report` from speed_accuracy.{FAST_TABLE_SOURCE[scene]};\n"
             f"# do not edit by hand). Agreement with the published protocol and the measured speed-up: "
             f"docs/speed-accuracy.md.\n# Run: yade-batch -j2 scenarios/{scene}-fast.table scenarios/{scene}.py\n")
-    rows = []
-    for seed in range(1, FAST_TABLE_SEEDS + 1):
-        vals = dict(p, seed=seed, outdir=f"out/{scene}-fast")
-        rows.append(" ".join([f"{scene}-fast-L{p['L']:g}-s{seed}"] + [repr(vals[k]).replace(" ", "") for k in names]))
+    rows = [" ".join([f"{scene}-fast-L{p['L']:g}-s{seed}"]
+                     + [repr(v).replace(" ", "") for v in dict(p, seed=seed, outdir=f"out/{scene}-fast").values()])
+            for seed in range(1, FAST_TABLE_SEEDS + 1)]
     return head + "description " + " ".join(names) + "\n" + "\n".join(rows) + "\n"
 
 

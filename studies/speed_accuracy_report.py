@@ -30,6 +30,7 @@ Cost: O(B x blocks x 101) per metric.
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 import zlib
@@ -52,16 +53,9 @@ TABLE_DIR = os.path.join(REPO, "scenarios")
 
 B_BOOT = 2000
 B_PERM = 2000
-METRICS = OrderedDict([
-    ("phi", "area fraction"),
-    ("z", "Z (rattlers excl.)"),
-    ("wall", "wall stress / mu_eff"),
-    ("pc", "contact pressure / sigma"),
-    ("r_span", "mean r_span"),
-    ("P", "max abs dP(r)"),
-    ("S", "S(r) peak (rel.)"),
-    ("Fbar", "max abs dFbar_n(r)"),
-])
+METRICS = OrderedDict([("phi", "area fraction"), ("z", "Z (rattlers excl.)"), ("wall", "wall stress / mu_eff"),
+                       ("pc", "contact pressure / sigma"), ("r_span", "mean r_span"), ("P", "max abs dP(r)"),
+                       ("S", "S(r) peak (rel.)"), ("Fbar", "max abs dFbar_n(r)")])
 
 
 # ----------------------------------------------------------------------------- blocks
@@ -277,8 +271,7 @@ def validation(records, scene, point, n_min, n_ref_min):
         of the metrics with p < 0.05), ``complete`` (both seed counts reached) and ``passed`` (complete
         and nothing flagged). Cost: one :func:`error_stats`, O(B x seeds x 101).
     """
-    group = cfg.POINTS[scene][point][0]
-    ref = _size_reference(scene, point, group)
+    ref = _size_reference(scene, point, cfg.POINTS[scene][point][0])
     if ref is None:
         raise ValueError(f"{scene}/{point}: no reference point at its L")
     pb, rb = blocks_of(records, scene, point), blocks_of(records, scene, ref)
@@ -364,11 +357,8 @@ def plot_cost_error(rows, scene, path):
             ax.annotate(r["point"], (r["cpu"], y), textcoords="offset points", xytext=(5, 4), fontsize=7)
         if ref is not None:
             ax.axvline(ref["cpu"], color="k", ls=":", lw=1)
-        ax.set_xscale("log")
+        ax.set(xscale="log", xlabel="CPU s per configuration", ylabel="|error| vs reference", ylim=(0, None))
         ax.set_title(title + (" [rel.]" if m == "S" else ""), fontsize=10)
-        ax.set_xlabel("CPU s per configuration")
-        ax.set_ylabel("|error| vs reference")
-        ax.set_ylim(bottom=0)
     ax = axes.ravel()[-1]
     ax.axis("off")
     handles = [plt.Line2D([], [], color=c, marker=m, ls="none", label=g) for g, (c, m) in GROUP_STYLE.items()
@@ -377,9 +367,8 @@ def plot_cost_error(rows, scene, path):
     handles.append(plt.Line2D([], [], color="k", ls=":", label="reference cost"))
     ax.legend(handles=handles, loc="center", fontsize=9, title="filled: error > noise floor (p < 0.05)",
               title_fontsize=9)
-    n_ref = ref["n"] if ref else 0
     fig.suptitle(f"{scene}: cost against error of each shortcut on its own (L = 10, reference: "
-                 f"{n_ref} seeds; error bars: bootstrap SE)", fontsize=12)
+                 f"{ref['n'] if ref else 0} seeds; error bars: bootstrap SE)", fontsize=12)
     return _save(fig, path)
 
 
@@ -409,8 +398,7 @@ def plot_combined(rows, path):
                hatch="//" if rejected else None, alpha=0.6 if rejected else 1.0)
     ax.axhline(1.0, color="k", ls="--", lw=1)
     ax.text(len(ms) - 0.5, 1.02, "noise floor", ha="right", va="bottom", fontsize=8)
-    ax.set_xticks(np.arange(len(ms)))
-    ax.set_xticklabels([METRICS[m] for m in ms], rotation=20, fontsize=9)
+    ax.set_xticks(np.arange(len(ms)), [METRICS[m] for m in ms], rotation=20, fontsize=9)
     ax.set_ylabel("|error| / noise floor")
     ax.set_title("Fast protocols against the reference protocol (below 1: within the seed scatter)")
     ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
@@ -574,7 +562,6 @@ def _params_table(scene):
 
 def _one_run(scene, key, ref_label, fast_label, cmd):
     """The sentence of a one-run speed-up of speedup.json[key], or []."""
-    import json
     one = json.load(open(cfg.SPEEDUP)).get(key, {}) if os.path.exists(cfg.SPEEDUP) else {}
     if not one:
         return []
@@ -589,7 +576,6 @@ def _one_run_chained(scene, tp, ref_L):
     """The sentence of a table row's one-run speed-up through an older row ``old``: speedup.json's
     ``scene:tp/old`` (the old row against ``tp`` in one run) times ``scene:old`` (the reference ``ref_L``
     against the old row in one run), or [] when either is missing."""
-    import json
     allres = json.load(open(cfg.SPEEDUP)) if os.path.exists(cfg.SPEEDUP) else {}
     for key, one in sorted(allres.items()):
         old = key.split("/", 1)[1] if key.startswith(f"{scene}:{tp}/") else None
@@ -681,13 +667,12 @@ def report(records):
         print("no records yet: run `studies/speed_accuracy.py run` first")
         return 1
     rows = sweep_table(records)
-    fdr = flag_count(rows)
     os.makedirs(FIGDIR, exist_ok=True)
     figs = {"cost_" + s: plot_cost_error(rows, s, os.path.join(FIGDIR, f"speed_accuracy_{s}.png")) for s in cfg.POINTS}
     figs.update(combined=plot_combined(rows, os.path.join(FIGDIR, "speed_accuracy_combined.png")),
                 size=plot_size(rows, os.path.join(FIGDIR, "speed_accuracy_size.png")))
     figs = {k: v for k, v in figs.items() if v}   # a figure without data is not drawn
-    doc = write_doc(rows, figs, records_all=records, fdr=fdr)
+    doc = write_doc(rows, figs, records_all=records, fdr=flag_count(rows))
     for t in cfg.write_fast_tables(TABLE_DIR):
         print(f"wrote {t}")
     for r in rows:

@@ -129,10 +129,7 @@ def run_point(dt_div, kn, seed, t_end, timeout):
 
 def load(path=RESULTS) -> dict:
     """The JSON results ({'meta': ..., 'points': {key: record}}), empty if none yet."""
-    if os.path.exists(path):
-        with open(path) as f:
-            return json.load(f)
-    return dict(meta={}, points={})
+    return json.load(open(path)) if os.path.exists(path) else dict(meta={}, points={})
 
 
 def save(data, path=RESULTS) -> None:
