@@ -274,14 +274,11 @@ def main(argv=None):
         ap.error("--jobs must be 1 or 2 (the machine has two shared cores)")
     if any(d <= 0 for d in dts) or any(k <= 0 for k in kns):
         ap.error("--dtdiv and --kn values must be > 0")
-    if a.plot:
-        data = load(a.json)
-        if not data["points"]:
-            ap.error(f"{a.json}: no points yet; run without --plot first")
-    else:
-        if shutil.which("yade") is None:
-            ap.error("yade not found on PATH (run install.sh)")
-        data = run_map(dts, kns, seeds, a.t_end, a.jobs, a.timeout, a.redo, a.json)
+    if not a.plot and shutil.which("yade") is None:
+        ap.error("yade not found on PATH (run install.sh)")
+    data = load(a.json) if a.plot else run_map(dts, kns, seeds, a.t_end, a.jobs, a.timeout, a.redo, a.json)
+    if a.plot and not data["points"]:
+        ap.error(f"{a.json}: no points yet; run without --plot first")
     plot(data, a.out)
     return 0
 
