@@ -278,13 +278,10 @@ def block_status(cost, dem):
             done_jobs = int(meta.get("n_jobs_done") or 0)
             rate = cpu_s_per_config(name, meta_of) if done_jobs < target else None
             to_go = rate * (target - done_jobs) / 3600.0 if rate else None
-            if a is None:
-                row(part, name, f"0 ({target})", 0.0, to_go, "")
-                continue
-            bad = meta.get("failed_seeds") or []
-            row(part, name, f"{a['n_configs']} ({target})"
+            bad = meta.get("failed_seeds") or []   # none without records (meta {})
+            row(part, name, f"{a['n_configs'] if a else 0} ({target})"
                 + (f"; failed: seed{'s' if len(bad) > 1 else ''} {', '.join(bad)}" if bad else ""),
-                a["cpu_h"], to_go, _ran(meta))
+                a["cpu_h"] if a else 0.0, to_go, _ran(meta) if a else "")
     import reproduction_chains as ch   # part 6: the seeds made again for the force-chain comparison
     for name, n in ch.SYSTEMS.items():
         rec = ch.load(name)

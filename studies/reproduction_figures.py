@@ -121,12 +121,11 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
     for mu, v in fss3.items():
         if "r_c" in v and 30 in v["per_L"]:
             z = v["per_L"][30]
-            a0.errorbar([z["Z"]], [v["r_c"]], xerr=[z["Z_se"]], yerr=[[v["r_c"] - v["r_c_ci"][0]],
-                        [v["r_c_ci"][1] - v["r_c"]]], marker="s", mfc="none", color="C3", capsize=2,
+            ye = [[v["r_c"] - v["r_c_ci"][0]], [v["r_c_ci"][1] - v["r_c"]]]
+            a0.errorbar([z["Z"]], [v["r_c"]], xerr=[z["Z_se"]], yerr=ye, marker="s", mfc="none", color="C3", capsize=2,
                         label=None if "fss" in labelled else "FSS r_c (L = 10-30) against Z at L = 30,\n"
                         "95 %: regression (thin), bootstrap (thick)")
-            a1.errorbar([mu], [v["r_c"]], yerr=[[v["r_c"] - v["r_c_ci"][0]], [v["r_c_ci"][1] - v["r_c"]]],
-                        marker="s", color="C3", capsize=3, lw=0.8,
+            a1.errorbar([mu], [v["r_c"]], yerr=ye, marker="s", color="C3", capsize=3, lw=0.8,
                         label=None if "fss" in labelled else "r_c (FSS), 95 %:\nregression (thin), bootstrap (thick)")
             # the bootstrap interval as a thick bar over the regression's (one residual dof: t = 12.7)
             for ax, x in ((a0, z["Z"]), (a1, mu)):
@@ -158,8 +157,7 @@ def figure_part3(s3, fss3, s2, outdir=FIGURES, root=None):
 def figures(root=None, outdir=FIGURES, summaries=None):
     """The part 4 PNGs from the stored records (``summaries``: :func:`~reproduction_fits.compute`'s); their paths."""
     plt = _pyplot()
-    recs = {s: load(s, root) for s in SYSTEMS}
-    recs = {s: r for s, r in recs.items() if r is not None}
+    recs = {s: r for s in SYSTEMS for r in [load(s, root)] if r is not None}
     if not recs:
         return []
     paths = []

@@ -323,8 +323,7 @@ def peak_fits(rows, nus):
 
 def compute_part2(root=None, n_boot=N_BOOT):
     """(summaries, records, fss) of part 2 from the stored records."""
-    recs = {k: load(k, root) for k in PART2}
-    recs = {k: v for k, v in recs.items() if v is not None}
+    recs = {k: v for k in PART2 for v in [load(k, root)] if v is not None}
     summaries = {k: summarize_part2(k, v, n_boot) for k, v in recs.items()}
     return summaries, recs, part2_fss(summaries, recs, n_boot)
 

@@ -220,10 +220,8 @@ def block_part3(summary=None, fss=None, s2=None):
         per = v["per_L"]
         cells = [f"{mu:g}", ", ".join(f"{v['sizes'][L][0]} ({v['sizes'][L][1]})" for L in Ls),
                  ", ".join(_pm(per[L]["r_c_eff"], per[L]["r_c_eff_se"], "%.3f") if L in per else "-" for L in Ls)]
-        if "r_c" in v:
-            cells += [f"{v['r_c']:.3f} {_ci(v['r_c_ci'])}", _ci(v["r_c_ci_boot"]), f"{v['nu']:.2f} {_ci(v['nu_ci'], '%.2f')}"]
-        else:
-            cells += [v.get("error", "needs all three sizes"), "", ""]
+        cells += ([f"{v['r_c']:.3f} {_ci(v['r_c_ci'])}", _ci(v["r_c_ci_boot"]), f"{v['nu']:.2f} {_ci(v['nu_ci'], '%.2f')}"]
+                  if "r_c" in v else [v.get("error", "needs all three sizes"), "", ""])
         cells.append(", ".join(_pm(per[L]["Z"], per[L]["Z_se"], "%.3f") if L in per else "-" for L in Ls))
         lines.append("| " + " | ".join(cells) + " |")
     fit = rc_against_z(s, fss)
@@ -320,9 +318,8 @@ def block_part4_sizes(s4, s_sizes, part2):
             cells += [f"{g['r_inf']:.3f} " + (_ci(g["r_inf_ci"]) if g["r_inf_ci"] else "(no dof)"),
                       f"{g['chi2']:.1f} / {g['dof']}"]
         fr = f["free"]
-        cells.append(f"{fr['r_inf']:.3f}, {fr['nu']:.2f}" if fr else "(needs 4 sizes)")
-        cells.append(_ci(f["union"]) if f["union"] else "(needs 3 sizes)")
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append("| " + " | ".join(cells + [f"{fr['r_inf']:.3f}, {fr['nu']:.2f}" if fr else "(needs 4 sizes)",
+                                               _ci(f["union"]) if f["union"] else "(needs 3 sizes)"]) + " |")
     if fss2 and "r_c" in fss2:
         lines += ["", f"Part 2's FSS (iso2d, L = {', '.join(f'{x:g}' for x in fss2['sizes'])}): r_c = "
                   f"{fss2['r_c']:.3f} {_ci(fss2['r_c_ci_boot'])} (bootstrap), nu = {nu2:.3f}."]
