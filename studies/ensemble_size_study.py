@@ -37,9 +37,8 @@ warnings.filterwarnings("ignore", module="scipy.optimize")
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
 REPO = os.path.dirname(HERE)
-sys.path.insert(0, REPO)
+sys.path[:0] = [REPO, HERE]
 from granperc.outputs import json_ready, read_jsonl, write_block, write_json  # noqa: E402
 from granperc.provenance import git_commit  # noqa: E402
 
@@ -70,7 +69,6 @@ def load_dem(path, min_units):
     if not os.path.exists(path):
         return [], {"path": os.path.relpath(path, REPO), "records": 0, "note": "absent"}
     rows, bad = read_jsonl(path)   # bad: lines being written while we read
-    bad = len(bad)
     recs = [r for _, r in rows if r.get("status") == "ok" and r.get("percolates") and len(r["percolates"]) == len(R)]
     groups = {}
     for r in recs:
@@ -103,7 +101,7 @@ def load_dem(path, min_units):
             groups=np.array([int(r["seed"]) for r in flat]) if m > 1 else None,
             n_contacts=float(np.mean([r.get("n_contacts", np.nan) for r in flat])),
             extra={"samples_per_seed": m, "seeds_dropped_unequal_samples": len(by_seed) - len(keep)}))
-    return sets, {"path": os.path.relpath(path, REPO), "records_ok": len(recs), "unreadable_lines": bad,
+    return sets, {"path": os.path.relpath(path, REPO), "records_ok": len(recs), "unreadable_lines": len(bad),
                   "groups": counts}
 
 
@@ -119,8 +117,7 @@ def _stack(results):
     configurations of ``analyze_one`` results."""
     rs = [[v for v in res["r_span"].values() if np.isfinite(v)] for res in results]
     return dict(percolates=np.array([res["percolates"] for res in results]),
-                S_num=np.array([res.get("S_num") for res in results]),
-                S_den=np.array([res.get("S_den") for res in results]),
+                **{k: np.array([res.get(k) for res in results]) for k in ("S_num", "S_den")},
                 r_span=np.array([max(r) if r else np.nan for r in rs]),
                 n_contacts=np.array([res["n_contacts"] for res in results], dtype=np.float64))
 
@@ -152,10 +149,8 @@ def state_files(where):
     ``...-seedN.npz`` states when there are such (not snapshots or checkpoints)."""
     import glob
     import re
-    pattern = where if any(c in where for c in "*?[") else os.path.join(where, "*.npz")
-    files = sorted(glob.glob(pattern))
-    final = [f for f in files if re.search(r"-seed\d+\.npz$", f)]
-    return final or files
+    files = sorted(glob.glob(where if any(c in where for c in "*?[") else os.path.join(where, "*.npz")))
+    return [f for f in files if re.search(r"-seed\d+\.npz$", f)] or files
 
 
 def states_dataset(where):
@@ -174,8 +169,7 @@ def states_dataset(where):
             continue
         scene = st.meta.get("scene", scene)
         L = (st.meta.get("params") or {}).get("L", L)
-        small = st.n_contacts < 5000
-        res = analyze_one(st, seed_fraction="all", spanning_sample="all" if small else 64, threads=1)
+        res = analyze_one(st, seed_fraction="all", spanning_sample="all" if st.n_contacts < 5000 else 64, threads=1)
         if res["status"] != "skipped":
             results.append(res)
     rel, a = os.path.relpath(directory, REPO), _stack(results)
@@ -245,17 +239,13 @@ def analyse(ds, repeats, seed=0, erf_repeats=100):
         S, r = Sn[n], rn[n]
         erf = np.array([erf_fit(R, p)[0] for p in Pe[n]])
         rows.append(dict(
-            n=n, configurations=int(round(n * per_unit)), fpc=c,
-            P_sd_max=float(np.max(sdP) / c),
+            n=n, configurations=int(round(n * per_unit)), fpc=c, P_sd_max=float(np.max(sdP) / c),
             P_sd_max_binomial=float(np.max(binomial_sd(Pall, n * per_unit))),
-            P_maxdev_q95=float(np.quantile(devP, 0.95) / c),
-            P_maxdev_mean=float(np.mean(devP) / c),
-            S_peak_rel_sd=float(np.nanstd(S[:, 0]) / hm_all / c),
-            S_peak_pos_sd=float(np.nanstd(S[:, 1]) / c),
+            P_maxdev_q95=float(np.quantile(devP, 0.95) / c), P_maxdev_mean=float(np.mean(devP) / c),
+            S_peak_rel_sd=float(np.nanstd(S[:, 0]) / hm_all / c), S_peak_pos_sd=float(np.nanstd(S[:, 1]) / c),
             S_pooled_peak_rel_sd=float(np.nanstd(S[:, 2]) / hp_all / c),
             S_pooled_peak_pos_sd=float(np.nanstd(S[:, 3]) / c),
-            r_c_eff_sd=float(np.nanstd(r[:, 0]) / c),
-            r_c_eff_sd_clt=float(sd_rs / math.sqrt(n * per_unit)),
+            r_c_eff_sd=float(np.nanstd(r[:, 0]) / c), r_c_eff_sd_clt=float(sd_rs / math.sqrt(n * per_unit)),
             Delta_rel_sd=float(np.nanstd(r[:, 1]) / np.nanstd(rs_ok, ddof=1) / c) if n > 2 else float("nan"),
             Delta_rel_sd_normal=float(1.0 / math.sqrt(2.0 * (n * per_unit - 1))) if n * per_unit > 1 else float("nan"),
             r_c_erf_sd=float(np.nanstd(erf) / c), r_c_erf_failed=int(np.count_nonzero(~np.isfinite(erf)))))
@@ -267,15 +257,12 @@ def analyse(ds, repeats, seed=0, erf_repeats=100):
             return {"n_units": None, "configurations": None, "how": "undefined", "tolerance": tol}
         return {"n_units": n, "configurations": int(math.ceil(n * per_unit)), "how": src, "tolerance": tol}
 
-    minimum = {
-        "P": need("P_maxdev_q95", TOLERANCES["P"]),
-        "S_peak": need("S_peak_rel_sd", TOLERANCES["S_peak"]),
-        "S_pooled_peak": need("S_pooled_peak_rel_sd", TOLERANCES["S_peak"]),
-        "r_c_eff": need("r_c_eff_sd", TOLERANCES["r_c_eff"]),
-        "S_peak_pos": need("S_peak_pos_sd", EXTRA_TOL["S_peak_pos"]),
-        "Delta_rel": need("Delta_rel_sd", EXTRA_TOL["Delta_rel"]),
-        "r_c_erf": need("r_c_erf_sd", EXTRA_TOL["r_c_erf"]),
-    }
+    minimum = {"P": need("P_maxdev_q95", TOLERANCES["P"]), "S_peak": need("S_peak_rel_sd", TOLERANCES["S_peak"]),
+               "S_pooled_peak": need("S_pooled_peak_rel_sd", TOLERANCES["S_peak"]),
+               "r_c_eff": need("r_c_eff_sd", TOLERANCES["r_c_eff"]),
+               "S_peak_pos": need("S_peak_pos_sd", EXTRA_TOL["S_peak_pos"]),
+               "Delta_rel": need("Delta_rel_sd", EXTRA_TOL["Delta_rel"]),
+               "r_c_erf": need("r_c_erf_sd", EXTRA_TOL["r_c_erf"])}
     return dict(name=ds["name"], kind=ds["kind"], L=ds["L"], n_units=N, n_configurations=ds["n_configurations"],
                 n_contacts_mean=ds["n_contacts"], extra=ds["extra"],
                 full=dict(r_c_eff=float(np.mean(rs_ok)) if len(rs_ok) else None,
@@ -295,8 +282,7 @@ def dem_states(path, per_scene=2):
             f = os.path.join(HERE, "cache", "speed_accuracy", r["state"])
             if os.path.exists(f):
                 recs.append((r["scene"], r["point"], int(r["seed"]), int(r.get("sample", 0)), float(r["L"]), f))
-    pref = {"ref": 0, "many": 1, "fast": 2}
-    out = []
+    pref, out = {"ref": 0, "many": 1, "fast": 2}, []
     for scene in ("iso2d", "shear2d"):
         sel = sorted([x for x in recs if x[0] == scene], key=lambda x: (pref.get(x[1], 9), x[1], x[2], x[3]))
         seen = set()
@@ -364,8 +350,7 @@ def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_
     from granperc.generators.rgg import random_geometric_graph
     sets = [("RGG L=20", [lambda s=s: random_geometric_graph(20, seed=7000 + s) for s in range(20 if quick else 50)])]
     for d in extra_dirs:
-        files = state_files(os.path.join(REPO, d))
-        if files:
+        if files := state_files(os.path.join(REPO, d)):
             sets.append((f"DEM [{d}]", [lambda f=f: load_state(f) for f in files]))
     out = []
     for name, makers in sets:
@@ -399,9 +384,8 @@ def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_
 # ------------------------------------------------------------------ plot
 def plot(results, seedf, path):
     """The figure: spreads against n per data set (three panels) and the seed-fraction errors (fourth)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from granperc.plot import _plt
+    plt = _plt()
     fig, axs = plt.subplots(2, 2, figsize=(10, 8))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, res in enumerate(results):
@@ -577,8 +561,7 @@ def main(argv=None):
     rgg = [rgg_dataset(L, c) for L, c in rgg_plan]
     results = []
     for ds in dem + rgg:
-        res = analyse(ds, args.repeats if not args.quick else 100)
-        results.append(res)
+        results.append(res := analyse(ds, args.repeats if not args.quick else 100))
         print(f"  {res['name']}: N = {res['n_configurations']}, min configurations: "
               + ", ".join(f"{k} {v['configurations'] or '-'}{'*' if v['how'] == 'extrapolated' else ''}"
                           for k, v in res["minimum"].items()), flush=True)
@@ -594,9 +577,8 @@ def main(argv=None):
                  rule_r_c_eff_only=int(math.ceil((r["full"]["r_span_sd"] / TOLERANCES["r_c_eff"]) ** 2)),
                  resampled=r["minimum"]["r_c_eff"]["configurations"], how=r["minimum"]["r_c_eff"]["how"])
             for r in results if r["full"]["r_span_sd"]]
-    commit = git_commit(default="")
     doc = dict(
-        run=dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC"), commit=commit,
+        run=dict(date=datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC"), commit=git_commit(default=""),
                  loadavg=list(os.getloadavg()), wall_s=None, quick=args.quick),
         tolerances=dict(TOLERANCES, **EXTRA_TOL),
         criteria={"P": "95 % quantile over subsamples of max over r of |P_n(r) - P(r)|",

@@ -73,9 +73,8 @@ def rgg_args(L, count, clusters, out, jobs=2, seed_fraction=None):
     """The ``granperc rgg`` arguments of part 1 for size ``L``."""
     args = ["rgg", "--size", f"{L:g}", "--count", str(count), "--seed", str(RGG_SEED), "--jobs", str(jobs),
             "--quiet", "-o", out]
-    if seed_fraction is not None:
-        args += ["--seed-fraction", f"{seed_fraction:g}"]
-    return args + ([] if clusters else ["--no-clusters"])
+    return args + ([] if seed_fraction is None else ["--seed-fraction", f"{seed_fraction:g}"]) \
+        + ([] if clusters else ["--no-clusters"])
 
 
 def rgg_done(L):
@@ -161,9 +160,8 @@ def part2_sizes(check=None):
     """Part 2's sizes: :data:`ISO2D_VALIDATED` while the L = 30 validation ``check`` (:func:`validation_l30`)
     runs, with :data:`ISO2D_AFTER_L30` once it passed, none once it failed."""
     check = validation_l30() if check is None else check
-    if check["complete"] and not check["passed"]:
-        return ()
-    return ISO2D_VALIDATED + (ISO2D_AFTER_L30 if check["passed"] else ())
+    return () if check["complete"] and not check["passed"] else \
+        ISO2D_VALIDATED + (ISO2D_AFTER_L30 if check["passed"] else ())
 
 
 def run_part2(sizes=None, workers=2, count=None):
@@ -236,9 +234,7 @@ def _fmt_n(n):
 def _ran(meta):
     """When a DEM system's jobs ran (its run.json): "first start - last end" (UTC), else the records' date."""
     a, b = meta.get("jobs_started"), meta.get("jobs_ended")
-    if a and b:
-        return f"{a} - {b[11:] if a[:10] == b[:10] else b}"
-    return f"records of {meta.get('date', '?')}"
+    return f"{a} - {b[11:] if a[:10] == b[:10] else b}" if a and b else f"records of {meta.get('date', '?')}"
 
 
 def block_status(cost, dem):

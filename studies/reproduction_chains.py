@@ -55,10 +55,6 @@ REPORT_KEYS = {
 }
 
 
-def stored_dir(name):
-    return os.path.join(RESULTS_OF[spec_of(name)["part"]], name)
-
-
 def _states(camp):
     """(job, seed, state path) of the done jobs' final states of campaign ``camp``, in seed order."""
     out = [(jid, int(str(row["params"].get("seed"))), os.path.join(camp, s["path"]))
@@ -71,7 +67,7 @@ def run(name, workers=1):
     n = SYSTEMS[name]
     camp_root, rec_root = os.path.join(CACHE, "campaigns"), os.path.join(CACHE, "records")
     rec = dem.run(name, workers=workers, count=n, cache=camp_root, results=rec_root)
-    bad = compare_records(rec, stored_dir(name))
+    bad = compare_records(rec, os.path.join(RESULTS_OF[spec_of(name)["part"]], name))
     check = (f"{len(record_rows(rec))} states' configs.csv and fbar.csv rows equal to the stored ones "
              f"bit for bit" if not bad else f"{len(bad)} state(s) differ from the stored records: {bad[0]}")
     print(f"chains: {name}: {check}", flush=True)
@@ -92,11 +88,10 @@ def compare(name, camp, check, regenerated, root=None):
     out = os.path.join(root or RESULTS, name)
     os.makedirs(out, exist_ok=True)
     write_csv(os.path.join(out, "chains.csv"), list(rows[0]), rows)   # compare_one's numbers are finite or NaN
-    jobs = _jobs(camp)
     write_json(os.path.join(out, "run.json"), dict(
         system=name, records_version=RECORDS_VERSION, r_c=R_C[name], settings=SETTINGS, n_states=len(rows),
         protocol=params_of(name), check=check, regenerated=bool(regenerated),
-        cpu_s_jobs={j: round(float(r["cpu_s"] or 0.0), 2) for j, r in jobs.items() if r["status"] == "done"},
+        cpu_s_jobs={j: round(float(r["cpu_s"] or 0.0), 2) for j, r in _jobs(camp).items() if r["status"] == "done"},
         cpu_s_compare_per_state=round(float(np.mean(cpu)), 4), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         command=f"/usr/bin/python3 studies/reproduction_chains.py run --systems {name}"))
     print(f"chains: {name}: {len(rows)} states compared ({np.mean(cpu) * 1e3:.0f} ms CPU each) -> "
@@ -133,8 +128,7 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=1)
     a = ap.parse_args(argv)
     names = [s for s in a.systems.split(",") if s]
-    bad = [s for s in names if s not in SYSTEMS]
-    if bad:
+    if bad := [s for s in names if s not in SYSTEMS]:
         ap.error(f"unknown system(s) {', '.join(bad)} (known: {', '.join(SYSTEMS)})")
     for name in names:
         run(name, a.workers)

@@ -131,9 +131,7 @@ def _run_n(scene, n, workers, cache, results):
               + (" while r* stays where it was (P_cl or the profiles at r* need every state)" if second_pass(scene)
                  and len(skip) < n else ""), flush=True)
     if len(skip) == n:
-        if records_current(scene, camp, out):
-            return out
-        return records(scene, camp, out)
+        return out if records_current(scene, camp, out) else records(scene, camp, out)
     try:
         return _campaign_records(scene, n, workers, cache, camp, out, skip)
     except RStarMoved as exc:

@@ -8,6 +8,7 @@ import os
 
 import numpy as np
 
+from granperc.plot import _plt as _pyplot
 from granperc.stats.fss import group_means
 from reproduction_fits import _mean_se, p_of_r, profile_table, rc_against_z, summarize
 from reproduction_records import load
@@ -239,14 +240,6 @@ def figure_sizes(series, fits, nu, r_c=None, outdir=FIGURES):
     ax.legend(fontsize=7, loc="lower left", ncol=2)
     fig.tight_layout()
     return _save(fig, os.path.join(outdir, "reproduction_part4_sizes.png"))
-
-
-def _pyplot():
-    """matplotlib's pyplot on the Agg backend (files only, no display)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
 
 
 def _save(fig, path):

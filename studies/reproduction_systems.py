@@ -274,16 +274,13 @@ def campaign_dir(scene, root=CACHE):
 def load_meta(scene, root=None, any_protocol=False):
     """The run.json of system ``scene``'s records ({} when none, or of another protocol unless ``any_protocol``)."""
     meta = read_json(os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene, "run.json")) or {}
-    if meta and not any_protocol and meta.get("protocol") != params_of(scene):
-        return {}
-    return meta
+    return {} if meta and not any_protocol and meta.get("protocol") != params_of(scene) else meta
 
 
 def paper_table(scene, n, out):
     """Write ``out``: seeds 1..n of the paper row of scenarios/SCENE.table (``outdir`` left to the campaign)."""
     from granperc.campaign.table import read_table
-    rows = read_table(os.path.join(REPO, "scenarios", f"{scene}.table"))
-    row = rows[0].values
+    row = read_table(os.path.join(REPO, "scenarios", f"{scene}.table"))[0].values
     names = [k for k in row if k not in ("description", "outdir", "seed")] + ["seed"]
     lines = [f"# Seeds 1-{n} of the paper row of scenarios/{scene}.table (studies/reproduction_dem.py paper-table)",
              "description " + " ".join(names)]

@@ -372,6 +372,4 @@ def _wall_h(total_h, n_jobs, longest_h, cores):
 
 
 def _fmt_h(h):
-    if h >= 48:
-        return f"{h / 24:.0f} days" if h < 24 * 365 else f"{h / 24 / 365:.1f} years"
-    return f"{h:.1f} h"
+    return f"{h:.1f} h" if h < 48 else f"{h / 24:.0f} days" if h < 24 * 365 else f"{h / 24 / 365:.1f} years"

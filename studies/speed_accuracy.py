@@ -163,21 +163,17 @@ def analyse_state(path):
     meta = st.meta
     pk = PackingStats().compute(st)
     cs = contact_stress(st)
-    small = st.n_contacts < 5000
-    res = analyze_one(st, r=R_GRID, seed_fraction="all", seed=0,
-                      spanning_sample="all" if small else 64, threads=1)
+    res = analyze_one(st, r=R_GRID, seed_fraction="all", seed=0, threads=1,
+                      spanning_sample="all" if st.n_contacts < 5000 else 64)
     rs = [v for v in res["r_span"].values() if v is not None and np.isfinite(v)]
     ws = meta.get("wall_stress")
     return dict(
         status="ok", state=os.path.relpath(path, CACHE), n_grains=int(st.n_grains), n_contacts=int(st.n_contacts),
         cpu_s=float(meta.get("cpu_s", float("nan"))), steps=int(meta["step"]), time=float(meta["time"]),
         phi=float(pk.fraction), z=float(pk.z), rattler_fraction=float(pk.rattler_fraction),
-        wall_stress=float(np.mean(ws)) if ws is not None else None,
-        **cs,
-        mu_eff=meta.get("mu_eff"), strain=meta.get("strain"), inertial=meta.get("inertial"),
-        inertial_max=meta.get("inertial_max"),
-        ke_per_grain=meta.get("ke_per_grain"), ke_bearing=meta.get("ke_bearing"),
-        ke_rattler_fraction=meta.get("ke_rattler_fraction"),
+        wall_stress=float(np.mean(ws)) if ws is not None else None, **cs,
+        **{k: meta.get(k) for k in ("mu_eff", "strain", "inertial", "inertial_max", "ke_per_grain", "ke_bearing",
+                                    "ke_rattler_fraction")},
         r_span=float(max(rs)) if rs else None,
         percolates="".join("1" if b else "0" for b in res["percolates"]),
         **{k: _clean(res.get(k, np.full(len(R_GRID), np.nan))) for k in ("S_num", "S_den", "Fbar")},
@@ -383,11 +379,10 @@ def write_row(table, params, description=None):
 
 
 def run(args):
-    scenes = [args.scene] if args.scene else list(POINTS)
-    points = args.points.split(",") if args.points else None
     print("collecting finished states ...", flush=True)
     collect()
-    jobs = missing_jobs(scenes, points, args.seeds)
+    jobs = missing_jobs([args.scene] if args.scene else list(POINTS), args.points.split(",") if args.points else None,
+                        args.seeds)
     if args.max_cpu_h:
         keep, tot = [], 0.0
         for j in jobs:
@@ -427,9 +422,8 @@ def run(args):
 
 def status(args):
     """Print, per point, the seeds done and failed, the CPU time per run and the estimated cost left."""
-    recs = current_records()
     ok = {}
-    for r in recs:
+    for r in current_records():
         e = ok.setdefault((r["scene"], r["point"]), {"ok": set(), "failed": set(), "cpu": {}})
         e["ok" if r["status"] == "ok" else "failed"].add(r["seed"])
         if r["status"] == "ok":   # a job's cost: its last state (shear2d writes nStates per run)
@@ -478,9 +472,8 @@ def speedup_key(scene, ref, fast):
     protocol), ``scene:fast`` (a point against a reference protocol run, e.g. refL20), ``scene:fast/ref``
     (a point against another fast point, e.g. a new table row against the old one: the report chains that
     ratio with the old row's own one-run speed-up)."""
-    if (ref, fast) == ("ref", "fast"):
-        return scene
-    return f"{scene}:{fast}" if POINTS[scene][ref][0] in ("ref", "size-ref") else f"{scene}:{fast}/{ref}"
+    return scene if (ref, fast) == ("ref", "fast") else \
+        f"{scene}:{fast}" if POINTS[scene][ref][0] in ("ref", "size-ref") else f"{scene}:{fast}/{ref}"
 
 
 def speedup(args):

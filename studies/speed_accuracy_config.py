@@ -144,9 +144,8 @@ def point_params(scene, point, **override):
     scale = math.sqrt(KN_PUB / p["kn"]) * 50.0 / p["dtDiv"]   # dt relative to the reference dt (t_coll ~ kn^-1/2)
     p["checkEvery"] = max(20, int(round(REFERENCE[scene]["checkEvery"] / scale)))
     if scene == "shear2d":
-        sigma = 0.75
         gap = p["L"] * p["aspect"]
-        gdot = p.pop("inertial") * math.sqrt(sigma / (4.0 / math.pi))   # I = gammadot sqrt(rho/P)
+        gdot = p.pop("inertial") * math.sqrt(0.75 / (4.0 / math.pi))   # I = gammadot sqrt(rho/P), sigma = 0.75
         p["Vw"] = gdot * gap / 2.0
         s_ramp = gdot * p["tRamp"]
         window = p.pop("window")

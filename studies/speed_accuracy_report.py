@@ -41,6 +41,7 @@ import numpy as np
 
 from granperc.analysis.stress import NOT_A_PACKING
 from granperc.outputs import atomic_write_text
+from granperc.plot import _plt as _pyplot
 # the sweep's definition and records (not speed_accuracy, which imports this module for its report command)
 import speed_accuracy_config as cfg
 
@@ -313,13 +314,6 @@ def flag_count(rows):
 
 
 # ----------------------------------------------------------------------------- charts
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def _save(fig, path):
     """Lay out ``fig``, write it to ``path`` (110 dpi) and close it; return ``path``."""
     fig.tight_layout()
@@ -342,9 +336,7 @@ def plot_cost_error(rows, scene, path):
     fig, axes = plt.subplots(3, 3, figsize=(16, 12))   # 8 metrics and the legend
     ref = next((r for r in rs if r["point"] == "ref"), None)
     for ax, (m, title) in zip(axes.ravel(), METRICS.items()):
-        for r in rs:
-            if r["point"] == "ref":
-                continue
+        for r in (r for r in rs if r["point"] != "ref"):
             col, mk = GROUP_STYLE.get(r["group"], ("gray", "o"))
             e = r["err"][m]
             if not np.isfinite(e["err"]):
@@ -363,8 +355,8 @@ def plot_cost_error(rows, scene, path):
     ax.axis("off")
     handles = [plt.Line2D([], [], color=c, marker=m, ls="none", label=g) for g, (c, m) in GROUP_STYLE.items()
                if any(r["group"] == g for r in rs) and g != "ref"]
-    handles.append(plt.Line2D([], [], color="0.55", lw=3, alpha=0.6, label="noise floor (95% perm.)"))
-    handles.append(plt.Line2D([], [], color="k", ls=":", label="reference cost"))
+    handles += [plt.Line2D([], [], color="0.55", lw=3, alpha=0.6, label="noise floor (95% perm.)"),
+                plt.Line2D([], [], color="k", ls=":", label="reference cost")]
     ax.legend(handles=handles, loc="center", fontsize=9, title="filled: error > noise floor (p < 0.05)",
               title_fontsize=9)
     fig.suptitle(f"{scene}: cost against error of each shortcut on its own (L = 10, reference: "
@@ -429,9 +421,8 @@ def _fmt(e, m):
     if e is None or not np.isfinite(e["err"]):
         return "-"
     star = " **\\***" if e["p"] < 0.05 else ""
-    if m == "S":
-        return f"{100 * e['err']:+.1f}% ± {100 * e['se']:.1f} ({100 * e['floor']:.1f}){star}"
-    return f"{e['err']:+.4f} ± {e['se']:.4f} ({e['floor']:.4f}){star}"
+    return f"{100 * e['err']:+.1f}% ± {100 * e['se']:.1f} ({100 * e['floor']:.1f}){star}" if m == "S" else \
+        f"{e['err']:+.4f} ± {e['se']:.4f} ({e['floor']:.4f}){star}"
 
 
 def ke_section(records, rs):

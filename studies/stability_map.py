@@ -37,10 +37,9 @@ import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
-if _HERE not in sys.path:  # loaded by path (tests): the sibling module must be importable
-    sys.path.insert(0, _HERE)
 REPO = os.path.dirname(_HERE)
-sys.path.insert(0, REPO)
+# loaded by path (tests): the sibling module must be importable
+sys.path[:0] = [REPO] + [_HERE] * (_HERE not in sys.path)
 from granperc.campaign.summaries import run_summaries, state_summary  # noqa: E402
 from granperc.outputs import write_json  # noqa: E402
 from speed_accuracy import run_row  # noqa: E402  (one YADE row, as the sweep's one-run speed-up runs it)
@@ -144,15 +143,13 @@ def run_map(dt_divs, kns, seeds, t_end, jobs, timeout, redo=False, path=RESULTS)
     data = load(path)
     if redo:
         data["points"] = {}
-    data["meta"] = dict(scene="iso2d", base=BASE, t_end=t_end, d_min=0.8,
-                        gamma_rule="gammaN = 87.82 sqrt(kn/1.336e5)",
-                        refusal_dt_div_lightest=guard.MIN_DT_DIV,
-                        refusal_dt_div_mean=guard.refusal_dt_div(), advice_dt_div=guard.ADVICE_DT_DIV,
+    data["meta"] = dict(scene="iso2d", base=BASE, t_end=t_end, d_min=0.8, gamma_rule="gammaN = 87.82 sqrt(kn/1.336e5)",
+                        refusal_dt_div_lightest=guard.MIN_DT_DIV, refusal_dt_div_mean=guard.refusal_dt_div(),
+                        advice_dt_div=guard.ADVICE_DT_DIV,
                         yade="yade -n -x -j1", date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
     todo = [(d, k, s) for k in kns for d in dt_divs for s in seeds if key(d, k, s) not in data["points"]]
     n_all = len(dt_divs) * len(kns) * len(seeds)
-    print(f"stability map: {n_all} points, {n_all - len(todo)} done, {len(todo)} to run ({jobs} at a time)",
-          flush=True)
+    print(f"stability map: {n_all} points, {n_all - len(todo)} done, {len(todo)} to run ({jobs} at a time)", flush=True)
     save(data, path)
     t0 = time.time()
     with ThreadPoolExecutor(max_workers=jobs) as pool:
@@ -222,8 +219,7 @@ def plot(data, out=FIGURE, ax=None):
     meta = data.get("meta", {})
     lines = []
     if meta.get("refusal_dt_div_mean"):
-        x = xpos(meta["refusal_dt_div_mean"])
-        ax.axvline(x, color="black", lw=2)
+        ax.axvline(xpos(meta["refusal_dt_div_mean"]), color="black", lw=2)
         lines.append(("black", "-", f"set-up refusal: dtDiv < {meta['refusal_dt_div_mean']:.3g}"))
     if meta.get("advice_dt_div"):
         ax.axvline(xpos(meta["advice_dt_div"]), color="black", lw=1.2, ls="--")
