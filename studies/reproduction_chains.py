@@ -52,7 +52,13 @@ REPORT_KEYS = {
     "jaccard_rc_path_strong": "Jaccard: spanning paths at r_c, strong network",
     "jaccard_strong_chains": "Jaccard: strong network, chains",
     "chain_grain_fraction": "grains in chains",
+    "lift_rc_path_chains": "spanning paths at r_c and chains: shared contacts over chance",
 }
+#: Numbers of the report computed from a chains.csv row: the shared contacts of the spanning paths at r_c (A)
+#: and the chains (B) over their number if A were |A| contacts drawn at random, |A and B| N / (|A| |B|)
+#: (1: no more overlap than chance), N the state's contacts.
+DERIVED = {"lift_rc_path_chains": lambda r: (r["frac_chains_in_rc_path"] * r["n_contacts"] / r["n_contacts_rc_path"]
+                                             if r["n_contacts_rc_path"] > 0 else float("nan"))}
 
 
 def _states(camp):
@@ -114,7 +120,7 @@ def summarize(rows, keys=REPORT_KEYS):
     jobs = [r["job"] for r in rows]
     out = {}
     for k in keys:
-        v = np.asarray(group_means([r[k] for r in rows], jobs), dtype=float)
+        v = np.asarray(group_means([DERIVED[k](r) if k in DERIVED else r[k] for r in rows], jobs), dtype=float)
         v = v[np.isfinite(v)]
         out[k] = (float(v.mean()) if len(v) else float("nan"),
                   float(v.std(ddof=1) / len(v) ** 0.5) if len(v) > 1 else float("nan"), int(len(v)))
