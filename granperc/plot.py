@@ -25,6 +25,10 @@ def _plt():
     return plt
 
 
+#: ``matplotlib.pyplot``, switched to Agg where no file backend is chosen (scripts and studies draw through it).
+pyplot = _plt
+
+
 def _axes(ax):
     if ax is None:
         plt = _plt()

@@ -384,8 +384,8 @@ def ensemble_seed_part(quick, extra_dirs=(), fractions=(0.03, 0.1, 0.3), n_seed_
 # ------------------------------------------------------------------ plot
 def plot(results, seedf, path):
     """The figure: spreads against n per data set (three panels) and the seed-fraction errors (fourth)."""
-    from granperc.plot import _plt
-    plt = _plt()
+    from granperc.plot import pyplot
+    plt = pyplot()
     fig, axs = plt.subplots(2, 2, figsize=(10, 8))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, res in enumerate(results):

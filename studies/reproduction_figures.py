@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 
-from granperc.plot import _plt as _pyplot
+from granperc.plot import pyplot as _pyplot
 from granperc.stats.fss import group_means
 from reproduction_fits import _mean_se, p_of_r, profile_table, rc_against_z, summarize
 from reproduction_records import load

@@ -41,7 +41,7 @@ import numpy as np
 
 from granperc.analysis.stress import NOT_A_PACKING
 from granperc.outputs import atomic_write_text
-from granperc.plot import _plt as _pyplot
+from granperc.plot import pyplot as _pyplot
 # the sweep's definition and records (not speed_accuracy, which imports this module for its report command)
 import speed_accuracy_config as cfg
 
