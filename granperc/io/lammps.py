@@ -59,6 +59,7 @@ import numpy as np
 from ._readers import (as_ids, parse_axes, parse_wall_spec, percolation_axes, require_file, state_from_arrays,
                        wall_text, walls_from_types)
 from ..errors import StateError
+from .writers import dump_header
 from ..state import State
 
 __all__ = ["read_lammps", "write_lammps", "parse_wall_spec", "parse_axes", "read_dump"]
@@ -608,11 +609,9 @@ def write_lammps(state: State, atom_path, contact_path, timestep: int = 0) -> Di
     """
     st = state
     types = np.where(st.wall < 0, 1, st.wall + 2).astype(np.int64)
-    flags = " ".join("pp" if (p or (st.dim == 2 and ax == 2)) else "ff" for ax, p in enumerate(st.periodic))
-    box = "\n".join(f"{lo!r} {hi!r}" for lo, hi in zip(st.box_lo.tolist(), st.box_hi.tolist()))
 
     def header(count_item, n):
-        return f"ITEM: TIMESTEP\n{int(timestep)}\nITEM: {count_item}\n{n}\nITEM: BOX BOUNDS {flags}\n{box}\n"
+        return dump_header(int(timestep), count_item, n, st.box_lo, st.box_hi, st.periodic, st.dim)
 
     with open(atom_path, "w") as fh:
         fh.write(header("NUMBER OF ATOMS", st.n_particles))
