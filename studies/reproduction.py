@@ -49,14 +49,17 @@ QUICK_DIR = os.path.join(HERE, "cache", "reproduction-quick")
 #: Part 1: L -> (graphs, cluster curves). The issue: >= 10^4 graphs at each L <= 80, 5000 at 160, 1000 at
 #: 320; the cluster curves (3.2 CPU-s per graph at L = 80) only where affordable.
 RGG_SIZES = {20: (10000, True), 40: (10000, True), 80: (10000, False), 160: (5000, False), 320: (1000, False),
-             640: (1000, False)}
+             640: (5000, False), 1280: (2000, False)}
 RGG_SEED = 1000000
 #: Part 1's S(r) at L >= 80 (docs/reproduction.md, part 1): L -> (graphs with the cluster curves, seed fraction),
 #: the first graphs of the same seeds, in rgg/S/L<L>/; the seed fraction falls as (80/L)^2 (measured: 1.8 CPU-s
 #: per graph at L = 80, about 52 at L = 160 with 10 % seeds).
 RGG_S_SIZES = {80: (1000, 0.1), 160: (200, 0.025), 320: (30, 0.00625)}
+#: The S(r) ensembles on the fine grid (:data:`RGG_S_FINE_STEP`), in rgg/S/L<L>-fine/, for gamma/nu at L >= 320.
+RGG_S_FINE = {320: (300, 0.00625), 640: (50, 0.0015625)}
+RGG_S_FINE_STEP = 0.0025
 #: The graphs ``quick`` makes again per size (the first ones of the stored seeds).
-QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10, 640: 3}
+QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10, 640: 3, 1280: 2}
 #: Part 4: the configurations ``quick`` runs again with YADE (the cheapest systems, about 10 CPU-s each).
 QUICK_PART4 = {"pointforce2d": 2, "silo2d": 2, "silo2d-W20": 2}
 #: Part 6: the systems whose first states ``quick`` compares again (:func:`quick_chains`).
@@ -69,12 +72,12 @@ def rgg_dir(L, root=RGG):
     return os.path.join(root, f"L{L:g}")
 
 
-def rgg_args(L, count, clusters, out, jobs=2, seed_fraction=None):
+def rgg_args(L, count, clusters, out, jobs=2, seed_fraction=None, r_step=None):
     """The ``granperc rgg`` arguments of part 1 for size ``L``."""
     args = ["rgg", "--size", f"{L:g}", "--count", str(count), "--seed", str(RGG_SEED), "--jobs", str(jobs),
             "--quiet", "-o", out]
     return args + ([] if seed_fraction is None else ["--seed-fraction", f"{seed_fraction:g}"]) \
-        + ([] if clusters else ["--no-clusters"])
+        + ([] if r_step is None else ["--r-step", f"{r_step:g}"]) + ([] if clusters else ["--no-clusters"])
 
 
 def rgg_done(L):
@@ -96,12 +99,12 @@ def _granperc(args, show=False):
     return cpu, p.returncode
 
 
-def _run_rgg_ensemble(L, count, clusters, out, key, what, seed_fraction=None):
+def _run_rgg_ensemble(L, count, clusters, out, key, what, seed_fraction=None, r_step=None):
     """One ``granperc rgg`` ensemble of part 1 (resumable), its measured CPU into rgg/cost.json[key]."""
     cost_path = os.path.join(RGG, "cost.json")
     t0 = time.time()
-    cpu, rc = _granperc(rgg_args(L, count, clusters, os.path.relpath(out, REPO), seed_fraction=seed_fraction),
-                        show=True)
+    cpu, rc = _granperc(rgg_args(L, count, clusters, os.path.relpath(out, REPO), seed_fraction=seed_fraction,
+                                 r_step=r_step), show=True)
     if rc != 0:
         raise SystemExit(f"reproduction: part 1, {what}: granperc rgg failed (exit {rc})")
     cost = _read_json(cost_path) or {}
@@ -125,17 +128,32 @@ def rgg_s_dir(L, root=RGG):
     return os.path.join(root, "S", f"L{L:g}")
 
 
+def s_ensembles():
+    """Part 1's S(r) ensembles: (cost key, L, graphs, seed fraction, r step, directory), :data:`RGG_S_SIZES`
+    on the default grid, then :data:`RGG_S_FINE`."""
+    out = [(f"S{L}", L, n, frac, 0.01, rgg_s_dir(L)) for L, (n, frac) in RGG_S_SIZES.items()]
+    return out + [(f"S{L}-fine", L, n, frac, RGG_S_FINE_STEP, rgg_s_dir(L) + "-fine")
+                  for L, (n, frac) in RGG_S_FINE.items()]
+
+
+def s_done(d, frac, r_step):
+    """Graphs stored in the S(r) ensemble ``d`` with part 1's seed, the cluster curves, ``frac`` and ``r_step``."""
+    run = _read_json(os.path.join(d, "run.json")) or {}
+    ok = run.get("seed") == RGG_SEED and run.get("clusters") and float(run.get("seed_fraction", -1)) == frac \
+        and float(run.get("r_step", 0.01)) == r_step
+    return int(run.get("n_states", 0)) if ok else 0
+
+
 def run_rgg_s():
-    """Part 1's S(r) ensembles (:data:`RGG_S_SIZES`; resumable), their CPU into rgg/cost.json[``S<L>``]."""
-    for L, (count, frac) in RGG_S_SIZES.items():
-        run = _read_json(os.path.join(rgg_s_dir(L), "run.json")) or {}
-        if run.get("seed") == RGG_SEED and int(run.get("n_states", 0)) >= count and run.get("clusters") \
-                and float(run.get("seed_fraction", -1)) == frac:
-            print(f"part 1, S(r): L = {L}: {run['n_states']} graphs stored (target {count})")
+    """Part 1's S(r) ensembles (:func:`s_ensembles`; resumable), their CPU into rgg/cost.json[key]."""
+    for key, L, count, frac, step, d in s_ensembles():
+        if s_done(d, frac, step) >= count:
+            print(f"part 1, S(r): L = {L}, r step {step:g}: {count} graphs stored (target {count})")
             continue
-        print(f"part 1, S(r): L = {L}: {count} graphs with cluster curves, seed fraction {frac:g} (granperc rgg, "
-              "resumable) ...", flush=True)
-        _run_rgg_ensemble(L, count, True, rgg_s_dir(L), f"S{L}", f"S(r) at L = {L}", seed_fraction=frac)
+        print(f"part 1, S(r): L = {L}: {count} graphs with cluster curves, seed fraction {frac:g}, r step {step:g} "
+              "(granperc rgg, resumable) ...", flush=True)
+        _run_rgg_ensemble(L, count, True, d, key, f"S(r) at L = {L}", seed_fraction=frac,
+                          r_step=None if step == 0.01 else step)
     fit_rgg.cache_clear()
 
 
@@ -251,8 +269,8 @@ def block_status(cost, dem):
 
     ens = [(str(L), f"RGG, L = {L}{'' if cl else ', r_span only'}", rgg_done(L), count, _fmt_n)
            for L, (count, cl) in RGG_SIZES.items()]
-    ens += [(f"S{L}", f"RGG S(r), L = {L}", int((_read_json(os.path.join(rgg_s_dir(L), "run.json")) or {})
-                                               .get("n_states", 0)), count, str) for L, (count, _) in RGG_S_SIZES.items()]
+    ens += [(key, f"RGG S(r), L = {L}" + ("" if step == 0.01 else f", r step {step:g}"), s_done(d, frac, step),
+             count, str) for key, L, count, frac, step, d in s_ensembles()]
     for key, what, n, count, fmt in ens:
         c = cost.get(key, {})
         h = float(c.get("cpu_h", 0.0))

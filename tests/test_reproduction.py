@@ -369,12 +369,15 @@ def test_s_ensembles_run_once_and_record_their_cost(tmp_path, monkeypatch, capsy
     import json
     monkeypatch.setattr(reproduction, "RGG", str(tmp_path))
     monkeypatch.setattr(reproduction, "RGG_S_SIZES", {10: (6, 0.5)})
+    monkeypatch.setattr(reproduction, "RGG_S_FINE", {10: (3, 0.5)})
     monkeypatch.setattr(reproduction, "rgg_s_dir", lambda L: str(tmp_path / "S" / f"L{L:g}"))
     reproduction.run_rgg_s()
     run = json.loads((tmp_path / "S" / "L10" / "run.json").read_text())
     assert run["n_states"] == 6 and run["clusters"] and run["seed"] == reproduction.RGG_SEED and run["seed_fraction"] == 0.5
+    fine = json.loads((tmp_path / "S" / "L10-fine" / "run.json").read_text())
+    assert fine["n_states"] == 3 and fine["r_step"] == reproduction.RGG_S_FINE_STEP
     cost = json.loads((tmp_path / "cost.json").read_text())
-    assert list(cost) == ["S10"] and cost["S10"]["graphs"] == 6 and cost["S10"]["cpu_h"] > 0
+    assert sorted(cost) == ["S10", "S10-fine"] and cost["S10"]["graphs"] == 6 and cost["S10"]["cpu_h"] > 0
     capsys.readouterr()
     reproduction.run_rgg_s()
     assert "6 graphs stored (target 6)" in capsys.readouterr().out
@@ -403,7 +406,7 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     import reproduction_chains
     monkeypatch.setattr(reproduction_chains, "load", lambda name, root=None: None)   # no part 6 records
     lines = reproduction.block_status({}, dem)
-    n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + 1 + 1 + len(reproduction_dem_all())
+    n_rows = (len(reproduction.RGG_SIZES) + len(reproduction.RGG_S_SIZES) + len(reproduction.RGG_S_FINE) + 1 + 1 + len(reproduction_dem_all())
               + len(reproduction_chains.SYSTEMS) + 1 + 1)
     assert len(lines) == 2 + n_rows
     per20 = 0.42 * 3600 / 17   # CPU-s per configuration measured at L = 20
