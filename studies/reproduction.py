@@ -34,7 +34,7 @@ from reproduction_fits import compute, compute_part2, compute_part3_fss, kn_tren
 from reproduction_records import _read_csv, compare_records, record_rows  # noqa: E402
 from reproduction_systems import (KN_PUBLISHED_CHECK, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
                                   SYSTEMS, campaign_dir, cpu_s_per_config, read_text)
-from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
+from reproduction_rgg import block_exponents, compare_rspan, read_rspan  # noqa: E402
 from reproduction_tables import (CORES, ISO2D_AFTER_L30, ISO2D_VALIDATED, PAPER_CONFIG_H,  # noqa: E402,F401
                                  VALIDATION, VALIDATION_CPU_S, VALIDATION_EARLIER, VALIDATION_POINTS, _ci,
                                  _fmt_h, _paper_designs, _wall_h, block_part2, block_part3, block_part4,
@@ -383,8 +383,10 @@ def block_part1_fits(fss):
                      f"{_ci(x['gamma_over_nu_ci'])} | {', '.join(f'{v:.4g}' for v in x['S_max'])} | |")
     lines += ["", f"The S(r) ensembles at L >= 80 are the first graphs of the same seeds as the main records: "
               f"{g['rspan_rows_checked']} of their r_span rows checked against the main records, "
-              f"{g['n_rspan_mismatches']} differ."]
-    return lines
+              f"{g['n_rspan_mismatches']} differ. S per size from: "
+              + ", ".join(f"{L:g}: `{os.path.relpath(src, 'studies/results/reproduction/rgg')}` (r step {st:g})"
+                          for L, src, st in zip(g["sizes"], g["sources"], g["r_steps"])) + "."]
+    return lines + block_exponents(fss)
 
 
 def sweep_cpu_s(points):

@@ -52,51 +52,121 @@ def compare_rspan(new_path, stored_path):
     return bad
 
 
+def _s_source(d, root):
+    """The S(r) records of size directory ``d``: its fine-grid S ensemble (``S/L<L>-fine``), else its own cluster
+    curves, else its S ensemble (``S/L<L>``); (directory, is-an-S-ensemble) or None."""
+    base = os.path.basename(d)
+    fine, aux = os.path.join(root, "S", base + "-fine"), os.path.join(root, "S", base)
+    if os.path.isfile(os.path.join(fine, "run.json")):
+        return fine, True
+    with open(os.path.join(d, "curves.csv"), newline="") as f:
+        row = next(csv.DictReader(f), {})
+    if row.get("S") not in (None, "", "nan", "NaN"):    # --no-clusters records: an S column of NaN
+        return d, False
+    return (aux, True) if os.path.isfile(os.path.join(aux, "run.json")) else None
+
+
 def gamma_fit(root=None):
-    """gamma/nu (log S_max against log L) over every size with S, from ``L<L>/`` or ``S/L<L>/`` (its r_span rows
-    checked against the main records'), all and without the smallest. Returns a dict (None under 3 sizes):
-    sizes, graphs_S, sources, gamma_over_nu with its CI per fit, ``refined`` (the parabola peak), the checks."""
-    from granperc.stats.fss import FiniteSizeScaling, load_size_dir
+    """gamma/nu from the peak of S(r) against L over every size with S (:func:`_s_source`; an S ensemble's
+    r_span rows checked against the main records'). Returns a dict (None under 3 sizes): per size its graphs,
+    source, grid step, the grid maximum S_max with its r and standard error (curves.csv's S_se there), the
+    parabola peak; the unweighted log-log slopes "all" and "without smallest" (the FSS's rule), "refined" (the
+    parabola peaks), and the checks."""
+    from granperc.stats.fss import linear_fit
+    import pandas as pd
     root = root or RGG
     rows = []
     mismatches, checked = [], 0
     for d in size_dirs(root):
-        main = load_size_dir(d)
-        sd = os.path.join(root, "S", os.path.basename(d))
-        if main["S"] is not None and np.isfinite(main["S"]).any():   # --no-clusters records: an S column of NaN
-            S, n_S, src = main["S"], len(main["r_span"]), d
-        elif os.path.isfile(os.path.join(sd, "run.json")):
-            aux = load_size_dir(sd)
-            S, n_S, src = aux["S"], len(aux["r_span"]), sd
+        src = _s_source(d, root)
+        if src is None:
+            continue
+        sd, aux = src
+        cv = pd.read_csv(os.path.join(sd, "curves.csv"))
+        r, S = cv["r"].to_numpy(float), cv["S"].to_numpy(float)
+        if not np.isfinite(S).any():
+            continue
+        if aux:
             bad = compare_rspan(os.path.join(sd, "rspan.csv"), os.path.join(d, "rspan.csv"))
             mismatches += [f"{os.path.relpath(sd, REPO)}: {b}" for b in bad]
             checked += len(read_rspan(os.path.join(sd, "rspan.csv")))
-        else:
-            continue
-        if S is None or not np.isfinite(S).any():
-            continue
-        rows.append(dict(L=main["L"], r=main["r"], r_span=main["r_span"], S=S, n_S=n_S,
-                         source=os.path.relpath(src, REPO)))
+        run = json.load(open(os.path.join(sd, "run.json")))
+        i = int(np.nanargmax(S))
+        rows.append(dict(L=float(run["L"]), n_S=int(run["n_states"]), source=os.path.relpath(sd, REPO),
+                         r_step=float(run.get("r_step", 0.01)), S_max=float(S[i]), r_S_max=float(r[i]),
+                         S_max_se=float(cv["S_se"].to_numpy(float)[i]), S_peak=parabola_peak(r, S)))
     if len(rows) < 3:
         return None
     out = dict(sizes=[x["L"] for x in rows], graphs_S=[x["n_S"] for x in rows], sources=[x["source"] for x in rows],
+               r_steps=[x["r_step"] for x in rows], S_max_se=[x["S_max_se"] for x in rows],
                rspan_rows_checked=checked, rspan_mismatches=mismatches[:20], n_rspan_mismatches=len(mismatches))
     for name, sel in (("all", rows), ("without smallest", rows[1:])):
-        if len(sel) < 3:
-            continue
-        f = FiniteSizeScaling(n_boot=0, progress=False, min_configurations=0).compute(
-            [x["L"] for x in sel], [x["r_span"] for x in sel], r=sel[0]["r"], S=[x["S"] for x in sel])
-        out[name] = dict(sizes=[x["L"] for x in sel], gamma_over_nu=f.gamma_over_nu,
-                         gamma_over_nu_ci=list(f.gamma_over_nu_ci), S_max=f.table["S_max"].tolist(),
-                         r_S_max=f.table["r_S_max"].tolist())
-    # the grid's share of the error: at L >= 160 the S peak is about as wide as the grid step (Delta(160) =
-    # 0.016 against 0.01), so its grid maximum is below the peak; the parabola through the grid maximum and
-    # its two neighbours estimates the peak between grid points
-    from granperc.stats.fss import linear_fit
-    ref = [parabola_peak(x["r"], x["S"]) for x in rows]
-    fit_ = linear_fit(np.log([x["L"] for x in rows]), np.log(ref))
+        if len(sel) >= 3:
+            g = linear_fit(np.log([x["L"] for x in sel]), np.log([x["S_max"] for x in sel]))
+            out[name] = dict(sizes=[x["L"] for x in sel], gamma_over_nu=g["slope"], gamma_over_nu_ci=list(g["slope_ci"]),
+                             S_max=[x["S_max"] for x in sel], r_S_max=[x["r_S_max"] for x in sel])
+    # the grid's share of the error: where the S peak is about as wide as the grid step its grid maximum is
+    # below the peak; the parabola through the grid maximum and its two neighbours estimates the peak
+    ref = [x["S_peak"] for x in rows]
+    fit_ = linear_fit(np.log(out["sizes"]), np.log(ref))
     out["refined"] = dict(sizes=out["sizes"], S_max=ref, gamma_over_nu=fit_["slope"],
                           gamma_over_nu_ci=list(fit_["slope_ci"]))
+    return out
+
+
+#: The candidate exponents each fit is tested against: 2D percolation's nu = 4/3, gamma/nu = 43/24 and the
+#: fractal dimension d_f = 91/48 (the size-biased seeded S's exponent, docs/reproduction.md part 1), and d = 2.
+CANDIDATES = {"nu": {"4/3": 4 / 3}, "gamma_over_nu": {"43/24": 43 / 24, "91/48": 91 / 48, "2": 2.0}}
+
+
+def _exponent_fits(L, y, se, to_exponent):
+    """The weighted fits of y(L) = c L^p (1 + d L^(-omega)) (:func:`granperc.stats.fits.power_law_fit`): no
+    correction over all sizes and without the smallest one, two and three; omega = 3/2 over all and without the
+    smallest; omega free over all. ``to_exponent`` maps p (and its interval's ends) to the exponent."""
+    from granperc.stats.fits import power_law_fit
+    n = len(L)
+    plan = [("no correction", k, 0.0) for k in range(4) if n - k >= 3] + \
+           [("omega = 3/2", k, 1.5) for k in range(2) if n - k >= 4] + ([("omega free", 0, None)] if n >= 5 else [])
+    out = []
+    for corr, k, om in plan:
+        f = power_law_fit(L[k:], y[k:], se[k:], omega=om)
+        ci = sorted(to_exponent(v) for v in f["p_ci"]) if f["p_ci"] else None
+        out.append(dict(correction=corr, sizes=f["sizes"], value=to_exponent(f["p"]), ci=ci, dof=f["dof"],
+                        chi2_per_dof=f["chi2_per_dof"], p_chi2=f["p_chi2"], omega=f["omega"], omega_ci=f["omega_ci"]))
+    return out
+
+
+def _verdict(fits, candidates, p_min=0.05):
+    """Per candidate value: the fits whose 95 % interval excludes it, among the acceptable ones (chi^2
+    p >= ``p_min``); ``excluded``: by every acceptable fit that allows for a correction to scaling."""
+    ok = [f for f in fits if f["ci"] and f["p_chi2"] is not None and f["p_chi2"] >= p_min]
+    corr = [f for f in ok if f["correction"] != "no correction"]
+    out = {}
+    for name, v in candidates.items():
+        outside = [not (f["ci"][0] <= v <= f["ci"][1]) for f in ok]
+        out[name] = dict(value=v, acceptable=len(ok), excluded_by=int(sum(outside)),
+                         excluded=bool(corr) and all(not (f["ci"][0] <= v <= f["ci"][1]) for f in corr))
+    return out
+
+
+def exponents(fss, gamma):
+    """nu from the width Delta(L) (the FSS table over every size) and gamma/nu from the S peak
+    (:func:`gamma_fit`'s parabola peaks, SE from curves.csv): :func:`_exponent_fits`, the pair-by-pair local
+    exponents (:func:`granperc.stats.fits.local_exponents`) and :func:`_verdict` on :data:`CANDIDATES`."""
+    from granperc.stats.fits import local_exponents
+    t = fss["fits"]["all"]["table"]
+    L, D, se = (np.asarray(t[k], float) for k in ("L", "Delta", "Delta_se"))
+    nu_fits = _exponent_fits(L, D, se, lambda p: -1.0 / p)
+    nu_local = [dict(sizes=x["sizes"], value=-1.0 / x["p"], se=x["p_se"] / x["p"] ** 2)
+                for x in local_exponents(L, D, se)]
+    out = dict(nu=dict(fits=nu_fits, local=nu_local, verdict=_verdict(nu_fits, CANDIDATES["nu"])))
+    if gamma:
+        Lg, S = np.asarray(gamma["sizes"], float), np.asarray(gamma["refined"]["S_max"], float)
+        sg = np.asarray(gamma["S_max_se"], float)
+        g_fits = _exponent_fits(Lg, S, sg, float)
+        out["gamma_over_nu"] = dict(fits=g_fits, local=[dict(sizes=x["sizes"], value=x["p"], se=x["p_se"])
+                                                        for x in local_exponents(Lg, S, sg)],
+                                    verdict=_verdict(g_fits, CANDIDATES["gamma_over_nu"]))
     return out
 
 
@@ -151,31 +221,19 @@ def free_correction_fit(table, nu, conf=0.95):
 
 
 def width_correction_fit(table, omega=None, conf=0.95):
-    """nu from Delta(L) = c L^(-1/nu) (1 + d L^(-omega)), weighted by 1/SE(Delta)^2: ``omega`` fixed (3/2: 2D
-    percolation's leading correction, Ziff, PRE 83, 020107 (2011)) or None (free, 0.1 <= omega <= 6), from
-    the power law through the end sizes. Returns nu with its CI (from that of 1/nu), d, omega, dof, chi^2/dof."""
-    L = np.asarray(table["L"], float)
-    D = np.asarray(table["Delta"], float)
-    se = np.asarray(table["Delta_se"], float)
-    inv0 = -np.log(D[-1] / D[0]) / np.log(L[-1] / L[0])
-    c0 = D[-1] * L[-1] ** inv0
-    if omega is None:
-        def f(L, c, inv, d, om):
-            return c * L ** (-inv) * (1.0 + d * L ** (-om))
-        p0, bounds = [c0, inv0, 0.0, 1.0], ([0, 0.05, -np.inf, 0.1], [np.inf, 5, np.inf, 6.0])
-    else:
-        def f(L, c, inv, d):
-            return c * L ** (-inv) * (1.0 + d * L ** (-omega))
-        p0, bounds = [c0, inv0, 0.0], ([0, 0.05, -np.inf], [np.inf, 5, np.inf])
-    w = weighted_fit(f, L, D, se, p0, bounds, conf)
-    p, half, dof, chi = w["p"], w["half"], w["dof"], w["chi2_per_dof"]
-    inv, h = float(p[1]), float(half[1])
-    om = float(p[3]) if omega is None else float(omega)
+    """nu from Delta(L) = c L^(-1/nu) (1 + d L^(-omega)), weighted by 1/SE(Delta)^2
+    (:func:`granperc.stats.fits.power_law_fit`, p = -1/nu): ``omega`` fixed (3/2: 2D percolation's leading
+    correction, Ziff, PRE 83, 020107 (2011)) or None (free, 0.1 <= omega <= 6). Returns nu with its CI (from
+    that of 1/nu), d, omega, dof, chi^2/dof."""
+    from granperc.stats.fits import power_law_fit
+    L, D, se = (np.asarray(table[k], float) for k in ("L", "Delta", "Delta_se"))
+    w = power_law_fit(L, D, se, omega=omega, conf=conf, p_bounds=(-5.0, -0.05))
+    lo, hi = w["p_ci"]
     return dict(form="Delta = c L^(-1/nu) (1 + d L^(-omega))" + (", omega free" if omega is None else
                                                                  f", omega = {omega:g}"),
-                nu=1.0 / inv, nu_ci=[1.0 / (inv + h), 1.0 / (inv - h) if inv > h else float("inf")], d=float(p[2]),
-                omega=om, omega_ci=([float(p[3] - half[3]), float(p[3] + half[3])] if omega is None else None),
-                sizes=[float(x) for x in L], dof=dof, chi2_per_dof=chi)
+                nu=-1.0 / w["p"], nu_ci=[-1.0 / lo, -1.0 / hi if hi < 0 else float("inf")], d=w["d"],
+                omega=w["omega"], omega_ci=w["omega_ci"], sizes=w["sizes"], dof=w["dof"],
+                chi2_per_dof=w["chi2_per_dof"])
 
 
 def compute(n_boot=1000):
@@ -196,7 +254,40 @@ def compute(n_boot=1000):
                 L, y, se = (np.asarray(t[k], float) for k in ("L", "r_c_eff", "r_c_eff_se"))
                 out["means_free"] = [means_fit(L, y, se, "free", weighted=w) for w in (True, False)]
     out["gamma"] = gamma_fit()
+    out["exponents"] = exponents(out, out["gamma"])
     return out
+
+
+def block_exponents(fss):
+    """The generated lines of the exponents (:func:`exponents`): per exponent its fits with their 95 %
+    intervals and chi^2, the local exponents pair by pair, and which candidate values are excluded."""
+    ex = fss.get("exponents") or {}
+    lines = []
+    for key, name, digits in (("nu", "nu (from the width Delta(L))", 3), ("gamma_over_nu", "gamma/nu (from the "
+                              "S peak, parabola through the grid maximum)", 3)):
+        e = ex.get(key)
+        if not e:
+            continue
+        fmt = f"%.{digits}f"
+        lines += ["", f"| {name}: fit, weighted by 1/SE^2 | sizes | value | 95 % | dof | chi^2/dof | p(chi^2) |",
+                  "|---|---|---|---|---|---|---|"]
+        for f in e["fits"]:
+            om = f" (omega = {f['omega']:.2f} [{f['omega_ci'][0]:.2f}, {f['omega_ci'][1]:.2f}])" \
+                if f["correction"] == "omega free" and f["omega_ci"] else ""
+            lines.append(f"| {f['correction']}{om} | {f['sizes'][0]:g}-{f['sizes'][-1]:g} ({len(f['sizes'])}) | "
+                         f"{f['value']:.{digits}f} | {_ci(f['ci'], fmt) if f['ci'] else '(no dof)'} | {f['dof']} | "
+                         + (f"{f['chi2_per_dof']:.2f} | {f['p_chi2']:.3f} |" if f["p_chi2"] is not None else "| |"))
+        lines += ["", "Pair by pair: " + "; ".join(f"{x['sizes'][0]:g}-{x['sizes'][1]:g}: {x['value']:.3f} +- "
+                                                  f"{x['se']:.3f}" for x in e["local"]) + " (value +- SE)."]
+        lines.append("Candidates: " + "; ".join(
+            f"{c} = {v['value']:.4f}: outside the interval of {v['excluded_by']} of the {v['acceptable']} "
+            f"fits with p(chi^2) >= 0.05; excluded by every such fit with a correction: "
+            f"{'YES' if v['excluded'] else 'no'}" for c, v in e["verdict"].items()) + ".")
+    return lines
+
+
+def _ci(c, fmt="%.3f"):
+    return f"[{fmt % c[0]}, {fmt % c[1]}]"
 
 
 def figures(out, outdir=None, root=None):
@@ -218,7 +309,6 @@ def figures(out, outdir=None, root=None):
         x = load_size_dir(d)
         Ls.append(float(x["L"]))
         Ps.append(percolation_probability(x["r_span"], rf))
-    r = x["r"]   # the r grid of the stored curves (one for all sizes)
     paths = []
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4))
     for L, P in zip(Ls, Ps):
@@ -236,14 +326,15 @@ def figures(out, outdir=None, root=None):
     g = out.get("gamma")
     if g and "all" in g:
         Ls_S = list(g["sizes"])
-        Sc = [load_size_dir(os.path.join(REPO, src))["S"] for src in g["sources"]]
+        curves = [load_size_dir(os.path.join(REPO, src)) for src in g["sources"]]   # each on its own r grid
         fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4))
-        for L, S, n in zip(Ls_S, Sc, g["graphs_S"]):
-            a0.semilogy(r, S, label=f"L = {L:g} ({n} graphs)")
+        for L, c, n in zip(Ls_S, curves, g["graphs_S"]):
+            a0.semilogy(c["r"], c["S"], label=f"L = {L:g} ({n} graphs)")
         a0.set(xlabel="r", ylabel="S(r)")
         a0.legend(fontsize=7)
         gn = g["all"]["gamma_over_nu"]
-        for (x, y), L in zip(collapse(r, Sc, Ls_S, fit_["r_c"], fit_["nu"], gn), Ls_S):
+        for c, L in zip(curves, Ls_S):
+            (x, y), = collapse(c["r"], [c["S"]], [L], fit_["r_c"], fit_["nu"], gn)
             a1.plot(x, y, label=f"L = {L:g}")
         a1.set(xlim=(-4, 4), xlabel=r"$(r - r_c) L^{1/\nu}$", ylabel=r"$S L^{-\gamma/\nu}$")
         fig.suptitle(f"Part 1, RGGs: S(r) and its collapse (gamma/nu = {gn:.3f}; r_c, nu as for P)", fontsize=9)

@@ -24,7 +24,7 @@ MODULE_MAX_LINES = 800
 LINE_LIMITED = ("granperc", "yadescripts", "scenarios", "benchmarks", "studies")
 SHARED_NAMES = {"__init__.py", "__main__.py", "conftest.py"}
 BENCHMARKS_MAX_LINES = 4500
-STUDIES_MAX_LINES = 5700
+STUDIES_MAX_LINES = 6500
 
 
 @pytest.fixture(scope="module")

@@ -362,6 +362,38 @@ def test_gamma_over_nu_from_the_s_ensembles_of_the_same_graphs(tmp_path):
     p.write_text("\n".join(lines) + "\n")
     assert rr.gamma_fit(str(tmp_path))["n_rspan_mismatches"] == 1
 
+    # a fine-grid S ensemble (S/L<L>-fine) is preferred to the size's other S records, on its own grid
+    out = tmp_path / "S" / "L16-fine"
+    p = subprocess.run([PY, "-m", "granperc.cli", "rgg", "--size", "16", "--count", "10", "--seed", "1000000",
+                        "--r-step", "0.0025", "--quiet", "-o", str(out)], env=ENV, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    g = rr.gamma_fit(str(tmp_path))
+    cv = pd.read_csv(out / "curves.csv")
+    assert g["graphs_S"] == [40, 25, 10] and g["r_steps"] == [0.01, 0.01, 0.0025] and len(cv) == 401
+    assert g["all"]["S_max"][-1] == cv["S"].max() and g["S_max_se"][-1] == cv["S_se"][cv["S"].idxmax()]
+
+
+def test_exponent_verdicts_on_known_widths():
+    """Part 1's exponents: the width fits recover nu of exact widths Delta = c L^(-1/nu) (1 + d L^(-3/2)), and
+    the verdict excludes a candidate exactly when the corrected fits' intervals leave it out."""
+    import numpy as np
+    import reproduction_rgg as rr
+    L = np.array([20.0, 40, 80, 160, 320, 640, 1280])
+
+    def verdict(nu, rel_se):
+        D = 0.5 * L ** (-1 / nu) * (1 + 0.8 * L ** -1.5)
+        rng = np.random.default_rng(3)
+        t = dict(L=list(L), Delta=list(D * (1 + rel_se * rng.normal(size=L.size))), Delta_se=list(rel_se * D))
+        return rr.exponents({"fits": {"all": {"table": t}}}, None)["nu"]
+
+    true = verdict(4 / 3, 0.005)
+    held = [f for f in true["fits"] if f["correction"] == "omega = 3/2"][0]
+    assert held["value"] == pytest.approx(4 / 3, abs=0.03) and held["ci"][0] < 4 / 3 < held["ci"][1]
+    assert not true["verdict"]["4/3"]["excluded"]
+    assert [x["sizes"] for x in true["local"]][-1] == [640.0, 1280.0]
+    other = verdict(1.5, 0.002)
+    assert other["verdict"]["4/3"]["excluded"] and other["verdict"]["4/3"]["excluded_by"] >= 3
+
 
 def test_s_ensembles_run_once_and_record_their_cost(tmp_path, monkeypatch, capsys):
     """run --parts 1s: each S(r) ensemble short of its target is run with the cluster curves (real granperc

@@ -6,6 +6,8 @@ height and place of a peak on a grid.
 * :func:`weighted_fit`, :func:`unweighted_fit`: least squares of any form, with the interval rule that
   every fit of the reproduction (docs/reproduction.md) uses;
 * :func:`means_fit` (:data:`MEANS_FORMS`): r_c from the means r_c_eff(L);
+* :func:`power_law_fit`, :func:`local_exponents`: a finite-size exponent (of the width Delta(L), of
+  S_max(L)) with or without a correction to scaling, and pair by pair;
 * :func:`plateau_peak`, :func:`parabola_peak`: the maximum of a curve on a grid; :func:`pooled_peak`: that of
   a ratio of sums over states (the pooled mean cluster size S(r)).
 
@@ -21,8 +23,8 @@ import numpy as np
 
 from ..errors import GranpercError
 
-__all__ = ["linear_fit", "erf_fit", "weighted_fit", "unweighted_fit", "MEANS_FORMS", "means_fit", "plateau_peak",
-           "parabola_peak", "pooled_peak"]
+__all__ = ["linear_fit", "erf_fit", "weighted_fit", "unweighted_fit", "MEANS_FORMS", "means_fit", "power_law_fit",
+           "local_exponents", "plateau_peak", "parabola_peak", "pooled_peak"]
 
 
 def linear_fit(x, y, conf=0.95):
@@ -190,6 +192,84 @@ def means_fit(L, y, se, form, nu=None, weighted=True, conf=0.95):
                 r_c_ci=[float(p[0] - w["half"][0]), float(p[0] + w["half"][0])] if ok else None, dof=int(dof),
                 chi2=chi2, p_chi2=float(stats.chi2.sf(chi2, dof)) if dof > 0 else None,
                 x=float(p[2]) if form == "free" else (1.0 / nu))
+
+
+def power_law_fit(L, y, se, omega=0.0, conf=0.95, p_bounds=(-5.0, 5.0)):
+    """The exponent p of y(L) = c L^p (1 + d L^(-omega)), weighted by 1/se^2 (:func:`weighted_fit`).
+
+    The finite-size forms of the exponents: the width Delta(L) ~ L^(-1/nu) and the peak S_max(L) ~
+    L^(gamma/nu), with the leading correction to scaling of exponent omega (2D percolation: omega = 3/2,
+    Ziff, Phys. Rev. E 83, 020107 (2011)). Cost O(iterations x n_L).
+
+    Parameters
+    ----------
+    L, y, se : array_like
+        Sizes, values and their standard errors (se > 0).
+    omega : float or None
+        0: no correction (y = c L^p, two parameters); > 0: the correction's exponent, held; None: free
+        (0.1 <= omega <= 6; four parameters).
+    conf : float
+        Level of the intervals (Student's t with n_L - n_parameters dof).
+    p_bounds : (float, float)
+        The range searched for p.
+
+    Returns
+    -------
+    dict
+        form, sizes, p, p_se, p_ci (None without a degree of freedom), c, d, omega, omega_ci (free omega
+        only), dof, chi2 (against se), chi2_per_dof and p_chi2 = P(chi^2_dof >= chi2) (None without a dof).
+        The start is the power law through the end sizes, so the same inputs give the same fit.
+    """
+    from scipy import stats
+
+    L, y, se = (np.asarray(v, dtype=float) for v in (L, y, se))
+    p0 = float(np.log(y[-1] / y[0]) / np.log(L[-1] / L[0]))
+    p0 = min(max(p0, p_bounds[0] + 1e-9), p_bounds[1] - 1e-9)
+    c0 = float(y[-1] * L[-1] ** (-p0))
+    lo, hi = [0.0, p_bounds[0]], [np.inf, p_bounds[1]]
+    if omega is None:
+        def f(L, c, p, d, om):
+            return c * L ** p * (1.0 + d * L ** (-om))
+        start, lo, hi = [c0, p0, 0.0, 1.0], lo + [-np.inf, 0.1], hi + [np.inf, 6.0]
+        form = "c L^p (1 + d L^(-omega)), omega free"
+    elif omega == 0:
+        def f(L, c, p):
+            return c * L ** p
+        start, form = [c0, p0], "c L^p"
+    else:
+        def f(L, c, p, d):
+            return c * L ** p * (1.0 + d * L ** (-omega))
+        start, lo, hi = [c0, p0, 0.0], lo + [-np.inf], hi + [np.inf]
+        form = f"c L^p (1 + d L^(-omega)), omega = {omega:g}"
+    w = weighted_fit(f, L, y, se, start, (lo, hi), conf)
+    p, half, dof = w["p"], w["half"], w["dof"]
+    ok = dof > 0 and np.isfinite(half[1])
+    return dict(form=form, sizes=[float(v) for v in L], p=float(p[1]), p_se=float(w["se"][1]),
+                p_ci=[float(p[1] - half[1]), float(p[1] + half[1])] if ok else None, c=float(p[0]),
+                d=float(p[2]) if len(p) > 2 else 0.0,
+                omega=float(p[3]) if omega is None else float(omega),
+                omega_ci=[float(p[3] - half[3]), float(p[3] + half[3])] if omega is None and ok else None,
+                dof=int(dof), chi2=w["chi2"], chi2_per_dof=w["chi2_per_dof"],
+                p_chi2=float(stats.chi2.sf(w["chi2"], dof)) if dof > 0 else None)
+
+
+def local_exponents(L, y, se):
+    """Pair-by-pair exponents p_i = log(y_(i+1) / y_i) / log(L_(i+1) / L_i) of consecutive sizes, with the
+    standard error sqrt((se_i / y_i)^2 + (se_(i+1) / y_(i+1))^2) / log(L_(i+1) / L_i) (independent sizes,
+    first order). O(n_L).
+
+    Returns
+    -------
+    list of dict
+        sizes (the pair), p, p_se.
+    """
+    L, y, se = (np.asarray(v, dtype=float) for v in (L, y, se))
+    out = []
+    for i in range(len(L) - 1):
+        lr = math.log(L[i + 1] / L[i])
+        out.append(dict(sizes=[float(L[i]), float(L[i + 1])], p=math.log(y[i + 1] / y[i]) / lr,
+                        p_se=math.hypot(se[i] / y[i], se[i + 1] / y[i + 1]) / lr))
+    return out
 
 
 def plateau_peak(r, curve):
