@@ -94,8 +94,12 @@ SIZES4 = {
                        what="silo 2D, 2W = 40, H = 80 (KE/grain 1e-6)"),
     "pointforce2d-W40": dict(series="pointforce2d", size=40, n=30, params=dict(W2=40.0, H=20.0, tMax=1000.0),
                              what="point force 2D, 2W = 40, H = 20, Delta F_n > 0 weighting"),
-    "pointforce2d-W80": dict(series="pointforce2d", size=80, n=20, params=dict(W2=80.0, H=40.0, tMax=2000.0),
-                             what="point force 2D, 2W = 80, H = 40, Delta F_n > 0 weighting"),
+    # the bed at 2W = 80 fills from the height of 2W = 40's (phi0 0.2, not 0.1): falling from twice as high, every
+    # grain reached the floor at about 22 d_p per unit time, and all 9 finished jobs failed on the overlap guard
+    # (0.102-0.119 d_p > 0.1; 2W = 40's largest was 0.051)
+    "pointforce2d-W80": dict(series="pointforce2d", size=80, n=20, params=dict(W2=80.0, H=40.0, phi0=0.2, tMax=2000.0),
+                             what="point force 2D, 2W = 80, H = 40 (filled from 2W = 40's height: phi0 0.2), Delta F_n "
+                                  "> 0 weighting"),
     # uniaxial compression stops on the load-bearing grains' KE at every size (docs: spinning rattlers at L = 30)
     **{f"uniaxial2d-L{L}": dict(series="uniaxial2d", size=L, n=n, params=dict(L=L, keGrains="bearing", tMax=800.0),
                                 what=f"uniaxial compression 2D, L = {L} (ramp 100, load-bearing KE/grain 1e-6)")
