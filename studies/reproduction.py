@@ -60,6 +60,9 @@ RGG_S_FINE = {320: (300, 0.00625), 640: (50, 0.0015625)}
 RGG_S_FINE_STEP = 0.0025
 #: The graphs ``quick`` makes again per size (the first ones of the stored seeds).
 QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10, 640: 3, 1280: 2}
+#: The fine-grid S(r) ensembles' subset: L -> the first graphs whose curves ``run`` stores apart (rgg/S/L<L>-fine-
+#: first<k>/) and ``quick`` makes again and compares byte for byte (the ensemble keeps its means only).
+QUICK_S_FINE = {320: 2, 640: 1}
 #: Part 4: the configurations ``quick`` runs again with YADE (the cheapest systems, about 10 CPU-s each).
 QUICK_PART4 = {"pointforce2d": 2, "silo2d": 2, "silo2d-W20": 2}
 #: Part 6: the systems whose first states ``quick`` compares again (:func:`quick_chains`).
@@ -154,7 +157,40 @@ def run_rgg_s():
               "(granperc rgg, resumable) ...", flush=True)
         _run_rgg_ensemble(L, count, True, d, key, f"S(r) at L = {L}", seed_fraction=frac,
                           r_step=None if step == 0.01 else step)
+    for L, k in QUICK_S_FINE.items():
+        if L in RGG_S_FINE and not s_done(s_first_dir(L, k), RGG_S_FINE[L][1], RGG_S_FINE_STEP):
+            print(f"part 1, S(r): L = {L}: the first {k} graph(s) apart, for quick ...", flush=True)
+            s_first(L, k, s_first_dir(L, k))
     fit_rgg.cache_clear()
+
+
+def s_first_dir(L, k, root=RGG):
+    return rgg_s_dir(L, root) + f"-fine-first{k}"
+
+
+def s_first(L, k, out):
+    """The first ``k`` graphs of the fine-grid S(r) ensemble at ``L`` into ``out`` (one worker); the exit code."""
+    return _granperc(rgg_args(L, k, True, out, jobs=1, seed_fraction=RGG_S_FINE[L][1], r_step=RGG_S_FINE_STEP))[1]
+
+
+def quick_s_fine(L, k):
+    """True if the first ``k`` graphs of the fine S(r) ensemble at ``L`` give the stored subset's curves.csv byte
+    for byte and the main records' r_span rows (skipped, True, without stored records)."""
+    ref = s_first_dir(L, k)
+    if not os.path.isfile(os.path.join(ref, "curves.csv")):
+        print(f"quick: S(r) at L = {L}: no stored subset, skipped")
+        return True
+    out = os.path.join(QUICK_DIR, "S", f"L{L:g}-fine-first{k}")
+    t0 = time.time()
+    if s_first(L, k, out) != 0:
+        print(f"quick: S(r) at L = {L}: granperc rgg failed")
+        return False
+    same = read_text(os.path.join(out, "curves.csv")) == read_text(os.path.join(ref, "curves.csv"))
+    bad = compare_rspan(os.path.join(out, "rspan.csv"), os.path.join(rgg_dir(L), "rspan.csv"))
+    print(f"quick: S(r) at L = {L}, r step {RGG_S_FINE_STEP:g}: {k} graph(s) made again ({time.time() - t0:.0f} s): "
+          f"curves.csv {'byte-identical to' if same else 'DIFFERS from'} {os.path.relpath(ref, REPO)}; r_span rows "
+          + ("equal to the main records'" if not bad else f"{len(bad)} DIFFER"))
+    return same and not bad
 
 
 @functools.lru_cache(maxsize=1)
@@ -554,7 +590,7 @@ def quick():
               + ("all %d r_span rows equal to the stored ones" % n if not bad else f"{len(bad)} of {n} rows DIFFER"),
               *("   " + line for line in bad[:5]), sep="\n")
         ok = ok and not bad
-    for check, todo in ((quick_part4, QUICK_PART4), (quick_chains, QUICK_CHAINS)):
+    for check, todo in ((quick_s_fine, QUICK_S_FINE), (quick_part4, QUICK_PART4), (quick_chains, QUICK_CHAINS)):
         ok = all([check(scene, k) for scene, k in todo.items()]) and ok
     t0 = time.time()
     changed = report(check=True)

@@ -97,7 +97,30 @@ def test_make_reproduce_quick():
     assert "quick: PASSED" in p.stdout
     for L in reproduction.RGG_SIZES:
         assert f"quick: L = {L}:" in p.stdout
+    for L in reproduction.QUICK_S_FINE:
+        assert f"quick: S(r) at L = {L}, r step" in p.stdout
     assert "DIFFER" not in p.stdout
+
+
+def test_quick_remakes_the_fine_s_subset_byte_for_byte(tmp_path, monkeypatch, capsys):
+    """The fine-grid S(r) subset (real granperc rgg): ``run --parts 1s`` stores the first graphs apart, quick makes
+    them again and passes; a changed stored curve, or a stored r_span row that differs, fails it."""
+    monkeypatch.setattr(reproduction, "RGG", str(tmp_path))
+    monkeypatch.setattr(reproduction, "QUICK_DIR", str(tmp_path / "quick"))
+    monkeypatch.setattr(reproduction, "RGG_S_SIZES", {})
+    monkeypatch.setattr(reproduction, "RGG_S_FINE", {10: (4, 0.5)})
+    monkeypatch.setattr(reproduction, "QUICK_S_FINE", {10: 2})
+    monkeypatch.setattr(reproduction, "rgg_s_dir", lambda L, root=None: str(tmp_path / "S" / f"L{L:g}"))
+    monkeypatch.setattr(reproduction, "rgg_dir", lambda L, root=None: str(tmp_path / "S" / f"L{L:g}-fine"))
+    reproduction.run_rgg_s()
+    ref = tmp_path / "S" / "L10-fine-first2"
+    assert (ref / "curves.csv").is_file() and reproduction.s_done(str(ref), 0.5, reproduction.RGG_S_FINE_STEP) == 2
+    assert reproduction.quick_s_fine(10, 2)
+    assert "curves.csv byte-identical" in capsys.readouterr().out
+    curves = (ref / "curves.csv").read_text().splitlines()
+    (ref / "curves.csv").write_text("\n".join(curves[:-1] + [curves[-1].replace(",", ",1", 1)]) + "\n")
+    assert not reproduction.quick_s_fine(10, 2)
+    assert "DIFFERS" in capsys.readouterr().out
 
 
 @pytest.mark.yade
