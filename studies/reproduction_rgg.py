@@ -122,11 +122,11 @@ CANDIDATES = {"nu": {"4/3": 4 / 3}, "gamma_over_nu": {"43/24": 43 / 24, "91/48":
 def _exponent_fits(L, y, se, to_exponent):
     """The weighted fits of y(L) = c L^p (1 + d L^(-omega)) (:func:`granperc.stats.fits.power_law_fit`): no
     correction over all sizes and without the smallest one, two and three; omega = 3/2 over all and without the
-    smallest; omega free over all. ``to_exponent`` maps p (and its interval's ends) to the exponent."""
+    smallest; omega free over all (six or more sizes: two dof). ``to_exponent`` maps p (and its interval's ends) to the exponent."""
     from granperc.stats.fits import power_law_fit
     n = len(L)
     plan = [("no correction", k, 0.0) for k in range(4) if n - k >= 3] + \
-           [("omega = 3/2", k, 1.5) for k in range(2) if n - k >= 4] + ([("omega free", 0, None)] if n >= 5 else [])
+           [("omega = 3/2", k, 1.5) for k in range(2) if n - k >= 4] + ([("omega free", 0, None)] if n >= 6 else [])
     out = []
     for corr, k, om in plan:
         f = power_law_fit(L[k:], y[k:], se[k:], omega=om)
@@ -138,14 +138,15 @@ def _exponent_fits(L, y, se, to_exponent):
 
 def _verdict(fits, candidates, p_min=0.05):
     """Per candidate value: the fits whose 95 % interval excludes it, among the acceptable ones (chi^2
-    p >= ``p_min``); ``excluded``: by every acceptable fit that allows for a correction to scaling."""
+    p >= ``p_min``); ``excluded``: by every acceptable fit that allows for a correction to scaling (None: no
+    such fit)."""
     ok = [f for f in fits if f["ci"] and f["p_chi2"] is not None and f["p_chi2"] >= p_min]
     corr = [f for f in ok if f["correction"] != "no correction"]
     out = {}
     for name, v in candidates.items():
         outside = [not (f["ci"][0] <= v <= f["ci"][1]) for f in ok]
         out[name] = dict(value=v, acceptable=len(ok), excluded_by=int(sum(outside)),
-                         excluded=bool(corr) and all(not (f["ci"][0] <= v <= f["ci"][1]) for f in corr))
+                         excluded=all(not (f["ci"][0] <= v <= f["ci"][1]) for f in corr) if corr else None)
     return out
 
 
@@ -282,7 +283,7 @@ def block_exponents(fss):
         lines.append("Candidates: " + "; ".join(
             f"{c} = {v['value']:.4f}: outside the interval of {v['excluded_by']} of the {v['acceptable']} "
             f"fits with p(chi^2) >= 0.05; excluded by every such fit with a correction: "
-            f"{'YES' if v['excluded'] else 'no'}" for c, v in e["verdict"].items()) + ".")
+            f"{ {True: 'YES', False: 'no', None: 'no such fit'}[v['excluded']]}" for c, v in e["verdict"].items()) + ".")
     return lines
 
 
