@@ -10,10 +10,16 @@ The stage runner's Python work is mostly reading YADE (one Boost.Python call per
 grain or contact): :func:`grain_pass` reads every grain once per step and :func:`contact_pass`
 every contact once per step, and the KE criterion, the load-bearing KE and
 :class:`yadescripts.guard.Guard` of the same stage call share them (issue 15; the floats are those
-of the separate loops they replace: scripts/scene_checksums.py gives the same states).
+of the separate loops they replace: scripts/scene_checksums.py gives the same states). Cut 2 (issue 30):
+the grain pass keeps each grain's State, half mass and inertia between steps (:func:`_grain_rows`, renewed
+after an ``O.load``) and reads each vector as one tuple, 6 Boost.Python calls per grain instead of 17, with
+the same floats (:func:`grain_pass_plain` is the loop it replaces; tests/test_stage_runner_cut2.py).
 """
 
 from __future__ import annotations
+
+from functools import reduce as _reduce
+from operator import add as _add, attrgetter, methodcaller
 
 import numpy as np
 
@@ -34,13 +40,65 @@ def grain_ids():
 _PASS = {}
 
 
+#: Per grain, what does not change between steps (issue 30, cut 2): id -> (the grain's State object,
+#: (1/2 mass, inertia x, y, z)). A grain's State is the same YADE object for the grain's whole life, and its
+#: mass and inertia are set when the grain is made (granperc never changes them), so they are read once per
+#: grain instead of once per step. ``O.load`` (a restart checkpoint, a reload) replaces every State:
+#: :func:`_grain_rows` sees it by the C++ address of one grain's State (``repr``; the address of a State held
+#: here cannot be reused) and reads everything again. Module state, like ``_PASS``.
+_ROWS = {}
+#: (id list, its States, their constants) of the last :func:`_grain_rows` call: the scenes pass the same
+#: list at every step.
+_ROWS_LIST = []
+_ANGVEL, _VEL, _POS = attrgetter("angVel"), attrgetter("vel"), attrgetter("pos")
+#: a minieigen vector as one tuple of floats (one Boost.Python call instead of one per component)
+_TUPLE, _SQNORM = methodcaller("__getinitargs__"), methodcaller("squaredNorm")
+
+
+def forget_grains() -> None:
+    """Drop the per-grain rows (:data:`_ROWS`) and the step's passes: the next pass reads YADE afresh."""
+    _ROWS.clear()
+    _ROWS_LIST.clear()
+    _PASS.clear()
+
+
+def _grain_rows(ids):
+    """(States, constants (1/2 mass, inertia x, y, z)) of the grains ``ids``, two lists in order (:data:`_ROWS`)."""
+    from yade import O
+    bodies = O.bodies
+    if _ROWS and ids:
+        k = ids[0] if ids[0] in _ROWS else next(iter(_ROWS))
+        try:
+            same = repr(bodies[k].state) == repr(_ROWS[k][0])
+        except (IndexError, AttributeError):   # the body is gone
+            same = False
+        if not same:                           # another scene (O.load) or the body is gone
+            forget_grains()
+    if _ROWS_LIST and _ROWS_LIST[0] == ids:
+        return _ROWS_LIST[1], _ROWS_LIST[2]
+    states, consts = [], []
+    for i in ids:
+        r = _ROWS.get(i)
+        if r is None:
+            s = bodies[i].state
+            r = _ROWS[i] = (s, (0.5 * s.mass,) + s.inertia.__getinitargs__())
+        states.append(r[0])
+        consts.append(r[1])
+    _ROWS_LIST[:] = [list(ids), states, consts]
+    return states, consts
+
+
 def grain_pass(ids):
     """One read of the grains ``ids`` at the current step: dict of lists in the order of ``ids``.
 
     ``ke``: 1/2 m v^2 + 1/2 w.I w of each grain [m_p g d_p] (the expression, and so the floats, of the
-    KE loop this replaces); ``pos``: (x, y, z); ``v2``: |v|^2 (finite exactly when |v| is). Cached for
+    KE loop this replaces: ``0.5 * m * v2`` is ``(0.5 * m) * v2``, the rotational part the same sum in the
+    same order); ``pos``: (x, y, z); ``v2``: |v|^2 (finite exactly when |v| is). Cached for
     the step: the KE criterion, the load-bearing KE and :meth:`yadescripts.guard.Guard.check` of the
-    same stage call share it. O(N) Boost.Python reads, once per step.
+    same stage call share it. Per grain and step three Boost.Python reads (angVel, vel, pos, each vector
+    as one tuple by ``__getinitargs__``) and ``squaredNorm``, by ``map`` (no bytecode per read); the State,
+    mass and inertia come from :func:`_grain_rows` (cut 2: the same floats as :func:`grain_pass_plain`, the
+    loop of cut 1).
     """
     from yade import O
     ids = ids if isinstance(ids, list) else list(ids)
@@ -48,6 +106,21 @@ def grain_pass(ids):
     hit = _PASS.get("grains")
     if hit is not None and hit[0] == key and hit[1] == ids:
         return hit[2]
+    states, consts = _grain_rows(ids)
+    w = map(_TUPLE, map(_ANGVEL, states))
+    v2 = list(map(_SQNORM, map(_VEL, states)))
+    pos = list(map(_TUPLE, map(_POS, states)))
+    ke = [hm * sq + 0.5 * (i0 * w0 ** 2 + i1 * w1 ** 2 + i2 * w2 ** 2)
+          for (hm, i0, i1, i2), sq, (w0, w1, w2) in zip(consts, v2, w)]
+    data = dict(ke=ke, pos=pos, v2=v2)
+    _PASS["grains"] = (key, list(ids), data)
+    return data
+
+
+def grain_pass_plain(ids):
+    """:func:`grain_pass` as cut 1 read it (every attribute of every grain at every call, no cache): the
+    reference the tests hold the fast pass to, value for value."""
+    from yade import O
     bodies = O.bodies
     ke, pos, v2 = [], [], []
     for i in ids:
@@ -58,9 +131,7 @@ def grain_pass(ids):
         p = s.pos
         pos.append((p[0], p[1], p[2]))
         v2.append(sq)
-    data = dict(ke=ke, pos=pos, v2=v2)
-    _PASS["grains"] = (key, list(ids), data)
-    return data
+    return dict(ke=ke, pos=pos, v2=v2)
 
 
 def contact_pass(ids=True):
@@ -91,11 +162,9 @@ def contact_pass(ids=True):
 
 
 def _sum(values):
-    """Left-to-right float sum (the accumulation order of the loops it replaces)."""
-    s = 0.0
-    for v in values:
-        s += v
-    return s
+    """Left-to-right float sum (the accumulation order of the loops it replaces: ``s = 0.0; s += v``, here
+    in C by ``functools.reduce``; not ``sum()``, which from Python 3.12 on compensates the round-off)."""
+    return _reduce(_add, values, 0.0)
 
 
 def ke_per_grain(ids) -> float:
