@@ -170,7 +170,8 @@ def s_first_dir(L, k, root=RGG):
 
 def s_first(L, k, out):
     """The first ``k`` graphs of the fine-grid S(r) ensemble at ``L`` into ``out`` (one worker); the exit code."""
-    return _granperc(rgg_args(L, k, True, out, jobs=1, seed_fraction=RGG_S_FINE[L][1], r_step=RGG_S_FINE_STEP))[1]
+    return _granperc(rgg_args(L, k, True, os.path.relpath(out, REPO), jobs=1, seed_fraction=RGG_S_FINE[L][1],
+                              r_step=RGG_S_FINE_STEP))[1]
 
 
 def quick_s_fine(L, k):
