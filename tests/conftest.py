@@ -152,3 +152,33 @@ def ovito_venv():
             with open(ok, "w") as fh:
                 fh.write(chk.stdout)
     return venv
+
+
+def small_wall_scene(seed):
+    """YADE script lines shared by the stage-runner tests: 40 seeded grains above one particle wall under
+    gravity, the model's engines and time step (``cp``, ``rng``, ``ids``, ``W`` defined; nothing run)."""
+    return """import numpy as np
+from yade import O
+from yadescripts import packers, walls, stop, guard
+from yadescripts.model import ContactParams, engines
+""" + """cp = ContactParams(kn=2e4, gamma_n=30.0)
+rng = np.random.default_rng(SEED)
+pos = packers.dilute_positions(40, (0.6, 0.6, 0.0), (9.4, 12.0, 0.0), rng, 1.3, 2)
+diam = packers.diameters(40, rng)
+ids = packers.add_grains(cp, pos, diam, 2)
+W = walls.line_wall(cp, "y-", 1, -1, -0.5, 0, -0.5, 10.5)
+O.engines = engines(gravity=(0, -1, 0))
+O.dt = cp.dt(25.0)
+""".replace("SEED", str(int(seed)))
+
+
+def yade_printed(tmp_path, script, tag, timeout=300):
+    """Run the YADE ``script`` text in ``tmp_path`` and return the Python literal it printed after ``TAG ``
+    (its last such line); assert that there is one."""
+    import ast
+    path = tmp_path / f"{tag.lower()}.py"
+    path.write_text(script)
+    p = run_yade(str(path), cwd=str(tmp_path), timeout=timeout)
+    line = [x for x in p.stdout.splitlines() if x.startswith(tag + " ")]
+    assert line, p.stdout[-3000:]
+    return ast.literal_eval(line[-1][len(tag) + 1:])

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from conftest import REPO, run_yade
+from conftest import REPO, small_wall_scene, yade_printed
 
 BENCH = os.path.join(REPO, "benchmarks")
 sys.path[:0] = [BENCH]
@@ -23,18 +23,7 @@ TINY = dict(L=6.0, tRamp=3.0, tMax=200.0, reportDt=2.0, maxOverlap=0.05, keStop=
 #: (KE, load-bearing KE, guard overlap, wall force) against the shared passes and utils.sumForces.
 EQUIV = r'''
 import math, sys
-import numpy as np
-from yade import O
-from yadescripts import packers, walls, stop, guard
-from yadescripts.model import ContactParams, engines
-cp = ContactParams(kn=2e4, gamma_n=30.0)
-rng = np.random.default_rng(3)
-pos = packers.dilute_positions(40, (0.6, 0.6, 0.0), (9.4, 12.0, 0.0), rng, 1.3, 2)
-diam = packers.diameters(40, rng)
-ids = packers.add_grains(cp, pos, diam, 2)
-W = walls.line_wall(cp, "y-", 1, -1, -0.5, 0, -0.5, 10.5)
-O.engines = engines(gravity=(0, -1, 0))
-O.dt = cp.dt(25.0)
+''' + small_wall_scene(3) + r'''
 O.run(30000, True)
 for i in ids:
     O.bodies[i].state.angVel = tuple(rng.normal(size=3) * (0, 0, 1))
@@ -70,13 +59,7 @@ print("EQUIV " + repr(dict(
 
 
 def _equiv(tmp_path):
-    script = tmp_path / "equiv.py"
-    script.write_text(EQUIV)
-    p = run_yade(str(script), cwd=str(tmp_path), timeout=300)
-    line = [x for x in p.stdout.splitlines() if x.startswith("EQUIV ")]
-    assert line, p.stdout[-3000:]
-    import ast
-    return ast.literal_eval(line[-1][len("EQUIV "):])
+    return yade_printed(tmp_path, EQUIV, "EQUIV")
 
 
 def test_shared_passes_give_the_same_floats(tmp_path):

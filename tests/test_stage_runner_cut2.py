@@ -8,24 +8,12 @@ loop's; also after ``O.saveTmp`` / ``O.loadTmp`` (every State replaced: a stale 
 old States), after grains are added to the id list, and after a grain of the list is erased.
 """
 
-import ast
 
-from conftest import run_yade
+from conftest import small_wall_scene, yade_printed
 
 SCRIPT = r'''
 import struct
-import numpy as np
-from yade import O
-from yadescripts import packers, walls, stop
-from yadescripts.model import ContactParams, engines
-cp = ContactParams(kn=2e4, gamma_n=30.0)
-rng = np.random.default_rng(5)
-pos = packers.dilute_positions(40, (0.6, 0.6, 0.0), (9.4, 12.0, 0.0), rng, 1.3, 2)
-diam = packers.diameters(40, rng)
-ids = packers.add_grains(cp, pos, diam, 2)
-W = walls.line_wall(cp, "y-", 1, -1, -0.5, 0, -0.5, 10.5)
-O.engines = engines(gravity=(0, -1, 0))
-O.dt = cp.dt(25.0)
+''' + small_wall_scene(5) + r'''
 for i in ids:
     O.bodies[i].state.angVel = tuple(rng.normal(size=3) * (0, 0, 1))
 
@@ -85,12 +73,7 @@ print("CUT2 " + repr(checks))
 
 
 def test_fast_grain_pass_equals_the_plain_loop(tmp_path):
-    script = tmp_path / "cut2.py"
-    script.write_text(SCRIPT)
-    p = run_yade(str(script), cwd=str(tmp_path), timeout=300)
-    line = [x for x in p.stdout.splitlines() if x.startswith("CUT2 ")]
-    assert line, p.stdout[-3000:]
-    checks = ast.literal_eval(line[-1][len("CUT2 "):])
+    checks = yade_printed(tmp_path, SCRIPT, "CUT2")
     assert [c["tag"] for c in checks] == ["run0", "run1", "run2", "run3", "before-load", "after-load", "grown",
                                           "erased-first"]
     for c in checks:
