@@ -34,11 +34,11 @@ from reproduction_fits import compute, compute_part2, compute_part3_fss, kn_tren
 from reproduction_records import _read_csv, compare_records, record_rows  # noqa: E402
 from reproduction_systems import (KN_PUBLISHED_CHECK, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
                                   SYSTEMS, campaign_dir, cpu_s_per_config, read_text)
-from reproduction_rgg import block_exponents, compare_rspan, read_rspan  # noqa: E402
+from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
 from reproduction_tables import (CORES, ISO2D_AFTER_L30, ISO2D_VALIDATED, PAPER_CONFIG_H,  # noqa: E402,F401
                                  VALIDATION, VALIDATION_CPU_S, VALIDATION_EARLIER, VALIDATION_POINTS, _ci,
-                                 _fmt_h, _paper_designs, _wall_h, block_part2, block_part3, block_part4,
-                                 block_part4_sizes, block_part6, validation_sentence)
+                                 _fmt_h, _paper_designs, _wall_h, block_exponents, block_part2, block_part3,
+                                 block_part4, block_part4_sizes, block_part6, validation_sentence)
 
 PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction")

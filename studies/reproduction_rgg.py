@@ -23,8 +23,9 @@ sys.path[:0] = [p for p in (REPO, HERE) if p not in sys.path]
 
 import numpy as np  # noqa: E402
 
-from granperc.outputs import atomic_write_text  # noqa: E402
-from granperc.stats.fits import means_fit, parabola_peak, weighted_fit  # noqa: E402
+from granperc.outputs import atomic_write_text, read_json  # noqa: E402
+from granperc.stats.fits import (linear_fit, local_exponents, means_fit, parabola_peak, power_law_fit,  # noqa: E402
+                                 weighted_fit)
 RGG = os.path.join(HERE, "results", "reproduction", "rgg")
 
 
@@ -52,45 +53,37 @@ def compare_rspan(new_path, stored_path):
     return bad
 
 
-def _s_source(d, root):
-    """The S(r) records of size directory ``d``: its fine-grid S ensemble (``S/L<L>-fine``), else its own cluster
-    curves, else its S ensemble (``S/L<L>``); (directory, is-an-S-ensemble) or None."""
+def _s_sources(d, root):
+    """The S(r) records of size directory ``d``, in the order they are preferred: its fine-grid S ensemble
+    (``S/L<L>-fine``), its own cluster curves, its S ensemble (``S/L<L>``); (directory, is-an-S-ensemble)."""
     base = os.path.basename(d)
-    fine, aux = os.path.join(root, "S", base + "-fine"), os.path.join(root, "S", base)
-    if os.path.isfile(os.path.join(fine, "run.json")):
-        return fine, True
-    with open(os.path.join(d, "curves.csv"), newline="") as f:
-        row = next(csv.DictReader(f), {})
-    if row.get("S") not in (None, "", "nan", "NaN"):    # --no-clusters records: an S column of NaN
-        return d, False
-    return (aux, True) if os.path.isfile(os.path.join(aux, "run.json")) else None
+    return [(os.path.join(root, "S", base + "-fine"), True), (d, False), (os.path.join(root, "S", base), True)]
 
 
 def gamma_fit(root=None):
-    """gamma/nu from the peak of S(r) against L over every size with S (:func:`_s_source`; an S ensemble's
+    """gamma/nu from the peak of S(r) against L over every size with S (:func:`_s_sources`; an S ensemble's
     r_span rows checked against the main records'). Returns a dict (None under 3 sizes): per size its graphs,
     source, grid step, the grid maximum S_max with its r and standard error (curves.csv's S_se there), the
     parabola peak; the unweighted log-log slopes "all" and "without smallest" (the FSS's rule), "refined" (the
     parabola peaks), and the checks."""
-    from granperc.stats.fss import linear_fit
     import pandas as pd
     root = root or RGG
     rows = []
     mismatches, checked = [], 0
     for d in size_dirs(root):
-        src = _s_source(d, root)
-        if src is None:
-            continue
-        sd, aux = src
-        cv = pd.read_csv(os.path.join(sd, "curves.csv"))
-        r, S = cv["r"].to_numpy(float), cv["S"].to_numpy(float)
-        if not np.isfinite(S).any():
+        for sd, aux in _s_sources(d, root):    # the first with S values (--no-clusters records: S of NaN)
+            run = read_json(os.path.join(sd, "run.json"))
+            if run is not None:
+                cv = pd.read_csv(os.path.join(sd, "curves.csv"))
+                r, S = cv["r"].to_numpy(float), cv["S"].to_numpy(float)
+                if np.isfinite(S).any():
+                    break
+        else:
             continue
         if aux:
             bad = compare_rspan(os.path.join(sd, "rspan.csv"), os.path.join(d, "rspan.csv"))
             mismatches += [f"{os.path.relpath(sd, REPO)}: {b}" for b in bad]
             checked += len(read_rspan(os.path.join(sd, "rspan.csv")))
-        run = json.load(open(os.path.join(sd, "run.json")))
         i = int(np.nanargmax(S))
         rows.append(dict(L=float(run["L"]), n_S=int(run["n_states"]), source=os.path.relpath(sd, REPO),
                          r_step=float(run.get("r_step", 0.01)), S_max=float(S[i]), r_S_max=float(r[i]),
@@ -123,7 +116,6 @@ def _exponent_fits(L, y, se, to_exponent):
     """The weighted fits of y(L) = c L^p (1 + d L^(-omega)) (:func:`granperc.stats.fits.power_law_fit`): no
     correction over all sizes and without the smallest one, two and three; omega = 3/2 over all and without the
     smallest; omega free over all (six or more sizes: two dof). ``to_exponent`` maps p (and its interval's ends) to the exponent."""
-    from granperc.stats.fits import power_law_fit
     n = len(L)
     plan = [("no correction", k, 0.0) for k in range(4) if n - k >= 3] + \
            [("omega = 3/2", k, 1.5) for k in range(2) if n - k >= 4] + ([("omega free", 0, None)] if n >= 6 else [])
@@ -154,7 +146,6 @@ def exponents(fss, gamma):
     """nu from the width Delta(L) (the FSS table over every size) and gamma/nu from the S peak
     (:func:`gamma_fit`'s parabola peaks, SE from curves.csv): :func:`_exponent_fits`, the pair-by-pair local
     exponents (:func:`granperc.stats.fits.local_exponents`) and :func:`_verdict` on :data:`CANDIDATES`."""
-    from granperc.stats.fits import local_exponents
     t = fss["fits"]["all"]["table"]
     L, D, se = (np.asarray(t[k], float) for k in ("L", "Delta", "Delta_se"))
     nu_fits = _exponent_fits(L, D, se, lambda p: -1.0 / p)
@@ -226,7 +217,6 @@ def width_correction_fit(table, omega=None, conf=0.95):
     (:func:`granperc.stats.fits.power_law_fit`, p = -1/nu): ``omega`` fixed (3/2: 2D percolation's leading
     correction, Ziff, PRE 83, 020107 (2011)) or None (free, 0.1 <= omega <= 6). Returns nu with its CI (from
     that of 1/nu), d, omega, dof, chi^2/dof."""
-    from granperc.stats.fits import power_law_fit
     L, D, se = (np.asarray(table[k], float) for k in ("L", "Delta", "Delta_se"))
     w = power_law_fit(L, D, se, omega=omega, conf=conf, p_bounds=(-5.0, -0.05))
     lo, hi = w["p_ci"]
@@ -257,38 +247,6 @@ def compute(n_boot=1000):
     out["gamma"] = gamma_fit()
     out["exponents"] = exponents(out, out["gamma"])
     return out
-
-
-def block_exponents(fss):
-    """The generated lines of the exponents (:func:`exponents`): per exponent its fits with their 95 %
-    intervals and chi^2, the local exponents pair by pair, and which candidate values are excluded."""
-    ex = fss.get("exponents") or {}
-    lines = []
-    for key, name, digits in (("nu", "nu (from the width Delta(L))", 3), ("gamma_over_nu", "gamma/nu (from the "
-                              "S peak, parabola through the grid maximum)", 3)):
-        e = ex.get(key)
-        if not e:
-            continue
-        fmt = f"%.{digits}f"
-        lines += ["", f"| {name}: fit, weighted by 1/SE^2 | sizes | value | 95 % | dof | chi^2/dof | p(chi^2) |",
-                  "|---|---|---|---|---|---|---|"]
-        for f in e["fits"]:
-            om = f" (omega = {f['omega']:.2f} [{f['omega_ci'][0]:.2f}, {f['omega_ci'][1]:.2f}])" \
-                if f["correction"] == "omega free" and f["omega_ci"] else ""
-            lines.append(f"| {f['correction']}{om} | {f['sizes'][0]:g}-{f['sizes'][-1]:g} ({len(f['sizes'])}) | "
-                         f"{f['value']:.{digits}f} | {_ci(f['ci'], fmt) if f['ci'] else '(no dof)'} | {f['dof']} | "
-                         + (f"{f['chi2_per_dof']:.2f} | {f['p_chi2']:.3f} |" if f["p_chi2"] is not None else "| |"))
-        lines += ["", "Pair by pair: " + "; ".join(f"{x['sizes'][0]:g}-{x['sizes'][1]:g}: {x['value']:.3f} +- "
-                                                  f"{x['se']:.3f}" for x in e["local"]) + " (value +- SE)."]
-        lines.append("Candidates: " + "; ".join(
-            f"{c} = {v['value']:.4f}: outside the interval of {v['excluded_by']} of the {v['acceptable']} "
-            f"fits with p(chi^2) >= 0.05; excluded by every such fit with a correction: "
-            f"{ {True: 'YES', False: 'no', None: 'no such fit'}[v['excluded']]}" for c, v in e["verdict"].items()) + ".")
-    return lines
-
-
-def _ci(c, fmt="%.3f"):
-    return f"[{fmt % c[0]}, {fmt % c[1]}]"
 
 
 def figures(out, outdir=None, root=None):

@@ -373,3 +373,32 @@ def _wall_h(total_h, n_jobs, longest_h, cores):
 
 def _fmt_h(h):
     return f"{h:.1f} h" if h < 48 else f"{h / 24:.0f} days" if h < 24 * 365 else f"{h / 24 / 365:.1f} years"
+
+
+def block_exponents(fss):
+    """The generated lines of part 1's exponents (fss.json's "exponents", ``reproduction_rgg.exponents``): per
+    exponent its fits with their 95 % intervals and chi^2, the local exponents pair by pair, and which candidate
+    values are excluded."""
+    ex = fss.get("exponents") or {}
+    lines = []
+    for key, name, digits in (("nu", "nu (from the width Delta(L))", 3), ("gamma_over_nu", "gamma/nu (from the "
+                              "S peak, parabola through the grid maximum)", 3)):
+        e = ex.get(key)
+        if not e:
+            continue
+        fmt = f"%.{digits}f"
+        lines += ["", f"| {name}: fit, weighted by 1/SE^2 | sizes | value | 95 % | dof | chi^2/dof | p(chi^2) |",
+                  "|---|---|---|---|---|---|---|"]
+        for f in e["fits"]:
+            om = f" (omega = {f['omega']:.2f} [{f['omega_ci'][0]:.2f}, {f['omega_ci'][1]:.2f}])" \
+                if f["correction"] == "omega free" and f["omega_ci"] else ""
+            lines.append(f"| {f['correction']}{om} | {f['sizes'][0]:g}-{f['sizes'][-1]:g} ({len(f['sizes'])}) | "
+                         f"{f['value']:.{digits}f} | {_ci(f['ci'], fmt) if f['ci'] else '(no dof)'} | {f['dof']} | "
+                         + (f"{f['chi2_per_dof']:.2f} | {f['p_chi2']:.3f} |" if f["p_chi2"] is not None else "| |"))
+        lines += ["", "Pair by pair: " + "; ".join(f"{x['sizes'][0]:g}-{x['sizes'][1]:g}: {x['value']:.3f} +- "
+                                                  f"{x['se']:.3f}" for x in e["local"]) + " (value +- SE)."]
+        lines.append("Candidates: " + "; ".join(
+            f"{c} = {v['value']:.4f}: outside the interval of {v['excluded_by']} of the {v['acceptable']} "
+            f"fits with p(chi^2) >= 0.05; excluded by every such fit with a correction: "
+            f"{ {True: 'YES', False: 'no', None: 'no such fit'}[v['excluded']]}" for c, v in e["verdict"].items()) + ".")
+    return lines

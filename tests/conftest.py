@@ -157,19 +157,19 @@ def ovito_venv():
 def small_wall_scene(seed):
     """YADE script lines shared by the stage-runner tests: 40 seeded grains above one particle wall under
     gravity, the model's engines and time step (``cp``, ``rng``, ``ids``, ``W`` defined; nothing run)."""
-    return """import numpy as np
+    return f"""import numpy as np
 from yade import O
 from yadescripts import packers, walls, stop, guard
 from yadescripts.model import ContactParams, engines
-""" + """cp = ContactParams(kn=2e4, gamma_n=30.0)
-rng = np.random.default_rng(SEED)
+cp = ContactParams(kn=2e4, gamma_n=30.0)
+rng = np.random.default_rng({int(seed)})
 pos = packers.dilute_positions(40, (0.6, 0.6, 0.0), (9.4, 12.0, 0.0), rng, 1.3, 2)
 diam = packers.diameters(40, rng)
 ids = packers.add_grains(cp, pos, diam, 2)
 W = walls.line_wall(cp, "y-", 1, -1, -0.5, 0, -0.5, 10.5)
 O.engines = engines(gravity=(0, -1, 0))
 O.dt = cp.dt(25.0)
-""".replace("SEED", str(int(seed)))
+"""
 
 
 def yade_printed(tmp_path, script, tag, timeout=300):
