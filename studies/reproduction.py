@@ -36,9 +36,10 @@ from reproduction_systems import (KN_PUBLISHED_CHECK, PART2, PART3, PART3_ALL, P
                                   SYSTEMS, campaign_dir, cpu_s_per_config, read_text)
 from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
 from reproduction_tables import (CORES, ISO2D_AFTER_L30, ISO2D_VALIDATED, PAPER_CONFIG_H,  # noqa: E402,F401
-                                 VALIDATION, VALIDATION_CPU_S, VALIDATION_EARLIER, VALIDATION_POINTS, _ci,
-                                 _fmt_h, _paper_designs, _wall_h, block_exponents, block_part2, block_part3,
-                                 block_part4, block_part4_sizes, block_part6, validation_sentence)
+                                 VALIDATION, VALIDATION_CPU_S, VALIDATION_EARLIER, VALIDATION_L50,
+                                 VALIDATION_POINTS, VALIDATIONS, _ci, _fmt_h, _paper_designs, _wall_h,
+                                 block_exponents, block_part2, block_part3, block_part4, block_part4_sizes,
+                                 block_part6, part2_sizes_of, validation_of, validation_sentence)
 
 PY = "/usr/bin/python3"
 RESULTS = os.path.join(HERE, "results", "reproduction")
@@ -203,39 +204,66 @@ def fit_rgg():
 
 
 @functools.lru_cache(maxsize=1)
-def validation_l30():
-    """Part 2 step 1 from the stored speed-accuracy records (``speed_accuracy_report.validation``), once per process."""
+def validations():
+    """Part 2's validations, {L: ``speed_accuracy_report.validation``'s dict} of :data:`VALIDATIONS`, from one read
+    of the stored speed-accuracy records, once per process."""
     import speed_accuracy_config as cfg
     import speed_accuracy_report as sar
-    v = dict(VALIDATION)
-    return sar.validation(cfg.current(cfg.load_records()), v.pop("scene"), v.pop("point"), **v)
+    records = cfg.current(cfg.load_records())
+    out = {}
+    for L, spec in VALIDATIONS.items():
+        v = dict(spec["check"])
+        out[L] = sar.validation(records, v.pop("scene"), v.pop("point"), **v)
+    return out
 
 
-def part2_sizes(check=None):
-    """Part 2's sizes: :data:`ISO2D_VALIDATED` while the L = 30 validation ``check`` (:func:`validation_l30`)
-    runs, with :data:`ISO2D_AFTER_L30` once it passed, none once it failed."""
-    check = validation_l30() if check is None else check
-    return () if check["complete"] and not check["passed"] else \
-        ISO2D_VALIDATED + (ISO2D_AFTER_L30 if check["passed"] else ())
+def validation_l30():
+    """Part 2 step 1 (:func:`validations`' L = 30)."""
+    return validations()[30]
+
+
+def part2_sizes(checks=None):
+    """Part 2's sizes from its validations ``checks`` ({L: validation dict}, default :func:`validations`;
+    ``reproduction_tables.part2_sizes_of``): :data:`ISO2D_VALIDATED` while the L = 30 one runs, with
+    :data:`ISO2D_AFTER_L30` once it passed, none once it failed; L = 50 once the L = 50 one passed too."""
+    return part2_sizes_of(validations() if checks is None else checks)
 
 
 def run_part2(sizes=None, workers=2, count=None):
     """Part 2: each size (default :func:`part2_sizes`) with ``reproduction_dem.run_all`` (``count`` per size)."""
     if sizes is None:
-        print("part 2: " + validation_sentence(validation_l30()), flush=True)
+        for v in validations().values():
+            print("part 2: " + validation_sentence(v), flush=True)
         sizes = part2_sizes()
     return reproduction_dem.run_all([f"iso2d-L{L:g}" for L in sizes], workers, count)
 
 
-def run_part2_validation():
-    """Part 2 step 1: the speed-accuracy sweep's points of the L = 30 validation (resumable), then its report."""
-    print("part 2: the fast protocol's validation at L = 30 (studies/speed_accuracy.py run) ...", flush=True)
-    p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "run", "--scene", VALIDATION["scene"],
-                        "--points", ",".join(VALIDATION_POINTS)], cwd=REPO)
+def run_part2_later(workers=2):
+    """Part 2's validations after the first (step 1b at L = 50), each once the one before passed: its points
+    (:func:`run_part2_validation`), then its sizes once it passed (:func:`run_part2`); the failed systems."""
+    failed = []
+    Ls = sorted(VALIDATIONS)
+    for prev, L in zip(Ls, Ls[1:]):
+        if not validations()[prev]["passed"]:
+            print(f"part 2: step {VALIDATIONS[L]['step']} (L = {L}) waits for step {VALIDATIONS[prev]['step']} "
+                  f"(L = {prev}) to pass", flush=True)
+            break
+        run_part2_validation(L)
+        print("part 2: " + validation_sentence(validations()[L]), flush=True)
+        failed += run_part2([x for x in VALIDATIONS[L]["sizes"] if x in part2_sizes()], workers)
+    return failed
+
+
+def run_part2_validation(L=30):
+    """Part 2's validation at ``L`` (:data:`VALIDATIONS`): the speed-accuracy sweep's points (resumable), then its report."""
+    spec = VALIDATIONS[L]
+    print(f"part 2: the fast protocol's validation at L = {L} (studies/speed_accuracy.py run) ...", flush=True)
+    p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "run", "--scene", spec["check"]["scene"],
+                        "--points", ",".join(spec["cpu_s"])], cwd=REPO)
     if p.returncode != 0:
         raise SystemExit(f"reproduction: part 2 validation: speed_accuracy.py run failed (exit {p.returncode})")
-    validation_l30.cache_clear()   # the records just grew
-    # docs/speed-accuracy.md's table-row comparison at L = 30 from the grown records
+    validations.cache_clear()   # the records just grew
+    # docs/speed-accuracy.md's table-row comparison at L from the grown records
     p = subprocess.run([PY, os.path.join(HERE, "speed_accuracy.py"), "report"], cwd=REPO)
     if p.returncode != 0:
         print(f"part 2: speed_accuracy.py report failed (exit {p.returncode}); the validation's state is "
@@ -312,13 +340,15 @@ def block_status(cost, dem):
         c = cost.get(key, {})
         h = float(c.get("cpu_h", 0.0))
         row(1, what, f"{fmt(n)} ({fmt(count)})", h, h / n * (count - n) if 0 < n < count else None, c.get("date", ""))
-    v = dem.get("validation")
-    if v:
-        row("2, step 1", f"validation at L = 30: {v['point']} / {v['ref']}",
-            f"{v['n']} / {v['n_ref']} ({VALIDATION['n_min']} / {VALIDATION['n_ref_min']})", dem["validation_cost"][1],
-            _left_h(v, dem["validation_cost"]), "passed" if v["passed"] else "failed" if v["complete"] else "running")
-    for pt, (what, n, h) in dem.get("validation_earlier", {}).items():
-        row("2, step 1", f"{what} ({pt})", f"{n} (done)", h, None, "speed-accuracy records")
+    for L, v in sorted(dem.get("validations", {}).items()):   # part 2's validations, each with its spent points
+        spec, cost = VALIDATIONS[L], dem["validation_cost"][L]
+        row(f"2, step {spec['step']}", f"validation at L = {L}: {v['point']} / {v['ref']}",
+            f"{v['n']} / {v['n_ref']} ({spec['check']['n_min']} / {spec['check']['n_ref_min']})", cost[1],
+            _left_h(v, cost), "passed" if v["passed"] else "failed" if v["complete"] else
+            "running" if v["n"] or v["n_ref"] else "")
+        for pt, (what, n, h) in dem.get("validation_earlier", {}).items():
+            if pt in spec["earlier"]:
+                row(f"2, step {spec['step']}", f"{what} ({pt})", f"{n} (done)", h, None, "speed-accuracy records")
     groups = ((2, PART2, dem["part2"][0]), (3, PART3_ALL, dem["part3"]), (4, SYSTEMS, dem["part4"]),
               (4, SIZES4, dem.get("part4_sizes", {})))
     for part, systems, summaries in groups:
@@ -436,10 +466,12 @@ def sweep_cpu_s(points):
     return out
 
 
-def validation_cost(cpu=None):
-    """(configurations, CPU-hours, {point: mean CPU-s per seed}) of part 2 step 1 so far (``cpu``: :func:`sweep_cpu_s`'s)."""
-    cpu = sweep_cpu_s(VALIDATION_POINTS) if cpu is None else cpu
-    val = {pt: cpu[pt] for pt in VALIDATION_POINTS if pt in cpu}
+def validation_cost(cpu=None, L=30):
+    """(configurations, CPU-hours, {point: mean CPU-s per seed}) of part 2's validation at ``L`` so far (``cpu``:
+    :func:`sweep_cpu_s`'s)."""
+    points = tuple(VALIDATIONS[L]["cpu_s"])
+    cpu = sweep_cpu_s(points) if cpu is None else cpu
+    val = {pt: cpu[pt] for pt in points if pt in cpu}
     return sum(map(len, val.values())), sum(map(sum, val.values())) / 3600.0, {pt: sum(c) / len(c) for pt, c in val.items()}
 
 
@@ -450,21 +482,23 @@ def validation_earlier_cost(cpu=None):
 
 
 def _left_h(v, v_cost):
-    """Estimated CPU-hours left of part 2 step 1 (``v``: :func:`validation_l30`'s dict)."""
-    per = v_cost[2]
-    rate = {pt: per.get(pt, c) for pt, c in VALIDATION_CPU_S.items()}
-    return (max(0, VALIDATION["n_min"] - v["n"]) * rate[v["point"]]
-            + max(0, VALIDATION["n_ref_min"] - v["n_ref"]) * rate[v["ref"]]) / 3600.0
+    """Estimated CPU-hours left of a validation (``v``: one of :func:`validations`' dicts; ``v_cost``: its
+    :func:`validation_cost`): the seeds short of its counts at their point's measured mean, else its ``cpu_s``."""
+    spec = validation_of(v)[1]
+    rate = {pt: v_cost[2].get(pt, c) for pt, c in spec["cpu_s"].items()}
+    return (max(0, spec["check"]["n_min"] - v["n"]) * rate[v["point"]]
+            + max(0, spec["check"]["n_ref_min"] - v["n_ref"]) * rate[v["ref"]]) / 3600.0
 
 
 def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
-    """CPU-hours per part, measured (``s*``: summaries; ``v_cost``, ``earlier``: part 2 step 1's), and the projection."""
+    """CPU-hours per part, measured (``s*``: summaries; ``v_cost``: {L: :func:`validation_cost`} of part 2's
+    validations, a row each that has run; ``earlier``: step 1's spent points), and the projection."""
     earlier = earlier or {}
     n_ear = sum(n for _, n, _ in earlier.values())
     h_ear = sum(h for _, _, h in earlier.values())
     cost = _read_json(os.path.join(RGG, "cost.json")) or {}
     p1 = sum(float(c.get("cpu_h", 0.0)) for c in cost.values())
-    n_val, p2v = v_cost[:2]
+    p2v = sum(c[1] for c in v_cost.values())
     def nh(s):   # (configurations, CPU-hours) of summaries ``s``
         return sum(a["n_configs"] for a in s.values()), sum(a["cpu_h"] for a in s.values())
     (n2, p2), (n3, p3h), (n4, p4h), (n4s, p4s) = nh(s2), nh(s3), nh(s4), nh(s4_sizes or {})
@@ -474,12 +508,17 @@ def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
     old = reproduction_dem.superseded()
     n_old = sum(int(m.get("n_jobs_done") or 0) for *_, m, _ in old)
     h_old = sum(float(m.get("cpu_h") or 0.0) for *_, m, _ in old)
+    val = []   # a row per validation that ran, step 1's spent points after its own
+    for L, spec in sorted(VALIDATIONS.items()):
+        n, h = v_cost.get(L, (0, 0.0))[:2]
+        val += [f"| 2, step {spec['step']} | the L = {L} validation ({', '.join(reversed(spec['cpu_s']))}) | {n} | "
+                f"{h:.2f} |"] if n else []
+        val += [f"| 2, step {spec['step']} | table rows checked before the switch ({', '.join(earlier)}) | {n_ear} | "
+                f"{h_ear:.2f} |"] if earlier and L == min(VALIDATIONS) else []
     lines = ["| part | what ran | configurations | CPU-hours (measured) |", "|---|---|---|---|",
              f"| 1 | RGG ensembles (r_span at L = {min(RGG_SIZES)}-{max(RGG_SIZES)}, and the S(r) ensembles) | "
              f"{sum(int(c.get('graphs', 0)) for c in cost.values())} graphs | {p1:.2f} |",
-             f"| 2, step 1 | the L = 30 validation ({', '.join(reversed(VALIDATION_POINTS))}) | {n_val} | {p2v:.2f} |",
-             *([f"| 2, step 1 | table rows checked before the switch ({', '.join(earlier)}) | {n_ear} | {h_ear:.2f} |"]
-               if earlier else []),
+             *val,
              f"| 2, steps 2-3 | the FSS ensembles | {n2} | {p2:.2f} |",
              f"| 3 | iso2d at L = 20, one parameter changed; the FSS of r_c(mu) | {n3} | {p3h:.2f} |",
              f"| 4 | six anisotropic systems, small sizes | {n4} | {p4h:.2f} |",
@@ -502,11 +541,13 @@ def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
 
 def dem_summaries():
     """The numbers of parts 2-4 from their stored records, once per report (dict)."""
-    cpu = sweep_cpu_s(VALIDATION_POINTS + tuple(VALIDATION_EARLIER))   # one read of the sweep's records for both
+    # one read of the sweep's records for the validations' points and the spent ones
+    cpu = sweep_cpu_s(tuple(pt for spec in VALIDATIONS.values() for pt in spec["cpu_s"]) + tuple(VALIDATION_EARLIER))
     return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL),
             "part3_fss": compute_part3_fss(), "part4": compute(),
-            "part4_sizes": compute(systems=SIZES4), "validation": validation_l30(),
-            "validation_cost": validation_cost(cpu), "validation_earlier": validation_earlier_cost(cpu)}
+            "part4_sizes": compute(systems=SIZES4), "validations": validations(),
+            "validation_cost": {L: validation_cost(cpu, L) for L in VALIDATIONS},
+            "validation_earlier": validation_earlier_cost(cpu)}
 
 
 def render_blocks(fss, dem=None):
@@ -516,7 +557,7 @@ def render_blocks(fss, dem=None):
     out = {}
     for name, lines in (("status", block_status(cost, dem)),
                         ("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
-                        ("part2", block_part2(dem["part2"], dem.get("validation"))), ("part3", block_part3(dem["part3"], dem["part3_fss"], dem["part2"][0])),
+                        ("part2", block_part2(dem["part2"], dem.get("validations"))), ("part3", block_part3(dem["part3"], dem["part3_fss"], dem["part2"][0])),
                         ("part4", block_part4(dem["part4"])),
                         ("part4-sizes", block_part4_sizes(dem["part4"], dem["part4_sizes"], dem["part2"])[0]),
                         ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"], dem["validation_cost"],
@@ -657,10 +698,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     q = sub.add_parser("run", help="run the missing parts (resumable), then report")
-    q.add_argument("--parts", default="1,2v,2,4,4s,3,4t,1s",
+    q.add_argument("--parts", default="1,2v,2,4,4s,3,2b,4t,1s",
                    help="comma-separated, in this order: 1 (RGG), 2v (part 2's validation), 2, 4, 4s (part 4's "
-                        "size series, the 2D systems), 3, 4t (the size series of the 3D systems and shear2d), 1s "
-                        "(part 1's S(r) at L >= 80) (default: all)")
+                        "size series, the 2D systems), 3, 2b (part 2 step 1b: the validation at L = 50, then L = 50 "
+                        "once it passed), 4t (the size series of the 3D systems and shear2d), 1s (part 1's S(r) at "
+                        "L >= 80) (default: all)")
     r = sub.add_parser("report", help="the generated blocks of docs/reproduction.md from the stored records")
     r.add_argument("--check", action="store_true", help="compare only; exit 1 when a block differs")
     sub.add_parser("quick", help="make a subset again and compare it with the stored records; report --check")
@@ -668,7 +710,8 @@ def main(argv=None):
     if a.cmd == "run":
         parts = [s for s in a.parts.split(",") if s]
         steps = {"1": run_rgg, "2v": run_part2_validation, "2": run_part2, "4": functools.partial(reproduction_dem.run_all, list(SYSTEMS)), "3": run_part3,
-                 "4s": run_part4_sizes, "4t": functools.partial(run_part4_sizes, which="rest"), "1s": run_rgg_s}
+                 "4s": run_part4_sizes, "2b": run_part2_later, "4t": functools.partial(run_part4_sizes, which="rest"),
+                 "1s": run_rgg_s}
         bad = [s for s in parts if s not in steps]
         if bad:
             ap.error(f"--parts: unknown part(s) {', '.join(bad)} (known: {', '.join(steps)})")

@@ -168,8 +168,9 @@ for _s in PART3.values():
 
 
 #: Part 2: L -> configurations of the 2D isotropic FSS (docs/reproduction.md, part 2: a standard error of
-#: r_c_eff <= 0.005, i.e. (sd(r_span) / 0.005)^2 and at least 50, sd from the sweep's records).
-PART2_SIZES = {10: 354, 20: 52, 30: 52, 40: 50}
+#: r_c_eff <= 0.005, i.e. (sd(r_span) / 0.005)^2 and at least 50, sd from the sweep's records). L = 50 runs once
+#: its own validation passed (``reproduction.part2_sizes``).
+PART2_SIZES = {10: 354, 20: 52, 30: 52, 40: 50, 50: 50}
 PART2 = {f"iso2d-L{L}": dict(params=_iso2d_row_L20(L=float(L)), scene="iso2d", weight="fn", dim=2, profiles=None,
                              part=2, n=n, L=L, extra=True, pcl=False, jam=True,
                              what=f"iso2d, L = {L}, the table row's protocol (speed-accuracy point fast300kn05L20)")
@@ -192,8 +193,9 @@ PART3_ALL = {**PART3, **PART3_FSS}
 
 
 #: CPU-seconds per configuration of the table row's protocol at L before a campaign at that L has run
-#: (docs/reproduction.md, part 2's plan; L = 40 scaled from 30 as the old row's, x 1.78).
-PLAN_CPU_S = {10: 48.0, 20: 138.0, 30: 296.0, 40: 527.0}
+#: (docs/reproduction.md, part 2's plan; L = 40 scaled from 30 as the old row's, x 1.78; L = 50 from part 2's
+#: measured costs: iso2d-L40's 375 x (50/40)^2.1, the exponent of the measured step from iso2d-L30's 205).
+PLAN_CPU_S = {10: 48.0, 20: 138.0, 30: 296.0, 40: 527.0, 50: 600.0}
 
 
 def cpu_s_per_config(name, meta_of=None):

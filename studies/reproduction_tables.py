@@ -1,7 +1,7 @@
 # -*- coding: utf-8 -*-
 """The report's blocks of the reproduction's DEM parts (docs/reproduction.md, written by ``reproduction.py
-report``), each a list of markdown lines: part 2 step 1's validation, parts 2, 3, 4, its size series and 6,
-and the publication-scale projection of part 5 (:data:`PAPER_CONFIG_H`)."""
+report``), each a list of markdown lines: part 2's validations (steps 1 and 1b, :data:`VALIDATIONS`), parts 2,
+3, 4, its size series and 6, and the publication-scale projection of part 5 (:data:`PAPER_CONFIG_H`)."""
 
 from __future__ import annotations
 
@@ -15,6 +15,8 @@ from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, N_BOOT, N_CONFI
 ISO2D_VALIDATED = (10, 20)
 #: The sizes that join once part 2 step 1 passes (:func:`~reproduction.validation_l30`).
 ISO2D_AFTER_L30 = (30, 40)
+#: The size that joins once part 2 step 1b (the L = 50 validation) passes too.
+ISO2D_AFTER_L50 = (50,)
 #: Part 2 step 1 (docs/reproduction.md): the table row at L = 30 (at least 10 seeds) against the published
 #: protocol (``refL30``, at least 6); it passes when every metric is within the seed-to-seed scatter.
 VALIDATION = dict(scene="iso2d", point="fast300kn05L30", n_min=10, n_ref_min=6)
@@ -26,19 +28,66 @@ VALIDATION_POINTS = tuple(VALIDATION_CPU_S)
 #: The sweep points step 1 ran before the table row changed (spent, counted in the status and part 5): point -> what.
 VALIDATION_EARLIER = {"fast300L30": "the first table row (k_n x 0.3) at L = 30, failed on Z",
                       "fast300kn05L20": "the row now (k_n x 0.5) at L = 20, before the switch"}
+#: Part 2 step 1b (issue 30, C): step 1's check at L = 50, 1.67 times L = 30, where the row's Z offset against the
+#: published protocol grew from +0.0014 (L = 20) to +0.0069 (L = 30) while the noise floor shrinks with L.
+VALIDATION_L50 = dict(scene="iso2d", point="fast300kn05L50", n_min=10, n_ref_min=6)
+#: CPU-seconds per seed before they run: the row at iso2d-L40's measured 375 x (50/40)^2.1 (the exponent of part
+#: 2's measured step from L = 30 to 40); the reference at refL30's measured 3258 x (50/30)^3.1 (the exponent of
+#: the reference's measured cost grew from 2.06 over L = 10-20 to 2.59 over 20-30).
+VALIDATION_L50_CPU_S = {VALIDATION_L50["point"]: 600.0, "refL50": 16000.0}
+#: Part 2's validations by L: ``step`` (its name in docs/reproduction.md), ``check`` (the arguments of
+#: ``speed_accuracy_report.validation``), ``cpu_s`` (its points -> CPU-s per seed before they run), ``sizes`` (part
+#: 2's sizes that join once it and every validation at a smaller L passed), ``earlier`` (spent points before it).
+VALIDATIONS = {30: dict(step="1", check=VALIDATION, cpu_s=VALIDATION_CPU_S, sizes=ISO2D_AFTER_L30,
+                        earlier=VALIDATION_EARLIER),
+               50: dict(step="1b", check=VALIDATION_L50, cpu_s=VALIDATION_L50_CPU_S, sizes=ISO2D_AFTER_L50,
+                        earlier={})}
+
+
+def validation_of(v):
+    """(L, :data:`VALIDATIONS`[L]) of a validation's dict ``v`` (``speed_accuracy_report.validation``'s), by its point."""
+    return next((L, spec) for L, spec in VALIDATIONS.items() if spec["check"]["point"] == v["point"])
+
+
+def sizes_before(L):
+    """Part 2's sizes while the validation at ``L`` has not passed: :data:`ISO2D_VALIDATED` and the sizes of every
+    validation at a smaller L."""
+    return ISO2D_VALIDATED + sum((spec["sizes"] for k, spec in sorted(VALIDATIONS.items()) if k < L), ())
+
+
+def part2_sizes_of(checks):
+    """Part 2's sizes from its validations ``checks`` ({L: validation dict}; one not given has not passed):
+    :data:`ISO2D_VALIDATED`, with each validation's ``sizes`` once it and every one at a smaller L passed; none
+    once the first failed (the table row must change), the sizes before it once a later one failed."""
+    sizes = ISO2D_VALIDATED
+    for i, L in enumerate(sorted(VALIDATIONS)):
+        v = checks.get(L)
+        if v is None or not v["passed"]:
+            return () if i == 0 and v is not None and v["complete"] else sizes
+        sizes += VALIDATIONS[L]["sizes"]
+    return sizes
+
+
+def _Ls(sizes):
+    return ", ".join(f"{L:g}" for L in sizes)
 
 
 def validation_sentence(v):
-    """One line of the L = 30 validation's state (``v``: :func:`~reproduction.validation_l30`'s dict)."""
-    head = (f"Step 1, the table row at L = 30 ({v['point']}, {v['n']} of {VALIDATION['n_min']} seeds) against the "
-            f"published protocol ({v['ref']}, {v['n_ref']} of {VALIDATION['n_ref_min']} seeds): ")
+    """One line of a validation's state (``v``: :func:`~reproduction.validations`' dict of one L)."""
+    L, spec = validation_of(v)
+    before, first = sizes_before(L), L == min(VALIDATIONS)
+    head = (f"Step {spec['step']}, the table row at L = {L} ({v['point']}, {v['n']} of {spec['check']['n_min']} seeds) "
+            f"against the published protocol ({v['ref']}, {v['n_ref']} of {spec['check']['n_ref_min']} seeds): ")
     if v["passed"]:
         return head + ("**passed**, every metric within the seed-to-seed scatter (docs/speed-accuracy.md); "
-                       f"part 2 runs L = {', '.join(f'{L:g}' for L in ISO2D_VALIDATED + ISO2D_AFTER_L30)}.")
+                       f"part 2 runs L = {_Ls(before + spec['sizes'])}.")
     if v["complete"] and v["flagged"]:
-        return head + (f"**failed**: beyond the scatter: {', '.join(v['flagged'])}; the table row must change "
-                       "before part 2 runs (every size with the new row).")
-    return head + (f"in progress; until it passes part 2 runs L = {', '.join(f'{L:g}' for L in ISO2D_VALIDATED)}"
+        return head + (f"**failed**: beyond the scatter: {', '.join(v['flagged'])}; " + (
+            "the table row must change before part 2 runs (every size with the new row)." if first else
+            f"L = {_Ls(spec['sizes'])} waits for a table row that passes at L = {L} (part 2 keeps L = {_Ls(before)})."))
+    if not v["n"] and not v["n_ref"]:
+        return head + f"not run yet (its cost: the status table); until it passes part 2 runs L = {_Ls(before)}."
+    return head + (f"in progress; until it passes part 2 runs L = {_Ls(before)}"
                    + (f" (so far beyond the scatter: {', '.join(v['flagged'])})" if v["flagged"] else "") + ".")
 
 
@@ -70,14 +119,16 @@ def jammed_line(jammed):
                         for k, v in jammed.items()) + "."]
 
 
-def block_part2(part2=None, check=None):
-    """Part 2's block: the validation's state (``check``, or none), the sizes, the FSS (``part2``: compute_part2's)."""
+def block_part2(part2=None, checks=None):
+    """Part 2's block: the validations' states (``checks``: {L: validation dict}, or none), the sizes (one without
+    records only while its validations allow it: :func:`part2_sizes_of`), the FSS (``part2``: compute_part2's)."""
     summaries, recs, fss = compute_part2() if part2 is None else part2
-    lines = [validation_sentence(check), ""] if check else []
+    lines = [x for L in sorted(checks or {}) for x in (validation_sentence(checks[L]), "")]
+    shown = {k: spec for k, spec in PART2.items() if k in summaries or not checks or spec["L"] in part2_sizes_of(checks)}
     lines += ["| L | configurations (target) | grains | area fraction | Z (no rattlers) | r_c_eff = mean r_span | "
              "Delta | r* = argmax Fbar_n [95 %] | r of the S(r) peak [95 %] | F_c / <F_n> [95 %] | r_m(F_c) | "
              "CPU-hours |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    lines += _rows(PART2, summaries, 12, lambda name, spec: [str(spec["L"]), f"0 ({spec['n']})"],
+    lines += _rows(shown, summaries, 12, lambda name, spec: [str(spec["L"]), f"0 ({spec['n']})"],
                    lambda name, spec, a: [
                        str(spec["L"]), f"{a['n_configs']} ({a['target']})", f"{a['grains']:.0f}",
                        _pm(a["phi"], a["phi_se"], "%.4f"), _pm(a["Z"], a["Z_se"], "%.3f"),

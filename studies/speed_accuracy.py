@@ -54,7 +54,7 @@ REPO = os.path.dirname(HERE)
 
 #: Points run after every other missing job (the most expensive, beyond the ~15 CPU-hour plan if the
 #: estimates hold: a session that runs out of time has done the rest first).
-LAST = {"shear2d": ("refL20", "fastL30")}
+LAST = {"shear2d": ("refL20", "fastL30"), "iso2d": ("refL50",)}
 #: Seeds per point (the issue: at least 5, 10 or more where affordable, within about 15 CPU-hours
 #: for the whole sweep; "many" is the ensemble-size data set). Every point has 5; the references and
 #: the fast protocols, which every comparison and the recommendation rest on, get 10 (noise floors
@@ -66,7 +66,9 @@ SEEDS_OF_SCENE = {"shear2d": {"fast01": 5},
                   # L = 20 and the two fast protocols measured against it get 10 as well
                   "iso2d": {"fast": 5, "refL20": 10, "fast300L20": 10, "fastL20": 10,
                             # issue 11, part 2: the table row's protocol at L = 30 against the reference
-                            "refL30": 6, "fast300L30": 10, "fast300kn05L30": 10, "fast300kn05L20": 10}}
+                            "refL30": 6, "fast300L30": 10, "fast300kn05L30": 10, "fast300kn05L20": 10,
+                            # issue 30, C (part 2 step 1b): the table row at L = 50 against the reference there
+                            "refL50": 6, "fast300kn05L50": 10}}
 
 
 def n_seeds(scene, point):

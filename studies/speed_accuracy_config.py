@@ -101,6 +101,10 @@ POINTS = {
         # the table row after fast300L30's Z flag (FAST_ISO_KN05), against refL30 and refL20
         "fast300kn05L30": ("size", dict(FAST_ISO_KN05, L=30.0), "fast with ramp 300, k_n x 0.5, L = 30"),
         "fast300kn05L20": ("size", dict(FAST_ISO_KN05, L=20.0), "fast with ramp 300, k_n x 0.5, L = 20 (the table row's protocol)"),
+        # the table row checked again at L = 50 (issue 30, C; docs/reproduction.md, part 2 step 1b), against the
+        # reference there (~4.4 CPU-hours each, estimated; restart checkpoints as refL30's)
+        "fast300kn05L50": ("size", dict(FAST_ISO_KN05, L=50.0), "fast with ramp 300, k_n x 0.5, L = 50"),
+        "refL50": ("size-ref", dict(L=50.0, checkpointEvery=100.0), "reference, L = 50"),
         "many": ("ensemble", dict(FAST_ISO), "fast protocol, many seeds (item 5)"),
     },
     "shear2d": {

@@ -277,12 +277,12 @@ def test_l30_validation_decides_part2_s_sizes():
            [_validation_record("refL30", s, 0.80) for s in range(1, 7)]
     ok = sar.validation(same, v["scene"], v["point"], v["n_min"], v["n_ref_min"])
     assert ok["passed"] and ok["n"] == 10 and ok["n_ref"] == 6 and abs(ok["err"]["phi"]["err"]) < 1e-12
-    assert reproduction.part2_sizes(ok) == (10, 20, 30, 40)
+    assert reproduction.part2_sizes({30: ok}) == (10, 20, 30, 40)
     assert "**passed**" in reproduction.validation_sentence(ok)
 
     short = sar.validation(same[:-1], v["scene"], v["point"], v["n_min"], v["n_ref_min"])
     assert not short["complete"] and not short["passed"] and short["n_ref"] == 5
-    assert reproduction.part2_sizes(short) == (10, 20)
+    assert reproduction.part2_sizes({30: short}) == (10, 20)
     assert "5 of 6 seeds" in reproduction.validation_sentence(short)
 
     rng = np.random.default_rng(3)
@@ -291,8 +291,87 @@ def test_l30_validation_decides_part2_s_sizes():
     bad = sar.validation(shifted, v["scene"], v["point"], v["n_min"], v["n_ref_min"])
     assert bad["complete"] and not bad["passed"] and bad["flagged"] == ["area fraction"]
     assert bad["err"]["phi"]["err"] == pytest.approx(0.05, abs=0.004)
-    assert reproduction.part2_sizes(bad) == ()
+    assert reproduction.part2_sizes({30: bad}) == ()
     assert "**failed**" in reproduction.validation_sentence(bad)
+
+
+def _checks_l50(n50=10, n_ref50=6, phi50=0.80, l30=True):
+    """{L: validation dict} of part 2's validations from fabricated records: L = 30 passed (``l30``) or one
+    reference seed short; L = 50 with ``n50`` / ``n_ref50`` seeds, its row's area fraction ``phi50`` (the
+    reference's 0.80; both with a little scatter)."""
+    import numpy as np
+    import speed_accuracy_report as sar
+    rng = np.random.default_rng(7)
+    recs = [_validation_record("fast300kn05L30", s, 0.80) for s in range(1, 11)] + \
+           [_validation_record("refL30", s, 0.80) for s in range(1, 7 if l30 else 6)]
+    recs += [_validation_record("fast300kn05L50", s, phi50 + 0.002 * rng.normal()) for s in range(1, n50 + 1)] + \
+            [_validation_record("refL50", s, 0.80 + 0.002 * rng.normal()) for s in range(1, n_ref50 + 1)]
+    return {L: sar.validation(recs, spec["check"]["scene"], spec["check"]["point"], spec["check"]["n_min"],
+                              spec["check"]["n_ref_min"]) for L, spec in reproduction.VALIDATIONS.items()}
+
+
+def test_l50_validation_adds_l50_to_part2_only_once_it_passed():
+    """Part 2 step 1b: L = 50 joins part 2 only once the table row's 10 seeds at L = 50 and refL50's 6 are there
+    within the scatter, after step 1 passed; not run, short, failed (L = 10-40 kept), or with step 1 not passed,
+    it does not, and part 2's table lists L = 50 without records only once it may run."""
+    v = reproduction.VALIDATION_L50
+    assert (v["point"], v["n_min"], v["n_ref_min"]) == ("fast300kn05L50", 10, 6)
+    ok = _checks_l50()
+    assert ok[50]["passed"] and ok[50]["ref"] == "refL50" and (ok[50]["n"], ok[50]["n_ref"]) == (10, 6)
+    assert reproduction.part2_sizes(ok) == (10, 20, 30, 40, 50)
+    assert reproduction.validation_sentence(ok[50]).startswith(
+        "Step 1b, the table row at L = 50 (fast300kn05L50, 10 of 10 seeds) against the published protocol "
+        "(refL50, 6 of 6 seeds): **passed**")
+    assert reproduction.validation_sentence(ok[50]).endswith("part 2 runs L = 10, 20, 30, 40, 50.")
+    assert reproduction.validation_sentence(ok[30]).endswith("part 2 runs L = 10, 20, 30, 40.")
+    assert reproduction.part2_sizes({30: ok[30]}) == (10, 20, 30, 40)   # one not given has not passed
+    none = _checks_l50(0, 0)
+    assert reproduction.part2_sizes(none) == (10, 20, 30, 40)
+    assert "not run yet" in reproduction.validation_sentence(none[50])
+    short = _checks_l50(10, 5)
+    assert not short[50]["complete"] and reproduction.part2_sizes(short) == (10, 20, 30, 40)
+    assert "in progress; until it passes part 2 runs L = 10, 20, 30, 40." in reproduction.validation_sentence(short[50])
+    bad = _checks_l50(phi50=0.85)
+    assert bad[50]["complete"] and bad[50]["flagged"] == ["area fraction"]
+    assert reproduction.part2_sizes(bad) == (10, 20, 30, 40)
+    assert "**failed**" in reproduction.validation_sentence(bad[50]) and \
+        "(part 2 keeps L = 10, 20, 30, 40)" in reproduction.validation_sentence(bad[50])
+    early = _checks_l50(l30=False)
+    assert early[50]["passed"] and not early[30]["passed"] and reproduction.part2_sizes(early) == (10, 20)
+    for checks, listed in ((none, False), (short, False), (ok, True)):
+        lines = reproduction.block_part2(({}, {}, None), checks)
+        assert lines[0].startswith("Step 1, ") and lines[1] == "" and lines[2].startswith("Step 1b, ")
+        assert "| 40 | 0 (50) |" + " |" * 10 in lines
+        assert ("| 50 | 0 (50) |" + " |" * 10 in lines) == listed
+
+
+def test_run_orders_part2_step_1b_after_part3_and_gates_l50(monkeypatch):
+    """``run``'s default order puts part 2 step 1b (the L = 50 validation, then L = 50) after part 3 (issue 30:
+    C after B) and before the 3D size series; it waits for step 1, and runs L = 50 only once it passed."""
+    import functools
+    calls = []
+
+    def stub(name):
+        return lambda *a, **k: calls.append(name) or []
+    for fn, name in (("run_rgg", "1"), ("run_part2_validation", "2v"), ("run_part2", "2"), ("run_part3", "3"),
+                     ("run_rgg_s", "1s"), ("run_part2_later", "2b")):
+        monkeypatch.setattr(reproduction, fn, stub(name))
+    monkeypatch.setattr(reproduction, "run_part4_sizes", lambda which="2d", **k: calls.append(
+        "4s" if which == "2d" else "4t") or [])
+    monkeypatch.setattr(reproduction.reproduction_dem, "run_all", stub("4"))
+    monkeypatch.setattr(reproduction, "report", lambda *a, **k: [])
+    assert reproduction.main(["run"]) == 0
+    assert calls == ["1", "2v", "2", "4", "4s", "3", "2b", "4t", "1s"]
+    monkeypatch.undo()
+
+    ran = []
+    monkeypatch.setattr(reproduction, "run_part2_validation", lambda L=30: ran.append(("validation", L)))
+    monkeypatch.setattr(reproduction, "run_part2", lambda sizes=None, workers=2, **k: ran.append(("part 2", list(sizes))) or [])
+    for checks, want in ((_checks_l50(l30=False), []), (_checks_l50(10, 5), [("validation", 50), ("part 2", [])]),
+                         (_checks_l50(), [("validation", 50), ("part 2", [50])])):
+        monkeypatch.setattr(reproduction, "validations", functools.partial(dict, checks))
+        ran.clear()
+        assert reproduction.run_part2_later() == [] and ran == want
 
 
 def test_part3_fss_of_r_c_mu_from_records(tmp_path):
@@ -456,7 +535,7 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     pt = reproduction.VALIDATION["point"]
     v = dict(point=pt, ref="refL30", n=10, n_ref=3, complete=False, passed=False, flagged=[])
     dem = {"part2": ({"iso2d-L20": dict(n_configs=17, cpu_h=0.42)}, {}, None), "part3": {}, "part4": {},
-           "validation": v, "validation_cost": (13, 1.25, {pt: 250.0}),
+           "validations": {30: v}, "validation_cost": {30: (13, 1.25, {pt: 250.0})},
            "validation_earlier": {"fast300L30": ("the first row", 10, 0.70)}}
     import reproduction_chains
     monkeypatch.setattr(reproduction_chains, "load", lambda name, root=None: None)   # no part 6 records
@@ -479,7 +558,7 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
     # step 1's points before the row changed: spent, nothing left
     assert "| 2, step 1 | the first row (fast300L30) | 10 (done) | 0.70 |  | speed-accuracy records |" in lines
     assert lines[-1].startswith(f"| all | | | {1.67 + 1.83 + 0.70:.2f} | ")
-    p5 = reproduction.block_part5({}, {}, {}, (0, 0.0), {"fast300L30": ("the first row", 10, 0.70)})
+    p5 = reproduction.block_part5({}, {}, {}, {30: (0, 0.0, {})}, {"fast300L30": ("the first row", 10, 0.70)})
     # the superseded records' CPU and the earlier rows' in part 5's total
     assert "| 2 | records of an earlier protocol (superseded, replaced) | 65 | 1.83 |" in p5
     assert "| 2, step 1 | table rows checked before the switch (fast300L30) | 10 | 0.70 |" in p5
@@ -489,6 +568,44 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
         "2026-12-17 20:52 - 22:31"
     assert reproduction._ran(dict(jobs_started="2026-12-17 20:52", jobs_ended="2026-12-18 01:05")) == \
         "2026-12-17 20:52 - 2026-12-18 01:05"
+
+
+def test_status_lists_step_1b_and_l50_with_their_estimates_then_measured_means(monkeypatch):
+    """The status block's step 1b row and iso2d-L50, listed from the start: before anything ran at L = 50, the
+    estimates (10 x 600 + 6 x 16,000 CPU-s; 50 configurations x 600); with seeds and configurations done, the
+    measured means for the rest. Part 5 counts step 1b only once it has configurations."""
+    import reproduction_chains
+    import reproduction_dem as dem_mod
+    meta = {}
+    monkeypatch.setattr(dem_mod, "load_meta", lambda name, root=None, **kw: meta.get(name, {}))
+    monkeypatch.setattr(dem_mod, "superseded", lambda: [])
+    monkeypatch.setattr(reproduction_chains, "load", lambda name, root=None: None)
+    assert reproduction.VALIDATIONS[50]["cpu_s"] == {"fast300kn05L50": 600.0, "refL50": 16000.0}
+    assert rsys.PART2_SIZES[50] == 50 and rsys.PLAN_CPU_S[50] == 600.0
+
+    def status(checks, cost, s2):
+        dem = {"part2": (s2, {}, None), "part3": {}, "part4": {}, "validations": checks, "validation_cost": cost}
+        return reproduction.block_status({}, dem)
+    none = _checks_l50(0, 0)
+    cost = {30: (16, 6.25, {"fast300kn05L30": 296.0, "refL30": 3258.0}), 50: (0, 0.0, {})}
+    lines = status(none, cost, {})
+    assert "| 2, step 1b | validation at L = 50: fast300kn05L50 / refL50 | 0 / 0 (10 / 6) | 0.00 | 28.33 |  |" in lines
+    assert "| 2 | iso2d-L50 | 0 (50) | 0.00 | 8.33 |  |" in lines
+    assert lines.index("| 2 | iso2d-L50 | 0 (50) | 0.00 | 8.33 |  |") == \
+        next(i for i, x in enumerate(lines) if x.startswith("| 2 | iso2d-L40 |")) + 1
+    # 4 of the row's seeds and 2 of the reference's done; 10 configurations at L = 50 at 720 CPU-s each
+    part = _checks_l50(4, 2)
+    meta["iso2d-L50"] = dict(jobs_started="2027-01-02 10:00", jobs_ended="2027-01-02 12:00", n_jobs_done=10, cpu_h=2.0)
+    cost[50] = (6, 4.0, {"fast300kn05L50": 700.0, "refL50": 15000.0})
+    lines = status(part, cost, {"iso2d-L50": dict(n_configs=10, cpu_h=2.0)})
+    assert (f"| 2, step 1b | validation at L = 50: fast300kn05L50 / refL50 | 4 / 2 (10 / 6) | 4.00 | "
+            f"{(6 * 700 + 4 * 15000) / 3600:.2f} | running |") in lines
+    assert "| 2 | iso2d-L50 | 10 (50) | 2.00 | 8.00 | 2027-01-02 10:00 - 12:00 |" in lines
+    p5 = reproduction.block_part5({}, {}, {}, {30: cost[30], 50: (0, 0.0, {})})
+    assert not any("L = 50 validation" in x for x in p5)
+    p5 = reproduction.block_part5({}, {}, {}, cost)
+    assert "| 2, step 1b | the L = 50 validation (refL50, fast300kn05L50) | 6 | 4.00 |" in p5
+    assert "| 2, step 1 | the L = 30 validation (refL30, fast300kn05L30) | 16 | 6.25 |" in p5
 
 
 def reproduction_dem_all():
