@@ -94,6 +94,25 @@ def test_table_reader_matches_yade(tmp_path):
     assert ours[3].description == "L=6.0,seed=1__line=9__"
 
 
+@needs_yade
+def test_a_star_leaves_the_scripts_default(tmp_path):
+    """'*' in a campaign row: the job's one-row table leaves the column out, so readParamsFromTable in YADE gives
+    the script's default (a '*' written through failed every job: YADE evaluates it)."""
+    from granperc.campaign.table import write_row_table
+    table = tmp_path / "star.table"
+    table.write_text("a b c\n7 * 'x'\n")
+    row = read_table(str(table))[0]
+    spec = write_row_table(tmp_path / "job.table", row, {"outdir": repr(str(tmp_path))})
+    assert (tmp_path / "job.table").read_text().split()[:3] == ["a", "c", "outdir"] and row.params["b"] == "*"
+    probe = tmp_path / "probe.py"
+    probe.write_text("import sys\nfrom yade import utils\nimport yade.params\n"
+                     f"utils.readParamsFromTable(tableFileLine={spec!r}, a=1, b=2.5, c='y', outdir='.')\n"
+                     "t = yade.params.table\nprint('GOT', t.a, t.b, t.c)\nsys.stdout.flush()\n")
+    r = subprocess.run([YADE, "-n", "-x", "-j1", str(probe)], cwd=str(tmp_path), stdout=subprocess.PIPE,
+                       stderr=subprocess.STDOUT, text=True, timeout=120)
+    assert "GOT 7 2.5 x" in r.stdout, r.stdout[-2000:]
+
+
 @pytest.mark.parametrize("text, words", [
     ("", "empty parameter table"),
     ("a b\n", "a header line and no parameter row"),

@@ -188,7 +188,8 @@ def read_table(path) -> List[Row]:
 def write_row_table(path, row: Row, overrides: Dict[str, str]) -> str:
     """Write ``row`` as a one-row table at ``path`` with ``overrides`` (column -> value text); return ``path:2``.
 
-    The header holds the row's columns (bangs already removed) and
+    The header holds the row's columns (bangs already removed; those whose
+    value is ``*`` left out, so that the scene keeps its default) and
     ``description``, so ``readParamsFromTable`` gives the scene exactly the
     row's values (and ``O.tags['description']`` its label), with the
     overridden ones (the campaign's ``outdir``) replaced or added.
@@ -197,7 +198,8 @@ def write_row_table(path, row: Row, overrides: Dict[str, str]) -> str:
 
     vals = dict(row.values)
     vals.update(overrides)
-    names = [k for k in vals if k != "description"] + ["description"]
+    # a '*' column is left out: readParamsFromTable then gives the script's default (YADE itself evaluates '*')
+    names = [k for k in vals if k != "description" and vals[k] != "*"] + ["description"]
     desc = vals["description"] or "default"
     vals["description"] = re.sub(r"\s+", "_", desc)
     text = " ".join(names) + "\n" + " ".join(vals[n] for n in names) + "\n"
