@@ -104,6 +104,12 @@ def test_a_star_leaves_the_scripts_default(tmp_path):
     row = read_table(str(table))[0]
     spec = write_row_table(tmp_path / "job.table", row, {"outdir": repr(str(tmp_path))})
     assert (tmp_path / "job.table").read_text().split()[:3] == ["a", "c", "outdir"] and row.params["b"] == "*"
+    from granperc.campaign.jobs import job_id
+    (tmp_path / "without.table").write_text("a c\n7 'x'\n")
+    (tmp_path / "other.table").write_text("a b c\n7 2.5 'x'\n")
+    ids = [job_id(str(tmp_path / "s.py"), read_table(str(tmp_path / t))[0])
+           for t in ("star.table", "without.table", "other.table")]
+    assert ids[0] == ids[1] != ids[2]   # '*' is the job without the column
     probe = tmp_path / "probe.py"
     probe.write_text("import sys\nfrom yade import utils\nimport yade.params\n"
                      f"utils.readParamsFromTable(tableFileLine={spec!r}, a=1, b=2.5, c='y', outdir='.')\n"

@@ -53,9 +53,10 @@ def job_id(script, row: Row) -> str:
 
     ``outdir`` and ``description`` are left out (the campaign sets the
     first, the second is a label), so a rerun matches rows whatever their
-    place or label in the table.
+    place or label in the table; so are the columns whose value is ``*``
+    (the scene's default: the job is the one without that column).
     """
-    params = {k: ("*" if v == "*" else repr(evaluate(v))) for k, v in row.params.items() if k != "outdir"}
+    params = {k: repr(evaluate(v)) for k, v in row.params.items() if k != "outdir" and v != "*"}
     special = {k: v for k, v in row.special.items() if k in ("!EXEC",)}
     blob = json.dumps({"script": os.path.realpath(script), "params": params, "special": special}, sort_keys=True)
     # blanks, '#' and ':' of the script's name become '_': the id names the job's table, which YADE_BATCH
