@@ -28,6 +28,7 @@ sys.path[:0] = [p for p in (REPO, HERE) if p not in sys.path]
 
 from granperc.outputs import (atomic_write_text, read_json as _read_json, replace_block,  # noqa: E402
                              write_json as _write_json)
+import pointforce_noise  # noqa: E402
 import reproduction_dem  # noqa: E402
 from reproduction_figures import figure_part3, figure_sizes, figures, figures_part2  # noqa: E402
 from reproduction_fits import compute, compute_part2, compute_part3_fss, kn_trend, target_of  # noqa: E402
@@ -303,7 +304,7 @@ def run_part3(workers=2):
 
 
 # ----------------------------------------------------------------------------- report
-BLOCKS = ("status", "part1-records", "part1-fits", "part2", "part3", "part4", "part4-sizes", "part5", "part6")
+BLOCKS = ("status", "part1-records", "part1-fits", "part2", "part3", "part4", "part4-sizes", "part4-noise", "part5", "part6")
 
 
 def _marks(name):
@@ -560,6 +561,8 @@ def render_blocks(fss, dem=None):
                         ("part2", block_part2(dem["part2"], dem.get("validations"))), ("part3", block_part3(dem["part3"], dem["part3_fss"], dem["part2"][0])),
                         ("part4", block_part4(dem["part4"])),
                         ("part4-sizes", block_part4_sizes(dem["part4"], dem["part4_sizes"], dem["part2"])[0]),
+                        ("part4-noise", pointforce_noise.block_lines()
+                         or ["Not run yet: `/usr/bin/python3 studies/pointforce_noise.py run`."]),
                         ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"], dem["validation_cost"],
                                               dem.get("validation_earlier"), dem.get("part4_sizes"))),
                         ("part6", block_part6())):

@@ -61,8 +61,11 @@ SYSTEMS = {
     "column3d": dict(params={}, weight="fn", dim=3, profiles=2.0,
                      what="sheared column 3D, 2W = 6, D = 6, H = 12 (small default, 3 states at strain 1-2 in "
                           "steady state; profiles along the stationary wall)"),
-    "pointforce2d": dict(params={}, weight="dfn", dim=2, profiles=None,
-                         what="point force 2D, 2W = 20, H = 10 (small default), Delta F_n > 0 weighting"),
+    # every point-force bed is static at the published KE/grain < 1e-12: at the small default's 1e-6 the bed's
+    # creep between the two states is larger than its response to the force (studies/pointforce_noise.py)
+    "pointforce2d": dict(params=dict(keStop=1e-12), weight="dfn", dim=2, profiles=None,
+                         what="point force 2D, 2W = 20, H = 10 (small default, KE/grain < 1e-12), Delta F_n > 0 "
+                              "weighting"),
 }
 #: The campaign's per-state analysis besides the defaults and the weight: every directed contact a seed.
 ANALYSIS = dict(seed_fraction="all")
@@ -92,14 +95,16 @@ SIZES4 = {
                        what="silo 2D, 2W = 20, H = 40 (KE/grain 1e-6)"),
     "silo2d-W40": dict(series="silo2d", size=40, n=20, params=dict(width=40.0, height=80.0, tMax=8000.0),
                        what="silo 2D, 2W = 40, H = 80 (KE/grain 1e-6)"),
-    "pointforce2d-W40": dict(series="pointforce2d", size=40, n=30, params=dict(W2=40.0, H=20.0, tMax=1000.0),
-                             what="point force 2D, 2W = 40, H = 20, Delta F_n > 0 weighting"),
+    "pointforce2d-W40": dict(series="pointforce2d", size=40, n=30,
+                             params=dict(W2=40.0, H=20.0, keStop=1e-12, tMax=1000.0),
+                             what="point force 2D, 2W = 40, H = 20, KE/grain < 1e-12, Delta F_n > 0 weighting"),
     # the bed at 2W = 80 fills from the height of 2W = 40's (phi0 0.2, not 0.1): falling from twice as high, every
     # grain reached the floor at about 22 d_p per unit time, and all 9 finished jobs failed on the overlap guard
     # (0.102-0.119 d_p > 0.1; 2W = 40's largest was 0.051)
-    "pointforce2d-W80": dict(series="pointforce2d", size=80, n=20, params=dict(W2=80.0, H=40.0, phi0=0.2, tMax=2000.0),
-                             what="point force 2D, 2W = 80, H = 40 (filled from 2W = 40's height: phi0 0.2), Delta F_n "
-                                  "> 0 weighting"),
+    "pointforce2d-W80": dict(series="pointforce2d", size=80, n=20,
+                             params=dict(W2=80.0, H=40.0, phi0=0.2, keStop=1e-12, tMax=2000.0),
+                             what="point force 2D, 2W = 80, H = 40 (filled from 2W = 40's height: phi0 0.2), KE/grain < "
+                                  "1e-12, Delta F_n > 0 weighting"),
     # uniaxial compression stops on the load-bearing grains' KE at every size (docs: spinning rattlers at L = 30)
     **{f"uniaxial2d-L{L}": dict(series="uniaxial2d", size=L, n=n, params=dict(L=L, keGrains="bearing", tMax=800.0),
                                 what=f"uniaxial compression 2D, L = {L} (ramp 100, load-bearing KE/grain 1e-6)")
