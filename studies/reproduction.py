@@ -65,8 +65,9 @@ QUICK_GRAPHS = {20: 400, 40: 200, 80: 200, 160: 50, 320: 10, 640: 3, 1280: 2}
 #: The fine-grid S(r) ensembles' subset: L -> the first graphs whose curves ``run`` stores apart (rgg/S/L<L>-fine-
 #: first<k>/) and ``quick`` makes again and compares byte for byte (the ensemble keeps its means only).
 QUICK_S_FINE = {320: 2, 640: 1}
-#: Part 4: the configurations ``quick`` runs again with YADE (the cheapest systems, about 10 CPU-s each).
-QUICK_PART4 = {"pointforce2d": 2, "silo2d": 2, "silo2d-W20": 2}
+#: Parts 3-4: the configurations ``quick`` runs again with YADE (the cheapest systems, about 10 CPU-s each; of
+#: issue 30's series the cheapest larger size, uniaxial2d-L20, and the first of the stiffness test's kn0.3, ~40).
+QUICK_PART4 = {"pointforce2d": 2, "silo2d": 2, "silo2d-W20": 2, "uniaxial2d-L20": 2, "kn0.3": 1}
 #: Part 6: the systems whose first states ``quick`` compares again (:func:`quick_chains`).
 QUICK_CHAINS = {"silo2d": 2}
 N_BOOT = 1000
@@ -647,16 +648,18 @@ def quick():
 
 
 def quick_part4(scene, k):
-    """Part 4's ``scene``: its first ``k`` configurations run again, True if their records equal the stored ones."""
-    stored = os.path.join(RESULTS_OF[4], scene)
+    """A part 3 or 4 ``scene``: its first ``k`` configurations run again, True if their records equal the stored
+    ones."""
+    part = reproduction_dem.spec_of(scene)["part"]
+    stored = os.path.join(RESULTS_OF[part], scene)
     if not os.path.exists(os.path.join(stored, "run.json")):
-        print(f"quick: part 4 {scene}: no stored records, skipped")
+        print(f"quick: part {part} {scene}: no stored records, skipped")
         return True
     t0 = time.time()
     out = _run_again(scene, k)
     bad = compare_records(out, stored)
     n = len(record_rows(out))
-    print(f"quick: part 4 {scene}: {k} configurations run again ({time.time() - t0:.0f} s): "
+    print(f"quick: part {part} {scene}: {k} configurations run again ({time.time() - t0:.0f} s): "
           + (f"all {n} states' records equal to the stored ones" if not bad else f"{len(bad)} of {n} DIFFER"),
           *("   " + line for line in bad[:5]), sep="\n")
     return not bad

@@ -26,6 +26,7 @@ def configurations_needed(scene, rec):
     n0 = spec.get("n", N_CONFIG)
     if spec.get("peak_grow"):
         n, hw = peak_interval(rec)
+        hw = round(hw, 9) if np.isfinite(hw) else hw   # a half-width of grid points: 0.02, not 0.02 + 2e-17
         if n < 2 or not np.isfinite(hw) or hw <= PEAK_HW_TARGET:
             return max(n0, n)
         return int(min(max(n0, int(np.ceil(n * (hw / PEAK_HW_TARGET) ** 2))), int(PEAK_GROW_MAX * n0)))

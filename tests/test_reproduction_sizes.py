@@ -50,6 +50,17 @@ def test_a_size_series_system_grows_until_its_peak_is_known_to_two_hundredths():
     assert dem.configurations_needed("silo2d", flat) == want   # the small default grows by the same rule
 
 
+def test_an_interval_of_exactly_two_hundredths_is_enough(monkeypatch):
+    """r*'s bootstrap limits are grid points: [0.62, 0.66] is +-0.02 although 0.5 (0.66 - 0.62) > 0.02 in floats
+    (which grew silo2d-W40 one configuration at a time)."""
+    hw = 0.5 * (0.66 - 0.62)
+    assert hw > rsys.PEAK_HW_TARGET
+    monkeypatch.setattr(rfits, "peak_interval", lambda rec: (21, hw))
+    assert rfits.configurations_needed("silo2d-W40", {}) == 21
+    monkeypatch.setattr(rfits, "peak_interval", lambda rec: (21, 0.5 * (0.67 - 0.62)))
+    assert rfits.configurations_needed("silo2d-W40", {}) == 33   # ceil(21 x 1.25^2)
+
+
 def test_r_star_fits_recover_a_known_limit():
     """r*(L) = 0.60 - 0.5 L^(-1/nu) exactly at four sizes: the fit at that nu gives 0.60 with chi^2 ~ 0, the
     free fit finds nu, the other fixed nu misses and the union holds both."""
