@@ -16,6 +16,7 @@ the force point is the middle of the free surface (x = W, the highest contact), 
 response is resolved at a keStop when the null's ``far`` is well below the force's (:data:`NOISE_MAX`).
 
     /usr/bin/python3 studies/pointforce_noise.py run      # resumable campaign (studies/cache/pointforce_noise)
+    /usr/bin/python3 studies/pointforce_noise.py records  # the records of the jobs done so far (an interrupted run)
     /usr/bin/python3 studies/pointforce_noise.py report   # prints the table; reproduction.py report puts it in
                                                           # docs/reproduction.md (block part4-noise)
 
@@ -72,24 +73,35 @@ def measure(state):
                 grew=float(np.mean(dfn > 0)), fn=float(np.mean(state.fn)))
 
 
-def run(workers=2):
-    """The campaign (resumable), then :data:`RECORDS` from its states."""
+def _campaign():
     from granperc.campaign.engine import Campaign
-    from granperc.campaign.ledger import Ledger
-    from granperc.parallel import close_client, make_cluster
-    from granperc.state import load_state
     os.makedirs(CACHE, exist_ok=True)
     tab = os.path.join(CACHE, "cases.table")
     atomic_write_text(tab, table_text())
-    os.environ["PYTHONPATH"] = REPO + os.pathsep + os.environ.get("PYTHONPATH", "")
     c = Campaign(CACHE, [(tab, os.path.join(REPO, "scenarios", "pointforce2d.py"))])
     c.prepare()
+    return c
+
+
+def run(workers=2):
+    """The campaign (resumable), then :func:`records`."""
+    from granperc.parallel import close_client, make_cluster
+    os.environ["PYTHONPATH"] = REPO + os.pathsep + os.environ.get("PYTHONPATH", "")
+    c = _campaign()
     try:
         c.run(lambda: make_cluster("local", workers))
     finally:
         if c.client is not None:
             close_client(c.client)
-    done = Ledger(CACHE).jobs()
+    return records(c)
+
+
+def records(c=None):
+    """:data:`RECORDS` from the campaign's finished jobs (a case shows in the report once both of its runs are)."""
+    from granperc.campaign.ledger import Ledger
+    from granperc.state import load_state
+    c = c or _campaign()
+    done = Ledger(CACHE).jobs() if os.path.exists(os.path.join(CACHE, "campaign.sqlite")) else {}
     rows = []
     for job in c.jobs:
         p = job.row.params
@@ -132,11 +144,14 @@ def block_lines(records=None):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("what", choices=("run", "report"))
+    ap.add_argument("what", choices=("run", "records", "report"),
+                    help="run: the campaign, then the records; records: from the jobs done so far; report: print")
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args(argv)
     if a.what == "run":
         run(a.workers)
+    elif a.what == "records":
+        records()
     print("\n".join(block_lines()) or "pointforce_noise: no records yet (run first)")
 
 

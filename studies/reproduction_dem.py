@@ -96,7 +96,7 @@ def supersede(scene, camp, out):
 
 
 def superseded(roots=None):
-    """(part, system, directory name, run.json, the old parameters that differ) of each records directory
+    """(part, system, directory name, run.json, the old parameters that differ, in name order) of each records directory
     :func:`supersede` moved aside, in order (``roots``: part -> records root)."""
     out = []
     for part, root in sorted((roots or RESULTS_OF).items()):
@@ -111,7 +111,9 @@ def superseded(roots=None):
             except SystemExit:   # a system no longer defined
                 now = {}
             old = meta.get("protocol") or {}
-            out.append((part, scene, name, meta, {k: v for k, v in old.items() if now.get(k) != v}))
+            # a parameter the new protocol sets and the old one left to the scene: "the scene's default"
+            out.append((part, scene, name, meta, {k: old.get(k, "the scene's default") for k in sorted({*old, *now})
+                                                  if now.get(k) != old.get(k)}))
     return out
 
 

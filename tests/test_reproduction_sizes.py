@@ -260,3 +260,15 @@ def test_part6_summaries_are_means_over_configurations():
     lines = reproduction.block_part6()
     row = [ln for ln in lines if ln.startswith("| Jaccard: strong network, chains |")][0]
     assert row.split("|")[-2].strip() == f"{np.mean(v):.3f} +- {np.std(v, ddof=1) / len(v) ** 0.5:.3f}"
+
+
+def test_a_superseded_protocol_names_the_parameter_it_left_to_the_scene(tmp_path):
+    """pointforce2d's records of the scene's keStop, superseded by keStop = 1e-12: the status row says so."""
+    import reproduction_dem as dem
+    from granperc.outputs import write_json
+    (tmp_path / "superseded" / "pointforce2d-bf21a9e8").mkdir(parents=True)
+    write_json(tmp_path / "superseded" / "pointforce2d-bf21a9e8" / "run.json",
+               dict(scene="pointforce2d", protocol={}, n_jobs_done=30))
+    (part, scene, name, meta, diff), = dem.superseded({4: str(tmp_path)})
+    assert (part, scene, name) == (4, "pointforce2d", "pointforce2d-bf21a9e8")
+    assert diff == {"keStop": "the scene's default"} and dem.params_of("pointforce2d")["keStop"] == 1e-12
