@@ -99,6 +99,7 @@ def run(workers=2):
 def records(c=None):
     """:data:`RECORDS` from the campaign's finished jobs (a case shows in the report once both of its runs are)."""
     from granperc.campaign.ledger import Ledger
+    from granperc.campaign.table import evaluate
     from granperc.state import load_state
     c = c or _campaign()
     done = Ledger(CACHE).jobs() if os.path.exists(os.path.join(CACHE, "campaign.sqlite")) else {}
@@ -109,7 +110,7 @@ def records(c=None):
         if done.get(job.id, {}).get("status") != "done" or len(state) != 1:
             continue
         rows.append(dict(W2=float(p["W2"]), H=float(p["H"]), keStop=float(p["keStop"]),
-                         keGrains="all" if p["keGrains"] == "*" else p["keGrains"].strip("'"),
+                         keGrains="all" if p["keGrains"] == "*" else evaluate(p["keGrains"]),
                          pointForce=float(p["pointForce"]), cpu_s=round(float(done[job.id]["cpu_s"] or 0.0), 1),
                          **{k: round(v, 6) for k, v in measure(load_state(state[0])).items()}))
     write_json(RECORDS, dict(cases=rows, noise_max=NOISE_MAX, seed=1))
