@@ -123,8 +123,14 @@ def test_quick_remakes_the_fine_s_subset_byte_for_byte(tmp_path, monkeypatch, ca
     assert "DIFFERS" in capsys.readouterr().out
 
 
+def _light_pointforce(monkeypatch, dem):
+    """pointforce2d at the scene's KE/grain < 1e-6 (3 CPU-s a bed, not 15 at the records' 1e-12): the tests of
+    the campaign's mechanics need states, not a static bed."""
+    monkeypatch.setitem(dem.SYSTEMS, "pointforce2d", dict(dem.SYSTEMS["pointforce2d"], params=dict(keStop=1e-6)))
+
+
 @pytest.mark.yade
-def test_part4_records_of_a_small_campaign(tmp_path):
+def test_part4_records_of_a_small_campaign(tmp_path, monkeypatch):
     """Part 4 on two configurations of pointforce2d (YADE, a campaign on 2 workers): the records hold one row
     per state; each stored Fbar_n(r) equals the cluster curve computed here from the state itself (every
     contact a seed, Delta F_n weighting), r* is the argmax of their mean, and the stored records are made
@@ -135,6 +141,7 @@ def test_part4_records_of_a_small_campaign(tmp_path):
     from granperc.analysis.graph import TripletGraph
     from granperc.state import load_state
 
+    _light_pointforce(monkeypatch, p4)
     out = p4.run("pointforce2d", workers=2, count=2, cache=str(tmp_path / "c1"), results=str(tmp_path / "r1"))
     rec = p4.load("pointforce2d", str(tmp_path / "r1"))
     assert len(rec["configs"]) == 2 and rec["fbar"].shape == (2, 101)
@@ -617,6 +624,7 @@ def test_a_failed_system_does_not_stop_the_others(tmp_path, monkeypatch):
     """run_all (the loop of every part): a system whose every job fails (YADE refuses its table) is reported
     and the next system still runs and writes its records (real campaigns)."""
     import reproduction_dem as dem
+    _light_pointforce(monkeypatch, dem)
     monkeypatch.setitem(dem.SYSTEMS, "bogus2d", dict(scene="pointforce2d", params={"noSuchParameter": 1.0},
                                                      weight="dfn", dim=2, profiles=None, part=4,
                                                      what="a protocol the scene refuses"))
