@@ -203,9 +203,31 @@ PART3_ALL = {**PART3, **PART3_FSS}
 PLAN_CPU_S = {10: 48.0, 20: 138.0, 30: 296.0, 40: 527.0, 50: 600.0}
 
 
+#: The point-force noise study's records (studies/pointforce_noise.py): one measured job per bed and keStop.
+NOISE_RECORDS = os.path.join(HERE, "results", "reproduction", "part4", "pointforce_noise.json")
+
+
+def probe_cpu_s(name, records=None):
+    """CPU-seconds of the noise study's force run of the same bed as point-force size ``name`` (2W, H, keStop and
+    the all-grain KE criterion the same; seed 1), or None. Settling to KE/grain < 1e-12 grows faster than the bed
+    (2W = 40 -> 80: 23x, not the 8x of (size)^3), so one measured job of the bed is the better estimate."""
+    spec = spec_of(name)
+    if spec.get("series", name) != "pointforce2d":
+        return None
+    if records is None:
+        records = read_json(NOISE_RECORDS) if os.path.exists(NOISE_RECORDS) else {}
+    p = params_of(name)
+    for c in records.get("cases", []):
+        if (c["pointForce"] == 1.0 and c.get("keGrains", "all") == "all" and c["keStop"] == p.get("keStop")
+                and c["W2"] == p.get("W2", 20.0) and c["H"] == p.get("H", 10.0)):
+            return float(c["cpu_s"])
+    return None
+
+
 def cpu_s_per_config(name, meta_of=None):
-    """CPU-seconds per configuration of ``name`` (None when not known): its measured mean, else part 2's at its
-    L or :data:`PLAN_CPU_S` times its ``cost``; a size series' from its members. ``meta_of``: run.json by name."""
+    """CPU-seconds per configuration of ``name`` (None when not known): its measured mean, else a point-force bed's
+    job measured by the noise study (:func:`probe_cpu_s`), else part 2's at its L or :data:`PLAN_CPU_S` times its
+    ``cost``; a size series' from its members. ``meta_of``: run.json by name."""
     meta_of = meta_of or load_meta
     spec = spec_of(name)
 
@@ -217,6 +239,9 @@ def cpu_s_per_config(name, meta_of=None):
     own = measured(name)
     if own is not None:
         return own
+    probe = probe_cpu_s(name)
+    if probe is not None:
+        return probe
     if spec.get("series"):
         # a size series: the largest measured smaller member's cost x (size ratio)^(dim + 1) (grains ~ size^dim,
         # settling time ~ size); shear2d's ^2 (the same strain window at the same shear rate)
