@@ -389,7 +389,12 @@ def block_part4_sizes(s4, s_sizes, part2):
 #: Projected CPU-hours of ONE configuration at the publication's scale with the published contact model,
 #: from the measured dense throughput of each scene (docs/scenes-2d.md, docs/scenes-3d.md: projected, not
 #: run to the end; measured before issue 15's cut, which took 8-21 % off a step). Ranges: the middle value.
-PAPER_CONFIG_H = {"iso2d": 8.5, "uniaxial2d": 8.5, "shear2d": 2160.0, "pointforce2d": 1.0, "silo2d": 38.0,
+#: pointforce2d from its measured bed at KE/grain < 1e-12 instead (the noise study's 2W = 80 force run: 829 601
+#: steps, 3204 CPU-s, ~3300 grains, static at t = 387 and again at 523): x 5152/3300 grains, x (100/80)^1.8 in
+#: settling time (2W = 40 -> 80 took 3.5x as long: t 150 -> 523), x 5.17 steps per time unit (dt ~ k_n^(-1/2)
+#: / dtDiv: (1.336e5 / 2e4)^(1/2) x 50 / 25): about 11 h, not the hour the throughput at the small default's
+#: 1e-6 gave.
+PAPER_CONFIG_H = {"iso2d": 8.5, "uniaxial2d": 8.5, "shear2d": 2160.0, "pointforce2d": 11.0, "silo2d": 38.0,
                   "silo3d": 360.0, "column3d": 864.0}
 #: The publication-scale design: part 2 the FSS at these L with 50 configurations each (docs/ensemble-size.md's
 #: minimum; a configuration's cost ~ L^2); part 3 the variants x 30 at L = 100 (each at its ``cost``) and the
