@@ -43,10 +43,12 @@ CACHE = os.path.join(HERE, "cache", "pointforce_noise")
 RECORDS = os.path.join(HERE, "results", "reproduction", "part4", "pointforce_noise.json")
 #: (2W, H, keStop, extra parameters) of the beds measured; seed 1, the part 4 protocol otherwise (scene defaults, phi0 0.1;
 #: tMax raised; 2W = 80 filled from 2W = 40's height, as its size series, reproduction_systems.SIZES4; one bed
-#: static on the load-bearing grains' KE alone, keGrains = 'bearing', as uniaxial2d's series).
+#: static on the load-bearing grains' KE alone, keGrains = 'bearing', as uniaxial2d's series). 1e-13, past the
+#: published stop: whether a stricter stop resolves the 2W = 80 bed, whose null is 0.44 of its response at 1e-12.
 CASES = ([(20.0, 10.0, ke, {}) for ke in (1e-6, 1e-9, 1e-12)]
-         + [(40.0, 20.0, ke, {}) for ke in (1e-6, 1e-9, 1e-10, 1e-11, 1e-12)]
-         + [(40.0, 20.0, 1e-12, dict(keGrains="bearing")), (80.0, 40.0, 1e-12, dict(phi0=0.2))])
+         + [(40.0, 20.0, ke, {}) for ke in (1e-6, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13)]
+         + [(40.0, 20.0, 1e-12, dict(keGrains="bearing"))]
+         + [(80.0, 40.0, ke, dict(phi0=0.2)) for ke in (1e-12, 1e-13)])
 #: The force and the null (in m_p g).
 FORCES = (1.0, 1e-3)
 #: Resolved: the null's far-field |Delta F_n| at most this share of the force's.
