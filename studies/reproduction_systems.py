@@ -100,11 +100,13 @@ SIZES4 = {
                              what="point force 2D, 2W = 40, H = 20, KE/grain < 1e-12, Delta F_n > 0 weighting"),
     # the bed at 2W = 80 fills from the height of 2W = 40's (phi0 0.2, not 0.1): falling from twice as high, every
     # grain reached the floor at about 22 d_p per unit time, and all 9 finished jobs failed on the overlap guard
-    # (0.102-0.119 d_p > 0.1; 2W = 40's largest was 0.051)
+    # (0.102-0.119 d_p > 0.1; 2W = 40's largest was 0.051); it stops at KE/grain < 1e-13, past the published 1e-12:
+    # at 1e-12 the null's far-field |Delta F_n| is 0.44 of the response's (studies/pointforce_noise.py); at 2W = 40
+    # 1e-13 takes it from 0.26 to 0.03 and leaves the response as it is (near 0.0919, far 0.0196 at both)
     "pointforce2d-W80": dict(series="pointforce2d", size=80, n=20,
-                             params=dict(W2=80.0, H=40.0, phi0=0.2, keStop=1e-12, tMax=2000.0),
+                             params=dict(W2=80.0, H=40.0, phi0=0.2, keStop=1e-13, tMax=3000.0),
                              what="point force 2D, 2W = 80, H = 40 (filled from 2W = 40's height: phi0 0.2), KE/grain < "
-                                  "1e-12, Delta F_n > 0 weighting"),
+                                  "1e-13 (past the published 1e-12: its creep), Delta F_n > 0 weighting"),
     # uniaxial compression stops on the load-bearing grains' KE at every size (docs: spinning rattlers at L = 30)
     **{f"uniaxial2d-L{L}": dict(series="uniaxial2d", size=L, n=n, params=dict(L=L, keGrains="bearing", tMax=800.0),
                                 what=f"uniaxial compression 2D, L = {L} (ramp 100, load-bearing KE/grain 1e-6)")
@@ -208,20 +210,21 @@ NOISE_RECORDS = os.path.join(HERE, "results", "reproduction", "part4", "pointfor
 
 
 def probe_cpu_s(name, records=None):
-    """CPU-seconds of the noise study's force run of the same bed as point-force size ``name`` (2W, H, keStop and
-    the all-grain KE criterion the same; seed 1), or None. Settling to KE/grain < 1e-12 grows faster than the bed
-    (2W = 40 -> 80: 23x, not the 8x of (size)^3), so one measured job of the bed is the better estimate."""
+    """CPU-seconds of the noise study's force run of the same bed as point-force size ``name`` (2W, H and the
+    all-grain KE criterion the same; seed 1), or None: the run at its keStop, else the one at the strictest looser
+    keStop (a lower bound). Settling to KE/grain < 1e-12 grows faster than the bed (2W = 40 -> 80: 23x, not the 8x
+    of (size)^3), so one measured job of the bed is the better estimate."""
     spec = spec_of(name)
     if spec.get("series", name) != "pointforce2d":
         return None
     if records is None:
         records = read_json(NOISE_RECORDS) if os.path.exists(NOISE_RECORDS) else {}
     p = params_of(name)
-    for c in records.get("cases", []):
-        if (c["pointForce"] == 1.0 and c.get("keGrains", "all") == "all" and c["keStop"] == p.get("keStop")
-                and c["W2"] == p.get("W2", 20.0) and c["H"] == p.get("H", 10.0)):
-            return float(c["cpu_s"])
-    return None
+    same = [c for c in records.get("cases", []) if c["pointForce"] == 1.0 and c.get("keGrains", "all") == "all"
+            and c["W2"] == p.get("W2", 20.0) and c["H"] == p.get("H", 10.0) and c["keStop"] >= p["keStop"]]
+    if not same:
+        return None
+    return float(min(same, key=lambda c: c["keStop"])["cpu_s"])
 
 
 def cpu_s_per_config(name, meta_of=None):

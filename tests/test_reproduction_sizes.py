@@ -101,20 +101,26 @@ def test_a_size_series_cost_is_estimated_from_its_measured_smaller_size():
 
 def test_a_point_force_bed_measured_by_the_noise_study_is_costed_by_that_job(tmp_path, monkeypatch):
     """pointforce2d-W80 with no records of its own: the noise study's force run of the same bed (2W = 80, H = 40,
-    keStop 1e-12, all grains' KE) is its cost per configuration, not its smaller size's x 2^3; a null run, another
-    keStop or the load-bearing criterion is not the same job; its own records win once it has some."""
+    all grains' KE) at its keStop is its cost per configuration, not its smaller size's x 2^3; without one, the run
+    at the strictest looser keStop (a lower bound); a null run, a stricter keStop, the load-bearing criterion or
+    another bed is not the same job; its own records win once it has some."""
     from granperc.outputs import write_json
-    case = dict(W2=80.0, H=40.0, keStop=1e-12, keGrains="all", pointForce=1.0, cpu_s=3204.4)
-    others = [dict(case, pointForce=0.001, cpu_s=1.0), dict(case, keStop=1e-6, cpu_s=2.0),
+    ke = rsys.params_of("pointforce2d-W80")["keStop"]
+    case = dict(W2=80.0, H=40.0, keStop=ke, keGrains="all", pointForce=1.0, cpu_s=3900.0)
+    looser = [dict(case, keStop=ke * 10, cpu_s=3204.4), dict(case, keStop=ke * 1e6, cpu_s=150.0)]
+    others = [dict(case, pointForce=0.001, cpu_s=1.0), dict(case, keStop=ke / 10, cpu_s=2.0),
               dict(case, keGrains="bearing", cpu_s=3.0), dict(case, W2=40.0, H=20.0, cpu_s=115.0)]
-    write_json(tmp_path / "noise.json", dict(cases=others + [case]))
     monkeypatch.setattr(rsys, "NOISE_RECORDS", str(tmp_path / "noise.json"))
     metas = {"pointforce2d-W40": dict(n_jobs_done=30, cpu_h=30 * 160.0 / 3600)}
-    assert rsys.cpu_s_per_config("pointforce2d-W80", meta_of=lambda n: metas.get(n, {})) == pytest.approx(3204.4)
-    write_json(tmp_path / "noise.json", dict(cases=others))
-    assert rsys.cpu_s_per_config("pointforce2d-W80", meta_of=lambda n: metas.get(n, {})) == pytest.approx(160.0 * 8)
+
+    def est(cases):
+        write_json(tmp_path / "noise.json", dict(cases=cases))
+        return rsys.cpu_s_per_config("pointforce2d-W80", meta_of=lambda n: metas.get(n, {}))
+    assert est(others + looser + [case]) == pytest.approx(3900.0)
+    assert est(others + looser) == pytest.approx(3204.4)
+    assert est(others) == pytest.approx(160.0 * 8)
     metas["pointforce2d-W80"] = dict(n_jobs_done=2, cpu_h=2 * 3000.0 / 3600)
-    assert rsys.cpu_s_per_config("pointforce2d-W80", meta_of=lambda n: metas.get(n, {})) == pytest.approx(3000.0)
+    assert est(others + looser + [case]) == pytest.approx(3000.0)
     assert rsys.probe_cpu_s("silo2d-W40") is None
 
 
