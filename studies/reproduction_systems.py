@@ -10,6 +10,7 @@ import os
 
 import numpy as np
 
+import pointforce_noise
 from granperc.outputs import atomic_write_text, read_json
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -206,7 +207,7 @@ PLAN_CPU_S = {10: 48.0, 20: 138.0, 30: 296.0, 40: 527.0, 50: 600.0}
 
 
 #: The point-force noise study's records (studies/pointforce_noise.py): one measured job per bed and keStop.
-NOISE_RECORDS = os.path.join(HERE, "results", "reproduction", "part4", "pointforce_noise.json")
+NOISE_RECORDS = pointforce_noise.RECORDS
 
 
 def probe_cpu_s(name, records=None):
