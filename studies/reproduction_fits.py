@@ -396,9 +396,12 @@ def rc_against_z(s3, fss3):
 def kn_trend(s3, s2, r_span_of=None):
     """The stiffness test (issue 30, B) over :data:`KN_SERIES` (variants in ``s3``, the baseline in ``s2``):
     r_c_eff, Z, phi = a + b log10(k_n / k_n,pub) weighted (slope's p: Student's t, n - 2 dof); the softest
-    minus the stiffest in combined SE, Welch's t on r_span (``r_span_of(name)``, default the stored records).
-    Returns a dict rows, per quantity slope, slope_se, slope_ci, p_slope, chi2, dof; ends, diff, diff_se,
-    diff_in_se, p_welch (and ``published``); None with fewer than three ensembles."""
+    minus the stiffest in combined SE, Welch's t on r_span (``r_span_of(name)``, default the stored records);
+    ``pooled``: r_span = a + b log10(k_n / k_n,pub) by ordinary least squares over every configuration of the
+    series (N configurations, N - 2 dof: the test with the power of all of them; it assumes one spread of r_span
+    at every k_n) and Spearman's rank correlation of r_span with k_n (rho, p_rho: a monotone trend, no line
+    assumed). Returns a dict rows, per quantity slope, slope_se, slope_ci, p_slope, chi2, dof; ends, diff, diff_se,
+    diff_in_se, p_welch, pooled (and ``published``); None with fewer than three ensembles. O(N)."""
     from scipy import stats
     rows = []
     for name, f in KN_SERIES.items():
@@ -432,6 +435,18 @@ def kn_trend(s3, s2, r_span_of=None):
     d, d_se = diff(soft[2], stiff[2])
     out.update(ends=(soft[0], stiff[0]), diff=float(d), diff_se=d_se, diff_in_se=float(d / d_se),
                p_welch=welch(soft[0], stiff[0]))
+    # the same slope from every configuration (N - 2 dof, not n - 2), and a rank test of a monotone trend
+    xs, ys = [], []
+    for (name, f, _), xi in zip(rows, x):
+        v = np.asarray(r_span_of(name), dtype=float)
+        xs.append(np.full(v.size, xi))
+        ys.append(v)
+    xs, ys = np.concatenate(xs), np.concatenate(ys)
+    lr, sp = stats.linregress(xs, ys), stats.spearmanr(xs, ys)
+    out["pooled"] = dict(n=int(ys.size), slope=float(lr.slope), slope_se=float(lr.stderr), p_slope=float(lr.pvalue),
+                         slope_ci=[float(lr.slope - stats.t.ppf(0.975, ys.size - 2) * lr.stderr),
+                                   float(lr.slope + stats.t.ppf(0.975, ys.size - 2) * lr.stderr)],
+                         rho=float(sp.correlation), p_rho=float(sp.pvalue))
     # the published protocol's end points (KN_PUBLISHED_CHECK), against the fast protocol's same pair
     pub, fast = [s3.get(k) for k in KN_PUBLISHED_CHECK], [s3.get(k) for k in KN_PUBLISHED_CHECK.values()]
     if all(a is not None for a in pub):

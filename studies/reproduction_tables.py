@@ -237,6 +237,11 @@ def block_kn(s3, s2):
     soft, stiff = t["ends"]
     lines.append(f"* r_c_eff at the ends, {soft} minus {stiff}: {t['diff']:+.4f} +- {t['diff_se']:.4f} "
                  f"({t['diff_in_se']:+.1f} SE; Welch's t on the configurations' r_span: p = {t['p_welch']:.2g})")
+    g = t["pooled"]
+    lines.append(f"* r_span of every configuration ({g['n']}) against log10(k_n / k_n,pub), ordinary least squares: "
+                 f"slope {_pm(g['slope'], g['slope_se'], '%.4f')} per decade, 95 % {_ci(g['slope_ci'], '%.4f')}, "
+                 f"p = {g['p_slope']:.2g} (t, {g['n'] - 2} dof); Spearman's rank correlation with k_n "
+                 f"{g['rho']:+.3f}, p = {g['p_rho']:.2g}")
     pub = t.get("published")
     if pub:
         a, b = pub["names"]

@@ -168,6 +168,20 @@ def test_the_stiffness_trend_finds_a_planted_slope():
     assert t["diff_in_se"] == pytest.approx(t["diff"] / (0.004 * 2 ** 0.5))
     assert 0 <= t["p_welch"] < 0.05
     assert "published" not in t
+    # pooled over configurations: the slope of the four groups' values by the normal equations, written out here
+    rng2 = np.random.default_rng(7)
+    groups = {k: rng2.normal(s3.get(k, s2.get(k))["r_span"], 0.04, 100) for k in rsys.KN_SERIES}
+    tg = rfits.kn_trend(s3, s2, r_span_of=groups.__getitem__)
+    xs = np.concatenate([np.full(100, np.log10(f[k])) for k in rsys.KN_SERIES])
+    ys = np.concatenate([groups[k] for k in rsys.KN_SERIES])
+    sxx = np.sum((xs - xs.mean()) ** 2)
+    b = np.sum((xs - xs.mean()) * (ys - ys.mean())) / sxx
+    resid = ys - ys.mean() - b * (xs - xs.mean())
+    b_se = np.sqrt(np.sum(resid ** 2) / (400 - 2) / sxx)
+    gp = tg["pooled"]
+    assert gp["n"] == 400 and gp["slope"] == pytest.approx(b, rel=1e-9) and gp["slope_se"] == pytest.approx(b_se, rel=1e-9)
+    assert gp["p_slope"] == pytest.approx(2 * stats.t.sf(abs(b / b_se), 398), rel=1e-6)
+    assert gp["slope_ci"][0] < -0.02 < gp["slope_ci"][1] and gp["rho"] < 0 and gp["p_rho"] < 0.01
     # the published protocol's end points: their difference against the fast protocol's same pair
     s3p = dict(s3, **{"kn0.3-pub": a(0.70, 0.01, 10), "kn3-pub": a(0.66, 0.01, 10)})
     tp = rfits.kn_trend(s3p, s2, r_span_of=lambda name: rng.normal(s3p.get(name, s2.get(name))["r_span"], 0.04, 100))
@@ -180,6 +194,7 @@ def test_the_stiffness_trend_finds_a_planted_slope():
     flat = {k: a(0.65, 0.004) for k in s3}
     t0 = rfits.kn_trend(flat, {"iso2d-L20": a(0.65, 0.004)}, r_span_of=lambda name: rng.normal(0.65, 0.04, 100))
     assert abs(t0["r_span"]["slope"]) < 1e-9 and t0["r_span"]["p_slope"] > 0.5
+    assert t0["pooled"]["slope_ci"][0] < 0 < t0["pooled"]["slope_ci"][1]
     assert rfits.kn_trend({"kn0.3": a(0.6, 0.01)}, {}) is None
 
 
