@@ -13,7 +13,7 @@ from granperc.stats.fits import pooled_peak, weighted_fit
 from granperc.stats.fss import group_means, peak_linearity, percolation_probability
 from reproduction_records import load
 from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, KN_ROW_OF_PUBLISHED, KN_SERIES, MU_FSS, N_BOOT,
-                                  N_CONFIG, PART2, PART3, PEAK_GROW_MAX, PEAK_HW_TARGET, RESULTS_OF, SE_GROW_MAX,
+                                  N_CONFIG, PART2, PART3, PRESSURE_SERIES, pressure_of, PEAK_GROW_MAX, PEAK_HW_TARGET, RESULTS_OF, SE_GROW_MAX,
                                   SE_TARGET, SIZE_OF, SIZES4, SYSTEMS, spec_of)
 
 
@@ -456,6 +456,50 @@ def kn_trend(s3, s2, r_span_of=None):
                                 p_welch=welch(*KN_PUBLISHED_CHECK), fast_diff=float(df),
                                 fast_diff_se=df_se if np.isfinite(df) else nan,
                                 protocol_diff_in_se=float((dp - df) / np.hypot(dp_se, df_se if np.isfinite(df) else nan)))
+    return out
+
+
+def pressure_trend(s3, s2, rcz=None):
+    """Wall stress and stiffness as one variable, the dimensionless pressure P = sigma / k_n over the baseline's
+    (:func:`~reproduction_systems.pressure_of`), over :data:`PRESSURE_SERIES` (variants in ``s3``, the baseline in
+    ``s2``): Z and r_c_eff = a + b log10 P, weighted (1/SE^2), over all of them (chi^2 against its dof: do the
+    two series fall on one line?) and over each series alone (the stress series: sigma0.8, sigma7.5 and the
+    baseline; the stiffness series: :data:`KN_SERIES`), the two slopes' difference in combined SE; and, from
+    ``rcz`` (:func:`rc_against_z`), the r_c_eff slope the Z slope predicts, b_Z x (dr_c_eff/dZ), its SE by
+    propagation. Returns a dict rows (name, P, ensemble), Z, r_span (each: slope, slope_se, chi2, dof, p_chi2,
+    by_series {series: (slope, slope_se)}, series_diff_in_se), predicted (slope, slope_se) or None; None under
+    three ensembles. O(n)."""
+    from scipy import stats
+    rows = [(name, pressure_of(name), (s2 if name in PART2 else s3)[name]) for name in PRESSURE_SERIES
+            if name in (s2 if name in PART2 else s3)]
+    if len(rows) < 3:
+        return None
+    series = {"stress": [n for n in PRESSURE_SERIES if n.startswith("sigma") or n in PART2],
+              "stiffness": list(KN_SERIES)}
+    out = dict(rows=rows, n=len(rows))
+    for q in ("Z", "r_span"):
+        def fit(names):
+            pts = [(np.log10(P), a[q], a[q + "_se"]) for name, P, a in rows if name in names]
+            if len(pts) < 2:
+                return None
+            x, y, se = (np.array([t[k] for t in pts], dtype=float) for k in range(3))
+            if len(pts) == 2:   # two points: the line through them, its slope's SE from theirs
+                return dict(slope=float((y[1] - y[0]) / (x[1] - x[0])),
+                            slope_se=float(np.hypot(*se) / abs(x[1] - x[0])), chi2=0.0, dof=0)
+            w = _line(x, y, se)
+            return dict(slope=float(w["p"][1]), slope_se=float(w["se"][1]), chi2=float(w["chi2"]), dof=int(w["dof"]))
+        g = fit([r[0] for r in rows])
+        g["p_chi2"] = float(stats.chi2.sf(g["chi2"], g["dof"])) if g["dof"] > 0 else float("nan")
+        by = {k: fit(v) for k, v in series.items()}
+        g["by_series"] = {k: (v["slope"], v["slope_se"]) for k, v in by.items() if v is not None}
+        if len(g["by_series"]) == 2:
+            (a, ae), (b, be) = g["by_series"].values()
+            g["series_diff_in_se"] = float((a - b) / np.hypot(ae, be))
+        out[q] = g
+    out["predicted"] = None
+    if rcz is not None:
+        bz, bz_se, m, m_se = out["Z"]["slope"], out["Z"]["slope_se"], rcz["slope"], rcz["slope_se"]
+        out["predicted"] = dict(slope=float(bz * m), slope_se=float(np.hypot(bz * m_se, m * bz_se)))
     return out
 
 

@@ -166,6 +166,29 @@ KN_SERIES = {"kn0.3": 0.3, "iso2d-L20": 1.0, "kn3": 3.0, "kn10": 10.0}
 KN_ROW_OF_PUBLISHED = 0.5
 #: The published protocol's check of the stiffness trend: its system -> the fast protocol's at the same k_n.
 KN_PUBLISHED_CHECK = {"kn0.3-pub": "kn0.3", "kn3-pub": "kn3"}
+#: The L = 20 ensembles whose wall stress or stiffness differs from the baseline's: the dimensionless pressure
+#: sigma / k_n of each is :func:`pressure_of` (issue 30, B: does k_n act through sigma / k_n alone?).
+PRESSURE_SERIES = ("sigma0.8", "sigma7.5", *KN_SERIES)
+
+
+def scene_default(scene, name):
+    """The default of parameter ``name`` in scenarios/SCENE.py's ``DEFAULTS = dict(...)``, read without YADE (ast)."""
+    import ast
+    path = os.path.join(REPO, "scenarios", scene + ".py")
+    with open(path) as f:
+        tree = ast.parse(f.read(), path)
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "DEFAULTS" for t in node.targets):
+            return next(ast.literal_eval(k.value) for k in node.value.keywords if k.arg == name)
+    raise KeyError(f"{path}: no DEFAULTS")
+
+
+def pressure_of(name):
+    """sigma / k_n of an iso2d L = 20 ensemble (part 3's or part 2's ``iso2d-L20``), over the baseline's."""
+    def ratio(p):
+        return float(p.get("sigma", scene_default("iso2d", "sigma"))) / float(p["kn"])
+    spec = PART3.get(name) or PART2[name]
+    return ratio(spec["params"]()) / ratio(PART2["iso2d-L20"]["params"]())
 for _name, _s in SYSTEMS.items():
     # each part 4 system grows until r*'s interval is +-PEAK_HW_TARGET (issue 30: at every size of its series)
     _s.update({k: _s.get(k, v) for k, v in (("part", 4), ("peak_grow", True), ("scene", _name))})

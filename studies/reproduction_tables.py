@@ -6,7 +6,8 @@ report``), each a list of markdown lines: part 2's validations (steps 1 and 1b, 
 from __future__ import annotations
 
 from reproduction_fits import (R_GRID_STEP, compute, compute_part2, compute_part3_fss, extrapolation_fits,
-                               kn_trend, peak_fits, peak_series, profile_table, rc_against_z, rc_model_error)
+                               kn_trend, peak_fits, peak_series, pressure_trend, profile_table, rc_against_z,
+                               rc_model_error)
 from reproduction_records import load
 from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, N_BOOT, N_CONFIG, PART2, PART3, PART3_ALL,
                                   PART3_FSS, SIZES4, SYSTEMS, spec_of)
@@ -216,8 +217,9 @@ def block_part6():
     return lines
 
 
-def block_kn(s3, s2):
-    """The stiffness test's lines (:func:`kn_trend`); [] with fewer than three ensembles."""
+def block_kn(s3, s2, rcz=None):
+    """The stiffness test's lines (:func:`kn_trend`, then :func:`pressure_trend` with ``rcz``, the r_c_eff-Z line);
+    [] with fewer than three ensembles."""
     t = kn_trend(s3, s2 or {})
     if t is None:
         return []
@@ -249,6 +251,32 @@ def block_kn(s3, s2):
                      f"(Welch's p = {pub['p_welch']:.2g}; {pub['rows'][0]['n_configs']} and {pub['rows'][1]['n_configs']} "
                      f"configurations), against the fast protocol's {pub['fast_diff']:+.4f} +- {pub['fast_diff_se']:.4f}: "
                      f"the protocols differ by {pub['protocol_diff_in_se']:+.1f} SE")
+    return lines + block_pressure(s3, s2 or {}, rcz)
+
+
+def block_pressure(s3, s2, rcz=None):
+    """The lines of :func:`pressure_trend`: stress and stiffness as sigma / k_n."""
+    t = pressure_trend(s3, s2, rcz)
+    if t is None:
+        return []
+    lines = ["", "Stress and stiffness as one variable, the pressure P = sigma / k_n over the baseline's "
+             "(`reproduction_fits.pressure_trend`; weighted least squares on log10 P; the stress series is sigma0.8, "
+             "sigma7.5 and the baseline, the stiffness series the table above):", "",
+             "| ensemble | P | Z (no rattlers) | r_c_eff |", "|---|---|---|---|"]
+    for name, P, a in t["rows"]:
+        lines.append(f"| {name} | {P:.3g} | {_pm(a['Z'], a['Z_se'], '%.3f')} | {_pm(a['r_span'], a['r_span_se'], '%.3f')} |")
+    lines.append("")
+    for q, what, fmt in (("Z", "Z", "%.3f"), ("r_span", "r_c_eff", "%.4f")):
+        g = t[q]
+        by = "; ".join(f"the {k} series alone {_pm(v[0], v[1], fmt)}" for k, v in g["by_series"].items())
+        diff = (f", {g['series_diff_in_se']:+.1f} SE apart" if "series_diff_in_se" in g else "")
+        lines.append(f"* {what} against log10 P, all {t['n']}: slope {_pm(g['slope'], g['slope_se'], fmt)} per decade, "
+                     f"chi^2 = {g['chi2']:.1f} for {g['dof']} dof (p = {g['p_chi2']:.2g}); {by}{diff}")
+    pr = t["predicted"]
+    if pr is not None:
+        lines.append(f"* the r_c_eff slope Z predicts (Z's slope x the r_c_eff-Z line's {rcz['slope']:.3f} per unit Z): "
+                     f"{_pm(pr['slope'], pr['slope_se'], '%.4f')} per decade of P, i.e. "
+                     f"{_pm(-pr['slope'], pr['slope_se'], '%.4f')} per decade of k_n at fixed sigma")
     return lines
 
 
@@ -289,7 +317,7 @@ def block_part3(summary=None, fss=None, s2=None):
                   + ("the line is consistent with their errors" if fit["p_chi2"] >= 0.05 else
                      "more scatter about the line than their errors allow, at the 5 % level")
                   + f"); Pearson r = {fit['pearson']:.2f}."]
-    lines += block_kn(s, s2)
+    lines += block_kn(s, s2, fit)
     jam = {k: a.get("jammed") for k, a in s.items()}
     for v in fss.values():
         jam.update({k: j for k, j in v.get("jammed", {}).items() if k not in jam})

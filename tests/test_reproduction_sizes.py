@@ -198,6 +198,36 @@ def test_the_stiffness_trend_finds_a_planted_slope():
     assert rfits.kn_trend({"kn0.3": a(0.6, 0.01)}, {}) is None
 
 
+def test_the_pressure_of_each_ensemble_and_its_planted_lines():
+    """pressure_of reads sigma and k_n from each ensemble's parameters (sigma from the scene's DEFAULTS where the
+    row leaves it); pressure_trend recovers a planted Z = a + b log10 P exactly, finds the two series on one line,
+    and predicts the r_c_eff slope from the r_c_eff-Z line's."""
+    assert rsys.scene_default("iso2d", "sigma") == 2.45
+    assert rsys.pressure_of("iso2d-L20") == pytest.approx(1.0)
+    assert rsys.pressure_of("sigma0.8") == pytest.approx(0.8 / 2.45) and rsys.pressure_of("sigma7.5") == pytest.approx(7.5 / 2.45)
+    assert rsys.pressure_of("kn3") == pytest.approx(1 / 3) and rsys.pressure_of("kn10") == pytest.approx(0.1)
+
+    def a(P, dz=0.0):
+        return dict(n_configs=30, Z=3.1 + 0.07 * np.log10(P) + dz, Z_se=0.005, r_span=0.65 - 0.01 * np.log10(P),
+                    r_span_se=0.005, phi=0.797, phi_se=0.001)
+    names = [n for n in rsys.PRESSURE_SERIES if n != "iso2d-L20"]
+    s3 = {n: a(rsys.pressure_of(n)) for n in names}
+    s2 = {"iso2d-L20": a(1.0)}
+    t = rfits.pressure_trend(s3, s2, rcz=dict(slope=0.1, slope_se=0.02))
+    assert [r[0] for r in t["rows"]] == list(rsys.PRESSURE_SERIES)
+    assert t["Z"]["slope"] == pytest.approx(0.07, rel=1e-9) and t["Z"]["chi2"] == pytest.approx(0, abs=1e-12)
+    assert t["Z"]["dof"] == 4 and t["r_span"]["slope"] == pytest.approx(-0.01, rel=1e-9)
+    assert all(v[0] == pytest.approx(0.07, rel=1e-9) for v in t["Z"]["by_series"].values())
+    assert t["Z"]["series_diff_in_se"] == pytest.approx(0, abs=1e-6)
+    assert t["predicted"]["slope"] == pytest.approx(0.007, rel=1e-9)
+    assert t["predicted"]["slope_se"] == pytest.approx(np.hypot(0.07 * 0.02, 0.1 * t["Z"]["slope_se"]), rel=1e-9)
+    # the stiffness series shifted off the stress series' line: chi^2 rises and the series are apart
+    s3b = {n: a(rsys.pressure_of(n), 0.03 if n.startswith("kn") else 0.0) for n in names}
+    tb = rfits.pressure_trend(s3b, s2)
+    assert tb["Z"]["chi2"] > 20 and tb["Z"]["p_chi2"] < 0.01 and tb["predicted"] is None
+    assert rfits.pressure_trend({"kn3": a(1 / 3)}, {}) is None
+
+
 def test_kept_seeds_are_made_again_only_when_r_star_moves(tmp_path, monkeypatch):
     """_run_n keeps the seeds recorded by an earlier campaign (not run again) and, only when the new states
     move r* (RStarMoved), runs the system again with every seed."""
