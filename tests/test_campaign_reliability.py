@@ -220,6 +220,40 @@ def test_status_names_a_dead_drivers_jobs_interrupted_and_checks_states(tmp_path
     assert f": {len(done) - 2} done," in s and f"{done[1]['job']}" in s and "changed" in s, s
 
 
+# ------------------------------------------------------------------ the lock ends with the run
+@needs_yade
+def test_a_second_campaign_of_the_directory_runs_in_the_same_process(tmp_path):
+    """Campaign.run gives the directory's lock up when it ends: a second Campaign of the same directory in the
+    same process (reproduction_dem's re-run when r* moves) runs, while one that holds it refuses others."""
+    import fcntl
+
+    from granperc.campaign.engine import Campaign
+    from granperc.errors import GranpercError
+    from granperc.parallel import close_client, make_cluster
+    table = campaign_table(tmp_path / "iso.table", [1])
+    out = tmp_path / "camp"
+    for k in range(2):
+        c = Campaign(str(out), [(table, SCRIPT)])
+        c.prepare()
+        try:
+            summary = c.run(lambda: make_cluster("local", 1))
+        finally:
+            if c.client is not None:
+                close_client(c.client)
+        assert summary["done"] == 1 and summary["failed"] == 0, summary
+        assert summary["skipped"] == k, summary   # the second run finds the first's job done
+        with open(out / "campaign.lock", "a+") as fh:   # free: another open file takes it at once
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    with open(out / "campaign.lock", "a+") as fh:       # held: a run refuses with the holder named
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fh.write(f"pid {os.getpid()} on test\n")
+        fh.flush()
+        c = Campaign(str(out), [(table, SCRIPT)])
+        c.prepare()
+        with pytest.raises(GranpercError, match="another 'granperc campaign run' is using it"):
+            c.run(lambda: make_cluster("local", 1))
+
+
 # ------------------------------------------------------------------ 6: refusals write nothing
 @pytest.mark.parametrize("case", ["min free", "workers -3", "workers text", "retry text", "group_by text",
                                   "group_by unknown", "cluster number"])

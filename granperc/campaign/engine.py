@@ -184,11 +184,24 @@ class Campaign:
         except OSError:
             self._lockfh.seek(0)
             who = self._lockfh.read().strip()
+            self._lockfh.close()
+            self._lockfh = None
             raise GranpercError(f"{self.outdir}: another 'granperc campaign run' is using it ({who or 'running'})")
         self._lockfh.seek(0)
         self._lockfh.truncate()
         self._lockfh.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
         self._lockfh.flush()
+
+    def _unlock(self):
+        """Give the directory's lock up (:meth:`run`'s end), so that another Campaign of it, in this process or
+        another, can run (flock is per open file: this process's second open of it would be refused too)."""
+        import fcntl
+
+        fh, self._lockfh = getattr(self, "_lockfh", None), None
+        if fh is not None:
+            with contextlib.suppress(OSError):
+                fcntl.flock(fh, fcntl.LOCK_UN)
+            fh.close()
 
     # -------------------------------------------------------------- plan
     def _states_intact(self, row) -> bool:
@@ -269,6 +282,7 @@ class Campaign:
         finally:
             with contextlib.suppress(Exception):  # the driver's end: its running jobs are interrupted
                 self.ledger.set_meta(driver=dict(driver, ended=time.time()))
+            self._unlock()
 
     def _run(self, client) -> dict:
         from distributed import as_completed
