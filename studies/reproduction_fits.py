@@ -6,6 +6,8 @@ summaries, configurations needed, FSS, r_c's model error, r*(L) fits, part 3's t
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from granperc.analysis.ensemble import mean_se
@@ -13,8 +15,8 @@ from granperc.stats.fits import pooled_peak, weighted_fit
 from granperc.stats.fss import group_means, peak_linearity, percolation_probability
 from reproduction_records import load
 from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, KN_ROW_OF_PUBLISHED, KN_SERIES, MU_FSS, N_BOOT,
-                                  N_CONFIG, PART2, PART3, PRESSURE_SERIES, pressure_of, PEAK_GROW_MAX, PEAK_HW_TARGET, RESULTS_OF, SE_GROW_MAX,
-                                  SE_TARGET, SIZE_OF, SIZES4, SYSTEMS, spec_of)
+                                  N_CONFIG, PART2, PART3, PEAK_GROW_MAX, PEAK_HW_TARGET, PRESSURE_SERIES, RESULTS_OF,
+                                  SE_GROW_MAX, SE_TARGET, SIZE_OF, SIZES4, SYSTEMS, pressure_of, spec_of)
 
 
 def configurations_needed(scene, rec):
@@ -425,7 +427,7 @@ def kn_trend(s3, s2, r_span_of=None):
         cfg = load(name)["configs"]
         v = np.asarray(group_means([float(c["r_span"]) for c in cfg], [c["job"] for c in cfg]), dtype=float)
         return v[np.isfinite(v)]
-    r_span_of = r_span_of or rspan
+    r_span_of = functools.lru_cache(maxsize=None)(r_span_of or rspan)   # the ends' records read once, not twice
 
     def diff(a, b):   # a's minus b's r_span, and its combined SE
         return a["r_span"] - b["r_span"], float(np.hypot(a["r_span_se"], b["r_span_se"]))
