@@ -683,8 +683,8 @@ def test_a_part3_system_grows_on_its_campaign(tmp_path, monkeypatch, capfd):
 
 
 def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capfd):
-    """Part 2 on real iso2d configurations at L = 10 with the table row's protocol but a ramp of 100 instead
-    of 300 (YADE, a campaign; about 7 CPU-s a run instead of 20: the records are what is checked here, and the
+    """Part 2 on real iso2d configurations at L = 10 with the table row's protocol but a ramp of 30 instead
+    of 300 (YADE, a campaign; a few CPU-s a run instead of 20: the records are what is checked here, and the
     row itself runs to its state in tests/test_speed_accuracy.py).
 
     Growth: a size whose records ask for more configurations runs seeds n+1.. on the same campaign (the done
@@ -699,7 +699,7 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capf
     import numpy as np
     import reproduction_dem as dem
     monkeypatch.setitem(dem.PART2, "iso2d-L10", dict(dem.PART2["iso2d-L10"], n=1,
-                                                     params=rsys._iso2d_row_L20(L=10.0, tRamp=100.0)))
+                                                     params=rsys._iso2d_row_L20(L=10.0, tRamp=30.0)))
     monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 2)
     out = dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
     rec = dem.load("iso2d-L10", os.path.dirname(out))
