@@ -94,6 +94,9 @@ def _iso2d_row_L20(L=20.0, **over):
 SIZES4 = {
     "silo2d-W20": dict(series="silo2d", size=20, n=30, params=dict(width=20.0, height=40.0, tMax=4000.0),
                        what="silo 2D, 2W = 20, H = 40 (KE/grain 1e-6)"),
+    # 2W = 30: the series' fourth size (a free exponent and two residual dof in the r*(L) fit)
+    "silo2d-W30": dict(series="silo2d", size=30, n=30, params=dict(width=30.0, height=60.0, tMax=6000.0),
+                       what="silo 2D, 2W = 30, H = 60 (KE/grain 1e-6)"),
     "silo2d-W40": dict(series="silo2d", size=40, n=20, params=dict(width=40.0, height=80.0, tMax=8000.0),
                        what="silo 2D, 2W = 40, H = 80 (KE/grain 1e-6)"),
     "pointforce2d-W40": dict(series="pointforce2d", size=40, n=30,
@@ -108,10 +111,11 @@ SIZES4 = {
                              params=dict(W2=80.0, H=40.0, phi0=0.2, keStop=1e-13, tMax=3000.0),
                              what="point force 2D, 2W = 80, H = 40 (filled from 2W = 40's height: phi0 0.2), KE/grain < "
                                   "1e-13 (past the published 1e-12: its creep), Delta F_n > 0 weighting"),
-    # uniaxial compression stops on the load-bearing grains' KE at every size (docs: spinning rattlers at L = 30)
+    # uniaxial compression stops on the load-bearing grains' KE at every size (docs: spinning rattlers at L = 30);
+    # L = 50 is the series' fourth size (L = 40's states were final at t <= 178 of tMax = 800)
     **{f"uniaxial2d-L{L}": dict(series="uniaxial2d", size=L, n=n, params=dict(L=L, keGrains="bearing", tMax=800.0),
                                 what=f"uniaxial compression 2D, L = {L} (ramp 100, load-bearing KE/grain 1e-6)")
-       for L, n in ((20, 30), (30, 30), (40, 20))},
+       for L, n in ((20, 30), (30, 30), (40, 20), (50, 20))},
     "silo3d-W12": dict(series="silo3d", size=12, n=20, params=dict(width=12.0, length=12.0, height=24.0, tMax=4000.0),
                        what="silo 3D, 2W = 12, L = 12, H = 24"),
     "column3d-W12": dict(series="column3d", size=12, n=20, params=dict(width=12.0, length=12.0, height=24.0),

@@ -26,8 +26,8 @@ def _peaked_records(n, width, noise, seed=0, r0=0.55):
 
 def test_a_size_series_system_grows_until_its_peak_is_known_to_two_hundredths():
     import reproduction_dem as dem
-    assert set(dem.SIZES4) >= {"silo2d-W20", "silo2d-W40", "pointforce2d-W40", "pointforce2d-W80",
-                               "uniaxial2d-L30", "uniaxial2d-L40"}
+    assert set(dem.SIZES4) >= {"silo2d-W20", "silo2d-W30", "silo2d-W40", "pointforce2d-W40", "pointforce2d-W80",
+                               "uniaxial2d-L30", "uniaxial2d-L40", "uniaxial2d-L50"}
     # each keeps its geometry's shape: the silo's H = 2 x 2W, the bed's 2W = 2 H, the box's aspect 1
     for name, spec in dem.SIZES4.items():
         p = dem.params_of(name)
