@@ -73,15 +73,18 @@ ANALYSIS = dict(seed_fraction="all")
 
 
 def _iso2d_row_L20(L=20.0, **over):
-    """The iso2d table row's protocol at size ``L`` with ``over`` changed (``kn_factor``: k_n x f, gamma_n x f^(1/2))."""
+    """The iso2d table row's protocol at size ``L`` with ``over`` changed (``kn_factor``: k_n x f, gamma_n x f^(1/2)).
+
+    With ``kn_factor`` the changed stiffness goes through ``point_params``, which derives the stage runner's
+    period in steps from the time step (dt ~ t_coll ~ k_n^(-1/2)): the period in time units stays the row's."""
     def params():
         import speed_accuracy_config as cfg
-        p = cfg.point_params("iso2d", cfg.FAST_TABLE_POINT["iso2d"], L=float(L))
+        point = cfg.FAST_TABLE_POINT["iso2d"]
+        p = cfg.point_params("iso2d", point, L=float(L))
         if "kn_factor" in over:
             f = over["kn_factor"]
-            p["kn"], p["gammaN"] = p["kn"] * f, p["gammaN"] * f ** 0.5   # the restitution kept
-            # dt ~ t_coll ~ kn^-1/2: the stage runner's period in steps follows, as point_params does
-            p["checkEvery"] = max(20, int(round(p["checkEvery"] / f ** 0.5)))
+            p = cfg.point_params("iso2d", point, L=float(L), kn=p["kn"] * f,
+                                 gammaN=p["gammaN"] * f ** 0.5)   # the restitution kept
         p.update({k: v for k, v in over.items() if k != "kn_factor"})
         return p
     return params

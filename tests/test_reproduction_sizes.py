@@ -198,6 +198,22 @@ def test_the_stiffness_trend_finds_a_planted_slope():
     assert rfits.kn_trend({"kn0.3": a(0.6, 0.01)}, {}) is None
 
 
+def test_the_stiffness_variants_keep_the_rows_stage_runner_period_in_time():
+    """k_n x f with gamma_n x f^(1/2): dt ~ t_coll ~ k_n^(-1/2), so the stage runner's period in steps grows as
+    f^(1/2) and its period in time units (checkEvery x dt) is the row's, within one step's rounding; every other
+    parameter is the row's (a period divided by f^(1/2) instead checked k_n x 10 ten times as often in time)."""
+    import math
+    import speed_accuracy_config as cfg
+    row = cfg.point_params("iso2d", cfg.FAST_TABLE_POINT["iso2d"], L=20.0)
+    for name, f in (("kn0.3", 0.3), ("kn3", 3.0), ("kn10", 10.0)):
+        p = rsys.PART3[name]["params"]()
+        assert p["kn"] == pytest.approx(row["kn"] * f) and p["gammaN"] == pytest.approx(row["gammaN"] * f ** 0.5)
+        # the period in units of the row's dt: checkEvery x (dt / dt_row) = checkEvery x f^(-1/2)
+        assert abs(p["checkEvery"] / math.sqrt(f) - row["checkEvery"]) <= 1.0 / math.sqrt(f), (name, p["checkEvery"])
+        assert {k for k in p if p[k] != row.get(k)} == {"kn", "gammaN", "checkEvery"}, name
+    assert rsys.PART3["kn10"]["params"]()["checkEvery"] > 3 * row["checkEvery"]
+
+
 def test_the_pressure_of_each_ensemble_and_its_planted_lines():
     """pressure_of reads sigma and k_n from each ensemble's parameters (sigma from the scene's DEFAULTS where the
     row leaves it); pressure_trend recovers a planted Z = a + b log10 P exactly, finds the two series on one line,
