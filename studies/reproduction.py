@@ -31,7 +31,8 @@ from granperc.outputs import (atomic_write_text, read_json as _read_json, replac
 import pointforce_noise  # noqa: E402
 import reproduction_dem  # noqa: E402
 from reproduction_figures import figure_part3, figure_sizes, figures, figures_part2  # noqa: E402
-from reproduction_fits import compute, compute_part2, compute_part3_fss, kn_trend, target_of  # noqa: E402
+from reproduction_fits import (compute, compute_part2, compute_part3_fss, kn_trend, superseded_kn,  # noqa: E402
+                               target_of)
 from reproduction_records import _read_csv, compare_records, record_rows  # noqa: E402
 from reproduction_systems import (KN_PUBLISHED_CHECK, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
                                   SYSTEMS, campaign_dir, cpu_s_per_config, read_text)
@@ -545,7 +546,7 @@ def dem_summaries():
     """The numbers of parts 2-4 from their stored records, once per report (dict)."""
     # one read of the sweep's records for the validations' points and the spent ones
     cpu = sweep_cpu_s(tuple(pt for spec in VALIDATIONS.values() for pt in spec["cpu_s"]) + tuple(VALIDATION_EARLIER))
-    return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL),
+    return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL), "part3_old": superseded_kn(),
             "part3_fss": compute_part3_fss(), "part4": compute(),
             "part4_sizes": compute(systems=SIZES4), "validations": validations(),
             "validation_cost": {L: validation_cost(cpu, L) for L in VALIDATIONS},
@@ -559,7 +560,7 @@ def render_blocks(fss, dem=None):
     out = {}
     for name, lines in (("status", block_status(cost, dem)),
                         ("part1-records", block_part1_records(fss, cost)), ("part1-fits", block_part1_fits(fss)),
-                        ("part2", block_part2(dem["part2"], dem.get("validations"))), ("part3", block_part3(dem["part3"], dem["part3_fss"], dem["part2"][0])),
+                        ("part2", block_part2(dem["part2"], dem.get("validations"))), ("part3", block_part3(dem["part3"], dem["part3_fss"], dem["part2"][0], dem.get("part3_old"))),
                         ("part4", block_part4(dem["part4"])),
                         ("part4-sizes", block_part4_sizes(dem["part4"], dem["part4_sizes"], dem["part2"])[0]),
                         ("part4-noise", pointforce_noise.block_lines()

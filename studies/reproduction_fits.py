@@ -7,16 +7,19 @@ summaries, configurations needed, FSS, r_c's model error, r*(L) fits, part 3's t
 from __future__ import annotations
 
 import functools
+import os
 
 import numpy as np
 
 from granperc.analysis.ensemble import mean_se
 from granperc.stats.fits import pooled_peak, weighted_fit
+from granperc.outputs import read_json
 from granperc.stats.fss import group_means, peak_linearity, percolation_probability
 from reproduction_records import load
 from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, KN_ROW_OF_PUBLISHED, KN_SERIES, MU_FSS, N_BOOT,
                                   N_CONFIG, PART2, PART3, PEAK_GROW_MAX, PEAK_HW_TARGET, PRESSURE_SERIES, RESULTS_OF,
-                                  SE_GROW_MAX, SE_TARGET, SIZE_OF, SIZES4, SYSTEMS, pressure_of, spec_of)
+                                  SE_GROW_MAX, SE_TARGET, SIZE_OF, SIZES4, SYSTEMS, params_of, pressure_of,
+                                  spec_of)
 
 
 def configurations_needed(scene, rec):
@@ -393,6 +396,44 @@ def rc_against_z(s3, fss3):
                 slope_ci=[float(b - b_half), float(b + b_half)], intercept=float(a), chi2=w["chi2"],
                 dof=w["dof"], p_chi2=float(stats.chi2.sf(w["chi2"], w["dof"])),
                 pearson=float(np.corrcoef(z, r)[0, 1]))
+
+
+def superseded_kn(root=None, n_boot=N_BOOT, differ=("checkEvery",)):
+    """{name: summary} of the stiffness variants' superseded records (``root``: part 3's records root) whose
+    protocol differs from the variant's now in exactly the parameters ``differ``: the first series, whose stage
+    runner ran at another period in time (issue 30, B). The newest such directory of each variant. O(records)."""
+    base = os.path.join(root or RESULTS_OF[3], "superseded")
+    out = {}
+    for name in KN_SERIES:
+        if name not in PART3 or not os.path.isdir(base):
+            continue
+        now = params_of(name)
+        for d in sorted(os.listdir(base)):
+            if not d.startswith(name + "-"):
+                continue
+            meta = read_json(os.path.join(base, d, "run.json")) or {}
+            old = meta.get("protocol") or {}
+            if meta.get("scene") == name and sorted(k for k in {*old, *now} if old.get(k) != now.get(k)) == sorted(differ):
+                out[name] = dict(summarize(name, load(name, base, dirname=d), n_boot), dirname=d,
+                                 old={k: old.get(k) for k in differ})
+    return out
+
+
+def period_check(new, old):
+    """The series made again (``new``: summaries of the variants now) against the superseded one (``old``:
+    :func:`superseded_kn`), for each variant in both: per quantity (phi, Z, r_span) new minus old, its combined
+    SE and two-sided normal p. Returns [(name, old summary, new summary, {q: (diff, se, p)})], in KN_SERIES order."""
+    from scipy import stats
+    rows = []
+    for name in KN_SERIES:
+        if name in new and name in old:
+            a, b = old[name], new[name]
+            d = {}
+            for q in ("phi", "Z", "r_span"):
+                diff, se = b[q] - a[q], float(np.hypot(a[q + "_se"], b[q + "_se"]))
+                d[q] = (float(diff), se, float(2 * stats.norm.sf(abs(diff) / se)) if se > 0 else float("nan"))
+            rows.append((name, a, b, d))
+    return rows
 
 
 def kn_trend(s3, s2, r_span_of=None):

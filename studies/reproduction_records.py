@@ -336,10 +336,12 @@ def _drop_jammed(out):
     return out
 
 
-def load(scene, root=None):
-    """The stored records of ``scene`` (dict, :func:`_drop_jammed`), None without records of its protocol now."""
-    d = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], scene)
-    meta = load_meta(scene, root)
+def load(scene, root=None, dirname=None):
+    """The stored records of ``scene`` (dict, :func:`_drop_jammed`), None without records of its protocol now;
+    ``dirname``: the records of ``scene`` in ``root``/``dirname`` whatever their protocol (a superseded series,
+    ``superseded/<scene>-<tag>``)."""
+    d = os.path.join(root or RESULTS_OF[spec_of(scene)["part"]], dirname or scene)
+    meta = load_meta(dirname, root, any_protocol=True) if dirname else load_meta(scene, root)
     if not meta:
         return None
     fb, r, fbar = _curves(os.path.join(d, "fbar.csv"))

@@ -6,11 +6,11 @@ report``), each a list of markdown lines: part 2's validations (steps 1 and 1b, 
 from __future__ import annotations
 
 from reproduction_fits import (R_GRID_STEP, compute, compute_part2, compute_part3_fss, extrapolation_fits,
-                               kn_trend, peak_fits, peak_series, pressure_trend, profile_table, rc_against_z,
-                               rc_model_error)
+                               kn_trend, peak_fits, peak_series, period_check, pressure_trend, profile_table,
+                               rc_against_z, rc_model_error)
 from reproduction_records import load
 from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, N_BOOT, N_CONFIG, PART2, PART3, PART3_ALL,
-                                  PART3_FSS, SIZES4, SYSTEMS, spec_of)
+                                  PART3_FSS, SIZES4, SYSTEMS, params_of, spec_of)
 
 #: Part 2's sizes at which the table row's protocol is validated against the published one (docs/speed-accuracy.md).
 ISO2D_VALIDATED = (10, 20)
@@ -280,9 +280,31 @@ def block_pressure(s3, s2, rcz=None):
     return lines
 
 
-def block_part3(summary=None, fss=None, s2=None):
+def block_period(s3, old):
+    """The lines of :func:`period_check`: the stiffness variants now (``s3``) against their superseded first series
+    (``old``: :func:`~reproduction_fits.superseded_kn`); [] where no variant has both."""
+    rows = period_check(s3, old or {})
+    if not rows:
+        return []
+    lines = ["", "The stage runner's period (issue 30, B): the stiffness variants made again at the row's period in "
+             "time against their first series (superseded, `part3/superseded/`: the runner's period in steps divided by "
+             "f^(1/2) instead of multiplied; new minus old, combined SE, two-sided normal p; "
+             "`reproduction_fits.period_check`):", "",
+             "| variant | checkEvery, first series -> now | configurations, first series -> now | solid fraction, new - old | "
+             "Z, new - old | r_c_eff, new - old |", "|---|---|---|---|---|---|"]
+    for name, a, b, d in rows:
+        cells = [name, f"{a['old']['checkEvery']} -> {params_of(name)['checkEvery']}", f"{a['n_configs']} -> {b['n_configs']}"]
+        for q, fmt in (("phi", "%+.4f"), ("Z", "%+.3f"), ("r_span", "%+.4f")):
+            diff, se, p = d[q]
+            cells.append(f"{fmt % diff} +- {fmt.replace('+', '') % se} (p = {p:.2g})")
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def block_part3(summary=None, fss=None, s2=None, old_kn=None):
     """Part 3's tables: the variants (``summary``), the FSS of r_c(mu) (``fss``), r_c_eff against Z, the stiffness
-    test (``s2``: part 2's summaries)."""
+    test (``s2``: part 2's summaries) and the stage runner's period check (``old_kn``: the superseded first series
+    of the stiffness variants, :func:`~reproduction_fits.superseded_kn`)."""
     s = compute(systems=PART3_ALL) if summary is None else summary
     fss = compute_part3_fss() if fss is None else fss
     lines = ["| variant | protocol | configurations | solid fraction | Z (no rattlers) | r_c_eff = mean r_span | "
@@ -318,6 +340,7 @@ def block_part3(summary=None, fss=None, s2=None):
                      "more scatter about the line than their errors allow, at the 5 % level")
                   + f"); Pearson r = {fit['pearson']:.2f}."]
     lines += block_kn(s, s2, fit)
+    lines += block_period(s, old_kn)
     jam = {k: a.get("jammed") for k, a in s.items()}
     for v in fss.values():
         jam.update({k: j for k, j in v.get("jammed", {}).items() if k not in jam})

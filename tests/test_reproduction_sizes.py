@@ -2,6 +2,7 @@
 size series of the anisotropic systems (growth by r*'s interval, r*(L) fits, the estimate of their cost, the
 report block), the stiffness test's trend, and a kept seed's records made again only when r* moves."""
 
+import math
 import os
 import sys
 
@@ -358,3 +359,34 @@ def test_a_superseded_protocol_names_the_parameter_it_left_to_the_scene(tmp_path
     (part, scene, name, meta, diff), = dem.superseded({4: str(tmp_path)})
     assert (part, scene, name) == (4, "pointforce2d", "pointforce2d-bf21a9e8")
     assert diff == {"keStop": "the scene's default"} and dem.params_of("pointforce2d")["keStop"] == 1e-12
+
+
+def test_the_period_check_sets_the_series_made_again_beside_its_first(tmp_path):
+    """The first stiffness series (superseded: its protocol differs from the variant's now in checkEvery alone)
+    is found and summarized from its records; another superseded protocol of the same variant is not taken; the
+    check gives new minus old with the combined SE and the block names both periods."""
+    import json
+    import shutil
+    import reproduction_tables as rtab
+    src = os.path.join(rsys.RESULTS_OF[3], "superseded")
+    first = next(d for d in sorted(os.listdir(src)) if d.startswith("kn10-"))
+    root = tmp_path / "p3"
+    shutil.copytree(os.path.join(src, first), root / "superseded" / first)
+    other = root / "superseded" / "kn10-00000000"   # checkEvery and the ramp differ: not the period's series
+    shutil.copytree(os.path.join(src, first), other)
+    meta = json.loads((other / "run.json").read_text())
+    meta["protocol"]["tRamp"] = 100.0
+    (other / "run.json").write_text(json.dumps(meta))
+    old = rfits.superseded_kn(root=str(root), n_boot=50)
+    assert list(old) == ["kn10"] and old["kn10"]["dirname"] == first and old["kn10"]["n_configs"] == 10
+    assert old["kn10"]["old"] == {"checkEvery": 89}
+    a = old["kn10"]
+    new = {"kn10": dict(a, Z=a["Z"] + 0.02, Z_se=a["Z_se"], r_span=a["r_span"], n_configs=40)}
+    (name, o, n, d), = rfits.period_check(new, old)
+    se = float(np.hypot(a["Z_se"], a["Z_se"]))
+    assert name == "kn10" and d["Z"][0] == pytest.approx(0.02) and d["Z"][1] == pytest.approx(se)
+    assert d["Z"][2] == pytest.approx(2 * (1 - 0.5 * (1 + math.erf(0.02 / se / math.sqrt(2)))))
+    assert d["r_span"][0] == 0.0 and d["r_span"][2] == pytest.approx(1.0)
+    text = "\n".join(rtab.block_period(new, old))
+    assert f"| kn10 | 89 -> {rsys.params_of('kn10')['checkEvery']} | 10 -> 40 | +0.0000 +- " in text
+    assert rtab.block_period(new, {}) == [] and rtab.block_period({}, old) == []
