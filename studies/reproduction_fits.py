@@ -292,10 +292,16 @@ def peak_se(ci):
     return max(0.5 * (float(hi) - float(lo)) / 1.96, R_GRID_STEP / 12 ** 0.5)
 
 
+#: The range of the free exponent 1/nu of :func:`peak_fits` (nu from 0.2 to 20).
+FREE_EXPONENT_BOUNDS = (0.05, 5.0)
+
+
 def peak_fits(rows, nus):
     """Fits of r*(L) = r*_inf + a L^(-1/nu) over a size series ``rows`` (:func:`peak_series`'), weights
     1/:func:`peak_se`^2: dict ``fixed`` {label: fit} per exponent of ``nus``, ``free`` (nu fitted; None under
-    4 sizes), each a dict r_inf, r_inf_ci (None without dof), a, nu, chi2, dof; ``union`` (None under 3 sizes)."""
+    4 sizes; ``at_bound``: 1/nu at a bound of :data:`FREE_EXPONENT_BOUNDS`, so not determined), each a dict
+    r_inf, r_inf_ci (None without dof), a, nu, chi2, dof; ``union`` (None under 3 sizes): the fixed fits'
+    intervals and the free fit's r_inf unless it is at a bound."""
     L = np.array([float(t[0]) for t in rows])
     y = np.array([float(t[2]["r_peak"]) for t in rows])
     se = np.array([peak_se(t[2]["r_peak_ci"]) for t in rows])
@@ -314,13 +320,19 @@ def peak_fits(rows, nus):
     for label, nu in nus.items():
         out["fixed"][label] = one(lambda x, r0, a, nu=nu: r0 + a * x ** (-1.0 / nu), [y[-1], 0.0], nu)
     if len(L) >= 4:
+        lo, hi = FREE_EXPONENT_BOUNDS
         try:
             out["free"] = one(lambda x, r0, a, k: r0 + a * x ** (-k), [y[-1], 0.0, 0.7], None,
-                              bounds=([-np.inf, -np.inf, 0.05], [np.inf, np.inf, 5.0]))
+                              bounds=([-np.inf, -np.inf, lo], [np.inf, np.inf, hi]))
         except (RuntimeError, ValueError):
             out["free"] = None
+        if out["free"] is not None:
+            # an exponent 1/nu at a bound of its range is not determined by the sizes (the fit runs off toward
+            # a flat or a step-like r*(L)): reported, and left out of the union
+            k = 1.0 / out["free"]["nu"]
+            out["free"]["at_bound"] = bool(min(abs(k - lo) / lo, abs(k - hi) / hi) < 1e-3)
     ends = [v for f in out["fixed"].values() if f["r_inf_ci"] for v in f["r_inf_ci"]]
-    if out["free"] is not None:
+    if out["free"] is not None and not out["free"]["at_bound"]:
         ends.append(out["free"]["r_inf"])
     if len(L) >= 3 and ends:
         out["union"] = [float(min(ends)), float(max(ends))]

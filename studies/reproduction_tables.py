@@ -5,7 +5,7 @@ report``), each a list of markdown lines: part 2's validations (steps 1 and 1b, 
 
 from __future__ import annotations
 
-from reproduction_fits import (R_GRID_STEP, compute, compute_part2, compute_part3_fss, extrapolation_fits,
+from reproduction_fits import (FREE_EXPONENT_BOUNDS, R_GRID_STEP, compute, compute_part2, compute_part3_fss, extrapolation_fits,
                                kn_trend, peak_fits, peak_series, period_check, pressure_trend, profile_table,
                                rc_against_z, rc_model_error)
 from reproduction_records import load
@@ -411,7 +411,8 @@ def block_part4_sizes(s4, s_sizes, part2):
     lines += ["", f"Fits of r*(L) = r*_inf + a L^(-1/nu), weighted by 1/SE^2 (SE = the bootstrap half-width / 1.96, "
               f"at least the r grid's {R_GRID_STEP} / 12^(1/2); `reproduction_fits.peak_fits`), Student t intervals; "
               "\"with fit choice\": the smallest interval holding every fixed-exponent fit's 95 % interval and the "
-              "free fit's r*_inf.", "",
+              "free fit's r*_inf (unless its exponent ran to a bound of its range, 1/nu in "
+              f"[{FREE_EXPONENT_BOUNDS[0]:g}, {FREE_EXPONENT_BOUNDS[1]:g}]).", "",
               f"| system | sizes | r*_inf, nu = {nu2:.3f} (part 2) | chi^2 / dof | r*_inf, nu = 4/3 | chi^2 / dof | "
               "nu free: r*_inf, nu | r*_inf with fit choice |", "|---|---|---|---|---|---|---|---|"]
     fits = {}
@@ -425,7 +426,9 @@ def block_part4_sizes(s4, s_sizes, part2):
             cells += [f"{g['r_inf']:.3f} " + (_ci(g["r_inf_ci"]) if g["r_inf_ci"] else "(no dof)"),
                       f"{g['chi2']:.1f} / {g['dof']}"]
         fr = f["free"]
-        lines.append("| " + " | ".join(cells + [f"{fr['r_inf']:.3f}, {fr['nu']:.2f}" if fr else "(needs 4 sizes)",
+        free = ("(needs 4 sizes)" if not fr else f"{fr['r_inf']:.3f}, {fr['nu']:.2f}" + (
+            " (nu at the bound of its range: not determined by these sizes; not in the union)" if fr["at_bound"] else ""))
+        lines.append("| " + " | ".join(cells + [free,
                                                _ci(f["union"]) if f["union"] else "(needs 3 sizes)"]) + " |")
     if fss2 and "r_c" in fss2:
         lines += ["", f"Part 2's FSS (iso2d, L = {', '.join(f'{x:g}' for x in fss2['sizes'])}): r_c = "

@@ -79,6 +79,14 @@ def test_r_star_fits_recover_a_known_limit():
     assert f["free"]["nu"] == pytest.approx(nu, rel=1e-3) and f["free"]["r_inf"] == pytest.approx(0.60, abs=1e-5)
     lo, hi = f["union"]
     assert lo <= min(a["r_inf_ci"][0], b["r_inf_ci"][0]) + 1e-12 and hi >= max(a["r_inf_ci"][1], b["r_inf_ci"][1]) - 1e-12
+    assert f["free"]["at_bound"] is False
+    # r*(L) falling by equal steps per doubling (a + b log L): 1/nu runs to its lower bound, reported, not in the union
+    flat = [(L, f"s{L}", dict(r_peak=0.50 + 0.02 * np.log2(L / 10), r_peak_ci=(0.49 + 0.02 * np.log2(L / 10),
+                                                                              0.51 + 0.02 * np.log2(L / 10))))
+            for L in (10, 20, 40, 80)]
+    g = rfits.peak_fits(flat, {"a": nu})
+    assert g["free"]["at_bound"] and g["free"]["nu"] == pytest.approx(1 / rfits.FREE_EXPONENT_BOUNDS[0], rel=1e-2)
+    assert g["free"]["r_inf"] > g["union"][1] and g["union"] == pytest.approx(g["fixed"]["a"]["r_inf_ci"])
     # three sizes: no free fit, a union; two sizes: no union
     f3 = rfits.peak_fits(rows[:3], {"a": nu})
     assert f3["free"] is None and f3["union"] is not None
