@@ -13,7 +13,7 @@ demo: install       ## install what is missing, a small YADE campaign (granperc 
 test: install       ## install what is missing, then the default test suite (real YADE runs; 744 tests, 14.8 minutes on 2 idle cores, fresh clone; the 40 slowest listed)
 	$(PY) -m pytest -q --durations=40
 
-test-slow: install  ## the default suite and the tests marked slow (make reproduce-quick, the iso2d fast row at L = 20, the 3D restart checks)
+test-slow: install  ## the default suite and the tests marked slow (make reproduce-quick, the iso2d fast row at L = 10 and 20, the paper-scale tables, the 3D restart checks)
 	$(PY) -m pytest -q -m "slow or not slow"
 
 bench:              ## the analysis benchmarks, written to docs/benchmarks.md

@@ -685,7 +685,7 @@ def test_a_part3_system_grows_on_its_campaign(tmp_path, monkeypatch, capfd):
 def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capfd):
     """Part 2 on real iso2d configurations at L = 10 with the table row's protocol but a ramp of 30 instead
     of 300 (YADE, a campaign; a few CPU-s a run instead of 20: the records are what is checked here, and the
-    row itself runs to its state in tests/test_speed_accuracy.py).
+    row itself runs to its state in tests/test_speed_accuracy.py, `make test-slow`).
 
     Growth: a size whose records ask for more configurations runs seeds n+1.. on the same campaign (the done
     jobs are not run again) and writes the records of all of them. Without its campaign (a fresh checkout:

@@ -175,7 +175,10 @@ def contact_force_on(st, k):
 
 
 @needs_yade
-@pytest.mark.parametrize("name", ["iso2d", "uniaxial2d", "shear2d", "pointforce2d"])
+# the paper-scale tables at 10-15 s each: two in the default suite, all four with `make test-slow`
+@pytest.mark.parametrize("name", [pytest.param("iso2d", marks=pytest.mark.slow),
+                                  pytest.param("uniaxial2d", marks=pytest.mark.slow),
+                                  pytest.param("shear2d", marks=pytest.mark.slow), "pointforce2d"])
 def test_paper_table_starts(tmp_path, name):
     """The paper-scale table line runs (checked for 3000 steps, not to the end): ~5-10 s each."""
     from conftest import REPO, run_yade, write_table

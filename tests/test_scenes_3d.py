@@ -191,6 +191,7 @@ def paper_check_run(name, tmp_path, max_steps, **expect):
 
 
 @pytest.mark.yade
+@pytest.mark.slow   # 25-30 s each: `make test-slow`
 @pytest.mark.parametrize("name", ["shear3d", "column3d"])
 def test_paper_table_starts(name, tmp_path):
     """The paper-scale table builds its scene and runs 3000 steps (check run, not to the end)."""

@@ -193,7 +193,7 @@ def test_silo_bad_geometry_fails_fast(tmp_path):
 
 
 @pytest.mark.yade
-@pytest.mark.parametrize("name", ["silo2d", "silo3d"])
+@pytest.mark.parametrize("name", ["silo2d", pytest.param("silo3d", marks=pytest.mark.slow)])   # silo3d: 30 s, make test-slow
 def test_paper_table_starts(name, tmp_path):
     """The paper-scale table builds its silo and runs 3000 steps (check run, not to the end)."""
     import re

@@ -227,12 +227,12 @@ def _table_row(scene, k=1):
 
 
 @pytest.mark.yade
-@pytest.mark.parametrize("L", [10.0, pytest.param(20.0, marks=pytest.mark.slow)])
+@pytest.mark.slow   # 30-45 s at L = 10, 70 at L = 20: `make test-slow` (part 2's growth test runs the row's protocol on a short ramp)
+@pytest.mark.parametrize("L", [10.0, 20.0])
 def test_fast_iso2d_table_row_runs_to_its_state(tmp_path, L):
     """The first row of the iso2d fast table (ramp 300, KE 1e-9 of the load-bearing grains, tMax 1800) runs to
-    its final state with YADE: at L = 10 (part 2's smallest size, 103 grains: about 20 CPU-s) in the default
-    suite, at the row's own L = 20 (412 grains, about 70 CPU-s) with `make test-slow`. Every other parameter is
-    the row's."""
+    its final state with YADE: at L = 10 (part 2's smallest size, 103 grains: about 20-40 CPU-s) and at the
+    row's own L = 20 (412 grains, about 70 CPU-s), both with `make test-slow`. Every other parameter is the row's."""
     from conftest import run_yade
     from granperc.state import load_state
     params = _table_row("iso2d")
