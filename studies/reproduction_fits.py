@@ -13,13 +13,11 @@ import numpy as np
 
 from granperc.analysis.ensemble import mean_se
 from granperc.stats.fits import pooled_peak, weighted_fit
-from granperc.outputs import read_json
 from granperc.stats.fss import group_means, peak_linearity, percolation_probability
 from reproduction_records import load
 from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, KN_ROW_OF_PUBLISHED, KN_SERIES, MU_FSS, N_BOOT,
                                   N_CONFIG, PART2, PART3, PEAK_GROW_MAX, PEAK_HW_TARGET, PRESSURE_SERIES, RESULTS_OF,
-                                  SE_GROW_MAX, SE_TARGET, SIZE_OF, SIZES4, SYSTEMS, params_of, pressure_of,
-                                  spec_of)
+                                  SE_GROW_MAX, SE_TARGET, SIZE_OF, SIZES4, SYSTEMS, pressure_of, spec_of)
 
 
 def configurations_needed(scene, rec):
@@ -410,25 +408,21 @@ def rc_against_z(s3, fss3):
                 pearson=float(np.corrcoef(z, r)[0, 1]))
 
 
-def superseded_kn(root=None, n_boot=N_BOOT, differ=("checkEvery",)):
-    """{name: summary} of the stiffness variants' superseded records (``root``: part 3's records root) whose
-    protocol differs from the variant's now in exactly the parameters ``differ``: the first series, whose stage
-    runner ran at another period in time (issue 30, B). The newest such directory of each variant. O(records)."""
+def superseded_kn(entries, root=None, n_boot=N_BOOT, differ=("checkEvery",)):
+    """{name: summary} of the stiffness variants' superseded records whose protocol differs from the variant's
+    now in exactly the parameters ``differ``: the first series, whose stage runner ran at another period in time
+    (issue 30, B). ``entries``: :func:`reproduction_dem.superseded`'s (part, system, directory, run.json, the
+    parameters that differ) with part 3's records under ``root`` (default its records root); of several such
+    directories of a variant, the one whose jobs ended last. O(records)."""
     base = os.path.join(root or RESULTS_OF[3], "superseded")
-    out = {}
-    for name in KN_SERIES:
-        if name not in PART3 or not os.path.isdir(base):
-            continue
-        now = params_of(name)
-        for d in sorted(os.listdir(base)):
-            if not d.startswith(name + "-"):
-                continue
-            meta = read_json(os.path.join(base, d, "run.json")) or {}
-            old = meta.get("protocol") or {}
-            if meta.get("scene") == name and sorted(k for k in {*old, *now} if old.get(k) != now.get(k)) == sorted(differ):
-                out[name] = dict(summarize(name, load(name, base, dirname=d), n_boot), dirname=d,
-                                 old={k: old.get(k) for k in differ})
-    return out
+    picked = {}
+    for part, name, d, meta, diffs in entries:
+        if part == 3 and name in KN_SERIES and name in PART3 and sorted(diffs) == sorted(differ):
+            if name not in picked or meta.get("jobs_ended", "") >= picked[name][1].get("jobs_ended", ""):
+                picked[name] = (d, meta, diffs)
+    return {name: dict(summarize(name, load(name, base, dirname=d), n_boot), dirname=d,
+                       old={k: diffs[k] for k in differ})
+            for name, (d, meta, diffs) in picked.items()}
 
 
 def period_check(new, old):

@@ -385,7 +385,8 @@ def test_the_period_check_sets_the_series_made_again_beside_its_first(tmp_path):
     meta = json.loads((other / "run.json").read_text())
     meta["protocol"]["tRamp"] = 100.0
     (other / "run.json").write_text(json.dumps(meta))
-    old = rfits.superseded_kn(root=str(root), n_boot=50)
+    import reproduction_dem as dem
+    old = rfits.superseded_kn(dem.superseded(roots={3: str(root)}), root=str(root), n_boot=50)
     assert list(old) == ["kn10"] and old["kn10"]["dirname"] == first and old["kn10"]["n_configs"] == 10
     assert old["kn10"]["old"] == {"checkEvery": 89}
     a = old["kn10"]
