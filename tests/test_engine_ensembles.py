@@ -161,3 +161,64 @@ def test_workers_allocate_from_the_heap():
         close_client(client)
     assert faults < 50 * 20, faults
     assert env == [None]
+
+
+class _InterruptAt:
+    """A sqlite3 connection that raises KeyboardInterrupt right after (``after``) or instead of running one
+    statement: Ctrl-C landing at that point of ResultStore.put."""
+
+    def __init__(self, db, sql, after):
+        self.db, self.sql, self.after = db, sql, after
+
+    def __getattr__(self, name):
+        return getattr(self.db, name)
+
+    def _maybe(self, sql, run):
+        if sql.strip().upper().startswith(self.sql):
+            if self.after:
+                run()
+            raise KeyboardInterrupt
+        return run()
+
+    def execute(self, sql, *a):
+        return self._maybe(sql, lambda: self.db.execute(sql, *a))
+
+    def executemany(self, sql, *a):
+        return self._maybe(sql, lambda: self.db.executemany(sql, *a))
+
+
+@pytest.mark.parametrize("sql, after, kept", [("COMMIT", True, {0, 1}), ("INSERT", False, set()),
+                                              ("COMMIT", False, set()), ("BEGIN", False, set())])
+def test_an_interrupt_inside_a_stores_put_is_raised_as_it_came(tmp_path, sql, after, kept):
+    """Ctrl-C after COMMIT used to surface as 'cannot rollback - no transaction is active' (an internal error,
+    exit 1, instead of the interrupt's 130): the interrupt is raised, the chunk is all in or all out, and the
+    store takes the next chunk."""
+    from granperc.campaign.ledger import ResultStore
+
+    s = ResultStore(tmp_path / "x.sqlite", dict(size=10))
+    real = s.db
+    s.db = _InterruptAt(real, sql, after)
+    with pytest.raises(KeyboardInterrupt):
+        s.put([(0, "a", {"v": 1.5}), (1, "b", {"v": 2.5})])
+    s.db = real
+    assert not real.in_transaction
+    assert set(ResultStore(tmp_path / "x.sqlite", dict(size=10)).load(["a", "b", "c"])) == kept
+    s.put([(2, "c", {"v": 3.5})])
+    assert set(ResultStore(tmp_path / "x.sqlite", dict(size=10)).load(["a", "b", "c"])) == kept | {2}
+
+
+@pytest.mark.parametrize("sql, after, kept", [("COMMIT", True, True), ("INSERT", False, False)])
+def test_an_interrupt_inside_a_ledger_write_is_raised_as_it_came(tmp_path, sql, after, kept):
+    """The campaign ledger's transactions (Ledger._tx) under the same Ctrl-C as the store's put."""
+    from granperc.campaign.ledger import Ledger
+
+    led = Ledger(tmp_path, create=True)
+    real = led.db
+    led.db = _InterruptAt(real, sql, after)
+    with pytest.raises(KeyboardInterrupt):
+        led.set_meta(a=1, b=2)
+    led.db = real
+    assert not real.in_transaction
+    assert (led.meta().get("a") == 1) is kept
+    led.set_meta(c=3)
+    assert led.meta()["c"] == 3

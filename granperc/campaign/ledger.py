@@ -89,13 +89,13 @@ class Ledger:
     def _tx(self, statements):
         """Run (sql, args) pairs in one transaction."""
         db = self.db
-        db.execute("BEGIN IMMEDIATE")
         try:
+            db.execute("BEGIN IMMEDIATE")
             for sql, args in statements:
                 db.execute(sql, args)
             db.execute("COMMIT")
         except BaseException:
-            db.execute("ROLLBACK")
+            _rollback_if_open(db)
             raise
 
     def set_meta(self, **items):
@@ -171,6 +171,17 @@ class Ledger:
         return self.jobs().get(job_id)
 
 
+def _rollback_if_open(db) -> None:
+    """Roll back ``db``'s open transaction, if there is one: an exception (Ctrl-C's KeyboardInterrupt included)
+    that lands just after COMMIT or before BEGIN has none, and a ROLLBACK then would replace it with sqlite's
+    'cannot rollback - no transaction is active'."""
+    if db.in_transaction:
+        try:
+            db.execute("ROLLBACK")
+        except sqlite3.Error:
+            pass
+
+
 class ResultStore:
     """Per-state results of a long ensemble (``granperc rgg``), kept across interruptions: ``PATH`` (sqlite3, WAL).
 
@@ -221,16 +232,21 @@ class ResultStore:
         return out
 
     def put(self, items) -> None:
-        """Store ``[(index, name, result)]`` in one transaction."""
+        """Store ``[(index, name, result)]`` in one transaction.
+
+        An exception at any point (a KeyboardInterrupt from Ctrl-C included) leaves the store as it was before
+        the call or with the whole chunk, never half of it, and is raised as it came: the rollback runs only
+        while a transaction is open (an interrupt just after COMMIT has none to roll back).
+        """
         import pickle
 
         blobs = [(int(i), str(n), pickle.dumps(r, protocol=4)) for i, n, r in items]
-        self.db.execute("BEGIN IMMEDIATE")
         try:
+            self.db.execute("BEGIN IMMEDIATE")
             self.db.executemany("INSERT OR REPLACE INTO results VALUES (?, ?, ?)", blobs)
             self.db.execute("COMMIT")
         except BaseException:
-            self.db.execute("ROLLBACK")
+            _rollback_if_open(self.db)
             raise
 
     def count(self) -> int:
