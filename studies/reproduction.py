@@ -546,8 +546,8 @@ def dem_summaries():
     """The numbers of parts 2-4 from their stored records, once per report (dict)."""
     # one read of the sweep's records for the validations' points and the spent ones
     cpu = sweep_cpu_s(tuple(pt for spec in VALIDATIONS.values() for pt in spec["cpu_s"]) + tuple(VALIDATION_EARLIER))
-    return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL), "part3_old": superseded_kn(reproduction_dem.superseded()),
-            "part3_fss": compute_part3_fss(), "part4": compute(),
+    return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL),
+            "part3_old": superseded_kn(reproduction_dem.superseded()), "part3_fss": compute_part3_fss(), "part4": compute(),
             "part4_sizes": compute(systems=SIZES4), "validations": validations(),
             "validation_cost": {L: validation_cost(cpu, L) for L in VALIDATIONS},
             "validation_earlier": validation_earlier_cost(cpu)}

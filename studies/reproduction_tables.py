@@ -5,8 +5,8 @@ report``), each a list of markdown lines: part 2's validations (steps 1 and 1b, 
 
 from __future__ import annotations
 
-from reproduction_fits import (FREE_EXPONENT_BOUNDS, R_GRID_STEP, compute, compute_part2, compute_part3_fss, extrapolation_fits,
-                               kn_trend, peak_fits, peak_series, period_check, pressure_trend, profile_table,
+from reproduction_fits import (FREE_EXPONENT_BOUNDS, R_GRID_STEP, compute, compute_part2, compute_part3_fss,
+                               extrapolation_fits, kn_trend, peak_fits, peak_series, period_check, pressure_trend, profile_table,
                                rc_against_z, rc_model_error)
 from reproduction_records import load
 from reproduction_systems import (BOOT_SEED, KN_PUBLISHED_CHECK, N_BOOT, N_CONFIG, PART2, PART3, PART3_ALL,

@@ -165,7 +165,7 @@ def test_workers_allocate_from_the_heap():
 
 class _InterruptAt:
     """A sqlite3 connection that raises KeyboardInterrupt right after (``after``) or instead of running one
-    statement: Ctrl-C landing at that point of ResultStore.put."""
+    statement: Ctrl-C landing at that point of a transaction (ResultStore.put, Ledger._tx)."""
 
     def __init__(self, db, sql, after):
         self.db, self.sql, self.after = db, sql, after
