@@ -374,7 +374,8 @@ def block_status(cost, dem):
         rate = cpu_s_per_config(name, meta_of)
         row(6, f"{name}, force chains (its first {n} seeds made again)", f"{done} ({n})", h,
             rate * (n - done) / 3600.0 if rate and done < n else None, rec[0]["date"] if rec else "")
-    for part, scene, dname, meta, diff in reproduction_dem.superseded():   # spent, replaced by the runs above
+    old = dem.get("superseded")
+    for part, scene, dname, meta, diff in reproduction_dem.superseded() if old is None else old:   # spent, replaced
         what = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in diff.items())
         row(part, f"{scene}, superseded ({what}; superseded/{dname})",
             f"{int(meta.get('n_jobs_done') or 0)} (replaced)", float(meta.get("cpu_h") or 0.0), None, _ran(meta))
@@ -493,9 +494,10 @@ def _left_h(v, v_cost):
             + max(0, spec["check"]["n_ref_min"] - v["n_ref"]) * rate[v["ref"]]) / 3600.0
 
 
-def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
+def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None, old=None):
     """CPU-hours per part, measured (``s*``: summaries; ``v_cost``: {L: :func:`validation_cost`} of part 2's
-    validations, a row each that has run; ``earlier``: step 1's spent points), and the projection."""
+    validations, a row each that has run; ``earlier``: step 1's spent points; ``old``:
+    :func:`reproduction_dem.superseded`, read when None), and the projection."""
     earlier = earlier or {}
     n_ear = sum(n for _, n, _ in earlier.values())
     h_ear = sum(h for _, _, h in earlier.values())
@@ -508,7 +510,7 @@ def block_part5(s2, s3, s4, v_cost, earlier=None, s4_sizes=None):
     import reproduction_chains as ch
     six = [r[0] for r in (ch.load(k) for k in ch.SYSTEMS) if r]
     n6, p6 = sum(len(m["cpu_s_jobs"]) for m in six), sum(sum(m["cpu_s_jobs"].values()) for m in six) / 3600.0
-    old = reproduction_dem.superseded()
+    old = reproduction_dem.superseded() if old is None else old   # :func:`reproduction_dem.superseded`'s rows
     n_old = sum(int(m.get("n_jobs_done") or 0) for *_, m, _ in old)
     h_old = sum(float(m.get("cpu_h") or 0.0) for *_, m, _ in old)
     val = []   # a row per validation that ran, step 1's spent points after its own
@@ -546,8 +548,9 @@ def dem_summaries():
     """The numbers of parts 2-4 from their stored records, once per report (dict)."""
     # one read of the sweep's records for the validations' points and the spent ones
     cpu = sweep_cpu_s(tuple(pt for spec in VALIDATIONS.values() for pt in spec["cpu_s"]) + tuple(VALIDATION_EARLIER))
-    return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL),
-            "part3_old": superseded_kn(reproduction_dem.superseded()), "part3_fss": compute_part3_fss(), "part4": compute(),
+    old = reproduction_dem.superseded()   # one read for the status table, part 3 and part 5
+    return {"part2": compute_part2(), "part3": compute(systems=PART3_ALL), "superseded": old,
+            "part3_old": superseded_kn(old), "part3_fss": compute_part3_fss(), "part4": compute(),
             "part4_sizes": compute(systems=SIZES4), "validations": validations(),
             "validation_cost": {L: validation_cost(cpu, L) for L in VALIDATIONS},
             "validation_earlier": validation_earlier_cost(cpu)}
@@ -566,7 +569,8 @@ def render_blocks(fss, dem=None):
                         ("part4-noise", pointforce_noise.block_lines()
                          or ["Not run yet: `/usr/bin/python3 studies/pointforce_noise.py run`."]),
                         ("part5", block_part5(dem["part2"][0], dem["part3"], dem["part4"], dem["validation_cost"],
-                                              dem.get("validation_earlier"), dem.get("part4_sizes"))),
+                                              dem.get("validation_earlier"), dem.get("part4_sizes"),
+                                              dem.get("superseded"))),
                         ("part6", block_part6())):
         b, e = _marks(name)
         out[name] = "\n".join([b, *lines, e])
