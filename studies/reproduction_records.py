@@ -3,7 +3,7 @@
 :class:`StateRecords` makes them from a campaign's final states, :func:`records` writes them beside those kept
 from an earlier campaign (:func:`carried`), :func:`load` reads them back. In ``part<N>/<system>/``: configs.csv
 (a row per state), fbar.csv (Fbar_n(r); part 2 also :data:`EXTRA_CURVES`, r_m on F_GRID), pcl.csv (P_cl(theta,
-r*), 2D), profiles.csv (theta, sigma_yz per bin) and run.json; numbers with 6 significant digits.
+r*), part 4 in 2D), profiles.csv (theta, sigma_yz per bin) and run.json; numbers with 6 significant digits.
 """
 
 from __future__ import annotations

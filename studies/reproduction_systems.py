@@ -200,7 +200,9 @@ for _name, _s in SYSTEMS.items():
     # each part 4 system grows until r*'s interval is +-PEAK_HW_TARGET (issue 30: at every size of its series)
     _s.update({k: _s.get(k, v) for k, v in (("part", 4), ("peak_grow", True), ("scene", _name))})
 for _s in PART3.values():
-    _s.update(scene="iso2d", weight="fn", dim=2, profiles=None, part=3, jam=True)
+    # no second pass at r* (pcl=False, as parts 2 and 3's FSS): nothing in the report reads a variant's P_cl, and
+    # without it records kept from an earlier campaign merge with new states whatever r* they move to
+    _s.update(scene="iso2d", weight="fn", dim=2, profiles=None, part=3, jam=True, pcl=False)
     _s["what"] = "iso2d, L = 20, " + ("" if _s["what"].startswith("the published") else "table row's protocol, ") \
         + _s["what"]
 

@@ -738,6 +738,7 @@ def test_part2_records_of_real_iso2d_runs_and_growth(tmp_path, monkeypatch, capf
     camp = str(tmp_path / "c" / "iso2d-L10")
     assert dem.carried("iso2d-L10", camp, out)["seeds"] == {1, 2} and dem.records_current("iso2d-L10", camp, out)
     assert dem.second_pass("iso2d-L10") is False and dem.second_pass("pointforce2d") is True
+    assert not any(dem.second_pass(s) for s in dem.PART3_ALL)   # nothing reads a part 3 P_cl: kept seeds always merge
     monkeypatch.setattr(dem, "configurations_needed", lambda scene, rec: 3)
     out = dem.run("iso2d-L10", workers=2, cache=str(tmp_path / "c"), results=str(tmp_path / "r"))
     jobs = dem._jobs(camp)
