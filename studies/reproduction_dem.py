@@ -130,14 +130,14 @@ def _run_n(scene, n, workers, cache, results):
     if skip:
         print(f"part {spec['part']}: {scene}: seeds {_seed_ranges(skip)} recorded from an earlier campaign (not in "
               f"{os.path.relpath(camp, REPO)}): kept, not run again"
-              + (" while r* stays where it was (P_cl or the profiles at r* need every state)" if second_pass(scene)
-                 and len(skip) < n else ""), flush=True)
+              + (" while r* stays inside their P_cl and profiles' window (reproduction_records.PEAK_WINDOW)"
+                 if second_pass(scene) and len(skip) < n else ""), flush=True)
     if len(skip) == n:
         return out if records_current(scene, camp, out) else records(scene, camp, out)
     try:
         return _campaign_records(scene, n, workers, cache, camp, out, skip)
     except RStarMoved as exc:
-        # the new states moved r*: the kept seeds' P_cl and profiles at the old r* cannot be merged, so their
+        # the new states moved r* out of the kept seeds' window: their P_cl and profiles cannot be merged, so their
         # states are made again on this campaign (the same seeds and protocol: the same states)
         print(f"part {spec['part']}: {scene}: {exc}; seeds {_seed_ranges(skip)} are made again", flush=True)
         return _campaign_records(scene, n, workers, cache, camp, out, [])

@@ -3,7 +3,8 @@
 :class:`StateRecords` makes them from a campaign's final states, :func:`records` writes them beside those kept
 from an earlier campaign (:func:`carried`), :func:`load` reads them back. In ``part<N>/<system>/``: configs.csv
 (a row per state), fbar.csv (Fbar_n(r); part 2 also :data:`EXTRA_CURVES`, r_m on F_GRID), pcl.csv (P_cl(theta,
-r*), part 4 in 2D), profiles.csv (theta, sigma_yz per bin) and run.json; numbers with 6 significant digits.
+r), part 4 in 2D) and profiles.csv (theta, sigma_yz per bin) at each r of :func:`peak_window` about r*, and
+run.json; numbers with 6 significant digits.
 """
 
 from __future__ import annotations
@@ -20,6 +21,11 @@ from granperc.analysis.ensemble import Ensemble
 from granperc.outputs import atomic_write_text, write_json
 from reproduction_systems import F_GRID, RECORDS_VERSION, REPO, RESULTS_OF, load_meta, params_of, spec_of
 
+#: P_cl(theta, r) and the wall profiles are stored at the r of the analysis grid within this distance of r*
+#: (:func:`peak_window`; 11 values at the grid's 0.01): records kept from an earlier campaign (:func:`carried`)
+#: then merge with new states while r* stays inside their window, and their seeds are not run again.
+PEAK_WINDOW = 0.05
+
 #: The curve files of part 2 besides fbar.csv: the per-state result's key -> the file's name.
 EXTRA_CURVES = {"S_num": "s_num.csv", "S_den": "s_den.csv", "Rg": "rg.csv", "N": "n.csv", "r_m": "r_m.csv"}
 
@@ -35,8 +41,10 @@ class RStarMoved(SystemFailed):
 class StateRecords(Ensemble):
     """The records of one system's states (:meth:`tables`). First pass (``r_star`` None): Fbar_n(r) exactly
     (every directed contact a seed), the packing, a box's (``jam``) p_contact, part 2's (``extra``) other curves
-    and force percolation on ``F_GRID``; a state without cluster curves is skipped with the reason. Second pass
-    (:meth:`at_peak`): P_cl(theta, r*) (``pcl``) and the wall profiles at r* (``profiles``: the bin width)."""
+    and force percolation on ``F_GRID``, and P_cl(theta, r) on the whole grid (``pcl``; :meth:`tables` keeps
+    :func:`peak_window`'s rows); a state without cluster curves is skipped with the reason. Second pass
+    (:meth:`at_peak`): the wall profiles (``profiles``: the bin width) at each r of :func:`peak_window` about
+    r*; one BFS per wall contact and r, O(window x wall clusters)."""
 
     progress_label = "records"
 
@@ -46,10 +54,11 @@ class StateRecords(Ensemble):
         self.pcl, self.profiles, self.r_star = bool(pcl), profiles, r_star
 
     def at_peak(self, r_star):
-        """The second pass of the same system at ``r_star`` (None when it has nothing to make there)."""
-        if not (self.pcl or self.profiles):
+        """The second pass of the same system about ``r_star`` (None when it has nothing to make there: P_cl
+        comes from the first pass)."""
+        if not self.profiles:
             return None
-        return StateRecords(self.r, self.weight, pcl=self.pcl, profiles=self.profiles, r_star=r_star, jobs=self.jobs)
+        return StateRecords(self.r, self.weight, profiles=self.profiles, r_star=r_star, jobs=self.jobs)
 
     def _per_state(self, st, index):
         from granperc.analysis.clusters import SeededClusters
@@ -67,6 +76,8 @@ class StateRecords(Ensemble):
         ps = PackingStats().compute(st)
         out = dict(status="ok", note="", grains=st.n_grains, contacts=st.n_contacts, phi=ps.fraction, Z=ps.z,
                    fbar=np.asarray(cl.Fbar, dtype=float))
+        if self.pcl:   # P_cl(theta, r) at every r of the grid: the same counts as a search at one r
+            out["pcl"] = np.asarray(cl.P_cl, dtype=float)
         if self.jam:
             out["p_contact"] = float(st.meta.get("p_contact", float("nan")))
         if self.extra:
@@ -79,26 +90,23 @@ class StateRecords(Ensemble):
         return out
 
     def _at_peak(self, g):
-        from granperc.analysis.clusters import SeededClusters
         from granperc.analysis.profiles import WallProfiles
-        out = dict(status="ok", note="")
-        if self.pcl:
-            c = SeededClusters(r=[self.r_star], seed_fraction="all", spanning_sample="all", weight=self.weight,
-                               n_jobs=1).compute(g)
-            out["pcl"] = np.asarray(c.P_cl[0], dtype=float)
-        if self.profiles:
-            walls = [g.state.meta["stationary_wall"]] if g.state.meta.get("stationary_wall") else None
-            w = WallProfiles(r=self.r_star, bin_width=self.profiles, walls=walls, weight=self.weight).compute(g)
-            out["profiles"] = [dict(z=round(float(w.z[k]), 6), theta=float(w.theta[k]), sigma_yz=float(w.sigma_yz[k]),
-                                    counts=int(w.counts[k]), n_wall=int(w.n_wall[k])) for k in range(len(w.z))]
-        return out
+        walls = [g.state.meta["stationary_wall"]] if g.state.meta.get("stationary_wall") else None
+        rows = []
+        for r in peak_window(self.r, self.r_star):
+            w = WallProfiles(r=r, bin_width=self.profiles, walls=walls, weight=self.weight).compute(g)
+            rows += [dict(r=f"{r:.2f}", z=round(float(w.z[k]), 6), theta=float(w.theta[k]),
+                          sigma_yz=float(w.sigma_yz[k]), counts=int(w.counts[k]), n_wall=int(w.n_wall[k]))
+                     for k in range(len(w.z))]
+        return dict(status="ok", note="", profiles=rows)
 
     def _conclude(self):
         self.used = [res for res in self.results if res["status"] != "skipped"]
 
-    def tables(self, keys, peak=None):
+    def tables(self, keys, r_star, peak=None):
         """{file name: (columns, rows)} of the used states (``keys``: a dict per used state: state, job, seed,
-        r_span, note; ``peak``: :meth:`at_peak`'s ensemble over them, computed)."""
+        r_span, note; ``r_star``: the r about which P_cl's rows are kept, :func:`peak_window`; ``peak``:
+        :meth:`at_peak`'s ensemble over them, computed)."""
         rows = []
         for k, res in zip(keys, self.used):
             row = dict(state=k["state"], job=k["job"], seed=k["seed"], grains=res["grains"], contacts=res["contacts"],
@@ -114,15 +122,45 @@ class StateRecords(Ensemble):
         files = {"configs.csv": (list(rows[0]), rows), "fbar.csv": curves(self.used, "fbar", grid)}
         for k, name in EXTRA_CURVES.items() if self.extra else ():
             files[name] = curves(self.used, k, [f"{x:.2f}" for x in F_GRID] if k == "r_m" else grid)
-        done = peak.used if peak is not None else []
-        if done and "pcl" in done[0]:
-            edges = np.linspace(0.0, 180.0, len(done[0]["pcl"]) + 1)
+        if self.used and "pcl" in self.used[0]:
+            edges = np.linspace(0.0, 180.0, self.used[0]["pcl"].shape[1] + 1)
             cols = [f"{0.5 * (edges[i] + edges[i + 1]):g}" for i in range(len(edges) - 1)]
-            files["pcl.csv"] = curves(done, "pcl", cols, r=f"{peak.r_star:.2f}")
+            at = [int(np.flatnonzero(np.isclose(self.r, r))[0]) for r in peak_window(self.r, r_star)]
+            files["pcl.csv"] = (["state", "job", "r"] + cols,
+                                [dict(state=a["state"], job=a["job"], r=f"{self.r[i]:.2f}",
+                                      **dict(zip(cols, map(_g, res["pcl"][i]))))
+                                 for a, res in zip(rows, self.used) for i in at])
+        done = peak.used if peak is not None else []
         prof = [dict(state=a["state"], job=a["job"], **p) for a, res in zip(rows, done) for p in res.get("profiles", [])]
         if prof:
             files["profiles.csv"] = (list(prof[0]), prof)
         return files
+
+
+def peak_window(r, r_star):
+    """The r of grid ``r`` within :data:`PEAK_WINDOW` of ``r_star`` (at which P_cl and the profiles are stored)."""
+    r = np.asarray(r, dtype=float)
+    return [float(x) for x in r[np.abs(r - float(r_star)) <= PEAK_WINDOW + 1e-9]]
+
+
+#: The records' files with rows at each r of :func:`peak_window` (column ``r``).
+WINDOW_FILES = ("pcl.csv", "profiles.csv")
+
+
+def kept_window(car):
+    """The r (as stored, "%.2f") at which every state kept in ``car`` (:func:`carried`) has its rows in each of
+    :data:`WINDOW_FILES` it has; None when it has none of them."""
+    have = None
+    for name in WINDOW_FILES:
+        if name not in car["files"]:
+            continue
+        per_job = {}
+        for row in car["files"][name][1]:
+            per_job.setdefault(row["job"], set()).add(row["r"])
+        for job in car["jobs"]:
+            here = per_job.get(job, set())
+            have = set(here) if have is None else have & here
+    return have
 
 
 def _jobs(camp):
@@ -138,7 +176,8 @@ def _jobs(camp):
 
 
 def second_pass(scene):
-    """Whether ``scene``'s records have a second pass at r* (P_cl, profiles): kept ones merge only while r* stays."""
+    """Whether ``scene``'s records have rows about r* (P_cl, profiles): kept ones merge only while r* stays inside
+    their window (:func:`kept_window`)."""
     sysd = spec_of(scene)
     return bool(sysd.get("pcl", sysd["dim"] == 2) or sysd["profiles"])
 
@@ -160,7 +199,11 @@ def carried(scene, camp, out):
         if name.endswith(".csv"):
             with open(os.path.join(out, name), newline="") as f:
                 rd = csv.DictReader(f)
-                files[name] = (list(rd.fieldnames), [row for row in rd if row["job"] in jobs])
+                fields, rows = list(rd.fieldnames), [row for row in rd if row["job"] in jobs]
+            if name in WINDOW_FILES and "r" not in fields:   # stored at r* alone (before PEAK_WINDOW)
+                fields = fields[:2] + ["r"] + fields[2:]
+                rows = [dict(row, r=f"{float(meta['r_star_records']):.2f}") for row in rows]
+            files[name] = (fields, rows)
     return dict(seeds={int(c["seed"]) for c in cfg if c["job"] in jobs}, jobs=jobs, files=files, meta=meta,
                 cpu_s={j: v for j, v in meta.get("cpu_s", {}).items() if j in jobs})
 
@@ -224,17 +267,22 @@ def records(scene, camp, out):
     pk = peak_linearity(ens.r, np.array(kept_fbar + [res["fbar"] for res in ens.used]),
                         groups=kept_groups + [k["job"] for k in keys], n_boot=0)
     r_star = pk["r_peak"]
-    if car and second_pass(scene) and r_star != car["meta"].get("r_star_records"):
+    window = {f"{r:.2f}" for r in peak_window(ens.r, r_star)}
+    have = kept_window(car) if car and second_pass(scene) else None
+    if have is not None and f"{r_star:.2f}" not in have:
         raise RStarMoved(f"r* moved from {car['meta'].get('r_star_records')} to {r_star} with the new states, and "
-                         f"the {len(car['seeds'])} seeds kept in {os.path.relpath(out, REPO)} have no states here "
-                         f"to make P_cl and the profiles at the new r*")
+                         f"the {len(car['seeds'])} seeds kept in {os.path.relpath(out, REPO)} have P_cl and the "
+                         f"profiles at r = {', '.join(sorted(have)) or 'none'} only, and no states here to make "
+                         f"them at the new r*")
     peak = ens.at_peak(r_star)
-    files = ens.tables(keys, peak.compute(used) if peak is not None else None)
+    files = ens.tables(keys, r_star, peak.compute(used) if peak is not None else None)
     if car:
         if set(car["files"]) != set(files) or any(car["files"][k][0] != files[k][0] for k in files):
             raise SystemFailed(f"{where}: the records kept in {os.path.relpath(out, REPO)} have other files or columns "
                                "than the new ones")
-        files = {k: (fields, car["files"][k][1] + new) for k, (fields, new) in files.items()}
+        # the kept states' rows at the r of the new window (they have r*, kept_window), then the new states'
+        files = {k: (fields, [row for row in car["files"][k][1] if k not in WINDOW_FILES or row["r"] in window] + new)
+                 for k, (fields, new) in files.items()}
     os.makedirs(out, exist_ok=True)
     for name, (fields, frows) in files.items():
         write_csv(os.path.join(out, name), fields, frows)
@@ -346,12 +394,17 @@ def load(scene, root=None, dirname=None):
         return None
     fb, r, fbar = _curves(os.path.join(d, "fbar.csv"))
     out = dict(meta=meta, configs=_read_csv(os.path.join(d, "configs.csv")), r=r, fbar=fbar, groups=[row["job"] for row in fb])
-    if os.path.exists(os.path.join(d, "pcl.csv")):
-        pc, out["pcl_theta"], out["pcl"] = _curves(os.path.join(d, "pcl.csv"), ("state", "job", "r"))
-        out["pcl_groups"] = [row["job"] for row in pc]
-        out["pcl_r"] = float(pc[0]["r"])
+    at = f"{float(meta['r_star_records']):.2f}" if meta.get("r_star_records") is not None else None
+    if os.path.exists(os.path.join(d, "pcl.csv")):   # the rows at r* (the file holds peak_window's)
+        pc, out["pcl_theta"], pcl = _curves(os.path.join(d, "pcl.csv"), ("state", "job", "r"))
+        at = at or pc[0]["r"]
+        sel = [i for i, row in enumerate(pc) if row["r"] == at]
+        if len(sel) != len(out["configs"]):
+            raise SystemFailed(f"{os.path.join(d, 'pcl.csv')}: {len(sel)} rows at r* = {at} for "
+                               f"{len(out['configs'])} states in configs.csv")
+        out["pcl"], out["pcl_groups"], out["pcl_r"] = pcl[sel], [pc[i]["job"] for i in sel], float(at)
     if os.path.exists(os.path.join(d, "profiles.csv")):
-        out["profiles"] = _read_csv(os.path.join(d, "profiles.csv"))
+        out["profiles"] = [row for row in _read_csv(os.path.join(d, "profiles.csv")) if row.get("r", at) == at]
     for name in EXTRA_CURVES.values():
         if os.path.exists(os.path.join(d, name)):
             k = name[:-4]

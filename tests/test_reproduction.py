@@ -176,6 +176,106 @@ def test_part4_records_of_a_small_campaign(tmp_path, monkeypatch):
     assert len(bad) == 1 and "fbar.csv" in bad[0] and f"seed {rec['configs'][0]['seed']}" in bad[0], bad
 
 
+@pytest.mark.yade
+def test_part4_pcl_window_lets_kept_records_merge_while_r_star_stays_inside(tmp_path, monkeypatch):
+    """P_cl(theta, r) is stored at each r of peak_window about r* (the first pass's whole-grid P_cl, equal to a
+    search at that r alone). A fresh checkout's kept seeds (their campaign gone) merge with a new seed when r*
+    moves inside their window, their rows trimmed to the new window; a kept file from before the window (one
+    r only) reads as that r; when r* leaves the kept window the system is made again with every seed."""
+    import csv
+    import shutil
+    import numpy as np
+    import reproduction_dem as p4
+    import granperc.stats.fss as fss
+    from granperc.analysis.clusters import SeededClusters
+    from granperc.analysis.graph import TripletGraph
+    from granperc.state import load_state
+
+    _light_pointforce(monkeypatch, p4)
+    cache, results = str(tmp_path / "c"), str(tmp_path / "r")
+    out = p4.run("pointforce2d", workers=2, count=2, cache=cache, results=results)
+    rec = p4.load("pointforce2d", results)
+    r0 = rec["pcl_r"]
+    assert r0 == pytest.approx(rec["meta"]["r_star_records"], abs=1e-9)
+    rows = list(csv.DictReader(open(os.path.join(out, "pcl.csv"))))
+    want = [f"{x:.2f}" for x in rrec.peak_window(rec["r"], r0)]
+    assert len(want) == 11 and [row["r"] for row in rows] == want * 2
+    st = load_state(os.path.join(cache, "pointforce2d", rec["configs"][0]["state"]))
+    g = TripletGraph(weight="dfn").compute(st)
+    theta = [c for c in rows[0] if c not in ("state", "job", "r")]
+    for k in (0, 5, 10):   # a search at that r alone gives the stored row (6 digits)
+        one = SeededClusters(r=[float(want[k])], seed_fraction="all", spanning_sample="all", weight="dfn",
+                             n_jobs=1).compute(g).P_cl[0]
+        assert [float(rows[k][c]) for c in theta] == [float(rrec._g(v)) for v in one]
+    assert np.array_equal(rec["pcl"][0], [float(rows[5][c]) for c in theta])   # load: the rows at r*
+
+    # a file from before the window (the rows at r* alone) reads as that r
+    with open(os.path.join(out, "pcl.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(row for row in rows if row["r"] == f"{r0:.2f}")
+    assert rrec.kept_window(rrec.carried("pointforce2d", str(tmp_path / "none"), out)) == {f"{r0:.2f}"}
+    with open(os.path.join(out, "pcl.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+
+    # fresh checkout, one more seed, r* (forced) 0.03 higher: seeds 1 and 2 kept, not run again
+    real = fss.peak_linearity
+    r1 = round(r0 + 0.03, 2)
+    monkeypatch.setattr(fss, "peak_linearity", lambda *a, **k: dict(real(*a, **k), r_peak=r1))
+    shutil.rmtree(cache)
+    p4.run("pointforce2d", workers=2, count=3, cache=cache, results=results)
+    assert [j["params"]["seed"] for j in p4._jobs(os.path.join(cache, "pointforce2d")).values()] == ["3"]
+    rows1 = list(csv.DictReader(open(os.path.join(out, "pcl.csv"))))
+    win1 = [f"{x:.2f}" for x in rrec.peak_window(rec["r"], r1)]
+    kept = [x for x in want if x in win1]
+    assert [row["r"] for row in rows1] == kept * 2 + win1 and len(kept) == 8
+    assert rows1[:len(kept)] == [row for row in rows[:11] if row["r"] in win1]
+    rec1 = p4.load("pointforce2d", results)
+    assert rec1["pcl_r"] == r1 and rec1["pcl"].shape == (3, 36) and len(rec1["configs"]) == 3
+
+    # fresh checkout again, a fourth seed, r* outside the kept seeds' common window: every seed is made again
+    r2 = round(r0 + 0.09, 2)
+    monkeypatch.setattr(fss, "peak_linearity", lambda *a, **k: dict(real(*a, **k), r_peak=r2))
+    shutil.rmtree(cache)
+    p4.run("pointforce2d", workers=2, count=4, cache=cache, results=results)
+    assert sorted(j["params"]["seed"] for j in p4._jobs(os.path.join(cache, "pointforce2d")).values()) == \
+        ["1", "2", "3", "4"]
+    rows2 = list(csv.DictReader(open(os.path.join(out, "pcl.csv"))))
+    assert [row["r"] for row in rows2] == [f"{x:.2f}" for x in rrec.peak_window(rec["r"], r2)] * 4
+    assert p4.load("pointforce2d", results)["pcl_r"] == r2
+
+
+def test_kept_window_is_the_r_every_kept_state_has():
+    """kept_window: the r at which every kept state has rows in each window file (pcl.csv, profiles.csv)."""
+    import numpy as np
+    def rows(job, rs):
+        return [dict(job=job, r=r) for r in rs]
+    car = dict(jobs={"a", "b"}, files={"pcl.csv": (["state", "job", "r"], rows("a", ["0.50", "0.51", "0.52"])
+                                                    + rows("b", ["0.51", "0.52", "0.53"])),
+                                        "configs.csv": (["job"], [dict(job="a"), dict(job="b")])})
+    assert rrec.kept_window(car) == {"0.51", "0.52"}
+    car["files"]["profiles.csv"] = (["state", "job", "r"], rows("a", ["0.52"]) * 3 + rows("b", ["0.52", "0.51"]))
+    assert rrec.kept_window(car) == {"0.52"}
+    car["files"]["profiles.csv"] = (["state", "job", "r"], rows("a", ["0.52"]))   # b has no profile rows
+    assert rrec.kept_window(car) == set()
+    assert rrec.kept_window(dict(jobs={"a"}, files={"configs.csv": (["job"], [])})) is None
+    # the stored silo2d records (profiles.csv and pcl.csv; a profiles.csv from before the window has no r column
+    # and reads as at the records' r*): every seed is kept, with rows at r*, the columns of today's records
+    out = os.path.join(rsys.RESULTS_OF[4], "silo2d")
+    car = rrec.carried("silo2d", os.path.join(REPO, "no-campaign"), out)
+    r_star = f"{car['meta']['r_star_records']:.2f}"
+    assert r_star in rrec.kept_window(car) and len(car["seeds"]) >= 30
+    assert car["files"]["profiles.csv"][0] == ["state", "job", "r", "z", "theta", "sigma_yz", "counts", "n_wall"]
+    assert car["files"]["pcl.csv"][0][:3] == ["state", "job", "r"]
+    rec = rrec.load("silo2d")
+    assert rec["profiles"] and all(row.get("r", r_star) == r_star for row in rec["profiles"])
+    assert len(rec["pcl"]) == len(rec["configs"]) == len(car["seeds"])
+    assert rrec.peak_window(np.round(np.arange(0, 1.0001, 0.01), 2), 0.98) == [0.93, 0.94, 0.95, 0.96, 0.97,
+                                                                              0.98, 0.99, 1.0]
+
+
 def _synthetic_part2(root, L, n, rng, r_c=0.62, a=0.4, inv_nu=0.75, name=None, jammed=()):
     """Records of one part 2 size (or of system ``name``) written as reproduction_dem writes them, with
     r_span ~ normal(r_c + a L^(-1/nu), 0.3 L^(-1/nu)), area fraction 0.83 - 0.3/L (+ noise), Fbar_n peaked
