@@ -181,7 +181,7 @@ def test_part4_pcl_window_lets_kept_records_merge_while_r_star_stays_inside(tmp_
     """P_cl(theta, r) is stored at each r of peak_window about r* (the first pass's whole-grid P_cl, equal to a
     search at that r alone). A fresh checkout's kept seeds (their campaign gone) merge with a new seed when r*
     moves inside their window, their rows trimmed to the new window; a kept file from before the window (one
-    r only) reads as that r; when r* leaves the kept window the system is made again with every seed."""
+    r only) reads as that r; when r* leaves the kept window the records refuse to merge."""
     import csv
     import shutil
     import numpy as np
@@ -235,16 +235,14 @@ def test_part4_pcl_window_lets_kept_records_merge_while_r_star_stays_inside(tmp_
     rec1 = p4.load("pointforce2d", results)
     assert rec1["pcl_r"] == r1 and rec1["pcl"].shape == (3, 36) and len(rec1["configs"]) == 3
 
-    # fresh checkout again, a fourth seed, r* outside the kept seeds' common window: every seed is made again
+    # r* outside the kept seeds' common window: records() refuses to merge (RStarMoved, on which run() makes
+    # every seed again: test_kept_seeds_are_made_again_only_when_r_star_moves), and leaves the records as they are
     r2 = round(r0 + 0.09, 2)
     monkeypatch.setattr(fss, "peak_linearity", lambda *a, **k: dict(real(*a, **k), r_peak=r2))
-    shutil.rmtree(cache)
-    p4.run("pointforce2d", workers=2, count=4, cache=cache, results=results)
-    assert sorted(j["params"]["seed"] for j in p4._jobs(os.path.join(cache, "pointforce2d")).values()) == \
-        ["1", "2", "3", "4"]
-    rows2 = list(csv.DictReader(open(os.path.join(out, "pcl.csv"))))
-    assert [row["r"] for row in rows2] == [f"{x:.2f}" for x in rrec.peak_window(rec["r"], r2)] * 4
-    assert p4.load("pointforce2d", results)["pcl_r"] == r2
+    text = {f: open(os.path.join(out, f)).read() for f in os.listdir(out)}
+    with pytest.raises(rrec.RStarMoved, match=f"{r0 - 0.02:.2f}, .*{r0 + 0.05:.2f} only"):
+        rrec.records("pointforce2d", os.path.join(cache, "pointforce2d"), out)
+    assert {f: open(os.path.join(out, f)).read() for f in os.listdir(out)} == text
 
 
 def test_kept_window_is_the_r_every_kept_state_has():
