@@ -390,6 +390,7 @@ def _processes_in(directory):
 
 
 @needs_yade
+@pytest.mark.slow   # the default run keeps test_sigterm_stops_like_an_interrupt
 def test_sigterm_to_the_whole_process_group(tmp_path):
     """SIGTERM to every process of the campaign at once (``kill -TERM -- -PGID``; Slurm's walltime signals
     the whole job step): exit 143 with one line and no worker's teardown traceback, no job recorded as

@@ -53,6 +53,7 @@ def test_rgg_on_two_local_workers_equals_one_process(tmp_path):
     assert not list(tmp_path.glob("*.resume.sqlite*"))   # a finished run leaves no store
 
 
+@pytest.mark.slow   # the default run keeps the campaign's test_interrupted_campaign_resumes
 def test_rgg_interrupted_continues_with_the_same_result(tmp_path):
     args = ("--size", 20, "--count", 300, "--seed", 11, "--jobs", 2)
     out = tmp_path / "rgg"

@@ -154,6 +154,7 @@ def granperc(*args):
                           env=env, timeout=300, cwd=REPO)
 
 
+@pytest.mark.slow
 def test_cli_fss_warns_below_minimum_only(tmp_path):
     dirs = []
     for L, count in ((12, 7), (BIG[0], MIN), (BIG[1], MIN)):

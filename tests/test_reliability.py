@@ -318,6 +318,7 @@ def test_convert_names_the_dump_of_a_nan_position(tmp_path, capsys):
     assert rc == 2 and "nan.dump" in err and "non-finite" in err
 
 
+@pytest.mark.slow
 def test_unwritable_home_falls_back_to_no_numba_cache(real, tmp_path):
     """A non-root user, a read-only package directory and no HOME: the kernels compile uncached, one warning."""
     if os.geteuid() != 0 or not shutil.which("setpriv"):

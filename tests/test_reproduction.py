@@ -102,6 +102,7 @@ def test_make_reproduce_quick():
     assert "DIFFER" not in p.stdout
 
 
+@pytest.mark.slow   # make reproduce-quick runs the same comparison on the stored records
 def test_quick_remakes_the_fine_s_subset_byte_for_byte(tmp_path, monkeypatch, capsys):
     """The fine-grid S(r) subset (real granperc rgg): ``run --parts 1s`` stores the first graphs apart, quick makes
     them again and passes; a changed stored curve, or a stored r_span row that differs, fails it."""

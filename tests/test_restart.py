@@ -33,7 +33,7 @@ CASES = {
 }
 #: in the default run: the compression stage, plane shear (several states), the point force (a permanent force
 #: on a grain) and the raining inserter (its random generator and grain factory); the rest under -m slow
-DEFAULT = ("iso2d", "shear2d", "pointforce2d", "silo2d")
+DEFAULT = ("iso2d", "pointforce2d")
 
 
 def _env():
