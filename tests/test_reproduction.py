@@ -130,8 +130,26 @@ def _light_pointforce(monkeypatch, dem):
     monkeypatch.setitem(dem.SYSTEMS, "pointforce2d", dict(dem.SYSTEMS["pointforce2d"], params=dict(keStop=1e-6)))
 
 
+@pytest.fixture(scope="module")
+def pointforce_campaign(tmp_path_factory):
+    """One part 4 campaign of two light pointforce2d beds (2 workers), shared by the part 4 tests: its cache and
+    results directories. A test that changes them works on a copy (``_copy_of``)."""
+    import reproduction_dem as p4
+    root = tmp_path_factory.mktemp("pointforce")
+    with pytest.MonkeyPatch.context() as mp:
+        _light_pointforce(mp, p4)
+        out = p4.run("pointforce2d", workers=2, count=2, cache=str(root / "c1"), results=str(root / "r1"))
+    return str(root / "c1"), str(root / "r1"), out
+
+
+def _copy_of(src, dst):
+    import shutil
+    shutil.copytree(src, dst)
+    return str(dst)
+
+
 @pytest.mark.yade
-def test_part4_records_of_a_small_campaign(tmp_path, monkeypatch):
+def test_part4_records_of_a_small_campaign(pointforce_campaign, tmp_path, monkeypatch):
     """Part 4 on two configurations of pointforce2d (YADE, a campaign on 2 workers): the records hold one row
     per state; each stored Fbar_n(r) equals the cluster curve computed here from the state itself (every
     contact a seed, Delta F_n weighting), r* is the argmax of their mean, and the stored records are made
@@ -143,11 +161,11 @@ def test_part4_records_of_a_small_campaign(tmp_path, monkeypatch):
     from granperc.state import load_state
 
     _light_pointforce(monkeypatch, p4)
-    out = p4.run("pointforce2d", workers=2, count=2, cache=str(tmp_path / "c1"), results=str(tmp_path / "r1"))
-    rec = p4.load("pointforce2d", str(tmp_path / "r1"))
+    c1, r1, out = pointforce_campaign
+    rec = p4.load("pointforce2d", r1)
     assert len(rec["configs"]) == 2 and rec["fbar"].shape == (2, 101)
     for row, fb in zip(rec["configs"], rec["fbar"]):
-        st = load_state(os.path.join(tmp_path, "c1", "pointforce2d", row["state"]))
+        st = load_state(os.path.join(c1, "pointforce2d", row["state"]))
         c = SeededClusters(r=rec["r"], seed_fraction="all", spanning_sample="all", n_jobs=1).compute(
             TripletGraph(weight="dfn").compute(st))
         np.testing.assert_allclose(fb, np.asarray(c.Fbar), rtol=1e-5)
@@ -160,14 +178,15 @@ def test_part4_records_of_a_small_campaign(tmp_path, monkeypatch):
     assert rrec.compare_records(again, out) == []
     # the same campaign again: nothing to run, and its records are current (not made again)
     meta = open(os.path.join(out, "run.json")).read()
-    assert p4.records_current("pointforce2d", os.path.join(tmp_path, "c1", "pointforce2d"), out)
-    p4.run("pointforce2d", workers=2, count=2, cache=str(tmp_path / "c1"), results=str(tmp_path / "r1"))
+    assert p4.records_current("pointforce2d", os.path.join(c1, "pointforce2d"), out)
+    p4.run("pointforce2d", workers=2, count=2, cache=c1, results=r1)
     assert open(os.path.join(out, "run.json")).read() == meta
     p4.RECORDS_VERSION += 1   # records of another version of records() are not current
     try:
-        assert not p4.records_current("pointforce2d", os.path.join(tmp_path, "c1", "pointforce2d"), out)
+        assert not p4.records_current("pointforce2d", os.path.join(c1, "pointforce2d"), out)
     finally:
         p4.RECORDS_VERSION -= 1
+    out = _copy_of(out, tmp_path / "tampered")   # the shared records stay as made
     text = open(os.path.join(out, "fbar.csv")).read().splitlines(True)
     cells = text[1].split(",")
     cells[40] = repr(float(cells[40]) + 1e-3)
@@ -178,7 +197,8 @@ def test_part4_records_of_a_small_campaign(tmp_path, monkeypatch):
 
 
 @pytest.mark.yade
-def test_part4_pcl_window_lets_kept_records_merge_while_r_star_stays_inside(tmp_path, monkeypatch):
+def test_part4_pcl_window_lets_kept_records_merge_while_r_star_stays_inside(pointforce_campaign, tmp_path,
+                                                                          monkeypatch):
     """P_cl(theta, r) is stored at each r of peak_window about r* (the first pass's whole-grid P_cl, equal to a
     search at that r alone). A fresh checkout's kept seeds (their campaign gone) merge with a new seed when r*
     moves inside their window, their rows trimmed to the new window; a kept file from before the window (one
@@ -193,8 +213,10 @@ def test_part4_pcl_window_lets_kept_records_merge_while_r_star_stays_inside(tmp_
     from granperc.state import load_state
 
     _light_pointforce(monkeypatch, p4)
-    cache, results = str(tmp_path / "c"), str(tmp_path / "r")
-    out = p4.run("pointforce2d", workers=2, count=2, cache=cache, results=results)
+    c1, r1, out1 = pointforce_campaign
+    cache = _copy_of(c1, tmp_path / "c")
+    results = _copy_of(r1, tmp_path / "r")
+    out = os.path.join(results, os.path.relpath(out1, r1))
     rec = p4.load("pointforce2d", results)
     r0 = rec["pcl_r"]
     assert r0 == pytest.approx(rec["meta"]["r_star_records"], abs=1e-9)
