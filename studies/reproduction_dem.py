@@ -6,6 +6,11 @@ configurations (``reproduction_fits.configurations_needed``). Campaigns under ``
 
     /usr/bin/python3 studies/reproduction_dem.py run [--part 2|3|4] [--systems a,b] [--workers 2] [--count n]
     /usr/bin/python3 studies/reproduction_dem.py records [--systems ...]   # records of finished campaigns
+
+A system whose protocol sets ``checkpointEvery`` leaves restart checkpoints of its unfinished jobs; ``run``
+copies them to ``RESULTS/checkpoints/SYSTEM/`` when it ends (and ``records`` while it runs), and puts them back
+into a fresh campaign before its jobs start (:mod:`granperc.campaign.carry`), so a job longer than a session
+continues in the next one from its last checkpoint.
 """
 
 from __future__ import annotations
@@ -159,6 +164,11 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
         c = Campaign(camp, [(table(scene, n, cache, skip), os.path.join(REPO, "scenarios", f"{spec['scene']}.py"))],
                      analysis=dict(ANALYSIS_DEFAULTS, weight=spec["weight"], **ANALYSIS))
         c.prepare()
+        from granperc.campaign import carry
+        back = carry.restore(carry_dir(out), camp, log=lambda m: print(f"{scene}: {m}", flush=True))
+        if back["restored"]:
+            print(f"{scene}: {len(back['restored'])} job(s) continue from their carried restart checkpoints "
+                  f"({os.path.relpath(carry_dir(out), REPO)})", flush=True)
         summary = c.run(lambda: make_cluster("local", workers))
     except Exception as exc:   # the next system still runs (run_all)
         why = str(exc) if isinstance(exc, GranpercError) else f"{type(exc).__name__}: {exc}"
@@ -167,6 +177,7 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
     finally:
         if c is not None and c.client is not None:
             close_client(c.client)
+        save_checkpoints(scene, camp, out)
     if summary["failed"]:
         # some jobs failed, the others are done: their records are written (run.json counts the failures)
         print(f"part {spec['part']}: {scene}: WARNING: some jobs failed (`granperc campaign status "
@@ -175,6 +186,23 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
         print(f"part {spec['part']}: {scene}: records up to date ({os.path.relpath(out, REPO)})", flush=True)
         return out
     return records(scene, camp, out)
+
+
+def carry_dir(out):
+    """Where the restart checkpoints of records directory ``out``'s campaign are carried: ``RESULTS/checkpoints/SYSTEM``."""
+    return os.path.join(os.path.dirname(out), "checkpoints", os.path.basename(out))
+
+
+def save_checkpoints(scene, camp, out):
+    """Copy the restart checkpoints of ``camp``'s unfinished jobs to :func:`carry_dir` (and drop the done jobs')."""
+    from granperc.campaign import carry
+    if not os.path.exists(os.path.join(camp, "campaign.sqlite")):
+        return None
+    r = carry.save(camp, carry_dir(out))
+    if r["saved"] or r["removed"]:
+        print(f"{scene}: restart checkpoints of {len(r['saved'])} unfinished job(s) saved, {len(r['removed'])} of done "
+              f"ones removed ({os.path.relpath(carry_dir(out), REPO)})", flush=True)
+    return r
 
 
 def records_current(scene, camp, out):
@@ -236,7 +264,9 @@ def main(argv=None):
         return 1 if failed else 0
     for s in names:
         part = spec_of(s)["part"]
-        out = records(s, campaign_dir(s, CACHE_OF[part]), os.path.join(RESULTS_OF[part], s))
+        camp, out = campaign_dir(s, CACHE_OF[part]), os.path.join(RESULTS_OF[part], s)
+        save_checkpoints(s, camp, out)
+        out = records(s, camp, out)
         print(f"part {part}: {s}: records in {os.path.relpath(out, REPO)}", flush=True)
     return 0
 

@@ -47,7 +47,7 @@ import numpy as np
 from granperc.campaign.summaries import run_failure, state_summary
 from granperc.outputs import append_lines, atomic_write_text, json_ready, write_json
 from granperc.state import load_state
-from speed_accuracy_config import CACHE, HERE, POINTS, R_GRID, RESULTS, RUNS, SNAPSHOTS, SPEEDUP, point_params
+from speed_accuracy_config import CACHE, CARRIED, HERE, POINTS, R_GRID, RESULTS, RUNS, SNAPSHOTS, SPEEDUP, point_params
 import speed_accuracy_config as _config
 
 REPO = os.path.dirname(HERE)
@@ -409,6 +409,11 @@ def run(args):
     os.environ["PYTHONPATH"] = REPO + os.pathsep + os.environ.get("PYTHONPATH", "")
     camp = Campaign(campaign_dir(), pairs, analysis=None)
     camp.prepare()
+    from granperc.campaign import carry
+    back = carry.restore(CARRIED, campaign_dir(), log=lambda m: print(m, flush=True))
+    if back["restored"]:
+        print(f"{len(back['restored'])} job(s) continue from their carried restart checkpoints "
+              f"({os.path.relpath(CARRIED, REPO)})", flush=True)
     print(f"campaign engine, {args.jobs} worker(s): {len(pairs)} jobs ({campaign_dir()})", flush=True)
     try:
         camp.run(lambda: make_cluster("local", args.jobs))
@@ -419,6 +424,20 @@ def run(args):
         if camp.client is not None:
             close_client(camp.client)
         collect()
+        save_checkpoints()
+    return 0
+
+
+def save_checkpoints(args=None):
+    """Copy the restart checkpoints of the sweep's unfinished jobs to :data:`CARRIED` (``checkpoints``; ``run``
+    does it when it ends): the next session's ``run`` continues them (:mod:`granperc.campaign.carry`)."""
+    from granperc.campaign import carry
+    if not os.path.exists(os.path.join(campaign_dir(), "campaign.sqlite")):
+        print("no campaign here: nothing to save")
+        return 0
+    r = carry.save(campaign_dir(), CARRIED)
+    print(f"restart checkpoints: {len(r['saved'])} saved, {len(r['unchanged'])} unchanged, {len(r['removed'])} of "
+          f"done jobs removed ({os.path.relpath(CARRIED, REPO)})", flush=True)
     return 0
 
 
@@ -533,6 +552,8 @@ def main(argv=None):
     sp.add_argument("--seed", type=int, default=1)
     sp.add_argument("--ref", default="ref", help="the baseline point (default: ref; e.g. refL20)")
     sp.add_argument("--fast", default="fast", help="the point timed against it (default: fast; e.g. fast300L20)")
+    sub.add_parser("checkpoints", help="copy the restart checkpoints of unfinished jobs to results/speed_accuracy/"
+                   "checkpoints (the next session's run continues them; run does it when it ends)")
     sub.add_parser("collect", help="analyse finished states into runs.jsonl")
     sub.add_parser("status", help="done / left per point")
     sub.add_parser("backfill", help="add later analysis fields (contact stress) to the records from cached states")
@@ -545,7 +566,8 @@ def main(argv=None):
     if a.cmd == "report":
         from speed_accuracy_report import report  # the report needs matplotlib: imported for this command only
         return report(load_records())
-    return {"run": run, "status": status, "backfill": backfill, "speedup": speedup}[a.cmd](a)
+    return {"run": run, "status": status, "backfill": backfill, "speedup": speedup,
+            "checkpoints": save_checkpoints}[a.cmd](a)
 
 
 if __name__ == "__main__":

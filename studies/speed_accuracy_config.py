@@ -23,6 +23,9 @@ CACHE = os.path.join(HERE, "cache", "speed_accuracy")
 RESULTS = os.path.join(HERE, "results", "speed_accuracy")
 RUNS = os.path.join(RESULTS, "runs.jsonl")
 SPEEDUP = os.path.join(RESULTS, "speedup.json")
+#: the restart checkpoints of the sweep's unfinished jobs, carried to the next session (committed;
+#: ``speed_accuracy.py checkpoints``, :mod:`granperc.campaign.carry`)
+CARRIED = os.path.join(RESULTS, "checkpoints")
 
 KN_PUB, GN_PUB = 1.336e5, 87.82
 #: r grid of every record (SPEC: 101 points over [0, 1]).

@@ -240,3 +240,81 @@ def test_campaign_job_killed_with_its_node_continues_from_its_checkpoint(tmp_pat
     jobdir = out / "states" / row["job"]
     assert not glob.glob(str(jobdir / "*.restart*"))
     _assert_same_states(uninterrupted("iso2d"), str(jobdir))
+
+
+def _campaign_cmd(tmp_path, out):
+    """(command, env) of a one-job campaign of the iso2d case with checkpoints, into ``out``."""
+    params, every = CASES["iso2d"]
+    params = dict(params, checkpointEvery=every)
+    table = tmp_path / "long.table"
+    table.write_text(" ".join(params) + "\n" + " ".join(repr(v).replace(" ", "") for v in params.values()) + "\n")
+    env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return (["/usr/bin/python3", "-m", "granperc.campaign", "run", str(table),
+             os.path.join(REPO, "scenarios", "iso2d.py"), "-o", str(out), "--workers", "1", "--no-analysis"], env)
+
+
+def _cli(*args, env):
+    return subprocess.run(["/usr/bin/python3", "-m", "granperc.campaign", *map(str, args)], env=env,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
+
+
+@needs_yade
+def test_checkpoints_carried_to_a_fresh_campaign_directory_continue_bit_identical(tmp_path, uninterrupted):
+    """A session's end on a machine whose disk is not kept: the campaign is killed after its job's second
+    checkpoint, `campaign checkpoints save` copies the checkpoint out and the campaign directory is deleted; a
+    new campaign directory at the same path gets it back (`checkpoints restore`) and its run continues the job
+    from there to the uninterrupted run's state, array for array. A carried copy with one changed byte is not
+    restored; once the job is done, `save` removes its carried copy."""
+    import json
+    import shutil
+    from conftest import campaign_ledger
+
+    out1, carry = tmp_path / "camp1", tmp_path / "carry"
+    cmd, env = _campaign_cmd(tmp_path, out1)
+    proc = subprocess.Popen(cmd, cwd=str(tmp_path), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        t0, seen = time.time(), set()
+        while time.time() - t0 < 120 and proc.poll() is None:
+            seen.update(glob.glob(str(out1 / "states" / "*" / "*.restart-*.yade.gz")))
+            if len(seen) >= 2 and glob.glob(str(out1 / "states" / "*" / "*.restart.pkl")):
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the campaign ended before the job's second checkpoint"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    r = _cli("checkpoints", "save", out1, carry, env=env)
+    assert r.returncode == 0 and "1 job checkpoint(s) saved, 0 unchanged" in r.stdout, r.stdout + r.stderr
+    (jid,) = os.listdir(carry)
+    man = json.load(open(carry / jid / "carry.json"))
+    pkl = [n for n in man["files"] if n.endswith(".restart.pkl")]
+    gz = [n for n in man["files"] if n.endswith(".yade.gz")]
+    assert man["job"] == jid and len(pkl) == 1 and len(gz) == 1 and gz[0].endswith(f".restart-{man['step']}.yade.gz")
+    assert man["params"]["checkpointEvery"] == repr(CASES["iso2d"][1])
+    assert "0 job checkpoint(s) saved, 1 unchanged" in _cli("checkpoints", "save", out1, carry, env=env).stdout
+    shutil.rmtree(out1)
+
+    bad = tmp_path / "carry-bad"
+    shutil.copytree(carry, bad)
+    f = bad / jid / gz[0]
+    data = bytearray(f.read_bytes())
+    data[len(data) // 2] ^= 1
+    f.write_bytes(bytes(data))
+    r = _cli("checkpoints", "restore", bad, tmp_path / "camp-bad", env=env)
+    assert r.returncode == 0 and "0 job checkpoint(s) restored" in r.stdout and "not used" in r.stderr, r.stderr
+    assert not glob.glob(str(tmp_path / "camp-bad" / "states" / "*" / "*.restart*"))
+    assert "no such directory" in _cli("checkpoints", "restore", tmp_path / "none", tmp_path / "x", env=env).stderr
+
+    out2 = out1   # the same checkout path on a fresh machine (a checkpoint's parameters include its outdir)
+    assert "1 job checkpoint(s) restored" in _cli("checkpoints", "restore", carry, out2, env=env).stdout
+    r = subprocess.run(cmd, cwd=str(tmp_path), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    (row,) = campaign_ledger(out2).values()
+    assert row["job"] == jid and row["status"] == "done"
+    assert row["message"].startswith("[iso2d] continuing from the restart checkpoint"), row["message"]
+    _assert_same_states(uninterrupted("iso2d"), str(out2 / "states" / jid))
+    r = _cli("checkpoints", "save", out2, carry, env=env)
+    assert "0 job checkpoint(s) saved, 0 unchanged, 1 of jobs now done removed" in r.stdout, r.stdout + r.stderr
+    assert os.listdir(carry) == []

@@ -1,4 +1,4 @@
-"""``granperc campaign run | status | report`` (docs/campaign.md).
+"""``granperc campaign run | status | report | checkpoints`` (docs/campaign.md).
 
 Wired into the ``granperc`` command by :func:`add_parser` (``add_parser(sub,
 _Options)`` in :func:`granperc.cli.build_parser`). Bad input ends in one
@@ -21,7 +21,7 @@ from .._argtypes import positive_float as _positive_float, positive_int as _posi
 from .._argtypes import int_or_all as _int_or_all, seed_fraction as _seed_fraction
 from ..errors import GranpercError
 
-__all__ = ["add_parser", "cmd_run", "cmd_status", "cmd_report", "EXIT_FAILED", "add_cluster_arguments",
+__all__ = ["add_parser", "cmd_run", "cmd_status", "cmd_report", "cmd_checkpoints", "EXIT_FAILED", "add_cluster_arguments",
            "batch_options", "collect_results", "collect_systems", "status_text"]
 
 EXIT_FAILED = 3
@@ -251,6 +251,22 @@ def cmd_status(args):
     return 0
 
 
+def cmd_checkpoints(args):
+    """``checkpoints save DIR DEST`` / ``checkpoints restore SRC DIR`` (:mod:`granperc.campaign.carry`)."""
+    from . import carry
+    if args.action == "save":
+        r = carry.save(args.first, args.second)
+        print(f"{args.second}: {len(r['saved'])} job checkpoint(s) saved, {len(r['unchanged'])} unchanged, "
+              f"{len(r['removed'])} of jobs now done removed")
+    else:
+        if not os.path.isdir(args.first):
+            raise GranpercError(f"{args.first}: no such directory of carried checkpoints")
+        r = carry.restore(args.first, args.second, log=lambda m: print(m, file=sys.stderr))
+        print(f"{args.second}: {len(r['restored'])} job checkpoint(s) restored, {len(r['skipped'])} skipped (done "
+              "there, as new there, or damaged)")
+    return 0
+
+
 # --------------------------------------------------------------- report
 #: ``collect_systems``'s ``group_by`` default: the grouping the campaign recorded (its ledger's meta).
 RECORDED = object()
@@ -472,6 +488,17 @@ def add_parser(sub, options):
     q.add_argument("--verify", action="store_true",
                    help="compare every state's SHA-1 with the recorded one (default: sizes only)")
     q.set_defaults(func=cmd_status)
+
+    q = csub.add_parser("checkpoints", help="carry the restart checkpoints of unfinished jobs to another machine",
+                        description="save DIR DEST: copy the restart checkpoints of DIR's jobs that are not done "
+                        "to DEST/JOB/ (with a manifest, carry.json), and remove those of jobs now done; restore "
+                        "SRC DIR: put them back into campaign directory DIR (a fresh one is fine: job ids are "
+                        "hashes of the script path and the row), where the next 'campaign run' continues each "
+                        "job from its checkpoint.")
+    q.add_argument("action", choices=("save", "restore"))
+    q.add_argument("first", metavar="DIR|SRC", help="save: the campaign directory; restore: the carried directory")
+    q.add_argument("second", metavar="DEST|DIR", help="save: the carried directory; restore: the campaign directory")
+    q.set_defaults(func=cmd_checkpoints)
 
     q = csub.add_parser("report", help="the files and figures of 'granperc analyze' over the campaign's states",
                         description="Aggregate the per-state analyses of the campaign's final states (in "
