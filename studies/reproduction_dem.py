@@ -258,7 +258,14 @@ def main(argv=None):
         ap.error(f"unknown system(s): {', '.join(bad)} ("
                  + "; ".join(f"part {k}: {', '.join(g)}" for k, g in groups.items()) + ")")
     if a.cmd == "run":
-        failed = run_all(names, a.workers, a.count)
+        import signal
+        from granperc.campaign.command import _raise_terminated
+        signal.signal(signal.SIGTERM, _raise_terminated)   # as Ctrl-C: the campaigns stop, checkpoints are saved
+        try:
+            failed = run_all(names, a.workers, a.count)
+        except KeyboardInterrupt:
+            print("reproduction: interrupted; the same command continues (done jobs are kept)", flush=True)
+            return 130
         if failed:
             print(f"reproduction: {len(failed)} system(s) without records:\n  " + "\n  ".join(failed), file=sys.stderr)
         return 1 if failed else 0

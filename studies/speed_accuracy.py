@@ -415,6 +415,9 @@ def run(args):
         print(f"{len(back['restored'])} job(s) continue from their carried restart checkpoints "
               f"({os.path.relpath(CARRIED, REPO)})", flush=True)
     print(f"campaign engine, {args.jobs} worker(s): {len(pairs)} jobs ({campaign_dir()})", flush=True)
+    import signal
+    from granperc.campaign.command import _raise_terminated
+    signal.signal(signal.SIGTERM, _raise_terminated)   # as Ctrl-C: the campaign stops, the checkpoints are saved
     try:
         camp.run(lambda: make_cluster("local", args.jobs))
     except KeyboardInterrupt:
