@@ -16,9 +16,15 @@ the force point is the middle of the free surface (x = W, the highest contact), 
 response is resolved at a keStop when the null's ``far`` is well below the force's (:data:`NOISE_MAX`).
 
     /usr/bin/python3 studies/pointforce_noise.py run      # resumable campaign (studies/cache/pointforce_noise)
+                                                          # of the cases not in the records yet
     /usr/bin/python3 studies/pointforce_noise.py records  # the records of the jobs done so far (an interrupted run)
     /usr/bin/python3 studies/pointforce_noise.py report   # prints the table; reproduction.py report puts it in
                                                           # docs/reproduction.md (block part4-noise)
+
+The records keep every case measured before (the campaign's cache is not kept between sessions): ``run``
+leaves them out of its table and ``records`` merges the campaign's jobs with them. The 2W = 80 beds write a
+restart checkpoint every :data:`CHECKPOINT_EVERY` time units (an hour of CPU a job), carried to the next session
+in :data:`CARRIED` (:mod:`granperc.campaign.carry`).
 
 Cost (2026-12-24, 2 cores under load 3): bed 2W = 40, H = 20: 16 CPU-s per job at keStop 1e-6, 36 at 1e-9,
 85 at 1e-11, 98 at 1e-12; 2W = 20: 3 CPU-s at 1e-6.
@@ -51,16 +57,34 @@ CASES = ([(20.0, 10.0, ke, {}) for ke in (1e-6, 1e-9, 1e-12)]
          + [(80.0, 40.0, ke, dict(phi0=0.2)) for ke in (1e-12, 1e-13)])
 #: The force and the null (in m_p g).
 FORCES = (1.0, 1e-3)
+#: ``checkpointEvery`` of the 2W = 80 beds' jobs not recorded yet (an hour of CPU each; about 10 checkpoints a run)
+CHECKPOINT_EVERY = 50.0
+#: the restart checkpoints of the unfinished jobs, carried to the next session (committed)
+CARRIED = os.path.join(HERE, "results", "reproduction", "part4", "checkpoints", "pointforce_noise")
 #: Resolved: the null's far-field |Delta F_n| at most this share of the force's.
 NOISE_MAX = 1.0 / 3.0
 
 
-def table_text():
-    """The campaign's yade-batch table: every case with each of :data:`FORCES`."""
-    rows = ["W2 H keStop pointForce phi0 keGrains tMax seed description"]
+def case_key(w, ke, grains, force):
+    """The key of one job: (2W, keStop, keGrains ('all' for the scene's default), pointForce), as floats."""
+    return (float(w), float(ke), grains, float(force))
+
+
+def recorded(records=None):
+    """{:func:`case_key`: row} of the stored records (``records``: their dict, default :data:`RECORDS`)."""
+    records = records if records is not None else (read_json(RECORDS) or {})
+    return {case_key(r["W2"], r["keStop"], r["keGrains"], r["pointForce"]): r for r in records.get("cases", [])}
+
+
+def table_text(skip=()):
+    """The campaign's yade-batch table: every case with each of :data:`FORCES`, less the jobs whose
+    :func:`case_key` is in ``skip`` (those recorded before); the 2W = 80 beds with :data:`CHECKPOINT_EVERY`."""
+    rows = ["W2 H keStop pointForce phi0 keGrains checkpointEvery tMax seed description"]
     rows += [f"{w:g} {h:g} {ke:g} {f:g} {x.get('phi0', 0.1):g} {repr(x['keGrains']) if 'keGrains' in x else '*'} "
+             f"{CHECKPOINT_EVERY if w >= 80 else '*'} "
              f"6000.0 1 pf-W{w:g}-ke{ke:g}{'-' + x['keGrains'] if 'keGrains' in x else ''}-F{f:g}"
-             for w, h, ke, x in CASES for f in FORCES]
+             for w, h, ke, x in CASES for f in FORCES
+             if case_key(w, ke, x.get("keGrains", "all"), f) not in skip]
     return "\n".join(rows) + "\n"
 
 
@@ -79,27 +103,51 @@ def _campaign():
     from granperc.campaign.engine import Campaign
     os.makedirs(CACHE, exist_ok=True)
     tab = os.path.join(CACHE, "cases.table")
-    atomic_write_text(tab, table_text())
+    atomic_write_text(tab, table_text(skip=set(recorded())))
     c = Campaign(CACHE, [(tab, os.path.join(REPO, "scenarios", "pointforce2d.py"))])
     c.prepare()
     return c
 
 
 def run(workers=2):
-    """The campaign (resumable), then :func:`records`."""
+    """The campaign of the cases not recorded yet (resumable; carried checkpoints restored first), then
+    :func:`records`. SIGTERM stops it as Ctrl-C does: the checkpoints are saved and the records written."""
+    import signal
+    from granperc.campaign import carry
+    from granperc.campaign.command import _raise_terminated
     from granperc.parallel import close_client, make_cluster
     os.environ["PYTHONPATH"] = REPO + os.pathsep + os.environ.get("PYTHONPATH", "")
     c = _campaign()
+    if not c.jobs:
+        print("pointforce_noise: every case is recorded")
+        return records(c)
+    back = carry.restore(CARRIED, CACHE, log=print)
+    if back["restored"]:
+        print(f"pointforce_noise: {len(back['restored'])} job(s) continue from their carried restart checkpoints")
+    signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         c.run(lambda: make_cluster("local", workers))
+    except KeyboardInterrupt:
+        print("pointforce_noise: interrupted; `run` continues", flush=True)
     finally:
         if c.client is not None:
             close_client(c.client)
+        save_checkpoints()
     return records(c)
 
 
+def save_checkpoints():
+    """Copy the restart checkpoints of the campaign's unfinished jobs to :data:`CARRIED`."""
+    from granperc.campaign import carry
+    if os.path.exists(os.path.join(CACHE, "campaign.sqlite")):
+        r = carry.save(CACHE, CARRIED)
+        print(f"pointforce_noise: restart checkpoints: {len(r['saved'])} saved, {len(r['unchanged'])} unchanged, "
+              f"{len(r['removed'])} of done jobs removed", flush=True)
+
+
 def records(c=None):
-    """:data:`RECORDS` from the campaign's finished jobs (a case shows in the report once both of its runs are)."""
+    """:data:`RECORDS`: the campaign's finished jobs and the stored rows of the jobs it does not have, in
+    :data:`CASES` order (a case shows in the report once both of its runs are)."""
     from granperc.campaign.ledger import Ledger
     from granperc.campaign.table import evaluate
     from granperc.state import load_state
@@ -115,8 +163,18 @@ def records(c=None):
                          keGrains="all" if p["keGrains"] == "*" else evaluate(p["keGrains"]),
                          pointForce=float(p["pointForce"]), cpu_s=round(float(done[job.id]["cpu_s"] or 0.0), 1),
                          **{k: round(v, 6) for k, v in measure(load_state(state[0])).items()}))
+    rows = _merged(rows, recorded())
     write_json(RECORDS, dict(cases=rows, noise_max=NOISE_MAX, seed=1))
     return rows
+
+
+def _merged(new, stored):
+    """Rows ``new`` and those of ``stored`` ({case_key: row}) whose key ``new`` lacks, in :data:`CASES` x
+    :data:`FORCES` order (a row of a case no longer in CASES goes last)."""
+    by = dict(stored)
+    by.update({case_key(r["W2"], r["keStop"], r["keGrains"], r["pointForce"]): r for r in new})
+    order = [case_key(w, ke, x.get("keGrains", "all"), f) for w, h, ke, x in CASES for f in FORCES]
+    return [by[k] for k in order if k in by] + [r for k, r in by.items() if k not in order]
 
 
 def block_lines(records=None):
@@ -154,6 +212,7 @@ def main(argv=None):
     if a.what == "run":
         run(a.workers)
     elif a.what == "records":
+        save_checkpoints()
         records()
     print("\n".join(block_lines()) or "pointforce_noise: no records yet (run first)")
 

@@ -54,3 +54,23 @@ def test_block_says_resolved_only_when_the_null_is_small():
     assert body[0].rstrip(" |").endswith("no") and "0.96" in body[0]
     assert body[1].rstrip(" |").endswith("yes") and "0.25" in body[1]
     assert pn.block_lines(dict(rec, cases=[])) == lines[:4]
+
+
+def test_recorded_cases_are_left_out_of_the_campaign_and_kept_in_the_records(tmp_path):
+    """A fresh machine (no campaign cache): the table holds only the jobs not in the records, the 2W = 80 beds
+    with restart checkpoints; the records merge the new jobs with the stored rows, in CASES order."""
+    from granperc.campaign.table import read_table
+    stored = pn.recorded()
+    assert len(stored) >= 20   # the committed records
+    path = tmp_path / "cases.table"
+    path.write_text(pn.table_text(skip=set(stored)))
+    rows = read_table(str(path))
+    keys = [pn.case_key(r.params["W2"], r.params["keStop"], "all" if r.params["keGrains"] == "*"
+                        else r.params["keGrains"].strip("'"), r.params["pointForce"]) for r in rows]
+    assert not set(keys) & set(stored) and len(rows) == 2 * len(pn.CASES) - len(stored)
+    path.write_text(pn.table_text())
+    full = read_table(str(path))
+    assert all((r.params["checkpointEvery"] != "*") == (float(r.params["W2"]) >= 80) for r in full)
+    new = dict(next(iter(stored.values())), near=9.0)
+    merged = pn._merged([new], stored)
+    assert len(merged) == len(stored) and merged[0]["near"] == 9.0 and merged[1:] == list(stored.values())[1:]
