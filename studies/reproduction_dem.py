@@ -27,6 +27,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path[:0] = [p for p in (REPO, HERE) if p not in sys.path]
 
+from granperc.campaign.systems import NOT_SYSTEM  # noqa: E402
 from granperc.outputs import read_json  # noqa: E402
 from reproduction_fits import configurations_needed, peak_interval  # noqa: E402
 from reproduction_records import (RStarMoved, SystemFailed, _jobs, _ledger_seeds, carried, load,  # noqa: E402
@@ -116,9 +117,10 @@ def superseded(roots=None):
             except SystemExit:   # a system no longer defined
                 now = {}
             old = meta.get("protocol") or {}
-            # a parameter the new protocol sets and the old one left to the scene: "the scene's default"
+            # a parameter the new protocol sets and the old one left to the scene: "the scene's default"; those that
+            # make no other ensemble (checkpointEvery: NOT_SYSTEM) are not named
             out.append((part, scene, name, meta, {k: old.get(k, "the scene's default") for k in sorted({*old, *now})
-                                                  if now.get(k) != old.get(k)}))
+                                                  if now.get(k) != old.get(k) and k not in NOT_SYSTEM}))
     return out
 
 

@@ -110,8 +110,9 @@ SIZES4 = {
     # (0.102-0.119 d_p > 0.1; 2W = 40's largest was 0.051); it stops at KE/grain < 1e-13, past the published 1e-12:
     # at 1e-12 the null's far-field |Delta F_n| is 0.44 of the response's (studies/pointforce_noise.py); at 2W = 40
     # 1e-13 takes it from 0.26 to 0.03 and leaves the response as it is (near 0.0919, far 0.0196 at both)
+    # (an hour of CPU a bed: a restart checkpoint every 50 time units, about 10 a run, carried across sessions)
     "pointforce2d-W80": dict(series="pointforce2d", size=80, n=20,
-                             params=dict(W2=80.0, H=40.0, phi0=0.2, keStop=1e-13, tMax=3000.0),
+                             params=dict(W2=80.0, H=40.0, phi0=0.2, keStop=1e-13, tMax=3000.0, checkpointEvery=50.0),
                              what="point force 2D, 2W = 80, H = 40 (filled from 2W = 40's height: phi0 0.2), KE/grain < "
                                   "1e-13 (past the published 1e-12: its creep), Delta F_n > 0 weighting"),
     # uniaxial compression stops on the load-bearing grains' KE at every size (docs: spinning rattlers at L = 30);
