@@ -34,7 +34,7 @@ from reproduction_figures import figure_part3, figure_sizes, figures, figures_pa
 from reproduction_fits import (compute, compute_part2, compute_part3_fss, kn_trend, superseded_kn,  # noqa: E402
                                target_of)
 from reproduction_records import _read_csv, compare_records, record_rows  # noqa: E402
-from reproduction_systems import (KN_PUBLISHED_CHECK, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
+from reproduction_systems import (KN_PUBLISHED_CHECK, KN_SERIES, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
                                   SYSTEMS, campaign_dir, cpu_s_per_config, read_text)
 from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
 from reproduction_tables import (CORES, ISO2D_AFTER_L30, ISO2D_VALIDATED, PAPER_CONFIG_H,  # noqa: E402,F401
@@ -291,7 +291,7 @@ def run_part3(workers=2):
     # the published protocol's check of the stiffness trend runs once the fast protocol's ensembles show it:
     # the softest minus the stiffest r_c_eff at least 2 SE (issue 30, B)
     t = kn_trend(compute(systems=PART3), compute(systems={"iso2d-L20": None}))
-    if t is not None and t["ends"] == ("kn0.3", "kn10") and t["diff_in_se"] >= 2.0:
+    if kn_check_asked(t):
         names += list(KN_PUBLISHED_CHECK)
     else:
         print("part 3: the published protocol's stiffness check waits for the fast protocol's four k_n to show "
@@ -303,6 +303,32 @@ def run_part3(workers=2):
         else:
             names.append(name)
     return reproduction_dem.run_all(names, workers)
+
+
+#: The published protocol's stiffness check runs when the fast protocol's softest and stiffest r_c_eff differ by
+#: at least this many combined SE (issue 30, B).
+KN_CHECK_SE = 2.0
+
+
+def kn_check_asked(t):
+    """Whether :func:`kn_trend`'s ``t`` asks for the published protocol's check: its ends are the series' ends
+    (kn0.3, kn10) and differ by at least :data:`KN_CHECK_SE`."""
+    return t is not None and t["ends"] == ("kn0.3", "kn10") and t["diff_in_se"] >= KN_CHECK_SE
+
+
+def kn_check_not_needed(dem, meta_of):
+    """Why the published protocol's check is not needed ('' while it may be): every member of the stiffness
+    series at its target and the ends less than :data:`KN_CHECK_SE` apart."""
+    s3, s2 = dem["part3"], dem["part2"][0]
+    for name in KN_SERIES:
+        a = (s2 if name in PART2 else s3).get(name)
+        if not a or int(meta_of(name).get("n_jobs_done") or 0) < ((a.get("target") or target_of(name, None))):
+            return ""
+    t = kn_trend(s3, s2)
+    if t is None or kn_check_asked(t):
+        return ""
+    return (f"not needed: the fast protocol's ends, {t['ends'][0]} minus {t['ends'][1]}, differ by "
+            f"{t['diff_in_se']:+.1f} SE (< {KN_CHECK_SE:g})")
 
 
 # ----------------------------------------------------------------------------- report
@@ -361,9 +387,10 @@ def block_status(cost, dem):
             meta = meta_of(name) if a else {}
             done_jobs = int(meta.get("n_jobs_done") or 0)
             rate = cpu_s_per_config(name, meta_of) if done_jobs < target else None
-            to_go = rate * (target - done_jobs) / 3600.0 if rate else None
+            why_not = kn_check_not_needed(dem, meta_of) if name in KN_PUBLISHED_CHECK and not a else ""
+            to_go = rate * (target - done_jobs) / 3600.0 if rate and not why_not else None
             bad = meta.get("failed_seeds") or []   # none without records (meta {})
-            row(part, name, f"{a['n_configs'] if a else 0} ({target})"
+            row(part, name, f"{a['n_configs'] if a else 0} ({target})" + (f"; {why_not}" if why_not else "")
                 + (f"; failed: seed{'s' if len(bad) > 1 else ''} {', '.join(bad)}" if bad else ""),
                 a["cpu_h"] if a else 0.0, to_go, _ran(meta) if a else "")
     import reproduction_chains as ch   # part 6: the seeds made again for the force-chain comparison

@@ -698,6 +698,25 @@ def test_status_block_says_what_ran_and_when(monkeypatch):
         "2026-12-17 20:52 - 2026-12-18 01:05"
 
 
+def test_published_kn_check_is_not_needed_once_the_series_is_complete_without_the_trend():
+    """The status's published-protocol stiffness rows (KN_PUBLISHED_CHECK): not needed, with the ends' distance
+    in SE, once every k_n of the fast series is at its target and its ends are less than KN_CHECK_SE apart;
+    undecided ('') while a member is short of its target or the ends are that far apart."""
+    from reproduction_fits import compute, kn_trend
+    s3 = compute(systems={k: None for k in rsys.KN_SERIES if k != "iso2d-L20"})
+    dem = {"part3": s3, "part2": (compute(systems={"iso2d-L20": None}),)}
+    t = kn_trend(s3, dem["part2"][0])
+    target = {k: (s3.get(k) or dem["part2"][0][k])["target"] for k in rsys.KN_SERIES}
+    full = lambda name, **kw: dict(n_jobs_done=target[name])   # noqa: E731
+    why = reproduction.kn_check_not_needed(dem, full)
+    assert t["diff_in_se"] < reproduction.KN_CHECK_SE and not reproduction.kn_check_asked(t)
+    assert why == (f"not needed: the fast protocol's ends, kn0.3 minus kn10, differ by {t['diff_in_se']:+.1f} SE "
+                   f"(< {reproduction.KN_CHECK_SE:g})")
+    short = lambda name, **kw: dict(n_jobs_done=target[name] - (name == "kn10"))   # noqa: E731
+    assert reproduction.kn_check_not_needed(dem, short) == ""
+    assert reproduction.kn_check_asked(dict(t, diff_in_se=reproduction.KN_CHECK_SE))
+
+
 def test_status_lists_step_1b_and_l50_with_their_estimates_then_measured_means(monkeypatch):
     """The status block's step 1b row and iso2d-L50, listed from the start: before anything ran at L = 50, the
     estimates (10 x 600 + 6 x 16,000 CPU-s; 50 configurations x 600); with seeds and configurations done, the
