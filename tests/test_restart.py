@@ -210,28 +210,9 @@ def test_campaign_job_killed_with_its_node_continues_from_its_checkpoint(tmp_pat
     an uninterrupted run's, array for array."""
     from conftest import campaign_ledger
 
-    params, every = CASES["iso2d"]
-    params = dict(params, checkpointEvery=every)
-    table = tmp_path / "long.table"
-    table.write_text(" ".join(params) + "\n" + " ".join(repr(v).replace(" ", "") for v in params.values()) + "\n")
     out = tmp_path / "camp"
-    env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    cmd = ["/usr/bin/python3", "-m", "granperc.campaign", "run", str(table),
-           os.path.join(REPO, "scenarios", "iso2d.py"), "-o", str(out), "--workers", "1", "--no-analysis"]
-    proc = subprocess.Popen(cmd, cwd=str(tmp_path), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)
-    try:
-        t0 = time.time()
-        seen = set()
-        while time.time() - t0 < 120 and proc.poll() is None:
-            seen.update(glob.glob(str(out / "states" / "*" / "*.restart-*.yade.gz")))
-            if len(seen) >= 2 and glob.glob(str(out / "states" / "*" / "*.restart.pkl")):
-                break
-            time.sleep(0.02)
-        assert proc.poll() is None, "the campaign ended before the job's second checkpoint"
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+    cmd, env = _campaign_cmd(tmp_path, out)
+    _kill_campaign_after_checkpoint(cmd, env, tmp_path, out)
     r = subprocess.run(cmd, cwd=str(tmp_path), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -253,6 +234,24 @@ def _campaign_cmd(tmp_path, out):
              os.path.join(REPO, "scenarios", "iso2d.py"), "-o", str(out), "--workers", "1", "--no-analysis"], env)
 
 
+def _kill_campaign_after_checkpoint(cmd, env, cwd, out, nth=2, timeout=120):
+    """Start campaign ``cmd`` and SIGKILL its whole process group (driver, worker, YADE: a walltime or a node
+    failure) once its job's nth checkpoint exists."""
+    proc = subprocess.Popen(cmd, cwd=str(cwd), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        t0, seen = time.time(), set()
+        while time.time() - t0 < timeout and proc.poll() is None:
+            seen.update(glob.glob(str(out / "states" / "*" / "*.restart-*.yade.gz")))
+            if len(seen) >= nth and glob.glob(str(out / "states" / "*" / "*.restart.pkl")):
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the campaign ended before the job's checkpoint"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
 def _cli(*args, env):
     return subprocess.run(["/usr/bin/python3", "-m", "granperc.campaign", *map(str, args)], env=env,
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
@@ -271,19 +270,7 @@ def test_checkpoints_carried_to_a_fresh_campaign_directory_continue_bit_identica
 
     out1, carry = tmp_path / "camp1", tmp_path / "carry"
     cmd, env = _campaign_cmd(tmp_path, out1)
-    proc = subprocess.Popen(cmd, cwd=str(tmp_path), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)
-    try:
-        t0, seen = time.time(), set()
-        while time.time() - t0 < 120 and proc.poll() is None:
-            seen.update(glob.glob(str(out1 / "states" / "*" / "*.restart-*.yade.gz")))
-            if len(seen) >= 2 and glob.glob(str(out1 / "states" / "*" / "*.restart.pkl")):
-                break
-            time.sleep(0.02)
-        assert proc.poll() is None, "the campaign ended before the job's second checkpoint"
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+    _kill_campaign_after_checkpoint(cmd, env, tmp_path, out1)
     r = _cli("checkpoints", "save", out1, carry, env=env)
     assert r.returncode == 0 and "1 job checkpoint(s) saved, 0 unchanged" in r.stdout, r.stdout + r.stderr
     (jid,) = os.listdir(carry)

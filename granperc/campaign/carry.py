@@ -40,7 +40,6 @@ checkpoints in about 1 MB.
 from __future__ import annotations
 
 import glob
-import hashlib
 import json
 import os
 import re
@@ -50,6 +49,7 @@ import time
 from typing import Dict, List, Optional
 
 from ..errors import GranpercError
+from ..provenance import sha1_file as _sha1
 
 __all__ = ["save", "restore", "carried", "CARRY_NAME", "DONE"]
 
@@ -58,14 +58,6 @@ CARRY_NAME = "carry.json"
 #: ledger statuses of jobs whose checkpoints are not carried (their states are results; the scene removed them)
 DONE = ("done", "partial")
 _STEP = re.compile(r"\.restart-(\d+)\.yade\.gz$")
-
-
-def _sha1(path) -> str:
-    h = hashlib.sha1()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _is_tmp(name) -> bool:
