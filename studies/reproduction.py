@@ -34,7 +34,7 @@ from reproduction_figures import figure_part3, figure_sizes, figures, figures_pa
 from reproduction_fits import (compute, compute_part2, compute_part3_fss, kn_trend, superseded_kn,  # noqa: E402
                                target_of)
 from reproduction_records import _read_csv, compare_records, record_rows  # noqa: E402
-from reproduction_systems import (KN_PUBLISHED_CHECK, KN_SERIES, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
+from reproduction_systems import (KN_L30, KN_PUBLISHED_CHECK, KN_SERIES, PART2, PART3, PART3_ALL, PART3_FSS, RESULTS_OF, SIZES4,  # noqa: E402
                                   SYSTEMS, campaign_dir, cpu_s_per_config, read_text)
 from reproduction_rgg import compare_rspan, read_rspan  # noqa: E402
 from reproduction_tables import (CORES, ISO2D_AFTER_L30, ISO2D_VALIDATED, PAPER_CONFIG_H,  # noqa: E402,F401
@@ -297,7 +297,7 @@ def run_part3(workers=2):
         print("part 3: the published protocol's stiffness check waits for the fast protocol's four k_n to show "
               "the trend (kn0.3 minus kn10 >= 2 SE)" + (f"; now {t['ends'][0]} minus {t['ends'][1]}: "
                                                         f"{t['diff_in_se']:+.1f} SE" if t else ""), flush=True)
-    for name, spec in PART3_FSS.items():
+    for name, spec in {**PART3_FSS, **KN_L30}.items():   # the stiffness pair at L = 30 last (budget permitting)
         if spec["L"] == 30 and not ok30:
             print(f"part 3: {name}: waits for part 2's L = 30 validation", flush=True)
         else:

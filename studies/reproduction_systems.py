@@ -229,8 +229,15 @@ PART3_FSS = {f"mu{mu}-L{L}": dict(params=_iso2d_row_L20(L=float(L), mu=mu), scen
                                   profiles=None, part=3, n=n, L=L, pcl=False, jam=True,
                                   what=f"iso2d, L = {L}, table row's protocol, mu = {mu}")
              for mu in (0.1, 1.0) for L, n in PART3_FSS_N.items()}
-#: Every campaign of part 3: the variants, then the FSS sizes.
-PART3_ALL = {**PART3, **PART3_FSS}
+#: The stiffness test at L = 30 (issue 30, B, budget permitting; after part 4's 3D systems and shear2d): the
+#: ends of the factor-10 pair (k_n x 0.3 and x 3 of the row: 0.15 and 1.5 of the published), 60 configurations
+#: each, the row's stage-runner period in time; the middle is part 2's iso2d-L30.
+KN_L30 = {f"kn{f:g}-L30": dict(params=_iso2d_row_L20(L=30.0, kn_factor=f), scene="iso2d", weight="fn", dim=2,
+                               profiles=None, part=3, n=60, L=30, cost=f ** 0.5, pcl=False, jam=True,
+                               what=f"iso2d, L = 30, table row's protocol, k_n x {f:g}, gamma_n x {f:g}^(1/2)")
+          for f in (0.3, 3.0)}
+#: Every campaign of part 3: the variants, the FSS sizes, then the stiffness pair at L = 30.
+PART3_ALL = {**PART3, **PART3_FSS, **KN_L30}
 
 
 #: CPU-seconds per configuration of the table row's protocol at L before a campaign at that L has run
@@ -300,7 +307,7 @@ def cpu_s_per_config(name, meta_of=None):
 
 def spec_of(name):
     """The protocol of a part 2 size, a part 3 variant or FSS size, or a part 4 system."""
-    for group in (SYSTEMS, SIZES4, PART3, PART3_FSS, PART2):
+    for group in (SYSTEMS, SIZES4, PART3, PART3_FSS, KN_L30, PART2):
         if name in group:
             return group[name]
     raise SystemExit(f"reproduction: unknown system {name!r} (part 2: {', '.join(PART2)}; part 3: "
