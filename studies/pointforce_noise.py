@@ -102,8 +102,10 @@ def measure(state):
 def _campaign():
     from granperc.campaign.engine import Campaign
     os.makedirs(CACHE, exist_ok=True)
-    tab = os.path.join(CACHE, "cases.table")
-    atomic_write_text(tab, table_text(skip=set(recorded())))
+    tab, text = os.path.join(CACHE, "cases.table"), table_text(skip=set(recorded()))
+    if text.count("\n") < 2:   # every case recorded: no campaign
+        return None
+    atomic_write_text(tab, text)
     c = Campaign(CACHE, [(tab, os.path.join(REPO, "scenarios", "pointforce2d.py"))])
     c.prepare()
     return c
@@ -112,19 +114,15 @@ def _campaign():
 def run(workers=2):
     """The campaign of the cases not recorded yet (resumable; carried checkpoints restored first), then
     :func:`records`. SIGTERM stops it as Ctrl-C does: the checkpoints are saved and the records written."""
-    import signal
-    from granperc.campaign import carry
-    from granperc.campaign.command import _raise_terminated
+    from granperc.campaign.command import stop_on_sigterm
     from granperc.parallel import close_client, make_cluster
     os.environ["PYTHONPATH"] = REPO + os.pathsep + os.environ.get("PYTHONPATH", "")
     c = _campaign()
-    if not c.jobs:
-        print("pointforce_noise: every case is recorded")
+    if c is None:
         return records(c)
-    back = carry.restore(CARRIED, CACHE, log=print)
-    if back["restored"]:
-        print(f"pointforce_noise: {len(back['restored'])} job(s) continue from their carried restart checkpoints")
-    signal.signal(signal.SIGTERM, _raise_terminated)
+    from granperc.campaign import carry
+    carry.restore_noted(CARRIED, CACHE, "pointforce_noise")
+    stop_on_sigterm()
     try:
         c.run(lambda: make_cluster("local", workers))
     except KeyboardInterrupt:
@@ -132,17 +130,8 @@ def run(workers=2):
     finally:
         if c.client is not None:
             close_client(c.client)
-        save_checkpoints()
+        carry.save_noted(CACHE, CARRIED, "pointforce_noise")
     return records(c)
-
-
-def save_checkpoints():
-    """Copy the restart checkpoints of the campaign's unfinished jobs to :data:`CARRIED`."""
-    from granperc.campaign import carry
-    if os.path.exists(os.path.join(CACHE, "campaign.sqlite")):
-        r = carry.save(CACHE, CARRIED)
-        print(f"pointforce_noise: restart checkpoints: {len(r['saved'])} saved, {len(r['unchanged'])} unchanged, "
-              f"{len(r['removed'])} of done jobs removed", flush=True)
 
 
 def records(c=None):
@@ -154,7 +143,7 @@ def records(c=None):
     c = c or _campaign()
     done = Ledger(CACHE).jobs() if os.path.exists(os.path.join(CACHE, "campaign.sqlite")) else {}
     rows = []
-    for job in c.jobs:
+    for job in c.jobs if c else ():
         p = job.row.params
         state = [f for f in glob.glob(os.path.join(job.outdir, "*.npz")) if not f.endswith("-before.npz")]
         if done.get(job.id, {}).get("status") != "done" or len(state) != 1:
@@ -212,7 +201,8 @@ def main(argv=None):
     if a.what == "run":
         run(a.workers)
     elif a.what == "records":
-        save_checkpoints()
+        from granperc.campaign import carry
+        carry.save_noted(CACHE, CARRIED, "pointforce_noise")
         records()
     print("\n".join(block_lines()) or "pointforce_noise: no records yet (run first)")
 

@@ -27,6 +27,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path[:0] = [p for p in (REPO, HERE) if p not in sys.path]
 
+from granperc.campaign import carry  # noqa: E402
+from granperc.campaign.command import stop_on_sigterm  # noqa: E402
 from granperc.campaign.systems import NOT_SYSTEM  # noqa: E402
 from granperc.outputs import read_json  # noqa: E402
 from reproduction_fits import configurations_needed, peak_interval  # noqa: E402
@@ -166,11 +168,7 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
         c = Campaign(camp, [(table(scene, n, cache, skip), os.path.join(REPO, "scenarios", f"{spec['scene']}.py"))],
                      analysis=dict(ANALYSIS_DEFAULTS, weight=spec["weight"], **ANALYSIS))
         c.prepare()
-        from granperc.campaign import carry
-        back = carry.restore(carry_dir(out), camp, log=lambda m: print(f"{scene}: {m}", flush=True))
-        if back["restored"]:
-            print(f"{scene}: {len(back['restored'])} job(s) continue from their carried restart checkpoints "
-                  f"({os.path.relpath(carry_dir(out), REPO)})", flush=True)
+        carry.restore_noted(carry_dir(out), camp, scene)
         summary = c.run(lambda: make_cluster("local", workers))
     except Exception as exc:   # the next system still runs (run_all)
         why = str(exc) if isinstance(exc, GranpercError) else f"{type(exc).__name__}: {exc}"
@@ -179,7 +177,7 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
     finally:
         if c is not None and c.client is not None:
             close_client(c.client)
-        save_checkpoints(scene, camp, out)
+        carry.save_noted(camp, carry_dir(out), scene)
     if summary["failed"]:
         # some jobs failed, the others are done: their records are written (run.json counts the failures)
         print(f"part {spec['part']}: {scene}: WARNING: some jobs failed (`granperc campaign status "
@@ -193,18 +191,6 @@ def _campaign_records(scene, n, workers, cache, camp, out, skip):
 def carry_dir(out):
     """Where the restart checkpoints of records directory ``out``'s campaign are carried: ``RESULTS/checkpoints/SYSTEM``."""
     return os.path.join(os.path.dirname(out), "checkpoints", os.path.basename(out))
-
-
-def save_checkpoints(scene, camp, out):
-    """Copy the restart checkpoints of ``camp``'s unfinished jobs to :func:`carry_dir` (and drop the done jobs')."""
-    from granperc.campaign import carry
-    if not os.path.exists(os.path.join(camp, "campaign.sqlite")):
-        return None
-    r = carry.save(camp, carry_dir(out))
-    if r["saved"] or r["removed"]:
-        print(f"{scene}: restart checkpoints of {len(r['saved'])} unfinished job(s) saved, {len(r['removed'])} of done "
-              f"ones removed ({os.path.relpath(carry_dir(out), REPO)})", flush=True)
-    return r
 
 
 def records_current(scene, camp, out):
@@ -260,9 +246,7 @@ def main(argv=None):
         ap.error(f"unknown system(s): {', '.join(bad)} ("
                  + "; ".join(f"part {k}: {', '.join(g)}" for k, g in groups.items()) + ")")
     if a.cmd == "run":
-        import signal
-        from granperc.campaign.command import _raise_terminated
-        signal.signal(signal.SIGTERM, _raise_terminated)   # as Ctrl-C: the campaigns stop, checkpoints are saved
+        stop_on_sigterm()   # as Ctrl-C: the campaigns stop, the checkpoints are saved
         try:
             failed = run_all(names, a.workers, a.count)
         except KeyboardInterrupt:
@@ -274,7 +258,7 @@ def main(argv=None):
     for s in names:
         part = spec_of(s)["part"]
         camp, out = campaign_dir(s, CACHE_OF[part]), os.path.join(RESULTS_OF[part], s)
-        save_checkpoints(s, camp, out)
+        carry.save_noted(camp, carry_dir(out), s)
         out = records(s, camp, out)
         print(f"part {part}: {s}: records in {os.path.relpath(out, REPO)}", flush=True)
     return 0

@@ -13,7 +13,7 @@ Commands (all resumable; finished work is never redone)::
                                                      [--max-cpu-h 2] [-j 2]
     /usr/bin/python3 studies/speed_accuracy.py collect           # analyse finished states -> records
     /usr/bin/python3 studies/speed_accuracy.py report            # charts + docs/speed-accuracy.md
-    /usr/bin/python3 studies/speed_accuracy.py speedup|backfill  # one-run CPU ratio; add later fields
+    /usr/bin/python3 studies/speed_accuracy.py speedup           # one-run CPU ratio
 
 ``run`` collects what is finished, writes a one-row ``yade-batch`` table per missing (point, seed) job
 (seed rounds 1..n, the costliest first within a round) and runs them as ONE campaign
@@ -190,34 +190,6 @@ def contact_stress(st):
     c = ContactStress().compute(st)
     sigma = float(st.meta.get("params", {}).get("sigma", float("nan")))
     return dict(p_contact=c.pressure / sigma, s_contact=_clean(c.tensor))
-
-
-def backfill(args):
-    """Add the fields of later analysis versions (so far: the contact stress) to the records whose state is
-    still in the cache and was made with the record's parameters (a renamed point's directory may hold a
-    newer run); rewrite runs.jsonl deduplicated (atomic replace). Not while a sweep collects (it appends)."""
-    recs = load_records()
-    n = dropped = 0
-    for r in recs:
-        if r["status"] != "ok":
-            continue
-        f = os.path.join(CACHE, r["state"])
-        st = load_state(f) if os.path.exists(f) else None
-        if st is not None and not _params_match(st.meta.get("params", {}), r["params"]):
-            st = None   # the directory was rerun with other parameters since (a renamed point): not this record's
-        if st is None:
-            if r.pop("p_contact", None) is not None:
-                r.pop("s_contact", None)
-                dropped += 1
-            continue
-        if "p_contact" not in r:
-            r.update(contact_stress(st))
-            n += 1
-    atomic_write_text(RUNS, "".join(json.dumps(json_ready(r), sort_keys=True, allow_nan=False) + "\n" for r in recs))
-    left = sum(1 for r in recs if r["status"] == "ok" and "p_contact" not in r)
-    print(f"backfill: contact stress added to {n} records, removed from {dropped} whose state file now holds "
-          f"another run; {left} ok records without it; {len(recs)} records written to {RUNS}")
-    return 0
 
 
 def _globs(d, base, rest):
@@ -410,14 +382,10 @@ def run(args):
     camp = Campaign(campaign_dir(), pairs, analysis=None)
     camp.prepare()
     from granperc.campaign import carry
-    back = carry.restore(CARRIED, campaign_dir(), log=lambda m: print(m, flush=True))
-    if back["restored"]:
-        print(f"{len(back['restored'])} job(s) continue from their carried restart checkpoints "
-              f"({os.path.relpath(CARRIED, REPO)})", flush=True)
+    from granperc.campaign.command import stop_on_sigterm
+    carry.restore_noted(CARRIED, campaign_dir(), "speed_accuracy")
     print(f"campaign engine, {args.jobs} worker(s): {len(pairs)} jobs ({campaign_dir()})", flush=True)
-    import signal
-    from granperc.campaign.command import _raise_terminated
-    signal.signal(signal.SIGTERM, _raise_terminated)   # as Ctrl-C: the campaign stops, the checkpoints are saved
+    stop_on_sigterm()   # as Ctrl-C: the campaign stops, the checkpoints are saved
     try:
         camp.run(lambda: make_cluster("local", args.jobs))
     except KeyboardInterrupt:
@@ -427,20 +395,7 @@ def run(args):
         if camp.client is not None:
             close_client(camp.client)
         collect()
-        save_checkpoints()
-    return 0
-
-
-def save_checkpoints(args=None):
-    """Copy the restart checkpoints of the sweep's unfinished jobs to :data:`CARRIED` (``checkpoints``; ``run``
-    does it when it ends): the next session's ``run`` continues them (:mod:`granperc.campaign.carry`)."""
-    from granperc.campaign import carry
-    if not os.path.exists(os.path.join(campaign_dir(), "campaign.sqlite")):
-        print("no campaign here: nothing to save")
-        return 0
-    r = carry.save(campaign_dir(), CARRIED)
-    print(f"restart checkpoints: {len(r['saved'])} saved, {len(r['unchanged'])} unchanged, {len(r['removed'])} of "
-          f"done jobs removed ({os.path.relpath(CARRIED, REPO)})", flush=True)
+        carry.save_noted(campaign_dir(), CARRIED, "speed_accuracy")   # the next session's run continues them
     return 0
 
 
@@ -555,11 +510,8 @@ def main(argv=None):
     sp.add_argument("--seed", type=int, default=1)
     sp.add_argument("--ref", default="ref", help="the baseline point (default: ref; e.g. refL20)")
     sp.add_argument("--fast", default="fast", help="the point timed against it (default: fast; e.g. fast300L20)")
-    sub.add_parser("checkpoints", help="copy the restart checkpoints of unfinished jobs to results/speed_accuracy/"
-                   "checkpoints (the next session's run continues them; run does it when it ends)")
     sub.add_parser("collect", help="analyse finished states into runs.jsonl")
     sub.add_parser("status", help="done / left per point")
-    sub.add_parser("backfill", help="add later analysis fields (contact stress) to the records from cached states")
     sub.add_parser("report", help="charts and docs/speed-accuracy.md from runs.jsonl")
     a = ap.parse_args(argv)
     sys.path.insert(0, REPO)
@@ -569,8 +521,7 @@ def main(argv=None):
     if a.cmd == "report":
         from speed_accuracy_report import report  # the report needs matplotlib: imported for this command only
         return report(load_records())
-    return {"run": run, "status": status, "backfill": backfill, "speedup": speedup,
-            "checkpoints": save_checkpoints}[a.cmd](a)
+    return {"run": run, "status": status, "speedup": speedup}[a.cmd](a)
 
 
 if __name__ == "__main__":

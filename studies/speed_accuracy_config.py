@@ -23,8 +23,8 @@ CACHE = os.path.join(HERE, "cache", "speed_accuracy")
 RESULTS = os.path.join(HERE, "results", "speed_accuracy")
 RUNS = os.path.join(RESULTS, "runs.jsonl")
 SPEEDUP = os.path.join(RESULTS, "speedup.json")
-#: the restart checkpoints of the sweep's unfinished jobs, carried to the next session (committed;
-#: ``speed_accuracy.py checkpoints``, :mod:`granperc.campaign.carry`)
+#: the restart checkpoints of the sweep's unfinished jobs, carried to the next session (committed; `run` saves
+#: them when it ends, ``granperc campaign checkpoints save`` while it runs; :mod:`granperc.campaign.carry`)
 CARRIED = os.path.join(RESULTS, "checkpoints")
 
 KN_PUB, GN_PUB = 1.336e5, 87.82

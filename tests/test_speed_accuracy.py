@@ -277,39 +277,23 @@ def test_paired_statistics_of_snapshots_of_the_same_runs():
     assert unpaired["p"] > 0.5 and unpaired["floor"] > 20 * 1e-4  # lost in the seed scatter when unpaired
 
 
-def test_backfill_uses_only_states_made_with_the_records_parameters(tmp_path, monkeypatch):
-    """backfill adds the contact pressure from a record's own state; a state directory rerun with other
-    parameters since (a renamed point) gives nothing; non-finite values are stored as null."""
+def test_records_hold_the_contact_pressure_and_store_non_finite_values_as_null(tmp_path, monkeypatch):
+    """contact_stress of one grain pressed between two wall spheres with fn = 2 sigma in a cell of period 1:
+    p_contact = sigma (sigma_yy = 2 sigma, sigma_xx = 0, domain 1 x 1); a NaN of a record is written as null."""
     import json
 
     from granperc import State
     from granperc.state import Wall
-    monkeypatch.setattr(sa, "CACHE", str(tmp_path))
     monkeypatch.setattr(sa, "RUNS", str(tmp_path / "runs.jsonl"))
-    ref = sa.point_params("iso2d", "ref")
-    sigma = 2.45   # the scene's default, in the metadata's full parameter set as YADE writes it
-    # one grain pressed between two wall spheres with fn = 2 sigma in a cell of period 1: p = sigma
-    # (sigma_yy = 2 sigma, sigma_xx = 0, domain 1 x 1)
-
-    def state(params, name):
-        st = State.from_arrays(pos=[[0.5, 0.0], [0.5, 1.0], [0.5, 2.0]], radius=[0.5] * 3, wall=[0, -1, 1],
-                               walls=[Wall("y-", 1, -1), Wall("y+", 1, 1)], contacts=[[0, 1], [1, 2]],
-                               fn=[2 * sigma] * 2, dim=2, box_lo=[0, -0.5, -0.5], box_hi=[1, 2.5, 0.5],
-                               periodic=(True, False, False), perc_axes=(1,),
-                               meta={"params": dict(params, sigma=sigma)})
-        return os.path.relpath(st.save(tmp_path / name), tmp_path)
-
-    mine = state(ref, "mine.npz")
-    other = state(dict(ref, kn=ref["kn"] * 0.3), "other.npz")
-    base = dict(status="ok", scene="iso2d", point="ref", job_point="ref", sample=0, params=ref, z=float("nan"))
-    sa.append_records([dict(base, seed=1, state=mine), dict(base, seed=2, state=other, p_contact=0.9)])
+    sigma = 2.45
+    st = State.from_arrays(pos=[[0.5, 0.0], [0.5, 1.0], [0.5, 2.0]], radius=[0.5] * 3, wall=[0, -1, 1],
+                           walls=[Wall("y-", 1, -1), Wall("y+", 1, 1)], contacts=[[0, 1], [1, 2]],
+                           fn=[2 * sigma] * 2, dim=2, box_lo=[0, -0.5, -0.5], box_hi=[1, 2.5, 0.5],
+                           periodic=(True, False, False), perc_axes=(1,), meta={"params": dict(sigma=sigma)})
+    assert sa.contact_stress(st)["p_contact"] == pytest.approx(1.0)
+    sa.append_records([dict(status="ok", scene="iso2d", point="ref", seed=1, z=float("nan"))])
     line = open(sa.RUNS).readline()
-    assert '"z": null' in line and "NaN" not in line
-    assert sa.backfill(None) == 0
-    got = {r["seed"]: r for r in sa.load_records()}
-    assert got[1]["p_contact"] == pytest.approx(1.0)
-    assert "p_contact" not in got[2]                    # its state now holds another run
-    assert json.loads(open(sa.RUNS).readline())["z"] is None
+    assert '"z": null' in line and "NaN" not in line and json.loads(line)["z"] is None
 
 
 def test_one_run_speedup_of_a_new_row_is_chained_through_the_old(tmp_path, monkeypatch):

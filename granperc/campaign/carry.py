@@ -51,7 +51,7 @@ from typing import Dict, List, Optional
 from ..errors import GranpercError
 from ..provenance import sha1_file as _sha1
 
-__all__ = ["save", "restore", "carried", "CARRY_NAME", "DONE"]
+__all__ = ["save", "restore", "carried", "save_noted", "restore_noted", "CARRY_NAME", "DONE"]
 
 #: the manifest of a carried job directory
 CARRY_NAME = "carry.json"
@@ -259,3 +259,24 @@ def restore(src, campaign_dir, log=print) -> Dict[str, List[str]]:
             os.replace(tmp, os.path.join(d, name))
         out["restored"].append(jid)
     return out
+
+
+def save_noted(campaign_dir, dest, label, log=print):
+    """:func:`save` when ``campaign_dir`` has a ledger (else nothing), with one line through ``log`` when it
+    saved or removed something (``label`` starts it). Returns :func:`save`'s dict or None."""
+    from .ledger import LEDGER_NAME
+    if not os.path.isfile(os.path.join(campaign_dir, LEDGER_NAME)):
+        return None
+    r = save(campaign_dir, dest)
+    if r["saved"] or r["removed"]:
+        log(f"{label}: restart checkpoints of {len(r['saved'])} unfinished job(s) saved, {len(r['unchanged'])} "
+            f"unchanged, {len(r['removed'])} of done ones removed ({dest})")
+    return r
+
+
+def restore_noted(src, campaign_dir, label, log=print):
+    """:func:`restore`, with one line through ``log`` when jobs will continue from carried checkpoints."""
+    r = restore(src, campaign_dir, log=lambda m: log(f"{label}: {m}"))
+    if r["restored"]:
+        log(f"{label}: {len(r['restored'])} job(s) continue from their carried restart checkpoints ({src})")
+    return r

@@ -21,7 +21,8 @@ from .._argtypes import positive_float as _positive_float, positive_int as _posi
 from .._argtypes import int_or_all as _int_or_all, seed_fraction as _seed_fraction
 from ..errors import GranpercError
 
-__all__ = ["add_parser", "cmd_run", "cmd_status", "cmd_report", "cmd_checkpoints", "EXIT_FAILED", "add_cluster_arguments",
+__all__ = ["add_parser", "cmd_run", "cmd_status", "cmd_report", "cmd_checkpoints", "stop_on_sigterm",
+           "Terminated", "EXIT_FAILED", "add_cluster_arguments",
            "batch_options", "collect_results", "collect_systems", "status_text"]
 
 EXIT_FAILED = 3
@@ -83,6 +84,12 @@ class Terminated(KeyboardInterrupt):
 
 def _raise_terminated(signum, frame):
     raise Terminated()
+
+
+def stop_on_sigterm():
+    """From now on SIGTERM raises :class:`Terminated` (a KeyboardInterrupt) in the main thread: a program that
+    runs a campaign stops on it as on Ctrl-C, through its ``finally`` blocks."""
+    signal.signal(signal.SIGTERM, _raise_terminated)
 
 
 def cmd_run(args):
