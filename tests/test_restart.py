@@ -204,6 +204,7 @@ def test_stage_state_pickles_by_path_and_refuses_yade_objects():
 
 
 @needs_yade
+@pytest.mark.slow   # the default run's carried-checkpoint test kills the same campaign and continues it too
 def test_campaign_job_killed_with_its_node_continues_from_its_checkpoint(tmp_path, uninterrupted):
     """A campaign killed (driver, worker and YADE: SIGKILL to the process group, as a walltime or a node
     failure does) while a long job runs: the rerun continues that job from its checkpoint and its state equals
