@@ -10,7 +10,7 @@ install:            ## install YADE, the dependencies and granperc (needs root; 
 demo: install       ## install what is missing, a small YADE campaign (granperc campaign run, 2 workers), its analysis and figures
 	bash scripts/demo.sh $(OUT)
 
-test: install       ## install what is missing, then the default test suite (real YADE runs; 744 tests, 13.8 minutes on 2 idle cores, fresh clone, 2026-12-25 14:43 UTC; the 40 slowest listed)
+test: install       ## install what is missing, then the default test suite (real YADE runs; 743 tests; 744 took 13.8 minutes on 2 idle cores, fresh clone, 2026-12-25 14:43 UTC; the 40 slowest listed)
 	$(PY) -m pytest -q --durations=40
 
 test-slow: install  ## the default suite and the tests marked slow (make reproduce-quick, the iso2d fast row at L = 10 and 20, the paper-scale tables, the 3D restart checks)
