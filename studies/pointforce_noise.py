@@ -161,7 +161,7 @@ def _merged(new, stored):
     """Rows ``new`` and those of ``stored`` ({case_key: row}) whose key ``new`` lacks, in :data:`CASES` x
     :data:`FORCES` order (a row of a case no longer in CASES goes last)."""
     by = dict(stored)
-    by.update({case_key(r["W2"], r["keStop"], r["keGrains"], r["pointForce"]): r for r in new})
+    by.update(recorded(dict(cases=new)))
     order = [case_key(w, ke, x.get("keGrains", "all"), f) for w, h, ke, x in CASES for f in FORCES]
     return [by[k] for k in order if k in by] + [r for k, r in by.items() if k not in order]
 
